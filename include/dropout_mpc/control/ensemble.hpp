@@ -1,0 +1,71 @@
+#pragma once
+/// @file ensemble.hpp
+/// The Dropout MPC controller (DESIGN.md §1 steps 1-5): the full network's MPC, M Monte-Carlo
+/// dropout members' MPCs solved in parallel, the cost vote, the blend and the next-state
+/// uncertainty. With solve_members = false it is plain neural MPC (u = u_nn) that still reports
+/// the members' spread of the next state under its own input, so both controllers' uncertainty
+/// can be compared.
+#include <memory>
+#include <vector>
+
+#include "dropout_mpc/control/thread_pool.hpp"
+#include "dropout_mpc/mpc/solver.hpp"
+
+namespace dmpc {
+
+struct EnsembleSettings {
+  int M = 10;
+  double dropout_p = 0.2;
+  double kappa = 1.0;
+  double lambda = 0.7;
+  double xi = 0.3;
+  std::uint64_t seed = 0;
+  int threads = 0;             ///< 0: all cores
+  bool solve_members = true;   ///< false: neural MPC
+  Vec2 initial_guess = Vec2(0.3, 0.3);
+  double period = 0.1;         ///< control period: horizon of the uncertainty prediction
+};
+
+struct MemberOutcome {
+  SolveStatus status = SolveStatus::Failed;
+  double cost = NAN;
+  double weight = 0.0;
+  Vec2 u0 = Vec2::Zero();
+  bool terminal_met = true;
+  double terminal_violation = 0.0;
+  int evaluations = 0;
+  std::vector<Vec3> horizon;  ///< predicted states x_0..x_N, filled when requested
+};
+
+struct StepOutcome {
+  Vec2 u = Vec2::Zero(), u_nn = Vec2::Zero(), u_ens = Vec2::Zero();
+  MemberOutcome nn;
+  std::vector<MemberOutcome> members;  ///< empty for neural MPC
+  std::vector<Vec3> predicted;         ///< each member's RK4 next state under u
+  Vec3 mean = Vec3::Constant(NAN), std = Vec3::Constant(NAN);
+  int voters = 0;
+};
+
+class EnsembleController {
+ public:
+  /// `mpc.P` must already hold the terminal weight.
+  EnsembleController(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens, const Vec3& x_ref);
+  /// One control step at `step` from state x. keep_horizons copies the predicted trajectories.
+  StepOutcome step(long long step, const Vec3& x, bool keep_horizons);
+  int threads() const { return pool_.size(); }
+
+ private:
+  MemberOutcome solve_one(int solver_index, int worker, const Vec3& x, bool keep_horizon);
+
+  const Mlp& mlp_;
+  MpcSettings mpc_;
+  EnsembleSettings ens_;
+  Vec3 x_ref_;
+  ThreadPool pool_;
+  std::vector<std::unique_ptr<MpcSolver>> solvers_;  ///< one per worker
+  std::vector<DropoutMask> masks_;                   ///< index 0: none (full network), 1..M members
+  std::vector<std::vector<double>> warm_;            ///< per solve index: next initial guess
+  std::unique_ptr<NetworkDynamics> predictor_;
+};
+
+}  // namespace dmpc

@@ -1,0 +1,41 @@
+#pragma once
+/// @file config.hpp
+/// The experiment config (DESIGN.md §2): a strict JSON document over run_defaults(), with
+/// `--set dotted.key=value` overrides, read into typed, range-checked settings.
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/mpc/dare.hpp"
+#include "dropout_mpc/plant/jackal.hpp"
+
+namespace dmpc {
+
+/// Every key of a run config with its default.
+const nlohmann::json& run_defaults();
+
+struct ExperimentConfig {
+  nlohmann::json resolved;  ///< every default filled in (xi resolved), exactly what runs
+  std::string weights;
+  std::string scenario;
+  Vec3 start, goal;
+  double tolerance, max_time;
+  PlantParams plant;
+  double period;
+  int plant_steps_per_period;
+  MpcSettings mpc;
+  TerminalCostSettings terminal_cost;
+  EnsembleSettings ensemble;
+  std::string out_dir;
+  std::vector<long long> horizon_steps;
+};
+
+/// Loads `path` (may be empty: defaults only), applies overrides in order, validates.
+/// Errors are InputError "<path or --set>: <dotted.key>: <what was expected>".
+ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides);
+
+/// Validates an already merged document (origin names it in errors).
+ExperimentConfig experiment_config_from_json(const nlohmann::json& doc, const std::string& origin);
+
+}  // namespace dmpc

@@ -1,0 +1,41 @@
+#pragma once
+/// @file run.hpp
+/// `dropout_mpc run`: both controllers (neural MPC and Dropout MPC) in closed loop with the
+/// simulated plant on the same noise sequence, and the run directory of DESIGN.md §2.
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "dropout_mpc/experiment/config.hpp"
+
+namespace dmpc {
+
+struct RunOptions {
+  std::string config;                  ///< config file (empty: defaults)
+  std::vector<std::string> overrides;  ///< "dotted.key=value", applied in order
+  std::string weights;                 ///< non-empty: overrides model.weights
+  std::string out;                     ///< non-empty: overrides output.dir
+  long long seed = -1;                 ///< >= 0: sets plant.seed and ensemble.seed
+  bool force = false;                  ///< replace an existing run directory
+};
+
+struct Progress {
+  std::string controller;
+  long long step;
+  double t;
+  double distance;  ///< ||x - x_ref|| (heading wrapped)
+  double step_ms;
+};
+
+/// Resolves the options into a validated config (the same rules as `run`).
+ExperimentConfig resolve_run_config(const RunOptions& opt);
+
+/// Runs the experiment and writes the run directory; returns summary.json's content.
+/// `progress` (may be empty) is called after every control step.
+nlohmann::json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress);
+
+/// A one-screen text table comparing the controllers of a summary.
+std::string format_summary(const nlohmann::json& summary);
+
+}  // namespace dmpc

@@ -1,0 +1,83 @@
+#pragma once
+/// @file mlp.hpp
+/// A multilayer perceptron with input/output scaling and Monte-Carlo dropout.
+///
+/// For layers l = 0..L-1 with weights W_l (PyTorch nn.Linear shape [out][in]) and biases b_l:
+///   z_0 = (raw - mu_in) / sigma_in
+///   a_l = m_l .* z_l            (m_l = mask of site l: 0 or 1/(1-p); all ones without dropout)
+///   h_l = W_l a_l + b_l
+///   z_{l+1} = act(h_l) for l < L-1, z_L = h_{L-1}
+///   out = mu_out + sigma_out .* z_L
+/// The model is immutable and shared read-only; every evaluation uses a caller-owned workspace
+/// that is preallocated, so evaluation allocates nothing.
+#include <Eigen/Core>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "dropout_mpc/util/rng.hpp"
+
+namespace dmpc {
+
+enum class Activation { Sigmoid, Tanh, Relu };
+
+/// Parses "sigmoid" | "tanh" | "relu"; returns false for anything else.
+bool parse_activation(const std::string& s, Activation& out);
+std::string activation_name(Activation a);
+
+struct Layer {
+  Eigen::MatrixXd W;  ///< [out][in]
+  Eigen::VectorXd b;  ///< [out]
+};
+
+/// The network: architecture, weights and scaling. Plain data; see mlp_io.hpp for the file.
+struct Mlp {
+  std::vector<std::string> input_names;
+  std::vector<std::string> output_names;
+  Activation activation = Activation::Sigmoid;
+  double dropout_p = 0.0;
+  std::vector<int> dropout_sites;  ///< layers whose input is dropped out (0 = network input)
+  Eigen::VectorXd in_mean, in_std, out_mean, out_std;
+  std::vector<Layer> layers;
+  nlohmann::json training = nlohmann::json::object();  ///< optional metadata
+
+  int n_in() const { return static_cast<int>(layers.front().W.cols()); }
+  int n_out() const { return static_cast<int>(layers.back().W.rows()); }
+  int n_layers() const { return static_cast<int>(layers.size()); }
+  bool is_site(int l) const;
+};
+
+/// One Monte-Carlo-dropout realization: for each layer, the per-element input multiplier
+/// (0 or 1/(1-p)); an empty vector for a layer means "no dropout there". A default-constructed
+/// mask (no vectors) is the full network.
+struct DropoutMask {
+  std::vector<Eigen::VectorXd> scale;
+  bool empty() const { return scale.empty(); }
+};
+
+/// Preallocates `mask` for `mlp`'s sites (all ones); call once, then draw_mask reuses storage.
+void init_mask(const Mlp& mlp, DropoutMask& mask);
+
+/// Draws a Bernoulli mask: each input element of each site is zeroed with probability p, the kept
+/// ones are scaled by 1/(1-p) (PyTorch's inverted dropout). p = 0 gives all ones.
+void draw_mask(const Mlp& mlp, double p, Rng& rng, DropoutMask& mask);
+
+/// Preallocated buffers for forward and Jacobian evaluation.
+struct MlpWorkspace {
+  std::vector<Eigen::VectorXd> a;  ///< layer inputs after masking
+  std::vector<Eigen::VectorXd> z;  ///< z_0 .. z_L
+  std::vector<Eigen::MatrixXd> G;  ///< backprop rows: G[l] = d out / d z_l, n_out x in_l
+  Eigen::VectorXd out;
+  explicit MlpWorkspace(const Mlp& mlp);
+};
+
+/// out = f(raw) for the masked network (mask may be nullptr or empty for the full network).
+void mlp_forward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
+                 MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out);
+
+/// out = f(raw) and J = d out / d raw (n_out x n_in), by reverse accumulation over the layers.
+void mlp_jacobian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
+                  MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out, Eigen::Ref<Eigen::MatrixXd> J);
+
+}  // namespace dmpc

@@ -1,0 +1,60 @@
+#pragma once
+/// @file trainer.hpp
+/// Minibatch Adam training of an MLP with dropout under the MSE loss (the paper's recipe:
+/// 5-30-3 sigmoid, dropout 0.2 at every site, seeded 80/20 split, Adam, MSE, 600 epochs).
+///
+/// Loss on a batch of B examples with standardized targets t: L = 1/(B*n_out) sum (z_L - t)^2,
+/// i.e. PyTorch's MSELoss on the scaled outputs. Adam as torch.optim.Adam (beta = 0.9, 0.999,
+/// eps = 1e-8, no weight decay unless set). Initialisation as torch.nn.Linear: W, b ~ U(-k, k),
+/// k = 1/sqrt(fan_in). The input and output scaling are the mean and std of the training split.
+#include <Eigen/Core>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "dropout_mpc/model/mlp.hpp"
+
+namespace dmpc {
+
+/// The trainer's config schema with its defaults (configs/train.json overrides it).
+const nlohmann::json& train_defaults();
+
+struct TrainOptions {
+  std::vector<int> hidden = {30};
+  Activation activation = Activation::Sigmoid;
+  double dropout_p = 0.2;
+  std::vector<int> dropout_sites;  ///< empty: every layer
+  double learning_rate = 1e-3;
+  int batch_size = 64;
+  int epochs = 600;
+  double test_fraction = 0.2;
+  double weight_decay = 0.0;
+  std::uint64_t seed = 0;
+};
+
+/// Reads TrainOptions from a merged config; `origin` names it in errors.
+TrainOptions train_options_from_json(const nlohmann::json& config, const std::string& origin);
+
+struct EpochReport {
+  int epoch;  ///< 1-based
+  double train_mse;  ///< mean over the epoch's minibatches (with dropout), scaled units
+  double test_mse;   ///< full network on the test split, scaled units
+  double seconds;    ///< elapsed since the start
+};
+
+struct TrainResult {
+  Mlp mlp;
+  Eigen::VectorXd train_mse, test_mse;  ///< per output, original units, full network
+  std::size_t n_train = 0, n_test = 0;
+};
+
+/// Trains on X (n x n_in) -> Y (n x n_out). `progress` is called after every epoch (may be empty).
+TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,
+                      const std::vector<std::string>& output_names, const TrainOptions& opt,
+                      const std::function<void(const EpochReport&)>& progress);
+
+/// Per-output MSE of the full network on (X, Y), original units.
+Eigen::VectorXd evaluate_mse(const Mlp& mlp, const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y);
+
+}  // namespace dmpc

@@ -1,0 +1,92 @@
+#pragma once
+/// @file shooting.hpp
+/// The single-shooting NLP of one ensemble member (DESIGN.md §1):
+///
+///   min_u  J = sum_{k=0}^{N-1} [ e_k' Q e_k + u_k' R u_k ] + e_N' P e_N,  e_k = x_k - x_ref
+///   s.t.   x_0 = measured state, x_{k+1} = F(x_k, u_k) (Euler or RK4 on the member's network),
+///          u_min <= u_k <= u_max, x_min <= x_k <= x_max (k = 1..N, optional),
+///          terminal: none | e_N = 0 (eq. 7) | ||e_N||^2 <= r^2.
+///
+/// The heading error is wrapped to (-pi, pi]. Gradients come from the adjoint of the rollout:
+///   lambda_N = 2 P e_N,  lambda_k = 2 Q e_k + A_k' lambda_{k+1},
+///   dJ/du_k = 2 R u_k + B_k' lambda_{k+1},
+/// and constraint Jacobians from the sensitivities dx_N/du_k = A_{N-1} ... A_{k+1} B_k.
+/// One rollout is cached per point, shared by the objective and constraint callbacks.
+#include <Eigen/Core>
+#include <vector>
+
+#include "dropout_mpc/mpc/dynamics.hpp"
+
+namespace dmpc {
+
+enum class TerminalConstraint { None, Equality, Ball };
+
+struct MpcSettings {
+  int N = 20;
+  double dt = 0.1;
+  Integrator integrator = Integrator::Euler;
+  Vec3 Q = Vec3(10.0, 10.0, 1.0);  ///< diagonal
+  Vec2 R = Vec2(0.1, 0.1);         ///< diagonal
+  Mat3 P = Mat3::Identity() * 10.0;
+  TerminalConstraint terminal = TerminalConstraint::None;
+  double ball_radius = 0.05;
+  double terminal_tol = 1e-4;  ///< constraint tolerance given to SLSQP and used to judge "met"
+  Vec2 u_min = Vec2(-1.0, -1.5), u_max = Vec2(1.0, 1.5);
+  Vec3 x_min = Vec3::Constant(-INFINITY), x_max = Vec3::Constant(INFINITY);
+  // Solver stopping criteria (NLopt).
+  double xtol_rel = 1e-6;
+  double ftol_rel = 1e-8;
+  int maxeval = 200;
+  double maxtime = 0.0;  ///< [s], 0 = none
+};
+
+/// The NLP of one member at one control step; owns its rollout workspace.
+class ShootingProblem {
+ public:
+  ShootingProblem(const MpcSettings& s, const Mlp& mlp);
+
+  void set_mask(const DropoutMask* mask);
+  void set_initial_state(const Vec3& x0) { x0_ = x0; invalidate(); }
+  void set_reference(const Vec3& x_ref) { x_ref_ = x_ref; invalidate(); }
+  const MpcSettings& settings() const { return s_; }
+  int n() const { return 2 * s_.N; }
+  /// Number of terminal constraint rows (0, 3 or 1).
+  int n_terminal() const;
+  /// Number of state-box rows (two per finite bound per knot).
+  int n_state_box() const { return static_cast<int>(box_rows_.size()) * s_.N; }
+
+  /// Rolls out from x0 under z (if z differs from the cached point).
+  void rollout(const double* z);
+  /// J(z); grad (size 2N) if non-null.
+  double cost(const double* z, double* grad);
+  /// Terminal constraint values c (n_terminal) and Jacobian jac (row-major n_terminal x 2N).
+  void terminal(const double* z, double* c, double* jac);
+  /// State-box constraint values (<= 0 feasible) and Jacobian (row-major).
+  void state_box(const double* z, double* c, double* jac);
+  /// Largest terminal constraint violation at z (0 = satisfied).
+  double terminal_violation(const double* z);
+
+  const std::vector<Vec3>& states() const { return xs_; }
+  Vec3 error(const Vec3& x) const;
+  NetworkDynamics& dynamics() { return dyn_; }
+  long long rollouts() const { return rollouts_; }
+
+ private:
+  void invalidate() { cached_ = false; }
+  /// S_k = dx_N/du_k for every k (for the terminal constraint).
+  void terminal_sensitivities();
+
+  MpcSettings s_;
+  NetworkDynamics dyn_;
+  Vec3 x0_ = Vec3::Zero(), x_ref_ = Vec3::Zero();
+  std::vector<Vec3> xs_;
+  std::vector<Mat3> A_;
+  std::vector<Mat32> B_;
+  std::vector<Mat32> S_;  ///< terminal sensitivities
+  std::vector<std::pair<int, bool>> box_rows_;  ///< (state index, is upper bound)
+  std::vector<double> z_cache_;
+  bool cached_ = false;
+  long long rollouts_ = 0;
+};
+
+}  // namespace dmpc

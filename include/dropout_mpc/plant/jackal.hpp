@@ -1,0 +1,48 @@
+#pragma once
+/// @file jackal.hpp
+/// The simulated Clearpath Jackal: unicycle kinematics with slip and additive Gaussian noise on
+/// the derivatives, integrated with RK4 at the plant step.
+///
+///   xdot = s_v v cos(theta) + w_x,  ydot = s_v v sin(theta) + w_y,  thetadot = s_w omega + w_theta
+///
+/// w ~ N(0, diag(noise_std^2)), resampled every plant step and held over it. The input is
+/// saturated at the Jackal's limits before it acts: 2.0 m/s and 4.0 rad/s by default, the figures
+/// of the project's foundation issue (Clearpath quotes 2.0 m/s as the Jackal's top speed); both are
+/// configurable as plant.u_limit.
+#include <Eigen/Core>
+#include <cstdint>
+
+namespace dmpc {
+
+using Vec3 = Eigen::Vector3d;
+using Vec2 = Eigen::Vector2d;
+
+struct PlantParams {
+  double dt = 0.01;                      ///< plant step [s]
+  double slip_v = 1.0;                   ///< s_v: fraction of commanded speed realised
+  double slip_omega = 1.0;               ///< s_w: fraction of commanded turn rate realised
+  Vec3 noise_std = Vec3::Zero();         ///< std of the additive derivative noise
+  Vec2 u_limit = Vec2(2.0, 4.0);         ///< |v| <= 2.0 m/s, |omega| <= 4.0 rad/s
+  std::uint64_t seed = 0;
+};
+
+/// The plant's deterministic vector field under an already saturated input plus noise w.
+Vec3 jackal_derivative(const PlantParams& p, const Vec3& x, const Vec2& u, const Vec3& w);
+
+/// Symmetric saturation at the plant's limits.
+Vec2 saturate(const Vec2& u, const Vec2& limit);
+
+/// Box saturation u_min <= u <= u_max.
+Vec2 saturate(const Vec2& u, const Vec2& u_min, const Vec2& u_max);
+
+/// The noise of plant step `k` (the same for every controller run on the same seed).
+Vec3 plant_noise(const PlantParams& p, std::uint64_t k);
+
+/// One RK4 step of length p.dt under input u (saturated inside) with the noise w held constant.
+Vec3 plant_step(const PlantParams& p, const Vec3& x, const Vec2& u, const Vec3& w);
+
+/// Advances `steps` plant steps from global plant-step index `k0` with the seeded noise.
+/// The returned heading is not wrapped: the plant's state is continuous.
+Vec3 plant_advance(const PlantParams& p, const Vec3& x, const Vec2& u, std::uint64_t k0, int steps);
+
+}  // namespace dmpc

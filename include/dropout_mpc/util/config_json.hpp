@@ -1,0 +1,51 @@
+#pragma once
+/// @file config_json.hpp
+/// Strict JSON configs: a document of defaults defines every key and its type; a user file and
+/// `--set key=value` overrides may only use those keys with those types. The typed reader then
+/// checks ranges. Every error is one line naming the origin (file or "--set") and the dotted key.
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace dmpc {
+
+/// Merges `user` over `defaults`. Unknown keys and type mismatches throw InputError
+/// "<origin>: <dotted.key>: ...". A default of null marks an optional value of any type, which
+/// the typed reader (ConfigReader) then checks.
+nlohmann::json merge_strict(const nlohmann::json& defaults, const nlohmann::json& user, const std::string& origin,
+                            const std::string& prefix = "");
+
+/// Applies "dotted.key=value" to `doc` (already merged over `defaults`). The value is parsed as
+/// JSON; if that fails and the key holds a string, the raw text is taken as the string.
+void apply_override(nlohmann::json& doc, const nlohmann::json& defaults, const std::string& assignment);
+
+/// Typed, range-checked access to a merged document.
+class ConfigReader {
+ public:
+  ConfigReader(const nlohmann::json& doc, std::string origin) : doc_(doc), origin_(std::move(origin)) {}
+  const nlohmann::json& at(const std::string& key) const;
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const;
+
+  double number(const std::string& key) const;
+  /// Number with lo <(=) value <(=) hi checks, stated in the error message.
+  double number_in(const std::string& key, double lo, double hi, bool lo_open = false, bool hi_open = false) const;
+  double positive(const std::string& key) const { return number_in(key, 0.0, INFINITY, true, false); }
+  double nonnegative(const std::string& key) const { return number_in(key, 0.0, INFINITY); }
+  long long integer(const std::string& key, long long lo, long long hi) const;
+  bool boolean(const std::string& key) const;
+  std::string string(const std::string& key) const;
+  std::string choice(const std::string& key, const std::vector<std::string>& options) const;
+  /// Array of exactly n finite numbers (n < 0: any length), each >= lo.
+  Eigen::VectorXd vector(const std::string& key, int n, double lo = -INFINITY, bool lo_open = false) const;
+  /// Array of numbers where null or "inf"/"-inf" strings are allowed and mean infinity (for boxes).
+  Eigen::VectorXd bound_vector(const std::string& key, int n, double null_value) const;
+  std::vector<long long> integer_list(const std::string& key, long long lo) const;
+  const std::string& origin() const { return origin_; }
+
+ private:
+  const nlohmann::json& doc_;
+  std::string origin_;
+};
+
+}  // namespace dmpc

@@ -1,0 +1,95 @@
+#include "dropout_mpc/control/ensemble.hpp"
+
+#include "dropout_mpc/control/voting.hpp"
+
+namespace dmpc {
+
+EnsembleController::EnsembleController(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens,
+                                       const Vec3& x_ref)
+    : mlp_(mlp), mpc_(mpc), ens_(ens), x_ref_(x_ref), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1) {
+  for (int w = 0; w < pool_.size(); ++w) {
+    solvers_.push_back(std::make_unique<MpcSolver>(mpc_, mlp_));
+    solvers_.back()->problem().set_reference(x_ref_);
+  }
+  for (int i = 1; i <= ens_.M; ++i) init_mask(mlp_, masks_[i]);
+  // The first guess breaks the stationary point u = 0 of the parking problem (DESIGN.md §1).
+  for (auto& w : warm_) {
+    w.resize(2 * mpc_.N);
+    for (int k = 0; k < mpc_.N; ++k) {
+      w[2 * k] = ens_.initial_guess[0];
+      w[2 * k + 1] = ens_.initial_guess[1];
+    }
+  }
+  predictor_ = std::make_unique<NetworkDynamics>(mlp_);
+}
+
+MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bool keep_horizon) {
+  MpcSolver& solver = *solvers_[worker];
+  ShootingProblem& prob = solver.problem();
+  prob.set_mask(i == 0 ? nullptr : &masks_[i]);
+  prob.set_initial_state(x);
+  const SolveResult r = solver.solve(warm_[i], warm_[i]);
+  MemberOutcome o;
+  o.status = r.status;
+  o.cost = r.cost;
+  o.u0 = Vec2(r.u[0], r.u[1]);
+  o.terminal_met = r.terminal_met;
+  o.terminal_violation = r.terminal_violation;
+  o.evaluations = r.evaluations;
+  if (keep_horizon) {
+    prob.rollout(r.u.data());
+    o.horizon = prob.states();
+  }
+  // Warm start of the next step: this solution shifted by one knot, the last knot repeated.
+  auto& w = warm_[i];
+  const int n = 2 * mpc_.N;
+  for (int j = 0; j + 2 < n; ++j) w[j] = r.u[j + 2];
+  w[n - 2] = r.u[n - 2];
+  w[n - 1] = r.u[n - 1];
+  return o;
+}
+
+StepOutcome EnsembleController::step(long long step, const Vec3& x, bool keep_horizons) {
+  StepOutcome out;
+  const int M = ens_.M;
+  // New masks every step, each a function of (seed, step, member) only.
+  for (int i = 1; i <= M; ++i) {
+    Rng rng(ens_.seed, static_cast<std::uint64_t>(Stream::DropoutMask), static_cast<std::uint64_t>(step),
+            static_cast<std::uint64_t>(i));
+    draw_mask(mlp_, ens_.dropout_p, rng, masks_[i]);
+  }
+  const int n_solves = ens_.solve_members ? M + 1 : 1;
+  std::vector<MemberOutcome> outcomes(n_solves);
+  pool_.parallel_for(n_solves, [&](int task, int worker) { outcomes[task] = solve_one(task, worker, x, keep_horizons); });
+  out.nn = outcomes[0];
+  out.u_nn = out.nn.u0;
+  if (ens_.solve_members && M > 0) {
+    std::vector<double> costs(M);
+    std::vector<bool> usable(M);
+    std::vector<Vec2> u0(M);
+    for (int i = 0; i < M; ++i) {
+      costs[i] = outcomes[i + 1].cost;
+      usable[i] = status_usable(outcomes[i + 1].status);
+      u0[i] = outcomes[i + 1].u0;
+    }
+    const Vote v = vote(costs, usable, u0, ens_.kappa, out.u_nn);
+    for (int i = 0; i < M; ++i) outcomes[i + 1].weight = v.weights[i];
+    out.u_ens = v.u_ens;
+    out.voters = v.voters;
+    out.u = blend(out.u_nn, out.u_ens, ens_.lambda, ens_.xi, mpc_.u_min, mpc_.u_max);
+    out.members.assign(outcomes.begin() + 1, outcomes.end());
+  } else {
+    out.u_ens = out.u_nn;
+    out.u = out.u_nn.cwiseMax(mpc_.u_min).cwiseMin(mpc_.u_max);
+  }
+  // Uncertainty of the next state: each member's network, RK4 over one control period under u.
+  out.predicted.resize(M);
+  for (int i = 1; i <= M; ++i) {
+    predictor_->set_mask(&masks_[i]);
+    out.predicted[i - 1] = predictor_->step(Integrator::RK4, ens_.period, x, out.u, nullptr, nullptr);
+  }
+  mean_and_std(out.predicted, out.mean, out.std);
+  return out;
+}
+
+}  // namespace dmpc

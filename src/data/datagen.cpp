@@ -1,0 +1,154 @@
+#include "dropout_mpc/data/datagen.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/util/angles.hpp"
+#include "dropout_mpc/util/config_json.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/rng.hpp"
+
+namespace dmpc {
+
+using nlohmann::json;
+
+const json& datagen_defaults() {
+  static const json d = json::parse(R"({
+    "seed": 0,
+    "rate_hz": 53.0,
+    "plant": { "slip_v": 0.95, "slip_omega": 0.9, "noise_std": [0.01, 0.01, 0.02], "u_limit": [2.0, 4.0] },
+    "workspace": { "x": [-1.0, 2.0], "y": [-1.0, 3.0], "margin": 0.5 },
+    "inputs": { "v_max": 1.2, "omega_max": 2.0 },
+    "episode_seconds": 8.0,
+    "examples": { "random_walk": 22000, "teleop": 22000 },
+    "pose_noise_std": [0.0, 0.0, 0.0],
+    "random_walk": { "step_std": [0.08, 0.2], "jump_probability": 0.01 },
+    "teleop": { "segment_seconds": [0.5, 2.5], "accel": [1.5, 4.0] }
+  })");
+  return d;
+}
+
+namespace {
+
+struct Gen {
+  double h;
+  PlantParams plant;
+  double x_lo, x_hi, y_lo, y_hi;
+  double v_max, w_max;
+  double episode_s;
+  Eigen::Vector3d pose_noise;
+  Eigen::Vector2d rw_step;
+  double rw_jump;
+  double seg_lo, seg_hi;
+  Eigen::Vector2d accel;
+};
+
+// A teleoperation mode: a target command that the operator ramps towards.
+Vec2 teleop_target(Rng& rng, double v_max, double w_max) {
+  switch (rng.below(7)) {
+    case 0: return Vec2(rng.uniform(0.2, 1.0) * v_max, 0.0);                        // drive forward
+    case 1: return Vec2(-rng.uniform(0.2, 1.0) * v_max, 0.0);                       // reverse
+    case 2: return Vec2(rng.uniform(0.1, 1.0) * v_max, rng.uniform(-1.0, 1.0) * w_max);   // arc forward
+    case 3: return Vec2(-rng.uniform(0.1, 1.0) * v_max, rng.uniform(-1.0, 1.0) * w_max);  // arc backward
+    case 4: return Vec2(0.0, rng.uniform(-1.0, 1.0) * w_max);                      // turn in place
+    case 5: return Vec2(0.0, 0.0);                                                  // stop
+    default: return Vec2(rng.uniform(-1.0, 1.0) * v_max, rng.uniform(-1.0, 1.0) * w_max);  // anything
+  }
+}
+
+// Runs one episode of the given kind; returns its examples.
+void episode(const Gen& g, bool teleop, std::uint64_t seed, std::uint64_t index, std::vector<Example>& out) {
+  Rng rng(seed, static_cast<std::uint64_t>(Stream::DataGen), index, teleop ? 1 : 0);
+  PlantParams plant = g.plant;
+  plant.seed = splitmix64(seed ^ (index * 2 + (teleop ? 1 : 0)));
+  Vec3 x(rng.uniform(g.x_lo, g.x_hi), rng.uniform(g.y_lo, g.y_hi), rng.uniform(-M_PI, M_PI));
+  Vec2 u(rng.uniform(-g.v_max, g.v_max) * (teleop ? 0.0 : 1.0), rng.uniform(-g.w_max, g.w_max) * (teleop ? 0.0 : 1.0));
+  Vec2 target = teleop_target(rng, g.v_max, g.w_max);
+  double seg_left = rng.uniform(g.seg_lo, g.seg_hi);
+  const Vec2 lim(g.v_max, g.w_max);
+  std::vector<PoseSample> log;
+  const int steps = static_cast<int>(std::floor(g.episode_s / g.h));
+  for (int k = 0; k <= steps; ++k) {
+    // Log the (optionally noisy, EKF-like) pose and the command about to be held.
+    PoseSample s{k * g.h, x[0], x[1], x[2], u[0], u[1]};
+    s.x += g.pose_noise[0] * rng.normal();
+    s.y += g.pose_noise[1] * rng.normal();
+    s.theta += g.pose_noise[2] * rng.normal();
+    log.push_back(s);
+    const bool outside = x[0] < g.x_lo || x[0] > g.x_hi || x[1] < g.y_lo || x[1] > g.y_hi;
+    if (outside || k == steps) break;
+    x = plant_step(plant, x, u, plant_noise(plant, static_cast<std::uint64_t>(k)));
+    // Next command.
+    if (teleop) {
+      seg_left -= g.h;
+      if (seg_left <= 0) {
+        target = teleop_target(rng, g.v_max, g.w_max);
+        seg_left = rng.uniform(g.seg_lo, g.seg_hi);
+      }
+      for (int i = 0; i < 2; ++i) u[i] += std::clamp(target[i] - u[i], -g.accel[i] * g.h, g.accel[i] * g.h);
+    } else if (rng.uniform() < g.rw_jump) {
+      u = Vec2(rng.uniform(-g.v_max, g.v_max), rng.uniform(-g.w_max, g.w_max));
+    } else {
+      u = (u + Vec2(g.rw_step[0] * rng.normal(), g.rw_step[1] * rng.normal())).cwiseMax(-lim).cwiseMin(lim);
+    }
+  }
+  difference_quotients(log, 1.5 * g.h, out);
+}
+
+}  // namespace
+
+std::vector<Example> generate_data(const json& config, const std::string& origin, DatagenSummary* summary) {
+  const ConfigReader r(config, origin);
+  Gen g;
+  const double rate = r.positive("rate_hz");
+  g.h = 1.0 / rate;
+  g.plant.dt = g.h;
+  g.plant.slip_v = r.positive("plant.slip_v");
+  g.plant.slip_omega = r.positive("plant.slip_omega");
+  g.plant.noise_std = r.vector("plant.noise_std", 3, 0.0);
+  g.plant.u_limit = r.vector("plant.u_limit", 2, 0.0, true);
+  const Eigen::VectorXd wx = r.vector("workspace.x", 2), wy = r.vector("workspace.y", 2);
+  const double margin = r.nonnegative("workspace.margin");
+  if (!(wx[0] < wx[1])) r.fail("workspace.x", "expected [min, max] with min < max");
+  if (!(wy[0] < wy[1])) r.fail("workspace.y", "expected [min, max] with min < max");
+  g.x_lo = wx[0] - margin;
+  g.x_hi = wx[1] + margin;
+  g.y_lo = wy[0] - margin;
+  g.y_hi = wy[1] + margin;
+  g.v_max = r.positive("inputs.v_max");
+  g.w_max = r.positive("inputs.omega_max");
+  g.episode_s = r.positive("episode_seconds");
+  if (g.episode_s < 2 * g.h) r.fail("episode_seconds", "expected at least two samples per episode");
+  g.pose_noise = r.vector("pose_noise_std", 3, 0.0);
+  g.rw_step = r.vector("random_walk.step_std", 2, 0.0);
+  g.rw_jump = r.number_in("random_walk.jump_probability", 0.0, 1.0);
+  const Eigen::VectorXd seg = r.vector("teleop.segment_seconds", 2, 0.0, true);
+  if (!(seg[0] <= seg[1])) r.fail("teleop.segment_seconds", "expected [min, max] with min <= max");
+  g.seg_lo = seg[0];
+  g.seg_hi = seg[1];
+  g.accel = r.vector("teleop.accel", 2, 0.0, true);
+  const std::uint64_t seed = static_cast<std::uint64_t>(r.integer("seed", 0, INT64_MAX));
+  const long long n_rw = r.integer("examples.random_walk", 0, 100000000);
+  const long long n_tel = r.integer("examples.teleop", 0, 100000000);
+  if (n_rw + n_tel == 0) r.fail("examples", "expected at least one example");
+
+  std::vector<Example> all;
+  DatagenSummary sum;
+  for (int kind = 0; kind < 2; ++kind) {
+    const bool teleop = kind == 1;
+    const std::size_t want = static_cast<std::size_t>(teleop ? n_tel : n_rw);
+    std::vector<Example> part;
+    for (std::uint64_t ep = 0; part.size() < want; ++ep) {
+      episode(g, teleop, seed, ep, part);
+      ++sum.episodes;
+    }
+    part.resize(want);
+    (teleop ? sum.teleop : sum.random_walk) = part.size();
+    all.insert(all.end(), part.begin(), part.end());
+  }
+  if (summary) *summary = sum;
+  return all;
+}
+
+}  // namespace dmpc

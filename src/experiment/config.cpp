@@ -1,0 +1,133 @@
+#include "dropout_mpc/experiment/config.hpp"
+
+#include <cmath>
+
+#include "dropout_mpc/util/config_json.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/fileio.hpp"
+
+namespace dmpc {
+
+using nlohmann::json;
+
+const json& run_defaults() {
+  static const json d = json::parse(R"({
+    "model": { "weights": "data/jackal_mlp.json" },
+    "scenario": { "name": "custom", "start": [0.0, 0.0, 0.0], "goal": [0.0, 1.0, 0.0],
+                  "tolerance": 0.05, "max_time": 20.0 },
+    "plant": { "dt": 0.01, "slip_v": 0.95, "slip_omega": 0.9, "noise_std": [0.01, 0.01, 0.02],
+               "u_limit": [2.0, 4.0], "seed": 0 },
+    "control": { "period": 0.1 },
+    "mpc": {
+      "horizon": 20, "dt": 0.1, "integrator": "euler",
+      "Q": [10.0, 10.0, 1.0], "R": [0.1, 0.1],
+      "terminal_cost": { "type": "dare", "scale": 10.0, "max_ratio": 10000.0 },
+      "terminal_constraint": { "type": "none", "radius": 0.05, "tol": 0.0001 },
+      "u_min": [-1.0, -1.5], "u_max": [1.0, 1.5],
+      "x_min": [null, null, null], "x_max": [null, null, null],
+      "initial_guess": [0.3, 0.3],
+      "solver": { "xtol_rel": 1e-6, "ftol_rel": 1e-8, "maxeval": 200, "maxtime": 0.0 }
+    },
+    "ensemble": { "M": 10, "dropout_p": 0.2, "kappa": 1.0, "lambda": 0.7, "xi": null, "seed": 0, "threads": 0 },
+    "output": { "dir": "results/run", "horizons": [] }
+  })");
+  return d;
+}
+
+ExperimentConfig experiment_config_from_json(const json& doc, const std::string& origin) {
+  const ConfigReader r(doc, origin);
+  ExperimentConfig c;
+  c.resolved = doc;
+  c.weights = r.string("model.weights");
+  if (c.weights.empty()) r.fail("model.weights", "expected a path to a weights file");
+  c.scenario = r.string("scenario.name");
+  c.start = r.vector("scenario.start", 3);
+  c.goal = r.vector("scenario.goal", 3);
+  c.tolerance = r.positive("scenario.tolerance");
+  c.max_time = r.positive("scenario.max_time");
+
+  c.plant.dt = r.positive("plant.dt");
+  c.plant.slip_v = r.positive("plant.slip_v");
+  c.plant.slip_omega = r.positive("plant.slip_omega");
+  c.plant.noise_std = r.vector("plant.noise_std", 3, 0.0);
+  c.plant.u_limit = r.vector("plant.u_limit", 2, 0.0, true);
+  c.plant.seed = static_cast<std::uint64_t>(r.integer("plant.seed", 0, INT64_MAX));
+
+  c.period = r.positive("control.period");
+  const double ratio = c.period / c.plant.dt;
+  c.plant_steps_per_period = static_cast<int>(std::llround(ratio));
+  if (c.plant_steps_per_period < 1 || std::abs(ratio - c.plant_steps_per_period) > 1e-9 * ratio)
+    r.fail("control.period", "expected an integer multiple of plant.dt (" + std::to_string(c.plant.dt) + ")");
+
+  MpcSettings& m = c.mpc;
+  m.N = static_cast<int>(r.integer("mpc.horizon", 1, 1000));
+  m.dt = r.positive("mpc.dt");
+  m.integrator = r.choice("mpc.integrator", {"euler", "rk4"}) == "rk4" ? Integrator::RK4 : Integrator::Euler;
+  m.Q = r.vector("mpc.Q", 3, 0.0, true);
+  m.R = r.vector("mpc.R", 2, 0.0, true);
+  const std::string tct = r.choice("mpc.terminal_cost.type", {"dare", "scaled_Q"});
+  c.terminal_cost.type = tct == "dare" ? TerminalCostSettings::Type::Dare : TerminalCostSettings::Type::ScaledQ;
+  c.terminal_cost.scale = r.positive("mpc.terminal_cost.scale");
+  c.terminal_cost.max_ratio = r.positive("mpc.terminal_cost.max_ratio");
+  const std::string tc = r.choice("mpc.terminal_constraint.type", {"none", "equality", "ball"});
+  m.terminal = tc == "none" ? TerminalConstraint::None
+               : tc == "equality" ? TerminalConstraint::Equality
+                                  : TerminalConstraint::Ball;
+  m.ball_radius = r.positive("mpc.terminal_constraint.radius");
+  m.terminal_tol = r.positive("mpc.terminal_constraint.tol");
+  m.u_min = r.vector("mpc.u_min", 2);
+  m.u_max = r.vector("mpc.u_max", 2);
+  for (int i = 0; i < 2; ++i)
+    if (!(m.u_min[i] < m.u_max[i]))
+      r.fail("mpc.u_min", "expected u_min < u_max per component, got u_min[" + std::to_string(i) + "] = " +
+                              std::to_string(m.u_min[i]) + " >= u_max[" + std::to_string(i) + "] = " +
+                              std::to_string(m.u_max[i]));
+  m.x_min = r.bound_vector("mpc.x_min", 3, -INFINITY);
+  m.x_max = r.bound_vector("mpc.x_max", 3, INFINITY);
+  for (int i = 0; i < 3; ++i)
+    if (!(m.x_min[i] < m.x_max[i])) r.fail("mpc.x_min", "expected x_min < x_max per component");
+  for (int i = 0; i < 3; ++i)
+    if (c.start[i] < m.x_min[i] || c.start[i] > m.x_max[i])
+      r.fail("scenario.start", "outside the state box mpc.x_min/x_max");
+  const Eigen::VectorXd guess = r.vector("mpc.initial_guess", 2);
+  m.xtol_rel = r.nonnegative("mpc.solver.xtol_rel");
+  m.ftol_rel = r.nonnegative("mpc.solver.ftol_rel");
+  m.maxeval = static_cast<int>(r.integer("mpc.solver.maxeval", 0, 100000000));
+  m.maxtime = r.nonnegative("mpc.solver.maxtime");
+  if (m.xtol_rel == 0 && m.ftol_rel == 0 && m.maxeval == 0 && m.maxtime == 0)
+    r.fail("mpc.solver", "expected at least one stopping criterion (xtol_rel, ftol_rel, maxeval or maxtime)");
+
+  EnsembleSettings& e = c.ensemble;
+  e.M = static_cast<int>(r.integer("ensemble.M", 0, 10000));
+  e.dropout_p = r.number_in("ensemble.dropout_p", 0.0, 1.0, false, true);
+  e.kappa = r.positive("ensemble.kappa");
+  e.lambda = r.nonnegative("ensemble.lambda");
+  // xi defaults to 1 - lambda, so that lambda = 1 is plain neural MPC.
+  if (doc["ensemble"]["xi"].is_null()) {
+    if (e.lambda > 1.0) r.fail("ensemble.lambda", "expected lambda <= 1 when xi is not set (xi = 1 - lambda)");
+    e.xi = 1.0 - e.lambda;
+    c.resolved["ensemble"]["xi"] = e.xi;
+  } else {
+    e.xi = r.nonnegative("ensemble.xi");
+  }
+  e.seed = static_cast<std::uint64_t>(r.integer("ensemble.seed", 0, INT64_MAX));
+  e.threads = static_cast<int>(r.integer("ensemble.threads", 0, 1024));
+  e.initial_guess = guess;
+  e.period = c.period;
+
+  c.out_dir = r.string("output.dir");
+  if (c.out_dir.empty()) r.fail("output.dir", "expected a directory path");
+  c.horizon_steps = r.integer_list("output.horizons", 0);
+  return c;
+}
+
+ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides) {
+  json doc = run_defaults();
+  if (!path.empty()) doc = merge_strict(run_defaults(), read_json_file(path), path);
+  for (const auto& o : overrides) apply_override(doc, run_defaults(), o);
+  std::string origin = path.empty() ? "(defaults)" : path;
+  if (!overrides.empty()) origin += " with --set";
+  return experiment_config_from_json(doc, origin);
+}
+
+}  // namespace dmpc

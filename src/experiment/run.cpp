@@ -1,0 +1,266 @@
+#include "dropout_mpc/experiment/run.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <map>
+#include <sstream>
+
+#include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/util/angles.hpp"
+#include "dropout_mpc/util/csv.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/fileio.hpp"
+
+namespace dmpc {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+ExperimentConfig resolve_run_config(const RunOptions& opt) {
+  std::vector<std::string> ov;
+  if (!opt.weights.empty()) ov.push_back("model.weights=" + opt.weights);
+  if (!opt.out.empty()) ov.push_back("output.dir=" + opt.out);
+  if (opt.seed >= 0) {
+    ov.push_back("plant.seed=" + std::to_string(opt.seed));
+    ov.push_back("ensemble.seed=" + std::to_string(opt.seed));
+  }
+  ov.insert(ov.end(), opt.overrides.begin(), opt.overrides.end());
+  return load_experiment_config(opt.config, ov);
+}
+
+namespace {
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  // Linear interpolation between closest ranks (numpy's default).
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json vec_json(const Eigen::VectorXd& v) {
+  json j = json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) j.push_back(finite_or_null(v[i]));
+  return j;
+}
+
+Vec3 state_error(const Vec3& x, const Vec3& ref) {
+  Vec3 e = x - ref;
+  e[2] = wrap_angle(e[2]);
+  return e;
+}
+
+/// Runs one controller in closed loop and writes its directory; returns its metrics.
+json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
+                    const std::string& dir, const std::function<void(const Progress&)>& progress) {
+  MpcSettings mpc = cfg.mpc;
+  mpc.P = tc.P;
+  EnsembleSettings ens = cfg.ensemble;
+  ens.solve_members = (name == "dropout_mpc") && ens.M > 0;
+  EnsembleController ctrl(mlp, mpc, ens, cfg.goal);
+
+  CsvWriter traj({"step", "t", "x", "y", "theta"});
+  CsvWriter inputs({"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"});
+  CsvWriter members({"step", "t", "member", "cost", "weight", "v", "omega", "status"});
+  CsvWriter unc({"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta"});
+  CsvWriter solves({"step", "t", "member", "status", "evaluations", "cost", "terminal_violation", "terminal_met"});
+  CsvWriter horizons({"step", "member", "k", "x", "y", "theta"});
+
+  std::map<std::string, long long> status_count;
+  for (auto s : {SolveStatus::Ok, SolveStatus::MaxEval, SolveStatus::MaxTime, SolveStatus::Roundoff, SolveStatus::Failed,
+                 SolveStatus::NonFinite})
+    status_count[status_name(s)] = 0;
+  long long solves_total = 0, terminal_met_nn = 0, excluded_votes = 0, steps_without_voters = 0;
+  std::vector<double> step_ms;
+  Vec3 x = cfg.start;
+  double path_length = 0.0, effort = 0.0;
+  bool reached = false;
+  double time_to_goal = NAN;
+  Eigen::Vector3d std_sum = Eigen::Vector3d::Zero(), std_max = Eigen::Vector3d::Zero();
+  long long std_n = 0;
+  long long step = 0;
+  const long long max_steps = static_cast<long long>(std::floor(cfg.max_time / cfg.period + 1e-9));
+
+  auto solve_row = [&](long long s, double t, const std::string& member, const MemberOutcome& o) {
+    solves.field(s).field(t).field(member).field(status_name(o.status)).field(static_cast<long long>(o.evaluations));
+    solves.field(o.cost).field(o.terminal_violation).field(static_cast<long long>(o.terminal_met ? 1 : 0));
+    solves.end_row();
+    ++status_count[status_name(o.status)];
+    ++solves_total;
+  };
+  auto horizon_rows = [&](long long s, const std::string& member, const MemberOutcome& o) {
+    for (std::size_t k = 0; k < o.horizon.size(); ++k)
+      horizons.field(s).field(member).field(static_cast<long long>(k)).field(o.horizon[k][0]).field(o.horizon[k][1])
+          .field(o.horizon[k][2]).end_row();
+  };
+
+  for (step = 0;; ++step) {
+    const double t = static_cast<double>(step) * cfg.period;
+    traj.row({static_cast<double>(step), t, x[0], x[1], x[2]});
+    const double dist = state_error(x, cfg.goal).norm();
+    if (dist <= cfg.tolerance) {
+      reached = true;
+      time_to_goal = t;
+      break;
+    }
+    if (step >= max_steps) break;
+    const bool keep = std::find(cfg.horizon_steps.begin(), cfg.horizon_steps.end(), step) != cfg.horizon_steps.end();
+    const auto t0 = std::chrono::steady_clock::now();
+    const StepOutcome out = ctrl.step(step, x, keep);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    step_ms.push_back(ms);
+
+    inputs.row({static_cast<double>(step), t, out.u[0], out.u[1], out.u_nn[0], out.u_nn[1], out.u_ens[0], out.u_ens[1]});
+    solve_row(step, t, "nn", out.nn);
+    terminal_met_nn += out.nn.terminal_met;
+    if (keep) horizon_rows(step, "nn", out.nn);
+    for (std::size_t i = 0; i < out.members.size(); ++i) {
+      const MemberOutcome& m = out.members[i];
+      members.field(step).field(t).field(static_cast<long long>(i)).field(m.cost).field(m.weight).field(m.u0[0])
+          .field(m.u0[1]).field(status_name(m.status)).end_row();
+      solve_row(step, t, std::to_string(i), m);
+      if (keep) horizon_rows(step, std::to_string(i), m);
+    }
+    if (!out.members.empty()) {
+      excluded_votes += static_cast<long long>(out.members.size()) - out.voters;
+      steps_without_voters += out.voters == 0;
+    }
+    unc.row({static_cast<double>(step), t, out.mean[0], out.mean[1], out.mean[2], out.std[0], out.std[1], out.std[2]});
+    if (out.std.allFinite()) {
+      std_sum += out.std;
+      std_max = std_max.cwiseMax(out.std);
+      ++std_n;
+    }
+    effort += out.u.squaredNorm() * cfg.period;
+    const Vec3 x_next = plant_advance(cfg.plant, x, out.u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period,
+                                      cfg.plant_steps_per_period);
+    path_length += (x_next.head<2>() - x.head<2>()).norm();
+    x = x_next;
+    if (progress) progress(Progress{name, step, t, dist, ms});
+  }
+
+  const Vec3 e = state_error(x, cfg.goal);
+  json m;
+  m["controller"] = name;
+  m["reached_goal"] = reached;
+  m["time_to_goal"] = finite_or_null(time_to_goal);
+  m["steps"] = step;
+  m["final_state"] = vec_json(x);
+  m["final_error"] = {{"position", e.head<2>().norm()}, {"heading", std::abs(e[2])}, {"norm", e.norm()}};
+  m["path_length"] = path_length;
+  m["control_effort"] = effort;
+  m["control_effort_definition"] = "sum over steps of (v^2 + omega^2) * period";
+  const double med = percentile(step_ms, 0.5);
+  m["step_time_ms"] = {{"median", finite_or_null(med)},
+                       {"p95", finite_or_null(percentile(step_ms, 0.95))},
+                       {"max", finite_or_null(step_ms.empty() ? NAN : *std::max_element(step_ms.begin(), step_ms.end()))},
+                       {"per_step", step_ms}};
+  m["real_time_factor"] = finite_or_null(cfg.period * 1000.0 / med);
+  m["threads"] = ctrl.threads();
+  m["solves"] = {{"total", solves_total},
+                 {"by_status", status_count},
+                 {"failures", status_count["failed"] + status_count["nonfinite"]},
+                 {"excluded_member_votes", excluded_votes},
+                 {"steps_without_voters", steps_without_voters}};
+  m["terminal_constraint"] = {{"type", cfg.resolved["mpc"]["terminal_constraint"]["type"]},
+                              {"steps_met_nn", terminal_met_nn},
+                              {"steps", static_cast<long long>(step_ms.size())}};
+  m["terminal_cost"] = terminal_cost_json(tc);
+  m["uncertainty"] = {{"members", cfg.ensemble.M},
+                      {"mean_std", std_n ? vec_json(std_sum / static_cast<double>(std_n)) : vec_json(Vec3::Constant(NAN))},
+                      {"max_std", std_n ? vec_json(std_max) : vec_json(Vec3::Constant(NAN))}};
+
+  make_directories(dir);
+  write_file_atomic(dir + "/trajectory.csv", traj.text());
+  write_file_atomic(dir + "/inputs.csv", inputs.text());
+  write_file_atomic(dir + "/members.csv", members.text());
+  write_file_atomic(dir + "/uncertainty.csv", unc.text());
+  write_file_atomic(dir + "/solves.csv", solves.text());
+  if (!cfg.horizon_steps.empty()) write_file_atomic(dir + "/horizons.csv", horizons.text());
+  write_file_atomic(dir + "/metrics.json", m.dump(2) + "\n");  // last: marks the directory complete
+  return m;
+}
+
+json summary_entry(const json& m) {
+  json s;
+  for (const char* k : {"reached_goal", "time_to_goal", "steps", "final_error", "path_length", "control_effort",
+                        "real_time_factor", "threads"})
+    s[k] = m[k];
+  s["step_time_ms"] = {{"median", m["step_time_ms"]["median"]}, {"p95", m["step_time_ms"]["p95"]}};
+  s["solver_failures"] = m["solves"]["failures"];
+  s["mean_uncertainty_std"] = m["uncertainty"]["mean_std"];
+  return s;
+}
+
+}  // namespace
+
+json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress) {
+  const Mlp mlp = load_mlp(cfg.weights);
+  check_kinematics_model(mlp, cfg.weights);
+  const fs::path dir(cfg.out_dir);
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_empty(dir, ec)) {
+    if (!force)
+      throw InputError(cfg.out_dir + ": run directory exists and is not empty (use --force to replace it)");
+    fs::remove_all(dir, ec);
+    if (ec) throw RuntimeFailure(cfg.out_dir + ": cannot remove (" + ec.message() + ")");
+  }
+  make_directories(cfg.out_dir);
+  write_file_atomic(cfg.out_dir + "/config.json", cfg.resolved.dump(2) + "\n");
+
+  NetworkDynamics full(mlp);
+  const TerminalCost tc =
+      terminal_cost(full, cfg.mpc.integrator, cfg.mpc.dt, cfg.goal, cfg.mpc.Q, cfg.mpc.R, cfg.terminal_cost);
+
+  json summary;
+  summary["scenario"] = cfg.scenario;
+  summary["start"] = vec_json(cfg.start);
+  summary["goal"] = vec_json(cfg.goal);
+  summary["tolerance"] = cfg.tolerance;
+  summary["terminal_cost_source"] = tc.source;
+  for (const char* name : {"neural_mpc", "dropout_mpc"}) {
+    const json m = run_controller(cfg, mlp, tc, name, cfg.out_dir + "/" + name, progress);
+    summary["controllers"][name] = summary_entry(m);
+  }
+  write_file_atomic(cfg.out_dir + "/summary.json", summary.dump(2) + "\n");
+  return summary;
+}
+
+std::string format_summary(const json& s) {
+  std::ostringstream o;
+  o << "scenario " << s["scenario"].get<std::string>() << ": start " << s["start"].dump() << " -> goal "
+    << s["goal"].dump() << ", tolerance " << s["tolerance"].get<double>() << " (P: "
+    << s["terminal_cost_source"].get<std::string>() << ")\n";
+  o << std::left << std::setw(26) << "" << std::setw(16) << "neural_mpc" << "dropout_mpc\n";
+  auto num = [](const json& v, int prec) {
+    if (v.is_null()) return std::string("-");
+    std::ostringstream t;
+    t << std::fixed << std::setprecision(prec) << v.get<double>();
+    return t.str();
+  };
+  auto row = [&](const std::string& label, const std::function<std::string(const json&)>& f) {
+    o << std::left << std::setw(26) << label;
+    o << std::setw(16) << f(s["controllers"]["neural_mpc"]) << f(s["controllers"]["dropout_mpc"]) << "\n";
+  };
+  row("reached goal", [](const json& c) { return std::string(c["reached_goal"].get<bool>() ? "yes" : "no"); });
+  row("time to goal [s]", [&](const json& c) { return num(c["time_to_goal"], 2); });
+  row("final position error [m]", [&](const json& c) { return num(c["final_error"]["position"], 4); });
+  row("final heading error [rad]", [&](const json& c) { return num(c["final_error"]["heading"], 4); });
+  row("path length [m]", [&](const json& c) { return num(c["path_length"], 3); });
+  row("control effort", [&](const json& c) { return num(c["control_effort"], 3); });
+  row("step time median [ms]", [&](const json& c) { return num(c["step_time_ms"]["median"], 2); });
+  row("step time p95 [ms]", [&](const json& c) { return num(c["step_time_ms"]["p95"], 2); });
+  row("real-time factor", [&](const json& c) { return num(c["real_time_factor"], 1); });
+  row("solver failures", [&](const json& c) { return std::to_string(c["solver_failures"].get<long long>()); });
+  return o.str();
+}
+
+}  // namespace dmpc

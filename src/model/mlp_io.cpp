@@ -1,0 +1,185 @@
+#include "dropout_mpc/model/mlp_io.hpp"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/fileio.hpp"
+
+namespace dmpc {
+
+namespace {
+
+using nlohmann::json;
+
+struct Ctx {
+  const std::string& origin;
+  [[noreturn]] void fail(const std::string& field, const std::string& what) const {
+    throw InputError(origin + ": " + field + ": " + what);
+  }
+};
+
+const json& require(const Ctx& c, const json& obj, const std::string& key, const std::string& prefix = "") {
+  const auto it = obj.find(key);
+  if (it == obj.end()) c.fail(prefix + key, "missing");
+  return *it;
+}
+
+std::string type_name(const json& v) { return v.type_name(); }
+
+double number(const Ctx& c, const json& v, const std::string& field) {
+  if (!v.is_number()) c.fail(field, std::string("expected a number, got ") + type_name(v));
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) c.fail(field, "not a finite number");
+  return d;
+}
+
+Eigen::VectorXd vector_of(const Ctx& c, const json& v, const std::string& field, Eigen::Index n) {
+  if (!v.is_array()) c.fail(field, std::string("expected an array, got ") + type_name(v));
+  if (n >= 0 && static_cast<Eigen::Index>(v.size()) != n)
+    c.fail(field, "expected " + std::to_string(n) + " numbers, got " + std::to_string(v.size()));
+  Eigen::VectorXd out(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    // JSON has no NaN or Infinity; a number too large for a double (1e999) parses as inf.
+    if (v[i].is_null()) c.fail(field + "[" + std::to_string(i) + "]", "not a finite number (null)");
+    out[static_cast<Eigen::Index>(i)] = number(c, v[i], field + "[" + std::to_string(i) + "]");
+  }
+  return out;
+}
+
+std::vector<std::string> names_of(const Ctx& c, const json& v, const std::string& field) {
+  if (!v.is_array() || v.empty()) c.fail(field, "expected a non-empty array of names");
+  std::vector<std::string> out;
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (!v[i].is_string() || v[i].get<std::string>().empty())
+      c.fail(field + "[" + std::to_string(i) + "]", "expected a non-empty string");
+    out.push_back(v[i].get<std::string>());
+    if (!seen.insert(out.back()).second) c.fail(field, "duplicate name '" + out.back() + "'");
+  }
+  return out;
+}
+
+}  // namespace
+
+Mlp mlp_from_json(const json& j, const std::string& origin) {
+  const Ctx c{origin};
+  if (!j.is_object()) c.fail("(top level)", "expected a JSON object");
+  static const std::set<std::string> known = {"format", "inputs", "outputs", "activation", "dropout",
+                                              "input_scaling", "output_scaling", "layers", "training"};
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!known.count(it.key())) c.fail(it.key(), "unknown key");
+
+  const json& fmt = require(c, j, "format");
+  if (!fmt.is_string() || fmt.get<std::string>() != kWeightsFormat)
+    c.fail("format", std::string("expected \"") + kWeightsFormat + "\", got " + fmt.dump());
+
+  Mlp m;
+  m.input_names = names_of(c, require(c, j, "inputs"), "inputs");
+  m.output_names = names_of(c, require(c, j, "outputs"), "outputs");
+  const json& act = require(c, j, "activation");
+  if (!act.is_string() || !parse_activation(act.get<std::string>(), m.activation))
+    c.fail("activation", "expected \"sigmoid\", \"tanh\" or \"relu\", got " + act.dump());
+
+  const json& layers = require(c, j, "layers");
+  if (!layers.is_array() || layers.empty()) c.fail("layers", "expected a non-empty array of layers");
+  Eigen::Index expected_in = static_cast<Eigen::Index>(m.input_names.size());
+  for (std::size_t l = 0; l < layers.size(); ++l) {
+    const std::string pre = "layers[" + std::to_string(l) + "]";
+    const json& L = layers[l];
+    if (!L.is_object()) c.fail(pre, "expected an object with weight and bias");
+    for (auto it = L.begin(); it != L.end(); ++it)
+      if (it.key() != "weight" && it.key() != "bias") c.fail(pre + "." + it.key(), "unknown key");
+    const json& W = require(c, L, "weight", pre + ".");
+    const json& b = require(c, L, "bias", pre + ".");
+    if (!W.is_array() || W.empty()) c.fail(pre + ".weight", "expected a non-empty array of rows");
+    const bool last = (l + 1 == layers.size());
+    const Eigen::Index rows = static_cast<Eigen::Index>(W.size());
+    if (last && rows != static_cast<Eigen::Index>(m.output_names.size()))
+      c.fail(pre + ".weight", "expected " + std::to_string(m.output_names.size()) + " rows (one per output), got " +
+                                  std::to_string(rows));
+    Layer layer;
+    layer.W.resize(rows, expected_in);
+    for (Eigen::Index r = 0; r < rows; ++r) {
+      const json& row = W[static_cast<std::size_t>(r)];
+      if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != expected_in)
+        c.fail(pre + ".weight", "expected " + std::to_string(rows) + " rows of " + std::to_string(expected_in) +
+                                    ", got row " + std::to_string(r) + " with " +
+                                    (row.is_array() ? std::to_string(row.size()) + " numbers" : type_name(row)));
+      layer.W.row(r) = vector_of(c, row, pre + ".weight[" + std::to_string(r) + "]", expected_in).transpose();
+    }
+    layer.b = vector_of(c, b, pre + ".bias", rows);
+    m.layers.push_back(std::move(layer));
+    expected_in = rows;
+  }
+
+  const json& dr = require(c, j, "dropout");
+  if (!dr.is_object()) c.fail("dropout", "expected an object with p and sites");
+  for (auto it = dr.begin(); it != dr.end(); ++it)
+    if (it.key() != "p" && it.key() != "sites") c.fail("dropout." + it.key(), "unknown key");
+  m.dropout_p = number(c, require(c, dr, "p", "dropout."), "dropout.p");
+  if (!(m.dropout_p >= 0.0 && m.dropout_p < 1.0)) c.fail("dropout.p", "expected 0 <= p < 1, got " + dr["p"].dump());
+  const json& sites = require(c, dr, "sites", "dropout.");
+  if (!sites.is_array()) c.fail("dropout.sites", "expected an array of layer indices");
+  for (std::size_t i = 0; i < sites.size(); ++i) {
+    const std::string f = "dropout.sites[" + std::to_string(i) + "]";
+    if (!sites[i].is_number_integer()) c.fail(f, "expected an integer layer index");
+    const long long s = sites[i].get<long long>();
+    if (s < 0 || s >= static_cast<long long>(m.layers.size()))
+      c.fail(f, "layer index " + std::to_string(s) + " out of range [0, " + std::to_string(m.layers.size() - 1) + "]");
+    if (m.is_site(static_cast<int>(s))) c.fail(f, "duplicate site " + std::to_string(s));
+    m.dropout_sites.push_back(static_cast<int>(s));
+  }
+
+  auto scaling = [&](const char* key, Eigen::Index n, Eigen::VectorXd& mean, Eigen::VectorXd& std) {
+    const std::string k = key;
+    const json& s = require(c, j, k);
+    if (!s.is_object()) c.fail(k, "expected an object with mean and std");
+    for (auto it = s.begin(); it != s.end(); ++it)
+      if (it.key() != "mean" && it.key() != "std") c.fail(k + "." + it.key(), "unknown key");
+    mean = vector_of(c, require(c, s, "mean", k + "."), k + ".mean", n);
+    std = vector_of(c, require(c, s, "std", k + "."), k + ".std", n);
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (!(std[i] > 0.0)) c.fail(k + ".std[" + std::to_string(i) + "]", "expected a positive number");
+  };
+  scaling("input_scaling", static_cast<Eigen::Index>(m.input_names.size()), m.in_mean, m.in_std);
+  scaling("output_scaling", static_cast<Eigen::Index>(m.output_names.size()), m.out_mean, m.out_std);
+
+  if (j.contains("training")) {
+    if (!j["training"].is_object()) c.fail("training", "expected an object");
+    m.training = j["training"];
+  }
+  return m;
+}
+
+Mlp load_mlp(const std::string& path) { return mlp_from_json(read_json_file(path), path); }
+
+json mlp_to_json(const Mlp& m) {
+  json j;
+  j["format"] = kWeightsFormat;
+  j["inputs"] = m.input_names;
+  j["outputs"] = m.output_names;
+  j["activation"] = activation_name(m.activation);
+  j["dropout"] = {{"p", m.dropout_p}, {"sites", m.dropout_sites}};
+  auto vec = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
+  j["input_scaling"] = {{"mean", vec(m.in_mean)}, {"std", vec(m.in_std)}};
+  j["output_scaling"] = {{"mean", vec(m.out_mean)}, {"std", vec(m.out_std)}};
+  json layers = json::array();
+  for (const auto& L : m.layers) {
+    json W = json::array();
+    for (Eigen::Index r = 0; r < L.W.rows(); ++r) {
+      std::vector<double> row(L.W.cols());
+      for (Eigen::Index k = 0; k < L.W.cols(); ++k) row[k] = L.W(r, k);
+      W.push_back(row);
+    }
+    layers.push_back({{"weight", W}, {"bias", vec(L.b)}});
+  }
+  j["layers"] = layers;
+  if (!m.training.empty()) j["training"] = m.training;
+  return j;
+}
+
+void save_mlp(const Mlp& m, const std::string& path) { write_file_atomic(path, mlp_to_json(m).dump(1) + "\n"); }
+
+}  // namespace dmpc

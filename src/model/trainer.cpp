@@ -1,0 +1,262 @@
+#include "dropout_mpc/model/trainer.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include "dropout_mpc/util/config_json.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/rng.hpp"
+
+namespace dmpc {
+
+using nlohmann::json;
+
+const json& train_defaults() {
+  static const json d = json::parse(R"({
+    "hidden": [30],
+    "activation": "sigmoid",
+    "dropout": { "p": 0.2, "sites": null },
+    "learning_rate": 0.001,
+    "batch_size": 64,
+    "epochs": 600,
+    "test_fraction": 0.2,
+    "weight_decay": 0.0,
+    "seed": 0
+  })");
+  return d;
+}
+
+TrainOptions train_options_from_json(const json& config, const std::string& origin) {
+  const ConfigReader r(config, origin);
+  TrainOptions o;
+  o.hidden.clear();
+  for (long long h : r.integer_list("hidden", 1)) o.hidden.push_back(static_cast<int>(h));
+  if (!parse_activation(r.choice("activation", {"sigmoid", "tanh", "relu"}), o.activation)) r.fail("activation", "?");
+  o.dropout_p = r.number_in("dropout.p", 0.0, 1.0, false, true);
+  const json& sites = r.at("dropout.sites");
+  if (!sites.is_null()) {
+    if (!sites.is_array()) r.fail("dropout.sites", "expected null (every layer) or an array of layer indices");
+    for (long long s : r.integer_list("dropout.sites", 0)) {
+      if (s > static_cast<long long>(o.hidden.size()))
+        r.fail("dropout.sites", "layer index " + std::to_string(s) + " out of range [0, " +
+                                    std::to_string(o.hidden.size()) + "]");
+      o.dropout_sites.push_back(static_cast<int>(s));
+    }
+  }
+  o.learning_rate = r.positive("learning_rate");
+  o.batch_size = static_cast<int>(r.integer("batch_size", 1, 1 << 24));
+  o.epochs = static_cast<int>(r.integer("epochs", 1, 1000000));
+  o.test_fraction = r.number_in("test_fraction", 0.0, 1.0, true, true);
+  o.weight_decay = r.nonnegative("weight_decay");
+  o.seed = static_cast<std::uint64_t>(r.integer("seed", 0, INT64_MAX));
+  return o;
+}
+
+namespace {
+
+struct AdamState {
+  std::vector<Eigen::MatrixXd> mW, vW;
+  std::vector<Eigen::VectorXd> mb, vb;
+  long long t = 0;
+};
+
+double slope(Activation a, double y) {
+  switch (a) {
+    case Activation::Sigmoid: return y * (1.0 - y);
+    case Activation::Tanh: return 1.0 - y * y;
+    case Activation::Relu: return y > 0.0 ? 1.0 : 0.0;
+  }
+  return 0.0;
+}
+
+void activate(Activation a, Eigen::MatrixXd& H) {
+  switch (a) {
+    case Activation::Sigmoid: H = (1.0 + (-H.array()).exp()).inverse().matrix(); break;
+    case Activation::Tanh: H = H.array().tanh().matrix(); break;
+    case Activation::Relu: H = H.cwiseMax(0.0); break;
+  }
+}
+
+}  // namespace
+
+Eigen::VectorXd evaluate_mse(const Mlp& mlp, const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y) {
+  MlpWorkspace ws(mlp);
+  Eigen::VectorXd out(mlp.n_out()), sum = Eigen::VectorXd::Zero(mlp.n_out());
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    mlp_forward(mlp, nullptr, X.row(i).transpose(), ws, out);
+    sum += (out - Y.row(i).transpose()).cwiseAbs2();
+  }
+  return sum / std::max<Eigen::Index>(1, X.rows());
+}
+
+TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,
+                      const std::vector<std::string>& output_names, const TrainOptions& opt,
+                      const std::function<void(const EpochReport&)>& progress) {
+  const Eigen::Index n = X.rows(), n_in = X.cols(), n_out = Y.cols();
+  if (n < 2) throw InputError("training data: need at least 2 examples, got " + std::to_string(n));
+  Rng rng(opt.seed, static_cast<std::uint64_t>(Stream::Training));
+
+  // Seeded split: a Fisher-Yates permutation, the first (1 - test_fraction) for training.
+  std::vector<Eigen::Index> perm(n);
+  std::iota(perm.begin(), perm.end(), 0);
+  for (Eigen::Index i = n - 1; i > 0; --i) std::swap(perm[i], perm[rng.below(static_cast<std::uint64_t>(i + 1))]);
+  const Eigen::Index n_test = std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::llround(opt.test_fraction * n)));
+  const Eigen::Index n_train = n - n_test;
+  if (n_train < 1) throw InputError("training data: too few examples for the split");
+  Eigen::MatrixXd Xtr(n_train, n_in), Ytr(n_train, n_out), Xte(n_test, n_in), Yte(n_test, n_out);
+  for (Eigen::Index i = 0; i < n_train; ++i) {
+    Xtr.row(i) = X.row(perm[i]);
+    Ytr.row(i) = Y.row(perm[i]);
+  }
+  for (Eigen::Index i = 0; i < n_test; ++i) {
+    Xte.row(i) = X.row(perm[n_train + i]);
+    Yte.row(i) = Y.row(perm[n_train + i]);
+  }
+
+  Mlp m;
+  m.input_names = input_names;
+  m.output_names = output_names;
+  m.activation = opt.activation;
+  m.dropout_p = opt.dropout_p;
+  // Scaling fitted on the training split only (population std; a constant column gets std 1).
+  auto fit = [](const Eigen::MatrixXd& A, Eigen::VectorXd& mean, Eigen::VectorXd& sd) {
+    mean = A.colwise().mean().transpose();
+    sd = ((A.rowwise() - mean.transpose()).cwiseAbs2().colwise().mean()).cwiseSqrt().transpose();
+    for (Eigen::Index i = 0; i < sd.size(); ++i)
+      if (!(sd[i] > 1e-12)) sd[i] = 1.0;
+  };
+  fit(Xtr, m.in_mean, m.in_std);
+  fit(Ytr, m.out_mean, m.out_std);
+
+  std::vector<int> widths = {static_cast<int>(n_in)};
+  widths.insert(widths.end(), opt.hidden.begin(), opt.hidden.end());
+  widths.push_back(static_cast<int>(n_out));
+  const int L = static_cast<int>(widths.size()) - 1;
+  for (int l = 0; l < L; ++l) {
+    Layer layer;
+    const double k = 1.0 / std::sqrt(static_cast<double>(widths[l]));
+    layer.W.resize(widths[l + 1], widths[l]);
+    layer.b.resize(widths[l + 1]);
+    for (Eigen::Index i = 0; i < layer.W.size(); ++i) layer.W.data()[i] = rng.uniform(-k, k);
+    for (Eigen::Index i = 0; i < layer.b.size(); ++i) layer.b[i] = rng.uniform(-k, k);
+    m.layers.push_back(std::move(layer));
+  }
+  if (opt.dropout_sites.empty()) {
+    for (int l = 0; l < L; ++l) m.dropout_sites.push_back(l);
+  } else {
+    m.dropout_sites = opt.dropout_sites;
+  }
+
+  // Standardized training data, stored column-major by example (n_in x n_train) for batching.
+  const Eigen::MatrixXd Zx = ((Xtr.rowwise() - m.in_mean.transpose()).array().rowwise() / m.in_std.transpose().array())
+                                 .matrix()
+                                 .transpose();
+  const Eigen::MatrixXd Zy = ((Ytr.rowwise() - m.out_mean.transpose()).array().rowwise() / m.out_std.transpose().array())
+                                 .matrix()
+                                 .transpose();
+  const Eigen::MatrixXd Zx_te =
+      ((Xte.rowwise() - m.in_mean.transpose()).array().rowwise() / m.in_std.transpose().array()).matrix().transpose();
+  const Eigen::MatrixXd Zy_te =
+      ((Yte.rowwise() - m.out_mean.transpose()).array().rowwise() / m.out_std.transpose().array()).matrix().transpose();
+
+  AdamState adam;
+  for (const auto& layer : m.layers) {
+    adam.mW.push_back(Eigen::MatrixXd::Zero(layer.W.rows(), layer.W.cols()));
+    adam.vW.push_back(Eigen::MatrixXd::Zero(layer.W.rows(), layer.W.cols()));
+    adam.mb.push_back(Eigen::VectorXd::Zero(layer.b.size()));
+    adam.vb.push_back(Eigen::VectorXd::Zero(layer.b.size()));
+  }
+  const double b1 = 0.9, b2 = 0.999, eps = 1e-8;
+  const double keep = 1.0 / (1.0 - opt.dropout_p);
+
+  std::vector<Eigen::MatrixXd> Z(L + 1), A(L), M(L), dW(L);
+  std::vector<Eigen::VectorXd> db(L);
+  Eigen::MatrixXd dZ;
+  std::vector<Eigen::Index> order(n_train);
+  std::iota(order.begin(), order.end(), 0);
+  const auto t0 = std::chrono::steady_clock::now();
+
+  auto test_mse_scaled = [&] {
+    Eigen::MatrixXd H = Zx_te;
+    for (int l = 0; l < L; ++l) {
+      Eigen::MatrixXd next = (m.layers[l].W * H).colwise() + m.layers[l].b;
+      if (l + 1 < L) activate(m.activation, next);
+      H = std::move(next);
+    }
+    return (H - Zy_te).cwiseAbs2().mean();
+  };
+
+  for (int epoch = 1; epoch <= opt.epochs; ++epoch) {
+    for (Eigen::Index i = n_train - 1; i > 0; --i)
+      std::swap(order[i], order[rng.below(static_cast<std::uint64_t>(i + 1))]);
+    double loss_sum = 0.0;
+    long long batches = 0;
+    for (Eigen::Index start = 0; start < n_train; start += opt.batch_size) {
+      const Eigen::Index B = std::min<Eigen::Index>(opt.batch_size, n_train - start);
+      Z[0].resize(n_in, B);
+      Eigen::MatrixXd T(n_out, B);
+      for (Eigen::Index c = 0; c < B; ++c) {
+        Z[0].col(c) = Zx.col(order[start + c]);
+        T.col(c) = Zy.col(order[start + c]);
+      }
+      // Forward with a fresh mask per example and site.
+      for (int l = 0; l < L; ++l) {
+        if (m.is_site(l) && opt.dropout_p > 0.0) {
+          M[l].resize(Z[l].rows(), B);
+          for (Eigen::Index i = 0; i < M[l].size(); ++i) M[l].data()[i] = rng.uniform() < opt.dropout_p ? 0.0 : keep;
+          A[l] = Z[l].cwiseProduct(M[l]);
+        } else {
+          M[l].resize(0, 0);
+          A[l] = Z[l];
+        }
+        Z[l + 1] = (m.layers[l].W * A[l]).colwise() + m.layers[l].b;
+        if (l + 1 < L) activate(m.activation, Z[l + 1]);
+      }
+      const Eigen::MatrixXd err = Z[L] - T;
+      loss_sum += err.cwiseAbs2().mean();
+      ++batches;
+      // Backward: dL/dZ_L = 2 (Z_L - T) / (B n_out).
+      dZ = err * (2.0 / static_cast<double>(B * n_out));
+      for (int l = L - 1; l >= 0; --l) {
+        dW[l].noalias() = dZ * A[l].transpose();
+        db[l] = dZ.rowwise().sum();
+        if (l > 0) {
+          Eigen::MatrixXd dA = m.layers[l].W.transpose() * dZ;
+          if (M[l].size() > 0) dA = dA.cwiseProduct(M[l]);
+          for (Eigen::Index i = 0; i < dA.size(); ++i) dA.data()[i] *= slope(m.activation, Z[l].data()[i]);
+          dZ = std::move(dA);
+        }
+      }
+      ++adam.t;
+      const double c1 = 1.0 - std::pow(b1, static_cast<double>(adam.t));
+      const double c2 = 1.0 - std::pow(b2, static_cast<double>(adam.t));
+      for (int l = 0; l < L; ++l) {
+        if (opt.weight_decay > 0.0) {
+          dW[l] += opt.weight_decay * m.layers[l].W;
+          db[l] += opt.weight_decay * m.layers[l].b;
+        }
+        adam.mW[l] = b1 * adam.mW[l] + (1 - b1) * dW[l];
+        adam.vW[l] = b2 * adam.vW[l] + (1 - b2) * dW[l].cwiseAbs2();
+        adam.mb[l] = b1 * adam.mb[l] + (1 - b1) * db[l];
+        adam.vb[l] = b2 * adam.vb[l] + (1 - b2) * db[l].cwiseAbs2();
+        m.layers[l].W.array() -= opt.learning_rate * (adam.mW[l].array() / c1) / ((adam.vW[l].array() / c2).sqrt() + eps);
+        m.layers[l].b.array() -= opt.learning_rate * (adam.mb[l].array() / c1) / ((adam.vb[l].array() / c2).sqrt() + eps);
+      }
+    }
+    if (progress) {
+      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      progress(EpochReport{epoch, loss_sum / static_cast<double>(batches), test_mse_scaled(), secs});
+    }
+  }
+
+  TrainResult res;
+  res.train_mse = evaluate_mse(m, Xtr, Ytr);
+  res.test_mse = evaluate_mse(m, Xte, Yte);
+  res.n_train = static_cast<std::size_t>(n_train);
+  res.n_test = static_cast<std::size_t>(n_test);
+  res.mlp = std::move(m);
+  return res;
+}
+
+}  // namespace dmpc

@@ -1,0 +1,108 @@
+#include "dropout_mpc/mpc/dare.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+namespace dmpc {
+
+Eigen::MatrixXd dare_residual(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
+                              const Eigen::MatrixXd& R, const Eigen::MatrixXd& P) {
+  const Eigen::MatrixXd BtPA = B.transpose() * P * A;
+  const Eigen::MatrixXd S = R + B.transpose() * P * B;
+  return A.transpose() * P * A - P - BtPA.transpose() * S.ldlt().solve(BtPA) + Q;
+}
+
+DareResult solve_dare(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
+                      const Eigen::MatrixXd& R, int max_iter, double tol) {
+  const Eigen::Index n = A.rows();
+  DareResult res;
+  Eigen::MatrixXd Ak = A;
+  Eigen::MatrixXd Gk = B * R.ldlt().solve(B.transpose());
+  Eigen::MatrixXd Hk = Q;
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(n, n);
+  for (int k = 1; k <= max_iter; ++k) {
+    const Eigen::PartialPivLU<Eigen::MatrixXd> W(I + Gk * Hk);
+    const Eigen::MatrixXd WinvA = W.solve(Ak);
+    const Eigen::MatrixXd WinvG = W.solve(Gk);
+    const Eigen::MatrixXd Hn = Hk + Ak.transpose() * Hk * WinvA;
+    const Eigen::MatrixXd Gn = Gk + Ak * WinvG * Ak.transpose();
+    const Eigen::MatrixXd An = Ak * WinvA;
+    res.iterations = k;
+    if (!Hn.allFinite() || !Gn.allFinite() || !An.allFinite()) {
+      res.P = Hn;
+      return res;
+    }
+    const double change = (Hn - Hk).cwiseAbs().maxCoeff() / std::max(1.0, Hn.cwiseAbs().maxCoeff());
+    Hk = 0.5 * (Hn + Hn.transpose());
+    Gk = 0.5 * (Gn + Gn.transpose());
+    Ak = An;
+    if (change < tol) {
+      res.converged = true;
+      break;
+    }
+  }
+  res.P = Hk;
+  if (!res.P.allFinite()) {
+    res.converged = false;
+    return res;
+  }
+  res.residual = dare_residual(A, B, Q, R, res.P).cwiseAbs().maxCoeff() / std::max(1.0, res.P.cwiseAbs().maxCoeff());
+  const double min_eig = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(res.P).eigenvalues().minCoeff();
+  if (!(res.residual < 1e-8) || min_eig < -1e-9 * std::max(1.0, res.P.cwiseAbs().maxCoeff())) res.converged = false;
+  return res;
+}
+
+TerminalCost terminal_cost(NetworkDynamics& full, Integrator integ, double dt, const Vec3& x_ref, const Vec3& Q,
+                           const Vec2& R, const TerminalCostSettings& settings) {
+  TerminalCost tc;
+  full.step(integ, dt, x_ref, Vec2::Zero(), &tc.Ad, &tc.Bd);
+  const Mat3 Qm = Q.asDiagonal();
+  if (settings.type == TerminalCostSettings::Type::ScaledQ) {
+    tc.P = settings.scale * Qm;
+    tc.source = "scaled_Q";
+    return tc;
+  }
+  tc.dare = solve_dare(tc.Ad, tc.Bd, Qm, Eigen::Matrix2d(R.asDiagonal()));
+  if (!tc.dare.converged) {
+    tc.reason = "DARE did not converge in " + std::to_string(tc.dare.iterations) +
+                " doubling steps (the linearization is not stabilizable)";
+  } else {
+    const double max_eig = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(tc.dare.P).eigenvalues().maxCoeff();
+    if (max_eig > settings.max_ratio * Q.maxCoeff())
+      tc.reason = "DARE solution has max eigenvalue " + std::to_string(max_eig) + " > max_ratio * max(Q) (nearly "
+                  "unstabilizable linearization)";
+  }
+  if (tc.reason.empty()) {
+    tc.P = tc.dare.P;
+    tc.source = "dare";
+  } else {
+    tc.P = settings.scale * Qm;
+    tc.source = "fallback_scaled_Q";
+  }
+  return tc;
+}
+
+nlohmann::json terminal_cost_json(const TerminalCost& tc) {
+  auto mat = [](const Eigen::MatrixXd& M) {
+    nlohmann::json j = nlohmann::json::array();
+    for (Eigen::Index r = 0; r < M.rows(); ++r) {
+      std::vector<double> row(M.cols());
+      for (Eigen::Index c = 0; c < M.cols(); ++c) row[c] = M(r, c);
+      j.push_back(row);
+    }
+    return j;
+  };
+  nlohmann::json j = {{"A", mat(tc.Ad)}, {"B", mat(tc.Bd)}, {"P", mat(tc.P)}, {"P_source", tc.source}};
+  if (!tc.reason.empty()) j["fallback_reason"] = tc.reason;
+  if (tc.source != "scaled_Q") {
+    j["dare_iterations"] = tc.dare.iterations;
+    j["dare_converged"] = tc.dare.converged;
+    if (std::isfinite(tc.dare.residual)) j["dare_residual"] = tc.dare.residual;
+  }
+  return j;
+}
+
+}  // namespace dmpc

@@ -1,0 +1,139 @@
+#include "dropout_mpc/mpc/solver.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace dmpc {
+
+std::string status_name(SolveStatus s) {
+  switch (s) {
+    case SolveStatus::Ok: return "ok";
+    case SolveStatus::MaxEval: return "maxeval";
+    case SolveStatus::MaxTime: return "maxtime";
+    case SolveStatus::Roundoff: return "roundoff";
+    case SolveStatus::Failed: return "failed";
+    case SolveStatus::NonFinite: return "nonfinite";
+  }
+  return "?";
+}
+
+bool status_usable(SolveStatus s) {
+  return s == SolveStatus::Ok || s == SolveStatus::MaxEval || s == SolveStatus::MaxTime || s == SolveStatus::Roundoff;
+}
+
+namespace {
+bool all_finite(const double* v, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i)
+    if (!std::isfinite(v[i])) return false;
+  return true;
+}
+}  // namespace
+
+MpcSolver::MpcSolver(const MpcSettings& s, const Mlp& mlp)
+    : problem_(s, mlp), opt_(nlopt::LD_SLSQP, 2 * s.N), lb_(2 * s.N), ub_(2 * s.N), best_(2 * s.N) {
+  for (int k = 0; k < s.N; ++k) {
+    lb_[2 * k] = s.u_min[0];
+    lb_[2 * k + 1] = s.u_min[1];
+    ub_[2 * k] = s.u_max[0];
+    ub_[2 * k + 1] = s.u_max[1];
+  }
+  opt_.set_lower_bounds(lb_);
+  opt_.set_upper_bounds(ub_);
+  opt_.set_min_objective(&MpcSolver::objective_cb, this);
+  if (problem_.n_terminal() > 0) {
+    const std::vector<double> tol(problem_.n_terminal(), s.terminal_tol);
+    if (s.terminal == TerminalConstraint::Equality)
+      opt_.add_equality_mconstraint(&MpcSolver::terminal_cb, this, tol);
+    else
+      opt_.add_inequality_mconstraint(&MpcSolver::terminal_cb, this, tol);
+  }
+  if (problem_.n_state_box() > 0)
+    opt_.add_inequality_mconstraint(&MpcSolver::box_cb, this, std::vector<double>(problem_.n_state_box(), 1e-8));
+  if (s.xtol_rel > 0) opt_.set_xtol_rel(s.xtol_rel);
+  if (s.ftol_rel > 0) opt_.set_ftol_rel(s.ftol_rel);
+  if (s.maxeval > 0) opt_.set_maxeval(s.maxeval);
+  if (s.maxtime > 0) opt_.set_maxtime(s.maxtime);
+}
+
+double MpcSolver::objective_cb(unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<MpcSolver*>(data);
+  ++self->evals_;
+  const double J = self->problem_.cost(x, grad);
+  // A non-finite value or gradient can make SLSQP hang or return NaN: stop the solve instead.
+  if (!std::isfinite(J) || (grad && !all_finite(grad, n))) {
+    self->nonfinite_ = true;
+    throw nlopt::forced_stop();
+  }
+  if (J < self->best_cost_) {
+    self->best_cost_ = J;
+    std::copy(x, x + n, self->best_.begin());
+  }
+  return J;
+}
+
+void MpcSolver::terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<MpcSolver*>(data);
+  self->problem_.terminal(x, result, grad);
+  if (!all_finite(result, m) || (grad && !all_finite(grad, static_cast<std::size_t>(m) * n))) {
+    self->nonfinite_ = true;
+    throw nlopt::forced_stop();
+  }
+}
+
+void MpcSolver::box_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<MpcSolver*>(data);
+  self->problem_.state_box(x, result, grad);
+  if (!all_finite(result, m) || (grad && !all_finite(grad, static_cast<std::size_t>(m) * n))) {
+    self->nonfinite_ = true;
+    throw nlopt::forced_stop();
+  }
+}
+
+SolveResult MpcSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
+  const int n = problem_.n();
+  SolveResult r;
+  std::vector<double> x(n);
+  for (int i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(warm[i]) ? warm[i] : 0.0, lb_[i], ub_[i]);
+  best_cost_ = INFINITY;
+  evals_ = 0;
+  nonfinite_ = false;
+  double f = NAN;
+  bool iterate_ok = true;
+  try {
+    const nlopt::result res = opt_.optimize(x, f);
+    r.status = (res == nlopt::MAXEVAL_REACHED) ? SolveStatus::MaxEval
+               : (res == nlopt::MAXTIME_REACHED) ? SolveStatus::MaxTime
+                                                 : SolveStatus::Ok;
+  } catch (const nlopt::roundoff_limited& e) {
+    // NLopt passes SLSQP no accuracy of its own; roundoff is its usual way to stop and the
+    // iterate is normally usable.
+    r.status = SolveStatus::Roundoff;
+  } catch (const nlopt::forced_stop& e) {
+    r.status = SolveStatus::NonFinite;
+    iterate_ok = false;
+    r.message = "non-finite cost, constraint or gradient";
+  } catch (const std::exception& e) {
+    r.status = SolveStatus::Failed;
+    iterate_ok = false;
+    r.message = e.what();
+  }
+  r.evaluations = evals_;
+  if (iterate_ok && !all_finite(x.data(), n)) {
+    r.status = SolveStatus::NonFinite;
+    iterate_ok = false;
+  }
+  if (!iterate_ok) {
+    // Fallback: the best finite iterate SLSQP evaluated, else the caller's (shifted) solution.
+    if (std::isfinite(best_cost_)) x = best_;
+    else x = fallback;
+    for (int i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(x[i]) ? x[i] : 0.0, lb_[i], ub_[i]);
+  }
+  r.u = x;
+  r.cost = problem_.cost(x.data(), nullptr);
+  if (!std::isfinite(r.cost)) r.status = SolveStatus::NonFinite;
+  r.terminal_violation = problem_.terminal_violation(x.data());
+  r.terminal_met = !(r.terminal_violation > problem_.settings().terminal_tol);  // NaN counts as not met
+  return r;
+}
+
+}  // namespace dmpc

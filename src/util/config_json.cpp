@@ -1,0 +1,219 @@
+#include "dropout_mpc/util/config_json.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "dropout_mpc/util/error.hpp"
+
+namespace dmpc {
+
+using nlohmann::json;
+
+namespace {
+
+std::string kind(const json& v) {
+  if (v.is_number_integer() || v.is_number_unsigned()) return "integer";
+  if (v.is_number_float()) return "number";
+  return v.type_name();
+}
+
+std::string expected_kind(const json& d) {
+  if (d.is_null()) return "a value or null";
+  if (d.is_number_integer() || d.is_number_unsigned()) return "an integer";
+  if (d.is_number()) return "a number";
+  if (d.is_boolean()) return "true or false";
+  if (d.is_string()) return "a string";
+  if (d.is_array()) return "an array";
+  return "an object";
+}
+
+bool compatible(const json& d, const json& u) {
+  if (d.is_null()) return true;  // optional value: the typed reader checks it
+  if (d.is_number_integer() || d.is_number_unsigned()) return u.is_number_integer() || u.is_number_unsigned();
+  if (d.is_number()) return u.is_number();
+  if (d.is_boolean()) return u.is_boolean();
+  if (d.is_string()) return u.is_string();
+  if (d.is_array()) return u.is_array();
+  if (d.is_object()) return u.is_object();
+  return false;
+}
+
+}  // namespace
+
+json merge_strict(const json& defaults, const json& user, const std::string& origin, const std::string& prefix) {
+  if (!user.is_object())
+    throw InputError(origin + ": " + (prefix.empty() ? std::string("(top level)") : prefix) + ": expected an object, got " +
+                     user.type_name());
+  json out = defaults;
+  for (auto it = user.begin(); it != user.end(); ++it) {
+    const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
+    const auto d = defaults.find(it.key());
+    if (d == defaults.end()) throw InputError(origin + ": " + key + ": unknown key");
+    if (!compatible(*d, *it))
+      throw InputError(origin + ": " + key + ": expected " + expected_kind(*d) + ", got " + kind(*it) + " " +
+                       it->dump());
+    if (d->is_object())
+      out[it.key()] = merge_strict(*d, *it, origin, key);
+    else
+      out[it.key()] = *it;
+  }
+  return out;
+}
+
+void apply_override(json& doc, const json& defaults, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError("--set " + assignment + ": expected key=value with a dotted key, e.g. ensemble.M=20");
+  const std::string key = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  const json* d = &defaults;
+  json* target = &doc;
+  std::stringstream ss(key);
+  std::string part, walked;
+  std::vector<std::string> parts;
+  while (std::getline(ss, part, '.')) parts.push_back(part);
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    walked += (walked.empty() ? "" : ".") + parts[i];
+    if (!d->is_object() || !d->contains(parts[i])) throw InputError("--set: " + walked + ": unknown key");
+    d = &(*d)[parts[i]];
+    target = &(*target)[parts[i]];
+  }
+  json value;
+  try {
+    value = json::parse(text);
+  } catch (const json::parse_error&) {
+    if (!d->is_string())
+      throw InputError("--set: " + key + ": expected " + expected_kind(*d) + ", got '" + text + "'");
+    value = text;
+  }
+  if (d->is_string() && !value.is_string()) value = text;  // e.g. --set output.dir=123
+  if (!compatible(*d, value))
+    throw InputError("--set: " + key + ": expected " + expected_kind(*d) + ", got " + kind(value) + " " + value.dump());
+  if (d->is_object())
+    *target = merge_strict(*d, value, "--set", key);
+  else
+    *target = value;
+}
+
+const json& ConfigReader::at(const std::string& key) const {
+  const json* j = &doc_;
+  std::stringstream ss(key);
+  std::string part;
+  while (std::getline(ss, part, '.')) {
+    if (!j->is_object() || !j->contains(part)) fail(key, "missing");
+    j = &(*j)[part];
+  }
+  return *j;
+}
+
+void ConfigReader::fail(const std::string& key, const std::string& what) const {
+  throw InputError(origin_ + ": " + key + ": " + what);
+}
+
+double ConfigReader::number(const std::string& key) const {
+  const json& v = at(key);
+  if (!v.is_number()) fail(key, "expected a number, got " + v.dump());
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) fail(key, "expected a finite number");
+  return d;
+}
+
+namespace {
+std::string fmt(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+}  // namespace
+
+double ConfigReader::number_in(const std::string& key, double lo, double hi, bool lo_open, bool hi_open) const {
+  const double v = number(key);
+  const bool ok_lo = lo_open ? v > lo : v >= lo;
+  const bool ok_hi = hi_open ? v < hi : v <= hi;
+  if (!ok_lo || !ok_hi) {
+    std::string range;
+    if (std::isinf(hi))
+      range = std::string(lo_open ? "> " : ">= ") + fmt(lo);
+    else
+      range = "in " + std::string(lo_open ? "(" : "[") + fmt(lo) + ", " + fmt(hi) + (hi_open ? ")" : "]");
+    fail(key, "expected a number " + range + ", got " + at(key).dump());
+  }
+  return v;
+}
+
+long long ConfigReader::integer(const std::string& key, long long lo, long long hi) const {
+  const json& v = at(key);
+  if (!(v.is_number_integer() || v.is_number_unsigned())) fail(key, "expected an integer, got " + v.dump());
+  const long long i = v.get<long long>();
+  if (i < lo || i > hi)
+    fail(key, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + v.dump());
+  return i;
+}
+
+bool ConfigReader::boolean(const std::string& key) const {
+  const json& v = at(key);
+  if (!v.is_boolean()) fail(key, "expected true or false, got " + v.dump());
+  return v.get<bool>();
+}
+
+std::string ConfigReader::string(const std::string& key) const {
+  const json& v = at(key);
+  if (!v.is_string()) fail(key, "expected a string, got " + v.dump());
+  return v.get<std::string>();
+}
+
+std::string ConfigReader::choice(const std::string& key, const std::vector<std::string>& options) const {
+  const std::string s = string(key);
+  std::string list;
+  for (const auto& o : options) {
+    if (o == s) return s;
+    list += (list.empty() ? "\"" : ", \"") + o + "\"";
+  }
+  fail(key, "expected one of " + list + ", got \"" + s + "\"");
+}
+
+Eigen::VectorXd ConfigReader::vector(const std::string& key, int n, double lo, bool lo_open) const {
+  const json& v = at(key);
+  if (!v.is_array()) fail(key, "expected an array of numbers, got " + v.dump());
+  if (n >= 0 && static_cast<int>(v.size()) != n)
+    fail(key, "expected " + std::to_string(n) + " numbers, got " + std::to_string(v.size()));
+  Eigen::VectorXd out(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (!v[i].is_number() || !std::isfinite(v[i].get<double>()))
+      fail(key + "[" + std::to_string(i) + "]", "expected a finite number, got " + v[i].dump());
+    out[i] = v[i].get<double>();
+    if (lo_open ? !(out[i] > lo) : !(out[i] >= lo))
+      fail(key + "[" + std::to_string(i) + "]", std::string("expected a number ") + (lo_open ? "> " : ">= ") + fmt(lo) +
+                                                    ", got " + v[i].dump());
+  }
+  return out;
+}
+
+Eigen::VectorXd ConfigReader::bound_vector(const std::string& key, int n, double null_value) const {
+  const json& v = at(key);
+  if (!v.is_array()) fail(key, "expected an array, got " + v.dump());
+  if (static_cast<int>(v.size()) != n) fail(key, "expected " + std::to_string(n) + " entries, got " + std::to_string(v.size()));
+  Eigen::VectorXd out(n);
+  for (int i = 0; i < n; ++i) {
+    const json& e = v[i];
+    if (e.is_null()) out[i] = null_value;
+    else if (e.is_number() && !std::isnan(e.get<double>())) out[i] = e.get<double>();
+    else fail(key + "[" + std::to_string(i) + "]", "expected a number or null (no bound), got " + e.dump());
+  }
+  return out;
+}
+
+std::vector<long long> ConfigReader::integer_list(const std::string& key, long long lo) const {
+  const json& v = at(key);
+  if (!v.is_array()) fail(key, "expected an array of integers, got " + v.dump());
+  std::vector<long long> out;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (!(v[i].is_number_integer() || v[i].is_number_unsigned()) || v[i].get<long long>() < lo)
+      fail(key + "[" + std::to_string(i) + "]", "expected an integer >= " + std::to_string(lo) + ", got " + v[i].dump());
+    out.push_back(v[i].get<long long>());
+  }
+  return out;
+}
+
+}  // namespace dmpc

@@ -1,0 +1,127 @@
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+using nlohmann::json;
+
+json valid() {
+  Mlp m = test::random_mlp({5, 30, 3}, Activation::Sigmoid, 0.2, 4);
+  m.input_names = {"x", "y", "theta", "v", "omega"};
+  m.output_names = {"xdot", "ydot", "thetadot"};
+  return mlp_to_json(m);
+}
+
+std::string load_error(const json& j) {
+  try {
+    mlp_from_json(j, "w.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(MlpIo, RoundTripIsBitExact) {
+  const Mlp m = test::random_mlp({5, 30, 3}, Activation::Tanh, 0.2, 9);
+  const std::string dir = test::temp_dir("rt");
+  save_mlp(m, dir + "/w.json");
+  const Mlp r = load_mlp(dir + "/w.json");
+  ASSERT_EQ(r.layers.size(), m.layers.size());
+  for (std::size_t l = 0; l < m.layers.size(); ++l) {
+    EXPECT_EQ(r.layers[l].W, m.layers[l].W);
+    EXPECT_EQ(r.layers[l].b, m.layers[l].b);
+  }
+  EXPECT_EQ(r.in_mean, m.in_mean);
+  EXPECT_EQ(r.in_std, m.in_std);
+  EXPECT_EQ(r.out_mean, m.out_mean);
+  EXPECT_EQ(r.out_std, m.out_std);
+  EXPECT_EQ(r.activation, Activation::Tanh);
+  EXPECT_EQ(r.dropout_p, 0.2);
+  EXPECT_EQ(r.dropout_sites, m.dropout_sites);
+  // Writing the loaded model again gives the same bytes.
+  save_mlp(r, dir + "/w2.json");
+  EXPECT_EQ(test::slurp(dir + "/w.json"), test::slurp(dir + "/w2.json"));
+}
+
+TEST(MlpIo, ShippedModelLoads) {
+  const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
+  EXPECT_EQ(m.n_in(), 5);
+  EXPECT_EQ(m.n_out(), 3);
+  ASSERT_EQ(m.layers.size(), 2u);
+  EXPECT_EQ(m.layers[0].W.rows(), 30);
+  EXPECT_EQ(m.activation, Activation::Sigmoid);
+  EXPECT_EQ(m.dropout_p, 0.2);
+}
+
+struct BadCase {
+  const char* name;
+  std::function<void(json&)> mutate;
+  const char* expected;  // substring of the one-line message
+};
+
+class MlpIoMalformed : public ::testing::TestWithParam<BadCase> {};
+
+TEST_P(MlpIoMalformed, FailsWithOneLineMessageNamingTheField) {
+  json j = valid();
+  GetParam().mutate(j);
+  const std::string msg = load_error(j);
+  EXPECT_NE(msg.find(GetParam().expected), std::string::npos) << msg;
+  EXPECT_EQ(msg.rfind("w.json: ", 0), 0u) << msg;
+  EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, MlpIoMalformed,
+    ::testing::Values(
+        BadCase{"FormatTag", [](json& j) { j["format"] = "dropout-mpc-mlp/2"; }, "format: expected \"dropout-mpc-mlp/1\""},
+        BadCase{"FormatMissing", [](json& j) { j.erase("format"); }, "format: missing"},
+        BadCase{"UnknownTopKey", [](json& j) { j["activaton"] = "relu"; }, "activaton: unknown key"},
+        BadCase{"InputsNotNames", [](json& j) { j["inputs"] = json::array({1, 2}); }, "inputs[0]: expected a non-empty string"},
+        BadCase{"DuplicateName", [](json& j) { j["outputs"][1] = "xdot"; }, "outputs: duplicate name 'xdot'"},
+        BadCase{"FewerInputNamesThanColumns", [](json& j) { j["inputs"].erase(4); },
+                "layers[0].weight: expected 30 rows of 4, got row 0 with 5 numbers"},
+        BadCase{"ShapesDoNotChain", [](json& j) { for (auto& r : j["layers"][1]["weight"]) r.erase(29); },
+                "layers[1].weight: expected 3 rows of 30, got row 0 with 29 numbers"},
+        BadCase{"LastLayerRowsNotOutputs", [](json& j) { j["layers"][1]["weight"].erase(2); j["layers"][1]["bias"].erase(2); },
+                "layers[1].weight: expected 3 rows (one per output), got 2"},
+        BadCase{"BiasLength", [](json& j) { j["layers"][0]["bias"].erase(0); }, "layers[0].bias: expected 30 numbers, got 29"},
+        BadCase{"NonNumberWeight", [](json& j) { j["layers"][0]["weight"][3][2] = "x"; },
+                "layers[0].weight[3][2]: expected a number, got string"},
+        BadCase{"NullWeight", [](json& j) { j["layers"][0]["weight"][3][2] = nullptr; }, "layers[0].weight[3][2]: not a finite number"},
+        BadCase{"InfiniteWeight", [](json& j) { j["layers"][1]["bias"][0] = 1e308 * 10; }, "layers[1].bias[0]: not a finite number"},
+        BadCase{"EmptyLayers", [](json& j) { j["layers"] = json::array(); }, "layers: expected a non-empty array"},
+        BadCase{"PNegative", [](json& j) { j["dropout"]["p"] = -0.1; }, "dropout.p: expected 0 <= p < 1"},
+        BadCase{"POne", [](json& j) { j["dropout"]["p"] = 1.0; }, "dropout.p: expected 0 <= p < 1"},
+        BadCase{"SiteOutOfRange", [](json& j) { j["dropout"]["sites"] = json::array({0, 2}); }, "dropout.sites[1]: layer index 2 out of range"},
+        BadCase{"UnknownActivation", [](json& j) { j["activation"] = "gelu"; }, "activation: expected \"sigmoid\", \"tanh\" or \"relu\""},
+        BadCase{"ZeroInputStd", [](json& j) { j["input_scaling"]["std"][2] = 0.0; }, "input_scaling.std[2]: expected a positive number"},
+        BadCase{"NegativeOutputStd", [](json& j) { j["output_scaling"]["std"][0] = -1.0; }, "output_scaling.std[0]: expected a positive number"},
+        BadCase{"ScalingLength", [](json& j) { j["input_scaling"]["mean"].erase(0); }, "input_scaling.mean: expected 5 numbers, got 4"},
+        BadCase{"MissingScaling", [](json& j) { j.erase("output_scaling"); }, "output_scaling: missing"}),
+    [](const ::testing::TestParamInfo<BadCase>& i) { return std::string(i.param.name); });
+
+TEST(MlpIo, MalformedJsonNamesFileAndLine) {
+  const std::string dir = test::temp_dir("bad");
+  test::write_text(dir + "/w.json", "{\n  \"format\": \"dropout-mpc-mlp/1\",\n  \"inputs\": [,]\n}\n");
+  try {
+    load_mlp(dir + "/w.json");
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(dir + "/w.json:3:"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("malformed JSON"), std::string::npos) << msg;
+  }
+}
+
+TEST(MlpIo, MissingFileIsAnInputError) {
+  EXPECT_THROW(load_mlp("/nonexistent/w.json"), InputError);
+}
+
+}  // namespace
+}  // namespace dmpc

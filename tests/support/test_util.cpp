@@ -1,0 +1,94 @@
+#include "support/test_util.hpp"
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+
+namespace dmpc::test {
+
+std::string temp_dir(const std::string& tag) {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = tag;
+  if (info) name = std::string(info->test_suite_name()) + "." + info->name() + "." + tag;
+  const auto dir = std::filesystem::temp_directory_path() / ("dmpc_test_" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+CommandResult run_command(const std::string& cmd) {
+  CommandResult r;
+  FILE* pipe = ::popen((cmd + " 2>&1").c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
+  const int status = ::pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return r;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+}
+
+Mlp random_mlp(const std::vector<int>& widths, Activation act, double p, std::uint64_t seed) {
+  Rng rng(seed);
+  Mlp m;
+  for (int i = 0; i < widths.front(); ++i) m.input_names.push_back("in" + std::to_string(i));
+  for (int i = 0; i < widths.back(); ++i) m.output_names.push_back("out" + std::to_string(i));
+  m.activation = act;
+  m.dropout_p = p;
+  for (std::size_t l = 0; l + 1 < widths.size(); ++l) {
+    Layer L;
+    L.W.resize(widths[l + 1], widths[l]);
+    L.b.resize(widths[l + 1]);
+    for (Eigen::Index i = 0; i < L.W.size(); ++i) L.W.data()[i] = rng.normal() / std::sqrt(widths[l]);
+    for (Eigen::Index i = 0; i < L.b.size(); ++i) L.b[i] = 0.3 * rng.normal();
+    m.layers.push_back(L);
+    m.dropout_sites.push_back(static_cast<int>(l));
+  }
+  m.in_mean = Eigen::VectorXd(widths.front());
+  m.in_std = Eigen::VectorXd(widths.front());
+  for (int i = 0; i < widths.front(); ++i) {
+    m.in_mean[i] = 0.5 * rng.normal();
+    m.in_std[i] = rng.uniform(0.5, 2.0);
+  }
+  m.out_mean = Eigen::VectorXd(widths.back());
+  m.out_std = Eigen::VectorXd(widths.back());
+  for (int i = 0; i < widths.back(); ++i) {
+    m.out_mean[i] = 0.1 * rng.normal();
+    m.out_std[i] = rng.uniform(0.5, 2.0);
+  }
+  return m;
+}
+
+Eigen::MatrixXd fd_jacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f, const Eigen::VectorXd& x,
+                            double h) {
+  const Eigen::VectorXd f0 = f(x);
+  Eigen::MatrixXd J(f0.size(), x.size());
+  for (Eigen::Index j = 0; j < x.size(); ++j) {
+    Eigen::VectorXd xp = x, xm = x;
+    xp[j] += h;
+    xm[j] -= h;
+    J.col(j) = (f(xp) - f(xm)) / (2.0 * h);
+  }
+  return J;
+}
+
+double jacobian_error(const Eigen::MatrixXd& J, const Eigen::MatrixXd& J_fd) {
+  const double scale = std::max(1.0, J_fd.cwiseAbs().maxCoeff());
+  return (J - J_fd).cwiseAbs().maxCoeff() / scale;
+}
+
+}  // namespace dmpc::test

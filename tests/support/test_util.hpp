@@ -1,0 +1,44 @@
+#pragma once
+// Shared test helpers: random networks, finite differences, running the executable.
+#include <Eigen/Core>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <string>
+
+#include "dropout_mpc/model/mlp.hpp"
+#include "dropout_mpc/util/rng.hpp"
+
+namespace dmpc::test {
+
+inline std::string exe() { return DMPC_EXE; }
+inline std::string source_dir() { return DMPC_SOURCE_DIR; }
+
+/// A fresh, empty directory under the system temp dir, named after the running test.
+std::string temp_dir(const std::string& tag);
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string output;  ///< stdout and stderr together
+};
+
+/// Runs a shell command, capturing stdout+stderr.
+CommandResult run_command(const std::string& cmd);
+
+std::string slurp(const std::string& path);
+void write_text(const std::string& path, const std::string& text);
+
+/// A random MLP with the given layer widths (widths[0] inputs ... widths.back() outputs),
+/// non-trivial scaling, dropout sites on every layer.
+Mlp random_mlp(const std::vector<int>& widths, Activation act, double p, std::uint64_t seed);
+
+/// Central finite-difference Jacobian of f: R^n -> R^m at x with step h.
+Eigen::MatrixXd fd_jacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f, const Eigen::VectorXd& x,
+                            double h = 1e-6);
+
+/// max |J - J_fd| / max(1, max |J_fd|): the figure every derivative test bounds.
+double jacobian_error(const Eigen::MatrixXd& J, const Eigen::MatrixXd& J_fd);
+
+}  // namespace dmpc::test
