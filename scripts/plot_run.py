@@ -1,0 +1,157 @@
+#!/usr/bin/python3
+"""Draws the paper's figures of one run directory from its CSVs alone.
+
+    /usr/bin/python3 scripts/plot_run.py RUN_DIR
+
+Writes into RUN_DIR: paths.png (both controllers' paths, start, goal, heading arrows),
+inputs.png (applied v and omega, with Dropout MPC's u_nn and u_ens parts), uncertainty.png
+(std of the predicted next state), states.png (x, y, theta against time) and, when the run wrote
+horizons.csv (output.horizons), horizons.png (the members' predicted horizons, the paper's Fig. 3).
+"""
+import csv
+import json
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red")]
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return {}
+    out = {}
+    for key in rows[0]:
+        col = [r[key] for r in rows]
+        try:
+            out[key] = np.array([float(v) for v in col])
+        except ValueError:
+            out[key] = np.array(col)
+    return out
+
+
+def main(run_dir):
+    with open(os.path.join(run_dir, "config.json")) as f:
+        cfg = json.load(f)
+    start = cfg["scenario"]["start"]
+    goal = cfg["scenario"]["goal"]
+    data = {}
+    for name, _, _ in CONTROLLERS:
+        d = os.path.join(run_dir, name)
+        if not os.path.exists(os.path.join(d, "metrics.json")):
+            sys.exit(f"plot_run.py: {d}: incomplete run (no metrics.json)")
+        data[name] = {k: read_csv(os.path.join(d, k + ".csv")) for k in ("trajectory", "inputs", "uncertainty")}
+        hz = os.path.join(d, "horizons.csv")
+        if os.path.exists(hz):
+            data[name]["horizons"] = read_csv(hz)
+
+    # Paths with heading arrows.
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for name, label, color in CONTROLLERS:
+        tr = data[name]["trajectory"]
+        ax.plot(tr["x"], tr["y"], color=color, label=label)
+        every = max(1, len(tr["x"]) // 12)
+        ax.quiver(tr["x"][::every], tr["y"][::every], np.cos(tr["theta"][::every]), np.sin(tr["theta"][::every]),
+                  color=color, scale=25, width=0.004, alpha=0.8)
+    for pose, label, marker in ((start, "start", "o"), (goal, "goal", "*")):
+        ax.plot(pose[0], pose[1], marker, color="k", markersize=10, label=label)
+        ax.arrow(pose[0], pose[1], 0.15 * np.cos(pose[2]), 0.15 * np.sin(pose[2]), color="k", width=0.01)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title(f"{cfg['scenario']['name']}: paths")
+    fig.tight_layout()
+    fig.savefig(os.path.join(run_dir, "paths.png"), dpi=120)
+    plt.close(fig)
+
+    # Inputs.
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for i, (key, unit) in enumerate((("v", "v [m/s]"), ("omega", "omega [rad/s]"))):
+        for name, label, color in CONTROLLERS:
+            u = data[name]["inputs"]
+            if not u:
+                continue
+            axes[i].step(u["t"], u[key], where="post", color=color, label=label)
+            if name == "dropout_mpc":
+                axes[i].step(u["t"], u[key + "_nn"], where="post", color=color, ls=":", alpha=0.7, label="u_nn")
+                axes[i].step(u["t"], u[key + "_ens"], where="post", color="tab:green", ls="--", alpha=0.7, label="u_ens")
+        axes[i].set_ylabel(unit)
+        axes[i].grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[1].set_xlabel("t [s]")
+    fig.suptitle("command inputs")
+    fig.tight_layout()
+    fig.savefig(os.path.join(run_dir, "inputs.png"), dpi=120)
+    plt.close(fig)
+
+    # Uncertainty of the predicted next state.
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for i, (key, unit) in enumerate((("x", "m"), ("y", "m"), ("theta", "rad"))):
+        for name, label, color in CONTROLLERS:
+            u = data[name]["uncertainty"]
+            if u:
+                axes[i].plot(u["t"], u["std_" + key], color=color, label=label)
+        axes[i].set_ylabel(f"std {key} [{unit}]")
+        axes[i].grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[2].set_xlabel("t [s]")
+    fig.suptitle(f"uncertainty of the next state (M = {cfg['ensemble']['M']} MC-dropout members)")
+    fig.tight_layout()
+    fig.savefig(os.path.join(run_dir, "uncertainty.png"), dpi=120)
+    plt.close(fig)
+
+    # State trajectories.
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for i, (key, unit) in enumerate((("x", "m"), ("y", "m"), ("theta", "rad"))):
+        for name, label, color in CONTROLLERS:
+            tr = data[name]["trajectory"]
+            axes[i].plot(tr["t"], tr[key], color=color, label=label)
+        axes[i].axhline(goal[i], color="k", ls="--", lw=0.8, label="goal")
+        axes[i].set_ylabel(f"{key} [{unit}]")
+        axes[i].grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[2].set_xlabel("t [s]")
+    fig.suptitle("state trajectories")
+    fig.tight_layout()
+    fig.savefig(os.path.join(run_dir, "states.png"), dpi=120)
+    plt.close(fig)
+
+    # Members' predicted horizons (paper Fig. 3).
+    hz = data["dropout_mpc"].get("horizons")
+    if hz:
+        steps = sorted(set(int(s) for s in hz["step"]))
+        fig, ax = plt.subplots(figsize=(6, 6))
+        tr = data["dropout_mpc"]["trajectory"]
+        ax.plot(tr["x"], tr["y"], color="tab:red", lw=2, label="Dropout MPC path")
+        for s in steps:
+            sel = hz["step"] == s
+            for member in sorted(set(hz["member"][sel])):
+                m = sel & (hz["member"] == member)
+                nn = member == "nn"
+                ax.plot(hz["x"][m], hz["y"][m], color="k" if nn else "tab:gray", lw=1.5 if nn else 0.8,
+                        alpha=1.0 if nn else 0.6)
+        ax.plot(goal[0], goal[1], "*", color="k", markersize=10)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+        ax.set_title(f"predicted horizons at steps {steps} (black: full network)")
+        fig.tight_layout()
+        fig.savefig(os.path.join(run_dir, "horizons.png"), dpi=120)
+        plt.close(fig)
+    print(f"plot_run.py: figures written to {run_dir}")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit("usage: plot_run.py RUN_DIR")
+    main(sys.argv[1])

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Installs the Debian packages dropout_mpc needs, only those missing (idempotent).
+#   scripts/setup.sh               build, test and plotting dependencies
+#   scripts/setup.sh --with-torch  also python3-torch, for the PyTorch interop test and scripts
+set -euo pipefail
+pkgs=(g++ make cmake libeigen3-dev libnlopt-cxx-dev libcli11-dev nlohmann-json3-dev libgtest-dev
+      libbenchmark-dev python3 python3-numpy python3-matplotlib parallel)
+for arg in "$@"; do
+  case "$arg" in
+    --with-torch) pkgs+=(python3-torch) ;;
+    *) echo "setup.sh: unknown option '$arg' (known: --with-torch)" >&2; exit 2 ;;
+  esac
+done
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup.sh: all ${#pkgs[@]} packages present"
+  exit 0
+fi
+SUDO=""
+[ "$(id -u)" -ne 0 ] && SUDO="sudo"
+echo "setup.sh: installing ${missing[*]}"
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
