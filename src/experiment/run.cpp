@@ -78,7 +78,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   for (auto s : {SolveStatus::Ok, SolveStatus::MaxEval, SolveStatus::MaxTime, SolveStatus::Roundoff, SolveStatus::Failed,
                  SolveStatus::NonFinite})
     status_count[status_name(s)] = 0;
-  long long solves_total = 0, terminal_met_nn = 0, excluded_votes = 0, steps_without_voters = 0;
+  long long solves_total = 0, terminal_met_nn = 0, terminal_met_all = 0, excluded_votes = 0, steps_without_voters = 0;
   std::vector<double> step_ms;
   Vec3 x = cfg.start;
   double path_length = 0.0, effort = 0.0;
@@ -95,6 +95,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
     solves.end_row();
     ++status_count[status_name(o.status)];
     ++solves_total;
+    terminal_met_all += o.terminal_met;
   };
   auto horizon_rows = [&](long long s, const std::string& member, const MemberOutcome& o) {
     for (std::size_t k = 0; k < o.horizon.size(); ++k)
@@ -172,6 +173,8 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
                  {"steps_without_voters", steps_without_voters}};
   m["terminal_constraint"] = {{"type", cfg.resolved["mpc"]["terminal_constraint"]["type"]},
                               {"steps_met_nn", terminal_met_nn},
+                              {"solves_met", terminal_met_all},
+                              {"solves", solves_total},
                               {"steps", static_cast<long long>(step_ms.size())}};
   m["terminal_cost"] = terminal_cost_json(tc);
   m["uncertainty"] = {{"members", cfg.ensemble.M},
@@ -196,6 +199,7 @@ json summary_entry(const json& m) {
     s[k] = m[k];
   s["step_time_ms"] = {{"median", m["step_time_ms"]["median"]}, {"p95", m["step_time_ms"]["p95"]}};
   s["solver_failures"] = m["solves"]["failures"];
+  s["terminal_constraint"] = m["terminal_constraint"];
   s["mean_uncertainty_std"] = m["uncertainty"]["mean_std"];
   return s;
 }
@@ -260,6 +264,11 @@ std::string format_summary(const json& s) {
   row("step time p95 [ms]", [&](const json& c) { return num(c["step_time_ms"]["p95"], 2); });
   row("real-time factor", [&](const json& c) { return num(c["real_time_factor"], 1); });
   row("solver failures", [&](const json& c) { return std::to_string(c["solver_failures"].get<long long>()); });
+  if (s["controllers"]["neural_mpc"]["terminal_constraint"]["type"] != "none")
+    row("terminal met (solves)", [&](const json& c) {
+      const json& t = c["terminal_constraint"];
+      return std::to_string(t["solves_met"].get<long long>()) + "/" + std::to_string(t["solves"].get<long long>());
+    });
   return o.str();
 }
 

@@ -99,6 +99,11 @@ struct JacCase {
   Activation act;
 };
 
+void PrintTo(const JacCase& c, std::ostream* os) {
+  for (int w : c.widths) *os << w << "-";
+  *os << activation_name(c.act);
+}
+
 class MlpJacobian : public ::testing::TestWithParam<JacCase> {};
 
 TEST_P(MlpJacobian, MatchesCentralDifferencesAtRandomPointsAndMasks) {
@@ -133,7 +138,12 @@ INSTANTIATE_TEST_SUITE_P(Architectures, MlpJacobian,
                                            JacCase{{5, 16, 12, 3}, Activation::Tanh},
                                            JacCase{{5, 20, 20, 20, 3}, Activation::Sigmoid},
                                            JacCase{{5, 25, 3}, Activation::Relu},
-                                           JacCase{{5, 3}, Activation::Sigmoid}));
+                                           JacCase{{5, 3}, Activation::Sigmoid}),
+                         [](const ::testing::TestParamInfo<JacCase>& i) {
+                           std::string n;
+                           for (int w : i.param.widths) n += std::to_string(w) + "_";
+                           return n + activation_name(i.param.act);
+                         });
 
 TEST(MlpJacobian, CheckCatchesAPerturbedJacobian) {
   const Mlp m = test::random_mlp({5, 30, 3}, Activation::Sigmoid, 0.2, 3);

@@ -65,6 +65,8 @@ struct BadCase {
   const char* expected;  // substring of the one-line message
 };
 
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
+
 class MlpIoMalformed : public ::testing::TestWithParam<BadCase> {};
 
 TEST_P(MlpIoMalformed, FailsWithOneLineMessageNamingTheField) {

@@ -37,6 +37,31 @@ std::string slurp(const std::string& path) {
   return ss.str();
 }
 
+std::size_t TextCsv::col(const std::string& name) const {
+  for (std::size_t i = 0; i < header.size(); ++i)
+    if (header[i] == name) return i;
+  ADD_FAILURE() << "no column " << name;
+  return 0;
+}
+
+TextCsv read_text_csv(const std::string& path) {
+  TextCsv t;
+  std::ifstream in(path);
+  std::string line;
+  bool first = true;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) f.push_back(cell);
+    if (!line.empty() && line.back() == ',') f.push_back("");
+    if (first) t.header = f;
+    else t.rows.push_back(f);
+    first = false;
+  }
+  return t;
+}
+
 void write_text(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
   out << text;

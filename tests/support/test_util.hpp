@@ -28,6 +28,14 @@ struct CommandResult {
 CommandResult run_command(const std::string& cmd);
 
 std::string slurp(const std::string& path);
+
+/// A CSV as text fields (for files with string columns such as members.csv's status).
+struct TextCsv {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  std::size_t col(const std::string& name) const;
+};
+TextCsv read_text_csv(const std::string& path);
 void write_text(const std::string& path, const std::string& text);
 
 /// A random MLP with the given layer widths (widths[0] inputs ... widths.back() outputs),

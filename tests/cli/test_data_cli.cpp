@@ -1,0 +1,68 @@
+#include <gtest/gtest.h>
+
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/util/csv.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+TEST(DataCli, GenerateDatasetTrainPipelineIsDeterministic) {
+  const std::string dir = test::temp_dir("pipe");
+  test::write_text(dir + "/gen.json", R"({"seed": 3, "examples": {"random_walk": 1500, "teleop": 1500}})");
+  auto r = test::run_command(test::exe() + " generate-data --config " + dir + "/gen.json --out " + dir + "/d.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const CsvTable t = read_csv(dir + "/d.csv");
+  EXPECT_EQ(t.header, (std::vector<std::string>{"x", "y", "theta", "v", "omega", "xdot", "ydot", "thetadot"}));
+  EXPECT_EQ(t.rows.size(), 3000u);
+  const std::string train = test::exe() + " train --data " + dir + "/d.csv --epochs 5 --seed 7 --out ";
+  r = test::run_command(train + dir + "/w1.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("train: epoch 5/5"), std::string::npos) << r.output;
+  r = test::run_command(train + dir + "/w2.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(test::slurp(dir + "/w1.json"), test::slurp(dir + "/w2.json"));
+  const Mlp m = load_mlp(dir + "/w1.json");
+  EXPECT_EQ(m.training["n_train"].get<int>(), 2400);
+  EXPECT_EQ(m.training["config"]["seed"].get<int>(), 7);
+  EXPECT_EQ(m.training["test_mse"].size(), 3u);
+  // Another seed gives other weights.
+  r = test::run_command(test::exe() + " train --data " + dir + "/d.csv --epochs 5 --seed 8 --out " + dir + "/w3.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(test::slurp(dir + "/w1.json"), test::slurp(dir + "/w3.json"));
+}
+
+TEST(DataCli, DatasetFromALogSplitsAtGaps) {
+  const std::string dir = test::temp_dir("log");
+  std::string log = "t,x,y,theta,v,omega\n";
+  for (int i = 0; i < 10; ++i) log += std::to_string(i * 0.02) + "," + std::to_string(i * 0.01) + ",0,0,0.5,0\n";
+  for (int i = 0; i < 10; ++i)
+    log += std::to_string(5 + i * 0.02) + "," + std::to_string(1 + i * 0.01) + ",0,0,0.5,0\n";
+  test::write_text(dir + "/log.csv", log);
+  const auto r = test::run_command(test::exe() + " dataset --log " + dir + "/log.csv --out " + dir + "/d.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("18 examples from 20 samples in 2 segment(s) (1 gap(s)"), std::string::npos) << r.output;
+  const CsvTable t = read_csv(dir + "/d.csv");
+  for (const auto& row : t.rows) EXPECT_NEAR(row[5], 0.5, 1e-9);
+}
+
+TEST(DataCli, BadInputsExitWith2AndNameTheProblem) {
+  const std::string dir = test::temp_dir("bad");
+  test::write_text(dir + "/gen.json", R"({"seed": 3, "exampels": {}})");
+  auto r = test::run_command(test::exe() + " generate-data --config " + dir + "/gen.json --out " + dir + "/d.csv");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find(dir + "/gen.json: exampels: unknown key"), std::string::npos) << r.output;
+  test::write_text(dir + "/t.json", R"({"learning_rate": -1})");
+  test::write_text(dir + "/d.csv", "x,y,theta,v,omega,xdot,ydot,thetadot\n0,0,0,0,0,0,0,0\n1,1,1,1,1,1,1,1\n");
+  r = test::run_command(test::exe() + " train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir + "/w.json");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("learning_rate: expected a number > 0"), std::string::npos) << r.output;
+  test::write_text(dir + "/e.csv", "x,y,theta,v,omega,xdot,ydot\n0,0,0,0,0,0,0\n");
+  r = test::run_command(test::exe() + " train --data " + dir + "/e.csv --out " + dir + "/w.json");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find(dir + "/e.csv: missing column 'thetadot'"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/w.json"));
+}
+
+}  // namespace
+}  // namespace dmpc

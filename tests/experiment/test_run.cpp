@@ -1,0 +1,259 @@
+#include <gtest/gtest.h>
+
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "dropout_mpc/util/fileio.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+using nlohmann::json;
+
+// Runs `dropout_mpc run` from the source tree (the configs name data/jackal_mlp.json).
+test::CommandResult run(const std::string& args) {
+  return test::run_command("cd " + test::source_dir() + " && " + test::exe() + " run " + args);
+}
+
+const std::map<std::string, std::vector<std::string>> kHeaders = {
+    {"trajectory.csv", {"step", "t", "x", "y", "theta"}},
+    {"inputs.csv", {"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"}},
+    {"members.csv", {"step", "t", "member", "cost", "weight", "v", "omega", "status"}},
+    {"uncertainty.csv", {"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta"}},
+};
+
+double num(const std::string& s) { return std::stod(s); }
+
+// Recomputes eqs. (10)-(12) from members.csv and checks inputs.csv, step by step.
+void check_votes(const std::string& dir, double kappa, double lambda, double xi) {
+  const auto members = test::read_text_csv(dir + "/members.csv");
+  const auto inputs = test::read_text_csv(dir + "/inputs.csv");
+  std::map<long long, std::vector<std::size_t>> by_step;
+  for (std::size_t r = 0; r < members.rows.size(); ++r) by_step[std::stoll(members.rows[r][0])].push_back(r);
+  ASSERT_EQ(by_step.size(), inputs.rows.size());
+  for (const auto& row : inputs.rows) {
+    const long long step = std::stoll(row[0]);
+    std::vector<double> c, v, w, wfile;
+    for (std::size_t r : by_step[step]) {
+      const auto& m = members.rows[r];
+      const std::string status = m[7];
+      const bool voter = (status == "ok" || status == "maxeval" || status == "maxtime" || status == "roundoff") &&
+                         std::isfinite(num(m[3]));
+      if (!voter) {
+        EXPECT_EQ(num(m[4]), 0.0);
+        continue;
+      }
+      c.push_back(num(m[3]));
+      v.push_back(num(m[5]));
+      w.push_back(num(m[6]));
+      wfile.push_back(num(m[4]));
+    }
+    const double n = static_cast<double>(c.size());
+    double v_ens = num(row[4]), w_ens = num(row[5]);  // default: nobody voted -> u_nn
+    if (!c.empty()) {
+      double mean = 0, var = 0;
+      for (double x : c) mean += x / n;
+      for (double x : c) var += (x - mean) * (x - mean) / n;
+      const double sd = std::sqrt(var);
+      std::vector<double> wt;
+      for (double x : c) wt.push_back(std::exp(-((c.size() > 1 && sd > 0) ? (x - mean) / sd : 0.0) / kappa));
+      const double lo = *std::min_element(wt.begin(), wt.end()), hi = *std::max_element(wt.begin(), wt.end());
+      double sw = 0, sv = 0, so = 0;
+      for (std::size_t i = 0; i < wt.size(); ++i) {
+        wt[i] = hi > lo ? (wt[i] - lo) / (hi - lo) : 1.0;
+        EXPECT_NEAR(wt[i], wfile[i], 1e-12) << "step " << step;
+        sw += wt[i];
+        sv += wt[i] * v[i];
+        so += wt[i] * w[i];
+      }
+      v_ens = sv / sw;
+      w_ens = so / sw;
+    }
+    EXPECT_NEAR(num(row[6]), v_ens, 1e-12) << "step " << step;
+    EXPECT_NEAR(num(row[7]), w_ens, 1e-12) << "step " << step;
+    const double vb = std::clamp(lambda * num(row[4]) + xi * v_ens, -1.0, 1.0);
+    const double wb = std::clamp(lambda * num(row[5]) + xi * w_ens, -1.5, 1.5);
+    EXPECT_NEAR(num(row[2]), vb, 1e-12) << "step " << step;
+    EXPECT_NEAR(num(row[3]), wb, 1e-12) << "step " << step;
+  }
+}
+
+class Scenario : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
+  const std::string dir = test::temp_dir(GetParam());
+  const auto r = run("--config configs/" + GetParam() + ".json --out " + dir + "/run --set ensemble.threads=2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("reached goal              yes             yes"), std::string::npos) << r.output;
+  const json summary = json::parse(test::slurp(dir + "/run/summary.json"));
+  const json cfg = json::parse(test::slurp(dir + "/run/config.json"));
+  EXPECT_EQ(cfg["ensemble"]["M"], 10);
+  EXPECT_EQ(cfg["ensemble"]["xi"], 0.3);
+  for (const std::string ctrl : {"neural_mpc", "dropout_mpc"}) {
+    const std::string d = dir + "/run/" + ctrl;
+    const json m = json::parse(test::slurp(d + "/metrics.json"));
+    EXPECT_TRUE(m["reached_goal"].get<bool>()) << ctrl;
+    EXPECT_LE(m["final_error"]["norm"].get<double>(), 0.05) << ctrl;
+    EXPECT_LT(m["time_to_goal"].get<double>(), 0.5 * cfg["scenario"]["max_time"].get<double>()) << ctrl;
+    EXPECT_EQ(summary["controllers"][ctrl]["reached_goal"], true);
+    for (const auto& [file, header] : kHeaders) {
+      const auto t = test::read_text_csv(d + "/" + file);
+      EXPECT_EQ(t.header, header) << ctrl << "/" << file;
+    }
+    const long long steps = m["steps"].get<long long>();
+    EXPECT_EQ(test::read_text_csv(d + "/trajectory.csv").rows.size(), static_cast<std::size_t>(steps + 1));
+    EXPECT_EQ(test::read_text_csv(d + "/inputs.csv").rows.size(), static_cast<std::size_t>(steps));
+    EXPECT_EQ(test::read_text_csv(d + "/uncertainty.csv").rows.size(), static_cast<std::size_t>(steps));
+    EXPECT_EQ(test::read_text_csv(d + "/members.csv").rows.size(),
+              static_cast<std::size_t>(ctrl == "dropout_mpc" ? 10 * steps : 0));
+    EXPECT_EQ(m["step_time_ms"]["per_step"].size(), static_cast<std::size_t>(steps));
+    for (const char* k : {"A", "B", "P", "P_source"}) EXPECT_TRUE(m["terminal_cost"].contains(k)) << k;
+    // The final trajectory row is the final state of the metrics.
+    const auto tr = test::read_text_csv(d + "/trajectory.csv");
+    EXPECT_EQ(num(tr.rows.back()[2]), m["final_state"][0].get<double>());
+    // The uncertainty is a real spread of the members' predictions.
+    const auto u = test::read_text_csv(d + "/uncertainty.csv");
+    EXPECT_GT(num(u.rows[0][5]) + num(u.rows[0][6]), 0.0);
+  }
+  check_votes(dir + "/run/dropout_mpc", 1.0, 0.7, 0.3);
+  // The neural MPC applies its own input.
+  for (const auto& row : test::read_text_csv(dir + "/run/neural_mpc/inputs.csv").rows) {
+    EXPECT_EQ(row[2], row[4]);
+    EXPECT_EQ(row[3], row[5]);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Shipped, Scenario, ::testing::Values("parking", "point_goal"));
+
+TEST(Run, SameSeedGivesIdenticalFilesWithOneAndTwoThreads) {
+  const std::string dir = test::temp_dir("det");
+  const std::string base = "--config configs/parking.json --set scenario.max_time=1.5 --seed 4 ";
+  ASSERT_EQ(run(base + "--out " + dir + "/t1 --set ensemble.threads=1").exit_code, 0);
+  ASSERT_EQ(run(base + "--out " + dir + "/t2 --set ensemble.threads=2").exit_code, 0);
+  ASSERT_EQ(run(base + "--out " + dir + "/t2b --set ensemble.threads=2").exit_code, 0);
+  for (const std::string ctrl : {"neural_mpc", "dropout_mpc"})
+    for (const char* f : {"trajectory.csv", "inputs.csv", "members.csv", "uncertainty.csv", "solves.csv"}) {
+      const std::string a = test::slurp(dir + "/t1/" + ctrl + "/" + f);
+      EXPECT_FALSE(a.empty());
+      EXPECT_EQ(a, test::slurp(dir + "/t2/" + ctrl + "/" + f)) << ctrl << "/" << f;
+      EXPECT_EQ(a, test::slurp(dir + "/t2b/" + ctrl + "/" + f)) << ctrl << "/" << f;
+    }
+  // Another seed: other noise, other masks.
+  ASSERT_EQ(run("--config configs/parking.json --set scenario.max_time=1.5 --seed 5 --out " + dir + "/s5").exit_code, 0);
+  EXPECT_NE(test::slurp(dir + "/t1/dropout_mpc/trajectory.csv"), test::slurp(dir + "/s5/dropout_mpc/trajectory.csv"));
+}
+
+TEST(Run, BothControllersSeeTheSameNoiseAndLambdaOneIsNeuralMpc) {
+  const std::string dir = test::temp_dir("lambda1");
+  const auto r = run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.lambda=1 --set "
+                     "ensemble.M=3 --out " + dir + "/run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json cfg = json::parse(test::slurp(dir + "/run/config.json"));
+  EXPECT_EQ(cfg["ensemble"]["M"], 3);
+  EXPECT_EQ(cfg["ensemble"]["lambda"], 1);
+  // parking.json sets xi = 0.3, so this is not neural MPC: xi is only 1 - lambda when unset.
+  EXPECT_EQ(cfg["ensemble"]["xi"], 0.3);
+  const auto r2 = run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.lambda=1 --set "
+                      "ensemble.xi=0 --set ensemble.M=3 --out " + dir + "/run2");
+  ASSERT_EQ(r2.exit_code, 0) << r2.output;
+  // With lambda = 1, xi = 0 Dropout MPC applies u_nn: the same closed loop as neural MPC.
+  EXPECT_EQ(test::slurp(dir + "/run2/neural_mpc/trajectory.csv"), test::slurp(dir + "/run2/dropout_mpc/trajectory.csv"));
+  EXPECT_EQ(test::read_text_csv(dir + "/run2/dropout_mpc/members.csv").rows.size(),
+            3 * test::read_text_csv(dir + "/run2/dropout_mpc/inputs.csv").rows.size());
+}
+
+TEST(Run, PaperTerminalEqualityRunsToTheEndAndReportsItPerStep) {
+  const std::string dir = test::temp_dir("paper");
+  const auto r = run("--config configs/paper_parking.json --set ensemble.M=4 --out " + dir + "/run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto solves = test::read_text_csv(dir + "/run/dropout_mpc/solves.csv");
+  EXPECT_EQ(solves.header, (std::vector<std::string>{"step", "t", "member", "status", "evaluations", "cost",
+                                                      "terminal_violation", "terminal_met"}));
+  const json m = json::parse(test::slurp(dir + "/run/dropout_mpc/metrics.json"));
+  ASSERT_EQ(solves.rows.size(), 5 * m["steps"].get<std::size_t>());
+  long long met = 0;
+  for (const auto& row : solves.rows) {
+    const bool flag = row[7] == "1";
+    EXPECT_EQ(flag, num(row[6]) <= 1e-4) << "step " << row[0];
+    met += flag;
+  }
+  EXPECT_EQ(m["terminal_constraint"]["solves_met"].get<long long>(), met);
+  EXPECT_EQ(m["terminal_constraint"]["type"], "equality");
+  EXPECT_NE(r.output.find("terminal met (solves)"), std::string::npos) << r.output;
+}
+
+TEST(Run, HorizonsAreWrittenForTheRequestedSteps) {
+  const std::string dir = test::temp_dir("hz");
+  const auto r = run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.M=2 "
+                     "--set 'output.horizons=[0,3]' --out " + dir + "/run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto h = test::read_text_csv(dir + "/run/dropout_mpc/horizons.csv");
+  EXPECT_EQ(h.header, (std::vector<std::string>{"step", "member", "k", "x", "y", "theta"}));
+  EXPECT_EQ(h.rows.size(), 2u * 3u * 21u);  // 2 steps x (nn + 2 members) x (N + 1) states
+  EXPECT_EQ(h.rows[0][1], "nn");
+  EXPECT_EQ(num(h.rows[0][3]), 0.0);  // x_0 is the start state
+}
+
+struct ConfigError {
+  std::string name, args, expected;
+};
+void PrintTo(const ConfigError& c, std::ostream* os) { *os << c.name; }
+
+class RunConfigErrors : public ::testing::TestWithParam<ConfigError> {};
+
+TEST_P(RunConfigErrors, ExitWith2AndAOneLineMessageNamingTheKey) {
+  const std::string dir = test::temp_dir("err");
+  test::write_text(dir + "/typo.json", R"({"ensemble": {"lamda": 0.5}})");
+  test::write_text(dir + "/type.json", R"({"ensemble": {"M": "ten"}})");
+  test::write_text(dir + "/syntax.json", "{\n \"ensemble\": {\"M\": 10,}\n}\n");
+  test::write_text(dir + "/names.json", R"({"format":"dropout-mpc-mlp/1","inputs":["a","b","c","d","e"],"outputs":["p","q","r"],"activation":"sigmoid","dropout":{"p":0.2,"sites":[]},"input_scaling":{"mean":[0,0,0,0,0],"std":[1,1,1,1,1]},"output_scaling":{"mean":[0,0,0],"std":[1,1,1]},"layers":[{"weight":[[0,0,0,0,0],[0,0,0,0,0],[0,0,0,0,0]],"bias":[0,0,0]}]})");
+  std::string args = GetParam().args;
+  for (std::size_t p; (p = args.find("DIR")) != std::string::npos;) args.replace(p, 3, dir);
+  const auto r = run(args + " --out " + dir + "/out");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  std::string expected = GetParam().expected;
+  for (std::size_t p; (p = expected.find("DIR")) != std::string::npos;) expected.replace(p, 3, dir);
+  EXPECT_NE(r.output.find(expected), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/out"));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, RunConfigErrors,
+    ::testing::Values(
+        ConfigError{"UnknownKey", "--config DIR/typo.json", "DIR/typo.json: ensemble.lamda: unknown key"},
+        ConfigError{"WrongType", "--config DIR/type.json", "DIR/type.json: ensemble.M: expected an integer, got string \"ten\""},
+        ConfigError{"MalformedJson", "--config DIR/syntax.json", "DIR/syntax.json:2:"},
+        ConfigError{"MissingConfig", "--config DIR/none.json", "DIR/none.json: cannot read file"},
+        ConfigError{"NegativeM", "--config configs/parking.json --set ensemble.M=-1", "ensemble.M: expected an integer in [0,"},
+        ConfigError{"PIsOne", "--config configs/parking.json --set ensemble.dropout_p=1", "ensemble.dropout_p: expected a number in [0, 1)"},
+        ConfigError{"KappaZero", "--config configs/parking.json --set ensemble.kappa=0", "ensemble.kappa: expected a number > 0"},
+        ConfigError{"NegativeLambda", "--config configs/parking.json --set ensemble.lambda=-0.1", "ensemble.lambda: expected a number >= 0"},
+        ConfigError{"HorizonZero", "--config configs/parking.json --set mpc.horizon=0", "mpc.horizon: expected an integer in [1,"},
+        ConfigError{"DtZero", "--config configs/parking.json --set mpc.dt=0", "mpc.dt: expected a number > 0"},
+        ConfigError{"ToleranceNegative", "--config configs/parking.json --set scenario.tolerance=-1", "scenario.tolerance: expected a number > 0"},
+        ConfigError{"NoiseNegative", "--config configs/parking.json --set 'plant.noise_std=[0,-1,0]'", "plant.noise_std[1]: expected a number >= 0"},
+        ConfigError{"UminAboveUmax", "--config configs/parking.json --set 'mpc.u_min=[2,-1]'", "mpc.u_min: expected u_min < u_max"},
+        ConfigError{"GoalLength", "--config configs/parking.json --set 'scenario.goal=[0,1]'", "scenario.goal: expected 3 numbers, got 2"},
+        ConfigError{"SetUnknown", "--config configs/parking.json --set ensemble.lamda=0.5", "--set: ensemble.lamda: unknown key"},
+        ConfigError{"SetBadValue", "--config configs/parking.json --set ensemble.M=ten", "--set: ensemble.M: expected an integer, got 'ten'"},
+        ConfigError{"SetNoEquals", "--config configs/parking.json --set ensemble.M", "--set ensemble.M: expected key=value"},
+        ConfigError{"PeriodNotMultiple", "--config configs/parking.json --set control.period=0.105", "control.period: expected an integer multiple of plant.dt"},
+        ConfigError{"MissingWeights", "--config configs/parking.json --weights DIR/none.json", "DIR/none.json: cannot read file"},
+        ConfigError{"WeightsDoNotFit", "--config configs/parking.json --weights DIR/names.json",
+                    "DIR/names.json: inputs: the controller needs [x,y,theta,v,omega], got [a,b,c,d,e]"}),
+    [](const ::testing::TestParamInfo<ConfigError>& i) { return i.param.name; });
+
+TEST(Run, ExistingRunDirectoryNeedsForce) {
+  const std::string dir = test::temp_dir("force");
+  const std::string args = "--config configs/parking.json --set scenario.max_time=0.3 --set ensemble.M=1 --out " + dir + "/run";
+  ASSERT_EQ(run(args).exit_code, 0);
+  const auto again = run(args);
+  EXPECT_EQ(again.exit_code, 2);
+  EXPECT_NE(again.output.find("run directory exists and is not empty (use --force to replace it)"), std::string::npos);
+  EXPECT_EQ(run(args + " --force").exit_code, 0);
+}
+
+}  // namespace
+}  // namespace dmpc

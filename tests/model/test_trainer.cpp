@@ -1,0 +1,97 @@
+#include <gtest/gtest.h>
+
+#include "dropout_mpc/data/datagen.hpp"
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/model/trainer.hpp"
+#include "dropout_mpc/util/config_json.hpp"
+#include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/sha256.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+TEST(Trainer, DrivesTestMseDownOnAKnownFunction) {
+  // y0 = sin(2 x0) + x1 x2, y1 = 0.5 x0 - x2^2 on [-1, 1]^3.
+  Rng rng(3);
+  const int n = 4000;
+  Eigen::MatrixXd X(n, 3), Y(n, 2);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < 3; ++j) X(i, j) = rng.uniform(-1, 1);
+    Y(i, 0) = std::sin(2 * X(i, 0)) + X(i, 1) * X(i, 2);
+    Y(i, 1) = 0.5 * X(i, 0) - X(i, 2) * X(i, 2);
+  }
+  TrainOptions o;
+  o.hidden = {32};
+  o.dropout_p = 0.0;
+  o.epochs = 150;
+  o.learning_rate = 3e-3;
+  std::vector<double> test_curve;
+  const TrainResult r = train_mlp(X, Y, {"a", "b", "c"}, {"p", "q"}, o,
+                                  [&](const EpochReport& e) { test_curve.push_back(e.test_mse); });
+  ASSERT_EQ(test_curve.size(), 150u);
+  // Scaled MSE starts near 1 (the targets' variance) and must fall by two orders of magnitude.
+  EXPECT_GT(test_curve.front(), 0.05);
+  EXPECT_LT(test_curve.back(), 0.01);
+  const Eigen::VectorXd var = (Y.rowwise() - Y.colwise().mean()).cwiseAbs2().colwise().mean().transpose();
+  for (int k = 0; k < 2; ++k) EXPECT_LT(r.test_mse[k], 0.01 * var[k]) << k;
+  EXPECT_EQ(r.n_test, 800u);
+  EXPECT_EQ(r.n_train, 3200u);
+}
+
+TEST(Trainer, DropoutTrainingStillLearnsAndRecordsSites) {
+  Rng rng(4);
+  const int n = 2000;
+  Eigen::MatrixXd X(n, 2), Y(n, 1);
+  for (int i = 0; i < n; ++i) {
+    X(i, 0) = rng.uniform(-1, 1);
+    X(i, 1) = rng.uniform(-1, 1);
+    Y(i, 0) = X(i, 0) - 2 * X(i, 1);
+  }
+  TrainOptions o;
+  o.hidden = {30};
+  o.dropout_sites = {1};
+  o.epochs = 100;
+  const TrainResult r = train_mlp(X, Y, {"a", "b"}, {"y"}, o, nullptr);
+  EXPECT_EQ(r.mlp.dropout_sites, std::vector<int>{1});
+  EXPECT_EQ(r.mlp.dropout_p, 0.2);
+  EXPECT_LT(r.test_mse[0], 0.05 * 5.0 / 3.0);  // var(y) = 5/3
+}
+
+TEST(ShippedModel, HeldOutMseIsBelowTheStatedBound) {
+  // Fresh data from the same plant, seed 99 (the model was trained on seed 1).
+  const std::string cfg_path = test::source_dir() + "/configs/datagen.json";
+  nlohmann::json cfg = merge_strict(datagen_defaults(), read_json_file(cfg_path), cfg_path);
+  cfg["seed"] = 99;
+  cfg["examples"] = {{"random_walk", 4000}, {"teleop", 4000}};
+  const auto data = generate_data(cfg, cfg_path, nullptr);
+  Eigen::MatrixXd X(data.size(), 5), Y(data.size(), 3);
+  for (std::size_t i = 0; i < data.size(); ++i) {
+    X.row(i) << data[i].x, data[i].y, data[i].theta, data[i].v, data[i].omega;
+    Y.row(i) << data[i].xdot, data[i].ydot, data[i].thetadot;
+  }
+  const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
+  const Eigen::VectorXd mse = evaluate_mse(m, X, Y);
+  // data/README.md states the bound: MSE < 0.03 (m/s)^2 or (rad/s)^2 per output.
+  for (int k = 0; k < 3; ++k) EXPECT_LT(mse[k], 0.03) << "output " << k;
+  std::cout << "shipped model held-out MSE: " << mse.transpose() << "\n";
+}
+
+TEST(ShippedModel, ItsDatasetIsRegeneratedBitExactlyByTheDocumentedCommand) {
+  const std::string dir = test::temp_dir("regen");
+  const auto r = test::run_command(test::exe() + " generate-data --config " + test::source_dir() +
+                                   "/configs/datagen.json --out " + dir + "/jackal_sim.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
+  EXPECT_EQ(sha256_hex(read_file(dir + "/jackal_sim.csv")), m.training["data_sha256"].get<std::string>());
+  EXPECT_EQ(m.training["examples"].get<int>(), 43628);
+}
+
+TEST(Sha256, KnownVectors) {
+  EXPECT_EQ(sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(sha256_hex(std::string(1000, 'a')).substr(0, 16), "41edece42d63e8d9");
+}
+
+}  // namespace
+}  // namespace dmpc

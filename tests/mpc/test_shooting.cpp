@@ -1,0 +1,131 @@
+#include <gtest/gtest.h>
+
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/mpc/shooting.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+Mlp kinematics_mlp(std::uint64_t seed) {
+  Mlp m = test::random_mlp({5, 30, 3}, Activation::Sigmoid, 0.2, seed);
+  m.input_names = {"x", "y", "theta", "v", "omega"};
+  m.output_names = {"xdot", "ydot", "thetadot"};
+  return m;
+}
+
+struct Case {
+  const char* name;
+  Integrator integ;
+  bool masked;
+  TerminalConstraint terminal;
+};
+
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+
+class ShootingGradients : public ::testing::TestWithParam<Case> {};
+
+TEST_P(ShootingGradients, CostAndConstraintsMatchCentralDifferences) {
+  const Case& c = GetParam();
+  const Mlp mlp = kinematics_mlp(31);
+  MpcSettings s;
+  s.N = 12;
+  s.integrator = c.integ;
+  s.terminal = c.terminal;
+  s.P << 30, 2, 1, 2, 40, -3, 1, -3, 5;  // a full symmetric P exercises the P + P' term
+  s.x_min = Vec3(-0.5, -INFINITY, -1.0);
+  s.x_max = Vec3(2.0, 1.5, INFINITY);
+  ShootingProblem prob(s, mlp);
+  DropoutMask mask;
+  Rng rng(8);
+  draw_mask(mlp, 0.2, rng, mask);
+  if (c.masked) prob.set_mask(&mask);
+  prob.set_initial_state(Vec3(0.1, -0.2, 0.4));
+  prob.set_reference(Vec3(0.5, 1.0, 3.0));  // near +-pi: exercises the wrapped heading error
+  const int n = prob.n();
+  for (int trial = 0; trial < 5; ++trial) {
+    Eigen::VectorXd z(n);
+    for (int i = 0; i < n; ++i) z[i] = rng.uniform(-1, 1);
+    // Cost.
+    Eigen::VectorXd g(n);
+    prob.cost(z.data(), g.data());
+    auto J = [&](const Eigen::VectorXd& zz) { return Eigen::VectorXd::Constant(1, prob.cost(zz.data(), nullptr)); };
+    const Eigen::MatrixXd g_fd = test::fd_jacobian(J, z);
+    EXPECT_LT(test::jacobian_error(g.transpose(), g_fd), 1e-6) << "cost, trial " << trial;
+    // Terminal constraint.
+    const int m = prob.n_terminal();
+    if (m > 0) {
+      Eigen::VectorXd cval(m);
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jac(m, n);
+      prob.terminal(z.data(), cval.data(), jac.data());
+      auto T = [&](const Eigen::VectorXd& zz) {
+        Eigen::VectorXd out(m);
+        prob.terminal(zz.data(), out.data(), nullptr);
+        return out;
+      };
+      EXPECT_LT(test::jacobian_error(jac, test::fd_jacobian(T, z)), 1e-6) << "terminal, trial " << trial;
+    }
+    // State box.
+    const int b = prob.n_state_box();
+    ASSERT_EQ(b, 4 * s.N);  // x_min for x and theta, x_max for x and y
+    Eigen::VectorXd bval(b);
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> bjac(b, n);
+    prob.state_box(z.data(), bval.data(), bjac.data());
+    auto Bf = [&](const Eigen::VectorXd& zz) {
+      Eigen::VectorXd out(b);
+      prob.state_box(zz.data(), out.data(), nullptr);
+      return out;
+    };
+    EXPECT_LT(test::jacobian_error(bjac, test::fd_jacobian(Bf, z)), 1e-6) << "box, trial " << trial;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Variants, ShootingGradients,
+                         ::testing::Values(Case{"EulerFull", Integrator::Euler, false, TerminalConstraint::None},
+                                           Case{"EulerMaskedEquality", Integrator::Euler, true, TerminalConstraint::Equality},
+                                           Case{"Rk4Full", Integrator::RK4, false, TerminalConstraint::Ball},
+                                           Case{"Rk4MaskedEquality", Integrator::RK4, true, TerminalConstraint::Equality}),
+                         [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
+
+TEST(ShootingGradients, CheckCatchesAWrongGradient) {
+  const Mlp mlp = kinematics_mlp(32);
+  MpcSettings s;
+  s.N = 10;
+  ShootingProblem prob(s, mlp);
+  prob.set_initial_state(Vec3::Zero());
+  prob.set_reference(Vec3(0, 1, 0));
+  Eigen::VectorXd z = Eigen::VectorXd::Constant(prob.n(), 0.3), g(prob.n());
+  prob.cost(z.data(), g.data());
+  auto J = [&](const Eigen::VectorXd& zz) { return Eigen::VectorXd::Constant(1, prob.cost(zz.data(), nullptr)); };
+  const Eigen::MatrixXd g_fd = test::fd_jacobian(J, z);
+  ASSERT_LT(test::jacobian_error(g.transpose(), g_fd), 1e-6);
+  // A 0.1 % error in one component of the gradient is caught.
+  Eigen::VectorXd g_bad = g;
+  g_bad[3] += 1e-3 * std::max(1.0, std::abs(g[3]));
+  EXPECT_GT(test::jacobian_error(g_bad.transpose(), g_fd), 1e-6);
+}
+
+TEST(Dynamics, Rk4StepJacobianMatchesFiniteDifferences) {
+  const Mlp mlp = kinematics_mlp(33);
+  NetworkDynamics dyn(mlp);
+  const Vec3 x(0.3, -0.1, 2.9);
+  const Vec2 u(0.4, -0.7);
+  Mat3 A;
+  Mat32 B;
+  for (Integrator integ : {Integrator::Euler, Integrator::RK4}) {
+    dyn.step(integ, 0.1, x, u, &A, &B);
+    auto fx = [&](const Eigen::VectorXd& xx) { return Eigen::VectorXd(dyn.step(integ, 0.1, Vec3(xx), u, nullptr, nullptr)); };
+    auto fu = [&](const Eigen::VectorXd& uu) { return Eigen::VectorXd(dyn.step(integ, 0.1, x, Vec2(uu), nullptr, nullptr)); };
+    EXPECT_LT(test::jacobian_error(A, test::fd_jacobian(fx, x)), 1e-8);
+    EXPECT_LT(test::jacobian_error(B, test::fd_jacobian(fu, u)), 1e-8);
+  }
+}
+
+TEST(Dynamics, RejectsAModelThatIsNotTheKinematics) {
+  Mlp m = kinematics_mlp(34);
+  m.output_names = {"vx", "vy", "w"};
+  EXPECT_THROW(check_kinematics_model(m, "w.json"), std::exception);
+}
+
+}  // namespace
+}  // namespace dmpc

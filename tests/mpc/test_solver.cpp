@@ -1,0 +1,115 @@
+#include <gtest/gtest.h>
+
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/mpc/solver.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+const Mlp& shipped() {
+  static const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
+  return m;
+}
+
+std::vector<double> constant_guess(int N, double v, double w) {
+  std::vector<double> g(2 * N);
+  for (int k = 0; k < N; ++k) {
+    g[2 * k] = v;
+    g[2 * k + 1] = w;
+  }
+  return g;
+}
+
+TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
+  MpcSettings s;
+  MpcSolver solver(s, shipped());
+  solver.problem().set_initial_state(Vec3::Zero());
+  solver.problem().set_reference(Vec3(0, 1, 0));
+  const auto guess = constant_guess(s.N, 0.3, 0.3);
+  const double J0 = solver.problem().cost(guess.data(), nullptr);
+  const SolveResult r = solver.solve(guess, guess);
+  EXPECT_TRUE(status_usable(r.status)) << status_name(r.status);
+  EXPECT_LT(r.cost, 0.8 * J0) << status_name(r.status) << " evals " << r.evaluations;
+  // First-order optimality for a box: the projected gradient vanishes (relative to the start).
+  std::vector<double> g0(2 * s.N), g(2 * s.N);
+  solver.problem().cost(guess.data(), g0.data());
+  std::vector<double> u = r.u;
+  solver.problem().cost(u.data(), g.data());
+  double g0max = 0.0, proj = 0.0;
+  for (int i = 0; i < 2 * s.N; ++i) {
+    g0max = std::max(g0max, std::abs(g0[i]));
+    const double lo = i % 2 ? s.u_min[1] : s.u_min[0], hi = i % 2 ? s.u_max[1] : s.u_max[0];
+    double pg = g[i];
+    if (u[i] <= lo + 1e-9) pg = std::min(0.0, pg);  // at the lower bound only a negative slope counts
+    if (u[i] >= hi - 1e-9) pg = std::max(0.0, pg);
+    proj = std::max(proj, std::abs(pg));
+  }
+  EXPECT_LT(proj, 1e-3 * g0max) << "projected gradient " << proj << " vs initial " << g0max;
+  for (int k = 0; k < s.N; ++k) {
+    EXPECT_GE(r.u[2 * k], s.u_min[0]);
+    EXPECT_LE(r.u[2 * k], s.u_max[0]);
+    EXPECT_GE(r.u[2 * k + 1], s.u_min[1]);
+    EXPECT_LE(r.u[2 * k + 1], s.u_max[1]);
+  }
+  EXPECT_GT(r.evaluations, 1);
+}
+
+TEST(Solver, TerminalEqualityIsCheckedIndependently) {
+  MpcSettings s;
+  s.terminal = TerminalConstraint::Equality;
+  s.maxeval = 500;
+  MpcSolver solver(s, shipped());
+  solver.problem().set_initial_state(Vec3(0, 0.8, 0));
+  solver.problem().set_reference(Vec3(0, 1, 0));
+  const auto guess = constant_guess(s.N, 0.3, 0.3);
+  const SolveResult r = solver.solve(guess, guess);
+  // Whatever SLSQP says, terminal_met is the recomputed violation against the tolerance.
+  EXPECT_EQ(r.terminal_met, r.terminal_violation <= s.terminal_tol);
+  std::vector<double> u = r.u;
+  EXPECT_NEAR(solver.problem().terminal_violation(u.data()), r.terminal_violation, 1e-15);
+}
+
+TEST(Solver, OverflowingNetworkGivesAFiniteFallbackAndNonFiniteStatus) {
+  Mlp m = shipped();
+  m.layers[1].W *= 1e306;  // outputs overflow to +-inf
+  MpcSettings s;
+  MpcSolver solver(s, m);
+  solver.problem().set_initial_state(Vec3::Zero());
+  solver.problem().set_reference(Vec3(0, 1, 0));
+  const auto guess = constant_guess(s.N, 0.3, 0.3);
+  const auto fallback = constant_guess(s.N, 0.1, -0.2);
+  const SolveResult r = solver.solve(guess, fallback);
+  EXPECT_EQ(r.status, SolveStatus::NonFinite);
+  EXPECT_FALSE(status_usable(r.status));
+  for (double v : r.u) EXPECT_TRUE(std::isfinite(v));
+  EXPECT_EQ(r.u, fallback);
+}
+
+TEST(Solver, TinyTimeLimitStillReturnsAFiniteIterate) {
+  MpcSettings s;
+  s.maxtime = 1e-9;
+  MpcSolver solver(s, shipped());
+  solver.problem().set_initial_state(Vec3::Zero());
+  solver.problem().set_reference(Vec3(0, 1, 0));
+  const auto guess = constant_guess(s.N, 0.3, 0.3);
+  const SolveResult r = solver.solve(guess, guess);
+  EXPECT_EQ(r.status, SolveStatus::MaxTime) << status_name(r.status);
+  for (double v : r.u) EXPECT_TRUE(std::isfinite(v));
+  EXPECT_TRUE(std::isfinite(r.cost));
+}
+
+TEST(Solver, ReusingOneSolverGivesTheSameAnswerAsAFreshOne) {
+  MpcSettings s;
+  MpcSolver a(s, shipped()), b(s, shipped());
+  for (auto* sv : {&a, &b}) sv->problem().set_reference(Vec3(1, 2, 0.78));
+  const auto guess = constant_guess(s.N, 0.3, 0.3);
+  a.problem().set_initial_state(Vec3(0.5, 0.5, 0.3));
+  a.solve(guess, guess);  // a has solved something else before
+  a.problem().set_initial_state(Vec3::Zero());
+  b.problem().set_initial_state(Vec3::Zero());
+  EXPECT_EQ(a.solve(guess, guess).u, b.solve(guess, guess).u);
+}
+
+}  // namespace
+}  // namespace dmpc
