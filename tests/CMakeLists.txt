@@ -10,3 +10,9 @@ target_compile_definitions(dropout_mpc_tests PRIVATE
   DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(dropout_mpc_tests dropout_mpc)
 gtest_discover_tests(dropout_mpc_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# PyTorch interop: runs where python3-torch is installed, skipped (exit 77) elsewhere.
+add_test(NAME torch_interop
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/torch/test_torch_interop.py
+                 $<TARGET_FILE:dropout_mpc> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/torch_interop)
+set_tests_properties(torch_interop PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

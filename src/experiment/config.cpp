@@ -21,7 +21,7 @@ const json& run_defaults() {
     "mpc": {
       "horizon": 20, "dt": 0.1, "integrator": "euler",
       "Q": [10.0, 10.0, 1.0], "R": [0.1, 0.1],
-      "terminal_cost": { "type": "dare", "scale": 10.0, "max_ratio": 10000.0 },
+      "terminal_cost": { "type": "dare", "scale": 50.0, "max_ratio": 100.0 },
       "terminal_constraint": { "type": "none", "radius": 0.05, "tol": 0.0001 },
       "u_min": [-1.0, -1.5], "u_max": [1.0, 1.5],
       "x_min": [null, null, null], "x_max": [null, null, null],

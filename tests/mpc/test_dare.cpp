@@ -80,7 +80,7 @@ TEST(TerminalCost, FallbackIsScaledQWithItsReasonRecorded) {
   const TerminalCost tc = terminal_cost(dyn, Integrator::Euler, 0.1, Vec3(0, 1, 0), Vec3(10, 10, 1), Vec2(0.1, 0.1), st);
   EXPECT_EQ(tc.source, "fallback_scaled_Q");
   EXPECT_FALSE(tc.reason.empty());
-  EXPECT_EQ(tc.P, Mat3(Vec3(100, 100, 10).asDiagonal()));
+  EXPECT_EQ(tc.P, Mat3(Vec3(500, 500, 50).asDiagonal()));  // the default fallback P = 50 Q
   EXPECT_NEAR(tc.Bd(0, 0), 0.1, 1e-15);
   EXPECT_NEAR(tc.Ad(1, 1), 1.0, 1e-15);
   // Made stabilizable (ydot depends on theta, as when driving), the DARE is used.

@@ -1,0 +1,33 @@
+#!/usr/bin/python3
+"""Prints a Markdown table of both controllers' results from run directories' summary.json.
+
+    /usr/bin/python3 scripts/results_table.py results/parking results/point_goal
+"""
+import json
+import os
+import sys
+
+
+def fmt(v, prec):
+    return "-" if v is None else f"{v:.{prec}f}"
+
+
+def main(dirs):
+    print("| scenario | controller | reached | time to goal [s] | final pos. err. [m] | final heading err. [rad] "
+          "| path length [m] | control effort | step median [ms] | step p95 [ms] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for d in dirs:
+        with open(os.path.join(d, "summary.json")) as f:
+            s = json.load(f)
+        for name in ("neural_mpc", "dropout_mpc"):
+            c = s["controllers"][name]
+            print(f"| {s['scenario']} | {name} | {'yes' if c['reached_goal'] else 'no'} | {fmt(c['time_to_goal'], 2)} "
+                  f"| {fmt(c['final_error']['position'], 4)} | {fmt(c['final_error']['heading'], 4)} "
+                  f"| {fmt(c['path_length'], 3)} | {fmt(c['control_effort'], 3)} "
+                  f"| {fmt(c['step_time_ms']['median'], 2)} | {fmt(c['step_time_ms']['p95'], 2)} |")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2:
+        sys.exit(__doc__)
+    main(sys.argv[1:])

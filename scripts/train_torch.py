@@ -1,0 +1,99 @@
+#!/usr/bin/python3
+"""Trains the paper's network in PyTorch on a dataset CSV (x,y,theta,v,omega,xdot,ydot,thetadot).
+
+    /usr/bin/python3 scripts/train_torch.py --data data/jackal_sim.csv --out model.pt \
+        [--export W.json] [--epochs 600] [--hidden 30] [--p 0.2] [--sites 0,1] [--lr 1e-3] \
+        [--batch 64] [--seed 0]
+
+The recipe follows the paper (and `dropout_mpc train`): seeded 80/20 split, input and output
+standardisation fitted on the training split, Sequential(Dropout, Linear, Sigmoid, Dropout,
+Linear), Adam, MSE on the standardised outputs. --sites picks where dropout sits (0 = on the
+input, 1 = on the hidden layer). The checkpoint holds the state dict, the scaling and the
+architecture, so scripts/export_torch.py turns it into a weights file; --export does that at once.
+The two trainers use different random streams, so their weights differ; their recipes do not.
+"""
+import argparse
+import csv
+import sys
+
+try:
+    import torch
+except ImportError:  # pragma: no cover
+    sys.exit("train_torch.py: PyTorch is not installed (Debian: scripts/setup.sh --with-torch)")
+
+INPUTS = ["x", "y", "theta", "v", "omega"]
+OUTPUTS = ["xdot", "ydot", "thetadot"]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--export")
+    ap.add_argument("--epochs", type=int, default=600)
+    ap.add_argument("--hidden", type=int, default=30)
+    ap.add_argument("--p", type=float, default=0.2)
+    ap.add_argument("--sites", default="0,1")
+    ap.add_argument("--lr", type=float, default=1e-3)
+    ap.add_argument("--batch", type=int, default=64)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args()
+    torch.manual_seed(a.seed)
+    with open(a.data, newline="") as f:
+        rows = list(csv.DictReader(f))
+    X = torch.tensor([[float(r[k]) for k in INPUTS] for r in rows], dtype=torch.float64)
+    Y = torch.tensor([[float(r[k]) for k in OUTPUTS] for r in rows], dtype=torch.float64)
+    perm = torch.randperm(len(X))
+    n_test = max(1, round(0.2 * len(X)))
+    tr, te = perm[n_test:], perm[:n_test]
+    mx, sx = X[tr].mean(0), X[tr].std(0, unbiased=False).clamp_min(1e-12)
+    my, sy = Y[tr].mean(0), Y[tr].std(0, unbiased=False).clamp_min(1e-12)
+    Zx, Zy = (X - mx) / sx, (Y - my) / sy
+    sites = [int(s) for s in a.sites.split(",") if s]
+    mods = []
+    if 0 in sites:
+        mods.append(torch.nn.Dropout(a.p))
+    mods += [torch.nn.Linear(5, a.hidden), torch.nn.Sigmoid()]
+    if 1 in sites:
+        mods.append(torch.nn.Dropout(a.p))
+    mods.append(torch.nn.Linear(a.hidden, 3))
+    net = torch.nn.Sequential(*mods).double()
+    opt = torch.optim.Adam(net.parameters(), lr=a.lr)
+    loss_fn = torch.nn.MSELoss()
+    for epoch in range(1, a.epochs + 1):
+        net.train()
+        order = tr[torch.randperm(len(tr))]
+        for i in range(0, len(order), a.batch):
+            b = order[i:i + a.batch]
+            opt.zero_grad()
+            loss = loss_fn(net(Zx[b]), Zy[b])
+            loss.backward()
+            opt.step()
+        if epoch % max(1, a.epochs // 10) == 0 or epoch == a.epochs:
+            net.eval()
+            with torch.no_grad():
+                test = loss_fn(net(Zx[te]), Zy[te]).item()
+            print(f"train_torch.py: epoch {epoch}/{a.epochs} test MSE {test:.4g} (scaled)", file=sys.stderr)
+    net.eval()
+    with torch.no_grad():
+        pred = net(Zx[te]) * sy + my
+        mse = ((pred - Y[te]) ** 2).mean(0).tolist()
+    ckpt = {"state_dict": net.state_dict(), "p": a.p, "sites": sites, "activation": "sigmoid",
+            "inputs": INPUTS, "outputs": OUTPUTS, "input_mean": mx.tolist(), "input_std": sx.tolist(),
+            "output_mean": my.tolist(), "output_std": sy.tolist(),
+            "training": {"trainer": "scripts/train_torch.py", "data": a.data, "epochs": a.epochs, "seed": a.seed,
+                         "test_mse": mse}}
+    torch.save(ckpt, a.out)
+    print(f"train_torch.py: wrote {a.out}; test MSE per output {mse}", file=sys.stderr)
+    if a.export:
+        sys.path.insert(0, __file__.rsplit("/", 1)[0])
+        import json
+        from export_torch import export
+        with open(a.export, "w") as f:
+            json.dump(export(ckpt), f, indent=1)
+            f.write("\n")
+        print(f"train_torch.py: exported {a.export}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

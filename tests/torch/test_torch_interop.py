@@ -1,0 +1,82 @@
+#!/usr/bin/python3
+"""Compares `dropout_mpc predict` with PyTorch on the same weights, for the full network and for
+the MC-dropout statistics. Exits 77 (CTest: skipped) with a printed reason where PyTorch is missing.
+
+    test_torch_interop.py DROPOUT_MPC_EXE SOURCE_DIR WORK_DIR
+"""
+import csv
+import math
+import os
+import subprocess
+import sys
+
+try:
+    import torch
+except ImportError:
+    print("SKIPPED: python3-torch is not installed (install it with scripts/setup.sh --with-torch)")
+    sys.exit(77)
+
+exe, src, work = sys.argv[1:4]
+os.makedirs(work, exist_ok=True)
+sys.path.insert(0, os.path.join(src, "scripts"))
+from export_torch import export  # noqa: E402
+
+torch.manual_seed(0)
+failures = []
+
+
+def check(cond, msg):
+    if not cond:
+        failures.append(msg)
+        print("FAIL:", msg)
+
+
+for sites in ([0, 1], [1]):
+    p = 0.2
+    mods = ([torch.nn.Dropout(p)] if 0 in sites else []) + [torch.nn.Linear(5, 30), torch.nn.Sigmoid()]
+    mods += ([torch.nn.Dropout(p)] if 1 in sites else []) + [torch.nn.Linear(30, 3)]
+    net = torch.nn.Sequential(*mods).double()
+    sd_path = os.path.join(work, f"model_{len(sites)}.pt")
+    torch.save(net.state_dict(), sd_path)
+    w_path = os.path.join(work, f"w_{len(sites)}.json")
+    subprocess.run([sys.executable, os.path.join(src, "scripts", "export_torch.py"), sd_path, w_path], check=True)
+    import json
+    with open(w_path) as f:
+        check(json.load(f)["dropout"]["sites"] == sites, f"inferred sites {sites}")
+
+    X = torch.rand(6, 5, dtype=torch.float64) * 4 - 2
+    in_path = os.path.join(work, "in.csv")
+    with open(in_path, "w") as f:
+        f.write("x,y,theta,v,omega\n")
+        for row in X.tolist():
+            f.write(",".join(repr(v) for v in row) + "\n")
+    K = 20000
+    out_path = os.path.join(work, "out.csv")
+    subprocess.run([exe, "predict", "--weights", w_path, "--input", in_path, "--out", out_path,
+                    "--samples", str(K), "--seed", "1"], check=True)
+    with open(out_path, newline="") as f:
+        rows = list(csv.DictReader(f))
+
+    net.eval()
+    with torch.no_grad():
+        full = net(X)
+    net.train()
+    with torch.no_grad():
+        draws = torch.stack([net(X) for _ in range(K)])  # K x rows x 3
+    mean, std = draws.mean(0), draws.std(0, unbiased=False)
+    for r, row in enumerate(rows):
+        for j, name in enumerate(["xdot", "ydot", "thetadot"]):
+            ours = float(row[name])
+            check(abs(ours - full[r, j].item()) <= 1e-12 * max(1.0, abs(ours)),
+                  f"sites {sites} row {r} {name}: full network {ours} vs torch {full[r, j].item()}")
+            # Two independent estimates of the same MC mean/std: difference within 6 standard errors.
+            se = std[r, j].item() / math.sqrt(K)
+            check(abs(float(row["mean_" + name]) - mean[r, j].item()) <= 6 * math.sqrt(2) * se + 1e-12,
+                  f"sites {sites} row {r} mean_{name}: {row['mean_' + name]} vs torch {mean[r, j].item()}")
+            check(abs(float(row["std_" + name]) / std[r, j].item() - 1) < 0.05,
+                  f"sites {sites} row {r} std_{name}: {row['std_' + name]} vs torch {std[r, j].item()}")
+
+if failures:
+    print(f"torch interop: {len(failures)} check(s) failed")
+    sys.exit(1)
+print("torch interop: predict matches PyTorch (full network exactly, MC-dropout mean/std statistically)")
