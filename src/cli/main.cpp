@@ -3,11 +3,17 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
+#include <cmath>
 #include <memory>
+#include <sstream>
 
 #include "dropout_mpc/experiment/data_commands.hpp"
 #include "dropout_mpc/experiment/predict.hpp"
 #include "dropout_mpc/experiment/run.hpp"
+#include "dropout_mpc/experiment/sweep.hpp"
+#include "dropout_mpc/util/interrupt.hpp"
+#include <filesystem>
+#include <vector>
 #include <unistd.h>
 #include <iomanip>
 #include "dropout_mpc/util/error.hpp"
@@ -84,6 +90,105 @@ void setup_run(CLI::App& app) {
   });
 }
 
+std::string self_exe() {
+  std::error_code ec;
+  const auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) throw dmpc::RuntimeFailure("cannot locate the dropout_mpc executable (/proc/self/exe)");
+  return p.string();
+}
+
+std::string format_eta(double s) {
+  if (!std::isfinite(s)) return "?";
+  const long long t = static_cast<long long>(s + 0.5);
+  std::ostringstream o;
+  if (t >= 3600) o << t / 3600 << "h" << std::setw(2) << std::setfill('0') << (t % 3600) / 60 << "m";
+  else if (t >= 60) o << t / 60 << "m" << std::setw(2) << std::setfill('0') << t % 60 << "s";
+  else o << t << "s";
+  return o.str();
+}
+
+struct SweepCli {
+  std::string config, out, emit;
+  std::vector<std::string> bases, grids, sets;
+  std::string seeds;
+  int jobs = -1;
+};
+
+void setup_sweep(CLI::App& app) {
+  auto opt = std::make_shared<SweepCli>();
+  auto* sub = app.add_subcommand("sweep", "Run (or emit) the cartesian product of config keys x seeds x scenarios");
+  auto* cfg = sub->add_option("--config", opt->config, "sweep config JSON (scenarios, grid, seeds, set, out, jobs)");
+  auto* base = sub->add_option("--base", opt->bases, "base experiment config (repeatable: one per scenario)");
+  cfg->excludes(base);
+  sub->add_option("--grid", opt->grids, "key=v1,v2,... (repeatable), e.g. ensemble.M=1,5,10");
+  sub->add_option("--seeds", opt->seeds, "seeds, e.g. 0-19 or 0,3,7 (default 0)");
+  sub->add_option("--set", opt->sets, "fixed override for every job (repeatable)");
+  sub->add_option("--out", opt->out, "sweep directory (default: the config's out, else results/sweep)");
+  sub->add_option("--jobs", opt->jobs, "worker processes (default: the config's jobs, else all cores)");
+  sub->add_option("--emit-jobs", opt->emit, "write one self-contained run command per pending job to this file, run nothing");
+  sub->callback([opt] {
+    dmpc::SweepSpec spec;
+    if (!opt->config.empty()) {
+      if (!opt->grids.empty()) throw dmpc::InputError("--grid: not allowed with --config (put the grid in the file)");
+      spec = dmpc::load_sweep_spec(opt->config);
+    } else {
+      if (opt->bases.empty()) throw dmpc::InputError("sweep: give --config FILE or --base CONFIG with --grid");
+      spec.scenarios = opt->bases;
+      for (const auto& g : opt->grids) spec.grid.push_back(dmpc::parse_grid_arg(g));
+    }
+    if (!opt->seeds.empty()) spec.seeds = dmpc::parse_seeds(opt->seeds, "--seeds");
+    spec.sets.insert(spec.sets.end(), opt->sets.begin(), opt->sets.end());
+    if (!opt->out.empty()) spec.out = opt->out;
+    if (opt->jobs >= 0) spec.jobs = opt->jobs;
+    const auto jobs = dmpc::expand_jobs(spec);
+    const std::string exe = self_exe();
+    if (!opt->emit.empty()) {
+      const std::size_t n = dmpc::emit_jobs(spec, jobs, exe, opt->emit);
+      std::cerr << "sweep: wrote " << n << " job commands (" << jobs.size() - n << " already done) to " << opt->emit
+                << "; gather results with: dropout_mpc summarize " << spec.out << "\n";
+      return;
+    }
+    const bool tty = ::isatty(2) == 1;
+    std::size_t last_decile = 0;
+    auto progress = [&](const dmpc::SweepProgress& p) {
+      const std::size_t todo = p.total - p.skipped;
+      const std::size_t finished = p.done + p.failed;
+      const double eta = finished ? p.elapsed_s / finished * (todo - finished) : NAN;
+      std::ostringstream line;
+      const int width = 30;
+      const int filled = todo ? static_cast<int>(width * finished / todo) : width;
+      line << "[" << std::string(filled, '#') << std::string(width - filled, '.') << "] " << finished << "/" << todo
+           << " jobs, " << p.failed << " failed, " << p.running << " running, " << p.skipped << " skipped (done before), ETA "
+           << format_eta(eta);
+      if (tty) {
+        std::cerr << "\r" << line.str() << "   " << std::flush;
+      } else {
+        const std::size_t decile = todo ? 10 * finished / todo : 10;
+        if (decile != last_decile || finished == todo) std::cerr << line.str() << "\n";
+        last_decile = decile;
+      }
+    };
+    const auto res = dmpc::run_sweep(spec, jobs, exe, spec.jobs, progress);
+    if (tty) std::cerr << "\n";
+    std::cout << dmpc::summarize_sweep(spec.out);
+    std::cout << "sweep: " << res.progress.done << " jobs run, " << res.progress.skipped << " skipped, "
+              << res.progress.failed << " failed in " << std::fixed << std::setprecision(1) << res.progress.elapsed_s
+              << " s; " << spec.out << "/summary.csv\n";
+    for (const auto& f : res.failed_jobs) std::cerr << "sweep: failed: " << f << " (see " << spec.out << "/logs/)\n";
+    if (!res.failed_jobs.empty()) throw dmpc::RuntimeFailure(std::to_string(res.failed_jobs.size()) + " job(s) failed");
+  });
+}
+
+void setup_summarize(CLI::App& app) {
+  auto dir = std::make_shared<std::string>();
+  auto* sub = app.add_subcommand("summarize", "Gather the finished jobs of a sweep into SWEEP_DIR/summary.csv");
+  sub->add_option("dir", *dir, "sweep directory")->required();
+  sub->callback([dir] {
+    std::cout << dmpc::summarize_sweep(*dir);
+    std::cout << "summarize: wrote " << *dir << "/summary.csv\n";
+  });
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -94,11 +199,17 @@ int main(int argc, char** argv) {
   setup_dataset(app);
   setup_train(app);
   setup_run(app);
+  setup_sweep(app);
+  setup_summarize(app);
+  dmpc::install_interrupt_handlers();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
+  } catch (const dmpc::Interrupted& e) {
+    std::cerr << "\ninterrupted (signal " << dmpc::interrupt_signal() << "): partial results removed\n";
+    return 130;
   } catch (const dmpc::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;

@@ -14,6 +14,7 @@
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/interrupt.hpp"
 
 namespace dmpc {
 
@@ -113,6 +114,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
       break;
     }
     if (step >= max_steps) break;
+    throw_if_interrupted();
     const bool keep = std::find(cfg.horizon_steps.begin(), cfg.horizon_steps.end(), step) != cfg.horizon_steps.end();
     const auto t0 = std::chrono::steady_clock::now();
     const StepOutcome out = ctrl.step(step, x, keep);
@@ -192,6 +194,8 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   return m;
 }
 
+json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const std::function<void(const Progress&)>& progress);
+
 json summary_entry(const json& m) {
   json s;
   for (const char* k : {"reached_goal", "time_to_goal", "steps", "final_error", "path_length", "control_effort",
@@ -218,6 +222,17 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
     if (ec) throw RuntimeFailure(cfg.out_dir + ": cannot remove (" + ec.message() + ")");
   }
   make_directories(cfg.out_dir);
+  try {
+    return run_into(cfg, mlp, progress);
+  } catch (...) {
+    // Interrupted or failed: leave no partial run directory that could look complete.
+    fs::remove_all(dir, ec);
+    throw;
+  }
+}
+
+namespace {
+json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const std::function<void(const Progress&)>& progress) {
   write_file_atomic(cfg.out_dir + "/config.json", cfg.resolved.dump(2) + "\n");
 
   NetworkDynamics full(mlp);
@@ -234,9 +249,10 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
     const json m = run_controller(cfg, mlp, tc, name, cfg.out_dir + "/" + name, progress);
     summary["controllers"][name] = summary_entry(m);
   }
-  write_file_atomic(cfg.out_dir + "/summary.json", summary.dump(2) + "\n");
+  write_file_atomic(cfg.out_dir + "/summary.json", summary.dump(2) + "\n");  // last: the run is complete
   return summary;
 }
+}  // namespace
 
 std::string format_summary(const json& s) {
   std::ostringstream o;

@@ -89,7 +89,7 @@ TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
   const json summary = json::parse(test::slurp(dir + "/run/summary.json"));
   const json cfg = json::parse(test::slurp(dir + "/run/config.json"));
   EXPECT_EQ(cfg["ensemble"]["M"], 10);
-  EXPECT_EQ(cfg["ensemble"]["xi"], 0.3);
+  EXPECT_NEAR(cfg["ensemble"]["xi"].get<double>(), 0.3, 1e-15);  // unset: 1 - lambda
   for (const std::string ctrl : {"neural_mpc", "dropout_mpc"}) {
     const std::string d = dir + "/run/" + ctrl;
     const json m = json::parse(test::slurp(d + "/metrics.json"));
@@ -152,13 +152,19 @@ TEST(Run, BothControllersSeeTheSameNoiseAndLambdaOneIsNeuralMpc) {
   const json cfg = json::parse(test::slurp(dir + "/run/config.json"));
   EXPECT_EQ(cfg["ensemble"]["M"], 3);
   EXPECT_EQ(cfg["ensemble"]["lambda"], 1);
-  // parking.json sets xi = 0.3, so this is not neural MPC: xi is only 1 - lambda when unset.
-  EXPECT_EQ(cfg["ensemble"]["xi"], 0.3);
+  // xi is unset in parking.json, so it resolves to 1 - lambda = 0: plain neural MPC.
+  EXPECT_EQ(cfg["ensemble"]["xi"], 0.0);
   const auto r2 = run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.lambda=1 --set "
                       "ensemble.xi=0 --set ensemble.M=3 --out " + dir + "/run2");
   ASSERT_EQ(r2.exit_code, 0) << r2.output;
   // With lambda = 1, xi = 0 Dropout MPC applies u_nn: the same closed loop as neural MPC.
   EXPECT_EQ(test::slurp(dir + "/run2/neural_mpc/trajectory.csv"), test::slurp(dir + "/run2/dropout_mpc/trajectory.csv"));
+  EXPECT_EQ(test::slurp(dir + "/run/neural_mpc/trajectory.csv"), test::slurp(dir + "/run/dropout_mpc/trajectory.csv"));
+  // With xi set explicitly, lambda = 1 is not neural MPC.
+  const auto r3 = run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.lambda=1 --set "
+                      "ensemble.xi=0.3 --set ensemble.M=3 --out " + dir + "/run3");
+  ASSERT_EQ(r3.exit_code, 0) << r3.output;
+  EXPECT_NE(test::slurp(dir + "/run3/neural_mpc/inputs.csv"), test::slurp(dir + "/run3/dropout_mpc/inputs.csv"));
   EXPECT_EQ(test::read_text_csv(dir + "/run2/dropout_mpc/members.csv").rows.size(),
             3 * test::read_text_csv(dir + "/run2/dropout_mpc/inputs.csv").rows.size());
 }

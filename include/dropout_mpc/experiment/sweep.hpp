@@ -1,0 +1,80 @@
+#pragma once
+/// @file sweep.hpp
+/// Parameter sweeps: the cartesian product of dotted config keys x seeds x scenarios, each job an
+/// ordinary run directory SWEEP_DIR/<scenario>/<name>, run locally on worker processes
+/// (resumable: a job is done when its summary.json, written last, exists), or emitted as a list of
+/// self-contained `dropout_mpc run` commands for GNU parallel or a Slurm array.
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace dmpc {
+
+struct SweepSpec {
+  std::vector<std::string> scenarios;  ///< base config files, one per scenario
+  std::vector<std::pair<std::string, std::vector<nlohmann::json>>> grid;  ///< dotted key -> values
+  std::vector<long long> seeds = {0};
+  std::vector<std::string> sets;  ///< fixed "key=value" overrides for every job
+  std::string out = "results/sweep";
+  int jobs = 0;  ///< worker processes, 0 = all cores
+};
+
+/// Reads a sweep config: {"scenarios": [...], "grid": {"key": [values]}, "seeds": [..] | "0-9",
+/// "set": [...], "out": "...", "jobs": N}. Errors name the file and key.
+SweepSpec load_sweep_spec(const std::string& path);
+
+/// "ensemble.M=1,5,10" -> (key, [1, 5, 10]); values are JSON, bare words strings.
+std::pair<std::string, std::vector<nlohmann::json>> parse_grid_arg(const std::string& arg);
+/// "0-19" or "0,3,7" (or a mix "0-3,9") -> seeds.
+std::vector<long long> parse_seeds(const std::string& text, const std::string& origin);
+
+struct SweepJob {
+  std::string scenario;  ///< scenario.name of the base config
+  std::string config;    ///< base config path
+  std::string name;      ///< stable name from the parameters, e.g. "ensemble.M=10_ensemble.lambda=0.7_seed=3"
+  std::string dir;       ///< SWEEP_DIR/<scenario>/<name>
+  long long seed = 0;
+  std::vector<std::pair<std::string, nlohmann::json>> params;
+  std::vector<std::string> overrides;  ///< --set arguments of this job (spec.sets, then params)
+};
+
+/// Expands the grid, validating every job's config (a bad key or value fails before anything runs).
+std::vector<SweepJob> expand_jobs(const SweepSpec& spec);
+
+/// The stable job name of a parameter set.
+std::string job_name(const std::vector<std::pair<std::string, nlohmann::json>>& params, long long seed);
+
+/// True when the job's run directory is complete.
+bool job_done(const SweepJob& job);
+
+/// One `run` command line for the job, self-contained: absolute executable and working directory.
+std::string job_command(const SweepJob& job, const std::string& exe, const std::string& cwd);
+
+struct SweepProgress {
+  std::size_t total = 0, skipped = 0, done = 0, failed = 0, running = 0;
+  double elapsed_s = 0.0;
+};
+
+struct SweepResult {
+  SweepProgress progress;
+  std::vector<std::string> failed_jobs;
+};
+
+/// Runs the jobs that are not done on `workers` child processes of `exe` (each `run` with
+/// ensemble.threads = 1 unless the spec sets it). Writes SWEEP_DIR/sweep.json first and
+/// SWEEP_DIR/summary.csv at the end. Child output goes to SWEEP_DIR/logs/. On SIGINT/SIGTERM the
+/// running children are stopped and their partial directories removed, then Interrupted is thrown.
+SweepResult run_sweep(const SweepSpec& spec, const std::vector<SweepJob>& jobs, const std::string& exe, int workers,
+                      const std::function<void(const SweepProgress&)>& progress);
+
+/// Writes sweep.json into the sweep directory and the commands of the jobs not yet done to
+/// `path`; returns how many were written.
+std::size_t emit_jobs(const SweepSpec& spec, const std::vector<SweepJob>& jobs, const std::string& exe,
+                      const std::string& path);
+
+/// Gathers every complete job under `dir` into dir/summary.csv; returns a Markdown table of the
+/// means over seeds per scenario and parameter set.
+std::string summarize_sweep(const std::string& dir);
+
+}  // namespace dmpc

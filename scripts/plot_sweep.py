@@ -1,0 +1,110 @@
+#!/usr/bin/python3
+"""Draws a sweep's metrics against M and lambda from SWEEP_DIR/summary.csv.
+
+    /usr/bin/python3 scripts/plot_sweep.py SWEEP_DIR [--x ensemble.M] [--hue ensemble.lambda]
+
+For each scenario it writes into SWEEP_DIR:
+  sweep_<scenario>_lines.png    Dropout MPC metrics against --x, one line per --hue value:
+                                the mean over seeds with a +-1 std band (success rate: the fraction)
+  sweep_<scenario>_heatmaps.png heatmaps over --x x --hue of the seed means
+Other grid keys, if any, are averaged over.
+"""
+import argparse
+import csv
+import math
+import os
+import sys
+from collections import defaultdict
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+METRICS = [
+    ("dropout_mpc_reached", "success rate"),
+    ("dropout_mpc_time_to_goal", "time to goal [s]"),
+    ("dropout_mpc_final_error_norm", "final error norm"),
+    ("dropout_mpc_control_effort", "control effort"),
+    ("dropout_mpc_mean_std_x", "mean std of next x [m]"),
+    ("dropout_mpc_step_median_ms", "median step time [ms]"),
+]
+
+
+def num(v):
+    try:
+        return float(v)
+    except ValueError:
+        return math.nan
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("dir")
+    ap.add_argument("--x", default="ensemble.M")
+    ap.add_argument("--hue", default="ensemble.lambda")
+    a = ap.parse_args()
+    path = os.path.join(a.dir, "summary.csv")
+    if not os.path.exists(path):
+        sys.exit(f"plot_sweep.py: {path}: not found (run `dropout_mpc summarize {a.dir}`)")
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        sys.exit(f"plot_sweep.py: {path}: no finished jobs")
+    for key in (a.x, a.hue):
+        if key not in rows[0]:
+            sys.exit(f"plot_sweep.py: {path}: no column '{key}' (grid keys: {list(rows[0])[3:]})")
+    for scenario in sorted(set(r["scenario"] for r in rows)):
+        sel = [r for r in rows if r["scenario"] == scenario]
+        xs = sorted(set(num(r[a.x]) for r in sel))
+        hues = sorted(set(num(r[a.hue]) for r in sel))
+        cells = defaultdict(list)
+        for r in sel:
+            cells[(num(r[a.x]), num(r[a.hue]))].append(r)
+
+        def stat(rs, key):
+            v = np.array([num(r[key]) for r in rs])
+            v = v[np.isfinite(v)]
+            return (v.mean(), v.std()) if v.size else (math.nan, math.nan)
+
+        fig, axes = plt.subplots(2, 3, figsize=(14, 7.5))
+        for ax, (key, label) in zip(axes.flat, METRICS):
+            for hue in hues:
+                m = np.array([stat(cells[(x, hue)], key)[0] for x in xs])
+                s = np.array([stat(cells[(x, hue)], key)[1] for x in xs])
+                ax.plot(xs, m, marker="o", label=f"{a.hue.split('.')[-1]} = {hue:g}")
+                if key != "dropout_mpc_reached":
+                    ax.fill_between(xs, m - s, m + s, alpha=0.15)
+            ax.set_xlabel(a.x)
+            ax.set_ylabel(label)
+            ax.grid(True, alpha=0.3)
+        axes.flat[0].legend(fontsize=8)
+        fig.suptitle(f"{scenario}: Dropout MPC over seeds (mean, band = +-1 std)")
+        fig.tight_layout()
+        fig.savefig(os.path.join(a.dir, f"sweep_{scenario}_lines.png"), dpi=110)
+        plt.close(fig)
+
+        fig, axes = plt.subplots(2, 3, figsize=(14, 7.5))
+        for ax, (key, label) in zip(axes.flat, METRICS):
+            grid = np.array([[stat(cells[(x, hue)], key)[0] for x in xs] for hue in hues])
+            im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+            ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+            ax.set_yticks(range(len(hues)), [f"{h:g}" for h in hues])
+            ax.set_xlabel(a.x)
+            ax.set_ylabel(a.hue)
+            ax.set_title(label, fontsize=10)
+            for i in range(len(hues)):
+                for j in range(len(xs)):
+                    if np.isfinite(grid[i, j]):
+                        ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center", fontsize=7, color="w")
+            fig.colorbar(im, ax=ax)
+        fig.suptitle(f"{scenario}: Dropout MPC, seed means")
+        fig.tight_layout()
+        fig.savefig(os.path.join(a.dir, f"sweep_{scenario}_heatmaps.png"), dpi=110)
+        plt.close(fig)
+    print(f"plot_sweep.py: figures written to {a.dir}")
+
+
+if __name__ == "__main__":
+    main()

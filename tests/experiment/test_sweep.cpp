@@ -1,0 +1,176 @@
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "dropout_mpc/experiment/sweep.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string in_source(const std::string& cmd) { return "cd " + test::source_dir() + " && " + cmd; }
+
+TEST(Sweep, ExpandsTheCartesianProductWithStableNames) {
+  SweepSpec s;
+  s.scenarios = {test::source_dir() + "/configs/parking.json", test::source_dir() + "/configs/point_goal.json"};
+  s.grid = {parse_grid_arg("ensemble.M=1,2"), parse_grid_arg("ensemble.lambda=0.5,1")};
+  s.seeds = parse_seeds("0,3", "--seeds");
+  s.sets = {"scenario.max_time=1"};
+  s.out = "/tmp/sw";
+  const auto jobs = expand_jobs(s);
+  ASSERT_EQ(jobs.size(), 2u * 2u * 2u * 2u);
+  EXPECT_EQ(jobs[0].scenario, "parking");
+  EXPECT_EQ(jobs[0].name, "ensemble.M=1_ensemble.lambda=0.5_seed=0");
+  EXPECT_EQ(jobs[0].dir, "/tmp/sw/parking/ensemble.M=1_ensemble.lambda=0.5_seed=0");
+  EXPECT_EQ(jobs[1].name, "ensemble.M=1_ensemble.lambda=0.5_seed=3");
+  EXPECT_EQ(jobs[2].name, "ensemble.M=2_ensemble.lambda=0.5_seed=0");  // the first key varies fastest
+  EXPECT_EQ(jobs[4].name, "ensemble.M=1_ensemble.lambda=1_seed=0");
+  EXPECT_EQ(jobs[8].scenario, "point_goal");
+  EXPECT_EQ(jobs[3].overrides, (std::vector<std::string>{"ensemble.threads=1", "scenario.max_time=1", "ensemble.M=2",
+                                                          "ensemble.lambda=0.5", "plant.seed=3", "ensemble.seed=3"}));
+  // The same spec gives the same names: resumable.
+  const auto again = expand_jobs(s);
+  for (std::size_t i = 0; i < jobs.size(); ++i) EXPECT_EQ(jobs[i].dir, again[i].dir);
+  // Every job is validated before anything runs.
+  SweepSpec bad = s;
+  bad.grid = {parse_grid_arg("ensemble.lamda=0.5")};
+  try {
+    expand_jobs(bad);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--set: ensemble.lamda: unknown key"), std::string::npos) << e.what();
+  }
+  bad.grid = {parse_grid_arg("ensemble.M=-2")};
+  EXPECT_THROW(expand_jobs(bad), InputError);
+}
+
+TEST(Sweep, SeedsAndGridArguments) {
+  EXPECT_EQ(parse_seeds("0-3", "x"), (std::vector<long long>{0, 1, 2, 3}));
+  EXPECT_EQ(parse_seeds("5,1-2,9", "x"), (std::vector<long long>{5, 1, 2, 9}));
+  EXPECT_THROW(parse_seeds("3-1", "x"), InputError);
+  EXPECT_THROW(parse_seeds("a", "x"), InputError);
+  EXPECT_THROW(parse_seeds("1,1", "x"), InputError);
+  const auto g = parse_grid_arg("mpc.integrator=euler,rk4");
+  EXPECT_EQ(g.second, (std::vector<json>{"euler", "rk4"}));
+  EXPECT_THROW(parse_grid_arg("ensemble.M"), InputError);
+}
+
+std::vector<std::string> done_jobs(const std::string& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.path().filename() == "summary.json" && e.path().parent_path().parent_path() != fs::path(dir))
+      out.push_back(e.path().parent_path().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+const std::string kSmall =
+    " --base configs/parking.json --grid ensemble.M=1,2 --grid ensemble.lambda=0.6,0.8,1.0 --seeds 0-1 "
+    "--set scenario.max_time=1.2 --jobs 2 --out ";
+
+TEST(Sweep, ResumeAfterAKilledSweepLosesOnlyTheJobsInFlight) {
+  const std::string dir = test::temp_dir("resume") + "/sweep";
+  // Start the sweep in its own process group, kill the whole group mid-way with SIGKILL.
+  const std::string start = in_source("setsid " + test::exe() + " sweep" + kSmall + dir + " > /dev/null 2>&1 & echo $!");
+  const auto r = test::run_command(start);
+  const int pid = std::stoi(r.output);
+  std::size_t before = 0;
+  for (int i = 0; i < 600 && before < 3; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (fs::exists(dir)) before = done_jobs(dir).size();
+  }
+  test::run_command("kill -KILL -" + std::to_string(pid));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const auto done_before = done_jobs(dir);
+  ASSERT_GE(done_before.size(), 3u);
+  ASSERT_LT(done_before.size(), 12u) << "the sweep finished before it was killed; the test needs slower jobs";
+  std::map<std::string, fs::file_time_type> stamps;
+  for (const auto& d : done_before) stamps[d] = fs::last_write_time(d + "/summary.json");
+  // Rerun: the done jobs are skipped, the rest (including the killed partial ones) are redone.
+  const auto rerun = test::run_command(in_source(test::exe() + " sweep" + kSmall + dir));
+  ASSERT_EQ(rerun.exit_code, 0) << rerun.output;
+  const std::string expect = "sweep: " + std::to_string(12 - done_before.size()) + " jobs run, " +
+                             std::to_string(done_before.size()) + " skipped, 0 failed";
+  EXPECT_NE(rerun.output.find(expect), std::string::npos) << rerun.output;
+  EXPECT_EQ(done_jobs(dir).size(), 12u);
+  for (const auto& [d, t] : stamps) EXPECT_EQ(fs::last_write_time(d + "/summary.json"), t) << d << " was redone";
+  // Every job directory is complete.
+  for (const auto& e : fs::directory_iterator(dir + "/parking")) EXPECT_TRUE(fs::exists(e.path() / "summary.json")) << e.path();
+}
+
+TEST(Sweep, SigtermStopsTheSweepAndRemovesThePartialJobs) {
+  const std::string dir = test::temp_dir("term") + "/sweep";
+  const auto r = test::run_command(in_source(test::exe() + " sweep" + kSmall + dir + " > " + dir + ".out 2>&1 & echo $!"));
+  const int pid = std::stoi(r.output);
+  for (int i = 0; i < 600; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (fs::exists(dir) && done_jobs(dir).size() >= 1) break;
+  }
+  test::run_command("kill -TERM " + std::to_string(pid));
+  const auto w = test::run_command("while kill -0 " + std::to_string(pid) + " 2>/dev/null; do sleep 0.05; done; cat " + dir + ".out");
+  EXPECT_NE(w.output.find("interrupted (signal 15): partial results removed"), std::string::npos) << w.output;
+  for (const auto& e : fs::directory_iterator(dir + "/parking")) EXPECT_TRUE(fs::exists(e.path() / "summary.json")) << e.path();
+}
+
+TEST(Sweep, SummaryCsvHoldsOneRowPerJobWithItsParametersAndMetrics) {
+  const std::string dir = test::temp_dir("csv") + "/sweep";
+  const auto r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --base configs/point_goal.json "
+                                             "--grid ensemble.M=2 --grid ensemble.lambda=0.7,1 --seeds 4 "
+                                             "--set scenario.max_time=0.6 --out " + dir));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto t = test::read_text_csv(dir + "/summary.csv");
+  ASSERT_EQ(t.rows.size(), 4u);
+  const std::vector<std::string> head = {"scenario", "job", "seed", "ensemble.M", "ensemble.lambda", "neural_mpc_reached",
+                                         "neural_mpc_time_to_goal", "neural_mpc_final_position_error"};
+  EXPECT_EQ(std::vector<std::string>(t.header.begin(), t.header.begin() + head.size()), head);
+  EXPECT_EQ(t.header.size(), 5u + 2u * 13u);
+  EXPECT_EQ(t.rows[0][0], "parking");
+  EXPECT_EQ(t.rows[0][1], "ensemble.M=2_ensemble.lambda=0.7_seed=4");
+  EXPECT_EQ(t.rows[0][2], "4");
+  EXPECT_EQ(t.rows[0][3], "2");
+  EXPECT_EQ(t.rows[0][4], "0.7");
+  EXPECT_EQ(t.rows[1][4], "1");
+  EXPECT_EQ(t.rows[2][0], "point_goal");
+  // The metrics are those of the job's summary.json.
+  const json s = json::parse(test::slurp(dir + "/point_goal/ensemble.M=2_ensemble.lambda=1_seed=4/summary.json"));
+  const std::size_t c = t.col("dropout_mpc_path_length");
+  EXPECT_EQ(std::stod(t.rows[3][c]), s["controllers"]["dropout_mpc"]["path_length"].get<double>());
+  EXPECT_EQ(t.rows[3][t.col("dropout_mpc_reached")], "0");   // 0.6 s is too short to arrive
+  EXPECT_EQ(t.rows[3][t.col("dropout_mpc_time_to_goal")], "nan");
+  // summarize regenerates the same file.
+  const std::string first = test::slurp(dir + "/summary.csv");
+  ASSERT_EQ(test::run_command(test::exe() + " summarize " + dir).exit_code, 0);
+  EXPECT_EQ(test::slurp(dir + "/summary.csv"), first);
+}
+
+TEST(Sweep, EmittedJobListRunsThroughGnuParallel) {
+  const std::string dir = test::temp_dir("parallel");
+  const std::string sweep = dir + "/sweep";
+  auto r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --grid ensemble.M=1,2 --seeds 0-1 "
+                                       "--set scenario.max_time=0.5 --out " + sweep + " --emit-jobs " + dir + "/jobs.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string jobs = test::slurp(dir + "/jobs.txt");
+  EXPECT_EQ(std::count(jobs.begin(), jobs.end(), '\n'), 4);
+  EXPECT_NE(jobs.find(" run --config 'configs/parking.json' --out '" + sweep + "/parking/ensemble.M=1_seed=0' --force"),
+            std::string::npos) << jobs;
+  EXPECT_FALSE(fs::exists(sweep + "/parking"));  // nothing ran
+  // Run the list from elsewhere: each line is self-contained.
+  r = test::run_command("cd / && parallel --will-cite --jobs 2 < " + dir + "/jobs.txt");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_command(test::exe() + " summarize " + sweep);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(test::read_text_csv(sweep + "/summary.csv").rows.size(), 4u);
+  // Emitting again lists only what is not done.
+  r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --grid ensemble.M=1,2 --seeds 0-1 "
+                                  "--set scenario.max_time=0.5 --out " + sweep + " --emit-jobs " + dir + "/jobs2.txt"));
+  EXPECT_NE(r.output.find("wrote 0 job commands (4 already done)"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace dmpc
