@@ -34,6 +34,16 @@ target_link_libraries(dropout_mpc_lib PUBLIC Eigen3::Eigen NLopt::nlopt nlohmann
 add_executable(dropout_mpc src/cli/main.cpp)
 target_link_libraries(dropout_mpc PRIVATE dropout_mpc_lib CLI11::CLI11)
 
+# Benchmarks (Google Benchmark): built with the project when the library is present, not tests.
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(dropout_mpc_bench bench/bench_main.cpp)
+  target_link_libraries(dropout_mpc_bench PRIVATE dropout_mpc_lib benchmark::benchmark)
+  target_compile_definitions(dropout_mpc_bench PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+else()
+  message(STATUS "Google Benchmark not found: dropout_mpc_bench is not built")
+endif()
+
 if(DROPOUT_MPC_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

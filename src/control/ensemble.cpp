@@ -36,10 +36,7 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
   o.terminal_met = r.terminal_met;
   o.terminal_violation = r.terminal_violation;
   o.evaluations = r.evaluations;
-  if (keep_horizon) {
-    prob.rollout(r.u.data());
-    o.horizon = prob.states();
-  }
+  if (keep_horizon) o.horizon = prob.states();  // the rollout of r.u (see MpcSolver::solve)
   // Warm start of the next step: this solution shifted by one knot, the last knot repeated.
   auto& w = warm_[i];
   const int n = 2 * mpc_.N;

@@ -19,14 +19,14 @@ const json& run_defaults() {
                "u_limit": [2.0, 4.0], "seed": 0 },
     "control": { "period": 0.1 },
     "mpc": {
-      "horizon": 20, "dt": 0.1, "integrator": "euler",
+      "horizon": 20, "blocks": 0, "dt": 0.1, "integrator": "euler",
       "Q": [10.0, 10.0, 1.0], "R": [0.1, 0.1],
       "terminal_cost": { "type": "dare", "scale": 50.0, "max_ratio": 100.0 },
       "terminal_constraint": { "type": "none", "radius": 0.05, "tol": 0.0001 },
       "u_min": [-1.0, -1.5], "u_max": [1.0, 1.5],
       "x_min": [null, null, null], "x_max": [null, null, null],
       "initial_guess": [0.3, 0.3],
-      "solver": { "xtol_rel": 1e-6, "ftol_rel": 1e-8, "maxeval": 200, "maxtime": 0.0 }
+      "solver": { "xtol_rel": 1e-6, "ftol_rel": 1e-8, "maxeval": 200, "maxtime": 0.0, "objective_scale": 1.0 }
     },
     "ensemble": { "M": 10, "dropout_p": 0.2, "kappa": 1.0, "lambda": 0.7, "xi": null, "seed": 0, "threads": 0 },
     "output": { "dir": "results/run", "horizons": [] }
@@ -61,6 +61,7 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
 
   MpcSettings& m = c.mpc;
   m.N = static_cast<int>(r.integer("mpc.horizon", 1, 1000));
+  m.blocks = static_cast<int>(r.integer("mpc.blocks", 0, m.N));
   m.dt = r.positive("mpc.dt");
   m.integrator = r.choice("mpc.integrator", {"euler", "rk4"}) == "rk4" ? Integrator::RK4 : Integrator::Euler;
   m.Q = r.vector("mpc.Q", 3, 0.0, true);
@@ -94,6 +95,7 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   m.ftol_rel = r.nonnegative("mpc.solver.ftol_rel");
   m.maxeval = static_cast<int>(r.integer("mpc.solver.maxeval", 0, 100000000));
   m.maxtime = r.nonnegative("mpc.solver.maxtime");
+  m.objective_scale = r.positive("mpc.solver.objective_scale");
   if (m.xtol_rel == 0 && m.ftol_rel == 0 && m.maxeval == 0 && m.maxtime == 0)
     r.fail("mpc.solver", "expected at least one stopping criterion (xtol_rel, ftol_rel, maxeval or maxtime)");
 

@@ -115,10 +115,12 @@ void mlp_jacobian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<cons
   // and by the activation slope of the layer below.
   for (int l = L - 1; l >= 0; --l) {
     auto& G = ws.G[l];
+    // lazyProduct: a few output rows times a small matrix; the blocked GEMM path (packing)
+    // costs more than the arithmetic at these sizes.
     if (l == L - 1)
       G.noalias() = mlp.out_std.asDiagonal() * mlp.layers[l].W;
     else
-      G.noalias() = ws.G[l + 1] * mlp.layers[l].W;
+      G.noalias() = ws.G[l + 1].lazyProduct(mlp.layers[l].W);
     if (masked && mask->scale[l].size() > 0) G.array().rowwise() *= mask->scale[l].transpose().array();
     if (l > 0) {
       for (Eigen::Index j = 0; j < G.cols(); ++j) G.col(j) *= activation_slope(mlp.activation, ws.z[l][j]);

@@ -8,7 +8,9 @@
 namespace dmpc {
 
 ShootingProblem::ShootingProblem(const MpcSettings& s, const Mlp& mlp)
-    : s_(s), dyn_(mlp), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), z_cache_(2 * s.N, 0.0) {
+    : s_(s), dyn_(mlp), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), z_cache_(2 * s.n_blocks(), 0.0), block_(s.N) {
+  const int nb = s_.n_blocks();
+  for (int k = 0; k < s_.N; ++k) block_[k] = static_cast<int>(static_cast<long long>(k) * nb / s_.N);
   for (int i = 0; i < 3; ++i) {
     if (std::isfinite(s_.x_max[i])) box_rows_.emplace_back(i, true);
     if (std::isfinite(s_.x_min[i])) box_rows_.emplace_back(i, false);
@@ -18,6 +20,28 @@ ShootingProblem::ShootingProblem(const MpcSettings& s, const Mlp& mlp)
 void ShootingProblem::set_mask(const DropoutMask* mask) {
   dyn_.set_mask(mask);
   invalidate();
+}
+
+void ShootingProblem::to_decision(const double* u, double* z) const {
+  const int nb = s_.n_blocks();
+  std::vector<int> count(nb, 0);
+  std::fill(z, z + 2 * nb, 0.0);
+  for (int k = 0; k < s_.N; ++k) {
+    z[2 * block_[k]] += u[2 * k];
+    z[2 * block_[k] + 1] += u[2 * k + 1];
+    ++count[block_[k]];
+  }
+  for (int b = 0; b < nb; ++b) {
+    z[2 * b] /= count[b];
+    z[2 * b + 1] /= count[b];
+  }
+}
+
+void ShootingProblem::to_knots(const double* z, double* u) const {
+  for (int k = 0; k < s_.N; ++k) {
+    u[2 * k] = z[2 * block_[k]];
+    u[2 * k + 1] = z[2 * block_[k] + 1];
+  }
 }
 
 int ShootingProblem::n_terminal() const {
@@ -35,35 +59,41 @@ Vec3 ShootingProblem::error(const Vec3& x) const {
   return e;
 }
 
-void ShootingProblem::rollout(const double* z) {
-  if (cached_ && std::equal(z, z + n(), z_cache_.begin())) return;
+void ShootingProblem::rollout(const double* z, bool jacobians) {
+  const bool same = cached_ && std::equal(z, z + n(), z_cache_.begin());
+  if (same && (have_jac_ || !jacobians)) return;
   std::copy(z, z + n(), z_cache_.begin());
   xs_[0] = x0_;
   for (int k = 0; k < s_.N; ++k) {
-    const Vec2 u(z[2 * k], z[2 * k + 1]);
-    xs_[k + 1] = dyn_.step(s_.integrator, s_.dt, xs_[k], u, &A_[k], &B_[k]);
+    const Vec2 u(z[2 * block_[k]], z[2 * block_[k] + 1]);
+    // Line-search points need no derivatives: the forward pass alone is ~3x cheaper.
+    xs_[k + 1] = jacobians ? dyn_.step(s_.integrator, s_.dt, xs_[k], u, &A_[k], &B_[k])
+                           : dyn_.step(s_.integrator, s_.dt, xs_[k], u, nullptr, nullptr);
   }
   cached_ = true;
+  have_jac_ = jacobians;
   ++rollouts_;
 }
 
 double ShootingProblem::cost(const double* z, double* grad) {
-  rollout(z);
+  rollout(z, grad != nullptr);
   double J = 0.0;
   for (int k = 0; k < s_.N; ++k) {
     const Vec3 e = error(xs_[k]);
-    const Vec2 u(z[2 * k], z[2 * k + 1]);
+    const Vec2 u(z[2 * block_[k]], z[2 * block_[k] + 1]);
     J += e.dot(s_.Q.cwiseProduct(e)) + u.dot(s_.R.cwiseProduct(u));
   }
   const Vec3 eN = error(xs_[s_.N]);
   J += eN.dot(s_.P * eN);
   if (grad) {
+    std::fill(grad, grad + n(), 0.0);
     Vec3 lambda = (s_.P + s_.P.transpose()) * eN;  // dJ/dx_N
     for (int k = s_.N - 1; k >= 0; --k) {
-      const Vec2 u(z[2 * k], z[2 * k + 1]);
+      const int b = block_[k];
+      const Vec2 u(z[2 * b], z[2 * b + 1]);
       const Vec2 g = 2.0 * s_.R.cwiseProduct(u) + B_[k].transpose() * lambda;
-      grad[2 * k] = g[0];
-      grad[2 * k + 1] = g[1];
+      grad[2 * b] += g[0];
+      grad[2 * b + 1] += g[1];
       lambda = 2.0 * s_.Q.cwiseProduct(error(xs_[k])) + A_[k].transpose() * lambda;
     }
   }
@@ -79,27 +109,29 @@ void ShootingProblem::terminal_sensitivities() {
 }
 
 void ShootingProblem::terminal(const double* z, double* c, double* jac) {
-  rollout(z);
+  rollout(z, jac != nullptr);
   const Vec3 eN = error(xs_[s_.N]);
   const int nz = n();
   if (s_.terminal == TerminalConstraint::Equality) {
     for (int i = 0; i < 3; ++i) c[i] = eN[i];
     if (jac) {
       terminal_sensitivities();
+      std::fill(jac, jac + 3 * nz, 0.0);
       for (int i = 0; i < 3; ++i)
         for (int k = 0; k < s_.N; ++k) {
-          jac[i * nz + 2 * k] = S_[k](i, 0);
-          jac[i * nz + 2 * k + 1] = S_[k](i, 1);
+          jac[i * nz + 2 * block_[k]] += S_[k](i, 0);
+          jac[i * nz + 2 * block_[k] + 1] += S_[k](i, 1);
         }
     }
   } else if (s_.terminal == TerminalConstraint::Ball) {
     c[0] = eN.squaredNorm() - s_.ball_radius * s_.ball_radius;
     if (jac) {
       terminal_sensitivities();
+      std::fill(jac, jac + nz, 0.0);
       for (int k = 0; k < s_.N; ++k) {
         const Vec2 g = 2.0 * S_[k].transpose() * eN;
-        jac[2 * k] = g[0];
-        jac[2 * k + 1] = g[1];
+        jac[2 * block_[k]] += g[0];
+        jac[2 * block_[k] + 1] += g[1];
       }
     }
   }
@@ -116,7 +148,7 @@ double ShootingProblem::terminal_violation(const double* z) {
 }
 
 void ShootingProblem::state_box(const double* z, double* c, double* jac) {
-  rollout(z);
+  rollout(z, jac != nullptr);
   const int nz = n();
   const int R = static_cast<int>(box_rows_.size());
   if (jac) std::fill(jac, jac + static_cast<std::size_t>(n_state_box()) * nz, 0.0);
@@ -135,8 +167,8 @@ void ShootingProblem::state_box(const double* z, double* c, double* jac) {
           const auto [i, upper] = box_rows_[r];
           const double sign = upper ? 1.0 : -1.0;
           const int row = (k - 1) * R + r;
-          jac[row * nz + 2 * j] = sign * S(i, 0);
-          jac[row * nz + 2 * j + 1] = sign * S(i, 1);
+          jac[row * nz + 2 * block_[j]] += sign * S(i, 0);
+          jac[row * nz + 2 * block_[j] + 1] += sign * S(i, 1);
         }
         Phi = Phi * A_[j];
       }

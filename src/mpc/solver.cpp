@@ -30,12 +30,17 @@ bool all_finite(const double* v, std::size_t n) {
 }  // namespace
 
 MpcSolver::MpcSolver(const MpcSettings& s, const Mlp& mlp)
-    : problem_(s, mlp), opt_(nlopt::LD_SLSQP, 2 * s.N), lb_(2 * s.N), ub_(2 * s.N), best_(2 * s.N) {
-  for (int k = 0; k < s.N; ++k) {
-    lb_[2 * k] = s.u_min[0];
-    lb_[2 * k + 1] = s.u_min[1];
-    ub_[2 * k] = s.u_max[0];
-    ub_[2 * k + 1] = s.u_max[1];
+    : problem_(s, mlp),
+      opt_(nlopt::LD_SLSQP, 2 * s.n_blocks()),
+      lb_(2 * s.n_blocks()),
+      ub_(2 * s.n_blocks()),
+      best_(2 * s.n_blocks()),
+      scale_(s.objective_scale) {
+  for (int b = 0; b < s.n_blocks(); ++b) {
+    lb_[2 * b] = s.u_min[0];
+    lb_[2 * b + 1] = s.u_min[1];
+    ub_[2 * b] = s.u_max[0];
+    ub_[2 * b + 1] = s.u_max[1];
   }
   opt_.set_lower_bounds(lb_);
   opt_.set_upper_bounds(ub_);
@@ -58,7 +63,7 @@ MpcSolver::MpcSolver(const MpcSettings& s, const Mlp& mlp)
 double MpcSolver::objective_cb(unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<MpcSolver*>(data);
   ++self->evals_;
-  const double J = self->problem_.cost(x, grad);
+  double J = self->problem_.cost(x, grad);
   // A non-finite value or gradient can make SLSQP hang or return NaN: stop the solve instead.
   if (!std::isfinite(J) || (grad && !all_finite(grad, n))) {
     self->nonfinite_ = true;
@@ -67,6 +72,11 @@ double MpcSolver::objective_cb(unsigned n, const double* x, double* grad, void* 
   if (J < self->best_cost_) {
     self->best_cost_ = J;
     std::copy(x, x + n, self->best_.begin());
+  }
+  if (self->scale_ != 1.0) {
+    J *= self->scale_;
+    if (grad)
+      for (unsigned i = 0; i < n; ++i) grad[i] *= self->scale_;
   }
   return J;
 }
@@ -92,8 +102,10 @@ void MpcSolver::box_cb(unsigned m, double* result, unsigned n, const double* x, 
 SolveResult MpcSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
   const int n = problem_.n();
   SolveResult r;
-  std::vector<double> x(n);
-  for (int i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(warm[i]) ? warm[i] : 0.0, lb_[i], ub_[i]);
+  std::vector<double> x(n), fb(n);
+  problem_.to_decision(warm.data(), x.data());
+  problem_.to_decision(fallback.data(), fb.data());
+  for (int i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(x[i]) ? x[i] : 0.0, lb_[i], ub_[i]);
   best_cost_ = INFINITY;
   evals_ = 0;
   nonfinite_ = false;
@@ -125,13 +137,14 @@ SolveResult MpcSolver::solve(const std::vector<double>& warm, const std::vector<
   if (!iterate_ok) {
     // Fallback: the best finite iterate SLSQP evaluated, else the caller's (shifted) solution.
     if (std::isfinite(best_cost_)) x = best_;
-    else x = fallback;
+    else x = fb;
     for (int i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(x[i]) ? x[i] : 0.0, lb_[i], ub_[i]);
   }
-  r.u = x;
-  r.cost = problem_.cost(x.data(), nullptr);
-  if (!std::isfinite(r.cost)) r.status = SolveStatus::NonFinite;
+  r.u.resize(2 * problem_.settings().N);
+  problem_.to_knots(x.data(), r.u.data());
   r.terminal_violation = problem_.terminal_violation(x.data());
+  r.cost = problem_.cost(x.data(), nullptr);  // last: problem().states() is the rollout of r.u
+  if (!std::isfinite(r.cost)) r.status = SolveStatus::NonFinite;
   r.terminal_met = !(r.terminal_violation > problem_.settings().terminal_tol);  // NaN counts as not met
   return r;
 }

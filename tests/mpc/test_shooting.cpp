@@ -19,6 +19,7 @@ struct Case {
   Integrator integ;
   bool masked;
   TerminalConstraint terminal;
+  int blocks = 0;
 };
 
 void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
@@ -32,6 +33,7 @@ TEST_P(ShootingGradients, CostAndConstraintsMatchCentralDifferences) {
   s.N = 12;
   s.integrator = c.integ;
   s.terminal = c.terminal;
+  s.blocks = c.blocks;
   s.P << 30, 2, 1, 2, 40, -3, 1, -3, 5;  // a full symmetric P exercises the P + P' term
   s.x_min = Vec3(-0.5, -INFINITY, -1.0);
   s.x_max = Vec3(2.0, 1.5, INFINITY);
@@ -84,7 +86,9 @@ INSTANTIATE_TEST_SUITE_P(Variants, ShootingGradients,
                          ::testing::Values(Case{"EulerFull", Integrator::Euler, false, TerminalConstraint::None},
                                            Case{"EulerMaskedEquality", Integrator::Euler, true, TerminalConstraint::Equality},
                                            Case{"Rk4Full", Integrator::RK4, false, TerminalConstraint::Ball},
-                                           Case{"Rk4MaskedEquality", Integrator::RK4, true, TerminalConstraint::Equality}),
+                                           Case{"Rk4MaskedEquality", Integrator::RK4, true, TerminalConstraint::Equality},
+                                           Case{"EulerBlockedEquality", Integrator::Euler, true, TerminalConstraint::Equality, 5},
+                                           Case{"Rk4BlockedBall", Integrator::RK4, false, TerminalConstraint::Ball, 7}),
                          [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
 
 TEST(ShootingGradients, CheckCatchesAWrongGradient) {
@@ -103,6 +107,34 @@ TEST(ShootingGradients, CheckCatchesAWrongGradient) {
   Eigen::VectorXd g_bad = g;
   g_bad[3] += 1e-3 * std::max(1.0, std::abs(g[3]));
   EXPECT_GT(test::jacobian_error(g_bad.transpose(), g_fd), 1e-6);
+}
+
+TEST(MoveBlocking, BlocksAreUniformAndTheRolloutHoldsEachBlocksInput) {
+  const Mlp mlp = kinematics_mlp(35);
+  MpcSettings s;
+  s.N = 20;
+  s.blocks = 6;
+  ShootingProblem p(s, mlp);
+  ASSERT_EQ(p.n(), 12);
+  std::vector<int> sizes(6, 0);
+  for (int k = 0; k < 20; ++k) ++sizes[p.block(k)];
+  for (int b = 0; b < 6; ++b) EXPECT_TRUE(sizes[b] == 3 || sizes[b] == 4) << b;
+  EXPECT_EQ(p.block(0), 0);
+  EXPECT_EQ(p.block(19), 5);
+  std::vector<double> z(12), u(40), back(12);
+  for (int i = 0; i < 12; ++i) z[i] = 0.1 * i - 0.5;
+  p.to_knots(z.data(), u.data());
+  p.to_decision(u.data(), back.data());
+  for (int i = 0; i < 12; ++i) EXPECT_NEAR(back[i], z[i], 1e-15);
+  // The blocked cost equals the unblocked cost at the expanded inputs.
+  MpcSettings full = s;
+  full.blocks = 0;
+  ShootingProblem q(full, mlp);
+  for (auto* pr : {&p, &q}) {
+    pr->set_initial_state(Vec3(0.1, 0.2, 0.3));
+    pr->set_reference(Vec3(0, 1, 0));
+  }
+  EXPECT_DOUBLE_EQ(p.cost(z.data(), nullptr), q.cost(u.data(), nullptr));
 }
 
 TEST(Dynamics, Rk4StepJacobianMatchesFiniteDifferences) {

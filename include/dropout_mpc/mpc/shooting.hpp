@@ -7,7 +7,9 @@
 ///          u_min <= u_k <= u_max, x_min <= x_k <= x_max (k = 1..N, optional),
 ///          terminal: none | e_N = 0 (eq. 7) | ||e_N||^2 <= r^2.
 ///
-/// The heading error is wrapped to (-pi, pi]. Gradients come from the adjoint of the rollout:
+/// With move blocking the decision vector holds one input per block of knots and every gradient
+/// is the sum of its knots' gradients. The heading error is wrapped to (-pi, pi]. Gradients come
+/// from the adjoint of the rollout:
 ///   lambda_N = 2 P e_N,  lambda_k = 2 Q e_k + A_k' lambda_{k+1},
 ///   dJ/du_k = 2 R u_k + B_k' lambda_{k+1},
 /// and constraint Jacobians from the sensitivities dx_N/du_k = A_{N-1} ... A_{k+1} B_k.
@@ -23,6 +25,8 @@ enum class TerminalConstraint { None, Equality, Ball };
 
 struct MpcSettings {
   int N = 20;
+  /// Move blocking: the N knots share `blocks` inputs (uniform blocks, 0 = N = no blocking).
+  int blocks = 0;
   double dt = 0.1;
   Integrator integrator = Integrator::Euler;
   Vec3 Q = Vec3(10.0, 10.0, 1.0);  ///< diagonal
@@ -38,6 +42,10 @@ struct MpcSettings {
   double ftol_rel = 1e-8;
   int maxeval = 200;
   double maxtime = 0.0;  ///< [s], 0 = none
+  /// The objective handed to SLSQP is J * objective_scale (same minimizer; it sets how SLSQP's
+  /// identity initial BFGS matrix compares with the true Hessian, and so the iteration count).
+  double objective_scale = 1.0;
+  int n_blocks() const { return blocks > 0 && blocks < N ? blocks : N; }
 };
 
 /// The NLP of one member at one control step; owns its rollout workspace.
@@ -49,14 +57,21 @@ class ShootingProblem {
   void set_initial_state(const Vec3& x0) { x0_ = x0; invalidate(); }
   void set_reference(const Vec3& x_ref) { x_ref_ = x_ref; invalidate(); }
   const MpcSettings& settings() const { return s_; }
-  int n() const { return 2 * s_.N; }
+  /// Number of decision variables: 2 per input block (2N without move blocking).
+  int n() const { return 2 * s_.n_blocks(); }
+  /// Block of knot k.
+  int block(int k) const { return block_[k]; }
+  /// Per-knot inputs u (2N) -> decision z (n): the mean of each block's knots.
+  void to_decision(const double* u, double* z) const;
+  /// Decision z (n) -> per-knot inputs u (2N).
+  void to_knots(const double* z, double* u) const;
   /// Number of terminal constraint rows (0, 3 or 1).
   int n_terminal() const;
   /// Number of state-box rows (two per finite bound per knot).
   int n_state_box() const { return static_cast<int>(box_rows_.size()) * s_.N; }
 
-  /// Rolls out from x0 under z (if z differs from the cached point).
-  void rollout(const double* z);
+  /// Rolls out from x0 under z, with the step Jacobians A_k, B_k when asked (cached per point).
+  void rollout(const double* z, bool jacobians = true);
   /// J(z); grad (size 2N) if non-null.
   double cost(const double* z, double* grad);
   /// Terminal constraint values c (n_terminal) and Jacobian jac (row-major n_terminal x 2N).
@@ -84,8 +99,10 @@ class ShootingProblem {
   std::vector<Mat32> B_;
   std::vector<Mat32> S_;  ///< terminal sensitivities
   std::vector<std::pair<int, bool>> box_rows_;  ///< (state index, is upper bound)
+  std::vector<int> block_;                      ///< knot -> block
   std::vector<double> z_cache_;
   bool cached_ = false;
+  bool have_jac_ = false;
   long long rollouts_ = 0;
 };
 

@@ -21,7 +21,7 @@ bool status_usable(SolveStatus s);
 
 struct SolveResult {
   SolveStatus status = SolveStatus::Failed;
-  std::vector<double> u;  ///< 2N: u_0 .. u_{N-1}
+  std::vector<double> u;  ///< 2N: u_0 .. u_{N-1} (per knot, also with move blocking)
   double cost = NAN;      ///< J at u (recomputed, finite unless NonFinite)
   double terminal_violation = 0.0;
   bool terminal_met = true;  ///< violation <= terminal_tol
@@ -38,8 +38,9 @@ class MpcSolver {
   MpcSolver& operator=(const MpcSolver&) = delete;
 
   ShootingProblem& problem() { return problem_; }
-  /// Solves from `warm` (2N, clamped into the bounds). `fallback` (2N) is used when SLSQP's
-  /// iterate is unusable and no finite iterate was seen.
+  /// Solves from `warm` (2N per-knot inputs, averaged per block, clamped into the bounds).
+  /// `fallback` (2N) is used when SLSQP's iterate is unusable and no finite iterate was seen.
+  /// On return problem().states() is the rollout of the returned inputs.
   SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback);
 
   // NLopt callbacks (raw signature); data = this.
@@ -51,6 +52,7 @@ class MpcSolver {
   ShootingProblem problem_;
   nlopt::opt opt_;
   std::vector<double> lb_, ub_, best_;
+  double scale_ = 1.0;
   double best_cost_ = INFINITY;
   int evals_ = 0;
   bool nonfinite_ = false;

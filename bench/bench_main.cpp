@@ -1,0 +1,109 @@
+// Google Benchmark suite: network, rollout + adjoint, one SLSQP solve, one ensemble step.
+// Built with the project (target dropout_mpc_bench), not part of the tests. Run via scripts/bench.sh.
+#include <benchmark/benchmark.h>
+
+#include <string>
+
+#include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/mpc/solver.hpp"
+#include "dropout_mpc/plant/jackal.hpp"
+
+namespace {
+
+using namespace dmpc;
+
+const Mlp& model() {
+  static const Mlp m = load_mlp(std::string(DMPC_SOURCE_DIR) + "/data/jackal_mlp.json");
+  return m;
+}
+
+// The shipped configs' MPC: Q, R defaults, P = 50 Q (the fallback the scenarios use).
+MpcSettings settings(int N, TerminalConstraint t) {
+  MpcSettings s;
+  s.N = N;
+  s.terminal = t;
+  s.P = Mat3(Vec3(500, 500, 50).asDiagonal());
+  return s;
+}
+
+void BM_NetworkForwardJacobian(benchmark::State& st) {
+  const Mlp& m = model();
+  MlpWorkspace ws(m);
+  Eigen::VectorXd in(5), out(3);
+  Eigen::MatrixXd J(3, 5);
+  in << 0.1, 0.2, 0.3, 0.5, -0.4;
+  for (auto _ : st) {
+    mlp_jacobian(m, nullptr, in, ws, out, J);
+    benchmark::DoNotOptimize(J.data());
+    in[0] += 1e-9;
+  }
+}
+BENCHMARK(BM_NetworkForwardJacobian);
+
+void BM_RolloutAdjoint(benchmark::State& st) {
+  ShootingProblem p(settings(static_cast<int>(st.range(0)), TerminalConstraint::None), model());
+  p.set_initial_state(Vec3::Zero());
+  p.set_reference(Vec3(0, 1, 0));
+  std::vector<double> z(p.n(), 0.3), g(p.n());
+  for (auto _ : st) {
+    z[0] += 1e-12;  // a new point each time: no cache hit
+    benchmark::DoNotOptimize(p.cost(z.data(), g.data()));
+  }
+}
+BENCHMARK(BM_RolloutAdjoint)->Arg(20);
+
+void BM_Solve(benchmark::State& st) {
+  const int N = static_cast<int>(st.range(0));
+  const auto t = st.range(1) ? TerminalConstraint::Equality : TerminalConstraint::None;
+  MpcSolver solver(settings(N, t), model());
+  solver.problem().set_reference(Vec3(0, 1, 0));
+  solver.problem().set_initial_state(Vec3(0.0, 0.2, 0.0));
+  std::vector<double> guess(2 * N);
+  for (int k = 0; k < N; ++k) {
+    guess[2 * k] = 0.3;
+    guess[2 * k + 1] = 0.3;
+  }
+  long long evals = 0, iters = 0;
+  for (auto _ : st) {
+    const SolveResult r = solver.solve(guess, guess);
+    evals += r.evaluations;
+    ++iters;
+    benchmark::DoNotOptimize(r.cost);
+  }
+  st.counters["evals"] = static_cast<double>(evals) / static_cast<double>(iters);
+}
+BENCHMARK(BM_Solve)->ArgsProduct({{10, 20, 30, 50}, {0, 1}})->Unit(benchmark::kMillisecond);
+
+// One Dropout MPC step inside a parking closed loop (warm starts as in a run); the loop restarts
+// from the start state every 40 steps, so the average covers the whole manoeuvre.
+void BM_EnsembleStep(benchmark::State& st) {
+  const int M = static_cast<int>(st.range(0));
+  EnsembleSettings e;
+  e.M = M;
+  e.threads = static_cast<int>(st.range(1));
+  e.xi = 0.3;
+  PlantParams plant;
+  plant.noise_std = Vec3(0.01, 0.01, 0.02);
+  plant.slip_v = 0.95;
+  plant.slip_omega = 0.9;
+  const Vec3 goal(0, 1, 0);
+  auto ctrl = std::make_unique<EnsembleController>(model(), settings(20, TerminalConstraint::None), e, goal);
+  Vec3 x = Vec3::Zero();
+  long long step = 0;
+  for (auto _ : st) {
+    const StepOutcome o = ctrl->step(step, x, false);
+    st.PauseTiming();
+    x = plant_advance(plant, x, o.u, static_cast<std::uint64_t>(step) * 10, 10);
+    if (++step % 40 == 0) {
+      x = Vec3::Zero();
+      ctrl = std::make_unique<EnsembleController>(model(), settings(20, TerminalConstraint::None), e, goal);
+    }
+    st.ResumeTiming();
+  }
+}
+BENCHMARK(BM_EnsembleStep)->ArgsProduct({{1, 5, 10, 20, 40}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
