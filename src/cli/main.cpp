@@ -194,6 +194,8 @@ void setup_summarize(CLI::App& app) {
 int main(int argc, char** argv) {
   CLI::App app{"dropout_mpc: Dropout MPC (Syntakas & Vlachos) experiment runner"};
   app.require_subcommand(1);
+  // One line per error, as for every other bad input.
+  app.failure_message([](const CLI::App*, const CLI::Error& e) { return std::string(e.what()) + " (see --help)\n"; });
   setup_predict(app);
   setup_generate_data(app);
   setup_dataset(app);

@@ -99,6 +99,20 @@ TEST(Solver, TinyTimeLimitStillReturnsAFiniteIterate) {
   EXPECT_TRUE(std::isfinite(r.cost));
 }
 
+TEST(Solver, AnNloptExceptionGivesTheFallbackAndStatusFailed) {
+  MpcSettings s;
+  s.u_min = Vec2(1.0, 1.0);  // lower above upper: NLopt refuses the problem (invalid_argument)
+  s.u_max = Vec2(-1.0, -1.0);
+  MpcSolver solver(s, shipped());
+  solver.problem().set_initial_state(Vec3::Zero());
+  solver.problem().set_reference(Vec3(0, 1, 0));
+  const auto guess = constant_guess(s.N, 0.3, 0.3);
+  const SolveResult r = solver.solve(guess, guess);
+  EXPECT_EQ(r.status, SolveStatus::Failed);
+  EXPECT_FALSE(r.message.empty());
+  for (double v : r.u) EXPECT_TRUE(std::isfinite(v));
+}
+
 TEST(Solver, ReusingOneSolverGivesTheSameAnswerAsAFreshOne) {
   MpcSettings s;
   MpcSolver a(s, shipped()), b(s, shipped());
