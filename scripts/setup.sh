@@ -2,13 +2,15 @@
 # Installs the Debian packages dropout_mpc needs, only those missing (idempotent).
 #   scripts/setup.sh               build, test and plotting dependencies
 #   scripts/setup.sh --with-torch  also python3-torch, for the PyTorch interop test and scripts
+#   scripts/setup.sh --with-fuzz   also clang and its sanitizer/libFuzzer runtime, for scripts/fuzz.sh
 set -euo pipefail
 pkgs=(g++ make cmake libeigen3-dev libnlopt-cxx-dev libcli11-dev nlohmann-json3-dev libgtest-dev
       libbenchmark-dev python3 python3-numpy python3-matplotlib parallel)
 for arg in "$@"; do
   case "$arg" in
     --with-torch) pkgs+=(python3-torch) ;;
-    *) echo "setup.sh: unknown option '$arg' (known: --with-torch)" >&2; exit 2 ;;
+    --with-fuzz) pkgs+=(clang libclang-rt-14-dev) ;;
+    *) echo "setup.sh: unknown option '$arg' (known: --with-torch, --with-fuzz)" >&2; exit 2 ;;
   esac
 done
 missing=()

@@ -29,8 +29,10 @@ DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double 
   return st;
 }
 
-std::vector<PoseSample> read_pose_log(const std::string& path) {
-  const CsvTable t = read_csv(path);
+std::vector<PoseSample> read_pose_log(const std::string& path) { return pose_log_from_table(read_csv(path)); }
+
+std::vector<PoseSample> pose_log_from_table(const CsvTable& t) {
+  const std::string& path = t.path;
   const std::size_t ct = t.column("t"), cx = t.column("x"), cy = t.column("y"), ch = t.column("theta"),
                     cv = t.column("v"), cw = t.column("omega");
   std::vector<PoseSample> log;

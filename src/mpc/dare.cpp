@@ -50,8 +50,10 @@ DareResult solve_dare(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const 
     return res;
   }
   res.residual = dare_residual(A, B, Q, R, res.P).cwiseAbs().maxCoeff() / std::max(1.0, res.P.cwiseAbs().maxCoeff());
-  const double min_eig = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(res.P).eigenvalues().minCoeff();
-  if (!(res.residual < 1e-8) || min_eig < -1e-9 * std::max(1.0, res.P.cwiseAbs().maxCoeff())) res.converged = false;
+  // Positive semidefinite: P + tol I has a Cholesky factor (cheaper to build than an eigensolver).
+  const double psd_tol = 1e-9 * std::max(1.0, res.P.cwiseAbs().maxCoeff());
+  const Eigen::LLT<Eigen::MatrixXd> llt(res.P + psd_tol * Eigen::MatrixXd::Identity(n, n));
+  if (!(res.residual < 1e-8) || llt.info() != Eigen::Success) res.converged = false;
   return res;
 }
 
@@ -70,7 +72,9 @@ TerminalCost terminal_cost(NetworkDynamics& full, Integrator integ, double dt, c
     tc.reason = "DARE did not converge in " + std::to_string(tc.dare.iterations) +
                 " doubling steps (the linearization is not stabilizable)";
   } else {
-    const double max_eig = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(tc.dare.P).eigenvalues().maxCoeff();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+    eig.computeDirect(Eigen::Matrix3d(tc.dare.P));  // closed form for 3x3
+    const double max_eig = eig.eigenvalues().maxCoeff();
     if (max_eig > settings.max_ratio * Q.maxCoeff())
       tc.reason = "DARE solution has max eigenvalue " + std::to_string(max_eig) + " > max_ratio * max(Q) (nearly "
                   "unstabilizable linearization)";

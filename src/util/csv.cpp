@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/fileio.hpp"
 
 namespace dmpc {
 
@@ -56,8 +57,11 @@ bool CsvTable::has_column(const std::string& name) const {
 }
 
 CsvTable read_csv(const std::string& path, bool allow_nonfinite) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot read file");
+  return parse_csv(read_file(path), path, allow_nonfinite);
+}
+
+CsvTable parse_csv(const std::string& text, const std::string& path, bool allow_nonfinite) {
+  std::istringstream in(text);
   CsvTable t;
   t.path = path;
   std::string line;
@@ -93,7 +97,6 @@ CsvTable read_csv(const std::string& path, bool allow_nonfinite) {
     t.rows.push_back(std::move(row));
     t.line_numbers.push_back(lineno);
   }
-  if (in.bad()) throw InputError(path + ": read error");
   if (!have_header) throw InputError(path + ": empty file (expected a header row)");
   return t;
 }

@@ -37,6 +37,10 @@ DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double 
 /// the line of a row whose time does not increase.
 std::vector<PoseSample> read_pose_log(const std::string& path);
 
+struct CsvTable;
+/// The pose log of a parsed table (columns t,x,y,theta,v,omega), with read_pose_log's checks.
+std::vector<PoseSample> pose_log_from_table(const CsvTable& t);
+
 /// Writes examples as CSV with kDatasetColumns, numbers round-trip exact.
 void write_dataset(const std::vector<Example>& data, const std::string& path);
 

@@ -24,6 +24,9 @@ struct CsvTable {
 /// finite number (unless allow_nonfinite).
 CsvTable read_csv(const std::string& path, bool allow_nonfinite = false);
 
+/// Parses CSV text with the rules of read_csv; `origin` names it in errors.
+CsvTable parse_csv(const std::string& text, const std::string& origin, bool allow_nonfinite = false);
+
 /// Shortest round-trip text of a double ("nan", "inf", "-inf" for non-finite values).
 std::string format_double(double v);
 

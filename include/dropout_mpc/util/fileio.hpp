@@ -13,6 +13,9 @@ std::string read_file(const std::string& path);
 /// Parses a JSON file; throws InputError naming the file, line and column on a syntax error.
 nlohmann::json read_json_file(const std::string& path);
 
+/// Parses JSON text; errors name `origin` as read_json_file names the file.
+nlohmann::json parse_json_text(const std::string& text, const std::string& origin);
+
 /// Writes `content` to `path` atomically: writes `path.tmp.<pid>`, flushes, renames.
 /// Throws RuntimeFailure naming the path when the write fails (full disk, no permission).
 void write_file_atomic(const std::string& path, const std::string& content);

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets with clang (+ ASan/UBSan) into build-fuzz/ and runs each for a
+# bounded time from the seed corpus in fuzz/corpus/. Fails if any target crashes or hangs.
+#   scripts/fuzz.sh [seconds per target, default 60]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+secs="${1:-60}"
+scripts/setup.sh --with-fuzz
+cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DDROPOUT_MPC_FUZZ=ON >/dev/null
+cmake --build build-fuzz -j"${JOBS:-2}" --target fuzz_config fuzz_weights fuzz_csv
+for target in config weights csv; do
+  work="build-fuzz/corpus_${target}"
+  mkdir -p "$work"
+  echo "fuzz.sh: fuzz_${target} for ${secs} s"
+  # -timeout: one input taking > 10 s is a hang; -rss_limit_mb bounds memory.
+  ./build-fuzz/fuzz_${target} "$work" "fuzz/corpus/${target}" -max_total_time="$secs" -timeout=10 \
+    -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="build-fuzz/crash_${target}_" 2>&1 |
+    grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|==[0-9]+==ERROR|SUMMARY|Done)" || true
+  if ls build-fuzz/crash_${target}_* >/dev/null 2>&1; then
+    echo "fuzz.sh: fuzz_${target} found a crash: $(ls build-fuzz/crash_${target}_*)" >&2
+    exit 1
+  fi
+done
+echo "fuzz.sh: no crash or hang in 3 targets x ${secs} s"
