@@ -11,6 +11,7 @@ cmake --build build-fuzz -j"${JOBS:-2}" --target fuzz_config fuzz_weights fuzz_c
 for target in config weights csv; do
   work="build-fuzz/corpus_${target}"
   mkdir -p "$work"
+  rm -f build-fuzz/crash_${target}_*  # artifacts of an earlier run
   echo "fuzz.sh: fuzz_${target} for ${secs} s"
   # -timeout: one input taking > 10 s is a hang; -rss_limit_mb bounds memory.
   ./build-fuzz/fuzz_${target} "$work" "fuzz/corpus/${target}" -max_total_time="$secs" -timeout=10 \

@@ -81,22 +81,24 @@ double MpcSolver::objective_cb(unsigned n, const double* x, double* grad, void* 
   return J;
 }
 
+void MpcSolver::stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad) {
+  // A non-finite constraint can make SLSQP hang or return NaN: stop the solve instead.
+  if (!all_finite(result, m) || (grad && !all_finite(grad, m * n))) {
+    nonfinite_ = true;
+    throw nlopt::forced_stop();
+  }
+}
+
 void MpcSolver::terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<MpcSolver*>(data);
   self->problem_.terminal(x, result, grad);
-  if (!all_finite(result, m) || (grad && !all_finite(grad, static_cast<std::size_t>(m) * n))) {
-    self->nonfinite_ = true;
-    throw nlopt::forced_stop();
-  }
+  self->stop_if_nonfinite(m, result, n, grad);
 }
 
 void MpcSolver::box_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<MpcSolver*>(data);
   self->problem_.state_box(x, result, grad);
-  if (!all_finite(result, m) || (grad && !all_finite(grad, static_cast<std::size_t>(m) * n))) {
-    self->nonfinite_ = true;
-    throw nlopt::forced_stop();
-  }
+  self->stop_if_nonfinite(m, result, n, grad);
 }
 
 SolveResult MpcSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {

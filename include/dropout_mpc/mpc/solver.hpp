@@ -49,6 +49,8 @@ class MpcSolver {
   static void box_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
 
  private:
+  void stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad);
+
   ShootingProblem problem_;
   nlopt::opt opt_;
   std::vector<double> lb_, ub_, best_;
