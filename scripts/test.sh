@@ -10,14 +10,20 @@ quick=0
 scripts/setup.sh $([ $quick -eq 0 ] && echo --with-fuzz)
 start=$(date +%s)
 scripts/build.sh
-(cd build && ctest --output-on-failure -j"${JOBS:-2}")
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+(cd build && ctest --output-on-failure -j"${JOBS:-2}") | tee -a "$log"
+# Totals of every ctest run above, for the closing line.
+totals() { sed -n 's/.*tests passed, \([0-9]*\) tests failed out of \([0-9]*\).*/\1 \2/p' "$log" |
+           awk '{f += $1; t += $2} END {print t - f " passed, " f " failed"}'; }
 echo "test.sh: stage 1 (Release suite) passed after $(( $(date +%s) - start )) s"
-[ $quick -eq 1 ] && exit 0
+if [ $quick -eq 1 ]; then echo "tests: $(totals)"; exit 0; fi
 # -O1: sanitizer builds of the Eigen-heavy sources at -O2 take three times longer to compile.
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1" -DDROPOUT_MPC_SANITIZE=ON >/dev/null
 cmake --build build-asan -j"${JOBS:-2}"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-   ctest --output-on-failure -j"${JOBS:-2}")
+   ctest --output-on-failure -j"${JOBS:-2}") | tee -a "$log"
 echo "test.sh: stage 2 (ASan + UBSan suite) passed after $(( $(date +%s) - start )) s"
 scripts/fuzz.sh "${FUZZ_SECONDS:-30}"
 echo "test.sh: stage 3 (fuzzing) passed after $(( $(date +%s) - start )) s"
+echo "tests: $(totals)"

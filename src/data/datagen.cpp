@@ -7,6 +7,7 @@
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/interrupt.hpp"
 #include "dropout_mpc/util/rng.hpp"
 
 namespace dmpc {
@@ -140,6 +141,7 @@ std::vector<Example> generate_data(const json& config, const std::string& origin
     const std::size_t want = static_cast<std::size_t>(teleop ? n_tel : n_rw);
     std::vector<Example> part;
     for (std::uint64_t ep = 0; part.size() < want; ++ep) {
+      throw_if_interrupted();
       episode(g, teleop, seed, ep, part);
       ++sum.episodes;
     }

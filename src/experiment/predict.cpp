@@ -7,6 +7,7 @@
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/interrupt.hpp"
 
 namespace dmpc {
 
@@ -36,6 +37,7 @@ std::size_t run_predict(const PredictOptions& opt) {
   const int n_in = mlp.n_in(), n_out = mlp.n_out();
   Eigen::VectorXd raw(n_in), y(n_out), sum(n_out), sumsq(n_out), mean(n_out);
   for (std::size_t r = 0; r < in.rows.size(); ++r) {
+    throw_if_interrupted();
     for (int i = 0; i < n_in; ++i) raw[i] = in.rows[r][cols[i]];
     mlp_forward(mlp, nullptr, raw, ws, y);
     for (int i = 0; i < n_out; ++i) w.field(y[i]);

@@ -6,6 +6,7 @@
 
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/interrupt.hpp"
 #include "dropout_mpc/util/rng.hpp"
 
 namespace dmpc {
@@ -188,6 +189,7 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
   };
 
   for (int epoch = 1; epoch <= opt.epochs; ++epoch) {
+    throw_if_interrupted();  // Ctrl-C: stop before writing anything
     for (Eigen::Index i = n_train - 1; i > 0; --i)
       std::swap(order[i], order[rng.below(static_cast<std::uint64_t>(i + 1))]);
     double loss_sum = 0.0;

@@ -122,6 +122,20 @@ TEST(Interruption, SigtermStopsARunAndRemovesItsDirectory) {
   EXPECT_FALSE(fs::exists(dir + "/run"));
 }
 
+TEST(Interruption, SigintStopsTrainingAndWritesNoWeights) {
+  const std::string dir = test::temp_dir("sigint");
+  test::write_text(dir + "/gen.json", R"({"examples": {"random_walk": 3000, "teleop": 3000}})");
+  ASSERT_EQ(test::run_command(test::exe() + " generate-data --config " + dir + "/gen.json --out " + dir + "/d.csv").exit_code, 0);
+  const auto r = test::run_command(test::exe() + " train --data " + dir + "/d.csv --epochs 100000 --out " + dir +
+                                   "/w.json > " + dir + "/out.txt 2>&1 & echo $!");
+  const int pid = std::stoi(r.output);
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  test::run_command("kill -INT " + std::to_string(pid));
+  test::run_command("while kill -0 " + std::to_string(pid) + " 2>/dev/null; do sleep 0.05; done");
+  EXPECT_NE(test::slurp(dir + "/out.txt").find("interrupted (signal 2)"), std::string::npos) << test::slurp(dir + "/out.txt");
+  EXPECT_FALSE(fs::exists(dir + "/w.json"));
+}
+
 TEST(Faults, OverflowingNetworkIsSurvivedWithFiniteInputsAndRecordedStatuses) {
   const std::string dir = test::temp_dir("overflow");
   shipped_weights_with([](json& w) {
