@@ -14,8 +14,12 @@ log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 (cd build && ctest --output-on-failure -j"${JOBS:-2}") | tee -a "$log"
 # Totals of every ctest run above, for the closing line.
-totals() { sed -n 's/.*tests passed, \([0-9]*\) tests failed out of \([0-9]*\).*/\1 \2/p' "$log" |
-           awk '{f += $1; t += $2} END {print t - f " passed, " f " failed"}'; }
+totals() {
+  local skipped
+  skipped=$(grep -c '(Skipped)' "$log" || true)
+  sed -n 's/.*tests passed, \([0-9]*\) tests failed out of \([0-9]*\).*/\1 \2/p' "$log" |
+    awk -v s="$skipped" '{f += $1; t += $2} END {print t - f - s " passed, " f " failed, " s " skipped"}'
+}
 echo "test.sh: stage 1 (Release suite) passed after $(( $(date +%s) - start )) s"
 if [ $quick -eq 1 ]; then echo "tests: $(totals)"; exit 0; fi
 # -O1: sanitizer builds of the Eigen-heavy sources at -O2 take three times longer to compile.
