@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red")]
+STATES = (("x", "m"), ("y", "m"), ("theta", "rad"))
 
 
 def read_csv(path):
@@ -93,37 +94,35 @@ def main(run_dir):
     fig.savefig(os.path.join(run_dir, "inputs.png"), dpi=120)
     plt.close(fig)
 
-    # Uncertainty of the predicted next state.
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    for i, (key, unit) in enumerate((("x", "m"), ("y", "m"), ("theta", "rad"))):
+    # Uncertainty of the predicted next state, and the state trajectories: one row per state.
+    def per_state(filename, title, draw, ylabel):
+        fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+        for i, (key, unit) in enumerate(STATES):
+            draw(axes[i], i, key)
+            axes[i].set_ylabel(ylabel(key, unit))
+            axes[i].grid(True, alpha=0.3)
+        axes[0].legend(fontsize=8)
+        axes[2].set_xlabel("t [s]")
+        fig.suptitle(title)
+        fig.tight_layout()
+        fig.savefig(os.path.join(run_dir, filename), dpi=120)
+        plt.close(fig)
+
+    def draw_std(ax, i, key):
         for name, label, color in CONTROLLERS:
             u = data[name]["uncertainty"]
             if u:
-                axes[i].plot(u["t"], u["std_" + key], color=color, label=label)
-        axes[i].set_ylabel(f"std {key} [{unit}]")
-        axes[i].grid(True, alpha=0.3)
-    axes[0].legend(fontsize=8)
-    axes[2].set_xlabel("t [s]")
-    fig.suptitle(f"uncertainty of the next state (M = {cfg['ensemble']['M']} MC-dropout members)")
-    fig.tight_layout()
-    fig.savefig(os.path.join(run_dir, "uncertainty.png"), dpi=120)
-    plt.close(fig)
+                ax.plot(u["t"], u["std_" + key], color=color, label=label)
 
-    # State trajectories.
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    for i, (key, unit) in enumerate((("x", "m"), ("y", "m"), ("theta", "rad"))):
+    def draw_state(ax, i, key):
         for name, label, color in CONTROLLERS:
             tr = data[name]["trajectory"]
-            axes[i].plot(tr["t"], tr[key], color=color, label=label)
-        axes[i].axhline(goal[i], color="k", ls="--", lw=0.8, label="goal")
-        axes[i].set_ylabel(f"{key} [{unit}]")
-        axes[i].grid(True, alpha=0.3)
-    axes[0].legend(fontsize=8)
-    axes[2].set_xlabel("t [s]")
-    fig.suptitle("state trajectories")
-    fig.tight_layout()
-    fig.savefig(os.path.join(run_dir, "states.png"), dpi=120)
-    plt.close(fig)
+            ax.plot(tr["t"], tr[key], color=color, label=label)
+        ax.axhline(goal[i], color="k", ls="--", lw=0.8, label="goal")
+
+    per_state("uncertainty.png", f"uncertainty of the next state (M = {cfg['ensemble']['M']} MC-dropout members)",
+              draw_std, lambda key, unit: f"std {key} [{unit}]")
+    per_state("states.png", "state trajectories", draw_state, lambda key, unit: f"{key} [{unit}]")
 
     # Members' predicted horizons (paper Fig. 3).
     hz = data["dropout_mpc"].get("horizons")

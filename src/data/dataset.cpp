@@ -53,8 +53,10 @@ void write_dataset(const std::vector<Example>& data, const std::string& path) {
   write_file_atomic(path, w.text());
 }
 
-std::vector<Example> read_dataset(const std::string& path) {
-  const CsvTable t = read_csv(path);
+std::vector<Example> read_dataset(const std::string& path) { return dataset_from_table(read_csv(path)); }
+
+std::vector<Example> dataset_from_table(const CsvTable& t) {
+  const std::string& path = t.path;
   std::size_t c[8];
   for (int i = 0; i < 8; ++i) c[i] = t.column(kDatasetColumns[i]);
   std::vector<Example> out;

@@ -12,6 +12,7 @@
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/model/trainer.hpp"
 #include "dropout_mpc/util/config_json.hpp"
+#include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
 #include "dropout_mpc/util/sha256.hpp"
@@ -50,8 +51,8 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   if (opt.epochs > 0) cfg["epochs"] = opt.epochs;
   if (opt.seed_set) cfg["seed"] = opt.seed;
   const TrainOptions to = train_options_from_json(cfg, opt.config.empty() ? "(train defaults)" : opt.config);
-  const std::string text = read_file(opt.data);
-  const auto data = read_dataset(opt.data);
+  const std::string text = read_file(opt.data);  // read once: hashed and parsed
+  const auto data = dataset_from_table(parse_csv(text, opt.data));
   Eigen::MatrixXd X(data.size(), 5), Y(data.size(), 3);
   for (std::size_t i = 0; i < data.size(); ++i) {
     const auto& e = data[i];

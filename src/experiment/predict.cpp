@@ -36,6 +36,7 @@ std::size_t run_predict(const PredictOptions& opt) {
   init_mask(mlp, mask);
   const int n_in = mlp.n_in(), n_out = mlp.n_out();
   Eigen::VectorXd raw(n_in), y(n_out), sum(n_out), sumsq(n_out), mean(n_out);
+  std::vector<Eigen::VectorXd> draws(opt.samples, Eigen::VectorXd(n_out));
   for (std::size_t r = 0; r < in.rows.size(); ++r) {
     throw_if_interrupted();
     for (int i = 0; i < n_in; ++i) raw[i] = in.rows[r][cols[i]];
@@ -43,7 +44,6 @@ std::size_t run_predict(const PredictOptions& opt) {
     for (int i = 0; i < n_out; ++i) w.field(y[i]);
     if (opt.samples > 0) {
       // Two passes (mean, then squared deviations) for an accurate population std.
-      std::vector<Eigen::VectorXd> draws(opt.samples, Eigen::VectorXd(n_out));
       sum.setZero();
       for (int k = 0; k < opt.samples; ++k) {
         Rng rng(opt.seed, static_cast<std::uint64_t>(Stream::Predict), r, static_cast<std::uint64_t>(k));

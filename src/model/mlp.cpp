@@ -77,8 +77,9 @@ inline void activate(Activation act, Eigen::VectorXd& v) {
   }
 }
 
-/// Derivative of the activation expressed through its output y = act(h).
-inline double activation_slope(Activation act, double y) {
+}  // namespace
+
+double activation_slope(Activation act, double y) {
   switch (act) {
     case Activation::Sigmoid: return y * (1.0 - y);
     case Activation::Tanh: return 1.0 - y * y;
@@ -86,8 +87,6 @@ inline double activation_slope(Activation act, double y) {
   }
   return 0.0;
 }
-
-}  // namespace
 
 void mlp_forward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
                  MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out) {

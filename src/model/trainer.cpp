@@ -62,15 +62,6 @@ struct AdamState {
   long long t = 0;
 };
 
-double slope(Activation a, double y) {
-  switch (a) {
-    case Activation::Sigmoid: return y * (1.0 - y);
-    case Activation::Tanh: return 1.0 - y * y;
-    case Activation::Relu: return y > 0.0 ? 1.0 : 0.0;
-  }
-  return 0.0;
-}
-
 void activate(Activation a, Eigen::MatrixXd& H) {
   switch (a) {
     case Activation::Sigmoid: H = (1.0 + (-H.array()).exp()).inverse().matrix(); break;
@@ -226,7 +217,7 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
         if (l > 0) {
           Eigen::MatrixXd dA = m.layers[l].W.transpose() * dZ;
           if (M[l].size() > 0) dA = dA.cwiseProduct(M[l]);
-          for (Eigen::Index i = 0; i < dA.size(); ++i) dA.data()[i] *= slope(m.activation, Z[l].data()[i]);
+          for (Eigen::Index i = 0; i < dA.size(); ++i) dA.data()[i] *= activation_slope(m.activation, Z[l].data()[i]);
           dZ = std::move(dA);
         }
       }

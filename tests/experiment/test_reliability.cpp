@@ -15,10 +15,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-test::CommandResult in_source(const std::string& args) {
-  return test::run_command("cd " + test::source_dir() + " && " + test::exe() + " " + args);
-}
-
 std::string shipped_weights_with(const std::function<void(json&)>& mutate, const std::string& path) {
   json w = json::parse(test::slurp(test::source_dir() + "/data/jackal_mlp.json"));
   mutate(w);
@@ -49,7 +45,7 @@ TEST_P(BadInputs, ExitWith2AOneLineErrorAndWriteNothing) {
   for (std::size_t p; (p = args.find("DIR")) != std::string::npos;) args.replace(p, 3, dir);
   for (std::size_t p; (p = expected.find("DIR")) != std::string::npos;) expected.replace(p, 3, dir);
   const auto before = std::distance(fs::directory_iterator(dir), fs::directory_iterator());
-  const auto r = in_source(args);
+  const auto r = test::run_dmpc(args);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find(expected), std::string::npos) << r.output;
   EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
@@ -88,7 +84,7 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<BadInput>& i) { return i.param.name; });
 
 TEST(RuntimeFailure, UnwritableOutputExitsWith1) {
-  const auto r = in_source("run --config configs/parking.json --set scenario.max_time=0.3 --out /dev/null/run");
+  const auto r = test::run_dmpc("run --config configs/parking.json --set scenario.max_time=0.3 --out /dev/null/run");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("/dev/null/run: cannot create directory"), std::string::npos) << r.output;
 }
@@ -98,7 +94,7 @@ TEST(RuntimeFailure, FullDiskExitsWith1AndLeavesNoPartialRun) {
   if (::mount("tmpfs", dir.c_str(), "tmpfs", 0, "size=64k") != 0)
     GTEST_SKIP() << "cannot mount a small tmpfs here (needs root): " << std::strerror(errno);
   test::write_text(dir + "/fill", std::string(40 * 1024, 'x'));
-  const auto r = in_source("run --config configs/parking.json --set scenario.max_time=1 --set ensemble.M=2 --out " + dir + "/run");
+  const auto r = test::run_dmpc("run --config configs/parking.json --set scenario.max_time=1 --set ensemble.M=2 --out " + dir + "/run");
   const bool exists = fs::exists(dir + "/run");
   ::umount(dir.c_str());
   EXPECT_EQ(r.exit_code, 1) << r.output;
@@ -142,7 +138,7 @@ TEST(Faults, OverflowingNetworkIsSurvivedWithFiniteInputsAndRecordedStatuses) {
     for (auto& row : w["layers"][1]["weight"])
       for (auto& v : row) v = v.get<double>() * 1e306;
   }, dir + "/overflow.json");
-  const auto r = in_source("run --config configs/parking.json --weights " + dir + "/overflow.json --set scenario.max_time=1 "
+  const auto r = test::run_dmpc("run --config configs/parking.json --weights " + dir + "/overflow.json --set scenario.max_time=1 "
                            "--set ensemble.M=3 --out " + dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto members = test::read_text_csv(dir + "/run/dropout_mpc/members.csv");
@@ -162,7 +158,7 @@ TEST(Faults, OverflowingNetworkIsSurvivedWithFiniteInputsAndRecordedStatuses) {
 
 TEST(Faults, ZeroTimeLimitIsSurvived) {
   const std::string dir = test::temp_dir("maxtime");
-  const auto r = in_source("run --config configs/parking.json --set mpc.solver.maxtime=1e-9 --set scenario.max_time=1 "
+  const auto r = test::run_dmpc("run --config configs/parking.json --set mpc.solver.maxtime=1e-9 --set scenario.max_time=1 "
                            "--set ensemble.M=3 --out " + dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json m = json::parse(test::slurp(dir + "/run/dropout_mpc/metrics.json"));
@@ -191,7 +187,7 @@ TEST(Reproducibility, RunDirectoriesAreIdenticalAcrossRerunsAndThreadCountsButFo
   // The same output directory each time (it is part of config.json), moved aside after each run.
   const std::string base = "run --config configs/point_goal.json --seed 11 --set scenario.max_time=2 --out " + dir + "/run";
   for (const auto& [name, threads] : std::vector<std::pair<std::string, int>>{{"a", 1}, {"b", 2}, {"c", 2}}) {
-    ASSERT_EQ(in_source(base + " --set ensemble.threads=" + std::to_string(threads)).exit_code, 0);
+    ASSERT_EQ(test::run_dmpc(base + " --set ensemble.threads=" + std::to_string(threads)).exit_code, 0);
     fs::rename(dir + "/run", dir + "/" + name);
   }
   std::vector<std::string> files;

@@ -11,10 +11,7 @@ namespace {
 
 using nlohmann::json;
 
-// Runs `dropout_mpc run` from the source tree (the configs name data/jackal_mlp.json).
-test::CommandResult run(const std::string& args) {
-  return test::run_command("cd " + test::source_dir() + " && " + test::exe() + " run " + args);
-}
+test::CommandResult run(const std::string& args) { return test::run_dmpc("run " + args); }
 
 const std::map<std::string, std::vector<std::string>> kHeaders = {
     {"trajectory.csv", {"step", "t", "x", "y", "theta"}},

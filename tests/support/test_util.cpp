@@ -30,6 +30,10 @@ CommandResult run_command(const std::string& cmd) {
   return r;
 }
 
+CommandResult run_dmpc(const std::string& args) {
+  return run_command("cd " + source_dir() + " && " + exe() + " " + args);
+}
+
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::ostringstream ss;

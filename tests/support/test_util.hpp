@@ -27,6 +27,9 @@ struct CommandResult {
 /// Runs a shell command, capturing stdout+stderr.
 CommandResult run_command(const std::string& cmd);
 
+/// Runs `dropout_mpc <args>` from the source tree (the configs name data/ relative to it).
+CommandResult run_dmpc(const std::string& args);
+
 std::string slurp(const std::string& path);
 
 /// A CSV as text fields (for files with string columns such as members.csv's status).

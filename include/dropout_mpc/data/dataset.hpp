@@ -38,6 +38,8 @@ DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double 
 std::vector<PoseSample> read_pose_log(const std::string& path);
 
 struct CsvTable;
+/// The examples of a parsed dataset table, with read_dataset's checks.
+std::vector<Example> dataset_from_table(const CsvTable& t);
 /// The pose log of a parsed table (columns t,x,y,theta,v,omega), with read_pose_log's checks.
 std::vector<PoseSample> pose_log_from_table(const CsvTable& t);
 

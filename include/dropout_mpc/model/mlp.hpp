@@ -26,6 +26,9 @@ enum class Activation { Sigmoid, Tanh, Relu };
 bool parse_activation(const std::string& s, Activation& out);
 std::string activation_name(Activation a);
 
+/// Derivative of the activation expressed through its output y = act(h): y(1-y), 1-y^2, [y>0].
+double activation_slope(Activation act, double y);
+
 struct Layer {
   Eigen::MatrixXd W;  ///< [out][in]
   Eigen::VectorXd b;  ///< [out]
