@@ -56,7 +56,9 @@ BENCHMARK(BM_RolloutAdjoint)->Arg(20);
 void BM_Solve(benchmark::State& st) {
   const int N = static_cast<int>(st.range(0));
   const auto t = st.range(1) ? TerminalConstraint::Equality : TerminalConstraint::None;
-  MpcSolver solver(settings(N, t), model());
+  MpcSettings s = settings(N, t);
+  s.maxeval = 200;  // a cold solve to convergence (the closed loop's default budget is 15)
+  MpcSolver solver(s, model());
   solver.problem().set_reference(Vec3(0, 1, 0));
   solver.problem().set_initial_state(Vec3(0.0, 0.2, 0.0));
   std::vector<double> guess(2 * N);

@@ -26,7 +26,7 @@ const json& run_defaults() {
       "u_min": [-1.0, -1.5], "u_max": [1.0, 1.5],
       "x_min": [null, null, null], "x_max": [null, null, null],
       "initial_guess": [0.3, 0.3],
-      "solver": { "xtol_rel": 1e-6, "ftol_rel": 1e-8, "maxeval": 200, "maxtime": 0.0, "objective_scale": 1.0 }
+      "solver": { "xtol_rel": 1e-6, "ftol_rel": 1e-8, "maxeval": 15, "maxtime": 0.0, "objective_scale": 1.0 }
     },
     "ensemble": { "M": 10, "dropout_p": 0.2, "kappa": 1.0, "lambda": 0.7, "xi": null, "seed": 0, "threads": 0 },
     "output": { "dir": "results/run", "horizons": [] }

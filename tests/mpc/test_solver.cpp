@@ -23,6 +23,7 @@ std::vector<double> constant_guess(int N, double v, double w) {
 
 TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
   MpcSettings s;
+  s.maxeval = 200;  // to convergence, not the closed loop's per-step budget
   MpcSolver solver(s, shipped());
   solver.problem().set_initial_state(Vec3::Zero());
   solver.problem().set_reference(Vec3(0, 1, 0));
@@ -53,6 +54,25 @@ TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
     EXPECT_LE(r.u[2 * k + 1], s.u_max[1]);
   }
   EXPECT_GT(r.evaluations, 1);
+}
+
+TEST(Solver, TheDefaultBudgetStopsAtFifteenEvaluationsWithAUsableDescent) {
+  MpcSettings s;
+  ASSERT_EQ(s.maxeval, 15);
+  MpcSolver solver(s, shipped());
+  solver.problem().set_initial_state(Vec3::Zero());
+  solver.problem().set_reference(Vec3(0, 1, 0));
+  const auto guess = constant_guess(s.N, 0.3, 0.3);
+  const double J0 = solver.problem().cost(guess.data(), nullptr);
+  const SolveResult r = solver.solve(guess, guess);
+  // A cold start needs ~90 evaluations to converge: the budget ends it, with SLSQP's iterate.
+  EXPECT_EQ(r.status, SolveStatus::MaxEval);
+  EXPECT_TRUE(status_usable(r.status));
+  EXPECT_EQ(r.evaluations, 15);
+  EXPECT_LT(r.cost, 0.9 * J0);
+  // Solving again from that iterate (the closed loop's warm start) keeps descending.
+  const SolveResult r2 = solver.solve(r.u, r.u);
+  EXPECT_LT(r2.cost, r.cost);
 }
 
 TEST(Solver, TerminalEqualityIsCheckedIndependently) {

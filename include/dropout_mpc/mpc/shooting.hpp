@@ -40,7 +40,10 @@ struct MpcSettings {
   // Solver stopping criteria (NLopt).
   double xtol_rel = 1e-6;
   double ftol_rel = 1e-8;
-  int maxeval = 200;
+  /// Evaluation budget per solve. 15 is a real-time-iteration budget: each solve continues from
+  /// the previous step's shifted solution, so the closed loop keeps converging across steps
+  /// (README "Performance": same closed-loop results as 200, about 5x faster per step).
+  int maxeval = 15;
   double maxtime = 0.0;  ///< [s], 0 = none
   /// The objective handed to SLSQP is J * objective_scale (same minimizer; it sets how SLSQP's
   /// identity initial BFGS matrix compares with the true Hessian, and so the iteration count).
