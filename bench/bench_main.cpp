@@ -5,6 +5,7 @@
 #include <string>
 
 #include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/solver.hpp"
 #include "dropout_mpc/plant/jackal.hpp"
@@ -18,9 +19,10 @@ const Mlp& model() {
   return m;
 }
 
-// The shipped configs' MPC: Q, R defaults, P = 50 Q (the fallback the scenarios use).
+// The shipped configs' MPC (run defaults: Q, R, budget of 15 evaluations, move blocking free 8
+// length 3) with P = 50 Q (the fallback the scenarios use).
 MpcSettings settings(int N, TerminalConstraint t) {
-  MpcSettings s;
+  MpcSettings s = experiment_config_from_json(run_defaults(), "(defaults)").mpc;
   s.N = N;
   s.terminal = t;
   s.P = Mat3(Vec3(500, 500, 50).asDiagonal());
@@ -56,8 +58,11 @@ BENCHMARK(BM_RolloutAdjoint)->Arg(20);
 void BM_Solve(benchmark::State& st) {
   const int N = static_cast<int>(st.range(0));
   const auto t = st.range(1) ? TerminalConstraint::Equality : TerminalConstraint::None;
+  // DESIGN.md's NLP (every knot free) solved from a cold start to convergence, not the closed
+  // loop's warm-started per-step budget.
   MpcSettings s = settings(N, t);
-  s.maxeval = 200;  // a cold solve to convergence (the closed loop's default budget is 15)
+  s.maxeval = 200;
+  s.block_length = 1;
   MpcSolver solver(s, model());
   solver.problem().set_reference(Vec3(0, 1, 0));
   solver.problem().set_initial_state(Vec3(0.0, 0.2, 0.0));
@@ -79,8 +84,10 @@ BENCHMARK(BM_Solve)->ArgsProduct({{10, 20, 30, 50}, {0, 1}})->Unit(benchmark::kM
 
 // One Dropout MPC step inside a parking closed loop (warm starts as in a run); the loop restarts
 // from the start state every 40 steps, so the average covers the whole manoeuvre.
+// Arguments: M, threads, N (default budget of 15 evaluations per solve).
 void BM_EnsembleStep(benchmark::State& st) {
   const int M = static_cast<int>(st.range(0));
+  const int N = static_cast<int>(st.range(2));
   EnsembleSettings e;
   e.M = M;
   e.threads = static_cast<int>(st.range(1));
@@ -90,7 +97,7 @@ void BM_EnsembleStep(benchmark::State& st) {
   plant.slip_v = 0.95;
   plant.slip_omega = 0.9;
   const Vec3 goal(0, 1, 0);
-  auto ctrl = std::make_unique<EnsembleController>(model(), settings(20, TerminalConstraint::None), e, goal);
+  auto ctrl = std::make_unique<EnsembleController>(model(), settings(N, TerminalConstraint::None), e, goal);
   Vec3 x = Vec3::Zero();
   long long step = 0;
   for (auto _ : st) {
@@ -99,12 +106,13 @@ void BM_EnsembleStep(benchmark::State& st) {
     x = plant_advance(plant, x, o.u, static_cast<std::uint64_t>(step) * 10, 10);
     if (++step % 40 == 0) {
       x = Vec3::Zero();
-      ctrl = std::make_unique<EnsembleController>(model(), settings(20, TerminalConstraint::None), e, goal);
+      ctrl = std::make_unique<EnsembleController>(model(), settings(N, TerminalConstraint::None), e, goal);
     }
     st.ResumeTiming();
   }
 }
-BENCHMARK(BM_EnsembleStep)->ArgsProduct({{1, 5, 10, 20, 40}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_EnsembleStep)->ArgsProduct({{1, 5, 10, 20, 40}, {1, 2}, {20}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_EnsembleStep)->ArgsProduct({{10}, {2}, {10, 30, 50}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

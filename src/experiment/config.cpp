@@ -19,7 +19,7 @@ const json& run_defaults() {
                "u_limit": [2.0, 4.0], "seed": 0 },
     "control": { "period": 0.1 },
     "mpc": {
-      "horizon": 20, "blocks": 0, "dt": 0.1, "integrator": "euler",
+      "horizon": 20, "blocking": { "free": 8, "length": 3 }, "dt": 0.1, "integrator": "euler",
       "Q": [10.0, 10.0, 1.0], "R": [0.1, 0.1],
       "terminal_cost": { "type": "dare", "scale": 50.0, "max_ratio": 100.0 },
       "terminal_constraint": { "type": "none", "radius": 0.05, "tol": 0.0001 },
@@ -61,7 +61,8 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
 
   MpcSettings& m = c.mpc;
   m.N = static_cast<int>(r.integer("mpc.horizon", 1, 1000));
-  m.blocks = static_cast<int>(r.integer("mpc.blocks", 0, m.N));
+  m.block_free = static_cast<int>(r.integer("mpc.blocking.free", 0, 1000000));
+  m.block_length = static_cast<int>(r.integer("mpc.blocking.length", 1, 1000000));
   m.dt = r.positive("mpc.dt");
   m.integrator = r.choice("mpc.integrator", {"euler", "rk4"}) == "rk4" ? Integrator::RK4 : Integrator::Euler;
   m.Q = r.vector("mpc.Q", 3, 0.0, true);

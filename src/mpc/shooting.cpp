@@ -9,8 +9,8 @@ namespace dmpc {
 
 ShootingProblem::ShootingProblem(const MpcSettings& s, const Mlp& mlp)
     : s_(s), dyn_(mlp), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), block_(s.N), z_cache_(2 * s.n_blocks(), 0.0) {
-  const int nb = s_.n_blocks();
-  for (int k = 0; k < s_.N; ++k) block_[k] = static_cast<int>(static_cast<long long>(k) * nb / s_.N);
+  const int L = std::max(1, s_.block_length);
+  for (int k = 0; k < s_.N; ++k) block_[k] = k < s_.block_free ? k : s_.block_free + (k - s_.block_free) / L;
   for (int i = 0; i < 3; ++i) {
     if (std::isfinite(s_.x_max[i])) box_rows_.emplace_back(i, true);
     if (std::isfinite(s_.x_min[i])) box_rows_.emplace_back(i, false);

@@ -19,7 +19,7 @@ struct Case {
   Integrator integ;
   bool masked;
   TerminalConstraint terminal;
-  int blocks = 0;
+  int block_free = 0, block_length = 1;
 };
 
 void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
@@ -33,7 +33,8 @@ TEST_P(ShootingGradients, CostAndConstraintsMatchCentralDifferences) {
   s.N = 12;
   s.integrator = c.integ;
   s.terminal = c.terminal;
-  s.blocks = c.blocks;
+  s.block_free = c.block_free;
+  s.block_length = c.block_length;
   s.P << 30, 2, 1, 2, 40, -3, 1, -3, 5;  // a full symmetric P exercises the P + P' term
   s.x_min = Vec3(-0.5, -INFINITY, -1.0);
   s.x_max = Vec3(2.0, 1.5, INFINITY);
@@ -87,8 +88,8 @@ INSTANTIATE_TEST_SUITE_P(Variants, ShootingGradients,
                                            Case{"EulerMaskedEquality", Integrator::Euler, true, TerminalConstraint::Equality},
                                            Case{"Rk4Full", Integrator::RK4, false, TerminalConstraint::Ball},
                                            Case{"Rk4MaskedEquality", Integrator::RK4, true, TerminalConstraint::Equality},
-                                           Case{"EulerBlockedEquality", Integrator::Euler, true, TerminalConstraint::Equality, 5},
-                                           Case{"Rk4BlockedBall", Integrator::RK4, false, TerminalConstraint::Ball, 7}),
+                                           Case{"EulerBlockedEquality", Integrator::Euler, true, TerminalConstraint::Equality, 4, 3},
+                                           Case{"Rk4BlockedBall", Integrator::RK4, false, TerminalConstraint::Ball, 0, 2}),
                          [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
 
 TEST(ShootingGradients, CheckCatchesAWrongGradient) {
@@ -109,32 +110,41 @@ TEST(ShootingGradients, CheckCatchesAWrongGradient) {
   EXPECT_GT(test::jacobian_error(g_bad.transpose(), g_fd), 1e-6);
 }
 
-TEST(MoveBlocking, BlocksAreUniformAndTheRolloutHoldsEachBlocksInput) {
+TEST(MoveBlocking, FreeKnotsThenBlocksAndTheRolloutHoldsEachBlocksInput) {
   const Mlp mlp = kinematics_mlp(35);
   MpcSettings s;
   s.N = 20;
-  s.blocks = 6;
+  s.block_free = 8;
+  s.block_length = 5;  // knots 0..7 free, then 8-12, 13-17, 18-19
   ShootingProblem p(s, mlp);
-  ASSERT_EQ(p.n(), 12);
-  std::vector<int> sizes(6, 0);
-  for (int k = 0; k < 20; ++k) ++sizes[p.block(k)];
-  for (int b = 0; b < 6; ++b) EXPECT_TRUE(sizes[b] == 3 || sizes[b] == 4) << b;
-  EXPECT_EQ(p.block(0), 0);
-  EXPECT_EQ(p.block(19), 5);
-  std::vector<double> z(12), u(40), back(12);
-  for (int i = 0; i < 12; ++i) z[i] = 0.1 * i - 0.5;
+  ASSERT_EQ(p.n(), 2 * 11);
+  for (int k = 0; k < 8; ++k) EXPECT_EQ(p.block(k), k);
+  for (int k = 8; k < 13; ++k) EXPECT_EQ(p.block(k), 8) << k;
+  for (int k = 13; k < 18; ++k) EXPECT_EQ(p.block(k), 9) << k;
+  EXPECT_EQ(p.block(18), 10);
+  EXPECT_EQ(p.block(19), 10);
+  const int n = p.n();
+  std::vector<double> z(n), u(40), back(n);
+  for (int i = 0; i < n; ++i) z[i] = 0.1 * i - 0.5;
   p.to_knots(z.data(), u.data());
+  EXPECT_EQ(u[2 * 12], z[2 * 8]);
+  EXPECT_EQ(u[2 * 19 + 1], z[2 * 10 + 1]);
   p.to_decision(u.data(), back.data());
-  for (int i = 0; i < 12; ++i) EXPECT_NEAR(back[i], z[i], 1e-15);
+  for (int i = 0; i < n; ++i) EXPECT_NEAR(back[i], z[i], 1e-15);
   // The blocked cost equals the unblocked cost at the expanded inputs.
   MpcSettings full = s;
-  full.blocks = 0;
+  full.block_length = 1;
   ShootingProblem q(full, mlp);
+  ASSERT_EQ(q.n(), 40);
   for (auto* pr : {&p, &q}) {
     pr->set_initial_state(Vec3(0.1, 0.2, 0.3));
     pr->set_reference(Vec3(0, 1, 0));
   }
   EXPECT_DOUBLE_EQ(p.cost(z.data(), nullptr), q.cost(u.data(), nullptr));
+  // Free knots beyond the horizon, or blocks of one knot, are the unblocked NLP.
+  MpcSettings wide = s;
+  wide.block_free = 25;
+  EXPECT_EQ(ShootingProblem(wide, mlp).n(), 40);
 }
 
 TEST(Dynamics, Rk4StepJacobianMatchesFiniteDifferences) {

@@ -23,7 +23,6 @@ std::vector<double> constant_guess(int N, double v, double w) {
 
 TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
   MpcSettings s;
-  s.maxeval = 200;  // to convergence, not the closed loop's per-step budget
   MpcSolver solver(s, shipped());
   solver.problem().set_initial_state(Vec3::Zero());
   solver.problem().set_reference(Vec3(0, 1, 0));
@@ -56,9 +55,9 @@ TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
   EXPECT_GT(r.evaluations, 1);
 }
 
-TEST(Solver, TheDefaultBudgetStopsAtFifteenEvaluationsWithAUsableDescent) {
+TEST(Solver, ABudgetOfFifteenEvaluationsStopsWithAUsableDescent) {
   MpcSettings s;
-  ASSERT_EQ(s.maxeval, 15);
+  s.maxeval = 15;  // the shipped run configs' budget
   MpcSolver solver(s, shipped());
   solver.problem().set_initial_state(Vec3::Zero());
   solver.problem().set_reference(Vec3(0, 1, 0));

@@ -25,8 +25,11 @@ enum class TerminalConstraint { None, Equality, Ball };
 
 struct MpcSettings {
   int N = 20;
-  /// Move blocking: the N knots share `blocks` inputs (uniform blocks, 0 = N = no blocking).
-  int blocks = 0;
+  /// Move blocking: knots k < block_free have their own input; the knots after them share one
+  /// input per `block_length` consecutive knots (the last block may be shorter). block_length = 1
+  /// (the default here) is the unblocked NLP; the shipped run configs use free 8, length 3.
+  int block_free = 0;
+  int block_length = 1;
   double dt = 0.1;
   Integrator integrator = Integrator::Euler;
   Vec3 Q = Vec3(10.0, 10.0, 1.0);  ///< diagonal
@@ -40,15 +43,17 @@ struct MpcSettings {
   // Solver stopping criteria (NLopt).
   double xtol_rel = 1e-6;
   double ftol_rel = 1e-8;
-  /// Evaluation budget per solve. 15 is a real-time-iteration budget: each solve continues from
-  /// the previous step's shifted solution, so the closed loop keeps converging across steps
-  /// (README "Performance": same closed-loop results as 200, about 5x faster per step).
-  int maxeval = 15;
+  /// Evaluation budget per solve. The shipped run configs use 15, a real-time-iteration budget:
+  /// each solve continues from the previous step's shifted solution (README "Choices").
+  int maxeval = 200;
   double maxtime = 0.0;  ///< [s], 0 = none
   /// The objective handed to SLSQP is J * objective_scale (same minimizer; it sets how SLSQP's
   /// identity initial BFGS matrix compares with the true Hessian, and so the iteration count).
   double objective_scale = 1.0;
-  int n_blocks() const { return blocks > 0 && blocks < N ? blocks : N; }
+  int n_blocks() const {
+    if (block_length <= 1 || block_free >= N) return N;
+    return block_free + (N - block_free + block_length - 1) / block_length;
+  }
 };
 
 /// The NLP of one member at one control step; owns its rollout workspace.
