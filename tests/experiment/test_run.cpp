@@ -234,6 +234,8 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"KappaZero", "--config configs/parking.json --set ensemble.kappa=0", "ensemble.kappa: expected a number > 0"},
         ConfigError{"NegativeLambda", "--config configs/parking.json --set ensemble.lambda=-0.1", "ensemble.lambda: expected a number >= 0"},
         ConfigError{"HorizonZero", "--config configs/parking.json --set mpc.horizon=0", "mpc.horizon: expected an integer in [1,"},
+        ConfigError{"BlockLengthZero", "--config configs/parking.json --set mpc.blocking.length=0", "mpc.blocking.length: expected an integer in [1,"},
+        ConfigError{"BlockingUnknownKey", "--config configs/parking.json --set mpc.blocking.size=2", "--set: mpc.blocking.size: unknown key"},
         ConfigError{"DtZero", "--config configs/parking.json --set mpc.dt=0", "mpc.dt: expected a number > 0"},
         ConfigError{"ToleranceNegative", "--config configs/parking.json --set scenario.tolerance=-1", "scenario.tolerance: expected a number > 0"},
         ConfigError{"NoiseNegative", "--config configs/parking.json --set 'plant.noise_std=[0,-1,0]'", "plant.noise_std[1]: expected a number >= 0"},
