@@ -21,11 +21,16 @@ std::vector<double> constant_guess(int N, double v, double w) {
   return g;
 }
 
+// The parking problem at its start: at rest in the origin, goal (0, 1, 0).
+void parking_from_rest(MpcSolver& solver) {
+  solver.problem().set_initial_state(Vec3::Zero());
+  solver.problem().set_reference(Vec3(0, 1, 0));
+}
+
 TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
   MpcSettings s;
   MpcSolver solver(s, shipped());
-  solver.problem().set_initial_state(Vec3::Zero());
-  solver.problem().set_reference(Vec3(0, 1, 0));
+  parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const double J0 = solver.problem().cost(guess.data(), nullptr);
   const SolveResult r = solver.solve(guess, guess);
@@ -59,8 +64,7 @@ TEST(Solver, ABudgetOfFifteenEvaluationsStopsWithAUsableDescent) {
   MpcSettings s;
   s.maxeval = 15;  // the shipped run configs' budget
   MpcSolver solver(s, shipped());
-  solver.problem().set_initial_state(Vec3::Zero());
-  solver.problem().set_reference(Vec3(0, 1, 0));
+  parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const double J0 = solver.problem().cost(guess.data(), nullptr);
   const SolveResult r = solver.solve(guess, guess);
@@ -94,8 +98,7 @@ TEST(Solver, OverflowingNetworkGivesAFiniteFallbackAndNonFiniteStatus) {
   m.layers[1].W *= 1e306;  // outputs overflow to +-inf
   MpcSettings s;
   MpcSolver solver(s, m);
-  solver.problem().set_initial_state(Vec3::Zero());
-  solver.problem().set_reference(Vec3(0, 1, 0));
+  parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const auto fallback = constant_guess(s.N, 0.1, -0.2);
   const SolveResult r = solver.solve(guess, fallback);
@@ -109,8 +112,7 @@ TEST(Solver, TinyTimeLimitStillReturnsAFiniteIterate) {
   MpcSettings s;
   s.maxtime = 1e-9;
   MpcSolver solver(s, shipped());
-  solver.problem().set_initial_state(Vec3::Zero());
-  solver.problem().set_reference(Vec3(0, 1, 0));
+  parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const SolveResult r = solver.solve(guess, guess);
   EXPECT_EQ(r.status, SolveStatus::MaxTime) << status_name(r.status);
@@ -123,8 +125,7 @@ TEST(Solver, AnNloptExceptionGivesTheFallbackAndStatusFailed) {
   s.u_min = Vec2(1.0, 1.0);  // lower above upper: NLopt refuses the problem (invalid_argument)
   s.u_max = Vec2(-1.0, -1.0);
   MpcSolver solver(s, shipped());
-  solver.problem().set_initial_state(Vec3::Zero());
-  solver.problem().set_reference(Vec3(0, 1, 0));
+  parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const SolveResult r = solver.solve(guess, guess);
   EXPECT_EQ(r.status, SolveStatus::Failed);
