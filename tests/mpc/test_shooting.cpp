@@ -55,31 +55,22 @@ TEST_P(ShootingGradients, CostAndConstraintsMatchCentralDifferences) {
     auto J = [&](const Eigen::VectorXd& zz) { return Eigen::VectorXd::Constant(1, prob.cost(zz.data(), nullptr)); };
     const Eigen::MatrixXd g_fd = test::fd_jacobian(J, z);
     EXPECT_LT(test::jacobian_error(g.transpose(), g_fd), 1e-6) << "cost, trial " << trial;
-    // Terminal constraint.
-    const int m = prob.n_terminal();
-    if (m > 0) {
+    // Constraint rows (values, row-major Jacobian) against central differences of their values.
+    using Rows = void (ShootingProblem::*)(const double*, double*, double*);
+    auto check_rows = [&](const char* what, int m, Rows rows) {
       Eigen::VectorXd cval(m);
       Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jac(m, n);
-      prob.terminal(z.data(), cval.data(), jac.data());
-      auto T = [&](const Eigen::VectorXd& zz) {
+      (prob.*rows)(z.data(), cval.data(), jac.data());
+      auto C = [&](const Eigen::VectorXd& zz) {
         Eigen::VectorXd out(m);
-        prob.terminal(zz.data(), out.data(), nullptr);
+        (prob.*rows)(zz.data(), out.data(), nullptr);
         return out;
       };
-      EXPECT_LT(test::jacobian_error(jac, test::fd_jacobian(T, z)), 1e-6) << "terminal, trial " << trial;
-    }
-    // State box.
-    const int b = prob.n_state_box();
-    ASSERT_EQ(b, 4 * s.N);  // x_min for x and theta, x_max for x and y
-    Eigen::VectorXd bval(b);
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> bjac(b, n);
-    prob.state_box(z.data(), bval.data(), bjac.data());
-    auto Bf = [&](const Eigen::VectorXd& zz) {
-      Eigen::VectorXd out(b);
-      prob.state_box(zz.data(), out.data(), nullptr);
-      return out;
+      EXPECT_LT(test::jacobian_error(jac, test::fd_jacobian(C, z)), 1e-6) << what << ", trial " << trial;
     };
-    EXPECT_LT(test::jacobian_error(bjac, test::fd_jacobian(Bf, z)), 1e-6) << "box, trial " << trial;
+    if (prob.n_terminal() > 0) check_rows("terminal", prob.n_terminal(), &ShootingProblem::terminal);
+    ASSERT_EQ(prob.n_state_box(), 4 * s.N);  // x_min for x and theta, x_max for x and y
+    check_rows("box", prob.n_state_box(), &ShootingProblem::state_box);
   }
 }
 
