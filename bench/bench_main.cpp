@@ -63,7 +63,7 @@ void BM_Solve(benchmark::State& st) {
   MpcSettings s = settings(N, t);
   s.maxeval = 200;
   s.block_length = 1;
-  MpcSolver solver(s, model());
+  SlsqpSolver solver(s, model());
   solver.problem().set_reference(Vec3(0, 1, 0));
   solver.problem().set_initial_state(Vec3(0.0, 0.2, 0.0));
   std::vector<double> guess(2 * N);

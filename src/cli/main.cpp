@@ -7,6 +7,7 @@
 #include <memory>
 #include <sstream>
 
+#include "dropout_mpc/experiment/audit.hpp"
 #include "dropout_mpc/experiment/data_commands.hpp"
 #include "dropout_mpc/experiment/predict.hpp"
 #include "dropout_mpc/experiment/run.hpp"
@@ -179,6 +180,19 @@ void setup_sweep(CLI::App& app) {
   });
 }
 
+void setup_audit(CLI::App& app) {
+  auto opt = std::make_shared<dmpc::AuditOptions>();
+  auto* sub = app.add_subcommand("audit", "Re-solve a finished run's member NLPs tightly and report the optimality gaps");
+  sub->add_option("dir", opt->run_dir, "run directory (written by run)")->required();
+  sub->add_option("--every", opt->every, "audit every K-th step (default 1: all)");
+  sub->add_option("--restarts", opt->restarts, "seeded constant guesses of the multistart reference (default 4)");
+  sub->add_option("--threads", opt->threads, "worker threads (default: all cores)");
+  sub->callback([opt] {
+    const auto audit = dmpc::run_audit(*opt);
+    std::cout << dmpc::format_audit(audit) << "audit: wrote audit.csv and audit.json under " << opt->run_dir << "/<controller>/\n";
+  });
+}
+
 void setup_summarize(CLI::App& app) {
   auto dir = std::make_shared<std::string>();
   auto* sub = app.add_subcommand("summarize", "Gather the finished jobs of a sweep into SWEEP_DIR/summary.csv");
@@ -203,6 +217,7 @@ int main(int argc, char** argv) {
   setup_run(app);
   setup_sweep(app);
   setup_summarize(app);
+  setup_audit(app);
   dmpc::install_interrupt_handlers();
   try {
     app.parse(argc, argv);

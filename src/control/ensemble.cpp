@@ -8,7 +8,7 @@ EnsembleController::EnsembleController(const Mlp& mlp, const MpcSettings& mpc, c
                                        const Vec3& x_ref)
     : mlp_(mlp), mpc_(mpc), ens_(ens), x_ref_(x_ref), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1) {
   for (int w = 0; w < pool_.size(); ++w) {
-    solvers_.push_back(std::make_unique<MpcSolver>(mpc_, mlp_));
+    solvers_.push_back(make_member_solver(mpc_, mlp_));
     solvers_.back()->problem().set_reference(x_ref_);
   }
   for (int i = 1; i <= ens_.M; ++i) init_mask(mlp_, masks_[i]);
@@ -24,7 +24,7 @@ EnsembleController::EnsembleController(const Mlp& mlp, const MpcSettings& mpc, c
 }
 
 MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bool keep_horizon) {
-  MpcSolver& solver = *solvers_[worker];
+  MemberSolver& solver = *solvers_[worker];
   ShootingProblem& prob = solver.problem();
   prob.set_mask(i == 0 ? nullptr : &masks_[i]);
   prob.set_initial_state(x);
@@ -36,7 +36,7 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
   o.terminal_met = r.terminal_met;
   o.terminal_violation = r.terminal_violation;
   o.evaluations = r.evaluations;
-  if (keep_horizon) o.horizon = prob.states();  // the rollout of r.u (see MpcSolver::solve)
+  if (keep_horizon) o.horizon = prob.states();  // the rollout of r.u (see MemberSolver::solve)
   // Warm start of the next step: this solution shifted by one knot, the last knot repeated.
   auto& w = warm_[i];
   const int n = 2 * mpc_.N;
@@ -57,7 +57,21 @@ StepOutcome EnsembleController::step(long long step, const Vec3& x, bool keep_ho
   }
   const int n_solves = ens_.solve_members ? M + 1 : 1;
   std::vector<MemberOutcome> outcomes(n_solves);
-  pool_.parallel_for(n_solves, [&](int task, int worker) { outcomes[task] = solve_one(task, worker, x, keep_horizons); });
+  if (ens_.warm_from_full && n_solves > 1) {
+    // The full network first; its solution (before the shift) starts every member.
+    std::vector<double> full_warm = warm_[0];
+    outcomes[0] = solve_one(0, 0, x, keep_horizons);
+    const int n = 2 * mpc_.N;
+    full_warm[0] = outcomes[0].u0[0];
+    full_warm[1] = outcomes[0].u0[1];
+    for (int j = 2; j < n; ++j) full_warm[j] = warm_[0][j - 2];  // undo the shift of the last knots
+    for (int i = 1; i <= M; ++i) warm_[i] = full_warm;
+    pool_.parallel_for(n_solves - 1, [&](int task, int worker) {
+      outcomes[task + 1] = solve_one(task + 1, worker, x, keep_horizons);
+    });
+  } else {
+    pool_.parallel_for(n_solves, [&](int task, int worker) { outcomes[task] = solve_one(task, worker, x, keep_horizons); });
+  }
   out.nn = outcomes[0];
   out.u_nn = out.nn.u0;
   if (ens_.solve_members && M > 0) {

@@ -26,9 +26,13 @@ const json& run_defaults() {
       "u_min": [-1.0, -1.5], "u_max": [1.0, 1.5],
       "x_min": [null, null, null], "x_max": [null, null, null],
       "initial_guess": [0.3, 0.3],
-      "solver": { "xtol_rel": 1e-6, "ftol_rel": 1e-8, "maxeval": 15, "maxtime": 0.0, "objective_scale": 1.0 }
+      "solver": { "method": "slsqp", "xtol_rel": 1e-6, "ftol_rel": 1e-8, "maxeval": 15, "maxtime": 0.0,
+                  "objective_scale": 1.0,
+                  "box_ddp": { "hessian": "exact", "max_iter": 100, "grad_tol": 1e-6, "ftol_rel": 1e-9, "accept": 0.1,
+                               "line_search_steps": 10, "reg_min": 1e-3, "reg_max": 1e8 } }
     },
-    "ensemble": { "M": 10, "dropout_p": 0.2, "kappa": 1.0, "lambda": 0.7, "xi": null, "seed": 0, "threads": 0 },
+    "ensemble": { "M": 10, "dropout_p": 0.2, "kappa": 1.0, "lambda": 0.7, "xi": null, "seed": 0, "threads": 0,
+                  "warm_start": "own" },
     "output": { "dir": "results/run", "horizons": [] }
   })");
   return d;
@@ -99,6 +103,29 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   m.objective_scale = r.positive("mpc.solver.objective_scale");
   if (m.xtol_rel == 0 && m.ftol_rel == 0 && m.maxeval == 0 && m.maxtime == 0)
     r.fail("mpc.solver", "expected at least one stopping criterion (xtol_rel, ftol_rel, maxeval or maxtime)");
+  m.method = r.choice("mpc.solver.method", {"slsqp", "box_ddp"}) == "box_ddp" ? SolverMethod::BoxDdp : SolverMethod::Slsqp;
+  m.ddp.hessian = r.choice("mpc.solver.box_ddp.hessian", {"exact", "gauss_newton"}) == "exact"
+                      ? BoxDdpSettings::Hessian::Exact
+                      : BoxDdpSettings::Hessian::GaussNewton;
+  m.ddp.max_iter = static_cast<int>(r.integer("mpc.solver.box_ddp.max_iter", 1, 100000000));
+  m.ddp.grad_tol = r.nonnegative("mpc.solver.box_ddp.grad_tol");
+  m.ddp.ftol_rel = r.nonnegative("mpc.solver.box_ddp.ftol_rel");
+  m.ddp.accept = r.number_in("mpc.solver.box_ddp.accept", 0.0, 1.0, true, true);
+  m.ddp.line_search_steps = static_cast<int>(r.integer("mpc.solver.box_ddp.line_search_steps", 1, 60));
+  m.ddp.reg_min = r.positive("mpc.solver.box_ddp.reg_min");
+  m.ddp.reg_max = r.positive("mpc.solver.box_ddp.reg_max");
+  if (!(m.ddp.reg_min < m.ddp.reg_max)) r.fail("mpc.solver.box_ddp.reg_min", "expected reg_min < reg_max");
+  if (m.method == SolverMethod::BoxDdp) {
+    // box_ddp solves DESIGN.md's unblocked NLP with input bounds only; refuse what it cannot solve.
+    if (m.n_blocks() != m.N)
+      r.fail("mpc.solver.method", "box_ddp solves the unblocked NLP: also set mpc.blocking.length = 1");
+    if (m.terminal != TerminalConstraint::None)
+      r.fail("mpc.solver.method", "box_ddp has no terminal constraint: set mpc.terminal_constraint.type = none, or use slsqp");
+    if (m.x_min.array().isFinite().any() || m.x_max.array().isFinite().any())
+      r.fail("mpc.solver.method", "box_ddp has no state box: leave mpc.x_min/x_max null, or use slsqp");
+    if (m.ddp.hessian == BoxDdpSettings::Hessian::Exact && m.integrator != Integrator::Euler)
+      r.fail("mpc.solver.box_ddp.hessian", "exact second-order terms need mpc.integrator = euler (use gauss_newton with rk4)");
+  }
 
   EnsembleSettings& e = c.ensemble;
   e.M = static_cast<int>(r.integer("ensemble.M", 0, 10000));
@@ -115,6 +142,7 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   }
   e.seed = static_cast<std::uint64_t>(r.integer("ensemble.seed", 0, INT64_MAX));
   e.threads = static_cast<int>(r.integer("ensemble.threads", 0, 1024));
+  e.warm_from_full = r.choice("ensemble.warm_start", {"own", "full_network"}) == "full_network";
   e.initial_guess = guess;
   e.period = c.period;
 

@@ -15,11 +15,26 @@
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
+#include "dropout_mpc/util/sha256.hpp"
 
 namespace dmpc {
 
 using nlohmann::json;
 namespace fs = std::filesystem;
+
+TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp) {
+  NetworkDynamics full(mlp);
+  return terminal_cost(full, cfg.mpc.integrator, cfg.mpc.dt, cfg.goal, cfg.mpc.Q, cfg.mpc.R, cfg.terminal_cost);
+}
+
+std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
+                                                    const std::string& name) {
+  MpcSettings mpc = cfg.mpc;
+  mpc.P = tc.P;
+  EnsembleSettings ens = cfg.ensemble;
+  ens.solve_members = (name == "dropout_mpc") && ens.M > 0;
+  return std::make_unique<EnsembleController>(mlp, mpc, ens, cfg.goal);
+}
 
 ExperimentConfig resolve_run_config(const RunOptions& opt) {
   std::vector<std::string> ov;
@@ -62,11 +77,8 @@ Vec3 state_error(const Vec3& x, const Vec3& ref) {
 /// Runs one controller in closed loop and writes its directory; returns its metrics.
 json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
                     const std::string& dir, const std::function<void(const Progress&)>& progress) {
-  MpcSettings mpc = cfg.mpc;
-  mpc.P = tc.P;
-  EnsembleSettings ens = cfg.ensemble;
-  ens.solve_members = (name == "dropout_mpc") && ens.M > 0;
-  EnsembleController ctrl(mlp, mpc, ens, cfg.goal);
+  const std::unique_ptr<EnsembleController> controller = make_controller(cfg, mlp, tc, name);
+  EnsembleController& ctrl = *controller;
 
   CsvWriter traj({"step", "t", "x", "y", "theta"});
   CsvWriter inputs({"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"});
@@ -235,12 +247,12 @@ namespace {
 json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const std::function<void(const Progress&)>& progress) {
   write_file_atomic(cfg.out_dir + "/config.json", cfg.resolved.dump(2) + "\n");
 
-  NetworkDynamics full(mlp);
-  const TerminalCost tc =
-      terminal_cost(full, cfg.mpc.integrator, cfg.mpc.dt, cfg.goal, cfg.mpc.Q, cfg.mpc.R, cfg.terminal_cost);
+  const TerminalCost tc = run_terminal_cost(cfg, mlp);
 
   json summary;
   summary["scenario"] = cfg.scenario;
+  // The weights' hash lets `audit` refuse a run whose model file has changed since.
+  summary["model"] = {{"weights", cfg.weights}, {"sha256", sha256_hex(read_file(cfg.weights))}};
   summary["start"] = vec_json(cfg.start);
   summary["goal"] = vec_json(cfg.goal);
   summary["tolerance"] = cfg.tolerance;

@@ -54,6 +54,24 @@ MlpWorkspace::MlpWorkspace(const Mlp& mlp) {
   }
   z[L].resize(mlp.n_out());
   out.resize(mlp.n_out());
+  gz.resize(L + 1);
+  zdot.resize(L + 1);
+  gzdot.resize(L + 1);
+  for (int l = 0; l <= L; ++l) {
+    gz[l].resize(z[l].size());
+    zdot[l].resize(z[l].size());
+    gzdot[l].resize(z[l].size());
+  }
+  V.resize(mlp.layers[0].W.rows(), mlp.layers[0].W.cols());
+  DV.resize(V.rows(), V.cols());
+  hdot.resize(L);
+  gh.resize(L);
+  ghdot.resize(L);
+  for (int l = 0; l < L; ++l) {
+    hdot[l].resize(mlp.layers[l].W.rows());
+    gh[l].resize(mlp.layers[l].W.rows());
+    ghdot[l].resize(mlp.layers[l].W.rows());
+  }
 }
 
 namespace {
@@ -84,6 +102,15 @@ double activation_slope(Activation act, double y) {
     case Activation::Sigmoid: return y * (1.0 - y);
     case Activation::Tanh: return 1.0 - y * y;
     case Activation::Relu: return y > 0.0 ? 1.0 : 0.0;
+  }
+  return 0.0;
+}
+
+double activation_curvature(Activation act, double y) {
+  switch (act) {
+    case Activation::Sigmoid: return y * (1.0 - y) * (1.0 - 2.0 * y);
+    case Activation::Tanh: return -2.0 * y * (1.0 - y * y);
+    case Activation::Relu: return 0.0;
   }
   return 0.0;
 }
@@ -127,6 +154,66 @@ void mlp_jacobian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<cons
   }
   J = ws.G[0];
   J.array().rowwise() /= mlp.in_std.transpose().array();
+}
+
+void mlp_contracted_hessian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
+                            const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out,
+                            Eigen::Ref<Eigen::MatrixXd> H) {
+  mlp_forward(mlp, mask, raw, ws, out);
+  const int L = mlp.n_layers();
+  const bool masked = mask != nullptr && !mask->empty();
+  auto masked_site = [&](int l) { return masked && mask->scale[l].size() > 0; };
+  // Reverse sweep of c' out: gz_l = d(c' out)/dz_l, gh_l = gz_{l+1} .* act'(h_l) (the last layer is linear).
+  ws.gz[L] = c.cwiseProduct(mlp.out_std);
+  for (int l = L - 1; l >= 0; --l) {
+    ws.gh[l] = ws.gz[l + 1];
+    if (l + 1 < L)
+      for (Eigen::Index j = 0; j < ws.gh[l].size(); ++j) ws.gh[l][j] *= activation_slope(mlp.activation, ws.z[l + 1][j]);
+    ws.gz[l].noalias() = mlp.layers[l].W.transpose() * ws.gh[l];
+    if (masked_site(l)) ws.gz[l].array() *= mask->scale[l].array();
+  }
+  const int n = mlp.n_in();
+  if (L == 2) {
+    // One hidden layer: c' out = const + sum_h gz_1h act(h_h) with gz_1 = m_1 .* W_1' (c .* sigma_out)
+    // and h = V raw + const, V = W_0 diag(m_0 / sigma_in); so H = V' diag(gz_1 .* act''(h)) V.
+    ws.V = mlp.layers[0].W;
+    for (int i = 0; i < n; ++i) ws.V.col(i) *= (masked_site(0) ? mask->scale[0][i] : 1.0) / mlp.in_std[i];
+    for (Eigen::Index h = 0; h < ws.V.rows(); ++h)
+      ws.DV.row(h) = ws.V.row(h) * (ws.gz[1][h] * activation_curvature(mlp.activation, ws.z[1][h]));
+    H.noalias() = ws.V.transpose().lazyProduct(ws.DV);
+    return;
+  }
+  for (int d = 0; d < n; ++d) {
+    // Forward tangent along the raw input direction e_d.
+    ws.zdot[0].setZero();
+    ws.zdot[0][d] = 1.0 / mlp.in_std[d];
+    for (int l = 0; l < L; ++l) {
+      if (masked_site(l)) ws.zdot[l].array() *= mask->scale[l].array();
+      ws.hdot[l].noalias() = mlp.layers[l].W * ws.zdot[l];
+      ws.zdot[l + 1] = ws.hdot[l];
+      if (l + 1 < L)
+        for (Eigen::Index j = 0; j < ws.hdot[l].size(); ++j)
+          ws.zdot[l + 1][j] *= activation_slope(mlp.activation, ws.z[l + 1][j]);
+    }
+    // Tangent of the reverse sweep: ghdot_l = gzdot_{l+1} .* act' + gz_{l+1} .* act'' .* hdot_l.
+    ws.gzdot[L].setZero();
+    for (int l = L - 1; l >= 0; --l) {
+      if (l + 1 < L) {
+        for (Eigen::Index j = 0; j < ws.ghdot[l].size(); ++j) {
+          const double y = ws.z[l + 1][j];
+          ws.ghdot[l][j] = ws.gzdot[l + 1][j] * activation_slope(mlp.activation, y) +
+                           ws.gz[l + 1][j] * activation_curvature(mlp.activation, y) * ws.hdot[l][j];
+        }
+      } else {
+        ws.ghdot[l].setZero();  // gh of the linear last layer does not depend on the input
+      }
+      ws.gzdot[l].noalias() = mlp.layers[l].W.transpose() * ws.ghdot[l];
+      if (masked_site(l)) ws.gzdot[l].array() *= mask->scale[l].array();
+    }
+    H.col(d) = ws.gzdot[0].cwiseQuotient(mlp.in_std);
+  }
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j) H(i, j) = H(j, i) = 0.5 * (H(i, j) + H(j, i));
 }
 
 }  // namespace dmpc

@@ -19,7 +19,16 @@ void check_kinematics_model(const Mlp& mlp, const std::string& origin) {
     throw InputError(origin + ": outputs: the controller needs [" + join(out) + "], got [" + join(mlp.output_names) + "]");
 }
 
-NetworkDynamics::NetworkDynamics(const Mlp& mlp) : mlp_(mlp), ws_(mlp), in_(5), out_(3), J_(3, 5) {}
+NetworkDynamics::NetworkDynamics(const Mlp& mlp) : mlp_(mlp), ws_(mlp), in_(5), out_(3), J_(3, 5), H_(5, 5), c_(3) {}
+
+Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) {
+  // The heading is wrapped as in f(); the wrap has derivative 1 and second derivative 0.
+  in_ << x[0], x[1], wrap_angle(x[2]), u[0], u[1];
+  c_ = c;
+  mlp_contracted_hessian(mlp_, mask_, in_, c_, ws_, out_, H_);
+  H = H_;
+  return out_;
+}
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u) {
   in_ << x[0], x[1], wrap_angle(x[2]), u[0], u[1];

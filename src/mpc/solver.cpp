@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+
+#include "dropout_mpc/mpc/box_ddp.hpp"
 
 namespace dmpc {
 
@@ -29,7 +32,7 @@ bool all_finite(const double* v, std::size_t n) {
 }
 }  // namespace
 
-MpcSolver::MpcSolver(const MpcSettings& s, const Mlp& mlp)
+SlsqpSolver::SlsqpSolver(const MpcSettings& s, const Mlp& mlp)
     : problem_(s, mlp),
       opt_(nlopt::LD_SLSQP, 2 * s.n_blocks()),
       lb_(2 * s.n_blocks()),
@@ -44,24 +47,24 @@ MpcSolver::MpcSolver(const MpcSettings& s, const Mlp& mlp)
   }
   opt_.set_lower_bounds(lb_);
   opt_.set_upper_bounds(ub_);
-  opt_.set_min_objective(&MpcSolver::objective_cb, this);
+  opt_.set_min_objective(&SlsqpSolver::objective_cb, this);
   if (problem_.n_terminal() > 0) {
     const std::vector<double> tol(problem_.n_terminal(), s.terminal_tol);
     if (s.terminal == TerminalConstraint::Equality)
-      opt_.add_equality_mconstraint(&MpcSolver::terminal_cb, this, tol);
+      opt_.add_equality_mconstraint(&SlsqpSolver::terminal_cb, this, tol);
     else
-      opt_.add_inequality_mconstraint(&MpcSolver::terminal_cb, this, tol);
+      opt_.add_inequality_mconstraint(&SlsqpSolver::terminal_cb, this, tol);
   }
   if (problem_.n_state_box() > 0)
-    opt_.add_inequality_mconstraint(&MpcSolver::box_cb, this, std::vector<double>(problem_.n_state_box(), 1e-8));
+    opt_.add_inequality_mconstraint(&SlsqpSolver::box_cb, this, std::vector<double>(problem_.n_state_box(), 1e-8));
   if (s.xtol_rel > 0) opt_.set_xtol_rel(s.xtol_rel);
   if (s.ftol_rel > 0) opt_.set_ftol_rel(s.ftol_rel);
   if (s.maxeval > 0) opt_.set_maxeval(s.maxeval);
   if (s.maxtime > 0) opt_.set_maxtime(s.maxtime);
 }
 
-double MpcSolver::objective_cb(unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<MpcSolver*>(data);
+double SlsqpSolver::objective_cb(unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<SlsqpSolver*>(data);
   ++self->evals_;
   double J = self->problem_.cost(x, grad);
   // A non-finite value or gradient can make SLSQP hang or return NaN: stop the solve instead.
@@ -81,7 +84,7 @@ double MpcSolver::objective_cb(unsigned n, const double* x, double* grad, void* 
   return J;
 }
 
-void MpcSolver::stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad) {
+void SlsqpSolver::stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad) {
   // A non-finite constraint can make SLSQP hang or return NaN: stop the solve instead.
   if (!all_finite(result, m) || (grad && !all_finite(grad, m * n))) {
     nonfinite_ = true;
@@ -89,19 +92,19 @@ void MpcSolver::stop_if_nonfinite(std::size_t m, const double* result, std::size
   }
 }
 
-void MpcSolver::terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<MpcSolver*>(data);
+void SlsqpSolver::terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<SlsqpSolver*>(data);
   self->problem_.terminal(x, result, grad);
   self->stop_if_nonfinite(m, result, n, grad);
 }
 
-void MpcSolver::box_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<MpcSolver*>(data);
+void SlsqpSolver::box_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<SlsqpSolver*>(data);
   self->problem_.state_box(x, result, grad);
   self->stop_if_nonfinite(m, result, n, grad);
 }
 
-SolveResult MpcSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
+SolveResult SlsqpSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
   const int n = problem_.n();
   SolveResult r;
   std::vector<double> x(n), fb(n);
@@ -149,6 +152,11 @@ SolveResult MpcSolver::solve(const std::vector<double>& warm, const std::vector<
   if (!std::isfinite(r.cost)) r.status = SolveStatus::NonFinite;
   r.terminal_met = !(r.terminal_violation > problem_.settings().terminal_tol);  // NaN counts as not met
   return r;
+}
+
+std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, const Mlp& mlp) {
+  if (s.method == SolverMethod::BoxDdp) return std::make_unique<BoxDdpSolver>(s, mlp);
+  return std::make_unique<SlsqpSolver>(s, mlp);
 }
 
 }  // namespace dmpc

@@ -78,9 +78,15 @@ void check_votes(const std::string& dir, double kappa, double lambda, double xi)
 
 class Scenario : public ::testing::TestWithParam<std::string> {};
 
+// "scenario" with the shipped SLSQP, or "scenario_box_ddp" with converged box_ddp member solves.
 TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
+  std::string scenario = GetParam(), extra;
+  if (const auto p = scenario.find("_box_ddp"); p != std::string::npos) {
+    scenario.resize(p);
+    extra = " --set mpc.solver.method=box_ddp --set mpc.blocking.length=1";
+  }
   const std::string dir = test::temp_dir(GetParam());
-  const auto r = run("--config configs/" + GetParam() + ".json --out " + dir + "/run --set ensemble.threads=2");
+  const auto r = run("--config configs/" + scenario + ".json --out " + dir + "/run --set ensemble.threads=2" + extra);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("reached goal              yes             yes"), std::string::npos) << r.output;
   const json summary = json::parse(test::slurp(dir + "/run/summary.json"));
@@ -121,7 +127,8 @@ TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Shipped, Scenario, ::testing::Values("parking", "point_goal"));
+INSTANTIATE_TEST_SUITE_P(Shipped, Scenario,
+                         ::testing::Values("parking", "point_goal", "parking_box_ddp", "point_goal_box_ddp"));
 
 TEST(Run, SameSeedGivesIdenticalFilesWithOneAndTwoThreads) {
   const std::string dir = test::temp_dir("det");
@@ -243,6 +250,15 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"GoalLength", "--config configs/parking.json --set 'scenario.goal=[0,1]'", "scenario.goal: expected 3 numbers, got 2"},
         ConfigError{"SetUnknown", "--config configs/parking.json --set ensemble.lamda=0.5", "--set: ensemble.lamda: unknown key"},
         ConfigError{"SetBadValue", "--config configs/parking.json --set ensemble.M=ten", "--set: ensemble.M: expected an integer, got 'ten'"},
+        ConfigError{"BoxDdpBlocked", "--config configs/parking.json --set mpc.solver.method=box_ddp",
+                    "mpc.solver.method: box_ddp solves the unblocked NLP: also set mpc.blocking.length = 1"},
+        ConfigError{"BoxDdpEquality", "--config configs/paper_parking.json --set mpc.solver.method=box_ddp",
+                    "mpc.solver.method: box_ddp has no terminal constraint"},
+        ConfigError{"BoxDdpExactRk4",
+                    "--config configs/parking.json --set mpc.solver.method=box_ddp --set mpc.blocking.length=1 --set mpc.integrator=rk4",
+                    "mpc.solver.box_ddp.hessian: exact second-order terms need mpc.integrator = euler"},
+        ConfigError{"SolverMethodUnknown", "--config configs/parking.json --set mpc.solver.method=ipopt",
+                    "mpc.solver.method: expected one of"},
         ConfigError{"SetNoEquals", "--config configs/parking.json --set ensemble.M", "--set ensemble.M: expected key=value"},
         ConfigError{"PeriodNotMultiple", "--config configs/parking.json --set control.period=0.105", "control.period: expected an integer multiple of plant.dt"},
         ConfigError{"MissingWeights", "--config configs/parking.json --weights DIR/none.json", "DIR/none.json: cannot read file"},

@@ -22,14 +22,14 @@ std::vector<double> constant_guess(int N, double v, double w) {
 }
 
 // The parking problem at its start: at rest in the origin, goal (0, 1, 0).
-void parking_from_rest(MpcSolver& solver) {
+void parking_from_rest(SlsqpSolver& solver) {
   solver.problem().set_initial_state(Vec3::Zero());
   solver.problem().set_reference(Vec3(0, 1, 0));
 }
 
 TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
   MpcSettings s;
-  MpcSolver solver(s, shipped());
+  SlsqpSolver solver(s, shipped());
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const double J0 = solver.problem().cost(guess.data(), nullptr);
@@ -63,7 +63,7 @@ TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
 TEST(Solver, ABudgetOfFifteenEvaluationsStopsWithAUsableDescent) {
   MpcSettings s;
   s.maxeval = 15;  // the shipped run configs' budget
-  MpcSolver solver(s, shipped());
+  SlsqpSolver solver(s, shipped());
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const double J0 = solver.problem().cost(guess.data(), nullptr);
@@ -82,7 +82,7 @@ TEST(Solver, TerminalEqualityIsCheckedIndependently) {
   MpcSettings s;
   s.terminal = TerminalConstraint::Equality;
   s.maxeval = 500;
-  MpcSolver solver(s, shipped());
+  SlsqpSolver solver(s, shipped());
   solver.problem().set_initial_state(Vec3(0, 0.8, 0));
   solver.problem().set_reference(Vec3(0, 1, 0));
   const auto guess = constant_guess(s.N, 0.3, 0.3);
@@ -97,7 +97,7 @@ TEST(Solver, OverflowingNetworkGivesAFiniteFallbackAndNonFiniteStatus) {
   Mlp m = shipped();
   m.layers[1].W *= 1e306;  // outputs overflow to +-inf
   MpcSettings s;
-  MpcSolver solver(s, m);
+  SlsqpSolver solver(s, m);
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const auto fallback = constant_guess(s.N, 0.1, -0.2);
@@ -111,7 +111,7 @@ TEST(Solver, OverflowingNetworkGivesAFiniteFallbackAndNonFiniteStatus) {
 TEST(Solver, TinyTimeLimitStillReturnsAFiniteIterate) {
   MpcSettings s;
   s.maxtime = 1e-9;
-  MpcSolver solver(s, shipped());
+  SlsqpSolver solver(s, shipped());
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const SolveResult r = solver.solve(guess, guess);
@@ -124,7 +124,7 @@ TEST(Solver, AnNloptExceptionGivesTheFallbackAndStatusFailed) {
   MpcSettings s;
   s.u_min = Vec2(1.0, 1.0);  // lower above upper: NLopt refuses the problem (invalid_argument)
   s.u_max = Vec2(-1.0, -1.0);
-  MpcSolver solver(s, shipped());
+  SlsqpSolver solver(s, shipped());
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const SolveResult r = solver.solve(guess, guess);
@@ -135,7 +135,7 @@ TEST(Solver, AnNloptExceptionGivesTheFallbackAndStatusFailed) {
 
 TEST(Solver, ReusingOneSolverGivesTheSameAnswerAsAFreshOne) {
   MpcSettings s;
-  MpcSolver a(s, shipped()), b(s, shipped());
+  SlsqpSolver a(s, shipped()), b(s, shipped());
   for (auto* sv : {&a, &b}) sv->problem().set_reference(Vec3(1, 2, 0.78));
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   a.problem().set_initial_state(Vec3(0.5, 0.5, 0.3));

@@ -23,6 +23,11 @@ struct EnsembleSettings {
   int threads = 0;             ///< 0: all cores
   bool solve_members = true;   ///< false: neural MPC
   Vec2 initial_guess = Vec2(0.3, 0.3);
+  /// Members' warm start: false = each member's own previous solution shifted by one knot (the
+  /// design); true = the full network's solution of this step, which is solved first (its
+  /// optimum is the unmasked model's, so it is closer to each member's than the member's own
+  /// solution under last step's mask).
+  bool warm_from_full = false;
   double period = 0.1;         ///< control period: horizon of the uncertainty prediction
 };
 
@@ -53,6 +58,10 @@ class EnsembleController {
   /// One control step at `step` from state x. keep_horizons copies the predicted trajectories.
   StepOutcome step(long long step, const Vec3& x, bool keep_horizons);
   int threads() const { return pool_.size(); }
+  /// The initial guess that solve `i` (0 = full network, 1..M = members) of the next step uses.
+  const std::vector<double>& warm_start(int i) const { return warm_[i]; }
+  /// The mask of member i (1..M) drawn by the last step().
+  const DropoutMask& mask(int i) const { return masks_[i]; }
 
  private:
   MemberOutcome solve_one(int solver_index, int worker, const Vec3& x, bool keep_horizon);
@@ -62,7 +71,7 @@ class EnsembleController {
   EnsembleSettings ens_;
   Vec3 x_ref_;
   ThreadPool pool_;
-  std::vector<std::unique_ptr<MpcSolver>> solvers_;  ///< one per worker
+  std::vector<std::unique_ptr<MemberSolver>> solvers_;  ///< one per worker (SLSQP or box_ddp)
   std::vector<DropoutMask> masks_;                   ///< index 0: none (full network), 1..M members
   std::vector<std::vector<double>> warm_;            ///< per solve index: next initial guess
   std::unique_ptr<NetworkDynamics> predictor_;

@@ -3,10 +3,12 @@
 /// `dropout_mpc run`: both controllers (neural MPC and Dropout MPC) in closed loop with the
 /// simulated plant on the same noise sequence, and the run directory of DESIGN.md §2.
 #include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "dropout_mpc/control/ensemble.hpp"
 #include "dropout_mpc/experiment/config.hpp"
 
 namespace dmpc {
@@ -27,6 +29,13 @@ struct Progress {
   double distance;  ///< ||x - x_ref|| (heading wrapped)
   double step_ms;
 };
+
+/// The terminal weight P the run uses (DARE or its fallback, DESIGN.md §1).
+TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp);
+
+/// The controller `name` ("neural_mpc" or "dropout_mpc") of a run, as `run` builds it.
+std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
+                                                    const std::string& name);
 
 /// Resolves the options into a validated config (the same rules as `run`).
 ExperimentConfig resolve_run_config(const RunOptions& opt);

@@ -28,6 +28,8 @@ std::string activation_name(Activation a);
 
 /// Derivative of the activation expressed through its output y = act(h): y(1-y), 1-y^2, [y>0].
 double activation_slope(Activation act, double y);
+/// Second derivative through the output: y(1-y)(1-2y), -2y(1-y^2), 0.
+double activation_curvature(Activation act, double y);
 
 struct Layer {
   Eigen::MatrixXd W;  ///< [out][in]
@@ -72,6 +74,14 @@ struct MlpWorkspace {
   std::vector<Eigen::VectorXd> z;  ///< z_0 .. z_L
   std::vector<Eigen::MatrixXd> G;  ///< backprop rows: G[l] = d out / d z_l, n_out x in_l
   Eigen::VectorXd out;
+  // Second-order (forward-over-reverse) buffers, used by mlp_contracted_hessian only.
+  std::vector<Eigen::VectorXd> gz;    ///< adjoint of z_l
+  std::vector<Eigen::VectorXd> hdot;  ///< tangent of the pre-activation h_l
+  std::vector<Eigen::VectorXd> zdot;  ///< tangent of z_l (masked in place)
+  std::vector<Eigen::VectorXd> gh;    ///< adjoint of h_l
+  std::vector<Eigen::VectorXd> ghdot; ///< tangent of gh_l
+  std::vector<Eigen::VectorXd> gzdot; ///< tangent of gz_l
+  Eigen::MatrixXd V, DV;              ///< one hidden layer: the scaled first-layer rows and their weighted copy
   explicit MlpWorkspace(const Mlp& mlp);
 };
 
@@ -82,5 +92,13 @@ void mlp_forward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const
 /// out = f(raw) and J = d out / d raw (n_out x n_in), by reverse accumulation over the layers.
 void mlp_jacobian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
                   MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out, Eigen::Ref<Eigen::MatrixXd> J);
+
+/// out = f(raw) and H = d^2 (c' out) / d raw^2 (n_in x n_in, symmetric) for a weight vector c
+/// (n_out): the output-weighted Hessian that second-order DDP needs (c = the costate). Computed
+/// by forward-over-reverse differentiation, one tangent per input direction; for one hidden layer
+/// in closed form, H = V' diag(d) V with one term d_h per hidden unit.
+void mlp_contracted_hessian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
+                            const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out,
+                            Eigen::Ref<Eigen::MatrixXd> H);
 
 }  // namespace dmpc

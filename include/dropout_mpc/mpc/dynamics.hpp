@@ -18,6 +18,7 @@ using Vec3 = Eigen::Vector3d;
 using Vec2 = Eigen::Vector2d;
 using Mat3 = Eigen::Matrix3d;
 using Mat32 = Eigen::Matrix<double, 3, 2>;
+using Mat5 = Eigen::Matrix<double, 5, 5>;
 
 enum class Integrator { Euler, RK4 };
 
@@ -37,6 +38,8 @@ class NetworkDynamics {
   Vec3 f(const Vec3& x, const Vec2& u);
   /// f(x, u), Fx = df/dx, Fu = df/du.
   Vec3 f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu);
+  /// f(x, u) and H = d^2 (c' f) / d(x, u)^2 (5x5, state first), for second-order DDP.
+  Vec3 f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H);
   /// One step of the integrator: x+ and, when A, B are non-null, A = dx+/dx, B = dx+/du.
   Vec3 step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B);
 
@@ -45,7 +48,8 @@ class NetworkDynamics {
   const DropoutMask* mask_ = nullptr;
   MlpWorkspace ws_;
   Eigen::VectorXd in_, out_;
-  Eigen::MatrixXd J_;
+  Eigen::MatrixXd J_, H_;
+  Eigen::VectorXd c_;
 };
 
 }  // namespace dmpc

@@ -23,6 +23,28 @@ namespace dmpc {
 
 enum class TerminalConstraint { None, Equality, Ball };
 
+/// Which algorithm solves a member's NLP (`mpc.solver.method`).
+enum class SolverMethod { Slsqp, BoxDdp };
+
+/// Control-limited DDP (box_ddp.hpp). Converged when the projected gradient
+/// ||P_box(dJ/du)||_inf <= grad_tol * max(1, J), or when the Gauss-Newton model predicts a
+/// full-step decrease <= ftol_rel * max(1, J).
+struct BoxDdpSettings {
+  /// Second-order model of the dynamics: Gauss-Newton drops the network's second derivatives;
+  /// Exact adds the costate-weighted Hessian V_x' d^2F (Euler integrator only).
+  enum class Hessian { GaussNewton, Exact } hessian = Hessian::Exact;
+  int max_iter = 100;
+  double grad_tol = 1e-6;
+  double ftol_rel = 1e-9;
+  /// A step is accepted when J - J_new >= accept * (predicted decrease) (Armijo on the model).
+  double accept = 0.1;
+  /// alpha = 1, 1/2, ..., 2^-(line_search_steps - 1).
+  int line_search_steps = 10;
+  /// Levenberg-Marquardt mu added to Q_uu when a step fails: first reg_min, then x10, give up above reg_max.
+  double reg_min = 1e-3;
+  double reg_max = 1e8;
+};
+
 struct MpcSettings {
   int N = 20;
   /// Move blocking: knots k < block_free have their own input; the knots after them share one
@@ -40,7 +62,9 @@ struct MpcSettings {
   double terminal_tol = 1e-4;  ///< constraint tolerance given to SLSQP and used to judge "met"
   Vec2 u_min = Vec2(-1.0, -1.5), u_max = Vec2(1.0, 1.5);
   Vec3 x_min = Vec3::Constant(-INFINITY), x_max = Vec3::Constant(INFINITY);
-  // Solver stopping criteria (NLopt).
+  SolverMethod method = SolverMethod::Slsqp;
+  BoxDdpSettings ddp;
+  // SLSQP stopping criteria (NLopt).
   double xtol_rel = 1e-6;
   double ftol_rel = 1e-8;
   /// Evaluation budget per solve. The shipped run configs use 15, a real-time-iteration budget:
@@ -90,6 +114,11 @@ class ShootingProblem {
   double terminal_violation(const double* z);
 
   const std::vector<Vec3>& states() const { return xs_; }
+  /// Step Jacobians A_k = dx_{k+1}/dx_k, B_k = dx_{k+1}/du_k of the cached rollout (valid after a
+  /// rollout with jacobians, e.g. cost() with a gradient).
+  const std::vector<Mat3>& A() const { return A_; }
+  const std::vector<Mat32>& B() const { return B_; }
+  const Vec3& initial_state() const { return x0_; }
   Vec3 error(const Vec3& x) const;
   NetworkDynamics& dynamics() { return dyn_; }
   long long rollouts() const { return rollouts_; }

@@ -1,7 +1,10 @@
 #pragma once
 /// @file solver.hpp
-/// NLopt LD_SLSQP on a ShootingProblem, with fallbacks so that a failed solve still yields a
-/// finite input sequence and a recorded status (never an exception that ends a run).
+/// The member-solver interface ("solve this member's NLP from this warm start") and its SLSQP
+/// implementation: NLopt LD_SLSQP on a ShootingProblem, with fallbacks so that a failed solve
+/// still yields a finite input sequence and a recorded status (never an exception that ends a
+/// run). The other implementation is BoxDdpSolver (box_ddp.hpp); make_member_solver picks one by
+/// MpcSettings::method, and the ensemble only sees the interface.
 #include <memory>
 #include <nlopt.hpp>
 #include <string>
@@ -11,8 +14,10 @@
 
 namespace dmpc {
 
-/// Outcome of one solve. `Ok`, `MaxEval`, `MaxTime` and `Roundoff` return SLSQP's iterate;
-/// `Failed` (NLopt failure or exception) and `NonFinite` return the fallback.
+/// Outcome of one solve. `Ok`, `MaxEval`, `MaxTime` and `Roundoff` return the solver's iterate;
+/// `Failed` (NLopt failure or exception) and `NonFinite` return the fallback. For box_ddp, `Ok`
+/// is its convergence test, `MaxEval` its iteration cap and `Roundoff` a line search that failed
+/// up to the largest regularization.
 enum class SolveStatus { Ok, MaxEval, MaxTime, Roundoff, Failed, NonFinite };
 
 std::string status_name(SolveStatus s);
@@ -25,23 +30,36 @@ struct SolveResult {
   double cost = NAN;      ///< J at u (recomputed, finite unless NonFinite)
   double terminal_violation = 0.0;
   bool terminal_met = true;  ///< violation <= terminal_tol
-  int evaluations = 0;       ///< objective evaluations
+  int evaluations = 0;       ///< objective evaluations (box_ddp: rollouts, line search included)
+  int iterations = 0;        ///< box_ddp: accepted or rejected iterations; SLSQP: 0 (NLopt does not say)
   std::string message;       ///< NLopt's message for failures
 };
 
-/// One reusable solver: an nlopt::opt and its problem workspace. Not thread-safe: use one per
-/// thread. The problem's state, reference and mask are set before each solve.
-class MpcSolver {
+/// One member's NLP solver with its own workspace. Not thread-safe: use one per thread. The
+/// problem's state, reference and mask are set before each solve.
+class MemberSolver {
  public:
-  MpcSolver(const MpcSettings& s, const Mlp& mlp);
-  MpcSolver(const MpcSolver&) = delete;
-  MpcSolver& operator=(const MpcSolver&) = delete;
+  virtual ~MemberSolver() = default;
+  virtual ShootingProblem& problem() = 0;
+  /// Solves from `warm` (2N per-knot inputs, clamped into the bounds). `fallback` (2N) is used
+  /// when the solver's iterate is unusable and no finite iterate was seen. On return
+  /// problem().states() is the rollout of the returned inputs.
+  virtual SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) = 0;
+};
 
-  ShootingProblem& problem() { return problem_; }
-  /// Solves from `warm` (2N per-knot inputs, averaged per block, clamped into the bounds).
-  /// `fallback` (2N) is used when SLSQP's iterate is unusable and no finite iterate was seen.
-  /// On return problem().states() is the rollout of the returned inputs.
-  SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback);
+/// The solver that MpcSettings::method names. Throws std::invalid_argument for a combination the
+/// method cannot solve (box_ddp: move blocking, terminal constraints, state box).
+std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, const Mlp& mlp);
+
+/// SLSQP: an nlopt::opt and its problem workspace. Move blocking averages the warm start per block.
+class SlsqpSolver final : public MemberSolver {
+ public:
+  SlsqpSolver(const MpcSettings& s, const Mlp& mlp);
+  SlsqpSolver(const SlsqpSolver&) = delete;
+  SlsqpSolver& operator=(const SlsqpSolver&) = delete;
+
+  ShootingProblem& problem() override { return problem_; }
+  SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) override;
 
   // NLopt callbacks (raw signature); data = this.
   static double objective_cb(unsigned n, const double* x, double* grad, void* data);

@@ -1,0 +1,117 @@
+#pragma once
+/// @file box_ddp.hpp
+/// Control-limited DDP (Tassa, Mansard & Todorov, ICRA 2014; crocoddyl's SolverBoxDDP) for the
+/// same single-shooting NLP as SLSQP (shooting.hpp, unblocked, no terminal or state constraints):
+///
+///   min_u  J = sum_{k<N} [ e_k' Q e_k + u_k' R u_k ] + e_N' P e_N,  x_{k+1} = F(x_k, u_k),
+///          u_min <= u_k <= u_max.
+///
+/// Stage Hessians. Exact (Newton, Euler only): W_k = diag(2Q, 2R) + dt d^2(lambda_{k+1}' f)/d(x,u)^2,
+/// weighted by the open-loop costate lambda_N = (P + P') e_N, lambda_k = 2 Q e_k + A_k' lambda_{k+1},
+/// so that the model is J's second-order Taylor expansion (stagewise Newton, Pantoja 1988).
+/// Gauss-Newton: W_k = diag(2Q, 2R). Where the exact model is not convex (a Q_uu that is not
+/// positive definite in the recursion, or an ascent step) each W_k is convexified for that
+/// iteration, so the step is a descent direction: for one hidden layer, only the hidden units of
+/// positive curvature are kept (W = diag(2Q, 2R) + dt V' diag(max(d, 0)) V); for deeper networks
+/// W is projected onto the PSD cone (eigenvalues clipped at 0).
+///
+/// Backward pass, from V_x = (P + P') e_N, V_xx = P + P':
+///   Q_x  = 2 Q e_k + A_k' V_x,          Q_u  = 2 R u_k + B_k' V_x,
+///   Q_xx = W_xx + A_k' V_xx A_k,        Q_uu = W_uu + B_k' V_xx B_k + mu I,   Q_ux = W_ux + B_k' V_xx A_k,
+///   k_k  = argmin_{u_min - u_k <= du <= u_max - u_k} 1/2 du' Q_uu du + Q_u' du   (exact 2-D box QP),
+///   K_k  = -(Q_uu)_ff^-1 (Q_ux)_f on the free inputs f, zero rows on the clamped ones,
+///   V_x  = Q_x + K' Q_uu k + K' Q_u + Q_ux' k,   V_xx = Q_xx + K' Q_uu K + K' Q_ux + Q_ux' K.
+/// Forward pass: x'_0 = x_0, u'_k = clamp(u_k + alpha k_k + K_k (x'_k - x_k)), x'_{k+1} = F(x'_k, u'_k),
+/// alpha = 1, 1/2, ..., accepted by the Armijo test of ddp_accept on the exact slope ddp_slope.
+/// When no alpha is accepted, mu grows tenfold (Levenberg-Marquardt); it shrinks fourfold after a
+/// full step. Converged (status Ok): ||P_box(dJ/du)||_inf <= grad_tol max(1, J), or a slope whose
+/// full-step gain -slope <= ftol_rel max(1, J).
+#include <Eigen/Core>
+#include <vector>
+
+#include "dropout_mpc/mpc/solver.hpp"
+
+namespace dmpc {
+
+using Mat23 = Eigen::Matrix<double, 2, 3>;
+
+/// Solution of min 1/2 du' H du + g' du over lo <= du <= hi (lo <= 0 <= hi) for a symmetric 2x2 H:
+/// the stationary point if H is positive definite and it lies inside the box, else the best point
+/// over the box's four edges (exact: the minimum of a quadratic over a box is interior or on an edge).
+struct BoxQp2 {
+  Vec2 du = Vec2::Zero();
+  bool free[2] = {true, true};  ///< false: the input sits at a bound (its gain row is zero)
+};
+BoxQp2 solve_box_qp2(const Eigen::Matrix2d& H, const Vec2& g, const Vec2& lo, const Vec2& hi);
+
+/// Projects a symmetric W onto the positive semidefinite cone (eigenvalues clipped at 0);
+/// returns whether it changed W.
+bool project_psd(Mat5& W);
+
+/// Gains of one backward pass; d1 = sum k' Q_u and d2 = sum 1/2 k' Q_uu k are the model's
+/// (box-clamping makes d1 differ from the slope: see ddp_slope).
+struct DdpGains {
+  std::vector<Vec2> k;
+  std::vector<Mat23> K;
+  double d1 = 0.0, d2 = 0.0;
+  void resize(int N) {
+    k.assign(N, Vec2::Zero());
+    K.assign(N, Mat23::Zero());
+  }
+};
+
+/// The backward pass above. e: wrapped errors e_0..e_N; u: 2N inputs; A, B: step Jacobians;
+/// W: stage Hessians W_0..W_{N-1} (5x5, state first, including diag(2Q, 2R)), nullptr for
+/// Gauss-Newton. Returns false when a regularized Q_uu is not positive definite.
+bool ddp_backward_pass(const std::vector<Vec3>& e, const double* u, const std::vector<Mat3>& A,
+                       const std::vector<Mat32>& B, const Vec3& Q, const Vec2& R, const Mat3& P, const Vec2& u_min,
+                       const Vec2& u_max, double mu, DdpGains& gains, const std::vector<Mat5>* W = nullptr);
+
+/// The exact slope dJ/dalpha at alpha = 0 of the forward pass (before clamping):
+/// sum_k grad_k' du_k with du_k = k_k + K_k dx_k, dx_{k+1} = A_k dx_k + B_k du_k, dx_0 = 0, where
+/// grad is the adjoint gradient dJ/du.
+double ddp_slope(const DdpGains& gains, const double* grad, const std::vector<Mat3>& A, const std::vector<Mat32>& B);
+
+/// Line-search acceptance (Armijo): a finite J_new < J with J - J_new >= c * predicted_reduction,
+/// where predicted_reduction = -alpha * slope >= 0.
+bool ddp_accept(double J, double J_new, double predicted_reduction, double c);
+
+/// One iteration of a box_ddp solve, for tests and diagnostics.
+struct DdpIteration {
+  double cost = 0.0;       ///< J before the iteration
+  double alpha = 0.0;      ///< accepted step, 0 when rejected
+  double mu = 0.0;         ///< regularization used
+  double predicted = 0.0;  ///< first-order reduction -alpha * slope at the accepted alpha
+  double actual = 0.0;     ///< J - J_new at the accepted alpha
+  bool projected = false;  ///< the stage Hessians were projected onto the PSD cone
+};
+
+class BoxDdpSolver final : public MemberSolver {
+ public:
+  /// Throws std::invalid_argument for move blocking, a terminal constraint, a state box, or exact
+  /// second-order terms with RK4.
+  BoxDdpSolver(const MpcSettings& s, const Mlp& mlp);
+  ShootingProblem& problem() override { return problem_; }
+  SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) override;
+  /// The iterations of the last solve (storage reserved once: recording allocates nothing).
+  const std::vector<DdpIteration>& trace() const { return trace_; }
+
+ private:
+  /// Closed-loop forward pass at step alpha into u_new_; returns J(u_new_) (inf if non-finite).
+  double forward(double alpha);
+  /// ||P_box(grad)||_inf at u_.
+  double projected_gradient() const;
+  /// W_k at the current iterate (exact model), from the open-loop costate.
+  void stage_hessians();
+
+  MpcSettings s_;
+  ShootingProblem problem_;
+  DdpGains gains_;
+  std::vector<double> u_, u_new_, grad_;
+  std::vector<Vec3> e_;
+  std::vector<Mat5> W_, W_psd_;
+  std::vector<DdpIteration> trace_;
+  int rollouts_ = 0;
+};
+
+}  // namespace dmpc

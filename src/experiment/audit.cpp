@@ -1,0 +1,344 @@
+#include "dropout_mpc/experiment/audit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <map>
+#include <memory>
+#include <numeric>
+#include <sstream>
+
+#include "dropout_mpc/control/thread_pool.hpp"
+#include "dropout_mpc/control/voting.hpp"
+#include "dropout_mpc/experiment/run.hpp"
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/mpc/box_ddp.hpp"
+#include "dropout_mpc/util/csv.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/interrupt.hpp"
+#include "dropout_mpc/util/sha256.hpp"
+
+namespace dmpc {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<double> ranks(const std::vector<double>& v) {
+  std::vector<std::size_t> idx(v.size());
+  std::iota(idx.begin(), idx.end(), 0);
+  std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return v[a] < v[b]; });
+  std::vector<double> r(v.size());
+  for (std::size_t i = 0; i < idx.size();) {
+    std::size_t j = i;
+    while (j + 1 < idx.size() && v[idx[j + 1]] == v[idx[i]]) ++j;
+    for (std::size_t k = i; k <= j; ++k) r[idx[k]] = 0.5 * static_cast<double>(i + j);  // average rank
+    i = j + 1;
+  }
+  return r;
+}
+
+double quantile(std::vector<double> v, double q) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+/// solves.csv as (step, member) -> recorded cost; the member column is "nn" or an index.
+std::map<std::pair<long long, std::string>, double> read_solve_costs(const std::string& path) {
+  const std::string text = read_file(path);
+  std::istringstream in(text);
+  std::string line;
+  std::map<std::pair<long long, std::string>, double> costs;
+  int lineno = 0;
+  std::size_t i_step = 0, i_member = 0, i_cost = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) f.push_back(cell);
+    if (lineno == 1) {
+      auto col = [&](const std::string& name) {
+        const auto it = std::find(f.begin(), f.end(), name);
+        if (it == f.end()) throw InputError(path + ": missing column '" + name + "'");
+        return static_cast<std::size_t>(it - f.begin());
+      };
+      i_step = col("step");
+      i_member = col("member");
+      i_cost = col("cost");
+      continue;
+    }
+    if (f.size() <= std::max({i_step, i_member, i_cost}))
+      throw InputError(path + ":" + std::to_string(lineno) + ": too few fields");
+    char* end = nullptr;
+    const long long step = std::strtoll(f[i_step].c_str(), &end, 10);
+    if (*end != '\0') throw InputError(path + ":" + std::to_string(lineno) + ": step: not an integer");
+    const double cost = std::strtod(f[i_cost].c_str(), &end);
+    if (*end != '\0') throw InputError(path + ":" + std::to_string(lineno) + ": cost: not a number");
+    costs[{step, f[i_member]}] = cost;
+  }
+  if (lineno < 1) throw InputError(path + ": empty file");
+  return costs;
+}
+
+bool same_cost(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+
+struct Reference {
+  double cost = NAN;
+  Vec2 u0 = Vec2::Constant(NAN);
+};
+
+/// One worker's reference solvers.
+struct Referee {
+  std::unique_ptr<SlsqpSolver> slsqp;
+  std::unique_ptr<BoxDdpSolver> ddp;  ///< null where box_ddp cannot solve the run's NLP
+
+  Referee(const MpcSettings& run, const Mlp& mlp, const Vec3& goal) {
+    MpcSettings s = run;
+    s.method = SolverMethod::Slsqp;
+    s.maxeval = 1000;
+    s.maxtime = 0.0;
+    s.xtol_rel = 1e-12;
+    s.ftol_rel = 1e-15;
+    slsqp = std::make_unique<SlsqpSolver>(s, mlp);
+    slsqp->problem().set_reference(goal);
+    const bool ddp_applies = run.n_blocks() == run.N && run.terminal == TerminalConstraint::None &&
+                             !run.x_min.array().isFinite().any() && !run.x_max.array().isFinite().any();
+    if (ddp_applies) {
+      s.method = SolverMethod::BoxDdp;
+      s.ddp = run.ddp;
+      s.ddp.max_iter = std::max(1000, run.ddp.max_iter);
+      if (s.integrator != Integrator::Euler) s.ddp.hessian = BoxDdpSettings::Hessian::GaussNewton;
+      ddp = std::make_unique<BoxDdpSolver>(s, mlp);
+      ddp->problem().set_reference(goal);
+    }
+  }
+
+  /// The lowest cost of both solvers from `guess` (a constrained solve counts only if it meets
+  /// the terminal constraint).
+  Reference best_from(const Vec3& x, const DropoutMask* mask, const std::vector<double>& guess) {
+    Reference r;
+    for (MemberSolver* sv : {static_cast<MemberSolver*>(slsqp.get()), static_cast<MemberSolver*>(ddp.get())}) {
+      if (!sv) continue;
+      sv->problem().set_mask(mask);
+      sv->problem().set_initial_state(x);
+      const SolveResult res = sv->solve(guess, guess);
+      if (!status_usable(res.status) || !res.terminal_met || !std::isfinite(res.cost)) continue;
+      if (!(res.cost >= r.cost)) {  // also when r.cost is NaN
+        r.cost = res.cost;
+        r.u0 = Vec2(res.u[0], res.u[1]);
+      }
+    }
+    return r;
+  }
+};
+
+json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
+                      const std::string& dir, const AuditOptions& opt) {
+  const CsvTable traj = read_csv(dir + "/trajectory.csv");
+  const std::size_t c_step = traj.column("step"), c_x = traj.column("x"), c_y = traj.column("y"),
+                    c_th = traj.column("theta");
+  const auto recorded = read_solve_costs(dir + "/solves.csv");
+  long long n_steps = 0;
+  for (const auto& [key, cost] : recorded) n_steps = std::max(n_steps, key.first + 1);
+  if (static_cast<long long>(traj.rows.size()) < n_steps)
+    throw InputError(dir + "/trajectory.csv: " + std::to_string(traj.rows.size()) + " rows for " +
+                     std::to_string(n_steps) + " solved steps");
+
+  const std::unique_ptr<EnsembleController> ctrl = make_controller(cfg, mlp, tc, name);
+  const bool members = name == "dropout_mpc" && cfg.ensemble.M > 0;
+  const int n_solves = members ? cfg.ensemble.M + 1 : 1;
+  MpcSettings mpc = cfg.mpc;
+  mpc.P = tc.P;
+  ThreadPool pool(opt.threads);
+  std::vector<std::unique_ptr<Referee>> referees;
+  for (int w = 0; w < pool.size(); ++w) referees.push_back(std::make_unique<Referee>(mpc, mlp, cfg.goal));
+
+  CsvWriter csv({"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap", "rel_gap_multistart", "du0"});
+  std::vector<double> gaps, gaps_ms, spearmans, weight_l1;
+  long long audited_steps = 0, audited_solves = 0, lower_elsewhere = 0;
+  std::vector<std::vector<double>> warm(n_solves);
+  auto member_name = [](int i) { return i == 0 ? std::string("nn") : std::to_string(i - 1); };
+
+  for (long long s = 0; s < n_steps; ++s) {
+    throw_if_interrupted();
+    const auto& row = traj.rows[static_cast<std::size_t>(s)];
+    if (static_cast<long long>(row[c_step]) != s)
+      throw InputError(dir + "/trajectory.csv:" + std::to_string(traj.line_numbers[s]) + ": expected step " +
+                       std::to_string(s));
+    const Vec3 x(row[c_x], row[c_y], row[c_th]);
+    for (int i = 0; i < n_solves; ++i) warm[i] = ctrl->warm_start(i);
+    const StepOutcome out = ctrl->step(s, x, false);
+    std::vector<const MemberOutcome*> used(n_solves);
+    used[0] = &out.nn;
+    for (int i = 1; i < n_solves; ++i) used[i] = &out.members[i - 1];
+    // The replay must reproduce the run exactly, or it audits something else.
+    for (int i = 0; i < n_solves; ++i) {
+      const auto it = recorded.find({s, member_name(i)});
+      if (it == recorded.end())
+        throw InputError(dir + "/solves.csv: no row for step " + std::to_string(s) + ", member " + member_name(i));
+      if (!same_cost(it->second, used[i]->cost))
+        throw InputError(dir + "/solves.csv: step " + std::to_string(s) + ", member " + member_name(i) +
+                         ": the replay gives cost " + format_double(used[i]->cost) + ", the run recorded " +
+                         format_double(it->second) + " (made by another build or settings: cannot audit)");
+    }
+    if (s % opt.every != 0) continue;
+    ++audited_steps;
+    std::vector<Reference> local(n_solves), best(n_solves);
+    pool.parallel_for(n_solves, [&](int i, int worker) {
+      Referee& ref = *referees[worker];
+      const DropoutMask* mask = i == 0 ? nullptr : &ctrl->mask(i);
+      local[i] = ref.best_from(x, mask, warm[i]);
+      best[i] = local[i];
+      Rng rng(cfg.ensemble.seed, static_cast<std::uint64_t>(Stream::Audit), static_cast<std::uint64_t>(s),
+              static_cast<std::uint64_t>(i));
+      std::vector<double> guess(2 * mpc.N);
+      for (int r = 0; r < opt.restarts; ++r) {
+        const double v = rng.uniform(mpc.u_min[0], mpc.u_max[0]), w = rng.uniform(mpc.u_min[1], mpc.u_max[1]);
+        for (int k = 0; k < mpc.N; ++k) {
+          guess[2 * k] = v;
+          guess[2 * k + 1] = w;
+        }
+        const Reference c = ref.best_from(x, mask, guess);
+        if (!(c.cost >= best[i].cost)) best[i] = c;
+      }
+    });
+    for (int i = 0; i < n_solves; ++i) {
+      const double c = used[i]->cost;
+      const double g = (c - local[i].cost) / local[i].cost, gm = (c - best[i].cost) / best[i].cost;
+      const double du0 = (used[i]->u0 - local[i].u0).norm();
+      csv.field(s).field(member_name(i)).field(c).field(local[i].cost).field(best[i].cost).field(g).field(gm)
+          .field(du0).end_row();
+      gaps.push_back(g);
+      gaps_ms.push_back(gm);
+      ++audited_solves;
+      lower_elsewhere += best[i].cost < local[i].cost * (1 - 1e-6);
+    }
+    if (members) {
+      // How the vote changes: rank agreement and weight distance over the members that voted.
+      std::vector<double> c_used, c_local, all_used(cfg.ensemble.M), all_local(cfg.ensemble.M);
+      std::vector<bool> voters(cfg.ensemble.M);
+      for (int i = 0; i < cfg.ensemble.M; ++i) {
+        const MemberOutcome& m = out.members[i];
+        voters[i] = is_voter(status_usable(m.status), m.cost, m.u0) && std::isfinite(local[i + 1].cost);
+        all_used[i] = m.cost;
+        all_local[i] = local[i + 1].cost;
+        if (voters[i]) {
+          c_used.push_back(m.cost);
+          c_local.push_back(local[i + 1].cost);
+        }
+      }
+      const double rho = spearman(c_used, c_local);
+      if (std::isfinite(rho)) spearmans.push_back(rho);
+      const auto w_used = vote_weights(all_used, voters, cfg.ensemble.kappa);
+      const auto w_local = vote_weights(all_local, voters, cfg.ensemble.kappa);
+      double l1 = 0.0;
+      for (int i = 0; i < cfg.ensemble.M; ++i) l1 += std::abs(w_used[i] - w_local[i]);
+      weight_l1.push_back(l1);
+    }
+  }
+
+  json a;
+  a["controller"] = name;
+  a["solver"] = cfg.resolved["mpc"]["solver"]["method"];
+  a["steps_audited"] = audited_steps;
+  a["every"] = opt.every;
+  a["solves_audited"] = audited_solves;
+  a["median_rel_gap"] = finite_or_null(quantile(gaps, 0.5));
+  a["p95_rel_gap"] = finite_or_null(quantile(gaps, 0.95));
+  a["max_rel_gap"] = finite_or_null(quantile(gaps, 1.0));
+  a["median_rel_gap_multistart"] = finite_or_null(quantile(gaps_ms, 0.5));
+  a["p95_rel_gap_multistart"] = finite_or_null(quantile(gaps_ms, 0.95));
+  a["max_rel_gap_multistart"] = finite_or_null(quantile(gaps_ms, 1.0));
+  a["share_lower_minimum_elsewhere"] =
+      audited_solves ? json(static_cast<double>(lower_elsewhere) / static_cast<double>(audited_solves)) : json(nullptr);
+  a["median_spearman"] = members ? finite_or_null(quantile(spearmans, 0.5)) : json(nullptr);
+  a["median_weight_l1"] = members ? finite_or_null(quantile(weight_l1, 0.5)) : json(nullptr);
+  a["references"] = {
+      {"local", "lowest of SLSQP (maxeval 1000, xtol_rel 1e-12, ftol_rel 1e-15) and, where it applies, box_ddp to its "
+                "convergence test, from the run's warm start"},
+      {"multistart", "lowest of local and the same solvers from " + std::to_string(opt.restarts) +
+                         " constant guesses drawn uniformly in the input box from (ensemble.seed, step, member)"},
+      {"restarts", opt.restarts}};
+  write_file_atomic(dir + "/audit.csv", csv.text());
+  write_file_atomic(dir + "/audit.json", a.dump(2) + "\n");
+  return a;
+}
+
+}  // namespace
+
+double spearman(const std::vector<double>& a, const std::vector<double>& b) {
+  const std::size_t n = a.size();
+  if (n < 2 || b.size() != n) return NAN;
+  const std::vector<double> ra = ranks(a), rb = ranks(b);
+  const double m = 0.5 * static_cast<double>(n - 1);
+  double sab = 0.0, saa = 0.0, sbb = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    sab += (ra[i] - m) * (rb[i] - m);
+    saa += (ra[i] - m) * (ra[i] - m);
+    sbb += (rb[i] - m) * (rb[i] - m);
+  }
+  if (saa == 0.0 || sbb == 0.0) return NAN;
+  return sab / std::sqrt(saa * sbb);
+}
+
+json run_audit(const AuditOptions& opt) {
+  const std::string& dir = opt.run_dir;
+  if (opt.every < 1) throw InputError("--every: expected an integer >= 1");
+  if (opt.restarts < 0) throw InputError("--restarts: expected an integer >= 0");
+  for (const char* f : {"summary.json", "config.json"})
+    if (!fs::exists(dir + "/" + f)) throw InputError(dir + "/" + f + ": missing (not a finished run directory)");
+  const json summary = read_json_file(dir + "/summary.json");
+  if (!summary.contains("model") || !summary["model"].contains("sha256") || !summary["model"]["sha256"].is_string())
+    throw InputError(dir + "/summary.json: model.sha256: missing (the run predates audit: rerun it)");
+  const ExperimentConfig cfg = experiment_config_from_json(read_json_file(dir + "/config.json"), dir + "/config.json");
+  if (sha256_hex(read_file(cfg.weights)) != summary["model"]["sha256"].get<std::string>())
+    throw InputError(cfg.weights + ": weights file changed since the run (its sha256 differs from " + dir +
+                     "/summary.json's)");
+  const Mlp mlp = load_mlp(cfg.weights);
+  check_kinematics_model(mlp, cfg.weights);
+  const TerminalCost tc = run_terminal_cost(cfg, mlp);
+  if (!summary.contains("controllers") || !summary["controllers"].is_object())
+    throw InputError(dir + "/summary.json: controllers: missing");
+  // Check every controller's files before the (long) audit starts.
+  for (const auto& [name, entry] : summary["controllers"].items())
+    for (const char* f : {"trajectory.csv", "solves.csv"})
+      if (!fs::exists(dir + "/" + name + "/" + f))
+        throw InputError(dir + "/" + name + "/" + f + ": missing (not a finished run directory)");
+  json result;
+  for (const auto& [name, entry] : summary["controllers"].items())
+    result[name] = audit_controller(cfg, mlp, tc, name, dir + "/" + name, opt);
+  return result;
+}
+
+std::string format_audit(const json& audit) {
+  std::ostringstream o;
+  auto num = [](const json& v) {
+    if (v.is_null()) return std::string("-");
+    std::ostringstream t;
+    t << std::setprecision(3) << v.get<double>();
+    return t.str();
+  };
+  o << std::left << std::setw(30) << "";
+  for (const auto& [name, a] : audit.items()) o << std::setw(16) << name;
+  o << "\n";
+  for (const char* k : {"solves_audited", "median_rel_gap", "p95_rel_gap", "max_rel_gap", "median_rel_gap_multistart",
+                        "p95_rel_gap_multistart", "share_lower_minimum_elsewhere", "median_spearman",
+                        "median_weight_l1"}) {
+    o << std::left << std::setw(30) << k;
+    for (const auto& [name, a] : audit.items()) o << std::setw(16) << num(a[k]);
+    o << "\n";
+  }
+  return o.str();
+}
+
+}  // namespace dmpc

@@ -1,0 +1,306 @@
+#include "dropout_mpc/mpc/box_ddp.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <Eigen/Eigenvalues>
+
+namespace dmpc {
+
+BoxQp2 solve_box_qp2(const Eigen::Matrix2d& H, const Vec2& g, const Vec2& lo, const Vec2& hi) {
+  BoxQp2 r;
+  auto q = [&](const Vec2& d) { return 0.5 * d.dot(H * d) + g.dot(d); };
+  double best = INFINITY;
+  // Interior candidate: the stationary point, a minimum only when H is positive definite.
+  const double det = H(0, 0) * H(1, 1) - H(0, 1) * H(1, 0);
+  if (H(0, 0) > 0.0 && det > 0.0) {
+    const Vec2 du(-(H(1, 1) * g[0] - H(0, 1) * g[1]) / det, -(-H(1, 0) * g[0] + H(0, 0) * g[1]) / det);
+    if ((du.array() > lo.array()).all() && (du.array() < hi.array()).all()) {
+      r.du = du;
+      return r;  // convex and interior: the global minimum
+    }
+  }
+  // Otherwise the minimum lies on an edge: fix one input at a bound and minimize the other over
+  // its range (at its stationary point if the edge is convex, else at an end). Corners are ends.
+  for (int i = 0; i < 2; ++i) {
+    const int j = 1 - i;
+    for (const double b : {lo[i], hi[i]}) {
+      Vec2 d;
+      d[i] = b;
+      for (const double c : {lo[j], hi[j], H(j, j) > 0.0 ? std::clamp(-(g[j] + H(j, i) * b) / H(j, j), lo[j], hi[j]) : lo[j]}) {
+        d[j] = c;
+        const double v = q(d);
+        if (v < best) {
+          best = v;
+          r.du = d;
+        }
+      }
+    }
+  }
+  // An input at a bound is clamped (its gain row is zero); the free one has H_jj > 0 by construction.
+  for (int i = 0; i < 2; ++i) r.free[i] = r.du[i] > lo[i] && r.du[i] < hi[i];
+  return r;
+}
+
+bool project_psd(Mat5& W) {
+  if (Eigen::LLT<Mat5>(W).info() == Eigen::Success) return false;  // already positive definite
+  const Eigen::SelfAdjointEigenSolver<Mat5> eig(W);
+  if (eig.eigenvalues().minCoeff() >= 0.0) return false;
+  W = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose();
+  return true;
+}
+
+bool ddp_backward_pass(const std::vector<Vec3>& e, const double* u, const std::vector<Mat3>& A,
+                       const std::vector<Mat32>& B, const Vec3& Q, const Vec2& R, const Mat3& P, const Vec2& u_min,
+                       const Vec2& u_max, double mu, DdpGains& gains, const std::vector<Mat5>* W) {
+  const int N = static_cast<int>(A.size());
+  Mat3 Vxx = P + P.transpose();
+  Vec3 Vx = Vxx * e[N];
+  gains.d1 = gains.d2 = 0.0;
+  for (int k = N - 1; k >= 0; --k) {
+    const Vec2 uk(u[2 * k], u[2 * k + 1]);
+    const Vec3 Qx = 2.0 * Q.cwiseProduct(e[k]) + A[k].transpose() * Vx;
+    const Vec2 Qu = 2.0 * R.cwiseProduct(uk) + B[k].transpose() * Vx;
+    const Mat32 VB = Vxx * B[k];
+    Eigen::Matrix2d Quu = B[k].transpose() * VB;
+    Mat23 Qux = VB.transpose() * A[k];
+    Mat3 Qxx = A[k].transpose() * Vxx * A[k];
+    if (W) {
+      const Mat5& Wk = (*W)[k];
+      Qxx += Wk.topLeftCorner<3, 3>();
+      Qux += Wk.bottomLeftCorner<2, 3>();
+      Quu += Wk.bottomRightCorner<2, 2>();
+    } else {  // Gauss-Newton: the cost's own curvature only
+      Qxx.diagonal() += 2.0 * Q;
+      Quu.diagonal() += 2.0 * R;
+    }
+    Quu.diagonal().array() += mu;
+    const Eigen::Matrix2d& H = Quu;  // the model's (regularized) Q_uu from here on
+    if (!H.allFinite()) return false;
+    const Vec2 lo = u_min - uk, hi = u_max - uk;
+    BoxQp2 qp;
+    if (H(0, 0) > 0.0 && H(0, 0) * H(1, 1) - H(0, 1) * H(1, 0) > 0.0) {
+      qp = solve_box_qp2(H, Qu, lo, hi);
+    } else {
+      // Indefinite Q_uu: trust the model only locally. An input at a bound that its gradient
+      // pushes against stays there (as at a bang-bang optimum); the others must have positive
+      // curvature and take a Newton step, else the model is convexified by the caller.
+      int n_free = 0, j = -1;
+      for (int i = 0; i < 2; ++i) {
+        qp.free[i] = !((lo[i] >= 0.0 && Qu[i] > 0.0) || (hi[i] <= 0.0 && Qu[i] < 0.0));
+        if (qp.free[i]) {
+          ++n_free;
+          j = i;
+        }
+      }
+      if (n_free == 2 || (n_free == 1 && !(H(j, j) > 0.0))) return false;
+      qp.du.setZero();
+      if (n_free == 1) {
+        qp.du[j] = std::clamp(-Qu[j] / H(j, j), lo[j], hi[j]);
+        qp.free[j] = qp.du[j] > lo[j] && qp.du[j] < hi[j];
+      }
+    }
+    Vec2& kk = gains.k[k];
+    Mat23& KK = gains.K[k];
+    kk = qp.du;
+    if (qp.free[0] && qp.free[1]) {
+      const double det = H(0, 0) * H(1, 1) - H(0, 1) * H(1, 0);
+      Eigen::Matrix2d Hinv;
+      Hinv << H(1, 1), -H(0, 1), -H(1, 0), H(0, 0);
+      KK = -(Hinv / det) * Qux;
+    } else {
+      KK.setZero();
+      for (int i = 0; i < 2; ++i)
+        if (qp.free[i] && !qp.free[1 - i]) KK.row(i) = -Qux.row(i) / H(i, i);
+    }
+    Vx = Qx + KK.transpose() * (Quu * kk) + KK.transpose() * Qu + Qux.transpose() * kk;
+    Vxx = Qxx + KK.transpose() * Quu * KK + KK.transpose() * Qux + Qux.transpose() * KK;
+    Vxx = 0.5 * (Vxx + Vxx.transpose()).eval();
+    gains.d1 += kk.dot(Qu);
+    gains.d2 += 0.5 * kk.dot(Quu * kk);
+  }
+  return std::isfinite(gains.d1) && std::isfinite(gains.d2);
+}
+
+double ddp_slope(const DdpGains& gains, const double* grad, const std::vector<Mat3>& A, const std::vector<Mat32>& B) {
+  // Linearized closed loop: du_k = k_k + K_k dx_k, dx_{k+1} = A_k dx_k + B_k du_k, dx_0 = 0.
+  Vec3 dx = Vec3::Zero();
+  double s = 0.0;
+  for (std::size_t k = 0; k < A.size(); ++k) {
+    const Vec2 du = gains.k[k] + gains.K[k] * dx;
+    s += grad[2 * k] * du[0] + grad[2 * k + 1] * du[1];
+    dx = A[k] * dx + B[k] * du;
+  }
+  return s;
+}
+
+bool ddp_accept(double J, double J_new, double predicted_reduction, double c) {
+  if (!std::isfinite(J_new) || !(J_new < J)) return false;
+  return J - J_new >= c * std::max(0.0, predicted_reduction);
+}
+
+BoxDdpSolver::BoxDdpSolver(const MpcSettings& s, const Mlp& mlp)
+    : s_(s), problem_(s, mlp), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), e_(s.N + 1), W_(s.N), W_psd_(s.N) {
+  if (s.n_blocks() != s.N)
+    throw std::invalid_argument("box_ddp solves the unblocked NLP: set mpc.blocking.length = 1");
+  if (s.terminal != TerminalConstraint::None)
+    throw std::invalid_argument("box_ddp has no terminal constraint: use mpc.terminal_constraint.type = none or slsqp");
+  if (problem_.n_state_box() > 0)
+    throw std::invalid_argument("box_ddp has no state box: leave mpc.x_min/x_max unset or use slsqp");
+  if (s.ddp.hessian == BoxDdpSettings::Hessian::Exact && s.integrator != Integrator::Euler)
+    throw std::invalid_argument("box_ddp's exact second-order terms need the Euler integrator: use hessian = gauss_newton with rk4");
+  gains_.resize(s.N);
+  trace_.reserve(static_cast<std::size_t>(std::max(0, s.ddp.max_iter)));
+}
+
+void BoxDdpSolver::stage_hessians() {
+  // Euler: F = x + dt f(x, u), so d^2 (lambda' F) = dt d^2 (lambda' f).
+  const std::vector<Vec3>& xs = problem_.states();
+  const std::vector<Mat3>& A = problem_.A();
+  Vec3 lambda = (s_.P + s_.P.transpose()) * e_[s_.N];
+  for (int k = s_.N - 1; k >= 0; --k) {
+    Mat5& W = W_[k];
+    problem_.dynamics().f_hessian(xs[k], Vec2(u_[2 * k], u_[2 * k + 1]), lambda, W);
+    W *= s_.dt;
+    W.diagonal().head<3>() += 2.0 * s_.Q;
+    W.diagonal().tail<2>() += 2.0 * s_.R;
+    lambda = 2.0 * s_.Q.cwiseProduct(e_[k]) + A[k].transpose() * lambda;
+  }
+}
+
+double BoxDdpSolver::forward(double alpha) {
+  const std::vector<Vec3>& xs = problem_.states();
+  NetworkDynamics& dyn = problem_.dynamics();
+  Vec3 x = problem_.initial_state();
+  double J = 0.0;
+  for (int k = 0; k < s_.N; ++k) {
+    const Vec2 uk(u_[2 * k], u_[2 * k + 1]);
+    const Vec2 un = (uk + alpha * gains_.k[k] + gains_.K[k] * (x - xs[k])).cwiseMax(s_.u_min).cwiseMin(s_.u_max);
+    u_new_[2 * k] = un[0];
+    u_new_[2 * k + 1] = un[1];
+    const Vec3 e = problem_.error(x);
+    J += e.dot(s_.Q.cwiseProduct(e)) + un.dot(s_.R.cwiseProduct(un));
+    x = dyn.step(s_.integrator, s_.dt, x, un, nullptr, nullptr);
+  }
+  const Vec3 eN = problem_.error(x);
+  J += eN.dot(s_.P * eN);
+  ++rollouts_;
+  return std::isfinite(J) ? J : INFINITY;
+}
+
+double BoxDdpSolver::projected_gradient() const {
+  double m = 0.0;
+  for (int i = 0; i < 2 * s_.N; ++i) {
+    const double lo = s_.u_min[i % 2], hi = s_.u_max[i % 2];
+    double g = grad_[i];
+    if (u_[i] <= lo) g = std::min(0.0, g);  // at the lower bound only a negative slope is a descent
+    if (u_[i] >= hi) g = std::max(0.0, g);
+    m = std::max(m, std::abs(g));
+  }
+  return m;
+}
+
+SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
+  const int n = 2 * s_.N;
+  const BoxDdpSettings& d = s_.ddp;
+  SolveResult r;
+  trace_.clear();
+  rollouts_ = 0;
+  auto load = [&](const std::vector<double>& src) {
+    for (int i = 0; i < n; ++i) u_[i] = std::clamp(std::isfinite(src[i]) ? src[i] : 0.0, s_.u_min[i % 2], s_.u_max[i % 2]);
+    ++rollouts_;
+    const double J = problem_.cost(u_.data(), grad_.data());
+    const bool ok = std::isfinite(J) && std::all_of(grad_.begin(), grad_.end(), [](double g) { return std::isfinite(g); });
+    return ok ? J : NAN;
+  };
+  double J = load(warm);
+  if (!std::isfinite(J)) {
+    J = load(fallback);
+    r.status = SolveStatus::NonFinite;
+    r.message = "non-finite cost or gradient at the warm start";
+  } else {
+    r.status = SolveStatus::MaxEval;
+    double mu = 0.0;
+    auto raise = [&] {
+      mu = mu == 0.0 ? d.reg_min : 10.0 * mu;
+      return mu <= d.reg_max;
+    };
+    int it = 0;
+    for (; it < d.max_iter; ++it) {
+      const double scale = std::max(1.0, J);
+      if (projected_gradient() <= d.grad_tol * scale) {
+        r.status = SolveStatus::Ok;
+        break;
+      }
+      const std::vector<Vec3>& xs = problem_.states();
+      for (int k = 0; k <= s_.N; ++k) e_[k] = problem_.error(xs[k]);
+      auto backward = [&](const std::vector<Mat5>* W) -> double {
+        if (!ddp_backward_pass(e_, u_.data(), problem_.A(), problem_.B(), s_.Q, s_.R, s_.P, s_.u_min, s_.u_max, mu,
+                               gains_, W))
+          return NAN;
+        return ddp_slope(gains_, grad_.data(), problem_.A(), problem_.B());
+      };
+      double slope;
+      bool projected = false;
+      if (s_.ddp.hessian == BoxDdpSettings::Hessian::Exact) {
+        stage_hessians();
+        slope = backward(&W_);
+        if (!(slope < 0.0)) {
+          // The exact model is not convex here: project the stage Hessians for this iteration.
+          W_psd_ = W_;
+          for (auto& W : W_psd_) project_psd(W);
+          projected = true;
+          slope = backward(&W_psd_);
+        }
+      } else {
+        slope = backward(nullptr);
+      }
+      const bool ok = std::isfinite(slope);
+      // The first-order gain of a full, unregularized step is negligible: converged
+      // (relative-decrease test; with mu > 0 a small slope only means a short step).
+      if (ok && mu == 0.0 && slope <= 0.0 && -slope <= d.ftol_rel * scale) {
+        r.status = SolveStatus::Ok;
+        break;
+      }
+      double alpha = 1.0, J_new = INFINITY;
+      bool accepted = false;
+      if (ok && slope < 0.0) {  // an ascent direction (indefinite model) is not searched: raise mu
+        for (int ls = 0; ls < d.line_search_steps; ++ls, alpha *= 0.5) {
+          J_new = forward(alpha);
+          if (ddp_accept(J, J_new, -alpha * slope, d.accept)) {
+            accepted = true;
+            break;
+          }
+        }
+      }
+      if (!accepted) {
+        trace_.push_back({J, 0.0, mu, ok ? -slope : 0.0, 0.0, projected});
+        if (!raise()) {
+          r.status = SolveStatus::Roundoff;
+          break;
+        }
+        continue;
+      }
+      trace_.push_back({J, alpha, mu, -alpha * slope, J - J_new, projected});
+      std::swap(u_, u_new_);
+      ++rollouts_;
+      J = problem_.cost(u_.data(), grad_.data());  // the accepted point with its Jacobians
+      // Levenberg-Marquardt: relax after a full step, tighten after a short one.
+      if (alpha == 1.0) mu = mu / 4.0 < d.reg_min ? 0.0 : mu / 4.0;
+      else if (alpha < 0.25) mu = std::max(d.reg_min, 4.0 * mu);
+    }
+    r.iterations = it;
+    if (r.status == SolveStatus::MaxEval && projected_gradient() <= d.grad_tol * std::max(1.0, J))
+      r.status = SolveStatus::Ok;
+  }
+  r.evaluations = rollouts_;
+  r.u = u_;
+  r.cost = problem_.cost(u_.data(), nullptr);  // last: problem().states() is the rollout of r.u
+  if (!std::isfinite(r.cost)) r.status = SolveStatus::NonFinite;
+  r.terminal_violation = 0.0;
+  r.terminal_met = true;
+  return r;
+}
+
+}  // namespace dmpc

@@ -1,0 +1,110 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "dropout_mpc/experiment/audit.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+using nlohmann::json;
+
+TEST(Spearman, RanksWithTiesAndDegenerateInputs) {
+  EXPECT_DOUBLE_EQ(spearman({1, 2, 3, 4}, {10, 20, 30, 40}), 1.0);
+  EXPECT_DOUBLE_EQ(spearman({1, 2, 3, 4}, {4, 3, 2, 1}), -1.0);
+  EXPECT_DOUBLE_EQ(spearman({1, 2, 3}, {1, 3, 2}), 0.5);
+  // Ties take average ranks: x ranks (0, 1.5, 1.5, 3), y ranks (0, 1, 2, 3): r = 4.5 / sqrt(4.5 * 5).
+  EXPECT_NEAR(spearman({1, 2, 2, 5}, {1, 2, 3, 4}), 4.5 / std::sqrt(4.5 * 5.0), 1e-15);
+  EXPECT_TRUE(std::isnan(spearman({1}, {2})));
+  EXPECT_TRUE(std::isnan(spearman({1, 1, 1}, {1, 2, 3})));
+}
+
+// A short parking run (1 s, M = 3) with box_ddp, audited.
+class Audit : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new std::string(test::temp_dir("audit"));
+    std::filesystem::copy_file(test::source_dir() + "/data/jackal_mlp.json", *dir_ + "/w.json");
+    const auto r = test::run_dmpc("run --config configs/parking.json --weights " + *dir_ + "/w.json --out " + *dir_ +
+                                  "/run --set scenario.max_time=1.0 --set ensemble.M=3 --set mpc.solver.method=box_ddp "
+                                  "--set mpc.blocking.length=1");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+  }
+  static void TearDownTestSuite() { delete dir_; }
+  static std::string* dir_;
+};
+std::string* Audit::dir_ = nullptr;
+
+TEST_F(Audit, WritesOneRowPerSolveWithTheStatedGapsAndAJsonSummary) {
+  const std::string run = *dir_ + "/run";
+  const auto r = test::run_dmpc("audit " + run + " --every 2 --restarts 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("median_rel_gap"), std::string::npos) << r.output;
+  for (const std::string ctrl : {"neural_mpc", "dropout_mpc"}) {
+    const auto t = test::read_text_csv(run + "/" + ctrl + "/audit.csv");
+    EXPECT_EQ(t.header, (std::vector<std::string>{"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap",
+                                                  "rel_gap_multistart", "du0"}));
+    const json a = json::parse(test::slurp(run + "/" + ctrl + "/audit.json"));
+    const int solves = ctrl == "dropout_mpc" ? 4 : 1;
+    EXPECT_EQ(a["steps_audited"].get<long long>(), 5);  // steps 0, 2, 4, 6, 8 of 10
+    EXPECT_EQ(t.rows.size(), static_cast<std::size_t>(5 * solves));
+    for (const auto& row : t.rows) {
+      EXPECT_EQ(std::stoll(row[0]) % 2, 0);
+      const double c = std::stod(row[2]), l = std::stod(row[3]), m = std::stod(row[4]);
+      EXPECT_LE(m, l);  // the multistart reference includes the local one
+      EXPECT_DOUBLE_EQ(std::stod(row[5]), (c - l) / l);
+      EXPECT_DOUBLE_EQ(std::stod(row[6]), (c - m) / m);
+      EXPECT_GE(std::stod(row[7]), 0.0);
+    }
+    for (const char* k : {"median_rel_gap", "p95_rel_gap", "max_rel_gap", "median_rel_gap_multistart",
+                          "p95_rel_gap_multistart", "max_rel_gap_multistart", "median_spearman", "median_weight_l1"})
+      EXPECT_TRUE(a.contains(k)) << k;
+    if (ctrl == "dropout_mpc") {
+      EXPECT_TRUE(a["median_spearman"].is_number());
+      EXPECT_TRUE(a["median_weight_l1"].is_number());
+    }
+  }
+  // The full network's box_ddp solves are converged: the local reference finds nothing lower.
+  const json nn = json::parse(test::slurp(run + "/neural_mpc/audit.json"));
+  EXPECT_LT(std::abs(nn["median_rel_gap"].get<double>()), 1e-6);
+}
+
+TEST_F(Audit, RefusesARunItCannotAudit) {
+  const std::string src = *dir_ + "/run";
+  auto copy = [&](const std::string& tag) {
+    const std::string d = *dir_ + "/" + tag;
+    std::filesystem::remove_all(d);
+    std::filesystem::copy(src, d, std::filesystem::copy_options::recursive);
+    return d;
+  };
+  auto refused = [&](const std::string& d, const std::string& expected) {
+    const auto r = test::run_dmpc("audit " + d);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(expected), std::string::npos) << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  };
+  const std::string missing = copy("missing");
+  std::filesystem::remove(missing + "/dropout_mpc/solves.csv");
+  refused(missing, missing + "/dropout_mpc/solves.csv: missing");
+  const std::string tampered = copy("tampered");
+  std::string solves = test::slurp(tampered + "/neural_mpc/solves.csv");
+  const auto line2 = solves.find('\n') + 1;
+  const auto cost_field = [&] {  // the 6th field of the first data row
+    std::size_t p = line2;
+    for (int i = 0; i < 5; ++i) p = solves.find(',', p) + 1;
+    return p;
+  }();
+  solves = solves.substr(0, cost_field) + "1" + solves.substr(cost_field);
+  test::write_text(tampered + "/neural_mpc/solves.csv", solves);
+  refused(tampered, "the replay gives cost");
+  refused(*dir_ + "/nowhere", "/nowhere/summary.json: missing");
+  // Last, as it changes the weights file that the other cases use.
+  test::write_text(*dir_ + "/w.json", test::slurp(*dir_ + "/w.json") + " ");
+  refused(copy("changed"), "weights file changed since the run");
+}
+
+}  // namespace
+}  // namespace dmpc

@@ -1,0 +1,354 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/mpc/box_ddp.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+const Mlp& shipped() {
+  static const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
+  return m;
+}
+
+Mlp kinematics_mlp(const std::vector<int>& widths, std::uint64_t seed) {
+  Mlp m = test::random_mlp(widths, Activation::Sigmoid, 0.2, seed);
+  m.input_names = {"x", "y", "theta", "v", "omega"};
+  m.output_names = {"xdot", "ydot", "thetadot"};
+  return m;
+}
+
+std::vector<double> constant_guess(int N, double v, double w) {
+  std::vector<double> g(2 * N);
+  for (int k = 0; k < N; ++k) {
+    g[2 * k] = v;
+    g[2 * k + 1] = w;
+  }
+  return g;
+}
+
+// The shipped configs' NLP, unblocked, with the terminal weight the scenarios use (P = 50 Q).
+MpcSettings shipped_nlp() {
+  MpcSettings s;
+  s.P = Mat3(Vec3(500, 500, 50).asDiagonal());
+  s.method = SolverMethod::BoxDdp;
+  return s;
+}
+
+// The audit's local reference: SLSQP at 1000 evaluations with tight tolerances.
+MpcSettings slsqp_reference(MpcSettings s) {
+  s.method = SolverMethod::Slsqp;
+  s.maxeval = 1000;
+  s.xtol_rel = 1e-12;
+  s.ftol_rel = 1e-15;
+  return s;
+}
+
+double q2(const Eigen::Matrix2d& H, const Vec2& g, const Vec2& d) { return 0.5 * d.dot(H * d) + g.dot(d); }
+
+TEST(BoxQp2, MatchesABruteForceMinimumOverTheBox) {
+  Rng rng(3);
+  for (int trial = 0; trial < 200; ++trial) {
+    Eigen::Matrix2d M;
+    M << rng.normal(), rng.normal(), rng.normal(), rng.normal();
+    Eigen::Matrix2d H = M * M.transpose();
+    if (trial % 2) H(1, 1) -= 2.0 * rng.uniform();  // indefinite half of the time
+    H(1, 0) = H(0, 1);
+    const Vec2 g(3 * rng.normal(), 3 * rng.normal());
+    const Vec2 lo(-rng.uniform(0, 2), -rng.uniform(0, 2)), hi(rng.uniform(0, 2), rng.uniform(0, 2));
+    const BoxQp2 r = solve_box_qp2(H, g, lo, hi);
+    ASSERT_TRUE((r.du.array() >= lo.array()).all() && (r.du.array() <= hi.array()).all());
+    double best = INFINITY;
+    const int n = 400;
+    for (int i = 0; i <= n; ++i)
+      for (int j = 0; j <= n; ++j) {
+        const Vec2 d(lo[0] + (hi[0] - lo[0]) * i / n, lo[1] + (hi[1] - lo[1]) * j / n);
+        best = std::min(best, q2(H, g, d));
+      }
+    EXPECT_LE(q2(H, g, r.du), best + 1e-9) << "trial " << trial;
+  }
+}
+
+TEST(ContractedHessian, MatchesFiniteDifferencesOfTheJacobianForOneAndTwoHiddenLayers) {
+  for (const auto& widths : {std::vector<int>{5, 30, 3}, std::vector<int>{5, 12, 9, 3}}) {
+    const Mlp m = kinematics_mlp(widths, 41);
+    DropoutMask mask;
+    Rng rng(5);
+    draw_mask(m, 0.2, rng, mask);
+    NetworkDynamics dyn(m);
+    dyn.set_mask(&mask);
+    const Vec3 x(0.3, -0.2, 0.7), c(1.3, -0.7, 2.0);
+    const Vec2 u(0.4, -0.6);
+    Mat5 H;
+    dyn.f_hessian(x, u, c, H);
+    auto grad = [&](const Eigen::VectorXd& z) {
+      Mat3 Fx;
+      Mat32 Fu;
+      dyn.f(Vec3(z.head<3>()), Vec2(z.tail<2>()), Fx, Fu);
+      Eigen::VectorXd g(5);
+      g << Fx.transpose() * c, Fu.transpose() * c;
+      return g;
+    };
+    Eigen::VectorXd z(5);
+    z << x, u;
+    const Eigen::MatrixXd H_fd = test::fd_jacobian(grad, z);
+    EXPECT_LT(test::jacobian_error(H, H_fd), 1e-7) << widths.size() - 2 << " hidden layers";
+    // The same check catches a 0.1 % error in one second derivative.
+    Mat5 H_bad = H;
+    H_bad(3, 2) += 1e-3 * std::max(1.0, std::abs(H(3, 2)));
+    EXPECT_GT(test::jacobian_error(H_bad, H_fd), 1e-7);
+  }
+}
+
+// A linear network (one layer, no activation) makes the NLP a linear-quadratic problem: one
+// Newton step from any start is its exact minimizer, and the slope is the forward pass's.
+struct LinearQuadratic {
+  Mlp mlp;
+  MpcSettings s;
+  LinearQuadratic() {
+    mlp = kinematics_mlp({5, 3}, 7);
+    mlp.dropout_sites.clear();
+    s.N = 10;
+    s.P = Mat3(Vec3(30, 40, 5).asDiagonal());
+    s.u_min = Vec2(-50, -50);  // no input bound binds
+    s.u_max = Vec2(50, 50);
+  }
+};
+
+TEST(BoxDdpModel, OneBackwardPassSolvesALinearQuadraticProblemAndAWrongSecondOrderTermIsCaught) {
+  LinearQuadratic lq;
+  ShootingProblem p(lq.s, lq.mlp);
+  p.set_initial_state(Vec3(0.2, -0.1, 0.3));
+  p.set_reference(Vec3(0.5, 1.0, 0.2));
+  const int N = lq.s.N;
+  std::vector<double> u = constant_guess(N, 0.3, -0.2), g(2 * N), u_new(2 * N);
+  const double J = p.cost(u.data(), g.data());
+  std::vector<Vec3> e(N + 1);
+  for (int k = 0; k <= N; ++k) e[k] = p.error(p.states()[k]);
+  const std::vector<Mat3> A = p.A();
+  const std::vector<Mat32> B = p.B();
+  const std::vector<Vec3> xs = p.states();
+  auto step_and_gradient = [&](const std::vector<Mat5>* W, double& J_new, double& predicted) {
+    DdpGains gains;
+    gains.resize(N);
+    EXPECT_TRUE(ddp_backward_pass(e, u.data(), A, B, lq.s.Q, lq.s.R, lq.s.P, lq.s.u_min, lq.s.u_max, 0.0, gains, W));
+    Vec3 x = xs[0];
+    for (int k = 0; k < N; ++k) {
+      const Vec2 un = Vec2(u[2 * k], u[2 * k + 1]) + gains.k[k] + gains.K[k] * (x - xs[k]);
+      u_new[2 * k] = un[0];
+      u_new[2 * k + 1] = un[1];
+      x = p.dynamics().step(lq.s.integrator, lq.s.dt, x, un, nullptr, nullptr);
+    }
+    predicted = gains.d1 + gains.d2;
+    std::vector<double> g_new(2 * N);
+    J_new = p.cost(u_new.data(), g_new.data());
+    double gmax = 0.0;
+    for (double v : g_new) gmax = std::max(gmax, std::abs(v));
+    return gmax;
+  };
+  // The stage Hessians of this problem: the cost's own, diag(2Q, 2R) (the network is linear).
+  std::vector<Mat5> W(N, Mat5::Zero());
+  for (auto& Wk : W) {
+    Wk.diagonal().head<3>() = 2.0 * lq.s.Q;
+    Wk.diagonal().tail<2>() = 2.0 * lq.s.R;
+  }
+  double J_new, predicted;
+  double gmax0 = 0.0;
+  for (double v : g) gmax0 = std::max(gmax0, std::abs(v));
+  EXPECT_LT(step_and_gradient(nullptr, J_new, predicted), 1e-9 * gmax0);  // Gauss-Newton = Newton here
+  EXPECT_NEAR(J_new - J, predicted, 1e-9 * J);
+  EXPECT_LT(step_and_gradient(&W, J_new, predicted), 1e-9 * gmax0);
+  EXPECT_NEAR(J_new - J, predicted, 1e-9 * J);
+  // A wrong second-order term (Q_uu off by 10 % at one knot) no longer lands on the minimum and
+  // mispredicts the decrease: both checks catch it.
+  W[4](3, 3) *= 1.1;
+  const double g_wrong = step_and_gradient(&W, J_new, predicted);
+  EXPECT_GT(g_wrong, 1e-6 * gmax0);
+  EXPECT_GT(std::abs((J_new - J) - predicted), 1e-6 * J);
+}
+
+TEST(BoxDdpModel, SlopeIsTheForwardPassDerivative) {
+  const Mlp& m = shipped();
+  MpcSettings s = shipped_nlp();
+  s.u_min = Vec2(-50, -50);  // nothing clamps in the forward pass
+  s.u_max = Vec2(50, 50);
+  ShootingProblem p(s, m);
+  p.set_initial_state(Vec3(0.1, 0.2, 0.3));
+  p.set_reference(Vec3(0, 1, 0));
+  const int N = s.N;
+  std::vector<double> u = constant_guess(N, 0.3, 0.3), g(2 * N);
+  p.cost(u.data(), g.data());
+  std::vector<Vec3> e(N + 1);
+  for (int k = 0; k <= N; ++k) e[k] = p.error(p.states()[k]);
+  const std::vector<Vec3> xs = p.states();
+  DdpGains gains;
+  gains.resize(N);
+  ASSERT_TRUE(ddp_backward_pass(e, u.data(), p.A(), p.B(), s.Q, s.R, s.P, s.u_min, s.u_max, 0.0, gains));
+  const double slope = ddp_slope(gains, g.data(), p.A(), p.B());
+  auto J_at = [&](double alpha) {
+    Vec3 x = xs[0];
+    std::vector<double> un(2 * N);
+    for (int k = 0; k < N; ++k) {
+      const Vec2 v = Vec2(u[2 * k], u[2 * k + 1]) + alpha * gains.k[k] + gains.K[k] * (x - xs[k]);
+      un[2 * k] = v[0];
+      un[2 * k + 1] = v[1];
+      x = p.dynamics().step(s.integrator, s.dt, x, v, nullptr, nullptr);
+    }
+    return p.cost(un.data(), nullptr);
+  };
+  const double h = 1e-6;
+  const double fd = (J_at(h) - J_at(-h)) / (2 * h);
+  EXPECT_LT(slope, 0.0);
+  EXPECT_NEAR(slope, fd, 1e-6 * std::abs(fd));
+}
+
+TEST(BoxDdpModel, AcceptanceIsArmijoOnThePredictedReduction) {
+  EXPECT_TRUE(ddp_accept(10.0, 9.0, 2.0, 0.1));    // 1 >= 0.2
+  EXPECT_TRUE(ddp_accept(10.0, 9.75, 2.0, 0.1));   // 0.25 >= 0.2
+  EXPECT_FALSE(ddp_accept(10.0, 9.81, 2.0, 0.1));  // 0.19 < 0.2: too little
+  EXPECT_FALSE(ddp_accept(10.0, 10.0, 0.0, 0.1));  // no decrease
+  EXPECT_FALSE(ddp_accept(10.0, 11.0, 2.0, 0.1));  // an increase
+  EXPECT_FALSE(ddp_accept(10.0, NAN, 2.0, 0.1));
+  EXPECT_FALSE(ddp_accept(10.0, -INFINITY, 2.0, 0.1));
+}
+
+TEST(BoxDdp, EveryAcceptedStepOfASolveSatisfiesTheAcceptanceTest) {
+  const MpcSettings s = shipped_nlp();
+  BoxDdpSolver solver(s, shipped());
+  solver.problem().set_initial_state(Vec3::Zero());
+  solver.problem().set_reference(Vec3(0, 1, 0));
+  const auto guess = constant_guess(s.N, 0.3, 0.3);
+  const SolveResult r = solver.solve(guess, guess);
+  EXPECT_EQ(r.status, SolveStatus::Ok);
+  ASSERT_FALSE(solver.trace().empty());
+  double J = solver.trace().front().cost;
+  int accepted = 0;
+  for (const DdpIteration& it : solver.trace()) {
+    EXPECT_EQ(it.cost, J);  // a rejected step leaves the iterate unchanged
+    if (it.alpha > 0.0) {
+      ++accepted;
+      EXPECT_GT(it.actual, 0.0);
+      EXPECT_GE(it.actual, s.ddp.accept * it.predicted);
+      J -= it.actual;
+    }
+  }
+  EXPECT_GT(accepted, 3);
+  EXPECT_NEAR(J, r.cost, 1e-9 * r.cost);
+}
+
+// 50 random states and masks of the shipped model, both solvers from the same guess. The NLP
+// has many local minima of close cost (which knots sit at an input bound): box_ddp and SLSQP land
+// in the same one only part of the time, each lower about as often (measured: box_ddp at most
+// the reference + 1e-6 in 22 of 50, median relative difference +2.6e-4). What must hold is that
+// box_ddp never stops short of a minimum: SLSQP started at its solution finds nothing lower.
+TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems) {
+  const MpcSettings s = shipped_nlp();
+  BoxDdpSolver ddp(s, shipped());
+  SlsqpSolver ref(slsqp_reference(s), shipped());
+  Rng rng(2026);
+  DropoutMask mask;
+  init_mask(shipped(), mask);
+  int at_most = 0, worse_but_local = 0;
+  std::vector<double> rel;
+  const int cases = 50;
+  for (int c = 0; c < cases; ++c) {
+    // Headings within +-pi/3: the network sees its input heading wrapped to
+    // (-pi, pi], and a learned field is not periodic, so a horizon that crosses +-pi has a
+    // discontinuous cost, which neither solver is built for.
+    const Vec3 x0(rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5), rng.uniform(-M_PI / 3, M_PI / 3));
+    const Vec3 ref_state(rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5), rng.uniform(-M_PI / 3, M_PI / 3));
+    draw_mask(shipped(), 0.2, rng, mask);
+    const double v0 = rng.uniform(-0.5, 0.5), w0 = rng.uniform(-0.5, 0.5);  // in this order
+    const auto guess = constant_guess(s.N, v0, w0);
+    for (MemberSolver* sv : {static_cast<MemberSolver*>(&ddp), static_cast<MemberSolver*>(&ref)}) {
+      sv->problem().set_initial_state(x0);
+      sv->problem().set_reference(ref_state);
+      sv->problem().set_mask(c % 5 == 0 ? nullptr : &mask);  // every fifth: the full network
+    }
+    const SolveResult a = ddp.solve(guess, guess);
+    const SolveResult b = ref.solve(guess, guess);
+    ASSERT_TRUE(status_usable(a.status)) << status_name(a.status);
+    for (int k = 0; k < s.N; ++k) {  // the input box holds exactly
+      for (int i = 0; i < 2; ++i) {
+        EXPECT_GE(a.u[2 * k + i], s.u_min[i]);
+        EXPECT_LE(a.u[2 * k + i], s.u_max[i]);
+      }
+    }
+    rel.push_back(a.cost / b.cost - 1.0);
+    if (a.cost <= b.cost * (1 + 1e-6)) {
+      ++at_most;
+      continue;
+    }
+    // Worse than SLSQP's: then SLSQP started at box_ddp's solution must find nothing lower.
+    const SolveResult polish = ref.solve(a.u, a.u);
+    EXPECT_GE(polish.cost, a.cost * (1 - 1e-6)) << "case " << c << ": box_ddp stopped short of a minimum ("
+                                                 << status_name(a.status) << ", " << a.iterations << " iterations, reference "
+                                                 << b.cost << ")";
+    worse_but_local += polish.cost >= a.cost * (1 - 1e-6);
+  }
+  EXPECT_EQ(at_most + worse_but_local, cases) << at_most << " at most the reference, " << worse_but_local
+                                             << " in another local minimum";
+  EXPECT_GE(at_most, 20);
+  std::nth_element(rel.begin(), rel.begin() + cases / 2, rel.end());
+  EXPECT_LT(std::abs(rel[cases / 2]), 1e-3) << "median relative difference to the SLSQP reference";
+}
+
+TEST(BoxDdp, EnsembleStepIsIdenticalOnOneAndTwoThreads) {
+  MpcSettings s = shipped_nlp();
+  EnsembleSettings e;
+  e.M = 6;
+  e.seed = 11;
+  std::vector<StepOutcome> out[2];
+  for (int t = 0; t < 2; ++t) {
+    e.threads = t + 1;
+    EnsembleController ctrl(shipped(), s, e, Vec3(0, 1, 0));
+    Vec3 x = Vec3::Zero();
+    for (int step = 0; step < 4; ++step) {
+      out[t].push_back(ctrl.step(step, x, false));
+      x += 0.1 * Vec3(out[t].back().u[0], 0.05, out[t].back().u[1]);
+    }
+  }
+  for (int step = 0; step < 4; ++step) {
+    EXPECT_EQ(out[0][step].u, out[1][step].u);
+    for (int i = 0; i < e.M; ++i) {
+      EXPECT_EQ(out[0][step].members[i].cost, out[1][step].members[i].cost);
+      EXPECT_EQ(out[0][step].members[i].u0, out[1][step].members[i].u0);
+    }
+  }
+}
+
+TEST(BoxDdp, RefusesWhatItCannotSolve) {
+  MpcSettings s = shipped_nlp();
+  s.block_free = 8;
+  s.block_length = 3;
+  EXPECT_THROW(BoxDdpSolver(s, shipped()), std::invalid_argument);
+  s = shipped_nlp();
+  s.terminal = TerminalConstraint::Equality;
+  EXPECT_THROW(BoxDdpSolver(s, shipped()), std::invalid_argument);
+  s = shipped_nlp();
+  s.integrator = Integrator::RK4;
+  EXPECT_THROW(BoxDdpSolver(s, shipped()), std::invalid_argument);
+  s.ddp.hessian = BoxDdpSettings::Hessian::GaussNewton;
+  EXPECT_NO_THROW(BoxDdpSolver(s, shipped()));
+}
+
+TEST(BoxDdp, OverflowingNetworkGivesTheFallbackAndNonFiniteStatus) {
+  Mlp m = shipped();
+  m.layers[1].W *= 1e306;
+  BoxDdpSolver solver(shipped_nlp(), m);
+  solver.problem().set_initial_state(Vec3::Zero());
+  solver.problem().set_reference(Vec3(0, 1, 0));
+  const auto guess = constant_guess(20, 0.3, 0.3), fallback = constant_guess(20, 0.1, -0.2);
+  const SolveResult r = solver.solve(guess, fallback);
+  EXPECT_EQ(r.status, SolveStatus::NonFinite);
+  EXPECT_FALSE(status_usable(r.status));
+  EXPECT_EQ(r.u, fallback);
+}
+
+}  // namespace
+}  // namespace dmpc
