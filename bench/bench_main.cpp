@@ -1,4 +1,4 @@
-// Google Benchmark suite: network, rollout + adjoint, one SLSQP solve, one ensemble step.
+// Google Benchmark suite: network, rollout + adjoint, one SLSQP solve, one box_ddp solve, one ensemble step.
 // Built with the project (target dropout_mpc_bench), not part of the tests. Run via scripts/bench.sh.
 #include <benchmark/benchmark.h>
 
@@ -7,7 +7,7 @@
 #include "dropout_mpc/control/ensemble.hpp"
 #include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
-#include "dropout_mpc/mpc/solver.hpp"
+#include "dropout_mpc/mpc/box_ddp.hpp"
 #include "dropout_mpc/plant/jackal.hpp"
 
 namespace {
@@ -82,12 +82,56 @@ void BM_Solve(benchmark::State& st) {
 }
 BENCHMARK(BM_Solve)->ArgsProduct({{10, 20, 30, 50}, {0, 1}})->Unit(benchmark::kMillisecond);
 
+// box_ddp on DESIGN.md's NLP (unblocked) to its convergence test. Cold: from the constant guess
+// (0.3, 0.3). Warm: the closed loop's case, from the solution of one control period earlier
+// shifted by one knot, with the state advanced under its first input.
+void BM_BoxDdpSolve(benchmark::State& st) {
+  const int N = static_cast<int>(st.range(0));
+  const bool warm = st.range(1) != 0;
+  MpcSettings s = settings(N, TerminalConstraint::None);
+  s.block_length = 1;
+  s.method = SolverMethod::BoxDdp;
+  BoxDdpSolver solver(s, model());
+  solver.problem().set_reference(Vec3(0, 1, 0));
+  Vec3 x0(0.0, 0.2, 0.0);
+  std::vector<double> guess(2 * N);
+  for (int k = 0; k < N; ++k) {
+    guess[2 * k] = 0.3;
+    guess[2 * k + 1] = 0.3;
+  }
+  if (warm) {
+    solver.problem().set_initial_state(x0);
+    const SolveResult prev = solver.solve(guess, guess);
+    NetworkDynamics dyn(model());
+    x0 = dyn.step(Integrator::Euler, s.dt, x0, Vec2(prev.u[0], prev.u[1]), nullptr, nullptr);
+    for (int j = 0; j + 2 < 2 * N; ++j) guess[j] = prev.u[j + 2];
+  }
+  solver.problem().set_initial_state(x0);
+  long long evals = 0, iters = 0, runs = 0;
+  for (auto _ : st) {
+    const SolveResult r = solver.solve(guess, guess);
+    evals += r.evaluations;
+    iters += r.iterations;
+    ++runs;
+    benchmark::DoNotOptimize(r.cost);
+  }
+  st.counters["evals"] = static_cast<double>(evals) / static_cast<double>(runs);
+  st.counters["iters"] = static_cast<double>(iters) / static_cast<double>(runs);
+}
+BENCHMARK(BM_BoxDdpSolve)->ArgsProduct({{10, 20, 30, 50}, {0, 1}})->Unit(benchmark::kMillisecond);
+
 // One Dropout MPC step inside a parking closed loop (warm starts as in a run); the loop restarts
 // from the start state every 40 steps, so the average covers the whole manoeuvre.
-// Arguments: M, threads, N (default budget of 15 evaluations per solve).
+// Arguments: M, threads, N, method (0: the run defaults' SLSQP, budget 15 and tail blocking;
+// 1: box_ddp, unblocked, every member to its convergence test).
 void BM_EnsembleStep(benchmark::State& st) {
   const int M = static_cast<int>(st.range(0));
   const int N = static_cast<int>(st.range(2));
+  MpcSettings s = settings(N, TerminalConstraint::None);
+  if (st.range(3) == 1) {
+    s.method = SolverMethod::BoxDdp;
+    s.block_length = 1;
+  }
   EnsembleSettings e;
   e.M = M;
   e.threads = static_cast<int>(st.range(1));
@@ -97,7 +141,7 @@ void BM_EnsembleStep(benchmark::State& st) {
   plant.slip_v = 0.95;
   plant.slip_omega = 0.9;
   const Vec3 goal(0, 1, 0);
-  auto ctrl = std::make_unique<EnsembleController>(model(), settings(N, TerminalConstraint::None), e, goal);
+  auto ctrl = std::make_unique<EnsembleController>(model(), s, e, goal);
   Vec3 x = Vec3::Zero();
   long long step = 0;
   for (auto _ : st) {
@@ -106,13 +150,14 @@ void BM_EnsembleStep(benchmark::State& st) {
     x = plant_advance(plant, x, o.u, static_cast<std::uint64_t>(step) * 10, 10);
     if (++step % 40 == 0) {
       x = Vec3::Zero();
-      ctrl = std::make_unique<EnsembleController>(model(), settings(N, TerminalConstraint::None), e, goal);
+      ctrl = std::make_unique<EnsembleController>(model(), s, e, goal);
     }
     st.ResumeTiming();
   }
 }
-BENCHMARK(BM_EnsembleStep)->ArgsProduct({{1, 5, 10, 20, 40}, {1, 2}, {20}})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_EnsembleStep)->ArgsProduct({{10}, {2}, {10, 30, 50}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_EnsembleStep)->ArgsProduct({{1, 5, 10, 20, 40}, {1, 2}, {20}, {0}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_EnsembleStep)->ArgsProduct({{10}, {2}, {10, 30, 50}, {0}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_EnsembleStep)->ArgsProduct({{10}, {1, 2}, {20}, {1}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -21,5 +21,7 @@ for b in d["benchmarks"]:
         continue
     name = b["run_name"]
     extra = f"{b['evals']:.0f} objective evals/solve" if "evals" in b else ""
+    if "iters" in b:
+        extra += f", {b['iters']:.0f} iterations"
     print(f"| {name} | {b['real_time']:.3g} | {b['time_unit']} | {extra} |")
 PY

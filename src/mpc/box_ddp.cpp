@@ -53,12 +53,15 @@ bool project_psd(Mat5& W) {
 
 bool ddp_backward_pass(const std::vector<Vec3>& e, const double* u, const std::vector<Mat3>& A,
                        const std::vector<Mat32>& B, const Vec3& Q, const Vec2& R, const Mat3& P, const Vec2& u_min,
-                       const Vec2& u_max, double mu, DdpGains& gains, const std::vector<Mat5>* W) {
+                       const Vec2& u_max, double mu, DdpGains& gains, const std::vector<Mat5>* W,
+                       std::vector<Mat5>* W_projected, int* n_projected) {
   const int N = static_cast<int>(A.size());
   Mat3 Vxx = P + P.transpose();
   Vec3 Vx = Vxx * e[N];
   gains.d1 = gains.d2 = 0.0;
-  for (int k = N - 1; k >= 0; --k) {
+  if (n_projected) *n_projected = 0;
+  // One knot with stage Hessian Wk (nullptr: Gauss-Newton); false when its model is not usable.
+  auto knot = [&](int k, const Mat5* Wk) {
     const Vec2 uk(u[2 * k], u[2 * k + 1]);
     const Vec3 Qx = 2.0 * Q.cwiseProduct(e[k]) + A[k].transpose() * Vx;
     const Vec2 Qu = 2.0 * R.cwiseProduct(uk) + B[k].transpose() * Vx;
@@ -66,11 +69,10 @@ bool ddp_backward_pass(const std::vector<Vec3>& e, const double* u, const std::v
     Eigen::Matrix2d Quu = B[k].transpose() * VB;
     Mat23 Qux = VB.transpose() * A[k];
     Mat3 Qxx = A[k].transpose() * Vxx * A[k];
-    if (W) {
-      const Mat5& Wk = (*W)[k];
-      Qxx += Wk.topLeftCorner<3, 3>();
-      Qux += Wk.bottomLeftCorner<2, 3>();
-      Quu += Wk.bottomRightCorner<2, 2>();
+    if (Wk) {
+      Qxx += Wk->topLeftCorner<3, 3>();
+      Qux += Wk->bottomLeftCorner<2, 3>();
+      Quu += Wk->bottomRightCorner<2, 2>();
     } else {  // Gauss-Newton: the cost's own curvature only
       Qxx.diagonal() += 2.0 * Q;
       Quu.diagonal() += 2.0 * R;
@@ -85,7 +87,7 @@ bool ddp_backward_pass(const std::vector<Vec3>& e, const double* u, const std::v
     } else {
       // Indefinite Q_uu: trust the model only locally. An input at a bound that its gradient
       // pushes against stays there (as at a bang-bang optimum); the others must have positive
-      // curvature and take a Newton step, else the model is convexified by the caller.
+      // curvature and take a Newton step, else the model is not usable here.
       int n_free = 0, j = -1;
       for (int i = 0; i < 2; ++i) {
         qp.free[i] = !((lo[i] >= 0.0 && Qu[i] > 0.0) || (hi[i] <= 0.0 && Qu[i] < 0.0));
@@ -119,6 +121,17 @@ bool ddp_backward_pass(const std::vector<Vec3>& e, const double* u, const std::v
     Vxx = 0.5 * (Vxx + Vxx.transpose()).eval();
     gains.d1 += kk.dot(Qu);
     gains.d2 += 0.5 * kk.dot(Quu * kk);
+    return true;
+  };
+  for (int k = N - 1; k >= 0; --k) {
+    if (knot(k, W ? &(*W)[k] : nullptr)) continue;
+    if (!W || !W_projected) return false;
+    // Where the exact stage model is not usable, its PSD projection is used at this knot only.
+    Mat5& Wp = (*W_projected)[k];
+    Wp = (*W)[k];
+    project_psd(Wp);
+    if (n_projected) ++*n_projected;
+    if (!knot(k, &Wp)) return false;
   }
   return std::isfinite(gains.d1) && std::isfinite(gains.d2);
 }
@@ -235,9 +248,9 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
       }
       const std::vector<Vec3>& xs = problem_.states();
       for (int k = 0; k <= s_.N; ++k) e_[k] = problem_.error(xs[k]);
-      auto backward = [&](const std::vector<Mat5>* W) -> double {
+      auto backward = [&](const std::vector<Mat5>* W, int* n_proj = nullptr) -> double {
         if (!ddp_backward_pass(e_, u_.data(), problem_.A(), problem_.B(), s_.Q, s_.R, s_.P, s_.u_min, s_.u_max, mu,
-                               gains_, W))
+                               gains_, W, n_proj ? &W_psd_ : nullptr, n_proj))
           return NAN;
         return ddp_slope(gains_, grad_.data(), problem_.A(), problem_.B());
       };
@@ -245,9 +258,11 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
       bool projected = false;
       if (s_.ddp.hessian == BoxDdpSettings::Hessian::Exact) {
         stage_hessians();
-        slope = backward(&W_);
+        int n_proj = 0;
+        slope = backward(&W_, &n_proj);
+        projected = n_proj > 0;
         if (!(slope < 0.0)) {
-          // The exact model is not convex here: project the stage Hessians for this iteration.
+          // The exact model gives no descent here: project every stage Hessian for this iteration.
           W_psd_ = W_;
           for (auto& W : W_psd_) project_psd(W);
           projected = true;

@@ -9,11 +9,10 @@
 /// Stage Hessians. Exact (Newton, Euler only): W_k = diag(2Q, 2R) + dt d^2(lambda_{k+1}' f)/d(x,u)^2,
 /// weighted by the open-loop costate lambda_N = (P + P') e_N, lambda_k = 2 Q e_k + A_k' lambda_{k+1},
 /// so that the model is J's second-order Taylor expansion (stagewise Newton, Pantoja 1988).
-/// Gauss-Newton: W_k = diag(2Q, 2R). Where the exact model is not convex (a Q_uu that is not
-/// positive definite in the recursion, or an ascent step) each W_k is convexified for that
-/// iteration, so the step is a descent direction: for one hidden layer, only the hidden units of
-/// positive curvature are kept (W = diag(2Q, 2R) + dt V' diag(max(d, 0)) V); for deeper networks
-/// W is projected onto the PSD cone (eigenvalues clipped at 0).
+/// Gauss-Newton: W_k = diag(2Q, 2R). Where the exact model is not usable at a knot (Q_uu not
+/// positive definite along a free input), that knot's W_k is projected onto the PSD cone
+/// (eigenvalues clipped at 0); if the step is still no descent direction, every W_k is projected
+/// for that iteration, which makes the model convex.
 ///
 /// Backward pass, from V_x = (P + P') e_N, V_xx = P + P':
 ///   Q_x  = 2 Q e_k + A_k' V_x,          Q_u  = 2 R u_k + B_k' V_x,
@@ -62,10 +61,14 @@ struct DdpGains {
 
 /// The backward pass above. e: wrapped errors e_0..e_N; u: 2N inputs; A, B: step Jacobians;
 /// W: stage Hessians W_0..W_{N-1} (5x5, state first, including diag(2Q, 2R)), nullptr for
-/// Gauss-Newton. Returns false when a regularized Q_uu is not positive definite.
+/// Gauss-Newton. A knot's model is usable when its Q_uu is positive definite, or when the inputs
+/// along which it is not stay at the bound their gradient pushes against. W_projected (size N,
+/// optional): where W_k is not usable, its PSD projection is stored there and used at that knot
+/// only (counted in n_projected). Returns false when a knot stays unusable.
 bool ddp_backward_pass(const std::vector<Vec3>& e, const double* u, const std::vector<Mat3>& A,
                        const std::vector<Mat32>& B, const Vec3& Q, const Vec2& R, const Mat3& P, const Vec2& u_min,
-                       const Vec2& u_max, double mu, DdpGains& gains, const std::vector<Mat5>* W = nullptr);
+                       const Vec2& u_max, double mu, DdpGains& gains, const std::vector<Mat5>* W = nullptr,
+                       std::vector<Mat5>* W_projected = nullptr, int* n_projected = nullptr);
 
 /// The exact slope dJ/dalpha at alpha = 0 of the forward pass (before clamping):
 /// sum_k grad_k' du_k with du_k = k_k + K_k dx_k, dx_{k+1} = A_k dx_k + B_k du_k, dx_0 = 0, where

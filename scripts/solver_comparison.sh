@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Issue 11's side-by-side: both scenarios, seeds 0-9, three ways of solving the member NLPs:
+#   slsqp_budget15    the run defaults: SLSQP, 15 evaluations per solve, tail move blocking
+#   slsqp_converged   SLSQP on DESIGN.md's unblocked NLP, up to 1000 evaluations (xtol 1e-6, ftol 1e-8)
+#   box_ddp           box_ddp on the unblocked NLP, every solve to its convergence test
+# Runs one job at a time (step times are not shared with another job), audits every run
+# (--every ${EVERY:-1}), reruns the M x lambda headline rows with box_ddp, and prints Markdown
+# tables (also written to results/solver_comparison/tables.md).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh >/dev/null
+scripts/build.sh >/dev/null
+out=results/solver_comparison
+mkdir -p "$out"
+exe=./build/dropout_mpc
+declare -A sets=(
+  [slsqp_budget15]=""
+  [slsqp_converged]="--set mpc.blocking.length=1 --set mpc.solver.maxeval=1000"
+  [box_ddp]="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1"
+)
+for name in slsqp_budget15 slsqp_converged box_ddp; do
+  # shellcheck disable=SC2086
+  $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 1 \
+    --set ensemble.threads=2 ${sets[$name]} --out "$out/$name" >/dev/null
+  for run in "$out/$name"/*/*/; do
+    [ -f "$run/dropout_mpc/audit.json" ] || $exe audit "$run" --every "${EVERY:-1}" >/dev/null
+  done
+done
+# The M x lambda headline rows (lambda = 0.7 for every M; M = 10 for every lambda) with box_ddp.
+bd="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1"
+# shellcheck disable=SC2086
+$exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \
+  --grid ensemble.M=1,2,5,10,20 --grid ensemble.lambda=0.7 --out "$out/sweep_box_ddp_M" >/dev/null
+# shellcheck disable=SC2086
+$exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \
+  --grid ensemble.M=10 --grid ensemble.lambda=0.5,0.6,0.8,0.9,1.0 --out "$out/sweep_box_ddp_lambda" >/dev/null
+/usr/bin/python3 scripts/solver_comparison_table.py "$out" | tee "$out/tables.md"

@@ -1,0 +1,87 @@
+#!/usr/bin/env python3
+"""Tables of scripts/solver_comparison.sh from its run, audit and sweep directories."""
+import csv
+import glob
+import json
+import os
+import statistics
+import sys
+
+out = sys.argv[1]
+SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (default)"),
+            ("slsqp_converged", "SLSQP converged (unblocked, <= 1000 evals)"),
+            ("box_ddp", "box_ddp converged (unblocked)")]
+
+
+def med(v):
+    v = [x for x in v if x is not None]
+    return statistics.median(v) if v else float("nan")
+
+
+def fmt(x, p=2):
+    return "-" if x != x else (f"{x:.{p}g}" if abs(x) < 1e-2 and x != 0 else f"{x:.{p}f}")
+
+
+print("| scenario | member solver | Dropout reached | Dropout time to goal [s] | Dropout step median / p95 [ms] |"
+      " audit median_rel_gap | median_rel_gap_multistart | median_spearman | neural reached | neural time [s] |"
+      " neural audit median_rel_gap |")
+print("|---|---|---|---|---|---|---|---|---|---|---|")
+for scen in ["parking", "point_goal"]:
+    for key, label in SETTINGS:
+        runs = sorted(glob.glob(f"{out}/{key}/{scen}/*/"))
+        if not runs:
+            continue
+        d = {"reached": [], "t": [], "med": [], "p95": [], "gap": [], "gapm": [], "rho": [],
+             "nreached": [], "nt": [], "ngap": []}
+        for r in runs:
+            s = json.load(open(os.path.join(r, "summary.json")))["controllers"]
+            dm, nm = s["dropout_mpc"], s["neural_mpc"]
+            d["reached"].append(dm["reached_goal"])
+            d["nreached"].append(nm["reached_goal"])
+            if dm["reached_goal"]:
+                d["t"].append(dm["time_to_goal"])
+            if nm["reached_goal"]:
+                d["nt"].append(nm["time_to_goal"])
+            d["med"].append(dm["step_time_ms"]["median"])
+            d["p95"].append(dm["step_time_ms"]["p95"])
+            for ctrl, g in (("dropout_mpc", "gap"), ("neural_mpc", "ngap")):
+                p = os.path.join(r, ctrl, "audit.json")
+                if os.path.exists(p):
+                    a = json.load(open(p))
+                    d[g].append(a["median_rel_gap"])
+                    if ctrl == "dropout_mpc":
+                        d["gapm"].append(a["median_rel_gap_multistart"])
+                        d["rho"].append(a["median_spearman"])
+        n = len(runs)
+        print(f"| {scen} | {label} | {sum(d['reached'])}/{n} | {fmt(statistics.mean(d['t']) if d['t'] else float('nan'))} |"
+              f" {fmt(med(d['med']))} / {fmt(med(d['p95']))} | {fmt(med(d['gap']), 2)} | {fmt(med(d['gapm']), 2)} |"
+              f" {fmt(med(d['rho']), 3)} | {sum(d['nreached'])}/{n} |"
+              f" {fmt(statistics.mean(d['nt']) if d['nt'] else float('nan'))} | {fmt(med(d['ngap']), 2)} |")
+print("\nMedians over the 10 runs of each run's median (step times, audit figures); time to goal is the mean of the"
+      " runs that reached.\n")
+
+print("| scenario | M | lambda | Dropout MPC reached (box_ddp) | Dropout time to goal [s] | Dropout step median [ms] |"
+      " neural MPC reached | neural time [s] |")
+print("|---|---|---|---|---|---|---|---|")
+rows = []
+for sweep in ["sweep_box_ddp_M", "sweep_box_ddp_lambda"]:
+    p = f"{out}/{sweep}/summary.csv"
+    if not os.path.exists(p):
+        continue
+    for r in csv.DictReader(open(p)):
+        rows.append(r)
+cells = {}
+for r in rows:
+    k = (r["scenario"], int(float(r["ensemble.M"])), float(r["ensemble.lambda"]))
+    cells.setdefault(k, []).append(r)
+for k in sorted(cells):
+    rs = cells[k]
+    def col(name):
+        return [float(x[name]) for x in rs if x.get(name) not in (None, "", "nan")]
+    reached = sum(x["dropout_mpc_reached"] in ("1", "true", "True") for x in rs)
+    nreached = sum(x["neural_mpc_reached"] in ("1", "true", "True") for x in rs)
+    t = [float(x["dropout_mpc_time_to_goal"]) for x in rs if x["dropout_mpc_reached"] in ("1", "true", "True")]
+    nt = [float(x["neural_mpc_time_to_goal"]) for x in rs if x["neural_mpc_reached"] in ("1", "true", "True")]
+    print(f"| {k[0]} | {k[1]} | {k[2]:g} | {reached}/{len(rs)} | {fmt(statistics.mean(t)) if t else '-'} |"
+          f" {fmt(med(col('dropout_mpc_step_median_ms')))} | {nreached}/{len(rs)} |"
+          f" {fmt(statistics.mean(nt)) if nt else '-'} |")
