@@ -106,20 +106,6 @@ double activation_slope(Activation act, double y) {
   return 0.0;
 }
 
-double activation_value(Activation act, double h) {
-  switch (act) {
-    case Activation::Sigmoid:
-      if (h >= 0) return 1.0 / (1.0 + std::exp(-h));
-      else {
-        const double e = std::exp(h);
-        return e / (1.0 + e);
-      }
-    case Activation::Tanh: return std::tanh(h);
-    case Activation::Relu: return h > 0.0 ? h : 0.0;
-  }
-  return 0.0;
-}
-
 double activation_curvature(Activation act, double y) {
   switch (act) {
     case Activation::Sigmoid: return y * (1.0 - y) * (1.0 - 2.0 * y);

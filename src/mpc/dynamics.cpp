@@ -19,84 +19,10 @@ void check_kinematics_model(const Mlp& mlp, const std::string& origin) {
     throw InputError(origin + ": outputs: the controller needs [" + join(out) + "], got [" + join(mlp.output_names) + "]");
 }
 
-NetworkDynamics::NetworkDynamics(const Mlp& mlp) : mlp_(mlp), ws_(mlp), in_(5), out_(3), J_(3, 5), H_(5, 5), c_(3) {
-  fold_weights();
-}
-
-void NetworkDynamics::set_mask(const DropoutMask* mask) {
-  mask_ = mask;
-  fold_weights();
-}
-
-void NetworkDynamics::fold_weights() {
-  fused_ = mlp_.n_layers() == 2 && mlp_.n_in() == 5 && mlp_.n_out() == 3;
-  if (!fused_) return;
-  const Layer& L0 = mlp_.layers[0];
-  const Layer& L1 = mlp_.layers[1];
-  const Eigen::Index H = L0.W.rows();
-  const bool masked = mask_ != nullptr && !mask_->empty();
-  const bool m0 = masked && mask_->scale[0].size() > 0, m1 = masked && mask_->scale[1].size() > 0;
-  V_.resize(H, 5);
-  c0_.resize(H);
-  U_.resize(3, H);
-  a_.resize(H);
-  y_.resize(H);
-  sp_.resize(H);
-  d_.resize(H);
-  G_.resize(3, H);
-  DV_.resize(H, 5);
-  // z0 = (raw - mu_in) / sigma_in, h = W0 (m0 .* z0) + b0 = V raw + c0.
-  for (Eigen::Index h = 0; h < H; ++h) {
-    double c = L0.b[h];
-    for (int i = 0; i < 5; ++i) {
-      V_(h, i) = L0.W(h, i) * (m0 ? mask_->scale[0][i] : 1.0) / mlp_.in_std[i];
-      c -= V_(h, i) * mlp_.in_mean[i];
-    }
-    c0_[h] = c;
-  }
-  // f = mu_out + sigma_out .* (W1 (m1 .* act(h)) + b1) = U act(h) + d0.
-  for (Eigen::Index h = 0; h < H; ++h)
-    for (int j = 0; j < 3; ++j) U_(j, h) = mlp_.out_std[j] * L1.W(j, h) * (m1 ? mask_->scale[1][h] : 1.0);
-  for (int j = 0; j < 3; ++j) d0_[j] = mlp_.out_mean[j] + mlp_.out_std[j] * L1.b[j];
-}
-
-Vec3 NetworkDynamics::fused(const Vec3& x, const Vec2& u, Mat3* Fx, Mat32* Fu, const Vec3* c, Mat5* H) {
-  const Eigen::Matrix<double, 5, 1> z(x[0], x[1], wrap_angle(x[2]), u[0], u[1]);
-  a_.noalias() = V_ * z;
-  a_ += c0_;
-  const Activation act = mlp_.activation;
-  if (act == Activation::Sigmoid) {
-    // 1 / (1 + e^-h) over all hidden units at once (vectorized exp); for h << 0, e^-h -> inf
-    // gives 0, for h >> 0 it gives 1, with full relative precision in between.
-    y_ = ((-a_.array()).exp() + 1.0).inverse().matrix();
-  } else {
-    for (Eigen::Index h = 0; h < a_.size(); ++h) y_[h] = activation_value(act, a_[h]);
-  }
-  Vec3 out = d0_;
-  out.noalias() += U_ * y_;
-  if (Fx || H) {
-    for (Eigen::Index h = 0; h < y_.size(); ++h) sp_[h] = activation_slope(act, y_[h]);
-  }
-  if (Fx) {
-    // J = U diag(act') V.
-    G_ = U_ * sp_.asDiagonal();
-    const Eigen::Matrix<double, 3, 5> J = G_.lazyProduct(V_);
-    *Fx = J.leftCols<3>();
-    *Fu = J.rightCols<2>();
-  }
-  if (H) {
-    // d^2 (c' f) = V' diag((U' c) .* act'') V.
-    d_.noalias() = U_.transpose() * (*c);
-    for (Eigen::Index h = 0; h < d_.size(); ++h) d_[h] *= activation_curvature(act, y_[h]);
-    DV_ = d_.asDiagonal() * V_;
-    H->noalias() = V_.transpose().lazyProduct(DV_);
-  }
-  return out;
-}
+NetworkDynamics::NetworkDynamics(const Mlp& mlp) : mlp_(mlp), ws_(mlp), in_(5), out_(3), J_(3, 5), H_(5, 5), c_(3) {}
 
 Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) {
   // The heading is wrapped as in f(); the wrap has derivative 1 and second derivative 0.
-  if (fused_) return fused(x, u, nullptr, nullptr, &c, &H);
   in_ << x[0], x[1], wrap_angle(x[2]), u[0], u[1];
   c_ = c;
   mlp_contracted_hessian(mlp_, mask_, in_, c_, ws_, out_, H_);
@@ -105,14 +31,12 @@ Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat
 }
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u) {
-  if (fused_) return fused(x, u, nullptr, nullptr, nullptr, nullptr);
   in_ << x[0], x[1], wrap_angle(x[2]), u[0], u[1];
   mlp_forward(mlp_, mask_, in_, ws_, out_);
   return out_;
 }
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
-  if (fused_) return fused(x, u, &Fx, &Fu, nullptr, nullptr);
   in_ << x[0], x[1], wrap_angle(x[2]), u[0], u[1];
   mlp_jacobian(mlp_, mask_, in_, ws_, out_, J_);
   Fx = J_.leftCols<3>();

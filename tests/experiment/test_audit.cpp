@@ -22,24 +22,20 @@ TEST(Spearman, RanksWithTiesAndDegenerateInputs) {
   EXPECT_TRUE(std::isnan(spearman({1, 1, 1}, {1, 2, 3})));
 }
 
-// A short parking run (1 s, M = 3) with box_ddp, audited.
-class Audit : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = new std::string(test::temp_dir("audit"));
-    std::filesystem::copy_file(test::source_dir() + "/data/jackal_mlp.json", *dir_ + "/w.json");
-    const auto r = test::run_dmpc("run --config configs/parking.json --weights " + *dir_ + "/w.json --out " + *dir_ +
-                                  "/run --set scenario.max_time=1.0 --set ensemble.M=3 --set mpc.solver.method=box_ddp "
-                                  "--set mpc.blocking.length=1");
-    ASSERT_EQ(r.exit_code, 0) << r.output;
-  }
-  static void TearDownTestSuite() { delete dir_; }
-  static std::string* dir_;
-};
-std::string* Audit::dir_ = nullptr;
+// A short parking run (1 s, M = 3) with box_ddp, in a directory of the calling test's own (CTest
+// runs the tests in parallel processes).
+std::string short_run() {
+  const std::string dir = test::temp_dir("audit");
+  std::filesystem::copy_file(test::source_dir() + "/data/jackal_mlp.json", dir + "/w.json");
+  const auto r = test::run_dmpc("run --config configs/parking.json --weights " + dir + "/w.json --out " + dir +
+                                "/run --set scenario.max_time=1.0 --set ensemble.M=3 --set mpc.solver.method=box_ddp "
+                                "--set mpc.blocking.length=1");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  return dir;
+}
 
-TEST_F(Audit, WritesOneRowPerSolveWithTheStatedGapsAndAJsonSummary) {
-  const std::string run = *dir_ + "/run";
+TEST(Audit, WritesOneRowPerSolveWithTheStatedGapsAndAJsonSummary) {
+  const std::string run = short_run() + "/run";
   const auto r = test::run_dmpc("audit " + run + " --every 2 --restarts 2");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("median_rel_gap"), std::string::npos) << r.output;
@@ -72,10 +68,11 @@ TEST_F(Audit, WritesOneRowPerSolveWithTheStatedGapsAndAJsonSummary) {
   EXPECT_LT(std::abs(nn["median_rel_gap"].get<double>()), 1e-6);
 }
 
-TEST_F(Audit, RefusesARunItCannotAudit) {
-  const std::string src = *dir_ + "/run";
+TEST(Audit, RefusesARunItCannotAudit) {
+  const std::string base = short_run();
+  const std::string src = base + "/run";
   auto copy = [&](const std::string& tag) {
-    const std::string d = *dir_ + "/" + tag;
+    const std::string d = base + "/" + tag;
     std::filesystem::remove_all(d);
     std::filesystem::copy(src, d, std::filesystem::copy_options::recursive);
     return d;
@@ -100,9 +97,9 @@ TEST_F(Audit, RefusesARunItCannotAudit) {
   solves = solves.substr(0, cost_field) + "1" + solves.substr(cost_field);
   test::write_text(tampered + "/neural_mpc/solves.csv", solves);
   refused(tampered, "the replay gives cost");
-  refused(*dir_ + "/nowhere", "/nowhere/summary.json: missing");
+  refused(base + "/nowhere", "/nowhere/summary.json: missing");
   // Last, as it changes the weights file that the other cases use.
-  test::write_text(*dir_ + "/w.json", test::slurp(*dir_ + "/w.json") + " ");
+  test::write_text(base + "/w.json", test::slurp(base + "/w.json") + " ");
   refused(copy("changed"), "weights file changed since the run");
 }
 

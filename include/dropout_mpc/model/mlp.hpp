@@ -26,9 +26,6 @@ enum class Activation { Sigmoid, Tanh, Relu };
 bool parse_activation(const std::string& s, Activation& out);
 std::string activation_name(Activation a);
 
-/// act(h) for one value (sigmoid written so that large |h| neither overflows nor loses precision).
-double activation_value(Activation act, double h);
-
 /// Derivative of the activation expressed through its output y = act(h): y(1-y), 1-y^2, [y>0].
 double activation_slope(Activation act, double y);
 /// Second derivative through the output: y(1-y)(1-2y), -2y(1-y^2), 0.

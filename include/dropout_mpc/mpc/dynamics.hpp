@@ -30,9 +30,7 @@ void check_kinematics_model(const Mlp& mlp, const std::string& origin);
 class NetworkDynamics {
  public:
   explicit NetworkDynamics(const Mlp& mlp);
-  /// Uses `mask` (nullptr: the full network) from now on. The mask's values are read here: call
-  /// set_mask again after redrawing it.
-  void set_mask(const DropoutMask* mask);
+  void set_mask(const DropoutMask* mask) { mask_ = mask; }
   const DropoutMask* mask() const { return mask_; }
   const Mlp& mlp() const { return mlp_; }
 
@@ -46,21 +44,8 @@ class NetworkDynamics {
   Vec3 step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B);
 
  private:
-  /// One hidden layer (the paper's network): the mask and the scalings folded into the weights,
-  /// h = V raw + c0, f = U act(h) + d0, evaluated by one fused loop over the hidden units.
-  void fold_weights();
-  Vec3 fused(const Vec3& x, const Vec2& u, Mat3* Fx, Mat32* Fu, const Vec3* c, Mat5* H);
-
   const Mlp& mlp_;
   const DropoutMask* mask_ = nullptr;
-  bool fused_ = false;
-  Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor> V_;
-  Eigen::VectorXd c0_;
-  Eigen::Matrix<double, 3, Eigen::Dynamic> U_;
-  Vec3 d0_ = Vec3::Zero();
-  Eigen::VectorXd a_, y_, sp_, d_;                          // per hidden unit
-  Eigen::Matrix<double, 3, Eigen::Dynamic> G_;              // U diag(act')
-  Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor> DV_;  // diag(d) V
   MlpWorkspace ws_;
   Eigen::VectorXd in_, out_;
   Eigen::MatrixXd J_, H_;
