@@ -244,7 +244,7 @@ TEST(BoxDdp, EveryAcceptedStepOfASolveSatisfiesTheAcceptanceTest) {
 // 50 random states and masks of the shipped model, both solvers from the same guess. The NLP
 // has many local minima of close cost (which knots sit at an input bound): box_ddp and SLSQP land
 // in the same one only part of the time, each lower about as often (measured: box_ddp at most
-// the reference + 1e-6 in 22 of 50, median relative difference +2.6e-4). What must hold is that
+// the reference + 1e-6 in 22 of 50, lower in 17, median relative difference +2.7e-4). What must hold is that
 // box_ddp never stops short of a minimum: SLSQP started at its solution finds nothing lower.
 TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems) {
   const MpcSettings s = shipped_nlp();
