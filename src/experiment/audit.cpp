@@ -19,6 +19,7 @@
 #include "dropout_mpc/util/fileio.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
 #include "dropout_mpc/util/sha256.hpp"
+#include "dropout_mpc/util/stats.hpp"
 
 namespace dmpc {
 
@@ -39,16 +40,6 @@ std::vector<double> ranks(const std::vector<double>& v) {
     i = j + 1;
   }
   return r;
-}
-
-double quantile(std::vector<double> v, double q) {
-  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
 }
 
 json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
@@ -253,16 +244,16 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
   a["steps_audited"] = audited_steps;
   a["every"] = opt.every;
   a["solves_audited"] = audited_solves;
-  a["median_rel_gap"] = finite_or_null(quantile(gaps, 0.5));
-  a["p95_rel_gap"] = finite_or_null(quantile(gaps, 0.95));
-  a["max_rel_gap"] = finite_or_null(quantile(gaps, 1.0));
-  a["median_rel_gap_multistart"] = finite_or_null(quantile(gaps_ms, 0.5));
-  a["p95_rel_gap_multistart"] = finite_or_null(quantile(gaps_ms, 0.95));
-  a["max_rel_gap_multistart"] = finite_or_null(quantile(gaps_ms, 1.0));
+  a["median_rel_gap"] = finite_or_null(percentile(gaps, 0.5));
+  a["p95_rel_gap"] = finite_or_null(percentile(gaps, 0.95));
+  a["max_rel_gap"] = finite_or_null(percentile(gaps, 1.0));
+  a["median_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms, 0.5));
+  a["p95_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms, 0.95));
+  a["max_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms, 1.0));
   a["share_lower_minimum_elsewhere"] =
       audited_solves ? json(static_cast<double>(lower_elsewhere) / static_cast<double>(audited_solves)) : json(nullptr);
-  a["median_spearman"] = members ? finite_or_null(quantile(spearmans, 0.5)) : json(nullptr);
-  a["median_weight_l1"] = members ? finite_or_null(quantile(weight_l1, 0.5)) : json(nullptr);
+  a["median_spearman"] = members ? finite_or_null(percentile(spearmans, 0.5)) : json(nullptr);
+  a["median_weight_l1"] = members ? finite_or_null(percentile(weight_l1, 0.5)) : json(nullptr);
   a["references"] = {
       {"local", "lowest of SLSQP (maxeval 1000, xtol_rel 1e-12, ftol_rel 1e-15) and, where it applies, box_ddp to its "
                 "convergence test, from the run's warm start"},

@@ -16,6 +16,7 @@
 #include "dropout_mpc/util/fileio.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
 #include "dropout_mpc/util/sha256.hpp"
+#include "dropout_mpc/util/stats.hpp"
 
 namespace dmpc {
 
@@ -49,16 +50,6 @@ ExperimentConfig resolve_run_config(const RunOptions& opt) {
 }
 
 namespace {
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  // Linear interpolation between closest ranks (numpy's default).
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
 
 json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 

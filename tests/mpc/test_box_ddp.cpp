@@ -11,10 +11,7 @@
 namespace dmpc {
 namespace {
 
-const Mlp& shipped() {
-  static const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
-  return m;
-}
+const Mlp& shipped() { return test::shipped_model(); }
 
 Mlp kinematics_mlp(const std::vector<int>& widths, std::uint64_t seed) {
   Mlp m = test::random_mlp(widths, Activation::Sigmoid, 0.2, seed);
@@ -23,14 +20,7 @@ Mlp kinematics_mlp(const std::vector<int>& widths, std::uint64_t seed) {
   return m;
 }
 
-std::vector<double> constant_guess(int N, double v, double w) {
-  std::vector<double> g(2 * N);
-  for (int k = 0; k < N; ++k) {
-    g[2 * k] = v;
-    g[2 * k + 1] = w;
-  }
-  return g;
-}
+using test::constant_guess;
 
 // The shipped configs' NLP, unblocked, with the terminal weight the scenarios use (P = 50 Q).
 MpcSettings shipped_nlp() {

@@ -7,19 +7,9 @@
 namespace dmpc {
 namespace {
 
-const Mlp& shipped() {
-  static const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
-  return m;
-}
+const Mlp& shipped() { return test::shipped_model(); }
 
-std::vector<double> constant_guess(int N, double v, double w) {
-  std::vector<double> g(2 * N);
-  for (int k = 0; k < N; ++k) {
-    g[2 * k] = v;
-    g[2 * k + 1] = w;
-  }
-  return g;
-}
+using test::constant_guess;
 
 // The parking problem at its start: at rest in the origin, goal (0, 1, 0).
 void parking_from_rest(SlsqpSolver& solver) {

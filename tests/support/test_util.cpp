@@ -1,5 +1,7 @@
 #include "support/test_util.hpp"
 
+#include "dropout_mpc/model/mlp_io.hpp"
+
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -69,6 +71,20 @@ TextCsv read_text_csv(const std::string& path) {
 void write_text(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
   out << text;
+}
+
+const Mlp& shipped_model() {
+  static const Mlp m = load_mlp(source_dir() + "/data/jackal_mlp.json");
+  return m;
+}
+
+std::vector<double> constant_guess(int N, double v, double w) {
+  std::vector<double> g(2 * N);
+  for (int k = 0; k < N; ++k) {
+    g[2 * k] = v;
+    g[2 * k + 1] = w;
+  }
+  return g;
 }
 
 Mlp random_mlp(const std::vector<int>& widths, Activation act, double p, std::uint64_t seed) {

@@ -41,6 +41,12 @@ struct TextCsv {
 TextCsv read_text_csv(const std::string& path);
 void write_text(const std::string& path, const std::string& text);
 
+/// The shipped model data/jackal_mlp.json (loaded once).
+const Mlp& shipped_model();
+
+/// 2N inputs: (v, w) at every knot.
+std::vector<double> constant_guess(int N, double v, double w);
+
 /// A random MLP with the given layer widths (widths[0] inputs ... widths.back() outputs),
 /// non-trivial scaling, dropout sites on every layer.
 Mlp random_mlp(const std::vector<int>& widths, Activation act, double p, std::uint64_t seed);
