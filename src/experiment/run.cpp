@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 
+#include "dropout_mpc/control/calibration.hpp"
 #include "dropout_mpc/control/ensemble.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/util/angles.hpp"
@@ -75,6 +76,8 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   CsvWriter inputs({"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"});
   CsvWriter members({"step", "t", "member", "cost", "weight", "v", "omega", "status"});
   CsvWriter unc({"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta"});
+  CsvWriter calib({"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"});
+  std::vector<Vec3> pred_err, pred_std;  // realized next state against the reported prediction
   CsvWriter solves({"step", "t", "member", "status", "evaluations", "cost", "terminal_violation", "terminal_met"});
   CsvWriter horizons({"step", "member", "k", "x", "y", "theta"});
 
@@ -149,6 +152,11 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
     const Vec3 x_next = plant_advance(cfg.plant, x, out.u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period,
                                       cfg.plant_steps_per_period);
     path_length += (x_next.head<2>() - x.head<2>()).norm();
+    const Vec3 err = prediction_error(x_next, out.mean);
+    calib.row({static_cast<double>(step), t, err[0], err[1], err[2], err[0] / out.std[0], err[1] / out.std[1],
+               err[2] / out.std[2]});
+    pred_err.push_back(err);
+    pred_std.push_back(out.std);
     x = x_next;
     if (progress) progress(Progress{name, step, t, dist, ms});
   }
@@ -186,11 +194,21 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
                       {"mean_std", std_n ? vec_json(std_sum / static_cast<double>(std_n)) : vec_json(Vec3::Constant(NAN))},
                       {"max_std", std_n ? vec_json(std_max) : vec_json(Vec3::Constant(NAN))}};
 
+  const CalibrationStats cs = calibration_stats(pred_err, pred_std);
+  m["calibration"] = {
+      {"definition", "per component (x, y, theta): error = realized next state - predicted mean (heading wrapped), "
+                     "z = error / reported std; steps with std 0 are not counted"},
+      {"coverage_1sigma", vec_json(cs.coverage1)}, {"coverage_2sigma", vec_json(cs.coverage2)},
+      {"coverage_3sigma", vec_json(cs.coverage3)}, {"mean_nll", vec_json(cs.nll)},
+      {"bias", vec_json(cs.bias)}, {"rmse", vec_json(cs.rmse)}, {"mean_std", vec_json(cs.mean_std)},
+      {"steps", {cs.n[0], cs.n[1], cs.n[2]}}};
+
   make_directories(dir);
   write_file_atomic(dir + "/trajectory.csv", traj.text());
   write_file_atomic(dir + "/inputs.csv", inputs.text());
   write_file_atomic(dir + "/members.csv", members.text());
   write_file_atomic(dir + "/uncertainty.csv", unc.text());
+  write_file_atomic(dir + "/calibration.csv", calib.text());
   write_file_atomic(dir + "/solves.csv", solves.text());
   if (!cfg.horizon_steps.empty()) write_file_atomic(dir + "/horizons.csv", horizons.text());
   write_file_atomic(dir + "/metrics.json", m.dump(2) + "\n");  // last: marks the directory complete

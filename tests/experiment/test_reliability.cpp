@@ -193,7 +193,7 @@ TEST(Reproducibility, RunDirectoriesAreIdenticalAcrossRerunsAndThreadCountsButFo
   std::vector<std::string> files;
   for (const auto& e : fs::recursive_directory_iterator(dir + "/a"))
     if (e.is_regular_file()) files.push_back(fs::relative(e.path(), dir + "/a").string());
-  ASSERT_EQ(files.size(), 2u + 2u * 6u);  // config, summary; per controller 5 CSVs + metrics
+  ASSERT_EQ(files.size(), 2u + 2u * 7u);  // config, summary; per controller 6 CSVs + metrics
   for (const auto& f : files) {
     for (const char* other : {"/b/", "/c/"}) {
       const std::string a = test::slurp(dir + "/a/" + f), b = test::slurp(dir + other + f);

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
 
@@ -18,7 +19,32 @@ const std::map<std::string, std::vector<std::string>> kHeaders = {
     {"inputs.csv", {"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"}},
     {"members.csv", {"step", "t", "member", "cost", "weight", "v", "omega", "status"}},
     {"uncertainty.csv", {"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta"}},
+    {"calibration.csv", {"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"}},
 };
+
+// calibration.csv against trajectory.csv and uncertainty.csv: err = x_{s+1} - mean_s (heading
+// wrapped), z = err / std; metrics.json's 1-sigma coverage from the same rows.
+void check_calibration(const std::string& dir) {
+  const auto traj = test::read_text_csv(dir + "/trajectory.csv");
+  const auto unc = test::read_text_csv(dir + "/uncertainty.csv");
+  const auto cal = test::read_text_csv(dir + "/calibration.csv");
+  ASSERT_EQ(cal.rows.size(), unc.rows.size());
+  int inside[3] = {0, 0, 0};
+  for (std::size_t s = 0; s < cal.rows.size(); ++s) {
+    for (int j = 0; j < 3; ++j) {
+      double e = std::stod(traj.rows[s + 1][2 + j]) - std::stod(unc.rows[s][2 + j]);
+      if (j == 2) e = std::remainder(e, 2 * M_PI);
+      EXPECT_NEAR(std::stod(cal.rows[s][2 + j]), e, 1e-12) << "step " << s;
+      const double sd = std::stod(unc.rows[s][5 + j]);
+      EXPECT_NEAR(std::stod(cal.rows[s][5 + j]), e / sd, 1e-9 * std::max(1.0, std::abs(e / sd))) << "step " << s;
+      inside[j] += std::abs(e) <= sd;
+    }
+  }
+  const json m = json::parse(test::slurp(dir + "/metrics.json"));
+  for (int j = 0; j < 3; ++j)
+    EXPECT_DOUBLE_EQ(m["calibration"]["coverage_1sigma"][j].get<double>(),
+                     static_cast<double>(inside[j]) / static_cast<double>(cal.rows.size()));
+}
 
 double num(const std::string& s) { return std::stod(s); }
 
@@ -120,6 +146,8 @@ TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
     EXPECT_GT(num(u.rows[0][5]) + num(u.rows[0][6]), 0.0);
   }
   check_votes(dir + "/run/dropout_mpc", 1.0, 0.7, 0.3);
+  check_calibration(dir + "/run/dropout_mpc");
+  check_calibration(dir + "/run/neural_mpc");
   // The neural MPC applies its own input.
   for (const auto& row : test::read_text_csv(dir + "/run/neural_mpc/inputs.csv").rows) {
     EXPECT_EQ(row[2], row[4]);
@@ -137,7 +165,7 @@ TEST(Run, SameSeedGivesIdenticalFilesWithOneAndTwoThreads) {
   ASSERT_EQ(run(base + "--out " + dir + "/t2 --set ensemble.threads=2").exit_code, 0);
   ASSERT_EQ(run(base + "--out " + dir + "/t2b --set ensemble.threads=2").exit_code, 0);
   for (const std::string ctrl : {"neural_mpc", "dropout_mpc"})
-    for (const char* f : {"trajectory.csv", "inputs.csv", "members.csv", "uncertainty.csv", "solves.csv"}) {
+    for (const char* f : {"trajectory.csv", "inputs.csv", "members.csv", "uncertainty.csv", "calibration.csv", "solves.csv"}) {
       const std::string a = test::slurp(dir + "/t1/" + ctrl + "/" + f);
       EXPECT_FALSE(a.empty());
       EXPECT_EQ(a, test::slurp(dir + "/t2/" + ctrl + "/" + f)) << ctrl << "/" << f;
