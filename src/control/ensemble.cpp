@@ -58,14 +58,15 @@ StepOutcome EnsembleController::step(long long step, const Vec3& x, bool keep_ho
   const int n_solves = ens_.solve_members ? M + 1 : 1;
   std::vector<MemberOutcome> outcomes(n_solves);
   if (ens_.warm_from_full && n_solves > 1) {
-    // The full network first; its solution (before the shift) starts every member.
-    std::vector<double> full_warm = warm_[0];
+    // The full network first; its solution (warm_[0] after the shift, shifted back) starts every member.
     outcomes[0] = solve_one(0, 0, x, keep_horizons);
     const int n = 2 * mpc_.N;
-    full_warm[0] = outcomes[0].u0[0];
-    full_warm[1] = outcomes[0].u0[1];
-    for (int j = 2; j < n; ++j) full_warm[j] = warm_[0][j - 2];  // undo the shift of the last knots
-    for (int i = 1; i <= M; ++i) warm_[i] = full_warm;
+    for (int i = 1; i <= M; ++i) {
+      std::vector<double>& w = warm_[i];
+      w[0] = outcomes[0].u0[0];
+      w[1] = outcomes[0].u0[1];
+      for (int j = 2; j < n; ++j) w[j] = warm_[0][j - 2];
+    }
     pool_.parallel_for(n_solves - 1, [&](int task, int worker) {
       outcomes[task + 1] = solve_one(task + 1, worker, x, keep_horizons);
     });

@@ -75,7 +75,7 @@ std::pair<std::string, std::vector<json>> parse_grid_arg(const std::string& arg)
     if (v.empty()) throw InputError("--grid " + arg + ": empty value");
     try {
       values.push_back(json::parse(v));
-    } catch (const json::parse_error&) {
+    } catch (const json::exception&) {  // not JSON, or a number out of range: a string, checked per job
       values.push_back(v);
     }
   }

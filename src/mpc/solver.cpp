@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 
 #include "dropout_mpc/mpc/box_ddp.hpp"
 

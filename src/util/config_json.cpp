@@ -81,7 +81,7 @@ void apply_override(json& doc, const json& defaults, const std::string& assignme
   json value;
   try {
     value = json::parse(text);
-  } catch (const json::parse_error&) {
+  } catch (const json::exception&) {  // a syntax error, or a number out of range (3e999)
     if (!d->is_string())
       throw InputError("--set: " + key + ": expected " + expected_kind(*d) + ", got '" + text + "'");
     value = text;

@@ -287,6 +287,8 @@ INSTANTIATE_TEST_SUITE_P(
                     "mpc.solver.box_ddp.hessian: exact second-order terms need mpc.integrator = euler"},
         ConfigError{"SolverMethodUnknown", "--config configs/parking.json --set mpc.solver.method=ipopt",
                     "mpc.solver.method: expected one of"},
+        ConfigError{"SetNumberOverflow", "--config configs/parking.json --set ensemble.M=3e999",
+                    "--set: ensemble.M: expected an integer, got '3e999'"},
         ConfigError{"SetNoEquals", "--config configs/parking.json --set ensemble.M", "--set ensemble.M: expected key=value"},
         ConfigError{"PeriodNotMultiple", "--config configs/parking.json --set control.period=0.105", "control.period: expected an integer multiple of plant.dt"},
         ConfigError{"MissingWeights", "--config configs/parking.json --weights DIR/none.json", "DIR/none.json: cannot read file"},
