@@ -2,15 +2,7 @@
 
 #include <cmath>
 
-#include "dropout_mpc/util/angles.hpp"
-
 namespace dmpc {
-
-Eigen::Vector3d prediction_error(const Eigen::Vector3d& realized, const Eigen::Vector3d& mean) {
-  Eigen::Vector3d e = realized - mean;
-  e[2] = wrap_angle(e[2]);
-  return e;
-}
 
 CalibrationStats calibration_stats(const std::vector<Eigen::Vector3d>& err, const std::vector<Eigen::Vector3d>& std) {
   CalibrationStats c;

@@ -14,6 +14,7 @@
 #include "dropout_mpc/experiment/run.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
+#include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
@@ -41,8 +42,6 @@ std::vector<double> ranks(const std::vector<double>& v) {
   }
   return r;
 }
-
-json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 /// solves.csv as (step, member) -> recorded cost; the member column is "nn" or an index.
 std::map<std::pair<long long, std::string>, double> read_solve_costs(const std::string& path) {
@@ -94,21 +93,13 @@ struct Referee {
   std::unique_ptr<BoxDdpSolver> ddp;  ///< null where box_ddp cannot solve the run's NLP
 
   Referee(const MpcSettings& run, const Mlp& mlp, const Vec3& goal) {
-    MpcSettings s = run;
-    s.method = SolverMethod::Slsqp;
-    s.maxeval = 1000;
-    s.maxtime = 0.0;
-    s.xtol_rel = 1e-12;
-    s.ftol_rel = 1e-15;
-    slsqp = std::make_unique<SlsqpSolver>(s, mlp);
+    slsqp = std::make_unique<SlsqpSolver>(slsqp_reference(run), mlp);
     slsqp->problem().set_reference(goal);
-    const bool ddp_applies = run.n_blocks() == run.N && run.terminal == TerminalConstraint::None &&
-                             !run.x_min.array().isFinite().any() && !run.x_max.array().isFinite().any();
-    if (ddp_applies) {
-      s.method = SolverMethod::BoxDdp;
-      s.ddp = run.ddp;
-      s.ddp.max_iter = std::max(1000, run.ddp.max_iter);
-      if (s.integrator != Integrator::Euler) s.ddp.hessian = BoxDdpSettings::Hessian::GaussNewton;
+    MpcSettings s = run;
+    s.method = SolverMethod::BoxDdp;
+    s.ddp.max_iter = std::max(1000, run.ddp.max_iter);
+    if (s.integrator != Integrator::Euler) s.ddp.hessian = BoxDdpSettings::Hessian::GaussNewton;
+    if (box_ddp_unsupported(s).empty()) {
       ddp = std::make_unique<BoxDdpSolver>(s, mlp);
       ddp->problem().set_reference(goal);
     }
@@ -266,6 +257,15 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
 }
 
 }  // namespace
+
+MpcSettings slsqp_reference(MpcSettings s) {
+  s.method = SolverMethod::Slsqp;
+  s.maxeval = 1000;
+  s.maxtime = 0.0;
+  s.xtol_rel = 1e-12;
+  s.ftol_rel = 1e-15;
+  return s;
+}
 
 double spearman(const std::vector<double>& a, const std::vector<double>& b) {
   const std::size_t n = a.size();

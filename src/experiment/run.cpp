@@ -12,6 +12,7 @@
 #include "dropout_mpc/control/ensemble.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/util/angles.hpp"
+#include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
@@ -52,19 +53,12 @@ ExperimentConfig resolve_run_config(const RunOptions& opt) {
 
 namespace {
 
-json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
 json vec_json(const Eigen::VectorXd& v) {
   json j = json::array();
   for (Eigen::Index i = 0; i < v.size(); ++i) j.push_back(finite_or_null(v[i]));
   return j;
 }
 
-Vec3 state_error(const Vec3& x, const Vec3& ref) {
-  Vec3 e = x - ref;
-  e[2] = wrap_angle(e[2]);
-  return e;
-}
 
 /// Runs one controller in closed loop and writes its directory; returns its metrics.
 json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
@@ -113,7 +107,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   for (step = 0;; ++step) {
     const double t = static_cast<double>(step) * cfg.period;
     traj.row({static_cast<double>(step), t, x[0], x[1], x[2]});
-    const double dist = state_error(x, cfg.goal).norm();
+    const double dist = pose_difference(x, cfg.goal).norm();
     if (dist <= cfg.tolerance) {
       reached = true;
       time_to_goal = t;
@@ -152,7 +146,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
     const Vec3 x_next = plant_advance(cfg.plant, x, out.u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period,
                                       cfg.plant_steps_per_period);
     path_length += (x_next.head<2>() - x.head<2>()).norm();
-    const Vec3 err = prediction_error(x_next, out.mean);
+    const Vec3 err = pose_difference(x_next, out.mean);
     calib.row({static_cast<double>(step), t, err[0], err[1], err[2], err[0] / out.std[0], err[1] / out.std[1],
                err[2] / out.std[2]});
     pred_err.push_back(err);
@@ -161,7 +155,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
     if (progress) progress(Progress{name, step, t, dist, ms});
   }
 
-  const Vec3 e = state_error(x, cfg.goal);
+  const Vec3 e = pose_difference(x, cfg.goal);
   json m;
   m["controller"] = name;
   m["reached_goal"] = reached;

@@ -153,16 +153,20 @@ bool ddp_accept(double J, double J_new, double predicted_reduction, double c) {
   return J - J_new >= c * std::max(0.0, predicted_reduction);
 }
 
+std::string box_ddp_unsupported(const MpcSettings& s) {
+  if (s.n_blocks() != s.N) return "box_ddp solves the unblocked NLP: set mpc.blocking.length = 1";
+  if (s.terminal != TerminalConstraint::None)
+    return "box_ddp has no terminal constraint: use mpc.terminal_constraint.type = none or slsqp";
+  if (s.x_min.array().isFinite().any() || s.x_max.array().isFinite().any())
+    return "box_ddp has no state box: leave mpc.x_min/x_max unset or use slsqp";
+  if (s.ddp.hessian == BoxDdpSettings::Hessian::Exact && s.integrator != Integrator::Euler)
+    return "box_ddp's exact second-order terms need the Euler integrator: use hessian = gauss_newton with rk4";
+  return "";
+}
+
 BoxDdpSolver::BoxDdpSolver(const MpcSettings& s, const Mlp& mlp)
     : s_(s), problem_(s, mlp), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), e_(s.N + 1), W_(s.N), W_psd_(s.N) {
-  if (s.n_blocks() != s.N)
-    throw std::invalid_argument("box_ddp solves the unblocked NLP: set mpc.blocking.length = 1");
-  if (s.terminal != TerminalConstraint::None)
-    throw std::invalid_argument("box_ddp has no terminal constraint: use mpc.terminal_constraint.type = none or slsqp");
-  if (problem_.n_state_box() > 0)
-    throw std::invalid_argument("box_ddp has no state box: leave mpc.x_min/x_max unset or use slsqp");
-  if (s.ddp.hessian == BoxDdpSettings::Hessian::Exact && s.integrator != Integrator::Euler)
-    throw std::invalid_argument("box_ddp's exact second-order terms need the Euler integrator: use hessian = gauss_newton with rk4");
+  if (const std::string why = box_ddp_unsupported(s); !why.empty()) throw std::invalid_argument(why);
   gains_.resize(s.N);
   trace_.reserve(static_cast<std::size_t>(std::max(0, s.ddp.max_iter)));
 }

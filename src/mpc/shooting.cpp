@@ -53,11 +53,7 @@ int ShootingProblem::n_terminal() const {
   return 0;
 }
 
-Vec3 ShootingProblem::error(const Vec3& x) const {
-  Vec3 e = x - x_ref_;
-  e[2] = wrap_angle(e[2]);
-  return e;
-}
+Vec3 ShootingProblem::error(const Vec3& x) const { return pose_difference(x, x_ref_); }
 
 void ShootingProblem::rollout(const double* z, bool jacobians) {
   const bool same = cached_ && std::equal(z, z + n(), z_cache_.begin());

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "dropout_mpc/control/calibration.hpp"
+#include "dropout_mpc/util/angles.hpp"
 
 namespace dmpc {
 namespace {
@@ -10,7 +11,7 @@ namespace {
 using V = Eigen::Vector3d;
 
 TEST(Calibration, ErrorWrapsTheHeading) {
-  const V e = prediction_error(V(1.0, 2.0, 3.1), V(0.5, 2.5, -3.1));
+  const V e = pose_difference(V(1.0, 2.0, 3.1), V(0.5, 2.5, -3.1));
   EXPECT_DOUBLE_EQ(e[0], 0.5);
   EXPECT_DOUBLE_EQ(e[1], -0.5);
   EXPECT_NEAR(e[2], 6.2 - 2 * M_PI, 1e-15);  // 3.1 - (-3.1) wrapped

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/experiment/audit.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
 #include "support/test_util.hpp"
@@ -30,14 +31,6 @@ MpcSettings shipped_nlp() {
   return s;
 }
 
-// The audit's local reference: SLSQP at 1000 evaluations with tight tolerances.
-MpcSettings slsqp_reference(MpcSettings s) {
-  s.method = SolverMethod::Slsqp;
-  s.maxeval = 1000;
-  s.xtol_rel = 1e-12;
-  s.ftol_rel = 1e-15;
-  return s;
-}
 
 double q2(const Eigen::Matrix2d& H, const Vec2& g, const Vec2& d) { return 0.5 * d.dot(H * d) + g.dot(d); }
 

@@ -2,14 +2,11 @@
 /// @file calibration.hpp
 /// How well the reported next-state uncertainty describes what the plant did (DESIGN.md §5,
 /// "Calibration metrics per component"). For each step, the error e = realized - predicted mean
-/// (heading wrapped to (-pi, pi]) and the z-score z = e / s with the reported std s.
+/// (heading wrapped to (-pi, pi]: pose_difference in util/angles.hpp) and the z-score z = e / s with the reported std s.
 #include <Eigen/Core>
 #include <vector>
 
 namespace dmpc {
-
-/// e = realized - mean, heading (component 2) wrapped to (-pi, pi].
-Eigen::Vector3d prediction_error(const Eigen::Vector3d& realized, const Eigen::Vector3d& mean);
 
 /// Per-component summary over the steps whose std is finite and > 0 (others are not counted):
 ///   coverage_k = share of |e| <= k s (k = 1, 2, 3),

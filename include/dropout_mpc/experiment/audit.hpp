@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "dropout_mpc/mpc/shooting.hpp"
+
 namespace dmpc {
 
 struct AuditOptions {
@@ -21,6 +23,10 @@ struct AuditOptions {
   int restarts = 4;  ///< seeded constant guesses of the multistart reference
   int threads = 0;   ///< 0: all cores
 };
+
+/// The local reference's SLSQP settings for a run's NLP: maxeval 1000, xtol_rel 1e-12,
+/// ftol_rel 1e-15, no time limit.
+MpcSettings slsqp_reference(MpcSettings run);
 
 /// Audits both controllers of a run directory; writes <controller>/audit.csv and audit.json and
 /// returns {controller: audit.json content}. Throws InputError for a directory it cannot audit.

@@ -26,6 +26,7 @@
 /// full step. Converged (status Ok): ||P_box(dJ/du)||_inf <= grad_tol max(1, J), or a slope whose
 /// full-step gain -slope <= ftol_rel max(1, J).
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 #include "dropout_mpc/mpc/solver.hpp"
@@ -89,10 +90,13 @@ struct DdpIteration {
   bool projected = false;  ///< the stage Hessians were projected onto the PSD cone
 };
 
+/// Why box_ddp cannot solve the NLP of `s` (move blocking, a terminal constraint, a state box,
+/// exact second-order terms with RK4), or "" when it can.
+std::string box_ddp_unsupported(const MpcSettings& s);
+
 class BoxDdpSolver final : public MemberSolver {
  public:
-  /// Throws std::invalid_argument for move blocking, a terminal constraint, a state box, or exact
-  /// second-order terms with RK4.
+  /// Throws std::invalid_argument with box_ddp_unsupported's reason when there is one.
   BoxDdpSolver(const MpcSettings& s, const Mlp& mlp);
   ShootingProblem& problem() override { return problem_; }
   SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) override;

@@ -27,20 +27,21 @@ enum class TerminalConstraint { None, Equality, Ball };
 enum class SolverMethod { Slsqp, BoxDdp };
 
 /// Control-limited DDP (box_ddp.hpp). Converged when the projected gradient
-/// ||P_box(dJ/du)||_inf <= grad_tol * max(1, J), or when the Gauss-Newton model predicts a
-/// full-step decrease <= ftol_rel * max(1, J).
+/// ||P_box(dJ/du)||_inf <= grad_tol * max(1, J), or when the first-order gain of a full,
+/// unregularized step is <= ftol_rel * max(1, J).
 struct BoxDdpSettings {
   /// Second-order model of the dynamics: Gauss-Newton drops the network's second derivatives;
-  /// Exact adds the costate-weighted Hessian V_x' d^2F (Euler integrator only).
+  /// Exact adds the costate-weighted Hessian lambda' d^2F (Euler integrator only).
   enum class Hessian { GaussNewton, Exact } hessian = Hessian::Exact;
   int max_iter = 100;
   double grad_tol = 1e-6;
   double ftol_rel = 1e-9;
-  /// A step is accepted when J - J_new >= accept * (predicted decrease) (Armijo on the model).
+  /// A step is accepted when J - J_new >= accept * alpha * (-slope) (Armijo on the exact slope).
   double accept = 0.1;
   /// alpha = 1, 1/2, ..., 2^-(line_search_steps - 1).
   int line_search_steps = 10;
-  /// Levenberg-Marquardt mu added to Q_uu when a step fails: first reg_min, then x10, give up above reg_max.
+  /// Levenberg-Marquardt mu added to Q_uu: after a failed step reg_min, then x10 (give up above
+  /// reg_max); /4 after a full step (0 below reg_min), x4 after an accepted alpha < 1/4.
   double reg_min = 1e-3;
   double reg_max = 1e8;
 };

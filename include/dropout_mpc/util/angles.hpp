@@ -1,5 +1,6 @@
 #pragma once
 /// @file angles.hpp
+#include <Eigen/Core>
 #include <cmath>
 
 namespace dmpc {
@@ -9,6 +10,13 @@ inline double wrap_angle(double a) {
   double w = std::remainder(a, 2.0 * M_PI);  // [-pi, pi]
   if (w <= -M_PI) w += 2.0 * M_PI;
   return w;
+}
+
+/// a - b for poses (x, y, theta): the heading difference wrapped to (-pi, pi].
+inline Eigen::Vector3d pose_difference(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  Eigen::Vector3d e = a - b;
+  e[2] = wrap_angle(e[2]);
+  return e;
 }
 
 }  // namespace dmpc

@@ -4,11 +4,15 @@
 /// `--set key=value` overrides may only use those keys with those types. The typed reader then
 /// checks ranges. Every error is one line naming the origin (file or "--set") and the dotted key.
 #include <Eigen/Core>
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 namespace dmpc {
+
+/// A number for a JSON output: the value, or null when it is not finite (JSON has no NaN or inf).
+inline nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 /// Merges `user` over `defaults`. Unknown keys and type mismatches throw InputError
 /// "<origin>: <dotted.key>: ...". A default of null marks an optional value of any type, which
