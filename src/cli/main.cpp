@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "dropout_mpc/experiment/audit.hpp"
+#include "dropout_mpc/experiment/calibrate.hpp"
 #include "dropout_mpc/experiment/data_commands.hpp"
 #include "dropout_mpc/experiment/predict.hpp"
 #include "dropout_mpc/experiment/run.hpp"
@@ -193,6 +194,21 @@ void setup_audit(CLI::App& app) {
   });
 }
 
+void setup_calibrate(CLI::App& app) {
+  auto opt = std::make_shared<dmpc::CalibrateOptions>();
+  auto* sub = app.add_subcommand("calibrate", "Fit the predictive std's residual (held-out rows) and a per-component scale "
+                                              "(calibration runs); store them in a weights file");
+  sub->add_option("--config", opt->config, "experiment config (ensemble M, dropout_p, seed; model.weights)")->required();
+  sub->add_option("--weights", opt->weights, "weights file (overrides model.weights)");
+  sub->add_option("--data", opt->data, "dataset CSV: held-out rows for the residual");
+  sub->add_option("--runs", opt->runs, "calibration run directories for the scale (seeds and goals kept from evaluation)");
+  sub->add_option("--controller", opt->controller, "whose steps fit the scale (default dropout_mpc)");
+  sub->add_option("--min-rows", opt->min_rows, "fewest held-out rows / calibration steps accepted (default 200)");
+  sub->add_option("--set", opt->overrides, "override a config key (repeatable)");
+  sub->add_option("--out", opt->out, "calibrated weights file (may be the input)")->required();
+  sub->callback([opt] { std::cout << dmpc::run_calibrate(*opt) << "\n"; });
+}
+
 void setup_summarize(CLI::App& app) {
   auto dir = std::make_shared<std::string>();
   auto* sub = app.add_subcommand("summarize", "Gather the finished jobs of a sweep into SWEEP_DIR/summary.csv");
@@ -218,6 +234,7 @@ int main(int argc, char** argv) {
   setup_sweep(app);
   setup_summarize(app);
   setup_audit(app);
+  setup_calibrate(app);
   dmpc::install_interrupt_handlers();
   try {
     app.parse(argc, argv);

@@ -292,10 +292,17 @@ json run_audit(const AuditOptions& opt) {
   if (!summary.contains("model") || !summary["model"].contains("sha256") || !summary["model"]["sha256"].is_string())
     throw InputError(dir + "/summary.json: model.sha256: missing (the run predates audit: rerun it)");
   const ExperimentConfig cfg = experiment_config_from_json(read_json_file(dir + "/config.json"), dir + "/config.json");
-  if (sha256_hex(read_file(cfg.weights)) != summary["model"]["sha256"].get<std::string>())
+  const Mlp mlp = load_mlp(cfg.weights);
+  // The replay needs the same network; a calibration added since (metadata) does not matter.
+  const json& model = summary["model"];
+  if (model.contains("network_sha256")) {
+    if (network_sha256(mlp) != model["network_sha256"])
+      throw InputError(cfg.weights + ": the network changed since the run (its network_sha256 differs from " + dir +
+                       "/summary.json's)");
+  } else if (sha256_hex(read_file(cfg.weights)) != model["sha256"].get<std::string>()) {
     throw InputError(cfg.weights + ": weights file changed since the run (its sha256 differs from " + dir +
                      "/summary.json's)");
-  const Mlp mlp = load_mlp(cfg.weights);
+  }
   check_kinematics_model(mlp, cfg.weights);
   const TerminalCost tc = run_terminal_cost(cfg, mlp);
   if (!summary.contains("controllers") || !summary["controllers"].is_object())

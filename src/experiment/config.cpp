@@ -33,6 +33,7 @@ const json& run_defaults() {
     },
     "ensemble": { "M": 10, "dropout_p": 0.2, "kappa": 1.0, "lambda": 0.7, "xi": null, "seed": 0, "threads": 0,
                   "warm_start": "own" },
+    "uncertainty": { "model": null },
     "output": { "dir": "results/run", "horizons": [] }
   })");
   return d;
@@ -145,6 +146,10 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   e.warm_from_full = r.choice("ensemble.warm_start", {"own", "full_network"}) == "full_network";
   e.initial_guess = guess;
   e.period = c.period;
+
+  // null: the best model the weights file supports, resolved when the run loads it.
+  if (!doc["uncertainty"]["model"].is_null())
+    c.uncertainty_model = r.choice("uncertainty.model", {"epistemic", "predictive", "calibrated"});
 
   c.out_dir = r.string("output.dir");
   if (c.out_dir.empty()) r.fail("output.dir", "expected a directory path");

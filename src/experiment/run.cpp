@@ -39,6 +39,30 @@ std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg,
   return std::make_unique<EnsembleController>(mlp, mpc, ens, cfg.goal);
 }
 
+UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& mlp) {
+  UncertaintyReport u;
+  const std::optional<UncertaintyCalibration>& cal = mlp.calibration;
+  const bool scale_here = cal && cal->has_scale() && std::abs(cal->scale_period - cfg.period) <= 1e-12 * cfg.period;
+  const std::string& want = cfg.uncertainty_model;
+  const std::string fail = cfg.weights + ": uncertainty.model = \"" + want + "\" ";
+  if (want == "predictive" && !cal)
+    throw InputError(fail + "needs a calibration in the weights file (fit one with `dropout_mpc calibrate`)");
+  if (want == "calibrated" && !(cal && cal->has_scale()))
+    throw InputError(fail + "needs a fitted scale in the weights file (`dropout_mpc calibrate --runs ...`)");
+  if (want == "calibrated" && !scale_here)
+    throw InputError(fail + "was fitted at control.period = " + std::to_string(cal->scale_period) + " s, this run uses " +
+                     std::to_string(cfg.period) + " s (use \"predictive\", or recalibrate at this period)");
+  if (want == "epistemic" || (want.empty() && !cal)) return u;
+  u.model = (want == "calibrated" || (want.empty() && scale_here)) ? UncertaintyModel::Calibrated
+                                                                   : UncertaintyModel::Predictive;
+  u.residual.a = cal->a;
+  u.residual.b = cal->b;
+  u.residual.c = cal->c;
+  u.period = cfg.period;
+  if (u.model == UncertaintyModel::Calibrated) u.scale = cal->scale;
+  return u;
+}
+
 ExperimentConfig resolve_run_config(const RunOptions& opt) {
   std::vector<std::string> ov;
   if (!opt.weights.empty()) ov.push_back("model.weights=" + opt.weights);
@@ -59,19 +83,46 @@ json vec_json(const Eigen::VectorXd& v) {
   return j;
 }
 
+/// True when a calibrated std's scale was fitted on runs with this run's seed and goal: its
+/// calibration figures are then in-sample.
+bool scale_in_sample(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyReport& u) {
+  if (u.model != UncertaintyModel::Calibrated || !mlp.calibration) return false;
+  const json& f = mlp.calibration->scale_fit;
+  if (!f.contains("seeds") || !f.contains("goals")) return false;
+  bool seed = false, goal = false;
+  for (const auto& s : f["seeds"]) seed = seed || (s.is_number_integer() && s.get<long long>() == static_cast<long long>(cfg.plant.seed));
+  for (const auto& g : f["goals"]) {
+    if (!g.is_array() || g.size() != 3) continue;
+    bool same = true;
+    for (int j = 0; j < 3; ++j) same = same && g[j].is_number() && std::abs(g[j].get<double>() - cfg.goal[j]) <= 1e-9;
+    goal = goal || same;
+  }
+  return seed && goal;
+}
+
+json calibration_json(const CalibrationStats& cs) {
+  return {{"coverage_1sigma", vec_json(cs.coverage1)}, {"coverage_2sigma", vec_json(cs.coverage2)},
+          {"coverage_3sigma", vec_json(cs.coverage3)}, {"mean_nll", vec_json(cs.nll)},
+          {"bias", vec_json(cs.bias)}, {"rmse", vec_json(cs.rmse)}, {"mean_std", vec_json(cs.mean_std)},
+          {"steps", {cs.n[0], cs.n[1], cs.n[2]}}};
+}
+
 
 /// Runs one controller in closed loop and writes its directory; returns its metrics.
-json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
-                    const std::string& dir, const std::function<void(const Progress&)>& progress) {
+json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const UncertaintyReport& ureport,
+                    const std::string& name, const std::string& dir,
+                    const std::function<void(const Progress&)>& progress) {
   const std::unique_ptr<EnsembleController> controller = make_controller(cfg, mlp, tc, name);
   EnsembleController& ctrl = *controller;
 
   CsvWriter traj({"step", "t", "x", "y", "theta"});
   CsvWriter inputs({"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"});
   CsvWriter members({"step", "t", "member", "cost", "weight", "v", "omega", "status"});
-  CsvWriter unc({"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta"});
+  CsvWriter unc({"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta", "epistemic_std_x",
+                 "epistemic_std_y", "epistemic_std_theta"});
   CsvWriter calib({"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"});
-  std::vector<Vec3> pred_err, pred_std;  // realized next state against the reported prediction
+  std::vector<Vec3> pred_err, epi_std;  // realized next state against the predicted mean; members' spread
+  std::vector<Vec3> step_pose_input;    // (theta, v, omega) of each step, for the residual term
   CsvWriter solves({"step", "t", "member", "status", "evaluations", "cost", "terminal_violation", "terminal_met"});
   CsvWriter horizons({"step", "member", "k", "x", "y", "theta"});
 
@@ -136,10 +187,12 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
       excluded_votes += static_cast<long long>(out.members.size()) - out.voters;
       steps_without_voters += out.voters == 0;
     }
-    unc.row({static_cast<double>(step), t, out.mean[0], out.mean[1], out.mean[2], out.std[0], out.std[1], out.std[2]});
-    if (out.std.allFinite()) {
-      std_sum += out.std;
-      std_max = std_max.cwiseMax(out.std);
+    const Vec3 sd = reported_std(ureport, out.std, x[2], out.u[0], out.u[1]);
+    unc.row({static_cast<double>(step), t, out.mean[0], out.mean[1], out.mean[2], sd[0], sd[1], sd[2], out.std[0],
+             out.std[1], out.std[2]});
+    if (sd.allFinite()) {
+      std_sum += sd;
+      std_max = std_max.cwiseMax(sd);
       ++std_n;
     }
     effort += out.u.squaredNorm() * cfg.period;
@@ -147,10 +200,10 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
                                       cfg.plant_steps_per_period);
     path_length += (x_next.head<2>() - x.head<2>()).norm();
     const Vec3 err = pose_difference(x_next, out.mean);
-    calib.row({static_cast<double>(step), t, err[0], err[1], err[2], err[0] / out.std[0], err[1] / out.std[1],
-               err[2] / out.std[2]});
+    calib.row({static_cast<double>(step), t, err[0], err[1], err[2], err[0] / sd[0], err[1] / sd[1], err[2] / sd[2]});
     pred_err.push_back(err);
-    pred_std.push_back(out.std);
+    epi_std.push_back(out.std);
+    step_pose_input.push_back({x[2], out.u[0], out.u[1]});
     x = x_next;
     if (progress) progress(Progress{name, step, t, dist, ms});
   }
@@ -185,17 +238,34 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
                               {"steps", static_cast<long long>(step_ms.size())}};
   m["terminal_cost"] = terminal_cost_json(tc);
   m["uncertainty"] = {{"members", cfg.ensemble.M},
+                      {"model", uncertainty_model_name(ureport.model)},
+                      {"residual", {{"a", vec_json(ureport.residual.a)}, {"b_v2", vec_json(ureport.residual.b)},
+                                    {"c_omega2", vec_json(ureport.residual.c)}}},
+                      {"scale", vec_json(ureport.scale)},
                       {"mean_std", std_n ? vec_json(std_sum / static_cast<double>(std_n)) : vec_json(Vec3::Constant(NAN))},
                       {"max_std", std_n ? vec_json(std_max) : vec_json(Vec3::Constant(NAN))}};
 
-  const CalibrationStats cs = calibration_stats(pred_err, pred_std);
-  m["calibration"] = {
-      {"definition", "per component (x, y, theta): error = realized next state - predicted mean (heading wrapped), "
-                     "z = error / reported std; steps with std 0 are not counted"},
-      {"coverage_1sigma", vec_json(cs.coverage1)}, {"coverage_2sigma", vec_json(cs.coverage2)},
-      {"coverage_3sigma", vec_json(cs.coverage3)}, {"mean_nll", vec_json(cs.nll)},
-      {"bias", vec_json(cs.bias)}, {"rmse", vec_json(cs.rmse)}, {"mean_std", vec_json(cs.mean_std)},
-      {"steps", {cs.n[0], cs.n[1], cs.n[2]}}};
+  // The reported std's calibration, and that of every model the weights file supports, so one run
+  // compares them (the errors are the same; only the std differs).
+  json by_model;
+  for (UncertaintyModel um : {UncertaintyModel::Epistemic, UncertaintyModel::Predictive, UncertaintyModel::Calibrated}) {
+    if (um > ureport.model) break;
+    UncertaintyReport u = ureport;
+    u.model = um;
+    std::vector<Vec3> sd(epi_std.size());
+    for (std::size_t i = 0; i < sd.size(); ++i) {
+      const Vec3& q = step_pose_input[i];
+      sd[i] = reported_std(u, epi_std[i], q[0], q[1], q[2]);
+    }
+    by_model[uncertainty_model_name(um)] = calibration_json(calibration_stats(pred_err, sd));
+  }
+  m["calibration"] = by_model[uncertainty_model_name(ureport.model)];
+  m["calibration"]["model"] = uncertainty_model_name(ureport.model);
+  m["calibration"]["scale_in_sample"] = scale_in_sample(cfg, mlp, ureport);
+  m["calibration"]["definition"] =
+      "per component (x, y, theta): error = realized next state - predicted mean (heading wrapped), "
+      "z = error / reported std; steps with std 0 are not counted";
+  m["calibration_by_model"] = by_model;
 
   make_directories(dir);
   write_file_atomic(dir + "/trajectory.csv", traj.text());
@@ -209,7 +279,8 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   return m;
 }
 
-json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const std::function<void(const Progress&)>& progress);
+json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyReport& ureport,
+              const std::function<void(const Progress&)>& progress);
 
 json summary_entry(const json& m) {
   json s;
@@ -220,6 +291,10 @@ json summary_entry(const json& m) {
   s["solver_failures"] = m["solves"]["failures"];
   s["terminal_constraint"] = m["terminal_constraint"];
   s["mean_uncertainty_std"] = m["uncertainty"]["mean_std"];
+  s["calibration"] = {{"model", m["calibration"]["model"]},
+                      {"coverage_1sigma", m["calibration"]["coverage_1sigma"]},
+                      {"coverage_2sigma", m["calibration"]["coverage_2sigma"]},
+                      {"mean_nll", m["calibration"]["mean_nll"]}};
   return s;
 }
 
@@ -228,6 +303,9 @@ json summary_entry(const json& m) {
 json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress) {
   const Mlp mlp = load_mlp(cfg.weights);
   check_kinematics_model(mlp, cfg.weights);
+  ExperimentConfig run_cfg = cfg;
+  const UncertaintyReport ureport = resolve_uncertainty(cfg, mlp);
+  run_cfg.resolved["uncertainty"]["model"] = uncertainty_model_name(ureport.model);
   const fs::path dir(cfg.out_dir);
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_empty(dir, ec)) {
@@ -238,7 +316,7 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
   }
   make_directories(cfg.out_dir);
   try {
-    return run_into(cfg, mlp, progress);
+    return run_into(run_cfg, mlp, ureport, progress);
   } catch (...) {
     // Interrupted or failed: leave no partial run directory that could look complete.
     fs::remove_all(dir, ec);
@@ -247,7 +325,8 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
 }
 
 namespace {
-json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const std::function<void(const Progress&)>& progress) {
+json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyReport& ureport,
+              const std::function<void(const Progress&)>& progress) {
   write_file_atomic(cfg.out_dir + "/config.json", cfg.resolved.dump(2) + "\n");
 
   const TerminalCost tc = run_terminal_cost(cfg, mlp);
@@ -255,13 +334,17 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const std::function<v
   json summary;
   summary["scenario"] = cfg.scenario;
   // The weights' hash lets `audit` refuse a run whose model file has changed since.
-  summary["model"] = {{"weights", cfg.weights}, {"sha256", sha256_hex(read_file(cfg.weights))}};
+  // network_sha256 lets `calibrate` check that calibration runs used the network it calibrates.
+  summary["model"] = {{"weights", cfg.weights},
+                      {"sha256", sha256_hex(read_file(cfg.weights))},
+                      {"network_sha256", network_sha256(mlp)}};
+  summary["uncertainty_model"] = uncertainty_model_name(ureport.model);
   summary["start"] = vec_json(cfg.start);
   summary["goal"] = vec_json(cfg.goal);
   summary["tolerance"] = cfg.tolerance;
   summary["terminal_cost_source"] = tc.source;
   for (const char* name : {"neural_mpc", "dropout_mpc"}) {
-    const json m = run_controller(cfg, mlp, tc, name, cfg.out_dir + "/" + name, progress);
+    const json m = run_controller(cfg, mlp, tc, ureport, name, cfg.out_dir + "/" + name, progress);
     summary["controllers"][name] = summary_entry(m);
   }
   write_file_atomic(cfg.out_dir + "/summary.json", summary.dump(2) + "\n");  // last: the run is complete

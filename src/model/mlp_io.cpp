@@ -6,6 +6,7 @@
 
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/sha256.hpp"
 
 namespace dmpc {
 
@@ -61,13 +62,61 @@ std::vector<std::string> names_of(const Ctx& c, const json& v, const std::string
   return out;
 }
 
+UncertaintyCalibration calibration_from_json(const Ctx& c, const json& j, const Mlp& m) {
+  if (!j.is_object()) c.fail("calibration", "expected an object");
+  static const std::set<std::string> known = {"network_sha256", "inputs", "outputs", "residual", "residual_fit",
+                                              "scale", "scale_period", "scale_fit"};
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!known.count(it.key())) c.fail("calibration." + it.key(), "unknown key");
+  UncertaintyCalibration cal;
+  const Eigen::Index n_out = static_cast<Eigen::Index>(m.output_names.size());
+  if (names_of(c, require(c, j, "outputs", "calibration."), "calibration.outputs") != m.output_names)
+    c.fail("calibration.outputs", "fitted for outputs " + j["outputs"].dump() + ", the network has " +
+                                      json(m.output_names).dump());
+  if (n_out != 3) c.fail("calibration", "a calibration needs the kinematics model's 3 outputs");
+  if (names_of(c, require(c, j, "inputs", "calibration."), "calibration.inputs") != m.input_names)
+    c.fail("calibration.inputs", "fitted for inputs " + j["inputs"].dump() + ", the network has " +
+                                     json(m.input_names).dump());
+  const json& h = require(c, j, "network_sha256", "calibration.");
+  if (!h.is_string()) c.fail("calibration.network_sha256", "expected a hex string");
+  cal.network_sha256 = h.get<std::string>();
+  if (cal.network_sha256 != network_sha256(m))
+    c.fail("calibration.network_sha256", "fitted for another network (" + cal.network_sha256 + "), this one is " +
+                                             network_sha256(m) + ": rerun `dropout_mpc calibrate`");
+  const json& res = require(c, j, "residual", "calibration.");
+  if (!res.is_object()) c.fail("calibration.residual", "expected an object with a, b_v2, c_omega2");
+  for (auto it = res.begin(); it != res.end(); ++it)
+    if (it.key() != "a" && it.key() != "b_v2" && it.key() != "c_omega2" && it.key() != "frame")
+      c.fail("calibration.residual." + it.key(), "unknown key");
+  auto coeffs = [&](const char* key, Eigen::Vector3d& out) {
+    const std::string f = std::string("calibration.residual.") + key;
+    out = vector_of(c, require(c, res, key, "calibration.residual."), f, 3);
+    if (!(out.array() >= 0.0).all()) c.fail(f, "expected variances >= 0");
+  };
+  coeffs("a", cal.a);
+  coeffs("b_v2", cal.b);
+  coeffs("c_omega2", cal.c);
+  cal.residual_fit = j.value("residual_fit", json::object());
+  if (j.contains("scale")) {
+    cal.scale = vector_of(c, j["scale"], "calibration.scale", 3);
+    if (!(cal.scale.array() > 0.0).all()) c.fail("calibration.scale", "expected positive numbers");
+    cal.scale_period = number(c, require(c, j, "scale_period", "calibration."), "calibration.scale_period");
+    if (!(cal.scale_period > 0.0)) c.fail("calibration.scale_period", "expected a positive period [s]");
+    cal.scale_fit = j.value("scale_fit", json::object());
+  } else if (j.contains("scale_period")) {
+    c.fail("calibration.scale_period", "given without calibration.scale");
+  }
+  return cal;
+}
+
 }  // namespace
 
 Mlp mlp_from_json(const json& j, const std::string& origin) {
   const Ctx c{origin};
   if (!j.is_object()) c.fail("(top level)", "expected a JSON object");
   static const std::set<std::string> known = {"format", "inputs", "outputs", "activation", "dropout",
-                                              "input_scaling", "output_scaling", "layers", "training"};
+                                              "input_scaling", "output_scaling", "layers", "training",
+                                              "calibration"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!known.count(it.key())) c.fail(it.key(), "unknown key");
 
@@ -150,12 +199,14 @@ Mlp mlp_from_json(const json& j, const std::string& origin) {
     if (!j["training"].is_object()) c.fail("training", "expected an object");
     m.training = j["training"];
   }
+  if (j.contains("calibration")) m.calibration = calibration_from_json(c, j["calibration"], m);
   return m;
 }
 
 Mlp load_mlp(const std::string& path) { return mlp_from_json(read_json_file(path), path); }
 
-json mlp_to_json(const Mlp& m) {
+namespace {
+json network_json(const Mlp& m) {
   json j;
   j["format"] = kWeightsFormat;
   j["inputs"] = m.input_names;
@@ -176,7 +227,29 @@ json mlp_to_json(const Mlp& m) {
     layers.push_back({{"weight", W}, {"bias", vec(L.b)}});
   }
   j["layers"] = layers;
+  return j;
+}
+}  // namespace
+
+std::string network_sha256(const Mlp& m) { return sha256_hex(network_json(m).dump()); }
+
+json mlp_to_json(const Mlp& m) {
+  json j = network_json(m);
   if (!m.training.empty()) j["training"] = m.training;
+  if (m.calibration) {
+    const UncertaintyCalibration& c = *m.calibration;
+    auto vec = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
+    json cj = {{"network_sha256", c.network_sha256}, {"inputs", m.input_names}, {"outputs", m.output_names},
+               {"residual", {{"frame", "body: along-track, cross-track, heading rate"},
+                             {"a", vec(c.a)}, {"b_v2", vec(c.b)}, {"c_omega2", vec(c.c)}}},
+               {"residual_fit", c.residual_fit}};
+    if (c.has_scale()) {
+      cj["scale"] = vec(c.scale);
+      cj["scale_period"] = c.scale_period;
+      cj["scale_fit"] = c.scale_fit;
+    }
+    j["calibration"] = cj;
+  }
   return j;
 }
 

@@ -82,28 +82,44 @@ Eigen::VectorXd evaluate_mse(const Mlp& mlp, const Eigen::MatrixXd& X, const Eig
   return sum / std::max<Eigen::Index>(1, X.rows());
 }
 
+namespace {
+Split holdout_split(Rng& rng, Eigen::Index n, double test_fraction) {
+  std::vector<Eigen::Index> perm(n);
+  std::iota(perm.begin(), perm.end(), 0);
+  for (Eigen::Index i = n - 1; i > 0; --i) std::swap(perm[i], perm[rng.below(static_cast<std::uint64_t>(i + 1))]);
+  const Eigen::Index n_test = std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::llround(test_fraction * n)));
+  const Eigen::Index n_train = n - n_test;
+  if (n_train < 1) throw InputError("training data: too few examples for the split");
+  Split s;
+  s.train.assign(perm.begin(), perm.begin() + n_train);
+  s.test.assign(perm.begin() + n_train, perm.end());
+  return s;
+}
+}  // namespace
+
+Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed) {
+  Rng rng(seed, static_cast<std::uint64_t>(Stream::Training));
+  return holdout_split(rng, n, test_fraction);
+}
+
 TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,
                       const std::vector<std::string>& output_names, const TrainOptions& opt,
                       const std::function<void(const EpochReport&)>& progress) {
   const Eigen::Index n = X.rows(), n_in = X.cols(), n_out = Y.cols();
   if (n < 2) throw InputError("training data: need at least 2 examples, got " + std::to_string(n));
   Rng rng(opt.seed, static_cast<std::uint64_t>(Stream::Training));
-
-  // Seeded split: a Fisher-Yates permutation, the first (1 - test_fraction) for training.
-  std::vector<Eigen::Index> perm(n);
-  std::iota(perm.begin(), perm.end(), 0);
-  for (Eigen::Index i = n - 1; i > 0; --i) std::swap(perm[i], perm[rng.below(static_cast<std::uint64_t>(i + 1))]);
-  const Eigen::Index n_test = std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::llround(opt.test_fraction * n)));
-  const Eigen::Index n_train = n - n_test;
-  if (n_train < 1) throw InputError("training data: too few examples for the split");
+  // The split draws from rng first; the initialisation and batches continue the same stream.
+  const Split split = holdout_split(rng, n, opt.test_fraction);
+  const Eigen::Index n_train = static_cast<Eigen::Index>(split.train.size());
+  const Eigen::Index n_test = static_cast<Eigen::Index>(split.test.size());
   Eigen::MatrixXd Xtr(n_train, n_in), Ytr(n_train, n_out), Xte(n_test, n_in), Yte(n_test, n_out);
   for (Eigen::Index i = 0; i < n_train; ++i) {
-    Xtr.row(i) = X.row(perm[i]);
-    Ytr.row(i) = Y.row(perm[i]);
+    Xtr.row(i) = X.row(split.train[i]);
+    Ytr.row(i) = Y.row(split.train[i]);
   }
   for (Eigen::Index i = 0; i < n_test; ++i) {
-    Xte.row(i) = X.row(perm[n_train + i]);
-    Yte.row(i) = Y.row(perm[n_train + i]);
+    Xte.row(i) = X.row(split.test[i]);
+    Yte.row(i) = Y.row(split.test[i]);
   }
 
   Mlp m;

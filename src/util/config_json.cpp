@@ -82,7 +82,8 @@ void apply_override(json& doc, const json& defaults, const std::string& assignme
   try {
     value = json::parse(text);
   } catch (const json::exception&) {  // a syntax error, or a number out of range (3e999)
-    if (!d->is_string())
+    // A bare word is a string where a string (or an optional value, checked by its typed reader) goes.
+    if (!d->is_string() && !d->is_null())
       throw InputError("--set: " + key + ": expected " + expected_kind(*d) + ", got '" + text + "'");
     value = text;
   }

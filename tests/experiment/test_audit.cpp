@@ -98,9 +98,16 @@ TEST(Audit, RefusesARunItCannotAudit) {
   test::write_text(tampered + "/neural_mpc/solves.csv", solves);
   refused(tampered, "the replay gives cost");
   refused(base + "/nowhere", "/nowhere/summary.json: missing");
-  // Last, as it changes the weights file that the other cases use.
+  // Last, as they change the weights file that the other cases use. Metadata only (the file's
+  // bytes, not its network): still auditable.
   test::write_text(base + "/w.json", test::slurp(base + "/w.json") + " ");
-  refused(copy("changed"), "weights file changed since the run");
+  EXPECT_EQ(test::run_dmpc("audit " + copy("respaced") + " --every 4 --restarts 0").exit_code, 0);
+  // Another network: refused.
+  json w = json::parse(test::slurp(base + "/w.json"));
+  w.erase("calibration");
+  w["layers"][1]["bias"][0] = w["layers"][1]["bias"][0].get<double>() + 1e-6;
+  test::write_text(base + "/w.json", w.dump());
+  refused(copy("changed"), "the network changed since the run");
 }
 
 }  // namespace

@@ -17,6 +17,7 @@ using nlohmann::json;
 
 std::string shipped_weights_with(const std::function<void(json&)>& mutate, const std::string& path) {
   json w = json::parse(test::slurp(test::source_dir() + "/data/jackal_mlp.json"));
+  w.erase("calibration");  // fitted for the shipped network, refused for a changed one
   mutate(w);
   test::write_text(path, w.dump());
   return path;

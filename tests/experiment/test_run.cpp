@@ -18,32 +18,57 @@ const std::map<std::string, std::vector<std::string>> kHeaders = {
     {"trajectory.csv", {"step", "t", "x", "y", "theta"}},
     {"inputs.csv", {"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"}},
     {"members.csv", {"step", "t", "member", "cost", "weight", "v", "omega", "status"}},
-    {"uncertainty.csv", {"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta"}},
+    {"uncertainty.csv", {"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta", "epistemic_std_x",
+                         "epistemic_std_y", "epistemic_std_theta"}},
     {"calibration.csv", {"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"}},
 };
 
 // calibration.csv against trajectory.csv and uncertainty.csv: err = x_{s+1} - mean_s (heading
-// wrapped), z = err / std; metrics.json's 1-sigma coverage from the same rows.
-void check_calibration(const std::string& dir) {
+// wrapped), z = err / std; metrics.json's 1-sigma coverage from the same rows. std_* is the
+// reported model's std, recomputed here from the epistemic columns, the heading, the input and the
+// residual and scale that metrics.json states (README "Is the uncertainty calibrated?").
+void check_calibration(const std::string& dir, const std::string& expected_model) {
   const auto traj = test::read_text_csv(dir + "/trajectory.csv");
   const auto unc = test::read_text_csv(dir + "/uncertainty.csv");
   const auto cal = test::read_text_csv(dir + "/calibration.csv");
+  const auto inp = test::read_text_csv(dir + "/inputs.csv");
+  const json m = json::parse(test::slurp(dir + "/metrics.json"));
+  const json& u = m["uncertainty"];
+  ASSERT_EQ(u["model"], expected_model);
+  EXPECT_EQ(m["calibration"]["model"], expected_model);
   ASSERT_EQ(cal.rows.size(), unc.rows.size());
+  auto vec = [](const json& j) { return Eigen::Vector3d(j[0].get<double>(), j[1].get<double>(), j[2].get<double>()); };
+  const Eigen::Vector3d a = vec(u["residual"]["a"]), b = vec(u["residual"]["b_v2"]), c = vec(u["residual"]["c_omega2"]);
+  const Eigen::Vector3d scale = vec(u["scale"]);
+  if (expected_model == "epistemic") {
+    EXPECT_EQ(a + b + c, Eigen::Vector3d::Zero());
+    EXPECT_EQ(scale, Eigen::Vector3d::Ones());
+  } else {
+    EXPECT_GT(a.minCoeff(), 0.0);
+  }
   int inside[3] = {0, 0, 0};
   for (std::size_t s = 0; s < cal.rows.size(); ++s) {
+    const double th = std::stod(traj.rows[s][4]), v = std::stod(inp.rows[s][2]), w = std::stod(inp.rows[s][3]);
+    const Eigen::Vector3d q = a + b * v * v + c * w * w;  // body frame: along, cross, heading
+    const double T = 0.1, cs = std::cos(th), sn = std::sin(th);
+    const Eigen::Vector3d res(cs * cs * q[0] + sn * sn * q[1], sn * sn * q[0] + cs * cs * q[1], q[2]);
     for (int j = 0; j < 3; ++j) {
       double e = std::stod(traj.rows[s + 1][2 + j]) - std::stod(unc.rows[s][2 + j]);
       if (j == 2) e = std::remainder(e, 2 * M_PI);
       EXPECT_NEAR(std::stod(cal.rows[s][2 + j]), e, 1e-12) << "step " << s;
+      const double epi = std::stod(unc.rows[s][8 + j]);
       const double sd = std::stod(unc.rows[s][5 + j]);
+      EXPECT_NEAR(sd, scale[j] * std::sqrt(epi * epi + T * T * res[j]), 1e-12 * sd) << "step " << s << " component " << j;
       EXPECT_NEAR(std::stod(cal.rows[s][5 + j]), e / sd, 1e-9 * std::max(1.0, std::abs(e / sd))) << "step " << s;
       inside[j] += std::abs(e) <= sd;
     }
   }
-  const json m = json::parse(test::slurp(dir + "/metrics.json"));
   for (int j = 0; j < 3; ++j)
     EXPECT_DOUBLE_EQ(m["calibration"]["coverage_1sigma"][j].get<double>(),
                      static_cast<double>(inside[j]) / static_cast<double>(cal.rows.size()));
+  // Every model up to the reported one is scored on the same errors; the reported one is "calibration".
+  EXPECT_EQ(m["calibration_by_model"][expected_model]["coverage_1sigma"], m["calibration"]["coverage_1sigma"]);
+  EXPECT_TRUE(m["calibration_by_model"].contains("epistemic"));
 }
 
 double num(const std::string& s) { return std::stod(s); }
@@ -146,8 +171,9 @@ TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
     EXPECT_GT(num(u.rows[0][5]) + num(u.rows[0][6]), 0.0);
   }
   check_votes(dir + "/run/dropout_mpc", 1.0, 0.7, 0.3);
-  check_calibration(dir + "/run/dropout_mpc");
-  check_calibration(dir + "/run/neural_mpc");
+  // The shipped model carries a calibration fitted at control.period 0.1: the default reports it.
+  check_calibration(dir + "/run/dropout_mpc", "calibrated");
+  check_calibration(dir + "/run/neural_mpc", "calibrated");
   // The neural MPC applies its own input.
   for (const auto& row : test::read_text_csv(dir + "/run/neural_mpc/inputs.csv").rows) {
     EXPECT_EQ(row[2], row[4]);

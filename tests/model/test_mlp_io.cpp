@@ -18,6 +18,22 @@ json valid() {
   return mlp_to_json(m);
 }
 
+// valid() with a calibration fitted for its network.
+json calibrated() {
+  Mlp m = mlp_from_json(valid(), "w.json");
+  UncertaintyCalibration c;
+  c.network_sha256 = network_sha256(m);
+  c.a = Eigen::Vector3d(1e-4, 2e-4, 3e-4);
+  c.b = Eigen::Vector3d(0.03, 0.0, 1e-4);
+  c.c = Eigen::Vector3d(0.0, 1e-5, 0.0);
+  c.residual_fit = {{"rows", 100}};
+  c.scale = Eigen::Vector3d(1.0, 0.8, 0.6);
+  c.scale_period = 0.1;
+  c.scale_fit = {{"seeds", {100, 101}}};
+  m.calibration = c;
+  return mlp_to_json(m);
+}
+
 std::string load_error(const json& j) {
   try {
     mlp_from_json(j, "w.json");
@@ -57,6 +73,26 @@ TEST(MlpIo, ShippedModelLoads) {
   EXPECT_EQ(m.layers[0].W.rows(), 30);
   EXPECT_EQ(m.activation, Activation::Sigmoid);
   EXPECT_EQ(m.dropout_p, 0.2);
+}
+
+TEST(MlpIo, CalibrationRoundTripsAndAFileWithoutOneStillLoads) {
+  const Mlp old = mlp_from_json(valid(), "w.json");
+  EXPECT_FALSE(old.calibration.has_value());
+  const Mlp m = mlp_from_json(calibrated(), "w.json");
+  ASSERT_TRUE(m.calibration.has_value());
+  EXPECT_EQ(m.calibration->b, Eigen::Vector3d(0.03, 0.0, 1e-4));
+  EXPECT_EQ(m.calibration->scale, Eigen::Vector3d(1.0, 0.8, 0.6));
+  EXPECT_EQ(m.calibration->scale_period, 0.1);
+  EXPECT_EQ(m.calibration->scale_fit["seeds"], json({100, 101}));
+  EXPECT_EQ(mlp_to_json(m).dump(), calibrated().dump());
+  // The calibration is metadata: the network's hash is that of the uncalibrated file.
+  EXPECT_EQ(network_sha256(m), network_sha256(old));
+  // A residual without a scale is the predictive-only calibration.
+  json j = calibrated();
+  for (const char* k : {"scale", "scale_period", "scale_fit"}) j["calibration"].erase(k);
+  const Mlp p = mlp_from_json(j, "w.json");
+  ASSERT_TRUE(p.calibration.has_value());
+  EXPECT_FALSE(p.calibration->has_scale());
 }
 
 struct BadCase {
@@ -105,7 +141,26 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"ZeroInputStd", [](json& j) { j["input_scaling"]["std"][2] = 0.0; }, "input_scaling.std[2]: expected a positive number"},
         BadCase{"NegativeOutputStd", [](json& j) { j["output_scaling"]["std"][0] = -1.0; }, "output_scaling.std[0]: expected a positive number"},
         BadCase{"ScalingLength", [](json& j) { j["input_scaling"]["mean"].erase(0); }, "input_scaling.mean: expected 5 numbers, got 4"},
-        BadCase{"MissingScaling", [](json& j) { j.erase("output_scaling"); }, "output_scaling: missing"}),
+        BadCase{"MissingScaling", [](json& j) { j.erase("output_scaling"); }, "output_scaling: missing"},
+        BadCase{"CalibrationOfAnotherNetwork",
+                [](json& j) { j = calibrated(); j["layers"][1]["bias"][0] = j["layers"][1]["bias"][0].get<double>() + 1e-9; },
+                "calibration.network_sha256: fitted for another network"},
+        BadCase{"CalibrationOutputsDiffer",
+                [](json& j) { j = calibrated(); j["calibration"]["outputs"] = json::array({"vx", "vy", "wz"}); },
+                "calibration.outputs: fitted for outputs [\"vx\",\"vy\",\"wz\"]"},
+        BadCase{"CalibrationInputsDiffer",
+                [](json& j) { j = calibrated(); j["calibration"]["inputs"] = json::array({"theta", "v", "omega"}); },
+                "calibration.inputs: fitted for inputs"},
+        BadCase{"CalibrationNegativeVariance", [](json& j) { j = calibrated(); j["calibration"]["residual"]["b_v2"][0] = -1.0; },
+                "calibration.residual.b_v2: expected variances >= 0"},
+        BadCase{"CalibrationResidualMissing", [](json& j) { j = calibrated(); j["calibration"].erase("residual"); },
+                "calibration.residual: missing"},
+        BadCase{"CalibrationScaleWithoutPeriod", [](json& j) { j = calibrated(); j["calibration"].erase("scale_period"); },
+                "calibration.scale_period: missing"},
+        BadCase{"CalibrationZeroScale", [](json& j) { j = calibrated(); j["calibration"]["scale"][2] = 0.0; },
+                "calibration.scale: expected positive numbers"},
+        BadCase{"CalibrationUnknownKey", [](json& j) { j = calibrated(); j["calibration"]["tau"] = 1.0; },
+                "calibration.tau: unknown key"}),
     [](const ::testing::TestParamInfo<BadCase>& i) { return std::string(i.param.name); });
 
 TEST(MlpIo, MalformedJsonNamesFileAndLine) {

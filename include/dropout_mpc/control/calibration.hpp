@@ -3,6 +3,17 @@
 /// How well the reported next-state uncertainty describes what the plant did (DESIGN.md §5,
 /// "Calibration metrics per component"). For each step, the error e = realized - predicted mean
 /// (heading wrapped to (-pi, pi]: pose_difference in util/angles.hpp) and the z-score z = e / s with the reported std s.
+///
+/// What the reported std s is (uncertainty.model), per state component j = x, y, theta:
+///   epistemic:  s_epi, the members' spread of the RK4 next state (population std over M masks);
+///   predictive: sqrt(s_epi^2 + T^2 q_j), where q = the model's residual rate variance in the
+///               robot's body frame, r(u) = a + b v^2 + c omega^2 (along-track, cross-track,
+///               heading rate), turned to the world frame at the step's heading theta:
+///                 q_x = cos^2 r_along + sin^2 r_cross, q_y = sin^2 r_along + cos^2 r_cross,
+///                 q_theta = r_heading.
+///               It is the data-driven, input-dependent counterpart of Gal & Ghahramani's 1/tau,
+///               fitted on held-out data (experiment/calibrate.hpp); first order over one period T.
+///   calibrated: scale_j * predictive, one scale per component fitted on calibration runs.
 #include <Eigen/Core>
 #include <vector>
 
@@ -19,5 +30,43 @@ struct CalibrationStats {
 };
 
 CalibrationStats calibration_stats(const std::vector<Eigen::Vector3d>& err, const std::vector<Eigen::Vector3d>& std);
+
+enum class UncertaintyModel { Epistemic, Predictive, Calibrated };
+const char* uncertainty_model_name(UncertaintyModel m);
+
+/// The residual rate variance r(u) = a + b v^2 + c omega^2 in the body frame (above).
+struct ResidualModel {
+  Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a;
+  Eigen::Vector3d variance(double v, double omega) const { return a + b * (v * v) + c * (omega * omega); }
+};
+
+/// The residual's variance of the next state (x, y, theta) over one period T at heading theta.
+Eigen::Vector3d residual_state_variance(const ResidualModel& r, double period, double theta, double v, double omega);
+
+/// What a run reports as std_*.
+struct UncertaintyReport {
+  UncertaintyModel model = UncertaintyModel::Epistemic;
+  ResidualModel residual;
+  double period = 0.0;
+  Eigen::Vector3d scale = Eigen::Vector3d::Ones();
+};
+
+/// The reported std for the members' spread s_epi at heading theta under the input (v, omega).
+Eigen::Vector3d reported_std(const UncertaintyReport& u, const Eigen::Vector3d& epistemic, double theta, double v,
+                             double omega);
+
+/// Negative log-likelihood (up to constants) of errors e_i ~ N(0, w_i + p . phi_i) with epistemic
+/// variance w_i and features phi_i = (1, v_i^2, omega_i^2); `grad` (if non-null) gets dL/dp.
+double residual_nll(const Eigen::Vector3d& p, const std::vector<double>& err, const std::vector<double>& epi_var,
+                    const std::vector<Eigen::Vector3d>& phi, Eigen::Vector3d* grad);
+
+/// The maximum-likelihood p = (a, b, c) >= 0 of residual_nll (pairs with a non-finite value are
+/// skipped), by NLopt's bound-constrained L-BFGS in units of mean e^2. Zeros when every error is 0.
+Eigen::Vector3d fit_residual_variance(const std::vector<double>& err, const std::vector<double>& epi_var,
+                                      const std::vector<Eigen::Vector3d>& phi);
+
+/// Maximum-likelihood scale c of errors e_i ~ N(0, (c s_i)^2): c = sqrt(mean e_i^2 / s_i^2) over
+/// the pairs with finite e and finite s > 0; NaN when none.
+double fit_std_scale(const std::vector<double>& err, const std::vector<double>& std);
 
 }  // namespace dmpc

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "dropout_mpc/control/calibration.hpp"
 #include "dropout_mpc/control/ensemble.hpp"
 #include "dropout_mpc/experiment/config.hpp"
 
@@ -36,6 +37,12 @@ TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp);
 /// The controller `name` ("neural_mpc" or "dropout_mpc") of a run, as `run` builds it.
 std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
                                                     const std::string& name);
+
+/// What std_* reports (uncertainty.model): the configured model, or with none configured the best
+/// that the weights file supports (calibrated if its scale was fitted at this control period,
+/// else predictive if it has a residual, else epistemic). Throws InputError naming
+/// uncertainty.model when the file lacks what the configured model needs.
+UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& mlp);
 
 /// Resolves the options into a validated config (the same rules as `run`).
 ExperimentConfig resolve_run_config(const RunOptions& opt);

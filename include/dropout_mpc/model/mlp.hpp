@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,23 @@ struct Layer {
   Eigen::VectorXd b;  ///< [out]
 };
 
+/// The optional uncertainty calibration stored with a network (DESIGN.md §5 "Uncertainty"),
+/// fitted by `dropout_mpc calibrate` for exactly this network (network_sha256, see mlp_io.hpp).
+/// The residual is a variance of the kinematics model's rates in the robot's body frame
+/// (j = along-track, cross-track, heading rate), growing with the command u = (v, omega):
+///   r_j(u) = a_j + b_j v^2 + c_j omega^2          [(m/s)^2, (m/s)^2, (rad/s)^2]
+/// control/calibration.hpp turns it into the predictive std of the next state over one period.
+/// scale (per state component x, y, theta) is the post-hoc recalibration, fitted at scale_period.
+struct UncertaintyCalibration {
+  std::string network_sha256;
+  Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a;  ///< residual variance model, body frame
+  nlohmann::json residual_fit;       ///< what the residual was fitted on, and how
+  Eigen::VectorXd scale;             ///< per state component; empty: no post-hoc recalibration
+  double scale_period = 0.0;         ///< control period [s] of the runs the scale was fitted on
+  nlohmann::json scale_fit;          ///< what the scale was fitted on
+  bool has_scale() const { return scale.size() > 0; }
+};
+
 /// The network: architecture, weights and scaling. Plain data; see mlp_io.hpp for the file.
 struct Mlp {
   std::vector<std::string> input_names;
@@ -46,6 +64,7 @@ struct Mlp {
   Eigen::VectorXd in_mean, in_std, out_mean, out_std;
   std::vector<Layer> layers;
   nlohmann::json training = nlohmann::json::object();  ///< optional metadata
+  std::optional<UncertaintyCalibration> calibration;  ///< optional; older files have none
 
   int n_in() const { return static_cast<int>(layers.front().W.cols()); }
   int n_out() const { return static_cast<int>(layers.back().W.rows()); }

@@ -49,6 +49,14 @@ struct TrainResult {
   std::size_t n_train = 0, n_test = 0;
 };
 
+/// The trainer's seeded split of n examples: a Fisher-Yates permutation (Stream::Training of
+/// `seed`), the first n - n_test for training, n_test = max(1, round(test_fraction n)). `calibrate`
+/// uses it to find the rows a model was not trained on.
+struct Split {
+  std::vector<Eigen::Index> train, test;
+};
+Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed);
+
 /// Trains on X (n x n_in) -> Y (n x n_out). `progress` is called after every epoch (may be empty).
 TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,
                       const std::vector<std::string>& output_names, const TrainOptions& opt,

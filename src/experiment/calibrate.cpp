@@ -1,0 +1,269 @@
+#include "dropout_mpc/experiment/calibrate.hpp"
+
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <set>
+#include <sstream>
+
+#include "dropout_mpc/control/calibration.hpp"
+#include "dropout_mpc/control/voting.hpp"
+#include "dropout_mpc/data/dataset.hpp"
+#include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/model/trainer.hpp"
+#include "dropout_mpc/mpc/dynamics.hpp"
+#include "dropout_mpc/util/csv.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/sha256.hpp"
+
+namespace dmpc {
+
+using nlohmann::json;
+
+namespace {
+
+std::string fmt3(const Eigen::Vector3d& v, int prec = 3) {
+  std::ostringstream o;
+  o << std::setprecision(prec) << "(" << v[0] << ", " << v[1] << ", " << v[2] << ")";
+  return o.str();
+}
+
+/// Coverage at 1 and 2 sigma and mean NLL of errors against stds, as one text fragment.
+std::string coverage_text(const std::vector<Eigen::Vector3d>& err, const std::vector<Eigen::Vector3d>& sd) {
+  const CalibrationStats cs = calibration_stats(err, sd);
+  return "1-sigma " + fmt3(cs.coverage1, 2) + ", 2-sigma " + fmt3(cs.coverage2, 2) + ", NLL " + fmt3(cs.nll, 3);
+}
+
+struct ResidualFit {
+  ResidualModel model;
+  json record;
+  std::string text;
+};
+
+ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cfg, const Mlp& mlp) {
+  const std::vector<Example> data = read_dataset(opt.data);
+  const std::string data_sha = sha256_hex(read_file(opt.data));
+  std::vector<std::size_t> rows;
+  std::string held_out;
+  const json& tr = mlp.training;
+  if (tr.contains("data_sha256") && tr["data_sha256"] == data_sha) {
+    // The model's own training data: only its test split was not trained on.
+    const json& tc = tr.at("config");
+    const Split split = holdout_split(static_cast<Eigen::Index>(data.size()), tc.at("test_fraction").get<double>(),
+                                      tc.at("seed").get<std::uint64_t>());
+    for (Eigen::Index i : split.test) rows.push_back(static_cast<std::size_t>(i));
+    held_out = "the trainer's test split of the training data (seed " + tc.at("seed").dump() + ", test_fraction " +
+               tc.at("test_fraction").dump() + ")";
+  } else {
+    for (std::size_t i = 0; i < data.size(); ++i) rows.push_back(i);
+    held_out = "every row (the file is not the model's training data: its SHA-256 differs from training.data_sha256)";
+  }
+  if (rows.size() < opt.min_rows)
+    throw InputError(opt.data + ": " + std::to_string(rows.size()) + " held-out rows (" + held_out +
+                     "); calibrate needs at least " + std::to_string(opt.min_rows) + " (--min-rows)");
+
+  const int M = cfg.ensemble.M;
+  if (M < 2) throw InputError(opt.config + ": ensemble.M: calibrate needs at least 2 members for a spread, got " +
+                              std::to_string(M));
+  NetworkDynamics net(mlp);
+  std::vector<DropoutMask> masks(M);
+  for (auto& mk : masks) init_mask(mlp, mk);
+  // Everything in the body frame at the row's heading: along-track, cross-track, heading rate.
+  auto body = [](const Eigen::Vector3d& r, double th) {
+    const double c = std::cos(th), s = std::sin(th);
+    return Eigen::Vector3d(c * r[0] + s * r[1], -s * r[0] + c * r[1], r[2]);
+  };
+  std::vector<Eigen::Vector3d> rates(M), err(rows.size()), epi(rows.size()), phi(rows.size());
+  std::array<std::vector<double>, 3> e_j, v_j;
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const Example& ex = data[rows[r]];
+    const Vec3 x(ex.x, ex.y, ex.theta);
+    const Vec2 u(ex.v, ex.omega);
+    for (int k = 0; k < M; ++k) {
+      // Mask k of held-out row r: the controller's rule (seed, index, member) on its own stream.
+      Rng rng(cfg.ensemble.seed, static_cast<std::uint64_t>(Stream::Calibrate), static_cast<std::uint64_t>(rows[r]),
+              static_cast<std::uint64_t>(k + 1));
+      draw_mask(mlp, cfg.ensemble.dropout_p, rng, masks[k]);
+      net.set_mask(&masks[k]);
+      rates[k] = body(net.f(x, u), ex.theta);
+    }
+    Eigen::Vector3d mean, sd;
+    mean_and_std(rates, mean, sd);
+    err[r] = body(Eigen::Vector3d(ex.xdot, ex.ydot, ex.thetadot), ex.theta) - mean;
+    epi[r] = sd;
+    phi[r] = Eigen::Vector3d(1.0, ex.v * ex.v, ex.omega * ex.omega);
+    for (int j = 0; j < 3; ++j) {
+      e_j[j].push_back(err[r][j]);
+      v_j[j].push_back(sd[j] * sd[j]);
+    }
+  }
+  ResidualFit fit;
+  for (int j = 0; j < 3; ++j) {
+    const Eigen::Vector3d p = fit_residual_variance(e_j[j], v_j[j], phi);
+    fit.model.a[j] = p[0];
+    fit.model.b[j] = p[1];
+    fit.model.c[j] = p[2];
+  }
+  std::vector<Eigen::Vector3d> pred(rows.size());
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const Example& ex = data[rows[r]];
+    pred[r] = (epi[r].array().square() + fit.model.variance(ex.v, ex.omega).array()).sqrt();
+  }
+  fit.record = {{"data", opt.data},
+                {"data_sha256", data_sha},
+                {"rows", rows.size()},
+                {"held_out", held_out},
+                {"members", M},
+                {"dropout_p", cfg.ensemble.dropout_p},
+                {"mask_seed", cfg.ensemble.seed},
+                {"method", "maximum likelihood, per body-frame component j, of (logged rate - members' mean rate) ~ "
+                           "N(0, s_epi_j^2 + a_j + b_j v^2 + c_j omega^2), a, b, c >= 0"}};
+  std::ostringstream o;
+  o << std::setprecision(4) << "residual: " << rows.size() << " held-out rows of " << opt.data << ", " << held_out
+    << "\n  body frame (along, cross, heading): a = " << fmt3(fit.model.a, 4) << ", b_v2 = " << fmt3(fit.model.b, 4)
+    << ", c_omega2 = " << fmt3(fit.model.c, 4) << "\n  held-out (body frame), epistemic:  " << coverage_text(err, epi)
+    << "\n  held-out (body frame), predictive: " << coverage_text(err, pred) << "\n";
+  fit.text = o.str();
+  return fit;
+}
+
+struct ScaleFit {
+  Eigen::Vector3d scale;
+  double period = 0.0;
+  json record;
+  std::string text;
+};
+
+ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualModel& residual) {
+  const std::string net = network_sha256(mlp);
+  std::vector<Eigen::Vector3d> err, pred, epi;
+  std::array<std::vector<double>, 3> e_j, s_j;
+  std::set<long long> seeds;
+  std::set<std::string> goals, scenarios;
+  ScaleFit fit;
+  for (const std::string& dir : opt.runs) {
+    const std::string summary_path = dir + "/summary.json";
+    if (!std::filesystem::exists(summary_path)) throw InputError(dir + ": not a complete run directory (no summary.json)");
+    const json summary = read_json_file(summary_path);
+    if (!summary.contains("model") || !summary["model"].contains("network_sha256"))
+      throw InputError(summary_path + ": model.network_sha256: missing (the run predates calibration: rerun it)");
+    if (summary["model"]["network_sha256"] != net)
+      throw InputError(summary_path + ": model.network_sha256: the run used another network than " + opt.weights);
+    const json cfg = read_json_file(dir + "/config.json");
+    const double T = cfg.at("control").at("period").get<double>();
+    if (fit.period == 0.0) fit.period = T;
+    if (std::abs(T - fit.period) > 1e-12 * T)
+      throw InputError(dir + "/config.json: control.period: " + std::to_string(T) + " s, the other runs use " +
+                       std::to_string(fit.period) + " s (a scale is fitted at one period)");
+    const std::string cdir = dir + "/" + opt.controller;
+    const CsvTable unc = read_csv(cdir + "/uncertainty.csv", true);
+    const CsvTable cal = read_csv(cdir + "/calibration.csv", true);
+    const CsvTable traj = read_csv(cdir + "/trajectory.csv", true);
+    const CsvTable inp = read_csv(cdir + "/inputs.csv", true);
+    if (unc.rows.size() != cal.rows.size() || inp.rows.size() != cal.rows.size() || traj.rows.size() < cal.rows.size())
+      throw InputError(cdir + ": uncertainty.csv, calibration.csv, inputs.csv and trajectory.csv do not match in rows");
+    const char* comp[3] = {"x", "y", "theta"};
+    std::size_t ce[3], cs[3];
+    for (int j = 0; j < 3; ++j) {
+      ce[j] = cal.column(std::string("err_") + comp[j]);
+      cs[j] = unc.column(std::string("epistemic_std_") + comp[j]);
+    }
+    const std::size_t ustep = unc.column("step"), cstep = cal.column("step"), th = traj.column("theta");
+    const std::size_t cv = inp.column("v"), cw = inp.column("omega");
+    for (std::size_t i = 0; i < unc.rows.size(); ++i) {
+      if (unc.rows[i][ustep] != cal.rows[i][cstep])
+        throw InputError(cal.path + ":" + std::to_string(cal.line_numbers[i]) + ": step differs from uncertainty.csv");
+      Eigen::Vector3d e, s_epi;
+      for (int j = 0; j < 3; ++j) e[j] = cal.rows[i][ce[j]], s_epi[j] = unc.rows[i][cs[j]];
+      const Eigen::Vector3d q = residual_state_variance(residual, T, traj.rows[i][th], inp.rows[i][cv], inp.rows[i][cw]);
+      const Eigen::Vector3d s = (s_epi.array().square() + q.array()).sqrt();
+      err.push_back(e);
+      epi.push_back(s_epi);
+      pred.push_back(s);
+      for (int j = 0; j < 3; ++j) e_j[j].push_back(e[j]), s_j[j].push_back(s[j]);
+    }
+    seeds.insert(cfg.at("plant").at("seed").get<long long>());
+    goals.insert(cfg.at("scenario").at("goal").dump());
+    scenarios.insert(cfg.at("scenario").at("name").get<std::string>());
+  }
+  if (err.size() < opt.min_rows)
+    throw InputError("calibrate: --runs: " + std::to_string(err.size()) + " calibration steps in " +
+                     std::to_string(opt.runs.size()) + " runs; calibrate needs at least " + std::to_string(opt.min_rows) +
+                     " (--min-rows)");
+  for (int j = 0; j < 3; ++j) fit.scale[j] = fit_std_scale(e_j[j], s_j[j]);
+  if (!fit.scale.allFinite() || !(fit.scale.array() > 0).all())
+    throw InputError("calibrate: --runs: no usable steps (the reported spread is zero or not finite)");
+  std::vector<Eigen::Vector3d> calibrated(pred.size());
+  for (std::size_t i = 0; i < pred.size(); ++i) calibrated[i] = fit.scale.cwiseProduct(pred[i]);
+  json goal_list = json::array();
+  for (const auto& g : goals) goal_list.push_back(json::parse(g));
+  fit.record = {{"controller", opt.controller},
+                {"runs", opt.runs.size()},
+                {"scenarios", scenarios},
+                {"seeds", seeds},
+                {"goals", goal_list},
+                {"steps", err.size()},
+                {"method", "maximum likelihood of the realized next-state error ~ N(0, (c s_pred)^2) per component"}};
+  std::ostringstream o;
+  o << "scale: " << err.size() << " steps of " << opt.controller << " in " << opt.runs.size()
+    << " calibration runs, control period " << fit.period << " s\n"
+    << "  scale (x, y, theta) = " << fmt3(fit.scale, 4) << "\n"
+    << "  calibration runs, epistemic:  " << coverage_text(err, epi) << "\n"
+    << "  calibration runs, predictive: " << coverage_text(err, pred) << "\n"
+    << "  calibration runs, calibrated: " << coverage_text(err, calibrated) << " (in-sample)\n";
+  fit.text = o.str();
+  return fit;
+}
+
+}  // namespace
+
+std::string run_calibrate(const CalibrateOptions& opt) {
+  std::vector<std::string> ov = opt.overrides;
+  if (!opt.weights.empty()) ov.push_back("model.weights=" + opt.weights);
+  const ExperimentConfig cfg = load_experiment_config(opt.config, ov);
+  CalibrateOptions o = opt;
+  o.weights = cfg.weights;
+  Mlp mlp = load_mlp(cfg.weights);
+  check_kinematics_model(mlp, cfg.weights);
+  if (opt.data.empty() && opt.runs.empty()) throw InputError("calibrate: give --data (held-out rows) and/or --runs");
+  if (opt.controller != "dropout_mpc" && opt.controller != "neural_mpc")
+    throw InputError("calibrate: --controller: expected dropout_mpc or neural_mpc, got \"" + opt.controller + "\"");
+
+  UncertaintyCalibration cal;
+  std::string text;
+  if (!opt.data.empty()) {
+    const ResidualFit r = fit_residual(o, cfg, mlp);
+    cal.a = r.model.a;
+    cal.b = r.model.b;
+    cal.c = r.model.c;
+    cal.residual_fit = r.record;
+    text += r.text;
+  } else {
+    if (!mlp.calibration)
+      throw InputError(cfg.weights + ": has no residual to scale: give --data (held-out rows) as well as --runs");
+    cal = *mlp.calibration;  // keep the residual, refit the scale
+    text += "residual: kept from " + cfg.weights + "\n";
+  }
+  cal.network_sha256 = network_sha256(mlp);
+  cal.scale.resize(0);
+  cal.scale_fit = json();
+  if (!opt.runs.empty()) {
+    ResidualModel residual;
+    residual.a = cal.a, residual.b = cal.b, residual.c = cal.c;
+    const ScaleFit s = fit_scale(o, mlp, residual);
+    cal.scale = s.scale;
+    cal.scale_period = s.period;
+    cal.scale_fit = s.record;
+    text += s.text;
+  }
+  mlp.calibration = cal;
+  save_mlp(mlp, opt.out);
+  text += "calibrate: wrote " + opt.out + " (uncertainty.model supported: epistemic, predictive" +
+          std::string(cal.has_scale() ? ", calibrated" : "") + ")";
+  return text;
+}
+
+}  // namespace dmpc

@@ -1,0 +1,231 @@
+// `dropout_mpc calibrate` and uncertainty.model through the executable: what is fitted on what,
+// what a run then reports, and the refusals.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "dropout_mpc/util/csv.hpp"
+#include "dropout_mpc/util/rng.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+using nlohmann::json;
+
+// The shipped network without its calibration (an "older" weights file).
+std::string uncalibrated_weights(const std::string& dir) {
+  json w = json::parse(test::slurp(test::source_dir() + "/data/jackal_mlp.json"));
+  w.erase("calibration");
+  test::write_text(dir + "/w0.json", w.dump(1) + "\n");
+  return dir + "/w0.json";
+}
+
+// n rows of the plant's noise-free kinematics (unicycle with slip 0.95, 0.9) at random poses and
+// commands: data the shipped model was not trained on.
+std::string plant_dataset(const std::string& dir, int n) {
+  std::ostringstream o;
+  o << "x,y,theta,v,omega,xdot,ydot,thetadot\n";
+  Rng rng(5);
+  for (int i = 0; i < n; ++i) {
+    const double x = rng.uniform(-1, 2), y = rng.uniform(-1, 2), th = rng.uniform(-M_PI, M_PI);
+    const double v = rng.uniform(-1, 1), w = rng.uniform(-1.5, 1.5);
+    o << format_double(x) << "," << format_double(y) << "," << format_double(th) << "," << format_double(v) << ","
+      << format_double(w) << "," << format_double(0.95 * v * std::cos(th)) << "," << format_double(0.95 * v * std::sin(th))
+      << "," << format_double(0.9 * w) << "\n";
+  }
+  const std::string path = dir + "/plant" + std::to_string(n) + ".csv";
+  test::write_text(path, o.str());
+  return path;
+}
+
+json weights_json(const std::string& path) { return json::parse(test::slurp(path)); }
+
+std::string run_model(const std::string& run_dir) {
+  return json::parse(test::slurp(run_dir + "/dropout_mpc/metrics.json"))["uncertainty"]["model"].get<std::string>();
+}
+
+TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupportedModel) {
+  const std::string dir = test::temp_dir("calibrate");
+  const std::string w0 = uncalibrated_weights(dir), data = plant_dataset(dir, 600);
+  const std::string short_run = " --set scenario.max_time=2.0 --set ensemble.M=4 --set ensemble.threads=1";
+
+  // An older file: runs report the epistemic spread.
+  auto r = test::run_dmpc("run --config configs/calibration.json --weights " + w0 + " --out " + dir + "/r0" + short_run);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(run_model(dir + "/r0"), "epistemic");
+
+  // Residual only: every row is held out (not the model's training data).
+  r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + w0 + " --data " + data + " --out " + dir +
+                     "/w1.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("600 held-out rows"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("every row"), std::string::npos) << r.output;
+  const json w1 = weights_json(dir + "/w1.json");
+  ASSERT_TRUE(w1.contains("calibration"));
+  EXPECT_FALSE(w1["calibration"].contains("scale"));
+  EXPECT_EQ(w1["calibration"]["residual_fit"]["rows"], 600);
+  EXPECT_EQ(w1["calibration"]["residual_fit"]["members"], 10);
+  // The network is untouched: only the optional field was added.
+  json stripped = w1;
+  stripped.erase("calibration");
+  EXPECT_EQ(stripped, weights_json(w0));
+  // The shipped model is slower than the plant: the along-track residual grows with v^2.
+  EXPECT_GT(w1["calibration"]["residual"]["b_v2"][0].get<double>(), 0.01);
+
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w1.json --out " + dir + "/r1" + short_run);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(run_model(dir + "/r1"), "predictive");
+  EXPECT_EQ(test::slurp(dir + "/r0/dropout_mpc/trajectory.csv"), test::slurp(dir + "/r1/dropout_mpc/trajectory.csv"))
+      << "the reported std must not change the closed loop";
+
+  // Scale on two calibration runs (seeds 100, 101).
+  for (int seed : {100, 101}) {
+    r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w1.json --seed " +
+                       std::to_string(seed) + " --out " + dir + "/c" + std::to_string(seed) + short_run);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+  }
+  r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + dir + "/w1.json --runs " + dir + "/c100 " +
+                     dir + "/c101 --min-rows 10 --out " + dir + "/w2.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json w2 = weights_json(dir + "/w2.json");
+  ASSERT_TRUE(w2["calibration"].contains("scale"));
+  EXPECT_EQ(w2["calibration"]["residual"], w1["calibration"]["residual"]);  // kept
+  EXPECT_EQ(w2["calibration"]["scale_period"], 0.1);
+  EXPECT_EQ(w2["calibration"]["scale_fit"]["seeds"], json({100, 101}));
+  // scale_j = sqrt(mean e^2 / s_pred^2), recomputed from the runs' files.
+  const json& res = w1["calibration"]["residual"];
+  double sum[3] = {0, 0, 0};
+  int n = 0;
+  for (const char* run : {"/c100", "/c101"}) {
+    const std::string d = dir + run + "/dropout_mpc";
+    const auto unc = test::read_text_csv(d + "/uncertainty.csv"), cal = test::read_text_csv(d + "/calibration.csv");
+    const auto traj = test::read_text_csv(d + "/trajectory.csv"), inp = test::read_text_csv(d + "/inputs.csv");
+    for (std::size_t s = 0; s < cal.rows.size(); ++s, ++n) {
+      const double th = std::stod(traj.rows[s][4]), v = std::stod(inp.rows[s][2]), w = std::stod(inp.rows[s][3]);
+      double q[3];
+      for (int j = 0; j < 3; ++j)
+        q[j] = res["a"][j].get<double>() + res["b_v2"][j].get<double>() * v * v + res["c_omega2"][j].get<double>() * w * w;
+      const double c = std::cos(th), sn = std::sin(th);
+      const double rv[3] = {c * c * q[0] + sn * sn * q[1], sn * sn * q[0] + c * c * q[1], q[2]};
+      for (int j = 0; j < 3; ++j) {
+        const double e = std::stod(cal.rows[s][2 + j]), epi = std::stod(unc.rows[s][8 + j]);
+        sum[j] += e * e / (epi * epi + 0.01 * rv[j]);
+      }
+    }
+  }
+  for (int j = 0; j < 3; ++j)
+    EXPECT_NEAR(w2["calibration"]["scale"][j].get<double>(), std::sqrt(sum[j] / n), 1e-12) << j;
+
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --out " + dir + "/r2" + short_run);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(run_model(dir + "/r2"), "calibrated");
+  // Seed 0 and goal (1, 0, 0) were not among the calibration runs' seeds; seed 100 was, with that goal.
+  EXPECT_EQ(json::parse(test::slurp(dir + "/r2/dropout_mpc/metrics.json"))["calibration"]["scale_in_sample"], false);
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --seed 100 --out " + dir +
+                     "/r3" + short_run);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(json::parse(test::slurp(dir + "/r3/dropout_mpc/metrics.json"))["calibration"]["scale_in_sample"], true);
+  // Another control period: the scale does not apply, the default falls back to predictive ...
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --set control.period=0.2 --out " +
+                     dir + "/r4" + short_run);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(run_model(dir + "/r4"), "predictive");
+  // ... and asking for calibrated is refused.
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --set control.period=0.2 "
+                     "--set uncertainty.model=calibrated --out " + dir + "/r5" + short_run);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("uncertainty.model = \"calibrated\" was fitted at control.period = 0.1"), std::string::npos)
+      << r.output;
+  // Any model may be asked for explicitly.
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --set uncertainty.model=epistemic "
+                     "--out " + dir + "/r6" + short_run);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(run_model(dir + "/r6"), "epistemic");
+  EXPECT_EQ(test::slurp(dir + "/r0/dropout_mpc/uncertainty.csv"), test::slurp(dir + "/r6/dropout_mpc/uncertainty.csv"));
+}
+
+TEST(Calibrate, TheModelsOwnTrainingDataContributesOnlyItsTestSplit) {
+  const std::string dir = test::temp_dir("calibrate_split");
+  const std::string data = plant_dataset(dir, 400);
+  auto r = test::run_dmpc("train --data " + data + " --config configs/train.json --epochs 2 --out " + dir + "/w.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const long long n_test = weights_json(dir + "/w.json")["training"]["n_test"].get<long long>();
+  EXPECT_EQ(n_test, 80);
+  r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + dir + "/w.json --data " + data +
+                     " --min-rows 50 --out " + dir + "/wc.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("80 held-out rows"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the trainer's test split"), std::string::npos) << r.output;
+  // The default minimum is 200 held-out rows: 80 are refused.
+  r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + dir + "/w.json --data " + data +
+                     " --out " + dir + "/wc2.json");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("80 held-out rows"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("needs at least 200"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/wc2.json"));
+}
+
+struct Bad {
+  const char* name;
+  std::string args;      // DIR, W0 (uncalibrated), W1 (calibrated) and DATA are substituted
+  const char* expected;  // substring of the one-line error
+};
+
+TEST(Calibrate, BadInputGetsOneLineAndExit2) {
+  const std::string dir = test::temp_dir("calibrate_bad");
+  const std::string w0 = uncalibrated_weights(dir), data = plant_dataset(dir, 300);
+  ASSERT_EQ(test::run_dmpc("calibrate --config configs/calibration.json --weights " + w0 + " --data " + data + " --out " +
+                           dir + "/w1.json").exit_code, 0);
+  // A run with another network (one bias changed) than W1's.
+  json other = weights_json(w0);
+  other["layers"][1]["bias"][0] = other["layers"][1]["bias"][0].get<double>() + 1e-3;
+  test::write_text(dir + "/other.json", other.dump(1));
+  ASSERT_EQ(test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/other.json --out " + dir +
+                           "/other_run --set scenario.max_time=1.0 --set ensemble.M=3").exit_code, 0);
+  // A calibration copied onto another network.
+  json wrong = other;
+  wrong["calibration"] = weights_json(dir + "/w1.json")["calibration"];
+  test::write_text(dir + "/wrong.json", wrong.dump(1));
+  const std::vector<Bad> cases = {
+      {"NothingToFit", "calibrate --config configs/calibration.json --weights W0 --out DIR/o.json", "give --data"},
+      {"TooFewRows", "calibrate --config configs/calibration.json --weights W0 --data DATA --min-rows 301 --out DIR/o.json",
+       "300 held-out rows"},
+      {"ScaleWithoutResidual",
+       "calibrate --config configs/calibration.json --weights W0 --runs DIR/other_run --out DIR/o.json", "has no residual"},
+      {"RunOfAnotherNetwork",
+       "calibrate --config configs/calibration.json --weights W1 --runs DIR/other_run --min-rows 1 --out DIR/o.json",
+       "model.network_sha256: the run used another network"},
+      {"NotARunDirectory", "calibrate --config configs/calibration.json --weights W1 --runs DIR --out DIR/o.json",
+       "not a complete run directory"},
+      {"MissingDataFile", "calibrate --config configs/calibration.json --weights W0 --data DIR/none.csv --out DIR/o.json",
+       "none.csv"},
+      {"OneMember", "calibrate --config configs/calibration.json --weights W0 --data DATA --set ensemble.M=1 --out DIR/o.json",
+       "ensemble.M: calibrate needs at least 2 members"},
+      {"PredictiveWithoutCalibration",
+       "run --config configs/calibration.json --weights W0 --set uncertainty.model=predictive --out DIR/o",
+       "uncertainty.model = \"predictive\" needs a calibration"},
+      {"UnknownModel", "run --config configs/calibration.json --set uncertainty.model=aleatoric --out DIR/o",
+       "uncertainty.model: expected one of"},
+      {"CalibrationOfAnotherNetwork", "run --config configs/calibration.json --weights DIR/wrong.json --out DIR/o",
+       "calibration.network_sha256: fitted for another network"},
+  };
+  for (const Bad& c : cases) {
+    std::string a = c.args;
+    for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
+             {"DIR", dir}, {"W0", w0}, {"W1", dir + "/w1.json"}, {"DATA", data}}) {
+      for (std::size_t p = a.find(key); p != std::string::npos; p = a.find(key, p + value.size())) a.replace(p, key.size(), value);
+    }
+    const auto r = test::run_dmpc(a);
+    EXPECT_EQ(r.exit_code, 2) << c.name << ": " << r.output;
+    EXPECT_NE(r.output.find(c.expected), std::string::npos) << c.name << ": " << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << c.name << ": " << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/o.json")) << c.name;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/o")) << c.name;
+  }
+}
+
+}  // namespace
+}  // namespace dmpc
