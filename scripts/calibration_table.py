@@ -1,0 +1,102 @@
+#!/usr/bin/python3
+"""Markdown tables of the uncertainty calibration of a sweep over uncertainty.model.
+
+    /usr/bin/python3 scripts/calibration_table.py SWEEP_DIR
+
+SWEEP_DIR/<scenario>/<job>/ are run directories. Per scenario (and both pooled), controller and
+uncertainty.model: the share of steps whose realized next state lies within 1 and 2 reported
+std of the predicted mean, and the mean Gaussian NLL, per component (x, y, theta), pooled over
+the runs' steps. Brackets: 95 % percentile-bootstrap intervals over the runs (seeds), 2000
+resamples, numpy seed 0. Then issue 12's target check for Dropout MPC over both scenarios.
+"""
+import glob
+import json
+import os
+import sys
+
+import numpy as np
+
+MODELS = ("epistemic", "predictive", "calibrated")
+CONTROLLERS = ("dropout_mpc", "neural_mpc")
+
+
+def load(sweep):
+    runs = []  # (scenario, model, seed, controller, steps[3], in1[3], in2[3], nll_sum[3])
+    for cfg_path in sorted(glob.glob(os.path.join(sweep, "*", "*", "config.json"))):
+        d = os.path.dirname(cfg_path)
+        if not os.path.isfile(os.path.join(d, "summary.json")):
+            continue
+        with open(cfg_path) as f:
+            cfg = json.load(f)
+        for ctrl in CONTROLLERS:
+            with open(os.path.join(d, ctrl, "metrics.json")) as f:
+                c = json.load(f)["calibration"]
+            n = np.array(c["steps"], float)
+            val = lambda k: np.nan_to_num(np.array([np.nan if v is None else v for v in c[k]], float)) * n
+            runs.append((cfg["scenario"]["name"], c["model"], cfg["plant"]["seed"], ctrl, n,
+                         val("coverage_1sigma"), val("coverage_2sigma"), val("mean_nll")))
+    if not runs:
+        sys.exit(f"calibration_table.py: {sweep}: no finished runs")
+    return runs
+
+
+def pooled(rows, rng):
+    """Pooled (1-sigma, 2-sigma, NLL) per component and their bootstrap intervals over the rows."""
+    n = np.array([r[4] for r in rows])
+    stats = [np.array([r[k] for r in rows]) for k in (5, 6, 7)]
+    point = [s.sum(0) / n.sum(0) for s in stats]
+    idx = rng.integers(0, len(rows), size=(2000, len(rows)))
+    boot = [np.array([s[i].sum(0) / n[i].sum(0) for i in idx]) for s in stats]
+    lo = [np.percentile(b, 2.5, axis=0) for b in boot]
+    hi = [np.percentile(b, 97.5, axis=0) for b in boot]
+    return point, lo, hi, int(n.sum(0)[0])
+
+
+def main():
+    if len(sys.argv) != 2:
+        sys.exit("usage: calibration_table.py SWEEP_DIR")
+    runs = load(sys.argv[1])
+    rng = np.random.default_rng(0)
+    scenarios = sorted({r[0] for r in runs})
+    seeds = sorted({r[2] for r in runs})
+    print(f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} per cell); pooled over the runs' steps; "
+          "[95 % bootstrap interval over runs]. A calibrated Gaussian std gives 0.683 and 0.954.\n")
+    print("| scenario | controller | uncertainty.model | steps | within 1 std (x, y, theta) | "
+          "within 2 std (x, y, theta) | mean NLL (x, y, theta) |")
+    print("|---|---|---|---|---|---|---|")
+    results = {}
+    for sc in scenarios + ["both"]:
+        for ctrl in CONTROLLERS:
+            for model in MODELS:
+                rows = [r for r in runs if (sc == "both" or r[0] == sc) and r[3] == ctrl and r[1] == model]
+                if not rows:
+                    continue
+                point, lo, hi, steps = pooled(rows, rng)
+                results[(sc, ctrl, model)] = (point, lo, hi)
+                cells = []
+                for k in range(3):
+                    fmt = "{:.2f}" if k < 2 else "{:.2f}"
+                    cells.append(", ".join(f"{fmt.format(point[k][j])} [{fmt.format(lo[k][j])}, {fmt.format(hi[k][j])}]"
+                                           for j in range(3)))
+                name = {"dropout_mpc": "Dropout MPC", "neural_mpc": "neural MPC"}[ctrl]
+                print(f"| {sc} | {name} | {model} | {steps} | " + " | ".join(cells) + " |")
+    print("\nIssue 12's target for Dropout MPC over both scenarios "
+          "(1 std: 0.68 +- 0.07, 2 std: 0.95 +- 0.03 per component; NLL below epistemic):\n")
+    print("| uncertainty.model | 1 std in [0.61, 0.75] (x, y, theta) | 2 std in [0.92, 0.98] (x, y, theta) | "
+          "NLL below epistemic (x, y, theta) |")
+    print("|---|---|---|---|")
+    base = results.get(("both", "dropout_mpc", "epistemic"))
+    for model in MODELS:
+        r = results.get(("both", "dropout_mpc", model))
+        if r is None:
+            continue
+        p = r[0]
+        ok1 = ", ".join("yes" if 0.61 <= v <= 0.75 else "no" for v in p[0])
+        ok2 = ", ".join("yes" if 0.92 <= v <= 0.98 else "no" for v in p[1])
+        ok3 = "-" if base is None or model == "epistemic" else ", ".join(
+            "yes" if v < b else "no" for v, b in zip(p[2], base[0][2]))
+        print(f"| {model} | {ok1} | {ok2} | {ok3} |")
+
+
+if __name__ == "__main__":
+    main()
