@@ -168,6 +168,32 @@ TEST(Calibrate, TheModelsOwnTrainingDataContributesOnlyItsTestSplit) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/wc2.json"));
 }
 
+// data/README.md's commands reproduce the shipped model's calibration field: the training data
+// regenerated, the calibration runs of configs/calibration_runs.json, then calibrate.
+TEST(ShippedModel, ItsCalibrationIsReproducedByTheDocumentedCommands) {
+  const std::string dir = test::temp_dir("shipped_calibration");
+  auto r = test::run_dmpc("generate-data --config configs/datagen.json --out " + dir + "/jackal_sim.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc("sweep --config configs/calibration_runs.json --out " + dir + "/runs --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + uncalibrated_weights(dir) + " --data " +
+                     dir + "/jackal_sim.csv --runs " + dir + "/runs/calibration/*/ --out " + dir + "/w.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json got = weights_json(dir + "/w.json")["calibration"];
+  const json shipped = weights_json(test::source_dir() + "/data/jackal_mlp.json")["calibration"];
+  EXPECT_EQ(got["network_sha256"], shipped["network_sha256"]);
+  EXPECT_EQ(got["residual_fit"]["rows"], 8726);
+  EXPECT_EQ(got["scale_fit"]["runs"], 50);
+  EXPECT_EQ(got["scale_fit"]["steps"], shipped["scale_fit"]["steps"]);
+  auto near = [](const json& a, const json& b, const std::string& what) {
+    ASSERT_EQ(a.size(), b.size()) << what;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      EXPECT_NEAR(a[i].get<double>(), b[i].get<double>(), 1e-9 * std::abs(b[i].get<double>()) + 1e-15) << what << i;
+  };
+  for (const char* k : {"a", "b_v2", "c_omega2"}) near(got["residual"][k], shipped["residual"][k], k);
+  near(got["scale"], shipped["scale"], "scale");
+}
+
 struct Bad {
   const char* name;
   std::string args;      // DIR, W0 (uncalibrated), W1 (calibrated) and DATA are substituted
