@@ -44,13 +44,45 @@ void setup_generate_data(CLI::App& app) {
   sub->callback([opt] { std::cerr << dmpc::run_generate_data(*opt) << "\n"; });
 }
 
+void add_segmentation_options(CLI::App* sub, dmpc::DatasetSettings& st) {
+  sub->add_option("--max-gap", st.max_gap, "a longer step [s] starts a new segment (default: --gap-factor x median step)");
+  sub->add_option("--gap-factor", st.gap_factor, "default gap threshold as a multiple of the median step (default 2.5)");
+  sub->add_option("--max-speed", st.max_speed, "outlier bound on the implied speed [m/s] (default: largest |v| + 0.5)");
+  sub->add_option("--max-turn", st.max_turn, "outlier bound on the implied turn rate [rad/s] (default: largest |omega| + 1)");
+  sub->add_option("--max-spike", st.max_spike, "longest run of poses dropped as one spike (default 3)");
+  sub->add_option("--min-examples", st.min_examples, "fewer usable examples is an error (default 50)");
+}
+
 void setup_dataset(CLI::App& app) {
   auto opt = std::make_shared<dmpc::DatasetOptions>();
   auto* sub = app.add_subcommand("dataset", "Turn a robot log t,x,y,theta,v,omega into training examples");
   sub->add_option("--log", opt->log, "pose log CSV")->required();
   sub->add_option("--out", opt->out, "output CSV")->required();
-  sub->add_option("--max-gap", opt->max_gap, "a longer time step [s] starts a new segment")->default_val(0.1);
+  add_segmentation_options(sub, opt->settings);
+  sub->add_option("--window", opt->settings.window,
+                  "poses per target: 2 = difference quotient (default), 4, 6, ... local quadratic fit");
+  sub->add_option("--settle", opt->settings.settle, "no example within this time [s] after a command change (default 0)");
   sub->callback([opt] { std::cerr << dmpc::run_dataset(*opt) << "\n"; });
+}
+
+void setup_fit_plant(CLI::App& app) {
+  auto opt = std::make_shared<dmpc::FitPlantOptions>();
+  auto* sub = app.add_subcommand("fit-plant", "Fit the unicycle with slip and its noise to a robot log; write a plant config fragment");
+  sub->add_option("--log", opt->log, "pose log CSV t,x,y,theta,v,omega")->required();
+  sub->add_option("--out", opt->out, "output JSON fragment {\"plant\": {...}}")->required();
+  sub->add_option("--plant-dt", opt->plant_dt, "plant step the noise std is stated for (default 0.01 s)");
+  sub->add_option("--settle", opt->settle, "fit on rows at least this long [s] after a command change (default 1)");
+  add_segmentation_options(sub, opt->settings);
+  sub->callback([opt] { std::cout << dmpc::run_fit_plant(*opt) << "\n"; });
+}
+
+void setup_evaluate(CLI::App& app) {
+  auto opt = std::make_shared<dmpc::EvaluateOptions>();
+  auto* sub = app.add_subcommand("evaluate", "Test-split MSE of a network against the zero and unicycle-with-slip baselines");
+  sub->add_option("--weights", opt->weights, "weights file")->required();
+  sub->add_option("--data", opt->data, "the dataset CSV it was trained on")->required();
+  sub->add_option("--out", opt->out, "JSON report");
+  sub->callback([opt] { std::cout << dmpc::run_evaluate(*opt) << "\n"; });
 }
 
 void setup_train(CLI::App& app) {
@@ -235,6 +267,8 @@ int main(int argc, char** argv) {
   setup_summarize(app);
   setup_audit(app);
   setup_calibrate(app);
+  setup_fit_plant(app);
+  setup_evaluate(app);
   dmpc::install_interrupt_handlers();
   try {
     app.parse(argc, argv);

@@ -1,5 +1,9 @@
 #include "dropout_mpc/data/dataset.hpp"
 
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
@@ -27,6 +31,150 @@ DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double 
                           wrap_angle(b.theta - a.theta) / h});
   }
   return st;
+}
+
+namespace {
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Slope at t0 of the least-squares polynomial of degree <= 2 through (t_j, y_j).
+double local_slope(const std::vector<double>& t, const std::vector<double>& y, double t0) {
+  const int n = static_cast<int>(t.size());
+  const int deg = std::min(2, n - 1);
+  Eigen::MatrixXd A(n, deg + 1);
+  Eigen::VectorXd b(n);
+  double scale = 0.0;
+  for (int j = 0; j < n; ++j) scale = std::max(scale, std::abs(t[j] - t0));
+  for (int j = 0; j < n; ++j) {
+    const double s = (t[j] - t0) / scale;  // scaled for a well-conditioned fit
+    for (int d = 0; d <= deg; ++d) A(j, d) = std::pow(s, d);
+    b[j] = y[j];
+  }
+  const Eigen::VectorXd c = A.colPivHouseholderQr().solve(b);
+  return c[1] / scale;
+}
+
+}  // namespace
+
+std::vector<Example> build_dataset(const std::vector<PoseSample>& log, const DatasetSettings& set,
+                                   const std::string& origin, DatasetReport& rep) {
+  rep = DatasetReport{};
+  rep.samples = log.size();
+  if (log.size() < 2) throw InputError(origin + ": " + std::to_string(log.size()) + " sample(s); a dataset needs steps");
+  if (set.window < 2 || set.window % 2) throw InputError("--window: expected an even number of poses >= 2");
+  std::vector<double> steps;
+  double vmax = 0.0, wmax = 0.0;
+  for (std::size_t i = 0; i < log.size(); ++i) {
+    if (i) steps.push_back(log[i].t - log[i - 1].t);
+    vmax = std::max(vmax, std::abs(log[i].v));
+    wmax = std::max(wmax, std::abs(log[i].omega));
+  }
+  rep.median_step = median_of(steps);
+  rep.max_gap = set.max_gap > 0 ? set.max_gap : set.gap_factor * rep.median_step;
+  rep.max_speed = set.max_speed > 0 ? set.max_speed : vmax + set.speed_margin;
+  rep.max_turn = set.max_turn > 0 ? set.max_turn : wmax + set.turn_margin;
+
+  auto within = [&](const PoseSample& a, const PoseSample& b) {
+    const double h = b.t - a.t;
+    return std::hypot(b.x - a.x, b.y - a.y) <= rep.max_speed * h && std::abs(wrap_angle(b.theta - a.theta)) <= rep.max_turn * h;
+  };
+  // 1. Segments of kept poses: split at gaps and at jumps; drop spikes.
+  std::vector<std::vector<std::size_t>> segments(1, {0});
+  for (std::size_t j = 1; j < log.size();) {
+    const std::size_t k = segments.back().back();
+    if (log[j].t - log[k].t > rep.max_gap) {
+      ++rep.gaps;
+      segments.push_back({j++});
+      continue;
+    }
+    if (within(log[k], log[j])) {
+      segments.back().push_back(j++);
+      continue;
+    }
+    std::size_t skip = 0;
+    for (std::size_t m = 1; m <= static_cast<std::size_t>(set.max_spike) && j + m < log.size(); ++m) {
+      if (log[j + m].t - log[k].t > rep.max_gap) break;
+      if (within(log[k], log[j + m])) {
+        skip = m;
+        break;
+      }
+    }
+    if (skip) {
+      rep.outlier_poses += skip;
+      j += skip;
+    } else {
+      ++rep.outlier_splits;
+      segments.push_back({j++});
+    }
+  }
+  rep.segments = segments.size();
+
+  // 2. Targets within each segment.
+  std::vector<Example> out;
+  const int half = set.window / 2;
+  std::vector<double> tw, xw, yw, hw;
+  for (std::size_t si = 0; si < segments.size(); ++si) {
+    const auto& seg = segments[si];
+    const int n = static_cast<int>(seg.size());
+    ++rep.segment_ends;  // the last pose has no step after it
+    double since = log[seg[0]].t;  // when the current command began (or the segment)
+    for (int i = 0; i + 1 < n; ++i) {
+      if (i > 0 && (log[seg[i - 1]].v != log[seg[i]].v || log[seg[i - 1]].omega != log[seg[i]].omega))
+        since = log[seg[i]].t;
+      if (i - half + 1 < 0 || i + half > n - 1) {
+        ++rep.window_short;
+        continue;
+      }
+      const PoseSample& a = log[seg[i]];
+      const PoseSample& b = log[seg[i + 1]];
+      bool same = true;
+      for (int j = i - half + 1; j <= i + half - 1; ++j)
+        same = same && log[seg[j]].v == a.v && log[seg[j]].omega == a.omega;
+      if (!same) {
+        ++rep.command_changes;
+        continue;
+      }
+      if (a.t - since < set.settle) {
+        ++rep.unsettled;
+        continue;
+      }
+      Example e{a.x, a.y, wrap_angle(a.theta), a.v, a.omega, 0, 0, 0};
+      if (half == 1) {
+        const double h = b.t - a.t;
+        e.xdot = (b.x - a.x) / h;
+        e.ydot = (b.y - a.y) / h;
+        e.thetadot = wrap_angle(b.theta - a.theta) / h;
+      } else {
+        tw.clear(), xw.clear(), yw.clear(), hw.clear();
+        for (int j = i - half + 1; j <= i + half; ++j) {
+          const PoseSample& p = log[seg[j]];
+          tw.push_back(p.t);
+          xw.push_back(p.x);
+          yw.push_back(p.y);
+          hw.push_back(a.theta + wrap_angle(p.theta - a.theta));
+        }
+        // Unwrap along the window so that a turn through +-pi stays continuous.
+        for (std::size_t j = 1; j < hw.size(); ++j) hw[j] = hw[j - 1] + wrap_angle(hw[j] - hw[j - 1]);
+        const double tm = 0.5 * (a.t + b.t);
+        e.xdot = local_slope(tw, xw, tm);
+        e.ydot = local_slope(tw, yw, tm);
+        e.thetadot = local_slope(tw, hw, tm);
+      }
+      out.push_back(e);
+      rep.example_segment.push_back(si);
+      rep.example_step.push_back(b.t - a.t);
+      rep.example_settled.push_back(a.t - since);
+    }
+  }
+  rep.examples = out.size();
+  if (out.size() < set.min_examples)
+    throw InputError(origin + ": " + std::to_string(out.size()) + " usable examples of " + std::to_string(log.size()) +
+                     " rows; a model needs at least " + std::to_string(set.min_examples) + " (--min-examples)");
+  return out;
 }
 
 std::vector<PoseSample> read_pose_log(const std::string& path) { return pose_log_from_table(read_csv(path)); }

@@ -52,11 +52,10 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
   if (tr.contains("data_sha256") && tr["data_sha256"] == data_sha) {
     // The model's own training data: only its test split was not trained on.
     const json& tc = tr.at("config");
-    const Split split = holdout_split(static_cast<Eigen::Index>(data.size()), tc.at("test_fraction").get<double>(),
-                                      tc.at("seed").get<std::uint64_t>());
+    const Split split = model_holdout_split(tc, static_cast<Eigen::Index>(data.size()));
     for (Eigen::Index i : split.test) rows.push_back(static_cast<std::size_t>(i));
-    held_out = "the trainer's test split of the training data (seed " + tc.at("seed").dump() + ", test_fraction " +
-               tc.at("test_fraction").dump() + ")";
+    held_out = "the trainer's test split of the training data (" + tc.value("split", std::string("random")) +
+               ", seed " + tc.at("seed").dump() + ", test_fraction " + tc.at("test_fraction").dump() + ")";
   } else {
     for (std::size_t i = 0; i < data.size(); ++i) rows.push_back(i);
     held_out = "every row (the file is not the model's training data: its SHA-256 differs from training.data_sha256)";

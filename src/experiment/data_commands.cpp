@@ -1,5 +1,6 @@
 #include "dropout_mpc/experiment/data_commands.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -9,6 +10,8 @@
 
 #include "dropout_mpc/data/datagen.hpp"
 #include "dropout_mpc/data/dataset.hpp"
+#include "dropout_mpc/data/kinematic_fit.hpp"
+#include "dropout_mpc/mpc/dynamics.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/model/trainer.hpp"
 #include "dropout_mpc/util/config_json.hpp"
@@ -33,16 +36,129 @@ std::string run_generate_data(const GenerateDataOptions& opt) {
 }
 
 std::string run_dataset(const DatasetOptions& opt) {
-  if (!(opt.max_gap > 0.0)) throw InputError("--max-gap: expected a positive number of seconds");
+  const DatasetSettings& set = opt.settings;
+  if (set.max_gap < 0 || set.max_speed < 0 || set.max_turn < 0)
+    throw InputError("dataset: --max-gap, --max-speed and --max-turn expect positive numbers (0 or unset: from the log)");
+  if (!(set.gap_factor > 1.0)) throw InputError("--gap-factor: expected a number > 1 (a multiple of the median step)");
   const auto log = read_pose_log(opt.log);
-  std::vector<Example> data;
-  const DifferenceStats st = difference_quotients(log, opt.max_gap, data);
-  if (data.empty()) throw InputError(opt.log + ": no two consecutive samples within --max-gap; no examples");
+  DatasetReport r;
+  const std::vector<Example> data = build_dataset(log, set, opt.log, r);
   write_dataset(data, opt.out);
   std::ostringstream msg;
-  msg << "dataset: wrote " << data.size() << " examples from " << log.size() << " samples in " << st.segments
-      << " segment(s) (" << st.gaps << " gap(s) > " << opt.max_gap << " s) to " << opt.out;
+  msg << std::setprecision(3) << "dataset: wrote " << data.size() << " examples from " << r.samples << " rows of "
+      << opt.log << " to " << opt.out << "; " << r.segments << " segments: " << r.gaps << " gap splits (step > "
+      << r.max_gap << " s" << (set.max_gap > 0 ? "" : " = " + format_double(set.gap_factor) + " x median step") << " "
+      << r.median_step << " s), " << r.outlier_splits << " outlier splits; outlier bounds " << r.max_speed << " m/s, "
+      << r.max_turn << " rad/s" << (set.max_speed > 0 && set.max_turn > 0 ? "" : " (largest command + margin)")
+      << "; rows without an example: " << r.segment_ends << " segment ends, " << r.outlier_poses
+      << " outlier poses dropped, " << r.window_short << " windows leaving a segment, " << r.command_changes
+      << " windows spanning a command change, " << r.unsettled << " within " << set.settle
+      << " s of a command change; targets: "
+      << (set.window == 2 ? std::string("difference quotients")
+                          : "local quadratic fit over " + std::to_string(set.window) + " poses");
   return msg.str();
+}
+
+std::string run_fit_plant(const FitPlantOptions& opt) {
+  if (opt.settings.window != 2)
+    throw InputError("fit-plant: --window: the noise split needs difference quotients (window 2)");
+  if (opt.settings.settle != 0) throw InputError("fit-plant: use --settle, not the dataset's settle");
+  if (!(opt.plant_dt > 0)) throw InputError("fit-plant: --plant-dt: expected a positive step [s]");
+  const auto log = read_pose_log(opt.log);
+  DatasetReport rep;
+  const std::vector<Example> all = build_dataset(log, opt.settings, opt.log, rep);
+  std::vector<Example> data;
+  std::vector<std::size_t> seg;
+  std::vector<double> h;
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (rep.example_settled[i] >= opt.settle) {
+      data.push_back(all[i]);
+      seg.push_back(rep.example_segment[i]);
+      h.push_back(rep.example_step[i]);
+    }
+  if (data.size() < opt.settings.min_examples)
+    throw InputError(opt.log + ": " + std::to_string(data.size()) + " settled examples (>= " + format_double(opt.settle) +
+                     " s after a command change); fit-plant needs at least " + std::to_string(opt.settings.min_examples));
+  const SlipFit fit = fit_unicycle_slip(data);
+  std::vector<Eigen::Vector3d> pred, pred_all;
+  for (const auto& e : data) pred.push_back(unicycle_rates(fit, e));
+  for (const auto& e : all) pred_all.push_back(unicycle_rates(fit, e));
+  const FitQuality q = fit_quality(data, pred), qa = fit_quality(all, pred_all);
+  const NoiseSplit ns = split_residual_noise(data, pred, seg, h, opt.plant_dt);
+  auto vec = [](const Eigen::Vector3d& v) { return std::vector<double>{v[0], v[1], v[2]}; };
+  const json fragment = {{"plant",
+                          {{"dt", opt.plant_dt},
+                           {"slip_v", fit.slip_v},
+                           {"slip_omega", fit.slip_omega},
+                           {"noise_std", vec(ns.process_std)}}}};
+  write_file_atomic(opt.out, fragment.dump(2) + "\n");
+  std::ostringstream o;
+  o << std::setprecision(3) << "fit-plant: " << data.size() << " settled of " << all.size()
+    << " difference-quotient examples of " << opt.log << " (" << rep.segments << " segments; settled: >= "
+    << opt.settle << " s after a command change)\n"
+    << "  slip_v = " << fit.slip_v << ", slip_omega = " << fit.slip_omega << "\n"
+    << "  fit on the settled rows (xdot, ydot, thetadot): R^2 = " << q.r2[0] << ", " << q.r2[1] << ", " << q.r2[2]
+    << "; MSE = " << q.mse[0] << ", " << q.mse[1] << ", " << q.mse[2] << "; residual std = " << ns.residual_std[0] << ", "
+    << ns.residual_std[1] << ", " << ns.residual_std[2] << "\n"
+    << "  on every row: R^2 = " << qa.r2[0] << ", " << qa.r2[1] << ", " << qa.r2[2] << "; MSE = " << qa.mse[0] << ", "
+    << qa.mse[1] << ", " << qa.mse[2] << "\n"
+    << "  residual split over " << ns.pairs << " neighbouring pairs: pose noise std " << ns.pose_std[0] << " m, "
+    << ns.pose_std[1] << " m, " << ns.pose_std[2] << " rad; process noise std at plant.dt " << opt.plant_dt << " s: "
+    << ns.process_std[0] << ", " << ns.process_std[1] << ", " << ns.process_std[2] << " (plant.noise_std)\n"
+    << "fit-plant: wrote " << opt.out << " (a plant config fragment; the simulated plant has no pose noise)";
+  return o.str();
+}
+
+std::string run_evaluate(const EvaluateOptions& opt) {
+  const Mlp mlp = load_mlp(opt.weights);
+  check_kinematics_model(mlp, opt.weights);
+  const std::string text = read_file(opt.data);
+  const auto data = dataset_from_table(parse_csv(text, opt.data));
+  if (!mlp.training.contains("data_sha256") || mlp.training["data_sha256"] != sha256_hex(text))
+    throw InputError(opt.data + ": not the data " + opt.weights +
+                     " was trained on (SHA-256 differs from training.data_sha256): evaluate reproduces its split");
+  const Split split = model_holdout_split(mlp.training.at("config"), static_cast<Eigen::Index>(data.size()));
+  std::vector<Example> train, test;
+  for (Eigen::Index i : split.train) train.push_back(data[static_cast<std::size_t>(i)]);
+  for (Eigen::Index i : split.test) test.push_back(data[static_cast<std::size_t>(i)]);
+  const SlipFit slip = fit_unicycle_slip(train);
+  NetworkDynamics net(mlp);
+  std::vector<Eigen::Vector3d> p_net, p_uni, p_zero(test.size(), Eigen::Vector3d::Zero());
+  for (const auto& e : test) {
+    p_net.push_back(net.f(Vec3(e.x, e.y, e.theta), Vec2(e.v, e.omega)));
+    p_uni.push_back(unicycle_rates(slip, e));
+  }
+  const FitQuality qn = fit_quality(test, p_net), qu = fit_quality(test, p_uni), qz = fit_quality(test, p_zero);
+  auto vec = [](const Eigen::Vector3d& v) { return std::vector<double>{v[0], v[1], v[2]}; };
+  const std::string kind = mlp.training["config"].value("split", std::string("random"));
+  const json report = {
+      {"weights", opt.weights},
+      {"data", opt.data},
+      {"split", kind},
+      {"n_train", train.size()},
+      {"n_test", test.size()},
+      {"outputs", {"xdot", "ydot", "thetadot"}},
+      {"network", {{"test_mse", vec(qn.mse)}, {"test_r2", vec(qn.r2)}}},
+      {"unicycle_slip", {{"slip_v", slip.slip_v}, {"slip_omega", slip.slip_omega}, {"test_mse", vec(qu.mse)},
+                         {"test_r2", vec(qu.r2)}}},
+      {"zero", {{"test_mse", vec(qz.mse)}, {"test_r2", vec(qz.r2)}}}};
+  if (!opt.out.empty()) write_file_atomic(opt.out, report.dump(2) + "\n");
+  std::ostringstream o;
+  o << std::setprecision(4) << "evaluate: " << opt.weights << " on the " << kind << " split of " << opt.data << " ("
+    << train.size() << " train / " << test.size() << " test rows); test MSE (xdot, ydot, thetadot), R^2:\n";
+  auto row = [&](const char* name, const FitQuality& q) {
+    o << "  " << std::left << std::setw(34) << name << q.mse[0] << ", " << q.mse[1] << ", " << q.mse[2] << "   R^2 "
+      << q.r2[0] << ", " << q.r2[1] << ", " << q.r2[2] << "\n";
+  };
+  row("network (full)", qn);
+  std::ostringstream uni;
+  uni << std::setprecision(3) << "unicycle, slip " << slip.slip_v << ", " << slip.slip_omega;
+  row(uni.str().c_str(), qu);
+  row("zero", qz);
+  std::string text_out = o.str();
+  if (!opt.out.empty()) text_out += "evaluate: wrote " + opt.out;
+  else text_out.pop_back();
+  return text_out;
 }
 
 std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
@@ -53,10 +169,14 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   const TrainOptions to = train_options_from_json(cfg, opt.config.empty() ? "(train defaults)" : opt.config);
   const std::string text = read_file(opt.data);  // read once: hashed and parsed
   const auto data = dataset_from_table(parse_csv(text, opt.data));
-  Eigen::MatrixXd X(data.size(), 5), Y(data.size(), 3);
+  // The network's inputs are the dataset columns named by the config's "inputs", in its order.
+  Eigen::MatrixXd X(data.size(), static_cast<Eigen::Index>(to.inputs.size())), Y(data.size(), 3);
   for (std::size_t i = 0; i < data.size(); ++i) {
     const auto& e = data[i];
-    X.row(i) << e.x, e.y, e.theta, e.v, e.omega;
+    const double z[5] = {e.x, e.y, e.theta, e.v, e.omega};
+    for (std::size_t k = 0; k < to.inputs.size(); ++k)
+      X(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k)) =
+          z[std::find(kDatasetColumns.begin(), kDatasetColumns.end(), to.inputs[k]) - kDatasetColumns.begin()];
     Y.row(i) << e.xdot, e.ydot, e.thetadot;
   }
   double last_print = -1e9;
@@ -70,7 +190,7 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
         << std::flush;
   };
   const auto t0 = std::chrono::steady_clock::now();
-  TrainResult res = train_mlp(X, Y, {"x", "y", "theta", "v", "omega"}, {"xdot", "ydot", "thetadot"}, to, progress);
+  TrainResult res = train_mlp(X, Y, to.inputs, {"xdot", "ydot", "thetadot"}, to, progress);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   auto vec = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
   res.mlp.training = {

@@ -4,6 +4,7 @@
 
 #include "dropout_mpc/model/mlp.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/mpc/dynamics.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
@@ -31,6 +32,9 @@ std::size_t run_predict(const PredictOptions& opt) {
     for (const auto& n : mlp.output_names) header.push_back("std_" + n);
   }
   CsvWriter w(header);
+  // A kinematics model gets its input exactly as the controller builds it (mpc/dynamics.hpp).
+  const bool kinematics = is_kinematics_model(mlp);
+  const std::vector<int> map = kinematics ? kinematics_input_map(mlp, opt.weights) : std::vector<int>{};
   MlpWorkspace ws(mlp);
   DropoutMask mask;
   init_mask(mlp, mask);
@@ -39,7 +43,18 @@ std::size_t run_predict(const PredictOptions& opt) {
   std::vector<Eigen::VectorXd> draws(opt.samples, Eigen::VectorXd(n_out));
   for (std::size_t r = 0; r < in.rows.size(); ++r) {
     throw_if_interrupted();
-    for (int i = 0; i < n_in; ++i) raw[i] = in.rows[r][cols[i]];
+    if (kinematics) {
+      // The controller's input: the named state and command components, the heading wrapped.
+      Vec3 x = Vec3::Zero();
+      Vec2 u = Vec2::Zero();
+      for (int i = 0; i < n_in; ++i) {
+        const int j = map[static_cast<std::size_t>(i)];
+        (j < 3 ? x[j] : u[j - 3]) = in.rows[r][cols[i]];
+      }
+      kinematics_input(map, x, u, raw);
+    } else {
+      for (int i = 0; i < n_in; ++i) raw[i] = in.rows[r][cols[i]];
+    }
     mlp_forward(mlp, nullptr, raw, ws, y);
     for (int i = 0; i < n_out; ++i) w.field(y[i]);
     if (opt.samples > 0) {

@@ -1,9 +1,11 @@
 #include "dropout_mpc/model/trainer.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numeric>
 
+#include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
@@ -22,6 +24,9 @@ const json& train_defaults() {
     "batch_size": 64,
     "epochs": 600,
     "test_fraction": 0.2,
+    "split": "random",
+    "inputs": ["x", "y", "theta", "v", "omega"],
+    "rotations": 0,
     "weight_decay": 0.0,
     "seed": 0
   })");
@@ -49,6 +54,19 @@ TrainOptions train_options_from_json(const json& config, const std::string& orig
   o.batch_size = static_cast<int>(r.integer("batch_size", 1, 1 << 24));
   o.epochs = static_cast<int>(r.integer("epochs", 1, 1000000));
   o.test_fraction = r.number_in("test_fraction", 0.0, 1.0, true, true);
+  o.split = r.choice("split", {"random", "time"}) == "time" ? TrainOptions::SplitKind::Time : TrainOptions::SplitKind::Random;
+  o.rotations = static_cast<int>(r.integer("rotations", 0, 1000));
+  const json& in = r.at("inputs");
+  static const std::vector<std::string> known = {"x", "y", "theta", "v", "omega"};
+  if (!in.is_array() || in.empty()) r.fail("inputs", "expected a non-empty array of names from x, y, theta, v, omega");
+  o.inputs.clear();
+  for (const auto& n : in) {
+    if (!n.is_string() || std::find(known.begin(), known.end(), n.get<std::string>()) == known.end())
+      r.fail("inputs", "expected names from x, y, theta, v, omega, got " + n.dump());
+    if (std::find(o.inputs.begin(), o.inputs.end(), n.get<std::string>()) != o.inputs.end())
+      r.fail("inputs", "duplicate name " + n.dump());
+    o.inputs.push_back(n.get<std::string>());
+  }
   o.weight_decay = r.nonnegative("weight_decay");
   o.seed = static_cast<std::uint64_t>(r.integer("seed", 0, INT64_MAX));
   return o;
@@ -83,10 +101,11 @@ Eigen::VectorXd evaluate_mse(const Mlp& mlp, const Eigen::MatrixXd& X, const Eig
 }
 
 namespace {
-Split holdout_split(Rng& rng, Eigen::Index n, double test_fraction) {
+Split holdout_split(Rng& rng, Eigen::Index n, double test_fraction, TrainOptions::SplitKind kind) {
   std::vector<Eigen::Index> perm(n);
   std::iota(perm.begin(), perm.end(), 0);
-  for (Eigen::Index i = n - 1; i > 0; --i) std::swap(perm[i], perm[rng.below(static_cast<std::uint64_t>(i + 1))]);
+  if (kind == TrainOptions::SplitKind::Random)
+    for (Eigen::Index i = n - 1; i > 0; --i) std::swap(perm[i], perm[rng.below(static_cast<std::uint64_t>(i + 1))]);
   const Eigen::Index n_test = std::max<Eigen::Index>(1, static_cast<Eigen::Index>(std::llround(test_fraction * n)));
   const Eigen::Index n_train = n - n_test;
   if (n_train < 1) throw InputError("training data: too few examples for the split");
@@ -97,9 +116,46 @@ Split holdout_split(Rng& rng, Eigen::Index n, double test_fraction) {
 }
 }  // namespace
 
-Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed) {
+namespace {
+// Appends K rotated copies of every training row: a planar rotation by phi ~ U(-pi, pi) turns
+// the heading (theta + phi, wrapped), the position (x, y) and the world-frame velocity
+// (xdot, ydot); v, omega and thetadot are invariant. The unicycle's kinematics are equivariant
+// under it, so the copies are as true as the row.
+void augment_by_rotation(const std::vector<std::string>& in, const std::vector<std::string>& out, int K, Rng& rng,
+                         Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
+  auto col = [](const std::vector<std::string>& names, const char* n) {
+    const auto it = std::find(names.begin(), names.end(), n);
+    return it == names.end() ? Eigen::Index(-1) : static_cast<Eigen::Index>(it - names.begin());
+  };
+  const Eigen::Index th = col(in, "theta"), x = col(in, "x"), y = col(in, "y"), xd = col(out, "xdot"), yd = col(out, "ydot");
+  if (th < 0 || xd < 0 || yd < 0 || (x < 0) != (y < 0))
+    throw InputError("train: rotations: needs inputs theta (and x with y, or neither) and outputs xdot, ydot");
+  const Eigen::Index n = X.rows();
+  X.conservativeResize(n * (K + 1), Eigen::NoChange);
+  Y.conservativeResize(n * (K + 1), Eigen::NoChange);
+  for (int k = 1; k <= K; ++k)
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double phi = rng.uniform(-M_PI, M_PI), c = std::cos(phi), s = std::sin(phi);
+      const Eigen::Index r = k * n + i;
+      X.row(r) = X.row(i);
+      Y.row(r) = Y.row(i);
+      X(r, th) = wrap_angle(X(i, th) + phi);
+      if (x >= 0) X(r, x) = c * X(i, x) - s * X(i, y), X(r, y) = s * X(i, x) + c * X(i, y);
+      Y(r, xd) = c * Y(i, xd) - s * Y(i, yd);
+      Y(r, yd) = s * Y(i, xd) + c * Y(i, yd);
+    }
+}
+}  // namespace
+
+Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed, TrainOptions::SplitKind kind) {
   Rng rng(seed, static_cast<std::uint64_t>(Stream::Training));
-  return holdout_split(rng, n, test_fraction);
+  return holdout_split(rng, n, test_fraction, kind);
+}
+
+Split model_holdout_split(const json& tc, Eigen::Index n) {
+  const auto kind = tc.value("split", std::string("random")) == "time" ? TrainOptions::SplitKind::Time
+                                                                       : TrainOptions::SplitKind::Random;
+  return holdout_split(n, tc.at("test_fraction").get<double>(), tc.at("seed").get<std::uint64_t>(), kind);
 }
 
 TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,
@@ -109,7 +165,7 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
   if (n < 2) throw InputError("training data: need at least 2 examples, got " + std::to_string(n));
   Rng rng(opt.seed, static_cast<std::uint64_t>(Stream::Training));
   // The split draws from rng first; the initialisation and batches continue the same stream.
-  const Split split = holdout_split(rng, n, opt.test_fraction);
+  const Split split = holdout_split(rng, n, opt.test_fraction, opt.split);
   const Eigen::Index n_train = static_cast<Eigen::Index>(split.train.size());
   const Eigen::Index n_test = static_cast<Eigen::Index>(split.test.size());
   Eigen::MatrixXd Xtr(n_train, n_in), Ytr(n_train, n_out), Xte(n_test, n_in), Yte(n_test, n_out);
@@ -121,6 +177,8 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
     Xte.row(i) = X.row(split.test[i]);
     Yte.row(i) = Y.row(split.test[i]);
   }
+  if (opt.rotations > 0) augment_by_rotation(input_names, output_names, opt.rotations, rng, Xtr, Ytr);
+  const Eigen::Index n_fit = Xtr.rows();  // training rows, with the rotated copies
 
   Mlp m;
   m.input_names = input_names;
@@ -156,7 +214,7 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
     m.dropout_sites = opt.dropout_sites;
   }
 
-  // Standardized training data, stored column-major by example (n_in x n_train) for batching.
+  // Standardized training data, stored column-major by example (n_in x n_fit) for batching.
   const Eigen::MatrixXd Zx = ((Xtr.rowwise() - m.in_mean.transpose()).array().rowwise() / m.in_std.transpose().array())
                                  .matrix()
                                  .transpose();
@@ -181,7 +239,7 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
   std::vector<Eigen::MatrixXd> Z(L + 1), A(L), M(L), dW(L);
   std::vector<Eigen::VectorXd> db(L);
   Eigen::MatrixXd dZ;
-  std::vector<Eigen::Index> order(n_train);
+  std::vector<Eigen::Index> order(n_fit);
   std::iota(order.begin(), order.end(), 0);
   const auto t0 = std::chrono::steady_clock::now();
 
@@ -197,12 +255,12 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
 
   for (int epoch = 1; epoch <= opt.epochs; ++epoch) {
     throw_if_interrupted();  // Ctrl-C: stop before writing anything
-    for (Eigen::Index i = n_train - 1; i > 0; --i)
+    for (Eigen::Index i = n_fit - 1; i > 0; --i)
       std::swap(order[i], order[rng.below(static_cast<std::uint64_t>(i + 1))]);
     double loss_sum = 0.0;
     long long batches = 0;
-    for (Eigen::Index start = 0; start < n_train; start += opt.batch_size) {
-      const Eigen::Index B = std::min<Eigen::Index>(opt.batch_size, n_train - start);
+    for (Eigen::Index start = 0; start < n_fit; start += opt.batch_size) {
+      const Eigen::Index B = std::min<Eigen::Index>(opt.batch_size, n_fit - start);
       Z[0].resize(n_in, B);
       Eigen::MatrixXd T(n_out, B);
       for (Eigen::Index c = 0; c < B; ++c) {

@@ -1,46 +1,98 @@
 #include "dropout_mpc/mpc/dynamics.hpp"
 
+#include <algorithm>
+
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/error.hpp"
 
 namespace dmpc {
 
-void check_kinematics_model(const Mlp& mlp, const std::string& origin) {
-  const std::vector<std::string> in = {"x", "y", "theta", "v", "omega"};
-  const std::vector<std::string> out = {"xdot", "ydot", "thetadot"};
-  auto join = [](const std::vector<std::string>& v) {
-    std::string s;
-    for (const auto& n : v) s += (s.empty() ? "" : ",") + n;
-    return s;
-  };
-  if (mlp.input_names != in)
-    throw InputError(origin + ": inputs: the controller needs [" + join(in) + "], got [" + join(mlp.input_names) + "]");
-  if (mlp.output_names != out)
-    throw InputError(origin + ": outputs: the controller needs [" + join(out) + "], got [" + join(mlp.output_names) + "]");
+namespace {
+const std::vector<std::string> kZ = {"x", "y", "theta", "v", "omega"};
+const std::vector<std::string> kOut = {"xdot", "ydot", "thetadot"};
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& n : v) s += (s.empty() ? "" : ",") + n;
+  return s;
+}
+}  // namespace
+
+std::vector<int> kinematics_input_map(const Mlp& mlp, const std::string& origin) {
+  std::vector<int> map;
+  for (const auto& name : mlp.input_names) {
+    const auto it = std::find(kZ.begin(), kZ.end(), name);
+    if (it == kZ.end())
+      throw InputError(origin + ": inputs: '" + name + "' is not one of the controller's state and command [" + join(kZ) +
+                       "] (got [" + join(mlp.input_names) + "])");
+    map.push_back(static_cast<int>(it - kZ.begin()));
+  }
+  for (int need : {3, 4})
+    if (std::find(map.begin(), map.end(), need) == map.end())
+      throw InputError(origin + ": inputs: the controller needs '" + kZ[need] + "' among the inputs, got [" +
+                       join(mlp.input_names) + "]");
+  if (mlp.output_names != kOut)
+    throw InputError(origin + ": outputs: the controller needs [" + join(kOut) + "], got [" + join(mlp.output_names) + "]");
+  return map;
 }
 
-NetworkDynamics::NetworkDynamics(const Mlp& mlp) : mlp_(mlp), ws_(mlp), in_(5), out_(3), J_(3, 5), H_(5, 5), c_(3) {}
+void check_kinematics_model(const Mlp& mlp, const std::string& origin) { kinematics_input_map(mlp, origin); }
+
+bool is_kinematics_model(const Mlp& mlp) {
+  try {
+    kinematics_input_map(mlp, "");
+    return true;
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
+void kinematics_input(const std::vector<int>& map, const Vec3& x, const Vec2& u, Eigen::VectorXd& in) {
+  for (std::size_t k = 0; k < map.size(); ++k) {
+    const int j = map[k];
+    in[static_cast<Eigen::Index>(k)] = j < 3 ? (j == 2 ? wrap_angle(x[2]) : x[j]) : u[j - 3];
+  }
+}
+
+NetworkDynamics::NetworkDynamics(const Mlp& mlp)
+    : mlp_(mlp),
+      map_(kinematics_input_map(mlp, "network")),
+      ws_(mlp),
+      in_(mlp.n_in()),
+      out_(3),
+      J_(3, mlp.n_in()),
+      H_(mlp.n_in(), mlp.n_in()),
+      c_(3) {}
 
 Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) {
   // The heading is wrapped as in f(); the wrap has derivative 1 and second derivative 0.
-  in_ << x[0], x[1], wrap_angle(x[2]), u[0], u[1];
+  kinematics_input(map_, x, u, in_);
   c_ = c;
   mlp_contracted_hessian(mlp_, mask_, in_, c_, ws_, out_, H_);
-  H = H_;
+  // Scatter from the network's inputs onto z = (x, y, theta, v, omega); absent ones stay 0.
+  H.setZero();
+  for (std::size_t a = 0; a < map_.size(); ++a)
+    for (std::size_t b = 0; b < map_.size(); ++b) H(map_[a], map_[b]) = H_(a, b);
   return out_;
 }
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u) {
-  in_ << x[0], x[1], wrap_angle(x[2]), u[0], u[1];
+  kinematics_input(map_, x, u, in_);
   mlp_forward(mlp_, mask_, in_, ws_, out_);
   return out_;
 }
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
-  in_ << x[0], x[1], wrap_angle(x[2]), u[0], u[1];
+  kinematics_input(map_, x, u, in_);
   mlp_jacobian(mlp_, mask_, in_, ws_, out_, J_);
-  Fx = J_.leftCols<3>();
-  Fu = J_.rightCols<2>();
+  Fx.setZero();
+  Fu.setZero();
+  for (std::size_t k = 0; k < map_.size(); ++k) {
+    const int j = map_[k];
+    if (j < 3)
+      Fx.col(j) = J_.col(static_cast<Eigen::Index>(k));
+    else
+      Fu.col(j - 3) = J_.col(static_cast<Eigen::Index>(k));
+  }
   return out_;
 }
 

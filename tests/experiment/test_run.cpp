@@ -319,7 +319,7 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"PeriodNotMultiple", "--config configs/parking.json --set control.period=0.105", "control.period: expected an integer multiple of plant.dt"},
         ConfigError{"MissingWeights", "--config configs/parking.json --weights DIR/none.json", "DIR/none.json: cannot read file"},
         ConfigError{"WeightsDoNotFit", "--config configs/parking.json --weights DIR/names.json",
-                    "DIR/names.json: inputs: the controller needs [x,y,theta,v,omega], got [a,b,c,d,e]"}),
+                    "DIR/names.json: inputs: 'a' is not one of the controller's state and command [x,y,theta,v,omega]"}),
     [](const ::testing::TestParamInfo<ConfigError>& i) { return i.param.name; });
 
 TEST(Run, ExistingRunDirectoryNeedsForce) {

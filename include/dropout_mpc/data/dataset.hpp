@@ -33,6 +33,55 @@ struct DifferenceStats {
 /// caller, who knows the line numbers). The example's theta is wrapped to (-pi, pi].
 DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double max_gap, std::vector<Example>& out);
 
+/// How `dataset` turns a real log into examples (README "dataset"). Before any derivative is
+/// taken the log is cut into segments:
+///   - at gaps: a step longer than max_gap (default gap_factor x the log's median step);
+///   - at outliers: a step whose implied speed |dp|/h exceeds max_speed or whose implied turn
+///     rate |wrap(dtheta)|/h exceeds max_turn (defaults: the log's largest |command| plus
+///     speed_margin, turn_margin). When skipping 1..max_spike poses gives a step within the
+///     bounds (and max_gap), those poses are a spike and are dropped; otherwise the segment is
+///     split there.
+/// Targets, for pose i of a segment and the command u_i held over [t_i, t_{i+1}): window = 2 is
+/// the difference quotient over that interval; window = 2k (k >= 2) is a local quadratic
+/// least-squares fit (Savitzky-Golay on the uneven times) to the poses i-k+1 .. i+k, its slope
+/// at the interval's midpoint (heading unwrapped within the window). A row whose window leaves
+/// its segment, or spans a change of command (the target must belong to one held command), gets
+/// no example.
+struct DatasetSettings {
+  double max_gap = 0.0;  ///< [s] > 0: given; 0: gap_factor x median step
+  double gap_factor = 2.5;
+  double max_speed = 0.0;  ///< [m/s] > 0: given; 0: max |v| + speed_margin
+  double speed_margin = 0.5;
+  double max_turn = 0.0;  ///< [rad/s] > 0: given; 0: max |omega| + turn_margin
+  double turn_margin = 1.0;
+  int max_spike = 3;   ///< longest run of poses dropped as one spike
+  int window = 2;      ///< poses per target (even, >= 2)
+  double settle = 0.0;  ///< [s] > 0: no example within this time after a command change (the robot's response to the step)
+  std::size_t min_examples = 50;  ///< fewer is an error: too little for a model
+};
+
+/// Where every row of the log went: examples + segment_ends + outlier_poses + window_short +
+/// command_changes + unsettled = samples.
+struct DatasetReport {
+  std::size_t samples = 0, examples = 0, segments = 0;
+  double median_step = 0.0, max_gap = 0.0, max_speed = 0.0, max_turn = 0.0;
+  std::size_t gaps = 0;             ///< segment splits at a gap
+  std::size_t outlier_splits = 0;   ///< segment splits at a jump within the bounds' reach
+  std::size_t outlier_poses = 0;    ///< rows dropped as spikes
+  std::size_t segment_ends = 0;     ///< rows that end a segment (no step after them)
+  std::size_t window_short = 0;     ///< rows whose smoothing window leaves the segment
+  std::size_t command_changes = 0;  ///< rows whose window spans a change of command
+  std::size_t unsettled = 0;        ///< rows within `settle` of a command change
+  std::vector<std::size_t> example_segment;  ///< per example: its segment
+  std::vector<double> example_step;          ///< per example: t_{i+1} - t_i
+  std::vector<double> example_settled;       ///< per example: time since its command began (or its segment)
+};
+
+/// Builds the examples of a log (at least 2 samples). Throws InputError naming `origin` when
+/// fewer than settings.min_examples remain.
+std::vector<Example> build_dataset(const std::vector<PoseSample>& log, const DatasetSettings& settings,
+                                   const std::string& origin, DatasetReport& report);
+
 /// Reads a log CSV with columns t,x,y,theta,v,omega (others ignored). Throws InputError naming
 /// the line of a row whose time does not increase.
 std::vector<PoseSample> read_pose_log(const std::string& path);

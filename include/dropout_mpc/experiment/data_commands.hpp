@@ -4,6 +4,8 @@
 #include <iosfwd>
 #include <string>
 
+#include "dropout_mpc/data/dataset.hpp"
+
 namespace dmpc {
 
 struct GenerateDataOptions {
@@ -16,8 +18,9 @@ std::string run_generate_data(const GenerateDataOptions& opt);
 struct DatasetOptions {
   std::string log;  ///< CSV t,x,y,theta,v,omega
   std::string out;
-  double max_gap = 0.1;  ///< [s] a longer step starts a new segment
+  DatasetSettings settings;  ///< data/dataset.hpp
 };
+
 std::string run_dataset(const DatasetOptions& opt);
 
 struct TrainCommandOptions {
@@ -28,6 +31,31 @@ struct TrainCommandOptions {
   std::uint64_t seed = 0;
   bool seed_set = false;
 };
+/// `fit-plant`: the unicycle with slip fitted to a log by least squares (data/kinematic_fit.hpp),
+/// its residual split into pose noise and process noise, written as a `plant` config fragment
+/// {"plant": {"dt", "slip_v", "slip_omega", "noise_std"}} for plant.dt = plant_dt.
+/// Slip and noise are fitted on the settled rows only: at least `settle` seconds after the
+/// command last changed (or the segment began), so that the robot's response to a command step,
+/// which the plant does not model, is counted neither as slip nor as noise.
+struct FitPlantOptions {
+  std::string log;
+  std::string out;
+  DatasetSettings settings;  ///< segmentation as `dataset` (window must stay 2)
+  double plant_dt = 0.01;
+  double settle = 1.0;  ///< [s]
+};
+std::string run_fit_plant(const FitPlantOptions& opt);
+
+/// `evaluate`: a weights file on its own training data: per output, the test-split MSE and R^2
+/// of the full network against two baselines fitted on the same training split, the zero model
+/// and the unicycle with slip. The data must be the model's (training.data_sha256).
+struct EvaluateOptions {
+  std::string weights;
+  std::string data;
+  std::string out;  ///< optional JSON report
+};
+std::string run_evaluate(const EvaluateOptions& opt);
+
 /// Progress lines (at most one every few seconds) go to `log`.
 std::string run_train(const TrainCommandOptions& opt, std::ostream& log);
 

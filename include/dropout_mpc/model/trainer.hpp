@@ -29,6 +29,13 @@ struct TrainOptions {
   int batch_size = 64;
   int epochs = 600;
   double test_fraction = 0.2;
+  /// random: a seeded permutation (rows of one log are neighbours, so this leaks between the
+  /// splits); time: the last test_fraction of the rows in file order (a log's later part).
+  enum class SplitKind { Random, Time } split = SplitKind::Random;
+  std::vector<std::string> inputs = {"x", "y", "theta", "v", "omega"};  ///< dataset columns fed to the network
+  /// K > 0: K rotated copies of every training row (heading, position and world-frame velocity
+  /// turned by a seeded random angle; the test split is left as it is).
+  int rotations = 0;
   double weight_decay = 0.0;
   std::uint64_t seed = 0;
 };
@@ -49,13 +56,17 @@ struct TrainResult {
   std::size_t n_train = 0, n_test = 0;
 };
 
-/// The trainer's seeded split of n examples: a Fisher-Yates permutation (Stream::Training of
-/// `seed`), the first n - n_test for training, n_test = max(1, round(test_fraction n)). `calibrate`
-/// uses it to find the rows a model was not trained on.
+/// The trainer's split of n examples, n_test = max(1, round(test_fraction n)): Random is a
+/// Fisher-Yates permutation (Stream::Training of `seed`), the first n - n_test for training;
+/// Time keeps the order, the last n_test rows for testing. `calibrate` and `evaluate` use it to
+/// find the rows a model was not trained on.
 struct Split {
   std::vector<Eigen::Index> train, test;
 };
-Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed);
+Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed, TrainOptions::SplitKind kind);
+
+/// The split a weights file was trained with, from its training.config (older files: random).
+Split model_holdout_split(const nlohmann::json& training_config, Eigen::Index n);
 
 /// Trains on X (n x n_in) -> Y (n x n_out). `progress` is called after every epoch (may be empty).
 TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,

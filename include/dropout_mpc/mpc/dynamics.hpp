@@ -22,9 +22,20 @@ using Mat5 = Eigen::Matrix<double, 5, 5>;
 
 enum class Integrator { Euler, RK4 };
 
-/// Checks that a network maps (x, y, theta, v, omega) to (xdot, ydot, thetadot); throws
-/// InputError naming `origin` otherwise.
+/// The network input is built from the state by name, here and nowhere else (DESIGN.md §5): a
+/// kinematics model's inputs are any subset of z = (x, y, theta, v, omega) in any order, with v
+/// and omega among them (else nothing could be controlled), and its outputs (xdot, ydot,
+/// thetadot). Returns, per network input k, its index in z; throws InputError naming `origin`.
+std::vector<int> kinematics_input_map(const Mlp& mlp, const std::string& origin);
+
+/// Checks that a network is a kinematics model (kinematics_input_map); throws InputError
+/// naming `origin` otherwise.
 void check_kinematics_model(const Mlp& mlp, const std::string& origin);
+bool is_kinematics_model(const Mlp& mlp);
+
+/// The network input at state x under command u: in[k] = z[map[k]], the heading wrapped to
+/// (-pi, pi] (the range of the training data; the wrap has derivative 1 almost everywhere).
+void kinematics_input(const std::vector<int>& map, const Vec3& x, const Vec2& u, Eigen::VectorXd& in);
 
 /// One member's dynamics: a shared read-only network, an optional mask, an owned workspace.
 class NetworkDynamics {
@@ -45,10 +56,11 @@ class NetworkDynamics {
 
  private:
   const Mlp& mlp_;
+  std::vector<int> map_;  ///< kinematics_input_map
   const DropoutMask* mask_ = nullptr;
   MlpWorkspace ws_;
   Eigen::VectorXd in_, out_;
-  Eigen::MatrixXd J_, H_;
+  Eigen::MatrixXd J_, H_;  ///< the network's, over its own inputs
   Eigen::VectorXd c_;
 };
 

@@ -1,0 +1,45 @@
+#pragma once
+/// @file kinematic_fit.hpp
+/// The plant's own model fitted to examples: the unicycle with slip (plant/jackal.hpp),
+///   xdot = s_v v cos(theta), ydot = s_v v sin(theta), thetadot = s_w omega,
+/// by least squares, s_v = sum v (xdot cos + ydot sin) / sum v^2, s_w = sum omega thetadot /
+/// sum omega^2. It is the baseline a learned model must beat and the plant `fit-plant` writes.
+#include <Eigen/Core>
+#include <vector>
+
+#include "dropout_mpc/data/dataset.hpp"
+
+namespace dmpc {
+
+struct SlipFit {
+  double slip_v = 1.0, slip_omega = 1.0;
+};
+
+SlipFit fit_unicycle_slip(const std::vector<Example>& data);
+
+/// The fitted unicycle's (xdot, ydot, thetadot) at an example's pose and command.
+Eigen::Vector3d unicycle_rates(const SlipFit& f, const Example& e);
+
+/// Per output: MSE, and R^2 = 1 - SSE / SST (about the outputs' mean), of predictions p_i.
+struct FitQuality {
+  Eigen::Vector3d mse = Eigen::Vector3d::Zero(), r2 = Eigen::Vector3d::Zero();
+};
+FitQuality fit_quality(const std::vector<Example>& data, const std::vector<Eigen::Vector3d>& predicted);
+
+/// The residual of a difference-quotient target split into pose noise and process noise. With
+/// e_i = h_i (target_i - model_i) over consecutive steps of one segment (pose noise n iid with
+/// std sigma_m, process noise of std sigma_p held over plant steps dt_p):
+///   E[e_i e_{i+1}] = -sigma_m^2,  E[e_i^2] = 2 sigma_m^2 + sigma_p^2 dt_p h_i,
+/// so sigma_m^2 = -mean(e_i e_{i+1}) and sigma_p^2 = (mean e^2 - 2 sigma_m^2) / (dt_p mean h),
+/// each clamped at 0. Model misfit that persists over neighbouring steps counts as process noise.
+struct NoiseSplit {
+  Eigen::Vector3d pose_std = Eigen::Vector3d::Zero();     ///< sigma_m [m, m, rad]
+  Eigen::Vector3d process_std = Eigen::Vector3d::Zero();  ///< sigma_p at plant step dt_p [m/s, m/s, rad/s]
+  Eigen::Vector3d residual_std = Eigen::Vector3d::Zero(); ///< std of target - model
+  std::size_t pairs = 0;
+};
+/// `segment[i]` and `h[i]` are example i's segment and step (DatasetReport's per-example origin).
+NoiseSplit split_residual_noise(const std::vector<Example>& data, const std::vector<Eigen::Vector3d>& model,
+                                const std::vector<std::size_t>& segment, const std::vector<double>& h, double dt_p);
+
+}  // namespace dmpc

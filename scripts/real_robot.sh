@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Issue 13: from a real robot's log to a closed loop, reproducibly.
+#   scripts/real_robot.sh [warthog|husky]      (default warthog; SHIP=1 updates the shipped files)
+# 1. dataset: segments at gaps (2.5 x the median step) and outliers, difference quotients;
+# 2. train (configs/train_warthog.json: inputs theta, v, omega; split by time, the last 20 %);
+# 3. evaluate: held-out MSE against the zero model and the unicycle with slip, both fitted on the
+#    same training part;
+# 4. fit-plant: the unicycle with slip and its noise, fitted to the settled rows of the whole log;
+# 5. both scenarios (configs/warthog_{parking,point_goal}.json with this model and plant), both
+#    controllers, seeds 0-9; the table and seed 0's figures.
+# Everything goes to results/real_robot/<robot>/. For the Warthog the script says whether the
+# model and the plant equal the shipped data/warthog_mlp.json and configs/warthog_*.json.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+robot=${1:-warthog}
+case "$robot" in
+  warthog) log=data/robot_logs/warthog_grass.csv ;;
+  husky) log=data/robot_logs/husky_wetgrass.csv ;;
+  *) echo "real_robot.sh: unknown robot '$robot' (warthog or husky)" >&2; exit 2 ;;
+esac
+scripts/setup.sh >/dev/null
+scripts/build.sh >/dev/null
+exe=./build/dropout_mpc
+py=/usr/bin/python3
+out=results/real_robot/$robot
+rm -rf "$out"
+mkdir -p "$out"
+$exe dataset --log "$log" --out "$out/dataset.csv" 2>&1 | tee "$out/dataset.txt"
+$exe train --data "$out/dataset.csv" --config configs/train_warthog.json --out "$out/mlp.json" 2>&1 | tail -1
+$exe evaluate --weights "$out/mlp.json" --data "$out/dataset.csv" --out "$out/evaluate.json" | tee "$out/evaluate.txt"
+$exe fit-plant --log "$log" --out "$out/plant.json" | tee "$out/fit_plant.txt"
+# The scenario configs with this robot's model and plant.
+$py - "$out" "$robot" <<'PY'
+import json, sys
+out, robot = sys.argv[1], sys.argv[2]
+plant = json.load(open(f"{out}/plant.json"))["plant"]
+for sc in ("parking", "point_goal"):
+    c = json.load(open(f"configs/warthog_{sc}.json"))
+    c["model"]["weights"] = f"{out}/mlp.json"
+    c["scenario"]["name"] = f"{robot}_{sc}"
+    c["plant"].update(plant)
+    json.dump(c, open(f"{out}/{sc}.json", "w"), indent=2)
+PY
+$exe sweep --base "$out/parking.json" --base "$out/point_goal.json" --seeds 0-9 --jobs 2 --out "$out/runs" >/dev/null
+$py scripts/real_robot_table.py "$out" | tee "$out/tables.md"
+for sc in parking point_goal; do
+  run=$(ls -d "$out"/runs/${robot}_$sc/*seed=0)
+  $py scripts/plot_run.py "$run" >/dev/null
+  cp "$run/paths.png" "$out/${sc}_paths_seed0.png"
+done
+if [ "$robot" = warthog ]; then
+  if [ "${SHIP:-0}" = 1 ]; then
+    cp "$out/mlp.json" data/warthog_mlp.json
+    $py - "$out" <<'PY'
+import json, sys
+plant = json.load(open(f"{sys.argv[1]}/plant.json"))["plant"]
+for sc in ("parking", "point_goal"):
+    path = f"configs/warthog_{sc}.json"
+    c = json.load(open(path))
+    c["plant"].update(plant)
+    open(path, "w").write(json.dumps(c, indent=2) + "\n")
+PY
+    echo "real_robot.sh: updated data/warthog_mlp.json and the plant of configs/warthog_*.json"
+  fi
+  cmp -s "$out/mlp.json" data/warthog_mlp.json && echo "real_robot.sh: the model equals data/warthog_mlp.json" \
+    || echo "real_robot.sh: the model differs from data/warthog_mlp.json (SHIP=1 to update it)"
+fi
+echo "real_robot.sh: results in $out (tables.md, evaluate.txt, fit_plant.txt, *_paths_seed0.png)"

@@ -1,0 +1,49 @@
+#!/usr/bin/python3
+"""Markdown tables of scripts/real_robot.sh: held-out MSE and the closed loop on the fitted plant.
+
+    /usr/bin/python3 scripts/real_robot_table.py results/real_robot/<robot>
+"""
+import glob
+import json
+import os
+import statistics
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from stats import wilson  # noqa: E402
+
+
+def main(out):
+    ev = json.load(open(os.path.join(out, "evaluate.json")))
+    print(f"Held-out MSE (split by {ev['split']}: {ev['n_train']} train / {ev['n_test']} test rows), "
+          "(m/s)^2 and (rad/s)^2, R^2 in brackets:\n")
+    print("| model | xdot | ydot | thetadot |")
+    print("|---|---|---|---|")
+    rows = [("network (full)", ev["network"]),
+            (f"unicycle with slip ({ev['unicycle_slip']['slip_v']:.3f}, {ev['unicycle_slip']['slip_omega']:.3f})",
+             ev["unicycle_slip"]),
+            ("zero", ev["zero"])]
+    for name, r in rows:
+        print(f"| {name} | " + " | ".join(f"{m:.4f} [{q:.3f}]" for m, q in zip(r["test_mse"], r["test_r2"])) + " |")
+    print("\nClosed loop on the fitted plant, seeds 0-9 (tolerance 0.05; time to goal over the runs that reached):\n")
+    print("| scenario | controller | reached [95 % Wilson] | time to goal median (min-max) [s] | final error median [m] |")
+    print("|---|---|---|---|---|")
+    for sc_dir in sorted(glob.glob(os.path.join(out, "runs", "*", ""))):
+        runs = sorted(glob.glob(os.path.join(sc_dir, "*", "summary.json")))
+        sums = [json.load(open(r)) for r in runs]
+        if not sums:
+            continue  # logs/
+        for ctrl in ("neural_mpc", "dropout_mpc"):
+            cs = [s["controllers"][ctrl] for s in sums]
+            k, n = sum(c["reached_goal"] for c in cs), len(cs)
+            lo, hi = wilson(k, n)
+            t = [c["time_to_goal"] for c in cs if c["reached_goal"]]
+            tt = f"{statistics.median(t):.1f} ({min(t):.1f}-{max(t):.1f})" if t else "-"
+            fe = statistics.median(c["final_error"]["norm"] for c in cs)
+            print(f"| {os.path.basename(os.path.dirname(sc_dir))} | {ctrl} | {k}/{n} [{lo:.2f}, {hi:.2f}] | {tt} | {fe:.3f} |")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit("usage: real_robot_table.py results/real_robot/<robot>")
+    main(sys.argv[1])
