@@ -64,6 +64,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     throw InputError("fit-plant: --window: the noise split needs difference quotients (window 2)");
   if (opt.settings.settle != 0) throw InputError("fit-plant: use --settle, not the dataset's settle");
   if (!(opt.plant_dt > 0)) throw InputError("fit-plant: --plant-dt: expected a positive step [s]");
+  if (!(opt.settle >= 0)) throw InputError("fit-plant: --settle: expected a time >= 0 [s]");
   const auto log = read_pose_log(opt.log);
   DatasetReport rep;
   const std::vector<Example> all = build_dataset(log, opt.settings, opt.log, rep);

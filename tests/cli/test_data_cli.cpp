@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "support/test_util.hpp"
@@ -39,11 +41,47 @@ TEST(DataCli, DatasetFromALogSplitsAtGaps) {
   for (int i = 0; i < 10; ++i)
     log += std::to_string(5 + i * 0.02) + "," + std::to_string(1 + i * 0.01) + ",0,0,0.5,0\n";
   test::write_text(dir + "/log.csv", log);
-  const auto r = test::run_command(test::exe() + " dataset --log " + dir + "/log.csv --out " + dir + "/d.csv");
+  auto r = test::run_command(test::exe() + " dataset --log " + dir + "/log.csv --out " + dir + "/d.csv --min-examples 10");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("18 examples from 20 samples in 2 segment(s) (1 gap(s)"), std::string::npos) << r.output;
+  // The gap threshold follows the log: 2.5 x its median step of 0.02 s.
+  EXPECT_NE(r.output.find("wrote 18 examples from 20 rows"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("2 segments: 1 gap splits (step > 0.05 s = 2.5 x median step 0.02 s)"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("2 segment ends, 0 outlier poses dropped"), std::string::npos) << r.output;
   const CsvTable t = read_csv(dir + "/d.csv");
   for (const auto& row : t.rows) EXPECT_NEAR(row[5], 0.5, 1e-9);
+  // Fewer usable rows than a model needs: one line, exit 2, nothing written.
+  r = test::run_command(test::exe() + " dataset --log " + dir + "/log.csv --out " + dir + "/d2.csv");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find(dir + "/log.csv: 18 usable examples of 20 rows; a model needs at least 50"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/d2.csv"));
+}
+
+TEST(DataCli, BadLogsNameTheLine) {
+  const std::string dir = test::temp_dir("badlog");
+  const std::string head = "t,x,y,theta,v,omega\n";
+  struct Case {
+    std::string body, expected;
+  };
+  const std::vector<Case> cases = {
+      {"0,0,0,0,1,0\n0.1,0,0,0,1,0\n0.1,0,0,0,1,0\n", "log.csv:4: column 't': time 0.1 does not increase"},
+      {"0,0,0,0,1,0\n0.1,nan,0,0,1,0\n", "log.csv:3: column 'x'"},
+      {"0,0,0,0,1,0\n0.1,inf,0,0,1,0\n", "log.csv:3: column 'x'"},
+      {"0,0,0,0,1\n", "log.csv:2: expected 6 fields"},
+  };
+  for (const auto& c : cases) {
+    test::write_text(dir + "/log.csv", head + c.body);
+    const auto r = test::run_command(test::exe() + " dataset --log " + dir + "/log.csv --out " + dir + "/d.csv");
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(c.expected), std::string::npos) << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  }
+  test::write_text(dir + "/log.csv", "t,x,y,theta,v\n0,0,0,0,1\n");
+  const auto r = test::run_command(test::exe() + " dataset --log " + dir + "/log.csv --out " + dir + "/d.csv");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("log.csv: missing column 'omega'"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/d.csv"));
 }
 
 TEST(DataCli, BadInputsExitWith2AndNameTheProblem) {

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "dropout_mpc/mpc/dynamics.hpp"
+
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "support/test_util.hpp"
@@ -58,6 +60,32 @@ TEST(PredictCli, WithoutSamplesWritesOnlyOutputs) {
                                    "/data/jackal_mlp.json --input " + dir + "/in.csv --out " + dir + "/out.csv");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(read_csv(dir + "/out.csv").header, (std::vector<std::string>{"xdot", "ydot", "thetadot"}));
+}
+
+TEST(PredictCli, BuildsTheInputAsTheControllerDoesWrappingTheHeading) {
+  // The shipped model at raw headings beyond +-pi equals the controller's (wrapped) prediction.
+  const std::string dir = test::temp_dir("wrap");
+  test::write_text(dir + "/in.csv", "x,y,theta,v,omega\n0.5,1.0,4.0,0.8,-0.5\n0.5,1.0,-2.2831853071795862,0.8,-0.5\n"
+                                   "-0.3,0.2,-7.0,-0.6,1.2\n-0.3,0.2,-0.7168146928204138,-0.6,1.2\n");
+  const auto r = test::run_command(test::exe() + " predict --weights " + test::source_dir() +
+                                   "/data/jackal_mlp.json --input " + dir + "/in.csv --out " + dir + "/out.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const CsvTable t = read_csv(dir + "/out.csv");
+  NetworkDynamics d(test::shipped_model());
+  for (int row = 0; row < 4; row += 2)
+    for (int j = 0; j < 3; ++j) EXPECT_NEAR(t.rows[row][j], t.rows[row + 1][j], 1e-12) << row << " " << j;
+  const Vec3 f = d.f(Vec3(0.5, 1.0, 4.0), Vec2(0.8, -0.5));
+  for (int j = 0; j < 3; ++j) EXPECT_EQ(t.rows[0][j], f[j]);
+  // A subset model reads only its columns.
+  const std::string w = test::source_dir() + "/data/warthog_mlp.json";
+  test::write_text(dir + "/s.csv", "theta,v,omega\n4.0,0.8,-0.5\n");
+  ASSERT_EQ(test::run_command(test::exe() + " predict --weights " + w + " --input " + dir + "/s.csv --out " + dir +
+                              "/s_out.csv").exit_code, 0);
+  const Mlp wm = load_mlp(w);
+  NetworkDynamics dw(wm);
+  const Vec3 g = dw.f(Vec3(123.0, -45.0, 4.0), Vec2(0.8, -0.5));  // x, y are not its inputs
+  const CsvTable ts = read_csv(dir + "/s_out.csv");
+  for (int j = 0; j < 3; ++j) EXPECT_EQ(ts.rows[0][j], g[j]);
 }
 
 TEST(PredictCli, MissingColumnAndBadRowAreOneLineErrorsWithExitCode2) {
