@@ -104,6 +104,7 @@ void setup_run(CLI::App& app) {
   auto* sub = app.add_subcommand("run", "Run neural MPC and Dropout MPC in closed loop and write a run directory");
   sub->add_option("--config", opt->config, "experiment config JSON")->required();
   sub->add_option("--weights", opt->weights, "weights file (overrides model.weights)");
+  sub->add_option("--plant", opt->plant, "plant fragment from fit-plant (overrides plant.*)");
   sub->add_option("--out", opt->out, "run directory (overrides output.dir)");
   sub->add_option("--seed", opt->seed, "sets plant.seed and ensemble.seed");
   sub->add_option("--set", opt->overrides, "override a config key: --set ensemble.M=20 (repeatable)");

@@ -67,6 +67,16 @@ ExperimentConfig resolve_run_config(const RunOptions& opt) {
   std::vector<std::string> ov;
   if (!opt.weights.empty()) ov.push_back("model.weights=" + opt.weights);
   if (!opt.out.empty()) ov.push_back("output.dir=" + opt.out);
+  if (!opt.plant.empty()) {
+    // A plant fragment (fit-plant's output): each plant.* key becomes an override, checked as one.
+    const json frag = read_json_file(opt.plant);
+    if (!frag.is_object() || frag.size() != 1 || !frag.contains("plant") || !frag["plant"].is_object())
+      throw InputError(opt.plant + ": expected a plant fragment {\"plant\": {...}} (as fit-plant writes)");
+    for (auto it = frag["plant"].begin(); it != frag["plant"].end(); ++it) {
+      if (!run_defaults()["plant"].contains(it.key())) throw InputError(opt.plant + ": plant." + it.key() + ": unknown key");
+      ov.push_back("plant." + it.key() + "=" + it.value().dump());
+    }
+  }
   if (opt.seed >= 0) {
     ov.push_back("plant.seed=" + std::to_string(opt.seed));
     ov.push_back("ensemble.seed=" + std::to_string(opt.seed));

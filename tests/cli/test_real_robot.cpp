@@ -58,8 +58,18 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
 
 TEST(RealRobot, BothControllersParkTheFittedWarthog) {
   const std::string dir = test::temp_dir("warthog_run");
-  const auto r = test::run_dmpc("run --config configs/warthog_parking.json --seed 0 --out " + dir + "/run");
+  auto r = test::run_dmpc("run --config configs/warthog_parking.json --seed 0 --out " + dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
+  // run --plant takes fit-plant's fragment as it is: the same plant, the same run.
+  json frag = {{"plant", json::parse(test::slurp(test::source_dir() + "/configs/warthog_parking.json"))["plant"]}};
+  test::write_text(dir + "/plant.json", frag.dump());
+  r = test::run_dmpc("run --config configs/warthog_parking.json --plant " + dir + "/plant.json --seed 0 --out " + dir + "/run2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(test::slurp(dir + "/run/dropout_mpc/trajectory.csv"), test::slurp(dir + "/run2/dropout_mpc/trajectory.csv"));
+  test::write_text(dir + "/bad.json", R"({"plant": {"slip": 1}})");
+  r = test::run_dmpc("run --config configs/warthog_parking.json --plant " + dir + "/bad.json --out " + dir + "/run3");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find(dir + "/bad.json: plant.slip: unknown key"), std::string::npos) << r.output;
   const json s = json::parse(test::slurp(dir + "/run/summary.json"));
   for (const char* c : {"neural_mpc", "dropout_mpc"}) {
     EXPECT_TRUE(s["controllers"][c]["reached_goal"].get<bool>()) << c;

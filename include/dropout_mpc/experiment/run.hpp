@@ -18,6 +18,7 @@ struct RunOptions {
   std::string config;                  ///< config file (empty: defaults)
   std::vector<std::string> overrides;  ///< "dotted.key=value", applied in order
   std::string weights;                 ///< non-empty: overrides model.weights
+  std::string plant;                   ///< non-empty: a `fit-plant` fragment {"plant": {...}} overriding plant.*
   std::string out;                     ///< non-empty: overrides output.dir
   long long seed = -1;                 ///< >= 0: sets plant.seed and ensemble.seed
   bool force = false;                  ///< replace an existing run directory
