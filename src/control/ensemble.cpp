@@ -7,8 +7,13 @@ namespace dmpc {
 EnsembleController::EnsembleController(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens,
                                        const Vec3& x_ref)
     : mlp_(mlp), mpc_(mpc), ens_(ens), x_ref_(x_ref), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1) {
+  if (ens_.oracle_slip) ens_.solve_members = false;
   for (int w = 0; w < pool_.size(); ++w) {
-    solvers_.push_back(make_member_solver(mpc_, mlp_));
+    if (ens_.oracle_slip)
+      solvers_.push_back(make_member_solver(mpc_, std::make_unique<UnicycleDynamics>((*ens_.oracle_slip)[0],
+                                                                                      (*ens_.oracle_slip)[1])));
+    else
+      solvers_.push_back(make_member_solver(mpc_, mlp_));
     solvers_.back()->problem().set_reference(x_ref_);
   }
   for (int i = 1; i <= ens_.M; ++i) init_mask(mlp_, masks_[i]);

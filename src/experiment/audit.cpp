@@ -307,14 +307,16 @@ json run_audit(const AuditOptions& opt) {
   const TerminalCost tc = run_terminal_cost(cfg, mlp);
   if (!summary.contains("controllers") || !summary["controllers"].is_object())
     throw InputError(dir + "/summary.json: controllers: missing");
-  // Check every controller's files before the (long) audit starts.
+  // Check every controller's files before the (long) audit starts. oracle_mpc solves the plant's
+  // own model, not a network member: there is nothing to audit against the network.
   for (const auto& [name, entry] : summary["controllers"].items())
     for (const char* f : {"trajectory.csv", "solves.csv"})
+      if (name != "oracle_mpc")
       if (!fs::exists(dir + "/" + name + "/" + f))
         throw InputError(dir + "/" + name + "/" + f + ": missing (not a finished run directory)");
   json result;
   for (const auto& [name, entry] : summary["controllers"].items())
-    result[name] = audit_controller(cfg, mlp, tc, name, dir + "/" + name, opt);
+    if (name != "oracle_mpc") result[name] = audit_controller(cfg, mlp, tc, name, dir + "/" + name, opt);
   return result;
 }
 

@@ -1,5 +1,6 @@
 #include "dropout_mpc/experiment/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "dropout_mpc/util/config_json.hpp"
@@ -33,6 +34,7 @@ const json& run_defaults() {
     },
     "ensemble": { "M": 10, "dropout_p": 0.2, "kappa": 1.0, "lambda": 0.7, "xi": null, "seed": 0, "threads": 0,
                   "warm_start": "own" },
+    "controllers": ["neural_mpc", "dropout_mpc"],
     "uncertainty": { "model": null },
     "output": { "dir": "results/run", "horizons": [] }
   })");
@@ -147,6 +149,16 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   e.initial_guess = guess;
   e.period = c.period;
 
+  const json& ctrls = doc["controllers"];
+  if (!ctrls.is_array() || ctrls.empty()) r.fail("controllers", "expected a non-empty array of controller names");
+  for (const auto& n : ctrls) {
+    static const std::vector<std::string> known = {"neural_mpc", "dropout_mpc", "oracle_mpc"};
+    if (!n.is_string() || std::find(known.begin(), known.end(), n.get<std::string>()) == known.end())
+      r.fail("controllers", "expected names from neural_mpc, dropout_mpc, oracle_mpc, got " + n.dump());
+    if (std::find(c.controllers.begin(), c.controllers.end(), n.get<std::string>()) != c.controllers.end())
+      r.fail("controllers", "duplicate " + n.dump());
+    c.controllers.push_back(n.get<std::string>());
+  }
   // null: the best model the weights file supports, resolved when the run loads it.
   if (!doc["uncertainty"]["model"].is_null())
     c.uncertainty_model = r.choice("uncertainty.model", {"epistemic", "predictive", "calibrated"});

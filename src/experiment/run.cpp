@@ -25,9 +25,13 @@ namespace dmpc {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp) {
-  NetworkDynamics full(mlp);
-  return terminal_cost(full, cfg.mpc.integrator, cfg.mpc.dt, cfg.goal, cfg.mpc.Q, cfg.mpc.R, cfg.terminal_cost);
+TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name) {
+  std::unique_ptr<Dynamics> model;
+  if (name == "oracle_mpc")
+    model = std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega);
+  else
+    model = std::make_unique<NetworkDynamics>(mlp);
+  return terminal_cost(*model, cfg.mpc.integrator, cfg.mpc.dt, cfg.goal, cfg.mpc.Q, cfg.mpc.R, cfg.terminal_cost);
 }
 
 std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
@@ -36,6 +40,7 @@ std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg,
   mpc.P = tc.P;
   EnsembleSettings ens = cfg.ensemble;
   ens.solve_members = (name == "dropout_mpc") && ens.M > 0;
+  if (name == "oracle_mpc") ens.oracle_slip = Vec2(cfg.plant.slip_v, cfg.plant.slip_omega);
   return std::make_unique<EnsembleController>(mlp, mpc, ens, cfg.goal);
 }
 
@@ -353,8 +358,9 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
   summary["goal"] = vec_json(cfg.goal);
   summary["tolerance"] = cfg.tolerance;
   summary["terminal_cost_source"] = tc.source;
-  for (const char* name : {"neural_mpc", "dropout_mpc"}) {
-    const json m = run_controller(cfg, mlp, tc, ureport, name, cfg.out_dir + "/" + name, progress);
+  for (const std::string& name : cfg.controllers) {
+    const TerminalCost tcn = name == "oracle_mpc" ? run_terminal_cost(cfg, mlp, name) : tc;
+    const json m = run_controller(cfg, mlp, tcn, ureport, name, cfg.out_dir + "/" + name, progress);
     summary["controllers"][name] = summary_entry(m);
   }
   write_file_atomic(cfg.out_dir + "/summary.json", summary.dump(2) + "\n");  // last: the run is complete
@@ -367,7 +373,12 @@ std::string format_summary(const json& s) {
   o << "scenario " << s["scenario"].get<std::string>() << ": start " << s["start"].dump() << " -> goal "
     << s["goal"].dump() << ", tolerance " << s["tolerance"].get<double>() << " (P: "
     << s["terminal_cost_source"].get<std::string>() << ")\n";
-  o << std::left << std::setw(26) << "" << std::setw(16) << "neural_mpc" << "dropout_mpc\n";
+  std::vector<std::string> names;  // the run's controllers, in the usual order
+  for (const char* n : {"neural_mpc", "dropout_mpc", "oracle_mpc"})
+    if (s["controllers"].contains(n)) names.push_back(n);
+  o << std::left << std::setw(26) << "";
+  for (const auto& n : names) o << std::setw(16) << n;
+  o << "\n";
   auto num = [](const json& v, int prec) {
     if (v.is_null()) return std::string("-");
     std::ostringstream t;
@@ -376,7 +387,8 @@ std::string format_summary(const json& s) {
   };
   auto row = [&](const std::string& label, const std::function<std::string(const json&)>& f) {
     o << std::left << std::setw(26) << label;
-    o << std::setw(16) << f(s["controllers"]["neural_mpc"]) << f(s["controllers"]["dropout_mpc"]) << "\n";
+    for (const auto& n : names) o << std::setw(16) << f(s["controllers"][n]);
+    o << "\n";
   };
   row("reached goal", [](const json& c) { return std::string(c["reached_goal"].get<bool>() ? "yes" : "no"); });
   row("time to goal [s]", [&](const json& c) { return num(c["time_to_goal"], 2); });
@@ -388,7 +400,7 @@ std::string format_summary(const json& s) {
   row("step time p95 [ms]", [&](const json& c) { return num(c["step_time_ms"]["p95"], 2); });
   row("real-time factor", [&](const json& c) { return num(c["real_time_factor"], 1); });
   row("solver failures", [&](const json& c) { return std::to_string(c["solver_failures"].get<long long>()); });
-  if (s["controllers"]["neural_mpc"]["terminal_constraint"]["type"] != "none")
+  if (s["controllers"][names.front()]["terminal_constraint"]["type"] != "none")
     row("terminal met (solves)", [&](const json& c) {
       const json& t = c["terminal_constraint"];
       return std::to_string(t["solves_met"].get<long long>()) + "/" + std::to_string(t["solves"].get<long long>());

@@ -374,6 +374,8 @@ struct Row {
   std::vector<double> values;
 };
 
+const char* const kSummaryControllers[] = {"neural_mpc", "dropout_mpc", "oracle_mpc"};
+
 const std::vector<std::pair<std::string, std::string>> kMetricColumns = {
     {"reached", "reached_goal"},
     {"time_to_goal", "time_to_goal"},
@@ -402,6 +404,7 @@ std::string summarize_sweep(const std::string& dir) {
       order[j["scenario"].get<std::string>() + "/" + j["name"].get<std::string>()] = i++;
   }
   std::vector<Row> rows;
+  std::set<std::string> present;
   for (const auto& scen : fs::directory_iterator(dir)) {
     if (!scen.is_directory() || scen.path().filename() == "logs") continue;
     for (const auto& job : fs::directory_iterator(scen.path())) {
@@ -419,7 +422,8 @@ std::string summarize_sweep(const std::string& dir) {
         const json* v = at_path(c, k);
         r.params.push_back(v ? value_text(*v) : "");
       }
-      for (const char* ctrl : {"neural_mpc", "dropout_mpc"}) {
+      for (const char* ctrl : kSummaryControllers) {
+        if (s["controllers"].contains(ctrl)) present.insert(ctrl);
         const json& m = s["controllers"][ctrl];
         for (const auto& [col, path] : kMetricColumns) {
           const json* v = at_path(m, path);
@@ -436,7 +440,13 @@ std::string summarize_sweep(const std::string& dir) {
   });
   std::vector<std::string> header = {"scenario", "job", "seed"};
   header.insert(header.end(), keys.begin(), keys.end());
-  for (const char* ctrl : {"neural_mpc", "dropout_mpc"}) {
+  // Columns of the controllers that some job ran (oracle_mpc only when asked for).
+  const std::size_t per = kMetricColumns.size() + 3;
+  std::vector<bool> keep;
+  for (const char* ctrl : kSummaryControllers) {
+    const bool k = present.count(ctrl) > 0;
+    for (std::size_t i = 0; i < per; ++i) keep.push_back(k);
+    if (!k) continue;
     for (const auto& [col, path] : kMetricColumns) header.push_back(std::string(ctrl) + "_" + col);
     for (const char* s : {"mean_std_x", "mean_std_y", "mean_std_theta"}) header.push_back(std::string(ctrl) + "_" + s);
   }
@@ -444,13 +454,14 @@ std::string summarize_sweep(const std::string& dir) {
   for (const auto& r : rows) {
     w.field(r.scenario).field(r.job).field(static_cast<long long>(r.values[0]));
     for (const auto& p : r.params) w.field(p);
-    for (std::size_t i = 1; i < r.values.size(); ++i) w.field(r.values[i]);
+    for (std::size_t i = 1; i < r.values.size(); ++i)
+      if (keep[i - 1]) w.field(r.values[i]);
     w.end_row();
   }
   write_file_atomic((fs::path(dir) / "summary.csv").string(), w.text());
 
-  // Headline: means over seeds per scenario and parameter set, Dropout MPC and neural MPC.
-  const std::size_t per = kMetricColumns.size() + 3;
+  // Headline: means over seeds per scenario and parameter set, Dropout MPC and neural MPC
+  // (r.values holds every controller's block, present or not, in kSummaryControllers' order).
   struct Agg {
     int n = 0, dreach = 0, nreach = 0;
     double dtime = 0, ntime = 0, derr = 0, dstep = 0, dstd = 0;

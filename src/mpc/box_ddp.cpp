@@ -165,7 +165,10 @@ std::string box_ddp_unsupported(const MpcSettings& s) {
 }
 
 BoxDdpSolver::BoxDdpSolver(const MpcSettings& s, const Mlp& mlp)
-    : s_(s), problem_(s, mlp), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), e_(s.N + 1), W_(s.N), W_psd_(s.N) {
+    : BoxDdpSolver(s, std::make_unique<NetworkDynamics>(mlp)) {}
+
+BoxDdpSolver::BoxDdpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics)
+    : s_(s), problem_(s, std::move(dynamics)), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), e_(s.N + 1), W_(s.N), W_psd_(s.N) {
   if (const std::string why = box_ddp_unsupported(s); !why.empty()) throw std::invalid_argument(why);
   gains_.resize(s.N);
   trace_.reserve(static_cast<std::size_t>(std::max(0, s.ddp.max_iter)));
@@ -188,7 +191,7 @@ void BoxDdpSolver::stage_hessians() {
 
 double BoxDdpSolver::forward(double alpha) {
   const std::vector<Vec3>& xs = problem_.states();
-  NetworkDynamics& dyn = problem_.dynamics();
+  Dynamics& dyn = problem_.dynamics();
   Vec3 x = problem_.initial_state();
   double J = 0.0;
   for (int k = 0; k < s_.N; ++k) {

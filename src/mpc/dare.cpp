@@ -57,7 +57,7 @@ DareResult solve_dare(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const 
   return res;
 }
 
-TerminalCost terminal_cost(NetworkDynamics& full, Integrator integ, double dt, const Vec3& x_ref, const Vec3& Q,
+TerminalCost terminal_cost(Dynamics& full, Integrator integ, double dt, const Vec3& x_ref, const Vec3& Q,
                            const Vec2& R, const TerminalCostSettings& settings) {
   TerminalCost tc;
   full.step(integ, dt, x_ref, Vec2::Zero(), &tc.Ad, &tc.Bd);

@@ -1,6 +1,7 @@
 #include "dropout_mpc/mpc/dynamics.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/error.hpp"
@@ -96,7 +97,32 @@ Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
   return out_;
 }
 
-Vec3 NetworkDynamics::step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B) {
+Vec3 UnicycleDynamics::f(const Vec3& x, const Vec2& u) {
+  return Vec3(sv_ * u[0] * std::cos(x[2]), sv_ * u[0] * std::sin(x[2]), sw_ * u[1]);
+}
+
+Vec3 UnicycleDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
+  const double c = std::cos(x[2]), s = std::sin(x[2]);
+  Fx.setZero();
+  Fx(0, 2) = -sv_ * u[0] * s;
+  Fx(1, 2) = sv_ * u[0] * c;
+  Fu.setZero();
+  Fu(0, 0) = sv_ * c;
+  Fu(1, 0) = sv_ * s;
+  Fu(2, 1) = sw_;
+  return Vec3(sv_ * u[0] * c, sv_ * u[0] * s, sw_ * u[1]);
+}
+
+Vec3 UnicycleDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& cv, Mat5& H) {
+  // c' f = s_v v (c1 cos + c2 sin) + c3 s_w omega: second derivatives in (theta, v) only.
+  const double c = std::cos(x[2]), s = std::sin(x[2]);
+  H.setZero();
+  H(2, 2) = -sv_ * u[0] * (cv[0] * c + cv[1] * s);
+  H(2, 3) = H(3, 2) = sv_ * (-cv[0] * s + cv[1] * c);
+  return Vec3(sv_ * u[0] * c, sv_ * u[0] * s, sw_ * u[1]);
+}
+
+Vec3 Dynamics::step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B) {
   if (integ == Integrator::Euler) {
     if (!A) return x + dt * f(x, u);
     Mat3 Fx;

@@ -8,7 +8,10 @@
 namespace dmpc {
 
 ShootingProblem::ShootingProblem(const MpcSettings& s, const Mlp& mlp)
-    : s_(s), dyn_(mlp), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), block_(s.N), z_cache_(2 * s.n_blocks(), 0.0) {
+    : ShootingProblem(s, std::make_unique<NetworkDynamics>(mlp)) {}
+
+ShootingProblem::ShootingProblem(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics)
+    : s_(s), dyn_(std::move(dynamics)), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), block_(s.N), z_cache_(2 * s.n_blocks(), 0.0) {
   const int L = std::max(1, s_.block_length);
   for (int k = 0; k < s_.N; ++k) block_[k] = k < s_.block_free ? k : s_.block_free + (k - s_.block_free) / L;
   for (int i = 0; i < 3; ++i) {
@@ -18,7 +21,7 @@ ShootingProblem::ShootingProblem(const MpcSettings& s, const Mlp& mlp)
 }
 
 void ShootingProblem::set_mask(const DropoutMask* mask) {
-  dyn_.set_mask(mask);
+  dyn_->set_mask(mask);
   invalidate();
 }
 
@@ -63,8 +66,8 @@ void ShootingProblem::rollout(const double* z, bool jacobians) {
   for (int k = 0; k < s_.N; ++k) {
     const Vec2 u(z[2 * block_[k]], z[2 * block_[k] + 1]);
     // Line-search points need no derivatives: the forward pass alone is ~3x cheaper.
-    xs_[k + 1] = jacobians ? dyn_.step(s_.integrator, s_.dt, xs_[k], u, &A_[k], &B_[k])
-                           : dyn_.step(s_.integrator, s_.dt, xs_[k], u, nullptr, nullptr);
+    xs_[k + 1] = jacobians ? dyn_->step(s_.integrator, s_.dt, xs_[k], u, &A_[k], &B_[k])
+                           : dyn_->step(s_.integrator, s_.dt, xs_[k], u, nullptr, nullptr);
   }
   cached_ = true;
   have_jac_ = jacobians;

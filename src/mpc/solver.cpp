@@ -31,8 +31,10 @@ bool all_finite(const double* v, std::size_t n) {
 }
 }  // namespace
 
-SlsqpSolver::SlsqpSolver(const MpcSettings& s, const Mlp& mlp)
-    : problem_(s, mlp),
+SlsqpSolver::SlsqpSolver(const MpcSettings& s, const Mlp& mlp) : SlsqpSolver(s, std::make_unique<NetworkDynamics>(mlp)) {}
+
+SlsqpSolver::SlsqpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics)
+    : problem_(s, std::move(dynamics)),
       opt_(nlopt::LD_SLSQP, 2 * s.n_blocks()),
       lb_(2 * s.n_blocks()),
       ub_(2 * s.n_blocks()),
@@ -153,9 +155,13 @@ SolveResult SlsqpSolver::solve(const std::vector<double>& warm, const std::vecto
   return r;
 }
 
+std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics) {
+  if (s.method == SolverMethod::BoxDdp) return std::make_unique<BoxDdpSolver>(s, std::move(dynamics));
+  return std::make_unique<SlsqpSolver>(s, std::move(dynamics));
+}
+
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, const Mlp& mlp) {
-  if (s.method == SolverMethod::BoxDdp) return std::make_unique<BoxDdpSolver>(s, mlp);
-  return std::make_unique<SlsqpSolver>(s, mlp);
+  return make_member_solver(s, std::make_unique<NetworkDynamics>(mlp));
 }
 
 }  // namespace dmpc

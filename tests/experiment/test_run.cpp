@@ -318,9 +318,36 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"SetNoEquals", "--config configs/parking.json --set ensemble.M", "--set ensemble.M: expected key=value"},
         ConfigError{"PeriodNotMultiple", "--config configs/parking.json --set control.period=0.105", "control.period: expected an integer multiple of plant.dt"},
         ConfigError{"MissingWeights", "--config configs/parking.json --weights DIR/none.json", "DIR/none.json: cannot read file"},
+        ConfigError{"UnknownController", "--config configs/parking.json --set 'controllers=[\"neural_mpc\",\"lqr\"]'",
+                    "controllers: expected names from neural_mpc, dropout_mpc, oracle_mpc, got \"lqr\""},
+        ConfigError{"DuplicateController",
+                    "--config configs/parking.json --set 'controllers=[\"oracle_mpc\",\"oracle_mpc\"]'",
+                    "controllers: duplicate \"oracle_mpc\""},
         ConfigError{"WeightsDoNotFit", "--config configs/parking.json --weights DIR/names.json",
                     "DIR/names.json: inputs: 'a' is not one of the controller's state and command [x,y,theta,v,omega]"}),
     [](const ::testing::TestParamInfo<ConfigError>& i) { return i.param.name; });
+
+TEST(Run, OracleMpcReachesBothGoalsOnThePlantsOwnModel) {
+  for (const std::string scenario : {"parking", "point_goal"}) {
+    const std::string dir = test::temp_dir("oracle_" + scenario);
+    const auto r = run("--config configs/" + scenario + ".json --set 'controllers=[\"neural_mpc\",\"oracle_mpc\"]' --out " +
+                       dir + "/run");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const json s = json::parse(test::slurp(dir + "/run/summary.json"));
+    EXPECT_EQ(s["controllers"].size(), 2u);
+    EXPECT_FALSE(std::filesystem::exists(dir + "/run/dropout_mpc"));
+    const json m = json::parse(test::slurp(dir + "/run/oracle_mpc/metrics.json"));
+    EXPECT_TRUE(m["reached_goal"].get<bool>()) << scenario;
+    EXPECT_LT(m["time_to_goal"].get<double>(), 5.0) << scenario;
+    // Its own linearization: B of the unicycle at the goal, dt (s_v cos, s_v sin; s_w).
+    const double th = json::parse(test::slurp(dir + "/run/config.json"))["scenario"]["goal"][2].get<double>();
+    EXPECT_NEAR(m["terminal_cost"]["B"][0][0].get<double>(), 0.1 * 0.95 * std::cos(th), 1e-12);
+    EXPECT_NEAR(m["terminal_cost"]["B"][2][1].get<double>(), 0.1 * 0.9, 1e-12);
+    EXPECT_EQ(test::read_text_csv(dir + "/run/oracle_mpc/members.csv").rows.size(), 0u);
+    // The first two controllers are the default ones, unchanged by the third.
+    EXPECT_NE(r.output.find("oracle_mpc"), std::string::npos) << r.output;
+  }
+}
 
 TEST(Run, ExistingRunDirectoryNeedsForce) {
   const std::string dir = test::temp_dir("force");

@@ -149,6 +149,24 @@ TEST(Sweep, SummaryCsvHoldsOneRowPerJobWithItsParametersAndMetrics) {
   EXPECT_EQ(test::slurp(dir + "/summary.csv"), first);
 }
 
+TEST(Sweep, SummaryHasTheOracleColumnsOnlyWhenAJobRanIt) {
+  const std::string dir = test::temp_dir("csv_oracle") + "/sweep";
+  const auto r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --seeds 1 "
+                                             "--set 'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' "
+                                             "--set ensemble.M=2 --set scenario.max_time=0.5 --out " + dir));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto t = test::read_text_csv(dir + "/summary.csv");
+  EXPECT_EQ(t.header.size(), 3u + 3u * 13u);
+  const json s = json::parse(test::slurp(dir + "/parking/seed=1/summary.json"));
+  EXPECT_EQ(std::stod(t.rows[0][t.col("oracle_mpc_path_length")]), s["controllers"]["oracle_mpc"]["path_length"].get<double>());
+  EXPECT_EQ(std::stod(t.rows[0][t.col("dropout_mpc_path_length")]), s["controllers"]["dropout_mpc"]["path_length"].get<double>());
+  // audit replays the network's controllers only.
+  const auto a = test::run_command(in_source(test::exe() + " audit " + dir + "/parking/seed=1 --restarts 0"));
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/parking/seed=1/dropout_mpc/audit.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/parking/seed=1/oracle_mpc/audit.json"));
+}
+
 TEST(Sweep, EmittedJobListRunsThroughGnuParallel) {
   const std::string dir = test::temp_dir("parallel");
   const std::string sweep = dir + "/sweep";

@@ -92,5 +92,42 @@ TEST(NetworkInput, TheHeadingIsWrappedAndAModelWithoutACommandIsRefused) {
   }
 }
 
+TEST(UnicycleDynamics, DerivativesMatchFiniteDifferencesAndAWrongOneIsCaught) {
+  UnicycleDynamics d(0.95, 0.9);
+  const Vec3 x(0.3, -0.7, 2.2);
+  const Vec2 u(0.6, -1.1);
+  Mat3 Fx;
+  Mat32 Fu;
+  const Vec3 f = d.f(x, u, Fx, Fu);
+  EXPECT_NEAR(f[0], 0.95 * 0.6 * std::cos(2.2), 1e-15);
+  EXPECT_NEAR(f[2], 0.9 * -1.1, 1e-15);
+  auto F = [&](const Eigen::VectorXd& z) { return Eigen::VectorXd(d.f(z.head<3>(), z.tail<2>())); };
+  Eigen::VectorXd z(5);
+  z << x, u;
+  Eigen::MatrixXd J(3, 5);
+  J << Fx, Fu;
+  const Eigen::MatrixXd J_fd = test::fd_jacobian(F, z);
+  EXPECT_LT(test::jacobian_error(J, J_fd), 1e-9);
+  Eigen::MatrixXd wrong = J;
+  wrong(1, 2) *= 1.01;  // a 1 % error in d ydot / d theta
+  EXPECT_GT(test::jacobian_error(wrong, J_fd), 1e-4);
+  const Vec3 c(0.4, -1.3, 0.8);
+  Mat5 H;
+  d.f_hessian(x, u, c, H);
+  auto G = [&](const Eigen::VectorXd& zz) {
+    Mat3 A;
+    Mat32 B;
+    d.f(zz.head<3>(), zz.tail<2>(), A, B);
+    Eigen::VectorXd out(5);
+    out << (c.transpose() * A).transpose(), (c.transpose() * B).transpose();
+    return out;
+  };
+  EXPECT_LT(test::jacobian_error(H, test::fd_jacobian(G, z)), 1e-8);
+  // Euler and RK4 steps through the shared integrator: RK4 is exact for a straight drive.
+  const Vec3 xs = d.step(Integrator::RK4, 0.1, Vec3(0, 0, 0.5), Vec2(1.0, 0.0), nullptr, nullptr);
+  EXPECT_NEAR(xs[0], 0.095 * std::cos(0.5), 1e-15);
+  EXPECT_NEAR(xs[1], 0.095 * std::sin(0.5), 1e-15);
+}
+
 }  // namespace
 }  // namespace dmpc

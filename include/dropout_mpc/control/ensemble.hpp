@@ -4,8 +4,9 @@
 /// dropout members' MPCs solved in parallel, the cost vote, the blend and the next-state
 /// uncertainty. With solve_members = false it is plain neural MPC (u = u_nn) that still reports
 /// the members' spread of the next state under its own input, so both controllers' uncertainty
-/// can be compared.
+/// can be compared. With oracle_slip set it is oracle_mpc: plain MPC on the plant's own model.
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "dropout_mpc/control/thread_pool.hpp"
@@ -29,6 +30,10 @@ struct EnsembleSettings {
   /// solution under last step's mask).
   bool warm_from_full = false;
   double period = 0.1;         ///< control period: horizon of the uncertainty prediction
+  /// oracle_mpc: the MPC's prediction model is the plant's noise-free kinematics with this slip
+  /// (s_v, s_omega) instead of the network (no members are solved; the uncertainty is still the
+  /// network members' spread under the applied input).
+  std::optional<Vec2> oracle_slip;
 };
 
 struct MemberOutcome {

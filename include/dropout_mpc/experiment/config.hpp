@@ -27,6 +27,7 @@ struct ExperimentConfig {
   MpcSettings mpc;
   TerminalCostSettings terminal_cost;
   EnsembleSettings ensemble;
+  std::vector<std::string> controllers;  ///< run in this order: neural_mpc, dropout_mpc, oracle_mpc
   std::string uncertainty_model;  ///< "epistemic" | "predictive" | "calibrated"; "": best supported
   std::string out_dir;
   std::vector<long long> horizon_steps;

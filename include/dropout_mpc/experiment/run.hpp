@@ -32,10 +32,11 @@ struct Progress {
   double step_ms;
 };
 
-/// The terminal weight P the run uses (DARE or its fallback, DESIGN.md §1).
-TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp);
+/// The terminal weight P the run uses (DARE or its fallback, DESIGN.md §1) for the network's
+/// controllers, or for oracle_mpc (name) from the plant's own kinematics.
+TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name = "neural_mpc");
 
-/// The controller `name` ("neural_mpc" or "dropout_mpc") of a run, as `run` builds it.
+/// The controller `name` ("neural_mpc", "dropout_mpc" or "oracle_mpc") of a run, as `run` builds it.
 std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
                                                     const std::string& name);
 

@@ -98,6 +98,7 @@ class BoxDdpSolver final : public MemberSolver {
  public:
   /// Throws std::invalid_argument with box_ddp_unsupported's reason when there is one.
   BoxDdpSolver(const MpcSettings& s, const Mlp& mlp);
+  BoxDdpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
   ShootingProblem& problem() override { return problem_; }
   SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) override;
   /// The iterations of the last solve (storage reserved once: recording allocates nothing).

@@ -53,7 +53,7 @@ struct TerminalCost {
 
 /// Linearizes the full network at (x_ref, u = 0) with the MPC's integrator and step
 /// (A = I + dt df/dx, B = dt df/du for Euler), then picks P per `settings`.
-TerminalCost terminal_cost(NetworkDynamics& full, Integrator integ, double dt, const Vec3& x_ref, const Vec3& Q,
+TerminalCost terminal_cost(Dynamics& full, Integrator integ, double dt, const Vec3& x_ref, const Vec3& Q,
                            const Vec2& R, const TerminalCostSettings& settings);
 
 nlohmann::json terminal_cost_json(const TerminalCost& tc);

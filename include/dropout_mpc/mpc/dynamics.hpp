@@ -1,7 +1,9 @@
 #pragma once
 /// @file dynamics.hpp
-/// The learned vector field xdot = f(x, u) of one ensemble member (a network and its dropout
-/// mask) and its one-step discretisations with their Jacobians.
+/// The MPC's prediction model xdot = f(x, u) (DESIGN.md §5: a small "dynamics" interface): the
+/// learned field of one ensemble member (a network and its dropout mask), or the plant's own
+/// noise-free kinematics (the oracle); and the one-step discretisations with their Jacobians,
+/// the same for both.
 ///
 /// Euler: x+ = x + dt f(x, u),  A = I + dt Fx,  B = dt Fu.
 /// RK4:   k1 = f(x,u), k2 = f(x + dt/2 k1, u), k3 = f(x + dt/2 k2, u), k4 = f(x + dt k3, u),
@@ -37,22 +39,34 @@ bool is_kinematics_model(const Mlp& mlp);
 /// (-pi, pi] (the range of the training data; the wrap has derivative 1 almost everywhere).
 void kinematics_input(const std::vector<int>& map, const Vec3& x, const Vec2& u, Eigen::VectorXd& in);
 
+/// A prediction model: f with its Jacobians and its costate-contracted Hessian; step() integrates
+/// any of them the same way.
+class Dynamics {
+ public:
+  virtual ~Dynamics() = default;
+  /// f(x, u).
+  virtual Vec3 f(const Vec3& x, const Vec2& u) = 0;
+  /// f(x, u), Fx = df/dx, Fu = df/du.
+  virtual Vec3 f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) = 0;
+  /// f(x, u) and H = d^2 (c' f) / d(x, u)^2 (5x5, state first), for second-order DDP.
+  virtual Vec3 f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) = 0;
+  /// The dropout mask of a network realization (nullptr: the full network); other models have none.
+  virtual void set_mask(const DropoutMask* /*mask*/) {}
+  /// One step of the integrator: x+ and, when A, B are non-null, A = dx+/dx, B = dx+/du.
+  Vec3 step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B);
+};
+
 /// One member's dynamics: a shared read-only network, an optional mask, an owned workspace.
-class NetworkDynamics {
+class NetworkDynamics final : public Dynamics {
  public:
   explicit NetworkDynamics(const Mlp& mlp);
-  void set_mask(const DropoutMask* mask) { mask_ = mask; }
+  void set_mask(const DropoutMask* mask) override { mask_ = mask; }
   const DropoutMask* mask() const { return mask_; }
   const Mlp& mlp() const { return mlp_; }
 
-  /// f(x, u).
-  Vec3 f(const Vec3& x, const Vec2& u);
-  /// f(x, u), Fx = df/dx, Fu = df/du.
-  Vec3 f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu);
-  /// f(x, u) and H = d^2 (c' f) / d(x, u)^2 (5x5, state first), for second-order DDP.
-  Vec3 f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H);
-  /// One step of the integrator: x+ and, when A, B are non-null, A = dx+/dx, B = dx+/du.
-  Vec3 step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B);
+  Vec3 f(const Vec3& x, const Vec2& u) override;
+  Vec3 f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) override;
+  Vec3 f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) override;
 
  private:
   const Mlp& mlp_;
@@ -62,6 +76,20 @@ class NetworkDynamics {
   Eigen::VectorXd in_, out_;
   Eigen::MatrixXd J_, H_;  ///< the network's, over its own inputs
   Eigen::VectorXd c_;
+};
+
+/// The plant's noise-free kinematics (plant/jackal.hpp without noise; the MPC's input box lies
+/// inside the plant's saturation): xdot = s_v v cos(theta), ydot = s_v v sin(theta),
+/// thetadot = s_w omega. The prediction model of oracle_mpc.
+class UnicycleDynamics final : public Dynamics {
+ public:
+  UnicycleDynamics(double slip_v, double slip_omega) : sv_(slip_v), sw_(slip_omega) {}
+  Vec3 f(const Vec3& x, const Vec2& u) override;
+  Vec3 f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) override;
+  Vec3 f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) override;
+
+ private:
+  double sv_, sw_;
 };
 
 }  // namespace dmpc

@@ -15,6 +15,7 @@
 /// and constraint Jacobians from the sensitivities dx_N/du_k = A_{N-1} ... A_{k+1} B_k.
 /// One rollout is cached per point, shared by the objective and constraint callbacks.
 #include <Eigen/Core>
+#include <memory>
 #include <vector>
 
 #include "dropout_mpc/mpc/dynamics.hpp"
@@ -84,7 +85,10 @@ struct MpcSettings {
 /// The NLP of one member at one control step; owns its rollout workspace.
 class ShootingProblem {
  public:
+  /// The NLP of a network member (NetworkDynamics of mlp).
   ShootingProblem(const MpcSettings& s, const Mlp& mlp);
+  /// The NLP of any prediction model.
+  ShootingProblem(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
 
   void set_mask(const DropoutMask* mask);
   void set_initial_state(const Vec3& x0) { x0_ = x0; invalidate(); }
@@ -121,7 +125,7 @@ class ShootingProblem {
   const std::vector<Mat32>& B() const { return B_; }
   const Vec3& initial_state() const { return x0_; }
   Vec3 error(const Vec3& x) const;
-  NetworkDynamics& dynamics() { return dyn_; }
+  Dynamics& dynamics() { return *dyn_; }
   long long rollouts() const { return rollouts_; }
 
  private:
@@ -130,7 +134,7 @@ class ShootingProblem {
   void terminal_sensitivities();
 
   MpcSettings s_;
-  NetworkDynamics dyn_;
+  std::unique_ptr<Dynamics> dyn_;
   Vec3 x0_ = Vec3::Zero(), x_ref_ = Vec3::Zero();
   std::vector<Vec3> xs_;
   std::vector<Mat3> A_;

@@ -50,11 +50,14 @@ class MemberSolver {
 /// The solver that MpcSettings::method names. Throws std::invalid_argument for a combination the
 /// method cannot solve (box_ddp: move blocking, terminal constraints, state box).
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, const Mlp& mlp);
+/// The same for any prediction model (e.g. the oracle's UnicycleDynamics).
+std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
 
 /// SLSQP: an nlopt::opt and its problem workspace. Move blocking averages the warm start per block.
 class SlsqpSolver final : public MemberSolver {
  public:
   SlsqpSolver(const MpcSettings& s, const Mlp& mlp);
+  SlsqpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
   SlsqpSolver(const SlsqpSolver&) = delete;
   SlsqpSolver& operator=(const SlsqpSolver&) = delete;
 
