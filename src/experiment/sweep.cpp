@@ -422,9 +422,11 @@ std::string summarize_sweep(const std::string& dir) {
         const json* v = at_path(c, k);
         r.params.push_back(v ? value_text(*v) : "");
       }
+      static const json kAbsent;  // a controller the job did not run: every metric NaN
       for (const char* ctrl : kSummaryControllers) {
-        if (s["controllers"].contains(ctrl)) present.insert(ctrl);
-        const json& m = s["controllers"][ctrl];
+        const bool ran = s["controllers"].contains(ctrl);
+        if (ran) present.insert(ctrl);
+        const json& m = ran ? s["controllers"][ctrl] : kAbsent;
         for (const auto& [col, path] : kMetricColumns) {
           const json* v = at_path(m, path);
           r.values.push_back(v ? as_number(*v) : NAN);

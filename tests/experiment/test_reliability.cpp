@@ -173,8 +173,10 @@ TEST(Faults, ZeroTimeLimitIsSurvived) {
 // thread count itself.
 json without_timing(json j) {
   if (j.contains("ensemble")) j["ensemble"].erase("threads");
-  for (auto* c : {&j, j.contains("controllers") ? &j["controllers"]["neural_mpc"] : nullptr,
-                  j.contains("controllers") ? &j["controllers"]["dropout_mpc"] : nullptr}) {
+  // summary.json's controllers is an object of entries; config.json's is the list of names.
+  const bool entries = j.contains("controllers") && j["controllers"].is_object();
+  for (auto* c : {&j, entries ? &j["controllers"]["neural_mpc"] : nullptr,
+                  entries ? &j["controllers"]["dropout_mpc"] : nullptr}) {
     if (!c) continue;
     c->erase("step_time_ms");
     c->erase("real_time_factor");
