@@ -11,6 +11,19 @@
 namespace dmpc {
 namespace {
 
+// Finite differences of c' [Fx Fu] at z = (x, u): the reference for f_hessian.
+Eigen::MatrixXd contracted_hessian_fd(Dynamics& d, const Vec3& c, const Eigen::VectorXd& z) {
+  auto g = [&](const Eigen::VectorXd& zz) {
+    Mat3 A;
+    Mat32 B;
+    d.f(zz.head<3>(), zz.tail<2>(), A, B);
+    Eigen::VectorXd out(5);
+    out << (c.transpose() * A).transpose(), (c.transpose() * B).transpose();
+    return out;
+  };
+  return test::fd_jacobian(g, z);
+}
+
 Mlp named_mlp(const std::vector<std::string>& inputs, std::uint64_t seed) {
   Mlp m = test::random_mlp({static_cast<int>(inputs.size()), 16, 3}, Activation::Tanh, 0.2, seed);
   m.input_names = inputs;
@@ -40,15 +53,7 @@ TEST(NetworkInput, ASubsetModelHasExactDerivativesAndZeroColumnsForAbsentInputs)
   const Vec3 c(0.3, -1.1, 0.6);
   Mat5 H;
   d.f_hessian(x, u, c, H);
-  auto g = [&](const Eigen::VectorXd& zz) {
-    Mat3 A;
-    Mat32 B;
-    d.f(zz.head<3>(), zz.tail<2>(), A, B);
-    Eigen::VectorXd out(5);
-    out << (c.transpose() * A).transpose(), (c.transpose() * B).transpose();
-    return out;
-  };
-  EXPECT_LT(test::jacobian_error(H, test::fd_jacobian(g, z)), 1e-7);
+  EXPECT_LT(test::jacobian_error(H, contracted_hessian_fd(d, c, z)), 1e-7);
   EXPECT_EQ(H.row(0).norm() + H.row(1).norm(), 0.0);
 }
 
@@ -114,15 +119,7 @@ TEST(UnicycleDynamics, DerivativesMatchFiniteDifferencesAndAWrongOneIsCaught) {
   const Vec3 c(0.4, -1.3, 0.8);
   Mat5 H;
   d.f_hessian(x, u, c, H);
-  auto G = [&](const Eigen::VectorXd& zz) {
-    Mat3 A;
-    Mat32 B;
-    d.f(zz.head<3>(), zz.tail<2>(), A, B);
-    Eigen::VectorXd out(5);
-    out << (c.transpose() * A).transpose(), (c.transpose() * B).transpose();
-    return out;
-  };
-  EXPECT_LT(test::jacobian_error(H, test::fd_jacobian(G, z)), 1e-8);
+  EXPECT_LT(test::jacobian_error(H, contracted_hessian_fd(d, c, z)), 1e-8);
   // Euler and RK4 steps through the shared integrator: RK4 is exact for a straight drive.
   const Vec3 xs = d.step(Integrator::RK4, 0.1, Vec3(0, 0, 0.5), Vec2(1.0, 0.0), nullptr, nullptr);
   EXPECT_NEAR(xs[0], 0.095 * std::cos(0.5), 1e-15);
