@@ -82,6 +82,11 @@ std::pair<std::string, std::vector<json>> parse_grid_arg(const std::string& arg)
   return {arg.substr(0, eq), values};
 }
 
+namespace {
+/// A --set value: JSON, a string as its bare text.
+std::string value_text(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
+}  // namespace
+
 SweepSpec load_sweep_spec(const std::string& path) {
   const json j = read_json_file(path);
   if (!j.is_object()) throw InputError(path + ": expected a JSON object");
@@ -92,9 +97,26 @@ SweepSpec load_sweep_spec(const std::string& path) {
   s.scenarios.clear();
   if (!j.contains("scenarios") || !j["scenarios"].is_array() || j["scenarios"].empty())
     throw InputError(path + ": scenarios: expected a non-empty array of config files");
-  for (const auto& c : j["scenarios"]) {
-    if (!c.is_string()) throw InputError(path + ": scenarios: expected config file paths (strings)");
-    s.scenarios.push_back(c.get<std::string>());
+  for (std::size_t i = 0; i < j["scenarios"].size(); ++i) {
+    const json& c = j["scenarios"][i];
+    const std::string where = path + ": scenarios[" + std::to_string(i) + "]";
+    std::vector<std::string> sets;
+    if (c.is_object()) {
+      for (auto it = c.begin(); it != c.end(); ++it)
+        if (it.key() != "config" && it.key() != "set") throw InputError(where + "." + it.key() + ": unknown key");
+      if (!c.contains("config") || !c["config"].is_string())
+        throw InputError(where + ".config: expected a config file path");
+      if (c.contains("set")) {
+        if (!c["set"].is_object()) throw InputError(where + ".set: expected an object {\"dotted.key\": value}");
+        for (auto it = c["set"].begin(); it != c["set"].end(); ++it) sets.push_back(it.key() + "=" + value_text(*it));
+      }
+      s.scenarios.push_back(c["config"].get<std::string>());
+    } else if (c.is_string()) {
+      s.scenarios.push_back(c.get<std::string>());
+    } else {
+      throw InputError(where + ": expected a config file path or {\"config\": path, \"set\": {...}}");
+    }
+    s.scenario_sets.push_back(sets);
   }
   if (j.contains("grid")) {
     if (!j["grid"].is_object()) throw InputError(path + ": grid: expected an object {\"dotted.key\": [values]}");
@@ -141,8 +163,6 @@ SweepSpec load_sweep_spec(const std::string& path) {
 
 namespace {
 
-std::string value_text(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
-
 std::string shell_quote(const std::string& s) {
   std::string out = "'";
   for (char c : s) {
@@ -170,7 +190,8 @@ std::string job_name(const std::vector<std::pair<std::string, json>>& params, lo
 std::vector<SweepJob> expand_jobs(const SweepSpec& spec) {
   std::vector<SweepJob> jobs;
   std::set<std::string> dirs;
-  for (const auto& cfg : spec.scenarios) {
+  for (std::size_t sc = 0; sc < spec.scenarios.size(); ++sc) {
+    const std::string& cfg = spec.scenarios[sc];
     std::vector<std::size_t> idx(spec.grid.size(), 0);
     for (;;) {
       std::vector<std::pair<std::string, json>> params;
@@ -182,6 +203,8 @@ std::vector<SweepJob> expand_jobs(const SweepSpec& spec) {
         job.params = params;
         job.overrides.push_back("ensemble.threads=1");  // parallelism comes from the jobs
         job.overrides.insert(job.overrides.end(), spec.sets.begin(), spec.sets.end());
+        if (sc < spec.scenario_sets.size())
+          job.overrides.insert(job.overrides.end(), spec.scenario_sets[sc].begin(), spec.scenario_sets[sc].end());
         for (const auto& [k, v] : params) job.overrides.push_back(k + "=" + value_text(v));
         job.overrides.push_back("plant.seed=" + std::to_string(seed));
         job.overrides.push_back("ensemble.seed=" + std::to_string(seed));
@@ -218,6 +241,7 @@ namespace {
 json sweep_json(const SweepSpec& spec, const std::vector<SweepJob>& jobs) {
   json j;
   j["scenarios"] = spec.scenarios;
+  j["scenario_sets"] = spec.scenario_sets;
   json grid = json::object();
   json keys = json::array();
   for (const auto& [k, v] : spec.grid) {

@@ -1,9 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/experiment/sweep.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "support/test_util.hpp"
@@ -48,6 +50,46 @@ TEST(Sweep, ExpandsTheCartesianProductWithStableNames) {
   }
   bad.grid = {parse_grid_arg("ensemble.M=-2")};
   EXPECT_THROW(expand_jobs(bad), InputError);
+}
+
+TEST(Sweep, TheShippedGoalSetHasThePaperScenariosAndARingOfGoals) {
+  const SweepSpec s = load_sweep_spec(test::source_dir() + "/configs/goal_set.json");
+  ASSERT_EQ(s.scenarios.size(), 14u);
+  SweepSpec one = s;
+  for (auto& c : one.scenarios) c = test::source_dir() + "/" + c;
+  one.seeds = {0};
+  one.out = "/tmp/gs";
+  const auto jobs = expand_jobs(one);
+  ASSERT_EQ(jobs.size(), 14u);
+  EXPECT_EQ(jobs[0].scenario, "parking");
+  EXPECT_EQ(jobs[1].scenario, "point_goal");
+  int behind = 0, far = 0;
+  std::set<double> headings;
+  for (std::size_t i = 2; i < jobs.size(); ++i) {
+    const ExperimentConfig c = load_experiment_config(one.scenarios[i], jobs[i].overrides);
+    EXPECT_EQ(c.scenario, jobs[i].scenario);
+    EXPECT_EQ(c.scenario.rfind("ring_", 0), 0u);
+    const double r = c.goal.head<2>().norm();
+    EXPECT_GE(r, 1.0 - 1e-5);  // goals are rounded to 1e-6
+    EXPECT_LE(r, 2.0 + 1e-5);
+    behind += c.goal[0] < -0.5;
+    far += r > 1.9;
+    headings.insert(c.goal[2]);
+  }
+  EXPECT_GE(behind, 3);  // it must reverse
+  EXPECT_GE(far, 3);
+  EXPECT_GE(headings.size(), 4u);
+  // A scenario entry with its own overrides; bad entries name the file and the entry.
+  const std::string dir = test::temp_dir("goalset");
+  test::write_text(dir + "/bad.json", R"({"scenarios": [{"config": "configs/parking.json", "sett": {}}]})");
+  try {
+    load_sweep_spec(dir + "/bad.json");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.json: scenarios[0].sett: unknown key"), std::string::npos) << e.what();
+  }
+  test::write_text(dir + "/bad2.json", R"({"scenarios": [3]})");
+  EXPECT_THROW(load_sweep_spec(dir + "/bad2.json"), InputError);
 }
 
 TEST(Sweep, SeedsAndGridArguments) {

@@ -13,6 +13,9 @@ namespace dmpc {
 
 struct SweepSpec {
   std::vector<std::string> scenarios;  ///< base config files, one per scenario
+  /// Per scenario: its own "key=value" overrides (empty for a plain config file); a goal set is
+  /// one base config with a scenario.name and scenario.goal per entry.
+  std::vector<std::vector<std::string>> scenario_sets;
   std::vector<std::pair<std::string, std::vector<nlohmann::json>>> grid;  ///< dotted key -> values
   std::vector<long long> seeds = {0};
   std::vector<std::string> sets;  ///< fixed "key=value" overrides for every job
@@ -21,7 +24,9 @@ struct SweepSpec {
 };
 
 /// Reads a sweep config: {"scenarios": [...], "grid": {"key": [values]}, "seeds": [..] | "0-9",
-/// "set": [...], "out": "...", "jobs": N}. Errors name the file and key.
+/// "set": [...], "out": "...", "jobs": N}. A scenario is a config file path, or
+/// {"config": path, "set": {"dotted.key": value, ...}} (e.g. one goal of a goal set; give it its
+/// own scenario.name). Errors name the file and key.
 SweepSpec load_sweep_spec(const std::string& path);
 
 /// "ensemble.M=1,5,10" -> (key, [1, 5, 10]); values are JSON, bare words strings.
