@@ -291,8 +291,9 @@ json run_audit(const AuditOptions& opt) {
   const json summary = read_json_file(dir + "/summary.json");
   if (!summary.contains("model") || !summary["model"].contains("sha256") || !summary["model"]["sha256"].is_string())
     throw InputError(dir + "/summary.json: model.sha256: missing (the run predates audit: rerun it)");
-  const ExperimentConfig cfg = experiment_config_from_json(read_json_file(dir + "/config.json"), dir + "/config.json");
+  ExperimentConfig cfg = experiment_config_from_json(read_json_file(dir + "/config.json"), dir + "/config.json");
   const Mlp mlp = load_mlp(cfg.weights);
+  apply_model_defaults(cfg, mlp);  // a resolved config.json has it already
   // The replay needs the same network; a calibration added since (metadata) does not matter.
   const json& model = summary["model"];
   if (model.contains("network_sha256")) {

@@ -222,10 +222,11 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
 std::string run_calibrate(const CalibrateOptions& opt) {
   std::vector<std::string> ov = opt.overrides;
   if (!opt.weights.empty()) ov.push_back("model.weights=" + opt.weights);
-  const ExperimentConfig cfg = load_experiment_config(opt.config, ov);
+  ExperimentConfig cfg = load_experiment_config(opt.config, ov);
   CalibrateOptions o = opt;
   o.weights = cfg.weights;
   Mlp mlp = load_mlp(cfg.weights);
+  apply_model_defaults(cfg, mlp);
   check_kinematics_model(mlp, cfg.weights);
   if (opt.data.empty() && opt.runs.empty()) throw InputError("calibrate: give --data (held-out rows) and/or --runs");
   if (opt.controller != "dropout_mpc" && opt.controller != "neural_mpc")

@@ -32,7 +32,7 @@ const json& run_defaults() {
                   "box_ddp": { "hessian": "exact", "max_iter": 100, "grad_tol": 1e-6, "ftol_rel": 1e-9, "accept": 0.1,
                                "line_search_steps": 10, "reg_min": 1e-3, "reg_max": 1e8 } }
     },
-    "ensemble": { "M": 10, "dropout_p": 0.2, "kappa": 1.0, "lambda": 0.7, "xi": null, "seed": 0, "threads": 0,
+    "ensemble": { "M": 10, "dropout_p": null, "kappa": 1.0, "lambda": 0.7, "xi": null, "seed": 0, "threads": 0,
                   "warm_start": "own" },
     "controllers": ["neural_mpc", "dropout_mpc"],
     "uncertainty": { "model": null },
@@ -132,7 +132,8 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
 
   EnsembleSettings& e = c.ensemble;
   e.M = static_cast<int>(r.integer("ensemble.M", 0, 10000));
-  e.dropout_p = r.number_in("ensemble.dropout_p", 0.0, 1.0, false, true);
+  // null: the weights file's dropout.p, filled in by apply_model_defaults once it is loaded.
+  e.dropout_p = doc["ensemble"]["dropout_p"].is_null() ? NAN : r.number_in("ensemble.dropout_p", 0.0, 1.0, false, true);
   e.kappa = r.positive("ensemble.kappa");
   e.lambda = r.nonnegative("ensemble.lambda");
   // xi defaults to 1 - lambda, so that lambda = 1 is plain neural MPC.
@@ -167,6 +168,13 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   if (c.out_dir.empty()) r.fail("output.dir", "expected a directory path");
   c.horizon_steps = r.integer_list("output.horizons", 0);
   return c;
+}
+
+void apply_model_defaults(ExperimentConfig& cfg, const Mlp& mlp) {
+  if (std::isnan(cfg.ensemble.dropout_p)) {
+    cfg.ensemble.dropout_p = mlp.dropout_p;
+    cfg.resolved["ensemble"]["dropout_p"] = mlp.dropout_p;
+  }
 }
 
 ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides) {

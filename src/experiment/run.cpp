@@ -319,7 +319,8 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
   const Mlp mlp = load_mlp(cfg.weights);
   check_kinematics_model(mlp, cfg.weights);
   ExperimentConfig run_cfg = cfg;
-  const UncertaintyReport ureport = resolve_uncertainty(cfg, mlp);
+  apply_model_defaults(run_cfg, mlp);
+  const UncertaintyReport ureport = resolve_uncertainty(run_cfg, mlp);
   run_cfg.resolved["uncertainty"]["model"] = uncertainty_model_name(ureport.model);
   const fs::path dir(cfg.out_dir);
   std::error_code ec;

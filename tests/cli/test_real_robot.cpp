@@ -66,6 +66,11 @@ TEST(RealRobot, BothControllersParkTheFittedWarthog) {
   r = test::run_dmpc("run --config configs/warthog_parking.json --plant " + dir + "/plant.json --seed 0 --out " + dir + "/run2");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(test::slurp(dir + "/run/dropout_mpc/trajectory.csv"), test::slurp(dir + "/run2/dropout_mpc/trajectory.csv"));
+  // Without ensemble.dropout_p the members are drawn with the weights file's p (0.05 here).
+  r = test::run_dmpc("run --config configs/warthog_parking.json --set ensemble.dropout_p=null --seed 0 --out " + dir + "/run4");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(json::parse(test::slurp(dir + "/run4/config.json"))["ensemble"]["dropout_p"], 0.05);
+  EXPECT_EQ(test::slurp(dir + "/run/dropout_mpc/members.csv"), test::slurp(dir + "/run4/dropout_mpc/members.csv"));
   test::write_text(dir + "/bad.json", R"({"plant": {"slip": 1}})");
   r = test::run_dmpc("run --config configs/warthog_parking.json --plant " + dir + "/bad.json --out " + dir + "/run3");
   EXPECT_EQ(r.exit_code, 2);

@@ -37,6 +37,10 @@ struct ExperimentConfig {
 /// Errors are InputError "<path or --set>: <dotted.key>: <what was expected>".
 ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides);
 
+/// Fills what defaults to the weights file: ensemble.dropout_p = null is the network's dropout.p
+/// (the members are drawn as the network was trained), in the typed and the resolved config.
+void apply_model_defaults(ExperimentConfig& cfg, const Mlp& mlp);
+
 /// Validates an already merged document (origin names it in errors).
 ExperimentConfig experiment_config_from_json(const nlohmann::json& doc, const std::string& origin);
 
