@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
+#include <numeric>
 #include <ostream>
 #include <sstream>
 
@@ -18,6 +19,7 @@
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/rng.hpp"
 #include "dropout_mpc/util/sha256.hpp"
 
 namespace dmpc {
@@ -169,7 +171,23 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   if (opt.seed_set) cfg["seed"] = opt.seed;
   const TrainOptions to = train_options_from_json(cfg, opt.config.empty() ? "(train defaults)" : opt.config);
   const std::string text = read_file(opt.data);  // read once: hashed and parsed
-  const auto data = dataset_from_table(parse_csv(text, opt.data));
+  auto data = dataset_from_table(parse_csv(text, opt.data));
+  const std::size_t n_all = data.size();
+  if (to.subsample < 1.0) {
+    // A seeded subset of round(subsample n) rows, kept in file order (so that split: time still
+    // means "the latest part"), drawn on its own stream: the split and initialisation are unchanged.
+    Rng rng(to.seed, static_cast<std::uint64_t>(Stream::Training), 2);
+    std::vector<std::size_t> idx(data.size());
+    std::iota(idx.begin(), idx.end(), 0);
+    const std::size_t k = std::max<std::size_t>(2, static_cast<std::size_t>(std::llround(to.subsample * data.size())));
+    for (std::size_t i = 0; i < k && i + 1 < idx.size(); ++i)
+      std::swap(idx[i], idx[i + rng.below(static_cast<std::uint64_t>(idx.size() - i))]);
+    idx.resize(std::min(k, idx.size()));
+    std::sort(idx.begin(), idx.end());
+    std::vector<Example> sub;
+    for (std::size_t i : idx) sub.push_back(data[i]);
+    data = std::move(sub);
+  }
   // The network's inputs are the dataset columns named by the config's "inputs", in its order.
   Eigen::MatrixXd X(data.size(), static_cast<Eigen::Index>(to.inputs.size())), Y(data.size(), 3);
   for (std::size_t i = 0; i < data.size(); ++i) {
@@ -181,7 +199,16 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
     Y.row(i) << e.xdot, e.ydot, e.thetadot;
   }
   double last_print = -1e9;
+  // The learning curve, 50 points (scaled units: the epoch's minibatch loss with dropout, the
+  // full network's test MSE), for spotting over-training.
+  const int every = std::max(1, to.epochs / 50);
+  json history = {{"every", every}, {"epoch", json::array()}, {"train_loss", json::array()}, {"test_mse", json::array()}};
   auto progress = [&](const EpochReport& r) {
+    if (r.epoch % every == 0 || r.epoch == to.epochs) {
+      history["epoch"].push_back(r.epoch);
+      history["train_loss"].push_back(r.train_mse);
+      history["test_mse"].push_back(r.test_mse);
+    }
     if (r.seconds - last_print < 5.0 && r.epoch != to.epochs && r.epoch != 1) return;
     last_print = r.seconds;
     const double left = r.seconds / r.epoch * (to.epochs - r.epoch);
@@ -199,11 +226,13 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
       {"data", std::filesystem::path(opt.data).filename().string()},
       {"data_sha256", sha256_hex(text)},
       {"examples", data.size()},
+      {"rows_in_file", n_all},
       {"n_train", res.n_train},
       {"n_test", res.n_test},
       {"config", cfg},
       {"train_mse", vec(res.train_mse)},
       {"test_mse", vec(res.test_mse)},
+      {"history", history},
   };
   save_mlp(res.mlp, opt.out);
   std::ostringstream msg;

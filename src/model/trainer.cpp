@@ -27,6 +27,7 @@ const json& train_defaults() {
     "split": "random",
     "inputs": ["x", "y", "theta", "v", "omega"],
     "rotations": 0,
+    "subsample": 1.0,
     "weight_decay": 0.0,
     "seed": 0
   })");
@@ -56,6 +57,7 @@ TrainOptions train_options_from_json(const json& config, const std::string& orig
   o.test_fraction = r.number_in("test_fraction", 0.0, 1.0, true, true);
   o.split = r.choice("split", {"random", "time"}) == "time" ? TrainOptions::SplitKind::Time : TrainOptions::SplitKind::Random;
   o.rotations = static_cast<int>(r.integer("rotations", 0, 1000));
+  o.subsample = r.number_in("subsample", 0.0, 1.0, true, false);
   const json& in = r.at("inputs");
   static const std::vector<std::string> known = {"x", "y", "theta", "v", "omega"};
   if (!in.is_array() || in.empty()) r.fail("inputs", "expected a non-empty array of names from x, y, theta, v, omega");

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/util/csv.hpp"
@@ -56,6 +58,24 @@ TEST(DataCli, DatasetFromALogSplitsAtGaps) {
   EXPECT_NE(r.output.find(dir + "/log.csv: 18 usable examples of 20 rows; a model needs at least 50"), std::string::npos)
       << r.output;
   EXPECT_FALSE(std::filesystem::exists(dir + "/d2.csv"));
+}
+
+TEST(DataCli, TrainOnASeededSubsetRecordsItAndItsLearningCurve) {
+  const std::string dir = test::temp_dir("subsample");
+  std::string d = "x,y,theta,v,omega,xdot,ydot,thetadot\n";
+  for (int i = 0; i < 200; ++i)
+    d += "0,0," + std::to_string(0.01 * i) + ",1,0," + std::to_string(std::cos(0.01 * i)) + "," +
+         std::to_string(std::sin(0.01 * i)) + ",0\n";
+  test::write_text(dir + "/d.csv", d);
+  test::write_text(dir + "/t.json", R"({"subsample": 0.25, "epochs": 20})");
+  const auto r = test::run_command(test::exe() + " train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir + "/w.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto w = nlohmann::json::parse(test::slurp(dir + "/w.json"))["training"];
+  EXPECT_EQ(w["rows_in_file"], 200);
+  EXPECT_EQ(w["examples"], 50);
+  EXPECT_EQ(w["n_test"], 10);
+  EXPECT_EQ(w["history"]["epoch"].size(), 20u);  // every epoch when there are fewer than 50
+  EXPECT_EQ(w["history"]["epoch"].back(), 20);
 }
 
 TEST(DataCli, BadLogsNameTheLine) {

@@ -3,6 +3,7 @@
 #include "dropout_mpc/data/datagen.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/model/trainer.hpp"
+#include "dropout_mpc/mpc/dynamics.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/fileio.hpp"
 #include "dropout_mpc/util/sha256.hpp"
@@ -85,6 +86,52 @@ TEST(ShippedModel, ItsDatasetIsRegeneratedBitExactlyByTheDocumentedCommand) {
   const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
   EXPECT_EQ(sha256_hex(read_file(dir + "/jackal_sim.csv")), m.training["data_sha256"].get<std::string>());
   EXPECT_EQ(m.training["examples"].get<int>(), 43628);
+}
+
+// R^2 per output of a model's full network against the plant's noise-free kinematics (slip 0.95,
+// 0.9) over scripts/zoo_report.py's grid.
+Eigen::Vector3d r2_against_plant(const Mlp& m) {
+  NetworkDynamics d(m);
+  std::vector<Eigen::Vector3d> truth, pred;
+  for (double x : {-2, -1, 0, 1, 2})
+    for (double y : {-2, -1, 0, 1, 2})
+      for (int k = 0; k < 12; ++k)
+        for (double v : {-1.0, -0.5, 0.0, 0.5, 1.0})
+          for (double w : {-1.5, -0.75, 0.0, 0.75, 1.5}) {
+            const double th = (30.0 * k - 180.0) * M_PI / 180.0;
+            truth.emplace_back(0.95 * v * std::cos(th), 0.95 * v * std::sin(th), 0.9 * w);
+            pred.push_back(d.f(Vec3(x, y, th), Vec2(v, w)));
+          }
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero(), sse = mean, sst = mean;
+  for (const auto& t : truth) mean += t / static_cast<double>(truth.size());
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    sse += (truth[i] - pred[i]).cwiseAbs2();
+    sst += (truth[i] - mean).cwiseAbs2();
+  }
+  return Eigen::Vector3d::Ones() - sse.cwiseQuotient(sst);
+}
+
+TEST(Zoo, TheUnbiasedRecipeMatchesThePlantWithRSquaredAbove099AndTheShippedOneDoesNot) {
+  const Eigen::Vector3d unbiased = r2_against_plant(load_mlp(test::source_dir() + "/data/zoo/unbiased.json"));
+  for (int j = 0; j < 3; ++j) EXPECT_GE(unbiased[j], 0.99) << j;
+  const Eigen::Vector3d shipped = r2_against_plant(test::shipped_model());
+  EXPECT_LT(shipped[0], 0.95);  // the speed bias of data/zoo/README.md
+  // Every zoo model loads, is a kinematics model and records how it was trained.
+  for (const char* f : {"paper", "scarce_01", "scarce_05", "scarce_20", "forward_only", "overtrained", "unbiased"}) {
+    const Mlp m = load_mlp(test::source_dir() + "/data/zoo/" + f + ".json");
+    EXPECT_NO_THROW(check_kinematics_model(m, f));
+    EXPECT_TRUE(m.training.contains("history")) << f;
+    EXPECT_TRUE(m.training.contains("data_sha256")) << f;
+  }
+  // The over-trained model's test MSE rose after its best epoch while its training loss fell.
+  const nlohmann::json h = load_mlp(test::source_dir() + "/data/zoo/overtrained.json").training["history"];
+  const auto& t = h["test_mse"];
+  std::size_t best = 0;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (t[i].get<double>() < t[best].get<double>()) best = i;
+  EXPECT_LT(best + 5, t.size());
+  EXPECT_GT(t.back().get<double>(), 1.1 * t[best].get<double>());
+  EXPECT_LT(h["train_loss"].back().get<double>(), h["train_loss"][best].get<double>());
 }
 
 TEST(Sha256, KnownVectors) {

@@ -36,6 +36,9 @@ struct TrainOptions {
   /// K > 0: K rotated copies of every training row (heading, position and world-frame velocity
   /// turned by a seeded random angle; the test split is left as it is).
   int rotations = 0;
+  /// < 1: train (and test) on a seeded subset of this fraction of the rows, in file order
+  /// (`train` draws it; data-scarce models).
+  double subsample = 1.0;
   double weight_decay = 0.0;
   std::uint64_t seed = 0;
 };

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Issue 14's model zoo: every model trained by the shipped trainer from the shipped data, with
+# its metadata, into data/zoo/, and the report data/zoo/README.md's table (scripts/zoo_report.py).
+#   shipped        data/jackal_mlp.json itself (configs/train.json; not copied)
+#   paper          configs/train_paper.json: dropout 0.2 on the inputs and the hidden layer
+#   scarce_01/05/20 configs/zoo/scarce_*.json: 1 %, 5 %, 20 % of the rows (seeded subset)
+#   forward_only   configs/zoo/forward_only.json on the rows with v > 0 only
+#   overtrained    configs/zoo/overtrained.json: 1 % of the rows, 60,000 epochs
+#   unbiased       configs/zoo/unbiased.json: 100 hidden units, dropout 0.1 on them
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh >/dev/null
+scripts/build.sh >/dev/null
+exe=./build/dropout_mpc
+mkdir -p data/zoo results/zoo
+[ -f data/jackal_sim.csv ] || $exe generate-data --config configs/datagen.json --out data/jackal_sim.csv
+awk -F, 'NR == 1 || $4 > 0' data/jackal_sim.csv > results/zoo/forward_only.csv  # column 4: v
+train() { $exe train --data "$1" --config "$2" --out "data/zoo/$3.json" 2>&1 | tail -1; }
+train data/jackal_sim.csv configs/train_paper.json paper
+for f in 01 05 20; do train data/jackal_sim.csv "configs/zoo/scarce_$f.json" "scarce_$f"; done
+train results/zoo/forward_only.csv configs/zoo/forward_only.json forward_only
+train data/jackal_sim.csv configs/zoo/overtrained.json overtrained
+train data/jackal_sim.csv configs/zoo/unbiased.json unbiased
+/usr/bin/python3 scripts/zoo_report.py data/jackal_mlp.json data/zoo/{paper,scarce_01,scarce_05,scarce_20,forward_only,overtrained,unbiased}.json \
+  | tee results/zoo/report.md
