@@ -146,6 +146,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
                  SolveStatus::NonFinite})
     status_count[status_name(s)] = 0;
   long long solves_total = 0, terminal_met_nn = 0, terminal_met_all = 0, excluded_votes = 0, steps_without_voters = 0;
+  long long vote_steps = 0, split_steps = 0, split_ens_slower = 0, split_as_nn = 0;
   std::vector<double> step_ms;
   Vec3 x = cfg.start;
   double path_length = 0.0, effort = 0.0;
@@ -201,6 +202,21 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
     if (!out.members.empty()) {
       excluded_votes += static_cast<long long>(out.members.size()) - out.voters;
       steps_without_voters += out.voters == 0;
+      // Split vote: the members that carry weight propose speeds of both signs.
+      bool fwd = false, rev = false;
+      double min_speed = INFINITY;
+      for (const MemberOutcome& mo : out.members)
+        if (mo.weight > 0.0) {
+          fwd = fwd || mo.u0[0] > 0.0;
+          rev = rev || mo.u0[0] < 0.0;
+          min_speed = std::min(min_speed, std::abs(mo.u0[0]));
+        }
+      if (std::isfinite(min_speed)) ++vote_steps;
+      if (fwd && rev) {
+        ++split_steps;
+        split_ens_slower += std::abs(out.u_ens[0]) < min_speed;
+        split_as_nn += (out.u[0] > 0.0) == (out.u_nn[0] > 0.0);
+      }
     }
     const Vec3 sd = reported_std(ureport, out.std, x[2], out.u[0], out.u[1]);
     unc.row({static_cast<double>(step), t, out.mean[0], out.mean[1], out.mean[2], sd[0], sd[1], sd[2], out.std[0],
@@ -246,6 +262,16 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
                  {"failures", status_count["failed"] + status_count["nonfinite"]},
                  {"excluded_member_votes", excluded_votes},
                  {"steps_without_voters", steps_without_voters}};
+  if (name == "dropout_mpc")
+    m["split_votes"] = {
+        {"definition", "a step's vote is split when the members with weight > 0 propose first speeds v of both "
+                       "signs; ens_slower_than_every_voter: |v_ens| below every such member's |v| (an input none "
+                       "proposed); applied_sign_as_nn: the applied v has the sign of u_nn's"},
+        {"steps_with_voters", vote_steps},
+        {"split_steps", split_steps},
+        {"share", finite_or_null(vote_steps ? static_cast<double>(split_steps) / static_cast<double>(vote_steps) : NAN)},
+        {"ens_slower_than_every_voter", split_ens_slower},
+        {"applied_sign_as_nn", split_as_nn}};
   m["terminal_constraint"] = {{"type", cfg.resolved["mpc"]["terminal_constraint"]["type"]},
                               {"steps_met_nn", terminal_met_nn},
                               {"solves_met", terminal_met_all},

@@ -127,6 +127,32 @@ void check_votes(const std::string& dir, double kappa, double lambda, double xi)
   }
 }
 
+// metrics.json's split_votes recomputed from members.csv and inputs.csv.
+void check_split_votes(const std::string& dir) {
+  const auto members = test::read_text_csv(dir + "/members.csv");
+  const auto inputs = test::read_text_csv(dir + "/inputs.csv");
+  std::map<long long, std::vector<std::pair<double, double>>> by_step;  // (weight, v)
+  for (const auto& m : members.rows) by_step[std::stoll(m[0])].emplace_back(num(m[4]), num(m[5]));
+  long long steps = 0, split = 0, slower = 0, as_nn = 0;
+  for (const auto& row : inputs.rows) {
+    bool fwd = false, rev = false;
+    double min_speed = INFINITY;
+    for (const auto& [w, v] : by_step[std::stoll(row[0])])
+      if (w > 0) fwd = fwd || v > 0, rev = rev || v < 0, min_speed = std::min(min_speed, std::abs(v));
+    steps += std::isfinite(min_speed);
+    if (fwd && rev) {
+      ++split;
+      slower += std::abs(num(row[6])) < min_speed;
+      as_nn += (num(row[2]) > 0) == (num(row[4]) > 0);
+    }
+  }
+  const json sv = json::parse(test::slurp(dir + "/metrics.json"))["split_votes"];
+  EXPECT_EQ(sv["steps_with_voters"], steps);
+  EXPECT_EQ(sv["split_steps"], split);
+  EXPECT_EQ(sv["ens_slower_than_every_voter"], slower);
+  EXPECT_EQ(sv["applied_sign_as_nn"], as_nn);
+}
+
 class Scenario : public ::testing::TestWithParam<std::string> {};
 
 // "scenario" with the shipped SLSQP, or "scenario_box_ddp" with converged box_ddp member solves.
@@ -171,6 +197,7 @@ TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
     EXPECT_GT(num(u.rows[0][5]) + num(u.rows[0][6]), 0.0);
   }
   check_votes(dir + "/run/dropout_mpc", 1.0, 0.7, 0.3);
+  check_split_votes(dir + "/run/dropout_mpc");
   // The shipped model carries a calibration fitted at control.period 0.1: the default reports it.
   check_calibration(dir + "/run/dropout_mpc", "calibrated");
   check_calibration(dir + "/run/neural_mpc", "calibrated");
