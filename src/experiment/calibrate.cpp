@@ -177,8 +177,11 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
         throw InputError(cal.path + ":" + std::to_string(cal.line_numbers[i]) + ": step differs from uncertainty.csv");
       Eigen::Vector3d e, s_epi;
       for (int j = 0; j < 3; ++j) e[j] = cal.rows[i][ce[j]], s_epi[j] = unc.rows[i][cs[j]];
-      const Eigen::Vector3d q = residual_state_variance(residual, T, traj.rows[i][th], inp.rows[i][cv], inp.rows[i][cw]);
-      const Eigen::Vector3d s = (s_epi.array().square() + q.array()).sqrt();
+      UncertaintyReport predictive;
+      predictive.model = UncertaintyModel::Predictive;
+      predictive.residual = residual;
+      predictive.period = T;
+      const Eigen::Vector3d s = reported_std(predictive, s_epi, traj.rows[i][th], inp.rows[i][cv], inp.rows[i][cw]);
       err.push_back(e);
       epi.push_back(s_epi);
       pred.push_back(s);
@@ -236,9 +239,7 @@ std::string run_calibrate(const CalibrateOptions& opt) {
   std::string text;
   if (!opt.data.empty()) {
     const ResidualFit r = fit_residual(o, cfg, mlp);
-    cal.a = r.model.a;
-    cal.b = r.model.b;
-    cal.c = r.model.c;
+    cal.residual = r.model;
     cal.residual_fit = r.record;
     text += r.text;
   } else {
@@ -251,9 +252,7 @@ std::string run_calibrate(const CalibrateOptions& opt) {
   cal.scale.resize(0);
   cal.scale_fit = json();
   if (!opt.runs.empty()) {
-    ResidualModel residual;
-    residual.a = cal.a, residual.b = cal.b, residual.c = cal.c;
-    const ScaleFit s = fit_scale(o, mlp, residual);
+    const ScaleFit s = fit_scale(o, mlp, cal.residual);
     cal.scale = s.scale;
     cal.scale_period = s.period;
     cal.scale_fit = s.record;

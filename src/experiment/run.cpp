@@ -60,9 +60,7 @@ UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& ml
   if (want == "epistemic" || (want.empty() && !cal)) return u;
   u.model = (want == "calibrated" || (want.empty() && scale_here)) ? UncertaintyModel::Calibrated
                                                                    : UncertaintyModel::Predictive;
-  u.residual.a = cal->a;
-  u.residual.b = cal->b;
-  u.residual.c = cal->c;
+  u.residual = cal->residual;
   u.period = cfg.period;
   if (u.model == UncertaintyModel::Calibrated) u.scale = cal->scale;
   return u;

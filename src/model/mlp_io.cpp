@@ -93,9 +93,9 @@ UncertaintyCalibration calibration_from_json(const Ctx& c, const json& j, const 
     out = vector_of(c, require(c, res, key, "calibration.residual."), f, 3);
     if (!(out.array() >= 0.0).all()) c.fail(f, "expected variances >= 0");
   };
-  coeffs("a", cal.a);
-  coeffs("b_v2", cal.b);
-  coeffs("c_omega2", cal.c);
+  coeffs("a", cal.residual.a);
+  coeffs("b_v2", cal.residual.b);
+  coeffs("c_omega2", cal.residual.c);
   cal.residual_fit = j.value("residual_fit", json::object());
   if (j.contains("scale")) {
     cal.scale = vector_of(c, j["scale"], "calibration.scale", 3);
@@ -241,7 +241,8 @@ json mlp_to_json(const Mlp& m) {
     auto vec = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
     json cj = {{"network_sha256", c.network_sha256}, {"inputs", m.input_names}, {"outputs", m.output_names},
                {"residual", {{"frame", "body: along-track, cross-track, heading rate"},
-                             {"a", vec(c.a)}, {"b_v2", vec(c.b)}, {"c_omega2", vec(c.c)}}},
+                             {"a", vec(c.residual.a)}, {"b_v2", vec(c.residual.b)},
+                             {"c_omega2", vec(c.residual.c)}}},
                {"residual_fit", c.residual_fit}};
     if (c.has_scale()) {
       cj["scale"] = vec(c.scale);

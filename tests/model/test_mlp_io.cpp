@@ -23,9 +23,9 @@ json calibrated() {
   Mlp m = mlp_from_json(valid(), "w.json");
   UncertaintyCalibration c;
   c.network_sha256 = network_sha256(m);
-  c.a = Eigen::Vector3d(1e-4, 2e-4, 3e-4);
-  c.b = Eigen::Vector3d(0.03, 0.0, 1e-4);
-  c.c = Eigen::Vector3d(0.0, 1e-5, 0.0);
+  c.residual.a = Eigen::Vector3d(1e-4, 2e-4, 3e-4);
+  c.residual.b = Eigen::Vector3d(0.03, 0.0, 1e-4);
+  c.residual.c = Eigen::Vector3d(0.0, 1e-5, 0.0);
   c.residual_fit = {{"rows", 100}};
   c.scale = Eigen::Vector3d(1.0, 0.8, 0.6);
   c.scale_period = 0.1;
@@ -80,7 +80,7 @@ TEST(MlpIo, CalibrationRoundTripsAndAFileWithoutOneStillLoads) {
   EXPECT_FALSE(old.calibration.has_value());
   const Mlp m = mlp_from_json(calibrated(), "w.json");
   ASSERT_TRUE(m.calibration.has_value());
-  EXPECT_EQ(m.calibration->b, Eigen::Vector3d(0.03, 0.0, 1e-4));
+  EXPECT_EQ(m.calibration->residual.b, Eigen::Vector3d(0.03, 0.0, 1e-4));
   EXPECT_EQ(m.calibration->scale, Eigen::Vector3d(1.0, 0.8, 0.6));
   EXPECT_EQ(m.calibration->scale_period, 0.1);
   EXPECT_EQ(m.calibration->scale_fit["seeds"], json({100, 101}));

@@ -15,6 +15,8 @@
 ///               fitted on held-out data (experiment/calibrate.hpp); first order over one period T.
 ///   calibrated: scale_j * predictive, one scale per component fitted on calibration runs.
 #include <Eigen/Core>
+
+#include "dropout_mpc/model/mlp.hpp"  // ResidualModel, stored with the network
 #include <vector>
 
 namespace dmpc {
@@ -33,12 +35,6 @@ CalibrationStats calibration_stats(const std::vector<Eigen::Vector3d>& err, cons
 
 enum class UncertaintyModel { Epistemic, Predictive, Calibrated };
 const char* uncertainty_model_name(UncertaintyModel m);
-
-/// The residual rate variance r(u) = a + b v^2 + c omega^2 in the body frame (above).
-struct ResidualModel {
-  Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a;
-  Eigen::Vector3d variance(double v, double omega) const { return a + b * (v * v) + c * (omega * omega); }
-};
 
 /// The residual's variance of the next state (x, y, theta) over one period T at heading theta.
 Eigen::Vector3d residual_state_variance(const ResidualModel& r, double period, double theta, double v, double omega);

@@ -44,9 +44,15 @@ struct Layer {
 ///   r_j(u) = a_j + b_j v^2 + c_j omega^2          [(m/s)^2, (m/s)^2, (rad/s)^2]
 /// control/calibration.hpp turns it into the predictive std of the next state over one period.
 /// scale (per state component x, y, theta) is the post-hoc recalibration, fitted at scale_period.
+/// The residual rate variance r(u) = a + b v^2 + c omega^2 in the body frame (above).
+struct ResidualModel {
+  Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a;
+  Eigen::Vector3d variance(double v, double omega) const { return a + b * (v * v) + c * (omega * omega); }
+};
+
 struct UncertaintyCalibration {
   std::string network_sha256;
-  Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = a, c = a;  ///< residual variance model, body frame
+  ResidualModel residual;            ///< residual variance model, body frame
   nlohmann::json residual_fit;       ///< what the residual was fitted on, and how
   Eigen::VectorXd scale;             ///< per state component; empty: no post-hoc recalibration
   double scale_period = 0.0;         ///< control period [s] of the runs the scale was fitted on
