@@ -8,6 +8,7 @@
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/stats.hpp"
 
 namespace dmpc {
 
@@ -34,12 +35,6 @@ DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double 
 }
 
 namespace {
-
-double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 // Slope at t0 of the least-squares polynomial of degree <= 2 through (t_j, y_j).
 double local_slope(const std::vector<double>& t, const std::vector<double>& y, double t0) {
@@ -73,7 +68,7 @@ std::vector<Example> build_dataset(const std::vector<PoseSample>& log, const Dat
     vmax = std::max(vmax, std::abs(log[i].v));
     wmax = std::max(wmax, std::abs(log[i].omega));
   }
-  rep.median_step = median_of(steps);
+  rep.median_step = percentile(steps, 0.5);
   rep.max_gap = set.max_gap > 0 ? set.max_gap : set.gap_factor * rep.median_step;
   rep.max_speed = set.max_speed > 0 ? set.max_speed : vmax + set.speed_margin;
   rep.max_turn = set.max_turn > 0 ? set.max_turn : wmax + set.turn_margin;
