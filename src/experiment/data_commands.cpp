@@ -26,6 +26,10 @@ namespace dmpc {
 
 using nlohmann::json;
 
+namespace {
+std::vector<double> vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+}  // namespace
+
 std::string run_generate_data(const GenerateDataOptions& opt) {
   const json cfg = merge_strict(datagen_defaults(), read_json_file(opt.config), opt.config);
   DatagenSummary s;
@@ -88,7 +92,6 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   for (const auto& e : all) pred_all.push_back(unicycle_rates(fit, e));
   const FitQuality q = fit_quality(data, pred), qa = fit_quality(all, pred_all);
   const NoiseSplit ns = split_residual_noise(data, pred, seg, h, opt.plant_dt);
-  auto vec = [](const Eigen::Vector3d& v) { return std::vector<double>{v[0], v[1], v[2]}; };
   const json fragment = {{"plant",
                           {{"dt", opt.plant_dt},
                            {"slip_v", fit.slip_v},
@@ -132,7 +135,6 @@ std::string run_evaluate(const EvaluateOptions& opt) {
     p_uni.push_back(unicycle_rates(slip, e));
   }
   const FitQuality qn = fit_quality(test, p_net), qu = fit_quality(test, p_uni), qz = fit_quality(test, p_zero);
-  auto vec = [](const Eigen::Vector3d& v) { return std::vector<double>{v[0], v[1], v[2]}; };
   const std::string kind = mlp.training["config"].value("split", std::string("random"));
   const json report = {
       {"weights", opt.weights},
@@ -189,13 +191,15 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
     data = std::move(sub);
   }
   // The network's inputs are the dataset columns named by the config's "inputs", in its order.
+  std::vector<std::size_t> col;  // per network input, its index in (x, y, theta, v, omega)
+  for (const auto& name : to.inputs)
+    col.push_back(static_cast<std::size_t>(std::find(kDatasetColumns.begin(), kDatasetColumns.end(), name) -
+                                           kDatasetColumns.begin()));
   Eigen::MatrixXd X(data.size(), static_cast<Eigen::Index>(to.inputs.size())), Y(data.size(), 3);
   for (std::size_t i = 0; i < data.size(); ++i) {
     const auto& e = data[i];
     const double z[5] = {e.x, e.y, e.theta, e.v, e.omega};
-    for (std::size_t k = 0; k < to.inputs.size(); ++k)
-      X(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k)) =
-          z[std::find(kDatasetColumns.begin(), kDatasetColumns.end(), to.inputs[k]) - kDatasetColumns.begin()];
+    for (std::size_t k = 0; k < col.size(); ++k) X(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k)) = z[col[k]];
     Y.row(i) << e.xdot, e.ydot, e.thetadot;
   }
   double last_print = -1e9;
@@ -220,7 +224,6 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   const auto t0 = std::chrono::steady_clock::now();
   TrainResult res = train_mlp(X, Y, to.inputs, {"xdot", "ydot", "thetadot"}, to, progress);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  auto vec = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
   res.mlp.training = {
       {"note", "trained by `dropout_mpc train`"},
       {"data", std::filesystem::path(opt.data).filename().string()},
