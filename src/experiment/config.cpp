@@ -153,8 +153,8 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   const json& ctrls = doc["controllers"];
   if (!ctrls.is_array() || ctrls.empty()) r.fail("controllers", "expected a non-empty array of controller names");
   for (const auto& n : ctrls) {
-    static const std::vector<std::string> known = {"neural_mpc", "dropout_mpc", "oracle_mpc"};
-    if (!n.is_string() || std::find(known.begin(), known.end(), n.get<std::string>()) == known.end())
+    if (!n.is_string() ||
+        std::find(kControllerNames.begin(), kControllerNames.end(), n.get<std::string>()) == kControllerNames.end())
       r.fail("controllers", "expected names from neural_mpc, dropout_mpc, oracle_mpc, got " + n.dump());
     if (std::find(c.controllers.begin(), c.controllers.end(), n.get<std::string>()) != c.controllers.end())
       r.fail("controllers", "duplicate " + n.dump());

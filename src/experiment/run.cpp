@@ -399,7 +399,7 @@ std::string format_summary(const json& s) {
     << s["goal"].dump() << ", tolerance " << s["tolerance"].get<double>() << " (P: "
     << s["terminal_cost_source"].get<std::string>() << ")\n";
   std::vector<std::string> names;  // the run's controllers, in the usual order
-  for (const char* n : {"neural_mpc", "dropout_mpc", "oracle_mpc"})
+  for (const std::string& n : kControllerNames)
     if (s["controllers"].contains(n)) names.push_back(n);
   o << std::left << std::setw(26) << "";
   for (const auto& n : names) o << std::setw(16) << n;

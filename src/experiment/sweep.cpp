@@ -398,8 +398,6 @@ struct Row {
   std::vector<double> values;
 };
 
-const char* const kSummaryControllers[] = {"neural_mpc", "dropout_mpc", "oracle_mpc"};
-
 const std::vector<std::pair<std::string, std::string>> kMetricColumns = {
     {"reached", "reached_goal"},
     {"time_to_goal", "time_to_goal"},
@@ -447,7 +445,7 @@ std::string summarize_sweep(const std::string& dir) {
         r.params.push_back(v ? value_text(*v) : "");
       }
       static const json kAbsent;  // a controller the job did not run: every metric NaN
-      for (const char* ctrl : kSummaryControllers) {
+      for (const std::string& ctrl : kControllerNames) {
         const bool ran = s["controllers"].contains(ctrl);
         if (ran) present.insert(ctrl);
         const json& m = ran ? s["controllers"][ctrl] : kAbsent;
@@ -469,12 +467,12 @@ std::string summarize_sweep(const std::string& dir) {
   // Columns of the controllers that some job ran (oracle_mpc only when asked for).
   const std::size_t per = kMetricColumns.size() + 3;
   std::vector<bool> keep;
-  for (const char* ctrl : kSummaryControllers) {
+  for (const std::string& ctrl : kControllerNames) {
     const bool k = present.count(ctrl) > 0;
     for (std::size_t i = 0; i < per; ++i) keep.push_back(k);
     if (!k) continue;
-    for (const auto& [col, path] : kMetricColumns) header.push_back(std::string(ctrl) + "_" + col);
-    for (const char* s : {"mean_std_x", "mean_std_y", "mean_std_theta"}) header.push_back(std::string(ctrl) + "_" + s);
+    for (const auto& [col, path] : kMetricColumns) header.push_back(ctrl + "_" + col);
+    for (const char* s : {"mean_std_x", "mean_std_y", "mean_std_theta"}) header.push_back(ctrl + "_" + s);
   }
   CsvWriter w(header);
   for (const auto& r : rows) {
@@ -487,7 +485,7 @@ std::string summarize_sweep(const std::string& dir) {
   write_file_atomic((fs::path(dir) / "summary.csv").string(), w.text());
 
   // Headline: means over seeds per scenario and parameter set, Dropout MPC and neural MPC
-  // (r.values holds every controller's block, present or not, in kSummaryControllers' order).
+  // (r.values holds every controller's block, present or not, in kControllerNames' order).
   struct Agg {
     int n = 0, dreach = 0, nreach = 0;
     double dtime = 0, ntime = 0, derr = 0, dstep = 0, dstd = 0;

@@ -12,6 +12,9 @@
 
 namespace dmpc {
 
+/// The controllers a run can drive, in the order tables list them.
+inline const std::vector<std::string> kControllerNames = {"neural_mpc", "dropout_mpc", "oracle_mpc"};
+
 /// Every key of a run config with its default.
 const nlohmann::json& run_defaults();
 
