@@ -311,6 +311,11 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
       // Levenberg-Marquardt: relax after a full step, tighten after a short one.
       if (alpha == 1.0) mu = mu / 4.0 < d.reg_min ? 0.0 : mu / 4.0;
       else if (alpha < 0.25) mu = std::max(d.reg_min, 4.0 * mu);
+      if (mu > d.reg_max) {  // only ever shorter steps: stalled (as when no step is accepted)
+        ++it;
+        r.status = SolveStatus::Roundoff;
+        break;
+      }
     }
     r.iterations = it;
     if (r.status == SolveStatus::MaxEval && projected_gradient() <= d.grad_tol * std::max(1.0, J))

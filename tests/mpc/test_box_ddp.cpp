@@ -224,6 +224,27 @@ TEST(BoxDdp, EveryAcceptedStepOfASolveSatisfiesTheAcceptanceTest) {
   EXPECT_NEAR(J, r.cost, 1e-9 * r.cost);
 }
 
+// A goal heading of pi sits on the network's heading wrap: the predicted heading crosses +-pi
+// inside the horizon, where the network's input jumps from pi to -pi, so the rollout is
+// discontinuous and only ever shorter steps are accepted. The solve must stop once mu exceeds
+// reg_max (status Roundoff), not crawl on with ever larger mu until max_iter.
+TEST(BoxDdp, AtTheHeadingWrapAStalledSolveStopsOnceMuExceedsItsCap) {
+  MpcSettings s = shipped_nlp();
+  BoxDdpSolver solver(s, shipped());
+  solver.problem().set_reference(Vec3(-1.0, -1.732051, 3.141593));
+  int stalled = 0;
+  for (double th : {3.10, 3.12, 3.14, -3.14, -3.12}) {
+    solver.problem().set_initial_state(Vec3(-1.03, -1.65, th));
+    const auto guess = constant_guess(s.N, 0.0, 0.0);
+    const SolveResult r = solver.solve(guess, guess);
+    for (const DdpIteration& it : solver.trace()) EXPECT_LE(it.mu, s.ddp.reg_max);
+    EXPECT_LT(r.iterations, s.ddp.max_iter);
+    if (r.status == SolveStatus::Roundoff) ++stalled;
+    else EXPECT_EQ(r.status, SolveStatus::Ok);
+  }
+  EXPECT_GE(stalled, 1);
+}
+
 // 50 random states and masks of the shipped model, both solvers from the same guess. The NLP
 // has many local minima of close cost (which knots sit at an input bound): box_ddp and SLSQP land
 // in the same one only part of the time, each lower about as often (measured: box_ddp at most

@@ -23,7 +23,9 @@
 /// Forward pass: x'_0 = x_0, u'_k = clamp(u_k + alpha k_k + K_k (x'_k - x_k)), x'_{k+1} = F(x'_k, u'_k),
 /// alpha = 1, 1/2, ..., accepted by the Armijo test of ddp_accept on the exact slope ddp_slope.
 /// When no alpha is accepted, mu grows tenfold (Levenberg-Marquardt); it shrinks fourfold after a
-/// full step. Converged (status Ok): ||P_box(dJ/du)||_inf <= grad_tol max(1, J), or a slope whose
+/// full step and grows fourfold after an accepted alpha < 1/4. Once mu exceeds reg_max the solve
+/// stops with status Roundoff (stalled: near a discontinuity of the model, e.g. the network's
+/// heading input wrapping at +-pi, only ever shorter steps are accepted). Converged (status Ok): ||P_box(dJ/du)||_inf <= grad_tol max(1, J), or a slope whose
 /// full-step gain -slope <= ftol_rel max(1, J).
 #include <Eigen/Core>
 #include <string>

@@ -42,7 +42,7 @@ struct BoxDdpSettings {
   /// alpha = 1, 1/2, ..., 2^-(line_search_steps - 1).
   int line_search_steps = 10;
   /// Levenberg-Marquardt mu added to Q_uu: after a failed step reg_min, then x10 (give up above
-  /// reg_max); /4 after a full step (0 below reg_min), x4 after an accepted alpha < 1/4.
+  /// reg_max, by either rule); /4 after a full step (0 below reg_min), x4 after an accepted alpha < 1/4.
   double reg_min = 1e-3;
   double reg_max = 1e8;
 };
