@@ -155,7 +155,7 @@ void setup_sweep(CLI::App& app) {
   auto* cfg = sub->add_option("--config", opt->config, "sweep config JSON (scenarios, grid, seeds, set, out, jobs)");
   auto* base = sub->add_option("--base", opt->bases, "base experiment config (repeatable: one per scenario)");
   cfg->excludes(base);
-  sub->add_option("--grid", opt->grids, "key=v1,v2,... (repeatable), e.g. ensemble.M=1,5,10");
+  sub->add_option("--grid", opt->grids, "key=v1,v2,... (repeatable; with --config added to its grid), e.g. ensemble.M=1,5,10");
   sub->add_option("--seeds", opt->seeds, "seeds, e.g. 0-19 or 0,3,7 (default 0)");
   sub->add_option("--set", opt->sets, "fixed override for every job (repeatable)");
   sub->add_option("--out", opt->out, "sweep directory (default: the config's out, else results/sweep)");
@@ -164,12 +164,16 @@ void setup_sweep(CLI::App& app) {
   sub->callback([opt] {
     dmpc::SweepSpec spec;
     if (!opt->config.empty()) {
-      if (!opt->grids.empty()) throw dmpc::InputError("--grid: not allowed with --config (put the grid in the file)");
       spec = dmpc::load_sweep_spec(opt->config);
     } else {
       if (opt->bases.empty()) throw dmpc::InputError("sweep: give --config FILE or --base CONFIG with --grid");
       spec.scenarios = opt->bases;
-      for (const auto& g : opt->grids) spec.grid.push_back(dmpc::parse_grid_arg(g));
+    }
+    for (const auto& g : opt->grids) {  // with --config: axes added to the file's grid
+      auto axis = dmpc::parse_grid_arg(g);
+      for (const auto& [key, values] : spec.grid)
+        if (key == axis.first) throw dmpc::InputError("--grid " + key + ": already a grid axis of " + opt->config);
+      spec.grid.push_back(std::move(axis));
     }
     if (!opt->seeds.empty()) spec.seeds = dmpc::parse_seeds(opt->seeds, "--seeds");
     spec.sets.insert(spec.sets.end(), opt->sets.begin(), opt->sets.end());

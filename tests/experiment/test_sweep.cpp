@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <set>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -75,6 +76,9 @@ TEST(Sweep, TheShippedGoalSetHasThePaperScenariosAndARingOfGoals) {
     behind += c.goal[0] < -0.5;
     far += r > 1.9;
     headings.insert(c.goal[2]);
+    // No final heading at +-pi: the network's heading input wraps there, so the rollouts near
+    // such a goal are discontinuous and half the member solves stall (measured; README).
+    EXPECT_LE(std::abs(c.goal[2]), 5.0 * M_PI / 6.0 + 1e-6);
   }
   EXPECT_GE(behind, 3);  // it must reverse
   EXPECT_GE(far, 3);
@@ -207,6 +211,21 @@ TEST(Sweep, SummaryHasTheOracleColumnsOnlyWhenAJobRanIt) {
   ASSERT_EQ(a.exit_code, 0) << a.output;
   EXPECT_TRUE(std::filesystem::exists(dir + "/parking/seed=1/dropout_mpc/audit.json"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/parking/seed=1/oracle_mpc/audit.json"));
+}
+
+TEST(Sweep, GridArgumentsAddAxesToASweepConfigFile) {
+  const std::string dir = test::temp_dir("gridconfig");
+  auto r = test::run_command(in_source(test::exe() + " sweep --config configs/goal_set.json --grid ensemble.lambda=0.5,0.7 "
+                                       "--seeds 0 --out " + dir + "/s --emit-jobs " + dir + "/jobs.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string jobs = test::slurp(dir + "/jobs.txt");
+  EXPECT_EQ(std::count(jobs.begin(), jobs.end(), '\n'), 28);  // 14 goals x 2 lambdas
+  EXPECT_NE(jobs.find("/ring_330/ensemble.lambda=0.5_seed=0' --force"), std::string::npos) << jobs;
+  test::write_text(dir + "/m.json", R"({"scenarios": ["configs/parking.json"], "grid": {"ensemble.M": [1, 2]}})");
+  r = test::run_command(in_source(test::exe() + " sweep --config " + dir + "/m.json --grid ensemble.M=5 --out " + dir +
+                                  "/t --emit-jobs " + dir + "/jobs2.txt"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--grid ensemble.M: already a grid axis of " + dir + "/m.json"), std::string::npos) << r.output;
 }
 
 TEST(Sweep, EmittedJobListRunsThroughGnuParallel) {
