@@ -11,3 +11,24 @@ def wilson(k, n, z=1.959964):
     c = (p + z * z / (2 * n)) / d
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
     return (max(0.0, c - h), min(1.0, c + h))
+
+
+def bootstrap_mean(values, rng, resamples=2000):
+    """Mean of values and its 95 % percentile-bootstrap interval (nan when empty)."""
+    import numpy as np
+    v = np.asarray(values, float)
+    if v.size == 0:
+        return (float("nan"), float("nan"), float("nan"))
+    idx = rng.integers(0, v.size, size=(resamples, v.size))
+    m = v[idx].mean(axis=1)
+    return (float(v.mean()), float(np.percentile(m, 2.5)), float(np.percentile(m, 97.5)))
+
+
+def sign_test(pos, neg):
+    """Exact two-sided sign test (binomial, p = 1/2) of pos against neg (ties left out)."""
+    n = pos + neg
+    if n == 0:
+        return 1.0
+    k = min(pos, neg)
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n
+    return min(1.0, 2.0 * tail)

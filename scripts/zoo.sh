@@ -7,6 +7,9 @@
 #   forward_only   configs/zoo/forward_only.json on the rows with v > 0 only
 #   overtrained    configs/zoo/overtrained.json: 1 % of the rows, 60,000 epochs
 #   unbiased       configs/zoo/unbiased.json: 100 hidden units, dropout 0.1 on them
+# Each zoo model is then calibrated as the shipped one is (scripts/calibration_study.sh): residual
+# on its own training data's test split, scale on configs/calibration_runs.json (seeds 100-104,
+# MC dropout at the file's own p), so the study reports every uncertainty.model for every model.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh >/dev/null
@@ -21,5 +24,15 @@ for f in 01 05 20; do train data/jackal_sim.csv "configs/zoo/scarce_$f.json" "sc
 train results/zoo/forward_only.csv configs/zoo/forward_only.json forward_only
 train data/jackal_sim.csv configs/zoo/overtrained.json overtrained
 train data/jackal_sim.csv configs/zoo/unbiased.json unbiased
+calibrate() {  # name, training data
+  local runs="results/zoo/calibration_runs/$1"
+  rm -rf "$runs"  # the sweep would resume runs of the previous weights
+  $exe sweep --config configs/calibration_runs.json --set "model.weights=data/zoo/$1.json" --set ensemble.dropout_p=null \
+    --out "$runs" > /dev/null 2>&1
+  $exe calibrate --config configs/calibration.json --weights "data/zoo/$1.json" --set ensemble.dropout_p=null --data "$2" \
+    --runs "$runs"/calibration/*/ --out "data/zoo/$1.json" | tail -1
+}
+for m in paper scarce_01 scarce_05 scarce_20 overtrained unbiased; do calibrate "$m" data/jackal_sim.csv; done
+calibrate forward_only results/zoo/forward_only.csv
 /usr/bin/python3 scripts/zoo_report.py data/jackal_mlp.json data/zoo/{paper,scarce_01,scarce_05,scarce_20,forward_only,overtrained,unbiased}.json \
   | tee results/zoo/report.md
