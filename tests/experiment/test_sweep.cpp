@@ -55,13 +55,13 @@ TEST(Sweep, ExpandsTheCartesianProductWithStableNames) {
 
 TEST(Sweep, TheShippedGoalSetHasThePaperScenariosAndARingOfGoals) {
   const SweepSpec s = load_sweep_spec(test::source_dir() + "/configs/goal_set.json");
-  ASSERT_EQ(s.scenarios.size(), 14u);
+  ASSERT_EQ(s.scenarios.size(), 10u);
   SweepSpec one = s;
   for (auto& c : one.scenarios) c = test::source_dir() + "/" + c;
   one.seeds = {0};
   one.out = "/tmp/gs";
   const auto jobs = expand_jobs(one);
-  ASSERT_EQ(jobs.size(), 14u);
+  ASSERT_EQ(jobs.size(), 10u);
   EXPECT_EQ(jobs[0].scenario, "parking");
   EXPECT_EQ(jobs[1].scenario, "point_goal");
   int behind = 0, far = 0;
@@ -219,8 +219,8 @@ TEST(Sweep, GridArgumentsAddAxesToASweepConfigFile) {
                                        "--seeds 0 --out " + dir + "/s --emit-jobs " + dir + "/jobs.txt"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string jobs = test::slurp(dir + "/jobs.txt");
-  EXPECT_EQ(std::count(jobs.begin(), jobs.end(), '\n'), 28);  // 14 goals x 2 lambdas
-  EXPECT_NE(jobs.find("/ring_330/ensemble.lambda=0.5_seed=0' --force"), std::string::npos) << jobs;
+  EXPECT_EQ(std::count(jobs.begin(), jobs.end(), '\n'), 20);  // 10 goals x 2 lambdas
+  EXPECT_NE(jobs.find("/ring_315/ensemble.lambda=0.5_seed=0' --force"), std::string::npos) << jobs;
   test::write_text(dir + "/m.json", R"({"scenarios": ["configs/parking.json"], "grid": {"ensemble.M": [1, 2]}})");
   r = test::run_command(in_source(test::exe() + " sweep --config " + dir + "/m.json --grid ensemble.M=5 --out " + dir +
                                   "/t --emit-jobs " + dir + "/jobs2.txt"));

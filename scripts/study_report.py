@@ -1,0 +1,404 @@
+#!/usr/bin/python3
+"""Issue 14's report: does the ensemble help? Reads the study's sweeps, writes the table and figures.
+
+    /usr/bin/python3 scripts/study_report.py RUNS_DIR OUT_DIR [--elapsed SECONDS]
+
+RUNS_DIR holds the sweeps of scripts/study_overfit.sh: lambda_0.7 (neural_mpc and dropout_mpc),
+lambda_0.5 (dropout_mpc), oracle (oracle_mpc; it does not depend on the model) and slsqp_budget
+(the budgeted SLSQP default, the headline models). Each is a sweep directory with summary.csv and
+the run directories <scenario>/<job>/<controller>/metrics.json.
+
+Writes OUT_DIR/summary.csv (one row per solver x model x scenario x controller x lambda),
+OUT_DIR/report.md and OUT_DIR/success.png, paired.png, per_goal.png. Definitions:
+- reached: the run's reached_goal (within scenario.tolerance before scenario.max_time);
+  success rates pooled over the goals and seeds of a model with the 95 % Wilson interval;
+- time to goal: mean over the reached runs only; final error: the norm of (position, heading) error
+  at the end of the run; path length, control effort: as in metrics.json; brackets: 95 %
+  percentile-bootstrap interval over the runs (2000 resamples, numpy seed 0);
+- solver failures: solves with status failed or nonfinite (summary's solver_failures); unconverged:
+  the share of solves that stopped at max_iter/budget (maxeval) or stalled (roundoff);
+- paired difference Dropout - neural: per (scenario, seed), the same plant noise; the difference in
+  the reached indicator, in the final error, and in the time to goal where both reached; bootstrap
+  interval over the pairs; exact sign test on the pairs that differ (reached), Wilcoxon signed-rank
+  (final error);
+- calibration: every uncertainty.model the weights file supports, scored on the same steps of the
+  Dropout MPC runs at lambda 0.7, pooled over steps;
+- split votes: a voting step is split when the members with weight > 0 propose first speeds v of
+  both signs (metrics.json split_votes).
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from stats import bootstrap_mean, sign_test, wilson  # noqa: E402
+
+UNC_MODELS = ("epistemic", "predictive", "calibrated")
+MODEL_ORDER = ("shipped", "paper", "scarce_01", "scarce_05", "scarce_20", "forward_only", "overtrained", "unbiased")
+
+
+def model_name(weights):
+    base = os.path.basename(weights)[:-len(".json")] if weights.endswith(".json") else weights
+    return "shipped" if base == "jackal_mlp" else base
+
+
+def load_sweep(sweep_dir, solver, lam):
+    """Runs of one sweep: dicts with the summary's metrics and the parts of metrics.json used here."""
+    path = os.path.join(sweep_dir, "summary.csv")
+    if not os.path.isfile(path):
+        sys.exit(f"study_report.py: {path}: missing (did the sweep finish?)")
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    runs = []
+    for r in rows:
+        model = model_name(r["model.weights"]) if "model.weights" in r else None
+        for ctrl in ("neural_mpc", "dropout_mpc", "oracle_mpc"):
+            if ctrl + "_reached" not in r or r[ctrl + "_reached"] == "":
+                continue
+            mpath = os.path.join(sweep_dir, r["scenario"], r["job"], ctrl, "metrics.json")
+            with open(mpath) as f:
+                m = json.load(f)
+            by = m["solves"]["by_status"]
+            total = max(1, m["solves"]["total"])
+            g = lambda k: float(r[ctrl + "_" + k]) if r[ctrl + "_" + k] != "" else math.nan  # noqa: E731
+            run = {
+                "solver": solver, "model": "plant" if ctrl == "oracle_mpc" else model, "scenario": r["scenario"],
+                "seed": int(r["seed"]), "controller": ctrl, "lambda": lam if ctrl == "dropout_mpc" else "",
+                "reached": r[ctrl + "_reached"] in ("1", "true"), "time_to_goal": g("time_to_goal"),
+                "final_error": g("final_error_norm"), "path_length": g("path_length"),
+                "control_effort": g("control_effort"), "solver_failures": int(g("solver_failures")),
+                "unconverged": (by["maxeval"] + by["roundoff"]) / total, "solves": m["solves"]["total"],
+                "step_median_ms": g("step_median_ms"),
+            }
+            if ctrl == "dropout_mpc":
+                sv = m["split_votes"]
+                run["split"] = (sv["split_steps"], sv["steps_with_voters"], sv["applied_sign_as_nn"],
+                                sv["ens_slower_than_every_voter"])
+                run["calibration"] = {k: (np.array(c["steps"], float), np.array(c["coverage_1sigma"], float),
+                                          np.array(c["coverage_2sigma"], float), np.array(c["mean_nll"], float))
+                                      for k, c in m["calibration_by_model"].items()}
+            runs.append(run)
+    if not runs:
+        sys.exit(f"study_report.py: {sweep_dir}: no finished runs")
+    return runs
+
+
+def label(ctrl, lam):
+    return {"neural_mpc": "neural", "oracle_mpc": "oracle"}.get(ctrl, f"dropout {lam}")
+
+
+def fmt(x, p=3):
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{p}f}"
+
+
+def ci(t, p=3):
+    return f"{fmt(t[0], p)} [{fmt(t[1], p)}, {fmt(t[2], p)}]"
+
+
+def rate(runs):
+    k, n = sum(r["reached"] for r in runs), len(runs)
+    lo, hi = wilson(k, n)
+    return k, n, lo, hi
+
+
+def rate_text(runs):
+    k, n, lo, hi = rate(runs)
+    return f"{k}/{n} = {k / n:.2f} [{lo:.2f}, {hi:.2f}]" if n else "-"
+
+
+def pairs(a_runs, b_runs):
+    """(a, b) runs of the same scenario and seed."""
+    b = {(r["scenario"], r["seed"]): r for r in b_runs}
+    return [(r, b[(r["scenario"], r["seed"])]) for r in a_runs if (r["scenario"], r["seed"]) in b]
+
+
+def paired(a_runs, b_runs, rng):
+    """Paired differences a - b: reached, final error, time to goal (both reached)."""
+    from scipy.stats import wilcoxon
+    ps = pairs(a_runs, b_runs)
+    d_reach = [float(a["reached"]) - float(b["reached"]) for a, b in ps]
+    wins, losses = sum(x > 0 for x in d_reach), sum(x < 0 for x in d_reach)
+    d_err = [a["final_error"] - b["final_error"] for a, b in ps]
+    d_ttg = [a["time_to_goal"] - b["time_to_goal"] for a, b in ps if a["reached"] and b["reached"]]
+    nz = [x for x in d_err if x != 0.0]
+    p_w = float(wilcoxon(nz).pvalue) if len(nz) >= 10 else math.nan
+    return {"n": len(ps), "reach": bootstrap_mean(d_reach, rng), "wins": wins, "losses": losses,
+            "p_sign": sign_test(wins, losses), "err": bootstrap_mean(d_err, rng), "p_wilcoxon": p_w,
+            "ttg": bootstrap_mean(d_ttg, rng), "n_ttg": len(d_ttg)}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs_dir")
+    ap.add_argument("out_dir")
+    ap.add_argument("--elapsed", type=float, help="the study's wall time in seconds, for the report")
+    a = ap.parse_args()
+    rng = np.random.default_rng(0)
+    runs = (load_sweep(os.path.join(a.runs_dir, "lambda_0.7"), "box_ddp", "0.7")
+            + load_sweep(os.path.join(a.runs_dir, "lambda_0.5"), "box_ddp", "0.5")
+            + load_sweep(os.path.join(a.runs_dir, "oracle"), "box_ddp", ""))
+    slsqp = load_sweep(os.path.join(a.runs_dir, "slsqp_budget"), "slsqp_budget15", "0.7")
+    os.makedirs(a.out_dir, exist_ok=True)
+
+    def sel(rs, **kw):
+        return [r for r in rs if all(r[k] == v for k, v in kw.items())]
+
+    models = [m for m in MODEL_ORDER if sel(runs, model=m)] + sorted(
+        {r["model"] for r in runs if r["model"] not in MODEL_ORDER and r["model"] != "plant"})
+    scenarios = list(dict.fromkeys(r["scenario"] for r in runs))
+    seeds = sorted({r["seed"] for r in runs})
+    ctrls = [("neural_mpc", ""), ("dropout_mpc", "0.7"), ("dropout_mpc", "0.5")]
+    oracle = sel(runs, controller="oracle_mpc")
+
+    # summary.csv: one row per solver x model x scenario x controller x lambda.
+    cols = ["model", "scenario", "controller", "lambda", "runs", "reached", "time_to_goal_mean", "final_error_mean",
+            "solver", "reached_rate_lo", "reached_rate_hi", "path_length_mean", "control_effort_mean",
+            "solver_failures", "unconverged_solve_share", "split_vote_share"]
+    out_rows = []
+    groups = {}
+    for r in runs + slsqp:
+        groups.setdefault((r["solver"], r["model"], r["scenario"], r["controller"], r["lambda"]), []).append(r)
+    for (solver, model, scen, ctrl, lam), rs in groups.items():
+        k, n, lo, hi = rate(rs)
+        reached = [r["time_to_goal"] for r in rs if r["reached"]]
+        split = [r["split"] for r in rs if "split" in r]
+        out_rows.append({
+            "model": model, "scenario": scen, "controller": ctrl, "lambda": lam, "runs": n, "reached": k,
+            "time_to_goal_mean": f"{np.mean(reached):.4f}" if reached else "",
+            "final_error_mean": f"{np.mean([r['final_error'] for r in rs]):.5f}", "solver": solver,
+            "reached_rate_lo": f"{lo:.4f}", "reached_rate_hi": f"{hi:.4f}",
+            "path_length_mean": f"{np.mean([r['path_length'] for r in rs]):.4f}",
+            "control_effort_mean": f"{np.mean([r['control_effort'] for r in rs]):.4f}",
+            "solver_failures": sum(r["solver_failures"] for r in rs),
+            "unconverged_solve_share": f"{np.average([r['unconverged'] for r in rs], weights=[r['solves'] for r in rs]):.4f}",
+            "split_vote_share": f"{sum(s[0] for s in split) / max(1, sum(s[1] for s in split)):.4f}" if split else "",
+        })
+    with open(os.path.join(a.out_dir, "summary.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols, lineterminator="\n")
+        w.writeheader()
+        w.writerows(out_rows)
+
+    L = []
+    p = L.append
+    p("# Does the ensemble help? Dropout MPC against neural MPC over a model zoo (issue 14)\n")
+    p("Generated by `scripts/study_overfit.sh` (this file, `summary.csv` and the figures; the run directories "
+      "under `runs/` are not committed)." + (f" The study took {a.elapsed / 60:.1f} min on this 2-core machine."
+                                             if a.elapsed else "") + "\n")
+    p(f"Design: {len(models)} models (`data/zoo/README.md`) x {len(scenarios)} goals (`configs/goal_set.json`) x "
+      f"seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} paired plant-noise seeds: the same seed gives every controller "
+      "the same noise sequence), controllers neural MPC, Dropout MPC (M = 10, the file's own dropout p) at "
+      "lambda = 0.7 and 0.5, and oracle MPC (the plant's noise-free unicycle with slip; it does not depend on the "
+      "model, so it is one row). Member NLPs converged by `box_ddp` (exact second order, issue 11), unblocked; "
+      "`scenario.max_time` = 15 s for every goal, tolerance 0.05. Intervals: Wilson (rates), 95 % bootstrap "
+      "over runs or pairs (means), seed 0. Success rates pool a model's goals and seeds "
+      f"({len(scenarios) * len(seeds)} runs per cell).\n")
+
+    # Headline.
+    p("## Headline: success rate per model and controller\n")
+    p(f"Oracle MPC (no learning): {rate_text(oracle)}.\n")
+    p("| model | neural | dropout 0.7 | dropout 0.5 | dropout 0.7 - neural [95 % CI] | wins/losses, sign test p | "
+      "dropout 0.5 - neural | wins/losses, p |")
+    p("|---|---|---|---|---|---|---|---|")
+    pair_stats = {}
+    for m in models:
+        nn = sel(runs, model=m, controller="neural_mpc")
+        cells = [rate_text(sel(runs, model=m, controller=c, **({"lambda": l} if l else {}))) for c, l in ctrls]
+        extra = []
+        for lam in ("0.7", "0.5"):
+            ps = paired(sel(runs, model=m, controller="dropout_mpc", **{"lambda": lam}), nn, rng)
+            pair_stats[(m, lam)] = ps
+            extra += [ci(ps["reach"], 3), f"{ps['wins']}/{ps['losses']}, {ps['p_sign']:.3g}"]
+        p(f"| {m} | " + " | ".join(cells + extra) + " |")
+    p("")
+
+    # Per model detail.
+    p("## Per model: outcome, effort and solver\n")
+    p("Time to goal over the reached runs; final error, path length and control effort over all runs. "
+      "Failures: solves with status failed/nonfinite; unconverged: share of solves stopped by the iteration cap "
+      "or stalled (roundoff).\n")
+    p("| model | controller | reached [Wilson] | time to goal, s | final error | path length, m | control effort | "
+      "solver failures | unconverged solves |")
+    p("|---|---|---|---|---|---|---|---|---|")
+    for m in models + ["plant"]:
+        for c, l in ([("oracle_mpc", "")] if m == "plant" else ctrls):
+            rs = sel(runs, model=m, controller=c, **({"lambda": l} if l else {}))
+            if not rs:
+                continue
+            unconv = np.average([r["unconverged"] for r in rs], weights=[r["solves"] for r in rs])
+            p(f"| {m} | {label(c, l)} | {rate_text(rs)} | "
+              f"{ci(bootstrap_mean([r['time_to_goal'] for r in rs if r['reached']], rng), 2)} | "
+              f"{ci(bootstrap_mean([r['final_error'] for r in rs], rng), 3)} | "
+              f"{fmt(np.mean([r['path_length'] for r in rs]), 2)} | {fmt(np.mean([r['control_effort'] for r in rs]), 2)} | "
+              f"{sum(r['solver_failures'] for r in rs)} | {unconv:.4f} |")
+    p("")
+
+    # Paired differences.
+    p("## Paired differences Dropout - neural (same goal, same seed)\n")
+    p("Negative final-error and time differences favour Dropout MPC; a positive reached difference favours it.\n")
+    p("| model | lambda | pairs | reached diff [95 % CI] | wins/losses | sign p | final error diff [95 % CI] | "
+      "Wilcoxon p | time to goal diff, both reached [95 % CI] (pairs) |")
+    p("|---|---|---|---|---|---|---|---|---|")
+    for m in models:
+        for lam in ("0.7", "0.5"):
+            s = pair_stats[(m, lam)]
+            p(f"| {m} | {lam} | {s['n']} | {ci(s['reach'])} | {s['wins']}/{s['losses']} | {s['p_sign']:.3g} | "
+              f"{ci(s['err'], 4)} | {fmt(s['p_wilcoxon'], 3)} | {ci(s['ttg'], 2)} ({s['n_ttg']}) |")
+    p("")
+
+    # Per goal.
+    p("## Reached per goal (neural / dropout 0.7 / dropout 0.5, of "
+      f"{len(seeds)} seeds; oracle in the last column)\n")
+    p("| goal | " + " | ".join(models) + " | oracle |")
+    p("|---|" + "---|" * (len(models) + 1))
+    for sc in scenarios:
+        cells = []
+        for m in models:
+            cells.append("/".join(str(sum(r["reached"] for r in sel(runs, model=m, scenario=sc, controller=c,
+                                                                      **({"lambda": l} if l else {}))))
+                                  for c, l in ctrls))
+        p(f"| {sc} | " + " | ".join(cells) + f" | {sum(r['reached'] for r in sel(oracle, scenario=sc))} |")
+    p("")
+
+    # Calibration.
+    p("## Calibration of the reported uncertainty per model (Dropout MPC, lambda 0.7)\n")
+    p("Share of steps whose realized next state lies within 1 and 2 reported std of the members' mean "
+      "(a calibrated Gaussian gives 0.683 and 0.954), and the mean Gaussian NLL, per component (x, y, theta), "
+      "pooled over the steps of all runs. Each zoo model was calibrated by `scripts/zoo.sh` as the shipped one "
+      "(residual on its test split, scale on the calibration runs, seeds 100-104).\n")
+    p("| model | uncertainty.model | steps | within 1 std | within 2 std | mean NLL |")
+    p("|---|---|---|---|---|---|")
+    for m in models:
+        rs = sel(runs, model=m, controller="dropout_mpc", **{"lambda": "0.7"})
+        for um in UNC_MODELS:
+            cs = [r["calibration"][um] for r in rs if um in r["calibration"]]
+            if not cs:
+                continue
+            n = sum(c[0] for c in cs)
+            agg = [sum(np.nan_to_num(c[i]) * c[0] for c in cs) / np.maximum(n, 1) for i in (1, 2, 3)]
+            t = lambda v, q=2: ", ".join(f"{x:.{q}f}" for x in v)  # noqa: E731
+            p(f"| {m} | {um} | {int(n[0])} | {t(agg[0])} | {t(agg[1])} | {t(agg[2])} |")
+    p("")
+
+    # Split votes.
+    p("## Split votes\n")
+    p("A voting step is split when the members with weight > 0 propose first speeds of both signs: their average "
+      "can be an input none of them proposed. Of those steps: how often the applied speed kept the sign of the full "
+      "network's u_nn, and how often the applied |v| was below every voter's.\n")
+    p("| model | lambda | voting steps | split | share [95 % Wilson] | applied v kept u_nn's sign | applied slower than every voter |")
+    p("|---|---|---|---|---|---|---|")
+    for m in models:
+        for lam in ("0.7", "0.5"):
+            sp = [r["split"] for r in sel(runs, model=m, controller="dropout_mpc", **{"lambda": lam})]
+            k, n = sum(s[0] for s in sp), sum(s[1] for s in sp)
+            lo, hi = wilson(k, n)
+            same, slow = sum(s[2] for s in sp), sum(s[3] for s in sp)
+            p(f"| {m} | {lam} | {n} | {k} | {k / max(1, n):.3f} [{lo:.3f}, {hi:.3f}] | "
+              f"{same}/{k} | {slow}/{k} |")
+    p("")
+
+    # Solver precision.
+    p("## Does the solver's precision change the conclusion? (budgeted SLSQP, the shipped default)\n")
+    p("The headline rows again with `mpc.solver.method = slsqp`, 15 evaluations and tail blocking (the shipped "
+      "configs' default), lambda 0.7, same goals and seeds.\n")
+    p("| model | solver | neural | dropout 0.7 | dropout 0.7 - neural [95 % CI] | wins/losses, sign p | unconverged solves (dropout) |")
+    p("|---|---|---|---|---|---|---|")
+    for m in [m for m in models if sel(slsqp, model=m)]:
+        for name, rs_all in (("box_ddp (converged)", [r for r in runs if r["lambda"] in ("", "0.7")]),
+                             ("slsqp, budget 15", slsqp)):
+            nn = sel(rs_all, model=m, controller="neural_mpc")
+            dd = sel(rs_all, model=m, controller="dropout_mpc")
+            s = paired(dd, nn, rng)
+            unconv = np.average([r["unconverged"] for r in dd], weights=[r["solves"] for r in dd])
+            p(f"| {m} | {name} | {rate_text(nn)} | {rate_text(dd)} | {ci(s['reach'])} | "
+              f"{s['wins']}/{s['losses']}, {s['p_sign']:.3g} | {unconv:.3f} |")
+    p("")
+
+    # Factual reading (the interpretation is in the top-level README).
+    better = [m for m in models if pair_stats[(m, "0.7")]["reach"][1] > 0]
+    worse = [m for m in models if pair_stats[(m, "0.7")]["reach"][2] < 0]
+    p("## What the numbers say\n")
+    p(f"- Dropout MPC at lambda 0.7 reaches the goal significantly more often than neural MPC (95 % interval of the "
+      f"paired difference above 0) for {len(better)} of {len(models)} models{': ' + ', '.join(better) if better else ''}; "
+      f"significantly less often for {len(worse)}{': ' + ', '.join(worse) if worse else ''}; for the rest the "
+      "interval contains 0.")
+    for lam in ("0.5",):
+        b = [m for m in models if pair_stats[(m, lam)]["reach"][1] > 0]
+        wv = [m for m in models if pair_stats[(m, lam)]["reach"][2] < 0]
+        p(f"- At lambda {lam}: better for {len(b)}{': ' + ', '.join(b) if b else ''}; worse for {len(wv)}"
+          f"{': ' + ', '.join(wv) if wv else ''}.")
+    p(f"- Oracle MPC: {rate_text(oracle)}; the gap from the oracle to each model is what learning costs.")
+    with open(os.path.join(a.out_dir, "report.md"), "w") as f:
+        f.write("\n".join(L) + "\n")
+
+    figures(runs, models, ctrls, oracle, pair_stats, scenarios, a.out_dir)
+    print("\n".join(L))
+
+
+def figures(runs, models, ctrls, oracle, pair_stats, scenarios, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def sel(**kw):
+        return [r for r in runs if all(r[k] == v for k, v in kw.items())]
+
+    # Success rate per model and controller with Wilson intervals.
+    fig, ax = plt.subplots(figsize=(9, 4))
+    x = np.arange(len(models))
+    for i, (c, l) in enumerate(ctrls):
+        vals = [rate(sel(model=m, controller=c, **({"lambda": l} if l else {}))) for m in models]
+        y = np.array([k / n for k, n, _, _ in vals])
+        err = np.clip(np.array([[y[j] - v[2], v[3] - y[j]] for j, v in enumerate(vals)]).T, 0, None)
+        ax.errorbar(x + (i - 1) * 0.2, y, yerr=err, fmt="o", capsize=3, label=label(c, l))
+    k, n, lo, hi = rate(oracle)
+    ax.axhspan(lo, hi, color="0.85", label=f"oracle {k / n:.2f} [{lo:.2f}, {hi:.2f}]")
+    ax.set_xticks(x, models, rotation=20)
+    ax.set_ylabel("success rate (95 % Wilson)")
+    ax.set_ylim(0, 1.02)
+    ax.legend(fontsize=8, loc="lower left")
+    ax.set_title(f"reached within 15 s, {len(scenarios)} goals x 20 seeds per point")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "success.png"), dpi=120)
+    plt.close(fig)
+
+    # Paired differences per model.
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    for i, lam in enumerate(("0.7", "0.5")):
+        for ax, key, name in ((axs[0], "reach", "reached: dropout - neural"),
+                              (axs[1], "err", "final error: dropout - neural")):
+            s = [pair_stats[(m, lam)][key] for m in models]
+            y = np.array([v[0] for v in s])
+            err = np.clip(np.nan_to_num(np.array([[v[0] - v[1], v[2] - v[0]] for v in s]).T), 0, None)
+            ax.errorbar(x + (i - 0.5) * 0.25, y, yerr=err, fmt="o", capsize=3, label=f"lambda {lam}")
+            ax.axhline(0, color="k", lw=0.8)
+            ax.set_xticks(x, models, rotation=30)
+            ax.set_title(name + " (paired, 95 % bootstrap)")
+    axs[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "paired.png"), dpi=120)
+    plt.close(fig)
+
+    # Per goal: reached difference dropout 0.7 - neural.
+    d = np.array([[sum(r["reached"] for r in sel(model=m, scenario=sc, controller="dropout_mpc", **{"lambda": "0.7"}))
+                   - sum(r["reached"] for r in sel(model=m, scenario=sc, controller="neural_mpc"))
+                   for m in models] for sc in scenarios], float)
+    fig, ax = plt.subplots(figsize=(8, 6))
+    lim = max(1.0, np.abs(d).max())
+    im = ax.imshow(d, cmap="RdBu", vmin=-lim, vmax=lim, aspect="auto")
+    for (i, j), v in np.ndenumerate(d):
+        ax.text(j, i, f"{int(v):+d}", ha="center", va="center", fontsize=7)
+    ax.set_xticks(np.arange(len(models)), models, rotation=30)
+    ax.set_yticks(np.arange(len(scenarios)), scenarios)
+    fig.colorbar(im, label="runs reached: dropout 0.7 - neural (of 20 seeds)")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "per_goal.png"), dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
