@@ -5,7 +5,7 @@
 #   scripts/setup.sh --with-fuzz   also clang and its sanitizer/libFuzzer runtime, for scripts/fuzz.sh
 set -euo pipefail
 pkgs=(g++ make cmake libeigen3-dev libnlopt-cxx-dev libcli11-dev nlohmann-json3-dev libgtest-dev
-      libbenchmark-dev python3 python3-numpy python3-matplotlib parallel)
+      libbenchmark-dev python3 python3-numpy python3-scipy python3-matplotlib parallel)
 for arg in "$@"; do
   case "$arg" in
     --with-torch) pkgs+=(python3-torch) ;;

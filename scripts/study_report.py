@@ -96,6 +96,10 @@ def fmt(x, p=3):
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{p}f}"
 
 
+def pval(x):
+    return "-" if math.isnan(x) else f"{x:.3g}"
+
+
 def ci(t, p=3):
     return f"{fmt(t[0], p)} [{fmt(t[1], p)}, {fmt(t[2], p)}]"
 
@@ -127,9 +131,19 @@ def paired(a_runs, b_runs, rng):
     d_ttg = [a["time_to_goal"] - b["time_to_goal"] for a, b in ps if a["reached"] and b["reached"]]
     nz = [x for x in d_err if x != 0.0]
     p_w = float(wilcoxon(nz).pvalue) if len(nz) >= 10 else math.nan
+    # By goal: the seeds of one goal are far from independent (most goals are reached in all 20
+    # seeds or in none), so the conservative unit is the goal: per-goal mean differences, a
+    # cluster bootstrap over the goals and a sign test over them.
+    by_goal = {}
+    for (a, b), d in zip(ps, d_reach):
+        by_goal.setdefault(a["scenario"], []).append(d)
+    g = np.array([np.mean(v) for v in by_goal.values()])
+    g_wins, g_losses = int((g > 0).sum()), int((g < 0).sum())
     return {"n": len(ps), "reach": bootstrap_mean(d_reach, rng), "wins": wins, "losses": losses,
             "p_sign": sign_test(wins, losses), "err": bootstrap_mean(d_err, rng), "p_wilcoxon": p_w,
-            "ttg": bootstrap_mean(d_ttg, rng), "n_ttg": len(d_ttg)}
+            "ttg": bootstrap_mean(d_ttg, rng), "n_ttg": len(d_ttg), "goals": len(g),
+            "reach_goal": bootstrap_mean(g, rng), "g_wins": g_wins, "g_losses": g_losses,
+            "p_sign_goal": sign_test(g_wins, g_losses)}
 
 
 def main():
@@ -201,8 +215,13 @@ def main():
     # Headline.
     p("## Headline: success rate per model and controller\n")
     p(f"Oracle MPC (no learning): {rate_text(oracle)}.\n")
-    p("| model | neural | dropout 0.7 | dropout 0.5 | dropout 0.7 - neural [95 % CI] | wins/losses, sign test p | "
-      "dropout 0.5 - neural | wins/losses, p |")
+    p("Differences are Dropout - neural in the reached indicator, paired by goal and seed. Two readings: over the "
+      "200 pairs (bootstrap interval, sign test on the pairs that differ), and by goal (the mean difference of each "
+      "goal over its seeds; cluster-bootstrap interval over the 10 goals, sign test over the goals that differ). "
+      "Most goals are reached in all 20 seeds or in none, so the seeds of a goal are not independent trials: the "
+      "goal-level reading is the one that generalizes to other goals.\n")
+    p("| model | neural | dropout 0.7 | dropout 0.5 | dropout 0.7 - neural: pairs [95 % CI], wins/losses, p | "
+      "by goal [95 % CI], goals +/-, p | dropout 0.5 - neural: pairs | by goal |")
     p("|---|---|---|---|---|---|---|---|")
     pair_stats = {}
     for m in models:
@@ -212,29 +231,32 @@ def main():
         for lam in ("0.7", "0.5"):
             ps = paired(sel(runs, model=m, controller="dropout_mpc", **{"lambda": lam}), nn, rng)
             pair_stats[(m, lam)] = ps
-            extra += [ci(ps["reach"], 3), f"{ps['wins']}/{ps['losses']}, {ps['p_sign']:.3g}"]
+            extra += [f"{ci(ps['reach'], 3)}, {ps['wins']}/{ps['losses']}, {ps['p_sign']:.3g}",
+                      f"{ci(ps['reach_goal'], 3)}, {ps['g_wins']}/{ps['g_losses']}, {ps['p_sign_goal']:.3g}"]
         p(f"| {m} | " + " | ".join(cells + extra) + " |")
     p("")
 
     # Per model detail.
     p("## Per model: outcome, effort and solver\n")
-    p("Time to goal over the reached runs; final error, path length and control effort over all runs. "
-      "Failures: solves with status failed/nonfinite; unconverged: share of solves stopped by the iteration cap "
-      "or stalled (roundoff).\n")
+    p("Means with 95 % bootstrap intervals over the runs. Time to goal over the reached runs; final error, path "
+      "length and control effort over all runs. Solver failures: solves with status failed/nonfinite (their "
+      "member is left out of the vote); unconverged: the share of a run's solves stopped by the iteration cap or "
+      "stalled (roundoff), averaged over the runs.\n")
     p("| model | controller | reached [Wilson] | time to goal, s | final error | path length, m | control effort | "
-      "solver failures | unconverged solves |")
+      "runs with solver failures [Wilson] | unconverged solves, per-run mean |")
     p("|---|---|---|---|---|---|---|---|---|")
     for m in models + ["plant"]:
         for c, l in ([("oracle_mpc", "")] if m == "plant" else ctrls):
             rs = sel(runs, model=m, controller=c, **({"lambda": l} if l else {}))
             if not rs:
                 continue
-            unconv = np.average([r["unconverged"] for r in rs], weights=[r["solves"] for r in rs])
-            p(f"| {m} | {label(c, l)} | {rate_text(rs)} | "
-              f"{ci(bootstrap_mean([r['time_to_goal'] for r in rs if r['reached']], rng), 2)} | "
-              f"{ci(bootstrap_mean([r['final_error'] for r in rs], rng), 3)} | "
-              f"{fmt(np.mean([r['path_length'] for r in rs]), 2)} | {fmt(np.mean([r['control_effort'] for r in rs]), 2)} | "
-              f"{sum(r['solver_failures'] for r in rs)} | {unconv:.4f} |")
+            boot = lambda key, q, only=None: ci(bootstrap_mean([r[key] for r in rs if only is None or r[only]], rng), q)  # noqa: E731
+            nf = sum(r["solver_failures"] > 0 for r in rs)
+            lo, hi = wilson(nf, len(rs))
+            p(f"| {m} | {label(c, l)} | {rate_text(rs)} | {boot('time_to_goal', 2, 'reached')} | "
+              f"{boot('final_error', 3)} | {boot('path_length', 2)} | {boot('control_effort', 2)} | "
+              f"{nf}/{len(rs)} [{lo:.2f}, {hi:.2f}] ({sum(r['solver_failures'] for r in rs)} solves) | "
+              f"{boot('unconverged', 4)} |")
     p("")
 
     # Paired differences.
@@ -247,7 +269,7 @@ def main():
         for lam in ("0.7", "0.5"):
             s = pair_stats[(m, lam)]
             p(f"| {m} | {lam} | {s['n']} | {ci(s['reach'])} | {s['wins']}/{s['losses']} | {s['p_sign']:.3g} | "
-              f"{ci(s['err'], 4)} | {fmt(s['p_wilcoxon'], 3)} | {ci(s['ttg'], 2)} ({s['n_ttg']}) |")
+              f"{ci(s['err'], 4)} | {pval(s['p_wilcoxon'])} | {ci(s['ttg'], 2)} ({s['n_ttg']}) |")
     p("")
 
     # Per goal.
@@ -319,18 +341,14 @@ def main():
     p("")
 
     # Factual reading (the interpretation is in the top-level README).
-    better = [m for m in models if pair_stats[(m, "0.7")]["reach"][1] > 0]
-    worse = [m for m in models if pair_stats[(m, "0.7")]["reach"][2] < 0]
     p("## What the numbers say\n")
-    p(f"- Dropout MPC at lambda 0.7 reaches the goal significantly more often than neural MPC (95 % interval of the "
-      f"paired difference above 0) for {len(better)} of {len(models)} models{': ' + ', '.join(better) if better else ''}; "
-      f"significantly less often for {len(worse)}{': ' + ', '.join(worse) if worse else ''}; for the rest the "
-      "interval contains 0.")
-    for lam in ("0.5",):
-        b = [m for m in models if pair_stats[(m, lam)]["reach"][1] > 0]
-        wv = [m for m in models if pair_stats[(m, lam)]["reach"][2] < 0]
-        p(f"- At lambda {lam}: better for {len(b)}{': ' + ', '.join(b) if b else ''}; worse for {len(wv)}"
-          f"{': ' + ', '.join(wv) if wv else ''}.")
+    for lam in ("0.7", "0.5"):
+        for key, unit in (("reach", "over the 200 pairs"), ("reach_goal", "by goal (cluster bootstrap)")):
+            b = [m for m in models if pair_stats[(m, lam)][key][1] > 0]
+            wv = [m for m in models if pair_stats[(m, lam)][key][2] < 0]
+            p(f"- lambda {lam}, {unit}: Dropout MPC reaches the goal more often than neural MPC (95 % interval "
+              f"above 0) for {len(b)} of {len(models)} models{' (' + ', '.join(b) + ')' if b else ''}, less often for "
+              f"{len(wv)}{' (' + ', '.join(wv) + ')' if wv else ''}; for the rest the interval contains 0.")
     p(f"- Oracle MPC: {rate_text(oracle)}; the gap from the oracle to each model is what learning costs.")
     with open(os.path.join(a.out_dir, "report.md"), "w") as f:
         f.write("\n".join(L) + "\n")
