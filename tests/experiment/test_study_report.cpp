@@ -1,0 +1,94 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+std::string in_source(const std::string& cmd) { return "cd " + test::source_dir() + " && " + cmd; }
+
+double wilson_lo(double k, double n) {
+  const double z = 1.959964, p = k / n, d = 1 + z * z / n;
+  return std::max(0.0, (p + z * z / (2 * n)) / d - z * std::sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d);
+}
+
+// scripts/study_report.py on a small study of the same shape as scripts/study_overfit.sh's: two
+// models (one that parks, one that cannot: forward driving only), the parking goal, seeds 0-2.
+TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
+  const std::string dir = test::temp_dir("study");
+  const std::string runs = dir + "/runs";
+  const std::string common = " --base configs/parking.json --seeds 0-2 --jobs 2 --set scenario.max_time=6"
+                             " --set ensemble.dropout_p=null";
+  const std::string models = " --grid model.weights=data/jackal_mlp.json,data/zoo/forward_only.json";
+  const std::string ddp = " --set mpc.solver.method=box_ddp --set mpc.blocking.length=1";
+  const std::map<std::string, std::string> sweeps = {
+      {"lambda_0.7", models + ddp + " --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
+      {"lambda_0.5", models + ddp + " --set 'controllers=[\"dropout_mpc\"]' --set ensemble.lambda=0.5"},
+      {"oracle", ddp + " --set 'controllers=[\"oracle_mpc\"]'"},
+      {"slsqp_budget", models + " --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
+  };
+  for (const auto& [name, args] : sweeps) {
+    const auto r = test::run_command(in_source(test::exe() + " sweep" + common + args + " --out " + runs + "/" + name +
+                                               " > /dev/null"));
+    ASSERT_EQ(r.exit_code, 0) << name << ": " << r.output;
+  }
+  const auto r = test::run_command(in_source("/usr/bin/python3 scripts/study_report.py " + runs + " " + dir + " > /dev/null"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+
+  const test::TextCsv s = test::read_text_csv(dir + "/summary.csv");
+  EXPECT_EQ(s.header, (std::vector<std::string>{"model", "scenario", "controller", "lambda", "runs", "reached",
+                                                "time_to_goal_mean", "final_error_mean", "solver", "reached_rate_lo",
+                                                "reached_rate_hi", "path_length_mean", "control_effort_mean",
+                                                "solver_failures", "unconverged_solve_share", "split_vote_share"}));
+  // 2 models x (neural, dropout 0.7, dropout 0.5) + the oracle + 2 models x 2 with SLSQP.
+  ASSERT_EQ(s.rows.size(), 11u);
+  // Every box_ddp row against the sweep's own summary.csv.
+  const test::TextCsv a = test::read_text_csv(runs + "/lambda_0.7/summary.csv");
+  const test::TextCsv b = test::read_text_csv(runs + "/lambda_0.5/summary.csv");
+  int checked = 0, reached_total = 0;
+  for (const auto& row : s.rows) {
+    if (row[s.col("solver")] != "box_ddp" || row[s.col("controller")] == "oracle_mpc") continue;
+    const std::string model = row[s.col("model")], ctrl = row[s.col("controller")], lam = row[s.col("lambda")];
+    const std::string weights = model == "shipped" ? "data/jackal_mlp.json" : "data/zoo/" + model + ".json";
+    const test::TextCsv& src = lam == "0.5" ? b : a;
+    int n = 0, k = 0;
+    double ttg = 0.0;
+    for (const auto& j : src.rows) {
+      if (j[src.col("model.weights")] != weights) continue;
+      ++n;
+      if (j[src.col(ctrl + "_reached")] == "1") {
+        ++k;
+        ttg += std::stod(j[src.col(ctrl + "_time_to_goal")]);
+      }
+    }
+    EXPECT_EQ(row[s.col("runs")], std::to_string(n)) << model << " " << ctrl << " " << lam;
+    EXPECT_EQ(row[s.col("reached")], std::to_string(k)) << model << " " << ctrl << " " << lam;
+    if (k > 0) EXPECT_NEAR(std::stod(row[s.col("time_to_goal_mean")]), ttg / k, 1e-4);
+    else EXPECT_EQ(row[s.col("time_to_goal_mean")], "");
+    EXPECT_NEAR(std::stod(row[s.col("reached_rate_lo")]), wilson_lo(k, n), 1e-4);
+    EXPECT_EQ(row[s.col("split_vote_share")].empty(), ctrl != "dropout_mpc");
+    reached_total += k;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 6);
+  EXPECT_GT(reached_total, 0);  // the shipped model parks
+  EXPECT_LT(reached_total, 18);  // the forward-only model cannot
+  const std::string report = test::slurp(dir + "/report.md");
+  EXPECT_NE(report.find("Oracle MPC (no learning): 3/3 = 1.00"), std::string::npos) << report;
+  EXPECT_NE(report.find("| forward_only | 0/3 = 0.00 [0.00, 0.56]"), std::string::npos) << report;
+  for (const char* f : {"success.png", "paired.png", "per_goal.png"})
+    EXPECT_TRUE(std::filesystem::file_size(dir + "/" + f) > 1000) << f;
+  // The statistics helpers: the exact sign test (binomial) and a bootstrap interval around the mean.
+  const auto st = test::run_command(in_source(
+      "/usr/bin/python3 -c 'import sys, numpy; sys.path.insert(0, \"scripts\"); from stats import *; "
+      "print(sign_test(3, 10), sign_test(10, 0), bootstrap_mean([1, 2, 3, 4], numpy.random.default_rng(0)))'"));
+  ASSERT_EQ(st.exit_code, 0) << st.output;
+  EXPECT_NE(st.output.find("0.09228515625 0.001953125 (2.5, 1.5, 3.5)"), std::string::npos) << st.output;
+}
+
+}  // namespace
+}  // namespace dmpc
