@@ -172,7 +172,9 @@ void setup_sweep(CLI::App& app) {
     for (const auto& g : opt->grids) {  // with --config: axes added to the file's grid
       auto axis = dmpc::parse_grid_arg(g);
       for (const auto& [key, values] : spec.grid)
-        if (key == axis.first) throw dmpc::InputError("--grid " + key + ": already a grid axis of " + opt->config);
+        if (key == axis.first)
+          throw dmpc::InputError("--grid " + key + ": " +
+                                 (opt->config.empty() ? "given twice" : "already a grid axis of " + opt->config));
       spec.grid.push_back(std::move(axis));
     }
     if (!opt->seeds.empty()) spec.seeds = dmpc::parse_seeds(opt->seeds, "--seeds");

@@ -226,6 +226,10 @@ TEST(Sweep, GridArgumentsAddAxesToASweepConfigFile) {
                                   "/t --emit-jobs " + dir + "/jobs2.txt"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--grid ensemble.M: already a grid axis of " + dir + "/m.json"), std::string::npos) << r.output;
+  r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --grid ensemble.M=1 --grid ensemble.M=2 "
+                                  "--out " + dir + "/u --emit-jobs " + dir + "/jobs3.txt"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--grid ensemble.M: given twice"), std::string::npos) << r.output;
 }
 
 TEST(Sweep, EmittedJobListRunsThroughGnuParallel) {

@@ -25,8 +25,9 @@
 /// When no alpha is accepted, mu grows tenfold (Levenberg-Marquardt); it shrinks fourfold after a
 /// full step and grows fourfold after an accepted alpha < 1/4. Once mu exceeds reg_max the solve
 /// stops with status Roundoff (stalled: near a discontinuity of the model, e.g. the network's
-/// heading input wrapping at +-pi, only ever shorter steps are accepted). Converged (status Ok): ||P_box(dJ/du)||_inf <= grad_tol max(1, J), or a slope whose
-/// full-step gain -slope <= ftol_rel max(1, J).
+/// heading input wrapping at +-pi, only ever shorter steps are accepted). Converged (status Ok):
+/// ||P_box(dJ/du)||_inf <= grad_tol max(1, J), or a slope whose full-step gain
+/// -slope <= ftol_rel max(1, J).
 #include <Eigen/Core>
 #include <string>
 #include <vector>
