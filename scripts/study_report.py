@@ -192,7 +192,10 @@ def main():
             "unconverged_solve_share": f"{np.average([r['unconverged'] for r in rs], weights=[r['solves'] for r in rs]):.4f}",
             "split_vote_share": f"{sum(s[0] for s in split) / max(1, sum(s[1] for s in split)):.4f}" if split else "",
         })
-    with open(os.path.join(a.out_dir, "summary.csv"), "w", newline="") as f:
+    # Everything is written under .tmp names and renamed at the end: a failed report leaves the
+    # previous one whole rather than a mix of old and new files.
+    tmp = lambda name: os.path.join(a.out_dir, "." + name + ".tmp")  # noqa: E731
+    with open(tmp("summary.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols, lineterminator="\n")
         w.writeheader()
         w.writerows(out_rows)
@@ -350,14 +353,17 @@ def main():
               f"above 0) for {len(b)} of {len(models)} models{' (' + ', '.join(b) + ')' if b else ''}, less often for "
               f"{len(wv)}{' (' + ', '.join(wv) + ')' if wv else ''}; for the rest the interval contains 0.")
     p(f"- Oracle MPC: {rate_text(oracle)}; the gap from the oracle to each model is what learning costs.")
-    with open(os.path.join(a.out_dir, "report.md"), "w") as f:
+    with open(tmp("report.md"), "w") as f:
         f.write("\n".join(L) + "\n")
 
-    figures(runs, models, ctrls, oracle, pair_stats, scenarios, a.out_dir)
+    figures(runs, models, ctrls, oracle, pair_stats, scenarios, tmp)
+    for name in ("summary.csv", "report.md", "success.png", "paired.png", "per_goal.png"):
+        os.replace(tmp(name), os.path.join(a.out_dir, name))
     print("\n".join(L))
 
 
-def figures(runs, models, ctrls, oracle, pair_stats, scenarios, out):
+def figures(runs, models, ctrls, oracle, pair_stats, scenarios, path):
+    """The three figures, each written to path(name)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -381,7 +387,7 @@ def figures(runs, models, ctrls, oracle, pair_stats, scenarios, out):
     ax.legend(fontsize=8, loc="lower left")
     ax.set_title(f"reached within 15 s, {len(scenarios)} goals x 20 seeds per point")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "success.png"), dpi=120)
+    fig.savefig(path("success.png"), dpi=120, format="png")
     plt.close(fig)
 
     # Paired differences per model.
@@ -398,7 +404,7 @@ def figures(runs, models, ctrls, oracle, pair_stats, scenarios, out):
             ax.set_title(name + " (paired, 95 % bootstrap)")
     axs[0].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "paired.png"), dpi=120)
+    fig.savefig(path("paired.png"), dpi=120, format="png")
     plt.close(fig)
 
     # Per goal: reached difference dropout 0.7 - neural.
@@ -414,7 +420,7 @@ def figures(runs, models, ctrls, oracle, pair_stats, scenarios, out):
     ax.set_yticks(np.arange(len(scenarios)), scenarios)
     fig.colorbar(im, label="runs reached: dropout 0.7 - neural (of 20 seeds)")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "per_goal.png"), dpi=120)
+    fig.savefig(path("per_goal.png"), dpi=120, format="png")
     plt.close(fig)
 
 
