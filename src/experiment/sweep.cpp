@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
@@ -65,6 +66,7 @@ std::vector<long long> parse_seeds(const std::string& text, const std::string& o
 }
 
 std::pair<std::string, std::vector<json>> parse_grid_arg(const std::string& arg) {
+  require_utf8(arg, "--grid");
   const auto eq = arg.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == arg.size())
     throw InputError("--grid " + arg + ": expected key=v1,v2,... e.g. ensemble.M=1,5,10");

@@ -60,7 +60,16 @@ json merge_strict(const json& defaults, const json& user, const std::string& ori
   return out;
 }
 
+void require_utf8(const std::string& text, const std::string& what) {
+  try {
+    (void)json(text).dump();
+  } catch (const json::type_error&) {
+    throw InputError(what + ": not valid UTF-8");
+  }
+}
+
 void apply_override(json& doc, const json& defaults, const std::string& assignment) {
+  require_utf8(assignment, "--set");
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0)
     throw InputError("--set " + assignment + ": expected key=value with a dotted key, e.g. ensemble.M=20");

@@ -331,6 +331,8 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"GoalLength", "--config configs/parking.json --set 'scenario.goal=[0,1]'", "scenario.goal: expected 3 numbers, got 2"},
         ConfigError{"SetUnknown", "--config configs/parking.json --set ensemble.lamda=0.5", "--set: ensemble.lamda: unknown key"},
         ConfigError{"SetBadValue", "--config configs/parking.json --set ensemble.M=ten", "--set: ensemble.M: expected an integer, got 'ten'"},
+        // Invalid UTF-8 from the command line (found by fuzz_config): an error, not std::terminate.
+        ConfigError{"SetNotUtf8", "--config configs/parking.json --set \"$(printf 'ensemble.xi=M\\263')\"", "--set: not valid UTF-8"},
         ConfigError{"BoxDdpBlocked", "--config configs/parking.json --set mpc.solver.method=box_ddp",
                     "mpc.solver.method: box_ddp solves the unblocked NLP: also set mpc.blocking.length = 1"},
         ConfigError{"BoxDdpEquality", "--config configs/paper_parking.json --set mpc.solver.method=box_ddp",
