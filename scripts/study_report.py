@@ -88,6 +88,16 @@ def load_sweep(sweep_dir, solver, lam):
     return runs
 
 
+def select(rs, **kw):
+    """The runs whose fields equal kw."""
+    return [r for r in rs if all(r[k] == v for k, v in kw.items())]
+
+
+def cell(rs, model, ctrl, lam, **kw):
+    """One model x controller x lambda ("" for neural and oracle MPC, whose runs have no lambda)."""
+    return select(rs, model=model, controller=ctrl, **{"lambda": lam}, **kw)
+
+
 def label(ctrl, lam):
     return {"neural_mpc": "neural", "oracle_mpc": "oracle"}.get(ctrl, f"dropout {lam}")
 
@@ -159,15 +169,12 @@ def main():
     slsqp = load_sweep(os.path.join(a.runs_dir, "slsqp_budget"), "slsqp_budget15", "0.7")
     os.makedirs(a.out_dir, exist_ok=True)
 
-    def sel(rs, **kw):
-        return [r for r in rs if all(r[k] == v for k, v in kw.items())]
-
-    models = [m for m in MODEL_ORDER if sel(runs, model=m)] + sorted(
+    models = [m for m in MODEL_ORDER if select(runs, model=m)] + sorted(
         {r["model"] for r in runs if r["model"] not in MODEL_ORDER and r["model"] != "plant"})
     scenarios = list(dict.fromkeys(r["scenario"] for r in runs))
     seeds = sorted({r["seed"] for r in runs})
     ctrls = [("neural_mpc", ""), ("dropout_mpc", "0.7"), ("dropout_mpc", "0.5")]
-    oracle = sel(runs, controller="oracle_mpc")
+    oracle = select(runs, controller="oracle_mpc")
 
     # summary.csv: one row per solver x model x scenario x controller x lambda.
     cols = ["model", "scenario", "controller", "lambda", "runs", "reached", "time_to_goal_mean", "final_error_mean",
@@ -228,11 +235,11 @@ def main():
     p("|---|---|---|---|---|---|---|---|")
     pair_stats = {}
     for m in models:
-        nn = sel(runs, model=m, controller="neural_mpc")
-        cells = [rate_text(sel(runs, model=m, controller=c, **({"lambda": l} if l else {}))) for c, l in ctrls]
+        nn = cell(runs, m, "neural_mpc", "")
+        cells = [rate_text(cell(runs, m, c, l)) for c, l in ctrls]
         extra = []
         for lam in ("0.7", "0.5"):
-            ps = paired(sel(runs, model=m, controller="dropout_mpc", **{"lambda": lam}), nn, rng)
+            ps = paired(cell(runs, m, "dropout_mpc", lam), nn, rng)
             pair_stats[(m, lam)] = ps
             extra += [f"{ci(ps['reach'], 3)}, {ps['wins']}/{ps['losses']}, {ps['p_sign']:.3g}",
                       f"{ci(ps['reach_goal'], 3)}, {ps['g_wins']}/{ps['g_losses']}, {ps['p_sign_goal']:.3g}"]
@@ -250,7 +257,7 @@ def main():
     p("|---|---|---|---|---|---|---|---|---|")
     for m in models + ["plant"]:
         for c, l in ([("oracle_mpc", "")] if m == "plant" else ctrls):
-            rs = sel(runs, model=m, controller=c, **({"lambda": l} if l else {}))
+            rs = cell(runs, m, c, l)
             if not rs:
                 continue
             boot = lambda key, q, only=None: ci(bootstrap_mean([r[key] for r in rs if only is None or r[only]], rng), q)  # noqa: E731
@@ -283,10 +290,9 @@ def main():
     for sc in scenarios:
         cells = []
         for m in models:
-            cells.append("/".join(str(sum(r["reached"] for r in sel(runs, model=m, scenario=sc, controller=c,
-                                                                      **({"lambda": l} if l else {}))))
+            cells.append("/".join(str(sum(r["reached"] for r in cell(runs, m, c, l, scenario=sc)))
                                   for c, l in ctrls))
-        p(f"| {sc} | " + " | ".join(cells) + f" | {sum(r['reached'] for r in sel(oracle, scenario=sc))} |")
+        p(f"| {sc} | " + " | ".join(cells) + f" | {sum(r['reached'] for r in select(oracle, scenario=sc))} |")
     p("")
 
     # Calibration.
@@ -298,7 +304,7 @@ def main():
     p("| model | uncertainty.model | steps | within 1 std | within 2 std | mean NLL |")
     p("|---|---|---|---|---|---|")
     for m in models:
-        rs = sel(runs, model=m, controller="dropout_mpc", **{"lambda": "0.7"})
+        rs = cell(runs, m, "dropout_mpc", "0.7")
         for um in UNC_MODELS:
             cs = [r["calibration"][um] for r in rs if um in r["calibration"]]
             if not cs:
@@ -318,7 +324,7 @@ def main():
     p("|---|---|---|---|---|---|---|")
     for m in models:
         for lam in ("0.7", "0.5"):
-            sp = [r["split"] for r in sel(runs, model=m, controller="dropout_mpc", **{"lambda": lam})]
+            sp = [r["split"] for r in cell(runs, m, "dropout_mpc", lam)]
             k, n = sum(s[0] for s in sp), sum(s[1] for s in sp)
             lo, hi = wilson(k, n)
             same, slow = sum(s[2] for s in sp), sum(s[3] for s in sp)
@@ -332,11 +338,11 @@ def main():
       "configs' default), lambda 0.7, same goals and seeds.\n")
     p("| model | solver | neural | dropout 0.7 | dropout 0.7 - neural [95 % CI] | wins/losses, sign p | unconverged solves (dropout) |")
     p("|---|---|---|---|---|---|---|")
-    for m in [m for m in models if sel(slsqp, model=m)]:
+    for m in [m for m in models if select(slsqp, model=m)]:
         for name, rs_all in (("box_ddp (converged)", [r for r in runs if r["lambda"] in ("", "0.7")]),
                              ("slsqp, budget 15", slsqp)):
-            nn = sel(rs_all, model=m, controller="neural_mpc")
-            dd = sel(rs_all, model=m, controller="dropout_mpc")
+            nn = select(rs_all, model=m, controller="neural_mpc")
+            dd = select(rs_all, model=m, controller="dropout_mpc")
             s = paired(dd, nn, rng)
             unconv = np.average([r["unconverged"] for r in dd], weights=[r["solves"] for r in dd])
             p(f"| {m} | {name} | {rate_text(nn)} | {rate_text(dd)} | {ci(s['reach'])} | "
@@ -368,14 +374,11 @@ def figures(runs, models, ctrls, oracle, pair_stats, scenarios, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    def sel(**kw):
-        return [r for r in runs if all(r[k] == v for k, v in kw.items())]
-
     # Success rate per model and controller with Wilson intervals.
     fig, ax = plt.subplots(figsize=(9, 4))
     x = np.arange(len(models))
     for i, (c, l) in enumerate(ctrls):
-        vals = [rate(sel(model=m, controller=c, **({"lambda": l} if l else {}))) for m in models]
+        vals = [rate(cell(runs, m, c, l)) for m in models]
         y = np.array([k / n for k, n, _, _ in vals])
         err = np.clip(np.array([[y[j] - v[2], v[3] - y[j]] for j, v in enumerate(vals)]).T, 0, None)
         ax.errorbar(x + (i - 1) * 0.2, y, yerr=err, fmt="o", capsize=3, label=label(c, l))
@@ -408,8 +411,8 @@ def figures(runs, models, ctrls, oracle, pair_stats, scenarios, path):
     plt.close(fig)
 
     # Per goal: reached difference dropout 0.7 - neural.
-    d = np.array([[sum(r["reached"] for r in sel(model=m, scenario=sc, controller="dropout_mpc", **{"lambda": "0.7"}))
-                   - sum(r["reached"] for r in sel(model=m, scenario=sc, controller="neural_mpc"))
+    d = np.array([[sum(r["reached"] for r in cell(runs, m, "dropout_mpc", "0.7", scenario=sc))
+                   - sum(r["reached"] for r in cell(runs, m, "neural_mpc", "", scenario=sc))
                    for m in models] for sc in scenarios], float)
     fig, ax = plt.subplots(figsize=(8, 6))
     lim = max(1.0, np.abs(d).max())
