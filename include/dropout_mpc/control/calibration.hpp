@@ -15,9 +15,9 @@
 ///               fitted on held-out data (experiment/calibrate.hpp); first order over one period T.
 ///   calibrated: scale_j * predictive, one scale per component fitted on calibration runs.
 #include <Eigen/Core>
+#include <vector>
 
 #include "dropout_mpc/model/mlp.hpp"  // ResidualModel, stored with the network
-#include <vector>
 
 namespace dmpc {
 
