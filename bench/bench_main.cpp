@@ -128,11 +128,12 @@ void BM_EnsembleStep(benchmark::State& st) {
   const int M = static_cast<int>(st.range(0));
   const int N = static_cast<int>(st.range(2));
   MpcSettings s = settings(N, TerminalConstraint::None);
-  if (st.range(3) == 1) {
+  EnsembleSettings e;
+  if (st.range(3) >= 1) {  // 1: box_ddp, every member converged; 2: the same with the feedback warm start
     s.method = SolverMethod::BoxDdp;
     s.block_length = 1;
+    if (st.range(3) == 2) e.warm_start = WarmStart::Feedback;
   }
-  EnsembleSettings e;
   e.M = M;
   e.threads = static_cast<int>(st.range(1));
   e.xi = 0.3;
@@ -157,7 +158,7 @@ void BM_EnsembleStep(benchmark::State& st) {
 }
 BENCHMARK(BM_EnsembleStep)->ArgsProduct({{1, 5, 10, 20, 40}, {1, 2}, {20}, {0}})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_EnsembleStep)->ArgsProduct({{10}, {2}, {10, 30, 50}, {0}})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_EnsembleStep)->ArgsProduct({{10}, {1, 2}, {20}, {1}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_EnsembleStep)->ArgsProduct({{10}, {1, 2}, {20}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -1,12 +1,13 @@
 #include "dropout_mpc/control/ensemble.hpp"
 
 #include "dropout_mpc/control/voting.hpp"
+#include "dropout_mpc/mpc/box_ddp.hpp"
 
 namespace dmpc {
 
 EnsembleController::EnsembleController(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens,
                                        const Vec3& x_ref)
-    : mlp_(mlp), mpc_(mpc), ens_(ens), x_ref_(x_ref), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1) {
+    : mlp_(mlp), mpc_(mpc), ens_(ens), x_ref_(x_ref), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1), start_(ens.M + 1) {
   if (ens_.oracle_slip) ens_.solve_members = false;
   for (int w = 0; w < pool_.size(); ++w) {
     if (ens_.oracle_slip)
@@ -33,7 +34,14 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
   ShootingProblem& prob = solver.problem();
   prob.set_mask(i == 0 ? nullptr : &masks_[i]);
   prob.set_initial_state(x);
-  const SolveResult r = solver.solve(warm_[i], warm_[i]);
+  std::vector<double>& start = start_[i];
+  const bool feedback = ens_.warm_start == WarmStart::Feedback;
+  if (feedback)
+    feedback_rollout(prob, ref_u_, ref_x_, ref_K_, start);
+  else
+    start = warm_[i];
+  // Fallback: the plain shifted solution (for feedback, the open-loop reference).
+  const SolveResult r = solver.solve(start, feedback ? ref_u_ : warm_[i]);
   MemberOutcome o;
   o.status = r.status;
   o.cost = r.cost;
@@ -48,6 +56,17 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
   for (int j = 0; j + 2 < n; ++j) w[j] = r.u[j + 2];
   w[n - 2] = r.u[n - 2];
   w[n - 1] = r.u[n - 1];
+  if (feedback && i == 0) {
+    // The next step's reference: these states and gains shifted by one knot, like the inputs.
+    // Without usable gains (a failed solve) the next guess is the open-loop shifted solution.
+    const std::vector<Vec3>& xs = prob.states();
+    next_ref_x_.assign(xs.begin() + 1, xs.end());
+    next_ref_K_.clear();
+    if (status_usable(r.status) && static_cast<int>(r.K.size()) == mpc_.N) {
+      next_ref_K_.assign(r.K.begin() + 1, r.K.end());
+      next_ref_K_.push_back(r.K.back());
+    }
+  }
   return o;
 }
 
@@ -62,7 +81,8 @@ StepOutcome EnsembleController::step(long long step, const Vec3& x, bool keep_ho
   }
   const int n_solves = ens_.solve_members ? M + 1 : 1;
   std::vector<MemberOutcome> outcomes(n_solves);
-  if (ens_.warm_from_full && n_solves > 1) {
+  if (ens_.warm_start == WarmStart::Feedback) ref_u_ = warm_[0];  // solve 0 overwrites warm_[0]
+  if (ens_.warm_start == WarmStart::FullNetwork && n_solves > 1) {
     // The full network first; its solution (warm_[0] after the shift, shifted back) starts every member.
     outcomes[0] = solve_one(0, 0, x, keep_horizons);
     const int n = 2 * mpc_.N;
@@ -77,6 +97,10 @@ StepOutcome EnsembleController::step(long long step, const Vec3& x, bool keep_ho
     });
   } else {
     pool_.parallel_for(n_solves, [&](int task, int worker) { outcomes[task] = solve_one(task, worker, x, keep_horizons); });
+  }
+  if (ens_.warm_start == WarmStart::Feedback) {
+    std::swap(ref_x_, next_ref_x_);
+    std::swap(ref_K_, next_ref_K_);
   }
   out.nn = outcomes[0];
   out.u_nn = out.nn.u0;

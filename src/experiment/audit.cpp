@@ -158,8 +158,8 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
       throw InputError(dir + "/trajectory.csv:" + std::to_string(traj.line_numbers[s]) + ": expected step " +
                        std::to_string(s));
     const Vec3 x(row[c_x], row[c_y], row[c_th]);
-    for (int i = 0; i < n_solves; ++i) warm[i] = ctrl->warm_start(i);
     const StepOutcome out = ctrl->step(s, x, false);
+    for (int i = 0; i < n_solves; ++i) warm[i] = ctrl->start(i);  // what the run's solve started from
     std::vector<const MemberOutcome*> used(n_solves);
     used[0] = &out.nn;
     for (int i = 1; i < n_solves; ++i) used[i] = &out.members[i - 1];

@@ -146,7 +146,10 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   }
   e.seed = static_cast<std::uint64_t>(r.integer("ensemble.seed", 0, INT64_MAX));
   e.threads = static_cast<int>(r.integer("ensemble.threads", 0, 1024));
-  e.warm_from_full = r.choice("ensemble.warm_start", {"own", "full_network"}) == "full_network";
+  const std::string warm = r.choice("ensemble.warm_start", {"own", "full_network", "feedback"});
+  e.warm_start = warm == "own" ? WarmStart::Own : warm == "full_network" ? WarmStart::FullNetwork : WarmStart::Feedback;
+  if (e.warm_start == WarmStart::Feedback && m.method != SolverMethod::BoxDdp)
+    r.fail("ensemble.warm_start", "feedback needs mpc.solver.method = box_ddp (it uses box_ddp's feedback gains)");
   e.initial_guess = guess;
   e.period = c.period;
 

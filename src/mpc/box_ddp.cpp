@@ -6,6 +6,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "dropout_mpc/util/angles.hpp"
+
 namespace dmpc {
 
 BoxQp2 solve_box_qp2(const Eigen::Matrix2d& H, const Vec2& g, const Vec2& lo, const Vec2& hi) {
@@ -153,6 +155,22 @@ bool ddp_accept(double J, double J_new, double predicted_reduction, double c) {
   return J - J_new >= c * std::max(0.0, predicted_reduction);
 }
 
+void feedback_rollout(ShootingProblem& problem, const std::vector<double>& u_ref, const std::vector<Vec3>& x_ref,
+                      const std::vector<Mat23>& K, std::vector<double>& u) {
+  const MpcSettings& s = problem.settings();
+  u.resize(2 * static_cast<std::size_t>(s.N));
+  Vec3 x = problem.initial_state();
+  for (int k = 0; k < s.N; ++k) {
+    Vec2 uk(u_ref[2 * k], u_ref[2 * k + 1]);
+    // pose_difference: the plant's heading may have wrapped since the reference was made.
+    if (!K.empty()) uk += K[k] * pose_difference(x, x_ref[k]);
+    uk = uk.cwiseMax(s.u_min).cwiseMin(s.u_max);
+    u[2 * k] = uk[0];
+    u[2 * k + 1] = uk[1];
+    if (k + 1 < s.N) x = problem.dynamics().step(s.integrator, s.dt, x, uk, nullptr, nullptr);
+  }
+}
+
 std::string box_ddp_unsupported(const MpcSettings& s) {
   if (s.n_blocks() != s.N) return "box_ddp solves the unblocked NLP: set mpc.blocking.length = 1";
   if (s.terminal != TerminalConstraint::None)
@@ -227,6 +245,7 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
   SolveResult r;
   trace_.clear();
   rollouts_ = 0;
+  gains_.resize(s_.N);  // no gains from an earlier solve: zero until a backward pass runs
   auto load = [&](const std::vector<double>& src) {
     for (int i = 0; i < n; ++i) u_[i] = std::clamp(std::isfinite(src[i]) ? src[i] : 0.0, s_.u_min[i % 2], s_.u_max[i % 2]);
     ++rollouts_;
@@ -327,6 +346,7 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
   if (!std::isfinite(r.cost)) r.status = SolveStatus::NonFinite;
   r.terminal_violation = 0.0;
   r.terminal_met = true;
+  r.K = gains_.K;
   return r;
 }
 

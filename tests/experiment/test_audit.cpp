@@ -24,12 +24,12 @@ TEST(Spearman, RanksWithTiesAndDegenerateInputs) {
 
 // A short parking run (1 s, M = 3) with box_ddp, in a directory of the calling test's own (CTest
 // runs the tests in parallel processes).
-std::string short_run() {
-  const std::string dir = test::temp_dir("audit");
+std::string short_run(const std::string& warm_start = "own") {
+  const std::string dir = test::temp_dir("audit_" + warm_start);
   std::filesystem::copy_file(test::source_dir() + "/data/jackal_mlp.json", dir + "/w.json");
   const auto r = test::run_dmpc("run --config configs/parking.json --weights " + dir + "/w.json --out " + dir +
                                 "/run --set scenario.max_time=1.0 --set ensemble.M=3 --set mpc.solver.method=box_ddp "
-                                "--set mpc.blocking.length=1");
+                                "--set mpc.blocking.length=1 --set ensemble.warm_start=" + warm_start);
   EXPECT_EQ(r.exit_code, 0) << r.output;
   return dir;
 }
@@ -66,6 +66,21 @@ TEST(Audit, WritesOneRowPerSolveWithTheStatedGapsAndAJsonSummary) {
   // The full network's box_ddp solves are converged: the local reference finds nothing lower.
   const json nn = json::parse(test::slurp(run + "/neural_mpc/audit.json"));
   EXPECT_LT(std::abs(nn["median_rel_gap"].get<double>()), 1e-6);
+}
+
+// The local reference re-solves from the start the run's solve used, whatever the warm start:
+// box_ddp from that start reproduces the run's cost, so no gap is negative. (Audits once took the
+// member's own previous solution as the start, also for warm starts that replace it: with
+// full_network, 16 of 66 parking gaps came out negative, down to -9 %.)
+TEST(Audit, ReSolvesFromTheStartTheRunUsedForEveryWarmStart) {
+  for (const std::string warm : {"own", "full_network", "feedback"}) {
+    const std::string run = short_run(warm) + "/run";
+    const auto r = test::run_dmpc("audit " + run + " --every 1 --restarts 0");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const auto t = test::read_text_csv(run + "/dropout_mpc/audit.csv");
+    EXPECT_EQ(t.rows.size(), 40u) << warm;  // 10 steps x (full network + 3 members)
+    for (const auto& row : t.rows) EXPECT_GE(std::stod(row[5]), 0.0) << warm << ": step " << row[0] << ", member " << row[1];
+  }
 }
 
 TEST(Audit, RefusesARunItCannotAudit) {

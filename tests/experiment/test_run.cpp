@@ -155,12 +155,14 @@ void check_split_votes(const std::string& dir) {
 
 class Scenario : public ::testing::TestWithParam<std::string> {};
 
-// "scenario" with the shipped SLSQP, or "scenario_box_ddp" with converged box_ddp member solves.
+// "scenario" with the shipped SLSQP, "scenario_box_ddp" with converged box_ddp member solves,
+// "scenario_box_ddp_feedback" with them and the feedback warm start.
 TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
   std::string scenario = GetParam(), extra;
   if (const auto p = scenario.find("_box_ddp"); p != std::string::npos) {
+    if (scenario.find("_feedback") != std::string::npos) extra = " --set ensemble.warm_start=feedback";
     scenario.resize(p);
-    extra = " --set mpc.solver.method=box_ddp --set mpc.blocking.length=1";
+    extra += " --set mpc.solver.method=box_ddp --set mpc.blocking.length=1";
   }
   const std::string dir = test::temp_dir(GetParam());
   const auto r = run("--config configs/" + scenario + ".json --out " + dir + "/run --set ensemble.threads=2" + extra);
@@ -209,7 +211,8 @@ TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Shipped, Scenario,
-                         ::testing::Values("parking", "point_goal", "parking_box_ddp", "point_goal_box_ddp"));
+                         ::testing::Values("parking", "point_goal", "parking_box_ddp", "point_goal_box_ddp",
+                                           "parking_box_ddp_feedback", "point_goal_box_ddp_feedback"));
 
 TEST(Run, SameSeedGivesIdenticalFilesWithOneAndTwoThreads) {
   const std::string dir = test::temp_dir("det");
@@ -335,6 +338,8 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"SetNotUtf8", "--config configs/parking.json --set \"$(printf 'ensemble.xi=M\\263')\"", "--set: not valid UTF-8"},
         ConfigError{"BoxDdpBlocked", "--config configs/parking.json --set mpc.solver.method=box_ddp",
                     "mpc.solver.method: box_ddp solves the unblocked NLP: also set mpc.blocking.length = 1"},
+        ConfigError{"FeedbackNeedsBoxDdp", "--config configs/parking.json --set ensemble.warm_start=feedback",
+                    "ensemble.warm_start: feedback needs mpc.solver.method = box_ddp"},
         ConfigError{"BoxDdpEquality", "--config configs/paper_parking.json --set mpc.solver.method=box_ddp",
                     "mpc.solver.method: box_ddp has no terminal constraint"},
         ConfigError{"BoxDdpExactRk4",

@@ -302,11 +302,68 @@ TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems
   EXPECT_LT(std::abs(rel[cases / 2]), 1e-3) << "median relative difference to the SLSQP reference";
 }
 
-TEST(BoxDdp, EnsembleStepIsIdenticalOnOneAndTwoThreads) {
+// The feedback warm start is DDP's forward pass at alpha = 0 on the solve's own model: without
+// gains it is the clamped reference; on the reference's own trajectory the feedback term vanishes;
+// off it, each input is u_ref + K (x - x_ref) with the heading difference wrapped, clamped.
+TEST(BoxDdp, FeedbackRolloutIsTheForwardPassAtAlphaZero) {
+  const MpcSettings s = shipped_nlp();
+  BoxDdpSolver solver(s, shipped());
+  ShootingProblem& p = solver.problem();
+  p.set_reference(Vec3(0, 1, 0));
+  p.set_initial_state(Vec3(0.1, -0.2, 0.3));
+  const auto guess = constant_guess(s.N, 0.3, 0.3);
+  const SolveResult r = solver.solve(guess, guess);
+  ASSERT_EQ(r.status, SolveStatus::Ok);
+  ASSERT_EQ(static_cast<int>(r.K.size()), s.N);
+  EXPECT_GT(r.K[0].norm(), 0.0);
+  const std::vector<Vec3> xs = p.states();  // the rollout of r.u
+  std::vector<double> u, wide = r.u;
+  wide[0] = 5.0;  // outside the box: clamped
+  feedback_rollout(p, wide, xs, {}, u);
+  EXPECT_EQ(u[0], s.u_max[0]);
+  for (int i = 1; i < 2 * s.N; ++i) EXPECT_EQ(u[i], r.u[i]);
+  feedback_rollout(p, r.u, xs, r.K, u);  // on the reference trajectory
+  for (int i = 0; i < 2 * s.N; ++i) EXPECT_NEAR(u[i], r.u[i], 1e-12) << i;
+  // Off it, under a mask, from a start whose heading is the reference's wrapped by 2 pi.
+  DropoutMask mask;
+  init_mask(shipped(), mask);
+  Rng rng(5);
+  draw_mask(shipped(), 0.2, rng, mask);
+  p.set_mask(&mask);
+  const Vec3 x0 = xs[0] + Vec3(0.4, -0.3, 0.5 - 2 * M_PI);
+  p.set_initial_state(x0);
+  feedback_rollout(p, r.u, xs, r.K, u);
+  Vec3 x = x0;
+  int clamped = 0;
+  for (int k = 0; k < s.N; ++k) {
+    Vec3 dx = x - xs[k];
+    dx[2] = std::remainder(dx[2], 2 * M_PI);
+    const Vec2 raw = Vec2(r.u[2 * k], r.u[2 * k + 1]) + r.K[k] * dx;
+    const Vec2 uk = raw.cwiseMax(s.u_min).cwiseMin(s.u_max);
+    clamped += raw != uk;
+    EXPECT_NEAR(u[2 * k], uk[0], 1e-12) << k;
+    EXPECT_NEAR(u[2 * k + 1], uk[1], 1e-12) << k;
+    x = p.dynamics().step(s.integrator, s.dt, x, uk, nullptr, nullptr);
+  }
+  EXPECT_GT(clamped, 0);  // the bounds were exercised
+  // A solve that runs no backward pass (converged at its start) returns zero gains.
+  p.set_mask(nullptr);
+  p.set_initial_state(Vec3(0.1, -0.2, 0.3));
+  const SolveResult again = solver.solve(r.u, r.u);
+  ASSERT_EQ(again.iterations, 0);
+  for (const Mat23& K : again.K) EXPECT_EQ(K, Mat23::Zero());
+}
+
+class EnsembleWarmStart : public ::testing::TestWithParam<WarmStart> {};
+
+// Every warm start gives the same steps on one and two threads (feedback reads the full
+// network's previous solution while solve 0 makes the next one).
+TEST_P(EnsembleWarmStart, StepIsIdenticalOnOneAndTwoThreads) {
   MpcSettings s = shipped_nlp();
   EnsembleSettings e;
   e.M = 6;
   e.seed = 11;
+  e.warm_start = GetParam();
   std::vector<StepOutcome> out[2];
   for (int t = 0; t < 2; ++t) {
     e.threads = t + 1;
@@ -325,6 +382,9 @@ TEST(BoxDdp, EnsembleStepIsIdenticalOnOneAndTwoThreads) {
     }
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(All, EnsembleWarmStart,
+                         ::testing::Values(WarmStart::Own, WarmStart::FullNetwork, WarmStart::Feedback));
 
 TEST(BoxDdp, RefusesWhatItCannotSolve) {
   MpcSettings s = shipped_nlp();

@@ -14,6 +14,17 @@
 
 namespace dmpc {
 
+/// Initial guesses of the solves of a step.
+enum class WarmStart {
+  Own,          ///< each solve's own previous solution shifted by one knot (the design)
+  FullNetwork,  ///< members: the full network's solution of this step, which is solved first
+  /// every solve: the full network's previous solution shifted by one knot, rolled out on the
+  /// solve's own (masked) network in closed loop through that solution's box_ddp feedback gains
+  /// (feedback_rollout). Members then start on the full network's state trajectory, not on its
+  /// inputs. Needs box_ddp (SLSQP has no gains).
+  Feedback,
+};
+
 struct EnsembleSettings {
   int M = 10;
   double dropout_p = 0.2;
@@ -24,11 +35,7 @@ struct EnsembleSettings {
   int threads = 0;             ///< 0: all cores
   bool solve_members = true;   ///< false: neural MPC
   Vec2 initial_guess = Vec2(0.3, 0.3);
-  /// Members' warm start: false = each member's own previous solution shifted by one knot (the
-  /// design); true = the full network's solution of this step, which is solved first (its
-  /// optimum is the unmasked model's, so it is closer to each member's than the member's own
-  /// solution under last step's mask).
-  bool warm_from_full = false;
+  WarmStart warm_start = WarmStart::Own;
   double period = 0.1;         ///< control period: horizon of the uncertainty prediction
   /// oracle_mpc: the MPC's prediction model is the plant's noise-free kinematics with this slip
   /// (s_v, s_omega) instead of the network (no members are solved; the uncertainty is still the
@@ -63,8 +70,9 @@ class EnsembleController {
   /// One control step at `step` from state x. keep_horizons copies the predicted trajectories.
   StepOutcome step(long long step, const Vec3& x, bool keep_horizons);
   int threads() const { return pool_.size(); }
-  /// The initial guess that solve `i` (0 = full network, 1..M = members) of the next step uses.
-  const std::vector<double>& warm_start(int i) const { return warm_[i]; }
+  /// The initial guess that solve `i` (0 = full network, 1..M = members) started from in the last
+  /// step() (what an audit must re-solve from).
+  const std::vector<double>& start(int i) const { return start_[i]; }
   /// The mask of member i (1..M) drawn by the last step().
   const DropoutMask& mask(int i) const { return masks_[i]; }
 
@@ -78,7 +86,13 @@ class EnsembleController {
   ThreadPool pool_;
   std::vector<std::unique_ptr<MemberSolver>> solvers_;  ///< one per worker (SLSQP or box_ddp)
   std::vector<DropoutMask> masks_;                   ///< index 0: none (full network), 1..M members
-  std::vector<std::vector<double>> warm_;            ///< per solve index: next initial guess
+  std::vector<std::vector<double>> warm_;            ///< per solve index: its previous solution, shifted
+  std::vector<std::vector<double>> start_;           ///< per solve index: the guess of the last step
+  /// WarmStart::Feedback: the reference of this step (the full network's previous solution
+  /// shifted: inputs, states, gains) and the one solve 0 makes for the next step.
+  std::vector<double> ref_u_;
+  std::vector<Vec3> ref_x_, next_ref_x_;
+  std::vector<Mat23> ref_K_, next_ref_K_;
   std::unique_ptr<NetworkDynamics> predictor_;
 };
 

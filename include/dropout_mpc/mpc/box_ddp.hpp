@@ -36,8 +36,6 @@
 
 namespace dmpc {
 
-using Mat23 = Eigen::Matrix<double, 2, 3>;
-
 /// Solution of min 1/2 du' H du + g' du over lo <= du <= hi (lo <= 0 <= hi) for a symmetric 2x2 H:
 /// the stationary point if H is positive definite and it lies inside the box, else the best point
 /// over the box's four edges (exact: the minimum of a quadratic over a box is interior or on an edge).
@@ -82,6 +80,13 @@ double ddp_slope(const DdpGains& gains, const double* grad, const std::vector<Ma
 /// Line-search acceptance (Armijo): a finite J_new < J with J - J_new >= c * predicted_reduction,
 /// where predicted_reduction = -alpha * slope >= 0.
 bool ddp_accept(double J, double J_new, double predicted_reduction, double c);
+
+/// DDP's forward pass at alpha = 0 as an initial guess: from problem's initial state, on its own
+/// (masked) model, u_k = clamp(u_ref_k + K_k (x_k - x_ref_k)), x_{k+1} = F(x_k, u_k), k < N.
+/// u_ref: 2N inputs, x_ref: at least N states, K: N gains (empty: open loop, u = clamp(u_ref)).
+/// Writes the 2N inputs to u.
+void feedback_rollout(ShootingProblem& problem, const std::vector<double>& u_ref, const std::vector<Vec3>& x_ref,
+                      const std::vector<Mat23>& K, std::vector<double>& u);
 
 /// One iteration of a box_ddp solve, for tests and diagnostics.
 struct DdpIteration {

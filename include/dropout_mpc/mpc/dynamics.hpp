@@ -20,6 +20,7 @@ using Vec3 = Eigen::Vector3d;
 using Vec2 = Eigen::Vector2d;
 using Mat3 = Eigen::Matrix3d;
 using Mat32 = Eigen::Matrix<double, 3, 2>;
+using Mat23 = Eigen::Matrix<double, 2, 3>;
 using Mat5 = Eigen::Matrix<double, 5, 5>;
 
 enum class Integrator { Euler, RK4 };

@@ -32,6 +32,9 @@ struct SolveResult {
   bool terminal_met = true;  ///< violation <= terminal_tol
   int evaluations = 0;       ///< objective evaluations (box_ddp: rollouts, line search included)
   int iterations = 0;        ///< box_ddp: accepted or rejected iterations; SLSQP: 0 (NLopt does not say)
+  /// box_ddp: the feedback gains K_0..K_{N-1} of its last backward pass (du_k = K_k dx_k; zero
+  /// when no backward pass ran); SLSQP: empty.
+  std::vector<Mat23> K;
   std::string message;       ///< NLopt's message for failures
 };
 
