@@ -2,6 +2,7 @@
 
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/shooting.hpp"
+#include "dropout_mpc/util/angles.hpp"
 #include "support/test_util.hpp"
 
 namespace dmpc {
@@ -25,6 +26,22 @@ struct Case {
 void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
 
 class ShootingGradients : public ::testing::TestWithParam<Case> {};
+
+// wrap_angle maps to (-pi, pi]: its fast path (already wrapped) and std::remainder agree.
+TEST(Angles, WrapAngleIsIntoMinusPiToPiInclusive) {
+  EXPECT_EQ(wrap_angle(M_PI), M_PI);
+  EXPECT_EQ(wrap_angle(-M_PI), M_PI);
+  EXPECT_EQ(wrap_angle(0.3), 0.3);
+  EXPECT_EQ(wrap_angle(-0.3), -0.3);
+  EXPECT_EQ(wrap_angle(3 * M_PI), M_PI);
+  EXPECT_NEAR(wrap_angle(0.3 + 2 * M_PI), 0.3, 1e-15);
+  EXPECT_NEAR(wrap_angle(-0.3 - 6 * M_PI), -0.3, 1e-14);
+  for (double a = -10.0; a <= 10.0; a += 0.0137) {
+    double ref = std::remainder(a, 2.0 * M_PI);
+    if (ref <= -M_PI) ref += 2.0 * M_PI;
+    EXPECT_EQ(wrap_angle(a), ref) << a;
+  }
+}
 
 TEST_P(ShootingGradients, CostAndConstraintsMatchCentralDifferences) {
   const Case& c = GetParam();

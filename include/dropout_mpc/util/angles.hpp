@@ -7,6 +7,9 @@ namespace dmpc {
 
 /// Wraps an angle to (-pi, pi].
 inline double wrap_angle(double a) {
+  // Most angles are already wrapped; std::remainder returns them unchanged but costs ~5 % of a
+  // box_ddp solve (profile of a parking run).
+  if (a > -M_PI && a <= M_PI) return a;
   double w = std::remainder(a, 2.0 * M_PI);  // [-pi, pi]
   if (w <= -M_PI) w += 2.0 * M_PI;
   return w;
