@@ -3,6 +3,8 @@
 #   slsqp_budget15    the run defaults: SLSQP, 15 evaluations per solve, tail move blocking
 #   slsqp_converged   SLSQP on DESIGN.md's unblocked NLP, up to 1000 evaluations (xtol 1e-6, ftol 1e-8)
 #   box_ddp           box_ddp on the unblocked NLP, every solve to its convergence test
+#   box_ddp_feedback  the same, every solve started from the full network's previous solution in
+#                     closed loop through its gains (ensemble.warm_start = feedback)
 # Runs one job at a time (step times are not shared with another job), audits every run
 # (--every ${EVERY:-1}), reruns the M x lambda headline rows with box_ddp, and prints Markdown
 # tables (also written to results/solver_comparison/tables.md).
@@ -17,8 +19,9 @@ declare -A sets=(
   [slsqp_budget15]=""
   [slsqp_converged]="--set mpc.blocking.length=1 --set mpc.solver.maxeval=1000"
   [box_ddp]="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1"
+  [box_ddp_feedback]="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1 --set ensemble.warm_start=feedback"
 )
-for name in slsqp_budget15 slsqp_converged box_ddp; do
+for name in slsqp_budget15 slsqp_converged box_ddp box_ddp_feedback; do
   # shellcheck disable=SC2086
   $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 1 \
     --set ensemble.threads=2 ${sets[$name]} --out "$out/$name" >/dev/null

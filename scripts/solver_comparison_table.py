@@ -10,7 +10,8 @@ import sys
 out = sys.argv[1]
 SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (default)"),
             ("slsqp_converged", "SLSQP converged (unblocked, <= 1000 evals)"),
-            ("box_ddp", "box_ddp converged (unblocked)")]
+            ("box_ddp", "box_ddp converged (unblocked)"),
+            ("box_ddp_feedback", "box_ddp converged, feedback warm start")]
 
 
 def med(v):
