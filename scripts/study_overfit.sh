@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Issue 14: does the ensemble help? Every model of the zoo x the goal set x 20 paired noise seeds,
 # neural MPC against Dropout MPC at lambda 0.7 and 0.5, with the oracle as reference, member NLPs
-# converged (box_ddp); then the headline models again with the budgeted SLSQP default.
+# converged (box_ddp); then the headline models again with the budgeted SLSQP default, and three
+# models (shipped, paper, overtrained) again with box_ddp's feedback warm start.
 #   results/study_overfit/{report.md, summary.csv, success.png, paired.png, per_goal.png}  (committed)
 #   results/study_overfit/runs/   the sweeps' run directories (about 1 GB; not committed)
-# About 25 min on the 2-core machine (the report states the measured time).
+# About 29 min on the 2-core machine (the report states the measured time).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh >/dev/null
@@ -33,6 +34,8 @@ sweep lambda_0.5 --grid "model.weights=$models" "${converged[@]}" --set 'control
 sweep oracle "${converged[@]}" --set 'controllers=["oracle_mpc"]'
 sweep slsqp_budget --grid "model.weights=data/jackal_mlp.json,data/zoo/unbiased.json" \
   --set 'controllers=["neural_mpc","dropout_mpc"]'
+sweep feedback --grid "model.weights=data/jackal_mlp.json,data/zoo/paper.json,data/zoo/overtrained.json" \
+  "${converged[@]}" --set ensemble.warm_start=feedback --set 'controllers=["neural_mpc","dropout_mpc"]'
 elapsed=$(( $(date +%s) - start ))
 /usr/bin/python3 scripts/study_report.py "$runs" "$out" --elapsed "$elapsed" > /dev/null
 echo "study_overfit: $out/report.md, summary.csv and figures in $elapsed s"

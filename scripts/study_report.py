@@ -4,8 +4,9 @@
     /usr/bin/python3 scripts/study_report.py RUNS_DIR OUT_DIR [--elapsed SECONDS]
 
 RUNS_DIR holds the sweeps of scripts/study_overfit.sh: lambda_0.7 (neural_mpc and dropout_mpc),
-lambda_0.5 (dropout_mpc), oracle (oracle_mpc; it does not depend on the model) and slsqp_budget
-(the budgeted SLSQP default, the headline models). Each is a sweep directory with summary.csv and
+lambda_0.5 (dropout_mpc), oracle (oracle_mpc; it does not depend on the model), slsqp_budget
+(the budgeted SLSQP default, the headline models) and feedback (box_ddp with
+ensemble.warm_start = feedback, lambda 0.7, some models). Each is a sweep directory with summary.csv and
 the run directories <scenario>/<job>/<controller>/metrics.json.
 
 Writes OUT_DIR/summary.csv (one row per solver x model x scenario x controller x lambda),
@@ -167,6 +168,7 @@ def main():
             + load_sweep(os.path.join(a.runs_dir, "lambda_0.5"), "box_ddp", "0.5")
             + load_sweep(os.path.join(a.runs_dir, "oracle"), "box_ddp", ""))
     slsqp = load_sweep(os.path.join(a.runs_dir, "slsqp_budget"), "slsqp_budget15", "0.7")
+    feedback = load_sweep(os.path.join(a.runs_dir, "feedback"), "box_ddp_feedback", "0.7")
     os.makedirs(a.out_dir, exist_ok=True)
 
     models = [m for m in MODEL_ORDER if select(runs, model=m)] + sorted(
@@ -182,7 +184,7 @@ def main():
             "solver_failures", "unconverged_solve_share", "split_vote_share"]
     out_rows = []
     groups = {}
-    for r in runs + slsqp:
+    for r in runs + slsqp + feedback:
         groups.setdefault((r["solver"], r["model"], r["scenario"], r["controller"], r["lambda"]), []).append(r)
     for (solver, model, scen, ctrl, lam), rs in groups.items():
         k, n, lo, hi = rate(rs)
@@ -347,6 +349,35 @@ def main():
             unconv = np.average([r["unconverged"] for r in dd], weights=[r["solves"] for r in dd])
             p(f"| {m} | {name} | {rate_text(nn)} | {rate_text(dd)} | {ci(s['reach'])} | "
               f"{s['wins']}/{s['losses']}, {s['p_sign']:.3g} | {unconv:.3f} |")
+    p("")
+
+    # Warm start.
+    p("## Does the members' warm start change the conclusion? (box_ddp, feedback warm start)\n")
+    p("The same converged NLPs, lambda 0.7, same goals and seeds, with `ensemble.warm_start = feedback`: every "
+      "solve starts from the full network's previous solution, rolled out on its own network through that "
+      "solution's feedback gains, instead of from its own previous solution (`own`, the rows above). Both land "
+      "in local minima of the same NLPs; they differ in which. Last two columns: feedback - own for each "
+      "controller, paired by goal and seed, over the pairs and by goal.\n")
+    p("| model | warm start | neural | dropout 0.7 | dropout 0.7 - neural: pairs [95 % CI], wins/losses, p | "
+      "by goal [95 % CI], goals +/- | unconverged solves (dropout) | neural: feedback - own, pairs; by goal | "
+      "dropout 0.7: feedback - own, pairs; by goal |")
+    p("|---|---|---|---|---|---|---|---|---|")
+    for m in [m for m in models if select(feedback, model=m)]:
+        own = {c: cell(runs, m, c, l) for c, l in (("neural_mpc", ""), ("dropout_mpc", "0.7"))}
+        fb = {c: cell(feedback, m, c, l) for c, l in (("neural_mpc", ""), ("dropout_mpc", "0.7"))}
+        for name, rs in (("own", own), ("feedback", fb)):
+            s = paired(rs["dropout_mpc"], rs["neural_mpc"], rng)
+            unconv = np.average([r["unconverged"] for r in rs["dropout_mpc"]],
+                                weights=[r["solves"] for r in rs["dropout_mpc"]])
+            change = ["", ""]
+            if name == "feedback":
+                for i, c in enumerate(("neural_mpc", "dropout_mpc")):
+                    d = paired(fb[c], own[c], rng)
+                    change[i] = (f"{ci(d['reach'])} ({d['wins']}/{d['losses']}); {ci(d['reach_goal'])} "
+                                 f"({d['g_wins']}/{d['g_losses']})")
+            p(f"| {m} | {name} | {rate_text(rs['neural_mpc'])} | {rate_text(rs['dropout_mpc'])} | {ci(s['reach'])}, "
+              f"{s['wins']}/{s['losses']}, {s['p_sign']:.3g} | {ci(s['reach_goal'])}, {s['g_wins']}/{s['g_losses']} | "
+              f"{unconv:.3f} | {change[0]} | {change[1]} |")
     p("")
 
     # Factual reading (the interpretation is in the top-level README).

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -30,6 +31,8 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
       {"lambda_0.5", models + ddp + " --set 'controllers=[\"dropout_mpc\"]' --set ensemble.lambda=0.5"},
       {"oracle", ddp + " --set 'controllers=[\"oracle_mpc\"]'"},
       {"slsqp_budget", models + " --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
+      {"feedback", " --grid model.weights=data/jackal_mlp.json" + ddp +
+                       " --set ensemble.warm_start=feedback --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
   };
   for (const auto& [name, args] : sweeps) {
     const auto r = test::run_command(in_source(test::exe() + " sweep" + common + args + " --out " + runs + "/" + name +
@@ -44,17 +47,20 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
                                                 "time_to_goal_mean", "final_error_mean", "solver", "reached_rate_lo",
                                                 "reached_rate_hi", "path_length_mean", "control_effort_mean",
                                                 "solver_failures", "unconverged_solve_share", "split_vote_share"}));
-  // 2 models x (neural, dropout 0.7, dropout 0.5) + the oracle + 2 models x 2 with SLSQP.
-  ASSERT_EQ(s.rows.size(), 11u);
+  // 2 models x (neural, dropout 0.7, dropout 0.5) + the oracle + 2 models x 2 with SLSQP + the
+  // shipped model x 2 with the feedback warm start.
+  ASSERT_EQ(s.rows.size(), 13u);
   // Every box_ddp row against the sweep's own summary.csv.
   const test::TextCsv a = test::read_text_csv(runs + "/lambda_0.7/summary.csv");
   const test::TextCsv b = test::read_text_csv(runs + "/lambda_0.5/summary.csv");
+  const test::TextCsv f = test::read_text_csv(runs + "/feedback/summary.csv");
   int checked = 0, reached_total = 0;
   for (const auto& row : s.rows) {
-    if (row[s.col("solver")] != "box_ddp" || row[s.col("controller")] == "oracle_mpc") continue;
+    const std::string solver = row[s.col("solver")];
+    if ((solver != "box_ddp" && solver != "box_ddp_feedback") || row[s.col("controller")] == "oracle_mpc") continue;
     const std::string model = row[s.col("model")], ctrl = row[s.col("controller")], lam = row[s.col("lambda")];
     const std::string weights = model == "shipped" ? "data/jackal_mlp.json" : "data/zoo/" + model + ".json";
-    const test::TextCsv& src = lam == "0.5" ? b : a;
+    const test::TextCsv& src = solver == "box_ddp_feedback" ? f : lam == "0.5" ? b : a;
     int n = 0, k = 0;
     double ttg = 0.0;
     for (const auto& j : src.rows) {
@@ -71,15 +77,22 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
     else EXPECT_EQ(row[s.col("time_to_goal_mean")], "");
     EXPECT_NEAR(std::stod(row[s.col("reached_rate_lo")]), wilson_lo(k, n), 1e-4);
     EXPECT_EQ(row[s.col("split_vote_share")].empty(), ctrl != "dropout_mpc");
-    reached_total += k;
+    if (solver == "box_ddp") reached_total += k;
     ++checked;
   }
-  EXPECT_EQ(checked, 6);
+  EXPECT_EQ(checked, 8);
   EXPECT_GT(reached_total, 0);  // the shipped model parks
   EXPECT_LT(reached_total, 18);  // the forward-only model cannot
   const std::string report = test::slurp(dir + "/report.md");
   EXPECT_NE(report.find("Oracle MPC (no learning): 3/3 = 1.00"), std::string::npos) << report;
   EXPECT_NE(report.find("| forward_only | 0/3 = 0.00 [0.00, 0.56]"), std::string::npos) << report;
+  // The warm-start section: the shipped model with both warm starts, the feedback row with the
+  // paired feedback - own changes.
+  EXPECT_NE(report.find("| shipped | own | "), std::string::npos) << report;
+  const auto fb_row = report.find("| shipped | feedback | ");
+  ASSERT_NE(fb_row, std::string::npos) << report;
+  const std::string line = report.substr(fb_row, report.find('\n', fb_row) - fb_row);
+  EXPECT_EQ(std::count(line.begin(), line.end(), '|'), 10) << line;
   for (const char* f : {"success.png", "paired.png", "per_goal.png"})
     EXPECT_TRUE(std::filesystem::file_size(dir + "/" + f) > 1000) << f;
   // The statistics helpers: the exact sign test (binomial) and a bootstrap interval around the mean.
