@@ -29,12 +29,16 @@ for name in slsqp_budget15 slsqp_converged box_ddp box_ddp_feedback; do
     [ -f "$run/dropout_mpc/audit.json" ] || $exe audit "$run" --every "${EVERY:-1}" >/dev/null
   done
 done
-# The M x lambda headline rows (lambda = 0.7 for every M; M = 10 for every lambda) with box_ddp.
-bd="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1"
-# shellcheck disable=SC2086
-$exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \
-  --grid ensemble.M=1,2,5,10,20 --grid ensemble.lambda=0.7 --out "$out/sweep_box_ddp_M" >/dev/null
-# shellcheck disable=SC2086
-$exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \
-  --grid ensemble.M=10 --grid ensemble.lambda=0.5,0.6,0.8,0.9,1.0 --out "$out/sweep_box_ddp_lambda" >/dev/null
+# The M x lambda headline rows (lambda = 0.7 for every M; M = 10 for every lambda) with box_ddp,
+# with the members' own warm start (sweep_box_ddp_*) and with the feedback one (sweep_box_ddp_feedback_*).
+for warm in own feedback; do
+  bd="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1 --set ensemble.warm_start=$warm"
+  case $warm in own) tag=sweep_box_ddp ;; *) tag=sweep_box_ddp_$warm ;; esac
+  # shellcheck disable=SC2086
+  $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \
+    --grid ensemble.M=1,2,5,10,20 --grid ensemble.lambda=0.7 --out "$out/${tag}_M" >/dev/null
+  # shellcheck disable=SC2086
+  $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \
+    --grid ensemble.M=10 --grid ensemble.lambda=0.5,0.6,0.8,0.9,1.0 --out "$out/${tag}_lambda" >/dev/null
+done
 /usr/bin/python3 scripts/solver_comparison_table.py "$out" | tee "$out/tables.md"

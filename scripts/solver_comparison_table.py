@@ -62,27 +62,38 @@ print("\nMedians over the 10 runs of each run's median (step times, audit figure
       " runs that reached.\n")
 
 print("| scenario | M | lambda | Dropout MPC reached (box_ddp) | Dropout time to goal [s] | Dropout step median [ms] |"
-      " neural MPC reached | neural time [s] |")
-print("|---|---|---|---|---|---|---|---|")
-rows = []
-for sweep in ["sweep_box_ddp_M", "sweep_box_ddp_lambda"]:
-    p = f"{out}/{sweep}/summary.csv"
-    if not os.path.exists(p):
-        continue
-    for r in csv.DictReader(open(p)):
-        rows.append(r)
-cells = {}
-for r in rows:
-    k = (r["scenario"], int(float(r["ensemble.M"])), float(r["ensemble.lambda"]))
-    cells.setdefault(k, []).append(r)
-for k in sorted(cells):
-    rs = cells[k]
-    def col(name):
-        return [float(x[name]) for x in rs if x.get(name) not in (None, "", "nan")]
-    reached = sum(x["dropout_mpc_reached"] in ("1", "true", "True") for x in rs)
-    nreached = sum(x["neural_mpc_reached"] in ("1", "true", "True") for x in rs)
-    t = [float(x["dropout_mpc_time_to_goal"]) for x in rs if x["dropout_mpc_reached"] in ("1", "true", "True")]
-    nt = [float(x["neural_mpc_time_to_goal"]) for x in rs if x["neural_mpc_reached"] in ("1", "true", "True")]
-    print(f"| {k[0]} | {k[1]} | {k[2]:g} | {reached}/{len(rs)} | {fmt(statistics.mean(t)) if t else '-'} |"
-          f" {fmt(med(col('dropout_mpc_step_median_ms')))} | {nreached}/{len(rs)} |"
-          f" {fmt(statistics.mean(nt)) if nt else '-'} |")
+      " neural MPC reached | neural time [s] | Dropout reached, feedback warm start | Dropout time, feedback [s] |")
+print("|---|---|---|---|---|---|---|---|---|---|")
+
+
+def sweep_cells(names):
+    """(scenario, M, lambda) -> the jobs of the named sweeps."""
+    cells = {}
+    for sweep in names:
+        p = f"{out}/{sweep}/summary.csv"
+        if not os.path.exists(p):
+            continue
+        for r in csv.DictReader(open(p)):
+            k = (r["scenario"], int(float(r["ensemble.M"])), float(r["ensemble.lambda"]))
+            cells.setdefault(k, []).append(r)
+    return cells
+
+
+def reached(rs, ctrl):
+    return [x for x in rs if x[ctrl + "_reached"] in ("1", "true", "True")]
+
+
+def mean_time(rs, ctrl):
+    t = [float(x[ctrl + "_time_to_goal"]) for x in reached(rs, ctrl)]
+    return fmt(statistics.mean(t)) if t else "-"
+
+
+own = sweep_cells(["sweep_box_ddp_M", "sweep_box_ddp_lambda"])
+feedback = sweep_cells(["sweep_box_ddp_feedback_M", "sweep_box_ddp_feedback_lambda"])
+for k in sorted(own):
+    rs, fb = own[k], feedback.get(k, [])
+    steps = [float(x["dropout_mpc_step_median_ms"]) for x in rs if x.get("dropout_mpc_step_median_ms") not in (None, "", "nan")]
+    fb_cells = f"{len(reached(fb, 'dropout_mpc'))}/{len(fb)} | {mean_time(fb, 'dropout_mpc')}" if fb else "- | -"
+    print(f"| {k[0]} | {k[1]} | {k[2]:g} | {len(reached(rs, 'dropout_mpc'))}/{len(rs)} | {mean_time(rs, 'dropout_mpc')} |"
+          f" {fmt(med(steps))} | {len(reached(rs, 'neural_mpc'))}/{len(rs)} | {mean_time(rs, 'neural_mpc')} |"
+          f" {fb_cells} |")
