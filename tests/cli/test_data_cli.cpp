@@ -122,5 +122,32 @@ TEST(DataCli, BadInputsExitWith2AndNameTheProblem) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/w.json"));
 }
 
+// Command-line values go into JSON files (configs, metadata, summaries), which must be UTF-8. An
+// invalid byte in any option's value is a one-line error naming the option, exit 2, nothing
+// written (train --data once ended in nlohmann's type_error text and exit 1, evaluate --weights
+// too; run --weights blamed --set).
+TEST(Cli, InvalidUtf8InAnyOptionIsAOneLineErrorNamingIt) {
+  const std::string dir = test::temp_dir("utf8");
+  const std::string bad = dir + "/$(printf 'x\\377')";  // a path with the byte 0xFF
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"train --data \"" + bad + ".csv\" --out " + dir + "/w.json", "--data: not valid UTF-8"},
+      {"train --data data/jackal_sim.csv --epochs 1 --out \"" + bad + ".json\"", "--out: not valid UTF-8"},
+      {"run --config configs/parking.json --weights \"" + bad + ".json\" --out " + dir + "/run", "--weights: not valid UTF-8"},
+      {"run --config configs/parking.json --out \"" + bad + "\"", "--out: not valid UTF-8"},
+      {"sweep --base configs/parking.json --out \"" + bad + "\"", "--out: not valid UTF-8"},
+      {"audit \"" + bad + "\"", "dir: not valid UTF-8"},
+      {"evaluate --weights \"" + bad + ".json\" --data data/jackal_sim.csv", "--weights: not valid UTF-8"},
+      {"predict --weights data/jackal_mlp.json --input data/jackal_sim.csv --out \"" + bad + ".csv\"",
+       "--out: not valid UTF-8"},
+  };
+  for (const auto& [args, message] : cases) {
+    const auto r = test::run_dmpc(args);
+    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(message), std::string::npos) << args << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << args << "\n" << r.output;
+  }
+  EXPECT_TRUE(std::filesystem::is_empty(dir));  // nothing written
+}
+
 }  // namespace
 }  // namespace dmpc
