@@ -280,15 +280,7 @@ int main(int argc, char** argv) {
   // Every command-line value may end up in a JSON file (configs, metadata, summaries), which must
   // be UTF-8: one check for all options names the option, before any subcommand runs.
   const CLI::Validator utf8(
-      [](std::string& v) {
-        try {
-          dmpc::require_utf8(v, "");
-        } catch (const dmpc::InputError&) {
-          return std::string("not valid UTF-8");
-        }
-        return std::string();
-      },
-      "UTF-8");
+      [](std::string& v) { return dmpc::valid_utf8(v) ? std::string() : std::string("not valid UTF-8"); }, "UTF-8");
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
     for (CLI::Option* o : sub->get_options([](CLI::Option* o) { return o->get_expected_max() > 0; })) o->check(utf8);
   dmpc::install_interrupt_handlers();

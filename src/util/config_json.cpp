@@ -60,12 +60,17 @@ json merge_strict(const json& defaults, const json& user, const std::string& ori
   return out;
 }
 
-void require_utf8(const std::string& text, const std::string& what) {
+bool valid_utf8(const std::string& text) {
   try {
     (void)json(text).dump();
   } catch (const json::type_error&) {
-    throw InputError(what + ": not valid UTF-8");
+    return false;
   }
+  return true;
+}
+
+void require_utf8(const std::string& text, const std::string& what) {
+  if (!valid_utf8(text)) throw InputError(what + ": not valid UTF-8");
 }
 
 void apply_override(json& doc, const json& defaults, const std::string& assignment) {

@@ -24,8 +24,10 @@ nlohmann::json merge_strict(const nlohmann::json& defaults, const nlohmann::json
 /// JSON; if that fails and the key holds a string, the raw text is taken as the string.
 void apply_override(nlohmann::json& doc, const nlohmann::json& defaults, const std::string& assignment);
 
-/// Throws InputError("<what>: not valid UTF-8") unless `text` is: command-line text that becomes a
-/// JSON string must be UTF-8, or writing it (configs, error messages) would throw later.
+/// Whether `text` is valid UTF-8: command-line text that becomes a JSON string must be, or
+/// writing it (configs, error messages) would throw later.
+bool valid_utf8(const std::string& text);
+/// Throws InputError("<what>: not valid UTF-8") unless valid_utf8(text).
 void require_utf8(const std::string& text, const std::string& what);
 
 /// Typed, range-checked access to a merged document.
