@@ -64,6 +64,7 @@ MlpWorkspace::MlpWorkspace(const Mlp& mlp) {
   }
   V.resize(mlp.layers[0].W.rows(), mlp.layers[0].W.cols());
   DV.resize(V.rows(), V.cols());
+  d.resize(V.rows());
   hdot.resize(L);
   gh.resize(L);
   ghdot.resize(L);
@@ -135,6 +136,10 @@ void mlp_forward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const
 void mlp_jacobian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
                   MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out, Eigen::Ref<Eigen::MatrixXd> J) {
   mlp_forward(mlp, mask, raw, ws, out);
+  mlp_jacobian_backward(mlp, mask, ws, J);
+}
+
+void mlp_jacobian_backward(const Mlp& mlp, const DropoutMask* mask, MlpWorkspace& ws, Eigen::Ref<Eigen::MatrixXd> J) {
   const int L = mlp.n_layers();
   const bool masked = mask != nullptr && !mask->empty();
   // G_{L-1} = diag(sigma_out) W_{L-1}; then, going down, multiply by the mask of the layer's input
@@ -160,12 +165,18 @@ void mlp_contracted_hessian(const Mlp& mlp, const DropoutMask* mask, const Eigen
                             const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out,
                             Eigen::Ref<Eigen::MatrixXd> H) {
   mlp_forward(mlp, mask, raw, ws, out);
+  mlp_contracted_hessian_backward(mlp, mask, c, ws, H);
+}
+
+void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& c,
+                                     MlpWorkspace& ws, Eigen::Ref<Eigen::MatrixXd> H) {
   const int L = mlp.n_layers();
   const bool masked = mask != nullptr && !mask->empty();
   auto masked_site = [&](int l) { return masked && mask->scale[l].size() > 0; };
-  // Reverse sweep of c' out: gz_l = d(c' out)/dz_l, gh_l = gz_{l+1} .* act'(h_l) (the last layer is linear).
+  // Reverse sweep of c' out: gz_l = d(c' out)/dz_l, gh_l = gz_{l+1} .* act'(h_l) (the last layer is
+  // linear); down to gz_1, as nothing below reads gz_0.
   ws.gz[L] = c.cwiseProduct(mlp.out_std);
-  for (int l = L - 1; l >= 0; --l) {
+  for (int l = L - 1; l >= 1; --l) {
     ws.gh[l] = ws.gz[l + 1];
     if (l + 1 < L)
       for (Eigen::Index j = 0; j < ws.gh[l].size(); ++j) ws.gh[l][j] *= activation_slope(mlp.activation, ws.z[l + 1][j]);
@@ -178,8 +189,8 @@ void mlp_contracted_hessian(const Mlp& mlp, const DropoutMask* mask, const Eigen
     // and h = V raw + const, V = W_0 diag(m_0 / sigma_in); so H = V' diag(gz_1 .* act''(h)) V.
     ws.V = mlp.layers[0].W;
     for (int i = 0; i < n; ++i) ws.V.col(i) *= (masked_site(0) ? mask->scale[0][i] : 1.0) / mlp.in_std[i];
-    for (Eigen::Index h = 0; h < ws.V.rows(); ++h)
-      ws.DV.row(h) = ws.V.row(h) * (ws.gz[1][h] * activation_curvature(mlp.activation, ws.z[1][h]));
+    for (Eigen::Index h = 0; h < ws.V.rows(); ++h) ws.d[h] = ws.gz[1][h] * activation_curvature(mlp.activation, ws.z[1][h]);
+    ws.DV.noalias() = ws.d.asDiagonal() * ws.V;  // row h of V times d_h
     H.noalias() = ws.V.transpose().lazyProduct(ws.DV);
     return;
   }

@@ -167,7 +167,7 @@ void feedback_rollout(ShootingProblem& problem, const std::vector<double>& u_ref
     uk = uk.cwiseMax(s.u_min).cwiseMin(s.u_max);
     u[2 * k] = uk[0];
     u[2 * k + 1] = uk[1];
-    if (k + 1 < s.N) x = problem.dynamics().step(s.integrator, s.dt, x, uk, nullptr, nullptr);
+    if (k + 1 < s.N) x = problem.dynamics().step(s.integrator, s.dt, x, uk, nullptr, nullptr, k);
   }
 }
 
@@ -189,6 +189,8 @@ BoxDdpSolver::BoxDdpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynam
     : s_(s), problem_(s, std::move(dynamics)), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), e_(s.N + 1), W_(s.N), W_psd_(s.N) {
   if (const std::string why = box_ddp_unsupported(s); !why.empty()) throw std::invalid_argument(why);
   gains_.resize(s.N);
+  // Every rollout (line search, Jacobians, stage Hessians) evaluates knot k in slot k's stages.
+  problem_.dynamics().reserve_memo(s.N * Dynamics::memo_stages(s.integrator));
   trace_.reserve(static_cast<std::size_t>(std::max(0, s.ddp.max_iter)));
 }
 
@@ -197,14 +199,17 @@ void BoxDdpSolver::stage_hessians() {
   const std::vector<Vec3>& xs = problem_.states();
   const std::vector<Mat3>& A = problem_.A();
   Vec3 lambda = (s_.P + s_.P.transpose()) * e_[s_.N];
+  Dynamics& dyn = problem_.dynamics();
   for (int k = s_.N - 1; k >= 0; --k) {
     Mat5& W = W_[k];
-    problem_.dynamics().f_hessian(xs[k], Vec2(u_[2 * k], u_[2 * k + 1]), lambda, W);
+    dyn.memo_slot(k);  // the Jacobian rollout at u_ evaluated knot k there (Euler: one stage)
+    dyn.f_hessian(xs[k], Vec2(u_[2 * k], u_[2 * k + 1]), lambda, W);
     W *= s_.dt;
     W.diagonal().head<3>() += 2.0 * s_.Q;
     W.diagonal().tail<2>() += 2.0 * s_.R;
     lambda = 2.0 * s_.Q.cwiseProduct(e_[k]) + A[k].transpose() * lambda;
   }
+  dyn.memo_slot(-1);
 }
 
 double BoxDdpSolver::forward(double alpha) {
@@ -219,7 +224,7 @@ double BoxDdpSolver::forward(double alpha) {
     u_new_[2 * k + 1] = un[1];
     const Vec3 e = problem_.error(x);
     J += e.dot(s_.Q.cwiseProduct(e)) + un.dot(s_.R.cwiseProduct(un));
-    x = dyn.step(s_.integrator, s_.dt, x, un, nullptr, nullptr);
+    x = dyn.step(s_.integrator, s_.dt, x, un, nullptr, nullptr, k);
   }
   const Vec3 eN = problem_.error(x);
   J += eN.dot(s_.P * eN);

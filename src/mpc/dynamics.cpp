@@ -1,6 +1,8 @@
 #include "dropout_mpc/mpc/dynamics.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <cmath>
 
 #include "dropout_mpc/util/angles.hpp"
@@ -64,11 +66,51 @@ NetworkDynamics::NetworkDynamics(const Mlp& mlp)
       H_(mlp.n_in(), mlp.n_in()),
       c_(3) {}
 
+void NetworkDynamics::reserve_memo(int n) {
+  stride_ = static_cast<int>(mlp_.n_in() + mlp_.n_out());
+  for (int l = 1; l < mlp_.n_layers(); ++l) stride_ += static_cast<int>(ws_.z[l].size());
+  memo_.assign(static_cast<std::size_t>(std::max(0, n)) * stride_, 0.0);
+  memo_valid_.assign(static_cast<std::size_t>(std::max(0, n)), false);
+  slot_ = -1;
+}
+
+void NetworkDynamics::forward() {
+  if (slot_ < 0) {
+    mlp_forward(mlp_, mask_, in_, ws_, out_);
+    return;
+  }
+  double* m = memo_.data() + static_cast<std::size_t>(slot_) * stride_;
+  const Eigen::Index n_in = in_.size(), n_out = out_.size();
+  // Bitwise equality of the input: the stored values are exactly what the forward pass gives.
+  const bool hit = memo_valid_[slot_] && std::equal(in_.data(), in_.data() + n_in, m, [](double a, double b) {
+                     return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+                   });
+  double* p = m + n_in;
+  if (hit) {
+    for (int l = 1; l < mlp_.n_layers(); ++l) {
+      ws_.z[l] = Eigen::Map<const Eigen::VectorXd>(p, ws_.z[l].size());
+      p += ws_.z[l].size();
+    }
+    out_ = Eigen::Map<const Eigen::VectorXd>(p, n_out);
+    ++memo_hits_;
+    return;
+  }
+  mlp_forward(mlp_, mask_, in_, ws_, out_);
+  std::copy(in_.data(), in_.data() + n_in, m);
+  for (int l = 1; l < mlp_.n_layers(); ++l) {
+    Eigen::Map<Eigen::VectorXd>(p, ws_.z[l].size()) = ws_.z[l];
+    p += ws_.z[l].size();
+  }
+  Eigen::Map<Eigen::VectorXd>(p, n_out) = out_;
+  memo_valid_[slot_] = true;
+}
+
 Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) {
   // The heading is wrapped as in f(); the wrap has derivative 1 and second derivative 0.
   kinematics_input(map_, x, u, in_);
   c_ = c;
-  mlp_contracted_hessian(mlp_, mask_, in_, c_, ws_, out_, H_);
+  forward();
+  mlp_contracted_hessian_backward(mlp_, mask_, c_, ws_, H_);
   // Scatter from the network's inputs onto z = (x, y, theta, v, omega); absent ones stay 0.
   H.setZero();
   for (std::size_t a = 0; a < map_.size(); ++a)
@@ -78,13 +120,14 @@ Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u) {
   kinematics_input(map_, x, u, in_);
-  mlp_forward(mlp_, mask_, in_, ws_, out_);
+  forward();
   return out_;
 }
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
   kinematics_input(map_, x, u, in_);
-  mlp_jacobian(mlp_, mask_, in_, ws_, out_, J_);
+  forward();
+  mlp_jacobian_backward(mlp_, mask_, ws_, J_);
   Fx.setZero();
   Fu.setZero();
   for (std::size_t k = 0; k < map_.size(); ++k) {
@@ -122,8 +165,20 @@ Vec3 UnicycleDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& cv, M
   return Vec3(sv_ * u[0] * c, sv_ * u[0] * s, sw_ * u[1]);
 }
 
-Vec3 Dynamics::step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B) {
+Vec3 Dynamics::step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B, int knot) {
+  // Stage i evaluates in memo slot knot * stages + i; no slot stays set after the step.
+  struct Tagger {
+    Dynamics& d;
+    int base;
+    void operator()(int stage) const {
+      if (base >= 0) d.memo_slot(base + stage);
+    }
+    ~Tagger() {
+      if (base >= 0) d.memo_slot(-1);
+    }
+  } const at{*this, knot >= 0 ? knot * memo_stages(integ) : -1};
   if (integ == Integrator::Euler) {
+    at(0);
     if (!A) return x + dt * f(x, u);
     Mat3 Fx;
     Mat32 Fu;
@@ -133,24 +188,32 @@ Vec3 Dynamics::step(Integrator integ, double dt, const Vec3& x, const Vec2& u, M
     return x + dt * fx;
   }
   if (!A) {
+    at(0);
     const Vec3 k1 = f(x, u);
+    at(1);
     const Vec3 k2 = f(x + 0.5 * dt * k1, u);
+    at(2);
     const Vec3 k3 = f(x + 0.5 * dt * k2, u);
+    at(3);
     const Vec3 k4 = f(x + dt * k3, u);
     return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   }
   // Stage derivatives: dk_i/dx = Fx_i (I + c dk_{i-1}/dx), dk_i/du = Fx_i c dk_{i-1}/du + Fu_i.
   Mat3 F1, F2, F3, F4;
   Mat32 G1, G2, G3, G4;
+  at(0);
   const Vec3 k1 = f(x, u, F1, G1);
   const Mat3 K1x = F1;
   const Mat32 K1u = G1;
+  at(1);
   const Vec3 k2 = f(x + 0.5 * dt * k1, u, F2, G2);
   const Mat3 K2x = F2 * (Mat3::Identity() + 0.5 * dt * K1x);
   const Mat32 K2u = F2 * (0.5 * dt * K1u) + G2;
+  at(2);
   const Vec3 k3 = f(x + 0.5 * dt * k2, u, F3, G3);
   const Mat3 K3x = F3 * (Mat3::Identity() + 0.5 * dt * K2x);
   const Mat32 K3u = F3 * (0.5 * dt * K2u) + G3;
+  at(3);
   const Vec3 k4 = f(x + dt * k3, u, F4, G4);
   const Mat3 K4x = F4 * (Mat3::Identity() + dt * K3x);
   const Mat32 K4u = F4 * (dt * K3u) + G4;

@@ -66,8 +66,10 @@ void ShootingProblem::rollout(const double* z, bool jacobians) {
   for (int k = 0; k < s_.N; ++k) {
     const Vec2 u(z[2 * block_[k]], z[2 * block_[k] + 1]);
     // Line-search points need no derivatives: the forward pass alone is ~3x cheaper.
-    xs_[k + 1] = jacobians ? dyn_->step(s_.integrator, s_.dt, xs_[k], u, &A_[k], &B_[k])
-                           : dyn_->step(s_.integrator, s_.dt, xs_[k], u, nullptr, nullptr);
+    // Knot k's memo slots (Dynamics::reserve_memo): a Jacobian rollout after a forward one at
+    // the same inputs reuses its network evaluations.
+    xs_[k + 1] = jacobians ? dyn_->step(s_.integrator, s_.dt, xs_[k], u, &A_[k], &B_[k], k)
+                           : dyn_->step(s_.integrator, s_.dt, xs_[k], u, nullptr, nullptr, k);
   }
   cached_ = true;
   have_jac_ = jacobians;

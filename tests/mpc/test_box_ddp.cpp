@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "dropout_mpc/control/ensemble.hpp"
 #include "dropout_mpc/experiment/audit.hpp"
@@ -222,6 +223,71 @@ TEST(BoxDdp, EveryAcceptedStepOfASolveSatisfiesTheAcceptanceTest) {
   }
   EXPECT_GT(accepted, 3);
   EXPECT_NEAR(J, r.cost, 1e-9 * r.cost);
+}
+
+// The network without its evaluation memo: every call evaluates afresh.
+class NoMemo final : public Dynamics {
+ public:
+  explicit NoMemo(const Mlp& mlp) : d_(mlp) {}
+  Vec3 f(const Vec3& x, const Vec2& u) override { return d_.f(x, u); }
+  Vec3 f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) override { return d_.f(x, u, Fx, Fu); }
+  Vec3 f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) override { return d_.f_hessian(x, u, c, H); }
+  void set_mask(const DropoutMask* mask) override { d_.set_mask(mask); }
+
+ private:
+  NetworkDynamics d_;
+};
+
+// box_ddp reuses each knot's forward pass for the Jacobian rollout after an accepted line-search
+// step and for the stage Hessians (Dynamics::reserve_memo). That changes no bit of a solve, on
+// cold and feedback starts, masked or not, and it is used: every accepted iteration's Jacobian
+// rollout and every backward pass's stage Hessians reuse all N knots.
+TEST(BoxDdp, TheEvaluationMemoChangesNoBitOfASolveAndIsUsed) {
+  const MpcSettings s = shipped_nlp();
+  BoxDdpSolver with(s, shipped());
+  BoxDdpSolver without(s, std::make_unique<NoMemo>(shipped()));
+  auto& net = dynamic_cast<NetworkDynamics&>(with.problem().dynamics());
+  Rng rng(77);
+  DropoutMask mask;
+  init_mask(shipped(), mask);
+  for (int c = 0; c < 6; ++c) {
+    SCOPED_TRACE(c);
+    const Vec3 x0(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+    const Vec3 goal(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+    draw_mask(shipped(), 0.2, rng, mask);
+    const auto guess = constant_guess(s.N, rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5));
+    SolveResult r[2];
+    long long hits = 0;
+    for (int w = 0; w < 2; ++w) {
+      BoxDdpSolver& sv = w == 0 ? with : without;
+      sv.problem().set_mask(c % 3 == 0 ? nullptr : &mask);
+      sv.problem().set_reference(goal);
+      sv.problem().set_initial_state(x0);
+      std::vector<double> start = guess;
+      if (c % 2 == 1) {  // a feedback start from the cold solution's trajectory and gains
+        sv.problem().set_mask(nullptr);
+        const SolveResult ref = sv.solve(guess, guess);
+        const std::vector<Vec3> xs = sv.problem().states();
+        sv.problem().set_mask(c % 3 == 0 ? nullptr : &mask);
+        sv.problem().set_initial_state(x0 + Vec3(0.02, -0.01, 0.03));
+        feedback_rollout(sv.problem(), ref.u, xs, ref.K, start);
+      }
+      const long long h0 = net.memo_hits();
+      r[w] = sv.solve(start, guess);
+      if (w == 0) hits = net.memo_hits() - h0;
+    }
+    ASSERT_TRUE(status_usable(r[0].status));
+    EXPECT_EQ(r[0].u, r[1].u);
+    EXPECT_EQ(std::memcmp(&r[0].cost, &r[1].cost, sizeof(double)), 0);
+    EXPECT_EQ(r[0].iterations, r[1].iterations);
+    EXPECT_EQ(r[0].evaluations, r[1].evaluations);
+    ASSERT_EQ(r[0].K.size(), r[1].K.size());
+    for (std::size_t k = 0; k < r[0].K.size(); ++k) EXPECT_EQ(r[0].K[k], r[1].K[k]);
+    long long expected = 0;  // a lower bound: N per accepted step, N per backward pass
+    for (const DdpIteration& it : with.trace()) expected += s.N * (it.alpha > 0.0 ? 2 : 1);
+    EXPECT_GE(hits, expected);
+    EXPECT_GT(expected, 0);
+  }
 }
 
 // A goal heading of pi sits on the network's heading wrap: the predicted heading crosses +-pi

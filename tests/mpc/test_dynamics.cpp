@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 
 #include "dropout_mpc/mpc/dynamics.hpp"
 #include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/rng.hpp"
 #include "support/test_util.hpp"
 
 namespace dmpc {
@@ -94,6 +96,71 @@ TEST(NetworkInput, TheHeadingIsWrappedAndAModelWithoutACommandIsRefused) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("'vx' is not one of the controller's state and command"), std::string::npos)
         << e.what();
+  }
+}
+
+// Bitwise equality of two evaluations (value, Jacobians, contracted Hessian).
+template <typename A, typename B>
+bool same_bits(const A& a, const B& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+
+// The evaluation memo (Dynamics::reserve_memo): a slot's forward pass is reused only at bitwise
+// the same point under the same mask, and then every result is bitwise what a fresh evaluation
+// gives; another point, another slot, a reset mask or no slot recompute.
+TEST(NetworkDynamicsMemo, ReusesAForwardPassOnlyAtBitwiseTheSamePointAndMask) {
+  for (const std::vector<int>& widths : {std::vector<int>{5, 12, 3}, std::vector<int>{5, 8, 7, 3}}) {
+    SCOPED_TRACE(widths.size() - 2);
+    Mlp net = test::random_mlp(widths, Activation::Sigmoid, 0.3, 5 + widths.size());
+    net.input_names = {"x", "y", "theta", "v", "omega"};
+    net.output_names = {"xdot", "ydot", "thetadot"};
+    NetworkDynamics d(net), fresh(net);
+    d.reserve_memo(4);
+    DropoutMask mask;
+    Rng rng(9);
+    draw_mask(net, 0.3, rng, mask);
+    d.set_mask(&mask);
+    fresh.set_mask(&mask);
+    const Vec3 x(0.4, -0.2, 2.9), c(0.7, -1.1, 0.3);
+    const Vec2 u(0.5, -0.8);
+    Mat3 Fx, Fx0;
+    Mat32 Fu, Fu0;
+    Mat5 H, H0;
+    // A Jacobian then a Hessian at xx in the current slot; `hit`: the Jacobian reuses the slot.
+    auto expect_fresh = [&](const Vec3& xx, bool hit) {
+      const Vec3 f0 = fresh.f(xx, u, Fx0, Fu0);
+      fresh.f_hessian(xx, u, c, H0);
+      const long long h0 = d.memo_hits();
+      const Vec3 f = d.f(xx, u, Fx, Fu);
+      EXPECT_EQ(d.memo_hits(), h0 + (hit ? 1 : 0));
+      d.f_hessian(xx, u, c, H);
+      EXPECT_TRUE(same_bits(f, f0) && same_bits(Fx, Fx0) && same_bits(Fu, Fu0) && same_bits(H, H0));
+    };
+    d.memo_slot(2);
+    EXPECT_TRUE(same_bits(d.f(x, u), fresh.f(x, u)));
+    EXPECT_EQ(d.memo_hits(), 0);
+    expect_fresh(x, true);  // the Jacobian and the Hessian reuse the forward pass
+    EXPECT_EQ(d.memo_hits(), 2);
+    // One ulp away in x: recomputed (a stale memo would give x's values), then kept in the slot.
+    const Vec3 x1(std::nextafter(x[0], 1.0), x[1], x[2]);
+    expect_fresh(x1, false);
+    EXPECT_EQ(d.memo_hits(), 3);  // its Hessian reused its Jacobian's forward pass
+    // Another slot holds nothing yet.
+    d.memo_slot(3);
+    expect_fresh(x1, false);
+    // New mask contents, set again: the memo is cleared, so slot 3 recomputes under the new mask.
+    draw_mask(net, 0.3, rng, mask);
+    d.set_mask(&mask);
+    fresh.set_mask(&mask);
+    expect_fresh(x1, false);
+    // No slot, or one beyond the reserved ones: nothing kept, nothing reused.
+    for (const int slot : {-1, 4}) {
+      d.memo_slot(slot);
+      const long long h = d.memo_hits();
+      d.f(x1, u);
+      expect_fresh(x1, false);
+      EXPECT_EQ(d.memo_hits(), h);
+    }
   }
 }
 

@@ -107,6 +107,7 @@ struct MlpWorkspace {
   std::vector<Eigen::VectorXd> ghdot; ///< tangent of gh_l
   std::vector<Eigen::VectorXd> gzdot; ///< tangent of gz_l
   Eigen::MatrixXd V, DV;              ///< one hidden layer: the scaled first-layer rows and their weighted copy
+  Eigen::VectorXd d;                  ///< one hidden layer: the weights d_h of H = V' diag(d) V
   explicit MlpWorkspace(const Mlp& mlp);
 };
 
@@ -118,6 +119,10 @@ void mlp_forward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const
 void mlp_jacobian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
                   MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out, Eigen::Ref<Eigen::MatrixXd> J);
 
+/// J at the point of the last mlp_forward on ws (its hidden layer outputs z_1 .. z_{L-1}, which
+/// is all the backward pass reads): mlp_jacobian without its forward pass.
+void mlp_jacobian_backward(const Mlp& mlp, const DropoutMask* mask, MlpWorkspace& ws, Eigen::Ref<Eigen::MatrixXd> J);
+
 /// out = f(raw) and H = d^2 (c' out) / d raw^2 (n_in x n_in, symmetric) for a weight vector c
 /// (n_out): the output-weighted Hessian that second-order DDP needs (c = the costate). Computed
 /// by forward-over-reverse differentiation, one tangent per input direction; for one hidden layer
@@ -125,5 +130,9 @@ void mlp_jacobian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<cons
 void mlp_contracted_hessian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
                             const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out,
                             Eigen::Ref<Eigen::MatrixXd> H);
+
+/// H at the point of the last mlp_forward on ws: mlp_contracted_hessian without its forward pass.
+void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& c,
+                                     MlpWorkspace& ws, Eigen::Ref<Eigen::MatrixXd> H);
 
 }  // namespace dmpc

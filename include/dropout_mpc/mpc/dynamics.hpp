@@ -11,6 +11,8 @@
 /// The heading fed to the network is wrapped to (-pi, pi] (the training data's range; the true
 /// field is 2pi-periodic in theta and the wrap has derivative 1).
 #include <Eigen/Core>
+#include <algorithm>
+#include <vector>
 
 #include "dropout_mpc/model/mlp.hpp"
 
@@ -52,16 +54,35 @@ class Dynamics {
   /// f(x, u) and H = d^2 (c' f) / d(x, u)^2 (5x5, state first), for second-order DDP.
   virtual Vec3 f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) = 0;
   /// The dropout mask of a network realization (nullptr: the full network); other models have none.
+  /// The mask is read at every evaluation: after changing its contents, set it again (this also
+  /// clears the memo below).
   virtual void set_mask(const DropoutMask* /*mask*/) {}
+  /// Evaluation memo. After reserve_memo(n), an evaluation made while memo_slot(s) is set
+  /// (0 <= s < n) keeps the model's intermediate values in slot s; a later evaluation in slot s at
+  /// bitwise the same (x, u) reuses them instead of recomputing, with bitwise the same results. So a
+  /// derivative pass over a trajectory that a forward pass just evaluated skips the forward part.
+  /// memo_slot(-1) (the default) keeps and reuses nothing. Models with nothing to keep ignore both.
+  virtual void reserve_memo(int /*n*/) {}
+  virtual void memo_slot(int /*s*/) {}
+  /// Memo slots one step of `integ` uses per knot (one per stage): slot = knot * stages + stage.
+  static int memo_stages(Integrator integ) { return integ == Integrator::Euler ? 1 : 4; }
   /// One step of the integrator: x+ and, when A, B are non-null, A = dx+/dx, B = dx+/du.
-  Vec3 step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B);
+  /// knot >= 0 evaluates the stages in memo slots knot * memo_stages(integ) + stage.
+  Vec3 step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B, int knot = -1);
 };
 
 /// One member's dynamics: a shared read-only network, an optional mask, an owned workspace.
 class NetworkDynamics final : public Dynamics {
  public:
   explicit NetworkDynamics(const Mlp& mlp);
-  void set_mask(const DropoutMask* mask) override { mask_ = mask; }
+  void set_mask(const DropoutMask* mask) override {
+    mask_ = mask;
+    std::fill(memo_valid_.begin(), memo_valid_.end(), false);
+  }
+  void reserve_memo(int n) override;
+  void memo_slot(int s) override { slot_ = s < static_cast<int>(memo_valid_.size()) ? s : -1; }
+  /// Evaluations that reused a memo slot since construction (a diagnostic).
+  long long memo_hits() const { return memo_hits_; }
   const DropoutMask* mask() const { return mask_; }
   const Mlp& mlp() const { return mlp_; }
 
@@ -77,6 +98,14 @@ class NetworkDynamics final : public Dynamics {
   Eigen::VectorXd in_, out_;
   Eigen::MatrixXd J_, H_;  ///< the network's, over its own inputs
   Eigen::VectorXd c_;
+  /// Runs the network's forward pass at in_ into ws_ and out_, or restores it from the memo slot.
+  void forward();
+  // Memo: per slot, the network input, the hidden layers' outputs z_1 .. z_{L-1} and the output.
+  int slot_ = -1;
+  int stride_ = 0;
+  std::vector<double> memo_;
+  std::vector<bool> memo_valid_;
+  long long memo_hits_ = 0;
 };
 
 /// The plant's noise-free kinematics (plant/jackal.hpp without noise; the MPC's input box lies
