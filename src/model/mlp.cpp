@@ -187,8 +187,12 @@ void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask, co
   if (L == 2) {
     // One hidden layer: c' out = const + sum_h gz_1h act(h_h) with gz_1 = m_1 .* W_1' (c .* sigma_out)
     // and h = V raw + const, V = W_0 diag(m_0 / sigma_in); so H = V' diag(gz_1 .* act''(h)) V.
-    ws.V = mlp.layers[0].W;
-    for (int i = 0; i < n; ++i) ws.V.col(i) *= (masked_site(0) ? mask->scale[0][i] : 1.0) / mlp.in_std[i];
+    // Without dropout at the input V is the network's constant: computed once per workspace.
+    if (masked_site(0) || ws.V_of != &mlp) {
+      ws.V = mlp.layers[0].W;
+      for (int i = 0; i < n; ++i) ws.V.col(i) *= (masked_site(0) ? mask->scale[0][i] : 1.0) / mlp.in_std[i];
+      ws.V_of = masked_site(0) ? nullptr : &mlp;
+    }
     for (Eigen::Index h = 0; h < ws.V.rows(); ++h) ws.d[h] = ws.gz[1][h] * activation_curvature(mlp.activation, ws.z[1][h]);
     ws.DV.noalias() = ws.d.asDiagonal() * ws.V;  // row h of V times d_h
     H.noalias() = ws.V.transpose().lazyProduct(ws.DV);

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "dropout_mpc/model/mlp.hpp"
+#include "dropout_mpc/util/rng.hpp"
 #include "support/test_util.hpp"
 
 namespace dmpc {
@@ -144,6 +145,32 @@ INSTANTIATE_TEST_SUITE_P(Architectures, MlpJacobian,
                            for (int w : i.param.widths) n += std::to_string(w) + "_";
                            return n + activation_name(i.param.act);
                          });
+
+// A workspace keeps its network's unmasked first-layer scaling for the one-hidden-layer Hessian;
+// alternating input-dropout masks, the full network and the backward-only entry point must give
+// bitwise what a fresh workspace gives every time.
+TEST(MlpContractedHessian, AReusedWorkspaceGivesWhatAFreshOneGives) {
+  const Mlp m = test::random_mlp({5, 9, 3}, Activation::Sigmoid, 0.3, 21);  // dropout at sites 0 and 1
+  MlpWorkspace ws(m);
+  DropoutMask mask;
+  Rng rng(3);
+  Eigen::VectorXd x(5), c(3), out(3), out0(3);
+  Eigen::MatrixXd H(5, 5), H0(5, 5);
+  c << 0.7, -1.2, 0.4;
+  for (int t = 0; t < 6; ++t) {
+    for (int i = 0; i < 5; ++i) x[i] = rng.uniform(-1, 1);
+    draw_mask(m, 0.3, rng, mask);
+    const DropoutMask* mk = t % 2 == 0 ? nullptr : &mask;
+    MlpWorkspace fresh(m);
+    mlp_contracted_hessian(m, mk, x, c, fresh, out0, H0);
+    mlp_contracted_hessian(m, mk, x, c, ws, out, H);
+    EXPECT_EQ(H, H0) << t;
+    EXPECT_EQ(out, out0) << t;
+    mlp_forward(m, mk, x, ws, out);
+    mlp_contracted_hessian_backward(m, mk, c, ws, H);
+    EXPECT_EQ(H, H0) << t;
+  }
+}
 
 TEST(MlpJacobian, CheckCatchesAPerturbedJacobian) {
   const Mlp m = test::random_mlp({5, 30, 3}, Activation::Sigmoid, 0.2, 3);

@@ -93,7 +93,9 @@ void init_mask(const Mlp& mlp, DropoutMask& mask);
 /// ones are scaled by 1/(1-p) (PyTorch's inverted dropout). p = 0 gives all ones.
 void draw_mask(const Mlp& mlp, double p, Rng& rng, DropoutMask& mask);
 
-/// Preallocated buffers for forward and Jacobian evaluation.
+/// Preallocated buffers for forward and Jacobian evaluation. A workspace serves one network, which
+/// must not change while the workspace is in use: it keeps that network's constant first-layer
+/// scaling (V below).
 struct MlpWorkspace {
   std::vector<Eigen::VectorXd> a;  ///< layer inputs after masking
   std::vector<Eigen::VectorXd> z;  ///< z_0 .. z_L
@@ -108,6 +110,7 @@ struct MlpWorkspace {
   std::vector<Eigen::VectorXd> gzdot; ///< tangent of gz_l
   Eigen::MatrixXd V, DV;              ///< one hidden layer: the scaled first-layer rows and their weighted copy
   Eigen::VectorXd d;                  ///< one hidden layer: the weights d_h of H = V' diag(d) V
+  const Mlp* V_of = nullptr;          ///< the network whose unmasked V is in V (nullptr: none)
   explicit MlpWorkspace(const Mlp& mlp);
 };
 
