@@ -146,13 +146,21 @@ void mlp_jacobian_backward(const Mlp& mlp, const DropoutMask* mask, MlpWorkspace
   // and by the activation slope of the layer below.
   for (int l = L - 1; l >= 0; --l) {
     auto& G = ws.G[l];
+    const bool site = masked && mask->scale[l].size() > 0;
+    if (l == L - 1) {
+      // One pass per column: G_ij = ((sigma_i W_ij) m_j) act'(z_j) (factors 1 where absent: exact).
+      const Eigen::MatrixXd& W = mlp.layers[l].W;
+      for (Eigen::Index j = 0; j < G.cols(); ++j) {
+        const double m = site ? mask->scale[l][j] : 1.0;
+        const double slope = l > 0 ? activation_slope(mlp.activation, ws.z[l][j]) : 1.0;
+        for (Eigen::Index i = 0; i < G.rows(); ++i) G(i, j) = mlp.out_std[i] * W(i, j) * m * slope;
+      }
+      continue;
+    }
     // lazyProduct: a few output rows times a small matrix; the blocked GEMM path (packing)
     // costs more than the arithmetic at these sizes.
-    if (l == L - 1)
-      G.noalias() = mlp.out_std.asDiagonal() * mlp.layers[l].W;
-    else
-      G.noalias() = ws.G[l + 1].lazyProduct(mlp.layers[l].W);
-    if (masked && mask->scale[l].size() > 0) G.array().rowwise() *= mask->scale[l].transpose().array();
+    G.noalias() = ws.G[l + 1].lazyProduct(mlp.layers[l].W);
+    if (site) G.array().rowwise() *= mask->scale[l].transpose().array();
     if (l > 0) {
       for (Eigen::Index j = 0; j < G.cols(); ++j) G.col(j) *= activation_slope(mlp.activation, ws.z[l][j]);
     }
