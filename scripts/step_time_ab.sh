@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Step times of two builds of dropout_mpc on the same closed-loop runs, interleaved run by run, so
+# that both see the same machine (this VM's speed drifts by up to 1.6x over minutes; a comparison
+# of two sweeps made at different times measures the drift as much as the code).
+#   scripts/step_time_ab.sh OLD_EXE NEW_EXE [ROUNDS]
+# For every round, seed 0-9 and scenario (parking, point_goal), runs box_ddp with the members'
+# own warm start and with the feedback one on both executables one after the other, and the
+# budgeted SLSQP default on NEW_EXE (the reference the issue's targets compare with); 2 solver
+# threads, one run at a time. Prints, per scenario, setting and executable, the median over the
+# runs of each run's Dropout MPC step median and p95 (and their ranges), one table per round.
+# Run directories go to ${OUT:-/tmp/step_time_ab} (replaced). About 20 s per round here.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+[ $# -ge 2 ] || { echo "usage: scripts/step_time_ab.sh OLD_EXE NEW_EXE [ROUNDS]" >&2; exit 2; }
+old=$1 new=$2 rounds=${3:-1}
+for exe in "$old" "$new"; do [ -x "$exe" ] || { echo "step_time_ab.sh: $exe: not an executable" >&2; exit 2; }; done
+out=${OUT:-/tmp/step_time_ab}
+bd="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1"
+for round in $(seq 1 "$rounds"); do
+  rm -rf "$out" && mkdir -p "$out"
+  for seed in $(seq 0 9); do
+    for sc in parking point_goal; do
+      for setting in slsqp_budget15 box_ddp box_ddp_feedback; do
+        case $setting in
+          slsqp_budget15) set_args="" ;;
+          box_ddp) set_args="$bd" ;;
+          box_ddp_feedback) set_args="$bd --set ensemble.warm_start=feedback" ;;
+        esac
+        for which in old new; do
+          [ "$setting" = slsqp_budget15 ] && [ "$which" = old ] && continue
+          exe=$new; [ "$which" = old ] && exe=$old
+          # shellcheck disable=SC2086
+          "$exe" run --config "configs/$sc.json" --seed "$seed" --set ensemble.threads=2 $set_args \
+            --out "$out/$sc@$seed@$setting@$which" >/dev/null
+        done
+      done
+    done
+  done
+  echo "round $round of $rounds:"
+  /usr/bin/python3 - "$out" <<'PY'
+import collections, glob, json, statistics, sys
+med, p95 = collections.defaultdict(list), collections.defaultdict(list)
+for f in glob.glob(f"{sys.argv[1]}/*/dropout_mpc/metrics.json"):
+    sc, _seed, setting, which = f.split("/")[-3].split("@")
+    t = json.load(open(f))["step_time_ms"]
+    med[(sc, setting, which)].append(t["median"])
+    p95[(sc, setting, which)].append(t["p95"])
+print("| scenario | setting | build | runs | step median [ms] (range) | step p95 [ms] (range) |")
+print("|---|---|---|---|---|---|")
+for k in sorted(med):
+    m, p = med[k], p95[k]
+    print(f"| {k[0]} | {k[1]} | {k[2]} | {len(m)} | {statistics.median(m):.2f} ({min(m):.2f}-{max(m):.2f}) "
+          f"| {statistics.median(p):.2f} ({min(p):.2f}-{max(p):.2f}) |")
+PY
+done
