@@ -97,3 +97,39 @@ for k in sorted(own):
     print(f"| {k[0]} | {k[1]} | {k[2]:g} | {len(reached(rs, 'dropout_mpc'))}/{len(rs)} | {mean_time(rs, 'dropout_mpc')} |"
           f" {fmt(med(steps))} | {len(reached(rs, 'neural_mpc'))}/{len(rs)} | {mean_time(rs, 'neural_mpc')} |"
           f" {fb_cells} |")
+
+
+def discordant_pairs(audit_csv):
+    """Per audited step, the member pairs the used costs rank the other way round from the local
+    reference costs; each with the larger rel_gap of the two members. Also the number of steps."""
+    steps = {}
+    for r in csv.DictReader(open(audit_csv)):
+        if r["member"] != "nn":
+            steps.setdefault(int(r["step"]), []).append((float(r["cost"]), float(r["local_cost"]), float(r["rel_gap"])))
+    pairs = []
+    for ms in steps.values():
+        for i in range(len(ms)):
+            for j in range(i + 1, len(ms)):
+                if (ms[i][0] - ms[j][0]) * (ms[i][1] - ms[j][1]) < 0:
+                    pairs.append(max(ms[i][2], ms[j][2]))
+    return pairs, len(steps)
+
+
+print("\nWhat the rank swaps behind median_spearman are: member pairs that the used costs order the other way"
+      " round from the local reference costs, over all audited steps of the 10 runs, with the larger rel_gap of"
+      " the two members (a pair of converged solves, both gaps <= 1e-4, would be a swap of near-equal costs).\n")
+print("| scenario | member solver | audited steps | discordant pairs | pairs with both gaps <= 1e-4 |"
+      " larger gap of the pair: min / median |")
+print("|---|---|---|---|---|---|")
+for scen in ["parking", "point_goal"]:
+    for key, label in SETTINGS:
+        pairs, n_steps = [], 0
+        for p in sorted(glob.glob(f"{out}/{key}/{scen}/*/dropout_mpc/audit.csv")):
+            pr, ns = discordant_pairs(p)
+            pairs += pr
+            n_steps += ns
+        if not n_steps:
+            continue
+        tiny = sum(g <= 1e-4 for g in pairs)
+        gaps = f"{fmt(min(pairs), 2)} / {fmt(med(pairs), 2)}" if pairs else "- / -"
+        print(f"| {scen} | {label} | {n_steps} | {len(pairs)} | {tiny} | {gaps} |")
