@@ -134,7 +134,8 @@ void mlp_contracted_hessian(const Mlp& mlp, const DropoutMask* mask, const Eigen
                             const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out,
                             Eigen::Ref<Eigen::MatrixXd> H);
 
-/// H at the point of the last mlp_forward on ws: mlp_contracted_hessian without its forward pass.
+/// H at the point of the last mlp_forward on ws (again only z_1 .. z_{L-1} are read):
+/// mlp_contracted_hessian without its forward pass.
 void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& c,
                                      MlpWorkspace& ws, Eigen::Ref<Eigen::MatrixXd> H);
 
