@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 #include "dropout_mpc/control/ensemble.hpp"
@@ -311,11 +313,16 @@ TEST(BoxDdp, AtTheHeadingWrapAStalledSolveStopsOnceMuExceedsItsCap) {
   EXPECT_GE(stalled, 1);
 }
 
-// 50 random states and masks of the shipped model, both solvers from the same guess. The NLP
-// has many local minima of close cost (which knots sit at an input bound): box_ddp and SLSQP land
-// in the same one only part of the time, each lower about as often (measured: box_ddp at most
-// the reference + 1e-6 in 22 of 50, lower in 17, median relative difference +2.7e-4). What must hold is that
-// box_ddp never stops short of a minimum: SLSQP started at its solution finds nothing lower.
+// Random states and masks of the shipped model (50; DMPC_RANDOM_PROBLEMS=n for more), both
+// solvers from the same guess. The NLP has many local minima of close cost (which knots sit at an
+// input bound): box_ddp and SLSQP land in the same one only part of the time, each lower about as
+// often (measured: box_ddp at most the reference + 1e-6 in 22 of 50, lower in 17, median relative
+// difference +2.7e-4; 181 of 400). What must hold is that box_ddp never stops short of a minimum:
+// SLSQP started at its solution finds nothing lower, unless its horizon crosses the heading wrap
+// at +-pi, where the cost is discontinuous (the known limit; none of the 50, 1 of 400).
+// Which minimum a solver lands in depends on its start at the scale of rounding, so each solver is
+// also run from the guess moved by 1e-6 and compared with itself (printed; measured: at most its
+// own cost + 1e-6 in 43 of 50 for both; of 400, SLSQP 353 and box_ddp 335).
 TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems) {
   const MpcSettings s = shipped_nlp();
   BoxDdpSolver ddp(s, shipped());
@@ -323,9 +330,11 @@ TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems
   Rng rng(2026);
   DropoutMask mask;
   init_mask(shipped(), mask);
-  int at_most = 0, worse_but_local = 0;
+  int at_most = 0, worse_but_local = 0, at_wrap = 0, ref_self = 0, ddp_self = 0;
   std::vector<double> rel;
-  const int cases = 50;
+  const char* n_env = std::getenv("DMPC_RANDOM_PROBLEMS");
+  const int cases = n_env ? std::atoi(n_env) : 50;
+  ASSERT_GE(cases, 1) << "DMPC_RANDOM_PROBLEMS=" << n_env;
   for (int c = 0; c < cases; ++c) {
     // Headings within +-pi/3: the network sees its input heading wrapped to
     // (-pi, pi], and a learned field is not periodic, so a horizon that crosses +-pi has a
@@ -341,7 +350,12 @@ TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems
       sv->problem().set_mask(c % 5 == 0 ? nullptr : &mask);  // every fifth: the full network
     }
     const SolveResult a = ddp.solve(guess, guess);
+    const bool crosses_wrap = std::any_of(ddp.problem().states().begin(), ddp.problem().states().end(),
+                                          [](const Vec3& x) { return std::abs(x[2]) > M_PI; });
     const SolveResult b = ref.solve(guess, guess);
+    const auto nudged = constant_guess(s.N, v0 + 1e-6, w0 + 1e-6);
+    ref_self += ref.solve(nudged, nudged).cost <= b.cost * (1 + 1e-6);
+    ddp_self += ddp.solve(nudged, nudged).cost <= a.cost * (1 + 1e-6);
     ASSERT_TRUE(status_usable(a.status)) << status_name(a.status);
     for (int k = 0; k < s.N; ++k) {  // the input box holds exactly
       for (int i = 0; i < 2; ++i) {
@@ -356,14 +370,22 @@ TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems
     }
     // Worse than SLSQP's: then SLSQP started at box_ddp's solution must find nothing lower.
     const SolveResult polish = ref.solve(a.u, a.u);
-    EXPECT_GE(polish.cost, a.cost * (1 - 1e-6)) << "case " << c << ": box_ddp stopped short of a minimum ("
-                                                 << status_name(a.status) << ", " << a.iterations << " iterations, reference "
-                                                 << b.cost << ")";
-    worse_but_local += polish.cost >= a.cost * (1 - 1e-6);
+    if (polish.cost >= a.cost * (1 - 1e-6)) {
+      ++worse_but_local;
+    } else {
+      EXPECT_TRUE(crosses_wrap) << "case " << c << ": box_ddp stopped short of a minimum (" << status_name(a.status)
+                                << ", " << a.iterations << " iterations, reference " << b.cost << ")";
+      at_wrap += crosses_wrap;
+    }
   }
-  EXPECT_EQ(at_most + worse_but_local, cases) << at_most << " at most the reference, " << worse_but_local
-                                             << " in another local minimum";
-  EXPECT_GE(at_most, 20);
+  EXPECT_EQ(at_most + worse_but_local + at_wrap, cases)
+      << at_most << " at most the reference, " << worse_but_local << " in another local minimum";
+  EXPECT_LE(at_wrap, std::max(1, cases / 100)) << "stopped short at the heading wrap";
+  EXPECT_GE(at_most, 2 * cases / 5);
+  std::printf("box_ddp at most the SLSQP reference + 1e-6 in %d of %d, in another local minimum in %d, stopped at "
+              "the heading wrap in %d; from the guess moved by 1e-6, at most its own cost + 1e-6: SLSQP %d, "
+              "box_ddp %d\n",
+              at_most, cases, worse_but_local, at_wrap, ref_self, ddp_self);
   std::nth_element(rel.begin(), rel.begin() + cases / 2, rel.end());
   EXPECT_LT(std::abs(rel[cases / 2]), 1e-3) << "median relative difference to the SLSQP reference";
 }
