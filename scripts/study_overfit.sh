@@ -5,7 +5,7 @@
 # models (shipped, paper, overtrained) again with box_ddp's feedback warm start.
 #   results/study_overfit/{report.md, summary.csv, success.png, paired.png, per_goal.png}  (committed)
 #   results/study_overfit/runs/   the sweeps' run directories (about 1 GB; not committed)
-# About 29 min on the 2-core machine (the report states the measured time).
+# About 21 min on the 2-core machine (the report states the measured time).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh >/dev/null
