@@ -230,7 +230,7 @@ std::string run_calibrate(const CalibrateOptions& opt) {
   o.weights = cfg.weights;
   Mlp mlp = load_mlp(cfg.weights);
   apply_model_defaults(cfg, mlp);
-  check_kinematics_model(mlp, cfg.weights);
+  KinematicsMap::of(mlp, cfg.weights);
   if (opt.data.empty() && opt.runs.empty()) throw InputError("calibrate: give --data (held-out rows) and/or --runs");
   if (opt.controller != "dropout_mpc" && opt.controller != "neural_mpc")
     throw InputError("calibrate: --controller: expected dropout_mpc or neural_mpc, got \"" + opt.controller + "\"");

@@ -117,7 +117,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
 
 std::string run_evaluate(const EvaluateOptions& opt) {
   const Mlp mlp = load_mlp(opt.weights);
-  check_kinematics_model(mlp, opt.weights);
+  KinematicsMap::of(mlp, opt.weights);
   const std::string text = read_file(opt.data);
   const auto data = dataset_from_table(parse_csv(text, opt.data));
   if (!mlp.training.contains("data_sha256") || mlp.training["data_sha256"] != sha256_hex(text))
@@ -190,18 +190,38 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
     for (std::size_t i : idx) sub.push_back(data[i]);
     data = std::move(sub);
   }
-  // The network's inputs are the dataset columns named by the config's "inputs", in its order.
-  std::vector<std::size_t> col;  // per network input, its index in (x, y, theta, v, omega)
-  for (const auto& name : to.inputs)
-    col.push_back(static_cast<std::size_t>(std::find(kDatasetColumns.begin(), kDatasetColumns.end(), name) -
-                                           kDatasetColumns.begin()));
-  Eigen::MatrixXd X(data.size(), static_cast<Eigen::Index>(to.inputs.size())), Y(data.size(), 3);
+  // The network's inputs and targets go through the one kinematics map: features of (x, y, theta,
+  // v, omega) and, for a body-frame model, the rates rotated into the body frame.
+  const KinematicsMap map = KinematicsMap::of(to.inputs, to.frame, opt.config);
+  Eigen::MatrixXd X(data.size(), map.n_in()), Y(data.size(), 3);
+  std::vector<Vec3> states(data.size()), rates(data.size());
+  std::vector<Vec2> commands(data.size());
   for (std::size_t i = 0; i < data.size(); ++i) {
     const auto& e = data[i];
-    const double z[5] = {e.x, e.y, e.theta, e.v, e.omega};
-    for (std::size_t k = 0; k < col.size(); ++k) X(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k)) = z[col[k]];
-    Y.row(i) << e.xdot, e.ydot, e.thetadot;
+    const auto r = static_cast<Eigen::Index>(i);
+    states[i] = Vec3(e.x, e.y, e.theta);
+    commands[i] = Vec2(e.v, e.omega);
+    rates[i] = Vec3(e.xdot, e.ydot, e.thetadot);
+    map.input(states[i], commands[i], X.row(r).transpose());
+    Y.row(r) = map.to_network(rates[i], e.theta).transpose();
   }
+  // Rotation augmentation: K rotated copies of every training row, rotated in the state and rate
+  // space and then mapped, so that every feature and frame sees the same rotation.
+  Augment augment;
+  if (to.rotations > 0)
+    augment = [&](const std::vector<Eigen::Index>& train_idx, Rng& rng, Eigen::MatrixXd& Xtr, Eigen::MatrixXd& Ytr) {
+      const Eigen::Index n = Xtr.rows();
+      Xtr.conservativeResize(n * (to.rotations + 1), Eigen::NoChange);
+      Ytr.conservativeResize(n * (to.rotations + 1), Eigen::NoChange);
+      for (int k = 1; k <= to.rotations; ++k)
+        for (Eigen::Index i = 0; i < n; ++i) {
+          const auto src = static_cast<std::size_t>(train_idx[static_cast<std::size_t>(i)]);
+          Vec3 x = states[src], rt = rates[src];
+          rotate_example(rng.uniform(-M_PI, M_PI), x, rt);
+          map.input(x, commands[src], Xtr.row(k * n + i).transpose());
+          Ytr.row(k * n + i) = map.to_network(rt, x[2]).transpose();
+        }
+    };
   double last_print = -1e9;
   // The learning curve, 50 points (scaled units: the epoch's minibatch loss with dropout, the
   // full network's test MSE), for spotting over-training.
@@ -222,7 +242,7 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
         << std::flush;
   };
   const auto t0 = std::chrono::steady_clock::now();
-  TrainResult res = train_mlp(X, Y, to.inputs, {"xdot", "ydot", "thetadot"}, to, progress);
+  TrainResult res = train_mlp(X, Y, to.inputs, map.output_names(), to, progress, augment);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   res.mlp.training = {
       {"note", "trained by `dropout_mpc train`"},

@@ -341,7 +341,7 @@ json summary_entry(const json& m) {
 
 json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress) {
   const Mlp mlp = load_mlp(cfg.weights);
-  check_kinematics_model(mlp, cfg.weights);
+  KinematicsMap::of(mlp, cfg.weights);
   ExperimentConfig run_cfg = cfg;
   apply_model_defaults(run_cfg, mlp);
   const UncertaintyReport ureport = resolve_uncertainty(run_cfg, mlp);

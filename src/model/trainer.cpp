@@ -5,7 +5,6 @@
 #include <cmath>
 #include <numeric>
 
-#include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
@@ -26,6 +25,7 @@ const json& train_defaults() {
     "test_fraction": 0.2,
     "split": "random",
     "inputs": ["x", "y", "theta", "v", "omega"],
+    "frame": "world",
     "rotations": 0,
     "subsample": 1.0,
     "weight_decay": 0.0,
@@ -59,15 +59,18 @@ TrainOptions train_options_from_json(const json& config, const std::string& orig
   o.rotations = static_cast<int>(r.integer("rotations", 0, 1000));
   o.subsample = r.number_in("subsample", 0.0, 1.0, true, false);
   const json& in = r.at("inputs");
-  static const std::vector<std::string> known = {"x", "y", "theta", "v", "omega"};
-  if (!in.is_array() || in.empty()) r.fail("inputs", "expected a non-empty array of names from x, y, theta, v, omega");
+  if (!in.is_array() || in.empty()) r.fail("inputs", "expected a non-empty array of feature names");
   o.inputs.clear();
   for (const auto& n : in) {
-    if (!n.is_string() || std::find(known.begin(), known.end(), n.get<std::string>()) == known.end())
-      r.fail("inputs", "expected names from x, y, theta, v, omega, got " + n.dump());
-    if (std::find(o.inputs.begin(), o.inputs.end(), n.get<std::string>()) != o.inputs.end())
-      r.fail("inputs", "duplicate name " + n.dump());
+    if (!n.is_string()) r.fail("inputs", "expected feature names, got " + n.dump());
     o.inputs.push_back(n.get<std::string>());
+  }
+  o.frame = r.choice("frame", {"world", "body"}) == "body" ? OutputFrame::Body : OutputFrame::World;
+  try {
+    KinematicsMap::of(o.inputs, o.frame, "");
+  } catch (const InputError& e) {
+    const std::string why = e.what();  // ": inputs: <reason>" (the map's empty origin)
+    r.fail("inputs", why.substr(why.find("inputs: ") + 8));
   }
   o.weight_decay = r.nonnegative("weight_decay");
   o.seed = static_cast<std::uint64_t>(r.integer("seed", 0, INT64_MAX));
@@ -118,37 +121,6 @@ Split holdout_split(Rng& rng, Eigen::Index n, double test_fraction, TrainOptions
 }
 }  // namespace
 
-namespace {
-// Appends K rotated copies of every training row: a planar rotation by phi ~ U(-pi, pi) turns
-// the heading (theta + phi, wrapped), the position (x, y) and the world-frame velocity
-// (xdot, ydot); v, omega and thetadot are invariant. The unicycle's kinematics are equivariant
-// under it, so the copies are as true as the row.
-void augment_by_rotation(const std::vector<std::string>& in, const std::vector<std::string>& out, int K, Rng& rng,
-                         Eigen::MatrixXd& X, Eigen::MatrixXd& Y) {
-  auto col = [](const std::vector<std::string>& names, const char* n) {
-    const auto it = std::find(names.begin(), names.end(), n);
-    return it == names.end() ? Eigen::Index(-1) : static_cast<Eigen::Index>(it - names.begin());
-  };
-  const Eigen::Index th = col(in, "theta"), x = col(in, "x"), y = col(in, "y"), xd = col(out, "xdot"), yd = col(out, "ydot");
-  if (th < 0 || xd < 0 || yd < 0 || (x < 0) != (y < 0))
-    throw InputError("train: rotations: needs inputs theta (and x with y, or neither) and outputs xdot, ydot");
-  const Eigen::Index n = X.rows();
-  X.conservativeResize(n * (K + 1), Eigen::NoChange);
-  Y.conservativeResize(n * (K + 1), Eigen::NoChange);
-  for (int k = 1; k <= K; ++k)
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double phi = rng.uniform(-M_PI, M_PI), c = std::cos(phi), s = std::sin(phi);
-      const Eigen::Index r = k * n + i;
-      X.row(r) = X.row(i);
-      Y.row(r) = Y.row(i);
-      X(r, th) = wrap_angle(X(i, th) + phi);
-      if (x >= 0) X(r, x) = c * X(i, x) - s * X(i, y), X(r, y) = s * X(i, x) + c * X(i, y);
-      Y(r, xd) = c * Y(i, xd) - s * Y(i, yd);
-      Y(r, yd) = s * Y(i, xd) + c * Y(i, yd);
-    }
-}
-}  // namespace
-
 Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed, TrainOptions::SplitKind kind) {
   Rng rng(seed, static_cast<std::uint64_t>(Stream::Training));
   return holdout_split(rng, n, test_fraction, kind);
@@ -162,7 +134,7 @@ Split model_holdout_split(const json& tc, Eigen::Index n) {
 
 TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,
                       const std::vector<std::string>& output_names, const TrainOptions& opt,
-                      const std::function<void(const EpochReport&)>& progress) {
+                      const std::function<void(const EpochReport&)>& progress, const Augment& augment) {
   const Eigen::Index n = X.rows(), n_in = X.cols(), n_out = Y.cols();
   if (n < 2) throw InputError("training data: need at least 2 examples, got " + std::to_string(n));
   Rng rng(opt.seed, static_cast<std::uint64_t>(Stream::Training));
@@ -179,7 +151,7 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
     Xte.row(i) = X.row(split.test[i]);
     Yte.row(i) = Y.row(split.test[i]);
   }
-  if (opt.rotations > 0) augment_by_rotation(input_names, output_names, opt.rotations, rng, Xtr, Ytr);
+  if (augment) augment(split.train, rng, Xtr, Ytr);
   const Eigen::Index n_fit = Xtr.rows();  // training rows, with the rotated copies
 
   Mlp m;

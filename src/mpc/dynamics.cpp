@@ -10,55 +10,9 @@
 
 namespace dmpc {
 
-namespace {
-const std::vector<std::string> kZ = {"x", "y", "theta", "v", "omega"};
-const std::vector<std::string> kOut = {"xdot", "ydot", "thetadot"};
-std::string join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& n : v) s += (s.empty() ? "" : ",") + n;
-  return s;
-}
-}  // namespace
-
-std::vector<int> kinematics_input_map(const Mlp& mlp, const std::string& origin) {
-  std::vector<int> map;
-  for (const auto& name : mlp.input_names) {
-    const auto it = std::find(kZ.begin(), kZ.end(), name);
-    if (it == kZ.end())
-      throw InputError(origin + ": inputs: '" + name + "' is not one of the controller's state and command [" + join(kZ) +
-                       "] (got [" + join(mlp.input_names) + "])");
-    map.push_back(static_cast<int>(it - kZ.begin()));
-  }
-  for (int need : {3, 4})
-    if (std::find(map.begin(), map.end(), need) == map.end())
-      throw InputError(origin + ": inputs: the controller needs '" + kZ[need] + "' among the inputs, got [" +
-                       join(mlp.input_names) + "]");
-  if (mlp.output_names != kOut)
-    throw InputError(origin + ": outputs: the controller needs [" + join(kOut) + "], got [" + join(mlp.output_names) + "]");
-  return map;
-}
-
-void check_kinematics_model(const Mlp& mlp, const std::string& origin) { kinematics_input_map(mlp, origin); }
-
-bool is_kinematics_model(const Mlp& mlp) {
-  try {
-    kinematics_input_map(mlp, "");
-    return true;
-  } catch (const InputError&) {
-    return false;
-  }
-}
-
-void kinematics_input(const std::vector<int>& map, const Vec3& x, const Vec2& u, Eigen::VectorXd& in) {
-  for (std::size_t k = 0; k < map.size(); ++k) {
-    const int j = map[k];
-    in[static_cast<Eigen::Index>(k)] = j < 3 ? (j == 2 ? wrap_angle(x[2]) : x[j]) : u[j - 3];
-  }
-}
-
 NetworkDynamics::NetworkDynamics(const Mlp& mlp)
     : mlp_(mlp),
-      map_(kinematics_input_map(mlp, "network")),
+      map_(KinematicsMap::of(mlp, "network")),
       ws_(mlp),
       in_(mlp.n_in()),
       out_(3),
@@ -106,38 +60,29 @@ void NetworkDynamics::forward() {
 }
 
 Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) {
-  // The heading is wrapped as in f(); the wrap has derivative 1 and second derivative 0.
-  kinematics_input(map_, x, u, in_);
-  c_ = c;
+  map_.input(x, u, in_);
   forward();
+  if (map_.hessian_needs_jacobian()) mlp_jacobian_backward(mlp_, mask_, ws_, J_);
+  c_ = map_.network_costate(c, x[2]);
   mlp_contracted_hessian_backward(mlp_, mask_, c_, ws_, H_);
-  // Scatter from the network's inputs onto z = (x, y, theta, v, omega); absent ones stay 0.
-  H.setZero();
-  for (std::size_t a = 0; a < map_.size(); ++a)
-    for (std::size_t b = 0; b < map_.size(); ++b) H(map_[a], map_[b]) = H_(a, b);
-  return out_;
+  g_ = out_;
+  map_.hessian(x, c, g_, J_, H_, H);
+  return map_.to_world(g_, x[2]);
 }
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u) {
-  kinematics_input(map_, x, u, in_);
+  map_.input(x, u, in_);
   forward();
-  return out_;
+  return map_.to_world(out_, x[2]);
 }
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
-  kinematics_input(map_, x, u, in_);
+  map_.input(x, u, in_);
   forward();
   mlp_jacobian_backward(mlp_, mask_, ws_, J_);
-  Fx.setZero();
-  Fu.setZero();
-  for (std::size_t k = 0; k < map_.size(); ++k) {
-    const int j = map_[k];
-    if (j < 3)
-      Fx.col(j) = J_.col(static_cast<Eigen::Index>(k));
-    else
-      Fu.col(j - 3) = J_.col(static_cast<Eigen::Index>(k));
-  }
-  return out_;
+  g_ = out_;
+  map_.jacobian(x, g_, J_, Fx, Fu);
+  return map_.to_world(g_, x[2]);
 }
 
 Vec3 UnicycleDynamics::f(const Vec3& x, const Vec2& u) {

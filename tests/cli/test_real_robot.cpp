@@ -94,7 +94,7 @@ TEST(RealRobot, BadInputsOfTheLogCommands) {
       {"fit-plant --log " + kLog + " --settle -1 --out " + dir + "/p.json", "--settle: expected a time >= 0"},
       {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv", "not the data data/warthog_mlp.json was trained on"},
       {"train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir + "/w.json",
-       "inputs: expected names from x, y, theta, v, omega, got \"speed\""},
+       "inputs: 'speed' is not one of the controller's features [x,y,theta,v,omega,sin_theta,cos_theta]"},
       {"dataset --log " + kLog + " --window 3 --out " + dir + "/x.csv", "--window: expected an even number"},
       {"dataset --log " + kLog + " --gap-factor 0.5 --out " + dir + "/x.csv", "--gap-factor: expected a number > 1"},
   };

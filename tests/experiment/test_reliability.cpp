@@ -66,7 +66,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"RunWeightsBadShape", "run --config configs/parking.json --weights DIR/shape.json --out DIR/o",
                  "DIR/shape.json: layers[0].weight: expected 30 rows of 5, got row 4 with 4 numbers"},
         BadInput{"RunWeightsWrongOutputs", "run --config configs/parking.json --weights DIR/names.json --out DIR/o",
-                 "DIR/names.json: outputs: the controller needs [xdot,ydot,thetadot], got [a,b,c]"},
+                 "DIR/names.json: outputs: the controller needs [xdot,ydot,thetadot] (world frame) or [xdot_body,ydot_body,thetadot] (body frame), got [a,b,c]"},
         BadInput{"RunWeightsMissing", "run --config configs/parking.json --weights DIR/nope.json --out DIR/o",
                  "DIR/nope.json: cannot read file"},
         BadInput{"RunUnknownOption", "run --config configs/parking.json --lamda 3", "not expected: 3 --lamda (see --help)"},

@@ -119,7 +119,7 @@ TEST(Zoo, TheUnbiasedRecipeMatchesThePlantWithRSquaredAbove099AndTheShippedOneDo
   // Every zoo model loads, is a kinematics model and records how it was trained.
   for (const char* f : {"paper", "scarce_01", "scarce_05", "scarce_20", "forward_only", "overtrained", "unbiased"}) {
     const Mlp m = load_mlp(test::source_dir() + "/data/zoo/" + f + ".json");
-    EXPECT_NO_THROW(check_kinematics_model(m, f));
+    EXPECT_NO_THROW(KinematicsMap::of(m, f));
     EXPECT_TRUE(m.training.contains("history")) << f;
     EXPECT_TRUE(m.training.contains("data_sha256")) << f;
   }

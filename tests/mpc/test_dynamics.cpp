@@ -85,16 +85,16 @@ TEST(NetworkInput, TheHeadingIsWrappedAndAModelWithoutACommandIsRefused) {
   const Vec2 u(0.5, 0.5);
   EXPECT_EQ(d.f(Vec3(0, 0, 2.0 + 2 * M_PI), u), d.f(Vec3(0, 0, 2.0 + 2 * M_PI - 2 * M_PI), u));
   try {
-    check_kinematics_model(named_mlp({"theta", "v"}, 1), "w.json");
+    KinematicsMap::of(named_mlp({"theta", "v"}, 1), "w.json");
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("w.json: inputs: the controller needs 'omega'"), std::string::npos) << e.what();
   }
   try {
-    check_kinematics_model(named_mlp({"theta", "v", "omega", "vx"}, 1), "w.json");
+    KinematicsMap::of(named_mlp({"theta", "v", "omega", "vx"}, 1), "w.json");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("'vx' is not one of the controller's state and command"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("'vx' is not one of the controller's features"), std::string::npos)
         << e.what();
   }
 }

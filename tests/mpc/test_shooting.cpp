@@ -174,7 +174,7 @@ TEST(Dynamics, Rk4StepJacobianMatchesFiniteDifferences) {
 TEST(Dynamics, RejectsAModelThatIsNotTheKinematics) {
   Mlp m = kinematics_mlp(34);
   m.output_names = {"vx", "vy", "w"};
-  EXPECT_THROW(check_kinematics_model(m, "w.json"), std::exception);
+  EXPECT_THROW(KinematicsMap::of(m, "w.json"), std::exception);
 }
 
 }  // namespace

@@ -14,9 +14,10 @@ struct PredictOptions {
   std::uint64_t seed = 0;
 };
 
-/// Reads rows whose columns include the model's inputs (others are ignored). A kinematics model's
-/// input is built as the controller builds it (mpc/dynamics.hpp: the heading wrapped to
-/// (-pi, pi]); any other network gets the columns as they are. Writes one row per
+/// Reads rows whose columns include what the model reads (others are ignored). A kinematics model
+/// reads the state and command columns of its map (model/kinematics_map.hpp) and gives world-frame
+/// rates, exactly as the controller's dynamics; any other network gets its named input columns as
+/// they are and gives its named outputs. Writes one row per
 /// input row with the full network's outputs and, for K > 0, the MC-dropout mean and population
 /// std over K masks (mask k of row r is drawn from (seed, r, k)). Returns the number of rows.
 std::size_t run_predict(const PredictOptions& opt);

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "dropout_mpc/model/kinematics_map.hpp"
 #include "dropout_mpc/model/mlp.hpp"
 
 namespace dmpc {
@@ -32,9 +33,11 @@ struct TrainOptions {
   /// random: a seeded permutation (rows of one log are neighbours, so this leaks between the
   /// splits); time: the last test_fraction of the rows in file order (a log's later part).
   enum class SplitKind { Random, Time } split = SplitKind::Random;
-  std::vector<std::string> inputs = {"x", "y", "theta", "v", "omega"};  ///< dataset columns fed to the network
+  /// The network's input features (model/kinematics_map.hpp) and its output frame.
+  std::vector<std::string> inputs = {"x", "y", "theta", "v", "omega"};
+  OutputFrame frame = OutputFrame::World;
   /// K > 0: K rotated copies of every training row (heading, position and world-frame velocity
-  /// turned by a seeded random angle; the test split is left as it is).
+  /// turned by a seeded random angle, rotate_example; the test split is left as it is).
   int rotations = 0;
   /// < 1: train (and test) on a seeded subset of this fraction of the rows, in file order
   /// (`train` draws it; data-scarce models).
@@ -71,10 +74,16 @@ Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed, Tr
 /// The split a weights file was trained with, from its training.config (older files: random).
 Split model_holdout_split(const nlohmann::json& training_config, Eigen::Index n);
 
-/// Trains on X (n x n_in) -> Y (n x n_out). `progress` is called after every epoch (may be empty).
+/// Adds rows to the training split after it is drawn (train_idx: the split's rows of X, in the
+/// order of Xtr), drawing from the training stream; train's rotation augmentation.
+using Augment = std::function<void(const std::vector<Eigen::Index>& train_idx, Rng& rng, Eigen::MatrixXd& Xtr,
+                                   Eigen::MatrixXd& Ytr)>;
+
+/// Trains on X (n x n_in) -> Y (n x n_out). `progress` is called after every epoch (may be empty);
+/// `augment` (may be empty) extends the training split.
 TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,
                       const std::vector<std::string>& output_names, const TrainOptions& opt,
-                      const std::function<void(const EpochReport&)>& progress);
+                      const std::function<void(const EpochReport&)>& progress, const Augment& augment = {});
 
 /// Per-output MSE of the full network on (X, Y), original units.
 Eigen::VectorXd evaluate_mse(const Mlp& mlp, const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y);

@@ -8,12 +8,11 @@
 /// Euler: x+ = x + dt f(x, u),  A = I + dt Fx,  B = dt Fu.
 /// RK4:   k1 = f(x,u), k2 = f(x + dt/2 k1, u), k3 = f(x + dt/2 k2, u), k4 = f(x + dt k3, u),
 ///        x+ = x + dt/6 (k1 + 2 k2 + 2 k3 + k4), A and B by the chain rule through the stages.
-/// The heading fed to the network is wrapped to (-pi, pi] (the training data's range; the true
-/// field is 2pi-periodic in theta and the wrap has derivative 1).
 #include <Eigen/Core>
 #include <algorithm>
 #include <vector>
 
+#include "dropout_mpc/model/kinematics_map.hpp"
 #include "dropout_mpc/model/mlp.hpp"
 
 namespace dmpc {
@@ -27,21 +26,8 @@ using Mat5 = Eigen::Matrix<double, 5, 5>;
 
 enum class Integrator { Euler, RK4 };
 
-/// The network input is built from the state by name, here and nowhere else (DESIGN.md §5): a
-/// kinematics model's inputs are any subset of z = (x, y, theta, v, omega) in any order, with v
-/// and omega among them (else nothing could be controlled), and its outputs (xdot, ydot,
-/// thetadot). Returns, per network input k, its index in z; throws InputError naming `origin`.
-std::vector<int> kinematics_input_map(const Mlp& mlp, const std::string& origin);
-
-/// Checks that a network is a kinematics model (kinematics_input_map); throws InputError
-/// naming `origin` otherwise.
-void check_kinematics_model(const Mlp& mlp, const std::string& origin);
-bool is_kinematics_model(const Mlp& mlp);
-
-/// The network input at state x under command u: in[k] = z[map[k]], the heading wrapped to
-/// (-pi, pi] (the range of the training data; the wrap has derivative 1 almost everywhere).
-void kinematics_input(const std::vector<int>& map, const Vec3& x, const Vec2& u, Eigen::VectorXd& in);
-
+/// The network's input and output frame come from one map, model/kinematics_map.hpp (raw theta
+/// for older files, (sin theta, cos theta), or a body-frame model); its derivatives go through it.
 /// A prediction model: f with its Jacobians and its costate-contracted Hessian; step() integrates
 /// any of them the same way.
 class Dynamics {
@@ -85,6 +71,7 @@ class NetworkDynamics final : public Dynamics {
   long long memo_hits() const { return memo_hits_; }
   const DropoutMask* mask() const { return mask_; }
   const Mlp& mlp() const { return mlp_; }
+  const KinematicsMap& map() const { return map_; }
 
   Vec3 f(const Vec3& x, const Vec2& u) override;
   Vec3 f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) override;
@@ -92,10 +79,11 @@ class NetworkDynamics final : public Dynamics {
 
  private:
   const Mlp& mlp_;
-  std::vector<int> map_;  ///< kinematics_input_map
+  KinematicsMap map_;
   const DropoutMask* mask_ = nullptr;
   MlpWorkspace ws_;
   Eigen::VectorXd in_, out_;
+  Vec3 g_;  ///< the network's output (body-frame rates for a body-frame model)
   Eigen::MatrixXd J_, H_;  ///< the network's, over its own inputs
   Eigen::VectorXd c_;
   /// Runs the network's forward pass at in_ into ws_ and out_, or restores it from the memo slot.

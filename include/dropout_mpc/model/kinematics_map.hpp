@@ -1,0 +1,100 @@
+#pragma once
+/// @file kinematics_map.hpp
+/// The one map between the robot's state and command z = (x, y, theta, v, omega) and a kinematics
+/// network (DESIGN.md §5 "The network input"). Everything that builds a network input or reads a
+/// network output goes through it: the controller's dynamics, train (and its rotation
+/// augmentation), predict, evaluate, calibrate, and the PyTorch scripts (scripts/kinematics_map.py
+/// mirrors it, tested against it).
+///
+/// The weights file's names decide the map:
+/// - inputs: any subset, in any order, of the features
+///     x, y, v, omega       the raw component,
+///     theta                the heading wrapped to (-pi, pi] (files written before the periodic
+///                          features; the network is discontinuous at the wrap),
+///     sin_theta, cos_theta sin(theta), cos(theta): continuous and 2pi-periodic;
+///   with v and omega among them (else nothing could be controlled).
+/// - outputs: world frame  (xdot, ydot, thetadot): f = g(phi(z));
+///            body frame   (xdot_body, ydot_body, thetadot): f = R(theta) g(phi(z)), where
+///            R(theta) rotates the first two components by theta (along-track, cross-track
+///            rates into the world frame). With inputs (v, omega) only, the model is rotation-
+///            and translation-equivariant by construction, as the kinematics are.
+///
+/// Derivatives are exact, with D = dphi/dz (n_in x 5) and J = dg/dphi:
+///   df/dz = R J D + [dR/dtheta g] e_theta'
+///   d^2(c'f)/dz^2 = D' H_g(ct) D + sum_k (ct' J)_k d^2 phi_k/dz^2 + e_theta a' + a e_theta'
+///                   + (ct_thth' g) e_theta e_theta',
+/// where ct = R(theta)' c, a = J D ' ct_th, ct_th, ct_thth its theta-derivatives, and
+/// H_g(ct) = d^2(ct' g)/dphi^2 the network's contracted Hessian.
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dropout_mpc/model/mlp.hpp"
+
+namespace dmpc {
+
+/// One network input feature of z = (x, y, theta, v, omega).
+enum class Feature { X, Y, Theta, V, Omega, SinTheta, CosTheta };
+/// The frame of a kinematics network's first two outputs.
+enum class OutputFrame { World, Body };
+
+class KinematicsMap {
+ public:
+  /// The map a network's names state; throws InputError naming `origin` for names that are not
+  /// a kinematics model's.
+  static KinematicsMap of(const Mlp& mlp, const std::string& origin);
+  /// The map of a list of input names and an output frame (train builds a network with it).
+  static KinematicsMap of(const std::vector<std::string>& inputs, OutputFrame frame, const std::string& origin);
+  /// The map, or nothing when the network is not a kinematics model.
+  static std::optional<KinematicsMap> try_of(const Mlp& mlp);
+
+  int n_in() const { return static_cast<int>(features_.size()); }
+  const std::vector<Feature>& features() const { return features_; }
+  OutputFrame frame() const { return frame_; }
+  const std::vector<std::string>& input_names() const { return input_names_; }
+  const std::vector<std::string>& output_names() const;
+  /// The components of z that the features read, in z's order ("x", "y", "theta", "v", "omega"):
+  /// the columns `predict` needs in its input CSV. theta is among them for a body-frame model.
+  std::vector<std::string> raw_columns() const;
+  /// True when every feature is a raw component and the outputs are world-frame: the map of every
+  /// file written before the periodic features, whose derivatives are scattered as they were.
+  bool is_plain() const { return plain_; }
+
+  /// in = phi(x, u) (n_in).
+  void input(const Eigen::Vector3d& x, const Eigen::Vector2d& u, Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> in) const;
+  /// World-frame rates from the network's output g at heading theta: R(theta) g (World: g).
+  Eigen::Vector3d to_world(const Eigen::Vector3d& g, double theta) const;
+  /// The network's target for world-frame rates r: R(theta)' r (World: r).
+  Eigen::Vector3d to_network(const Eigen::Vector3d& r, double theta) const;
+
+  /// Fx = df/dx (3x3), Fu = df/du (3x2) from the network's output g and its Jacobian J = dg/dphi
+  /// (3 x n_in) at phi(x, u).
+  void jacobian(const Eigen::Vector3d& x, const Eigen::Vector3d& g, const Eigen::MatrixXd& J, Eigen::Matrix3d& Fx,
+                Eigen::Matrix<double, 3, 2>& Fu) const;
+  /// The network-side weight ct = R(theta)' c whose contracted Hessian H_g(ct) hessian() needs.
+  Eigen::Vector3d network_costate(const Eigen::Vector3d& c, double theta) const;
+  /// Whether hessian() reads J (periodic features or a body frame); else J may be empty.
+  bool hessian_needs_jacobian() const { return !plain_; }
+  /// H = d^2 (c' f)/dz^2 (5x5, state first) from g, J and Hg = H_g(network_costate(c, theta)).
+  void hessian(const Eigen::Vector3d& x, const Eigen::Vector3d& c, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
+               const Eigen::MatrixXd& Hg, Eigen::Matrix<double, 5, 5>& H) const;
+
+ private:
+  std::vector<Feature> features_;
+  std::vector<std::string> input_names_;
+  OutputFrame frame_ = OutputFrame::World;
+  bool plain_ = true;
+};
+
+/// The output names of each frame.
+const std::vector<std::string>& world_output_names();
+const std::vector<std::string>& body_output_names();
+
+/// A planar rotation of a state and its world-frame rates by phi about the origin: the heading
+/// turns by phi (wrapped), the position and the world-frame velocity rotate; v, omega and
+/// thetadot are invariant. The unicycle's kinematics are equivariant under it, so a rotated
+/// training row is as true as the row (train's `rotations`).
+void rotate_example(double phi, Eigen::Vector3d& x, Eigen::Vector3d& rates);
+
+}  // namespace dmpc

@@ -1,0 +1,204 @@
+#include "dropout_mpc/model/kinematics_map.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "dropout_mpc/util/angles.hpp"
+#include "dropout_mpc/util/error.hpp"
+
+namespace dmpc {
+
+namespace {
+const std::vector<std::string> kFeatureNames = {"x", "y", "theta", "v", "omega", "sin_theta", "cos_theta"};
+const std::vector<std::string> kZ = {"x", "y", "theta", "v", "omega"};
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& n : v) s += (s.empty() ? "" : ",") + n;
+  return s;
+}
+// The z index a raw feature copies (X .. Omega), or -1.
+int raw_index(Feature f) { return static_cast<int>(f) <= static_cast<int>(Feature::Omega) ? static_cast<int>(f) : -1; }
+}  // namespace
+
+const std::vector<std::string>& world_output_names() {
+  static const std::vector<std::string> n = {"xdot", "ydot", "thetadot"};
+  return n;
+}
+const std::vector<std::string>& body_output_names() {
+  static const std::vector<std::string> n = {"xdot_body", "ydot_body", "thetadot"};
+  return n;
+}
+
+const std::vector<std::string>& KinematicsMap::output_names() const {
+  return frame_ == OutputFrame::Body ? body_output_names() : world_output_names();
+}
+
+KinematicsMap KinematicsMap::of(const std::vector<std::string>& inputs, OutputFrame frame, const std::string& origin) {
+  KinematicsMap m;
+  m.frame_ = frame;
+  m.input_names_ = inputs;
+  for (const auto& name : inputs) {
+    const auto it = std::find(kFeatureNames.begin(), kFeatureNames.end(), name);
+    if (it == kFeatureNames.end())
+      throw InputError(origin + ": inputs: '" + name + "' is not one of the controller's features [" +
+                       join(kFeatureNames) + "] (got [" + join(inputs) + "])");
+    const Feature f = static_cast<Feature>(it - kFeatureNames.begin());
+    if (std::find(m.features_.begin(), m.features_.end(), f) != m.features_.end())
+      throw InputError(origin + ": inputs: duplicate name '" + name + "'");
+    m.features_.push_back(f);
+  }
+  for (Feature need : {Feature::V, Feature::Omega})
+    if (std::find(m.features_.begin(), m.features_.end(), need) == m.features_.end())
+      throw InputError(origin + ": inputs: the controller needs '" + kFeatureNames[static_cast<int>(need)] +
+                       "' among the inputs, got [" + join(inputs) + "]");
+  m.plain_ = frame == OutputFrame::World && std::all_of(m.features_.begin(), m.features_.end(),
+                                                         [](Feature f) { return raw_index(f) >= 0; });
+  return m;
+}
+
+KinematicsMap KinematicsMap::of(const Mlp& mlp, const std::string& origin) {
+  of(mlp.input_names, OutputFrame::World, origin);  // the inputs' errors first
+  OutputFrame frame;
+  if (mlp.output_names == world_output_names())
+    frame = OutputFrame::World;
+  else if (mlp.output_names == body_output_names())
+    frame = OutputFrame::Body;
+  else
+    throw InputError(origin + ": outputs: the controller needs [" + join(world_output_names()) + "] (world frame) or [" +
+                     join(body_output_names()) + "] (body frame), got [" + join(mlp.output_names) + "]");
+  return of(mlp.input_names, frame, origin);
+}
+
+std::optional<KinematicsMap> KinematicsMap::try_of(const Mlp& mlp) {
+  try {
+    return of(mlp, "");
+  } catch (const InputError&) {
+    return std::nullopt;
+  }
+}
+
+std::vector<std::string> KinematicsMap::raw_columns() const {
+  std::vector<bool> used(5, false);
+  for (Feature f : features_) used[raw_index(f) >= 0 ? raw_index(f) : 2] = true;
+  if (frame_ == OutputFrame::Body) used[2] = true;
+  std::vector<std::string> out;
+  for (int j = 0; j < 5; ++j)
+    if (used[j]) out.push_back(kZ[j]);
+  return out;
+}
+
+void KinematicsMap::input(const Eigen::Vector3d& x, const Eigen::Vector2d& u,
+                          Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> in) const {
+  for (std::size_t k = 0; k < features_.size(); ++k) {
+    double& v = in[static_cast<Eigen::Index>(k)];
+    switch (features_[k]) {
+      case Feature::X: v = x[0]; break;
+      case Feature::Y: v = x[1]; break;
+      case Feature::Theta: v = wrap_angle(x[2]); break;  // the wrap has derivative 1 almost everywhere
+      case Feature::V: v = u[0]; break;
+      case Feature::Omega: v = u[1]; break;
+      case Feature::SinTheta: v = std::sin(x[2]); break;
+      case Feature::CosTheta: v = std::cos(x[2]); break;
+    }
+  }
+}
+
+Eigen::Vector3d KinematicsMap::to_world(const Eigen::Vector3d& g, double theta) const {
+  if (frame_ == OutputFrame::World) return g;
+  const double c = std::cos(theta), s = std::sin(theta);
+  return Eigen::Vector3d(c * g[0] - s * g[1], s * g[0] + c * g[1], g[2]);
+}
+
+Eigen::Vector3d KinematicsMap::to_network(const Eigen::Vector3d& r, double theta) const {
+  if (frame_ == OutputFrame::World) return r;
+  const double c = std::cos(theta), s = std::sin(theta);
+  return Eigen::Vector3d(c * r[0] + s * r[1], -s * r[0] + c * r[1], r[2]);
+}
+
+Eigen::Vector3d KinematicsMap::network_costate(const Eigen::Vector3d& c, double theta) const {
+  return to_network(c, theta);  // R' c
+}
+
+void KinematicsMap::jacobian(const Eigen::Vector3d& x, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
+                             Eigen::Matrix3d& Fx, Eigen::Matrix<double, 3, 2>& Fu) const {
+  Fx.setZero();
+  Fu.setZero();
+  // Raw features: their column of J is the column of z (assigned, as before the periodic features).
+  for (std::size_t k = 0; k < features_.size(); ++k) {
+    const int j = raw_index(features_[k]);
+    if (j < 0) continue;
+    if (j < 3)
+      Fx.col(j) = J.col(static_cast<Eigen::Index>(k));
+    else
+      Fu.col(j - 3) = J.col(static_cast<Eigen::Index>(k));
+  }
+  if (plain_) return;
+  const double c = std::cos(x[2]), s = std::sin(x[2]);
+  for (std::size_t k = 0; k < features_.size(); ++k) {
+    if (features_[k] == Feature::SinTheta) Fx.col(2) += c * J.col(static_cast<Eigen::Index>(k));
+    if (features_[k] == Feature::CosTheta) Fx.col(2) -= s * J.col(static_cast<Eigen::Index>(k));
+  }
+  if (frame_ == OutputFrame::Body) {
+    // f = R g: rotate the network's derivative rows, then add dR/dtheta g to the heading column.
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    R(0, 0) = c, R(0, 1) = -s, R(1, 0) = s, R(1, 1) = c;
+    Fx = (R * Fx).eval();
+    Fu = (R * Fu).eval();
+    Fx(0, 2) += -s * g[0] - c * g[1];
+    Fx(1, 2) += c * g[0] - s * g[1];
+  }
+}
+
+void KinematicsMap::hessian(const Eigen::Vector3d& x, const Eigen::Vector3d& cw, const Eigen::Vector3d& g,
+                            const Eigen::MatrixXd& J, const Eigen::MatrixXd& Hg, Eigen::Matrix<double, 5, 5>& H) const {
+  H.setZero();
+  const std::size_t n = features_.size();
+  if (plain_) {
+    // Scatter from the network's inputs onto z; absent ones stay 0 (bitwise as before).
+    for (std::size_t a = 0; a < n; ++a)
+      for (std::size_t b = 0; b < n; ++b) H(raw_index(features_[a]), raw_index(features_[b])) = Hg(a, b);
+    return;
+  }
+  const double c = std::cos(x[2]), s = std::sin(x[2]);
+  // D = dphi/dz.
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(n), 5);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto kk = static_cast<Eigen::Index>(k);
+    const int j = raw_index(features_[k]);
+    if (j >= 0) D(kk, j) = 1.0;
+    if (features_[k] == Feature::SinTheta) D(kk, 2) = c;
+    if (features_[k] == Feature::CosTheta) D(kk, 2) = -s;
+  }
+  H = D.transpose() * Hg * D;
+  // ct = R' c and its heading derivatives (World: ct = c, constant).
+  Eigen::Vector3d ct = cw, ct_th = Eigen::Vector3d::Zero(), ct_thth = Eigen::Vector3d::Zero();
+  if (frame_ == OutputFrame::Body) {
+    ct = network_costate(cw, x[2]);
+    ct_th = Eigen::Vector3d(-s * cw[0] + c * cw[1], -c * cw[0] - s * cw[1], 0.0);
+    ct_thth = Eigen::Vector3d(-ct[0], -ct[1], 0.0);
+  }
+  // The features' own curvature: d^2 sin = -sin, d^2 cos = -cos, weighted by (ct' J)_k.
+  const Eigen::RowVectorXd ctJ = ct.transpose() * J;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (features_[k] == Feature::SinTheta) H(2, 2) -= s * ctJ[static_cast<Eigen::Index>(k)];
+    if (features_[k] == Feature::CosTheta) H(2, 2) -= c * ctJ[static_cast<Eigen::Index>(k)];
+  }
+  if (frame_ == OutputFrame::Body) {
+    const Eigen::Matrix<double, 1, 5> a = ct_th.transpose() * J * D;
+    H.row(2) += a;
+    H.col(2) += a.transpose();
+    H(2, 2) += ct_thth.dot(g);
+  }
+}
+
+void rotate_example(double phi, Eigen::Vector3d& x, Eigen::Vector3d& rates) {
+  const double c = std::cos(phi), s = std::sin(phi);
+  const double px = x[0], py = x[1], rx = rates[0], ry = rates[1];
+  x[0] = c * px - s * py;
+  x[1] = s * px + c * py;
+  x[2] = wrap_angle(x[2] + phi);
+  rates[0] = c * rx - s * ry;
+  rates[1] = s * rx + c * ry;
+}
+
+}  // namespace dmpc
