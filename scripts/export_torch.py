@@ -4,6 +4,12 @@
     /usr/bin/python3 scripts/export_torch.py MODEL.pt OUT.json [--p 0.2] [--sites 0,1]
         [--activation sigmoid] [--inputs x,y,theta,v,omega] [--outputs xdot,ydot,thetadot]
 
+--inputs and --outputs name the kinematics map (scripts/kinematics_map.py): features among
+x, y, theta, v, omega, sin_theta, cos_theta, and world-frame (xdot,ydot,thetadot) or body-frame
+(xdot_body,ydot_body,thetadot) outputs. Without them, a train_torch.py checkpoint's own names are
+used; a plain state dict defaults to the raw-heading names of older files, (x, y, theta, v, omega)
+-> (xdot, ydot, thetadot), or to the body-frame (v, omega) model for a 2-input network.
+
 MODEL.pt is either the state dict of a torch.nn.Sequential such as
     Sequential(Dropout(p), Linear(5, 30), Sigmoid(), Dropout(p), Linear(30, 3))
 or the checkpoint written by scripts/train_torch.py (a dict with "state_dict", the scaling and
@@ -13,7 +19,11 @@ module pair (Dropout at index 0, or activation + Dropout between two Linear laye
 """
 import argparse
 import json
+import os
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import kinematics_map as km  # noqa: E402
 
 try:
     import torch
@@ -63,8 +73,16 @@ def export(obj, p=None, sites=None, activation=None, inputs=None, outputs=None):
     p = p if p is not None else meta.get("p", 0.2)
     sites = sites if sites is not None else meta.get("sites", infer_sites(layers))
     activation = activation or meta.get("activation", "sigmoid")
-    inputs = inputs or meta.get("inputs", ["x", "y", "theta", "v", "omega"][:n_in])
-    outputs = outputs or meta.get("outputs", ["xdot", "ydot", "thetadot"][:n_out])
+    two = n_in == 2 and n_out == 3
+    inputs = inputs or meta.get("inputs", ["v", "omega"] if two else ["x", "y", "theta", "v", "omega"][:n_in])
+    outputs = outputs or meta.get("outputs", km.BODY if two else km.WORLD[:n_out])
+    if len(inputs) != n_in:
+        sys.exit(f"export_torch.py: --inputs: {len(inputs)} names for a network of {n_in} inputs")
+    if list(outputs) in (km.WORLD, km.BODY):  # a kinematics model: its names must be the map's
+        try:
+            km.check(list(inputs), list(outputs))
+        except ValueError as e:
+            sys.exit(f"export_torch.py: {e}")
     def vec(t):
         return [float(v) for v in t]
     return {

@@ -40,7 +40,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
 UNC_MODELS = ("epistemic", "predictive", "calibrated")
-MODEL_ORDER = ("shipped", "paper", "scarce_01", "scarce_05", "scarce_20", "forward_only", "overtrained", "unbiased")
+MODEL_ORDER = ("shipped", "paper", "scarce_01", "scarce_05", "scarce_20", "forward_only", "overtrained", "unbiased", "raw_theta")
 
 
 def model_name(weights):

@@ -2,8 +2,12 @@
 """Trains the paper's network in PyTorch on a dataset CSV (x,y,theta,v,omega,xdot,ydot,thetadot).
 
     /usr/bin/python3 scripts/train_torch.py --data data/jackal_sim.csv --out model.pt \
-        [--export W.json] [--epochs 600] [--hidden 30] [--p 0.2] [--sites 0,1] [--lr 1e-3] \
-        [--batch 64] [--seed 0]
+        [--export W.json] [--inputs v,omega] [--frame body] [--epochs 600] [--hidden 30] [--p 0.2] \
+        [--sites 0,1] [--lr 1e-3] [--batch 64] [--seed 0]
+
+--inputs and --frame choose the kinematics map (scripts/kinematics_map.py, the same as `dropout_mpc
+train`'s "inputs" and "frame"): the default is the shipped model's, body-frame rates of (v, omega);
+--inputs x,y,theta,v,omega --frame world is the raw-heading network of files before issue 22.
 
 The recipe follows the paper (and `dropout_mpc train`): seeded 80/20 split, input and output
 standardisation fitted on the training split, Sequential(Dropout, Linear, Sigmoid, Dropout,
@@ -21,8 +25,8 @@ try:
 except ImportError:  # pragma: no cover
     sys.exit("train_torch.py: PyTorch is not installed (Debian: scripts/setup.sh --with-torch)")
 
-INPUTS = ["x", "y", "theta", "v", "omega"]
-OUTPUTS = ["xdot", "ydot", "thetadot"]
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+import kinematics_map as km  # noqa: E402
 
 
 def main():
@@ -30,6 +34,8 @@ def main():
     ap.add_argument("--data", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--export")
+    ap.add_argument("--inputs", default="v,omega")
+    ap.add_argument("--frame", choices=["world", "body"], default="body")
     ap.add_argument("--epochs", type=int, default=600)
     ap.add_argument("--hidden", type=int, default=30)
     ap.add_argument("--p", type=float, default=0.2)
@@ -41,8 +47,16 @@ def main():
     torch.manual_seed(a.seed)
     with open(a.data, newline="") as f:
         rows = list(csv.DictReader(f))
-    X = torch.tensor([[float(r[k]) for k in INPUTS] for r in rows], dtype=torch.float64)
-    Y = torch.tensor([[float(r[k]) for k in OUTPUTS] for r in rows], dtype=torch.float64)
+    inputs = a.inputs.split(",")
+    outputs = km.BODY if a.frame == "body" else km.WORLD
+    try:
+        km.check(inputs, outputs)
+    except ValueError as e:
+        sys.exit(f"train_torch.py: --inputs: {e}")
+    Zr = torch.tensor([[float(r[k]) for k in km.Z] for r in rows], dtype=torch.float64)
+    R = torch.tensor([[float(r[k]) for k in km.WORLD] for r in rows], dtype=torch.float64)
+    X = km.features(torch, Zr, inputs)
+    Y = km.to_network(torch, R, Zr[:, 2], a.frame)
     perm = torch.randperm(len(X))
     n_test = max(1, round(0.2 * len(X)))
     tr, te = perm[n_test:], perm[:n_test]
@@ -53,7 +67,7 @@ def main():
     mods = []
     if 0 in sites:
         mods.append(torch.nn.Dropout(a.p))
-    mods += [torch.nn.Linear(5, a.hidden), torch.nn.Sigmoid()]
+    mods += [torch.nn.Linear(len(inputs), a.hidden), torch.nn.Sigmoid()]
     if 1 in sites:
         mods.append(torch.nn.Dropout(a.p))
     mods.append(torch.nn.Linear(a.hidden, 3))
@@ -79,14 +93,13 @@ def main():
         pred = net(Zx[te]) * sy + my
         mse = ((pred - Y[te]) ** 2).mean(0).tolist()
     ckpt = {"state_dict": net.state_dict(), "p": a.p, "sites": sites, "activation": "sigmoid",
-            "inputs": INPUTS, "outputs": OUTPUTS, "input_mean": mx.tolist(), "input_std": sx.tolist(),
+            "inputs": inputs, "outputs": outputs, "input_mean": mx.tolist(), "input_std": sx.tolist(),
             "output_mean": my.tolist(), "output_std": sy.tolist(),
             "training": {"trainer": "scripts/train_torch.py", "data": a.data, "epochs": a.epochs, "seed": a.seed,
                          "test_mse": mse}}
     torch.save(ckpt, a.out)
     print(f"train_torch.py: wrote {a.out}; test MSE per output {mse}", file=sys.stderr)
     if a.export:
-        sys.path.insert(0, __file__.rsplit("/", 1)[0])
         import json
         from export_torch import export
         with open(a.export, "w") as f:

@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # Issue 14's model zoo: every model trained by the shipped trainer from the shipped data, with
 # its metadata, into data/zoo/, and the report data/zoo/README.md's table (scripts/zoo_report.py).
-#   shipped        data/jackal_mlp.json itself (configs/train.json; not copied)
+#   shipped        data/jackal_mlp.json itself (configs/train.json; not copied): body-frame rates of (v, omega)
+#   raw_theta      configs/zoo/raw_theta.json: the shipped recipe before issue 22, world-frame rates
+#                  of (x, y, theta, v, omega) with the raw heading (discontinuous at +-pi)
 #   paper          configs/train_paper.json: dropout 0.2 on the inputs and the hidden layer
 #   scarce_01/05/20 configs/zoo/scarce_*.json: 1 %, 5 %, 20 % of the rows (seeded subset)
 #   forward_only   configs/zoo/forward_only.json on the rows with v > 0 only
 #   overtrained    configs/zoo/overtrained.json: 1 % of the rows, 60,000 epochs
 #   unbiased       configs/zoo/unbiased.json: 100 hidden units, dropout 0.1 on them
+# All but raw_theta are body-frame models of (v, omega) (model/kinematics_map.hpp).
 # Each zoo model is then calibrated as the shipped one is (scripts/calibration_study.sh): residual
 # on its own training data's test split, scale on configs/calibration_runs.json (seeds 100-104,
 # MC dropout at the file's own p), so the study reports every uncertainty.model for every model.
@@ -24,6 +27,7 @@ for f in 01 05 20; do train data/jackal_sim.csv "configs/zoo/scarce_$f.json" "sc
 train results/zoo/forward_only.csv configs/zoo/forward_only.json forward_only
 train data/jackal_sim.csv configs/zoo/overtrained.json overtrained
 train data/jackal_sim.csv configs/zoo/unbiased.json unbiased
+train data/jackal_sim.csv configs/zoo/raw_theta.json raw_theta
 calibrate() {  # name, training data
   local runs="results/zoo/calibration_runs/$1"
   rm -rf "$runs"  # the sweep would resume runs of the previous weights
@@ -32,7 +36,7 @@ calibrate() {  # name, training data
   $exe calibrate --config configs/calibration.json --weights "data/zoo/$1.json" --set ensemble.dropout_p=null --data "$2" \
     --runs "$runs"/calibration/*/ --out "data/zoo/$1.json" | tail -1
 }
-for m in paper scarce_01 scarce_05 scarce_20 overtrained unbiased; do calibrate "$m" data/jackal_sim.csv; done
+for m in paper scarce_01 scarce_05 scarce_20 overtrained unbiased raw_theta; do calibrate "$m" data/jackal_sim.csv; done
 calibrate forward_only results/zoo/forward_only.csv
-/usr/bin/python3 scripts/zoo_report.py data/jackal_mlp.json data/zoo/{paper,scarce_01,scarce_05,scarce_20,forward_only,overtrained,unbiased}.json \
+/usr/bin/python3 scripts/zoo_report.py data/jackal_mlp.json data/zoo/{paper,scarce_01,scarce_05,scarce_20,forward_only,overtrained,unbiased,raw_theta}.json \
   | tee results/zoo/report.md

@@ -260,7 +260,8 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   save_mlp(res.mlp, opt.out);
   std::ostringstream msg;
   msg << "train: wrote " << opt.out << " after " << to.epochs << " epochs in " << std::fixed << std::setprecision(1)
-      << secs << " s; test MSE per output (xdot, ydot, thetadot) = " << std::scientific << std::setprecision(3)
+      << secs << " s; test MSE per output (" << map.output_names()[0] << ", " << map.output_names()[1] << ", "
+      << map.output_names()[2] << ") = " << std::scientific << std::setprecision(3)
       << res.test_mse[0] << ", " << res.test_mse[1] << ", " << res.test_mse[2];
   return msg.str();
 }

@@ -25,7 +25,8 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
   r = test::run_dmpc("train --data " + dir + "/dataset.csv --config configs/train_warthog.json --out " + dir + "/w.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const Mlp trained = load_mlp(dir + "/w.json"), shipped = load_mlp(test::source_dir() + "/data/warthog_mlp.json");
-  EXPECT_EQ(shipped.input_names, (std::vector<std::string>{"theta", "v", "omega"}));
+  EXPECT_EQ(shipped.input_names, (std::vector<std::string>{"v", "omega"}));  // body frame, no pose input
+  EXPECT_EQ(shipped.output_names, body_output_names());
   EXPECT_EQ(trained.training["data_sha256"], shipped.training["data_sha256"]);
   NetworkDynamics a(trained), b(shipped);
   for (double th : {-2.0, 0.3, 3.0})

@@ -72,8 +72,19 @@ TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupporte
   json stripped = w1;
   stripped.erase("calibration");
   EXPECT_EQ(stripped, weights_json(w0));
-  // The shipped model is slower than the plant: the along-track residual grows with v^2.
-  EXPECT_GT(w1["calibration"]["residual"]["b_v2"][0].get<double>(), 0.01);
+  // The shipped body-frame model nearly matches the plant's speed (gain 0.915 against 0.95): its
+  // along-track residual barely grows with v^2; the raw-heading model it replaced realizes 0.70
+  // of the speed, and its residual grows with v^2 (a bias that the residual absorbs).
+  EXPECT_LT(w1["calibration"]["residual"]["b_v2"][0].get<double>(), 0.01);
+  {
+    json raw = json::parse(test::slurp(test::source_dir() + "/data/zoo/raw_theta.json"));
+    raw.erase("calibration");
+    test::write_text(dir + "/raw0.json", raw.dump(1) + "\n");
+    const auto rr = test::run_dmpc("calibrate --config configs/calibration.json --weights " + dir + "/raw0.json --data " +
+                                   data + " --out " + dir + "/raw1.json");
+    ASSERT_EQ(rr.exit_code, 0) << rr.output;
+    EXPECT_GT(weights_json(dir + "/raw1.json")["calibration"]["residual"]["b_v2"][0].get<double>(), 0.01);
+  }
 
   r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w1.json --out " + dir + "/r1" + short_run);
   ASSERT_EQ(r.exit_code, 0) << r.output;

@@ -64,7 +64,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"RunStartWrongLength", "run --config configs/parking.json --set 'scenario.start=[0,0]' --out DIR/o",
                  "scenario.start: expected 3 numbers, got 2"},
         BadInput{"RunWeightsBadShape", "run --config configs/parking.json --weights DIR/shape.json --out DIR/o",
-                 "DIR/shape.json: layers[0].weight: expected 30 rows of 5, got row 4 with 4 numbers"},
+                 "DIR/shape.json: layers[0].weight: expected 30 rows of 2, got row 4 with 1 numbers"},
         BadInput{"RunWeightsWrongOutputs", "run --config configs/parking.json --weights DIR/names.json --out DIR/o",
                  "DIR/names.json: outputs: the controller needs [xdot,ydot,thetadot] (world frame) or [xdot_body,ydot_body,thetadot] (body frame), got [a,b,c]"},
         BadInput{"RunWeightsMissing", "run --config configs/parking.json --weights DIR/nope.json --out DIR/o",

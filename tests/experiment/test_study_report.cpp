@@ -18,13 +18,21 @@ double wilson_lo(double k, double n) {
 }
 
 // scripts/study_report.py on a small study of the same shape as scripts/study_overfit.sh's: two
-// models (one that parks, one that cannot: forward driving only), the parking goal, seeds 0-2.
+// models (one that parks, one that cannot: the shipped network with its along-track rate pinned
+// to 0, so it predicts that no command moves the robot), the parking goal, seeds 0-2.
 TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
   const std::string dir = test::temp_dir("study");
   const std::string runs = dir + "/runs";
   const std::string common = " --base configs/parking.json --seeds 0-2 --jobs 2 --set scenario.max_time=6"
                              " --set ensemble.dropout_p=null";
-  const std::string models = " --grid model.weights=data/jackal_mlp.json,data/zoo/forward_only.json";
+  // No along-track rate: the last layer's first row and bias give -mean/std, so xdot_body = 0.
+  nlohmann::json w = nlohmann::json::parse(test::slurp(test::source_dir() + "/data/jackal_mlp.json"));
+  w.erase("calibration");
+  for (auto& x : w["layers"][1]["weight"][0]) x = 0.0;
+  w["layers"][1]["bias"][0] = -w["output_scaling"]["mean"][0].get<double>() / w["output_scaling"]["std"][0].get<double>();
+  std::filesystem::create_directories(dir);
+  test::write_text(dir + "/no_speed.json", w.dump(1) + "\n");
+  const std::string models = " --grid model.weights=data/jackal_mlp.json," + dir + "/no_speed.json";
   const std::string ddp = " --set mpc.solver.method=box_ddp --set mpc.blocking.length=1";
   const std::map<std::string, std::string> sweeps = {
       {"lambda_0.7", models + ddp + " --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
@@ -59,7 +67,7 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
     const std::string solver = row[s.col("solver")];
     if ((solver != "box_ddp" && solver != "box_ddp_feedback") || row[s.col("controller")] == "oracle_mpc") continue;
     const std::string model = row[s.col("model")], ctrl = row[s.col("controller")], lam = row[s.col("lambda")];
-    const std::string weights = model == "shipped" ? "data/jackal_mlp.json" : "data/zoo/" + model + ".json";
+    const std::string weights = model == "shipped" ? "data/jackal_mlp.json" : dir + "/" + model + ".json";
     const test::TextCsv& src = solver == "box_ddp_feedback" ? f : lam == "0.5" ? b : a;
     int n = 0, k = 0;
     double ttg = 0.0;
@@ -82,10 +90,10 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
   }
   EXPECT_EQ(checked, 8);
   EXPECT_GT(reached_total, 0);  // the shipped model parks
-  EXPECT_LT(reached_total, 18);  // the forward-only model cannot
+  EXPECT_LT(reached_total, 18);  // the no-speed model cannot
   const std::string report = test::slurp(dir + "/report.md");
   EXPECT_NE(report.find("Oracle MPC (no learning): 3/3 = 1.00"), std::string::npos) << report;
-  EXPECT_NE(report.find("| forward_only | 0/3 = 0.00 [0.00, 0.56]"), std::string::npos) << report;
+  EXPECT_NE(report.find("| no_speed | 0/3 = 0.00 [0.00, 0.56]"), std::string::npos) << report;
   // The warm-start section: the shipped model with both warm starts, the feedback row with the
   // paired feedback - own changes.
   EXPECT_NE(report.find("| shipped | own | "), std::string::npos) << report;

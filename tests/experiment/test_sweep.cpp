@@ -53,36 +53,43 @@ TEST(Sweep, ExpandsTheCartesianProductWithStableNames) {
   EXPECT_THROW(expand_jobs(bad), InputError);
 }
 
-TEST(Sweep, TheShippedGoalSetHasThePaperScenariosAndARingOfGoals) {
+TEST(Sweep, TheShippedGoalSetHasThePaperScenariosARingAndTheWholeCircle) {
   const SweepSpec s = load_sweep_spec(test::source_dir() + "/configs/goal_set.json");
-  ASSERT_EQ(s.scenarios.size(), 10u);
+  ASSERT_EQ(s.scenarios.size(), 16u);
   SweepSpec one = s;
   for (auto& c : one.scenarios) c = test::source_dir() + "/" + c;
   one.seeds = {0};
   one.out = "/tmp/gs";
   const auto jobs = expand_jobs(one);
-  ASSERT_EQ(jobs.size(), 10u);
+  ASSERT_EQ(jobs.size(), 16u);
   EXPECT_EQ(jobs[0].scenario, "parking");
   EXPECT_EQ(jobs[1].scenario, "point_goal");
-  int behind = 0, far = 0;
+  int behind = 0, far = 0, ring = 0, goal_at_pi = 0, start_near_pi = 0, start_away = 0;
   std::set<double> headings;
   for (std::size_t i = 2; i < jobs.size(); ++i) {
     const ExperimentConfig c = load_experiment_config(one.scenarios[i], jobs[i].overrides);
     EXPECT_EQ(c.scenario, jobs[i].scenario);
-    EXPECT_EQ(c.scenario.rfind("ring_", 0), 0u);
     const double r = c.goal.head<2>().norm();
     EXPECT_GE(r, 1.0 - 1e-5);  // goals are rounded to 1e-6
     EXPECT_LE(r, 2.0 + 1e-5);
+    ring += c.scenario.rfind("ring_", 0) == 0;
     behind += c.goal[0] < -0.5;
     far += r > 1.9;
     headings.insert(c.goal[2]);
-    // No final heading at +-pi: the network's heading input wraps there, so the rollouts near
-    // such a goal are discontinuous and half the member solves stall (measured; README).
-    EXPECT_LE(std::abs(c.goal[2]), 5.0 * M_PI / 6.0 + 1e-6);
+    goal_at_pi += std::abs(c.goal[2]) > M_PI - 1e-5;
+    start_near_pi += std::abs(c.start[2]) > M_PI - 0.3;
+    // Facing away: the goal lies more than 90 degrees off the start's heading.
+    const Eigen::Vector2d to_goal = (c.goal - c.start).head<2>();
+    start_away += to_goal.dot(Eigen::Vector2d(std::cos(c.start[2]), std::sin(c.start[2]))) < 0.0;
   }
+  EXPECT_EQ(ring, 8);
   EXPECT_GE(behind, 3);  // it must reverse
   EXPECT_GE(far, 3);
   EXPECT_GE(headings.size(), 4u);
+  // The whole circle (issue 22): final headings of +-pi, starts near the wrap, starts facing away.
+  EXPECT_GE(goal_at_pi, 3);
+  EXPECT_GE(start_near_pi, 2);
+  EXPECT_GE(start_away, 3);
   // A scenario entry with its own overrides; bad entries name the file and the entry.
   const std::string dir = test::temp_dir("goalset");
   test::write_text(dir + "/bad.json", R"({"scenarios": [{"config": "configs/parking.json", "sett": {}}]})");
@@ -219,7 +226,7 @@ TEST(Sweep, GridArgumentsAddAxesToASweepConfigFile) {
                                        "--seeds 0 --out " + dir + "/s --emit-jobs " + dir + "/jobs.txt"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string jobs = test::slurp(dir + "/jobs.txt");
-  EXPECT_EQ(std::count(jobs.begin(), jobs.end(), '\n'), 20);  // 10 goals x 2 lambdas
+  EXPECT_EQ(std::count(jobs.begin(), jobs.end(), '\n'), 32);  // 16 goals x 2 lambdas
   EXPECT_NE(jobs.find("/ring_315/ensemble.lambda=0.5_seed=0' --force"), std::string::npos) << jobs;
   test::write_text(dir + "/m.json", R"({"scenarios": ["configs/parking.json"], "grid": {"ensemble.M": [1, 2]}})");
   r = test::run_command(in_source(test::exe() + " sweep --config " + dir + "/m.json --grid ensemble.M=5 --out " + dir +

@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "dropout_mpc/model/kinematics_map.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "support/test_util.hpp"
@@ -67,7 +68,9 @@ TEST(MlpIo, RoundTripIsBitExact) {
 
 TEST(MlpIo, ShippedModelLoads) {
   const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
-  EXPECT_EQ(m.n_in(), 5);
+  EXPECT_EQ(m.n_in(), 2);  // body-frame rates of (v, omega): issue 22
+  EXPECT_EQ(m.input_names, (std::vector<std::string>{"v", "omega"}));
+  EXPECT_EQ(m.output_names, body_output_names());
   EXPECT_EQ(m.n_out(), 3);
   ASSERT_EQ(m.layers.size(), 2u);
   EXPECT_EQ(m.layers[0].W.rows(), 30);

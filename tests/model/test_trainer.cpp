@@ -66,13 +66,12 @@ TEST(ShippedModel, HeldOutMseIsBelowTheStatedBound) {
   cfg["seed"] = 99;
   cfg["examples"] = {{"random_walk", 4000}, {"teleop", 4000}};
   const auto data = generate_data(cfg, cfg_path, nullptr);
-  Eigen::MatrixXd X(data.size(), 5), Y(data.size(), 3);
-  for (std::size_t i = 0; i < data.size(); ++i) {
-    X.row(i) << data[i].x, data[i].y, data[i].theta, data[i].v, data[i].omega;
-    Y.row(i) << data[i].xdot, data[i].ydot, data[i].thetadot;
-  }
   const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
-  const Eigen::VectorXd mse = evaluate_mse(m, X, Y);
+  NetworkDynamics net(m);  // through the model's kinematics map: world-frame rates
+  Eigen::Vector3d mse = Eigen::Vector3d::Zero();
+  for (const auto& e : data)
+    mse += (net.f(Vec3(e.x, e.y, e.theta), Vec2(e.v, e.omega)) - Vec3(e.xdot, e.ydot, e.thetadot)).cwiseAbs2();
+  mse /= static_cast<double>(data.size());
   // data/README.md states the bound: MSE < 0.03 (m/s)^2 or (rad/s)^2 per output.
   for (int k = 0; k < 3; ++k) EXPECT_LT(mse[k], 0.03) << "output " << k;
   std::cout << "shipped model held-out MSE: " << mse.transpose() << "\n";
@@ -111,17 +110,24 @@ Eigen::Vector3d r2_against_plant(const Mlp& m) {
   return Eigen::Vector3d::Ones() - sse.cwiseQuotient(sst);
 }
 
-TEST(Zoo, TheUnbiasedRecipeMatchesThePlantWithRSquaredAbove099AndTheShippedOneDoesNot) {
-  const Eigen::Vector3d unbiased = r2_against_plant(load_mlp(test::source_dir() + "/data/zoo/unbiased.json"));
-  for (int j = 0; j < 3; ++j) EXPECT_GE(unbiased[j], 0.99) << j;
-  const Eigen::Vector3d shipped = r2_against_plant(test::shipped_model());
-  EXPECT_LT(shipped[0], 0.95);  // the speed bias of data/zoo/README.md
+TEST(Zoo, TheShippedAndUnbiasedRecipesMatchThePlantWithRSquaredAbove099AndTheRawHeadingOneDoesNot) {
+  // Issue 22's target for the shipped model, and the unbiased recipe's character.
+  for (const std::string f : {"/data/jackal_mlp.json", "/data/zoo/unbiased.json"}) {
+    const Eigen::Vector3d r2 = r2_against_plant(load_mlp(test::source_dir() + f));
+    for (int j = 0; j < 3; ++j) EXPECT_GE(r2[j], 0.99) << f << " " << j;
+  }
+  // The raw-heading model kept in the zoo is the shipped recipe before the heading map: biased.
+  const Mlp raw = load_mlp(test::source_dir() + "/data/zoo/raw_theta.json");
+  EXPECT_TRUE(KinematicsMap::of(raw, "raw_theta").is_plain());
+  EXPECT_LT(r2_against_plant(raw)[0], 0.95);
   // Every zoo model loads, is a kinematics model and records how it was trained.
-  for (const char* f : {"paper", "scarce_01", "scarce_05", "scarce_20", "forward_only", "overtrained", "unbiased"}) {
+  for (const char* f :
+       {"paper", "scarce_01", "scarce_05", "scarce_20", "forward_only", "overtrained", "unbiased", "raw_theta"}) {
     const Mlp m = load_mlp(test::source_dir() + "/data/zoo/" + f + ".json");
     EXPECT_NO_THROW(KinematicsMap::of(m, f));
     EXPECT_TRUE(m.training.contains("history")) << f;
     EXPECT_TRUE(m.training.contains("data_sha256")) << f;
+    EXPECT_TRUE(m.calibration.has_value()) << f;
   }
   // The over-trained model's test MSE rose after its best epoch while its training loss fell.
   const nlohmann::json h = load_mlp(test::source_dir() + "/data/zoo/overtrained.json").training["history"];

@@ -297,8 +297,11 @@ TEST(BoxDdp, TheEvaluationMemoChangesNoBitOfASolveAndIsUsed) {
 // discontinuous and only ever shorter steps are accepted. The solve must stop once mu exceeds
 // reg_max (status Roundoff), not crawl on with ever larger mu until max_iter.
 TEST(BoxDdp, AtTheHeadingWrapAStalledSolveStopsOnceMuExceedsItsCap) {
+  // The raw-heading model of files before issue 22 (data/zoo/raw_theta.json): the shipped
+  // body-frame model has no wrap, so nothing stalls there (the next test).
+  static const Mlp raw = load_mlp(test::source_dir() + "/data/zoo/raw_theta.json");
   MpcSettings s = shipped_nlp();
-  BoxDdpSolver solver(s, shipped());
+  BoxDdpSolver solver(s, raw);
   solver.problem().set_reference(Vec3(-1.0, -1.732051, 3.141593));
   int stalled = 0;
   for (double th : {3.10, 3.12, 3.14, -3.14, -3.12}) {
@@ -317,9 +320,10 @@ TEST(BoxDdp, AtTheHeadingWrapAStalledSolveStopsOnceMuExceedsItsCap) {
 // solvers from the same guess. The NLP has many local minima of close cost (which knots sit at an
 // input bound): box_ddp and SLSQP land in the same one only part of the time, each lower about as
 // often (measured: box_ddp at most the reference + 1e-6 in 22 of 50, lower in 17, median relative
-// difference +2.7e-4; 181 of 400). What must hold is that box_ddp never stops short of a minimum:
-// SLSQP started at its solution finds nothing lower, unless its horizon crosses the heading wrap
-// at +-pi, where the cost is discontinuous (the known limit; none of the 50, 1 of 400).
+// difference +2.7e-4; 181 of 400, with the raw-heading model before issue 22). What must hold is
+// that box_ddp never stops short of a minimum: SLSQP started at its solution finds nothing lower.
+// Headings over the whole circle: the shipped body-frame model is continuous at +-pi, so the
+// exception that the raw-heading model needed at the wrap (1 of 400 stopped short there) is gone.
 // Which minimum a solver lands in depends on its start at the scale of rounding, so each solver is
 // also run from the guess moved by 1e-6 and compared with itself (printed; measured: at most its
 // own cost + 1e-6 in 43 of 50 for both; of 400, SLSQP 353 and box_ddp 335).
@@ -330,17 +334,14 @@ TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems
   Rng rng(2026);
   DropoutMask mask;
   init_mask(shipped(), mask);
-  int at_most = 0, worse_but_local = 0, at_wrap = 0, ref_self = 0, ddp_self = 0;
+  int at_most = 0, worse_but_local = 0, ref_self = 0, ddp_self = 0;
   std::vector<double> rel;
   const char* n_env = std::getenv("DMPC_RANDOM_PROBLEMS");
   const int cases = n_env ? std::atoi(n_env) : 50;
   ASSERT_GE(cases, 1) << "DMPC_RANDOM_PROBLEMS=" << n_env;
   for (int c = 0; c < cases; ++c) {
-    // Headings within +-pi/3: the network sees its input heading wrapped to
-    // (-pi, pi], and a learned field is not periodic, so a horizon that crosses +-pi has a
-    // discontinuous cost, which neither solver is built for.
-    const Vec3 x0(rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5), rng.uniform(-M_PI / 3, M_PI / 3));
-    const Vec3 ref_state(rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5), rng.uniform(-M_PI / 3, M_PI / 3));
+    const Vec3 x0(rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5), rng.uniform(-M_PI, M_PI));
+    const Vec3 ref_state(rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5), rng.uniform(-M_PI, M_PI));
     draw_mask(shipped(), 0.2, rng, mask);
     const double v0 = rng.uniform(-0.5, 0.5), w0 = rng.uniform(-0.5, 0.5);  // in this order
     const auto guess = constant_guess(s.N, v0, w0);
@@ -350,8 +351,6 @@ TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems
       sv->problem().set_mask(c % 5 == 0 ? nullptr : &mask);  // every fifth: the full network
     }
     const SolveResult a = ddp.solve(guess, guess);
-    const bool crosses_wrap = std::any_of(ddp.problem().states().begin(), ddp.problem().states().end(),
-                                          [](const Vec3& x) { return std::abs(x[2]) > M_PI; });
     const SolveResult b = ref.solve(guess, guess);
     const auto nudged = constant_guess(s.N, v0 + 1e-6, w0 + 1e-6);
     ref_self += ref.solve(nudged, nudged).cost <= b.cost * (1 + 1e-6);
@@ -370,22 +369,15 @@ TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems
     }
     // Worse than SLSQP's: then SLSQP started at box_ddp's solution must find nothing lower.
     const SolveResult polish = ref.solve(a.u, a.u);
-    if (polish.cost >= a.cost * (1 - 1e-6)) {
-      ++worse_but_local;
-    } else {
-      EXPECT_TRUE(crosses_wrap) << "case " << c << ": box_ddp stopped short of a minimum (" << status_name(a.status)
-                                << ", " << a.iterations << " iterations, reference " << b.cost << ")";
-      at_wrap += crosses_wrap;
-    }
+    EXPECT_GE(polish.cost, a.cost * (1 - 1e-6))
+        << "case " << c << ": box_ddp stopped short of a minimum (" << status_name(a.status) << ", " << a.iterations
+        << " iterations, reference " << b.cost << ", SLSQP from it " << polish.cost << ")";
+    worse_but_local += polish.cost >= a.cost * (1 - 1e-6);
   }
-  EXPECT_EQ(at_most + worse_but_local + at_wrap, cases)
-      << at_most << " at most the reference, " << worse_but_local << " in another local minimum";
-  EXPECT_LE(at_wrap, std::max(1, cases / 100)) << "stopped short at the heading wrap";
   EXPECT_GE(at_most, 2 * cases / 5);
-  std::printf("box_ddp at most the SLSQP reference + 1e-6 in %d of %d, in another local minimum in %d, stopped at "
-              "the heading wrap in %d; from the guess moved by 1e-6, at most its own cost + 1e-6: SLSQP %d, "
-              "box_ddp %d\n",
-              at_most, cases, worse_but_local, at_wrap, ref_self, ddp_self);
+  std::printf("box_ddp at most the SLSQP reference + 1e-6 in %d of %d, in another local minimum in %d; from the "
+              "guess moved by 1e-6, at most its own cost + 1e-6: SLSQP %d, box_ddp %d\n",
+              at_most, cases, worse_but_local, ref_self, ddp_self);
   std::nth_element(rel.begin(), rel.begin() + cases / 2, rel.end());
   EXPECT_LT(std::abs(rel[cases / 2]), 1e-3) << "median relative difference to the SLSQP reference";
 }
@@ -403,7 +395,9 @@ TEST(BoxDdp, FeedbackRolloutIsTheForwardPassAtAlphaZero) {
   const SolveResult r = solver.solve(guess, guess);
   ASSERT_EQ(r.status, SolveStatus::Ok);
   ASSERT_EQ(static_cast<int>(r.K.size()), s.N);
-  EXPECT_GT(r.K[0].norm(), 0.0);
+  double gains = 0.0;  // knots whose inputs sit at a bound have no gain; the others do
+  for (const auto& K : r.K) gains += K.norm();
+  EXPECT_GT(gains, 0.0);
   const std::vector<Vec3> xs = p.states();  // the rollout of r.u
   std::vector<double> u, wide = r.u;
   wide[0] = 5.0;  // outside the box: clamped

@@ -20,6 +20,7 @@ exe, src, work = sys.argv[1:4]
 os.makedirs(work, exist_ok=True)
 sys.path.insert(0, os.path.join(src, "scripts"))
 from export_torch import export  # noqa: E402
+import kinematics_map as km  # noqa: E402
 
 torch.manual_seed(0)
 failures = []
@@ -75,6 +76,44 @@ for sites in ([0, 1], [1]):
                   f"sites {sites} row {r} mean_{name}: {row['mean_' + name]} vs torch {mean[r, j].item()}")
             check(abs(float(row["std_" + name]) / std[r, j].item() - 1) < 0.05,
                   f"sites {sites} row {r} std_{name}: {row['std_' + name]} vs torch {std[r, j].item()}")
+
+# The kinematics map: a body-frame network of (sin theta, cos theta, v, omega), evaluated in PyTorch
+# through scripts/kinematics_map.py and by `predict` through the C++ map, at headings on both sides
+# of the wrap and beyond it.
+net = torch.nn.Sequential(torch.nn.Linear(4, 16), torch.nn.Tanh(), torch.nn.Linear(16, 3)).double()
+sd_path = os.path.join(work, "model_body.pt")
+torch.save(net.state_dict(), sd_path)
+w_path = os.path.join(work, "w_body.json")
+subprocess.run([sys.executable, os.path.join(src, "scripts", "export_torch.py"), sd_path, w_path, "--activation", "tanh",
+                "--inputs", "sin_theta,cos_theta,v,omega", "--outputs", ",".join(km.BODY)], check=True)
+Z = torch.rand(8, 5, dtype=torch.float64) * 4 - 2
+Z[:, 2] = torch.tensor([math.pi - 1e-6, -math.pi + 1e-6, math.pi, 4.0, -4.0, 0.3, 7.0, -2.0], dtype=torch.float64)
+in_path = os.path.join(work, "in_body.csv")
+with open(in_path, "w") as f:
+    f.write("x,y,theta,v,omega\n")
+    for row in Z.tolist():
+        f.write(",".join(repr(v) for v in row) + "\n")
+out_path = os.path.join(work, "out_body.csv")
+subprocess.run([exe, "predict", "--weights", w_path, "--input", in_path, "--out", out_path], check=True)
+with open(out_path, newline="") as f:
+    rows = list(csv.DictReader(f))
+with torch.no_grad():
+    ref = km.to_world(torch, net(km.features(torch, Z, ["sin_theta", "cos_theta", "v", "omega"])), Z[:, 2], "body")
+for r, row in enumerate(rows):
+    for j, name in enumerate(km.WORLD):
+        ours = float(row[name])
+        check(abs(ours - ref[r, j].item()) <= 1e-12 * max(1.0, abs(ours)),
+              f"body-frame map row {r} {name}: predict {ours} vs torch {ref[r, j].item()}")
+# Negative control: without the rotation, the same network disagrees with predict.
+with torch.no_grad():
+    unrotated = net(km.features(torch, Z, ["sin_theta", "cos_theta", "v", "omega"]))
+check(max(abs(float(rows[r]["xdot"]) - unrotated[r, 0].item()) for r in range(len(rows))) > 1e-3,
+      "the body-frame rotation is visible in predict's output")
+# The raw-heading feature wraps exactly as the C++ map does.
+a = torch.tensor([math.pi, -math.pi, 4.0, -4.0, 0.5, 3 * math.pi], dtype=torch.float64)
+w = km._wrap(torch, a)
+check(bool(((w > -math.pi) & (w <= math.pi)).all()) and w[0].item() == math.pi and w[4].item() == 0.5,
+      f"wrap to (-pi, pi]: {w.tolist()}")
 
 if failures:
     print(f"torch interop: {len(failures)} check(s) failed")

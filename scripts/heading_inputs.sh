@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Issue 22: which heading input? The shipped recipe (one hidden layer of 30 sigmoid units, dropout
+# 0.2 on it, 600 epochs, seed 0, data/jackal_sim.csv) trained with each kinematics map
+# (model/kinematics_map.hpp), then measured on the same grid and in closed loop:
+#   raw_theta  (x, y, theta, v, omega) -> world rates     configs/zoo/raw_theta.json (before issue 22)
+#   sincos     (x, y, sin, cos, v, omega) -> world rates  configs/train_sincos.json
+#   body       (v, omega) -> body-frame rates             configs/train.json (the shipped model)
+# Closed loop: configs/goal_set.json (16 goals) x seeds SEEDS (default 0-4), neural and Dropout
+# MPC with converged box_ddp members, 15 s per goal, as the study runs them.
+#   results/heading_inputs/report.md  (committed; the script states its date, commit and run time)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh >/dev/null
+scripts/build.sh >/dev/null
+exe=./build/dropout_mpc
+out=results/heading_inputs
+rm -rf "$out/runs" "$out/models"
+mkdir -p "$out/runs" "$out/models"
+start=$(date +%s)
+[ -f data/jackal_sim.csv ] || $exe generate-data --config configs/datagen.json --out data/jackal_sim.csv
+for m in raw_theta:configs/zoo/raw_theta.json sincos:configs/train_sincos.json body:configs/train.json; do
+  $exe train --data data/jackal_sim.csv --config "${m#*:}" --out "$out/models/${m%%:*}.json" 2>&1 | tail -1
+done
+models="$out/models/raw_theta.json,$out/models/sincos.json,$out/models/body.json"
+$exe sweep --config configs/goal_set.json --seeds "${SEEDS:-0-4}" --jobs 2 --set scenario.max_time=15 \
+  --grid "model.weights=$models" --set mpc.solver.method=box_ddp --set mpc.blocking.length=1 \
+  --set 'controllers=["neural_mpc","dropout_mpc"]' --out "$out/runs" > "$out/sweep.txt" 2>&1
+elapsed=$(( $(date +%s) - start ))
+/usr/bin/python3 scripts/heading_inputs_table.py "$out" --elapsed "$elapsed" --seeds "${SEEDS:-0-4}" > "$out/report.md"
+cat "$out/report.md"

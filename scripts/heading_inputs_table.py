@@ -1,0 +1,103 @@
+#!/usr/bin/python3
+"""Report of scripts/heading_inputs.sh: the three kinematics maps on the grid and in closed loop.
+
+    /usr/bin/python3 scripts/heading_inputs_table.py results/heading_inputs --elapsed S --seeds 0-4
+
+"Near the wrap": a goal with a final heading, or a start with a heading, within 0.3 rad of +-pi.
+Unconverged: a member solve (not the full network's) whose status is not "ok" (solves.csv).
+Step: the Dropout MPC step time median of each run (metrics.json), then the median over runs.
+Intervals: 95 % Wilson (scripts/stats.py).
+"""
+import argparse
+import csv
+import datetime
+import glob
+import json
+import math
+import os
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from stats import wilson  # noqa: E402
+
+MODELS = ["raw_theta", "sincos", "body"]
+
+
+def near_wrap(cfg):
+    return any(abs(abs(math.remainder(h, 2 * math.pi)) - math.pi) <= 0.3
+               for h in (cfg["scenario"]["goal"][2], cfg["scenario"]["start"][2]))
+
+
+def median(v):
+    v = sorted(v)
+    n = len(v)
+    return float("nan") if n == 0 else (v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2]))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("out")
+    ap.add_argument("--elapsed", type=float, default=float("nan"))
+    ap.add_argument("--seeds", default="")
+    a = ap.parse_args()
+    exe = "build/dropout_mpc"
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    print("# Which heading input? (issue 22)\n")
+    print(f"`scripts/heading_inputs.sh` (SEEDS={a.seeds}), run {datetime.date.today()} at commit {commit}, "
+          f"{a.elapsed / 60:.1f} min on this 2-core machine. The shipped recipe (30 sigmoid units, dropout 0.2 on "
+          "them, 600 epochs, seed 0, `data/jackal_sim.csv`) with each kinematics map.\n")
+    print("## On the grid (scripts/zoo_report.py: 7,500 points, every heading, the MPC's input box)\n")
+    rep = subprocess.run(["/usr/bin/python3", "scripts/zoo_report.py", "--exe", exe] +
+                         [f"{a.out}/models/{m}.json" for m in MODELS], capture_output=True, text=True, check=True)
+    print(rep.stdout)
+    rows = {}
+    for d in glob.glob(f"{a.out}/runs/*/*/"):
+        if not os.path.exists(d + "summary.json"):
+            continue
+        cfg = json.load(open(d + "config.json"))
+        model = os.path.basename(cfg["model"]["weights"]).removesuffix(".json")
+        key = (model, near_wrap(cfg))
+        r = rows.setdefault(key, {"runs": 0, "reached": {"neural_mpc": 0, "dropout_mpc": 0}, "solves": 0,
+                                  "unconverged": 0, "step": {"neural_mpc": [], "dropout_mpc": []}})
+        r["runs"] += 1
+        for c in ("neural_mpc", "dropout_mpc"):
+            m = json.load(open(f"{d}{c}/metrics.json"))
+            r["reached"][c] += bool(m["reached_goal"])
+            r["step"][c].append(m["step_time_ms"]["median"])
+        with open(f"{d}dropout_mpc/solves.csv", newline="") as f:
+            for s in csv.DictReader(f):
+                if s["member"] != "nn":
+                    r["solves"] += 1
+                    r["unconverged"] += s["status"] != "ok"
+    print("## In closed loop (configs/goal_set.json, converged box_ddp members)\n")
+    print("| map | goals | runs | neural MPC reached [95 %] | Dropout MPC reached [95 %] | unconverged member solves "
+          "| Dropout step median [ms] | neural step median [ms] |")
+    print("|---|---|---|---|---|---|---|---|")
+    for m in MODELS:
+        for wrap in (False, True):
+            r = rows.get((m, wrap))
+            if not r:
+                continue
+            n = r["runs"]
+            cells = []
+            for c in ("neural_mpc", "dropout_mpc"):
+                lo, hi = wilson(r["reached"][c], n)
+                cells.append(f"{r['reached'][c]}/{n} [{lo:.2f}, {hi:.2f}]")
+            share = r["unconverged"] / max(1, r["solves"])
+            print(f"| {m} | {'near the wrap' if wrap else 'elsewhere'} | {n} | {cells[0]} | {cells[1]} | "
+                  f"{share:.4f} ({r['unconverged']}/{r['solves']}) | {median(r['step']['dropout_mpc']):.2f} | "
+                  f"{median(r['step']['neural_mpc']):.2f} |")
+    print()
+    for m in MODELS:
+        a_, b_ = rows.get((m, True)), rows.get((m, False))
+        if a_ and b_:
+            sa, sb = a_["unconverged"] / max(1, a_["solves"]), b_["unconverged"] / max(1, b_["solves"])
+            ratio = sa / sb if sb > 0 else float("inf")
+            print(f"- {m}: unconverged share near the wrap / elsewhere = {ratio:.2f} (target <= 2); Dropout step "
+                  f"median near the wrap / elsewhere = "
+                  f"{median(a_['step']['dropout_mpc']) / median(b_['step']['dropout_mpc']):.2f} (target <= 1.5)")
+
+
+if __name__ == "__main__":
+    main()
