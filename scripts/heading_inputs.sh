@@ -6,7 +6,8 @@
 #   sincos     (x, y, sin, cos, v, omega) -> world rates  configs/train_sincos.json
 #   body       (v, omega) -> body-frame rates             configs/train.json (the shipped model)
 # Closed loop: configs/goal_set.json (16 goals) x seeds SEEDS (default 0-4), neural and Dropout
-# MPC with converged box_ddp members, 15 s per goal, as the study runs them.
+# MPC with converged box_ddp members, 15 s per goal, as the study runs them; then the shipped
+# model alone over seeds TARGET_SEEDS (default 0-19) with the oracle (issue 22's success target).
 #   results/heading_inputs/report.md  (committed; the script states its date, commit and run time)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,7 +15,7 @@ scripts/setup.sh >/dev/null
 scripts/build.sh >/dev/null
 exe=./build/dropout_mpc
 out=results/heading_inputs
-rm -rf "$out/runs" "$out/models"
+rm -rf "$out/runs" "$out/models" "$out/targets"
 mkdir -p "$out/runs" "$out/models"
 start=$(date +%s)
 [ -f data/jackal_sim.csv ] || $exe generate-data --config configs/datagen.json --out data/jackal_sim.csv
@@ -25,6 +26,11 @@ models="$out/models/raw_theta.json,$out/models/sincos.json,$out/models/body.json
 $exe sweep --config configs/goal_set.json --seeds "${SEEDS:-0-4}" --jobs 2 --set scenario.max_time=15 \
   --grid "model.weights=$models" --set mpc.solver.method=box_ddp --set mpc.blocking.length=1 \
   --set 'controllers=["neural_mpc","dropout_mpc"]' --out "$out/runs" > "$out/sweep.txt" 2>&1
+# Issue 22's success target: the shipped model over the goal set x seeds TARGET_SEEDS (default
+# 0-19), neural, Dropout and oracle MPC, the same settings.
+$exe sweep --config configs/goal_set.json --seeds "${TARGET_SEEDS:-0-19}" --jobs 2 --set scenario.max_time=15 \
+  --set mpc.solver.method=box_ddp --set mpc.blocking.length=1 \
+  --set 'controllers=["neural_mpc","dropout_mpc","oracle_mpc"]' --out "$out/targets" > "$out/targets.txt" 2>&1
 elapsed=$(( $(date +%s) - start ))
-/usr/bin/python3 scripts/heading_inputs_table.py "$out" --elapsed "$elapsed" --seeds "${SEEDS:-0-4}" > "$out/report.md"
+/usr/bin/python3 scripts/heading_inputs_table.py "$out" --elapsed "$elapsed" --seeds "${SEEDS:-0-4}" --target-seeds "${TARGET_SEEDS:-0-19}" > "$out/report.md"
 cat "$out/report.md"

@@ -40,6 +40,7 @@ def main():
     ap.add_argument("out")
     ap.add_argument("--elapsed", type=float, default=float("nan"))
     ap.add_argument("--seeds", default="")
+    ap.add_argument("--target-seeds", default="")
     a = ap.parse_args()
     exe = "build/dropout_mpc"
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
@@ -97,6 +98,19 @@ def main():
             print(f"- {m}: unconverged share near the wrap / elsewhere = {ratio:.2f} (target <= 2); Dropout step "
                   f"median near the wrap / elsewhere = "
                   f"{median(a_['step']['dropout_mpc']) / median(b_['step']['dropout_mpc']):.2f} (target <= 1.5)")
+    summary = f"{a.out}/targets/summary.csv"
+    if os.path.exists(summary):
+        with open(summary, newline="") as f:
+            rows = list(csv.DictReader(f))
+        print(f"\n## The shipped model over the goal set (seeds {a.target_seeds}, with the oracle)\n")
+        print("| controller | reached [95 % Wilson] | goals with a miss |")
+        print("|---|---|---|")
+        for c in ("neural_mpc", "dropout_mpc", "oracle_mpc"):
+            k = sum(r[c + "_reached"] == "1" for r in rows)
+            lo, hi = wilson(k, len(rows))
+            missed = sorted({r["scenario"] for r in rows if r[c + "_reached"] != "1"})
+            print(f"| {c} | {k}/{len(rows)} = {k / max(1, len(rows)):.3f} [{lo:.3f}, {hi:.3f}] | "
+                  f"{', '.join(missed) or 'none'} |")
 
 
 if __name__ == "__main__":
