@@ -8,7 +8,11 @@ uncertainty.model: the share of steps whose realized next state lies within 1 an
 std of the predicted mean, and the mean Gaussian NLL, per component (x, y, theta), pooled over
 the runs' steps. Brackets: 95 % percentile-bootstrap intervals over the runs (seeds), 2000
 resamples, numpy seed 0. Then issue 12's target check for Dropout MPC over both scenarios.
+Then, where the calibrated runs carry conformal intervals (calibrate's calibration.intervals),
+their coverage per level and component, with issue 22's target (0.68 +- 0.05, 0.95 +- 0.03), and
+the excess kurtosis of z = e / s (calibration.csv, pooled over the steps; 0 for a Gaussian).
 """
+import csv
 import glob
 import json
 import os
@@ -34,7 +38,9 @@ def load(sweep):
             n = np.array(c["steps"], float)
             val = lambda k: np.nan_to_num(np.array([np.nan if v is None else v for v in c[k]], float)) * n
             runs.append((cfg["scenario"]["name"], c["model"], cfg["plant"]["seed"], ctrl, n,
-                         val("coverage_1sigma"), val("coverage_2sigma"), val("mean_nll")))
+                         val("coverage_1sigma"), val("coverage_2sigma"), val("mean_nll"),
+                         c.get("interval_levels"), [np.array(v, float) * n for v in c.get("interval_coverage", [])],
+                         os.path.join(d, ctrl, "calibration.csv")))
     if not runs:
         sys.exit(f"calibration_table.py: {sweep}: no finished runs")
     return runs
@@ -96,6 +102,69 @@ def main():
         ok3 = "-" if base is None or model == "epistemic" else ", ".join(
             "yes" if v < b else "no" for v, b in zip(p[2], base[0][2]))
         print(f"| {model} | {ok1} | {ok2} | {ok3} |")
+    intervals(runs, scenarios, rng)
+
+
+def kurtosis(paths):
+    z = {k: [] for k in ("z_x", "z_y", "z_theta")}
+    for p in paths:
+        with open(p, newline="") as f:
+            for row in csv.DictReader(f):
+                for k in z:
+                    v = float(row[k])
+                    if np.isfinite(v):
+                        z[k].append(v)
+    out = []
+    for k in ("z_x", "z_y", "z_theta"):
+        a = np.array(z[k])
+        m2 = ((a - a.mean()) ** 2).mean()
+        out.append(((a - a.mean()) ** 4).mean() / m2 ** 2 - 3 if len(a) > 1 and m2 > 0 else float("nan"))
+    return out
+
+
+def intervals(runs, scenarios, rng):
+    cal = [r for r in runs if r[1] == "calibrated" and r[8]]
+    if not cal:
+        return
+    levels = cal[0][8]
+    print("\nConformal intervals of the calibrated std (`uncertainty.csv`'s `lo_*`/`hi_*`: mean +- q s, q from "
+          "`calibrate`'s split conformal fit on the calibration runs, which share no seed and goal with these): "
+          "share of steps inside, [95 % bootstrap over runs]; excess kurtosis of z = e / s pooled over the steps.\n")
+    print("| scenario | controller | steps | " + " | ".join(f"inside at {a:g} (x, y, theta)" for a in levels) +
+          " | z excess kurtosis (x, y, theta) |")
+    print("|---|---|---|" + "---|" * len(levels) + "---|")
+    both = {}
+    for sc in scenarios + ["both"]:
+        for ctrl in CONTROLLERS:
+            rows = [r for r in cal if (sc == "both" or r[0] == sc) and r[3] == ctrl]
+            if not rows:
+                continue
+            n = np.array([r[4] for r in rows])
+            cells = []
+            for l in range(len(levels)):
+                s = np.array([r[9][l] for r in rows])
+                point = s.sum(0) / n.sum(0)
+                idx = rng.integers(0, len(rows), size=(2000, len(rows)))
+                boot = np.array([s[i].sum(0) / n[i].sum(0) for i in idx])
+                lo, hi = np.percentile(boot, 2.5, axis=0), np.percentile(boot, 97.5, axis=0)
+                cells.append(", ".join(f"{point[j]:.3f} [{lo[j]:.3f}, {hi[j]:.3f}]" for j in range(3)))
+                if sc == "both":
+                    both[(ctrl, l)] = point
+            k = kurtosis([r[10] for r in rows])
+            name = {"dropout_mpc": "Dropout MPC", "neural_mpc": "neural MPC"}[ctrl]
+            print(f"| {sc} | {name} | {int(n.sum(0)[0])} | " + " | ".join(cells) + " | " +
+                  ", ".join(f"{v:.2f}" for v in k) + " |")
+    tol = {0.68: 0.05, 0.95: 0.03}
+    print("\nIssue 22's target for the intervals, over both scenarios (0.68 +- 0.05, 0.95 +- 0.03 per component):\n")
+    print("| controller | " + " | ".join(f"{a:g} (x, y, theta)" for a in levels if a in tol) + " |")
+    print("|---|" + "---|" * sum(a in tol for a in levels))
+    for ctrl in CONTROLLERS:
+        cells = []
+        for l, a in enumerate(levels):
+            if a in tol and (ctrl, l) in both:
+                cells.append(", ".join("yes" if abs(v - a) <= tol[a] + 1e-12 else "no" for v in both[(ctrl, l)]))
+        name = {"dropout_mpc": "Dropout MPC", "neural_mpc": "neural MPC"}[ctrl]
+        print(f"| {name} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -6,7 +6,8 @@
 "Near the wrap": a goal with a final heading, or a start with a heading, within 0.3 rad of +-pi.
 Unconverged: a member solve (not the full network's) whose status is not "ok" (solves.csv).
 Step: the Dropout MPC step time median of each run (metrics.json), then the median over runs.
-Intervals: 95 % Wilson (scripts/stats.py).
+Intervals: 95 % Wilson (scripts/stats.py); the ratio of unconverged shares, an exact conditional
+(Clopper-Pearson) interval.
 """
 import argparse
 import csv
@@ -27,6 +28,20 @@ MODELS = ["raw_theta", "sincos", "body"]
 def near_wrap(cfg):
     return any(abs(abs(math.remainder(h, 2 * math.pi)) - math.pi) <= 0.3
                for h in (cfg["scenario"]["goal"][2], cfg["scenario"]["start"][2]))
+
+
+def rate_ratio_interval(k1, n1, k2, n2, level=0.95):
+    """Exact 95 % interval of the ratio of two rare-event rates k1/n1 : k2/n2, conditional on
+    k1 + k2 (Clopper-Pearson on k1 of k1 + k2, turned into a ratio)."""
+    from scipy.stats import beta
+    k = k1 + k2
+    if k == 0:
+        return float("nan"), float("nan")
+    a = (1 - level) / 2
+    plo = beta.ppf(a, k1, k - k1 + 1) if k1 > 0 else 0.0
+    phi = beta.ppf(1 - a, k1 + 1, k - k1) if k1 < k else 1.0
+    f = n2 / n1
+    return (plo / (1 - plo) * f, phi / (1 - phi) * f if phi < 1 else float("inf"))
 
 
 def median(v):
@@ -95,7 +110,9 @@ def main():
         if a_ and b_:
             sa, sb = a_["unconverged"] / max(1, a_["solves"]), b_["unconverged"] / max(1, b_["solves"])
             ratio = sa / sb if sb > 0 else float("inf")
-            print(f"- {m}: unconverged share near the wrap / elsewhere = {ratio:.2f} (target <= 2); Dropout step "
+            lo, hi = rate_ratio_interval(a_["unconverged"], a_["solves"], b_["unconverged"], b_["solves"])
+            print(f"- {m}: unconverged share near the wrap / elsewhere = {ratio:.2f} [{lo:.2f}, {hi:.2f}] (target <= 2); "
+                  f"Dropout step "
                   f"median near the wrap / elsewhere = "
                   f"{median(a_['step']['dropout_mpc']) / median(b_['step']['dropout_mpc']):.2f} (target <= 1.5)")
     summary = f"{a.out}/targets/summary.csv"
@@ -103,6 +120,26 @@ def main():
         with open(summary, newline="") as f:
             rows = list(csv.DictReader(f))
         print(f"\n## The shipped model over the goal set (seeds {a.target_seeds}, with the oracle)\n")
+        agg = {}
+        for d in glob.glob(f"{a.out}/targets/*/*/"):
+            if not os.path.exists(d + "summary.json"):
+                continue
+            wrap = near_wrap(json.load(open(d + "config.json")))
+            g = agg.setdefault(wrap, {"solves": 0, "unconverged": 0, "step": []})
+            g["step"].append(json.load(open(f"{d}dropout_mpc/metrics.json"))["step_time_ms"]["median"])
+            with open(f"{d}dropout_mpc/solves.csv", newline="") as f:
+                for s_ in csv.DictReader(f):
+                    if s_["member"] != "nn":
+                        g["solves"] += 1
+                        g["unconverged"] += s_["status"] != "ok"
+        if True in agg and False in agg:
+            w, e = agg[True], agg[False]
+            lo, hi = rate_ratio_interval(w["unconverged"], w["solves"], e["unconverged"], e["solves"])
+            ratio = (w["unconverged"] / w["solves"]) / (e["unconverged"] / e["solves"]) if e["unconverged"] else float("inf")
+            print(f"Unconverged Dropout MPC member solves: near the wrap {w['unconverged']}/{w['solves']}, elsewhere "
+                  f"{e['unconverged']}/{e['solves']}; ratio {ratio:.2f} [{lo:.2f}, {hi:.2f}] (target <= 2). Dropout MPC "
+                  f"step median (median over runs) near the wrap {median(w['step']):.2f} ms, elsewhere "
+                  f"{median(e['step']):.2f} ms: ratio {median(w['step']) / median(e['step']):.2f} (target <= 1.5).\n")
         print("| controller | reached [95 % Wilson] | goals with a miss |")
         print("|---|---|---|")
         for c in ("neural_mpc", "dropout_mpc", "oracle_mpc"):

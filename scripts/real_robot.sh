@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Issue 13: from a real robot's log to a closed loop, reproducibly.
 #   scripts/real_robot.sh [warthog|husky]      (default warthog; SHIP=1 updates the shipped files)
-# 1. dataset: segments at gaps (2.5 x the median step) and outliers, difference quotients;
-# 2. train (configs/train_warthog.json: inputs theta, v, omega; split by time, the last 20 %);
+# 1. dataset: segments at gaps (2.5 x the median step) and outliers, difference quotients; the
+#    Warthog's 7 logging sessions labelled (a step longer than 150 s starts the next);
+# 2. train: Warthog configs/train_warthog.json (body-frame rates of (v, omega); the last session held
+#    out whole), Husky configs/train_husky.json (the same recipe; one session, so split by time);
 # 3. evaluate: held-out MSE against the zero model and the unicycle with slip, both fitted on the
 #    same training part;
 # 4. fit-plant: the unicycle with slip and its noise, fitted to the settled rows of the whole log;
@@ -14,8 +16,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 robot=${1:-warthog}
 case "$robot" in
-  warthog) log=data/robot_logs/warthog_grass.csv ;;
-  husky) log=data/robot_logs/husky_wetgrass.csv ;;
+  warthog) log=data/robot_logs/warthog_grass.csv; train_cfg=configs/train_warthog.json; sess=(--session-gap 150) ;;
+  husky) log=data/robot_logs/husky_wetgrass.csv; train_cfg=configs/train_husky.json; sess=() ;;
   *) echo "real_robot.sh: unknown robot '$robot' (warthog or husky)" >&2; exit 2 ;;
 esac
 scripts/setup.sh >/dev/null
@@ -25,8 +27,8 @@ py=/usr/bin/python3
 out=results/real_robot/$robot
 rm -rf "$out"
 mkdir -p "$out"
-$exe dataset --log "$log" --out "$out/dataset.csv" 2>&1 | tee "$out/dataset.txt"
-$exe train --data "$out/dataset.csv" --config configs/train_warthog.json --out "$out/mlp.json" 2>&1 | tail -1
+$exe dataset --log "$log" "${sess[@]}" --out "$out/dataset.csv" 2>&1 | tee "$out/dataset.txt"
+$exe train --data "$out/dataset.csv" --config "$train_cfg" --out "$out/mlp.json" 2>&1 | tail -1
 $exe evaluate --weights "$out/mlp.json" --data "$out/dataset.csv" --out "$out/evaluate.json" | tee "$out/evaluate.txt"
 $exe fit-plant --log "$log" --out "$out/plant.json" | tee "$out/fit_plant.txt"
 # The scenario configs with this robot's model and plant.

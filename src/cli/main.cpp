@@ -52,6 +52,8 @@ void add_segmentation_options(CLI::App* sub, dmpc::DatasetSettings& st) {
   sub->add_option("--max-turn", st.max_turn, "outlier bound on the implied turn rate [rad/s] (default: largest |omega| + 1)");
   sub->add_option("--max-spike", st.max_spike, "longest run of poses dropped as one spike (default 3)");
   sub->add_option("--min-examples", st.min_examples, "fewer usable examples is an error (default 50)");
+  sub->add_option("--session-gap", st.session_gap,
+                  "a longer step [s] starts a new logging session: writes a session column (default 0: none)");
 }
 
 void setup_dataset(CLI::App& app) {
@@ -244,6 +246,8 @@ void setup_calibrate(CLI::App& app) {
   sub->add_option("--runs", opt->runs, "calibration run directories for the scale (seeds and goals kept from evaluation)");
   sub->add_option("--controller", opt->controller, "whose steps fit the scale (default dropout_mpc)");
   sub->add_option("--min-rows", opt->min_rows, "fewest held-out rows / calibration steps accepted (default 200)");
+  sub->add_option("--levels", opt->levels, "conformal interval levels in (0, 1), increasing (default 0.68 0.95)")
+      ->expected(1, 9);
   sub->add_option("--set", opt->overrides, "override a config key (repeatable)");
   sub->add_option("--out", opt->out, "calibrated weights file (may be the input)")->required();
   sub->callback([opt] { std::cout << dmpc::run_calibrate(*opt) << "\n"; });

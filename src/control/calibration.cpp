@@ -6,15 +6,20 @@
 
 namespace dmpc {
 
-CalibrationStats calibration_stats(const std::vector<Eigen::Vector3d>& err, const std::vector<Eigen::Vector3d>& std) {
+CalibrationStats calibration_stats(const std::vector<Eigen::Vector3d>& err, const std::vector<Eigen::Vector3d>& std,
+                                   const std::vector<Eigen::Vector3d>& interval_q) {
   CalibrationStats c;
+  c.interval_coverage.assign(interval_q.size(), Eigen::Vector3d::Constant(NAN));
   for (int j = 0; j < 3; ++j) {
     double in1 = 0, in2 = 0, in3 = 0, nll = 0, sum = 0, sq = 0, ssum = 0;
+    std::vector<double> inq(interval_q.size(), 0.0), z;
     int n = 0;
     for (std::size_t i = 0; i < err.size() && i < std.size(); ++i) {
       const double e = err[i][j], s = std[i][j];
       if (!std::isfinite(e) || !std::isfinite(s) || !(s > 0.0)) continue;
       ++n;
+      z.push_back(e / s);
+      for (std::size_t l = 0; l < interval_q.size(); ++l) inq[l] += std::abs(e) <= interval_q[l][j] * s;
       in1 += std::abs(e) <= s;
       in2 += std::abs(e) <= 2 * s;
       in3 += std::abs(e) <= 3 * s;
@@ -32,8 +37,39 @@ CalibrationStats calibration_stats(const std::vector<Eigen::Vector3d>& err, cons
     c.bias[j] = sum / n;
     c.rmse[j] = std::sqrt(sq / n);
     c.mean_std[j] = ssum / n;
+    c.z_kurtosis[j] = excess_kurtosis(z);
+    for (std::size_t l = 0; l < interval_q.size(); ++l) c.interval_coverage[l][j] = inq[l] / n;
   }
   return c;
+}
+
+double conformal_quantile(std::vector<double> scores, double a) {
+  scores.erase(std::remove_if(scores.begin(), scores.end(), [](double s) { return !std::isfinite(s); }), scores.end());
+  const auto n = static_cast<long long>(scores.size());
+  const long long k = static_cast<long long>(std::ceil((static_cast<double>(n) + 1.0) * a - 1e-12));
+  if (n == 0 || k > n) return INFINITY;
+  if (k < 1) return 0.0;
+  std::nth_element(scores.begin(), scores.begin() + (k - 1), scores.end());
+  return scores[static_cast<std::size_t>(k - 1)];
+}
+
+double excess_kurtosis(const std::vector<double>& v) {
+  double sum = 0.0;
+  long long n = 0;
+  for (double x : v)
+    if (std::isfinite(x)) sum += x, ++n;
+  if (n < 2) return NAN;
+  const double mean = sum / static_cast<double>(n);
+  double m2 = 0.0, m4 = 0.0;
+  for (double x : v)
+    if (std::isfinite(x)) {
+      const double d2 = (x - mean) * (x - mean);
+      m2 += d2;
+      m4 += d2 * d2;
+    }
+  m2 /= static_cast<double>(n);
+  m4 /= static_cast<double>(n);
+  return m2 > 0.0 ? m4 / (m2 * m2) - 3.0 : NAN;
 }
 
 const char* uncertainty_model_name(UncertaintyModel m) {

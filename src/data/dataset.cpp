@@ -108,6 +108,12 @@ std::vector<Example> build_dataset(const std::vector<PoseSample>& log, const Dat
   }
   rep.segments = segments.size();
 
+  // Sessions: a step longer than session_gap starts the next one.
+  std::vector<int> session(log.size(), -1);
+  if (set.session_gap > 0) {
+    session[0] = 0;
+    for (std::size_t i = 1; i < log.size(); ++i) session[i] = session[i - 1] + (log[i].t - log[i - 1].t > set.session_gap);
+  }
   // 2. Targets within each segment.
   std::vector<Example> out;
   const int half = set.window / 2;
@@ -137,7 +143,7 @@ std::vector<Example> build_dataset(const std::vector<PoseSample>& log, const Dat
         ++rep.unsettled;
         continue;
       }
-      Example e{a.x, a.y, wrap_angle(a.theta), a.v, a.omega, 0, 0, 0};
+      Example e{a.x, a.y, wrap_angle(a.theta), a.v, a.omega, 0, 0, 0, session[seg[i]]};
       if (half == 1) {
         const double h = b.t - a.t;
         e.xdot = (b.x - a.x) / h;
@@ -191,8 +197,15 @@ std::vector<PoseSample> pose_log_from_table(const CsvTable& t) {
 }
 
 void write_dataset(const std::vector<Example>& data, const std::string& path) {
-  CsvWriter w(kDatasetColumns);
-  for (const auto& e : data) w.row({e.x, e.y, e.theta, e.v, e.omega, e.xdot, e.ydot, e.thetadot});
+  const bool sessions = std::any_of(data.begin(), data.end(), [](const Example& e) { return e.session >= 0; });
+  std::vector<std::string> cols = kDatasetColumns;
+  if (sessions) cols.push_back("session");
+  CsvWriter w(cols);
+  for (const auto& e : data) {
+    for (double v : {e.x, e.y, e.theta, e.v, e.omega, e.xdot, e.ydot, e.thetadot}) w.field(v);
+    if (sessions) w.field(static_cast<long long>(e.session));
+    w.end_row();
+  }
   write_file_atomic(path, w.text());
 }
 
@@ -204,7 +217,17 @@ std::vector<Example> dataset_from_table(const CsvTable& t) {
   for (int i = 0; i < 8; ++i) c[i] = t.column(kDatasetColumns[i]);
   std::vector<Example> out;
   out.reserve(t.rows.size());
-  for (const auto& r : t.rows) out.push_back(Example{r[c[0]], r[c[1]], r[c[2]], r[c[3]], r[c[4]], r[c[5]], r[c[6]], r[c[7]]});
+  const bool sessions = t.has_column("session");
+  const std::size_t cs = sessions ? t.column("session") : 0;
+  for (std::size_t i = 0; i < t.rows.size(); ++i) {
+    const auto& r = t.rows[i];
+    out.push_back(Example{r[c[0]], r[c[1]], r[c[2]], r[c[3]], r[c[4]], r[c[5]], r[c[6]], r[c[7]]});
+    if (sessions) {
+      if (!(r[cs] >= 0 && r[cs] == std::floor(r[cs]) && r[cs] < 1e9))
+        throw InputError(path + ":" + std::to_string(t.line_numbers[i]) + ": column 'session': expected an integer >= 0");
+      out.back().session = static_cast<int>(r[cs]);
+    }
+  }
   if (out.empty()) throw InputError(path + ": no examples (only a header)");
   return out;
 }

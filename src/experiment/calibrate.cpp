@@ -52,7 +52,9 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
   if (tr.contains("data_sha256") && tr["data_sha256"] == data_sha) {
     // The model's own training data: only its test split was not trained on.
     const json& tc = tr.at("config");
-    const Split split = model_holdout_split(tc, static_cast<Eigen::Index>(data.size()));
+    std::vector<int> sessions;
+    for (const auto& e : data) sessions.push_back(e.session);
+    const Split split = model_holdout_split(tc, static_cast<Eigen::Index>(data.size()), sessions);
     for (Eigen::Index i : split.test) rows.push_back(static_cast<std::size_t>(i));
     held_out = "the trainer's test split of the training data (" + tc.value("split", std::string("random")) +
                ", seed " + tc.at("seed").dump() + ", test_fraction " + tc.at("test_fraction").dump() + ")";
@@ -131,6 +133,7 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
 
 struct ScaleFit {
   Eigen::Vector3d scale;
+  std::vector<Eigen::Vector3d> interval_q;  ///< per level of opt.levels
   double period = 0.0;
   json record;
   std::string text;
@@ -200,6 +203,20 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
     throw InputError("calibrate: --runs: no usable steps (the reported spread is zero or not finite)");
   std::vector<Eigen::Vector3d> calibrated(pred.size());
   for (std::size_t i = 0; i < pred.size(); ++i) calibrated[i] = fit.scale.cwiseProduct(pred[i]);
+  // Split-conformal multiples of the calibrated std, per component and level.
+  std::array<std::vector<double>, 3> score;
+  for (std::size_t i = 0; i < err.size(); ++i)
+    for (int j = 0; j < 3; ++j)
+      if (calibrated[i][j] > 0.0) score[j].push_back(std::abs(err[i][j]) / calibrated[i][j]);
+  for (double a : opt.levels) {
+    Eigen::Vector3d q;
+    for (int j = 0; j < 3; ++j) q[j] = conformal_quantile(score[j], a);
+    if (!q.allFinite())
+      throw InputError("calibrate: --levels " + format_double(a) + ": " + std::to_string(score[0].size()) +
+                       " calibration steps are too few for a conformal interval at this level");
+    fit.interval_q.push_back(q);
+  }
+  const CalibrationStats in_sample = calibration_stats(err, calibrated, fit.interval_q);
   json goal_list = json::array();
   for (const auto& g : goals) goal_list.push_back(json::parse(g));
   fit.record = {{"controller", opt.controller},
@@ -215,7 +232,11 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
     << "  scale (x, y, theta) = " << fmt3(fit.scale, 4) << "\n"
     << "  calibration runs, epistemic:  " << coverage_text(err, epi) << "\n"
     << "  calibration runs, predictive: " << coverage_text(err, pred) << "\n"
-    << "  calibration runs, calibrated: " << coverage_text(err, calibrated) << " (in-sample)\n";
+    << "  calibration runs, calibrated: " << coverage_text(err, calibrated) << " (in-sample)\n"
+    << "  z = e / s kurtosis (excess, x, y, theta) = " << fmt3(in_sample.z_kurtosis, 3) << "\n";
+  for (std::size_t l = 0; l < opt.levels.size(); ++l)
+    o << "  conformal interval " << opt.levels[l] << ": mean +- " << fmt3(fit.interval_q[l], 4)
+      << " x calibrated std (in-sample coverage " << fmt3(in_sample.interval_coverage[l], 3) << ")\n";
   fit.text = o.str();
   return fit;
 }
@@ -251,11 +272,18 @@ std::string run_calibrate(const CalibrateOptions& opt) {
   cal.network_sha256 = network_sha256(mlp);
   cal.scale.resize(0);
   cal.scale_fit = json();
+  cal.interval_levels.clear();
+  cal.interval_q.clear();
+  for (std::size_t l = 0; l < opt.levels.size(); ++l)
+    if (!(opt.levels[l] > 0.0 && opt.levels[l] < 1.0) || (l > 0 && !(opt.levels[l] > opt.levels[l - 1])))
+      throw InputError("calibrate: --levels: expected increasing levels in (0, 1), got " + format_double(opt.levels[l]));
   if (!opt.runs.empty()) {
     const ScaleFit s = fit_scale(o, mlp, cal.residual);
     cal.scale = s.scale;
     cal.scale_period = s.period;
     cal.scale_fit = s.record;
+    cal.interval_levels = o.levels;
+    cal.interval_q = s.interval_q;
     text += s.text;
   }
   mlp.calibration = cal;

@@ -123,7 +123,9 @@ std::string run_evaluate(const EvaluateOptions& opt) {
   if (!mlp.training.contains("data_sha256") || mlp.training["data_sha256"] != sha256_hex(text))
     throw InputError(opt.data + ": not the data " + opt.weights +
                      " was trained on (SHA-256 differs from training.data_sha256): evaluate reproduces its split");
-  const Split split = model_holdout_split(mlp.training.at("config"), static_cast<Eigen::Index>(data.size()));
+  std::vector<int> sessions;
+  for (const auto& e : data) sessions.push_back(e.session);
+  const Split split = model_holdout_split(mlp.training.at("config"), static_cast<Eigen::Index>(data.size()), sessions);
   std::vector<Example> train, test;
   for (Eigen::Index i : split.train) train.push_back(data[static_cast<std::size_t>(i)]);
   for (Eigen::Index i : split.test) test.push_back(data[static_cast<std::size_t>(i)]);
@@ -242,7 +244,9 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
         << std::flush;
   };
   const auto t0 = std::chrono::steady_clock::now();
-  TrainResult res = train_mlp(X, Y, to.inputs, map.output_names(), to, progress, augment);
+  std::vector<int> sessions;
+  for (const auto& e : data) sessions.push_back(e.session);
+  TrainResult res = train_mlp(X, Y, to.inputs, map.output_names(), to, progress, augment, sessions);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   res.mlp.training = {
       {"note", "trained by `dropout_mpc train`"},

@@ -62,7 +62,11 @@ UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& ml
                                                                    : UncertaintyModel::Predictive;
   u.residual = cal->residual;
   u.period = cfg.period;
-  if (u.model == UncertaintyModel::Calibrated) u.scale = cal->scale;
+  if (u.model == UncertaintyModel::Calibrated) {
+    u.scale = cal->scale;
+    u.interval_levels = cal->interval_levels;
+    u.interval_q = cal->interval_q;
+  }
   return u;
 }
 
@@ -113,11 +117,25 @@ bool scale_in_sample(const ExperimentConfig& cfg, const Mlp& mlp, const Uncertai
   return seed && goal;
 }
 
-json calibration_json(const CalibrationStats& cs) {
-  return {{"coverage_1sigma", vec_json(cs.coverage1)}, {"coverage_2sigma", vec_json(cs.coverage2)},
-          {"coverage_3sigma", vec_json(cs.coverage3)}, {"mean_nll", vec_json(cs.nll)},
-          {"bias", vec_json(cs.bias)}, {"rmse", vec_json(cs.rmse)}, {"mean_std", vec_json(cs.mean_std)},
-          {"steps", {cs.n[0], cs.n[1], cs.n[2]}}};
+json calibration_json(const CalibrationStats& cs, const std::vector<double>& levels = {}) {
+  json j = {{"coverage_1sigma", vec_json(cs.coverage1)}, {"coverage_2sigma", vec_json(cs.coverage2)},
+            {"coverage_3sigma", vec_json(cs.coverage3)}, {"mean_nll", vec_json(cs.nll)},
+            {"bias", vec_json(cs.bias)}, {"rmse", vec_json(cs.rmse)}, {"mean_std", vec_json(cs.mean_std)},
+            {"z_excess_kurtosis", vec_json(cs.z_kurtosis)}, {"steps", {cs.n[0], cs.n[1], cs.n[2]}}};
+  if (!levels.empty()) {
+    j["interval_levels"] = levels;
+    json cov = json::array();
+    for (const auto& c : cs.interval_coverage) cov.push_back(vec_json(c));
+    j["interval_coverage"] = cov;
+  }
+  return j;
+}
+
+/// "68" for 0.68, "99.5" for 0.995: a level's tag in uncertainty.csv's interval columns.
+std::string level_tag(double a) {
+  std::ostringstream o;
+  o << std::setprecision(6) << std::round(a * 1e4) / 1e2;
+  return o.str();
 }
 
 
@@ -131,8 +149,14 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   CsvWriter traj({"step", "t", "x", "y", "theta"});
   CsvWriter inputs({"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"});
   CsvWriter members({"step", "t", "member", "cost", "weight", "v", "omega", "status"});
-  CsvWriter unc({"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta", "epistemic_std_x",
-                 "epistemic_std_y", "epistemic_std_theta"});
+  // With a calibrated std whose file has conformal multiples q: lo_<level>_<c>, hi_<level>_<c> =
+  // mean -+ q std per level and component (the heading's interval is not wrapped).
+  std::vector<std::string> unc_cols = {"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta",
+                                       "epistemic_std_x", "epistemic_std_y", "epistemic_std_theta"};
+  for (double a : ureport.interval_levels)
+    for (const char* c : {"x", "y", "theta"})
+      for (const char* side : {"lo_", "hi_"}) unc_cols.push_back(side + level_tag(a) + "_" + c);
+  CsvWriter unc(unc_cols);
   CsvWriter calib({"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"});
   std::vector<Vec3> pred_err, epi_std;  // realized next state against the predicted mean; members' spread
   std::vector<Vec3> step_pose_input;    // (theta, v, omega) of each step, for the residual term
@@ -217,8 +241,12 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
       }
     }
     const Vec3 sd = reported_std(ureport, out.std, x[2], out.u[0], out.u[1]);
-    unc.row({static_cast<double>(step), t, out.mean[0], out.mean[1], out.mean[2], sd[0], sd[1], sd[2], out.std[0],
-             out.std[1], out.std[2]});
+    unc.field(static_cast<double>(step)).field(t);
+    for (double v : {out.mean[0], out.mean[1], out.mean[2], sd[0], sd[1], sd[2], out.std[0], out.std[1], out.std[2]})
+      unc.field(v);
+    for (const Vec3& q : ureport.interval_q)
+      for (int j = 0; j < 3; ++j) unc.field(out.mean[j] - q[j] * sd[j]).field(out.mean[j] + q[j] * sd[j]);
+    unc.end_row();
     if (sd.allFinite()) {
       std_sum += sd;
       std_max = std_max.cwiseMax(sd);
@@ -296,7 +324,10 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
       const Vec3& q = step_pose_input[i];
       sd[i] = reported_std(u, epi_std[i], q[0], q[1], q[2]);
     }
-    by_model[uncertainty_model_name(um)] = calibration_json(calibration_stats(pred_err, sd));
+    const bool iv = um == UncertaintyModel::Calibrated;  // the intervals are the calibrated std's
+    by_model[uncertainty_model_name(um)] =
+        calibration_json(calibration_stats(pred_err, sd, iv ? ureport.interval_q : std::vector<Vec3>{}),
+                         iv ? ureport.interval_levels : std::vector<double>{});
   }
   m["calibration"] = by_model[uncertainty_model_name(ureport.model)];
   m["calibration"]["model"] = uncertainty_model_name(ureport.model);

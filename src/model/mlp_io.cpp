@@ -65,7 +65,7 @@ std::vector<std::string> names_of(const Ctx& c, const json& v, const std::string
 UncertaintyCalibration calibration_from_json(const Ctx& c, const json& j, const Mlp& m) {
   if (!j.is_object()) c.fail("calibration", "expected an object");
   static const std::set<std::string> known = {"network_sha256", "inputs", "outputs", "residual", "residual_fit",
-                                              "scale", "scale_period", "scale_fit"};
+                                              "scale", "scale_period", "scale_fit", "intervals"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!known.count(it.key())) c.fail("calibration." + it.key(), "unknown key");
   UncertaintyCalibration cal;
@@ -105,6 +105,28 @@ UncertaintyCalibration calibration_from_json(const Ctx& c, const json& j, const 
     cal.scale_fit = j.value("scale_fit", json::object());
   } else if (j.contains("scale_period")) {
     c.fail("calibration.scale_period", "given without calibration.scale");
+  }
+  if (j.contains("intervals")) {
+    if (!cal.has_scale()) c.fail("calibration.intervals", "given without calibration.scale");
+    const json& iv = j["intervals"];
+    if (!iv.is_object()) c.fail("calibration.intervals", "expected an object with levels and q");
+    for (auto it = iv.begin(); it != iv.end(); ++it)
+      if (it.key() != "levels" && it.key() != "q" && it.key() != "method")
+        c.fail("calibration.intervals." + it.key(), "unknown key");
+    const Eigen::VectorXd levels =
+        vector_of(c, require(c, iv, "levels", "calibration.intervals."), "calibration.intervals.levels", -1);
+    const json& q = require(c, iv, "q", "calibration.intervals.");
+    if (!q.is_array() || q.size() != static_cast<std::size_t>(levels.size()))
+      c.fail("calibration.intervals.q", "expected one row of 3 numbers per level (" + std::to_string(levels.size()) + ")");
+    for (Eigen::Index l = 0; l < levels.size(); ++l) {
+      const std::string f = "calibration.intervals.q[" + std::to_string(l) + "]";
+      if (!(levels[l] > 0.0 && levels[l] < 1.0)) c.fail("calibration.intervals.levels", "expected levels in (0, 1)");
+      if (l > 0 && !(levels[l] > levels[l - 1])) c.fail("calibration.intervals.levels", "expected increasing levels");
+      const Eigen::VectorXd ql = vector_of(c, q[static_cast<std::size_t>(l)], f, 3);
+      if (!(ql.array() > 0.0).all()) c.fail(f, "expected positive multiples of the std");
+      cal.interval_levels.push_back(levels[l]);
+      cal.interval_q.emplace_back(ql);
+    }
   }
   return cal;
 }
@@ -248,6 +270,14 @@ json mlp_to_json(const Mlp& m) {
       cj["scale"] = vec(c.scale);
       cj["scale_period"] = c.scale_period;
       cj["scale_fit"] = c.scale_fit;
+    }
+    if (c.has_intervals()) {
+      json q = json::array();
+      for (const auto& ql : c.interval_q) q.push_back(std::vector<double>(ql.data(), ql.data() + 3));
+      cj["intervals"] = {{"method", "split conformal: q = the ceil((n+1) a)-th smallest |e| / s over the n "
+                                    "calibration steps, per component (s the calibrated std, heading error wrapped)"},
+                         {"levels", c.interval_levels},
+                         {"q", q}};
     }
     j["calibration"] = cj;
   }

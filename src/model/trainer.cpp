@@ -24,6 +24,7 @@ const json& train_defaults() {
     "epochs": 600,
     "test_fraction": 0.2,
     "split": "random",
+    "test_sessions": null,
     "inputs": ["x", "y", "theta", "v", "omega"],
     "frame": "world",
     "rotations": 0,
@@ -55,7 +56,14 @@ TrainOptions train_options_from_json(const json& config, const std::string& orig
   o.batch_size = static_cast<int>(r.integer("batch_size", 1, 1 << 24));
   o.epochs = static_cast<int>(r.integer("epochs", 1, 1000000));
   o.test_fraction = r.number_in("test_fraction", 0.0, 1.0, true, true);
-  o.split = r.choice("split", {"random", "time"}) == "time" ? TrainOptions::SplitKind::Time : TrainOptions::SplitKind::Random;
+  const std::string split = r.choice("split", {"random", "time", "session"});
+  o.split = split == "time"      ? TrainOptions::SplitKind::Time
+            : split == "session" ? TrainOptions::SplitKind::Session
+                                 : TrainOptions::SplitKind::Random;
+  if (!r.at("test_sessions").is_null()) {
+    if (o.split != TrainOptions::SplitKind::Session) r.fail("test_sessions", "only with split: \"session\"");
+    for (long long s : r.integer_list("test_sessions", 0)) o.test_sessions.push_back(static_cast<int>(s));
+  }
   o.rotations = static_cast<int>(r.integer("rotations", 0, 1000));
   o.subsample = r.number_in("subsample", 0.0, 1.0, true, false);
   const json& in = r.at("inputs");
@@ -126,20 +134,42 @@ Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed, Tr
   return holdout_split(rng, n, test_fraction, kind);
 }
 
-Split model_holdout_split(const json& tc, Eigen::Index n) {
-  const auto kind = tc.value("split", std::string("random")) == "time" ? TrainOptions::SplitKind::Time
-                                                                       : TrainOptions::SplitKind::Random;
-  return holdout_split(n, tc.at("test_fraction").get<double>(), tc.at("seed").get<std::uint64_t>(), kind);
+Split session_split(const std::vector<int>& sessions, const std::vector<int>& test) {
+  if (sessions.empty() || *std::min_element(sessions.begin(), sessions.end()) < 0)
+    throw InputError("training data: split \"session\" needs a session per row (`dataset --session-gap`)");
+  std::vector<int> held = test;
+  if (held.empty()) held.push_back(*std::max_element(sessions.begin(), sessions.end()));
+  Split s;
+  for (std::size_t i = 0; i < sessions.size(); ++i)
+    (std::find(held.begin(), held.end(), sessions[i]) != held.end() ? s.test : s.train).push_back(static_cast<Eigen::Index>(i));
+  if (s.train.empty() || s.test.empty())
+    throw InputError("training data: the session split leaves " + std::string(s.train.empty() ? "no training" : "no test") +
+                     " rows (test_sessions)");
+  return s;
+}
+
+Split model_holdout_split(const json& tc, Eigen::Index n, const std::vector<int>& sessions) {
+  const std::string kind = tc.value("split", std::string("random"));
+  if (kind == "session") {
+    std::vector<int> test;
+    if (tc.contains("test_sessions") && tc["test_sessions"].is_array())
+      for (const auto& v : tc["test_sessions"]) test.push_back(v.get<int>());
+    return session_split(sessions, test);
+  }
+  return holdout_split(n, tc.at("test_fraction").get<double>(), tc.at("seed").get<std::uint64_t>(),
+                       kind == "time" ? TrainOptions::SplitKind::Time : TrainOptions::SplitKind::Random);
 }
 
 TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,
                       const std::vector<std::string>& output_names, const TrainOptions& opt,
-                      const std::function<void(const EpochReport&)>& progress, const Augment& augment) {
+                      const std::function<void(const EpochReport&)>& progress, const Augment& augment,
+                      const std::vector<int>& sessions) {
   const Eigen::Index n = X.rows(), n_in = X.cols(), n_out = Y.cols();
   if (n < 2) throw InputError("training data: need at least 2 examples, got " + std::to_string(n));
   Rng rng(opt.seed, static_cast<std::uint64_t>(Stream::Training));
   // The split draws from rng first; the initialisation and batches continue the same stream.
-  const Split split = holdout_split(rng, n, opt.test_fraction, opt.split);
+  const Split split = opt.split == TrainOptions::SplitKind::Session ? session_split(sessions, opt.test_sessions)
+                                                                   : holdout_split(rng, n, opt.test_fraction, opt.split);
   const Eigen::Index n_train = static_cast<Eigen::Index>(split.train.size());
   const Eigen::Index n_test = static_cast<Eigen::Index>(split.test.size());
   Eigen::MatrixXd Xtr(n_train, n_in), Ytr(n_train, n_out), Xte(n_test, n_in), Yte(n_test, n_out);

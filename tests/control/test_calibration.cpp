@@ -147,3 +147,74 @@ TEST(Uncertainty, ScaleIsTheRmsZ) {
 
 }  // namespace
 }  // namespace dmpc
+
+namespace dmpc {
+namespace {
+
+TEST(Conformal, TheQuantileIsTheCeilNPlusOneAThSmallestScore) {
+  std::vector<double> s;
+  for (int i = 9; i >= 1; --i) s.push_back(i);  // 9 .. 1, unsorted on purpose
+  EXPECT_EQ(conformal_quantile(s, 0.5), 5.0);   // ceil(10 * 0.5) = 5
+  EXPECT_EQ(conformal_quantile(s, 0.9), 9.0);   // ceil(10 * 0.9) = 9
+  EXPECT_TRUE(std::isinf(conformal_quantile(s, 0.95)));  // ceil(9.5) = 10 > 9: too few scores
+  s.push_back(NAN);  // non-finite scores are skipped
+  EXPECT_EQ(conformal_quantile(s, 0.5), 5.0);
+  std::vector<double> h(99);
+  std::iota(h.begin(), h.end(), 1.0);
+  EXPECT_EQ(conformal_quantile(h, 0.95), 95.0);  // (99 + 1) 0.95 = 95 despite 0.95's rounding
+  // Negative control: with 10 scores the plain empirical median (the ceil(n a) = 5th) is 5; the
+  // conformal one is the ceil(11 / 2) = 6th.
+  std::vector<double> ten(10);
+  std::iota(ten.begin(), ten.end(), 1.0);
+  EXPECT_EQ(conformal_quantile(ten, 0.5), 6.0);
+}
+
+TEST(Conformal, CoversNewExchangeableStepsAtTheLevelWhateverTheShape) {
+  // Heavy-tailed errors (Laplace) with a wrong std: the Gaussian 1 and 2 std shares miss 0.68 and
+  // 0.95, the conformal multiples fitted on 300 calibration steps cover new steps at the level,
+  // averaged over 400 seeded repetitions: within [a, a + 1/(n+1)] up to the simulation's spread.
+  Rng rng(7);
+  const int n = 300, reps = 400, m = 200;
+  for (double a : {0.68, 0.95}) {
+    double covered = 0.0, gauss = 0.0;
+    for (int r = 0; r < reps; ++r) {
+      auto draw = [&] {
+        const double u = rng.uniform() - 0.5;
+        return -std::copysign(std::log(1.0 - 2.0 * std::abs(u)), u) * 0.7;  // Laplace, scale 0.7
+      };
+      std::vector<double> scores(n);
+      for (double& s : scores) s = std::abs(draw());  // |e| / s with s = 1
+      const double q = conformal_quantile(scores, a);
+      for (int k = 0; k < m; ++k) {
+        const double e = std::abs(draw());
+        covered += e <= q;
+        gauss += e <= (a < 0.9 ? 1.0 : 2.0);
+      }
+    }
+    covered /= reps * m;
+    gauss /= reps * m;
+    EXPECT_GE(covered, a - 0.005) << a;
+    EXPECT_LE(covered, a + 1.0 / (n + 1) + 0.005) << a;
+    EXPECT_GT(std::abs(gauss - (a < 0.9 ? 0.683 : 0.954)), 0.008) << "the Gaussian reading is off for Laplace errors";
+  }
+}
+
+TEST(Conformal, ExcessKurtosisAndIntervalCoverageByHand) {
+  EXPECT_NEAR(excess_kurtosis({-1.0, 1.0, -1.0, 1.0}), -2.0, 1e-15);  // two points: m4 / m2^2 = 1
+  EXPECT_TRUE(std::isnan(excess_kurtosis({3.0})));
+  Rng rng(3);
+  std::vector<double> g(200000);
+  for (double& v : g) v = rng.normal();
+  EXPECT_NEAR(excess_kurtosis(g), 0.0, 0.05);
+  // calibration_stats: the share of |e| <= q s per level and component, and z's kurtosis.
+  const std::vector<Eigen::Vector3d> err = {{0.5, 1.0, 0.0}, {1.5, -1.0, 0.2}, {-3.0, 0.5, 0.1}, {0.1, 0.0, -0.3}};
+  const std::vector<Eigen::Vector3d> sd(4, Eigen::Vector3d(1.0, 1.0, 0.1));
+  const CalibrationStats c = calibration_stats(err, sd, {Eigen::Vector3d(1.0, 0.9, 2.0), Eigen::Vector3d(2.0, 2.0, 2.5)});
+  ASSERT_EQ(c.interval_coverage.size(), 2u);
+  EXPECT_EQ(c.interval_coverage[0], Eigen::Vector3d(0.5, 0.5, 0.75));
+  EXPECT_EQ(c.interval_coverage[1], Eigen::Vector3d(0.75, 1.0, 0.75));  // |-0.3| > 2.5 x 0.1
+  EXPECT_TRUE(std::isfinite(c.z_kurtosis[0]));
+}
+
+}  // namespace
+}  // namespace dmpc

@@ -2,6 +2,8 @@
 // what a run then reports, and the refusals.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -129,10 +131,65 @@ TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupporte
   }
   for (int j = 0; j < 3; ++j)
     EXPECT_NEAR(w2["calibration"]["scale"][j].get<double>(), std::sqrt(sum[j] / n), 1e-12) << j;
+  // The conformal multiples: at each default level and component, q is the ceil((n+1) a)-th
+  // smallest |e| / (scale s_pred) of the same steps, recomputed here.
+  {
+    std::vector<std::vector<double>> score(3);
+    for (const char* run : {"/c100", "/c101"}) {
+      const std::string d = dir + run + "/dropout_mpc";
+      const auto unc = test::read_text_csv(d + "/uncertainty.csv"), cal = test::read_text_csv(d + "/calibration.csv");
+      const auto traj = test::read_text_csv(d + "/trajectory.csv"), inp = test::read_text_csv(d + "/inputs.csv");
+      for (std::size_t s = 0; s < cal.rows.size(); ++s) {
+        const double th = std::stod(traj.rows[s][4]), v = std::stod(inp.rows[s][2]), w = std::stod(inp.rows[s][3]);
+        double q[3];
+        for (int j = 0; j < 3; ++j)
+          q[j] = res["a"][j].get<double>() + res["b_v2"][j].get<double>() * v * v + res["c_omega2"][j].get<double>() * w * w;
+        const double c = std::cos(th), sn = std::sin(th);
+        const double rv[3] = {c * c * q[0] + sn * sn * q[1], sn * sn * q[0] + c * c * q[1], q[2]};
+        for (int j = 0; j < 3; ++j) {
+          const double e = std::stod(cal.rows[s][2 + j]), epi = std::stod(unc.rows[s][8 + j]);
+          score[j].push_back(std::abs(e) / (w2["calibration"]["scale"][j].get<double>() * std::sqrt(epi * epi + 0.01 * rv[j])));
+        }
+      }
+    }
+    const json& iv = w2["calibration"]["intervals"];
+    ASSERT_EQ(iv["levels"], json({0.68, 0.95}));
+    for (int l = 0; l < 2; ++l)
+      for (int j = 0; j < 3; ++j) {
+        std::vector<double> sc = score[j];
+        std::sort(sc.begin(), sc.end());
+        const double a = iv["levels"][l].get<double>();
+        const auto k = static_cast<std::size_t>(std::ceil((sc.size() + 1) * a - 1e-12));
+        ASSERT_LE(k, sc.size());
+        EXPECT_NEAR(iv["q"][l][j].get<double>(), sc[k - 1], 1e-9 * sc[k - 1]) << l << " " << j;
+      }
+  }
 
   r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --out " + dir + "/r2" + short_run);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(run_model(dir + "/r2"), "calibrated");
+  {
+    // A calibrated run writes the intervals: mean -+ q std per level and component.
+    const auto unc = test::read_text_csv(dir + "/r2/dropout_mpc/uncertainty.csv");
+    const json& iv = w2["calibration"]["intervals"];
+    ASSERT_GE(unc.rows.size(), 3u);
+    const char* comp[3] = {"x", "y", "theta"};
+    for (const auto& row : unc.rows)
+      for (int l = 0; l < 2; ++l)
+        for (int j = 0; j < 3; ++j) {
+          const std::string tag = l == 0 ? "68" : "95";
+          const double mean = std::stod(row[unc.col(std::string("mean_") + comp[j])]);
+          const double sd = std::stod(row[unc.col(std::string("std_") + comp[j])]);
+          const double q = iv["q"][l][j].get<double>();
+          EXPECT_DOUBLE_EQ(std::stod(row[unc.col("lo_" + tag + "_" + comp[j])]), mean - q * sd);
+          EXPECT_DOUBLE_EQ(std::stod(row[unc.col("hi_" + tag + "_" + comp[j])]), mean + q * sd);
+        }
+    const json m2 = json::parse(test::slurp(dir + "/r2/dropout_mpc/metrics.json"))["calibration"];
+    EXPECT_EQ(m2["interval_levels"], json({0.68, 0.95}));
+    EXPECT_EQ(m2["interval_coverage"].size(), 2u);
+    // A predictive run has no intervals.
+    EXPECT_EQ(test::read_text_csv(dir + "/r1/dropout_mpc/uncertainty.csv").header.size(), 11u);
+  }
   // Seed 0 and goal (1, 0, 0) were not among the calibration runs' seeds; seed 100 was, with that goal.
   EXPECT_EQ(json::parse(test::slurp(dir + "/r2/dropout_mpc/metrics.json"))["calibration"]["scale_in_sample"], false);
   r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --seed 100 --out " + dir +
@@ -203,6 +260,10 @@ TEST(ShippedModel, ItsCalibrationIsReproducedByTheDocumentedCommands) {
   };
   for (const char* k : {"a", "b_v2", "c_omega2"}) near(got["residual"][k], shipped["residual"][k], k);
   near(got["scale"], shipped["scale"], "scale");
+  ASSERT_TRUE(shipped.contains("intervals"));
+  EXPECT_EQ(got["intervals"]["levels"], shipped["intervals"]["levels"]);
+  for (std::size_t l = 0; l < shipped["intervals"]["q"].size(); ++l)
+    near(got["intervals"]["q"][l], shipped["intervals"]["q"][l], "intervals.q");
 }
 
 struct Bad {
@@ -239,6 +300,8 @@ TEST(Calibrate, BadInputGetsOneLineAndExit2) {
        "not a complete run directory"},
       {"MissingDataFile", "calibrate --config configs/calibration.json --weights W0 --data DIR/none.csv --out DIR/o.json",
        "none.csv"},
+      {"BadLevels", "calibrate --config configs/calibration.json --weights W0 --data DATA --levels 0.5 1.5 --out DIR/o.json",
+       "--levels: expected increasing levels in (0, 1), got 1.5"},
       {"OneMember", "calibrate --config configs/calibration.json --weights W0 --data DATA --set ensemble.M=1 --out DIR/o.json",
        "ensemble.M: calibrate needs at least 2 members"},
       {"PredictiveWithoutCalibration",

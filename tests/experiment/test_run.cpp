@@ -18,8 +18,11 @@ const std::map<std::string, std::vector<std::string>> kHeaders = {
     {"trajectory.csv", {"step", "t", "x", "y", "theta"}},
     {"inputs.csv", {"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"}},
     {"members.csv", {"step", "t", "member", "cost", "weight", "v", "omega", "status"}},
+    // The shipped model's calibration has the conformal intervals at 0.68 and 0.95 (issue 22).
     {"uncertainty.csv", {"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta", "epistemic_std_x",
-                         "epistemic_std_y", "epistemic_std_theta"}},
+                         "epistemic_std_y", "epistemic_std_theta", "lo_68_x", "hi_68_x", "lo_68_y", "hi_68_y",
+                         "lo_68_theta", "hi_68_theta", "lo_95_x", "hi_95_x", "lo_95_y", "hi_95_y", "lo_95_theta",
+                         "hi_95_theta"}},
     {"calibration.csv", {"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"}},
 };
 

@@ -31,6 +31,8 @@ json calibrated() {
   c.scale = Eigen::Vector3d(1.0, 0.8, 0.6);
   c.scale_period = 0.1;
   c.scale_fit = {{"seeds", {100, 101}}};
+  c.interval_levels = {0.68, 0.95};
+  c.interval_q = {Eigen::Vector3d(1.1, 0.9, 1.0), Eigen::Vector3d(2.2, 1.8, 2.5)};
   m.calibration = c;
   return mlp_to_json(m);
 }
@@ -87,15 +89,21 @@ TEST(MlpIo, CalibrationRoundTripsAndAFileWithoutOneStillLoads) {
   EXPECT_EQ(m.calibration->scale, Eigen::Vector3d(1.0, 0.8, 0.6));
   EXPECT_EQ(m.calibration->scale_period, 0.1);
   EXPECT_EQ(m.calibration->scale_fit["seeds"], json({100, 101}));
+  EXPECT_EQ(m.calibration->interval_levels, (std::vector<double>{0.68, 0.95}));
+  EXPECT_EQ(m.calibration->interval_q[1], Eigen::Vector3d(2.2, 1.8, 2.5));
   EXPECT_EQ(mlp_to_json(m).dump(), calibrated().dump());
   // The calibration is metadata: the network's hash is that of the uncalibrated file.
   EXPECT_EQ(network_sha256(m), network_sha256(old));
   // A residual without a scale is the predictive-only calibration.
   json j = calibrated();
-  for (const char* k : {"scale", "scale_period", "scale_fit"}) j["calibration"].erase(k);
+  for (const char* k : {"scale", "scale_period", "scale_fit", "intervals"}) j["calibration"].erase(k);
   const Mlp p = mlp_from_json(j, "w.json");
   ASSERT_TRUE(p.calibration.has_value());
   EXPECT_FALSE(p.calibration->has_scale());
+  // A calibration before the conformal intervals (issue 22) loads without them.
+  json k = calibrated();
+  k["calibration"].erase("intervals");
+  EXPECT_FALSE(mlp_from_json(k, "w.json").calibration->has_intervals());
 }
 
 struct BadCase {
@@ -163,7 +171,25 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"CalibrationZeroScale", [](json& j) { j = calibrated(); j["calibration"]["scale"][2] = 0.0; },
                 "calibration.scale: expected positive numbers"},
         BadCase{"CalibrationUnknownKey", [](json& j) { j = calibrated(); j["calibration"]["tau"] = 1.0; },
-                "calibration.tau: unknown key"}),
+                "calibration.tau: unknown key"},
+        BadCase{"IntervalsWithoutScale",
+                [](json& j) {
+                  j = calibrated();
+                  for (const char* k : {"scale", "scale_period", "scale_fit"}) j["calibration"].erase(k);
+                },
+                "calibration.intervals: given without calibration.scale"},
+        BadCase{"IntervalLevelOutOfRange", [](json& j) { j = calibrated(); j["calibration"]["intervals"]["levels"][1] = 1.0; },
+                "calibration.intervals.levels: expected levels in (0, 1)"},
+        BadCase{"IntervalLevelsNotIncreasing",
+                [](json& j) { j = calibrated(); j["calibration"]["intervals"]["levels"] = {0.95, 0.68}; },
+                "calibration.intervals.levels: expected increasing levels"},
+        BadCase{"IntervalRowShort", [](json& j) { j = calibrated(); j["calibration"]["intervals"]["q"][0].erase(0); },
+                "calibration.intervals.q[0]: expected 3 numbers, got 2"},
+        BadCase{"IntervalRowsPerLevel", [](json& j) { j = calibrated(); j["calibration"]["intervals"]["q"].erase(0); },
+                "calibration.intervals.q: expected one row of 3 numbers per level (2)"},
+        BadCase{"IntervalNegativeMultiple",
+                [](json& j) { j = calibrated(); j["calibration"]["intervals"]["q"][1][2] = -1.0; },
+                "calibration.intervals.q[1]: expected positive multiples of the std"}),
     [](const ::testing::TestParamInfo<BadCase>& i) { return std::string(i.param.name); });
 
 TEST(MlpIo, MalformedJsonNamesFileAndLine) {

@@ -25,13 +25,26 @@ namespace dmpc {
 ///   coverage_k = share of |e| <= k s (k = 1, 2, 3),
 ///   nll = mean of 1/2 log(2 pi s^2) + e^2 / (2 s^2) (Gaussian negative log-likelihood),
 ///   bias = mean e, rmse = sqrt(mean e^2), mean_std = mean s, n = steps counted.
+///   z_kurtosis = excess kurtosis of z = e / s (0 for a Gaussian: the shape the std cannot fix);
+///   interval_coverage[l] = share of |e| <= q[l] s for the conformal multiples q (if given).
 struct CalibrationStats {
   Eigen::Vector3d coverage1 = Eigen::Vector3d::Constant(NAN), coverage2 = coverage1, coverage3 = coverage1;
   Eigen::Vector3d nll = coverage1, bias = coverage1, rmse = coverage1, mean_std = coverage1;
+  Eigen::Vector3d z_kurtosis = coverage1;
+  std::vector<Eigen::Vector3d> interval_coverage;
   Eigen::Vector3i n = Eigen::Vector3i::Zero();
 };
 
-CalibrationStats calibration_stats(const std::vector<Eigen::Vector3d>& err, const std::vector<Eigen::Vector3d>& std);
+CalibrationStats calibration_stats(const std::vector<Eigen::Vector3d>& err, const std::vector<Eigen::Vector3d>& std,
+                                   const std::vector<Eigen::Vector3d>& interval_q = {});
+
+/// Split-conformal multiple at level a of the scores (|e| / s of the calibration steps; non-finite
+/// ones are skipped): the ceil((n + 1) a)-th smallest of the n scores, which covers a new
+/// exchangeable step with probability >= a. +inf when ceil((n + 1) a) > n (too few steps).
+double conformal_quantile(std::vector<double> scores, double a);
+
+/// Excess kurtosis m4 / m2^2 - 3 of the finite values (moments about their mean); NaN for < 2.
+double excess_kurtosis(const std::vector<double>& v);
 
 enum class UncertaintyModel { Epistemic, Predictive, Calibrated };
 const char* uncertainty_model_name(UncertaintyModel m);
@@ -45,6 +58,10 @@ struct UncertaintyReport {
   ResidualModel residual;
   double period = 0.0;
   Eigen::Vector3d scale = Eigen::Vector3d::Ones();
+  /// Calibrated model only, when the file has them: the interval at level interval_levels[l] is
+  /// mean +- interval_q[l] std.
+  std::vector<double> interval_levels;
+  std::vector<Eigen::Vector3d> interval_q;
 };
 
 /// The reported std for the members' spread s_epi at heading theta under the input (v, omega).

@@ -20,6 +20,9 @@ struct PoseSample {
 /// One example: inputs (x, y, theta, v, omega) and targets (xdot, ydot, thetadot).
 struct Example {
   double x, y, theta, v, omega, xdot, ydot, thetadot;
+  /// The logging session (0, 1, ... in log order; `dataset --session-gap`), or -1: not known.
+  /// A dataset CSV carries it in an optional `session` column.
+  int session = -1;
 };
 
 inline const std::vector<std::string> kDatasetColumns = {"x", "y", "theta", "v", "omega", "xdot", "ydot", "thetadot"};
@@ -57,6 +60,8 @@ struct DatasetSettings {
   int max_spike = 3;   ///< longest run of poses dropped as one spike
   int window = 2;      ///< poses per target (even, >= 2)
   double settle = 0.0;  ///< [s] > 0: no example within this time after a command change (the robot's response to the step)
+  /// [s] > 0: a step longer than this starts a new logging session (Example::session); 0: none.
+  double session_gap = 0.0;
   std::size_t min_examples = 50;  ///< fewer is an error: too little for a model
 };
 
@@ -92,10 +97,11 @@ std::vector<Example> dataset_from_table(const CsvTable& t);
 /// The pose log of a parsed table (columns t,x,y,theta,v,omega), with read_pose_log's checks.
 std::vector<PoseSample> pose_log_from_table(const CsvTable& t);
 
-/// Writes examples as CSV with kDatasetColumns, numbers round-trip exact.
+/// Writes examples as CSV with kDatasetColumns (and `session` when the examples know theirs),
+/// numbers round-trip exact.
 void write_dataset(const std::vector<Example>& data, const std::string& path);
 
-/// Reads a dataset CSV (kDatasetColumns; others ignored).
+/// Reads a dataset CSV (kDatasetColumns, the optional `session`; others ignored).
 std::vector<Example> read_dataset(const std::string& path);
 
 }  // namespace dmpc

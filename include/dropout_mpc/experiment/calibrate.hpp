@@ -16,6 +16,13 @@
 /// kept apart from any evaluation), per component c_j = sqrt(mean e_j^2 / s_j^2) with the
 /// predictive s_j = sqrt(s_epi_j^2 + (T residual_std_j)^2) of each step and its realized error e_j
 /// (uncertainty.csv's epistemic_std_*, calibration.csv's err_*).
+///
+/// Intervals (with --runs, DESIGN.md §5 "Calibrated intervals"): on the same steps, per component
+/// and level a (--levels, default 0.68 and 0.95), the split-conformal multiple q_a = the
+/// ceil((n+1) a)-th smallest of |e_j| / (c_j s_j) over the n steps (conformal_quantile), so
+/// mean +- q_a c_j s_j covers a new exchangeable step with probability >= a whatever the errors'
+/// shape. Stored in the file's calibration.intervals; runs with uncertainty.model = calibrated
+/// write the intervals into uncertainty.csv.
 #include <cstddef>
 #include <iosfwd>
 #include <string>
@@ -32,6 +39,7 @@ struct CalibrateOptions {
   std::string controller = "dropout_mpc";
   std::string out;                     ///< the calibrated weights file (may be the input)
   std::size_t min_rows = 200;          ///< fewer held-out rows or calibration steps is an error
+  std::vector<double> levels = {0.68, 0.95};  ///< conformal interval levels, increasing, in (0, 1)
 };
 
 /// Fits, writes `out` and returns a summary of the fit (several lines).

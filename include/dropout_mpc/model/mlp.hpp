@@ -57,7 +57,13 @@ struct UncertaintyCalibration {
   Eigen::VectorXd scale;             ///< per state component; empty: no post-hoc recalibration
   double scale_period = 0.0;         ///< control period [s] of the runs the scale was fitted on
   nlohmann::json scale_fit;          ///< what the scale was fitted on
+  /// Split-conformal intervals (DESIGN.md §5 "Calibrated intervals"), fitted with the scale on the
+  /// same runs: at level interval_levels[l], component j's interval is mean +- interval_q[l][j] s,
+  /// s the calibrated std. Empty: no intervals (files before issue 22).
+  std::vector<double> interval_levels;
+  std::vector<Eigen::Vector3d> interval_q;
   bool has_scale() const { return scale.size() > 0; }
+  bool has_intervals() const { return !interval_levels.empty(); }
 };
 
 /// The network: architecture, weights and scaling. Plain data; see mlp_io.hpp for the file.

@@ -32,7 +32,10 @@ struct TrainOptions {
   double test_fraction = 0.2;
   /// random: a seeded permutation (rows of one log are neighbours, so this leaks between the
   /// splits); time: the last test_fraction of the rows in file order (a log's later part).
-  enum class SplitKind { Random, Time } split = SplitKind::Random;
+  /// session: the rows of the logging sessions test_sessions (default: the last one) are the test
+  /// split, whole (a dataset made with `dataset --session-gap`); the others train.
+  enum class SplitKind { Random, Time, Session } split = SplitKind::Random;
+  std::vector<int> test_sessions;  ///< session split: held-out sessions (empty: the last)
   /// The network's input features (model/kinematics_map.hpp) and its output frame.
   std::vector<std::string> inputs = {"x", "y", "theta", "v", "omega"};
   OutputFrame frame = OutputFrame::World;
@@ -71,8 +74,13 @@ struct Split {
 };
 Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed, TrainOptions::SplitKind kind);
 
-/// The split a weights file was trained with, from its training.config (older files: random).
-Split model_holdout_split(const nlohmann::json& training_config, Eigen::Index n);
+/// The session split: rows whose session is in `test` (empty: the largest session id) are the test
+/// split. Throws InputError when a row has no session or the split leaves a side empty.
+Split session_split(const std::vector<int>& sessions, const std::vector<int>& test);
+
+/// The split a weights file was trained with, from its training.config (older files: random);
+/// `sessions` (per row) for a session split.
+Split model_holdout_split(const nlohmann::json& training_config, Eigen::Index n, const std::vector<int>& sessions = {});
 
 /// Adds rows to the training split after it is drawn (train_idx: the split's rows of X, in the
 /// order of Xtr), drawing from the training stream; train's rotation augmentation.
@@ -83,7 +91,8 @@ using Augment = std::function<void(const std::vector<Eigen::Index>& train_idx, R
 /// `augment` (may be empty) extends the training split.
 TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,
                       const std::vector<std::string>& output_names, const TrainOptions& opt,
-                      const std::function<void(const EpochReport&)>& progress, const Augment& augment = {});
+                      const std::function<void(const EpochReport&)>& progress, const Augment& augment = {},
+                      const std::vector<int>& sessions = {});
 
 /// Per-output MSE of the full network on (X, Y), original units.
 Eigen::VectorXd evaluate_mse(const Mlp& mlp, const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y);
