@@ -6,7 +6,8 @@
 #      into data/jackal_mlp.json (only its optional "calibration" field changes);
 #   4. evaluation: both paper scenarios, seeds 0-19, every uncertainty.model (the closed loop does
 #      not depend on it, so the three runs of a seed differ only in std_*);
-#   5. tables (results/calibration/tables.md) and the reliability diagrams.
+#   5. tables (results/calibration/tables.md) and the reliability diagrams;
+#   6. the same tables on the calibration goals with fresh seeds (the conformal intervals' own case).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh >/dev/null
@@ -24,6 +25,15 @@ $exe calibrate --config configs/calibration.json --data data/jackal_sim.csv \
 $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-19 --jobs 2 \
   --grid uncertainty.model=epistemic,predictive,calibrated --out "$out/evaluation" >/dev/null
 /usr/bin/python3 scripts/calibration_table.py "$out/evaluation" | tee "$out/tables.md"
+# 6. The calibration runs' own goals with seeds 105-109, which no fit used: steps exchangeable with
+#    the calibration steps, the case the conformal guarantee covers (issue 22).
+$exe sweep --config configs/calibration_runs.json --seeds 105-109 --out "$out/exchangeable" >/dev/null
+{
+  echo
+  echo "## The calibration goals with fresh seeds (105-109): exchangeable with the calibration steps"
+  echo
+  /usr/bin/python3 scripts/calibration_table.py "$out/exchangeable"
+} | tee -a "$out/tables.md"
 for model in epistemic predictive calibrated; do
   /usr/bin/python3 scripts/plot_calibration.py --out "$out/reliability_$model.png" \
     --title "uncertainty.model = $model, seeds 0-19, both scenarios" \

@@ -24,12 +24,12 @@ for m in raw_theta:configs/zoo/raw_theta.json sincos:configs/train_sincos.json b
 done
 models="$out/models/raw_theta.json,$out/models/sincos.json,$out/models/body.json"
 $exe sweep --config configs/goal_set.json --seeds "${SEEDS:-0-4}" --jobs 2 --set scenario.max_time=15 \
-  --grid "model.weights=$models" --set mpc.solver.method=box_ddp --set mpc.blocking.length=1 \
+  --grid "model.weights=$models" --set mpc.solver.method=box_ddp \
   --set 'controllers=["neural_mpc","dropout_mpc"]' --out "$out/runs" > "$out/sweep.txt" 2>&1
 # Issue 22's success target: the shipped model over the goal set x seeds TARGET_SEEDS (default
 # 0-19), neural, Dropout and oracle MPC, the same settings.
 $exe sweep --config configs/goal_set.json --seeds "${TARGET_SEEDS:-0-19}" --jobs 2 --set scenario.max_time=15 \
-  --set mpc.solver.method=box_ddp --set mpc.blocking.length=1 \
+  --set mpc.solver.method=box_ddp \
   --set 'controllers=["neural_mpc","dropout_mpc","oracle_mpc"]' --out "$out/targets" > "$out/targets.txt" 2>&1
 elapsed=$(( $(date +%s) - start ))
 /usr/bin/python3 scripts/heading_inputs_table.py "$out" --elapsed "$elapsed" --seeds "${SEEDS:-0-4}" --target-seeds "${TARGET_SEEDS:-0-19}" > "$out/report.md"

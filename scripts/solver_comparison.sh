@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Issue 11's side-by-side: both scenarios, seeds 0-9, three ways of solving the member NLPs:
-#   slsqp_budget15    the run defaults: SLSQP, 15 evaluations per solve, tail move blocking
+#   slsqp_budget15    SLSQP with its own defaults: 15 evaluations per solve, tail move blocking
 #   slsqp_converged   SLSQP on DESIGN.md's unblocked NLP, up to 1000 evaluations (xtol 1e-6, ftol 1e-8)
 #   box_ddp           box_ddp on the unblocked NLP, every solve to its convergence test
 #   box_ddp_feedback  the same, every solve started from the full network's previous solution in
@@ -16,10 +16,10 @@ out=results/solver_comparison
 mkdir -p "$out"
 exe=./build/dropout_mpc
 declare -A sets=(
-  [slsqp_budget15]=""
-  [slsqp_converged]="--set mpc.blocking.length=1 --set mpc.solver.maxeval=1000"
-  [box_ddp]="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1"
-  [box_ddp_feedback]="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1 --set ensemble.warm_start=feedback"
+  [slsqp_budget15]="--set mpc.solver.method=slsqp"
+  [slsqp_converged]="--set mpc.solver.method=slsqp --set mpc.solver.slsqp.blocking.length=1 --set mpc.solver.slsqp.maxeval=1000"
+  [box_ddp]="--set mpc.solver.method=box_ddp"
+  [box_ddp_feedback]="--set mpc.solver.method=box_ddp --set ensemble.warm_start=feedback"
 )
 for name in slsqp_budget15 slsqp_converged box_ddp box_ddp_feedback; do
   # shellcheck disable=SC2086
@@ -32,7 +32,7 @@ done
 # The M x lambda headline rows (lambda = 0.7 for every M; M = 10 for every lambda) with box_ddp,
 # with the members' own warm start (sweep_box_ddp_*) and with the feedback one (sweep_box_ddp_feedback_*).
 for warm in own feedback; do
-  bd="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1 --set ensemble.warm_start=$warm"
+  bd="--set mpc.solver.method=box_ddp --set ensemble.warm_start=$warm"
   case $warm in own) tag=sweep_box_ddp ;; *) tag=sweep_box_ddp_$warm ;; esac
   # shellcheck disable=SC2086
   $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \

@@ -8,21 +8,21 @@
 # budgeted SLSQP default on NEW_EXE (the reference the issue's targets compare with); 2 solver
 # threads, one run at a time. Prints, per scenario, setting and executable, the median over the
 # runs of each run's Dropout MPC step median and p95 (and their ranges), one table per round.
-# Run directories go to ${OUT:-/tmp/step_time_ab} (replaced). About 20 s per round here.
+# Both executables must read the solver options under their solver (issue 23 on). Run directories go to ${OUT:-/tmp/step_time_ab} (replaced). About 20 s per round here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ $# -ge 2 ] || { echo "usage: scripts/step_time_ab.sh OLD_EXE NEW_EXE [ROUNDS]" >&2; exit 2; }
 old=$1 new=$2 rounds=${3:-1}
 for exe in "$old" "$new"; do [ -x "$exe" ] || { echo "step_time_ab.sh: $exe: not an executable" >&2; exit 2; }; done
 out=${OUT:-/tmp/step_time_ab}
-bd="--set mpc.solver.method=box_ddp --set mpc.blocking.length=1"
+bd="--set mpc.solver.method=box_ddp"
 for round in $(seq 1 "$rounds"); do
   rm -rf "$out" && mkdir -p "$out"
   for seed in $(seq 0 9); do
     for sc in parking point_goal; do
       for setting in slsqp_budget15 box_ddp box_ddp_feedback; do
         case $setting in
-          slsqp_budget15) set_args="" ;;
+          slsqp_budget15) set_args="--set mpc.solver.method=slsqp" ;;
           box_ddp) set_args="$bd" ;;
           box_ddp_feedback) set_args="$bd --set ensemble.warm_start=feedback" ;;
         esac

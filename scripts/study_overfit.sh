@@ -21,7 +21,7 @@ for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased; 
 # Every run: the goal set's goals and seeds 0-19 (SEEDS=0-1 for a quick look), 15 s per goal, MC dropout
 # at the file's own p.
 common=(--config configs/goal_set.json --seeds "${SEEDS:-0-19}" --jobs 2 --set scenario.max_time=15 --set ensemble.dropout_p=null)
-converged=(--set mpc.solver.method=box_ddp --set mpc.blocking.length=1)
+converged=(--set mpc.solver.method=box_ddp)
 sweep() {  # name, args...
   local name=$1
   shift
@@ -33,7 +33,7 @@ sweep lambda_0.5 --grid "model.weights=$models" "${converged[@]}" --set 'control
   --set ensemble.lambda=0.5
 sweep oracle "${converged[@]}" --set 'controllers=["oracle_mpc"]'
 sweep slsqp_budget --grid "model.weights=data/jackal_mlp.json,data/zoo/unbiased.json" \
-  --set 'controllers=["neural_mpc","dropout_mpc"]'
+  --set mpc.solver.method=slsqp --set 'controllers=["neural_mpc","dropout_mpc"]'
 sweep feedback --grid "model.weights=data/jackal_mlp.json,data/zoo/paper.json,data/zoo/overtrained.json" \
   "${converged[@]}" --set ensemble.warm_start=feedback --set 'controllers=["neural_mpc","dropout_mpc"]'
 elapsed=$(( $(date +%s) - start ))

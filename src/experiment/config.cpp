@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+
+#include "dropout_mpc/mpc/box_ddp.hpp"
 
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/error.hpp"
@@ -20,15 +23,16 @@ const json& run_defaults() {
                "u_limit": [2.0, 4.0], "seed": 0 },
     "control": { "period": 0.1 },
     "mpc": {
-      "horizon": 20, "blocking": { "free": 8, "length": 3 }, "dt": 0.1, "integrator": "euler",
+      "horizon": 20, "dt": 0.1, "integrator": "euler",
       "Q": [10.0, 10.0, 1.0], "R": [0.1, 0.1],
       "terminal_cost": { "type": "dare", "scale": 50.0, "max_ratio": 100.0 },
       "terminal_constraint": { "type": "none", "radius": 0.05, "tol": 0.0001 },
       "u_min": [-1.0, -1.5], "u_max": [1.0, 1.5],
       "x_min": [null, null, null], "x_max": [null, null, null],
       "initial_guess": [0.3, 0.3],
-      "solver": { "method": "slsqp", "xtol_rel": 1e-6, "ftol_rel": 1e-8, "maxeval": 15, "maxtime": 0.0,
-                  "objective_scale": 1.0,
+      "solver": { "method": "box_ddp",
+                  "slsqp": { "xtol_rel": 1e-6, "ftol_rel": 1e-8, "maxeval": 15, "maxtime": 0.0, "objective_scale": 1.0,
+                             "blocking": { "free": 8, "length": 3 } },
                   "box_ddp": { "hessian": "exact", "max_iter": 100, "grad_tol": 1e-6, "ftol_rel": 1e-9, "accept": 0.1,
                                "line_search_steps": 10, "reg_min": 1e-3, "reg_max": 1e8 } }
     },
@@ -40,6 +44,45 @@ const json& run_defaults() {
   })");
   return d;
 }
+
+namespace {
+// Keys that moved under their solver's name (issue 23): old dotted key -> new one.
+const std::vector<std::pair<std::string, std::string>> kMovedKeys = {
+    {"mpc.blocking", "mpc.solver.slsqp.blocking"},
+    {"mpc.solver.xtol_rel", "mpc.solver.slsqp.xtol_rel"},
+    {"mpc.solver.ftol_rel", "mpc.solver.slsqp.ftol_rel"},
+    {"mpc.solver.maxeval", "mpc.solver.slsqp.maxeval"},
+    {"mpc.solver.maxtime", "mpc.solver.slsqp.maxtime"},
+    {"mpc.solver.objective_scale", "mpc.solver.slsqp.objective_scale"},
+};
+
+[[noreturn]] void moved(const std::string& origin, const std::string& key, const std::string& old_key,
+                        const std::string& new_key) {
+  throw InputError(origin + ": " + key + ": moved to " + new_key + key.substr(old_key.size()) +
+                   " (each solver's options sit under its name)");
+}
+
+// A config file or override that names a moved key gets the key that replaced it.
+void reject_moved_keys(const json& doc, const std::string& origin) {
+  for (const auto& [old_key, new_key] : kMovedKeys) {
+    const json* j = &doc;
+    std::stringstream ss(old_key);
+    std::string part;
+    bool found = true;
+    while (found && std::getline(ss, part, '.')) {
+      found = j->is_object() && j->contains(part);
+      if (found) j = &(*j)[part];
+    }
+    if (found) moved(origin, old_key, old_key, new_key);
+  }
+}
+
+void reject_moved_override(const std::string& assignment) {
+  const std::string key = assignment.substr(0, assignment.find('='));
+  for (const auto& [old_key, new_key] : kMovedKeys)
+    if (key == old_key || key.rfind(old_key + ".", 0) == 0) moved("--set", key, old_key, new_key);
+}
+}  // namespace
 
 ExperimentConfig experiment_config_from_json(const json& doc, const std::string& origin) {
   const ConfigReader r(doc, origin);
@@ -68,8 +111,6 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
 
   MpcSettings& m = c.mpc;
   m.N = static_cast<int>(r.integer("mpc.horizon", 1, 1000));
-  m.block_free = static_cast<int>(r.integer("mpc.blocking.free", 0, 1000000));
-  m.block_length = static_cast<int>(r.integer("mpc.blocking.length", 1, 1000000));
   m.dt = r.positive("mpc.dt");
   m.integrator = r.choice("mpc.integrator", {"euler", "rk4"}) == "rk4" ? Integrator::RK4 : Integrator::Euler;
   m.Q = r.vector("mpc.Q", 3, 0.0, true);
@@ -99,14 +140,19 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
     if (c.start[i] < m.x_min[i] || c.start[i] > m.x_max[i])
       r.fail("scenario.start", "outside the state box mpc.x_min/x_max");
   const Eigen::VectorXd guess = r.vector("mpc.initial_guess", 2);
-  m.xtol_rel = r.nonnegative("mpc.solver.xtol_rel");
-  m.ftol_rel = r.nonnegative("mpc.solver.ftol_rel");
-  m.maxeval = static_cast<int>(r.integer("mpc.solver.maxeval", 0, 100000000));
-  m.maxtime = r.nonnegative("mpc.solver.maxtime");
-  m.objective_scale = r.positive("mpc.solver.objective_scale");
+  // SLSQP's own options: stopping criteria, objective scale and move blocking.
+  m.xtol_rel = r.nonnegative("mpc.solver.slsqp.xtol_rel");
+  m.ftol_rel = r.nonnegative("mpc.solver.slsqp.ftol_rel");
+  m.maxeval = static_cast<int>(r.integer("mpc.solver.slsqp.maxeval", 0, 100000000));
+  m.maxtime = r.nonnegative("mpc.solver.slsqp.maxtime");
+  m.objective_scale = r.positive("mpc.solver.slsqp.objective_scale");
   if (m.xtol_rel == 0 && m.ftol_rel == 0 && m.maxeval == 0 && m.maxtime == 0)
-    r.fail("mpc.solver", "expected at least one stopping criterion (xtol_rel, ftol_rel, maxeval or maxtime)");
+    r.fail("mpc.solver.slsqp", "expected at least one stopping criterion (xtol_rel, ftol_rel, maxeval or maxtime)");
+  m.block_free = static_cast<int>(r.integer("mpc.solver.slsqp.blocking.free", 0, 1000000));
+  m.block_length = static_cast<int>(r.integer("mpc.solver.slsqp.blocking.length", 1, 1000000));
   m.method = r.choice("mpc.solver.method", {"slsqp", "box_ddp"}) == "box_ddp" ? SolverMethod::BoxDdp : SolverMethod::Slsqp;
+  // box_ddp solves DESIGN.md's unblocked NLP: the blocking above is SLSQP's alone.
+  if (m.method == SolverMethod::BoxDdp) m.block_length = 1;
   m.ddp.hessian = r.choice("mpc.solver.box_ddp.hessian", {"exact", "gauss_newton"}) == "exact"
                       ? BoxDdpSettings::Hessian::Exact
                       : BoxDdpSettings::Hessian::GaussNewton;
@@ -118,17 +164,9 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   m.ddp.reg_min = r.positive("mpc.solver.box_ddp.reg_min");
   m.ddp.reg_max = r.positive("mpc.solver.box_ddp.reg_max");
   if (!(m.ddp.reg_min < m.ddp.reg_max)) r.fail("mpc.solver.box_ddp.reg_min", "expected reg_min < reg_max");
-  if (m.method == SolverMethod::BoxDdp) {
-    // box_ddp solves DESIGN.md's unblocked NLP with input bounds only; refuse what it cannot solve.
-    if (m.n_blocks() != m.N)
-      r.fail("mpc.solver.method", "box_ddp solves the unblocked NLP: also set mpc.blocking.length = 1");
-    if (m.terminal != TerminalConstraint::None)
-      r.fail("mpc.solver.method", "box_ddp has no terminal constraint: set mpc.terminal_constraint.type = none, or use slsqp");
-    if (m.x_min.array().isFinite().any() || m.x_max.array().isFinite().any())
-      r.fail("mpc.solver.method", "box_ddp has no state box: leave mpc.x_min/x_max null, or use slsqp");
-    if (m.ddp.hessian == BoxDdpSettings::Hessian::Exact && m.integrator != Integrator::Euler)
-      r.fail("mpc.solver.box_ddp.hessian", "exact second-order terms need mpc.integrator = euler (use gauss_newton with rk4)");
-  }
+  // What the chosen solver cannot solve is stated by the solver, in one place.
+  if (m.method == SolverMethod::BoxDdp)
+    if (const std::string why = box_ddp_unsupported(m); !why.empty()) r.fail("mpc.solver.method", why);
 
   EnsembleSettings& e = c.ensemble;
   e.M = static_cast<int>(r.integer("ensemble.M", 0, 10000));
@@ -182,8 +220,15 @@ void apply_model_defaults(ExperimentConfig& cfg, const Mlp& mlp) {
 
 ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides) {
   json doc = run_defaults();
-  if (!path.empty()) doc = merge_strict(run_defaults(), read_json_file(path), path);
-  for (const auto& o : overrides) apply_override(doc, run_defaults(), o);
+  if (!path.empty()) {
+    const json user = read_json_file(path);
+    reject_moved_keys(user, path);
+    doc = merge_strict(run_defaults(), user, path);
+  }
+  for (const auto& o : overrides) {
+    reject_moved_override(o);
+    apply_override(doc, run_defaults(), o);
+  }
   std::string origin = path.empty() ? "(defaults)" : path;
   if (!overrides.empty()) origin += " with --set";
   return experiment_config_from_json(doc, origin);

@@ -172,13 +172,14 @@ void feedback_rollout(ShootingProblem& problem, const std::vector<double>& u_ref
 }
 
 std::string box_ddp_unsupported(const MpcSettings& s) {
-  if (s.n_blocks() != s.N) return "box_ddp solves the unblocked NLP: set mpc.blocking.length = 1";
+  if (s.n_blocks() != s.N) return "box_ddp solves the unblocked NLP (no move blocking: that is SLSQP's option)";
   if (s.terminal != TerminalConstraint::None)
-    return "box_ddp has no terminal constraint: use mpc.terminal_constraint.type = none or slsqp";
+    return "box_ddp has no terminal constraint: set mpc.terminal_constraint.type = none, or use slsqp";
   if (s.x_min.array().isFinite().any() || s.x_max.array().isFinite().any())
-    return "box_ddp has no state box: leave mpc.x_min/x_max unset or use slsqp";
+    return "box_ddp has no state box: leave mpc.x_min/x_max null, or use slsqp";
   if (s.ddp.hessian == BoxDdpSettings::Hessian::Exact && s.integrator != Integrator::Euler)
-    return "box_ddp's exact second-order terms need the Euler integrator: use hessian = gauss_newton with rk4";
+    return "box_ddp's exact second-order terms need mpc.integrator = euler (use mpc.solver.box_ddp.hessian = "
+           "gauss_newton with rk4)";
   return "";
 }
 

@@ -30,7 +30,7 @@ std::string short_run(const std::string& warm_start = "own") {
   std::filesystem::copy_file(test::source_dir() + "/data/jackal_mlp.json", dir + "/w.json");
   const auto r = test::run_dmpc("run --config configs/parking.json --weights " + dir + "/w.json --out " + dir +
                                 "/run --set scenario.max_time=1.0 --set ensemble.M=3 --set mpc.solver.method=box_ddp "
-                                "--set mpc.blocking.length=1 --set ensemble.warm_start=" + warm_start);
+                                "--set ensemble.warm_start=" + warm_start);
   EXPECT_EQ(r.exit_code, 0) << r.output;
   return dir;
 }

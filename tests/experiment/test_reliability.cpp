@@ -159,7 +159,8 @@ TEST(Faults, OverflowingNetworkIsSurvivedWithFiniteInputsAndRecordedStatuses) {
 
 TEST(Faults, ZeroTimeLimitIsSurvived) {
   const std::string dir = test::temp_dir("maxtime");
-  const auto r = test::run_dmpc("run --config configs/parking.json --set mpc.solver.maxtime=1e-9 --set scenario.max_time=1 "
+  const auto r = test::run_dmpc("run --config configs/parking.json --set mpc.solver.method=slsqp "
+                                "--set mpc.solver.slsqp.maxtime=1e-9 --set scenario.max_time=1 "
                            "--set ensemble.M=3 --out " + dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json m = json::parse(test::slurp(dir + "/run/dropout_mpc/metrics.json"));

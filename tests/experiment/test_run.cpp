@@ -158,14 +158,18 @@ void check_split_votes(const std::string& dir) {
 
 class Scenario : public ::testing::TestWithParam<std::string> {};
 
-// "scenario" with the shipped SLSQP, "scenario_box_ddp" with converged box_ddp member solves,
-// "scenario_box_ddp_feedback" with them and the feedback warm start.
+// "scenario" with the shipped default (converged box_ddp member solves), "scenario_slsqp" with
+// SLSQP's own defaults (15 evaluations, tail blocking: one key away), "scenario_feedback" with the
+// default and the feedback warm start.
 TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
   std::string scenario = GetParam(), extra;
-  if (const auto p = scenario.find("_box_ddp"); p != std::string::npos) {
-    if (scenario.find("_feedback") != std::string::npos) extra = " --set ensemble.warm_start=feedback";
+  if (const auto p = scenario.find("_slsqp"); p != std::string::npos) {
     scenario.resize(p);
-    extra += " --set mpc.solver.method=box_ddp --set mpc.blocking.length=1";
+    extra = " --set mpc.solver.method=slsqp";
+  }
+  if (const auto p = scenario.find("_feedback"); p != std::string::npos) {
+    scenario.resize(p);
+    extra = " --set ensemble.warm_start=feedback";
   }
   const std::string dir = test::temp_dir(GetParam());
   const auto r = run("--config configs/" + scenario + ".json --out " + dir + "/run --set ensemble.threads=2" + extra);
@@ -214,8 +218,8 @@ TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Shipped, Scenario,
-                         ::testing::Values("parking", "point_goal", "parking_box_ddp", "point_goal_box_ddp",
-                                           "parking_box_ddp_feedback", "point_goal_box_ddp_feedback"));
+                         ::testing::Values("parking", "point_goal", "parking_slsqp", "point_goal_slsqp",
+                                           "parking_feedback", "point_goal_feedback"));
 
 TEST(Run, SameSeedGivesIdenticalFilesWithOneAndTwoThreads) {
   const std::string dir = test::temp_dir("det");
@@ -303,6 +307,8 @@ TEST_P(RunConfigErrors, ExitWith2AndAOneLineMessageNamingTheKey) {
   const std::string dir = test::temp_dir("err");
   test::write_text(dir + "/typo.json", R"({"ensemble": {"lamda": 0.5}})");
   test::write_text(dir + "/type.json", R"({"ensemble": {"M": "ten"}})");
+  test::write_text(dir + "/old.json", R"({"mpc": {"solver": {"xtol_rel": 1e-6}}})");
+  test::write_text(dir + "/old_block.json", R"({"mpc": {"blocking": {"length": 1}}})");
   test::write_text(dir + "/syntax.json", "{\n \"ensemble\": {\"M\": 10,}\n}\n");
   test::write_text(dir + "/names.json", R"({"format":"dropout-mpc-mlp/1","inputs":["a","b","c","d","e"],"outputs":["p","q","r"],"activation":"sigmoid","dropout":{"p":0.2,"sites":[]},"input_scaling":{"mean":[0,0,0,0,0],"std":[1,1,1,1,1]},"output_scaling":{"mean":[0,0,0],"std":[1,1,1]},"layers":[{"weight":[[0,0,0,0,0],[0,0,0,0,0],[0,0,0,0,0]],"bias":[0,0,0]}]})");
   std::string args = GetParam().args;
@@ -328,8 +334,21 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"KappaZero", "--config configs/parking.json --set ensemble.kappa=0", "ensemble.kappa: expected a number > 0"},
         ConfigError{"NegativeLambda", "--config configs/parking.json --set ensemble.lambda=-0.1", "ensemble.lambda: expected a number >= 0"},
         ConfigError{"HorizonZero", "--config configs/parking.json --set mpc.horizon=0", "mpc.horizon: expected an integer in [1,"},
-        ConfigError{"BlockLengthZero", "--config configs/parking.json --set mpc.blocking.length=0", "mpc.blocking.length: expected an integer in [1,"},
-        ConfigError{"BlockingUnknownKey", "--config configs/parking.json --set mpc.blocking.size=2", "--set: mpc.blocking.size: unknown key"},
+        ConfigError{"BlockLengthZero", "--config configs/parking.json --set mpc.solver.slsqp.blocking.length=0",
+                    "mpc.solver.slsqp.blocking.length: expected an integer in [1,"},
+        ConfigError{"BlockingUnknownKey", "--config configs/parking.json --set mpc.solver.slsqp.blocking.size=2",
+                    "--set: mpc.solver.slsqp.blocking.size: unknown key"},
+        // Keys that moved under their solver (issue 23): one line naming the key that replaced them.
+        ConfigError{"MovedBlocking", "--config configs/parking.json --set mpc.blocking.length=1",
+                    "--set: mpc.blocking.length: moved to mpc.solver.slsqp.blocking.length"},
+        ConfigError{"MovedMaxeval", "--config configs/parking.json --set mpc.solver.maxeval=200",
+                    "--set: mpc.solver.maxeval: moved to mpc.solver.slsqp.maxeval"},
+        ConfigError{"MovedKeyInFile", "--config DIR/old.json", "DIR/old.json: mpc.solver.xtol_rel: moved to mpc.solver.slsqp.xtol_rel"},
+        ConfigError{"MovedBlockInFile", "--config DIR/old_block.json", "DIR/old_block.json: mpc.blocking: moved to mpc.solver.slsqp.blocking"},
+        ConfigError{"NoStoppingCriterion",
+                    "--config configs/parking.json --set mpc.solver.slsqp.xtol_rel=0 --set mpc.solver.slsqp.ftol_rel=0 "
+                    "--set mpc.solver.slsqp.maxeval=0",
+                    "mpc.solver.slsqp: expected at least one stopping criterion"},
         ConfigError{"DtZero", "--config configs/parking.json --set mpc.dt=0", "mpc.dt: expected a number > 0"},
         ConfigError{"ToleranceNegative", "--config configs/parking.json --set scenario.tolerance=-1", "scenario.tolerance: expected a number > 0"},
         ConfigError{"NoiseNegative", "--config configs/parking.json --set 'plant.noise_std=[0,-1,0]'", "plant.noise_std[1]: expected a number >= 0"},
@@ -339,15 +358,14 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"SetBadValue", "--config configs/parking.json --set ensemble.M=ten", "--set: ensemble.M: expected an integer, got 'ten'"},
         // Invalid UTF-8 from the command line (found by fuzz_config): an error, not std::terminate.
         ConfigError{"SetNotUtf8", "--config configs/parking.json --set \"$(printf 'ensemble.xi=M\\263')\"", "--set: not valid UTF-8"},
-        ConfigError{"BoxDdpBlocked", "--config configs/parking.json --set mpc.solver.method=box_ddp",
-                    "mpc.solver.method: box_ddp solves the unblocked NLP: also set mpc.blocking.length = 1"},
-        ConfigError{"FeedbackNeedsBoxDdp", "--config configs/parking.json --set ensemble.warm_start=feedback",
+        ConfigError{"FeedbackNeedsBoxDdp",
+                    "--config configs/parking.json --set mpc.solver.method=slsqp --set ensemble.warm_start=feedback",
                     "ensemble.warm_start: feedback needs mpc.solver.method = box_ddp"},
         ConfigError{"BoxDdpEquality", "--config configs/paper_parking.json --set mpc.solver.method=box_ddp",
                     "mpc.solver.method: box_ddp has no terminal constraint"},
         ConfigError{"BoxDdpExactRk4",
-                    "--config configs/parking.json --set mpc.solver.method=box_ddp --set mpc.blocking.length=1 --set mpc.integrator=rk4",
-                    "mpc.solver.box_ddp.hessian: exact second-order terms need mpc.integrator = euler"},
+                    "--config configs/parking.json --set mpc.integrator=rk4",
+                    "mpc.solver.method: box_ddp's exact second-order terms need mpc.integrator = euler"},
         ConfigError{"SolverMethodUnknown", "--config configs/parking.json --set mpc.solver.method=ipopt",
                     "mpc.solver.method: expected one of"},
         ConfigError{"SetNumberOverflow", "--config configs/parking.json --set ensemble.M=3e999",

@@ -33,12 +33,12 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
   std::filesystem::create_directories(dir);
   test::write_text(dir + "/no_speed.json", w.dump(1) + "\n");
   const std::string models = " --grid model.weights=data/jackal_mlp.json," + dir + "/no_speed.json";
-  const std::string ddp = " --set mpc.solver.method=box_ddp --set mpc.blocking.length=1";
+  const std::string ddp = " --set mpc.solver.method=box_ddp";
   const std::map<std::string, std::string> sweeps = {
       {"lambda_0.7", models + ddp + " --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
       {"lambda_0.5", models + ddp + " --set 'controllers=[\"dropout_mpc\"]' --set ensemble.lambda=0.5"},
       {"oracle", ddp + " --set 'controllers=[\"oracle_mpc\"]'"},
-      {"slsqp_budget", models + " --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
+      {"slsqp_budget", models + " --set mpc.solver.method=slsqp --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
       {"feedback", " --grid model.weights=data/jackal_mlp.json" + ddp +
                        " --set ensemble.warm_start=feedback --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
   };

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Issue 23: are the shipped configs' member solves converged? Both shipped scenarios
+# (configs/parking.json, configs/point_goal.json), seeds SEEDS (default 0-9), with the default
+# member solver (converged box_ddp) and with SLSQP's own budgeted defaults (one key:
+# mpc.solver.method=slsqp); `audit --every EVERY (default 5) --restarts 0` re-solves every audited
+# solve against the local reference (README "audit"). Per scenario and solver: the median over the
+# runs of each run's median_rel_gap and p95_rel_gap, and of the members' median_spearman.
+#   results/audit_defaults/report.md  (committed; the script states its date, commit and run time)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh >/dev/null
+scripts/build.sh >/dev/null
+exe=./build/dropout_mpc
+out=results/audit_defaults
+rm -rf "$out/runs"
+mkdir -p "$out/runs"
+start=$(date +%s)
+for solver in box_ddp slsqp; do
+  $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds "${SEEDS:-0-9}" --jobs 2 \
+    --set mpc.solver.method=$solver --out "$out/runs/$solver" > /dev/null 2>&1
+  for run in "$out/runs/$solver"/*/*/; do
+    $exe audit "$run" --every "${EVERY:-5}" --restarts 0 --threads 2 > /dev/null
+  done
+done
+elapsed=$(( $(date +%s) - start ))
+/usr/bin/python3 - "$out" "$elapsed" "${SEEDS:-0-9}" "${EVERY:-5}" <<'PY' | tee "$out/report.md"
+import datetime, glob, json, statistics, subprocess, sys
+out, elapsed, seeds, every = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+print("# Are the shipped configs' member solves converged? (issue 23)\n")
+print(f"`scripts/audit_defaults.sh` (seeds {seeds}, every {every}th step, no multistart), run {datetime.date.today()} "
+      f"at commit {commit}, {elapsed / 60:.1f} min. rel_gap = (cost - local reference) / local reference per audited "
+      "solve (README `audit`); per run its median and p95; here the median over the runs (min-max).\n")
+print("| scenario | member solver | runs | median_rel_gap | p95_rel_gap | members' median_spearman |")
+print("|---|---|---|---|---|---|")
+for sc in ("parking", "point_goal"):
+    for solver, name in (("box_ddp", "box_ddp, converged (default)"), ("slsqp", "SLSQP, budget 15 + tail blocking")):
+        med, p95, sp = [], [], []
+        for f in glob.glob(f"{out}/runs/{solver}/{sc}/*/dropout_mpc/audit.json"):
+            a = json.load(open(f))
+            med.append(a["median_rel_gap"]); p95.append(a["p95_rel_gap"])
+            if a.get("median_spearman") is not None:
+                sp.append(a["median_spearman"])
+        f = lambda v, p: f"{statistics.median(v):.{p}g} ({min(v):.{p}g} to {max(v):.{p}g})" if v else "-"
+        print(f"| {sc} | {name} | {len(med)} | {f(med, 2)} | {f(p95, 2)} | {f(sp, 3)} |")
+PY
