@@ -197,6 +197,16 @@ TEST_P(Scenario, BothControllersReachTheGoalAndWriteTheSpecifiedFiles) {
     EXPECT_EQ(test::read_text_csv(d + "/members.csv").rows.size(),
               static_cast<std::size_t>(ctrl == "dropout_mpc" ? 10 * steps : 0));
     EXPECT_EQ(m["step_time_ms"]["per_step"].size(), static_cast<std::size_t>(steps));
+    if (extra.find("slsqp") == std::string::npos) {
+      // The shipped default (a config that names no solver): box_ddp, every solve to convergence
+      // (status ok, or a stall at rounding level: roundoff), none stopped by a budget.
+      EXPECT_EQ(cfg["mpc"]["solver"]["method"], "box_ddp");
+      EXPECT_EQ(m["solves"]["by_status"]["maxeval"], 0) << ctrl;
+      EXPECT_EQ(m["solves"]["by_status"]["maxtime"], 0) << ctrl;
+      EXPECT_GE(m["solves"]["by_status"]["ok"].get<double>(), 0.99 * m["solves"]["total"].get<double>()) << ctrl;
+    } else {
+      EXPECT_GT(m["solves"]["by_status"]["maxeval"].get<long long>(), 0) << ctrl << ": SLSQP's budget of 15";
+    }
     for (const char* k : {"A", "B", "P", "P_source"}) EXPECT_TRUE(m["terminal_cost"].contains(k)) << k;
     // The final trajectory row is the final state of the metrics.
     const auto tr = test::read_text_csv(d + "/trajectory.csv");
