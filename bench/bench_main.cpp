@@ -19,10 +19,13 @@ const Mlp& model() {
   return m;
 }
 
-// The shipped configs' MPC (run defaults: Q, R, budget of 15 evaluations, move blocking free 8
-// length 3) with P = 50 Q (the fallback the scenarios use).
+// The shipped configs' MPC (run defaults: Q, R) with SLSQP's own defaults (budget of 15
+// evaluations, move blocking free 8 length 3; the run default before issue 23) and P = 50 Q (the
+// fallback the scenarios use). The box_ddp benchmarks switch the method and unblock.
 MpcSettings settings(int N, TerminalConstraint t) {
-  MpcSettings s = experiment_config_from_json(run_defaults(), "(defaults)").mpc;
+  nlohmann::json d = run_defaults();
+  d["mpc"]["solver"]["method"] = "slsqp";
+  MpcSettings s = experiment_config_from_json(d, "(defaults)").mpc;
   s.N = N;
   s.terminal = t;
   s.P = Mat3(Vec3(500, 500, 50).asDiagonal());
