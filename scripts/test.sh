@@ -7,7 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
 [ "${1:-}" = "--quick" ] && quick=1
-scripts/setup.sh $([ $quick -eq 0 ] && echo --with-fuzz)
+# --with-torch: CI skips no test, and the PyTorch interop test needs python3-torch.
+scripts/setup.sh --with-torch $([ $quick -eq 0 ] && echo --with-fuzz)
 start=$(date +%s)
 scripts/build.sh
 log=$(mktemp)
