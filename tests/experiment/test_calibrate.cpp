@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -108,50 +109,42 @@ TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupporte
   EXPECT_EQ(w2["calibration"]["residual"], w1["calibration"]["residual"]);  // kept
   EXPECT_EQ(w2["calibration"]["scale_period"], 0.1);
   EXPECT_EQ(w2["calibration"]["scale_fit"]["seeds"], json({100, 101}));
-  // scale_j = sqrt(mean e^2 / s_pred^2), recomputed from the runs' files.
+  // Every calibration step's error e_j and predictive std s_pred_j, recomputed from the runs' files.
   const json& res = w1["calibration"]["residual"];
-  double sum[3] = {0, 0, 0};
-  int n = 0;
+  std::vector<std::array<double, 3>> err, s_pred;
   for (const char* run : {"/c100", "/c101"}) {
     const std::string d = dir + run + "/dropout_mpc";
     const auto unc = test::read_text_csv(d + "/uncertainty.csv"), cal = test::read_text_csv(d + "/calibration.csv");
     const auto traj = test::read_text_csv(d + "/trajectory.csv"), inp = test::read_text_csv(d + "/inputs.csv");
-    for (std::size_t s = 0; s < cal.rows.size(); ++s, ++n) {
+    for (std::size_t s = 0; s < cal.rows.size(); ++s) {
       const double th = std::stod(traj.rows[s][4]), v = std::stod(inp.rows[s][2]), w = std::stod(inp.rows[s][3]);
       double q[3];
       for (int j = 0; j < 3; ++j)
         q[j] = res["a"][j].get<double>() + res["b_v2"][j].get<double>() * v * v + res["c_omega2"][j].get<double>() * w * w;
       const double c = std::cos(th), sn = std::sin(th);
       const double rv[3] = {c * c * q[0] + sn * sn * q[1], sn * sn * q[0] + c * c * q[1], q[2]};
+      err.emplace_back();
+      s_pred.emplace_back();
       for (int j = 0; j < 3; ++j) {
-        const double e = std::stod(cal.rows[s][2 + j]), epi = std::stod(unc.rows[s][8 + j]);
-        sum[j] += e * e / (epi * epi + 0.01 * rv[j]);
+        const double epi = std::stod(unc.rows[s][8 + j]);
+        err.back()[j] = std::stod(cal.rows[s][2 + j]);
+        s_pred.back()[j] = std::sqrt(epi * epi + 0.01 * rv[j]);
       }
     }
   }
-  for (int j = 0; j < 3; ++j)
-    EXPECT_NEAR(w2["calibration"]["scale"][j].get<double>(), std::sqrt(sum[j] / n), 1e-12) << j;
+  // scale_j = sqrt(mean e^2 / s_pred^2).
+  for (int j = 0; j < 3; ++j) {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < err.size(); ++i) sum += err[i][j] * err[i][j] / (s_pred[i][j] * s_pred[i][j]);
+    EXPECT_NEAR(w2["calibration"]["scale"][j].get<double>(), std::sqrt(sum / err.size()), 1e-12) << j;
+  }
   // The conformal multiples: at each default level and component, q is the ceil((n+1) a)-th
-  // smallest |e| / (scale s_pred) of the same steps, recomputed here.
+  // smallest |e| / (scale s_pred) of the same steps.
   {
     std::vector<std::vector<double>> score(3);
-    for (const char* run : {"/c100", "/c101"}) {
-      const std::string d = dir + run + "/dropout_mpc";
-      const auto unc = test::read_text_csv(d + "/uncertainty.csv"), cal = test::read_text_csv(d + "/calibration.csv");
-      const auto traj = test::read_text_csv(d + "/trajectory.csv"), inp = test::read_text_csv(d + "/inputs.csv");
-      for (std::size_t s = 0; s < cal.rows.size(); ++s) {
-        const double th = std::stod(traj.rows[s][4]), v = std::stod(inp.rows[s][2]), w = std::stod(inp.rows[s][3]);
-        double q[3];
-        for (int j = 0; j < 3; ++j)
-          q[j] = res["a"][j].get<double>() + res["b_v2"][j].get<double>() * v * v + res["c_omega2"][j].get<double>() * w * w;
-        const double c = std::cos(th), sn = std::sin(th);
-        const double rv[3] = {c * c * q[0] + sn * sn * q[1], sn * sn * q[0] + c * c * q[1], q[2]};
-        for (int j = 0; j < 3; ++j) {
-          const double e = std::stod(cal.rows[s][2 + j]), epi = std::stod(unc.rows[s][8 + j]);
-          score[j].push_back(std::abs(e) / (w2["calibration"]["scale"][j].get<double>() * std::sqrt(epi * epi + 0.01 * rv[j])));
-        }
-      }
-    }
+    for (std::size_t i = 0; i < err.size(); ++i)
+      for (int j = 0; j < 3; ++j)
+        score[j].push_back(std::abs(err[i][j]) / (w2["calibration"]["scale"][j].get<double>() * s_pred[i][j]));
     const json& iv = w2["calibration"]["intervals"];
     ASSERT_EQ(iv["levels"], json({0.68, 0.95}));
     for (int l = 0; l < 2; ++l)
