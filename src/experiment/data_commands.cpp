@@ -210,6 +210,16 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   // Rotation augmentation: K rotated copies of every training row, rotated in the state and rate
   // space and then mapped, so that every feature and frame sees the same rotation.
   Augment augment;
+  if (to.rotations > 0) {
+    // A rotated row must be a true row of the same model: a world-frame model sees the heading,
+    // and x and y turn together.
+    const auto& f = map.features();
+    auto has = [&](Feature k) { return std::find(f.begin(), f.end(), k) != f.end(); };
+    if (map.frame() == OutputFrame::World && !has(Feature::Theta) && !has(Feature::SinTheta) && !has(Feature::CosTheta))
+      throw InputError(opt.config + ": rotations: a world-frame model needs a heading input (theta, sin_theta, cos_theta)");
+    if (has(Feature::X) != has(Feature::Y))
+      throw InputError(opt.config + ": rotations: needs x with y among the inputs, or neither");
+  }
   if (to.rotations > 0)
     augment = [&](const std::vector<Eigen::Index>& train_idx, Rng& rng, Eigen::MatrixXd& Xtr, Eigen::MatrixXd& Ytr) {
       const Eigen::Index n = Xtr.rows();

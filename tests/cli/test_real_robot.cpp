@@ -104,6 +104,7 @@ TEST(RealRobot, BadInputsOfTheLogCommands) {
   test::write_text(dir + "/s.json", R"({"inputs": ["v", "omega"], "frame": "body", "split": "session"})");
   test::write_text(dir + "/s1.json", R"({"split": "session", "test_sessions": [3]})");
   test::write_text(dir + "/ts.json", R"({"test_sessions": [0]})");
+  test::write_text(dir + "/rot.json", R"({"inputs": ["v", "omega"], "rotations": 2})");
   test::write_text(dir + "/ds.csv", "x,y,theta,v,omega,xdot,ydot,thetadot,session\n0,0,0,1,0,1,0,0,0\n1,0,0,1,0,1,0,0,0.5\n");
   test::write_text(dir + "/d1.csv", "x,y,theta,v,omega,xdot,ydot,thetadot,session\n0,0,0,1,0,1,0,0,0\n1,0,0,1,0,1,0,0,1\n");
   const std::vector<Case> cases = {
@@ -118,6 +119,8 @@ TEST(RealRobot, BadInputsOfTheLogCommands) {
        "the session split leaves no test rows (test_sessions)"},
       {"train --data " + dir + "/d1.csv --config " + dir + "/ts.json --out " + dir + "/w.json",
        "test_sessions: only with split: \"session\""},
+      {"train --data " + dir + "/d.csv --config " + dir + "/rot.json --out " + dir + "/w.json",
+       "rot.json: rotations: a world-frame model needs a heading input (theta, sin_theta, cos_theta)"},
       {"train --data " + dir + "/ds.csv --config " + dir + "/s.json --out " + dir + "/w.json",
        "ds.csv:3: column 'session': expected an integer >= 0"},
       {"dataset --log " + kLog + " --window 3 --out " + dir + "/x.csv", "--window: expected an even number"},
