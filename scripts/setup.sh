@@ -3,6 +3,8 @@
 #   scripts/setup.sh               build, test and plotting dependencies
 #   scripts/setup.sh --with-torch  also python3-torch, for the PyTorch interop test and scripts
 #   scripts/setup.sh --with-fuzz   also clang and its sanitizer/libFuzzer runtime, for scripts/fuzz.sh
+#   scripts/setup.sh --with-slurm  also munge and Slurm (controller, node daemon, client), for
+#                                  scripts/slurm_test.sh's single-node cluster and scripts/slurm_sweep.sh
 set -euo pipefail
 pkgs=(g++ make cmake libeigen3-dev libnlopt-cxx-dev libcli11-dev nlohmann-json3-dev libgtest-dev
       libbenchmark-dev python3 python3-numpy python3-scipy python3-matplotlib parallel)
@@ -10,7 +12,8 @@ for arg in "$@"; do
   case "$arg" in
     --with-torch) pkgs+=(python3-torch) ;;
     --with-fuzz) pkgs+=(clang libclang-rt-14-dev) ;;
-    *) echo "setup.sh: unknown option '$arg' (known: --with-torch, --with-fuzz)" >&2; exit 2 ;;
+    --with-slurm) pkgs+=(munge slurmctld slurmd slurm-client) ;;
+    *) echo "setup.sh: unknown option '$arg' (known: --with-torch, --with-fuzz, --with-slurm)" >&2; exit 2 ;;
   esac
 done
 missing=()

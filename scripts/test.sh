@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
-# The test command: install what is missing, build, run the whole GoogleTest suite; then the same
-# suite under AddressSanitizer + UndefinedBehaviorSanitizer; then each libFuzzer target briefly.
-#   scripts/test.sh           all three stages (what CI runs)
+# The test command: install what is missing, build, run the whole GoogleTest suite; then sweeps
+# on a real single-node Slurm cluster (scripts/slurm_test.sh); then the same suite under
+# AddressSanitizer + UndefinedBehaviorSanitizer; then each libFuzzer target briefly.
+#   scripts/test.sh           all four stages (what CI runs)
 #   scripts/test.sh --quick   the first stage only
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
 [ "${1:-}" = "--quick" ] && quick=1
 # --with-torch: CI skips no test, and the PyTorch interop test needs python3-torch.
-scripts/setup.sh --with-torch $([ $quick -eq 0 ] && echo --with-fuzz)
+# --with-slurm: munge and Slurm's daemons and client, for the Slurm stage.
+scripts/setup.sh --with-torch $([ $quick -eq 0 ] && echo --with-fuzz --with-slurm)
 start=$(date +%s)
 scripts/build.sh
 log=$(mktemp)
@@ -23,12 +25,15 @@ totals() {
 }
 echo "test.sh: stage 1 (Release suite) passed after $(( $(date +%s) - start )) s"
 if [ $quick -eq 1 ]; then echo "tests: $(totals)"; exit 0; fi
+scripts/slurm_test.sh build/dropout_mpc | tee -a "$log"
+slurm_checks=$(grep -c '^slurm_test: ok:' "$log")
+echo "test.sh: stage 2 (Slurm) passed after $(( $(date +%s) - start )) s"
 # -O1: sanitizer builds of the Eigen-heavy sources at -O2 take three times longer to compile.
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1" -DDROPOUT_MPC_SANITIZE=ON >/dev/null
 cmake --build build-asan -j"${JOBS:-2}"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
    ctest --output-on-failure -j"${JOBS:-2}") | tee -a "$log"
-echo "test.sh: stage 2 (ASan + UBSan suite) passed after $(( $(date +%s) - start )) s"
+echo "test.sh: stage 3 (ASan + UBSan suite) passed after $(( $(date +%s) - start )) s"
 scripts/fuzz.sh "${FUZZ_SECONDS:-30}"
-echo "test.sh: stage 3 (fuzzing) passed after $(( $(date +%s) - start )) s"
-echo "tests: $(totals)"
+echo "test.sh: stage 4 (fuzzing) passed after $(( $(date +%s) - start )) s"
+echo "tests: $(totals); Slurm stage: $slurm_checks checks passed"

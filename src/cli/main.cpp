@@ -13,6 +13,7 @@
 #include "dropout_mpc/experiment/predict.hpp"
 #include "dropout_mpc/experiment/run.hpp"
 #include "dropout_mpc/experiment/sweep.hpp"
+#include "dropout_mpc/experiment/sweep_status.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
 #include <filesystem>
@@ -152,6 +153,23 @@ struct SweepCli {
   int jobs = -1;
 };
 
+/// Writes SWEEP_DIR/status.json and prints the counts, then each job that is not done with its
+/// reason and log (the first 20), to stderr.
+dmpc::SweepStatus report_status(const std::string& cmd, const std::string& dir) {
+  const auto st = dmpc::write_sweep_status(dir);
+  std::cerr << cmd << ": " << st.counts() << " (" << dir << "/status.json)\n";
+  std::size_t shown = 0;
+  for (const auto& j : st.jobs) {
+    if (j.state == "done" || j.state == "not run") continue;
+    if (shown++ == 20) {
+      std::cerr << cmd << ": ... and more, see " << dir << "/status.json\n";
+      break;
+    }
+    std::cerr << cmd << ": " << j.state << ": " << j.scenario << "/" << j.job << ": " << j.reason << " (" << j.log << ")\n";
+  }
+  return st;
+}
+
 void setup_sweep(CLI::App& app) {
   auto opt = std::make_shared<SweepCli>();
   auto* sub = app.add_subcommand("sweep", "Run (or emit) the cartesian product of config keys x seeds x scenarios");
@@ -218,7 +236,7 @@ void setup_sweep(CLI::App& app) {
     std::cout << "sweep: " << res.progress.done << " jobs run, " << res.progress.skipped << " skipped, "
               << res.progress.failed << " failed in " << std::fixed << std::setprecision(1) << res.progress.elapsed_s
               << " s; " << spec.out << "/summary.csv\n";
-    for (const auto& f : res.failed_jobs) std::cerr << "sweep: failed: " << f << " (see " << spec.out << "/logs/)\n";
+    report_status("sweep", spec.out);
     if (!res.failed_jobs.empty()) throw dmpc::RuntimeFailure(std::to_string(res.failed_jobs.size()) + " job(s) failed");
   });
 }
@@ -260,6 +278,8 @@ void setup_summarize(CLI::App& app) {
   sub->callback([dir] {
     std::cout << dmpc::summarize_sweep(*dir);
     std::cout << "summarize: wrote " << *dir << "/summary.csv\n";
+    const auto st = report_status("summarize", *dir);
+    if (!st.complete()) throw dmpc::RuntimeFailure("sweep " + *dir + " is not complete: " + st.counts());
   });
 }
 

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <map>
 #include <set>
@@ -19,6 +20,7 @@
 #include <thread>
 
 #include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/experiment/sweep_status.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
@@ -232,10 +234,13 @@ std::vector<SweepJob> expand_jobs(const SweepSpec& spec) {
 bool job_done(const SweepJob& job) { return fs::exists(fs::path(job.dir) / "summary.json"); }
 
 std::string job_command(const SweepJob& job, const std::string& exe, const std::string& cwd) {
-  std::string cmd = "cd " + shell_quote(cwd) + " && " + shell_quote(exe) + " run --config " + shell_quote(job.config) +
-                    " --out " + shell_quote(absolute(job.dir)) + " --force";
-  for (const auto& o : job.overrides) cmd += " --set " + shell_quote(o);
-  return cmd;
+  std::string run = shell_quote(exe) + " run --config " + shell_quote(job.config) + " --out " +
+                    shell_quote(absolute(job.dir)) + " --force";
+  for (const auto& o : job.overrides) run += " --set " + shell_quote(o);
+  // The run's output goes to the job's log, which ends with its exit status (sweep_status.hpp).
+  const fs::path log = absolute(job_log_path(fs::path(job.dir).parent_path().parent_path().string(), job.scenario, job.name));
+  return "cd " + shell_quote(cwd) + " && mkdir -p " + shell_quote(log.parent_path().string()) + " && { " + run +
+         "; rc=$?; echo \"exit: $rc\"; exit $rc; } > " + shell_quote(log.string()) + " 2>&1";
 }
 
 namespace {
@@ -263,6 +268,11 @@ json sweep_json(const SweepSpec& spec, const std::vector<SweepJob>& jobs) {
 void write_sweep_json(const SweepSpec& spec, const std::vector<SweepJob>& jobs) {
   make_directories(spec.out);
   write_file_atomic((fs::path(spec.out) / "sweep.json").string(), sweep_json(spec, jobs).dump(2) + "\n");
+}
+
+void append_line(const std::string& path, const std::string& line) {
+  std::ofstream out(path, std::ios::app);
+  out << line << "\n";
 }
 
 pid_t spawn_job(const SweepJob& job, const std::string& exe, const std::string& log) {
@@ -316,6 +326,7 @@ SweepResult run_sweep(const SweepSpec& spec, const std::vector<SweepJob>& jobs, 
       int st;
       while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
       }
+      append_line(job_log_path(spec.out, job->scenario, job->name), exit_line(st));
       std::error_code ec;
       fs::remove_all(job->dir, ec);  // the partial job: lost, and redone by a rerun
     }
@@ -328,8 +339,7 @@ SweepResult run_sweep(const SweepSpec& spec, const std::vector<SweepJob>& jobs, 
     }
     while (next < pending.size() && static_cast<int>(running.size()) < workers) {
       const SweepJob* job = pending[next++];
-      const std::string log = (fs::path(logs) / (job->scenario + "__" + job->name + ".log")).string();
-      running[spawn_job(*job, exe, log)] = job;
+      running[spawn_job(*job, exe, job_log_path(spec.out, job->scenario, job->name))] = job;
       p.running = running.size();
     }
     if (next == 1 || next == pending.size()) report();  // show the workers as started
@@ -344,6 +354,7 @@ SweepResult run_sweep(const SweepSpec& spec, const std::vector<SweepJob>& jobs, 
     const SweepJob* job = it->second;
     running.erase(it);
     p.running = running.size();
+    append_line(job_log_path(spec.out, job->scenario, job->name), exit_line(status));
     const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 && job_done(*job);
     if (ok) {
       ++p.done;

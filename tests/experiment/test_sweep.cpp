@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <set>
@@ -260,6 +261,59 @@ TEST(Sweep, EmittedJobListRunsThroughGnuParallel) {
   r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --grid ensemble.M=1,2 --seeds 0-1 "
                                   "--set scenario.max_time=0.5 --out " + sweep + " --emit-jobs " + dir + "/jobs2.txt"));
   EXPECT_NE(r.output.find("wrote 0 job commands (4 already done)"), std::string::npos) << r.output;
+}
+
+TEST(Sweep, StatusCountsEveryJobWithItsStateAndReason) {
+  // A local sweep in which one job's run refuses its weights file (the sweep checks configs, not
+  // the files they name): status.json counts it as failed, with the run's error from its log.
+  const std::string dir = test::temp_dir("status");
+  test::write_text(dir + "/bad.json", "{\"layers\": [\n");
+  const std::string sweep = dir + "/sweep";
+  auto r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --grid model.weights=data/jackal_mlp.json," +
+                                       dir + "/bad.json --seeds 0 --set scenario.max_time=0.3 --jobs 1 --out " + sweep));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("sweep: 2 jobs: 1 done, 1 failed, 0 incomplete, 0 not run"), std::string::npos) << r.output;
+  json st = json::parse(test::slurp(sweep + "/status.json"));
+  ASSERT_EQ(st["jobs"].size(), 2u);
+  EXPECT_EQ(st["jobs"][0]["state"], "done");
+  EXPECT_EQ(st["jobs"][1]["state"], "failed");
+  const std::string reason = st["jobs"][1]["reason"];
+  EXPECT_EQ(reason.rfind("2: error: " + dir + "/bad.json:", 0), 0u) << reason;
+  const std::string log = st["jobs"][1]["log"];
+  EXPECT_EQ(log, sweep + "/logs/parking__model.weights=" + [&] {
+    std::string n = dir + "/bad.json";
+    std::replace(n.begin(), n.end(), '/', '-');
+    return n;
+  }() + "_seed=0.log");
+  const std::string text = test::slurp(log);
+  EXPECT_EQ(text.substr(text.size() - 8), "exit: 2\n") << text;
+  EXPECT_EQ(test::slurp(st["jobs"][0]["log"].get<std::string>()).find("exit: 0\n"), test::slurp(st["jobs"][0]["log"].get<std::string>()).size() - 8);
+  // A log with no exit line (a job killed with its Slurm task) is "incomplete"; no log is "not run".
+  test::write_text(log, "run: step 3\n");
+  r = test::run_command(test::exe() + " summarize " + sweep);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("summarize: 2 jobs: 1 done, 0 failed, 1 incomplete, 0 not run"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("is not complete"), std::string::npos) << r.output;
+  std::filesystem::remove(log);
+  r = test::run_command(test::exe() + " summarize " + sweep);
+  EXPECT_NE(r.output.find("1 done, 0 failed, 0 incomplete, 1 not run"), std::string::npos) << r.output;
+  // The summary itself holds the finished job only.
+  EXPECT_EQ(test::read_text_csv(sweep + "/summary.csv").rows.size(), 1u);
+}
+
+TEST(Sweep, EmittedJobsWriteTheirLogWithTheExitStatus) {
+  const std::string dir = test::temp_dir("emitlog");
+  const std::string sweep = dir + "/sweep";
+  auto r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --seeds 0 --set scenario.max_time=0.3 "
+                                       "--out " + sweep + " --emit-jobs " + dir + "/jobs.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_command("cd / && bash " + dir + "/jobs.txt");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string text = test::slurp(sweep + "/logs/parking__seed=0.log");
+  EXPECT_EQ(text.substr(text.size() - 8), "exit: 0\n") << text;
+  r = test::run_command(test::exe() + " summarize " + sweep);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("summarize: 1 jobs: 1 done, 0 failed, 0 incomplete, 0 not run"), std::string::npos) << r.output;
 }
 
 }  // namespace

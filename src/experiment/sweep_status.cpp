@@ -1,0 +1,88 @@
+#include "dropout_mpc/experiment/sweep_status.hpp"
+
+#include <sys/wait.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/fileio.hpp"
+
+namespace dmpc {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string job_log_path(const std::string& sweep_dir, const std::string& scenario, const std::string& name) {
+  return (fs::path(sweep_dir) / "logs" / (scenario + "__" + name + ".log")).string();
+}
+
+std::string exit_line(int wait_status) {
+  if (WIFSIGNALED(wait_status)) return "exit: signal " + std::to_string(WTERMSIG(wait_status));
+  return "exit: " + std::to_string(WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : -1);
+}
+
+std::string SweepStatus::counts() const {
+  return std::to_string(jobs.size()) + " jobs: " + std::to_string(done) + " done, " + std::to_string(failed) +
+         " failed, " + std::to_string(incomplete) + " incomplete, " + std::to_string(not_run) + " not run";
+}
+
+namespace {
+
+/// A job's state from its log: "failed" with the reason, "incomplete", or "done" when the log says
+/// exit 0 although the run directory is not complete (treated as failed by the caller).
+void read_log(const std::string& path, JobStatus& s) {
+  std::ifstream in(path);
+  std::string line, last, exit;
+  while (std::getline(in, line)) {
+    if (line.rfind("exit: ", 0) == 0) {
+      exit = line;
+    } else if (!line.empty()) {
+      last = line;
+      exit.clear();  // an exit line counts only as the log's last line
+    }
+  }
+  if (exit.empty()) {
+    s.state = "incomplete";
+    s.reason = "the log has no exit line: the job is running, or its task was cancelled or hit its time limit";
+  } else {
+    s.state = "failed";
+    s.reason = (exit == "exit: 0" ? "exited 0 without writing summary.json" : exit.substr(6)) +
+               (last.empty() ? std::string() : ": " + last);
+  }
+}
+
+}  // namespace
+
+SweepStatus write_sweep_status(const std::string& sweep_dir) {
+  const fs::path sj = fs::path(sweep_dir) / "sweep.json";
+  if (!fs::exists(sj)) throw InputError(sj.string() + ": missing (not a sweep directory written by this version)");
+  const json spec = read_json_file(sj.string());
+  SweepStatus st;
+  json list = json::array();
+  for (const auto& j : spec.value("jobs", json::array())) {
+    JobStatus s;
+    s.scenario = j.at("scenario").get<std::string>();
+    s.job = j.at("name").get<std::string>();
+    s.log = job_log_path(sweep_dir, s.scenario, s.job);
+    if (fs::exists(fs::path(sweep_dir) / s.scenario / s.job / "summary.json")) {
+      s.state = "done";
+      ++st.done;
+    } else if (fs::exists(s.log)) {
+      read_log(s.log, s);
+      ++(s.state == "failed" ? st.failed : st.incomplete);
+    } else {
+      s.state = "not run";
+      ++st.not_run;
+    }
+    list.push_back({{"scenario", s.scenario}, {"job", s.job}, {"state", s.state}, {"log", s.log}, {"reason", s.reason}});
+    st.jobs.push_back(std::move(s));
+  }
+  const json out = {{"total", st.jobs.size()}, {"done", st.done},      {"failed", st.failed},
+                    {"incomplete", st.incomplete}, {"not_run", st.not_run}, {"jobs", list}};
+  write_file_atomic((fs::path(sweep_dir) / "status.json").string(), out.dump(2) + "\n");
+  return st;
+}
+
+}  // namespace dmpc
