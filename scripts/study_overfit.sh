@@ -2,31 +2,54 @@
 # Issue 14: does the ensemble help? Every model of the zoo x the goal set x 20 paired noise seeds,
 # neural MPC against Dropout MPC at lambda 0.7 and 0.5, with the oracle as reference, member NLPs
 # converged (box_ddp); then the headline models again with the budgeted SLSQP default, and three
-# models (shipped, paper, overtrained) again with box_ddp's feedback warm start.
+# models (shipped, paper, overtrained) again with box_ddp's feedback warm start, and neural MPC on the
+# shipped model with converged SLSQP (which solver finds which minimum). The zoo includes raw_theta,
+# the former shipped model with the raw heading input, to show what the wrap costs.
 #   results/study_overfit/{report.md, summary.csv, success.png, paired.png, per_goal.png}  (committed)
 #   results/study_overfit/runs/   the sweeps' run directories (about 1 GB; not committed)
-# About 21 min on the 2-core machine (the report states the measured time).
+# About 26 min on the 2-core machine (the report states the measured time).
+#   scripts/study_overfit.sh                 every sweep on this machine (2 worker processes)
+#   scripts/study_overfit.sh --slurm [-- SBATCH_OPTIONS...]
+#                                            every sweep through scripts/slurm_sweep.sh --wait, CHUNK
+#                                            (default 50) jobs per array task, at most MAX_RUNNING
+#                                            tasks at once if set (docs/slurm.md)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+slurm=0
+sbatch_opts=()
+if [ "${1:-}" = "--slurm" ]; then
+  slurm=1
+  shift
+  [ "${1:-}" != "--" ] || shift
+  sbatch_opts=("$@")
+elif [ $# -gt 0 ]; then
+  echo "study_overfit.sh: unknown argument '$1' (known: --slurm [-- SBATCH_OPTIONS...])" >&2
+  exit 2
+fi
 scripts/setup.sh >/dev/null
 scripts/build.sh >/dev/null
 exe=./build/dropout_mpc
-out=results/study_overfit
+out=${OUT:-results/study_overfit}  # OUT=DIR: elsewhere (a quick look with SEEDS=0-1 keeps the committed report)
 runs=$out/runs
 rm -rf "$runs"  # sweeps resume finished jobs; a changed model must be rerun
 mkdir -p "$runs"
 start=$(date +%s)
 models=data/jackal_mlp.json
-for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased; do models+=",data/zoo/$m.json"; done
+for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased raw_theta; do models+=",data/zoo/$m.json"; done
 # Every run: the goal set's goals and seeds 0-19 (SEEDS=0-1 for a quick look), 15 s per goal, MC dropout
 # at the file's own p.
-common=(--config configs/goal_set.json --seeds "${SEEDS:-0-19}" --jobs 2 --set scenario.max_time=15 --set ensemble.dropout_p=null)
+common=(--config configs/goal_set.json --seeds "${SEEDS:-0-19}" --set scenario.max_time=15 --set ensemble.dropout_p=null)
 converged=(--set mpc.solver.method=box_ddp)
 sweep() {  # name, args...
   local name=$1
   shift
   echo "study_overfit: sweep $name" >&2
-  $exe sweep "${common[@]}" "$@" --out "$runs/$name" > "$runs/$name.txt"
+  if [ $slurm -eq 1 ]; then
+    scripts/slurm_sweep.sh --wait --chunk "${CHUNK:-50}" ${MAX_RUNNING:+--max-running "$MAX_RUNNING"} \
+      "${common[@]}" "$@" --out "$runs/$name" -- "${sbatch_opts[@]}" > "$runs/$name.txt"
+  else
+    $exe sweep "${common[@]}" --jobs 2 "$@" --out "$runs/$name" > "$runs/$name.txt"
+  fi
 }
 sweep lambda_0.7 --grid "model.weights=$models" "${converged[@]}" --set 'controllers=["neural_mpc","dropout_mpc"]'
 sweep lambda_0.5 --grid "model.weights=$models" "${converged[@]}" --set 'controllers=["dropout_mpc"]' \
@@ -34,6 +57,10 @@ sweep lambda_0.5 --grid "model.weights=$models" "${converged[@]}" --set 'control
 sweep oracle "${converged[@]}" --set 'controllers=["oracle_mpc"]'
 sweep slsqp_budget --grid "model.weights=data/jackal_mlp.json,data/zoo/unbiased.json" \
   --set mpc.solver.method=slsqp --set 'controllers=["neural_mpc","dropout_mpc"]'
+# Which solver, which minimum: converged SLSQP (unblocked, <= 1000 evaluations) on the shipped model,
+# neural MPC only (one solve per step; the Dropout MPC ensemble with converged SLSQP would take hours).
+sweep slsqp_converged --set mpc.solver.method=slsqp --set mpc.solver.slsqp.blocking.length=1 \
+  --set mpc.solver.slsqp.maxeval=1000 --set 'controllers=["neural_mpc"]'
 sweep feedback --grid "model.weights=data/jackal_mlp.json,data/zoo/paper.json,data/zoo/overtrained.json" \
   "${converged[@]}" --set ensemble.warm_start=feedback --set 'controllers=["neural_mpc","dropout_mpc"]'
 elapsed=$(( $(date +%s) - start ))

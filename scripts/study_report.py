@@ -56,8 +56,17 @@ def load_sweep(sweep_dir, solver, lam):
     with open(path) as f:
         rows = list(csv.DictReader(f))
     runs = []
+    near = {}  # scenario -> its start or goal heading lies within 0.3 rad of +-pi
     for r in rows:
-        model = model_name(r["model.weights"]) if "model.weights" in r else None
+        if r["scenario"] not in near:
+            with open(os.path.join(sweep_dir, r["scenario"], r["job"], "config.json")) as f:
+                cfg = json.load(f)
+            sc = cfg["scenario"]
+            near[r["scenario"]] = any(abs(math.remainder(x[2], 2 * math.pi)) > math.pi - 0.3
+                                      for x in (sc["start"], sc["goal"]))
+            fixed_model = model_name(cfg["model"]["weights"])
+        # A sweep without a model axis ran the base config's model.
+        model = model_name(r["model.weights"]) if "model.weights" in r else fixed_model
         for ctrl in ("neural_mpc", "dropout_mpc", "oracle_mpc"):
             if ctrl + "_reached" not in r or r[ctrl + "_reached"] == "":
                 continue
@@ -74,7 +83,8 @@ def load_sweep(sweep_dir, solver, lam):
                 "final_error": g("final_error_norm"), "path_length": g("path_length"),
                 "control_effort": g("control_effort"), "solver_failures": int(g("solver_failures")),
                 "unconverged": (by["maxeval"] + by["roundoff"]) / total, "solves": m["solves"]["total"],
-                "step_median_ms": g("step_median_ms"),
+                "step_median_ms": g("step_median_ms"), "near_wrap": near[r["scenario"]],
+                "dir": os.path.dirname(mpath),
             }
             if ctrl == "dropout_mpc":
                 sv = m["split_votes"]
@@ -169,6 +179,7 @@ def main():
             + load_sweep(os.path.join(a.runs_dir, "oracle"), "box_ddp", ""))
     slsqp = load_sweep(os.path.join(a.runs_dir, "slsqp_budget"), "slsqp_budget15", "0.7")
     feedback = load_sweep(os.path.join(a.runs_dir, "feedback"), "box_ddp_feedback", "0.7")
+    slsqp_conv = load_sweep(os.path.join(a.runs_dir, "slsqp_converged"), "slsqp_converged", "")
     os.makedirs(a.out_dir, exist_ok=True)
 
     models = [m for m in MODEL_ORDER if select(runs, model=m)] + sorted(
@@ -184,7 +195,7 @@ def main():
             "solver_failures", "unconverged_solve_share", "split_vote_share"]
     out_rows = []
     groups = {}
-    for r in runs + slsqp + feedback:
+    for r in runs + slsqp + feedback + slsqp_conv:
         groups.setdefault((r["solver"], r["model"], r["scenario"], r["controller"], r["lambda"]), []).append(r)
     for (solver, model, scen, ctrl, lam), rs in groups.items():
         k, n, lo, hi = rate(rs)
@@ -228,10 +239,11 @@ def main():
     p("## Headline: success rate per model and controller\n")
     p(f"Oracle MPC (no learning): {rate_text(oracle)}.\n")
     p("Differences are Dropout - neural in the reached indicator, paired by goal and seed. Two readings: over the "
-      "200 pairs (bootstrap interval, sign test on the pairs that differ), and by goal (the mean difference of each "
-      "goal over its seeds; cluster-bootstrap interval over the 10 goals, sign test over the goals that differ). "
-      "Most goals are reached in all 20 seeds or in none, so the seeds of a goal are not independent trials: the "
-      "goal-level reading is the one that generalizes to other goals.\n")
+      f"{len(scenarios) * len(seeds)} pairs (bootstrap interval, sign test on the pairs that differ), and by goal "
+      f"(the mean difference of each goal over its seeds; cluster-bootstrap interval over the {len(scenarios)} goals, "
+      f"sign test over the goals that differ). Most goals are reached in all {len(seeds)} seeds or in none, so the "
+      "seeds of a goal are not independent trials: the goal-level reading is the one that generalizes to other "
+      "goals.\n")
     p("| model | neural | dropout 0.7 | dropout 0.5 | dropout 0.7 - neural: pairs [95 % CI], wins/losses, p | "
       "by goal [95 % CI], goals +/-, p | dropout 0.5 - neural: pairs | by goal |")
     p("|---|---|---|---|---|---|---|---|")
@@ -335,9 +347,9 @@ def main():
     p("")
 
     # Solver precision.
-    p("## Does the solver's precision change the conclusion? (budgeted SLSQP, the shipped default)\n")
-    p("The headline rows again with `mpc.solver.method = slsqp`, 15 evaluations and tail blocking (the shipped "
-      "configs' default), lambda 0.7, same goals and seeds.\n")
+    p("## Does the solver's precision change the conclusion? (budgeted SLSQP, the default before issue 23)\n")
+    p("The headline rows again with `mpc.solver.method = slsqp`, 15 evaluations and tail blocking (SLSQP's "
+      "own defaults, `mpc.solver.slsqp.*`; the shipped configs' default until issue 23), lambda 0.7, same goals and seeds.\n")
     p("| model | solver | neural | dropout 0.7 | dropout 0.7 - neural [95 % CI] | wins/losses, sign p | unconverged solves (dropout) |")
     p("|---|---|---|---|---|---|---|")
     for m in [m for m in models if select(slsqp, model=m)]:
@@ -380,10 +392,14 @@ def main():
               f"{unconv:.3f} | {change[0]} | {change[1]} |")
     p("")
 
+    wrap_section(p, runs, seeds, rng)
+    minimum_section(p, runs, slsqp_conv, rng)
+
     # Factual reading (the interpretation is in the top-level README).
     p("## What the numbers say\n")
     for lam in ("0.7", "0.5"):
-        for key, unit in (("reach", "over the 200 pairs"), ("reach_goal", "by goal (cluster bootstrap)")):
+        for key, unit in (("reach", f"over the {len(scenarios) * len(seeds)} pairs"),
+                          ("reach_goal", "by goal (cluster bootstrap)")):
             b = [m for m in models if pair_stats[(m, lam)][key][1] > 0]
             wv = [m for m in models if pair_stats[(m, lam)][key][2] < 0]
             p(f"- lambda {lam}, {unit}: Dropout MPC reaches the goal more often than neural MPC (95 % interval "
@@ -397,6 +413,101 @@ def main():
     for name in ("summary.csv", "report.md", "success.png", "paired.png", "per_goal.png"):
         os.replace(tmp(name), os.path.join(a.out_dir, name))
     print("\n".join(L))
+
+
+def nn_costs(run_dir):
+    """The full network's solve cost per step (solves.csv, member nn)."""
+    with open(os.path.join(run_dir, "solves.csv")) as f:
+        return [float(r["cost"]) for r in csv.DictReader(f) if r["member"] == "nn"]
+
+
+def wrap_section(p, runs, seeds, rng):
+    """The former shipped model (raw heading input) against the shipped one, near the wrap and elsewhere."""
+    if not select(runs, model="raw_theta"):
+        return
+    p("## What the wrap cost: the raw heading input against the body-frame map\n")
+    p("`raw_theta` is the former shipped model, bit for bit: inputs (x, y, theta, v, omega), theta wrapped to "
+      "(-pi, pi], world-frame outputs. `shipped` is the same recipe (one hidden layer of 30 sigmoid units, MC "
+      "dropout 0.2, the same data) through the body-frame map, continuous at every heading "
+      "(`results/heading_inputs/report.md`). Near the wrap: the goals whose start or goal heading lies within "
+      "0.3 rad of +-pi. Unconverged: the share of member solves stopped by the iteration cap or stalled, pooled "
+      "over the runs' solves. Step: the median over runs of each run's median step time (2 sweep jobs on 2 cores, "
+      "so the times are comparable within this table only). Last column: shipped - raw_theta in the reached "
+      "indicator, paired by goal and seed.\n")
+    p("| controller | goals | goals (n) | raw_theta reached | shipped reached | raw_theta unconverged | "
+      "shipped unconverged | raw_theta step [ms] | shipped step [ms] | shipped - raw_theta [95 % CI], wins/losses |")
+    p("|---|---|---|---|---|---|---|---|---|---|")
+    for ctrl, lam in (("neural_mpc", ""), ("dropout_mpc", "0.7")):
+        ratios = {}
+        for where, flag in (("near the wrap", True), ("elsewhere", False)):
+            raw = cell(runs, "raw_theta", ctrl, lam, near_wrap=flag)
+            new = cell(runs, "shipped", ctrl, lam, near_wrap=flag)
+            if not raw:
+                continue
+            unc = lambda rs: sum(r["unconverged"] * r["solves"] for r in rs) / max(1, sum(r["solves"] for r in rs))  # noqa: E731
+            step = lambda rs: float(np.median([r["step_median_ms"] for r in rs]))  # noqa: E731
+            ratios[flag] = (unc(raw), unc(new), step(raw), step(new))
+            d = paired(new, raw, rng)
+            p(f"| {label(ctrl, lam)} | {where} | {len({r['scenario'] for r in raw})} | {rate_text(raw)} | "
+              f"{rate_text(new)} | {unc(raw):.4f} | {unc(new):.4f} | {step(raw):.2f} | {step(new):.2f} | "
+              f"{ci(d['reach'])}, {d['wins']}/{d['losses']} |")
+        if True in ratios and False in ratios:
+            q = lambda a, b: f"{a / b:.2f}" if b > 0 else ("-" if a == 0 else "inf")  # noqa: E731
+            p(f"| {label(ctrl, lam)} | near / elsewhere | | | | {q(ratios[True][0], ratios[False][0])}x | "
+              f"{q(ratios[True][1], ratios[False][1])}x | {q(ratios[True][2], ratios[False][2])}x | "
+              f"{q(ratios[True][3], ratios[False][3])}x | |")
+    p("")
+
+
+def minimum_section(p, runs, conv, rng):
+    """Converged SLSQP against converged box_ddp, neural MPC on the shipped model, per goal."""
+    if not conv:
+        return
+    ddp = cell(runs, "shipped", "neural_mpc", "")
+    sq = cell(conv, "shipped", "neural_mpc", "")
+    p("## Which solver, which minimum: converged SLSQP against converged box_ddp\n")
+    p("Neural MPC on the shipped model, the same goals and seeds, its NLP solved by converged SLSQP "
+      "(`mpc.solver.method = slsqp`, unblocked, up to 1000 evaluations) and by converged `box_ddp` (the default). "
+      "Neural MPC only: one solve per step, where the Dropout MPC ensemble with converged SLSQP would take hours. "
+      "Step 0 is the same NLP in every seed of a goal (the noise enters after it). Its cost with each solver, "
+      "and whether the two minima agree (relative difference <= 1e-6), show which minimum each found at the start. "
+      "Where the runs of one seed differ in success, the last columns give the first step at which the two "
+      "solves' costs differ by more than 1e-4 (relative; up to it the runs are the same run) and both costs there "
+      "(the median over those seeds).\n")
+    p("| goal | SLSQP reached | box_ddp reached | step-0 cost SLSQP | step-0 cost box_ddp | same minimum at step 0? | "
+      "seeds that differ | first differing step (median) | cost there: SLSQP / box_ddp (median) |")
+    p("|---|---|---|---|---|---|---|---|---|")
+    same_goals = 0
+    goals = list(dict.fromkeys(r["scenario"] for r in ddp))
+    for goal in goals:
+        a = {r["seed"]: r for r in select(sq, scenario=goal)}
+        b = {r["seed"]: r for r in select(ddp, scenario=goal)}
+        seeds = sorted(set(a) & set(b))
+        ca, cb = nn_costs(a[seeds[0]]["dir"]), nn_costs(b[seeds[0]]["dir"])
+        same = abs(ca[0] - cb[0]) <= 1e-6 * max(abs(ca[0]), abs(cb[0]), 1e-12)
+        same_goals += same
+        differ = [s for s in seeds if a[s]["reached"] != b[s]["reached"]]
+        first, cost_a, cost_b = [], [], []
+        for s in differ:
+            xa, xb = nn_costs(a[s]["dir"]), nn_costs(b[s]["dir"])
+            for k in range(min(len(xa), len(xb))):
+                if abs(xa[k] - xb[k]) > 1e-4 * max(abs(xa[k]), abs(xb[k]), 1e-12):
+                    first.append(k)
+                    cost_a.append(xa[k])
+                    cost_b.append(xb[k])
+                    break
+        ka, kb = sum(a[s]["reached"] for s in seeds), sum(b[s]["reached"] for s in seeds)
+        tail = (f"{int(np.median(first))} | {np.median(cost_a):.4g} / {np.median(cost_b):.4g}" if first
+                else "- | -")
+        lower = "SLSQP" if ca[0] < cb[0] else "box_ddp"
+        rel = abs(ca[0] - cb[0]) / max(abs(ca[0]), abs(cb[0]))
+        p(f"| {goal} | {ka}/{len(seeds)} | {kb}/{len(seeds)} | {ca[0]:.6g} | {cb[0]:.6g} | "
+          f"{'yes' if same else f'no: {lower} lower by {100 * rel:.2g} %'} | {len(differ)} | {tail} |")
+    d = paired(sq, ddp, rng)
+    p("")
+    p(f"Over all goals: SLSQP {rate_text(sq)}, box_ddp {rate_text(ddp)}; SLSQP - box_ddp {ci(d['reach'])} over the "
+      f"pairs ({d['wins']}/{d['losses']}), {ci(d['reach_goal'])} by goal. The two solvers find the same step-0 "
+      f"minimum at {same_goals} of {len(goals)} goals.\n")
 
 
 def figures(runs, models, ctrls, oracle, pair_stats, scenarios, path):

@@ -32,7 +32,7 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
   w["layers"][1]["bias"][0] = -w["output_scaling"]["mean"][0].get<double>() / w["output_scaling"]["std"][0].get<double>();
   std::filesystem::create_directories(dir);
   test::write_text(dir + "/no_speed.json", w.dump(1) + "\n");
-  const std::string models = " --grid model.weights=data/jackal_mlp.json," + dir + "/no_speed.json";
+  const std::string models = " --grid model.weights=data/jackal_mlp.json," + dir + "/no_speed.json,data/zoo/raw_theta.json";
   const std::string ddp = " --set mpc.solver.method=box_ddp";
   const std::map<std::string, std::string> sweeps = {
       {"lambda_0.7", models + ddp + " --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
@@ -41,6 +41,8 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
       {"slsqp_budget", models + " --set mpc.solver.method=slsqp --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
       {"feedback", " --grid model.weights=data/jackal_mlp.json" + ddp +
                        " --set ensemble.warm_start=feedback --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
+      {"slsqp_converged", " --set mpc.solver.method=slsqp --set mpc.solver.slsqp.blocking.length=1"
+                          " --set mpc.solver.slsqp.maxeval=1000 --set 'controllers=[\"neural_mpc\"]'"},
   };
   for (const auto& [name, args] : sweeps) {
     const auto r = test::run_command(in_source(test::exe() + " sweep" + common + args + " --out " + runs + "/" + name +
@@ -55,9 +57,9 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
                                                 "time_to_goal_mean", "final_error_mean", "solver", "reached_rate_lo",
                                                 "reached_rate_hi", "path_length_mean", "control_effort_mean",
                                                 "solver_failures", "unconverged_solve_share", "split_vote_share"}));
-  // 2 models x (neural, dropout 0.7, dropout 0.5) + the oracle + 2 models x 2 with SLSQP + the
-  // shipped model x 2 with the feedback warm start.
-  ASSERT_EQ(s.rows.size(), 13u);
+  // 3 models x (neural, dropout 0.7, dropout 0.5) + the oracle + 3 models x 2 with SLSQP + the
+  // shipped model x 2 with the feedback warm start + the shipped model's neural MPC with converged SLSQP.
+  ASSERT_EQ(s.rows.size(), 19u);
   // Every box_ddp row against the sweep's own summary.csv.
   const test::TextCsv a = test::read_text_csv(runs + "/lambda_0.7/summary.csv");
   const test::TextCsv b = test::read_text_csv(runs + "/lambda_0.5/summary.csv");
@@ -67,7 +69,9 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
     const std::string solver = row[s.col("solver")];
     if ((solver != "box_ddp" && solver != "box_ddp_feedback") || row[s.col("controller")] == "oracle_mpc") continue;
     const std::string model = row[s.col("model")], ctrl = row[s.col("controller")], lam = row[s.col("lambda")];
-    const std::string weights = model == "shipped" ? "data/jackal_mlp.json" : dir + "/" + model + ".json";
+    const std::string weights = model == "shipped"     ? "data/jackal_mlp.json"
+                                : model == "raw_theta" ? "data/zoo/raw_theta.json"
+                                                       : dir + "/" + model + ".json";
     const test::TextCsv& src = solver == "box_ddp_feedback" ? f : lam == "0.5" ? b : a;
     int n = 0, k = 0;
     double ttg = 0.0;
@@ -88,9 +92,9 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
     if (solver == "box_ddp") reached_total += k;
     ++checked;
   }
-  EXPECT_EQ(checked, 8);
+  EXPECT_EQ(checked, 11);
   EXPECT_GT(reached_total, 0);  // the shipped model parks
-  EXPECT_LT(reached_total, 18);  // the no-speed model cannot
+  EXPECT_LT(reached_total, 27);  // the no-speed model cannot
   const std::string report = test::slurp(dir + "/report.md");
   EXPECT_NE(report.find("Oracle MPC (no learning): 3/3 = 1.00"), std::string::npos) << report;
   EXPECT_NE(report.find("| no_speed | 0/3 = 0.00 [0.00, 0.56]"), std::string::npos) << report;
@@ -101,6 +105,18 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
   ASSERT_NE(fb_row, std::string::npos) << report;
   const std::string line = report.substr(fb_row, report.find('\n', fb_row) - fb_row);
   EXPECT_EQ(std::count(line.begin(), line.end(), '|'), 10) << line;
+  // The wrap section: parking starts and ends at heading 0, so its goal is "elsewhere".
+  EXPECT_NE(report.find("## What the wrap cost"), std::string::npos) << report;
+  EXPECT_NE(report.find("| neural | elsewhere | 1 | "), std::string::npos) << report;
+  EXPECT_EQ(report.find("| neural | near the wrap |"), std::string::npos) << report;
+  // Which solver, which minimum: the parking goal's row, its counts those of the two sweeps.
+  const test::TextCsv c = test::read_text_csv(runs + "/slsqp_converged/summary.csv");
+  int kc = 0, kd = 0;
+  for (const auto& j : c.rows) kc += j[c.col("neural_mpc_reached")] == "1";
+  for (const auto& j : a.rows)
+    if (j[a.col("model.weights")] == "data/jackal_mlp.json") kd += j[a.col("neural_mpc_reached")] == "1";
+  const std::string want = "| parking | " + std::to_string(kc) + "/3 | " + std::to_string(kd) + "/3 | ";
+  EXPECT_NE(report.find(want), std::string::npos) << want << "\n" << report;
   for (const char* f : {"success.png", "paired.png", "per_goal.png"})
     EXPECT_TRUE(std::filesystem::file_size(dir + "/" + f) > 1000) << f;
   // The statistics helpers: the exact sign test (binomial) and a bootstrap interval around the mean.
