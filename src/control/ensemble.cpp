@@ -49,6 +49,7 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
   o.terminal_met = r.terminal_met;
   o.terminal_violation = r.terminal_violation;
   o.evaluations = r.evaluations;
+  o.u = r.u;
   if (keep_horizon) o.horizon = prob.states();  // the rollout of r.u (see MemberSolver::solve)
   // Warm start of the next step: this solution shifted by one knot, the last knot repeated.
   auto& w = warm_[i];

@@ -148,6 +148,7 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
   CsvWriter csv({"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap", "rel_gap_multistart", "du0"});
   std::vector<double> gaps, gaps_ms, spearmans, weight_l1;
   long long audited_steps = 0, audited_solves = 0, lower_elsewhere = 0;
+  long long voter_pairs = 0, discordant = 0, discordant_same_basin = 0;
   std::vector<std::vector<double>> warm(n_solves);
   auto member_name = [](int i) { return i == 0 ? std::string("nn") : std::to_string(i - 1); };
 
@@ -221,6 +222,30 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
       }
       const double rho = spearman(c_used, c_local);
       if (std::isfinite(rho)) spearmans.push_back(rho);
+      // Discordant voter pairs: the run's costs order them one way, the local references the
+      // other. A member is in the same basin when its reference solvers, started from the run's
+      // own solution, end at its local reference's cost (relative 1e-6): the run stopped short in
+      // the same valley. A pair is "same basin" when both members are; else "another basin".
+      std::vector<char> involved(cfg.ensemble.M, 0);
+      std::vector<std::pair<int, int>> disc;
+      for (int i = 0; i < cfg.ensemble.M; ++i)
+        for (int j = i + 1; j < cfg.ensemble.M; ++j) {
+          if (!voters[i] || !voters[j]) continue;
+          ++voter_pairs;
+          if ((all_used[i] - all_used[j]) * (all_local[i] - all_local[j]) < 0) {
+            disc.emplace_back(i, j);
+            involved[i] = involved[j] = 1;
+          }
+        }
+      std::vector<char> same(cfg.ensemble.M, 1);
+      if (!disc.empty())
+        pool.parallel_for(cfg.ensemble.M, [&](int i, int worker) {
+          if (!involved[i]) return;
+          const Reference pol = referees[worker]->best_from(x, &ctrl->mask(i + 1), out.members[i].u);
+          same[i] = std::abs(pol.cost - all_local[i]) <= 1e-6 * std::abs(all_local[i]);
+        });
+      discordant += static_cast<long long>(disc.size());
+      for (const auto& [i, j] : disc) discordant_same_basin += same[i] && same[j];
       const auto w_used = vote_weights(all_used, voters, cfg.ensemble.kappa);
       const auto w_local = vote_weights(all_local, voters, cfg.ensemble.kappa);
       double l1 = 0.0;
@@ -245,6 +270,15 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
       audited_solves ? json(static_cast<double>(lower_elsewhere) / static_cast<double>(audited_solves)) : json(nullptr);
   a["median_spearman"] = members ? finite_or_null(percentile(spearmans, 0.5)) : json(nullptr);
   a["median_weight_l1"] = members ? finite_or_null(percentile(weight_l1, 0.5)) : json(nullptr);
+  if (members) {
+    a["voter_pairs"] = voter_pairs;
+    a["discordant_pairs"] = discordant;
+    a["discordant_same_basin"] = discordant_same_basin;
+    a["discordant_another_basin"] = discordant - discordant_same_basin;
+  } else {
+    for (const char* k : {"voter_pairs", "discordant_pairs", "discordant_same_basin", "discordant_another_basin"})
+      a[k] = nullptr;
+  }
   a["references"] = {
       {"local", "lowest of SLSQP (maxeval 1000, xtol_rel 1e-12, ftol_rel 1e-15) and, where it applies, box_ddp to its "
                 "convergence test, from the run's warm start"},
@@ -334,7 +368,7 @@ std::string format_audit(const json& audit) {
   o << "\n";
   for (const char* k : {"solves_audited", "median_rel_gap", "p95_rel_gap", "max_rel_gap", "median_rel_gap_multistart",
                         "p95_rel_gap_multistart", "share_lower_minimum_elsewhere", "median_spearman",
-                        "median_weight_l1"}) {
+                        "median_weight_l1", "discordant_pairs", "discordant_same_basin", "discordant_another_basin"}) {
     o << std::left << std::setw(30) << k;
     for (const auto& [name, a] : audit.items()) o << std::setw(16) << num(a[k]);
     o << "\n";

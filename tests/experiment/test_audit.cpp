@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "dropout_mpc/experiment/audit.hpp"
@@ -87,6 +88,39 @@ TEST(Audit, ReSolvesFromTheStartTheRunUsedForEveryWarmStart) {
     EXPECT_EQ(t.rows.size(), 40u) << warm;  // 10 steps x (full network + 3 members)
     for (const auto& row : t.rows) EXPECT_GE(std::stod(row[5]), 0.0) << warm << ": step " << row[0] << ", member " << row[1];
   }
+}
+
+// Discordant voter pairs (the run's costs order two members one way, the local references the
+// other), split by whether both members' runs stopped in their reference's basin. Budgeted SLSQP
+// (15 evaluations) leaves the members far from converged, so its votes have discordant pairs;
+// their count is recomputed here from audit.csv.
+TEST(Audit, SplitsTheDiscordantPairsIntoSameAndAnotherBasin) {
+  const std::string dir = test::temp_dir("audit_basin");
+  const auto r = test::run_dmpc("run --config configs/parking.json --out " + dir +
+                                "/run --set scenario.max_time=1.0 --set ensemble.M=6 --set mpc.solver.method=slsqp");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto a = test::run_dmpc("audit " + dir + "/run --every 1 --restarts 0");
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  const json j = json::parse(test::slurp(dir + "/run/dropout_mpc/audit.json"));
+  const auto t = test::read_text_csv(dir + "/run/dropout_mpc/audit.csv");
+  std::map<std::string, std::vector<std::pair<double, double>>> by_step;  // step -> (cost, local) of members
+  for (const auto& row : t.rows)
+    if (row[1] != "nn") by_step[row[0]].emplace_back(std::stod(row[2]), std::stod(row[3]));
+  long long pairs = 0, disc = 0;
+  for (const auto& [step, m] : by_step)
+    for (std::size_t i = 0; i < m.size(); ++i)
+      for (std::size_t k = i + 1; k < m.size(); ++k) {
+        ++pairs;
+        disc += (m[i].first - m[k].first) * (m[i].second - m[k].second) < 0;
+      }
+  EXPECT_EQ(j["voter_pairs"].get<long long>(), pairs);  // every member voted: 10 steps x 15 pairs
+  EXPECT_EQ(pairs, 150);
+  EXPECT_EQ(j["discordant_pairs"].get<long long>(), disc);
+  EXPECT_GT(disc, 0);
+  EXPECT_EQ(j["discordant_same_basin"].get<long long>() + j["discordant_another_basin"].get<long long>(), disc);
+  // The neural MPC controller has no vote.
+  const json n = json::parse(test::slurp(dir + "/run/neural_mpc/audit.json"));
+  EXPECT_TRUE(n["discordant_pairs"].is_null());
 }
 
 TEST(Audit, RefusesARunItCannotAudit) {

@@ -51,6 +51,7 @@ struct MemberOutcome {
   bool terminal_met = true;
   double terminal_violation = 0.0;
   int evaluations = 0;
+  std::vector<double> u;      ///< the solution u_0..u_{N-1} (interleaved v, omega), what the audit polishes
   std::vector<Vec3> horizon;  ///< predicted states x_0..x_N, filled when requested
 };
 
