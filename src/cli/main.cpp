@@ -9,6 +9,7 @@
 
 #include "dropout_mpc/experiment/audit.hpp"
 #include "dropout_mpc/experiment/calibrate.hpp"
+#include "dropout_mpc/experiment/config_keys.hpp"
 #include "dropout_mpc/experiment/data_commands.hpp"
 #include "dropout_mpc/experiment/predict.hpp"
 #include "dropout_mpc/experiment/run.hpp"
@@ -271,6 +272,18 @@ void setup_calibrate(CLI::App& app) {
   sub->callback([opt] { std::cout << dmpc::run_calibrate(*opt) << "\n"; });
 }
 
+void setup_config(CLI::App& app) {
+  auto markdown = std::make_shared<bool>(false);
+  auto listed = std::make_shared<bool>(false);
+  auto* sub = app.add_subcommand("config", "List every experiment config key: type, range, default and meaning");
+  sub->add_flag("--list", *listed, "print the keys (the reference in docs/config.md)")->required();
+  sub->add_flag("--markdown", *markdown, "as the Markdown table of docs/config.md");
+  sub->callback([markdown, listed] {
+    (void)listed;
+    std::cout << (*markdown ? dmpc::config_keys_markdown() : dmpc::config_keys_text());
+  });
+}
+
 void setup_summarize(CLI::App& app) {
   auto dir = std::make_shared<std::string>();
   auto* sub = app.add_subcommand("summarize", "Gather the finished jobs of a sweep into SWEEP_DIR/summary.csv");
@@ -297,6 +310,7 @@ int main(int argc, char** argv) {
   setup_run(app);
   setup_sweep(app);
   setup_summarize(app);
+  setup_config(app);
   setup_audit(app);
   setup_calibrate(app);
   setup_fit_plant(app);

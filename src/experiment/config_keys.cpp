@@ -1,0 +1,309 @@
+#include "dropout_mpc/experiment/config_keys.hpp"
+
+#include <algorithm>
+#include <climits>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+namespace dmpc {
+
+namespace {
+
+using K = ConfigKey::Kind;
+constexpr double kInf = INFINITY;
+
+ConfigKey num(std::string key, std::string def, double lo, bool lo_open, std::string meaning, double hi = kInf,
+              bool hi_open = false) {
+  ConfigKey k;
+  k.key = std::move(key);
+  k.kind = K::Number;
+  k.def = std::move(def);
+  k.lo = lo;
+  k.lo_open = lo_open;
+  k.hi = hi;
+  k.hi_open = hi_open;
+  k.meaning = std::move(meaning);
+  return k;
+}
+ConfigKey positive(std::string key, std::string def, std::string meaning) {
+  return num(std::move(key), std::move(def), 0.0, true, std::move(meaning));
+}
+ConfigKey nonnegative(std::string key, std::string def, std::string meaning) {
+  return num(std::move(key), std::move(def), 0.0, false, std::move(meaning));
+}
+ConfigKey integer(std::string key, std::string def, double lo, double hi, std::string meaning) {
+  ConfigKey k = num(std::move(key), std::move(def), lo, false, std::move(meaning), hi);
+  k.kind = K::Integer;
+  return k;
+}
+ConfigKey choice(std::string key, std::string def, std::vector<std::string> choices, std::string meaning,
+                 bool nullable = false) {
+  ConfigKey k;
+  k.key = std::move(key);
+  k.kind = K::Choice;
+  k.def = std::move(def);
+  k.choices = std::move(choices);
+  k.nullable = nullable;
+  k.meaning = std::move(meaning);
+  return k;
+}
+ConfigKey text(std::string key, std::string def, bool non_empty, std::string meaning) {
+  ConfigKey k;
+  k.key = std::move(key);
+  k.kind = K::String;
+  k.def = std::move(def);
+  k.non_empty = non_empty;
+  k.meaning = std::move(meaning);
+  return k;
+}
+ConfigKey vec(std::string key, std::string def, int n, std::string meaning, double lo = -kInf, bool lo_open = false) {
+  ConfigKey k = num(std::move(key), std::move(def), lo, lo_open, std::move(meaning));
+  k.kind = K::Vector;
+  k.n = n;
+  return k;
+}
+
+std::vector<ConfigKey> build() {
+  std::vector<ConfigKey> v;
+  v.push_back(text("model.weights", "\"data/jackal_mlp.json\"", true, "weights file (relative to the working directory)"));
+  v.push_back(text("scenario.name", "\"custom\"", false, "the scenario's name: a sweep's directory per scenario"));
+  v.push_back(vec("scenario.start", "[0.0, 0.0, 0.0]", 3, "start pose (x [m], y [m], theta [rad]); inside mpc.x_min/x_max"));
+  v.push_back(vec("scenario.goal", "[0.0, 1.0, 0.0]", 3, "goal pose x_ref (x [m], y [m], theta [rad])"));
+  v.push_back(positive("scenario.tolerance", "0.05", "goal reached when ||x - x_ref|| <= tolerance (heading wrapped)"));
+  v.push_back(positive("scenario.max_time", "20.0", "[s] time limit of the run"));
+  v.push_back(positive("plant.dt", "0.01", "[s] RK4 step of the simulated plant"));
+  v.push_back(positive("plant.slip_v", "0.95", "fraction of the commanded v that the plant realises"));
+  v.push_back(positive("plant.slip_omega", "0.9", "fraction of the commanded omega that the plant realises"));
+  v.push_back(vec("plant.noise_std", "[0.01, 0.01, 0.02]", 3,
+                  "std of the additive noise on xdot, ydot, thetadot, resampled every plant step", 0.0));
+  v.push_back(vec("plant.u_limit", "[2.0, 4.0]", 2, "the plant's input saturation [m/s, rad/s]", 0.0, true));
+  v.push_back(integer("plant.seed", "0", 0, static_cast<double>(INT64_MAX),
+                      "seed of the plant noise (the same sequence for every controller)"));
+  v.push_back(positive("control.period", "0.1", "[s] control period; an integer multiple of plant.dt"));
+  v.push_back(integer("mpc.horizon", "20", 1, 1000, "N, the prediction horizon in steps"));
+  v.push_back(positive("mpc.dt", "0.1", "[s] the prediction step"));
+  v.push_back(choice("mpc.integrator", "\"euler\"", {"euler", "rk4"}, "the prediction's integrator (euler: the paper)"));
+  v.push_back(vec("mpc.Q", "[10.0, 10.0, 1.0]", 3, "diagonal state weight", 0.0, true));
+  v.push_back(vec("mpc.R", "[0.1, 0.1]", 2, "diagonal input weight", 0.0, true));
+  v.push_back(choice("mpc.terminal_cost.type", "\"dare\"", {"dare", "scaled_Q"},
+                     "dare: P from the DARE of the full network linearized at (x_ref, 0), falling back to scale Q; "
+                     "scaled_Q: always P = scale Q"));
+  v.push_back(positive("mpc.terminal_cost.scale", "50.0", "P = scale Q when the DARE is not used"));
+  v.push_back(positive("mpc.terminal_cost.max_ratio", "100.0",
+                       "a DARE P whose largest eigenvalue exceeds max_ratio x max(Q) is refused (fallback: scale Q)"));
+  v.push_back(choice("mpc.terminal_constraint.type", "\"none\"", {"none", "equality", "ball"},
+                     "none, equality (e_N = 0, eq. 7) or ball (||e_N|| <= radius); box_ddp supports none only"));
+  v.push_back(positive("mpc.terminal_constraint.radius", "0.05", "[m] the ball's radius"));
+  v.push_back(positive("mpc.terminal_constraint.tol", "0.0001", "SLSQP's constraint tolerance and the threshold of \"met\""));
+  v.push_back(vec("mpc.u_min", "[-1.0, -1.5]", 2, "lower input bound of the NLP [m/s, rad/s]; u_min < u_max"));
+  v.push_back(vec("mpc.u_max", "[1.0, 1.5]", 2, "upper input bound of the NLP [m/s, rad/s]"));
+  ConfigKey xmin = vec("mpc.x_min", "[null, null, null]", 3,
+                       "lower state bound on x_1..x_N (null or \"-inf\": none; SLSQP only); x_min < x_max");
+  xmin.kind = K::BoundVector;
+  v.push_back(xmin);
+  ConfigKey xmax = vec("mpc.x_max", "[null, null, null]", 3, "upper state bound on x_1..x_N (null or \"inf\": none)");
+  xmax.kind = K::BoundVector;
+  v.push_back(xmax);
+  v.push_back(vec("mpc.initial_guess", "[0.3, 0.3]", 2,
+                  "the first step's guess at every knot (breaks the u = 0 stationary point)"));
+  v.push_back(choice("mpc.solver.method", "\"box_ddp\"", {"box_ddp", "slsqp"},
+                     "the member solver: box_ddp (control-limited DDP, to convergence) or slsqp (NLopt LD_SLSQP, "
+                     "options below); what a solver cannot solve is refused naming this key"));
+  v.push_back(nonnegative("mpc.solver.slsqp.xtol_rel", "1e-06", "SLSQP's relative input tolerance (0 = unset)"));
+  v.push_back(nonnegative("mpc.solver.slsqp.ftol_rel", "1e-08", "SLSQP's relative cost tolerance (0 = unset)"));
+  v.push_back(integer("mpc.solver.slsqp.maxeval", "15", 0, 100000000,
+                      "SLSQP's evaluation budget per solve (0 = unset; 1000: converged); one criterion must be set"));
+  v.push_back(nonnegative("mpc.solver.slsqp.maxtime", "0.0",
+                          "[s] SLSQP's time limit per solve (0 = unset; a limit makes results machine-dependent)"));
+  v.push_back(positive("mpc.solver.slsqp.objective_scale", "1.0", "SLSQP minimizes scale x J"));
+  v.push_back(integer("mpc.solver.slsqp.blocking.free", "8", 0, 1000000, "move blocking: knots 0..free-1 have their own input"));
+  v.push_back(integer("mpc.solver.slsqp.blocking.length", "3", 1, 1000000,
+                      "move blocking: the later knots share one input per length knots (1: DESIGN.md's unblocked NLP)"));
+  v.push_back(choice("mpc.solver.box_ddp.hessian", "\"exact\"", {"exact", "gauss_newton"},
+                     "exact (Newton, with the network's second derivatives; euler only) or gauss_newton"));
+  v.push_back(integer("mpc.solver.box_ddp.max_iter", "100", 1, 100000000, "iteration cap per solve"));
+  v.push_back(nonnegative("mpc.solver.box_ddp.grad_tol", "1e-06", "converged when the projected gradient <= grad_tol max(1, J)"));
+  v.push_back(nonnegative("mpc.solver.box_ddp.ftol_rel", "1e-09",
+                          "or when a full unregularized step's first-order gain <= ftol_rel max(1, J)"));
+  v.push_back(num("mpc.solver.box_ddp.accept", "0.1", 0.0, true, "Armijo fraction of the predicted decrease", 1.0, true));
+  v.push_back(integer("mpc.solver.box_ddp.line_search_steps", "10", 1, 60, "step lengths tried: alpha = 1, 1/2, ..."));
+  v.push_back(positive("mpc.solver.box_ddp.reg_min", "0.001", "Levenberg-Marquardt mu's floor; reg_min < reg_max"));
+  v.push_back(positive("mpc.solver.box_ddp.reg_max", "100000000.0", "mu's cap: a solve whose mu exceeds it stops (stalled)"));
+  v.push_back(integer("ensemble.M", "10", 0, 10000, "Monte-Carlo-dropout members (0: neural MPC only)"));
+  ConfigKey p = num("ensemble.dropout_p", "null", 0.0, false,
+                    "the members' dropout probability at the weights file's sites; null: the file's dropout.p", 1.0, true);
+  p.nullable = true;
+  v.push_back(p);
+  v.push_back(positive("ensemble.kappa", "1.0", "vote temperature: w_i = exp(-z_i / kappa)"));
+  v.push_back(nonnegative("ensemble.lambda", "0.7", "blend u = sat(lambda u_nn + xi u_ens); <= 1 when xi is null"));
+  ConfigKey xi = nonnegative("ensemble.xi", "null", "the ensemble input's weight; null: 1 - lambda");
+  xi.nullable = true;
+  v.push_back(xi);
+  v.push_back(integer("ensemble.seed", "0", 0, static_cast<double>(INT64_MAX), "dropout masks are drawn from (seed, step, member)"));
+  v.push_back(integer("ensemble.threads", "0", 0, 1024, "solver threads (0: all cores); results do not depend on it"));
+  v.push_back(choice("ensemble.warm_start", "\"own\"", {"own", "full_network", "feedback"},
+                     "own (each solve's previous solution, shifted), full_network (members start at this step's "
+                     "full-network solution) or feedback (the full network's previous solution rolled out through "
+                     "its box_ddp gains; needs box_ddp)"));
+  ConfigKey c;
+  c.key = "controllers";
+  c.kind = K::Names;
+  c.def = "[\"neural_mpc\", \"dropout_mpc\"]";
+  c.choices = {"neural_mpc", "dropout_mpc", "oracle_mpc"};
+  c.meaning = "the controllers a run drives, in order, on the same noise (oracle_mpc: the plant's own noise-free model)";
+  v.push_back(c);
+  v.push_back(choice("uncertainty.model", "null", {"epistemic", "predictive", "calibrated"},
+                     "what std_* reports; null: the best the weights file supports. The closed loop does not depend on it",
+                     true));
+  v.push_back(text("output.dir", "\"results/run\"", true, "the run directory"));
+  ConfigKey h;
+  h.key = "output.horizons";
+  h.kind = K::IntegerList;
+  h.def = "[]";
+  h.lo = 0;
+  h.meaning = "steps whose predicted horizons go to horizons.csv";
+  v.push_back(h);
+  return v;
+}
+
+std::string number_text(double x) {
+  if (x == static_cast<double>(INT64_MAX)) return "2^63-1";
+  std::ostringstream o;
+  o << x;
+  return o.str();
+}
+
+std::string bound_text(const ConfigKey& k) {
+  const bool lo = std::isfinite(k.lo), hi = std::isfinite(k.hi);
+  if (lo && hi) {
+    if (!k.lo_open && !k.hi_open) return number_text(k.lo) + " to " + number_text(k.hi);
+    return std::string("in ") + (k.lo_open ? "(" : "[") + number_text(k.lo) + ", " + number_text(k.hi) +
+           (k.hi_open ? ")" : "]");
+  }
+  if (lo) return (k.lo_open ? "> " : ">= ") + number_text(k.lo);
+  if (hi) return (k.hi_open ? "< " : "<= ") + number_text(k.hi);
+  return "";
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
+}  // namespace
+
+const std::vector<ConfigKey>& config_keys() {
+  static const std::vector<ConfigKey> keys = build();
+  return keys;
+}
+
+const ConfigKey& config_key(const std::string& key) {
+  for (const auto& k : config_keys())
+    if (k.key == key) return k;
+  throw std::logic_error("config key not declared in config_keys.cpp: " + key);
+}
+
+std::string type_text(const ConfigKey& k) {
+  std::string t;
+  const std::string b = bound_text(k);
+  switch (k.kind) {
+    case K::Number: t = "number" + (b.empty() ? "" : " " + b); break;
+    case K::Integer: t = "integer" + (b.empty() ? "" : " " + b); break;
+    case K::Choice: t = "one of " + joined(k.choices); break;
+    case K::String: t = k.non_empty ? "non-empty string" : "string"; break;
+    case K::Vector: t = std::to_string(k.n) + " numbers" + (b.empty() ? "" : " " + b); break;
+    case K::BoundVector: t = std::to_string(k.n) + " numbers or null"; break;
+    case K::IntegerList: t = "list of integers" + (b.empty() ? "" : " " + b); break;
+    case K::Names: t = "non-empty list of distinct names from " + joined(k.choices); break;
+  }
+  return k.nullable ? t + ", or null" : t;
+}
+
+std::string config_keys_text() {
+  std::ostringstream o;
+  for (const auto& k : config_keys()) {
+    o << k.key << "\n    " << type_text(k) << "; default " << k.def << "\n    " << k.meaning << "\n";
+  }
+  return o.str();
+}
+
+std::string config_keys_markdown() {
+  std::ostringstream o;
+  o << "# Experiment config keys\n\n"
+       "Generated by `dropout_mpc config --list --markdown` from `src/experiment/config_keys.cpp`, where each key "
+       "is declared once; a test checks that this file is that output. A config file (JSON) gives only what "
+       "differs from the defaults, nested by the dotted name's parts; `--set key=value` overrides one key "
+       "(the value is JSON, or a bare string). Unknown keys, wrong types and out-of-range values are refused "
+       "with one line naming the file and the key, and exit 2. A moved key (`mpc.blocking`, the flat SLSQP "
+       "options) is refused naming the key that replaced it. Each run directory's `config.json` is the resolved "
+       "config: every default filled in, exactly what ran.\n\n"
+       "| key | type and range | default | meaning |\n|---|---|---|---|\n";
+  auto cell = [](const std::string& t) {  // a | inside a table cell must be escaped
+    std::string out;
+    for (const char ch : t) {
+      if (ch == '|') out += '\\';
+      out += ch;
+    }
+    return out;
+  };
+  for (const auto& k : config_keys())
+    o << "| `" << k.key << "` | " << cell(type_text(k)) << " | `" << k.def << "` | " << cell(k.meaning) << " |\n";
+  return o.str();
+}
+
+const ConfigKey& KeyedReader::spec(const std::string& key, ConfigKey::Kind kind) const {
+  const ConfigKey& k = config_key(key);
+  if (k.kind != kind) throw std::logic_error("config key " + key + " read as another type than declared");
+  return k;
+}
+
+double KeyedReader::number(const std::string& key) const {
+  const ConfigKey& k = spec(key, K::Number);
+  return r_.number_in(key, k.lo, k.hi, k.lo_open, k.hi_open);
+}
+
+long long KeyedReader::integer(const std::string& key) const {
+  const ConfigKey& k = spec(key, K::Integer);
+  const long long hi = k.hi >= static_cast<double>(INT64_MAX) ? INT64_MAX : static_cast<long long>(k.hi);
+  return r_.integer(key, static_cast<long long>(k.lo), hi);
+}
+
+std::string KeyedReader::choice(const std::string& key) const { return r_.choice(key, spec(key, K::Choice).choices); }
+
+std::string KeyedReader::string(const std::string& key) const {
+  const ConfigKey& k = spec(key, K::String);
+  std::string s = r_.string(key);
+  if (k.non_empty && s.empty()) r_.fail(key, "expected a non-empty string");
+  return s;
+}
+
+Eigen::VectorXd KeyedReader::vector(const std::string& key) const {
+  const ConfigKey& k = spec(key, K::Vector);
+  return r_.vector(key, k.n, k.lo, k.lo_open);
+}
+
+Eigen::VectorXd KeyedReader::bound_vector(const std::string& key, double null_value) const {
+  return r_.bound_vector(key, spec(key, K::BoundVector).n, null_value);
+}
+
+std::vector<long long> KeyedReader::integer_list(const std::string& key) const {
+  return r_.integer_list(key, static_cast<long long>(spec(key, K::IntegerList).lo));
+}
+
+std::vector<std::string> KeyedReader::names(const std::string& key) const {
+  const ConfigKey& k = spec(key, K::Names);
+  const nlohmann::json& a = r_.at(key);
+  if (!a.is_array() || a.empty()) r_.fail(key, "expected a non-empty array of names from " + joined(k.choices));
+  std::vector<std::string> out;
+  for (const auto& n : a) {
+    if (!n.is_string() || std::find(k.choices.begin(), k.choices.end(), n.get<std::string>()) == k.choices.end())
+      r_.fail(key, "expected names from " + joined(k.choices) + ", got " + n.dump());
+    if (std::find(out.begin(), out.end(), n.get<std::string>()) != out.end()) r_.fail(key, "duplicate " + n.dump());
+    out.push_back(n.get<std::string>());
+  }
+  return out;
+}
+
+}  // namespace dmpc

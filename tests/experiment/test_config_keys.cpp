@@ -1,0 +1,125 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/experiment/config_keys.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+using nlohmann::json;
+
+// The dotted names of a document's leaves (scalars and arrays).
+void leaves(const json& j, const std::string& prefix, std::set<std::string>& out) {
+  if (!j.is_object()) {
+    out.insert(prefix);
+    return;
+  }
+  for (const auto& [k, v] : j.items()) leaves(v, prefix.empty() ? k : prefix + "." + k, out);
+}
+
+// docs/config.md is the output of `config --list --markdown`: the reference cannot drift from the
+// declarations. (Regenerate it with: ./build/dropout_mpc config --list --markdown > docs/config.md)
+TEST(ConfigKeys, DocsConfigMdIsTheGeneratedReference) {
+  const auto r = test::run_dmpc("config --list --markdown");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(test::slurp(test::source_dir() + "/docs/config.md"), r.output)
+      << "docs/config.md is stale: ./build/dropout_mpc config --list --markdown > docs/config.md";
+  const auto t = test::run_dmpc("config --list");
+  ASSERT_EQ(t.exit_code, 0) << t.output;
+  for (const auto& k : config_keys()) EXPECT_NE(t.output.find(k.key + "\n"), std::string::npos) << k.key;
+}
+
+// Every key that a run accepts is declared, and every declared key is one that a run accepts and
+// writes into its resolved config.json.
+TEST(ConfigKeys, TheDeclaredKeysAreExactlyTheKeysOfTheResolvedConfig) {
+  const std::string dir = test::temp_dir("config_keys");
+  const auto r = test::run_dmpc("run --config configs/parking.json --out " + dir + "/run --set scenario.max_time=0.2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::set<std::string> written, declared;
+  leaves(json::parse(test::slurp(dir + "/run/config.json")), "", written);
+  for (const auto& k : config_keys()) {
+    EXPECT_TRUE(declared.insert(k.key).second) << k.key << " declared twice";
+    EXPECT_FALSE(k.meaning.empty()) << k.key;
+    json parsed;
+    EXPECT_NO_THROW(parsed = json::parse(k.def)) << k.key;
+  }
+  EXPECT_EQ(written, declared);
+  std::set<std::string> defaults;
+  leaves(run_defaults(), "", defaults);
+  EXPECT_EQ(defaults, declared);
+}
+
+// A value just outside each declared range is refused with one line naming the key: the parser
+// reads every key with the range that the reference states.
+TEST(ConfigKeys, AValueOutsideEachDeclaredRangeIsRefusedNamingTheKey) {
+  int checked = 0;
+  for (const auto& k : config_keys()) {
+    std::vector<std::string> bad;
+    auto num = [](double x) {
+      std::ostringstream o;
+      o.precision(17);
+      o << x;
+      return o.str();
+    };
+    const bool lo = std::isfinite(k.lo) && k.lo > -1e15, hi = std::isfinite(k.hi) && k.hi < 1e15;
+    using Kd = ConfigKey::Kind;
+    if (k.kind == Kd::Number || k.kind == Kd::Integer) {
+      const double step = k.kind == Kd::Integer ? 1.0 : 1e-3;
+      if (lo) bad.push_back(num(k.lo_open ? k.lo : k.lo - step));
+      if (hi) bad.push_back(num(k.hi_open ? k.hi : k.hi + step));
+      if (k.kind == Kd::Integer) bad.push_back(num((lo ? k.lo : 0.0) + 0.5));
+    } else if (k.kind == Kd::Vector) {
+      std::string v = "[";
+      for (int i = 0; i < k.n; ++i) v += std::string(i ? "," : "") + (lo && i == 0 ? num(k.lo_open ? k.lo : k.lo - 1) : "0.5");
+      if (lo) bad.push_back(v + "]");
+      bad.push_back("[1]");  // wrong length (every vector has 2 or 3 elements)
+    } else if (k.kind == Kd::Choice || k.kind == Kd::Names) {
+      bad.push_back(k.kind == Kd::Names ? "[\"bogus\"]" : "bogus");
+    } else if (k.kind == Kd::String && k.non_empty) {
+      bad.push_back("\"\"");
+    } else if (k.kind == Kd::IntegerList) {
+      bad.push_back("[-1]");
+    }
+    for (const auto& v : bad) {
+      EXPECT_THROW(
+          {
+            try {
+              load_experiment_config("", {k.key + "=" + v});
+            } catch (const InputError& e) {
+              const std::string what = e.what();
+              EXPECT_NE(what.find(k.key), std::string::npos) << k.key << "=" << v << ": " << what;
+              EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+              throw;
+            }
+          },
+          InputError)
+          << k.key << "=" << v << " was accepted";
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 60);
+}
+
+// The negative control: a declared range that the parser did not check would be caught. A key
+// whose declaration says > 0 accepts 1e-9 (inside) and refuses 0 (outside).
+TEST(ConfigKeys, ValuesInsideTheDeclaredRangeAreAccepted) {
+  EXPECT_NO_THROW(load_experiment_config("", {"scenario.tolerance=1e-9"}));
+  EXPECT_THROW(load_experiment_config("", {"scenario.tolerance=0"}), InputError);
+  EXPECT_NO_THROW(load_experiment_config("", {"mpc.horizon=1000"}));
+  EXPECT_THROW(load_experiment_config("", {"mpc.horizon=1001"}), InputError);
+  EXPECT_EQ(type_text(config_key("mpc.solver.box_ddp.accept")), "number in (0, 1)");
+  EXPECT_EQ(type_text(config_key("ensemble.dropout_p")), "number in [0, 1), or null");
+  EXPECT_EQ(type_text(config_key("mpc.horizon")), "integer 1 to 1000");
+  EXPECT_THROW(config_key("mpc.no_such_key"), std::logic_error);
+}
+
+}  // namespace
+}  // namespace dmpc
