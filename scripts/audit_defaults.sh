@@ -3,7 +3,7 @@
 # (configs/parking.json, configs/point_goal.json), seeds SEEDS (default 0-9), with the default
 # member solver (converged box_ddp) and with SLSQP's own budgeted defaults (one key:
 # mpc.solver.method=slsqp); `audit --every EVERY (default 5) --restarts 0` re-solves every audited
-# solve against the local reference (README "audit"). Per scenario and solver: the median over the
+# solve against the local reference (docs/subcommands.md, `audit`). Per scenario and solver: the median over the
 # runs of each run's median_rel_gap and p95_rel_gap, and of the members' median_spearman; the
 # discordant voter pairs pooled over the runs, split into same basin and another basin.
 #   results/audit_defaults/report.md  (committed; the script states its date, commit and run time)
@@ -31,7 +31,7 @@ commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=
 print("# Are the shipped configs' member solves converged? (issue 23)\n")
 print(f"`scripts/audit_defaults.sh` (seeds {seeds}, every {every}th step, no multistart), run {datetime.date.today()} "
       f"at commit {commit}, {elapsed / 60:.1f} min. rel_gap = (cost - local reference) / local reference per audited "
-      "solve (README `audit`); per run its median and p95; here the median over the runs (min-max). "
+      "solve (docs/subcommands.md, `audit`); per run its median and p95; here the median over the runs (min-max). "
       "Discordant pairs: voter pairs whose run costs order them one way and whose local references the other, "
       "pooled over the runs' audited steps. Same basin: both members' reference solvers, started from the run's own "
       "solution, end at their local reference's cost (relative 1e-6): the run stopped short in the reference's "

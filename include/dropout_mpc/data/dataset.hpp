@@ -36,7 +36,7 @@ struct DifferenceStats {
 /// caller, who knows the line numbers). The example's theta is wrapped to (-pi, pi].
 DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double max_gap, std::vector<Example>& out);
 
-/// How `dataset` turns a real log into examples (README "dataset"). Before any derivative is
+/// How `dataset` turns a real log into examples (docs/subcommands.md, `dataset`). Before any derivative is
 /// taken the log is cut into segments:
 ///   - at gaps: a step longer than max_gap (default gap_factor x the log's median step);
 ///   - at outliers: a step whose implied speed |dp|/h exceeds max_speed or whose implied turn

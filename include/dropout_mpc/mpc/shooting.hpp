@@ -70,7 +70,7 @@ struct MpcSettings {
   double xtol_rel = 1e-6;
   double ftol_rel = 1e-8;
   /// Evaluation budget per solve. The shipped run configs use 15, a real-time-iteration budget:
-  /// each solve continues from the previous step's shifted solution (README "Choices").
+  /// each solve continues from the previous step's shifted solution (docs/design_choices.md).
   int maxeval = 200;
   double maxtime = 0.0;  ///< [s], 0 = none
   /// The objective handed to SLSQP is J * objective_scale (same minimizer; it sets how SLSQP's
