@@ -10,6 +10,7 @@
 
 #include "dropout_mpc/control/calibration.hpp"
 #include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/experiment/metrics.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/config_json.hpp"
@@ -446,16 +447,14 @@ std::string format_summary(const json& s) {
     for (const auto& n : names) o << std::setw(16) << f(s["controllers"][n]);
     o << "\n";
   };
-  row("reached goal", [](const json& c) { return std::string(c["reached_goal"].get<bool>() ? "yes" : "no"); });
-  row("time to goal [s]", [&](const json& c) { return num(c["time_to_goal"], 2); });
-  row("final position error [m]", [&](const json& c) { return num(c["final_error"]["position"], 4); });
-  row("final heading error [rad]", [&](const json& c) { return num(c["final_error"]["heading"], 4); });
-  row("path length [m]", [&](const json& c) { return num(c["path_length"], 3); });
-  row("control effort", [&](const json& c) { return num(c["control_effort"], 3); });
-  row("step time median [ms]", [&](const json& c) { return num(c["step_time_ms"]["median"], 2); });
-  row("step time p95 [ms]", [&](const json& c) { return num(c["step_time_ms"]["p95"], 2); });
-  row("real-time factor", [&](const json& c) { return num(c["real_time_factor"], 1); });
-  row("solver failures", [&](const json& c) { return std::to_string(c["solver_failures"].get<long long>()); });
+  for (const MetricField& f : metric_fields()) {
+    if (f.label.empty()) continue;
+    row(f.label, [&](const json& c) {
+      const json* v = json_at(c, f.path);
+      if (v && v->is_boolean()) return std::string(v->get<bool>() ? "yes" : "no");
+      return v ? num(*v, f.precision) : std::string("-");
+    });
+  }
   if (s["controllers"][names.front()]["terminal_constraint"]["type"] != "none")
     row("terminal met (solves)", [&](const json& c) {
       const json& t = c["terminal_constraint"];

@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/experiment/metrics.hpp"
 #include "dropout_mpc/experiment/sweep_status.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/csv.hpp"
@@ -387,17 +388,6 @@ std::size_t emit_jobs(const SweepSpec& spec, const std::vector<SweepJob>& jobs, 
 
 namespace {
 
-const json* at_path(const json& j, const std::string& dotted) {
-  const json* p = &j;
-  std::stringstream ss(dotted);
-  std::string part;
-  while (std::getline(ss, part, '.')) {
-    if (!p->is_object() || !p->contains(part)) return nullptr;
-    p = &(*p)[part];
-  }
-  return p;
-}
-
 double as_number(const json& v) {
   if (v.is_boolean()) return v.get<bool>() ? 1.0 : 0.0;
   if (v.is_number()) return v.get<double>();
@@ -407,22 +397,12 @@ double as_number(const json& v) {
 struct Row {
   std::string scenario, job;
   long long order;
-  std::vector<std::string> params;  // text of each grid value
-  std::vector<double> values;
+  long long seed = 0;
+  std::vector<std::string> params;     // text of each grid value
+  std::map<std::string, double> value;  // summary.csv column -> value (NaN: the job did not run it)
 };
 
-const std::vector<std::pair<std::string, std::string>> kMetricColumns = {
-    {"reached", "reached_goal"},
-    {"time_to_goal", "time_to_goal"},
-    {"final_position_error", "final_error.position"},
-    {"final_heading_error", "final_error.heading"},
-    {"final_error_norm", "final_error.norm"},
-    {"path_length", "path_length"},
-    {"control_effort", "control_effort"},
-    {"step_median_ms", "step_time_ms.median"},
-    {"step_p95_ms", "step_time_ms.p95"},
-    {"solver_failures", "solver_failures"},
-};
+const char* const kStdColumns[3] = {"mean_std_x", "mean_std_y", "mean_std_theta"};
 
 }  // namespace
 
@@ -452,9 +432,9 @@ std::string summarize_sweep(const std::string& dir) {
       r.job = job.path().filename().string();
       const auto it = order.find(r.scenario + "/" + r.job);
       r.order = it == order.end() ? static_cast<long long>(order.size() + rows.size()) : it->second;
-      r.values.push_back(as_number(c["plant"]["seed"]));
+      r.seed = static_cast<long long>(as_number(c["plant"]["seed"]));
       for (const auto& k : keys) {
-        const json* v = at_path(c, k);
+        const json* v = json_at(c, k);
         r.params.push_back(v ? value_text(*v) : "");
       }
       static const json kAbsent;  // a controller the job did not run: every metric NaN
@@ -462,12 +442,11 @@ std::string summarize_sweep(const std::string& dir) {
         const bool ran = s["controllers"].contains(ctrl);
         if (ran) present.insert(ctrl);
         const json& m = ran ? s["controllers"][ctrl] : kAbsent;
-        for (const auto& [col, path] : kMetricColumns) {
-          const json* v = at_path(m, path);
-          r.values.push_back(v ? as_number(*v) : NAN);
-        }
-        const json* u = at_path(m, "mean_uncertainty_std");
-        for (int i = 0; i < 3; ++i) r.values.push_back(u && u->is_array() ? as_number((*u)[i]) : NAN);
+        for (const MetricField& f : metric_fields())
+          if (f.in_csv) r.value[ctrl + "_" + f.column] = metric_value(m, f);
+        const json* u = json_at(m, "mean_uncertainty_std");
+        for (int i = 0; i < 3; ++i)
+          r.value[ctrl + "_" + kStdColumns[i]] = u && u->is_array() ? as_number((*u)[i]) : NAN;
       }
       rows.push_back(std::move(r));
     }
@@ -478,27 +457,25 @@ std::string summarize_sweep(const std::string& dir) {
   std::vector<std::string> header = {"scenario", "job", "seed"};
   header.insert(header.end(), keys.begin(), keys.end());
   // Columns of the controllers that some job ran (oracle_mpc only when asked for).
-  const std::size_t per = kMetricColumns.size() + 3;
-  std::vector<bool> keep;
+  std::vector<std::string> metric_columns;
   for (const std::string& ctrl : kControllerNames) {
-    const bool k = present.count(ctrl) > 0;
-    for (std::size_t i = 0; i < per; ++i) keep.push_back(k);
-    if (!k) continue;
-    for (const auto& [col, path] : kMetricColumns) header.push_back(ctrl + "_" + col);
-    for (const char* s : {"mean_std_x", "mean_std_y", "mean_std_theta"}) header.push_back(ctrl + "_" + s);
+    if (!present.count(ctrl)) continue;
+    for (const MetricField& f : metric_fields())
+      if (f.in_csv) metric_columns.push_back(ctrl + "_" + f.column);
+    for (const char* sc : kStdColumns) metric_columns.push_back(ctrl + "_" + sc);
   }
+  header.insert(header.end(), metric_columns.begin(), metric_columns.end());
   CsvWriter w(header);
   for (const auto& r : rows) {
-    w.field(r.scenario).field(r.job).field(static_cast<long long>(r.values[0]));
+    w.field(r.scenario).field(r.job).field(r.seed);
     for (const auto& p : r.params) w.field(p);
-    for (std::size_t i = 1; i < r.values.size(); ++i)
-      if (keep[i - 1]) w.field(r.values[i]);
+    for (const auto& col : metric_columns) w.field(r.value.at(col));
     w.end_row();
   }
   write_file_atomic((fs::path(dir) / "summary.csv").string(), w.text());
 
-  // Headline: means over seeds per scenario and parameter set, Dropout MPC and neural MPC
-  // (r.values holds every controller's block, present or not, in kControllerNames' order).
+  // Headline: means over seeds per scenario and parameter set, Dropout MPC and neural MPC, read
+  // by column name (every controller's columns are in r.value, NaN when the job did not run it).
   struct Agg {
     int n = 0, dreach = 0, nreach = 0;
     double dtime = 0, ntime = 0, derr = 0, dstep = 0, dstd = 0;
@@ -509,20 +486,19 @@ std::string summarize_sweep(const std::string& dir) {
     const auto key = std::make_pair(r.scenario, r.params);
     if (!groups.count(key)) group_order.push_back(key);
     Agg& a = groups[key];
-    const double* n = &r.values[1];
-    const double* d = &r.values[1 + per];
+    auto v = [&](const std::string& col) { return r.value.at(col); };
     ++a.n;
-    if (n[0] == 1.0) {
+    if (v("neural_mpc_reached") == 1.0) {
       ++a.nreach;
-      a.ntime += n[1];
+      a.ntime += v("neural_mpc_time_to_goal");
     }
-    if (d[0] == 1.0) {
+    if (v("dropout_mpc_reached") == 1.0) {
       ++a.dreach;
-      a.dtime += d[1];
+      a.dtime += v("dropout_mpc_time_to_goal");
     }
-    a.derr += d[4];
-    a.dstep += d[7];
-    a.dstd += std::hypot(d[kMetricColumns.size()], d[kMetricColumns.size() + 1]);
+    a.derr += v("dropout_mpc_final_error_norm");
+    a.dstep += v("dropout_mpc_step_median_ms");
+    a.dstd += std::hypot(v("dropout_mpc_mean_std_x"), v("dropout_mpc_mean_std_y"));
   }
   std::ostringstream o;
   o << "| scenario |";
