@@ -1,4 +1,5 @@
 #include "dropout_mpc/experiment/calibrate.hpp"
+#include "dropout_mpc/util/angles.hpp"
 
 #include <array>
 #include <cmath>
@@ -73,10 +74,7 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
   std::vector<DropoutMask> masks(M);
   for (auto& mk : masks) init_mask(mlp, mk);
   // Everything in the body frame at the row's heading: along-track, cross-track, heading rate.
-  auto body = [](const Eigen::Vector3d& r, double th) {
-    const double c = std::cos(th), s = std::sin(th);
-    return Eigen::Vector3d(c * r[0] + s * r[1], -s * r[0] + c * r[1], r[2]);
-  };
+  auto body = [](const Eigen::Vector3d& r, double th) { return unrotate_planar(r, th); };
   std::vector<Eigen::Vector3d> rates(M), err(rows.size()), epi(rows.size()), phi(rows.size());
   std::array<std::vector<double>, 3> e_j, v_j;
   for (std::size_t r = 0; r < rows.size(); ++r) {

@@ -105,14 +105,12 @@ void KinematicsMap::input(const Eigen::Vector3d& x, const Eigen::Vector2d& u,
 
 Eigen::Vector3d KinematicsMap::to_world(const Eigen::Vector3d& g, double theta) const {
   if (frame_ == OutputFrame::World) return g;
-  const double c = std::cos(theta), s = std::sin(theta);
-  return Eigen::Vector3d(c * g[0] - s * g[1], s * g[0] + c * g[1], g[2]);
+  return rotate_planar(g, theta);
 }
 
 Eigen::Vector3d KinematicsMap::to_network(const Eigen::Vector3d& r, double theta) const {
   if (frame_ == OutputFrame::World) return r;
-  const double c = std::cos(theta), s = std::sin(theta);
-  return Eigen::Vector3d(c * r[0] + s * r[1], -s * r[0] + c * r[1], r[2]);
+  return unrotate_planar(r, theta);
 }
 
 Eigen::Vector3d KinematicsMap::network_costate(const Eigen::Vector3d& c, double theta) const {
@@ -192,13 +190,11 @@ void KinematicsMap::hessian(const Eigen::Vector3d& x, const Eigen::Vector3d& cw,
 }
 
 void rotate_example(double phi, Eigen::Vector3d& x, Eigen::Vector3d& rates) {
-  const double c = std::cos(phi), s = std::sin(phi);
-  const double px = x[0], py = x[1], rx = rates[0], ry = rates[1];
-  x[0] = c * px - s * py;
-  x[1] = s * px + c * py;
+  const Eigen::Vector3d p = rotate_planar(x, phi);
+  x[0] = p[0];
+  x[1] = p[1];
   x[2] = wrap_angle(x[2] + phi);
-  rates[0] = c * rx - s * ry;
-  rates[1] = s * rx + c * ry;
+  rates = rotate_planar(rates, phi);
 }
 
 }  // namespace dmpc

@@ -22,4 +22,17 @@ inline Eigen::Vector3d pose_difference(const Eigen::Vector3d& a, const Eigen::Ve
   return e;
 }
 
+/// R(theta) r: the planar part (first two components) rotated by theta, the third unchanged. A
+/// body-frame vector (along-track, cross-track, heading rate) to the world frame at heading theta.
+inline Eigen::Vector3d rotate_planar(const Eigen::Vector3d& r, double theta) {
+  const double c = std::cos(theta), s = std::sin(theta);
+  return Eigen::Vector3d(c * r[0] - s * r[1], s * r[0] + c * r[1], r[2]);
+}
+
+/// R(theta)' r: a world-frame vector to the body frame at heading theta (the inverse rotation).
+inline Eigen::Vector3d unrotate_planar(const Eigen::Vector3d& r, double theta) {
+  const double c = std::cos(theta), s = std::sin(theta);
+  return Eigen::Vector3d(c * r[0] + s * r[1], -s * r[0] + c * r[1], r[2]);
+}
+
 }  // namespace dmpc
