@@ -147,11 +147,8 @@ std::string format_eta(double s) {
   return o.str();
 }
 
-struct SweepCli {
-  std::string config, out, emit;
-  std::vector<std::string> bases, grids, sets;
-  std::string seeds;
-  int jobs = -1;
+struct SweepCli : dmpc::SweepArgs {
+  std::string emit;
 };
 
 /// Writes SWEEP_DIR/status.json and prints the counts, then each job that is not done with its
@@ -184,25 +181,7 @@ void setup_sweep(CLI::App& app) {
   sub->add_option("--jobs", opt->jobs, "worker processes (default: the config's jobs, else all cores)");
   sub->add_option("--emit-jobs", opt->emit, "write one self-contained run command per pending job to this file, run nothing");
   sub->callback([opt] {
-    dmpc::SweepSpec spec;
-    if (!opt->config.empty()) {
-      spec = dmpc::load_sweep_spec(opt->config);
-    } else {
-      if (opt->bases.empty()) throw dmpc::InputError("sweep: give --config FILE or --base CONFIG with --grid");
-      spec.scenarios = opt->bases;
-    }
-    for (const auto& g : opt->grids) {  // with --config: axes added to the file's grid
-      auto axis = dmpc::parse_grid_arg(g);
-      for (const auto& [key, values] : spec.grid)
-        if (key == axis.first)
-          throw dmpc::InputError("--grid " + key + ": " +
-                                 (opt->config.empty() ? "given twice" : "already a grid axis of " + opt->config));
-      spec.grid.push_back(std::move(axis));
-    }
-    if (!opt->seeds.empty()) spec.seeds = dmpc::parse_seeds(opt->seeds, "--seeds");
-    spec.sets.insert(spec.sets.end(), opt->sets.begin(), opt->sets.end());
-    if (!opt->out.empty()) spec.out = opt->out;
-    if (opt->jobs >= 0) spec.jobs = opt->jobs;
+    const dmpc::SweepSpec spec = dmpc::resolve_sweep_spec(*opt);
     const auto jobs = dmpc::expand_jobs(spec);
     const std::string exe = self_exe();
     if (!opt->emit.empty()) {

@@ -1,5 +1,6 @@
 #pragma once
 /// @file sweep.hpp
+/// (Implemented in three parts: src/experiment/sweep_spec.cpp, sweep_run.cpp, sweep_summary.cpp.)
 /// Parameter sweeps: the cartesian product of dotted config keys x seeds x scenarios, each job an
 /// ordinary run directory SWEEP_DIR/<scenario>/<name>, run locally on worker processes
 /// (resumable: a job is done when its summary.json, written last, exists), or emitted as a list of
@@ -28,6 +29,20 @@ struct SweepSpec {
 /// {"config": path, "set": {"dotted.key": value, ...}} (e.g. one goal of a goal set; give it its
 /// own scenario.name). Errors name the file and key.
 SweepSpec load_sweep_spec(const std::string& path);
+
+/// The sweep's command-line arguments, as given.
+struct SweepArgs {
+  std::string config, out;              ///< --config FILE (or --base), --out DIR
+  std::vector<std::string> bases;       ///< --base CONFIG, repeatable
+  std::vector<std::string> grids, sets;  ///< --grid key=v1,v2 and --set key=value, repeatable
+  std::string seeds;                    ///< --seeds 0-19
+  int jobs = -1;                        ///< --jobs N (-1: not given)
+};
+
+/// The spec of a sweep's arguments: a --config file with the --grid axes added to its grid (an
+/// axis given twice, or already in the file, is refused), or the --base configs with the axes;
+/// then --seeds, --set (after the file's set), --out and --jobs override the file's.
+SweepSpec resolve_sweep_spec(const SweepArgs& a);
 
 /// "ensemble.M=1,5,10" -> (key, [1, 5, 10]); values are JSON, bare words strings.
 std::pair<std::string, std::vector<nlohmann::json>> parse_grid_arg(const std::string& arg);
@@ -77,6 +92,12 @@ SweepResult run_sweep(const SweepSpec& spec, const std::vector<SweepJob>& jobs, 
 /// `path`; returns how many were written.
 std::size_t emit_jobs(const SweepSpec& spec, const std::vector<SweepJob>& jobs, const std::string& exe,
                       const std::string& path);
+
+/// Shared by the sweep's parts (sweep_spec.cpp, sweep_run.cpp, sweep_summary.cpp):
+/// a --set value's text (JSON, a string as its bare text), and SWEEP_DIR/sweep.json (the spec and
+/// the job list, in order).
+std::string value_text(const nlohmann::json& v);
+void write_sweep_json(const SweepSpec& spec, const std::vector<SweepJob>& jobs);
 
 /// Gathers every complete job under `dir` into dir/summary.csv; returns a Markdown table of the
 /// means over seeds per scenario and parameter set.
