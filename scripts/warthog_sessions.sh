@@ -27,6 +27,9 @@ for k in $(seq 0 "$sessions"); do
     $exe evaluate --weights "$out/${name}_$k.json" --data "$out/dataset.csv" --out "$out/${name}_$k.eval.json" > /dev/null
   done
 done
+# The shipped model (trained on sessions 0-5, session 6 held out) on every row, for the split of
+# session 6 by whether its command lies inside the training sessions' range.
+$exe predict --weights data/warthog_mlp.json --input "$out/dataset.csv" --out "$out/shipped_pred.csv" > /dev/null
 elapsed=$(( $(date +%s) - start ))
 /usr/bin/python3 - "$out" "$sessions" "$elapsed" <<'PY' | tee results/real_robot/warthog_sessions/report.md
 import datetime, json, subprocess, sys
@@ -59,4 +62,35 @@ g = lambda key: ", ".join(f"{v / rows:.4f}" for v in tot[key])
 print(f"| all, row-weighted | {rows} | {g('body')} | {g('theta')} | {g('uni')} |")
 print(f"\nSessions where the network's MSE is at most the unicycle's (xdot, ydot, thetadot), of {last + 1}: "
       f"body {wins['body']}, theta {wins['theta']}.")
+
+# Session 6 inside and outside the training sessions' command range (the shipped model).
+import csv
+import numpy as np
+rows_ = list(csv.DictReader(open(f"{out}/dataset.csv")))
+pred = list(csv.DictReader(open(f"{out}/shipped_pred.csv")))
+col = lambda rs, k: np.array([float(r[k]) for r in rs])  # noqa: E731
+s = np.array([int(r["session"]) for r in rows_])
+v, w, th = col(rows_, "v"), col(rows_, "omega"), col(rows_, "theta")
+Y = np.stack([col(rows_, k) for k in ("xdot", "ydot", "thetadot")], 1)
+P = np.stack([col(pred, k) for k in ("xdot", "ydot", "thetadot")], 1)
+tr = s < last
+a = np.concatenate([v[tr] * np.cos(th[tr]), v[tr] * np.sin(th[tr])])
+sv = a @ np.concatenate([Y[tr, 0], Y[tr, 1]]) / (a @ a)
+sw = w[tr] @ Y[tr, 2] / (w[tr] @ w[tr])
+U = np.stack([sv * v * np.cos(th), sv * v * np.sin(th), sw * w], 1)
+te = s == last
+inside = te & (v >= v[tr].min()) & (v <= v[tr].max()) & (w >= w[tr].min()) & (w <= w[tr].max())
+print(f"\n## Session {last}: inside and outside the training sessions' commands\n")
+print(f"The shipped `data/warthog_mlp.json` (body frame, trained on sessions 0-{last - 1}) on session {last}. The training "
+      f"sessions command v in [{v[tr].min():.2f}, {v[tr].max():.2f}] m/s and omega in [{w[tr].min():.2f}, "
+      f"{w[tr].max():.2f}] rad/s; session {last} commands v in [{v[te].min():.2f}, {v[te].max():.2f}] and omega in "
+      f"[{w[te].min():.2f}, {w[te].max():.2f}]. The unicycle with slip is fitted by least squares on the training "
+      f"sessions (slip_v {sv:.3f}, slip_omega {sw:.3f}; its 'all' row reproduces `evaluate`'s). MSE per output, and "
+      "the network's MSE over the unicycle's:\n")
+print("| rows of session | rows | network | unicycle with slip | network / unicycle |")
+print("|---|---|---|---|---|")
+for name, m in (("all", te), ("command inside the training range", inside), ("command outside it", te & ~inside)):
+    mn, mu = ((P[m] - Y[m]) ** 2).mean(0), ((U[m] - Y[m]) ** 2).mean(0)
+    f3 = lambda x, p=4: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731
+    print(f"| {name} | {int(m.sum())} | {f3(mn)} | {f3(mu)} | {f3(mn / mu, 3)} |")
 PY
