@@ -10,6 +10,7 @@
 
 #include "dropout_mpc/control/calibration.hpp"
 #include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/experiment/closed_loop.hpp"
 #include "dropout_mpc/experiment/metrics.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/util/angles.hpp"
@@ -140,109 +141,120 @@ std::string level_tag(double a) {
 }
 
 
-/// Runs one controller in closed loop and writes its directory; returns its metrics.
-json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const UncertaintyReport& ureport,
-                    const std::string& name, const std::string& dir,
-                    const std::function<void(const Progress&)>& progress) {
-  const std::unique_ptr<EnsembleController> controller = make_controller(cfg, mlp, tc, name);
-  EnsembleController& ctrl = *controller;
+/// trajectory.csv and the path length.
+struct TrajectoryLog : LoopObserver {
+  CsvWriter csv{{"step", "t", "x", "y", "theta"}};
+  double path_length = 0.0;
+  void on_state(long long step, double t, const Vec3& x) override {
+    csv.row({static_cast<double>(step), t, x[0], x[1], x[2]});
+  }
+  void on_step(const StepRecord& r) override { path_length += (r.x_next.head<2>() - r.x.head<2>()).norm(); }
+};
 
-  CsvWriter traj({"step", "t", "x", "y", "theta"});
-  CsvWriter inputs({"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"});
-  CsvWriter members({"step", "t", "member", "cost", "weight", "v", "omega", "status"});
-  // With a calibrated std whose file has conformal multiples q: lo_<level>_<c>, hi_<level>_<c> =
-  // mean -+ q std per level and component (the heading's interval is not wrapped).
-  std::vector<std::string> unc_cols = {"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta",
-                                       "epistemic_std_x", "epistemic_std_y", "epistemic_std_theta"};
-  for (double a : ureport.interval_levels)
-    for (const char* c : {"x", "y", "theta"})
-      for (const char* side : {"lo_", "hi_"}) unc_cols.push_back(side + level_tag(a) + "_" + c);
-  CsvWriter unc(unc_cols);
-  CsvWriter calib({"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"});
-  std::vector<Vec3> pred_err, epi_std;  // realized next state against the predicted mean; members' spread
-  std::vector<Vec3> step_pose_input;    // (theta, v, omega) of each step, for the residual term
-  CsvWriter solves({"step", "t", "member", "status", "evaluations", "cost", "terminal_violation", "terminal_met"});
-  CsvWriter horizons({"step", "member", "k", "x", "y", "theta"});
+/// inputs.csv and the control effort.
+struct InputLog : LoopObserver {
+  explicit InputLog(double period) : period(period) {}
+  double period;
+  CsvWriter csv{{"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"}};
+  double effort = 0.0;
+  void on_step(const StepRecord& r) override {
+    const StepOutcome& o = *r.out;
+    csv.row({static_cast<double>(r.step), r.t, o.u[0], o.u[1], o.u_nn[0], o.u_nn[1], o.u_ens[0], o.u_ens[1]});
+    effort += o.u.squaredNorm() * period;
+  }
+};
 
+/// solves.csv, members.csv, horizons.csv; the solves by status and the terminal constraint.
+struct SolveLog : LoopObserver {
+  CsvWriter solves{{"step", "t", "member", "status", "evaluations", "cost", "terminal_violation", "terminal_met"}};
+  CsvWriter members{{"step", "t", "member", "cost", "weight", "v", "omega", "status"}};
+  CsvWriter horizons{{"step", "member", "k", "x", "y", "theta"}};
   std::map<std::string, long long> status_count;
-  for (auto s : {SolveStatus::Ok, SolveStatus::MaxEval, SolveStatus::MaxTime, SolveStatus::Roundoff, SolveStatus::Failed,
-                 SolveStatus::NonFinite})
-    status_count[status_name(s)] = 0;
-  long long solves_total = 0, terminal_met_nn = 0, terminal_met_all = 0, excluded_votes = 0, steps_without_voters = 0;
-  long long vote_steps = 0, split_steps = 0, split_ens_slower = 0, split_as_nn = 0;
-  std::vector<double> step_ms;
-  Vec3 x = cfg.start;
-  double path_length = 0.0, effort = 0.0;
-  bool reached = false;
-  double time_to_goal = NAN;
-  Eigen::Vector3d std_sum = Eigen::Vector3d::Zero(), std_max = Eigen::Vector3d::Zero();
-  long long std_n = 0;
-  long long step = 0;
-  const long long max_steps = static_cast<long long>(std::floor(cfg.max_time / cfg.period + 1e-9));
-
-  auto solve_row = [&](long long s, double t, const std::string& member, const MemberOutcome& o) {
+  long long total = 0, terminal_met_nn = 0, terminal_met_all = 0;
+  SolveLog() {
+    for (auto s : {SolveStatus::Ok, SolveStatus::MaxEval, SolveStatus::MaxTime, SolveStatus::Roundoff,
+                   SolveStatus::Failed, SolveStatus::NonFinite})
+      status_count[status_name(s)] = 0;
+  }
+  void solve_row(long long s, double t, const std::string& member, const MemberOutcome& o) {
     solves.field(s).field(t).field(member).field(status_name(o.status)).field(static_cast<long long>(o.evaluations));
     solves.field(o.cost).field(o.terminal_violation).field(static_cast<long long>(o.terminal_met ? 1 : 0));
     solves.end_row();
     ++status_count[status_name(o.status)];
-    ++solves_total;
+    ++total;
     terminal_met_all += o.terminal_met;
-  };
-  auto horizon_rows = [&](long long s, const std::string& member, const MemberOutcome& o) {
+  }
+  void horizon_rows(long long s, const std::string& member, const MemberOutcome& o) {
     for (std::size_t k = 0; k < o.horizon.size(); ++k)
       horizons.field(s).field(member).field(static_cast<long long>(k)).field(o.horizon[k][0]).field(o.horizon[k][1])
           .field(o.horizon[k][2]).end_row();
-  };
-
-  for (step = 0;; ++step) {
-    const double t = static_cast<double>(step) * cfg.period;
-    traj.row({static_cast<double>(step), t, x[0], x[1], x[2]});
-    const double dist = pose_difference(x, cfg.goal).norm();
-    if (dist <= cfg.tolerance) {
-      reached = true;
-      time_to_goal = t;
-      break;
-    }
-    if (step >= max_steps) break;
-    throw_if_interrupted();
-    const bool keep = std::find(cfg.horizon_steps.begin(), cfg.horizon_steps.end(), step) != cfg.horizon_steps.end();
-    const auto t0 = std::chrono::steady_clock::now();
-    const StepOutcome out = ctrl.step(step, x, keep);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    step_ms.push_back(ms);
-
-    inputs.row({static_cast<double>(step), t, out.u[0], out.u[1], out.u_nn[0], out.u_nn[1], out.u_ens[0], out.u_ens[1]});
-    solve_row(step, t, "nn", out.nn);
+  }
+  void on_step(const StepRecord& r) override {
+    const StepOutcome& out = *r.out;
+    solve_row(r.step, r.t, "nn", out.nn);
     terminal_met_nn += out.nn.terminal_met;
-    if (keep) horizon_rows(step, "nn", out.nn);
+    if (r.keep_horizons) horizon_rows(r.step, "nn", out.nn);
     for (std::size_t i = 0; i < out.members.size(); ++i) {
       const MemberOutcome& m = out.members[i];
-      members.field(step).field(t).field(static_cast<long long>(i)).field(m.cost).field(m.weight).field(m.u0[0])
+      members.field(r.step).field(r.t).field(static_cast<long long>(i)).field(m.cost).field(m.weight).field(m.u0[0])
           .field(m.u0[1]).field(status_name(m.status)).end_row();
-      solve_row(step, t, std::to_string(i), m);
-      if (keep) horizon_rows(step, std::to_string(i), m);
+      solve_row(r.step, r.t, std::to_string(i), m);
+      if (r.keep_horizons) horizon_rows(r.step, std::to_string(i), m);
     }
-    if (!out.members.empty()) {
-      excluded_votes += static_cast<long long>(out.members.size()) - out.voters;
-      steps_without_voters += out.voters == 0;
-      // Split vote: the members that carry weight propose speeds of both signs.
-      bool fwd = false, rev = false;
-      double min_speed = INFINITY;
-      for (const MemberOutcome& mo : out.members)
-        if (mo.weight > 0.0) {
-          fwd = fwd || mo.u0[0] > 0.0;
-          rev = rev || mo.u0[0] < 0.0;
-          min_speed = std::min(min_speed, std::abs(mo.u0[0]));
-        }
-      if (std::isfinite(min_speed)) ++vote_steps;
-      if (fwd && rev) {
-        ++split_steps;
-        split_ens_slower += std::abs(out.u_ens[0]) < min_speed;
-        split_as_nn += (out.u[0] > 0.0) == (out.u_nn[0] > 0.0);
+  }
+};
+
+/// The vote: members left out of it, and the split votes.
+struct VoteLog : LoopObserver {
+  long long excluded = 0, steps_without_voters = 0, vote_steps = 0, split_steps = 0, split_ens_slower = 0,
+            split_as_nn = 0;
+  void on_step(const StepRecord& r) override {
+    const StepOutcome& out = *r.out;
+    if (out.members.empty()) return;
+    excluded += static_cast<long long>(out.members.size()) - out.voters;
+    steps_without_voters += out.voters == 0;
+    // Split vote: the members that carry weight propose speeds of both signs.
+    bool fwd = false, rev = false;
+    double min_speed = INFINITY;
+    for (const MemberOutcome& mo : out.members)
+      if (mo.weight > 0.0) {
+        fwd = fwd || mo.u0[0] > 0.0;
+        rev = rev || mo.u0[0] < 0.0;
+        min_speed = std::min(min_speed, std::abs(mo.u0[0]));
       }
+    if (std::isfinite(min_speed)) ++vote_steps;
+    if (fwd && rev) {
+      ++split_steps;
+      split_ens_slower += std::abs(out.u_ens[0]) < min_speed;
+      split_as_nn += (out.u[0] > 0.0) == (out.u_nn[0] > 0.0);
     }
-    const Vec3 sd = reported_std(ureport, out.std, x[2], out.u[0], out.u[1]);
-    unc.field(static_cast<double>(step)).field(t);
+  }
+};
+
+/// uncertainty.csv and calibration.csv; what the calibration figures need.
+struct UncertaintyLog : LoopObserver {
+  explicit UncertaintyLog(const UncertaintyReport& u) : ureport(u), unc(columns(u)) {}
+  // With a calibrated std whose file has conformal multiples q: lo_<level>_<c>, hi_<level>_<c> =
+  // mean -+ q std per level and component (the heading's interval is not wrapped).
+  static std::vector<std::string> columns(const UncertaintyReport& u) {
+    std::vector<std::string> c = {"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta",
+                                  "epistemic_std_x", "epistemic_std_y", "epistemic_std_theta"};
+    for (double a : u.interval_levels)
+      for (const char* comp : {"x", "y", "theta"})
+        for (const char* side : {"lo_", "hi_"}) c.push_back(side + level_tag(a) + "_" + comp);
+    return c;
+  }
+  const UncertaintyReport& ureport;
+  CsvWriter unc;
+  CsvWriter calib{{"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"}};
+  std::vector<Vec3> pred_err, epi_std;  // realized next state against the predicted mean; members' spread
+  std::vector<Vec3> pose_input;         // (theta, v, omega) of each step, for the residual term
+  Eigen::Vector3d std_sum = Eigen::Vector3d::Zero(), std_max = Eigen::Vector3d::Zero();
+  long long std_n = 0;
+  void on_step(const StepRecord& r) override {
+    const StepOutcome& out = *r.out;
+    const Vec3& sd = r.sd;
+    unc.field(static_cast<double>(r.step)).field(r.t);
     for (double v : {out.mean[0], out.mean[1], out.mean[2], sd[0], sd[1], sd[2], out.std[0], out.std[1], out.std[2]})
       unc.field(v);
     for (const Vec3& q : ureport.interval_q)
@@ -253,18 +265,44 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
       std_max = std_max.cwiseMax(sd);
       ++std_n;
     }
-    effort += out.u.squaredNorm() * cfg.period;
-    const Vec3 x_next = plant_advance(cfg.plant, x, out.u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period,
-                                      cfg.plant_steps_per_period);
-    path_length += (x_next.head<2>() - x.head<2>()).norm();
-    const Vec3 err = pose_difference(x_next, out.mean);
-    calib.row({static_cast<double>(step), t, err[0], err[1], err[2], err[0] / sd[0], err[1] / sd[1], err[2] / sd[2]});
+    const Vec3 err = pose_difference(r.x_next, out.mean);
+    calib.row({static_cast<double>(r.step), r.t, err[0], err[1], err[2], err[0] / sd[0], err[1] / sd[1], err[2] / sd[2]});
     pred_err.push_back(err);
     epi_std.push_back(out.std);
-    step_pose_input.push_back({x[2], out.u[0], out.u[1]});
-    x = x_next;
-    if (progress) progress(Progress{name, step, t, dist, ms});
+    pose_input.push_back({r.x[2], out.u[0], out.u[1]});
   }
+};
+
+/// Runs one controller in closed loop and writes its directory; returns its metrics.
+json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const UncertaintyReport& ureport,
+                    const std::string& name, const std::string& dir,
+                    const std::function<void(const Progress&)>& progress) {
+  const std::unique_ptr<EnsembleController> controller = make_controller(cfg, mlp, tc, name);
+  EnsembleController& ctrl = *controller;
+  TrajectoryLog traj;
+  InputLog inputs(cfg.period);
+  SolveLog solves;
+  VoteLog votes;
+  UncertaintyLog unc(ureport);
+  const LoopResult loop = run_closed_loop(cfg, ctrl, ureport, {&traj, &inputs, &solves, &votes, &unc},
+                                          [&](long long step, double t, double dist, double ms) {
+                                            if (progress) progress(Progress{name, step, t, dist, ms});
+                                          });
+  const Vec3& x = loop.final_state;
+  const long long step = loop.steps;
+  const bool reached = loop.reached;
+  const double time_to_goal = loop.time_to_goal;
+  const std::vector<double>& step_ms = loop.step_ms;
+  const double path_length = traj.path_length, effort = inputs.effort;
+  std::map<std::string, long long>& status_count = solves.status_count;
+  const long long solves_total = solves.total, terminal_met_nn = solves.terminal_met_nn,
+                  terminal_met_all = solves.terminal_met_all;
+  const long long excluded_votes = votes.excluded, steps_without_voters = votes.steps_without_voters,
+                  vote_steps = votes.vote_steps, split_steps = votes.split_steps,
+                  split_ens_slower = votes.split_ens_slower, split_as_nn = votes.split_as_nn;
+  const Eigen::Vector3d &std_sum = unc.std_sum, &std_max = unc.std_max;
+  const long long std_n = unc.std_n;
+  const std::vector<Vec3>&pred_err = unc.pred_err, &epi_std = unc.epi_std, &step_pose_input = unc.pose_input;
 
   const Vec3 e = pose_difference(x, cfg.goal);
   json m;
@@ -339,13 +377,13 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   m["calibration_by_model"] = by_model;
 
   make_directories(dir);
-  write_file_atomic(dir + "/trajectory.csv", traj.text());
-  write_file_atomic(dir + "/inputs.csv", inputs.text());
-  write_file_atomic(dir + "/members.csv", members.text());
-  write_file_atomic(dir + "/uncertainty.csv", unc.text());
-  write_file_atomic(dir + "/calibration.csv", calib.text());
-  write_file_atomic(dir + "/solves.csv", solves.text());
-  if (!cfg.horizon_steps.empty()) write_file_atomic(dir + "/horizons.csv", horizons.text());
+  write_file_atomic(dir + "/trajectory.csv", traj.csv.text());
+  write_file_atomic(dir + "/inputs.csv", inputs.csv.text());
+  write_file_atomic(dir + "/members.csv", solves.members.text());
+  write_file_atomic(dir + "/uncertainty.csv", unc.unc.text());
+  write_file_atomic(dir + "/calibration.csv", unc.calib.text());
+  write_file_atomic(dir + "/solves.csv", solves.solves.text());
+  if (!cfg.horizon_steps.empty()) write_file_atomic(dir + "/horizons.csv", solves.horizons.text());
   write_file_atomic(dir + "/metrics.json", m.dump(2) + "\n");  // last: marks the directory complete
   return m;
 }

@@ -1,0 +1,50 @@
+#pragma once
+/// @file closed_loop.hpp
+/// The closed loop of a run, and nothing else: from the start, one control step of the
+/// controller, the plant advanced over one control period, until the goal (within tolerance) or
+/// the time limit. What a run logs (trajectory, inputs, solves, votes, uncertainty and its
+/// calibration) is done by observers that the loop calls at each state and each step, as
+/// crocoddyl's solver callbacks are.
+#include <functional>
+#include <vector>
+
+#include "dropout_mpc/control/calibration.hpp"
+#include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/experiment/config.hpp"
+
+namespace dmpc {
+
+/// One control step as the observers see it.
+struct StepRecord {
+  long long step = 0;
+  double t = 0.0;
+  Vec3 x;                       ///< the state the step started from
+  const StepOutcome* out = nullptr;
+  Vec3 sd;                      ///< the reported std of the next state (the run's uncertainty model)
+  Vec3 x_next;                  ///< the plant's next state
+  bool keep_horizons = false;   ///< this step's predicted horizons were kept
+};
+
+class LoopObserver {
+ public:
+  virtual ~LoopObserver() = default;
+  /// Every state the loop visits, the last one (goal reached or time out) included.
+  virtual void on_state(long long /*step*/, double /*t*/, const Vec3& /*x*/) {}
+  /// Every control step, after the plant moved.
+  virtual void on_step(const StepRecord& /*r*/) {}
+};
+
+struct LoopResult {
+  bool reached = false;
+  double time_to_goal = NAN;
+  long long steps = 0;          ///< control steps taken
+  Vec3 final_state;
+  std::vector<double> step_ms;  ///< wall time of each control step
+};
+
+/// Runs the closed loop of `ctrl` from cfg.start; `progress` (optional) after every step.
+LoopResult run_closed_loop(const ExperimentConfig& cfg, EnsembleController& ctrl, const UncertaintyReport& ureport,
+                           const std::vector<LoopObserver*>& observers,
+                           const std::function<void(long long step, double t, double dist, double ms)>& progress);
+
+}  // namespace dmpc

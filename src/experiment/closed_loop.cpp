@@ -1,0 +1,54 @@
+#include "dropout_mpc/experiment/closed_loop.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/util/angles.hpp"
+#include "dropout_mpc/util/interrupt.hpp"
+
+namespace dmpc {
+
+LoopResult run_closed_loop(const ExperimentConfig& cfg, EnsembleController& ctrl, const UncertaintyReport& ureport,
+                           const std::vector<LoopObserver*>& observers,
+                           const std::function<void(long long step, double t, double dist, double ms)>& progress) {
+  LoopResult res;
+  Vec3 x = cfg.start;
+  const long long max_steps = static_cast<long long>(std::floor(cfg.max_time / cfg.period + 1e-9));
+  long long step = 0;
+  for (step = 0;; ++step) {
+    const double t = static_cast<double>(step) * cfg.period;
+    for (LoopObserver* o : observers) o->on_state(step, t, x);
+    const double dist = pose_difference(x, cfg.goal).norm();
+    if (dist <= cfg.tolerance) {
+      res.reached = true;
+      res.time_to_goal = t;
+      break;
+    }
+    if (step >= max_steps) break;
+    throw_if_interrupted();
+    const bool keep = std::find(cfg.horizon_steps.begin(), cfg.horizon_steps.end(), step) != cfg.horizon_steps.end();
+    const auto t0 = std::chrono::steady_clock::now();
+    const StepOutcome out = ctrl.step(step, x, keep);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    res.step_ms.push_back(ms);
+    StepRecord r;
+    r.step = step;
+    r.t = t;
+    r.x = x;
+    r.out = &out;
+    r.sd = reported_std(ureport, out.std, x[2], out.u[0], out.u[1]);
+    r.x_next = plant_advance(cfg.plant, x, out.u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period,
+                             cfg.plant_steps_per_period);
+    r.keep_horizons = keep;
+    for (LoopObserver* o : observers) o->on_step(r);
+    x = r.x_next;
+    if (progress) progress(step, t, dist, ms);
+  }
+  res.steps = step;
+  res.final_state = x;
+  return res;
+}
+
+}  // namespace dmpc
