@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Issue 26: what Slurm costs. One sweep of N jobs (parking, seeds 0..N-1, default config; N = 40
+# unless set) run locally (`sweep --jobs 2`) and through scripts/slurm_sweep.sh --wait on the
+# single-node cluster of tests/slurm/ (2 CPUs, so 2 array tasks at once) at several chunk sizes.
+# Wall times are of the whole command. The node runs 2 array tasks at once, so the tasks run in
+# ceil(tasks / 2) waves; the overhead per wave is (Slurm wall time - local wall time) / waves.
+#   results/slurm/report.md  (committed; states its date, commit and run time)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh --with-slurm >/dev/null
+scripts/build.sh >/dev/null
+exe=$(realpath build/dropout_mpc)
+n=${N:-40}
+out=results/slurm
+mkdir -p "$out"
+tmp=$(mktemp -d /tmp/dmpc-slurm-overhead.XXXXXX)
+# shellcheck source=../tests/slurm/cluster.sh
+source tests/slurm/cluster.sh
+trap 'cluster_stop "$tmp/cluster"; rm -rf "$tmp"' EXIT
+start=$(date +%s)
+cluster_start "$tmp/cluster"
+sweep=(--base configs/parking.json --seeds "0-$((n - 1))")
+now() { date +%s%N; }
+t0=$(now); "$exe" sweep "${sweep[@]}" --jobs 2 --out "$tmp/local" > /dev/null 2>&1; t1=$(now)
+echo "local $(( (t1 - t0) / 1000000 ))" > "$tmp/times"  # ms
+for k in 1 5 20; do
+  t0=$(now)
+  scripts/slurm_sweep.sh --chunk "$k" --wait --exe "$exe" "${sweep[@]}" --out "$tmp/slurm_$k" > /dev/null 2>&1
+  t1=$(now)
+  echo "slurm_$k $(( (t1 - t0) / 1000000 )) $(( (n + k - 1) / k ))" >> "$tmp/times"
+done
+elapsed=$(( $(date +%s) - start ))
+/usr/bin/python3 - "$tmp" "$n" "$elapsed" <<'PY' | tee "$out/report.md"
+import csv, datetime, subprocess, sys
+tmp, n, elapsed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+t = {}
+for line in open(f"{tmp}/times"):
+    p = line.split()
+    t[p[0]] = (float(p[1]) / 1000.0, int(p[2]) if len(p) > 2 else None)
+def body(d):  # summary.csv without the step-time columns
+    rows = list(csv.reader(open(f"{d}/summary.csv")))
+    keep = [i for i, h in enumerate(rows[0]) if not h.endswith(("_step_median_ms", "_step_p95_ms"))]
+    return [[r[i] for i in keep] for r in rows]
+local = t["local"][0]
+print("# What Slurm costs: one sweep locally and through slurm_sweep.sh (issue 26)\n")
+print(f"`scripts/slurm_overhead.sh`, run {datetime.date.today()} at commit {commit}, {elapsed} s in all, on this 2-core "
+      f"machine. The sweep: parking, default config, seeds 0-{n - 1} ({n} jobs, each one `run` of about 0.3 s). Local: "
+      "`dropout_mpc sweep --jobs 2`. Slurm: `scripts/slurm_sweep.sh --chunk K --wait` on the single-node cluster of "
+      "`tests/slurm/` (one node, 2 CPUs: 2 array tasks at once). Wall time of the whole command, emit and summarize "
+      "included. The node runs 2 array tasks at once, so T tasks run in ceil(T / 2) waves; overhead per wave = "
+      "(Slurm - local) / waves.\n")
+print("| backend | array tasks | waves | wall time [s] | overhead per wave [s] | summary.csv equals the local one (timing excepted) |")
+print("|---|---|---|---|---|---|")
+print(f"| local, 2 workers | - | - | {local:.1f} | - | - |")
+for k in (1, 5, 20):
+    w, tasks = t[f"slurm_{k}"]
+    same = body(f"{tmp}/local") == body(f"{tmp}/slurm_{k}")
+    waves = (tasks + 1) // 2
+    print(f"| Slurm, chunk {k} | {tasks} | {waves} | {w:.1f} | {(w - local) / waves:.2f} | {'yes' if same else 'NO'} |")
+print("\nReading: the cost is Slurm's latency between one wave of tasks and the next (slurmctld starts pending "
+      "array tasks on its next scheduling pass; this test cluster keeps Slurm's default scheduler parameters), a few "
+      "seconds per wave, against 0.3 s per job. A chunk should hold minutes of work: the study, about 8,000 jobs of "
+      "0.1-2 s in six sweeps, runs in about 160 tasks at `--chunk 50`. On a real cluster the queue wait comes on top and is not "
+      "measured here.")
+PY
