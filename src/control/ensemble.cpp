@@ -3,16 +3,24 @@
 #include "dropout_mpc/control/voting.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
 
+#include <stdexcept>
+
 namespace dmpc {
+
+ControllerKind controller_kind(const std::string& name) {
+  if (name == "neural_mpc") return ControllerKind::Neural;
+  if (name == "dropout_mpc") return ControllerKind::Dropout;
+  if (name == "oracle_mpc") return ControllerKind::Oracle;
+  throw std::logic_error("not a controller: " + name);
+}
 
 EnsembleController::EnsembleController(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens,
                                        const Vec3& x_ref)
     : mlp_(mlp), mpc_(mpc), ens_(ens), x_ref_(x_ref), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1), start_(ens.M + 1) {
-  if (ens_.oracle_slip) ens_.solve_members = false;
   for (int w = 0; w < pool_.size(); ++w) {
-    if (ens_.oracle_slip)
-      solvers_.push_back(make_member_solver(mpc_, std::make_unique<UnicycleDynamics>((*ens_.oracle_slip)[0],
-                                                                                      (*ens_.oracle_slip)[1])));
+    if (ens_.controller == ControllerKind::Oracle)
+      solvers_.push_back(make_member_solver(mpc_, std::make_unique<UnicycleDynamics>(ens_.oracle_slip[0],
+                                                                                      ens_.oracle_slip[1])));
     else
       solvers_.push_back(make_member_solver(mpc_, mlp_));
     solvers_.back()->problem().set_reference(x_ref_);
@@ -80,7 +88,9 @@ StepOutcome EnsembleController::step(long long step, const Vec3& x, bool keep_ho
             static_cast<std::uint64_t>(i));
     draw_mask(mlp_, ens_.dropout_p, rng, masks_[i]);
   }
-  const int n_solves = ens_.solve_members ? M + 1 : 1;
+  // Only Dropout MPC solves its members (with M = 0 it is neural MPC).
+  const bool members = ens_.controller == ControllerKind::Dropout && M > 0;
+  const int n_solves = members ? M + 1 : 1;
   std::vector<MemberOutcome> outcomes(n_solves);
   if (ens_.warm_start == WarmStart::Feedback) ref_u_ = warm_[0];  // solve 0 overwrites warm_[0]
   if (ens_.warm_start == WarmStart::FullNetwork && n_solves > 1) {
@@ -105,7 +115,7 @@ StepOutcome EnsembleController::step(long long step, const Vec3& x, bool keep_ho
   }
   out.nn = outcomes[0];
   out.u_nn = out.nn.u0;
-  if (ens_.solve_members && M > 0) {
+  if (members) {
     std::vector<double> costs(M);
     std::vector<bool> usable(M);
     std::vector<Vec2> u0(M);

@@ -41,8 +41,8 @@ std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg,
   MpcSettings mpc = cfg.mpc;
   mpc.P = tc.P;
   EnsembleSettings ens = cfg.ensemble;
-  ens.solve_members = (name == "dropout_mpc") && ens.M > 0;
-  if (name == "oracle_mpc") ens.oracle_slip = Vec2(cfg.plant.slip_v, cfg.plant.slip_omega);
+  ens.controller = controller_kind(name);
+  if (ens.controller == ControllerKind::Oracle) ens.oracle_slip = Vec2(cfg.plant.slip_v, cfg.plant.slip_omega);
   return std::make_unique<EnsembleController>(mlp, mpc, ens, cfg.goal);
 }
 

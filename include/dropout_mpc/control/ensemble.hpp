@@ -2,11 +2,12 @@
 /// @file ensemble.hpp
 /// The Dropout MPC controller (DESIGN.md §1 steps 1-5): the full network's MPC, M Monte-Carlo
 /// dropout members' MPCs solved in parallel, the cost vote, the blend and the next-state
-/// uncertainty. With solve_members = false it is plain neural MPC (u = u_nn) that still reports
-/// the members' spread of the next state under its own input, so both controllers' uncertainty
-/// can be compared. With oracle_slip set it is oracle_mpc: plain MPC on the plant's own model.
+/// uncertainty. Which of the three controllers it is, is an explicit choice (ControllerKind):
+/// Dropout MPC; neural MPC (u = u_nn), which still reports the members' spread of the next state
+/// under its own input, so both controllers' uncertainty can be compared; or oracle MPC, plain
+/// MPC on the plant's own model.
 #include <memory>
-#include <optional>
+#include <string>
 #include <vector>
 
 #include "dropout_mpc/control/thread_pool.hpp"
@@ -25,6 +26,16 @@ enum class WarmStart {
   Feedback,
 };
 
+/// The controller that a run drives (the config's `controllers`).
+enum class ControllerKind {
+  Neural,   ///< neural_mpc: the full network's MPC alone, u = u_nn
+  Dropout,  ///< dropout_mpc: the full network's and the M members' MPCs, the vote and the blend
+  Oracle,   ///< oracle_mpc: the MPC of the plant's noise-free kinematics (EnsembleSettings::oracle_slip)
+};
+
+/// "neural_mpc", "dropout_mpc", "oracle_mpc" -> the kind; throws std::logic_error otherwise.
+ControllerKind controller_kind(const std::string& name);
+
 struct EnsembleSettings {
   int M = 10;
   double dropout_p = 0.2;
@@ -33,14 +44,14 @@ struct EnsembleSettings {
   double xi = 0.3;
   std::uint64_t seed = 0;
   int threads = 0;             ///< 0: all cores
-  bool solve_members = true;   ///< false: neural MPC
+  ControllerKind controller = ControllerKind::Dropout;
   Vec2 initial_guess = Vec2(0.3, 0.3);
   WarmStart warm_start = WarmStart::Own;
   double period = 0.1;         ///< control period: horizon of the uncertainty prediction
-  /// oracle_mpc: the MPC's prediction model is the plant's noise-free kinematics with this slip
+  /// Oracle: the MPC's prediction model is the plant's noise-free kinematics with this slip
   /// (s_v, s_omega) instead of the network (no members are solved; the uncertainty is still the
   /// network members' spread under the applied input).
-  std::optional<Vec2> oracle_slip;
+  Vec2 oracle_slip = Vec2::Ones();
 };
 
 struct MemberOutcome {
