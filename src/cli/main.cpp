@@ -35,7 +35,7 @@ void setup_predict(CLI::App& app) {
   sub->add_option("--seed", opt->seed, "seed of the dropout masks")->default_val(0);
   sub->callback([opt] {
     const std::size_t n = dmpc::run_predict(*opt);
-    std::cerr << "predict: wrote " << n << " rows to " << opt->out << "\n";
+    std::cout << "predict: wrote " << n << " rows to " << opt->out << "\n";
   });
 }
 
@@ -44,7 +44,7 @@ void setup_generate_data(CLI::App& app) {
   auto* sub = app.add_subcommand("generate-data", "Simulate the plant at the logging rate and write training examples");
   sub->add_option("--config", opt->config, "datagen config JSON")->required();
   sub->add_option("--out", opt->out, "output CSV x,y,theta,v,omega,xdot,ydot,thetadot")->required();
-  sub->callback([opt] { std::cerr << dmpc::run_generate_data(*opt) << "\n"; });
+  sub->callback([opt] { std::cout << dmpc::run_generate_data(*opt) << "\n"; });
 }
 
 void add_segmentation_options(CLI::App* sub, dmpc::DatasetSettings& st) {
@@ -67,7 +67,7 @@ void setup_dataset(CLI::App& app) {
   sub->add_option("--window", opt->settings.window,
                   "poses per target: 2 = difference quotient (default), 4, 6, ... local quadratic fit");
   sub->add_option("--settle", opt->settings.settle, "no example within this time [s] after a command change (default 0)");
-  sub->callback([opt] { std::cerr << dmpc::run_dataset(*opt) << "\n"; });
+  sub->callback([opt] { std::cout << dmpc::run_dataset(*opt) << "\n"; });
 }
 
 void setup_fit_plant(CLI::App& app) {
@@ -100,7 +100,7 @@ void setup_train(CLI::App& app) {
   auto* seed = sub->add_option("--seed", opt->seed, "override the config's seed");
   sub->callback([opt, seed] {
     opt->seed_set = seed->count() > 0;
-    std::cerr << dmpc::run_train(*opt, std::cerr) << "\n";
+    std::cout << dmpc::run_train(*opt, std::cerr) << "\n";  // the epochs' progress on stderr
   });
 }
 
@@ -151,11 +151,11 @@ struct SweepCli : dmpc::SweepArgs {
   std::string emit;
 };
 
-/// Writes SWEEP_DIR/status.json and prints the counts, then each job that is not done with its
-/// reason and log (the first 20), to stderr.
+/// Writes SWEEP_DIR/status.json and prints the counts (stdout), then each job that is not done
+/// with its reason and log (the first 20; stderr).
 dmpc::SweepStatus report_status(const std::string& cmd, const std::string& dir) {
   const auto st = dmpc::write_sweep_status(dir);
-  std::cerr << cmd << ": " << st.counts() << " (" << dir << "/status.json)\n";
+  std::cout << cmd << ": " << st.counts() << " (" << dir << "/status.json)\n";
   std::size_t shown = 0;
   for (const auto& j : st.jobs) {
     if (j.state == "done" || j.state == "not run") continue;
