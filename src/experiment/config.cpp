@@ -50,17 +50,8 @@ const std::vector<std::pair<std::string, std::string>> kMovedKeys = {
 
 // A config file or override that names a moved key gets the key that replaced it.
 void reject_moved_keys(const json& doc, const std::string& origin) {
-  for (const auto& [old_key, new_key] : kMovedKeys) {
-    const json* j = &doc;
-    std::stringstream ss(old_key);
-    std::string part;
-    bool found = true;
-    while (found && std::getline(ss, part, '.')) {
-      found = j->is_object() && j->contains(part);
-      if (found) j = &(*j)[part];
-    }
-    if (found) moved(origin, old_key, old_key, new_key);
-  }
+  for (const auto& [old_key, new_key] : kMovedKeys)
+    if (json_at(doc, old_key)) moved(origin, old_key, old_key, new_key);
 }
 
 void reject_moved_override(const std::string& assignment) {

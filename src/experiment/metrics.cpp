@@ -1,7 +1,6 @@
 #include "dropout_mpc/experiment/metrics.hpp"
 
 #include <cmath>
-#include <sstream>
 #include <stdexcept>
 
 namespace dmpc {
@@ -29,17 +28,6 @@ const MetricField& metric_field(const std::string& column) {
   for (const auto& f : metric_fields())
     if (f.column == column) return f;
   throw std::logic_error("no metric named " + column);
-}
-
-const json* json_at(const json& j, const std::string& dotted) {
-  const json* p = &j;
-  std::stringstream ss(dotted);
-  std::string part;
-  while (std::getline(ss, part, '.')) {
-    if (!p->is_object() || !p->contains(part)) return nullptr;
-    p = &(*p)[part];
-  }
-  return p;
 }
 
 double metric_value(const json& controller_summary, const MetricField& f) {

@@ -110,14 +110,20 @@ void apply_override(json& doc, const json& defaults, const std::string& assignme
     *target = value;
 }
 
-const json& ConfigReader::at(const std::string& key) const {
-  const json* j = &doc_;
-  std::stringstream ss(key);
+const json* json_at(const json& j, const std::string& dotted) {
+  const json* p = &j;
+  std::stringstream ss(dotted);
   std::string part;
   while (std::getline(ss, part, '.')) {
-    if (!j->is_object() || !j->contains(part)) fail(key, "missing");
-    j = &(*j)[part];
+    if (!p->is_object() || !p->contains(part)) return nullptr;
+    p = &(*p)[part];
   }
+  return p;
+}
+
+const json& ConfigReader::at(const std::string& key) const {
+  const json* j = json_at(doc_, key);
+  if (!j) fail(key, "missing");
   return *j;
 }
 

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "dropout_mpc/util/config_json.hpp"  // json_at
+
 namespace dmpc {
 
 struct MetricField {
@@ -21,8 +23,6 @@ struct MetricField {
 const std::vector<MetricField>& metric_fields();
 /// The field with this column name; throws std::logic_error for an unknown one (a bug).
 const MetricField& metric_field(const std::string& column);
-/// The JSON value at a dotted path, or nullptr.
-const nlohmann::json* json_at(const nlohmann::json& j, const std::string& dotted);
 /// The field's value in a controller's summary entry as a number (true/false as 1/0); NaN when
 /// absent or null.
 double metric_value(const nlohmann::json& controller_summary, const MetricField& f);

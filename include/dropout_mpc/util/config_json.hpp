@@ -30,6 +30,10 @@ bool valid_utf8(const std::string& text);
 /// Throws InputError("<what>: not valid UTF-8") unless valid_utf8(text).
 void require_utf8(const std::string& text, const std::string& what);
 
+/// The value at a dotted path ("mpc.solver.method") of a JSON document, or nullptr when a part is
+/// missing or the path runs through a non-object.
+const nlohmann::json* json_at(const nlohmann::json& j, const std::string& dotted);
+
 /// Typed, range-checked access to a merged document.
 class ConfigReader {
  public:
