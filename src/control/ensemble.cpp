@@ -16,7 +16,8 @@ ControllerKind controller_kind(const std::string& name) {
 
 EnsembleController::EnsembleController(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens,
                                        const Vec3& x_ref)
-    : mlp_(mlp), mpc_(mpc), ens_(ens), x_ref_(x_ref), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1), start_(ens.M + 1) {
+    : mlp_(mlp), mpc_(mpc), ens_(ens), x_ref_(x_ref), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1), start_(ens.M + 1),
+      solution_(ens.M + 1) {
   for (int w = 0; w < pool_.size(); ++w) {
     if (ens_.controller == ControllerKind::Oracle)
       solvers_.push_back(make_member_solver(mpc_, std::make_unique<UnicycleDynamics>(ens_.oracle_slip[0],
@@ -57,7 +58,7 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
   o.terminal_met = r.terminal_met;
   o.terminal_violation = r.terminal_violation;
   o.evaluations = r.evaluations;
-  o.u = r.u;
+  solution_[i] = r.u;  // reuses the buffer's capacity after the first step
   if (keep_horizon) o.horizon = prob.states();  // the rollout of r.u (see MemberSolver::solve)
   // Warm start of the next step: this solution shifted by one knot, the last knot repeated.
   auto& w = warm_[i];

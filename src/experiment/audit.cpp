@@ -241,7 +241,7 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
       if (!disc.empty())
         pool.parallel_for(cfg.ensemble.M, [&](int i, int worker) {
           if (!involved[i]) return;
-          const Reference pol = referees[worker]->best_from(x, &ctrl->mask(i + 1), out.members[i].u);
+          const Reference pol = referees[worker]->best_from(x, &ctrl->mask(i + 1), ctrl->solution(i + 1));
           same[i] = std::abs(pol.cost - all_local[i]) <= 1e-6 * std::abs(all_local[i]);
         });
       discordant += static_cast<long long>(disc.size());

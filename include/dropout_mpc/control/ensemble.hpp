@@ -62,7 +62,6 @@ struct MemberOutcome {
   bool terminal_met = true;
   double terminal_violation = 0.0;
   int evaluations = 0;
-  std::vector<double> u;      ///< the solution u_0..u_{N-1} (interleaved v, omega), what the audit polishes
   std::vector<Vec3> horizon;  ///< predicted states x_0..x_N, filled when requested
 };
 
@@ -85,6 +84,9 @@ class EnsembleController {
   /// The initial guess that solve `i` (0 = full network, 1..M = members) started from in the last
   /// step() (what an audit must re-solve from).
   const std::vector<double>& start(int i) const { return start_[i]; }
+  /// The solution u_0..u_{N-1} (interleaved v, omega) of solve `i` in the last step() (what an
+  /// audit polishes to tell the basin it ended in).
+  const std::vector<double>& solution(int i) const { return solution_[i]; }
   /// The mask of member i (1..M) drawn by the last step().
   const DropoutMask& mask(int i) const { return masks_[i]; }
 
@@ -100,6 +102,7 @@ class EnsembleController {
   std::vector<DropoutMask> masks_;                   ///< index 0: none (full network), 1..M members
   std::vector<std::vector<double>> warm_;            ///< per solve index: its previous solution, shifted
   std::vector<std::vector<double>> start_;           ///< per solve index: the guess of the last step
+  std::vector<std::vector<double>> solution_;        ///< per solve index: the solution of the last step
   /// WarmStart::Feedback: the reference of this step (the full network's previous solution
   /// shifted: inputs, states, gains) and the one solve 0 makes for the next step.
   std::vector<double> ref_u_;
