@@ -11,6 +11,8 @@ ControllerKind controller_kind(const std::string& name) {
   if (name == "neural_mpc") return ControllerKind::Neural;
   if (name == "dropout_mpc") return ControllerKind::Dropout;
   if (name == "oracle_mpc") return ControllerKind::Oracle;
+  if (name == "cautious_dropout_mpc") return ControllerKind::CautiousDropout;
+  if (name == "scenario_mpc") return ControllerKind::Scenario;
   throw std::logic_error("not a controller: " + name);
 }
 
@@ -36,6 +38,37 @@ EnsembleController::EnsembleController(const Mlp& mlp, const MpcSettings& mpc, c
     }
   }
   predictor_ = std::make_unique<NetworkDynamics>(mlp_);
+  if (ens_.controller == ControllerKind::Scenario) {
+    // SLSQP over all members at once: the unblocked NLP unless SLSQP is the configured method.
+    scenario_ = std::make_unique<ScenarioSolver>(mpc_, mlp_, ens_.M);
+    for (int i = 0; i < scenario_->members(); ++i) scenario_->problem(i).set_reference(x_ref_);
+  }
+}
+
+void EnsembleController::shift_into(int i, const std::vector<double>& u) {
+  auto& w = warm_[i];
+  const int n = 2 * mpc_.N;
+  for (int j = 0; j + 2 < n; ++j) w[j] = u[j + 2];
+  w[n - 2] = u[n - 2];
+  w[n - 1] = u[n - 1];
+}
+
+std::vector<double> EnsembleController::cautious_margins(const Vec3& x) {
+  const int N = mpc_.N;
+  std::vector<std::vector<Vec2>> pos(N + 1, std::vector<Vec2>(ens_.M));
+  const std::vector<double>& u = warm_[0];
+  for (int i = 1; i <= ens_.M; ++i) {
+    predictor_->set_mask(&masks_[i]);
+    Vec3 xk = x;
+    pos[0][i - 1] = xk.head<2>();
+    for (int k = 0; k < N; ++k) {
+      xk = predictor_->step(mpc_.integrator, mpc_.dt, xk, Vec2(u[2 * k], u[2 * k + 1]), nullptr, nullptr);
+      pos[k + 1][i - 1] = xk.head<2>();
+    }
+  }
+  std::vector<double> m(N + 1);
+  for (int k = 0; k <= N; ++k) m[k] = ens_.cautious_k * position_spread(pos[k]);
+  return m;
 }
 
 MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bool keep_horizon) {
@@ -57,15 +90,12 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
   o.u0 = Vec2(r.u[0], r.u[1]);
   o.terminal_met = r.terminal_met;
   o.terminal_violation = r.terminal_violation;
+  o.obstacle_violation = r.obstacle_violation;
   o.evaluations = r.evaluations;
   solution_[i] = r.u;  // reuses the buffer's capacity after the first step
   if (keep_horizon) o.horizon = prob.states();  // the rollout of r.u (see MemberSolver::solve)
   // Warm start of the next step: this solution shifted by one knot, the last knot repeated.
-  auto& w = warm_[i];
-  const int n = 2 * mpc_.N;
-  for (int j = 0; j + 2 < n; ++j) w[j] = r.u[j + 2];
-  w[n - 2] = r.u[n - 2];
-  w[n - 1] = r.u[n - 1];
+  shift_into(i, r.u);
   if (feedback && i == 0) {
     // The next step's reference: these states and gains shifted by one knot, like the inputs.
     // Without usable gains (a failed solve) the next guess is the open-loop shifted solution.
@@ -89,8 +119,45 @@ StepOutcome EnsembleController::step(long long step, const Vec3& x, bool keep_ho
             static_cast<std::uint64_t>(i));
     draw_mask(mlp_, ens_.dropout_p, rng, masks_[i]);
   }
-  // Only Dropout MPC solves its members (with M = 0 it is neural MPC).
-  const bool members = ens_.controller == ControllerKind::Dropout && M > 0;
+  if (ens_.controller == ControllerKind::Scenario) {
+    // One solve over all members' rollouts; its first input is applied.
+    for (int i = 0; i < scenario_->members(); ++i) scenario_->problem(i).set_mask(M > 0 ? &masks_[i + 1] : nullptr);
+    scenario_->set_initial_state(x);
+    start_[0] = warm_[0];
+    const SolveResult r = scenario_->solve(start_[0], warm_[0]);
+    MemberOutcome& o = out.nn;
+    o.status = r.status;
+    o.cost = r.cost;
+    o.u0 = Vec2(r.u[0], r.u[1]);
+    o.obstacle_violation = r.obstacle_violation;
+    o.evaluations = r.evaluations;
+    if (keep_horizons) o.horizon = scenario_->problem(0).states();
+    solution_[0] = r.u;
+    shift_into(0, r.u);
+    out.u_nn = out.u_ens = o.u0;
+    out.u = o.u0.cwiseMax(mpc_.u_min).cwiseMin(mpc_.u_max);
+  } else {
+    solve_step(step, x, keep_horizons, out);
+  }
+  // Uncertainty of the next state: each member's network, RK4 over one control period under u.
+  out.predicted.resize(M);
+  for (int i = 1; i <= M; ++i) {
+    predictor_->set_mask(&masks_[i]);
+    out.predicted[i - 1] = predictor_->step(Integrator::RK4, ens_.period, x, out.u, nullptr, nullptr);
+  }
+  mean_and_std(out.predicted, out.mean, out.std);
+  return out;
+}
+
+void EnsembleController::solve_step(long long /*step*/, const Vec3& x, bool keep_horizons, StepOutcome& out) {
+  const int M = ens_.M;
+  if (ens_.controller == ControllerKind::CautiousDropout && !mpc_.obstacles.empty()) {
+    out.margins = cautious_margins(x);
+    for (auto& solver : solvers_) solver->problem().set_margins(out.margins);
+  }
+  // Dropout MPC and its cautious form solve their members (with M = 0 they are neural MPC).
+  const bool members =
+      (ens_.controller == ControllerKind::Dropout || ens_.controller == ControllerKind::CautiousDropout) && M > 0;
   const int n_solves = members ? M + 1 : 1;
   std::vector<MemberOutcome> outcomes(n_solves);
   if (ens_.warm_start == WarmStart::Feedback) ref_u_ = warm_[0];  // solve 0 overwrites warm_[0]
@@ -135,14 +202,6 @@ StepOutcome EnsembleController::step(long long step, const Vec3& x, bool keep_ho
     out.u_ens = out.u_nn;
     out.u = out.u_nn.cwiseMax(mpc_.u_min).cwiseMin(mpc_.u_max);
   }
-  // Uncertainty of the next state: each member's network, RK4 over one control period under u.
-  out.predicted.resize(M);
-  for (int i = 1; i <= M; ++i) {
-    predictor_->set_mask(&masks_[i]);
-    out.predicted[i - 1] = predictor_->step(Integrator::RK4, ens_.period, x, out.u, nullptr, nullptr);
-  }
-  mean_and_std(out.predicted, out.mean, out.std);
-  return out;
 }
 
 }  // namespace dmpc

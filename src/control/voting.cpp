@@ -81,4 +81,26 @@ void mean_and_std(const std::vector<Eigen::Vector3d>& xs, Eigen::Vector3d& mean,
   std = (var / static_cast<double>(xs.size())).cwiseSqrt();
 }
 
+double position_spread(const std::vector<Eigen::Vector2d>& ps) {
+  if (ps.size() < 2) return 0.0;
+  Eigen::Vector2d m = Eigen::Vector2d::Zero();
+  for (const auto& p : ps) m += p;
+  m /= static_cast<double>(ps.size());
+  double sxx = 0.0, syy = 0.0, sxy = 0.0;
+  for (const auto& p : ps) {
+    const Eigen::Vector2d d = p - m;
+    sxx += d[0] * d[0];
+    syy += d[1] * d[1];
+    sxy += d[0] * d[1];
+  }
+  const double n = static_cast<double>(ps.size());
+  sxx /= n;
+  syy /= n;
+  sxy /= n;
+  // Largest eigenvalue of [[sxx, sxy], [sxy, syy]].
+  const double half_tr = 0.5 * (sxx + syy), det = sxx * syy - sxy * sxy;
+  const double lmax = half_tr + std::sqrt(std::max(0.0, half_tr * half_tr - det));
+  return std::sqrt(std::max(0.0, lmax));
+}
+
 }  // namespace dmpc

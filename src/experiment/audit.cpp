@@ -85,6 +85,7 @@ bool same_cost(double a, double b) { return a == b || (std::isnan(a) && std::isn
 struct Reference {
   double cost = NAN;
   Vec2 u0 = Vec2::Constant(NAN);
+  double obstacle_violation = NAN;
 };
 
 /// One worker's reference solvers.
@@ -92,7 +93,7 @@ struct Referee {
   std::unique_ptr<SlsqpSolver> slsqp;
   std::unique_ptr<BoxDdpSolver> ddp;  ///< null where box_ddp cannot solve the run's NLP
 
-  Referee(const MpcSettings& run, const Mlp& mlp, const Vec3& goal) {
+  Referee(const MpcSettings& run, const Mlp& mlp, const Vec3& goal) : zero_margins(run.N + 1, 0.0) {
     slsqp = std::make_unique<SlsqpSolver>(slsqp_reference(run), mlp);
     slsqp->problem().set_reference(goal);
     MpcSettings s = run;
@@ -106,22 +107,31 @@ struct Referee {
   }
 
   /// The lowest cost of both solvers from `guess` (a constrained solve counts only if it meets
-  /// the terminal constraint).
-  Reference best_from(const Vec3& x, const DropoutMask* mask, const std::vector<double>& guess) {
+  /// the terminal constraint; with obstacles, a solve within obstacle_tol beats one that is not,
+  /// and two on the same side of it compare by cost). margins: the cautious controller's (or empty).
+  Reference best_from(const Vec3& x, const DropoutMask* mask, const std::vector<double>& guess,
+                      const std::vector<double>& margins = {}) {
     Reference r;
     for (MemberSolver* sv : {static_cast<MemberSolver*>(slsqp.get()), static_cast<MemberSolver*>(ddp.get())}) {
       if (!sv) continue;
       sv->problem().set_mask(mask);
       sv->problem().set_initial_state(x);
+      sv->problem().set_margins(margins.empty() ? zero_margins : margins);
       const SolveResult res = sv->solve(guess, guess);
       if (!status_usable(res.status) || !res.terminal_met || !std::isfinite(res.cost)) continue;
-      if (!(res.cost >= r.cost)) {  // also when r.cost is NaN
+      const double tol = sv->problem().settings().obstacle_tol;
+      const bool feasible = res.obstacle_violation <= tol, r_feasible = r.obstacle_violation <= tol;
+      const bool better = std::isnan(r.cost) || (feasible && !r_feasible) ||
+                          (feasible == r_feasible && res.cost < r.cost);
+      if (better) {
         r.cost = res.cost;
         r.u0 = Vec2(res.u[0], res.u[1]);
+        r.obstacle_violation = res.obstacle_violation;
       }
     }
     return r;
   }
+  std::vector<double> zero_margins;
 };
 
 json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
@@ -137,7 +147,7 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
                      std::to_string(n_steps) + " solved steps");
 
   const std::unique_ptr<EnsembleController> ctrl = make_controller(cfg, mlp, tc, name);
-  const bool members = name == "dropout_mpc" && cfg.ensemble.M > 0;
+  const bool members = (name == "dropout_mpc" || name == "cautious_dropout_mpc") && cfg.ensemble.M > 0;
   const int n_solves = members ? cfg.ensemble.M + 1 : 1;
   MpcSettings mpc = cfg.mpc;
   mpc.P = tc.P;
@@ -145,7 +155,10 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
   std::vector<std::unique_ptr<Referee>> referees;
   for (int w = 0; w < pool.size(); ++w) referees.push_back(std::make_unique<Referee>(mpc, mlp, cfg.goal));
 
-  CsvWriter csv({"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap", "rel_gap_multistart", "du0"});
+  CsvWriter csv({"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap", "rel_gap_multistart", "du0",
+                 "obstacle_violation", "local_obstacle_violation"});
+  double max_violation = 0.0;
+  long long infeasible = 0;
   std::vector<double> gaps, gaps_ms, spearmans, weight_l1;
   long long audited_steps = 0, audited_solves = 0, lower_elsewhere = 0;
   long long voter_pairs = 0, discordant = 0, discordant_same_basin = 0;
@@ -180,7 +193,7 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
     pool.parallel_for(n_solves, [&](int i, int worker) {
       Referee& ref = *referees[worker];
       const DropoutMask* mask = i == 0 ? nullptr : &ctrl->mask(i);
-      local[i] = ref.best_from(x, mask, warm[i]);
+      local[i] = ref.best_from(x, mask, warm[i], out.margins);
       best[i] = local[i];
       Rng rng(cfg.ensemble.seed, static_cast<std::uint64_t>(Stream::Audit), static_cast<std::uint64_t>(s),
               static_cast<std::uint64_t>(i));
@@ -191,7 +204,7 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
           guess[2 * k] = v;
           guess[2 * k + 1] = w;
         }
-        const Reference c = ref.best_from(x, mask, guess);
+        const Reference c = ref.best_from(x, mask, guess, out.margins);
         if (!(c.cost >= best[i].cost)) best[i] = c;
       }
     });
@@ -200,7 +213,9 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
       const double g = (c - local[i].cost) / local[i].cost, gm = (c - best[i].cost) / best[i].cost;
       const double du0 = (used[i]->u0 - local[i].u0).norm();
       csv.field(s).field(member_name(i)).field(c).field(local[i].cost).field(best[i].cost).field(g).field(gm)
-          .field(du0).end_row();
+          .field(du0).field(used[i]->obstacle_violation).field(local[i].obstacle_violation).end_row();
+      max_violation = std::max(max_violation, used[i]->obstacle_violation);
+      infeasible += used[i]->obstacle_violation > mpc.obstacle_tol;
       gaps.push_back(g);
       gaps_ms.push_back(gm);
       ++audited_solves;
@@ -241,7 +256,7 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
       if (!disc.empty())
         pool.parallel_for(cfg.ensemble.M, [&](int i, int worker) {
           if (!involved[i]) return;
-          const Reference pol = referees[worker]->best_from(x, &ctrl->mask(i + 1), ctrl->solution(i + 1));
+          const Reference pol = referees[worker]->best_from(x, &ctrl->mask(i + 1), ctrl->solution(i + 1), out.margins);
           same[i] = std::abs(pol.cost - all_local[i]) <= 1e-6 * std::abs(all_local[i]);
         });
       discordant += static_cast<long long>(disc.size());
@@ -266,6 +281,8 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
   a["median_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms, 0.5));
   a["p95_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms, 0.95));
   a["max_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms, 1.0));
+  a["max_obstacle_violation"] = max_violation;
+  a["solves_beyond_obstacle_tol"] = infeasible;
   a["share_lower_minimum_elsewhere"] =
       audited_solves ? json(static_cast<double>(lower_elsewhere) / static_cast<double>(audited_solves)) : json(nullptr);
   a["median_spearman"] = members ? finite_or_null(percentile(spearmans, 0.5)) : json(nullptr);
@@ -343,15 +360,16 @@ json run_audit(const AuditOptions& opt) {
   if (!summary.contains("controllers") || !summary["controllers"].is_object())
     throw InputError(dir + "/summary.json: controllers: missing");
   // Check every controller's files before the (long) audit starts. oracle_mpc solves the plant's
-  // own model, not a network member: there is nothing to audit against the network.
+  // own model, not a network member: there is nothing to audit against the network. scenario_mpc
+  // solves one NLP over all members at once, not a member's NLP: not audited either.
+  auto audited = [](const std::string& name) { return name != "oracle_mpc" && name != "scenario_mpc"; };
   for (const auto& [name, entry] : summary["controllers"].items())
     for (const char* f : {"trajectory.csv", "solves.csv"})
-      if (name != "oracle_mpc")
-      if (!fs::exists(dir + "/" + name + "/" + f))
+      if (audited(name) && !fs::exists(dir + "/" + name + "/" + f))
         throw InputError(dir + "/" + name + "/" + f + ": missing (not a finished run directory)");
   json result;
   for (const auto& [name, entry] : summary["controllers"].items())
-    if (name != "oracle_mpc") result[name] = audit_controller(cfg, mlp, tc, name, dir + "/" + name, opt);
+    if (audited(name)) result[name] = audit_controller(cfg, mlp, tc, name, dir + "/" + name, opt);
   return result;
 }
 
@@ -364,13 +382,14 @@ std::string format_audit(const json& audit) {
     return t.str();
   };
   o << std::left << std::setw(30) << "";
-  for (const auto& [name, a] : audit.items()) o << std::setw(16) << name;
+  for (const auto& [name, a] : audit.items()) o << std::setw(22) << name;
   o << "\n";
   for (const char* k : {"solves_audited", "median_rel_gap", "p95_rel_gap", "max_rel_gap", "median_rel_gap_multistart",
                         "p95_rel_gap_multistart", "share_lower_minimum_elsewhere", "median_spearman",
-                        "median_weight_l1", "discordant_pairs", "discordant_same_basin", "discordant_another_basin"}) {
+                        "median_weight_l1", "discordant_pairs", "discordant_same_basin", "discordant_another_basin",
+                        "max_obstacle_violation", "solves_beyond_obstacle_tol"}) {
     o << std::left << std::setw(30) << k;
-    for (const auto& [name, a] : audit.items()) o << std::setw(16) << num(a[k]);
+    for (const auto& [name, a] : audit.items()) o << std::setw(22) << num(a[k]);
     o << "\n";
   }
   return o.str();

@@ -17,6 +17,7 @@ LoopResult run_closed_loop(const ExperimentConfig& cfg, EnsembleController& ctrl
   Vec3 x = cfg.start;
   const long long max_steps = static_cast<long long>(std::floor(cfg.max_time / cfg.period + 1e-9));
   long long step = 0;
+  double min_clearance = clearance(x.head<2>(), cfg.plant_radius, cfg.obstacles);
   for (step = 0;; ++step) {
     const double t = static_cast<double>(step) * cfg.period;
     for (LoopObserver* o : observers) o->on_state(step, t, x);
@@ -39,13 +40,24 @@ LoopResult run_closed_loop(const ExperimentConfig& cfg, EnsembleController& ctrl
     r.x = x;
     r.out = &out;
     r.sd = reported_std(ureport, out.std, x[2], out.u[0], out.u[1]);
+    PlantContact contact;
     r.x_next = plant_advance(cfg.plant, x, out.u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period,
-                             cfg.plant_steps_per_period);
+                             cfg.plant_steps_per_period, cfg.plant_radius, cfg.obstacles, contact);
+    min_clearance = std::min(min_clearance, contact.min_clearance);
     r.keep_horizons = keep;
     for (LoopObserver* o : observers) o->on_step(r);
     x = r.x_next;
     if (progress) progress(step, t, dist, ms);
+    if (contact.contact_substep > 0) {
+      // The run ends at the first contact: the last state is the one in contact.
+      res.collided = true;
+      res.contact_time = t + contact.contact_substep * cfg.plant.dt;
+      ++step;
+      for (LoopObserver* o : observers) o->on_state(step, res.contact_time, x);
+      break;
+    }
   }
+  res.min_clearance = cfg.obstacles.empty() ? NAN : min_clearance;
   res.steps = step;
   res.final_state = x;
   return res;

@@ -79,6 +79,18 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   c.plant.noise_std = k.vector("plant.noise_std");
   c.plant.u_limit = k.vector("plant.u_limit");
   c.plant.seed = static_cast<std::uint64_t>(k.integer("plant.seed"));
+  c.obstacles = k.obstacles("scenario.obstacles");
+  c.plant_radius = k.number("plant.radius");
+  // Start and goal must be clear: a run cannot start in contact, and a goal in contact is unreachable.
+  for (const char* which : {"scenario.start", "scenario.goal"}) {
+    const Vec3& p = std::string(which) == "scenario.start" ? c.start : c.goal;
+    for (std::size_t j = 0; j < c.obstacles.size(); ++j) {
+      const double cl = clearance(p.head<2>(), c.plant_radius, {c.obstacles[j]});
+      if (cl < 0.0)
+        r.fail(which, "the robot (plant.radius " + std::to_string(c.plant_radius) + " m) overlaps scenario.obstacles[" +
+                          std::to_string(j) + "] there (clearance " + std::to_string(cl) + " m)");
+    }
+  }
 
   c.period = k.number("control.period");
   const double ratio = c.period / c.plant.dt;
@@ -117,6 +129,10 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
     if (c.start[i] < m.x_min[i] || c.start[i] > m.x_max[i])
       r.fail("scenario.start", "outside the state box mpc.x_min/x_max");
   const Eigen::VectorXd guess = k.vector("mpc.initial_guess");
+  m.obstacles = c.obstacles;
+  m.robot_radius = c.plant_radius;
+  m.obstacle_tol = k.number("mpc.obstacle_tol");
+  m.obstacle_margin = k.number("mpc.obstacle_margin");
   // SLSQP's own options: stopping criteria, objective scale and move blocking.
   m.xtol_rel = k.number("mpc.solver.slsqp.xtol_rel");
   m.ftol_rel = k.number("mpc.solver.slsqp.ftol_rel");
@@ -140,6 +156,9 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   m.ddp.line_search_steps = static_cast<int>(k.integer("mpc.solver.box_ddp.line_search_steps"));
   m.ddp.reg_min = k.number("mpc.solver.box_ddp.reg_min");
   m.ddp.reg_max = k.number("mpc.solver.box_ddp.reg_max");
+  m.ddp.al_rho = k.number("mpc.solver.box_ddp.al.rho");
+  m.ddp.al_growth = k.number("mpc.solver.box_ddp.al.growth");
+  m.ddp.al_max_outer = static_cast<int>(k.integer("mpc.solver.box_ddp.al.max_outer"));
   if (!(m.ddp.reg_min < m.ddp.reg_max)) r.fail("mpc.solver.box_ddp.reg_min", "expected reg_min < reg_max");
   // What the chosen solver cannot solve is stated by the solver, in one place.
   if (m.method == SolverMethod::BoxDdp)
@@ -166,6 +185,7 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   if (e.warm_start == WarmStart::Feedback && m.method != SolverMethod::BoxDdp)
     r.fail("ensemble.warm_start", "feedback needs mpc.solver.method = box_ddp (it uses box_ddp's feedback gains)");
   e.initial_guess = guess;
+  e.cautious_k = k.number("ensemble.cautious_k");
   e.period = c.period;
 
   c.controllers = k.names("controllers");

@@ -72,6 +72,13 @@ std::vector<ConfigKey> build() {
   v.push_back(vec("scenario.goal", "[0.0, 1.0, 0.0]", 3, "goal pose x_ref (x [m], y [m], theta [rad])"));
   v.push_back(positive("scenario.tolerance", "0.05", "goal reached when ||x - x_ref|| <= tolerance (heading wrapped)"));
   v.push_back(positive("scenario.max_time", "20.0", "[s] time limit of the run"));
+  ConfigKey ob;
+  ob.key = "scenario.obstacles";
+  ob.kind = K::Obstacles;
+  ob.def = "[]";
+  ob.meaning = "circular obstacles [{\"center\": [x, y], \"radius\": r}] [m]: the plant ends a run at the first "
+               "contact (a failure), the MPCs keep their predicted footprints clear; start and goal must be clear";
+  v.push_back(ob);
   v.push_back(positive("plant.dt", "0.01", "[s] RK4 step of the simulated plant"));
   v.push_back(positive("plant.slip_v", "0.95", "fraction of the commanded v that the plant realises"));
   v.push_back(positive("plant.slip_omega", "0.9", "fraction of the commanded omega that the plant realises"));
@@ -80,6 +87,9 @@ std::vector<ConfigKey> build() {
   v.push_back(vec("plant.u_limit", "[2.0, 4.0]", 2, "the plant's input saturation [m/s, rad/s]", 0.0, true));
   v.push_back(integer("plant.seed", "0", 0, static_cast<double>(INT64_MAX),
                       "seed of the plant noise (the same sequence for every controller)"));
+  v.push_back(nonnegative("plant.radius", "0.333",
+                          "[m] the robot's footprint radius: the circle around the Jackal's 508 x 430 mm base "
+                          "(Clearpath's spec), half its diagonal; the MPCs use the same radius"));
   v.push_back(positive("control.period", "0.1", "[s] control period; an integer multiple of plant.dt"));
   v.push_back(integer("mpc.horizon", "20", 1, 1000, "N, the prediction horizon in steps"));
   v.push_back(positive("mpc.dt", "0.1", "[s] the prediction step"));
@@ -96,6 +106,12 @@ std::vector<ConfigKey> build() {
                      "none, equality (e_N = 0, eq. 7) or ball (||e_N|| <= radius); box_ddp supports none only"));
   v.push_back(positive("mpc.terminal_constraint.radius", "0.05", "[m] the ball's radius"));
   v.push_back(positive("mpc.terminal_constraint.tol", "0.0001", "SLSQP's constraint tolerance and the threshold of \"met\""));
+  v.push_back(nonnegative("mpc.obstacle_margin", "0.05",
+                          "[m] every controller's safety margin: predicted footprints keep this clear of obstacles "
+                          "(the cautious controller adds k sigma to it)"));
+  v.push_back(positive("mpc.obstacle_tol", "0.001",
+                       "[m] a solve is feasible when no predicted footprint enters an obstacle by more (box_ddp's "
+                       "augmented-Lagrangian stop; SLSQP gets a tenth of it as its constraint tolerance)"));
   v.push_back(vec("mpc.u_min", "[-1.0, -1.5]", 2, "lower input bound of the NLP [m/s, rad/s]; u_min < u_max"));
   v.push_back(vec("mpc.u_max", "[1.0, 1.5]", 2, "upper input bound of the NLP [m/s, rad/s]"));
   ConfigKey xmin = vec("mpc.x_min", "[null, null, null]", 3,
@@ -130,6 +146,11 @@ std::vector<ConfigKey> build() {
   v.push_back(integer("mpc.solver.box_ddp.line_search_steps", "10", 1, 60, "step lengths tried: alpha = 1, 1/2, ..."));
   v.push_back(positive("mpc.solver.box_ddp.reg_min", "0.001", "Levenberg-Marquardt mu's floor; reg_min < reg_max"));
   v.push_back(positive("mpc.solver.box_ddp.reg_max", "100000000.0", "mu's cap: a solve whose mu exceeds it stops (stalled)"));
+  v.push_back(positive("mpc.solver.box_ddp.al.rho", "100.0", "obstacles: the augmented Lagrangian's first penalty rho"));
+  v.push_back(num("mpc.solver.box_ddp.al.growth", "10.0", 1.0, true,
+                  "rho's factor after an outer iteration that did not quarter the violation"));
+  v.push_back(integer("mpc.solver.box_ddp.al.max_outer", "10", 1, 1000,
+                      "outer iterations cap (multiplier updates); a solve still infeasible after it is maxeval"));
   v.push_back(integer("ensemble.M", "10", 0, 10000, "Monte-Carlo-dropout members (0: neural MPC only)"));
   ConfigKey p = num("ensemble.dropout_p", "null", 0.0, false,
                     "the members' dropout probability at the weights file's sites; null: the file's dropout.p", 1.0, true);
@@ -146,12 +167,16 @@ std::vector<ConfigKey> build() {
                      "own (each solve's previous solution, shifted), full_network (members start at this step's "
                      "full-network solution) or feedback (the full network's previous solution rolled out through "
                      "its box_ddp gains; needs box_ddp)"));
+  v.push_back(nonnegative("ensemble.cautious_k", "2.0",
+                          "cautious_dropout_mpc: obstacle margin at knot k = cautious_k x the members' largest "
+                          "position std there (2: about 95 % one-sided under a Gaussian reading)"));
   ConfigKey c;
   c.key = "controllers";
   c.kind = K::Names;
   c.def = "[\"neural_mpc\", \"dropout_mpc\"]";
-  c.choices = {"neural_mpc", "dropout_mpc", "oracle_mpc"};
-  c.meaning = "the controllers a run drives, in order, on the same noise (oracle_mpc: the plant's own noise-free model)";
+  c.choices = {"neural_mpc", "dropout_mpc", "oracle_mpc", "cautious_dropout_mpc", "scenario_mpc"};
+  c.meaning = "the controllers a run drives, in order, on the same noise (oracle_mpc: the plant's own noise-free "
+              "model; cautious_dropout_mpc: obstacle margins k sigma; scenario_mpc: one input against all members, SLSQP)";
   v.push_back(c);
   v.push_back(choice("uncertainty.model", "null", {"epistemic", "predictive", "calibrated"},
                      "what std_* reports; null: the best the weights file supports. The closed loop does not depend on it",
@@ -217,6 +242,7 @@ std::string type_text(const ConfigKey& k) {
     case K::BoundVector: t = std::to_string(k.n) + " numbers or null"; break;
     case K::IntegerList: t = "list of integers" + (b.empty() ? "" : " " + b); break;
     case K::Names: t = "non-empty list of distinct names from " + joined(k.choices); break;
+    case K::Obstacles: t = "list of {center: 2 finite numbers, radius: number > 0}"; break;
   }
   return k.nullable ? t + ", or null" : t;
 }
@@ -302,6 +328,32 @@ std::vector<std::string> KeyedReader::names(const std::string& key) const {
       r_.fail(key, "expected names from " + joined(k.choices) + ", got " + n.dump());
     if (std::find(out.begin(), out.end(), n.get<std::string>()) != out.end()) r_.fail(key, "duplicate " + n.dump());
     out.push_back(n.get<std::string>());
+  }
+  return out;
+}
+
+std::vector<Obstacle> KeyedReader::obstacles(const std::string& key) const {
+  spec(key, K::Obstacles);
+  const nlohmann::json& a = r_.at(key);
+  if (!a.is_array()) r_.fail(key, "expected an array of {\"center\": [x, y], \"radius\": r}, got " + a.dump());
+  std::vector<Obstacle> out;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const std::string at = key + "[" + std::to_string(i) + "]";
+    const nlohmann::json& o = a[i];
+    if (!o.is_object()) r_.fail(at, "expected {\"center\": [x, y], \"radius\": r}, got " + o.dump());
+    for (auto it = o.begin(); it != o.end(); ++it)
+      if (it.key() != "center" && it.key() != "radius") r_.fail(at + "." + it.key(), "unknown key (center, radius)");
+    if (!o.contains("center") || !o["center"].is_array() || o["center"].size() != 2 || !o["center"][0].is_number() ||
+        !o["center"][1].is_number())
+      r_.fail(at + ".center", "expected 2 numbers [x, y]");
+    Obstacle ob;
+    ob.center = Eigen::Vector2d(o["center"][0].get<double>(), o["center"][1].get<double>());
+    if (!ob.center.allFinite()) r_.fail(at + ".center", "expected finite numbers");
+    if (!o.contains("radius") || !o["radius"].is_number()) r_.fail(at + ".radius", "expected a number > 0");
+    ob.radius = o["radius"].get<double>();
+    if (!std::isfinite(ob.radius) || !(ob.radius > 0.0))
+      r_.fail(at + ".radius", "expected a finite number > 0, got " + o["radius"].dump());
+    out.push_back(ob);
   }
   return out;
 }

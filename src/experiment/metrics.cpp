@@ -11,6 +11,9 @@ const std::vector<MetricField>& metric_fields() {
   static const std::vector<MetricField> f = {
       {"reached", "reached_goal", "reached goal", 0, true},
       {"time_to_goal", "time_to_goal", "time to goal [s]", 2, true},
+      {"collided", "collided", "collided", 0, true},
+      {"contact_time", "contact_time", "first contact [s]", 2, true},
+      {"min_clearance", "min_clearance", "min clearance [m]", 3, true},
       {"final_position_error", "final_error.position", "final position error [m]", 4, true},
       {"final_heading_error", "final_error.heading", "final heading error [rad]", 4, true},
       {"final_error_norm", "final_error.norm", "", 0, true},
@@ -20,6 +23,7 @@ const std::vector<MetricField>& metric_fields() {
       {"step_p95_ms", "step_time_ms.p95", "step time p95 [ms]", 2, true},
       {"real_time_factor", "real_time_factor", "real-time factor", 1, false},
       {"solver_failures", "solver_failures", "solver failures", 0, true},
+      {"max_obstacle_violation", "max_obstacle_violation", "", 0, true},
   };
   return f;
 }

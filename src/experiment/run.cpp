@@ -166,12 +166,17 @@ struct InputLog : LoopObserver {
 
 /// solves.csv, members.csv, horizons.csv; the solves by status and the terminal constraint.
 struct SolveLog : LoopObserver {
-  CsvWriter solves{{"step", "t", "member", "status", "evaluations", "cost", "terminal_violation", "terminal_met"}};
+  CsvWriter solves{{"step", "t", "member", "status", "evaluations", "cost", "terminal_violation", "terminal_met",
+                    "obstacle_violation"}};
   CsvWriter members{{"step", "t", "member", "cost", "weight", "v", "omega", "status"}};
   CsvWriter horizons{{"step", "member", "k", "x", "y", "theta"}};
   std::map<std::string, long long> status_count;
+  double margin_sum = 0.0, margin_max = 0.0;  ///< cautious_dropout_mpc's margins
+  long long margin_steps = 0;
   long long total = 0, terminal_met_nn = 0, terminal_met_all = 0;
-  SolveLog() {
+  double max_obstacle_violation = 0.0;
+  std::string nn_name;  ///< the full network's solve ("nn"; scenario_mpc: its one solve, "scenario")
+  explicit SolveLog(std::string nn) : nn_name(std::move(nn)) {
     for (auto s : {SolveStatus::Ok, SolveStatus::MaxEval, SolveStatus::MaxTime, SolveStatus::Roundoff,
                    SolveStatus::Failed, SolveStatus::NonFinite})
       status_count[status_name(s)] = 0;
@@ -179,7 +184,8 @@ struct SolveLog : LoopObserver {
   void solve_row(long long s, double t, const std::string& member, const MemberOutcome& o) {
     solves.field(s).field(t).field(member).field(status_name(o.status)).field(static_cast<long long>(o.evaluations));
     solves.field(o.cost).field(o.terminal_violation).field(static_cast<long long>(o.terminal_met ? 1 : 0));
-    solves.end_row();
+    solves.field(o.obstacle_violation).end_row();
+    max_obstacle_violation = std::max(max_obstacle_violation, o.obstacle_violation);
     ++status_count[status_name(o.status)];
     ++total;
     terminal_met_all += o.terminal_met;
@@ -191,9 +197,14 @@ struct SolveLog : LoopObserver {
   }
   void on_step(const StepRecord& r) override {
     const StepOutcome& out = *r.out;
-    solve_row(r.step, r.t, "nn", out.nn);
+    solve_row(r.step, r.t, nn_name, out.nn);
     terminal_met_nn += out.nn.terminal_met;
-    if (r.keep_horizons) horizon_rows(r.step, "nn", out.nn);
+    if (r.keep_horizons) horizon_rows(r.step, nn_name, out.nn);
+    if (!out.margins.empty()) {
+      margin_sum += out.margins[1];
+      margin_max = std::max(margin_max, *std::max_element(out.margins.begin(), out.margins.end()));
+      ++margin_steps;
+    }
     for (std::size_t i = 0; i < out.members.size(); ++i) {
       const MemberOutcome& m = out.members[i];
       members.field(r.step).field(r.t).field(static_cast<long long>(i)).field(m.cost).field(m.weight).field(m.u0[0])
@@ -281,7 +292,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   EnsembleController& ctrl = *controller;
   TrajectoryLog traj;
   InputLog inputs(cfg.period);
-  SolveLog solves;
+  SolveLog solves(name == "scenario_mpc" ? "scenario" : "nn");
   VoteLog votes;
   UncertaintyLog unc(ureport);
   const LoopResult loop = run_closed_loop(cfg, ctrl, ureport, {&traj, &inputs, &solves, &votes, &unc},
@@ -312,6 +323,9 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   m["steps"] = step;
   m["final_state"] = vec_json(x);
   m["final_error"] = {{"position", e.head<2>().norm()}, {"heading", std::abs(e[2])}, {"norm", e.norm()}};
+  m["collided"] = loop.collided;
+  m["contact_time"] = finite_or_null(loop.contact_time);
+  m["min_clearance"] = finite_or_null(loop.min_clearance);
   m["path_length"] = path_length;
   m["control_effort"] = effort;
   m["control_effort_definition"] = "sum over steps of (v^2 + omega^2) * period";
@@ -326,7 +340,14 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
                  {"by_status", status_count},
                  {"failures", status_count["failed"] + status_count["nonfinite"]},
                  {"excluded_member_votes", excluded_votes},
-                 {"steps_without_voters", steps_without_voters}};
+                 {"steps_without_voters", steps_without_voters},
+                 {"max_obstacle_violation", solves.max_obstacle_violation}};
+  if (solves.margin_steps > 0)
+    m["cautious_margins"] = {
+        {"definition", "margin_k = ensemble.cautious_k x the members' largest position std at knot k of their rollouts "
+                       "under the warm start; mean of knot 1's, largest of any knot"},
+        {"mean_knot1", solves.margin_sum / static_cast<double>(solves.margin_steps)},
+        {"max", solves.margin_max}};
   if (name == "dropout_mpc")
     m["split_votes"] = {
         {"definition", "a step's vote is split when the members with weight > 0 propose first speeds v of both "
@@ -393,11 +414,12 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
 
 json summary_entry(const json& m) {
   json s;
-  for (const char* k : {"reached_goal", "time_to_goal", "steps", "final_error", "path_length", "control_effort",
-                        "real_time_factor", "threads"})
+  for (const char* k : {"reached_goal", "time_to_goal", "collided", "contact_time", "min_clearance", "steps",
+                        "final_error", "path_length", "control_effort", "real_time_factor", "threads"})
     s[k] = m[k];
   s["step_time_ms"] = {{"median", m["step_time_ms"]["median"]}, {"p95", m["step_time_ms"]["p95"]}};
   s["solver_failures"] = m["solves"]["failures"];
+  s["max_obstacle_violation"] = m["solves"]["max_obstacle_violation"];
   s["terminal_constraint"] = m["terminal_constraint"];
   s["mean_uncertainty_std"] = m["uncertainty"]["mean_std"];
   s["calibration"] = {{"model", m["calibration"]["model"]},
@@ -471,8 +493,11 @@ std::string format_summary(const json& s) {
   std::vector<std::string> names;  // the run's controllers, in the usual order
   for (const std::string& n : kControllerNames)
     if (s["controllers"].contains(n)) names.push_back(n);
+  std::size_t width = 16;  // every column as wide as the longest controller name and two spaces
+  for (const auto& n : names) width = std::max(width, n.size() + 2);
+  const int w = static_cast<int>(width);
   o << std::left << std::setw(26) << "";
-  for (const auto& n : names) o << std::setw(16) << n;
+  for (const auto& n : names) o << std::setw(w) << n;
   o << "\n";
   auto num = [](const json& v, int prec) {
     if (v.is_null()) return std::string("-");
@@ -482,7 +507,7 @@ std::string format_summary(const json& s) {
   };
   auto row = [&](const std::string& label, const std::function<std::string(const json&)>& f) {
     o << std::left << std::setw(26) << label;
-    for (const auto& n : names) o << std::setw(16) << f(s["controllers"][n]);
+    for (const auto& n : names) o << std::setw(w) << f(s["controllers"][n]);
     o << "\n";
   };
   for (const MetricField& f : metric_fields()) {

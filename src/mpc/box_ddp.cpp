@@ -53,19 +53,26 @@ bool project_psd(Mat5& W) {
   return true;
 }
 
-bool ddp_backward_pass(const std::vector<Vec3>& e, const double* u, const std::vector<Mat3>& A,
-                       const std::vector<Mat32>& B, const Vec3& Q, const Vec2& R, const Mat3& P, const Vec2& u_min,
-                       const Vec2& u_max, double mu, DdpGains& gains, const std::vector<Mat5>* W,
-                       std::vector<Mat5>* W_projected, int* n_projected) {
+void ddp_state_cost(const ShootingProblem& problem, DdpStateCost& c) {
+  const int N = problem.settings().N;
+  c.lx.resize(N + 1);
+  c.lxx.resize(N + 1);
+  const std::vector<Vec3>& xs = problem.states();
+  for (int k = 0; k <= N; ++k) problem.state_cost(k, xs[k], &c.lx[k], &c.lxx[k]);
+}
+
+bool ddp_backward_pass(const DdpStateCost& c, const double* u, const std::vector<Mat3>& A, const std::vector<Mat32>& B,
+                       const Vec2& R, const Vec2& u_min, const Vec2& u_max, double mu, DdpGains& gains,
+                       const std::vector<Mat5>* W, std::vector<Mat5>* W_projected, int* n_projected) {
   const int N = static_cast<int>(A.size());
-  Mat3 Vxx = P + P.transpose();
-  Vec3 Vx = Vxx * e[N];
+  Mat3 Vxx = c.lxx[N];
+  Vec3 Vx = c.lx[N];
   gains.d1 = gains.d2 = 0.0;
   if (n_projected) *n_projected = 0;
   // One knot with stage Hessian Wk (nullptr: Gauss-Newton); false when its model is not usable.
   auto knot = [&](int k, const Mat5* Wk) {
     const Vec2 uk(u[2 * k], u[2 * k + 1]);
-    const Vec3 Qx = 2.0 * Q.cwiseProduct(e[k]) + A[k].transpose() * Vx;
+    const Vec3 Qx = c.lx[k] + A[k].transpose() * Vx;
     const Vec2 Qu = 2.0 * R.cwiseProduct(uk) + B[k].transpose() * Vx;
     const Mat32 VB = Vxx * B[k];
     Eigen::Matrix2d Quu = B[k].transpose() * VB;
@@ -76,7 +83,7 @@ bool ddp_backward_pass(const std::vector<Vec3>& e, const double* u, const std::v
       Qux += Wk->bottomLeftCorner<2, 3>();
       Quu += Wk->bottomRightCorner<2, 2>();
     } else {  // Gauss-Newton: the cost's own curvature only
-      Qxx.diagonal() += 2.0 * Q;
+      Qxx += c.lxx[k];
       Quu.diagonal() += 2.0 * R;
     }
     Quu.diagonal().array() += mu;
@@ -177,6 +184,8 @@ std::string box_ddp_unsupported(const MpcSettings& s) {
     return "box_ddp has no terminal constraint: set mpc.terminal_constraint.type = none, or use slsqp";
   if (s.x_min.array().isFinite().any() || s.x_max.array().isFinite().any())
     return "box_ddp has no state box: leave mpc.x_min/x_max null, or use slsqp";
+  if (!s.obstacles.empty() && !(s.ddp.al_growth > 1.0 && s.ddp.al_rho > 0.0 && s.ddp.al_max_outer >= 1))
+    return "box_ddp's augmented Lagrangian needs al_rho > 0, al_growth > 1 and al_max_outer >= 1";
   if (s.ddp.hessian == BoxDdpSettings::Hessian::Exact && s.integrator != Integrator::Euler)
     return "box_ddp's exact second-order terms need mpc.integrator = euler (use mpc.solver.box_ddp.hessian = "
            "gauss_newton with rk4)";
@@ -187,28 +196,29 @@ BoxDdpSolver::BoxDdpSolver(const MpcSettings& s, const Mlp& mlp)
     : BoxDdpSolver(s, std::make_unique<NetworkDynamics>(mlp)) {}
 
 BoxDdpSolver::BoxDdpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics)
-    : s_(s), problem_(s, std::move(dynamics)), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), e_(s.N + 1), W_(s.N), W_psd_(s.N) {
+    : s_(s), problem_(s, std::move(dynamics)), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), W_(s.N), W_psd_(s.N) {
   if (const std::string why = box_ddp_unsupported(s); !why.empty()) throw std::invalid_argument(why);
   gains_.resize(s.N);
   // Every rollout (line search, Jacobians, stage Hessians) evaluates knot k in slot k's stages.
   problem_.dynamics().reserve_memo(s.N * Dynamics::memo_stages(s.integrator));
-  trace_.reserve(static_cast<std::size_t>(std::max(0, s.ddp.max_iter)));
+  trace_.reserve(static_cast<std::size_t>(std::max(0, s.ddp.max_iter)) *
+                 (s.obstacles.empty() ? 1 : static_cast<std::size_t>(std::max(1, s.ddp.al_max_outer))));
 }
 
 void BoxDdpSolver::stage_hessians() {
   // Euler: F = x + dt f(x, u), so d^2 (lambda' F) = dt d^2 (lambda' f).
   const std::vector<Vec3>& xs = problem_.states();
   const std::vector<Mat3>& A = problem_.A();
-  Vec3 lambda = (s_.P + s_.P.transpose()) * e_[s_.N];
+  Vec3 lambda = lc_.lx[s_.N];
   Dynamics& dyn = problem_.dynamics();
   for (int k = s_.N - 1; k >= 0; --k) {
     Mat5& W = W_[k];
     dyn.memo_slot(k);  // the Jacobian rollout at u_ evaluated knot k there (Euler: one stage)
     dyn.f_hessian(xs[k], Vec2(u_[2 * k], u_[2 * k + 1]), lambda, W);
     W *= s_.dt;
-    W.diagonal().head<3>() += 2.0 * s_.Q;
+    W.topLeftCorner<3, 3>() += lc_.lxx[k];
     W.diagonal().tail<2>() += 2.0 * s_.R;
-    lambda = 2.0 * s_.Q.cwiseProduct(e_[k]) + A[k].transpose() * lambda;
+    lambda = lc_.lx[k] + A[k].transpose() * lambda;
   }
   dyn.memo_slot(-1);
 }
@@ -223,12 +233,10 @@ double BoxDdpSolver::forward(double alpha) {
     const Vec2 un = (uk + alpha * gains_.k[k] + gains_.K[k] * (x - xs[k])).cwiseMax(s_.u_min).cwiseMin(s_.u_max);
     u_new_[2 * k] = un[0];
     u_new_[2 * k + 1] = un[1];
-    const Vec3 e = problem_.error(x);
-    J += e.dot(s_.Q.cwiseProduct(e)) + un.dot(s_.R.cwiseProduct(un));
+    J += problem_.state_cost(k, x, nullptr, nullptr) + un.dot(s_.R.cwiseProduct(un));
     x = dyn.step(s_.integrator, s_.dt, x, un, nullptr, nullptr, k);
   }
-  const Vec3 eN = problem_.error(x);
-  J += eN.dot(s_.P * eN);
+  J += problem_.state_cost(s_.N, x, nullptr, nullptr);
   ++rollouts_;
   return std::isfinite(J) ? J : INFINITY;
 }
@@ -245,6 +253,90 @@ double BoxDdpSolver::projected_gradient() const {
   return m;
 }
 
+double BoxDdpSolver::minimize(double J, SolveResult& r) {
+  const BoxDdpSettings& d = s_.ddp;
+  r.status = SolveStatus::MaxEval;
+  double mu = 0.0;
+  auto raise = [&] {
+    mu = mu == 0.0 ? d.reg_min : 10.0 * mu;
+    return mu <= d.reg_max;
+  };
+  int it = 0;
+  for (; it < d.max_iter; ++it) {
+    const double scale = std::max(1.0, J);
+    if (projected_gradient() <= d.grad_tol * scale) {
+      r.status = SolveStatus::Ok;
+      break;
+    }
+    ddp_state_cost(problem_, lc_);
+    auto backward = [&](const std::vector<Mat5>* W, int* n_proj = nullptr) -> double {
+      if (!ddp_backward_pass(lc_, u_.data(), problem_.A(), problem_.B(), s_.R, s_.u_min, s_.u_max, mu, gains_, W,
+                             n_proj ? &W_psd_ : nullptr, n_proj))
+        return NAN;
+      return ddp_slope(gains_, grad_.data(), problem_.A(), problem_.B());
+    };
+    double slope;
+    bool projected = false;
+    if (s_.ddp.hessian == BoxDdpSettings::Hessian::Exact) {
+      stage_hessians();
+      int n_proj = 0;
+      slope = backward(&W_, &n_proj);
+      projected = n_proj > 0;
+      if (!(slope < 0.0)) {
+        // The exact model gives no descent here: project every stage Hessian for this iteration.
+        W_psd_ = W_;
+        for (auto& W : W_psd_) project_psd(W);
+        projected = true;
+        slope = backward(&W_psd_);
+      }
+    } else {
+      slope = backward(nullptr);
+    }
+    const bool ok = std::isfinite(slope);
+    // The first-order gain of a full, unregularized step is negligible: converged
+    // (relative-decrease test; with mu > 0 a small slope only means a short step).
+    if (ok && mu == 0.0 && slope <= 0.0 && -slope <= d.ftol_rel * scale) {
+      r.status = SolveStatus::Ok;
+      break;
+    }
+    double alpha = 1.0, J_new = INFINITY;
+    bool accepted = false;
+    if (ok && slope < 0.0) {  // an ascent direction (indefinite model) is not searched: raise mu
+      for (int ls = 0; ls < d.line_search_steps; ++ls, alpha *= 0.5) {
+        J_new = forward(alpha);
+        if (ddp_accept(J, J_new, -alpha * slope, d.accept)) {
+          accepted = true;
+          break;
+        }
+      }
+    }
+    if (!accepted) {
+      trace_.push_back({J, 0.0, mu, ok ? -slope : 0.0, 0.0, projected});
+      if (!raise()) {
+        r.status = SolveStatus::Roundoff;
+        break;
+      }
+      continue;
+    }
+    trace_.push_back({J, alpha, mu, -alpha * slope, J - J_new, projected});
+    std::swap(u_, u_new_);
+    ++rollouts_;
+    J = problem_.cost(u_.data(), grad_.data());  // the accepted point with its Jacobians
+    // Levenberg-Marquardt: relax after a full step, tighten after a short one.
+    if (alpha == 1.0) mu = mu / 4.0 < d.reg_min ? 0.0 : mu / 4.0;
+    else if (alpha < 0.25) mu = std::max(d.reg_min, 4.0 * mu);
+    if (mu > d.reg_max) {  // only ever shorter steps: stalled (as when no step is accepted)
+      ++it;
+      r.status = SolveStatus::Roundoff;
+      break;
+    }
+  }
+  r.iterations += it;
+  if (r.status == SolveStatus::MaxEval && projected_gradient() <= d.grad_tol * std::max(1.0, J))
+    r.status = SolveStatus::Ok;
+  return J;
+}
+
 SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
   const int n = 2 * s_.N;
   const BoxDdpSettings& d = s_.ddp;
@@ -252,6 +344,11 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
   trace_.clear();
   rollouts_ = 0;
   gains_.resize(s_.N);  // no gains from an earlier solve: zero until a backward pass runs
+  const bool constrained = !s_.obstacles.empty();
+  if (constrained) {
+    std::fill(problem_.multipliers().begin(), problem_.multipliers().end(), 0.0);
+    problem_.set_penalty(d.al_rho);
+  }
   auto load = [&](const std::vector<double>& src) {
     for (int i = 0; i < n; ++i) u_[i] = std::clamp(std::isfinite(src[i]) ? src[i] : 0.0, s_.u_min[i % 2], s_.u_max[i % 2]);
     ++rollouts_;
@@ -264,87 +361,27 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
     J = load(fallback);
     r.status = SolveStatus::NonFinite;
     r.message = "non-finite cost or gradient at the warm start";
+  } else if (!constrained) {
+    minimize(J, r);
   } else {
-    r.status = SolveStatus::MaxEval;
-    double mu = 0.0;
-    auto raise = [&] {
-      mu = mu == 0.0 ? d.reg_min : 10.0 * mu;
-      return mu <= d.reg_max;
-    };
-    int it = 0;
-    for (; it < d.max_iter; ++it) {
-      const double scale = std::max(1.0, J);
-      if (projected_gradient() <= d.grad_tol * scale) {
-        r.status = SolveStatus::Ok;
+    // Augmented Lagrangian outer loop (box_ddp.hpp).
+    double viol = problem_.obstacle_violation(u_.data());
+    for (int outer = 0; outer < d.al_max_outer; ++outer) {
+      minimize(J, r);
+      const double before = viol;
+      viol = problem_.obstacle_violation(u_.data());
+      r.outer_iterations = outer + 1;
+      if (viol <= s_.obstacle_tol && r.status == SolveStatus::Ok) break;
+      if (outer + 1 == d.al_max_outer) {
+        if (viol > s_.obstacle_tol && status_usable(r.status)) r.status = SolveStatus::MaxEval;
         break;
       }
-      const std::vector<Vec3>& xs = problem_.states();
-      for (int k = 0; k <= s_.N; ++k) e_[k] = problem_.error(xs[k]);
-      auto backward = [&](const std::vector<Mat5>* W, int* n_proj = nullptr) -> double {
-        if (!ddp_backward_pass(e_, u_.data(), problem_.A(), problem_.B(), s_.Q, s_.R, s_.P, s_.u_min, s_.u_max, mu,
-                               gains_, W, n_proj ? &W_psd_ : nullptr, n_proj))
-          return NAN;
-        return ddp_slope(gains_, grad_.data(), problem_.A(), problem_.B());
-      };
-      double slope;
-      bool projected = false;
-      if (s_.ddp.hessian == BoxDdpSettings::Hessian::Exact) {
-        stage_hessians();
-        int n_proj = 0;
-        slope = backward(&W_, &n_proj);
-        projected = n_proj > 0;
-        if (!(slope < 0.0)) {
-          // The exact model gives no descent here: project every stage Hessian for this iteration.
-          W_psd_ = W_;
-          for (auto& W : W_psd_) project_psd(W);
-          projected = true;
-          slope = backward(&W_psd_);
-        }
-      } else {
-        slope = backward(nullptr);
-      }
-      const bool ok = std::isfinite(slope);
-      // The first-order gain of a full, unregularized step is negligible: converged
-      // (relative-decrease test; with mu > 0 a small slope only means a short step).
-      if (ok && mu == 0.0 && slope <= 0.0 && -slope <= d.ftol_rel * scale) {
-        r.status = SolveStatus::Ok;
-        break;
-      }
-      double alpha = 1.0, J_new = INFINITY;
-      bool accepted = false;
-      if (ok && slope < 0.0) {  // an ascent direction (indefinite model) is not searched: raise mu
-        for (int ls = 0; ls < d.line_search_steps; ++ls, alpha *= 0.5) {
-          J_new = forward(alpha);
-          if (ddp_accept(J, J_new, -alpha * slope, d.accept)) {
-            accepted = true;
-            break;
-          }
-        }
-      }
-      if (!accepted) {
-        trace_.push_back({J, 0.0, mu, ok ? -slope : 0.0, 0.0, projected});
-        if (!raise()) {
-          r.status = SolveStatus::Roundoff;
-          break;
-        }
-        continue;
-      }
-      trace_.push_back({J, alpha, mu, -alpha * slope, J - J_new, projected});
-      std::swap(u_, u_new_);
+      problem_.update_multipliers(u_.data());
+      if (viol > 0.25 * before) problem_.set_penalty(problem_.penalty() * d.al_growth);
       ++rollouts_;
-      J = problem_.cost(u_.data(), grad_.data());  // the accepted point with its Jacobians
-      // Levenberg-Marquardt: relax after a full step, tighten after a short one.
-      if (alpha == 1.0) mu = mu / 4.0 < d.reg_min ? 0.0 : mu / 4.0;
-      else if (alpha < 0.25) mu = std::max(d.reg_min, 4.0 * mu);
-      if (mu > d.reg_max) {  // only ever shorter steps: stalled (as when no step is accepted)
-        ++it;
-        r.status = SolveStatus::Roundoff;
-        break;
-      }
+      J = problem_.cost(u_.data(), grad_.data());  // the augmented cost under the new mu, rho
     }
-    r.iterations = it;
-    if (r.status == SolveStatus::MaxEval && projected_gradient() <= d.grad_tol * std::max(1.0, J))
-      r.status = SolveStatus::Ok;
+    problem_.set_penalty(0.0);
   }
   r.evaluations = rollouts_;
   r.u = u_;
@@ -352,6 +389,7 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
   if (!std::isfinite(r.cost)) r.status = SolveStatus::NonFinite;
   r.terminal_violation = 0.0;
   r.terminal_met = true;
+  r.obstacle_violation = problem_.obstacle_violation(u_.data());
   r.K = gains_.K;
   return r;
 }

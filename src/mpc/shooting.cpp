@@ -11,7 +11,8 @@ ShootingProblem::ShootingProblem(const MpcSettings& s, const Mlp& mlp)
     : ShootingProblem(s, std::make_unique<NetworkDynamics>(mlp)) {}
 
 ShootingProblem::ShootingProblem(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics)
-    : s_(s), dyn_(std::move(dynamics)), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), block_(s.N), z_cache_(2 * s.n_blocks(), 0.0) {
+    : s_(s), dyn_(std::move(dynamics)), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), block_(s.N),
+      margins_(s.N + 1, 0.0), mult_((s.N + 1) * s.obstacles.size(), 0.0), z_cache_(2 * s.n_blocks(), 0.0) {
   const int L = std::max(1, s_.block_length);
   for (int k = 0; k < s_.N; ++k) block_[k] = k < s_.block_free ? k : s_.block_free + (k - s_.block_free) / L;
   for (int i = 0; i < 3; ++i) {
@@ -76,29 +77,116 @@ void ShootingProblem::rollout(const double* z, bool jacobians) {
   ++rollouts_;
 }
 
+double ShootingProblem::state_cost(int k, const Vec3& x, Vec3* grad, Mat3* hess) const {
+  const Vec3 e = error(x);
+  double c;
+  if (k < s_.N) {
+    c = e.dot(s_.Q.cwiseProduct(e));
+    if (grad) *grad = 2.0 * s_.Q.cwiseProduct(e);
+    if (hess) *hess = (2.0 * s_.Q).asDiagonal();
+  } else {
+    c = e.dot(s_.P * e);
+    if (grad) *grad = (s_.P + s_.P.transpose()) * e;
+    if (hess) *hess = s_.P + s_.P.transpose();
+  }
+  if (rho_ > 0.0 && k >= 1) {
+    const std::size_t nob = s_.obstacles.size();
+    for (std::size_t j = 0; j < nob; ++j) {
+      const Obstacle& o = s_.obstacles[j];
+      const Vec2 d = x.head<2>() - o.center;
+      const double dist = d.norm();
+      const double g = o.radius + s_.robot_radius + s_.obstacle_margin + margins_[k] - dist;
+      const double mu = mult_[k * nob + j];
+      const double a = mu + rho_ * g;
+      c += (std::max(0.0, a) * std::max(0.0, a) - mu * mu) / (2.0 * rho_);
+      if (a <= 0.0) continue;
+      const Vec2 n = dist > 1e-12 ? Vec2(d / dist) : Vec2(1.0, 0.0);  // dg/dp = -n
+      if (grad) grad->head<2>() -= a * n;
+      if (hess) hess->topLeftCorner<2, 2>() += rho_ * n * n.transpose();
+    }
+  }
+  return c;
+}
+
 double ShootingProblem::cost(const double* z, double* grad) {
   rollout(z, grad != nullptr);
   double J = 0.0;
   for (int k = 0; k < s_.N; ++k) {
-    const Vec3 e = error(xs_[k]);
     const Vec2 u(z[2 * block_[k]], z[2 * block_[k] + 1]);
-    J += e.dot(s_.Q.cwiseProduct(e)) + u.dot(s_.R.cwiseProduct(u));
+    J += state_cost(k, xs_[k], nullptr, nullptr) + u.dot(s_.R.cwiseProduct(u));
   }
-  const Vec3 eN = error(xs_[s_.N]);
-  J += eN.dot(s_.P * eN);
+  Vec3 lambda;  // dJ/dx_N, then the costate
+  J += state_cost(s_.N, xs_[s_.N], grad ? &lambda : nullptr, nullptr);
   if (grad) {
     std::fill(grad, grad + n(), 0.0);
-    Vec3 lambda = (s_.P + s_.P.transpose()) * eN;  // dJ/dx_N
     for (int k = s_.N - 1; k >= 0; --k) {
       const int b = block_[k];
       const Vec2 u(z[2 * b], z[2 * b + 1]);
       const Vec2 g = 2.0 * s_.R.cwiseProduct(u) + B_[k].transpose() * lambda;
       grad[2 * b] += g[0];
       grad[2 * b + 1] += g[1];
-      lambda = 2.0 * s_.Q.cwiseProduct(error(xs_[k])) + A_[k].transpose() * lambda;
+      Vec3 lx;
+      state_cost(k, xs_[k], &lx, nullptr);
+      lambda = lx + A_[k].transpose() * lambda;
     }
   }
   return J;
+}
+
+void ShootingProblem::set_margins(const std::vector<double>& margins) {
+  std::copy(margins.begin(), margins.end(), margins_.begin());
+  invalidate();
+}
+
+void ShootingProblem::set_penalty(double rho) {
+  rho_ = rho;
+  invalidate();
+}
+
+void ShootingProblem::update_multipliers(const double* z) {
+  const int nob = static_cast<int>(s_.obstacles.size());
+  std::vector<double> g(n_obstacle_rows());
+  obstacle_constraints(z, g.data(), nullptr);
+  for (int k = 1; k <= s_.N; ++k)
+    for (int j = 0; j < nob; ++j) {
+      double& mu = mult_[k * nob + j];
+      mu = std::max(0.0, mu + rho_ * g[(k - 1) * nob + j]);
+    }
+  invalidate();
+}
+
+void ShootingProblem::obstacle_constraints(const double* z, double* c, double* jac) {
+  rollout(z, jac != nullptr);
+  const int nz = n();
+  const int nob = static_cast<int>(s_.obstacles.size());
+  if (jac) std::fill(jac, jac + static_cast<std::size_t>(n_obstacle_rows()) * nz, 0.0);
+  for (int k = 1; k <= s_.N; ++k) {
+    for (int j = 0; j < nob; ++j) {
+      const Obstacle& o = s_.obstacles[j];
+      const Vec2 d = xs_[k].head<2>() - o.center;
+      const double dist = d.norm();
+      const int row = (k - 1) * nob + j;
+      c[row] = o.radius + s_.robot_radius + s_.obstacle_margin + margins_[k] - dist;
+      if (!jac) continue;
+      // dg/du_i = -n' dp_k/du_i, dp_k/du_i = rows 0-1 of A_{k-1} ... A_{i+1} B_i (i < k).
+      const Vec2 nrm = dist > 1e-12 ? Vec2(d / dist) : Vec2(1.0, 0.0);
+      Eigen::RowVector3d w(-nrm[0], -nrm[1], 0.0);  // dg/dx_k, then propagated back: dg/dx_{i+1}
+      for (int i = k - 1; i >= 0; --i) {
+        const Eigen::RowVector2d gu = w * B_[i];
+        jac[row * nz + 2 * block_[i]] += gu[0];
+        jac[row * nz + 2 * block_[i] + 1] += gu[1];
+        w = w * A_[i];
+      }
+    }
+  }
+}
+
+double ShootingProblem::obstacle_violation(const double* z) {
+  const int m = n_obstacle_rows();
+  if (m == 0) return 0.0;
+  std::vector<double> g(m);
+  obstacle_constraints(z, g.data(), nullptr);
+  return std::max(0.0, *std::max_element(g.begin(), g.end()));
 }
 
 void ShootingProblem::terminal_sensitivities() {

@@ -58,6 +58,9 @@ SlsqpSolver::SlsqpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamic
   }
   if (problem_.n_state_box() > 0)
     opt_.add_inequality_mconstraint(&SlsqpSolver::box_cb, this, std::vector<double>(problem_.n_state_box(), 1e-8));
+  if (problem_.n_obstacle_rows() > 0)
+    opt_.add_inequality_mconstraint(&SlsqpSolver::obstacle_cb, this,
+                                    std::vector<double>(problem_.n_obstacle_rows(), 0.1 * s.obstacle_tol));
   if (s.xtol_rel > 0) opt_.set_xtol_rel(s.xtol_rel);
   if (s.ftol_rel > 0) opt_.set_ftol_rel(s.ftol_rel);
   if (s.maxeval > 0) opt_.set_maxeval(s.maxeval);
@@ -105,6 +108,12 @@ void SlsqpSolver::box_cb(unsigned m, double* result, unsigned n, const double* x
   self->stop_if_nonfinite(m, result, n, grad);
 }
 
+void SlsqpSolver::obstacle_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<SlsqpSolver*>(data);
+  self->problem_.obstacle_constraints(x, result, grad);
+  self->stop_if_nonfinite(m, result, n, grad);
+}
+
 SolveResult SlsqpSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
   const int n = problem_.n();
   SolveResult r;
@@ -149,6 +158,7 @@ SolveResult SlsqpSolver::solve(const std::vector<double>& warm, const std::vecto
   r.u.resize(2 * problem_.settings().N);
   problem_.to_knots(x.data(), r.u.data());
   r.terminal_violation = problem_.terminal_violation(x.data());
+  r.obstacle_violation = problem_.obstacle_violation(x.data());
   r.cost = problem_.cost(x.data(), nullptr);  // last: problem().states() is the rollout of r.u
   if (!std::isfinite(r.cost)) r.status = SolveStatus::NonFinite;
   r.terminal_met = !(r.terminal_violation > problem_.settings().terminal_tol);  // NaN counts as not met

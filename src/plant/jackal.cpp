@@ -40,4 +40,20 @@ Vec3 plant_advance(const PlantParams& p, const Vec3& x0, const Vec2& u, std::uin
   return x;
 }
 
+Vec3 plant_advance(const PlantParams& p, const Vec3& x0, const Vec2& u, std::uint64_t k0, int steps, double radius,
+                   const std::vector<Obstacle>& obstacles, PlantContact& contact) {
+  Vec3 x = x0;
+  contact = PlantContact{};
+  for (int i = 0; i < steps; ++i) {
+    x = plant_step(p, x, u, plant_noise(p, k0 + static_cast<std::uint64_t>(i)));
+    const double c = clearance(x.head<2>(), radius, obstacles);
+    contact.min_clearance = std::min(contact.min_clearance, c);
+    if (c < 0.0) {
+      contact.contact_substep = i + 1;
+      break;
+    }
+  }
+  return x;
+}
+
 }  // namespace dmpc

@@ -44,7 +44,8 @@ TEST(Audit, WritesOneRowPerSolveWithTheStatedGapsAndAJsonSummary) {
   for (const std::string ctrl : {"neural_mpc", "dropout_mpc"}) {
     const auto t = test::read_text_csv(run + "/" + ctrl + "/audit.csv");
     EXPECT_EQ(t.header, (std::vector<std::string>{"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap",
-                                                  "rel_gap_multistart", "du0"}));
+                                                  "rel_gap_multistart", "du0", "obstacle_violation",
+                                                  "local_obstacle_violation"}));
     const json a = json::parse(test::slurp(run + "/" + ctrl + "/audit.json"));
     const int solves = ctrl == "dropout_mpc" ? 4 : 1;
     EXPECT_EQ(a["steps_audited"].get<long long>(), 5);  // steps 0, 2, 4, 6, 8 of 10
@@ -163,6 +164,39 @@ TEST(Audit, RefusesARunItCannotAudit) {
   w["layers"][1]["bias"][0] = w["layers"][1]["bias"][0].get<double>() + 1e-6;
   test::write_text(base + "/w.json", w.dump());
   refused(copy("changed"), "the network changed since the run");
+}
+
+
+// With obstacles, audit.csv has each solve's worst obstacle violation (the run's, as solves.csv
+// recorded it, and its local reference's), the cautious controller is audited under its margins,
+// and scenario_mpc (one NLP over all members) is left out as oracle_mpc is.
+TEST(Audit, ObstacleRunsReportEachSolvesWorstViolation) {
+  const std::string dir = test::temp_dir("audit_obst");
+  const auto r = test::run_dmpc("run --config configs/obstacles/close_pass.json --set ensemble.M=3 "
+                                "--set 'controllers=[\"cautious_dropout_mpc\",\"scenario_mpc\"]' "
+                                "--set scenario.max_time=1.0 --out " + dir + "/run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto a = test::run_dmpc("audit " + dir + "/run --every 3 --restarts 1");
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/run/scenario_mpc/audit.json"));
+  const auto t = test::read_text_csv(dir + "/run/cautious_dropout_mpc/audit.csv");
+  const auto solves = test::read_text_csv(dir + "/run/cautious_dropout_mpc/solves.csv");
+  ASSERT_FALSE(t.rows.empty());
+  double worst = 0.0;
+  for (const auto& row : t.rows) {
+    // The run's violation is the one solves.csv recorded for that step and member.
+    bool found = false;
+    for (const auto& s : solves.rows)
+      if (s[solves.col("step")] == row[t.col("step")] && s[solves.col("member")] == row[t.col("member")]) {
+        EXPECT_EQ(std::stod(s[solves.col("obstacle_violation")]), std::stod(row[t.col("obstacle_violation")]));
+        found = true;
+      }
+    EXPECT_TRUE(found);
+    worst = std::max(worst, std::stod(row[t.col("obstacle_violation")]));
+    EXPECT_GE(std::stod(row[t.col("local_obstacle_violation")]), 0.0);
+  }
+  const json aj = json::parse(test::slurp(dir + "/run/cautious_dropout_mpc/audit.json"));
+  EXPECT_EQ(aj["max_obstacle_violation"].get<double>(), worst);
 }
 
 }  // namespace

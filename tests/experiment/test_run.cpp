@@ -280,7 +280,7 @@ TEST(Run, PaperTerminalEqualityRunsToTheEndAndReportsItPerStep) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto solves = test::read_text_csv(dir + "/run/dropout_mpc/solves.csv");
   EXPECT_EQ(solves.header, (std::vector<std::string>{"step", "t", "member", "status", "evaluations", "cost",
-                                                      "terminal_violation", "terminal_met"}));
+                                                      "terminal_violation", "terminal_met", "obstacle_violation"}));
   const json m = json::parse(test::slurp(dir + "/run/dropout_mpc/metrics.json"));
   ASSERT_EQ(solves.rows.size(), 5 * m["steps"].get<std::size_t>());
   long long met = 0;
@@ -384,7 +384,26 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"PeriodNotMultiple", "--config configs/parking.json --set control.period=0.105", "control.period: expected an integer multiple of plant.dt"},
         ConfigError{"MissingWeights", "--config configs/parking.json --weights DIR/none.json", "DIR/none.json: cannot read file"},
         ConfigError{"UnknownController", "--config configs/parking.json --set 'controllers=[\"neural_mpc\",\"lqr\"]'",
-                    "controllers: expected names from neural_mpc, dropout_mpc, oracle_mpc, got \"lqr\""},
+                    "controllers: expected names from neural_mpc, dropout_mpc, oracle_mpc, cautious_dropout_mpc, scenario_mpc, got \"lqr\""},
+        ConfigError{"NegativeObstacleRadius",
+                    "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[2,2],\"radius\":-0.1}]'",
+                    "scenario.obstacles[0].radius: expected a finite number > 0, got -0.1"},
+        // JSON has no infinity: a non-finite value comes as a string (or an overflow, refused by the parser).
+        ConfigError{"NonFiniteObstacleRadius",
+                    "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[2,2],\"radius\":\"inf\"}]'",
+                    "scenario.obstacles[0].radius: expected a number > 0"},
+        ConfigError{"NonFiniteObstacleCenter",
+                    "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[\"nan\",2],\"radius\":0.1}]'",
+                    "scenario.obstacles[0].center: expected 2 numbers [x, y]"},
+        ConfigError{"ObstacleUnknownKey",
+                    "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[2,2],\"r\":0.1}]'",
+                    "scenario.obstacles[0].r: unknown key (center, radius)"},
+        ConfigError{"StartInsideObstacle",
+                    "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[2,2],\"radius\":0.1},{\"center\":[0.3,0],\"radius\":0.1}]'",
+                    "scenario.start: the robot (plant.radius 0.333000 m) overlaps scenario.obstacles[1] there"},
+        ConfigError{"GoalInsideObstacle",
+                    "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[0,1.2],\"radius\":0.2}]'",
+                    "scenario.goal: the robot (plant.radius 0.333000 m) overlaps scenario.obstacles[0] there"},
         ConfigError{"DuplicateController",
                     "--config configs/parking.json --set 'controllers=[\"oracle_mpc\",\"oracle_mpc\"]'",
                     "controllers: duplicate \"oracle_mpc\""},

@@ -114,15 +114,15 @@ TEST(BoxDdpModel, OneBackwardPassSolvesALinearQuadraticProblemAndAWrongSecondOrd
   const int N = lq.s.N;
   std::vector<double> u = constant_guess(N, 0.3, -0.2), g(2 * N), u_new(2 * N);
   const double J = p.cost(u.data(), g.data());
-  std::vector<Vec3> e(N + 1);
-  for (int k = 0; k <= N; ++k) e[k] = p.error(p.states()[k]);
+  DdpStateCost lc;
+  ddp_state_cost(p, lc);
   const std::vector<Mat3> A = p.A();
   const std::vector<Mat32> B = p.B();
   const std::vector<Vec3> xs = p.states();
   auto step_and_gradient = [&](const std::vector<Mat5>* W, double& J_new, double& predicted) {
     DdpGains gains;
     gains.resize(N);
-    EXPECT_TRUE(ddp_backward_pass(e, u.data(), A, B, lq.s.Q, lq.s.R, lq.s.P, lq.s.u_min, lq.s.u_max, 0.0, gains, W));
+    EXPECT_TRUE(ddp_backward_pass(lc, u.data(), A, B, lq.s.R, lq.s.u_min, lq.s.u_max, 0.0, gains, W));
     Vec3 x = xs[0];
     for (int k = 0; k < N; ++k) {
       const Vec2 un = Vec2(u[2 * k], u[2 * k + 1]) + gains.k[k] + gains.K[k] * (x - xs[k]);
@@ -169,12 +169,12 @@ TEST(BoxDdpModel, SlopeIsTheForwardPassDerivative) {
   const int N = s.N;
   std::vector<double> u = constant_guess(N, 0.3, 0.3), g(2 * N);
   p.cost(u.data(), g.data());
-  std::vector<Vec3> e(N + 1);
-  for (int k = 0; k <= N; ++k) e[k] = p.error(p.states()[k]);
+  DdpStateCost lc;
+  ddp_state_cost(p, lc);
   const std::vector<Vec3> xs = p.states();
   DdpGains gains;
   gains.resize(N);
-  ASSERT_TRUE(ddp_backward_pass(e, u.data(), p.A(), p.B(), s.Q, s.R, s.P, s.u_min, s.u_max, 0.0, gains));
+  ASSERT_TRUE(ddp_backward_pass(lc, u.data(), p.A(), p.B(), s.R, s.u_min, s.u_max, 0.0, gains));
   const double slope = ddp_slope(gains, g.data(), p.A(), p.B());
   auto J_at = [&](double alpha) {
     Vec3 x = xs[0];

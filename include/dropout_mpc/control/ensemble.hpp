@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "dropout_mpc/control/thread_pool.hpp"
+#include "dropout_mpc/mpc/scenario.hpp"
 #include "dropout_mpc/mpc/solver.hpp"
 
 namespace dmpc {
@@ -31,9 +32,17 @@ enum class ControllerKind {
   Neural,   ///< neural_mpc: the full network's MPC alone, u = u_nn
   Dropout,  ///< dropout_mpc: the full network's and the M members' MPCs, the vote and the blend
   Oracle,   ///< oracle_mpc: the MPC of the plant's noise-free kinematics (EnsembleSettings::oracle_slip)
+  /// cautious_dropout_mpc: Dropout MPC whose obstacle margins along the horizon are k sigma_k
+  /// (EnsembleSettings::cautious_k), sigma_k the members' position spread (position_spread) at knot
+  /// k of their rollouts under the full network's previous solution shifted (the step's warm
+  /// start), recomputed once per control step, before the solves, with this step's masks.
+  CautiousDropout,
+  /// scenario_mpc: one input sequence against all M members at once (scenario.hpp, SLSQP); no vote.
+  Scenario,
 };
 
-/// "neural_mpc", "dropout_mpc", "oracle_mpc" -> the kind; throws std::logic_error otherwise.
+/// "neural_mpc", "dropout_mpc", "oracle_mpc", "cautious_dropout_mpc", "scenario_mpc" -> the kind;
+/// throws std::logic_error otherwise.
 ControllerKind controller_kind(const std::string& name);
 
 struct EnsembleSettings {
@@ -52,6 +61,7 @@ struct EnsembleSettings {
   /// (s_v, s_omega) instead of the network (no members are solved; the uncertainty is still the
   /// network members' spread under the applied input).
   Vec2 oracle_slip = Vec2::Ones();
+  double cautious_k = 2.0;  ///< cautious_dropout_mpc: margin_k = cautious_k sigma_k
 };
 
 struct MemberOutcome {
@@ -61,6 +71,7 @@ struct MemberOutcome {
   Vec2 u0 = Vec2::Zero();
   bool terminal_met = true;
   double terminal_violation = 0.0;
+  double obstacle_violation = 0.0;
   int evaluations = 0;
   std::vector<Vec3> horizon;  ///< predicted states x_0..x_N, filled when requested
 };
@@ -72,6 +83,8 @@ struct StepOutcome {
   std::vector<Vec3> predicted;         ///< each member's RK4 next state under u
   Vec3 mean = Vec3::Constant(NAN), std = Vec3::Constant(NAN);
   int voters = 0;
+  /// cautious_dropout_mpc: the margins k sigma_k of knots 0..N used by this step's solves.
+  std::vector<double> margins;
 };
 
 class EnsembleController {
@@ -92,6 +105,12 @@ class EnsembleController {
 
  private:
   MemberOutcome solve_one(int solver_index, int worker, const Vec3& x, bool keep_horizon);
+  /// The solves, vote and blend of every controller but scenario_mpc.
+  void solve_step(long long step, const Vec3& x, bool keep_horizons, StepOutcome& out);
+  /// Shifts solution u into warm_[i] (the next step's own warm start).
+  void shift_into(int i, const std::vector<double>& u);
+  /// cautious_dropout_mpc: this step's margins from the members' rollouts under warm_[0].
+  std::vector<double> cautious_margins(const Vec3& x);
 
   const Mlp& mlp_;
   MpcSettings mpc_;
@@ -109,6 +128,7 @@ class EnsembleController {
   std::vector<Vec3> ref_x_, next_ref_x_;
   std::vector<Mat23> ref_K_, next_ref_K_;
   std::unique_ptr<NetworkDynamics> predictor_;
+  std::unique_ptr<ScenarioSolver> scenario_;  ///< scenario_mpc only
 };
 
 }  // namespace dmpc

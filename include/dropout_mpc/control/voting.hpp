@@ -32,4 +32,10 @@ Eigen::Vector2d blend(const Eigen::Vector2d& u_nn, const Eigen::Vector2d& u_ens,
 /// Mean and population std per component of a set of states (NaN for an empty set).
 void mean_and_std(const std::vector<Eigen::Vector3d>& xs, Eigen::Vector3d& mean, Eigen::Vector3d& std);
 
+/// The largest standard deviation of the positions ps along any direction: sqrt of the largest
+/// eigenvalue of their population covariance (0 for fewer than two). The cautious controller's
+/// margin is k times this at each knot: for a Gaussian reading of the spread, the distance to an
+/// obstacle along any normal has at most this std.
+double position_spread(const std::vector<Eigen::Vector2d>& ps);
+
 }  // namespace dmpc

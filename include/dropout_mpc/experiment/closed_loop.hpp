@@ -2,7 +2,8 @@
 /// @file closed_loop.hpp
 /// The closed loop of a run, and nothing else: from the start, one control step of the
 /// controller, the plant advanced over one control period, until the goal (within tolerance) or
-/// the time limit. What a run logs (trajectory, inputs, solves, votes, uncertainty and its
+/// the time limit, or the first contact of the plant's footprint with an obstacle (a failure).
+/// What a run logs (trajectory, inputs, solves, votes, uncertainty and its
 /// calibration) is done by observers that the loop calls at each state and each step, as
 /// crocoddyl's solver callbacks are.
 #include <functional>
@@ -37,6 +38,9 @@ class LoopObserver {
 struct LoopResult {
   bool reached = false;
   double time_to_goal = NAN;
+  bool collided = false;
+  double contact_time = NAN;     ///< [s] the plant step of the first contact
+  double min_clearance = NAN;    ///< [m] over every plant state visited (NaN without obstacles)
   long long steps = 0;          ///< control steps taken
   Vec3 final_state;
   std::vector<double> step_ms;  ///< wall time of each control step

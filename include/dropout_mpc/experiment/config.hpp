@@ -13,7 +13,8 @@
 namespace dmpc {
 
 /// The controllers a run can drive, in the order tables list them.
-inline const std::vector<std::string> kControllerNames = {"neural_mpc", "dropout_mpc", "oracle_mpc"};
+inline const std::vector<std::string> kControllerNames = {"neural_mpc", "dropout_mpc", "oracle_mpc",
+                                                          "cautious_dropout_mpc", "scenario_mpc"};
 
 /// Every key of a run config with its default.
 const nlohmann::json& run_defaults();
@@ -25,12 +26,14 @@ struct ExperimentConfig {
   Vec3 start, goal;
   double tolerance, max_time;
   PlantParams plant;
+  std::vector<Obstacle> obstacles;  ///< scenario.obstacles
+  double plant_radius = 0.0;        ///< plant.radius: the footprint that collides
   double period;
   int plant_steps_per_period;
   MpcSettings mpc;
   TerminalCostSettings terminal_cost;
   EnsembleSettings ensemble;
-  std::vector<std::string> controllers;  ///< run in this order: neural_mpc, dropout_mpc, oracle_mpc
+  std::vector<std::string> controllers;  ///< run in this order (kControllerNames)
   std::string uncertainty_model;  ///< "epistemic" | "predictive" | "calibrated"; "": best supported
   std::string out_dir;
   std::vector<long long> horizon_steps;

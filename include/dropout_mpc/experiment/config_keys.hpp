@@ -12,12 +12,13 @@
 #include <string>
 #include <vector>
 
+#include "dropout_mpc/plant/obstacles.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 
 namespace dmpc {
 
 struct ConfigKey {
-  enum class Kind { Number, Integer, Choice, String, Vector, BoundVector, IntegerList, Names };
+  enum class Kind { Number, Integer, Choice, String, Vector, BoundVector, IntegerList, Names, Obstacles };
   std::string key;   ///< dotted name, as in --set
   Kind kind = Kind::Number;
   std::string def;   ///< the default, as JSON text
@@ -52,6 +53,8 @@ class KeyedReader {
   Eigen::VectorXd bound_vector(const std::string& key, double null_value) const;
   std::vector<long long> integer_list(const std::string& key) const;
   std::vector<std::string> names(const std::string& key) const;
+  /// A list of {"center": [x, y], "radius": r}: finite numbers, r > 0, no other keys.
+  std::vector<Obstacle> obstacles(const std::string& key) const;
   /// Whether the key holds null (for a nullable key).
   bool is_null(const std::string& key) const { return r_.at(key).is_null(); }
   const ConfigReader& reader() const { return r_; }

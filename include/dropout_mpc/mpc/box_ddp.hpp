@@ -61,16 +61,26 @@ struct DdpGains {
   }
 };
 
-/// The backward pass above. e: wrapped errors e_0..e_N; u: 2N inputs; A, B: step Jacobians;
-/// W: stage Hessians W_0..W_{N-1} (5x5, state first, including diag(2Q, 2R)), nullptr for
-/// Gauss-Newton. A knot's model is usable when its Q_uu is positive definite, or when the inputs
-/// along which it is not stay at the bound their gradient pushes against. W_projected (size N,
-/// optional): where W_k is not usable, its PSD projection is stored there and used at that knot
-/// only (counted in n_projected). Returns false when a knot stays unusable.
-bool ddp_backward_pass(const std::vector<Vec3>& e, const double* u, const std::vector<Mat3>& A,
-                       const std::vector<Mat32>& B, const Vec3& Q, const Vec2& R, const Mat3& P, const Vec2& u_min,
-                       const Vec2& u_max, double mu, DdpGains& gains, const std::vector<Mat5>* W = nullptr,
-                       std::vector<Mat5>* W_projected = nullptr, int* n_projected = nullptr);
+/// The state cost's derivatives at a rollout's knots 0..N (ShootingProblem::state_cost: 2 Q e_k
+/// and diag(2Q), the terminal (P + P') e_N and P + P', plus the obstacle penalty when it is on).
+struct DdpStateCost {
+  std::vector<Vec3> lx;
+  std::vector<Mat3> lxx;
+};
+/// Fills c at problem's cached rollout (states()).
+void ddp_state_cost(const ShootingProblem& problem, DdpStateCost& c);
+
+/// The backward pass above, with Q_x = l_x + A' V_x and Q_xx = l_xx + A' V_xx A (V at N: l_x, l_xx
+/// of knot N). u: 2N inputs; A, B: step Jacobians; W: stage Hessians W_0..W_{N-1} (5x5, state
+/// first, including diag(l_xx, 2R)), nullptr for Gauss-Newton. A knot's model is usable when its
+/// Q_uu is positive definite, or when the inputs along which it is not stay at the bound their
+/// gradient pushes against. W_projected (size N, optional): where W_k is not usable, its PSD
+/// projection is stored there and used at that knot only (counted in n_projected). Returns false
+/// when a knot stays unusable.
+bool ddp_backward_pass(const DdpStateCost& c, const double* u, const std::vector<Mat3>& A, const std::vector<Mat32>& B,
+                       const Vec2& R, const Vec2& u_min, const Vec2& u_max, double mu, DdpGains& gains,
+                       const std::vector<Mat5>* W = nullptr, std::vector<Mat5>* W_projected = nullptr,
+                       int* n_projected = nullptr);
 
 /// The exact slope dJ/dalpha at alpha = 0 of the forward pass (before clamping):
 /// sum_k grad_k' du_k with du_k = k_k + K_k dx_k, dx_{k+1} = A_k dx_k + B_k du_k, dx_0 = 0, where
@@ -99,7 +109,11 @@ struct DdpIteration {
 };
 
 /// Why box_ddp cannot solve the NLP of `s` (move blocking, a terminal constraint, a state box,
-/// exact second-order terms with RK4), or "" when it can.
+/// exact second-order terms with RK4), or "" when it can. Obstacles it takes by the augmented
+/// Lagrangian (PHR, as crocoddyl's and ALTRO's constrained solvers do): multipliers mu = 0 and
+/// rho = al_rho, the inner box_ddp solve to convergence, then mu <- max(0, mu + rho g); rho grows by
+/// al_growth when the violation did not fall to a quarter; until max g <= obstacle_tol or
+/// al_max_outer outer iterations (then status MaxEval).
 std::string box_ddp_unsupported(const MpcSettings& s);
 
 class BoxDdpSolver final : public MemberSolver {
@@ -119,12 +133,15 @@ class BoxDdpSolver final : public MemberSolver {
   double projected_gradient() const;
   /// W_k at the current iterate (exact model), from the open-loop costate.
   void stage_hessians();
+  /// The unconstrained solve (the inner loop of the augmented Lagrangian) from u_ with cost J;
+  /// sets r.status and adds to r.iterations.
+  double minimize(double J, SolveResult& r);
 
   MpcSettings s_;
   ShootingProblem problem_;
   DdpGains gains_;
   std::vector<double> u_, u_new_, grad_;
-  std::vector<Vec3> e_;
+  DdpStateCost lc_;
   std::vector<Mat5> W_, W_psd_;
   std::vector<DdpIteration> trace_;
   int rollouts_ = 0;

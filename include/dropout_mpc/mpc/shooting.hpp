@@ -5,7 +5,15 @@
 ///   min_u  J = sum_{k=0}^{N-1} [ e_k' Q e_k + u_k' R u_k ] + e_N' P e_N,  e_k = x_k - x_ref
 ///   s.t.   x_0 = measured state, x_{k+1} = F(x_k, u_k) (Euler or RK4 on the member's network),
 ///          u_min <= u_k <= u_max, x_min <= x_k <= x_max (k = 1..N, optional),
-///          terminal: none | e_N = 0 (eq. 7) | ||e_N||^2 <= r^2.
+///          terminal: none | e_N = 0 (eq. 7) | ||e_N||^2 <= r^2,
+///          obstacles: g_kj = r_j + r_robot + m_0 + margin_k - |p_k - c_j| <= 0 (k = 1..N, p = (x, y)),
+///          m_0 the fixed safety margin of every controller, margin_k the cautious one's k sigma_k.
+///
+/// The obstacle rows are inequality constraints for SLSQP. box_ddp, which has no constraints but
+/// the input box, minimizes the augmented Lagrangian instead (set_penalty): the state cost of knot
+/// k >= 1 gains sum_j psi(g_kj), psi(g) = (max(0, mu_kj + rho g)^2 - mu_kj^2) / (2 rho), with the
+/// multipliers mu updated outside (update_multipliers). Its gradient is exact; its Hessian is the
+/// Gauss-Newton rho [mu + rho g > 0] n n' (n = (p - c)/|p - c|), positive semidefinite.
 ///
 /// With move blocking the decision vector holds one input per block of knots and every gradient
 /// is the sum of its knots' gradients. The heading error is wrapped to (-pi, pi]. Gradients come
@@ -19,6 +27,7 @@
 #include <vector>
 
 #include "dropout_mpc/mpc/dynamics.hpp"
+#include "dropout_mpc/plant/obstacles.hpp"
 
 namespace dmpc {
 
@@ -45,6 +54,11 @@ struct BoxDdpSettings {
   /// reg_max, by either rule); /4 after a full step (0 below reg_min), x4 after an accepted alpha < 1/4.
   double reg_min = 1e-3;
   double reg_max = 1e8;
+  /// Obstacles (augmented Lagrangian, shooting.hpp): the first penalty rho, its growth when an
+  /// outer iteration does not quarter the violation, and the outer iteration cap.
+  double al_rho = 100.0;
+  double al_growth = 10.0;
+  int al_max_outer = 10;
 };
 
 struct MpcSettings {
@@ -64,6 +78,12 @@ struct MpcSettings {
   double terminal_tol = 1e-4;  ///< constraint tolerance given to SLSQP and used to judge "met"
   Vec2 u_min = Vec2(-1.0, -1.5), u_max = Vec2(1.0, 1.5);
   Vec3 x_min = Vec3::Constant(-INFINITY), x_max = Vec3::Constant(INFINITY);
+  /// Circular obstacles that every predicted position p_1..p_N keeps clear of, with the robot's
+  /// radius; a solve is feasible when every g_kj <= obstacle_tol [m].
+  std::vector<Obstacle> obstacles;
+  double robot_radius = 0.0;
+  double obstacle_margin = 0.0;  ///< m_0 [m]
+  double obstacle_tol = 1e-3;
   SolverMethod method = SolverMethod::Slsqp;
   BoxDdpSettings ddp;
   // SLSQP stopping criteria (NLopt).
@@ -106,6 +126,12 @@ class ShootingProblem {
   int n_terminal() const;
   /// Number of state-box rows (two per finite bound per knot).
   int n_state_box() const { return static_cast<int>(box_rows_.size()) * s_.N; }
+  /// Number of obstacle rows: one per obstacle per knot 1..N, row (k - 1) * n_obstacles + j.
+  int n_obstacle_rows() const { return static_cast<int>(s_.obstacles.size()) * s_.N; }
+  /// The extra clearance margin_k of knots 0..N (size N + 1; zero unless set: the cautious
+  /// controller's tightening). Invalidates the cached cost.
+  void set_margins(const std::vector<double>& margins);
+  const std::vector<double>& margins() const { return margins_; }
 
   /// Rolls out from x0 under z, with the step Jacobians A_k, B_k when asked (cached per point).
   void rollout(const double* z, bool jacobians = true);
@@ -117,6 +143,22 @@ class ShootingProblem {
   void state_box(const double* z, double* c, double* jac);
   /// Largest terminal constraint violation at z (0 = satisfied).
   double terminal_violation(const double* z);
+  /// Obstacle constraint values g (n_obstacle_rows, <= 0 feasible) and Jacobian (row-major).
+  void obstacle_constraints(const double* z, double* c, double* jac);
+  /// max(0, max_kj g_kj) at z [m]: how far the rollout enters an obstacle's margin.
+  double obstacle_violation(const double* z);
+
+  /// The state part of the stage cost at knot k (k = N: the terminal cost e_N' P e_N), with its
+  /// gradient and Hessian in x when asked; with the penalty on, plus the obstacle penalty of knot
+  /// k >= 1. cost(), box_ddp's forward and backward passes all evaluate the cost through it.
+  double state_cost(int k, const Vec3& x, Vec3* grad, Mat3* hess) const;
+  /// The augmented Lagrangian's penalty (box_ddp): on with rho > 0, off (the plain J) with rho = 0.
+  void set_penalty(double rho);
+  double penalty() const { return rho_; }
+  /// The multipliers mu_kj >= 0, index k * n_obstacles + j (k = 0..N; row k = 0 is unused).
+  std::vector<double>& multipliers() { return mult_; }
+  /// mu <- max(0, mu + rho g) at the rollout of z.
+  void update_multipliers(const double* z);
 
   const std::vector<Vec3>& states() const { return xs_; }
   /// Step Jacobians A_k = dx_{k+1}/dx_k, B_k = dx_{k+1}/du_k of the cached rollout (valid after a
@@ -142,6 +184,9 @@ class ShootingProblem {
   std::vector<Mat32> S_;  ///< terminal sensitivities
   std::vector<std::pair<int, bool>> box_rows_;  ///< (state index, is upper bound)
   std::vector<int> block_;                      ///< knot -> block
+  std::vector<double> margins_;                 ///< knots 0..N
+  std::vector<double> mult_;                    ///< AL multipliers, (N + 1) x n_obstacles
+  double rho_ = 0.0;                            ///< AL penalty (0: off)
   std::vector<double> z_cache_;
   bool cached_ = false;
   bool have_jac_ = false;

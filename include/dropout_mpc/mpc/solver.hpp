@@ -30,6 +30,8 @@ struct SolveResult {
   double cost = NAN;      ///< J at u (recomputed, finite unless NonFinite)
   double terminal_violation = 0.0;
   bool terminal_met = true;  ///< violation <= terminal_tol
+  double obstacle_violation = 0.0;  ///< max(0, max g) of the obstacle rows at u [m]
+  int outer_iterations = 0;         ///< box_ddp with obstacles: augmented-Lagrangian outer iterations
   int evaluations = 0;       ///< objective evaluations (box_ddp: rollouts, line search included)
   int iterations = 0;        ///< box_ddp: accepted or rejected iterations; SLSQP: 0 (NLopt does not say)
   /// box_ddp: the feedback gains K_0..K_{N-1} of its last backward pass (du_k = K_k dx_k; zero
@@ -71,6 +73,7 @@ class SlsqpSolver final : public MemberSolver {
   static double objective_cb(unsigned n, const double* x, double* grad, void* data);
   static void terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
   static void box_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
+  static void obstacle_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
 
  private:
   void stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad);

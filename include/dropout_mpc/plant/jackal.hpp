@@ -11,6 +11,9 @@
 /// configurable as plant.u_limit.
 #include <Eigen/Core>
 #include <cstdint>
+#include <vector>
+
+#include "dropout_mpc/plant/obstacles.hpp"
 
 namespace dmpc {
 
@@ -44,5 +47,16 @@ Vec3 plant_step(const PlantParams& p, const Vec3& x, const Vec2& u, const Vec3& 
 /// Advances `steps` plant steps from global plant-step index `k0` with the seeded noise.
 /// The returned heading is not wrapped: the plant's state is continuous.
 Vec3 plant_advance(const PlantParams& p, const Vec3& x, const Vec2& u, std::uint64_t k0, int steps);
+
+/// What the plant's footprint met over an advance (obstacles.hpp).
+struct PlantContact {
+  double min_clearance = INFINITY;  ///< smallest clearance over the states visited after the start
+  int contact_substep = 0;          ///< first plant step (1-based) that ended in contact; 0: none
+};
+
+/// plant_advance that watches a footprint of radius `radius`: stops at the first plant step whose
+/// state has a clearance below 0 (a collision is the plant's fact) and returns that state.
+Vec3 plant_advance(const PlantParams& p, const Vec3& x, const Vec2& u, std::uint64_t k0, int steps, double radius,
+                   const std::vector<Obstacle>& obstacles, PlantContact& contact);
 
 }  // namespace dmpc
