@@ -158,6 +158,7 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   m.ddp.reg_max = k.number("mpc.solver.box_ddp.reg_max");
   m.ddp.al_rho = k.number("mpc.solver.box_ddp.al.rho");
   m.ddp.al_growth = k.number("mpc.solver.box_ddp.al.growth");
+  m.ddp.al_rho_max = k.number("mpc.solver.box_ddp.al.rho_max");
   m.ddp.al_max_outer = static_cast<int>(k.integer("mpc.solver.box_ddp.al.max_outer"));
   if (!(m.ddp.reg_min < m.ddp.reg_max)) r.fail("mpc.solver.box_ddp.reg_min", "expected reg_min < reg_max");
   // What the chosen solver cannot solve is stated by the solver, in one place.

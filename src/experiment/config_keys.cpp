@@ -149,6 +149,8 @@ std::vector<ConfigKey> build() {
   v.push_back(positive("mpc.solver.box_ddp.al.rho", "100.0", "obstacles: the augmented Lagrangian's first penalty rho"));
   v.push_back(num("mpc.solver.box_ddp.al.growth", "10.0", 1.0, true,
                   "rho's factor after an outer iteration that did not quarter the violation"));
+  v.push_back(positive("mpc.solver.box_ddp.al.rho_max", "1000000.0",
+                       "rho's cap (>= al.rho): an infeasible problem ends as a finite penalty problem"));
   v.push_back(integer("mpc.solver.box_ddp.al.max_outer", "10", 1, 1000,
                       "outer iterations cap (multiplier updates); a solve still infeasible after it is maxeval"));
   v.push_back(integer("ensemble.M", "10", 0, 10000, "Monte-Carlo-dropout members (0: neural MPC only)"));

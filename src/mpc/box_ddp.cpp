@@ -184,8 +184,9 @@ std::string box_ddp_unsupported(const MpcSettings& s) {
     return "box_ddp has no terminal constraint: set mpc.terminal_constraint.type = none, or use slsqp";
   if (s.x_min.array().isFinite().any() || s.x_max.array().isFinite().any())
     return "box_ddp has no state box: leave mpc.x_min/x_max null, or use slsqp";
-  if (!s.obstacles.empty() && !(s.ddp.al_growth > 1.0 && s.ddp.al_rho > 0.0 && s.ddp.al_max_outer >= 1))
-    return "box_ddp's augmented Lagrangian needs al_rho > 0, al_growth > 1 and al_max_outer >= 1";
+  if (!s.obstacles.empty() && !(s.ddp.al_growth > 1.0 && s.ddp.al_rho > 0.0 && s.ddp.al_max_outer >= 1 &&
+                                 s.ddp.al_rho_max >= s.ddp.al_rho))
+    return "box_ddp's augmented Lagrangian needs al.rho > 0, al.growth > 1, al.max_outer >= 1 and al.rho_max >= al.rho";
   if (s.ddp.hessian == BoxDdpSettings::Hessian::Exact && s.integrator != Integrator::Euler)
     return "box_ddp's exact second-order terms need mpc.integrator = euler (use mpc.solver.box_ddp.hessian = "
            "gauss_newton with rk4)";
@@ -377,7 +378,7 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
         break;
       }
       problem_.update_multipliers(u_.data());
-      if (viol > 0.25 * before) problem_.set_penalty(problem_.penalty() * d.al_growth);
+      if (viol > 0.25 * before) problem_.set_penalty(std::min(d.al_rho_max, problem_.penalty() * d.al_growth));
       ++rollouts_;
       J = problem_.cost(u_.data(), grad_.data());  // the augmented cost under the new mu, rho
     }

@@ -112,8 +112,8 @@ struct DdpIteration {
 /// exact second-order terms with RK4), or "" when it can. Obstacles it takes by the augmented
 /// Lagrangian (PHR, as crocoddyl's and ALTRO's constrained solvers do): multipliers mu = 0 and
 /// rho = al_rho, the inner box_ddp solve to convergence, then mu <- max(0, mu + rho g); rho grows by
-/// al_growth when the violation did not fall to a quarter; until max g <= obstacle_tol or
-/// al_max_outer outer iterations (then status MaxEval).
+/// al_growth (up to al_rho_max) when the violation did not fall to a quarter; until max g <=
+/// obstacle_tol or al_max_outer outer iterations (then status MaxEval).
 std::string box_ddp_unsupported(const MpcSettings& s);
 
 class BoxDdpSolver final : public MemberSolver {

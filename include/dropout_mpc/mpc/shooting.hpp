@@ -58,6 +58,9 @@ struct BoxDdpSettings {
   /// outer iteration does not quarter the violation, and the outer iteration cap.
   double al_rho = 100.0;
   double al_growth = 10.0;
+  /// rho's cap: an infeasible problem (e.g. margins wider than a gap) ends as a finite quadratic
+  /// penalty problem instead of an ill-conditioned one.
+  double al_rho_max = 1e6;
   int al_max_outer = 10;
 };
 

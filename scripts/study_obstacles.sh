@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# Issue 25: does uncertainty pay where a wrong prediction costs a collision? Every model of the zoo
+# x the obstacle set (configs/obstacles/, 6 scenarios) x 20 paired noise seeds, with neural MPC,
+# Dropout MPC, cautious Dropout MPC (margins k sigma, k = 2) and scenario MPC (one SLSQP input
+# against all members); the oracle once per scenario and seed (it does not use the network); and
+# scenario MPC's cost per step against M on the shipped model.
+#   results/study_obstacles/{report.md, summary.csv, outcomes.png}  (committed)
+#   results/study_obstacles/runs/   the sweeps' run directories (not committed)
+# About 45 min on the 2-core machine (the report states the measured time).
+#   scripts/study_obstacles.sh                 every sweep on this machine (2 worker processes)
+#   scripts/study_obstacles.sh --slurm [-- SBATCH_OPTIONS...]
+#                                              every sweep through scripts/slurm_sweep.sh --wait,
+#                                              CHUNK (default 50) jobs per array task (docs/slurm.md)
+# SEEDS=0-1 OUT=/tmp/x for a quick look that keeps the committed report; EXE=PATH runs that build
+# instead of building ./build (a build that is in use by something else).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+slurm=0
+sbatch_opts=()
+if [ "${1:-}" = "--slurm" ]; then
+  slurm=1
+  shift
+  [ "${1:-}" != "--" ] || shift
+  sbatch_opts=("$@")
+elif [ $# -gt 0 ]; then
+  echo "study_obstacles.sh: unknown argument '$1' (known: --slurm [-- SBATCH_OPTIONS...])" >&2
+  exit 2
+fi
+if [ -z "${EXE:-}" ]; then
+  scripts/setup.sh >/dev/null
+  scripts/build.sh >/dev/null
+fi
+exe=${EXE:-./build/dropout_mpc}
+out=${OUT:-results/study_obstacles}
+runs=$out/runs
+rm -rf "$runs"  # sweeps resume finished jobs; a changed model or build must be rerun
+mkdir -p "$runs"
+start=$(date +%s)
+commit=$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- src include scripts configs data || echo "+local changes")
+models=data/jackal_mlp.json
+for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased raw_theta; do models+=",data/zoo/$m.json"; done
+bases=()
+for s in configs/obstacles/*.json; do bases+=(--base "$s"); done
+# Every run: 10 s per scenario (the oracle needs 2-5 s), MC dropout at the file's own p, one solver
+# thread per run (two runs at a time use the two cores; results do not depend on the thread count).
+common=(--set scenario.max_time=10 --set ensemble.dropout_p=null --set ensemble.threads=1)
+sweep() {  # name, args...
+  local name=$1
+  shift
+  echo "study_obstacles: sweep $name" >&2
+  if [ $slurm -eq 1 ]; then
+    scripts/slurm_sweep.sh --wait --chunk "${CHUNK:-50}" --exe "$exe" "${common[@]}" "$@" --out "$runs/$name" \
+      -- "${sbatch_opts[@]}" > "$runs/$name.txt"
+  else
+    $exe sweep "${common[@]}" --jobs 2 "$@" --out "$runs/$name" > "$runs/$name.txt"
+  fi
+}
+sweep zoo "${bases[@]}" --grid "model.weights=$models" --seeds "${SEEDS:-0-19}" \
+  --set 'controllers=["neural_mpc","dropout_mpc","cautious_dropout_mpc","scenario_mpc"]'
+sweep oracle "${bases[@]}" --seeds "${SEEDS:-0-19}" --set 'controllers=["oracle_mpc"]'
+# Scenario MPC's cost against M (one SLSQP problem with M rollouts and M x N x obstacles rows),
+# beside Dropout MPC's (M + 1 box_ddp solves), on the shipped model, seeds 0-2, in the scenarios with
+# the fewest (1) and the most (9) obstacles.
+sweep scaling --base configs/obstacles/close_pass.json --base configs/obstacles/corridor_pillar.json --grid ensemble.M=2,5,10,20 --seeds 0-2 --set 'controllers=["dropout_mpc","scenario_mpc"]'
+elapsed=$(( $(date +%s) - start ))
+/usr/bin/python3 scripts/study_obstacles_report.py "$runs" "$out" --elapsed "$elapsed" --commit "$commit" > /dev/null
+echo "study_obstacles: $out/report.md, summary.csv and outcomes.png in $elapsed s"
