@@ -3,7 +3,8 @@
 
     /usr/bin/python3 scripts/plot_run.py RUN_DIR
 
-Writes into RUN_DIR: paths.png (both controllers' paths, start, goal, heading arrows),
+Writes into RUN_DIR: paths.png (every controller's path, start, goal, heading arrows; with
+obstacles, the obstacles, the robot's footprint along each path and each first contact),
 inputs.png (applied v and omega, with Dropout MPC's u_nn and u_ens parts), uncertainty.png
 (std of the predicted next state), states.png (x, y, theta against time) and, when the run wrote
 horizons.csv (output.horizons), horizons.png (the members' predicted horizons, the paper's Fig. 3).
@@ -19,7 +20,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red")]
+ALL_CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red"),
+                   ("oracle_mpc", "Oracle MPC", "tab:gray"), ("cautious_dropout_mpc", "Cautious Dropout MPC", "tab:green"),
+                   ("scenario_mpc", "Scenario MPC", "tab:purple")]
+CONTROLLERS = ALL_CONTROLLERS  # the run's, set in main()
 STATES = (("x", "m"), ("y", "m"), ("theta", "rad"))
 
 
@@ -39,8 +43,10 @@ def read_csv(path):
 
 
 def main(run_dir):
+    global CONTROLLERS
     with open(os.path.join(run_dir, "config.json")) as f:
         cfg = json.load(f)
+    CONTROLLERS = [c for c in ALL_CONTROLLERS if c[0] in cfg["controllers"]]
     start = cfg["scenario"]["start"]
     goal = cfg["scenario"]["goal"]
     data = {}
@@ -53,11 +59,24 @@ def main(run_dir):
         if os.path.exists(hz):
             data[name]["horizons"] = read_csv(hz)
 
-    # Paths with heading arrows.
+    # Paths with heading arrows; obstacles, footprints and contacts.
     fig, ax = plt.subplots(figsize=(6, 6))
+    obstacles = cfg["scenario"].get("obstacles", [])
+    radius = cfg["plant"].get("radius", 0.0)
+    for o in obstacles:
+        ax.add_patch(plt.Circle(o["center"], o["radius"], color="0.35", alpha=0.6, lw=0))
     for name, label, color in CONTROLLERS:
         tr = data[name]["trajectory"]
         ax.plot(tr["x"], tr["y"], color=color, label=label)
+        if obstacles:
+            with open(os.path.join(run_dir, name, "metrics.json")) as f:
+                m = json.load(f)
+            for i in range(0, len(tr["x"]), max(1, len(tr["x"]) // 8)):
+                ax.add_patch(plt.Circle((tr["x"][i], tr["y"][i]), radius, fill=False, color=color, alpha=0.35, lw=0.8))
+            if m.get("collided"):
+                ax.add_patch(plt.Circle((tr["x"][-1], tr["y"][-1]), radius, fill=False, color=color, lw=1.5, ls="--"))
+                ax.plot(tr["x"][-1], tr["y"][-1], "x", color=color, markersize=10, mew=2,
+                        label=f"{label}: contact at {m['contact_time']:.2f} s")
         every = max(1, len(tr["x"]) // 12)
         ax.quiver(tr["x"][::every], tr["y"][::every], np.cos(tr["theta"][::every]), np.sin(tr["theta"][::every]),
                   color=color, scale=25, width=0.004, alpha=0.8)
@@ -125,7 +144,7 @@ def main(run_dir):
     per_state("states.png", "state trajectories", draw_state, lambda key, unit: f"{key} [{unit}]")
 
     # Members' predicted horizons (paper Fig. 3).
-    hz = data["dropout_mpc"].get("horizons")
+    hz = data["dropout_mpc"].get("horizons") if "dropout_mpc" in data else None
     if hz:
         steps = sorted(set(int(s) for s in hz["step"]))
         fig, ax = plt.subplots(figsize=(6, 6))

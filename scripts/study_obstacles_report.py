@@ -247,6 +247,21 @@ def main():
                 p.append(f"| {s} | {c} | " + " | ".join(cells) + " |")
         p.append("")
 
+    p.append("## How far from feasible the solves end\n")
+    p.append("Every solve of the zoo sweep (solves.csv's obstacle_violation: max(0, max g) over the solve's "
+             "obstacle rows, g counting the 0.05 m margin and the cautious margins). Within the margin (<= 0.05 m) "
+             "the predicted footprint still clears the obstacle itself; the rows beyond obstacle_tol are mostly "
+             "infeasible problems (the plant's noise has put the robot inside the margin, where knot 1 cannot leave "
+             "it, or the cautious margins are wider than the free space).\n")
+    p.append("| controller | solves | <= 1e-3 m | <= 0.05 m | p99 [m] | max [m] |")
+    p.append("|---|---|---|---|---|---|")
+    for c in CTRLS + ["oracle_mpc"]:
+        v = solve_violations(os.path.join(a.runs, "oracle" if c == "oracle_mpc" else "zoo"), c)
+        if v.size:
+            p.append(f"| {c} | {v.size} | {np.mean(v <= 1e-3):.4f} | {np.mean(v <= 0.05):.4f} | "
+                     f"{np.percentile(v, 99):.4f} | {v.max():.3f} |")
+    p.append("")
+
     p.append("## Reading\n")
     for c in CTRLS[1:]:
         tc, ts = headline[(c, "collided")], headline[(c, "success")]
@@ -259,6 +274,23 @@ def main():
         f.write("\n".join(p) + "\n")
     figure(zoo, oracle, models, os.path.join(a.out, "outcomes.png"))
     print("\n".join(p))
+
+
+def solve_violations(sweep_dir, ctrl):
+    """obstacle_violation of every solve of `ctrl` in a sweep's run directories."""
+    out = []
+    for scen in sorted(os.listdir(sweep_dir)):
+        sd = os.path.join(sweep_dir, scen)
+        if not os.path.isdir(sd) or scen in ("logs", "slurm"):
+            continue
+        for job in sorted(os.listdir(sd)):
+            f = os.path.join(sd, job, ctrl, "solves.csv")
+            if os.path.exists(f):
+                with open(f) as fh:
+                    rd = csv.reader(fh)
+                    col = next(rd).index("obstacle_violation")
+                    out.extend(float(r[col]) for r in rd)
+    return np.asarray(out)
 
 
 def figure(zoo, oracle, models, path):

@@ -373,7 +373,10 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
       viol = problem_.obstacle_violation(u_.data());
       r.outer_iterations = outer + 1;
       if (viol <= s_.obstacle_tol && r.status == SolveStatus::Ok) break;
-      if (outer + 1 == d.al_max_outer) {
+      // Stop at the cap; or when rho is at its cap and the violation no longer falls (by 10 %):
+      // the problem is infeasible here, and more multiplier updates only grow mu.
+      const bool stalled = problem_.penalty() >= d.al_rho_max && viol > 0.9 * before;
+      if (outer + 1 == d.al_max_outer || stalled) {
         if (viol > s_.obstacle_tol && status_usable(r.status)) r.status = SolveStatus::MaxEval;
         break;
       }

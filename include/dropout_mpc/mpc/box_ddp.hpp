@@ -113,7 +113,8 @@ struct DdpIteration {
 /// Lagrangian (PHR, as crocoddyl's and ALTRO's constrained solvers do): multipliers mu = 0 and
 /// rho = al_rho, the inner box_ddp solve to convergence, then mu <- max(0, mu + rho g); rho grows by
 /// al_growth (up to al_rho_max) when the violation did not fall to a quarter; until max g <=
-/// obstacle_tol or al_max_outer outer iterations (then status MaxEval).
+/// obstacle_tol, or al_max_outer outer iterations, or an outer iteration at rho = al_rho_max that
+/// does not lower the violation by 10 % (infeasible here); the last two end with status MaxEval.
 std::string box_ddp_unsupported(const MpcSettings& s);
 
 class BoxDdpSolver final : public MemberSolver {
