@@ -83,8 +83,26 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
   else
     start = warm_[i];
   // Fallback: the plain shifted solution (for feedback, the open-loop reference).
-  const SolveResult r = solver.solve(start, feedback ? ref_u_ : warm_[i]);
+  SolveResult r = solver.solve(start, feedback ? ref_u_ : warm_[i]);
   MemberOutcome o;
+  if (!margins_.empty() && r.obstacle_violation > mpc_.obstacle_tol) {
+    // Cautious: back off the margins until this solve's problem is feasible (or they are gone).
+    std::vector<double> scaled(margins_.size());
+    int evaluations = r.evaluations;
+    for (const double scale : kMarginBackoff) {
+      for (std::size_t k = 0; k < scaled.size(); ++k) scaled[k] = scale * margins_[k];
+      prob.set_margins(scaled);
+      r = solver.solve(start, feedback ? ref_u_ : warm_[i]);
+      evaluations += r.evaluations;
+      o.margin_scale = scale;
+      if (r.obstacle_violation <= mpc_.obstacle_tol) break;
+    }
+    r.evaluations = evaluations;
+    prob.set_margins(margins_);  // the next solve on this worker starts from the full margins
+    std::vector<double> z(prob.n());
+    prob.to_decision(r.u.data(), z.data());
+    prob.cost(z.data(), nullptr);  // problem().states() is again the rollout of r.u
+  }
   o.status = r.status;
   o.cost = r.cost;
   o.u0 = Vec2(r.u[0], r.u[1]);
@@ -152,7 +170,7 @@ StepOutcome EnsembleController::step(long long step, const Vec3& x, bool keep_ho
 void EnsembleController::solve_step(long long /*step*/, const Vec3& x, bool keep_horizons, StepOutcome& out) {
   const int M = ens_.M;
   if (ens_.controller == ControllerKind::CautiousDropout && !mpc_.obstacles.empty()) {
-    out.margins = cautious_margins(x);
+    out.margins = margins_ = cautious_margins(x);
     for (auto& solver : solvers_) solver->problem().set_margins(out.margins);
   }
   // Dropout MPC and its cautious form solve their members (with M = 0 they are neural MPC).

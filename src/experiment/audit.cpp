@@ -193,7 +193,10 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
     pool.parallel_for(n_solves, [&](int i, int worker) {
       Referee& ref = *referees[worker];
       const DropoutMask* mask = i == 0 ? nullptr : &ctrl->mask(i);
-      local[i] = ref.best_from(x, mask, warm[i], out.margins);
+      // A cautious solve is audited under the margins it ended with (after any backoff).
+      std::vector<double> margins = out.margins;
+      for (double& m : margins) m *= used[i]->margin_scale;
+      local[i] = ref.best_from(x, mask, warm[i], margins);
       best[i] = local[i];
       Rng rng(cfg.ensemble.seed, static_cast<std::uint64_t>(Stream::Audit), static_cast<std::uint64_t>(s),
               static_cast<std::uint64_t>(i));
@@ -204,7 +207,7 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
           guess[2 * k] = v;
           guess[2 * k + 1] = w;
         }
-        const Reference c = ref.best_from(x, mask, guess, out.margins);
+        const Reference c = ref.best_from(x, mask, guess, margins);
         if (!(c.cost >= best[i].cost)) best[i] = c;
       }
     });
@@ -256,7 +259,9 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
       if (!disc.empty())
         pool.parallel_for(cfg.ensemble.M, [&](int i, int worker) {
           if (!involved[i]) return;
-          const Reference pol = referees[worker]->best_from(x, &ctrl->mask(i + 1), ctrl->solution(i + 1), out.margins);
+          std::vector<double> margins = out.margins;
+          for (double& m : margins) m *= out.members[i].margin_scale;
+          const Reference pol = referees[worker]->best_from(x, &ctrl->mask(i + 1), ctrl->solution(i + 1), margins);
           same[i] = std::abs(pol.cost - all_local[i]) <= 1e-6 * std::abs(all_local[i]);
         });
       discordant += static_cast<long long>(disc.size());

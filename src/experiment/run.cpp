@@ -167,7 +167,7 @@ struct InputLog : LoopObserver {
 /// solves.csv, members.csv, horizons.csv; the solves by status and the terminal constraint.
 struct SolveLog : LoopObserver {
   CsvWriter solves{{"step", "t", "member", "status", "evaluations", "cost", "terminal_violation", "terminal_met",
-                    "obstacle_violation"}};
+                    "obstacle_violation", "margin_scale"}};
   CsvWriter members{{"step", "t", "member", "cost", "weight", "v", "omega", "status"}};
   CsvWriter horizons{{"step", "member", "k", "x", "y", "theta"}};
   std::map<std::string, long long> status_count;
@@ -175,6 +175,7 @@ struct SolveLog : LoopObserver {
   long long margin_steps = 0;
   long long total = 0, terminal_met_nn = 0, terminal_met_all = 0;
   double max_obstacle_violation = 0.0;
+  long long backed_off = 0;  ///< cautious solves whose margins were backed off
   std::string nn_name;  ///< the full network's solve ("nn"; scenario_mpc: its one solve, "scenario")
   explicit SolveLog(std::string nn) : nn_name(std::move(nn)) {
     for (auto s : {SolveStatus::Ok, SolveStatus::MaxEval, SolveStatus::MaxTime, SolveStatus::Roundoff,
@@ -184,7 +185,8 @@ struct SolveLog : LoopObserver {
   void solve_row(long long s, double t, const std::string& member, const MemberOutcome& o) {
     solves.field(s).field(t).field(member).field(status_name(o.status)).field(static_cast<long long>(o.evaluations));
     solves.field(o.cost).field(o.terminal_violation).field(static_cast<long long>(o.terminal_met ? 1 : 0));
-    solves.field(o.obstacle_violation).end_row();
+    solves.field(o.obstacle_violation).field(o.margin_scale).end_row();
+    backed_off += o.margin_scale < 1.0;
     max_obstacle_violation = std::max(max_obstacle_violation, o.obstacle_violation);
     ++status_count[status_name(o.status)];
     ++total;
@@ -347,7 +349,9 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
         {"definition", "margin_k = ensemble.cautious_k x the members' largest position std at knot k of their rollouts "
                        "under the warm start; mean of knot 1's, largest of any knot"},
         {"mean_knot1", solves.margin_sum / static_cast<double>(solves.margin_steps)},
-        {"max", solves.margin_max}};
+        {"max", solves.margin_max},
+        {"solves_backed_off", solves.backed_off},
+        {"backoff", "a solve infeasible with the full margins is solved again with them halved, then with none"}};
   if (name == "dropout_mpc")
     m["split_votes"] = {
         {"definition", "a step's vote is split when the members with weight > 0 propose first speeds v of both "

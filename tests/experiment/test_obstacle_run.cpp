@@ -113,5 +113,33 @@ TEST(ObstacleRun, CautiousAndScenarioControllersRecordTheirSolvesAndAreThreadInd
   EXPECT_EQ(t.rows[0][t.col("neural_mpc_collided")], "0");
 }
 
+// A weak model's spread makes the tightened corridor infeasible. The cautious solves back off their
+// margins (halved, then none) instead of trading the footprint for them: with the paper recipe's
+// model, the penalty solution of the infeasible problem drove the robot into the pillar in 19 of
+// 20 seeds of the study; with the backoff it passes.
+TEST(ObstacleRun, CautiousBacksOffMarginsThatCloseTheCorridorAndPassesThePillar) {
+  const std::string dir = test::temp_dir("obst_backoff") + "/run";
+  const auto r = test::run_dmpc("run --config configs/obstacles/corridor_pillar.json --weights data/zoo/paper.json "
+                                "--set ensemble.dropout_p=null --set 'controllers=[\"cautious_dropout_mpc\"]' "
+                                "--set scenario.max_time=6 --seed 0 --out " + dir);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json m = json::parse(test::slurp(dir + "/cautious_dropout_mpc/metrics.json"));
+  EXPECT_FALSE(m["collided"].get<bool>());
+  EXPECT_TRUE(m["reached_goal"].get<bool>());
+  EXPECT_GT(m["cautious_margins"]["solves_backed_off"].get<long long>(), 0);
+  const auto sv = test::read_text_csv(dir + "/cautious_dropout_mpc/solves.csv");
+  long long full = 0, half = 0, none = 0;
+  for (const auto& row : sv.rows) {
+    const double s = std::stod(row[sv.col("margin_scale")]);
+    full += s == 1.0;
+    half += s == 0.5;
+    none += s == 0.0;
+    // A solve kept at full margins or halved ended feasible under them.
+    if (s > 0.0) EXPECT_LE(std::stod(row[sv.col("obstacle_violation")]), 1e-3);
+  }
+  EXPECT_EQ(full + half + none, static_cast<long long>(sv.rows.size()));
+  EXPECT_EQ(half + none, m["cautious_margins"]["solves_backed_off"].get<long long>());
+}
+
 }  // namespace
 }  // namespace dmpc

@@ -280,7 +280,7 @@ TEST(Run, PaperTerminalEqualityRunsToTheEndAndReportsItPerStep) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto solves = test::read_text_csv(dir + "/run/dropout_mpc/solves.csv");
   EXPECT_EQ(solves.header, (std::vector<std::string>{"step", "t", "member", "status", "evaluations", "cost",
-                                                      "terminal_violation", "terminal_met", "obstacle_violation"}));
+                                                      "terminal_violation", "terminal_met", "obstacle_violation", "margin_scale"}));
   const json m = json::parse(test::slurp(dir + "/run/dropout_mpc/metrics.json"));
   ASSERT_EQ(solves.rows.size(), 5 * m["steps"].get<std::size_t>());
   long long met = 0;

@@ -35,11 +35,17 @@ enum class ControllerKind {
   /// cautious_dropout_mpc: Dropout MPC whose obstacle margins along the horizon are k sigma_k
   /// (EnsembleSettings::cautious_k), sigma_k the members' position spread (position_spread) at knot
   /// k of their rollouts under the full network's previous solution shifted (the step's warm
-  /// start), recomputed once per control step, before the solves, with this step's masks.
+  /// start), recomputed once per control step, before the solves, with this step's masks. A solve
+  /// whose tightened problem ends infeasible (violation > obstacle_tol) is solved again from the
+  /// same start with the margins halved, then with none (kMarginBackoff): the chance constraint is
+  /// hard where it can be met, and the footprint is never traded for a margin.
   CautiousDropout,
   /// scenario_mpc: one input sequence against all M members at once (scenario.hpp, SLSQP); no vote.
   Scenario,
 };
+
+/// The margin fractions a cautious solve tries after the full margins, in order.
+inline constexpr double kMarginBackoff[] = {0.5, 0.0};
 
 /// "neural_mpc", "dropout_mpc", "oracle_mpc", "cautious_dropout_mpc", "scenario_mpc" -> the kind;
 /// throws std::logic_error otherwise.
@@ -72,7 +78,8 @@ struct MemberOutcome {
   bool terminal_met = true;
   double terminal_violation = 0.0;
   double obstacle_violation = 0.0;
-  int evaluations = 0;
+  double margin_scale = 1.0;  ///< cautious_dropout_mpc: the fraction of the margins this solve kept
+  int evaluations = 0;       ///< every try of a backed-off solve included
   std::vector<Vec3> horizon;  ///< predicted states x_0..x_N, filled when requested
 };
 
@@ -129,6 +136,7 @@ class EnsembleController {
   std::vector<Mat23> ref_K_, next_ref_K_;
   std::unique_ptr<NetworkDynamics> predictor_;
   std::unique_ptr<ScenarioSolver> scenario_;  ///< scenario_mpc only
+  std::vector<double> margins_;               ///< cautious_dropout_mpc: this step's full margins
 };
 
 }  // namespace dmpc
