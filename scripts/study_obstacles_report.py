@@ -309,8 +309,8 @@ def figure(zoo, oracle, models, path):
                 k, n = sum(bool(f(r)) for r in rs), len(rs)
                 w = wilson(k, n)
                 vals.append(k / n if n else math.nan)
-                lo.append(k / n - w[0] if n else 0)
-                hi.append(w[1] - k / n if n else 0)
+                lo.append(max(0.0, k / n - w[0]) if n else 0)  # rounding can make a bound cross the rate
+                hi.append(max(0.0, w[1] - k / n) if n else 0)
             ax.bar(x + (i - 1.5) * width, vals, width, yerr=[lo, hi], capsize=2, label=c)
         if oracle:
             k = sum(bool(f(r)) for r in oracle)
