@@ -33,21 +33,69 @@ bool all_finite(const double* v, std::size_t n) {
 
 SlsqpSolver::SlsqpSolver(const MpcSettings& s, const Mlp& mlp) : SlsqpSolver(s, std::make_unique<NetworkDynamics>(mlp)) {}
 
-SlsqpSolver::SlsqpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics)
-    : problem_(s, std::move(dynamics)),
-      opt_(nlopt::LD_SLSQP, 2 * s.n_blocks()),
-      lb_(2 * s.n_blocks()),
-      ub_(2 * s.n_blocks()),
-      best_(2 * s.n_blocks()),
-      scale_(s.objective_scale) {
-  for (int b = 0; b < s.n_blocks(); ++b) {
-    lb_[2 * b] = s.u_min[0];
-    lb_[2 * b + 1] = s.u_min[1];
-    ub_[2 * b] = s.u_max[0];
-    ub_[2 * b + 1] = s.u_max[1];
+SlsqpDriver::SlsqpDriver(const MpcSettings& s, int n) : opt(nlopt::LD_SLSQP, n), lb(n), ub(n), best(n) {
+  for (int b = 0; b < n / 2; ++b) {
+    lb[2 * b] = s.u_min[0];
+    lb[2 * b + 1] = s.u_min[1];
+    ub[2 * b] = s.u_max[0];
+    ub[2 * b + 1] = s.u_max[1];
   }
-  opt_.set_lower_bounds(lb_);
-  opt_.set_upper_bounds(ub_);
+  opt.set_lower_bounds(lb);
+  opt.set_upper_bounds(ub);
+  if (s.xtol_rel > 0) opt.set_xtol_rel(s.xtol_rel);
+  if (s.ftol_rel > 0) opt.set_ftol_rel(s.ftol_rel);
+  if (s.maxeval > 0) opt.set_maxeval(s.maxeval);
+  if (s.maxtime > 0) opt.set_maxtime(s.maxtime);
+}
+
+void SlsqpDriver::record(const double* x, double J) {
+  if (J < best_cost) {
+    best_cost = J;
+    std::copy(x, x + best.size(), best.begin());
+  }
+}
+
+SolveStatus SlsqpDriver::run(std::vector<double>& x, const std::vector<double>& fallback, std::string& message) {
+  const std::size_t n = x.size();
+  for (std::size_t i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(x[i]) ? x[i] : 0.0, lb[i], ub[i]);
+  best_cost = INFINITY;
+  evals = 0;
+  double f = NAN;
+  bool iterate_ok = true;
+  SolveStatus status;
+  try {
+    const nlopt::result res = opt.optimize(x, f);
+    status = res == nlopt::MAXEVAL_REACHED ? SolveStatus::MaxEval
+             : res == nlopt::MAXTIME_REACHED ? SolveStatus::MaxTime
+                                             : SolveStatus::Ok;
+  } catch (const nlopt::roundoff_limited&) {
+    // NLopt passes SLSQP no accuracy of its own; roundoff is its usual way to stop and the
+    // iterate is normally usable.
+    status = SolveStatus::Roundoff;
+  } catch (const nlopt::forced_stop&) {
+    status = SolveStatus::NonFinite;
+    iterate_ok = false;
+    message = "non-finite cost, constraint or gradient";
+  } catch (const std::exception& e) {
+    status = SolveStatus::Failed;
+    iterate_ok = false;
+    message = e.what();
+  }
+  if (iterate_ok && !all_finite(x.data(), n)) {
+    status = SolveStatus::NonFinite;
+    iterate_ok = false;
+  }
+  if (!iterate_ok) {
+    // Fallback: the best finite iterate SLSQP evaluated, else the caller's (shifted) solution.
+    x = std::isfinite(best_cost) ? best : fallback;
+    for (std::size_t i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(x[i]) ? x[i] : 0.0, lb[i], ub[i]);
+  }
+  return status;
+}
+
+SlsqpSolver::SlsqpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics)
+    : problem_(s, std::move(dynamics)), d_(s, 2 * s.n_blocks()), scale_(s.objective_scale) {
+  nlopt::opt& opt_ = d_.opt;
   opt_.set_min_objective(&SlsqpSolver::objective_cb, this);
   if (problem_.n_terminal() > 0) {
     const std::vector<double> tol(problem_.n_terminal(), s.terminal_tol);
@@ -61,25 +109,15 @@ SlsqpSolver::SlsqpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamic
   if (problem_.n_obstacle_rows() > 0)
     opt_.add_inequality_mconstraint(&SlsqpSolver::obstacle_cb, this,
                                     std::vector<double>(problem_.n_obstacle_rows(), 0.1 * s.obstacle_tol));
-  if (s.xtol_rel > 0) opt_.set_xtol_rel(s.xtol_rel);
-  if (s.ftol_rel > 0) opt_.set_ftol_rel(s.ftol_rel);
-  if (s.maxeval > 0) opt_.set_maxeval(s.maxeval);
-  if (s.maxtime > 0) opt_.set_maxtime(s.maxtime);
 }
 
 double SlsqpSolver::objective_cb(unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<SlsqpSolver*>(data);
-  ++self->evals_;
+  ++self->d_.evals;
   double J = self->problem_.cost(x, grad);
   // A non-finite value or gradient can make SLSQP hang or return NaN: stop the solve instead.
-  if (!std::isfinite(J) || (grad && !all_finite(grad, n))) {
-    self->nonfinite_ = true;
-    throw nlopt::forced_stop();
-  }
-  if (J < self->best_cost_) {
-    self->best_cost_ = J;
-    std::copy(x, x + n, self->best_.begin());
-  }
+  if (!std::isfinite(J) || (grad && !all_finite(grad, n))) throw nlopt::forced_stop();
+  self->d_.record(x, J);
   if (self->scale_ != 1.0) {
     J *= self->scale_;
     if (grad)
@@ -90,10 +128,7 @@ double SlsqpSolver::objective_cb(unsigned n, const double* x, double* grad, void
 
 void SlsqpSolver::stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad) {
   // A non-finite constraint can make SLSQP hang or return NaN: stop the solve instead.
-  if (!all_finite(result, m) || (grad && !all_finite(grad, m * n))) {
-    nonfinite_ = true;
-    throw nlopt::forced_stop();
-  }
+  if (!all_finite(result, m) || (grad && !all_finite(grad, m * n))) throw nlopt::forced_stop();
 }
 
 void SlsqpSolver::terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
@@ -120,41 +155,8 @@ SolveResult SlsqpSolver::solve(const std::vector<double>& warm, const std::vecto
   std::vector<double> x(n), fb(n);
   problem_.to_decision(warm.data(), x.data());
   problem_.to_decision(fallback.data(), fb.data());
-  for (int i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(x[i]) ? x[i] : 0.0, lb_[i], ub_[i]);
-  best_cost_ = INFINITY;
-  evals_ = 0;
-  nonfinite_ = false;
-  double f = NAN;
-  bool iterate_ok = true;
-  try {
-    const nlopt::result res = opt_.optimize(x, f);
-    r.status = (res == nlopt::MAXEVAL_REACHED) ? SolveStatus::MaxEval
-               : (res == nlopt::MAXTIME_REACHED) ? SolveStatus::MaxTime
-                                                 : SolveStatus::Ok;
-  } catch (const nlopt::roundoff_limited& e) {
-    // NLopt passes SLSQP no accuracy of its own; roundoff is its usual way to stop and the
-    // iterate is normally usable.
-    r.status = SolveStatus::Roundoff;
-  } catch (const nlopt::forced_stop& e) {
-    r.status = SolveStatus::NonFinite;
-    iterate_ok = false;
-    r.message = "non-finite cost, constraint or gradient";
-  } catch (const std::exception& e) {
-    r.status = SolveStatus::Failed;
-    iterate_ok = false;
-    r.message = e.what();
-  }
-  r.evaluations = evals_;
-  if (iterate_ok && !all_finite(x.data(), n)) {
-    r.status = SolveStatus::NonFinite;
-    iterate_ok = false;
-  }
-  if (!iterate_ok) {
-    // Fallback: the best finite iterate SLSQP evaluated, else the caller's (shifted) solution.
-    if (std::isfinite(best_cost_)) x = best_;
-    else x = fb;
-    for (int i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(x[i]) ? x[i] : 0.0, lb_[i], ub_[i]);
-  }
+  r.status = d_.run(x, fb, r.message);
+  r.evaluations = d_.evals;
   r.u.resize(2 * problem_.settings().N);
   problem_.to_knots(x.data(), r.u.data());
   r.terminal_violation = problem_.terminal_violation(x.data());

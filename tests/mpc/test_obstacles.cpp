@@ -153,8 +153,6 @@ TEST(ObstacleSolvers, BoxDdpAndSlsqpEndFeasibleWhereTheUnconstrainedOptimumIsNot
   check.set_reference(goal);
   ASSERT_GT(check.obstacle_violation(u0.u.data()), 0.05);  // the constraint matters here
 
-  double cost[2];
-  int i = 0;
   for (SolverMethod method : {SolverMethod::BoxDdp, SolverMethod::Slsqp}) {
     MpcSettings sm = s;
     sm.method = method;
@@ -166,8 +164,9 @@ TEST(ObstacleSolvers, BoxDdpAndSlsqpEndFeasibleWhereTheUnconstrainedOptimumIsNot
     EXPECT_EQ(r.status, SolveStatus::Ok) << status_name(r.status);
     EXPECT_LE(r.obstacle_violation, s.obstacle_tol);
     EXPECT_NEAR(r.obstacle_violation, check.obstacle_violation(r.u.data()), 1e-15);
-    if (method == SolverMethod::BoxDdp) EXPECT_GE(r.outer_iterations, 2);  // the multipliers were updated
-    cost[i++] = r.cost;
+    if (method == SolverMethod::BoxDdp) {
+      EXPECT_GE(r.outer_iterations, 2);  // the multipliers were updated
+    }
   }
   // Converged SLSQP started at box_ddp's solution finds nothing lower by more than 1e-3 (relative;
   // box_ddp's augmented Lagrangian stops within obstacle_tol of the boundary).
@@ -185,7 +184,6 @@ TEST(ObstacleSolvers, BoxDdpAndSlsqpEndFeasibleWhereTheUnconstrainedOptimumIsNot
   const SolveResult rp = polish->solve(rd.u, rd.u);
   EXPECT_LE(rp.obstacle_violation, s.obstacle_tol);
   EXPECT_GE(rp.cost, rd.cost * (1.0 - 1e-3));
-  (void)cost;
 }
 
 TEST(ScenarioSolver, MeanCostGradientAndStackedRowsMatchCentralDifferencesAndEveryMemberEndsFeasible) {

@@ -45,11 +45,8 @@ class ScenarioSolver {
 
   MpcSettings s_;
   std::vector<std::unique_ptr<ShootingProblem>> problems_;
-  nlopt::opt opt_;
-  std::vector<double> lb_, ub_, best_, g_;
-  double best_cost_ = INFINITY;
-  int evals_ = 0;
-  bool nonfinite_ = false;
+  SlsqpDriver d_;
+  std::vector<double> g_;
 };
 
 }  // namespace dmpc

@@ -58,6 +58,23 @@ std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, const Mlp
 /// The same for any prediction model (e.g. the oracle's UnicycleDynamics).
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
 
+/// What member SLSQP and scenario MPC share: an LD_SLSQP opt over a problem's decision vector with
+/// the input box and SLSQP's stopping options, and one run of it with its outcome and fallback.
+struct SlsqpDriver {
+  nlopt::opt opt;
+  std::vector<double> lb, ub;  ///< the input box per decision variable
+  std::vector<double> best;    ///< the best finite iterate of the run (by the objective)
+  double best_cost = INFINITY;
+  int evals = 0;               ///< objective evaluations of the run (the callback counts them)
+  /// n decision variables of n/2 input blocks; bounds, xtol/ftol_rel, maxeval, maxtime from s.
+  SlsqpDriver(const MpcSettings& s, int n);
+  /// Keeps x when its finite objective J is the best of the run.
+  void record(const double* x, double J);
+  /// Runs from x (clamped into the box) to its status; when the iterate is unusable (an NLopt
+  /// failure, a non-finite value), x becomes the best finite iterate, else `fallback`, clamped.
+  SolveStatus run(std::vector<double>& x, const std::vector<double>& fallback, std::string& message);
+};
+
 /// SLSQP: an nlopt::opt and its problem workspace. Move blocking averages the warm start per block.
 class SlsqpSolver final : public MemberSolver {
  public:
@@ -79,12 +96,8 @@ class SlsqpSolver final : public MemberSolver {
   void stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad);
 
   ShootingProblem problem_;
-  nlopt::opt opt_;
-  std::vector<double> lb_, ub_, best_;
+  SlsqpDriver d_;
   double scale_ = 1.0;
-  double best_cost_ = INFINITY;
-  int evals_ = 0;
-  bool nonfinite_ = false;
 };
 
 }  // namespace dmpc
