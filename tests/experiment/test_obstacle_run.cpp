@@ -135,7 +135,9 @@ TEST(ObstacleRun, CautiousBacksOffMarginsThatCloseTheCorridorAndPassesThePillar)
     half += s == 0.5;
     none += s == 0.0;
     // A solve kept at full margins or halved ended feasible under them.
-    if (s > 0.0) EXPECT_LE(std::stod(row[sv.col("obstacle_violation")]), 1e-3);
+    if (s > 0.0) {
+      EXPECT_LE(std::stod(row[sv.col("obstacle_violation")]), 1e-3);
+    }
   }
   EXPECT_EQ(full + half + none, static_cast<long long>(sv.rows.size()));
   EXPECT_EQ(half + none, m["cautious_margins"]["solves_backed_off"].get<long long>());
