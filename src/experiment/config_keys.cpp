@@ -171,7 +171,7 @@ std::vector<ConfigKey> build() {
                      "its box_ddp gains; needs box_ddp)"));
   v.push_back(nonnegative("ensemble.cautious_k", "2.0",
                           "cautious_dropout_mpc: obstacle margin at knot k = cautious_k x the members' largest "
-                          "position std there (2: about 95 % one-sided under a Gaussian reading)"));
+                          "position std there (2: about 97.7 % one-sided, 95 % two-sided, under a Gaussian reading)"));
   ConfigKey c;
   c.key = "controllers";
   c.kind = K::Names;
