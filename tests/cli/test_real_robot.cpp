@@ -72,17 +72,22 @@ TEST(RealRobot, BothControllersParkTheFittedWarthog) {
   const std::string dir = test::temp_dir("warthog_run");
   auto r = test::run_dmpc("run --config configs/warthog_parking.json --seed 0 --out " + dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
+  // The equalities below compare files, so they run the first 3 s only (a full run is 12 s of
+  // closed loop, and this test is the suite's slowest under the sanitizers).
+  const std::string short_run = "run --config configs/warthog_parking.json --seed 0 --set scenario.max_time=3 ";
+  r = test::run_dmpc(short_run + "--out " + dir + "/short");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
   // run --plant takes fit-plant's fragment as it is: the same plant, the same run.
   json frag = {{"plant", json::parse(test::slurp(test::source_dir() + "/configs/warthog_parking.json"))["plant"]}};
   test::write_text(dir + "/plant.json", frag.dump());
-  r = test::run_dmpc("run --config configs/warthog_parking.json --plant " + dir + "/plant.json --seed 0 --out " + dir + "/run2");
+  r = test::run_dmpc(short_run + "--plant " + dir + "/plant.json --out " + dir + "/run2");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_EQ(test::slurp(dir + "/run/dropout_mpc/trajectory.csv"), test::slurp(dir + "/run2/dropout_mpc/trajectory.csv"));
+  EXPECT_EQ(test::slurp(dir + "/short/dropout_mpc/trajectory.csv"), test::slurp(dir + "/run2/dropout_mpc/trajectory.csv"));
   // Without ensemble.dropout_p the members are drawn with the weights file's p (0.05 here).
-  r = test::run_dmpc("run --config configs/warthog_parking.json --set ensemble.dropout_p=null --seed 0 --out " + dir + "/run4");
+  r = test::run_dmpc(short_run + "--set ensemble.dropout_p=null --out " + dir + "/run4");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(json::parse(test::slurp(dir + "/run4/config.json"))["ensemble"]["dropout_p"], 0.05);
-  EXPECT_EQ(test::slurp(dir + "/run/dropout_mpc/members.csv"), test::slurp(dir + "/run4/dropout_mpc/members.csv"));
+  EXPECT_EQ(test::slurp(dir + "/short/dropout_mpc/members.csv"), test::slurp(dir + "/run4/dropout_mpc/members.csv"));
   test::write_text(dir + "/bad.json", R"({"plant": {"slip": 1}})");
   r = test::run_dmpc("run --config configs/warthog_parking.json --plant " + dir + "/bad.json --out " + dir + "/run3");
   EXPECT_EQ(r.exit_code, 2);
