@@ -10,6 +10,8 @@
 #   6. the same tables on the calibration goals with fresh seeds (the conformal intervals' own case).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/stamp.sh
+start=$(date +%s)
 scripts/setup.sh >/dev/null
 scripts/build.sh >/dev/null
 exe=./build/dropout_mpc
@@ -24,16 +26,19 @@ $exe calibrate --config configs/calibration.json --data data/jackal_sim.csv \
   --runs "$out"/calibration_runs/calibration/*/ --out data/jackal_mlp.json | tee "$out/calibrate.txt"
 $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-19 --jobs 2 \
   --grid uncertainty.model=epistemic,predictive,calibrated --out "$out/evaluation" >/dev/null
-/usr/bin/python3 scripts/calibration_table.py "$out/evaluation" | tee "$out/tables.md"
+/usr/bin/python3 scripts/calibration_table.py "$out/evaluation" > "$out/evaluation.md"
 # 6. The calibration runs' own goals with seeds 105-109, which no fit used: steps exchangeable with
 #    the calibration steps, the case the conformal guarantee covers (issue 22).
 $exe sweep --config configs/calibration_runs.json --seeds 105-109 --out "$out/exchangeable" >/dev/null
 {
+  stamp scripts/calibration_study.sh "$start"
+  echo
+  cat "$out/evaluation.md"
   echo
   echo "## The calibration goals with fresh seeds (105-109): exchangeable with the calibration steps"
   echo
   /usr/bin/python3 scripts/calibration_table.py "$out/exchangeable"
-} | tee -a "$out/tables.md"
+} | tee "$out/tables.md"
 for model in epistemic predictive calibrated; do
   /usr/bin/python3 scripts/plot_calibration.py --out "$out/reliability_$model.png" \
     --title "uncertainty.model = $model, seeds 0-19, both scenarios" \
