@@ -120,9 +120,10 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
     const std::vector<Vec3>& xs = prob.states();
     next_ref_x_.assign(xs.begin() + 1, xs.end());
     next_ref_K_.clear();
-    if (status_usable(r.status) && static_cast<int>(r.K.size()) == mpc_.N) {
-      next_ref_K_.assign(r.K.begin() + 1, r.K.end());
-      next_ref_K_.push_back(r.K.back());
+    const std::vector<Mat23>* K = solver.feedback_gains();
+    if (status_usable(r.status) && K && static_cast<int>(K->size()) == mpc_.N) {
+      next_ref_K_.assign(K->begin() + 1, K->end());
+      next_ref_K_.push_back(K->back());
     }
   }
   return o;

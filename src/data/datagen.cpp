@@ -1,11 +1,13 @@
 #include "dropout_mpc/data/datagen.hpp"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 
 #include "dropout_mpc/plant/jackal.hpp"
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/config_json.hpp"
+#include "dropout_mpc/util/config_keys.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
 #include "dropout_mpc/util/rng.hpp"
@@ -14,19 +16,38 @@ namespace dmpc {
 
 using nlohmann::json;
 
+const ConfigSchema& datagen_config_keys() {
+  using namespace keys;
+  static const ConfigSchema k = {
+      integer("seed", "0", 0, static_cast<double>(INT64_MAX), "seed of every episode (episode e draws from (seed, e))"),
+      positive("rate_hz", "53.0", "[Hz] the logging rate (the paper's 53 Hz); the plant steps at 1 / rate_hz"),
+      positive("plant.slip_v", "0.95", "fraction of the commanded v that the plant realises"),
+      positive("plant.slip_omega", "0.9", "fraction of the commanded omega that the plant realises"),
+      vec("plant.noise_std", "[0.01, 0.01, 0.02]", 3, "std of the additive noise on xdot, ydot, thetadot", 0.0),
+      vec("plant.u_limit", "[2.0, 4.0]", 2, "the plant's input saturation [m/s, rad/s]", 0.0, true),
+      vec("workspace.x", "[-1.0, 2.0]", 2, "[m] the x range that episodes start in and keep to; min < max"),
+      vec("workspace.y", "[-1.0, 3.0]", 2, "[m] the y range; min < max"),
+      nonnegative("workspace.margin", "0.5", "[m] how far beyond the workspace an episode may go before it ends"),
+      positive("inputs.v_max", "1.2", "[m/s] the largest commanded |v|"),
+      positive("inputs.omega_max", "2.0", "[rad/s] the largest commanded |omega|"),
+      positive("episode_seconds", "8.0", "[s] the length of an episode (at least two samples)"),
+      integer("examples.random_walk", "22000", 0, 100000000, "examples from random-walk command episodes"),
+      integer("examples.teleop", "22000", 0, 100000000,
+              "examples from teleoperation-like episodes (ramps to drive, reverse, arc, turn, stop); the two "
+              "counts may not both be 0"),
+      vec("pose_noise_std", "[0.0, 0.0, 0.0]", 3, "std of the noise on the logged poses (x, y, theta)", 0.0),
+      vec("random_walk.step_std", "[0.08, 0.2]", 2, "std of the random walk's command steps (v, omega) per sample", 0.0),
+      number("random_walk.jump_probability", "0.01", 0.0, false, "per sample: the command jumps to a new random one",
+             1.0),
+      vec("teleop.segment_seconds", "[0.5, 2.5]", 2, "[s] a teleop segment's length range; min <= max", 0.0, true),
+      vec("teleop.accel", "[1.5, 4.0]", 2, "the operator's ramp rates towards a target (v [m/s^2], omega [rad/s^2])",
+          0.0, true),
+  };
+  return k;
+}
+
 const json& datagen_defaults() {
-  static const json d = json::parse(R"({
-    "seed": 0,
-    "rate_hz": 53.0,
-    "plant": { "slip_v": 0.95, "slip_omega": 0.9, "noise_std": [0.01, 0.01, 0.02], "u_limit": [2.0, 4.0] },
-    "workspace": { "x": [-1.0, 2.0], "y": [-1.0, 3.0], "margin": 0.5 },
-    "inputs": { "v_max": 1.2, "omega_max": 2.0 },
-    "episode_seconds": 8.0,
-    "examples": { "random_walk": 22000, "teleop": 22000 },
-    "pose_noise_std": [0.0, 0.0, 0.0],
-    "random_walk": { "step_std": [0.08, 0.2], "jump_probability": 0.01 },
-    "teleop": { "segment_seconds": [0.5, 2.5], "accel": [1.5, 4.0] }
-  })");
+  static const json d = defaults_of(datagen_config_keys());
   return d;
 }
 
@@ -101,37 +122,38 @@ void episode(const Gen& g, bool teleop, std::uint64_t seed, std::uint64_t index,
 
 std::vector<Example> generate_data(const json& config, const std::string& origin, DatagenSummary* summary) {
   const ConfigReader r(config, origin);
+  const KeyedReader k(r, datagen_config_keys());  // types and ranges as declared above
   Gen g;
-  const double rate = r.positive("rate_hz");
+  const double rate = k.number("rate_hz");
   g.h = 1.0 / rate;
   g.plant.dt = g.h;
-  g.plant.slip_v = r.positive("plant.slip_v");
-  g.plant.slip_omega = r.positive("plant.slip_omega");
-  g.plant.noise_std = r.vector("plant.noise_std", 3, 0.0);
-  g.plant.u_limit = r.vector("plant.u_limit", 2, 0.0, true);
-  const Eigen::VectorXd wx = r.vector("workspace.x", 2), wy = r.vector("workspace.y", 2);
-  const double margin = r.nonnegative("workspace.margin");
+  g.plant.slip_v = k.number("plant.slip_v");
+  g.plant.slip_omega = k.number("plant.slip_omega");
+  g.plant.noise_std = k.vector("plant.noise_std");
+  g.plant.u_limit = k.vector("plant.u_limit");
+  const Eigen::VectorXd wx = k.vector("workspace.x"), wy = k.vector("workspace.y");
+  const double margin = k.number("workspace.margin");
   if (!(wx[0] < wx[1])) r.fail("workspace.x", "expected [min, max] with min < max");
   if (!(wy[0] < wy[1])) r.fail("workspace.y", "expected [min, max] with min < max");
   g.x_lo = wx[0] - margin;
   g.x_hi = wx[1] + margin;
   g.y_lo = wy[0] - margin;
   g.y_hi = wy[1] + margin;
-  g.v_max = r.positive("inputs.v_max");
-  g.w_max = r.positive("inputs.omega_max");
-  g.episode_s = r.positive("episode_seconds");
+  g.v_max = k.number("inputs.v_max");
+  g.w_max = k.number("inputs.omega_max");
+  g.episode_s = k.number("episode_seconds");
   if (g.episode_s < 2 * g.h) r.fail("episode_seconds", "expected at least two samples per episode");
-  g.pose_noise = r.vector("pose_noise_std", 3, 0.0);
-  g.rw_step = r.vector("random_walk.step_std", 2, 0.0);
-  g.rw_jump = r.number_in("random_walk.jump_probability", 0.0, 1.0);
-  const Eigen::VectorXd seg = r.vector("teleop.segment_seconds", 2, 0.0, true);
+  g.pose_noise = k.vector("pose_noise_std");
+  g.rw_step = k.vector("random_walk.step_std");
+  g.rw_jump = k.number("random_walk.jump_probability");
+  const Eigen::VectorXd seg = k.vector("teleop.segment_seconds");
   if (!(seg[0] <= seg[1])) r.fail("teleop.segment_seconds", "expected [min, max] with min <= max");
   g.seg_lo = seg[0];
   g.seg_hi = seg[1];
-  g.accel = r.vector("teleop.accel", 2, 0.0, true);
-  const std::uint64_t seed = static_cast<std::uint64_t>(r.integer("seed", 0, INT64_MAX));
-  const long long n_rw = r.integer("examples.random_walk", 0, 100000000);
-  const long long n_tel = r.integer("examples.teleop", 0, 100000000);
+  g.accel = k.vector("teleop.accel");
+  const std::uint64_t seed = static_cast<std::uint64_t>(k.integer("seed"));
+  const long long n_rw = k.integer("examples.random_walk");
+  const long long n_tel = k.integer("examples.teleop");
   if (n_rw + n_tel == 0) r.fail("examples", "expected at least one example");
 
   std::vector<Example> all;

@@ -16,18 +16,7 @@ namespace dmpc {
 using nlohmann::json;
 
 const json& run_defaults() {
-  // Built from the declarations of config_keys.cpp: every key, once.
-  static const json d = [] {
-    json doc = json::object();
-    for (const auto& k : config_keys()) {
-      json* p = &doc;
-      std::stringstream ss(k.key);
-      std::string part;
-      while (std::getline(ss, part, '.')) p = &(*p)[part];
-      *p = json::parse(k.def);
-    }
-    return doc;
-  }();
+  static const json d = defaults_of(config_keys());  // every key, once, as declared
   return d;
 }
 
@@ -63,7 +52,7 @@ void reject_moved_override(const std::string& assignment) {
 
 ExperimentConfig experiment_config_from_json(const json& doc, const std::string& origin) {
   const ConfigReader r(doc, origin);
-  const KeyedReader k(r);  // types and ranges as declared in config_keys.cpp
+  const KeyedReader k(r, config_keys());  // types and ranges as declared in config_keys.cpp
   ExperimentConfig c;
   c.resolved = doc;
   c.weights = k.string("model.weights");
@@ -79,7 +68,7 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   c.plant.noise_std = k.vector("plant.noise_std");
   c.plant.u_limit = k.vector("plant.u_limit");
   c.plant.seed = static_cast<std::uint64_t>(k.integer("plant.seed"));
-  c.obstacles = k.obstacles("scenario.obstacles");
+  c.obstacles = read_obstacles(k, "scenario.obstacles");
   c.plant_radius = k.number("plant.radius");
   // Start and goal must be clear: a run cannot start in contact, and a goal in contact is unreachable.
   for (const char* which : {"scenario.start", "scenario.goal"}) {
@@ -183,8 +172,8 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   e.threads = static_cast<int>(k.integer("ensemble.threads"));
   const std::string warm = k.choice("ensemble.warm_start");
   e.warm_start = warm == "own" ? WarmStart::Own : warm == "full_network" ? WarmStart::FullNetwork : WarmStart::Feedback;
-  if (e.warm_start == WarmStart::Feedback && m.method != SolverMethod::BoxDdp)
-    r.fail("ensemble.warm_start", "feedback needs mpc.solver.method = box_ddp (it uses box_ddp's feedback gains)");
+  if (e.warm_start == WarmStart::Feedback && !solver_capabilities(m.method).feedback_gains)
+    r.fail("ensemble.warm_start", "feedback needs mpc.solver.method = box_ddp (the one solver that gives feedback gains)");
   e.initial_guess = guess;
   e.cautious_k = k.number("ensemble.cautious_k");
   e.period = c.period;

@@ -1,71 +1,21 @@
 #include "dropout_mpc/experiment/config_keys.hpp"
 
-#include <algorithm>
 #include <climits>
-#include <iomanip>
 #include <sstream>
 #include <stdexcept>
+
+#include "dropout_mpc/data/datagen.hpp"
+#include "dropout_mpc/model/trainer.hpp"
 
 namespace dmpc {
 
 namespace {
 
 using K = ConfigKey::Kind;
-constexpr double kInf = INFINITY;
 
-ConfigKey num(std::string key, std::string def, double lo, bool lo_open, std::string meaning, double hi = kInf,
-              bool hi_open = false) {
-  ConfigKey k;
-  k.key = std::move(key);
-  k.kind = K::Number;
-  k.def = std::move(def);
-  k.lo = lo;
-  k.lo_open = lo_open;
-  k.hi = hi;
-  k.hi_open = hi_open;
-  k.meaning = std::move(meaning);
-  return k;
-}
-ConfigKey positive(std::string key, std::string def, std::string meaning) {
-  return num(std::move(key), std::move(def), 0.0, true, std::move(meaning));
-}
-ConfigKey nonnegative(std::string key, std::string def, std::string meaning) {
-  return num(std::move(key), std::move(def), 0.0, false, std::move(meaning));
-}
-ConfigKey integer(std::string key, std::string def, double lo, double hi, std::string meaning) {
-  ConfigKey k = num(std::move(key), std::move(def), lo, false, std::move(meaning), hi);
-  k.kind = K::Integer;
-  return k;
-}
-ConfigKey choice(std::string key, std::string def, std::vector<std::string> choices, std::string meaning,
-                 bool nullable = false) {
-  ConfigKey k;
-  k.key = std::move(key);
-  k.kind = K::Choice;
-  k.def = std::move(def);
-  k.choices = std::move(choices);
-  k.nullable = nullable;
-  k.meaning = std::move(meaning);
-  return k;
-}
-ConfigKey text(std::string key, std::string def, bool non_empty, std::string meaning) {
-  ConfigKey k;
-  k.key = std::move(key);
-  k.kind = K::String;
-  k.def = std::move(def);
-  k.non_empty = non_empty;
-  k.meaning = std::move(meaning);
-  return k;
-}
-ConfigKey vec(std::string key, std::string def, int n, std::string meaning, double lo = -kInf, bool lo_open = false) {
-  ConfigKey k = num(std::move(key), std::move(def), lo, lo_open, std::move(meaning));
-  k.kind = K::Vector;
-  k.n = n;
-  return k;
-}
-
-std::vector<ConfigKey> build() {
-  std::vector<ConfigKey> v;
+ConfigSchema build() {
+  using namespace keys;
+  ConfigSchema v;
   v.push_back(text("model.weights", "\"data/jackal_mlp.json\"", true, "weights file (relative to the working directory)"));
   v.push_back(text("scenario.name", "\"custom\"", false, "the scenario's name: a sweep's directory per scenario"));
   v.push_back(vec("scenario.start", "[0.0, 0.0, 0.0]", 3, "start pose (x [m], y [m], theta [rad]); inside mpc.x_min/x_max"));
@@ -142,19 +92,19 @@ std::vector<ConfigKey> build() {
   v.push_back(nonnegative("mpc.solver.box_ddp.grad_tol", "1e-06", "converged when the projected gradient <= grad_tol max(1, J)"));
   v.push_back(nonnegative("mpc.solver.box_ddp.ftol_rel", "1e-09",
                           "or when a full unregularized step's first-order gain <= ftol_rel max(1, J)"));
-  v.push_back(num("mpc.solver.box_ddp.accept", "0.1", 0.0, true, "Armijo fraction of the predicted decrease", 1.0, true));
+  v.push_back(number("mpc.solver.box_ddp.accept", "0.1", 0.0, true, "Armijo fraction of the predicted decrease", 1.0, true));
   v.push_back(integer("mpc.solver.box_ddp.line_search_steps", "10", 1, 60, "step lengths tried: alpha = 1, 1/2, ..."));
   v.push_back(positive("mpc.solver.box_ddp.reg_min", "0.001", "Levenberg-Marquardt mu's floor; reg_min < reg_max"));
   v.push_back(positive("mpc.solver.box_ddp.reg_max", "100000000.0", "mu's cap: a solve whose mu exceeds it stops (stalled)"));
   v.push_back(positive("mpc.solver.box_ddp.al.rho", "100.0", "obstacles: the augmented Lagrangian's first penalty rho"));
-  v.push_back(num("mpc.solver.box_ddp.al.growth", "10.0", 1.0, true,
+  v.push_back(number("mpc.solver.box_ddp.al.growth", "10.0", 1.0, true,
                   "rho's factor after an outer iteration that did not quarter the violation"));
   v.push_back(positive("mpc.solver.box_ddp.al.rho_max", "1000000.0",
                        "rho's cap (>= al.rho): an infeasible problem ends as a finite penalty problem"));
   v.push_back(integer("mpc.solver.box_ddp.al.max_outer", "10", 1, 1000,
-                      "outer iterations cap (multiplier updates); a solve still infeasible after it is maxeval"));
+                      "outer iterations cap (multiplier updates); a solve still infeasible after it ends maxeval"));
   v.push_back(integer("ensemble.M", "10", 0, 10000, "Monte-Carlo-dropout members (0: neural MPC only)"));
-  ConfigKey p = num("ensemble.dropout_p", "null", 0.0, false,
+  ConfigKey p = number("ensemble.dropout_p", "null", 0.0, false,
                     "the members' dropout probability at the weights file's sites; null: the file's dropout.p", 1.0, true);
   p.nullable = true;
   v.push_back(p);
@@ -194,148 +144,44 @@ std::vector<ConfigKey> build() {
   return v;
 }
 
-std::string number_text(double x) {
-  if (x == static_cast<double>(INT64_MAX)) return "2^63-1";
-  std::ostringstream o;
-  o << x;
-  return o.str();
-}
-
-std::string bound_text(const ConfigKey& k) {
-  const bool lo = std::isfinite(k.lo), hi = std::isfinite(k.hi);
-  if (lo && hi) {
-    if (!k.lo_open && !k.hi_open) return number_text(k.lo) + " to " + number_text(k.hi);
-    return std::string("in ") + (k.lo_open ? "(" : "[") + number_text(k.lo) + ", " + number_text(k.hi) +
-           (k.hi_open ? ")" : "]");
-  }
-  if (lo) return (k.lo_open ? "> " : ">= ") + number_text(k.lo);
-  if (hi) return (k.hi_open ? "< " : "<= ") + number_text(k.hi);
-  return "";
-}
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
-}
-
 }  // namespace
 
-const std::vector<ConfigKey>& config_keys() {
-  static const std::vector<ConfigKey> keys = build();
+const ConfigSchema& config_keys() {
+  static const ConfigSchema keys = build();
   return keys;
 }
 
-const ConfigKey& config_key(const std::string& key) {
-  for (const auto& k : config_keys())
-    if (k.key == key) return k;
-  throw std::logic_error("config key not declared in config_keys.cpp: " + key);
-}
-
-std::string type_text(const ConfigKey& k) {
-  std::string t;
-  const std::string b = bound_text(k);
-  switch (k.kind) {
-    case K::Number: t = "number" + (b.empty() ? "" : " " + b); break;
-    case K::Integer: t = "integer" + (b.empty() ? "" : " " + b); break;
-    case K::Choice: t = "one of " + joined(k.choices); break;
-    case K::String: t = k.non_empty ? "non-empty string" : "string"; break;
-    case K::Vector: t = std::to_string(k.n) + " numbers" + (b.empty() ? "" : " " + b); break;
-    case K::BoundVector: t = std::to_string(k.n) + " numbers or null"; break;
-    case K::IntegerList: t = "list of integers" + (b.empty() ? "" : " " + b); break;
-    case K::Names: t = "non-empty list of distinct names from " + joined(k.choices); break;
-    case K::Obstacles: t = "list of {center: 2 finite numbers, radius: number > 0}"; break;
-  }
-  return k.nullable ? t + ", or null" : t;
-}
+const ConfigKey& config_key(const std::string& key) { return find_key(config_keys(), key); }
 
 std::string config_keys_text() {
   std::ostringstream o;
-  for (const auto& k : config_keys()) {
-    o << k.key << "\n    " << type_text(k) << "; default " << k.def << "\n    " << k.meaning << "\n";
-  }
+  o << schema_text(config_keys()) << "\n# train --config (configs/train.json)\n" << schema_text(train_config_keys())
+    << "\n# generate-data --config (configs/datagen.json)\n" << schema_text(datagen_config_keys());
   return o.str();
 }
 
 std::string config_keys_markdown() {
   std::ostringstream o;
-  o << "# Experiment config keys\n\n"
-       "Generated by `dropout_mpc config --list --markdown` from `src/experiment/config_keys.cpp`, where each key "
-       "is declared once; a test checks that this file is that output. A config file (JSON) gives only what "
-       "differs from the defaults, nested by the dotted name's parts; `--set key=value` overrides one key "
-       "(the value is JSON, or a bare string). Unknown keys, wrong types and out-of-range values are refused "
-       "with one line naming the file and the key, and exit 2. A moved key (`mpc.blocking`, the flat SLSQP "
-       "options) is refused naming the key that replaced it. Each run directory's `config.json` is the resolved "
-       "config: every default filled in, exactly what ran.\n\n"
-       "| key | type and range | default | meaning |\n|---|---|---|---|\n";
-  auto cell = [](const std::string& t) {  // a | inside a table cell must be escaped
-    std::string out;
-    for (const char ch : t) {
-      if (ch == '|') out += '\\';
-      out += ch;
-    }
-    return out;
-  };
-  for (const auto& k : config_keys())
-    o << "| `" << k.key << "` | " << cell(type_text(k)) << " | `" << k.def << "` | " << cell(k.meaning) << " |\n";
+  o << "# Config keys\n\n"
+       "Generated by `dropout_mpc config --list --markdown` from the declarations (`src/experiment/config_keys.cpp` "
+       "for the experiment config, `src/model/trainer.cpp` for `train`'s, `src/data/datagen.cpp` for "
+       "`generate-data`'s), where each key is declared once; a test checks that this file is that output. A config "
+       "file (JSON) gives only what differs from the defaults, nested by the dotted name's parts. Unknown keys, "
+       "wrong types and out-of-range values are refused with one line naming the file and the key, and exit 2. "
+       "A sweep's own file (`sweep --config`) is described in [subcommands.md](subcommands.md).\n\n"
+       "## Experiment config (`run`, `sweep`, `audit`, `calibrate`)\n\n"
+       "`--set key=value` overrides one key (the value is JSON, or a bare string). A moved key "
+       "(`mpc.blocking`, the flat SLSQP options) is refused naming the key that replaced it. Each run directory's "
+       "`config.json` is the resolved config: every default filled in, exactly what ran.\n\n"
+    << schema_markdown_table(config_keys())
+    << "\n## `train --config`\n\n" << schema_markdown_table(train_config_keys())
+    << "\n## `generate-data --config`\n\n" << schema_markdown_table(datagen_config_keys());
   return o.str();
 }
 
-const ConfigKey& KeyedReader::spec(const std::string& key, ConfigKey::Kind kind) const {
-  const ConfigKey& k = config_key(key);
-  if (k.kind != kind) throw std::logic_error("config key " + key + " read as another type than declared");
-  return k;
-}
-
-double KeyedReader::number(const std::string& key) const {
-  const ConfigKey& k = spec(key, K::Number);
-  return r_.number_in(key, k.lo, k.hi, k.lo_open, k.hi_open);
-}
-
-long long KeyedReader::integer(const std::string& key) const {
-  const ConfigKey& k = spec(key, K::Integer);
-  const long long hi = k.hi >= static_cast<double>(INT64_MAX) ? INT64_MAX : static_cast<long long>(k.hi);
-  return r_.integer(key, static_cast<long long>(k.lo), hi);
-}
-
-std::string KeyedReader::choice(const std::string& key) const { return r_.choice(key, spec(key, K::Choice).choices); }
-
-std::string KeyedReader::string(const std::string& key) const {
-  const ConfigKey& k = spec(key, K::String);
-  std::string s = r_.string(key);
-  if (k.non_empty && s.empty()) r_.fail(key, "expected a non-empty string");
-  return s;
-}
-
-Eigen::VectorXd KeyedReader::vector(const std::string& key) const {
-  const ConfigKey& k = spec(key, K::Vector);
-  return r_.vector(key, k.n, k.lo, k.lo_open);
-}
-
-Eigen::VectorXd KeyedReader::bound_vector(const std::string& key, double null_value) const {
-  return r_.bound_vector(key, spec(key, K::BoundVector).n, null_value);
-}
-
-std::vector<long long> KeyedReader::integer_list(const std::string& key) const {
-  return r_.integer_list(key, static_cast<long long>(spec(key, K::IntegerList).lo));
-}
-
-std::vector<std::string> KeyedReader::names(const std::string& key) const {
-  const ConfigKey& k = spec(key, K::Names);
-  const nlohmann::json& a = r_.at(key);
-  if (!a.is_array() || a.empty()) r_.fail(key, "expected a non-empty array of names from " + joined(k.choices));
-  std::vector<std::string> out;
-  for (const auto& n : a) {
-    if (!n.is_string() || std::find(k.choices.begin(), k.choices.end(), n.get<std::string>()) == k.choices.end())
-      r_.fail(key, "expected names from " + joined(k.choices) + ", got " + n.dump());
-    if (std::find(out.begin(), out.end(), n.get<std::string>()) != out.end()) r_.fail(key, "duplicate " + n.dump());
-    out.push_back(n.get<std::string>());
-  }
-  return out;
-}
-
-std::vector<Obstacle> KeyedReader::obstacles(const std::string& key) const {
-  spec(key, K::Obstacles);
+std::vector<Obstacle> read_obstacles(const KeyedReader& k, const std::string& key) {
+  k.spec(key, K::Obstacles);
+  const ConfigReader& r_ = k.reader();
   const nlohmann::json& a = r_.at(key);
   if (!a.is_array()) r_.fail(key, "expected an array of {\"center\": [x, y], \"radius\": r}, got " + a.dump());
   std::vector<Obstacle> out;

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <numeric>
 
 #include "dropout_mpc/util/config_json.hpp"
+#include "dropout_mpc/util/config_keys.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
 #include "dropout_mpc/util/rng.hpp"
@@ -14,74 +16,78 @@ namespace dmpc {
 
 using nlohmann::json;
 
+const ConfigSchema& train_config_keys() {
+  using namespace keys;
+  static const ConfigSchema k = {
+      integer_list("hidden", "[30]", 1, "hidden layer widths, input to output"),
+      choice("activation", "\"sigmoid\"", {"sigmoid", "tanh", "relu"}, "the hidden layers' activation"),
+      number("dropout.p", "0.2", 0.0, false, "dropout probability at the dropout sites (MC dropout's p)", 1.0, true),
+      integer_list("dropout.sites", "null", 0,
+                   "layers whose inputs drop out (0: the network's inputs, l: hidden layer l's outputs; at most "
+                   "the number of hidden layers); null: every layer",
+                   true),
+      positive("learning_rate", "0.001", "Adam's step size"),
+      integer("batch_size", "64", 1, 1 << 24, "minibatch size"),
+      integer("epochs", "600", 1, 1000000, "passes over the training split"),
+      number("test_fraction", "0.2", 0.0, true, "the held-out fraction of the rows (split random or time)", 1.0, true),
+      choice("split", "\"random\"", {"random", "time", "session"},
+             "random: a seeded permutation; time: the last rows in file order; session: whole logging sessions"),
+      integer_list("test_sessions", "null", 0, "split session: the held-out sessions; null: the last one", true),
+      strings("inputs", "[\"x\", \"y\", \"theta\", \"v\", \"omega\"]",
+              "the network's input features, any subset of x, y, theta, sin_theta, cos_theta, v, omega "
+              "(model/kinematics_map.hpp); the body frame takes no pose input"),
+      choice("frame", "\"world\"", {"world", "body"}, "the output frame: world-frame or body-frame rates"),
+      integer("rotations", "0", 0, 1000,
+              "K > 0: K rotated copies of every training row (world-frame models with the pose inputs only)"),
+      number("subsample", "1.0", 0.0, true, "train and test on a seeded subset of this fraction of the rows", 1.0),
+      nonnegative("weight_decay", "0.0", "L2 weight decay added to Adam's gradient"),
+      integer("seed", "0", 0, static_cast<double>(INT64_MAX), "seed of the split, initialization, batches and masks"),
+  };
+  return k;
+}
+
 const json& train_defaults() {
-  static const json d = json::parse(R"({
-    "hidden": [30],
-    "activation": "sigmoid",
-    "dropout": { "p": 0.2, "sites": null },
-    "learning_rate": 0.001,
-    "batch_size": 64,
-    "epochs": 600,
-    "test_fraction": 0.2,
-    "split": "random",
-    "test_sessions": null,
-    "inputs": ["x", "y", "theta", "v", "omega"],
-    "frame": "world",
-    "rotations": 0,
-    "subsample": 1.0,
-    "weight_decay": 0.0,
-    "seed": 0
-  })");
+  static const json d = defaults_of(train_config_keys());
   return d;
 }
 
 TrainOptions train_options_from_json(const json& config, const std::string& origin) {
   const ConfigReader r(config, origin);
+  const KeyedReader k(r, train_config_keys());  // types and ranges as declared above
   TrainOptions o;
   o.hidden.clear();
-  for (long long h : r.integer_list("hidden", 1)) o.hidden.push_back(static_cast<int>(h));
-  if (!parse_activation(r.choice("activation", {"sigmoid", "tanh", "relu"}), o.activation)) r.fail("activation", "?");
-  o.dropout_p = r.number_in("dropout.p", 0.0, 1.0, false, true);
-  const json& sites = r.at("dropout.sites");
-  if (!sites.is_null()) {
-    if (!sites.is_array()) r.fail("dropout.sites", "expected null (every layer) or an array of layer indices");
-    for (long long s : r.integer_list("dropout.sites", 0)) {
-      if (s > static_cast<long long>(o.hidden.size()))
-        r.fail("dropout.sites", "layer index " + std::to_string(s) + " out of range [0, " +
-                                    std::to_string(o.hidden.size()) + "]");
-      o.dropout_sites.push_back(static_cast<int>(s));
-    }
+  for (long long h : k.integer_list("hidden")) o.hidden.push_back(static_cast<int>(h));
+  if (!parse_activation(k.choice("activation"), o.activation)) r.fail("activation", "?");
+  o.dropout_p = k.number("dropout.p");
+  for (long long s : k.integer_list("dropout.sites")) {  // null: every layer (empty)
+    if (s > static_cast<long long>(o.hidden.size()))
+      r.fail("dropout.sites", "layer index " + std::to_string(s) + " out of range [0, " + std::to_string(o.hidden.size()) + "]");
+    o.dropout_sites.push_back(static_cast<int>(s));
   }
-  o.learning_rate = r.positive("learning_rate");
-  o.batch_size = static_cast<int>(r.integer("batch_size", 1, 1 << 24));
-  o.epochs = static_cast<int>(r.integer("epochs", 1, 1000000));
-  o.test_fraction = r.number_in("test_fraction", 0.0, 1.0, true, true);
-  const std::string split = r.choice("split", {"random", "time", "session"});
+  o.learning_rate = k.number("learning_rate");
+  o.batch_size = static_cast<int>(k.integer("batch_size"));
+  o.epochs = static_cast<int>(k.integer("epochs"));
+  o.test_fraction = k.number("test_fraction");
+  const std::string split = k.choice("split");
   o.split = split == "time"      ? TrainOptions::SplitKind::Time
             : split == "session" ? TrainOptions::SplitKind::Session
                                  : TrainOptions::SplitKind::Random;
-  if (!r.at("test_sessions").is_null()) {
+  if (!k.is_null("test_sessions")) {
     if (o.split != TrainOptions::SplitKind::Session) r.fail("test_sessions", "only with split: \"session\"");
-    for (long long s : r.integer_list("test_sessions", 0)) o.test_sessions.push_back(static_cast<int>(s));
+    for (long long s : k.integer_list("test_sessions")) o.test_sessions.push_back(static_cast<int>(s));
   }
-  o.rotations = static_cast<int>(r.integer("rotations", 0, 1000));
-  o.subsample = r.number_in("subsample", 0.0, 1.0, true, false);
-  const json& in = r.at("inputs");
-  if (!in.is_array() || in.empty()) r.fail("inputs", "expected a non-empty array of feature names");
-  o.inputs.clear();
-  for (const auto& n : in) {
-    if (!n.is_string()) r.fail("inputs", "expected feature names, got " + n.dump());
-    o.inputs.push_back(n.get<std::string>());
-  }
-  o.frame = r.choice("frame", {"world", "body"}) == "body" ? OutputFrame::Body : OutputFrame::World;
+  o.rotations = static_cast<int>(k.integer("rotations"));
+  o.subsample = k.number("subsample");
+  o.inputs = k.strings("inputs");
+  o.frame = k.choice("frame") == "body" ? OutputFrame::Body : OutputFrame::World;
   try {
     KinematicsMap::of(o.inputs, o.frame, "");
   } catch (const InputError& e) {
     const std::string why = e.what();  // ": inputs: <reason>" (the map's empty origin)
     r.fail("inputs", why.substr(why.find("inputs: ") + 8));
   }
-  o.weight_decay = r.nonnegative("weight_decay");
-  o.seed = static_cast<std::uint64_t>(r.integer("seed", 0, INT64_MAX));
+  o.weight_decay = k.number("weight_decay");
+  o.seed = static_cast<std::uint64_t>(k.integer("seed"));
   return o;
 }
 

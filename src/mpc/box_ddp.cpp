@@ -377,7 +377,8 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
       // the problem is infeasible here, and more multiplier updates only grow mu.
       const bool stalled = problem_.penalty() >= d.al_rho_max && viol > 0.9 * before;
       if (outer + 1 == d.al_max_outer || stalled) {
-        if (viol > s_.obstacle_tol && status_usable(r.status)) r.status = SolveStatus::MaxEval;
+        // Infeasible at the end: stalled at the penalty cap, or out of outer iterations.
+        if (viol > s_.obstacle_tol && status_usable(r.status)) r.status = stalled ? SolveStatus::Roundoff : SolveStatus::MaxEval;
         break;
       }
       problem_.update_multipliers(u_.data());
@@ -394,7 +395,6 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
   r.terminal_violation = 0.0;
   r.terminal_met = true;
   r.obstacle_violation = problem_.obstacle_violation(u_.data());
-  r.K = gains_.K;
   return r;
 }
 

@@ -167,6 +167,12 @@ SolveResult SlsqpSolver::solve(const std::vector<double>& warm, const std::vecto
   return r;
 }
 
+SolverCapabilities solver_capabilities(SolverMethod method) {
+  SolverCapabilities c;
+  c.feedback_gains = method == SolverMethod::BoxDdp;
+  return c;
+}
+
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics) {
   if (s.method == SolverMethod::BoxDdp) return std::make_unique<BoxDdpSolver>(s, std::move(dynamics));
   return std::make_unique<SlsqpSolver>(s, std::move(dynamics));

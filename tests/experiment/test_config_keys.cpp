@@ -7,7 +7,9 @@
 #include <sstream>
 
 #include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/data/datagen.hpp"
 #include "dropout_mpc/experiment/config_keys.hpp"
+#include "dropout_mpc/model/trainer.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "support/test_util.hpp"
 
@@ -57,42 +59,50 @@ TEST(ConfigKeys, TheDeclaredKeysAreExactlyTheKeysOfTheResolvedConfig) {
   EXPECT_EQ(defaults, declared);
 }
 
-// A value just outside each declared range is refused with one line naming the key: the parser
-// reads every key with the range that the reference states.
-TEST(ConfigKeys, AValueOutsideEachDeclaredRangeIsRefusedNamingTheKey) {
+// Values just outside a key's declared type and range.
+std::vector<std::string> bad_values(const ConfigKey& k) {
+  std::vector<std::string> bad;
+  auto num = [](double x) {
+    std::ostringstream o;
+    o.precision(17);
+    o << x;
+    return o.str();
+  };
+  const bool lo = std::isfinite(k.lo) && k.lo > -1e15, hi = std::isfinite(k.hi) && k.hi < 1e15;
+  using Kd = ConfigKey::Kind;
+  if (k.kind == Kd::Number || k.kind == Kd::Integer) {
+    const double step = k.kind == Kd::Integer ? 1.0 : 1e-3;
+    if (lo) bad.push_back(num(k.lo_open ? k.lo : k.lo - step));
+    if (hi) bad.push_back(num(k.hi_open ? k.hi : k.hi + step));
+    if (k.kind == Kd::Integer) bad.push_back(num((lo ? k.lo : 0.0) + 0.5));
+  } else if (k.kind == Kd::Vector) {
+    std::string v = "[";
+    for (int i = 0; i < k.n; ++i) v += std::string(i ? "," : "") + (lo && i == 0 ? num(k.lo_open ? k.lo : k.lo - 1) : "0.5");
+    if (lo) bad.push_back(v + "]");
+    bad.push_back("[1]");  // wrong length (every vector has 2 or 3 elements)
+  } else if (k.kind == Kd::Choice || k.kind == Kd::Names) {
+    bad.push_back(k.kind == Kd::Names ? "[\"bogus\"]" : "bogus");
+  } else if (k.kind == Kd::String && k.non_empty) {
+    bad.push_back("\"\"");
+  } else if (k.kind == Kd::IntegerList) {
+    bad.push_back("[" + num(lo ? k.lo - 1 : -1) + "]");
+  } else if (k.kind == Kd::Strings) {
+    bad.push_back("[]");
+    bad.push_back("[1]");
+  }
+  return bad;
+}
+
+// Every value of bad_values for every key of a schema is refused by `parse` (key=value) with one
+// line naming the key; returns how many were checked.
+int expect_refused(const ConfigSchema& schema, const std::function<void(const std::string&)>& parse) {
   int checked = 0;
-  for (const auto& k : config_keys()) {
-    std::vector<std::string> bad;
-    auto num = [](double x) {
-      std::ostringstream o;
-      o.precision(17);
-      o << x;
-      return o.str();
-    };
-    const bool lo = std::isfinite(k.lo) && k.lo > -1e15, hi = std::isfinite(k.hi) && k.hi < 1e15;
-    using Kd = ConfigKey::Kind;
-    if (k.kind == Kd::Number || k.kind == Kd::Integer) {
-      const double step = k.kind == Kd::Integer ? 1.0 : 1e-3;
-      if (lo) bad.push_back(num(k.lo_open ? k.lo : k.lo - step));
-      if (hi) bad.push_back(num(k.hi_open ? k.hi : k.hi + step));
-      if (k.kind == Kd::Integer) bad.push_back(num((lo ? k.lo : 0.0) + 0.5));
-    } else if (k.kind == Kd::Vector) {
-      std::string v = "[";
-      for (int i = 0; i < k.n; ++i) v += std::string(i ? "," : "") + (lo && i == 0 ? num(k.lo_open ? k.lo : k.lo - 1) : "0.5");
-      if (lo) bad.push_back(v + "]");
-      bad.push_back("[1]");  // wrong length (every vector has 2 or 3 elements)
-    } else if (k.kind == Kd::Choice || k.kind == Kd::Names) {
-      bad.push_back(k.kind == Kd::Names ? "[\"bogus\"]" : "bogus");
-    } else if (k.kind == Kd::String && k.non_empty) {
-      bad.push_back("\"\"");
-    } else if (k.kind == Kd::IntegerList) {
-      bad.push_back("[-1]");
-    }
-    for (const auto& v : bad) {
+  for (const auto& k : schema) {
+    for (const auto& v : bad_values(k)) {
       EXPECT_THROW(
           {
             try {
-              load_experiment_config("", {k.key + "=" + v});
+              parse(k.key + "=" + v);
             } catch (const InputError& e) {
               const std::string what = e.what();
               EXPECT_NE(what.find(k.key), std::string::npos) << k.key << "=" << v << ": " << what;
@@ -105,7 +115,48 @@ TEST(ConfigKeys, AValueOutsideEachDeclaredRangeIsRefusedNamingTheKey) {
       ++checked;
     }
   }
-  EXPECT_GT(checked, 60);
+  return checked;
+}
+
+// A value just outside each declared range is refused with one line naming the key: the parser
+// reads every key with the range that the reference states.
+TEST(ConfigKeys, AValueOutsideEachDeclaredRangeIsRefusedNamingTheKey) {
+  EXPECT_GT(expect_refused(config_keys(), [](const std::string& o) { load_experiment_config("", {o}); }), 60);
+}
+
+// The same for train's and generate-data's configs, whose keys are declared beside their parsers.
+TEST(ConfigKeys, TrainAndGenerateDataReadEveryKeyWithItsDeclaredRange) {
+  EXPECT_GT(expect_refused(train_config_keys(),
+                           [](const std::string& o) {
+                             json doc = train_defaults();
+                             apply_override(doc, train_defaults(), o);
+                             train_options_from_json(doc, "t.json");
+                           }),
+            20);
+  EXPECT_GT(expect_refused(datagen_config_keys(),
+                           [](const std::string& o) {
+                             json doc = datagen_defaults();
+                             doc["examples"] = {{"random_walk", 5}, {"teleop", 5}};  // fast, should one be accepted
+                             apply_override(doc, datagen_defaults(), o);
+                             generate_data(doc, "d.json", nullptr);
+                           }),
+            30);
+  // Each schema's defaults document has exactly its declared keys, each declared once.
+  for (const ConfigSchema* schema : {&train_config_keys(), &datagen_config_keys()}) {
+    std::set<std::string> declared, defaults;
+    for (const auto& k : *schema) {
+      EXPECT_TRUE(declared.insert(k.key).second) << k.key << " declared twice";
+      EXPECT_FALSE(k.meaning.empty()) << k.key;
+    }
+    leaves(defaults_of(*schema), "", defaults);
+    EXPECT_EQ(defaults, declared);
+  }
+  // The negative control: inside the ranges, accepted.
+  json doc = train_defaults();
+  apply_override(doc, train_defaults(), "test_fraction=0.999");
+  EXPECT_NO_THROW(train_options_from_json(doc, "t.json"));
+  apply_override(doc, train_defaults(), "dropout.sites=[0, 1]");
+  EXPECT_EQ(train_options_from_json(doc, "t.json").dropout_sites, (std::vector<int>{0, 1}));
 }
 
 // The negative control: a declared range that the parser did not check would be caught. A key

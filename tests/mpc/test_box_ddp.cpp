@@ -259,6 +259,7 @@ TEST(BoxDdp, TheEvaluationMemoChangesNoBitOfASolveAndIsUsed) {
     draw_mask(shipped(), 0.2, rng, mask);
     const auto guess = constant_guess(s.N, rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5));
     SolveResult r[2];
+    std::vector<Mat23> K[2];
     long long hits = 0;
     for (int w = 0; w < 2; ++w) {
       BoxDdpSolver& sv = w == 0 ? with : without;
@@ -270,12 +271,14 @@ TEST(BoxDdp, TheEvaluationMemoChangesNoBitOfASolveAndIsUsed) {
         sv.problem().set_mask(nullptr);
         const SolveResult ref = sv.solve(guess, guess);
         const std::vector<Vec3> xs = sv.problem().states();
+        const std::vector<Mat23> ref_K = *sv.feedback_gains();
         sv.problem().set_mask(c % 3 == 0 ? nullptr : &mask);
         sv.problem().set_initial_state(x0 + Vec3(0.02, -0.01, 0.03));
-        feedback_rollout(sv.problem(), ref.u, xs, ref.K, start);
+        feedback_rollout(sv.problem(), ref.u, xs, ref_K, start);
       }
       const long long h0 = net.memo_hits();
       r[w] = sv.solve(start, guess);
+      K[w] = *sv.feedback_gains();
       if (w == 0) hits = net.memo_hits() - h0;
     }
     ASSERT_TRUE(status_usable(r[0].status));
@@ -283,8 +286,8 @@ TEST(BoxDdp, TheEvaluationMemoChangesNoBitOfASolveAndIsUsed) {
     EXPECT_EQ(std::memcmp(&r[0].cost, &r[1].cost, sizeof(double)), 0);
     EXPECT_EQ(r[0].iterations, r[1].iterations);
     EXPECT_EQ(r[0].evaluations, r[1].evaluations);
-    ASSERT_EQ(r[0].K.size(), r[1].K.size());
-    for (std::size_t k = 0; k < r[0].K.size(); ++k) EXPECT_EQ(r[0].K[k], r[1].K[k]);
+    ASSERT_EQ(K[0].size(), K[1].size());
+    for (std::size_t k = 0; k < K[0].size(); ++k) EXPECT_EQ(K[0][k], K[1][k]);
     long long expected = 0;  // a lower bound: N per accepted step, N per backward pass
     for (const DdpIteration& it : with.trace()) expected += s.N * (it.alpha > 0.0 ? 2 : 1);
     EXPECT_GE(hits, expected);
@@ -394,9 +397,11 @@ TEST(BoxDdp, FeedbackRolloutIsTheForwardPassAtAlphaZero) {
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const SolveResult r = solver.solve(guess, guess);
   ASSERT_EQ(r.status, SolveStatus::Ok);
-  ASSERT_EQ(static_cast<int>(r.K.size()), s.N);
+  ASSERT_NE(solver.feedback_gains(), nullptr);
+  const std::vector<Mat23> rK = *solver.feedback_gains();
+  ASSERT_EQ(static_cast<int>(rK.size()), s.N);
   double gains = 0.0;  // knots whose inputs sit at a bound have no gain; the others do
-  for (const auto& K : r.K) gains += K.norm();
+  for (const auto& K : rK) gains += K.norm();
   EXPECT_GT(gains, 0.0);
   const std::vector<Vec3> xs = p.states();  // the rollout of r.u
   std::vector<double> u, wide = r.u;
@@ -404,7 +409,7 @@ TEST(BoxDdp, FeedbackRolloutIsTheForwardPassAtAlphaZero) {
   feedback_rollout(p, wide, xs, {}, u);
   EXPECT_EQ(u[0], s.u_max[0]);
   for (int i = 1; i < 2 * s.N; ++i) EXPECT_EQ(u[i], r.u[i]);
-  feedback_rollout(p, r.u, xs, r.K, u);  // on the reference trajectory
+  feedback_rollout(p, r.u, xs, rK, u);  // on the reference trajectory
   for (int i = 0; i < 2 * s.N; ++i) EXPECT_NEAR(u[i], r.u[i], 1e-12) << i;
   // Off it, under a mask, from a start whose heading is the reference's wrapped by 2 pi.
   DropoutMask mask;
@@ -414,13 +419,13 @@ TEST(BoxDdp, FeedbackRolloutIsTheForwardPassAtAlphaZero) {
   p.set_mask(&mask);
   const Vec3 x0 = xs[0] + Vec3(0.4, -0.3, 0.5 - 2 * M_PI);
   p.set_initial_state(x0);
-  feedback_rollout(p, r.u, xs, r.K, u);
+  feedback_rollout(p, r.u, xs, rK, u);
   Vec3 x = x0;
   int clamped = 0;
   for (int k = 0; k < s.N; ++k) {
     Vec3 dx = x - xs[k];
     dx[2] = std::remainder(dx[2], 2 * M_PI);
-    const Vec2 raw = Vec2(r.u[2 * k], r.u[2 * k + 1]) + r.K[k] * dx;
+    const Vec2 raw = Vec2(r.u[2 * k], r.u[2 * k + 1]) + rK[k] * dx;
     const Vec2 uk = raw.cwiseMax(s.u_min).cwiseMin(s.u_max);
     clamped += raw != uk;
     EXPECT_NEAR(u[2 * k], uk[0], 1e-12) << k;
@@ -433,7 +438,26 @@ TEST(BoxDdp, FeedbackRolloutIsTheForwardPassAtAlphaZero) {
   p.set_initial_state(Vec3(0.1, -0.2, 0.3));
   const SolveResult again = solver.solve(r.u, r.u);
   ASSERT_EQ(again.iterations, 0);
-  for (const Mat23& K : again.K) EXPECT_EQ(K, Mat23::Zero());
+  for (const Mat23& K : *solver.feedback_gains()) EXPECT_EQ(K, Mat23::Zero());
+}
+
+// The capabilities that the config check and the feedback warm start ask are what each method's
+// solver gives: box_ddp's gains after a solve, none from SLSQP.
+TEST(MemberSolvers, FeedbackGainsAreWhatTheCapabilitiesSay) {
+  for (const SolverMethod m : {SolverMethod::Slsqp, SolverMethod::BoxDdp}) {
+    MpcSettings s = shipped_nlp();
+    s.method = m;
+    const auto solver = make_member_solver(s, shipped());
+    solver->problem().set_reference(Vec3(0, 1, 0));
+    solver->problem().set_initial_state(Vec3(0.1, -0.2, 0.3));
+    const auto guess = constant_guess(s.N, 0.3, 0.3);
+    ASSERT_TRUE(status_usable(solver->solve(guess, guess).status));
+    const std::vector<Mat23>* K = solver->feedback_gains();
+    EXPECT_EQ(K != nullptr, solver_capabilities(m).feedback_gains) << static_cast<int>(m);
+    if (K) {
+      EXPECT_EQ(static_cast<int>(K->size()), s.N);
+    }
+  }
 }
 
 class EnsembleWarmStart : public ::testing::TestWithParam<WarmStart> {};

@@ -8,10 +8,13 @@
 #include <vector>
 
 #include "dropout_mpc/data/dataset.hpp"
+#include "dropout_mpc/util/config_keys.hpp"
 
 namespace dmpc {
 
-/// The generator's config schema with every default (configs/datagen.json overrides it).
+/// The generator's config keys (`generate-data --config`; configs/datagen.json overrides the defaults).
+const ConfigSchema& datagen_config_keys();
+/// Their defaults document.
 const nlohmann::json& datagen_defaults();
 
 struct DatagenSummary {

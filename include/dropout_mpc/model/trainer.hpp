@@ -15,10 +15,13 @@
 
 #include "dropout_mpc/model/kinematics_map.hpp"
 #include "dropout_mpc/model/mlp.hpp"
+#include "dropout_mpc/util/config_keys.hpp"
 
 namespace dmpc {
 
-/// The trainer's config schema with its defaults (configs/train.json overrides it).
+/// The trainer's config keys (`train --config`; configs/train.json overrides the defaults).
+const ConfigSchema& train_config_keys();
+/// Their defaults document.
 const nlohmann::json& train_defaults();
 
 struct TrainOptions {

@@ -113,8 +113,9 @@ struct DdpIteration {
 /// Lagrangian (PHR, as crocoddyl's and ALTRO's constrained solvers do): multipliers mu = 0 and
 /// rho = al_rho, the inner box_ddp solve to convergence, then mu <- max(0, mu + rho g); rho grows by
 /// al_growth (up to al_rho_max) when the violation did not fall to a quarter; until max g <=
-/// obstacle_tol, or al_max_outer outer iterations, or an outer iteration at rho = al_rho_max that
-/// does not lower the violation by 10 % (infeasible here); the last two end with status MaxEval.
+/// obstacle_tol, or al_max_outer outer iterations (still infeasible: status MaxEval), or an outer
+/// iteration at rho = al_rho_max that does not lower the violation by 10 % (infeasible here:
+/// status Roundoff, stalled).
 std::string box_ddp_unsupported(const MpcSettings& s);
 
 class BoxDdpSolver final : public MemberSolver {
@@ -124,6 +125,7 @@ class BoxDdpSolver final : public MemberSolver {
   BoxDdpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
   ShootingProblem& problem() override { return problem_; }
   SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) override;
+  const std::vector<Mat23>* feedback_gains() const override { return &gains_.K; }
   /// The iterations of the last solve (storage reserved once: recording allocates nothing).
   const std::vector<DdpIteration>& trace() const { return trace_; }
 

@@ -14,11 +14,27 @@
 
 namespace dmpc {
 
-/// Outcome of one solve. `Ok`, `MaxEval`, `MaxTime` and `Roundoff` return the solver's iterate;
-/// `Failed` (NLopt failure or exception) and `NonFinite` return the fallback. For box_ddp, `Ok`
-/// is its convergence test, `MaxEval` its iteration cap and `Roundoff` a line search that failed
-/// up to the largest regularization.
-enum class SolveStatus { Ok, MaxEval, MaxTime, Roundoff, Failed, NonFinite };
+/// How a solve stopped. Each status means one thing for every solver (SLSQP, box_ddp, scenario
+/// MPC); feasibility is reported beside it, in the same terms for all (SolveResult::terminal_met,
+/// obstacle_violation). The first four return the solver's own iterate and take part in the vote
+/// (status_usable); the last two return the fallback.
+enum class SolveStatus {
+  /// Converged: the solver's stopping test was met (SLSQP: NLopt's xtol/ftol success, constraints
+  /// within its tolerance; box_ddp: the projected-gradient or relative-decrease test, and with
+  /// obstacles max g <= mpc.obstacle_tol).
+  Ok,
+  /// The budget ran out before the test was met: SLSQP's evaluations (maxeval), box_ddp's
+  /// iterations (max_iter) or its augmented Lagrangian's outer iterations (al.max_outer).
+  MaxEval,
+  /// The time budget ran out first (SLSQP's maxtime).
+  MaxTime,
+  /// Stalled: the solver can make no further progress from its iterate (NLopt's roundoff limit;
+  /// box_ddp's line search failing up to its largest regularization; its augmented Lagrangian's
+  /// violation no longer falling at the largest penalty, i.e. infeasible from here).
+  Roundoff,
+  Failed,     ///< the solver failed (NLopt failure or exception): the fallback is returned
+  NonFinite,  ///< a non-finite cost or gradient: the fallback (or best finite iterate) is returned
+};
 
 std::string status_name(SolveStatus s);
 /// A member with this status takes part in the vote (its iterate is SLSQP's own, and finite).
@@ -34,9 +50,6 @@ struct SolveResult {
   int outer_iterations = 0;         ///< box_ddp with obstacles: augmented-Lagrangian outer iterations
   int evaluations = 0;       ///< objective evaluations (box_ddp: rollouts, line search included)
   int iterations = 0;        ///< box_ddp: accepted or rejected iterations; SLSQP: 0 (NLopt does not say)
-  /// box_ddp: the feedback gains K_0..K_{N-1} of its last backward pass (du_k = K_k dx_k; zero
-  /// when no backward pass ran); SLSQP: empty.
-  std::vector<Mat23> K;
   std::string message;       ///< NLopt's message for failures
 };
 
@@ -50,7 +63,19 @@ class MemberSolver {
   /// when the solver's iterate is unusable and no finite iterate was seen. On return
   /// problem().states() is the rollout of the returned inputs.
   virtual SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) = 0;
+  /// The gains K_0..K_{N-1} (du_k = K_k dx_k) of a local feedback policy around the last solve's
+  /// solution, from a solver that computes one (box_ddp: its last backward pass, zero where none
+  /// ran); nullptr from one that does not (SLSQP). The feedback warm start asks this, and
+  /// solver_capabilities says it before any solver is built.
+  virtual const std::vector<Mat23>* feedback_gains() const { return nullptr; }
 };
+
+/// What a member solver of a method can give beyond its solution: the one place that the config
+/// check and the warm-start policy ask (what a method cannot *solve* is box_ddp_unsupported's).
+struct SolverCapabilities {
+  bool feedback_gains = false;  ///< MemberSolver::feedback_gains is not null after a solve
+};
+SolverCapabilities solver_capabilities(SolverMethod method);
 
 /// The solver that MpcSettings::method names. Throws std::invalid_argument for a combination the
 /// method cannot solve (box_ddp: move blocking, terminal constraints, state box).
