@@ -5,14 +5,6 @@
 
 namespace dmpc {
 
-namespace {
-bool all_finite(const double* v, std::size_t n) {
-  for (std::size_t i = 0; i < n; ++i)
-    if (!std::isfinite(v[i])) return false;
-  return true;
-}
-}  // namespace
-
 ScenarioSolver::ScenarioSolver(const MpcSettings& s, const Mlp& mlp, int M)
     : s_(s), d_(s, 2 * s.n_blocks()), g_(2 * s.n_blocks()) {
   for (int i = 0; i < std::max(1, M); ++i) problems_.push_back(std::make_unique<ShootingProblem>(s, mlp));
@@ -51,7 +43,7 @@ double ScenarioSolver::objective_cb(unsigned n, const double* x, double* grad, v
   auto* self = static_cast<ScenarioSolver*>(data);
   ++self->d_.evals;
   const double J = self->cost(x, grad);
-  if (!std::isfinite(J) || (grad && !all_finite(grad, n))) throw nlopt::forced_stop();
+  if (!std::isfinite(J) || (grad && !SlsqpDriver::all_finite(grad, n))) throw nlopt::forced_stop();
   self->d_.record(x, J);
   return J;
 }
@@ -59,7 +51,8 @@ double ScenarioSolver::objective_cb(unsigned n, const double* x, double* grad, v
 void ScenarioSolver::constraint_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<ScenarioSolver*>(data);
   self->constraints(x, result, grad);
-  if (!all_finite(result, m) || (grad && !all_finite(grad, static_cast<std::size_t>(m) * n))) throw nlopt::forced_stop();
+  if (!SlsqpDriver::all_finite(result, m) || (grad && !SlsqpDriver::all_finite(grad, static_cast<std::size_t>(m) * n)))
+    throw nlopt::forced_stop();
 }
 
 SolveResult ScenarioSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {

@@ -23,13 +23,11 @@ bool status_usable(SolveStatus s) {
   return s == SolveStatus::Ok || s == SolveStatus::MaxEval || s == SolveStatus::MaxTime || s == SolveStatus::Roundoff;
 }
 
-namespace {
-bool all_finite(const double* v, std::size_t n) {
+bool SlsqpDriver::all_finite(const double* v, std::size_t n) {
   for (std::size_t i = 0; i < n; ++i)
     if (!std::isfinite(v[i])) return false;
   return true;
 }
-}  // namespace
 
 SlsqpSolver::SlsqpSolver(const MpcSettings& s, const Mlp& mlp) : SlsqpSolver(s, std::make_unique<NetworkDynamics>(mlp)) {}
 
@@ -116,7 +114,7 @@ double SlsqpSolver::objective_cb(unsigned n, const double* x, double* grad, void
   ++self->d_.evals;
   double J = self->problem_.cost(x, grad);
   // A non-finite value or gradient can make SLSQP hang or return NaN: stop the solve instead.
-  if (!std::isfinite(J) || (grad && !all_finite(grad, n))) throw nlopt::forced_stop();
+  if (!std::isfinite(J) || (grad && !SlsqpDriver::all_finite(grad, n))) throw nlopt::forced_stop();
   self->d_.record(x, J);
   if (self->scale_ != 1.0) {
     J *= self->scale_;
@@ -128,7 +126,7 @@ double SlsqpSolver::objective_cb(unsigned n, const double* x, double* grad, void
 
 void SlsqpSolver::stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad) {
   // A non-finite constraint can make SLSQP hang or return NaN: stop the solve instead.
-  if (!all_finite(result, m) || (grad && !all_finite(grad, m * n))) throw nlopt::forced_stop();
+  if (!SlsqpDriver::all_finite(result, m) || (grad && !SlsqpDriver::all_finite(grad, m * n))) throw nlopt::forced_stop();
 }
 
 void SlsqpSolver::terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {

@@ -98,6 +98,8 @@ struct SlsqpDriver {
   /// Runs from x (clamped into the box) to its status; when the iterate is unusable (an NLopt
   /// failure, a non-finite value), x becomes the best finite iterate, else `fallback`, clamped.
   SolveStatus run(std::vector<double>& x, const std::vector<double>& fallback, std::string& message);
+  /// Whether v[0..n) are all finite (the callbacks stop NLopt on a non-finite value or gradient).
+  static bool all_finite(const double* v, std::size_t n);
 };
 
 /// SLSQP: an nlopt::opt and its problem workspace. Move blocking averages the warm start per block.
