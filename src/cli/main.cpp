@@ -254,7 +254,7 @@ void setup_calibrate(CLI::App& app) {
 void setup_config(CLI::App& app) {
   auto markdown = std::make_shared<bool>(false);
   auto listed = std::make_shared<bool>(false);
-  auto* sub = app.add_subcommand("config", "List every config key (experiment, train, generate-data): type, range, default and meaning");
+  auto* sub = app.add_subcommand("config", "List every config key (experiment, train, generate-data, sweep file): type, range, default, meaning");
   sub->add_flag("--list", *listed, "print the keys (the reference in docs/config.md)")->required();
   sub->add_flag("--markdown", *markdown, "as the Markdown table of docs/config.md");
   sub->callback([markdown, listed] {

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "dropout_mpc/data/datagen.hpp"
+#include "dropout_mpc/experiment/sweep.hpp"
 #include "dropout_mpc/model/trainer.hpp"
 
 namespace dmpc {
@@ -156,7 +157,8 @@ const ConfigKey& config_key(const std::string& key) { return find_key(config_key
 std::string config_keys_text() {
   std::ostringstream o;
   o << schema_text(config_keys()) << "\n# train --config (configs/train.json)\n" << schema_text(train_config_keys())
-    << "\n# generate-data --config (configs/datagen.json)\n" << schema_text(datagen_config_keys());
+    << "\n# generate-data --config (configs/datagen.json)\n" << schema_text(datagen_config_keys())
+    << "\n# sweep --config (configs/sweep_M_lambda.json)\n" << schema_text(sweep_file_keys());
   return o.str();
 }
 
@@ -167,15 +169,18 @@ std::string config_keys_markdown() {
        "for the experiment config, `src/model/trainer.cpp` for `train`'s, `src/data/datagen.cpp` for "
        "`generate-data`'s), where each key is declared once; a test checks that this file is that output. A config "
        "file (JSON) gives only what differs from the defaults, nested by the dotted name's parts. Unknown keys, "
-       "wrong types and out-of-range values are refused with one line naming the file and the key, and exit 2. "
-       "A sweep's own file (`sweep --config`) is described in [subcommands.md](subcommands.md).\n\n"
+       "wrong types and out-of-range values are refused with one line naming the file and the key, and exit 2.\n\n"
        "## Experiment config (`run`, `sweep`, `audit`, `calibrate`)\n\n"
        "`--set key=value` overrides one key (the value is JSON, or a bare string). A moved key "
        "(`mpc.blocking`, the flat SLSQP options) is refused naming the key that replaced it. Each run directory's "
        "`config.json` is the resolved config: every default filled in, exactly what ran.\n\n"
     << schema_markdown_table(config_keys())
     << "\n## `train --config`\n\n" << schema_markdown_table(train_config_keys())
-    << "\n## `generate-data --config`\n\n" << schema_markdown_table(datagen_config_keys());
+    << "\n## `generate-data --config`\n\n" << schema_markdown_table(datagen_config_keys())
+    << "\n## `sweep --config`: the sweep file\n\n"
+       "A key left out takes the default shown. On the command line `--seeds`, `--out` and `--jobs` replace the "
+       "file's, `--grid` adds axes and `--set` adds overrides.\n\n"
+    << schema_markdown_table(sweep_file_keys());
   return o.str();
 }
 

@@ -2,6 +2,7 @@
 // directory and command, and sweep.json.
 #include "dropout_mpc/experiment/sweep.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <set>
 #include <sstream>
@@ -72,12 +73,29 @@ std::pair<std::string, std::vector<json>> parse_grid_arg(const std::string& arg)
 /// A --set value: JSON, a string as its bare text.
 std::string value_text(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
 
+const ConfigSchema& sweep_file_keys() {
+  using namespace keys;
+  static const ConfigSchema k = {
+      custom("scenarios", "(required)", "non-empty list of config paths or {config: path, set: {dotted.key: value}}",
+             "the base configs, one scenario each; an object gives one its own overrides (a goal set's goals)"),
+      custom("grid", "{}", "object {dotted.key: non-empty list of values}",
+             "the axes: every combination of the values is one job per scenario and seed"),
+      custom("seeds", "[0]", "list of integers >= 0, or a range string like \"0-19\" or \"0,3,7\"",
+             "each job runs with plant.seed = ensemble.seed = the seed"),
+      custom("set", "[]", "list of \"dotted.key=value\" strings", "overrides for every job (as run --set)"),
+      text("out", "\"results/sweep\"", true, "the sweep directory (--out replaces it)"),
+      integer("jobs", "0", 0, 100000, "local worker processes (0: all cores; --jobs replaces it)"),
+  };
+  return k;
+}
+
 SweepSpec load_sweep_spec(const std::string& path) {
   const json j = read_json_file(path);
   if (!j.is_object()) throw InputError(path + ": expected a JSON object");
-  static const std::set<std::string> known = {"scenarios", "grid", "seeds", "set", "out", "jobs"};
+  const ConfigSchema& known = sweep_file_keys();
   for (auto it = j.begin(); it != j.end(); ++it)
-    if (!known.count(it.key())) throw InputError(path + ": " + it.key() + ": unknown key");
+    if (std::none_of(known.begin(), known.end(), [&](const ConfigKey& k) { return k.key == it.key(); }))
+      throw InputError(path + ": " + it.key() + ": unknown key");
   SweepSpec s;
   s.scenarios.clear();
   if (!j.contains("scenarios") || !j["scenarios"].is_array() || j["scenarios"].empty())
@@ -139,8 +157,8 @@ SweepSpec load_sweep_spec(const std::string& path) {
     s.out = j["out"].get<std::string>();
   }
   if (j.contains("jobs")) {
-    if (!j["jobs"].is_number_integer() || j["jobs"].get<int>() < 0)
-      throw InputError(path + ": jobs: expected an integer >= 0 (0 = all cores)");
+    if (!j["jobs"].is_number_integer() || j["jobs"].get<long long>() < 0 || j["jobs"].get<long long>() > 100000)
+      throw InputError(path + ": jobs: expected an integer 0 to 100000 (0 = all cores)");
     s.jobs = j["jobs"].get<int>();
   }
   return s;

@@ -109,6 +109,15 @@ ConfigKey strings(std::string key, std::string def, std::string meaning) {
   k.meaning = std::move(meaning);
   return k;
 }
+ConfigKey custom(std::string key, std::string def, std::string type, std::string meaning) {
+  ConfigKey k;
+  k.key = std::move(key);
+  k.kind = K::Custom;
+  k.def = std::move(def);
+  k.type = std::move(type);
+  k.meaning = std::move(meaning);
+  return k;
+}
 }  // namespace keys
 
 const ConfigKey& find_key(const ConfigSchema& schema, const std::string& key) {
@@ -142,6 +151,7 @@ std::string type_text(const ConfigKey& k) {
     case K::IntegerList: t = "list of integers" + (b.empty() ? "" : " " + b); break;
     case K::Names: t = "non-empty list of distinct names from " + joined(k.choices); break;
     case K::Strings: t = "non-empty list of strings"; break;
+    case K::Custom: t = k.type; break;
     case K::Obstacles: t = "list of {center: 2 finite numbers, radius: number > 0}"; break;
   }
   return k.nullable ? t + ", or null" : t;

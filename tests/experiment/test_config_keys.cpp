@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -9,6 +10,7 @@
 #include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/data/datagen.hpp"
 #include "dropout_mpc/experiment/config_keys.hpp"
+#include "dropout_mpc/experiment/sweep.hpp"
 #include "dropout_mpc/model/trainer.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "support/test_util.hpp"
@@ -157,6 +159,35 @@ TEST(ConfigKeys, TrainAndGenerateDataReadEveryKeyWithItsDeclaredRange) {
   EXPECT_NO_THROW(train_options_from_json(doc, "t.json"));
   apply_override(doc, train_defaults(), "dropout.sites=[0, 1]");
   EXPECT_EQ(train_options_from_json(doc, "t.json").dropout_sites, (std::vector<int>{0, 1}));
+}
+
+// The sweep file's declared keys are the ones load_sweep_spec accepts: a file with every one of them
+// parses, and one more key is refused naming it.
+TEST(ConfigKeys, TheSweepFileAcceptsExactlyItsDeclaredKeys) {
+  const std::string dir = test::temp_dir("sweep_keys");
+  std::filesystem::create_directories(dir);
+  json f = {{"scenarios", {"configs/parking.json", {{"config", "configs/point_goal.json"}, {"set", {{"ensemble.M", 5}}}}}},
+            {"grid", {{"ensemble.lambda", {0.5, 0.7}}}},
+            {"seeds", "0-2"},
+            {"set", {"scenario.max_time=1"}},
+            {"out", dir + "/out"},
+            {"jobs", 2}};
+  std::set<std::string> given, declared;
+  for (const auto& [k, v] : f.items()) given.insert(k);
+  for (const auto& k : sweep_file_keys()) declared.insert(k.key);
+  EXPECT_EQ(given, declared);
+  test::write_text(dir + "/s.json", f.dump());
+  const SweepSpec s = load_sweep_spec(dir + "/s.json");
+  EXPECT_EQ(s.seeds, (std::vector<long long>{0, 1, 2}));
+  EXPECT_EQ(s.jobs, 2);
+  f["repeats"] = 3;
+  test::write_text(dir + "/bad.json", f.dump());
+  try {
+    load_sweep_spec(dir + "/bad.json");
+    ADD_FAILURE() << "an undeclared key was accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), dir + "/bad.json: repeats: unknown key");
+  }
 }
 
 // The negative control: a declared range that the parser did not check would be caught. A key

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "dropout_mpc/util/config_keys.hpp"
+
 namespace dmpc {
 
 struct SweepSpec {
@@ -29,6 +31,8 @@ struct SweepSpec {
 /// {"config": path, "set": {"dotted.key": value, ...}} (e.g. one goal of a goal set; give it its
 /// own scenario.name). Errors name the file and key.
 SweepSpec load_sweep_spec(const std::string& path);
+/// The sweep file's keys (load_sweep_spec refuses any other), for `config --list` and docs/config.md.
+const ConfigSchema& sweep_file_keys();
 
 /// The sweep's command-line arguments, as given.
 struct SweepArgs {

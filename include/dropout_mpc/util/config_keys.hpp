@@ -17,7 +17,7 @@
 namespace dmpc {
 
 struct ConfigKey {
-  enum class Kind { Number, Integer, Choice, String, Vector, BoundVector, IntegerList, Names, Strings, Obstacles };
+  enum class Kind { Number, Integer, Choice, String, Vector, BoundVector, IntegerList, Names, Strings, Obstacles, Custom };
   std::string key;   ///< dotted name, as in --set
   Kind kind = Kind::Number;
   std::string def;   ///< the default, as JSON text
@@ -27,6 +27,8 @@ struct ConfigKey {
   std::vector<std::string> choices;  ///< Choice, Names
   bool nullable = false;             ///< null is allowed (its meaning is in `meaning`)
   bool non_empty = false;            ///< String: "" is refused
+  /// Custom: the type in words (a structure the other kinds do not describe; its parser checks it).
+  std::string type;
   std::string meaning;
 };
 
@@ -46,6 +48,7 @@ ConfigKey text(std::string key, std::string def, bool non_empty, std::string mea
 ConfigKey vec(std::string key, std::string def, int n, std::string meaning, double lo = -INFINITY, bool lo_open = false);
 ConfigKey integer_list(std::string key, std::string def, double lo, std::string meaning, bool nullable = false);
 ConfigKey strings(std::string key, std::string def, std::string meaning);
+ConfigKey custom(std::string key, std::string def, std::string type, std::string meaning);
 }  // namespace keys
 
 /// The key named `key`; throws std::logic_error for a name that is not declared (a bug).
