@@ -17,13 +17,12 @@ ControllerKind controller_kind(const std::string& name) {
 }
 
 EnsembleController::EnsembleController(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens,
-                                       const Vec3& x_ref)
+                                       const Vec3& x_ref, const ModelFactory& prediction_model)
     : mlp_(mlp), mpc_(mpc), ens_(ens), x_ref_(x_ref), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1), start_(ens.M + 1),
       solution_(ens.M + 1) {
   for (int w = 0; w < pool_.size(); ++w) {
-    if (ens_.controller == ControllerKind::Oracle)
-      solvers_.push_back(make_member_solver(mpc_, std::make_unique<UnicycleDynamics>(ens_.oracle_slip[0],
-                                                                                      ens_.oracle_slip[1])));
+    if (prediction_model)
+      solvers_.push_back(make_member_solver(mpc_, prediction_model()));
     else
       solvers_.push_back(make_member_solver(mpc_, mlp_));
     solvers_.back()->problem().set_reference(x_ref_);
@@ -83,7 +82,8 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
   else
     start = warm_[i];
   // Fallback: the plain shifted solution (for feedback, the open-loop reference).
-  SolveResult r = solver.solve(start, feedback ? ref_u_ : warm_[i]);
+  const std::vector<double>& fallback = feedback ? ref_u_ : warm_[i];
+  SolveResult r = solver.solve(start, fallback);
   MemberOutcome o;
   if (!margins_.empty() && r.obstacle_violation > mpc_.obstacle_tol) {
     // Cautious: back off the margins until this solve's problem is feasible (or they are gone).
@@ -92,7 +92,7 @@ MemberOutcome EnsembleController::solve_one(int i, int worker, const Vec3& x, bo
     for (const double scale : kMarginBackoff) {
       for (std::size_t k = 0; k < scaled.size(); ++k) scaled[k] = scale * margins_[k];
       prob.set_margins(scaled);
-      r = solver.solve(start, feedback ? ref_u_ : warm_[i]);
+      r = solver.solve(start, fallback);
       evaluations += r.evaluations;
       o.margin_scale = scale;
       if (r.obstacle_violation <= mpc_.obstacle_tol) break;

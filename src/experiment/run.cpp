@@ -42,8 +42,10 @@ std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg,
   mpc.P = tc.P;
   EnsembleSettings ens = cfg.ensemble;
   ens.controller = controller_kind(name);
-  if (ens.controller == ControllerKind::Oracle) ens.oracle_slip = Vec2(cfg.plant.slip_v, cfg.plant.slip_omega);
-  return std::make_unique<EnsembleController>(mlp, mpc, ens, cfg.goal);
+  EnsembleController::ModelFactory model;  // the network's, but for the oracle
+  if (ens.controller == ControllerKind::Oracle)
+    model = [&cfg] { return std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega); };
+  return std::make_unique<EnsembleController>(mlp, mpc, ens, cfg.goal, model);
 }
 
 UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& mlp) {

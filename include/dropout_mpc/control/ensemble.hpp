@@ -6,6 +6,7 @@
 /// Dropout MPC; neural MPC (u = u_nn), which still reports the members' spread of the next state
 /// under its own input, so both controllers' uncertainty can be compared; or oracle MPC, plain
 /// MPC on the plant's own model.
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -31,7 +32,9 @@ enum class WarmStart {
 enum class ControllerKind {
   Neural,   ///< neural_mpc: the full network's MPC alone, u = u_nn
   Dropout,  ///< dropout_mpc: the full network's and the M members' MPCs, the vote and the blend
-  Oracle,   ///< oracle_mpc: the MPC of the plant's noise-free kinematics (EnsembleSettings::oracle_slip)
+  /// oracle_mpc: neural MPC's single solve on another prediction model, the plant's noise-free
+  /// kinematics (the constructor's `prediction_model`)
+  Oracle,
   /// cautious_dropout_mpc: Dropout MPC whose obstacle margins along the horizon are k sigma_k
   /// (EnsembleSettings::cautious_k), sigma_k the members' position spread (position_spread) at knot
   /// k of their rollouts under the full network's previous solution shifted (the step's warm
@@ -63,10 +66,6 @@ struct EnsembleSettings {
   Vec2 initial_guess = Vec2(0.3, 0.3);
   WarmStart warm_start = WarmStart::Own;
   double period = 0.1;         ///< control period: horizon of the uncertainty prediction
-  /// Oracle: the MPC's prediction model is the plant's noise-free kinematics with this slip
-  /// (s_v, s_omega) instead of the network (no members are solved; the uncertainty is still the
-  /// network members' spread under the applied input).
-  Vec2 oracle_slip = Vec2::Ones();
   double cautious_k = 2.0;  ///< cautious_dropout_mpc: margin_k = cautious_k sigma_k
 };
 
@@ -96,8 +95,13 @@ struct StepOutcome {
 
 class EnsembleController {
  public:
-  /// `mpc.P` must already hold the terminal weight.
-  EnsembleController(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens, const Vec3& x_ref);
+  /// Makes one prediction model per solver (the oracle's UnicycleDynamics); null: the network.
+  using ModelFactory = std::function<std::unique_ptr<Dynamics>()>;
+  /// `mpc.P` must already hold the terminal weight. `prediction_model` is what the MPC solves on
+  /// (null: the network `mlp`); the uncertainty is always the network members' spread under the
+  /// applied input. Only neural MPC and the oracle take another model.
+  EnsembleController(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens, const Vec3& x_ref,
+                     const ModelFactory& prediction_model = nullptr);
   /// One control step at `step` from state x. keep_horizons copies the predicted trajectories.
   StepOutcome step(long long step, const Vec3& x, bool keep_horizons);
   int threads() const { return pool_.size(); }
