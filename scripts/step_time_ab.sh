@@ -15,6 +15,12 @@ cd "$(dirname "$0")/.."
 old=$1 new=$2 rounds=${3:-1}
 for exe in "$old" "$new"; do [ -x "$exe" ] || { echo "step_time_ab.sh: $exe: not an executable" >&2; exit 2; }; done
 out=${OUT:-/tmp/step_time_ab}
+# REPORT=FILE: the tables also go to FILE, headed by the command, date and commit (scripts/stamp.sh).
+report=${REPORT:-}
+source scripts/stamp.sh
+start=$(date +%s)
+tables=$(mktemp)
+trap 'rm -f "$tables"' EXIT
 bd="--set mpc.solver.method=box_ddp"
 for round in $(seq 1 "$rounds"); do
   rm -rf "$out" && mkdir -p "$out"
@@ -36,8 +42,8 @@ for round in $(seq 1 "$rounds"); do
       done
     done
   done
-  echo "round $round of $rounds:"
-  /usr/bin/python3 - "$out" <<'PY'
+  { echo; echo "round $round of $rounds:"; echo; } | tee -a "$tables"
+  /usr/bin/python3 - "$out" <<'PY' | tee -a "$tables"
 import collections, glob, json, statistics, sys
 med, p95 = collections.defaultdict(list), collections.defaultdict(list)
 for f in glob.glob(f"{sys.argv[1]}/*/dropout_mpc/metrics.json"):
@@ -45,11 +51,29 @@ for f in glob.glob(f"{sys.argv[1]}/*/dropout_mpc/metrics.json"):
     t = json.load(open(f))["step_time_ms"]
     med[(sc, setting, which)].append(t["median"])
     p95[(sc, setting, which)].append(t["p95"])
-print("| scenario | setting | build | runs | step median [ms] (range) | step p95 [ms] (range) |")
-print("|---|---|---|---|---|---|")
+print("| scenario | setting | build | runs | step median [ms] (range) | step p95 [ms] (range) | median / budgeted SLSQP's |")
+print("|---|---|---|---|---|---|---|")
 for k in sorted(med):
     m, p = med[k], p95[k]
+    ref = med.get((k[0], "slsqp_budget15", "new"))
+    ratio = f"{statistics.median(m) / statistics.median(ref):.2f}x" if ref else ""
     print(f"| {k[0]} | {k[1]} | {k[2]} | {len(m)} | {statistics.median(m):.2f} ({min(m):.2f}-{max(m):.2f}) "
-          f"| {statistics.median(p):.2f} ({min(p):.2f}-{max(p):.2f}) |")
+          f"| {statistics.median(p):.2f} ({min(p):.2f}-{max(p):.2f}) | {ratio} |")
 PY
 done
+if [ -n "$report" ]; then
+  mkdir -p "$(dirname "$report")"
+  {
+    echo "# Step times: the converged default against the budgeted SLSQP step (issue 23)"
+    echo
+    stamp "REPORT=$report scripts/step_time_ab.sh $old $new $rounds" "$start"
+    echo
+    echo "Every seed 0-9 and scenario run with each setting one after the other (interleaved, so that all"
+    echo "settings see the same machine speed); N = 20, M = 10, 2 solver threads, one run at a time. Per"
+    echo "setting the median over the runs of each run's Dropout MPC step median (and p95), and its ratio to"
+    echo "the budgeted SLSQP step of the same round. Issue 23's target: the converged default at most 1.0x on"
+    echo "both scenarios."
+    cat "$tables"
+  } > "$report"
+  echo "step_time_ab.sh: wrote $report"
+fi
