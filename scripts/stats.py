@@ -13,12 +13,20 @@ def wilson(k, n, z=1.959964):
     return (max(0.0, c - h), min(1.0, c + h))
 
 
-def bootstrap_mean(values, rng, resamples=2000):
-    """Mean of values and its 95 % percentile-bootstrap interval (nan when empty)."""
+def bootstrap_mean(values, rng=None, resamples=2000):
+    """Mean of values and its 95 % percentile-bootstrap interval (nan when empty).
+
+    rng None: the resamples are drawn from a generator seeded by the values themselves (SHA-256 of
+    their bytes), so the same values always give the same interval, whatever the report computed
+    before them; a shared generator makes every later interval move when one earlier count does.
+    """
+    import hashlib
     import numpy as np
     v = np.asarray(values, float)
     if v.size == 0:
         return (float("nan"), float("nan"), float("nan"))
+    if rng is None:
+        rng = np.random.default_rng(int.from_bytes(hashlib.sha256(v.tobytes()).digest()[:8], "little"))
     idx = rng.integers(0, v.size, size=(resamples, v.size))
     m = v[idx].mean(axis=1)
     return (float(v.mean()), float(np.percentile(m, 2.5)), float(np.percentile(m, 97.5)))
