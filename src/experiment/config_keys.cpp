@@ -135,13 +135,7 @@ ConfigSchema build() {
                      "what std_* reports; null: the best the weights file supports. The closed loop does not depend on it",
                      true));
   v.push_back(text("output.dir", "\"results/run\"", true, "the run directory"));
-  ConfigKey h;
-  h.key = "output.horizons";
-  h.kind = K::IntegerList;
-  h.def = "[]";
-  h.lo = 0;
-  h.meaning = "steps whose predicted horizons go to horizons.csv";
-  v.push_back(h);
+  v.push_back(integer_list("output.horizons", "[]", 0, "steps whose predicted horizons go to horizons.csv"));
   return v;
 }
 

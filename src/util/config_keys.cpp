@@ -40,17 +40,24 @@ std::string joined(const std::vector<std::string>& v) {
 
 namespace keys {
 
-ConfigKey number(std::string key, std::string def, double lo, bool lo_open, std::string meaning, double hi,
-                 bool hi_open) {
+namespace {
+ConfigKey declared(std::string key, K kind, std::string def, std::string meaning) {
   ConfigKey k;
   k.key = std::move(key);
-  k.kind = K::Number;
+  k.kind = kind;
   k.def = std::move(def);
+  k.meaning = std::move(meaning);
+  return k;
+}
+}  // namespace
+
+ConfigKey number(std::string key, std::string def, double lo, bool lo_open, std::string meaning, double hi,
+                 bool hi_open) {
+  ConfigKey k = declared(std::move(key), K::Number, std::move(def), std::move(meaning));
   k.lo = lo;
   k.lo_open = lo_open;
   k.hi = hi;
   k.hi_open = hi_open;
-  k.meaning = std::move(meaning);
   return k;
 }
 ConfigKey positive(std::string key, std::string def, std::string meaning) {
@@ -66,22 +73,14 @@ ConfigKey integer(std::string key, std::string def, double lo, double hi, std::s
 }
 ConfigKey choice(std::string key, std::string def, std::vector<std::string> choices, std::string meaning,
                  bool nullable) {
-  ConfigKey k;
-  k.key = std::move(key);
-  k.kind = K::Choice;
-  k.def = std::move(def);
+  ConfigKey k = declared(std::move(key), K::Choice, std::move(def), std::move(meaning));
   k.choices = std::move(choices);
   k.nullable = nullable;
-  k.meaning = std::move(meaning);
   return k;
 }
 ConfigKey text(std::string key, std::string def, bool non_empty, std::string meaning) {
-  ConfigKey k;
-  k.key = std::move(key);
-  k.kind = K::String;
-  k.def = std::move(def);
+  ConfigKey k = declared(std::move(key), K::String, std::move(def), std::move(meaning));
   k.non_empty = non_empty;
-  k.meaning = std::move(meaning);
   return k;
 }
 ConfigKey vec(std::string key, std::string def, int n, std::string meaning, double lo, bool lo_open) {
@@ -90,32 +89,18 @@ ConfigKey vec(std::string key, std::string def, int n, std::string meaning, doub
   k.n = n;
   return k;
 }
-
 ConfigKey integer_list(std::string key, std::string def, double lo, std::string meaning, bool nullable) {
-  ConfigKey k;
-  k.key = std::move(key);
-  k.kind = K::IntegerList;
-  k.def = std::move(def);
+  ConfigKey k = declared(std::move(key), K::IntegerList, std::move(def), std::move(meaning));
   k.lo = lo;
   k.nullable = nullable;
-  k.meaning = std::move(meaning);
   return k;
 }
 ConfigKey strings(std::string key, std::string def, std::string meaning) {
-  ConfigKey k;
-  k.key = std::move(key);
-  k.kind = K::Strings;
-  k.def = std::move(def);
-  k.meaning = std::move(meaning);
-  return k;
+  return declared(std::move(key), K::Strings, std::move(def), std::move(meaning));
 }
 ConfigKey custom(std::string key, std::string def, std::string type, std::string meaning) {
-  ConfigKey k;
-  k.key = std::move(key);
-  k.kind = K::Custom;
-  k.def = std::move(def);
+  ConfigKey k = declared(std::move(key), K::Custom, std::move(def), std::move(meaning));
   k.type = std::move(type);
-  k.meaning = std::move(meaning);
   return k;
 }
 }  // namespace keys
