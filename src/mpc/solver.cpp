@@ -55,7 +55,10 @@ void SlsqpDriver::record(const double* x, double J) {
 
 SolveStatus SlsqpDriver::run(std::vector<double>& x, const std::vector<double>& fallback, std::string& message) {
   const std::size_t n = x.size();
-  for (std::size_t i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(x[i]) ? x[i] : 0.0, lb[i], ub[i]);
+  auto into_box = [&] {  // non-finite entries become 0 first
+    for (std::size_t i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(x[i]) ? x[i] : 0.0, lb[i], ub[i]);
+  };
+  into_box();
   best_cost = INFINITY;
   evals = 0;
   double f = NAN;
@@ -86,7 +89,7 @@ SolveStatus SlsqpDriver::run(std::vector<double>& x, const std::vector<double>& 
   if (!iterate_ok) {
     // Fallback: the best finite iterate SLSQP evaluated, else the caller's (shifted) solution.
     x = std::isfinite(best_cost) ? best : fallback;
-    for (std::size_t i = 0; i < n; ++i) x[i] = std::clamp(std::isfinite(x[i]) ? x[i] : 0.0, lb[i], ub[i]);
+    into_box();
   }
   return status;
 }
