@@ -151,16 +151,11 @@ SweepSpec load_sweep_spec(const std::string& path) {
       s.sets.push_back(v.get<std::string>());
     }
   }
-  if (j.contains("out")) {
-    if (!j["out"].is_string() || j["out"].get<std::string>().empty())
-      throw InputError(path + ": out: expected a directory path");
-    s.out = j["out"].get<std::string>();
-  }
-  if (j.contains("jobs")) {
-    if (!j["jobs"].is_number_integer() || j["jobs"].get<long long>() < 0 || j["jobs"].get<long long>() > 100000)
-      throw InputError(path + ": jobs: expected an integer 0 to 100000 (0 = all cores)");
-    s.jobs = j["jobs"].get<int>();
-  }
+  // The keys whose declaration gives their type and range, read through it.
+  const ConfigReader r(j, path);
+  const KeyedReader k(r, known);
+  if (j.contains("out")) s.out = k.string("out");
+  if (j.contains("jobs")) s.jobs = static_cast<int>(k.integer("jobs"));
   return s;
 }
 

@@ -61,7 +61,8 @@ TrainOptions train_options_from_json(const json& config, const std::string& orig
   o.dropout_p = k.number("dropout.p");
   for (long long s : k.integer_list("dropout.sites")) {  // null: every layer (empty)
     if (s > static_cast<long long>(o.hidden.size()))
-      r.fail("dropout.sites", "layer index " + std::to_string(s) + " out of range [0, " + std::to_string(o.hidden.size()) + "]");
+      r.fail("dropout.sites",
+             "layer index " + std::to_string(s) + " out of range [0, " + std::to_string(o.hidden.size()) + "]");
     o.dropout_sites.push_back(static_cast<int>(s));
   }
   o.learning_rate = k.number("learning_rate");
