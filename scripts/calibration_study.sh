@@ -11,7 +11,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/stamp.sh
-start=$(date +%s)
 scripts/setup.sh >/dev/null
 scripts/build.sh >/dev/null
 exe=./build/dropout_mpc
@@ -31,7 +30,7 @@ $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-
 #    the calibration steps, the case the conformal guarantee covers (issue 22).
 $exe sweep --config configs/calibration_runs.json --seeds 105-109 --out "$out/exchangeable" >/dev/null
 {
-  stamp scripts/calibration_study.sh "$start"
+  stamp scripts/calibration_study.sh
   echo
   cat "$out/evaluation.md"
   echo

@@ -15,7 +15,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/stamp.sh
-start=$(date +%s)
 robot=${1:-warthog}
 case "$robot" in
   warthog) log=data/robot_logs/warthog_grass.csv; train_cfg=configs/train_warthog.json; sess=(--session-gap 150) ;;
@@ -46,7 +45,7 @@ for sc in ("parking", "point_goal"):
     json.dump(c, open(f"{out}/{sc}.json", "w"), indent=2)
 PY
 $exe sweep --base "$out/parking.json" --base "$out/point_goal.json" --seeds 0-9 --jobs 2 --out "$out/runs" >/dev/null
-{ stamp "scripts/real_robot.sh $robot" "$start"; echo; $py scripts/real_robot_table.py "$out"; } | tee "$out/tables.md"
+{ stamp "scripts/real_robot.sh $robot"; echo; $py scripts/real_robot_table.py "$out"; } | tee "$out/tables.md"
 for sc in parking point_goal; do
   run=$(ls -d "$out"/runs/${robot}_$sc/*seed=0)
   $py scripts/plot_run.py "$run" >/dev/null

@@ -1,9 +1,10 @@
-# Sourced by the scripts whose reports are committed: `stamp COMMAND START` prints a report's first
-# line, the command that regenerates it, today's date, the commit it ran at (marked when the tree
-# had changes) and the seconds since START (date +%s).
+# Sourced, first thing, by the scripts whose reports are committed. It records when the script
+# started and the commit it runs at (marked when the tree already had changes then: the script's
+# own outputs, written later, do not count). `stamp COMMAND` prints a report's first line: the
+# command that regenerates it, today's date, that commit and the seconds since the start.
+stamp_start=$(date +%s)
+stamp_commit=$(git rev-parse --short HEAD)
+git diff --quiet HEAD -- src include scripts configs data 2>/dev/null || stamp_commit="$stamp_commit + uncommitted changes"
 stamp() {
-  local commit
-  commit=$(git rev-parse --short HEAD)
-  git diff --quiet HEAD -- src include scripts configs data 2>/dev/null || commit="$commit + uncommitted changes"
-  echo "Regenerate with \`$1\`: run $(date +%F) at commit $commit, $(( $(date +%s) - $2 )) s on this 2-core machine."
+  echo "Regenerate with \`$1\`: run $(date +%F) at commit $stamp_commit, $(( $(date +%s) - stamp_start )) s on this 2-core machine."
 }

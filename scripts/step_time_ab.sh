@@ -18,7 +18,6 @@ out=${OUT:-/tmp/step_time_ab}
 # REPORT=FILE: the tables also go to FILE, headed by the command, date and commit (scripts/stamp.sh).
 report=${REPORT:-}
 source scripts/stamp.sh
-start=$(date +%s)
 tables=$(mktemp)
 trap 'rm -f "$tables"' EXIT
 bd="--set mpc.solver.method=box_ddp"
@@ -66,7 +65,7 @@ if [ -n "$report" ]; then
   {
     echo "# Step times: the converged default against the budgeted SLSQP step (issue 23)"
     echo
-    stamp "REPORT=$report scripts/step_time_ab.sh $old $new $rounds" "$start"
+    stamp "REPORT=$report scripts/step_time_ab.sh $old $new $rounds"
     echo
     echo "Every seed 0-9 and scenario run with each setting one after the other (interleaved, so that all"
     echo "settings see the same machine speed); N = 20, M = 10, 2 solver threads, one run at a time. Per"

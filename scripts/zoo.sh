@@ -16,7 +16,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/stamp.sh
-start=$(date +%s)
 scripts/setup.sh >/dev/null
 scripts/build.sh >/dev/null
 exe=./build/dropout_mpc
@@ -42,4 +41,4 @@ for m in paper scarce_01 scarce_05 scarce_20 overtrained unbiased raw_theta; do 
 calibrate forward_only results/zoo/forward_only.csv
 table=$(/usr/bin/python3 scripts/zoo_report.py data/jackal_mlp.json \
   data/zoo/{paper,scarce_01,scarce_05,scarce_20,forward_only,overtrained,unbiased,raw_theta}.json)
-{ stamp scripts/zoo.sh "$start"; echo; echo "$table"; } | tee results/zoo/report.md
+{ stamp scripts/zoo.sh; echo; echo "$table"; } | tee results/zoo/report.md
