@@ -35,9 +35,8 @@ MpcSettings settings(int N, TerminalConstraint t) {
 void BM_NetworkForwardJacobian(benchmark::State& st) {
   const Mlp& m = model();
   MlpWorkspace ws(m);
-  Eigen::VectorXd in(5), out(3);
-  Eigen::MatrixXd J(3, 5);
-  in << 0.1, 0.2, 0.3, 0.5, -0.4;
+  Eigen::VectorXd in = Eigen::VectorXd::LinSpaced(m.n_in(), 0.1, 0.5), out(m.n_out());
+  Eigen::MatrixXd J(m.n_out(), m.n_in());
   for (auto _ : st) {
     mlp_jacobian(m, nullptr, in, ws, out, J);
     benchmark::DoNotOptimize(J.data());
@@ -45,6 +44,30 @@ void BM_NetworkForwardJacobian(benchmark::State& st) {
   }
 }
 BENCHMARK(BM_NetworkForwardJacobian);
+
+// One member's model as the solvers call it (a dropout realization, p = 0.2): f with its
+// Jacobians (every rollout with a gradient), and f with the costate-contracted Hessian (box_ddp's
+// exact stage Hessians), at a new point each time.
+void BM_MemberDynamics(benchmark::State& st) {
+  const Mlp& m = model();
+  DropoutMask mask;
+  Rng rng(1);
+  draw_mask(m, 0.2, rng, mask);
+  NetworkDynamics d(m);
+  d.set_mask(&mask);
+  Vec3 x(0.1, 0.2, 0.3), c(1.0, -2.0, 0.5);
+  const Vec2 u(0.5, -0.4);
+  Mat3 Fx;
+  Mat32 Fu;
+  Mat5 H;
+  for (auto _ : st) {
+    if (st.range(0) == 0) benchmark::DoNotOptimize(d.f(x, u, Fx, Fu));
+    else benchmark::DoNotOptimize(d.f_hessian(x, u, c, H));
+    benchmark::ClobberMemory();
+    x[2] += 1e-9;
+  }
+}
+BENCHMARK(BM_MemberDynamics)->Arg(0)->Arg(1);
 
 void BM_RolloutAdjoint(benchmark::State& st) {
   ShootingProblem p(settings(static_cast<int>(st.range(0)), TerminalConstraint::None), model());

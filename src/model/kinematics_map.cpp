@@ -9,6 +9,7 @@
 namespace dmpc {
 
 namespace {
+constexpr int kMaxFeatures = 7;  // the features below, each at most once
 const std::vector<std::string> kFeatureNames = {"x", "y", "theta", "v", "omega", "sin_theta", "cos_theta"};
 const std::vector<std::string> kZ = {"x", "y", "theta", "v", "omega"};
 std::string join(const std::vector<std::string>& v) {
@@ -108,16 +109,22 @@ Eigen::Vector3d KinematicsMap::to_world(const Eigen::Vector3d& g, double theta) 
   return rotate_planar(g, theta);
 }
 
+Eigen::Vector3d KinematicsMap::to_world(const Eigen::Vector3d& g, const HeadingTrig& t) const {
+  if (frame_ == OutputFrame::World) return g;
+  return Eigen::Vector3d(t.c * g[0] - t.s * g[1], t.s * g[0] + t.c * g[1], g[2]);  // rotate_planar
+}
+
 Eigen::Vector3d KinematicsMap::to_network(const Eigen::Vector3d& r, double theta) const {
   if (frame_ == OutputFrame::World) return r;
   return unrotate_planar(r, theta);
 }
 
-Eigen::Vector3d KinematicsMap::network_costate(const Eigen::Vector3d& c, double theta) const {
-  return to_network(c, theta);  // R' c
+Eigen::Vector3d KinematicsMap::network_costate(const Eigen::Vector3d& c, const HeadingTrig& t) const {
+  if (frame_ == OutputFrame::World) return c;
+  return Eigen::Vector3d(t.c * c[0] + t.s * c[1], -t.s * c[0] + t.c * c[1], c[2]);  // R' c (unrotate_planar)
 }
 
-void KinematicsMap::jacobian(const Eigen::Vector3d& x, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
+void KinematicsMap::jacobian(const HeadingTrig& t, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
                              Eigen::Matrix3d& Fx, Eigen::Matrix<double, 3, 2>& Fu) const {
   Fx.setZero();
   Fu.setZero();
@@ -131,7 +138,7 @@ void KinematicsMap::jacobian(const Eigen::Vector3d& x, const Eigen::Vector3d& g,
       Fu.col(j - 3) = J.col(static_cast<Eigen::Index>(k));
   }
   if (plain_) return;
-  const double c = std::cos(x[2]), s = std::sin(x[2]);
+  const double c = t.c, s = t.s;
   for (std::size_t k = 0; k < features_.size(); ++k) {
     if (features_[k] == Feature::SinTheta) Fx.col(2) += c * J.col(static_cast<Eigen::Index>(k));
     if (features_[k] == Feature::CosTheta) Fx.col(2) -= s * J.col(static_cast<Eigen::Index>(k));
@@ -147,7 +154,7 @@ void KinematicsMap::jacobian(const Eigen::Vector3d& x, const Eigen::Vector3d& g,
   }
 }
 
-void KinematicsMap::hessian(const Eigen::Vector3d& x, const Eigen::Vector3d& cw, const Eigen::Vector3d& g,
+void KinematicsMap::hessian(const HeadingTrig& t, const Eigen::Vector3d& cw, const Eigen::Vector3d& g,
                             const Eigen::MatrixXd& J, const Eigen::MatrixXd& Hg, Eigen::Matrix<double, 5, 5>& H) const {
   H.setZero();
   const std::size_t n = features_.size();
@@ -157,32 +164,35 @@ void KinematicsMap::hessian(const Eigen::Vector3d& x, const Eigen::Vector3d& cw,
       for (std::size_t b = 0; b < n; ++b) H(raw_index(features_[a]), raw_index(features_[b])) = Hg(a, b);
     return;
   }
-  const double c = std::cos(x[2]), s = std::sin(x[2]);
-  // D = dphi/dz.
-  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(n), 5);
+  const double c = t.c, s = t.s;
+  // D = dphi/dz has one nonzero per row: feature k reads z_{col[k]} with slope w[k] (1 for a raw
+  // component; cos, -sin for sin_theta, cos_theta at the heading). So D' Hg D is a scatter.
+  int col[kMaxFeatures];
+  double w[kMaxFeatures];
   for (std::size_t k = 0; k < n; ++k) {
-    const auto kk = static_cast<Eigen::Index>(k);
     const int j = raw_index(features_[k]);
-    if (j >= 0) D(kk, j) = 1.0;
-    if (features_[k] == Feature::SinTheta) D(kk, 2) = c;
-    if (features_[k] == Feature::CosTheta) D(kk, 2) = -s;
+    col[k] = j >= 0 ? j : 2;
+    w[k] = j >= 0 ? 1.0 : (features_[k] == Feature::SinTheta ? c : -s);
   }
-  H = D.transpose() * Hg * D;
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = 0; b < n; ++b)
+      H(col[a], col[b]) += w[a] * Hg(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) * w[b];
   // ct = R' c and its heading derivatives (World: ct = c, constant).
   Eigen::Vector3d ct = cw, ct_th = Eigen::Vector3d::Zero(), ct_thth = Eigen::Vector3d::Zero();
   if (frame_ == OutputFrame::Body) {
-    ct = network_costate(cw, x[2]);
+    ct = network_costate(cw, t);
     ct_th = Eigen::Vector3d(-s * cw[0] + c * cw[1], -c * cw[0] - s * cw[1], 0.0);
     ct_thth = Eigen::Vector3d(-ct[0], -ct[1], 0.0);
   }
   // The features' own curvature: d^2 sin = -sin, d^2 cos = -cos, weighted by (ct' J)_k.
-  const Eigen::RowVectorXd ctJ = ct.transpose() * J;
   for (std::size_t k = 0; k < n; ++k) {
-    if (features_[k] == Feature::SinTheta) H(2, 2) -= s * ctJ[static_cast<Eigen::Index>(k)];
-    if (features_[k] == Feature::CosTheta) H(2, 2) -= c * ctJ[static_cast<Eigen::Index>(k)];
+    const auto kk = static_cast<Eigen::Index>(k);
+    if (features_[k] == Feature::SinTheta) H(2, 2) -= s * ct.dot(J.col(kk));
+    if (features_[k] == Feature::CosTheta) H(2, 2) -= c * ct.dot(J.col(kk));
   }
   if (frame_ == OutputFrame::Body) {
-    const Eigen::Matrix<double, 1, 5> a = ct_th.transpose() * J * D;
+    Eigen::Matrix<double, 1, 5> a = Eigen::Matrix<double, 1, 5>::Zero();  // ct_th' J D
+    for (std::size_t k = 0; k < n; ++k) a[col[k]] += ct_th.dot(J.col(static_cast<Eigen::Index>(k))) * w[k];
     H.row(2) += a;
     H.col(2) += a.transpose();
     H(2, 2) += ct_thth.dot(g);

@@ -80,7 +80,9 @@ namespace {
 inline void activate(Activation act, Eigen::VectorXd& v) {
   switch (act) {
     case Activation::Sigmoid:
-      // 1 / (1 + e^-h), written so that large |h| neither overflows nor loses precision.
+      // 1 / (1 + e^-h), written so that large |h| neither overflows nor loses precision. Scalar
+      // libm exp: without AVX, Eigen's vectorized exp (logistic()) is slower than this (measured:
+      // 170 against 117 ns for 30 units).
       for (Eigen::Index i = 0; i < v.size(); ++i) {
         const double h = v[i];
         if (h >= 0) {
@@ -94,6 +96,44 @@ inline void activate(Activation act, Eigen::VectorXd& v) {
     case Activation::Tanh: v = v.array().tanh().matrix(); break;
     case Activation::Relu: v = v.cwiseMax(0.0); break;
   }
+}
+
+// s = act'(h) from y = act(h), elementwise (the same arithmetic as activation_slope).
+inline void activation_slopes(Activation act, const Eigen::VectorXd& y, Eigen::VectorXd& s) {
+  switch (act) {
+    case Activation::Sigmoid: s = (y.array() * (1.0 - y.array())).matrix(); break;
+    case Activation::Tanh: s = (1.0 - y.array().square()).matrix(); break;
+    case Activation::Relu: s = (y.array() > 0.0).cast<double>().matrix(); break;
+  }
+}
+
+// c = act''(h) from y = act(h), elementwise (the same arithmetic as activation_curvature).
+inline void activation_curvatures(Activation act, const Eigen::VectorXd& y, Eigen::VectorXd& c) {
+  switch (act) {
+    case Activation::Sigmoid: c = (y.array() * (1.0 - y.array()) * (1.0 - 2.0 * y.array())).matrix(); break;
+    case Activation::Tanh: c = (-2.0 * y.array() * (1.0 - y.array().square())).matrix(); break;
+    case Activation::Relu: c.setZero(y.size()); break;
+  }
+}
+
+// One hidden layer: the last layer's transpose W_1' (each output's weights contiguous), kept per
+// workspace for the network it was made from.
+const Eigen::MatrixXd& one_hidden_W1t(const Mlp& mlp, MlpWorkspace& ws) {
+  if (ws.W1t_of != &mlp) {
+    ws.W1t = mlp.layers[1].W.transpose();
+    ws.W1t_of = &mlp;
+  }
+  return ws.W1t;
+}
+
+// One hidden layer: V = W_0 diag(m_0 / sigma_in), the first layer seen from the raw input. Without
+// dropout at the input it is the network's constant, computed once per workspace.
+void one_hidden_V(const Mlp& mlp, const DropoutMask* mask, MlpWorkspace& ws) {
+  const bool site0 = mask != nullptr && !mask->empty() && mask->scale[0].size() > 0;
+  if (!site0 && ws.V_of == &mlp) return;
+  ws.V = mlp.layers[0].W;
+  for (int i = 0; i < mlp.n_in(); ++i) ws.V.col(i) *= (site0 ? mask->scale[0][i] : 1.0) / mlp.in_std[i];
+  ws.V_of = site0 ? nullptr : &mlp;
 }
 
 }  // namespace
@@ -121,6 +161,21 @@ void mlp_forward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const
   const int L = mlp.n_layers();
   const bool masked = mask != nullptr && !mask->empty();
   ws.z[0] = (raw - mlp.in_mean).cwiseQuotient(mlp.in_std);
+  if (L == 2) {
+    // One hidden layer, the shipped shape: h = W_0 a_0 + b_0 as one column update per input (a
+    // handful), z_1 = act(h), and each output a contiguous dot product with the last layer's row.
+    const bool m0 = masked && mask->scale[0].size() > 0, m1 = masked && mask->scale[1].size() > 0;
+    ws.a[0] = m0 ? ws.z[0].cwiseProduct(mask->scale[0]) : ws.z[0];
+    const Eigen::MatrixXd& W0 = mlp.layers[0].W;
+    ws.z[1] = mlp.layers[0].b;
+    for (Eigen::Index c = 0; c < W0.cols(); ++c) ws.z[1] += W0.col(c) * ws.a[0][c];
+    activate(mlp.activation, ws.z[1]);
+    ws.a[1] = m1 ? ws.z[1].cwiseProduct(mask->scale[1]) : ws.z[1];
+    const Eigen::MatrixXd& W1t = one_hidden_W1t(mlp, ws);
+    for (Eigen::Index i = 0; i < W1t.cols(); ++i) ws.z[2][i] = W1t.col(i).dot(ws.a[1]) + mlp.layers[1].b[i];
+    out = mlp.out_mean + mlp.out_std.cwiseProduct(ws.z[2]);
+    return;
+  }
   for (int l = 0; l < L; ++l) {
     if (masked && mask->scale[l].size() > 0)
       ws.a[l] = ws.z[l].cwiseProduct(mask->scale[l]);
@@ -142,6 +197,18 @@ void mlp_jacobian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<cons
 void mlp_jacobian_backward(const Mlp& mlp, const DropoutMask* mask, MlpWorkspace& ws, Eigen::Ref<Eigen::MatrixXd> J) {
   const int L = mlp.n_layers();
   const bool masked = mask != nullptr && !mask->empty();
+  if (L == 2) {
+    // J = diag(sigma_out) W_1 diag(t) V with t = m_1 .* act'(z_1) and V = W_0 diag(m_0 / sigma_in):
+    // DV = diag(t) V, then each entry one dot product over the hidden units.
+    one_hidden_V(mlp, mask, ws);
+    activation_slopes(mlp.activation, ws.z[1], ws.d);
+    if (masked && mask->scale[1].size() > 0) ws.d.array() *= mask->scale[1].array();
+    ws.DV.noalias() = ws.d.asDiagonal() * ws.V;
+    const Eigen::MatrixXd& W1t = one_hidden_W1t(mlp, ws);
+    for (Eigen::Index c = 0; c < J.cols(); ++c)
+      for (Eigen::Index i = 0; i < J.rows(); ++i) J(i, c) = mlp.out_std[i] * W1t.col(i).dot(ws.DV.col(c));
+    return;
+  }
   // G_{L-1} = diag(sigma_out) W_{L-1}; then, going down, multiply by the mask of the layer's input
   // and by the activation slope of the layer below.
   for (int l = L - 1; l >= 0; --l) {
@@ -181,6 +248,19 @@ void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask, co
   const int L = mlp.n_layers();
   const bool masked = mask != nullptr && !mask->empty();
   auto masked_site = [&](int l) { return masked && mask->scale[l].size() > 0; };
+  if (L == 2) {
+    // One hidden layer: c' out = const + sum_h gz_1h act(h_h) with gz_1 = m_1 .* W_1' (c .* sigma_out)
+    // and h = V raw + const, V = W_0 diag(m_0 / sigma_in); so H = V' diag(gz_1 .* act''(h)) V.
+    ws.gz[2] = c.cwiseProduct(mlp.out_std);
+    ws.gz[1].noalias() = one_hidden_W1t(mlp, ws).lazyProduct(ws.gz[2]);
+    if (masked_site(1)) ws.gz[1].array() *= mask->scale[1].array();
+    one_hidden_V(mlp, mask, ws);
+    activation_curvatures(mlp.activation, ws.z[1], ws.d);
+    ws.d.array() *= ws.gz[1].array();
+    ws.DV.noalias() = ws.d.asDiagonal() * ws.V;  // row h of V times d_h
+    H.noalias() = ws.V.transpose().lazyProduct(ws.DV);
+    return;
+  }
   // Reverse sweep of c' out: gz_l = d(c' out)/dz_l, gh_l = gz_{l+1} .* act'(h_l) (the last layer is
   // linear); down to gz_1, as nothing below reads gz_0.
   ws.gz[L] = c.cwiseProduct(mlp.out_std);
@@ -192,20 +272,6 @@ void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask, co
     if (masked_site(l)) ws.gz[l].array() *= mask->scale[l].array();
   }
   const int n = mlp.n_in();
-  if (L == 2) {
-    // One hidden layer: c' out = const + sum_h gz_1h act(h_h) with gz_1 = m_1 .* W_1' (c .* sigma_out)
-    // and h = V raw + const, V = W_0 diag(m_0 / sigma_in); so H = V' diag(gz_1 .* act''(h)) V.
-    // Without dropout at the input V is the network's constant: computed once per workspace.
-    if (masked_site(0) || ws.V_of != &mlp) {
-      ws.V = mlp.layers[0].W;
-      for (int i = 0; i < n; ++i) ws.V.col(i) *= (masked_site(0) ? mask->scale[0][i] : 1.0) / mlp.in_std[i];
-      ws.V_of = masked_site(0) ? nullptr : &mlp;
-    }
-    for (Eigen::Index h = 0; h < ws.V.rows(); ++h) ws.d[h] = ws.gz[1][h] * activation_curvature(mlp.activation, ws.z[1][h]);
-    ws.DV.noalias() = ws.d.asDiagonal() * ws.V;  // row h of V times d_h
-    H.noalias() = ws.V.transpose().lazyProduct(ws.DV);
-    return;
-  }
   for (int d = 0; d < n; ++d) {
     // Forward tangent along the raw input direction e_d.
     ws.zdot[0].setZero();

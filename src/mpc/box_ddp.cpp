@@ -45,12 +45,63 @@ BoxQp2 solve_box_qp2(const Eigen::Matrix2d& H, const Vec2& g, const Vec2& lo, co
   return r;
 }
 
-bool project_psd(Mat5& W) {
-  if (Eigen::LLT<Mat5>(W).info() == Eigen::Success) return false;  // already positive definite
-  const Eigen::SelfAdjointEigenSolver<Mat5> eig(W);
+namespace {
+
+// Projects the symmetric block W(idx, idx) of n indices onto the PSD cone in place; whether it changed.
+template <int n>
+bool project_block(Mat5& W, const int* idx) {
+  using M = Eigen::Matrix<double, n, n>;
+  M B;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) B(i, j) = W(idx[i], idx[j]);
+  if (Eigen::LLT<M>(B).info() == Eigen::Success) return false;  // already positive definite
+  Eigen::SelfAdjointEigenSolver<M> eig;
+  if constexpr (n <= 3) eig.computeDirect(B);  // closed form (Eigen's, for 2x2 and 3x3)
+  else eig.compute(B);
   if (eig.eigenvalues().minCoeff() >= 0.0) return false;
-  W = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose();
+  B = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose();
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) W(idx[i], idx[j]) = B(i, j);
   return true;
+}
+
+}  // namespace
+
+bool project_psd(Mat5& W) {
+  // The projection of a block-diagonal matrix is the block-diagonal of its blocks' projections
+  // (its eigenvectors can be chosen blockwise). A stage Hessian is often block-diagonal: a model
+  // that does not read x, y (a body-frame network) couples them with nothing but each other.
+  // So split W's indices into the connected components of its nonzero off-diagonal entries and
+  // project each component alone: a 5x5 eigensolve becomes a 2x2 and a 3x3 one.
+  int comp[5] = {0, 1, 2, 3, 4};
+  auto root = [&](int i) {
+    while (comp[i] != i) i = comp[i];
+    return i;
+  };
+  for (int i = 0; i < 5; ++i)
+    for (int j = i + 1; j < 5; ++j)
+      if (W(i, j) != 0.0 || W(j, i) != 0.0) comp[root(j)] = root(i);
+  bool changed = false;
+  bool done[5] = {false, false, false, false, false};
+  for (int i = 0; i < 5; ++i) {
+    if (done[i]) continue;
+    int idx[5], n = 0;
+    for (int j = i; j < 5; ++j)
+      if (root(j) == root(i)) {
+        idx[n++] = j;
+        done[j] = true;
+      }
+    switch (n) {
+      case 1:
+        if (W(i, i) < 0.0) W(i, i) = 0.0, changed = true;
+        break;
+      case 2: changed |= project_block<2>(W, idx); break;
+      case 3: changed |= project_block<3>(W, idx); break;
+      case 4: changed |= project_block<4>(W, idx); break;
+      default: changed |= project_block<5>(W, idx); break;
+    }
+  }
+  return changed;
 }
 
 void ddp_state_cost(const ShootingProblem& problem, DdpStateCost& c) {

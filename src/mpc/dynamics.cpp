@@ -62,12 +62,13 @@ void NetworkDynamics::forward() {
 Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) {
   map_.input(x, u, in_);
   forward();
+  const HeadingTrig t = map_.is_plain() ? HeadingTrig() : HeadingTrig(x[2]);
   if (map_.hessian_needs_jacobian()) mlp_jacobian_backward(mlp_, mask_, ws_, J_);
-  c_ = map_.network_costate(c, x[2]);
+  c_ = map_.network_costate(c, t);
   mlp_contracted_hessian_backward(mlp_, mask_, c_, ws_, H_);
   g_ = out_;
-  map_.hessian(x, c, g_, J_, H_, H);
-  return map_.to_world(g_, x[2]);
+  map_.hessian(t, c, g_, J_, H_, H);
+  return map_.to_world(g_, t);
 }
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u) {
@@ -79,10 +80,11 @@ Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u) {
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
   map_.input(x, u, in_);
   forward();
+  const HeadingTrig t = map_.is_plain() ? HeadingTrig() : HeadingTrig(x[2]);
   mlp_jacobian_backward(mlp_, mask_, ws_, J_);
   g_ = out_;
-  map_.jacobian(x, g_, J_, Fx, Fu);
-  return map_.to_world(g_, x[2]);
+  map_.jacobian(t, g_, J_, Fx, Fu);
+  return map_.to_world(g_, t);
 }
 
 Vec3 UnicycleDynamics::f(const Vec3& x, const Vec2& u) {

@@ -172,6 +172,30 @@ TEST(MlpContractedHessian, AReusedWorkspaceGivesWhatAFreshOneGives) {
   }
 }
 
+// The one-hidden-layer paths keep network constants (the last layer's transpose, the scaled first
+// layer) in the workspace: one workspace alternating between two networks of the same shape must
+// give bitwise what a fresh workspace gives for each.
+TEST(MlpWorkspace, AlternatingBetweenTwoNetworksGivesWhatFreshWorkspacesGive) {
+  const Mlp a = test::random_mlp({2, 30, 3}, Activation::Sigmoid, 0.2, 31);
+  const Mlp b = test::random_mlp({2, 30, 3}, Activation::Sigmoid, 0.2, 32);
+  MlpWorkspace ws(a);
+  Eigen::VectorXd x(2), c(3), out(3), out0(3);
+  Eigen::MatrixXd J(3, 2), J0(3, 2), H(2, 2), H0(2, 2);
+  x << 0.4, -0.7;
+  c << 1.0, -0.5, 2.0;
+  for (int t = 0; t < 4; ++t) {
+    const Mlp& m = t % 2 == 0 ? a : b;
+    MlpWorkspace fresh(m);
+    mlp_jacobian(m, nullptr, x, fresh, out0, J0);
+    mlp_contracted_hessian_backward(m, nullptr, c, fresh, H0);
+    mlp_jacobian(m, nullptr, x, ws, out, J);
+    mlp_contracted_hessian_backward(m, nullptr, c, ws, H);
+    EXPECT_EQ(out, out0) << t;
+    EXPECT_EQ(J, J0) << t;
+    EXPECT_EQ(H, H0) << t;
+  }
+}
+
 TEST(MlpJacobian, CheckCatchesAPerturbedJacobian) {
   const Mlp m = test::random_mlp({5, 30, 3}, Activation::Sigmoid, 0.2, 3);
   MlpWorkspace ws(m);

@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include <Eigen/Eigenvalues>
+
 #include "dropout_mpc/control/ensemble.hpp"
 #include "dropout_mpc/experiment/audit.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
@@ -58,6 +60,50 @@ TEST(BoxQp2, MatchesABruteForceMinimumOverTheBox) {
       }
     EXPECT_LE(q2(H, g, r.du), best + 1e-9) << "trial " << trial;
   }
+}
+
+// project_psd splits W into the blocks its zero pattern leaves uncoupled and projects each; the
+// result must be the projection of the whole matrix (eigenvalues clipped at 0), for dense and for
+// block-structured W, as a stage Hessian of a body-frame model is ({x}, {y}, {theta, v, omega}).
+TEST(ProjectPsd, IsTheWholeMatrixsProjectionForDenseAndBlockStructuredMatrices) {
+  auto reference = [](const Mat5& W) {
+    const Eigen::SelfAdjointEigenSolver<Mat5> e(W);
+    return Mat5(e.eigenvectors() * e.eigenvalues().cwiseMax(0.0).asDiagonal() * e.eigenvectors().transpose());
+  };
+  Rng rng(11);
+  int changed = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    Mat5 W;
+    for (int i = 0; i < 5; ++i)
+      for (int j = 0; j <= i; ++j) W(i, j) = W(j, i) = rng.normal();
+    const int pattern = trial % 3;  // 0: dense; 1: {x} {y} {theta, v, omega}; 2: {x, y} {theta} {v, omega}
+    for (int i = 0; i < 5; ++i)
+      for (int j = 0; j < 5; ++j) {
+        const bool coupled = pattern == 0 || i == j ||
+                             (pattern == 1 ? (i >= 2 && j >= 2) : ((i < 2 && j < 2) || (i >= 3 && j >= 3)));
+        if (!coupled) W(i, j) = 0.0;
+      }
+    if (trial % 4 == 0) W += 6.0 * Mat5::Identity();  // often positive definite: then unchanged
+    Mat5 P = W;
+    const bool did = project_psd(P);
+    const Mat5 R = reference(W);
+    changed += did;
+    EXPECT_EQ(did, (R - W).norm() > 1e-12) << "trial " << trial;
+    EXPECT_LT((P - R).norm(), 1e-10 * (1.0 + W.norm())) << "trial " << trial << ", pattern " << pattern;
+    EXPECT_GE(Eigen::SelfAdjointEigenSolver<Mat5>(P).eigenvalues().minCoeff(), -1e-10) << "trial " << trial;
+  }
+  EXPECT_GT(changed, 100);  // the indefinite cases were exercised
+  // Negative control: clipping each diagonal block's eigenvalues is not the projection when the
+  // blocks are coupled, and the comparison above tells.
+  Mat5 W = Mat5::Identity();
+  W(0, 0) = -1.0;
+  W(0, 3) = W(3, 0) = 0.8;
+  Mat5 blockwise = W;
+  blockwise(0, 0) = 0.0;  // {x} alone, clipped, ignoring its coupling to v
+  EXPECT_GT((blockwise - reference(W)).norm(), 1e-3);
+  Mat5 P = W;
+  project_psd(P);
+  EXPECT_LT((P - reference(W)).norm(), 1e-12);
 }
 
 TEST(ContractedHessian, MatchesFiniteDifferencesOfTheJacobianForOneAndTwoHiddenLayers) {

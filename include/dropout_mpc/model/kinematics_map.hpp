@@ -26,6 +26,7 @@
 /// where ct = R(theta)' c, a = J D ' ct_th, ct_th, ct_thth its theta-derivatives, and
 /// H_g(ct) = d^2(ct' g)/dphi^2 the network's contracted Hessian.
 #include <Eigen/Core>
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -33,6 +34,13 @@
 #include "dropout_mpc/model/mlp.hpp"
 
 namespace dmpc {
+
+/// cos and sin of a heading, computed once for the map's calls at one point (identity: theta 0).
+struct HeadingTrig {
+  double c = 1.0, s = 0.0;
+  HeadingTrig() = default;
+  explicit HeadingTrig(double theta) : c(std::cos(theta)), s(std::sin(theta)) {}
+};
 
 /// One network input feature of z = (x, y, theta, v, omega).
 enum class Feature { X, Y, Theta, V, Omega, SinTheta, CosTheta };
@@ -68,16 +76,20 @@ class KinematicsMap {
   /// The network's target for world-frame rates r: R(theta)' r (World: r).
   Eigen::Vector3d to_network(const Eigen::Vector3d& r, double theta) const;
 
+  /// The same at heading t = HeadingTrig(theta) (the derivative passes compute it once per point;
+  /// a plain map reads none of it).
+  Eigen::Vector3d to_world(const Eigen::Vector3d& g, const HeadingTrig& t) const;
   /// Fx = df/dx (3x3), Fu = df/du (3x2) from the network's output g and its Jacobian J = dg/dphi
-  /// (3 x n_in) at phi(x, u).
-  void jacobian(const Eigen::Vector3d& x, const Eigen::Vector3d& g, const Eigen::MatrixXd& J, Eigen::Matrix3d& Fx,
+  /// (3 x n_in) at phi(x, u); t = HeadingTrig(x[2]).
+  void jacobian(const HeadingTrig& t, const Eigen::Vector3d& g, const Eigen::MatrixXd& J, Eigen::Matrix3d& Fx,
                 Eigen::Matrix<double, 3, 2>& Fu) const;
   /// The network-side weight ct = R(theta)' c whose contracted Hessian H_g(ct) hessian() needs.
-  Eigen::Vector3d network_costate(const Eigen::Vector3d& c, double theta) const;
+  Eigen::Vector3d network_costate(const Eigen::Vector3d& c, const HeadingTrig& t) const;
   /// Whether hessian() reads J (periodic features or a body frame); else J may be empty.
   bool hessian_needs_jacobian() const { return !plain_; }
-  /// H = d^2 (c' f)/dz^2 (5x5, state first) from g, J and Hg = H_g(network_costate(c, theta)).
-  void hessian(const Eigen::Vector3d& x, const Eigen::Vector3d& c, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
+  /// H = d^2 (c' f)/dz^2 (5x5, state first) from g, J and Hg = H_g(network_costate(c, t)) at
+  /// heading t = HeadingTrig(x[2]).
+  void hessian(const HeadingTrig& t, const Eigen::Vector3d& c, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
                const Eigen::MatrixXd& Hg, Eigen::Matrix<double, 5, 5>& H) const;
 
  private:
