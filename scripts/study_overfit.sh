@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Issue 14: does the ensemble help? Every model of the zoo x the goal set x 20 paired noise seeds,
 # neural MPC against Dropout MPC at lambda 0.7 and 0.5, with the oracle as reference, member NLPs
-# converged (box_ddp); then the headline models again with the budgeted SLSQP default, and three
-# models (shipped, paper, overtrained) again with box_ddp's feedback warm start, and neural MPC on the
+# converged (box_ddp, the default: feedback warm start); then the headline models again with
+# budgeted SLSQP, three models (shipped, paper, overtrained) again with the members' own warm
+# start (the default before issue 23), and neural MPC on the
 # shipped model with converged SLSQP (which solver finds which minimum). The zoo includes raw_theta,
 # the former shipped model with the raw heading input, to show what the wrap costs.
 #   results/study_overfit/{report.md, summary.csv, success.png, paired.png, per_goal.png}  (committed)
@@ -62,8 +63,8 @@ sweep slsqp_budget --grid "model.weights=data/jackal_mlp.json,data/zoo/unbiased.
 # neural MPC only (one solve per step; the Dropout MPC ensemble with converged SLSQP would take hours).
 sweep slsqp_converged --set mpc.solver.method=slsqp --set mpc.solver.slsqp.blocking.length=1 \
   --set mpc.solver.slsqp.maxeval=1000 --set 'controllers=["neural_mpc"]'
-sweep feedback --grid "model.weights=data/jackal_mlp.json,data/zoo/paper.json,data/zoo/overtrained.json" \
-  "${converged[@]}" --set ensemble.warm_start=feedback --set 'controllers=["neural_mpc","dropout_mpc"]'
+sweep own_warm --grid "model.weights=data/jackal_mlp.json,data/zoo/paper.json,data/zoo/overtrained.json" \
+  "${converged[@]}" --set ensemble.warm_start=own --set 'controllers=["neural_mpc","dropout_mpc"]'
 elapsed=$(( $(date +%s) - start ))
 /usr/bin/python3 scripts/study_report.py "$runs" "$out" --elapsed "$elapsed" --commit "$commit" > /dev/null
 echo "study_overfit: $out/report.md, summary.csv and figures in $elapsed s"

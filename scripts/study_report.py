@@ -5,8 +5,8 @@
 
 RUNS_DIR holds the sweeps of scripts/study_overfit.sh: lambda_0.7 (neural_mpc and dropout_mpc),
 lambda_0.5 (dropout_mpc), oracle (oracle_mpc; it does not depend on the model), slsqp_budget
-(the budgeted SLSQP default, the headline models) and feedback (box_ddp with
-ensemble.warm_start = feedback, lambda 0.7, some models). Each is a sweep directory with summary.csv and
+(budgeted SLSQP, the headline models) and own_warm (box_ddp with ensemble.warm_start = own, each
+solve's own previous solution, instead of the default feedback warm start; lambda 0.7, some models). Each is a sweep directory with summary.csv and
 the run directories <scenario>/<job>/<controller>/metrics.json.
 
 Writes OUT_DIR/summary.csv (one row per solver x model x scenario x controller x lambda),
@@ -193,7 +193,7 @@ def main():
             + load_sweep(os.path.join(a.runs_dir, "lambda_0.5"), "box_ddp", "0.5")
             + load_sweep(os.path.join(a.runs_dir, "oracle"), "box_ddp", ""))
     slsqp = load_sweep(os.path.join(a.runs_dir, "slsqp_budget"), "slsqp_budget15", "0.7")
-    feedback = load_sweep(os.path.join(a.runs_dir, "feedback"), "box_ddp_feedback", "0.7")
+    own_warm = load_sweep(os.path.join(a.runs_dir, "own_warm"), "box_ddp_own_warm", "0.7")
     slsqp_conv = load_sweep(os.path.join(a.runs_dir, "slsqp_converged"), "slsqp_converged", "")
     os.makedirs(a.out_dir, exist_ok=True)
 
@@ -210,7 +210,7 @@ def main():
             "solver_failures", "unconverged_solve_share", "split_vote_share"]
     out_rows = []
     groups = {}
-    for r in runs + slsqp + feedback + slsqp_conv:
+    for r in runs + slsqp + own_warm + slsqp_conv:
         groups.setdefault((r["solver"], r["model"], r["scenario"], r["controller"], r["lambda"]), []).append(r)
     for (solver, model, scen, ctrl, lam), rs in groups.items():
         k, n, lo, hi = rate(rs)
@@ -381,19 +381,20 @@ def main():
     p("")
 
     # Warm start.
-    p("## Does the members' warm start change the conclusion? (box_ddp, feedback warm start)\n")
-    p("The same converged NLPs, lambda 0.7, same goals and seeds, with `ensemble.warm_start = feedback`: every "
-      "solve starts from the full network's previous solution, rolled out on its own network through that "
-      "solution's feedback gains, instead of from its own previous solution (`own`, the rows above). Both land "
-      "in local minima of the same NLPs; they differ in which. Last two columns: feedback - own for each "
-      "controller, paired by goal and seed, over the pairs and by goal.\n")
+    p("## Does the members' warm start change the conclusion? (box_ddp, own against feedback warm start)\n")
+    p("The rows above use the default warm start, `feedback`: every solve starts from the full network's previous "
+      "solution, rolled out on its own network through that solution's feedback gains. Here the same converged "
+      "NLPs, lambda 0.7, same goals and seeds, with `ensemble.warm_start = own`: every solve starts from its own "
+      "previous solution (the default before issue 23). Both land in local minima of the same NLPs; they differ "
+      "in which. Last two columns: feedback - own for each controller, paired by goal and seed, over the pairs "
+      "and by goal.\n")
     p("| model | warm start | neural | dropout 0.7 | dropout 0.7 - neural: pairs [95 % CI], wins/losses, p | "
       "by goal [95 % CI], goals +/- | unconverged solves (dropout) | neural: feedback - own, pairs; by goal | "
       "dropout 0.7: feedback - own, pairs; by goal |")
     p("|---|---|---|---|---|---|---|---|---|")
-    for m in [m for m in models if select(feedback, model=m)]:
-        own = {c: cell(runs, m, c, l) for c, l in (("neural_mpc", ""), ("dropout_mpc", "0.7"))}
-        fb = {c: cell(feedback, m, c, l) for c, l in (("neural_mpc", ""), ("dropout_mpc", "0.7"))}
+    for m in [m for m in models if select(own_warm, model=m)]:
+        own = {c: cell(own_warm, m, c, l) for c, l in (("neural_mpc", ""), ("dropout_mpc", "0.7"))}
+        fb = {c: cell(runs, m, c, l) for c, l in (("neural_mpc", ""), ("dropout_mpc", "0.7"))}
         for name, rs in (("own", own), ("feedback", fb)):
             s = paired(rs["dropout_mpc"], rs["neural_mpc"], rng)
             unconv = np.average([r["unconverged"] for r in rs["dropout_mpc"]],

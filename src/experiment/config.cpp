@@ -170,9 +170,14 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   }
   e.seed = static_cast<std::uint64_t>(k.integer("ensemble.seed"));
   e.threads = static_cast<int>(k.integer("ensemble.threads"));
-  const std::string warm = k.choice("ensemble.warm_start");
+  // null: the feedback warm start where the solver gives gains (measured faster, and as good or
+  // better: docs/solvers.md), else each solve's own previous solution; the run records which.
+  const bool gains = solver_capabilities(m.method).feedback_gains;
+  const std::string warm = doc["ensemble"]["warm_start"].is_null() ? (gains ? "feedback" : "own")
+                                                                    : k.choice("ensemble.warm_start");
+  c.resolved["ensemble"]["warm_start"] = warm;
   e.warm_start = warm == "own" ? WarmStart::Own : warm == "full_network" ? WarmStart::FullNetwork : WarmStart::Feedback;
-  if (e.warm_start == WarmStart::Feedback && !solver_capabilities(m.method).feedback_gains)
+  if (e.warm_start == WarmStart::Feedback && !gains)
     r.fail("ensemble.warm_start", "feedback needs mpc.solver.method = box_ddp (the one solver that gives feedback gains)");
   e.initial_guess = guess;
   e.cautious_k = k.number("ensemble.cautious_k");

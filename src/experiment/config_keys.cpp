@@ -116,10 +116,12 @@ ConfigSchema build() {
   v.push_back(xi);
   v.push_back(integer("ensemble.seed", "0", 0, static_cast<double>(INT64_MAX), "dropout masks are drawn from (seed, step, member)"));
   v.push_back(integer("ensemble.threads", "0", 0, 1024, "solver threads (0: all cores); results do not depend on it"));
-  v.push_back(choice("ensemble.warm_start", "\"own\"", {"own", "full_network", "feedback"},
+  v.push_back(choice("ensemble.warm_start", "null", {"own", "full_network", "feedback"},
                      "own (each solve's previous solution, shifted), full_network (members start at this step's "
                      "full-network solution) or feedback (the full network's previous solution rolled out through "
-                     "its box_ddp gains; needs box_ddp)"));
+                     "its feedback gains; needs a solver that gives them: box_ddp); null: feedback where the solver "
+                     "gives gains, else own",
+                     true));
   v.push_back(nonnegative("ensemble.cautious_k", "2.0",
                           "cautious_dropout_mpc: obstacle margin at knot k = cautious_k x the members' largest "
                           "position std there (2: about 97.7 % one-sided, 95 % two-sided, under a Gaussian reading)"));
