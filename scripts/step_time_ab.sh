@@ -3,9 +3,10 @@
 # that both see the same machine (this VM's speed drifts by up to 1.6x over minutes; a comparison
 # of two sweeps made at different times measures the drift as much as the code).
 #   scripts/step_time_ab.sh OLD_EXE NEW_EXE [ROUNDS]
-# For every round, seed 0-9 and scenario (parking, point_goal), runs box_ddp with the members'
-# own warm start and with the feedback one on both executables one after the other, and the
-# budgeted SLSQP default on NEW_EXE (the reference the issue's targets compare with); 2 solver
+# For every round, seed 0-9 and scenario (parking, point_goal), runs the default (box_ddp with the
+# feedback warm start) and box_ddp with the members' own warm start (the default before issue 23)
+# on both executables one after the other, and budgeted SLSQP (the shipped configs' solver before
+# issue 23) on NEW_EXE (the reference the issue's targets compare with); 2 solver
 # threads, one run at a time. Prints, per scenario, setting and executable, the median over the
 # runs of each run's Dropout MPC step median and p95 (and their ranges), one table per round.
 # Both executables must read the solver options under their solver (issue 23 on). Run directories go to ${OUT:-/tmp/step_time_ab} (replaced). About 20 s per round here.
@@ -25,11 +26,11 @@ for round in $(seq 1 "$rounds"); do
   rm -rf "$out" && mkdir -p "$out"
   for seed in $(seq 0 9); do
     for sc in parking point_goal; do
-      for setting in slsqp_budget15 box_ddp box_ddp_feedback; do
+      for setting in slsqp_budget15 default box_ddp_own; do
         case $setting in
           slsqp_budget15) set_args="--set mpc.solver.method=slsqp" ;;
-          box_ddp) set_args="$bd" ;;
-          box_ddp_feedback) set_args="$bd --set ensemble.warm_start=feedback" ;;
+          default) set_args="$bd --set ensemble.warm_start=feedback" ;;
+          box_ddp_own) set_args="$bd --set ensemble.warm_start=own" ;;
         esac
         for which in old new; do
           [ "$setting" = slsqp_budget15 ] && [ "$which" = old ] && continue
