@@ -39,8 +39,8 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
       {"lambda_0.5", models + ddp + " --set 'controllers=[\"dropout_mpc\"]' --set ensemble.lambda=0.5"},
       {"oracle", ddp + " --set 'controllers=[\"oracle_mpc\"]'"},
       {"slsqp_budget", models + " --set mpc.solver.method=slsqp --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
-      {"feedback", " --grid model.weights=data/jackal_mlp.json" + ddp +
-                       " --set ensemble.warm_start=feedback --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
+      {"own_warm", " --grid model.weights=data/jackal_mlp.json" + ddp +
+                       " --set ensemble.warm_start=own --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
       {"slsqp_converged", " --set mpc.solver.method=slsqp --set mpc.solver.slsqp.blocking.length=1"
                           " --set mpc.solver.slsqp.maxeval=1000 --set 'controllers=[\"neural_mpc\"]'"},
   };
@@ -58,21 +58,21 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
                                                 "reached_rate_hi", "path_length_mean", "control_effort_mean",
                                                 "solver_failures", "unconverged_solve_share", "split_vote_share"}));
   // 3 models x (neural, dropout 0.7, dropout 0.5) + the oracle + 3 models x 2 with SLSQP + the
-  // shipped model x 2 with the feedback warm start + the shipped model's neural MPC with converged SLSQP.
+  // shipped model x 2 with the own warm start + the shipped model's neural MPC with converged SLSQP.
   ASSERT_EQ(s.rows.size(), 19u);
   // Every box_ddp row against the sweep's own summary.csv.
   const test::TextCsv a = test::read_text_csv(runs + "/lambda_0.7/summary.csv");
   const test::TextCsv b = test::read_text_csv(runs + "/lambda_0.5/summary.csv");
-  const test::TextCsv f = test::read_text_csv(runs + "/feedback/summary.csv");
+  const test::TextCsv f = test::read_text_csv(runs + "/own_warm/summary.csv");
   int checked = 0, reached_total = 0;
   for (const auto& row : s.rows) {
     const std::string solver = row[s.col("solver")];
-    if ((solver != "box_ddp" && solver != "box_ddp_feedback") || row[s.col("controller")] == "oracle_mpc") continue;
+    if ((solver != "box_ddp" && solver != "box_ddp_own_warm") || row[s.col("controller")] == "oracle_mpc") continue;
     const std::string model = row[s.col("model")], ctrl = row[s.col("controller")], lam = row[s.col("lambda")];
     const std::string weights = model == "shipped"     ? "data/jackal_mlp.json"
                                 : model == "raw_theta" ? "data/zoo/raw_theta.json"
                                                        : dir + "/" + model + ".json";
-    const test::TextCsv& src = solver == "box_ddp_feedback" ? f : lam == "0.5" ? b : a;
+    const test::TextCsv& src = solver == "box_ddp_own_warm" ? f : lam == "0.5" ? b : a;
     int n = 0, k = 0;
     double ttg = 0.0;
     for (const auto& j : src.rows) {
