@@ -1,0 +1,71 @@
+#!/usr/bin/python3
+"""Issue 22 probe (exploratory, not a product path): would a residual over the unicycle beat it?
+
+    scripts/warthog_sessions.sh        # writes results/real_robot/warthog_sessions/runs/dataset.csv
+    /usr/bin/python3 scripts/warthog_residual_probe.py results/real_robot/warthog_sessions/runs/dataset.csv
+
+Leave one logging session out, as scripts/warthog_sessions.sh does, and compare on world-frame MSE
+per output (xdot, ydot, thetadot), row-weighted over the 7 held-out sessions:
+  unicycle         the unicycle with slip, s_v and s_omega fitted by least squares on the other sessions
+                   (reproduces the report's unicycle row);
+  plain relu128    body-frame rates of (v, omega), the shipped Warthog recipe's shape (128 relu, 100 epochs);
+  resid relu128    the unicycle plus a network of (v, omega) trained on its body-frame residual;
+  resid tanh16     the same with 16 tanh units and weight decay 1e-3.
+The networks are trained here with numpy (Adam, batch 64, seed 0), not by `dropout_mpc train`: the
+product has no residual-over-a-base model, and this measures whether one would be worth building.
+About 20 s of CPU.
+"""
+import csv, sys, numpy as np
+rows = list(csv.DictReader(open(sys.argv[1])))
+D = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+S = D["session"].astype(int)
+th, v, w = D["theta"], D["v"], D["omega"]
+Yw = np.stack([D["xdot"], D["ydot"], D["thetadot"]], 1)
+c, s = np.cos(th), np.sin(th)
+Yb = np.stack([c * Yw[:, 0] + s * Yw[:, 1], -s * Yw[:, 0] + c * Yw[:, 1], Yw[:, 2]], 1)  # body frame
+U = np.stack([v, w], 1)
+def to_world(B, c, s): return np.stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1], B[:, 2]], 1)
+def fit_uni(idx):
+    sv = np.dot(Yb[idx, 0], v[idx]) / np.dot(v[idx], v[idx]); sw = np.dot(Yb[idx, 2], w[idx]) / np.dot(w[idx], w[idx])
+    return sv, sw
+def uni(sv, sw, idx): return np.stack([sv * v[idx], 0 * v[idx], sw * w[idx]], 1)
+def train_mlp(X, Y, H, act, epochs, lr, wd, seed):
+    rng = np.random.default_rng(seed)
+    mu, sd = X.mean(0), X.std(0) + 1e-9; ym, ys = Y.mean(0), Y.std(0) + 1e-9
+    Xn, Yn = (X - mu) / sd, (Y - ym) / ys
+    W0 = rng.normal(0, 1 / np.sqrt(2), (2, H)); b0 = np.zeros(H); W1 = rng.normal(0, 1 / np.sqrt(H), (H, 3)); b1 = np.zeros(3)
+    P = [W0, b0, W1, b1]; m = [np.zeros_like(p) for p in P]; vv = [np.zeros_like(p) for p in P]
+    n = len(Xn); t = 0
+    for ep in range(epochs):
+        perm = rng.permutation(n)
+        for i in range(0, n, 64):
+            b = perm[i:i + 64]; x, y = Xn[b], Yn[b]
+            h = x @ P[0] + P[1]; a = np.maximum(h, 0) if act == "relu" else np.tanh(h)
+            o = a @ P[2] + P[3]; g = 2 * (o - y) / len(b) / 3
+            gW1 = a.T @ g; gb1 = g.sum(0); ga = g @ P[2].T
+            gh = ga * ((h > 0) if act == "relu" else (1 - a * a)); gW0 = x.T @ gh; gb0 = gh.sum(0)
+            G = [gW0 + wd * P[0], gb0, gW1 + wd * P[2], gb1]; t += 1
+            for j in range(4):
+                m[j] = 0.9 * m[j] + 0.1 * G[j]; vv[j] = 0.999 * vv[j] + 0.001 * G[j] ** 2
+                P[j] -= lr * (m[j] / (1 - 0.9 ** t)) / (np.sqrt(vv[j] / (1 - 0.999 ** t)) + 1e-8)
+    def f(Xq):
+        h = ((Xq - mu) / sd) @ P[0] + P[1]; a = np.maximum(h, 0) if act == "relu" else np.tanh(h)
+        return (a @ P[2] + P[3]) * ys + ym
+    return f
+res = {}
+for name, kind in [("unicycle", None), ("plain relu128", "plain"), ("resid relu128", "resid"), ("resid tanh16", "resid_t")]:
+    tot = np.zeros(3); wins = np.zeros(3, int); per = []
+    for k in range(S.max() + 1):
+        tr, te = S != k, S == k
+        sv, sw = fit_uni(tr)
+        base_te = uni(sv, sw, te)
+        if kind is None: Bp = base_te
+        elif kind == "plain": Bp = train_mlp(U[tr], Yb[tr], 128, "relu", 100, 1e-3, 0.0, 0)(U[te])
+        elif kind == "resid": Bp = base_te + train_mlp(U[tr], Yb[tr] - uni(sv, sw, tr), 128, "relu", 100, 1e-3, 0.0, 0)(U[te])
+        else: Bp = base_te + train_mlp(U[tr], Yb[tr] - uni(sv, sw, tr), 16, "tanh", 100, 1e-3, 1e-3, 0)(U[te])
+        e = ((to_world(Bp, c[te], s[te]) - Yw[te]) ** 2).mean(0)
+        per.append(e); tot += e * te.sum()
+    res[name] = (np.array(per), tot / len(S))
+for name, (per, tot) in res.items():
+    w_ = (per <= res["unicycle"][0] + 1e-15).sum(0)
+    print(f"{name:16s} all {tot.round(4)}  sessions <= unicycle {w_}  s6 {per[-1].round(4)}")
