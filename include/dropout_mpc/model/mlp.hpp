@@ -119,6 +119,8 @@ struct MlpWorkspace {
   const Mlp* V_of = nullptr;          ///< the network whose unmasked V is in V (nullptr: none)
   Eigen::MatrixXd W1t;                ///< one hidden layer: the last layer's transpose
   const Mlp* W1t_of = nullptr;        ///< the network whose W_1' is in W1t (nullptr: none)
+  // V and W1t are kept by the network's address: a workspace assumes that the weights of the
+  // network it serves do not change (build a new workspace after changing them).
   explicit MlpWorkspace(const Mlp& mlp);
 };
 
