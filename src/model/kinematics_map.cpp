@@ -111,7 +111,7 @@ Eigen::Vector3d KinematicsMap::to_world(const Eigen::Vector3d& g, double theta) 
 
 Eigen::Vector3d KinematicsMap::to_world(const Eigen::Vector3d& g, const HeadingTrig& t) const {
   if (frame_ == OutputFrame::World) return g;
-  return Eigen::Vector3d(t.c * g[0] - t.s * g[1], t.s * g[0] + t.c * g[1], g[2]);  // rotate_planar
+  return rotate_planar(g, t.c, t.s);
 }
 
 Eigen::Vector3d KinematicsMap::to_network(const Eigen::Vector3d& r, double theta) const {
@@ -121,7 +121,7 @@ Eigen::Vector3d KinematicsMap::to_network(const Eigen::Vector3d& r, double theta
 
 Eigen::Vector3d KinematicsMap::network_costate(const Eigen::Vector3d& c, const HeadingTrig& t) const {
   if (frame_ == OutputFrame::World) return c;
-  return Eigen::Vector3d(t.c * c[0] + t.s * c[1], -t.s * c[0] + t.c * c[1], c[2]);  // R' c (unrotate_planar)
+  return unrotate_planar(c, t.c, t.s);  // R' c
 }
 
 void KinematicsMap::jacobian(const HeadingTrig& t, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,

@@ -98,7 +98,9 @@ inline void activate(Activation act, Eigen::VectorXd& v) {
   }
 }
 
-// s = act'(h) from y = act(h), elementwise (the same arithmetic as activation_slope).
+// s = act'(h) from y = act(h), elementwise: activation_slope's arithmetic written once more as array
+// expressions, which vectorize. Calling activation_slope per element (unaryExpr) made a box_ddp
+// solve 7 % slower (BM_BoxDdpSolve/20/0, 0.38 against 0.355 ms, three interleaved runs).
 inline void activation_slopes(Activation act, const Eigen::VectorXd& y, Eigen::VectorXd& s) {
   switch (act) {
     case Activation::Sigmoid: s = (y.array() * (1.0 - y.array())).matrix(); break;
@@ -107,7 +109,7 @@ inline void activation_slopes(Activation act, const Eigen::VectorXd& y, Eigen::V
   }
 }
 
-// c = act''(h) from y = act(h), elementwise (the same arithmetic as activation_curvature).
+// c = act''(h) from y = act(h), elementwise (activation_curvature's arithmetic, likewise).
 inline void activation_curvatures(Activation act, const Eigen::VectorXd& y, Eigen::VectorXd& c) {
   switch (act) {
     case Activation::Sigmoid: c = (y.array() * (1.0 - y.array()) * (1.0 - 2.0 * y.array())).matrix(); break;

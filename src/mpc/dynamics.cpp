@@ -62,7 +62,7 @@ void NetworkDynamics::forward() {
 Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) {
   map_.input(x, u, in_);
   forward();
-  const HeadingTrig t = map_.is_plain() ? HeadingTrig() : HeadingTrig(x[2]);
+  const HeadingTrig t = map_.heading(x[2]);
   if (map_.hessian_needs_jacobian()) mlp_jacobian_backward(mlp_, mask_, ws_, J_);
   c_ = map_.network_costate(c, t);
   mlp_contracted_hessian_backward(mlp_, mask_, c_, ws_, H_);
@@ -80,7 +80,7 @@ Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u) {
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
   map_.input(x, u, in_);
   forward();
-  const HeadingTrig t = map_.is_plain() ? HeadingTrig() : HeadingTrig(x[2]);
+  const HeadingTrig t = map_.heading(x[2]);
   mlp_jacobian_backward(mlp_, mask_, ws_, J_);
   g_ = out_;
   map_.jacobian(t, g_, J_, Fx, Fu);

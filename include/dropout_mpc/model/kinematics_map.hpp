@@ -76,11 +76,13 @@ class KinematicsMap {
   /// The network's target for world-frame rates r: R(theta)' r (World: r).
   Eigen::Vector3d to_network(const Eigen::Vector3d& r, double theta) const;
 
-  /// The same at heading t = HeadingTrig(theta) (the derivative passes compute it once per point;
-  /// a plain map reads none of it).
+  /// The heading's cos and sin as this map's calls at one point read them: computed once per point
+  /// by the derivative passes; a plain map reads none of it (then the identity, uncomputed).
+  HeadingTrig heading(double theta) const { return plain_ ? HeadingTrig() : HeadingTrig(theta); }
+  /// to_world at t = heading(theta).
   Eigen::Vector3d to_world(const Eigen::Vector3d& g, const HeadingTrig& t) const;
   /// Fx = df/dx (3x3), Fu = df/du (3x2) from the network's output g and its Jacobian J = dg/dphi
-  /// (3 x n_in) at phi(x, u); t = HeadingTrig(x[2]).
+  /// (3 x n_in) at phi(x, u); t = heading(x[2]).
   void jacobian(const HeadingTrig& t, const Eigen::Vector3d& g, const Eigen::MatrixXd& J, Eigen::Matrix3d& Fx,
                 Eigen::Matrix<double, 3, 2>& Fu) const;
   /// The network-side weight ct = R(theta)' c whose contracted Hessian H_g(ct) hessian() needs.
@@ -88,7 +90,7 @@ class KinematicsMap {
   /// Whether hessian() reads J (periodic features or a body frame); else J may be empty.
   bool hessian_needs_jacobian() const { return !plain_; }
   /// H = d^2 (c' f)/dz^2 (5x5, state first) from g, J and Hg = H_g(network_costate(c, t)) at
-  /// heading t = HeadingTrig(x[2]).
+  /// heading t = heading(x[2]).
   void hessian(const HeadingTrig& t, const Eigen::Vector3d& c, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
                const Eigen::MatrixXd& Hg, Eigen::Matrix<double, 5, 5>& H) const;
 

@@ -115,7 +115,7 @@ struct MlpWorkspace {
   std::vector<Eigen::VectorXd> ghdot; ///< tangent of gh_l
   std::vector<Eigen::VectorXd> gzdot; ///< tangent of gz_l
   Eigen::MatrixXd V, DV;              ///< one hidden layer: the scaled first-layer rows and their weighted copy
-  Eigen::VectorXd d;                  ///< one hidden layer: the weights d_h of H = V' diag(d) V
+  Eigen::VectorXd d;                  ///< one hidden layer, scratch: the Jacobian's m_1 .* act'(z_1), the Hessian's d_h of H = V' diag(d) V
   const Mlp* V_of = nullptr;          ///< the network whose unmasked V is in V (nullptr: none)
   Eigen::MatrixXd W1t;                ///< one hidden layer: the last layer's transpose
   const Mlp* W1t_of = nullptr;        ///< the network whose W_1' is in W1t (nullptr: none)

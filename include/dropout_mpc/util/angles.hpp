@@ -24,15 +24,21 @@ inline Eigen::Vector3d pose_difference(const Eigen::Vector3d& a, const Eigen::Ve
 
 /// R(theta) r: the planar part (first two components) rotated by theta, the third unchanged. A
 /// body-frame vector (along-track, cross-track, heading rate) to the world frame at heading theta.
-inline Eigen::Vector3d rotate_planar(const Eigen::Vector3d& r, double theta) {
-  const double c = std::cos(theta), s = std::sin(theta);
+/// The same with c = cos(theta), s = sin(theta) given (computed once for several rotations).
+inline Eigen::Vector3d rotate_planar(const Eigen::Vector3d& r, double c, double s) {
   return Eigen::Vector3d(c * r[0] - s * r[1], s * r[0] + c * r[1], r[2]);
 }
+inline Eigen::Vector3d rotate_planar(const Eigen::Vector3d& r, double theta) {
+  return rotate_planar(r, std::cos(theta), std::sin(theta));
+}
 
-/// R(theta)' r: a world-frame vector to the body frame at heading theta (the inverse rotation).
-inline Eigen::Vector3d unrotate_planar(const Eigen::Vector3d& r, double theta) {
-  const double c = std::cos(theta), s = std::sin(theta);
+/// R(theta)' r: a world-frame vector to the body frame at heading theta (the inverse rotation);
+/// with c, s given as above.
+inline Eigen::Vector3d unrotate_planar(const Eigen::Vector3d& r, double c, double s) {
   return Eigen::Vector3d(c * r[0] + s * r[1], -s * r[0] + c * r[1], r[2]);
+}
+inline Eigen::Vector3d unrotate_planar(const Eigen::Vector3d& r, double theta) {
+  return unrotate_planar(r, std::cos(theta), std::sin(theta));
 }
 
 }  // namespace dmpc
