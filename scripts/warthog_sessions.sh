@@ -1,71 +1,131 @@
 #!/usr/bin/env bash
 # Issue 22: does the Warthog model generalize to a logging session it has never seen?
-# Leave one session out: data/robot_logs/warthog_grass.csv split into its 7 sessions (a step
-# longer than 150 s starts a new one: `dataset --session-gap 150`); for each session k, train on
-# the other six and evaluate on k, with
-#   body   configs/train_warthog.json (the shipped recipe: body-frame rates of (v, omega))
-#   theta  configs/train_warthog_theta.json (the recipe before issue 22: theta, v, omega, 9 rotated copies)
-# against the unicycle with slip fitted on the same six sessions (`evaluate`).
-#   results/real_robot/warthog_sessions/report.md  (committed; the script states its date, commit and run time)
+# data/robot_logs/warthog_grass.csv split into its 7 sessions (a step longer than 150 s starts a
+# new one: `dataset --session-gap 150`). Recipes, each trained with seeds 0-4:
+#   body16   configs/train_warthog.json (shipped: body-frame rates of (v, omega), 16 relu units)
+#   body128  the same with 128 relu units (shipped from issue 22 until the recipe choice below)
+#   theta    configs/train_warthog_theta.json (the recipe before issue 22: theta, v, omega, 9 rotated copies)
+# 1. Recipe choice, on sessions 0-5 only (the shipped model's training sessions; session 6 is not
+#    read): leave one of sessions 0-5 out, train on the other five, body16 against body128.
+# 2. Leave one session out over all 7: train on six, evaluate on the seventh, every recipe,
+#    against the unicycle with slip fitted on the same six sessions (`evaluate`).
+# 3. Session 6, which the recipe choice never saw, inside and outside the training commands.
+#   results/real_robot/warthog_sessions/report.md  (committed; stamped with command, date, commit)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/stamp.sh
 scripts/setup.sh >/dev/null
 scripts/build.sh >/dev/null
 exe=./build/dropout_mpc
+py=/usr/bin/python3
 out=results/real_robot/warthog_sessions/runs
 rm -rf "$out"
 mkdir -p "$out"
-start=$(date +%s)
 $exe dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --out "$out/dataset.csv" > "$out/dataset.txt" 2>&1
-sessions=$(/usr/bin/python3 -c "import csv,sys; print(max(int(r['session']) for r in csv.DictReader(open(sys.argv[1]))))" "$out/dataset.csv")
-for k in $(seq 0 "$sessions"); do
-  for m in body:configs/train_warthog.json theta:configs/train_warthog_theta.json; do
-    name=${m%%:*}
-    /usr/bin/python3 -c "import json,sys; c=json.load(open(sys.argv[1])); c['test_sessions']=[int(sys.argv[2])]; json.dump(c, open(sys.argv[3],'w'))" \
-      "${m#*:}" "$k" "$out/${name}_$k.cfg.json"
-    $exe train --data "$out/dataset.csv" --config "$out/${name}_$k.cfg.json" --out "$out/${name}_$k.json" > /dev/null 2>&1
-    $exe evaluate --weights "$out/${name}_$k.json" --data "$out/dataset.csv" --out "$out/${name}_$k.eval.json" > /dev/null
-  done
-done
-# The shipped model (trained on sessions 0-5, session 6 held out) on every row, for the split of
-# session 6 by whether its command lies inside the training sessions' range.
+last=$($py -c "import csv,sys; print(max(int(r['session']) for r in csv.DictReader(open(sys.argv[1]))))" "$out/dataset.csv")
+$py - "$out/dataset.csv" "$out/inner.csv" "$last" <<'PY'
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+w = csv.DictWriter(open(sys.argv[2], "w", newline=""), fieldnames=list(rows[0]), lineterminator="\n")
+w.writeheader()
+w.writerows(r for r in rows if int(r["session"]) < int(sys.argv[3]))
+PY
+seeds=(0 1 2 3 4)
+# One fold: recipe, seed, held-out session, dataset tag (outer: all sessions; inner: 0..last-1).
+fold() {
+  local recipe=$1 seed=$2 k=$3 tag=$4 base over='{}'
+  case $recipe in
+    body16) base=configs/train_warthog.json ;;
+    body128) base=configs/train_warthog.json; over='{"hidden": [128]}' ;;
+    theta) base=configs/train_warthog_theta.json ;;
+  esac
+  local data=$out/dataset.csv name=$out/${tag}_${recipe}_s${seed}_k$k
+  [ "$tag" = inner ] && data=$out/inner.csv
+  $py -c "import json,sys; c=json.load(open(sys.argv[1])); c.update(json.loads(sys.argv[2])); c['seed']=int(sys.argv[3]); c['test_sessions']=[int(sys.argv[4])]; json.dump(c, open(sys.argv[5],'w'))" \
+    "$base" "$over" "$seed" "$k" "$name.cfg.json"
+  $exe train --data "$data" --config "$name.cfg.json" --out "$name.json" > "$name.train.txt" 2>&1
+  $exe evaluate --weights "$name.json" --data "$data" --out "$name.eval.json" > /dev/null
+}
+export -f fold
+export out exe py
+for s in "${seeds[@]}"; do
+  for k in $(seq 0 "$last"); do for r in body16 body128 theta; do echo "$r $s $k outer"; done; done
+  for k in $(seq 0 $((last - 1))); do for r in body16 body128; do echo "$r $s $k inner"; done; done
+done | xargs -P 2 -L 1 bash -c 'fold "$@"' _
+# The shipped model (trained on sessions 0..last-1, the last held out) on every row.
 $exe predict --weights data/warthog_mlp.json --input "$out/dataset.csv" --out "$out/shipped_pred.csv" > /dev/null
-elapsed=$(( $(date +%s) - start ))
-/usr/bin/python3 - "$out" "$sessions" "$elapsed" <<'PY' | tee results/real_robot/warthog_sessions/report.md
-import datetime, json, subprocess, sys
-out, last, elapsed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-print("# Warthog: leave one logging session out (issue 22)\n")
-print(f"`scripts/warthog_sessions.sh`, run {datetime.date.today()} at commit {commit}, {elapsed} s on this 2-core "
-      "machine. Each row: trained on the other sessions, tested on this one (whole); MSE per output "
-      "(xdot, ydot, thetadot; (m/s)^2, (rad/s)^2); the unicycle with slip fitted on the same training sessions.\n")
-print("| held-out session | test rows | body (v, omega) | theta, v, omega (before issue 22) | unicycle with slip |")
-print("|---|---|---|---|---|")
-wins = {"body": [0, 0, 0], "theta": [0, 0, 0]}
-tot = {"body": [0.0] * 3, "theta": [0.0] * 3, "uni": [0.0] * 3}
-rows = 0
-for k in range(last + 1):
-    b = json.load(open(f"{out}/body_{k}.eval.json"))
-    t = json.load(open(f"{out}/theta_{k}.eval.json"))
-    n = b["n_test"]
-    rows += n
-    mb, mt, mu = b["network"]["test_mse"], t["network"]["test_mse"], b["unicycle_slip"]["test_mse"]
-    for j in range(3):
-        wins["body"][j] += mb[j] <= mu[j]
-        wins["theta"][j] += mt[j] <= mu[j]
-        tot["body"][j] += n * mb[j]
-        tot["theta"][j] += n * mt[j]
-        tot["uni"][j] += n * mu[j]
-    f = lambda m: ", ".join(f"{v:.4f}" for v in m)
-    print(f"| {k} | {n} | {f(mb)} | {f(mt)} | {f(mu)} |")
-g = lambda key: ", ".join(f"{v / rows:.4f}" for v in tot[key])
-print(f"| all, row-weighted | {rows} | {g('body')} | {g('theta')} | {g('uni')} |")
-print(f"\nSessions where the network's MSE is at most the unicycle's (xdot, ydot, thetadot), of {last + 1}: "
-      f"body {wins['body']}, theta {wins['theta']}.")
-
-# Session 6 inside and outside the training sessions' command range (the shipped model).
-import csv
+{ stamp "scripts/warthog_sessions.sh"; echo; $py - "$out" "$last" "${seeds[*]}" <<'PY'
+import csv, json, sys
 import numpy as np
+out, last, seeds = sys.argv[1], int(sys.argv[2]), [int(s) for s in sys.argv[3].split()]
+T975 = {2: 12.706, 3: 4.303, 4: 3.182, 5: 2.776, 6: 2.571, 7: 2.447}  # t quantile 0.975 by seed count - 1
+NAMES = {"body16": "body frame, 16 relu (shipped)", "body128": "body frame, 128 relu (before)",
+         "theta": "theta, v, omega (before issue 22)", "uni": "unicycle with slip"}
+
+
+def pooled(tag, recipe, seed, folds):
+    """Row-weighted test MSE over the folds, for the network and the unicycle fitted on the same rows."""
+    net, uni, n = np.zeros(3), np.zeros(3), 0
+    per = []
+    for k in folds:
+        e = json.load(open(f"{out}/{tag}_{recipe}_s{seed}_k{k}.eval.json"))
+        m = e["n_test"]
+        a, b = np.array(e["network"]["test_mse"]), np.array(e["unicycle_slip"]["test_mse"])
+        net, uni, n = net + m * a, uni + m * b, n + m
+        per.append((k, m, a, b))
+    return net / n, uni / n, per
+
+
+def spread(x):
+    x = np.asarray(x)
+    return f"{x.mean():.4f} [{x.min():.4f}, {x.max():.4f}]"
+
+
+def ratio_ci(r):
+    r = np.asarray(r)
+    h = T975[len(r)] * r.std(ddof=1) / np.sqrt(len(r)) if len(r) > 1 else float("nan")
+    return f"{r.mean():.3f} [{r.mean() - h:.3f}, {r.mean() + h:.3f}]"
+
+
+def table(tag, recipes, folds, title):
+    print(f"| {title} | xdot | ydot | thetadot | network / unicycle (xdot, ydot, thetadot) | seeds at or below the unicycle |")
+    print("|---|---|---|---|---|---|")
+    uni = None
+    for rc in recipes:
+        runs = [pooled(tag, rc, s, folds) for s in seeds]
+        nets = np.array([r[0] for r in runs])
+        uni = runs[0][1]
+        ratios = nets / uni
+        below = [int((nets[:, j] <= uni[j]).sum()) for j in range(3)]
+        print(f"| {NAMES[rc]} | " + " | ".join(spread(nets[:, j]) for j in range(3)) + " | "
+              + ", ".join(ratio_ci(ratios[:, j]) for j in range(3)) + f" | {below[0]}, {below[1]}, {below[2]} of {len(seeds)} |")
+    print(f"| {NAMES['uni']} | " + " | ".join(f"{u:.4f}" for u in uni) + " | 1 | |")
+
+
+sd = ", ".join(str(s) for s in seeds)
+print("# Warthog: leave one logging session out (issue 22)\n")
+print(f"MSE per output (xdot, ydot, thetadot; (m/s)^2, (rad/s)^2), row-weighted over the held-out sessions. Each "
+      f"recipe is trained with seeds {sd}: a figure is the mean over the seeds [min, max]; the ratio to the unicycle "
+      "with slip (fitted by least squares on the same training sessions) is the mean over the seeds [95 % t interval "
+      "over the seeds]. The interval is the spread of training, not of which sessions were logged.\n")
+print(f"## 1. Recipe choice, on sessions 0-{last - 1} only\n")
+print(f"Leave one of sessions 0-{last - 1} out, train on the other {last - 1}; session {last} is not read. This "
+      f"chose the shipped recipe (lower mean on every output), before session {last} was looked at with it.\n")
+table("inner", ["body16", "body128"], range(last), "recipe")
+print(f"\n## 2. Leave one session out, all {last + 1} sessions\n")
+table("outer", ["body16", "body128", "theta"], range(last + 1), "recipe")
+print(f"\nPer session, seed 0 (the shipped seed):\n")
+print("| held-out session | test rows | " + " | ".join(NAMES[r] for r in ("body16", "body128", "theta", "uni")) + " |")
+print("|---|---|---|---|---|---|")
+per = {rc: pooled("outer", rc, 0, range(last + 1))[2] for rc in ("body16", "body128", "theta")}
+f = lambda m: ", ".join(f"{v:.4f}" for v in m)  # noqa: E731
+for i in range(last + 1):
+    k, m, a, b = per["body16"][i]
+    print(f"| {k} | {m} | {f(a)} | {f(per['body128'][i][2])} | {f(per['theta'][i][2])} | {f(b)} |")
+print(f"\nSession {last} alone (held out from training and from the recipe choice):\n")
+table("outer", ["body16", "body128", "theta"], [last], "recipe")
+
+# Session `last` inside and outside the training sessions' command range (the shipped model).
 rows_ = list(csv.DictReader(open(f"{out}/dataset.csv")))
 pred = list(csv.DictReader(open(f"{out}/shipped_pred.csv")))
 col = lambda rs, k: np.array([float(r[k]) for r in rs])  # noqa: E731
@@ -80,8 +140,8 @@ sw = w[tr] @ Y[tr, 2] / (w[tr] @ w[tr])
 U = np.stack([sv * v * np.cos(th), sv * v * np.sin(th), sw * w], 1)
 te = s == last
 inside = te & (v >= v[tr].min()) & (v <= v[tr].max()) & (w >= w[tr].min()) & (w <= w[tr].max())
-print(f"\n## Session {last}: inside and outside the training sessions' commands\n")
-print(f"The shipped `data/warthog_mlp.json` (body frame, trained on sessions 0-{last - 1}) on session {last}. The training "
+print(f"\n## 3. Session {last}: inside and outside the training sessions' commands\n")
+print(f"The shipped `data/warthog_mlp.json` (trained on sessions 0-{last - 1}, seed 0) on session {last}. The training "
       f"sessions command v in [{v[tr].min():.2f}, {v[tr].max():.2f}] m/s and omega in [{w[tr].min():.2f}, "
       f"{w[tr].max():.2f}] rad/s; session {last} commands v in [{v[te].min():.2f}, {v[te].max():.2f}] and omega in "
       f"[{w[te].min():.2f}, {w[te].max():.2f}]. The unicycle with slip is fitted by least squares on the training "
@@ -94,3 +154,4 @@ for name, m in (("all", te), ("command inside the training range", inside), ("co
     f3 = lambda x, p=4: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731
     print(f"| {name} | {int(m.sum())} | {f3(mn)} | {f3(mu)} | {f3(mn / mu, 3)} |")
 PY
+} | tee results/real_robot/warthog_sessions/report.md
