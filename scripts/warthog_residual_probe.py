@@ -13,7 +13,8 @@ per output (xdot, ydot, thetadot), row-weighted over the 7 held-out sessions:
   resid tanh16     the same with 16 tanh units and weight decay 1e-3.
 The networks are trained here with numpy (Adam, batch 64, seed 0), not by `dropout_mpc train`: the
 product has no residual-over-a-base model, and this measures whether one would be worth building.
-About 20 s of CPU.
+A last section fits features of the command by least squares (no training noise): how much any
+such function gains over the line across sessions. About 20 s of CPU.
 """
 import csv, sys, numpy as np
 rows = list(csv.DictReader(open(sys.argv[1])))
@@ -69,3 +70,26 @@ for name, kind in [("unicycle", None), ("plain relu128", "plain"), ("resid relu1
 for name, (per, tot) in res.items():
     w_ = (per <= res["unicycle"][0] + 1e-15).sum(0)
     print(f"{name:16s} all {tot.round(4)}  sessions <= unicycle {w_}  s6 {per[-1].round(4)}")
+
+# How much could any function of the command gain over the line, across sessions? Least squares on
+# features of (v, omega), one body-frame output at a time (the others as the unicycle), the same
+# leave-one-session-out folds; no training noise, so these are the families' own held-out figures.
+one = lambda: np.ones_like(v)  # noqa: E731
+FEATURES = [
+    ("forward: v (the unicycle)", 0, [v]), ("forward: v, 1", 0, [v, one()]), ("forward: v, |v|", 0, [v, abs(v)]),
+    ("forward: v, v^3", 0, [v, v ** 3]), ("forward: v, omega, v omega", 0, [v, w, v * w]),
+    ("forward: v, omega^2", 0, [v, w * w]), ("forward: v, |omega| v", 0, [v, abs(w) * v]),
+    ("lateral: omega", 1, [w]), ("lateral: v omega", 1, [v * w]), ("lateral: 1", 1, [one()]),
+    ("turn: omega (the unicycle)", 2, [w]), ("turn: omega, 1", 2, [w, one()]), ("turn: omega, omega^3", 2, [w, w ** 3]),
+    ("turn: omega, |omega| omega", 2, [w, abs(w) * w]), ("turn: omega, |v| omega", 2, [w, abs(v) * w]),
+]
+print("\nleast squares on features of the command, leave one session out (world-frame MSE, all rows):")
+for label, j, cols in FEATURES:
+    F = np.stack(cols, 1); tot = np.zeros(3)
+    for k in range(S.max() + 1):
+        tr, te = S != k, S == k
+        sv, sw = fit_uni(tr)
+        B = uni(sv, sw, te)
+        B[:, j] = F[te] @ np.linalg.lstsq(F[tr], Yb[tr, j], rcond=None)[0]
+        tot += ((to_world(B, c[te], s[te]) - Yw[te]) ** 2).sum(0)
+    print(f"  {label:30s} {(tot / len(S)).round(5)}")
