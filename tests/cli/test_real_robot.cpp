@@ -17,10 +17,11 @@ using nlohmann::json;
 const std::string kLog = "data/robot_logs/warthog_grass.csv";
 
 // data/README.md's commands reproduce data/warthog_mlp.json and the plant of configs/warthog_*.json.
-// Held out whole (the last logging session, issue 22), the model predicts within 15 % of the
-// unicycle baseline's MSE and far better than zero; issue 13's target (at most the unicycle's),
-// met on the former time split, is not met on a whole session (results/real_robot/warthog/).
-TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicycleOnHeldOutData) {
+// Held out whole (the last logging session, issue 22), the model predicts the heading rate better
+// than the unicycle baseline and the position rates within 5 % of it (measured 2.5 % and 1.6 %
+// worse: issue 22's target, at most the unicycle's on every output, is not met there;
+// results/real_robot/warthog_sessions/report.md), and far better than zero.
+TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicycleOnTheHeldOutHeadingRate) {
   const std::string dir = test::temp_dir("warthog");
   auto r = test::run_dmpc("dataset --log " + kLog + " --session-gap 150 --out " + dir + "/dataset.csv");
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -49,7 +50,8 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
   EXPECT_EQ(ev["split"], "session");
   EXPECT_EQ(ev["n_test"], 1520);  // session 6, whole
   for (int j = 0; j < 3; ++j) {
-    EXPECT_LE(ev["network"]["test_mse"][j].get<double>(), 1.15 * ev["unicycle_slip"]["test_mse"][j].get<double>()) << j;
+    const double bound = j == 2 ? 0.9 : 1.05;  // measured 0.86 on the heading rate; 1.03, 1.02 on the position rates
+    EXPECT_LE(ev["network"]["test_mse"][j].get<double>(), bound * ev["unicycle_slip"]["test_mse"][j].get<double>()) << j;
     EXPECT_LT(ev["network"]["test_mse"][j].get<double>(), 0.6 * ev["zero"]["test_mse"][j].get<double>()) << j;
     EXPECT_LT(ev["unicycle_slip"]["test_mse"][j].get<double>(), 0.6 * ev["zero"]["test_mse"][j].get<double>()) << j;
   }
