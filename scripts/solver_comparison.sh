@@ -2,23 +2,27 @@
 # Issue 11's side-by-side: both scenarios, seeds 0-9, three ways of solving the member NLPs:
 #   slsqp_budget15    SLSQP with its own defaults: 15 evaluations per solve, tail move blocking
 #   slsqp_converged   SLSQP on DESIGN.md's unblocked NLP, up to 1000 evaluations (xtol 1e-6, ftol 1e-8)
-#   box_ddp           box_ddp on the unblocked NLP, every solve to its convergence test
+#   box_ddp           box_ddp on the unblocked NLP, every solve to its convergence test, each member
+#                     warm-started from its own previous solution (ensemble.warm_start = own)
 #   box_ddp_feedback  the same, every solve started from the full network's previous solution in
-#                     closed loop through its gains (ensemble.warm_start = feedback)
+#                     closed loop through its gains (ensemble.warm_start = feedback: the default
+#                     since issue 23)
 # Runs one job at a time (step times are not shared with another job), audits every run
 # (--every ${EVERY:-1}), reruns the M x lambda headline rows with box_ddp, and prints Markdown
-# tables (also written to results/solver_comparison/tables.md).
+# tables (also written to results/solver_comparison/report.md, committed, stamped).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/stamp.sh
 scripts/setup.sh >/dev/null
 scripts/build.sh >/dev/null
 out=results/solver_comparison
+rm -rf "$out"
 mkdir -p "$out"
 exe=./build/dropout_mpc
 declare -A sets=(
   [slsqp_budget15]="--set mpc.solver.method=slsqp"
   [slsqp_converged]="--set mpc.solver.method=slsqp --set mpc.solver.slsqp.blocking.length=1 --set mpc.solver.slsqp.maxeval=1000"
-  [box_ddp]="--set mpc.solver.method=box_ddp"
+  [box_ddp]="--set mpc.solver.method=box_ddp --set ensemble.warm_start=own"
   [box_ddp_feedback]="--set mpc.solver.method=box_ddp --set ensemble.warm_start=feedback"
 )
 for name in slsqp_budget15 slsqp_converged box_ddp box_ddp_feedback; do
@@ -41,4 +45,4 @@ for warm in own feedback; do
   $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \
     --grid ensemble.M=10 --grid ensemble.lambda=0.5,0.6,0.8,0.9,1.0 --out "$out/${tag}_lambda" >/dev/null
 done
-/usr/bin/python3 scripts/solver_comparison_table.py "$out" | tee "$out/tables.md"
+{ stamp "scripts/solver_comparison.sh"; echo; echo "# Member solvers side by side (issue 11, rerun with issue 23's default)"; echo; /usr/bin/python3 scripts/solver_comparison_table.py "$out"; } | tee "$out/report.md"

@@ -8,10 +8,10 @@ import statistics
 import sys
 
 out = sys.argv[1]
-SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (default)"),
+SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (the default before issue 23)"),
             ("slsqp_converged", "SLSQP converged (unblocked, <= 1000 evals)"),
-            ("box_ddp", "box_ddp converged (unblocked)"),
-            ("box_ddp_feedback", "box_ddp converged, feedback warm start")]
+            ("box_ddp", "box_ddp converged (unblocked), own warm start"),
+            ("box_ddp_feedback", "box_ddp converged, feedback warm start (the default)")]
 
 
 def med(v):
