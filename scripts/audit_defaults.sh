@@ -9,6 +9,7 @@
 #   results/audit_defaults/report.md  (committed; the script states its date, commit and run time)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/stamp.sh
 scripts/setup.sh >/dev/null
 scripts/build.sh >/dev/null
 exe=./build/dropout_mpc
@@ -24,10 +25,9 @@ for solver in box_ddp slsqp; do
   done
 done
 elapsed=$(( $(date +%s) - start ))
-/usr/bin/python3 - "$out" "$elapsed" "${SEEDS:-0-9}" "${EVERY:-5}" <<'PY' | tee "$out/report.md"
-import datetime, glob, json, statistics, subprocess, sys
-out, elapsed, seeds, every = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
-commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+/usr/bin/python3 - "$out" "$elapsed" "${SEEDS:-0-9}" "${EVERY:-5}" "$stamp_commit" <<'PY' | tee "$out/report.md"
+import datetime, glob, json, statistics, sys
+out, elapsed, seeds, every, commit = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5]
 print("# Are the shipped configs' member solves converged? (issue 23)\n")
 print(f"`scripts/audit_defaults.sh` (seeds {seeds}, every {every}th step, no multistart), run {datetime.date.today()} "
       f"at commit {commit}, {elapsed / 60:.1f} min. rel_gap = (cost - local reference) / local reference per audited "

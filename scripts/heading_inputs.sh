@@ -11,6 +11,7 @@
 #   results/heading_inputs/report.md  (committed; the script states its date, commit and run time)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/stamp.sh
 scripts/setup.sh >/dev/null
 scripts/build.sh >/dev/null
 exe=./build/dropout_mpc
@@ -32,5 +33,5 @@ $exe sweep --config configs/goal_set.json --seeds "${TARGET_SEEDS:-0-19}" --jobs
   --set mpc.solver.method=box_ddp \
   --set 'controllers=["neural_mpc","dropout_mpc","oracle_mpc"]' --out "$out/targets" > "$out/targets.txt" 2>&1
 elapsed=$(( $(date +%s) - start ))
-/usr/bin/python3 scripts/heading_inputs_table.py "$out" --elapsed "$elapsed" --seeds "${SEEDS:-0-4}" --target-seeds "${TARGET_SEEDS:-0-19}" > "$out/report.md"
+/usr/bin/python3 scripts/heading_inputs_table.py "$out" --elapsed "$elapsed" --seeds "${SEEDS:-0-4}" --target-seeds "${TARGET_SEEDS:-0-19}" --commit "$stamp_commit" > "$out/report.md"
 cat "$out/report.md"

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Report of scripts/heading_inputs.sh: the three kinematics maps on the grid and in closed loop.
 
-    /usr/bin/python3 scripts/heading_inputs_table.py results/heading_inputs --elapsed S --seeds 0-4
+    /usr/bin/python3 scripts/heading_inputs_table.py results/heading_inputs --elapsed S --seeds 0-4 --commit C
 
 "Near the wrap": a goal with a final heading, or a start with a heading, within 0.3 rad of +-pi.
 Unconverged: a member solve (not the full network's) whose status is not "ok" (solves.csv).
@@ -56,9 +56,10 @@ def main():
     ap.add_argument("--elapsed", type=float, default=float("nan"))
     ap.add_argument("--seeds", default="")
     ap.add_argument("--target-seeds", default="")
+    ap.add_argument("--commit", required=True, help="the commit line of scripts/stamp.sh")
     a = ap.parse_args()
     exe = "build/dropout_mpc"
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    commit = a.commit
     print("# Which heading input? (issue 22)\n")
     print(f"`scripts/heading_inputs.sh` (SEEDS={a.seeds}), run {datetime.date.today()} at commit {commit}, "
           f"{a.elapsed / 60:.1f} min on this 2-core machine. The shipped recipe (30 sigmoid units, dropout 0.2 on "

@@ -7,6 +7,7 @@
 #   results/slurm/report.md  (committed; states its date, commit and run time)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/stamp.sh
 scripts/setup.sh --with-slurm >/dev/null
 scripts/build.sh >/dev/null
 exe=$(realpath build/dropout_mpc)
@@ -30,10 +31,9 @@ for k in 1 5 20; do
   echo "slurm_$k $(( (t1 - t0) / 1000000 )) $(( (n + k - 1) / k ))" >> "$tmp/times"
 done
 elapsed=$(( $(date +%s) - start ))
-/usr/bin/python3 - "$tmp" "$n" "$elapsed" <<'PY' | tee "$out/report.md"
-import csv, datetime, subprocess, sys
-tmp, n, elapsed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+/usr/bin/python3 - "$tmp" "$n" "$elapsed" "$stamp_commit" <<'PY' | tee "$out/report.md"
+import csv, datetime, sys
+tmp, n, elapsed, commit = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 t = {}
 for line in open(f"{tmp}/times"):
     p = line.split()

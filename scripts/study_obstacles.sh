@@ -15,6 +15,7 @@
 # instead of building ./build (a build that is in use by something else).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/stamp.sh
 slurm=0
 sbatch_opts=()
 if [ "${1:-}" = "--slurm" ]; then
@@ -36,7 +37,6 @@ runs=$out/runs
 rm -rf "$runs"  # sweeps resume finished jobs; a changed model or build must be rerun
 mkdir -p "$runs"
 start=$(date +%s)
-commit=$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- src include scripts configs data || echo "+local changes")
 models=data/jackal_mlp.json
 for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased raw_theta; do models+=",data/zoo/$m.json"; done
 bases=()
@@ -63,5 +63,5 @@ sweep oracle "${bases[@]}" --seeds "${SEEDS:-0-19}" --set 'controllers=["oracle_
 # the fewest (1) and the most (9) obstacles.
 sweep scaling --base configs/obstacles/close_pass.json --base configs/obstacles/corridor_pillar.json --grid ensemble.M=2,5,10,20 --seeds 0-2 --set 'controllers=["dropout_mpc","scenario_mpc"]'
 elapsed=$(( $(date +%s) - start ))
-/usr/bin/python3 scripts/study_obstacles_report.py "$runs" "$out" --elapsed "$elapsed" --commit "$commit" > /dev/null
+/usr/bin/python3 scripts/study_obstacles_report.py "$runs" "$out" --elapsed "$elapsed" --commit "$stamp_commit" > /dev/null
 echo "study_obstacles: $out/report.md, summary.csv and outcomes.png in $elapsed s"

@@ -16,6 +16,7 @@
 #                                            tasks at once if set (docs/slurm.md)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/stamp.sh
 slurm=0
 sbatch_opts=()
 if [ "${1:-}" = "--slurm" ]; then
@@ -35,7 +36,6 @@ runs=$out/runs
 rm -rf "$runs"  # sweeps resume finished jobs; a changed model must be rerun
 mkdir -p "$runs"
 start=$(date +%s)
-commit=$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- src include scripts configs data || echo "+local changes")
 models=data/jackal_mlp.json
 for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased raw_theta; do models+=",data/zoo/$m.json"; done
 # Every run: the goal set's goals and seeds 0-19 (SEEDS=0-1 for a quick look), 15 s per goal, MC dropout
@@ -66,5 +66,5 @@ sweep slsqp_converged --set mpc.solver.method=slsqp --set mpc.solver.slsqp.block
 sweep own_warm --grid "model.weights=data/jackal_mlp.json,data/zoo/paper.json,data/zoo/overtrained.json" \
   "${converged[@]}" --set ensemble.warm_start=own --set 'controllers=["neural_mpc","dropout_mpc"]'
 elapsed=$(( $(date +%s) - start ))
-/usr/bin/python3 scripts/study_report.py "$runs" "$out" --elapsed "$elapsed" --commit "$commit" > /dev/null
+/usr/bin/python3 scripts/study_report.py "$runs" "$out" --elapsed "$elapsed" --commit "$stamp_commit" > /dev/null
 echo "study_overfit: $out/report.md, summary.csv and figures in $elapsed s"
