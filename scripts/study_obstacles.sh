@@ -16,17 +16,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/stamp.sh
-slurm=0
-sbatch_opts=()
-if [ "${1:-}" = "--slurm" ]; then
-  slurm=1
-  shift
-  [ "${1:-}" != "--" ] || shift
-  sbatch_opts=("$@")
-elif [ $# -gt 0 ]; then
-  echo "study_obstacles.sh: unknown argument '$1' (known: --slurm [-- SBATCH_OPTIONS...])" >&2
-  exit 2
-fi
+source scripts/study_common.sh
+study_args study_obstacles "$@"
 if [ -z "${EXE:-}" ]; then
   scripts/setup.sh >/dev/null
   scripts/build.sh >/dev/null
@@ -37,24 +28,11 @@ runs=$out/runs
 rm -rf "$runs"  # sweeps resume finished jobs; a changed model or build must be rerun
 mkdir -p "$runs"
 start=$(date +%s)
-models=data/jackal_mlp.json
-for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased raw_theta; do models+=",data/zoo/$m.json"; done
 bases=()
 for s in configs/obstacles/*.json; do bases+=(--base "$s"); done
 # Every run: 10 s per scenario (the oracle needs 2-5 s), MC dropout at the file's own p, one solver
 # thread per run (two runs at a time use the two cores; results do not depend on the thread count).
 common=(--set scenario.max_time=10 --set ensemble.dropout_p=null --set ensemble.threads=1)
-sweep() {  # name, args...
-  local name=$1
-  shift
-  echo "study_obstacles: sweep $name" >&2
-  if [ $slurm -eq 1 ]; then
-    scripts/slurm_sweep.sh --wait --chunk "${CHUNK:-50}" --exe "$exe" "${common[@]}" "$@" --out "$runs/$name" \
-      -- "${sbatch_opts[@]}" > "$runs/$name.txt"
-  else
-    $exe sweep "${common[@]}" --jobs 2 "$@" --out "$runs/$name" > "$runs/$name.txt"
-  fi
-}
 sweep zoo "${bases[@]}" --grid "model.weights=$models" --seeds "${SEEDS:-0-19}" \
   --set 'controllers=["neural_mpc","dropout_mpc","cautious_dropout_mpc","scenario_mpc"]'
 sweep oracle "${bases[@]}" --seeds "${SEEDS:-0-19}" --set 'controllers=["oracle_mpc"]'

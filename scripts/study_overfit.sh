@@ -17,17 +17,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/stamp.sh
-slurm=0
-sbatch_opts=()
-if [ "${1:-}" = "--slurm" ]; then
-  slurm=1
-  shift
-  [ "${1:-}" != "--" ] || shift
-  sbatch_opts=("$@")
-elif [ $# -gt 0 ]; then
-  echo "study_overfit.sh: unknown argument '$1' (known: --slurm [-- SBATCH_OPTIONS...])" >&2
-  exit 2
-fi
+source scripts/study_common.sh
+study_args study_overfit "$@"
 scripts/setup.sh >/dev/null
 scripts/build.sh >/dev/null
 exe=./build/dropout_mpc
@@ -36,23 +27,10 @@ runs=$out/runs
 rm -rf "$runs"  # sweeps resume finished jobs; a changed model must be rerun
 mkdir -p "$runs"
 start=$(date +%s)
-models=data/jackal_mlp.json
-for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased raw_theta; do models+=",data/zoo/$m.json"; done
 # Every run: the goal set's goals and seeds 0-19 (SEEDS=0-1 for a quick look), 15 s per goal, MC dropout
 # at the file's own p.
 common=(--config configs/goal_set.json --seeds "${SEEDS:-0-19}" --set scenario.max_time=15 --set ensemble.dropout_p=null)
 converged=(--set mpc.solver.method=box_ddp)
-sweep() {  # name, args...
-  local name=$1
-  shift
-  echo "study_overfit: sweep $name" >&2
-  if [ $slurm -eq 1 ]; then
-    scripts/slurm_sweep.sh --wait --chunk "${CHUNK:-50}" ${MAX_RUNNING:+--max-running "$MAX_RUNNING"} \
-      "${common[@]}" "$@" --out "$runs/$name" -- "${sbatch_opts[@]}" > "$runs/$name.txt"
-  else
-    $exe sweep "${common[@]}" --jobs 2 "$@" --out "$runs/$name" > "$runs/$name.txt"
-  fi
-}
 sweep lambda_0.7 --grid "model.weights=$models" "${converged[@]}" --set 'controllers=["neural_mpc","dropout_mpc"]'
 sweep lambda_0.5 --grid "model.weights=$models" "${converged[@]}" --set 'controllers=["dropout_mpc"]' \
   --set ensemble.lambda=0.5
