@@ -14,7 +14,8 @@ per output (xdot, ydot, thetadot), row-weighted over the 7 held-out sessions:
 The networks are trained here with numpy (Adam, batch 64, seed 0), not by `dropout_mpc train`: the
 product has no residual-over-a-base model, and this measures whether one would be worth building.
 A last section fits features of the command by least squares (no training noise): how much any
-such function gains over the line across sessions. About 20 s of CPU.
+such function gains over the line across sessions; and a table of the forward speed over the
+commanded one on straight rows, sessions 0-5 against session 6. About 20 s of CPU.
 """
 import csv, sys, numpy as np
 rows = list(csv.DictReader(open(sys.argv[1])))
@@ -93,3 +94,17 @@ for label, j, cols in FEATURES:
         B[:, j] = F[te] @ np.linalg.lstsq(F[tr], Yb[tr, j], rcond=None)[0]
         tot += ((to_world(B, c[te], s[te]) - Yw[te]) ** 2).sum(0)
     print(f"  {label:30s} {(tot / len(S)).round(5)}")
+
+# Do the sessions share one forward response? The measured body-frame forward speed over the
+# commanded one, on nearly straight rows (|omega| < 0.3 rad/s), by commanded speed: sessions 0-5
+# (the shipped model's training sessions) against session 6.
+print("\nforward speed / commanded speed, |omega| < 0.3, by commanded v (rows, mean ratio):")
+print("  v bin           sessions 0-5      session 6")
+edges = [-1.0, -0.7, -0.5, -0.3, -0.1, 0.1, 0.3, 0.5, 0.7, 1.0, 1.3, 1.7]
+last = S.max()
+for lo, hi in zip(edges[:-1], edges[1:]):
+    m = (v >= lo) & (v < hi) & (abs(w) < 0.3)
+    cells = []
+    for sel in (m & (S < last), m & (S == last)):
+        cells.append(f"{sel.sum():4d} {np.mean(Yb[sel, 0] / v[sel]):6.3f}" if sel.sum() else "   0    -  ")
+    print(f"  [{lo:5.1f}, {hi:5.1f})  {cells[0]:>14s}  {cells[1]:>14s}")
