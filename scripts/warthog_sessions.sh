@@ -58,7 +58,9 @@ $exe predict --weights data/warthog_mlp.json --input "$out/dataset.csv" --out "$
 import csv, json, sys
 import numpy as np
 out, last, seeds = sys.argv[1], int(sys.argv[2]), [int(s) for s in sys.argv[3].split()]
-T975 = {2: 12.706, 3: 4.303, 4: 3.182, 5: 2.776, 6: 2.571, 7: 2.447}  # t quantile 0.975 by seed count - 1
+# Student's t quantile 0.975 with n - 1 degrees of freedom, by the number n of seeds.
+T975 = dict(zip(range(2, 21), (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+                               2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093)))
 NAMES = {"body16": "body frame, 16 relu (shipped)", "body128": "body frame, 128 relu (before)",
          "theta": "theta, v, omega (before issue 22)", "uni": "unicycle with slip"}
 
