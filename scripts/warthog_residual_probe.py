@@ -54,20 +54,24 @@ def train_mlp(X, Y, H, act, epochs, lr, wd, seed):
         h = ((Xq - mu) / sd) @ P[0] + P[1]; a = np.maximum(h, 0) if act == "relu" else np.tanh(h)
         return (a @ P[2] + P[3]) * ys + ym
     return f
-res = {}
-for name, kind in [("unicycle", None), ("plain relu128", "plain"), ("resid relu128", "resid"), ("resid tanh16", "resid_t")]:
-    tot = np.zeros(3); wins = np.zeros(3, int); per = []
+def loso(predict):
+    """Leave one session out: predict(tr, te, sv, sw) gives the body-frame rates of the rows te from
+    the rows tr (sv, sw: the unicycle fitted on tr). Per-session world-frame MSE, and its row-weighted mean."""
+    per = []
     for k in range(S.max() + 1):
         tr, te = S != k, S == k
         sv, sw = fit_uni(tr)
-        base_te = uni(sv, sw, te)
-        if kind is None: Bp = base_te
-        elif kind == "plain": Bp = train_mlp(U[tr], Yb[tr], 128, "relu", 100, 1e-3, 0.0, 0)(U[te])
-        elif kind == "resid": Bp = base_te + train_mlp(U[tr], Yb[tr] - uni(sv, sw, tr), 128, "relu", 100, 1e-3, 0.0, 0)(U[te])
-        else: Bp = base_te + train_mlp(U[tr], Yb[tr] - uni(sv, sw, tr), 16, "tanh", 100, 1e-3, 1e-3, 0)(U[te])
-        e = ((to_world(Bp, c[te], s[te]) - Yw[te]) ** 2).mean(0)
-        per.append(e); tot += e * te.sum()
-    res[name] = (np.array(per), tot / len(S))
+        per.append(((to_world(predict(tr, te, sv, sw), c[te], s[te]) - Yw[te]) ** 2).mean(0))
+    per = np.array(per)
+    return per, (per * np.bincount(S)[:, None]).sum(0) / len(S)
+def resid(H, act, wd):
+    return lambda tr, te, sv, sw: uni(sv, sw, te) + train_mlp(U[tr], Yb[tr] - uni(sv, sw, tr), H, act, 100, 1e-3, wd, 0)(U[te])
+res = {
+    "unicycle": loso(lambda tr, te, sv, sw: uni(sv, sw, te)),
+    "plain relu128": loso(lambda tr, te, sv, sw: train_mlp(U[tr], Yb[tr], 128, "relu", 100, 1e-3, 0.0, 0)(U[te])),
+    "resid relu128": loso(resid(128, "relu", 0.0)),
+    "resid tanh16": loso(resid(16, "tanh", 1e-3)),
+}
 for name, (per, tot) in res.items():
     w_ = (per <= res["unicycle"][0] + 1e-15).sum(0)
     print(f"{name:16s} all {tot.round(4)}  sessions <= unicycle {w_}  s6 {per[-1].round(4)}")
@@ -75,25 +79,24 @@ for name, (per, tot) in res.items():
 # How much could any function of the command gain over the line, across sessions? Least squares on
 # features of (v, omega), one body-frame output at a time (the others as the unicycle), the same
 # leave-one-session-out folds; no training noise, so these are the families' own held-out figures.
-one = lambda: np.ones_like(v)  # noqa: E731
+one = np.ones_like(v)
 FEATURES = [
-    ("forward: v (the unicycle)", 0, [v]), ("forward: v, 1", 0, [v, one()]), ("forward: v, |v|", 0, [v, abs(v)]),
+    ("forward: v (the unicycle)", 0, [v]), ("forward: v, 1", 0, [v, one]), ("forward: v, |v|", 0, [v, abs(v)]),
     ("forward: v, v^3", 0, [v, v ** 3]), ("forward: v, omega, v omega", 0, [v, w, v * w]),
     ("forward: v, omega^2", 0, [v, w * w]), ("forward: v, |omega| v", 0, [v, abs(w) * v]),
-    ("lateral: omega", 1, [w]), ("lateral: v omega", 1, [v * w]), ("lateral: 1", 1, [one()]),
-    ("turn: omega (the unicycle)", 2, [w]), ("turn: omega, 1", 2, [w, one()]), ("turn: omega, omega^3", 2, [w, w ** 3]),
+    ("lateral: omega", 1, [w]), ("lateral: v omega", 1, [v * w]), ("lateral: 1", 1, [one]),
+    ("turn: omega (the unicycle)", 2, [w]), ("turn: omega, 1", 2, [w, one]), ("turn: omega, omega^3", 2, [w, w ** 3]),
     ("turn: omega, |omega| omega", 2, [w, abs(w) * w]), ("turn: omega, |v| omega", 2, [w, abs(v) * w]),
 ]
-print("\nleast squares on features of the command, leave one session out (world-frame MSE, all rows):")
-for label, j, cols in FEATURES:
-    F = np.stack(cols, 1); tot = np.zeros(3)
-    for k in range(S.max() + 1):
-        tr, te = S != k, S == k
-        sv, sw = fit_uni(tr)
+def least_squares(j, F):
+    def predict(tr, te, sv, sw):
         B = uni(sv, sw, te)
         B[:, j] = F[te] @ np.linalg.lstsq(F[tr], Yb[tr, j], rcond=None)[0]
-        tot += ((to_world(B, c[te], s[te]) - Yw[te]) ** 2).sum(0)
-    print(f"  {label:30s} {(tot / len(S)).round(5)}")
+        return B
+    return predict
+print("\nleast squares on features of the command, leave one session out (world-frame MSE, all rows):")
+for label, j, cols in FEATURES:
+    print(f"  {label:30s} {loso(least_squares(j, np.stack(cols, 1)))[1].round(5)}")
 
 # Do the sessions share one forward response? The measured body-frame forward speed over the
 # commanded one, on nearly straight rows (|omega| < 0.3 rad/s), by commanded speed: sessions 0-5

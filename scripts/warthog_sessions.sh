@@ -136,9 +136,8 @@ v, w, th = col(rows_, "v"), col(rows_, "omega"), col(rows_, "theta")
 Y = np.stack([col(rows_, k) for k in ("xdot", "ydot", "thetadot")], 1)
 P = np.stack([col(pred, k) for k in ("xdot", "ydot", "thetadot")], 1)
 tr = s < last
-a = np.concatenate([v[tr] * np.cos(th[tr]), v[tr] * np.sin(th[tr])])
-sv = a @ np.concatenate([Y[tr, 0], Y[tr, 1]]) / (a @ a)
-sw = w[tr] @ Y[tr, 2] / (w[tr] @ w[tr])
+fit = json.load(open(f"{out}/outer_body16_s0_k{last}.eval.json"))["unicycle_slip"]  # fitted on sessions 0..last-1
+sv, sw = fit["slip_v"], fit["slip_omega"]
 U = np.stack([sv * v * np.cos(th), sv * v * np.sin(th), sw * w], 1)
 te = s == last
 inside = te & (v >= v[tr].min()) & (v <= v[tr].max()) & (w >= w[tr].min()) & (w <= w[tr].max())
@@ -146,8 +145,8 @@ print(f"\n## 3. Session {last}: inside and outside the training sessions' comman
 print(f"The shipped `data/warthog_mlp.json` (trained on sessions 0-{last - 1}, seed 0) on session {last}. The training "
       f"sessions command v in [{v[tr].min():.2f}, {v[tr].max():.2f}] m/s and omega in [{w[tr].min():.2f}, "
       f"{w[tr].max():.2f}] rad/s; session {last} commands v in [{v[te].min():.2f}, {v[te].max():.2f}] and omega in "
-      f"[{w[te].min():.2f}, {w[te].max():.2f}]. The unicycle with slip is fitted by least squares on the training "
-      f"sessions (slip_v {sv:.3f}, slip_omega {sw:.3f}; its 'all' row reproduces `evaluate`'s). MSE per output, and "
+      f"[{w[te].min():.2f}, {w[te].max():.2f}]. The unicycle with slip is `evaluate`'s fit on the training "
+      f"sessions (slip_v {sv:.3f}, slip_omega {sw:.3f}). MSE per output, and "
       "the network's MSE over the unicycle's:\n")
 print("| rows of session | rows | network | unicycle with slip | network / unicycle |")
 print("|---|---|---|---|---|")
