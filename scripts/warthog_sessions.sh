@@ -10,6 +10,8 @@
 # 2. Leave one session out over all 7: train on six, evaluate on the seventh, every recipe,
 #    against the unicycle with slip fitted on the same six sessions (`evaluate`).
 # 3. Session 6, which the recipe choice never saw, inside and outside the training commands.
+# 4. What is left to learn: the unicycle fitted on the held-out session itself, the five seeds'
+#    average, an interval over which sessions were logged, and what a velocity state would add.
 #   results/real_robot/warthog_sessions/report.md  (committed; stamped with command, date, commit)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -54,6 +56,10 @@ for s in "${seeds[@]}"; do
 done | xargs -P 2 -L 1 bash -c 'fold "$@"' _
 # The shipped model (trained on sessions 0..last-1, the last held out) on every row.
 $exe predict --weights data/warthog_mlp.json --input "$out/dataset.csv" --out "$out/shipped_pred.csv" > /dev/null
+# Every outer body16 model on every row (section 4's average over the seeds).
+for s in "${seeds[@]}"; do for k in $(seq 0 "$last"); do
+  $exe predict --weights "$out/outer_body16_s${s}_k$k.json" --input "$out/dataset.csv" --out "$out/outer_body16_s${s}_k$k.pred.csv" > /dev/null
+done; done
 { stamp "scripts/warthog_sessions.sh"; echo; $py - "$out" "$last" "${seeds[*]}" <<'PY'
 import csv, json, sys
 import numpy as np
@@ -154,5 +160,80 @@ for name, m in (("all", te), ("command inside the training range", inside), ("co
     mn, mu = ((P[m] - Y[m]) ** 2).mean(0), ((U[m] - Y[m]) ** 2).mean(0)
     f3 = lambda x, p=4: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731
     print(f"| {name} | {int(m.sum())} | {f3(mn)} | {f3(mu)} | {f3(mn / mu, 3)} |")
+
+# 4. What is left to learn, for a model of the command and beyond it.
+print("\n## 4. What is left to learn\n")
+folds = range(last + 1)
+n_k = np.array([int((s == k).sum()) for k in folds])
+uni_k = np.array([pooled("outer", "body16", 0, [k])[1] * n_k[k] for k in folds])  # squared-error sums
+net_k = np.array([[pooled("outer", "body16", sd_, [k])[0] * n_k[k] for sd_ in seeds] for k in folds])
+
+
+def unicycle_lsq(m):
+    """slip_v, slip_omega by least squares on rows m (the model `evaluate` fits)."""
+    c = np.concatenate([v[m] * np.cos(th[m]), v[m] * np.sin(th[m])])
+    a = c @ np.concatenate([Y[m, 0], Y[m, 1]]) / (c @ c)
+    return a, w[m] @ Y[m, 2] / (w[m] @ w[m])
+
+
+own = np.zeros(3)
+for k in folds:
+    m = s == k
+    a, b = unicycle_lsq(m)
+    own += ((np.stack([a * v[m] * np.cos(th[m]), a * v[m] * np.sin(th[m]), b * w[m]], 1) - Y[m]) ** 2).sum(0)
+avg = np.zeros(3)
+for k in folds:
+    m = s == k
+    preds = [np.stack([col(list(csv.DictReader(open(f"{out}/outer_body16_s{sd_}_k{k}.pred.csv"))), c)
+                       for c in ("xdot", "ydot", "thetadot")], 1)[m] for sd_ in seeds]
+    avg += ((np.mean(preds, 0) - Y[m]) ** 2).sum(0)
+uni_all = uni_k.sum(0)
+rng = np.random.default_rng(0)
+draws = rng.integers(0, last + 1, size=(20000, last + 1))
+boot = net_k.mean(1)[draws].sum(1) / uni_k[draws].sum(1)
+lo, hi = np.percentile(boot, 2.5, 0), np.percentile(boot, 97.5, 0)
+f3 = lambda x, p=3: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731
+print("MSE over the held-out sessions (xdot, ydot, thetadot), against the unicycle with slip fitted on the "
+      "training sessions:\n")
+print("| model | MSE | over the unicycle |")
+print("|---|---|---|")
+print(f"| unicycle with slip fitted on the training sessions | {f3(uni_all / n_k.sum(), 4)} | 1 |")
+print(f"| unicycle with slip fitted on the held-out session itself (what a command-only line could reach) | "
+      f"{f3(own / n_k.sum(), 4)} | {f3(own / uni_all)} |")
+print(f"| body frame, 16 relu, mean over seeds {sd} | {f3(net_k.mean(1).sum(0) / n_k.sum(), 4)} | "
+      f"{f3(net_k.mean(1).sum(0) / uni_all)} [95 % interval over which sessions were logged: "
+      + ", ".join(f"{l_:.3f}-{h_:.3f}" for l_, h_ in zip(lo, hi)) + "] |")
+print(f"| average of the {len(seeds)} seeds' predictions (one network of {len(seeds)} x 16 units) | "
+      f"{f3(avg / n_k.sum(), 4)} | {f3(avg / uni_all)} |")
+print("\nThe session interval resamples the held-out sessions with replacement (20,000 draws). Consecutive "
+      "examples of one segment (the next pose is the one the difference quotient reached): the body-frame forward "
+      f"rate's residual from the unicycle fitted on sessions 0-{last - 1}, its autocorrelation, and least squares held out by session for the "
+      "forward rate with the previous example's measured forward rate as an input (a velocity state, which the "
+      "product's model does not have):\n")
+dp = np.stack([col(rows_, "x"), col(rows_, "y")], 1)
+step = dp[1:] - dp[:-1]
+speed = np.linalg.norm(Y[:-1, :2], axis=1)
+dt_ = np.linalg.norm(step, axis=1) / np.maximum(speed, 1e-12)
+adj = ((speed > 1e-9) & (dt_ > 0.02) & (dt_ < 0.26) & (s[1:] == s[:-1])
+       & (np.linalg.norm(step - Y[:-1, :2] * dt_[:, None], axis=1) < 1e-4 + 1e-3 * np.linalg.norm(step, axis=1)))
+vx = np.cos(th) * Y[:, 0] + np.sin(th) * Y[:, 1]
+res = vx - sv * v
+acf = []
+for lag in (1, 2, 5, 10):
+    ok = np.array([adj[i:i + lag].all() for i in range(len(adj) - lag + 1)])
+    acf.append(f"{np.corrcoef(res[:-lag][ok], res[lag:][ok])[0, 1]:.2f} at lag {lag}")
+nxt = np.where(adj)[0] + 1
+mse_fw = []
+for X in (np.c_[v[nxt]], np.c_[v[nxt], vx[nxt - 1]]):
+    se = 0.0
+    for k in folds:
+        trn, tst = s[nxt] != k, s[nxt] == k
+        coef = np.linalg.lstsq(X[trn], vx[nxt][trn], rcond=None)[0]
+        se += ((X[tst] @ coef - vx[nxt][tst]) ** 2).sum()
+    mse_fw.append(se / len(nxt))
+print(f"- {len(nxt)} of {len(s)} examples follow one in the same segment; the residual's autocorrelation is "
+      + ", ".join(acf) + ".")
+print(f"- Forward rate held out by session: a v gives MSE {mse_fw[0]:.4f} (m/s)^2, a v + c (previous forward rate) "
+      f"{mse_fw[1]:.4f}: {100 * (1 - mse_fw[1] / mse_fw[0]):.0f} % lower.")
 PY
 } | tee results/real_robot/warthog_sessions/report.md
