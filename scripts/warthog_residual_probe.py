@@ -15,7 +15,7 @@ The networks are trained here with numpy (Adam, batch 64, seed 0), not by `dropo
 product has no residual-over-a-base model, and this measures whether one would be worth building.
 A last section fits features of the command by least squares (no training noise): how much any
 such function gains over the line across sessions; and a table of the forward speed over the
-commanded one on straight rows, sessions 0-5 against session 6. About 20 s of CPU.
+commanded one on straight rows, the earlier sessions against the last. About 20 s of CPU.
 """
 import csv, sys, numpy as np
 rows = list(csv.DictReader(open(sys.argv[1])))
@@ -99,12 +99,12 @@ for label, j, cols in FEATURES:
     print(f"  {label:30s} {loso(least_squares(j, np.stack(cols, 1)))[1].round(5)}")
 
 # Do the sessions share one forward response? The measured body-frame forward speed over the
-# commanded one, on nearly straight rows (|omega| < 0.3 rad/s), by commanded speed: sessions 0-5
-# (the shipped model's training sessions) against session 6.
+# commanded one, on nearly straight rows (|omega| < 0.3 rad/s), by commanded speed: the earlier
+# sessions (on the full log, 0-5: the shipped model's training sessions) against the last.
 print("\nforward speed / commanded speed, |omega| < 0.3, by commanded v (rows, mean ratio):")
-print("  v bin           sessions 0-5      session 6")
-edges = [-1.0, -0.7, -0.5, -0.3, -0.1, 0.1, 0.3, 0.5, 0.7, 1.0, 1.3, 1.7]
 last = S.max()
+print(f"  v bin           sessions 0-{last - 1}      session {last}")
+edges = [-1.0, -0.7, -0.5, -0.3, -0.1, 0.1, 0.3, 0.5, 0.7, 1.0, 1.3, 1.7]
 for lo, hi in zip(edges[:-1], edges[1:]):
     m = (v >= lo) & (v < hi) & (abs(w) < 0.3)
     cells = []
