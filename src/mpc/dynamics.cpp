@@ -21,10 +21,11 @@ NetworkDynamics::NetworkDynamics(const Mlp& mlp)
       c_(3) {}
 
 void NetworkDynamics::reserve_memo(int n) {
-  stride_ = static_cast<int>(mlp_.n_in() + mlp_.n_out());
+  stride_ = static_cast<int>(mlp_.n_in() + mlp_.n_out() + mlp_.n_out() * mlp_.n_in());
   for (int l = 1; l < mlp_.n_layers(); ++l) stride_ += static_cast<int>(ws_.z[l].size());
   memo_.assign(static_cast<std::size_t>(std::max(0, n)) * stride_, 0.0);
   memo_valid_.assign(static_cast<std::size_t>(std::max(0, n)), false);
+  memo_jacobian_.assign(static_cast<std::size_t>(std::max(0, n)), false);
   slot_ = -1;
 }
 
@@ -57,13 +58,31 @@ void NetworkDynamics::forward() {
   }
   Eigen::Map<Eigen::VectorXd>(p, n_out) = out_;
   memo_valid_[slot_] = true;
+  memo_jacobian_[slot_] = false;
+}
+
+void NetworkDynamics::jacobian() {
+  if (slot_ < 0) {
+    mlp_jacobian_backward(mlp_, mask_, ws_, J_);
+    return;
+  }
+  // The slot holds this point's forward pass (forward() just ran), and J_ is column-major.
+  double* m = memo_.data() + static_cast<std::size_t>(slot_ + 1) * stride_ - J_.size();
+  if (memo_jacobian_[slot_]) {
+    J_ = Eigen::Map<const Eigen::MatrixXd>(m, J_.rows(), J_.cols());
+    ++memo_jacobian_hits_;
+    return;
+  }
+  mlp_jacobian_backward(mlp_, mask_, ws_, J_);
+  Eigen::Map<Eigen::MatrixXd>(m, J_.rows(), J_.cols()) = J_;
+  memo_jacobian_[slot_] = true;
 }
 
 Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) {
   map_.input(x, u, in_);
   forward();
   const HeadingTrig t = map_.heading(x[2]);
-  if (map_.hessian_needs_jacobian()) mlp_jacobian_backward(mlp_, mask_, ws_, J_);
+  if (map_.hessian_needs_jacobian()) jacobian();
   c_ = map_.network_costate(c, t);
   mlp_contracted_hessian_backward(mlp_, mask_, c_, ws_, H_);
   g_ = out_;
@@ -81,7 +100,7 @@ Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
   map_.input(x, u, in_);
   forward();
   const HeadingTrig t = map_.heading(x[2]);
-  mlp_jacobian_backward(mlp_, mask_, ws_, J_);
+  jacobian();
   g_ = out_;
   map_.jacobian(t, g_, J_, Fx, Fu);
   return map_.to_world(g_, t);

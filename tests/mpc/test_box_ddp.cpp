@@ -287,9 +287,11 @@ class NoMemo final : public Dynamics {
 };
 
 // box_ddp reuses each knot's forward pass for the Jacobian rollout after an accepted line-search
-// step and for the stage Hessians (Dynamics::reserve_memo). That changes no bit of a solve, on
-// cold and feedback starts, masked or not, and it is used: every accepted iteration's Jacobian
-// rollout and every backward pass's stage Hessians reuse all N knots.
+// step and for the stage Hessians, and the stage Hessians reuse the rollout's network Jacobians
+// (Dynamics::reserve_memo). That changes no bit of a solve, on cold and feedback starts, masked or
+// not, and it is used: every accepted iteration's Jacobian rollout and every backward pass's stage
+// Hessians reuse all N knots, and so do the stage Hessians' Jacobians (the shipped model is a
+// body-frame one, whose Hessian needs the Jacobian).
 TEST(BoxDdp, TheEvaluationMemoChangesNoBitOfASolveAndIsUsed) {
   const MpcSettings s = shipped_nlp();
   BoxDdpSolver with(s, shipped());
@@ -306,7 +308,7 @@ TEST(BoxDdp, TheEvaluationMemoChangesNoBitOfASolveAndIsUsed) {
     const auto guess = constant_guess(s.N, rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5));
     SolveResult r[2];
     std::vector<Mat23> K[2];
-    long long hits = 0;
+    long long hits = 0, jacobian_hits = 0;
     for (int w = 0; w < 2; ++w) {
       BoxDdpSolver& sv = w == 0 ? with : without;
       sv.problem().set_mask(c % 3 == 0 ? nullptr : &mask);
@@ -322,10 +324,10 @@ TEST(BoxDdp, TheEvaluationMemoChangesNoBitOfASolveAndIsUsed) {
         sv.problem().set_initial_state(x0 + Vec3(0.02, -0.01, 0.03));
         feedback_rollout(sv.problem(), ref.u, xs, ref_K, start);
       }
-      const long long h0 = net.memo_hits();
+      const long long h0 = net.memo_hits(), j0 = net.memo_jacobian_hits();
       r[w] = sv.solve(start, guess);
       K[w] = *sv.feedback_gains();
-      if (w == 0) hits = net.memo_hits() - h0;
+      if (w == 0) hits = net.memo_hits() - h0, jacobian_hits = net.memo_jacobian_hits() - j0;
     }
     ASSERT_TRUE(status_usable(r[0].status));
     EXPECT_EQ(r[0].u, r[1].u);
@@ -338,6 +340,8 @@ TEST(BoxDdp, TheEvaluationMemoChangesNoBitOfASolveAndIsUsed) {
     for (const DdpIteration& it : with.trace()) expected += s.N * (it.alpha > 0.0 ? 2 : 1);
     EXPECT_GE(hits, expected);
     EXPECT_GT(expected, 0);
+    ASSERT_FALSE(net.map().is_plain());
+    EXPECT_GE(jacobian_hits, s.N * static_cast<long long>(with.trace().size()));  // N per backward pass
   }
 }
 

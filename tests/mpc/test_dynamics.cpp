@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "dropout_mpc/model/kinematics_map.hpp"
 #include "dropout_mpc/mpc/dynamics.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/rng.hpp"
@@ -107,14 +108,27 @@ bool same_bits(const A& a, const B& b) {
 
 // The evaluation memo (Dynamics::reserve_memo): a slot's forward pass is reused only at bitwise
 // the same point under the same mask, and then every result is bitwise what a fresh evaluation
-// gives; another point, another slot, a reset mask or no slot recompute.
+// gives; another point, another slot, a reset mask or no slot recompute. A map whose Hessian needs
+// the network Jacobian (periodic heading features, body frame) reuses the Jacobian too.
 TEST(NetworkDynamicsMemo, ReusesAForwardPassOnlyAtBitwiseTheSamePointAndMask) {
-  for (const std::vector<int>& widths : {std::vector<int>{5, 12, 3}, std::vector<int>{5, 8, 7, 3}}) {
-    SCOPED_TRACE(widths.size() - 2);
-    Mlp net = test::random_mlp(widths, Activation::Sigmoid, 0.3, 5 + widths.size());
-    net.input_names = {"x", "y", "theta", "v", "omega"};
-    net.output_names = {"xdot", "ydot", "thetadot"};
+  struct Case {
+    std::vector<int> widths;
+    std::vector<std::string> inputs;
+    OutputFrame frame;
+  };
+  const std::vector<Case> cases = {
+      {{5, 12, 3}, {"x", "y", "theta", "v", "omega"}, OutputFrame::World},
+      {{5, 8, 7, 3}, {"x", "y", "theta", "v", "omega"}, OutputFrame::World},
+      {{2, 12, 3}, {"v", "omega"}, OutputFrame::Body},
+      {{6, 8, 7, 3}, {"x", "y", "sin_theta", "cos_theta", "v", "omega"}, OutputFrame::World}};
+  for (const Case& cs : cases) {
+    SCOPED_TRACE(::testing::PrintToString(cs.inputs) + " " + std::to_string(cs.widths.size() - 2));
+    Mlp net = test::random_mlp(cs.widths, Activation::Sigmoid, 0.3, 5 + cs.widths.size());
+    net.input_names = cs.inputs;
+    net.output_names = cs.frame == OutputFrame::Body ? body_output_names() : world_output_names();
     NetworkDynamics d(net), fresh(net);
+    const bool plain = d.map().is_plain();
+    EXPECT_EQ(plain, cs.inputs.size() == 5);
     d.reserve_memo(4);
     DropoutMask mask;
     Rng rng(9);
@@ -122,18 +136,20 @@ TEST(NetworkDynamicsMemo, ReusesAForwardPassOnlyAtBitwiseTheSamePointAndMask) {
     d.set_mask(&mask);
     fresh.set_mask(&mask);
     const Vec3 x(0.4, -0.2, 2.9), c(0.7, -1.1, 0.3);
-    const Vec2 u(0.5, -0.8);
+    Vec2 u(0.5, -0.8);
     Mat3 Fx, Fx0;
     Mat32 Fu, Fu0;
     Mat5 H, H0;
-    // A Jacobian then a Hessian at xx in the current slot; `hit`: the Jacobian reuses the slot.
-    auto expect_fresh = [&](const Vec3& xx, bool hit) {
+    // A Jacobian then a Hessian at xx in the current slot; `hit`: the Jacobian reuses the slot;
+    // `kept`: the slot is a reserved one, so the Hessian reuses the Jacobian (when it needs it).
+    auto expect_fresh = [&](const Vec3& xx, bool hit, bool kept = true) {
       const Vec3 f0 = fresh.f(xx, u, Fx0, Fu0);
       fresh.f_hessian(xx, u, c, H0);
-      const long long h0 = d.memo_hits();
+      const long long h0 = d.memo_hits(), j0 = d.memo_jacobian_hits();
       const Vec3 f = d.f(xx, u, Fx, Fu);
       EXPECT_EQ(d.memo_hits(), h0 + (hit ? 1 : 0));
       d.f_hessian(xx, u, c, H);
+      EXPECT_EQ(d.memo_jacobian_hits(), j0 + (kept && !plain ? 1 : 0));
       EXPECT_TRUE(same_bits(f, f0) && same_bits(Fx, Fx0) && same_bits(Fu, Fu0) && same_bits(H, H0));
     };
     d.memo_slot(2);
@@ -141,8 +157,10 @@ TEST(NetworkDynamicsMemo, ReusesAForwardPassOnlyAtBitwiseTheSamePointAndMask) {
     EXPECT_EQ(d.memo_hits(), 0);
     expect_fresh(x, true);  // the Jacobian and the Hessian reuse the forward pass
     EXPECT_EQ(d.memo_hits(), 2);
-    // One ulp away in x: recomputed (a stale memo would give x's values), then kept in the slot.
+    // One ulp away in x and in v (a body-frame network reads no x): recomputed (a stale memo would
+    // give the former point's values), then kept in the slot.
     const Vec3 x1(std::nextafter(x[0], 1.0), x[1], x[2]);
+    u[0] = std::nextafter(u[0], 1.0);
     expect_fresh(x1, false);
     EXPECT_EQ(d.memo_hits(), 3);  // its Hessian reused its Jacobian's forward pass
     // Another slot holds nothing yet.
@@ -158,7 +176,7 @@ TEST(NetworkDynamicsMemo, ReusesAForwardPassOnlyAtBitwiseTheSamePointAndMask) {
       d.memo_slot(slot);
       const long long h = d.memo_hits();
       d.f(x1, u);
-      expect_fresh(x1, false);
+      expect_fresh(x1, false, false);
       EXPECT_EQ(d.memo_hits(), h);
     }
   }

@@ -46,7 +46,8 @@ class Dynamics {
   /// Evaluation memo. After reserve_memo(n), an evaluation made while memo_slot(s) is set
   /// (0 <= s < n) keeps the model's intermediate values in slot s; a later evaluation in slot s at
   /// bitwise the same (x, u) reuses them instead of recomputing, with bitwise the same results. So a
-  /// derivative pass over a trajectory that a forward pass just evaluated skips the forward part.
+  /// derivative pass over a trajectory that a forward pass just evaluated skips the forward part,
+  /// and a Hessian after a Jacobian at the same point skips the Jacobian it needs.
   /// memo_slot(-1) (the default) keeps and reuses nothing. Models with nothing to keep ignore both.
   virtual void reserve_memo(int /*n*/) {}
   virtual void memo_slot(int /*s*/) {}
@@ -64,11 +65,15 @@ class NetworkDynamics final : public Dynamics {
   void set_mask(const DropoutMask* mask) override {
     mask_ = mask;
     std::fill(memo_valid_.begin(), memo_valid_.end(), false);
+    std::fill(memo_jacobian_.begin(), memo_jacobian_.end(), false);
   }
   void reserve_memo(int n) override;
   void memo_slot(int s) override { slot_ = s < static_cast<int>(memo_valid_.size()) ? s : -1; }
-  /// Evaluations that reused a memo slot since construction (a diagnostic).
+  /// Evaluations that reused a memo slot's forward pass since construction (a diagnostic).
   long long memo_hits() const { return memo_hits_; }
+  /// Of those, the ones that also reused the slot's network Jacobian (a Hessian after a Jacobian at
+  /// the same point, for a map whose Hessian needs the Jacobian: not a plain one).
+  long long memo_jacobian_hits() const { return memo_jacobian_hits_; }
   const DropoutMask* mask() const { return mask_; }
   const Mlp& mlp() const { return mlp_; }
   const KinematicsMap& map() const { return map_; }
@@ -88,12 +93,15 @@ class NetworkDynamics final : public Dynamics {
   Eigen::VectorXd c_;
   /// Runs the network's forward pass at in_ into ws_ and out_, or restores it from the memo slot.
   void forward();
-  // Memo: per slot, the network input, the hidden layers' outputs z_1 .. z_{L-1} and the output.
+  /// J_ at the point forward() just evaluated: computed, or restored from the memo slot.
+  void jacobian();
+  // Memo: per slot, the network input, the hidden layers' outputs z_1 .. z_{L-1}, the output and
+  // the network Jacobian (n_out x n_in; valid once computed at the slot's point).
   int slot_ = -1;
   int stride_ = 0;
   std::vector<double> memo_;
-  std::vector<bool> memo_valid_;
-  long long memo_hits_ = 0;
+  std::vector<bool> memo_valid_, memo_jacobian_;
+  long long memo_hits_ = 0, memo_jacobian_hits_ = 0;
 };
 
 /// The plant's noise-free kinematics (plant/jackal.hpp without noise; the MPC's input box lies
