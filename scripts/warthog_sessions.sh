@@ -144,7 +144,14 @@ P = np.stack([col(pred, k) for k in ("xdot", "ydot", "thetadot")], 1)
 tr = s < last
 fit = json.load(open(f"{out}/outer_body16_s0_k{last}.eval.json"))["unicycle_slip"]  # fitted on sessions 0..last-1
 sv, sw = fit["slip_v"], fit["slip_omega"]
-U = np.stack([sv * v * np.cos(th), sv * v * np.sin(th), sw * w], 1)
+
+
+def unicycle(a, b, m):
+    """World-frame rates of the unicycle with slip (slip_v a, slip_omega b) on rows m."""
+    return np.stack([a * v[m] * np.cos(th[m]), a * v[m] * np.sin(th[m]), b * w[m]], 1)
+
+
+U = unicycle(sv, sw, slice(None))
 te = s == last
 inside = te & (v >= v[tr].min()) & (v <= v[tr].max()) & (w >= w[tr].min()) & (w <= w[tr].max())
 print(f"\n## 3. Session {last}: inside and outside the training sessions' commands\n")
@@ -164,9 +171,11 @@ for name, m in (("all", te), ("command inside the training range", inside), ("co
 # 4. What is left to learn, for a model of the command and beyond it.
 print("\n## 4. What is left to learn\n")
 folds = range(last + 1)
-n_k = np.array([int((s == k).sum()) for k in folds])
-uni_k = np.array([pooled("outer", "body16", 0, [k])[1] * n_k[k] for k in folds])  # squared-error sums
-net_k = np.array([[pooled("outer", "body16", sd_, [k])[0] * n_k[k] for sd_ in seeds] for k in folds])
+# Squared-error sums per fold (row), for the unicycle and for each seed (column) of the network.
+per_seed = [pooled("outer", "body16", sd_, folds)[2] for sd_ in seeds]
+n_k = np.array([m for _, m, _, _ in per_seed[0]])
+uni_k = np.array([m * b for _, m, _, b in per_seed[0]])
+net_k = np.array([[m * a for _, m, a, _ in p_] for p_ in per_seed]).transpose(1, 0, 2)
 
 
 def unicycle_lsq(m):
@@ -179,13 +188,14 @@ def unicycle_lsq(m):
 own = np.zeros(3)
 for k in folds:
     m = s == k
-    a, b = unicycle_lsq(m)
-    own += ((np.stack([a * v[m] * np.cos(th[m]), a * v[m] * np.sin(th[m]), b * w[m]], 1) - Y[m]) ** 2).sum(0)
+    own += ((unicycle(*unicycle_lsq(m), m) - Y[m]) ** 2).sum(0)
 avg = np.zeros(3)
 for k in folds:
     m = s == k
-    preds = [np.stack([col(list(csv.DictReader(open(f"{out}/outer_body16_s{sd_}_k{k}.pred.csv"))), c)
-                       for c in ("xdot", "ydot", "thetadot")], 1)[m] for sd_ in seeds]
+    preds = []
+    for sd_ in seeds:
+        pr = list(csv.DictReader(open(f"{out}/outer_body16_s{sd_}_k{k}.pred.csv")))
+        preds.append(np.stack([col(pr, c) for c in ("xdot", "ydot", "thetadot")], 1)[m])
     avg += ((np.mean(preds, 0) - Y[m]) ** 2).sum(0)
 uni_all = uni_k.sum(0)
 rng = np.random.default_rng(0)
