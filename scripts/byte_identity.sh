@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Checks that two dropout_mpc executables write the same run directories: both scenarios, both
+# solvers, every controller, with and without obstacles, and a small sweep. JSON files are compared
+# with their timing fields (step_time_ms, real_time_factor) removed; every other file byte for byte.
+#   scripts/byte_identity.sh BASE_EXE NEW_EXE [OUT_DIR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+[ $# -ge 2 ] || { echo "usage: scripts/byte_identity.sh BASE_EXE NEW_EXE [OUT_DIR]" >&2; exit 2; }
+base=$1 new=$2 out=${3:-$(mktemp -d)}
+rm -rf "$out/base" "$out/new" "$out/run"
+all='controllers=["neural_mpc","dropout_mpc","oracle_mpc","cautious_dropout_mpc","scenario_mpc"]'
+cases=(
+  "parking|configs/parking.json|mpc.solver.method=box_ddp"
+  "parking_slsqp|configs/parking.json|mpc.solver.method=slsqp"
+  "point_goal|configs/point_goal.json|mpc.solver.method=box_ddp"
+  "point_goal_slsqp|configs/point_goal.json|mpc.solver.method=slsqp"
+  "cars|configs/obstacles/parking_between_cars.json|mpc.solver.method=box_ddp"
+  "pillar_slsqp|configs/obstacles/corridor_pillar.json|mpc.solver.method=slsqp"
+)
+# Each executable writes into the same path (it appears in config.json), then it is moved aside.
+for who in base new; do
+  exe=$base; [ $who = new ] && exe=$new
+  mkdir -p "$out/run"
+  for c in "${cases[@]}"; do
+    IFS='|' read -r name cfg set <<<"$c"
+    "$exe" run --config "$cfg" --set "$set" --set "$all" --set scenario.max_time=6 \
+      --set output.horizons=[0,5] --out "$out/run/$name" --force > "$out/run/$name.stdout" 2>&1 ||
+      echo "byte_identity: $who $name exited $?" >&2
+  done
+  "$exe" sweep --base configs/point_goal.json --grid ensemble.M=1,3 --seeds 0-1 --set scenario.max_time=3 \
+    --jobs 2 --out "$out/run/sweep" > "$out/run/sweep.stdout" 2>&1 || echo "byte_identity: $who sweep exited $?" >&2
+  mv "$out/run" "$out/$who"
+done
+strip() { /usr/bin/python3 -c '
+import json, sys
+def s(o):
+    if isinstance(o, dict):
+        return {k: s(v) for k, v in o.items() if k not in ("step_time_ms", "real_time_factor", "elapsed_s")}
+    if isinstance(o, list):
+        return [s(v) for v in o]
+    return o
+print(json.dumps(s(json.load(open(sys.argv[1]))), indent=1, sort_keys=True))' "$1"; }
+# summary.csv without its timing columns.
+untimed() { /usr/bin/python3 -c '
+import csv, sys
+rows = list(csv.reader(open(sys.argv[1])))
+keep = [i for i, h in enumerate(rows[0]) if "step_median" not in h and "step_p95" not in h and "real_time" not in h]
+for r in rows:
+    print(",".join(r[i] for i in keep))' "$1"; }
+n=0 bad=0
+while IFS= read -r f; do
+  rel=${f#"$out/base/"}
+  g="$out/new/$rel"
+  n=$((n + 1))
+  if [ ! -e "$g" ]; then echo "missing in new: $rel"; bad=$((bad + 1)); continue; fi
+  case "$f" in
+    *.json) cmp -s <(strip "$f") <(strip "$g") || { echo "differs: $rel"; bad=$((bad + 1)); } ;;
+    *.stdout|*/logs/*) ;;  # timings
+    */summary.csv) cmp -s <(untimed "$f") <(untimed "$g") || { echo "differs: $rel"; bad=$((bad + 1)); } ;;
+    *) cmp -s "$f" "$g" || { echo "differs: $rel"; bad=$((bad + 1)); } ;;
+  esac
+done < <(find "$out/base" -type f | sort)
+extra=$(cd "$out/new" && find . -type f | sort | sed 's|^\./||' | while read -r r; do [ -e "$out/base/$r" ] || echo "$r"; done)
+[ -z "$extra" ] || { echo "only in new: $extra"; bad=$((bad + 1)); }
+echo "byte_identity: $n files compared, $bad differ ($out)"
+[ "$bad" -eq 0 ]
