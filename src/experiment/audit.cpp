@@ -12,6 +12,7 @@
 #include "dropout_mpc/control/thread_pool.hpp"
 #include "dropout_mpc/control/voting.hpp"
 #include "dropout_mpc/experiment/run.hpp"
+#include "dropout_mpc/experiment/run_directory.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
 #include "dropout_mpc/util/config_json.hpp"
@@ -45,38 +46,10 @@ std::vector<double> ranks(const std::vector<double>& v) {
 
 /// solves.csv as (step, member) -> recorded cost; the member column is "nn" or an index.
 std::map<std::pair<long long, std::string>, double> read_solve_costs(const std::string& path) {
-  const std::string text = read_file(path);
-  std::istringstream in(text);
-  std::string line;
+  const TextCsvTable t = read_text_csv(path);
+  const std::size_t i_step = t.column("step"), i_member = t.column("member"), i_cost = t.column("cost");
   std::map<std::pair<long long, std::string>, double> costs;
-  int lineno = 0;
-  std::size_t i_step = 0, i_member = 0, i_cost = 0;
-  while (std::getline(in, line)) {
-    ++lineno;
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    for (std::string cell; std::getline(ss, cell, ',');) f.push_back(cell);
-    if (lineno == 1) {
-      auto col = [&](const std::string& name) {
-        const auto it = std::find(f.begin(), f.end(), name);
-        if (it == f.end()) throw InputError(path + ": missing column '" + name + "'");
-        return static_cast<std::size_t>(it - f.begin());
-      };
-      i_step = col("step");
-      i_member = col("member");
-      i_cost = col("cost");
-      continue;
-    }
-    if (f.size() <= std::max({i_step, i_member, i_cost}))
-      throw InputError(path + ":" + std::to_string(lineno) + ": too few fields");
-    char* end = nullptr;
-    const long long step = std::strtoll(f[i_step].c_str(), &end, 10);
-    if (*end != '\0') throw InputError(path + ":" + std::to_string(lineno) + ": step: not an integer");
-    const double cost = std::strtod(f[i_cost].c_str(), &end);
-    if (*end != '\0') throw InputError(path + ":" + std::to_string(lineno) + ": cost: not a number");
-    costs[{step, f[i_member]}] = cost;
-  }
-  if (lineno < 1) throw InputError(path + ": empty file");
+  for (std::size_t r = 0; r < t.rows.size(); ++r) costs[{t.integer(r, i_step), t.rows[r][i_member]}] = t.number(r, i_cost);
   return costs;
 }
 
@@ -136,10 +109,10 @@ struct Referee {
 
 json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
                       const std::string& dir, const AuditOptions& opt) {
-  const CsvTable traj = read_csv(dir + "/trajectory.csv");
+  const CsvTable traj = read_csv(dir + "/" + run_dir::kTrajectory);
   const std::size_t c_step = traj.column("step"), c_x = traj.column("x"), c_y = traj.column("y"),
                     c_th = traj.column("theta");
-  const auto recorded = read_solve_costs(dir + "/solves.csv");
+  const auto recorded = read_solve_costs(dir + "/" + run_dir::kSolves);
   long long n_steps = 0;
   for (const auto& [key, cost] : recorded) n_steps = std::max(n_steps, key.first + 1);
   if (static_cast<long long>(traj.rows.size()) < n_steps)
@@ -342,9 +315,8 @@ json run_audit(const AuditOptions& opt) {
   const std::string& dir = opt.run_dir;
   if (opt.every < 1) throw InputError("--every: expected an integer >= 1");
   if (opt.restarts < 0) throw InputError("--restarts: expected an integer >= 0");
-  for (const char* f : {"summary.json", "config.json"})
-    if (!fs::exists(dir + "/" + f)) throw InputError(dir + "/" + f + ": missing (not a finished run directory)");
-  const json summary = read_json_file(dir + "/summary.json");
+  run_dir::require_complete(dir);
+  const json summary = read_json_file(run_dir::file(dir, run_dir::kSummary));
   if (!summary.contains("model") || !summary["model"].contains("sha256") || !summary["model"]["sha256"].is_string())
     throw InputError(dir + "/summary.json: model.sha256: missing (the run predates audit: rerun it)");
   ExperimentConfig cfg = experiment_config_from_json(read_json_file(dir + "/config.json"), dir + "/config.json");
@@ -364,14 +336,10 @@ json run_audit(const AuditOptions& opt) {
   const TerminalCost tc = run_terminal_cost(cfg, mlp);
   if (!summary.contains("controllers") || !summary["controllers"].is_object())
     throw InputError(dir + "/summary.json: controllers: missing");
-  // Check every controller's files before the (long) audit starts. oracle_mpc solves the plant's
+  // require_complete checked every controller's files before the (long) audit starts. oracle_mpc solves the plant's
   // own model, not a network member: there is nothing to audit against the network. scenario_mpc
   // solves one NLP over all members at once, not a member's NLP: not audited either.
   auto audited = [](const std::string& name) { return name != "oracle_mpc" && name != "scenario_mpc"; };
-  for (const auto& [name, entry] : summary["controllers"].items())
-    for (const char* f : {"trajectory.csv", "solves.csv"})
-      if (audited(name) && !fs::exists(dir + "/" + name + "/" + f))
-        throw InputError(dir + "/" + name + "/" + f + ": missing (not a finished run directory)");
   json result;
   for (const auto& [name, entry] : summary["controllers"].items())
     if (audited(name)) result[name] = audit_controller(cfg, mlp, tc, name, dir + "/" + name, opt);

@@ -12,6 +12,7 @@
 #include "dropout_mpc/control/voting.hpp"
 #include "dropout_mpc/data/dataset.hpp"
 #include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/experiment/run_directory.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/model/trainer.hpp"
 #include "dropout_mpc/mpc/dynamics.hpp"
@@ -145,24 +146,24 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
   std::set<std::string> goals, scenarios;
   ScaleFit fit;
   for (const std::string& dir : opt.runs) {
-    const std::string summary_path = dir + "/summary.json";
-    if (!std::filesystem::exists(summary_path)) throw InputError(dir + ": not a complete run directory (no summary.json)");
+    run_dir::require_complete(dir);
+    const std::string summary_path = run_dir::file(dir, run_dir::kSummary);
     const json summary = read_json_file(summary_path);
     if (!summary.contains("model") || !summary["model"].contains("network_sha256"))
       throw InputError(summary_path + ": model.network_sha256: missing (the run predates calibration: rerun it)");
     if (summary["model"]["network_sha256"] != net)
       throw InputError(summary_path + ": model.network_sha256: the run used another network than " + opt.weights);
-    const json cfg = read_json_file(dir + "/config.json");
+    const json cfg = read_json_file(run_dir::file(dir, run_dir::kConfig));
     const double T = cfg.at("control").at("period").get<double>();
     if (fit.period == 0.0) fit.period = T;
     if (std::abs(T - fit.period) > 1e-12 * T)
       throw InputError(dir + "/config.json: control.period: " + std::to_string(T) + " s, the other runs use " +
                        std::to_string(fit.period) + " s (a scale is fitted at one period)");
     const std::string cdir = dir + "/" + opt.controller;
-    const CsvTable unc = read_csv(cdir + "/uncertainty.csv", true);
-    const CsvTable cal = read_csv(cdir + "/calibration.csv", true);
-    const CsvTable traj = read_csv(cdir + "/trajectory.csv", true);
-    const CsvTable inp = read_csv(cdir + "/inputs.csv", true);
+    const CsvTable unc = read_csv(run_dir::controller_file(dir, opt.controller, run_dir::kUncertainty), true);
+    const CsvTable cal = read_csv(run_dir::controller_file(dir, opt.controller, run_dir::kCalibration), true);
+    const CsvTable traj = read_csv(run_dir::controller_file(dir, opt.controller, run_dir::kTrajectory), true);
+    const CsvTable inp = read_csv(run_dir::controller_file(dir, opt.controller, run_dir::kInputs), true);
     if (unc.rows.size() != cal.rows.size() || inp.rows.size() != cal.rows.size() || traj.rows.size() < cal.rows.size())
       throw InputError(cdir + ": uncertainty.csv, calibration.csv, inputs.csv and trajectory.csv do not match in rows");
     const char* comp[3] = {"x", "y", "theta"};

@@ -12,6 +12,7 @@
 #include "dropout_mpc/control/ensemble.hpp"
 #include "dropout_mpc/experiment/closed_loop.hpp"
 #include "dropout_mpc/experiment/metrics.hpp"
+#include "dropout_mpc/experiment/run_directory.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/config_json.hpp"
@@ -145,7 +146,7 @@ std::string level_tag(double a) {
 
 /// trajectory.csv and the path length.
 struct TrajectoryLog : LoopObserver {
-  CsvWriter csv{{"step", "t", "x", "y", "theta"}};
+  CsvWriter csv{run_dir::trajectory_columns()};
   double path_length = 0.0;
   void on_state(long long step, double t, const Vec3& x) override {
     csv.row({static_cast<double>(step), t, x[0], x[1], x[2]});
@@ -157,7 +158,7 @@ struct TrajectoryLog : LoopObserver {
 struct InputLog : LoopObserver {
   explicit InputLog(double period) : period(period) {}
   double period;
-  CsvWriter csv{{"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"}};
+  CsvWriter csv{run_dir::inputs_columns()};
   double effort = 0.0;
   void on_step(const StepRecord& r) override {
     const StepOutcome& o = *r.out;
@@ -168,10 +169,9 @@ struct InputLog : LoopObserver {
 
 /// solves.csv, members.csv, horizons.csv; the solves by status and the terminal constraint.
 struct SolveLog : LoopObserver {
-  CsvWriter solves{{"step", "t", "member", "status", "evaluations", "cost", "terminal_violation", "terminal_met",
-                    "obstacle_violation", "margin_scale"}};
-  CsvWriter members{{"step", "t", "member", "cost", "weight", "v", "omega", "status"}};
-  CsvWriter horizons{{"step", "member", "k", "x", "y", "theta"}};
+  CsvWriter solves{run_dir::solves_columns()};
+  CsvWriter members{run_dir::members_columns()};
+  CsvWriter horizons{run_dir::horizons_columns()};
   std::map<std::string, long long> status_count;
   double margin_sum = 0.0, margin_max = 0.0;  ///< cautious_dropout_mpc's margins
   long long margin_steps = 0;
@@ -252,8 +252,7 @@ struct UncertaintyLog : LoopObserver {
   // With a calibrated std whose file has conformal multiples q: lo_<level>_<c>, hi_<level>_<c> =
   // mean -+ q std per level and component (the heading's interval is not wrapped).
   static std::vector<std::string> columns(const UncertaintyReport& u) {
-    std::vector<std::string> c = {"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta",
-                                  "epistemic_std_x", "epistemic_std_y", "epistemic_std_theta"};
+    std::vector<std::string> c = run_dir::uncertainty_fixed_columns();
     for (double a : u.interval_levels)
       for (const char* comp : {"x", "y", "theta"})
         for (const char* side : {"lo_", "hi_"}) c.push_back(side + level_tag(a) + "_" + comp);
@@ -261,7 +260,7 @@ struct UncertaintyLog : LoopObserver {
   }
   const UncertaintyReport& ureport;
   CsvWriter unc;
-  CsvWriter calib{{"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"}};
+  CsvWriter calib{run_dir::calibration_columns()};
   std::vector<Vec3> pred_err, epi_std;  // realized next state against the predicted mean; members' spread
   std::vector<Vec3> pose_input;         // (theta, v, omega) of each step, for the residual term
   Eigen::Vector3d std_sum = Eigen::Vector3d::Zero(), std_max = Eigen::Vector3d::Zero();
@@ -404,14 +403,15 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   m["calibration_by_model"] = by_model;
 
   make_directories(dir);
-  write_file_atomic(dir + "/trajectory.csv", traj.csv.text());
-  write_file_atomic(dir + "/inputs.csv", inputs.csv.text());
-  write_file_atomic(dir + "/members.csv", solves.members.text());
-  write_file_atomic(dir + "/uncertainty.csv", unc.unc.text());
-  write_file_atomic(dir + "/calibration.csv", unc.calib.text());
-  write_file_atomic(dir + "/solves.csv", solves.solves.text());
-  if (!cfg.horizon_steps.empty()) write_file_atomic(dir + "/horizons.csv", solves.horizons.text());
-  write_file_atomic(dir + "/metrics.json", m.dump(2) + "\n");  // last: marks the directory complete
+  auto write = [&](const char* name, const std::string& text) { write_file_atomic(dir + "/" + name, text); };
+  write(run_dir::kTrajectory, traj.csv.text());
+  write(run_dir::kInputs, inputs.csv.text());
+  write(run_dir::kMembers, solves.members.text());
+  write(run_dir::kUncertainty, unc.unc.text());
+  write(run_dir::kCalibration, unc.calib.text());
+  write(run_dir::kSolves, solves.solves.text());
+  if (!cfg.horizon_steps.empty()) write(run_dir::kHorizons, solves.horizons.text());
+  write(run_dir::kMetrics, m.dump(2) + "\n");  // last: marks the directory complete
   return m;
 }
 
@@ -465,7 +465,7 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
 namespace {
 json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyReport& ureport,
               const std::function<void(const Progress&)>& progress) {
-  write_file_atomic(cfg.out_dir + "/config.json", cfg.resolved.dump(2) + "\n");
+  write_file_atomic(run_dir::file(cfg.out_dir, run_dir::kConfig), cfg.resolved.dump(2) + "\n");
 
   const TerminalCost tc = run_terminal_cost(cfg, mlp);
 
@@ -486,7 +486,7 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
     const json m = run_controller(cfg, mlp, tcn, ureport, name, cfg.out_dir + "/" + name, progress);
     summary["controllers"][name] = summary_entry(m);
   }
-  write_file_atomic(cfg.out_dir + "/summary.json", summary.dump(2) + "\n");  // last: the run is complete
+  write_file_atomic(run_dir::file(cfg.out_dir, run_dir::kSummary), summary.dump(2) + "\n");  // last: the run is complete
   return summary;
 }
 }  // namespace

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/experiment/run_directory.hpp"
 #include "dropout_mpc/experiment/sweep_status.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/error.hpp"
@@ -209,7 +210,12 @@ std::vector<SweepJob> expand_jobs(const SweepSpec& spec) {
         const ExperimentConfig c = load_experiment_config(cfg, job.overrides);  // validates the job
         job.scenario = c.scenario;
         job.name = job_name(params, seed);
+        // Both become path components under --out (and the job's log name): checked before
+        // anything is written.
+        run_dir::check_path_component(job.scenario, cfg + ": scenario.name");
+        run_dir::check_path_component(job.name, "sweep: job name");
         job.dir = (fs::path(spec.out) / job.scenario / job.name).string();
+        run_dir::check_inside(spec.out, job.dir, "sweep: job " + job.name);
         if (!dirs.insert(job.dir).second)
           throw InputError("sweep: two jobs map to " + job.dir + " (scenarios need distinct scenario.name)");
         jobs.push_back(std::move(job));
@@ -225,7 +231,7 @@ std::vector<SweepJob> expand_jobs(const SweepSpec& spec) {
   return jobs;
 }
 
-bool job_done(const SweepJob& job) { return fs::exists(fs::path(job.dir) / "summary.json"); }
+bool job_done(const SweepJob& job) { return run_dir::is_complete(job.dir); }
 
 std::string job_command(const SweepJob& job, const std::string& exe, const std::string& cwd) {
   std::string run = shell_quote(exe) + " run --config " + shell_quote(job.config) + " --out " +

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "dropout_mpc/experiment/run_directory.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
 
@@ -48,7 +49,7 @@ void read_log(const std::string& path, JobStatus& s) {
     s.reason = "the log has no exit line: the job is running, or its task was cancelled or hit its time limit";
   } else {
     s.state = "failed";
-    s.reason = (exit == "exit: 0" ? "exited 0 without writing summary.json" : exit.substr(6)) +
+    s.reason = (exit == "exit: 0" ? "exited 0, but its run directory is not complete" : exit.substr(6)) +
                (last.empty() ? std::string() : ": " + last);
   }
 }
@@ -66,9 +67,16 @@ SweepStatus write_sweep_status(const std::string& sweep_dir) {
     s.scenario = j.at("scenario").get<std::string>();
     s.job = j.at("name").get<std::string>();
     s.log = job_log_path(sweep_dir, s.scenario, s.job);
-    if (fs::exists(fs::path(sweep_dir) / s.scenario / s.job / "summary.json")) {
+    const run_dir::Completeness c = run_dir::check_complete((fs::path(sweep_dir) / s.scenario / s.job).string());
+    if (c.complete) {
       s.state = "done";
       ++st.done;
+    } else if (c.reason.rfind("summary.json ", 0) == 0) {
+      // A summary.json without the files it names (two writers raced on the directory): the
+      // sweep reruns it.
+      s.state = "incomplete";
+      s.reason = c.reason;
+      ++st.incomplete;
     } else if (fs::exists(s.log)) {
       read_log(s.log, s);
       ++(s.state == "failed" ? st.failed : st.incomplete);

@@ -9,6 +9,7 @@
 
 #include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/experiment/metrics.hpp"
+#include "dropout_mpc/experiment/run_directory.hpp"
 #include "dropout_mpc/experiment/sweep.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
@@ -56,10 +57,9 @@ std::string summarize_sweep(const std::string& dir) {
   for (const auto& scen : fs::directory_iterator(dir)) {
     if (!scen.is_directory() || scen.path().filename() == "logs") continue;
     for (const auto& job : fs::directory_iterator(scen.path())) {
-      const fs::path summary = job.path() / "summary.json";
-      if (!job.is_directory() || !fs::exists(summary)) continue;  // unfinished jobs are left out
-      const json s = read_json_file(summary.string());
-      const json c = read_json_file((job.path() / "config.json").string());
+      if (!job.is_directory() || !run_dir::is_complete(job.path().string())) continue;  // unfinished jobs are left out
+      const json s = read_json_file(run_dir::file(job.path().string(), run_dir::kSummary));
+      const json c = read_json_file(run_dir::file(job.path().string(), run_dir::kConfig));
       Row r;
       r.scenario = scen.path().filename().string();
       r.job = job.path().filename().string();

@@ -42,13 +42,15 @@ bool parse_double(const std::string& s, double& v) {
   return ec == std::errc() && ptr == last;
 }
 
-}  // namespace
-
-std::size_t CsvTable::column(const std::string& name) const {
+std::size_t column_index(const std::vector<std::string>& header, const std::string& path, const std::string& name) {
   for (std::size_t i = 0; i < header.size(); ++i)
     if (header[i] == name) return i;
   throw InputError(path + ": missing column '" + name + "'");
 }
+
+}  // namespace
+
+std::size_t CsvTable::column(const std::string& name) const { return column_index(header, path, name); }
 
 bool CsvTable::has_column(const std::string& name) const {
   for (const auto& h : header)
@@ -56,14 +58,14 @@ bool CsvTable::has_column(const std::string& name) const {
   return false;
 }
 
-CsvTable read_csv(const std::string& path, bool allow_nonfinite) {
-  return parse_csv(read_file(path), path, allow_nonfinite);
-}
+namespace {
 
-CsvTable parse_csv(const std::string& text, const std::string& path, bool allow_nonfinite) {
+/// The one CSV reader: the header (checked), then `on_row(fields, line)` for each non-blank row
+/// with the header's number of fields.
+template <class OnRow>
+std::vector<std::string> parse_rows(const std::string& text, const std::string& path, OnRow on_row) {
   std::istringstream in(text);
-  CsvTable t;
-  t.path = path;
+  std::vector<std::string> header;
   std::string line;
   std::size_t lineno = 0;
   bool have_header = false;
@@ -72,9 +74,9 @@ CsvTable parse_csv(const std::string& text, const std::string& path, bool allow_
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.find_first_not_of(" \t") == std::string::npos) continue;  // blank line
     if (!have_header) {
-      t.header = split_fields(line);
+      header = split_fields(line);
       std::set<std::string> seen;
-      for (const auto& h : t.header) {
+      for (const auto& h : header) {
         if (h.empty()) throw InputError(path + ":" + std::to_string(lineno) + ": empty column name in header");
         if (!seen.insert(h).second)
           throw InputError(path + ":" + std::to_string(lineno) + ": duplicate column '" + h + "'");
@@ -82,22 +84,71 @@ CsvTable parse_csv(const std::string& text, const std::string& path, bool allow_
       have_header = true;
       continue;
     }
-    const auto fields = split_fields(line);
-    if (fields.size() != t.header.size())
-      throw InputError(path + ":" + std::to_string(lineno) + ": expected " + std::to_string(t.header.size()) +
+    auto fields = split_fields(line);
+    if (fields.size() != header.size())
+      throw InputError(path + ":" + std::to_string(lineno) + ": expected " + std::to_string(header.size()) +
                        " fields, got " + std::to_string(fields.size()));
+    on_row(header, std::move(fields), lineno);
+  }
+  if (!have_header) throw InputError(path + ": empty file (expected a header row)");
+  return header;
+}
+
+}  // namespace
+
+CsvTable read_csv(const std::string& path, bool allow_nonfinite) {
+  return parse_csv(read_file(path), path, allow_nonfinite);
+}
+
+CsvTable parse_csv(const std::string& text, const std::string& path, bool allow_nonfinite) {
+  CsvTable t;
+  t.path = path;
+  t.header = parse_rows(text, path, [&](const std::vector<std::string>& header, std::vector<std::string> fields,
+                                        std::size_t lineno) {
     std::vector<double> row(fields.size());
     for (std::size_t i = 0; i < fields.size(); ++i) {
       if (!parse_double(fields[i], row[i]))
-        throw InputError(path + ":" + std::to_string(lineno) + ": column '" + t.header[i] + "': '" + fields[i] +
+        throw InputError(path + ":" + std::to_string(lineno) + ": column '" + header[i] + "': '" + fields[i] +
                          "' is not a number");
       if (!allow_nonfinite && !std::isfinite(row[i]))
-        throw InputError(path + ":" + std::to_string(lineno) + ": column '" + t.header[i] + "': value is not finite");
+        throw InputError(path + ":" + std::to_string(lineno) + ": column '" + header[i] + "': value is not finite");
     }
     t.rows.push_back(std::move(row));
     t.line_numbers.push_back(lineno);
-  }
-  if (!have_header) throw InputError(path + ": empty file (expected a header row)");
+  });
+  return t;
+}
+
+std::size_t TextCsvTable::column(const std::string& name) const { return column_index(header, path, name); }
+
+double TextCsvTable::number(std::size_t row, std::size_t col) const {
+  double v = 0.0;
+  if (!parse_double(rows[row][col], v))
+    throw InputError(path + ":" + std::to_string(line_numbers[row]) + ": column '" + header[col] + "': '" +
+                     rows[row][col] + "' is not a number");
+  return v;
+}
+
+long long TextCsvTable::integer(std::size_t row, std::size_t col) const {
+  const std::string& f = rows[row][col];
+  long long v = 0;
+  auto [ptr, ec] = std::from_chars(f.data(), f.data() + f.size(), v);
+  if (f.empty() || ec != std::errc() || ptr != f.data() + f.size())
+    throw InputError(path + ":" + std::to_string(line_numbers[row]) + ": column '" + header[col] + "': '" + f +
+                     "' is not an integer");
+  return v;
+}
+
+TextCsvTable read_text_csv(const std::string& path) { return parse_text_csv(read_file(path), path); }
+
+TextCsvTable parse_text_csv(const std::string& text, const std::string& path) {
+  TextCsvTable t;
+  t.path = path;
+  t.header = parse_rows(text, path, [&](const std::vector<std::string>&, std::vector<std::string> fields,
+                                        std::size_t lineno) {
+    t.rows.push_back(std::move(fields));
+    t.line_numbers.push_back(lineno);
+  });
   return t;
 }
 

@@ -141,7 +141,7 @@ TEST(Audit, RefusesARunItCannotAudit) {
   };
   const std::string missing = copy("missing");
   std::filesystem::remove(missing + "/dropout_mpc/solves.csv");
-  refused(missing, missing + "/dropout_mpc/solves.csv: missing");
+  refused(missing, missing + ": not a complete run directory (summary.json stands without dropout_mpc/solves.csv)");
   const std::string tampered = copy("tampered");
   std::string solves = test::slurp(tampered + "/neural_mpc/solves.csv");
   const auto line2 = solves.find('\n') + 1;
@@ -153,7 +153,7 @@ TEST(Audit, RefusesARunItCannotAudit) {
   solves = solves.substr(0, cost_field) + "1" + solves.substr(cost_field);
   test::write_text(tampered + "/neural_mpc/solves.csv", solves);
   refused(tampered, "the replay gives cost");
-  refused(base + "/nowhere", "/nowhere/summary.json: missing");
+  refused(base + "/nowhere", "error: " + base + "/nowhere: does not exist\n");
   // Last, as they change the weights file that the other cases use. Metadata only (the file's
   // bytes, not its network): still auditable.
   test::write_text(base + "/w.json", test::slurp(base + "/w.json") + " ");

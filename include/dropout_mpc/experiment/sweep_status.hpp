@@ -4,10 +4,12 @@
 /// scheduler, GNU parallel, a Slurm array task). Each job writes its `run` output to its log,
 /// SWEEP_DIR/logs/<scenario>__<name>.log, and whoever ran it ends the log with "exit: N" (or
 /// "exit: signal N"). A job is
-///   done        when its summary.json (written last) exists;
+///   done        when its run directory is complete (run_dir::is_complete: summary.json, written
+///               last, and every file it names);
 ///   failed      when its log ends with a non-zero exit line: the reason is the log's last line before it;
-///   incomplete  when its log has no exit line: it is running, or it was killed with its task
-///               (cancelled, or over its time limit); a rerun redoes it;
+///   incomplete  when its summary.json stands without the files it names, or its log has no exit
+///               line: it is running, or it was killed with its task (cancelled, or over its time
+///               limit); a rerun redoes it;
 ///   not run     when it has no log.
 #include <string>
 #include <vector>

@@ -1,0 +1,62 @@
+#pragma once
+/// @file run_directory.hpp
+/// The run directory (docs/formats.md), owned in one place: its file names and CSV columns, the
+/// rule that says when it is complete, and the check of every name that becomes one of its path
+/// components. run writes through these names; audit, calibrate, summarize and the sweep read
+/// through them.
+#include <string>
+#include <vector>
+
+namespace dmpc::run_dir {
+
+// The files of a run directory.
+inline constexpr const char* kConfig = "config.json";    ///< the resolved config, written first
+inline constexpr const char* kSummary = "summary.json";  ///< every controller side by side, written last
+// The files of each controller's directory <run>/<controller>/.
+inline constexpr const char* kTrajectory = "trajectory.csv";
+inline constexpr const char* kInputs = "inputs.csv";
+inline constexpr const char* kMembers = "members.csv";
+inline constexpr const char* kUncertainty = "uncertainty.csv";
+inline constexpr const char* kCalibration = "calibration.csv";
+inline constexpr const char* kSolves = "solves.csv";
+inline constexpr const char* kHorizons = "horizons.csv";  ///< only with output.horizons
+inline constexpr const char* kMetrics = "metrics.json";   ///< written last in the controller's directory
+
+/// The columns of each CSV, in order (uncertainty.csv's interval columns follow its fixed ones).
+const std::vector<std::string>& trajectory_columns();
+const std::vector<std::string>& inputs_columns();
+const std::vector<std::string>& members_columns();
+const std::vector<std::string>& solves_columns();
+const std::vector<std::string>& horizons_columns();
+const std::vector<std::string>& calibration_columns();
+const std::vector<std::string>& uncertainty_fixed_columns();
+
+/// The files every controller directory of a complete run holds (horizons.csv aside).
+const std::vector<std::string>& controller_files();
+
+/// <run>/<name> and <run>/<controller>/<name>.
+std::string file(const std::string& run, const char* name);
+std::string controller_file(const std::string& run, const std::string& controller, const char* name);
+
+struct Completeness {
+  bool complete = false;
+  std::string reason;  ///< why not: "does not exist", "no summary.json", "summary.json stands without ..."
+};
+
+/// A run directory is complete when summary.json (written last) parses, and config.json and every
+/// file of every controller that summary.json names stand beside it. A summary.json alone (left
+/// by two writers racing on one directory, or copied by hand) is not complete.
+Completeness check_complete(const std::string& run);
+bool is_complete(const std::string& run);
+/// Throws InputError "<run>: does not exist" or "<run>: not a complete run directory (<reason>)".
+void require_complete(const std::string& run);
+
+/// Refuses (InputError naming `what` and the value) a name that becomes one path component of a
+/// directory this tool writes: empty, ".", "..", or with a '/', a backslash or a control character.
+void check_path_component(const std::string& value, const std::string& what);
+
+/// Refuses (InputError) a `path` that, after resolving "..", symlinks and the like, is not inside
+/// `root`: nothing is ever written outside the directory a user named.
+void check_inside(const std::string& root, const std::string& path, const std::string& what);
+
+}  // namespace dmpc::run_dir

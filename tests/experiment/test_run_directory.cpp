@@ -1,0 +1,118 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "dropout_mpc/experiment/run_directory.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+/// A short real run with two controllers, made once.
+const std::string& finished_run() {
+  static const std::string dir = [] {
+    const std::string d = test::temp_dir("rundir") + "/run";
+    const auto r = test::run_dmpc("run --config configs/point_goal.json --set scenario.max_time=0.3 --out " + d);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return d;
+  }();
+  return dir;
+}
+
+TEST(RunDirectory, WhatRunWritesIsCompleteAndEveryMissingPieceIsNamed) {
+  const std::string& run = finished_run();
+  EXPECT_TRUE(run_dir::is_complete(run)) << run_dir::check_complete(run).reason;
+  // The writer's files are the module's names, with the module's columns.
+  for (const char* c : {"neural_mpc", "dropout_mpc"}) {
+    for (const std::string& f : run_dir::controller_files())
+      EXPECT_TRUE(fs::exists(run + "/" + c + "/" + f)) << c << "/" << f;
+    EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kTrajectory)).header,
+              run_dir::trajectory_columns());
+    EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kSolves)).header, run_dir::solves_columns());
+    EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kMembers)).header, run_dir::members_columns());
+    EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kInputs)).header, run_dir::inputs_columns());
+  }
+  // Each piece removed in turn from a copy: not complete, and the reason names it.
+  struct Case {
+    std::string remove, reason;
+  };
+  for (const Case& k : std::vector<Case>{{"summary.json", "no summary.json"},
+                                         {"config.json", "summary.json stands without config.json"},
+                                         {"dropout_mpc/metrics.json", "summary.json stands without dropout_mpc/metrics.json"},
+                                         {"neural_mpc/solves.csv", "summary.json stands without neural_mpc/solves.csv"},
+                                         {"neural_mpc", "summary.json stands without neural_mpc/trajectory.csv"}}) {
+    const std::string copy = test::temp_dir("rundir_copy") + "/run";
+    fs::copy(run, copy, fs::copy_options::recursive);
+    fs::remove_all(copy + "/" + k.remove);
+    const run_dir::Completeness c = run_dir::check_complete(copy);
+    EXPECT_FALSE(c.complete) << k.remove;
+    EXPECT_EQ(c.reason, k.reason);
+    EXPECT_EQ(error_of([&] { run_dir::require_complete(copy); }),
+              copy + ": not a complete run directory (" + k.reason + ")");
+  }
+  EXPECT_EQ(error_of([] { run_dir::require_complete("/nonexistent/run"); }), "/nonexistent/run: does not exist");
+  const std::string bad = test::temp_dir("rundir_bad");
+  test::write_text(bad + "/summary.json", "{\"controllers\": ");
+  EXPECT_EQ(run_dir::check_complete(bad).reason.rfind("summary.json does not parse: ", 0), 0u)
+      << run_dir::check_complete(bad).reason;
+}
+
+TEST(RunDirectory, AuditAndCalibrateRefuseAnIncompleteRunNamingWhatIsMissing) {
+  const std::string copy = test::temp_dir("rundir_refuse") + "/run";
+  fs::copy(finished_run(), copy, fs::copy_options::recursive);
+  fs::remove(copy + "/dropout_mpc/uncertainty.csv");
+  const std::string why = copy + ": not a complete run directory (summary.json stands without dropout_mpc/uncertainty.csv)";
+  auto r = test::run_dmpc("audit " + copy);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.output, "error: " + why + "\n");
+  r = test::run_dmpc("calibrate --config configs/point_goal.json --runs " + copy + " --out " + copy + "/w.json");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.output, "error: " + why + "\n");
+  EXPECT_FALSE(fs::exists(copy + "/w.json"));
+  r = test::run_dmpc("calibrate --config configs/point_goal.json --runs " + copy + "/missing --out " + copy + "/w.json");
+  EXPECT_EQ(r.output, "error: " + copy + "/missing: does not exist\n");
+}
+
+TEST(RunDirectory, NamesThatBecomePathComponentsAreChecked) {
+  for (const char* ok : {"parking", "ring_3", "ensemble.M=10_seed=0", "a..b", "..x", "model.weights=..-..-w.json_seed=0"})
+    EXPECT_NO_THROW(run_dir::check_path_component(ok, "k")) << ok;
+  struct Case {
+    std::string value, why;
+  };
+  for (const Case& c : std::vector<Case>{{"", "empty"},
+                                         {".", "it is ."},
+                                         {"..", "it is .."},
+                                         {"../../escaped", "it holds a slash"},
+                                         {"a/b", "it holds a slash"},
+                                         {"a\\b", "it holds a slash"},
+                                         {"a\nb", "it holds a control character"},
+                                         {std::string("a\x1b[2Jb"), "it holds a control character"},
+                                         {"tab\there", "it holds a control character"}})
+    EXPECT_EQ(error_of([&] { run_dir::check_path_component(c.value, "scenario.name"); }),
+              "scenario.name: \"" + c.value + "\" cannot name a directory (" + c.why + ")");
+  // Inside the root, also through a symlink that points out of it.
+  const std::string root = test::temp_dir("rundir_inside");
+  const std::string outside = test::temp_dir("rundir_outside");
+  fs::create_directory_symlink(outside, root + "/link");
+  EXPECT_NO_THROW(run_dir::check_inside(root, root + "/a/b", "job"));
+  EXPECT_EQ(error_of([&] { run_dir::check_inside(root, root + "/../x", "job"); }),
+            "job: " + root + "/../x resolves outside " + root);
+  EXPECT_EQ(error_of([&] { run_dir::check_inside(root, root + "/link/job", "job"); }),
+            "job: " + root + "/link/job resolves outside " + root);
+  EXPECT_THROW(run_dir::check_inside(root, root, "job"), InputError);  // the root itself is no job directory
+}
+
+}  // namespace
+}  // namespace dmpc
