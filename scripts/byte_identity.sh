@@ -60,7 +60,8 @@ while IFS= read -r f; do
     *) cmp -s "$f" "$g" || { echo "differs: $rel"; bad=$((bad + 1)); } ;;
   esac
 done < <(find "$out/base" -type f | sort)
-extra=$(cd "$out/new" && find . -type f | sort | sed 's|^\./||' | while read -r r; do [ -e "$out/base/$r" ] || echo "$r"; done)
+# The sweep's lock file (empty once released) is new with the sweep lock.
+extra=$(cd "$out/new" && find . -type f ! -name .lock | sort | sed 's|^\./||' | while read -r r; do [ -e "$out/base/$r" ] || echo "$r"; done)
 [ -z "$extra" ] || { echo "only in new: $extra"; bad=$((bad + 1)); }
 echo "byte_identity: $n files compared, $bad differ ($out)"
 [ "$bad" -eq 0 ]

@@ -12,7 +12,9 @@
 #   everything after `--` goes to sbatch (for example --partition=short --time=00:30:00 --account=lab).
 #
 # Running the same command again submits only the jobs that are missing (a job is done when its
-# summary.json exists). Each task's log is SWEEP_DIR/slurm/task-<array>_<task>.out; each job's
+# run directory is complete). One writer at a time: while this script runs, or the array it
+# submitted is pending or running, another slurm_sweep.sh, sweep or summarize on the same
+# directory refuses with exit 2 and names the holder. Each task's log is SWEEP_DIR/slurm/task-<array>_<task>.out; each job's
 # log is SWEEP_DIR/logs/<scenario>__<job>.log. The repository and SWEEP_DIR must be on a
 # filesystem that the compute nodes share. See docs/slurm.md.
 set -euo pipefail
@@ -40,19 +42,26 @@ done
 [ -x "$exe" ] || die "$exe: not an executable (build first: scripts/build.sh, or give --exe)"
 command -v sbatch >/dev/null || die "sbatch: not found (is this a Slurm login node? scripts/setup.sh --with-slurm installs the client)"
 
-# 1. The jobs that are not done. `sweep --emit-jobs` writes sweep.json and names the sweep directory.
+# 1. The sweep directory (checked, nothing written), and its lock (sweep_lock.hpp): this script
+# holds SWEEP_DIR/.lock from here to its end; the dropout_mpc commands it starts inherit it. The
+# array it submits holds the directory after that, through SWEEP_DIR/slurm/array.
+out=$("$exe" sweep "${sweep_args[@]}" --dry-run 2>/dev/null) || { "$exe" sweep "${sweep_args[@]}" --dry-run >/dev/null; exit 2; }
+mkdir -p "$out/slurm"
+lock="$out/.lock"
+exec 9<>"$lock"
+flock -n 9 || die "$out: another writer holds it: $(cat "$lock") (or the jobs it started); wait for it to end"
+echo "slurm_sweep.sh, pid $$ on host $(hostname) since $(date -u +%Y-%m-%dT%H:%M:%SZ)" > "$lock"
+export DROPOUT_MPC_SWEEP_LOCK_FD=9
 tmp=$(mktemp)
-trap 'rm -f "$tmp"' EXIT
+trap 'rm -f "$tmp"; : > "$lock"' EXIT
+# The jobs that are not done (this also refuses while an earlier array is pending or running).
 emit=$("$exe" sweep "${sweep_args[@]}" --emit-jobs "$tmp" 2>&1) || { echo "$emit" >&2; exit 2; }
-out=$(sed -n 's/.*gather results with: dropout_mpc summarize //p' <<<"$emit")
-[ -n "$out" ] || die "cannot read the sweep directory from: $emit"
 n=$(wc -l < "$tmp")
 if [ "$n" -eq 0 ]; then
   echo "slurm_sweep.sh: every job of $out is done; nothing to submit" >&2
   [ "$wait_for" -eq 0 ] || "$exe" summarize "$out"
   exit 0
 fi
-mkdir -p "$out/slurm"
 jobs_file="$(cd "$out/slurm" && pwd)/jobs-$(date +%Y%m%dT%H%M%S)-$$.txt"
 mv "$tmp" "$jobs_file"
 
@@ -60,18 +69,19 @@ mv "$tmp" "$jobs_file"
 tasks=$(( (n + chunk - 1) / chunk ))
 array="1-$tasks${max_running:+%$max_running}"
 submit=(sbatch --parsable --array="$array" --output="$(cd "$out/slurm" && pwd)/task-%A_%a.out" "${sbatch_args[@]}")
-[ "$wait_for" -eq 0 ] || submit+=(--wait)
 echo "slurm_sweep.sh: $n jobs of $out in $tasks array tasks of up to $chunk (--array=$array); jobs in $jobs_file" >&2
+id=$("${submit[@]}" "$repo/scripts/slurm_array.sh" "$jobs_file" "$chunk")
+id=${id%%;*}
+echo "$id" > "$out/slurm/array"  # the array holds the directory until it ends, whatever becomes of this script
 if [ "$wait_for" -eq 0 ]; then
-  id=$("${submit[@]}" "$repo/scripts/slurm_array.sh" "$jobs_file" "$chunk")
   echo "slurm_sweep.sh: submitted array job $id; when it is done: $exe summarize $out" >&2
   echo "$id"
   exit 0
 fi
-# 3. --wait: sbatch returns when every task has ended (its exit status is the worst task's).
+# 3. --wait: a one-line job that depends on the whole array returns when every task has ended.
 set +e
-id=$("${submit[@]}" "$repo/scripts/slurm_array.sh" "$jobs_file" "$chunk")
+sbatch --wait --quiet --dependency="afterany:$id" --output=/dev/null "${sbatch_args[@]}" --wrap=true
 rc=$?
 set -e
-echo "slurm_sweep.sh: array job ${id:-?} ended (sbatch --wait exit $rc)" >&2
+echo "slurm_sweep.sh: array job $id ended (the waiting job's sbatch exit $rc)" >&2
 "$exe" summarize "$out"

@@ -7,7 +7,8 @@
 #   2. a task cancelled with scancel mid-run loses only its own jobs, and the same command run
 #      again submits only those and completes the sweep with every job once;
 #   3. a job whose run refuses its config is reported: counted in status.json, with the run's
-#      error in its log, and the command exits non-zero.
+#      error in its log, and the command exits non-zero;
+#   while the array of 2 runs, a second slurm_sweep.sh and a local sweep on its directory refuse.
 #   scripts/slurm_test.sh [EXE]   (needs scripts/setup.sh --with-slurm; about a minute)
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
@@ -75,6 +76,16 @@ long=(--base configs/parking.json --grid ensemble.M=6,8,10 --seeds 0-1 --set mpc
       --set mpc.solver.slsqp.maxeval=1000 --set mpc.solver.slsqp.blocking.length=1)
 id=$(scripts/slurm_sweep.sh --chunk 2 --exe "$exe" "${long[@]}" --out "$tmp/s2" 2> "$tmp/s2.err") \
   || { cat "$tmp/s2.err" >&2; fail "slurm sweep 2 submit"; }
+# One writer: while the array is queued or running, a second submission and a local sweep refuse.
+set +e
+again=$(scripts/slurm_sweep.sh --chunk 2 --exe "$exe" "${long[@]}" --out "$tmp/s2" 2>&1); rc_again=$?
+local_sweep=$("$exe" sweep "${long[@]}" --out "$tmp/s2" 2>&1); rc_local=$?
+set -e
+[ "$rc_again" -eq 2 ] && grep -q "another writer holds it: Slurm array job $id is still pending or running" <<<"$again" \
+  || fail "a second slurm_sweep.sh while array $id runs: exit $rc_again: $again"
+[ "$rc_local" -eq 2 ] && grep -q "Slurm array job $id" <<<"$local_sweep" || fail "a local sweep while array $id runs: exit $rc_local: $local_sweep"
+[ "$(ls "$tmp"/s2/slurm/jobs-*.txt | wc -l)" -eq 1 ] || fail "the refused submission wrote a job list"
+ok "while array $id runs, a second slurm_sweep.sh and a local sweep on its directory refuse (exit 2, naming the array)"
 first_log=$(head -n 1 "$tmp"/s2/slurm/jobs-*.txt | sed "s/.*> '\(.*\)' 2>&1$/\1/")
 for (( i = 0; i < 300; i++ )); do [ -s "$first_log" ] || [ -f "$first_log" ] && break; sleep 0.1; done
 [ -f "$first_log" ] || fail "task 1 did not start its first job within 30 s"

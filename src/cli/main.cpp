@@ -14,6 +14,7 @@
 #include "dropout_mpc/experiment/predict.hpp"
 #include "dropout_mpc/experiment/run.hpp"
 #include "dropout_mpc/experiment/sweep.hpp"
+#include "dropout_mpc/experiment/sweep_lock.hpp"
 #include "dropout_mpc/experiment/sweep_status.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
@@ -149,7 +150,16 @@ std::string format_eta(double s) {
 
 struct SweepCli : dmpc::SweepArgs {
   std::string emit;
+  bool dry_run = false;
 };
+
+/// Takes the sweep directory's lock for `cmd` and reports a holder that was gone.
+std::unique_ptr<dmpc::SweepLock> lock_sweep(const std::string& dir, const std::string& cmd) {
+  auto lock = std::make_unique<dmpc::SweepLock>(dir, cmd);
+  if (!lock->taken_over().empty())
+    std::cerr << cmd << ": took over the lock of " << dir << " from " << lock->taken_over() << ", which is gone\n";
+  return lock;
+}
 
 /// Writes SWEEP_DIR/status.json and prints the counts (stdout), then each job that is not done
 /// with its reason and log (the first 20; stderr).
@@ -180,10 +190,20 @@ void setup_sweep(CLI::App& app) {
   sub->add_option("--out", opt->out, "sweep directory (default: the config's out, else results/sweep)");
   sub->add_option("--jobs", opt->jobs, "worker processes (default: the config's jobs, else all cores)");
   sub->add_option("--emit-jobs", opt->emit, "write one self-contained run command per pending job to this file, run nothing");
+  sub->add_flag("--dry-run", opt->dry_run, "check the sweep, print its directory (stdout) and job counts (stderr), write nothing");
   sub->callback([opt] {
     const dmpc::SweepSpec spec = dmpc::resolve_sweep_spec(*opt);
     const auto jobs = dmpc::expand_jobs(spec);
+    if (opt->dry_run) {
+      std::size_t done = 0;
+      for (const auto& j : jobs) done += dmpc::job_done(j);
+      std::cout << spec.out << "\n";
+      std::cerr << "sweep: " << jobs.size() << " jobs, " << done << " done, " << jobs.size() - done
+                << " to run; nothing written (--dry-run)\n";
+      return;
+    }
     const std::string exe = self_exe();
+    const auto lock = lock_sweep(spec.out, "sweep");
     if (!opt->emit.empty()) {
       const std::size_t n = dmpc::emit_jobs(spec, jobs, exe, opt->emit);
       std::cerr << "sweep: wrote " << n << " job commands (" << jobs.size() - n << " already done) to " << opt->emit
@@ -268,6 +288,9 @@ void setup_summarize(CLI::App& app) {
   auto* sub = app.add_subcommand("summarize", "Gather the finished jobs of a sweep into SWEEP_DIR/summary.csv");
   sub->add_option("dir", *dir, "sweep directory")->required();
   sub->callback([dir] {
+    if (!std::filesystem::is_directory(*dir))
+      throw dmpc::InputError(*dir + (std::filesystem::exists(*dir) ? ": not a directory" : ": does not exist"));
+    const auto lock = lock_sweep(*dir, "summarize");
     std::cout << dmpc::summarize_sweep(*dir);
     std::cout << "summarize: wrote " << *dir << "/summary.csv\n";
     const auto st = report_status("summarize", *dir);

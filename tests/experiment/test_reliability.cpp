@@ -81,7 +81,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"SweepBadGridValue", "sweep --base configs/parking.json --grid ensemble.kappa=0,1 --out DIR/s",
                  "ensemble.kappa: expected a number > 0, got 0"},
         BadInput{"SweepBadSeeds", "sweep --base configs/parking.json --seeds 5-1 --out DIR/s", "--seeds: expected seeds like 0-19"},
-        BadInput{"SummarizeNoDir", "summarize DIR/nothing", "DIR/nothing: not a sweep directory"}),
+        BadInput{"SummarizeNoDir", "summarize DIR/nothing", "DIR/nothing: does not exist"}),
     [](const ::testing::TestParamInfo<BadInput>& i) { return i.param.name; });
 
 TEST(RuntimeFailure, UnwritableOutputExitsWith1) {
