@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
@@ -168,7 +168,7 @@ void BM_EnsembleStep(benchmark::State& st) {
   plant.slip_v = 0.95;
   plant.slip_omega = 0.9;
   const Vec3 goal(0, 1, 0);
-  auto ctrl = std::make_unique<EnsembleController>(model(), s, e, goal);
+  const auto ctrl = controller_spec("dropout_mpc").make({model(), s, e, goal, nullptr});
   Vec3 x = Vec3::Zero();
   long long step = 0;
   for (auto _ : st) {
@@ -177,7 +177,7 @@ void BM_EnsembleStep(benchmark::State& st) {
     x = plant_advance(plant, x, o.u, static_cast<std::uint64_t>(step) * 10, 10);
     if (++step % 40 == 0) {
       x = Vec3::Zero();
-      ctrl = std::make_unique<EnsembleController>(model(), s, e, goal);
+      ctrl->reset();
     }
     st.ResumeTiming();
   }

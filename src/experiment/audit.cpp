@@ -119,8 +119,8 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
     throw InputError(dir + "/trajectory.csv: " + std::to_string(traj.rows.size()) + " rows for " +
                      std::to_string(n_steps) + " solved steps");
 
-  const std::unique_ptr<EnsembleController> ctrl = make_controller(cfg, mlp, tc, name);
-  const bool members = (name == "dropout_mpc" || name == "cautious_dropout_mpc") && cfg.ensemble.M > 0;
+  const std::unique_ptr<Controller> ctrl = make_controller(cfg, mlp, tc, name);
+  const bool members = controller_spec(name).traits.solves_members && cfg.ensemble.M > 0;
   const int n_solves = members ? cfg.ensemble.M + 1 : 1;
   MpcSettings mpc = cfg.mpc;
   mpc.P = tc.P;
@@ -146,7 +146,8 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
                        std::to_string(s));
     const Vec3 x(row[c_x], row[c_y], row[c_th]);
     const StepOutcome out = ctrl->step(s, x, false);
-    for (int i = 0; i < n_solves; ++i) warm[i] = ctrl->start(i);  // what the run's solve started from
+    const SolveTrace& trace = *ctrl->trace();
+    for (int i = 0; i < n_solves; ++i) warm[i] = trace.start(i);  // what the run's solve started from
     std::vector<const MemberOutcome*> used(n_solves);
     used[0] = &out.nn;
     for (int i = 1; i < n_solves; ++i) used[i] = &out.members[i - 1];
@@ -165,7 +166,7 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
     std::vector<Reference> local(n_solves), best(n_solves);
     pool.parallel_for(n_solves, [&](int i, int worker) {
       Referee& ref = *referees[worker];
-      const DropoutMask* mask = i == 0 ? nullptr : &ctrl->mask(i);
+      const DropoutMask* mask = trace.mask(i);
       // A cautious solve is audited under the margins it ended with (after any backoff).
       std::vector<double> margins = out.margins;
       for (double& m : margins) m *= used[i]->margin_scale;
@@ -234,7 +235,7 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
           if (!involved[i]) return;
           std::vector<double> margins = out.margins;
           for (double& m : margins) m *= out.members[i].margin_scale;
-          const Reference pol = referees[worker]->best_from(x, &ctrl->mask(i + 1), ctrl->solution(i + 1), margins);
+          const Reference pol = referees[worker]->best_from(x, trace.mask(i + 1), trace.solution(i + 1), margins);
           same[i] = std::abs(pol.cost - all_local[i]) <= 1e-6 * std::abs(all_local[i]);
         });
       discordant += static_cast<long long>(disc.size());
@@ -336,10 +337,10 @@ json run_audit(const AuditOptions& opt) {
   const TerminalCost tc = run_terminal_cost(cfg, mlp);
   if (!summary.contains("controllers") || !summary["controllers"].is_object())
     throw InputError(dir + "/summary.json: controllers: missing");
-  // require_complete checked every controller's files before the (long) audit starts. oracle_mpc solves the plant's
-  // own model, not a network member: there is nothing to audit against the network. scenario_mpc
-  // solves one NLP over all members at once, not a member's NLP: not audited either.
-  auto audited = [](const std::string& name) { return name != "oracle_mpc" && name != "scenario_mpc"; };
+  // require_complete checked every controller's files before the (long) audit starts. A
+  // controller on the plant's own model (oracle_mpc) has nothing to audit against the network;
+  // scenario_mpc solves one NLP over all members at once, not a member's NLP: their traits say so.
+  auto audited = [](const std::string& name) { return controller_spec(name).traits.audited; };
   json result;
   for (const auto& [name, entry] : summary["controllers"].items())
     if (audited(name)) result[name] = audit_controller(cfg, mlp, tc, name, dir + "/" + name, opt);

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "dropout_mpc/control/calibration.hpp"
+#include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/control/voting.hpp"
 #include "dropout_mpc/data/dataset.hpp"
 #include "dropout_mpc/experiment/config.hpp"
@@ -252,8 +253,15 @@ std::string run_calibrate(const CalibrateOptions& opt) {
   apply_model_defaults(cfg, mlp);
   KinematicsMap::of(mlp, cfg.weights);
   if (opt.data.empty() && opt.runs.empty()) throw InputError("calibrate: give --data (held-out rows) and/or --runs");
-  if (opt.controller != "dropout_mpc" && opt.controller != "neural_mpc")
-    throw InputError("calibrate: --controller: expected dropout_mpc or neural_mpc, got \"" + opt.controller + "\"");
+  std::string calibrating;  // the controllers whose steps may fit a scale
+  bool known = false;
+  for (const ControllerSpec& s : controller_registry())
+    if (s.traits.calibrates) {
+      calibrating += (calibrating.empty() ? "" : " or ") + s.name;
+      known = known || s.name == opt.controller;
+    }
+  if (!known)
+    throw InputError("calibrate: --controller: expected " + calibrating + ", got \"" + opt.controller + "\"");
 
   UncertaintyCalibration cal;
   std::string text;

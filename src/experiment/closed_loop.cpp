@@ -10,7 +10,7 @@
 
 namespace dmpc {
 
-LoopResult run_closed_loop(const ExperimentConfig& cfg, EnsembleController& ctrl, const UncertaintyReport& ureport,
+LoopResult run_closed_loop(const ExperimentConfig& cfg, Controller& ctrl, const UncertaintyReport& ureport,
                            const std::vector<LoopObserver*>& observers,
                            const std::function<void(long long step, double t, double dist, double ms)>& progress) {
   LoopResult res;

@@ -4,6 +4,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/data/datagen.hpp"
 #include "dropout_mpc/experiment/sweep.hpp"
 #include "dropout_mpc/model/trainer.hpp"
@@ -129,7 +130,7 @@ ConfigSchema build() {
   c.key = "controllers";
   c.kind = K::Names;
   c.def = "[\"neural_mpc\", \"dropout_mpc\"]";
-  c.choices = {"neural_mpc", "dropout_mpc", "oracle_mpc", "cautious_dropout_mpc", "scenario_mpc"};
+  c.choices = controller_names();
   c.meaning = "the controllers a run drives, in order, on the same noise (oracle_mpc: the plant's own noise-free "
               "model; cautious_dropout_mpc: obstacle margins k sigma; scenario_mpc: one input against all members, SLSQP)";
   v.push_back(c);

@@ -9,7 +9,6 @@
 #include <sstream>
 
 #include "dropout_mpc/control/calibration.hpp"
-#include "dropout_mpc/control/ensemble.hpp"
 #include "dropout_mpc/experiment/closed_loop.hpp"
 #include "dropout_mpc/experiment/metrics.hpp"
 #include "dropout_mpc/experiment/run_directory.hpp"
@@ -30,23 +29,19 @@ namespace fs = std::filesystem;
 
 TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name) {
   std::unique_ptr<Dynamics> model;
-  if (name == "oracle_mpc")
+  if (controller_spec(name).traits.on_plant_model)
     model = std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega);
   else
     model = std::make_unique<NetworkDynamics>(mlp);
   return terminal_cost(*model, cfg.mpc.integrator, cfg.mpc.dt, cfg.goal, cfg.mpc.Q, cfg.mpc.R, cfg.terminal_cost);
 }
 
-std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
-                                                    const std::string& name) {
-  MpcSettings mpc = cfg.mpc;
-  mpc.P = tc.P;
-  EnsembleSettings ens = cfg.ensemble;
-  ens.controller = controller_kind(name);
-  EnsembleController::ModelFactory model;  // the network's, but for the oracle
-  if (ens.controller == ControllerKind::Oracle)
-    model = [&cfg] { return std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega); };
-  return std::make_unique<EnsembleController>(mlp, mpc, ens, cfg.goal, model);
+std::unique_ptr<Controller> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
+                                            const std::string& name) {
+  ControllerContext c{mlp, cfg.mpc, cfg.ensemble, cfg.goal, nullptr};
+  c.mpc.P = tc.P;
+  c.plant_model = [&cfg] { return std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega); };
+  return controller_spec(name).make(c);
 }
 
 UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& mlp) {
@@ -291,11 +286,12 @@ struct UncertaintyLog : LoopObserver {
 json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const UncertaintyReport& ureport,
                     const std::string& name, const std::string& dir,
                     const std::function<void(const Progress&)>& progress) {
-  const std::unique_ptr<EnsembleController> controller = make_controller(cfg, mlp, tc, name);
-  EnsembleController& ctrl = *controller;
+  const std::unique_ptr<Controller> controller = make_controller(cfg, mlp, tc, name);
+  Controller& ctrl = *controller;
+  const ControllerTraits& traits = controller_spec(name).traits;
   TrajectoryLog traj;
   InputLog inputs(cfg.period);
-  SolveLog solves(name == "scenario_mpc" ? "scenario" : "nn");
+  SolveLog solves(traits.solve_name);
   VoteLog votes;
   UncertaintyLog unc(ureport);
   const LoopResult loop = run_closed_loop(cfg, ctrl, ureport, {&traj, &inputs, &solves, &votes, &unc},
@@ -353,7 +349,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
         {"max", solves.margin_max},
         {"solves_backed_off", solves.backed_off},
         {"backoff", "a solve infeasible with the full margins is solved again with them halved, then with none"}};
-  if (name == "dropout_mpc")
+  if (traits.split_votes)
     m["split_votes"] = {
         {"definition", "a step's vote is split when the members with weight > 0 propose first speeds v of both "
                        "signs; ens_slower_than_every_voter: |v_ens| below every such member's |v| (an input none "
@@ -482,7 +478,7 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
   summary["tolerance"] = cfg.tolerance;
   summary["terminal_cost_source"] = tc.source;
   for (const std::string& name : cfg.controllers) {
-    const TerminalCost tcn = name == "oracle_mpc" ? run_terminal_cost(cfg, mlp, name) : tc;
+    const TerminalCost tcn = controller_spec(name).traits.on_plant_model ? run_terminal_cost(cfg, mlp, name) : tc;
     const json m = run_controller(cfg, mlp, tcn, ureport, name, cfg.out_dir + "/" + name, progress);
     summary["controllers"][name] = summary_entry(m);
   }
@@ -497,7 +493,7 @@ std::string format_summary(const json& s) {
     << s["goal"].dump() << ", tolerance " << s["tolerance"].get<double>() << " (P: "
     << s["terminal_cost_source"].get<std::string>() << ")\n";
   std::vector<std::string> names;  // the run's controllers, in the usual order
-  for (const std::string& n : kControllerNames)
+  for (const std::string& n : controller_names())
     if (s["controllers"].contains(n)) names.push_back(n);
   std::size_t width = 16;  // every column as wide as the longest controller name and two spaces
   for (const auto& n : names) width = std::max(width, n.size() + 2);

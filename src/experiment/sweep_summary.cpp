@@ -7,6 +7,7 @@
 #include <sstream>
 #include <tuple>
 
+#include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/experiment/metrics.hpp"
 #include "dropout_mpc/experiment/run_directory.hpp"
@@ -71,7 +72,7 @@ std::string summarize_sweep(const std::string& dir) {
         r.params.push_back(v ? value_text(*v) : "");
       }
       static const json kAbsent;  // a controller the job did not run: every metric NaN
-      for (const std::string& ctrl : kControllerNames) {
+      for (const std::string& ctrl : controller_names()) {
         const bool ran = s["controllers"].contains(ctrl);
         if (ran) present.insert(ctrl);
         const json& m = ran ? s["controllers"][ctrl] : kAbsent;
@@ -91,7 +92,7 @@ std::string summarize_sweep(const std::string& dir) {
   header.insert(header.end(), keys.begin(), keys.end());
   // Columns of the controllers that some job ran (oracle_mpc only when asked for).
   std::vector<std::string> metric_columns;
-  for (const std::string& ctrl : kControllerNames) {
+  for (const std::string& ctrl : controller_names()) {
     if (!present.count(ctrl)) continue;
     for (const MetricField& f : metric_fields())
       if (f.in_csv) metric_columns.push_back(ctrl + "_" + f.column);

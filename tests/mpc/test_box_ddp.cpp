@@ -8,7 +8,7 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/experiment/audit.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
@@ -523,10 +523,10 @@ TEST_P(EnsembleWarmStart, StepIsIdenticalOnOneAndTwoThreads) {
   std::vector<StepOutcome> out[2];
   for (int t = 0; t < 2; ++t) {
     e.threads = t + 1;
-    EnsembleController ctrl(shipped(), s, e, Vec3(0, 1, 0));
+    const auto ctrl = controller_spec("dropout_mpc").make({shipped(), s, e, Vec3(0, 1, 0), nullptr});
     Vec3 x = Vec3::Zero();
     for (int step = 0; step < 4; ++step) {
-      out[t].push_back(ctrl.step(step, x, false));
+      out[t].push_back(ctrl->step(step, x, false));
       x += 0.1 * Vec3(out[t].back().u[0], 0.05, out[t].back().u[1]);
     }
   }

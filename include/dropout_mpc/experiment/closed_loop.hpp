@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "dropout_mpc/control/calibration.hpp"
-#include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/experiment/config.hpp"
 
 namespace dmpc {
@@ -47,7 +47,7 @@ struct LoopResult {
 };
 
 /// Runs the closed loop of `ctrl` from cfg.start; `progress` (optional) after every step.
-LoopResult run_closed_loop(const ExperimentConfig& cfg, EnsembleController& ctrl, const UncertaintyReport& ureport,
+LoopResult run_closed_loop(const ExperimentConfig& cfg, Controller& ctrl, const UncertaintyReport& ureport,
                            const std::vector<LoopObserver*>& observers,
                            const std::function<void(long long step, double t, double dist, double ms)>& progress);
 

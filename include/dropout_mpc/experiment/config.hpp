@@ -12,10 +12,6 @@
 
 namespace dmpc {
 
-/// The controllers a run can drive, in the order tables list them.
-inline const std::vector<std::string> kControllerNames = {"neural_mpc", "dropout_mpc", "oracle_mpc",
-                                                          "cautious_dropout_mpc", "scenario_mpc"};
-
 /// Every key of a run config with its default.
 const nlohmann::json& run_defaults();
 
@@ -33,7 +29,7 @@ struct ExperimentConfig {
   MpcSettings mpc;
   TerminalCostSettings terminal_cost;
   EnsembleSettings ensemble;
-  std::vector<std::string> controllers;  ///< run in this order (kControllerNames)
+  std::vector<std::string> controllers;  ///< run in this order (names of controller_registry())
   std::string uncertainty_model;  ///< "epistemic" | "predictive" | "calibrated"; "": best supported
   std::string out_dir;
   std::vector<long long> horizon_steps;

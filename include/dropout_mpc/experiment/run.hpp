@@ -1,7 +1,7 @@
 #pragma once
 /// @file run.hpp
-/// `dropout_mpc run`: both controllers (neural MPC and Dropout MPC) in closed loop with the
-/// simulated plant on the same noise sequence, and the run directory of DESIGN.md §2.
+/// `dropout_mpc run`: the config's controllers (controller_registry()) in closed loop with the
+/// simulated plant, each on the same noise sequence, and the run directory (run_directory.hpp).
 #include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "dropout_mpc/control/calibration.hpp"
-#include "dropout_mpc/control/ensemble.hpp"
+#include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/experiment/config.hpp"
 
 namespace dmpc {
@@ -33,11 +33,12 @@ struct Progress {
 };
 
 /// The terminal weight P the run uses (DARE or its fallback, DESIGN.md §1) for the network's
-/// controllers, or for oracle_mpc (name) from the plant's own kinematics.
+/// controllers, or, for a controller on the plant's model (traits.on_plant_model), from the
+/// plant's own kinematics.
 TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name = "neural_mpc");
 
-/// The controller `name` ("neural_mpc", "dropout_mpc" or "oracle_mpc") of a run, as `run` builds it.
-std::unique_ptr<EnsembleController> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
+/// The controller `name` (a controller_registry() name) of a run, as `run` builds it.
+std::unique_ptr<Controller> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
                                                     const std::string& name);
 
 /// What std_* reports (uncertainty.model): the configured model, or with none configured the best

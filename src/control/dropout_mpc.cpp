@@ -1,0 +1,97 @@
+// dropout_mpc: the full network's and the M members' MPCs, the cost vote and the blend
+// (DESIGN.md §1). cautious_dropout_mpc is the same controller with a margin policy.
+#include "dropout_mpc/control/member_solves.hpp"
+#include "dropout_mpc/control/voting.hpp"
+
+namespace dmpc {
+
+namespace {
+
+/// The obstacle margins of knots 0..N for this step's solves (empty: none).
+class MarginPolicy {
+ public:
+  virtual ~MarginPolicy() = default;
+  virtual std::vector<double> margins(MemberSolves& solves, const Vec3& x) = 0;
+};
+
+/// cautious_dropout_mpc: margin_k = k sigma_k, sigma_k the members' position spread at knot k of
+/// their rollouts under the full network's previous solution shifted (the step's warm start),
+/// recomputed once per control step, before the solves, with this step's masks. A solve whose
+/// tightened problem ends infeasible is solved again with the margins halved, then with none
+/// (kMarginBackoff): the chance constraint is hard where it can be met, and the footprint is
+/// never traded for a margin.
+class CautiousMargins final : public MarginPolicy {
+ public:
+  CautiousMargins(double k, bool obstacles) : k_(k), obstacles_(obstacles) {}
+  std::vector<double> margins(MemberSolves& solves, const Vec3& x) override {
+    if (!obstacles_) return {};
+    std::vector<double> m = solves.member_spread(x);
+    for (double& v : m) v = k_ * v;
+    return m;
+  }
+
+ private:
+  double k_;
+  bool obstacles_;
+};
+
+class DropoutMpc final : public Controller {
+ public:
+  DropoutMpc(const ControllerContext& c, std::unique_ptr<MarginPolicy> margins)
+      : solves_(c.mlp, c.mpc, c.ensemble, c.goal), margins_(std::move(margins)), ens_(c.ensemble),
+        u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {}
+
+  StepOutcome step(long long step, const Vec3& x, bool keep_horizons) override {
+    StepOutcome out;
+    const int M = ens_.M;
+    solves_.draw_masks(step);
+    if (margins_) out.margins = margins_->margins(solves_, x);
+    // With M = 0 this is neural MPC.
+    std::vector<MemberOutcome> o =
+        solves_.solve(M > 0 ? M + 1 : 1, x, keep_horizons, out.margins.empty() ? nullptr : &out.margins);
+    out.nn = o[0];
+    out.u_nn = out.nn.u0;
+    if (M > 0) {
+      std::vector<double> costs(M);
+      std::vector<bool> usable(M);
+      std::vector<Vec2> u0(M);
+      for (int i = 0; i < M; ++i) {
+        costs[i] = o[i + 1].cost;
+        usable[i] = status_usable(o[i + 1].status);
+        u0[i] = o[i + 1].u0;
+      }
+      const Vote v = vote(costs, usable, u0, ens_.kappa, out.u_nn);
+      for (int i = 0; i < M; ++i) o[i + 1].weight = v.weights[i];
+      out.u_ens = v.u_ens;
+      out.voters = v.voters;
+      out.u = blend(out.u_nn, out.u_ens, ens_.lambda, ens_.xi, u_min_, u_max_);
+      out.members.assign(o.begin() + 1, o.end());
+    } else {
+      out.u_ens = out.u_nn;
+      out.u = out.u_nn.cwiseMax(u_min_).cwiseMin(u_max_);
+    }
+    solves_.predict(x, out.u, out);
+    return out;
+  }
+  void reset() override { solves_.reset(); }
+  int threads() const override { return solves_.threads(); }
+  const SolveTrace* trace() const override { return &solves_; }
+
+ private:
+  MemberSolves solves_;
+  std::unique_ptr<MarginPolicy> margins_;  ///< null: no margins
+  EnsembleSettings ens_;
+  Vec2 u_min_, u_max_;
+};
+
+}  // namespace
+
+std::unique_ptr<Controller> make_dropout_mpc(const ControllerContext& c) {
+  return std::make_unique<DropoutMpc>(c, nullptr);
+}
+
+std::unique_ptr<Controller> make_cautious_dropout_mpc(const ControllerContext& c) {
+  return std::make_unique<DropoutMpc>(c, std::make_unique<CautiousMargins>(c.ensemble.cautious_k, !c.mpc.obstacles.empty()));
+}
+
+}  // namespace dmpc

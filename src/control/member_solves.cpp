@@ -1,0 +1,185 @@
+#include "dropout_mpc/control/member_solves.hpp"
+
+#include "dropout_mpc/control/voting.hpp"
+#include "dropout_mpc/mpc/box_ddp.hpp"
+
+namespace dmpc {
+
+MemberSolves::MemberSolves(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens, const Vec3& x_ref,
+                           const ModelFactory& prediction_model)
+    : mlp_(mlp), mpc_(mpc), ens_(ens), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1), start_(ens.M + 1),
+      solution_(ens.M + 1) {
+  for (int w = 0; w < pool_.size(); ++w) {
+    if (prediction_model)
+      solvers_.push_back(make_member_solver(mpc_, prediction_model()));
+    else
+      solvers_.push_back(make_member_solver(mpc_, mlp_));
+    solvers_.back()->problem().set_reference(x_ref);
+  }
+  for (int i = 1; i <= ens_.M; ++i) init_mask(mlp_, masks_[i]);
+  predictor_ = std::make_unique<NetworkDynamics>(mlp_);
+  reset();
+}
+
+void MemberSolves::reset() {
+  for (auto& w : warm_) {
+    w.resize(2 * mpc_.N);
+    for (int k = 0; k < mpc_.N; ++k) {
+      w[2 * k] = ens_.initial_guess[0];
+      w[2 * k + 1] = ens_.initial_guess[1];
+    }
+  }
+  last_solves_ = 0;
+  ref_u_.clear();
+  ref_x_.clear();
+  next_ref_x_.clear();
+  ref_K_.clear();
+  next_ref_K_.clear();
+}
+
+void MemberSolves::draw_masks(long long step) {
+  for (int i = 1; i <= ens_.M; ++i) {
+    Rng rng(ens_.seed, static_cast<std::uint64_t>(Stream::DropoutMask), static_cast<std::uint64_t>(step),
+            static_cast<std::uint64_t>(i));
+    draw_mask(mlp_, ens_.dropout_p, rng, masks_[i]);
+  }
+}
+
+void MemberSolves::shift_into(int i, const std::vector<double>& u) {
+  auto& w = warm_[i];
+  const int n = 2 * mpc_.N;
+  for (int j = 0; j + 2 < n; ++j) w[j] = u[j + 2];
+  w[n - 2] = u[n - 2];
+  w[n - 1] = u[n - 1];
+}
+
+const std::vector<double>& MemberSolves::begin_own_solve() {
+  last_solves_ = 1;
+  start_[0] = warm_[0];
+  return start_[0];
+}
+
+void MemberSolves::end_own_solve(const std::vector<double>& u) {
+  solution_[0] = u;
+  shift_into(0, u);
+}
+
+std::vector<double> MemberSolves::member_spread(const Vec3& x) {
+  const int N = mpc_.N;
+  std::vector<std::vector<Vec2>> pos(N + 1, std::vector<Vec2>(ens_.M));
+  const std::vector<double>& u = warm_[0];
+  for (int i = 1; i <= ens_.M; ++i) {
+    predictor_->set_mask(&masks_[i]);
+    Vec3 xk = x;
+    pos[0][i - 1] = xk.head<2>();
+    for (int k = 0; k < N; ++k) {
+      xk = predictor_->step(mpc_.integrator, mpc_.dt, xk, Vec2(u[2 * k], u[2 * k + 1]), nullptr, nullptr);
+      pos[k + 1][i - 1] = xk.head<2>();
+    }
+  }
+  std::vector<double> s(N + 1);
+  for (int k = 0; k <= N; ++k) s[k] = position_spread(pos[k]);
+  return s;
+}
+
+MemberOutcome MemberSolves::solve_one(int i, int worker, const Vec3& x, bool keep_horizon,
+                                      const std::vector<double>* margins) {
+  MemberSolver& solver = *solvers_[worker];
+  ShootingProblem& prob = solver.problem();
+  prob.set_mask(i == 0 ? nullptr : &masks_[i]);
+  prob.set_initial_state(x);
+  std::vector<double>& start = start_[i];
+  const bool feedback = ens_.warm_start == WarmStart::Feedback;
+  if (feedback)
+    feedback_rollout(prob, ref_u_, ref_x_, ref_K_, start);
+  else
+    start = warm_[i];
+  // Fallback: the plain shifted solution (for feedback, the open-loop reference).
+  const std::vector<double>& fallback = feedback ? ref_u_ : warm_[i];
+  SolveResult r = solver.solve(start, fallback);
+  MemberOutcome o;
+  if (margins && r.obstacle_violation > mpc_.obstacle_tol) {
+    // Back off the margins until this solve's problem is feasible (or they are gone).
+    std::vector<double> scaled(margins->size());
+    int evaluations = r.evaluations;
+    for (const double scale : kMarginBackoff) {
+      for (std::size_t k = 0; k < scaled.size(); ++k) scaled[k] = scale * (*margins)[k];
+      prob.set_margins(scaled);
+      r = solver.solve(start, fallback);
+      evaluations += r.evaluations;
+      o.margin_scale = scale;
+      if (r.obstacle_violation <= mpc_.obstacle_tol) break;
+    }
+    r.evaluations = evaluations;
+    prob.set_margins(*margins);  // the next solve on this worker starts from the full margins
+    std::vector<double> z(prob.n());
+    prob.to_decision(r.u.data(), z.data());
+    prob.cost(z.data(), nullptr);  // problem().states() is again the rollout of r.u
+  }
+  o.status = r.status;
+  o.cost = r.cost;
+  o.u0 = Vec2(r.u[0], r.u[1]);
+  o.terminal_met = r.terminal_met;
+  o.terminal_violation = r.terminal_violation;
+  o.obstacle_violation = r.obstacle_violation;
+  o.evaluations = r.evaluations;
+  solution_[i] = r.u;  // reuses the buffer's capacity after the first step
+  if (keep_horizon) o.horizon = prob.states();  // the rollout of r.u (see MemberSolver::solve)
+  // Warm start of the next step: this solution shifted by one knot, the last knot repeated.
+  shift_into(i, r.u);
+  if (feedback && i == 0) {
+    // The next step's reference: these states and gains shifted by one knot, like the inputs.
+    // Without usable gains (a failed solve) the next guess is the open-loop shifted solution.
+    const std::vector<Vec3>& xs = prob.states();
+    next_ref_x_.assign(xs.begin() + 1, xs.end());
+    next_ref_K_.clear();
+    const std::vector<Mat23>* K = solver.feedback_gains();
+    if (status_usable(r.status) && K && static_cast<int>(K->size()) == mpc_.N) {
+      next_ref_K_.assign(K->begin() + 1, K->end());
+      next_ref_K_.push_back(K->back());
+    }
+  }
+  return o;
+}
+
+std::vector<MemberOutcome> MemberSolves::solve(int n, const Vec3& x, bool keep_horizons,
+                                               const std::vector<double>* margins) {
+  if (margins)
+    for (auto& solver : solvers_) solver->problem().set_margins(*margins);
+  std::vector<MemberOutcome> outcomes(n);
+  last_solves_ = n;
+  if (ens_.warm_start == WarmStart::Feedback) ref_u_ = warm_[0];  // solve 0 overwrites warm_[0]
+  if (ens_.warm_start == WarmStart::FullNetwork && n > 1) {
+    // The full network first; its solution (warm_[0] after the shift, shifted back) starts every member.
+    outcomes[0] = solve_one(0, 0, x, keep_horizons, margins);
+    const int len = 2 * mpc_.N;
+    for (int i = 1; i < n; ++i) {
+      std::vector<double>& w = warm_[i];
+      w[0] = outcomes[0].u0[0];
+      w[1] = outcomes[0].u0[1];
+      for (int j = 2; j < len; ++j) w[j] = warm_[0][j - 2];
+    }
+    pool_.parallel_for(n - 1, [&](int task, int worker) {
+      outcomes[task + 1] = solve_one(task + 1, worker, x, keep_horizons, margins);
+    });
+  } else {
+    pool_.parallel_for(n, [&](int task, int worker) { outcomes[task] = solve_one(task, worker, x, keep_horizons, margins); });
+  }
+  if (ens_.warm_start == WarmStart::Feedback) {
+    std::swap(ref_x_, next_ref_x_);
+    std::swap(ref_K_, next_ref_K_);
+  }
+  return outcomes;
+}
+
+void MemberSolves::predict(const Vec3& x, const Vec2& u, StepOutcome& out) {
+  const int M = ens_.M;
+  out.predicted.resize(M);
+  for (int i = 1; i <= M; ++i) {
+    predictor_->set_mask(&masks_[i]);
+    out.predicted[i - 1] = predictor_->step(Integrator::RK4, ens_.period, x, u, nullptr, nullptr);
+  }
+  mean_and_std(out.predicted, out.mean, out.std);
+}
+
+}  // namespace dmpc

@@ -1,0 +1,51 @@
+// scenario_mpc: one input sequence against all M members at once (scenario.hpp, SLSQP); its
+// first input is applied. No vote.
+#include "dropout_mpc/control/member_solves.hpp"
+
+namespace dmpc {
+
+namespace {
+
+class ScenarioMpc final : public Controller {
+ public:
+  explicit ScenarioMpc(const ControllerContext& c)
+      : solves_(c.mlp, c.mpc, c.ensemble, c.goal), scenario_(c.mpc, c.mlp, c.ensemble.M), M_(c.ensemble.M),
+        u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {
+    for (int i = 0; i < scenario_.members(); ++i) scenario_.problem(i).set_reference(c.goal);
+  }
+
+  StepOutcome step(long long step, const Vec3& x, bool keep_horizons) override {
+    StepOutcome out;
+    solves_.draw_masks(step);
+    for (int i = 0; i < scenario_.members(); ++i) scenario_.problem(i).set_mask(M_ > 0 ? solves_.member_mask(i + 1) : nullptr);
+    scenario_.set_initial_state(x);
+    const std::vector<double>& guess = solves_.begin_own_solve();
+    const SolveResult r = scenario_.solve(guess, guess);
+    MemberOutcome& o = out.nn;
+    o.status = r.status;
+    o.cost = r.cost;
+    o.u0 = Vec2(r.u[0], r.u[1]);
+    o.obstacle_violation = r.obstacle_violation;
+    o.evaluations = r.evaluations;
+    if (keep_horizons) o.horizon = scenario_.problem(0).states();
+    solves_.end_own_solve(r.u);
+    out.u_nn = out.u_ens = o.u0;
+    out.u = o.u0.cwiseMax(u_min_).cwiseMin(u_max_);
+    solves_.predict(x, out.u, out);
+    return out;
+  }
+  void reset() override { solves_.reset(); }
+  int threads() const override { return solves_.threads(); }
+
+ private:
+  MemberSolves solves_;  ///< its masks, warm start and next-state prediction
+  ScenarioSolver scenario_;
+  int M_;
+  Vec2 u_min_, u_max_;
+};
+
+}  // namespace
+
+std::unique_ptr<Controller> make_scenario_mpc(const ControllerContext& c) { return std::make_unique<ScenarioMpc>(c); }
+
+}  // namespace dmpc
