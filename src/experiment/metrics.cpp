@@ -1,7 +1,11 @@
 #include "dropout_mpc/experiment/metrics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
+
+#include "dropout_mpc/util/angles.hpp"
+#include "dropout_mpc/util/stats.hpp"
 
 namespace dmpc {
 
@@ -40,6 +44,125 @@ double metric_value(const json& controller_summary, const MetricField& f) {
   if (v->is_boolean()) return v->get<bool>() ? 1.0 : 0.0;
   if (v->is_number()) return v->get<double>();
   return NAN;
+}
+
+}  // namespace dmpc
+
+namespace dmpc {
+
+json vec_json(const Eigen::VectorXd& v) {
+  json j = json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) j.push_back(finite_or_null(v[i]));
+  return j;
+}
+
+namespace {
+
+json step_time_json(const std::vector<double>& step_ms) {
+  return {{"median", finite_or_null(percentile(step_ms, 0.5))},
+          {"p95", finite_or_null(percentile(step_ms, 0.95))},
+          {"max", finite_or_null(step_ms.empty() ? NAN : *std::max_element(step_ms.begin(), step_ms.end()))},
+          {"per_step", step_ms}};
+}
+
+json solves_json(const ControllerMetrics& c) {
+  return {{"total", c.solves},
+          {"by_status", c.by_status},
+          {"failures", c.by_status.at("failed") + c.by_status.at("nonfinite")},
+          {"excluded_member_votes", c.excluded_member_votes},
+          {"steps_without_voters", c.steps_without_voters},
+          {"max_obstacle_violation", c.max_obstacle_violation}};
+}
+
+json cautious_margins_json(const ControllerMetrics& c) {
+  return {{"definition", "margin_k = ensemble.cautious_k x the members' largest position std at knot k of their rollouts "
+                         "under the warm start; mean of knot 1's, largest of any knot"},
+          {"mean_knot1", c.margin_sum / static_cast<double>(c.margin_steps)},
+          {"max", c.margin_max},
+          {"solves_backed_off", c.backed_off},
+          {"backoff", "a solve infeasible with the full margins is solved again with them halved, then with none"}};
+}
+
+json split_votes_json(const ControllerMetrics& c) {
+  return {{"definition", "a step's vote is split when the members with weight > 0 propose first speeds v of both "
+                         "signs; ens_slower_than_every_voter: |v_ens| below every such member's |v| (an input none "
+                         "proposed); applied_sign_as_nn: the applied v has the sign of u_nn's"},
+          {"steps_with_voters", c.vote_steps},
+          {"split_steps", c.split_steps},
+          {"share", finite_or_null(c.vote_steps ? static_cast<double>(c.split_steps) / static_cast<double>(c.vote_steps)
+                                                : NAN)},
+          {"ens_slower_than_every_voter", c.split_ens_slower},
+          {"applied_sign_as_nn", c.split_as_nn}};
+}
+
+json uncertainty_json(const ControllerMetrics& c) {
+  const UncertaintyReport& u = c.uncertainty;
+  const bool any = c.std_n > 0;
+  return {{"members", c.members},
+          {"model", uncertainty_model_name(u.model)},
+          {"residual", {{"a", vec_json(u.residual.a)}, {"b_v2", vec_json(u.residual.b)}, {"c_omega2", vec_json(u.residual.c)}}},
+          {"scale", vec_json(u.scale)},
+          {"mean_std", any ? vec_json(c.std_sum / static_cast<double>(c.std_n)) : vec_json(Vec3::Constant(NAN))},
+          {"max_std", any ? vec_json(c.std_max) : vec_json(Vec3::Constant(NAN))}};
+}
+
+}  // namespace
+
+json metrics_json(const ControllerMetrics& c) {
+  const LoopResult& loop = c.loop;
+  const Vec3 e = pose_difference(loop.final_state, c.goal);
+  json m;
+  m["controller"] = c.controller;
+  m["reached_goal"] = loop.reached;
+  m["time_to_goal"] = finite_or_null(loop.time_to_goal);
+  m["steps"] = loop.steps;
+  m["final_state"] = vec_json(loop.final_state);
+  m["final_error"] = {{"position", e.head<2>().norm()}, {"heading", std::abs(e[2])}, {"norm", e.norm()}};
+  m["collided"] = loop.collided;
+  m["contact_time"] = finite_or_null(loop.contact_time);
+  m["min_clearance"] = finite_or_null(loop.min_clearance);
+  m["path_length"] = c.path_length;
+  m["control_effort"] = c.control_effort;
+  m["control_effort_definition"] = "sum over steps of (v^2 + omega^2) * period";
+  m["step_time_ms"] = step_time_json(loop.step_ms);
+  m["real_time_factor"] = finite_or_null(c.period * 1000.0 / percentile(loop.step_ms, 0.5));
+  m["threads"] = c.threads;
+  m["solves"] = solves_json(c);
+  if (c.margin_steps > 0) m["cautious_margins"] = cautious_margins_json(c);
+  if (c.split_votes) m["split_votes"] = split_votes_json(c);
+  m["terminal_constraint"] = {{"type", c.terminal_constraint_type},
+                              {"steps_met_nn", c.terminal_met_nn},
+                              {"solves_met", c.terminal_met_all},
+                              {"solves", c.solves},
+                              {"steps", static_cast<long long>(loop.step_ms.size())}};
+  m["terminal_cost"] = c.terminal_cost;
+  m["uncertainty"] = uncertainty_json(c);
+  const std::string model = uncertainty_model_name(c.uncertainty.model);
+  m["calibration"] = c.calibration_by_model.at(model);
+  m["calibration"]["model"] = model;
+  m["calibration"]["scale_in_sample"] = c.scale_in_sample;
+  m["calibration"]["definition"] =
+      "per component (x, y, theta): error = realized next state - predicted mean (heading wrapped), "
+      "z = error / reported std; steps with std 0 are not counted";
+  m["calibration_by_model"] = c.calibration_by_model;
+  return m;
+}
+
+json summary_entry(const json& m) {
+  json s;
+  for (const char* k : {"reached_goal", "time_to_goal", "collided", "contact_time", "min_clearance", "steps",
+                        "final_error", "path_length", "control_effort", "real_time_factor", "threads"})
+    s[k] = m[k];
+  s["step_time_ms"] = {{"median", m["step_time_ms"]["median"]}, {"p95", m["step_time_ms"]["p95"]}};
+  s["solver_failures"] = m["solves"]["failures"];
+  s["max_obstacle_violation"] = m["solves"]["max_obstacle_violation"];
+  s["terminal_constraint"] = m["terminal_constraint"];
+  s["mean_uncertainty_std"] = m["uncertainty"]["mean_std"];
+  s["calibration"] = {{"model", m["calibration"]["model"]},
+                      {"coverage_1sigma", m["calibration"]["coverage_1sigma"]},
+                      {"coverage_2sigma", m["calibration"]["coverage_2sigma"]},
+                      {"mean_nll", m["calibration"]["mean_nll"]}};
+  return s;
 }
 
 }  // namespace dmpc

@@ -39,6 +39,60 @@ struct Row {
 
 const char* const kStdColumns[3] = {"mean_std_x", "mean_std_y", "mean_std_theta"};
 
+/// The headline: means over seeds per scenario and parameter set, Dropout MPC and neural MPC,
+/// read by column name (every controller's columns are in r.value, NaN when the job did not run it).
+std::string headline(const std::vector<Row>& rows, const std::vector<std::string>& keys) {
+  auto col = [](const char* ctrl, const char* metric) { return std::string(ctrl) + "_" + metric_field(metric).column; };
+  const std::string n_reached = col("neural_mpc", "reached"), n_time = col("neural_mpc", "time_to_goal"),
+                    d_reached = col("dropout_mpc", "reached"), d_time = col("dropout_mpc", "time_to_goal"),
+                    d_err = col("dropout_mpc", "final_error_norm"), d_step = col("dropout_mpc", "step_median_ms"),
+                    d_std_x = std::string("dropout_mpc_") + kStdColumns[0], d_std_y = std::string("dropout_mpc_") + kStdColumns[1];
+  struct Agg {
+    int n = 0, dreach = 0, nreach = 0;
+    double dtime = 0, ntime = 0, derr = 0, dstep = 0, dstd = 0;
+  };
+  std::map<std::pair<std::string, std::vector<std::string>>, Agg> groups;
+  std::vector<std::pair<std::string, std::vector<std::string>>> group_order;
+  for (const auto& r : rows) {
+    const auto key = std::make_pair(r.scenario, r.params);
+    if (!groups.count(key)) group_order.push_back(key);
+    Agg& a = groups[key];
+    auto v = [&](const std::string& col) { return r.value.at(col); };
+    ++a.n;
+    if (v(n_reached) == 1.0) {
+      ++a.nreach;
+      a.ntime += v(n_time);
+    }
+    if (v(d_reached) == 1.0) {
+      ++a.dreach;
+      a.dtime += v(d_time);
+    }
+    a.derr += v(d_err);
+    a.dstep += v(d_step);
+    a.dstd += std::hypot(v(d_std_x), v(d_std_y));
+  }
+  std::ostringstream o;
+  o << "| scenario |";
+  for (const auto& k : keys) o << " " << k << " |";
+  o << " seeds | Dropout MPC reached | Dropout time to goal [s] | Dropout final error | Dropout step median [ms] | "
+       "Dropout mean position std [m] | neural MPC reached | neural time to goal [s] |\n|---|";
+  for (std::size_t i = 0; i < keys.size(); ++i) o << "---|";
+  o << "---|---|---|---|---|---|---|---|\n";
+  o << std::fixed;
+  for (const auto& key : group_order) {
+    const Agg& a = groups[key];
+    o << "| " << key.first << " |";
+    for (const auto& p : key.second) o << " " << p << " |";
+    o << " " << a.n << " | " << a.dreach << "/" << a.n << " | ";
+    if (a.dreach) o << std::setprecision(2) << a.dtime / a.dreach; else o << "-";
+    o << " | " << std::setprecision(4) << a.derr / a.n << " | " << std::setprecision(2) << a.dstep / a.n << " | "
+      << std::setprecision(4) << a.dstd / a.n << " | " << a.nreach << "/" << a.n << " | ";
+    if (a.nreach) o << std::setprecision(2) << a.ntime / a.nreach; else o << "-";
+    o << " |\n";
+  }
+  return o.str();
+}
+
 }  // namespace
 
 std::string summarize_sweep(const std::string& dir) {
@@ -108,52 +162,7 @@ std::string summarize_sweep(const std::string& dir) {
   }
   write_file_atomic((fs::path(dir) / "summary.csv").string(), w.text());
 
-  // Headline: means over seeds per scenario and parameter set, Dropout MPC and neural MPC, read
-  // by column name (every controller's columns are in r.value, NaN when the job did not run it).
-  struct Agg {
-    int n = 0, dreach = 0, nreach = 0;
-    double dtime = 0, ntime = 0, derr = 0, dstep = 0, dstd = 0;
-  };
-  std::map<std::pair<std::string, std::vector<std::string>>, Agg> groups;
-  std::vector<std::pair<std::string, std::vector<std::string>>> group_order;
-  for (const auto& r : rows) {
-    const auto key = std::make_pair(r.scenario, r.params);
-    if (!groups.count(key)) group_order.push_back(key);
-    Agg& a = groups[key];
-    auto v = [&](const std::string& col) { return r.value.at(col); };
-    ++a.n;
-    if (v("neural_mpc_reached") == 1.0) {
-      ++a.nreach;
-      a.ntime += v("neural_mpc_time_to_goal");
-    }
-    if (v("dropout_mpc_reached") == 1.0) {
-      ++a.dreach;
-      a.dtime += v("dropout_mpc_time_to_goal");
-    }
-    a.derr += v("dropout_mpc_final_error_norm");
-    a.dstep += v("dropout_mpc_step_median_ms");
-    a.dstd += std::hypot(v("dropout_mpc_mean_std_x"), v("dropout_mpc_mean_std_y"));
-  }
-  std::ostringstream o;
-  o << "| scenario |";
-  for (const auto& k : keys) o << " " << k << " |";
-  o << " seeds | Dropout MPC reached | Dropout time to goal [s] | Dropout final error | Dropout step median [ms] | "
-       "Dropout mean position std [m] | neural MPC reached | neural time to goal [s] |\n|---|";
-  for (std::size_t i = 0; i < keys.size(); ++i) o << "---|";
-  o << "---|---|---|---|---|---|---|---|\n";
-  o << std::fixed;
-  for (const auto& key : group_order) {
-    const Agg& a = groups[key];
-    o << "| " << key.first << " |";
-    for (const auto& p : key.second) o << " " << p << " |";
-    o << " " << a.n << " | " << a.dreach << "/" << a.n << " | ";
-    if (a.dreach) o << std::setprecision(2) << a.dtime / a.dreach; else o << "-";
-    o << " | " << std::setprecision(4) << a.derr / a.n << " | " << std::setprecision(2) << a.dstep / a.n << " | "
-      << std::setprecision(4) << a.dstd / a.n << " | " << a.nreach << "/" << a.n << " | ";
-    if (a.nreach) o << std::setprecision(2) << a.ntime / a.nreach; else o << "-";
-    o << " |\n";
-  }
-  return o.str();
+  return headline(rows, keys);
 }
 
 }  // namespace dmpc
