@@ -21,7 +21,7 @@ const Mlp& model() {
 
 // The shipped configs' MPC (run defaults: Q, R) with SLSQP's own defaults (budget of 15
 // evaluations, move blocking free 8 length 3; the run default before issue 23) and P = 50 Q (the
-// fallback the scenarios use). The box_ddp benchmarks switch the method and unblock.
+// fallback the scenarios use). The box_ddp benchmarks switch the method (blocking is SLSQP's alone).
 MpcSettings settings(int N, TerminalConstraint t) {
   nlohmann::json d = run_defaults();
   d["mpc"]["solver"]["method"] = "slsqp";
@@ -87,9 +87,9 @@ void BM_Solve(benchmark::State& st) {
   // DESIGN.md's NLP (every knot free) solved from a cold start to convergence, not the closed
   // loop's warm-started per-step budget.
   MpcSettings s = settings(N, t);
-  s.maxeval = 200;
-  s.block_length = 1;
-  SlsqpSolver solver(s, model());
+  s.solver.slsqp.maxeval = 200;
+  s.solver.slsqp.blocking.length = 1;
+  SlsqpSolver solver(s, s.solver.slsqp, model());
   solver.problem().set_reference(Vec3(0, 1, 0));
   solver.problem().set_initial_state(Vec3(0.0, 0.2, 0.0));
   std::vector<double> guess(2 * N);
@@ -115,9 +115,8 @@ void BM_BoxDdpSolve(benchmark::State& st) {
   const int N = static_cast<int>(st.range(0));
   const bool warm = st.range(1) != 0;
   MpcSettings s = settings(N, TerminalConstraint::None);
-  s.block_length = 1;
-  s.method = SolverMethod::BoxDdp;
-  BoxDdpSolver solver(s, model());
+  s.solver.method = SolverMethod::BoxDdp;
+  BoxDdpSolver solver(s, s.solver.box_ddp, model());
   solver.problem().set_reference(Vec3(0, 1, 0));
   Vec3 x0(0.0, 0.2, 0.0);
   std::vector<double> guess(2 * N);
@@ -156,8 +155,7 @@ void BM_EnsembleStep(benchmark::State& st) {
   MpcSettings s = settings(N, TerminalConstraint::None);
   EnsembleSettings e;
   if (st.range(3) >= 1) {  // 1: box_ddp, every member converged; 2: the same with the feedback warm start
-    s.method = SolverMethod::BoxDdp;
-    s.block_length = 1;
+    s.solver.method = SolverMethod::BoxDdp;
     if (st.range(3) == 2) e.warm_start = WarmStart::Feedback;
   }
   e.M = M;

@@ -9,7 +9,7 @@ namespace {
 class ScenarioMpc final : public Controller {
  public:
   explicit ScenarioMpc(const ControllerContext& c)
-      : solves_(c.mlp, c.mpc, c.ensemble, c.goal), scenario_(c.mpc, c.mlp, c.ensemble.M), M_(c.ensemble.M),
+      : solves_(c.mlp, c.mpc, c.ensemble, c.goal), scenario_(c.mpc, slsqp_options_for_members(c.mpc.solver), c.mlp, c.ensemble.M), M_(c.ensemble.M),
         u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {
     for (int i = 0; i < scenario_.members(); ++i) scenario_.problem(i).set_reference(c.goal);
   }

@@ -67,14 +67,15 @@ struct Referee {
   std::unique_ptr<BoxDdpSolver> ddp;  ///< null where box_ddp cannot solve the run's NLP
 
   Referee(const MpcSettings& run, const Mlp& mlp, const Vec3& goal) : zero_margins(run.N + 1, 0.0) {
-    slsqp = std::make_unique<SlsqpSolver>(slsqp_reference(run), mlp);
+    slsqp = std::make_unique<SlsqpSolver>(run, slsqp_reference(run.solver), mlp);
     slsqp->problem().set_reference(goal);
-    MpcSettings s = run;
-    s.method = SolverMethod::BoxDdp;
-    s.ddp.max_iter = std::max(1000, run.ddp.max_iter);
-    if (s.integrator != Integrator::Euler) s.ddp.hessian = BoxDdpSettings::Hessian::GaussNewton;
-    if (box_ddp_unsupported(s).empty()) {
-      ddp = std::make_unique<BoxDdpSolver>(s, mlp);
+    BoxDdpOptions o = run.solver.box_ddp;
+    o.max_iter = std::max(1000, o.max_iter);
+    if (run.integrator != Integrator::Euler) o.hessian = BoxDdpOptions::Hessian::GaussNewton;
+    // box_ddp solves the unblocked NLP: it is a reference only where the run's NLP is unblocked.
+    const bool blocked = slsqp_options_for_members(run.solver).blocking.n_blocks(run.N) != run.N;
+    if (!blocked && box_ddp_unsupported(run, o).empty()) {
+      ddp = std::make_unique<BoxDdpSolver>(run, o, mlp);
       ddp->problem().set_reference(goal);
     }
   }
@@ -288,13 +289,13 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
 
 }  // namespace
 
-MpcSettings slsqp_reference(MpcSettings s) {
-  s.method = SolverMethod::Slsqp;
-  s.maxeval = 1000;
-  s.maxtime = 0.0;
-  s.xtol_rel = 1e-12;
-  s.ftol_rel = 1e-15;
-  return s;
+SlsqpOptions slsqp_reference(const SolverOptions& run) {
+  SlsqpOptions o = slsqp_options_for_members(run);
+  o.maxeval = 1000;
+  o.maxtime = 0.0;
+  o.xtol_rel = 1e-12;
+  o.ftol_rel = 1e-15;
+  return o;
 }
 
 double spearman(const std::vector<double>& a, const std::vector<double>& b) {

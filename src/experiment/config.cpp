@@ -122,37 +122,37 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   m.robot_radius = c.plant_radius;
   m.obstacle_tol = k.number("mpc.obstacle_tol");
   m.obstacle_margin = k.number("mpc.obstacle_margin");
-  // SLSQP's own options: stopping criteria, objective scale and move blocking.
-  m.xtol_rel = k.number("mpc.solver.slsqp.xtol_rel");
-  m.ftol_rel = k.number("mpc.solver.slsqp.ftol_rel");
-  m.maxeval = static_cast<int>(k.integer("mpc.solver.slsqp.maxeval"));
-  m.maxtime = k.number("mpc.solver.slsqp.maxtime");
-  m.objective_scale = k.number("mpc.solver.slsqp.objective_scale");
-  if (m.xtol_rel == 0 && m.ftol_rel == 0 && m.maxeval == 0 && m.maxtime == 0)
+  // How it is solved: SLSQP's options (stopping criteria, objective scale, move blocking) and
+  // box_ddp's, each solver's own.
+  SolverOptions& so = m.solver;
+  SlsqpOptions& sq = so.slsqp;
+  sq.xtol_rel = k.number("mpc.solver.slsqp.xtol_rel");
+  sq.ftol_rel = k.number("mpc.solver.slsqp.ftol_rel");
+  sq.maxeval = static_cast<int>(k.integer("mpc.solver.slsqp.maxeval"));
+  sq.maxtime = k.number("mpc.solver.slsqp.maxtime");
+  sq.objective_scale = k.number("mpc.solver.slsqp.objective_scale");
+  if (sq.xtol_rel == 0 && sq.ftol_rel == 0 && sq.maxeval == 0 && sq.maxtime == 0)
     r.fail("mpc.solver.slsqp", "expected at least one stopping criterion (xtol_rel, ftol_rel, maxeval or maxtime)");
-  m.block_free = static_cast<int>(k.integer("mpc.solver.slsqp.blocking.free"));
-  m.block_length = static_cast<int>(k.integer("mpc.solver.slsqp.blocking.length"));
-  m.method = k.choice("mpc.solver.method") == "box_ddp" ? SolverMethod::BoxDdp : SolverMethod::Slsqp;
-  // box_ddp solves DESIGN.md's unblocked NLP: the blocking above is SLSQP's alone.
-  if (m.method == SolverMethod::BoxDdp) m.block_length = 1;
-  m.ddp.hessian = k.choice("mpc.solver.box_ddp.hessian") == "exact"
-                      ? BoxDdpSettings::Hessian::Exact
-                      : BoxDdpSettings::Hessian::GaussNewton;
-  m.ddp.max_iter = static_cast<int>(k.integer("mpc.solver.box_ddp.max_iter"));
-  m.ddp.grad_tol = k.number("mpc.solver.box_ddp.grad_tol");
-  m.ddp.ftol_rel = k.number("mpc.solver.box_ddp.ftol_rel");
-  m.ddp.accept = k.number("mpc.solver.box_ddp.accept");
-  m.ddp.line_search_steps = static_cast<int>(k.integer("mpc.solver.box_ddp.line_search_steps"));
-  m.ddp.reg_min = k.number("mpc.solver.box_ddp.reg_min");
-  m.ddp.reg_max = k.number("mpc.solver.box_ddp.reg_max");
-  m.ddp.al_rho = k.number("mpc.solver.box_ddp.al.rho");
-  m.ddp.al_growth = k.number("mpc.solver.box_ddp.al.growth");
-  m.ddp.al_rho_max = k.number("mpc.solver.box_ddp.al.rho_max");
-  m.ddp.al_max_outer = static_cast<int>(k.integer("mpc.solver.box_ddp.al.max_outer"));
-  if (!(m.ddp.reg_min < m.ddp.reg_max)) r.fail("mpc.solver.box_ddp.reg_min", "expected reg_min < reg_max");
+  sq.blocking.free = static_cast<int>(k.integer("mpc.solver.slsqp.blocking.free"));
+  sq.blocking.length = static_cast<int>(k.integer("mpc.solver.slsqp.blocking.length"));
+  so.method = k.choice("mpc.solver.method") == "box_ddp" ? SolverMethod::BoxDdp : SolverMethod::Slsqp;
+  BoxDdpOptions& bd = so.box_ddp;
+  bd.hessian = k.choice("mpc.solver.box_ddp.hessian") == "exact" ? BoxDdpOptions::Hessian::Exact
+                                                                 : BoxDdpOptions::Hessian::GaussNewton;
+  bd.max_iter = static_cast<int>(k.integer("mpc.solver.box_ddp.max_iter"));
+  bd.grad_tol = k.number("mpc.solver.box_ddp.grad_tol");
+  bd.ftol_rel = k.number("mpc.solver.box_ddp.ftol_rel");
+  bd.accept = k.number("mpc.solver.box_ddp.accept");
+  bd.line_search_steps = static_cast<int>(k.integer("mpc.solver.box_ddp.line_search_steps"));
+  bd.reg_min = k.number("mpc.solver.box_ddp.reg_min");
+  bd.reg_max = k.number("mpc.solver.box_ddp.reg_max");
+  bd.al_rho = k.number("mpc.solver.box_ddp.al.rho");
+  bd.al_growth = k.number("mpc.solver.box_ddp.al.growth");
+  bd.al_rho_max = k.number("mpc.solver.box_ddp.al.rho_max");
+  bd.al_max_outer = static_cast<int>(k.integer("mpc.solver.box_ddp.al.max_outer"));
+  if (!(bd.reg_min < bd.reg_max)) r.fail("mpc.solver.box_ddp.reg_min", "expected reg_min < reg_max");
   // What the chosen solver cannot solve is stated by the solver, in one place.
-  if (m.method == SolverMethod::BoxDdp)
-    if (const std::string why = box_ddp_unsupported(m); !why.empty()) r.fail("mpc.solver.method", why);
+  if (const std::string why = solver_unsupported(m, so); !why.empty()) r.fail("mpc.solver.method", why);
 
   EnsembleSettings& e = c.ensemble;
   e.M = static_cast<int>(k.integer("ensemble.M"));
@@ -172,7 +172,7 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   e.threads = static_cast<int>(k.integer("ensemble.threads"));
   // null: the feedback warm start where the solver gives gains (measured faster, and as good or
   // better: docs/solvers.md), else each solve's own previous solution; the run records which.
-  const bool gains = solver_capabilities(m.method).feedback_gains;
+  const bool gains = solver_capabilities(m.solver.method).feedback_gains;
   const std::string warm = doc["ensemble"]["warm_start"].is_null() ? (gains ? "feedback" : "own")
                                                                     : k.choice("ensemble.warm_start");
   c.resolved["ensemble"]["warm_start"] = warm;

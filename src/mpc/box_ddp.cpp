@@ -215,7 +215,7 @@ bool ddp_accept(double J, double J_new, double predicted_reduction, double c) {
 
 void feedback_rollout(ShootingProblem& problem, const std::vector<double>& u_ref, const std::vector<Vec3>& x_ref,
                       const std::vector<Mat23>& K, std::vector<double>& u) {
-  const MpcSettings& s = problem.settings();
+  const Ocp& s = problem.settings();
   u.resize(2 * static_cast<std::size_t>(s.N));
   Vec3 x = problem.initial_state();
   for (int k = 0; k < s.N; ++k) {
@@ -229,32 +229,31 @@ void feedback_rollout(ShootingProblem& problem, const std::vector<double>& u_ref
   }
 }
 
-std::string box_ddp_unsupported(const MpcSettings& s) {
-  if (s.n_blocks() != s.N) return "box_ddp solves the unblocked NLP (no move blocking: that is SLSQP's option)";
+std::string box_ddp_unsupported(const Ocp& s, const BoxDdpOptions& o) {
   if (s.terminal != TerminalConstraint::None)
     return "box_ddp has no terminal constraint: set mpc.terminal_constraint.type = none, or use slsqp";
   if (s.x_min.array().isFinite().any() || s.x_max.array().isFinite().any())
     return "box_ddp has no state box: leave mpc.x_min/x_max null, or use slsqp";
-  if (!s.obstacles.empty() && !(s.ddp.al_growth > 1.0 && s.ddp.al_rho > 0.0 && s.ddp.al_max_outer >= 1 &&
-                                 s.ddp.al_rho_max >= s.ddp.al_rho))
+  if (!s.obstacles.empty() && !(o.al_growth > 1.0 && o.al_rho > 0.0 && o.al_max_outer >= 1 && o.al_rho_max >= o.al_rho))
     return "box_ddp's augmented Lagrangian needs al.rho > 0, al.growth > 1, al.max_outer >= 1 and al.rho_max >= al.rho";
-  if (s.ddp.hessian == BoxDdpSettings::Hessian::Exact && s.integrator != Integrator::Euler)
+  if (o.hessian == BoxDdpOptions::Hessian::Exact && s.integrator != Integrator::Euler)
     return "box_ddp's exact second-order terms need mpc.integrator = euler (use mpc.solver.box_ddp.hessian = "
            "gauss_newton with rk4)";
   return "";
 }
 
-BoxDdpSolver::BoxDdpSolver(const MpcSettings& s, const Mlp& mlp)
-    : BoxDdpSolver(s, std::make_unique<NetworkDynamics>(mlp)) {}
+BoxDdpSolver::BoxDdpSolver(const Ocp& s, const BoxDdpOptions& o, const Mlp& mlp)
+    : BoxDdpSolver(s, o, std::make_unique<NetworkDynamics>(mlp)) {}
 
-BoxDdpSolver::BoxDdpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics)
-    : s_(s), problem_(s, std::move(dynamics)), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), W_(s.N), W_psd_(s.N) {
-  if (const std::string why = box_ddp_unsupported(s); !why.empty()) throw std::invalid_argument(why);
+BoxDdpSolver::BoxDdpSolver(const Ocp& s, const BoxDdpOptions& o, std::unique_ptr<Dynamics> dynamics)
+    : s_(s), o_(o), problem_(s, std::move(dynamics)), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), W_(s.N),
+      W_psd_(s.N) {
+  if (const std::string why = box_ddp_unsupported(s, o); !why.empty()) throw std::invalid_argument(why);
   gains_.resize(s.N);
   // Every rollout (line search, Jacobians, stage Hessians) evaluates knot k in slot k's stages.
   problem_.dynamics().reserve_memo(s.N * Dynamics::memo_stages(s.integrator));
-  trace_.reserve(static_cast<std::size_t>(std::max(0, s.ddp.max_iter)) *
-                 (s.obstacles.empty() ? 1 : static_cast<std::size_t>(std::max(1, s.ddp.al_max_outer))));
+  trace_.reserve(static_cast<std::size_t>(std::max(0, o.max_iter)) *
+                 (s.obstacles.empty() ? 1 : static_cast<std::size_t>(std::max(1, o.al_max_outer))));
 }
 
 void BoxDdpSolver::stage_hessians() {
@@ -306,7 +305,7 @@ double BoxDdpSolver::projected_gradient() const {
 }
 
 double BoxDdpSolver::minimize(double J, SolveResult& r) {
-  const BoxDdpSettings& d = s_.ddp;
+  const BoxDdpOptions& d = o_;
   r.status = SolveStatus::MaxEval;
   double mu = 0.0;
   auto raise = [&] {
@@ -329,7 +328,7 @@ double BoxDdpSolver::minimize(double J, SolveResult& r) {
     };
     double slope;
     bool projected = false;
-    if (s_.ddp.hessian == BoxDdpSettings::Hessian::Exact) {
+    if (o_.hessian == BoxDdpOptions::Hessian::Exact) {
       stage_hessians();
       int n_proj = 0;
       slope = backward(&W_, &n_proj);
@@ -391,7 +390,7 @@ double BoxDdpSolver::minimize(double J, SolveResult& r) {
 
 SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
   const int n = 2 * s_.N;
-  const BoxDdpSettings& d = s_.ddp;
+  const BoxDdpOptions& d = o_;
   SolveResult r;
   trace_.clear();
   rollouts_ = 0;

@@ -5,9 +5,9 @@
 
 namespace dmpc {
 
-ScenarioSolver::ScenarioSolver(const MpcSettings& s, const Mlp& mlp, int M)
-    : s_(s), d_(s, 2 * s.n_blocks()), g_(2 * s.n_blocks()) {
-  for (int i = 0; i < std::max(1, M); ++i) problems_.push_back(std::make_unique<ShootingProblem>(s, mlp));
+ScenarioSolver::ScenarioSolver(const Ocp& s, const SlsqpOptions& o, const Mlp& mlp, int M)
+    : d_(s, o, 2 * o.blocking.n_blocks(s.N)), g_(2 * o.blocking.n_blocks(s.N)) {
+  for (int i = 0; i < std::max(1, M); ++i) problems_.push_back(std::make_unique<ShootingProblem>(s, mlp, o.blocking));
   d_.opt.set_min_objective(&ScenarioSolver::objective_cb, this);
   if (n_constraints() > 0)
     d_.opt.add_inequality_mconstraint(&ScenarioSolver::constraint_cb, this,
@@ -56,16 +56,8 @@ void ScenarioSolver::constraint_cb(unsigned m, double* result, unsigned n, const
 }
 
 SolveResult ScenarioSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
-  ShootingProblem& p0 = *problems_.front();
-  const int nz = n();
   SolveResult r;
-  std::vector<double> x(nz), fb(nz);
-  p0.to_decision(warm.data(), x.data());
-  p0.to_decision(fallback.data(), fb.data());
-  r.status = d_.run(x, fb, r.message);
-  r.evaluations = d_.evals;
-  r.u.resize(2 * s_.N);
-  p0.to_knots(x.data(), r.u.data());
+  const std::vector<double> x = d_.solve(*problems_.front(), warm, fallback, r);
   r.obstacle_violation = 0.0;
   for (auto& p : problems_) r.obstacle_violation = std::max(r.obstacle_violation, p->obstacle_violation(x.data()));
   r.cost = cost(x.data(), nullptr);

@@ -7,14 +7,14 @@
 
 namespace dmpc {
 
-ShootingProblem::ShootingProblem(const MpcSettings& s, const Mlp& mlp)
-    : ShootingProblem(s, std::make_unique<NetworkDynamics>(mlp)) {}
+ShootingProblem::ShootingProblem(const Ocp& s, const Mlp& mlp, const MoveBlocking& blocking)
+    : ShootingProblem(s, std::make_unique<NetworkDynamics>(mlp), blocking) {}
 
-ShootingProblem::ShootingProblem(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics)
-    : s_(s), dyn_(std::move(dynamics)), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), block_(s.N),
-      margins_(s.N + 1, 0.0), mult_((s.N + 1) * s.obstacles.size(), 0.0), z_cache_(2 * s.n_blocks(), 0.0) {
-  const int L = std::max(1, s_.block_length);
-  for (int k = 0; k < s_.N; ++k) block_[k] = k < s_.block_free ? k : s_.block_free + (k - s_.block_free) / L;
+ShootingProblem::ShootingProblem(const Ocp& s, std::unique_ptr<Dynamics> dynamics, const MoveBlocking& blocking)
+    : s_(s), blocking_(blocking), dyn_(std::move(dynamics)), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), block_(s.N),
+      margins_(s.N + 1, 0.0), mult_((s.N + 1) * s.obstacles.size(), 0.0), z_cache_(2 * blocking.n_blocks(s.N), 0.0) {
+  const int L = std::max(1, blocking_.length), F = blocking_.free;
+  for (int k = 0; k < s_.N; ++k) block_[k] = k < F ? k : F + (k - F) / L;
   for (int i = 0; i < 3; ++i) {
     if (std::isfinite(s_.x_max[i])) box_rows_.emplace_back(i, true);
     if (std::isfinite(s_.x_min[i])) box_rows_.emplace_back(i, false);
@@ -27,7 +27,7 @@ void ShootingProblem::set_mask(const DropoutMask* mask) {
 }
 
 void ShootingProblem::to_decision(const double* u, double* z) const {
-  const int nb = s_.n_blocks();
+  const int nb = blocking_.n_blocks(s_.N);
   std::vector<int> count(nb, 0);
   std::fill(z, z + 2 * nb, 0.0);
   for (int k = 0; k < s_.N; ++k) {

@@ -29,9 +29,10 @@ bool SlsqpDriver::all_finite(const double* v, std::size_t n) {
   return true;
 }
 
-SlsqpSolver::SlsqpSolver(const MpcSettings& s, const Mlp& mlp) : SlsqpSolver(s, std::make_unique<NetworkDynamics>(mlp)) {}
+SlsqpSolver::SlsqpSolver(const Ocp& s, const SlsqpOptions& o, const Mlp& mlp)
+    : SlsqpSolver(s, o, std::make_unique<NetworkDynamics>(mlp)) {}
 
-SlsqpDriver::SlsqpDriver(const MpcSettings& s, int n) : opt(nlopt::LD_SLSQP, n), lb(n), ub(n), best(n) {
+SlsqpDriver::SlsqpDriver(const Ocp& s, const SlsqpOptions& o, int n) : opt(nlopt::LD_SLSQP, n), lb(n), ub(n), best(n) {
   for (int b = 0; b < n / 2; ++b) {
     lb[2 * b] = s.u_min[0];
     lb[2 * b + 1] = s.u_min[1];
@@ -40,10 +41,10 @@ SlsqpDriver::SlsqpDriver(const MpcSettings& s, int n) : opt(nlopt::LD_SLSQP, n),
   }
   opt.set_lower_bounds(lb);
   opt.set_upper_bounds(ub);
-  if (s.xtol_rel > 0) opt.set_xtol_rel(s.xtol_rel);
-  if (s.ftol_rel > 0) opt.set_ftol_rel(s.ftol_rel);
-  if (s.maxeval > 0) opt.set_maxeval(s.maxeval);
-  if (s.maxtime > 0) opt.set_maxtime(s.maxtime);
+  if (o.xtol_rel > 0) opt.set_xtol_rel(o.xtol_rel);
+  if (o.ftol_rel > 0) opt.set_ftol_rel(o.ftol_rel);
+  if (o.maxeval > 0) opt.set_maxeval(o.maxeval);
+  if (o.maxtime > 0) opt.set_maxtime(o.maxtime);
 }
 
 void SlsqpDriver::record(const double* x, double J) {
@@ -94,8 +95,8 @@ SolveStatus SlsqpDriver::run(std::vector<double>& x, const std::vector<double>& 
   return status;
 }
 
-SlsqpSolver::SlsqpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics)
-    : problem_(s, std::move(dynamics)), d_(s, 2 * s.n_blocks()), scale_(s.objective_scale) {
+SlsqpSolver::SlsqpSolver(const Ocp& s, const SlsqpOptions& o, std::unique_ptr<Dynamics> dynamics)
+    : problem_(s, std::move(dynamics), o.blocking), d_(s, o, 2 * o.blocking.n_blocks(s.N)), scale_(o.objective_scale) {
   nlopt::opt& opt_ = d_.opt;
   opt_.set_min_objective(&SlsqpSolver::objective_cb, this);
   if (problem_.n_terminal() > 0) {
@@ -150,16 +151,22 @@ void SlsqpSolver::obstacle_cb(unsigned m, double* result, unsigned n, const doub
   self->stop_if_nonfinite(m, result, n, grad);
 }
 
-SolveResult SlsqpSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
-  const int n = problem_.n();
-  SolveResult r;
+std::vector<double> SlsqpDriver::solve(const ShootingProblem& p, const std::vector<double>& warm,
+                                       const std::vector<double>& fallback, SolveResult& r) {
+  const int n = p.n();
   std::vector<double> x(n), fb(n);
-  problem_.to_decision(warm.data(), x.data());
-  problem_.to_decision(fallback.data(), fb.data());
-  r.status = d_.run(x, fb, r.message);
-  r.evaluations = d_.evals;
-  r.u.resize(2 * problem_.settings().N);
-  problem_.to_knots(x.data(), r.u.data());
+  p.to_decision(warm.data(), x.data());
+  p.to_decision(fallback.data(), fb.data());
+  r.status = run(x, fb, r.message);
+  r.evaluations = evals;
+  r.u.resize(2 * p.settings().N);
+  p.to_knots(x.data(), r.u.data());
+  return x;
+}
+
+SolveResult SlsqpSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
+  SolveResult r;
+  const std::vector<double> x = d_.solve(problem_, warm, fallback, r);
   r.terminal_violation = problem_.terminal_violation(x.data());
   r.obstacle_violation = problem_.obstacle_violation(x.data());
   r.cost = problem_.cost(x.data(), nullptr);  // last: problem().states() is the rollout of r.u
@@ -174,9 +181,15 @@ SolverCapabilities solver_capabilities(SolverMethod method) {
   return c;
 }
 
+std::string solver_unsupported(const Ocp& ocp, const SolverOptions& options) {
+  if (options.method == SolverMethod::BoxDdp) return box_ddp_unsupported(ocp, options.box_ddp);
+  return "";  // SLSQP takes every constraint of the OCP as a constraint row
+}
+
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics) {
-  if (s.method == SolverMethod::BoxDdp) return std::make_unique<BoxDdpSolver>(s, std::move(dynamics));
-  return std::make_unique<SlsqpSolver>(s, std::move(dynamics));
+  if (s.solver.method == SolverMethod::BoxDdp)
+    return std::make_unique<BoxDdpSolver>(s, s.solver.box_ddp, std::move(dynamics));
+  return std::make_unique<SlsqpSolver>(s, s.solver.slsqp, std::move(dynamics));
 }
 
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, const Mlp& mlp) {

@@ -32,7 +32,7 @@ using test::constant_guess;
 MpcSettings shipped_nlp() {
   MpcSettings s;
   s.P = Mat3(Vec3(500, 500, 50).asDiagonal());
-  s.method = SolverMethod::BoxDdp;
+  s.solver.method = SolverMethod::BoxDdp;
   return s;
 }
 
@@ -251,7 +251,7 @@ TEST(BoxDdpModel, AcceptanceIsArmijoOnThePredictedReduction) {
 
 TEST(BoxDdp, EveryAcceptedStepOfASolveSatisfiesTheAcceptanceTest) {
   const MpcSettings s = shipped_nlp();
-  BoxDdpSolver solver(s, shipped());
+  BoxDdpSolver solver(s, s.solver.box_ddp, shipped());
   solver.problem().set_initial_state(Vec3::Zero());
   solver.problem().set_reference(Vec3(0, 1, 0));
   const auto guess = constant_guess(s.N, 0.3, 0.3);
@@ -265,7 +265,7 @@ TEST(BoxDdp, EveryAcceptedStepOfASolveSatisfiesTheAcceptanceTest) {
     if (it.alpha > 0.0) {
       ++accepted;
       EXPECT_GT(it.actual, 0.0);
-      EXPECT_GE(it.actual, s.ddp.accept * it.predicted);
+      EXPECT_GE(it.actual, s.solver.box_ddp.accept * it.predicted);
       J -= it.actual;
     }
   }
@@ -294,8 +294,8 @@ class NoMemo final : public Dynamics {
 // body-frame one, whose Hessian needs the Jacobian).
 TEST(BoxDdp, TheEvaluationMemoChangesNoBitOfASolveAndIsUsed) {
   const MpcSettings s = shipped_nlp();
-  BoxDdpSolver with(s, shipped());
-  BoxDdpSolver without(s, std::make_unique<NoMemo>(shipped()));
+  BoxDdpSolver with(s, s.solver.box_ddp, shipped());
+  BoxDdpSolver without(s, s.solver.box_ddp, std::make_unique<NoMemo>(shipped()));
   auto& net = dynamic_cast<NetworkDynamics&>(with.problem().dynamics());
   Rng rng(77);
   DropoutMask mask;
@@ -354,15 +354,15 @@ TEST(BoxDdp, AtTheHeadingWrapAStalledSolveStopsOnceMuExceedsItsCap) {
   // body-frame model has no wrap, so nothing stalls there (the next test).
   static const Mlp raw = load_mlp(test::source_dir() + "/data/zoo/raw_theta.json");
   MpcSettings s = shipped_nlp();
-  BoxDdpSolver solver(s, raw);
+  BoxDdpSolver solver(s, s.solver.box_ddp, raw);
   solver.problem().set_reference(Vec3(-1.0, -1.732051, 3.141593));
   int stalled = 0;
   for (double th : {3.10, 3.12, 3.14, -3.14, -3.12}) {
     solver.problem().set_initial_state(Vec3(-1.03, -1.65, th));
     const auto guess = constant_guess(s.N, 0.0, 0.0);
     const SolveResult r = solver.solve(guess, guess);
-    for (const DdpIteration& it : solver.trace()) EXPECT_LE(it.mu, s.ddp.reg_max);
-    EXPECT_LT(r.iterations, s.ddp.max_iter);
+    for (const DdpIteration& it : solver.trace()) EXPECT_LE(it.mu, s.solver.box_ddp.reg_max);
+    EXPECT_LT(r.iterations, s.solver.box_ddp.max_iter);
     if (r.status == SolveStatus::Roundoff) ++stalled;
     else EXPECT_EQ(r.status, SolveStatus::Ok);
   }
@@ -382,8 +382,8 @@ TEST(BoxDdp, AtTheHeadingWrapAStalledSolveStopsOnceMuExceedsItsCap) {
 // own cost + 1e-6 in 43 of 50 for both; of 400, SLSQP 353 and box_ddp 335).
 TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems) {
   const MpcSettings s = shipped_nlp();
-  BoxDdpSolver ddp(s, shipped());
-  SlsqpSolver ref(slsqp_reference(s), shipped());
+  BoxDdpSolver ddp(s, s.solver.box_ddp, shipped());
+  SlsqpSolver ref(s, slsqp_reference(s.solver), shipped());
   Rng rng(2026);
   DropoutMask mask;
   init_mask(shipped(), mask);
@@ -440,7 +440,7 @@ TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems
 // off it, each input is u_ref + K (x - x_ref) with the heading difference wrapped, clamped.
 TEST(BoxDdp, FeedbackRolloutIsTheForwardPassAtAlphaZero) {
   const MpcSettings s = shipped_nlp();
-  BoxDdpSolver solver(s, shipped());
+  BoxDdpSolver solver(s, s.solver.box_ddp, shipped());
   ShootingProblem& p = solver.problem();
   p.set_reference(Vec3(0, 1, 0));
   p.set_initial_state(Vec3(0.1, -0.2, 0.3));
@@ -496,7 +496,7 @@ TEST(BoxDdp, FeedbackRolloutIsTheForwardPassAtAlphaZero) {
 TEST(MemberSolvers, FeedbackGainsAreWhatTheCapabilitiesSay) {
   for (const SolverMethod m : {SolverMethod::Slsqp, SolverMethod::BoxDdp}) {
     MpcSettings s = shipped_nlp();
-    s.method = m;
+    s.solver.method = m;
     const auto solver = make_member_solver(s, shipped());
     solver->problem().set_reference(Vec3(0, 1, 0));
     solver->problem().set_initial_state(Vec3(0.1, -0.2, 0.3));
@@ -543,24 +543,21 @@ INSTANTIATE_TEST_SUITE_P(All, EnsembleWarmStart,
                          ::testing::Values(WarmStart::Own, WarmStart::FullNetwork, WarmStart::Feedback));
 
 TEST(BoxDdp, RefusesWhatItCannotSolve) {
+  // Move blocking is SLSQP's option (solver_options.hpp): box_ddp has none to refuse.
   MpcSettings s = shipped_nlp();
-  s.block_free = 8;
-  s.block_length = 3;
-  EXPECT_THROW(BoxDdpSolver(s, shipped()), std::invalid_argument);
-  s = shipped_nlp();
   s.terminal = TerminalConstraint::Equality;
-  EXPECT_THROW(BoxDdpSolver(s, shipped()), std::invalid_argument);
+  EXPECT_THROW(BoxDdpSolver(s, s.solver.box_ddp, shipped()), std::invalid_argument);
   s = shipped_nlp();
   s.integrator = Integrator::RK4;
-  EXPECT_THROW(BoxDdpSolver(s, shipped()), std::invalid_argument);
-  s.ddp.hessian = BoxDdpSettings::Hessian::GaussNewton;
-  EXPECT_NO_THROW(BoxDdpSolver(s, shipped()));
+  EXPECT_THROW(BoxDdpSolver(s, s.solver.box_ddp, shipped()), std::invalid_argument);
+  s.solver.box_ddp.hessian = BoxDdpOptions::Hessian::GaussNewton;
+  EXPECT_NO_THROW(BoxDdpSolver(s, s.solver.box_ddp, shipped()));
 }
 
 TEST(BoxDdp, OverflowingNetworkGivesTheFallbackAndNonFiniteStatus) {
   Mlp m = shipped();
   m.layers[1].W *= 1e306;
-  BoxDdpSolver solver(shipped_nlp(), m);
+  BoxDdpSolver solver(shipped_nlp(), BoxDdpOptions{}, m);
   solver.problem().set_initial_state(Vec3::Zero());
   solver.problem().set_reference(Vec3(0, 1, 0));
   const auto guess = constant_guess(20, 0.3, 0.3), fallback = constant_guess(20, 0.1, -0.2);

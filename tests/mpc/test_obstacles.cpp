@@ -44,9 +44,7 @@ TEST_P(ObstacleRows, ValuesAndJacobianMatchCentralDifferences) {
   const Mlp mlp = kinematics_mlp(41);
   MpcSettings s = obstacle_nlp();
   s.integrator = v.integ;
-  s.block_free = v.block_free;
-  s.block_length = v.block_length;
-  ShootingProblem p(s, mlp);
+  ShootingProblem p(s, mlp, MoveBlocking{v.block_free, v.block_length});
   p.set_initial_state(Vec3(0.0, 0.1, 0.2));
   p.set_reference(Vec3(1.5, 0.0, 0.0));
   std::vector<double> margins(s.N + 1);
@@ -143,7 +141,7 @@ TEST(ObstacleSolvers, BoxDdpAndSlsqpEndFeasibleWhereTheUnconstrainedOptimumIsNot
   }
   MpcSettings free = s;
   free.obstacles.clear();
-  free.method = SolverMethod::BoxDdp;
+  free.solver.method = SolverMethod::BoxDdp;
   auto unconstrained = make_member_solver(free, mlp);
   unconstrained->problem().set_initial_state(x0);
   unconstrained->problem().set_reference(goal);
@@ -155,8 +153,8 @@ TEST(ObstacleSolvers, BoxDdpAndSlsqpEndFeasibleWhereTheUnconstrainedOptimumIsNot
 
   for (SolverMethod method : {SolverMethod::BoxDdp, SolverMethod::Slsqp}) {
     MpcSettings sm = s;
-    sm.method = method;
-    sm.maxeval = 1000;  // converged SLSQP
+    sm.solver.method = method;
+    sm.solver.slsqp.maxeval = 1000;  // converged SLSQP
     auto solver = make_member_solver(sm, mlp);
     solver->problem().set_initial_state(x0);
     solver->problem().set_reference(goal);
@@ -171,13 +169,13 @@ TEST(ObstacleSolvers, BoxDdpAndSlsqpEndFeasibleWhereTheUnconstrainedOptimumIsNot
   // Converged SLSQP started at box_ddp's solution finds nothing lower by more than 1e-3 (relative;
   // box_ddp's augmented Lagrangian stops within obstacle_tol of the boundary).
   MpcSettings sm = s;
-  sm.method = SolverMethod::BoxDdp;
+  sm.solver.method = SolverMethod::BoxDdp;
   auto ddp = make_member_solver(sm, mlp);
   ddp->problem().set_initial_state(x0);
   ddp->problem().set_reference(goal);
   const SolveResult rd = ddp->solve(warm, warm);
-  sm.method = SolverMethod::Slsqp;
-  sm.maxeval = 1000;
+  sm.solver.method = SolverMethod::Slsqp;
+  sm.solver.slsqp.maxeval = 1000;
   auto polish = make_member_solver(sm, mlp);
   polish->problem().set_initial_state(x0);
   polish->problem().set_reference(goal);
@@ -191,9 +189,9 @@ TEST(ScenarioSolver, MeanCostGradientAndStackedRowsMatchCentralDifferencesAndEve
   MpcSettings s = obstacle_nlp(15);
   s.obstacles = {Obstacle{Vec2(0.9, 0.02), 0.25}};
   s.P = Mat3(Vec3(500, 500, 50).asDiagonal());
-  s.maxeval = 1000;
+  s.solver.slsqp.maxeval = 1000;
   const int M = 4;
-  ScenarioSolver sc(s, mlp, M);
+  ScenarioSolver sc(s, s.solver.slsqp, mlp, M);
   std::vector<DropoutMask> masks(M);
   Rng rng(5);
   for (int i = 0; i < M; ++i) {

@@ -50,12 +50,11 @@ TEST_P(ShootingGradients, CostAndConstraintsMatchCentralDifferences) {
   s.N = 12;
   s.integrator = c.integ;
   s.terminal = c.terminal;
-  s.block_free = c.block_free;
-  s.block_length = c.block_length;
+  const MoveBlocking blocking{c.block_free, c.block_length};
   s.P << 30, 2, 1, 2, 40, -3, 1, -3, 5;  // a full symmetric P exercises the P + P' term
   s.x_min = Vec3(-0.5, -INFINITY, -1.0);
   s.x_max = Vec3(2.0, 1.5, INFINITY);
-  ShootingProblem prob(s, mlp);
+  ShootingProblem prob(s, mlp, blocking);
   DropoutMask mask;
   Rng rng(8);
   draw_mask(mlp, 0.2, rng, mask);
@@ -122,9 +121,8 @@ TEST(MoveBlocking, FreeKnotsThenBlocksAndTheRolloutHoldsEachBlocksInput) {
   const Mlp mlp = kinematics_mlp(35);
   MpcSettings s;
   s.N = 20;
-  s.block_free = 8;
-  s.block_length = 5;  // knots 0..7 free, then 8-12, 13-17, 18-19
-  ShootingProblem p(s, mlp);
+  const MoveBlocking blocking{8, 5};  // knots 0..7 free, then 8-12, 13-17, 18-19
+  ShootingProblem p(s, mlp, blocking);
   ASSERT_EQ(p.n(), 2 * 11);
   for (int k = 0; k < 8; ++k) EXPECT_EQ(p.block(k), k);
   for (int k = 8; k < 13; ++k) EXPECT_EQ(p.block(k), 8) << k;
@@ -140,9 +138,7 @@ TEST(MoveBlocking, FreeKnotsThenBlocksAndTheRolloutHoldsEachBlocksInput) {
   p.to_decision(u.data(), back.data());
   for (int i = 0; i < n; ++i) EXPECT_NEAR(back[i], z[i], 1e-15);
   // The blocked cost equals the unblocked cost at the expanded inputs.
-  MpcSettings full = s;
-  full.block_length = 1;
-  ShootingProblem q(full, mlp);
+  ShootingProblem q(s, mlp, MoveBlocking{8, 1});
   ASSERT_EQ(q.n(), 40);
   for (auto* pr : {&p, &q}) {
     pr->set_initial_state(Vec3(0.1, 0.2, 0.3));
@@ -150,9 +146,8 @@ TEST(MoveBlocking, FreeKnotsThenBlocksAndTheRolloutHoldsEachBlocksInput) {
   }
   EXPECT_DOUBLE_EQ(p.cost(z.data(), nullptr), q.cost(u.data(), nullptr));
   // Free knots beyond the horizon, or blocks of one knot, are the unblocked NLP.
-  MpcSettings wide = s;
-  wide.block_free = 25;
-  EXPECT_EQ(ShootingProblem(wide, mlp).n(), 40);
+  EXPECT_EQ(ShootingProblem(s, mlp, MoveBlocking{25, 5}).n(), 40);
+  EXPECT_EQ(ShootingProblem(s, mlp).n(), 40);  // no blocking: the default
 }
 
 TEST(Dynamics, Rk4StepJacobianMatchesFiniteDifferences) {

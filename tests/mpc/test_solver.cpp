@@ -19,7 +19,7 @@ void parking_from_rest(SlsqpSolver& solver) {
 
 TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
   MpcSettings s;
-  SlsqpSolver solver(s, shipped());
+  SlsqpSolver solver(s, s.solver.slsqp, shipped());
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const double J0 = solver.problem().cost(guess.data(), nullptr);
@@ -52,8 +52,8 @@ TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
 
 TEST(Solver, ABudgetOfFifteenEvaluationsStopsWithAUsableDescent) {
   MpcSettings s;
-  s.maxeval = 15;  // the shipped run configs' budget
-  SlsqpSolver solver(s, shipped());
+  s.solver.slsqp.maxeval = 15;  // the shipped run configs' budget
+  SlsqpSolver solver(s, s.solver.slsqp, shipped());
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const double J0 = solver.problem().cost(guess.data(), nullptr);
@@ -71,8 +71,8 @@ TEST(Solver, ABudgetOfFifteenEvaluationsStopsWithAUsableDescent) {
 TEST(Solver, TerminalEqualityIsCheckedIndependently) {
   MpcSettings s;
   s.terminal = TerminalConstraint::Equality;
-  s.maxeval = 500;
-  SlsqpSolver solver(s, shipped());
+  s.solver.slsqp.maxeval = 500;
+  SlsqpSolver solver(s, s.solver.slsqp, shipped());
   solver.problem().set_initial_state(Vec3(0, 0.8, 0));
   solver.problem().set_reference(Vec3(0, 1, 0));
   const auto guess = constant_guess(s.N, 0.3, 0.3);
@@ -87,7 +87,7 @@ TEST(Solver, OverflowingNetworkGivesAFiniteFallbackAndNonFiniteStatus) {
   Mlp m = shipped();
   m.layers[1].W *= 1e306;  // outputs overflow to +-inf
   MpcSettings s;
-  SlsqpSolver solver(s, m);
+  SlsqpSolver solver(s, s.solver.slsqp, m);
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const auto fallback = constant_guess(s.N, 0.1, -0.2);
@@ -100,8 +100,8 @@ TEST(Solver, OverflowingNetworkGivesAFiniteFallbackAndNonFiniteStatus) {
 
 TEST(Solver, TinyTimeLimitStillReturnsAFiniteIterate) {
   MpcSettings s;
-  s.maxtime = 1e-9;
-  SlsqpSolver solver(s, shipped());
+  s.solver.slsqp.maxtime = 1e-9;
+  SlsqpSolver solver(s, s.solver.slsqp, shipped());
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const SolveResult r = solver.solve(guess, guess);
@@ -114,7 +114,7 @@ TEST(Solver, AnNloptExceptionGivesTheFallbackAndStatusFailed) {
   MpcSettings s;
   s.u_min = Vec2(1.0, 1.0);  // lower above upper: NLopt refuses the problem (invalid_argument)
   s.u_max = Vec2(-1.0, -1.0);
-  SlsqpSolver solver(s, shipped());
+  SlsqpSolver solver(s, s.solver.slsqp, shipped());
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   const SolveResult r = solver.solve(guess, guess);
@@ -125,7 +125,7 @@ TEST(Solver, AnNloptExceptionGivesTheFallbackAndStatusFailed) {
 
 TEST(Solver, ReusingOneSolverGivesTheSameAnswerAsAFreshOne) {
   MpcSettings s;
-  SlsqpSolver a(s, shipped()), b(s, shipped());
+  SlsqpSolver a(s, s.solver.slsqp, shipped()), b(s, s.solver.slsqp, shipped());
   for (auto* sv : {&a, &b}) sv->problem().set_reference(Vec3(1, 2, 0.78));
   const auto guess = constant_guess(s.N, 0.3, 0.3);
   a.problem().set_initial_state(Vec3(0.5, 0.5, 0.3));

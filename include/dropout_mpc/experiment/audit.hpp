@@ -24,9 +24,9 @@ struct AuditOptions {
   int threads = 0;   ///< 0: all cores
 };
 
-/// The local reference's SLSQP settings for a run's NLP: maxeval 1000, xtol_rel 1e-12,
-/// ftol_rel 1e-15, no time limit.
-MpcSettings slsqp_reference(MpcSettings run);
+/// The local reference's SLSQP options for a run's NLP (blocked as its member solves are):
+/// maxeval 1000, xtol_rel 1e-12, ftol_rel 1e-15, no time limit.
+SlsqpOptions slsqp_reference(const SolverOptions& run);
 
 /// Audits both controllers of a run directory; writes <controller>/audit.csv and audit.json and
 /// returns {controller: audit.json content}. Throws InputError for a directory it cannot audit.

@@ -108,21 +108,21 @@ struct DdpIteration {
   bool projected = false;  ///< the stage Hessians were projected onto the PSD cone
 };
 
-/// Why box_ddp cannot solve the NLP of `s` (move blocking, a terminal constraint, a state box,
-/// exact second-order terms with RK4), or "" when it can. Obstacles it takes by the augmented
+/// Why box_ddp cannot solve the OCP `s` with options `o` (a terminal constraint, a state box,
+/// exact second-order terms with RK4), or "" when it can (solver_unsupported asks it). Obstacles it takes by the augmented
 /// Lagrangian (PHR, as crocoddyl's and ALTRO's constrained solvers do): multipliers mu = 0 and
 /// rho = al_rho, the inner box_ddp solve to convergence, then mu <- max(0, mu + rho g); rho grows by
 /// al_growth (up to al_rho_max) when the violation did not fall to a quarter; until max g <=
 /// obstacle_tol, or al_max_outer outer iterations (still infeasible: status MaxEval), or an outer
 /// iteration at rho = al_rho_max that does not lower the violation by 10 % (infeasible here:
 /// status Roundoff, stalled).
-std::string box_ddp_unsupported(const MpcSettings& s);
+std::string box_ddp_unsupported(const Ocp& s, const BoxDdpOptions& o);
 
 class BoxDdpSolver final : public MemberSolver {
  public:
   /// Throws std::invalid_argument with box_ddp_unsupported's reason when there is one.
-  BoxDdpSolver(const MpcSettings& s, const Mlp& mlp);
-  BoxDdpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
+  BoxDdpSolver(const Ocp& s, const BoxDdpOptions& o, const Mlp& mlp);
+  BoxDdpSolver(const Ocp& s, const BoxDdpOptions& o, std::unique_ptr<Dynamics> dynamics);
   ShootingProblem& problem() override { return problem_; }
   SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) override;
   const std::vector<Mat23>* feedback_gains() const override { return &gains_.K; }
@@ -140,7 +140,8 @@ class BoxDdpSolver final : public MemberSolver {
   /// sets r.status and adds to r.iterations.
   double minimize(double J, SolveResult& r);
 
-  MpcSettings s_;
+  Ocp s_;
+  BoxDdpOptions o_;
   ShootingProblem problem_;
   DdpGains gains_;
   std::vector<double> u_, u_new_, grad_;

@@ -21,7 +21,7 @@ namespace dmpc {
 
 class ScenarioSolver {
  public:
-  ScenarioSolver(const MpcSettings& s, const Mlp& mlp, int M);
+  ScenarioSolver(const Ocp& s, const SlsqpOptions& o, const Mlp& mlp, int M);
   ScenarioSolver(const ScenarioSolver&) = delete;
   ScenarioSolver& operator=(const ScenarioSolver&) = delete;
   int members() const { return static_cast<int>(problems_.size()); }
@@ -43,7 +43,6 @@ class ScenarioSolver {
   static double objective_cb(unsigned n, const double* x, double* grad, void* data);
   static void constraint_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
 
-  MpcSettings s_;
   std::vector<std::unique_ptr<ShootingProblem>> problems_;
   SlsqpDriver d_;
   std::vector<double> g_;

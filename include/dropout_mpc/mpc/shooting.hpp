@@ -26,99 +26,26 @@
 #include <memory>
 #include <vector>
 
-#include "dropout_mpc/mpc/dynamics.hpp"
-#include "dropout_mpc/plant/obstacles.hpp"
+#include "dropout_mpc/mpc/ocp.hpp"
+#include "dropout_mpc/mpc/solver_options.hpp"  // MoveBlocking
 
 namespace dmpc {
-
-enum class TerminalConstraint { None, Equality, Ball };
-
-/// Which algorithm solves a member's NLP (`mpc.solver.method`).
-enum class SolverMethod { Slsqp, BoxDdp };
-
-/// Control-limited DDP (box_ddp.hpp). Converged when the projected gradient
-/// ||P_box(dJ/du)||_inf <= grad_tol * max(1, J), or when the first-order gain of a full,
-/// unregularized step is <= ftol_rel * max(1, J).
-struct BoxDdpSettings {
-  /// Second-order model of the dynamics: Gauss-Newton drops the network's second derivatives;
-  /// Exact adds the costate-weighted Hessian lambda' d^2F (Euler integrator only).
-  enum class Hessian { GaussNewton, Exact } hessian = Hessian::Exact;
-  int max_iter = 100;
-  double grad_tol = 1e-6;
-  double ftol_rel = 1e-9;
-  /// A step is accepted when J - J_new >= accept * alpha * (-slope) (Armijo on the exact slope).
-  double accept = 0.1;
-  /// alpha = 1, 1/2, ..., 2^-(line_search_steps - 1).
-  int line_search_steps = 10;
-  /// Levenberg-Marquardt mu added to Q_uu: after a failed step reg_min, then x10 (give up above
-  /// reg_max, by either rule); /4 after a full step (0 below reg_min), x4 after an accepted alpha < 1/4.
-  double reg_min = 1e-3;
-  double reg_max = 1e8;
-  /// Obstacles (augmented Lagrangian, shooting.hpp): the first penalty rho, its growth when an
-  /// outer iteration does not quarter the violation, and the outer iteration cap.
-  double al_rho = 100.0;
-  double al_growth = 10.0;
-  /// rho's cap: an infeasible problem (e.g. margins wider than a gap) ends as a finite quadratic
-  /// penalty problem instead of an ill-conditioned one.
-  double al_rho_max = 1e6;
-  int al_max_outer = 10;
-};
-
-struct MpcSettings {
-  int N = 20;
-  /// Move blocking: knots k < block_free have their own input; the knots after them share one
-  /// input per `block_length` consecutive knots (the last block may be shorter). block_length = 1
-  /// (the default here) is the unblocked NLP; the shipped run configs use free 8, length 3.
-  int block_free = 0;
-  int block_length = 1;
-  double dt = 0.1;
-  Integrator integrator = Integrator::Euler;
-  Vec3 Q = Vec3(10.0, 10.0, 1.0);  ///< diagonal
-  Vec2 R = Vec2(0.1, 0.1);         ///< diagonal
-  Mat3 P = Mat3::Identity() * 10.0;
-  TerminalConstraint terminal = TerminalConstraint::None;
-  double ball_radius = 0.05;
-  double terminal_tol = 1e-4;  ///< constraint tolerance given to SLSQP and used to judge "met"
-  Vec2 u_min = Vec2(-1.0, -1.5), u_max = Vec2(1.0, 1.5);
-  Vec3 x_min = Vec3::Constant(-INFINITY), x_max = Vec3::Constant(INFINITY);
-  /// Circular obstacles that every predicted position p_1..p_N keeps clear of, with the robot's
-  /// radius; a solve is feasible when every g_kj <= obstacle_tol [m].
-  std::vector<Obstacle> obstacles;
-  double robot_radius = 0.0;
-  double obstacle_margin = 0.0;  ///< m_0 [m]
-  double obstacle_tol = 1e-3;
-  SolverMethod method = SolverMethod::Slsqp;
-  BoxDdpSettings ddp;
-  // SLSQP stopping criteria (NLopt).
-  double xtol_rel = 1e-6;
-  double ftol_rel = 1e-8;
-  /// Evaluation budget per solve. The shipped run configs use 15, a real-time-iteration budget:
-  /// each solve continues from the previous step's shifted solution (docs/design_choices.md).
-  int maxeval = 200;
-  double maxtime = 0.0;  ///< [s], 0 = none
-  /// The objective handed to SLSQP is J * objective_scale (same minimizer; it sets how SLSQP's
-  /// identity initial BFGS matrix compares with the true Hessian, and so the iteration count).
-  double objective_scale = 1.0;
-  int n_blocks() const {
-    if (block_length <= 1 || block_free >= N) return N;
-    return block_free + (N - block_free + block_length - 1) / block_length;
-  }
-};
 
 /// The NLP of one member at one control step; owns its rollout workspace.
 class ShootingProblem {
  public:
-  /// The NLP of a network member (NetworkDynamics of mlp).
-  ShootingProblem(const MpcSettings& s, const Mlp& mlp);
+  /// The NLP of a network member (NetworkDynamics of mlp); `blocking` is SLSQP's (the decision
+  /// vector), the unblocked NLP by default.
+  ShootingProblem(const Ocp& s, const Mlp& mlp, const MoveBlocking& blocking = {});
   /// The NLP of any prediction model.
-  ShootingProblem(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
+  ShootingProblem(const Ocp& s, std::unique_ptr<Dynamics> dynamics, const MoveBlocking& blocking = {});
 
   void set_mask(const DropoutMask* mask);
   void set_initial_state(const Vec3& x0) { x0_ = x0; invalidate(); }
   void set_reference(const Vec3& x_ref) { x_ref_ = x_ref; invalidate(); }
-  const MpcSettings& settings() const { return s_; }
+  const Ocp& settings() const { return s_; }
   /// Number of decision variables: 2 per input block (2N without move blocking).
-  int n() const { return 2 * s_.n_blocks(); }
+  int n() const { return 2 * blocking_.n_blocks(s_.N); }
   /// Block of knot k.
   int block(int k) const { return block_[k]; }
   /// Per-knot inputs u (2N) -> decision z (n): the mean of each block's knots.
@@ -178,7 +105,8 @@ class ShootingProblem {
   /// S_k = dx_N/du_k for every k (for the terminal constraint).
   void terminal_sensitivities();
 
-  MpcSettings s_;
+  Ocp s_;
+  MoveBlocking blocking_;
   std::unique_ptr<Dynamics> dyn_;
   Vec3 x0_ = Vec3::Zero(), x_ref_ = Vec3::Zero();
   std::vector<Vec3> xs_;

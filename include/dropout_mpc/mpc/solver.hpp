@@ -4,7 +4,7 @@
 /// implementation: NLopt LD_SLSQP on a ShootingProblem, with fallbacks so that a failed solve
 /// still yields a finite input sequence and a recorded status (never an exception that ends a
 /// run). The other implementation is BoxDdpSolver (box_ddp.hpp); make_member_solver picks one by
-/// MpcSettings::method, and the ensemble only sees the interface.
+/// MpcSettings::solver.method, and the ensemble only sees the interface.
 #include <memory>
 #include <nlopt.hpp>
 #include <string>
@@ -70,15 +70,8 @@ class MemberSolver {
   virtual const std::vector<Mat23>* feedback_gains() const { return nullptr; }
 };
 
-/// What a member solver of a method can give beyond its solution: the one place that the config
-/// check and the warm-start policy ask (what a method cannot *solve* is box_ddp_unsupported's).
-struct SolverCapabilities {
-  bool feedback_gains = false;  ///< MemberSolver::feedback_gains is not null after a solve
-};
-SolverCapabilities solver_capabilities(SolverMethod method);
-
-/// The solver that MpcSettings::method names. Throws std::invalid_argument for a combination the
-/// method cannot solve (box_ddp: move blocking, terminal constraints, state box).
+/// The solver that MpcSettings::solver.method names, with its options. Throws
+/// std::invalid_argument for an OCP it cannot solve (solver_unsupported).
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, const Mlp& mlp);
 /// The same for any prediction model (e.g. the oracle's UnicycleDynamics).
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
@@ -91,13 +84,19 @@ struct SlsqpDriver {
   std::vector<double> best;    ///< the best finite iterate of the run (by the objective)
   double best_cost = INFINITY;
   int evals = 0;               ///< objective evaluations of the run (the callback counts them)
-  /// n decision variables of n/2 input blocks; bounds, xtol/ftol_rel, maxeval, maxtime from s.
-  SlsqpDriver(const MpcSettings& s, int n);
+  /// n decision variables of n/2 input blocks; the input box from the OCP, xtol/ftol_rel, maxeval,
+  /// maxtime from the options.
+  SlsqpDriver(const Ocp& ocp, const SlsqpOptions& o, int n);
   /// Keeps x when its finite objective J is the best of the run.
   void record(const double* x, double J);
   /// Runs from x (clamped into the box) to its status; when the iterate is unusable (an NLopt
   /// failure, a non-finite value), x becomes the best finite iterate, else `fallback`, clamped.
   SolveStatus run(std::vector<double>& x, const std::vector<double>& fallback, std::string& message);
+  /// One solve of a problem whose decision vector is `p`'s (blocked per knot as p maps it): the
+  /// per-knot warm start and fallback mapped in, run(), the solution mapped back to 2N per-knot
+  /// inputs; the status, message and evaluation count filled in. Returns the decision vector.
+  std::vector<double> solve(const ShootingProblem& p, const std::vector<double>& warm,
+                            const std::vector<double>& fallback, SolveResult& r);
   /// Whether v[0..n) are all finite (the callbacks stop NLopt on a non-finite value or gradient).
   static bool all_finite(const double* v, std::size_t n);
 };
@@ -105,8 +104,8 @@ struct SlsqpDriver {
 /// SLSQP: an nlopt::opt and its problem workspace. Move blocking averages the warm start per block.
 class SlsqpSolver final : public MemberSolver {
  public:
-  SlsqpSolver(const MpcSettings& s, const Mlp& mlp);
-  SlsqpSolver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
+  SlsqpSolver(const Ocp& s, const SlsqpOptions& o, const Mlp& mlp);
+  SlsqpSolver(const Ocp& s, const SlsqpOptions& o, std::unique_ptr<Dynamics> dynamics);
   SlsqpSolver(const SlsqpSolver&) = delete;
   SlsqpSolver& operator=(const SlsqpSolver&) = delete;
 

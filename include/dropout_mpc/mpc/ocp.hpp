@@ -1,0 +1,41 @@
+#pragma once
+/// @file ocp.hpp
+/// The optimal control problem of one member (DESIGN.md §1), apart from any solver's options
+/// (solver_options.hpp), as acados separates its OCP from its solver_options:
+///
+///   min_u  J = sum_{k=0}^{N-1} [ e_k' Q e_k + u_k' R u_k ] + e_N' P e_N,  e_k = x_k - x_ref
+///   s.t.   x_{k+1} = F(x_k, u_k) (Euler or RK4 at dt), u_min <= u_k <= u_max,
+///          x_min <= x_k <= x_max (k = 1..N, optional), terminal: none | e_N = 0 | ||e_N||^2 <= r^2,
+///          obstacles: r_j + r_robot + m_0 + margin_k - |p_k - c_j| <= 0 (k = 1..N).
+#include <Eigen/Core>
+#include <cmath>
+#include <vector>
+
+#include "dropout_mpc/mpc/dynamics.hpp"
+#include "dropout_mpc/plant/obstacles.hpp"
+
+namespace dmpc {
+
+enum class TerminalConstraint { None, Equality, Ball };
+
+struct Ocp {
+  int N = 20;
+  double dt = 0.1;
+  Integrator integrator = Integrator::Euler;
+  Vec3 Q = Vec3(10.0, 10.0, 1.0);  ///< diagonal
+  Vec2 R = Vec2(0.1, 0.1);         ///< diagonal
+  Mat3 P = Mat3::Identity() * 10.0;
+  TerminalConstraint terminal = TerminalConstraint::None;
+  double ball_radius = 0.05;
+  double terminal_tol = 1e-4;  ///< constraint tolerance given to the solver and used to judge "met"
+  Vec2 u_min = Vec2(-1.0, -1.5), u_max = Vec2(1.0, 1.5);
+  Vec3 x_min = Vec3::Constant(-INFINITY), x_max = Vec3::Constant(INFINITY);
+  /// Circular obstacles that every predicted position p_1..p_N keeps clear of, with the robot's
+  /// radius; a solve is feasible when every g_kj <= obstacle_tol [m].
+  std::vector<Obstacle> obstacles;
+  double robot_radius = 0.0;
+  double obstacle_margin = 0.0;  ///< m_0 [m]
+  double obstacle_tol = 1e-3;
+};
+
+}  // namespace dmpc
