@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Checks that two dropout_mpc executables write the same run directories: both scenarios, both
-# solvers, every controller, with and without obstacles, and a small sweep. JSON files are compared
+# solvers, every controller, with and without obstacles, a small sweep, the audit of three runs
+# and a calibration. JSON files are compared
 # with their timing fields (step_time_ms, real_time_factor) removed; every other file byte for byte.
 #   scripts/byte_identity.sh BASE_EXE NEW_EXE [OUT_DIR]
 set -euo pipefail
@@ -29,6 +30,13 @@ for who in base new; do
   done
   "$exe" sweep --base configs/point_goal.json --grid ensemble.M=1,3 --seeds 0-1 --set scenario.max_time=3 \
     --jobs 2 --out "$out/run/sweep" > "$out/run/sweep.stdout" 2>&1 || echo "byte_identity: $who sweep exited $?" >&2
+  # The audit of a box_ddp run and of a blocked SLSQP run, and a calibration from two runs.
+  for name in parking parking_slsqp cars; do
+    "$exe" audit "$out/run/$name" --every 10 --restarts 1 --threads 2 > "$out/run/$name.audit.stdout" 2>&1 ||
+      echo "byte_identity: $who audit $name exited $?" >&2
+  done
+  "$exe" calibrate --config configs/parking.json --runs "$out/run/parking" --runs "$out/run/point_goal" --min-rows 10 \
+    --out "$out/run/calibrated.json" > "$out/run/calibrate.stdout" 2>&1 || echo "byte_identity: $who calibrate exited $?" >&2
   mv "$out/run" "$out/$who"
 done
 strip() { /usr/bin/python3 -c '
