@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant_keys.hpp"
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/config_keys.hpp"
@@ -18,13 +19,12 @@ using nlohmann::json;
 
 const ConfigSchema& datagen_config_keys() {
   using namespace keys;
-  static const ConfigSchema k = {
+  static const ConfigSchema k = [] {
+    ConfigSchema v = {
       integer("seed", "0", 0, static_cast<double>(INT64_MAX), "seed of every episode (episode e draws from (seed, e))"),
-      positive("rate_hz", "53.0", "[Hz] the logging rate (the paper's 53 Hz); the plant steps at 1 / rate_hz"),
-      positive("plant.slip_v", "0.95", "fraction of the commanded v that the plant realises"),
-      positive("plant.slip_omega", "0.9", "fraction of the commanded omega that the plant realises"),
-      vec("plant.noise_std", "[0.01, 0.01, 0.02]", 3, "std of the additive noise on xdot, ydot, thetadot", 0.0),
-      vec("plant.u_limit", "[2.0, 4.0]", 2, "the plant's input saturation [m/s, rad/s]", 0.0, true),
+      positive("rate_hz", "53.0", "[Hz] the logging rate (the paper's 53 Hz); the plant steps at 1 / rate_hz")};
+    for (ConfigKey& p : plant_model_keys()) v.push_back(std::move(p));  // declared once, with the run config's
+    for (ConfigKey& o : ConfigSchema{
       vec("workspace.x", "[-1.0, 2.0]", 2, "[m] the x range that episodes start in and keep to; min < max"),
       vec("workspace.y", "[-1.0, 3.0]", 2, "[m] the y range; min < max"),
       nonnegative("workspace.margin", "0.5", "[m] how far beyond the workspace an episode may go before it ends"),
@@ -41,8 +41,10 @@ const ConfigSchema& datagen_config_keys() {
              1.0),
       vec("teleop.segment_seconds", "[0.5, 2.5]", 2, "[s] a teleop segment's length range; min <= max", 0.0, true),
       vec("teleop.accel", "[1.5, 4.0]", 2, "the operator's ramp rates towards a target (v [m/s^2], omega [rad/s^2])",
-          0.0, true),
-  };
+          0.0, true)})
+      v.push_back(std::move(o));
+    return v;
+  }();
   return k;
 }
 
@@ -127,10 +129,7 @@ std::vector<Example> generate_data(const json& config, const std::string& origin
   const double rate = k.number("rate_hz");
   g.h = 1.0 / rate;
   g.plant.dt = g.h;
-  g.plant.slip_v = k.number("plant.slip_v");
-  g.plant.slip_omega = k.number("plant.slip_omega");
-  g.plant.noise_std = k.vector("plant.noise_std");
-  g.plant.u_limit = k.vector("plant.u_limit");
+  read_plant_model(k, g.plant);
   const Eigen::VectorXd wx = k.vector("workspace.x"), wy = k.vector("workspace.y");
   const double margin = k.number("workspace.margin");
   if (!(wx[0] < wx[1])) r.fail("workspace.x", "expected [min, max] with min < max");

@@ -6,6 +6,7 @@
 
 #include "dropout_mpc/experiment/config_keys.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
+#include "dropout_mpc/plant/plant_keys.hpp"
 
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/error.hpp"
@@ -63,10 +64,7 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   c.max_time = k.number("scenario.max_time");
 
   c.plant.dt = k.number("plant.dt");
-  c.plant.slip_v = k.number("plant.slip_v");
-  c.plant.slip_omega = k.number("plant.slip_omega");
-  c.plant.noise_std = k.vector("plant.noise_std");
-  c.plant.u_limit = k.vector("plant.u_limit");
+  read_plant_model(k, c.plant);
   c.plant.seed = static_cast<std::uint64_t>(k.integer("plant.seed"));
   c.obstacles = read_obstacles(k, "scenario.obstacles");
   c.plant_radius = k.number("plant.radius");

@@ -8,6 +8,7 @@
 #include "dropout_mpc/data/datagen.hpp"
 #include "dropout_mpc/experiment/sweep.hpp"
 #include "dropout_mpc/model/trainer.hpp"
+#include "dropout_mpc/plant/plant_keys.hpp"
 
 namespace dmpc {
 
@@ -32,11 +33,7 @@ ConfigSchema build() {
                "contact (a failure), the MPCs keep their predicted footprints clear; start and goal must be clear";
   v.push_back(ob);
   v.push_back(positive("plant.dt", "0.01", "[s] RK4 step of the simulated plant"));
-  v.push_back(positive("plant.slip_v", "0.95", "fraction of the commanded v that the plant realises"));
-  v.push_back(positive("plant.slip_omega", "0.9", "fraction of the commanded omega that the plant realises"));
-  v.push_back(vec("plant.noise_std", "[0.01, 0.01, 0.02]", 3,
-                  "std of the additive noise on xdot, ydot, thetadot, resampled every plant step", 0.0));
-  v.push_back(vec("plant.u_limit", "[2.0, 4.0]", 2, "the plant's input saturation [m/s, rad/s]", 0.0, true));
+  for (ConfigKey& p : plant_model_keys()) v.push_back(std::move(p));  // shared with generate-data's config
   v.push_back(integer("plant.seed", "0", 0, static_cast<double>(INT64_MAX),
                       "seed of the plant noise (the same sequence for every controller)"));
   v.push_back(nonnegative("plant.radius", "0.333",
