@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Checks that two dropout_mpc executables write the same run directories: both scenarios, both
-# solvers, every controller, with and without obstacles, a small sweep, the audit of three runs
-# and a calibration. JSON files are compared
+# solvers, every controller, with and without obstacles, a small sweep, the audit of three runs,
+# a calibration, and the learning pipeline on a shipped robot log (dataset, train, evaluate,
+# fit-plant). JSON files are compared
 # with their timing fields (step_time_ms, real_time_factor) removed; every other file byte for byte.
 #   scripts/byte_identity.sh BASE_EXE NEW_EXE [OUT_DIR]
 set -euo pipefail
@@ -37,6 +38,16 @@ for who in base new; do
   done
   "$exe" calibrate --config configs/parking.json --runs "$out/run/parking" --runs "$out/run/point_goal" --min-rows 10 \
     --out "$out/run/calibrated.json" > "$out/run/calibrate.stdout" 2>&1 || echo "byte_identity: $who calibrate exited $?" >&2
+  # The learning pipeline: a dataset from a shipped robot log, a short training, its evaluation
+  # and the plant fitted to the log.
+  "$exe" dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --out "$out/run/warthog.csv" \
+    > "$out/run/dataset.stdout" 2>&1 || echo "byte_identity: $who dataset exited $?" >&2
+  "$exe" train --data "$out/run/warthog.csv" --config configs/train_warthog.json --epochs 3 --out "$out/run/w.json" \
+    > "$out/run/train.stdout" 2>/dev/null || echo "byte_identity: $who train exited $?" >&2
+  "$exe" evaluate --weights "$out/run/w.json" --data "$out/run/warthog.csv" --out "$out/run/evaluate.json" \
+    > "$out/run/evaluate.stdout" 2>&1 || echo "byte_identity: $who evaluate exited $?" >&2
+  "$exe" fit-plant --log data/robot_logs/warthog_grass.csv --out "$out/run/plant.json" \
+    > "$out/run/fit_plant.stdout" 2>&1 || echo "byte_identity: $who fit-plant exited $?" >&2
   mv "$out/run" "$out/$who"
 done
 strip() { /usr/bin/python3 -c '
