@@ -8,11 +8,8 @@
 # discordant voter pairs pooled over the runs, split into same basin and another basin.
 #   results/audit_defaults/report.md  (committed; the script states its date, commit and run time)
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/stamp.sh
-scripts/setup.sh >/dev/null
-scripts/build.sh >/dev/null
-exe=./build/dropout_mpc
+source "$(dirname "$0")/stamp.sh"
+build_tool
 out=results/audit_defaults
 rm -rf "$out/runs"
 mkdir -p "$out/runs"

@@ -9,11 +9,8 @@
 #   5. tables (results/calibration/tables.md) and the reliability diagrams;
 #   6. the same tables on the calibration goals with fresh seeds (the conformal intervals' own case).
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/stamp.sh
-scripts/setup.sh >/dev/null
-scripts/build.sh >/dev/null
-exe=./build/dropout_mpc
+source "$(dirname "$0")/stamp.sh"
+build_tool
 out=results/calibration
 rm -rf "$out"  # sweeps resume finished jobs; these must be redone with the file calibrate writes
 mkdir -p "$out"

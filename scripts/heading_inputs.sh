@@ -10,11 +10,8 @@
 # model alone over seeds TARGET_SEEDS (default 0-19) with the oracle (issue 22's success target).
 #   results/heading_inputs/report.md  (committed; the script states its date, commit and run time)
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/stamp.sh
-scripts/setup.sh >/dev/null
-scripts/build.sh >/dev/null
-exe=./build/dropout_mpc
+source "$(dirname "$0")/stamp.sh"
+build_tool
 out=results/heading_inputs
 rm -rf "$out/runs" "$out/models" "$out/targets"
 mkdir -p "$out/runs" "$out/models"

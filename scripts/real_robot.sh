@@ -13,17 +13,14 @@
 # Everything goes to results/real_robot/<robot>/. For the Warthog the script says whether the
 # model and the plant equal the shipped data/warthog_mlp.json and configs/warthog_*.json.
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/stamp.sh
+source "$(dirname "$0")/stamp.sh"
 robot=${1:-warthog}
 case "$robot" in
   warthog) log=data/robot_logs/warthog_grass.csv; train_cfg=configs/train_warthog.json; sess=(--session-gap 150) ;;
   husky) log=data/robot_logs/husky_wetgrass.csv; train_cfg=configs/train_husky.json; sess=() ;;
   *) echo "real_robot.sh: unknown robot '$robot' (warthog or husky)" >&2; exit 2 ;;
 esac
-scripts/setup.sh >/dev/null
-scripts/build.sh >/dev/null
-exe=./build/dropout_mpc
+build_tool
 py=/usr/bin/python3
 out=results/real_robot/$robot
 rm -rf "$out"

@@ -6,11 +6,9 @@
 # ceil(tasks / 2) waves; the overhead per wave is (Slurm wall time - local wall time) / waves.
 #   results/slurm/report.md  (committed; states its date, commit and run time)
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/stamp.sh
-scripts/setup.sh --with-slurm >/dev/null
-scripts/build.sh >/dev/null
-exe=$(realpath build/dropout_mpc)
+source "$(dirname "$0")/stamp.sh"
+build_tool --with-slurm
+exe=$(realpath "$exe")
 n=${N:-40}
 out=results/slurm
 mkdir -p "$out"

@@ -11,14 +11,11 @@
 # (--every ${EVERY:-1}), reruns the M x lambda headline rows with box_ddp, and prints Markdown
 # tables (also written to results/solver_comparison/report.md, committed, stamped).
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/stamp.sh
-scripts/setup.sh >/dev/null
-scripts/build.sh >/dev/null
+source "$(dirname "$0")/stamp.sh"
+build_tool
 out=results/solver_comparison
 rm -rf "$out"
 mkdir -p "$out"
-exe=./build/dropout_mpc
 declare -A sets=(
   [slsqp_budget15]="--set mpc.solver.method=slsqp"
   [slsqp_converged]="--set mpc.solver.method=slsqp --set mpc.solver.slsqp.blocking.length=1 --set mpc.solver.slsqp.maxeval=1000"

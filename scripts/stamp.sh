@@ -1,10 +1,24 @@
-# Sourced, first thing, by the scripts whose reports are committed. It records when the script
-# started and the commit it runs at (marked when the tree already had changes then: the script's
-# own outputs, written later, do not count). `stamp COMMAND` prints a report's first line: the
-# command that regenerates it, today's date, that commit and the seconds since the start.
+# The shared preamble of the report scripts, sourced first thing as
+#   source "$(dirname "$0")/stamp.sh"
+# It moves to the repository root and records when the script started and the commit it runs at
+# (marked when the tree already had changes then: the script's own outputs, written later, do
+# not count). `stamp COMMAND` prints a report's first line: the command that regenerates it,
+# today's date, that commit and the seconds since the start. `build_tool [SETUP_OPTIONS]` installs
+# what is missing, builds, and sets exe to the executable (EXE, when set, is used as it is and
+# nothing is built).
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
 stamp_start=$(date +%s)
 stamp_commit=$(git rev-parse --short HEAD)
 git diff --quiet HEAD -- src include scripts configs data 2>/dev/null || stamp_commit="$stamp_commit + uncommitted changes"
 stamp() {
   echo "Regenerate with \`$1\`: run $(date +%F) at commit $stamp_commit, $(( $(date +%s) - stamp_start )) s on this 2-core machine."
+}
+build_tool() {
+  if [ -n "${EXE:-}" ]; then
+    exe=$EXE
+    return
+  fi
+  scripts/setup.sh "$@" >/dev/null
+  scripts/build.sh >/dev/null
+  exe=./build/dropout_mpc
 }

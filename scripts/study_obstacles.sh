@@ -14,15 +14,10 @@
 # SEEDS=0-1 OUT=/tmp/x for a quick look that keeps the committed report; EXE=PATH runs that build
 # instead of building ./build (a build that is in use by something else).
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/stamp.sh
+source "$(dirname "$0")/stamp.sh"
 source scripts/study_common.sh
 study_args study_obstacles "$@"
-if [ -z "${EXE:-}" ]; then
-  scripts/setup.sh >/dev/null
-  scripts/build.sh >/dev/null
-fi
-exe=${EXE:-./build/dropout_mpc}
+build_tool
 out=${OUT:-results/study_obstacles}
 runs=$out/runs
 rm -rf "$runs"  # sweeps resume finished jobs; a changed model or build must be rerun

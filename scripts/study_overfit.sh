@@ -15,13 +15,10 @@
 #                                            (default 50) jobs per array task, at most MAX_RUNNING
 #                                            tasks at once if set (docs/slurm.md)
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/stamp.sh
+source "$(dirname "$0")/stamp.sh"
 source scripts/study_common.sh
 study_args study_overfit "$@"
-scripts/setup.sh >/dev/null
-scripts/build.sh >/dev/null
-exe=./build/dropout_mpc
+build_tool
 out=${OUT:-results/study_overfit}  # OUT=DIR: elsewhere (a quick look with SEEDS=0-1 keeps the committed report)
 runs=$out/runs
 rm -rf "$runs"  # sweeps resume finished jobs; a changed model must be rerun

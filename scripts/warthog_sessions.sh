@@ -14,11 +14,8 @@
 #    average, an interval over which sessions were logged, and what a velocity state would add.
 #   results/real_robot/warthog_sessions/report.md  (committed; stamped with command, date, commit)
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/stamp.sh
-scripts/setup.sh >/dev/null
-scripts/build.sh >/dev/null
-exe=./build/dropout_mpc
+source "$(dirname "$0")/stamp.sh"
+build_tool
 py=/usr/bin/python3
 out=results/real_robot/warthog_sessions/runs
 rm -rf "$out"

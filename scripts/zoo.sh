@@ -14,11 +14,8 @@
 # on its own training data's test split, scale on configs/calibration_runs.json (seeds 100-104,
 # MC dropout at the file's own p), so the study reports every uncertainty.model for every model.
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/stamp.sh
-scripts/setup.sh >/dev/null
-scripts/build.sh >/dev/null
-exe=./build/dropout_mpc
+source "$(dirname "$0")/stamp.sh"
+build_tool
 mkdir -p data/zoo results/zoo
 [ -f data/jackal_sim.csv ] || $exe generate-data --config configs/datagen.json --out data/jackal_sim.csv
 awk -F, 'NR == 1 || $4 > 0' data/jackal_sim.csv > results/zoo/forward_only.csv  # column 4: v
