@@ -183,3 +183,13 @@ void MemberSolves::predict(const Vec3& x, const Vec2& u, StepOutcome& out) {
 }
 
 }  // namespace dmpc
+
+namespace dmpc {
+
+const std::vector<std::pair<std::string, WarmStart>>& warm_start_names() {
+  static const std::vector<std::pair<std::string, WarmStart>> n = {
+      {"own", WarmStart::Own}, {"full_network", WarmStart::FullNetwork}, {"feedback", WarmStart::Feedback}};
+  return n;
+}
+
+}  // namespace dmpc

@@ -23,7 +23,7 @@ const ConfigSchema& datagen_config_keys() {
     ConfigSchema v = {
       integer("seed", "0", 0, static_cast<double>(INT64_MAX), "seed of every episode (episode e draws from (seed, e))"),
       positive("rate_hz", "53.0", "[Hz] the logging rate (the paper's 53 Hz); the plant steps at 1 / rate_hz")};
-    for (ConfigKey& p : plant_model_keys()) v.push_back(std::move(p));  // declared once, with the run config's
+    for (const ConfigKey& p : declarations(plant_model_keys())) v.push_back(p);  // declared once, with the run config's
     for (ConfigKey& o : ConfigSchema{
       vec("workspace.x", "[-1.0, 2.0]", 2, "[m] the x range that episodes start in and keep to; min < max"),
       vec("workspace.y", "[-1.0, 3.0]", 2, "[m] the y range; min < max"),

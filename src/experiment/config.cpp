@@ -51,23 +51,10 @@ void reject_moved_override(const std::string& assignment) {
 }
 }  // namespace
 
-ExperimentConfig experiment_config_from_json(const json& doc, const std::string& origin) {
-  const ConfigReader r(doc, origin);
-  const KeyedReader k(r, config_keys());  // types and ranges as declared in config_keys.cpp
-  ExperimentConfig c;
-  c.resolved = doc;
-  c.weights = k.string("model.weights");
-  c.scenario = k.string("scenario.name");
-  c.start = k.vector("scenario.start");
-  c.goal = k.vector("scenario.goal");
-  c.tolerance = k.number("scenario.tolerance");
-  c.max_time = k.number("scenario.max_time");
+namespace {
 
-  c.plant.dt = k.number("plant.dt");
-  read_plant_model(k, c.plant);
-  c.plant.seed = static_cast<std::uint64_t>(k.integer("plant.seed"));
-  c.obstacles = read_obstacles(k, "scenario.obstacles");
-  c.plant_radius = k.number("plant.radius");
+/// The checks that relate two keys, and what follows from them.
+void check_scenario(const ConfigReader& r, ExperimentConfig& c) {
   // Start and goal must be clear: a run cannot start in contact, and a goal in contact is unreachable.
   for (const char* which : {"scenario.start", "scenario.goal"}) {
     const Vec3& p = std::string(which) == "scenario.start" ? c.start : c.goal;
@@ -78,86 +65,40 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
                           std::to_string(j) + "] there (clearance " + std::to_string(cl) + " m)");
     }
   }
-
-  c.period = k.number("control.period");
   const double ratio = c.period / c.plant.dt;
   c.plant_steps_per_period = static_cast<int>(std::llround(ratio));
   if (c.plant_steps_per_period < 1 || std::abs(ratio - c.plant_steps_per_period) > 1e-9 * ratio)
     r.fail("control.period", "expected an integer multiple of plant.dt (" + std::to_string(c.plant.dt) + ")");
+}
 
+void check_mpc(const ConfigReader& r, ExperimentConfig& c) {
   MpcSettings& m = c.mpc;
-  m.N = static_cast<int>(k.integer("mpc.horizon"));
-  m.dt = k.number("mpc.dt");
-  m.integrator = k.choice("mpc.integrator") == "rk4" ? Integrator::RK4 : Integrator::Euler;
-  m.Q = k.vector("mpc.Q");
-  m.R = k.vector("mpc.R");
-  const std::string tct = k.choice("mpc.terminal_cost.type");
-  c.terminal_cost.type = tct == "dare" ? TerminalCostSettings::Type::Dare : TerminalCostSettings::Type::ScaledQ;
-  c.terminal_cost.scale = k.number("mpc.terminal_cost.scale");
-  c.terminal_cost.max_ratio = k.number("mpc.terminal_cost.max_ratio");
-  const std::string tc = k.choice("mpc.terminal_constraint.type");
-  m.terminal = tc == "none" ? TerminalConstraint::None
-               : tc == "equality" ? TerminalConstraint::Equality
-                                  : TerminalConstraint::Ball;
-  m.ball_radius = k.number("mpc.terminal_constraint.radius");
-  m.terminal_tol = k.number("mpc.terminal_constraint.tol");
-  m.u_min = k.vector("mpc.u_min");
-  m.u_max = k.vector("mpc.u_max");
   for (int i = 0; i < 2; ++i)
     if (!(m.u_min[i] < m.u_max[i]))
       r.fail("mpc.u_min", "expected u_min < u_max per component, got u_min[" + std::to_string(i) + "] = " +
                               std::to_string(m.u_min[i]) + " >= u_max[" + std::to_string(i) + "] = " +
                               std::to_string(m.u_max[i]));
-  m.x_min = k.bound_vector("mpc.x_min", -INFINITY);
-  m.x_max = k.bound_vector("mpc.x_max", INFINITY);
   for (int i = 0; i < 3; ++i)
     if (!(m.x_min[i] < m.x_max[i])) r.fail("mpc.x_min", "expected x_min < x_max per component");
   for (int i = 0; i < 3; ++i)
-    if (c.start[i] < m.x_min[i] || c.start[i] > m.x_max[i])
-      r.fail("scenario.start", "outside the state box mpc.x_min/x_max");
-  const Eigen::VectorXd guess = k.vector("mpc.initial_guess");
+    if (c.start[i] < m.x_min[i] || c.start[i] > m.x_max[i]) r.fail("scenario.start", "outside the state box mpc.x_min/x_max");
   m.obstacles = c.obstacles;
   m.robot_radius = c.plant_radius;
-  m.obstacle_tol = k.number("mpc.obstacle_tol");
-  m.obstacle_margin = k.number("mpc.obstacle_margin");
-  // How it is solved: SLSQP's options (stopping criteria, objective scale, move blocking) and
-  // box_ddp's, each solver's own.
-  SolverOptions& so = m.solver;
-  SlsqpOptions& sq = so.slsqp;
-  sq.xtol_rel = k.number("mpc.solver.slsqp.xtol_rel");
-  sq.ftol_rel = k.number("mpc.solver.slsqp.ftol_rel");
-  sq.maxeval = static_cast<int>(k.integer("mpc.solver.slsqp.maxeval"));
-  sq.maxtime = k.number("mpc.solver.slsqp.maxtime");
-  sq.objective_scale = k.number("mpc.solver.slsqp.objective_scale");
+  const SlsqpOptions& sq = m.solver.slsqp;
   if (sq.xtol_rel == 0 && sq.ftol_rel == 0 && sq.maxeval == 0 && sq.maxtime == 0)
     r.fail("mpc.solver.slsqp", "expected at least one stopping criterion (xtol_rel, ftol_rel, maxeval or maxtime)");
-  sq.blocking.free = static_cast<int>(k.integer("mpc.solver.slsqp.blocking.free"));
-  sq.blocking.length = static_cast<int>(k.integer("mpc.solver.slsqp.blocking.length"));
-  so.method = k.choice("mpc.solver.method") == "box_ddp" ? SolverMethod::BoxDdp : SolverMethod::Slsqp;
-  BoxDdpOptions& bd = so.box_ddp;
-  bd.hessian = k.choice("mpc.solver.box_ddp.hessian") == "exact" ? BoxDdpOptions::Hessian::Exact
-                                                                 : BoxDdpOptions::Hessian::GaussNewton;
-  bd.max_iter = static_cast<int>(k.integer("mpc.solver.box_ddp.max_iter"));
-  bd.grad_tol = k.number("mpc.solver.box_ddp.grad_tol");
-  bd.ftol_rel = k.number("mpc.solver.box_ddp.ftol_rel");
-  bd.accept = k.number("mpc.solver.box_ddp.accept");
-  bd.line_search_steps = static_cast<int>(k.integer("mpc.solver.box_ddp.line_search_steps"));
-  bd.reg_min = k.number("mpc.solver.box_ddp.reg_min");
-  bd.reg_max = k.number("mpc.solver.box_ddp.reg_max");
-  bd.al_rho = k.number("mpc.solver.box_ddp.al.rho");
-  bd.al_growth = k.number("mpc.solver.box_ddp.al.growth");
-  bd.al_rho_max = k.number("mpc.solver.box_ddp.al.rho_max");
-  bd.al_max_outer = static_cast<int>(k.integer("mpc.solver.box_ddp.al.max_outer"));
+  const BoxDdpOptions& bd = m.solver.box_ddp;
   if (!(bd.reg_min < bd.reg_max)) r.fail("mpc.solver.box_ddp.reg_min", "expected reg_min < reg_max");
   // What the chosen solver cannot solve is stated by the solver, in one place.
-  if (const std::string why = solver_unsupported(m, so); !why.empty()) r.fail("mpc.solver.method", why);
+  if (const std::string why = solver_unsupported(m, m.solver); !why.empty()) r.fail("mpc.solver.method", why);
+}
 
+/// The ensemble keys whose null default depends on another key or on the weights file.
+void read_ensemble(const json& doc, const KeyedReader& k, ExperimentConfig& c) {
+  const ConfigReader& r = k.reader();
   EnsembleSettings& e = c.ensemble;
-  e.M = static_cast<int>(k.integer("ensemble.M"));
   // null: the weights file's dropout.p, filled in by apply_model_defaults once it is loaded.
   e.dropout_p = doc["ensemble"]["dropout_p"].is_null() ? NAN : k.number("ensemble.dropout_p");
-  e.kappa = k.number("ensemble.kappa");
-  e.lambda = k.number("ensemble.lambda");
   // xi defaults to 1 - lambda, so that lambda = 1 is plain neural MPC.
   if (doc["ensemble"]["xi"].is_null()) {
     if (e.lambda > 1.0) r.fail("ensemble.lambda", "expected lambda <= 1 when xi is not set (xi = 1 - lambda)");
@@ -166,28 +107,33 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   } else {
     e.xi = k.number("ensemble.xi");
   }
-  e.seed = static_cast<std::uint64_t>(k.integer("ensemble.seed"));
-  e.threads = static_cast<int>(k.integer("ensemble.threads"));
   // null: the feedback warm start where the solver gives gains (measured faster, and as good or
   // better: docs/solvers.md), else each solve's own previous solution; the run records which.
-  const bool gains = solver_capabilities(m.solver.method).feedback_gains;
+  const bool gains = solver_capabilities(c.mpc.solver.method).feedback_gains;
   const std::string warm = doc["ensemble"]["warm_start"].is_null() ? (gains ? "feedback" : "own")
                                                                     : k.choice("ensemble.warm_start");
   c.resolved["ensemble"]["warm_start"] = warm;
-  e.warm_start = warm == "own" ? WarmStart::Own : warm == "full_network" ? WarmStart::FullNetwork : WarmStart::Feedback;
+  e.warm_start = enum_value(warm_start_names(), warm);
   if (e.warm_start == WarmStart::Feedback && !gains)
     r.fail("ensemble.warm_start", "feedback needs mpc.solver.method = box_ddp (the one solver that gives feedback gains)");
-  e.initial_guess = guess;
-  e.cautious_k = k.number("ensemble.cautious_k");
   e.period = c.period;
+}
 
-  c.controllers = k.names("controllers");
+}  // namespace
+
+ExperimentConfig experiment_config_from_json(const json& doc, const std::string& origin) {
+  const ConfigReader r(doc, origin);
+  const KeyedReader k(r, config_keys());  // types and ranges as declared in config_keys.cpp
+  ExperimentConfig c;
+  c.resolved = doc;
+  // Every bound key into the member its declaration names.
+  for (const BoundKey<ExperimentConfig>& b : bound_config_keys())
+    if (b.read) b.read(k, c);
+  check_scenario(r, c);
+  check_mpc(r, c);
+  read_ensemble(doc, k, c);
   // null: the best model the weights file supports, resolved when the run loads it.
-  if (!doc["uncertainty"]["model"].is_null())
-    c.uncertainty_model = k.choice("uncertainty.model");
-
-  c.out_dir = k.string("output.dir");
-  c.horizon_steps = k.integer_list("output.horizons");
+  if (!doc["uncertainty"]["model"].is_null()) c.uncertainty_model = k.choice("uncertainty.model");
   return c;
 }
 

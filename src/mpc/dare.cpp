@@ -110,3 +110,13 @@ nlohmann::json terminal_cost_json(const TerminalCost& tc) {
 }
 
 }  // namespace dmpc
+
+namespace dmpc {
+
+const std::vector<std::pair<std::string, TerminalCostSettings::Type>>& terminal_cost_names() {
+  static const std::vector<std::pair<std::string, TerminalCostSettings::Type>> n = {
+      {"dare", TerminalCostSettings::Type::Dare}, {"scaled_Q", TerminalCostSettings::Type::ScaledQ}};
+  return n;
+}
+
+}  // namespace dmpc

@@ -197,3 +197,31 @@ std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, const Mlp
 }
 
 }  // namespace dmpc
+
+namespace dmpc {
+
+const std::vector<std::pair<std::string, SolverMethod>>& solver_method_names() {
+  static const std::vector<std::pair<std::string, SolverMethod>> n = {{"box_ddp", SolverMethod::BoxDdp},
+                                                                      {"slsqp", SolverMethod::Slsqp}};
+  return n;
+}
+
+const std::vector<std::pair<std::string, BoxDdpOptions::Hessian>>& hessian_names() {
+  static const std::vector<std::pair<std::string, BoxDdpOptions::Hessian>> n = {
+      {"exact", BoxDdpOptions::Hessian::Exact}, {"gauss_newton", BoxDdpOptions::Hessian::GaussNewton}};
+  return n;
+}
+
+const std::vector<std::pair<std::string, TerminalConstraint>>& terminal_constraint_names() {
+  static const std::vector<std::pair<std::string, TerminalConstraint>> n = {
+      {"none", TerminalConstraint::None}, {"equality", TerminalConstraint::Equality}, {"ball", TerminalConstraint::Ball}};
+  return n;
+}
+
+const std::vector<std::pair<std::string, Integrator>>& integrator_names() {
+  static const std::vector<std::pair<std::string, Integrator>> n = {{"euler", Integrator::Euler},
+                                                                    {"rk4", Integrator::RK4}};
+  return n;
+}
+
+}  // namespace dmpc

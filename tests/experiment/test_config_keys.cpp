@@ -12,6 +12,7 @@
 #include "dropout_mpc/experiment/config_keys.hpp"
 #include "dropout_mpc/experiment/sweep.hpp"
 #include "dropout_mpc/model/trainer.hpp"
+#include "dropout_mpc/plant/plant_keys.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "support/test_util.hpp"
 
@@ -201,6 +202,69 @@ TEST(ConfigKeys, ValuesInsideTheDeclaredRangeAreAccepted) {
   EXPECT_EQ(type_text(config_key("ensemble.dropout_p")), "number in [0, 1), or null");
   EXPECT_EQ(type_text(config_key("mpc.horizon")), "integer 1 to 1000");
   EXPECT_THROW(config_key("mpc.no_such_key"), std::logic_error);
+}
+
+}  // namespace
+}  // namespace dmpc
+
+namespace dmpc {
+namespace {
+
+// One declaration per key, bound to its member: the settings structs' own defaults are the
+// declared ones, so a library user who builds an ExperimentConfig, MpcSettings or PlantParams by
+// hand gets what `run` gets from an empty config.
+TEST(ConfigKeys, EveryBoundKeysStructDefaultIsItsDeclaredDefault) {
+  const ExperimentConfig parsed = experiment_config_from_json(run_defaults(), "(defaults)");
+  const ExperimentConfig constructed;
+  std::vector<std::string> differ;
+  std::size_t bound = 0;
+  for (const BoundKey<ExperimentConfig>& b : bound_config_keys()) {
+    if (!b.read) continue;
+    ++bound;
+    ASSERT_TRUE(b.same) << b.key.key;
+    if (!b.same(parsed, constructed)) differ.push_back(b.key.key);
+  }
+  EXPECT_EQ(differ, std::vector<std::string>{});
+  EXPECT_GE(bound, 60u);
+  // The same for the plant model's keys on their own struct, and the negative control: a changed
+  // default is caught.
+  for (const BoundKey<PlantParams>& b : plant_model_keys()) {
+    PlantParams p;
+    const ConfigReader r(run_defaults(), "(defaults)");
+    b.read(KeyedReader(r, config_keys()), p);
+    EXPECT_TRUE(b.same(p, PlantParams{})) << b.key.key;
+    p.slip_v = 0.5;
+    p.noise_std[2] = 0.5;
+    p.u_limit[0] = 9.0;
+    p.slip_omega = 0.1;
+    EXPECT_FALSE(b.same(p, PlantParams{})) << b.key.key;
+  }
+}
+
+// Every key is read through its one binding: a value set in the document arrives in the member.
+TEST(ConfigKeys, EachBindingFillsTheMemberItNames) {
+  json doc = run_defaults();
+  doc["mpc"]["solver"]["slsqp"]["maxeval"] = 77;
+  doc["mpc"]["solver"]["method"] = "slsqp";
+  doc["mpc"]["solver"]["slsqp"]["blocking"]["free"] = 4;
+  doc["mpc"]["integrator"] = "rk4";
+  doc["mpc"]["solver"]["box_ddp"]["hessian"] = "gauss_newton";
+  doc["plant"]["slip_omega"] = 0.8;
+  doc["ensemble"]["cautious_k"] = 3.0;
+  doc["mpc"]["initial_guess"] = {0.2, -0.1};
+  const ExperimentConfig c = experiment_config_from_json(doc, "(test)");
+  EXPECT_EQ(c.mpc.solver.slsqp.maxeval, 77);
+  EXPECT_EQ(c.mpc.solver.method, SolverMethod::Slsqp);
+  EXPECT_EQ(c.mpc.solver.slsqp.blocking.free, 4);
+  EXPECT_EQ(c.mpc.integrator, Integrator::RK4);
+  EXPECT_EQ(c.mpc.solver.box_ddp.hessian, BoxDdpOptions::Hessian::GaussNewton);
+  EXPECT_EQ(c.plant.slip_omega, 0.8);
+  EXPECT_EQ(c.ensemble.cautious_k, 3.0);
+  EXPECT_EQ(c.ensemble.initial_guess, Vec2(0.2, -0.1));
+  // Each enum's choices are its one table of names.
+  EXPECT_EQ(config_key("mpc.solver.method").choices, (std::vector<std::string>{"box_ddp", "slsqp"}));
+  EXPECT_EQ(config_key("mpc.integrator").choices, (std::vector<std::string>{"euler", "rk4"}));
+  EXPECT_EQ(config_key("ensemble.warm_start").choices, (std::vector<std::string>{"own", "full_network", "feedback"}));
 }
 
 }  // namespace

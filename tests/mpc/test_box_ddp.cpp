@@ -30,7 +30,7 @@ using test::constant_guess;
 
 // The shipped configs' NLP, unblocked, with the terminal weight the scenarios use (P = 50 Q).
 MpcSettings shipped_nlp() {
-  MpcSettings s;
+  MpcSettings s = test::unblocked_slsqp_nlp();
   s.P = Mat3(Vec3(500, 500, 50).asDiagonal());
   s.solver.method = SolverMethod::BoxDdp;
   return s;

@@ -23,7 +23,7 @@ Mlp kinematics_mlp(std::uint64_t seed) {
 
 /// Two obstacles beside and on the straight path from the origin along x.
 MpcSettings obstacle_nlp(int N = 12) {
-  MpcSettings s;
+  MpcSettings s = test::unblocked_slsqp_nlp();
   s.N = N;
   s.obstacles = {Obstacle{Vec2(0.8, 0.05), 0.2}, Obstacle{Vec2(0.4, -0.6), 0.15}};
   s.robot_radius = 0.2;
@@ -244,7 +244,7 @@ TEST(PositionSpread, IsTheLargestStdAlongAnyDirection) {
 }
 
 TEST(PlantContact, StopsAtTheFirstPlantStepInContactAndChangesNothingWithoutObstacles) {
-  PlantParams p;
+  PlantParams p = test::ideal_plant();
   p.noise_std = Vec3(0.01, 0.01, 0.02);
   const Vec3 x0(0, 0, 0);
   const Vec2 u(1.0, 0.0);

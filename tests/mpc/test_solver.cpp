@@ -18,7 +18,7 @@ void parking_from_rest(SlsqpSolver& solver) {
 }
 
 TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
-  MpcSettings s;
+  MpcSettings s = test::unblocked_slsqp_nlp();
   SlsqpSolver solver(s, s.solver.slsqp, shipped());
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
@@ -51,7 +51,7 @@ TEST(Solver, ParkingFromRestReachesABoundConstrainedStationaryPoint) {
 }
 
 TEST(Solver, ABudgetOfFifteenEvaluationsStopsWithAUsableDescent) {
-  MpcSettings s;
+  MpcSettings s = test::unblocked_slsqp_nlp();
   s.solver.slsqp.maxeval = 15;  // the shipped run configs' budget
   SlsqpSolver solver(s, s.solver.slsqp, shipped());
   parking_from_rest(solver);
@@ -69,7 +69,7 @@ TEST(Solver, ABudgetOfFifteenEvaluationsStopsWithAUsableDescent) {
 }
 
 TEST(Solver, TerminalEqualityIsCheckedIndependently) {
-  MpcSettings s;
+  MpcSettings s = test::unblocked_slsqp_nlp();
   s.terminal = TerminalConstraint::Equality;
   s.solver.slsqp.maxeval = 500;
   SlsqpSolver solver(s, s.solver.slsqp, shipped());
@@ -86,7 +86,7 @@ TEST(Solver, TerminalEqualityIsCheckedIndependently) {
 TEST(Solver, OverflowingNetworkGivesAFiniteFallbackAndNonFiniteStatus) {
   Mlp m = shipped();
   m.layers[1].W *= 1e306;  // outputs overflow to +-inf
-  MpcSettings s;
+  MpcSettings s = test::unblocked_slsqp_nlp();
   SlsqpSolver solver(s, s.solver.slsqp, m);
   parking_from_rest(solver);
   const auto guess = constant_guess(s.N, 0.3, 0.3);
@@ -99,7 +99,7 @@ TEST(Solver, OverflowingNetworkGivesAFiniteFallbackAndNonFiniteStatus) {
 }
 
 TEST(Solver, TinyTimeLimitStillReturnsAFiniteIterate) {
-  MpcSettings s;
+  MpcSettings s = test::unblocked_slsqp_nlp();
   s.solver.slsqp.maxtime = 1e-9;
   SlsqpSolver solver(s, s.solver.slsqp, shipped());
   parking_from_rest(solver);
@@ -111,7 +111,7 @@ TEST(Solver, TinyTimeLimitStillReturnsAFiniteIterate) {
 }
 
 TEST(Solver, AnNloptExceptionGivesTheFallbackAndStatusFailed) {
-  MpcSettings s;
+  MpcSettings s = test::unblocked_slsqp_nlp();
   s.u_min = Vec2(1.0, 1.0);  // lower above upper: NLopt refuses the problem (invalid_argument)
   s.u_max = Vec2(-1.0, -1.0);
   SlsqpSolver solver(s, s.solver.slsqp, shipped());
@@ -124,7 +124,7 @@ TEST(Solver, AnNloptExceptionGivesTheFallbackAndStatusFailed) {
 }
 
 TEST(Solver, ReusingOneSolverGivesTheSameAnswerAsAFreshOne) {
-  MpcSettings s;
+  MpcSettings s = test::unblocked_slsqp_nlp();
   SlsqpSolver a(s, s.solver.slsqp, shipped()), b(s, s.solver.slsqp, shipped());
   for (auto* sv : {&a, &b}) sv->problem().set_reference(Vec3(1, 2, 0.78));
   const auto guess = constant_guess(s.N, 0.3, 0.3);

@@ -1,12 +1,13 @@
 #include <gtest/gtest.h>
 
 #include "dropout_mpc/plant/jackal.hpp"
+#include "support/test_util.hpp"
 
 namespace dmpc {
 namespace {
 
 TEST(Jackal, StraightLineMatchesClosedForm) {
-  PlantParams p;
+  PlantParams p = test::ideal_plant();
   p.dt = 0.01;
   p.slip_v = 0.9;
   const Vec3 x0(0.5, -0.25, 0.3);
@@ -18,7 +19,7 @@ TEST(Jackal, StraightLineMatchesClosedForm) {
 }
 
 TEST(Jackal, CircleOfRadiusVOverOmega) {
-  PlantParams p;
+  PlantParams p = test::ideal_plant();
   p.dt = 0.01;
   const double v = 0.8, w = 0.5, T = 3.0;
   const Vec3 x = plant_advance(p, Vec3::Zero(), Vec2(v, w), 0, 300);
@@ -39,7 +40,7 @@ TEST(Jackal, CircleOfRadiusVOverOmega) {
 }
 
 TEST(Jackal, SlipOnTurnRateShrinksTheTurn) {
-  PlantParams p;
+  PlantParams p = test::ideal_plant();
   p.slip_omega = 0.5;
   const Vec3 x = plant_advance(p, Vec3::Zero(), Vec2(0.0, 1.0), 0, 100);
   EXPECT_NEAR(x[2], 0.5, 1e-12);
@@ -47,7 +48,7 @@ TEST(Jackal, SlipOnTurnRateShrinksTheTurn) {
 }
 
 TEST(Jackal, InputSaturatesAtJackalLimits) {
-  PlantParams p;  // defaults: 2.0 m/s, 4.0 rad/s
+  PlantParams p = test::ideal_plant();  // the limits: 2.0 m/s, 4.0 rad/s
   const Vec3 x = plant_advance(p, Vec3::Zero(), Vec2(5.0, -9.0), 0, 10);  // 0.1 s
   const Vec3 x_lim = plant_advance(p, Vec3::Zero(), Vec2(2.0, -4.0), 0, 10);
   EXPECT_EQ(x, x_lim);
@@ -55,7 +56,7 @@ TEST(Jackal, InputSaturatesAtJackalLimits) {
 }
 
 TEST(Jackal, NoiseIsSeededAndHasTheConfiguredStd) {
-  PlantParams p;
+  PlantParams p = test::ideal_plant();
   p.noise_std = Vec3(0.1, 0.2, 0.05);
   p.seed = 42;
   EXPECT_EQ(plant_noise(p, 17), plant_noise(p, 17));

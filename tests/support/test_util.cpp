@@ -73,6 +73,22 @@ void write_text(const std::string& path, const std::string& text) {
   out << text;
 }
 
+MpcSettings unblocked_slsqp_nlp() {
+  MpcSettings s;
+  s.solver.method = SolverMethod::Slsqp;
+  s.solver.slsqp.maxeval = 200;
+  s.solver.slsqp.blocking = MoveBlocking{};
+  s.obstacle_margin = 0.0;
+  return s;
+}
+
+PlantParams ideal_plant() {
+  PlantParams p;
+  p.slip_v = p.slip_omega = 1.0;
+  p.noise_std.setZero();
+  return p;
+}
+
 const Mlp& shipped_model() {
   static const Mlp m = load_mlp(source_dir() + "/data/jackal_mlp.json");
   return m;

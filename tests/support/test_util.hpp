@@ -9,6 +9,8 @@
 #include <string>
 
 #include "dropout_mpc/model/mlp.hpp"
+#include "dropout_mpc/mpc/solver_options.hpp"
+#include "dropout_mpc/plant/jackal.hpp"
 #include "dropout_mpc/util/rng.hpp"
 
 namespace dmpc::test {
@@ -43,6 +45,13 @@ void write_text(const std::string& path, const std::string& text);
 
 /// The shipped model data/jackal_mlp.json (loaded once).
 const Mlp& shipped_model();
+
+/// The NLP the solver tests are written for: SLSQP on the unblocked NLP with a budget of 200
+/// evaluations and no obstacle margin (the run config's defaults are box_ddp, and SLSQP's budget
+/// 15 with tail blocking: MpcSettings{}).
+MpcSettings unblocked_slsqp_nlp();
+/// A plant without slip or noise (PlantParams{} is the run config's, with both).
+PlantParams ideal_plant();
 
 /// 2N inputs: (v, w) at every knot.
 std::vector<double> constant_guess(int N, double v, double w);

@@ -26,6 +26,9 @@ enum class WarmStart {
   Feedback,
 };
 
+/// ensemble.warm_start's names.
+const std::vector<std::pair<std::string, WarmStart>>& warm_start_names();
+
 /// The margin fractions a cautious solve tries after the full margins, in order.
 inline constexpr double kMarginBackoff[] = {0.5, 0.0};
 

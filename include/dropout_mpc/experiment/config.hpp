@@ -17,21 +17,22 @@ const nlohmann::json& run_defaults();
 
 struct ExperimentConfig {
   nlohmann::json resolved;  ///< every default filled in (xi resolved), exactly what runs
-  std::string weights;
-  std::string scenario;
-  Vec3 start, goal;
-  double tolerance, max_time;
+  // The defaults are the declared ones (config_keys.cpp; a test holds them to it).
+  std::string weights = "data/jackal_mlp.json";
+  std::string scenario = "custom";
+  Vec3 start = Vec3::Zero(), goal = Vec3(0.0, 1.0, 0.0);
+  double tolerance = 0.05, max_time = 20.0;
   PlantParams plant;
   std::vector<Obstacle> obstacles;  ///< scenario.obstacles
-  double plant_radius = 0.0;        ///< plant.radius: the footprint that collides
-  double period;
-  int plant_steps_per_period;
+  double plant_radius = 0.333;      ///< plant.radius: the footprint that collides
+  double period = 0.1;
+  int plant_steps_per_period = 10;
   MpcSettings mpc;
   TerminalCostSettings terminal_cost;
   EnsembleSettings ensemble;
-  std::vector<std::string> controllers;  ///< run in this order (names of controller_registry())
+  std::vector<std::string> controllers = {"neural_mpc", "dropout_mpc"};  ///< run in this order (controller_registry() names)
   std::string uncertainty_model;  ///< "epistemic" | "predictive" | "calibrated"; "": best supported
-  std::string out_dir;
+  std::string out_dir = "results/run";
   std::vector<long long> horizon_steps;
 };
 

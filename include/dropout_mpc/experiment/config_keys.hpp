@@ -7,12 +7,18 @@
 #include <string>
 #include <vector>
 
+#include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/plant/obstacles.hpp"
 #include "dropout_mpc/util/config_keys.hpp"
 
 namespace dmpc {
 
-/// The experiment (run) config's keys, in the order of the reference.
+/// The experiment (run) config's keys, each bound to the ExperimentConfig member it fills, in the
+/// order of the reference. experiment_config_from_json reads every bound key through its
+/// binding; the unbound ones (their value depends on another key or on the weights file) and
+/// the checks that relate two keys are the parser's.
+const BoundSchema<ExperimentConfig>& bound_config_keys();
+/// Their declarations.
 const ConfigSchema& config_keys();
 /// The run key named `key`; throws std::logic_error for a name that is not declared (a bug).
 const ConfigKey& config_key(const std::string& key);

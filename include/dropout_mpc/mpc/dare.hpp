@@ -13,6 +13,8 @@
 #include <Eigen/Core>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "dropout_mpc/mpc/dynamics.hpp"
 
@@ -40,6 +42,9 @@ struct TerminalCostSettings {
   double scale = 50.0;      ///< ScaledQ, and the DARE fallback: P = scale * Q
   double max_ratio = 100.0; ///< a DARE P with max eigenvalue > max_ratio * max(Q) is rejected
 };
+
+/// mpc.terminal_cost.type's names.
+const std::vector<std::pair<std::string, TerminalCostSettings::Type>>& terminal_cost_names();
 
 /// The terminal weight actually used, with its provenance (written to metrics.json).
 struct TerminalCost {

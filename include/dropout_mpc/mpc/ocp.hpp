@@ -9,6 +9,8 @@
 ///          obstacles: r_j + r_robot + m_0 + margin_k - |p_k - c_j| <= 0 (k = 1..N).
 #include <Eigen/Core>
 #include <cmath>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "dropout_mpc/mpc/dynamics.hpp"
@@ -17,7 +19,12 @@
 namespace dmpc {
 
 enum class TerminalConstraint { None, Equality, Ball };
+/// mpc.terminal_constraint.type's names.
+const std::vector<std::pair<std::string, TerminalConstraint>>& terminal_constraint_names();
+/// mpc.integrator's names.
+const std::vector<std::pair<std::string, Integrator>>& integrator_names();
 
+/// The defaults are the run config's (experiment/config_keys.cpp; a test holds them to it).
 struct Ocp {
   int N = 20;
   double dt = 0.1;
@@ -34,7 +41,7 @@ struct Ocp {
   /// radius; a solve is feasible when every g_kj <= obstacle_tol [m].
   std::vector<Obstacle> obstacles;
   double robot_radius = 0.0;
-  double obstacle_margin = 0.0;  ///< m_0 [m]
+  double obstacle_margin = 0.05;  ///< m_0 [m]
   double obstacle_tol = 1e-3;
 };
 

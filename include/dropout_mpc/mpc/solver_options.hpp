@@ -4,6 +4,8 @@
 /// blocking is SLSQP's (a smaller decision vector); box_ddp always solves the unblocked NLP.
 /// MpcSettings is the one value a controller is configured with: the OCP and these options.
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "dropout_mpc/mpc/ocp.hpp"
 
@@ -11,6 +13,8 @@ namespace dmpc {
 
 /// Which algorithm solves a member's NLP (`mpc.solver.method`).
 enum class SolverMethod { Slsqp, BoxDdp };
+/// mpc.solver.method's names.
+const std::vector<std::pair<std::string, SolverMethod>>& solver_method_names();
 
 /// SLSQP's move blocking: knots k < free have their own input; the knots after them share one
 /// input per `length` consecutive knots (the last block may be shorter). length = 1 is the
@@ -31,12 +35,12 @@ struct SlsqpOptions {
   double ftol_rel = 1e-8;
   /// Evaluation budget per solve. The shipped run configs use 15, a real-time-iteration budget:
   /// each solve continues from the previous step's shifted solution (docs/design_choices.md).
-  int maxeval = 200;
+  int maxeval = 15;
   double maxtime = 0.0;  ///< [s], 0 = none
   /// The objective handed to SLSQP is J * objective_scale (same minimizer; it sets how SLSQP's
   /// identity initial BFGS matrix compares with the true Hessian, and so the iteration count).
   double objective_scale = 1.0;
-  MoveBlocking blocking;
+  MoveBlocking blocking{8, 3};
 };
 
 /// Control-limited DDP (box_ddp.hpp). Converged when the projected gradient
@@ -67,8 +71,12 @@ struct BoxDdpOptions {
   int al_max_outer = 10;
 };
 
+/// mpc.solver.box_ddp.hessian's names.
+const std::vector<std::pair<std::string, BoxDdpOptions::Hessian>>& hessian_names();
+
+/// The defaults are the run config's (experiment/config_keys.cpp; a test holds them to it).
 struct SolverOptions {
-  SolverMethod method = SolverMethod::Slsqp;
+  SolverMethod method = SolverMethod::BoxDdp;
   SlsqpOptions slsqp;
   BoxDdpOptions box_ddp;
 };

@@ -20,11 +20,13 @@ namespace dmpc {
 using Vec3 = Eigen::Vector3d;
 using Vec2 = Eigen::Vector2d;
 
+/// The defaults are the run config's (plant_keys.hpp): slip and noise on. An ideal plant is
+/// slip 1 and noise 0.
 struct PlantParams {
   double dt = 0.01;                      ///< plant step [s]
-  double slip_v = 1.0;                   ///< s_v: fraction of commanded speed realised
-  double slip_omega = 1.0;               ///< s_w: fraction of commanded turn rate realised
-  Vec3 noise_std = Vec3::Zero();         ///< std of the additive derivative noise
+  double slip_v = 0.95;                  ///< s_v: fraction of commanded speed realised
+  double slip_omega = 0.9;               ///< s_w: fraction of commanded turn rate realised
+  Vec3 noise_std = Vec3(0.01, 0.01, 0.02);  ///< std of the additive derivative noise
   Vec2 u_limit = Vec2(2.0, 4.0);         ///< |v| <= 2.0 m/s, |omega| <= 4.0 rad/s
   std::uint64_t seed = 0;
 };

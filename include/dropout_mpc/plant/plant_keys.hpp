@@ -1,16 +1,15 @@
 #pragma once
 /// @file plant_keys.hpp
-/// The simulated plant's model keys, declared once for every config that reads them: the run
-/// config, generate-data's config, and the fragment that fit-plant writes (`run --plant`).
-#include <vector>
-
+/// The simulated plant's model keys, declared once and bound to PlantParams for every config that
+/// reads them: the run config, generate-data's config, and the fragment that fit-plant writes
+/// (`run --plant`).
 #include "dropout_mpc/plant/jackal.hpp"
 #include "dropout_mpc/util/config_keys.hpp"
 
 namespace dmpc {
 
 /// plant.slip_v, plant.slip_omega, plant.noise_std, plant.u_limit, in the reference's order.
-std::vector<ConfigKey> plant_model_keys();
+const BoundSchema<PlantParams>& plant_model_keys();
 /// Reads those keys into p (their types and ranges from the declarations).
 void read_plant_model(const KeyedReader& k, PlantParams& p);
 

@@ -8,8 +8,12 @@
 /// (data/datagen.hpp). Checks that relate two keys stay in the parsers; the meaning states them.
 #include <Eigen/Core>
 #include <cmath>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "dropout_mpc/util/config_json.hpp"
@@ -86,5 +90,117 @@ class KeyedReader {
   const ConfigReader& r_;
   const ConfigSchema& schema_;
 };
+
+/// An enum's config names: one table per enum, which gives both a key's choices and its parse.
+template <class E>
+using EnumNames = std::vector<std::pair<std::string, E>>;
+
+template <class E>
+std::vector<std::string> enum_choices(const EnumNames<E>& names) {
+  std::vector<std::string> c;
+  for (const auto& [n, e] : names) c.push_back(n);
+  return c;
+}
+template <class E>
+E enum_value(const EnumNames<E>& names, const std::string& name) {
+  for (const auto& [n, e] : names)
+    if (n == name) return e;
+  throw std::logic_error("not a declared name: " + name);  // the reader checked the choices
+}
+template <class E>
+const std::string& enum_name(const EnumNames<E>& names, E value) {
+  for (const auto& [n, e] : names)
+    if (e == value) return n;
+  throw std::logic_error("an enum value without a name");
+}
+
+/// A key bound to the member of a settings struct T that it fills: one declaration gives the
+/// default, the type and range (the read checks them), the docs line and the member. `same`
+/// compares that member of two T's, so a test can hold the struct's own defaults to the declared
+/// ones.
+template <class T>
+struct BoundKey {
+  ConfigKey key;
+  std::function<void(const KeyedReader&, T&)> read;  ///< null: the parser reads it (it depends on another key)
+  std::function<bool(const T&, const T&)> same;
+};
+template <class T>
+using BoundSchema = std::vector<BoundKey<T>>;
+
+/// The declarations of a bound schema.
+template <class T>
+ConfigSchema declarations(const BoundSchema<T>& bound) {
+  ConfigSchema s;
+  for (const auto& b : bound) s.push_back(b.key);
+  return s;
+}
+
+/// The accessor of a member path of a settings struct, for keys::bind: DMPC_MEMBER(plant.dt).
+#define DMPC_MEMBER(path) [](auto& c) -> auto& { return c.path; }
+
+namespace keys {
+
+/// Binds k to the member that get returns (a generic lambda, so that it serves a T and a const T:
+/// DMPC_MEMBER), read by the member's type: a floating-point number, an integer, an Eigen vector,
+/// a string, a list of names or of integers.
+template <class T, class Get>
+BoundKey<T> bind(ConfigKey k, Get get) {
+  BoundKey<T> b;
+  b.key = std::move(k);
+  const std::string key = b.key.key;
+  b.read = [key, get](const KeyedReader& r, T& t) {
+    auto& m = get(t);
+    using M = std::remove_reference_t<decltype(m)>;
+    if constexpr (std::is_floating_point_v<M>) m = r.number(key);
+    else if constexpr (std::is_integral_v<M>) m = static_cast<M>(r.integer(key));
+    else if constexpr (std::is_same_v<M, std::string>) m = r.string(key);
+    else if constexpr (std::is_same_v<M, std::vector<std::string>>) m = r.names(key);
+    else if constexpr (std::is_same_v<M, std::vector<long long>>) m = r.integer_list(key);
+    else m = r.vector(key);  // Eigen vectors
+  };
+  b.same = [get](const T& a, const T& c) {
+    const auto& x = get(a);
+    const auto& y = get(c);
+    using M = std::remove_cv_t<std::remove_reference_t<decltype(x)>>;
+    if constexpr (std::is_arithmetic_v<M> || std::is_same_v<M, std::string> ||
+                  std::is_same_v<M, std::vector<std::string>> || std::is_same_v<M, std::vector<long long>>)
+      return x == y;
+    else
+      return x.size() == y.size() && (x.array() == y.array()).all();
+  };
+  return b;
+}
+
+/// Binds a choice key to an enum member through the enum's one table of names.
+template <class T, class E, class Get>
+BoundKey<T> bind_enum(ConfigKey k, const EnumNames<E>& names, Get get) {
+  k.choices = enum_choices(names);
+  BoundKey<T> b;
+  b.key = std::move(k);
+  const std::string key = b.key.key;
+  b.read = [key, names, get](const KeyedReader& r, T& t) { get(t) = enum_value(names, r.choice(key)); };
+  b.same = [get](const T& a, const T& c) { return get(a) == get(c); };
+  return b;
+}
+
+/// A key of an inner struct U (get: the U inside a T) bound into T's schema.
+template <class T, class U, class Get>
+BoundKey<T> nested(const BoundKey<U>& b, Get get) {
+  BoundKey<T> o;
+  o.key = b.key;
+  if (b.read) o.read = [r = b.read, get](const KeyedReader& k, T& t) { r(k, get(t)); };
+  if (b.same) o.same = [s = b.same, get](const T& a, const T& c) { return s(get(a), get(c)); };
+  return o;
+}
+
+/// A declaration the parser reads itself (its value depends on another key, or on the weights file).
+template <class T>
+BoundKey<T> unbound(ConfigKey k) {
+  BoundKey<T> b;
+  b.key = std::move(k);
+  return b;
+}
+
+}  // namespace keys
 
 }  // namespace dmpc
