@@ -108,77 +108,92 @@ struct Referee {
   std::vector<double> zero_margins;
 };
 
-json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
-                      const std::string& dir, const AuditOptions& opt) {
-  const CsvTable traj = read_csv(dir + "/" + run_dir::kTrajectory);
-  const std::size_t c_step = traj.column("step"), c_x = traj.column("x"), c_y = traj.column("y"),
-                    c_th = traj.column("theta");
-  const auto recorded = read_solve_costs(dir + "/" + run_dir::kSolves);
-  long long n_steps = 0;
-  for (const auto& [key, cost] : recorded) n_steps = std::max(n_steps, key.first + 1);
-  if (static_cast<long long>(traj.rows.size()) < n_steps)
-    throw InputError(dir + "/trajectory.csv: " + std::to_string(traj.rows.size()) + " rows for " +
-                     std::to_string(n_steps) + " solved steps");
+/// The audit of one controller's directory: its solves replayed step by step, each checked
+/// against the recorded cost, and every `every`-th step's solves compared with their references.
+class ControllerAudit {
+ public:
+  ControllerAudit(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
+                  const std::string& dir, const AuditOptions& opt)
+      : cfg_(cfg), name_(name), dir_(dir), opt_(opt), mpc_(cfg.mpc), pool_(opt.threads),
+        csv_({"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap", "rel_gap_multistart", "du0",
+              "obstacle_violation", "local_obstacle_violation"}) {
+    mpc_.P = tc.P;
+    ctrl_ = make_controller(cfg, mlp, tc, name);
+    members_ = controller_spec(name).traits.solves_members && cfg.ensemble.M > 0;
+    n_solves_ = members_ ? cfg.ensemble.M + 1 : 1;
+    for (int w = 0; w < pool_.size(); ++w) referees_.push_back(std::make_unique<Referee>(mpc_, mlp, cfg.goal));
+  }
 
-  const std::unique_ptr<Controller> ctrl = make_controller(cfg, mlp, tc, name);
-  const bool members = controller_spec(name).traits.solves_members && cfg.ensemble.M > 0;
-  const int n_solves = members ? cfg.ensemble.M + 1 : 1;
-  MpcSettings mpc = cfg.mpc;
-  mpc.P = tc.P;
-  ThreadPool pool(opt.threads);
-  std::vector<std::unique_ptr<Referee>> referees;
-  for (int w = 0; w < pool.size(); ++w) referees.push_back(std::make_unique<Referee>(mpc, mlp, cfg.goal));
+  json run() {
+    const CsvTable traj = read_csv(dir_ + "/" + run_dir::kTrajectory);
+    const std::size_t c_step = traj.column("step"), c_x = traj.column("x"), c_y = traj.column("y"),
+                      c_th = traj.column("theta");
+    recorded_ = read_solve_costs(dir_ + "/" + run_dir::kSolves);
+    long long n_steps = 0;
+    for (const auto& [key, cost] : recorded_) n_steps = std::max(n_steps, key.first + 1);
+    if (static_cast<long long>(traj.rows.size()) < n_steps)
+      throw InputError(dir_ + "/trajectory.csv: " + std::to_string(traj.rows.size()) + " rows for " +
+                       std::to_string(n_steps) + " solved steps");
+    for (long long s = 0; s < n_steps; ++s) {
+      throw_if_interrupted();
+      const auto& row = traj.rows[static_cast<std::size_t>(s)];
+      if (static_cast<long long>(row[c_step]) != s)
+        throw InputError(dir_ + "/trajectory.csv:" + std::to_string(traj.line_numbers[s]) + ": expected step " +
+                         std::to_string(s));
+      const Vec3 x(row[c_x], row[c_y], row[c_th]);
+      const StepOutcome out = ctrl_->step(s, x, false);
+      std::vector<const MemberOutcome*> used(n_solves_);
+      used[0] = &out.nn;
+      for (int i = 1; i < n_solves_; ++i) used[i] = &out.members[i - 1];
+      check_replay(s, used);
+      if (s % opt_.every != 0) continue;
+      ++audited_steps_;
+      std::vector<Reference> local(n_solves_), best(n_solves_);
+      references(s, x, out, used, local, best);
+      record_gaps(s, used, local, best);
+      if (members_) vote_changes(x, out, local);
+    }
+    write_file_atomic(dir_ + "/audit.csv", csv_.text());
+    const json a = result();
+    write_file_atomic(dir_ + "/audit.json", a.dump(2) + "\n");
+    return a;
+  }
 
-  CsvWriter csv({"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap", "rel_gap_multistart", "du0",
-                 "obstacle_violation", "local_obstacle_violation"});
-  double max_violation = 0.0;
-  long long infeasible = 0;
-  std::vector<double> gaps, gaps_ms, spearmans, weight_l1;
-  long long audited_steps = 0, audited_solves = 0, lower_elsewhere = 0;
-  long long voter_pairs = 0, discordant = 0, discordant_same_basin = 0;
-  std::vector<std::vector<double>> warm(n_solves);
-  auto member_name = [](int i) { return i == 0 ? std::string("nn") : std::to_string(i - 1); };
+ private:
+  static std::string member_name(int i) { return i == 0 ? std::string("nn") : std::to_string(i - 1); }
 
-  for (long long s = 0; s < n_steps; ++s) {
-    throw_if_interrupted();
-    const auto& row = traj.rows[static_cast<std::size_t>(s)];
-    if (static_cast<long long>(row[c_step]) != s)
-      throw InputError(dir + "/trajectory.csv:" + std::to_string(traj.line_numbers[s]) + ": expected step " +
-                       std::to_string(s));
-    const Vec3 x(row[c_x], row[c_y], row[c_th]);
-    const StepOutcome out = ctrl->step(s, x, false);
-    const SolveTrace& trace = *ctrl->trace();
-    for (int i = 0; i < n_solves; ++i) warm[i] = trace.start(i);  // what the run's solve started from
-    std::vector<const MemberOutcome*> used(n_solves);
-    used[0] = &out.nn;
-    for (int i = 1; i < n_solves; ++i) used[i] = &out.members[i - 1];
-    // The replay must reproduce the run exactly, or it audits something else.
-    for (int i = 0; i < n_solves; ++i) {
-      const auto it = recorded.find({s, member_name(i)});
-      if (it == recorded.end())
-        throw InputError(dir + "/solves.csv: no row for step " + std::to_string(s) + ", member " + member_name(i));
+  /// The replay must reproduce the run exactly, or it audits something else.
+  void check_replay(long long s, const std::vector<const MemberOutcome*>& used) const {
+    for (int i = 0; i < n_solves_; ++i) {
+      const auto it = recorded_.find({s, member_name(i)});
+      if (it == recorded_.end())
+        throw InputError(dir_ + "/solves.csv: no row for step " + std::to_string(s) + ", member " + member_name(i));
       if (!same_cost(it->second, used[i]->cost))
-        throw InputError(dir + "/solves.csv: step " + std::to_string(s) + ", member " + member_name(i) +
+        throw InputError(dir_ + "/solves.csv: step " + std::to_string(s) + ", member " + member_name(i) +
                          ": the replay gives cost " + format_double(used[i]->cost) + ", the run recorded " +
                          format_double(it->second) + " (made by another build or settings: cannot audit)");
     }
-    if (s % opt.every != 0) continue;
-    ++audited_steps;
-    std::vector<Reference> local(n_solves), best(n_solves);
-    pool.parallel_for(n_solves, [&](int i, int worker) {
-      Referee& ref = *referees[worker];
+  }
+
+  /// Each solve's local reference (from the guess the run's solve started from) and the best of
+  /// it and the seeded constant restarts.
+  void references(long long s, const Vec3& x, const StepOutcome& out, const std::vector<const MemberOutcome*>& used,
+                  std::vector<Reference>& local, std::vector<Reference>& best) {
+    const SolveTrace& trace = *ctrl_->trace();
+    pool_.parallel_for(n_solves_, [&](int i, int worker) {
+      Referee& ref = *referees_[worker];
       const DropoutMask* mask = trace.mask(i);
       // A cautious solve is audited under the margins it ended with (after any backoff).
       std::vector<double> margins = out.margins;
       for (double& m : margins) m *= used[i]->margin_scale;
-      local[i] = ref.best_from(x, mask, warm[i], margins);
+      local[i] = ref.best_from(x, mask, trace.start(i), margins);
       best[i] = local[i];
-      Rng rng(cfg.ensemble.seed, static_cast<std::uint64_t>(Stream::Audit), static_cast<std::uint64_t>(s),
+      Rng rng(cfg_.ensemble.seed, static_cast<std::uint64_t>(Stream::Audit), static_cast<std::uint64_t>(s),
               static_cast<std::uint64_t>(i));
-      std::vector<double> guess(2 * mpc.N);
-      for (int r = 0; r < opt.restarts; ++r) {
-        const double v = rng.uniform(mpc.u_min[0], mpc.u_max[0]), w = rng.uniform(mpc.u_min[1], mpc.u_max[1]);
-        for (int k = 0; k < mpc.N; ++k) {
+      std::vector<double> guess(2 * mpc_.N);
+      for (int r = 0; r < opt_.restarts; ++r) {
+        const double v = rng.uniform(mpc_.u_min[0], mpc_.u_max[0]), w = rng.uniform(mpc_.u_min[1], mpc_.u_max[1]);
+        for (int k = 0; k < mpc_.N; ++k) {
           guess[2 * k] = v;
           guess[2 * k + 1] = w;
         }
@@ -186,105 +201,135 @@ json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const Termina
         if (!(c.cost >= best[i].cost)) best[i] = c;
       }
     });
-    for (int i = 0; i < n_solves; ++i) {
+  }
+
+  void record_gaps(long long s, const std::vector<const MemberOutcome*>& used, const std::vector<Reference>& local,
+                   const std::vector<Reference>& best) {
+    for (int i = 0; i < n_solves_; ++i) {
       const double c = used[i]->cost;
       const double g = (c - local[i].cost) / local[i].cost, gm = (c - best[i].cost) / best[i].cost;
       const double du0 = (used[i]->u0 - local[i].u0).norm();
-      csv.field(s).field(member_name(i)).field(c).field(local[i].cost).field(best[i].cost).field(g).field(gm)
+      csv_.field(s).field(member_name(i)).field(c).field(local[i].cost).field(best[i].cost).field(g).field(gm)
           .field(du0).field(used[i]->obstacle_violation).field(local[i].obstacle_violation).end_row();
-      max_violation = std::max(max_violation, used[i]->obstacle_violation);
-      infeasible += used[i]->obstacle_violation > mpc.obstacle_tol;
-      gaps.push_back(g);
-      gaps_ms.push_back(gm);
-      ++audited_solves;
-      lower_elsewhere += best[i].cost < local[i].cost * (1 - 1e-6);
-    }
-    if (members) {
-      // How the vote changes: rank agreement and weight distance over the members that voted.
-      std::vector<double> c_used, c_local, all_used(cfg.ensemble.M), all_local(cfg.ensemble.M);
-      std::vector<bool> voters(cfg.ensemble.M);
-      for (int i = 0; i < cfg.ensemble.M; ++i) {
-        const MemberOutcome& m = out.members[i];
-        voters[i] = is_voter(status_usable(m.status), m.cost, m.u0) && std::isfinite(local[i + 1].cost);
-        all_used[i] = m.cost;
-        all_local[i] = local[i + 1].cost;
-        if (voters[i]) {
-          c_used.push_back(m.cost);
-          c_local.push_back(local[i + 1].cost);
-        }
-      }
-      const double rho = spearman(c_used, c_local);
-      if (std::isfinite(rho)) spearmans.push_back(rho);
-      // Discordant voter pairs: the run's costs order them one way, the local references the
-      // other. A member is in the same basin when its reference solvers, started from the run's
-      // own solution, end at its local reference's cost (relative 1e-6): the run stopped short in
-      // the same valley. A pair is "same basin" when both members are; else "another basin".
-      std::vector<char> involved(cfg.ensemble.M, 0);
-      std::vector<std::pair<int, int>> disc;
-      for (int i = 0; i < cfg.ensemble.M; ++i)
-        for (int j = i + 1; j < cfg.ensemble.M; ++j) {
-          if (!voters[i] || !voters[j]) continue;
-          ++voter_pairs;
-          if ((all_used[i] - all_used[j]) * (all_local[i] - all_local[j]) < 0) {
-            disc.emplace_back(i, j);
-            involved[i] = involved[j] = 1;
-          }
-        }
-      std::vector<char> same(cfg.ensemble.M, 1);
-      if (!disc.empty())
-        pool.parallel_for(cfg.ensemble.M, [&](int i, int worker) {
-          if (!involved[i]) return;
-          std::vector<double> margins = out.margins;
-          for (double& m : margins) m *= out.members[i].margin_scale;
-          const Reference pol = referees[worker]->best_from(x, trace.mask(i + 1), trace.solution(i + 1), margins);
-          same[i] = std::abs(pol.cost - all_local[i]) <= 1e-6 * std::abs(all_local[i]);
-        });
-      discordant += static_cast<long long>(disc.size());
-      for (const auto& [i, j] : disc) discordant_same_basin += same[i] && same[j];
-      const auto w_used = vote_weights(all_used, voters, cfg.ensemble.kappa);
-      const auto w_local = vote_weights(all_local, voters, cfg.ensemble.kappa);
-      double l1 = 0.0;
-      for (int i = 0; i < cfg.ensemble.M; ++i) l1 += std::abs(w_used[i] - w_local[i]);
-      weight_l1.push_back(l1);
+      max_violation_ = std::max(max_violation_, used[i]->obstacle_violation);
+      infeasible_ += used[i]->obstacle_violation > mpc_.obstacle_tol;
+      gaps_.push_back(g);
+      gaps_ms_.push_back(gm);
+      ++audited_solves_;
+      lower_elsewhere_ += best[i].cost < local[i].cost * (1 - 1e-6);
     }
   }
 
-  json a;
-  a["controller"] = name;
-  a["solver"] = cfg.resolved["mpc"]["solver"]["method"];
-  a["steps_audited"] = audited_steps;
-  a["every"] = opt.every;
-  a["solves_audited"] = audited_solves;
-  a["median_rel_gap"] = finite_or_null(percentile(gaps, 0.5));
-  a["p95_rel_gap"] = finite_or_null(percentile(gaps, 0.95));
-  a["max_rel_gap"] = finite_or_null(percentile(gaps, 1.0));
-  a["median_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms, 0.5));
-  a["p95_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms, 0.95));
-  a["max_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms, 1.0));
-  a["max_obstacle_violation"] = max_violation;
-  a["solves_beyond_obstacle_tol"] = infeasible;
-  a["share_lower_minimum_elsewhere"] =
-      audited_solves ? json(static_cast<double>(lower_elsewhere) / static_cast<double>(audited_solves)) : json(nullptr);
-  a["median_spearman"] = members ? finite_or_null(percentile(spearmans, 0.5)) : json(nullptr);
-  a["median_weight_l1"] = members ? finite_or_null(percentile(weight_l1, 0.5)) : json(nullptr);
-  if (members) {
-    a["voter_pairs"] = voter_pairs;
-    a["discordant_pairs"] = discordant;
-    a["discordant_same_basin"] = discordant_same_basin;
-    a["discordant_another_basin"] = discordant - discordant_same_basin;
-  } else {
-    for (const char* k : {"voter_pairs", "discordant_pairs", "discordant_same_basin", "discordant_another_basin"})
-      a[k] = nullptr;
+  /// How the vote changes: rank agreement and weight distance over the members that voted, and
+  /// the discordant voter pairs by basin.
+  void vote_changes(const Vec3& x, const StepOutcome& out, const std::vector<Reference>& local) {
+    const SolveTrace& trace = *ctrl_->trace();
+    std::vector<double> c_used, c_local, all_used(cfg_.ensemble.M), all_local(cfg_.ensemble.M);
+    std::vector<bool> voters(cfg_.ensemble.M);
+    for (int i = 0; i < cfg_.ensemble.M; ++i) {
+      const MemberOutcome& m = out.members[i];
+      voters[i] = is_voter(status_usable(m.status), m.cost, m.u0) && std::isfinite(local[i + 1].cost);
+      all_used[i] = m.cost;
+      all_local[i] = local[i + 1].cost;
+      if (voters[i]) {
+        c_used.push_back(m.cost);
+        c_local.push_back(local[i + 1].cost);
+      }
+    }
+    const double rho = spearman(c_used, c_local);
+    if (std::isfinite(rho)) spearmans_.push_back(rho);
+    // Discordant voter pairs: the run's costs order them one way, the local references the
+    // other. A member is in the same basin when its reference solvers, started from the run's
+    // own solution, end at its local reference's cost (relative 1e-6): the run stopped short in
+    // the same valley. A pair is "same basin" when both members are; else "another basin".
+    std::vector<char> involved(cfg_.ensemble.M, 0);
+    std::vector<std::pair<int, int>> disc;
+    for (int i = 0; i < cfg_.ensemble.M; ++i)
+      for (int j = i + 1; j < cfg_.ensemble.M; ++j) {
+        if (!voters[i] || !voters[j]) continue;
+        ++voter_pairs_;
+        if ((all_used[i] - all_used[j]) * (all_local[i] - all_local[j]) < 0) {
+          disc.emplace_back(i, j);
+          involved[i] = involved[j] = 1;
+        }
+      }
+    std::vector<char> same(cfg_.ensemble.M, 1);
+    if (!disc.empty())
+      pool_.parallel_for(cfg_.ensemble.M, [&](int i, int worker) {
+        if (!involved[i]) return;
+        std::vector<double> margins = out.margins;
+        for (double& m : margins) m *= out.members[i].margin_scale;
+        const Reference pol = referees_[worker]->best_from(x, trace.mask(i + 1), trace.solution(i + 1), margins);
+        same[i] = std::abs(pol.cost - all_local[i]) <= 1e-6 * std::abs(all_local[i]);
+      });
+    discordant_ += static_cast<long long>(disc.size());
+    for (const auto& [i, j] : disc) discordant_same_basin_ += same[i] && same[j];
+    const auto w_used = vote_weights(all_used, voters, cfg_.ensemble.kappa);
+    const auto w_local = vote_weights(all_local, voters, cfg_.ensemble.kappa);
+    double l1 = 0.0;
+    for (int i = 0; i < cfg_.ensemble.M; ++i) l1 += std::abs(w_used[i] - w_local[i]);
+    weight_l1_.push_back(l1);
   }
-  a["references"] = {
-      {"local", "lowest of SLSQP (maxeval 1000, xtol_rel 1e-12, ftol_rel 1e-15) and, where it applies, box_ddp to its "
-                "convergence test, from the run's warm start"},
-      {"multistart", "lowest of local and the same solvers from " + std::to_string(opt.restarts) +
-                         " constant guesses drawn uniformly in the input box from (ensemble.seed, step, member)"},
-      {"restarts", opt.restarts}};
-  write_file_atomic(dir + "/audit.csv", csv.text());
-  write_file_atomic(dir + "/audit.json", a.dump(2) + "\n");
-  return a;
+
+  json result() const {
+    json a;
+    a["controller"] = name_;
+    a["solver"] = cfg_.resolved["mpc"]["solver"]["method"];
+    a["steps_audited"] = audited_steps_;
+    a["every"] = opt_.every;
+    a["solves_audited"] = audited_solves_;
+    a["median_rel_gap"] = finite_or_null(percentile(gaps_, 0.5));
+    a["p95_rel_gap"] = finite_or_null(percentile(gaps_, 0.95));
+    a["max_rel_gap"] = finite_or_null(percentile(gaps_, 1.0));
+    a["median_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms_, 0.5));
+    a["p95_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms_, 0.95));
+    a["max_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms_, 1.0));
+    a["max_obstacle_violation"] = max_violation_;
+    a["solves_beyond_obstacle_tol"] = infeasible_;
+    a["share_lower_minimum_elsewhere"] =
+        audited_solves_ ? json(static_cast<double>(lower_elsewhere_) / static_cast<double>(audited_solves_))
+                        : json(nullptr);
+    a["median_spearman"] = members_ ? finite_or_null(percentile(spearmans_, 0.5)) : json(nullptr);
+    a["median_weight_l1"] = members_ ? finite_or_null(percentile(weight_l1_, 0.5)) : json(nullptr);
+    if (members_) {
+      a["voter_pairs"] = voter_pairs_;
+      a["discordant_pairs"] = discordant_;
+      a["discordant_same_basin"] = discordant_same_basin_;
+      a["discordant_another_basin"] = discordant_ - discordant_same_basin_;
+    } else {
+      for (const char* k : {"voter_pairs", "discordant_pairs", "discordant_same_basin", "discordant_another_basin"})
+        a[k] = nullptr;
+    }
+    a["references"] = {
+        {"local", "lowest of SLSQP (maxeval 1000, xtol_rel 1e-12, ftol_rel 1e-15) and, where it applies, box_ddp to "
+                  "its convergence test, from the run's warm start"},
+        {"multistart", "lowest of local and the same solvers from " + std::to_string(opt_.restarts) +
+                           " constant guesses drawn uniformly in the input box from (ensemble.seed, step, member)"},
+        {"restarts", opt_.restarts}};
+    return a;
+  }
+
+  const ExperimentConfig& cfg_;
+  std::string name_, dir_;
+  const AuditOptions& opt_;
+  MpcSettings mpc_;
+  ThreadPool pool_;
+  std::unique_ptr<Controller> ctrl_;
+  bool members_ = false;
+  int n_solves_ = 1;
+  std::vector<std::unique_ptr<Referee>> referees_;
+  std::map<std::pair<long long, std::string>, double> recorded_;
+  CsvWriter csv_;
+  double max_violation_ = 0.0;
+  long long infeasible_ = 0;
+  std::vector<double> gaps_, gaps_ms_, spearmans_, weight_l1_;
+  long long audited_steps_ = 0, audited_solves_ = 0, lower_elsewhere_ = 0;
+  long long voter_pairs_ = 0, discordant_ = 0, discordant_same_basin_ = 0;
+};
+
+json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
+                      const std::string& dir, const AuditOptions& opt) {
+  return ControllerAudit(cfg, mlp, tc, name, dir, opt).run();
 }
 
 }  // namespace
