@@ -84,7 +84,7 @@ BENCHMARK(BM_RolloutAdjoint)->Arg(20);
 void BM_Solve(benchmark::State& st) {
   const int N = static_cast<int>(st.range(0));
   const auto t = st.range(1) ? TerminalConstraint::Equality : TerminalConstraint::None;
-  // DESIGN.md's NLP (every knot free) solved from a cold start to convergence, not the closed
+  // design.md's NLP (every knot free) solved from a cold start to convergence, not the closed
   // loop's warm-started per-step budget.
   MpcSettings s = settings(N, t);
   s.solver.slsqp.maxeval = 200;
@@ -108,7 +108,7 @@ void BM_Solve(benchmark::State& st) {
 }
 BENCHMARK(BM_Solve)->ArgsProduct({{10, 20, 30, 50}, {0, 1}})->Unit(benchmark::kMillisecond);
 
-// box_ddp on DESIGN.md's NLP (unblocked) to its convergence test. Cold: from the constant guess
+// box_ddp on design.md's NLP (unblocked) to its convergence test. Cold: from the constant guess
 // (0.3, 0.3). Warm: the closed loop's case, from the solution of one control period earlier
 // shifted by one knot, with the state advanced under its first input.
 void BM_BoxDdpSolve(benchmark::State& st) {

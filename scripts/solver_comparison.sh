@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Issue 11's side-by-side: both scenarios, seeds 0-9, three ways of solving the member NLPs:
 #   slsqp_budget15    SLSQP with its own defaults: 15 evaluations per solve, tail move blocking
-#   slsqp_converged   SLSQP on DESIGN.md's unblocked NLP, up to 1000 evaluations (xtol 1e-6, ftol 1e-8)
+#   slsqp_converged   SLSQP on design.md's unblocked NLP, up to 1000 evaluations (xtol 1e-6, ftol 1e-8)
 #   box_ddp           box_ddp on the unblocked NLP, every solve to its convergence test, each member
 #                     warm-started from its own previous solution (ensemble.warm_start = own)
 #   box_ddp_feedback  the same, every solve started from the full network's previous solution in

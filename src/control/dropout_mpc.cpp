@@ -1,5 +1,5 @@
 // dropout_mpc: the full network's and the M members' MPCs, the cost vote and the blend
-// (DESIGN.md §1). cautious_dropout_mpc is the same controller with a margin policy.
+// (design.md §1). cautious_dropout_mpc is the same controller with a margin policy.
 #include "dropout_mpc/control/member_solves.hpp"
 #include "dropout_mpc/control/voting.hpp"
 

@@ -120,7 +120,7 @@ BoundSchema<C> build() {
   add(integer("mpc.solver.slsqp.blocking.free", "8", 0, 1000000, "move blocking: knots 0..free-1 have their own input"),
       DMPC_MEMBER(mpc.solver.slsqp.blocking.free));
   add(integer("mpc.solver.slsqp.blocking.length", "3", 1, 1000000,
-              "move blocking: the later knots share one input per length knots (1: DESIGN.md's unblocked NLP)"),
+              "move blocking: the later knots share one input per length knots (1: design.md's unblocked NLP)"),
       DMPC_MEMBER(mpc.solver.slsqp.blocking.length));
   v.push_back(bind_enum<C>(choice("mpc.solver.box_ddp.hessian", "\"exact\"", {},
                                   "exact (Newton, with the network's second derivatives; euler only) or gauss_newton"),

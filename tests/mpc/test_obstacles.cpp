@@ -1,4 +1,4 @@
-// Obstacles (DESIGN.md §5): the constraint rows and the augmented-Lagrangian penalty against
+// Obstacles (docs/obstacles.md): the constraint rows and the augmented-Lagrangian penalty against
 // central differences (with a negative control), both member solvers' feasibility, scenario MPC's
 // stacked problem, the cautious margin's spread and the plant's contact.
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file calibration.hpp
-/// How well the reported next-state uncertainty describes what the plant did (DESIGN.md §5,
+/// How well the reported next-state uncertainty describes what the plant did (docs/uncertainty.md,
 /// "Calibration metrics per component"). For each step, the error e = realized - predicted mean
 /// (heading wrapped to (-pi, pi]: pose_difference in util/angles.hpp) and the z-score z = e / s with the reported std s.
 ///

@@ -1,7 +1,7 @@
 #pragma once
 /// @file ensemble.hpp
 /// What every controller of the ensemble family is set with and what one of its steps gives
-/// (DESIGN.md §1 steps 1-5): the ensemble's settings, the warm starts, each solve's outcome and
+/// (design.md §1 steps 1-5): the ensemble's settings, the warm starts, each solve's outcome and
 /// the step's outcome. The controllers themselves are in controller.hpp's registry; the solves
 /// they share are member_solves.hpp's.
 #include <functional>

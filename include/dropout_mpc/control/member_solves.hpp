@@ -22,7 +22,7 @@ class MemberSolves : public SolveTrace {
                const ModelFactory& prediction_model = nullptr);
 
   /// Every warm start back to the first guess, which breaks the parking problem's stationary
-  /// point u = 0 (DESIGN.md §1).
+  /// point u = 0 (design.md §1).
   void reset();
   /// This step's masks of members 1..M.
   void draw_masks(long long step);

@@ -1,6 +1,6 @@
 #pragma once
 /// @file voting.hpp
-/// The pure mathematics of Dropout MPC's decision (DESIGN.md §1 steps 3-5; paper eqs. 10-12).
+/// The pure mathematics of Dropout MPC's decision (design.md §1 steps 3-5; paper eqs. 10-12).
 #include <Eigen/Core>
 #include <vector>
 

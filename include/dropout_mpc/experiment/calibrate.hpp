@@ -1,6 +1,6 @@
 #pragma once
 /// @file calibrate.hpp
-/// `dropout_mpc calibrate`: fits the uncertainty calibration of a weights file (DESIGN.md §5
+/// `dropout_mpc calibrate`: fits the uncertainty calibration of a weights file (docs/uncertainty.md
 /// "Uncertainty"; the formulas are in control/calibration.hpp) and stores it, with what it was
 /// fitted on, in the file's optional "calibration" field.
 ///
@@ -17,7 +17,7 @@
 /// predictive s_j = sqrt(s_epi_j^2 + (T residual_std_j)^2) of each step and its realized error e_j
 /// (uncertainty.csv's epistemic_std_*, calibration.csv's err_*).
 ///
-/// Intervals (with --runs, DESIGN.md §5 "Calibrated intervals"): on the same steps, per component
+/// Intervals (with --runs, docs/uncertainty.md): on the same steps, per component
 /// and level a (--levels, default 0.68 and 0.95), the split-conformal multiple q_a = the
 /// ceil((n+1) a)-th smallest of |e_j| / (c_j s_j) over the n steps (conformal_quantile), so
 /// mean +- q_a c_j s_j covers a new exchangeable step with probability >= a whatever the errors'

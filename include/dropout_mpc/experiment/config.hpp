@@ -1,6 +1,6 @@
 #pragma once
 /// @file config.hpp
-/// The experiment config (DESIGN.md §2): a strict JSON document over run_defaults(), with
+/// The experiment config (design.md §2): a strict JSON document over run_defaults(), with
 /// `--set dotted.key=value` overrides, read into typed, range-checked settings.
 #include <nlohmann/json.hpp>
 #include <string>

@@ -32,7 +32,7 @@ struct Progress {
   double step_ms;
 };
 
-/// The terminal weight P the run uses (DARE or its fallback, DESIGN.md §1) for the network's
+/// The terminal weight P the run uses (DARE or its fallback, design.md §1) for the network's
 /// controllers, or, for a controller on the plant's model (traits.on_plant_model), from the
 /// plant's own kinematics.
 TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name = "neural_mpc");

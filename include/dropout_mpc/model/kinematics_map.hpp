@@ -1,7 +1,7 @@
 #pragma once
 /// @file kinematics_map.hpp
 /// The one map between the robot's state and command z = (x, y, theta, v, omega) and a kinematics
-/// network (DESIGN.md §5 "The network input"). Everything that builds a network input or reads a
+/// network (docs/formats.md, "The network's inputs"). Everything that builds a network input or reads a
 /// network output goes through it: the controller's dynamics, train (and its rotation
 /// augmentation), predict, evaluate, calibrate, and the PyTorch scripts (scripts/kinematics_map.py
 /// mirrors it, tested against it).

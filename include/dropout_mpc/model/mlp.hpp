@@ -37,7 +37,7 @@ struct Layer {
   Eigen::VectorXd b;  ///< [out]
 };
 
-/// The optional uncertainty calibration stored with a network (DESIGN.md §5 "Uncertainty"),
+/// The optional uncertainty calibration stored with a network (docs/uncertainty.md),
 /// fitted by `dropout_mpc calibrate` for exactly this network (network_sha256, see mlp_io.hpp).
 /// The residual is a variance of the kinematics model's rates in the robot's body frame
 /// (j = along-track, cross-track, heading rate), growing with the command u = (v, omega):
@@ -57,7 +57,7 @@ struct UncertaintyCalibration {
   Eigen::VectorXd scale;             ///< per state component; empty: no post-hoc recalibration
   double scale_period = 0.0;         ///< control period [s] of the runs the scale was fitted on
   nlohmann::json scale_fit;          ///< what the scale was fitted on
-  /// Split-conformal intervals (DESIGN.md §5 "Calibrated intervals"), fitted with the scale on the
+  /// Split-conformal intervals (docs/uncertainty.md), fitted with the scale on the
   /// same runs: at level interval_levels[l], component j's interval is mean +- interval_q[l][j] s,
   /// s the calibrated std. Empty: no intervals (files before issue 22).
   std::vector<double> interval_levels;

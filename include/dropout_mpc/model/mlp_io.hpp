@@ -1,6 +1,6 @@
 #pragma once
 /// @file mlp_io.hpp
-/// The weights file "dropout-mpc-mlp/1" (DESIGN.md §1): read with full validation, written so
+/// The weights file "dropout-mpc-mlp/1" (design.md §1): read with full validation, written so
 /// that reading it back gives the same doubles.
 #include <nlohmann/json_fwd.hpp>
 #include <string>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file dynamics.hpp
-/// The MPC's prediction model xdot = f(x, u) (DESIGN.md §5: a small "dynamics" interface): the
+/// The MPC's prediction model xdot = f(x, u) (a small "dynamics" interface): the
 /// learned field of one ensemble member (a network and its dropout mask), or the plant's own
 /// noise-free kinematics (the oracle); and the one-step discretisations with their Jacobians,
 /// the same for both.

@@ -1,6 +1,6 @@
 #pragma once
 /// @file ocp.hpp
-/// The optimal control problem of one member (DESIGN.md §1), apart from any solver's options
+/// The optimal control problem of one member (design.md §1), apart from any solver's options
 /// (solver_options.hpp), as acados separates its OCP from its solver_options:
 ///
 ///   min_u  J = sum_{k=0}^{N-1} [ e_k' Q e_k + u_k' R u_k ] + e_N' P e_N,  e_k = x_k - x_ref

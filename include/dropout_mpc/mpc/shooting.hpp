@@ -1,6 +1,6 @@
 #pragma once
 /// @file shooting.hpp
-/// The single-shooting NLP of one ensemble member (DESIGN.md §1):
+/// The single-shooting NLP of one ensemble member (design.md §1):
 ///
 ///   min_u  J = sum_{k=0}^{N-1} [ e_k' Q e_k + u_k' R u_k ] + e_N' P e_N,  e_k = x_k - x_ref
 ///   s.t.   x_0 = measured state, x_{k+1} = F(x_k, u_k) (Euler or RK4 on the member's network),

@@ -1,6 +1,6 @@
 #pragma once
 /// @file obstacles.hpp
-/// Circular obstacles and the robot's circular footprint (DESIGN.md §5). The clearance of a
+/// Circular obstacles and the robot's circular footprint (docs/obstacles.md). The clearance of a
 /// robot of radius r_robot at position p from obstacle j is |p - c_j| - r_j - r_robot; contact is
 /// a clearance below 0. The plant judges collisions with it (closed_loop), and the MPC's obstacle
 /// constraints are g = r_j + r_robot + margin - |p - c_j| <= 0 (shooting.hpp).
