@@ -36,7 +36,7 @@
 
 namespace dmpc {
 
-/// Solution of min 1/2 du' H du + g' du over lo <= du <= hi (lo <= 0 <= hi) for a symmetric 2x2 H:
+/// (src/mpc/box_qp.cpp) Solution of min 1/2 du' H du + g' du over lo <= du <= hi (lo <= 0 <= hi) for a symmetric 2x2 H:
 /// the stationary point if H is positive definite and it lies inside the box, else the best point
 /// over the box's four edges (exact: the minimum of a quadratic over a box is interior or on an edge).
 struct BoxQp2 {
