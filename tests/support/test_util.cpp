@@ -1,6 +1,7 @@
 #include "support/test_util.hpp"
 
 #include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/util/error.hpp"
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -71,6 +72,15 @@ TextCsv read_text_csv(const std::string& path) {
 void write_text(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
   out << text;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
 }
 
 MpcSettings unblocked_slsqp_nlp() {

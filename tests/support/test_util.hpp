@@ -34,6 +34,9 @@ CommandResult run_dmpc(const std::string& args);
 
 std::string slurp(const std::string& path);
 
+/// The message of the InputError that f throws ("no error" when it throws none).
+std::string error_of(const std::function<void()>& f);
+
 /// A CSV as text fields (for files with string columns such as members.csv's status).
 struct TextCsv {
   std::vector<std::string> header;

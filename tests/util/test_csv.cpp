@@ -5,18 +5,12 @@
 
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
+#include "support/test_util.hpp"
 
 namespace dmpc {
 namespace {
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "no error";
-}
+using test::error_of;
 
 TEST(Csv, WriterPrintsShortestRoundTripNumbersAndReaderGetsTheSameBits) {
   CsvWriter w({"a", "b", "c"});
