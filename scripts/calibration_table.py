@@ -20,27 +20,28 @@ import sys
 
 import numpy as np
 
+import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+
 MODELS = ("epistemic", "predictive", "calibrated")
 CONTROLLERS = ("dropout_mpc", "neural_mpc")
 
 
 def load(sweep):
     runs = []  # (scenario, model, seed, controller, steps[3], in1[3], in2[3], nll_sum[3])
-    for cfg_path in sorted(glob.glob(os.path.join(sweep, "*", "*", "config.json"))):
+    for cfg_path in sorted(glob.glob(os.path.join(sweep, "*", "*", rundir.CONFIG))):
         d = os.path.dirname(cfg_path)
-        if not os.path.isfile(os.path.join(d, "summary.json")):
+        if not rundir.is_complete(d):
             continue
         with open(cfg_path) as f:
             cfg = json.load(f)
         for ctrl in CONTROLLERS:
-            with open(os.path.join(d, ctrl, "metrics.json")) as f:
-                c = json.load(f)["calibration"]
+            c = rundir.metrics(d, ctrl)["calibration"]
             n = np.array(c["steps"], float)
             val = lambda k: np.nan_to_num(np.array([np.nan if v is None else v for v in c[k]], float)) * n
             runs.append((cfg["scenario"]["name"], c["model"], cfg["plant"]["seed"], ctrl, n,
                          val("coverage_1sigma"), val("coverage_2sigma"), val("mean_nll"),
                          c.get("interval_levels"), [np.array(v, float) * n for v in c.get("interval_coverage", [])],
-                         os.path.join(d, ctrl, "calibration.csv")))
+                         os.path.join(d, ctrl, rundir.CALIBRATION)))
     if not runs:
         sys.exit(f"calibration_table.py: {sweep}: no finished runs")
     return runs

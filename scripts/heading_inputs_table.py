@@ -22,6 +22,8 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from stats import wilson  # noqa: E402
 
+import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+
 MODELS = ["raw_theta", "sincos", "body"]
 
 
@@ -70,23 +72,22 @@ def main():
     print(rep.stdout)
     rows = {}
     for d in glob.glob(f"{a.out}/runs/*/*/"):
-        if not os.path.exists(d + "summary.json"):
+        if not rundir.is_complete(d):
             continue
-        cfg = json.load(open(d + "config.json"))
+        cfg = rundir.config(d)
         model = os.path.basename(cfg["model"]["weights"]).removesuffix(".json")
         key = (model, near_wrap(cfg))
         r = rows.setdefault(key, {"runs": 0, "reached": {"neural_mpc": 0, "dropout_mpc": 0}, "solves": 0,
                                   "unconverged": 0, "step": {"neural_mpc": [], "dropout_mpc": []}})
         r["runs"] += 1
         for c in ("neural_mpc", "dropout_mpc"):
-            m = json.load(open(f"{d}{c}/metrics.json"))
+            m = rundir.metrics(d, c)
             r["reached"][c] += bool(m["reached_goal"])
             r["step"][c].append(m["step_time_ms"]["median"])
-        with open(f"{d}dropout_mpc/solves.csv", newline="") as f:
-            for s in csv.DictReader(f):
-                if s["member"] != "nn":
-                    r["solves"] += 1
-                    r["unconverged"] += s["status"] != "ok"
+        for s in rundir.csv_rows(d, "dropout_mpc", rundir.SOLVES):
+            if s["member"] != "nn":
+                r["solves"] += 1
+                r["unconverged"] += s["status"] != "ok"
     print("## In closed loop (configs/goal_set.json, converged box_ddp members)\n")
     print("| map | goals | runs | neural MPC reached [95 %] | Dropout MPC reached [95 %] | unconverged member solves "
           "| Dropout step median [ms] | neural step median [ms] |")
@@ -123,16 +124,15 @@ def main():
         print(f"\n## The shipped model over the goal set (seeds {a.target_seeds}, with the oracle)\n")
         agg = {}
         for d in glob.glob(f"{a.out}/targets/*/*/"):
-            if not os.path.exists(d + "summary.json"):
+            if not rundir.is_complete(d):
                 continue
-            wrap = near_wrap(json.load(open(d + "config.json")))
+            wrap = near_wrap(rundir.config(d))
             g = agg.setdefault(wrap, {"solves": 0, "unconverged": 0, "step": []})
-            g["step"].append(json.load(open(f"{d}dropout_mpc/metrics.json"))["step_time_ms"]["median"])
-            with open(f"{d}dropout_mpc/solves.csv", newline="") as f:
-                for s_ in csv.DictReader(f):
-                    if s_["member"] != "nn":
-                        g["solves"] += 1
-                        g["unconverged"] += s_["status"] != "ok"
+            g["step"].append(rundir.metrics(d, "dropout_mpc")["step_time_ms"]["median"])
+            for s_ in rundir.csv_rows(d, "dropout_mpc", rundir.SOLVES):
+                if s_["member"] != "nn":
+                    g["solves"] += 1
+                    g["unconverged"] += s_["status"] != "ok"
         if True in agg and False in agg:
             w, e = agg[True], agg[False]
             lo, hi = rate_ratio_interval(w["unconverged"], w["solves"], e["unconverged"], e["solves"])

@@ -26,6 +26,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+
 CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red")]
 COMPONENTS = ("x", "y", "theta")
 LEVELS = np.append(np.arange(0.10, 0.951, 0.05), 0.99)
@@ -50,13 +52,10 @@ def main():
     models = set()
     z = {}
     for run in a.runs:
+        rundir.require_complete(run, "plot_calibration.py")
         for ctrl, _, _ in CONTROLLERS:
-            path = os.path.join(run, ctrl, "calibration.csv")
-            if not os.path.isfile(path):
-                sys.exit(f"plot_calibration.py: {path}: no such file (not a run directory?)")
-            z.setdefault(ctrl, []).append(read_z(path))
-            with open(os.path.join(run, ctrl, "metrics.json")) as f:
-                models.add(json.load(f)["calibration"].get("model", "epistemic"))
+            z.setdefault(ctrl, []).append(read_z(os.path.join(run, ctrl, rundir.CALIBRATION)))
+            models.add(rundir.metrics(run, ctrl)["calibration"].get("model", "epistemic"))
     if len(models) > 1:
         print(f"plot_calibration.py: warning: the runs report different models {sorted(models)}", file=sys.stderr)
     fig, ax = plt.subplots(2, 3, figsize=(13, 7.5))

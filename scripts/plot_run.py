@@ -20,6 +20,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+
 ALL_CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red"),
                    ("oracle_mpc", "Oracle MPC", "tab:gray"), ("cautious_dropout_mpc", "Cautious Dropout MPC", "tab:green"),
                    ("scenario_mpc", "Scenario MPC", "tab:purple")]
@@ -44,18 +46,17 @@ def read_csv(path):
 
 def main(run_dir):
     global CONTROLLERS
-    with open(os.path.join(run_dir, "config.json")) as f:
-        cfg = json.load(f)
+    rundir.require_complete(run_dir, "plot_run.py")
+    cfg = rundir.config(run_dir)
     CONTROLLERS = [c for c in ALL_CONTROLLERS if c[0] in cfg["controllers"]]
     start = cfg["scenario"]["start"]
     goal = cfg["scenario"]["goal"]
     data = {}
     for name, _, _ in CONTROLLERS:
         d = os.path.join(run_dir, name)
-        if not os.path.exists(os.path.join(d, "metrics.json")):
-            sys.exit(f"plot_run.py: {d}: incomplete run (no metrics.json)")
-        data[name] = {k: read_csv(os.path.join(d, k + ".csv")) for k in ("trajectory", "inputs", "uncertainty")}
-        hz = os.path.join(d, "horizons.csv")
+        data[name] = {k.split(".")[0]: read_csv(os.path.join(d, k))
+                      for k in (rundir.TRAJECTORY, rundir.INPUTS, rundir.UNCERTAINTY)}
+        hz = os.path.join(d, rundir.HORIZONS)
         if os.path.exists(hz):
             data[name]["horizons"] = read_csv(hz)
 
@@ -69,8 +70,7 @@ def main(run_dir):
         tr = data[name]["trajectory"]
         ax.plot(tr["x"], tr["y"], color=color, label=label)
         if obstacles:
-            with open(os.path.join(run_dir, name, "metrics.json")) as f:
-                m = json.load(f)
+            m = rundir.metrics(run_dir, name)
             for i in range(0, len(tr["x"]), max(1, len(tr["x"]) // 8)):
                 ax.add_patch(plt.Circle((tr["x"][i], tr["y"][i]), radius, fill=False, color=color, alpha=0.35, lw=0.8))
             if m.get("collided"):

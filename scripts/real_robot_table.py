@@ -12,6 +12,8 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from stats import wilson  # noqa: E402
 
+import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+
 
 def main(out):
     ev = json.load(open(os.path.join(out, "evaluate.json")))
@@ -29,8 +31,8 @@ def main(out):
     print("| scenario | controller | reached [95 % Wilson] | time to goal median (min-max) [s] | final error median [m] |")
     print("|---|---|---|---|---|")
     for sc_dir in sorted(glob.glob(os.path.join(out, "runs", "*", ""))):
-        runs = sorted(glob.glob(os.path.join(sc_dir, "*", "summary.json")))
-        sums = [json.load(open(r)) for r in runs]
+        runs = sorted(d for d in glob.glob(os.path.join(sc_dir, "*", "")) if rundir.is_complete(d))
+        sums = [rundir.summary(r) for r in runs]
         if not sums:
             continue  # logs/
         for ctrl in ("neural_mpc", "dropout_mpc"):

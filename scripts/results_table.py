@@ -7,6 +7,8 @@ import json
 import os
 import sys
 
+import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+
 
 def fmt(v, prec):
     return "-" if v is None else f"{v:.{prec}f}"
@@ -17,8 +19,8 @@ def main(dirs):
           "| path length [m] | control effort | step median [ms] | step p95 [ms] |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for d in dirs:
-        with open(os.path.join(d, "summary.json")) as f:
-            s = json.load(f)
+        rundir.require_complete(d, "results_table.py")
+        s = rundir.summary(d)
         for name in ("neural_mpc", "dropout_mpc"):
             c = s["controllers"][name]
             print(f"| {s['scenario']} | {name} | {'yes' if c['reached_goal'] else 'no'} | {fmt(c['time_to_goal'], 2)} "

@@ -7,6 +7,8 @@ import os
 import statistics
 import sys
 
+import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+
 out = sys.argv[1]
 SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (the default before issue 23)"),
             ("slsqp_converged", "SLSQP converged (unblocked, <= 1000 evals)"),
@@ -29,13 +31,13 @@ print("| scenario | member solver | Dropout reached | Dropout time to goal [s] |
 print("|---|---|---|---|---|---|---|---|---|---|---|")
 for scen in ["parking", "point_goal"]:
     for key, label in SETTINGS:
-        runs = sorted(glob.glob(f"{out}/{key}/{scen}/*/"))
+        runs = sorted(r for r in glob.glob(f"{out}/{key}/{scen}/*/") if rundir.is_complete(r))
         if not runs:
             continue
         d = {"reached": [], "t": [], "med": [], "p95": [], "gap": [], "gapm": [], "rho": [],
              "nreached": [], "nt": [], "ngap": []}
         for r in runs:
-            s = json.load(open(os.path.join(r, "summary.json")))["controllers"]
+            s = rundir.summary(r)["controllers"]
             dm, nm = s["dropout_mpc"], s["neural_mpc"]
             d["reached"].append(dm["reached_goal"])
             d["nreached"].append(nm["reached_goal"])
@@ -46,7 +48,7 @@ for scen in ["parking", "point_goal"]:
             d["med"].append(dm["step_time_ms"]["median"])
             d["p95"].append(dm["step_time_ms"]["p95"])
             for ctrl, g in (("dropout_mpc", "gap"), ("neural_mpc", "ngap")):
-                p = os.path.join(r, ctrl, "audit.json")
+                p = os.path.join(r, ctrl, rundir.AUDIT)
                 if os.path.exists(p):
                     a = json.load(open(p))
                     d[g].append(a["median_rel_gap"])

@@ -19,6 +19,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
+import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+
 CTRLS = ["neural_mpc", "dropout_mpc", "cautious_dropout_mpc", "scenario_mpc"]
 METRICS = ["reached", "collided", "contact_time", "min_clearance", "time_to_goal", "step_median_ms", "step_p95_ms",
            "max_obstacle_violation"]
@@ -279,17 +281,9 @@ def main():
 def solve_violations(sweep_dir, ctrl):
     """obstacle_violation of every solve of `ctrl` in a sweep's run directories."""
     out = []
-    for scen in sorted(os.listdir(sweep_dir)):
-        sd = os.path.join(sweep_dir, scen)
-        if not os.path.isdir(sd) or scen in ("logs", "slurm"):
-            continue
-        for job in sorted(os.listdir(sd)):
-            f = os.path.join(sd, job, ctrl, "solves.csv")
-            if os.path.exists(f):
-                with open(f) as fh:
-                    rd = csv.reader(fh)
-                    col = next(rd).index("obstacle_violation")
-                    out.extend(float(r[col]) for r in rd)
+    for run in rundir.sweep_runs(sweep_dir):
+        if ctrl in rundir.controllers(run):
+            out.extend(float(r["obstacle_violation"]) for r in rundir.csv_rows(run, ctrl, rundir.SOLVES))
     return np.asarray(out)
 
 

@@ -41,6 +41,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
+import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+
 UNC_MODELS = ("epistemic", "predictive", "calibrated")
 MODEL_ORDER = ("shipped", "paper", "scarce_01", "scarce_05", "scarce_20", "forward_only", "overtrained", "unbiased", "raw_theta")
 
@@ -61,8 +63,7 @@ def load_sweep(sweep_dir, solver, lam):
     near = {}  # scenario -> its start or goal heading lies within 0.3 rad of +-pi
     for r in rows:
         if r["scenario"] not in near:
-            with open(os.path.join(sweep_dir, r["scenario"], r["job"], "config.json")) as f:
-                cfg = json.load(f)
+            cfg = rundir.config(os.path.join(sweep_dir, r["scenario"], r["job"]))
             sc = cfg["scenario"]
             near[r["scenario"]] = any(abs(math.remainder(x[2], 2 * math.pi)) > math.pi - 0.3
                                       for x in (sc["start"], sc["goal"]))
@@ -72,9 +73,7 @@ def load_sweep(sweep_dir, solver, lam):
         for ctrl in ("neural_mpc", "dropout_mpc", "oracle_mpc"):
             if ctrl + "_reached" not in r or r[ctrl + "_reached"] == "":
                 continue
-            mpath = os.path.join(sweep_dir, r["scenario"], r["job"], ctrl, "metrics.json")
-            with open(mpath) as f:
-                m = json.load(f)
+            m = rundir.metrics(os.path.join(sweep_dir, r["scenario"], r["job"]), ctrl)
             by = m["solves"]["by_status"]
             total = max(1, m["solves"]["total"])
             g = lambda k: float(r[ctrl + "_" + k]) if r[ctrl + "_" + k] != "" else math.nan  # noqa: E731
@@ -435,7 +434,7 @@ def main():
 
 def nn_costs(run_dir):
     """The full network's solve cost per step (solves.csv, member nn)."""
-    with open(os.path.join(run_dir, "solves.csv")) as f:
+    with open(os.path.join(run_dir, rundir.SOLVES)) as f:
         return [float(r["cost"]) for r in csv.DictReader(f) if r["member"] == "nn"]
 
 
