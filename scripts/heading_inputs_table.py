@@ -13,7 +13,6 @@ import argparse
 import csv
 import datetime
 import glob
-import json
 import math
 import os
 import subprocess

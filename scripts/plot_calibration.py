@@ -15,7 +15,6 @@ calibration.png in the first RUN_DIR).
 """
 import argparse
 import csv
-import json
 import os
 import sys
 from statistics import NormalDist

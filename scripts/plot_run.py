@@ -10,7 +10,6 @@ inputs.png (applied v and omega, with Dropout MPC's u_nn and u_ens parts), uncer
 horizons.csv (output.horizons), horizons.png (the members' predicted horizons, the paper's Fig. 3).
 """
 import csv
-import json
 import os
 import sys
 
@@ -24,7 +23,7 @@ import rundir  # the run directory's names and completeness rule (scripts/rundir
 
 ALL_CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red"),
                    ("oracle_mpc", "Oracle MPC", "tab:gray"), ("cautious_dropout_mpc", "Cautious Dropout MPC", "tab:green"),
-                   ("scenario_mpc", "Scenario MPC", "tab:purple")]
+                   ("scenario_mpc", "Scenario MPC", "tab:purple"), ("mean_vote_mpc", "Mean-vote MPC", "tab:orange")]
 CONTROLLERS = ALL_CONTROLLERS  # the run's, set in main()
 STATES = (("x", "m"), ("y", "m"), ("theta", "rad"))
 

@@ -3,8 +3,6 @@
 
     /usr/bin/python3 scripts/results_table.py results/parking results/point_goal
 """
-import json
-import os
 import sys
 
 import rundir  # the run directory's names and completeness rule (scripts/rundir.py)

@@ -31,7 +31,6 @@ import argparse
 import datetime
 import subprocess
 import csv
-import json
 import math
 import os
 import sys
@@ -73,7 +72,8 @@ def load_sweep(sweep_dir, solver, lam):
         for ctrl in ("neural_mpc", "dropout_mpc", "oracle_mpc"):
             if ctrl + "_reached" not in r or r[ctrl + "_reached"] == "":
                 continue
-            m = rundir.metrics(os.path.join(sweep_dir, r["scenario"], r["job"]), ctrl)
+            cdir = os.path.join(sweep_dir, r["scenario"], r["job"], ctrl)
+            m = rundir.metrics(os.path.dirname(cdir), ctrl)
             by = m["solves"]["by_status"]
             total = max(1, m["solves"]["total"])
             g = lambda k: float(r[ctrl + "_" + k]) if r[ctrl + "_" + k] != "" else math.nan  # noqa: E731
@@ -85,7 +85,7 @@ def load_sweep(sweep_dir, solver, lam):
                 "control_effort": g("control_effort"), "solver_failures": int(g("solver_failures")),
                 "unconverged": (by["maxeval"] + by["roundoff"]) / total, "solves": m["solves"]["total"],
                 "step_median_ms": g("step_median_ms"), "near_wrap": near[r["scenario"]],
-                "dir": os.path.dirname(mpath),
+                "dir": cdir,
             }
             if ctrl == "dropout_mpc":
                 sv = m["split_votes"]

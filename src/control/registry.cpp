@@ -11,6 +11,7 @@ std::unique_ptr<Controller> make_dropout_mpc(const ControllerContext&);
 std::unique_ptr<Controller> make_oracle_mpc(const ControllerContext&);
 std::unique_ptr<Controller> make_cautious_dropout_mpc(const ControllerContext&);
 std::unique_ptr<Controller> make_scenario_mpc(const ControllerContext&);
+std::unique_ptr<Controller> make_mean_vote_mpc(const ControllerContext&);
 
 const std::vector<ControllerSpec>& controller_registry() {
   // traits: solves_members, audited, calibrates, on_plant_model, split_votes, solve_name
@@ -20,6 +21,7 @@ const std::vector<ControllerSpec>& controller_registry() {
       {"oracle_mpc", {false, false, false, true, false, "nn"}, make_oracle_mpc},
       {"cautious_dropout_mpc", {true, true, false, false, false, "nn"}, make_cautious_dropout_mpc},
       {"scenario_mpc", {false, false, false, false, false, "scenario"}, make_scenario_mpc},
+      {"mean_vote_mpc", {true, true, false, false, false, "nn"}, make_mean_vote_mpc},
   };
   return r;
 }

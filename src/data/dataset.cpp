@@ -55,12 +55,12 @@ double local_slope(const std::vector<double>& t, const std::vector<double>& y, d
 
 }  // namespace
 
-std::vector<Example> build_dataset(const std::vector<PoseSample>& log, const DatasetSettings& set,
-                                   const std::string& origin, DatasetReport& rep) {
-  rep = DatasetReport{};
-  rep.samples = log.size();
-  if (log.size() < 2) throw InputError(origin + ": " + std::to_string(log.size()) + " sample(s); a dataset needs steps");
-  if (set.window < 2 || set.window % 2) throw InputError("--window: expected an even number of poses >= 2");
+namespace {
+
+/// The thresholds (gap, speed, turn) from the settings or the log, and the log split into
+/// segments of kept poses: split at gaps and at jumps, spikes dropped.
+std::vector<std::vector<std::size_t>> segment_log(const std::vector<PoseSample>& log, const DatasetSettings& set,
+                                                  DatasetReport& rep) {
   std::vector<double> steps;
   double vmax = 0.0, wmax = 0.0;
   for (std::size_t i = 0; i < log.size(); ++i) {
@@ -72,12 +72,10 @@ std::vector<Example> build_dataset(const std::vector<PoseSample>& log, const Dat
   rep.max_gap = set.max_gap > 0 ? set.max_gap : set.gap_factor * rep.median_step;
   rep.max_speed = set.max_speed > 0 ? set.max_speed : vmax + set.speed_margin;
   rep.max_turn = set.max_turn > 0 ? set.max_turn : wmax + set.turn_margin;
-
   auto within = [&](const PoseSample& a, const PoseSample& b) {
     const double h = b.t - a.t;
     return std::hypot(b.x - a.x, b.y - a.y) <= rep.max_speed * h && std::abs(wrap_angle(b.theta - a.theta)) <= rep.max_turn * h;
   };
-  // 1. Segments of kept poses: split at gaps and at jumps; drop spikes.
   std::vector<std::vector<std::size_t>> segments(1, {0});
   for (std::size_t j = 1; j < log.size();) {
     const std::size_t k = segments.back().back();
@@ -107,70 +105,90 @@ std::vector<Example> build_dataset(const std::vector<PoseSample>& log, const Dat
     }
   }
   rep.segments = segments.size();
+  return segments;
+}
 
+/// The rates of the step seg[i] -> seg[i + 1]: the difference quotient (window 2), or the slope
+/// of a local quadratic fit over the window's poses, the heading unwrapped along it.
+void window_rates(const std::vector<PoseSample>& log, const std::vector<std::size_t>& seg, int i, int half, Example& e) {
+  const PoseSample& a = log[seg[i]];
+  const PoseSample& b = log[seg[i + 1]];
+  if (half == 1) {
+    const double h = b.t - a.t;
+    e.xdot = (b.x - a.x) / h;
+    e.ydot = (b.y - a.y) / h;
+    e.thetadot = wrap_angle(b.theta - a.theta) / h;
+    return;
+  }
+  std::vector<double> tw, xw, yw, hw;
+  for (int j = i - half + 1; j <= i + half; ++j) {
+    const PoseSample& p = log[seg[j]];
+    tw.push_back(p.t);
+    xw.push_back(p.x);
+    yw.push_back(p.y);
+    hw.push_back(a.theta + wrap_angle(p.theta - a.theta));
+  }
+  // Unwrap along the window so that a turn through +-pi stays continuous.
+  for (std::size_t j = 1; j < hw.size(); ++j) hw[j] = hw[j - 1] + wrap_angle(hw[j] - hw[j - 1]);
+  const double tm = 0.5 * (a.t + b.t);
+  e.xdot = local_slope(tw, xw, tm);
+  e.ydot = local_slope(tw, yw, tm);
+  e.thetadot = local_slope(tw, hw, tm);
+}
+
+/// The examples of segment si: every step whose window holds one command, settled long enough.
+void segment_examples(const std::vector<PoseSample>& log, const std::vector<std::size_t>& seg, std::size_t si,
+                      const std::vector<int>& session, const DatasetSettings& set, std::vector<Example>& out,
+                      DatasetReport& rep) {
+  const int n = static_cast<int>(seg.size());
+  const int half = set.window / 2;
+  ++rep.segment_ends;  // the last pose has no step after it
+  double since = log[seg[0]].t;  // when the current command began (or the segment)
+  for (int i = 0; i + 1 < n; ++i) {
+    if (i > 0 && (log[seg[i - 1]].v != log[seg[i]].v || log[seg[i - 1]].omega != log[seg[i]].omega))
+      since = log[seg[i]].t;
+    if (i - half + 1 < 0 || i + half > n - 1) {
+      ++rep.window_short;
+      continue;
+    }
+    const PoseSample& a = log[seg[i]];
+    const PoseSample& b = log[seg[i + 1]];
+    bool same = true;
+    for (int j = i - half + 1; j <= i + half - 1; ++j) same = same && log[seg[j]].v == a.v && log[seg[j]].omega == a.omega;
+    if (!same) {
+      ++rep.command_changes;
+      continue;
+    }
+    if (a.t - since < set.settle) {
+      ++rep.unsettled;
+      continue;
+    }
+    Example e{a.x, a.y, wrap_angle(a.theta), a.v, a.omega, 0, 0, 0, session[seg[i]]};
+    window_rates(log, seg, i, half, e);
+    out.push_back(e);
+    rep.example_segment.push_back(si);
+    rep.example_step.push_back(b.t - a.t);
+    rep.example_settled.push_back(a.t - since);
+  }
+}
+
+}  // namespace
+
+std::vector<Example> build_dataset(const std::vector<PoseSample>& log, const DatasetSettings& set,
+                                   const std::string& origin, DatasetReport& rep) {
+  rep = DatasetReport{};
+  rep.samples = log.size();
+  if (log.size() < 2) throw InputError(origin + ": " + std::to_string(log.size()) + " sample(s); a dataset needs steps");
+  if (set.window < 2 || set.window % 2) throw InputError("--window: expected an even number of poses >= 2");
+  const std::vector<std::vector<std::size_t>> segments = segment_log(log, set, rep);
   // Sessions: a step longer than session_gap starts the next one.
   std::vector<int> session(log.size(), -1);
   if (set.session_gap > 0) {
     session[0] = 0;
     for (std::size_t i = 1; i < log.size(); ++i) session[i] = session[i - 1] + (log[i].t - log[i - 1].t > set.session_gap);
   }
-  // 2. Targets within each segment.
   std::vector<Example> out;
-  const int half = set.window / 2;
-  std::vector<double> tw, xw, yw, hw;
-  for (std::size_t si = 0; si < segments.size(); ++si) {
-    const auto& seg = segments[si];
-    const int n = static_cast<int>(seg.size());
-    ++rep.segment_ends;  // the last pose has no step after it
-    double since = log[seg[0]].t;  // when the current command began (or the segment)
-    for (int i = 0; i + 1 < n; ++i) {
-      if (i > 0 && (log[seg[i - 1]].v != log[seg[i]].v || log[seg[i - 1]].omega != log[seg[i]].omega))
-        since = log[seg[i]].t;
-      if (i - half + 1 < 0 || i + half > n - 1) {
-        ++rep.window_short;
-        continue;
-      }
-      const PoseSample& a = log[seg[i]];
-      const PoseSample& b = log[seg[i + 1]];
-      bool same = true;
-      for (int j = i - half + 1; j <= i + half - 1; ++j)
-        same = same && log[seg[j]].v == a.v && log[seg[j]].omega == a.omega;
-      if (!same) {
-        ++rep.command_changes;
-        continue;
-      }
-      if (a.t - since < set.settle) {
-        ++rep.unsettled;
-        continue;
-      }
-      Example e{a.x, a.y, wrap_angle(a.theta), a.v, a.omega, 0, 0, 0, session[seg[i]]};
-      if (half == 1) {
-        const double h = b.t - a.t;
-        e.xdot = (b.x - a.x) / h;
-        e.ydot = (b.y - a.y) / h;
-        e.thetadot = wrap_angle(b.theta - a.theta) / h;
-      } else {
-        tw.clear(), xw.clear(), yw.clear(), hw.clear();
-        for (int j = i - half + 1; j <= i + half; ++j) {
-          const PoseSample& p = log[seg[j]];
-          tw.push_back(p.t);
-          xw.push_back(p.x);
-          yw.push_back(p.y);
-          hw.push_back(a.theta + wrap_angle(p.theta - a.theta));
-        }
-        // Unwrap along the window so that a turn through +-pi stays continuous.
-        for (std::size_t j = 1; j < hw.size(); ++j) hw[j] = hw[j - 1] + wrap_angle(hw[j] - hw[j - 1]);
-        const double tm = 0.5 * (a.t + b.t);
-        e.xdot = local_slope(tw, xw, tm);
-        e.ydot = local_slope(tw, yw, tm);
-        e.thetadot = local_slope(tw, hw, tm);
-      }
-      out.push_back(e);
-      rep.example_segment.push_back(si);
-      rep.example_step.push_back(b.t - a.t);
-      rep.example_settled.push_back(a.t - since);
-    }
-  }
+  for (std::size_t si = 0; si < segments.size(); ++si) segment_examples(log, segments[si], si, session, set, out, rep);
   rep.examples = out.size();
   if (out.size() < set.min_examples)
     throw InputError(origin + ": " + std::to_string(out.size()) + " usable examples of " + std::to_string(log.size()) +

@@ -46,11 +46,10 @@ struct ResidualFit {
   std::string text;
 };
 
-ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cfg, const Mlp& mlp) {
-  const std::vector<Example> data = read_dataset(opt.data);
-  const std::string data_sha = sha256_hex(read_file(opt.data));
-  std::vector<std::size_t> rows;
-  std::string held_out;
+/// The rows of `data` that the model was not trained on: its trainer's test split when `data` is
+/// its training data (by SHA-256), else every row. Returns what they are, in words.
+std::string held_out_rows(const Mlp& mlp, const std::vector<Example>& data, const std::string& data_sha,
+                          std::vector<std::size_t>& rows) {
   const json& tr = mlp.training;
   if (tr.contains("data_sha256") && tr["data_sha256"] == data_sha) {
     // The model's own training data: only its test split was not trained on.
@@ -59,12 +58,18 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
     for (const auto& e : data) sessions.push_back(e.session);
     const Split split = model_holdout_split(tc, static_cast<Eigen::Index>(data.size()), sessions);
     for (Eigen::Index i : split.test) rows.push_back(static_cast<std::size_t>(i));
-    held_out = "the trainer's test split of the training data (" + tc.value("split", std::string("random")) +
-               ", seed " + tc.at("seed").dump() + ", test_fraction " + tc.at("test_fraction").dump() + ")";
-  } else {
-    for (std::size_t i = 0; i < data.size(); ++i) rows.push_back(i);
-    held_out = "every row (the file is not the model's training data: its SHA-256 differs from training.data_sha256)";
+    return "the trainer's test split of the training data (" + tc.value("split", std::string("random")) + ", seed " +
+           tc.at("seed").dump() + ", test_fraction " + tc.at("test_fraction").dump() + ")";
   }
+  for (std::size_t i = 0; i < data.size(); ++i) rows.push_back(i);
+  return "every row (the file is not the model's training data: its SHA-256 differs from training.data_sha256)";
+}
+
+ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cfg, const Mlp& mlp) {
+  const std::vector<Example> data = read_dataset(opt.data);
+  const std::string data_sha = sha256_hex(read_file(opt.data));
+  std::vector<std::size_t> rows;
+  const std::string held_out = held_out_rows(mlp, data, data_sha, rows);
   if (rows.size() < opt.min_rows)
     throw InputError(opt.data + ": " + std::to_string(rows.size()) + " held-out rows (" + held_out +
                      "); calibrate needs at least " + std::to_string(opt.min_rows) + " (--min-rows)");
@@ -139,6 +144,46 @@ struct ScaleFit {
   std::string text;
 };
 
+/// A calibration run's config.json, after checking that the run is complete, used the network
+/// being calibrated, and ran at the control period of the others (period: 0 before the first).
+json calibration_run_config(const std::string& dir, const std::string& net, const std::string& weights, double& period) {
+  run_dir::require_complete(dir);
+  const std::string summary_path = run_dir::file(dir, run_dir::kSummary);
+  const json summary = read_json_file(summary_path);
+  if (!summary.contains("model") || !summary["model"].contains("network_sha256"))
+    throw InputError(summary_path + ": model.network_sha256: missing (the run predates calibration: rerun it)");
+  if (summary["model"]["network_sha256"] != net)
+    throw InputError(summary_path + ": model.network_sha256: the run used another network than " + weights);
+  const json cfg = read_json_file(run_dir::file(dir, run_dir::kConfig));
+  const double T = cfg.at("control").at("period").get<double>();
+  if (period == 0.0) period = T;
+  if (std::abs(T - period) > 1e-12 * T)
+    throw InputError(dir + "/config.json: control.period: " + std::to_string(T) + " s, the other runs use " +
+                     std::to_string(period) + " s (a scale is fitted at one period)");
+  return cfg;
+}
+
+/// Split-conformal multiples q of the calibrated std, per level and component: |e| <= q s on the
+/// level's share of the calibration steps.
+std::vector<Eigen::Vector3d> conformal_multiples(const std::vector<Eigen::Vector3d>& err,
+                                                 const std::vector<Eigen::Vector3d>& calibrated,
+                                                 const std::vector<double>& levels) {
+  std::array<std::vector<double>, 3> score;
+  for (std::size_t i = 0; i < err.size(); ++i)
+    for (int j = 0; j < 3; ++j)
+      if (calibrated[i][j] > 0.0) score[j].push_back(std::abs(err[i][j]) / calibrated[i][j]);
+  std::vector<Eigen::Vector3d> out;
+  for (double a : levels) {
+    Eigen::Vector3d q;
+    for (int j = 0; j < 3; ++j) q[j] = conformal_quantile(score[j], a);
+    if (!q.allFinite())
+      throw InputError("calibrate: --levels " + format_double(a) + ": " + std::to_string(score[0].size()) +
+                       " calibration steps are too few for a conformal interval at this level");
+    out.push_back(q);
+  }
+  return out;
+}
+
 ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualModel& residual) {
   const std::string net = network_sha256(mlp);
   std::vector<Eigen::Vector3d> err, pred, epi;
@@ -147,19 +192,8 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
   std::set<std::string> goals, scenarios;
   ScaleFit fit;
   for (const std::string& dir : opt.runs) {
-    run_dir::require_complete(dir);
-    const std::string summary_path = run_dir::file(dir, run_dir::kSummary);
-    const json summary = read_json_file(summary_path);
-    if (!summary.contains("model") || !summary["model"].contains("network_sha256"))
-      throw InputError(summary_path + ": model.network_sha256: missing (the run predates calibration: rerun it)");
-    if (summary["model"]["network_sha256"] != net)
-      throw InputError(summary_path + ": model.network_sha256: the run used another network than " + opt.weights);
-    const json cfg = read_json_file(run_dir::file(dir, run_dir::kConfig));
-    const double T = cfg.at("control").at("period").get<double>();
-    if (fit.period == 0.0) fit.period = T;
-    if (std::abs(T - fit.period) > 1e-12 * T)
-      throw InputError(dir + "/config.json: control.period: " + std::to_string(T) + " s, the other runs use " +
-                       std::to_string(fit.period) + " s (a scale is fitted at one period)");
+    const json cfg = calibration_run_config(dir, net, opt.weights, fit.period);
+    const double T = cfg.at("control").at("period").get<double>();  // this run's own (within 1e-12 of the others)
     const std::string cdir = dir + "/" + opt.controller;
     const CsvTable unc = read_csv(run_dir::controller_file(dir, opt.controller, run_dir::kUncertainty), true);
     const CsvTable cal = read_csv(run_dir::controller_file(dir, opt.controller, run_dir::kCalibration), true);
@@ -203,19 +237,7 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
     throw InputError("calibrate: --runs: no usable steps (the reported spread is zero or not finite)");
   std::vector<Eigen::Vector3d> calibrated(pred.size());
   for (std::size_t i = 0; i < pred.size(); ++i) calibrated[i] = fit.scale.cwiseProduct(pred[i]);
-  // Split-conformal multiples of the calibrated std, per component and level.
-  std::array<std::vector<double>, 3> score;
-  for (std::size_t i = 0; i < err.size(); ++i)
-    for (int j = 0; j < 3; ++j)
-      if (calibrated[i][j] > 0.0) score[j].push_back(std::abs(err[i][j]) / calibrated[i][j]);
-  for (double a : opt.levels) {
-    Eigen::Vector3d q;
-    for (int j = 0; j < 3; ++j) q[j] = conformal_quantile(score[j], a);
-    if (!q.allFinite())
-      throw InputError("calibrate: --levels " + format_double(a) + ": " + std::to_string(score[0].size()) +
-                       " calibration steps are too few for a conformal interval at this level");
-    fit.interval_q.push_back(q);
-  }
+  fit.interval_q = conformal_multiples(err, calibrated, opt.levels);
   const CalibrationStats in_sample = calibration_stats(err, calibrated, fit.interval_q);
   json goal_list = json::array();
   for (const auto& g : goals) goal_list.push_back(json::parse(g));

@@ -18,6 +18,9 @@ using K = ConfigKey::Kind;
 using C = ExperimentConfig;
 using B = BoundKey<C>;
 
+// The one table of the run config's keys: one declaration per key, in the reference's order. It
+// is longer than a function should be because it is a table, not logic (each entry is a key's
+// default, range, docs line and member).
 BoundSchema<C> build() {
   using namespace keys;
   BoundSchema<C> v;

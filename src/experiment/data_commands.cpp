@@ -168,6 +168,77 @@ std::string run_evaluate(const EvaluateOptions& opt) {
   return text_out;
 }
 
+namespace {
+
+/// A seeded subset of round(subsample n) rows, kept in file order (so that split: time still means
+/// "the latest part"), drawn on its own stream: the split and initialisation are unchanged.
+std::vector<Example> subsampled(std::vector<Example> data, const TrainOptions& to) {
+  if (!(to.subsample < 1.0)) return data;
+  Rng rng(to.seed, static_cast<std::uint64_t>(Stream::Training), 2);
+  std::vector<std::size_t> idx(data.size());
+  std::iota(idx.begin(), idx.end(), 0);
+  const std::size_t k = std::max<std::size_t>(2, static_cast<std::size_t>(std::llround(to.subsample * data.size())));
+  for (std::size_t i = 0; i < k && i + 1 < idx.size(); ++i)
+    std::swap(idx[i], idx[i + rng.below(static_cast<std::uint64_t>(idx.size() - i))]);
+  idx.resize(std::min(k, idx.size()));
+  std::sort(idx.begin(), idx.end());
+  std::vector<Example> sub;
+  for (std::size_t i : idx) sub.push_back(data[i]);
+  return sub;
+}
+
+/// The network's inputs and targets, through the one kinematics map: features of (x, y, theta,
+/// v, omega) and, for a body-frame model, the rates rotated into the body frame; with each row's
+/// state, command and rates, which the rotation augmentation rotates.
+struct NetworkRows {
+  Eigen::MatrixXd X, Y;
+  std::vector<Vec3> states, rates;
+  std::vector<Vec2> commands;
+  NetworkRows(const std::vector<Example>& data, const KinematicsMap& map)
+      : X(data.size(), map.n_in()), Y(data.size(), 3), states(data.size()), rates(data.size()), commands(data.size()) {
+    for (std::size_t i = 0; i < data.size(); ++i) {
+      const auto& e = data[i];
+      const auto r = static_cast<Eigen::Index>(i);
+      states[i] = Vec3(e.x, e.y, e.theta);
+      commands[i] = Vec2(e.v, e.omega);
+      rates[i] = Vec3(e.xdot, e.ydot, e.thetadot);
+      map.input(states[i], commands[i], X.row(r).transpose());
+      Y.row(r) = map.to_network(rates[i], e.theta).transpose();
+    }
+  }
+};
+
+/// Rotation augmentation: K rotated copies of every training row, rotated in the state and rate
+/// space and then mapped, so that every feature and frame sees the same rotation. Empty for K = 0.
+Augment rotation_augment(const TrainOptions& to, const KinematicsMap& map, const NetworkRows& rows,
+                         const std::string& origin) {
+  if (to.rotations <= 0) return Augment{};
+  // A rotated row must be a true row of the same model: a world-frame model sees the heading,
+  // and x and y turn together.
+  const auto& f = map.features();
+  auto has = [&](Feature k) { return std::find(f.begin(), f.end(), k) != f.end(); };
+  if (map.frame() == OutputFrame::World && !has(Feature::Theta) && !has(Feature::SinTheta) && !has(Feature::CosTheta))
+    throw InputError(origin + ": rotations: a world-frame model needs a heading input (theta, sin_theta, cos_theta)");
+  if (has(Feature::X) != has(Feature::Y))
+    throw InputError(origin + ": rotations: needs x with y among the inputs, or neither");
+  return [&to, &map, &rows](const std::vector<Eigen::Index>& train_idx, Rng& rng, Eigen::MatrixXd& Xtr,
+                            Eigen::MatrixXd& Ytr) {
+    const Eigen::Index n = Xtr.rows();
+    Xtr.conservativeResize(n * (to.rotations + 1), Eigen::NoChange);
+    Ytr.conservativeResize(n * (to.rotations + 1), Eigen::NoChange);
+    for (int k = 1; k <= to.rotations; ++k)
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const auto src = static_cast<std::size_t>(train_idx[static_cast<std::size_t>(i)]);
+        Vec3 x = rows.states[src], rt = rows.rates[src];
+        rotate_example(rng.uniform(-M_PI, M_PI), x, rt);
+        map.input(x, rows.commands[src], Xtr.row(k * n + i).transpose());
+        Ytr.row(k * n + i) = map.to_network(rt, x[2]).transpose();
+      }
+  };
+}
+
+}  // namespace
+
 std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   json cfg = train_defaults();
   if (!opt.config.empty()) cfg = merge_strict(train_defaults(), read_json_file(opt.config), opt.config);
@@ -175,65 +246,11 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   if (opt.seed_set) cfg["seed"] = opt.seed;
   const TrainOptions to = train_options_from_json(cfg, opt.config.empty() ? "(train defaults)" : opt.config);
   const std::string text = read_file(opt.data);  // read once: hashed and parsed
-  auto data = dataset_from_table(parse_csv(text, opt.data));
-  const std::size_t n_all = data.size();
-  if (to.subsample < 1.0) {
-    // A seeded subset of round(subsample n) rows, kept in file order (so that split: time still
-    // means "the latest part"), drawn on its own stream: the split and initialisation are unchanged.
-    Rng rng(to.seed, static_cast<std::uint64_t>(Stream::Training), 2);
-    std::vector<std::size_t> idx(data.size());
-    std::iota(idx.begin(), idx.end(), 0);
-    const std::size_t k = std::max<std::size_t>(2, static_cast<std::size_t>(std::llround(to.subsample * data.size())));
-    for (std::size_t i = 0; i < k && i + 1 < idx.size(); ++i)
-      std::swap(idx[i], idx[i + rng.below(static_cast<std::uint64_t>(idx.size() - i))]);
-    idx.resize(std::min(k, idx.size()));
-    std::sort(idx.begin(), idx.end());
-    std::vector<Example> sub;
-    for (std::size_t i : idx) sub.push_back(data[i]);
-    data = std::move(sub);
-  }
-  // The network's inputs and targets go through the one kinematics map: features of (x, y, theta,
-  // v, omega) and, for a body-frame model, the rates rotated into the body frame.
+  const std::vector<Example> all = dataset_from_table(parse_csv(text, opt.data));
+  const std::vector<Example> data = subsampled(all, to);
   const KinematicsMap map = KinematicsMap::of(to.inputs, to.frame, opt.config);
-  Eigen::MatrixXd X(data.size(), map.n_in()), Y(data.size(), 3);
-  std::vector<Vec3> states(data.size()), rates(data.size());
-  std::vector<Vec2> commands(data.size());
-  for (std::size_t i = 0; i < data.size(); ++i) {
-    const auto& e = data[i];
-    const auto r = static_cast<Eigen::Index>(i);
-    states[i] = Vec3(e.x, e.y, e.theta);
-    commands[i] = Vec2(e.v, e.omega);
-    rates[i] = Vec3(e.xdot, e.ydot, e.thetadot);
-    map.input(states[i], commands[i], X.row(r).transpose());
-    Y.row(r) = map.to_network(rates[i], e.theta).transpose();
-  }
-  // Rotation augmentation: K rotated copies of every training row, rotated in the state and rate
-  // space and then mapped, so that every feature and frame sees the same rotation.
-  Augment augment;
-  if (to.rotations > 0) {
-    // A rotated row must be a true row of the same model: a world-frame model sees the heading,
-    // and x and y turn together.
-    const auto& f = map.features();
-    auto has = [&](Feature k) { return std::find(f.begin(), f.end(), k) != f.end(); };
-    if (map.frame() == OutputFrame::World && !has(Feature::Theta) && !has(Feature::SinTheta) && !has(Feature::CosTheta))
-      throw InputError(opt.config + ": rotations: a world-frame model needs a heading input (theta, sin_theta, cos_theta)");
-    if (has(Feature::X) != has(Feature::Y))
-      throw InputError(opt.config + ": rotations: needs x with y among the inputs, or neither");
-  }
-  if (to.rotations > 0)
-    augment = [&](const std::vector<Eigen::Index>& train_idx, Rng& rng, Eigen::MatrixXd& Xtr, Eigen::MatrixXd& Ytr) {
-      const Eigen::Index n = Xtr.rows();
-      Xtr.conservativeResize(n * (to.rotations + 1), Eigen::NoChange);
-      Ytr.conservativeResize(n * (to.rotations + 1), Eigen::NoChange);
-      for (int k = 1; k <= to.rotations; ++k)
-        for (Eigen::Index i = 0; i < n; ++i) {
-          const auto src = static_cast<std::size_t>(train_idx[static_cast<std::size_t>(i)]);
-          Vec3 x = states[src], rt = rates[src];
-          rotate_example(rng.uniform(-M_PI, M_PI), x, rt);
-          map.input(x, commands[src], Xtr.row(k * n + i).transpose());
-          Ytr.row(k * n + i) = map.to_network(rt, x[2]).transpose();
-        }
-    };
+  const NetworkRows rows(data, map);
+  const Augment augment = rotation_augment(to, map, rows, opt.config);
   double last_print = -1e9;
   // The learning curve, 50 points (scaled units: the epoch's minibatch loss with dropout, the
   // full network's test MSE), for spotting over-training.
@@ -256,14 +273,14 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<int> sessions;
   for (const auto& e : data) sessions.push_back(e.session);
-  TrainResult res = train_mlp(X, Y, to.inputs, map.output_names(), to, progress, augment, sessions);
+  TrainResult res = train_mlp(rows.X, rows.Y, to.inputs, map.output_names(), to, progress, augment, sessions);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   res.mlp.training = {
       {"note", "trained by `dropout_mpc train`"},
       {"data", std::filesystem::path(opt.data).filename().string()},
       {"data_sha256", sha256_hex(text)},
       {"examples", data.size()},
-      {"rows_in_file", n_all},
+      {"rows_in_file", all.size()},
       {"n_train", res.n_train},
       {"n_test", res.n_test},
       {"config", cfg},

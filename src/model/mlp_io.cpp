@@ -131,28 +131,10 @@ UncertaintyCalibration calibration_from_json(const Ctx& c, const json& j, const 
   return cal;
 }
 
-}  // namespace
 
-Mlp mlp_from_json(const json& j, const std::string& origin) {
-  const Ctx c{origin};
-  if (!j.is_object()) c.fail("(top level)", "expected a JSON object");
-  static const std::set<std::string> known = {"format", "inputs", "outputs", "activation", "dropout",
-                                              "input_scaling", "output_scaling", "layers", "training",
-                                              "calibration"};
-  for (auto it = j.begin(); it != j.end(); ++it)
-    if (!known.count(it.key())) c.fail(it.key(), "unknown key");
-
-  const json& fmt = require(c, j, "format");
-  if (!fmt.is_string() || fmt.get<std::string>() != kWeightsFormat)
-    c.fail("format", std::string("expected \"") + kWeightsFormat + "\", got " + fmt.dump());
-
-  Mlp m;
-  m.input_names = names_of(c, require(c, j, "inputs"), "inputs");
-  m.output_names = names_of(c, require(c, j, "outputs"), "outputs");
-  const json& act = require(c, j, "activation");
-  if (!act.is_string() || !parse_activation(act.get<std::string>(), m.activation))
-    c.fail("activation", "expected \"sigmoid\", \"tanh\" or \"relu\", got " + act.dump());
-
+/// The layers of a weights file: each [out][in] weight and its bias, chained from the inputs to
+/// one row per output.
+void read_layers(const Ctx& c, const json& j, Mlp& m) {
   const json& layers = require(c, j, "layers");
   if (!layers.is_array() || layers.empty()) c.fail("layers", "expected a non-empty array of layers");
   Eigen::Index expected_in = static_cast<Eigen::Index>(m.input_names.size());
@@ -184,7 +166,10 @@ Mlp mlp_from_json(const json& j, const std::string& origin) {
     m.layers.push_back(std::move(layer));
     expected_in = rows;
   }
+}
 
+/// dropout.p in [0, 1) and its sites: distinct layer indices.
+void read_dropout(const Ctx& c, const json& j, Mlp& m) {
   const json& dr = require(c, j, "dropout");
   if (!dr.is_object()) c.fail("dropout", "expected an object with p and sites");
   for (auto it = dr.begin(); it != dr.end(); ++it)
@@ -202,6 +187,32 @@ Mlp mlp_from_json(const json& j, const std::string& origin) {
     if (m.is_site(static_cast<int>(s))) c.fail(f, "duplicate site " + std::to_string(s));
     m.dropout_sites.push_back(static_cast<int>(s));
   }
+}
+
+}  // namespace
+
+Mlp mlp_from_json(const json& j, const std::string& origin) {
+  const Ctx c{origin};
+  if (!j.is_object()) c.fail("(top level)", "expected a JSON object");
+  static const std::set<std::string> known = {"format", "inputs", "outputs", "activation", "dropout",
+                                              "input_scaling", "output_scaling", "layers", "training",
+                                              "calibration"};
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!known.count(it.key())) c.fail(it.key(), "unknown key");
+
+  const json& fmt = require(c, j, "format");
+  if (!fmt.is_string() || fmt.get<std::string>() != kWeightsFormat)
+    c.fail("format", std::string("expected \"") + kWeightsFormat + "\", got " + fmt.dump());
+
+  Mlp m;
+  m.input_names = names_of(c, require(c, j, "inputs"), "inputs");
+  m.output_names = names_of(c, require(c, j, "outputs"), "outputs");
+  const json& act = require(c, j, "activation");
+  if (!act.is_string() || !parse_activation(act.get<std::string>(), m.activation))
+    c.fail("activation", "expected \"sigmoid\", \"tanh\" or \"relu\", got " + act.dump());
+
+  read_layers(c, j, m);
+  read_dropout(c, j, m);
 
   auto scaling = [&](const char* key, Eigen::Index n, Eigen::VectorXd& mean, Eigen::VectorXd& std) {
     const std::string k = key;

@@ -167,6 +167,129 @@ Split model_holdout_split(const json& tc, Eigen::Index n, const std::vector<int>
                        kind == "time" ? TrainOptions::SplitKind::Time : TrainOptions::SplitKind::Random);
 }
 
+namespace {
+
+/// The network before training: the scaling fitted on the training rows only (population std; a
+/// constant column gets std 1), then every layer drawn from rng (PyTorch's uniform(-k, k),
+/// k = 1/sqrt(fan_in)), and the dropout sites (default: every layer).
+Mlp initial_network(const Eigen::MatrixXd& Xtr, const Eigen::MatrixXd& Ytr, const std::vector<std::string>& input_names,
+                    const std::vector<std::string>& output_names, const TrainOptions& opt, Rng& rng) {
+  Mlp m;
+  m.input_names = input_names;
+  m.output_names = output_names;
+  m.activation = opt.activation;
+  m.dropout_p = opt.dropout_p;
+  auto fit = [](const Eigen::MatrixXd& A, Eigen::VectorXd& mean, Eigen::VectorXd& sd) {
+    mean = A.colwise().mean().transpose();
+    sd = ((A.rowwise() - mean.transpose()).cwiseAbs2().colwise().mean()).cwiseSqrt().transpose();
+    for (Eigen::Index i = 0; i < sd.size(); ++i)
+      if (!(sd[i] > 1e-12)) sd[i] = 1.0;
+  };
+  fit(Xtr, m.in_mean, m.in_std);
+  fit(Ytr, m.out_mean, m.out_std);
+  std::vector<int> widths = {static_cast<int>(Xtr.cols())};
+  widths.insert(widths.end(), opt.hidden.begin(), opt.hidden.end());
+  widths.push_back(static_cast<int>(Ytr.cols()));
+  const int L = static_cast<int>(widths.size()) - 1;
+  for (int l = 0; l < L; ++l) {
+    Layer layer;
+    const double k = 1.0 / std::sqrt(static_cast<double>(widths[l]));
+    layer.W.resize(widths[l + 1], widths[l]);
+    layer.b.resize(widths[l + 1]);
+    for (Eigen::Index i = 0; i < layer.W.size(); ++i) layer.W.data()[i] = rng.uniform(-k, k);
+    for (Eigen::Index i = 0; i < layer.b.size(); ++i) layer.b[i] = rng.uniform(-k, k);
+    m.layers.push_back(std::move(layer));
+  }
+  if (opt.dropout_sites.empty()) {
+    for (int l = 0; l < L; ++l) m.dropout_sites.push_back(l);
+  } else {
+    m.dropout_sites = opt.dropout_sites;
+  }
+  return m;
+}
+
+/// (A - mean) / std per column, stored column-major by example (columns x rows) for batching.
+Eigen::MatrixXd standardized(const Eigen::MatrixXd& A, const Eigen::VectorXd& mean, const Eigen::VectorXd& sd) {
+  return ((A.rowwise() - mean.transpose()).array().rowwise() / sd.transpose().array()).matrix().transpose();
+}
+
+/// One Adam step (bias-corrected moments); weight decay is L2, added to the gradient as PyTorch's
+/// Adam adds it.
+void adam_step(Mlp& m, AdamState& adam, std::vector<Eigen::MatrixXd>& dW, std::vector<Eigen::VectorXd>& db,
+               const TrainOptions& opt) {
+  const double b1 = 0.9, b2 = 0.999, eps = 1e-8;
+  ++adam.t;
+  const double c1 = 1.0 - std::pow(b1, static_cast<double>(adam.t));
+  const double c2 = 1.0 - std::pow(b2, static_cast<double>(adam.t));
+  for (std::size_t l = 0; l < m.layers.size(); ++l) {
+    if (opt.weight_decay > 0.0) {
+      dW[l] += opt.weight_decay * m.layers[l].W;
+      db[l] += opt.weight_decay * m.layers[l].b;
+    }
+    adam.mW[l] = b1 * adam.mW[l] + (1 - b1) * dW[l];
+    adam.vW[l] = b2 * adam.vW[l] + (1 - b2) * dW[l].cwiseAbs2();
+    adam.mb[l] = b1 * adam.mb[l] + (1 - b1) * db[l];
+    adam.vb[l] = b2 * adam.vb[l] + (1 - b2) * db[l].cwiseAbs2();
+    m.layers[l].W.array() -= opt.learning_rate * (adam.mW[l].array() / c1) / ((adam.vW[l].array() / c2).sqrt() + eps);
+    m.layers[l].b.array() -= opt.learning_rate * (adam.mb[l].array() / c1) / ((adam.vb[l].array() / c2).sqrt() + eps);
+  }
+}
+
+/// One mini-batch's forward pass (a fresh mask per example and site, drawn from rng), MSE loss and
+/// backward pass: the gradients dW, db. Returns the batch's loss.
+struct BatchPass {
+  std::vector<Eigen::MatrixXd> Z, A, M, dW;
+  std::vector<Eigen::VectorXd> db;
+  Eigen::MatrixXd dZ;
+  explicit BatchPass(int L) : Z(L + 1), A(L), M(L), dW(L), db(L) {}
+
+  double run(const Mlp& m, const TrainOptions& opt, const Eigen::MatrixXd& T, Rng& rng) {
+    const int L = static_cast<int>(m.layers.size());
+    const Eigen::Index B = T.cols(), n_out = T.rows();
+    const double keep = 1.0 / (1.0 - opt.dropout_p);
+    for (int l = 0; l < L; ++l) {
+      if (m.is_site(l) && opt.dropout_p > 0.0) {
+        M[l].resize(Z[l].rows(), B);
+        for (Eigen::Index i = 0; i < M[l].size(); ++i) M[l].data()[i] = rng.uniform() < opt.dropout_p ? 0.0 : keep;
+        A[l] = Z[l].cwiseProduct(M[l]);
+      } else {
+        M[l].resize(0, 0);
+        A[l] = Z[l];
+      }
+      Z[l + 1] = (m.layers[l].W * A[l]).colwise() + m.layers[l].b;
+      if (l + 1 < L) activate(m.activation, Z[l + 1]);
+    }
+    const Eigen::MatrixXd err = Z[L] - T;
+    // Backward: dL/dZ_L = 2 (Z_L - T) / (B n_out).
+    dZ = err * (2.0 / static_cast<double>(B * n_out));
+    for (int l = L - 1; l >= 0; --l) {
+      dW[l].noalias() = dZ * A[l].transpose();
+      db[l] = dZ.rowwise().sum();
+      if (l > 0) {
+        Eigen::MatrixXd dA = m.layers[l].W.transpose() * dZ;
+        if (M[l].size() > 0) dA = dA.cwiseProduct(M[l]);
+        for (Eigen::Index i = 0; i < dA.size(); ++i) dA.data()[i] *= activation_slope(m.activation, Z[l].data()[i]);
+        dZ = std::move(dA);
+      }
+    }
+    return err.cwiseAbs2().mean();
+  }
+};
+
+/// The full network's MSE on standardized data (Zx: inputs by example; Zy: targets).
+double scaled_mse(const Mlp& m, const Eigen::MatrixXd& Zx, const Eigen::MatrixXd& Zy) {
+  const int L = static_cast<int>(m.layers.size());
+  Eigen::MatrixXd H = Zx;
+  for (int l = 0; l < L; ++l) {
+    Eigen::MatrixXd next = (m.layers[l].W * H).colwise() + m.layers[l].b;
+    if (l + 1 < L) activate(m.activation, next);
+    H = std::move(next);
+  }
+  return (H - Zy).cwiseAbs2().mean();
+}
+
+}  // namespace
+
 TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<std::string>& input_names,
                       const std::vector<std::string>& output_names, const TrainOptions& opt,
                       const std::function<void(const EpochReport&)>& progress, const Augment& augment,
@@ -191,52 +314,9 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
   if (augment) augment(split.train, rng, Xtr, Ytr);
   const Eigen::Index n_fit = Xtr.rows();  // training rows, with the rotated copies
 
-  Mlp m;
-  m.input_names = input_names;
-  m.output_names = output_names;
-  m.activation = opt.activation;
-  m.dropout_p = opt.dropout_p;
-  // Scaling fitted on the training split only (population std; a constant column gets std 1).
-  auto fit = [](const Eigen::MatrixXd& A, Eigen::VectorXd& mean, Eigen::VectorXd& sd) {
-    mean = A.colwise().mean().transpose();
-    sd = ((A.rowwise() - mean.transpose()).cwiseAbs2().colwise().mean()).cwiseSqrt().transpose();
-    for (Eigen::Index i = 0; i < sd.size(); ++i)
-      if (!(sd[i] > 1e-12)) sd[i] = 1.0;
-  };
-  fit(Xtr, m.in_mean, m.in_std);
-  fit(Ytr, m.out_mean, m.out_std);
-
-  std::vector<int> widths = {static_cast<int>(n_in)};
-  widths.insert(widths.end(), opt.hidden.begin(), opt.hidden.end());
-  widths.push_back(static_cast<int>(n_out));
-  const int L = static_cast<int>(widths.size()) - 1;
-  for (int l = 0; l < L; ++l) {
-    Layer layer;
-    const double k = 1.0 / std::sqrt(static_cast<double>(widths[l]));
-    layer.W.resize(widths[l + 1], widths[l]);
-    layer.b.resize(widths[l + 1]);
-    for (Eigen::Index i = 0; i < layer.W.size(); ++i) layer.W.data()[i] = rng.uniform(-k, k);
-    for (Eigen::Index i = 0; i < layer.b.size(); ++i) layer.b[i] = rng.uniform(-k, k);
-    m.layers.push_back(std::move(layer));
-  }
-  if (opt.dropout_sites.empty()) {
-    for (int l = 0; l < L; ++l) m.dropout_sites.push_back(l);
-  } else {
-    m.dropout_sites = opt.dropout_sites;
-  }
-
-  // Standardized training data, stored column-major by example (n_in x n_fit) for batching.
-  const Eigen::MatrixXd Zx = ((Xtr.rowwise() - m.in_mean.transpose()).array().rowwise() / m.in_std.transpose().array())
-                                 .matrix()
-                                 .transpose();
-  const Eigen::MatrixXd Zy = ((Ytr.rowwise() - m.out_mean.transpose()).array().rowwise() / m.out_std.transpose().array())
-                                 .matrix()
-                                 .transpose();
-  const Eigen::MatrixXd Zx_te =
-      ((Xte.rowwise() - m.in_mean.transpose()).array().rowwise() / m.in_std.transpose().array()).matrix().transpose();
-  const Eigen::MatrixXd Zy_te =
-      ((Yte.rowwise() - m.out_mean.transpose()).array().rowwise() / m.out_std.transpose().array()).matrix().transpose();
-
+  Mlp m = initial_network(Xtr, Ytr, input_names, output_names, opt, rng);
+  const Eigen::MatrixXd Zx = standardized(Xtr, m.in_mean, m.in_std), Zy = standardized(Ytr, m.out_mean, m.out_std);
+  const Eigen::MatrixXd Zx_te = standardized(Xte, m.in_mean, m.in_std), Zy_te = standardized(Yte, m.out_mean, m.out_std);
   AdamState adam;
   for (const auto& layer : m.layers) {
     adam.mW.push_back(Eigen::MatrixXd::Zero(layer.W.rows(), layer.W.cols()));
@@ -244,26 +324,10 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
     adam.mb.push_back(Eigen::VectorXd::Zero(layer.b.size()));
     adam.vb.push_back(Eigen::VectorXd::Zero(layer.b.size()));
   }
-  const double b1 = 0.9, b2 = 0.999, eps = 1e-8;
-  const double keep = 1.0 / (1.0 - opt.dropout_p);
-
-  std::vector<Eigen::MatrixXd> Z(L + 1), A(L), M(L), dW(L);
-  std::vector<Eigen::VectorXd> db(L);
-  Eigen::MatrixXd dZ;
+  BatchPass pass(static_cast<int>(m.layers.size()));
   std::vector<Eigen::Index> order(n_fit);
   std::iota(order.begin(), order.end(), 0);
   const auto t0 = std::chrono::steady_clock::now();
-
-  auto test_mse_scaled = [&] {
-    Eigen::MatrixXd H = Zx_te;
-    for (int l = 0; l < L; ++l) {
-      Eigen::MatrixXd next = (m.layers[l].W * H).colwise() + m.layers[l].b;
-      if (l + 1 < L) activate(m.activation, next);
-      H = std::move(next);
-    }
-    return (H - Zy_te).cwiseAbs2().mean();
-  };
-
   for (int epoch = 1; epoch <= opt.epochs; ++epoch) {
     throw_if_interrupted();  // Ctrl-C: stop before writing anything
     for (Eigen::Index i = n_fit - 1; i > 0; --i)
@@ -272,59 +336,19 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
     long long batches = 0;
     for (Eigen::Index start = 0; start < n_fit; start += opt.batch_size) {
       const Eigen::Index B = std::min<Eigen::Index>(opt.batch_size, n_fit - start);
-      Z[0].resize(n_in, B);
+      pass.Z[0].resize(n_in, B);
       Eigen::MatrixXd T(n_out, B);
       for (Eigen::Index c = 0; c < B; ++c) {
-        Z[0].col(c) = Zx.col(order[start + c]);
+        pass.Z[0].col(c) = Zx.col(order[start + c]);
         T.col(c) = Zy.col(order[start + c]);
       }
-      // Forward with a fresh mask per example and site.
-      for (int l = 0; l < L; ++l) {
-        if (m.is_site(l) && opt.dropout_p > 0.0) {
-          M[l].resize(Z[l].rows(), B);
-          for (Eigen::Index i = 0; i < M[l].size(); ++i) M[l].data()[i] = rng.uniform() < opt.dropout_p ? 0.0 : keep;
-          A[l] = Z[l].cwiseProduct(M[l]);
-        } else {
-          M[l].resize(0, 0);
-          A[l] = Z[l];
-        }
-        Z[l + 1] = (m.layers[l].W * A[l]).colwise() + m.layers[l].b;
-        if (l + 1 < L) activate(m.activation, Z[l + 1]);
-      }
-      const Eigen::MatrixXd err = Z[L] - T;
-      loss_sum += err.cwiseAbs2().mean();
+      loss_sum += pass.run(m, opt, T, rng);
       ++batches;
-      // Backward: dL/dZ_L = 2 (Z_L - T) / (B n_out).
-      dZ = err * (2.0 / static_cast<double>(B * n_out));
-      for (int l = L - 1; l >= 0; --l) {
-        dW[l].noalias() = dZ * A[l].transpose();
-        db[l] = dZ.rowwise().sum();
-        if (l > 0) {
-          Eigen::MatrixXd dA = m.layers[l].W.transpose() * dZ;
-          if (M[l].size() > 0) dA = dA.cwiseProduct(M[l]);
-          for (Eigen::Index i = 0; i < dA.size(); ++i) dA.data()[i] *= activation_slope(m.activation, Z[l].data()[i]);
-          dZ = std::move(dA);
-        }
-      }
-      ++adam.t;
-      const double c1 = 1.0 - std::pow(b1, static_cast<double>(adam.t));
-      const double c2 = 1.0 - std::pow(b2, static_cast<double>(adam.t));
-      for (int l = 0; l < L; ++l) {
-        if (opt.weight_decay > 0.0) {
-          dW[l] += opt.weight_decay * m.layers[l].W;
-          db[l] += opt.weight_decay * m.layers[l].b;
-        }
-        adam.mW[l] = b1 * adam.mW[l] + (1 - b1) * dW[l];
-        adam.vW[l] = b2 * adam.vW[l] + (1 - b2) * dW[l].cwiseAbs2();
-        adam.mb[l] = b1 * adam.mb[l] + (1 - b1) * db[l];
-        adam.vb[l] = b2 * adam.vb[l] + (1 - b2) * db[l].cwiseAbs2();
-        m.layers[l].W.array() -= opt.learning_rate * (adam.mW[l].array() / c1) / ((adam.vW[l].array() / c2).sqrt() + eps);
-        m.layers[l].b.array() -= opt.learning_rate * (adam.mb[l].array() / c1) / ((adam.vb[l].array() / c2).sqrt() + eps);
-      }
+      adam_step(m, adam, pass.dW, pass.db, opt);
     }
     if (progress) {
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      progress(EpochReport{epoch, loss_sum / static_cast<double>(batches), test_mse_scaled(), secs});
+      progress(EpochReport{epoch, loss_sum / static_cast<double>(batches), scaled_mse(m, Zx_te, Zy_te), secs});
     }
   }
 

@@ -208,6 +208,29 @@ double BoxDdpSolver::projected_gradient() const {
   return m;
 }
 
+double BoxDdpSolver::direction(double mu, bool& projected) {
+  ddp_state_cost(problem_, lc_);
+  auto backward = [&](const std::vector<Mat5>* W, int* n_proj = nullptr) -> double {
+    if (!ddp_backward_pass(lc_, u_.data(), problem_.A(), problem_.B(), s_.R, s_.u_min, s_.u_max, mu, gains_, W,
+                           n_proj ? &W_psd_ : nullptr, n_proj))
+      return NAN;
+    return ddp_slope(gains_, grad_.data(), problem_.A(), problem_.B());
+  };
+  if (o_.hessian != BoxDdpOptions::Hessian::Exact) return backward(nullptr);
+  stage_hessians();
+  int n_proj = 0;
+  double slope = backward(&W_, &n_proj);
+  projected = n_proj > 0;
+  if (!(slope < 0.0)) {
+    // The exact model gives no descent here: project every stage Hessian for this iteration.
+    W_psd_ = W_;
+    for (auto& W : W_psd_) project_psd(W);
+    projected = true;
+    slope = backward(&W_psd_);
+  }
+  return slope;
+}
+
 double BoxDdpSolver::minimize(double J, SolveResult& r) {
   const BoxDdpOptions& d = o_;
   r.status = SolveStatus::MaxEval;
@@ -223,30 +246,8 @@ double BoxDdpSolver::minimize(double J, SolveResult& r) {
       r.status = SolveStatus::Ok;
       break;
     }
-    ddp_state_cost(problem_, lc_);
-    auto backward = [&](const std::vector<Mat5>* W, int* n_proj = nullptr) -> double {
-      if (!ddp_backward_pass(lc_, u_.data(), problem_.A(), problem_.B(), s_.R, s_.u_min, s_.u_max, mu, gains_, W,
-                             n_proj ? &W_psd_ : nullptr, n_proj))
-        return NAN;
-      return ddp_slope(gains_, grad_.data(), problem_.A(), problem_.B());
-    };
-    double slope;
     bool projected = false;
-    if (o_.hessian == BoxDdpOptions::Hessian::Exact) {
-      stage_hessians();
-      int n_proj = 0;
-      slope = backward(&W_, &n_proj);
-      projected = n_proj > 0;
-      if (!(slope < 0.0)) {
-        // The exact model gives no descent here: project every stage Hessian for this iteration.
-        W_psd_ = W_;
-        for (auto& W : W_psd_) project_psd(W);
-        projected = true;
-        slope = backward(&W_psd_);
-      }
-    } else {
-      slope = backward(nullptr);
-    }
+    const double slope = direction(mu, projected);
     const bool ok = std::isfinite(slope);
     // The first-order gain of a full, unregularized step is negligible: converged
     // (relative-decrease test; with mu > 0 a small slope only means a short step).

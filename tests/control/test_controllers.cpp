@@ -5,6 +5,7 @@
 #include <set>
 
 #include "dropout_mpc/control/controller.hpp"
+#include "dropout_mpc/control/voting.hpp"
 #include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/experiment/config_keys.hpp"
 #include "dropout_mpc/experiment/run.hpp"
@@ -18,7 +19,7 @@ namespace {
 TEST(ControllerRegistry, NamesAreUniqueAndTheConfigAcceptsExactlyThem) {
   const std::vector<std::string> names = controller_names();
   EXPECT_EQ(names, (std::vector<std::string>{"neural_mpc", "dropout_mpc", "oracle_mpc", "cautious_dropout_mpc",
-                                             "scenario_mpc"}));
+                                             "scenario_mpc", "mean_vote_mpc"}));
   EXPECT_EQ(std::set<std::string>(names.begin(), names.end()).size(), names.size());
   EXPECT_EQ(config_key("controllers").choices, names);
   try {
@@ -26,7 +27,8 @@ TEST(ControllerRegistry, NamesAreUniqueAndTheConfigAcceptsExactlyThem) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(std::string(e.what()),
-              "not a controller: dropout (known: neural_mpc, dropout_mpc, oracle_mpc, cautious_dropout_mpc, scenario_mpc)");
+              "not a controller: dropout (known: neural_mpc, dropout_mpc, oracle_mpc, cautious_dropout_mpc, scenario_mpc, "
+              "mean_vote_mpc)");
   }
   // The traits that replaced the name tests.
   EXPECT_TRUE(controller_spec("dropout_mpc").traits.split_votes);
@@ -85,6 +87,32 @@ TEST(Controllers, EachStepsResetsToItsFirstStepAndTracesWhatItSolved) {
     EXPECT_EQ(tr->start(0).size(), static_cast<std::size_t>(2 * cfg.mpc.N));
     EXPECT_EQ(tr->solution(0)[0], again.back().nn.u0[0]);
   }
+}
+
+// The smallest added controller: every voting member weighs the same, the rest is Dropout MPC's.
+TEST(Controllers, MeanVoteMpcBlendsTheMeanOfTheVotersFirstInputs) {
+  ExperimentConfig cfg = load_experiment_config(test::source_dir() + "/configs/parking.json",
+                                                {"ensemble.M=5", "model.weights=" + test::source_dir() + "/data/jackal_mlp.json"});
+  const Mlp mlp = load_mlp(cfg.weights);
+  apply_model_defaults(cfg, mlp);
+  const auto c = make_controller(cfg, mlp, run_terminal_cost(cfg, mlp), "mean_vote_mpc");
+  const StepOutcome o = c->step(0, cfg.start, false);
+  ASSERT_EQ(o.members.size(), 5u);
+  Vec2 sum = Vec2::Zero();
+  int voters = 0;
+  for (const MemberOutcome& m : o.members) {
+    EXPECT_EQ(m.weight, status_usable(m.status) ? 1.0 : 0.0);
+    if (m.weight > 0) sum += m.u0, ++voters;
+  }
+  ASSERT_GT(voters, 0);
+  EXPECT_EQ(o.voters, voters);
+  EXPECT_EQ(o.u_ens, Vec2(sum / voters));
+  const Vec2 u = (cfg.ensemble.lambda * o.u_nn + cfg.ensemble.xi * o.u_ens).cwiseMax(cfg.mpc.u_min).cwiseMin(cfg.mpc.u_max);
+  EXPECT_EQ(o.u, u);
+  // Dropout MPC on the same step weighs the same members by cost: another input.
+  const StepOutcome d = make_controller(cfg, mlp, run_terminal_cost(cfg, mlp), "dropout_mpc")->step(0, cfg.start, false);
+  EXPECT_EQ(d.u_nn, o.u_nn);
+  EXPECT_NE(d.u_ens, o.u_ens);
 }
 
 }  // namespace

@@ -384,7 +384,7 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"PeriodNotMultiple", "--config configs/parking.json --set control.period=0.105", "control.period: expected an integer multiple of plant.dt"},
         ConfigError{"MissingWeights", "--config configs/parking.json --weights DIR/none.json", "DIR/none.json: cannot read file"},
         ConfigError{"UnknownController", "--config configs/parking.json --set 'controllers=[\"neural_mpc\",\"lqr\"]'",
-                    "controllers: expected names from neural_mpc, dropout_mpc, oracle_mpc, cautious_dropout_mpc, scenario_mpc, got \"lqr\""},
+                    "controllers: expected names from neural_mpc, dropout_mpc, oracle_mpc, cautious_dropout_mpc, scenario_mpc, mean_vote_mpc, got \"lqr\""},
         ConfigError{"NegativeObstacleRadius",
                     "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[2,2],\"radius\":-0.1}]'",
                     "scenario.obstacles[0].radius: expected a finite number > 0, got -0.1"},

@@ -136,6 +136,10 @@ class BoxDdpSolver final : public MemberSolver {
   double projected_gradient() const;
   /// W_k at the current iterate (exact model), from the open-loop costate.
   void stage_hessians();
+  /// One backward pass at regularization mu (exact model, projected where it is not usable,
+  /// every knot projected when it gives no descent; or Gauss-Newton): the gains, and the slope of
+  /// their forward pass (NaN when the pass fails). projected: a stage Hessian was projected.
+  double direction(double mu, bool& projected);
   /// The unconstrained solve (the inner loop of the augmented Lagrangian) from u_ with cost J;
   /// sets r.status and adds to r.iterations.
   double minimize(double J, SolveResult& r);

@@ -1,0 +1,50 @@
+// mean_vote_mpc: Dropout MPC without the cost vote, the ablation that asks what the vote adds.
+// Every member that votes weighs the same: u_ens is the mean of their first inputs (u_nn when
+// none votes), followed by the same blend and the same next-state uncertainty. It is also the
+// smallest example of a new controller: this file and its line in registry.cpp.
+#include "dropout_mpc/control/member_solves.hpp"
+#include "dropout_mpc/control/voting.hpp"
+
+namespace dmpc {
+
+namespace {
+
+class MeanVoteMpc final : public Controller {
+ public:
+  explicit MeanVoteMpc(const ControllerContext& c)
+      : solves_(c.mlp, c.mpc, c.ensemble, c.goal), ens_(c.ensemble), u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {}
+
+  StepOutcome step(long long step, const Vec3& x, bool keep_horizons) override {
+    StepOutcome out;
+    solves_.draw_masks(step);
+    std::vector<MemberOutcome> o = solves_.solve(ens_.M + 1, x, keep_horizons, nullptr);
+    out.nn = o[0];
+    out.u_nn = out.nn.u0;
+    Vec2 sum = Vec2::Zero();
+    for (std::size_t i = 1; i < o.size(); ++i)
+      if (is_voter(status_usable(o[i].status), o[i].cost, o[i].u0)) {
+        o[i].weight = 1.0;
+        sum += o[i].u0;
+        ++out.voters;
+      }
+    out.u_ens = out.voters > 0 ? Vec2(sum / out.voters) : out.u_nn;
+    out.u = blend(out.u_nn, out.u_ens, ens_.lambda, ens_.xi, u_min_, u_max_);
+    out.members.assign(o.begin() + 1, o.end());
+    solves_.predict(x, out.u, out);
+    return out;
+  }
+  void reset() override { solves_.reset(); }
+  int threads() const override { return solves_.threads(); }
+  const SolveTrace* trace() const override { return &solves_; }
+
+ private:
+  MemberSolves solves_;
+  EnsembleSettings ens_;
+  Vec2 u_min_, u_max_;
+};
+
+}  // namespace
+
+std::unique_ptr<Controller> make_mean_vote_mpc(const ControllerContext& c) { return std::make_unique<MeanVoteMpc>(c); }
+
+}  // namespace dmpc
