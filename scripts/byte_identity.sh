@@ -18,6 +18,8 @@ cases=(
   "point_goal_slsqp|configs/point_goal.json|mpc.solver.method=slsqp"
   "cars|configs/obstacles/parking_between_cars.json|mpc.solver.method=box_ddp"
   "pillar_slsqp|configs/obstacles/corridor_pillar.json|mpc.solver.method=slsqp"
+  "parking_full_network|configs/parking.json|ensemble.warm_start=full_network"
+  "point_goal_own|configs/point_goal.json|ensemble.warm_start=own"
 )
 # Each executable writes into the same path (it appears in config.json), then it is moved aside.
 for who in base new; do

@@ -5,6 +5,94 @@
 
 namespace dmpc {
 
+namespace {
+
+/// Each solve from its own previous solution, shifted (the design).
+class OwnWarmStart : public WarmStartPolicy {
+ public:
+  const std::vector<double>& guess(int i, ShootingProblem&, const std::vector<std::vector<double>>& warm,
+                                   std::vector<double>& start) override {
+    start = warm[i];
+    return warm[i];
+  }
+};
+
+/// The members start at this step's full-network solution: solve 0 first, its solution (warm[0]
+/// after the shift, shifted back) seeds every member.
+class FullNetworkWarmStart final : public OwnWarmStart {
+ public:
+  explicit FullNetworkWarmStart(int N) : N_(N) {}
+  bool solve_first() const override { return true; }
+  void seed_members(const MemberOutcome& nn, std::vector<std::vector<double>>& warm) override {
+    const int n = 2 * N_;
+    for (std::size_t i = 1; i < warm.size(); ++i) {
+      std::vector<double>& w = warm[i];
+      w[0] = nn.u0[0];
+      w[1] = nn.u0[1];
+      for (int j = 2; j < n; ++j) w[j] = warm[0][j - 2];
+    }
+  }
+
+ private:
+  int N_;
+};
+
+/// Every solve from the full network's previous solution shifted, rolled out on the solve's own
+/// (masked) network in closed loop through that solution's box_ddp feedback gains.
+class FeedbackWarmStart final : public WarmStartPolicy {
+ public:
+  explicit FeedbackWarmStart(int N) : N_(N) {}
+  void reset() override {
+    ref_u_.clear();
+    ref_x_.clear();
+    next_ref_x_.clear();
+    ref_K_.clear();
+    next_ref_K_.clear();
+  }
+  void begin_step(const std::vector<std::vector<double>>& warm) override { ref_u_ = warm[0]; }
+  const std::vector<double>& guess(int, ShootingProblem& prob, const std::vector<std::vector<double>>&,
+                                   std::vector<double>& start) override {
+    feedback_rollout(prob, ref_u_, ref_x_, ref_K_, start);
+    return ref_u_;  // the open-loop reference
+  }
+  void solved(int i, const ShootingProblem& prob, const MemberSolver& solver, SolveStatus status) override {
+    if (i != 0) return;
+    // The next step's reference: these states and gains shifted by one knot, like the inputs.
+    // Without usable gains (a failed solve) the next guess is the open-loop shifted solution.
+    const std::vector<Vec3>& xs = prob.states();
+    next_ref_x_.assign(xs.begin() + 1, xs.end());
+    next_ref_K_.clear();
+    const std::vector<Mat23>* K = solver.feedback_gains();
+    if (status_usable(status) && K && static_cast<int>(K->size()) == N_) {
+      next_ref_K_.assign(K->begin() + 1, K->end());
+      next_ref_K_.push_back(K->back());
+    }
+  }
+  void end_step() override {
+    std::swap(ref_x_, next_ref_x_);
+    std::swap(ref_K_, next_ref_K_);
+  }
+
+ private:
+  int N_;
+  /// This step's reference (the full network's previous solution shifted: inputs, states, gains)
+  /// and the one solve 0 makes for the next step.
+  std::vector<double> ref_u_;
+  std::vector<Vec3> ref_x_, next_ref_x_;
+  std::vector<Mat23> ref_K_, next_ref_K_;
+};
+
+}  // namespace
+
+std::unique_ptr<WarmStartPolicy> make_warm_start(WarmStart w, int N) {
+  switch (w) {
+    case WarmStart::FullNetwork: return std::make_unique<FullNetworkWarmStart>(N);
+    case WarmStart::Feedback: return std::make_unique<FeedbackWarmStart>(N);
+    case WarmStart::Own: break;
+  }
+  return std::make_unique<OwnWarmStart>();
+}
+
 MemberSolves::MemberSolves(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens, const Vec3& x_ref,
                            const ModelFactory& prediction_model)
     : mlp_(mlp), mpc_(mpc), ens_(ens), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1), start_(ens.M + 1),
@@ -18,6 +106,7 @@ MemberSolves::MemberSolves(const Mlp& mlp, const MpcSettings& mpc, const Ensembl
   }
   for (int i = 1; i <= ens_.M; ++i) init_mask(mlp_, masks_[i]);
   predictor_ = std::make_unique<NetworkDynamics>(mlp_);
+  warm_start_ = make_warm_start(ens_.warm_start, mpc_.N);
   reset();
 }
 
@@ -30,11 +119,7 @@ void MemberSolves::reset() {
     }
   }
   last_solves_ = 0;
-  ref_u_.clear();
-  ref_x_.clear();
-  next_ref_x_.clear();
-  ref_K_.clear();
-  next_ref_K_.clear();
+  warm_start_->reset();
 }
 
 void MemberSolves::draw_masks(long long step) {
@@ -89,13 +174,7 @@ MemberOutcome MemberSolves::solve_one(int i, int worker, const Vec3& x, bool kee
   prob.set_mask(i == 0 ? nullptr : &masks_[i]);
   prob.set_initial_state(x);
   std::vector<double>& start = start_[i];
-  const bool feedback = ens_.warm_start == WarmStart::Feedback;
-  if (feedback)
-    feedback_rollout(prob, ref_u_, ref_x_, ref_K_, start);
-  else
-    start = warm_[i];
-  // Fallback: the plain shifted solution (for feedback, the open-loop reference).
-  const std::vector<double>& fallback = feedback ? ref_u_ : warm_[i];
+  const std::vector<double>& fallback = warm_start_->guess(i, prob, warm_, start);
   SolveResult r = solver.solve(start, fallback);
   MemberOutcome o;
   if (margins && r.obstacle_violation > mpc_.obstacle_tol) {
@@ -127,18 +206,7 @@ MemberOutcome MemberSolves::solve_one(int i, int worker, const Vec3& x, bool kee
   if (keep_horizon) o.horizon = prob.states();  // the rollout of r.u (see MemberSolver::solve)
   // Warm start of the next step: this solution shifted by one knot, the last knot repeated.
   shift_into(i, r.u);
-  if (feedback && i == 0) {
-    // The next step's reference: these states and gains shifted by one knot, like the inputs.
-    // Without usable gains (a failed solve) the next guess is the open-loop shifted solution.
-    const std::vector<Vec3>& xs = prob.states();
-    next_ref_x_.assign(xs.begin() + 1, xs.end());
-    next_ref_K_.clear();
-    const std::vector<Mat23>* K = solver.feedback_gains();
-    if (status_usable(r.status) && K && static_cast<int>(K->size()) == mpc_.N) {
-      next_ref_K_.assign(K->begin() + 1, K->end());
-      next_ref_K_.push_back(K->back());
-    }
-  }
+  warm_start_->solved(i, prob, solver, r.status);
   return o;
 }
 
@@ -148,27 +216,17 @@ std::vector<MemberOutcome> MemberSolves::solve(int n, const Vec3& x, bool keep_h
     for (auto& solver : solvers_) solver->problem().set_margins(*margins);
   std::vector<MemberOutcome> outcomes(n);
   last_solves_ = n;
-  if (ens_.warm_start == WarmStart::Feedback) ref_u_ = warm_[0];  // solve 0 overwrites warm_[0]
-  if (ens_.warm_start == WarmStart::FullNetwork && n > 1) {
-    // The full network first; its solution (warm_[0] after the shift, shifted back) starts every member.
+  warm_start_->begin_step(warm_);
+  if (warm_start_->solve_first() && n > 1) {
     outcomes[0] = solve_one(0, 0, x, keep_horizons, margins);
-    const int len = 2 * mpc_.N;
-    for (int i = 1; i < n; ++i) {
-      std::vector<double>& w = warm_[i];
-      w[0] = outcomes[0].u0[0];
-      w[1] = outcomes[0].u0[1];
-      for (int j = 2; j < len; ++j) w[j] = warm_[0][j - 2];
-    }
+    warm_start_->seed_members(outcomes[0], warm_);
     pool_.parallel_for(n - 1, [&](int task, int worker) {
       outcomes[task + 1] = solve_one(task + 1, worker, x, keep_horizons, margins);
     });
   } else {
     pool_.parallel_for(n, [&](int task, int worker) { outcomes[task] = solve_one(task, worker, x, keep_horizons, margins); });
   }
-  if (ens_.warm_start == WarmStart::Feedback) {
-    std::swap(ref_x_, next_ref_x_);
-    std::swap(ref_K_, next_ref_K_);
-  }
+  warm_start_->end_step();
   return outcomes;
 }
 

@@ -13,6 +13,30 @@
 
 namespace dmpc {
 
+/// How each solve of a step starts (ensemble.warm_start), a strategy of MemberSolves. `warm[i]`
+/// is solve i's previous solution shifted by one knot (the first guess before the first step).
+class WarmStartPolicy {
+ public:
+  virtual ~WarmStartPolicy() = default;
+  virtual void reset() {}
+  /// Before the step's solves (solve 0 overwrites warm[0] as it ends).
+  virtual void begin_step(const std::vector<std::vector<double>>& /*warm*/) {}
+  /// Solve i's guess, written to start, and the fallback it returns (what an unusable solve gives).
+  virtual const std::vector<double>& guess(int i, ShootingProblem& prob, const std::vector<std::vector<double>>& warm,
+                                           std::vector<double>& start) = 0;
+  /// After solve i (its rollout is prob's states).
+  virtual void solved(int /*i*/, const ShootingProblem& /*prob*/, const MemberSolver& /*solver*/,
+                      SolveStatus /*status*/) {}
+  /// True: solve 0 runs alone first, then seeds() may change the members' warm starts.
+  virtual bool solve_first() const { return false; }
+  virtual void seed_members(const MemberOutcome& /*nn*/, std::vector<std::vector<double>>& /*warm*/) {}
+  /// After every solve of the step.
+  virtual void end_step() {}
+};
+
+/// The policy of a WarmStart (own, full_network, feedback) for horizons of N knots.
+std::unique_ptr<WarmStartPolicy> make_warm_start(WarmStart w, int N);
+
 class MemberSolves : public SolveTrace {
  public:
   /// Makes one prediction model per solver; null: the network.
@@ -62,11 +86,7 @@ class MemberSolves : public SolveTrace {
   std::vector<std::vector<double>> warm_;               ///< per solve: its previous solution, shifted
   std::vector<std::vector<double>> start_;              ///< per solve: the guess of the last step
   std::vector<std::vector<double>> solution_;           ///< per solve: the solution of the last step
-  /// WarmStart::Feedback: the reference of this step (the full network's previous solution
-  /// shifted: inputs, states, gains) and the one solve 0 makes for the next step.
-  std::vector<double> ref_u_;
-  std::vector<Vec3> ref_x_, next_ref_x_;
-  std::vector<Mat23> ref_K_, next_ref_K_;
+  std::unique_ptr<WarmStartPolicy> warm_start_;
   std::unique_ptr<NetworkDynamics> predictor_;
   int last_solves_ = 0;  ///< how many solves the last step made
 };
