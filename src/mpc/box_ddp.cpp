@@ -133,6 +133,17 @@ void feedback_rollout(ShootingProblem& problem, const std::vector<double>& u_ref
   }
 }
 
+void update_multipliers(ShootingProblem& problem, ObstaclePenalty& penalty, const double* z) {
+  const int nob = static_cast<int>(problem.settings().obstacles.size());
+  std::vector<double> g(problem.n_obstacle_rows());
+  problem.obstacle_constraints(z, g.data(), nullptr);
+  for (int k = 1; k <= problem.settings().N; ++k)
+    for (int j = 0; j < nob; ++j) {
+      double& mu = penalty.mu[k * nob + j];
+      mu = std::max(0.0, mu + penalty.rho * g[(k - 1) * nob + j]);
+    }
+}
+
 std::string box_ddp_unsupported(const Ocp& s, const BoxDdpOptions& o) {
   if (s.terminal != TerminalConstraint::None)
     return "box_ddp has no terminal constraint: set mpc.terminal_constraint.type = none, or use slsqp";
@@ -302,8 +313,9 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
   gains_.resize(s_.N);  // no gains from an earlier solve: zero until a backward pass runs
   const bool constrained = !s_.obstacles.empty();
   if (constrained) {
-    std::fill(problem_.multipliers().begin(), problem_.multipliers().end(), 0.0);
-    problem_.set_penalty(d.al_rho);
+    al_.mu.assign(static_cast<std::size_t>(s_.N + 1) * s_.obstacles.size(), 0.0);
+    al_.rho = d.al_rho;
+    problem_.set_penalty(&al_);
   }
   auto load = [&](const std::vector<double>& src) {
     for (int i = 0; i < n; ++i) u_[i] = std::clamp(std::isfinite(src[i]) ? src[i] : 0.0, s_.u_min[i % 2], s_.u_max[i % 2]);
@@ -330,18 +342,19 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
       if (viol <= s_.obstacle_tol && r.status == SolveStatus::Ok) break;
       // Stop at the cap; or when rho is at its cap and the violation no longer falls (by 10 %):
       // the problem is infeasible here, and more multiplier updates only grow mu.
-      const bool stalled = problem_.penalty() >= d.al_rho_max && viol > 0.9 * before;
+      const bool stalled = al_.rho >= d.al_rho_max && viol > 0.9 * before;
       if (outer + 1 == d.al_max_outer || stalled) {
         // Infeasible at the end: stalled at the penalty cap, or out of outer iterations.
         if (viol > s_.obstacle_tol && status_usable(r.status)) r.status = stalled ? SolveStatus::Roundoff : SolveStatus::MaxEval;
         break;
       }
-      problem_.update_multipliers(u_.data());
-      if (viol > 0.25 * before) problem_.set_penalty(std::min(d.al_rho_max, problem_.penalty() * d.al_growth));
+      update_multipliers(problem_, al_, u_.data());
+      if (viol > 0.25 * before) al_.rho = std::min(d.al_rho_max, al_.rho * d.al_growth);
+      problem_.set_penalty(&al_);  // the changed penalty: no cached cost survives it
       ++rollouts_;
       J = problem_.cost(u_.data(), grad_.data());  // the augmented cost under the new mu, rho
     }
-    problem_.set_penalty(0.0);
+    problem_.set_penalty(nullptr);
   }
   r.evaluations = rollouts_;
   r.u = u_;

@@ -12,7 +12,7 @@ ShootingProblem::ShootingProblem(const Ocp& s, const Mlp& mlp, const MoveBlockin
 
 ShootingProblem::ShootingProblem(const Ocp& s, std::unique_ptr<Dynamics> dynamics, const MoveBlocking& blocking)
     : s_(s), blocking_(blocking), dyn_(std::move(dynamics)), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), block_(s.N),
-      margins_(s.N + 1, 0.0), mult_((s.N + 1) * s.obstacles.size(), 0.0), z_cache_(2 * blocking.n_blocks(s.N), 0.0) {
+      margins_(s.N + 1, 0.0), z_cache_(2 * blocking.n_blocks(s.N), 0.0) {
   const int L = std::max(1, blocking_.length), F = blocking_.free;
   for (int k = 0; k < s_.N; ++k) block_[k] = k < F ? k : F + (k - F) / L;
   for (int i = 0; i < 3; ++i) {
@@ -89,20 +89,21 @@ double ShootingProblem::state_cost(int k, const Vec3& x, Vec3* grad, Mat3* hess)
     if (grad) *grad = (s_.P + s_.P.transpose()) * e;
     if (hess) *hess = s_.P + s_.P.transpose();
   }
-  if (rho_ > 0.0 && k >= 1) {
+  if (penalty_ && penalty_->rho > 0.0 && k >= 1) {
+    const double rho = penalty_->rho;
     const std::size_t nob = s_.obstacles.size();
     for (std::size_t j = 0; j < nob; ++j) {
       const Obstacle& o = s_.obstacles[j];
       const Vec2 d = x.head<2>() - o.center;
       const double dist = d.norm();
       const double g = o.radius + s_.robot_radius + s_.obstacle_margin + margins_[k] - dist;
-      const double mu = mult_[k * nob + j];
-      const double a = mu + rho_ * g;
-      c += (std::max(0.0, a) * std::max(0.0, a) - mu * mu) / (2.0 * rho_);
+      const double mu = penalty_->mu[k * nob + j];
+      const double a = mu + rho * g;
+      c += (std::max(0.0, a) * std::max(0.0, a) - mu * mu) / (2.0 * rho);
       if (a <= 0.0) continue;
       const Vec2 n = dist > 1e-12 ? Vec2(d / dist) : Vec2(1.0, 0.0);  // dg/dp = -n
       if (grad) grad->head<2>() -= a * n;
-      if (hess) hess->topLeftCorner<2, 2>() += rho_ * n * n.transpose();
+      if (hess) hess->topLeftCorner<2, 2>() += rho * n * n.transpose();
     }
   }
   return c;
@@ -138,20 +139,8 @@ void ShootingProblem::set_margins(const std::vector<double>& margins) {
   invalidate();
 }
 
-void ShootingProblem::set_penalty(double rho) {
-  rho_ = rho;
-  invalidate();
-}
-
-void ShootingProblem::update_multipliers(const double* z) {
-  const int nob = static_cast<int>(s_.obstacles.size());
-  std::vector<double> g(n_obstacle_rows());
-  obstacle_constraints(z, g.data(), nullptr);
-  for (int k = 1; k <= s_.N; ++k)
-    for (int j = 0; j < nob; ++j) {
-      double& mu = mult_[k * nob + j];
-      mu = std::max(0.0, mu + rho_ * g[(k - 1) * nob + j]);
-    }
+void ShootingProblem::set_penalty(const ObstaclePenalty* penalty) {
+  penalty_ = penalty;
   invalidate();
 }
 

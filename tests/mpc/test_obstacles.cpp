@@ -105,8 +105,8 @@ TEST(ObstaclePenalty, AugmentedCostGradientMatchesCentralDifferencesAndPenaltyOf
   const int n = p.n();
   ASSERT_GT(p.obstacle_violation(z.data()), 0.1);
   const double J = p.cost(z.data(), nullptr);
-  p.set_penalty(50.0);
-  for (double& mu : p.multipliers()) mu = 0.5;
+  ObstaclePenalty al{50.0, std::vector<double>(static_cast<std::size_t>(s.N + 1) * 2, 0.5)};
+  p.set_penalty(&al);
   Eigen::VectorXd g(n);
   const double JA = p.cost(z.data(), g.data());
   EXPECT_GT(JA, J);  // the path enters the obstacle: the penalty is positive
@@ -119,11 +119,10 @@ TEST(ObstaclePenalty, AugmentedCostGradientMatchesCentralDifferencesAndPenaltyOf
   // The multiplier update: mu <- max(0, mu + rho g) row by row.
   std::vector<double> c(p.n_obstacle_rows());
   p.obstacle_constraints(z.data(), c.data(), nullptr);
-  p.update_multipliers(z.data());
+  update_multipliers(p, al, z.data());
   for (int k = 1; k <= s.N; ++k)
-    for (int j = 0; j < 2; ++j)
-      EXPECT_DOUBLE_EQ(p.multipliers()[k * 2 + j], std::max(0.0, 0.5 + 50.0 * c[(k - 1) * 2 + j]));
-  p.set_penalty(0.0);
+    for (int j = 0; j < 2; ++j) EXPECT_DOUBLE_EQ(al.mu[k * 2 + j], std::max(0.0, 0.5 + 50.0 * c[(k - 1) * 2 + j]));
+  p.set_penalty(nullptr);
   EXPECT_EQ(p.cost(z.data(), nullptr), J);
 }
 

@@ -118,6 +118,10 @@ struct DdpIteration {
 /// status Roundoff, stalled).
 std::string box_ddp_unsupported(const Ocp& s, const BoxDdpOptions& o);
 
+/// The multiplier update of the augmented Lagrangian: mu <- max(0, mu + rho g) at the rollout of
+/// z, row by row.
+void update_multipliers(ShootingProblem& problem, ObstaclePenalty& penalty, const double* z);
+
 class BoxDdpSolver final : public MemberSolver {
  public:
   /// Throws std::invalid_argument with box_ddp_unsupported's reason when there is one.
@@ -152,6 +156,7 @@ class BoxDdpSolver final : public MemberSolver {
   DdpStateCost lc_;
   std::vector<Mat5> W_, W_psd_;
   std::vector<DdpIteration> trace_;
+  ObstaclePenalty al_;  ///< the augmented Lagrangian's penalty and multipliers, with obstacles
   int rollouts_ = 0;
 };
 

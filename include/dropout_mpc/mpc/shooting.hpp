@@ -31,6 +31,14 @@
 
 namespace dmpc {
 
+/// An augmented-Lagrangian penalty on the obstacle rows: the penalty rho > 0 and the multipliers
+/// mu_kj >= 0, index k * n_obstacles + j (k = 0..N; row k = 0 is unused). box_ddp owns it (it is
+/// that solver's state); a problem only evaluates the penalty it is given.
+struct ObstaclePenalty {
+  double rho = 0.0;
+  std::vector<double> mu;
+};
+
 /// The NLP of one member at one control step; owns its rollout workspace.
 class ShootingProblem {
  public:
@@ -82,13 +90,10 @@ class ShootingProblem {
   /// gradient and Hessian in x when asked; with the penalty on, plus the obstacle penalty of knot
   /// k >= 1. cost(), box_ddp's forward and backward passes all evaluate the cost through it.
   double state_cost(int k, const Vec3& x, Vec3* grad, Mat3* hess) const;
-  /// The augmented Lagrangian's penalty (box_ddp): on with rho > 0, off (the plain J) with rho = 0.
-  void set_penalty(double rho);
-  double penalty() const { return rho_; }
-  /// The multipliers mu_kj >= 0, index k * n_obstacles + j (k = 0..N; row k = 0 is unused).
-  std::vector<double>& multipliers() { return mult_; }
-  /// mu <- max(0, mu + rho g) at the rollout of z.
-  void update_multipliers(const double* z);
+  /// The augmented Lagrangian's penalty that the state cost adds (null: off, the plain J); the
+  /// caller keeps it alive while it is set.
+  void set_penalty(const ObstaclePenalty* penalty);
+  const ObstaclePenalty* penalty() const { return penalty_; }
 
   const std::vector<Vec3>& states() const { return xs_; }
   /// Step Jacobians A_k = dx_{k+1}/dx_k, B_k = dx_{k+1}/du_k of the cached rollout (valid after a
@@ -116,8 +121,7 @@ class ShootingProblem {
   std::vector<std::pair<int, bool>> box_rows_;  ///< (state index, is upper bound)
   std::vector<int> block_;                      ///< knot -> block
   std::vector<double> margins_;                 ///< knots 0..N
-  std::vector<double> mult_;                    ///< AL multipliers, (N + 1) x n_obstacles
-  double rho_ = 0.0;                            ///< AL penalty (0: off)
+  const ObstaclePenalty* penalty_ = nullptr;    ///< box_ddp's augmented Lagrangian (null: off)
   std::vector<double> z_cache_;
   bool cached_ = false;
   bool have_jac_ = false;
