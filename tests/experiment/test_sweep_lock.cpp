@@ -21,13 +21,14 @@ const std::string kSlow =
     " --base configs/parking.json --grid ensemble.M=6,8 --seeds 0-1 --set mpc.solver.method=slsqp "
     "--set mpc.solver.slsqp.maxeval=1000 --set mpc.solver.slsqp.blocking.length=1 --jobs 1 --out ";
 
-/// Starts a sweep in its own process group; returns its pid once it holds the lock.
+/// Starts a sweep in its own process group; returns its pid once it holds the lock and has written
+/// sweep.json (which it writes after taking the lock).
 int start_holder(const std::string& dir) {
   const auto r = test::run_command(
       in_source("setsid " + test::exe() + " sweep" + kSlow + dir + " > " + dir + ".out 2>&1 & echo $!"));
   const int pid = std::stoi(r.output);
   for (int i = 0; i < 1500; ++i) {
-    if (fs::exists(dir + "/.lock") && !test::slurp(dir + "/.lock").empty()) break;
+    if (fs::exists(dir + "/sweep.json") && fs::exists(dir + "/.lock") && !test::slurp(dir + "/.lock").empty()) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return pid;
