@@ -35,11 +35,10 @@ class CautiousMargins final : public MarginPolicy {
   bool obstacles_;
 };
 
-class DropoutMpc final : public Controller {
+class DropoutMpc final : public MemberSolvesController {
  public:
   DropoutMpc(const ControllerContext& c, std::unique_ptr<MarginPolicy> margins)
-      : solves_(c.mlp, c.mpc, c.ensemble, c.goal), margins_(std::move(margins)), ens_(c.ensemble),
-        u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {}
+      : MemberSolvesController(c), margins_(std::move(margins)) {}
 
   StepOutcome step(long long step, const Vec3& x, bool keep_horizons) override {
     StepOutcome out;
@@ -73,15 +72,9 @@ class DropoutMpc final : public Controller {
     solves_.predict(x, out.u, out);
     return out;
   }
-  void reset() override { solves_.reset(); }
-  int threads() const override { return solves_.threads(); }
-  const SolveTrace* trace() const override { return &solves_; }
 
  private:
-  MemberSolves solves_;
   std::unique_ptr<MarginPolicy> margins_;  ///< null: no margins
-  EnsembleSettings ens_;
-  Vec2 u_min_, u_max_;
 };
 
 }  // namespace

@@ -9,10 +9,9 @@ namespace dmpc {
 
 namespace {
 
-class MeanVoteMpc final : public Controller {
+class MeanVoteMpc final : public MemberSolvesController {
  public:
-  explicit MeanVoteMpc(const ControllerContext& c)
-      : solves_(c.mlp, c.mpc, c.ensemble, c.goal), ens_(c.ensemble), u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {}
+  explicit MeanVoteMpc(const ControllerContext& c) : MemberSolvesController(c) {}
 
   StepOutcome step(long long step, const Vec3& x, bool keep_horizons) override {
     StepOutcome out;
@@ -33,14 +32,6 @@ class MeanVoteMpc final : public Controller {
     solves_.predict(x, out.u, out);
     return out;
   }
-  void reset() override { solves_.reset(); }
-  int threads() const override { return solves_.threads(); }
-  const SolveTrace* trace() const override { return &solves_; }
-
- private:
-  MemberSolves solves_;
-  EnsembleSettings ens_;
-  Vec2 u_min_, u_max_;
 };
 
 }  // namespace

@@ -7,10 +7,9 @@ namespace dmpc {
 
 namespace {
 
-class NeuralMpc final : public Controller {
+class NeuralMpc final : public MemberSolvesController {
  public:
-  NeuralMpc(const ControllerContext& c, const MemberSolves::ModelFactory& model)
-      : solves_(c.mlp, c.mpc, c.ensemble, c.goal, model), u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {}
+  NeuralMpc(const ControllerContext& c, const MemberSolves::ModelFactory& model) : MemberSolvesController(c, model) {}
 
   StepOutcome step(long long step, const Vec3& x, bool keep_horizons) override {
     StepOutcome out;
@@ -21,13 +20,6 @@ class NeuralMpc final : public Controller {
     solves_.predict(x, out.u, out);
     return out;
   }
-  void reset() override { solves_.reset(); }
-  int threads() const override { return solves_.threads(); }
-  const SolveTrace* trace() const override { return &solves_; }
-
- private:
-  MemberSolves solves_;
-  Vec2 u_min_, u_max_;
 };
 
 }  // namespace

@@ -6,11 +6,11 @@ namespace dmpc {
 
 namespace {
 
-class ScenarioMpc final : public Controller {
+class ScenarioMpc final : public MemberSolvesController {
  public:
   explicit ScenarioMpc(const ControllerContext& c)
-      : solves_(c.mlp, c.mpc, c.ensemble, c.goal), scenario_(c.mpc, slsqp_options_for_members(c.mpc.solver), c.mlp, c.ensemble.M), M_(c.ensemble.M),
-        u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {
+      : MemberSolvesController(c), scenario_(c.mpc, slsqp_options_for_members(c.mpc.solver), c.mlp, c.ensemble.M),
+        M_(c.ensemble.M) {
     for (int i = 0; i < scenario_.members(); ++i) scenario_.problem(i).set_reference(c.goal);
   }
 
@@ -34,14 +34,12 @@ class ScenarioMpc final : public Controller {
     solves_.predict(x, out.u, out);
     return out;
   }
-  void reset() override { solves_.reset(); }
-  int threads() const override { return solves_.threads(); }
+  /// One solve over every member's rollout is no member's NLP: not audited.
+  const SolveTrace* trace() const override { return nullptr; }
 
  private:
-  MemberSolves solves_;  ///< its masks, warm start and next-state prediction
   ScenarioSolver scenario_;
   int M_;
-  Vec2 u_min_, u_max_;
 };
 
 }  // namespace

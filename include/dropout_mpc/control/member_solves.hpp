@@ -91,4 +91,19 @@ class MemberSolves : public SolveTrace {
   int last_solves_ = 0;  ///< how many solves the last step made
 };
 
+/// A controller built on MemberSolves: its reset, threads and the audit's trace are its solves'.
+class MemberSolvesController : public Controller {
+ public:
+  explicit MemberSolvesController(const ControllerContext& c, const MemberSolves::ModelFactory& model = nullptr)
+      : solves_(c.mlp, c.mpc, c.ensemble, c.goal, model), ens_(c.ensemble), u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {}
+  void reset() override { solves_.reset(); }
+  int threads() const override { return solves_.threads(); }
+  const SolveTrace* trace() const override { return &solves_; }
+
+ protected:
+  MemberSolves solves_;
+  EnsembleSettings ens_;
+  Vec2 u_min_, u_max_;  ///< the NLP's input box: the applied input's saturation
+};
+
 }  // namespace dmpc
