@@ -17,35 +17,76 @@ namespace dmpc {
 
 using nlohmann::json;
 
-const ConfigSchema& datagen_config_keys() {
+namespace {
+
+using D = DatagenOptions;
+
+// The one table of generate-data's keys, each bound to its DatagenOptions member.
+BoundSchema<D> build_datagen_keys() {
   using namespace keys;
-  static const ConfigSchema k = [] {
-    ConfigSchema v = {
-      integer("seed", "0", 0, static_cast<double>(INT64_MAX), "seed of every episode (episode e draws from (seed, e))"),
-      positive("rate_hz", "53.0", "[Hz] the logging rate (the paper's 53 Hz); the plant steps at 1 / rate_hz")};
-    for (const ConfigKey& p : declarations(plant_model_keys())) v.push_back(p);  // declared once, with the run config's
-    for (ConfigKey& o : ConfigSchema{
-      vec("workspace.x", "[-1.0, 2.0]", 2, "[m] the x range that episodes start in and keep to; min < max"),
-      vec("workspace.y", "[-1.0, 3.0]", 2, "[m] the y range; min < max"),
-      nonnegative("workspace.margin", "0.5", "[m] how far beyond the workspace an episode may go before it ends"),
-      positive("inputs.v_max", "1.2", "[m/s] the largest commanded |v|"),
-      positive("inputs.omega_max", "2.0", "[rad/s] the largest commanded |omega|"),
-      positive("episode_seconds", "8.0", "[s] the length of an episode (at least two samples)"),
-      integer("examples.random_walk", "22000", 0, 100000000, "examples from random-walk command episodes"),
-      integer("examples.teleop", "22000", 0, 100000000,
+  BoundSchema<D> v;
+  auto add = [&](ConfigKey k, auto get) { v.push_back(bind<D>(std::move(k), get)); };
+  add(integer("seed", "0", 0, static_cast<double>(INT64_MAX), "seed of every episode (episode e draws from (seed, e))"),
+      DMPC_MEMBER(seed));
+  add(positive("rate_hz", "53.0", "[Hz] the logging rate (the paper's 53 Hz); the plant steps at 1 / rate_hz"),
+      DMPC_MEMBER(rate_hz));
+  for (const BoundKey<PlantParams>& p : plant_model_keys())  // declared once, with the run config's
+    v.push_back(keys::nested<D>(p, DMPC_MEMBER(plant)));
+  add(vec("workspace.x", "[-1.0, 2.0]", 2, "[m] the x range that episodes start in and keep to; min < max"),
+      DMPC_MEMBER(workspace_x));
+  add(vec("workspace.y", "[-1.0, 3.0]", 2, "[m] the y range; min < max"), DMPC_MEMBER(workspace_y));
+  add(nonnegative("workspace.margin", "0.5", "[m] how far beyond the workspace an episode may go before it ends"),
+      DMPC_MEMBER(workspace_margin));
+  add(positive("inputs.v_max", "1.2", "[m/s] the largest commanded |v|"), DMPC_MEMBER(v_max));
+  add(positive("inputs.omega_max", "2.0", "[rad/s] the largest commanded |omega|"), DMPC_MEMBER(omega_max));
+  add(positive("episode_seconds", "8.0", "[s] the length of an episode (at least two samples)"),
+      DMPC_MEMBER(episode_seconds));
+  add(integer("examples.random_walk", "22000", 0, 100000000, "examples from random-walk command episodes"),
+      DMPC_MEMBER(examples_random_walk));
+  add(integer("examples.teleop", "22000", 0, 100000000,
               "examples from teleoperation-like episodes (ramps to drive, reverse, arc, turn, stop); the two "
               "counts may not both be 0"),
-      vec("pose_noise_std", "[0.0, 0.0, 0.0]", 3, "std of the noise on the logged poses (x, y, theta)", 0.0),
-      vec("random_walk.step_std", "[0.08, 0.2]", 2, "std of the random walk's command steps (v, omega) per sample", 0.0),
-      number("random_walk.jump_probability", "0.01", 0.0, false, "per sample: the command jumps to a new random one",
+      DMPC_MEMBER(examples_teleop));
+  add(vec("pose_noise_std", "[0.0, 0.0, 0.0]", 3, "std of the noise on the logged poses (x, y, theta)", 0.0),
+      DMPC_MEMBER(pose_noise_std));
+  add(vec("random_walk.step_std", "[0.08, 0.2]", 2, "std of the random walk's command steps (v, omega) per sample", 0.0),
+      DMPC_MEMBER(random_walk_step_std));
+  add(number("random_walk.jump_probability", "0.01", 0.0, false, "per sample: the command jumps to a new random one",
              1.0),
-      vec("teleop.segment_seconds", "[0.5, 2.5]", 2, "[s] a teleop segment's length range; min <= max", 0.0, true),
-      vec("teleop.accel", "[1.5, 4.0]", 2, "the operator's ramp rates towards a target (v [m/s^2], omega [rad/s^2])",
-          0.0, true)})
-      v.push_back(std::move(o));
-    return v;
-  }();
+      DMPC_MEMBER(random_walk_jump_probability));
+  add(vec("teleop.segment_seconds", "[0.5, 2.5]", 2, "[s] a teleop segment's length range; min <= max", 0.0, true),
+      DMPC_MEMBER(teleop_segment_seconds));
+  add(vec("teleop.accel", "[1.5, 4.0]", 2, "the operator's ramp rates towards a target (v [m/s^2], omega [rad/s^2])",
+          0.0, true),
+      DMPC_MEMBER(teleop_accel));
+  return v;
+}
+
+}  // namespace
+
+const BoundSchema<DatagenOptions>& datagen_bound_keys() {
+  static const BoundSchema<DatagenOptions> b = build_datagen_keys();
+  return b;
+}
+
+const ConfigSchema& datagen_config_keys() {
+  static const ConfigSchema k = declarations(datagen_bound_keys());
   return k;
+}
+
+DatagenOptions datagen_options_from_json(const json& config, const std::string& origin) {
+  const ConfigReader r(config, origin);
+  const KeyedReader k(r, datagen_config_keys());  // types and ranges as declared above
+  DatagenOptions o;
+  for (const BoundKey<DatagenOptions>& b : datagen_bound_keys()) b.read(k, o);
+  o.plant.dt = 1.0 / o.rate_hz;
+  if (!(o.workspace_x[0] < o.workspace_x[1])) r.fail("workspace.x", "expected [min, max] with min < max");
+  if (!(o.workspace_y[0] < o.workspace_y[1])) r.fail("workspace.y", "expected [min, max] with min < max");
+  if (o.episode_seconds < 2 * o.plant.dt) r.fail("episode_seconds", "expected at least two samples per episode");
+  if (!(o.teleop_segment_seconds[0] <= o.teleop_segment_seconds[1]))
+    r.fail("teleop.segment_seconds", "expected [min, max] with min <= max");
+  if (o.examples_random_walk + o.examples_teleop == 0) r.fail("examples", "expected at least one example");
+  return o;
 }
 
 const json& datagen_defaults() {
@@ -123,37 +164,26 @@ void episode(const Gen& g, bool teleop, std::uint64_t seed, std::uint64_t index,
 }  // namespace
 
 std::vector<Example> generate_data(const json& config, const std::string& origin, DatagenSummary* summary) {
-  const ConfigReader r(config, origin);
-  const KeyedReader k(r, datagen_config_keys());  // types and ranges as declared above
+  const DatagenOptions o = datagen_options_from_json(config, origin);
   Gen g;
-  const double rate = k.number("rate_hz");
-  g.h = 1.0 / rate;
-  g.plant.dt = g.h;
-  read_plant_model(k, g.plant);
-  const Eigen::VectorXd wx = k.vector("workspace.x"), wy = k.vector("workspace.y");
-  const double margin = k.number("workspace.margin");
-  if (!(wx[0] < wx[1])) r.fail("workspace.x", "expected [min, max] with min < max");
-  if (!(wy[0] < wy[1])) r.fail("workspace.y", "expected [min, max] with min < max");
-  g.x_lo = wx[0] - margin;
-  g.x_hi = wx[1] + margin;
-  g.y_lo = wy[0] - margin;
-  g.y_hi = wy[1] + margin;
-  g.v_max = k.number("inputs.v_max");
-  g.w_max = k.number("inputs.omega_max");
-  g.episode_s = k.number("episode_seconds");
-  if (g.episode_s < 2 * g.h) r.fail("episode_seconds", "expected at least two samples per episode");
-  g.pose_noise = k.vector("pose_noise_std");
-  g.rw_step = k.vector("random_walk.step_std");
-  g.rw_jump = k.number("random_walk.jump_probability");
-  const Eigen::VectorXd seg = k.vector("teleop.segment_seconds");
-  if (!(seg[0] <= seg[1])) r.fail("teleop.segment_seconds", "expected [min, max] with min <= max");
-  g.seg_lo = seg[0];
-  g.seg_hi = seg[1];
-  g.accel = k.vector("teleop.accel");
-  const std::uint64_t seed = static_cast<std::uint64_t>(k.integer("seed"));
-  const long long n_rw = k.integer("examples.random_walk");
-  const long long n_tel = k.integer("examples.teleop");
-  if (n_rw + n_tel == 0) r.fail("examples", "expected at least one example");
+  g.h = o.plant.dt;
+  g.plant = o.plant;
+  g.x_lo = o.workspace_x[0] - o.workspace_margin;
+  g.x_hi = o.workspace_x[1] + o.workspace_margin;
+  g.y_lo = o.workspace_y[0] - o.workspace_margin;
+  g.y_hi = o.workspace_y[1] + o.workspace_margin;
+  g.v_max = o.v_max;
+  g.w_max = o.omega_max;
+  g.episode_s = o.episode_seconds;
+  g.pose_noise = o.pose_noise_std;
+  g.rw_step = o.random_walk_step_std;
+  g.rw_jump = o.random_walk_jump_probability;
+  g.seg_lo = o.teleop_segment_seconds[0];
+  g.seg_hi = o.teleop_segment_seconds[1];
+  g.accel = o.teleop_accel;
+  const std::uint64_t seed = o.seed;
+  const long long n_rw = o.examples_random_walk;
+  const long long n_tel = o.examples_teleop;
 
   std::vector<Example> all;
   DatagenSummary sum;

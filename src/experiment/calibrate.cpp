@@ -53,13 +53,13 @@ std::string held_out_rows(const Mlp& mlp, const std::vector<Example>& data, cons
   const json& tr = mlp.training;
   if (tr.contains("data_sha256") && tr["data_sha256"] == data_sha) {
     // The model's own training data: only its test split was not trained on.
-    const json& tc = tr.at("config");
+    const TrainOptions to = model_train_options(mlp, "the weights file");
     std::vector<int> sessions;
     for (const auto& e : data) sessions.push_back(e.session);
-    const Split split = model_holdout_split(tc, static_cast<Eigen::Index>(data.size()), sessions);
+    const Split split = model_holdout_split(to, static_cast<Eigen::Index>(data.size()), sessions);
     for (Eigen::Index i : split.test) rows.push_back(static_cast<std::size_t>(i));
-    return "the trainer's test split of the training data (" + tc.value("split", std::string("random")) + ", seed " +
-           tc.at("seed").dump() + ", test_fraction " + tc.at("test_fraction").dump() + ")";
+    return "the trainer's test split of the training data (" + enum_name(split_names(), to.split) + ", seed " +
+           std::to_string(to.seed) + ", test_fraction " + json(to.test_fraction).dump() + ")";
   }
   for (std::size_t i = 0; i < data.size(); ++i) rows.push_back(i);
   return "every row (the file is not the model's training data: its SHA-256 differs from training.data_sha256)";

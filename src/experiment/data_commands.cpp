@@ -125,7 +125,8 @@ std::string run_evaluate(const EvaluateOptions& opt) {
                      " was trained on (SHA-256 differs from training.data_sha256): evaluate reproduces its split");
   std::vector<int> sessions;
   for (const auto& e : data) sessions.push_back(e.session);
-  const Split split = model_holdout_split(mlp.training.at("config"), static_cast<Eigen::Index>(data.size()), sessions);
+  const TrainOptions to = model_train_options(mlp, opt.weights);
+  const Split split = model_holdout_split(to, static_cast<Eigen::Index>(data.size()), sessions);
   std::vector<Example> train, test;
   for (Eigen::Index i : split.train) train.push_back(data[static_cast<std::size_t>(i)]);
   for (Eigen::Index i : split.test) test.push_back(data[static_cast<std::size_t>(i)]);
@@ -137,7 +138,7 @@ std::string run_evaluate(const EvaluateOptions& opt) {
     p_uni.push_back(unicycle_rates(slip, e));
   }
   const FitQuality qn = fit_quality(test, p_net), qu = fit_quality(test, p_uni), qz = fit_quality(test, p_zero);
-  const std::string kind = mlp.training["config"].value("split", std::string("random"));
+  const std::string kind = enum_name(split_names(), to.split);
   const json report = {
       {"weights", opt.weights},
       {"data", opt.data},

@@ -82,7 +82,9 @@ bool is_complete(const std::string& run) { return check_complete(run).complete; 
 void require_complete(const std::string& run) {
   const Completeness c = check_complete(run);
   if (c.complete) return;
-  if (c.reason == "does not exist") throw InputError(run + ": does not exist");
+  if (c.reason == "does not exist")
+    throw InputError(run + ": does not exist" +
+                     (run.find_first_of("*?[") != std::string::npos ? " (a glob pattern that matched nothing?)" : ""));
   throw InputError(run + ": not a complete run directory (" + c.reason + ")");
 }
 

@@ -74,35 +74,17 @@ std::pair<std::string, std::vector<json>> parse_grid_arg(const std::string& arg)
 /// A --set value: JSON, a string as its bare text.
 std::string value_text(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
 
-const ConfigSchema& sweep_file_keys() {
-  using namespace keys;
-  static const ConfigSchema k = {
-      custom("scenarios", "(required)", "non-empty list of config paths or {config: path, set: {dotted.key: value}}",
-             "the base configs, one scenario each; an object gives one its own overrides (a goal set's goals)"),
-      custom("grid", "{}", "object {dotted.key: non-empty list of values}",
-             "the axes: every combination of the values is one job per scenario and seed"),
-      custom("seeds", "[0]", "list of integers >= 0, or a range string like \"0-19\" or \"0,3,7\"",
-             "each job runs with plant.seed = ensemble.seed = the seed"),
-      custom("set", "[]", "list of \"dotted.key=value\" strings", "overrides for every job (as run --set)"),
-      text("out", "\"results/sweep\"", true, "the sweep directory (--out replaces it)"),
-      integer("jobs", "0", 0, 100000, "local worker processes (0: all cores; --jobs replaces it)"),
-  };
-  return k;
-}
+namespace {
 
-SweepSpec load_sweep_spec(const std::string& path) {
-  const json j = read_json_file(path);
-  if (!j.is_object()) throw InputError(path + ": expected a JSON object");
-  const ConfigSchema& known = sweep_file_keys();
-  for (auto it = j.begin(); it != j.end(); ++it)
-    if (std::none_of(known.begin(), known.end(), [&](const ConfigKey& k) { return k.key == it.key(); }))
-      throw InputError(path + ": " + it.key() + ": unknown key");
-  SweepSpec s;
+using S = SweepSpec;
+
+void read_scenarios(const ConfigReader& r, S& s) {
+  const std::string& path = r.origin();
+  const nlohmann::json& list = r.at("scenarios");
+  if (!list.is_array() || list.empty()) r.fail("scenarios", "expected a non-empty array of config files");
   s.scenarios.clear();
-  if (!j.contains("scenarios") || !j["scenarios"].is_array() || j["scenarios"].empty())
-    throw InputError(path + ": scenarios: expected a non-empty array of config files");
-  for (std::size_t i = 0; i < j["scenarios"].size(); ++i) {
-    const json& c = j["scenarios"][i];
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const json& c = list[i];
     const std::string where = path + ": scenarios[" + std::to_string(i) + "]";
     std::vector<std::string> sets;
     if (c.is_object()) {
@@ -122,41 +104,97 @@ SweepSpec load_sweep_spec(const std::string& path) {
     }
     s.scenario_sets.push_back(sets);
   }
-  if (j.contains("grid")) {
-    if (!j["grid"].is_object()) throw InputError(path + ": grid: expected an object {\"dotted.key\": [values]}");
-    for (auto it = j["grid"].begin(); it != j["grid"].end(); ++it) {
-      if (!it->is_array() || it->empty())
-        throw InputError(path + ": grid." + it.key() + ": expected a non-empty array of values");
-      s.grid.emplace_back(it.key(), std::vector<json>(it->begin(), it->end()));
-    }
+}
+
+void read_grid(const ConfigReader& r, S& s) {
+  const json& g = r.at("grid");
+  if (!g.is_object()) r.fail("grid", "expected an object {\"dotted.key\": [values]}");
+  for (auto it = g.begin(); it != g.end(); ++it) {
+    if (!it->is_array() || it->empty()) r.fail("grid." + it.key(), "expected a non-empty array of values");
+    s.grid.emplace_back(it.key(), std::vector<json>(it->begin(), it->end()));
   }
-  if (j.contains("seeds")) {
-    const json& sd = j["seeds"];
-    if (sd.is_string()) {
-      s.seeds = parse_seeds(sd.get<std::string>(), path + ": seeds");
-    } else if (sd.is_array() && !sd.empty()) {
-      s.seeds.clear();
-      for (const auto& v : sd) {
-        if (!v.is_number_integer() || v.get<long long>() < 0)
-          throw InputError(path + ": seeds: expected non-negative integers or a range string like \"0-9\"");
-        s.seeds.push_back(v.get<long long>());
-      }
-    } else {
-      throw InputError(path + ": seeds: expected an array of integers or a range string like \"0-9\"");
+  s.grid_origin = r.origin() + ": grid";
+}
+
+void read_seeds(const ConfigReader& r, S& s) {
+  const json& sd = r.at("seeds");
+  if (sd.is_string()) {
+    s.seeds = parse_seeds(sd.get<std::string>(), r.origin() + ": seeds");
+  } else if (sd.is_array() && !sd.empty()) {
+    s.seeds.clear();
+    for (const auto& v : sd) {
+      if (!v.is_number_integer() || v.get<long long>() < 0)
+        r.fail("seeds", "expected non-negative integers or a range string like \"0-9\"");
+      s.seeds.push_back(v.get<long long>());
     }
+  } else {
+    r.fail("seeds", "expected an array of integers or a range string like \"0-9\"");
   }
-  if (j.contains("set")) {
-    if (!j["set"].is_array()) throw InputError(path + ": set: expected an array of \"key=value\" strings");
-    for (const auto& v : j["set"]) {
-      if (!v.is_string()) throw InputError(path + ": set: expected \"key=value\" strings");
-      s.sets.push_back(v.get<std::string>());
-    }
+}
+
+void read_sets(const ConfigReader& r, S& s) {
+  const json& st = r.at("set");
+  if (!st.is_array()) r.fail("set", "expected an array of \"key=value\" strings");
+  for (const auto& v : st) {
+    if (!v.is_string()) r.fail("set", "expected \"key=value\" strings");
+    s.sets.push_back(v.get<std::string>());
   }
-  // The keys whose declaration gives their type and range, read through it.
+}
+
+BoundKey<S> custom_key(ConfigKey k, void (*read)(const ConfigReader&, S&)) {
+  BoundKey<S> b = keys::unbound<S>(std::move(k));
+  b.read = [read](const KeyedReader& kr, S& s) { read(kr.reader(), s); };
+  return b;
+}
+
+// The sweep file's keys, each bound to the SweepSpec member it fills; the structures that no
+// declared kind describes are read by the functions above.
+BoundSchema<S> build_sweep_keys() {
+  using namespace keys;
+  return {
+      custom_key(custom("scenarios", "(required)", "non-empty list of config paths or {config: path, set: {dotted.key: value}}",
+                        "the base configs, one scenario each; an object gives one its own overrides (a goal set's goals)"),
+                 read_scenarios),
+      custom_key(custom("grid", "{}", "object {dotted.key: non-empty list of values}",
+                        "the axes: every combination of the values is one job per scenario and seed"),
+                 read_grid),
+      custom_key(custom("seeds", "[0]", "list of integers >= 0, or a range string like \"0-19\" or \"0,3,7\"",
+                        "each job runs with plant.seed = ensemble.seed = the seed"),
+                 read_seeds),
+      custom_key(custom("set", "[]", "list of \"dotted.key=value\" strings", "overrides for every job (as run --set)"),
+                 read_sets),
+      bind<S>(text("out", "\"results/sweep\"", true, "the sweep directory (--out replaces it)"), DMPC_MEMBER(out)),
+      bind<S>(integer("jobs", "0", 0, 100000, "local worker processes (0: all cores; --jobs replaces it)"),
+              DMPC_MEMBER(jobs)),
+  };
+}
+
+}  // namespace
+
+const BoundSchema<SweepSpec>& sweep_bound_keys() {
+  static const BoundSchema<SweepSpec> b = build_sweep_keys();
+  return b;
+}
+
+const ConfigSchema& sweep_file_keys() {
+  static const ConfigSchema k = declarations(sweep_bound_keys());
+  return k;
+}
+
+SweepSpec load_sweep_spec(const std::string& path) {
+  const json j = read_json_file(path);
+  if (!j.is_object()) throw InputError(path + ": expected a JSON object");
+  const ConfigSchema& known = sweep_file_keys();
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (std::none_of(known.begin(), known.end(), [&](const ConfigKey& k) { return k.key == it.key(); }))
+      throw InputError(path + ": " + it.key() + ": unknown key" + did_you_mean(it.key(), key_names(known)));
+  if (!j.contains("scenarios")) throw InputError(path + ": scenarios: expected a non-empty array of config files");
   const ConfigReader r(j, path);
   const KeyedReader k(r, known);
-  if (j.contains("out")) s.out = k.string("out");
-  if (j.contains("jobs")) s.jobs = static_cast<int>(k.integer("jobs"));
+  SweepSpec s;
+  // A key that the file leaves out keeps the struct's default, which is the declared one.
+  for (const BoundKey<SweepSpec>& b : sweep_bound_keys())
+    if (j.contains(b.key.key)) b.read(k, s);
   return s;
 }
 
@@ -187,6 +225,13 @@ std::string job_name(const std::vector<std::pair<std::string, json>>& params, lo
 }
 
 std::vector<SweepJob> expand_jobs(const SweepSpec& spec) {
+  // Each axis's key and values on their own first, so that an error names the grid (a job's
+  // config below applies them with the --set overrides).
+  for (const auto& [key, values] : spec.grid)
+    for (const json& v : values) {
+      json doc = run_defaults();
+      apply_override(doc, run_defaults(), key + "=" + value_text(v), spec.grid_origin);
+    }
   std::vector<SweepJob> jobs;
   std::set<std::string> dirs;
   for (std::size_t sc = 0; sc < spec.scenarios.size(); ++sc) {

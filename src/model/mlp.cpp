@@ -5,22 +5,22 @@
 
 namespace dmpc {
 
-bool parse_activation(const std::string& s, Activation& out) {
-  if (s == "sigmoid") out = Activation::Sigmoid;
-  else if (s == "tanh") out = Activation::Tanh;
-  else if (s == "relu") out = Activation::Relu;
-  else return false;
-  return true;
+const EnumNames<Activation>& activation_names() {
+  static const EnumNames<Activation> n = {
+      {"sigmoid", Activation::Sigmoid}, {"tanh", Activation::Tanh}, {"relu", Activation::Relu}};
+  return n;
 }
 
-std::string activation_name(Activation a) {
-  switch (a) {
-    case Activation::Sigmoid: return "sigmoid";
-    case Activation::Tanh: return "tanh";
-    case Activation::Relu: return "relu";
-  }
-  return "?";
+bool parse_activation(const std::string& s, Activation& out) {
+  for (const auto& [name, a] : activation_names())
+    if (name == s) {
+      out = a;
+      return true;
+    }
+  return false;
 }
+
+std::string activation_name(Activation a) { return enum_name(activation_names(), a); }
 
 bool Mlp::is_site(int l) const {
   return std::find(dropout_sites.begin(), dropout_sites.end(), l) != dropout_sites.end();

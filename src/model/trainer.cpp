@@ -16,33 +16,73 @@ namespace dmpc {
 
 using nlohmann::json;
 
-const ConfigSchema& train_config_keys() {
+const EnumNames<TrainOptions::SplitKind>& split_names() {
+  using S = TrainOptions::SplitKind;
+  static const EnumNames<S> n = {{"random", S::Random}, {"time", S::Time}, {"session", S::Session}};
+  return n;
+}
+
+const EnumNames<OutputFrame>& frame_names() {
+  static const EnumNames<OutputFrame> n = {{"world", OutputFrame::World}, {"body", OutputFrame::Body}};
+  return n;
+}
+
+namespace {
+
+using T = TrainOptions;
+
+// The one table of train's keys, each bound to the TrainOptions member it fills (the dropout
+// sites and the test sessions are read by the parser: their checks need other keys).
+BoundSchema<T> build_train_keys() {
   using namespace keys;
-  static const ConfigSchema k = {
-      integer_list("hidden", "[30]", 1, "hidden layer widths, input to output"),
-      choice("activation", "\"sigmoid\"", {"sigmoid", "tanh", "relu"}, "the hidden layers' activation"),
-      number("dropout.p", "0.2", 0.0, false, "dropout probability at the dropout sites (MC dropout's p)", 1.0, true),
-      integer_list("dropout.sites", "null", 0,
-                   "layers whose inputs drop out (0: the network's inputs, l: hidden layer l's outputs; at most "
-                   "the number of hidden layers); null: every layer",
-                   true),
-      positive("learning_rate", "0.001", "Adam's step size"),
-      integer("batch_size", "64", 1, 1 << 24, "minibatch size"),
-      integer("epochs", "600", 1, 1000000, "passes over the training split"),
-      number("test_fraction", "0.2", 0.0, true, "the held-out fraction of the rows (split random or time)", 1.0, true),
-      choice("split", "\"random\"", {"random", "time", "session"},
-             "random: a seeded permutation; time: the last rows in file order; session: whole logging sessions"),
-      integer_list("test_sessions", "null", 0, "split session: the held-out sessions; null: the last one", true),
-      strings("inputs", "[\"x\", \"y\", \"theta\", \"v\", \"omega\"]",
+  BoundSchema<T> v;
+  auto add = [&](ConfigKey k, auto get) { v.push_back(bind<T>(std::move(k), get)); };
+  add(integer_list("hidden", "[30]", 1, "hidden layer widths, input to output"), DMPC_MEMBER(hidden));
+  v.push_back(bind_enum<T>(choice("activation", "\"sigmoid\"", {}, "the hidden layers' activation"), activation_names(),
+                           DMPC_MEMBER(activation)));
+  add(number("dropout.p", "0.2", 0.0, false, "dropout probability at the dropout sites (MC dropout's p)", 1.0, true),
+      DMPC_MEMBER(dropout_p));
+  v.push_back(unbound<T>(integer_list("dropout.sites", "null", 0,
+                                      "layers whose inputs drop out (0: the network's inputs, l: hidden layer l's "
+                                      "outputs; at most the number of hidden layers); null: every layer",
+                                      true)));
+  add(positive("learning_rate", "0.001", "Adam's step size"), DMPC_MEMBER(learning_rate));
+  add(integer("batch_size", "64", 1, 1 << 24, "minibatch size"), DMPC_MEMBER(batch_size));
+  add(integer("epochs", "600", 1, 1000000, "passes over the training split"), DMPC_MEMBER(epochs));
+  add(number("test_fraction", "0.2", 0.0, true, "the held-out fraction of the rows (split random or time)", 1.0, true),
+      DMPC_MEMBER(test_fraction));
+  v.push_back(bind_enum<T>(choice("split", "\"random\"", {},
+                                  "random: a seeded permutation; time: the last rows in file order (the recipe for a "
+                                  "one-session log); session: whole logging sessions"),
+                           split_names(), DMPC_MEMBER(split)));
+  v.push_back(unbound<T>(
+      integer_list("test_sessions", "null", 0, "split session: the held-out sessions; null: the last one", true)));
+  add(strings("inputs", "[\"x\", \"y\", \"theta\", \"v\", \"omega\"]",
               "the network's input features, any subset of x, y, theta, sin_theta, cos_theta, v, omega "
               "(model/kinematics_map.hpp); the body frame takes no pose input"),
-      choice("frame", "\"world\"", {"world", "body"}, "the output frame: world-frame or body-frame rates"),
-      integer("rotations", "0", 0, 1000,
+      DMPC_MEMBER(inputs));
+  v.push_back(bind_enum<T>(choice("frame", "\"world\"", {}, "the output frame: world-frame or body-frame rates"),
+                           frame_names(), DMPC_MEMBER(frame)));
+  add(integer("rotations", "0", 0, 1000,
               "K > 0: K rotated copies of every training row (world-frame models with the pose inputs only)"),
-      number("subsample", "1.0", 0.0, true, "train and test on a seeded subset of this fraction of the rows", 1.0),
-      nonnegative("weight_decay", "0.0", "L2 weight decay added to Adam's gradient"),
-      integer("seed", "0", 0, static_cast<double>(INT64_MAX), "seed of the split, initialization, batches and masks"),
-  };
+      DMPC_MEMBER(rotations));
+  add(number("subsample", "1.0", 0.0, true, "train and test on a seeded subset of this fraction of the rows", 1.0),
+      DMPC_MEMBER(subsample));
+  add(nonnegative("weight_decay", "0.0", "L2 weight decay added to Adam's gradient"), DMPC_MEMBER(weight_decay));
+  add(integer("seed", "0", 0, static_cast<double>(INT64_MAX), "seed of the split, initialization, batches and masks"),
+      DMPC_MEMBER(seed));
+  return v;
+}
+
+}  // namespace
+
+const BoundSchema<TrainOptions>& train_bound_keys() {
+  static const BoundSchema<TrainOptions> b = build_train_keys();
+  return b;
+}
+
+const ConfigSchema& train_config_keys() {
+  static const ConfigSchema k = declarations(train_bound_keys());
   return k;
 }
 
@@ -55,41 +95,32 @@ TrainOptions train_options_from_json(const json& config, const std::string& orig
   const ConfigReader r(config, origin);
   const KeyedReader k(r, train_config_keys());  // types and ranges as declared above
   TrainOptions o;
-  o.hidden.clear();
-  for (long long h : k.integer_list("hidden")) o.hidden.push_back(static_cast<int>(h));
-  if (!parse_activation(k.choice("activation"), o.activation)) r.fail("activation", "?");
-  o.dropout_p = k.number("dropout.p");
+  for (const BoundKey<TrainOptions>& b : train_bound_keys())
+    if (b.read) b.read(k, o);
   for (long long s : k.integer_list("dropout.sites")) {  // null: every layer (empty)
     if (s > static_cast<long long>(o.hidden.size()))
       r.fail("dropout.sites",
              "layer index " + std::to_string(s) + " out of range [0, " + std::to_string(o.hidden.size()) + "]");
     o.dropout_sites.push_back(static_cast<int>(s));
   }
-  o.learning_rate = k.number("learning_rate");
-  o.batch_size = static_cast<int>(k.integer("batch_size"));
-  o.epochs = static_cast<int>(k.integer("epochs"));
-  o.test_fraction = k.number("test_fraction");
-  const std::string split = k.choice("split");
-  o.split = split == "time"      ? TrainOptions::SplitKind::Time
-            : split == "session" ? TrainOptions::SplitKind::Session
-                                 : TrainOptions::SplitKind::Random;
   if (!k.is_null("test_sessions")) {
     if (o.split != TrainOptions::SplitKind::Session) r.fail("test_sessions", "only with split: \"session\"");
     for (long long s : k.integer_list("test_sessions")) o.test_sessions.push_back(static_cast<int>(s));
   }
-  o.rotations = static_cast<int>(k.integer("rotations"));
-  o.subsample = k.number("subsample");
-  o.inputs = k.strings("inputs");
-  o.frame = k.choice("frame") == "body" ? OutputFrame::Body : OutputFrame::World;
   try {
     KinematicsMap::of(o.inputs, o.frame, "");
   } catch (const InputError& e) {
     const std::string why = e.what();  // ": inputs: <reason>" (the map's empty origin)
     r.fail("inputs", why.substr(why.find("inputs: ") + 8));
   }
-  o.weight_decay = k.number("weight_decay");
-  o.seed = static_cast<std::uint64_t>(k.integer("seed"));
   return o;
+}
+
+TrainOptions model_train_options(const Mlp& mlp, const std::string& origin) {
+  if (!mlp.training.contains("config") || !mlp.training["config"].is_object())
+    throw InputError(origin + ": training.config: missing (the file does not say how it was trained)");
+  const std::string where = origin + ": training.config";
+  return train_options_from_json(merge_strict(train_defaults(), mlp.training["config"], where), where);
 }
 
 namespace {
@@ -155,16 +186,9 @@ Split session_split(const std::vector<int>& sessions, const std::vector<int>& te
   return s;
 }
 
-Split model_holdout_split(const json& tc, Eigen::Index n, const std::vector<int>& sessions) {
-  const std::string kind = tc.value("split", std::string("random"));
-  if (kind == "session") {
-    std::vector<int> test;
-    if (tc.contains("test_sessions") && tc["test_sessions"].is_array())
-      for (const auto& v : tc["test_sessions"]) test.push_back(v.get<int>());
-    return session_split(sessions, test);
-  }
-  return holdout_split(n, tc.at("test_fraction").get<double>(), tc.at("seed").get<std::uint64_t>(),
-                       kind == "time" ? TrainOptions::SplitKind::Time : TrainOptions::SplitKind::Random);
+Split model_holdout_split(const TrainOptions& o, Eigen::Index n, const std::vector<int>& sessions) {
+  if (o.split == TrainOptions::SplitKind::Session) return session_split(sessions, o.test_sessions);
+  return holdout_split(n, o.test_fraction, o.seed, o.split);
 }
 
 namespace {

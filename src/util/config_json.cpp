@@ -1,5 +1,6 @@
 #include "dropout_mpc/util/config_json.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -38,7 +39,53 @@ bool compatible(const json& d, const json& u) {
   return false;
 }
 
+// Optimal string alignment distance: insertions, deletions, substitutions and swaps of neighbours.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  const std::size_t n = a.size(), m = b.size();
+  std::vector<std::vector<std::size_t>> d(n + 1, std::vector<std::size_t>(m + 1));
+  for (std::size_t i = 0; i <= n; ++i) d[i][0] = i;
+  for (std::size_t j = 0; j <= m; ++j) d[0][j] = j;
+  for (std::size_t i = 1; i <= n; ++i)
+    for (std::size_t j = 1; j <= m; ++j) {
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+    }
+  return d[n][m];
+}
+
 }  // namespace
+
+std::string closest_name(const std::string& given, const std::vector<std::string>& names) {
+  const std::size_t limit = given.size() <= 4 ? 1 : 2;
+  std::string best;
+  std::size_t best_d = limit + 1;
+  bool tie = false;
+  for (const std::string& n : names) {
+    const std::size_t d = edit_distance(given, n);
+    if (d < best_d) {
+      best = n;
+      best_d = d;
+      tie = false;
+    } else if (d == best_d) {
+      tie = true;
+    }
+  }
+  return best_d > limit || tie ? "" : best;
+}
+
+std::string did_you_mean(const std::string& given, const std::vector<std::string>& names) {
+  const std::string best = closest_name(given, names);
+  return best.empty() ? "" : " (did you mean '" + best + "'?)";
+}
+
+std::string did_you_mean_key(const std::string& given, const json& object, const std::string& prefix) {
+  if (!object.is_object()) return "";
+  std::vector<std::string> names;
+  for (auto it = object.begin(); it != object.end(); ++it) names.push_back(it.key());
+  const std::string best = closest_name(given, names);
+  if (best.empty()) return "";
+  return " (did you mean '" + (prefix.empty() ? best : prefix + "." + best) + "'?)";
+}
 
 json merge_strict(const json& defaults, const json& user, const std::string& origin, const std::string& prefix) {
   if (!user.is_object())
@@ -48,7 +95,8 @@ json merge_strict(const json& defaults, const json& user, const std::string& ori
   for (auto it = user.begin(); it != user.end(); ++it) {
     const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
     const auto d = defaults.find(it.key());
-    if (d == defaults.end()) throw InputError(origin + ": " + key + ": unknown key");
+    if (d == defaults.end())
+      throw InputError(origin + ": " + key + ": unknown key" + did_you_mean_key(it.key(), defaults, prefix));
     if (!compatible(*d, *it))
       throw InputError(origin + ": " + key + ": expected " + expected_kind(*d) + ", got " + kind(*it) + " " +
                        it->dump());
@@ -73,11 +121,11 @@ void require_utf8(const std::string& text, const std::string& what) {
   if (!valid_utf8(text)) throw InputError(what + ": not valid UTF-8");
 }
 
-void apply_override(json& doc, const json& defaults, const std::string& assignment) {
-  require_utf8(assignment, "--set");
+void apply_override(json& doc, const json& defaults, const std::string& assignment, const std::string& flag) {
+  require_utf8(assignment, flag);
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0)
-    throw InputError("--set " + assignment + ": expected key=value with a dotted key, e.g. ensemble.M=20");
+    throw InputError(flag + " " + assignment + ": expected key=value with a dotted key, e.g. ensemble.M=20");
   const std::string key = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
   const json* d = &defaults;
@@ -87,8 +135,10 @@ void apply_override(json& doc, const json& defaults, const std::string& assignme
   std::vector<std::string> parts;
   while (std::getline(ss, part, '.')) parts.push_back(part);
   for (std::size_t i = 0; i < parts.size(); ++i) {
+    const std::string above = walked;
     walked += (walked.empty() ? "" : ".") + parts[i];
-    if (!d->is_object() || !d->contains(parts[i])) throw InputError("--set: " + walked + ": unknown key");
+    if (!d->is_object() || !d->contains(parts[i]))
+      throw InputError(flag + ": " + walked + ": unknown key" + did_you_mean_key(parts[i], *d, above));
     d = &(*d)[parts[i]];
     target = &(*target)[parts[i]];
   }
@@ -98,14 +148,14 @@ void apply_override(json& doc, const json& defaults, const std::string& assignme
   } catch (const json::exception&) {  // a syntax error, or a number out of range (3e999)
     // A bare word is a string where a string (or an optional value, checked by its typed reader) goes.
     if (!d->is_string() && !d->is_null())
-      throw InputError("--set: " + key + ": expected " + expected_kind(*d) + ", got '" + text + "'");
+      throw InputError(flag + ": " + key + ": expected " + expected_kind(*d) + ", got '" + text + "'");
     value = text;
   }
   if (d->is_string() && !value.is_string()) value = text;  // e.g. --set output.dir=123
   if (!compatible(*d, value))
-    throw InputError("--set: " + key + ": expected " + expected_kind(*d) + ", got " + kind(value) + " " + value.dump());
+    throw InputError(flag + ": " + key + ": expected " + expected_kind(*d) + ", got " + kind(value) + " " + value.dump());
   if (d->is_object())
-    *target = merge_strict(*d, value, "--set", key);
+    *target = merge_strict(*d, value, flag, key);
   else
     *target = value;
 }

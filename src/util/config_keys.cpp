@@ -111,6 +111,12 @@ const ConfigKey& find_key(const ConfigSchema& schema, const std::string& key) {
   throw std::logic_error("config key not declared: " + key);
 }
 
+std::vector<std::string> key_names(const ConfigSchema& schema) {
+  std::vector<std::string> n;
+  for (const ConfigKey& k : schema) n.push_back(k.key);
+  return n;
+}
+
 nlohmann::json defaults_of(const ConfigSchema& schema) {
   nlohmann::json doc = nlohmann::json::object();
   for (const auto& k : schema) {

@@ -48,7 +48,8 @@ TEST(Sweep, ExpandsTheCartesianProductWithStableNames) {
     expand_jobs(bad);
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("--set: ensemble.lamda: unknown key"), std::string::npos) << e.what();
+    // The flag that gave the key, and the key it was meant to be.
+    EXPECT_EQ(std::string(e.what()), "--grid: ensemble.lamda: unknown key (did you mean 'ensemble.lambda'?)");
   }
   bad.grid = {parse_grid_arg("ensemble.M=-2")};
   EXPECT_THROW(expand_jobs(bad), InputError);

@@ -20,6 +20,7 @@ struct SweepSpec {
   /// one base config with a scenario.name and scenario.goal per entry.
   std::vector<std::vector<std::string>> scenario_sets;
   std::vector<std::pair<std::string, std::vector<nlohmann::json>>> grid;  ///< dotted key -> values
+  std::string grid_origin = "--grid";  ///< where the grid came from, for its errors (a sweep file: "<file>: grid")
   std::vector<long long> seeds = {0};
   std::vector<std::string> sets;  ///< fixed "key=value" overrides for every job
   std::string out = "results/sweep";
@@ -33,6 +34,8 @@ struct SweepSpec {
 SweepSpec load_sweep_spec(const std::string& path);
 /// The sweep file's keys (load_sweep_spec refuses any other), for `config --list` and docs/config.md.
 const ConfigSchema& sweep_file_keys();
+/// The same keys, each bound to the SweepSpec member it fills.
+const BoundSchema<SweepSpec>& sweep_bound_keys();
 
 /// The sweep's command-line arguments, as given.
 struct SweepArgs {

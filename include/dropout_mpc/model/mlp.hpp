@@ -17,12 +17,15 @@
 #include <string>
 #include <vector>
 
+#include "dropout_mpc/util/enum_names.hpp"
 #include "dropout_mpc/util/rng.hpp"
 
 namespace dmpc {
 
 enum class Activation { Sigmoid, Tanh, Relu };
 
+/// The activations' config names, one table (the train key and the weights file).
+const EnumNames<Activation>& activation_names();
 /// Parses "sigmoid" | "tanh" | "relu"; returns false for anything else.
 bool parse_activation(const std::string& s, Activation& out);
 std::string activation_name(Activation a);

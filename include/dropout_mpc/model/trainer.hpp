@@ -54,6 +54,12 @@ struct TrainOptions {
 
 /// Reads TrainOptions from a merged config; `origin` names it in errors.
 TrainOptions train_options_from_json(const nlohmann::json& config, const std::string& origin);
+/// The options a weights file was trained with: its training.config, read through the same keys.
+TrainOptions model_train_options(const Mlp& mlp, const std::string& origin);
+/// The keys bound to the TrainOptions members they fill, and the enum name tables.
+const BoundSchema<TrainOptions>& train_bound_keys();
+const EnumNames<TrainOptions::SplitKind>& split_names();
+const EnumNames<OutputFrame>& frame_names();
 
 struct EpochReport {
   int epoch;  ///< 1-based
@@ -81,9 +87,9 @@ Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed, Tr
 /// split. Throws InputError when a row has no session or the split leaves a side empty.
 Split session_split(const std::vector<int>& sessions, const std::vector<int>& test);
 
-/// The split a weights file was trained with, from its training.config (older files: random);
-/// `sessions` (per row) for a session split.
-Split model_holdout_split(const nlohmann::json& training_config, Eigen::Index n, const std::vector<int>& sessions = {});
+/// The split that options o (a weights file's: model_train_options) draw over n rows; `sessions`
+/// (per row) for a session split.
+Split model_holdout_split(const TrainOptions& o, Eigen::Index n, const std::vector<int>& sessions = {});
 
 /// Adds rows to the training split after it is drawn (train_idx: the split's rows of X, in the
 /// order of Xtr), drawing from the training stream; train's rotation augmentation.

@@ -21,8 +21,19 @@ nlohmann::json merge_strict(const nlohmann::json& defaults, const nlohmann::json
                             const std::string& prefix = "");
 
 /// Applies "dotted.key=value" to `doc` (already merged over `defaults`). The value is parsed as
-/// JSON; if that fails and the key holds a string, the raw text is taken as the string.
-void apply_override(nlohmann::json& doc, const nlohmann::json& defaults, const std::string& assignment);
+/// JSON; if that fails and the key holds a string, the raw text is taken as the string. Errors
+/// start with `flag`, the option that gave the assignment ("--set", "--grid").
+void apply_override(nlohmann::json& doc, const nlohmann::json& defaults, const std::string& assignment,
+                    const std::string& flag = "--set");
+
+/// The one name in `names` closest to `given` within a small edit distance (two edits, one for
+/// names of up to four letters; a swap of neighbours is one), or "" when none or a tie.
+std::string closest_name(const std::string& given, const std::vector<std::string>& names);
+/// " (did you mean 'name'?)" for the one name in `names` closest to `given` within a small edit
+/// distance (two edits, one for names of up to four letters; a swap of neighbours is one), else "".
+std::string did_you_mean(const std::string& given, const std::vector<std::string>& names);
+/// The same over the keys of a JSON object, each given with `prefix.` before it.
+std::string did_you_mean_key(const std::string& given, const nlohmann::json& object, const std::string& prefix);
 
 /// Whether `text` is valid UTF-8: command-line text that becomes a JSON string must be, or
 /// writing it (configs, error messages) would throw later.

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "dropout_mpc/util/config_json.hpp"
+#include "dropout_mpc/util/enum_names.hpp"
 
 namespace dmpc {
 
@@ -57,6 +58,8 @@ ConfigKey custom(std::string key, std::string def, std::string type, std::string
 
 /// The key named `key`; throws std::logic_error for a name that is not declared (a bug).
 const ConfigKey& find_key(const ConfigSchema& schema, const std::string& key);
+/// The dotted names of a schema's keys, in order.
+std::vector<std::string> key_names(const ConfigSchema& schema);
 /// The defaults document: every key at its dotted place with its default.
 nlohmann::json defaults_of(const ConfigSchema& schema);
 /// "number > 0", "integer 1 to 1000", "one of euler, rk4", "3 numbers >= 0", ...
@@ -90,29 +93,6 @@ class KeyedReader {
   const ConfigReader& r_;
   const ConfigSchema& schema_;
 };
-
-/// An enum's config names: one table per enum, which gives both a key's choices and its parse.
-template <class E>
-using EnumNames = std::vector<std::pair<std::string, E>>;
-
-template <class E>
-std::vector<std::string> enum_choices(const EnumNames<E>& names) {
-  std::vector<std::string> c;
-  for (const auto& [n, e] : names) c.push_back(n);
-  return c;
-}
-template <class E>
-E enum_value(const EnumNames<E>& names, const std::string& name) {
-  for (const auto& [n, e] : names)
-    if (n == name) return e;
-  throw std::logic_error("not a declared name: " + name);  // the reader checked the choices
-}
-template <class E>
-const std::string& enum_name(const EnumNames<E>& names, E value) {
-  for (const auto& [n, e] : names)
-    if (e == value) return n;
-  throw std::logic_error("an enum value without a name");
-}
 
 /// A key bound to the member of a settings struct T that it fills: one declaration gives the
 /// default, the type and range (the read checks them), the docs line and the member. `same`
@@ -148,22 +128,27 @@ BoundKey<T> bind(ConfigKey k, Get get) {
   BoundKey<T> b;
   b.key = std::move(k);
   const std::string key = b.key.key;
-  b.read = [key, get](const KeyedReader& r, T& t) {
+  const bool free_strings = b.key.kind == ConfigKey::Kind::Strings;  // else a list of declared names
+  b.read = [key, get, free_strings](const KeyedReader& r, T& t) {
     auto& m = get(t);
     using M = std::remove_reference_t<decltype(m)>;
     if constexpr (std::is_floating_point_v<M>) m = r.number(key);
     else if constexpr (std::is_integral_v<M>) m = static_cast<M>(r.integer(key));
     else if constexpr (std::is_same_v<M, std::string>) m = r.string(key);
-    else if constexpr (std::is_same_v<M, std::vector<std::string>>) m = r.names(key);
+    else if constexpr (std::is_same_v<M, std::vector<std::string>>) m = free_strings ? r.strings(key) : r.names(key);
     else if constexpr (std::is_same_v<M, std::vector<long long>>) m = r.integer_list(key);
-    else m = r.vector(key);  // Eigen vectors
+    else if constexpr (std::is_same_v<M, std::vector<int>>) {
+      m.clear();
+      for (long long x : r.integer_list(key)) m.push_back(static_cast<int>(x));  // the declared range fits an int
+    } else m = r.vector(key);  // Eigen vectors
   };
   b.same = [get](const T& a, const T& c) {
     const auto& x = get(a);
     const auto& y = get(c);
     using M = std::remove_cv_t<std::remove_reference_t<decltype(x)>>;
     if constexpr (std::is_arithmetic_v<M> || std::is_same_v<M, std::string> ||
-                  std::is_same_v<M, std::vector<std::string>> || std::is_same_v<M, std::vector<long long>>)
+                  std::is_same_v<M, std::vector<std::string>> || std::is_same_v<M, std::vector<long long>> ||
+                  std::is_same_v<M, std::vector<int>>)
       return x == y;
     else
       return x.size() == y.size() && (x.array() == y.array()).all();
