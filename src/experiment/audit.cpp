@@ -13,6 +13,7 @@
 #include "dropout_mpc/control/voting.hpp"
 #include "dropout_mpc/experiment/run.hpp"
 #include "dropout_mpc/experiment/run_directory.hpp"
+#include "dropout_mpc/experiment/run_series.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
 #include "dropout_mpc/util/config_json.hpp"
@@ -42,15 +43,6 @@ std::vector<double> ranks(const std::vector<double>& v) {
     i = j + 1;
   }
   return r;
-}
-
-/// solves.csv as (step, member) -> recorded cost; the member column is "nn" or an index.
-std::map<std::pair<long long, std::string>, double> read_solve_costs(const std::string& path) {
-  const TextCsvTable t = read_text_csv(path);
-  const std::size_t i_step = t.column("step"), i_member = t.column("member"), i_cost = t.column("cost");
-  std::map<std::pair<long long, std::string>, double> costs;
-  for (std::size_t r = 0; r < t.rows.size(); ++r) costs[{t.integer(r, i_step), t.rows[r][i_member]}] = t.number(r, i_cost);
-  return costs;
 }
 
 bool same_cost(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
@@ -125,22 +117,18 @@ class ControllerAudit {
   }
 
   json run() {
-    const CsvTable traj = read_csv(dir_ + "/" + run_dir::kTrajectory);
-    const std::size_t c_step = traj.column("step"), c_x = traj.column("x"), c_y = traj.column("y"),
-                      c_th = traj.column("theta");
-    recorded_ = read_solve_costs(dir_ + "/" + run_dir::kSolves);
+    const run_dir::Trajectory traj = run_dir::read_trajectory(dir_ + "/" + run_dir::kTrajectory);
+    recorded_ = run_dir::read_solve_costs(dir_ + "/" + run_dir::kSolves);
     long long n_steps = 0;
     for (const auto& [key, cost] : recorded_) n_steps = std::max(n_steps, key.first + 1);
-    if (static_cast<long long>(traj.rows.size()) < n_steps)
-      throw InputError(dir_ + "/trajectory.csv: " + std::to_string(traj.rows.size()) + " rows for " +
+    if (static_cast<long long>(traj.size()) < n_steps)
+      throw InputError(dir_ + "/trajectory.csv: " + std::to_string(traj.size()) + " rows for " +
                        std::to_string(n_steps) + " solved steps");
     for (long long s = 0; s < n_steps; ++s) {
       throw_if_interrupted();
-      const auto& row = traj.rows[static_cast<std::size_t>(s)];
-      if (static_cast<long long>(row[c_step]) != s)
-        throw InputError(dir_ + "/trajectory.csv:" + std::to_string(traj.line_numbers[s]) + ": expected step " +
-                         std::to_string(s));
-      const Vec3 x(row[c_x], row[c_y], row[c_th]);
+      const std::size_t i = static_cast<std::size_t>(s);
+      if (traj.step[i] != s) throw InputError(traj.where(i) + ": expected step " + std::to_string(s));
+      const Vec3 x = traj.x[i];
       const StepOutcome out = ctrl_->step(s, x, false);
       std::vector<const MemberOutcome*> used(n_solves_);
       used[0] = &out.nn;

@@ -14,6 +14,7 @@
 #include "dropout_mpc/data/dataset.hpp"
 #include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/experiment/run_directory.hpp"
+#include "dropout_mpc/experiment/run_series.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/model/trainer.hpp"
 #include "dropout_mpc/mpc/dynamics.hpp"
@@ -195,34 +196,25 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
     const json cfg = calibration_run_config(dir, net, opt.weights, fit.period);
     const double T = cfg.at("control").at("period").get<double>();  // this run's own (within 1e-12 of the others)
     const std::string cdir = dir + "/" + opt.controller;
-    const CsvTable unc = read_csv(run_dir::controller_file(dir, opt.controller, run_dir::kUncertainty), true);
-    const CsvTable cal = read_csv(run_dir::controller_file(dir, opt.controller, run_dir::kCalibration), true);
-    const CsvTable traj = read_csv(run_dir::controller_file(dir, opt.controller, run_dir::kTrajectory), true);
-    const CsvTable inp = read_csv(run_dir::controller_file(dir, opt.controller, run_dir::kInputs), true);
-    if (unc.rows.size() != cal.rows.size() || inp.rows.size() != cal.rows.size() || traj.rows.size() < cal.rows.size())
+    const run_dir::UncertaintySeries unc =
+        run_dir::read_uncertainty(run_dir::controller_file(dir, opt.controller, run_dir::kUncertainty));
+    const run_dir::CalibrationSeries cal =
+        run_dir::read_calibration_series(run_dir::controller_file(dir, opt.controller, run_dir::kCalibration));
+    const run_dir::Trajectory traj = run_dir::read_trajectory(run_dir::controller_file(dir, opt.controller, run_dir::kTrajectory));
+    const run_dir::Inputs inp = run_dir::read_inputs(run_dir::controller_file(dir, opt.controller, run_dir::kInputs));
+    if (unc.size() != cal.size() || inp.size() != cal.size() || traj.size() < cal.size())
       throw InputError(cdir + ": uncertainty.csv, calibration.csv, inputs.csv and trajectory.csv do not match in rows");
-    const char* comp[3] = {"x", "y", "theta"};
-    std::size_t ce[3], cs[3];
-    for (int j = 0; j < 3; ++j) {
-      ce[j] = cal.column(std::string("err_") + comp[j]);
-      cs[j] = unc.column(std::string("epistemic_std_") + comp[j]);
-    }
-    const std::size_t ustep = unc.column("step"), cstep = cal.column("step"), th = traj.column("theta");
-    const std::size_t cv = inp.column("v"), cw = inp.column("omega");
-    for (std::size_t i = 0; i < unc.rows.size(); ++i) {
-      if (unc.rows[i][ustep] != cal.rows[i][cstep])
-        throw InputError(cal.path + ":" + std::to_string(cal.line_numbers[i]) + ": step differs from uncertainty.csv");
-      Eigen::Vector3d e, s_epi;
-      for (int j = 0; j < 3; ++j) e[j] = cal.rows[i][ce[j]], s_epi[j] = unc.rows[i][cs[j]];
+    for (std::size_t i = 0; i < unc.size(); ++i) {
+      if (unc.step[i] != cal.step[i]) throw InputError(cal.where(i) + ": step differs from uncertainty.csv");
       UncertaintyReport predictive;
       predictive.model = UncertaintyModel::Predictive;
       predictive.residual = residual;
       predictive.period = T;
-      const Eigen::Vector3d s = reported_std(predictive, s_epi, traj.rows[i][th], inp.rows[i][cv], inp.rows[i][cw]);
-      err.push_back(e);
-      epi.push_back(s_epi);
+      const Eigen::Vector3d s = reported_std(predictive, unc.epistemic_std[i], traj.x[i][2], inp.u[i][0], inp.u[i][1]);
+      err.push_back(cal.err[i]);
+      epi.push_back(unc.epistemic_std[i]);
       pred.push_back(s);
-      for (int j = 0; j < 3; ++j) e_j[j].push_back(e[j]), s_j[j].push_back(s[j]);
+      for (int j = 0; j < 3; ++j) e_j[j].push_back(cal.err[i][j]), s_j[j].push_back(s[j]);
     }
     seeds.insert(cfg.at("plant").at("seed").get<long long>());
     goals.insert(cfg.at("scenario").at("goal").dump());

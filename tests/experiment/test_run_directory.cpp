@@ -1,9 +1,12 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "dropout_mpc/experiment/run_directory.hpp"
+#include "dropout_mpc/experiment/run_series.hpp"
+#include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "support/test_util.hpp"
 
@@ -61,6 +64,51 @@ TEST(RunDirectory, WhatRunWritesIsCompleteAndEveryMissingPieceIsNamed) {
   test::write_text(bad + "/summary.json", "{\"controllers\": ");
   EXPECT_EQ(run_dir::check_complete(bad).reason.rfind("summary.json does not parse: ", 0), 0u)
       << run_dir::check_complete(bad).reason;
+}
+
+// The typed readers give each file's columns by name: read again here by column name, every field
+// of every series agrees with the reader's member (the reader's positions are the writer's).
+TEST(RunDirectory, TheTypedSeriesReadersGiveEachColumnWhereTheWriterPutIt) {
+  const std::string dir = finished_run() + "/dropout_mpc";
+  const CsvTable traj = read_csv(dir + "/trajectory.csv", true), inp = read_csv(dir + "/inputs.csv", true),
+                 cal = read_csv(dir + "/calibration.csv", true), unc = read_csv(dir + "/uncertainty.csv", true);
+  const run_dir::Trajectory T = run_dir::read_trajectory(dir + "/trajectory.csv");
+  const run_dir::Inputs I = run_dir::read_inputs(dir + "/inputs.csv");
+  const run_dir::CalibrationSeries C = run_dir::read_calibration_series(dir + "/calibration.csv");
+  const run_dir::UncertaintySeries U = run_dir::read_uncertainty(dir + "/uncertainty.csv");
+  ASSERT_GT(I.size(), 1u);
+  ASSERT_EQ(T.size(), traj.rows.size());
+  ASSERT_EQ(U.size(), unc.rows.size());
+  auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+  const char* xyz[3] = {"x", "y", "theta"};
+  for (std::size_t i = 0; i < T.size(); ++i) {
+    EXPECT_EQ(T.step[i], static_cast<long long>(traj.rows[i][traj.column("step")]));
+    for (int j = 0; j < 3; ++j) EXPECT_EQ(T.x[i][j], traj.rows[i][traj.column(xyz[j])]);
+  }
+  for (std::size_t i = 0; i < I.size(); ++i) {
+    EXPECT_EQ(I.t[i], inp.rows[i][inp.column("t")]);
+    EXPECT_EQ(I.u[i][1], inp.rows[i][inp.column("omega")]);
+    EXPECT_EQ(I.u_nn[i][0], inp.rows[i][inp.column("v_nn")]);
+    EXPECT_TRUE(same(I.u_ens[i][1], inp.rows[i][inp.column("omega_ens")]));
+  }
+  for (std::size_t i = 0; i < C.size(); ++i)
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_TRUE(same(C.err[i][j], cal.rows[i][cal.column(std::string("err_") + xyz[j])]));
+      EXPECT_TRUE(same(C.z[i][j], cal.rows[i][cal.column(std::string("z_") + xyz[j])]));
+    }
+  for (std::size_t i = 0; i < U.size(); ++i)
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_EQ(U.mean[i][j], unc.rows[i][unc.column(std::string("mean_") + xyz[j])]);
+      EXPECT_EQ(U.std[i][j], unc.rows[i][unc.column(std::string("std_") + xyz[j])]);
+      EXPECT_EQ(U.epistemic_std[i][j], unc.rows[i][unc.column(std::string("epistemic_std_") + xyz[j])]);
+    }
+  const auto costs = run_dir::read_solve_costs(dir + "/solves.csv");
+  EXPECT_EQ(costs.count({0, "nn"}), 1u);
+  // A file whose columns are not the declared ones is refused, naming the column.
+  const std::string bad = test::temp_dir("series_bad");
+  test::write_text(bad + "/trajectory.csv", "step,t,y,x,theta\n0,0,0,0,0\n");
+  EXPECT_EQ(error_of([&] { run_dir::read_trajectory(bad + "/trajectory.csv"); }),
+            bad + "/trajectory.csv:1: expected column 3 to be x, found y");
 }
 
 TEST(RunDirectory, AuditAndCalibrateRefuseAnIncompleteRunNamingWhatIsMissing) {
