@@ -61,8 +61,10 @@ void add_segmentation_options(CLI::App* sub, dmpc::DatasetSettings& st) {
 
 void setup_dataset(CLI::App& app) {
   auto opt = std::make_shared<dmpc::DatasetOptions>();
-  auto* sub = app.add_subcommand("dataset", "Turn a robot log t,x,y,theta,v,omega into training examples");
-  sub->add_option("--log", opt->log, "pose log CSV")->required();
+  auto* sub = app.add_subcommand("dataset", "Turn robot logs t,x,y,theta,v,omega into training examples");
+  sub->add_option("--log", opt->logs, "pose log CSV; repeat it for several logs, each labelled a session")
+      ->required()
+      ->take_all();
   sub->add_option("--out", opt->out, "output CSV")->required();
   add_segmentation_options(sub, opt->settings);
   sub->add_option("--window", opt->settings.window,

@@ -41,28 +41,59 @@ std::string run_generate_data(const GenerateDataOptions& opt) {
   return msg.str();
 }
 
+namespace {
+
+/// One log's line of `dataset`'s report.
+std::string dataset_report(const std::string& log, const DatasetSettings& set, const DatasetReport& r, std::size_t n) {
+  std::ostringstream msg;
+  msg << std::setprecision(3) << n << " examples from " << r.samples << " rows of " << log << "; " << r.segments
+      << " segments: " << r.gaps << " gap splits (step > " << r.max_gap << " s"
+      << (set.max_gap > 0 ? "" : " = " + format_double(set.gap_factor) + " x median step") << " " << r.median_step
+      << " s), " << r.outlier_splits << " outlier splits; outlier bounds " << r.max_speed << " m/s, " << r.max_turn
+      << " rad/s" << (set.max_speed > 0 && set.max_turn > 0 ? "" : " (largest command + margin)")
+      << "; rows without an example: " << r.segment_ends << " segment ends, " << r.outlier_poses
+      << " outlier poses dropped, " << r.window_short << " windows leaving a segment, " << r.command_changes
+      << " windows spanning a command change, " << r.unsettled << " within " << set.settle
+      << " s of a command change";
+  return msg.str();
+}
+
+}  // namespace
+
 std::string run_dataset(const DatasetOptions& opt) {
   const DatasetSettings& set = opt.settings;
   if (set.max_gap < 0 || set.max_speed < 0 || set.max_turn < 0)
     throw InputError("dataset: --max-gap, --max-speed and --max-turn expect positive numbers (0 or unset: from the log)");
   if (!(set.gap_factor > 1.0)) throw InputError("--gap-factor: expected a number > 1 (a multiple of the median step)");
-  const auto log = read_pose_log(opt.log);
-  DatasetReport r;
-  const std::vector<Example> data = build_dataset(log, set, opt.log, r);
+  if (opt.logs.empty()) throw InputError("dataset: --log: expected at least one pose log");
+  std::vector<Example> data;
+  std::vector<std::string> lines;
+  int next_session = 0;  // several logs: log k's sessions follow log k-1's
+  for (const std::string& path : opt.logs) {
+    DatasetReport r;
+    std::vector<Example> part = build_dataset(read_pose_log(path), set, path, r);
+    if (opt.logs.size() > 1) {
+      int top = next_session;
+      for (Example& e : part) {
+        e.session = next_session + std::max(0, e.session);
+        top = std::max(top, e.session);
+      }
+      lines.push_back(dataset_report(path, set, r, part.size()) + " (session" +
+                      (top > next_session ? "s " + std::to_string(next_session) + "-" + std::to_string(top)
+                                          : " " + std::to_string(next_session)) +
+                      ")");
+      next_session = top + 1;
+    } else {
+      lines.push_back(dataset_report(path, set, r, part.size()));
+    }
+    data.insert(data.end(), part.begin(), part.end());
+  }
   write_dataset(data, opt.out);
-  std::ostringstream msg;
-  msg << std::setprecision(3) << "dataset: wrote " << data.size() << " examples from " << r.samples << " rows of "
-      << opt.log << " to " << opt.out << "; " << r.segments << " segments: " << r.gaps << " gap splits (step > "
-      << r.max_gap << " s" << (set.max_gap > 0 ? "" : " = " + format_double(set.gap_factor) + " x median step") << " "
-      << r.median_step << " s), " << r.outlier_splits << " outlier splits; outlier bounds " << r.max_speed << " m/s, "
-      << r.max_turn << " rad/s" << (set.max_speed > 0 && set.max_turn > 0 ? "" : " (largest command + margin)")
-      << "; rows without an example: " << r.segment_ends << " segment ends, " << r.outlier_poses
-      << " outlier poses dropped, " << r.window_short << " windows leaving a segment, " << r.command_changes
-      << " windows spanning a command change, " << r.unsettled << " within " << set.settle
-      << " s of a command change; targets: "
-      << (set.window == 2 ? std::string("difference quotients")
-                          : "local quadratic fit over " + std::to_string(set.window) + " poses");
-  return msg.str();
+  std::string msg = "dataset: wrote " + std::to_string(data.size()) + " examples to " + opt.out + "; targets: " +
+                    (set.window == 2 ? std::string("difference quotients")
+                                     : "local quadratic fit over " + std::to_string(set.window) + " poses");
+  for (const std::string& l : lines) msg += "\n  " + l;
+  return msg;
 }
 
 std::string run_fit_plant(const FitPlantOptions& opt) {

@@ -46,7 +46,7 @@ TEST(DataCli, DatasetFromALogSplitsAtGaps) {
   auto r = test::run_command(test::exe() + " dataset --log " + dir + "/log.csv --out " + dir + "/d.csv --min-examples 10");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   // The gap threshold follows the log: 2.5 x its median step of 0.02 s.
-  EXPECT_NE(r.output.find("wrote 18 examples from 20 rows"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("18 examples from 20 rows"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("2 segments: 1 gap splits (step > 0.05 s = 2.5 x median step 0.02 s)"), std::string::npos)
       << r.output;
   EXPECT_NE(r.output.find("2 segment ends, 0 outlier poses dropped"), std::string::npos) << r.output;

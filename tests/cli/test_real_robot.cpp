@@ -25,7 +25,7 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
   const std::string dir = test::temp_dir("warthog");
   auto r = test::run_dmpc("dataset --log " + kLog + " --session-gap 150 --out " + dir + "/dataset.csv");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("wrote 4254 examples from 4453 rows"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("4254 examples from 4453 rows"), std::string::npos) << r.output;
   {
     // The log's 7 sessions (data/robot_logs/README.md), labelled in log order.
     const auto d = test::read_text_csv(dir + "/dataset.csv");

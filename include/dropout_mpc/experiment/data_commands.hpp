@@ -16,7 +16,9 @@ struct GenerateDataOptions {
 std::string run_generate_data(const GenerateDataOptions& opt);
 
 struct DatasetOptions {
-  std::string log;  ///< CSV t,x,y,theta,v,omega
+  /// CSVs t,x,y,theta,v,omega. Several logs: each is a session (numbered in the given order), or
+  /// with settings.session_gap, its sessions follow the previous log's.
+  std::vector<std::string> logs;
   std::string out;
   DatasetSettings settings;  ///< data/dataset.hpp
 };
