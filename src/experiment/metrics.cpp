@@ -23,6 +23,11 @@ const std::vector<MetricField>& metric_fields() {
       {"final_error_norm", "final_error.norm", "", 0, true},
       {"path_length", "path_length", "path length [m]", 3, true},
       {"control_effort", "control_effort", "control effort", 3, true},
+      {"input_tv_v", "smoothness.input_tv.v", "input TV of v [m/s]", 2, true},
+      {"input_tv_omega", "smoothness.input_tv.omega", "input TV of omega [rad/s]", 2, true},
+      {"sign_flips_per_s_v", "smoothness.sign_flips_per_s.v", "v sign flips [1/s]", 2, true},
+      {"sign_flips_per_s_omega", "smoothness.sign_flips_per_s.omega", "omega sign flips [1/s]", 2, true},
+      {"settling_time", "smoothness.settling_time", "settling time (2 tol) [s]", 2, true},
       {"step_median_ms", "step_time_ms.median", "step time median [ms]", 2, true},
       {"step_p95_ms", "step_time_ms.p95", "step time p95 [ms]", 2, true},
       {"real_time_factor", "real_time_factor", "real-time factor", 1, false},
@@ -124,6 +129,16 @@ json metrics_json(const ControllerMetrics& c) {
   m["path_length"] = c.path_length;
   m["control_effort"] = c.control_effort;
   m["control_effort_definition"] = "sum over steps of (v^2 + omega^2) * period";
+  const double seconds = static_cast<double>(loop.step_ms.size()) * c.period;
+  m["smoothness"] = {
+      {"input_tv", {{"v", c.input_tv[0]}, {"omega", c.input_tv[1]}}},
+      {"sign_flips", {{"v", c.sign_flips[0]}, {"omega", c.sign_flips[1]}}},
+      {"sign_flips_per_s",
+       {{"v", finite_or_null(c.sign_flips[0] / seconds)}, {"omega", finite_or_null(c.sign_flips[1] / seconds)}}},
+      {"settling_time", finite_or_null(c.settling_time)},
+      {"definition", "input_tv: sum over steps k >= 1 of |u_k - u_{k-1}| of the applied input; sign_flips: steps "
+                     "with u_k u_{k-1} < 0, per second of the run; settling_time: the first time after which every "
+                     "state is within 2 x scenario.tolerance of the goal (null: the last state is not)"}};
   m["step_time_ms"] = step_time_json(loop.step_ms);
   m["real_time_factor"] = finite_or_null(c.period * 1000.0 / percentile(loop.step_ms, 0.5));
   m["threads"] = c.threads;
@@ -153,6 +168,8 @@ json summary_entry(const json& m) {
   for (const char* k : {"reached_goal", "time_to_goal", "collided", "contact_time", "min_clearance", "steps",
                         "final_error", "path_length", "control_effort", "real_time_factor", "threads"})
     s[k] = m[k];
+  for (const char* k : {"input_tv", "sign_flips_per_s", "settling_time"})
+    s["smoothness"][k] = m["smoothness"][k];
   s["step_time_ms"] = {{"median", m["step_time_ms"]["median"]}, {"p95", m["step_time_ms"]["p95"]}};
   s["solver_failures"] = m["solves"]["failures"];
   s["max_obstacle_violation"] = m["solves"]["max_obstacle_violation"];

@@ -16,6 +16,11 @@ TrajectoryLog::TrajectoryLog(ControllerMetrics& m) : m(m), csv(run_dir::trajecto
 
 void TrajectoryLog::on_state(long long step, double t, const Vec3& x) {
   csv.row({static_cast<double>(step), t, x[0], x[1], x[2]});
+  // The reached test's distance (closed_loop.cpp), against twice the tolerance.
+  const bool inside = pose_difference(x, m.goal).norm() <= 2.0 * m.tolerance;
+  if (!inside) m.settle_from = NAN;
+  else if (std::isnan(m.settle_from)) m.settle_from = t;
+  m.settling_time = m.settle_from;  // the last state's verdict stands
 }
 
 void TrajectoryLog::on_step(const StepRecord& r) { m.path_length += (r.x_next.head<2>() - r.x.head<2>()).norm(); }
@@ -26,6 +31,11 @@ void InputLog::on_step(const StepRecord& r) {
   const StepOutcome& o = *r.out;
   csv.row({static_cast<double>(r.step), r.t, o.u[0], o.u[1], o.u_nn[0], o.u_nn[1], o.u_ens[0], o.u_ens[1]});
   m.control_effort += o.u.squaredNorm() * m.period;
+  if (!std::isnan(m.last_u[0])) {
+    m.input_tv += (o.u - m.last_u).cwiseAbs();
+    for (int i = 0; i < 2; ++i) m.sign_flips[i] += o.u[i] * m.last_u[i] < 0.0;
+  }
+  m.last_u = o.u;
 }
 
 SolveLog::SolveLog(ControllerMetrics& m, std::string solve_name)

@@ -121,6 +121,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   ControllerMetrics metrics;
   metrics.controller = name;
   metrics.goal = cfg.goal;
+  metrics.tolerance = cfg.tolerance;
   metrics.period = cfg.period;
   metrics.threads = ctrl->threads();
   metrics.split_votes = traits.split_votes;

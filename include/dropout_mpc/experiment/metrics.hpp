@@ -23,8 +23,16 @@ struct ControllerMetrics {
   Vec3 goal = Vec3::Zero();
   double period = 0.0;  ///< the control period (real-time factor, control effort)
   int threads = 0;
+  double tolerance = 0.0;       ///< scenario.tolerance (the settling band is twice it)
   double path_length = 0.0;     ///< TrajectoryLog
+  /// TrajectoryLog: the time of the first state after which every state is within 2 x tolerance
+  /// of the goal (NaN: the last state is not); settle_from is that candidate while the loop runs.
+  double settling_time = NAN, settle_from = NAN;
   double control_effort = 0.0;  ///< InputLog: sum over steps of (v^2 + omega^2) period
+  /// InputLog: the applied input's total variation sum_k |u_k - u_{k-1}| and its sign flips
+  /// (u_k u_{k-1} < 0), per input (v, omega), over the steps after the first.
+  Vec2 input_tv = Vec2::Zero(), sign_flips = Vec2::Zero();
+  Vec2 last_u = Vec2::Constant(NAN);
   // SolveLog: every solve by status; the terminal constraint; obstacles; cautious margins.
   std::map<std::string, long long> by_status;
   long long solves = 0, terminal_met_nn = 0, terminal_met_all = 0;
