@@ -17,8 +17,8 @@ import rundir  # the run directory's names and completeness rule (scripts/rundir
 
 def main(out):
     ev = json.load(open(os.path.join(out, "evaluate.json")))
-    print(f"Held-out MSE (split by {ev['split']}: {ev['n_train']} train / {ev['n_test']} test rows), "
-          "(m/s)^2 and (rad/s)^2, R^2 in brackets:\n")
+    print(f"MSE on {ev['scored']} ({ev['n_scored']} rows; the unicycle fitted on {ev['baselines_fitted_on']}, "
+          f"{ev['n_fit']} rows), world frame, (m/s)^2 and (rad/s)^2, R^2 in brackets:\n")
     print("| model | xdot | ydot | thetadot |")
     print("|---|---|---|---|")
     rows = [("network (full)", ev["network"]),
@@ -26,7 +26,7 @@ def main(out):
              ev["unicycle_slip"]),
             ("zero", ev["zero"])]
     for name, r in rows:
-        print(f"| {name} | " + " | ".join(f"{m:.4f} [{q:.3f}]" for m, q in zip(r["test_mse"], r["test_r2"])) + " |")
+        print(f"| {name} | " + " | ".join(f"{m:.4f} [{q:.3f}]" for m, q in zip(r["mse"], r["r2"])) + " |")
     print("\nClosed loop on the fitted plant, seeds 0-9 (tolerance 0.05; time to goal over the runs that reached):\n")
     print("| scenario | controller | reached [95 % Wilson] | time to goal median (min-max) [s] | final error median [m] |")
     print("|---|---|---|---|---|")

@@ -74,8 +74,8 @@ def pooled(tag, recipe, seed, folds):
     per = []
     for k in folds:
         e = json.load(open(f"{out}/{tag}_{recipe}_s{seed}_k{k}.eval.json"))
-        m = e["n_test"]
-        a, b = np.array(e["network"]["test_mse"]), np.array(e["unicycle_slip"]["test_mse"])
+        m = e["n_scored"]
+        a, b = np.array(e["network"]["mse"]), np.array(e["unicycle_slip"]["mse"])
         net, uni, n = net + m * a, uni + m * b, n + m
         per.append((k, m, a, b))
     return net / n, uni / n, per

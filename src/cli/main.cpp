@@ -86,9 +86,18 @@ void setup_fit_plant(CLI::App& app) {
 
 void setup_evaluate(CLI::App& app) {
   auto opt = std::make_shared<dmpc::EvaluateOptions>();
-  auto* sub = app.add_subcommand("evaluate", "Test-split MSE of a network against the zero and unicycle-with-slip baselines");
+  auto* sub = app.add_subcommand("evaluate",
+                                 "World-frame MSE of a network on any dataset against the zero and unicycle-with-slip "
+                                 "baselines");
   sub->add_option("--weights", opt->weights, "weights file")->required();
-  sub->add_option("--data", opt->data, "the dataset CSV it was trained on")->required();
+  sub->add_option("--data", opt->data,
+                  "dataset CSV to score (the network's own training data: its test split, unless a subset is named)")
+      ->required();
+  sub->add_option("--fit-data", opt->fit_data,
+                  "dataset CSV the baselines are fitted on (default: the network's training split when --data is its "
+                  "training data, else the scored rows, in-sample)");
+  sub->add_option("--sessions", opt->sessions, "score only these sessions of --data: 0,2 or 1-3");
+  sub->add_option("--rows", opt->rows, "score only rows FIRST:LAST of --data (0-based, LAST excluded: a time range)");
   sub->add_option("--out", opt->out, "JSON report");
   sub->callback([opt] { std::cout << dmpc::run_evaluate(*opt) << "\n"; });
 }
@@ -109,7 +118,7 @@ void setup_train(CLI::App& app) {
 
 void setup_run(CLI::App& app) {
   auto opt = std::make_shared<dmpc::RunOptions>();
-  auto* sub = app.add_subcommand("run", "Run neural MPC and Dropout MPC in closed loop and write a run directory");
+  auto* sub = app.add_subcommand("run", "Run the config's controllers (neural MPC, Dropout MPC, ...) in closed loop and write a run directory");
   sub->add_option("--config", opt->config, "experiment config JSON")->required();
   sub->add_option("--weights", opt->weights, "weights file (overrides model.weights)");
   sub->add_option("--plant", opt->plant, "plant fragment from fit-plant (overrides plant.*)");
@@ -130,6 +139,7 @@ void setup_run(CLI::App& app) {
     const auto summary = dmpc::run_experiment(cfg, opt->force, progress);
     if (tty) std::cerr << "\r" << std::string(72, ' ') << "\r";
     std::cout << dmpc::format_summary(summary) << "run directory: " << cfg.out_dir << "\n";
+    for (const auto& w : summary["warnings"]) std::cerr << "warning: " << w.get<std::string>() << "\n";
   });
 }
 

@@ -16,14 +16,17 @@ CalibrationStats calibration_stats(const std::vector<Eigen::Vector3d>& err, cons
     int n = 0;
     for (std::size_t i = 0; i < err.size() && i < std.size(); ++i) {
       const double e = err[i][j], s = std[i][j];
+      if (std::isfinite(e) && s == 0.0) ++c.n_zero[j];
       if (!std::isfinite(e) || !std::isfinite(s) || !(s > 0.0)) continue;
       ++n;
+      const double f = std::max(s, kNllStdFloor);
+      c.n_floored[j] += s < kNllStdFloor;
       z.push_back(e / s);
       for (std::size_t l = 0; l < interval_q.size(); ++l) inq[l] += std::abs(e) <= interval_q[l][j] * s;
       in1 += std::abs(e) <= s;
       in2 += std::abs(e) <= 2 * s;
       in3 += std::abs(e) <= 3 * s;
-      nll += 0.5 * std::log(2 * M_PI * s * s) + e * e / (2 * s * s);
+      nll += 0.5 * std::log(2 * M_PI * f * f) + e * e / (2 * f * f);
       sum += e;
       sq += e * e;
       ssum += s;

@@ -38,7 +38,13 @@ std::string fmt3(const Eigen::Vector3d& v, int prec = 3) {
 /// Coverage at 1 and 2 sigma and mean NLL of errors against stds, as one text fragment.
 std::string coverage_text(const std::vector<Eigen::Vector3d>& err, const std::vector<Eigen::Vector3d>& sd) {
   const CalibrationStats cs = calibration_stats(err, sd);
-  return "1-sigma " + fmt3(cs.coverage1, 2) + ", 2-sigma " + fmt3(cs.coverage2, 2) + ", NLL " + fmt3(cs.nll, 3);
+  std::string t = "1-sigma " + fmt3(cs.coverage1, 2) + ", 2-sigma " + fmt3(cs.coverage2, 2) + ", NLL " + fmt3(cs.nll, 3);
+  if (cs.n_zero.sum() > 0 || cs.n_floored.sum() > 0)
+    t += " (zero std: " + std::to_string(cs.n_zero[0]) + ", " + std::to_string(cs.n_zero[1]) + ", " +
+         std::to_string(cs.n_zero[2]) + " rows, not counted; std < 1e-4, taken as 1e-4 in the NLL: " +
+         std::to_string(cs.n_floored[0]) + ", " + std::to_string(cs.n_floored[1]) + ", " + std::to_string(cs.n_floored[2]) +
+         ")";
+  return t;
 }
 
 struct ResidualFit {

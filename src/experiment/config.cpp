@@ -1,14 +1,18 @@
 #include "dropout_mpc/experiment/config.hpp"
 
+#include "dropout_mpc/model/mlp_io.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
 #include "dropout_mpc/experiment/config_keys.hpp"
+#include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
 #include "dropout_mpc/plant/plant_keys.hpp"
 
 #include "dropout_mpc/util/config_json.hpp"
+#include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
 
@@ -137,11 +141,40 @@ ExperimentConfig experiment_config_from_json(const json& doc, const std::string&
   return c;
 }
 
-void apply_model_defaults(ExperimentConfig& cfg, const Mlp& mlp) {
+const EnumNames<ExperimentConfig::InputBounds>& input_bounds_names() {
+  using B = ExperimentConfig::InputBounds;
+  static const EnumNames<B> n = {{"config", B::Config}, {"model_range", B::ModelRange}};
+  return n;
+}
+
+std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& mlp) {
+  std::vector<std::string> notes;
   if (std::isnan(cfg.ensemble.dropout_p)) {
     cfg.ensemble.dropout_p = mlp.dropout_p;
     cfg.resolved["ensemble"]["dropout_p"] = mlp.dropout_p;
+  } else if (cfg.ensemble.dropout_p != mlp.dropout_p) {
+    notes.push_back("ensemble.dropout_p = " + format_double(cfg.ensemble.dropout_p) + " replaces " + cfg.weights +
+                    "'s dropout.p = " + format_double(mlp.dropout_p) + " (null: the file's)");
   }
+  const std::string robot = trained_robot(mlp);
+  if (!robot.empty() && robot != cfg.robot)
+    notes.push_back("plant.robot = \"" + cfg.robot + "\", but " + cfg.weights + " was trained on data of \"" + robot +
+                    "\"");
+  if (cfg.input_bounds == ExperimentConfig::InputBounds::ModelRange) {
+    const std::optional<CommandRange> r = trained_command_range(mlp, cfg.weights);
+    if (!r)
+      throw InputError(cfg.weights + ": mpc.input_bounds = \"model_range\" needs training.ranges (retrain with "
+                       "`dropout_mpc train`, which records it, or use \"config\")");
+    const Vec2 lo = cfg.mpc.u_min.cwiseMax(r->lo), hi = cfg.mpc.u_max.cwiseMin(r->hi);
+    if (!(lo.array() < hi.array()).all())
+      throw InputError(cfg.weights + ": mpc.input_bounds = \"model_range\": training.ranges does not overlap "
+                       "mpc.u_min/u_max");
+    cfg.mpc.u_min = lo;
+    cfg.mpc.u_max = hi;
+    cfg.resolved["mpc"]["u_min"] = {lo[0], lo[1]};
+    cfg.resolved["mpc"]["u_max"] = {hi[0], hi[1]};
+  }
+  return notes;
 }
 
 ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides) {

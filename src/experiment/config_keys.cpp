@@ -54,6 +54,9 @@ BoundSchema<C> build() {
                   "[m] the robot's footprint radius: the circle around the Jackal's 508 x 430 mm base "
                   "(Clearpath's spec), half its diagonal; the MPCs use the same radius"),
       DMPC_MEMBER(plant_radius));
+  add(text("plant.robot", "\"jackal\"", true,
+           "the robot simulated: `run` warns when the weights file's training.robot names another"),
+      DMPC_MEMBER(robot));
   add(positive("control.period", "0.1", "[s] control period; an integer multiple of plant.dt"), DMPC_MEMBER(period));
   add(integer("mpc.horizon", "20", 1, 1000, "N, the prediction horizon in steps"), DMPC_MEMBER(mpc.N));
   add(positive("mpc.dt", "0.1", "[s] the prediction step"), DMPC_MEMBER(mpc.dt));
@@ -88,6 +91,10 @@ BoundSchema<C> build() {
   add(vec("mpc.u_min", "[-1.0, -1.5]", 2, "lower input bound of the NLP [m/s, rad/s]; u_min < u_max"),
       DMPC_MEMBER(mpc.u_min));
   add(vec("mpc.u_max", "[1.0, 1.5]", 2, "upper input bound of the NLP [m/s, rad/s]"), DMPC_MEMBER(mpc.u_max));
+  v.push_back(bind_enum<C>(choice("mpc.input_bounds", "\"config\"", {},
+                                  "config: the NLP's input box is u_min/u_max; model_range: u_min/u_max cut to the "
+                                  "commands the network was trained on (the weights file's training.ranges)"),
+                           input_bounds_names(), DMPC_MEMBER(input_bounds)));
   for (const bool upper : {false, true}) {
     ConfigKey x = upper ? vec("mpc.x_max", "[null, null, null]", 3, "upper state bound on x_1..x_N (null or \"inf\": none)")
                         : vec("mpc.x_min", "[null, null, null]", 3,

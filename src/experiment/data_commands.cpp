@@ -146,60 +146,6 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   return o.str();
 }
 
-std::string run_evaluate(const EvaluateOptions& opt) {
-  const Mlp mlp = load_mlp(opt.weights);
-  KinematicsMap::of(mlp, opt.weights);
-  const std::string text = read_file(opt.data);
-  const auto data = dataset_from_table(parse_csv(text, opt.data));
-  if (!mlp.training.contains("data_sha256") || mlp.training["data_sha256"] != sha256_hex(text))
-    throw InputError(opt.data + ": not the data " + opt.weights +
-                     " was trained on (SHA-256 differs from training.data_sha256): evaluate reproduces its split");
-  std::vector<int> sessions;
-  for (const auto& e : data) sessions.push_back(e.session);
-  const TrainOptions to = model_train_options(mlp, opt.weights);
-  const Split split = model_holdout_split(to, static_cast<Eigen::Index>(data.size()), sessions);
-  std::vector<Example> train, test;
-  for (Eigen::Index i : split.train) train.push_back(data[static_cast<std::size_t>(i)]);
-  for (Eigen::Index i : split.test) test.push_back(data[static_cast<std::size_t>(i)]);
-  const SlipFit slip = fit_unicycle_slip(train);
-  NetworkDynamics net(mlp);
-  std::vector<Eigen::Vector3d> p_net, p_uni, p_zero(test.size(), Eigen::Vector3d::Zero());
-  for (const auto& e : test) {
-    p_net.push_back(net.f(Vec3(e.x, e.y, e.theta), Vec2(e.v, e.omega)));
-    p_uni.push_back(unicycle_rates(slip, e));
-  }
-  const FitQuality qn = fit_quality(test, p_net), qu = fit_quality(test, p_uni), qz = fit_quality(test, p_zero);
-  const std::string kind = enum_name(split_names(), to.split);
-  const json report = {
-      {"weights", opt.weights},
-      {"data", opt.data},
-      {"split", kind},
-      {"n_train", train.size()},
-      {"n_test", test.size()},
-      {"outputs", {"xdot", "ydot", "thetadot"}},
-      {"network", {{"test_mse", vec(qn.mse)}, {"test_r2", vec(qn.r2)}}},
-      {"unicycle_slip", {{"slip_v", slip.slip_v}, {"slip_omega", slip.slip_omega}, {"test_mse", vec(qu.mse)},
-                         {"test_r2", vec(qu.r2)}}},
-      {"zero", {{"test_mse", vec(qz.mse)}, {"test_r2", vec(qz.r2)}}}};
-  if (!opt.out.empty()) write_file_atomic(opt.out, report.dump(2) + "\n");
-  std::ostringstream o;
-  o << std::setprecision(4) << "evaluate: " << opt.weights << " on the " << kind << " split of " << opt.data << " ("
-    << train.size() << " train / " << test.size() << " test rows); test MSE (xdot, ydot, thetadot), R^2:\n";
-  auto row = [&](const char* name, const FitQuality& q) {
-    o << "  " << std::left << std::setw(34) << name << q.mse[0] << ", " << q.mse[1] << ", " << q.mse[2] << "   R^2 "
-      << q.r2[0] << ", " << q.r2[1] << ", " << q.r2[2] << "\n";
-  };
-  row("network (full)", qn);
-  std::ostringstream uni;
-  uni << std::setprecision(3) << "unicycle, slip " << slip.slip_v << ", " << slip.slip_omega;
-  row(uni.str().c_str(), qu);
-  row("zero", qz);
-  std::string text_out = o.str();
-  if (!opt.out.empty()) text_out += "evaluate: wrote " + opt.out;
-  else text_out.pop_back();
-  return text_out;
-}
-
 namespace {
 
 /// A seeded subset of round(subsample n) rows, kept in file order (so that split: time still means
@@ -271,6 +217,27 @@ Augment rotation_augment(const TrainOptions& to, const KinematicsMap& map, const
 
 }  // namespace
 
+namespace {
+
+/// [min, max] of each state and command over the training rows: the range the model has data in.
+json training_ranges(const std::vector<Example>& data, const std::vector<Eigen::Index>& rows) {
+  json r = {{"rows", "the training split"}};
+  const char* names[5] = {"x", "y", "theta", "v", "omega"};
+  for (int j = 0; j < 5; ++j) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (Eigen::Index i : rows) {
+      const Example& e = data[static_cast<std::size_t>(i)];
+      const double v[5] = {e.x, e.y, e.theta, e.v, e.omega};
+      lo = std::min(lo, v[j]);
+      hi = std::max(hi, v[j]);
+    }
+    r[names[j]] = {lo, hi};
+  }
+  return r;
+}
+
+}  // namespace
+
 std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   json cfg = train_defaults();
   if (!opt.config.empty()) cfg = merge_strict(train_defaults(), read_json_file(opt.config), opt.config);
@@ -318,12 +285,16 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
       {"config", cfg},
       {"train_mse", vec(res.train_mse)},
       {"test_mse", vec(res.test_mse)},
+      {"test_mse_frame", enum_name(frame_names(), to.frame) + " (the network's own outputs)"},
       {"history", history},
+      {"ranges", training_ranges(data, res.split.train)},
   };
+  if (!to.robot.empty()) res.mlp.training["robot"] = to.robot;
   save_mlp(res.mlp, opt.out);
   std::ostringstream msg;
   msg << "train: wrote " << opt.out << " after " << to.epochs << " epochs in " << std::fixed << std::setprecision(1)
-      << secs << " s; test MSE per output (" << map.output_names()[0] << ", " << map.output_names()[1] << ", "
+      << secs << " s; test MSE in the " << enum_name(frame_names(), to.frame) << " frame per output ("
+      << map.output_names()[0] << ", " << map.output_names()[1] << ", "
       << map.output_names()[2] << ") = " << std::scientific << std::setprecision(3)
       << res.test_mse[0] << ", " << res.test_mse[1] << ", " << res.test_mse[2];
   return msg.str();

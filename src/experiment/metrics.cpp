@@ -28,6 +28,7 @@ const std::vector<MetricField>& metric_fields() {
       {"sign_flips_per_s_v", "smoothness.sign_flips_per_s.v", "v sign flips [1/s]", 2, true},
       {"sign_flips_per_s_omega", "smoothness.sign_flips_per_s.omega", "omega sign flips [1/s]", 2, true},
       {"settling_time", "smoothness.settling_time", "settling time (2 tol) [s]", 2, true},
+      {"outside_model_range", "model_range.share_outside", "share outside model range", 3, true},
       {"step_median_ms", "step_time_ms.median", "step time median [ms]", 2, true},
       {"step_p95_ms", "step_time_ms.p95", "step time p95 [ms]", 2, true},
       {"real_time_factor", "real_time_factor", "real-time factor", 1, false},
@@ -68,6 +69,18 @@ json step_time_json(const std::vector<double>& step_ms) {
           {"p95", finite_or_null(percentile(step_ms, 0.95))},
           {"max", finite_or_null(step_ms.empty() ? NAN : *std::max_element(step_ms.begin(), step_ms.end()))},
           {"per_step", step_ms}};
+}
+
+json model_range_json(const ControllerMetrics& c) {
+  if (!c.has_range) return nullptr;
+  const double n = static_cast<double>(c.input_steps);
+  return {{"v", {c.range_lo[0], c.range_hi[0]}},
+          {"omega", {c.range_lo[1], c.range_hi[1]}},
+          {"share_outside", finite_or_null(static_cast<double>(c.outside_any) / n)},
+          {"share_outside_v", finite_or_null(c.outside[0] / n)},
+          {"share_outside_omega", finite_or_null(c.outside[1] / n)},
+          {"definition", "the share of steps whose applied input lies outside the commands the network was trained "
+                         "on (the weights file's training.ranges), in either input and per input"}};
 }
 
 json solves_json(const ControllerMetrics& c) {
@@ -139,6 +152,7 @@ json metrics_json(const ControllerMetrics& c) {
       {"definition", "input_tv: sum over steps k >= 1 of |u_k - u_{k-1}| of the applied input; sign_flips: steps "
                      "with u_k u_{k-1} < 0, per second of the run; settling_time: the first time after which every "
                      "state is within 2 x scenario.tolerance of the goal (null: the last state is not)"}};
+  m["model_range"] = model_range_json(c);
   m["step_time_ms"] = step_time_json(loop.step_ms);
   m["real_time_factor"] = finite_or_null(c.period * 1000.0 / percentile(loop.step_ms, 0.5));
   m["threads"] = c.threads;
@@ -158,7 +172,8 @@ json metrics_json(const ControllerMetrics& c) {
   m["calibration"]["scale_in_sample"] = c.scale_in_sample;
   m["calibration"]["definition"] =
       "per component (x, y, theta): error = realized next state - predicted mean (heading wrapped), "
-      "z = error / reported std; steps with std 0 are not counted";
+      "z = error / reported std; steps with std 0 are not counted (zero_std_steps counts them); the NLL takes a std "
+      "below 1e-4 as 1e-4 (nll_floored_steps counts them)";
   m["calibration_by_model"] = c.calibration_by_model;
   return m;
 }
@@ -170,6 +185,7 @@ json summary_entry(const json& m) {
     s[k] = m[k];
   for (const char* k : {"input_tv", "sign_flips_per_s", "settling_time"})
     s["smoothness"][k] = m["smoothness"][k];
+  s["model_range"] = m["model_range"].is_null() ? json(nullptr) : json{{"share_outside", m["model_range"]["share_outside"]}};
   s["step_time_ms"] = {{"median", m["step_time_ms"]["median"]}, {"p95", m["step_time_ms"]["p95"]}};
   s["solver_failures"] = m["solves"]["failures"];
   s["max_obstacle_violation"] = m["solves"]["max_obstacle_violation"];

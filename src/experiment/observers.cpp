@@ -36,6 +36,16 @@ void InputLog::on_step(const StepRecord& r) {
     for (int i = 0; i < 2; ++i) m.sign_flips[i] += o.u[i] * m.last_u[i] < 0.0;
   }
   m.last_u = o.u;
+  ++m.input_steps;
+  if (m.has_range) {
+    bool any = false;
+    for (int i = 0; i < 2; ++i) {
+      const bool out = o.u[i] < m.range_lo[i] || o.u[i] > m.range_hi[i];
+      m.outside[i] += out;
+      any = any || out;
+    }
+    m.outside_any += any;
+  }
 }
 
 SolveLog::SolveLog(ControllerMetrics& m, std::string solve_name)
@@ -128,7 +138,9 @@ json calibration_json(const CalibrationStats& cs, const std::vector<double>& lev
   json j = {{"coverage_1sigma", vec_json(cs.coverage1)}, {"coverage_2sigma", vec_json(cs.coverage2)},
             {"coverage_3sigma", vec_json(cs.coverage3)}, {"mean_nll", vec_json(cs.nll)},
             {"bias", vec_json(cs.bias)}, {"rmse", vec_json(cs.rmse)}, {"mean_std", vec_json(cs.mean_std)},
-            {"z_excess_kurtosis", vec_json(cs.z_kurtosis)}, {"steps", {cs.n[0], cs.n[1], cs.n[2]}}};
+            {"z_excess_kurtosis", vec_json(cs.z_kurtosis)}, {"steps", {cs.n[0], cs.n[1], cs.n[2]}},
+            {"zero_std_steps", {cs.n_zero[0], cs.n_zero[1], cs.n_zero[2]}},
+            {"nll_floored_steps", {cs.n_floored[0], cs.n_floored[1], cs.n_floored[2]}}};
   if (!levels.empty()) {
     j["interval_levels"] = levels;
     json cov = json::array();

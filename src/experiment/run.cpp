@@ -112,6 +112,24 @@ bool scale_in_sample(const ExperimentConfig& cfg, const Mlp& mlp, const Uncertai
   return seed && goal;
 }
 
+/// What a user must see about a run: the config's notes on the model (apply_model_defaults), and
+/// each controller whose applied inputs left the network's training range at more than 5 % of
+/// its steps.
+json run_warnings(const std::vector<std::string>& notes, const json& summary) {
+  json w = json::array();
+  for (const std::string& n : notes) w.push_back(n);
+  for (const auto& [name, c] : summary["controllers"].items()) {
+    const json& r = c["model_range"];
+    if (r.is_null() || !r["share_outside"].is_number() || r["share_outside"].get<double>() <= 0.05) continue;
+    std::ostringstream o;
+    o << name << ": " << std::fixed << std::setprecision(1) << 100.0 * r["share_outside"].get<double>()
+      << " % of the applied inputs lie outside the commands the network was trained on (mpc.input_bounds = "
+         "\"model_range\" keeps them inside)";
+    w.push_back(o.str());
+  }
+  return w;
+}
+
 /// Runs one controller in closed loop and writes its directory; returns its metrics.
 json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const UncertaintyReport& ureport,
                     const std::string& name, const std::string& dir,
@@ -122,6 +140,11 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   metrics.controller = name;
   metrics.goal = cfg.goal;
   metrics.tolerance = cfg.tolerance;
+  if (const std::optional<CommandRange> r = trained_command_range(mlp, cfg.weights)) {
+    metrics.has_range = true;
+    metrics.range_lo = r->lo;
+    metrics.range_hi = r->hi;
+  }
   metrics.period = cfg.period;
   metrics.threads = ctrl->threads();
   metrics.split_votes = traits.split_votes;
@@ -156,7 +179,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
 }
 
 json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyReport& ureport,
-              const std::function<void(const Progress&)>& progress);
+              const std::vector<std::string>& notes, const std::function<void(const Progress&)>& progress);
 
 }  // namespace
 
@@ -164,7 +187,7 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
   const Mlp mlp = load_mlp(cfg.weights);
   KinematicsMap::of(mlp, cfg.weights);
   ExperimentConfig run_cfg = cfg;
-  apply_model_defaults(run_cfg, mlp);
+  const std::vector<std::string> notes = apply_model_defaults(run_cfg, mlp);
   const UncertaintyReport ureport = resolve_uncertainty(run_cfg, mlp);
   run_cfg.resolved["uncertainty"]["model"] = uncertainty_model_name(ureport.model);
   const fs::path dir(cfg.out_dir);
@@ -177,7 +200,7 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
   }
   make_directories(cfg.out_dir);
   try {
-    return run_into(run_cfg, mlp, ureport, progress);
+    return run_into(run_cfg, mlp, ureport, notes, progress);
   } catch (...) {
     // Interrupted or failed: leave no partial run directory that could look complete.
     fs::remove_all(dir, ec);
@@ -187,7 +210,7 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
 
 namespace {
 json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyReport& ureport,
-              const std::function<void(const Progress&)>& progress) {
+              const std::vector<std::string>& notes, const std::function<void(const Progress&)>& progress) {
   write_file_atomic(run_dir::file(cfg.out_dir, run_dir::kConfig), cfg.resolved.dump(2) + "\n");
 
   const TerminalCost tc = run_terminal_cost(cfg, mlp);
@@ -209,6 +232,7 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
     const json m = run_controller(cfg, mlp, tcn, ureport, name, cfg.out_dir + "/" + name, progress);
     summary["controllers"][name] = summary_entry(m);
   }
+  summary["warnings"] = run_warnings(notes, summary);
   write_file_atomic(run_dir::file(cfg.out_dir, run_dir::kSummary), summary.dump(2) + "\n");  // last: the run is complete
   return summary;
 }

@@ -297,4 +297,25 @@ json mlp_to_json(const Mlp& m) {
 
 void save_mlp(const Mlp& m, const std::string& path) { write_file_atomic(path, mlp_to_json(m).dump(1) + "\n"); }
 
+std::optional<CommandRange> trained_command_range(const Mlp& mlp, const std::string& origin) {
+  const json& t = mlp.training;
+  if (!t.is_object() || !t.contains("ranges")) return std::nullopt;
+  CommandRange r;
+  const char* names[2] = {"v", "omega"};
+  for (int i = 0; i < 2; ++i) {
+    const json* b = t["ranges"].is_object() && t["ranges"].contains(names[i]) ? &t["ranges"][names[i]] : nullptr;
+    if (!b || !b->is_array() || b->size() != 2 || !(*b)[0].is_number() || !(*b)[1].is_number() ||
+        !((*b)[0].get<double>() <= (*b)[1].get<double>()))
+      throw InputError(origin + ": training.ranges." + names[i] + ": expected [min, max] with min <= max");
+    r.lo[i] = (*b)[0].get<double>();
+    r.hi[i] = (*b)[1].get<double>();
+  }
+  return r;
+}
+
+std::string trained_robot(const Mlp& mlp) {
+  const json& t = mlp.training;
+  return t.is_object() && t.contains("robot") && t["robot"].is_string() ? t["robot"].get<std::string>() : "";
+}
+
 }  // namespace dmpc

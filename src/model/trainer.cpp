@@ -71,6 +71,10 @@ BoundSchema<T> build_train_keys() {
   add(nonnegative("weight_decay", "0.0", "L2 weight decay added to Adam's gradient"), DMPC_MEMBER(weight_decay));
   add(integer("seed", "0", 0, static_cast<double>(INT64_MAX), "seed of the split, initialization, batches and masks"),
       DMPC_MEMBER(seed));
+  add(text("robot", "\"\"", false,
+           "the robot the data come from (\"\": not named), recorded in the weights file; `run` warns when "
+           "plant.robot names another"),
+      DMPC_MEMBER(robot));
   return v;
 }
 
@@ -381,6 +385,7 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
   res.test_mse = evaluate_mse(m, Xte, Yte);
   res.n_train = static_cast<std::size_t>(n_train);
   res.n_test = static_cast<std::size_t>(n_test);
+  res.split = split;
   res.mlp = std::move(m);
   return res;
 }

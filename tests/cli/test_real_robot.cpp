@@ -47,13 +47,13 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
   r = test::run_dmpc("evaluate --weights data/warthog_mlp.json --data " + dir + "/dataset.csv --out " + dir + "/ev.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json ev = json::parse(test::slurp(dir + "/ev.json"));
-  EXPECT_EQ(ev["split"], "session");
-  EXPECT_EQ(ev["n_test"], 1520);  // session 6, whole
+  EXPECT_EQ(ev["scored"].get<std::string>().rfind("the session test split of ", 0), 0u) << ev["scored"];
+  EXPECT_EQ(ev["n_scored"], 1520);  // session 6, whole
   for (int j = 0; j < 3; ++j) {
     const double bound = j == 2 ? 0.9 : 1.05;  // measured 0.86 on the heading rate; 1.03, 1.02 on the position rates
-    EXPECT_LE(ev["network"]["test_mse"][j].get<double>(), bound * ev["unicycle_slip"]["test_mse"][j].get<double>()) << j;
-    EXPECT_LT(ev["network"]["test_mse"][j].get<double>(), 0.6 * ev["zero"]["test_mse"][j].get<double>()) << j;
-    EXPECT_LT(ev["unicycle_slip"]["test_mse"][j].get<double>(), 0.6 * ev["zero"]["test_mse"][j].get<double>()) << j;
+    EXPECT_LE(ev["network"]["mse"][j].get<double>(), bound * ev["unicycle_slip"]["mse"][j].get<double>()) << j;
+    EXPECT_LT(ev["network"]["mse"][j].get<double>(), 0.6 * ev["zero"]["mse"][j].get<double>()) << j;
+    EXPECT_LT(ev["unicycle_slip"]["mse"][j].get<double>(), 0.6 * ev["zero"]["mse"][j].get<double>()) << j;
   }
 
   r = test::run_dmpc("fit-plant --log " + kLog + " --out " + dir + "/plant.json");
@@ -117,7 +117,11 @@ TEST(RealRobot, BadInputsOfTheLogCommands) {
   const std::vector<Case> cases = {
       {"fit-plant --log " + kLog + " --plant-dt 0 --out " + dir + "/p.json", "--plant-dt: expected a positive step"},
       {"fit-plant --log " + kLog + " --settle -1 --out " + dir + "/p.json", "--settle: expected a time >= 0"},
-      {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv", "not the data data/warthog_mlp.json was trained on"},
+      {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv --rows 0:3",
+       "--rows 0:3: expected 0 <= FIRST < LAST <= 2 (the rows of " + dir + "/d.csv)"},
+      {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv --rows 1-2", "--rows 1-2: expected FIRST:LAST"},
+      {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv --sessions 0",
+       "--sessions: " + dir + "/d.csv has no session column"},
       {"train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir + "/w.json",
        "inputs: 'speed' is not one of the controller's features [x,y,theta,v,omega,sin_theta,cos_theta]"},
       {"train --data " + dir + "/d.csv --config " + dir + "/s.json --out " + dir + "/w.json",

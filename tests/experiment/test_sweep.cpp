@@ -185,7 +185,7 @@ TEST(Sweep, SummaryCsvHoldsOneRowPerJobWithItsParametersAndMetrics) {
                                          "neural_mpc_time_to_goal", "neural_mpc_collided", "neural_mpc_contact_time",
                                          "neural_mpc_min_clearance", "neural_mpc_final_position_error"};
   EXPECT_EQ(std::vector<std::string>(t.header.begin(), t.header.begin() + head.size()), head);
-  EXPECT_EQ(t.header.size(), 5u + 2u * 22u);
+  EXPECT_EQ(t.header.size(), 5u + 2u * 23u);
   EXPECT_EQ(t.rows[0][0], "parking");
   EXPECT_EQ(t.rows[0][1], "ensemble.M=2_ensemble.lambda=0.7_seed=4");
   EXPECT_EQ(t.rows[0][2], "4");
@@ -212,7 +212,7 @@ TEST(Sweep, SummaryHasTheOracleColumnsOnlyWhenAJobRanIt) {
                                              "--set ensemble.M=2 --set scenario.max_time=0.5 --out " + dir));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto t = test::read_text_csv(dir + "/summary.csv");
-  EXPECT_EQ(t.header.size(), 3u + 3u * 22u);
+  EXPECT_EQ(t.header.size(), 3u + 3u * 23u);
   const json s = json::parse(test::slurp(dir + "/parking/seed=1/summary.json"));
   EXPECT_EQ(std::stod(t.rows[0][t.col("oracle_mpc_path_length")]), s["controllers"]["oracle_mpc"]["path_length"].get<double>());
   EXPECT_EQ(std::stod(t.rows[0][t.col("dropout_mpc_path_length")]), s["controllers"]["dropout_mpc"]["path_length"].get<double>());

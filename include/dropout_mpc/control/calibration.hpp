@@ -21,9 +21,16 @@
 
 namespace dmpc {
 
-/// Per-component summary over the steps whose std is finite and > 0 (others are not counted):
+/// The smallest std the NLL takes [m or rad]: a std that is positive but below it (a member
+/// spread that nearly vanishes, e.g. ReLU units all off) counts as kNllStdFloor in the NLL, so
+/// that one such step cannot make the mean 1e29.
+inline constexpr double kNllStdFloor = 1e-4;
+
+/// Per-component summary over the steps whose std is finite and > 0 (others are not counted;
+/// those with std 0 are counted in n_zero):
 ///   coverage_k = share of |e| <= k s (k = 1, 2, 3),
-///   nll = mean of 1/2 log(2 pi s^2) + e^2 / (2 s^2) (Gaussian negative log-likelihood),
+///   nll = mean of 1/2 log(2 pi f^2) + e^2 / (2 f^2), f = max(s, kNllStdFloor) (Gaussian negative
+///   log-likelihood; n_floored steps had s < kNllStdFloor),
 ///   bias = mean e, rmse = sqrt(mean e^2), mean_std = mean s, n = steps counted.
 ///   z_kurtosis = excess kurtosis of z = e / s (0 for a Gaussian: the shape the std cannot fix);
 ///   interval_coverage[l] = share of |e| <= q[l] s for the conformal multiples q (if given).
@@ -33,6 +40,7 @@ struct CalibrationStats {
   Eigen::Vector3d z_kurtosis = coverage1;
   std::vector<Eigen::Vector3d> interval_coverage;
   Eigen::Vector3i n = Eigen::Vector3i::Zero();
+  Eigen::Vector3i n_zero = Eigen::Vector3i::Zero(), n_floored = Eigen::Vector3i::Zero();
 };
 
 CalibrationStats calibration_stats(const std::vector<Eigen::Vector3d>& err, const std::vector<Eigen::Vector3d>& std,

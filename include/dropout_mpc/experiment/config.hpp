@@ -25,6 +25,10 @@ struct ExperimentConfig {
   PlantParams plant;
   std::vector<Obstacle> obstacles;  ///< scenario.obstacles
   double plant_radius = 0.333;      ///< plant.radius: the footprint that collides
+  std::string robot = "jackal";     ///< plant.robot: the robot simulated (checked against the weights' training.robot)
+  /// mpc.input_bounds: the NLP's input box is mpc.u_min/u_max as given, or cut to the commands
+  /// the weights file's network was trained on (training.ranges).
+  enum class InputBounds { Config, ModelRange } input_bounds = InputBounds::Config;
   double period = 0.1;
   int plant_steps_per_period = 10;
   MpcSettings mpc;
@@ -40,9 +44,15 @@ struct ExperimentConfig {
 /// Errors are InputError "<path or --set>: <dotted.key>: <what was expected>".
 ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides);
 
-/// Fills what defaults to the weights file: ensemble.dropout_p = null is the network's dropout.p
-/// (the members are drawn as the network was trained), in the typed and the resolved config.
-void apply_model_defaults(ExperimentConfig& cfg, const Mlp& mlp);
+/// mpc.input_bounds' names.
+const EnumNames<ExperimentConfig::InputBounds>& input_bounds_names();
+
+/// Fills what defaults to the weights file, in the typed and the resolved config: ensemble.dropout_p
+/// = null is the network's dropout.p (the members are drawn as the network was trained);
+/// mpc.input_bounds = "model_range" cuts mpc.u_min/u_max to training.ranges. Returns the notes a
+/// user must see: a dropout_p that replaces the file's (both values), a plant.robot that is not
+/// the file's training.robot. Throws InputError when model_range has no range to use.
+std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& mlp);
 
 /// Validates an already merged document (origin names it in errors).
 ExperimentConfig experiment_config_from_json(const nlohmann::json& doc, const std::string& origin);

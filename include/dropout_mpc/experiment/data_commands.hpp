@@ -53,9 +53,19 @@ std::string run_fit_plant(const FitPlantOptions& opt);
 /// and the unicycle with slip. The data must be the model's (training.data_sha256).
 struct EvaluateOptions {
   std::string weights;
-  std::string data;
-  std::string out;  ///< optional JSON report
+  std::string data;      ///< the dataset scored
+  std::string fit_data;  ///< the dataset the baselines are fitted on ("": see run_evaluate)
+  std::string sessions;  ///< score only these sessions of `data` ("0,2", "1-3"; "": every one)
+  std::string rows;      ///< score only rows FIRST:LAST of `data` (0-based, LAST excluded, file order; "": all)
+  std::string out;       ///< optional JSON report
 };
+/// Scores a network on a dataset, or a subset of its rows, against the zero model and the
+/// unicycle with slip, in the world frame. Which rows and which fit:
+/// - data is the network's own training data (training.data_sha256) and no subset is named: its
+///   test split, with the baselines fitted on its training split (the trainer's own split);
+/// - otherwise the rows named (every row by default), with the baselines fitted on fit_data, or
+///   on the training split of the network's own data, or else on the scored rows themselves
+///   (in-sample: the baselines' best case), as the report says.
 std::string run_evaluate(const EvaluateOptions& opt);
 
 /// Progress lines (at most one every few seconds) go to `log`.

@@ -33,6 +33,12 @@ struct ControllerMetrics {
   /// (u_k u_{k-1} < 0), per input (v, omega), over the steps after the first.
   Vec2 input_tv = Vec2::Zero(), sign_flips = Vec2::Zero();
   Vec2 last_u = Vec2::Constant(NAN);
+  /// InputLog: the applied inputs outside the commands the network was trained on (the weights
+  /// file's training.ranges; has_range false when it records none), per input and in either.
+  bool has_range = false;
+  Vec2 range_lo = Vec2::Zero(), range_hi = Vec2::Zero();
+  Vec2 outside = Vec2::Zero();
+  long long outside_any = 0, input_steps = 0;
   // SolveLog: every solve by status; the terminal constraint; obstacles; cautious margins.
   std::map<std::string, long long> by_status;
   long long solves = 0, terminal_met_nn = 0, terminal_met_all = 0;

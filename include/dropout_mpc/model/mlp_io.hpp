@@ -2,7 +2,9 @@
 /// @file mlp_io.hpp
 /// The weights file "dropout-mpc-mlp/1" (design.md §1): read with full validation, written so
 /// that reading it back gives the same doubles.
+#include <Eigen/Core>
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 
 #include "dropout_mpc/model/mlp.hpp"
@@ -25,6 +27,16 @@ nlohmann::json mlp_to_json(const Mlp& mlp);
 /// SHA-256 of the network alone (format, names, activation, dropout, scaling, layers; not the
 /// training or calibration metadata): a calibration is valid for the network with this hash.
 std::string network_sha256(const Mlp& mlp);
+
+/// The box of commands (v, omega) a network was trained on: training.ranges, which `train`
+/// records over its training split. nullopt when the file does not record it (files made before
+/// it did); InputError "<origin>: training.ranges.<v|omega>: ..." when it is malformed.
+struct CommandRange {
+  Eigen::Vector2d lo, hi;
+};
+std::optional<CommandRange> trained_command_range(const Mlp& mlp, const std::string& origin);
+/// training.robot, the robot a network's data came from ("" when not recorded).
+std::string trained_robot(const Mlp& mlp);
 
 /// Writes a weights file atomically.
 void save_mlp(const Mlp& mlp, const std::string& path);

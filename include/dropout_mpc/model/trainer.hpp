@@ -50,6 +50,7 @@ struct TrainOptions {
   double subsample = 1.0;
   double weight_decay = 0.0;
   std::uint64_t seed = 0;
+  std::string robot;  ///< the robot the data come from ("": not named), recorded as training.robot
 };
 
 /// Reads TrainOptions from a merged config; `origin` names it in errors.
@@ -68,12 +69,6 @@ struct EpochReport {
   double seconds;    ///< elapsed since the start
 };
 
-struct TrainResult {
-  Mlp mlp;
-  Eigen::VectorXd train_mse, test_mse;  ///< per output, original units, full network
-  std::size_t n_train = 0, n_test = 0;
-};
-
 /// The trainer's split of n examples, n_test = max(1, round(test_fraction n)): Random is a
 /// Fisher-Yates permutation (Stream::Training of `seed`), the first n - n_test for training;
 /// Time keeps the order, the last n_test rows for testing. `calibrate` and `evaluate` use it to
@@ -81,6 +76,14 @@ struct TrainResult {
 struct Split {
   std::vector<Eigen::Index> train, test;
 };
+
+struct TrainResult {
+  Mlp mlp;
+  Eigen::VectorXd train_mse, test_mse;  ///< per output, original units, full network
+  std::size_t n_train = 0, n_test = 0;
+  Split split;  ///< the rows of X that trained and tested it (before augmentation)
+};
+
 Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed, TrainOptions::SplitKind kind);
 
 /// The session split: rows whose session is in `test` (empty: the largest session id) are the test

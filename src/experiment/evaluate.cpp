@@ -1,0 +1,153 @@
+/// @file evaluate.cpp
+/// `evaluate`: a network scored on any dataset, or a subset of its rows, against the baselines
+/// (data_commands.hpp).
+#include <iomanip>
+#include <sstream>
+
+#include "dropout_mpc/data/dataset.hpp"
+#include "dropout_mpc/data/kinematic_fit.hpp"
+#include "dropout_mpc/experiment/data_commands.hpp"
+#include "dropout_mpc/experiment/sweep.hpp"  // parse_seeds: the "0,2" / "1-3" lists
+#include "dropout_mpc/model/mlp_io.hpp"
+#include "dropout_mpc/model/trainer.hpp"
+#include "dropout_mpc/mpc/dynamics.hpp"
+#include "dropout_mpc/util/csv.hpp"
+#include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/sha256.hpp"
+
+namespace dmpc {
+
+using nlohmann::json;
+
+namespace {
+
+std::vector<double> vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+std::vector<Example> pick(const std::vector<Example>& data, const std::vector<Eigen::Index>& rows) {
+  std::vector<Example> out;
+  for (Eigen::Index i : rows) out.push_back(data[static_cast<std::size_t>(i)]);
+  return out;
+}
+
+/// The rows of `data` that --rows and --sessions name (both: rows in the range and in a session).
+std::vector<Eigen::Index> named_rows(const EvaluateOptions& opt, const std::vector<Example>& data) {
+  std::size_t first = 0, last = data.size();
+  if (!opt.rows.empty()) {
+    const auto colon = opt.rows.find(':');
+    try {
+      if (colon == std::string::npos) throw std::invalid_argument("");
+      std::size_t used = 0;
+      first = std::stoul(opt.rows.substr(0, colon), &used);
+      if (used != colon) throw std::invalid_argument("");
+      last = std::stoul(opt.rows.substr(colon + 1), &used);
+      if (used != opt.rows.size() - colon - 1) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw InputError("--rows " + opt.rows + ": expected FIRST:LAST, 0-based row numbers with LAST excluded");
+    }
+    if (!(first < last) || last > data.size())
+      throw InputError("--rows " + opt.rows + ": expected 0 <= FIRST < LAST <= " + std::to_string(data.size()) +
+                       " (the rows of " + opt.data + ")");
+  }
+  std::vector<long long> sessions;
+  if (!opt.sessions.empty()) {
+    sessions = parse_seeds(opt.sessions, "--sessions");
+    if (!data.empty() && data.front().session < 0)
+      throw InputError("--sessions: " + opt.data + " has no session column (`dataset --session-gap`, or several --log)");
+  }
+  std::vector<Eigen::Index> rows;
+  for (std::size_t i = first; i < last; ++i)
+    if (sessions.empty() || std::find(sessions.begin(), sessions.end(), data[i].session) != sessions.end())
+      rows.push_back(static_cast<Eigen::Index>(i));
+  if (rows.empty()) throw InputError("--sessions/--rows: no row of " + opt.data + " is named");
+  return rows;
+}
+
+struct Scoring {
+  std::vector<Example> scored, fit;
+  std::string scored_what, fit_what;
+};
+
+Scoring choose_rows(const EvaluateOptions& opt, const Mlp& mlp, const std::vector<Example>& data, const std::string& sha) {
+  Scoring s;
+  const bool own = mlp.training.contains("data_sha256") && mlp.training["data_sha256"] == sha;
+  const bool subset = !opt.rows.empty() || !opt.sessions.empty();
+  Split split;
+  std::string split_name;
+  if (own) {
+    const TrainOptions to = model_train_options(mlp, opt.weights);
+    std::vector<int> sessions;
+    for (const auto& e : data) sessions.push_back(e.session);
+    split = model_holdout_split(to, static_cast<Eigen::Index>(data.size()), sessions);
+    split_name = enum_name(split_names(), to.split);
+  }
+  if (own && !subset) {
+    s.scored = pick(data, split.test);
+    s.scored_what = "the " + split_name + " test split of " + opt.data + " (the network's own training data)";
+  } else {
+    s.scored = pick(data, named_rows(opt, data));
+    s.scored_what = (subset ? "the named rows of " : "every row of ") + opt.data +
+                    (own ? " (the network's own training data: rows it trained on are scored too)" : "");
+  }
+  if (!opt.fit_data.empty()) {
+    s.fit = read_dataset(opt.fit_data);
+    s.fit_what = "every row of " + opt.fit_data;
+  } else if (own) {
+    s.fit = pick(data, split.train);
+    s.fit_what = "the " + split_name + " training split of " + opt.data;
+  } else {
+    s.fit = s.scored;
+    s.fit_what = "the scored rows themselves (in-sample: the baselines' best case; name a training set with --fit-data)";
+  }
+  return s;
+}
+
+}  // namespace
+
+std::string run_evaluate(const EvaluateOptions& opt) {
+  const Mlp mlp = load_mlp(opt.weights);
+  KinematicsMap::of(mlp, opt.weights);
+  const std::string text = read_file(opt.data);
+  const auto data = dataset_from_table(parse_csv(text, opt.data));
+  const Scoring s = choose_rows(opt, mlp, data, sha256_hex(text));
+  const SlipFit slip = fit_unicycle_slip(s.fit);
+  NetworkDynamics net(mlp);
+  std::vector<Eigen::Vector3d> p_net, p_uni, p_zero(s.scored.size(), Eigen::Vector3d::Zero());
+  for (const auto& e : s.scored) {
+    p_net.push_back(net.f(Vec3(e.x, e.y, e.theta), Vec2(e.v, e.omega)));
+    p_uni.push_back(unicycle_rates(slip, e));
+  }
+  const FitQuality qn = fit_quality(s.scored, p_net), qu = fit_quality(s.scored, p_uni), qz = fit_quality(s.scored, p_zero);
+  json report = {{"weights", opt.weights},
+                 {"data", opt.data},
+                 {"scored", s.scored_what},
+                 {"baselines_fitted_on", s.fit_what},
+                 {"n_scored", s.scored.size()},
+                 {"n_fit", s.fit.size()},
+                 {"frame", "world: (xdot, ydot, thetadot), every model's rates rotated into the world frame"},
+                 {"outputs", {"xdot", "ydot", "thetadot"}},
+                 {"network", {{"mse", vec(qn.mse)}, {"r2", vec(qn.r2)}}},
+                 {"unicycle_slip", {{"slip_v", slip.slip_v}, {"slip_omega", slip.slip_omega}, {"mse", vec(qu.mse)},
+                                    {"r2", vec(qu.r2)}}},
+                 {"zero", {{"mse", vec(qz.mse)}, {"r2", vec(qz.r2)}}}};
+  if (!opt.out.empty()) write_file_atomic(opt.out, report.dump(2) + "\n");
+  std::ostringstream o;
+  o << std::setprecision(4) << "evaluate: " << opt.weights << " on " << s.scored_what << ", " << s.scored.size()
+    << " rows; baselines fitted on " << s.fit_what << ", " << s.fit.size()
+    << " rows.\nMSE and R^2 in the world frame (xdot, ydot, thetadot):\n";
+  auto row = [&](const std::string& name, const FitQuality& q) {
+    o << "  " << std::left << std::setw(34) << name << q.mse[0] << ", " << q.mse[1] << ", " << q.mse[2] << "   R^2 "
+      << q.r2[0] << ", " << q.r2[1] << ", " << q.r2[2] << "\n";
+  };
+  row("network (full)", qn);
+  std::ostringstream uni;
+  uni << std::setprecision(3) << "unicycle, slip " << slip.slip_v << ", " << slip.slip_omega;
+  row(uni.str(), qu);
+  row("zero", qz);
+  std::string text_out = o.str();
+  if (!opt.out.empty()) text_out += "evaluate: wrote " + opt.out;
+  else text_out.pop_back();
+  return text_out;
+}
+
+}  // namespace dmpc

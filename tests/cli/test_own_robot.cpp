@@ -1,0 +1,154 @@
+// Issue 36 through the executable: several logs into one dataset, any model scored on any data,
+// the commands' range recorded with the model, and the model's own settings kept.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "support/test_util.hpp"
+
+namespace dmpc {
+namespace {
+
+using nlohmann::json;
+
+const std::string kLog = "data/robot_logs/warthog_grass.csv";
+
+// The shipped log cut in two at a row: two logs as a user with two sessions of their own has.
+void cut_log(const std::string& dir) {
+  std::ifstream in(test::source_dir() + "/" + kLog);
+  std::string header, line;
+  std::getline(in, header);
+  std::ofstream a(dir + "/a.csv"), b(dir + "/b.csv");
+  a << header << "\n";
+  b << header << "\n";
+  for (int i = 0; std::getline(in, line); ++i) (i < 2500 ? a : b) << line << "\n";
+}
+
+TEST(OwnRobot, SeveralLogsAreOneDatasetWithASessionEach) {
+  const std::string dir = test::temp_dir("own_logs");
+  cut_log(dir);
+  auto r = test::run_dmpc("dataset --log " + dir + "/a.csv --log " + dir + "/b.csv --out " + dir + "/d.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto one_a = test::run_dmpc("dataset --log " + dir + "/a.csv --out " + dir + "/a_d.csv");
+  const auto one_b = test::run_dmpc("dataset --log " + dir + "/b.csv --out " + dir + "/b_d.csv");
+  ASSERT_EQ(one_a.exit_code, 0) << one_a.output;
+  const auto d = test::read_text_csv(dir + "/d.csv"), da = test::read_text_csv(dir + "/a_d.csv"),
+             db = test::read_text_csv(dir + "/b_d.csv");
+  // Each log's examples, in order, labelled with its session; the other columns as one log gives them.
+  ASSERT_EQ(d.rows.size(), da.rows.size() + db.rows.size());
+  for (std::size_t i = 0; i < d.rows.size(); ++i) {
+    const bool first = i < da.rows.size();
+    const auto& src = first ? da.rows[i] : db.rows[i - da.rows.size()];
+    EXPECT_EQ(d.rows[i][d.col("session")], first ? "0" : "1") << i;
+    for (std::size_t c = 0; c < src.size(); ++c) ASSERT_EQ(d.rows[i][c], src[c]) << i << " " << c;
+  }
+  EXPECT_NE(r.output.find("of " + dir + "/b.csv; "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("(session 1)"), std::string::npos) << r.output;
+  // The session split then holds out the second log whole.
+  test::write_text(dir + "/t.json", R"({"inputs": ["v", "omega"], "frame": "body", "split": "session",
+      "hidden": [16], "activation": "relu", "dropout": {"p": 0.05, "sites": [1]}, "epochs": 5, "robot": "warthog"})");
+  r = test::run_dmpc("train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir + "/w.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json w = json::parse(test::slurp(dir + "/w.json"));
+  EXPECT_EQ(w["training"]["n_test"], db.rows.size());
+  EXPECT_EQ(w["training"]["robot"], "warthog");
+  // The recorded command range is the training rows' (the first log's), exactly.
+  double lo = INFINITY, hi = -INFINITY;
+  for (const auto& row : da.rows) {
+    const double v = std::stod(row[da.col("v")]);
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+  }
+  EXPECT_EQ(w["training"]["ranges"]["v"][0].get<double>(), lo);
+  EXPECT_EQ(w["training"]["ranges"]["v"][1].get<double>(), hi);
+}
+
+TEST(OwnRobot, AnyModelIsScoredOnAnyDataOrASubset) {
+  const std::string dir = test::temp_dir("own_eval");
+  auto r = test::run_dmpc("dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --out " + dir + "/w.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc("dataset --log data/robot_logs/husky_wetgrass.csv --out " + dir + "/h.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // The Warthog's model on the Husky's log: every row scored; the baselines in-sample, and said so.
+  r = test::run_dmpc("evaluate --weights data/warthog_mlp.json --data " + dir + "/h.csv --out " + dir + "/e1.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json e1 = json::parse(test::slurp(dir + "/e1.json"));
+  EXPECT_EQ(e1["n_scored"], test::read_text_csv(dir + "/h.csv").rows.size());
+  EXPECT_NE(e1["baselines_fitted_on"].get<std::string>().find("in-sample"), std::string::npos);
+  EXPECT_NE(r.output.find("world frame"), std::string::npos) << r.output;
+  // With a training set named, the baselines are fitted on it.
+  r = test::run_dmpc("evaluate --weights data/warthog_mlp.json --data " + dir + "/h.csv --fit-data " + dir +
+                     "/w.csv --out " + dir + "/e2.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json e2 = json::parse(test::slurp(dir + "/e2.json"));
+  EXPECT_EQ(e2["network"]["mse"], e1["network"]["mse"]);  // the network's score does not depend on the fit
+  EXPECT_NE(e2["unicycle_slip"]["slip_omega"], e1["unicycle_slip"]["slip_omega"]);
+  EXPECT_EQ(e2["n_fit"], test::read_text_csv(dir + "/w.csv").rows.size());
+  // Its own data: the default is the held-out session 6; naming session 6 scores the same rows
+  // with the same fit, so the same figures; a row range scores those rows.
+  r = test::run_dmpc("evaluate --weights data/warthog_mlp.json --data " + dir + "/w.csv --out " + dir + "/e3.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc("evaluate --weights data/warthog_mlp.json --data " + dir + "/w.csv --sessions 6 --out " + dir +
+                     "/e4.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json e3 = json::parse(test::slurp(dir + "/e3.json")), e4 = json::parse(test::slurp(dir + "/e4.json"));
+  EXPECT_EQ(e3["n_scored"], 1520);
+  EXPECT_EQ(e4["n_scored"], 1520);
+  EXPECT_EQ(e3["network"], e4["network"]);
+  EXPECT_EQ(e3["unicycle_slip"], e4["unicycle_slip"]);
+  r = test::run_dmpc("evaluate --weights data/warthog_mlp.json --data " + dir + "/w.csv --rows 100:300 --out " + dir +
+                     "/e5.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(json::parse(test::slurp(dir + "/e5.json"))["n_scored"], 200);
+}
+
+// The model's settings stay the model's: a config that replaces its dropout p, or names another
+// robot, is run but said so, with both values; a run reports the share of its inputs outside the
+// model's command range, and model_range keeps them inside it.
+TEST(OwnRobot, TheModelsSettingsAndRangeAreKeptOrReported) {
+  const std::string dir = test::temp_dir("own_run");
+  auto r = test::run_dmpc("run --config configs/warthog_point_goal.json --set ensemble.dropout_p=0.2 --set "
+                          "plant.robot=husky --set scenario.max_time=3 --out " + dir + "/a");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("warning: ensemble.dropout_p = 0.2 replaces data/warthog_mlp.json's dropout.p = 0.05"),
+            std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("warning: plant.robot = \"husky\", but data/warthog_mlp.json was trained on data of "
+                          "\"warthog\""), std::string::npos) << r.output;
+  const json m = json::parse(test::slurp(dir + "/a/dropout_mpc/metrics.json"));
+  ASSERT_TRUE(m["model_range"].is_object()) << m["model_range"];
+  const json w = json::parse(test::slurp(test::source_dir() + "/data/warthog_mlp.json"));
+  EXPECT_EQ(m["model_range"]["v"], w["training"]["ranges"]["v"]);
+  // The share by hand from inputs.csv.
+  const auto in = test::read_text_csv(dir + "/a/dropout_mpc/inputs.csv");
+  const double vlo = w["training"]["ranges"]["v"][0], vhi = w["training"]["ranges"]["v"][1];
+  const double wlo = w["training"]["ranges"]["omega"][0], whi = w["training"]["ranges"]["omega"][1];
+  int outside = 0;
+  for (const auto& row : in.rows) {
+    const double v = std::stod(row[in.col("v")]), om = std::stod(row[in.col("omega")]);
+    outside += v < vlo || v > vhi || om < wlo || om > whi;
+  }
+  EXPECT_NEAR(m["model_range"]["share_outside"].get<double>(), static_cast<double>(outside) / in.rows.size(), 1e-12);
+  // With the key, the NLP's box is the model's range: no input leaves it.
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --set mpc.input_bounds=model_range --set "
+                     "scenario.max_time=3 --out " + dir + "/b");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output.find("warning:"), std::string::npos) << r.output;
+  const json mb = json::parse(test::slurp(dir + "/b/dropout_mpc/metrics.json"));
+  EXPECT_EQ(mb["model_range"]["share_outside"].get<double>(), 0.0);
+  const json cb = json::parse(test::slurp(dir + "/b/config.json"));
+  EXPECT_EQ(cb["mpc"]["u_max"][0], w["training"]["ranges"]["v"][1]);
+  // A model that records no range cannot be bounded by it: said in one line.
+  r = test::run_dmpc("run --config configs/point_goal.json --weights data/zoo/paper.json --set "
+                     "mpc.input_bounds=model_range --out " + dir + "/c");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("data/zoo/paper.json: mpc.input_bounds = \"model_range\" needs training.ranges"),
+            std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace dmpc
