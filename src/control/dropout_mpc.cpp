@@ -40,7 +40,7 @@ class DropoutMpc final : public MemberSolvesController {
   DropoutMpc(const ControllerContext& c, std::unique_ptr<MarginPolicy> margins)
       : MemberSolvesController(c), margins_(std::move(margins)) {}
 
-  StepOutcome step(long long step, const Vec3& x, bool keep_horizons) override {
+  StepOutcome decide(long long step, const Vec3& x, bool keep_horizons) override {
     StepOutcome out;
     const int M = ens_.M;
     solves_.draw_masks(step);

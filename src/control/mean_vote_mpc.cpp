@@ -13,7 +13,7 @@ class MeanVoteMpc final : public MemberSolvesController {
  public:
   explicit MeanVoteMpc(const ControllerContext& c) : MemberSolvesController(c) {}
 
-  StepOutcome step(long long step, const Vec3& x, bool keep_horizons) override {
+  StepOutcome decide(long long step, const Vec3& x, bool keep_horizons) override {
     StepOutcome out;
     solves_.draw_masks(step);
     std::vector<MemberOutcome> o = solves_.solve(ens_.M + 1, x, keep_horizons, nullptr);

@@ -119,6 +119,7 @@ void MemberSolves::reset() {
     }
   }
   last_solves_ = 0;
+  u_prev_ = Vec2::Zero();
   warm_start_->reset();
 }
 
@@ -173,6 +174,7 @@ MemberOutcome MemberSolves::solve_one(int i, int worker, const Vec3& x, bool kee
   ShootingProblem& prob = solver.problem();
   prob.set_mask(i == 0 ? nullptr : &masks_[i]);
   prob.set_initial_state(x);
+  prob.set_previous_input(u_prev_);
   std::vector<double>& start = start_[i];
   const std::vector<double>& fallback = warm_start_->guess(i, prob, warm_, start);
   SolveResult r = solver.solve(start, fallback);

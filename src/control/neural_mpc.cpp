@@ -11,7 +11,7 @@ class NeuralMpc final : public MemberSolvesController {
  public:
   NeuralMpc(const ControllerContext& c, const MemberSolves::ModelFactory& model) : MemberSolvesController(c, model) {}
 
-  StepOutcome step(long long step, const Vec3& x, bool keep_horizons) override {
+  StepOutcome decide(long long step, const Vec3& x, bool keep_horizons) override {
     StepOutcome out;
     solves_.draw_masks(step);
     out.nn = solves_.solve(1, x, keep_horizons, nullptr)[0];

@@ -14,11 +14,12 @@ class ScenarioMpc final : public MemberSolvesController {
     for (int i = 0; i < scenario_.members(); ++i) scenario_.problem(i).set_reference(c.goal);
   }
 
-  StepOutcome step(long long step, const Vec3& x, bool keep_horizons) override {
+  StepOutcome decide(long long step, const Vec3& x, bool keep_horizons) override {
     StepOutcome out;
     solves_.draw_masks(step);
     for (int i = 0; i < scenario_.members(); ++i) scenario_.problem(i).set_mask(M_ > 0 ? solves_.member_mask(i + 1) : nullptr);
     scenario_.set_initial_state(x);
+    scenario_.set_previous_input(solves_.previous_input());
     const std::vector<double>& guess = solves_.begin_own_solve();
     const SolveResult r = scenario_.solve(guess, guess);
     MemberOutcome& o = out.nn;

@@ -84,6 +84,8 @@ void check_mpc(const ConfigReader& r, ExperimentConfig& c) {
                               std::to_string(m.u_max[i]));
   for (int i = 0; i < 3; ++i)
     if (!(m.x_min[i] < m.x_max[i])) r.fail("mpc.x_min", "expected x_min < x_max per component");
+  for (int i = 0; i < 2; ++i)
+    if (!(m.du_max[i] > 0.0)) r.fail("mpc.du_max", "expected rate limits > 0 (null: none)");
   for (int i = 0; i < 3; ++i)
     if (c.start[i] < m.x_min[i] || c.start[i] > m.x_max[i]) r.fail("scenario.start", "outside the state box mpc.x_min/x_max");
   m.obstacles = c.obstacles;

@@ -64,6 +64,21 @@ BoundSchema<C> build() {
                            integrator_names(), DMPC_MEMBER(mpc.integrator)));
   add(vec("mpc.Q", "[10.0, 10.0, 1.0]", 3, "diagonal state weight", 0.0, true), DMPC_MEMBER(mpc.Q));
   add(vec("mpc.R", "[0.1, 0.1]", 2, "diagonal input weight", 0.0, true), DMPC_MEMBER(mpc.R));
+  add(vec("mpc.R_delta", "[0.0, 0.0]", 2,
+          "diagonal input-rate weight D: each knot adds (u_k - u_{k-1})' D (u_k - u_{k-1}), u_{-1} the input applied "
+          "at the previous step (0: none)",
+          0.0),
+      DMPC_MEMBER(mpc.R_delta));
+  {
+    ConfigKey d = vec("mpc.du_max", "[null, null]", 2,
+                      "rate limits [m/s^2, rad/s^2]: |u_k - u_{k-1}| <= du_max x mpc.dt per input (null or \"inf\": "
+                      "none; the robot's acceleration limits)");
+    d.kind = K::BoundVector;
+    B b = unbound<C>(d);
+    b.read = [](const KeyedReader& k, C& c) { c.mpc.du_max = k.bound_vector("mpc.du_max", INFINITY); };
+    b.same = [](const C& a, const C& c) { return (a.mpc.du_max.array() == c.mpc.du_max.array()).all(); };
+    v.push_back(b);
+  }
   v.push_back(bind_enum<C>(choice("mpc.terminal_cost.type", "\"dare\"", {},
                                   "dare: P from the DARE of the full network linearized at (x_ref, 0), falling back "
                                   "to scale Q; scaled_Q: always P = scale Q"),

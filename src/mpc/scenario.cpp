@@ -12,6 +12,20 @@ ScenarioSolver::ScenarioSolver(const Ocp& s, const SlsqpOptions& o, const Mlp& m
   if (n_constraints() > 0)
     d_.opt.add_inequality_mconstraint(&ScenarioSolver::constraint_cb, this,
                                       std::vector<double>(n_constraints(), 0.1 * s.obstacle_tol));
+  if (problems_.front()->n_rate_rows() > 0)
+    d_.opt.add_inequality_mconstraint(&ScenarioSolver::rate_cb, this,
+                                      std::vector<double>(problems_.front()->n_rate_rows(), 1e-9));
+}
+
+void ScenarioSolver::set_previous_input(const Vec2& u) {
+  for (auto& p : problems_) p->set_previous_input(u);
+}
+
+void ScenarioSolver::rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<ScenarioSolver*>(data);
+  self->problems_.front()->rate_constraints(x, result, grad);
+  if (!SlsqpDriver::all_finite(result, m) || (grad && !SlsqpDriver::all_finite(grad, static_cast<std::size_t>(m) * n)))
+    throw nlopt::forced_stop();
 }
 
 void ScenarioSolver::set_initial_state(const Vec3& x0) {

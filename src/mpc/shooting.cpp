@@ -109,6 +109,43 @@ double ShootingProblem::state_cost(int k, const Vec3& x, Vec3* grad, Mat3* hess)
   return c;
 }
 
+double ShootingProblem::rate_cost(const Vec2& u, const Vec2& p, Vec2* grad_u) const {
+  const Vec2 d = u - p;
+  if (grad_u) *grad_u = 2.0 * s_.R_delta.cwiseProduct(d);
+  return d.dot(s_.R_delta.cwiseProduct(d));
+}
+
+void ShootingProblem::rate_window(const Vec2& p, Vec2& lo, Vec2& hi) const {
+  const Vec2 w = rate_width();
+  lo = s_.u_min.cwiseMax(p - w);
+  hi = s_.u_max.cwiseMin(p + w);
+}
+
+int ShootingProblem::n_rate_rows() const {
+  return 2 * static_cast<int>(s_.du_max.array().isFinite().count()) * blocking_.n_blocks(s_.N);
+}
+
+void ShootingProblem::rate_constraints(const double* z, double* c, double* jac) const {
+  const int nb = blocking_.n_blocks(s_.N), nz = n();
+  const Vec2 w = rate_width();
+  if (jac) std::fill(jac, jac + static_cast<std::size_t>(n_rate_rows()) * nz, 0.0);
+  int row = 0;
+  for (int b = 0; b < nb; ++b)
+    for (int i = 0; i < 2; ++i) {
+      if (!std::isfinite(w[i])) continue;  // no limit on this input
+      const double before = b == 0 ? u_prev_[i] : z[2 * (b - 1) + i];
+      const double d = z[2 * b + i] - before;
+      for (const double sign : {1.0, -1.0}) {
+        c[row] = sign * d - w[i];
+        if (jac) {
+          jac[row * nz + 2 * b + i] = sign;
+          if (b > 0) jac[row * nz + 2 * (b - 1) + i] = -sign;
+        }
+        ++row;
+      }
+    }
+}
+
 double ShootingProblem::cost(const double* z, double* grad) {
   rollout(z, grad != nullptr);
   double J = 0.0;
@@ -116,6 +153,13 @@ double ShootingProblem::cost(const double* z, double* grad) {
     const Vec2 u(z[2 * block_[k]], z[2 * block_[k] + 1]);
     J += state_cost(k, xs_[k], nullptr, nullptr) + u.dot(s_.R.cwiseProduct(u));
   }
+  const bool rate = (s_.R_delta.array() != 0.0).any();  // off: the sums above, unchanged
+  if (rate)
+    for (int k = 0; k < s_.N; ++k) {
+      const Vec2 u(z[2 * block_[k]], z[2 * block_[k] + 1]);
+      const Vec2 p = k == 0 ? u_prev_ : Vec2(z[2 * block_[k - 1]], z[2 * block_[k - 1] + 1]);
+      J += rate_cost(u, p, nullptr);
+    }
   Vec3 lambda;  // dJ/dx_N, then the costate
   J += state_cost(s_.N, xs_[s_.N], grad ? &lambda : nullptr, nullptr);
   if (grad) {
@@ -130,6 +174,20 @@ double ShootingProblem::cost(const double* z, double* grad) {
       state_cost(k, xs_[k], &lx, nullptr);
       lambda = lx + A_[k].transpose() * lambda;
     }
+    if (rate)
+      for (int k = 0; k < s_.N; ++k) {
+        // d/du_k of (u_k - u_{k-1})' D (u_k - u_{k-1}), and minus it for u_{k-1}.
+        const Vec2 u(z[2 * block_[k]], z[2 * block_[k] + 1]);
+        const Vec2 p = k == 0 ? u_prev_ : Vec2(z[2 * block_[k - 1]], z[2 * block_[k - 1] + 1]);
+        Vec2 g;
+        rate_cost(u, p, &g);
+        grad[2 * block_[k]] += g[0];
+        grad[2 * block_[k] + 1] += g[1];
+        if (k > 0) {
+          grad[2 * block_[k - 1]] -= g[0];
+          grad[2 * block_[k - 1] + 1] -= g[1];
+        }
+      }
   }
   return J;
 }

@@ -111,6 +111,14 @@ SlsqpSolver::SlsqpSolver(const Ocp& s, const SlsqpOptions& o, std::unique_ptr<Dy
   if (problem_.n_obstacle_rows() > 0)
     opt_.add_inequality_mconstraint(&SlsqpSolver::obstacle_cb, this,
                                     std::vector<double>(problem_.n_obstacle_rows(), 0.1 * s.obstacle_tol));
+  if (problem_.n_rate_rows() > 0)
+    opt_.add_inequality_mconstraint(&SlsqpSolver::rate_cb, this, std::vector<double>(problem_.n_rate_rows(), 1e-9));
+}
+
+void SlsqpSolver::rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<SlsqpSolver*>(data);
+  self->problem_.rate_constraints(x, result, grad);
+  self->stop_if_nonfinite(m, result, n, grad);
 }
 
 double SlsqpSolver::objective_cb(unsigned n, const double* x, double* grad, void* data) {

@@ -48,6 +48,10 @@ class MemberSolves : public SolveTrace {
   /// Every warm start back to the first guess, which breaks the parking problem's stationary
   /// point u = 0 (design.md §1).
   void reset();
+  /// The input applied at the previous control step: every solve's u_{-1} (the rate terms,
+  /// ocp.hpp); zero after reset (at rest).
+  void set_previous_input(const Vec2& u) { u_prev_ = u; }
+  const Vec2& previous_input() const { return u_prev_; }
   /// This step's masks of members 1..M.
   void draw_masks(long long step);
   /// Solves 0..n-1 from x, in parallel, each from its warm start; then shifts each solution into
@@ -89,18 +93,28 @@ class MemberSolves : public SolveTrace {
   std::unique_ptr<WarmStartPolicy> warm_start_;
   std::unique_ptr<NetworkDynamics> predictor_;
   int last_solves_ = 0;  ///< how many solves the last step made
+  Vec2 u_prev_ = Vec2::Zero();
 };
 
-/// A controller built on MemberSolves: its reset, threads and the audit's trace are its solves'.
+/// A controller built on MemberSolves: its reset, threads and the audit's trace are its solves',
+/// and each step's applied input becomes the next step's previous input.
 class MemberSolvesController : public Controller {
  public:
   explicit MemberSolvesController(const ControllerContext& c, const MemberSolves::ModelFactory& model = nullptr)
       : solves_(c.mlp, c.mpc, c.ensemble, c.goal, model), ens_(c.ensemble), u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {}
+  StepOutcome step(long long step, const Vec3& x, bool keep_horizons) final {
+    StepOutcome out = decide(step, x, keep_horizons);
+    solves_.set_previous_input(out.u);
+    return out;
+  }
   void reset() override { solves_.reset(); }
   int threads() const override { return solves_.threads(); }
   const SolveTrace* trace() const override { return &solves_; }
 
  protected:
+  /// The controller's own step (what step() returns).
+  virtual StepOutcome decide(long long step, const Vec3& x, bool keep_horizons) = 0;
+
   MemberSolves solves_;
   EnsembleSettings ens_;
   Vec2 u_min_, u_max_;  ///< the NLP's input box: the applied input's saturation

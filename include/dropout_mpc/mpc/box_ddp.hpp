@@ -54,10 +54,14 @@ bool project_psd(Mat5& W);
 struct DdpGains {
   std::vector<Vec2> k;
   std::vector<Mat23> K;
+  /// With the input-rate terms (rate): the gains on p_k = u_{k-1}, du_k = k_k + K_k dx_k + Kp_k dp_k.
+  std::vector<Eigen::Matrix2d> Kp;
+  bool rate = false;
   double d1 = 0.0, d2 = 0.0;
   void resize(int N) {
     k.assign(N, Vec2::Zero());
     K.assign(N, Mat23::Zero());
+    Kp.assign(N, Eigen::Matrix2d::Zero());
   }
 };
 
@@ -81,6 +85,22 @@ bool ddp_backward_pass(const DdpStateCost& c, const double* u, const std::vector
                        const Vec2& R, const Vec2& u_min, const Vec2& u_max, double mu, DdpGains& gains,
                        const std::vector<Mat5>* W = nullptr, std::vector<Mat5>* W_projected = nullptr,
                        int* n_projected = nullptr);
+
+/// The backward pass of the OCP with input-rate terms (ocp.hpp: R_delta, du_max), over the state
+/// z_k = (x_k, p_k), p_k = u_{k-1} (p_0 = the problem's previous input), the standard way to put a
+/// rate cost into DDP: z_{k+1} = (F(x_k, u_k), u_k), stage cost l(x) + u'Ru + (u - p)'D(u - p).
+/// With D2 = 2 D and V over z:
+///   Q_x = l_x + A' V_x,  Q_p = -D2 (u - p),  Q_u = 2Ru + D2 (u - p) + B' V_x + V_p,
+///   Q_uu = W_uu + D2 + B' V_xx B + B' V_xp + V_px B + V_pp,  Q_ux = W_ux + (V_xx B + V_xp)' A,
+///   Q_up = -D2,  Q_xx = W_xx + A' V_xx A,  Q_pp = D2,  Q_xp = 0,
+/// then the box QP, gains (K on x, Kp on p) and V update of ddp_backward_pass over 5 states. The
+/// rate limit makes knot k's box [max(u_min, p_k - w), min(u_max, p_k + w)], at the nominal p_k;
+/// an input the QP leaves at a rate bound follows it (gain row du_i = dp_i, and the free input's
+/// gains through the Schur complement), where an input at u_min/u_max has a zero row.
+/// u: the 2N inputs at the problem's cached rollout (A, B).
+bool ddp_backward_pass_rate(const DdpStateCost& c, const double* u, const ShootingProblem& problem, double mu,
+                            DdpGains& gains, const std::vector<Mat5>* W = nullptr,
+                            std::vector<Mat5>* W_projected = nullptr, int* n_projected = nullptr);
 
 /// The exact slope dJ/dalpha at alpha = 0 of the forward pass (before clamping):
 /// sum_k grad_k' du_k with du_k = k_k + K_k dx_k, dx_{k+1} = A_k dx_k + B_k du_k, dx_0 = 0, where
@@ -158,6 +178,7 @@ class BoxDdpSolver final : public MemberSolver {
   std::vector<DdpIteration> trace_;
   ObstaclePenalty al_;  ///< the augmented Lagrangian's penalty and multipliers, with obstacles
   int rollouts_ = 0;
+  bool rate_ = false;   ///< the OCP has input-rate terms: the pass over (x, u_{k-1}) (ddp_backward_pass_rate)
 };
 
 }  // namespace dmpc

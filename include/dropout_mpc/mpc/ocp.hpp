@@ -3,8 +3,10 @@
 /// The optimal control problem of one member (design.md §1), apart from any solver's options
 /// (solver_options.hpp), as acados separates its OCP from its solver_options:
 ///
-///   min_u  J = sum_{k=0}^{N-1} [ e_k' Q e_k + u_k' R u_k ] + e_N' P e_N,  e_k = x_k - x_ref
+///   min_u  J = sum_{k=0}^{N-1} [ e_k' Q e_k + u_k' R u_k + (u_k - u_{k-1})' D (u_k - u_{k-1}) ] + e_N' P e_N,
+///          e_k = x_k - x_ref, u_{-1} the input applied at the previous control step, D = diag(R_delta)
 ///   s.t.   x_{k+1} = F(x_k, u_k) (Euler or RK4 at dt), u_min <= u_k <= u_max,
+///          |u_k - u_{k-1}| <= du_max dt (per input, optional: the robot's acceleration limits),
 ///          x_min <= x_k <= x_max (k = 1..N, optional), terminal: none | e_N = 0 | ||e_N||^2 <= r^2,
 ///          obstacles: r_j + r_robot + m_0 + margin_k - |p_k - c_j| <= 0 (k = 1..N).
 #include <Eigen/Core>
@@ -36,6 +38,11 @@ struct Ocp {
   double ball_radius = 0.05;
   double terminal_tol = 1e-4;  ///< constraint tolerance given to the solver and used to judge "met"
   Vec2 u_min = Vec2(-1.0, -1.5), u_max = Vec2(1.0, 1.5);
+  /// The input-rate penalty's diagonal D (0: none) and the rate limits [m/s^2, rad/s^2] (inf: none).
+  Vec2 R_delta = Vec2::Zero();
+  Vec2 du_max = Vec2::Constant(INFINITY);
+  /// Whether the OCP has an input-rate term or limit (the solvers then carry u_{k-1}).
+  bool has_rate_terms() const { return (R_delta.array() != 0.0).any() || du_max.array().isFinite().any(); }
   Vec3 x_min = Vec3::Constant(-INFINITY), x_max = Vec3::Constant(INFINITY);
   /// Circular obstacles that every predicted position p_1..p_N keeps clear of, with the robot's
   /// radius; a solve is feasible when every g_kj <= obstacle_tol [m].

@@ -4,7 +4,7 @@
 /// sequence z for all M members at once,
 ///
 ///   min_z  (1/M) sum_i J_i(z)   s.t.  every member's rollout keeps every obstacle row g_ikj <= 0,
-///          u_min <= u_k <= u_max,
+///          u_min <= u_k <= u_max, the rate limits (shooting.hpp's rate rows, once),
 ///
 /// where J_i is member i's single-shooting cost (shooting.hpp) on its own masked network. The
 /// gradient is the mean of the members' adjoint gradients, the constraint Jacobian the members'
@@ -26,8 +26,9 @@ class ScenarioSolver {
   ScenarioSolver& operator=(const ScenarioSolver&) = delete;
   int members() const { return static_cast<int>(problems_.size()); }
   ShootingProblem& problem(int i) { return *problems_[i]; }
-  /// Every member's initial state.
+  /// Every member's initial state, and previous input (the rate term's u_{-1}).
   void set_initial_state(const Vec3& x0);
+  void set_previous_input(const Vec2& u);
   /// Number of decision variables (as one member's problem).
   int n() const { return problems_.front()->n(); }
   /// (1/M) sum_i J_i(z) and its gradient (size n) when grad is non-null.
@@ -42,6 +43,7 @@ class ScenarioSolver {
  private:
   static double objective_cb(unsigned n, const double* x, double* grad, void* data);
   static void constraint_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
+  static void rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
 
   std::vector<std::unique_ptr<ShootingProblem>> problems_;
   SlsqpDriver d_;

@@ -51,6 +51,21 @@ class ShootingProblem {
   void set_mask(const DropoutMask* mask);
   void set_initial_state(const Vec3& x0) { x0_ = x0; invalidate(); }
   void set_reference(const Vec3& x_ref) { x_ref_ = x_ref; invalidate(); }
+  /// u_{-1}, the input applied at the previous control step (zero before the first: at rest).
+  void set_previous_input(const Vec2& u) { u_prev_ = u; invalidate(); }
+  const Vec2& previous_input() const { return u_prev_; }
+  /// The rate term (u - p)' D (u - p) of a knot with input u after input p, with its gradient in u
+  /// (its gradient in p is the negative) when asked.
+  double rate_cost(const Vec2& u, const Vec2& p, Vec2* grad_u) const;
+  /// The rate limit's half-width du_max dt per input (inf: none), and knot inputs' window after p:
+  /// [max(u_min, p - w), min(u_max, p + w)].
+  Vec2 rate_width() const { return s_.du_max * s_.dt; }
+  void rate_window(const Vec2& p, Vec2& lo, Vec2& hi) const;
+  /// Rate-limit rows: for each decision block b and each input i with a finite limit, the two rows
+  /// +(z_b,i - z_{b-1},i) - w_i <= 0 and -(z_b,i - z_{b-1},i) - w_i <= 0, z_{-1} = u_{-1}, in that
+  /// order. Linear in z.
+  int n_rate_rows() const;
+  void rate_constraints(const double* z, double* c, double* jac) const;
   const Ocp& settings() const { return s_; }
   /// Number of decision variables: 2 per input block (2N without move blocking).
   int n() const { return 2 * blocking_.n_blocks(s_.N); }
@@ -114,6 +129,7 @@ class ShootingProblem {
   MoveBlocking blocking_;
   std::unique_ptr<Dynamics> dyn_;
   Vec3 x0_ = Vec3::Zero(), x_ref_ = Vec3::Zero();
+  Vec2 u_prev_ = Vec2::Zero();
   std::vector<Vec3> xs_;
   std::vector<Mat3> A_;
   std::vector<Mat32> B_;

@@ -117,6 +117,7 @@ class SlsqpSolver final : public MemberSolver {
   static void terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
   static void box_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
   static void obstacle_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
+  static void rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
 
  private:
   void stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad);
