@@ -75,13 +75,14 @@ struct Referee {
   /// The lowest cost of both solvers from `guess` (a constrained solve counts only if it meets
   /// the terminal constraint; with obstacles, a solve within obstacle_tol beats one that is not,
   /// and two on the same side of it compare by cost). margins: the cautious controller's (or empty).
-  Reference best_from(const Vec3& x, const DropoutMask* mask, const std::vector<double>& guess,
+  Reference best_from(const Vec3& x, const Vec2& u_prev, const DropoutMask* mask, const std::vector<double>& guess,
                       const std::vector<double>& margins = {}) {
     Reference r;
     for (MemberSolver* sv : {static_cast<MemberSolver*>(slsqp.get()), static_cast<MemberSolver*>(ddp.get())}) {
       if (!sv) continue;
       sv->problem().set_mask(mask);
       sv->problem().set_initial_state(x);
+      sv->problem().set_previous_input(u_prev);
       sv->problem().set_margins(margins.empty() ? zero_margins : margins);
       const SolveResult res = sv->solve(guess, guess);
       if (!status_usable(res.status) || !res.terminal_met || !std::isfinite(res.cost)) continue;
@@ -124,12 +125,15 @@ class ControllerAudit {
     if (static_cast<long long>(traj.size()) < n_steps)
       throw InputError(dir_ + "/trajectory.csv: " + std::to_string(traj.size()) + " rows for " +
                        std::to_string(n_steps) + " solved steps");
+    Vec2 prev_u = Vec2::Zero();  // the controller's applied input of the step before (reset: at rest)
     for (long long s = 0; s < n_steps; ++s) {
       throw_if_interrupted();
       const std::size_t i = static_cast<std::size_t>(s);
       if (traj.step[i] != s) throw InputError(traj.where(i) + ": expected step " + std::to_string(s));
       const Vec3 x = traj.x[i];
       const StepOutcome out = ctrl_->step(s, x, false);
+      const Vec2 u_prev = prev_u;  // the rate terms' u_{-1} of this step's solves
+      prev_u = out.u;
       std::vector<const MemberOutcome*> used(n_solves_);
       used[0] = &out.nn;
       for (int i = 1; i < n_solves_; ++i) used[i] = &out.members[i - 1];
@@ -137,9 +141,9 @@ class ControllerAudit {
       if (s % opt_.every != 0) continue;
       ++audited_steps_;
       std::vector<Reference> local(n_solves_), best(n_solves_);
-      references(s, x, out, used, local, best);
+      references(s, x, u_prev, out, used, local, best);
       record_gaps(s, used, local, best);
-      if (members_) vote_changes(x, out, local);
+      if (members_) vote_changes(x, u_prev, out, local);
     }
     write_file_atomic(dir_ + "/audit.csv", csv_.text());
     const json a = result();
@@ -165,8 +169,9 @@ class ControllerAudit {
 
   /// Each solve's local reference (from the guess the run's solve started from) and the best of
   /// it and the seeded constant restarts.
-  void references(long long s, const Vec3& x, const StepOutcome& out, const std::vector<const MemberOutcome*>& used,
-                  std::vector<Reference>& local, std::vector<Reference>& best) {
+  void references(long long s, const Vec3& x, const Vec2& u_prev, const StepOutcome& out,
+                  const std::vector<const MemberOutcome*>& used, std::vector<Reference>& local,
+                  std::vector<Reference>& best) {
     const SolveTrace& trace = *ctrl_->trace();
     pool_.parallel_for(n_solves_, [&](int i, int worker) {
       Referee& ref = *referees_[worker];
@@ -174,7 +179,7 @@ class ControllerAudit {
       // A cautious solve is audited under the margins it ended with (after any backoff).
       std::vector<double> margins = out.margins;
       for (double& m : margins) m *= used[i]->margin_scale;
-      local[i] = ref.best_from(x, mask, trace.start(i), margins);
+      local[i] = ref.best_from(x, u_prev, mask, trace.start(i), margins);
       best[i] = local[i];
       Rng rng(cfg_.ensemble.seed, static_cast<std::uint64_t>(Stream::Audit), static_cast<std::uint64_t>(s),
               static_cast<std::uint64_t>(i));
@@ -185,7 +190,7 @@ class ControllerAudit {
           guess[2 * k] = v;
           guess[2 * k + 1] = w;
         }
-        const Reference c = ref.best_from(x, mask, guess, margins);
+        const Reference c = ref.best_from(x, u_prev, mask, guess, margins);
         if (!(c.cost >= best[i].cost)) best[i] = c;
       }
     });
@@ -210,7 +215,7 @@ class ControllerAudit {
 
   /// How the vote changes: rank agreement and weight distance over the members that voted, and
   /// the discordant voter pairs by basin.
-  void vote_changes(const Vec3& x, const StepOutcome& out, const std::vector<Reference>& local) {
+  void vote_changes(const Vec3& x, const Vec2& u_prev, const StepOutcome& out, const std::vector<Reference>& local) {
     const SolveTrace& trace = *ctrl_->trace();
     std::vector<double> c_used, c_local, all_used(cfg_.ensemble.M), all_local(cfg_.ensemble.M);
     std::vector<bool> voters(cfg_.ensemble.M);
@@ -247,7 +252,7 @@ class ControllerAudit {
         if (!involved[i]) return;
         std::vector<double> margins = out.margins;
         for (double& m : margins) m *= out.members[i].margin_scale;
-        const Reference pol = referees_[worker]->best_from(x, trace.mask(i + 1), trace.solution(i + 1), margins);
+        const Reference pol = referees_[worker]->best_from(x, u_prev, trace.mask(i + 1), trace.solution(i + 1), margins);
         same[i] = std::abs(pol.cost - all_local[i]) <= 1e-6 * std::abs(all_local[i]);
       });
     discordant_ += static_cast<long long>(disc.size());
