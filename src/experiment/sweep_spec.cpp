@@ -56,11 +56,18 @@ std::pair<std::string, std::vector<json>> parse_grid_arg(const std::string& arg)
   require_utf8(arg, "--grid");
   const auto eq = arg.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == arg.size())
-    throw InputError("--grid " + arg + ": expected key=v1,v2,... e.g. ensemble.M=1,5,10");
+    throw InputError("--grid " + arg + ": expected key=v1,v2,... e.g. ensemble.M=1,5,10 or mpc.R=[0.1,0.1],[1,1]");
   std::vector<json> values;
-  std::stringstream ss(arg.substr(eq + 1));
-  std::string v;
-  while (std::getline(ss, v, ',')) {
+  // Commas inside brackets or braces belong to a value: R_delta=[0.5,0.5],[1,1] is two values.
+  std::vector<std::string> parts(1);
+  int depth = 0;
+  for (const char ch : arg.substr(eq + 1)) {
+    if (ch == '[' || ch == '{') ++depth;
+    if (ch == ']' || ch == '}') --depth;
+    if (ch == ',' && depth == 0) parts.emplace_back();
+    else parts.back() += ch;
+  }
+  for (const std::string& v : parts) {
     if (v.empty()) throw InputError("--grid " + arg + ": empty value");
     try {
       values.push_back(json::parse(v));

@@ -14,10 +14,24 @@ namespace dmpc {
 namespace {
 
 std::vector<std::string> split_fields(const std::string& line) {
+  // RFC 4180 within a line: a field in double quotes may hold commas, and "" is one quote.
   std::vector<std::string> out;
   std::string cur;
-  for (char c : line) {
-    if (c == ',') {
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+        cur.push_back('"');
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        cur.push_back(c);
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
       out.push_back(cur);
       cur.clear();
     } else if (c != '\r') {
@@ -179,7 +193,13 @@ CsvWriter& CsvWriter::field(double v) { return field(format_double(v)); }
 CsvWriter& CsvWriter::field(long long v) { return field(std::to_string(v)); }
 CsvWriter& CsvWriter::field(const std::string& s) {
   if (!first_) text_ += ',';
-  text_ += s;
+  if (s.find_first_of(",\"") == std::string::npos) {
+    text_ += s;
+  } else {  // RFC 4180: quoted, its quotes doubled (a grid value [0.5,0.5], a message)
+    text_ += '"';
+    for (const char c : s) text_ += c == '"' ? std::string("\"\"") : std::string(1, c);
+    text_ += '"';
+  }
   first_ = false;
   return *this;
 }

@@ -51,6 +51,11 @@ TEST(Sweep, ExpandsTheCartesianProductWithStableNames) {
     // The flag that gave the key, and the key it was meant to be.
     EXPECT_EQ(std::string(e.what()), "--grid: ensemble.lamda: unknown key (did you mean 'ensemble.lambda'?)");
   }
+  // Arrays are values: the commas inside their brackets do not split.
+  const auto axis = parse_grid_arg("mpc.R_delta=[0.5,0.5],[1,2],[0,0]");
+  ASSERT_EQ(axis.second.size(), 3u);
+  EXPECT_EQ(axis.second[1], json::parse("[1,2]"));
+  EXPECT_EQ(parse_grid_arg("controllers=[\"neural_mpc\"],[\"neural_mpc\",\"dropout_mpc\"]").second.size(), 2u);
   bad.grid = {parse_grid_arg("ensemble.M=-2")};
   EXPECT_THROW(expand_jobs(bad), InputError);
 }

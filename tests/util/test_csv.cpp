@@ -62,5 +62,19 @@ TEST(Csv, TextTableKeepsStringColumnsAndConvertsOnRequest) {
   EXPECT_EQ(error_of([] { parse_text_csv("a,a\n", "g.csv"); }), "g.csv:1: duplicate column 'a'");
 }
 
+// A field with a comma or a quote is written quoted (RFC 4180) and read back as it was: a sweep's
+// grid value [0.5,0.5] is one column of summary.csv.
+TEST(Csv, FieldsWithCommasOrQuotesRoundTrip) {
+  CsvWriter w({"job", "mpc.R_delta", "note"});
+  w.field("a").field("[0.5,0.5]").field("say \"hi\"").end_row();
+  w.field("b").field(1.5).field("").end_row();
+  EXPECT_EQ(w.text(), "job,mpc.R_delta,note\na,\"[0.5,0.5]\",\"say \"\"hi\"\"\"\nb,1.5,\n");
+  const TextCsvTable t = parse_text_csv(w.text(), "s.csv");
+  ASSERT_EQ(t.rows.size(), 2u);
+  EXPECT_EQ(t.rows[0][1], "[0.5,0.5]");
+  EXPECT_EQ(t.rows[0][2], "say \"hi\"");
+  EXPECT_EQ(t.number(1, 1), 1.5);
+}
+
 }  // namespace
 }  // namespace dmpc
