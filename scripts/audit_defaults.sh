@@ -7,6 +7,7 @@
 # runs of each run's median_rel_gap and p95_rel_gap, and of the members' median_spearman; the
 # discordant voter pairs pooled over the runs, split into same basin and another basin.
 #   results/audit_defaults/report.md  (committed; the script states its date, commit and run time)
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 build_tool

@@ -2,6 +2,7 @@
 # Builds Release and runs the Google Benchmark suite; prints a Markdown table of medians over
 # repetitions and writes it to results/bench.md (the raw JSON to results/bench.json).
 #   scripts/bench.sh [extra benchmark flags, e.g. --benchmark_filter=BM_Solve]
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh >/dev/null

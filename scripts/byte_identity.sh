@@ -5,6 +5,7 @@
 # fit-plant). JSON files are compared
 # with their timing fields (step_time_ms, real_time_factor) removed; every other file byte for byte.
 #   scripts/byte_identity.sh BASE_EXE NEW_EXE [OUT_DIR]
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ $# -ge 2 ] || { echo "usage: scripts/byte_identity.sh BASE_EXE NEW_EXE [OUT_DIR]" >&2; exit 2; }

@@ -8,6 +8,7 @@
 #      not depend on it, so the three runs of a seed differ only in std_*);
 #   5. tables (results/calibration/tables.md) and the reliability diagrams;
 #   6. the same tables on the calibration goals with fresh seeds (the conformal intervals' own case).
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 build_tool

@@ -12,11 +12,15 @@ Then, where the calibrated runs carry conformal intervals (calibrate's calibrati
 their coverage per level and component, with issue 22's target (0.68 +- 0.05, 0.95 +- 0.03), and
 the excess kurtosis of z = e / s (calibration.csv, pooled over the steps; 0 for a Gaussian).
 """
+import sys
+
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    print(__doc__.strip())
+    sys.exit(0)
 import csv
 import glob
 import json
 import os
-import sys
 
 import numpy as np
 

@@ -2,6 +2,7 @@
 # Builds the libFuzzer targets with clang (+ ASan/UBSan) into build-fuzz/ and runs each for a
 # bounded time from the seed corpus in fuzz/corpus/. Fails if any target crashes or hangs.
 #   scripts/fuzz.sh [seconds per target, default 60]
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-60}"

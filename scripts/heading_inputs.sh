@@ -9,6 +9,7 @@
 # MPC with converged box_ddp members, 15 s per goal, as the study runs them; then the shipped
 # model alone over seeds TARGET_SEEDS (default 0-19) with the oracle (issue 22's success target).
 #   results/heading_inputs/report.md  (committed; the script states its date, commit and run time)
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 build_tool

@@ -9,9 +9,13 @@ inputs.png (applied v and omega, with Dropout MPC's u_nn and u_ens parts), uncer
 (std of the predicted next state), states.png (x, y, theta against time) and, when the run wrote
 horizons.csv (output.horizons), horizons.png (the members' predicted horizons, the paper's Fig. 3).
 """
+import sys
+
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    print(__doc__.strip())
+    sys.exit(0)
 import csv
 import os
-import sys
 
 import matplotlib
 

@@ -12,6 +12,7 @@
 #    controllers, seeds 0-9; the table and seed 0's figures.
 # Everything goes to results/real_robot/<robot>/. For the Warthog the script says whether the
 # model and the plant equal the shipped data/warthog_mlp.json and configs/warthog_*.json.
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 robot=${1:-warthog}

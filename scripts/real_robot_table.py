@@ -3,11 +3,15 @@
 
     /usr/bin/python3 scripts/real_robot_table.py results/real_robot/<robot>
 """
+import sys
+
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    print(__doc__.strip())
+    sys.exit(0)
 import glob
 import json
 import os
 import statistics
-import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from stats import wilson  # noqa: E402

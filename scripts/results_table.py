@@ -5,6 +5,10 @@
 """
 import sys
 
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    print(__doc__.strip())
+    sys.exit(0)
+
 import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
 
 

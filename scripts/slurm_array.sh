@@ -9,6 +9,7 @@
 #   sbatch --array=1-T[%P] scripts/slurm_array.sh JOBS_FILE CHUNK      (slurm_sweep.sh does this)
 #SBATCH --job-name=dropout_mpc
 #SBATCH --cpus-per-task=1
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -uo pipefail
 jobs_file="${1:?usage: sbatch --array=1-T scripts/slurm_array.sh JOBS_FILE CHUNK}"
 chunk="${2:?usage: sbatch --array=1-T scripts/slurm_array.sh JOBS_FILE CHUNK}"

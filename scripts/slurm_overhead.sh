@@ -5,6 +5,7 @@
 # Wall times are of the whole command. The node runs 2 array tasks at once, so the tasks run in
 # ceil(tasks / 2) waves; the overhead per wave is (Slurm wall time - local wall time) / waves.
 #   results/slurm/report.md  (committed; states its date, commit and run time)
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 build_tool --with-slurm

@@ -17,6 +17,7 @@
 # directory refuses with exit 2 and names the holder. Each task's log is SWEEP_DIR/slurm/task-<array>_<task>.out; each job's
 # log is SWEEP_DIR/logs/<scenario>__<job>.log. The repository and SWEEP_DIR must be on a
 # filesystem that the compute nodes share. See docs/slurm.md.
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 chunk=20

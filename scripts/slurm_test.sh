@@ -10,6 +10,7 @@
 #      error in its log, and the command exits non-zero;
 #   while the array of 2 runs, a second slurm_sweep.sh and a local sweep on its directory refuse.
 #   scripts/slurm_test.sh [EXE]   (needs scripts/setup.sh --with-slurm; about a minute)
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"

@@ -10,6 +10,7 @@
 # Runs one job at a time (step times are not shared with another job), audits every run
 # (--every ${EVERY:-1}), reruns the M x lambda headline rows with box_ddp, and prints Markdown
 # tables (also written to results/solver_comparison/report.md, committed, stamped).
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 build_tool

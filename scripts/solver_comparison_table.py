@@ -1,11 +1,15 @@
 #!/usr/bin/env python3
 """Tables of scripts/solver_comparison.sh from its run, audit and sweep directories."""
+import sys
+
+if any(a in ("-h", "--help") for a in sys.argv[1:]):
+    print(__doc__.strip())
+    sys.exit(0)
 import csv
 import glob
 import json
 import os
 import statistics
-import sys
 
 import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
 

@@ -10,6 +10,7 @@
 # threads, one run at a time. Prints, per scenario, setting and executable, the median over the
 # runs of each run's Dropout MPC step median and p95 (and their ranges), one table per round.
 # Both executables must read the solver options under their solver (issue 23 on). Run directories go to ${OUT:-/tmp/step_time_ab} (replaced). About 20 s per round here.
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ $# -ge 2 ] || { echo "usage: scripts/step_time_ab.sh OLD_EXE NEW_EXE [ROUNDS]" >&2; exit 2; }

@@ -13,6 +13,7 @@
 #                                              CHUNK (default 50) jobs per array task (docs/slurm.md)
 # SEEDS=0-1 OUT=/tmp/x for a quick look that keeps the committed report; EXE=PATH runs that build
 # instead of building ./build (a build that is in use by something else).
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 source scripts/study_common.sh

@@ -14,6 +14,7 @@
 #                                            every sweep through scripts/slurm_sweep.sh --wait, CHUNK
 #                                            (default 50) jobs per array task, at most MAX_RUNNING
 #                                            tasks at once if set (docs/slurm.md)
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 source scripts/study_common.sh

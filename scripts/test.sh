@@ -4,6 +4,7 @@
 # AddressSanitizer + UndefinedBehaviorSanitizer; then each libFuzzer target briefly.
 #   scripts/test.sh           all four stages (what CI runs)
 #   scripts/test.sh --quick   the first stage only
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0

@@ -17,6 +17,11 @@ A last section fits features of the command by least squares (no training noise)
 such function gains over the line across sessions; and a table of the forward speed over the
 commanded one on straight rows, the earlier sessions against the last. About 20 s of CPU.
 """
+import sys
+
+if any(a in ("-h", "--help") for a in sys.argv[1:]):
+    print(__doc__.strip())
+    sys.exit(0)
 import csv, sys, numpy as np
 rows = list(csv.DictReader(open(sys.argv[1])))
 D = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}

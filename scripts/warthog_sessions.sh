@@ -13,6 +13,7 @@
 # 4. What is left to learn: the unicycle fitted on the held-out session itself, the five seeds'
 #    average, an interval over which sessions were logged, and what a velocity state would add.
 #   results/real_robot/warthog_sessions/report.md  (committed; stamped with command, date, commit)
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 build_tool

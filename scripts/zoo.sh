@@ -13,6 +13,7 @@
 # Each zoo model is then calibrated as the shipped one is (scripts/calibration_study.sh): residual
 # on its own training data's test split, scale on configs/calibration_runs.json (seeds 100-104,
 # MC dropout at the file's own p), so the study reports every uncertainty.model for every model.
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 build_tool

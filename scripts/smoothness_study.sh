@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Issue 36's smoothness targets, measured: the input-rate term (mpc.R_delta), the rate limits
+# (mpc.du_max) and the model-range input box (mpc.input_bounds) on the Warthog, seeds 0-9, both
+# goals, and the same rate term on the Jackal over the goal set x 20 seeds. Writes
+# results/smoothness/report.md (and the sweeps under results/smoothness/runs/).
+#   scripts/smoothness_study.sh             (SEEDS: the Warthog's, default 0-9; JSEEDS: the Jackal's, 0-19)
+set -euo pipefail
+if [ "${1:-}" = "-h" ] || [ "${1:-}" = "--help" ]; then sed -n 2,6p "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+[ $# -eq 0 ] || { echo "smoothness_study.sh: no arguments expected (see --help)" >&2; exit 2; }
+source "$(dirname "$0")/stamp.sh"
+build_tool
+out=results/smoothness
+rm -rf "$out/runs"
+mkdir -p "$out/runs"
+# The rate and bound keys as they were before issue 36 (what "before" means below).
+old=(--set 'mpc.R_delta=[0.0,0.0]' --set 'mpc.du_max=[null,null]')
+warthog=(--base configs/warthog_parking.json --base configs/warthog_point_goal.json --seeds "${SEEDS:-0-9}" --jobs 2)
+$exe sweep "${warthog[@]}" "${old[@]}" --set mpc.input_bounds=config --out "$out/runs/warthog_before" >/dev/null
+$exe sweep "${warthog[@]}" "${old[@]}" --set mpc.input_bounds=model_range --out "$out/runs/warthog_range_only" >/dev/null
+$exe sweep "${warthog[@]}" --out "$out/runs/warthog_shipped" >/dev/null
+# The Jackal: as the overfit study runs the goal set (max_time 15 s, the model's own dropout p).
+jackal=(--config configs/goal_set.json --seeds "${JSEEDS:-0-19}" --set scenario.max_time=15 --set ensemble.dropout_p=null
+        --jobs 2)
+$exe sweep "${jackal[@]}" "${old[@]}" --out "$out/runs/jackal_before" >/dev/null
+$exe sweep "${jackal[@]}" --out "$out/runs/jackal_after" >/dev/null
+{ stamp "scripts/smoothness_study.sh"; echo; /usr/bin/python3 scripts/smoothness_report.py "$out"; } > "$out/report.md"
+cat "$out/report.md"
