@@ -51,6 +51,7 @@ def main(run_dir):
     global CONTROLLERS
     rundir.require_complete(run_dir, "plot_run.py")
     cfg = rundir.config(run_dir)
+    summary = rundir.summary(run_dir)
     CONTROLLERS = [c for c in ALL_CONTROLLERS if c[0] in cfg["controllers"]]
     start = cfg["scenario"]["start"]
     goal = cfg["scenario"]["goal"]
@@ -69,18 +70,20 @@ def main(run_dir):
     radius = cfg["plant"].get("radius", 0.0)
     for o in obstacles:
         ax.add_patch(plt.Circle(o["center"], o["radius"], color="0.35", alpha=0.6, lw=0))
+    # Fewer footprints and arrows per path as controllers are added, so that five stay readable.
+    crowd = len(CONTROLLERS)
     for name, label, color in CONTROLLERS:
         tr = data[name]["trajectory"]
         ax.plot(tr["x"], tr["y"], color=color, label=label)
         if obstacles:
             m = rundir.metrics(run_dir, name)
-            for i in range(0, len(tr["x"]), max(1, len(tr["x"]) // 8)):
+            for i in range(0, len(tr["x"]), max(1, len(tr["x"]) // (8 if crowd <= 2 else 3))):
                 ax.add_patch(plt.Circle((tr["x"][i], tr["y"][i]), radius, fill=False, color=color, alpha=0.35, lw=0.8))
             if m.get("collided"):
                 ax.add_patch(plt.Circle((tr["x"][-1], tr["y"][-1]), radius, fill=False, color=color, lw=1.5, ls="--"))
                 ax.plot(tr["x"][-1], tr["y"][-1], "x", color=color, markersize=10, mew=2,
                         label=f"{label}: contact at {m['contact_time']:.2f} s")
-        every = max(1, len(tr["x"]) // 12)
+        every = max(1, len(tr["x"]) // (12 if crowd <= 2 else 5))
         ax.quiver(tr["x"][::every], tr["y"][::every], np.cos(tr["theta"][::every]), np.sin(tr["theta"][::every]),
                   color=color, scale=25, width=0.004, alpha=0.8)
     for pose, label, marker in ((start, "start", "o"), (goal, "goal", "*")):
@@ -90,7 +93,10 @@ def main(run_dir):
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    if crowd <= 2:
+        ax.legend()
+    else:  # beside the axes, not over the paths
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     ax.set_title(f"{cfg['scenario']['name']}: paths")
     fig.tight_layout()
     fig.savefig(os.path.join(run_dir, "paths.png"), dpi=120)
@@ -134,7 +140,10 @@ def main(run_dir):
         for name, label, color in CONTROLLERS:
             u = data[name]["uncertainty"]
             if u:
-                ax.plot(u["t"], u["std_" + key], color=color, label=label)
+                ax.plot(u["t"], u["std_" + key], color=color, label=f"{label}: reported std")
+                if model != "epistemic":
+                    ax.plot(u["t"], u["epistemic_std_" + key], color=color, ls="--", alpha=0.6,
+                            label=f"{label}: members' spread")
 
     def draw_state(ax, i, key):
         for name, label, color in CONTROLLERS:
@@ -142,8 +151,12 @@ def main(run_dir):
             ax.plot(tr["t"], tr[key], color=color, label=label)
         ax.axhline(goal[i], color="k", ls="--", lw=0.8, label="goal")
 
-    per_state("uncertainty.png", f"uncertainty of the next state (M = {cfg['ensemble']['M']} MC-dropout members)",
-              draw_std, lambda key, unit: f"std {key} [{unit}]")
+    model = summary.get("uncertainty_model", "epistemic")
+    what = {"epistemic": "the spread of the M MC-dropout members' next states",
+            "predictive": "the members' spread with the fitted residual added",
+            "calibrated": "the members' spread with the residual, times the fitted scale"}.get(model, model)
+    per_state("uncertainty.png", f"std of the next state, uncertainty.model = {model}: {what} "
+              f"(M = {cfg['ensemble']['M']})", draw_std, lambda key, unit: f"std {key} [{unit}]")
     per_state("states.png", "state trajectories", draw_state, lambda key, unit: f"{key} [{unit}]")
 
     # Members' predicted horizons (paper Fig. 3).
