@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -148,6 +149,54 @@ TEST(OwnRobot, TheModelsSettingsAndRangeAreKeptOrReported) {
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("data/zoo/paper.json: mpc.input_bounds = \"model_range\" needs training.ranges"),
             std::string::npos) << r.output;
+}
+
+// docs/robot_logs.md's walk-through, line by line as written, in a directory that has the
+// repository's configs and scripts, the executable at ./build/dropout_mpc, and as my_log.csv one
+// logging session of the shipped Warthog log (session 6, rows 2821-4452: a user's one log).
+TEST(OwnRobot, TheDocumentedWalkThroughRunsAsWritten) {
+  const std::string dir = test::temp_dir("own_walkthrough");
+  namespace fs = std::filesystem;
+  fs::create_directories(dir + "/build");
+  fs::create_symlink(test::exe(), dir + "/build/dropout_mpc");
+  fs::create_symlink(test::source_dir() + "/configs", dir + "/configs");
+  fs::create_symlink(test::source_dir() + "/scripts", dir + "/scripts");
+  {
+    std::ifstream in(test::source_dir() + "/" + kLog);
+    std::ofstream out(dir + "/my_log.csv");
+    std::string line;
+    for (int i = -1; std::getline(in, line); ++i)
+      if (i < 0 || (i >= 2821 && i < 4453)) out << line << "\n";
+  }
+  // The commands: the shell block after the marker.
+  const std::string doc = test::slurp(test::source_dir() + "/docs/robot_logs.md");
+  const auto marker = doc.find("<!-- own-robot-commands -->");
+  ASSERT_NE(marker, std::string::npos);
+  const auto begin = doc.find("```sh\n", marker) + 6, end = doc.find("```", begin);
+  std::istringstream block(doc.substr(begin, end - begin));
+  std::string line;
+  int commands = 0;
+  while (std::getline(block, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const auto r = test::run_command("cd " + dir + " && " + line);
+    ASSERT_EQ(r.exit_code, 0) << line << "\n" << r.output;
+    EXPECT_EQ(r.output.find("warning:"), std::string::npos) << line << "\n" << r.output;
+    ++commands;
+  }
+  EXPECT_EQ(commands, 10);  // mkdir, 5 pipeline steps, 2 runs, 2 plots
+  // Both goals reached by both controllers, inside the model's range; the figures drawn.
+  for (const char* run : {"parking", "point_goal"}) {
+    const json s = json::parse(test::slurp(dir + "/my/" + run + "/summary.json"));
+    for (const char* c : {"neural_mpc", "dropout_mpc"}) {
+      EXPECT_TRUE(s["controllers"][c]["reached_goal"].get<bool>()) << run << " " << c;
+      EXPECT_EQ(s["controllers"][c]["model_range"]["share_outside"].get<double>(), 0.0) << run << " " << c;
+    }
+    for (const char* f : {"paths.png", "inputs.png", "uncertainty.png", "states.png"})
+      EXPECT_TRUE(fs::exists(dir + "/my/" + run + "/" + f)) << run << " " << f;
+  }
+  const json w = json::parse(test::slurp(dir + "/my/mlp.json"));
+  EXPECT_TRUE(w.contains("calibration"));
+  EXPECT_EQ(w["training"]["robot"], "my_robot");
 }
 
 }  // namespace
