@@ -134,7 +134,8 @@ def main(out):
                   f"{v3[sc][1]:.2f}x in time")
     if "jackal_before" in runs:
         print("\nJackal: the shipped model on the goal set (configs/goal_set.json: both paper scenarios and the ring "
-              "of goals), seeds 0-19; `before` without the rate term, `after` with the shipped configs' rate term.")
+              "of goals), seeds 0-19; `before` without the rate term, `after` with the Warthog configs' mpc.R_delta (no rate "
+              "limit); the Jackal's shipped configs keep no rate term.")
         for v in ("jackal_before", "jackal_after"):
             variant_table(v, runs[v])
         for ctrl in CONTROLLERS:
