@@ -13,7 +13,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rundir  # noqa: E402
-from stats import bootstrap_mean, wilson  # noqa: E402
+from stats import bootstrap_mean, bootstrap_ratio_of_means, wilson  # noqa: E402
 
 CONTROLLERS = ("neural_mpc", "dropout_mpc")
 
@@ -41,8 +41,8 @@ def fmt_ci(m, lo, hi, p=2):
     return f"{m:.{p}f} [{lo:.{p}f}, {hi:.{p}f}]"
 
 
-def ratios(a, b, scenario, ctrl, f, both_reached=False):
-    """Per-seed b/a of f over the seeds both variants ran (and, if asked, both reached)."""
+def pairs(a, b, scenario, ctrl, f, both_reached=False):
+    """(f before, f after) per seed over the seeds both variants ran (and, if asked, both reached)."""
     out = []
     for (sc, seed), sa in sorted(a.items()):
         if sc != scenario or (sc, seed) not in b:
@@ -52,9 +52,7 @@ def ratios(a, b, scenario, ctrl, f, both_reached=False):
             continue
         if both_reached and not (ca["reached_goal"] and cb["reached_goal"]):
             continue
-        va, vb = f(ca), f(cb)
-        if va and va > 0:
-            out.append(vb / va)
+        out.append((f(ca), f(cb)))
     return out
 
 
@@ -82,25 +80,29 @@ def variant_table(name, runs):
 
 
 def paired(title, a, b, ctrl="dropout_mpc"):
-    print(f"\n{title} ({ctrl}; per-seed ratios, mean [95 % bootstrap], min-max):\n")
-    print("| scenario | seeds | input TV ratio | time-to-goal ratio (both reached) |")
-    print("|---|---|---|---|")
+    print(f"\n{title} ({ctrl}): the ratio of the means over the seeds [95 % paired bootstrap], and the "
+          "per-seed ratios' median (min-max):\n")
+    print("| scenario | seeds | input TV ratio | per seed | time-to-goal ratio (both reached) | per seed |")
+    print("|---|---|---|---|---|---|")
     verdict = {}
     for sc in sorted({k[0] for k in a}):
-        r_tv = ratios(a, b, sc, ctrl, tv)
-        r_t = ratios(a, b, sc, ctrl, lambda c: c["time_to_goal"], both_reached=True)
-        if not r_tv:
+        p_tv = pairs(a, b, sc, ctrl, tv)
+        p_t = pairs(a, b, sc, ctrl, lambda c: c["time_to_goal"], both_reached=True)
+        if not p_tv:
             continue
-        mt, mt_lo, mt_hi = bootstrap_mean(r_tv)
-        line = f"| {sc} | {len(r_tv)} | {fmt_ci(mt, mt_lo, mt_hi)} ({min(r_tv):.2f}-{max(r_tv):.2f}) | "
-        if r_t:
-            m, lo, hi = bootstrap_mean(r_t)
-            line += f"{fmt_ci(m, lo, hi)} ({min(r_t):.2f}-{max(r_t):.2f}) |"
-        else:
-            m = float("nan")
-            line += "- |"
-        print(line)
-        verdict[sc] = (mt, m)
+        row = [sc, str(len(p_tv))]
+        ratios = {}
+        for name, p in (("tv", p_tv), ("time", p_t)):
+            if not p:
+                row += ["-", "-"]
+                ratios[name] = float("nan")
+                continue
+            m, lo, hi = bootstrap_ratio_of_means([x for x, _ in p], [y for _, y in p])
+            per = [y / x for x, y in p if x > 0]
+            row += [fmt_ci(m, lo, hi), f"{statistics.median(per):.2f} ({min(per):.2f}-{max(per):.2f})"]
+            ratios[name] = (m, lo, hi)
+        print("| " + " | ".join(row) + " |")
+        verdict[sc] = ratios
     return verdict
 
 
@@ -120,18 +122,19 @@ def main(out):
                     runs["warthog_range_only"], runs["warthog_shipped"])
         v3 = paired("range_only against before (what keeping the inputs inside the data costs in time)",
                     runs["warthog_before"], runs["warthog_range_only"])
-        print("\nTargets (Dropout MPC):\n")
+        print("\nTargets (Dropout MPC; ratios of the means over seeds 0-9, with their intervals):\n")
         for sc in sorted(v1):
             sh = cell(runs["warthog_shipped"], sc, "dropout_mpc")
             k = sum(1 for r in sh if r["reached_goal"])
             out_max = max(r["model_range"]["share_outside"] for r in sh)
-            print(f"- {sc}: TV ratio {v1[sc][0]:.2f} (target <= 0.5: {'met' if v1[sc][0] <= 0.5 else 'NOT met'}); "
-                  f"success {k}/{len(sh)} (target all: {'met' if k == len(sh) else 'NOT met'}); "
-                  f"largest share outside the model's range {out_max:.3f} (target <= 0.05: "
-                  f"{'met' if out_max <= 0.05 else 'NOT met'}); time ratio against before {v1[sc][1]:.2f} "
-                  f"(target <= 1.1: {'met' if v1[sc][1] <= 1.1 else 'NOT met'}), against range_only "
-                  f"{v2[sc][1]:.2f} ({'met' if v2[sc][1] <= 1.1 else 'NOT met'} at 1.1); range_only alone costs "
-                  f"{v3[sc][1]:.2f}x in time")
+            tv_r, t_b, t_r, t_cost = v1[sc]["tv"], v1[sc]["time"], v2[sc]["time"], v3[sc]["time"]
+            ok = lambda v, lim: "met" if v[0] <= lim else "NOT met"  # noqa: E731
+            print(f"- {sc}: input TV {fmt_ci(*tv_r)} x before (target <= 0.5: {ok(tv_r, 0.5)}); success {k}/{len(sh)} "
+                  f"(target all: {'met' if k == len(sh) else 'NOT met'}); largest share of inputs outside the model's "
+                  f"range {out_max:.3f} (target <= 0.05: {'met' if out_max <= 0.05 else 'NOT met'}); time to goal "
+                  f"{fmt_ci(*t_b)} x before (target <= 1.1: {ok(t_b, 1.1)}), {fmt_ci(*t_r)} x range_only, the same "
+                  f"input box ({ok(t_r, 1.1)} at 1.1); keeping the inputs inside the model's data alone costs "
+                  f"{fmt_ci(*t_cost)} x in time")
     if "jackal_before" in runs:
         print("\nJackal: the shipped model on the goal set (configs/goal_set.json: both paper scenarios and the ring "
               "of goals), seeds 0-19; `before` without the rate term, `after` with the Warthog configs' mpc.R_delta (no rate "

@@ -40,3 +40,17 @@ def sign_test(pos, neg):
     k = min(pos, neg)
     tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n
     return min(1.0, 2.0 * tail)
+
+
+def bootstrap_ratio_of_means(before, after, resamples=2000):
+    """mean(after) / mean(before) over paired values, and its 95 % paired percentile-bootstrap
+    interval (the pairs resampled together), drawn from a generator seeded by the values."""
+    import hashlib
+    import numpy as np
+    a, b = np.asarray(before, float), np.asarray(after, float)
+    if a.size == 0 or a.size != b.size:
+        return (float("nan"), float("nan"), float("nan"))
+    seed = int.from_bytes(hashlib.sha256(a.tobytes() + b.tobytes()).digest()[:8], "little")
+    idx = np.random.default_rng(seed).integers(0, a.size, size=(resamples, a.size))
+    r = b[idx].mean(axis=1) / a[idx].mean(axis=1)
+    return (float(b.mean() / a.mean()), float(np.percentile(r, 2.5)), float(np.percentile(r, 97.5)))

@@ -21,6 +21,7 @@
 #include "dropout_mpc/util/fileio.hpp"
 #include "dropout_mpc/util/rng.hpp"
 #include "dropout_mpc/util/sha256.hpp"
+#include "dropout_mpc/util/stats.hpp"
 
 namespace dmpc {
 
@@ -123,6 +124,15 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   for (const auto& e : all) pred_all.push_back(unicycle_rates(fit, e));
   const FitQuality q = fit_quality(data, pred), qa = fit_quality(all, pred_all);
   const NoiseSplit ns = split_residual_noise(data, pred, seg, h, opt.plant_dt);
+  // How fast the log's commands change, over steps no longer than the segmentation's gap: the
+  // rate limits a controller of this robot may ask for (mpc.du_max).
+  std::vector<double> dv, dw;
+  for (std::size_t i = 1; i < log.size(); ++i) {
+    const double step = log[i].t - log[i - 1].t;
+    if (!(step > 0.0) || step > rep.max_gap) continue;
+    dv.push_back(std::abs(log[i].v - log[i - 1].v) / step);
+    dw.push_back(std::abs(log[i].omega - log[i - 1].omega) / step);
+  }
   const json fragment = {{"plant",
                           {{"dt", opt.plant_dt},
                            {"slip_v", fit.slip_v},
@@ -142,6 +152,10 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     << "  residual split over " << ns.pairs << " neighbouring pairs: pose noise std " << ns.pose_std[0] << " m, "
     << ns.pose_std[1] << " m, " << ns.pose_std[2] << " rad; process noise std at plant.dt " << opt.plant_dt << " s: "
     << ns.process_std[0] << ", " << ns.process_std[1] << ", " << ns.process_std[2] << " (plant.noise_std)\n"
+    << "  command rates of the log (|dv/dt|, |domega/dt| over " << dv.size() << " steps): 99th percentile "
+    << percentile(dv, 0.99) << " m/s^2, " << percentile(dw, 0.99) << " rad/s^2; largest "
+    << (dv.empty() ? NAN : *std::max_element(dv.begin(), dv.end())) << ", "
+    << (dw.empty() ? NAN : *std::max_element(dw.begin(), dw.end())) << " (for mpc.du_max)\n"
     << "fit-plant: wrote " << opt.out << " (a plant config fragment; the simulated plant has no pose noise)";
   return o.str();
 }

@@ -39,17 +39,34 @@ struct Row {
 
 const char* const kStdColumns[3] = {"mean_std_x", "mean_std_y", "mean_std_theta"};
 
-/// The headline: means over seeds per scenario and parameter set, Dropout MPC and neural MPC,
-/// read by column name (every controller's columns are in r.value, NaN when the job did not run it).
+/// "mean +- sd" of the finite values (sd over seeds, n - 1 in the denominator), "-" when none.
+std::string mean_sd(const std::vector<double>& v, int precision) {
+  std::vector<double> f;
+  for (double x : v)
+    if (std::isfinite(x)) f.push_back(x);
+  if (f.empty()) return "-";
+  double m = 0.0;
+  for (double x : f) m += x;
+  m /= static_cast<double>(f.size());
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(precision) << m;
+  if (f.size() > 1) {
+    double ss = 0.0;
+    for (double x : f) ss += (x - m) * (x - m);
+    o << " +- " << std::sqrt(ss / static_cast<double>(f.size() - 1));
+  }
+  return o.str();
+}
+
+/// The headline: per scenario and parameter set, over its seeds, Dropout MPC's and neural MPC's
+/// success and means +- sd, and the paired difference Dropout - neural over the seeds where both
+/// ran (time to goal: where both reached). Read by column name (every controller's columns are in
+/// r.value, NaN when the job did not run it).
 std::string headline(const std::vector<Row>& rows, const std::vector<std::string>& keys) {
   auto col = [](const char* ctrl, const char* metric) { return std::string(ctrl) + "_" + metric_field(metric).column; };
-  const std::string n_reached = col("neural_mpc", "reached"), n_time = col("neural_mpc", "time_to_goal"),
-                    d_reached = col("dropout_mpc", "reached"), d_time = col("dropout_mpc", "time_to_goal"),
-                    d_err = col("dropout_mpc", "final_error_norm"), d_step = col("dropout_mpc", "step_median_ms"),
-                    d_std_x = std::string("dropout_mpc_") + kStdColumns[0], d_std_y = std::string("dropout_mpc_") + kStdColumns[1];
   struct Agg {
-    int n = 0, dreach = 0, nreach = 0;
-    double dtime = 0, ntime = 0, derr = 0, dstep = 0, dstd = 0;
+    int n = 0, dreach = 0, nreach = 0, dran = 0, nran = 0;
+    std::vector<double> dtime, ntime, derr, dstep, dstd, dtv, ntv, dtime_paired, dtv_paired;
   };
   std::map<std::pair<std::string, std::vector<std::string>>, Agg> groups;
   std::vector<std::pair<std::string, std::vector<std::string>>> group_order;
@@ -57,38 +74,44 @@ std::string headline(const std::vector<Row>& rows, const std::vector<std::string
     const auto key = std::make_pair(r.scenario, r.params);
     if (!groups.count(key)) group_order.push_back(key);
     Agg& a = groups[key];
-    auto v = [&](const std::string& col) { return r.value.at(col); };
+    auto v = [&](const char* ctrl, const char* metric) { return r.value.at(col(ctrl, metric)); };
+    auto tv = [&](const char* ctrl) { return v(ctrl, "input_tv_v") + v(ctrl, "input_tv_omega"); };
     ++a.n;
-    if (v(n_reached) == 1.0) {
-      ++a.nreach;
-      a.ntime += v(n_time);
-    }
-    if (v(d_reached) == 1.0) {
-      ++a.dreach;
-      a.dtime += v(d_time);
-    }
-    a.derr += v(d_err);
-    a.dstep += v(d_step);
-    a.dstd += std::hypot(v(d_std_x), v(d_std_y));
+    const bool dran = !std::isnan(v("dropout_mpc", "reached")), nran = !std::isnan(v("neural_mpc", "reached"));
+    const bool dr = v("dropout_mpc", "reached") == 1.0, nr = v("neural_mpc", "reached") == 1.0;
+    a.dran += dran;
+    a.nran += nran;
+    a.dreach += dr;
+    a.nreach += nr;
+    if (dr) a.dtime.push_back(v("dropout_mpc", "time_to_goal"));
+    if (nr) a.ntime.push_back(v("neural_mpc", "time_to_goal"));
+    if (dr && nr) a.dtime_paired.push_back(v("dropout_mpc", "time_to_goal") - v("neural_mpc", "time_to_goal"));
+    if (dran && nran) a.dtv_paired.push_back(tv("dropout_mpc") - tv("neural_mpc"));
+    a.derr.push_back(v("dropout_mpc", "final_error_norm"));
+    a.dstep.push_back(v("dropout_mpc", "step_median_ms"));
+    a.dtv.push_back(tv("dropout_mpc"));
+    a.ntv.push_back(tv("neural_mpc"));
+    a.dstd.push_back(std::hypot(r.value.at(std::string("dropout_mpc_") + kStdColumns[0]),
+                                r.value.at(std::string("dropout_mpc_") + kStdColumns[1])));
   }
   std::ostringstream o;
-  o << "| scenario |";
+  o << "Means +- sd over each row's seeds; paired: Dropout MPC - neural MPC on the same seeds (time to goal: "
+       "where both reached); input TV: v + omega.\n\n| scenario |";
   for (const auto& k : keys) o << " " << k << " |";
-  o << " seeds | Dropout MPC reached | Dropout time to goal [s] | Dropout final error | Dropout step median [ms] | "
-       "Dropout mean position std [m] | neural MPC reached | neural time to goal [s] |\n|---|";
+  o << " seeds | Dropout MPC reached | Dropout time to goal [s] | Dropout final error | Dropout input TV | Dropout step "
+       "median [ms] | Dropout mean position std [m] | neural MPC reached | neural time to goal [s] | neural input TV | "
+       "paired time difference [s] | paired input TV difference |\n|---|";
   for (std::size_t i = 0; i < keys.size(); ++i) o << "---|";
-  o << "---|---|---|---|---|---|---|---|\n";
-  o << std::fixed;
+  o << "---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& key : group_order) {
     const Agg& a = groups[key];
     o << "| " << key.first << " |";
     for (const auto& p : key.second) o << " " << p << " |";
-    o << " " << a.n << " | " << a.dreach << "/" << a.n << " | ";
-    if (a.dreach) o << std::setprecision(2) << a.dtime / a.dreach; else o << "-";
-    o << " | " << std::setprecision(4) << a.derr / a.n << " | " << std::setprecision(2) << a.dstep / a.n << " | "
-      << std::setprecision(4) << a.dstd / a.n << " | " << a.nreach << "/" << a.n << " | ";
-    if (a.nreach) o << std::setprecision(2) << a.ntime / a.nreach; else o << "-";
-    o << " |\n";
+    o << " " << a.n << " | " << a.dreach << "/" << a.dran << " | " << mean_sd(a.dtime, 2) << " | "
+      << mean_sd(a.derr, 4) << " | " << mean_sd(a.dtv, 2) << " | " << mean_sd(a.dstep, 2) << " | "
+      << mean_sd(a.dstd, 4) << " | " << a.nreach << "/" << a.nran << " | " << mean_sd(a.ntime, 2) << " | "
+      << mean_sd(a.ntv, 2) << " | " << mean_sd(a.dtime_paired, 2) << " (" << a.dtime_paired.size() << ") | "
+      << mean_sd(a.dtv_paired, 2) << " (" << a.dtv_paired.size() << ") |\n";
   }
   return o.str();
 }

@@ -1,5 +1,7 @@
 #include "dropout_mpc/util/fileio.hpp"
 
+#include <algorithm>
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -42,6 +44,12 @@ nlohmann::json parse_json_text(const std::string& text, const std::string& path)
         ++col;
       }
     }
+    // Text that does not open as JSON does (a CSV given where a JSON file goes) is not JSON at all.
+    const auto first = text.find_first_not_of(" \t\r\n");
+    if (first != std::string::npos && text[first] != '{' && text[first] != '[')
+      throw InputError(path + ": not a JSON file (it starts with '" +
+                       text.substr(first, std::min<std::size_t>(20, text.find('\n', first) - first)) +
+                       "'; a JSON object starts with '{')");
     std::string what = e.what();
     const auto pos = what.find("syntax error");
     throw InputError(path + ":" + std::to_string(line) + ":" + std::to_string(col) + ": malformed JSON: " +

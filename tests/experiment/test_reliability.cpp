@@ -57,6 +57,16 @@ INSTANTIATE_TEST_SUITE_P(
     Table, BadInputs,
     ::testing::Values(
         BadInput{"RunMalformedJson", "run --config DIR/bad_json.json --out DIR/o", "DIR/bad_json.json:1:"},
+        BadInput{"RunPlantIsACsv", "run --config configs/parking.json --plant data/robot_logs/husky_wetgrass.csv --out DIR/o",
+                 "data/robot_logs/husky_wetgrass.csv: not a JSON file (it starts with 't,x,y,theta,v,omega'; a JSON "
+                 "object starts with '{')"},
+        BadInput{"RunTypoNamesTheKey", "run --config configs/parking.json --set ensemble.lamda=0.5 --out DIR/o",
+                 "--set: ensemble.lamda: unknown key (did you mean 'ensemble.lambda'?)"},
+        BadInput{"SweepGridTypoNamesTheFlag", "sweep --base configs/parking.json --grid ensemble.MM=1,2 --out DIR/s",
+                 "--grid: ensemble.MM: unknown key (did you mean 'ensemble.M'?)"},
+        BadInput{"CalibrateRunsGlobMatchedNothing",
+                 "calibrate --config configs/calibration.json --runs 'DIR/nothing/*/' --out DIR/w.json",
+                 "DIR/nothing/*/: does not exist (a glob pattern that matched nothing?)"},
         BadInput{"RunNonFiniteStart", "run --config DIR/inf_start.json --out DIR/o",
                  "DIR/inf_start.json: malformed JSON: number overflow parsing '1e999'"},
         BadInput{"RunNegativeXi", "run --config configs/parking.json --set ensemble.xi=-0.1 --out DIR/o",
