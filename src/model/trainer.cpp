@@ -178,7 +178,8 @@ Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed, Tr
 
 Split session_split(const std::vector<int>& sessions, const std::vector<int>& test) {
   if (sessions.empty() || *std::min_element(sessions.begin(), sessions.end()) < 0)
-    throw InputError("training data: split \"session\" needs a session per row (`dataset --session-gap`)");
+    throw InputError("training data: split \"session\" needs a session per row (`dataset --session-gap`, or several "
+                     "--log); a log of one session: \"split\": \"time\" holds out its last test_fraction");
   std::vector<int> held = test;
   if (held.empty()) held.push_back(*std::max_element(sessions.begin(), sessions.end()));
   Split s;
@@ -186,7 +187,7 @@ Split session_split(const std::vector<int>& sessions, const std::vector<int>& te
     (std::find(held.begin(), held.end(), sessions[i]) != held.end() ? s.test : s.train).push_back(static_cast<Eigen::Index>(i));
   if (s.train.empty() || s.test.empty())
     throw InputError("training data: the session split leaves " + std::string(s.train.empty() ? "no training" : "no test") +
-                     " rows (test_sessions)");
+                     " rows (test_sessions" + (s.train.empty() ? "; a log of one session: \"split\": \"time\"" : "") + ")");
   return s;
 }
 

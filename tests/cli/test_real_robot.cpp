@@ -125,7 +125,8 @@ TEST(RealRobot, BadInputsOfTheLogCommands) {
       {"train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir + "/w.json",
        "inputs: 'speed' is not one of the controller's features [x,y,theta,v,omega,sin_theta,cos_theta]"},
       {"train --data " + dir + "/d.csv --config " + dir + "/s.json --out " + dir + "/w.json",
-       "split \"session\" needs a session per row (`dataset --session-gap`)"},
+       "split \"session\" needs a session per row (`dataset --session-gap`, or several --log); a log of one session: "
+       "\"split\": \"time\" holds out its last test_fraction"},
       {"train --data " + dir + "/d1.csv --config " + dir + "/s1.json --out " + dir + "/w.json",
        "the session split leaves no test rows (test_sessions)"},
       {"train --data " + dir + "/d1.csv --config " + dir + "/ts.json --out " + dir + "/w.json",
