@@ -40,6 +40,10 @@ for sc in ("parking", "point_goal"):
     c["model"]["weights"] = f"{out}/mlp.json"
     c["scenario"]["name"] = f"{robot}_{sc}"
     c["plant"].update(plant)
+    # The robot's own name and footprint (half the diagonal of DRIVE's robot_param.yaml sizes:
+    # Warthog 2.13 m x 1.52 m, Husky 0.84 m x 0.66 m).
+    c["plant"]["robot"] = robot
+    c["plant"]["radius"] = {"warthog": 1.308, "husky": 0.534}[robot]
     json.dump(c, open(f"{out}/{sc}.json", "w"), indent=2)
 PY
 $exe sweep --base "$out/parking.json" --base "$out/point_goal.json" --seeds 0-9 --jobs 2 --out "$out/runs" >/dev/null
