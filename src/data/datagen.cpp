@@ -80,6 +80,7 @@ DatagenOptions datagen_options_from_json(const json& config, const std::string& 
   DatagenOptions o;
   for (const BoundKey<DatagenOptions>& b : datagen_bound_keys()) b.read(k, o);
   o.plant.dt = 1.0 / o.rate_hz;
+  check_plant_model(r, o.plant);
   if (!(o.workspace_x[0] < o.workspace_x[1])) r.fail("workspace.x", "expected [min, max] with min < max");
   if (!(o.workspace_y[0] < o.workspace_y[1])) r.fail("workspace.y", "expected [min, max] with min < max");
   if (o.episode_seconds < 2 * o.plant.dt) r.fail("episode_seconds", "expected at least two samples per episode");
@@ -128,6 +129,7 @@ void episode(const Gen& g, bool teleop, std::uint64_t seed, std::uint64_t index,
   PlantParams plant = g.plant;
   plant.seed = splitmix64(seed ^ (index * 2 + (teleop ? 1 : 0)));
   Vec3 x(rng.uniform(g.x_lo, g.x_hi), rng.uniform(g.y_lo, g.y_hi), rng.uniform(-M_PI, M_PI));
+  Plant sim(plant, x);  // at rest: with actuator dynamics, the first command takes time to act
   Vec2 u(rng.uniform(-g.v_max, g.v_max) * (teleop ? 0.0 : 1.0), rng.uniform(-g.w_max, g.w_max) * (teleop ? 0.0 : 1.0));
   Vec2 target = teleop_target(rng, g.v_max, g.w_max);
   double seg_left = rng.uniform(g.seg_lo, g.seg_hi);
@@ -143,7 +145,8 @@ void episode(const Gen& g, bool teleop, std::uint64_t seed, std::uint64_t index,
     log.push_back(s);
     const bool outside = x[0] < g.x_lo || x[0] > g.x_hi || x[1] < g.y_lo || x[1] > g.y_hi;
     if (outside || k == steps) break;
-    x = plant_step(plant, x, u, plant_noise(plant, static_cast<std::uint64_t>(k)));
+    sim.advance(u, static_cast<std::uint64_t>(k), 1);
+    x = sim.state();
     // Next command.
     if (teleop) {
       seg_left -= g.h;

@@ -14,6 +14,7 @@ LoopResult run_closed_loop(const ExperimentConfig& cfg, Controller& ctrl, const 
                            const std::vector<LoopObserver*>& observers,
                            const std::function<void(long long step, double t, double dist, double ms)>& progress) {
   LoopResult res;
+  Plant plant(cfg.plant, cfg.start);
   Vec3 x = cfg.start;
   const long long max_steps = static_cast<long long>(std::floor(cfg.max_time / cfg.period + 1e-9));
   long long step = 0;
@@ -41,8 +42,9 @@ LoopResult run_closed_loop(const ExperimentConfig& cfg, Controller& ctrl, const 
     r.out = &out;
     r.sd = reported_std(ureport, out.std, x[2], out.u[0], out.u[1]);
     PlantContact contact;
-    r.x_next = plant_advance(cfg.plant, x, out.u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period,
-                             cfg.plant_steps_per_period, cfg.plant_radius, cfg.obstacles, contact);
+    plant.advance(out.u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period, cfg.plant_steps_per_period,
+                  cfg.plant_radius, cfg.obstacles, contact);
+    r.x_next = plant.state();
     min_clearance = std::min(min_clearance, contact.min_clearance);
     r.keep_horizons = keep;
     for (LoopObserver* o : observers) o->on_step(r);

@@ -73,6 +73,7 @@ void check_scenario(const ConfigReader& r, ExperimentConfig& c) {
   c.plant_steps_per_period = static_cast<int>(std::llround(ratio));
   if (c.plant_steps_per_period < 1 || std::abs(ratio - c.plant_steps_per_period) > 1e-9 * ratio)
     r.fail("control.period", "expected an integer multiple of plant.dt (" + std::to_string(c.plant.dt) + ")");
+  check_plant_model(r, c.plant);
 }
 
 void check_mpc(const ConfigReader& r, ExperimentConfig& c) {

@@ -56,4 +56,39 @@ Vec3 plant_advance(const PlantParams& p, const Vec3& x0, const Vec2& u, std::uin
   return x;
 }
 
+int PlantParams::delay_steps() const { return static_cast<int>(std::llround(delay / dt)); }
+
+Plant::Plant(const PlantParams& p, const Vec3& x0) : p_(p), x_(x0) {
+  for (int i = 0; i < 2; ++i) alpha_[i] = p.time_constant[i] > 0.0 ? -std::expm1(-p.dt / p.time_constant[i]) : 1.0;
+  line_.assign(static_cast<std::size_t>(std::max(0, p.delay_steps())), Vec2::Zero());  // at rest before the first command
+}
+
+Vec2 Plant::actuate(const Vec2& u) {
+  const Vec2 cmd = saturate(u, p_.u_limit);
+  if (!p_.has_actuator()) return r_ = cmd;
+  line_.push_back(cmd);
+  const Vec2 delayed = line_.front();
+  line_.pop_front();
+  r_ += alpha_.cwiseProduct(delayed - r_);
+  return r_;
+}
+
+void Plant::advance(const Vec2& u, std::uint64_t k0, int steps) {
+  for (int i = 0; i < steps; ++i) x_ = plant_step(p_, x_, actuate(u), plant_noise(p_, k0 + static_cast<std::uint64_t>(i)));
+}
+
+void Plant::advance(const Vec2& u, std::uint64_t k0, int steps, double radius, const std::vector<Obstacle>& obstacles,
+                    PlantContact& contact) {
+  contact = PlantContact{};
+  for (int i = 0; i < steps; ++i) {
+    x_ = plant_step(p_, x_, actuate(u), plant_noise(p_, k0 + static_cast<std::uint64_t>(i)));
+    const double c = clearance(x_.head<2>(), radius, obstacles);
+    contact.min_clearance = std::min(contact.min_clearance, c);
+    if (c < 0.0) {
+      contact.contact_substep = i + 1;
+      break;
+    }
+  }
+}
+
 }  // namespace dmpc

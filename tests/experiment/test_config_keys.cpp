@@ -237,6 +237,8 @@ TEST(ConfigKeys, EveryBoundKeysStructDefaultIsItsDeclaredDefault) {
     p.noise_std[2] = 0.5;
     p.u_limit[0] = 9.0;
     p.slip_omega = 0.1;
+    p.time_constant[1] = 0.2;
+    p.delay = 0.03;
     EXPECT_FALSE(b.same(p, PlantParams{})) << b.key.key;
   }
 }

@@ -11,6 +11,7 @@
 /// configurable as plant.u_limit.
 #include <Eigen/Core>
 #include <cstdint>
+#include <deque>
 #include <vector>
 
 #include "dropout_mpc/plant/obstacles.hpp"
@@ -28,7 +29,15 @@ struct PlantParams {
   double slip_omega = 0.9;               ///< s_w: fraction of commanded turn rate realised
   Vec3 noise_std = Vec3(0.01, 0.01, 0.02);  ///< std of the additive derivative noise
   Vec2 u_limit = Vec2(2.0, 4.0);         ///< |v| <= 2.0 m/s, |omega| <= 4.0 rad/s
+  /// Actuator dynamics between the saturated command and the kinematics (Plant): a first-order
+  /// lag per channel with these time constants [s] (0: none) after a pure delay [s] (a whole
+  /// number of plant steps). Both zero: the command acts at once, as plant_step has it.
+  Vec2 time_constant = Vec2::Zero();
+  double delay = 0.0;
   std::uint64_t seed = 0;
+  bool has_actuator() const { return delay > 0.0 || (time_constant.array() > 0.0).any(); }
+  /// The delay in plant steps (delay / dt, rounded; the config refuses one that is not whole).
+  int delay_steps() const;
 };
 
 /// The plant's deterministic vector field under an already saturated input plus noise w.
@@ -60,5 +69,34 @@ struct PlantContact {
 /// state has a clearance below 0 (a collision is the plant's fact) and returns that state.
 Vec3 plant_advance(const PlantParams& p, const Vec3& x, const Vec2& u, std::uint64_t k0, int steps, double radius,
                    const std::vector<Obstacle>& obstacles, PlantContact& contact);
+
+/// The plant with its state: the pose and, with actuator dynamics, the realized command (the lag's
+/// output, which the kinematics see) and the commands still in the delay line (at rest before
+/// the first). Without actuator dynamics it is plant_advance, bit for bit.
+///
+/// Each plant step: the saturated command enters the delay line; the one leaving it drives the
+/// lag, r <- r + (1 - exp(-dt / tau)) (u_delayed - r) per channel (exact for a command held over
+/// the step; tau = 0: r = u_delayed); then one RK4 step of the kinematics under r.
+class Plant {
+ public:
+  Plant(const PlantParams& p, const Vec3& x0);
+  const Vec3& state() const { return x_; }
+  /// The command the kinematics see (the lag's output); the saturated command without actuator dynamics.
+  const Vec2& realized() const { return r_; }
+  /// Advances `steps` plant steps from global plant-step index k0 (the seeded noise) under command u.
+  void advance(const Vec2& u, std::uint64_t k0, int steps);
+  /// The same, watching a footprint: stops at the first plant step in contact (PlantContact below).
+  void advance(const Vec2& u, std::uint64_t k0, int steps, double radius, const std::vector<Obstacle>& obstacles,
+               PlantContact& contact);
+
+ private:
+  Vec2 actuate(const Vec2& u);  ///< one plant step of the delay line and the lag
+
+  PlantParams p_;
+  Vec3 x_;
+  Vec2 r_ = Vec2::Zero();
+  Vec2 alpha_ = Vec2::Ones();  ///< 1 - exp(-dt / tau) per channel
+  std::deque<Vec2> line_;      ///< the delay line: delay_steps() commands, oldest first
+};
 
 }  // namespace dmpc

@@ -8,9 +8,12 @@
 
 namespace dmpc {
 
-/// plant.slip_v, plant.slip_omega, plant.noise_std, plant.u_limit, in the reference's order.
+/// plant.slip_v, plant.slip_omega, plant.noise_std, plant.u_limit, plant.time_constant,
+/// plant.delay, in the reference's order.
 const BoundSchema<PlantParams>& plant_model_keys();
 /// Reads those keys into p (their types and ranges from the declarations).
 void read_plant_model(const KeyedReader& k, PlantParams& p);
+/// The checks that relate two keys (p.dt set): the delay a whole number of plant steps.
+void check_plant_model(const ConfigReader& r, const PlantParams& p);
 
 }  // namespace dmpc
