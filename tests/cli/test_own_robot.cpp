@@ -143,11 +143,15 @@ TEST(OwnRobot, TheModelsSettingsAndRangeAreKeptOrReported) {
   EXPECT_EQ(mb["model_range"]["share_outside"].get<double>(), 0.0);
   const json cb = json::parse(test::slurp(dir + "/b/config.json"));
   EXPECT_EQ(cb["mpc"]["u_max"][0], w["training"]["ranges"]["v"][1]);
-  // A model that records no range cannot be bounded by it: said in one line.
-  r = test::run_dmpc("run --config configs/point_goal.json --weights data/zoo/paper.json --set "
+  // A model that records no range (a file written before train recorded it) cannot be bounded
+  // by it: said in one line.
+  json old = json::parse(test::slurp(test::source_dir() + "/data/jackal_mlp.json"));
+  old["training"].erase("ranges");
+  test::write_text(dir + "/old.json", old.dump());
+  r = test::run_dmpc("run --config configs/point_goal.json --weights " + dir + "/old.json --set "
                      "mpc.input_bounds=model_range --out " + dir + "/c");
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("data/zoo/paper.json: mpc.input_bounds = \"model_range\" needs training.ranges"),
+  EXPECT_NE(r.output.find(dir + "/old.json: mpc.input_bounds = \"model_range\" needs training.ranges"),
             std::string::npos) << r.output;
 }
 
