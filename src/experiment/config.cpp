@@ -1,7 +1,5 @@
 #include "dropout_mpc/experiment/config.hpp"
 
-#include "dropout_mpc/model/mlp_io.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <sstream>
