@@ -1,5 +1,8 @@
 #include "dropout_mpc/data/kinematic_fit.hpp"
 
+#include <algorithm>
+#include <Eigen/Cholesky>
+
 #include <cmath>
 
 namespace dmpc {
@@ -64,6 +67,99 @@ NoiseSplit split_residual_noise(const std::vector<Example>& data, const std::vec
   s.pose_std = pose_var.cwiseSqrt();
   s.process_std = proc.cwiseMax(0.0).cwiseSqrt();
   return s;
+}
+
+namespace {
+
+/// Least squares of y_next = a y + b1 u_new + b0 u_old over the rows (y, u_new, u_old, y_next):
+/// (a, b1, b0), with the residual and total sums of squares of y_next; without_y: a = 0.
+Eigen::Vector3d lag_line(const std::vector<Eigen::Vector4d>& rows, double& sse, double& sst, bool without_y = false) {
+  Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d Aty = Eigen::Vector3d::Zero();
+  double mean = 0.0;
+  for (const auto& r : rows) {
+    const Eigen::Vector3d x = r.head<3>();
+    AtA += x * x.transpose();
+    Aty += x * r[3];
+    mean += r[3];
+  }
+  mean /= static_cast<double>(rows.size());
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  if (without_y)  // a = 0: the inputs alone
+    c.tail<2>() = AtA.bottomRightCorner<2, 2>().ldlt().solve(Aty.tail<2>());
+  else
+    c = AtA.ldlt().solve(Aty);
+  sse = sst = 0.0;
+  for (const auto& r : rows) {
+    const double e = r[3] - c.dot(r.head<3>());
+    sse += e * e;
+    sst += (r[3] - mean) * (r[3] - mean);
+  }
+  return c;
+}
+
+}  // namespace
+
+LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<std::size_t>& segment,
+                           const std::vector<double>& step, int max_delay) {
+  LagFit best;
+  if (data.size() < 3) return best;
+  std::vector<double> h = step;
+  std::nth_element(h.begin(), h.begin() + static_cast<long>(h.size() / 2), h.end());
+  const double hm = h[h.size() / 2];
+  auto regular = [&](std::size_t i) { return std::abs(step[i] - hm) <= 0.1 * hm; };
+  double best_score = INFINITY;
+  for (int d = 0; d <= max_delay; ++d) {
+    std::vector<Eigen::Vector4d> rows[2];  // per channel: (y_i, u_{i+1-d}, u_{i-d}, y_{i+1})
+    // The same rows for every d (those whose max_delay history is regular), so that the delays
+    // compare on one set.
+    for (std::size_t i = static_cast<std::size_t>(max_delay); i + 1 < data.size(); ++i) {
+      const std::size_t first = i - static_cast<std::size_t>(max_delay), j = i - static_cast<std::size_t>(d);
+      bool run = segment[first] == segment[i + 1];
+      for (std::size_t k = first; run && k <= i + 1; ++k) run = regular(k);
+      if (!run) continue;
+      const Example &a = data[i], &b = data[i + 1], &c = data[j], &n = data[j + 1];
+      const double va = a.xdot * std::cos(a.theta) + a.ydot * std::sin(a.theta);
+      const double vb = b.xdot * std::cos(b.theta) + b.ydot * std::sin(b.theta);
+      rows[0].emplace_back(va, n.v, c.v, vb);
+      rows[1].emplace_back(a.thetadot, n.omega, c.omega, b.thetadot);
+    }
+    if (rows[0].size() < 20) continue;
+    LagFit f;
+    f.delay_steps = d;
+    f.step = hm;
+    f.rows = rows[0].size();
+    f.ok = true;
+    double score = 0.0;
+    for (int ch = 0; ch < 2; ++ch) {
+      double sse = 0.0, sst = 0.0;
+      Eigen::Vector3d c = lag_line(rows[ch], sse, sst);
+      // Without a lag, y_i is a multiple of the inputs and a is not identifiable: when the fit
+      // with a = 0 (y_i left out) is as good, there is no lag.
+      std::vector<Eigen::Vector4d> no_y = rows[ch];
+      for (auto& r : no_y) r[0] = 0.0;
+      double sse0 = 0.0, sst0 = 0.0;
+      const Eigen::Vector3d c0 = lag_line(no_y, sse0, sst0, true);
+      if (sse0 - sse <= 1e-4 * sst) {  // y_i adds less than 1e-4 of R^2
+        c = c0;
+        sse = sse0;
+      }
+      f.r2[ch] = sst > 0.0 ? 1.0 - sse / sst : 0.0;
+      score += sst > 0.0 ? sse / sst : 0.0;
+      f.gain[ch] = (c[1] + c[2]) / (1.0 - c[0]);
+      if (c[0] == 0.0) continue;  // no lag: time constant 0
+      if (!(c[0] > 0.0 && c[0] < 1.0)) {
+        f.ok = false;
+        continue;
+      }
+      f.time_constant[ch] = -hm / std::log(c[0]);
+    }
+    if (score < best_score) {
+      best_score = score;
+      best = f;
+    }
+  }
+  return best;
 }
 
 }  // namespace dmpc

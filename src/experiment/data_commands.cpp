@@ -124,6 +124,8 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   for (const auto& e : all) pred_all.push_back(unicycle_rates(fit, e));
   const FitQuality q = fit_quality(data, pred), qa = fit_quality(all, pred_all);
   const NoiseSplit ns = split_residual_noise(data, pred, seg, h, opt.plant_dt);
+  // The actuators' first-order lag and delay, on every row (the settled rows hide the response).
+  const LagFit lag = fit_first_order_lag(all, rep.example_segment, rep.example_step);
   // How fast the log's commands change, over steps no longer than the segmentation's gap: the
   // rate limits a controller of this robot may ask for (mpc.du_max).
   std::vector<double> dv, dw;
@@ -152,6 +154,11 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     << "  residual split over " << ns.pairs << " neighbouring pairs: pose noise std " << ns.pose_std[0] << " m, "
     << ns.pose_std[1] << " m, " << ns.pose_std[2] << " rad; process noise std at plant.dt " << opt.plant_dt << " s: "
     << ns.process_std[0] << ", " << ns.process_std[1] << ", " << ns.process_std[2] << " (plant.noise_std)\n"
+    << "  first-order lag and delay (y_next = a y + b1 u + b0 u_before, u delayed; log step " << lag.step << " s, " << lag.rows << " rows): "
+    << (lag.ok ? "" : "(not a lag the form expresses) ") << "time constant " << lag.time_constant[0] << " s (v), "
+    << lag.time_constant[1] << " s (omega); gain " << lag.gain[0] << ", " << lag.gain[1] << "; delay "
+    << lag.delay_steps << " log steps (" << lag.delay_steps * lag.step << " s); R^2 " << lag.r2[0] << ", "
+    << lag.r2[1] << " (printed only: the fragment's plant has no lag)\n"
     << "  command rates of the log (|dv/dt|, |domega/dt| over " << dv.size() << " steps): 99th percentile "
     << percentile(dv, 0.99) << " m/s^2, " << percentile(dw, 0.99) << " rad/s^2; largest "
     << (dv.empty() ? NAN : *std::max_element(dv.begin(), dv.end())) << ", "

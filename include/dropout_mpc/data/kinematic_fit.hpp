@@ -42,4 +42,25 @@ struct NoiseSplit {
 NoiseSplit split_residual_noise(const std::vector<Example>& data, const std::vector<Eigen::Vector3d>& model,
                                 const std::vector<std::size_t>& segment, const std::vector<double>& h, double dt_p);
 
+/// The actuators' first-order lag and delay (the DRIVE authors' powertrain form), fitted on
+/// consecutive examples of one segment whose steps are within 10 % of the log's median step h:
+/// per channel c (the body forward rate xdot cos theta + ydot sin theta, the heading rate),
+///   y_{i+1} = a y_i + b1 u_{i+1-d} + b0 u_{i-d}  by least squares,  tau = -h / ln a,
+///   gain = (b0 + b1) / (1 - a):
+/// the exact relation of a first-order lag's averages over successive steps (the difference
+/// quotients) under commands held over each step and delayed by d steps,
+/// with one delay d in log steps (0 .. max_delay) for both channels: the d with the least summed
+/// residual over the channels' variances. ok is false when fewer than 20 rows fit or a is not in
+/// (0, 1) (no lag the form can express).
+struct LagFit {
+  Eigen::Vector2d gain = Eigen::Vector2d::Ones(), time_constant = Eigen::Vector2d::Zero(),
+                  r2 = Eigen::Vector2d::Zero();
+  int delay_steps = 0;
+  double step = 0.0;  ///< h [s]
+  std::size_t rows = 0;
+  bool ok = false;
+};
+LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<std::size_t>& segment,
+                           const std::vector<double>& step, int max_delay = 5);
+
 }  // namespace dmpc
