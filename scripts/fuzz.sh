@@ -7,7 +7,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-60}"
 scripts/setup.sh --with-fuzz
-cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DDROPOUT_MPC_FUZZ=ON >/dev/null
+# -O1 -g1, as the sanitizer suite's build (OSS-Fuzz builds its targets at -O1 too): at -O2 the
+# sanitized library takes far longer to compile and the fuzzing gains little. Ninja, as there.
+if [ -f build-fuzz/CMakeCache.txt ] && ! grep -q '^CMAKE_GENERATOR:INTERNAL=Ninja$' build-fuzz/CMakeCache.txt; then
+  rm -rf build-fuzz
+fi
+cmake -G Ninja -S . -B build-fuzz -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1" -DCMAKE_CXX_COMPILER=clang++ \
+  -DDROPOUT_MPC_FUZZ=ON >/dev/null
 cmake --build build-fuzz -j"${JOBS:-2}" --target fuzz_config fuzz_weights fuzz_csv
 for target in config weights csv; do
   work="build-fuzz/corpus_${target}"

@@ -7,7 +7,7 @@
 #                                  scripts/slurm_test.sh's single-node cluster and scripts/slurm_sweep.sh
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-pkgs=(g++ make cmake libeigen3-dev libnlopt-cxx-dev libcli11-dev nlohmann-json3-dev libgtest-dev
+pkgs=(g++ make cmake ninja-build libeigen3-dev libnlopt-cxx-dev libcli11-dev nlohmann-json3-dev libgtest-dev
       libbenchmark-dev python3 python3-numpy python3-scipy python3-matplotlib parallel)
 for arg in "$@"; do
   case "$arg" in

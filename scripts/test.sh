@@ -30,7 +30,14 @@ scripts/slurm_test.sh build/dropout_mpc | tee -a "$log"
 slurm_checks=$(grep -c '^slurm_test: ok:' "$log")
 echo "test.sh: stage 2 (Slurm) passed after $(( $(date +%s) - start )) s"
 # -O1: sanitizer builds of the Eigen-heavy sources at -O2 take three times longer to compile.
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1" -DDROPOUT_MPC_SANITIZE=ON >/dev/null
+# Ninja: the tests' sources compile while the library's last ones do (make waits for the library
+# and the CLI first); no benchmarks (they are not tests). A build-asan/ configured with another
+# generator is made afresh.
+if [ -f build-asan/CMakeCache.txt ] && ! grep -q '^CMAKE_GENERATOR:INTERNAL=Ninja$' build-asan/CMakeCache.txt; then
+  rm -rf build-asan
+fi
+cmake -G Ninja -S . -B build-asan -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1" -DDROPOUT_MPC_SANITIZE=ON \
+  -DDROPOUT_MPC_BENCH=OFF >/dev/null
 cmake --build build-asan -j"${JOBS:-2}"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
    ctest --output-on-failure -j"${JOBS:-2}") | tee -a "$log"

@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/Cholesky>
 
 #include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/experiment/audit.hpp"
@@ -65,11 +65,12 @@ TEST(BoxQp2, MatchesABruteForceMinimumOverTheBox) {
 // project_psd splits W into the blocks its zero pattern leaves uncoupled and projects each; the
 // result must be the projection of the whole matrix (eigenvalues clipped at 0), for dense and for
 // block-structured W, as a stage Hessian of a body-frame model is ({x}, {y}, {theta, v, omega}).
+//
+// P is the projection of a symmetric W onto the PSD cone exactly when P >= 0, P - W >= 0 and
+// P (P - W) = 0 (Moreau's decomposition W = W+ - W-, W+ W- = 0, which is unique): checked with
+// Cholesky factorizations, independently of the eigensolver that project_psd uses.
 TEST(ProjectPsd, IsTheWholeMatrixsProjectionForDenseAndBlockStructuredMatrices) {
-  auto reference = [](const Mat5& W) {
-    const Eigen::SelfAdjointEigenSolver<Mat5> e(W);
-    return Mat5(e.eigenvectors() * e.eigenvalues().cwiseMax(0.0).asDiagonal() * e.eigenvectors().transpose());
-  };
+  auto psd = [](const Mat5& S, double tol) { return Eigen::LLT<Mat5>(S + tol * Mat5::Identity()).info() == Eigen::Success; };
   Rng rng(11);
   int changed = 0;
   for (int trial = 0; trial < 300; ++trial) {
@@ -86,24 +87,37 @@ TEST(ProjectPsd, IsTheWholeMatrixsProjectionForDenseAndBlockStructuredMatrices) 
     if (trial % 4 == 0) W += 6.0 * Mat5::Identity();  // often positive definite: then unchanged
     Mat5 P = W;
     const bool did = project_psd(P);
-    const Mat5 R = reference(W);
     changed += did;
-    EXPECT_EQ(did, (R - W).norm() > 1e-12) << "trial " << trial;
-    EXPECT_LT((P - R).norm(), 1e-10 * (1.0 + W.norm())) << "trial " << trial << ", pattern " << pattern;
-    EXPECT_GE(Eigen::SelfAdjointEigenSolver<Mat5>(P).eigenvalues().minCoeff(), -1e-10) << "trial " << trial;
+    const double tol = 1e-10 * (1.0 + W.norm());
+    // Changed exactly when W is not positive semidefinite (random W: definite or indefinite).
+    EXPECT_EQ(did, !psd(W, 0.0)) << "trial " << trial;
+    EXPECT_TRUE(psd(P, tol)) << "trial " << trial << ", pattern " << pattern;
+    EXPECT_TRUE(psd(P - W, tol)) << "trial " << trial << ", pattern " << pattern;
+    EXPECT_LT((P * (P - W)).norm(), tol * (1.0 + W.norm())) << "trial " << trial << ", pattern " << pattern;
+    EXPECT_LT((P - P.transpose()).norm(), tol) << "trial " << trial;
   }
   EXPECT_GT(changed, 100);  // the indefinite cases were exercised
-  // Negative control: clipping each diagonal block's eigenvalues is not the projection when the
-  // blocks are coupled, and the comparison above tells.
-  Mat5 W = Mat5::Identity();
+  // Negative controls: the characterization rejects a PSD matrix that is not the projection.
+  // W+ scaled by 1.01 keeps P >= 0 but breaks P (P - W) = 0; clipping each diagonal entry alone
+  // ignores a coupling, and is told too, while project_psd's answer passes.
+  auto is_projection = [&](const Mat5& P, const Mat5& W) {
+    return psd(P, 1e-12) && psd(P - W, 1e-12) && (P * (P - W)).norm() < 1e-10;
+  };
+  Mat5 W = Mat5::Zero();
+  W.diagonal() << 2.0, -1.0, 3.0, -0.5, 1.0;
+  Mat5 P = W;
+  ASSERT_TRUE(project_psd(P));
+  EXPECT_TRUE(is_projection(P, W));
+  EXPECT_FALSE(is_projection(1.01 * P, W));
+  W = Mat5::Identity();
   W(0, 0) = -1.0;
   W(0, 3) = W(3, 0) = 0.8;
   Mat5 blockwise = W;
   blockwise(0, 0) = 0.0;  // {x} alone, clipped, ignoring its coupling to v
-  EXPECT_GT((blockwise - reference(W)).norm(), 1e-3);
-  Mat5 P = W;
-  project_psd(P);
-  EXPECT_LT((P - reference(W)).norm(), 1e-12);
+  EXPECT_FALSE(is_projection(blockwise, W));
+  P = W;
+  ASSERT_TRUE(project_psd(P));
+  EXPECT_TRUE(is_projection(P, W));
 }
 
 TEST(ContractedHessian, MatchesFiniteDifferencesOfTheJacobianForOneAndTwoHiddenLayers) {

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
 
 #include "dropout_mpc/mpc/dare.hpp"
 #include "support/test_util.hpp"
@@ -30,10 +31,17 @@ TEST(Dare, DoubleIntegratorResidualAndStabilizingGain) {
   const DareResult res = solve_dare(A, B, Q, R);
   ASSERT_TRUE(res.converged);
   EXPECT_LT(dare_residual(A, B, Q, R, res.P).cwiseAbs().maxCoeff(), 1e-9 * res.P.cwiseAbs().maxCoeff());
-  // The LQR gain K = (R + B'PB)^{-1} B'PA makes A - BK Schur stable.
+  // The LQR gain K = (R + B'PB)^{-1} B'PA makes M = A - BK Schur stable. x'Px is its Lyapunov
+  // function: the DARE is M'PM - P = -(Q + K'RK), so with P > 0 and Q + K'RK > 0 it decreases
+  // strictly along x+ = M x, hence every eigenvalue of M lies inside the unit circle.
   const Eigen::MatrixXd K = (R + B.transpose() * res.P * B).inverse() * B.transpose() * res.P * A;
-  const Eigen::VectorXcd eig = (A - B * K).eigenvalues();
-  for (Eigen::Index i = 0; i < eig.size(); ++i) EXPECT_LT(std::abs(eig[i]), 1.0);
+  const Eigen::MatrixXd M = A - B * K, D = Q + K.transpose() * R * K;
+  EXPECT_LT((M.transpose() * res.P * M - res.P + D).cwiseAbs().maxCoeff(), 1e-9 * res.P.cwiseAbs().maxCoeff());
+  EXPECT_EQ(Eigen::LLT<Eigen::MatrixXd>(res.P).info(), Eigen::Success);
+  EXPECT_EQ(Eigen::LLT<Eigen::MatrixXd>(D).info(), Eigen::Success);
+  // The negative control: the open loop (K = 0) is a double integrator, not Schur stable, and the
+  // same identity fails for it.
+  EXPECT_GT((A.transpose() * res.P * A - res.P + Q).cwiseAbs().maxCoeff(), 1e-3);
   EXPECT_LT((res.P - res.P.transpose()).norm(), 1e-12 * res.P.norm());
 }
 
