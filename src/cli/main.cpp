@@ -70,6 +70,9 @@ void setup_dataset(CLI::App& app) {
   sub->add_option("--window", opt->settings.window,
                   "poses per target: 2 = difference quotient (default), 4, 6, ... local quadratic fit");
   sub->add_option("--settle", opt->settings.settle, "no example within this time [s] after a command change (default 0)");
+  sub->add_flag("--previous-rates", opt->settings.previous_rates,
+                "also write each example's previous measured body rates (prev_known, prev_xdot_body, prev_ydot_body, "
+                "prev_thetadot), from the same segment only");
   sub->callback([opt] { std::cout << dmpc::run_dataset(*opt) << "\n"; });
 }
 
@@ -80,6 +83,8 @@ void setup_fit_plant(CLI::App& app) {
   sub->add_option("--out", opt->out, "output JSON fragment {\"plant\": {...}}")->required();
   sub->add_option("--plant-dt", opt->plant_dt, "plant step the noise std is stated for (default 0.01 s)");
   sub->add_option("--settle", opt->settle, "fit on rows at least this long [s] after a command change (default 1)");
+  sub->add_flag("--lag", opt->lag,
+                "also write the actuators' fitted first-order lag and delay (plant.time_constant, plant.delay)");
   add_segmentation_options(sub, opt->settings);
   sub->callback([opt] { std::cout << dmpc::run_fit_plant(*opt) << "\n"; });
 }

@@ -136,6 +136,20 @@ void window_rates(const std::vector<PoseSample>& log, const std::vector<std::siz
   e.thetadot = local_slope(tw, hw, tm);
 }
 
+/// e.prev: the rates of the step seg[i-1] -> seg[i] by the same window, in the body frame at
+/// pose seg[i-1]'s heading, when that window lies inside the segment.
+void previous_rates(const std::vector<PoseSample>& log, const std::vector<std::size_t>& seg, int i, int half, Example& e,
+                    DatasetReport& rep) {
+  if (i < half) {
+    ++rep.previous_unknown;
+    return;
+  }
+  Example before{};
+  window_rates(log, seg, i - 1, half, before);
+  const double c = std::cos(log[seg[i - 1]].theta), s = std::sin(log[seg[i - 1]].theta);
+  e.prev = PreviousRates{c * before.xdot + s * before.ydot, -s * before.xdot + c * before.ydot, before.thetadot, true};
+}
+
 /// The examples of segment si: every step whose window holds one command, settled long enough.
 void segment_examples(const std::vector<PoseSample>& log, const std::vector<std::size_t>& seg, std::size_t si,
                       const std::vector<int>& session, const DatasetSettings& set, std::vector<Example>& out,
@@ -165,6 +179,7 @@ void segment_examples(const std::vector<PoseSample>& log, const std::vector<std:
     }
     Example e{a.x, a.y, wrap_angle(a.theta), a.v, a.omega, 0, 0, 0, session[seg[i]]};
     window_rates(log, seg, i, half, e);
+    if (set.previous_rates) previous_rates(log, seg, i, half, e, rep);
     out.push_back(e);
     rep.example_segment.push_back(si);
     rep.example_step.push_back(b.t - a.t);
@@ -216,12 +231,18 @@ std::vector<PoseSample> pose_log_from_table(const CsvTable& t) {
 
 void write_dataset(const std::vector<Example>& data, const std::string& path) {
   const bool sessions = std::any_of(data.begin(), data.end(), [](const Example& e) { return e.session >= 0; });
+  const bool prev = std::any_of(data.begin(), data.end(), [](const Example& e) { return e.prev.known; });
   std::vector<std::string> cols = kDatasetColumns;
   if (sessions) cols.push_back("session");
+  if (prev) cols.insert(cols.end(), kPreviousRateColumns.begin(), kPreviousRateColumns.end());
   CsvWriter w(cols);
   for (const auto& e : data) {
     for (double v : {e.x, e.y, e.theta, e.v, e.omega, e.xdot, e.ydot, e.thetadot}) w.field(v);
     if (sessions) w.field(static_cast<long long>(e.session));
+    if (prev) {
+      w.field(static_cast<long long>(e.prev.known));
+      for (double v : {e.prev.forward, e.prev.lateral, e.prev.heading}) w.field(v);
+    }
     w.end_row();
   }
   write_file_atomic(path, w.text());
@@ -237,13 +258,23 @@ std::vector<Example> dataset_from_table(const CsvTable& t) {
   out.reserve(t.rows.size());
   const bool sessions = t.has_column("session");
   const std::size_t cs = sessions ? t.column("session") : 0;
+  // The previous rates: all four columns or none (t.column names the first one missing).
+  const bool prev = std::any_of(kPreviousRateColumns.begin(), kPreviousRateColumns.end(),
+                                [&](const std::string& n) { return t.has_column(n); });
+  std::size_t cp[4] = {0, 0, 0, 0};
+  for (int k = 0; prev && k < 4; ++k) cp[k] = t.column(kPreviousRateColumns[k]);
   for (std::size_t i = 0; i < t.rows.size(); ++i) {
     const auto& r = t.rows[i];
     out.push_back(Example{r[c[0]], r[c[1]], r[c[2]], r[c[3]], r[c[4]], r[c[5]], r[c[6]], r[c[7]]});
+    const std::string where = path + ":" + std::to_string(t.line_numbers[i]);
     if (sessions) {
       if (!(r[cs] >= 0 && r[cs] == std::floor(r[cs]) && r[cs] < 1e9))
-        throw InputError(path + ":" + std::to_string(t.line_numbers[i]) + ": column 'session': expected an integer >= 0");
+        throw InputError(where + ": column 'session': expected an integer >= 0");
       out.back().session = static_cast<int>(r[cs]);
+    }
+    if (prev) {
+      if (r[cp[0]] != 0 && r[cp[0]] != 1) throw InputError(where + ": column 'prev_known': expected 0 or 1");
+      out.back().prev = PreviousRates{r[cp[1]], r[cp[2]], r[cp[3]], r[cp[0]] == 1};
     }
   }
   if (out.empty()) throw InputError(path + ": no examples (only a header)");

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 
 #include <cmath>
+
+#include "dropout_mpc/util/error.hpp"
 
 namespace dmpc {
 
@@ -23,6 +26,33 @@ SlipFit fit_unicycle_slip(const std::vector<Example>& data) {
 
 Eigen::Vector3d unicycle_rates(const SlipFit& f, const Example& e) {
   return {f.slip_v * e.v * std::cos(e.theta), f.slip_v * e.v * std::sin(e.theta), f.slip_omega * e.omega};
+}
+
+LagLine fit_lag_line(const std::vector<Example>& data, const std::string& origin) {
+  Eigen::Matrix2d Av = Eigen::Matrix2d::Zero(), Aw = Av;
+  Eigen::Vector2d bv = Eigen::Vector2d::Zero(), bw = bv;
+  LagLine f;
+  for (const auto& e : data) {
+    if (!e.prev.known) continue;
+    const Eigen::Vector2d zv(e.prev.forward, e.v), zw(e.prev.heading, e.omega);
+    Av += zv * zv.transpose();
+    bv += zv * (e.xdot * std::cos(e.theta) + e.ydot * std::sin(e.theta));
+    Aw += zw * zw.transpose();
+    bw += zw * e.thetadot;
+    ++f.rows;
+  }
+  if (f.rows == 0)
+    throw InputError(origin + ": no example knows its previous rates (make the dataset with `dataset --previous-rates`)");
+  // The minimum-norm solution where a channel's regressors are collinear (a command that never moves).
+  const Eigen::Vector2d cv = Av.completeOrthogonalDecomposition().solve(bv), cw = Aw.completeOrthogonalDecomposition().solve(bw);
+  f.pole = Eigen::Vector2d(cv[0], cw[0]);
+  f.input = Eigen::Vector2d(cv[1], cw[1]);
+  return f;
+}
+
+Eigen::Vector3d lag_line_rates(const LagLine& f, const Example& e) {
+  const double forward = f.pole[0] * e.prev.forward + f.input[0] * e.v;
+  return {forward * std::cos(e.theta), forward * std::sin(e.theta), f.pole[1] * e.prev.heading + f.input[1] * e.omega};
 }
 
 FitQuality fit_quality(const std::vector<Example>& data, const std::vector<Eigen::Vector3d>& predicted) {

@@ -56,6 +56,9 @@ std::string dataset_report(const std::string& log, const DatasetSettings& set, c
       << " outlier poses dropped, " << r.window_short << " windows leaving a segment, " << r.command_changes
       << " windows spanning a command change, " << r.unsettled << " within " << set.settle
       << " s of a command change";
+  if (set.previous_rates)
+    msg << "; previous rates known for " << n - r.previous_unknown << " of " << n
+        << " examples (the others begin their segment)";
   return msg.str();
 }
 
@@ -97,6 +100,20 @@ std::string run_dataset(const DatasetOptions& opt) {
   return msg;
 }
 
+namespace {
+
+/// fit-plant --lag: the fitted lag's time constants and its delay, rounded to whole plant steps,
+/// as the fragment's plant.time_constant and plant.delay (the slip stays the steady-state gain).
+void add_actuator(json& plant, const LagFit& lag, const FitPlantOptions& opt) {
+  if (!lag.ok)
+    throw InputError("fit-plant --lag: " + opt.log + " shows no first-order lag the form expresses (" +
+                     std::to_string(lag.rows) + " rows fit; a pole outside (0, 1)): write the plant without --lag");
+  plant["time_constant"] = {lag.time_constant[0], lag.time_constant[1]};
+  plant["delay"] = static_cast<double>(std::llround(lag.delay_steps * lag.step / opt.plant_dt)) * opt.plant_dt;
+}
+
+}  // namespace
+
 std::string run_fit_plant(const FitPlantOptions& opt) {
   if (opt.settings.window != 2)
     throw InputError("fit-plant: --window: the noise split needs difference quotients (window 2)");
@@ -135,11 +152,12 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     dv.push_back(std::abs(log[i].v - log[i - 1].v) / step);
     dw.push_back(std::abs(log[i].omega - log[i - 1].omega) / step);
   }
-  const json fragment = {{"plant",
-                          {{"dt", opt.plant_dt},
-                           {"slip_v", fit.slip_v},
-                           {"slip_omega", fit.slip_omega},
-                           {"noise_std", vec(ns.process_std)}}}};
+  json fragment = {{"plant",
+                    {{"dt", opt.plant_dt},
+                     {"slip_v", fit.slip_v},
+                     {"slip_omega", fit.slip_omega},
+                     {"noise_std", vec(ns.process_std)}}}};
+  if (opt.lag) add_actuator(fragment["plant"], lag, opt);
   write_file_atomic(opt.out, fragment.dump(2) + "\n");
   std::ostringstream o;
   o << std::setprecision(3) << "fit-plant: " << data.size() << " settled of " << all.size()
@@ -158,7 +176,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     << (lag.ok ? "" : "(not a lag the form expresses) ") << "time constant " << lag.time_constant[0] << " s (v), "
     << lag.time_constant[1] << " s (omega); gain " << lag.gain[0] << ", " << lag.gain[1] << "; delay "
     << lag.delay_steps << " log steps (" << lag.delay_steps * lag.step << " s); R^2 " << lag.r2[0] << ", "
-    << lag.r2[1] << " (printed only: the fragment's plant has no lag)\n"
+    << lag.r2[1] << (opt.lag ? " (written: plant.time_constant, plant.delay)\n" : " (printed only: --lag writes it)\n")
     << "  command rates of the log (|dv/dt|, |domega/dt| over " << dv.size() << " steps): 99th percentile "
     << percentile(dv, 0.99) << " m/s^2, " << percentile(dw, 0.99) << " rad/s^2; largest "
     << (dv.empty() ? NAN : *std::max_element(dv.begin(), dv.end())) << ", "

@@ -1,6 +1,7 @@
 /// @file evaluate.cpp
 /// `evaluate`: a network scored on any dataset, or a subset of its rows, against the baselines
 /// (data_commands.hpp).
+#include <algorithm>
 #include <iomanip>
 #include <sstream>
 
@@ -102,6 +103,18 @@ Scoring choose_rows(const EvaluateOptions& opt, const Mlp& mlp, const std::vecto
   return s;
 }
 
+/// With previous rates (a velocity-state dataset), every model is scored on the rows that know
+/// theirs, beside the first-order lag line: drops the others and returns how many; else keeps all
+/// and returns 0.
+std::size_t keep_known_previous(std::vector<Example>& scored) {
+  const auto unknown = [](const Example& e) { return !e.prev.known; };
+  if (std::all_of(scored.begin(), scored.end(), unknown)) return 0;
+  const auto end = std::remove_if(scored.begin(), scored.end(), unknown);
+  const auto dropped = static_cast<std::size_t>(scored.end() - end);
+  scored.erase(end, scored.end());
+  return dropped;
+}
+
 }  // namespace
 
 std::string run_evaluate(const EvaluateOptions& opt) {
@@ -109,13 +122,17 @@ std::string run_evaluate(const EvaluateOptions& opt) {
   KinematicsMap::of(mlp, opt.weights);
   const std::string text = read_file(opt.data);
   const auto data = dataset_from_table(parse_csv(text, opt.data));
-  const Scoring s = choose_rows(opt, mlp, data, sha256_hex(text));
+  Scoring s = choose_rows(opt, mlp, data, sha256_hex(text));
+  const std::size_t without_prev = keep_known_previous(s.scored);
+  const bool with_prev = !s.scored.empty() && s.scored.front().prev.known;
   const SlipFit slip = fit_unicycle_slip(s.fit);
+  const LagLine lag = with_prev ? fit_lag_line(s.fit, opt.fit_data.empty() ? opt.data : opt.fit_data) : LagLine{};
   NetworkDynamics net(mlp);
-  std::vector<Eigen::Vector3d> p_net, p_uni, p_zero(s.scored.size(), Eigen::Vector3d::Zero());
+  std::vector<Eigen::Vector3d> p_net, p_uni, p_lag, p_zero(s.scored.size(), Eigen::Vector3d::Zero());
   for (const auto& e : s.scored) {
     p_net.push_back(net.f(Vec3(e.x, e.y, e.theta), Vec2(e.v, e.omega)));
     p_uni.push_back(unicycle_rates(slip, e));
+    if (with_prev) p_lag.push_back(lag_line_rates(lag, e));
   }
   const FitQuality qn = fit_quality(s.scored, p_net), qu = fit_quality(s.scored, p_uni), qz = fit_quality(s.scored, p_zero);
   json report = {{"weights", opt.weights},
@@ -130,19 +147,28 @@ std::string run_evaluate(const EvaluateOptions& opt) {
                  {"unicycle_slip", {{"slip_v", slip.slip_v}, {"slip_omega", slip.slip_omega}, {"mse", vec(qu.mse)},
                                     {"r2", vec(qu.r2)}}},
                  {"zero", {{"mse", vec(qz.mse)}, {"r2", vec(qz.r2)}}}};
+  const FitQuality ql = with_prev ? fit_quality(s.scored, p_lag) : FitQuality{};
+  if (with_prev) {
+    report["n_without_previous_rates"] = without_prev;
+    report["lag_line"] = {{"pole", vec(lag.pole)}, {"input", vec(lag.input)}, {"n_fit", lag.rows},
+                          {"mse", vec(ql.mse)}, {"r2", vec(ql.r2)}};
+  }
   if (!opt.out.empty()) write_file_atomic(opt.out, report.dump(2) + "\n");
   std::ostringstream o;
-  o << std::setprecision(4) << "evaluate: " << opt.weights << " on " << s.scored_what << ", " << s.scored.size()
-    << " rows; baselines fitted on " << s.fit_what << ", " << s.fit.size()
+  o << std::setprecision(4) << "evaluate: " << opt.weights << " on " << s.scored_what << ", " << s.scored.size() << " rows"
+    << (with_prev ? " (" + std::to_string(without_prev) + " more begin their segment: no previous rates)" : "")
+    << "; baselines fitted on " << s.fit_what << ", " << s.fit.size()
     << " rows.\nMSE and R^2 in the world frame (xdot, ydot, thetadot):\n";
   auto row = [&](const std::string& name, const FitQuality& q) {
     o << "  " << std::left << std::setw(34) << name << q.mse[0] << ", " << q.mse[1] << ", " << q.mse[2] << "   R^2 "
       << q.r2[0] << ", " << q.r2[1] << ", " << q.r2[2] << "\n";
   };
   row("network (full)", qn);
-  std::ostringstream uni;
+  std::ostringstream uni, line;
   uni << std::setprecision(3) << "unicycle, slip " << slip.slip_v << ", " << slip.slip_omega;
   row(uni.str(), qu);
+  line << std::setprecision(3) << "lag line, pole " << lag.pole[0] << ", " << lag.pole[1];
+  if (with_prev) row(line.str(), ql);
   row("zero", qz);
   std::string text_out = o.str();
   if (!opt.out.empty()) text_out += "evaluate: wrote " + opt.out;

@@ -108,6 +108,45 @@ TEST(OwnRobot, AnyModelIsScoredOnAnyDataOrASubset) {
   EXPECT_EQ(json::parse(test::slurp(dir + "/e5.json"))["n_scored"], 200);
 }
 
+// A velocity-state dataset: as many rows as the plain one, each with the previous step's body
+// rates; evaluate then scores every model on the rows that know theirs, beside the first-order
+// lag line, which on a Warthog session (both lines fitted on it) predicts the heading rate far
+// better than the command-only unicycle: the lag the robot's log shows.
+TEST(OwnRobot, PreviousRatesGiveTheLagLineBesideTheBaselinesOnTheSameRows) {
+  const std::string dir = test::temp_dir("own_prev");
+  const std::string log = "--log data/robot_logs/warthog_grass.csv --session-gap 150";
+  auto r = test::run_dmpc("dataset " + log + " --previous-rates --out " + dir + "/wp.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("previous rates known for"), std::string::npos) << r.output;
+  r = test::run_dmpc("dataset " + log + " --out " + dir + "/w.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto wp = test::read_text_csv(dir + "/wp.csv"), w = test::read_text_csv(dir + "/w.csv");
+  ASSERT_EQ(wp.rows.size(), w.rows.size());
+  std::size_t known = 0, session6 = 0;
+  for (const auto& row : wp.rows) {
+    known += row[wp.col("prev_known")] == "1";
+    session6 += row[wp.col("session")] == "6";
+  }
+  r = test::run_dmpc("evaluate --weights data/warthog_mlp.json --data " + dir + "/wp.csv --sessions 6 --out " + dir +
+                     "/e.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("lag line, pole"), std::string::npos) << r.output;
+  const json e = json::parse(test::slurp(dir + "/e.json"));
+  const std::size_t dropped = e["n_without_previous_rates"];
+  EXPECT_GT(dropped, 0u);
+  EXPECT_EQ(e["n_scored"].get<std::size_t>() + dropped, session6);
+  EXPECT_LT(e["lag_line"]["n_fit"].get<std::size_t>(), known + 1);
+  for (int c = 0; c < 2; ++c) {
+    EXPECT_GT(e["lag_line"]["pole"][c].get<double>(), 0.0);
+    EXPECT_LT(e["lag_line"]["pole"][c].get<double>(), 1.0);
+  }
+  EXPECT_LT(e["lag_line"]["mse"][2].get<double>(), 0.7 * e["unicycle_slip"]["mse"][2].get<double>()) << e.dump();
+  // The plain dataset has no lag line: a --fit-data without previous rates is named.
+  r = test::run_dmpc("evaluate --weights data/warthog_mlp.json --data " + dir + "/wp.csv --fit-data " + dir + "/w.csv");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("w.csv: no example knows its previous rates"), std::string::npos) << r.output;
+}
+
 // The model's settings stay the model's: a config that replaces its dropout p, or names another
 // robot, is run but said so, with both values; a run reports the share of its inputs outside the
 // model's command range, and model_range keeps them inside it.

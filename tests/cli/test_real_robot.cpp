@@ -68,6 +68,21 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
   }
   // The log's README: the Warthog turns at about a third of the commanded rate.
   EXPECT_NEAR(fitted["slip_omega"].get<double>(), 0.31, 0.02);
+  EXPECT_FALSE(fitted.contains("time_constant"));  // the kinematic plant unless --lag is asked for
+  // --lag also writes the actuators' lag and delay (whole plant steps), and the same slip and
+  // noise; run takes it as it is, a plant with actuator dynamics.
+  r = test::run_dmpc("fit-plant --log " + kLog + " --lag --out " + dir + "/lagged.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("(written: plant.time_constant, plant.delay)"), std::string::npos) << r.output;
+  const json lagged = json::parse(test::slurp(dir + "/lagged.json"))["plant"];
+  for (const char* k : {"slip_v", "slip_omega", "noise_std", "dt"}) EXPECT_EQ(lagged[k], fitted[k]) << k;
+  EXPECT_NEAR(lagged["time_constant"][0].get<double>(), 0.10, 0.02);
+  EXPECT_NEAR(lagged["time_constant"][1].get<double>(), 1.02, 0.05);
+  EXPECT_NEAR(lagged["delay"].get<double>(), 0.4, 1e-12);
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --plant " + dir +
+                     "/lagged.json --set scenario.max_time=0.5 --out " + dir + "/lagged_run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(json::parse(test::slurp(dir + "/lagged_run/config.json"))["plant"]["delay"], lagged["delay"]);
 }
 
 TEST(RealRobot, BothControllersParkTheFittedWarthog) {

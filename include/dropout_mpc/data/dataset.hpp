@@ -17,15 +17,32 @@ struct PoseSample {
   double t, x, y, theta, v, omega;
 };
 
+/// The robot's body rates measured over the step before an example's (the velocity state a
+/// model of inertia needs): the previous pose's step, by the same window as the example's
+/// target, rotated into the body frame at that step's start heading, so that they are the
+/// previous row's targets as a body-frame model sees them. known is false where that step is not
+/// inside the example's segment (a segment's first row, or its first window/2 rows): never
+/// across a gap or a dropped spike.
+struct PreviousRates {
+  double forward = 0.0, lateral = 0.0, heading = 0.0;  ///< [m/s, m/s, rad/s]
+  bool known = false;
+};
+
 /// One example: inputs (x, y, theta, v, omega) and targets (xdot, ydot, thetadot).
 struct Example {
   double x, y, theta, v, omega, xdot, ydot, thetadot;
   /// The logging session (0, 1, ... in log order; `dataset --session-gap`), or -1: not known.
   /// A dataset CSV carries it in an optional `session` column.
   int session = -1;
+  /// `dataset --previous-rates`; a dataset CSV carries them in the optional kPreviousRateColumns.
+  PreviousRates prev;
 };
 
 inline const std::vector<std::string> kDatasetColumns = {"x", "y", "theta", "v", "omega", "xdot", "ydot", "thetadot"};
+/// The optional previous-rate columns (all four or none): prev_known is 1 or 0 (then the rates
+/// are written 0 and mean nothing).
+inline const std::vector<std::string> kPreviousRateColumns = {"prev_known", "prev_xdot_body", "prev_ydot_body",
+                                                              "prev_thetadot"};
 
 struct DifferenceStats {
   std::size_t segments = 0;
@@ -62,6 +79,7 @@ struct DatasetSettings {
   double settle = 0.0;  ///< [s] > 0: no example within this time after a command change (the robot's response to the step)
   /// [s] > 0: a step longer than this starts a new logging session (Example::session); 0: none.
   double session_gap = 0.0;
+  bool previous_rates = false;  ///< fill Example::prev (`dataset --previous-rates`)
   std::size_t min_examples = 50;  ///< fewer is an error: too little for a model
 };
 
@@ -77,6 +95,7 @@ struct DatasetReport {
   std::size_t window_short = 0;     ///< rows whose smoothing window leaves the segment
   std::size_t command_changes = 0;  ///< rows whose window spans a change of command
   std::size_t unsettled = 0;        ///< rows within `settle` of a command change
+  std::size_t previous_unknown = 0; ///< with previous_rates: examples whose previous step is outside their segment
   std::vector<std::size_t> example_segment;  ///< per example: its segment
   std::vector<double> example_step;          ///< per example: t_{i+1} - t_i
   std::vector<double> example_settled;       ///< per example: time since its command began (or its segment)
@@ -97,11 +116,12 @@ std::vector<Example> dataset_from_table(const CsvTable& t);
 /// The pose log of a parsed table (columns t,x,y,theta,v,omega), with read_pose_log's checks.
 std::vector<PoseSample> pose_log_from_table(const CsvTable& t);
 
-/// Writes examples as CSV with kDatasetColumns (and `session` when the examples know theirs),
-/// numbers round-trip exact.
+/// Writes examples as CSV with kDatasetColumns (and `session` when the examples know theirs,
+/// kPreviousRateColumns when any knows its previous rates), numbers round-trip exact.
 void write_dataset(const std::vector<Example>& data, const std::string& path);
 
-/// Reads a dataset CSV (kDatasetColumns, the optional `session`; others ignored).
+/// Reads a dataset CSV (kDatasetColumns, the optional `session` and kPreviousRateColumns; others
+/// ignored).
 std::vector<Example> read_dataset(const std::string& path);
 
 }  // namespace dmpc

@@ -5,6 +5,7 @@
 /// by least squares, s_v = sum v (xdot cos + ydot sin) / sum v^2, s_w = sum omega thetadot /
 /// sum omega^2. It is the baseline a learned model must beat and the plant `fit-plant` writes.
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 #include "dropout_mpc/data/dataset.hpp"
@@ -19,6 +20,22 @@ SlipFit fit_unicycle_slip(const std::vector<Example>& data);
 
 /// The fitted unicycle's (xdot, ydot, thetadot) at an example's pose and command.
 Eigen::Vector3d unicycle_rates(const SlipFit& f, const Example& e);
+
+/// The first-order lag line, the baseline of a velocity-state model: per body channel, the rate as
+/// a line of the previous measured rate (Example::prev) and the command, with no intercept,
+///   forward = a_v prev.forward + b_v v,   heading rate = a_w prev.heading + b_w omega,   lateral = 0,
+/// by least squares on the examples whose previous rates are known. It is a discrete first-order
+/// lag with pole a and gain b / (1 - a) under a command held over the step and no delay (the
+/// delayed, two-command form is fit_first_order_lag below). World-frame rates rotate forward by
+/// theta, as the unicycle's.
+struct LagLine {
+  Eigen::Vector2d pole = Eigen::Vector2d::Zero(), input = Eigen::Vector2d::Zero();  ///< (a_v, a_w), (b_v, b_w)
+  std::size_t rows = 0;  ///< examples it was fitted on
+};
+/// Throws InputError when no example knows its previous rates (`dataset --previous-rates`).
+LagLine fit_lag_line(const std::vector<Example>& data, const std::string& origin);
+/// The line's (xdot, ydot, thetadot) at an example (its previous rates must be known).
+Eigen::Vector3d lag_line_rates(const LagLine& f, const Example& e);
 
 /// Per output: MSE, and R^2 = 1 - SSE / SST (about the outputs' mean), of predictions p_i.
 struct FitQuality {

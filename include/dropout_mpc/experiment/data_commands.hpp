@@ -35,7 +35,8 @@ struct TrainCommandOptions {
 };
 /// `fit-plant`: the unicycle with slip fitted to a log by least squares (data/kinematic_fit.hpp),
 /// its residual split into pose noise and process noise, written as a `plant` config fragment
-/// {"plant": {"dt", "slip_v", "slip_omega", "noise_std"}} for plant.dt = plant_dt.
+/// {"plant": {"dt", "slip_v", "slip_omega", "noise_std"}} for plant.dt = plant_dt (with `lag`,
+/// also "time_constant" and "delay").
 /// Slip and noise are fitted on the settled rows only: at least `settle` seconds after the
 /// command last changed (or the segment began), so that the robot's response to a command step,
 /// which the plant does not model, is counted neither as slip nor as noise.
@@ -45,6 +46,9 @@ struct FitPlantOptions {
   DatasetSettings settings;  ///< segmentation as `dataset` (window must stay 2)
   double plant_dt = 0.01;
   double settle = 1.0;  ///< [s]
+  /// Also write the actuators' fitted first-order lag and delay (fit_first_order_lag, on every
+  /// row) as plant.time_constant and plant.delay, the delay rounded to whole plant steps.
+  bool lag = false;
 };
 std::string run_fit_plant(const FitPlantOptions& opt);
 
@@ -60,7 +64,8 @@ struct EvaluateOptions {
   std::string out;       ///< optional JSON report
 };
 /// Scores a network on a dataset, or a subset of its rows, against the zero model and the
-/// unicycle with slip, in the world frame. Which rows and which fit:
+/// unicycle with slip, in the world frame; on a dataset with previous rates, on the rows that
+/// know theirs, and beside the first-order lag line (fit_lag_line) too. Which rows and which fit:
 /// - data is the network's own training data (training.data_sha256) and no subset is named: its
 ///   test split, with the baselines fitted on its training split (the trainer's own split);
 /// - otherwise the rows named (every row by default), with the baselines fitted on fit_data, or
