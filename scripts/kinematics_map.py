@@ -2,8 +2,9 @@
 """The kinematics map of include/dropout_mpc/model/kinematics_map.hpp, for the Python scripts.
 
 A weights file's names decide it:
-  inputs   features of z = (x, y, theta, v, omega): x, y, v, omega (raw), theta (wrapped to
-           (-pi, pi], older files), sin_theta, cos_theta;
+  inputs   features of z = (x, y, theta, v, omega[, v_b, omega_b]): x, y, v, omega (raw), theta
+           (wrapped to (-pi, pi], older files), sin_theta, cos_theta, and the body velocity state
+           v_b, omega_b (a dataset's prev_xdot_body, prev_thetadot: a velocity-state model);
   outputs  world frame (xdot, ydot, thetadot), or body frame (xdot_body, ydot_body, thetadot),
            whose world-frame rates are the first two rotated by theta.
 Works on numpy arrays or torch tensors (anything with the math of its module), row-wise.
@@ -11,10 +12,17 @@ The interop test (tests/torch/test_torch_interop.py) checks it against `dropout_
 """
 import math
 
-FEATURES = ["x", "y", "theta", "v", "omega", "sin_theta", "cos_theta"]
+FEATURES = ["x", "y", "theta", "v", "omega", "sin_theta", "cos_theta", "v_b", "omega_b"]
 WORLD = ["xdot", "ydot", "thetadot"]
 BODY = ["xdot_body", "ydot_body", "thetadot"]
 Z = ["x", "y", "theta", "v", "omega"]
+# z's columns 5 and 6 for a velocity-state model: the dataset's previous rates (`dataset --previous-rates`).
+VELOCITY = ["prev_xdot_body", "prev_thetadot"]
+
+
+def has_velocity(inputs):
+    """Whether the features read the body velocity state (z then has 7 columns)."""
+    return "v_b" in inputs or "omega_b" in inputs
 
 
 def check(inputs, outputs):
@@ -40,7 +48,7 @@ def _wrap(lib, a):
 
 
 def features(lib, z, inputs):
-    """The network input of rows z (n x 5: x, y, theta, v, omega) for the named features."""
+    """The network input of rows z (n x 5: x, y, theta, v, omega; n x 7 with v_b, omega_b) for the named features."""
     cols = []
     for n in inputs:
         if n in ("x", "y", "v", "omega"):
@@ -51,6 +59,8 @@ def features(lib, z, inputs):
             cols.append(lib.sin(z[:, 2]))
         elif n == "cos_theta":
             cols.append(lib.cos(z[:, 2]))
+        elif n in ("v_b", "omega_b"):
+            cols.append(z[:, 5 if n == "v_b" else 6])
         else:
             raise ValueError(f"unknown feature {n!r}")
     return lib.stack(cols, 1)

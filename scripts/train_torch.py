@@ -53,7 +53,13 @@ def main():
         km.check(inputs, outputs)
     except ValueError as e:
         sys.exit(f"train_torch.py: --inputs: {e}")
-    Zr = torch.tensor([[float(r[k]) for k in km.Z] for r in rows], dtype=torch.float64)
+    zcols = km.Z + (km.VELOCITY if km.has_velocity(inputs) else [])
+    if km.has_velocity(inputs):
+        if "prev_known" not in rows[0]:
+            sys.exit(f"train_torch.py: {a.data}: the inputs v_b, omega_b read the previous rates: make the dataset "
+                     "with `dataset --previous-rates`")
+        rows = [r for r in rows if r["prev_known"] == "1"]  # as `train`: the rows that know them
+    Zr = torch.tensor([[float(r[k]) for k in zcols] for r in rows], dtype=torch.float64)
     R = torch.tensor([[float(r[k]) for k in km.WORLD] for r in rows], dtype=torch.float64)
     X = km.features(torch, Zr, inputs)
     Y = km.to_network(torch, R, Zr[:, 2], a.frame)

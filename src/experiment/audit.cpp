@@ -372,7 +372,7 @@ json run_audit(const AuditOptions& opt) {
     throw InputError(cfg.weights + ": weights file changed since the run (its sha256 differs from " + dir +
                      "/summary.json's)");
   }
-  KinematicsMap::of(mlp, cfg.weights);
+  require_kinematic_state(KinematicsMap::of(mlp, cfg.weights), cfg.weights);
   const TerminalCost tc = run_terminal_cost(cfg, mlp);
   if (!summary.contains("controllers") || !summary["controllers"].is_object())
     throw InputError(dir + "/summary.json: controllers: missing");

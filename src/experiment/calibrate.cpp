@@ -13,6 +13,7 @@
 #include "dropout_mpc/control/voting.hpp"
 #include "dropout_mpc/data/dataset.hpp"
 #include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/experiment/data_commands.hpp"
 #include "dropout_mpc/experiment/run_directory.hpp"
 #include "dropout_mpc/experiment/run_series.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
@@ -60,11 +61,9 @@ std::string held_out_rows(const Mlp& mlp, const std::vector<Example>& data, cons
   const json& tr = mlp.training;
   if (tr.contains("data_sha256") && tr["data_sha256"] == data_sha) {
     // The model's own training data: only its test split was not trained on.
-    const TrainOptions to = model_train_options(mlp, "the weights file");
-    std::vector<int> sessions;
-    for (const auto& e : data) sessions.push_back(e.session);
-    const Split split = model_holdout_split(to, static_cast<Eigen::Index>(data.size()), sessions);
-    for (Eigen::Index i : split.test) rows.push_back(static_cast<std::size_t>(i));
+    const OwnSplit split = own_split(mlp, "the weights file", data);
+    const TrainOptions& to = split.options;
+    rows = split.test;
     return "the trainer's test split of the training data (" + enum_name(split_names(), to.split) + ", seed " +
            std::to_string(to.seed) + ", test_fraction " + json(to.test_fraction).dump() + ")";
   }
@@ -271,7 +270,7 @@ std::string run_calibrate(const CalibrateOptions& opt) {
   o.weights = cfg.weights;
   Mlp mlp = load_mlp(cfg.weights);
   apply_model_defaults(cfg, mlp);
-  KinematicsMap::of(mlp, cfg.weights);
+  require_kinematic_state(KinematicsMap::of(mlp, cfg.weights), cfg.weights);
   if (opt.data.empty() && opt.runs.empty()) throw InputError("calibrate: give --data (held-out rows) and/or --runs");
   std::string calibrating;  // the controllers whose steps may fit a scale
   bool known = false;

@@ -82,10 +82,11 @@ std::string run_dataset(const DatasetOptions& opt) {
         e.session = next_session + std::max(0, e.session);
         top = std::max(top, e.session);
       }
-      lines.push_back(dataset_report(path, set, r, part.size()) + " (session" +
-                      (top > next_session ? "s " + std::to_string(next_session) + "-" + std::to_string(top)
-                                          : " " + std::to_string(next_session)) +
-                      ")");
+      // (Appended piece by piece: GCC 12 warns falsely (-Wrestrict) on "s " + std::to_string(...).)
+      std::string label = top > next_session ? " (sessions " : " (session ";
+      label += std::to_string(next_session);
+      if (top > next_session) label.append("-").append(std::to_string(top));
+      lines.push_back(dataset_report(path, set, r, part.size()) + label + ")");
       next_session = top + 1;
     } else {
       lines.push_back(dataset_report(path, set, r, part.size()));
@@ -185,24 +186,36 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   return o.str();
 }
 
-namespace {
-
-/// A seeded subset of round(subsample n) rows, kept in file order (so that split: time still means
-/// "the latest part"), drawn on its own stream: the split and initialisation are unchanged.
-std::vector<Example> subsampled(std::vector<Example> data, const TrainOptions& to) {
-  if (!(to.subsample < 1.0)) return data;
+std::vector<std::size_t> training_rows(const std::vector<Example>& all, const TrainOptions& to, const KinematicsMap& map) {
+  std::vector<std::size_t> idx;
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (!map.has_velocity() || all[i].prev.known) idx.push_back(i);
+  if (!(to.subsample < 1.0)) return idx;
+  // A seeded subset of round(subsample n) rows, kept in file order (so that split: time still
+  // means "the latest part"), drawn on its own stream: the split and initialisation are unchanged.
   Rng rng(to.seed, static_cast<std::uint64_t>(Stream::Training), 2);
-  std::vector<std::size_t> idx(data.size());
-  std::iota(idx.begin(), idx.end(), 0);
-  const std::size_t k = std::max<std::size_t>(2, static_cast<std::size_t>(std::llround(to.subsample * data.size())));
+  const std::size_t k = std::max<std::size_t>(2, static_cast<std::size_t>(std::llround(to.subsample * idx.size())));
   for (std::size_t i = 0; i < k && i + 1 < idx.size(); ++i)
     std::swap(idx[i], idx[i + rng.below(static_cast<std::uint64_t>(idx.size() - i))]);
   idx.resize(std::min(k, idx.size()));
   std::sort(idx.begin(), idx.end());
-  std::vector<Example> sub;
-  for (std::size_t i : idx) sub.push_back(data[i]);
-  return sub;
+  return idx;
 }
+
+OwnSplit own_split(const Mlp& mlp, const std::string& origin, const std::vector<Example>& data) {
+  OwnSplit o;
+  o.options = model_train_options(mlp, origin);
+  const KinematicsMap map = KinematicsMap::of(mlp, origin);
+  const std::vector<std::size_t> rows = training_rows(data, o.options, map);
+  std::vector<int> sessions;
+  for (std::size_t i : rows) sessions.push_back(data[i].session);
+  const Split split = model_holdout_split(o.options, static_cast<Eigen::Index>(rows.size()), sessions);
+  for (Eigen::Index i : split.train) o.train.push_back(rows[static_cast<std::size_t>(i)]);
+  for (Eigen::Index i : split.test) o.test.push_back(rows[static_cast<std::size_t>(i)]);
+  return o;
+}
+
+namespace {
 
 /// The network's inputs and targets, through the one kinematics map: features of (x, y, theta,
 /// v, omega) and, for a body-frame model, the rates rotated into the body frame; with each row's
@@ -210,16 +223,18 @@ std::vector<Example> subsampled(std::vector<Example> data, const TrainOptions& t
 struct NetworkRows {
   Eigen::MatrixXd X, Y;
   std::vector<Vec3> states, rates;
-  std::vector<Vec2> commands;
+  std::vector<Vec2> commands, velocities;  ///< velocities: the body velocity state (v_b, omega_b), the previous rates
   NetworkRows(const std::vector<Example>& data, const KinematicsMap& map)
-      : X(data.size(), map.n_in()), Y(data.size(), 3), states(data.size()), rates(data.size()), commands(data.size()) {
+      : X(data.size(), map.n_in()), Y(data.size(), 3), states(data.size()), rates(data.size()), commands(data.size()),
+        velocities(data.size()) {
     for (std::size_t i = 0; i < data.size(); ++i) {
       const auto& e = data[i];
       const auto r = static_cast<Eigen::Index>(i);
       states[i] = Vec3(e.x, e.y, e.theta);
       commands[i] = Vec2(e.v, e.omega);
+      velocities[i] = Vec2(e.prev.forward, e.prev.heading);
       rates[i] = Vec3(e.xdot, e.ydot, e.thetadot);
-      map.input(states[i], commands[i], X.row(r).transpose());
+      map.input(states[i], commands[i], velocities[i], X.row(r).transpose());
       Y.row(r) = map.to_network(rates[i], e.theta).transpose();
     }
   }
@@ -248,7 +263,7 @@ Augment rotation_augment(const TrainOptions& to, const KinematicsMap& map, const
         const auto src = static_cast<std::size_t>(train_idx[static_cast<std::size_t>(i)]);
         Vec3 x = rows.states[src], rt = rows.rates[src];
         rotate_example(rng.uniform(-M_PI, M_PI), x, rt);
-        map.input(x, rows.commands[src], Xtr.row(k * n + i).transpose());
+        map.input(x, rows.commands[src], rows.velocities[src], Xtr.row(k * n + i).transpose());  // v_b, omega_b: body frame, unrotated
         Ytr.row(k * n + i) = map.to_network(rt, x[2]).transpose();
       }
   };
@@ -285,8 +300,12 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   const TrainOptions to = train_options_from_json(cfg, opt.config.empty() ? "(train defaults)" : opt.config);
   const std::string text = read_file(opt.data);  // read once: hashed and parsed
   const std::vector<Example> all = dataset_from_table(parse_csv(text, opt.data));
-  const std::vector<Example> data = subsampled(all, to);
   const KinematicsMap map = KinematicsMap::of(to.inputs, to.frame, opt.config);
+  std::vector<Example> data;
+  for (std::size_t i : training_rows(all, to, map)) data.push_back(all[i]);
+  if (map.has_velocity() && std::none_of(all.begin(), all.end(), [](const Example& e) { return e.prev.known; }))
+    throw InputError(opt.data + ": the inputs v_b, omega_b read the previous rates: make the dataset with `dataset "
+                                "--previous-rates`");
   const NetworkRows rows(data, map);
   const Augment augment = rotation_augment(to, map, rows, opt.config);
   double last_print = -1e9;

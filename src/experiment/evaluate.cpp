@@ -25,9 +25,10 @@ namespace {
 
 std::vector<double> vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 
-std::vector<Example> pick(const std::vector<Example>& data, const std::vector<Eigen::Index>& rows) {
+template <class Index>
+std::vector<Example> pick(const std::vector<Example>& data, const std::vector<Index>& rows) {
   std::vector<Example> out;
-  for (Eigen::Index i : rows) out.push_back(data[static_cast<std::size_t>(i)]);
+  for (Index i : rows) out.push_back(data[static_cast<std::size_t>(i)]);
   return out;
 }
 
@@ -73,14 +74,11 @@ Scoring choose_rows(const EvaluateOptions& opt, const Mlp& mlp, const std::vecto
   Scoring s;
   const bool own = mlp.training.contains("data_sha256") && mlp.training["data_sha256"] == sha;
   const bool subset = !opt.rows.empty() || !opt.sessions.empty();
-  Split split;
+  OwnSplit split;
   std::string split_name;
   if (own) {
-    const TrainOptions to = model_train_options(mlp, opt.weights);
-    std::vector<int> sessions;
-    for (const auto& e : data) sessions.push_back(e.session);
-    split = model_holdout_split(to, static_cast<Eigen::Index>(data.size()), sessions);
-    split_name = enum_name(split_names(), to.split);
+    split = own_split(mlp, opt.weights, data);
+    split_name = enum_name(split_names(), split.options.split);
   }
   if (own && !subset) {
     s.scored = pick(data, split.test);
@@ -119,18 +117,21 @@ std::size_t keep_known_previous(std::vector<Example>& scored) {
 
 std::string run_evaluate(const EvaluateOptions& opt) {
   const Mlp mlp = load_mlp(opt.weights);
-  KinematicsMap::of(mlp, opt.weights);
+  const KinematicsMap map = KinematicsMap::of(mlp, opt.weights);
   const std::string text = read_file(opt.data);
   const auto data = dataset_from_table(parse_csv(text, opt.data));
   Scoring s = choose_rows(opt, mlp, data, sha256_hex(text));
   const std::size_t without_prev = keep_known_previous(s.scored);
   const bool with_prev = !s.scored.empty() && s.scored.front().prev.known;
+  if (map.has_velocity() && !with_prev)
+    throw InputError(opt.data + ": " + opt.weights + " is a velocity-state model (inputs v_b, omega_b) and reads the "
+                     "previous rates: make the dataset with `dataset --previous-rates`");
   const SlipFit slip = fit_unicycle_slip(s.fit);
   const LagLine lag = with_prev ? fit_lag_line(s.fit, opt.fit_data.empty() ? opt.data : opt.fit_data) : LagLine{};
   NetworkDynamics net(mlp);
   std::vector<Eigen::Vector3d> p_net, p_uni, p_lag, p_zero(s.scored.size(), Eigen::Vector3d::Zero());
   for (const auto& e : s.scored) {
-    p_net.push_back(net.f(Vec3(e.x, e.y, e.theta), Vec2(e.v, e.omega)));
+    p_net.push_back(net.rates(Vec3(e.x, e.y, e.theta), Vec2(e.v, e.omega), Vec2(e.prev.forward, e.prev.heading)));
     p_uni.push_back(unicycle_rates(slip, e));
     if (with_prev) p_lag.push_back(lag_line_rates(lag, e));
   }

@@ -47,11 +47,11 @@ std::size_t run_predict(const PredictOptions& opt) {
   const int n_in = mlp.n_in(), n_out = mlp.n_out();
   Eigen::VectorXd raw(n_in), y(n_out), sum(n_out), sumsq(n_out), mean(n_out);
   Vec3 x = Vec3::Zero();
-  Vec2 u = Vec2::Zero();
+  Vec2 u = Vec2::Zero(), vel = Vec2::Zero();
   auto evaluate = [&](const DropoutMask* mk, Eigen::VectorXd& out) {
     if (map) {
       net->set_mask(mk);
-      out = net->f(x, u);
+      out = net->rates(x, u, vel);
     } else {
       mlp_forward(mlp, mk, raw, ws, out);
     }
@@ -62,10 +62,17 @@ std::size_t run_predict(const PredictOptions& opt) {
     if (map) {
       x.setZero();
       u.setZero();
+      vel.setZero();
       for (std::size_t i = 0; i < names.size(); ++i) {
         const double v = in.rows[r][cols[i]];
         const std::string& n = names[i];
-        (n == "x" ? x[0] : n == "y" ? x[1] : n == "theta" ? x[2] : n == "v" ? u[0] : u[1]) = v;
+        (n == "x"                ? x[0]
+         : n == "y"              ? x[1]
+         : n == "theta"          ? x[2]
+         : n == "v"              ? u[0]
+         : n == "omega"          ? u[1]
+         : n == "prev_xdot_body" ? vel[0]
+                                 : vel[1]) = v;
       }
     } else {
       for (int i = 0; i < n_in; ++i) raw[i] = in.rows[r][cols[i]];

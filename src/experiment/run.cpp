@@ -185,7 +185,7 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
 
 json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress) {
   const Mlp mlp = load_mlp(cfg.weights);
-  KinematicsMap::of(mlp, cfg.weights);
+  require_kinematic_state(KinematicsMap::of(mlp, cfg.weights), cfg.weights);
   ExperimentConfig run_cfg = cfg;
   const std::vector<std::string> notes = apply_model_defaults(run_cfg, mlp);
   const UncertaintyReport ureport = resolve_uncertainty(run_cfg, mlp);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/error.hpp"
@@ -9,8 +10,9 @@
 namespace dmpc {
 
 namespace {
-constexpr int kMaxFeatures = 7;  // the features below, each at most once
-const std::vector<std::string> kFeatureNames = {"x", "y", "theta", "v", "omega", "sin_theta", "cos_theta"};
+constexpr int kMaxFeatures = 9;  // the features below, each at most once
+const std::vector<std::string> kFeatureNames = {"x",         "y",         "theta", "v",      "omega",
+                                                "sin_theta", "cos_theta", "v_b",   "omega_b"};
 const std::vector<std::string> kZ = {"x", "y", "theta", "v", "omega"};
 std::string join(const std::vector<std::string>& v) {
   std::string s;
@@ -52,6 +54,8 @@ KinematicsMap KinematicsMap::of(const std::vector<std::string>& inputs, OutputFr
     if (std::find(m.features_.begin(), m.features_.end(), need) == m.features_.end())
       throw InputError(origin + ": inputs: the controller needs '" + kFeatureNames[static_cast<int>(need)] +
                        "' among the inputs, got [" + join(inputs) + "]");
+  m.velocity_ = std::any_of(m.features_.begin(), m.features_.end(),
+                            [](Feature f) { return f == Feature::VB || f == Feature::OmegaB; });
   m.plain_ = frame == OutputFrame::World && std::all_of(m.features_.begin(), m.features_.end(),
                                                          [](Feature f) { return raw_index(f) >= 0; });
   return m;
@@ -80,15 +84,31 @@ std::optional<KinematicsMap> KinematicsMap::try_of(const Mlp& mlp) {
 
 std::vector<std::string> KinematicsMap::raw_columns() const {
   std::vector<bool> used(5, false);
-  for (Feature f : features_) used[raw_index(f) >= 0 ? raw_index(f) : 2] = true;
+  for (Feature f : features_)
+    if (f != Feature::VB && f != Feature::OmegaB) used[raw_index(f) >= 0 ? raw_index(f) : 2] = true;
   if (frame_ == OutputFrame::Body) used[2] = true;
   std::vector<std::string> out;
   for (int j = 0; j < 5; ++j)
     if (used[j]) out.push_back(kZ[j]);
+  for (Feature f : {Feature::VB, Feature::OmegaB})
+    if (std::find(features_.begin(), features_.end(), f) != features_.end())
+      out.push_back(f == Feature::VB ? "prev_xdot_body" : "prev_thetadot");
   return out;
 }
 
+void require_kinematic_state(const KinematicsMap& map, const std::string& origin) {
+  if (map.has_velocity())
+    throw InputError(origin + ": a velocity-state model (inputs v_b, omega_b): the MPC's state is (x, y, theta) and "
+                              "cannot carry the body velocity yet; predict and evaluate take it");
+}
+
 void KinematicsMap::input(const Eigen::Vector3d& x, const Eigen::Vector2d& u,
+                          Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> in) const {
+  if (velocity_) throw std::logic_error("KinematicsMap::input: a velocity-state map needs the velocity");
+  input(x, u, Eigen::Vector2d::Zero(), in);
+}
+
+void KinematicsMap::input(const Eigen::Vector3d& x, const Eigen::Vector2d& u, const Eigen::Vector2d& vel,
                           Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> in) const {
   for (std::size_t k = 0; k < features_.size(); ++k) {
     double& v = in[static_cast<Eigen::Index>(k)];
@@ -100,6 +120,8 @@ void KinematicsMap::input(const Eigen::Vector3d& x, const Eigen::Vector2d& u,
       case Feature::Omega: v = u[1]; break;
       case Feature::SinTheta: v = std::sin(x[2]); break;
       case Feature::CosTheta: v = std::cos(x[2]); break;
+      case Feature::VB: v = vel[0]; break;
+      case Feature::OmegaB: v = vel[1]; break;
     }
   }
 }

@@ -96,6 +96,12 @@ Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u) {
   return map_.to_world(out_, x[2]);
 }
 
+Vec3 NetworkDynamics::rates(const Vec3& x, const Vec2& u, const Vec2& vel) {
+  map_.input(x, u, vel, in_);
+  forward();
+  return map_.to_world(out_, x[2]);
+}
+
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
   map_.input(x, u, in_);
   forward();

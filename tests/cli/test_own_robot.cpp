@@ -147,6 +147,52 @@ TEST(OwnRobot, PreviousRatesGiveTheLagLineBesideTheBaselinesOnTheSameRows) {
   EXPECT_NE(r.output.find("w.csv: no example knows its previous rates"), std::string::npos) << r.output;
 }
 
+// A velocity-state model (inputs v_b, omega_b: the previous rates) trains on a dataset with
+// previous rates, on the rows that know them, and is scored by evaluate on its own held-out
+// session and by predict; run refuses it in one line (the MPC's state has no velocity yet), and
+// train refuses a dataset without the previous rates.
+TEST(OwnRobot, AVelocityStateModelTrainsPredictsAndIsScoredButDoesNotRunYet) {
+  const std::string dir = test::temp_dir("own_velocity");
+  auto r = test::run_dmpc("dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --previous-rates --out " +
+                          dir + "/wp.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string train = "train --config configs/train_warthog_velocity.json --epochs 20 ";
+  r = test::run_dmpc(train + "--data " + dir + "/wp.csv --out " + dir + "/v.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json w = json::parse(test::slurp(dir + "/v.json"));
+  const auto wp = test::read_text_csv(dir + "/wp.csv");
+  std::size_t known = 0, known6 = 0;
+  for (const auto& row : wp.rows) {
+    const bool k = row[wp.col("prev_known")] == "1";
+    known += k;
+    known6 += k && row[wp.col("session")] == "6";
+  }
+  EXPECT_EQ(w["training"]["examples"].get<std::size_t>(), known);
+  EXPECT_EQ(w["training"]["n_test"].get<std::size_t>(), known6);
+  r = test::run_dmpc("evaluate --weights " + dir + "/v.json --data " + dir + "/wp.csv --out " + dir + "/e.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json e = json::parse(test::slurp(dir + "/e.json"));
+  EXPECT_EQ(e["n_scored"].get<std::size_t>(), known6);
+  EXPECT_EQ(e["n_without_previous_rates"], 0);  // the model's own split has none
+  EXPECT_EQ(e["lag_line"]["n_fit"].get<std::size_t>(), known - known6);
+  // predict reads the velocity state from the dataset's columns and gives the same rates.
+  r = test::run_dmpc("predict --weights " + dir + "/v.json --input " + dir + "/wp.csv --out " + dir + "/p.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(test::read_text_csv(dir + "/p.csv").rows.size(), wp.rows.size());
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/v.json --out " + dir + "/run");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(dir + "/v.json: a velocity-state model (inputs v_b, omega_b): the MPC's state is (x, y, "
+                          "theta)"),
+            std::string::npos)
+      << r.output;
+  r = test::run_dmpc("dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --out " + dir + "/w.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc(train + "--data " + dir + "/w.csv --out " + dir + "/x.json");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("w.csv: the inputs v_b, omega_b read the previous rates"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/x.json"));
+}
+
 // The model's settings stay the model's: a config that replaces its dropout p, or names another
 // robot, is run but said so, with both values; a run reports the share of its inputs outside the
 // model's command range, and model_range keeps them inside it.

@@ -138,7 +138,7 @@ TEST(RealRobot, BadInputsOfTheLogCommands) {
       {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv --sessions 0",
        "--sessions: " + dir + "/d.csv has no session column"},
       {"train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir + "/w.json",
-       "inputs: 'speed' is not one of the controller's features [x,y,theta,v,omega,sin_theta,cos_theta]"},
+       "inputs: 'speed' is not one of the controller's features [x,y,theta,v,omega,sin_theta,cos_theta,v_b,omega_b]"},
       {"train --data " + dir + "/d.csv --config " + dir + "/s.json --out " + dir + "/w.json",
        "split \"session\" needs a session per row (`dataset --session-gap`, or several --log); a log of one session: "
        "\"split\": \"time\" holds out its last test_fraction"},

@@ -408,7 +408,7 @@ INSTANTIATE_TEST_SUITE_P(
                     "--config configs/parking.json --set 'controllers=[\"oracle_mpc\",\"oracle_mpc\"]'",
                     "controllers: duplicate \"oracle_mpc\""},
         ConfigError{"WeightsDoNotFit", "--config configs/parking.json --weights DIR/names.json",
-                    "DIR/names.json: inputs: 'a' is not one of the controller's features [x,y,theta,v,omega,sin_theta,cos_theta]"}),
+                    "DIR/names.json: inputs: 'a' is not one of the controller's features [x,y,theta,v,omega,sin_theta,cos_theta,v_b,omega_b]"}),
     [](const ::testing::TestParamInfo<ConfigError>& i) { return i.param.name; });
 
 TEST(Run, OracleMpcReachesBothGoalsOnThePlantsOwnModel) {

@@ -109,6 +109,37 @@ with torch.no_grad():
     unrotated = net(km.features(torch, Z, ["sin_theta", "cos_theta", "v", "omega"]))
 check(max(abs(float(rows[r]["xdot"]) - unrotated[r, 0].item()) for r in range(len(rows))) > 1e-3,
       "the body-frame rotation is visible in predict's output")
+# A velocity-state network (v, omega and the body velocity state v_b, omega_b), body frame: predict
+# reads v_b, omega_b from a dataset's previous-rate columns, as the Python map does.
+vin = ["v", "omega", "v_b", "omega_b"]
+net = torch.nn.Sequential(torch.nn.Linear(4, 8), torch.nn.Tanh(), torch.nn.Linear(8, 3)).double()
+sd_path = os.path.join(work, "model_velocity.pt")
+torch.save(net.state_dict(), sd_path)
+w_path = os.path.join(work, "w_velocity.json")
+subprocess.run([sys.executable, os.path.join(src, "scripts", "export_torch.py"), sd_path, w_path, "--activation", "tanh",
+                "--inputs", ",".join(vin), "--outputs", ",".join(km.BODY)], check=True)
+Zv = torch.rand(8, 7, dtype=torch.float64) * 4 - 2
+in_path = os.path.join(work, "in_velocity.csv")
+with open(in_path, "w") as f:
+    f.write(",".join(km.Z + km.VELOCITY) + "\n")
+    for row in Zv.tolist():
+        f.write(",".join(repr(v) for v in row) + "\n")
+out_path = os.path.join(work, "out_velocity.csv")
+subprocess.run([exe, "predict", "--weights", w_path, "--input", in_path, "--out", out_path], check=True)
+with open(out_path, newline="") as f:
+    rows = list(csv.DictReader(f))
+with torch.no_grad():
+    ref = km.to_world(torch, net(km.features(torch, Zv, vin)), Zv[:, 2], "body")
+    blind = km.to_world(torch, net(km.features(torch, torch.cat([Zv[:, :5], 0 * Zv[:, 5:]], 1), vin)), Zv[:, 2], "body")
+for r, row in enumerate(rows):
+    for j, name in enumerate(km.WORLD):
+        ours = float(row[name])
+        check(abs(ours - ref[r, j].item()) <= 1e-12 * max(1.0, abs(ours)),
+              f"velocity-state map row {r} {name}: predict {ours} vs torch {ref[r, j].item()}")
+# Negative control: with the velocity state zeroed, the same network disagrees with predict.
+check(max(abs(float(rows[r]["thetadot"]) - blind[r, 2].item()) for r in range(len(rows))) > 1e-3,
+      "the velocity state is visible in predict's output")
+
 # The raw-heading feature wraps exactly as the C++ map does.
 a = torch.tensor([math.pi, -math.pi, 4.0, -4.0, 0.5, 3 * math.pi], dtype=torch.float64)
 w = km._wrap(torch, a)

@@ -35,7 +35,7 @@ struct Example {
   /// A dataset CSV carries it in an optional `session` column.
   int session = -1;
   /// `dataset --previous-rates`; a dataset CSV carries them in the optional kPreviousRateColumns.
-  PreviousRates prev;
+  PreviousRates prev{};
 };
 
 inline const std::vector<std::string> kDatasetColumns = {"x", "y", "theta", "v", "omega", "xdot", "ydot", "thetadot"};

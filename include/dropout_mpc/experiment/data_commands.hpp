@@ -5,6 +5,8 @@
 #include <string>
 
 #include "dropout_mpc/data/dataset.hpp"
+#include "dropout_mpc/model/kinematics_map.hpp"
+#include "dropout_mpc/model/trainer.hpp"
 
 namespace dmpc {
 
@@ -72,6 +74,18 @@ struct EvaluateOptions {
 ///   on the training split of the network's own data, or else on the scored rows themselves
 ///   (in-sample: the baselines' best case), as the report says.
 std::string run_evaluate(const EvaluateOptions& opt);
+
+/// The rows of `all` (file order) that a network with options `to` and map `map` trains on: for a
+/// velocity-state map only those that know their previous rates; then train's seeded `subsample`.
+std::vector<std::size_t> training_rows(const std::vector<Example>& all, const TrainOptions& to, const KinematicsMap& map);
+
+/// A network's own split of its training data `data`, as `train` made it (training_rows, then the
+/// recorded split): the rows it trained on and the ones held out, as indices into `data`.
+struct OwnSplit {
+  TrainOptions options;  ///< the weights file's training.config
+  std::vector<std::size_t> train, test;
+};
+OwnSplit own_split(const Mlp& mlp, const std::string& origin, const std::vector<Example>& data);
 
 /// Progress lines (at most one every few seconds) go to `log`.
 std::string run_train(const TrainCommandOptions& opt, std::ostream& log);

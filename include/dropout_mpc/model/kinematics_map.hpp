@@ -12,6 +12,10 @@
 ///     theta                the heading wrapped to (-pi, pi] (files written before the periodic
 ///                          features; the network is discontinuous at the wrap),
 ///     sin_theta, cos_theta sin(theta), cos(theta): continuous and 2pi-periodic;
+///     v_b, omega_b         the body velocity state: the forward and heading rates measured over
+///                          the step before (a dataset's prev_xdot_body, prev_thetadot); a
+///                          velocity-state model (has_velocity()), which `train`, `predict` and
+///                          `evaluate` serve and the MPC does not yet (its state is (x, y, theta));
 ///   with v and omega among them (else nothing could be controlled).
 /// - outputs: world frame  (xdot, ydot, thetadot): f = g(phi(z));
 ///            body frame   (xdot_body, ydot_body, thetadot): f = R(theta) g(phi(z)), where
@@ -43,7 +47,7 @@ struct HeadingTrig {
 };
 
 /// One network input feature of z = (x, y, theta, v, omega).
-enum class Feature { X, Y, Theta, V, Omega, SinTheta, CosTheta };
+enum class Feature { X, Y, Theta, V, Omega, SinTheta, CosTheta, VB, OmegaB };
 /// The frame of a kinematics network's first two outputs.
 enum class OutputFrame { World, Body };
 
@@ -62,15 +66,21 @@ class KinematicsMap {
   OutputFrame frame() const { return frame_; }
   const std::vector<std::string>& input_names() const { return input_names_; }
   const std::vector<std::string>& output_names() const;
-  /// The components of z that the features read, in z's order ("x", "y", "theta", "v", "omega"):
-  /// the columns `predict` needs in its input CSV. theta is among them for a body-frame model.
+  /// The components of z that the features read, in z's order ("x", "y", "theta", "v", "omega"),
+  /// then the velocity state's dataset columns ("prev_xdot_body", "prev_thetadot"): the columns
+  /// `predict` needs in its input CSV. theta is among them for a body-frame model.
   std::vector<std::string> raw_columns() const;
+  /// Whether the network reads the body velocity state (v_b, omega_b).
+  bool has_velocity() const { return velocity_; }
   /// True when every feature is a raw component and the outputs are world-frame: the map of every
   /// file written before the periodic features, whose derivatives are scattered as they were.
   bool is_plain() const { return plain_; }
 
-  /// in = phi(x, u) (n_in).
+  /// in = phi(x, u) (n_in); a velocity-state map needs the overload below (std::logic_error here).
   void input(const Eigen::Vector3d& x, const Eigen::Vector2d& u, Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> in) const;
+  /// in = phi(x, u, vel), vel = (v_b, omega_b) the body velocity state (ignored by a map without it).
+  void input(const Eigen::Vector3d& x, const Eigen::Vector2d& u, const Eigen::Vector2d& vel,
+             Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> in) const;
   /// World-frame rates from the network's output g at heading theta: R(theta) g (World: g).
   Eigen::Vector3d to_world(const Eigen::Vector3d& g, double theta) const;
   /// The network's target for world-frame rates r: R(theta)' r (World: r).
@@ -99,7 +109,12 @@ class KinematicsMap {
   std::vector<std::string> input_names_;
   OutputFrame frame_ = OutputFrame::World;
   bool plain_ = true;
+  bool velocity_ = false;
 };
+
+/// Throws InputError naming `origin` for a velocity-state model: the MPC's state is (x, y, theta),
+/// so run, calibrate and audit cannot use one yet.
+void require_kinematic_state(const KinematicsMap& map, const std::string& origin);
 
 /// The output names of each frame.
 const std::vector<std::string>& world_output_names();

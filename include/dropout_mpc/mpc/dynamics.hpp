@@ -81,6 +81,10 @@ class NetworkDynamics final : public Dynamics {
   Vec3 f(const Vec3& x, const Vec2& u) override;
   Vec3 f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) override;
   Vec3 f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) override;
+  /// The world-frame rates at (x, u) and body velocity state vel = (v_b, omega_b): f(x, u) for a
+  /// kinematic model, which ignores vel; the one evaluation of a velocity-state model (predict,
+  /// evaluate), whose f and derivatives the MPC cannot ask for yet (they throw std::logic_error).
+  Vec3 rates(const Vec3& x, const Vec2& u, const Vec2& vel);
 
  private:
   const Mlp& mlp_;
