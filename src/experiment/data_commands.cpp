@@ -28,7 +28,6 @@ namespace dmpc {
 using nlohmann::json;
 
 namespace {
-std::vector<double> vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 }  // namespace
 
 std::string run_generate_data(const GenerateDataOptions& opt) {
@@ -157,7 +156,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
                     {{"dt", opt.plant_dt},
                      {"slip_v", fit.slip_v},
                      {"slip_omega", fit.slip_omega},
-                     {"noise_std", vec(ns.process_std)}}}};
+                     {"noise_std", json_array(ns.process_std)}}}};
   if (opt.lag) add_actuator(fragment["plant"], lag, opt);
   write_file_atomic(opt.out, fragment.dump(2) + "\n");
   std::ostringstream o;
@@ -341,8 +340,8 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
       {"n_train", res.n_train},
       {"n_test", res.n_test},
       {"config", cfg},
-      {"train_mse", vec(res.train_mse)},
-      {"test_mse", vec(res.test_mse)},
+      {"train_mse", json_array(res.train_mse)},
+      {"test_mse", json_array(res.test_mse)},
       {"test_mse_frame", enum_name(frame_names(), to.frame) + " (the network's own outputs)"},
       {"history", history},
       {"ranges", training_ranges(data, res.split.train)},

@@ -12,6 +12,7 @@
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/model/trainer.hpp"
 #include "dropout_mpc/mpc/dynamics.hpp"
+#include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
@@ -23,7 +24,6 @@ using nlohmann::json;
 
 namespace {
 
-std::vector<double> vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 
 template <class Index>
 std::vector<Example> pick(const std::vector<Example>& data, const std::vector<Index>& rows) {
@@ -144,15 +144,15 @@ std::string run_evaluate(const EvaluateOptions& opt) {
                  {"n_fit", s.fit.size()},
                  {"frame", "world: (xdot, ydot, thetadot), every model's rates rotated into the world frame"},
                  {"outputs", {"xdot", "ydot", "thetadot"}},
-                 {"network", {{"mse", vec(qn.mse)}, {"r2", vec(qn.r2)}}},
-                 {"unicycle_slip", {{"slip_v", slip.slip_v}, {"slip_omega", slip.slip_omega}, {"mse", vec(qu.mse)},
-                                    {"r2", vec(qu.r2)}}},
-                 {"zero", {{"mse", vec(qz.mse)}, {"r2", vec(qz.r2)}}}};
+                 {"network", {{"mse", json_array(qn.mse)}, {"r2", json_array(qn.r2)}}},
+                 {"unicycle_slip", {{"slip_v", slip.slip_v}, {"slip_omega", slip.slip_omega}, {"mse", json_array(qu.mse)},
+                                    {"r2", json_array(qu.r2)}}},
+                 {"zero", {{"mse", json_array(qz.mse)}, {"r2", json_array(qz.r2)}}}};
   const FitQuality ql = with_prev ? fit_quality(s.scored, p_lag) : FitQuality{};
   if (with_prev) {
     report["n_without_previous_rates"] = without_prev;
-    report["lag_line"] = {{"pole", vec(lag.pole)}, {"input", vec(lag.input)}, {"n_fit", lag.rows},
-                          {"mse", vec(ql.mse)}, {"r2", vec(ql.r2)}};
+    report["lag_line"] = {{"pole", json_array(lag.pole)}, {"input", json_array(lag.input)}, {"n_fit", lag.rows},
+                          {"mse", json_array(ql.mse)}, {"r2", json_array(ql.r2)}};
   }
   if (!opt.out.empty()) write_file_atomic(opt.out, report.dump(2) + "\n");
   std::ostringstream o;

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
 #include "dropout_mpc/util/sha256.hpp"
@@ -246,9 +247,8 @@ json network_json(const Mlp& m) {
   j["outputs"] = m.output_names;
   j["activation"] = activation_name(m.activation);
   j["dropout"] = {{"p", m.dropout_p}, {"sites", m.dropout_sites}};
-  auto vec = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
-  j["input_scaling"] = {{"mean", vec(m.in_mean)}, {"std", vec(m.in_std)}};
-  j["output_scaling"] = {{"mean", vec(m.out_mean)}, {"std", vec(m.out_std)}};
+  j["input_scaling"] = {{"mean", json_array(m.in_mean)}, {"std", json_array(m.in_std)}};
+  j["output_scaling"] = {{"mean", json_array(m.out_mean)}, {"std", json_array(m.out_std)}};
   json layers = json::array();
   for (const auto& L : m.layers) {
     json W = json::array();
@@ -257,7 +257,7 @@ json network_json(const Mlp& m) {
       for (Eigen::Index k = 0; k < L.W.cols(); ++k) row[k] = L.W(r, k);
       W.push_back(row);
     }
-    layers.push_back({{"weight", W}, {"bias", vec(L.b)}});
+    layers.push_back({{"weight", W}, {"bias", json_array(L.b)}});
   }
   j["layers"] = layers;
   return j;
@@ -271,14 +271,13 @@ json mlp_to_json(const Mlp& m) {
   if (!m.training.empty()) j["training"] = m.training;
   if (m.calibration) {
     const UncertaintyCalibration& c = *m.calibration;
-    auto vec = [](const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
-    json cj = {{"network_sha256", c.network_sha256}, {"inputs", m.input_names}, {"outputs", m.output_names},
+      json cj = {{"network_sha256", c.network_sha256}, {"inputs", m.input_names}, {"outputs", m.output_names},
                {"residual", {{"frame", "body: along-track, cross-track, heading rate"},
-                             {"a", vec(c.residual.a)}, {"b_v2", vec(c.residual.b)},
-                             {"c_omega2", vec(c.residual.c)}}},
+                             {"a", json_array(c.residual.a)}, {"b_v2", json_array(c.residual.b)},
+                             {"c_omega2", json_array(c.residual.c)}}},
                {"residual_fit", c.residual_fit}};
     if (c.has_scale()) {
-      cj["scale"] = vec(c.scale);
+      cj["scale"] = json_array(c.scale);
       cj["scale_period"] = c.scale_period;
       cj["scale_fit"] = c.scale_fit;
     }

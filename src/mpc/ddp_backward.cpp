@@ -63,6 +63,23 @@ bool knot_gains(const Eigen::Matrix2d& H, const Vec2& Qu, const Eigen::Matrix<do
   return true;
 }
 
+/// The sweep over the knots N-1 .. 0 of both passes: knot(k, W_k) with the exact stage model;
+/// where that is not usable, once more with its PSD projection, at that knot only (counted).
+template <class Knot>
+bool sweep_knots(int N, const Knot& knot, const std::vector<Mat5>* W, std::vector<Mat5>* W_projected,
+                 int* n_projected) {
+  for (int k = N - 1; k >= 0; --k) {
+    if (knot(k, W ? &(*W)[k] : nullptr)) continue;
+    if (!W || !W_projected) return false;
+    Mat5& Wp = (*W_projected)[k];
+    Wp = (*W)[k];
+    project_psd(Wp);
+    if (n_projected) ++*n_projected;
+    if (!knot(k, &Wp)) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 bool ddp_backward_pass(const DdpStateCost& c, const double* u, const std::vector<Mat3>& A, const std::vector<Mat32>& B,
@@ -101,16 +118,7 @@ bool ddp_backward_pass(const DdpStateCost& c, const double* u, const std::vector
     gains.d2 += 0.5 * kk.dot(Quu * kk);
     return true;
   };
-  for (int k = N - 1; k >= 0; --k) {
-    if (knot(k, W ? &(*W)[k] : nullptr)) continue;
-    if (!W || !W_projected) return false;
-    // Where the exact stage model is not usable, its PSD projection is used at this knot only.
-    Mat5& Wp = (*W_projected)[k];
-    Wp = (*W)[k];
-    project_psd(Wp);
-    if (n_projected) ++*n_projected;
-    if (!knot(k, &Wp)) return false;
-  }
+  if (!sweep_knots(N, knot, W, W_projected, n_projected)) return false;
   return std::isfinite(gains.d1) && std::isfinite(gains.d2);
 }
 
@@ -214,15 +222,8 @@ bool ddp_backward_pass_rate(const DdpStateCost& c, const double* u, const Shooti
   V.Vzz.topLeftCorner<3, 3>() = c.lxx[N];
   gains.d1 = gains.d2 = 0.0;
   if (n_projected) *n_projected = 0;
-  for (int k = N - 1; k >= 0; --k) {
-    if (rate_knot(k, W ? &(*W)[k] : nullptr, c, u, problem, mu, gains, V)) continue;
-    if (!W || !W_projected) return false;
-    Mat5& Wp = (*W_projected)[k];
-    Wp = (*W)[k];
-    project_psd(Wp);
-    if (n_projected) ++*n_projected;
-    if (!rate_knot(k, &Wp, c, u, problem, mu, gains, V)) return false;
-  }
+  const auto knot = [&](int k, const Mat5* Wk) { return rate_knot(k, Wk, c, u, problem, mu, gains, V); };
+  if (!sweep_knots(N, knot, W, W_projected, n_projected)) return false;
   return std::isfinite(gains.d1) && std::isfinite(gains.d2);
 }
 
