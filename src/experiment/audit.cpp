@@ -359,7 +359,8 @@ json run_audit(const AuditOptions& opt) {
   const json summary = read_json_file(run_dir::file(dir, run_dir::kSummary));
   if (!summary.contains("model") || !summary["model"].contains("sha256") || !summary["model"]["sha256"].is_string())
     throw InputError(dir + "/summary.json: model.sha256: missing (the run predates audit: rerun it)");
-  ExperimentConfig cfg = experiment_config_from_json(read_json_file(dir + "/config.json"), dir + "/config.json");
+  ExperimentConfig cfg =
+      experiment_config_from_json(with_added_keys(read_json_file(dir + "/config.json")), dir + "/config.json");
   const Mlp mlp = load_mlp(cfg.weights);
   apply_model_defaults(cfg, mlp);  // a resolved config.json has it already
   // The replay needs the same network; a calibration added since (metadata) does not matter.
@@ -373,6 +374,9 @@ json run_audit(const AuditOptions& opt) {
                      "/summary.json's)");
   }
   require_kinematic_state(KinematicsMap::of(mlp, cfg.weights), cfg.weights);
+  if (cfg.delay_periods > 0)
+    throw InputError(dir + "/config.json: control.delay: the run solved from states predicted over the delay, and "
+                           "audit replays solves from the measured ones: not supported");
   const TerminalCost tc = run_terminal_cost(cfg, mlp);
   if (!summary.contains("controllers") || !summary["controllers"].is_object())
     throw InputError(dir + "/summary.json: controllers: missing");

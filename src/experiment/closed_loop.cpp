@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 
 #include "dropout_mpc/plant/jackal.hpp"
 #include "dropout_mpc/util/angles.hpp"
@@ -19,6 +20,7 @@ LoopResult run_closed_loop(const ExperimentConfig& cfg, Controller& ctrl, const 
   const long long max_steps = static_cast<long long>(std::floor(cfg.max_time / cfg.period + 1e-9));
   long long step = 0;
   double min_clearance = clearance(x.head<2>(), cfg.plant_radius, cfg.obstacles);
+  std::deque<NextStatePrediction> pending;  // made, not yet of the next state (control.delay)
   for (step = 0;; ++step) {
     const double t = static_cast<double>(step) * cfg.period;
     for (LoopObserver* o : observers) o->on_state(step, t, x);
@@ -40,7 +42,15 @@ LoopResult run_closed_loop(const ExperimentConfig& cfg, Controller& ctrl, const 
     r.t = t;
     r.x = x;
     r.out = &out;
-    r.sd = reported_std(ureport, out.std, x[2], out.u[0], out.u[1]);
+    // The prediction of x_{k+1}: this step's, or the one made control.delay periods before.
+    pending.push_back({out.mean, out.std, Vec3::Constant(NAN), out.u});
+    NextStatePrediction prediction;
+    if (pending.size() > static_cast<std::size_t>(cfg.delay_periods)) {
+      prediction = pending.front();
+      pending.pop_front();
+      prediction.sd = reported_std(ureport, prediction.std, x[2], prediction.u[0], prediction.u[1]);
+      r.prediction = &prediction;
+    }
     PlantContact contact;
     plant.advance(out.u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period, cfg.plant_steps_per_period,
                   cfg.plant_radius, cfg.obstacles, contact);

@@ -71,6 +71,11 @@ void check_scenario(const ConfigReader& r, ExperimentConfig& c) {
   c.plant_steps_per_period = static_cast<int>(std::llround(ratio));
   if (c.plant_steps_per_period < 1 || std::abs(ratio - c.plant_steps_per_period) > 1e-9 * ratio)
     r.fail("control.period", "expected an integer multiple of plant.dt (" + std::to_string(c.plant.dt) + ")");
+  const double delay = c.control_delay / c.period;
+  c.delay_periods = static_cast<int>(std::llround(delay));
+  if (std::abs(delay - c.delay_periods) > 1e-9 * std::max(1.0, delay))
+    r.fail("control.delay", "expected a whole number of control periods (" + format_double(c.period) + " s each), got " +
+                                format_double(c.control_delay) + " s");
   check_plant_model(r, c.plant);
 }
 
@@ -125,6 +130,21 @@ void read_ensemble(const json& doc, const KeyedReader& k, ExperimentConfig& c) {
 }
 
 }  // namespace
+
+json with_added_keys(json doc) {
+  for (const ConfigKey& k : config_keys()) {
+    if (!k.added_later || json_at(doc, k.key)) continue;
+    json* at = &doc;
+    std::size_t start = 0;
+    for (std::size_t dot = k.key.find('.'); dot != std::string::npos; dot = k.key.find('.', start = dot + 1)) {
+      const std::string part = k.key.substr(start, dot - start);
+      if (!at->contains(part) || !(*at)[part].is_object()) return doc;  // not a config a run wrote: the reader says so
+      at = &(*at)[part];
+    }
+    (*at)[k.key.substr(start)] = json::parse(k.def);
+  }
+  return doc;
+}
 
 ExperimentConfig experiment_config_from_json(const json& doc, const std::string& origin) {
   const ConfigReader r(doc, origin);

@@ -58,6 +58,11 @@ BoundSchema<C> build() {
            "the robot simulated: `run` warns when the weights file's training.robot names another"),
       DMPC_MEMBER(robot));
   add(positive("control.period", "0.1", "[s] control period; an integer multiple of plant.dt"), DMPC_MEMBER(period));
+  add(added_later(nonnegative("control.delay", "0.0",
+                  "[s] the actuation delay the controllers compensate: each predicts the measured state forward "
+                  "over it with its own model and the commands already sent, and solves from there; a whole number "
+                  "of control periods (0: none; the simulated plant's own delay is plant.delay)")),
+      DMPC_MEMBER(control_delay));
   add(integer("mpc.horizon", "20", 1, 1000, "N, the prediction horizon in steps"), DMPC_MEMBER(mpc.N));
   add(positive("mpc.dt", "0.1", "[s] the prediction step"), DMPC_MEMBER(mpc.dt));
   v.push_back(bind_enum<C>(choice("mpc.integrator", "\"euler\"", {}, "the prediction's integrator (euler: the paper)"),

@@ -156,8 +156,9 @@ UncertaintyLog::UncertaintyLog(ControllerMetrics& m)
     : m(m), unc(uncertainty_columns(m.uncertainty)), calib(run_dir::calibration_columns()) {}
 
 void UncertaintyLog::on_step(const StepRecord& r) {
-  const StepOutcome& out = *r.out;
-  const Vec3& sd = r.sd;
+  if (!r.prediction) return;  // the first control.delay periods: no prediction of their next state
+  const NextStatePrediction& out = *r.prediction;
+  const Vec3& sd = out.sd;
   unc.field(static_cast<double>(r.step)).field(r.t);
   for (double v : {out.mean[0], out.mean[1], out.mean[2], sd[0], sd[1], sd[2], out.std[0], out.std[1], out.std[2]})
     unc.field(v);

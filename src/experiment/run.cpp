@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "dropout_mpc/control/calibration.hpp"
+#include "dropout_mpc/control/delay_compensation.hpp"
 #include "dropout_mpc/experiment/closed_loop.hpp"
 #include "dropout_mpc/experiment/metrics.hpp"
 #include "dropout_mpc/experiment/observers.hpp"
@@ -42,7 +43,17 @@ std::unique_ptr<Controller> make_controller(const ExperimentConfig& cfg, const M
   ControllerContext c{mlp, cfg.mpc, cfg.ensemble, cfg.goal, nullptr};
   c.mpc.P = tc.P;
   c.plant_model = [&cfg] { return std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega); };
-  return controller_spec(name).make(c);
+  const ControllerSpec& spec = controller_spec(name);
+  std::unique_ptr<Controller> ctrl = spec.make(c);
+  if (cfg.delay_periods == 0) return ctrl;
+  // The declared delay, over which the controller predicts with its own nominal model.
+  std::unique_ptr<Dynamics> model;
+  if (spec.traits.on_plant_model)
+    model = c.plant_model();
+  else
+    model = std::make_unique<NetworkDynamics>(mlp);
+  return std::make_unique<DelayCompensated>(std::move(ctrl), std::move(model), cfg.mpc.integrator, cfg.period,
+                                            cfg.delay_periods);
 }
 
 UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& mlp) {

@@ -19,13 +19,14 @@ const BoundSchema<PlantParams>& plant_model_keys() {
                         DMPC_MEMBER(noise_std)),
       bind<PlantParams>(vec("plant.u_limit", "[2.0, 4.0]", 2, "the plant's input saturation [m/s, rad/s]", 0.0, true),
                         DMPC_MEMBER(u_limit)),
-      bind<PlantParams>(vec("plant.time_constant", "[0.0, 0.0]", 2,
-                            "[s] the actuators' first-order lag per channel (v, omega) after the saturation (0: none)",
-                            0.0),
+      bind<PlantParams>(added_later(vec("plant.time_constant", "[0.0, 0.0]", 2,
+                                        "[s] the actuators' first-order lag per channel (v, omega) after the "
+                                        "saturation (0: none)",
+                                        0.0)),
                         DMPC_MEMBER(time_constant)),
-      bind<PlantParams>(nonnegative("plant.delay", "0.0",
-                                    "[s] the actuators' pure delay before the lag: a whole number of plant steps (0: "
-                                    "none)"),
+      bind<PlantParams>(added_later(nonnegative("plant.delay", "0.0",
+                                                "[s] the actuators' pure delay before the lag: a whole number of "
+                                                "plant steps (0: none)")),
                         DMPC_MEMBER(delay))};
   return k;
 }

@@ -15,13 +15,24 @@
 
 namespace dmpc {
 
+/// A controller's prediction of the plant's next state x_{k+1}: the step's own, or with
+/// control.delay = n periods the one made n steps before (each step predicts the state one period
+/// after its command acts, control/delay_compensation.hpp).
+struct NextStatePrediction {
+  Vec3 mean, std;  ///< the members' mean and spread (StepOutcome::mean, std)
+  Vec3 sd;         ///< the reported std (the run's uncertainty model, at x_k's heading and u)
+  Vec2 u;          ///< the command acting over the step, which the prediction was made under
+};
+
 /// One control step as the observers see it.
 struct StepRecord {
   long long step = 0;
   double t = 0.0;
   Vec3 x;                       ///< the state the step started from
   const StepOutcome* out = nullptr;
-  Vec3 sd;                      ///< the reported std of the next state (the run's uncertainty model)
+  /// The prediction of x_next; null for the first control.delay periods, whose states the
+  /// commands sent before the run (at rest) decide.
+  const NextStatePrediction* prediction = nullptr;
   Vec3 x_next;                  ///< the plant's next state
   bool keep_horizons = false;   ///< this step's predicted horizons were kept
 };

@@ -31,6 +31,8 @@ struct ExperimentConfig {
   enum class InputBounds { Config, ModelRange } input_bounds = InputBounds::Config;
   double period = 0.1;
   int plant_steps_per_period = 10;
+  double control_delay = 0.0;  ///< control.delay [s]: compensated by the controllers (control/delay_compensation.hpp)
+  int delay_periods = 0;       ///< control.delay in control periods
   MpcSettings mpc;
   TerminalCostSettings terminal_cost;
   EnsembleSettings ensemble;
@@ -53,6 +55,11 @@ const EnumNames<ExperimentConfig::InputBounds>& input_bounds_names();
 /// user must see: a dropout_p that replaces the file's (both values), a plant.robot that is not
 /// the file's training.robot. Throws InputError when model_range has no range to use.
 std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& mlp);
+
+/// A run directory's resolved config.json as it reads today: a key added since it was written
+/// (ConfigKey::added_later) and absent from it takes its default, which is what that run did;
+/// every other key must be there, as before.
+nlohmann::json with_added_keys(nlohmann::json doc);
 
 /// Validates an already merged document (origin names it in errors).
 ExperimentConfig experiment_config_from_json(const nlohmann::json& doc, const std::string& origin);

@@ -35,7 +35,16 @@ struct ConfigKey {
   /// Custom: the type in words (a structure the other kinds do not describe; its parser checks it).
   std::string type;
   std::string meaning;
+  /// Added after run directories were first written: a run's config.json without it is read with
+  /// the default, which is what such a run did (with_added_keys in experiment/config.hpp).
+  bool added_later = false;
 };
+
+/// The key marked added_later (a declaration's suffix).
+inline ConfigKey added_later(ConfigKey k) {
+  k.added_later = true;
+  return k;
+}
 
 /// One config's keys, in the order of its reference.
 using ConfigSchema = std::vector<ConfigKey>;
