@@ -19,7 +19,7 @@ delay=$($py -c "import json,sys; print(json.load(open(sys.argv[1]))['plant']['de
 for cd in 0 "$delay"; do
   $exe sweep --base configs/warthog_parking.json --base configs/warthog_point_goal.json --seeds 0-9 --jobs 2 \
     --set plant.delay="$delay" --set "plant.time_constant=$tc" --set control.delay="$cd" \
-    --out "$out/control_delay_$cd" > /dev/null
+    --out "$out/control_delay_$cd" > /dev/null 2> "$out/sweep_$cd.log"
 done
 { stamp "scripts/warthog_lag.sh"; echo; $py scripts/warthog_lag_report.py "$out" "$delay" "$tc"; } > "$report/report.md"
 echo "warthog_lag.sh: wrote $report/report.md"
