@@ -77,66 +77,54 @@ for sites in ([0, 1], [1]):
             check(abs(float(row["std_" + name]) / std[r, j].item() - 1) < 0.05,
                   f"sites {sites} row {r} std_{name}: {row['std_' + name]} vs torch {std[r, j].item()}")
 
+def predict_body_map(tag, net, inputs, Z, columns):
+    """Exports `net` (tanh, body frame, the named inputs), runs `predict` on the rows Z (written with
+    `columns`) and checks its world-frame rates against PyTorch through scripts/kinematics_map.py.
+    Returns predict's rows."""
+    sd_path, w_path = os.path.join(work, f"model_{tag}.pt"), os.path.join(work, f"w_{tag}.json")
+    torch.save(net.state_dict(), sd_path)
+    subprocess.run([sys.executable, os.path.join(src, "scripts", "export_torch.py"), sd_path, w_path, "--activation",
+                    "tanh", "--inputs", ",".join(inputs), "--outputs", ",".join(km.BODY)], check=True)
+    in_path, out_path = os.path.join(work, f"in_{tag}.csv"), os.path.join(work, f"out_{tag}.csv")
+    with open(in_path, "w") as f:
+        f.write(",".join(columns) + "\n")
+        for row in Z.tolist():
+            f.write(",".join(repr(v) for v in row) + "\n")
+    subprocess.run([exe, "predict", "--weights", w_path, "--input", in_path, "--out", out_path], check=True)
+    with open(out_path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    with torch.no_grad():
+        ref = km.to_world(torch, net(km.features(torch, Z, inputs)), Z[:, 2], "body")
+    for r, row in enumerate(rows):
+        for j, name in enumerate(km.WORLD):
+            ours = float(row[name])
+            check(abs(ours - ref[r, j].item()) <= 1e-12 * max(1.0, abs(ours)),
+                  f"{tag} map row {r} {name}: predict {ours} vs torch {ref[r, j].item()}")
+    return rows
+
+
 # The kinematics map: a body-frame network of (sin theta, cos theta, v, omega), evaluated in PyTorch
 # through scripts/kinematics_map.py and by `predict` through the C++ map, at headings on both sides
 # of the wrap and beyond it.
+sincos = ["sin_theta", "cos_theta", "v", "omega"]
 net = torch.nn.Sequential(torch.nn.Linear(4, 16), torch.nn.Tanh(), torch.nn.Linear(16, 3)).double()
-sd_path = os.path.join(work, "model_body.pt")
-torch.save(net.state_dict(), sd_path)
-w_path = os.path.join(work, "w_body.json")
-subprocess.run([sys.executable, os.path.join(src, "scripts", "export_torch.py"), sd_path, w_path, "--activation", "tanh",
-                "--inputs", "sin_theta,cos_theta,v,omega", "--outputs", ",".join(km.BODY)], check=True)
 Z = torch.rand(8, 5, dtype=torch.float64) * 4 - 2
 Z[:, 2] = torch.tensor([math.pi - 1e-6, -math.pi + 1e-6, math.pi, 4.0, -4.0, 0.3, 7.0, -2.0], dtype=torch.float64)
-in_path = os.path.join(work, "in_body.csv")
-with open(in_path, "w") as f:
-    f.write("x,y,theta,v,omega\n")
-    for row in Z.tolist():
-        f.write(",".join(repr(v) for v in row) + "\n")
-out_path = os.path.join(work, "out_body.csv")
-subprocess.run([exe, "predict", "--weights", w_path, "--input", in_path, "--out", out_path], check=True)
-with open(out_path, newline="") as f:
-    rows = list(csv.DictReader(f))
-with torch.no_grad():
-    ref = km.to_world(torch, net(km.features(torch, Z, ["sin_theta", "cos_theta", "v", "omega"])), Z[:, 2], "body")
-for r, row in enumerate(rows):
-    for j, name in enumerate(km.WORLD):
-        ours = float(row[name])
-        check(abs(ours - ref[r, j].item()) <= 1e-12 * max(1.0, abs(ours)),
-              f"body-frame map row {r} {name}: predict {ours} vs torch {ref[r, j].item()}")
+rows = predict_body_map("body", net, sincos, Z, km.Z)
 # Negative control: without the rotation, the same network disagrees with predict.
 with torch.no_grad():
-    unrotated = net(km.features(torch, Z, ["sin_theta", "cos_theta", "v", "omega"]))
+    unrotated = net(km.features(torch, Z, sincos))
 check(max(abs(float(rows[r]["xdot"]) - unrotated[r, 0].item()) for r in range(len(rows))) > 1e-3,
       "the body-frame rotation is visible in predict's output")
 # A velocity-state network (v, omega and the body velocity state v_b, omega_b), body frame: predict
 # reads v_b, omega_b from a dataset's previous-rate columns, as the Python map does.
 vin = ["v", "omega", "v_b", "omega_b"]
 net = torch.nn.Sequential(torch.nn.Linear(4, 8), torch.nn.Tanh(), torch.nn.Linear(8, 3)).double()
-sd_path = os.path.join(work, "model_velocity.pt")
-torch.save(net.state_dict(), sd_path)
-w_path = os.path.join(work, "w_velocity.json")
-subprocess.run([sys.executable, os.path.join(src, "scripts", "export_torch.py"), sd_path, w_path, "--activation", "tanh",
-                "--inputs", ",".join(vin), "--outputs", ",".join(km.BODY)], check=True)
 Zv = torch.rand(8, 7, dtype=torch.float64) * 4 - 2
-in_path = os.path.join(work, "in_velocity.csv")
-with open(in_path, "w") as f:
-    f.write(",".join(km.Z + km.VELOCITY) + "\n")
-    for row in Zv.tolist():
-        f.write(",".join(repr(v) for v in row) + "\n")
-out_path = os.path.join(work, "out_velocity.csv")
-subprocess.run([exe, "predict", "--weights", w_path, "--input", in_path, "--out", out_path], check=True)
-with open(out_path, newline="") as f:
-    rows = list(csv.DictReader(f))
-with torch.no_grad():
-    ref = km.to_world(torch, net(km.features(torch, Zv, vin)), Zv[:, 2], "body")
-    blind = km.to_world(torch, net(km.features(torch, torch.cat([Zv[:, :5], 0 * Zv[:, 5:]], 1), vin)), Zv[:, 2], "body")
-for r, row in enumerate(rows):
-    for j, name in enumerate(km.WORLD):
-        ours = float(row[name])
-        check(abs(ours - ref[r, j].item()) <= 1e-12 * max(1.0, abs(ours)),
-              f"velocity-state map row {r} {name}: predict {ours} vs torch {ref[r, j].item()}")
+rows = predict_body_map("velocity", net, vin, Zv, km.Z + km.VELOCITY)
 # Negative control: with the velocity state zeroed, the same network disagrees with predict.
+with torch.no_grad():
+    blind = km.to_world(torch, net(km.features(torch, torch.cat([Zv[:, :5], 0 * Zv[:, 5:]], 1), vin)), Zv[:, 2], "body")
 check(max(abs(float(rows[r]["thetadot"]) - blind[r, 2].item()) for r in range(len(rows))) > 1e-3,
       "the velocity state is visible in predict's output")
 
