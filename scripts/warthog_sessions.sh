@@ -215,9 +215,7 @@ print(f"| average of the {len(seeds)} seeds' predictions (one network of {len(se
       f"{f3(avg / n_k.sum(), 4)} | {f3(avg / uni_all)} |")
 print("\nThe session interval resamples the held-out sessions with replacement (20,000 draws). Consecutive "
       "examples of one segment (the next pose is the one the difference quotient reached): the body-frame forward "
-      f"rate's residual from the unicycle fitted on sessions 0-{last - 1}, its autocorrelation, and least squares held out by session for the "
-      "forward rate with the previous example's measured forward rate as an input (a velocity state, which the "
-      "product's model does not have):\n")
+      f"rate's residual from the unicycle fitted on sessions 0-{last - 1} and its autocorrelation:\n")
 dp = np.stack([col(rows_, "x"), col(rows_, "y")], 1)
 step = dp[1:] - dp[:-1]
 speed = np.linalg.norm(Y[:-1, :2], axis=1)
@@ -230,18 +228,9 @@ acf = []
 for lag in (1, 2, 5, 10):
     ok = np.array([adj[i:i + lag].all() for i in range(len(adj) - lag + 1)])
     acf.append(f"{np.corrcoef(res[:-lag][ok], res[lag:][ok])[0, 1]:.2f} at lag {lag}")
-nxt = np.where(adj)[0] + 1
-mse_fw = []
-for X in (np.c_[v[nxt]], np.c_[v[nxt], vx[nxt - 1]]):
-    se = 0.0
-    for k in folds:
-        trn, tst = s[nxt] != k, s[nxt] == k
-        coef = np.linalg.lstsq(X[trn], vx[nxt][trn], rcond=None)[0]
-        se += ((X[tst] @ coef - vx[nxt][tst]) ** 2).sum()
-    mse_fw.append(se / len(nxt))
-print(f"- {len(nxt)} of {len(s)} examples follow one in the same segment; the residual's autocorrelation is "
+print(f"- {int(adj.sum())} of {len(s)} examples follow one in the same segment; the residual's autocorrelation is "
       + ", ".join(acf) + ".")
-print(f"- Forward rate held out by session: a v gives MSE {mse_fw[0]:.4f} (m/s)^2, a v + c (previous forward rate) "
-      f"{mse_fw[1]:.4f}: {100 * (1 - mse_fw[1] / mse_fw[0]):.0f} % lower.")
+print("- What a velocity state adds, held out by session: `results/real_robot/velocity_state/report.md` "
+      "(`scripts/velocity_state.sh`: the first-order lag line of `evaluate` and a velocity-state network).")
 PY
 } | tee results/real_robot/warthog_sessions/report.md
