@@ -15,15 +15,28 @@ fi
 cmake -G Ninja -S . -B build-fuzz -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1" -DCMAKE_CXX_COMPILER=clang++ \
   -DDROPOUT_MPC_FUZZ=ON >/dev/null
 cmake --build build-fuzz -j"${JOBS:-2}" --target fuzz_config fuzz_weights fuzz_csv
-for target in config weights csv; do
-  work="build-fuzz/corpus_${target}"
+# One target for secs seconds, its summary lines into build-fuzz/fuzz_<target>.log.
+fuzz_one() {
+  local target=$1 work="build-fuzz/corpus_$1"
   mkdir -p "$work"
   rm -f build-fuzz/crash_${target}_*  # artifacts of an earlier run
-  echo "fuzz.sh: fuzz_${target} for ${secs} s"
   # -timeout: one input taking > 10 s is a hang; -rss_limit_mb bounds memory.
   ./build-fuzz/fuzz_${target} "$work" "fuzz/corpus/${target}" -max_total_time="$secs" -timeout=10 \
     -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="build-fuzz/crash_${target}_" 2>&1 |
-    grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|==[0-9]+==ERROR|SUMMARY|Done)" || true
+    grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|==[0-9]+==ERROR|SUMMARY|Done)" > "build-fuzz/fuzz_${target}.log" || true
+}
+# Two targets at a time (each fuzzer is one process on one core; the machine has two).
+for pair in "config weights" "csv"; do
+  pids=()
+  for target in $pair; do
+    echo "fuzz.sh: fuzz_${target} for ${secs} s"
+    fuzz_one "$target" &
+    pids+=($!)
+  done
+  wait "${pids[@]}"
+done
+for target in config weights csv; do
+  sed "s/^/fuzz_${target}: /" "build-fuzz/fuzz_${target}.log"
   if ls build-fuzz/crash_${target}_* >/dev/null 2>&1; then
     echo "fuzz.sh: fuzz_${target} found a crash: $(ls build-fuzz/crash_${target}_*)" >&2
     exit 1

@@ -139,6 +139,7 @@ BoundKey<T> bind(ConfigKey k, Get get) {
   const std::string key = b.key.key;
   const bool free_strings = b.key.kind == ConfigKey::Kind::Strings;  // else a list of declared names
   b.read = [key, get, free_strings](const KeyedReader& r, T& t) {
+    (void)free_strings;  // read by one member type's branch only (clang warns for the others)
     auto& m = get(t);
     using M = std::remove_reference_t<decltype(m)>;
     if constexpr (std::is_floating_point_v<M>) m = r.number(key);
