@@ -146,8 +146,9 @@ void previous_rates(const std::vector<PoseSample>& log, const std::vector<std::s
   }
   Example before{};
   window_rates(log, seg, i - 1, half, before);
-  const double c = std::cos(log[seg[i - 1]].theta), s = std::sin(log[seg[i - 1]].theta);
-  e.prev = PreviousRates{c * before.xdot + s * before.ydot, -s * before.xdot + c * before.ydot, before.thetadot, true};
+  const Eigen::Vector3d body = unrotate_planar(Eigen::Vector3d(before.xdot, before.ydot, before.thetadot),
+                                               log[seg[i - 1]].theta);
+  e.prev = PreviousRates{body[0], body[1], body[2], true};
 }
 
 /// The examples of segment si: every step whose window holds one command, settled long enough.

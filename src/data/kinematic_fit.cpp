@@ -10,10 +10,15 @@
 
 namespace dmpc {
 
+namespace {
+/// The body-frame forward rate of an example's target: its world-frame velocity along the heading.
+double forward_rate(const Example& e) { return e.xdot * std::cos(e.theta) + e.ydot * std::sin(e.theta); }
+}  // namespace
+
 SlipFit fit_unicycle_slip(const std::vector<Example>& data) {
   double nv = 0, dv = 0, nw = 0, dw = 0;
   for (const auto& e : data) {
-    nv += e.v * (e.xdot * std::cos(e.theta) + e.ydot * std::sin(e.theta));
+    nv += e.v * forward_rate(e);
     dv += e.v * e.v;
     nw += e.omega * e.thetadot;
     dw += e.omega * e.omega;
@@ -36,7 +41,7 @@ LagLine fit_lag_line(const std::vector<Example>& data, const std::string& origin
     if (!e.prev.known) continue;
     const Eigen::Vector2d zv(e.prev.forward, e.v), zw(e.prev.heading, e.omega);
     Av += zv * zv.transpose();
-    bv += zv * (e.xdot * std::cos(e.theta) + e.ydot * std::sin(e.theta));
+    bv += zv * forward_rate(e);
     Aw += zw * zw.transpose();
     bw += zw * e.thetadot;
     ++f.rows;
@@ -149,9 +154,7 @@ LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<s
       for (std::size_t k = first; run && k <= i + 1; ++k) run = regular(k);
       if (!run) continue;
       const Example &a = data[i], &b = data[i + 1], &c = data[j], &n = data[j + 1];
-      const double va = a.xdot * std::cos(a.theta) + a.ydot * std::sin(a.theta);
-      const double vb = b.xdot * std::cos(b.theta) + b.ydot * std::sin(b.theta);
-      rows[0].emplace_back(va, n.v, c.v, vb);
+      rows[0].emplace_back(forward_rate(a), n.v, c.v, forward_rate(b));
       rows[1].emplace_back(a.thetadot, n.omega, c.omega, b.thetadot);
     }
     if (rows[0].size() < 20) continue;
@@ -166,10 +169,8 @@ LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<s
       Eigen::Vector3d c = lag_line(rows[ch], sse, sst);
       // Without a lag, y_i is a multiple of the inputs and a is not identifiable: when the fit
       // with a = 0 (y_i left out) is as good, there is no lag.
-      std::vector<Eigen::Vector4d> no_y = rows[ch];
-      for (auto& r : no_y) r[0] = 0.0;
       double sse0 = 0.0, sst0 = 0.0;
-      const Eigen::Vector3d c0 = lag_line(no_y, sse0, sst0, true);
+      const Eigen::Vector3d c0 = lag_line(rows[ch], sse0, sst0, true);  // c0[0] = 0: y_i is not read
       if (sse0 - sse <= 1e-4 * sst) {  // y_i adds less than 1e-4 of R^2
         c = c0;
         sse = sse0;
