@@ -21,6 +21,21 @@ std::string join(const std::vector<std::string>& v) {
 }
 // The z index a raw feature copies (X .. Omega), or -1.
 int raw_index(Feature f) { return static_cast<int>(f) <= static_cast<int>(Feature::Omega) ? static_cast<int>(f) : -1; }
+// The index in z of a feature that copies one of z's components: z = (x, y, theta, v, omega)
+// (NZ = 5), or (x, y, theta, v_b, omega_b, v, omega) (NZ = 7).
+template <int NZ>
+int z_index(Feature f) {
+  switch (f) {
+    case Feature::X: return 0;
+    case Feature::Y: return 1;
+    case Feature::Theta: return 2;
+    case Feature::V: return NZ - 2;
+    case Feature::Omega: return NZ - 1;
+    case Feature::VB: return 3;
+    case Feature::OmegaB: return 4;
+    default: return 2;  // sin_theta, cos_theta: the heading (their slope is the caller's)
+  }
+}
 }  // namespace
 
 const std::vector<std::string>& world_output_names() {
@@ -146,44 +161,67 @@ Eigen::Vector3d KinematicsMap::network_costate(const Eigen::Vector3d& c, const H
   return unrotate_planar(c, t.c, t.s);  // R' c
 }
 
-void KinematicsMap::jacobian(const HeadingTrig& t, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
-                             Eigen::Matrix3d& Fx, Eigen::Matrix<double, 3, 2>& Fu) const {
-  Fx.setZero();
-  Fu.setZero();
+void KinematicsMap::network_jacobian(const HeadingTrig& t, const Eigen::MatrixXd& J, Eigen::Matrix3d& Gx,
+                                     Eigen::Matrix<double, 3, 2>& Gu, Eigen::Matrix<double, 3, 2>* Gv) const {
+  Gx.setZero();
+  Gu.setZero();
+  if (Gv) {
+    Gv->setZero();
+    for (std::size_t k = 0; k < features_.size(); ++k) {
+      if (features_[k] == Feature::VB) Gv->col(0) = J.col(static_cast<Eigen::Index>(k));
+      if (features_[k] == Feature::OmegaB) Gv->col(1) = J.col(static_cast<Eigen::Index>(k));
+    }
+  }
   // Raw features: their column of J is the column of z (assigned, as before the periodic features).
   for (std::size_t k = 0; k < features_.size(); ++k) {
     const int j = raw_index(features_[k]);
     if (j < 0) continue;
     if (j < 3)
-      Fx.col(j) = J.col(static_cast<Eigen::Index>(k));
+      Gx.col(j) = J.col(static_cast<Eigen::Index>(k));
     else
-      Fu.col(j - 3) = J.col(static_cast<Eigen::Index>(k));
+      Gu.col(j - 3) = J.col(static_cast<Eigen::Index>(k));
   }
   if (plain_) return;
   const double c = t.c, s = t.s;
   for (std::size_t k = 0; k < features_.size(); ++k) {
-    if (features_[k] == Feature::SinTheta) Fx.col(2) += c * J.col(static_cast<Eigen::Index>(k));
-    if (features_[k] == Feature::CosTheta) Fx.col(2) -= s * J.col(static_cast<Eigen::Index>(k));
-  }
-  if (frame_ == OutputFrame::Body) {
-    // f = R g: rotate the network's derivative rows, then add dR/dtheta g to the heading column.
-    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-    R(0, 0) = c, R(0, 1) = -s, R(1, 0) = s, R(1, 1) = c;
-    Fx = (R * Fx).eval();
-    Fu = (R * Fu).eval();
-    Fx(0, 2) += -s * g[0] - c * g[1];
-    Fx(1, 2) += c * g[0] - s * g[1];
+    if (features_[k] == Feature::SinTheta) Gx.col(2) += c * J.col(static_cast<Eigen::Index>(k));
+    if (features_[k] == Feature::CosTheta) Gx.col(2) -= s * J.col(static_cast<Eigen::Index>(k));
   }
 }
 
+void KinematicsMap::to_world_jacobian(const HeadingTrig& t, const Eigen::Vector3d& g, Eigen::Matrix3d& Fx,
+                                      Eigen::Matrix<double, 3, 2>& Fu, Eigen::Matrix<double, 3, 2>* Fv) const {
+  if (frame_ != OutputFrame::Body) return;
+  // f = R g: rotate the network's derivative rows, then add dR/dtheta g to the heading column.
+  const double c = t.c, s = t.s;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  R(0, 0) = c, R(0, 1) = -s, R(1, 0) = s, R(1, 1) = c;
+  Fx = (R * Fx).eval();
+  Fu = (R * Fu).eval();
+  if (Fv) *Fv = (R * *Fv).eval();
+  Fx(0, 2) += -s * g[0] - c * g[1];
+  Fx(1, 2) += c * g[0] - s * g[1];
+}
+
+void KinematicsMap::jacobian(const HeadingTrig& t, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
+                             Eigen::Matrix3d& Fx, Eigen::Matrix<double, 3, 2>& Fu, Eigen::Matrix<double, 3, 2>* Fv) const {
+  network_jacobian(t, J, Fx, Fu, Fv);
+  to_world_jacobian(t, g, Fx, Fu, Fv);
+}
+
+template <int NZ>
 void KinematicsMap::hessian(const HeadingTrig& t, const Eigen::Vector3d& cw, const Eigen::Vector3d& g,
-                            const Eigen::MatrixXd& J, const Eigen::MatrixXd& Hg, Eigen::Matrix<double, 5, 5>& H) const {
+                            const Eigen::MatrixXd& J, const Eigen::MatrixXd& Hg, Eigen::Matrix<double, NZ, NZ>& H,
+                            const Eigen::Vector3d* c_net) const {
+  static_assert(NZ == 5 || NZ == 7, "z = (x, y, theta, v, omega) or (x, y, theta, v_b, omega_b, v, omega)");
+  if ((NZ == 7) != velocity_)
+    throw std::logic_error("KinematicsMap::hessian: the velocity state is in z exactly for a velocity-state map");
   H.setZero();
   const std::size_t n = features_.size();
   if (plain_) {
     // Scatter from the network's inputs onto z; absent ones stay 0 (bitwise as before).
     for (std::size_t a = 0; a < n; ++a)
-      for (std::size_t b = 0; b < n; ++b) H(raw_index(features_[a]), raw_index(features_[b])) = Hg(a, b);
+      for (std::size_t b = 0; b < n; ++b) H(z_index<NZ>(features_[a]), z_index<NZ>(features_[b])) = Hg(a, b);
     return;
   }
   const double c = t.c, s = t.s;
@@ -192,9 +230,9 @@ void KinematicsMap::hessian(const HeadingTrig& t, const Eigen::Vector3d& cw, con
   int col[kMaxFeatures];
   double w[kMaxFeatures];
   for (std::size_t k = 0; k < n; ++k) {
-    const int j = raw_index(features_[k]);
-    col[k] = j >= 0 ? j : 2;
-    w[k] = j >= 0 ? 1.0 : (features_[k] == Feature::SinTheta ? c : -s);
+    const bool periodic = features_[k] == Feature::SinTheta || features_[k] == Feature::CosTheta;
+    col[k] = periodic ? 2 : z_index<NZ>(features_[k]);
+    w[k] = !periodic ? 1.0 : (features_[k] == Feature::SinTheta ? c : -s);
   }
   for (std::size_t a = 0; a < n; ++a)
     for (std::size_t b = 0; b < n; ++b)
@@ -206,6 +244,7 @@ void KinematicsMap::hessian(const HeadingTrig& t, const Eigen::Vector3d& cw, con
     ct_th = Eigen::Vector3d(-s * cw[0] + c * cw[1], -c * cw[0] - s * cw[1], 0.0);
     ct_thth = Eigen::Vector3d(-ct[0], -ct[1], 0.0);
   }
+  if (c_net) ct += *c_net;  // a weight on g itself: no heading derivative
   // The features' own curvature: d^2 sin = -sin, d^2 cos = -cos, weighted by (ct' J)_k.
   for (std::size_t k = 0; k < n; ++k) {
     const auto kk = static_cast<Eigen::Index>(k);
@@ -213,13 +252,20 @@ void KinematicsMap::hessian(const HeadingTrig& t, const Eigen::Vector3d& cw, con
     if (features_[k] == Feature::CosTheta) H(2, 2) -= c * ct.dot(J.col(kk));
   }
   if (frame_ == OutputFrame::Body) {
-    Eigen::Matrix<double, 1, 5> a = Eigen::Matrix<double, 1, 5>::Zero();  // ct_th' J D
+    Eigen::Matrix<double, 1, NZ> a = Eigen::Matrix<double, 1, NZ>::Zero();  // ct_th' J D
     for (std::size_t k = 0; k < n; ++k) a[col[k]] += ct_th.dot(J.col(static_cast<Eigen::Index>(k))) * w[k];
     H.row(2) += a;
     H.col(2) += a.transpose();
     H(2, 2) += ct_thth.dot(g);
   }
 }
+
+template void KinematicsMap::hessian<5>(const HeadingTrig&, const Eigen::Vector3d&, const Eigen::Vector3d&,
+                                        const Eigen::MatrixXd&, const Eigen::MatrixXd&, Eigen::Matrix<double, 5, 5>&,
+                                        const Eigen::Vector3d*) const;
+template void KinematicsMap::hessian<7>(const HeadingTrig&, const Eigen::Vector3d&, const Eigen::Vector3d&,
+                                        const Eigen::MatrixXd&, const Eigen::MatrixXd&, Eigen::Matrix<double, 7, 7>&,
+                                        const Eigen::Vector3d*) const;
 
 void rotate_example(double phi, Eigen::Vector3d& x, Eigen::Vector3d& rates) {
   const Eigen::Vector3d p = rotate_planar(x, phi);

@@ -8,15 +8,16 @@
 
 namespace dmpc {
 
-void feedback_rollout(ShootingProblem& problem, const std::vector<double>& u_ref, const std::vector<Vec3>& x_ref,
-                      const std::vector<Mat23>& K, std::vector<double>& u) {
-  const Ocp& s = problem.settings();
+template <int NX>
+void feedback_rollout(ShootingProblemT<NX>& problem, const std::vector<double>& u_ref, const std::vector<VecN<NX>>& x_ref,
+                      const std::vector<MatN<2, NX>>& K, std::vector<double>& u) {
+  const OcpT<NX>& s = problem.settings();
   u.resize(2 * static_cast<std::size_t>(s.N));
-  Vec3 x = problem.initial_state();
+  VecN<NX> x = problem.initial_state();
   for (int k = 0; k < s.N; ++k) {
     Vec2 uk(u_ref[2 * k], u_ref[2 * k + 1]);
     // pose_difference: the plant's heading may have wrapped since the reference was made.
-    if (!K.empty()) uk += K[k] * pose_difference(x, x_ref[k]);
+    if (!K.empty()) uk += K[k] * state_error<NX>(x, x_ref[k]);
     uk = uk.cwiseMax(s.u_min).cwiseMin(s.u_max);
     u[2 * k] = uk[0];
     u[2 * k + 1] = uk[1];
@@ -24,7 +25,8 @@ void feedback_rollout(ShootingProblem& problem, const std::vector<double>& u_ref
   }
 }
 
-void update_multipliers(ShootingProblem& problem, ObstaclePenalty& penalty, const double* z) {
+template <int NX>
+void update_multipliers(ShootingProblemT<NX>& problem, ObstaclePenalty& penalty, const double* z) {
   const int nob = static_cast<int>(problem.settings().obstacles.size());
   std::vector<double> g(problem.n_obstacle_rows());
   problem.obstacle_constraints(z, g.data(), nullptr);
@@ -35,7 +37,8 @@ void update_multipliers(ShootingProblem& problem, ObstaclePenalty& penalty, cons
     }
 }
 
-std::string box_ddp_unsupported(const Ocp& s, const BoxDdpOptions& o) {
+template <int NX>
+std::string box_ddp_unsupported(const OcpT<NX>& s, const BoxDdpOptions& o) {
   if (s.terminal != TerminalConstraint::None)
     return "box_ddp has no terminal constraint: set mpc.terminal_constraint.type = none, or use slsqp";
   if (s.x_min.array().isFinite().any() || s.x_max.array().isFinite().any())
@@ -48,42 +51,46 @@ std::string box_ddp_unsupported(const Ocp& s, const BoxDdpOptions& o) {
   return "";
 }
 
-BoxDdpSolver::BoxDdpSolver(const Ocp& s, const BoxDdpOptions& o, const Mlp& mlp)
-    : BoxDdpSolver(s, o, std::make_unique<NetworkDynamics>(mlp)) {}
+template <int NX>
+BoxDdpSolverT<NX>::BoxDdpSolverT(const OcpT<NX>& s, const BoxDdpOptions& o, const Mlp& mlp)
+    : BoxDdpSolverT(s, o, network_dynamics<NX>(mlp)) {}
 
-BoxDdpSolver::BoxDdpSolver(const Ocp& s, const BoxDdpOptions& o, std::unique_ptr<Dynamics> dynamics)
+template <int NX>
+BoxDdpSolverT<NX>::BoxDdpSolverT(const OcpT<NX>& s, const BoxDdpOptions& o, std::unique_ptr<DynamicsT<NX>> dynamics)
     : s_(s), o_(o), problem_(s, std::move(dynamics)), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), W_(s.N),
       W_psd_(s.N), rate_(s.has_rate_terms()) {
   if (const std::string why = box_ddp_unsupported(s, o); !why.empty()) throw std::invalid_argument(why);
   gains_.resize(s.N);
   // Every rollout (line search, Jacobians, stage Hessians) evaluates knot k in slot k's stages.
-  problem_.dynamics().reserve_memo(s.N * Dynamics::memo_stages(s.integrator));
+  problem_.dynamics().reserve_memo(s.N * DynamicsT<NX>::memo_stages(s.integrator));
   trace_.reserve(static_cast<std::size_t>(std::max(0, o.max_iter)) *
                  (s.obstacles.empty() ? 1 : static_cast<std::size_t>(std::max(1, o.al_max_outer))));
 }
 
-void BoxDdpSolver::stage_hessians() {
+template <int NX>
+void BoxDdpSolverT<NX>::stage_hessians() {
   // Euler: F = x + dt f(x, u), so d^2 (lambda' F) = dt d^2 (lambda' f).
-  const std::vector<Vec3>& xs = problem_.states();
-  const std::vector<Mat3>& A = problem_.A();
-  Vec3 lambda = lc_.lx[s_.N];
-  Dynamics& dyn = problem_.dynamics();
+  const std::vector<VecX>& xs = problem_.states();
+  const std::vector<MatX>& A = problem_.A();
+  VecX lambda = lc_.lx[s_.N];
+  DynamicsT<NX>& dyn = problem_.dynamics();
   for (int k = s_.N - 1; k >= 0; --k) {
-    Mat5& W = W_[k];
+    MatZ& W = W_[k];
     dyn.memo_slot(k);  // the Jacobian rollout at u_ evaluated knot k there (Euler: one stage)
     dyn.f_hessian(xs[k], Vec2(u_[2 * k], u_[2 * k + 1]), lambda, W);
     W *= s_.dt;
-    W.topLeftCorner<3, 3>() += lc_.lxx[k];
-    W.diagonal().tail<2>() += 2.0 * s_.R;
+    W.template topLeftCorner<NX, NX>() += lc_.lxx[k];
+    W.diagonal().template tail<2>() += 2.0 * s_.R;
     lambda = lc_.lx[k] + A[k].transpose() * lambda;
   }
   dyn.memo_slot(-1);
 }
 
-double BoxDdpSolver::forward(double alpha) {
-  const std::vector<Vec3>& xs = problem_.states();
-  Dynamics& dyn = problem_.dynamics();
-  Vec3 x = problem_.initial_state();
+template <int NX>
+double BoxDdpSolverT<NX>::forward(double alpha) {
+  const std::vector<VecX>& xs = problem_.states();
+  DynamicsT<NX>& dyn = problem_.dynamics();
+  VecX x = problem_.initial_state();
   double J = 0.0, J_rate = 0.0;
   Vec2 p_new = problem_.previous_input(), p_old = p_new;  // p_k of the new and the nominal inputs
   for (int k = 0; k < s_.N; ++k) {
@@ -110,7 +117,8 @@ double BoxDdpSolver::forward(double alpha) {
   return std::isfinite(J) ? J : INFINITY;
 }
 
-double BoxDdpSolver::projected_gradient() const {
+template <int NX>
+double BoxDdpSolverT<NX>::projected_gradient() const {
   double m = 0.0;
   Vec2 wlo = s_.u_min, whi = s_.u_max;
   for (int i = 0; i < 2 * s_.N; ++i) {
@@ -125,9 +133,10 @@ double BoxDdpSolver::projected_gradient() const {
   return m;
 }
 
-double BoxDdpSolver::direction(double mu, bool& projected) {
+template <int NX>
+double BoxDdpSolverT<NX>::direction(double mu, bool& projected) {
   ddp_state_cost(problem_, lc_);
-  auto backward = [&](const std::vector<Mat5>* W, int* n_proj = nullptr) -> double {
+  auto backward = [&](const std::vector<MatZ>* W, int* n_proj = nullptr) -> double {
     const bool ok = rate_ ? ddp_backward_pass_rate(lc_, u_.data(), problem_, mu, gains_, W, n_proj ? &W_psd_ : nullptr,
                                                    n_proj)
                           : ddp_backward_pass(lc_, u_.data(), problem_.A(), problem_.B(), s_.R, s_.u_min, s_.u_max, mu,
@@ -150,7 +159,8 @@ double BoxDdpSolver::direction(double mu, bool& projected) {
   return slope;
 }
 
-double BoxDdpSolver::minimize(double J, SolveResult& r) {
+template <int NX>
+double BoxDdpSolverT<NX>::minimize(double J, SolveResult& r) {
   const BoxDdpOptions& d = o_;
   r.status = SolveStatus::MaxEval;
   double mu = 0.0;
@@ -212,7 +222,8 @@ double BoxDdpSolver::minimize(double J, SolveResult& r) {
   return J;
 }
 
-SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
+template <int NX>
+SolveResult BoxDdpSolverT<NX>::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
   const int n = 2 * s_.N;
   const BoxDdpOptions& d = o_;
   SolveResult r;
@@ -279,5 +290,16 @@ SolveResult BoxDdpSolver::solve(const std::vector<double>& warm, const std::vect
   r.obstacle_violation = problem_.obstacle_violation(u_.data());
   return r;
 }
+
+template class BoxDdpSolverT<3>;
+template class BoxDdpSolverT<5>;
+#define DMPC_INSTANTIATE(NX)                                                                                          \
+  template void feedback_rollout<NX>(ShootingProblemT<NX>&, const std::vector<double>&, const std::vector<VecN<NX>>&, \
+                                     const std::vector<MatN<2, NX>>&, std::vector<double>&);                          \
+  template void update_multipliers<NX>(ShootingProblemT<NX>&, ObstaclePenalty&, const double*);                      \
+  template std::string box_ddp_unsupported<NX>(const OcpT<NX>&, const BoxDdpOptions&);
+DMPC_INSTANTIATE(3)
+DMPC_INSTANTIATE(5)
+#undef DMPC_INSTANTIATE
 
 }  // namespace dmpc

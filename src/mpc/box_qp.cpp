@@ -47,45 +47,49 @@ BoxQp2 solve_box_qp2(const Eigen::Matrix2d& H, const Vec2& g, const Vec2& lo, co
 namespace {
 
 // Projects the symmetric block W(idx, idx) of n indices onto the PSD cone in place; whether it changed.
-template <int n>
-bool project_block(Mat5& W, const int* idx) {
+/// One block of W (its indices idx) projected; n = Eigen::Dynamic for the larger blocks of the
+/// velocity state's 7x7 (nb entries), which are rare enough not to need a fixed size.
+template <int n, class W_t>
+bool project_block(W_t& W, const int* idx, int nb = n) {
   using M = Eigen::Matrix<double, n, n>;
-  M B;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) B(i, j) = W(idx[i], idx[j]);
+  M B(nb, nb);
+  for (int i = 0; i < nb; ++i)
+    for (int j = 0; j < nb; ++j) B(i, j) = W(idx[i], idx[j]);
   if (Eigen::LLT<M>(B).info() == Eigen::Success) return false;  // already positive definite
   Eigen::SelfAdjointEigenSolver<M> eig;
-  if constexpr (n <= 3) eig.computeDirect(B);  // closed form (Eigen's, for 2x2 and 3x3)
+  if constexpr (n != Eigen::Dynamic && n <= 3) eig.computeDirect(B);  // closed form (Eigen's, for 2x2 and 3x3)
   else eig.compute(B);
   if (eig.eigenvalues().minCoeff() >= 0.0) return false;
   B = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose();
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) W(idx[i], idx[j]) = B(i, j);
+  for (int i = 0; i < nb; ++i)
+    for (int j = 0; j < nb; ++j) W(idx[i], idx[j]) = B(i, j);
   return true;
 }
 
 }  // namespace
 
-bool project_psd(Mat5& W) {
+template <int NZ>
+bool project_psd(MatN<NZ, NZ>& W) {
   // The projection of a block-diagonal matrix is the block-diagonal of its blocks' projections
   // (its eigenvectors can be chosen blockwise). A stage Hessian is often block-diagonal: a model
   // that does not read x, y (a body-frame network) couples them with nothing but each other.
   // So split W's indices into the connected components of its nonzero off-diagonal entries and
   // project each component alone: a 5x5 eigensolve becomes a 2x2 and a 3x3 one.
-  int comp[5] = {0, 1, 2, 3, 4};
+  int comp[NZ];
+  for (int i = 0; i < NZ; ++i) comp[i] = i;
   auto root = [&](int i) {
     while (comp[i] != i) i = comp[i];
     return i;
   };
-  for (int i = 0; i < 5; ++i)
-    for (int j = i + 1; j < 5; ++j)
+  for (int i = 0; i < NZ; ++i)
+    for (int j = i + 1; j < NZ; ++j)
       if (W(i, j) != 0.0 || W(j, i) != 0.0) comp[root(j)] = root(i);
   bool changed = false;
-  bool done[5] = {false, false, false, false, false};
-  for (int i = 0; i < 5; ++i) {
+  bool done[NZ] = {};
+  for (int i = 0; i < NZ; ++i) {
     if (done[i]) continue;
-    int idx[5], n = 0;
-    for (int j = i; j < 5; ++j)
+    int idx[NZ], n = 0;
+    for (int j = i; j < NZ; ++j)
       if (root(j) == root(i)) {
         idx[n++] = j;
         done[j] = true;
@@ -97,10 +101,14 @@ bool project_psd(Mat5& W) {
       case 2: changed |= project_block<2>(W, idx); break;
       case 3: changed |= project_block<3>(W, idx); break;
       case 4: changed |= project_block<4>(W, idx); break;
-      default: changed |= project_block<5>(W, idx); break;
+      case 5: changed |= project_block<5>(W, idx); break;
+      default: changed |= project_block<Eigen::Dynamic>(W, idx, n); break;
     }
   }
   return changed;
 }
+
+template bool project_psd<5>(MatN<5, 5>&);
+template bool project_psd<7>(MatN<7, 7>&);
 
 }  // namespace dmpc

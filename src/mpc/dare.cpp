@@ -57,11 +57,25 @@ DareResult solve_dare(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const 
   return res;
 }
 
-TerminalCost terminal_cost(Dynamics& full, Integrator integ, double dt, const Vec3& x_ref, const Vec3& Q,
-                           const Vec2& R, const TerminalCostSettings& settings) {
-  TerminalCost tc;
+namespace {
+/// The largest eigenvalue of a symmetric P (closed form for 3x3).
+double max_eigenvalue(const Mat3& P) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(P);
+  return eig.eigenvalues().maxCoeff();
+}
+double max_eigenvalue(const Eigen::MatrixXd& P) {
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+}
+}  // namespace
+
+template <int NX>
+TerminalCostT<NX> terminal_cost(DynamicsT<NX>& full, Integrator integ, double dt, const VecN<NX>& x_ref,
+                                const VecN<NX>& Q, const Vec2& R, const TerminalCostSettings& settings) {
+  using MatX = MatN<NX, NX>;
+  TerminalCostT<NX> tc;
   full.step(integ, dt, x_ref, Vec2::Zero(), &tc.Ad, &tc.Bd);
-  const Mat3 Qm = Q.asDiagonal();
+  const MatX Qm = Q.asDiagonal();
   if (settings.type == TerminalCostSettings::Type::ScaledQ) {
     tc.P = settings.scale * Qm;
     tc.source = "scaled_Q";
@@ -72,9 +86,11 @@ TerminalCost terminal_cost(Dynamics& full, Integrator integ, double dt, const Ve
     tc.reason = "DARE did not converge in " + std::to_string(tc.dare.iterations) +
                 " doubling steps (the linearization is not stabilizable)";
   } else {
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-    eig.computeDirect(Eigen::Matrix3d(tc.dare.P));  // closed form for 3x3
-    const double max_eig = eig.eigenvalues().maxCoeff();
+    double max_eig;
+    if constexpr (NX == 3)
+      max_eig = max_eigenvalue(Mat3(tc.dare.P));
+    else
+      max_eig = max_eigenvalue(tc.dare.P);
     if (max_eig > settings.max_ratio * Q.maxCoeff())
       tc.reason = "DARE solution has max eigenvalue " + std::to_string(max_eig) + " > max_ratio * max(Q) (nearly "
                   "unstabilizable linearization)";
@@ -89,7 +105,8 @@ TerminalCost terminal_cost(Dynamics& full, Integrator integ, double dt, const Ve
   return tc;
 }
 
-nlohmann::json terminal_cost_json(const TerminalCost& tc) {
+template <int NX>
+nlohmann::json terminal_cost_json(const TerminalCostT<NX>& tc) {
   auto mat = [](const Eigen::MatrixXd& M) {
     nlohmann::json j = nlohmann::json::array();
     for (Eigen::Index r = 0; r < M.rows(); ++r) {
@@ -108,6 +125,14 @@ nlohmann::json terminal_cost_json(const TerminalCost& tc) {
   }
   return j;
 }
+
+#define DMPC_INSTANTIATE(NX)                                                                                   \
+  template TerminalCostT<NX> terminal_cost<NX>(DynamicsT<NX>&, Integrator, double, const VecN<NX>&,           \
+                                               const VecN<NX>&, const Vec2&, const TerminalCostSettings&);   \
+  template nlohmann::json terminal_cost_json<NX>(const TerminalCostT<NX>&);
+DMPC_INSTANTIATE(3)
+DMPC_INSTANTIATE(5)
+#undef DMPC_INSTANTIATE
 
 }  // namespace dmpc
 

@@ -9,11 +9,12 @@
 
 namespace dmpc {
 
-void ddp_state_cost(const ShootingProblem& problem, DdpStateCost& c) {
+template <int NX>
+void ddp_state_cost(const ShootingProblemT<NX>& problem, DdpStateCostT<NX>& c) {
   const int N = problem.settings().N;
   c.lx.resize(N + 1);
   c.lxx.resize(N + 1);
-  const std::vector<Vec3>& xs = problem.states();
+  const std::vector<VecN<NX>>& xs = problem.states();
   for (int k = 0; k <= N; ++k) problem.state_cost(k, xs[k], &c.lx[k], &c.lxx[k]);
 }
 
@@ -21,7 +22,7 @@ namespace {
 
 /// One knot's step k and gains K (du = k + K dz over a state of NZ entries) from its regularized
 /// Q_uu = H, Q_u and Q_uz, within lo <= du <= hi (lo <= 0 <= hi); false when the model is not
-/// usable there. Shared by the 3-state pass and the rate pass over (x, u_{k-1}).
+/// usable there. Shared by the pass over x and the rate pass over (x, u_{k-1}).
 template <int NZ>
 bool knot_gains(const Eigen::Matrix2d& H, const Vec2& Qu, const Eigen::Matrix<double, 2, NZ>& Qux, const Vec2& lo,
                 const Vec2& hi, Vec2& kk, Eigen::Matrix<double, 2, NZ>& KK, bool* free_out = nullptr) {
@@ -65,13 +66,12 @@ bool knot_gains(const Eigen::Matrix2d& H, const Vec2& Qu, const Eigen::Matrix<do
 
 /// The sweep over the knots N-1 .. 0 of both passes: knot(k, W_k) with the exact stage model;
 /// where that is not usable, once more with its PSD projection, at that knot only (counted).
-template <class Knot>
-bool sweep_knots(int N, const Knot& knot, const std::vector<Mat5>* W, std::vector<Mat5>* W_projected,
-                 int* n_projected) {
+template <class Knot, class W_t>
+bool sweep_knots(int N, const Knot& knot, const std::vector<W_t>* W, std::vector<W_t>* W_projected, int* n_projected) {
   for (int k = N - 1; k >= 0; --k) {
     if (knot(k, W ? &(*W)[k] : nullptr)) continue;
     if (!W || !W_projected) return false;
-    Mat5& Wp = (*W_projected)[k];
+    W_t& Wp = (*W_projected)[k];
     Wp = (*W)[k];
     project_psd(Wp);
     if (n_projected) ++*n_projected;
@@ -82,35 +82,42 @@ bool sweep_knots(int N, const Knot& knot, const std::vector<Mat5>* W, std::vecto
 
 }  // namespace
 
-bool ddp_backward_pass(const DdpStateCost& c, const double* u, const std::vector<Mat3>& A, const std::vector<Mat32>& B,
-                       const Vec2& R, const Vec2& u_min, const Vec2& u_max, double mu, DdpGains& gains,
-                       const std::vector<Mat5>* W, std::vector<Mat5>* W_projected, int* n_projected) {
+template <int NX>
+bool ddp_backward_pass(const DdpStateCostT<NX>& c, const double* u, const std::vector<MatN<NX, NX>>& A,
+                       const std::vector<MatN<NX, 2>>& B, const Vec2& R, const Vec2& u_min, const Vec2& u_max,
+                       double mu, DdpGainsT<NX>& gains, const std::vector<MatN<NX + 2, NX + 2>>* W,
+                       std::vector<MatN<NX + 2, NX + 2>>* W_projected, int* n_projected) {
+  using VecX = VecN<NX>;
+  using MatX = MatN<NX, NX>;
+  using MatXU = MatN<NX, 2>;
+  using MatUX = MatN<2, NX>;
+  using MatZ = MatN<NX + 2, NX + 2>;
   const int N = static_cast<int>(A.size());
-  Mat3 Vxx = c.lxx[N];
-  Vec3 Vx = c.lx[N];
+  MatX Vxx = c.lxx[N];
+  VecX Vx = c.lx[N];
   gains.d1 = gains.d2 = 0.0;
   if (n_projected) *n_projected = 0;
   // One knot with stage Hessian Wk (nullptr: Gauss-Newton); false when its model is not usable.
-  auto knot = [&](int k, const Mat5* Wk) {
+  auto knot = [&](int k, const MatZ* Wk) {
     const Vec2 uk(u[2 * k], u[2 * k + 1]);
-    const Vec3 Qx = c.lx[k] + A[k].transpose() * Vx;
+    const VecX Qx = c.lx[k] + A[k].transpose() * Vx;
     const Vec2 Qu = 2.0 * R.cwiseProduct(uk) + B[k].transpose() * Vx;
-    const Mat32 VB = Vxx * B[k];
+    const MatXU VB = Vxx * B[k];
     Eigen::Matrix2d Quu = B[k].transpose() * VB;
-    Mat23 Qux = VB.transpose() * A[k];
-    Mat3 Qxx = A[k].transpose() * Vxx * A[k];
+    MatUX Qux = VB.transpose() * A[k];
+    MatX Qxx = A[k].transpose() * Vxx * A[k];
     if (Wk) {
-      Qxx += Wk->topLeftCorner<3, 3>();
-      Qux += Wk->bottomLeftCorner<2, 3>();
-      Quu += Wk->bottomRightCorner<2, 2>();
+      Qxx += Wk->template topLeftCorner<NX, NX>();
+      Qux += Wk->template bottomLeftCorner<2, NX>();
+      Quu += Wk->template bottomRightCorner<2, 2>();
     } else {  // Gauss-Newton: the cost's own curvature only
       Qxx += c.lxx[k];
       Quu.diagonal() += 2.0 * R;
     }
     Quu.diagonal().array() += mu;
     Vec2& kk = gains.k[k];
-    Mat23& KK = gains.K[k];
-    if (!knot_gains<3>(Quu, Qu, Qux, u_min - uk, u_max - uk, kk, KK)) return false;
+    MatUX& KK = gains.K[k];
+    if (!knot_gains<NX>(Quu, Qu, Qux, u_min - uk, u_max - uk, kk, KK)) return false;
     Vx = Qx + KK.transpose() * (Quu * kk) + KK.transpose() * Qu + Qux.transpose() * kk;
     Vxx = Qxx + KK.transpose() * Quu * KK + KK.transpose() * Qux + Qux.transpose() * KK;
     Vxx = 0.5 * (Vxx + Vxx.transpose()).eval();
@@ -124,21 +131,21 @@ bool ddp_backward_pass(const DdpStateCost& c, const double* u, const std::vector
 
 namespace {
 
-using Vec5 = Eigen::Matrix<double, 5, 1>;
-using Mat25 = Eigen::Matrix<double, 2, 5>;
-
-/// The value function over z = (x, p = u_{k-1}) of ddp_backward_pass_rate.
+/// The value function over z = (x, p = u_{k-1}) of ddp_backward_pass_rate (NX + 2 entries).
+template <int NX>
 struct RateValue {
-  Vec5 Vz = Vec5::Zero();
-  Mat5 Vzz = Mat5::Zero();
+  VecN<NX + 2> Vz = VecN<NX + 2>::Zero();
+  MatN<NX + 2, NX + 2> Vzz = MatN<NX + 2, NX + 2>::Zero();
 };
 
 /// An input that the QP leaves at its rate bound p_i -+ w_i moves with p_i (du_i = dp_i): its gain
 /// row is e_{p_i}, and the free input's gains take that in (the Schur complement). An input at
 /// u_min/u_max keeps its zero row.
-void follow_rate_bounds(const Ocp& s, const Vec2& w, const Vec2& uk, const Vec2& pk, const Vec2& kk, const bool free[2],
-                        const Eigen::Matrix2d& Quu, const Mat25& Quz, Mat25& KK) {
-  Mat25 Kc = Mat25::Zero();
+template <int NX>
+void follow_rate_bounds(const OcpBase& s, const Vec2& w, const Vec2& uk, const Vec2& pk, const Vec2& kk,
+                        const bool free[2], const Eigen::Matrix2d& Quu, const MatN<2, NX + 2>& Quz,
+                        MatN<2, NX + 2>& KK) {
+  MatN<2, NX + 2> Kc = MatN<2, NX + 2>::Zero();
   bool held = false;
   for (int i = 0; i < 2; ++i) {
     if (free[i]) continue;
@@ -146,7 +153,7 @@ void follow_rate_bounds(const Ocp& s, const Vec2& w, const Vec2& uk, const Vec2&
     const bool at_lo = pk[i] - w[i] > s.u_min[i] && u_new <= pk[i] - w[i];
     const bool at_hi = pk[i] + w[i] < s.u_max[i] && u_new >= pk[i] + w[i];
     if (at_lo || at_hi) {
-      Kc(i, 3 + i) = 1.0;
+      Kc(i, NX + i) = 1.0;
       held = true;
     }
   }
@@ -158,51 +165,58 @@ void follow_rate_bounds(const Ocp& s, const Vec2& w, const Vec2& uk, const Vec2&
 }
 
 /// One knot of the rate pass with stage Hessian Wk (nullptr: Gauss-Newton): V at k + 1 -> V at k.
-bool rate_knot(int k, const Mat5* Wk, const DdpStateCost& c, const double* u, const ShootingProblem& problem, double mu,
-               DdpGains& gains, RateValue& V) {
-  const Ocp& s = problem.settings();
-  const Mat3& A = problem.A()[k];
-  const Mat32& B = problem.B()[k];
+template <int NX>
+bool rate_knot(int k, const MatN<NX + 2, NX + 2>* Wk, const DdpStateCostT<NX>& c, const double* u,
+               const ShootingProblemT<NX>& problem, double mu, DdpGainsT<NX>& gains, RateValue<NX>& V) {
+  using VecX = VecN<NX>;
+  using MatX = MatN<NX, NX>;
+  using MatXU = MatN<NX, 2>;
+  using VecZ = VecN<NX + 2>;
+  using MatZ = MatN<NX + 2, NX + 2>;
+  using MatUZ = MatN<2, NX + 2>;
+  const OcpT<NX>& s = problem.settings();
+  const MatX& A = problem.A()[k];
+  const MatXU& B = problem.B()[k];
   const Vec2 D2 = 2.0 * s.R_delta;
   const Vec2 uk(u[2 * k], u[2 * k + 1]);
   const Vec2 pk = k == 0 ? problem.previous_input() : Vec2(u[2 * k - 2], u[2 * k - 1]);
-  const Vec3 Vx = V.Vz.head<3>();
-  const Vec2 Vp = V.Vz.tail<2>();
-  const Mat3 Vxx = V.Vzz.topLeftCorner<3, 3>();
-  const Mat32 Vxp = V.Vzz.topRightCorner<3, 2>();
-  const Eigen::Matrix2d Vpp = V.Vzz.bottomRightCorner<2, 2>();
+  const VecX Vx = V.Vz.template head<NX>();
+  const Vec2 Vp = V.Vz.template tail<2>();
+  const MatX Vxx = V.Vzz.template topLeftCorner<NX, NX>();
+  const MatXU Vxp = V.Vzz.template topRightCorner<NX, 2>();
+  const Eigen::Matrix2d Vpp = V.Vzz.template bottomRightCorner<2, 2>();
   // z' = (F(x, u), u): dz'/dz = [[A, 0], [0, 0]], dz'/du = [B; I].
-  const Mat32 VB = Vxx * B + Vxp;  // the x rows of V_zz dz'/du
+  const MatXU VB = Vxx * B + Vxp;  // the x rows of V_zz dz'/du
   const Vec2 Dd = D2.cwiseProduct(uk - pk);
-  Vec5 Qz;
+  VecZ Qz;
   Qz << c.lx[k] + A.transpose() * Vx, -Dd;
   const Vec2 Qu = 2.0 * s.R.cwiseProduct(uk) + Dd + B.transpose() * Vx + Vp;
   Eigen::Matrix2d Quu = B.transpose() * VB + Vxp.transpose() * B + Vpp;
   Quu.diagonal() += D2;
-  Mat25 Quz = Mat25::Zero();
-  Quz.leftCols<3>() = VB.transpose() * A;
-  Quz.rightCols<2>().diagonal() = -D2;
-  Mat5 Qzz = Mat5::Zero();
-  Qzz.topLeftCorner<3, 3>() = A.transpose() * Vxx * A;
-  Qzz.bottomRightCorner<2, 2>().diagonal() = D2;
+  MatUZ Quz = MatUZ::Zero();
+  Quz.template leftCols<NX>() = VB.transpose() * A;
+  Quz.template rightCols<2>().diagonal() = -D2;
+  MatZ Qzz = MatZ::Zero();
+  Qzz.template topLeftCorner<NX, NX>() = A.transpose() * Vxx * A;
+  Qzz.template bottomRightCorner<2, 2>().diagonal() = D2;
   if (Wk) {
-    Qzz.topLeftCorner<3, 3>() += Wk->topLeftCorner<3, 3>();
-    Quz.leftCols<3>() += Wk->bottomLeftCorner<2, 3>();
-    Quu += Wk->bottomRightCorner<2, 2>();
+    Qzz.template topLeftCorner<NX, NX>() += Wk->template topLeftCorner<NX, NX>();
+    Quz.template leftCols<NX>() += Wk->template bottomLeftCorner<2, NX>();
+    Quu += Wk->template bottomRightCorner<2, 2>();
   } else {
-    Qzz.topLeftCorner<3, 3>() += c.lxx[k];
+    Qzz.template topLeftCorner<NX, NX>() += c.lxx[k];
     Quu.diagonal() += 2.0 * s.R;
   }
   Quu.diagonal().array() += mu;
   Vec2 lo, hi;
   problem.rate_window(pk, lo, hi);
-  Mat25 KK;
+  MatUZ KK;
   Vec2& kk = gains.k[k];
   bool free[2];
-  if (!knot_gains<5>(Quu, Qu, Quz, lo - uk, hi - uk, kk, KK, free)) return false;
-  follow_rate_bounds(s, problem.rate_width(), uk, pk, kk, free, Quu, Quz, KK);
-  gains.K[k] = KK.leftCols<3>();
-  gains.Kp[k] = KK.rightCols<2>();
+  if (!knot_gains<NX + 2>(Quu, Qu, Quz, lo - uk, hi - uk, kk, KK, free)) return false;
+  follow_rate_bounds<NX>(s, problem.rate_width(), uk, pk, kk, free, Quu, Quz, KK);
+  gains.K[k] = KK.template leftCols<NX>();
+  gains.Kp[k] = KK.template rightCols<2>();
   V.Vz = Qz + KK.transpose() * (Quu * kk) + KK.transpose() * Qu + Quz.transpose() * kk;
   V.Vzz = Qzz + KK.transpose() * Quu * KK + KK.transpose() * Quz + Quz.transpose() * KK;
   V.Vzz = 0.5 * (V.Vzz + V.Vzz.transpose()).eval();
@@ -213,23 +227,26 @@ bool rate_knot(int k, const Mat5* Wk, const DdpStateCost& c, const double* u, co
 
 }  // namespace
 
-bool ddp_backward_pass_rate(const DdpStateCost& c, const double* u, const ShootingProblem& problem, double mu,
-                            DdpGains& gains, const std::vector<Mat5>* W, std::vector<Mat5>* W_projected,
-                            int* n_projected) {
+template <int NX>
+bool ddp_backward_pass_rate(const DdpStateCostT<NX>& c, const double* u, const ShootingProblemT<NX>& problem, double mu,
+                            DdpGainsT<NX>& gains, const std::vector<MatN<NX + 2, NX + 2>>* W,
+                            std::vector<MatN<NX + 2, NX + 2>>* W_projected, int* n_projected) {
   const int N = problem.settings().N;
-  RateValue V;  // the terminal cost does not see p
-  V.Vz.head<3>() = c.lx[N];
-  V.Vzz.topLeftCorner<3, 3>() = c.lxx[N];
+  RateValue<NX> V;  // the terminal cost does not see p
+  V.Vz.template head<NX>() = c.lx[N];
+  V.Vzz.template topLeftCorner<NX, NX>() = c.lxx[N];
   gains.d1 = gains.d2 = 0.0;
   if (n_projected) *n_projected = 0;
-  const auto knot = [&](int k, const Mat5* Wk) { return rate_knot(k, Wk, c, u, problem, mu, gains, V); };
+  const auto knot = [&](int k, const MatN<NX + 2, NX + 2>* Wk) { return rate_knot<NX>(k, Wk, c, u, problem, mu, gains, V); };
   if (!sweep_knots(N, knot, W, W_projected, n_projected)) return false;
   return std::isfinite(gains.d1) && std::isfinite(gains.d2);
 }
 
-double ddp_slope(const DdpGains& gains, const double* grad, const std::vector<Mat3>& A, const std::vector<Mat32>& B) {
+template <int NX>
+double ddp_slope(const DdpGainsT<NX>& gains, const double* grad, const std::vector<MatN<NX, NX>>& A,
+                 const std::vector<MatN<NX, 2>>& B) {
   // Linearized closed loop: du_k = k_k + K_k dx_k, dx_{k+1} = A_k dx_k + B_k du_k, dx_0 = 0.
-  Vec3 dx = Vec3::Zero();
+  VecN<NX> dx = VecN<NX>::Zero();
   double s = 0.0;
   if (!gains.rate) {
     for (std::size_t k = 0; k < A.size(); ++k) {
@@ -254,5 +271,20 @@ bool ddp_accept(double J, double J_new, double predicted_reduction, double c) {
   if (!std::isfinite(J_new) || !(J_new < J)) return false;
   return J - J_new >= c * std::max(0.0, predicted_reduction);
 }
+
+#define DMPC_INSTANTIATE(NX)                                                                                          \
+  template void ddp_state_cost<NX>(const ShootingProblemT<NX>&, DdpStateCostT<NX>&);                                 \
+  template bool ddp_backward_pass<NX>(const DdpStateCostT<NX>&, const double*, const std::vector<MatN<NX, NX>>&,       \
+                                      const std::vector<MatN<NX, 2>>&, const Vec2&, const Vec2&, const Vec2&, double, \
+                                      DdpGainsT<NX>&, const std::vector<MatN<NX + 2, NX + 2>>*,                       \
+                                      std::vector<MatN<NX + 2, NX + 2>>*, int*);                                     \
+  template bool ddp_backward_pass_rate<NX>(const DdpStateCostT<NX>&, const double*, const ShootingProblemT<NX>&,      \
+                                           double, DdpGainsT<NX>&, const std::vector<MatN<NX + 2, NX + 2>>*,          \
+                                           std::vector<MatN<NX + 2, NX + 2>>*, int*);                                \
+  template double ddp_slope<NX>(const DdpGainsT<NX>&, const double*, const std::vector<MatN<NX, NX>>&,                \
+                                const std::vector<MatN<NX, 2>>&);
+DMPC_INSTANTIATE(3)
+DMPC_INSTANTIATE(5)
+#undef DMPC_INSTANTIATE
 
 }  // namespace dmpc

@@ -7,10 +7,11 @@
 
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/error.hpp"
+#include <nlohmann/json.hpp>
 
 namespace dmpc {
 
-NetworkDynamics::NetworkDynamics(const Mlp& mlp)
+NetworkEval::NetworkEval(const Mlp& mlp)
     : mlp_(mlp),
       map_(KinematicsMap::of(mlp, "network")),
       ws_(mlp),
@@ -20,7 +21,7 @@ NetworkDynamics::NetworkDynamics(const Mlp& mlp)
       H_(mlp.n_in(), mlp.n_in()),
       c_(3) {}
 
-void NetworkDynamics::reserve_memo(int n) {
+void NetworkEval::reserve_memo(int n) {
   stride_ = static_cast<int>(mlp_.n_in() + mlp_.n_out() + mlp_.n_out() * mlp_.n_in());
   for (int l = 1; l < mlp_.n_layers(); ++l) stride_ += static_cast<int>(ws_.z[l].size());
   memo_.assign(static_cast<std::size_t>(std::max(0, n)) * stride_, 0.0);
@@ -29,10 +30,10 @@ void NetworkDynamics::reserve_memo(int n) {
   slot_ = -1;
 }
 
-void NetworkDynamics::forward() {
+const Eigen::VectorXd& NetworkEval::forward() {
   if (slot_ < 0) {
     mlp_forward(mlp_, mask_, in_, ws_, out_);
-    return;
+    return out_;
   }
   double* m = memo_.data() + static_cast<std::size_t>(slot_) * stride_;
   const Eigen::Index n_in = in_.size(), n_out = out_.size();
@@ -48,7 +49,7 @@ void NetworkDynamics::forward() {
     }
     out_ = Eigen::Map<const Eigen::VectorXd>(p, n_out);
     ++memo_hits_;
-    return;
+    return out_;
   }
   mlp_forward(mlp_, mask_, in_, ws_, out_);
   std::copy(in_.data(), in_.data() + n_in, m);
@@ -59,57 +60,149 @@ void NetworkDynamics::forward() {
   Eigen::Map<Eigen::VectorXd>(p, n_out) = out_;
   memo_valid_[slot_] = true;
   memo_jacobian_[slot_] = false;
+  return out_;
 }
 
-void NetworkDynamics::jacobian() {
+const Eigen::MatrixXd& NetworkEval::jacobian() {
   if (slot_ < 0) {
     mlp_jacobian_backward(mlp_, mask_, ws_, J_);
-    return;
+    return J_;
   }
   // The slot holds this point's forward pass (forward() just ran), and J_ is column-major.
   double* m = memo_.data() + static_cast<std::size_t>(slot_ + 1) * stride_ - J_.size();
   if (memo_jacobian_[slot_]) {
     J_ = Eigen::Map<const Eigen::MatrixXd>(m, J_.rows(), J_.cols());
     ++memo_jacobian_hits_;
-    return;
+    return J_;
   }
   mlp_jacobian_backward(mlp_, mask_, ws_, J_);
   Eigen::Map<Eigen::MatrixXd>(m, J_.rows(), J_.cols()) = J_;
   memo_jacobian_[slot_] = true;
+  return J_;
 }
 
-Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) {
-  map_.input(x, u, in_);
-  forward();
-  const HeadingTrig t = map_.heading(x[2]);
-  if (map_.hessian_needs_jacobian()) jacobian();
-  c_ = map_.network_costate(c, t);
+const Eigen::MatrixXd& NetworkEval::contracted_hessian(const Eigen::Vector3d& c) {
+  c_ = c;
   mlp_contracted_hessian_backward(mlp_, mask_, c_, ws_, H_);
-  g_ = out_;
-  map_.hessian(t, c, g_, J_, H_, H);
-  return map_.to_world(g_, t);
+  return H_;
+}
+
+NetworkDynamics::NetworkDynamics(const Mlp& mlp) : net_(mlp) {}
+
+Vec3 NetworkDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) {
+  const KinematicsMap& map = net_.map();
+  map.input(x, u, net_.in());
+  const Eigen::VectorXd& out = net_.forward();
+  const HeadingTrig t = map.heading(x[2]);
+  static const Eigen::MatrixXd kNoJacobian;
+  const Eigen::MatrixXd& J = map.hessian_needs_jacobian() ? net_.jacobian() : kNoJacobian;
+  const Eigen::MatrixXd& Hg = net_.contracted_hessian(map.network_costate(c, t));
+  g_ = out;
+  map.hessian<5>(t, c, g_, J, Hg, H);
+  return map.to_world(g_, t);
 }
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u) {
-  map_.input(x, u, in_);
-  forward();
-  return map_.to_world(out_, x[2]);
+  net_.map().input(x, u, net_.in());
+  return net_.map().to_world(Vec3(net_.forward()), x[2]);
 }
 
 Vec3 NetworkDynamics::rates(const Vec3& x, const Vec2& u, const Vec2& vel) {
-  map_.input(x, u, vel, in_);
-  forward();
-  return map_.to_world(out_, x[2]);
+  net_.map().input(x, u, vel, net_.in());
+  return net_.map().to_world(Vec3(net_.forward()), x[2]);
 }
 
 Vec3 NetworkDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
-  map_.input(x, u, in_);
-  forward();
-  const HeadingTrig t = map_.heading(x[2]);
-  jacobian();
-  g_ = out_;
-  map_.jacobian(t, g_, J_, Fx, Fu);
-  return map_.to_world(g_, t);
+  const KinematicsMap& map = net_.map();
+  map.input(x, u, net_.in());
+  g_ = net_.forward();
+  const HeadingTrig t = map.heading(x[2]);
+  map.jacobian(t, g_, net_.jacobian(), Fx, Fu);
+  return map.to_world(g_, t);
+}
+
+template <>
+std::unique_ptr<DynamicsT<3>> network_dynamics<3>(const Mlp& mlp) {
+  return std::make_unique<NetworkDynamics>(mlp);
+}
+
+template <>
+std::unique_ptr<DynamicsT<5>> network_dynamics<5>(const Mlp& mlp) {
+  return std::make_unique<VelocityNetworkDynamics>(mlp);
+}
+
+double velocity_sample_period(const Mlp& mlp, const std::string& origin) {
+  const nlohmann::json& t = mlp.training;
+  const bool ok = t.is_object() && t.contains("sample_period") && t["sample_period"].is_number() &&
+                  t["sample_period"].get<double>() > 0.0 && std::isfinite(t["sample_period"].get<double>());
+  if (!ok)
+    throw InputError(origin + ": training.sample_period: a velocity-state model needs the sample period [s] > 0 that "
+                              "its v_b, omega_b were measured over (train writes it)");
+  return t["sample_period"].get<double>();
+}
+
+VelocityNetworkDynamics::VelocityNetworkDynamics(const Mlp& mlp, const std::string& origin) : net_(mlp), T_(0.0) {
+  const KinematicsMap m = KinematicsMap::of(mlp, origin);
+  if (!m.has_velocity())
+    throw InputError(origin + ": inputs: not a velocity-state model (no v_b, omega_b): its MPC state is (x, y, theta)");
+  if (m.frame() != OutputFrame::Body)
+    throw InputError(origin + ": outputs: a velocity-state model needs body-frame outputs [xdot_body, ydot_body, "
+                              "thetadot] (its velocity state is the body forward and heading rate)");
+  T_ = velocity_sample_period(mlp, origin);
+}
+
+Vec5 VelocityNetworkDynamics::rates(const Vec5& x, const Vec3& g, const HeadingTrig& t) const {
+  const Vec3 w = net_.map().to_world(g, t);
+  Vec5 f;
+  f << w, (g[0] - x[3]) / T_, (g[2] - x[4]) / T_;
+  return f;
+}
+
+Vec5 VelocityNetworkDynamics::f(const Vec5& x, const Vec2& u) {
+  net_.map().input(x.head<3>(), u, x.tail<2>(), net_.in());
+  return rates(x, Vec3(net_.forward()), net_.map().heading(x[2]));
+}
+
+Vec5 VelocityNetworkDynamics::f(const Vec5& x, const Vec2& u, MatX& Fx, MatXU& Fu) {
+  // G = dg/d(pose, u, vel), the body rates' own Jacobian; the pose rows are its world form
+  // R G + dR g, the velocity rows (G_i - e_j') / T for v_b <- g_1 and omega_b <- g_3.
+  const KinematicsMap& map = net_.map();
+  map.input(x.head<3>(), u, x.tail<2>(), net_.in());
+  const Vec3 g = net_.forward();
+  const HeadingTrig t = map.heading(x[2]);
+  Mat3 Gx;
+  Mat32 Gu, Gv;
+  map.network_jacobian(t, net_.jacobian(), Gx, Gu, &Gv);
+  Fx.setZero();
+  Fu.setZero();
+  for (int r = 0; r < 2; ++r) {
+    const int i = r == 0 ? 0 : 2;
+    Fx.row(3 + r).head<3>() = Gx.row(i) / T_;
+    Fx.row(3 + r).tail<2>() = Gv.row(i) / T_;
+    Fx(3 + r, 3 + r) -= 1.0 / T_;
+    Fu.row(3 + r) = Gu.row(i) / T_;
+  }
+  map.to_world_jacobian(t, g, Gx, Gu, &Gv);
+  Fx.topLeftCorner<3, 3>() = Gx;
+  Fx.topRightCorner<3, 2>() = Gv;
+  Fu.topRows<3>() = Gu;
+  return rates(x, g, t);
+}
+
+Vec5 VelocityNetworkDynamics::f_hessian(const Vec5& x, const Vec2& u, const Vec5& c, MatZ& H) {
+  // c' f = c_pose' R g + (c_4 g_1 + c_5 g_3) / T - (c_4 v_b + c_5 omega_b) / T: the map's Hessian
+  // of the pose rows with the network-side weight c_net = (c_4, 0, c_5) / T added; the last term
+  // is linear.
+  const KinematicsMap& map = net_.map();
+  map.input(x.head<3>(), u, x.tail<2>(), net_.in());
+  const Vec3 g = net_.forward();
+  const HeadingTrig t = map.heading(x[2]);
+  const Eigen::MatrixXd& J = net_.jacobian();
+  const Vec3 cp = c.head<3>();
+  const Vec3 c_net(c[3] / T_, 0.0, c[4] / T_);
+  const Eigen::MatrixXd& Hg = net_.contracted_hessian(map.network_costate(cp, t) + c_net);
+  map.hessian<7>(t, cp, g, J, Hg, H, &c_net);
+  return rates(x, g, t);
 }
 
 Vec3 UnicycleDynamics::f(const Vec3& x, const Vec2& u) {
@@ -137,10 +230,11 @@ Vec3 UnicycleDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& cv, M
   return Vec3(sv_ * u[0] * c, sv_ * u[0] * s, sw_ * u[1]);
 }
 
-Vec3 Dynamics::step(Integrator integ, double dt, const Vec3& x, const Vec2& u, Mat3* A, Mat32* B, int knot) {
+template <int NX>
+VecN<NX> DynamicsT<NX>::step(Integrator integ, double dt, const VecX& x, const Vec2& u, MatX* A, MatXU* B, int knot) {
   // Stage i evaluates in memo slot knot * stages + i; no slot stays set after the step.
   struct Tagger {
-    Dynamics& d;
+    DynamicsT& d;
     int base;
     void operator()(int stage) const {
       if (base >= 0) d.memo_slot(base + stage);
@@ -152,46 +246,49 @@ Vec3 Dynamics::step(Integrator integ, double dt, const Vec3& x, const Vec2& u, M
   if (integ == Integrator::Euler) {
     at(0);
     if (!A) return x + dt * f(x, u);
-    Mat3 Fx;
-    Mat32 Fu;
-    const Vec3 fx = f(x, u, Fx, Fu);
-    *A = Mat3::Identity() + dt * Fx;
+    MatX Fx;
+    MatXU Fu;
+    const VecX fx = f(x, u, Fx, Fu);
+    *A = MatX::Identity() + dt * Fx;
     *B = dt * Fu;
     return x + dt * fx;
   }
   if (!A) {
     at(0);
-    const Vec3 k1 = f(x, u);
+    const VecX k1 = f(x, u);
     at(1);
-    const Vec3 k2 = f(x + 0.5 * dt * k1, u);
+    const VecX k2 = f(x + 0.5 * dt * k1, u);
     at(2);
-    const Vec3 k3 = f(x + 0.5 * dt * k2, u);
+    const VecX k3 = f(x + 0.5 * dt * k2, u);
     at(3);
-    const Vec3 k4 = f(x + dt * k3, u);
+    const VecX k4 = f(x + dt * k3, u);
     return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   }
   // Stage derivatives: dk_i/dx = Fx_i (I + c dk_{i-1}/dx), dk_i/du = Fx_i c dk_{i-1}/du + Fu_i.
-  Mat3 F1, F2, F3, F4;
-  Mat32 G1, G2, G3, G4;
+  MatX F1, F2, F3, F4;
+  MatXU G1, G2, G3, G4;
   at(0);
-  const Vec3 k1 = f(x, u, F1, G1);
-  const Mat3 K1x = F1;
-  const Mat32 K1u = G1;
+  const VecX k1 = f(x, u, F1, G1);
+  const MatX K1x = F1;
+  const MatXU K1u = G1;
   at(1);
-  const Vec3 k2 = f(x + 0.5 * dt * k1, u, F2, G2);
-  const Mat3 K2x = F2 * (Mat3::Identity() + 0.5 * dt * K1x);
-  const Mat32 K2u = F2 * (0.5 * dt * K1u) + G2;
+  const VecX k2 = f(x + 0.5 * dt * k1, u, F2, G2);
+  const MatX K2x = F2 * (MatX::Identity() + 0.5 * dt * K1x);
+  const MatXU K2u = F2 * (0.5 * dt * K1u) + G2;
   at(2);
-  const Vec3 k3 = f(x + 0.5 * dt * k2, u, F3, G3);
-  const Mat3 K3x = F3 * (Mat3::Identity() + 0.5 * dt * K2x);
-  const Mat32 K3u = F3 * (0.5 * dt * K2u) + G3;
+  const VecX k3 = f(x + 0.5 * dt * k2, u, F3, G3);
+  const MatX K3x = F3 * (MatX::Identity() + 0.5 * dt * K2x);
+  const MatXU K3u = F3 * (0.5 * dt * K2u) + G3;
   at(3);
-  const Vec3 k4 = f(x + dt * k3, u, F4, G4);
-  const Mat3 K4x = F4 * (Mat3::Identity() + dt * K3x);
-  const Mat32 K4u = F4 * (dt * K3u) + G4;
-  *A = Mat3::Identity() + (dt / 6.0) * (K1x + 2.0 * K2x + 2.0 * K3x + K4x);
+  const VecX k4 = f(x + dt * k3, u, F4, G4);
+  const MatX K4x = F4 * (MatX::Identity() + dt * K3x);
+  const MatXU K4u = F4 * (dt * K3u) + G4;
+  *A = MatX::Identity() + (dt / 6.0) * (K1x + 2.0 * K2x + 2.0 * K3x + K4x);
   *B = (dt / 6.0) * (K1u + 2.0 * K2u + 2.0 * K3u + K4u);
   return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
 }
+
+template class DynamicsT<3>;
+template class DynamicsT<5>;
 
 }  // namespace dmpc

@@ -29,10 +29,11 @@ bool SlsqpDriver::all_finite(const double* v, std::size_t n) {
   return true;
 }
 
-SlsqpSolver::SlsqpSolver(const Ocp& s, const SlsqpOptions& o, const Mlp& mlp)
-    : SlsqpSolver(s, o, std::make_unique<NetworkDynamics>(mlp)) {}
+template <int NX>
+SlsqpSolverT<NX>::SlsqpSolverT(const OcpT<NX>& s, const SlsqpOptions& o, const Mlp& mlp)
+    : SlsqpSolverT(s, o, network_dynamics<NX>(mlp)) {}
 
-SlsqpDriver::SlsqpDriver(const Ocp& s, const SlsqpOptions& o, int n) : opt(nlopt::LD_SLSQP, n), lb(n), ub(n), best(n) {
+SlsqpDriver::SlsqpDriver(const OcpBase& s, const SlsqpOptions& o, int n) : opt(nlopt::LD_SLSQP, n), lb(n), ub(n), best(n) {
   for (int b = 0; b < n / 2; ++b) {
     lb[2 * b] = s.u_min[0];
     lb[2 * b + 1] = s.u_min[1];
@@ -95,34 +96,37 @@ SolveStatus SlsqpDriver::run(std::vector<double>& x, const std::vector<double>& 
   return status;
 }
 
-SlsqpSolver::SlsqpSolver(const Ocp& s, const SlsqpOptions& o, std::unique_ptr<Dynamics> dynamics)
+template <int NX>
+SlsqpSolverT<NX>::SlsqpSolverT(const OcpT<NX>& s, const SlsqpOptions& o, std::unique_ptr<DynamicsT<NX>> dynamics)
     : problem_(s, std::move(dynamics), o.blocking), d_(s, o, 2 * o.blocking.n_blocks(s.N)), scale_(o.objective_scale) {
   nlopt::opt& opt_ = d_.opt;
-  opt_.set_min_objective(&SlsqpSolver::objective_cb, this);
+  opt_.set_min_objective(&SlsqpSolverT::objective_cb, this);
   if (problem_.n_terminal() > 0) {
     const std::vector<double> tol(problem_.n_terminal(), s.terminal_tol);
     if (s.terminal == TerminalConstraint::Equality)
-      opt_.add_equality_mconstraint(&SlsqpSolver::terminal_cb, this, tol);
+      opt_.add_equality_mconstraint(&SlsqpSolverT::terminal_cb, this, tol);
     else
-      opt_.add_inequality_mconstraint(&SlsqpSolver::terminal_cb, this, tol);
+      opt_.add_inequality_mconstraint(&SlsqpSolverT::terminal_cb, this, tol);
   }
   if (problem_.n_state_box() > 0)
-    opt_.add_inequality_mconstraint(&SlsqpSolver::box_cb, this, std::vector<double>(problem_.n_state_box(), 1e-8));
+    opt_.add_inequality_mconstraint(&SlsqpSolverT::box_cb, this, std::vector<double>(problem_.n_state_box(), 1e-8));
   if (problem_.n_obstacle_rows() > 0)
-    opt_.add_inequality_mconstraint(&SlsqpSolver::obstacle_cb, this,
+    opt_.add_inequality_mconstraint(&SlsqpSolverT::obstacle_cb, this,
                                     std::vector<double>(problem_.n_obstacle_rows(), 0.1 * s.obstacle_tol));
   if (problem_.n_rate_rows() > 0)
-    opt_.add_inequality_mconstraint(&SlsqpSolver::rate_cb, this, std::vector<double>(problem_.n_rate_rows(), 1e-9));
+    opt_.add_inequality_mconstraint(&SlsqpSolverT::rate_cb, this, std::vector<double>(problem_.n_rate_rows(), 1e-9));
 }
 
-void SlsqpSolver::rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<SlsqpSolver*>(data);
+template <int NX>
+void SlsqpSolverT<NX>::rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<SlsqpSolverT*>(data);
   self->problem_.rate_constraints(x, result, grad);
   self->stop_if_nonfinite(m, result, n, grad);
 }
 
-double SlsqpSolver::objective_cb(unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<SlsqpSolver*>(data);
+template <int NX>
+double SlsqpSolverT<NX>::objective_cb(unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<SlsqpSolverT*>(data);
   ++self->d_.evals;
   double J = self->problem_.cost(x, grad);
   // A non-finite value or gradient can make SLSQP hang or return NaN: stop the solve instead.
@@ -136,30 +140,35 @@ double SlsqpSolver::objective_cb(unsigned n, const double* x, double* grad, void
   return J;
 }
 
-void SlsqpSolver::stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad) {
+template <int NX>
+void SlsqpSolverT<NX>::stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad) {
   // A non-finite constraint can make SLSQP hang or return NaN: stop the solve instead.
   if (!SlsqpDriver::all_finite(result, m) || (grad && !SlsqpDriver::all_finite(grad, m * n))) throw nlopt::forced_stop();
 }
 
-void SlsqpSolver::terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<SlsqpSolver*>(data);
+template <int NX>
+void SlsqpSolverT<NX>::terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<SlsqpSolverT*>(data);
   self->problem_.terminal(x, result, grad);
   self->stop_if_nonfinite(m, result, n, grad);
 }
 
-void SlsqpSolver::box_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<SlsqpSolver*>(data);
+template <int NX>
+void SlsqpSolverT<NX>::box_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<SlsqpSolverT*>(data);
   self->problem_.state_box(x, result, grad);
   self->stop_if_nonfinite(m, result, n, grad);
 }
 
-void SlsqpSolver::obstacle_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<SlsqpSolver*>(data);
+template <int NX>
+void SlsqpSolverT<NX>::obstacle_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<SlsqpSolverT*>(data);
   self->problem_.obstacle_constraints(x, result, grad);
   self->stop_if_nonfinite(m, result, n, grad);
 }
 
-std::vector<double> SlsqpDriver::solve(const ShootingProblem& p, const std::vector<double>& warm,
+template <int NX>
+std::vector<double> SlsqpDriver::solve(const ShootingProblemT<NX>& p, const std::vector<double>& warm,
                                        const std::vector<double>& fallback, SolveResult& r) {
   const int n = p.n();
   std::vector<double> x(n), fb(n);
@@ -172,7 +181,8 @@ std::vector<double> SlsqpDriver::solve(const ShootingProblem& p, const std::vect
   return x;
 }
 
-SolveResult SlsqpSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
+template <int NX>
+SolveResult SlsqpSolverT<NX>::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
   SolveResult r;
   const std::vector<double> x = d_.solve(problem_, warm, fallback, r);
   r.terminal_violation = problem_.terminal_violation(x.data());
@@ -194,15 +204,42 @@ std::string solver_unsupported(const Ocp& ocp, const SolverOptions& options) {
   return "";  // SLSQP takes every constraint of the OCP as a constraint row
 }
 
+template <int NX>
+std::unique_ptr<MemberSolverT<NX>> make_member_solver(const OcpT<NX>& ocp, const SolverOptions& solver,
+                                                      std::unique_ptr<DynamicsT<NX>> dynamics) {
+  if (solver.method == SolverMethod::BoxDdp)
+    return std::make_unique<BoxDdpSolverT<NX>>(ocp, solver.box_ddp, std::move(dynamics));
+  return std::make_unique<SlsqpSolverT<NX>>(ocp, solver.slsqp, std::move(dynamics));
+}
+
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics) {
-  if (s.solver.method == SolverMethod::BoxDdp)
-    return std::make_unique<BoxDdpSolver>(s, s.solver.box_ddp, std::move(dynamics));
-  return std::make_unique<SlsqpSolver>(s, s.solver.slsqp, std::move(dynamics));
+  return make_member_solver<3>(s, s.solver, std::move(dynamics));
 }
 
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, const Mlp& mlp) {
   return make_member_solver(s, std::make_unique<NetworkDynamics>(mlp));
 }
+
+OcpT<5> velocity_ocp(const Ocp& pose, const MatN<5, 5>& P) {
+  OcpT<5> o;
+  static_cast<OcpBase&>(o) = pose;
+  o.Q = OcpT<5>::padded(pose.Q, pose.Q_velocity);
+  o.P = P;
+  o.x_min = OcpT<5>::padded(pose.x_min, Vec2::Constant(-INFINITY));
+  o.x_max = OcpT<5>::padded(pose.x_max, Vec2::Constant(INFINITY));
+  return o;
+}
+
+template class SlsqpSolverT<3>;
+template class SlsqpSolverT<5>;
+template std::vector<double> SlsqpDriver::solve<3>(const ShootingProblemT<3>&, const std::vector<double>&,
+                                                   const std::vector<double>&, SolveResult&);
+template std::vector<double> SlsqpDriver::solve<5>(const ShootingProblemT<5>&, const std::vector<double>&,
+                                                   const std::vector<double>&, SolveResult&);
+template std::unique_ptr<MemberSolverT<3>> make_member_solver<3>(const OcpT<3>&, const SolverOptions&,
+                                                                 std::unique_ptr<DynamicsT<3>>);
+template std::unique_ptr<MemberSolverT<5>> make_member_solver<5>(const OcpT<5>&, const SolverOptions&,
+                                                                 std::unique_ptr<DynamicsT<5>>);
 
 }  // namespace dmpc
 

@@ -14,8 +14,8 @@
 ///     sin_theta, cos_theta sin(theta), cos(theta): continuous and 2pi-periodic;
 ///     v_b, omega_b         the body velocity state: the forward and heading rates measured over
 ///                          the step before (a dataset's prev_xdot_body, prev_thetadot); a
-///                          velocity-state model (has_velocity()), which `train`, `predict` and
-///                          `evaluate` serve and the MPC does not yet (its state is (x, y, theta));
+///                          velocity-state model (has_velocity()), whose MPC state is
+///                          (x, y, theta, v_b, omega_b) (mpc/dynamics.hpp, VelocityNetworkDynamics);
 ///   with v and omega among them (else nothing could be controlled).
 /// - outputs: world frame  (xdot, ydot, thetadot): f = g(phi(z));
 ///            body frame   (xdot_body, ydot_body, thetadot): f = R(theta) g(phi(z)), where
@@ -92,17 +92,30 @@ class KinematicsMap {
   /// to_world at t = heading(theta).
   Eigen::Vector3d to_world(const Eigen::Vector3d& g, const HeadingTrig& t) const;
   /// Fx = df/dx (3x3), Fu = df/du (3x2) from the network's output g and its Jacobian J = dg/dphi
-  /// (3 x n_in) at phi(x, u); t = heading(x[2]).
+  /// (3 x n_in) at phi(x, u); t = heading(x[2]). With Fv (a velocity-state map), also
+  /// Fv = df/d(v_b, omega_b) (3x2).
   void jacobian(const HeadingTrig& t, const Eigen::Vector3d& g, const Eigen::MatrixXd& J, Eigen::Matrix3d& Fx,
-                Eigen::Matrix<double, 3, 2>& Fu) const;
+                Eigen::Matrix<double, 3, 2>& Fu, Eigen::Matrix<double, 3, 2>* Fv = nullptr) const;
+  /// jacobian()'s first half: the network output's own derivatives G = dg/d(x, u[, vel]) = J D,
+  /// before the rotation into the world frame (for a body-frame map: the body rates' Jacobian).
+  void network_jacobian(const HeadingTrig& t, const Eigen::MatrixXd& J, Eigen::Matrix3d& Gx,
+                        Eigen::Matrix<double, 3, 2>& Gu, Eigen::Matrix<double, 3, 2>* Gv = nullptr) const;
+  /// jacobian()'s second half, in place: G -> R G + [dR/dtheta g] e_theta' (World: unchanged).
+  void to_world_jacobian(const HeadingTrig& t, const Eigen::Vector3d& g, Eigen::Matrix3d& Fx,
+                         Eigen::Matrix<double, 3, 2>& Fu, Eigen::Matrix<double, 3, 2>* Fv = nullptr) const;
   /// The network-side weight ct = R(theta)' c whose contracted Hessian H_g(ct) hessian() needs.
   Eigen::Vector3d network_costate(const Eigen::Vector3d& c, const HeadingTrig& t) const;
   /// Whether hessian() reads J (periodic features or a body frame); else J may be empty.
   bool hessian_needs_jacobian() const { return !plain_; }
-  /// H = d^2 (c' f)/dz^2 (5x5, state first) from g, J and Hg = H_g(network_costate(c, t)) at
-  /// heading t = heading(x[2]).
+  /// H = d^2 (c' f)/dz^2 from g, J and Hg = H_g(network_costate(c, t)) at heading
+  /// t = heading(x[2]), over z = (x, y, theta, v, omega) (NZ = 5), or for a velocity-state map over
+  /// z = (x, y, theta, v_b, omega_b, v, omega) (NZ = 7); state first. c_net (optional) is a weight
+  /// on the network's own outputs added to c's: H is then d^2 (c' f + c_net' g)/dz^2, and Hg must
+  /// be H_g(network_costate(c, t) + c_net).
+  template <int NZ>
   void hessian(const HeadingTrig& t, const Eigen::Vector3d& c, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
-               const Eigen::MatrixXd& Hg, Eigen::Matrix<double, 5, 5>& H) const;
+               const Eigen::MatrixXd& Hg, Eigen::Matrix<double, NZ, NZ>& H,
+               const Eigen::Vector3d* c_net = nullptr) const;
 
  private:
   std::vector<Feature> features_;

@@ -45,46 +45,54 @@ struct BoxQp2 {
 };
 BoxQp2 solve_box_qp2(const Eigen::Matrix2d& H, const Vec2& g, const Vec2& lo, const Vec2& hi);
 
-/// Projects a symmetric W onto the positive semidefinite cone (eigenvalues clipped at 0);
-/// returns whether it changed W.
-bool project_psd(Mat5& W);
+/// Projects a symmetric W (NZ = NX + 2: 5 or 7) onto the positive semidefinite cone (eigenvalues
+/// clipped at 0); returns whether it changed W.
+template <int NZ>
+bool project_psd(MatN<NZ, NZ>& W);
 
 /// Gains of one backward pass; d1 = sum k' Q_u and d2 = sum 1/2 k' Q_uu k are the model's
 /// (box-clamping makes d1 differ from the slope: see ddp_slope).
-struct DdpGains {
+template <int NX>
+struct DdpGainsT {
+  using MatUX = MatN<2, NX>;
   std::vector<Vec2> k;
-  std::vector<Mat23> K;
+  std::vector<MatUX> K;
   /// With the input-rate terms (rate): the gains on p_k = u_{k-1}, du_k = k_k + K_k dx_k + Kp_k dp_k.
   std::vector<Eigen::Matrix2d> Kp;
   bool rate = false;
   double d1 = 0.0, d2 = 0.0;
   void resize(int N) {
     k.assign(N, Vec2::Zero());
-    K.assign(N, Mat23::Zero());
+    K.assign(N, MatUX::Zero());
     Kp.assign(N, Eigen::Matrix2d::Zero());
   }
 };
+using DdpGains = DdpGainsT<3>;
 
 /// The state cost's derivatives at a rollout's knots 0..N (ShootingProblem::state_cost: 2 Q e_k
 /// and diag(2Q), the terminal (P + P') e_N and P + P', plus the obstacle penalty when it is on).
-struct DdpStateCost {
-  std::vector<Vec3> lx;
-  std::vector<Mat3> lxx;
+template <int NX>
+struct DdpStateCostT {
+  std::vector<VecN<NX>> lx;
+  std::vector<MatN<NX, NX>> lxx;
 };
+using DdpStateCost = DdpStateCostT<3>;
 /// Fills c at problem's cached rollout (states()).
-void ddp_state_cost(const ShootingProblem& problem, DdpStateCost& c);
+template <int NX>
+void ddp_state_cost(const ShootingProblemT<NX>& problem, DdpStateCostT<NX>& c);
 
 /// The backward pass above, with Q_x = l_x + A' V_x and Q_xx = l_xx + A' V_xx A (V at N: l_x, l_xx
 /// of knot N). u: 2N inputs; A, B: step Jacobians; W: stage Hessians W_0..W_{N-1} (5x5, state
-/// first, including diag(l_xx, 2R)), nullptr for Gauss-Newton. A knot's model is usable when its
+/// first, including diag(l_xx, 2R); (NX+2)^2 in general), nullptr for Gauss-Newton. A knot's model is usable when its
 /// Q_uu is positive definite, or when the inputs along which it is not stay at the bound their
 /// gradient pushes against. W_projected (size N, optional): where W_k is not usable, its PSD
 /// projection is stored there and used at that knot only (counted in n_projected). Returns false
 /// when a knot stays unusable.
-bool ddp_backward_pass(const DdpStateCost& c, const double* u, const std::vector<Mat3>& A, const std::vector<Mat32>& B,
-                       const Vec2& R, const Vec2& u_min, const Vec2& u_max, double mu, DdpGains& gains,
-                       const std::vector<Mat5>* W = nullptr, std::vector<Mat5>* W_projected = nullptr,
-                       int* n_projected = nullptr);
+template <int NX>
+bool ddp_backward_pass(const DdpStateCostT<NX>& c, const double* u, const std::vector<MatN<NX, NX>>& A,
+                       const std::vector<MatN<NX, 2>>& B, const Vec2& R, const Vec2& u_min, const Vec2& u_max,
+                       double mu, DdpGainsT<NX>& gains, const std::vector<MatN<NX + 2, NX + 2>>* W = nullptr,
+                       std::vector<MatN<NX + 2, NX + 2>>* W_projected = nullptr, int* n_projected = nullptr);
 
 /// The backward pass of the OCP with input-rate terms (ocp.hpp: R_delta, du_max), over the state
 /// z_k = (x_k, p_k), p_k = u_{k-1} (p_0 = the problem's previous input), the standard way to put a
@@ -93,19 +101,22 @@ bool ddp_backward_pass(const DdpStateCost& c, const double* u, const std::vector
 ///   Q_x = l_x + A' V_x,  Q_p = -D2 (u - p),  Q_u = 2Ru + D2 (u - p) + B' V_x + V_p,
 ///   Q_uu = W_uu + D2 + B' V_xx B + B' V_xp + V_px B + V_pp,  Q_ux = W_ux + (V_xx B + V_xp)' A,
 ///   Q_up = -D2,  Q_xx = W_xx + A' V_xx A,  Q_pp = D2,  Q_xp = 0,
-/// then the box QP, gains (K on x, Kp on p) and V update of ddp_backward_pass over 5 states. The
+/// then the box QP, gains (K on x, Kp on p) and V update of ddp_backward_pass over NX + 2 states. The
 /// rate limit makes knot k's box [max(u_min, p_k - w), min(u_max, p_k + w)], at the nominal p_k;
 /// an input the QP leaves at a rate bound follows it (gain row du_i = dp_i, and the free input's
 /// gains through the Schur complement), where an input at u_min/u_max has a zero row.
 /// u: the 2N inputs at the problem's cached rollout (A, B).
-bool ddp_backward_pass_rate(const DdpStateCost& c, const double* u, const ShootingProblem& problem, double mu,
-                            DdpGains& gains, const std::vector<Mat5>* W = nullptr,
-                            std::vector<Mat5>* W_projected = nullptr, int* n_projected = nullptr);
+template <int NX>
+bool ddp_backward_pass_rate(const DdpStateCostT<NX>& c, const double* u, const ShootingProblemT<NX>& problem, double mu,
+                            DdpGainsT<NX>& gains, const std::vector<MatN<NX + 2, NX + 2>>* W = nullptr,
+                            std::vector<MatN<NX + 2, NX + 2>>* W_projected = nullptr, int* n_projected = nullptr);
 
 /// The exact slope dJ/dalpha at alpha = 0 of the forward pass (before clamping):
 /// sum_k grad_k' du_k with du_k = k_k + K_k dx_k, dx_{k+1} = A_k dx_k + B_k du_k, dx_0 = 0, where
 /// grad is the adjoint gradient dJ/du.
-double ddp_slope(const DdpGains& gains, const double* grad, const std::vector<Mat3>& A, const std::vector<Mat32>& B);
+template <int NX>
+double ddp_slope(const DdpGainsT<NX>& gains, const double* grad, const std::vector<MatN<NX, NX>>& A,
+                 const std::vector<MatN<NX, 2>>& B);
 
 /// Line-search acceptance (Armijo): a finite J_new < J with J - J_new >= c * predicted_reduction,
 /// where predicted_reduction = -alpha * slope >= 0.
@@ -115,8 +126,9 @@ bool ddp_accept(double J, double J_new, double predicted_reduction, double c);
 /// (masked) model, u_k = clamp(u_ref_k + K_k (x_k - x_ref_k)), x_{k+1} = F(x_k, u_k), k < N.
 /// u_ref: 2N inputs, x_ref: at least N states, K: N gains (empty: open loop, u = clamp(u_ref)).
 /// Writes the 2N inputs to u.
-void feedback_rollout(ShootingProblem& problem, const std::vector<double>& u_ref, const std::vector<Vec3>& x_ref,
-                      const std::vector<Mat23>& K, std::vector<double>& u);
+template <int NX>
+void feedback_rollout(ShootingProblemT<NX>& problem, const std::vector<double>& u_ref, const std::vector<VecN<NX>>& x_ref,
+                      const std::vector<MatN<2, NX>>& K, std::vector<double>& u);
 
 /// One iteration of a box_ddp solve, for tests and diagnostics.
 struct DdpIteration {
@@ -136,20 +148,27 @@ struct DdpIteration {
 /// obstacle_tol, or al_max_outer outer iterations (still infeasible: status MaxEval), or an outer
 /// iteration at rho = al_rho_max that does not lower the violation by 10 % (infeasible here:
 /// status Roundoff, stalled).
-std::string box_ddp_unsupported(const Ocp& s, const BoxDdpOptions& o);
+template <int NX>
+std::string box_ddp_unsupported(const OcpT<NX>& s, const BoxDdpOptions& o);
 
 /// The multiplier update of the augmented Lagrangian: mu <- max(0, mu + rho g) at the rollout of
 /// z, row by row.
-void update_multipliers(ShootingProblem& problem, ObstaclePenalty& penalty, const double* z);
+template <int NX>
+void update_multipliers(ShootingProblemT<NX>& problem, ObstaclePenalty& penalty, const double* z);
 
-class BoxDdpSolver final : public MemberSolver {
+template <int NX>
+class BoxDdpSolverT final : public MemberSolverT<NX> {
  public:
+  using VecX = VecN<NX>;
+  using MatX = MatN<NX, NX>;
+  using MatUX = MatN<2, NX>;
+  using MatZ = MatN<NX + 2, NX + 2>;
   /// Throws std::invalid_argument with box_ddp_unsupported's reason when there is one.
-  BoxDdpSolver(const Ocp& s, const BoxDdpOptions& o, const Mlp& mlp);
-  BoxDdpSolver(const Ocp& s, const BoxDdpOptions& o, std::unique_ptr<Dynamics> dynamics);
-  ShootingProblem& problem() override { return problem_; }
+  BoxDdpSolverT(const OcpT<NX>& s, const BoxDdpOptions& o, const Mlp& mlp);
+  BoxDdpSolverT(const OcpT<NX>& s, const BoxDdpOptions& o, std::unique_ptr<DynamicsT<NX>> dynamics);
+  ShootingProblemT<NX>& problem() override { return problem_; }
   SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) override;
-  const std::vector<Mat23>* feedback_gains() const override { return &gains_.K; }
+  const std::vector<MatUX>* feedback_gains() const override { return &gains_.K; }
   /// The iterations of the last solve (storage reserved once: recording allocates nothing).
   const std::vector<DdpIteration>& trace() const { return trace_; }
 
@@ -168,17 +187,21 @@ class BoxDdpSolver final : public MemberSolver {
   /// sets r.status and adds to r.iterations.
   double minimize(double J, SolveResult& r);
 
-  Ocp s_;
+  OcpT<NX> s_;
   BoxDdpOptions o_;
-  ShootingProblem problem_;
-  DdpGains gains_;
+  ShootingProblemT<NX> problem_;
+  DdpGainsT<NX> gains_;
   std::vector<double> u_, u_new_, grad_;
-  DdpStateCost lc_;
-  std::vector<Mat5> W_, W_psd_;
+  DdpStateCostT<NX> lc_;
+  std::vector<MatZ> W_, W_psd_;
   std::vector<DdpIteration> trace_;
   ObstaclePenalty al_;  ///< the augmented Lagrangian's penalty and multipliers, with obstacles
   int rollouts_ = 0;
   bool rate_ = false;   ///< the OCP has input-rate terms: the pass over (x, u_{k-1}) (ddp_backward_pass_rate)
 };
+
+extern template class BoxDdpSolverT<3>;
+extern template class BoxDdpSolverT<5>;
+using BoxDdpSolver = BoxDdpSolverT<3>;
 
 }  // namespace dmpc

@@ -47,20 +47,24 @@ struct TerminalCostSettings {
 const std::vector<std::pair<std::string, TerminalCostSettings::Type>>& terminal_cost_names();
 
 /// The terminal weight actually used, with its provenance (written to metrics.json).
-struct TerminalCost {
-  Eigen::Matrix3d Ad;
-  Eigen::Matrix<double, 3, 2> Bd;
-  Mat3 P;
+template <int NX>
+struct TerminalCostT {
+  MatN<NX, NX> Ad;
+  MatN<NX, 2> Bd;
+  MatN<NX, NX> P;
   std::string source;  ///< "dare" | "fallback_scaled_Q" | "scaled_Q"
   std::string reason;  ///< why the fallback was taken
   DareResult dare;
 };
+using TerminalCost = TerminalCostT<3>;
 
 /// Linearizes the full network at (x_ref, u = 0) with the MPC's integrator and step
 /// (A = I + dt df/dx, B = dt df/du for Euler), then picks P per `settings`.
-TerminalCost terminal_cost(Dynamics& full, Integrator integ, double dt, const Vec3& x_ref, const Vec3& Q,
-                           const Vec2& R, const TerminalCostSettings& settings);
+template <int NX>
+TerminalCostT<NX> terminal_cost(DynamicsT<NX>& full, Integrator integ, double dt, const VecN<NX>& x_ref,
+                                const VecN<NX>& Q, const Vec2& R, const TerminalCostSettings& settings);
 
-nlohmann::json terminal_cost_json(const TerminalCost& tc);
+template <int NX>
+nlohmann::json terminal_cost_json(const TerminalCostT<NX>& tc);
 
 }  // namespace dmpc

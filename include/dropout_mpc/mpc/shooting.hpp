@@ -40,17 +40,23 @@ struct ObstaclePenalty {
 };
 
 /// The NLP of one member at one control step; owns its rollout workspace.
-class ShootingProblem {
+template <int NX>
+class ShootingProblemT {
  public:
-  /// The NLP of a network member (NetworkDynamics of mlp); `blocking` is SLSQP's (the decision
+  using VecX = VecN<NX>;
+  using MatX = MatN<NX, NX>;
+  using MatXU = MatN<NX, 2>;
+  using OcpX = OcpT<NX>;
+  using DynamicsX = DynamicsT<NX>;
+  /// The NLP of a network member (NetworkDynamics of mlp, VelocityNetworkDynamics for NX = 5); `blocking` is SLSQP's (the decision
   /// vector), the unblocked NLP by default.
-  ShootingProblem(const Ocp& s, const Mlp& mlp, const MoveBlocking& blocking = {});
+  ShootingProblemT(const OcpX& s, const Mlp& mlp, const MoveBlocking& blocking = {});
   /// The NLP of any prediction model.
-  ShootingProblem(const Ocp& s, std::unique_ptr<Dynamics> dynamics, const MoveBlocking& blocking = {});
+  ShootingProblemT(const OcpX& s, std::unique_ptr<DynamicsX> dynamics, const MoveBlocking& blocking = {});
 
   void set_mask(const DropoutMask* mask);
-  void set_initial_state(const Vec3& x0) { x0_ = x0; invalidate(); }
-  void set_reference(const Vec3& x_ref) { x_ref_ = x_ref; invalidate(); }
+  void set_initial_state(const VecX& x0) { x0_ = x0; invalidate(); }
+  void set_reference(const VecX& x_ref) { x_ref_ = x_ref; invalidate(); }
   /// u_{-1}, the input applied at the previous control step (zero before the first: at rest).
   void set_previous_input(const Vec2& u) { u_prev_ = u; invalidate(); }
   const Vec2& previous_input() const { return u_prev_; }
@@ -66,7 +72,7 @@ class ShootingProblem {
   /// order. Linear in z.
   int n_rate_rows() const;
   void rate_constraints(const double* z, double* c, double* jac) const;
-  const Ocp& settings() const { return s_; }
+  const OcpX& settings() const { return s_; }
   /// Number of decision variables: 2 per input block (2N without move blocking).
   int n() const { return 2 * blocking_.n_blocks(s_.N); }
   /// Block of knot k.
@@ -75,7 +81,7 @@ class ShootingProblem {
   void to_decision(const double* u, double* z) const;
   /// Decision z (n) -> per-knot inputs u (2N).
   void to_knots(const double* z, double* u) const;
-  /// Number of terminal constraint rows (0, 3 or 1).
+  /// Number of terminal constraint rows (0, NX or 1).
   int n_terminal() const;
   /// Number of state-box rows (two per finite bound per knot).
   int n_state_box() const { return static_cast<int>(box_rows_.size()) * s_.N; }
@@ -104,20 +110,20 @@ class ShootingProblem {
   /// The state part of the stage cost at knot k (k = N: the terminal cost e_N' P e_N), with its
   /// gradient and Hessian in x when asked; with the penalty on, plus the obstacle penalty of knot
   /// k >= 1. cost(), box_ddp's forward and backward passes all evaluate the cost through it.
-  double state_cost(int k, const Vec3& x, Vec3* grad, Mat3* hess) const;
+  double state_cost(int k, const VecX& x, VecX* grad, MatX* hess) const;
   /// The augmented Lagrangian's penalty that the state cost adds (null: off, the plain J); the
   /// caller keeps it alive while it is set.
   void set_penalty(const ObstaclePenalty* penalty);
   const ObstaclePenalty* penalty() const { return penalty_; }
 
-  const std::vector<Vec3>& states() const { return xs_; }
+  const std::vector<VecX>& states() const { return xs_; }
   /// Step Jacobians A_k = dx_{k+1}/dx_k, B_k = dx_{k+1}/du_k of the cached rollout (valid after a
   /// rollout with jacobians, e.g. cost() with a gradient).
-  const std::vector<Mat3>& A() const { return A_; }
-  const std::vector<Mat32>& B() const { return B_; }
-  const Vec3& initial_state() const { return x0_; }
-  Vec3 error(const Vec3& x) const;
-  Dynamics& dynamics() { return *dyn_; }
+  const std::vector<MatX>& A() const { return A_; }
+  const std::vector<MatXU>& B() const { return B_; }
+  const VecX& initial_state() const { return x0_; }
+  VecX error(const VecX& x) const;
+  DynamicsX& dynamics() { return *dyn_; }
   long long rollouts() const { return rollouts_; }
 
  private:
@@ -125,15 +131,15 @@ class ShootingProblem {
   /// S_k = dx_N/du_k for every k (for the terminal constraint).
   void terminal_sensitivities();
 
-  Ocp s_;
+  OcpX s_;
   MoveBlocking blocking_;
-  std::unique_ptr<Dynamics> dyn_;
-  Vec3 x0_ = Vec3::Zero(), x_ref_ = Vec3::Zero();
+  std::unique_ptr<DynamicsX> dyn_;
+  VecX x0_ = VecX::Zero(), x_ref_ = VecX::Zero();
   Vec2 u_prev_ = Vec2::Zero();
-  std::vector<Vec3> xs_;
-  std::vector<Mat3> A_;
-  std::vector<Mat32> B_;
-  std::vector<Mat32> S_;  ///< terminal sensitivities
+  std::vector<VecX> xs_;
+  std::vector<MatX> A_;
+  std::vector<MatXU> B_;
+  std::vector<MatXU> S_;  ///< terminal sensitivities
   std::vector<std::pair<int, bool>> box_rows_;  ///< (state index, is upper bound)
   std::vector<int> block_;                      ///< knot -> block
   std::vector<double> margins_;                 ///< knots 0..N
@@ -143,5 +149,13 @@ class ShootingProblem {
   bool have_jac_ = false;
   long long rollouts_ = 0;
 };
+
+extern template class ShootingProblemT<3>;
+extern template class ShootingProblemT<5>;
+using ShootingProblem = ShootingProblemT<3>;
+
+/// The error x - x_ref with the heading wrapped to (-pi, pi] (the velocity state as it is).
+template <int NX>
+VecN<NX> state_error(const VecN<NX>& x, const VecN<NX>& x_ref);
 
 }  // namespace dmpc

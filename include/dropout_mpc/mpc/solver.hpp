@@ -53,12 +53,14 @@ struct SolveResult {
   std::string message;       ///< NLopt's message for failures
 };
 
-/// One member's NLP solver with its own workspace. Not thread-safe: use one per thread. The
-/// problem's state, reference and mask are set before each solve.
-class MemberSolver {
+/// One member's NLP solver with its own workspace, over NX states. Not thread-safe: use one per
+/// thread. The problem's state, reference and mask are set before each solve.
+template <int NX>
+class MemberSolverT {
  public:
-  virtual ~MemberSolver() = default;
-  virtual ShootingProblem& problem() = 0;
+  using MatUX = MatN<2, NX>;
+  virtual ~MemberSolverT() = default;
+  virtual ShootingProblemT<NX>& problem() = 0;
   /// Solves from `warm` (2N per-knot inputs, clamped into the bounds). `fallback` (2N) is used
   /// when the solver's iterate is unusable and no finite iterate was seen. On return
   /// problem().states() is the rollout of the returned inputs.
@@ -67,11 +69,16 @@ class MemberSolver {
   /// solution, from a solver that computes one (box_ddp: its last backward pass, zero where none
   /// ran); nullptr from one that does not (SLSQP). The feedback warm start asks this, and
   /// solver_capabilities says it before any solver is built.
-  virtual const std::vector<Mat23>* feedback_gains() const { return nullptr; }
+  virtual const std::vector<MatUX>* feedback_gains() const { return nullptr; }
 };
+using MemberSolver = MemberSolverT<3>;
 
-/// The solver that MpcSettings::solver.method names, with its options. Throws
-/// std::invalid_argument for an OCP it cannot solve (solver_unsupported).
+/// The solver that `solver.method` names, with its options, for the OCP `ocp` on `dynamics`.
+/// Throws std::invalid_argument for an OCP it cannot solve (solver_unsupported).
+template <int NX>
+std::unique_ptr<MemberSolverT<NX>> make_member_solver(const OcpT<NX>& ocp, const SolverOptions& solver,
+                                                      std::unique_ptr<DynamicsT<NX>> dynamics);
+/// The same with MpcSettings's OCP and options, on the network (NetworkDynamics of mlp).
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, const Mlp& mlp);
 /// The same for any prediction model (e.g. the oracle's UnicycleDynamics).
 std::unique_ptr<MemberSolver> make_member_solver(const MpcSettings& s, std::unique_ptr<Dynamics> dynamics);
@@ -86,7 +93,7 @@ struct SlsqpDriver {
   int evals = 0;               ///< objective evaluations of the run (the callback counts them)
   /// n decision variables of n/2 input blocks; the input box from the OCP, xtol/ftol_rel, maxeval,
   /// maxtime from the options.
-  SlsqpDriver(const Ocp& ocp, const SlsqpOptions& o, int n);
+  SlsqpDriver(const OcpBase& ocp, const SlsqpOptions& o, int n);
   /// Keeps x when its finite objective J is the best of the run.
   void record(const double* x, double J);
   /// Runs from x (clamped into the box) to its status; when the iterate is unusable (an NLopt
@@ -95,21 +102,23 @@ struct SlsqpDriver {
   /// One solve of a problem whose decision vector is `p`'s (blocked per knot as p maps it): the
   /// per-knot warm start and fallback mapped in, run(), the solution mapped back to 2N per-knot
   /// inputs; the status, message and evaluation count filled in. Returns the decision vector.
-  std::vector<double> solve(const ShootingProblem& p, const std::vector<double>& warm,
+  template <int NX>
+  std::vector<double> solve(const ShootingProblemT<NX>& p, const std::vector<double>& warm,
                             const std::vector<double>& fallback, SolveResult& r);
   /// Whether v[0..n) are all finite (the callbacks stop NLopt on a non-finite value or gradient).
   static bool all_finite(const double* v, std::size_t n);
 };
 
 /// SLSQP: an nlopt::opt and its problem workspace. Move blocking averages the warm start per block.
-class SlsqpSolver final : public MemberSolver {
+template <int NX>
+class SlsqpSolverT final : public MemberSolverT<NX> {
  public:
-  SlsqpSolver(const Ocp& s, const SlsqpOptions& o, const Mlp& mlp);
-  SlsqpSolver(const Ocp& s, const SlsqpOptions& o, std::unique_ptr<Dynamics> dynamics);
-  SlsqpSolver(const SlsqpSolver&) = delete;
-  SlsqpSolver& operator=(const SlsqpSolver&) = delete;
+  SlsqpSolverT(const OcpT<NX>& s, const SlsqpOptions& o, const Mlp& mlp);
+  SlsqpSolverT(const OcpT<NX>& s, const SlsqpOptions& o, std::unique_ptr<DynamicsT<NX>> dynamics);
+  SlsqpSolverT(const SlsqpSolverT&) = delete;
+  SlsqpSolverT& operator=(const SlsqpSolverT&) = delete;
 
-  ShootingProblem& problem() override { return problem_; }
+  ShootingProblemT<NX>& problem() override { return problem_; }
   SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) override;
 
   // NLopt callbacks (raw signature); data = this.
@@ -122,9 +131,13 @@ class SlsqpSolver final : public MemberSolver {
  private:
   void stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad);
 
-  ShootingProblem problem_;
+  ShootingProblemT<NX> problem_;
   SlsqpDriver d_;
   double scale_ = 1.0;
 };
+
+extern template class SlsqpSolverT<3>;
+extern template class SlsqpSolverT<5>;
+using SlsqpSolver = SlsqpSolverT<3>;
 
 }  // namespace dmpc
