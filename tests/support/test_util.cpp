@@ -157,6 +157,33 @@ Eigen::MatrixXd fd_jacobian(const std::function<Eigen::VectorXd(const Eigen::Vec
   return J;
 }
 
+Mlp lag_line_mlp(double a_v, double b_v, double a_w, double b_w, double T, double p) {
+  // Hidden unit i is relu(z_i + 10), so z_i = h_i - 10 exactly for z_i > -10 (the kink is far from
+  // every input the tests use, so the derivatives at rest are the line's).
+  constexpr double kShift = 10.0;
+  Mlp m;
+  m.input_names = {"v", "omega", "v_b", "omega_b"};
+  m.output_names = {"xdot_body", "ydot_body", "thetadot"};
+  m.activation = Activation::Relu;
+  m.dropout_p = p;
+  m.dropout_sites = {1};
+  Layer h, o;
+  h.W = Eigen::MatrixXd::Identity(4, 4);
+  h.b = Eigen::VectorXd::Constant(4, kShift);
+  o.W = Eigen::MatrixXd::Zero(3, 4);
+  const double w[4] = {b_v, b_w, a_v, a_w};  // of v, omega, v_b, omega_b
+  const int row[4] = {0, 2, 0, 2};
+  for (int i = 0; i < 4; ++i) o.W(row[i], i) = w[i];
+  o.b = -kShift * o.W.rowwise().sum();
+  m.layers = {h, o};
+  m.in_mean = Eigen::VectorXd::Zero(4);
+  m.in_std = Eigen::VectorXd::Ones(4);
+  m.out_mean = Eigen::VectorXd::Zero(3);
+  m.out_std = Eigen::VectorXd::Ones(3);
+  m.training = {{"sample_period", T}};
+  return m;
+}
+
 double jacobian_error(const Eigen::MatrixXd& J, const Eigen::MatrixXd& J_fd) {
   const double scale = std::max(1.0, J_fd.cwiseAbs().maxCoeff());
   return (J - J_fd).cwiseAbs().maxCoeff() / scale;

@@ -63,6 +63,11 @@ std::vector<double> constant_guess(int N, double v, double w);
 /// non-trivial scaling, dropout sites on every layer.
 Mlp random_mlp(const std::vector<int>& widths, Activation act, double p, std::uint64_t seed);
 
+/// The first-order lag line as an exact velocity-state network (ReLU: z = relu(z + 10) - 10):
+/// inputs (v, omega, v_b, omega_b), body-frame outputs forward = a_v v_b + b_v v, lateral 0,
+/// heading rate = a_w omega_b + b_w omega, sample period T; dropout p at the hidden layer.
+Mlp lag_line_mlp(double a_v, double b_v, double a_w, double b_w, double T, double p = 0.1);
+
 /// Central finite-difference Jacobian of f: R^n -> R^m at x with step h.
 Eigen::MatrixXd fd_jacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f, const Eigen::VectorXd& x,
                             double h = 1e-6);
