@@ -103,6 +103,10 @@ def main():
             "output_mean": my.tolist(), "output_std": sy.tolist(),
             "training": {"trainer": "scripts/train_torch.py", "data": a.data, "epochs": a.epochs, "seed": a.seed,
                          "test_mse": mse}}
+    if km.has_velocity(inputs):  # the period the MPC's velocity state relaxes at (as `train` writes it)
+        steps = sorted(float(r["dt"]) for r in rows)
+        n = len(steps)
+        ckpt["training"]["sample_period"] = steps[n // 2] if n % 2 else 0.5 * (steps[n // 2 - 1] + steps[n // 2])
     torch.save(ckpt, a.out)
     print(f"train_torch.py: wrote {a.out}; test MSE per output {mse}", file=sys.stderr)
     if a.export:

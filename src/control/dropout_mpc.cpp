@@ -8,10 +8,11 @@ namespace dmpc {
 namespace {
 
 /// The obstacle margins of knots 0..N for this step's solves (empty: none).
+template <int NX>
 class MarginPolicy {
  public:
   virtual ~MarginPolicy() = default;
-  virtual std::vector<double> margins(MemberSolves& solves, const Vec3& x) = 0;
+  virtual std::vector<double> margins(MemberSolvesT<NX>& solves, const VecN<NX>& x) = 0;
 };
 
 /// cautious_dropout_mpc: margin_k = k sigma_k, sigma_k the members' position spread at knot k of
@@ -20,10 +21,11 @@ class MarginPolicy {
 /// tightened problem ends infeasible is solved again with the margins halved, then with none
 /// (kMarginBackoff): the chance constraint is hard where it can be met, and the footprint is
 /// never traded for a margin.
-class CautiousMargins final : public MarginPolicy {
+template <int NX>
+class CautiousMargins final : public MarginPolicy<NX> {
  public:
   CautiousMargins(double k, bool obstacles) : k_(k), obstacles_(obstacles) {}
-  std::vector<double> margins(MemberSolves& solves, const Vec3& x) override {
+  std::vector<double> margins(MemberSolvesT<NX>& solves, const VecN<NX>& x) override {
     if (!obstacles_) return {};
     std::vector<double> m = solves.member_spread(x);
     for (double& v : m) v = k_ * v;
@@ -35,12 +37,18 @@ class CautiousMargins final : public MarginPolicy {
   bool obstacles_;
 };
 
-class DropoutMpc final : public MemberSolvesController {
+template <int NX>
+class DropoutMpc final : public MemberSolvesControllerT<NX> {
  public:
-  DropoutMpc(const ControllerContext& c, std::unique_ptr<MarginPolicy> margins)
-      : MemberSolvesController(c), margins_(std::move(margins)) {}
+  /// cautious: the cautious controller's margins (CautiousMargins), else none.
+  DropoutMpc(const ControllerContext& c, bool cautious)
+      : MemberSolvesControllerT<NX>(c),
+        margins_(cautious ? std::make_unique<CautiousMargins<NX>>(c.ensemble.cautious_k, !c.mpc.obstacles.empty())
+                          : nullptr) {}
 
-  StepOutcome decide(long long step, const Vec3& x, bool keep_horizons) override {
+  StepOutcome decide(long long step, const VecN<NX>& x, bool keep_horizons) override {
+    auto& solves_ = this->solves_;
+    const EnsembleSettings& ens_ = this->ens_;
     StepOutcome out;
     const int M = ens_.M;
     solves_.draw_masks(step);
@@ -63,28 +71,26 @@ class DropoutMpc final : public MemberSolvesController {
       for (int i = 0; i < M; ++i) o[i + 1].weight = v.weights[i];
       out.u_ens = v.u_ens;
       out.voters = v.voters;
-      out.u = blend(out.u_nn, out.u_ens, ens_.lambda, ens_.xi, u_min_, u_max_);
+      out.u = blend(out.u_nn, out.u_ens, ens_.lambda, ens_.xi, this->u_min_, this->u_max_);
       out.members.assign(o.begin() + 1, o.end());
     } else {
       out.u_ens = out.u_nn;
-      out.u = out.u_nn.cwiseMax(u_min_).cwiseMin(u_max_);
+      out.u = out.u_nn.cwiseMax(this->u_min_).cwiseMin(this->u_max_);
     }
     solves_.predict(x, out.u, out);
     return out;
   }
 
  private:
-  std::unique_ptr<MarginPolicy> margins_;  ///< null: no margins
+  std::unique_ptr<MarginPolicy<NX>> margins_;  ///< null: no margins
 };
 
 }  // namespace
 
-std::unique_ptr<Controller> make_dropout_mpc(const ControllerContext& c) {
-  return std::make_unique<DropoutMpc>(c, nullptr);
-}
+std::unique_ptr<Controller> make_dropout_mpc(const ControllerContext& c) { return make_in_layout<DropoutMpc>(c, false); }
 
 std::unique_ptr<Controller> make_cautious_dropout_mpc(const ControllerContext& c) {
-  return std::make_unique<DropoutMpc>(c, std::make_unique<CautiousMargins>(c.ensemble.cautious_k, !c.mpc.obstacles.empty()));
+  return make_in_layout<DropoutMpc>(c, true);
 }
 
 }  // namespace dmpc

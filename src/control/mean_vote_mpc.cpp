@@ -9,11 +9,14 @@ namespace dmpc {
 
 namespace {
 
-class MeanVoteMpc final : public MemberSolvesController {
+template <int NX>
+class MeanVoteMpc final : public MemberSolvesControllerT<NX> {
  public:
-  explicit MeanVoteMpc(const ControllerContext& c) : MemberSolvesController(c) {}
+  explicit MeanVoteMpc(const ControllerContext& c) : MemberSolvesControllerT<NX>(c) {}
 
-  StepOutcome decide(long long step, const Vec3& x, bool keep_horizons) override {
+  StepOutcome decide(long long step, const VecN<NX>& x, bool keep_horizons) override {
+    auto& solves_ = this->solves_;
+    const EnsembleSettings& ens_ = this->ens_;
     StepOutcome out;
     solves_.draw_masks(step);
     std::vector<MemberOutcome> o = solves_.solve(ens_.M + 1, x, keep_horizons, nullptr);
@@ -27,7 +30,7 @@ class MeanVoteMpc final : public MemberSolvesController {
         ++out.voters;
       }
     out.u_ens = out.voters > 0 ? Vec2(sum / out.voters) : out.u_nn;
-    out.u = blend(out.u_nn, out.u_ens, ens_.lambda, ens_.xi, u_min_, u_max_);
+    out.u = blend(out.u_nn, out.u_ens, ens_.lambda, ens_.xi, this->u_min_, this->u_max_);
     out.members.assign(o.begin() + 1, o.end());
     solves_.predict(x, out.u, out);
     return out;
@@ -36,6 +39,6 @@ class MeanVoteMpc final : public MemberSolvesController {
 
 }  // namespace
 
-std::unique_ptr<Controller> make_mean_vote_mpc(const ControllerContext& c) { return std::make_unique<MeanVoteMpc>(c); }
+std::unique_ptr<Controller> make_mean_vote_mpc(const ControllerContext& c) { return make_in_layout<MeanVoteMpc>(c); }
 
 }  // namespace dmpc

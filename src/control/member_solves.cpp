@@ -2,15 +2,27 @@
 
 #include "dropout_mpc/control/voting.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
+#include "dropout_mpc/util/angles.hpp"
+
+#include <cmath>
 
 namespace dmpc {
 
 namespace {
 
+/// The poses (x, y, theta) of a rollout (the horizons that horizons.csv writes).
+std::vector<Vec3> poses(const std::vector<Vec3>& xs) { return xs; }
+std::vector<Vec3> poses(const std::vector<Vec5>& xs) {
+  std::vector<Vec3> p(xs.size());
+  for (std::size_t k = 0; k < xs.size(); ++k) p[k] = xs[k].head<3>();
+  return p;
+}
+
 /// Each solve from its own previous solution, shifted (the design).
-class OwnWarmStart : public WarmStartPolicy {
+template <int NX>
+class OwnWarmStart : public WarmStartPolicyT<NX> {
  public:
-  const std::vector<double>& guess(int i, ShootingProblem&, const std::vector<std::vector<double>>& warm,
+  const std::vector<double>& guess(int i, ShootingProblemT<NX>&, const std::vector<std::vector<double>>& warm,
                                    std::vector<double>& start) override {
     start = warm[i];
     return warm[i];
@@ -19,7 +31,8 @@ class OwnWarmStart : public WarmStartPolicy {
 
 /// The members start at this step's full-network solution: solve 0 first, its solution (warm[0]
 /// after the shift, shifted back) seeds every member.
-class FullNetworkWarmStart final : public OwnWarmStart {
+template <int NX>
+class FullNetworkWarmStart final : public OwnWarmStart<NX> {
  public:
   explicit FullNetworkWarmStart(int N) : N_(N) {}
   bool solve_first() const override { return true; }
@@ -39,7 +52,8 @@ class FullNetworkWarmStart final : public OwnWarmStart {
 
 /// Every solve from the full network's previous solution shifted, rolled out on the solve's own
 /// (masked) network in closed loop through that solution's box_ddp feedback gains.
-class FeedbackWarmStart final : public WarmStartPolicy {
+template <int NX>
+class FeedbackWarmStart final : public WarmStartPolicyT<NX> {
  public:
   explicit FeedbackWarmStart(int N) : N_(N) {}
   void reset() override {
@@ -50,19 +64,19 @@ class FeedbackWarmStart final : public WarmStartPolicy {
     next_ref_K_.clear();
   }
   void begin_step(const std::vector<std::vector<double>>& warm) override { ref_u_ = warm[0]; }
-  const std::vector<double>& guess(int, ShootingProblem& prob, const std::vector<std::vector<double>>&,
+  const std::vector<double>& guess(int, ShootingProblemT<NX>& prob, const std::vector<std::vector<double>>&,
                                    std::vector<double>& start) override {
     feedback_rollout(prob, ref_u_, ref_x_, ref_K_, start);
     return ref_u_;  // the open-loop reference
   }
-  void solved(int i, const ShootingProblem& prob, const MemberSolver& solver, SolveStatus status) override {
+  void solved(int i, const ShootingProblemT<NX>& prob, const MemberSolverT<NX>& solver, SolveStatus status) override {
     if (i != 0) return;
     // The next step's reference: these states and gains shifted by one knot, like the inputs.
     // Without usable gains (a failed solve) the next guess is the open-loop shifted solution.
-    const std::vector<Vec3>& xs = prob.states();
+    const std::vector<VecN<NX>>& xs = prob.states();
     next_ref_x_.assign(xs.begin() + 1, xs.end());
     next_ref_K_.clear();
-    const std::vector<Mat23>* K = solver.feedback_gains();
+    const std::vector<MatN<2, NX>>* K = solver.feedback_gains();
     if (status_usable(status) && K && static_cast<int>(K->size()) == N_) {
       next_ref_K_.assign(K->begin() + 1, K->end());
       next_ref_K_.push_back(K->back());
@@ -78,39 +92,70 @@ class FeedbackWarmStart final : public WarmStartPolicy {
   /// This step's reference (the full network's previous solution shifted: inputs, states, gains)
   /// and the one solve 0 makes for the next step.
   std::vector<double> ref_u_;
-  std::vector<Vec3> ref_x_, next_ref_x_;
-  std::vector<Mat23> ref_K_, next_ref_K_;
+  std::vector<VecN<NX>> ref_x_, next_ref_x_;
+  std::vector<MatN<2, NX>> ref_K_, next_ref_K_;
 };
 
 }  // namespace
 
-std::unique_ptr<WarmStartPolicy> make_warm_start(WarmStart w, int N) {
+template <int NX>
+std::unique_ptr<WarmStartPolicyT<NX>> make_warm_start(WarmStart w, int N) {
   switch (w) {
-    case WarmStart::FullNetwork: return std::make_unique<FullNetworkWarmStart>(N);
-    case WarmStart::Feedback: return std::make_unique<FeedbackWarmStart>(N);
+    case WarmStart::FullNetwork: return std::make_unique<FullNetworkWarmStart<NX>>(N);
+    case WarmStart::Feedback: return std::make_unique<FeedbackWarmStart<NX>>(N);
     case WarmStart::Own: break;
   }
-  return std::make_unique<OwnWarmStart>();
+  return std::make_unique<OwnWarmStart<NX>>();
 }
 
-MemberSolves::MemberSolves(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens, const Vec3& x_ref,
-                           const ModelFactory& prediction_model)
-    : mlp_(mlp), mpc_(mpc), ens_(ens), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1), start_(ens.M + 1),
+Vec5 VelocityEstimate::state(const Vec3& x) {
+  Vec5 s;
+  s.head<3>() = x;
+  s.tail<2>().setZero();
+  if (have_) {
+    const double c = std::cos(prev_[2]), sn = std::sin(prev_[2]);
+    s[3] = (c * (x[0] - prev_[0]) + sn * (x[1] - prev_[1])) / period_;
+    s[4] = wrap_angle(x[2] - prev_[2]) / period_;
+  }
+  prev_ = x;
+  have_ = true;
+  return s;
+}
+
+template <>
+OcpT<3> layout_ocp<3>(const ControllerContext& c) {
+  return c.mpc;
+}
+template <>
+OcpT<5> layout_ocp<5>(const ControllerContext& c) {
+  return velocity_ocp(c.mpc, c.P_velocity);
+}
+template <>
+Vec3 layout_goal<3>(const ControllerContext& c) {
+  return c.goal;
+}
+template <>
+Vec5 layout_goal<5>(const ControllerContext& c) {
+  return OcpT<5>::padded(c.goal, c.goal_velocity);
+}
+
+template <int NX>
+MemberSolvesT<NX>::MemberSolvesT(const Mlp& mlp, const OcpT<NX>& ocp, const SolverOptions& solver,
+                                 const EnsembleSettings& ens, const VecX& x_ref, const ModelFactory& prediction_model)
+    : mlp_(mlp), mpc_(ocp), ens_(ens), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1), start_(ens.M + 1),
       solution_(ens.M + 1) {
   for (int w = 0; w < pool_.size(); ++w) {
-    if (prediction_model)
-      solvers_.push_back(make_member_solver(mpc_, prediction_model()));
-    else
-      solvers_.push_back(make_member_solver(mpc_, mlp_));
+    solvers_.push_back(make_member_solver<NX>(mpc_, solver, prediction_model ? prediction_model() : network_dynamics<NX>(mlp_)));
     solvers_.back()->problem().set_reference(x_ref);
   }
   for (int i = 1; i <= ens_.M; ++i) init_mask(mlp_, masks_[i]);
-  predictor_ = std::make_unique<NetworkDynamics>(mlp_);
-  warm_start_ = make_warm_start(ens_.warm_start, mpc_.N);
+  predictor_ = network_dynamics<NX>(mlp_);
+  warm_start_ = make_warm_start<NX>(ens_.warm_start, mpc_.N);
   reset();
 }
 
-void MemberSolves::reset() {
+template <int NX>
+void MemberSolvesT<NX>::reset() {
   for (auto& w : warm_) {
     w.resize(2 * mpc_.N);
     for (int k = 0; k < mpc_.N; ++k) {
@@ -123,7 +168,8 @@ void MemberSolves::reset() {
   warm_start_->reset();
 }
 
-void MemberSolves::draw_masks(long long step) {
+template <int NX>
+void MemberSolvesT<NX>::draw_masks(long long step) {
   for (int i = 1; i <= ens_.M; ++i) {
     Rng rng(ens_.seed, static_cast<std::uint64_t>(Stream::DropoutMask), static_cast<std::uint64_t>(step),
             static_cast<std::uint64_t>(i));
@@ -131,7 +177,8 @@ void MemberSolves::draw_masks(long long step) {
   }
 }
 
-void MemberSolves::shift_into(int i, const std::vector<double>& u) {
+template <int NX>
+void MemberSolvesT<NX>::shift_into(int i, const std::vector<double>& u) {
   auto& w = warm_[i];
   const int n = 2 * mpc_.N;
   for (int j = 0; j + 2 < n; ++j) w[j] = u[j + 2];
@@ -139,28 +186,31 @@ void MemberSolves::shift_into(int i, const std::vector<double>& u) {
   w[n - 1] = u[n - 1];
 }
 
-const std::vector<double>& MemberSolves::begin_own_solve() {
+template <int NX>
+const std::vector<double>& MemberSolvesT<NX>::begin_own_solve() {
   last_solves_ = 1;
   start_[0] = warm_[0];
   return start_[0];
 }
 
-void MemberSolves::end_own_solve(const std::vector<double>& u) {
+template <int NX>
+void MemberSolvesT<NX>::end_own_solve(const std::vector<double>& u) {
   solution_[0] = u;
   shift_into(0, u);
 }
 
-std::vector<double> MemberSolves::member_spread(const Vec3& x) {
+template <int NX>
+std::vector<double> MemberSolvesT<NX>::member_spread(const VecX& x) {
   const int N = mpc_.N;
   std::vector<std::vector<Vec2>> pos(N + 1, std::vector<Vec2>(ens_.M));
   const std::vector<double>& u = warm_[0];
   for (int i = 1; i <= ens_.M; ++i) {
     predictor_->set_mask(&masks_[i]);
-    Vec3 xk = x;
-    pos[0][i - 1] = xk.head<2>();
+    VecX xk = x;
+    pos[0][i - 1] = xk.template head<2>();
     for (int k = 0; k < N; ++k) {
       xk = predictor_->step(mpc_.integrator, mpc_.dt, xk, Vec2(u[2 * k], u[2 * k + 1]), nullptr, nullptr);
-      pos[k + 1][i - 1] = xk.head<2>();
+      pos[k + 1][i - 1] = xk.template head<2>();
     }
   }
   std::vector<double> s(N + 1);
@@ -168,10 +218,11 @@ std::vector<double> MemberSolves::member_spread(const Vec3& x) {
   return s;
 }
 
-MemberOutcome MemberSolves::solve_one(int i, int worker, const Vec3& x, bool keep_horizon,
+template <int NX>
+MemberOutcome MemberSolvesT<NX>::solve_one(int i, int worker, const VecX& x, bool keep_horizon,
                                       const std::vector<double>* margins) {
-  MemberSolver& solver = *solvers_[worker];
-  ShootingProblem& prob = solver.problem();
+  MemberSolverT<NX>& solver = *solvers_[worker];
+  ShootingProblemT<NX>& prob = solver.problem();
   prob.set_mask(i == 0 ? nullptr : &masks_[i]);
   prob.set_initial_state(x);
   prob.set_previous_input(u_prev_);
@@ -205,14 +256,15 @@ MemberOutcome MemberSolves::solve_one(int i, int worker, const Vec3& x, bool kee
   o.obstacle_violation = r.obstacle_violation;
   o.evaluations = r.evaluations;
   solution_[i] = r.u;  // reuses the buffer's capacity after the first step
-  if (keep_horizon) o.horizon = prob.states();  // the rollout of r.u (see MemberSolver::solve)
+  if (keep_horizon) o.horizon = poses(prob.states());  // the rollout of r.u (see MemberSolver::solve)
   // Warm start of the next step: this solution shifted by one knot, the last knot repeated.
   shift_into(i, r.u);
   warm_start_->solved(i, prob, solver, r.status);
   return o;
 }
 
-std::vector<MemberOutcome> MemberSolves::solve(int n, const Vec3& x, bool keep_horizons,
+template <int NX>
+std::vector<MemberOutcome> MemberSolvesT<NX>::solve(int n, const VecX& x, bool keep_horizons,
                                                const std::vector<double>* margins) {
   if (margins)
     for (auto& solver : solvers_) solver->problem().set_margins(*margins);
@@ -232,15 +284,31 @@ std::vector<MemberOutcome> MemberSolves::solve(int n, const Vec3& x, bool keep_h
   return outcomes;
 }
 
-void MemberSolves::predict(const Vec3& x, const Vec2& u, StepOutcome& out) {
+template <int NX>
+void MemberSolvesT<NX>::predict(const VecX& x, const Vec2& u, StepOutcome& out) {
   const int M = ens_.M;
-  out.predicted.resize(M);
-  for (int i = 1; i <= M; ++i) {
-    predictor_->set_mask(&masks_[i]);
-    out.predicted[i - 1] = predictor_->step(Integrator::RK4, ens_.period, x, u, nullptr, nullptr);
+  if constexpr (NX == 3) {
+    out.predicted.resize(M);
+    for (int i = 1; i <= M; ++i) {
+      predictor_->set_mask(&masks_[i]);
+      out.predicted[i - 1] = predictor_->step(Integrator::RK4, ens_.period, x, u, nullptr, nullptr);
+    }
+  } else {
+    out.predicted.resize(M);
+    std::vector<Vec2> vel(M);
+    for (int i = 1; i <= M; ++i) {
+      predictor_->set_mask(&masks_[i]);
+      const VecX next = predictor_->step(Integrator::RK4, ens_.period, x, u, nullptr, nullptr);
+      out.predicted[i - 1] = next.template head<3>();
+      vel[i - 1] = next.template tail<2>();
+    }
+    mean_and_std(vel, out.mean_velocity, out.std_velocity);
   }
   mean_and_std(out.predicted, out.mean, out.std);
 }
+
+template class MemberSolvesT<3>;
+template class MemberSolvesT<5>;
 
 }  // namespace dmpc
 

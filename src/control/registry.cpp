@@ -2,6 +2,7 @@
 #include <stdexcept>
 
 #include "dropout_mpc/control/controller.hpp"
+#include "dropout_mpc/model/kinematics_map.hpp"
 #include "dropout_mpc/util/error.hpp"
 
 namespace dmpc {
@@ -24,6 +25,11 @@ const std::vector<ControllerSpec>& controller_registry() {
       {"mean_vote_mpc", {true, true, false, false, false, "nn"}, make_mean_vote_mpc},
   };
   return r;
+}
+
+bool ControllerContext::velocity_state() const {
+  const std::optional<KinematicsMap> m = KinematicsMap::try_of(mlp);
+  return m && m->has_velocity();
 }
 
 std::vector<std::string> controller_names() {

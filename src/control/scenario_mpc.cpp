@@ -6,15 +6,18 @@ namespace dmpc {
 
 namespace {
 
-class ScenarioMpc final : public MemberSolvesController {
+template <int NX>
+class ScenarioMpc final : public MemberSolvesControllerT<NX> {
  public:
   explicit ScenarioMpc(const ControllerContext& c)
-      : MemberSolvesController(c), scenario_(c.mpc, slsqp_options_for_members(c.mpc.solver), c.mlp, c.ensemble.M),
+      : MemberSolvesControllerT<NX>(c),
+        scenario_(layout_ocp<NX>(c), slsqp_options_for_members(c.mpc.solver), c.mlp, c.ensemble.M),
         M_(c.ensemble.M) {
-    for (int i = 0; i < scenario_.members(); ++i) scenario_.problem(i).set_reference(c.goal);
+    for (int i = 0; i < scenario_.members(); ++i) scenario_.problem(i).set_reference(layout_goal<NX>(c));
   }
 
-  StepOutcome decide(long long step, const Vec3& x, bool keep_horizons) override {
+  StepOutcome decide(long long step, const VecN<NX>& x, bool keep_horizons) override {
+    auto& solves_ = this->solves_;
     StepOutcome out;
     solves_.draw_masks(step);
     for (int i = 0; i < scenario_.members(); ++i) scenario_.problem(i).set_mask(M_ > 0 ? solves_.member_mask(i + 1) : nullptr);
@@ -28,10 +31,11 @@ class ScenarioMpc final : public MemberSolvesController {
     o.u0 = Vec2(r.u[0], r.u[1]);
     o.obstacle_violation = r.obstacle_violation;
     o.evaluations = r.evaluations;
-    if (keep_horizons) o.horizon = scenario_.problem(0).states();
+    if (keep_horizons)
+      for (const auto& xk : scenario_.problem(0).states()) o.horizon.push_back(xk.template head<3>());
     solves_.end_own_solve(r.u);
     out.u_nn = out.u_ens = o.u0;
-    out.u = o.u0.cwiseMax(u_min_).cwiseMin(u_max_);
+    out.u = o.u0.cwiseMax(this->u_min_).cwiseMin(this->u_max_);
     solves_.predict(x, out.u, out);
     return out;
   }
@@ -39,12 +43,12 @@ class ScenarioMpc final : public MemberSolvesController {
   const SolveTrace* trace() const override { return nullptr; }
 
  private:
-  ScenarioSolver scenario_;
+  ScenarioSolverT<NX> scenario_;
   int M_;
 };
 
 }  // namespace
 
-std::unique_ptr<Controller> make_scenario_mpc(const ControllerContext& c) { return std::make_unique<ScenarioMpc>(c); }
+std::unique_ptr<Controller> make_scenario_mpc(const ControllerContext& c) { return make_in_layout<ScenarioMpc>(c); }
 
 }  // namespace dmpc

@@ -67,7 +67,8 @@ Eigen::Vector2d blend(const Eigen::Vector2d& u_nn, const Eigen::Vector2d& u_ens,
   return u.cwiseMax(u_min).cwiseMin(u_max);
 }
 
-void mean_and_std(const std::vector<Eigen::Vector3d>& xs, Eigen::Vector3d& mean, Eigen::Vector3d& std) {
+template <class V>
+void mean_and_std(const std::vector<V>& xs, V& mean, V& std) {
   if (xs.empty()) {
     mean.setConstant(NAN);
     std.setConstant(NAN);
@@ -76,10 +77,12 @@ void mean_and_std(const std::vector<Eigen::Vector3d>& xs, Eigen::Vector3d& mean,
   mean.setZero();
   for (const auto& x : xs) mean += x;
   mean /= static_cast<double>(xs.size());
-  Eigen::Vector3d var = Eigen::Vector3d::Zero();
+  V var = V::Zero();
   for (const auto& x : xs) var += (x - mean).cwiseAbs2();
   std = (var / static_cast<double>(xs.size())).cwiseSqrt();
 }
+template void mean_and_std<Eigen::Vector3d>(const std::vector<Eigen::Vector3d>&, Eigen::Vector3d&, Eigen::Vector3d&);
+template void mean_and_std<Eigen::Vector2d>(const std::vector<Eigen::Vector2d>&, Eigen::Vector2d&, Eigen::Vector2d&);
 
 double position_spread(const std::vector<Eigen::Vector2d>& ps) {
   if (ps.size() < 2) return 0.0;

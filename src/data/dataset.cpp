@@ -179,6 +179,7 @@ void segment_examples(const std::vector<PoseSample>& log, const std::vector<std:
       continue;
     }
     Example e{a.x, a.y, wrap_angle(a.theta), a.v, a.omega, 0, 0, 0, session[seg[i]]};
+    e.dt = b.t - a.t;
     window_rates(log, seg, i, half, e);
     if (set.previous_rates) previous_rates(log, seg, i, half, e, rep);
     out.push_back(e);
@@ -242,7 +243,7 @@ void write_dataset(const std::vector<Example>& data, const std::string& path) {
     if (sessions) w.field(static_cast<long long>(e.session));
     if (prev) {
       w.field(static_cast<long long>(e.prev.known));
-      for (double v : {e.prev.forward, e.prev.lateral, e.prev.heading}) w.field(v);
+      for (double v : {e.prev.forward, e.prev.lateral, e.prev.heading, e.dt}) w.field(v);
     }
     w.end_row();
   }
@@ -262,8 +263,8 @@ std::vector<Example> dataset_from_table(const CsvTable& t) {
   // The previous rates: all four columns or none (t.column names the first one missing).
   const bool prev = std::any_of(kPreviousRateColumns.begin(), kPreviousRateColumns.end(),
                                 [&](const std::string& n) { return t.has_column(n); });
-  std::size_t cp[4] = {0, 0, 0, 0};
-  for (int k = 0; prev && k < 4; ++k) cp[k] = t.column(kPreviousRateColumns[k]);
+  std::size_t cp[5] = {0, 0, 0, 0, 0};
+  for (int k = 0; prev && k < 5; ++k) cp[k] = t.column(kPreviousRateColumns[k]);
   for (std::size_t i = 0; i < t.rows.size(); ++i) {
     const auto& r = t.rows[i];
     out.push_back(Example{r[c[0]], r[c[1]], r[c[2]], r[c[3]], r[c[4]], r[c[5]], r[c[6]], r[c[7]]});
@@ -276,6 +277,8 @@ std::vector<Example> dataset_from_table(const CsvTable& t) {
     if (prev) {
       if (r[cp[0]] != 0 && r[cp[0]] != 1) throw InputError(where + ": column 'prev_known': expected 0 or 1");
       out.back().prev = PreviousRates{r[cp[1]], r[cp[2]], r[cp[3]], r[cp[0]] == 1};
+      if (!(r[cp[4]] > 0.0)) throw InputError(where + ": column 'dt': expected a step > 0 [s]");
+      out.back().dt = r[cp[4]];
     }
   }
   if (out.empty()) throw InputError(path + ": no examples (only a header)");

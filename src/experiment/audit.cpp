@@ -105,12 +105,12 @@ struct Referee {
 /// against the recorded cost, and every `every`-th step's solves compared with their references.
 class ControllerAudit {
  public:
-  ControllerAudit(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
+  ControllerAudit(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc, const std::string& name,
                   const std::string& dir, const AuditOptions& opt)
       : cfg_(cfg), name_(name), dir_(dir), opt_(opt), mpc_(cfg.mpc), pool_(opt.threads),
         csv_({"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap", "rel_gap_multistart", "du0",
               "obstacle_violation", "local_obstacle_violation"}) {
-    mpc_.P = tc.P;
+    mpc_.P = std::get<TerminalCostT<3>>(tc).P;  // audit refuses a velocity-state model (run_audit)
     ctrl_ = make_controller(cfg, mlp, tc, name);
     members_ = controller_spec(name).traits.solves_members && cfg.ensemble.M > 0;
     n_solves_ = members_ ? cfg.ensemble.M + 1 : 1;
@@ -320,7 +320,7 @@ class ControllerAudit {
   long long voter_pairs_ = 0, discordant_ = 0, discordant_same_basin_ = 0;
 };
 
-json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const std::string& name,
+json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc, const std::string& name,
                       const std::string& dir, const AuditOptions& opt) {
   return ControllerAudit(cfg, mlp, tc, name, dir, opt).run();
 }
@@ -377,7 +377,7 @@ json run_audit(const AuditOptions& opt) {
   if (cfg.delay_periods > 0)
     throw InputError(dir + "/config.json: control.delay: the run solved from states predicted over the delay, and "
                            "audit replays solves from the measured ones: not supported");
-  const TerminalCost tc = run_terminal_cost(cfg, mlp);
+  const RunTerminalCost tc = run_terminal_cost(cfg, mlp);
   if (!summary.contains("controllers") || !summary["controllers"].is_object())
     throw InputError(dir + "/summary.json: controllers: missing");
   // require_complete checked every controller's files before the (long) audit starts. A

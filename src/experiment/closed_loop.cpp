@@ -43,7 +43,7 @@ LoopResult run_closed_loop(const ExperimentConfig& cfg, Controller& ctrl, const 
     r.x = x;
     r.out = &out;
     // The prediction of x_{k+1}: this step's, or the one made control.delay periods before.
-    pending.push_back({out.mean, out.std, Vec3::Constant(NAN), out.u});
+    pending.push_back({out.mean, out.std, Vec3::Constant(NAN), out.u, out.mean_velocity, out.std_velocity});
     NextStatePrediction prediction;
     if (pending.size() > static_cast<std::size_t>(cfg.delay_periods)) {
       prediction = pending.front();

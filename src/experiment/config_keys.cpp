@@ -32,6 +32,10 @@ BoundSchema<C> build() {
   add(vec("scenario.start", "[0.0, 0.0, 0.0]", 3, "start pose (x [m], y [m], theta [rad]); inside mpc.x_min/x_max"),
       DMPC_MEMBER(start));
   add(vec("scenario.goal", "[0.0, 1.0, 0.0]", 3, "goal pose x_ref (x [m], y [m], theta [rad])"), DMPC_MEMBER(goal));
+  add(added_later(vec("scenario.goal_velocity", "[0.0, 0.0]", 2,
+                      "a velocity-state model's goal velocity state (v_b [m/s], omega_b [rad/s]): 0 stops at the goal; "
+                      "read only for such a model")),
+      DMPC_MEMBER(goal_velocity));
   add(positive("scenario.tolerance", "0.05", "goal reached when ||x - x_ref|| <= tolerance (heading wrapped)"),
       DMPC_MEMBER(tolerance));
   add(positive("scenario.max_time", "20.0", "[s] time limit of the run"), DMPC_MEMBER(max_time));
@@ -68,6 +72,11 @@ BoundSchema<C> build() {
   v.push_back(bind_enum<C>(choice("mpc.integrator", "\"euler\"", {}, "the prediction's integrator (euler: the paper)"),
                            integrator_names(), DMPC_MEMBER(mpc.integrator)));
   add(vec("mpc.Q", "[10.0, 10.0, 1.0]", 3, "diagonal state weight", 0.0, true), DMPC_MEMBER(mpc.Q));
+  add(added_later(vec("mpc.Q_velocity", "[0.0, 0.0]", 2,
+                      "diagonal weight of the velocity state (v_b, omega_b) of a velocity-state model, its Q being "
+                      "(mpc.Q, mpc.Q_velocity) (0: the velocity is free, as a kinematic model's)",
+                      0.0)),
+      DMPC_MEMBER(mpc.Q_velocity));
   add(vec("mpc.R", "[0.1, 0.1]", 2, "diagonal input weight", 0.0, true), DMPC_MEMBER(mpc.R));
   add(vec("mpc.R_delta", "[0.0, 0.0]", 2,
           "diagonal input-rate weight D: each knot adds (u_k - u_{k-1})' D (u_k - u_{k-1}), u_{-1} the input applied "

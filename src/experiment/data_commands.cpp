@@ -347,6 +347,13 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
       {"ranges", training_ranges(data, res.split.train)},
   };
   if (!to.robot.empty()) res.mlp.training["robot"] = to.robot;
+  if (map.has_velocity()) {
+    // The period the network predicts over and its v_b, omega_b were measured over: the MPC's
+    // velocity state relaxes at it (mpc/dynamics.hpp, VelocityNetworkDynamics).
+    std::vector<double> dt;
+    for (const auto& e : data) dt.push_back(e.dt);
+    res.mlp.training["sample_period"] = percentile(dt, 0.5);
+  }
   save_mlp(res.mlp, opt.out);
   std::ostringstream msg;
   msg << "train: wrote " << opt.out << " after " << to.epochs << " epochs in " << std::fixed << std::setprecision(1)

@@ -126,11 +126,13 @@ std::string level_tag(double a) {
 /// uncertainty.csv's columns. With a calibrated std whose file has conformal multiples q:
 /// lo_<level>_<c>, hi_<level>_<c> = mean -+ q std per level and component (the heading's
 /// interval is not wrapped).
-std::vector<std::string> uncertainty_columns(const UncertaintyReport& u) {
+std::vector<std::string> uncertainty_columns(const UncertaintyReport& u, bool velocity_state) {
   std::vector<std::string> c = run_dir::uncertainty_fixed_columns();
   for (double a : u.interval_levels)
     for (const char* comp : {"x", "y", "theta"})
       for (const char* side : {"lo_", "hi_"}) c.push_back(side + level_tag(a) + "_" + comp);
+  if (velocity_state)
+    c.insert(c.end(), run_dir::uncertainty_velocity_columns().begin(), run_dir::uncertainty_velocity_columns().end());
   return c;
 }
 
@@ -152,8 +154,11 @@ json calibration_json(const CalibrationStats& cs, const std::vector<double>& lev
 
 }  // namespace
 
-UncertaintyLog::UncertaintyLog(ControllerMetrics& m)
-    : m(m), unc(uncertainty_columns(m.uncertainty)), calib(run_dir::calibration_columns()) {}
+UncertaintyLog::UncertaintyLog(ControllerMetrics& m, bool velocity_state)
+    : m(m),
+      unc(uncertainty_columns(m.uncertainty, velocity_state)),
+      calib(run_dir::calibration_columns()),
+      velocity_state_(velocity_state) {}
 
 void UncertaintyLog::on_step(const StepRecord& r) {
   if (!r.prediction) return;  // the first control.delay periods: no prediction of their next state
@@ -164,6 +169,8 @@ void UncertaintyLog::on_step(const StepRecord& r) {
     unc.field(v);
   for (const Vec3& q : m.uncertainty.interval_q)
     for (int j = 0; j < 3; ++j) unc.field(out.mean[j] - q[j] * sd[j]).field(out.mean[j] + q[j] * sd[j]);
+  if (velocity_state_)
+    unc.field(out.mean_velocity[0]).field(out.mean_velocity[1]).field(out.std_velocity[0]).field(out.std_velocity[1]);
   unc.end_row();
   if (sd.allFinite()) {
     m.std_sum += sd;

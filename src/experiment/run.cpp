@@ -29,23 +29,49 @@ namespace dmpc {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name) {
+const std::string& terminal_cost_source(const RunTerminalCost& tc) {
+  return std::visit([](const auto& t) -> const std::string& { return t.source; }, tc);
+}
+
+nlohmann::json terminal_cost_json(const RunTerminalCost& tc) {
+  return std::visit([](const auto& t) { return terminal_cost_json(t); }, tc);
+}
+
+namespace {
+std::unique_ptr<DynamicsT<5>> lag_plant_model(const ExperimentConfig& cfg) {
+  return std::make_unique<LagUnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega, cfg.plant.time_constant,
+                                               cfg.mpc.dt);
+}
+}  // namespace
+
+RunTerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name) {
+  const bool on_plant = controller_spec(name).traits.on_plant_model;
+  if (KinematicsMap::of(mlp, cfg.weights).has_velocity()) {
+    std::unique_ptr<DynamicsT<5>> model =
+        on_plant ? lag_plant_model(cfg) : std::make_unique<VelocityNetworkDynamics>(mlp, cfg.weights);
+    return terminal_cost<5>(*model, cfg.mpc.integrator, cfg.mpc.dt, OcpT<5>::padded(cfg.goal, cfg.goal_velocity),
+                            OcpT<5>::padded(cfg.mpc.Q, cfg.mpc.Q_velocity), cfg.mpc.R, cfg.terminal_cost);
+  }
   std::unique_ptr<Dynamics> model;
-  if (controller_spec(name).traits.on_plant_model)
+  if (on_plant)
     model = std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega);
   else
     model = std::make_unique<NetworkDynamics>(mlp);
   return terminal_cost(*model, cfg.mpc.integrator, cfg.mpc.dt, cfg.goal, cfg.mpc.Q, cfg.mpc.R, cfg.terminal_cost);
 }
 
-std::unique_ptr<Controller> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
+std::unique_ptr<Controller> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc,
                                             const std::string& name) {
   ControllerContext c{mlp, cfg.mpc, cfg.ensemble, cfg.goal, nullptr};
-  c.mpc.P = tc.P;
+  if (const auto* t3 = std::get_if<TerminalCostT<3>>(&tc)) c.mpc.P = t3->P;
+  if (const auto* t5 = std::get_if<TerminalCostT<5>>(&tc)) c.P_velocity = t5->P;
+  c.goal_velocity = cfg.goal_velocity;
   c.plant_model = [&cfg] { return std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega); };
+  c.plant_model_velocity = [&cfg] { return lag_plant_model(cfg); };
   const ControllerSpec& spec = controller_spec(name);
   std::unique_ptr<Controller> ctrl = spec.make(c);
   if (cfg.delay_periods == 0) return ctrl;
+  require_run_layout(cfg, mlp);
   // The declared delay, over which the controller predicts with its own nominal model.
   std::unique_ptr<Dynamics> model;
   if (spec.traits.on_plant_model)
@@ -80,6 +106,15 @@ UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& ml
     u.interval_q = cal->interval_q;
   }
   return u;
+}
+
+void require_run_layout(const ExperimentConfig& cfg, const Mlp& mlp) {
+  const KinematicsMap map = KinematicsMap::of(mlp, cfg.weights);
+  if (!map.has_velocity()) return;
+  VelocityNetworkDynamics check(mlp, cfg.weights);  // body frame, sample period
+  if (cfg.delay_periods > 0)
+    throw InputError(cfg.weights + ": control.delay: a velocity-state model's controllers cannot compensate a delay "
+                                   "yet (set control.delay = 0)");
 }
 
 ExperimentConfig resolve_run_config(const RunOptions& opt) {
@@ -142,7 +177,7 @@ json run_warnings(const std::vector<std::string>& notes, const json& summary) {
 }
 
 /// Runs one controller in closed loop and writes its directory; returns its metrics.
-json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc, const UncertaintyReport& ureport,
+json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc, const UncertaintyReport& ureport,
                     const std::string& name, const std::string& dir,
                     const std::function<void(const Progress&)>& progress) {
   const std::unique_ptr<Controller> ctrl = make_controller(cfg, mlp, tc, name);
@@ -168,7 +203,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalC
   InputLog inputs(metrics);
   SolveLog solves(metrics, traits.solve_name);
   VoteLog votes(metrics);
-  UncertaintyLog unc(metrics);
+  UncertaintyLog unc(metrics, KinematicsMap::of(mlp, cfg.weights).has_velocity());
   metrics.loop = run_closed_loop(cfg, *ctrl, ureport, {&traj, &inputs, &solves, &votes, &unc},
                                  [&](long long step, double t, double dist, double ms) {
                                    if (progress) progress(Progress{name, step, t, dist, ms});
@@ -196,7 +231,7 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
 
 json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress) {
   const Mlp mlp = load_mlp(cfg.weights);
-  require_kinematic_state(KinematicsMap::of(mlp, cfg.weights), cfg.weights);
+  require_run_layout(cfg, mlp);
   ExperimentConfig run_cfg = cfg;
   const std::vector<std::string> notes = apply_model_defaults(run_cfg, mlp);
   const UncertaintyReport ureport = resolve_uncertainty(run_cfg, mlp);
@@ -224,7 +259,7 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
               const std::vector<std::string>& notes, const std::function<void(const Progress&)>& progress) {
   write_file_atomic(run_dir::file(cfg.out_dir, run_dir::kConfig), cfg.resolved.dump(2) + "\n");
 
-  const TerminalCost tc = run_terminal_cost(cfg, mlp);
+  const RunTerminalCost tc = run_terminal_cost(cfg, mlp);
 
   json summary;
   summary["scenario"] = cfg.scenario;
@@ -237,9 +272,9 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
   summary["start"] = vec_json(cfg.start);
   summary["goal"] = vec_json(cfg.goal);
   summary["tolerance"] = cfg.tolerance;
-  summary["terminal_cost_source"] = tc.source;
+  summary["terminal_cost_source"] = terminal_cost_source(tc);
   for (const std::string& name : cfg.controllers) {
-    const TerminalCost tcn = controller_spec(name).traits.on_plant_model ? run_terminal_cost(cfg, mlp, name) : tc;
+    const RunTerminalCost tcn = controller_spec(name).traits.on_plant_model ? run_terminal_cost(cfg, mlp, name) : tc;
     const json m = run_controller(cfg, mlp, tcn, ureport, name, cfg.out_dir + "/" + name, progress);
     summary["controllers"][name] = summary_entry(m);
   }

@@ -37,6 +37,10 @@ const std::vector<std::string>& calibration_columns() {
   static const std::vector<std::string> c = {"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"};
   return c;
 }
+const std::vector<std::string>& uncertainty_velocity_columns() {
+  static const std::vector<std::string> c = {"mean_v_b", "mean_omega_b", "epistemic_std_v_b", "epistemic_std_omega_b"};
+  return c;
+}
 const std::vector<std::string>& uncertainty_fixed_columns() {
   static const std::vector<std::string> c = {"step",  "t",     "mean_x",    "mean_y",          "mean_theta",
                                              "std_x", "std_y", "std_theta", "epistemic_std_x", "epistemic_std_y",

@@ -230,6 +230,57 @@ Vec3 UnicycleDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& cv, M
   return Vec3(sv_ * u[0] * c, sv_ * u[0] * s, sw_ * u[1]);
 }
 
+LagUnicycleDynamics::LagUnicycleDynamics(double slip_v, double slip_omega, const Vec2& time_constant, double tau_free)
+    : sv_(slip_v), sw_(slip_omega), tau_(time_constant), lag_{time_constant[0] > 0.0, time_constant[1] > 0.0} {
+  for (int i = 0; i < 2; ++i)
+    if (!lag_[i]) tau_[i] = tau_free;
+}
+
+Vec5 LagUnicycleDynamics::f(const Vec5& x, const Vec2& u) {
+  const double vb = lag_[0] ? x[3] : sv_ * u[0], wb = lag_[1] ? x[4] : sw_ * u[1];
+  Vec5 f;
+  f << vb * std::cos(x[2]), vb * std::sin(x[2]), wb, (sv_ * u[0] - x[3]) / tau_[0], (sw_ * u[1] - x[4]) / tau_[1];
+  return f;
+}
+
+Vec5 LagUnicycleDynamics::f(const Vec5& x, const Vec2& u, MatX& Fx, MatXU& Fu) {
+  const double c = std::cos(x[2]), s = std::sin(x[2]);
+  const double vb = lag_[0] ? x[3] : sv_ * u[0];
+  Fx.setZero();
+  Fu.setZero();
+  Fx(0, 2) = -vb * s;
+  Fx(1, 2) = vb * c;
+  if (lag_[0]) {
+    Fx(0, 3) = c;
+    Fx(1, 3) = s;
+  } else {
+    Fu(0, 0) = sv_ * c;
+    Fu(1, 0) = sv_ * s;
+  }
+  if (lag_[1])
+    Fx(2, 4) = 1.0;
+  else
+    Fu(2, 1) = sw_;
+  Fx(3, 3) = -1.0 / tau_[0];
+  Fx(4, 4) = -1.0 / tau_[1];
+  Fu(3, 0) = sv_ / tau_[0];
+  Fu(4, 1) = sw_ / tau_[1];
+  return f(x, u);
+}
+
+Vec5 LagUnicycleDynamics::f_hessian(const Vec5& x, const Vec2& u, const Vec5& cv, MatZ& H) {
+  // c' f = vb (c1 cos + c2 sin) + linear terms, vb = v_b (lagged) or s_v v: second derivatives in
+  // (theta, vb's variable) only.
+  const double c = std::cos(x[2]), s = std::sin(x[2]);
+  const double vb = lag_[0] ? x[3] : sv_ * u[0];
+  H.setZero();
+  H(2, 2) = -vb * (cv[0] * c + cv[1] * s);
+  const int j = lag_[0] ? 3 : 5;  // z = (x, y, theta, v_b, omega_b, v, omega)
+  const double d = lag_[0] ? 1.0 : sv_;
+  H(2, j) = H(j, 2) = d * (-cv[0] * s + cv[1] * c);
+  return f(x, u);
+}
+
 template <int NX>
 VecN<NX> DynamicsT<NX>::step(Integrator integ, double dt, const VecX& x, const Vec2& u, MatX* A, MatXU* B, int knot) {
   // Stage i evaluates in memo slot knot * stages + i; no slot stays set after the step.

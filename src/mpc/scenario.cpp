@@ -5,34 +5,39 @@
 
 namespace dmpc {
 
-ScenarioSolver::ScenarioSolver(const Ocp& s, const SlsqpOptions& o, const Mlp& mlp, int M)
+template <int NX>
+ScenarioSolverT<NX>::ScenarioSolverT(const OcpT<NX>& s, const SlsqpOptions& o, const Mlp& mlp, int M)
     : d_(s, o, 2 * o.blocking.n_blocks(s.N)), g_(2 * o.blocking.n_blocks(s.N)) {
-  for (int i = 0; i < std::max(1, M); ++i) problems_.push_back(std::make_unique<ShootingProblem>(s, mlp, o.blocking));
-  d_.opt.set_min_objective(&ScenarioSolver::objective_cb, this);
+  for (int i = 0; i < std::max(1, M); ++i) problems_.push_back(std::make_unique<ShootingProblemT<NX>>(s, mlp, o.blocking));
+  d_.opt.set_min_objective(&ScenarioSolverT::objective_cb, this);
   if (n_constraints() > 0)
-    d_.opt.add_inequality_mconstraint(&ScenarioSolver::constraint_cb, this,
+    d_.opt.add_inequality_mconstraint(&ScenarioSolverT::constraint_cb, this,
                                       std::vector<double>(n_constraints(), 0.1 * s.obstacle_tol));
   if (problems_.front()->n_rate_rows() > 0)
-    d_.opt.add_inequality_mconstraint(&ScenarioSolver::rate_cb, this,
+    d_.opt.add_inequality_mconstraint(&ScenarioSolverT::rate_cb, this,
                                       std::vector<double>(problems_.front()->n_rate_rows(), 1e-9));
 }
 
-void ScenarioSolver::set_previous_input(const Vec2& u) {
+template <int NX>
+void ScenarioSolverT<NX>::set_previous_input(const Vec2& u) {
   for (auto& p : problems_) p->set_previous_input(u);
 }
 
-void ScenarioSolver::rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<ScenarioSolver*>(data);
+template <int NX>
+void ScenarioSolverT<NX>::rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<ScenarioSolverT*>(data);
   self->problems_.front()->rate_constraints(x, result, grad);
   if (!SlsqpDriver::all_finite(result, m) || (grad && !SlsqpDriver::all_finite(grad, static_cast<std::size_t>(m) * n)))
     throw nlopt::forced_stop();
 }
 
-void ScenarioSolver::set_initial_state(const Vec3& x0) {
+template <int NX>
+void ScenarioSolverT<NX>::set_initial_state(const VecN<NX>& x0) {
   for (auto& p : problems_) p->set_initial_state(x0);
 }
 
-double ScenarioSolver::cost(const double* z, double* grad) {
+template <int NX>
+double ScenarioSolverT<NX>::cost(const double* z, double* grad) {
   const int nz = n();
   const double w = 1.0 / members();
   double J = 0.0;
@@ -45,7 +50,8 @@ double ScenarioSolver::cost(const double* z, double* grad) {
   return J;
 }
 
-void ScenarioSolver::constraints(const double* z, double* c, double* jac) {
+template <int NX>
+void ScenarioSolverT<NX>::constraints(const double* z, double* c, double* jac) {
   const int rows = problems_.front()->n_obstacle_rows();
   const int nz = n();
   for (int i = 0; i < members(); ++i)
@@ -53,8 +59,9 @@ void ScenarioSolver::constraints(const double* z, double* c, double* jac) {
                                        jac ? jac + static_cast<std::size_t>(i) * rows * nz : nullptr);
 }
 
-double ScenarioSolver::objective_cb(unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<ScenarioSolver*>(data);
+template <int NX>
+double ScenarioSolverT<NX>::objective_cb(unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<ScenarioSolverT*>(data);
   ++self->d_.evals;
   const double J = self->cost(x, grad);
   if (!std::isfinite(J) || (grad && !SlsqpDriver::all_finite(grad, n))) throw nlopt::forced_stop();
@@ -62,14 +69,16 @@ double ScenarioSolver::objective_cb(unsigned n, const double* x, double* grad, v
   return J;
 }
 
-void ScenarioSolver::constraint_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
-  auto* self = static_cast<ScenarioSolver*>(data);
+template <int NX>
+void ScenarioSolverT<NX>::constraint_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* self = static_cast<ScenarioSolverT*>(data);
   self->constraints(x, result, grad);
   if (!SlsqpDriver::all_finite(result, m) || (grad && !SlsqpDriver::all_finite(grad, static_cast<std::size_t>(m) * n)))
     throw nlopt::forced_stop();
 }
 
-SolveResult ScenarioSolver::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
+template <int NX>
+SolveResult ScenarioSolverT<NX>::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
   SolveResult r;
   const std::vector<double> x = d_.solve(*problems_.front(), warm, fallback, r);
   r.obstacle_violation = 0.0;
@@ -78,5 +87,8 @@ SolveResult ScenarioSolver::solve(const std::vector<double>& warm, const std::ve
   if (!std::isfinite(r.cost)) r.status = SolveStatus::NonFinite;
   return r;
 }
+
+template class ScenarioSolverT<3>;
+template class ScenarioSolverT<5>;
 
 }  // namespace dmpc

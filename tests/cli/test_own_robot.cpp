@@ -151,7 +151,7 @@ TEST(OwnRobot, PreviousRatesGiveTheLagLineBesideTheBaselinesOnTheSameRows) {
 // previous rates, on the rows that know them, and is scored by evaluate on its own held-out
 // session and by predict; run refuses it in one line (the MPC's state has no velocity yet), and
 // train refuses a dataset without the previous rates.
-TEST(OwnRobot, AVelocityStateModelTrainsPredictsAndIsScoredButDoesNotRunYet) {
+TEST(OwnRobot, AVelocityStateModelTrainsPredictsIsScoredAndRuns) {
   const std::string dir = test::temp_dir("own_velocity");
   auto r = test::run_dmpc("dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --previous-rates --out " +
                           dir + "/wp.csv");
@@ -179,12 +179,30 @@ TEST(OwnRobot, AVelocityStateModelTrainsPredictsAndIsScoredButDoesNotRunYet) {
   r = test::run_dmpc("predict --weights " + dir + "/v.json --input " + dir + "/wp.csv --out " + dir + "/p.csv");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(test::read_text_csv(dir + "/p.csv").rows.size(), wp.rows.size());
-  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/v.json --out " + dir + "/run");
+  // The sample period is the training rows' median step; run takes the model over (x, y, theta,
+  // v_b, omega_b) and reports the next velocity state's spread.
+  std::vector<double> dts;
+  for (const auto& row : wp.rows)
+    if (row[wp.col("prev_known")] == "1" && row[wp.col("session")] != "6") dts.push_back(std::stod(row[wp.col("dt")]));
+  std::nth_element(dts.begin(), dts.begin() + dts.size() / 2, dts.end());
+  EXPECT_GT(w["training"]["sample_period"].get<double>(), 0.0);
+  EXPECT_NEAR(w["training"]["sample_period"].get<double>(), dts[dts.size() / 2], 0.02);
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/v.json --set scenario.max_time=2 "
+                     "--set controllers='[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' --out " + dir + "/run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto unc = test::read_text_csv(dir + "/run/dropout_mpc/uncertainty.csv");
+  ASSERT_FALSE(unc.rows.empty());
+  EXPECT_GT(std::stod(unc.rows.back()[unc.col("epistemic_std_v_b")]), 0.0);
+  EXPECT_EQ(unc.header.back(), "epistemic_std_omega_b");
+  const json m = json::parse(test::slurp(dir + "/run/neural_mpc/metrics.json"));
+  EXPECT_EQ(m["terminal_cost"]["P"].size(), 5u);
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/v.json --set control.delay=0.1 "
+                     "--out " + dir + "/run_delay");
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find(dir + "/v.json: a velocity-state model (inputs v_b, omega_b): the MPC's state is (x, y, "
-                          "theta)"),
+  EXPECT_NE(r.output.find(dir + "/v.json: control.delay: a velocity-state model's controllers cannot compensate a delay"),
             std::string::npos)
       << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/run_delay"));
   r = test::run_dmpc("dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --out " + dir + "/w.csv");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   r = test::run_dmpc(train + "--data " + dir + "/w.csv --out " + dir + "/x.json");

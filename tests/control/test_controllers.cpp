@@ -57,7 +57,7 @@ TEST(Controllers, EachStepsResetsToItsFirstStepAndTracesWhatItSolved) {
   apply_model_defaults(cfg, mlp);
   for (const ControllerSpec& spec : controller_registry()) {
     SCOPED_TRACE(spec.name);
-    const TerminalCost tc = run_terminal_cost(cfg, mlp, spec.name);
+    const RunTerminalCost tc = run_terminal_cost(cfg, mlp, spec.name);
     const auto c = make_controller(cfg, mlp, tc, spec.name);
     EXPECT_EQ(c->threads(), 2);
     const std::vector<StepOutcome> first = three_steps(*c, cfg.start);

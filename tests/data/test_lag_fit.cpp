@@ -117,13 +117,19 @@ TEST(PreviousRates, AreThePreviousStepsBodyRatesFromTheSameSegmentOnly) {
     EXPECT_EQ(back[i].prev.known, data[i].prev.known);
     EXPECT_EQ(back[i].prev.forward, data[i].prev.forward);
     EXPECT_EQ(back[i].prev.heading, data[i].prev.heading);
+    EXPECT_EQ(back[i].dt, data[i].dt);
+    EXPECT_GT(back[i].dt, 0.0);
   }
   const std::string plain_text = test::slurp(dir + "/q.csv");
   EXPECT_EQ(plain_text.substr(0, plain_text.find('\n')), "x,y,theta,v,omega,xdot,ydot,thetadot");
   // A bad flag names its line; a partial set of columns names the one missing.
   test::write_text(dir + "/bad.csv", "x,y,theta,v,omega,xdot,ydot,thetadot,prev_known,prev_xdot_body,prev_ydot_body,"
-                                     "prev_thetadot\n0,0,0,1,0,1,0,0,2,0,0,0\n");
+                                     "prev_thetadot,dt\n0,0,0,1,0,1,0,0,2,0,0,0,0.1\n");
   EXPECT_NE(test::error_of([&] { read_dataset(dir + "/bad.csv"); }).find("bad.csv:2: column 'prev_known': expected 0 or 1"),
+            std::string::npos);
+  test::write_text(dir + "/dt.csv", "x,y,theta,v,omega,xdot,ydot,thetadot,prev_known,prev_xdot_body,prev_ydot_body,"
+                                    "prev_thetadot,dt\n0,0,0,1,0,1,0,0,1,0,0,0,0\n");
+  EXPECT_NE(test::error_of([&] { read_dataset(dir + "/dt.csv"); }).find("dt.csv:2: column 'dt': expected a step > 0"),
             std::string::npos);
   test::write_text(dir + "/part.csv", "x,y,theta,v,omega,xdot,ydot,thetadot,prev_known\n0,0,0,1,0,1,0,0,1\n");
   EXPECT_NE(test::error_of([&] { read_dataset(dir + "/part.csv"); }).find("prev_xdot_body"), std::string::npos);

@@ -260,3 +260,28 @@ TEST(VelocityState, TheDareConvergesOnAStabilizableVelocityModel) {
 
 }  // namespace
 }  // namespace dmpc
+
+namespace dmpc {
+namespace {
+
+TEST(VelocityState, TheLaggedPlantModelHasExactDerivativesWithAndWithoutALag) {
+  const Vec5 x = (Vec5() << 0.3, -0.7, 1.9, 0.4, -0.6).finished();
+  const Vec2 u(0.8, 0.5);
+  const Vec5 c = (Vec5() << 0.3, -1.1, 0.6, 0.8, -0.5).finished();
+  for (const Vec2 tau : {Vec2(0.3, 0.5), Vec2(0.0, 0.4), Vec2(0.2, 0.0), Vec2(0.0, 0.0)}) {
+    LagUnicycleDynamics d(0.9, 0.8, tau, 0.1);
+    const Eigen::VectorXd z = z_of(x, u);
+    EXPECT_LT(test::jacobian_error(jacobian(d, z), jacobian_fd(d, z)), 1e-8) << tau.transpose();
+    Mat77 H;
+    d.f_hessian(x, u, c, H);
+    EXPECT_LT(test::jacobian_error(H, hessian_fd(d, c, z)), 1e-6) << tau.transpose();
+    // A channel without a lag moves the pose with the command itself, as the plant does.
+    const Vec5 f = d.f(x, u);
+    const double vb = tau[0] > 0.0 ? x[3] : 0.9 * u[0];
+    EXPECT_NEAR(f[0], vb * std::cos(x[2]), 1e-15);
+    EXPECT_NEAR(f[2], tau[1] > 0.0 ? x[4] : 0.8 * u[1], 1e-15);
+  }
+}
+
+}  // namespace
+}  // namespace dmpc

@@ -55,6 +55,16 @@ struct ControllerContext {
   EnsembleSettings ensemble;
   Vec3 goal;
   std::function<std::unique_ptr<Dynamics>()> plant_model;
+  /// For a velocity-state network (velocity_state()): the 5-state OCP's terminal weight and the
+  /// goal's velocity state (scenario.goal_velocity).
+  MatN<5, 5> P_velocity = MatN<5, 5>::Identity() * 10.0;
+  Vec2 goal_velocity = Vec2::Zero();
+  /// The plant's own model over (x, y, theta, v_b, omega_b) (LagUnicycleDynamics), for a
+  /// controller on it with a velocity-state network.
+  std::function<std::unique_ptr<DynamicsT<5>>()> plant_model_velocity;
+  /// Whether the network is a velocity-state model: the network controllers then run over
+  /// (x, y, theta, v_b, omega_b) (member_solves.hpp).
+  bool velocity_state() const;
 };
 
 struct ControllerSpec {

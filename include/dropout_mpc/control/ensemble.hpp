@@ -56,15 +56,19 @@ struct MemberOutcome {
   double obstacle_violation = 0.0;
   double margin_scale = 1.0;  ///< cautious_dropout_mpc: the fraction of the margins this solve kept
   int evaluations = 0;       ///< every try of a backed-off solve included
-  std::vector<Vec3> horizon;  ///< predicted states x_0..x_N, filled when requested
+  std::vector<Vec3> horizon;  ///< predicted poses x_0..x_N, filled when requested
 };
 
 struct StepOutcome {
   Vec2 u = Vec2::Zero(), u_nn = Vec2::Zero(), u_ens = Vec2::Zero();
   MemberOutcome nn;
   std::vector<MemberOutcome> members;  ///< empty for neural MPC
-  std::vector<Vec3> predicted;         ///< each member's RK4 next state under u
+  std::vector<Vec3> predicted;         ///< each member's RK4 next pose under u
   Vec3 mean = Vec3::Constant(NAN), std = Vec3::Constant(NAN);
+  /// A velocity-state controller's: the members' mean and std of the next (v_b, omega_b) (NaN for a
+  /// kinematic one), and the velocity state this step solved from (its estimate from the poses).
+  Vec2 mean_velocity = Vec2::Constant(NAN), std_velocity = Vec2::Constant(NAN);
+  Vec2 velocity = Vec2::Constant(NAN);
   int voters = 0;
   /// cautious_dropout_mpc: the margins k sigma_k of knots 0..N used by this step's solves.
   std::vector<double> margins;

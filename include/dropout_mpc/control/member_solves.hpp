@@ -15,17 +15,19 @@ namespace dmpc {
 
 /// How each solve of a step starts (ensemble.warm_start), a strategy of MemberSolves. `warm[i]`
 /// is solve i's previous solution shifted by one knot (the first guess before the first step).
-class WarmStartPolicy {
+template <int NX>
+class WarmStartPolicyT {
  public:
-  virtual ~WarmStartPolicy() = default;
+  using Problem = ShootingProblemT<NX>;
+  virtual ~WarmStartPolicyT() = default;
   virtual void reset() {}
   /// Before the step's solves (solve 0 overwrites warm[0] as it ends).
   virtual void begin_step(const std::vector<std::vector<double>>& /*warm*/) {}
   /// Solve i's guess, written to start, and the fallback it returns (what an unusable solve gives).
-  virtual const std::vector<double>& guess(int i, ShootingProblem& prob, const std::vector<std::vector<double>>& warm,
+  virtual const std::vector<double>& guess(int i, Problem& prob, const std::vector<std::vector<double>>& warm,
                                            std::vector<double>& start) = 0;
   /// After solve i (its rollout is prob's states).
-  virtual void solved(int /*i*/, const ShootingProblem& /*prob*/, const MemberSolver& /*solver*/,
+  virtual void solved(int /*i*/, const Problem& /*prob*/, const MemberSolverT<NX>& /*solver*/,
                       SolveStatus /*status*/) {}
   /// True: solve 0 runs alone first, then seeds() may change the members' warm starts.
   virtual bool solve_first() const { return false; }
@@ -35,15 +37,35 @@ class WarmStartPolicy {
 };
 
 /// The policy of a WarmStart (own, full_network, feedback) for horizons of N knots.
-std::unique_ptr<WarmStartPolicy> make_warm_start(WarmStart w, int N);
+template <int NX>
+std::unique_ptr<WarmStartPolicyT<NX>> make_warm_start(WarmStart w, int N);
 
-class MemberSolves : public SolveTrace {
+/// The velocity state (v_b, omega_b) from successive measured poses, by the dataset's own rule
+/// (`dataset --previous-rates`): the body forward rate and the heading rate over the last control
+/// period, in the body frame at its start heading, (cos t, sin t) . (p_k - p_{k-1}) / T and
+/// wrap(theta_k - theta_{k-1}) / T; zero before the second pose (a run starts at rest).
+class VelocityEstimate {
  public:
+  explicit VelocityEstimate(double period) : period_(period) {}
+  void reset() { have_ = false; }
+  /// The state (pose, v_b, omega_b) at the measured pose x; x becomes the previous pose.
+  Vec5 state(const Vec3& x);
+
+ private:
+  double period_;
+  bool have_ = false;
+  Vec3 prev_ = Vec3::Zero();
+};
+
+template <int NX>
+class MemberSolvesT : public SolveTrace {
+ public:
+  using VecX = VecN<NX>;
   /// Makes one prediction model per solver; null: the network.
-  using ModelFactory = std::function<std::unique_ptr<Dynamics>()>;
-  /// `mpc.P` must already hold the terminal weight.
-  MemberSolves(const Mlp& mlp, const MpcSettings& mpc, const EnsembleSettings& ens, const Vec3& x_ref,
-               const ModelFactory& prediction_model = nullptr);
+  using ModelFactory = std::function<std::unique_ptr<DynamicsT<NX>>()>;
+  /// `ocp.P` must already hold the terminal weight.
+  MemberSolvesT(const Mlp& mlp, const OcpT<NX>& ocp, const SolverOptions& solver, const EnsembleSettings& ens,
+                const VecX& x_ref, const ModelFactory& prediction_model = nullptr);
 
   /// Every warm start back to the first guess, which breaks the parking problem's stationary
   /// point u = 0 (design.md §1).
@@ -57,12 +79,13 @@ class MemberSolves : public SolveTrace {
   /// Solves 0..n-1 from x, in parallel, each from its warm start; then shifts each solution into
   /// the next step's warm start. With `margins` (the obstacle margins of knots 0..N), a solve
   /// whose tightened problem ends infeasible is solved again with them scaled by kMarginBackoff.
-  std::vector<MemberOutcome> solve(int n, const Vec3& x, bool keep_horizons, const std::vector<double>* margins);
-  /// Each member's next state, RK4 over one control period from x under u; their mean and std.
-  void predict(const Vec3& x, const Vec2& u, StepOutcome& out);
+  std::vector<MemberOutcome> solve(int n, const VecX& x, bool keep_horizons, const std::vector<double>* margins);
+  /// Each member's next state, RK4 over one control period from x under u; their mean and std
+  /// (the velocity state's in out.mean_velocity, std_velocity).
+  void predict(const VecX& x, const Vec2& u, StepOutcome& out);
   /// The members' position spread (position_spread) at knots 0..N of their rollouts from x under
   /// the full network's warm start (its previous solution shifted).
-  std::vector<double> member_spread(const Vec3& x);
+  std::vector<double> member_spread(const VecX& x);
 
   /// Solve 0's warm start, guess and solution, for a controller that solves it another way
   /// (scenario MPC): begin_own_solve() returns the guess, end_own_solve() shifts the solution.
@@ -78,46 +101,83 @@ class MemberSolves : public SolveTrace {
   const DropoutMask* mask(int i) const override { return i == 0 ? nullptr : &masks_[i]; }
 
  private:
-  MemberOutcome solve_one(int i, int worker, const Vec3& x, bool keep_horizon, const std::vector<double>* margins);
+  MemberOutcome solve_one(int i, int worker, const VecX& x, bool keep_horizon, const std::vector<double>* margins);
   void shift_into(int i, const std::vector<double>& u);
 
   const Mlp& mlp_;
-  MpcSettings mpc_;
+  OcpT<NX> mpc_;
   EnsembleSettings ens_;
   ThreadPool pool_;
-  std::vector<std::unique_ptr<MemberSolver>> solvers_;  ///< one per worker
+  std::vector<std::unique_ptr<MemberSolverT<NX>>> solvers_;  ///< one per worker
   std::vector<DropoutMask> masks_;                      ///< index 0: none (full network), 1..M members
   std::vector<std::vector<double>> warm_;               ///< per solve: its previous solution, shifted
   std::vector<std::vector<double>> start_;              ///< per solve: the guess of the last step
   std::vector<std::vector<double>> solution_;           ///< per solve: the solution of the last step
-  std::unique_ptr<WarmStartPolicy> warm_start_;
-  std::unique_ptr<NetworkDynamics> predictor_;
+  std::unique_ptr<WarmStartPolicyT<NX>> warm_start_;
+  std::unique_ptr<DynamicsT<NX>> predictor_;  ///< the network (masked per member)
   int last_solves_ = 0;  ///< how many solves the last step made
   Vec2 u_prev_ = Vec2::Zero();
 };
 
+extern template class MemberSolvesT<3>;
+extern template class MemberSolvesT<5>;
+using MemberSolves = MemberSolvesT<3>;
+
+/// The OCP and goal of a controller's layout: the config's (NX = 3), or the velocity-state OCP
+/// (velocity_ocp with P_velocity) and the goal with its velocity (NX = 5).
+template <int NX>
+OcpT<NX> layout_ocp(const ControllerContext& c);
+template <int NX>
+VecN<NX> layout_goal(const ControllerContext& c);
+
 /// A controller built on MemberSolves: its reset, threads and the audit's trace are its solves',
-/// and each step's applied input becomes the next step's previous input.
-class MemberSolvesController : public Controller {
+/// and each step's applied input becomes the next step's previous input. A velocity-state
+/// controller (NX = 5) solves from the measured pose and its VelocityEstimate.
+template <int NX>
+class MemberSolvesControllerT : public Controller {
  public:
-  explicit MemberSolvesController(const ControllerContext& c, const MemberSolves::ModelFactory& model = nullptr)
-      : solves_(c.mlp, c.mpc, c.ensemble, c.goal, model), ens_(c.ensemble), u_min_(c.mpc.u_min), u_max_(c.mpc.u_max) {}
+  using VecX = VecN<NX>;
+  explicit MemberSolvesControllerT(const ControllerContext& c,
+                                   const typename MemberSolvesT<NX>::ModelFactory& model = nullptr)
+      : solves_(c.mlp, layout_ocp<NX>(c), c.mpc.solver, c.ensemble, layout_goal<NX>(c), model),
+        ens_(c.ensemble),
+        u_min_(c.mpc.u_min),
+        u_max_(c.mpc.u_max),
+        velocity_(c.ensemble.period) {}
   StepOutcome step(long long step, const Vec3& x, bool keep_horizons) final {
-    StepOutcome out = decide(step, x, keep_horizons);
+    StepOutcome out;
+    if constexpr (NX == 3) {
+      out = decide(step, x, keep_horizons);
+    } else {
+      const Vec5 xv = velocity_.state(x);
+      out = decide(step, xv, keep_horizons);
+      out.velocity = xv.template tail<2>();
+    }
     solves_.set_previous_input(out.u);
     return out;
   }
-  void reset() override { solves_.reset(); }
+  void reset() override {
+    solves_.reset();
+    velocity_.reset();
+  }
   int threads() const override { return solves_.threads(); }
   const SolveTrace* trace() const override { return &solves_; }
 
  protected:
   /// The controller's own step (what step() returns).
-  virtual StepOutcome decide(long long step, const Vec3& x, bool keep_horizons) = 0;
-
-  MemberSolves solves_;
+  virtual StepOutcome decide(long long step, const VecX& x, bool keep_horizons) = 0;
+  MemberSolvesT<NX> solves_;
   EnsembleSettings ens_;
   Vec2 u_min_, u_max_;  ///< the NLP's input box: the applied input's saturation
+  VelocityEstimate velocity_;
 };
+using MemberSolvesController = MemberSolvesControllerT<3>;
+
+/// The controller C<3> or C<5>, by the context's layout (ControllerContext::velocity_state()).
+template <template <int> class C, class... Args>
+std::unique_ptr<Controller> make_in_layout(const ControllerContext& c, Args&&... args) {
+  if (c.velocity_state()) return std::make_unique<C<5>>(c, std::forward<Args>(args)...);
+  return std::make_unique<C<3>>(c, std::forward<Args>(args)...);
+}
 
 }  // namespace dmpc

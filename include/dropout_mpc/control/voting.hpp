@@ -29,8 +29,10 @@ Vote vote(const std::vector<double>& costs, const std::vector<bool>& usable, con
 Eigen::Vector2d blend(const Eigen::Vector2d& u_nn, const Eigen::Vector2d& u_ens, double lambda, double xi,
                       const Eigen::Vector2d& u_min, const Eigen::Vector2d& u_max);
 
-/// Mean and population std per component of a set of states (NaN for an empty set).
-void mean_and_std(const std::vector<Eigen::Vector3d>& xs, Eigen::Vector3d& mean, Eigen::Vector3d& std);
+/// Mean and population std per component of a set of states (NaN for an empty set); V is a
+/// fixed-size vector (the pose, Eigen::Vector3d; the velocity state, Eigen::Vector2d).
+template <class V>
+void mean_and_std(const std::vector<V>& xs, V& mean, V& std);
 
 /// The largest standard deviation of the positions ps along any direction: sqrt of the largest
 /// eigenvalue of their population covariance (0 for fewer than two). The cautious controller's

@@ -7,6 +7,7 @@
 ///   thetadot_i = wrap(theta_{i+1} - theta_i) / h      (heading unwrapped across +-pi)
 /// paired with the pose and the command (v_i, omega_i) held over [t_i, t_{i+1}).
 /// A step longer than max_gap starts a new segment: no derivative is taken across it.
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -36,13 +37,16 @@ struct Example {
   int session = -1;
   /// `dataset --previous-rates`; a dataset CSV carries them in the optional kPreviousRateColumns.
   PreviousRates prev{};
+  /// [s] the step the targets are over (t_{i+1} - t_i), with the previous rates (column `dt`): a
+  /// velocity-state model's sample period is its training rows' median (NaN: not known).
+  double dt = NAN;
 };
 
 inline const std::vector<std::string> kDatasetColumns = {"x", "y", "theta", "v", "omega", "xdot", "ydot", "thetadot"};
-/// The optional previous-rate columns (all four or none): prev_known is 1 or 0 (then the rates
-/// are written 0 and mean nothing).
+/// The optional previous-rate columns (all five or none): prev_known is 1 or 0 (then the rates
+/// are written 0 and mean nothing), dt the example's own step.
 inline const std::vector<std::string> kPreviousRateColumns = {"prev_known", "prev_xdot_body", "prev_ydot_body",
-                                                              "prev_thetadot"};
+                                                              "prev_thetadot", "dt"};
 
 struct DifferenceStats {
   std::size_t segments = 0;

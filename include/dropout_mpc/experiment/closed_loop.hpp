@@ -22,6 +22,7 @@ struct NextStatePrediction {
   Vec3 mean, std;  ///< the members' mean and spread (StepOutcome::mean, std)
   Vec3 sd;         ///< the reported std (the run's uncertainty model, at x_k's heading and u)
   Vec2 u;          ///< the command acting over the step, which the prediction was made under
+  Vec2 mean_velocity = Vec2::Constant(NAN), std_velocity = Vec2::Constant(NAN);  ///< StepOutcome's
 };
 
 /// One control step as the observers see it.

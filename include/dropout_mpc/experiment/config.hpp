@@ -21,6 +21,7 @@ struct ExperimentConfig {
   std::string weights = "data/jackal_mlp.json";
   std::string scenario = "custom";
   Vec3 start = Vec3::Zero(), goal = Vec3(0.0, 1.0, 0.0);
+  Vec2 goal_velocity = Vec2::Zero();  ///< a velocity-state model's goal (v_b, omega_b)
   double tolerance = 0.05, max_time = 20.0;
   PlantParams plant;
   std::vector<Obstacle> obstacles;  ///< scenario.obstacles

@@ -54,7 +54,9 @@ struct VoteLog : LoopObserver {
 /// uncertainty.csv and calibration.csv; the reported std over the steps. finish() computes the
 /// calibration of every uncertainty model the weights file supports on the same errors.
 struct UncertaintyLog : LoopObserver {
-  explicit UncertaintyLog(ControllerMetrics& m);
+  /// velocity_state: the controller's state carries (v_b, omega_b), whose members' mean and std
+  /// end each row (run_dir::uncertainty_velocity_columns).
+  explicit UncertaintyLog(ControllerMetrics& m, bool velocity_state = false);
   void on_step(const StepRecord& r) override;
   void finish();
   ControllerMetrics& m;
@@ -63,6 +65,7 @@ struct UncertaintyLog : LoopObserver {
  private:
   std::vector<Vec3> pred_err_, epi_std_;  ///< realized next state against the predicted mean; members' spread
   std::vector<Vec3> pose_input_;          ///< (theta, v, omega) of each step, for the residual term
+  bool velocity_state_;
 };
 
 }  // namespace dmpc

@@ -6,11 +6,13 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "dropout_mpc/control/calibration.hpp"
 #include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/mpc/dare.hpp"
 
 namespace dmpc {
 
@@ -32,14 +34,27 @@ struct Progress {
   double step_ms;
 };
 
+/// A run's terminal cost in its controllers' layout: over (x, y, theta), or over (x, y, theta, v_b,
+/// omega_b) for a velocity-state network.
+using RunTerminalCost = std::variant<TerminalCostT<3>, TerminalCostT<5>>;
+/// Its source ("dare", ...) and its metrics.json entry (terminal_cost_json).
+const std::string& terminal_cost_source(const RunTerminalCost& tc);
+nlohmann::json terminal_cost_json(const RunTerminalCost& tc);
+
 /// The terminal weight P the run uses (DARE or its fallback, design.md §1) for the network's
 /// controllers, or, for a controller on the plant's model (traits.on_plant_model), from the
-/// plant's own kinematics.
-TerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name = "neural_mpc");
+/// plant's own kinematics (with its actuator lag beside a velocity-state network), linearized at
+/// the goal (with scenario.goal_velocity for a velocity-state network).
+RunTerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name = "neural_mpc");
+
+/// Throws InputError naming the weights file when the run's controllers cannot run its model: a
+/// velocity-state model that is not body-frame or has no training.sample_period, or that is asked
+/// to compensate a control.delay.
+void require_run_layout(const ExperimentConfig& cfg, const Mlp& mlp);
 
 /// The controller `name` (a controller_registry() name) of a run, as `run` builds it.
-std::unique_ptr<Controller> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const TerminalCost& tc,
-                                                    const std::string& name);
+std::unique_ptr<Controller> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc,
+                                            const std::string& name);
 
 /// What std_* reports (uncertainty.model): the configured model, or with none configured the best
 /// that the weights file supports (calibrated if its scale was fitted at this control period,

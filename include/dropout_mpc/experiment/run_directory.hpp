@@ -30,6 +30,9 @@ const std::vector<std::string>& solves_columns();
 const std::vector<std::string>& horizons_columns();
 const std::vector<std::string>& calibration_columns();
 const std::vector<std::string>& uncertainty_fixed_columns();
+/// A velocity-state controller's uncertainty.csv ends with these: the members' mean and std of the
+/// next velocity state (v_b, omega_b), after the fixed and interval columns.
+const std::vector<std::string>& uncertainty_velocity_columns();
 
 /// The files every controller directory of a complete run holds (horizons.csv aside).
 const std::vector<std::string>& controller_files();

@@ -206,4 +206,25 @@ class UnicycleDynamics final : public Dynamics {
   double sv_, sw_;
 };
 
+/// The plant's noise-free kinematics with its actuator lag (plant/jackal.hpp: a first-order lag
+/// per channel after the saturation, then the unicycle with slip), over the velocity state
+/// (v_b, omega_b) = (s_v r_v, s_w r_w), r the lag's output:
+///   xdot = v_b cos(theta), ydot = v_b sin(theta), thetadot = omega_b,
+///   v_b dot = (s_v v - v_b) / tau_v,  omega_b dot = (s_w omega - omega_b) / tau_w.
+/// A channel without a lag (tau = 0) acts at once, as the plant's does: the pose reads s_v v (or
+/// s_w omega) itself, and its velocity state follows the command with tau_free (the MPC's step),
+/// without acting on the pose. The prediction model of oracle_mpc beside a velocity-state network.
+class LagUnicycleDynamics final : public DynamicsT<5> {
+ public:
+  LagUnicycleDynamics(double slip_v, double slip_omega, const Vec2& time_constant, double tau_free);
+  Vec5 f(const Vec5& x, const Vec2& u) override;
+  Vec5 f(const Vec5& x, const Vec2& u, MatX& Fx, MatXU& Fu) override;
+  Vec5 f_hessian(const Vec5& x, const Vec2& u, const Vec5& c, MatZ& H) override;
+
+ private:
+  double sv_, sw_;
+  Vec2 tau_;
+  bool lag_[2];
+};
+
 }  // namespace dmpc

@@ -19,15 +19,16 @@
 
 namespace dmpc {
 
-class ScenarioSolver {
+template <int NX>
+class ScenarioSolverT {
  public:
-  ScenarioSolver(const Ocp& s, const SlsqpOptions& o, const Mlp& mlp, int M);
-  ScenarioSolver(const ScenarioSolver&) = delete;
-  ScenarioSolver& operator=(const ScenarioSolver&) = delete;
+  ScenarioSolverT(const OcpT<NX>& s, const SlsqpOptions& o, const Mlp& mlp, int M);
+  ScenarioSolverT(const ScenarioSolverT&) = delete;
+  ScenarioSolverT& operator=(const ScenarioSolverT&) = delete;
   int members() const { return static_cast<int>(problems_.size()); }
-  ShootingProblem& problem(int i) { return *problems_[i]; }
+  ShootingProblemT<NX>& problem(int i) { return *problems_[i]; }
   /// Every member's initial state, and previous input (the rate term's u_{-1}).
-  void set_initial_state(const Vec3& x0);
+  void set_initial_state(const VecN<NX>& x0);
   void set_previous_input(const Vec2& u);
   /// Number of decision variables (as one member's problem).
   int n() const { return problems_.front()->n(); }
@@ -45,9 +46,12 @@ class ScenarioSolver {
   static void constraint_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
   static void rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data);
 
-  std::vector<std::unique_ptr<ShootingProblem>> problems_;
+  std::vector<std::unique_ptr<ShootingProblemT<NX>>> problems_;
   SlsqpDriver d_;
   std::vector<double> g_;
 };
+extern template class ScenarioSolverT<3>;
+extern template class ScenarioSolverT<5>;
+using ScenarioSolver = ScenarioSolverT<3>;
 
 }  // namespace dmpc
