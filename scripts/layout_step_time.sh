@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Issue 37's speed target: the Dropout MPC step over the velocity-state layout (x, y, theta, v_b,
+# omega_b) against the kinematic one (x, y, theta), interleaved run by run so that both see the
+# same machine. Two Warthog networks of the same size (16 relu units, body frame), trained on the
+# whole log (`dataset --session-gap 150 --previous-rates`, the last session held out):
+#   kinematic  configs/train_warthog.json           inputs (v, omega): 3 states
+#   velocity   configs/train_warthog_velocity.json  inputs (v, omega, v_b, omega_b): 5 states
+# For ROUNDS rounds (default 2) of seeds 0-9: configs/warthog_point_goal.json with dropout_mpc
+# alone, kinematic then velocity. Reports each run's step median, the solver's objective
+# evaluations per step and the wall time per evaluation, and the paired ratios.
+#   scripts/layout_step_time.sh [ROUNDS]
+#   results/real_robot/velocity_state/step_time.md  (committed; stamped with command, date, commit)
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
+set -euo pipefail
+source "$(dirname "$0")/stamp.sh"
+build_tool
+rounds=${1:-2}
+report=results/real_robot/velocity_state
+out=$report/step_time_runs
+rm -rf "$out"
+mkdir -p "$out"
+$exe dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --previous-rates --out "$out/dataset.csv" \
+  > /dev/null
+$exe train --data "$out/dataset.csv" --config configs/train_warthog.json --out "$out/kinematic.json" > /dev/null 2>&1
+$exe train --data "$out/dataset.csv" --config configs/train_warthog_velocity.json --out "$out/velocity.json" \
+  > /dev/null 2>&1
+for round in $(seq 1 "$rounds"); do
+  for seed in $(seq 0 9); do
+    for model in kinematic velocity; do
+      $exe run --config configs/warthog_point_goal.json --weights "$out/$model.json" --seed "$seed" \
+        --set 'controllers=["dropout_mpc"]' --out "$out/r${round}_s${seed}_$model" > /dev/null
+    done
+  done
+done
+{ stamp "scripts/layout_step_time.sh $rounds"; echo; /usr/bin/python3 scripts/layout_step_time_report.py "$out" "$rounds"; } \
+  > "$report/step_time.md"
+echo "layout_step_time.sh: wrote $report/step_time.md"
