@@ -294,11 +294,13 @@ void MemberSolvesT<NX>::predict(const VecX& x, const Vec2& u, StepOutcome& out) 
       out.predicted[i - 1] = predictor_->step(Integrator::RK4, ens_.period, x, u, nullptr, nullptr);
     }
   } else {
+    // A velocity-state network is a map at its sample period T: one Euler step of T is that map
+    // (VelocityNetworkDynamics), where RK4 would integrate its relaxation, another model.
     out.predicted.resize(M);
     std::vector<Vec2> vel(M);
     for (int i = 1; i <= M; ++i) {
       predictor_->set_mask(&masks_[i]);
-      const VecX next = predictor_->step(Integrator::RK4, ens_.period, x, u, nullptr, nullptr);
+      const VecX next = predictor_->step(Integrator::Euler, ens_.period, x, u, nullptr, nullptr);
       out.predicted[i - 1] = next.template head<3>();
       vel[i - 1] = next.template tail<2>();
     }

@@ -47,6 +47,10 @@ BoundSchema<D> build_datagen_keys() {
               "examples from teleoperation-like episodes (ramps to drive, reverse, arc, turn, stop); the two "
               "counts may not both be 0"),
       DMPC_MEMBER(examples_teleop));
+  add(integer("previous_rates", "0", 0, 1,
+              "1: each example also gets the body rates of the step before (a velocity-state model's v_b, omega_b, "
+              "as `dataset --previous-rates` gives them; unknown at an episode's first step) and its step dt"),
+      DMPC_MEMBER(previous_rates));
   add(vec("pose_noise_std", "[0.0, 0.0, 0.0]", 3, "std of the noise on the logged poses (x, y, theta)", 0.0),
       DMPC_MEMBER(pose_noise_std));
   add(vec("random_walk.step_std", "[0.08, 0.2]", 2, "std of the random walk's command steps (v, omega) per sample", 0.0),
@@ -108,6 +112,7 @@ struct Gen {
   double rw_jump;
   double seg_lo, seg_hi;
   Eigen::Vector2d accel;
+  bool previous_rates = false;
 };
 
 // A teleoperation mode: a target command that the operator ramps towards.
@@ -161,7 +166,7 @@ void episode(const Gen& g, bool teleop, std::uint64_t seed, std::uint64_t index,
       u = (u + Vec2(g.rw_step[0] * rng.normal(), g.rw_step[1] * rng.normal())).cwiseMax(-lim).cwiseMin(lim);
     }
   }
-  difference_quotients(log, 1.5 * g.h, out);
+  difference_quotients(log, 1.5 * g.h, out, g.previous_rates);
 }
 
 }  // namespace
@@ -179,6 +184,7 @@ std::vector<Example> generate_data(const json& config, const std::string& origin
   g.w_max = o.omega_max;
   g.episode_s = o.episode_seconds;
   g.pose_noise = o.pose_noise_std;
+  g.previous_rates = o.previous_rates != 0;
   g.rw_step = o.random_walk_step_std;
   g.rw_jump = o.random_walk_jump_probability;
   g.seg_lo = o.teleop_segment_seconds[0];

@@ -12,7 +12,8 @@
 
 namespace dmpc {
 
-DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double max_gap, std::vector<Example>& out) {
+DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double max_gap, std::vector<Example>& out,
+                                     bool previous_rates) {
   DifferenceStats st;
   bool in_segment = false;
   for (std::size_t i = 0; i + 1 < log.size(); ++i) {
@@ -24,12 +25,21 @@ DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double 
       in_segment = false;
       continue;
     }
-    if (!in_segment) {
+    const bool first = !in_segment;  // else example i - 1 is the last one pushed
+    if (first) {
       ++st.segments;
       in_segment = true;
     }
     out.push_back(Example{a.x, a.y, wrap_angle(a.theta), a.v, a.omega, (b.x - a.x) / h, (b.y - a.y) / h,
                           wrap_angle(b.theta - a.theta) / h});
+    if (!previous_rates) continue;
+    out.back().dt = h;
+    if (!first) {
+      // The previous example's targets in the body frame at its start heading (dataset.hpp).
+      const Example& p = out[out.size() - 2];
+      const Eigen::Vector3d body = unrotate_planar(Eigen::Vector3d(p.xdot, p.ydot, p.thetadot), log[i - 1].theta);
+      out.back().prev = PreviousRates{body[0], body[1], body[2], true};
+    }
   }
   return st;
 }

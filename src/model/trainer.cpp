@@ -58,8 +58,9 @@ BoundSchema<T> build_train_keys() {
   v.push_back(unbound<T>(
       integer_list("test_sessions", "null", 0, "split session: the held-out sessions; null: the last one", true)));
   add(strings("inputs", "[\"x\", \"y\", \"theta\", \"v\", \"omega\"]",
-              "the network's input features, any subset of x, y, theta, sin_theta, cos_theta, v, omega "
-              "(model/kinematics_map.hpp); the body frame takes no pose input"),
+              "the network's input features, any subset of x, y, theta, sin_theta, cos_theta, v, omega, v_b, "
+              "omega_b (model/kinematics_map.hpp; v_b, omega_b: a velocity-state model, trained on a dataset with "
+              "the previous rates); the body frame takes no pose input"),
       DMPC_MEMBER(inputs));
   v.push_back(bind_enum<T>(choice("frame", "\"world\"", {}, "the output frame: world-frame or body-frame rates"),
                            frame_names(), DMPC_MEMBER(frame)));

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "dropout_mpc/data/datagen.hpp"
 #include "dropout_mpc/util/config_json.hpp"
 #include "dropout_mpc/util/error.hpp"
@@ -58,6 +60,50 @@ TEST(Datagen, TargetsAreTheDifferenceQuotientOfTheNoisyPlant) {
     ASSERT_NEAR(e.thetadot, 0.9 * e.omega, 1e-9);
     ASSERT_NEAR(std::hypot(e.xdot, e.ydot), 0.95 * std::abs(e.v), 2e-3);
   }
+}
+
+// previous_rates: every example but an episode's first knows the step before's targets, in the
+// body frame at that step's heading, and its own step; the rest of each example is unchanged.
+TEST(Datagen, PreviousRatesAreThePreviousExamplesTargetsInTheBodyFrame) {
+  nlohmann::json cfg = small_config();
+  const auto plain = generate_data(cfg, "test", nullptr);
+  cfg["previous_rates"] = 1;
+  cfg["plant"]["time_constant"] = {0.3, 0.3};
+  const auto lagged = generate_data(cfg, "test", nullptr);
+  cfg["plant"]["time_constant"] = {0.0, 0.0};
+  const auto data = generate_data(cfg, "test", nullptr);
+  ASSERT_EQ(data.size(), plain.size());
+  std::size_t known = 0, first = 0;
+  for (std::size_t i = 0; i < data.size(); ++i) {
+    EXPECT_EQ(data[i].xdot, plain[i].xdot);
+    EXPECT_NEAR(data[i].dt, 1.0 / 53.0, 1e-12);
+    if (!data[i].prev.known) {
+      ++first;
+      continue;
+    }
+    ++known;
+    const Example& b = data[i - 1];
+    const double c = std::cos(b.theta), s = std::sin(b.theta);
+    EXPECT_NEAR(data[i].prev.forward, c * b.xdot + s * b.ydot, 1e-9);
+    EXPECT_NEAR(data[i].prev.heading, b.thetadot, 1e-12);
+  }
+  EXPECT_GT(known, 20 * first);  // one unknown per episode
+  EXPECT_GT(first, 0u);
+  // With a lag the forward rate follows its own past: it is far closer to the previous rate than to
+  // the command's slip-scaled value (without a lag, the reverse).
+  auto mean_gap = [](const std::vector<Example>& d, bool to_prev) {
+    double sum = 0.0;
+    int n = 0;
+    for (const auto& e : d) {
+      if (!e.prev.known) continue;
+      const double fwd = std::cos(e.theta) * e.xdot + std::sin(e.theta) * e.ydot;
+      sum += std::abs(fwd - (to_prev ? e.prev.forward : 0.95 * e.v));
+      ++n;
+    }
+    return sum / n;
+  };
+  EXPECT_LT(mean_gap(lagged, true), mean_gap(lagged, false));
+  EXPECT_GT(mean_gap(data, true), mean_gap(data, false));
 }
 
 TEST(Datagen, SeededAndStrict) {

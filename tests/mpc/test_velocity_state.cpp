@@ -285,3 +285,50 @@ TEST(VelocityState, TheLaggedPlantModelHasExactDerivativesWithAndWithoutALag) {
 
 }  // namespace
 }  // namespace dmpc
+
+#include "dropout_mpc/model/mlp_io.hpp"
+
+namespace dmpc {
+namespace {
+
+// The 5-state layout end to end: `run` on a plant with a 0.3 s lag per channel, with the exact lag
+// line as the network; the network controllers estimate the velocity state from the poses, the
+// oracle predicts with the plant's lag, and the members' next velocity state has a spread.
+TEST(VelocityState, RunReachesThePointGoalOnTheLaggedPlant) {
+  const std::string dir = test::temp_dir("velocity_run");
+  const double T = 0.1, a = std::exp(-T / 0.3);
+  save_mlp(test::lag_line_mlp(a, 0.95 * (1.0 - a), a, 0.9 * (1.0 - a), T), dir + "/lag.json");
+  const auto r = test::run_dmpc("run --config configs/point_goal.json --weights " + dir +
+                                "/lag.json --set 'plant.time_constant=[0.3,0.3]' --set "
+                                "'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' --out " + dir + "/run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json s = nlohmann::json::parse(test::slurp(dir + "/run/summary.json"));
+  for (const char* c : {"neural_mpc", "dropout_mpc", "oracle_mpc"}) {
+    EXPECT_TRUE(s["controllers"][c]["reached_goal"].get<bool>()) << c;
+    EXPECT_LT(s["controllers"][c]["time_to_goal"].get<double>(), 6.0) << c;
+  }
+  const auto unc = test::read_text_csv(dir + "/run/dropout_mpc/uncertainty.csv");
+  const auto traj = test::read_text_csv(dir + "/run/dropout_mpc/trajectory.csv");
+  // The members' mean next forward rate against the one the poses then show (the estimate's rule),
+  // and against the period before (a prediction of the wrong step, the negative control).
+  std::vector<double> rate;
+  for (std::size_t k = 0; k + 1 < traj.rows.size(); ++k) {
+    const double th = std::stod(traj.rows[k][traj.col("theta")]);
+    const double dx = std::stod(traj.rows[k + 1][traj.col("x")]) - std::stod(traj.rows[k][traj.col("x")]);
+    const double dy = std::stod(traj.rows[k + 1][traj.col("y")]) - std::stod(traj.rows[k][traj.col("y")]);
+    rate.push_back((std::cos(th) * dx + std::sin(th) * dy) / T);
+  }
+  double right = 0.0, shifted = 0.0;
+  const std::size_t n = std::min(rate.size(), unc.rows.size());
+  for (std::size_t k = 1; k < n; ++k) {
+    const double mean = std::stod(unc.rows[k][unc.col("mean_v_b")]);
+    right += (mean - rate[k]) * (mean - rate[k]);
+    shifted += (mean - rate[k - 1]) * (mean - rate[k - 1]);
+  }
+  EXPECT_LT(std::sqrt(right / (n - 1)), 0.15);  // the members' input dropout (p = 0.1 of 4 inputs) and the noise
+  EXPECT_LT(right, 0.8 * shifted);
+  EXPECT_GT(std::stod(unc.rows[3][unc.col("epistemic_std_v_b")]), 0.0);
+}
+
+}  // namespace
+}  // namespace dmpc

@@ -166,7 +166,7 @@ Mlp lag_line_mlp(double a_v, double b_v, double a_w, double b_w, double T, doubl
   m.output_names = {"xdot_body", "ydot_body", "thetadot"};
   m.activation = Activation::Relu;
   m.dropout_p = p;
-  m.dropout_sites = {1};
+  m.dropout_sites = {0};  // an input dropped is an input at 0: its channel's term vanishes
   Layer h, o;
   h.W = Eigen::MatrixXd::Identity(4, 4);
   h.b = Eigen::VectorXd::Constant(4, kShift);

@@ -65,7 +65,8 @@ Mlp random_mlp(const std::vector<int>& widths, Activation act, double p, std::ui
 
 /// The first-order lag line as an exact velocity-state network (ReLU: z = relu(z + 10) - 10):
 /// inputs (v, omega, v_b, omega_b), body-frame outputs forward = a_v v_b + b_v v, lateral 0,
-/// heading rate = a_w omega_b + b_w omega, sample period T; dropout p at the hidden layer.
+/// heading rate = a_w omega_b + b_w omega, sample period T; dropout p at the input (a dropped
+/// input's term vanishes, the kept ones scale by 1 / (1 - p)).
 Mlp lag_line_mlp(double a_v, double b_v, double a_w, double b_w, double T, double p = 0.1);
 
 /// Central finite-difference Jacobian of f: R^n -> R^m at x with step h.

@@ -30,6 +30,7 @@ struct DatagenOptions {
   double episode_seconds = 8.0;
   long long examples_random_walk = 22000, examples_teleop = 22000;
   Eigen::VectorXd pose_noise_std = Eigen::Vector3d::Zero();
+  long long previous_rates = 0;  ///< 1: Example::prev and dt filled (difference_quotients)
   Eigen::VectorXd random_walk_step_std = Eigen::Vector2d(0.08, 0.2);
   double random_walk_jump_probability = 0.01;
   Eigen::VectorXd teleop_segment_seconds = Eigen::Vector2d(0.5, 2.5);

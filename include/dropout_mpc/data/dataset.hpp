@@ -54,8 +54,11 @@ struct DifferenceStats {
 };
 
 /// Appends the examples of `log` to `out`. Timestamps must increase strictly (checked by the
-/// caller, who knows the line numbers). The example's theta is wrapped to (-pi, pi].
-DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double max_gap, std::vector<Example>& out);
+/// caller, who knows the line numbers). The example's theta is wrapped to (-pi, pi]. With
+/// previous_rates, each example's step dt, and its prev (the previous example's targets in the body
+/// frame at that step's start heading) where the step before is in the same segment.
+DifferenceStats difference_quotients(const std::vector<PoseSample>& log, double max_gap, std::vector<Example>& out,
+                                     bool previous_rates = false);
 
 /// How `dataset` turns a real log into examples (docs/subcommands.md, `dataset`). Before any derivative is
 /// taken the log is cut into segments:
