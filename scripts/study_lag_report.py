@@ -1,0 +1,141 @@
+"""The report of scripts/study_lag.sh: kinematic and velocity-state networks on the lagged Jackal.
+
+    study_lag_report.py RUNS_DIR
+
+RUNS_DIR holds the models (models/*.json) and the sweeps lambda_0.7 (neural_mpc, dropout_mpc),
+lambda_0.5 (dropout_mpc) and oracle (oracle_mpc). Definitions: reached, the run's reached_goal;
+success pooled over goals and seeds with the 95 % Wilson interval; time to goal over the reached
+runs; overshoot, the largest distance the robot's position went past the goal along the
+start-to-goal direction (0 when it never passed it); brackets, 95 % percentile bootstrap over the
+runs (seeded by the values); paired comparisons per (scenario, seed), the same plant noise, with the
+exact sign test on the pairs that differ in reached.
+"""
+import json
+import math
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import rundir  # noqa: E402
+from stats import bootstrap_mean, sign_test, wilson  # noqa: E402
+
+MODELS = ("kinematic", "velocity", "velocity_scarce")
+
+
+def overshoot(run, controller):
+    cfg = rundir.config(run)
+    s, g = cfg["scenario"]["start"], cfg["scenario"]["goal"]
+    dx, dy = g[0] - s[0], g[1] - s[1]
+    n = math.hypot(dx, dy)
+    if n < 1e-9:
+        return 0.0
+    best = 0.0
+    for r in rundir.csv_rows(run, controller, rundir.TRAJECTORY):
+        best = max(best, ((float(r["x"]) - g[0]) * dx + (float(r["y"]) - g[1]) * dy) / n)
+    return best
+
+
+def runs_of(sweep, controller):
+    """{(model, scenario, seed): (reached, time to goal, overshoot, final error)} of one sweep."""
+    out = {}
+    for run in rundir.sweep_runs(sweep):
+        cfg = rundir.config(run)
+        model = os.path.basename(cfg["model"]["weights"])[:-len(".json")]
+        m = rundir.metrics(run, controller)
+        key = (model, cfg["scenario"]["name"], cfg["plant"]["seed"])
+        out[key] = (bool(m["reached_goal"]), m["time_to_goal"], overshoot(run, controller),
+                    math.hypot(m["final_error"]["position"], m["final_error"]["heading"]))
+    return out
+
+
+def fmt_mean(values, digits=2):
+    if not values:
+        return "-"
+    m, lo, hi = bootstrap_mean(values)
+    return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def row(name, runs):
+    k, n = sum(r[0] for r in runs), len(runs)
+    lo, hi = wilson(k, n)
+    times = [r[1] for r in runs if r[0]]
+    return (f"| {name} | {k}/{n} | {100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | {fmt_mean(times)} | "
+            f"{fmt_mean([r[2] for r in runs], 3)} | {fmt_mean([r[3] for r in runs], 3)} |")
+
+
+def paired(a, b):
+    """Pairs present in both: (a reached only, b reached only, mean time difference b - a where both reached)."""
+    keys = sorted(set(a) & set(b))
+    a_only = sum(a[k][0] and not b[k][0] for k in keys)
+    b_only = sum(b[k][0] and not a[k][0] for k in keys)
+    dt = [b[k][1] - a[k][1] for k in keys if a[k][0] and b[k][0]]
+    return len(keys), a_only, b_only, dt
+
+
+def main():
+    runs = sys.argv[1]
+    sets = {
+        "neural_mpc": runs_of(os.path.join(runs, "lambda_0.7"), "neural_mpc"),
+        "dropout_mpc (lambda 0.7)": runs_of(os.path.join(runs, "lambda_0.7"), "dropout_mpc"),
+        "dropout_mpc (lambda 0.5)": runs_of(os.path.join(runs, "lambda_0.5"), "dropout_mpc"),
+    }
+    oracle = runs_of(os.path.join(runs, "oracle"), "oracle_mpc")
+    print("# Dropout MPC where the model misses the dynamics: the Jackal with an actuator lag\n")
+    print("Plant: the simulated Jackal (slip 0.95, 0.9; noise as the run defaults) with a first-order lag of 0.1 s on")
+    print("v and 0.35 s on omega (the Warthog's fitted time constants: `fit-plant --lag` gives 0.097 s for v on the")
+    print("shipped log; the yaw pole on the Warthog session the project never trained on gives 0.34 s). Goal set")
+    print("(configs/goal_set.json, 16 goals) x seeds as run, 15 s per goal, box_ddp (the default).\n")
+    print("| model | inputs | training rows | held-out MSE (forward, lateral, heading rate) |")
+    print("|---|---|---|---|")
+    for name in MODELS:
+        w = json.load(open(os.path.join(runs, "models", name + ".json")))
+        t = w["training"]
+        print(f"| {name} | {', '.join(w['inputs'])} | {t['n_train']} | "
+              f"{', '.join(f'{v:.2e}' for v in t['test_mse'])} |")
+    print("\n## Closed loop\n")
+    print("| model / controller | reached | success [95 % Wilson] | time to goal [s] (reached) | overshoot [m] | "
+          "final error |")
+    print("|---|---|---|---|---|---|")
+    for name in MODELS:
+        for ctrl, res in sets.items():
+            rs = [v for k, v in sorted(res.items()) if k[0] == name]
+            if rs:
+                print(row(f"{name} / {ctrl}", rs))
+    print(row("oracle_mpc (the plant's lag)", [v for _, v in sorted(oracle.items())]))
+    print("\n## Paired comparisons (same goal and plant noise)\n")
+    print("| comparison | pairs | first only reached | second only reached | sign test p | time to goal, second - first [s] |")
+    print("|---|---|---|---|---|---|")
+    lines = []
+    for name in MODELS:
+        for ctrl in ("dropout_mpc (lambda 0.7)", "dropout_mpc (lambda 0.5)"):
+            lines.append((f"{name}: neural_mpc vs {ctrl}", sets["neural_mpc"], sets[ctrl], name, name))
+    for ctrl in ("neural_mpc", "dropout_mpc (lambda 0.7)"):
+        lines.append((f"{ctrl}: kinematic vs velocity", sets[ctrl], sets[ctrl], "kinematic", "velocity"))
+        lines.append((f"{ctrl}: velocity vs velocity_scarce", sets[ctrl], sets[ctrl], "velocity", "velocity_scarce"))
+    findings = {}
+    for label, a, b, ma, mb in lines:
+        a2 = {k[1:]: v for k, v in a.items() if k[0] == ma}
+        b2 = {k[1:]: v for k, v in b.items() if k[0] == mb}
+        n, a_only, b_only, dt = paired(a2, b2)
+        p = sign_test(b_only, a_only)
+        findings[label] = (n, a_only, b_only, p, dt)
+        print(f"| {label} | {n} | {a_only} | {b_only} | {p:.3g} | {fmt_mean(dt)} |")
+    print("\n## Reading\n")
+    for name in MODELS:
+        n, a_only, b_only, p, dt = findings[f"{name}: neural_mpc vs dropout_mpc (lambda 0.7)"]
+        if a_only == b_only == 0:
+            verdict = "reach the same runs"
+        elif p < 0.05:
+            verdict = ("Dropout MPC reaches more" if b_only > a_only else "Dropout MPC reaches fewer") + f" (p = {p:.2g})"
+        else:
+            verdict = f"no difference in success that the sign test can tell (p = {p:.2g})"
+        m = bootstrap_mean(dt)[0] if dt else float("nan")
+        print(f"- {name}: neural MPC and Dropout MPC (lambda 0.7) {verdict}; where both reach, Dropout MPC takes "
+              f"{m:+.2f} s on average.")
+    print("- The question of the issue, whether Dropout MPC helps a model that misses the dynamics, is answered by")
+    print("  the kinematic row above; what the kinematic model loses against the velocity-state one is the")
+    print("  'kinematic vs velocity' rows (success, time to goal) and the overshoot column.")
+
+
+if __name__ == "__main__":
+    main()
