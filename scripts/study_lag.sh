@@ -1,17 +1,19 @@
 #!/usr/bin/env bash
 # Issue 37, item 6: does Dropout MPC help a model that misses the dynamics? The simulated Jackal
-# with a first-order actuator lag, tau = (0.1 s on v, 0.35 s on omega): the Warthog's fits (fit-plant
-# --lag on the shipped log gives 0.097 s for v; the yaw pole on the unseen session gives 0.34 s).
-# Data from that plant (configs/datagen_lag.json: 10 Hz, 44000 examples with the previous rates),
-# three networks of the default recipe (body frame, 30 sigmoid units, dropout 0.2):
+# with a first-order actuator lag at two strengths the Warthog's fits support: tau = 0.1 s on v
+# (fit-plant --lag on the shipped log: 0.097 s) and, on omega, 0.35 s (the yaw pole on the Warthog
+# session the project never trained on: 0.34 s) or 1.0 s (fit-plant --lag on the shipped log:
+# 1.024 s). Per lag, data from that plant (configs/datagen_lag.json with its time constants: 10 Hz,
+# 44000 examples with the previous rates) and three networks of the default recipe (body frame,
+# 30 sigmoid units, dropout 0.2):
 #   kinematic        configs/train.json                        inputs (v, omega): misses the lag
 #   velocity         configs/train_lag_velocity.json           inputs (v, omega, v_b, omega_b)
 #   velocity_scarce  configs/train_lag_velocity_scarce.json    the same on 5 % of the rows
-# Each over the goal set x seeds 0-19 (SEEDS=0-1 for a quick look) on the lagged plant: neural MPC
-# and Dropout MPC at lambda 0.7 and 0.5 (box_ddp, the default), and oracle_mpc, which predicts
-# with the plant's own lag (LagUnicycleDynamics: beside a velocity-state network).
+# Each over the goal set x seeds 0-19 (SEEDS=0-1 for a quick look) on that plant: neural MPC and
+# Dropout MPC at lambda 0.7 and 0.5 (box_ddp, the default), and oracle_mpc, which predicts with the
+# plant's own lag (LagUnicycleDynamics: beside a velocity-state network).
 #   results/study_lag/report.md  (committed)      results/study_lag/runs/  (not committed)
-#   scripts/study_lag.sh                 locally (2 worker processes)
+#   scripts/study_lag.sh                 locally (2 worker processes), about 5 min
 #   scripts/study_lag.sh --slurm [-- SBATCH_OPTIONS...]   through scripts/slurm_sweep.sh (docs/slurm.md)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
@@ -22,18 +24,27 @@ build_tool
 out=${OUT:-results/study_lag}
 runs=$out/runs
 rm -rf "$runs"
-mkdir -p "$runs/models"
-m=$runs/models
-$exe generate-data --config configs/datagen_lag.json --out "$m/data.csv" > "$m/data.txt"
-$exe train --config configs/train.json --data "$m/data.csv" --out "$m/kinematic.json" > "$m/kinematic.txt" 2>&1
-$exe train --config configs/train_lag_velocity.json --data "$m/data.csv" --out "$m/velocity.json" > "$m/velocity.txt" 2>&1
-$exe train --config configs/train_lag_velocity_scarce.json --data "$m/data.csv" --out "$m/velocity_scarce.json" \
-  > "$m/velocity_scarce.txt" 2>&1
-lag_models="$m/kinematic.json,$m/velocity.json,$m/velocity_scarce.json"
-common=(--config configs/goal_set.json --seeds "${SEEDS:-0-19}" --set scenario.max_time=15
-  --set 'plant.time_constant=[0.1,0.35]')
-sweep lambda_0.7 --grid "model.weights=$lag_models" --set 'controllers=["neural_mpc","dropout_mpc"]'
-sweep lambda_0.5 --grid "model.weights=$lag_models" --set 'controllers=["dropout_mpc"]' --set ensemble.lambda=0.5
-sweep oracle --set "model.weights=$m/velocity.json" --set 'controllers=["oracle_mpc"]'
-{ stamp "scripts/study_lag.sh"; echo; /usr/bin/python3 scripts/study_lag_report.py "$runs"; } > "$out/report.md"
+for tau_w in 0.35 1.0; do
+  lag="[0.1,$tau_w]"
+  m=$runs/tau_$tau_w/models
+  mkdir -p "$m"
+  /usr/bin/python3 -c 'import json, sys; c = json.load(open(sys.argv[1])); c["plant"]["time_constant"] = json.loads(sys.argv[2]); json.dump(c, open(sys.argv[3], "w"))' \
+    configs/datagen_lag.json "$lag" "$m/datagen.json"
+  $exe generate-data --config "$m/datagen.json" --out "$m/data.csv" > "$m/data.txt"
+  for model in kinematic:configs/train.json velocity:configs/train_lag_velocity.json \
+    velocity_scarce:configs/train_lag_velocity_scarce.json; do
+    $exe train --config "${model#*:}" --data "$m/data.csv" --out "$m/${model%%:*}.json" > "$m/${model%%:*}.txt" 2>&1
+  done
+  lag_models="$m/kinematic.json,$m/velocity.json,$m/velocity_scarce.json"
+  common=(--config configs/goal_set.json --seeds "${SEEDS:-0-19}" --set scenario.max_time=15
+    --set "plant.time_constant=$lag")
+  runs_all=$runs
+  runs=$runs_all/tau_$tau_w
+  sweep lambda_0.7 --grid "model.weights=$lag_models" --set 'controllers=["neural_mpc","dropout_mpc"]'
+  sweep lambda_0.5 --grid "model.weights=$lag_models" --set 'controllers=["dropout_mpc"]' --set ensemble.lambda=0.5
+  sweep oracle --set "model.weights=$m/velocity.json" --set 'controllers=["oracle_mpc"]'
+  runs=$runs_all
+done
+{ stamp "scripts/study_lag.sh"; echo; /usr/bin/python3 scripts/study_lag_report.py "$runs/tau_0.35" "$runs/tau_1.0"; } \
+  > "$out/report.md"
 echo "study_lag: wrote $out/report.md"

@@ -1,12 +1,14 @@
 """The report of scripts/study_lag.sh: kinematic and velocity-state networks on the lagged Jackal.
 
-    study_lag_report.py RUNS_DIR
+    study_lag_report.py RUNS_DIR...
 
-RUNS_DIR holds the models (models/*.json) and the sweeps lambda_0.7 (neural_mpc, dropout_mpc),
-lambda_0.5 (dropout_mpc) and oracle (oracle_mpc). Definitions: reached, the run's reached_goal;
+Each RUNS_DIR (one per lag, named tau_<omega's time constant>) holds the models (models/*.json,
+models/datagen.json) and the sweeps lambda_0.7 (neural_mpc, dropout_mpc), lambda_0.5
+(dropout_mpc) and oracle (oracle_mpc). Definitions: reached, the run's reached_goal;
 success pooled over goals and seeds with the 95 % Wilson interval; time to goal over the reached
 runs; overshoot, the largest distance the robot's position went past the goal along the
-start-to-goal direction (0 when it never passed it); brackets, 95 % percentile bootstrap over the
+start-to-goal direction (0 when it never passed it); input TV, the applied input's total variation
+(v + omega, metrics.json smoothness); brackets, 95 % percentile bootstrap over the
 runs (seeded by the values); paired comparisons per (scenario, seed), the same plant noise, with the
 exact sign test on the pairs that differ in reached.
 """
@@ -36,15 +38,16 @@ def overshoot(run, controller):
 
 
 def runs_of(sweep, controller):
-    """{(model, scenario, seed): (reached, time to goal, overshoot, final error)} of one sweep."""
+    """{(model, scenario, seed): (reached, time to goal, overshoot, final error, input TV)} of one sweep."""
     out = {}
     for run in rundir.sweep_runs(sweep):
         cfg = rundir.config(run)
         model = os.path.basename(cfg["model"]["weights"])[:-len(".json")]
         m = rundir.metrics(run, controller)
         key = (model, cfg["scenario"]["name"], cfg["plant"]["seed"])
+        tv = m["smoothness"]["input_tv"]
         out[key] = (bool(m["reached_goal"]), m["time_to_goal"], overshoot(run, controller),
-                    math.hypot(m["final_error"]["position"], m["final_error"]["heading"]))
+                    math.hypot(m["final_error"]["position"], m["final_error"]["heading"]), tv["v"] + tv["omega"])
     return out
 
 
@@ -60,7 +63,7 @@ def row(name, runs):
     lo, hi = wilson(k, n)
     times = [r[1] for r in runs if r[0]]
     return (f"| {name} | {k}/{n} | {100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | {fmt_mean(times)} | "
-            f"{fmt_mean([r[2] for r in runs], 3)} | {fmt_mean([r[3] for r in runs], 3)} |")
+            f"{fmt_mean([r[2] for r in runs], 3)} | {fmt_mean([r[3] for r in runs], 3)} | {fmt_mean([r[4] for r in runs], 1)} |")
 
 
 def paired(a, b):
@@ -72,19 +75,16 @@ def paired(a, b):
     return len(keys), a_only, b_only, dt
 
 
-def main():
-    runs = sys.argv[1]
+def lag_section(runs):
+    """One lag's tables and reading."""
+    tau = json.load(open(os.path.join(runs, "models", "datagen.json")))["plant"]["time_constant"]
     sets = {
         "neural_mpc": runs_of(os.path.join(runs, "lambda_0.7"), "neural_mpc"),
         "dropout_mpc (lambda 0.7)": runs_of(os.path.join(runs, "lambda_0.7"), "dropout_mpc"),
         "dropout_mpc (lambda 0.5)": runs_of(os.path.join(runs, "lambda_0.5"), "dropout_mpc"),
     }
     oracle = runs_of(os.path.join(runs, "oracle"), "oracle_mpc")
-    print("# Dropout MPC where the model misses the dynamics: the Jackal with an actuator lag\n")
-    print("Plant: the simulated Jackal (slip 0.95, 0.9; noise as the run defaults) with a first-order lag of 0.1 s on")
-    print("v and 0.35 s on omega (the Warthog's fitted time constants: `fit-plant --lag` gives 0.097 s for v on the")
-    print("shipped log; the yaw pole on the Warthog session the project never trained on gives 0.34 s). Goal set")
-    print("(configs/goal_set.json, 16 goals) x seeds as run, 15 s per goal, box_ddp (the default).\n")
+    print(f"## Lag tau = {tau[0]} s on v, {tau[1]} s on omega\n")
     print("| model | inputs | training rows | held-out MSE (forward, lateral, heading rate) |")
     print("|---|---|---|---|")
     for name in MODELS:
@@ -92,17 +92,16 @@ def main():
         t = w["training"]
         print(f"| {name} | {', '.join(w['inputs'])} | {t['n_train']} | "
               f"{', '.join(f'{v:.2e}' for v in t['test_mse'])} |")
-    print("\n## Closed loop\n")
-    print("| model / controller | reached | success [95 % Wilson] | time to goal [s] (reached) | overshoot [m] | "
-          "final error |")
-    print("|---|---|---|---|---|---|")
+    print("\n| model / controller | reached | success [95 % Wilson] | time to goal [s] (reached) | overshoot [m] | "
+          "final error | input TV |")
+    print("|---|---|---|---|---|---|---|")
     for name in MODELS:
         for ctrl, res in sets.items():
             rs = [v for k, v in sorted(res.items()) if k[0] == name]
             if rs:
                 print(row(f"{name} / {ctrl}", rs))
     print(row("oracle_mpc (the plant's lag)", [v for _, v in sorted(oracle.items())]))
-    print("\n## Paired comparisons (same goal and plant noise)\n")
+    print("\nPaired (same goal and plant noise):\n")
     print("| comparison | pairs | first only reached | second only reached | sign test p | time to goal, second - first [s] |")
     print("|---|---|---|---|---|---|")
     lines = []
@@ -120,7 +119,7 @@ def main():
         p = sign_test(b_only, a_only)
         findings[label] = (n, a_only, b_only, p, dt)
         print(f"| {label} | {n} | {a_only} | {b_only} | {p:.3g} | {fmt_mean(dt)} |")
-    print("\n## Reading\n")
+    print("\nReading:\n")
     for name in MODELS:
         n, a_only, b_only, p, dt = findings[f"{name}: neural_mpc vs dropout_mpc (lambda 0.7)"]
         if a_only == b_only == 0:
@@ -128,13 +127,29 @@ def main():
         elif p < 0.05:
             verdict = ("Dropout MPC reaches more" if b_only > a_only else "Dropout MPC reaches fewer") + f" (p = {p:.2g})"
         else:
-            verdict = f"no difference in success that the sign test can tell (p = {p:.2g})"
+            verdict = f"differ in {a_only + b_only} runs, which the sign test cannot tell from chance (p = {p:.2g})"
         m = bootstrap_mean(dt)[0] if dt else float("nan")
         print(f"- {name}: neural MPC and Dropout MPC (lambda 0.7) {verdict}; where both reach, Dropout MPC takes "
               f"{m:+.2f} s on average.")
-    print("- The question of the issue, whether Dropout MPC helps a model that misses the dynamics, is answered by")
-    print("  the kinematic row above; what the kinematic model loses against the velocity-state one is the")
-    print("  'kinematic vs velocity' rows (success, time to goal) and the overshoot column.")
+    n, a_only, b_only, p, dt = findings["neural_mpc: kinematic vs velocity"]
+    k = [v for kk, v in sets["neural_mpc"].items() if kk[0] == "kinematic"]
+    v = [w for kk, w in sets["neural_mpc"].items() if kk[0] == "velocity"]
+    mean = lambda xs: sum(xs) / len(xs) if xs else float("nan")  # noqa: E731
+    print(f"- What the kinematic model loses (neural MPC): {sum(r[0] for r in k)}/{len(k)} reached against "
+          f"{sum(r[0] for r in v)}/{len(v)}; {bootstrap_mean(dt)[0]:+.2f} s to the goal with the velocity-state model "
+          f"where both reach; overshoot {mean([r[2] for r in k]):.3f} m against {mean([r[2] for r in v]):.3f} m; "
+          f"input TV {mean([r[4] for r in k]):.1f} against {mean([r[4] for r in v]):.1f}.\n")
+
+
+def main():
+    print("# Dropout MPC where the model misses the dynamics: the Jackal with an actuator lag\n")
+    print("Plant: the simulated Jackal (slip 0.95, 0.9; noise as the run defaults) with a first-order lag per")
+    print("channel after the saturation. The time constants are the Warthog's fits: `fit-plant --lag` on the shipped")
+    print("log gives 0.097 s (v) and 1.024 s (omega); the yaw pole on the Warthog session the project never trained")
+    print("on gives 0.34 s. Goal set (configs/goal_set.json, 16 goals) x seeds as run, 15 s per goal, box_ddp (the")
+    print("default). Each lag has its own data (10 Hz, 44000 examples) and networks.\n")
+    for runs in sys.argv[1:]:
+        lag_section(runs)
 
 
 if __name__ == "__main__":
