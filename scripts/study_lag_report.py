@@ -139,6 +139,7 @@ def lag_section(runs):
           f"{sum(r[0] for r in v)}/{len(v)}; {bootstrap_mean(dt)[0]:+.2f} s to the goal with the velocity-state model "
           f"where both reach; overshoot {mean([r[2] for r in k]):.3f} m against {mean([r[2] for r in v]):.3f} m; "
           f"input TV {mean([r[4] for r in k]):.1f} against {mean([r[4] for r in v]):.1f}.\n")
+    return tau, findings, sets, oracle
 
 
 def main():
@@ -148,8 +149,25 @@ def main():
     print("log gives 0.097 s (v) and 1.024 s (omega); the yaw pole on the Warthog session the project never trained")
     print("on gives 0.34 s. Goal set (configs/goal_set.json, 16 goals) x seeds as run, 15 s per goal, box_ddp (the")
     print("default). Each lag has its own data (10 Hz, 44000 examples) and networks.\n")
-    for runs in sys.argv[1:]:
-        lag_section(runs)
+    results = [lag_section(runs) for runs in sys.argv[1:]]
+    print("## The plain reading\n")
+    for tau, findings, sets, oracle in results:
+        kin = findings["kinematic: neural_mpc vs dropout_mpc (lambda 0.7)"]
+        kv = findings["neural_mpc: kinematic vs velocity"]
+        changed = kin[1] + kin[2]
+        vel_ok = all(sum(r[0] for kk, r in res.items() if kk[0] == "velocity") == sum(1 for kk in res if kk[0] == "velocity")
+                     for res in sets.values())
+        print(f"- Lag ({tau[0]} s, {tau[1]} s): Dropout MPC (lambda 0.7) changes {changed} of {kin[0]} arrivals of the "
+              f"kinematic model (sign test p = {kin[3]:.2g}) and takes {bootstrap_mean(kin[4])[0]:+.2f} s where both "
+              f"reach; the velocity-state model reaches the goal {-bootstrap_mean(kv[4])[0]:.2f} s sooner than the "
+              f"kinematic one with neural MPC; every velocity-state run reached: {'yes' if vel_ok else 'no'}; the "
+              f"oracle reached {sum(r[0] for r in oracle.values())}/{len(oracle)}.")
+    print("- So Dropout MPC does not help a model that misses the dynamics here, as it did not help a model that fits")
+    print("  them badly (results/study_overfit/report.md): it moves no arrival and costs time. What helps is the")
+    print("  structure: the velocity-state network, even on 5 % of the data. The oracle is slower than the")
+    print("  velocity-state networks; a likely cause, not measured here: it solves from the velocity the poses show")
+    print("  over the last period (the controllers' estimate), where its model's v_b is the instantaneous one, and")
+    print("  the networks were trained on the former.")
 
 
 if __name__ == "__main__":
