@@ -14,6 +14,7 @@
 #include "dropout_mpc/data/dataset.hpp"
 #include "dropout_mpc/experiment/config.hpp"
 #include "dropout_mpc/experiment/data_commands.hpp"
+#include "dropout_mpc/experiment/run.hpp"
 #include "dropout_mpc/experiment/run_directory.hpp"
 #include "dropout_mpc/experiment/run_series.hpp"
 #include "dropout_mpc/model/mlp_io.hpp"
@@ -67,8 +68,12 @@ std::string held_out_rows(const Mlp& mlp, const std::vector<Example>& data, cons
     return "the trainer's test split of the training data (" + enum_name(split_names(), to.split) + ", seed " +
            std::to_string(to.seed) + ", test_fraction " + json(to.test_fraction).dump() + ")";
   }
-  for (std::size_t i = 0; i < data.size(); ++i) rows.push_back(i);
-  return "every row (the file is not the model's training data: its SHA-256 differs from training.data_sha256)";
+  // A velocity-state model reads the previous rates: only the rows that know them (as `train`).
+  const bool velocity = KinematicsMap::of(mlp, "the weights file").has_velocity();
+  for (std::size_t i = 0; i < data.size(); ++i)
+    if (!velocity || data[i].prev.known) rows.push_back(i);
+  return std::string("every row") + (velocity ? " that knows its previous rates" : "") +
+         " (the file is not the model's training data: its SHA-256 differs from training.data_sha256)";
 }
 
 ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cfg, const Mlp& mlp) {
@@ -100,7 +105,8 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
               static_cast<std::uint64_t>(k + 1));
       draw_mask(mlp, cfg.ensemble.dropout_p, rng, masks[k]);
       net.set_mask(&masks[k]);
-      rates[k] = body(net.f(x, u), ex.theta);
+      // (v_b, omega_b) = the row's previous rates, read by a velocity-state model only.
+      rates[k] = body(net.rates(x, u, Vec2(ex.prev.forward, ex.prev.heading)), ex.theta);
     }
     Eigen::Vector3d mean, sd;
     mean_and_std(rates, mean, sd);
@@ -270,7 +276,7 @@ std::string run_calibrate(const CalibrateOptions& opt) {
   o.weights = cfg.weights;
   Mlp mlp = load_mlp(cfg.weights);
   apply_model_defaults(cfg, mlp);
-  require_kinematic_state(KinematicsMap::of(mlp, cfg.weights), cfg.weights);
+  require_run_layout(cfg, mlp);
   if (opt.data.empty() && opt.runs.empty()) throw InputError("calibrate: give --data (held-out rows) and/or --runs");
   std::string calibrating;  // the controllers whose steps may fit a scale
   bool known = false;

@@ -113,8 +113,8 @@ std::vector<std::string> KinematicsMap::raw_columns() const {
 
 void require_kinematic_state(const KinematicsMap& map, const std::string& origin) {
   if (map.has_velocity())
-    throw InputError(origin + ": a velocity-state model (inputs v_b, omega_b): `run` takes it (over x, y, theta, v_b, "
-                              "omega_b); this command does not yet");
+    throw InputError(origin + ": a velocity-state model (inputs v_b, omega_b): `run` and `calibrate` take it (over x, y, "
+                              "theta, v_b, omega_b); audit does not yet");
 }
 
 void KinematicsMap::input(const Eigen::Vector3d& x, const Eigen::Vector2d& u,

@@ -196,6 +196,13 @@ TEST(OwnRobot, AVelocityStateModelTrainsPredictsIsScoredAndRuns) {
   EXPECT_EQ(unc.header.back(), "epistemic_std_omega_b");
   const json m = json::parse(test::slurp(dir + "/run/neural_mpc/metrics.json"));
   EXPECT_EQ(m["terminal_cost"]["P"].size(), 5u);
+  // calibrate fits the residual on the held-out rows that know their previous rates.
+  r = test::run_dmpc("calibrate --config configs/warthog_point_goal.json --weights " + dir + "/v.json --data " + dir +
+                     "/wp.csv --out " + dir + "/vc.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find(std::to_string(known6) + " held-out rows"), std::string::npos) << r.output;
+  const json vc = json::parse(test::slurp(dir + "/vc.json"));
+  EXPECT_GT(vc["calibration"]["residual"]["a"][2].get<double>(), 0.0);
   r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/v.json --set control.delay=0.1 "
                      "--out " + dir + "/run_delay");
   EXPECT_EQ(r.exit_code, 2) << r.output;

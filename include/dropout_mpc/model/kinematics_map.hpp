@@ -125,8 +125,8 @@ class KinematicsMap {
   bool velocity_ = false;
 };
 
-/// Throws InputError naming `origin` for a velocity-state model, which calibrate and audit cannot
-/// use yet (run takes it over the 5-state layout).
+/// Throws InputError naming `origin` for a velocity-state model, which audit cannot replay yet
+/// (run and calibrate take it).
 void require_kinematic_state(const KinematicsMap& map, const std::string& origin);
 
 /// The output names of each frame.

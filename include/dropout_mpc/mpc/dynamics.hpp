@@ -144,8 +144,8 @@ class NetworkDynamics final : public Dynamics {
   Vec3 f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) override;
   /// The world-frame rates at (x, u) and body velocity state vel = (v_b, omega_b): f(x, u) for a
   /// kinematic model, which ignores vel; the one evaluation of a velocity-state model (predict,
-  /// evaluate), whose MPC dynamics are VelocityNetworkDynamics (the constructor above throws
-  /// std::logic_error at its f and derivatives).
+  /// evaluate, calibrate), whose MPC dynamics are VelocityNetworkDynamics (for such a model, f and
+  /// its derivatives above throw std::logic_error).
   Vec3 rates(const Vec3& x, const Vec2& u, const Vec2& vel);
 
  private:
