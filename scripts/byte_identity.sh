@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Checks that two dropout_mpc executables write the same run directories: both scenarios, both
-# solvers, every controller, with and without obstacles, a small sweep, the audit of three runs,
-# a calibration, and the learning pipeline on a shipped robot log (dataset, train, evaluate,
-# fit-plant). JSON files are compared
+# solvers, every controller, with and without obstacles, on a lagged plant with a compensated
+# delay, a small sweep, the audit of three runs, a calibration, and the learning pipeline on a
+# shipped robot log (dataset, train, evaluate, fit-plant). JSON files are compared
 # with their timing fields (step_time_ms, real_time_factor) removed; every other file byte for byte.
 #   scripts/byte_identity.sh BASE_EXE NEW_EXE [OUT_DIR]
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
@@ -21,6 +21,7 @@ cases=(
   "pillar_slsqp|configs/obstacles/corridor_pillar.json|mpc.solver.method=slsqp"
   "parking_full_network|configs/parking.json|ensemble.warm_start=full_network"
   "point_goal_own|configs/point_goal.json|ensemble.warm_start=own"
+  "point_goal_delay|configs/point_goal.json|plant.delay=0.2;plant.time_constant=[0.1,0.3];control.delay=0.2"
 )
 # Each executable writes into the same path (it appears in config.json), then it is moved aside.
 for who in base new; do
@@ -28,7 +29,10 @@ for who in base new; do
   mkdir -p "$out/run"
   for c in "${cases[@]}"; do
     IFS='|' read -r name cfg set <<<"$c"
-    "$exe" run --config "$cfg" --set "$set" --set "$all" --set scenario.max_time=6 \
+    sets=()
+    IFS=';' read -ra parts <<<"$set"
+    for s in "${parts[@]}"; do sets+=(--set "$s"); done
+    "$exe" run --config "$cfg" "${sets[@]}" --set "$all" --set scenario.max_time=6 \
       --set output.horizons=[0,5] --out "$out/run/$name" --force > "$out/run/$name.stdout" 2>&1 ||
       echo "byte_identity: $who $name exited $?" >&2
   done

@@ -1,4 +1,7 @@
-# Sourced by scripts/study_overfit.sh and scripts/study_obstacles.sh, after `cd` to the repository:
+# Sourced by the study scripts (study_overfit, study_obstacles, study_lag) after stamp.sh:
+#   study_setup NAME "$@"  study_args, build_tool, then out (OUT, default results/NAME), runs
+#                          ($out/runs, emptied: sweeps resume finished jobs, and a changed model
+#                          or build must be rerun) and start (the time in seconds)
 #   study_args NAME "$@"   parses [--slurm [-- SBATCH_OPTIONS...]] into slurm and sbatch_opts
 #   models                 the shipped model and the zoo, comma-separated, for --grid model.weights=
 #   sweep NAME ARGS...     one sweep into $runs/NAME (log $runs/NAME.txt) with the caller's common
@@ -18,6 +21,15 @@ study_args() {
     echo "$study_name.sh: unknown argument '$1' (known: --slurm [-- SBATCH_OPTIONS...])" >&2
     exit 2
   fi
+}
+study_setup() {
+  study_args "$@"
+  build_tool
+  out=${OUT:-results/$study_name}
+  runs=$out/runs
+  rm -rf "$runs"
+  mkdir -p "$runs"
+  start=$(date +%s)
 }
 models=data/jackal_mlp.json
 for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased raw_theta; do models+=",data/zoo/$m.json"; done

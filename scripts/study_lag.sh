@@ -19,11 +19,7 @@ case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; 
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 source scripts/study_common.sh
-study_args study_lag "$@"
-build_tool
-out=${OUT:-results/study_lag}
-runs=$out/runs
-rm -rf "$runs"
+study_setup study_lag "$@"
 for tau_w in 0.35 1.0; do
   lag="[0.1,$tau_w]"
   m=$runs/tau_$tau_w/models

@@ -17,13 +17,7 @@ case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; 
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 source scripts/study_common.sh
-study_args study_obstacles "$@"
-build_tool
-out=${OUT:-results/study_obstacles}
-runs=$out/runs
-rm -rf "$runs"  # sweeps resume finished jobs; a changed model or build must be rerun
-mkdir -p "$runs"
-start=$(date +%s)
+study_setup study_obstacles "$@"
 bases=()
 for s in configs/obstacles/*.json; do bases+=(--base "$s"); done
 # Every run: 10 s per scenario (the oracle needs 2-5 s), MC dropout at the file's own p, one solver

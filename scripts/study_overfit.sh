@@ -18,13 +18,7 @@ case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; 
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 source scripts/study_common.sh
-study_args study_overfit "$@"
-build_tool
-out=${OUT:-results/study_overfit}  # OUT=DIR: elsewhere (a quick look with SEEDS=0-1 keeps the committed report)
-runs=$out/runs
-rm -rf "$runs"  # sweeps resume finished jobs; a changed model must be rerun
-mkdir -p "$runs"
-start=$(date +%s)
+study_setup study_overfit "$@"  # OUT=DIR: elsewhere (a quick look with SEEDS=0-1 keeps the committed report)
 # Every run: the goal set's goals and seeds 0-19 (SEEDS=0-1 for a quick look), 15 s per goal, MC dropout
 # at the file's own p.
 common=(--config configs/goal_set.json --seeds "${SEEDS:-0-19}" --set scenario.max_time=15 --set ensemble.dropout_p=null)

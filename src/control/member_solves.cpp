@@ -287,26 +287,19 @@ std::vector<MemberOutcome> MemberSolvesT<NX>::solve(int n, const VecX& x, bool k
 template <int NX>
 void MemberSolvesT<NX>::predict(const VecX& x, const Vec2& u, StepOutcome& out) {
   const int M = ens_.M;
-  if constexpr (NX == 3) {
-    out.predicted.resize(M);
-    for (int i = 1; i <= M; ++i) {
-      predictor_->set_mask(&masks_[i]);
-      out.predicted[i - 1] = predictor_->step(Integrator::RK4, ens_.period, x, u, nullptr, nullptr);
-    }
-  } else {
-    // A velocity-state network is a map at its sample period T: one Euler step of T is that map
-    // (VelocityNetworkDynamics), where RK4 would integrate its relaxation, another model.
-    out.predicted.resize(M);
-    std::vector<Vec2> vel(M);
-    for (int i = 1; i <= M; ++i) {
-      predictor_->set_mask(&masks_[i]);
-      const VecX next = predictor_->step(Integrator::Euler, ens_.period, x, u, nullptr, nullptr);
-      out.predicted[i - 1] = next.template head<3>();
-      vel[i - 1] = next.template tail<2>();
-    }
-    mean_and_std(vel, out.mean_velocity, out.std_velocity);
+  // A velocity-state network is a map at its sample period T: one Euler step of T is that map
+  // (VelocityNetworkDynamics), where RK4 would integrate its relaxation, another model.
+  const Integrator integ = NX == 3 ? Integrator::RK4 : Integrator::Euler;
+  out.predicted.resize(M);
+  std::vector<Vec2> vel(NX == 5 ? M : 0);
+  for (int i = 1; i <= M; ++i) {
+    predictor_->set_mask(&masks_[i]);
+    const VecX next = predictor_->step(integ, ens_.period, x, u, nullptr, nullptr);
+    out.predicted[i - 1] = next.template head<3>();
+    if constexpr (NX == 5) vel[i - 1] = next.template tail<2>();
   }
   mean_and_std(out.predicted, out.mean, out.std);
+  if constexpr (NX == 5) mean_and_std(vel, out.mean_velocity, out.std_velocity);
 }
 
 template class MemberSolvesT<3>;

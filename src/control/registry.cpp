@@ -28,8 +28,7 @@ const std::vector<ControllerSpec>& controller_registry() {
 }
 
 bool ControllerContext::velocity_state() const {
-  const std::optional<KinematicsMap> m = KinematicsMap::try_of(mlp);
-  return m && m->has_velocity();
+  return KinematicsMap::velocity_state(mlp, "the weights file");
 }
 
 std::vector<std::string> controller_names() {

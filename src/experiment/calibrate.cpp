@@ -69,9 +69,9 @@ std::string held_out_rows(const Mlp& mlp, const std::vector<Example>& data, cons
            std::to_string(to.seed) + ", test_fraction " + json(to.test_fraction).dump() + ")";
   }
   // A velocity-state model reads the previous rates: only the rows that know them (as `train`).
-  const bool velocity = KinematicsMap::of(mlp, "the weights file").has_velocity();
-  for (std::size_t i = 0; i < data.size(); ++i)
-    if (!velocity || data[i].prev.known) rows.push_back(i);
+  const KinematicsMap map = KinematicsMap::of(mlp, "the weights file");
+  const bool velocity = map.has_velocity();
+  rows = readable_rows(data, map);
   return std::string("every row") + (velocity ? " that knows its previous rates" : "") +
          " (the file is not the model's training data: its SHA-256 differs from training.data_sha256)";
 }

@@ -185,10 +185,15 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   return o.str();
 }
 
-std::vector<std::size_t> training_rows(const std::vector<Example>& all, const TrainOptions& to, const KinematicsMap& map) {
+std::vector<std::size_t> readable_rows(const std::vector<Example>& all, const KinematicsMap& map) {
   std::vector<std::size_t> idx;
   for (std::size_t i = 0; i < all.size(); ++i)
     if (!map.has_velocity() || all[i].prev.known) idx.push_back(i);
+  return idx;
+}
+
+std::vector<std::size_t> training_rows(const std::vector<Example>& all, const TrainOptions& to, const KinematicsMap& map) {
+  std::vector<std::size_t> idx = readable_rows(all, map);
   if (!(to.subsample < 1.0)) return idx;
   // A seeded subset of round(subsample n) rows, kept in file order (so that split: time still
   // means "the latest part"), drawn on its own stream: the split and initialisation are unchanged.

@@ -46,7 +46,7 @@ std::unique_ptr<DynamicsT<5>> lag_plant_model(const ExperimentConfig& cfg) {
 
 RunTerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name) {
   const bool on_plant = controller_spec(name).traits.on_plant_model;
-  if (KinematicsMap::of(mlp, cfg.weights).has_velocity()) {
+  if (KinematicsMap::velocity_state(mlp, cfg.weights)) {
     std::unique_ptr<DynamicsT<5>> model =
         on_plant ? lag_plant_model(cfg) : std::make_unique<VelocityNetworkDynamics>(mlp, cfg.weights);
     return terminal_cost<5>(*model, cfg.mpc.integrator, cfg.mpc.dt, OcpT<5>::padded(cfg.goal, cfg.goal_velocity),
@@ -203,7 +203,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTermin
   InputLog inputs(metrics);
   SolveLog solves(metrics, traits.solve_name);
   VoteLog votes(metrics);
-  UncertaintyLog unc(metrics, KinematicsMap::of(mlp, cfg.weights).has_velocity());
+  UncertaintyLog unc(metrics, KinematicsMap::velocity_state(mlp, cfg.weights));
   metrics.loop = run_closed_loop(cfg, *ctrl, ureport, {&traj, &inputs, &solves, &votes, &unc},
                                  [&](long long step, double t, double dist, double ms) {
                                    if (progress) progress(Progress{name, step, t, dist, ms});

@@ -75,8 +75,12 @@ struct EvaluateOptions {
 ///   (in-sample: the baselines' best case), as the report says.
 std::string run_evaluate(const EvaluateOptions& opt);
 
-/// The rows of `all` (file order) that a network with options `to` and map `map` trains on: for a
-/// velocity-state map only those that know their previous rates; then train's seeded `subsample`.
+/// The rows of `all` (file order) that a network with map `map` can read: every row, or for a
+/// velocity-state map only those that know their previous rates.
+std::vector<std::size_t> readable_rows(const std::vector<Example>& all, const KinematicsMap& map);
+
+/// The rows of `all` (file order) that a network with options `to` and map `map` trains on: its
+/// readable_rows, then train's seeded `subsample`.
 std::vector<std::size_t> training_rows(const std::vector<Example>& all, const TrainOptions& to, const KinematicsMap& map);
 
 /// A network's own split of its training data `data`, as `train` made it (training_rows, then the

@@ -60,6 +60,9 @@ class KinematicsMap {
   static KinematicsMap of(const std::vector<std::string>& inputs, OutputFrame frame, const std::string& origin);
   /// The map, or nothing when the network is not a kinematics model.
   static std::optional<KinematicsMap> try_of(const Mlp& mlp);
+  /// Whether the network is a velocity-state model (its MPC state is (x, y, theta, v_b, omega_b));
+  /// throws as of() for names that are not a kinematics model's. The one place that asks.
+  static bool velocity_state(const Mlp& mlp, const std::string& origin) { return of(mlp, origin).has_velocity(); }
 
   int n_in() const { return static_cast<int>(features_.size()); }
   const std::vector<Feature>& features() const { return features_; }
