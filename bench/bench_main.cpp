@@ -166,7 +166,7 @@ void BM_EnsembleStep(benchmark::State& st) {
   plant.slip_v = 0.95;
   plant.slip_omega = 0.9;
   const Vec3 goal(0, 1, 0);
-  const auto ctrl = controller_spec("dropout_mpc").make({model(), s, e, goal, nullptr});
+  const auto ctrl = controller_spec("dropout_mpc").make({model(), s, e, goal});
   Vec3 x = Vec3::Zero();
   long long step = 0;
   for (auto _ : st) {

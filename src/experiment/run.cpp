@@ -9,7 +9,6 @@
 #include <sstream>
 
 #include "dropout_mpc/control/calibration.hpp"
-#include "dropout_mpc/control/delay_compensation.hpp"
 #include "dropout_mpc/experiment/closed_loop.hpp"
 #include "dropout_mpc/experiment/metrics.hpp"
 #include "dropout_mpc/experiment/observers.hpp"
@@ -62,24 +61,14 @@ RunTerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, c
 
 std::unique_ptr<Controller> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc,
                                             const std::string& name) {
-  ControllerContext c{mlp, cfg.mpc, cfg.ensemble, cfg.goal, nullptr};
+  ControllerContext c{mlp, cfg.mpc, cfg.ensemble, cfg.goal};
   if (const auto* t3 = std::get_if<TerminalCostT<3>>(&tc)) c.mpc.P = t3->P;
   if (const auto* t5 = std::get_if<TerminalCostT<5>>(&tc)) c.P_velocity = t5->P;
   c.goal_velocity = cfg.goal_velocity;
   c.plant_model = [&cfg] { return std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega); };
   c.plant_model_velocity = [&cfg] { return lag_plant_model(cfg); };
-  const ControllerSpec& spec = controller_spec(name);
-  std::unique_ptr<Controller> ctrl = spec.make(c);
-  if (cfg.delay_periods == 0) return ctrl;
-  require_run_layout(cfg, mlp);
-  // The declared delay, over which the controller predicts with its own nominal model.
-  std::unique_ptr<Dynamics> model;
-  if (spec.traits.on_plant_model)
-    model = c.plant_model();
-  else
-    model = std::make_unique<NetworkDynamics>(mlp);
-  return std::make_unique<DelayCompensated>(std::move(ctrl), std::move(model), cfg.mpc.integrator, cfg.period,
-                                            cfg.delay_periods);
+  c.delay_periods = cfg.delay_periods;
+  return controller_spec(name).make(c);
 }
 
 UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& mlp) {
@@ -109,12 +98,7 @@ UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& ml
 }
 
 void require_run_layout(const ExperimentConfig& cfg, const Mlp& mlp) {
-  const KinematicsMap map = KinematicsMap::of(mlp, cfg.weights);
-  if (!map.has_velocity()) return;
-  VelocityNetworkDynamics check(mlp, cfg.weights);  // body frame, sample period
-  if (cfg.delay_periods > 0)
-    throw InputError(cfg.weights + ": control.delay: a velocity-state model's controllers cannot compensate a delay "
-                                   "yet (set control.delay = 0)");
+  if (KinematicsMap::velocity_state(mlp, cfg.weights)) VelocityNetworkDynamics::require(mlp, cfg.weights);
 }
 
 ExperimentConfig resolve_run_config(const RunOptions& opt) {

@@ -141,14 +141,17 @@ double velocity_sample_period(const Mlp& mlp, const std::string& origin) {
   return t["sample_period"].get<double>();
 }
 
-VelocityNetworkDynamics::VelocityNetworkDynamics(const Mlp& mlp, const std::string& origin) : net_(mlp), T_(0.0) {
+VelocityNetworkDynamics::VelocityNetworkDynamics(const Mlp& mlp, const std::string& origin)
+    : net_(mlp), T_(require(mlp, origin)) {}
+
+double VelocityNetworkDynamics::require(const Mlp& mlp, const std::string& origin) {
   const KinematicsMap m = KinematicsMap::of(mlp, origin);
   if (!m.has_velocity())
     throw InputError(origin + ": inputs: not a velocity-state model (no v_b, omega_b): its MPC state is (x, y, theta)");
   if (m.frame() != OutputFrame::Body)
     throw InputError(origin + ": outputs: a velocity-state model needs body-frame outputs [xdot_body, ydot_body, "
                               "thetadot] (its velocity state is the body forward and heading rate)");
-  T_ = velocity_sample_period(mlp, origin);
+  return velocity_sample_period(mlp, origin);
 }
 
 Vec5 VelocityNetworkDynamics::rates(const Vec5& x, const Vec3& g, const HeadingTrig& t) const {

@@ -149,8 +149,8 @@ TEST(OwnRobot, PreviousRatesGiveTheLagLineBesideTheBaselinesOnTheSameRows) {
 
 // A velocity-state model (inputs v_b, omega_b: the previous rates) trains on a dataset with
 // previous rates, on the rows that know them, and is scored by evaluate on its own held-out
-// session and by predict; run refuses it in one line (the MPC's state has no velocity yet), and
-// train refuses a dataset without the previous rates.
+// session and by predict; run takes it over (x, y, theta, v_b, omega_b), with or without a declared
+// delay, calibrate fits its residual, and train refuses a dataset without the previous rates.
 TEST(OwnRobot, AVelocityStateModelTrainsPredictsIsScoredAndRuns) {
   const std::string dir = test::temp_dir("own_velocity");
   auto r = test::run_dmpc("dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --previous-rates --out " +
@@ -203,13 +203,11 @@ TEST(OwnRobot, AVelocityStateModelTrainsPredictsIsScoredAndRuns) {
   EXPECT_NE(r.output.find(std::to_string(known6) + " held-out rows"), std::string::npos) << r.output;
   const json vc = json::parse(test::slurp(dir + "/vc.json"));
   EXPECT_GT(vc["calibration"]["residual"]["a"][2].get<double>(), 0.0);
+  // A declared delay: the controllers predict over it (the uncertainty rows start after it).
   r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/v.json --set control.delay=0.1 "
-                     "--out " + dir + "/run_delay");
-  EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find(dir + "/v.json: control.delay: a velocity-state model's controllers cannot compensate a delay"),
-            std::string::npos)
-      << r.output;
-  EXPECT_FALSE(std::filesystem::exists(dir + "/run_delay"));
+                     "--set scenario.max_time=2 --set controllers='[\"dropout_mpc\"]' --out " + dir + "/run_delay");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(test::read_text_csv(dir + "/run_delay/dropout_mpc/uncertainty.csv").rows.front()[unc.col("step")], "1");
   r = test::run_dmpc("dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --out " + dir + "/w.csv");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   r = test::run_dmpc(train + "--data " + dir + "/w.csv --out " + dir + "/x.json");

@@ -1,5 +1,5 @@
 // control.delay: the controller predicts the measured state forward over the declared delay with
-// the commands already sent and its own model, and solves from there; the closed loop scores each
+// the commands already sent and its own model (DelayPrediction), and solves from there; the closed loop scores each
 // prediction against the state it is of. On a plant with that delay, the uncompensated controllers
 // fail and the compensated ones reach the goal.
 #include <gtest/gtest.h>
@@ -15,51 +15,57 @@ namespace {
 
 using nlohmann::json;
 
-/// Records the states it is asked to solve from and answers with a fixed sequence of commands.
-class Recorder final : public Controller {
- public:
-  std::vector<Vec3> seen;
-  int resets = 0;
-  StepOutcome step(long long step, const Vec3& x, bool) override {
-    seen.push_back(x);
-    StepOutcome o;
-    o.u = Vec2(0.5 + 0.1 * static_cast<double>(step), 0.3 - 0.2 * static_cast<double>(step));
-    return o;
-  }
-  void reset() override { ++resets; }
-  int threads() const override { return 1; }
-};
-
-TEST(DelayCompensated, SolvesFromTheStatePredictedUnderTheCommandsAlreadySent) {
-  auto rec = std::make_unique<Recorder>();
-  Recorder* r = rec.get();
+TEST(DelayPrediction, PredictsUnderTheCommandsAlreadySentOldestFirst) {
   const double T = 0.1;
-  DelayCompensated c(std::move(rec), std::make_unique<UnicycleDynamics>(0.9, 0.8), Integrator::RK4, T, 2);
+  DelayPredictionT<3> d(std::make_unique<UnicycleDynamics>(0.9, 0.8), Integrator::RK4, T, 2);
   UnicycleDynamics model(0.9, 0.8);
   const Vec3 x0(0.2, -0.1, 0.4), x1(0.3, 0.0, 0.5), x2(0.35, 0.1, 0.45);
-  std::vector<Vec2> sent;
-  for (const Vec3& x : {x0, x1, x2}) sent.push_back(c.step(static_cast<long long>(sent.size()), x, false).u);
-  ASSERT_EQ(r->seen.size(), 3u);
+  const Vec2 u0(0.5, 0.3), u1(0.6, 0.1);
   // Step 0: at rest before the first command, so two periods of zero command: no motion.
-  EXPECT_EQ(r->seen[0], x0);
+  EXPECT_EQ(d.predict(x0), x0);
+  d.sent(u0);
   // Step 1: the commands in flight are (0, u_0), oldest first.
   Vec3 want = model.step(Integrator::RK4, T, x1, Vec2::Zero(), nullptr, nullptr);
-  want = model.step(Integrator::RK4, T, want, sent[0], nullptr, nullptr);
-  EXPECT_EQ(r->seen[1], want);
+  want = model.step(Integrator::RK4, T, want, u0, nullptr, nullptr);
+  EXPECT_EQ(d.predict(x1), want);
+  d.sent(u1);
   // Step 2: (u_0, u_1).
-  want = model.step(Integrator::RK4, T, model.step(Integrator::RK4, T, x2, sent[0], nullptr, nullptr), sent[1], nullptr,
-                    nullptr);
-  EXPECT_EQ(r->seen[2], want);
-  EXPECT_EQ(c.solved_from(), want);
+  want = model.step(Integrator::RK4, T, model.step(Integrator::RK4, T, x2, u0, nullptr, nullptr), u1, nullptr, nullptr);
+  EXPECT_EQ(d.predict(x2), want);
   // The negative control: the other order of the commands is a different state.
-  const Vec3 swapped = model.step(Integrator::RK4, T, model.step(Integrator::RK4, T, x2, sent[1], nullptr, nullptr),
-                                  sent[0], nullptr, nullptr);
+  const Vec3 swapped =
+      model.step(Integrator::RK4, T, model.step(Integrator::RK4, T, x2, u1, nullptr, nullptr), u0, nullptr, nullptr);
   EXPECT_GT((swapped - want).norm(), 1e-6);
-  // reset: the inner controller's too, and the commands in flight are zero again.
-  c.reset();
-  EXPECT_EQ(r->resets, 2);  // once at construction, once now
-  c.step(0, x2, false);
-  EXPECT_EQ(r->seen.back(), x2);
+  // reset: the commands in flight are zero again.
+  d.reset();
+  EXPECT_EQ(d.predict(x2), x2);
+}
+
+// Over (x, y, theta, v_b, omega_b) the velocity state moves too: a robot at rest under commands
+// in flight speeds up through its lag, and one already moving keeps moving under zero commands.
+TEST(DelayPrediction, CarriesTheVelocityStateOverTheDelay) {
+  const double T = 0.1;
+  const Vec2 tau(0.2, 0.4);
+  DelayPredictionT<5> d(std::make_unique<LagUnicycleDynamics>(1.0, 1.0, tau, T), Integrator::Euler, T, 3);
+  LagUnicycleDynamics model(1.0, 1.0, tau, T);
+  Vec5 moving;
+  moving << 0.0, 0.0, 0.0, 0.8, 0.5;
+  // Three zero commands in flight: the lag decays the velocity state, the pose moves with it.
+  Vec5 want = moving;
+  for (int i = 0; i < 3; ++i) want = model.step(Integrator::Euler, T, want, Vec2::Zero(), nullptr, nullptr);
+  const Vec5 got = d.predict(moving);
+  EXPECT_EQ(got, want);
+  EXPECT_GT(got[0], 0.1);
+  EXPECT_LT(got[3], 0.8);
+  EXPECT_GT(got[3], 0.0);
+  const Vec2 u(1.0, -0.5);
+  for (int i = 0; i < 3; ++i) d.sent(u);
+  Vec5 rest = Vec5::Zero();
+  want = rest;
+  for (int i = 0; i < 3; ++i) want = model.step(Integrator::Euler, T, want, u, nullptr, nullptr);
+  EXPECT_EQ(d.predict(rest), want);
+  EXPECT_GT(want[3], 0.5);
+  EXPECT_LT(want[4], -0.1);
 }
 
 TEST(DelayCompensated, ReachesTheGoalOnADelayedPlantWhereTheUncompensatedControllersFail) {

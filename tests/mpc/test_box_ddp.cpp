@@ -537,7 +537,7 @@ TEST_P(EnsembleWarmStart, StepIsIdenticalOnOneAndTwoThreads) {
   std::vector<StepOutcome> out[2];
   for (int t = 0; t < 2; ++t) {
     e.threads = t + 1;
-    const auto ctrl = controller_spec("dropout_mpc").make({shipped(), s, e, Vec3(0, 1, 0), nullptr});
+    const auto ctrl = controller_spec("dropout_mpc").make({shipped(), s, e, Vec3(0, 1, 0)});
     Vec3 x = Vec3::Zero();
     for (int step = 0; step < 4; ++step) {
       out[t].push_back(ctrl->step(step, x, false));

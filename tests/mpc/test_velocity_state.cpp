@@ -268,7 +268,7 @@ TEST(VelocityState, TheLaggedPlantModelHasExactDerivativesWithAndWithoutALag) {
   const Vec5 x = (Vec5() << 0.3, -0.7, 1.9, 0.4, -0.6).finished();
   const Vec2 u(0.8, 0.5);
   const Vec5 c = (Vec5() << 0.3, -1.1, 0.6, 0.8, -0.5).finished();
-  for (const Vec2 tau : {Vec2(0.3, 0.5), Vec2(0.0, 0.4), Vec2(0.2, 0.0), Vec2(0.0, 0.0)}) {
+  for (const Vec2& tau : {Vec2(0.3, 0.5), Vec2(0.0, 0.4), Vec2(0.2, 0.0), Vec2(0.0, 0.0)}) {
     LagUnicycleDynamics d(0.9, 0.8, tau, 0.1);
     const Eigen::VectorXd z = z_of(x, u);
     EXPECT_LT(test::jacobian_error(jacobian(d, z), jacobian_fd(d, z)), 1e-8) << tau.transpose();
@@ -328,6 +328,37 @@ TEST(VelocityState, RunReachesThePointGoalOnTheLaggedPlant) {
   EXPECT_LT(std::sqrt(right / (n - 1)), 0.15);  // the members' input dropout (p = 0.1 of 4 inputs) and the noise
   EXPECT_LT(right, 0.8 * shifted);
   EXPECT_GT(std::stod(unc.rows[3][unc.col("epistemic_std_v_b")]), 0.0);
+}
+
+// A declared delay over (x, y, theta, v_b, omega_b): the same lagged plant with a 0.3 s pure delay
+// before its lag, 6 s to reach the goal. Uncompensated, the controllers oscillate and fail (they
+// arrive after 8-10 s, or never); compensated, each predicts its velocity state forward over the
+// delay with its own model and arrives within 4 s, and its next-state prediction is scored
+// against the state it is of.
+TEST(VelocityState, ACompensatedDelayReachesTheGoalWhereTheUncompensatedControllersFail) {
+  const std::string dir = test::temp_dir("velocity_delay");
+  const double T = 0.1, a = std::exp(-T / 0.3);
+  save_mlp(test::lag_line_mlp(a, 0.95 * (1.0 - a), a, 0.9 * (1.0 - a), T), dir + "/lag.json");
+  const std::string run = "run --config configs/point_goal.json --weights " + dir +
+                          "/lag.json --set 'plant.time_constant=[0.3,0.3]' --set plant.delay=0.3 --set scenario.max_time=6 --set "
+                          "'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' ";
+  auto r = test::run_dmpc(run + "--out " + dir + "/plain");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc(run + "--set control.delay=0.3 --out " + dir + "/compensated");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json plain = nlohmann::json::parse(test::slurp(dir + "/plain/summary.json"));
+  const nlohmann::json comp = nlohmann::json::parse(test::slurp(dir + "/compensated/summary.json"));
+  for (const char* c : {"neural_mpc", "dropout_mpc", "oracle_mpc"}) {
+    EXPECT_FALSE(plain["controllers"][c]["reached_goal"].get<bool>()) << c;
+    EXPECT_TRUE(comp["controllers"][c]["reached_goal"].get<bool>()) << c;
+    EXPECT_LT(comp["controllers"][c]["time_to_goal"].get<double>(), 4.5) << c;
+    const auto traj = test::read_text_csv(dir + "/compensated/" + std::string(c) + "/trajectory.csv");
+    const auto unc = test::read_text_csv(dir + "/compensated/" + std::string(c) + "/uncertainty.csv");
+    EXPECT_EQ(unc.rows.size() + 3, traj.rows.size() - 1) << c;
+    EXPECT_EQ(unc.rows.front()[unc.col("step")], "3") << c;
+    const nlohmann::json m = nlohmann::json::parse(test::slurp(dir + "/compensated/" + c + "/metrics.json"));
+    for (int j = 0; j < 2; ++j) EXPECT_LT(m["calibration"]["rmse"][j].get<double>(), 0.02) << c << " " << j;
+  }
 }
 
 }  // namespace

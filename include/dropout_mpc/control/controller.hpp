@@ -54,14 +54,17 @@ struct ControllerContext {
   MpcSettings mpc;
   EnsembleSettings ensemble;
   Vec3 goal;
-  std::function<std::unique_ptr<Dynamics>()> plant_model;
+  std::function<std::unique_ptr<Dynamics>()> plant_model = nullptr;
   /// For a velocity-state network (velocity_state()): the 5-state OCP's terminal weight and the
   /// goal's velocity state (scenario.goal_velocity).
   MatN<5, 5> P_velocity = MatN<5, 5>::Identity() * 10.0;
   Vec2 goal_velocity = Vec2::Zero();
   /// The plant's own model over (x, y, theta, v_b, omega_b) (LagUnicycleDynamics), for a
   /// controller on it with a velocity-state network.
-  std::function<std::unique_ptr<DynamicsT<5>>()> plant_model_velocity;
+  std::function<std::unique_ptr<DynamicsT<5>>()> plant_model_velocity = nullptr;
+  /// control.delay in control periods: the controller solves from the state predicted over it
+  /// (delay_compensation.hpp); 0: from the measured state.
+  int delay_periods = 0;
   /// Whether the network is a velocity-state model: the network controllers then run over
   /// (x, y, theta, v_b, omega_b) (member_solves.hpp).
   bool velocity_state() const;

@@ -66,7 +66,8 @@ struct StepOutcome {
   std::vector<Vec3> predicted;         ///< each member's RK4 next pose under u
   Vec3 mean = Vec3::Constant(NAN), std = Vec3::Constant(NAN);
   /// A velocity-state controller's: the members' mean and std of the next (v_b, omega_b) (NaN for a
-  /// kinematic one), and the velocity state this step solved from (its estimate from the poses).
+  /// kinematic one), and the velocity state this step solved from (its estimate from the poses,
+  /// predicted over a declared delay).
   Vec2 mean_velocity = Vec2::Constant(NAN), std_velocity = Vec2::Constant(NAN);
   Vec2 velocity = Vec2::Constant(NAN);
   int voters = 0;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "dropout_mpc/control/controller.hpp"
+#include "dropout_mpc/control/delay_compensation.hpp"
 
 namespace dmpc {
 
@@ -131,8 +132,10 @@ template <int NX>
 VecN<NX> layout_goal(const ControllerContext& c);
 
 /// A controller built on MemberSolves: its reset, threads and the audit's trace are its solves',
-/// and each step's applied input becomes the next step's previous input. A velocity-state
-/// controller (NX = 5) solves from the measured pose and its VelocityEstimate.
+/// and each step's applied input becomes the next step's previous input. It solves from the
+/// measured state: the pose, with its VelocityEstimate for a velocity-state controller (NX = 5);
+/// with a declared delay (c.delay_periods), from that state's DelayPrediction on the controller's
+/// own model.
 template <int NX>
 class MemberSolvesControllerT : public Controller {
  public:
@@ -143,22 +146,28 @@ class MemberSolvesControllerT : public Controller {
         ens_(c.ensemble),
         u_min_(c.mpc.u_min),
         u_max_(c.mpc.u_max),
-        velocity_(c.ensemble.period) {}
+        velocity_(c.ensemble.period) {
+    if (c.delay_periods > 0)
+      delay_ = std::make_unique<DelayPredictionT<NX>>(model ? model() : network_dynamics<NX>(c.mlp), c.mpc.integrator,
+                                                      c.ensemble.period, c.delay_periods);
+  }
   StepOutcome step(long long step, const Vec3& x, bool keep_horizons) final {
-    StepOutcome out;
-    if constexpr (NX == 3) {
-      out = decide(step, x, keep_horizons);
-    } else {
-      const Vec5 xv = velocity_.state(x);
-      out = decide(step, xv, keep_horizons);
-      out.velocity = xv.template tail<2>();
-    }
+    VecX xs;
+    if constexpr (NX == 3)
+      xs = x;
+    else
+      xs = velocity_.state(x);
+    if (delay_) xs = delay_->predict(xs);
+    StepOutcome out = decide(step, xs, keep_horizons);
+    if constexpr (NX == 5) out.velocity = xs.template tail<2>();
     solves_.set_previous_input(out.u);
+    if (delay_) delay_->sent(out.u);
     return out;
   }
   void reset() override {
     solves_.reset();
     velocity_.reset();
+    if (delay_) delay_->reset();
   }
   int threads() const override { return solves_.threads(); }
   const SolveTrace* trace() const override { return &solves_; }
@@ -170,6 +179,7 @@ class MemberSolvesControllerT : public Controller {
   EnsembleSettings ens_;
   Vec2 u_min_, u_max_;  ///< the NLP's input box: the applied input's saturation
   VelocityEstimate velocity_;
+  std::unique_ptr<DelayPredictionT<NX>> delay_;  ///< null without a declared delay
 };
 using MemberSolvesController = MemberSolvesControllerT<3>;
 

@@ -48,8 +48,7 @@ nlohmann::json terminal_cost_json(const RunTerminalCost& tc);
 RunTerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, const std::string& name = "neural_mpc");
 
 /// Throws InputError naming the weights file when the run's controllers cannot run its model: a
-/// velocity-state model that is not body-frame or has no training.sample_period, or that is asked
-/// to compensate a control.delay.
+/// velocity-state model that is not body-frame or has no training.sample_period.
 void require_run_layout(const ExperimentConfig& cfg, const Mlp& mlp);
 
 /// The controller `name` (a controller_registry() name) of a run, as `run` builds it.

@@ -167,6 +167,8 @@ class VelocityNetworkDynamics final : public DynamicsT<5> {
   /// Throws InputError naming `origin` when the model is not a body-frame velocity-state model
   /// with a positive training.sample_period.
   explicit VelocityNetworkDynamics(const Mlp& mlp, const std::string& origin = "network");
+  /// The same checks without building the model; returns the sample period.
+  static double require(const Mlp& mlp, const std::string& origin);
   void set_mask(const DropoutMask* mask) override { net_.set_mask(mask); }
   void reserve_memo(int n) override { net_.reserve_memo(n); }
   void memo_slot(int s) override { net_.memo_slot(s); }
