@@ -8,10 +8,14 @@
 # 3. evaluate: held-out MSE against the zero model and the unicycle with slip, both fitted on the
 #    same training part;
 # 4. fit-plant: the unicycle with slip and its noise, fitted to the settled rows of the whole log;
+# 4b. the velocity-state model (configs/train_<robot>_velocity.json: (v, omega) and the previous
+#    measured rates (v_b, omega_b)) on the dataset with --previous-rates, the same split, and its
+#    evaluation beside the first-order lag line (its closed loops: scripts/warthog_lag.sh);
 # 5. both scenarios (configs/warthog_{parking,point_goal}.json with this model and plant), both
 #    controllers, seeds 0-9; the table and seed 0's figures.
 # Everything goes to results/real_robot/<robot>/. For the Warthog the script says whether the
-# model and the plant equal the shipped data/warthog_mlp.json and configs/warthog_*.json.
+# models and the plant equal the shipped data/warthog_mlp.json, data/warthog_velocity_mlp.json and
+# configs/warthog_*.json.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
@@ -30,6 +34,11 @@ $exe dataset --log "$log" "${sess[@]}" --out "$out/dataset.csv" 2>&1 | tee "$out
 $exe train --data "$out/dataset.csv" --config "$train_cfg" --out "$out/mlp.json" 2>&1 | tail -1
 $exe evaluate --weights "$out/mlp.json" --data "$out/dataset.csv" --out "$out/evaluate.json" | tee "$out/evaluate.txt"
 $exe fit-plant --log "$log" --out "$out/plant.json" | tee "$out/fit_plant.txt"
+$exe dataset --log "$log" "${sess[@]}" --previous-rates --out "$out/dataset_velocity.csv" > "$out/dataset_velocity.txt"
+$exe train --data "$out/dataset_velocity.csv" --config "configs/train_${robot}_velocity.json" \
+  --out "$out/mlp_velocity.json" 2>&1 | tail -1
+$exe evaluate --weights "$out/mlp_velocity.json" --data "$out/dataset_velocity.csv" --out "$out/evaluate_velocity.json" \
+  | tee "$out/evaluate_velocity.txt"
 # The scenario configs with this robot's model and plant.
 $py - "$out" "$robot" <<'PY'
 import json, sys
@@ -56,6 +65,7 @@ done
 if [ "$robot" = warthog ]; then
   if [ "${SHIP:-0}" = 1 ]; then
     cp "$out/mlp.json" data/warthog_mlp.json
+    cp "$out/mlp_velocity.json" data/warthog_velocity_mlp.json
     $py - "$out" <<'PY'
 import json, sys
 plant = json.load(open(f"{sys.argv[1]}/plant.json"))["plant"]
@@ -65,9 +75,12 @@ for sc in ("parking", "point_goal"):
     c["plant"].update(plant)
     open(path, "w").write(json.dumps(c, indent=2) + "\n")
 PY
-    echo "real_robot.sh: updated data/warthog_mlp.json and the plant of configs/warthog_*.json"
+    echo "real_robot.sh: updated data/warthog_mlp.json, data/warthog_velocity_mlp.json and the plant of configs/warthog_*.json"
   fi
   cmp -s "$out/mlp.json" data/warthog_mlp.json && echo "real_robot.sh: the model equals data/warthog_mlp.json" \
     || echo "real_robot.sh: the model differs from data/warthog_mlp.json (SHIP=1 to update it)"
+  cmp -s "$out/mlp_velocity.json" data/warthog_velocity_mlp.json \
+    && echo "real_robot.sh: the velocity-state model equals data/warthog_velocity_mlp.json" \
+    || echo "real_robot.sh: the velocity-state model differs from data/warthog_velocity_mlp.json (SHIP=1 to update it)"
 fi
 echo "real_robot.sh: results in $out (tables.md, evaluate.txt, fit_plant.txt, *_paths_seed0.png)"

@@ -85,6 +85,44 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
   EXPECT_EQ(json::parse(test::slurp(dir + "/lagged_run/config.json"))["plant"]["delay"], lagged["delay"]);
 }
 
+// data/README.md's commands reproduce data/warthog_velocity_mlp.json. On the held-out last session
+// (whole), it predicts the heading rate at under 0.7x the unicycle with slip's MSE, the position
+// rates at under 0.95x, and every output within 1.02x of the first-order lag line's, fitted on the
+// same training sessions (measured, results/real_robot/warthog/tables.md, xdot, ydot, thetadot:
+// 0.54x, 0.55x, 0.44x of the unicycle's; 0.82x, 0.85x, 0.99x of the lag line's). This is one
+// training seed on one held-out session; over every session and five seeds the network is not
+// shown to beat the lag line (results/real_robot/velocity_state/report.md).
+TEST(RealRobot, ShippedWarthogVelocityModelIsReproducedAndBeatsTheUnicycleOnTheHeldOutSession) {
+  const std::string dir = test::temp_dir("warthog_velocity");
+  auto r = test::run_dmpc("dataset --log " + kLog + " --session-gap 150 --previous-rates --out " + dir +
+                          "/dataset_velocity.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc("train --data " + dir + "/dataset_velocity.csv --config configs/train_warthog_velocity.json --out " +
+                     dir + "/v.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string shipped_path = test::source_dir() + "/data/warthog_velocity_mlp.json";
+  const Mlp trained = load_mlp(dir + "/v.json"), shipped = load_mlp(shipped_path);
+  EXPECT_EQ(shipped.input_names, (std::vector<std::string>{"v", "omega", "v_b", "omega_b"}));
+  EXPECT_EQ(trained.training["data_sha256"], shipped.training["data_sha256"]);
+  VelocityNetworkDynamics a(trained), b(shipped);
+  for (double th : {-2.0, 0.3})
+    for (double vb : {-0.4, 0.8}) {
+      const Vec5 x = (Vec5() << 0.0, 0.0, th, vb, 0.2).finished();
+      EXPECT_LT((a.f(x, Vec2(0.5, 0.7)) - b.f(x, Vec2(0.5, 0.7))).norm(), 1e-9);
+    }
+  r = test::run_dmpc("evaluate --weights data/warthog_velocity_mlp.json --data " + dir + "/dataset_velocity.csv --out " +
+                     dir + "/ev.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json ev = json::parse(test::slurp(dir + "/ev.json"));
+  EXPECT_EQ(ev["scored"].get<std::string>().rfind("the session test split of ", 0), 0u) << ev["scored"];
+  EXPECT_EQ(ev["n_scored"], 1463);  // session 6, every row that knows its previous rates
+  for (int j = 0; j < 3; ++j) {
+    const double net = ev["network"]["mse"][j].get<double>();
+    EXPECT_LE(net, (j == 2 ? 0.7 : 0.95) * ev["unicycle_slip"]["mse"][j].get<double>()) << j;
+    EXPECT_LE(net, 1.02 * ev["lag_line"]["mse"][j].get<double>()) << j;
+  }
+}
+
 TEST(RealRobot, BothControllersParkTheFittedWarthog) {
   const std::string dir = test::temp_dir("warthog_run");
   auto r = test::run_dmpc("run --config configs/warthog_parking.json --seed 0 --out " + dir + "/run");
