@@ -53,21 +53,23 @@ struct Reference {
   double obstacle_violation = NAN;
 };
 
-/// One worker's reference solvers.
+/// One worker's reference solvers, over the run's layout (NX = 3, or 5 for a velocity-state model).
+template <int NX>
 struct Referee {
-  std::unique_ptr<SlsqpSolver> slsqp;
-  std::unique_ptr<BoxDdpSolver> ddp;  ///< null where box_ddp cannot solve the run's NLP
+  std::unique_ptr<SlsqpSolverT<NX>> slsqp;
+  std::unique_ptr<BoxDdpSolverT<NX>> ddp;  ///< null where box_ddp cannot solve the run's NLP
 
-  Referee(const MpcSettings& run, const Mlp& mlp, const Vec3& goal) : zero_margins(run.N + 1, 0.0) {
-    slsqp = std::make_unique<SlsqpSolver>(run, slsqp_reference(run.solver), mlp);
+  Referee(const OcpT<NX>& run, const SolverOptions& solver, const Mlp& mlp, const VecN<NX>& goal)
+      : zero_margins(run.N + 1, 0.0) {
+    slsqp = std::make_unique<SlsqpSolverT<NX>>(run, slsqp_reference(solver), mlp);
     slsqp->problem().set_reference(goal);
-    BoxDdpOptions o = run.solver.box_ddp;
+    BoxDdpOptions o = solver.box_ddp;
     o.max_iter = std::max(1000, o.max_iter);
     if (run.integrator != Integrator::Euler) o.hessian = BoxDdpOptions::Hessian::GaussNewton;
     // box_ddp solves the unblocked NLP: it is a reference only where the run's NLP is unblocked.
-    const bool blocked = slsqp_options_for_members(run.solver).blocking.n_blocks(run.N) != run.N;
+    const bool blocked = slsqp_options_for_members(solver).blocking.n_blocks(run.N) != run.N;
     if (!blocked && box_ddp_unsupported(run, o).empty()) {
-      ddp = std::make_unique<BoxDdpSolver>(run, o, mlp);
+      ddp = std::make_unique<BoxDdpSolverT<NX>>(run, o, mlp);
       ddp->problem().set_reference(goal);
     }
   }
@@ -75,10 +77,11 @@ struct Referee {
   /// The lowest cost of both solvers from `guess` (a constrained solve counts only if it meets
   /// the terminal constraint; with obstacles, a solve within obstacle_tol beats one that is not,
   /// and two on the same side of it compare by cost). margins: the cautious controller's (or empty).
-  Reference best_from(const Vec3& x, const Vec2& u_prev, const DropoutMask* mask, const std::vector<double>& guess,
+  Reference best_from(const VecN<NX>& x, const Vec2& u_prev, const DropoutMask* mask, const std::vector<double>& guess,
                       const std::vector<double>& margins = {}) {
     Reference r;
-    for (MemberSolver* sv : {static_cast<MemberSolver*>(slsqp.get()), static_cast<MemberSolver*>(ddp.get())}) {
+    using Solver = MemberSolverT<NX>;
+    for (Solver* sv : {static_cast<Solver*>(slsqp.get()), static_cast<Solver*>(ddp.get())}) {
       if (!sv) continue;
       sv->problem().set_mask(mask);
       sv->problem().set_initial_state(x);
@@ -101,20 +104,46 @@ struct Referee {
   std::vector<double> zero_margins;
 };
 
+/// The run's OCP and goal in its layout, with its terminal weight.
+template <int NX>
+OcpT<NX> audit_ocp(const ExperimentConfig& cfg, const RunTerminalCost& tc);
+template <>
+OcpT<3> audit_ocp<3>(const ExperimentConfig& cfg, const RunTerminalCost& tc) {
+  OcpT<3> o = cfg.mpc;
+  o.P = std::get<TerminalCostT<3>>(tc).P;
+  return o;
+}
+template <>
+OcpT<5> audit_ocp<5>(const ExperimentConfig& cfg, const RunTerminalCost& tc) {
+  return velocity_ocp(cfg.mpc, std::get<TerminalCostT<5>>(tc).P);
+}
+
+/// The state a step solved from, as its outcome reports it: the pose (the measured one, or its
+/// prediction over a declared delay) and, for a velocity-state controller, its velocity state.
+template <int NX>
+VecN<NX> solved_state(const StepOutcome& out) {
+  if constexpr (NX == 3)
+    return out.solved_pose;
+  else
+    return OcpT<5>::padded(out.solved_pose, out.velocity);
+}
+
 /// The audit of one controller's directory: its solves replayed step by step, each checked
 /// against the recorded cost, and every `every`-th step's solves compared with their references.
+template <int NX>
 class ControllerAudit {
  public:
   ControllerAudit(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc, const std::string& name,
                   const std::string& dir, const AuditOptions& opt)
-      : cfg_(cfg), name_(name), dir_(dir), opt_(opt), mpc_(cfg.mpc), pool_(opt.threads),
+      : cfg_(cfg), name_(name), dir_(dir), opt_(opt), mpc_(audit_ocp<NX>(cfg, tc)), pool_(opt.threads),
         csv_({"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap", "rel_gap_multistart", "du0",
               "obstacle_violation", "local_obstacle_violation"}) {
-    mpc_.P = std::get<TerminalCostT<3>>(tc).P;  // audit refuses a velocity-state model (run_audit)
     ctrl_ = make_controller(cfg, mlp, tc, name);
     members_ = controller_spec(name).traits.solves_members && cfg.ensemble.M > 0;
     n_solves_ = members_ ? cfg.ensemble.M + 1 : 1;
-    for (int w = 0; w < pool_.size(); ++w) referees_.push_back(std::make_unique<Referee>(mpc_, mlp, cfg.goal));
+    const VecN<NX> goal = OcpT<NX>::padded(cfg.goal, cfg.goal_velocity);
+    for (int w = 0; w < pool_.size(); ++w)
+      referees_.push_back(std::make_unique<Referee<NX>>(mpc_, cfg.mpc.solver, mlp, goal));
   }
 
   json run() {
@@ -130,8 +159,8 @@ class ControllerAudit {
       throw_if_interrupted();
       const std::size_t i = static_cast<std::size_t>(s);
       if (traj.step[i] != s) throw InputError(traj.where(i) + ": expected step " + std::to_string(s));
-      const Vec3 x = traj.x[i];
-      const StepOutcome out = ctrl_->step(s, x, false);
+      const StepOutcome out = ctrl_->step(s, traj.x[i], false);
+      const VecN<NX> x = solved_state<NX>(out);
       const Vec2 u_prev = prev_u;  // the rate terms' u_{-1} of this step's solves
       prev_u = out.u;
       std::vector<const MemberOutcome*> used(n_solves_);
@@ -169,12 +198,12 @@ class ControllerAudit {
 
   /// Each solve's local reference (from the guess the run's solve started from) and the best of
   /// it and the seeded constant restarts.
-  void references(long long s, const Vec3& x, const Vec2& u_prev, const StepOutcome& out,
+  void references(long long s, const VecN<NX>& x, const Vec2& u_prev, const StepOutcome& out,
                   const std::vector<const MemberOutcome*>& used, std::vector<Reference>& local,
                   std::vector<Reference>& best) {
     const SolveTrace& trace = *ctrl_->trace();
     pool_.parallel_for(n_solves_, [&](int i, int worker) {
-      Referee& ref = *referees_[worker];
+      Referee<NX>& ref = *referees_[worker];
       const DropoutMask* mask = trace.mask(i);
       // A cautious solve is audited under the margins it ended with (after any backoff).
       std::vector<double> margins = out.margins;
@@ -215,7 +244,7 @@ class ControllerAudit {
 
   /// How the vote changes: rank agreement and weight distance over the members that voted, and
   /// the discordant voter pairs by basin.
-  void vote_changes(const Vec3& x, const Vec2& u_prev, const StepOutcome& out, const std::vector<Reference>& local) {
+  void vote_changes(const VecN<NX>& x, const Vec2& u_prev, const StepOutcome& out, const std::vector<Reference>& local) {
     const SolveTrace& trace = *ctrl_->trace();
     std::vector<double> c_used, c_local, all_used(cfg_.ensemble.M), all_local(cfg_.ensemble.M);
     std::vector<bool> voters(cfg_.ensemble.M);
@@ -305,12 +334,12 @@ class ControllerAudit {
   const ExperimentConfig& cfg_;
   std::string name_, dir_;
   const AuditOptions& opt_;
-  MpcSettings mpc_;
+  OcpT<NX> mpc_;
   ThreadPool pool_;
   std::unique_ptr<Controller> ctrl_;
   bool members_ = false;
   int n_solves_ = 1;
-  std::vector<std::unique_ptr<Referee>> referees_;
+  std::vector<std::unique_ptr<Referee<NX>>> referees_;
   std::map<std::pair<long long, std::string>, double> recorded_;
   CsvWriter csv_;
   double max_violation_ = 0.0;
@@ -322,7 +351,8 @@ class ControllerAudit {
 
 json audit_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc, const std::string& name,
                       const std::string& dir, const AuditOptions& opt) {
-  return ControllerAudit(cfg, mlp, tc, name, dir, opt).run();
+  if (KinematicsMap::velocity_state(mlp, cfg.weights)) return ControllerAudit<5>(cfg, mlp, tc, name, dir, opt).run();
+  return ControllerAudit<3>(cfg, mlp, tc, name, dir, opt).run();
 }
 
 }  // namespace
@@ -373,10 +403,7 @@ json run_audit(const AuditOptions& opt) {
     throw InputError(cfg.weights + ": weights file changed since the run (its sha256 differs from " + dir +
                      "/summary.json's)");
   }
-  require_kinematic_state(KinematicsMap::of(mlp, cfg.weights), cfg.weights);
-  if (cfg.delay_periods > 0)
-    throw InputError(dir + "/config.json: control.delay: the run solved from states predicted over the delay, and "
-                           "audit replays solves from the measured ones: not supported");
+  require_run_layout(cfg, mlp);
   const RunTerminalCost tc = run_terminal_cost(cfg, mlp);
   if (!summary.contains("controllers") || !summary["controllers"].is_object())
     throw InputError(dir + "/summary.json: controllers: missing");

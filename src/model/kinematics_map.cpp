@@ -111,12 +111,6 @@ std::vector<std::string> KinematicsMap::raw_columns() const {
   return out;
 }
 
-void require_kinematic_state(const KinematicsMap& map, const std::string& origin) {
-  if (map.has_velocity())
-    throw InputError(origin + ": a velocity-state model (inputs v_b, omega_b): `run` and `calibrate` take it (over x, y, "
-                              "theta, v_b, omega_b); audit does not yet");
-}
-
 void KinematicsMap::input(const Eigen::Vector3d& x, const Eigen::Vector2d& u,
                           Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> in) const {
   if (velocity_) throw std::logic_error("KinematicsMap::input: a velocity-state map needs the velocity");

@@ -95,16 +95,22 @@ TEST(DelayCompensated, ReachesTheGoalOnADelayedPlantWhereTheUncompensatedControl
     EXPECT_EQ(unc.rows.size() + 3, traj.rows.size() - 1) << c;
     EXPECT_EQ(unc.rows.front()[unc.col("step")], "3") << c;
   }
-  // A delay that is not whole control periods is refused, naming the key; audit refuses the run.
+  // A delay that is not whole control periods is refused, naming the key.
   r = test::run_dmpc(run + "--set control.delay=0.15 --out " + dir + "/bad");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("control.delay: expected a whole number of control periods (0.1 s each), got 0.15 s"),
             std::string::npos)
       << r.output;
-  r = test::run_dmpc("audit " + dir + "/compensated");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("control.delay: the run solved from states predicted over the delay"), std::string::npos)
-      << r.output;
+  // audit replays the compensated run (the replay reproduces every recorded cost) and re-solves
+  // each solve from the state it solved from, the prediction over the delay: the references meet
+  // the run's converged solves (re-solved from the measured poses instead, the median gap is -0.47).
+  r = test::run_dmpc("audit " + dir + "/compensated --every 5 --restarts 0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* c : {"neural_mpc", "dropout_mpc"}) {
+    const json a = json::parse(test::slurp(dir + "/compensated/" + c + "/audit.json"));
+    EXPECT_GT(a["steps_audited"].get<int>(), 3) << c;
+    EXPECT_LT(std::abs(a["median_rel_gap"].get<double>()), 1e-3) << c;
+  }
 }
 
 // A run directory written before plant.time_constant, plant.delay and control.delay existed

@@ -147,9 +147,9 @@ TEST(KinematicsMap, TheMapOfOlderFilesIsPlainAndNamesAreChecked) {
 }
 
 // The body velocity state (v_b, omega_b) as inputs: read from the given velocity, named by the
-// dataset's previous-rate columns for predict; the MPC's paths refuse such a map rather than
+// dataset's previous-rate columns for predict; the pose-only input refuses such a map rather than
 // give it a zero velocity.
-TEST(KinematicsMap, AVelocityStateMapReadsTheVelocityAndTheMpcPathRefusesIt) {
+TEST(KinematicsMap, AVelocityStateMapReadsTheVelocityAndThePoseOnlyInputRefusesIt) {
   const KinematicsMap m = KinematicsMap::of({"omega_b", "v", "omega", "v_b"}, OutputFrame::Body, "vel.json");
   EXPECT_TRUE(m.has_velocity());
   EXPECT_FALSE(m.is_plain());
@@ -158,11 +158,8 @@ TEST(KinematicsMap, AVelocityStateMapReadsTheVelocityAndTheMpcPathRefusesIt) {
   m.input(Eigen::Vector3d(1, 2, 0.3), Eigen::Vector2d(0.5, -0.2), Eigen::Vector2d(0.4, 0.1), in);
   EXPECT_EQ(in, Eigen::Vector4d(0.1, 0.5, -0.2, 0.4));
   EXPECT_THROW(m.input(Eigen::Vector3d::Zero(), Eigen::Vector2d::Zero(), in), std::logic_error);
-  EXPECT_NE(test::error_of([&] { require_kinematic_state(m, "vel.json"); }).find("vel.json: a velocity-state model"),
-            std::string::npos);
   const KinematicsMap k = KinematicsMap::of({"v", "omega"}, OutputFrame::Body, "k.json");
   EXPECT_FALSE(k.has_velocity());
-  EXPECT_EQ(test::error_of([&] { require_kinematic_state(k, "k.json"); }), "no error");
   Eigen::VectorXd a(2), b(2);
   k.input(Eigen::Vector3d(1, 2, 0.3), Eigen::Vector2d(0.5, -0.2), a);
   k.input(Eigen::Vector3d(1, 2, 0.3), Eigen::Vector2d(0.5, -0.2), Eigen::Vector2d(9, 9), b);

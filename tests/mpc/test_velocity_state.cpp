@@ -328,6 +328,16 @@ TEST(VelocityState, RunReachesThePointGoalOnTheLaggedPlant) {
   EXPECT_LT(std::sqrt(right / (n - 1)), 0.15);  // the members' input dropout (p = 0.1 of 4 inputs) and the noise
   EXPECT_LT(right, 0.8 * shifted);
   EXPECT_GT(std::stod(unc.rows[3][unc.col("epistemic_std_v_b")]), 0.0);
+  // audit replays the run over the 5-state layout (every recorded cost reproduced) and re-solves
+  // each solve from the velocity state its controller estimated: the references meet the run's
+  // converged solves (re-solved from a zero velocity state instead, the median gap is -0.26).
+  const auto ra = test::run_dmpc("audit " + dir + "/run --every 5 --restarts 1");
+  ASSERT_EQ(ra.exit_code, 0) << ra.output;
+  for (const char* c : {"neural_mpc", "dropout_mpc"}) {
+    const nlohmann::json a = nlohmann::json::parse(test::slurp(dir + "/run/" + c + "/audit.json"));
+    EXPECT_GT(a["steps_audited"].get<int>(), 3) << c;
+    EXPECT_LT(std::abs(a["median_rel_gap"].get<double>()), 1e-3) << c;
+  }
 }
 
 // A declared delay over (x, y, theta, v_b, omega_b): the same lagged plant with a 0.3 s pure delay

@@ -70,6 +70,8 @@ struct StepOutcome {
   /// predicted over a declared delay).
   Vec2 mean_velocity = Vec2::Constant(NAN), std_velocity = Vec2::Constant(NAN);
   Vec2 velocity = Vec2::Constant(NAN);
+  /// The pose this step solved from: the measured one, or its prediction over a declared delay.
+  Vec3 solved_pose = Vec3::Constant(NAN);
   int voters = 0;
   /// cautious_dropout_mpc: the margins k sigma_k of knots 0..N used by this step's solves.
   std::vector<double> margins;

@@ -159,6 +159,7 @@ class MemberSolvesControllerT : public Controller {
       xs = velocity_.state(x);
     if (delay_) xs = delay_->predict(xs);
     StepOutcome out = decide(step, xs, keep_horizons);
+    out.solved_pose = xs.template head<3>();
     if constexpr (NX == 5) out.velocity = xs.template tail<2>();
     solves_.set_previous_input(out.u);
     if (delay_) delay_->sent(out.u);

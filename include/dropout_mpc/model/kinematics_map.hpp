@@ -128,10 +128,6 @@ class KinematicsMap {
   bool velocity_ = false;
 };
 
-/// Throws InputError naming `origin` for a velocity-state model, which audit cannot replay yet
-/// (run and calibrate take it).
-void require_kinematic_state(const KinematicsMap& map, const std::string& origin);
-
 /// The output names of each frame.
 const std::vector<std::string>& world_output_names();
 const std::vector<std::string>& body_output_names();
