@@ -5,6 +5,7 @@ the MC-dropout statistics. Exits 77 (CTest: skipped) with a printed reason where
     test_torch_interop.py DROPOUT_MPC_EXE SOURCE_DIR WORK_DIR
 """
 import csv
+import json
 import math
 import os
 import subprocess
@@ -128,6 +129,59 @@ with torch.no_grad():
 check(max(abs(float(rows[r]["thetadot"]) - blind[r, 2].item()) for r in range(len(rows))) > 1e-3,
       "the velocity state is visible in predict's output")
 
+# train_torch.py on a velocity-state dataset (the Warthog log with the previous rates): it trains on
+# the rows that know them, the exported file carries their median step as its sample period,
+# predict gives the checkpoint's rates, and `run` takes the file over (x, y, theta, v_b, omega_b).
+ds = os.path.join(work, "wp.csv")
+subprocess.run([exe, "dataset", "--log", os.path.join(src, "data", "robot_logs", "warthog_grass.csv"), "--session-gap",
+                "150", "--previous-rates", "--out", ds], check=True, stdout=subprocess.DEVNULL)
+ck, wv = os.path.join(work, "velocity.pt"), os.path.join(work, "velocity.json")
+subprocess.run([sys.executable, os.path.join(src, "scripts", "train_torch.py"), "--data", ds, "--out", ck, "--export", wv,
+                "--inputs", ",".join(vin), "--epochs", "3", "--hidden", "8", "--p", "0.05", "--sites", "1"], check=True,
+               stderr=subprocess.DEVNULL)
+with open(ds, newline="") as f:
+    known = [r for r in csv.DictReader(f) if r["prev_known"] == "1"]
+with open(wv) as f:
+    wj = json.load(f)
+steps = sorted(float(r["dt"]) for r in known)
+check(wj["inputs"] == vin, f"inputs of {wv}: {wj['inputs']}")
+# The training split's median step (train_torch.py's own split), within the log's jitter of the
+# median over every row that knows its previous rates.
+check(abs(wj["training"]["sample_period"] - steps[len(steps) // 2]) < 1e-3,
+      f"sample period {wj['training']['sample_period']} vs the known rows' median step {steps[len(steps) // 2]}")
+check(min(float(r["v"]) for r in known) <= wj["training"]["ranges"]["v"][0] < wj["training"]["ranges"]["v"][1],
+      f"training.ranges.v {wj['training']['ranges']['v']}")
+ckpt = torch.load(ck)
+tnet = torch.nn.Sequential(torch.nn.Linear(4, 8), torch.nn.Sigmoid(), torch.nn.Dropout(0.05), torch.nn.Linear(8, 3))
+tnet = tnet.double()
+tnet.load_state_dict(ckpt["state_dict"])
+tnet.eval()
+Zk = torch.tensor([[float(r[k]) for k in km.Z + km.VELOCITY] for r in known[:40]], dtype=torch.float64)
+f64 = torch.float64
+mx, sx = torch.tensor(ckpt["input_mean"], dtype=f64), torch.tensor(ckpt["input_std"], dtype=f64)
+my, sy = torch.tensor(ckpt["output_mean"], dtype=f64), torch.tensor(ckpt["output_std"], dtype=f64)
+with torch.no_grad():
+    ref = km.to_world(torch, tnet((km.features(torch, Zk, vin) - mx) / sx) * sy + my, Zk[:, 2], "body")
+sub = os.path.join(work, "wp_head.csv")
+with open(ds, newline="") as f, open(sub, "w") as g:
+    lines = f.readlines()
+    g.write(lines[0])
+    g.writelines(l for l in lines[1:] if l.split(",")[lines[0].strip().split(",").index("prev_known")] == "1")
+pout = os.path.join(work, "wp_pred.csv")
+subprocess.run([exe, "predict", "--weights", wv, "--input", sub, "--out", pout], check=True)
+with open(pout, newline="") as f:
+    prow = list(csv.DictReader(f))[:40]
+err = max(abs(float(prow[r][n]) - ref[r, j].item()) for r in range(len(prow)) for j, n in enumerate(km.WORLD))
+check(err < 1e-9, f"train_torch.py's velocity-state checkpoint vs predict on its export: max difference {err}")
+run_dir = os.path.join(work, "velocity_run")
+r = subprocess.run([exe, "run", "--config", os.path.join(src, "configs", "warthog_point_goal.json"), "--weights", wv,
+                    "--set", "scenario.max_time=1", "--set", 'controllers=["dropout_mpc"]', "--out", run_dir,
+                    "--force"], cwd=src, capture_output=True, text=True)
+check(r.returncode == 0, f"run with train_torch.py's velocity-state model: {r.stdout}{r.stderr}")
+if r.returncode == 0:
+    with open(os.path.join(run_dir, "dropout_mpc", "metrics.json")) as f:
+        check(len(json.load(f)["terminal_cost"]["P"]) == 5, "the run's terminal weight is over the 5-state layout")
+
 # The raw-heading feature wraps exactly as the C++ map does.
 a = torch.tensor([math.pi, -math.pi, 4.0, -4.0, 0.5, 3 * math.pi], dtype=torch.float64)
 w = km._wrap(torch, a)
@@ -137,4 +191,5 @@ check(bool(((w > -math.pi) & (w <= math.pi)).all()) and w[0].item() == math.pi a
 if failures:
     print(f"torch interop: {len(failures)} check(s) failed")
     sys.exit(1)
-print("torch interop: predict matches PyTorch (full network exactly, MC-dropout mean/std statistically)")
+print("torch interop: predict matches PyTorch (full network exactly, MC-dropout mean/std statistically); "
+      "train_torch.py trains a velocity-state model that predict and run take")
