@@ -104,14 +104,14 @@ def main():
             "training": {"trainer": "scripts/train_torch.py", "data": a.data, "epochs": a.epochs, "seed": a.seed,
                          "test_mse": mse}}
     # As `train` writes them: the training split's box of the state and command (for
-    # mpc.input_bounds = "model_range") and, for a velocity-state model, the training rows' median
-    # step, the period its velocity state relaxes at.
+    # mpc.input_bounds = "model_range") and, for a velocity-state model, the median step of the rows
+    # it reads, the period its velocity state relaxes at.
     box = {"rows": "the training split"}
     for j, name in enumerate(km.Z):
         box[name] = [Zr[tr, j].min().item(), Zr[tr, j].max().item()]
     ckpt["training"]["ranges"] = box
     if km.has_velocity(inputs):
-        steps = sorted(float(rows[i]["dt"]) for i in tr.tolist())
+        steps = sorted(float(r["dt"]) for r in rows)
         n = len(steps)
         ckpt["training"]["sample_period"] = steps[n // 2] if n % 2 else 0.5 * (steps[n // 2 - 1] + steps[n // 2])
     torch.save(ckpt, a.out)

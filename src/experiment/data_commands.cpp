@@ -277,6 +277,42 @@ Augment rotation_augment(const TrainOptions& to, const KinematicsMap& map, const
 
 namespace {
 
+/// The first-order lag line fitted on the training split rows of `data` (the trainer's own split),
+/// as a prior on the network's raw inputs: forward rate a_v v_b + b_v v, cross-track 0, heading
+/// rate a_w omega_b + b_w omega, in the body frame.
+/// The training config as the weights file records it: whole, but without "prior" where it is
+/// "none", so files trained without one stay as they were before the key (the default reads them).
+json recorded_config(json cfg, const TrainOptions& to) {
+  if (to.prior == TrainOptions::Prior::None) cfg.erase("prior");
+  return cfg;
+}
+
+LinearPrior lag_line_prior(const std::vector<Example>& data, const Split& split, const TrainOptions& to,
+                           const std::string& origin, const std::string& data_path) {
+  const auto at = [&](const char* name) {
+    const auto it = std::find(to.inputs.begin(), to.inputs.end(), name);
+    return it == to.inputs.end() ? Eigen::Index(-1) : static_cast<Eigen::Index>(it - to.inputs.begin());
+  };
+  const Eigen::Index iv = at("v"), iw = at("omega"), ivb = at("v_b"), iwb = at("omega_b");
+  if (iv < 0 || iw < 0 || ivb < 0 || iwb < 0 || to.frame != OutputFrame::Body || to.rotations != 0)
+    throw InputError(origin + ": prior: \"lag_line\" needs the inputs v, omega, v_b, omega_b, frame \"body\" and "
+                              "rotations 0");
+  std::vector<Example> fit;
+  for (Eigen::Index i : split.train) fit.push_back(data[static_cast<std::size_t>(i)]);
+  const LagLine line = fit_lag_line(fit, data_path);
+  LinearPrior p;
+  p.type = "lag_line";
+  p.W = Eigen::MatrixXd::Zero(3, static_cast<Eigen::Index>(to.inputs.size()));
+  p.b = Eigen::VectorXd::Zero(3);
+  p.W(0, ivb) = line.pole[0];
+  p.W(0, iv) = line.input[0];
+  p.W(2, iwb) = line.pole[1];
+  p.W(2, iw) = line.input[1];
+  p.fit = {{"rows", "the training split"}, {"n", line.rows}, {"pole", {line.pole[0], line.pole[1]}},
+           {"input", {line.input[0], line.input[1]}}};
+  return p;
+}
+
 /// [min, max] of each state and command over the training rows: the range the model has data in.
 json training_ranges(const std::vector<Example>& data, const std::vector<Eigen::Index>& rows) {
   json r = {{"rows", "the training split"}};
@@ -334,7 +370,16 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<int> sessions;
   for (const auto& e : data) sessions.push_back(e.session);
-  TrainResult res = train_mlp(rows.X, rows.Y, to.inputs, map.output_names(), to, progress, augment, sessions);
+  // With a prior, the network's targets are what the prior misses.
+  Eigen::MatrixXd Y = rows.Y;
+  LinearPrior prior;
+  if (to.prior == TrainOptions::Prior::LagLine) {
+    prior = lag_line_prior(data, model_holdout_split(to, rows.X.rows(), sessions), to, opt.config, opt.data);
+    Y.noalias() -= rows.X * prior.W.transpose();
+    Y.rowwise() -= prior.b.transpose();
+  }
+  TrainResult res = train_mlp(rows.X, Y, to.inputs, map.output_names(), to, progress, augment, sessions);
+  res.mlp.prior = prior;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   res.mlp.training = {
       {"note", "trained by `dropout_mpc train`"},
@@ -344,7 +389,7 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
       {"rows_in_file", all.size()},
       {"n_train", res.n_train},
       {"n_test", res.n_test},
-      {"config", cfg},
+      {"config", recorded_config(cfg, to)},
       {"train_mse", json_array(res.train_mse)},
       {"test_mse", json_array(res.test_mse)},
       {"test_mse_frame", enum_name(frame_names(), to.frame) + " (the network's own outputs)"},

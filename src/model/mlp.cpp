@@ -158,6 +158,15 @@ double activation_curvature(Activation act, double y) {
   return 0.0;
 }
 
+namespace {
+/// out += W raw + b, the network's linear prior (none: nothing).
+void add_prior(const Mlp& mlp, const Eigen::Ref<const Eigen::VectorXd>& raw, Eigen::Ref<Eigen::VectorXd> out) {
+  if (mlp.prior.empty()) return;
+  out.noalias() += mlp.prior.W * raw;
+  out += mlp.prior.b;
+}
+}  // namespace
+
 void mlp_forward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
                  MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out) {
   const int L = mlp.n_layers();
@@ -176,6 +185,7 @@ void mlp_forward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const
     const Eigen::MatrixXd& W1t = one_hidden_W1t(mlp, ws);
     for (Eigen::Index i = 0; i < W1t.cols(); ++i) ws.z[2][i] = W1t.col(i).dot(ws.a[1]) + mlp.layers[1].b[i];
     out = mlp.out_mean + mlp.out_std.cwiseProduct(ws.z[2]);
+    add_prior(mlp, raw, out);
     return;
   }
   for (int l = 0; l < L; ++l) {
@@ -188,6 +198,7 @@ void mlp_forward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const
     if (l + 1 < L) activate(mlp.activation, ws.z[l + 1]);
   }
   out = mlp.out_mean + mlp.out_std.cwiseProduct(ws.z[L]);
+  add_prior(mlp, raw, out);
 }
 
 void mlp_jacobian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
@@ -209,6 +220,7 @@ void mlp_jacobian_backward(const Mlp& mlp, const DropoutMask* mask, MlpWorkspace
     const Eigen::MatrixXd& W1t = one_hidden_W1t(mlp, ws);
     for (Eigen::Index c = 0; c < J.cols(); ++c)
       for (Eigen::Index i = 0; i < J.rows(); ++i) J(i, c) = mlp.out_std[i] * W1t.col(i).dot(ws.DV.col(c));
+    if (!mlp.prior.empty()) J += mlp.prior.W;
     return;
   }
   // G_{L-1} = diag(sigma_out) W_{L-1}; then, going down, multiply by the mask of the layer's input
@@ -236,6 +248,7 @@ void mlp_jacobian_backward(const Mlp& mlp, const DropoutMask* mask, MlpWorkspace
   }
   J = ws.G[0];
   J.array().rowwise() /= mlp.in_std.transpose().array();
+  if (!mlp.prior.empty()) J += mlp.prior.W;
 }
 
 void mlp_contracted_hessian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,

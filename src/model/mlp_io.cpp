@@ -190,6 +190,28 @@ void read_dropout(const Ctx& c, const json& j, Mlp& m) {
   }
 }
 
+/// The optional linear prior: {type, weight (one row of n_in per output), bias, fit}.
+void read_prior(const Ctx& c, const json& p, Mlp& m) {
+  if (!p.is_object()) c.fail("prior", "expected an object with type, weight, bias and fit");
+  for (auto it = p.begin(); it != p.end(); ++it)
+    if (it.key() != "type" && it.key() != "weight" && it.key() != "bias" && it.key() != "fit")
+      c.fail("prior." + it.key(), "unknown key");
+  const json& t = require(c, p, "type", "prior.");
+  if (!t.is_string() || t.get<std::string>() != "lag_line") c.fail("prior.type", "expected \"lag_line\", got " + t.dump());
+  m.prior.type = t.get<std::string>();
+  const Eigen::Index n_in = static_cast<Eigen::Index>(m.input_names.size());
+  const Eigen::Index n_out = static_cast<Eigen::Index>(m.output_names.size());
+  const json& W = require(c, p, "weight", "prior.");
+  if (!W.is_array() || static_cast<Eigen::Index>(W.size()) != n_out)
+    c.fail("prior.weight", "expected " + std::to_string(n_out) + " rows (one per output)");
+  m.prior.W.resize(n_out, n_in);
+  for (Eigen::Index r = 0; r < n_out; ++r)
+    m.prior.W.row(r) =
+        vector_of(c, W[static_cast<std::size_t>(r)], "prior.weight[" + std::to_string(r) + "]", n_in).transpose();
+  m.prior.b = vector_of(c, require(c, p, "bias", "prior."), "prior.bias", n_out);
+  if (p.contains("fit")) m.prior.fit = p["fit"];
+}
+
 }  // namespace
 
 Mlp mlp_from_json(const json& j, const std::string& origin) {
@@ -197,7 +219,7 @@ Mlp mlp_from_json(const json& j, const std::string& origin) {
   if (!j.is_object()) c.fail("(top level)", "expected a JSON object");
   static const std::set<std::string> known = {"format", "inputs", "outputs", "activation", "dropout",
                                               "input_scaling", "output_scaling", "layers", "training",
-                                              "calibration"};
+                                              "calibration", "prior"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!known.count(it.key())) c.fail(it.key(), "unknown key");
 
@@ -233,6 +255,7 @@ Mlp mlp_from_json(const json& j, const std::string& origin) {
     if (!j["training"].is_object()) c.fail("training", "expected an object");
     m.training = j["training"];
   }
+  if (j.contains("prior")) read_prior(c, j["prior"], m);
   if (j.contains("calibration")) m.calibration = calibration_from_json(c, j["calibration"], m);
   return m;
 }
@@ -260,6 +283,11 @@ json network_json(const Mlp& m) {
     layers.push_back({{"weight", W}, {"bias", json_array(L.b)}});
   }
   j["layers"] = layers;
+  if (!m.prior.empty()) {
+    json W = json::array();
+    for (Eigen::Index r = 0; r < m.prior.W.rows(); ++r) W.push_back(json_array(m.prior.W.row(r).transpose()));
+    j["prior"] = {{"type", m.prior.type}, {"weight", W}, {"bias", json_array(m.prior.b)}};
+  }
   return j;
 }
 }  // namespace
@@ -268,6 +296,7 @@ std::string network_sha256(const Mlp& m) { return sha256_hex(network_json(m).dum
 
 json mlp_to_json(const Mlp& m) {
   json j = network_json(m);
+  if (!m.prior.empty()) j["prior"]["fit"] = m.prior.fit;
   if (!m.training.empty()) j["training"] = m.training;
   if (m.calibration) {
     const UncertaintyCalibration& c = *m.calibration;

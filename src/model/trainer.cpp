@@ -27,6 +27,12 @@ const EnumNames<OutputFrame>& frame_names() {
   return n;
 }
 
+const EnumNames<TrainOptions::Prior>& prior_names() {
+  static const EnumNames<TrainOptions::Prior> n = {{"none", TrainOptions::Prior::None},
+                                                   {"lag_line", TrainOptions::Prior::LagLine}};
+  return n;
+}
+
 namespace {
 
 using T = TrainOptions;
@@ -70,6 +76,12 @@ BoundSchema<T> build_train_keys() {
   add(number("subsample", "1.0", 0.0, true, "train and test on a seeded subset of this fraction of the rows", 1.0),
       DMPC_MEMBER(subsample));
   add(nonnegative("weight_decay", "0.0", "L2 weight decay added to Adam's gradient"), DMPC_MEMBER(weight_decay));
+  v.push_back(bind_enum<T>(
+      added_later(choice("prior", "\"none\"", {},
+                         "lag_line: the network learns what the first-order lag line (fitted on the training split) "
+                         "misses, and the weights file keeps the line as its prior (a velocity-state model: inputs "
+                         "v, omega, v_b, omega_b, body frame)")),
+      prior_names(), DMPC_MEMBER(prior)));
   add(integer("seed", "0", 0, static_cast<double>(INT64_MAX), "seed of the split, initialization, batches and masks"),
       DMPC_MEMBER(seed));
   add(text("robot", "\"\"", false,

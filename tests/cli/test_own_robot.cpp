@@ -216,6 +216,55 @@ TEST(OwnRobot, AVelocityStateModelTrainsPredictsIsScoredAndRuns) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/x.json"));
 }
 
+// A residual on the lag line (train "prior": "lag_line"): the weights file keeps the first-order
+// lag line fitted on the training split as its prior, exactly the line evaluate fits on the same
+// rows; the model (line plus network) is scored, predicted and run as one, with its members'
+// spread from the network alone; a kinematic recipe is refused in one line.
+TEST(OwnRobot, AResidualOnTheLagLineKeepsTheLineAsItsPriorAndIsScoredWithIt) {
+  const std::string dir = test::temp_dir("own_residual");
+  auto r = test::run_dmpc("dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --previous-rates --out " +
+                          dir + "/wp.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc("train --config configs/train_warthog_residual.json --data " + dir + "/wp.csv --out " + dir +
+                     "/r.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc("evaluate --weights " + dir + "/r.json --data " + dir + "/wp.csv --out " + dir + "/e.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json w = json::parse(test::slurp(dir + "/r.json"));
+  const json e = json::parse(test::slurp(dir + "/e.json"));
+  ASSERT_TRUE(w.contains("prior")) << w.dump();
+  EXPECT_EQ(w["prior"]["fit"]["n"], e["lag_line"]["n_fit"]);
+  for (int c = 0; c < 2; ++c) {
+    EXPECT_NEAR(w["prior"]["fit"]["pole"][c].get<double>(), e["lag_line"]["pole"][c].get<double>(), 1e-12) << c;
+    EXPECT_NEAR(w["prior"]["fit"]["input"][c].get<double>(), e["lag_line"]["input"][c].get<double>(), 1e-12) << c;
+  }
+  EXPECT_EQ(w["prior"]["weight"][0][2], w["prior"]["fit"]["pole"][0]);  // forward rate <- v_b
+  EXPECT_EQ(w["prior"]["weight"][2][1], w["prior"]["fit"]["input"][1]);  // heading rate <- omega
+  // The residual starts from the line and does not lose to it on the held-out session (measured
+  // 0.85x, 0.82x, 0.97x of the line's MSE).
+  for (int j = 0; j < 3; ++j)
+    EXPECT_LE(e["network"]["mse"][j].get<double>(), 1.02 * e["lag_line"]["mse"][j].get<double>()) << j;
+  r = test::run_dmpc("predict --weights " + dir + "/r.json --input " + dir + "/wp.csv --samples 20 --out " + dir +
+                     "/p.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/r.json --set scenario.max_time=2 "
+                     "--set controllers='[\"dropout_mpc\"]' --out " + dir + "/run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto unc = test::read_text_csv(dir + "/run/dropout_mpc/uncertainty.csv");
+  ASSERT_FALSE(unc.rows.empty());
+  EXPECT_GT(std::stod(unc.rows.back()[unc.col("epistemic_std_omega_b")]), 0.0);
+  // The prior needs the velocity state's inputs.
+  json bad = json::parse(test::slurp(test::source_dir() + "/configs/train_warthog.json"));
+  bad["prior"] = "lag_line";
+  test::write_text(dir + "/bad.json", bad.dump());
+  r = test::run_dmpc("train --config " + dir + "/bad.json --data " + dir + "/wp.csv --out " + dir + "/x.json");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(dir + "/bad.json: prior: \"lag_line\" needs the inputs v, omega, v_b, omega_b"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/x.json"));
+}
+
 // The model's settings stay the model's: a config that replaces its dropout p, or names another
 // robot, is run but said so, with both values; a run reports the share of its inputs outside the
 // model's command range, and model_range keeps them inside it.

@@ -196,6 +196,54 @@ TEST(MlpWorkspace, AlternatingBetweenTwoNetworksGivesWhatFreshWorkspacesGive) {
   }
 }
 
+// A linear prior (LinearPrior, the lag line of a residual model) adds W raw + b to the outputs
+// of every path: the forward value is the network's plus the prior's, exactly; the Jacobian of
+// both layer counts matches central differences, and the one without the prior's W is caught;
+// the contracted Hessian is the network's (the prior is linear); MC-dropout masks move only the
+// network's part.
+TEST(MlpPrior, AddsItsLinearTermToEveryPathAndItsWeightToTheJacobian) {
+  for (const std::vector<int>& widths : {std::vector<int>{4, 12, 3}, std::vector<int>{4, 8, 6, 3}}) {
+    Mlp m = test::random_mlp(widths, Activation::Tanh, 0.2, 41);
+    const Mlp plain = m;
+    m.prior.type = "lag_line";
+    m.prior.W = Eigen::MatrixXd::Zero(3, 4);
+    m.prior.W(0, 0) = 0.6;
+    m.prior.W(0, 2) = 0.35;
+    m.prior.W(2, 1) = 0.4;
+    m.prior.W(2, 3) = 0.55;
+    m.prior.b = Eigen::Vector3d(0.01, 0.0, -0.02);
+    MlpWorkspace ws(m), wp(plain);
+    DropoutMask mask;
+    init_mask(m, mask);
+    Rng rng(9);
+    const Eigen::Vector4d x(0.3, -0.8, 0.5, 0.2);
+    const Eigen::Vector3d c(0.7, -1.1, 0.4);
+    Eigen::VectorXd y(3), y0(3);
+    Eigen::MatrixXd J(3, 4), J0(3, 4), H(4, 4), H0(4, 4);
+    for (int t = 0; t < 2; ++t) {
+      draw_mask(m, 0.2, rng, mask);
+      const DropoutMask* mk = t == 0 ? nullptr : &mask;
+      mlp_jacobian(m, mk, x, ws, y, J);
+      mlp_jacobian(plain, mk, x, wp, y0, J0);
+      const Eigen::Vector3d want = y0 + m.prior.W * x + m.prior.b;
+      EXPECT_LT((y - want).cwiseAbs().maxCoeff(), 1e-15) << t;
+      auto f = [&](const Eigen::VectorXd& xi) {
+        MlpWorkspace w2(m);
+        Eigen::VectorXd o(3);
+        mlp_forward(m, mk, xi, w2, o);
+        return o;
+      };
+      const Eigen::MatrixXd J_fd = test::fd_jacobian(f, x);
+      EXPECT_LT(test::jacobian_error(J, J_fd), 1e-7) << t;
+      EXPECT_GT(test::jacobian_error(J0, J_fd), 1e-2) << t;  // the network's alone: the prior's W missing
+      mlp_contracted_hessian(m, mk, x, c, ws, y, H);
+      mlp_contracted_hessian(plain, mk, x, c, wp, y0, H0);
+      EXPECT_LT((H - H0).cwiseAbs().maxCoeff(), 1e-14) << t;
+      EXPECT_LT((y - want).cwiseAbs().maxCoeff(), 1e-15) << t;
+    }
+  }
+}
+
 TEST(MlpJacobian, CheckCatchesAPerturbedJacobian) {
   const Mlp m = test::random_mlp({5, 30, 3}, Activation::Sigmoid, 0.2, 3);
   MlpWorkspace ws(m);

@@ -68,6 +68,32 @@ TEST(MlpIo, RoundTripIsBitExact) {
   EXPECT_EQ(test::slurp(dir + "/w.json"), test::slurp(dir + "/w2.json"));
 }
 
+// A prior round-trips with its fit; it is part of the network's hash (audit and calibrate tell a
+// changed prior apart), its fit is not; a file without one has none.
+TEST(MlpIo, APriorRoundTripsAndIsPartOfTheNetworksHash) {
+  Mlp m = test::random_mlp({5, 8, 3}, Activation::Relu, 0.1, 4);
+  const std::string plain_sha = network_sha256(m);
+  m.prior.type = "lag_line";
+  m.prior.W = Eigen::MatrixXd::Zero(3, 5);
+  m.prior.W(0, 3) = 0.25;
+  m.prior.b = Eigen::Vector3d::Zero();
+  m.prior.fit = {{"n", 12}};
+  const std::string dir = test::temp_dir("prior_rt");
+  save_mlp(m, dir + "/w.json");
+  const Mlp r = load_mlp(dir + "/w.json");
+  EXPECT_EQ(r.prior.W, m.prior.W);
+  EXPECT_EQ(r.prior.b, m.prior.b);
+  EXPECT_EQ(r.prior.fit, m.prior.fit);
+  EXPECT_EQ(network_sha256(r), network_sha256(m));
+  EXPECT_NE(network_sha256(m), plain_sha);
+  Mlp refit = m;
+  refit.prior.fit = {{"n", 13}};
+  EXPECT_EQ(network_sha256(refit), network_sha256(m));
+  refit.prior.W(0, 3) = 0.26;
+  EXPECT_NE(network_sha256(refit), network_sha256(m));
+  EXPECT_TRUE(load_mlp(test::source_dir() + "/data/jackal_mlp.json").prior.empty());
+}
+
 TEST(MlpIo, ShippedModelLoads) {
   const Mlp m = load_mlp(test::source_dir() + "/data/jackal_mlp.json");
   EXPECT_EQ(m.n_in(), 2);  // body-frame rates of (v, omega): issue 22
@@ -145,6 +171,12 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"NullWeight", [](json& j) { j["layers"][0]["weight"][3][2] = nullptr; }, "layers[0].weight[3][2]: not a finite number"},
         BadCase{"InfiniteWeight", [](json& j) { j["layers"][1]["bias"][0] = 1e308 * 10; }, "layers[1].bias[0]: not a finite number"},
         BadCase{"EmptyLayers", [](json& j) { j["layers"] = json::array(); }, "layers: expected a non-empty array"},
+        BadCase{"PriorType", [](json& j) { j["prior"] = {{"type", "cubic"}, {"weight", json::array()}, {"bias", {0, 0, 0}}}; },
+                "prior.type: expected \"lag_line\", got \"cubic\""},
+        BadCase{"PriorRows", [](json& j) { j["prior"] = {{"type", "lag_line"}, {"weight", json::array({json::array({0, 0, 0, 0, 0})})}, {"bias", {0, 0, 0}}}; },
+                "prior.weight: expected 3 rows (one per output)"},
+        BadCase{"PriorUnknownKey", [](json& j) { j["prior"] = {{"type", "lag_line"}, {"poles", 1}}; },
+                "prior.poles: unknown key"},
         BadCase{"PNegative", [](json& j) { j["dropout"]["p"] = -0.1; }, "dropout.p: expected 0 <= p < 1"},
         BadCase{"POne", [](json& j) { j["dropout"]["p"] = 1.0; }, "dropout.p: expected 0 <= p < 1"},
         BadCase{"SiteOutOfRange", [](json& j) { j["dropout"]["sites"] = json::array({0, 2}); }, "dropout.sites[1]: layer index 2 out of range"},

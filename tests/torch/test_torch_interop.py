@@ -144,11 +144,10 @@ with open(ds, newline="") as f:
 with open(wv) as f:
     wj = json.load(f)
 steps = sorted(float(r["dt"]) for r in known)
+median = 0.5 * (steps[(len(steps) - 1) // 2] + steps[len(steps) // 2])
 check(wj["inputs"] == vin, f"inputs of {wv}: {wj['inputs']}")
-# The training split's median step (train_torch.py's own split), within the log's jitter of the
-# median over every row that knows its previous rates.
-check(abs(wj["training"]["sample_period"] - steps[len(steps) // 2]) < 1e-3,
-      f"sample period {wj['training']['sample_period']} vs the known rows' median step {steps[len(steps) // 2]}")
+check(abs(wj["training"]["sample_period"] - median) < 1e-12,
+      f"sample period {wj['training']['sample_period']} vs the known rows' median step {median}")
 check(min(float(r["v"]) for r in known) <= wj["training"]["ranges"]["v"][0] < wj["training"]["ranges"]["v"][1],
       f"training.ranges.v {wj['training']['ranges']['v']}")
 ckpt = torch.load(ck)

@@ -69,6 +69,18 @@ struct UncertaintyCalibration {
   bool has_intervals() const { return !interval_levels.empty(); }
 };
 
+/// An optional physics prior, linear in the network's raw inputs and added to its outputs:
+/// out = f(raw) + W raw + b, so the network f learns what the prior misses. `train` with
+/// "prior": "lag_line" fits the first-order lag line on the training split (kinematic_fit.hpp)
+/// and trains f on its residual. Deterministic: MC dropout masks f only. Empty W: no prior.
+struct LinearPrior {
+  std::string type;       ///< "lag_line"
+  Eigen::MatrixXd W;      ///< [out][in]
+  Eigen::VectorXd b;      ///< [out]
+  nlohmann::json fit;     ///< what it was fitted on
+  bool empty() const { return W.size() == 0; }
+};
+
 /// The network: architecture, weights and scaling. Plain data; see mlp_io.hpp for the file.
 struct Mlp {
   std::vector<std::string> input_names;
@@ -80,6 +92,7 @@ struct Mlp {
   std::vector<Layer> layers;
   nlohmann::json training = nlohmann::json::object();  ///< optional metadata
   std::optional<UncertaintyCalibration> calibration;  ///< optional; older files have none
+  LinearPrior prior;  ///< optional; empty in files without one
 
   int n_in() const { return static_cast<int>(layers.front().W.cols()); }
   int n_out() const { return static_cast<int>(layers.back().W.rows()); }
@@ -127,7 +140,8 @@ struct MlpWorkspace {
   explicit MlpWorkspace(const Mlp& mlp);
 };
 
-/// out = f(raw) for the masked network (mask may be nullptr or empty for the full network).
+/// out = f(raw) for the masked network (mask may be nullptr or empty for the full network); every
+/// function below includes the network's prior (LinearPrior) in out and in its Jacobian.
 void mlp_forward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
                  MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out);
 

@@ -49,6 +49,9 @@ struct TrainOptions {
   /// (`train` draws it; data-scarce models).
   double subsample = 1.0;
   double weight_decay = 0.0;
+  /// lag_line: the network learns the residual of the first-order lag line, fitted on the training
+  /// split, which the weights file keeps as its prior (mlp.hpp, LinearPrior).
+  enum class Prior { None, LagLine } prior = Prior::None;
   std::uint64_t seed = 0;
   std::string robot;  ///< the robot the data come from ("": not named), recorded as training.robot
 };
@@ -61,6 +64,7 @@ TrainOptions model_train_options(const Mlp& mlp, const std::string& origin);
 const BoundSchema<TrainOptions>& train_bound_keys();
 const EnumNames<TrainOptions::SplitKind>& split_names();
 const EnumNames<OutputFrame>& frame_names();
+const EnumNames<TrainOptions::Prior>& prior_names();
 
 struct EpochReport {
   int epoch;  ///< 1-based
