@@ -4,7 +4,9 @@
 # sessions): for each held-out session and training seeds 0-4, train
 #   kinematic  configs/train_warthog.json           (body-frame rates of (v, omega), 16 relu; shipped)
 #   velocity   configs/train_warthog_velocity.json  (the same with the body velocity state v_b, omega_b)
-# on the other six, and score both with `evaluate` on the held-out session's rows that know their
+#   residual   configs/train_warthog_residual.json  (the same network on what the first-order lag line
+#              misses, the line fitted on the training sessions and kept as its prior)
+# on the other six, and score each with `evaluate` on the held-out session's rows that know their
 # previous rates, beside the baselines fitted on the other six: the unicycle with slip and the
 # first-order lag line.
 #   results/real_robot/velocity_state/report.md  (committed; stamped with command, date, commit)
@@ -25,6 +27,7 @@ seeds=(0 1 2 3 4)
 fold() {
   local model=$1 seed=$2 k=$3 base=configs/train_warthog.json name=$out/${1}_s${2}_k$3
   [ "$model" = velocity ] && base=configs/train_warthog_velocity.json
+  [ "$model" = residual ] && base=configs/train_warthog_residual.json
   $py -c "import json,sys; c=json.load(open(sys.argv[1])); c['seed']=int(sys.argv[2]); c['test_sessions']=[int(sys.argv[3])]; json.dump(c, open(sys.argv[4],'w'))" \
     "$base" "$seed" "$k" "$name.cfg.json"
   $exe train --data "$out/dataset.csv" --config "$name.cfg.json" --out "$name.json" > "$name.train.txt" 2>&1
@@ -32,7 +35,7 @@ fold() {
 }
 export -f fold
 export out exe py
-for s in "${seeds[@]}"; do for k in $(seq 0 "$last"); do for m in kinematic velocity; do echo "$m $s $k"; done; done; done |
+for s in "${seeds[@]}"; do for k in $(seq 0 "$last"); do for m in kinematic velocity residual; do echo "$m $s $k"; done; done; done |
   xargs -P 2 -L 1 bash -c 'fold "$@"' _
 { stamp "scripts/velocity_state.sh"; echo; $py scripts/velocity_state_report.py "$out" "$last" "${seeds[*]}"; } \
   > "$report/report.md"

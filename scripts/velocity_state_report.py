@@ -3,7 +3,7 @@
 
 usage: velocity_state_report.py RUNS LAST_SESSION "SEEDS"
 
-Reads RUNS/{kinematic,velocity}_s{seed}_k{session}.eval.json (`evaluate` on each model's own
+Reads RUNS/{kinematic,velocity,residual}_s{seed}_k{session}.eval.json (`evaluate` on each model's own
 held-out session). Every model is scored on the same rows: the held-out session's rows that know
 their previous rates; the unicycle with slip and the first-order lag line are the velocity
 model's evaluation's baselines, fitted on the other sessions' rows that know theirs.
@@ -30,11 +30,12 @@ def load(model, seed, k):
 # Per fold: rows, baselines' MSE; per model, fold and seed: the network's MSE (3 outputs).
 n = np.zeros(len(folds))
 base = {"unicycle with slip": np.zeros((len(folds), 3)), "first-order lag line": np.zeros((len(folds), 3))}
-net = {m: np.zeros((len(seeds), len(folds), 3)) for m in ("kinematic", "velocity")}
+MODELS = ("kinematic", "velocity", "residual")
+net = {m: np.zeros((len(seeds), len(folds), 3)) for m in MODELS}
 for j, k in enumerate(folds):
     for i, s in enumerate(seeds):
         ev = {m: load(m, s, k) for m in net}
-        if ev["kinematic"]["n_scored"] != ev["velocity"]["n_scored"]:
+        if len({ev[m]["n_scored"] for m in MODELS}) != 1:
             sys.exit(f"velocity_state_report.py: fold {k} seed {s}: the models were scored on different rows")
         for m in net:
             net[m][i, j] = ev[m]["network"]["mse"]
@@ -58,7 +59,8 @@ print(f"Leave one of the {len(folds)} logging sessions out: train on the other {
       f"held-out one ({int(n.sum())} rows over the folds: every row of a session that knows its previous rates). "
       f"Networks: 16 relu units, body frame, training seeds {', '.join(map(str, seeds))}; `kinematic` reads the "
       "command (v, omega), `velocity` also the body velocity state (v_b, omega_b: the forward and heading rates "
-      "measured over the step before). Baselines fitted on the training sessions. MSE in the world frame "
+      "measured over the step before), `residual` is the lag line (fitted on the training sessions) plus the "
+      "same velocity-state network trained on what the line misses. Baselines fitted on the training sessions. MSE in the world frame "
       "(xdot, ydot, thetadot), pooled over the folds by rows; networks: mean over the seeds with its 95 % t "
       "interval.\n")
 print("## Pooled over the held-out sessions\n")
@@ -73,31 +75,51 @@ for m in net:
     ru, rl = seed_interval(per_seed / uni), seed_interval(per_seed / lag)
     ratios[m] = (ru, rl)
     span = lambda r: ", ".join(f"{a:.3f} [{b:.3f}-{c:.3f}]" for a, b, c in zip(*r))  # noqa: E731
-    print(f"| {m} network | {f3(mm, 4)} | {span(ru)} | {span(rl)} |")
+    label = "residual (lag line + network)" if m == "residual" else f"{m} network"
+    print(f"| {label} | {f3(mm, 4)} | {span(ru)} | {span(rl)} |")
 print("\n## Per held-out session (networks: mean over the seeds)\n")
-print("| session | rows | unicycle | lag line | kinematic network | velocity network | velocity over lag line |")
-print("|---|---|---|---|---|---|---|")
+print("| session | rows | unicycle | lag line | kinematic network | velocity network | residual | velocity over lag line "
+      "| residual over lag line |")
+print("|---|---|---|---|---|---|---|---|---|")
 for j, k in enumerate(folds):
-    v = net["velocity"][:, j].mean(0)
-    print(f"| {k} | {int(n[j])} | {f3(base['unicycle with slip'][j], 4)} | {f3(base['first-order lag line'][j], 4)} | "
-          f"{f3(net['kinematic'][:, j].mean(0), 4)} | {f3(v, 4)} | {f3(v / base['first-order lag line'][j])} |")
-print("\n## The issue's prediction targets, for the velocity network\n")
-(ru, _, ru_hi), (rl, _, rl_hi) = ratios["velocity"]
-checks = [("heading-rate MSE <= 0.70 x the unicycle's", ru[2], 0.70),
-          ("forward (xdot) MSE <= 0.95 x the unicycle's", ru[0], 0.95),
-          ("lateral (ydot) MSE <= 0.95 x the unicycle's", ru[1], 0.95)]
-checks += [(f"{o} MSE <= 1.02 x the lag line's", rl[c], 1.02) for c, o in enumerate(OUT)]
-for what, got, bound in checks:
-    print(f"- {what}: {got:.3f} (mean over the seeds): {'met' if got <= bound else 'not met'}")
-vel = np.array([pool(net["velocity"][i]) for i in range(len(seeds))]).mean(0)
+    v, r = net["velocity"][:, j].mean(0), net["residual"][:, j].mean(0)
+    ll = base["first-order lag line"][j]
+    print(f"| {k} | {int(n[j])} | {f3(base['unicycle with slip'][j], 4)} | {f3(ll, 4)} | "
+          f"{f3(net['kinematic'][:, j].mean(0), 4)} | {f3(v, 4)} | {f3(r, 4)} | {f3(v / ll)} | {f3(r / ll)} |")
+for m in ("velocity", "residual"):
+    print(f"\n## The issue's prediction targets, for the {m} {'network' if m == 'velocity' else 'model'}\n")
+    (ru, _, _), (rl, _, _) = ratios[m]
+    checks = [("heading-rate MSE <= 0.70 x the unicycle's", ru[2], 0.70),
+              ("forward (xdot) MSE <= 0.95 x the unicycle's", ru[0], 0.95),
+              ("lateral (ydot) MSE <= 0.95 x the unicycle's", ru[1], 0.95)]
+    checks += [(f"{o} MSE <= 1.02 x the lag line's", rl[c], 1.02) for c, o in enumerate(OUT)]
+    for what, got, bound in checks:
+        print(f"- {what}: {got:.3f} (mean over the seeds): {'met' if got <= bound else 'not met'}")
+per = {m: np.array([pool(net[m][i]) for i in range(len(seeds))]) for m in MODELS}
+vel = per["velocity"].mean(0)
 share = (uni - lag) / (uni - vel)
 (rk, rk_lo, rk_hi), _ = ratios["kinematic"]
-(_, rl_lo, rl_hi) = ratios["velocity"][1]
-below = [OUT[c] for c in range(3) if rl_hi[c] < 1.0]
+
+
+def versus_lag(m):
+    rl, rl_lo, rl_hi = ratios[m][1]
+    below = [OUT[c] for c in range(3) if rl_hi[c] < 1.0]
+    above = [OUT[c] for c in range(3) if rl_lo[c] > 1.0]
+    said = f"{f3(rl)} with seed intervals " + ", ".join(f"{a:.3f}-{b:.3f}" for a, b in zip(rl_lo, rl_hi))
+    if below:
+        said += ": below 1 on " + ", ".join(below)
+    if above:
+        said += ("; " if below else ": ") + "above 1 on " + ", ".join(above)
+    if not below and not above:
+        said += ": none of them excludes 1"
+    return said
+
+
+# The residual against the plain velocity network, paired by seed (the same folds and seeds).
+pr, pr_lo, pr_hi = seed_interval(per["residual"] / per["velocity"])
 print(f"\nPlain reading. Of what the velocity network gains over the unicycle with slip, the first-order lag "
       f"line (two coefficients per channel) already has {f3(100 * share, 0)} % (xdot, ydot, thetadot). Over the "
-      f"lag line the network's ratio is {f3(rl)} with seed intervals "
-      + ", ".join(f"{a:.3f}-{b:.3f}" for a, b in zip(rl_lo, rl_hi))
-      + (": below 1 on " + ", ".join(below) if below else ": none of them is below 1, so the network is not shown to "
-         "beat the lag line")
-      + f". The kinematic network (the command only) is at {f3(rk)} of the unicycle ({', '.join(f'{a:.3f}-{b:.3f}' for a, b in zip(rk_lo, rk_hi))}).")
+      f"lag line the velocity network's ratio is {versus_lag('velocity')}; the residual's is {versus_lag('residual')}. "
+      f"The residual over the velocity network, paired by seed: {f3(pr)} ("
+      + ", ".join(f"{a:.3f}-{b:.3f}" for a, b in zip(pr_lo, pr_hi))
+      + f"). The kinematic network (the command only) is at {f3(rk)} of the unicycle ({', '.join(f'{a:.3f}-{b:.3f}' for a, b in zip(rk_lo, rk_hi))}).")
