@@ -58,6 +58,13 @@ $exe predict --weights data/warthog_mlp.json --input "$out/dataset.csv" --out "$
 for s in "${seeds[@]}"; do for k in $(seq 0 "$last"); do
   $exe predict --weights "$out/outer_body16_s${s}_k$k.json" --input "$out/dataset.csv" --out "$out/outer_body16_s${s}_k$k.pred.csv" > /dev/null
 done; done
+# The unicycle with slip fitted on each session itself (section 4: what a command-only line could
+# reach): `evaluate` fits its baselines on the scored rows when the data are not the network's own
+# (a network trained on inner.csv scored on dataset.csv).
+for k in $(seq 0 "$last"); do
+  $exe evaluate --weights "$out/inner_body16_s0_k0.json" --data "$out/dataset.csv" --sessions "$k" \
+    --out "$out/in_sample_k$k.eval.json" > /dev/null
+done
 { stamp "scripts/warthog_sessions.sh"; echo; $py - "$out" "$last" "${seeds[*]}" <<'PY'
 import csv, json, sys
 import numpy as np
@@ -176,17 +183,12 @@ uni_k = np.array([m * b for _, m, _, b in per_seed[0]])
 net_k = np.array([[m * a for _, m, a, _ in p_] for p_ in per_seed]).transpose(1, 0, 2)
 
 
-def unicycle_lsq(m):
-    """slip_v, slip_omega by least squares on rows m (the model `evaluate` fits)."""
-    c = np.concatenate([v[m] * np.cos(th[m]), v[m] * np.sin(th[m])])
-    a = c @ np.concatenate([Y[m, 0], Y[m, 1]]) / (c @ c)
-    return a, w[m] @ Y[m, 2] / (w[m] @ w[m])
-
-
 own = np.zeros(3)
 for k in folds:
-    m = s == k
-    own += ((unicycle(*unicycle_lsq(m), m) - Y[m]) ** 2).sum(0)
+    ev = json.load(open(f"{out}/in_sample_k{k}.eval.json"))
+    if not ev["baselines_fitted_on"].startswith("the scored rows"):
+        sys.exit(f"warthog_sessions.sh: session {k}: the in-sample unicycle was fitted on {ev['baselines_fitted_on']}")
+    own += ev["n_scored"] * np.array(ev["unicycle_slip"]["mse"])
 avg = np.zeros(3)
 for k in folds:
     m = s == k
@@ -231,6 +233,8 @@ for lag in (1, 2, 5, 10):
 print(f"- {int(adj.sum())} of {len(s)} examples follow one in the same segment; the residual's autocorrelation is "
       + ", ".join(acf) + ".")
 print("- What a velocity state adds, held out by session: `results/real_robot/velocity_state/report.md` "
-      "(`scripts/velocity_state.sh`: the first-order lag line of `evaluate` and a velocity-state network).")
+      "(`scripts/velocity_state.sh`: the same folds and seeds, every model side by side per held-out session: the "
+      "unicycle with slip, the first-order lag line of `evaluate`, the kinematic network, a velocity-state network "
+      "and a residual on the lag line).")
 PY
 } | tee results/real_robot/warthog_sessions/report.md
