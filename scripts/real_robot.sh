@@ -10,7 +10,7 @@
 # 4. fit-plant: the unicycle with slip and its noise, fitted to the settled rows of the whole log;
 # 4b. the velocity-state model (configs/train_<robot>_velocity.json: (v, omega) and the previous
 #    measured rates (v_b, omega_b)) on the dataset with --previous-rates, the same split, and its
-#    evaluation beside the first-order lag line (its closed loops: scripts/warthog_lag.sh);
+#    evaluation beside the first-order lag line (its closed loops: scripts/robot_lag.sh);
 # 5. both scenarios (configs/warthog_{parking,point_goal}.json with this model and plant), both
 #    controllers, seeds 0-9; the table and seed 0's figures.
 # Everything goes to results/real_robot/<robot>/. For the Warthog the script says whether the

@@ -175,6 +175,12 @@ LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<s
         c = c0;
         sse = sse0;
       }
+      // a < 0 is no lag the form expresses at this step; the least squares with a >= 0 then has
+      // its minimum on a = 0 (the objective is a convex quadratic): the fit without y_i, no lag.
+      if (c[0] < 0.0) {
+        c = c0;
+        sse = sse0;
+      }
       f.r2[ch] = sst > 0.0 ? 1.0 - sse / sst : 0.0;
       score += sst > 0.0 ? sse / sst : 0.0;
       f.gain[ch] = (c[1] + c[2]) / (1.0 - c[0]);

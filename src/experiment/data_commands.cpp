@@ -107,7 +107,8 @@ namespace {
 void add_actuator(json& plant, const LagFit& lag, const FitPlantOptions& opt) {
   if (!lag.ok)
     throw InputError("fit-plant --lag: " + opt.log + " shows no first-order lag the form expresses (" +
-                     std::to_string(lag.rows) + " rows fit; a pole outside (0, 1)): write the plant without --lag");
+                     std::to_string(lag.rows) + " rows fit; fewer than 20, or a pole of 1 or more): write the plant "
+                     "without --lag");
   plant["time_constant"] = {lag.time_constant[0], lag.time_constant[1]};
   plant["delay"] = static_cast<double>(std::llround(lag.delay_steps * lag.step / opt.plant_dt)) * opt.plant_dt;
 }

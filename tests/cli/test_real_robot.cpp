@@ -123,6 +123,22 @@ TEST(RealRobot, ShippedWarthogVelocityModelIsReproducedAndBeatsTheUnicycleOnTheH
   }
 }
 
+// The Husky's log (10 Hz) shows a heading lag and a delay but no forward lag at its step: the
+// forward channel's pole comes out below 0, so that channel is fitted without a lag (time constant
+// 0) and --lag writes the heading lag and the delay; the plant runs as it is.
+TEST(RealRobot, TheHuskysLagFitHasNoForwardLagAndAHeadingLag) {
+  const std::string dir = test::temp_dir("husky_lag");
+  auto r = test::run_dmpc("fit-plant --log data/robot_logs/husky_wetgrass.csv --lag --out " + dir + "/plant.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json p = json::parse(test::slurp(dir + "/plant.json"))["plant"];
+  EXPECT_EQ(p["time_constant"][0].get<double>(), 0.0);
+  EXPECT_NEAR(p["time_constant"][1].get<double>(), 0.42, 0.05);
+  EXPECT_NEAR(p["delay"].get<double>(), 0.4, 1e-12);
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --plant " + dir +
+                     "/plant.json --set scenario.max_time=0.5 --out " + dir + "/run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+}
+
 TEST(RealRobot, BothControllersParkTheFittedWarthog) {
   const std::string dir = test::temp_dir("warthog_run");
   auto r = test::run_dmpc("run --config configs/warthog_parking.json --seed 0 --out " + dir + "/run");

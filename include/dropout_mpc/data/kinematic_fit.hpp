@@ -67,8 +67,9 @@ NoiseSplit split_residual_noise(const std::vector<Example>& data, const std::vec
 /// the exact relation of a first-order lag's averages over successive steps (the difference
 /// quotients) under commands held over each step and delayed by d steps,
 /// with one delay d in log steps (0 .. max_delay) for both channels: the d with the least summed
-/// residual over the channels' variances. ok is false when fewer than 20 rows fit or a is not in
-/// (0, 1) (no lag the form can express).
+/// residual over the channels' variances. A channel whose a comes out below 0 has no lag the form
+/// expresses at this step: it is fitted with a = 0 (the least squares under a >= 0), time
+/// constant 0. ok is false when fewer than 20 rows fit or a channel's a is 1 or more.
 struct LagFit {
   Eigen::Vector2d gain = Eigen::Vector2d::Ones(), time_constant = Eigen::Vector2d::Zero(),
                   r2 = Eigen::Vector2d::Zero();

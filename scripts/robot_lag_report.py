@@ -1,9 +1,10 @@
 #!/usr/bin/python3
-"""The report of scripts/warthog_lag.sh, from its runs directory.
+"""The report of scripts/robot_lag.sh, from its runs directory.
 
-usage: warthog_lag_report.py RUNS DELAY TIME_CONSTANTS
+usage: robot_lag_report.py RUNS DELAY TIME_CONSTANTS ROBOT LABEL=WEIGHTS...
 
-Reads RUNS/control_delay_{0,DELAY}/summary.csv (one row per model, scenario and seed).
+Reads RUNS/control_delay_{0,DELAY}/summary.csv (one row per model, scenario and seed); each
+LABEL=WEIGHTS names a model of the sweeps' model.weights axis.
 """
 import csv
 import json
@@ -14,19 +15,19 @@ import numpy as np
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 from stats import wilson  # noqa: E402
 
-if len(sys.argv) != 4 or sys.argv[1] in ("-h", "--help"):
+if len(sys.argv) < 6 or sys.argv[1] in ("-h", "--help"):
     print(__doc__.strip())
     sys.exit(0 if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help") else 2)
-runs, delay, tc = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
+runs, delay, tc, robot = sys.argv[1], sys.argv[2], json.loads(sys.argv[3]), sys.argv[4]
 CONTROLLERS = ("neural_mpc", "dropout_mpc")
-MODELS = {"data/warthog_mlp.json": "kinematic", "data/warthog_velocity_mlp.json": "velocity-state"}
-print("# The Warthog on its fitted lag-and-delay plant\n")
-print(f"Plant: `fit-plant --lag` on data/robot_logs/warthog_grass.csv: slip and noise as the shipped Warthog "
-      f"configs, actuator time constants {tc[0]:.3f} s (v) and {tc[1]:.3f} s (omega), delay {delay} s. Models: the "
-      "shipped kinematic data/warthog_mlp.json (inputs v, omega) and velocity-state data/warthog_velocity_mlp.json "
-      "(inputs v, omega, v_b, omega_b), both trained on the same log. Scenarios configs/warthog_parking.json and "
-      "configs/warthog_point_goal.json, plant seeds 0-9. Success with its 95 % Wilson interval; time to goal over "
-      "the runs that reached it, mean and sd.\n")
+MODELS = {w: label for label, w in (a.split("=", 1) for a in sys.argv[5:])}
+print(f"# The {robot.capitalize()} on its fitted lag-and-delay plant\n")
+lag = ", ".join(f"{t:.3f} s ({c})" if t > 0 else f"none ({c})" for t, c in zip(tc, ("v", "omega")))
+print(f"Plant: `fit-plant --lag` on the {robot}'s log: slip and noise as its scenario configs, actuator time "
+      f"constants {lag}, delay {delay} s. Models, both trained on the same log: "
+      + "; ".join(f"{label} {w}" for w, label in MODELS.items())
+      + " (kinematic: inputs v, omega; velocity-state: also v_b, omega_b). Both scenarios, plant seeds 0-9. "
+      "Success with its 95 % Wilson interval; time to goal over the runs that reached it, mean and sd.\n")
 total = {}
 print("| model | control.delay [s] | scenario | controller | reached | time to goal [s] | path length [m] |")
 print("|---|---|---|---|---|---|---|")
@@ -64,3 +65,12 @@ print("- The compensation predicts over the delay with the controller's own mode
       "neither the lag nor the delay, the velocity-state network has learned the lag from the log's previous "
       "rates; the state either solves from is still a prediction. Each cell is 10 seeds: intervals this wide "
       "separate only large differences.")
+missed = []
+for weights, model in MODELS.items():
+    with open(f"{runs}/control_delay_{delay}/summary.csv", newline="") as f:
+        for r in csv.DictReader(f):
+            for c in CONTROLLERS:
+                if r["model.weights"] == weights and r[f"{c}_reached"] not in ("1", "true"):
+                    missed.append(f"{model} {c} {r['scenario']} seed {r['seed']} (final position error "
+                                  f"{float(r[f'{c}_final_position_error']):.3f} m)")
+print("- Compensated runs that did not reach the goal: " + ("; ".join(missed) if missed else "none") + ".")
