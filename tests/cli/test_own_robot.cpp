@@ -244,9 +244,19 @@ TEST(OwnRobot, AResidualOnTheLagLineKeepsTheLineAsItsPriorAndIsScoredWithIt) {
   // 0.85x, 0.82x, 0.97x of the line's MSE).
   for (int j = 0; j < 3; ++j)
     EXPECT_LE(e["network"]["mse"][j].get<double>(), 1.02 * e["lag_line"]["mse"][j].get<double>()) << j;
+  // predict: the line plus the network; the members' spread is the network's alone, so it stays
+  // far below the rates themselves (the line carries no dropout).
   r = test::run_dmpc("predict --weights " + dir + "/r.json --input " + dir + "/wp.csv --samples 20 --out " + dir +
                      "/p.csv");
   ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto p = test::read_text_csv(dir + "/p.csv");
+  double rate = 0.0, sd = 0.0;
+  for (const auto& row : p.rows) {
+    rate += std::abs(std::stod(row[p.col("thetadot")]));
+    sd += std::stod(row[p.col("std_thetadot")]);
+  }
+  EXPECT_GT(sd, 0.0);
+  EXPECT_LT(sd, 0.2 * rate);
   r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/r.json --set scenario.max_time=2 "
                      "--set controllers='[\"dropout_mpc\"]' --out " + dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
