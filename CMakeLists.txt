@@ -60,6 +60,27 @@ elseif(DROPOUT_MPC_BENCH)
   message(STATUS "Google Benchmark not found: dropout_mpc_bench is not built")
 endif()
 
+# The Python package (pybind11, Debian's pybind11-dev): python/dropout_mpc and its core module,
+# built beside the CLI. Not in sanitizer or fuzzing builds (an instrumented extension
+# needs the sanitizer runtime preloaded into Python).
+option(DROPOUT_MPC_PYTHON "Build the Python package where pybind11 is installed" ON)
+if(DROPOUT_MPC_PYTHON AND NOT DROPOUT_MPC_SANITIZE AND NOT DROPOUT_MPC_FUZZ)
+  find_package(Python3 COMPONENTS Interpreter Development QUIET)
+  find_package(pybind11 CONFIG QUIET)
+  if(pybind11_FOUND AND Python3_FOUND)
+    set_target_properties(dropout_mpc_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    pybind11_add_module(dropout_mpc_core MODULE python/src/core.cpp)
+    # The package in the build tree, build/python/dropout_mpc: PYTHONPATH=build/python.
+    set_target_properties(dropout_mpc_core PROPERTIES OUTPUT_NAME _core
+                          LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/dropout_mpc)
+    configure_file(python/dropout_mpc/__init__.py ${CMAKE_BINARY_DIR}/python/dropout_mpc/__init__.py COPYONLY)
+    target_link_libraries(dropout_mpc_core PRIVATE dropout_mpc_lib)
+    set(DROPOUT_MPC_PYTHON_BUILT ON)
+  else()
+    message(STATUS "pybind11 not found: the Python package is not built (scripts/setup.sh --with-python)")
+  endif()
+endif()
+
 if(DROPOUT_MPC_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
