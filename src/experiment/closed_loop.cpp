@@ -5,11 +5,17 @@
 #include <cmath>
 #include <deque>
 
-#include "dropout_mpc/plant/jackal.hpp"
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
 
 namespace dmpc {
+
+PlantContact advance_plant_period(Plant& plant, const ExperimentConfig& cfg, long long step, const Vec2& u) {
+  PlantContact contact;
+  plant.advance(u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period, cfg.plant_steps_per_period,
+                cfg.plant_radius, cfg.obstacles, contact);
+  return contact;
+}
 
 LoopResult run_closed_loop(const ExperimentConfig& cfg, Controller& ctrl, const UncertaintyReport& ureport,
                            const std::vector<LoopObserver*>& observers,
@@ -51,9 +57,7 @@ LoopResult run_closed_loop(const ExperimentConfig& cfg, Controller& ctrl, const 
       prediction.sd = reported_std(ureport, prediction.std, x[2], prediction.u[0], prediction.u[1]);
       r.prediction = &prediction;
     }
-    PlantContact contact;
-    plant.advance(out.u, static_cast<std::uint64_t>(step) * cfg.plant_steps_per_period, cfg.plant_steps_per_period,
-                  cfg.plant_radius, cfg.obstacles, contact);
+    const PlantContact contact = advance_plant_period(plant, cfg, step, out.u);
     r.x_next = plant.state();
     min_clearance = std::min(min_clearance, contact.min_clearance);
     r.keep_horizons = keep;

@@ -198,20 +198,28 @@ std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& 
   return notes;
 }
 
-ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides) {
-  json doc = run_defaults();
-  if (!path.empty()) {
-    const json user = read_json_file(path);
-    reject_moved_keys(user, path);
-    doc = merge_strict(run_defaults(), user, path);
-  }
+namespace {
+
+/// The merged document with the overrides applied in order, validated.
+ExperimentConfig with_overrides(json doc, const std::string& origin, const std::vector<std::string>& overrides) {
   for (const auto& o : overrides) {
     reject_moved_override(o);
     apply_override(doc, run_defaults(), o);
   }
-  std::string origin = path.empty() ? "(defaults)" : path;
-  if (!overrides.empty()) origin += " with --set";
-  return experiment_config_from_json(doc, origin);
+  return experiment_config_from_json(doc, overrides.empty() ? origin : origin + " with --set");
+}
+
+}  // namespace
+
+ExperimentConfig load_experiment_config(const nlohmann::json& user, const std::string& origin,
+                                        const std::vector<std::string>& overrides) {
+  reject_moved_keys(user, origin);
+  return with_overrides(merge_strict(run_defaults(), user, origin), origin, overrides);
+}
+
+ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides) {
+  if (path.empty()) return with_overrides(run_defaults(), "(defaults)", overrides);
+  return load_experiment_config(read_json_file(path), path, overrides);
 }
 
 }  // namespace dmpc

@@ -13,15 +13,93 @@
 
 namespace dmpc {
 
+struct Predictor::Impl {
+  const Mlp& mlp;
+  std::optional<KinematicsMap> map;
+  std::vector<std::string> names;
+  std::optional<NetworkDynamics> net;
+  MlpWorkspace ws;
+  DropoutMask mask;
+  Eigen::VectorXd raw, y, sum, sumsq, mean;
+  std::vector<Eigen::VectorXd> draws;
+  Vec3 x = Vec3::Zero();
+  Vec2 u = Vec2::Zero(), vel = Vec2::Zero();
+
+  explicit Impl(const Mlp& m)
+      : mlp(m), map(KinematicsMap::try_of(m)), ws(m), raw(m.n_in()), y(m.n_out()), sum(m.n_out()),
+        sumsq(m.n_out()), mean(m.n_out()) {
+    names = map ? map->raw_columns() : m.input_names;
+    if (map) net.emplace(m);
+    init_mask(m, mask);
+  }
+  void evaluate(const DropoutMask* mk, Eigen::VectorXd& out) {
+    if (map) {
+      net->set_mask(mk);
+      out = net->rates(x, u, vel);
+    } else {
+      mlp_forward(mlp, mk, raw, ws, out);
+    }
+  }
+  void load(const double* row) {
+    if (!map) {
+      for (int i = 0; i < mlp.n_in(); ++i) raw[i] = row[i];
+      return;
+    }
+    x.setZero();
+    u.setZero();
+    vel.setZero();
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      const std::string& n = names[i];
+      (n == "x"                ? x[0]
+       : n == "y"              ? x[1]
+       : n == "theta"          ? x[2]
+       : n == "v"              ? u[0]
+       : n == "omega"          ? u[1]
+       : n == "prev_xdot_body" ? vel[0]
+                               : vel[1]) = row[i];
+    }
+  }
+};
+
+Predictor::Predictor(const Mlp& mlp) : impl_(std::make_unique<Impl>(mlp)) {}
+Predictor::~Predictor() = default;
+const std::vector<std::string>& Predictor::columns() const { return impl_->names; }
+const std::vector<std::string>& Predictor::outputs() const {
+  return impl_->map ? world_output_names() : impl_->mlp.output_names;
+}
+
+void Predictor::predict(const double* row, std::uint64_t r, int samples, std::uint64_t seed, double* full,
+                        double* mean, double* std) {
+  Impl& m = *impl_;
+  const int n_out = m.mlp.n_out();
+  m.load(row);
+  m.evaluate(nullptr, m.y);
+  for (int i = 0; i < n_out; ++i) full[i] = m.y[i];
+  if (samples <= 0) return;
+  if (m.draws.size() < static_cast<std::size_t>(samples)) m.draws.resize(samples, Eigen::VectorXd(n_out));
+  // Two passes (mean, then squared deviations) for an accurate population std.
+  m.sum.setZero();
+  for (int k = 0; k < samples; ++k) {
+    Rng rng(seed, static_cast<std::uint64_t>(Stream::Predict), r, static_cast<std::uint64_t>(k));
+    draw_mask(m.mlp, m.mlp.dropout_p, rng, m.mask);
+    m.evaluate(&m.mask, m.draws[k]);
+    m.sum += m.draws[k];
+  }
+  m.mean = m.sum / samples;
+  m.sumsq.setZero();
+  for (int k = 0; k < samples; ++k) m.sumsq += (m.draws[k] - m.mean).cwiseAbs2();
+  for (int i = 0; i < n_out; ++i) {
+    mean[i] = m.mean[i];
+    std[i] = std::sqrt(m.sumsq[i] / samples);
+  }
+}
+
 std::size_t run_predict(const PredictOptions& opt) {
   if (opt.samples < 0) throw InputError("--samples: expected K >= 0, got " + std::to_string(opt.samples));
   const Mlp mlp = load_mlp(opt.weights);
   const CsvTable in = read_csv(opt.input);
-  // A kinematics model reads the state and command columns its map needs and gives world-frame
-  // rates, exactly as the controller's dynamics (model/kinematics_map.hpp); any other network
-  // reads its named inputs as they are and gives its named outputs.
-  const std::optional<KinematicsMap> map = KinematicsMap::try_of(mlp);
-  const std::vector<std::string> names = map ? map->raw_columns() : mlp.input_names;
+  Predictor predictor(mlp);
+  const std::vector<std::string>& names = predictor.columns();
   std::vector<std::size_t> cols;
   for (const auto& name : names) {
     if (!in.has_column(name))
@@ -32,67 +110,23 @@ std::size_t run_predict(const PredictOptions& opt) {
       }() + ")");
     cols.push_back(in.column(name));
   }
-  const std::vector<std::string>& out_names = map ? world_output_names() : mlp.output_names;
+  const std::vector<std::string>& out_names = predictor.outputs();
   std::vector<std::string> header = out_names;
   if (opt.samples > 0) {
     for (const auto& n : out_names) header.push_back("mean_" + n);
     for (const auto& n : out_names) header.push_back("std_" + n);
   }
   CsvWriter w(header);
-  std::optional<NetworkDynamics> net;
-  if (map) net.emplace(mlp);
-  MlpWorkspace ws(mlp);
-  DropoutMask mask;
-  init_mask(mlp, mask);
-  const int n_in = mlp.n_in(), n_out = mlp.n_out();
-  Eigen::VectorXd raw(n_in), y(n_out), sum(n_out), sumsq(n_out), mean(n_out);
-  Vec3 x = Vec3::Zero();
-  Vec2 u = Vec2::Zero(), vel = Vec2::Zero();
-  auto evaluate = [&](const DropoutMask* mk, Eigen::VectorXd& out) {
-    if (map) {
-      net->set_mask(mk);
-      out = net->rates(x, u, vel);
-    } else {
-      mlp_forward(mlp, mk, raw, ws, out);
-    }
-  };
-  std::vector<Eigen::VectorXd> draws(opt.samples, Eigen::VectorXd(n_out));
+  const std::size_t n_out = out_names.size();
+  std::vector<double> row(names.size()), full(n_out), mean(n_out), sd(n_out);
   for (std::size_t r = 0; r < in.rows.size(); ++r) {
     throw_if_interrupted();
-    if (map) {
-      x.setZero();
-      u.setZero();
-      vel.setZero();
-      for (std::size_t i = 0; i < names.size(); ++i) {
-        const double v = in.rows[r][cols[i]];
-        const std::string& n = names[i];
-        (n == "x"                ? x[0]
-         : n == "y"              ? x[1]
-         : n == "theta"          ? x[2]
-         : n == "v"              ? u[0]
-         : n == "omega"          ? u[1]
-         : n == "prev_xdot_body" ? vel[0]
-                                 : vel[1]) = v;
-      }
-    } else {
-      for (int i = 0; i < n_in; ++i) raw[i] = in.rows[r][cols[i]];
-    }
-    evaluate(nullptr, y);
-    for (int i = 0; i < n_out; ++i) w.field(y[i]);
+    for (std::size_t i = 0; i < names.size(); ++i) row[i] = in.rows[r][cols[i]];
+    predictor.predict(row.data(), r, opt.samples, opt.seed, full.data(), mean.data(), sd.data());
+    for (double v : full) w.field(v);
     if (opt.samples > 0) {
-      // Two passes (mean, then squared deviations) for an accurate population std.
-      sum.setZero();
-      for (int k = 0; k < opt.samples; ++k) {
-        Rng rng(opt.seed, static_cast<std::uint64_t>(Stream::Predict), r, static_cast<std::uint64_t>(k));
-        draw_mask(mlp, mlp.dropout_p, rng, mask);
-        evaluate(&mask, draws[k]);
-        sum += draws[k];
-      }
-      mean = sum / opt.samples;
-      sumsq.setZero();
-      for (const auto& d : draws) sumsq += (d - mean).cwiseAbs2();
-      for (int i = 0; i < n_out; ++i) w.field(mean[i]);
-      for (int i = 0; i < n_out; ++i) w.field(std::sqrt(sumsq[i] / opt.samples));
+      for (double v : mean) w.field(v);
+      for (double v : sd) w.field(v);
     }
     w.end_row();
   }

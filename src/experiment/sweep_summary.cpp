@@ -29,14 +29,6 @@ double as_number(const json& v) {
   return NAN;
 }
 
-struct Row {
-  std::string scenario, job;
-  long long order;
-  long long seed = 0;
-  std::vector<std::string> params;     // text of each grid value
-  std::map<std::string, double> value;  // summary.csv column -> value (NaN: the job did not run it)
-};
-
 const char* const kStdColumns[3] = {"mean_std_x", "mean_std_y", "mean_std_theta"};
 
 /// "mean +- sd" of the finite values (sd over seeds, n - 1 in the denominator), "-" when none.
@@ -62,7 +54,7 @@ std::string mean_sd(const std::vector<double>& v, int precision) {
 /// success and means +- sd, and the paired difference Dropout - neural over the seeds where both
 /// ran (time to goal: where both reached). Read by column name (every controller's columns are in
 /// r.value, NaN when the job did not run it).
-std::string headline(const std::vector<Row>& rows, const std::vector<std::string>& keys) {
+std::string headline(const std::vector<SweepRow>& rows, const std::vector<std::string>& keys) {
   auto col = [](const char* ctrl, const char* metric) { return std::string(ctrl) + "_" + metric_field(metric).column; };
   struct Agg {
     int n = 0, dreach = 0, nreach = 0, dran = 0, nran = 0;
@@ -118,19 +110,21 @@ std::string headline(const std::vector<Row>& rows, const std::vector<std::string
 
 }  // namespace
 
-std::string summarize_sweep(const std::string& dir) {
+SweepTable gather_sweep(const std::string& dir) {
   if (!fs::is_directory(dir)) throw InputError(dir + ": not a sweep directory");
-  std::vector<std::string> keys;
+  SweepTable t;
   std::map<std::string, long long> order;
   const fs::path sj = fs::path(dir) / "sweep.json";
   if (fs::exists(sj)) {
     const json s = read_json_file(sj.string());
-    for (const auto& k : s.value("grid_keys", json::array())) keys.push_back(k.get<std::string>());
+    for (const auto& k : s.value("grid_keys", json::array())) t.keys.push_back(k.get<std::string>());
     long long i = 0;
     for (const auto& j : s.value("jobs", json::array()))
       order[j["scenario"].get<std::string>() + "/" + j["name"].get<std::string>()] = i++;
   }
-  std::vector<Row> rows;
+  for (const MetricField& f : metric_fields())
+    if (f.in_csv) t.metrics.push_back(f.column);
+  for (const char* sc : kStdColumns) t.metrics.push_back(sc);
   std::set<std::string> present;
   for (const auto& scen : fs::directory_iterator(dir)) {
     if (!scen.is_directory() || scen.path().filename() == "logs") continue;
@@ -138,20 +132,23 @@ std::string summarize_sweep(const std::string& dir) {
       if (!job.is_directory() || !run_dir::is_complete(job.path().string())) continue;  // unfinished jobs are left out
       const json s = read_json_file(run_dir::file(job.path().string(), run_dir::kSummary));
       const json c = read_json_file(run_dir::file(job.path().string(), run_dir::kConfig));
-      Row r;
+      SweepRow r;
       r.scenario = scen.path().filename().string();
       r.job = job.path().filename().string();
       const auto it = order.find(r.scenario + "/" + r.job);
-      r.order = it == order.end() ? static_cast<long long>(order.size() + rows.size()) : it->second;
+      r.order = it == order.end() ? static_cast<long long>(order.size() + t.rows.size()) : it->second;
       r.seed = static_cast<long long>(as_number(c["plant"]["seed"]));
-      for (const auto& k : keys) {
+      for (const auto& k : t.keys) {
         const json* v = json_at(c, k);
         r.params.push_back(v ? value_text(*v) : "");
       }
       static const json kAbsent;  // a controller the job did not run: every metric NaN
       for (const std::string& ctrl : controller_names()) {
         const bool ran = s["controllers"].contains(ctrl);
-        if (ran) present.insert(ctrl);
+        if (ran) {
+          present.insert(ctrl);
+          r.ran.push_back(ctrl);
+        }
         const json& m = ran ? s["controllers"][ctrl] : kAbsent;
         for (const MetricField& f : metric_fields())
           if (f.in_csv) r.value[ctrl + "_" + f.column] = metric_value(m, f);
@@ -159,33 +156,35 @@ std::string summarize_sweep(const std::string& dir) {
         for (int i = 0; i < 3; ++i)
           r.value[ctrl + "_" + kStdColumns[i]] = u && u->is_array() ? as_number((*u)[i]) : NAN;
       }
-      rows.push_back(std::move(r));
+      t.rows.push_back(std::move(r));
     }
   }
-  std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) {
+  std::sort(t.rows.begin(), t.rows.end(), [](const SweepRow& a, const SweepRow& b) {
     return std::tie(a.order, a.scenario, a.job) < std::tie(b.order, b.scenario, b.job);
   });
+  // The controllers that some job ran (oracle_mpc only when asked for), in the registry's order.
+  for (const std::string& ctrl : controller_names())
+    if (present.count(ctrl)) t.controllers.push_back(ctrl);
+  return t;
+}
+
+std::string summarize_sweep(const std::string& dir) {
+  const SweepTable t = gather_sweep(dir);
   std::vector<std::string> header = {"scenario", "job", "seed"};
-  header.insert(header.end(), keys.begin(), keys.end());
-  // Columns of the controllers that some job ran (oracle_mpc only when asked for).
+  header.insert(header.end(), t.keys.begin(), t.keys.end());
   std::vector<std::string> metric_columns;
-  for (const std::string& ctrl : controller_names()) {
-    if (!present.count(ctrl)) continue;
-    for (const MetricField& f : metric_fields())
-      if (f.in_csv) metric_columns.push_back(ctrl + "_" + f.column);
-    for (const char* sc : kStdColumns) metric_columns.push_back(ctrl + "_" + sc);
-  }
+  for (const std::string& ctrl : t.controllers)
+    for (const std::string& m : t.metrics) metric_columns.push_back(ctrl + "_" + m);
   header.insert(header.end(), metric_columns.begin(), metric_columns.end());
   CsvWriter w(header);
-  for (const auto& r : rows) {
+  for (const auto& r : t.rows) {
     w.field(r.scenario).field(r.job).field(r.seed);
     for (const auto& p : r.params) w.field(p);
     for (const auto& col : metric_columns) w.field(r.value.at(col));
     w.end_row();
   }
   write_file_atomic((fs::path(dir) / "summary.csv").string(), w.text());
-
-  return headline(rows, keys);
+  return headline(t.rows, t.keys);
 }
 
 }  // namespace dmpc

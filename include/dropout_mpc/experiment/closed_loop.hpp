@@ -12,6 +12,7 @@
 #include "dropout_mpc/control/calibration.hpp"
 #include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/experiment/config.hpp"
+#include "dropout_mpc/plant/jackal.hpp"
 
 namespace dmpc {
 
@@ -57,6 +58,11 @@ struct LoopResult {
   Vec3 final_state;
   std::vector<double> step_ms;  ///< wall time of each control step
 };
+
+/// The plant over control period `step` under the command u, on the run's noise stream (plant steps
+/// step * plant_steps_per_period onwards), its footprint watched for contact with the obstacles.
+/// The closed loop and every caller-stepped plant (the Python package's) advance through this.
+PlantContact advance_plant_period(Plant& plant, const ExperimentConfig& cfg, long long step, const Vec2& u);
 
 /// Runs the closed loop of `ctrl` from cfg.start; `progress` (optional) after every step.
 LoopResult run_closed_loop(const ExperimentConfig& cfg, Controller& ctrl, const UncertaintyReport& ureport,

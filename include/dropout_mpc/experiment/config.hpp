@@ -46,6 +46,10 @@ struct ExperimentConfig {
 /// Loads `path` (may be empty: defaults only), applies overrides in order, validates.
 /// Errors are InputError "<path or --set>: <dotted.key>: <what was expected>".
 ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides);
+/// The same for a config document already in memory (the Python package's dicts); `origin` names
+/// it in errors as a path would.
+ExperimentConfig load_experiment_config(const nlohmann::json& user, const std::string& origin,
+                                        const std::vector<std::string>& overrides);
 
 /// mpc.input_bounds' names.
 const EnumNames<ExperimentConfig::InputBounds>& input_bounds_names();

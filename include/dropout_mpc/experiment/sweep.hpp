@@ -7,6 +7,7 @@
 /// self-contained `dropout_mpc run` commands for GNU parallel or a Slurm array.
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -106,8 +107,29 @@ std::size_t emit_jobs(const SweepSpec& spec, const std::vector<SweepJob>& jobs, 
 std::string value_text(const nlohmann::json& v);
 void write_sweep_json(const SweepSpec& spec, const std::vector<SweepJob>& jobs);
 
-/// Gathers every complete job under `dir` into dir/summary.csv; returns a Markdown table of the
-/// means over seeds per scenario and parameter set.
+/// One finished job of a sweep: its names, seed, grid values (as text) and every controller's
+/// summary.csv metrics (metric_fields() with in_csv, then mean_std_x/y/theta).
+struct SweepRow {
+  std::string scenario, job;
+  long long order = 0;  ///< its place in sweep.json's job list (jobs it does not name come last)
+  long long seed = 0;
+  std::vector<std::string> params;
+  std::vector<std::string> ran;             ///< the controllers it ran
+  std::map<std::string, double> value;      ///< "<controller>_<metric>" -> value (NaN: not run)
+};
+struct SweepTable {
+  std::vector<std::string> keys;         ///< the grid keys (sweep.json), in order
+  std::vector<std::string> controllers;  ///< those some job ran, in the registry's order
+  std::vector<std::string> metrics;      ///< the metric names of each controller, in order
+  std::vector<SweepRow> rows;            ///< in job order
+};
+/// Every complete job under `dir` (read through run_dir's rule; unfinished jobs are left out).
+/// Reads only: no lock, nothing written. Throws InputError when `dir` is not a directory.
+SweepTable gather_sweep(const std::string& dir);
+
+/// Writes gather_sweep(dir) as dir/summary.csv (scenario, job, seed, the grid keys, then
+/// <controller>_<metric>); returns a Markdown table of the means over seeds per scenario and
+/// parameter set.
 std::string summarize_sweep(const std::string& dir);
 
 }  // namespace dmpc
