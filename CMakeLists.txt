@@ -43,6 +43,7 @@ target_link_libraries(dropout_mpc_lib PUBLIC Eigen3::Eigen NLopt::nlopt nlohmann
 
 add_executable(dropout_mpc src/cli/main.cpp)
 target_link_libraries(dropout_mpc PRIVATE dropout_mpc_lib CLI11::CLI11)
+install(TARGETS dropout_mpc RUNTIME DESTINATION bin)
 
 # Benchmarks (Google Benchmark): built with the project when the library is present, not tests.
 find_package(benchmark QUIET)
@@ -73,11 +74,22 @@ if(DROPOUT_MPC_PYTHON AND NOT DROPOUT_MPC_SANITIZE AND NOT DROPOUT_MPC_FUZZ)
     # The package in the build tree, build/python/dropout_mpc: PYTHONPATH=build/python.
     set_target_properties(dropout_mpc_core PROPERTIES OUTPUT_NAME _core
                           LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/dropout_mpc)
-    configure_file(python/dropout_mpc/__init__.py ${CMAKE_BINARY_DIR}/python/dropout_mpc/__init__.py COPYONLY)
+    file(GLOB DROPOUT_MPC_PY_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/python/dropout_mpc/*.py)
+    foreach(py ${DROPOUT_MPC_PY_SOURCES})
+      get_filename_component(name ${py} NAME)
+      configure_file(${py} ${CMAKE_BINARY_DIR}/python/dropout_mpc/${name} COPYONLY)
+    endforeach()
     target_link_libraries(dropout_mpc_core PRIVATE dropout_mpc_lib)
     set(DROPOUT_MPC_PYTHON_BUILT ON)
+    # cmake --install: the package where Debian's python3 looks under the prefix
+    # (/usr/local/lib/python3.X/dist-packages for the default prefix).
+    set(DROPOUT_MPC_PYTHON_INSTALL_DIR "lib/python3.${Python3_VERSION_MINOR}/dist-packages" CACHE STRING
+        "Where cmake --install puts the Python package, under the prefix")
+    install(TARGETS dropout_mpc_core LIBRARY DESTINATION ${DROPOUT_MPC_PYTHON_INSTALL_DIR}/dropout_mpc)
+    install(FILES ${DROPOUT_MPC_PY_SOURCES} DESTINATION ${DROPOUT_MPC_PYTHON_INSTALL_DIR}/dropout_mpc)
   else()
-    message(STATUS "pybind11 not found: the Python package is not built (scripts/setup.sh --with-python)")
+    message(STATUS "pybind11 or the Python headers not found: the Python package is not built "
+                   "(scripts/setup.sh installs pybind11-dev and python3-dev)")
   endif()
 endif()
 

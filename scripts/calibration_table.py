@@ -24,7 +24,8 @@ import os
 
 import numpy as np
 
-import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+import package_path  # noqa: F401  (the built package on sys.path)
+from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
 
 MODELS = ("epistemic", "predictive", "calibrated")
 CONTROLLERS = ("dropout_mpc", "neural_mpc")

@@ -6,7 +6,7 @@
 "Near the wrap": a goal with a final heading, or a start with a heading, within 0.3 rad of +-pi.
 Unconverged: a member solve (not the full network's) whose status is not "ok" (solves.csv).
 Step: the Dropout MPC step time median of each run (metrics.json), then the median over runs.
-Intervals: 95 % Wilson (scripts/stats.py); the ratio of unconverged shares, an exact conditional
+Intervals: 95 % Wilson (dropout_mpc.stats); the ratio of unconverged shares, an exact conditional
 (Clopper-Pearson) interval.
 """
 import argparse
@@ -18,10 +18,10 @@ import os
 import subprocess
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from stats import wilson  # noqa: E402
+import package_path  # noqa: E402,F401  (the built package on sys.path)
+from dropout_mpc.stats import wilson  # noqa: E402
 
-import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
 
 MODELS = ["raw_theta", "sincos", "body"]
 

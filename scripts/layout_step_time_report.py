@@ -8,8 +8,8 @@ import os
 import statistics
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from stats import bootstrap_ratio_of_means  # noqa: E402
+import package_path  # noqa: E402,F401  (the built package on sys.path)
+from dropout_mpc.stats import bootstrap_ratio_of_means  # noqa: E402
 
 
 def run_figures(d):

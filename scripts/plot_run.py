@@ -23,7 +23,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+import package_path  # noqa: F401  (the built package on sys.path)
+from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
 
 ALL_CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red"),
                    ("oracle_mpc", "Oracle MPC", "tab:gray"), ("cautious_dropout_mpc", "Cautious Dropout MPC", "tab:green"),

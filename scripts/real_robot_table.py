@@ -13,10 +13,10 @@ import json
 import os
 import statistics
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from stats import wilson  # noqa: E402
+import package_path  # noqa: E402,F401  (the built package on sys.path)
+from dropout_mpc.stats import wilson  # noqa: E402
 
-import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
 
 
 def main(out):

@@ -9,7 +9,8 @@ if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
     print(__doc__.strip())
     sys.exit(0)
 
-import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+import package_path  # noqa: F401  (the built package on sys.path)
+from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
 
 
 def fmt(v, prec):

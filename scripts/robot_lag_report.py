@@ -12,8 +12,8 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from stats import wilson  # noqa: E402
+import package_path  # noqa: E402,F401  (the built package on sys.path)
+from dropout_mpc.stats import wilson  # noqa: E402
 
 if len(sys.argv) < 6 or sys.argv[1] in ("-h", "--help"):
     print(__doc__.strip())

@@ -11,9 +11,9 @@ import os
 import statistics
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import rundir  # noqa: E402
-from stats import bootstrap_mean, bootstrap_ratio_of_means, wilson  # noqa: E402
+import package_path  # noqa: E402,F401  (the built package on sys.path)
+from dropout_mpc import rundir  # noqa: E402
+from dropout_mpc.stats import bootstrap_mean, bootstrap_ratio_of_means, wilson  # noqa: E402
 
 CONTROLLERS = ("neural_mpc", "dropout_mpc")
 

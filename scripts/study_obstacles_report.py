@@ -16,10 +16,10 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from stats import bootstrap_mean, sign_test, wilson  # noqa: E402
+import package_path  # noqa: E402,F401  (the built package on sys.path)
+from dropout_mpc.stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
-import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
 
 CTRLS = ["neural_mpc", "dropout_mpc", "cautious_dropout_mpc", "scenario_mpc"]
 METRICS = ["reached", "collided", "contact_time", "min_clearance", "time_to_goal", "step_median_ms", "step_p95_ms",

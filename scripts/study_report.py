@@ -37,10 +37,10 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from stats import bootstrap_mean, sign_test, wilson  # noqa: E402
+import package_path  # noqa: E402,F401  (the built package on sys.path)
+from dropout_mpc.stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
-import rundir  # the run directory's names and completeness rule (scripts/rundir.py)
+from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
 
 UNC_MODELS = ("epistemic", "predictive", "calibrated")
 MODEL_ORDER = ("shipped", "paper", "scarce_01", "scarce_05", "scarce_20", "forward_only", "overtrained", "unbiased", "raw_theta")
@@ -169,9 +169,10 @@ def paired(a_runs, b_runs, rng):
 
 
 def script_commit():
-    """The commit that last changed this script or stats.py, marked when they have changes since."""
+    """The commit that last changed this script or the package's statistics, marked when they have
+    changes since."""
     here = os.path.dirname(os.path.abspath(__file__))
-    files = [os.path.join(here, f) for f in ("study_report.py", "stats.py")]
+    files = [os.path.join(here, "study_report.py"), os.path.join(here, "..", "python", "dropout_mpc", "stats.py")]
     c = subprocess.run(["git", "log", "-1", "--format=%h", "--"] + files, capture_output=True, text=True,
                        cwd=here).stdout.strip()
     dirty = subprocess.run(["git", "diff", "--quiet", "HEAD", "--"] + files, cwd=here).returncode != 0

@@ -14,6 +14,7 @@ quick=0
 scripts/setup.sh --with-torch $([ $quick -eq 0 ] && echo --with-fuzz --with-slurm)
 start=$(date +%s)
 scripts/build.sh
+rm -f build/pytest.xml  # written afresh by the python_package test
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 (cd build && ctest --output-on-failure -j"${JOBS:-2}") | tee -a "$log"
@@ -24,8 +25,16 @@ totals() {
   sed -n 's/.*tests passed, \([0-9]*\) tests failed out of \([0-9]*\).*/\1 \2/p' "$log" |
     awk -v s="$skipped" '{f += $1; t += $2} END {print t - f - s " passed, " f " failed, " s " skipped"}'
 }
+# The Python side's own count: ctest's python_package runs pytest, which writes build/pytest.xml.
+pytest_totals() {
+  local x=build/pytest.xml a
+  [ -f "$x" ] || { echo "not run"; return; }
+  a() { grep -o "<testsuite [^>]*" "$x" | grep -o " $1=\"[0-9]*\"" | head -1 | tr -dc 0-9; }
+  echo "$(( $(a tests) - $(a failures) - $(a errors) - $(a skipped) )) passed, $(( $(a failures) + $(a errors) )) failed, $(a skipped) skipped"
+}
 echo "test.sh: stage 1 (Release suite) passed after $(( $(date +%s) - start )) s"
-if [ $quick -eq 1 ]; then echo "tests: $(totals)"; exit 0; fi
+echo "test.sh: Python (pytest, part of stage 1): $(pytest_totals)"
+if [ $quick -eq 1 ]; then echo "tests: $(totals); Python (pytest): $(pytest_totals)"; exit 0; fi
 scripts/slurm_test.sh build/dropout_mpc | tee -a "$log"
 slurm_checks=$(grep -c '^slurm_test: ok:' "$log")
 echo "test.sh: stage 2 (Slurm) passed after $(( $(date +%s) - start )) s"
@@ -44,4 +53,4 @@ cmake --build build-asan -j"${JOBS:-2}"
 echo "test.sh: stage 3 (ASan + UBSan suite) passed after $(( $(date +%s) - start )) s"
 scripts/fuzz.sh "${FUZZ_SECONDS:-30}"
 echo "test.sh: stage 4 (fuzzing) passed after $(( $(date +%s) - start )) s"
-echo "tests: $(totals); Slurm stage: $slurm_checks checks passed"
+echo "tests: $(totals); Python (pytest): $(pytest_totals); Slurm stage: $slurm_checks checks passed"

@@ -20,7 +20,8 @@ set_tests_properties(torch_interop PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 # The Python package (python/dropout_mpc) against the CLI, with pytest: where it is built.
 if(DROPOUT_MPC_PYTHON_BUILT)
   add_test(NAME python_package
-           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider --junitxml=${CMAKE_BINARY_DIR}/pytest.xml
+                   ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(python_package PROPERTIES TIMEOUT 600 WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                       ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;DMPC_EXE=$<TARGET_FILE:dropout_mpc>")
+                       ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;DMPC_EXE=$<TARGET_FILE:dropout_mpc>;DMPC_BUILD=${CMAKE_BINARY_DIR}")
 endif()

@@ -174,9 +174,9 @@ class ControllerAudit {
       record_gaps(s, used, local, best);
       if (members_) vote_changes(x, u_prev, out, local);
     }
-    write_file_atomic(dir_ + "/audit.csv", csv_.text());
+    write_file_atomic(dir_ + "/" + run_dir::kAuditCsv, csv_.text());
     const json a = result();
-    write_file_atomic(dir_ + "/audit.json", a.dump(2) + "\n");
+    write_file_atomic(dir_ + "/" + run_dir::kAudit, a.dump(2) + "\n");
     return a;
   }
 

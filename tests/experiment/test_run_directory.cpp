@@ -158,35 +158,3 @@ TEST(RunDirectory, NamesThatBecomePathComponentsAreChecked) {
 
 }  // namespace
 }  // namespace dmpc
-
-namespace dmpc {
-namespace {
-
-// The scripts read run directories through scripts/rundir.py: the same file names and the same
-// rule, on the same directories.
-TEST(RunDirectory, ThePythonReaderHasTheLibrarysNamesAndRule) {
-  std::vector<std::string> dirs = {finished_run(), "/nonexistent/run"};
-  int n = 0;
-  for (const char* remove : {"summary.json", "config.json", "dropout_mpc/metrics.json", "neural_mpc/members.csv"}) {
-    const std::string copy = test::temp_dir("py_" + std::to_string(n++)) + "/run";
-    fs::copy(finished_run(), copy, fs::copy_options::recursive);
-    fs::remove(copy + "/" + remove);
-    dirs.push_back(copy);
-  }
-  std::string args;
-  for (const auto& d : dirs) args += " " + d;
-  const auto r = test::run_command("/usr/bin/python3 " + test::source_dir() + "/scripts/rundir.py" + args);
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const nlohmann::json j = nlohmann::json::parse(r.output);
-  EXPECT_EQ(j["controller_files"].get<std::vector<std::string>>(), run_dir::controller_files());
-  ASSERT_EQ(j["verdicts"].size(), dirs.size());
-  for (std::size_t i = 0; i < dirs.size(); ++i) {
-    const run_dir::Completeness c = run_dir::check_complete(dirs[i]);
-    EXPECT_EQ(j["verdicts"][i][0].get<bool>(), c.complete) << dirs[i];
-    EXPECT_EQ(j["verdicts"][i][1].get<std::string>(), c.reason) << dirs[i];
-  }
-  EXPECT_FALSE(j["verdicts"][2][0].get<bool>());  // the copies are incomplete: the test compares verdicts that differ
-}
-
-}  // namespace
-}  // namespace dmpc

@@ -119,12 +119,6 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
   EXPECT_NE(report.find(want), std::string::npos) << want << "\n" << report;
   for (const char* f : {"success.png", "paired.png", "per_goal.png"})
     EXPECT_TRUE(std::filesystem::file_size(dir + "/" + f) > 1000) << f;
-  // The statistics helpers: the exact sign test (binomial) and a bootstrap interval around the mean.
-  const auto st = test::run_command(in_source(
-      "/usr/bin/python3 -c 'import sys, numpy; sys.path.insert(0, \"scripts\"); from stats import *; "
-      "print(sign_test(3, 10), sign_test(10, 0), bootstrap_mean([1, 2, 3, 4], numpy.random.default_rng(0)))'"));
-  ASSERT_EQ(st.exit_code, 0) << st.output;
-  EXPECT_NE(st.output.find("0.09228515625 0.001953125 (2.5, 1.5, 3.5)"), std::string::npos) << st.output;
 }
 
 }  // namespace

@@ -1,5 +1,8 @@
-"""pytest: the Python package (python/dropout_mpc) against the CLI. Run with PYTHONPATH=build/python
-and DMPC_EXE=build/dropout_mpc from the repository root (ctest does)."""
+"""pytest: the Python package's bindings (python/dropout_mpc) against the CLI. Run with
+PYTHONPATH=build/python, DMPC_EXE=build/dropout_mpc and DMPC_BUILD=build from the repository root
+(ctest does)."""
+import csv
+import json
 import math
 import os
 import subprocess
@@ -11,12 +14,20 @@ import dropout_mpc as dm
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EXE = os.environ.get("DMPC_EXE", os.path.join(ROOT, "build", "dropout_mpc"))
+BUILD = os.environ.get("DMPC_BUILD", os.path.join(ROOT, "build"))
+PARKING = os.path.join(ROOT, "configs", "parking.json")
+POINT = os.path.join(ROOT, "configs", "point_goal.json")
+OBSTACLE = os.path.join(ROOT, "configs", "obstacles", "blocked_path.json")
+
+
+def cli(*args, cwd=ROOT):
+    return subprocess.run([EXE, *args], check=True, cwd=cwd, capture_output=True, text=True)
 
 
 def closed_loop(config, overrides, controller):
     """The closed loop of `run`, stepped from Python: trajectory.csv's rows, printed as it prints them."""
-    ctrl = dm.Controller(config, overrides, controller=controller)
-    plant = dm.Plant(config, overrides)
+    ctrl = dm.Controller.from_config(config, controller=controller, overrides=overrides)
+    plant = dm.Plant.from_config(config, overrides=overrides)
     max_steps = math.floor(ctrl.max_time / ctrl.period + 1e-9)
     rows = ["step,t,x,y,theta"]
     x, step = plant.state, 0
@@ -90,3 +101,157 @@ def test_two_controllers_step_in_two_threads_as_they_do_alone():
         together = list(pool.map(run, [1, 2]))
     for a, b in zip(alone, together):
         assert all(np.array_equal(p, q) for p, q in zip(a, b))
+
+
+@pytest.mark.parametrize("controller", dm.controller_names())
+def test_every_controller_of_the_registry_steps_from_python(controller):
+    """Each kind on the obstacle scenario (scenario MPC and cautious Dropout MPC need obstacles):
+    a finite input inside the bounds, members where the controller votes, a finite prediction."""
+    ctrl = dm.Controller.from_config(OBSTACLE, controller=controller, ensemble__M=4, plant__seed=1)
+    x = ctrl.start
+    plant = dm.Plant.from_config(OBSTACLE, plant__seed=1)
+    for _ in range(3):
+        out = ctrl.step(x)
+        x = plant.step(out["u"])
+    assert np.isfinite(out["u"]).all()
+    lo, hi = ctrl.config["mpc"]["u_min"], ctrl.config["mpc"]["u_max"]
+    assert (out["u"] >= np.array(lo) - 1e-9).all() and (out["u"] <= np.array(hi) + 1e-9).all()
+    votes = controller in ("dropout_mpc", "cautious_dropout_mpc", "mean_vote_mpc")
+    assert out["members_u0"].shape == ((4, 2) if votes else (0, 2))
+    if votes:  # min-max normalized weights, and u_ens their weighted mean of the members' first inputs
+        w = out["members_weight"]
+        assert w.max() == 1.0 and w.min() >= 0.0
+        assert np.allclose(out["u_ens"], (w[:, None] * out["members_u0"]).sum(0) / w.sum(), rtol=0, atol=1e-12)
+    assert np.isfinite(out["mean"]).all() and (out["std"] >= 0).all()
+    assert ctrl.steps == 3
+
+
+def test_a_config_dict_and_keyword_overrides_are_the_file_and_its_set_list():
+    with open(POINT) as f:
+        doc = json.load(f)
+    a = dm.Controller.from_config(doc, plant__seed=4, ensemble__M=3)
+    b = dm.Controller(POINT, ["plant.seed=4", "ensemble.M=3"])
+    c = dm.Controller.from_config(POINT, overrides={"plant.seed": 4, "ensemble.M": 3})
+    x = np.array([0.1, -0.2, 0.3])
+    ua, ub, uc = a.step(x)["u"], b.step(x)["u"], c.step(x)["u"]
+    assert np.array_equal(ua, ub) and np.array_equal(ub, uc)
+    assert a.config == b.config
+
+
+def test_a_steps_prediction_is_runs_first_uncertainty_row(tmp_path):
+    """mean, reported std and the conformal intervals of step 0 are uncertainty.csv's row 0."""
+    cli("run", "--config", PARKING, "--seed", "2", "--set", 'controllers=["dropout_mpc"]', "--out", str(tmp_path / "r"))
+    with open(tmp_path / "r" / "dropout_mpc" / "uncertainty.csv") as f:
+        rows = list(csv.DictReader(f))
+    ctrl = dm.Controller.from_config(PARKING, plant__seed=2, ensemble__seed=2)
+    out = ctrl.step(ctrl.start)
+    assert out["uncertainty_model"] == "calibrated"
+    row = rows[0]
+    for j, c in enumerate("xy"):
+        assert dm.format_number(out["mean"][j]) == row[f"mean_{c}"]
+        assert dm.format_number(out["reported_std"][j]) == row[f"std_{c}"]
+        assert dm.format_number(out["std"][j]) == row[f"epistemic_std_{c}"]
+    assert sorted(out["intervals"]) == [0.68, 0.95]
+    for level, (lo, hi) in out["intervals"].items():
+        tag = f"{round(level * 100)}"
+        for j, c in enumerate(("x", "y", "theta")):
+            assert dm.format_number(lo[j]) == row[f"lo_{tag}_{c}"]
+            assert dm.format_number(hi[j]) == row[f"hi_{tag}_{c}"]
+            assert lo[j] < out["mean"][j] < hi[j]
+
+
+def test_a_velocity_state_model_predicts_its_velocity_state():
+    ctrl = dm.Controller.from_config(os.path.join(ROOT, "configs", "warthog_point_goal.json"),
+                                     model__weights=os.path.join(ROOT, "data", "warthog_velocity_mlp.json"),
+                                     ensemble__M=4)
+    out = ctrl.step(ctrl.start)
+    assert np.isfinite(out["mean_velocity"]).all() and (out["std_velocity"] > 0).all()
+    assert np.isfinite(out["u"]).all()
+
+
+def write_inputs(path, model, rows):
+    with open(path, "w") as f:
+        f.write(",".join(model.columns) + "\n")
+        for r in rows:
+            f.write(",".join(dm.format_number(v) for v in r) + "\n")
+
+
+@pytest.mark.parametrize("weights", ["jackal_mlp.json", "warthog_velocity_mlp.json"])
+def test_model_predict_is_the_clis_predict_exactly(tmp_path, weights):
+    model = dm.Model.load(os.path.join(ROOT, "data", weights))
+    X = np.random.default_rng(0).uniform(-0.5, 0.5, (7, len(model.columns)))
+    write_inputs(tmp_path / "in.csv", model, X)
+    cli("predict", "--weights", os.path.join(ROOT, "data", weights), "--input", str(tmp_path / "in.csv"),
+        "--out", str(tmp_path / "out.csv"), "--samples", "9", "--seed", "5")
+    with open(tmp_path / "out.csv") as f:
+        got = list(csv.DictReader(f))
+    full = model.forward(X)
+    mean, std = model.predict(X, samples=9, seed=5)
+    assert full.shape == mean.shape == std.shape == (7, len(model.outputs))
+    for r in range(7):
+        for j, name in enumerate(model.outputs):
+            assert dm.format_number(full[r, j]) == got[r][name]
+            assert dm.format_number(mean[r, j]) == got[r][f"mean_{name}"]
+            assert dm.format_number(std[r, j]) == got[r][f"std_{name}"]
+    assert (std > 0).any()
+
+
+@pytest.mark.parametrize("weights, x", [("jackal_mlp.json", [0.3, -0.2, 0.7]),
+                                        ("warthog_velocity_mlp.json", [0.3, -0.2, 0.7, 0.4, 0.1])])
+def test_model_jacobian_matches_central_differences_and_a_wrong_one_is_caught(weights, x):
+    model = dm.Model.load(os.path.join(ROOT, "data", weights))
+    x, u = np.array(x), np.array([0.6, -0.3])
+    f, fx, fu = model.jacobian(x, u)
+    assert fx.shape == (len(x), len(x)) and fu.shape == (len(x), 2)
+    h = 1e-6
+    num_x = np.stack([(model.jacobian(x + h * e, u)[0] - model.jacobian(x - h * e, u)[0]) / (2 * h)
+                      for e in np.eye(len(x))], 1)
+    num_u = np.stack([(model.jacobian(x, u + h * e)[0] - model.jacobian(x, u - h * e)[0]) / (2 * h)
+                      for e in np.eye(2)], 1)
+    scale = max(1.0, np.abs(num_x).max(), np.abs(num_u).max())
+    assert np.abs(fx - num_x).max() < 1e-6 * scale and np.abs(fu - num_u).max() < 1e-6 * scale
+    wrong = fu.copy()
+    wrong[0, 1] += 1e-3  # a derivative off by 1e-3 fails the same check
+    assert np.abs(wrong - num_u).max() >= 1e-6 * scale
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda m: m.predict(np.zeros((2, 2)), samples=3), "expected 3 columns (theta,v,omega), got 2"),
+    (lambda m: m.predict(np.zeros((2, 3)), samples=0), "samples: expected K >= 1"),
+    (lambda m: m.forward(np.array([[0.0, np.nan, 0.0]])), "row 0: not a finite number"),
+    (lambda m: m.forward(np.zeros((1, 1, 3))), "3 dimensions"),
+    (lambda m: m.jacobian(np.zeros(5), np.zeros(2)), "expected 3 numbers, got 5"),
+    (lambda m: dm.Model.load("no/such/weights.json"), "no/such/weights.json"),
+    (lambda m: dm.Controller.from_config(PARKING, overrides="ensemble.M=3"), "got a str"),
+    (lambda m: dm.Controller.from_config({"ensemble": {"M": "ten"}}), "(config dict): ensemble.M"),
+    (lambda m: dm.read_run("/no/such/run"), "/no/such/run: does not exist"),
+])
+def test_bad_model_and_config_input_raises_one_line(make, message):
+    model = dm.Model.load(os.path.join(ROOT, "data", "jackal_mlp.json"))
+    with pytest.raises(dm.InputError) as e:
+        make(model)
+    assert message in str(e.value)
+    assert "\n" not in str(e.value)
+
+
+def test_run_in_process_writes_the_clis_run_directory(tmp_path):
+    cli("run", "--config", POINT, "--seed", "1", "--set", "ensemble.M=4", "--out", str(tmp_path / "cli"))
+    got = dm.run(POINT, out=tmp_path / "py", plant__seed=1, ensemble__seed=1, ensemble__M=4)
+    assert got == str(tmp_path / "py")
+    for c in ("neural_mpc", "dropout_mpc"):
+        for name in dm.rundir.CONTROLLER_FILES:
+            if name.endswith(".csv"):
+                assert (tmp_path / "py" / c / name).read_bytes() == (tmp_path / "cli" / c / name).read_bytes(), name
+    with pytest.raises(dm.InputError, match="exists"):
+        dm.run(POINT, out=tmp_path / "py")  # as the CLI: no silent overwrite without force
+
+
+def test_install_puts_an_importable_package_under_the_prefix(tmp_path):
+    subprocess.run(["cmake", "--install", BUILD, "--prefix", str(tmp_path)], check=True, capture_output=True)
+    site = [d for d, _, files in os.walk(tmp_path) if "__init__.py" in files and d.endswith("dropout_mpc")]
+    assert len(site) == 1
+    env = {**os.environ, "PYTHONPATH": os.path.dirname(site[0])}
+    r = subprocess.run(["/usr/bin/python3", "-c", "import dropout_mpc as dm; print(dm.__file__, len(dm.controller_names()))"],
+                       check=True, capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert r.stdout.startswith(site[0])
+    assert (tmp_path / "bin" / "dropout_mpc").exists()

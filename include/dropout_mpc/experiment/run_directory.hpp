@@ -21,6 +21,8 @@ inline constexpr const char* kCalibration = "calibration.csv";
 inline constexpr const char* kSolves = "solves.csv";
 inline constexpr const char* kHorizons = "horizons.csv";  ///< only with output.horizons
 inline constexpr const char* kMetrics = "metrics.json";   ///< written last in the controller's directory
+inline constexpr const char* kAuditCsv = "audit.csv";     ///< written by `audit`
+inline constexpr const char* kAudit = "audit.json";       ///< written by `audit`
 
 /// The columns of each CSV, in order (uncertainty.csv's interval columns follow its fixed ones).
 const std::vector<std::string>& trajectory_columns();

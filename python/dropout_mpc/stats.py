@@ -1,4 +1,5 @@
-"""Small statistics shared by the report scripts (import from scripts/)."""
+"""Statistics of the reports, one place: Wilson intervals, value-seeded bootstraps, the sign test,
+Wilcoxon signed-rank and t intervals (tests/python/test_stats.py holds them to scipy)."""
 import math
 
 
@@ -54,3 +55,31 @@ def bootstrap_ratio_of_means(before, after, resamples=2000):
     idx = np.random.default_rng(seed).integers(0, a.size, size=(resamples, a.size))
     r = b[idx].mean(axis=1) / a[idx].mean(axis=1)
     return (float(b.mean() / a.mean()), float(np.percentile(r, 2.5)), float(np.percentile(r, 97.5)))
+
+
+def t_interval(values, level=0.95):
+    """Mean of values and its Student-t interval over them (n - 1 degrees of freedom): the spread
+    over seeds of a figure measured once per seed. nan bounds for fewer than 2 values."""
+    import numpy as np
+    from scipy import stats as st
+    v = np.asarray(values, float)
+    if v.size == 0:
+        return (float("nan"), float("nan"), float("nan"))
+    m = float(v.mean())
+    if v.size < 2:
+        return (m, float("nan"), float("nan"))
+    h = float(st.t.ppf(0.5 + level / 2, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+    return (m, m - h, m + h)
+
+
+def wilcoxon(a, b):
+    """Two-sided Wilcoxon signed-rank p-value of paired a - b (zero differences left out;
+    scipy's exact distribution for small n without ties, its normal approximation otherwise).
+    1.0 when every difference is 0."""
+    import numpy as np
+    from scipy import stats as st
+    d = np.asarray(a, float) - np.asarray(b, float)
+    d = d[d != 0]
+    if d.size == 0:
+        return 1.0
+    return float(st.wilcoxon(d).pvalue)
