@@ -6,6 +6,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <chrono>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -86,12 +87,17 @@ class PyController {
   py::dict step(const ConstVec& x_in) {
     const Vec3 x = finite_vector<3>(x_in, "Controller.step: x");
     StepOutcome out;
+    double ms = 0.0;
     {
       py::gil_scoped_release release;
+      // Timed as run_closed_loop times a step (metrics.json's step_time_ms).
+      const auto t0 = std::chrono::steady_clock::now();
       out = ctrl_->step(step_, x, false);
+      ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     }
     ++step_;
     py::dict d;
+    d["step_ms"] = ms;
     d["u"] = Eigen::Vector2d(out.u);
     d["u_nn"] = Eigen::Vector2d(out.u_nn);
     d["u_ens"] = Eigen::Vector2d(out.u_ens);
