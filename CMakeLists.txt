@@ -74,10 +74,15 @@ if(DROPOUT_MPC_PYTHON AND NOT DROPOUT_MPC_SANITIZE AND NOT DROPOUT_MPC_FUZZ)
     # The package in the build tree, build/python/dropout_mpc: PYTHONPATH=build/python.
     set_target_properties(dropout_mpc_core PROPERTIES OUTPUT_NAME _core
                           LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/dropout_mpc)
-    file(GLOB DROPOUT_MPC_PY_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/python/dropout_mpc/*.py)
+    # The pure-Python modules are linked, not copied: an edit is live without a rebuild, and a
+    # module's __file__ resolves (os.path.realpath) to its source in the clone.
+    file(GLOB_RECURSE DROPOUT_MPC_PY_SOURCES CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/python/dropout_mpc
+         ${PROJECT_SOURCE_DIR}/python/dropout_mpc/*.py)
     foreach(py ${DROPOUT_MPC_PY_SOURCES})
-      get_filename_component(name ${py} NAME)
-      configure_file(${py} ${CMAKE_BINARY_DIR}/python/dropout_mpc/${name} COPYONLY)
+      get_filename_component(dir ${CMAKE_BINARY_DIR}/python/dropout_mpc/${py} DIRECTORY)
+      file(MAKE_DIRECTORY ${dir})
+      file(CREATE_LINK ${PROJECT_SOURCE_DIR}/python/dropout_mpc/${py} ${CMAKE_BINARY_DIR}/python/dropout_mpc/${py}
+           SYMBOLIC)
     endforeach()
     target_link_libraries(dropout_mpc_core PRIVATE dropout_mpc_lib)
     set(DROPOUT_MPC_PYTHON_BUILT ON)
@@ -86,7 +91,8 @@ if(DROPOUT_MPC_PYTHON AND NOT DROPOUT_MPC_SANITIZE AND NOT DROPOUT_MPC_FUZZ)
     set(DROPOUT_MPC_PYTHON_INSTALL_DIR "lib/python3.${Python3_VERSION_MINOR}/dist-packages" CACHE STRING
         "Where cmake --install puts the Python package, under the prefix")
     install(TARGETS dropout_mpc_core LIBRARY DESTINATION ${DROPOUT_MPC_PYTHON_INSTALL_DIR}/dropout_mpc)
-    install(FILES ${DROPOUT_MPC_PY_SOURCES} DESTINATION ${DROPOUT_MPC_PYTHON_INSTALL_DIR}/dropout_mpc)
+    install(DIRECTORY python/dropout_mpc DESTINATION ${DROPOUT_MPC_PYTHON_INSTALL_DIR} FILES_MATCHING PATTERN "*.py"
+            PATTERN "__pycache__" EXCLUDE)
   else()
     message(STATUS "pybind11 or the Python headers not found: the Python package is not built "
                    "(scripts/setup.sh installs pybind11-dev and python3-dev)")

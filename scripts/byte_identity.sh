@@ -57,22 +57,8 @@ for who in base new; do
     > "$out/run/fit_plant.stdout" 2>&1 || echo "byte_identity: $who fit-plant exited $?" >&2
   mv "$out/run" "$out/$who"
 done
-strip() { /usr/bin/python3 -c '
-import json, sys
-def s(o):
-    if isinstance(o, dict):
-        return {k: s(v) for k, v in o.items() if k not in ("step_time_ms", "real_time_factor", "elapsed_s")}
-    if isinstance(o, list):
-        return [s(v) for v in o]
-    return o
-print(json.dumps(s(json.load(open(sys.argv[1]))), indent=1, sort_keys=True))' "$1"; }
-# summary.csv without its timing columns.
-untimed() { /usr/bin/python3 -c '
-import csv, sys
-rows = list(csv.reader(open(sys.argv[1])))
-keep = [i for i, h in enumerate(rows[0]) if "step_median" not in h and "step_p95" not in h and "real_time" not in h]
-for r in rows:
-    print(",".join(r[i] for i in keep))' "$1"; }
+# JSON without its timing fields, summary.csv without its timing columns (dropout_mpc.tools.untimed).
+strip() { /usr/bin/python3 scripts/tool.py untimed "$1"; }
 n=0 bad=0
 while IFS= read -r f; do
   rel=${f#"$out/base/"}
@@ -80,9 +66,8 @@ while IFS= read -r f; do
   n=$((n + 1))
   if [ ! -e "$g" ]; then echo "missing in new: $rel"; bad=$((bad + 1)); continue; fi
   case "$f" in
-    *.json) cmp -s <(strip "$f") <(strip "$g") || { echo "differs: $rel"; bad=$((bad + 1)); } ;;
+    *.json|*/summary.csv) cmp -s <(strip "$f") <(strip "$g") || { echo "differs: $rel"; bad=$((bad + 1)); } ;;
     *.stdout|*/logs/*) ;;  # timings
-    */summary.csv) cmp -s <(untimed "$f") <(untimed "$g") || { echo "differs: $rel"; bad=$((bad + 1)); } ;;
     *) cmp -s "$f" "$g" || { echo "differs: $rel"; bad=$((bad + 1)); } ;;
   esac
 done < <(find "$out/base" -type f | sort)

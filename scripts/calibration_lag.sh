@@ -34,6 +34,6 @@ $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-
   echo
   sed 's/^/    /' "$out/calibrate.txt"
   echo
-  /usr/bin/python3 scripts/calibration_table.py "$out/evaluation"
+  /usr/bin/python3 scripts/tool.py calibration "$out/evaluation"
 } > results/study_lag/calibration.md
 echo "calibration_lag.sh: wrote results/study_lag/calibration.md"

@@ -23,7 +23,7 @@ $exe calibrate --config configs/calibration.json --data data/jackal_sim.csv \
   --runs "$out"/calibration_runs/calibration/*/ --out data/jackal_mlp.json | tee "$out/calibrate.txt"
 $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-19 --jobs 2 \
   --grid uncertainty.model=epistemic,predictive,calibrated --out "$out/evaluation" >/dev/null
-/usr/bin/python3 scripts/calibration_table.py "$out/evaluation" > "$out/evaluation.md"
+/usr/bin/python3 scripts/tool.py calibration "$out/evaluation" > "$out/evaluation.md"
 # 6. The calibration runs' own goals with seeds 105-109, which no fit used: steps exchangeable with
 #    the calibration steps, the case the conformal guarantee covers (issue 22).
 $exe sweep --config configs/calibration_runs.json --seeds 105-109 --out "$out/exchangeable" >/dev/null
@@ -34,10 +34,10 @@ $exe sweep --config configs/calibration_runs.json --seeds 105-109 --out "$out/ex
   echo
   echo "## The calibration goals with fresh seeds (105-109): exchangeable with the calibration steps"
   echo
-  /usr/bin/python3 scripts/calibration_table.py "$out/exchangeable"
+  /usr/bin/python3 scripts/tool.py calibration "$out/exchangeable"
 } | tee "$out/tables.md"
 for model in epistemic predictive calibrated; do
-  /usr/bin/python3 scripts/plot_calibration.py --out "$out/reliability_$model.png" \
+  /usr/bin/python3 scripts/tool.py plot_calibration --out "$out/reliability_$model.png" \
     --title "uncertainty.model = $model, seeds 0-19, both scenarios" \
     "$out"/evaluation/*/"uncertainty.model=${model}_"*/
 done

@@ -31,5 +31,5 @@ $exe sweep --config configs/goal_set.json --seeds "${TARGET_SEEDS:-0-19}" --jobs
   --set mpc.solver.method=box_ddp \
   --set 'controllers=["neural_mpc","dropout_mpc","oracle_mpc"]' --out "$out/targets" > "$out/targets.txt" 2>&1
 elapsed=$(( $(date +%s) - start ))
-/usr/bin/python3 scripts/heading_inputs_table.py "$out" --elapsed "$elapsed" --seeds "${SEEDS:-0-4}" --target-seeds "${TARGET_SEEDS:-0-19}" --commit "$stamp_commit" > "$out/report.md"
+/usr/bin/python3 scripts/tool.py heading_inputs "$out" --elapsed "$elapsed" --seeds "${SEEDS:-0-4}" --target-seeds "${TARGET_SEEDS:-0-19}" --commit "$stamp_commit" > "$out/report.md"
 cat "$out/report.md"

@@ -32,6 +32,6 @@ for round in $(seq 1 "$rounds"); do
     done
   done
 done
-{ stamp "scripts/layout_step_time.sh $rounds"; echo; /usr/bin/python3 scripts/layout_step_time_report.py "$out" "$rounds"; } \
+{ stamp "scripts/layout_step_time.sh $rounds"; echo; /usr/bin/python3 scripts/tool.py layout_step_time "$out" "$rounds"; } \
   > "$report/step_time.md"
 echo "layout_step_time.sh: wrote $report/step_time.md"

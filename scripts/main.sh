@@ -8,5 +8,5 @@ scripts/setup.sh
 scripts/build.sh
 for scenario in parking point_goal; do
   ./build/dropout_mpc run --config "configs/${scenario}.json" --force
-  /usr/bin/python3 scripts/plot_run.py "results/${scenario}"
+  /usr/bin/python3 scripts/tool.py plot_run "results/${scenario}"
 done

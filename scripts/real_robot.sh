@@ -40,41 +40,19 @@ $exe train --data "$out/dataset_velocity.csv" --config "configs/train_${robot}_v
 $exe evaluate --weights "$out/mlp_velocity.json" --data "$out/dataset_velocity.csv" --out "$out/evaluate_velocity.json" \
   | tee "$out/evaluate_velocity.txt"
 # The scenario configs with this robot's model and plant.
-$py - "$out" "$robot" <<'PY'
-import json, sys
-out, robot = sys.argv[1], sys.argv[2]
-plant = json.load(open(f"{out}/plant.json"))["plant"]
-for sc in ("parking", "point_goal"):
-    c = json.load(open(f"configs/warthog_{sc}.json"))
-    c["model"]["weights"] = f"{out}/mlp.json"
-    c["scenario"]["name"] = f"{robot}_{sc}"
-    c["plant"].update(plant)
-    # The robot's own name and footprint (half the diagonal of DRIVE's robot_param.yaml sizes:
-    # Warthog 2.13 m x 1.52 m, Husky 0.84 m x 0.66 m).
-    c["plant"]["robot"] = robot
-    c["plant"]["radius"] = {"warthog": 1.308, "husky": 0.534}[robot]
-    json.dump(c, open(f"{out}/{sc}.json", "w"), indent=2)
-PY
+$py scripts/tool.py robot_configs "$out" "$robot"
 $exe sweep --base "$out/parking.json" --base "$out/point_goal.json" --seeds 0-9 --jobs 2 --out "$out/runs" >/dev/null
-{ stamp "scripts/real_robot.sh $robot"; echo; $py scripts/real_robot_table.py "$out"; } | tee "$out/tables.md"
+{ stamp "scripts/real_robot.sh $robot"; echo; $py scripts/tool.py real_robot "$out"; } | tee "$out/tables.md"
 for sc in parking point_goal; do
   run=$(ls -d "$out"/runs/${robot}_$sc/*seed=0)
-  $py scripts/plot_run.py "$run" >/dev/null
+  $py scripts/tool.py plot_run "$run" >/dev/null
   cp "$run/paths.png" "$out/${sc}_paths_seed0.png"
 done
 if [ "$robot" = warthog ]; then
   if [ "${SHIP:-0}" = 1 ]; then
     cp "$out/mlp.json" data/warthog_mlp.json
     cp "$out/mlp_velocity.json" data/warthog_velocity_mlp.json
-    $py - "$out" <<'PY'
-import json, sys
-plant = json.load(open(f"{sys.argv[1]}/plant.json"))["plant"]
-for sc in ("parking", "point_goal"):
-    path = f"configs/warthog_{sc}.json"
-    c = json.load(open(path))
-    c["plant"].update(plant)
-    open(path, "w").write(json.dumps(c, indent=2) + "\n")
-PY
+    $py scripts/tool.py ship_plant "$out"
     echo "real_robot.sh: updated data/warthog_mlp.json, data/warthog_velocity_mlp.json and the plant of configs/warthog_*.json"
   fi
   cmp -s "$out/mlp.json" data/warthog_mlp.json && echo "real_robot.sh: the model equals data/warthog_mlp.json" \

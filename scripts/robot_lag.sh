@@ -38,6 +38,6 @@ for cd in 0 "$delay"; do
     --set plant.delay="$delay" --set "plant.time_constant=$tc" --set control.delay="$cd" \
     --out "$out/control_delay_$cd" > /dev/null 2> "$out/sweep_$cd.log"
 done
-{ stamp "scripts/robot_lag.sh $robot"; echo; $py scripts/robot_lag_report.py "$out" "$delay" "$tc" "$robot" \
+{ stamp "scripts/robot_lag.sh $robot"; echo; $py scripts/tool.py robot_lag "$out" "$delay" "$tc" "$robot" \
   "kinematic=$kin" "velocity-state=$vel"; } > "$report/report.md"
 echo "robot_lag.sh: wrote $report/report.md"

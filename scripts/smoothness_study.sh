@@ -25,5 +25,5 @@ $exe sweep "${jackal[@]}" "${old[@]}" --out "$out/runs/jackal_before" >/dev/null
 # The Warthog's rate weight (its configs' mpc.R_delta), without its rate limits: a Jackal's are its own.
 $exe sweep "${jackal[@]}" "${old[@]}" --set "mpc.R_delta=$(/usr/bin/python3 -c 'import json; print(json.dumps(json.load(open("configs/warthog_parking.json"))["mpc"]["R_delta"]))')" \
   --out "$out/runs/jackal_after" >/dev/null
-{ stamp "scripts/smoothness_study.sh"; echo; /usr/bin/python3 scripts/smoothness_report.py "$out"; } > "$out/report.md"
+{ stamp "scripts/smoothness_study.sh"; echo; /usr/bin/python3 scripts/tool.py smoothness "$out"; } > "$out/report.md"
 cat "$out/report.md"

@@ -43,4 +43,4 @@ for warm in own feedback; do
   $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \
     --grid ensemble.M=10 --grid ensemble.lambda=0.5,0.6,0.8,0.9,1.0 --out "$out/${tag}_lambda" >/dev/null
 done
-{ stamp "scripts/solver_comparison.sh"; echo; echo "# Member solvers side by side (issue 11, rerun with issue 23's default)"; echo; /usr/bin/python3 scripts/solver_comparison_table.py "$out"; } | tee "$out/report.md"
+{ stamp "scripts/solver_comparison.sh"; echo; echo "# Member solvers side by side (issue 11, rerun with issue 23's default)"; echo; /usr/bin/python3 scripts/tool.py solver_comparison "$out"; } | tee "$out/report.md"

@@ -44,23 +44,7 @@ for round in $(seq 1 "$rounds"); do
     done
   done
   { echo; echo "round $round of $rounds:"; echo; } | tee -a "$tables"
-  /usr/bin/python3 - "$out" <<'PY' | tee -a "$tables"
-import collections, glob, json, statistics, sys
-med, p95 = collections.defaultdict(list), collections.defaultdict(list)
-for f in glob.glob(f"{sys.argv[1]}/*/dropout_mpc/metrics.json"):
-    sc, _seed, setting, which = f.split("/")[-3].split("@")
-    t = json.load(open(f))["step_time_ms"]
-    med[(sc, setting, which)].append(t["median"])
-    p95[(sc, setting, which)].append(t["p95"])
-print("| scenario | setting | build | runs | step median [ms] (range) | step p95 [ms] (range) | median / budgeted SLSQP's |")
-print("|---|---|---|---|---|---|---|")
-for k in sorted(med):
-    m, p = med[k], p95[k]
-    ref = med.get((k[0], "slsqp_budget15", "new"))
-    ratio = f"{statistics.median(m) / statistics.median(ref):.2f}x" if ref else ""
-    print(f"| {k[0]} | {k[1]} | {k[2]} | {len(m)} | {statistics.median(m):.2f} ({min(m):.2f}-{max(m):.2f}) "
-          f"| {statistics.median(p):.2f} ({min(p):.2f}-{max(p):.2f}) | {ratio} |")
-PY
+  /usr/bin/python3 scripts/tool.py step_time_ab "$out" | tee -a "$tables"
 done
 if [ -n "$report" ]; then
   mkdir -p "$(dirname "$report")"

@@ -41,6 +41,6 @@ for tau_w in 0.35 1.0; do
   sweep oracle --set "model.weights=$m/velocity.json" --set 'controllers=["oracle_mpc"]'
   runs=$runs_all
 done
-{ stamp "scripts/study_lag.sh"; echo; /usr/bin/python3 scripts/study_lag_report.py "$runs/tau_0.35" "$runs/tau_1.0"; } \
+{ stamp "scripts/study_lag.sh"; echo; /usr/bin/python3 scripts/tool.py study_lag "$runs/tau_0.35" "$runs/tau_1.0"; } \
   > "$out/report.md"
 echo "study_lag: wrote $out/report.md"

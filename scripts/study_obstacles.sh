@@ -31,5 +31,5 @@ sweep oracle "${bases[@]}" --seeds "${SEEDS:-0-19}" --set 'controllers=["oracle_
 # the fewest (1) and the most (9) obstacles.
 sweep scaling --base configs/obstacles/close_pass.json --base configs/obstacles/corridor_pillar.json --grid ensemble.M=2,5,10,20 --seeds 0-2 --set 'controllers=["dropout_mpc","scenario_mpc"]'
 elapsed=$(( $(date +%s) - start ))
-/usr/bin/python3 scripts/study_obstacles_report.py "$runs" "$out" --elapsed "$elapsed" --commit "$stamp_commit" > /dev/null
+/usr/bin/python3 scripts/tool.py study_obstacles "$runs" "$out" --elapsed "$elapsed" --commit "$stamp_commit" > /dev/null
 echo "study_obstacles: $out/report.md, summary.csv and outcomes.png in $elapsed s"

@@ -36,5 +36,5 @@ sweep slsqp_converged --set mpc.solver.method=slsqp --set mpc.solver.slsqp.block
 sweep own_warm --grid "model.weights=data/jackal_mlp.json,data/zoo/paper.json,data/zoo/overtrained.json" \
   "${converged[@]}" --set ensemble.warm_start=own --set 'controllers=["neural_mpc","dropout_mpc"]'
 elapsed=$(( $(date +%s) - start ))
-/usr/bin/python3 scripts/study_report.py "$runs" "$out" --elapsed "$elapsed" --commit "$stamp_commit" > /dev/null
+/usr/bin/python3 scripts/tool.py study_overfit "$runs" "$out" --elapsed "$elapsed" --commit "$stamp_commit" > /dev/null
 echo "study_overfit: $out/report.md, summary.csv and figures in $elapsed s"

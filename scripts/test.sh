@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The test command: install what is missing, build, run the whole GoogleTest suite; then sweeps
-# on a real single-node Slurm cluster (scripts/slurm_test.sh); then the same suite under
+# on a real single-node Slurm cluster (tests/slurm/slurm_test.sh); then the same suite under
 # AddressSanitizer + UndefinedBehaviorSanitizer; then each libFuzzer target briefly.
 #   scripts/test.sh           all four stages (what CI runs)
 #   scripts/test.sh --quick   the first stage only
@@ -35,7 +35,7 @@ pytest_totals() {
 echo "test.sh: stage 1 (Release suite) passed after $(( $(date +%s) - start )) s"
 echo "test.sh: Python (pytest, part of stage 1): $(pytest_totals)"
 if [ $quick -eq 1 ]; then echo "tests: $(totals); Python (pytest): $(pytest_totals)"; exit 0; fi
-scripts/slurm_test.sh build/dropout_mpc | tee -a "$log"
+tests/slurm/slurm_test.sh build/dropout_mpc | tee -a "$log"
 slurm_checks=$(grep -c '^slurm_test: ok:' "$log")
 echo "test.sh: stage 2 (Slurm) passed after $(( $(date +%s) - start )) s"
 # -O1: sanitizer builds of the Eigen-heavy sources at -O2 take three times longer to compile.
@@ -51,6 +51,6 @@ cmake --build build-asan -j"${JOBS:-2}"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
    ctest --output-on-failure -j"${JOBS:-2}") | tee -a "$log"
 echo "test.sh: stage 3 (ASan + UBSan suite) passed after $(( $(date +%s) - start )) s"
-scripts/fuzz.sh "${FUZZ_SECONDS:-30}"
+fuzz/run.sh "${FUZZ_SECONDS:-30}"
 echo "test.sh: stage 4 (fuzzing) passed after $(( $(date +%s) - start )) s"
 echo "tests: $(totals); Python (pytest): $(pytest_totals); Slurm stage: $slurm_checks checks passed"

@@ -37,6 +37,6 @@ export -f fold
 export out exe py
 for s in "${seeds[@]}"; do for k in $(seq 0 "$last"); do for m in kinematic velocity residual; do echo "$m $s $k"; done; done; done |
   xargs -P 2 -L 1 bash -c 'fold "$@"' _
-{ stamp "scripts/velocity_state.sh"; echo; $py scripts/velocity_state_report.py "$out" "$last" "${seeds[*]}"; } \
+{ stamp "scripts/velocity_state.sh"; echo; $py scripts/tool.py velocity_state "$out" "$last" "${seeds[*]}"; } \
   > "$report/report.md"
 echo "velocity_state.sh: wrote $report/report.md"

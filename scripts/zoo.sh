@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Issue 14's model zoo: every model trained by the shipped trainer from the shipped data, with
-# its metadata, into data/zoo/, and the stamped table results/zoo/report.md (scripts/zoo_report.py).
+# its metadata, into data/zoo/, and the stamped table results/zoo/report.md (scripts/tool.py zoo).
 #   shipped        data/jackal_mlp.json itself (configs/train.json; not copied): body-frame rates of (v, omega)
 #   raw_theta      configs/zoo/raw_theta.json: the shipped recipe before issue 22, world-frame rates
 #                  of (x, y, theta, v, omega) with the raw heading (discontinuous at +-pi)
@@ -37,6 +37,6 @@ calibrate() {  # name, training data
 }
 for m in paper scarce_01 scarce_05 scarce_20 overtrained unbiased raw_theta; do calibrate "$m" data/jackal_sim.csv; done
 calibrate forward_only results/zoo/forward_only.csv
-table=$(/usr/bin/python3 scripts/zoo_report.py data/jackal_mlp.json \
+table=$(/usr/bin/python3 scripts/tool.py zoo data/jackal_mlp.json \
   data/zoo/{paper,scarce_01,scarce_05,scarce_20,forward_only,overtrained,unbiased,raw_theta}.json)
 { stamp scripts/zoo.sh; echo; echo "$table"; } | tee results/zoo/report.md

@@ -323,13 +323,18 @@ TEST(OwnRobot, TheModelsSettingsAndRangeAreKeptOrReported) {
 }
 
 // docs/robot_logs.md's walk-through, line by line as written, in a directory that has the
-// repository's configs and scripts, the executable at ./build/dropout_mpc, and as my_log.csv one
+// repository's configs and scripts, the executable at ./build/dropout_mpc (its Python package at
+// ./build/python), and as my_log.csv one
 // logging session of the shipped Warthog log (session 6, rows 2821-4452: a user's one log).
 TEST(OwnRobot, TheDocumentedWalkThroughRunsAsWritten) {
   const std::string dir = test::temp_dir("own_walkthrough");
   namespace fs = std::filesystem;
   fs::create_directories(dir + "/build");
   fs::create_symlink(test::exe(), dir + "/build/dropout_mpc");
+  // The plots run through the Python package, built beside the executable (build/python); a
+  // sanitizer build has none and uses the Release build's, as scripts/tool.py does.
+  const fs::path beside = fs::path(test::exe()).parent_path() / "python";
+  fs::create_symlink(fs::exists(beside) ? beside : fs::path(test::source_dir()) / "build" / "python", dir + "/build/python");
   fs::create_symlink(test::source_dir() + "/configs", dir + "/configs");
   fs::create_symlink(test::source_dir() + "/scripts", dir + "/scripts");
   {

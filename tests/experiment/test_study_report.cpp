@@ -17,7 +17,7 @@ double wilson_lo(double k, double n) {
   return std::max(0.0, (p + z * z / (2 * n)) / d - z * std::sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d);
 }
 
-// scripts/study_report.py on a small study of the same shape as scripts/study_overfit.sh's: two
+// scripts/tool.py study_overfit on a small study of the same shape as scripts/study_overfit.sh's: two
 // models (one that parks, one that cannot: the shipped network with its along-track rate pinned
 // to 0, so it predicts that no command moves the robot), the parking goal, seeds 0-2.
 TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
@@ -49,7 +49,7 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
                                                " > /dev/null"));
     ASSERT_EQ(r.exit_code, 0) << name << ": " << r.output;
   }
-  const auto r = test::run_command(in_source("/usr/bin/python3 scripts/study_report.py " + runs + " " + dir + " > /dev/null"));
+  const auto r = test::run_command(in_source("/usr/bin/python3 scripts/tool.py study_overfit " + runs + " " + dir + " > /dev/null"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
 
   const test::TextCsv s = test::read_text_csv(dir + "/summary.csv");

@@ -88,7 +88,7 @@ TEST(ShippedModel, ItsDatasetIsRegeneratedBitExactlyByTheDocumentedCommand) {
 }
 
 // R^2 per output of a model's full network against the plant's noise-free kinematics (slip 0.95,
-// 0.9) over scripts/zoo_report.py's grid.
+// 0.9) over scripts/tool.py zoo's grid.
 Eigen::Vector3d r2_against_plant(const Mlp& m) {
   NetworkDynamics d(m);
   std::vector<Eigen::Vector3d> truth, pred;

@@ -1,4 +1,4 @@
-# Sourced by scripts/slurm_test.sh: a single-node Slurm cluster (munged, slurmctld, slurmd) whose
+# Sourced by tests/slurm/slurm_test.sh: a single-node Slurm cluster (munged, slurmctld, slurmd) whose
 # every file lives under one temporary directory, started in the foreground modes of the daemons
 # so that their process ids are known, and stopped by those ids.
 #   cluster_start DIR   writes DIR/slurm.conf from tests/slurm/slurm.conf.in, starts the three

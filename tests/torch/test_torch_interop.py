@@ -19,9 +19,9 @@ except ImportError:
 
 exe, src, work = sys.argv[1:4]
 os.makedirs(work, exist_ok=True)
-sys.path.insert(0, os.path.join(src, "scripts"))
-from export_torch import export  # noqa: E402
-import kinematics_map as km  # noqa: E402
+sys.path.insert(0, os.path.join(exe_dir := os.path.dirname(os.path.abspath(exe)), "python"))
+from dropout_mpc import kinematics_map as km  # noqa: E402
+from dropout_mpc.tools.export_torch import export  # noqa: E402
 
 torch.manual_seed(0)
 failures = []
@@ -41,7 +41,7 @@ for sites in ([0, 1], [1]):
     sd_path = os.path.join(work, f"model_{len(sites)}.pt")
     torch.save(net.state_dict(), sd_path)
     w_path = os.path.join(work, f"w_{len(sites)}.json")
-    subprocess.run([sys.executable, os.path.join(src, "scripts", "export_torch.py"), sd_path, w_path], check=True)
+    subprocess.run([sys.executable, os.path.join(src, "scripts", "tool.py"), "export_torch", sd_path, w_path], check=True)
     import json
     with open(w_path) as f:
         check(json.load(f)["dropout"]["sites"] == sites, f"inferred sites {sites}")
@@ -80,11 +80,11 @@ for sites in ([0, 1], [1]):
 
 def predict_body_map(tag, net, inputs, Z, columns):
     """Exports `net` (tanh, body frame, the named inputs), runs `predict` on the rows Z (written with
-    `columns`) and checks its world-frame rates against PyTorch through scripts/kinematics_map.py.
+    `columns`) and checks its world-frame rates against PyTorch through python/dropout_mpc/kinematics_map.py.
     Returns predict's rows."""
     sd_path, w_path = os.path.join(work, f"model_{tag}.pt"), os.path.join(work, f"w_{tag}.json")
     torch.save(net.state_dict(), sd_path)
-    subprocess.run([sys.executable, os.path.join(src, "scripts", "export_torch.py"), sd_path, w_path, "--activation",
+    subprocess.run([sys.executable, os.path.join(src, "scripts", "tool.py"), "export_torch", sd_path, w_path, "--activation",
                     "tanh", "--inputs", ",".join(inputs), "--outputs", ",".join(km.BODY)], check=True)
     in_path, out_path = os.path.join(work, f"in_{tag}.csv"), os.path.join(work, f"out_{tag}.csv")
     with open(in_path, "w") as f:
@@ -105,7 +105,7 @@ def predict_body_map(tag, net, inputs, Z, columns):
 
 
 # The kinematics map: a body-frame network of (sin theta, cos theta, v, omega), evaluated in PyTorch
-# through scripts/kinematics_map.py and by `predict` through the C++ map, at headings on both sides
+# through python/dropout_mpc/kinematics_map.py and by `predict` through the C++ map, at headings on both sides
 # of the wrap and beyond it.
 sincos = ["sin_theta", "cos_theta", "v", "omega"]
 net = torch.nn.Sequential(torch.nn.Linear(4, 16), torch.nn.Tanh(), torch.nn.Linear(16, 3)).double()
@@ -136,7 +136,7 @@ ds = os.path.join(work, "wp.csv")
 subprocess.run([exe, "dataset", "--log", os.path.join(src, "data", "robot_logs", "warthog_grass.csv"), "--session-gap",
                 "150", "--previous-rates", "--out", ds], check=True, stdout=subprocess.DEVNULL)
 ck, wv = os.path.join(work, "velocity.pt"), os.path.join(work, "velocity.json")
-subprocess.run([sys.executable, os.path.join(src, "scripts", "train_torch.py"), "--data", ds, "--out", ck, "--export", wv,
+subprocess.run([sys.executable, os.path.join(src, "scripts", "tool.py"), "train_torch", "--data", ds, "--out", ck, "--export", wv,
                 "--inputs", ",".join(vin), "--epochs", "3", "--hidden", "8", "--p", "0.05", "--sites", "1"], check=True,
                stderr=subprocess.DEVNULL)
 with open(ds, newline="") as f:

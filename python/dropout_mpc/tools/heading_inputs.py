@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Report of scripts/heading_inputs.sh: the three kinematics maps on the grid and in closed loop.
 
-    /usr/bin/python3 scripts/heading_inputs_table.py results/heading_inputs --elapsed S --seeds 0-4 --commit C
+    /usr/bin/python3 scripts/tool.py heading_inputs results/heading_inputs --elapsed S --seeds 0-4 --commit C
 
 "Near the wrap": a goal with a final heading, or a start with a heading, within 0.3 rad of +-pi.
 Unconverged: a member solve (not the full network's) whose status is not "ok" (solves.csv).
@@ -18,10 +17,9 @@ import os
 import subprocess
 import sys
 
-import package_path  # noqa: E402,F401  (the built package on sys.path)
-from dropout_mpc.stats import wilson  # noqa: E402
+from ..stats import wilson  # noqa: E402
 
-from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # the run directory's names and completeness rule, the library's
 
 MODELS = ["raw_theta", "sincos", "body"]
 
@@ -65,8 +63,8 @@ def main():
     print(f"`scripts/heading_inputs.sh` (SEEDS={a.seeds}), run {datetime.date.today()} at commit {commit}, "
           f"{a.elapsed / 60:.1f} min on this 2-core machine. The shipped recipe (30 sigmoid units, dropout 0.2 on "
           "them, 600 epochs, seed 0, `data/jackal_sim.csv`) with each kinematics map.\n")
-    print("## On the grid (scripts/zoo_report.py: 7,500 points, every heading, the MPC's input box)\n")
-    rep = subprocess.run(["/usr/bin/python3", "scripts/zoo_report.py", "--exe", exe] +
+    print("## On the grid (scripts/tool.py zoo: 7,500 points, every heading, the MPC's input box)\n")
+    rep = subprocess.run(["/usr/bin/python3", "scripts/report.py", "zoo", "--exe", exe] +
                          [f"{a.out}/models/{m}.json" for m in MODELS], capture_output=True, text=True, check=True)
     print(rep.stdout)
     rows = {}

@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Markdown tables of scripts/real_robot.sh: held-out MSE and the closed loop on the fitted plant.
 
-    /usr/bin/python3 scripts/real_robot_table.py results/real_robot/<robot>
+    /usr/bin/python3 scripts/tool.py real_robot results/real_robot/<robot>
 """
 import sys
 
@@ -13,10 +12,9 @@ import json
 import os
 import statistics
 
-import package_path  # noqa: E402,F401  (the built package on sys.path)
-from dropout_mpc.stats import wilson  # noqa: E402
+from ..stats import wilson  # noqa: E402
 
-from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # the run directory's names and completeness rule, the library's
 
 
 def main(out):
@@ -65,5 +63,5 @@ def main(out):
 
 if __name__ == "__main__":
     if len(sys.argv) != 2:
-        sys.exit("usage: real_robot_table.py results/real_robot/<robot>")
+        sys.exit("usage: tool.py real_robot results/real_robot/<robot>")
     main(sys.argv[1])

@@ -1,10 +1,10 @@
 #!/usr/bin/python3
 """Turns a PyTorch MLP into a dropout-mpc-mlp/1 weights file.
 
-    /usr/bin/python3 scripts/export_torch.py MODEL.pt OUT.json [--p 0.2] [--sites 0,1]
+    /usr/bin/python3 scripts/tool.py export_torch MODEL.pt OUT.json [--p 0.2] [--sites 0,1]
         [--activation sigmoid] [--inputs x,y,theta,v,omega] [--outputs xdot,ydot,thetadot]
 
---inputs and --outputs name the kinematics map (scripts/kinematics_map.py): features among
+--inputs and --outputs name the kinematics map (python/dropout_mpc/kinematics_map.py): features among
 x, y, theta, v, omega, sin_theta, cos_theta, and world-frame (xdot,ydot,thetadot) or body-frame
 (xdot_body,ydot_body,thetadot) outputs. Without them, a train_torch.py checkpoint's own names are
 used; a plain state dict defaults to the raw-heading names of older files, (x, y, theta, v, omega)
@@ -12,7 +12,7 @@ used; a plain state dict defaults to the raw-heading names of older files, (x, y
 
 MODEL.pt is either the state dict of a torch.nn.Sequential such as
     Sequential(Dropout(p), Linear(5, 30), Sigmoid(), Dropout(p), Linear(30, 3))
-or the checkpoint written by scripts/train_torch.py (a dict with "state_dict", the scaling and
+or the checkpoint written by scripts/tool.py train_torch (a dict with "state_dict", the scaling and
 the architecture). The Linear layers are taken in the order of their Sequential index. Without
 --sites, a dropout site is inferred wherever a Linear layer is preceded by a parameter-free
 module pair (Dropout at index 0, or activation + Dropout between two Linear layers).
@@ -22,13 +22,12 @@ import json
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import kinematics_map as km  # noqa: E402
+from .. import kinematics_map as km
 
 try:
     import torch
 except ImportError:  # pragma: no cover
-    sys.exit("export_torch.py: PyTorch is not installed (Debian: scripts/setup.sh --with-torch)")
+    sys.exit("tool.py export_torch: PyTorch is not installed (Debian: scripts/setup.sh --with-torch)")
 
 
 def linear_layers(state_dict):
@@ -47,7 +46,7 @@ def linear_layers(state_dict):
             continue
         out.append((index, d["weight"], d.get("bias", torch.zeros(d["weight"].shape[0], dtype=torch.float64))))
     if not out:
-        sys.exit("export_torch.py: no Linear layers (2-D '<index>.weight' tensors) in the state dict")
+        sys.exit("tool.py export_torch: no Linear layers (2-D '<index>.weight' tensors) in the state dict")
     return out
 
 
@@ -77,12 +76,12 @@ def export(obj, p=None, sites=None, activation=None, inputs=None, outputs=None):
     inputs = inputs or meta.get("inputs", ["v", "omega"] if two else ["x", "y", "theta", "v", "omega"][:n_in])
     outputs = outputs or meta.get("outputs", km.BODY if two else km.WORLD[:n_out])
     if len(inputs) != n_in:
-        sys.exit(f"export_torch.py: --inputs: {len(inputs)} names for a network of {n_in} inputs")
+        sys.exit(f"tool.py export_torch: --inputs: {len(inputs)} names for a network of {n_in} inputs")
     if list(outputs) in (km.WORLD, km.BODY):  # a kinematics model: its names must be the map's
         try:
             km.check(list(inputs), list(outputs))
         except ValueError as e:
-            sys.exit(f"export_torch.py: {e}")
+            sys.exit(f"tool.py export_torch: {e}")
     def vec(t):
         return [float(v) for v in t]
     return {
@@ -95,7 +94,7 @@ def export(obj, p=None, sites=None, activation=None, inputs=None, outputs=None):
         "output_scaling": {"mean": vec(meta.get("output_mean", [0.0] * n_out)),
                            "std": vec(meta.get("output_std", [1.0] * n_out))},
         "layers": [{"weight": [vec(row) for row in W], "bias": vec(b)} for _, W, b in layers],
-        "training": {"note": "exported from PyTorch by scripts/export_torch.py", **meta.get("training", {})},
+        "training": {"note": "exported from PyTorch by scripts/tool.py export_torch", **meta.get("training", {})},
     }
 
 
@@ -116,7 +115,7 @@ def main():
     with open(a.out, "w") as f:
         json.dump(j, f, indent=1)
         f.write("\n")
-    print(f"export_torch.py: wrote {a.out} ({len(j['layers'])} layers, dropout sites {j['dropout']['sites']})")
+    print(f"tool.py export_torch: wrote {a.out} ({len(j['layers'])} layers, dropout sites {j['dropout']['sites']})")
 
 
 if __name__ == "__main__":

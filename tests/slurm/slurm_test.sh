@@ -9,14 +9,14 @@
 #   3. a job whose run refuses its config is reported: counted in status.json, with the run's
 #      error in its log, and the command exits non-zero;
 #   while the array of 2 runs, a second slurm_sweep.sh and a local sweep on its directory refuse.
-#   scripts/slurm_test.sh [EXE]   (needs scripts/setup.sh --with-slurm; about a minute)
+#   tests/slurm/slurm_test.sh [EXE]   (needs scripts/setup.sh --with-slurm; about a minute)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-repo=$(cd "$(dirname "$0")/.." && pwd)
+repo=$(cd "$(dirname "$0")/../.." && pwd)
 cd "$repo"
 exe=$(realpath "${1:-build/dropout_mpc}")
 tmp=$(mktemp -d /tmp/dmpc-slurm.XXXXXX)
-# shellcheck source=../tests/slurm/cluster.sh
+# shellcheck source=cluster.sh
 source tests/slurm/cluster.sh
 cleanup() {
   local rc=$?
@@ -102,13 +102,10 @@ read -r done_n lost_n < <(python3 -c 'import json, sys
 s = json.load(open(sys.argv[1]))
 print(s["done"], s["total"] - s["done"])' "$tmp/s2/status.json")
 # Lines 1-2 belong to the cancelled task 1; lines 3-6 to tasks 2 and 3.
-python3 - "$tmp/s2" <<'PY' || fail "scancel: jobs of other tasks were lost, or a cancelled job looks complete"
-import json, sys
-s = json.load(open(sys.argv[1] + "/status.json"))
-states = [j["state"] for j in s["jobs"]]
-assert all(x == "done" for x in states[2:]), states
-assert any(x != "done" for x in states[:2]), states
-PY
+python3 -c 'import json, sys
+states = [j["state"] for j in json.load(open(sys.argv[1] + "/status.json"))["jobs"]]
+assert all(x == "done" for x in states[2:]) and any(x != "done" for x in states[:2]), states' "$tmp/s2" ||
+  fail "scancel: jobs of other tasks were lost, or a cancelled job looks complete"
 lost=$(python3 -c 'import json, sys
 print("; ".join(j["job"] + ": " + j["state"] for j in json.load(open(sys.argv[1]))["jobs"] if j["state"] != "done"))' "$tmp/s2/status.json")
 stamps=$(find "$tmp/s2" -name summary.json -path '*seed=*' -exec stat -c '%n %Y.%y' {} + | sort)

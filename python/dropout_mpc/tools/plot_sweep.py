@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Draws a sweep's metrics against M and lambda from SWEEP_DIR/summary.csv.
 
-    /usr/bin/python3 scripts/plot_sweep.py SWEEP_DIR [--x ensemble.M] [--hue ensemble.lambda]
+    /usr/bin/python3 scripts/tool.py plot_sweep SWEEP_DIR [--x ensemble.M] [--hue ensemble.lambda]
 
 For each scenario it writes into SWEEP_DIR:
   sweep_<scenario>_lines.png    Dropout MPC metrics against --x, one line per --hue value:
@@ -47,14 +46,14 @@ def main():
     a = ap.parse_args()
     path = os.path.join(a.dir, "summary.csv")
     if not os.path.exists(path):
-        sys.exit(f"plot_sweep.py: {path}: not found (run `dropout_mpc summarize {a.dir}`)")
+        sys.exit(f"tool.py plot_sweep: {path}: not found (run `dropout_mpc summarize {a.dir}`)")
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
     if not rows:
-        sys.exit(f"plot_sweep.py: {path}: no finished jobs")
+        sys.exit(f"tool.py plot_sweep: {path}: no finished jobs")
     for key in (a.x, a.hue):
         if key not in rows[0]:
-            sys.exit(f"plot_sweep.py: {path}: no column '{key}' (grid keys: {list(rows[0])[3:]})")
+            sys.exit(f"tool.py plot_sweep: {path}: no column '{key}' (grid keys: {list(rows[0])[3:]})")
     for scenario in sorted(set(r["scenario"] for r in rows)):
         sel = [r for r in rows if r["scenario"] == scenario]
         xs = sorted(set(num(r[a.x]) for r in sel))
@@ -103,7 +102,7 @@ def main():
         fig.tight_layout()
         fig.savefig(os.path.join(a.dir, f"sweep_{scenario}_heatmaps.png"), dpi=110)
         plt.close(fig)
-    print(f"plot_sweep.py: figures written to {a.dir}")
+    print(f"tool.py plot_sweep: figures written to {a.dir}")
 
 
 if __name__ == "__main__":

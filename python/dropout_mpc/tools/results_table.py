@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Prints a Markdown table of both controllers' results from run directories' summary.json.
 
-    /usr/bin/python3 scripts/results_table.py results/parking results/point_goal
+    /usr/bin/python3 scripts/tool.py results_table results/parking results/point_goal
 """
 import sys
 
@@ -9,8 +8,7 @@ if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
     print(__doc__.strip())
     sys.exit(0)
 
-import package_path  # noqa: F401  (the built package on sys.path)
-from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # the run directory's names and completeness rule, the library's
 
 
 def fmt(v, prec):
@@ -22,7 +20,7 @@ def main(dirs):
           "| path length [m] | control effort | step median [ms] | step p95 [ms] |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for d in dirs:
-        rundir.require_complete(d, "results_table.py")
+        rundir.require_complete(d, "tool.py results_table")
         s = rundir.summary(d)
         for name in ("neural_mpc", "dropout_mpc"):
             c = s["controllers"][name]

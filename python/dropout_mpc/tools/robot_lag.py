@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """The report of scripts/robot_lag.sh, from its runs directory.
 
-usage: robot_lag_report.py RUNS DELAY TIME_CONSTANTS ROBOT LABEL=WEIGHTS...
+usage: tool.py robot_lag RUNS DELAY TIME_CONSTANTS ROBOT LABEL=WEIGHTS...
 
 Reads RUNS/control_delay_{0,DELAY}/summary.csv (one row per model, scenario and seed); each
 LABEL=WEIGHTS names a model of the sweeps' model.weights axis.
@@ -12,8 +11,7 @@ import sys
 
 import numpy as np
 
-import package_path  # noqa: E402,F401  (the built package on sys.path)
-from dropout_mpc.stats import wilson  # noqa: E402
+from ..stats import wilson  # noqa: E402
 
 if len(sys.argv) < 6 or sys.argv[1] in ("-h", "--help"):
     print(__doc__.strip())

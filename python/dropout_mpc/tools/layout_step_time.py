@@ -1,6 +1,6 @@
 """The tables of scripts/layout_step_time.sh: the Dropout MPC step over 5 states against 3.
 
-    layout_step_time_report.py RUNS_DIR ROUNDS
+    tool.py layout_step_time RUNS_DIR ROUNDS
 """
 import csv
 import json
@@ -8,8 +8,7 @@ import os
 import statistics
 import sys
 
-import package_path  # noqa: E402,F401  (the built package on sys.path)
-from dropout_mpc.stats import bootstrap_ratio_of_means  # noqa: E402
+from ..stats import bootstrap_ratio_of_means  # noqa: E402
 
 
 def run_figures(d):

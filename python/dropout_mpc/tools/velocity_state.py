@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """The report of scripts/velocity_state.sh, from its runs directory.
 
-usage: velocity_state_report.py RUNS LAST_SESSION "SEEDS"
+usage: tool.py velocity_state RUNS LAST_SESSION "SEEDS"
 
 Reads RUNS/{kinematic,velocity,residual}_s{seed}_k{session}.eval.json (`evaluate` on each model's own
 held-out session). Every model is scored on the same rows: the held-out session's rows that know
@@ -36,7 +35,7 @@ for j, k in enumerate(folds):
     for i, s in enumerate(seeds):
         ev = {m: load(m, s, k) for m in net}
         if len({ev[m]["n_scored"] for m in MODELS}) != 1:
-            sys.exit(f"velocity_state_report.py: fold {k} seed {s}: the models were scored on different rows")
+            sys.exit(f"tool.py velocity_state: fold {k} seed {s}: the models were scored on different rows")
         for m in net:
             net[m][i, j] = ev[m]["network"]["mse"]
         n[j] = ev["velocity"]["n_scored"]

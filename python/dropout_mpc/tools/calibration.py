@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Markdown tables of the uncertainty calibration of a sweep over uncertainty.model.
 
-    /usr/bin/python3 scripts/calibration_table.py SWEEP_DIR
+    /usr/bin/python3 scripts/tool.py calibration SWEEP_DIR
 
 SWEEP_DIR/<scenario>/<job>/ are run directories. Per scenario (and both pooled), controller and
 uncertainty.model: the share of steps whose realized next state lies within 1 and 2 reported
@@ -24,8 +23,7 @@ import os
 
 import numpy as np
 
-import package_path  # noqa: F401  (the built package on sys.path)
-from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # the run directory's names and completeness rule, the library's
 
 MODELS = ("epistemic", "predictive", "calibrated")
 CONTROLLERS = ("dropout_mpc", "neural_mpc")
@@ -48,7 +46,7 @@ def load(sweep):
                          c.get("interval_levels"), [np.array(v, float) * n for v in c.get("interval_coverage", [])],
                          os.path.join(d, ctrl, rundir.CALIBRATION)))
     if not runs:
-        sys.exit(f"calibration_table.py: {sweep}: no finished runs")
+        sys.exit(f"tool.py calibration: {sweep}: no finished runs")
     return runs
 
 
@@ -66,7 +64,7 @@ def pooled(rows, rng):
 
 def main():
     if len(sys.argv) != 2:
-        sys.exit("usage: calibration_table.py SWEEP_DIR")
+        sys.exit("usage: tool.py calibration SWEEP_DIR")
     runs = load(sys.argv[1])
     rng = np.random.default_rng(0)
     scenarios = sorted({r[0] for r in runs})

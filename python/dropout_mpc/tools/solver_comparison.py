@@ -11,8 +11,7 @@ import json
 import os
 import statistics
 
-import package_path  # noqa: F401  (the built package on sys.path)
-from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # the run directory's names and completeness rule, the library's
 
 out = sys.argv[1]
 SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (the default before issue 23)"),

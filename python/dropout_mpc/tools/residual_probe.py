@@ -1,8 +1,7 @@
-#!/usr/bin/python3
 """Issue 22 probe (exploratory, not a product path): would a residual over the unicycle beat it?
 
     scripts/warthog_sessions.sh        # writes results/real_robot/warthog_sessions/runs/dataset.csv
-    /usr/bin/python3 scripts/warthog_residual_probe.py results/real_robot/warthog_sessions/runs/dataset.csv
+    /usr/bin/python3 scripts/tool.py residual_probe results/real_robot/warthog_sessions/runs/dataset.csv
 
 Leave one logging session out, as scripts/warthog_sessions.sh does, and compare on world-frame MSE
 per output (xdot, ydot, thetadot), row-weighted over the 7 held-out sessions:

@@ -1,11 +1,11 @@
 #!/usr/bin/python3
 """Trains the paper's network in PyTorch on a dataset CSV (x,y,theta,v,omega,xdot,ydot,thetadot).
 
-    /usr/bin/python3 scripts/train_torch.py --data data/jackal_sim.csv --out model.pt \
+    /usr/bin/python3 scripts/tool.py train_torch --data data/jackal_sim.csv --out model.pt \
         [--export W.json] [--inputs v,omega] [--frame body] [--epochs 600] [--hidden 30] [--p 0.2] \
         [--sites 0,1] [--lr 1e-3] [--batch 64] [--seed 0]
 
---inputs and --frame choose the kinematics map (scripts/kinematics_map.py, the same as `dropout_mpc
+--inputs and --frame choose the kinematics map (python/dropout_mpc/kinematics_map.py, the same as `dropout_mpc
 train`'s "inputs" and "frame"): the default is the shipped model's, body-frame rates of (v, omega);
 --inputs x,y,theta,v,omega --frame world is the raw-heading network of files before issue 22.
 
@@ -13,7 +13,7 @@ The recipe follows the paper (and `dropout_mpc train`): seeded 80/20 split, inpu
 standardisation fitted on the training split, Sequential(Dropout, Linear, Sigmoid, Dropout,
 Linear), Adam, MSE on the standardised outputs. --sites picks where dropout sits (0 = on the
 input, 1 = on the hidden layer). The checkpoint holds the state dict, the scaling and the
-architecture, so scripts/export_torch.py turns it into a weights file; --export does that at once.
+architecture, so scripts/tool.py export_torch turns it into a weights file; --export does that at once.
 The two trainers use different random streams, so their weights differ; their recipes do not.
 """
 import argparse
@@ -23,10 +23,9 @@ import sys
 try:
     import torch
 except ImportError:  # pragma: no cover
-    sys.exit("train_torch.py: PyTorch is not installed (Debian: scripts/setup.sh --with-torch)")
+    sys.exit("tool.py train_torch: PyTorch is not installed (Debian: scripts/setup.sh --with-torch)")
 
-sys.path.insert(0, __file__.rsplit("/", 1)[0])
-import kinematics_map as km  # noqa: E402
+from .. import kinematics_map as km
 
 
 def main():
@@ -52,11 +51,11 @@ def main():
     try:
         km.check(inputs, outputs)
     except ValueError as e:
-        sys.exit(f"train_torch.py: --inputs: {e}")
+        sys.exit(f"tool.py train_torch: --inputs: {e}")
     zcols = km.Z + (km.VELOCITY if km.has_velocity(inputs) else [])
     if km.has_velocity(inputs):
         if "prev_known" not in rows[0]:
-            sys.exit(f"train_torch.py: {a.data}: the inputs v_b, omega_b read the previous rates: make the dataset "
+            sys.exit(f"tool.py train_torch: {a.data}: the inputs v_b, omega_b read the previous rates: make the dataset "
                      "with `dataset --previous-rates`")
         rows = [r for r in rows if r["prev_known"] == "1"]  # as `train`: the rows that know them
     Zr = torch.tensor([[float(r[k]) for k in zcols] for r in rows], dtype=torch.float64)
@@ -93,7 +92,7 @@ def main():
             net.eval()
             with torch.no_grad():
                 test = loss_fn(net(Zx[te]), Zy[te]).item()
-            print(f"train_torch.py: epoch {epoch}/{a.epochs} test MSE {test:.4g} (scaled)", file=sys.stderr)
+            print(f"tool.py train_torch: epoch {epoch}/{a.epochs} test MSE {test:.4g} (scaled)", file=sys.stderr)
     net.eval()
     with torch.no_grad():
         pred = net(Zx[te]) * sy + my
@@ -101,7 +100,7 @@ def main():
     ckpt = {"state_dict": net.state_dict(), "p": a.p, "sites": sites, "activation": "sigmoid",
             "inputs": inputs, "outputs": outputs, "input_mean": mx.tolist(), "input_std": sx.tolist(),
             "output_mean": my.tolist(), "output_std": sy.tolist(),
-            "training": {"trainer": "scripts/train_torch.py", "data": a.data, "epochs": a.epochs, "seed": a.seed,
+            "training": {"trainer": "scripts/tool.py train_torch", "data": a.data, "epochs": a.epochs, "seed": a.seed,
                          "test_mse": mse}}
     # As `train` writes them: the training split's box of the state and command (for
     # mpc.input_bounds = "model_range") and, for a velocity-state model, the median step of the rows
@@ -115,14 +114,14 @@ def main():
         n = len(steps)
         ckpt["training"]["sample_period"] = steps[n // 2] if n % 2 else 0.5 * (steps[n // 2 - 1] + steps[n // 2])
     torch.save(ckpt, a.out)
-    print(f"train_torch.py: wrote {a.out}; test MSE per output {mse}", file=sys.stderr)
+    print(f"tool.py train_torch: wrote {a.out}; test MSE per output {mse}", file=sys.stderr)
     if a.export:
         import json
-        from export_torch import export
+        from .export_torch import export
         with open(a.export, "w") as f:
             json.dump(export(ckpt), f, indent=1)
             f.write("\n")
-        print(f"train_torch.py: exported {a.export}", file=sys.stderr)
+        print(f"tool.py train_torch: exported {a.export}", file=sys.stderr)
 
 
 if __name__ == "__main__":

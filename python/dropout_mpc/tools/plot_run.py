@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Draws the paper's figures of one run directory from its CSVs alone.
 
-    /usr/bin/python3 scripts/plot_run.py RUN_DIR
+    /usr/bin/python3 scripts/tool.py plot_run RUN_DIR
 
 Writes into RUN_DIR: paths.png (every controller's path, start, goal, heading arrows; with
 obstacles, the obstacles, the robot's footprint along each path and each first contact),
@@ -23,8 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-import package_path  # noqa: F401  (the built package on sys.path)
-from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # the run directory's names and completeness rule, the library's
 
 ALL_CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red"),
                    ("oracle_mpc", "Oracle MPC", "tab:gray"), ("cautious_dropout_mpc", "Cautious Dropout MPC", "tab:green"),
@@ -50,7 +48,7 @@ def read_csv(path):
 
 def main(run_dir):
     global CONTROLLERS
-    rundir.require_complete(run_dir, "plot_run.py")
+    rundir.require_complete(run_dir, "tool.py plot_run")
     cfg = rundir.config(run_dir)
     summary = rundir.summary(run_dir)
     CONTROLLERS = [c for c in ALL_CONTROLLERS if c[0] in cfg["controllers"]]
@@ -183,10 +181,10 @@ def main(run_dir):
         fig.tight_layout()
         fig.savefig(os.path.join(run_dir, "horizons.png"), dpi=120)
         plt.close(fig)
-    print(f"plot_run.py: figures written to {run_dir}")
+    print(f"tool.py plot_run: figures written to {run_dir}")
 
 
 if __name__ == "__main__":
     if len(sys.argv) != 2:
-        sys.exit("usage: plot_run.py RUN_DIR")
+        sys.exit("usage: tool.py plot_run RUN_DIR")
     main(sys.argv[1])

@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Markdown table of a model zoo: fit, bias against the plant, and MC spread.
 
-    /usr/bin/python3 scripts/zoo_report.py [--exe build/dropout_mpc] W.json...
+    /usr/bin/python3 scripts/tool.py zoo [--exe build/dropout_mpc] W.json...
 
 Per weights file:
   - train / test MSE of the full network (its training metadata; its own split);
@@ -63,7 +62,7 @@ def main():
             r = subprocess.run([a.exe, "predict", "--weights", wf, "--input", inp, "--out", out, "--samples", "30",
                                 "--seed", "0"], capture_output=True, text=True)
             if r.returncode != 0:
-                sys.exit(f"zoo_report.py: {wf}: predict failed: {r.stderr.strip()}")
+                sys.exit(f"tool.py zoo: {wf}: predict failed: {r.stderr.strip()}")
             P = np.genfromtxt(out, delimiter=",", names=True)
             full = np.stack([P["xdot"], P["ydot"], P["thetadot"]], 1)
             sd = np.stack([P["std_xdot"], P["std_ydot"], P["std_thetadot"]], 1)

@@ -2,7 +2,7 @@
 """The smoothness study's report (issue 36): input total variation, success, time to goal and the
 share of inputs outside the model's range, before and after the input-rate terms, per seed pairs.
 
-  scripts/smoothness_report.py RESULTS_DIR     (written by scripts/smoothness_study.sh)
+  scripts/tool.py smoothness RESULTS_DIR     (written by scripts/smoothness_study.sh)
 
 RESULTS_DIR/runs/<variant> are sweeps; each variant is one setting of the rate and bound keys
 over the same scenarios and seeds, so runs pair by (scenario, seed).
@@ -11,9 +11,8 @@ import os
 import statistics
 import sys
 
-import package_path  # noqa: E402,F401  (the built package on sys.path)
-from dropout_mpc import rundir  # noqa: E402
-from dropout_mpc.stats import bootstrap_mean, bootstrap_ratio_of_means, wilson  # noqa: E402
+from .. import rundir  # noqa: E402
+from ..stats import bootstrap_mean, bootstrap_ratio_of_means, wilson  # noqa: E402
 
 CONTROLLERS = ("neural_mpc", "dropout_mpc")
 

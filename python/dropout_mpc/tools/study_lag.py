@@ -1,6 +1,6 @@
 """The report of scripts/study_lag.sh: kinematic and velocity-state networks on the lagged Jackal.
 
-    study_lag_report.py RUNS_DIR...
+    tool.py study_lag RUNS_DIR...
 
 Each RUNS_DIR (one per lag, named tau_<omega's time constant>) holds the models (models/*.json,
 models/datagen.json) and the sweeps lambda_0.7 (neural_mpc, dropout_mpc), lambda_0.5
@@ -17,9 +17,8 @@ import math
 import os
 import sys
 
-import package_path  # noqa: E402,F401  (the built package on sys.path)
-from dropout_mpc import rundir  # noqa: E402
-from dropout_mpc.stats import bootstrap_mean, sign_test, wilson  # noqa: E402
+from .. import rundir  # noqa: E402
+from ..stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
 MODELS = ("kinematic", "velocity", "velocity_scarce")
 

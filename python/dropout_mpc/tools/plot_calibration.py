@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Reliability diagram and z-score histograms of the reported next-state std.
 
-    /usr/bin/python3 scripts/plot_calibration.py [--out FILE.png] [--title TEXT] RUN_DIR...
+    /usr/bin/python3 scripts/tool.py plot_calibration [--out FILE.png] [--title TEXT] RUN_DIR...
 
 Pools the steps of every RUN_DIR's calibration.csv per controller (neural MPC, Dropout MPC) and
 draws, per component (x, y, theta):
@@ -25,8 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-import package_path  # noqa: F401  (the built package on sys.path)
-from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # the run directory's names and completeness rule, the library's
 
 CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red")]
 COMPONENTS = ("x", "y", "theta")
@@ -39,7 +37,7 @@ def read_z(path):
         rows = list(csv.DictReader(f))
     missing = [c for c in ("z_x", "z_y", "z_theta") if rows and c not in rows[0]]
     if missing:
-        sys.exit(f"plot_calibration.py: {path}: missing column {missing[0]}")
+        sys.exit(f"tool.py plot_calibration: {path}: missing column {missing[0]}")
     return np.array([[float(r["z_" + c]) for c in COMPONENTS] for r in rows]).reshape(-1, 3)
 
 
@@ -52,12 +50,12 @@ def main():
     models = set()
     z = {}
     for run in a.runs:
-        rundir.require_complete(run, "plot_calibration.py")
+        rundir.require_complete(run, "tool.py plot_calibration")
         for ctrl, _, _ in CONTROLLERS:
             z.setdefault(ctrl, []).append(read_z(os.path.join(run, ctrl, rundir.CALIBRATION)))
             models.add(rundir.metrics(run, ctrl)["calibration"].get("model", "epistemic"))
     if len(models) > 1:
-        print(f"plot_calibration.py: warning: the runs report different models {sorted(models)}", file=sys.stderr)
+        print(f"tool.py plot_calibration: warning: the runs report different models {sorted(models)}", file=sys.stderr)
     fig, ax = plt.subplots(2, 3, figsize=(13, 7.5))
     zq = np.array([NormalDist().inv_cdf((1 + p) / 2) for p in LEVELS])
     grid = np.linspace(-4, 4, 200)
@@ -81,7 +79,7 @@ def main():
     fig.tight_layout()
     out = a.out or os.path.join(a.runs[0], "calibration.png")
     fig.savefig(out, dpi=110)
-    print(f"plot_calibration.py: wrote {out}")
+    print(f"tool.py plot_calibration: wrote {out}")
 
 
 if __name__ == "__main__":

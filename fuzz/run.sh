@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets with clang (+ ASan/UBSan) into build-fuzz/ and runs each for a
 # bounded time from the seed corpus in fuzz/corpus/. Fails if any target crashes or hangs.
-#   scripts/fuzz.sh [seconds per target, default 60]
+#   fuzz/run.sh [seconds per target, default 60]
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,7 +29,7 @@ fuzz_one() {
 for pair in "config weights" "csv"; do
   pids=()
   for target in $pair; do
-    echo "fuzz.sh: fuzz_${target} for ${secs} s"
+    echo "fuzz/run.sh: fuzz_${target} for ${secs} s"
     fuzz_one "$target" &
     pids+=($!)
   done
@@ -38,8 +38,8 @@ done
 for target in config weights csv; do
   sed "s/^/fuzz_${target}: /" "build-fuzz/fuzz_${target}.log"
   if ls build-fuzz/crash_${target}_* >/dev/null 2>&1; then
-    echo "fuzz.sh: fuzz_${target} found a crash: $(ls build-fuzz/crash_${target}_*)" >&2
+    echo "fuzz/run.sh: fuzz_${target} found a crash: $(ls build-fuzz/crash_${target}_*)" >&2
     exit 1
   fi
 done
-echo "fuzz.sh: no crash or hang in 3 targets x ${secs} s"
+echo "fuzz/run.sh: no crash or hang in 3 targets x ${secs} s"

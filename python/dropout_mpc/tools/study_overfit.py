@@ -1,7 +1,6 @@
-#!/usr/bin/python3
 """Issue 14's report: does the ensemble help? Reads the study's sweeps, writes the table and figures.
 
-    /usr/bin/python3 scripts/study_report.py RUNS_DIR OUT_DIR [--elapsed SECONDS]
+    /usr/bin/python3 scripts/tool.py study_overfit RUNS_DIR OUT_DIR [--elapsed SECONDS]
 
 RUNS_DIR holds the sweeps of scripts/study_overfit.sh: lambda_0.7 (neural_mpc and dropout_mpc),
 lambda_0.5 (dropout_mpc), oracle (oracle_mpc; it does not depend on the model), slsqp_budget
@@ -37,10 +36,9 @@ import sys
 
 import numpy as np
 
-import package_path  # noqa: E402,F401  (the built package on sys.path)
-from dropout_mpc.stats import bootstrap_mean, sign_test, wilson  # noqa: E402
+from ..stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
-from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # the run directory's names and completeness rule, the library's
 
 UNC_MODELS = ("epistemic", "predictive", "calibrated")
 MODEL_ORDER = ("shipped", "paper", "scarce_01", "scarce_05", "scarce_20", "forward_only", "overtrained", "unbiased", "raw_theta")
@@ -55,7 +53,7 @@ def load_sweep(sweep_dir, solver, lam):
     """Runs of one sweep: dicts with the summary's metrics and the parts of metrics.json used here."""
     path = os.path.join(sweep_dir, "summary.csv")
     if not os.path.isfile(path):
-        sys.exit(f"study_report.py: {path}: missing (did the sweep finish?)")
+        sys.exit(f"tool.py study_overfit: {path}: missing (did the sweep finish?)")
     with open(path) as f:
         rows = list(csv.DictReader(f))
     runs = []
@@ -96,7 +94,7 @@ def load_sweep(sweep_dir, solver, lam):
                                       for k, c in m["calibration_by_model"].items()}
             runs.append(run)
     if not runs:
-        sys.exit(f"study_report.py: {sweep_dir}: no finished runs")
+        sys.exit(f"tool.py study_overfit: {sweep_dir}: no finished runs")
     return runs
 
 
@@ -171,8 +169,8 @@ def paired(a_runs, b_runs, rng):
 def script_commit():
     """The commit that last changed this script or the package's statistics, marked when they have
     changes since."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    files = [os.path.join(here, "study_report.py"), os.path.join(here, "..", "python", "dropout_mpc", "stats.py")]
+    here = os.path.dirname(os.path.realpath(__file__))  # the source, also through build/python's links
+    files = [os.path.realpath(__file__), os.path.join(here, "..", "stats.py")]
     c = subprocess.run(["git", "log", "-1", "--format=%h", "--"] + files, capture_output=True, text=True,
                        cwd=here).stdout.strip()
     dirty = subprocess.run(["git", "diff", "--quiet", "HEAD", "--"] + files, cwd=here).returncode != 0

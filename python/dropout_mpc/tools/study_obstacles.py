@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The obstacle study's report (issue 25), from the sweeps of scripts/study_obstacles.sh.
 
-    study_obstacles_report.py RUNS OUT [--elapsed S] [--commit C]
+    tool.py study_obstacles RUNS OUT [--elapsed S] [--commit C]
 
 Reads RUNS/{zoo,oracle,scaling}/summary.csv and writes OUT/summary.csv (one row per run and
 controller), OUT/report.md and OUT/outcomes.png. Success is reaching the goal within the time
@@ -16,10 +16,9 @@ import sys
 
 import numpy as np
 
-import package_path  # noqa: E402,F401  (the built package on sys.path)
-from dropout_mpc.stats import bootstrap_mean, sign_test, wilson  # noqa: E402
+from ..stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
-from dropout_mpc import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # the run directory's names and completeness rule, the library's
 
 CTRLS = ["neural_mpc", "dropout_mpc", "cautious_dropout_mpc", "scenario_mpc"]
 METRICS = ["reached", "collided", "contact_time", "min_clearance", "time_to_goal", "step_median_ms", "step_p95_ms",

@@ -1,0 +1,84 @@
+"""pytest: scripts/tool.py and the package's tools (python/dropout_mpc/tools) on real inputs."""
+import csv
+import json
+import os
+import py_compile
+import subprocess
+
+import pytest
+
+import dropout_mpc as dm
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+EXE = os.environ.get("DMPC_EXE", os.path.join(ROOT, "build", "dropout_mpc"))
+TOOLS = os.path.join(ROOT, "python", "dropout_mpc", "tools")
+
+
+def tool(*args, check=True):
+    r = subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "scripts", "tool.py"), *map(str, args)], cwd=ROOT,
+                       capture_output=True, text=True, env={**os.environ, "DMPC_PYTHON": os.environ["PYTHONPATH"]})
+    if check:
+        assert r.returncode == 0, r.stdout + r.stderr
+    return r
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("run") / "r"
+    subprocess.run([EXE, "run", "--config", os.path.join(ROOT, "configs", "parking.json"), "--seed", "1",
+                    "--set", "ensemble.M=4", "--out", str(d)], check=True, cwd=ROOT, capture_output=True)
+    return d
+
+
+def test_every_tool_compiles_and_is_listed():
+    names = sorted(f[:-3] for f in os.listdir(TOOLS) if f.endswith(".py") and f[0] != "_")
+    for n in names:
+        py_compile.compile(os.path.join(TOOLS, n + ".py"), doraise=True)
+    assert tool("--list").stdout.split() == names
+    r = tool("no_such_tool", check=False)
+    assert r.returncode != 0 and r.stderr.strip().startswith("tool.py: no tool 'no_such_tool'")
+
+
+def test_results_table_prints_the_summarys_figures(run_dir):
+    out = tool("results_table", run_dir).stdout.splitlines()
+    s = dm.rundir.summary(run_dir)
+    c = s["controllers"]["dropout_mpc"]
+    row = [line for line in out if "| dropout_mpc |" in line]
+    assert len(row) == 1
+    want = (f"| {s['scenario']} | dropout_mpc | {'yes' if c['reached_goal'] else 'no'} | {c['time_to_goal']:.2f} "
+            f"| {c['final_error']['position']:.4f} |")
+    assert row[0].startswith(want)
+    assert tool("results_table", run_dir.parent / "none", check=False).stderr.strip().endswith("does not exist")
+
+
+def test_plot_run_draws_the_figures(run_dir):
+    tool("plot_run", run_dir)
+    for f in ("paths.png",):
+        assert (run_dir / f).stat().st_size > 10000
+
+
+def test_untimed_drops_the_timing_fields_and_columns(tmp_path):
+    j = tmp_path / "m.json"
+    j.write_text(json.dumps({"b": 1, "step_time_ms": {"median": 3}, "c": [{"real_time_factor": 2, "d": 4}]}))
+    assert json.loads(tool("untimed", j).stdout) == {"b": 1, "c": [{"d": 4}]}
+    c = tmp_path / "summary.csv"
+    c.write_text("scenario,neural_mpc_step_median_ms,neural_mpc_reached,neural_mpc_real_time_factor\np,1.5,1,30\n")
+    assert tool("untimed", c).stdout == "scenario,neural_mpc_reached\np,1\n"
+
+
+def test_sessions_before_keeps_the_earlier_sessions_row_for_row(tmp_path):
+    src = tmp_path / "d.csv"
+    src.write_text("x,session\n0.5,0\n0.25,2\n1e-3,1\n7,3\n")
+    tool("sessions_before", src, tmp_path / "inner.csv", 2)
+    assert (tmp_path / "inner.csv").read_text() == "x,session\n0.5,0\n1e-3,1\n"
+
+
+def test_robot_configs_give_configs_the_controller_takes(tmp_path):
+    (tmp_path / "plant.json").write_text(json.dumps({"plant": {"slip_v": 0.9, "slip_omega": 0.8}}))
+    os.symlink(os.path.join(ROOT, "data", "warthog_mlp.json"), tmp_path / "mlp.json")
+    tool("robot_configs", tmp_path, "husky")
+    for sc in ("parking", "point_goal"):
+        cfg = json.load(open(tmp_path / f"{sc}.json"))
+        assert cfg["plant"]["robot"] == "husky" and cfg["plant"]["radius"] == 0.534 and cfg["plant"]["slip_v"] == 0.9
+        ctrl = dm.Controller.from_config(tmp_path / f"{sc}.json", ensemble__M=2)
+        assert ctrl.config["scenario"]["name"] == f"husky_{sc}"
