@@ -22,6 +22,7 @@ if any(a in ("-h", "--help") for a in sys.argv[1:]):
     print(__doc__.strip())
     sys.exit(0)
 import csv, sys, numpy as np
+from .. import fit_unicycle_slip
 rows = list(csv.DictReader(open(sys.argv[1])))
 D = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
 S = D["session"].astype(int)
@@ -32,8 +33,8 @@ Yb = np.stack([c * Yw[:, 0] + s * Yw[:, 1], -s * Yw[:, 0] + c * Yw[:, 1], Yw[:, 
 U = np.stack([v, w], 1)
 def to_world(B, c, s): return np.stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1], B[:, 2]], 1)
 def fit_uni(idx):
-    sv = np.dot(Yb[idx, 0], v[idx]) / np.dot(v[idx], v[idx]); sw = np.dot(Yb[idx, 2], w[idx]) / np.dot(w[idx], w[idx])
-    return sv, sw
+    """The library's least-squares slip fit (fit-plant's, evaluate's) on rows idx."""
+    return fit_unicycle_slip(th[idx], v[idx], w[idx], Yw[idx, 0], Yw[idx, 1], Yw[idx, 2])
 def uni(sv, sw, idx): return np.stack([sv * v[idx], 0 * v[idx], sw * w[idx]], 1)
 def train_mlp(X, Y, H, act, epochs, lr, wd, seed):
     rng = np.random.default_rng(seed)

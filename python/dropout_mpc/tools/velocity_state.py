@@ -11,7 +11,7 @@ import json
 import sys
 
 import numpy as np
-from scipy import stats
+from ..stats import t_interval
 
 if len(sys.argv) != 4 or sys.argv[1] in ("-h", "--help"):
     print(__doc__.strip())
@@ -43,13 +43,11 @@ for j, k in enumerate(folds):
         base["first-order lag line"][j] = ev["velocity"]["lag_line"]["mse"]
 pool = lambda mse: (n[:, None] * mse).sum(0) / n.sum()  # noqa: E731  row-weighted over the folds
 uni, lag = pool(base["unicycle with slip"]), pool(base["first-order lag line"])
-t = stats.t.ppf(0.975, len(seeds) - 1)
 
 
 def seed_interval(values):
     """Mean over the seeds and its 95 % t interval, per output (values: seeds x 3)."""
-    m, h = values.mean(0), t * values.std(0, ddof=1) / np.sqrt(len(values))
-    return m, m - h, m + h
+    return tuple(np.array(c) for c in zip(*(t_interval(values[:, j]) for j in range(values.shape[1]))))
 
 
 f3 = lambda x, p=3: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731

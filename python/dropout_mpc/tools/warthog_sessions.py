@@ -4,10 +4,8 @@
 """
 import csv, json, sys
 import numpy as np
+from ..stats import t_interval  # the seeds' 95 % t interval
 out, last, seeds = sys.argv[1], int(sys.argv[2]), [int(s) for s in sys.argv[3].split()]
-# Student's t quantile 0.975 with n - 1 degrees of freedom, by the number n of seeds.
-T975 = dict(zip(range(2, 21), (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
-                               2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093)))
 NAMES = {"body16": "body frame, 16 relu (shipped)", "body128": "body frame, 128 relu (before)",
          "theta": "theta, v, omega (before issue 22)", "uni": "unicycle with slip"}
 
@@ -31,9 +29,8 @@ def spread(x):
 
 
 def ratio_ci(r):
-    r = np.asarray(r)
-    h = T975[len(r)] * r.std(ddof=1) / np.sqrt(len(r)) if len(r) > 1 else float("nan")
-    return f"{r.mean():.3f} [{r.mean() - h:.3f}, {r.mean() + h:.3f}]"
+    m, lo, hi = t_interval(r)
+    return f"{m:.3f} [{lo:.3f}, {hi:.3f}]"
 
 
 def table(tag, recipes, folds, title):
