@@ -11,7 +11,7 @@ case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; 
 set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 build_tool
-out=results/audit_defaults
+out=${OUT:-results/audit_defaults}  # OUT=DIR: elsewhere (the tests)
 rm -rf "$out/runs"
 mkdir -p "$out/runs"
 start=$(date +%s)

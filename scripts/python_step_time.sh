@@ -10,7 +10,8 @@ source "$(dirname "$0")/stamp.sh"
 build_tool
 rounds=${1:-10}
 config=${2:-configs/parking.json}
-mkdir -p results/python
+dir=${OUT:-results/python}  # OUT=DIR: elsewhere (the tests)
+mkdir -p "$dir"
 body=$(PYTHONPATH=build/python /usr/bin/python3 bench/python_step.py "$exe" "$config" "$rounds")
-{ stamp "scripts/python_step_time.sh $*"; echo; echo "# Stepping from Python"; echo; echo "$body"; } > results/python/step_time.md
-echo "python_step_time.sh: wrote results/python/step_time.md"
+{ stamp "scripts/python_step_time.sh $*"; echo; echo "# Stepping from Python"; echo; echo "$body"; } > "$dir/step_time.md"
+echo "python_step_time.sh: wrote $dir/step_time.md"

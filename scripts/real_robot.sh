@@ -27,7 +27,7 @@ case "$robot" in
 esac
 build_tool
 py=/usr/bin/python3
-out=results/real_robot/$robot
+out=${OUT:-results/real_robot/$robot}  # OUT=DIR: elsewhere (the tests)
 rm -rf "$out"
 mkdir -p "$out"
 $exe dataset --log "$log" "${sess[@]}" --out "$out/dataset.csv" 2>&1 | tee "$out/dataset.txt"

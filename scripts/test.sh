@@ -14,7 +14,7 @@ quick=0
 scripts/setup.sh --with-torch $([ $quick -eq 0 ] && echo --with-fuzz --with-slurm)
 start=$(date +%s)
 scripts/build.sh
-rm -f build/pytest.xml  # written afresh by the python_package test
+rm -f build/pytest_*.xml  # written afresh by the Python tests
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 (cd build && ctest --output-on-failure -j"${JOBS:-2}") | tee -a "$log"
@@ -25,11 +25,12 @@ totals() {
   sed -n 's/.*tests passed, \([0-9]*\) tests failed out of \([0-9]*\).*/\1 \2/p' "$log" |
     awk -v s="$skipped" '{f += $1; t += $2} END {print t - f - s " passed, " f " failed, " s " skipped"}'
 }
-# The Python side's own count: ctest's python_package runs pytest, which writes build/pytest.xml.
+# The Python side's own count: ctest's python_package and python_scripts run pytest, which writes
+# build/pytest_*.xml.
 pytest_totals() {
-  local x=build/pytest.xml a
-  [ -f "$x" ] || { echo "not run"; return; }
-  a() { grep -o "<testsuite [^>]*" "$x" | grep -o " $1=\"[0-9]*\"" | head -1 | tr -dc 0-9; }
+  local xs=(build/pytest_*.xml)
+  [ -f "${xs[0]}" ] || { echo "not run"; return; }
+  a() { cat "${xs[@]}" | grep -o "<testsuite [^>]*" | grep -o " $1=\"[0-9]*\"" | tr -dc '0-9\n' | awk '{s += $1} END {print s + 0}'; }
   echo "$(( $(a tests) - $(a failures) - $(a errors) - $(a skipped) )) passed, $(( $(a failures) + $(a errors) )) failed, $(a skipped) skipped"
 }
 echo "test.sh: stage 1 (Release suite) passed after $(( $(date +%s) - start )) s"

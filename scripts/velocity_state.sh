@@ -15,7 +15,7 @@ set -euo pipefail
 source "$(dirname "$0")/stamp.sh"
 build_tool
 py=/usr/bin/python3
-report=results/real_robot/velocity_state
+report=${OUT:-results/real_robot/velocity_state}  # OUT=DIR: elsewhere (the tests)
 out=$report/runs
 rm -rf "$out"
 mkdir -p "$out"

@@ -19,9 +19,14 @@ set_tests_properties(torch_interop PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
 # The Python package (python/dropout_mpc) against the CLI, with pytest: where it is built.
 if(DROPOUT_MPC_PYTHON_BUILT)
+  # Two CTest tests, so that they run side by side: the package's tests, and the scripts end to end.
+  set(pytest_env "PYTHONPATH=${CMAKE_BINARY_DIR}/python;DMPC_EXE=$<TARGET_FILE:dropout_mpc>;DMPC_BUILD=${CMAKE_BINARY_DIR}")
   add_test(NAME python_package
-           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider --junitxml=${CMAKE_BINARY_DIR}/pytest.xml
-                   ${CMAKE_CURRENT_SOURCE_DIR}/python)
-  set_tests_properties(python_package PROPERTIES TIMEOUT 600 WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                       ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;DMPC_EXE=$<TARGET_FILE:dropout_mpc>;DMPC_BUILD=${CMAKE_BINARY_DIR}")
+           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider --junitxml=${CMAKE_BINARY_DIR}/pytest_package.xml
+                   --ignore=${CMAKE_CURRENT_SOURCE_DIR}/python/test_scripts.py ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  add_test(NAME python_scripts
+           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider --junitxml=${CMAKE_BINARY_DIR}/pytest_scripts.xml
+                   ${CMAKE_CURRENT_SOURCE_DIR}/python/test_scripts.py)
+  set_tests_properties(python_package python_scripts PROPERTIES TIMEOUT 900 WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                       ENVIRONMENT "${pytest_env}")
 endif()
