@@ -12,7 +12,6 @@ wall time minus the C++ time of the same step (the step's step_ms), per call.
 Part 2: two controllers (seeds 100 + r and 200 + r, ensemble.threads = 1) each take STEPS steps
 of their closed loop; serially, then in two threads, alternating, ROUNDS times.
 """
-import json
 import os
 import subprocess
 import sys

@@ -131,6 +131,20 @@ def read_run(path):
     return Run(path)
 
 
+def sweep_rows(path):
+    """summary.csv's rows, as dicts of text exactly as `summarize` writes them, gathered by the
+    library from the sweep's complete run directories now (nothing read from summary.csv, nothing
+    written). InputError when `path` is not a directory."""
+    t = _core.sweep_table(os.fspath(path))
+    cols = [f"{c}_{m}" for c in t["controllers"] for m in t["metrics"]]
+    rows = []
+    for r in t["rows"]:
+        row = {"scenario": r["scenario"], "job": r["job"], "seed": str(r["seed"]), **dict(zip(t["keys"], r["params"]))}
+        row.update({c: _core.format_number(r["value"][c]) for c in cols})
+        rows.append(row)
+    return rows
+
+
 def read_sweep(path, wide=False):
     """A sweep directory's finished jobs as a DataFrame, gathered by the library as `summarize`
     gathers summary.csv, without writing anything. Long form (default): one row per job and

@@ -79,5 +79,7 @@ def test_read_sweep_is_summarize_s_table_without_writing(tmp_path):
     d = long[long.controller == "dropout_mpc"].set_index("job").time_to_goal
     assert np.array_equal(d.values, wide.set_index("job").loc[d.index, "dropout_mpc_time_to_goal"].values,
                           equal_nan=True)
+    with open(sweep / "summary.csv", newline="") as f:
+        assert dm.rundir.sweep_rows(sweep) == list(csv.DictReader(f))  # the text, field for field
     with pytest.raises(dm.InputError, match="not a sweep directory"):
         dm.read_sweep(tmp_path / "none")

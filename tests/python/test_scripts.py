@@ -1,6 +1,5 @@
 """pytest: the shell scripts end to end on the built executable (EXE: nothing is rebuilt), each
 writing into a temporary OUT, with the figures they report checked against what they ran."""
-import json
 import os
 import re
 import subprocess

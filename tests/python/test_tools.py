@@ -1,5 +1,4 @@
 """pytest: scripts/tool.py and the package's tools (python/dropout_mpc/tools) on real inputs."""
-import csv
 import json
 import os
 import py_compile
@@ -82,3 +81,16 @@ def test_robot_configs_give_configs_the_controller_takes(tmp_path):
         assert cfg["plant"]["robot"] == "husky" and cfg["plant"]["radius"] == 0.534 and cfg["plant"]["slip_v"] == 0.9
         ctrl = dm.Controller.from_config(tmp_path / f"{sc}.json", ensemble__M=2)
         assert ctrl.config["scenario"]["name"] == f"husky_{sc}"
+
+
+def test_plot_sweep_draws_a_sweep_without_its_summary_csv(tmp_path):
+    sweep = tmp_path / "s"
+    subprocess.run([EXE, "sweep", "--base", os.path.join(ROOT, "configs", "point_goal.json"), "--grid", "ensemble.M=2,3",
+                    "--grid", "ensemble.lambda=0.5,0.7", "--seeds", "0-1", "--set", "scenario.max_time=2", "--out",
+                    str(sweep), "--jobs", "2"], check=True, cwd=ROOT, capture_output=True)
+    os.remove(sweep / "summary.csv")
+    tool("plot_sweep", sweep)
+    pngs = [f for f in os.listdir(sweep) if f.endswith(".png")]
+    assert pngs and all((sweep / f).stat().st_size > 5000 for f in pngs)
+    r = tool("plot_sweep", tmp_path / "none", check=False)
+    assert r.returncode != 0 and r.stderr.strip() == f"tool.py plot_sweep: {tmp_path / 'none'}: not a sweep directory"

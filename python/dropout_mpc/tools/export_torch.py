@@ -19,7 +19,6 @@ module pair (Dropout at index 0, or activation + Dropout between two Linear laye
 """
 import argparse
 import json
-import os
 import sys
 
 from .. import kinematics_map as km

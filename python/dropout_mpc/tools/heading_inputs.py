@@ -9,13 +9,11 @@ Intervals: 95 % Wilson (dropout_mpc.stats); the ratio of unconverged shares, an 
 (Clopper-Pearson) interval.
 """
 import argparse
-import csv
 import datetime
 import glob
 import math
 import os
 import subprocess
-import sys
 
 from ..stats import wilson  # noqa: E402
 
@@ -64,7 +62,7 @@ def main():
           f"{a.elapsed / 60:.1f} min on this 2-core machine. The shipped recipe (30 sigmoid units, dropout 0.2 on "
           "them, 600 epochs, seed 0, `data/jackal_sim.csv`) with each kinematics map.\n")
     print("## On the grid (scripts/tool.py zoo: 7,500 points, every heading, the MPC's input box)\n")
-    rep = subprocess.run(["/usr/bin/python3", "scripts/report.py", "zoo", "--exe", exe] +
+    rep = subprocess.run(["/usr/bin/python3", "scripts/tool.py", "zoo", "--exe", exe] +
                          [f"{a.out}/models/{m}.json" for m in MODELS], capture_output=True, text=True, check=True)
     print(rep.stdout)
     rows = {}
@@ -114,10 +112,8 @@ def main():
                   f"Dropout step "
                   f"median near the wrap / elsewhere = "
                   f"{median(a_['step']['dropout_mpc']) / median(b_['step']['dropout_mpc']):.2f} (target <= 1.5)")
-    summary = f"{a.out}/targets/summary.csv"
-    if os.path.exists(summary):
-        with open(summary, newline="") as f:
-            rows = list(csv.DictReader(f))
+    if os.path.isdir(f"{a.out}/targets"):
+        rows = rundir.sweep_rows(f"{a.out}/targets")
         print(f"\n## The shipped model over the goal set (seeds {a.target_seeds}, with the oracle)\n")
         agg = {}
         for d in glob.glob(f"{a.out}/targets/*/*/"):

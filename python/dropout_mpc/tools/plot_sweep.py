@@ -9,7 +9,6 @@ For each scenario it writes into SWEEP_DIR:
 Other grid keys, if any, are averaged over.
 """
 import argparse
-import csv
 import math
 import os
 import sys
@@ -20,6 +19,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from .. import InputError, rundir  # noqa: E402
 
 METRICS = [
     ("dropout_mpc_reached", "success rate"),
@@ -44,11 +45,11 @@ def main():
     ap.add_argument("--x", default="ensemble.M")
     ap.add_argument("--hue", default="ensemble.lambda")
     a = ap.parse_args()
-    path = os.path.join(a.dir, "summary.csv")
-    if not os.path.exists(path):
-        sys.exit(f"tool.py plot_sweep: {path}: not found (run `dropout_mpc summarize {a.dir}`)")
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
+    path = a.dir
+    try:
+        rows = rundir.sweep_rows(a.dir)  # summary.csv's rows, from the run directories
+    except InputError as e:
+        sys.exit(f"tool.py plot_sweep: {e}")
     if not rows:
         sys.exit(f"tool.py plot_sweep: {path}: no finished jobs")
     for key in (a.x, a.hue):

@@ -2,16 +2,17 @@
 
 usage: tool.py robot_lag RUNS DELAY TIME_CONSTANTS ROBOT LABEL=WEIGHTS...
 
-Reads RUNS/control_delay_{0,DELAY}/summary.csv (one row per model, scenario and seed); each
+Reads the sweeps RUNS/control_delay_{0,DELAY} (summary.csv's rows, dropout_mpc.rundir.sweep_rows: one
+row per model, scenario and seed); each
 LABEL=WEIGHTS names a model of the sweeps' model.weights axis.
 """
-import csv
 import json
 import sys
 
 import numpy as np
 
-from ..stats import wilson  # noqa: E402
+from .. import rundir
+from ..stats import wilson
 
 if len(sys.argv) < 6 or sys.argv[1] in ("-h", "--help"):
     print(__doc__.strip())
@@ -31,8 +32,7 @@ print("| model | control.delay [s] | scenario | controller | reached | time to g
 print("|---|---|---|---|---|---|---|")
 for weights, model in MODELS.items():
     for cd in ("0", delay):
-        with open(f"{runs}/control_delay_{cd}/summary.csv", newline="") as f:
-            rows = [r for r in csv.DictReader(f) if r["model.weights"] == weights]
+        rows = [r for r in rundir.sweep_rows(f"{runs}/control_delay_{cd}") if r["model.weights"] == weights]
         for sc in sorted({r["scenario"] for r in rows}):
             mine = [r for r in rows if r["scenario"] == sc]
             for c in CONTROLLERS:
@@ -65,10 +65,9 @@ print("- The compensation predicts over the delay with the controller's own mode
       "separate only large differences.")
 missed = []
 for weights, model in MODELS.items():
-    with open(f"{runs}/control_delay_{delay}/summary.csv", newline="") as f:
-        for r in csv.DictReader(f):
-            for c in CONTROLLERS:
-                if r["model.weights"] == weights and r[f"{c}_reached"] not in ("1", "true"):
-                    missed.append(f"{model} {c} {r['scenario']} seed {r['seed']} (final position error "
-                                  f"{float(r[f'{c}_final_position_error']):.3f} m)")
+    for r in rundir.sweep_rows(f"{runs}/control_delay_{delay}"):
+        for c in CONTROLLERS:
+            if r["model.weights"] == weights and r[f"{c}_reached"] not in ("1", "true"):
+                missed.append(f"{model} {c} {r['scenario']} seed {r['seed']} (final position error "
+                              f"{float(r[f'{c}_final_position_error']):.3f} m)")
 print("- Compensated runs that did not reach the goal: " + ("; ".join(missed) if missed else "none") + ".")

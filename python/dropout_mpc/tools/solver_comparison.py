@@ -76,10 +76,9 @@ def sweep_cells(names):
     """(scenario, M, lambda) -> the jobs of the named sweeps."""
     cells = {}
     for sweep in names:
-        p = f"{out}/{sweep}/summary.csv"
-        if not os.path.exists(p):
+        if not os.path.isdir(f"{out}/{sweep}"):
             continue
-        for r in csv.DictReader(open(p)):
+        for r in rundir.sweep_rows(f"{out}/{sweep}"):
             k = (r["scenario"], int(float(r["ensemble.M"])), float(r["ensemble.lambda"]))
             cells.setdefault(k, []).append(r)
     return cells

@@ -12,7 +12,6 @@ import csv
 import datetime
 import math
 import os
-import sys
 
 import numpy as np
 
@@ -37,21 +36,21 @@ def num(x):
         return math.nan
 
 
-def load(path, ctrls, model_key="model.weights"):
+def load(sweep, ctrls, model_key="model.weights"):
+    """The sweep's jobs per controller, from summary.csv's rows (rundir.sweep_rows)."""
     runs = []
-    with open(path) as f:
-        for row in csv.DictReader(f):
-            for c in ctrls:
-                if c + "_reached" not in row or math.isnan(num(row[c + "_reached"])):
-                    continue
-                r = {"scenario": row["scenario"], "seed": int(row["seed"]), "ctrl": c,
-                     "model": model_name(row[model_key]) if model_key in row else "-",
-                     "M": row.get("ensemble.M", "")}
-                for m in METRICS:
-                    r[m] = num(row[c + "_" + m])
-                r["reached"] = bool(r["reached"])
-                r["collided"] = bool(r["collided"])
-                runs.append(r)
+    for row in rundir.sweep_rows(sweep):
+        for c in ctrls:
+            if c + "_reached" not in row or math.isnan(num(row[c + "_reached"])):
+                continue
+            r = {"scenario": row["scenario"], "seed": int(row["seed"]), "ctrl": c,
+                 "model": model_name(row[model_key]) if model_key in row else "-",
+                 "M": row.get("ensemble.M", "")}
+            for m in METRICS:
+                r[m] = num(row[c + "_" + m])
+            r["reached"] = bool(r["reached"])
+            r["collided"] = bool(r["collided"])
+            runs.append(r)
     return runs
 
 
@@ -110,10 +109,10 @@ def main():
     ap.add_argument("--commit", default="?")
     a = ap.parse_args()
     rng = np.random.default_rng(25)
-    zoo = load(os.path.join(a.runs, "zoo", "summary.csv"), CTRLS)
-    oracle = load(os.path.join(a.runs, "oracle", "summary.csv"), ["oracle_mpc"])
-    scaling_path = os.path.join(a.runs, "scaling", "summary.csv")
-    scaling = load(scaling_path, ["dropout_mpc", "scenario_mpc"]) if os.path.exists(scaling_path) else []
+    zoo = load(os.path.join(a.runs, "zoo"), CTRLS)
+    oracle = load(os.path.join(a.runs, "oracle"), ["oracle_mpc"])
+    scaling_dir = os.path.join(a.runs, "scaling")
+    scaling = load(scaling_dir, ["dropout_mpc", "scenario_mpc"]) if os.path.isdir(scaling_dir) else []
     os.makedirs(a.out, exist_ok=True)
 
     with open(os.path.join(a.out, "summary.csv"), "w", newline="") as f:
