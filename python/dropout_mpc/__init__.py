@@ -25,17 +25,16 @@ from .rundir import Run, read_run, read_sweep  # noqa: F401
 
 
 def _overrides(overrides, kw):
-    """run --set's list from a list, a dict and keyword arguments (in that order)."""
-    out = []
-    if isinstance(overrides, dict):
-        out += [(k, v) for k, v in overrides.items()]
-    elif overrides is not None:
-        if isinstance(overrides, str):
-            raise InputError("overrides: expected a list of key=value or a dict, got a str")
-        out += list(overrides)
-    out += [(k.replace("__", "."), v) for k, v in kw.items()]
+    """run --set's list of "key=value" from a list, a dict {"dotted.key": value} and keyword
+    arguments with "__" for the dots (in that order); values as JSON."""
     import json
-    return [o if isinstance(o, str) else f"{o[0]}={json.dumps(o[1])}" for o in out]
+    if isinstance(overrides, str):
+        raise InputError("overrides: expected a list of key=value or a dict, got a str")
+    if isinstance(overrides, dict):
+        out = [f"{k}={json.dumps(v)}" for k, v in overrides.items()]
+    else:
+        out = list(overrides or [])
+    return out + [f"{k.replace('__', '.')}={json.dumps(v)}" for k, v in kw.items()]
 
 
 def _controller_from_config(cls, config, controller="dropout_mpc", overrides=None, **kw):

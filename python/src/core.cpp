@@ -46,17 +46,15 @@ Eigen::Matrix<double, N, 1> finite_vector(const ConstVec& v, const char* what) {
 }
 
 /// A config as Python gives it: a path (str or os.PathLike) or a dict (a config document as a
-/// JSON file holds it), with overrides as `run --set` takes them: a list of "key=value" or a dict
-/// {"dotted.key": value}.
+/// JSON file holds it), with `run --set`'s overrides, a list of "key=value" (the package's
+/// from_config turns dicts and keyword arguments into that list), and `extra` applied last.
 ExperimentConfig config_of(const py::object& config, const py::object& overrides,
                            const std::vector<std::string>& extra = {}) {
   std::vector<std::string> ov;
-  if (py::isinstance<py::dict>(overrides)) {
-    const py::object dumps = py::module_::import("json").attr("dumps");
-    for (auto item : overrides.cast<py::dict>())
-      ov.push_back(py::str(item.first).cast<std::string>() + "=" + dumps(item.second).cast<std::string>());
-  } else if (!overrides.is_none()) {
-    if (py::isinstance<py::str>(overrides)) throw InputError("overrides: expected a list of key=value or a dict, got a str");
+  if (!overrides.is_none()) {
+    if (!py::isinstance<py::list>(overrides) && !py::isinstance<py::tuple>(overrides))
+      throw InputError("overrides: expected a list of key=value, got a " +
+                       py::str(overrides.get_type().attr("__name__")).cast<std::string>());
     ov = overrides.cast<std::vector<std::string>>();
   }
   ov.insert(ov.end(), extra.begin(), extra.end());

@@ -224,6 +224,7 @@ def test_model_jacobian_matches_central_differences_and_a_wrong_one_is_caught(we
     (lambda m: dm.Model.load("no/such/weights.json"), "no/such/weights.json"),
     (lambda m: dm.Controller.from_config(PARKING, overrides="ensemble.M=3"), "got a str"),
     (lambda m: dm.Controller.from_config({"ensemble": {"M": "ten"}}), "(config dict): ensemble.M"),
+    (lambda m: dm.Controller(PARKING, {"ensemble.M": 3}), "overrides: expected a list of key=value, got a dict"),
     (lambda m: dm.read_run("/no/such/run"), "/no/such/run: does not exist"),
 ])
 def test_bad_model_and_config_input_raises_one_line(make, message):
