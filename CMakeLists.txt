@@ -78,6 +78,13 @@ if(DROPOUT_MPC_PYTHON AND NOT DROPOUT_MPC_SANITIZE AND NOT DROPOUT_MPC_FUZZ)
     # module's __file__ resolves (os.path.realpath) to its source in the clone.
     file(GLOB_RECURSE DROPOUT_MPC_PY_SOURCES CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/python/dropout_mpc
          ${PROJECT_SOURCE_DIR}/python/dropout_mpc/*.py)
+    # Links to modules since removed go first.
+    file(GLOB_RECURSE linked RELATIVE ${CMAKE_BINARY_DIR}/python/dropout_mpc ${CMAKE_BINARY_DIR}/python/dropout_mpc/*.py)
+    foreach(py ${linked})
+      if(NOT py IN_LIST DROPOUT_MPC_PY_SOURCES)
+        file(REMOVE ${CMAKE_BINARY_DIR}/python/dropout_mpc/${py})
+      endif()
+    endforeach()
     foreach(py ${DROPOUT_MPC_PY_SOURCES})
       get_filename_component(dir ${CMAKE_BINARY_DIR}/python/dropout_mpc/${py} DIRECTORY)
       file(MAKE_DIRECTORY ${dir})

@@ -57,22 +57,4 @@ for who in base new; do
     > "$out/run/fit_plant.stdout" 2>&1 || echo "byte_identity: $who fit-plant exited $?" >&2
   mv "$out/run" "$out/$who"
 done
-# JSON without its timing fields, summary.csv without its timing columns (dropout_mpc.tools.untimed).
-strip() { /usr/bin/python3 scripts/tool.py untimed "$1"; }
-n=0 bad=0
-while IFS= read -r f; do
-  rel=${f#"$out/base/"}
-  g="$out/new/$rel"
-  n=$((n + 1))
-  if [ ! -e "$g" ]; then echo "missing in new: $rel"; bad=$((bad + 1)); continue; fi
-  case "$f" in
-    *.json|*/summary.csv) cmp -s <(strip "$f") <(strip "$g") || { echo "differs: $rel"; bad=$((bad + 1)); } ;;
-    *.stdout|*/logs/*) ;;  # timings
-    *) cmp -s "$f" "$g" || { echo "differs: $rel"; bad=$((bad + 1)); } ;;
-  esac
-done < <(find "$out/base" -type f | sort)
-# The sweep's lock file (empty once released) is new with the sweep lock.
-extra=$(cd "$out/new" && find . -type f ! -name .lock | sort | sed 's|^\./||' | while read -r r; do [ -e "$out/base/$r" ] || echo "$r"; done)
-[ -z "$extra" ] || { echo "only in new: $extra"; bad=$((bad + 1)); }
-echo "byte_identity: $n files compared, $bad differ ($out)"
-[ "$bad" -eq 0 ]
+/usr/bin/python3 scripts/tool.py compare_trees "$out/base" "$out/new" "byte_identity"

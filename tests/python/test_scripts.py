@@ -65,3 +65,10 @@ def test_main_sh_runs_both_scenarios_to_the_goal_with_their_figures():
         run = dm.read_run(os.path.join(ROOT, "results", sc))
         assert all(m["reached_goal"] for m in run.metrics.values())
         assert os.path.getsize(os.path.join(ROOT, "results", sc, "paths.png")) > 10000
+
+
+def test_byte_identity_sh_finds_two_invocations_of_one_executable_identical(tmp_path):
+    """Reproducibility: every output of every case (both scenarios, both solvers, every controller,
+    obstacles, a delay, a sweep, audits, a calibration, the learning pipeline) twice, the same."""
+    r = script("byte_identity.sh", EXE, EXE, tmp_path)
+    assert re.search(r"byte_identity: [1-9][0-9]* files compared, 0 differ", r.stdout), r.stdout

@@ -56,13 +56,21 @@ def test_plot_run_draws_the_figures(run_dir):
         assert (run_dir / f).stat().st_size > 10000
 
 
-def test_untimed_drops_the_timing_fields_and_columns(tmp_path):
-    j = tmp_path / "m.json"
-    j.write_text(json.dumps({"b": 1, "step_time_ms": {"median": 3}, "c": [{"real_time_factor": 2, "d": 4}]}))
-    assert json.loads(tool("untimed", j).stdout) == {"b": 1, "c": [{"d": 4}]}
-    c = tmp_path / "summary.csv"
-    c.write_text("scenario,neural_mpc_step_median_ms,neural_mpc_reached,neural_mpc_real_time_factor\np,1.5,1,30\n")
-    assert tool("untimed", c).stdout == "scenario,neural_mpc_reached\np,1\n"
+def test_compare_trees_ignores_timing_and_catches_any_other_byte(tmp_path):
+    for who, t, x in (("a", 3, "0.5"), ("b", 4, "0.5")):
+        d = tmp_path / who / "run"
+        d.mkdir(parents=True)
+        (d / "metrics.json").write_text(json.dumps({"b": 1, "step_time_ms": {"median": t}, "c": [{"real_time_factor": t}]}))
+        (d / "summary.csv").write_text(f"scenario,neural_mpc_step_median_ms,neural_mpc_reached\np,{t},1\n")
+        (d / "trajectory.csv").write_text(f"step,x\n0,{x}\n")
+        (d / "run.stdout").write_text(f"took {t} s")
+    r = tool("compare_trees", tmp_path / "a", tmp_path / "b")
+    assert r.stdout.strip().endswith("4 files compared, 0 differ (" + str(tmp_path) + ")")
+    (tmp_path / "b" / "run" / "trajectory.csv").write_text("step,x\n0,0.50000000000000011\n")
+    (tmp_path / "b" / "run" / "extra.csv").write_text("")
+    r = tool("compare_trees", tmp_path / "a", tmp_path / "b", check=False)
+    assert r.returncode == 1
+    assert r.stdout.splitlines()[:2] == ["differs: run/trajectory.csv", "only in new: run/extra.csv"]
 
 
 def test_sessions_before_keeps_the_earlier_sessions_row_for_row(tmp_path):
