@@ -3,6 +3,7 @@
     tool.py audit_defaults OUT ELAPSED SEEDS EVERY COMMIT
 """
 import datetime, glob, json, statistics, sys
+from ..rundir import AUDIT
 out, elapsed, seeds, every, commit = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5]
 print("# Are the shipped configs' member solves converged? (issue 23)\n")
 print(f"`scripts/audit_defaults.sh` (seeds {seeds}, every {every}th step, no multistart), run {datetime.date.today()} "
@@ -20,7 +21,7 @@ for sc in ("parking", "point_goal"):
     for solver, name in (("box_ddp", "box_ddp, converged (default)"), ("slsqp", "SLSQP, budget 15 + tail blocking")):
         med, p95, sp = [], [], []
         pairs = disc = same = 0
-        for f in glob.glob(f"{out}/runs/{solver}/{sc}/*/dropout_mpc/audit.json"):
+        for f in glob.glob(f"{out}/runs/{solver}/{sc}/*/dropout_mpc/{AUDIT}"):
             a = json.load(open(f))
             med.append(a["median_rel_gap"]); p95.append(a["p95_rel_gap"])
             pairs += a["voter_pairs"]; disc += a["discordant_pairs"]; same += a["discordant_same_basin"]

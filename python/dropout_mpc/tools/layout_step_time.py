@@ -2,19 +2,18 @@
 
     tool.py layout_step_time RUNS_DIR ROUNDS
 """
-import csv
-import json
 import os
 import statistics
 import sys
 
-from ..stats import bootstrap_ratio_of_means  # noqa: E402
+from .. import rundir
+from ..stats import bootstrap_ratio_of_means
 
 
 def run_figures(d):
     """(step median [ms], evaluations per step, microseconds per evaluation, reached) of a run."""
-    m = json.load(open(os.path.join(d, "dropout_mpc", "metrics.json")))
-    evals = sum(int(r["evaluations"]) for r in csv.DictReader(open(os.path.join(d, "dropout_mpc", "solves.csv"))))
+    m = rundir.metrics(d, "dropout_mpc")
+    evals = sum(int(r["evaluations"]) for r in rundir.csv_rows(d, "dropout_mpc", rundir.SOLVES))
     steps = m["step_time_ms"]["per_step"]
     return (m["step_time_ms"]["median"], evals / len(steps), 1e3 * sum(steps) / evals, m["reached_goal"])
 

@@ -129,7 +129,7 @@ print("|---|---|---|---|---|---|")
 for scen in ["parking", "point_goal"]:
     for key, label in SETTINGS:
         pairs, n_steps = [], 0
-        for p in sorted(glob.glob(f"{out}/{key}/{scen}/*/dropout_mpc/audit.csv")):
+        for p in sorted(glob.glob(f"{out}/{key}/{scen}/*/dropout_mpc/{rundir.FILES['audit_csv']}")):
             pr, ns = discordant_pairs(p)
             pairs += pr
             n_steps += ns

@@ -3,8 +3,9 @@
     tool.py step_time_ab OUT
 """
 import collections, glob, json, statistics, sys
+from ..rundir import METRICS
 med, p95 = collections.defaultdict(list), collections.defaultdict(list)
-for f in glob.glob(f"{sys.argv[1]}/*/dropout_mpc/metrics.json"):
+for f in glob.glob(f"{sys.argv[1]}/*/dropout_mpc/{METRICS}"):
     sc, _seed, setting, which = f.split("/")[-3].split("@")
     t = json.load(open(f))["step_time_ms"]
     med[(sc, setting, which)].append(t["median"])

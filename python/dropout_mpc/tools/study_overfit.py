@@ -51,11 +51,9 @@ def model_name(weights):
 
 def load_sweep(sweep_dir, solver, lam):
     """Runs of one sweep: dicts with the summary's metrics and the parts of metrics.json used here."""
-    path = os.path.join(sweep_dir, "summary.csv")
-    if not os.path.isfile(path):
-        sys.exit(f"tool.py study_overfit: {path}: missing (did the sweep finish?)")
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
+    if not os.path.isdir(sweep_dir):
+        sys.exit(f"tool.py study_overfit: {sweep_dir}: missing (did the sweep run?)")
+    rows = rundir.sweep_rows(sweep_dir)  # summary.csv's rows, from the run directories
     runs = []
     near = {}  # scenario -> its start or goal heading lies within 0.3 rad of +-pi
     for r in rows:
