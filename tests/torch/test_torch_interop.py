@@ -19,7 +19,10 @@ except ImportError:
 
 exe, src, work = sys.argv[1:4]
 os.makedirs(work, exist_ok=True)
-sys.path.insert(0, os.path.join(exe_dir := os.path.dirname(os.path.abspath(exe)), "python"))
+# The package is built beside the executable; a sanitizer build has none and uses the Release
+# build's, as scripts/tool.py does.
+beside = os.path.join(os.path.dirname(os.path.abspath(exe)), "python")
+sys.path.insert(0, beside if os.path.isdir(os.path.join(beside, "dropout_mpc")) else os.path.join(src, "build", "python"))
 from dropout_mpc import kinematics_map as km  # noqa: E402
 from dropout_mpc.tools.export_torch import export  # noqa: E402
 
