@@ -83,17 +83,9 @@ class PyController {
   PyController& operator=(const PyController&) = delete;
 
   py::dict step(const ConstVec& x_in) {
-    const Vec3 x = finite_vector<3>(x_in, "Controller.step: x");
-    StepOutcome out;
     double ms = 0.0;
-    {
-      py::gil_scoped_release release;
-      // Timed as run_closed_loop times a step (metrics.json's step_time_ms).
-      const auto t0 = std::chrono::steady_clock::now();
-      out = ctrl_->step(step_, x, false);
-      ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    }
-    ++step_;
+    const StepOutcome out = advance(x_in, "Controller.step: x", &ms);
+    const Vec3 x = x_in;
     py::dict d;
     d["step_ms"] = ms;
     d["u"] = Eigen::Vector2d(out.u);
@@ -137,16 +129,7 @@ class PyController {
     return d;
   }
   /// The step alone, for the per-call overhead benchmark: the applied input only.
-  Eigen::Vector2d step_input(const ConstVec& x_in) {
-    const Vec3 x = finite_vector<3>(x_in, "Controller.step_input: x");
-    Vec2 u;
-    {
-      py::gil_scoped_release release;
-      u = ctrl_->step(step_, x, false).u;
-    }
-    ++step_;
-    return u;
-  }
+  Eigen::Vector2d step_input(const ConstVec& x_in) { return advance(x_in, "Controller.step_input: x", nullptr).u; }
   void reset() {
     ctrl_->reset();
     step_ = 0;
@@ -162,6 +145,21 @@ class PyController {
   py::object config() const { return py::module_::import("json").attr("loads")(cfg_.resolved.dump()); }
 
  private:
+  /// One step of the controller from x without the GIL, timed as run_closed_loop times a step
+  /// (metrics.json's step_time_ms) into *ms when given.
+  StepOutcome advance(const ConstVec& x_in, const char* what, double* ms) {
+    const Vec3 x = finite_vector<3>(x_in, what);
+    StepOutcome out;
+    {
+      py::gil_scoped_release release;
+      const auto t0 = std::chrono::steady_clock::now();
+      out = ctrl_->step(step_, x, false);
+      if (ms) *ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    }
+    ++step_;
+    return out;
+  }
+
   ExperimentConfig cfg_;
   Mlp mlp_;
   std::string name_;
@@ -203,6 +201,8 @@ class PyModel {
   explicit PyModel(const std::string& path)
       : path_(path), mlp_(load_mlp(path)), predictor_(std::make_unique<Predictor>(mlp_)) {
     if (const auto map = KinematicsMap::try_of(mlp_)) state_dim_ = map->has_velocity() ? 5 : 3;
+    if (state_dim_ == 3) dyn3_ = std::make_unique<NetworkDynamics>(mlp_);
+    if (state_dim_ == 5) dyn5_ = std::make_unique<VelocityNetworkDynamics>(mlp_, path_);
   }
   /// X: (N, columns) or one row (columns,). forward: the full network; predict: MC dropout.
   RowMajor forward(const Rows& X) { return run(X, 0, 0, "Model.forward").full; }
@@ -218,17 +218,15 @@ class PyModel {
     if (state_dim_ == 0)
       throw InputError(path_ + ": Model.jacobian: not a kinematics model (its inputs are not a kinematics map's)");
     const Vec2 u = finite_vector<2>(u_in, "Model.jacobian: u");
-    if (state_dim_ == 3) {
-      NetworkDynamics dyn(mlp_);
+    if (dyn3_) {
       Mat3 Fx;
       Mat32 Fu;
-      const Vec3 f = dyn.f(finite_vector<3>(x, "Model.jacobian: x (x, y, theta)"), u, Fx, Fu);
+      const Vec3 f = dyn3_->f(finite_vector<3>(x, "Model.jacobian: x (x, y, theta)"), u, Fx, Fu);
       return py::make_tuple(Eigen::VectorXd(f), Eigen::MatrixXd(Fx), Eigen::MatrixXd(Fu));
     }
-    VelocityNetworkDynamics dyn(mlp_, path_);
     MatN<5, 5> Fx;
     MatN<5, 2> Fu;
-    const Vec5 f = dyn.f(finite_vector<5>(x, "Model.jacobian: x (x, y, theta, v_b, omega_b)"), u, Fx, Fu);
+    const Vec5 f = dyn5_->f(finite_vector<5>(x, "Model.jacobian: x (x, y, theta, v_b, omega_b)"), u, Fx, Fu);
     return py::make_tuple(Eigen::VectorXd(f), Eigen::MatrixXd(Fx), Eigen::MatrixXd(Fu));
   }
   const std::vector<std::string>& columns() const { return predictor_->columns(); }
@@ -275,6 +273,8 @@ class PyModel {
   Mlp mlp_;
   std::unique_ptr<Predictor> predictor_;
   int state_dim_ = 0;
+  std::unique_ptr<NetworkDynamics> dyn3_;          ///< the controller's dynamics, for jacobian
+  std::unique_ptr<VelocityNetworkDynamics> dyn5_;
 };
 
 /// `run` in-process: the config's controllers in closed loop, the run directory written as the

@@ -24,6 +24,7 @@ struct Predictor::Impl {
   std::vector<Eigen::VectorXd> draws;
   Vec3 x = Vec3::Zero();
   Vec2 u = Vec2::Zero(), vel = Vec2::Zero();
+  std::vector<double*> slot;  ///< a kinematics model: where column i of a row goes (x, u or vel)
 
   explicit Impl(const Mlp& m)
       : mlp(m), map(KinematicsMap::try_of(m)), ws(m), raw(m.n_in()), y(m.n_out()), sum(m.n_out()),
@@ -31,7 +32,17 @@ struct Predictor::Impl {
     names = map ? map->raw_columns() : m.input_names;
     if (map) net.emplace(m);
     init_mask(m, mask);
+    if (map)
+      for (const std::string& n : names)
+        slot.push_back(n == "x"                ? &x[0]
+                       : n == "y"              ? &x[1]
+                       : n == "theta"          ? &x[2]
+                       : n == "v"              ? &u[0]
+                       : n == "omega"          ? &u[1]
+                       : n == "prev_xdot_body" ? &vel[0]
+                                               : &vel[1]);
   }
+  Impl(const Impl&) = delete;  // slot points into this object
   void evaluate(const DropoutMask* mk, Eigen::VectorXd& out) {
     if (map) {
       net->set_mask(mk);
@@ -48,16 +59,7 @@ struct Predictor::Impl {
     x.setZero();
     u.setZero();
     vel.setZero();
-    for (std::size_t i = 0; i < names.size(); ++i) {
-      const std::string& n = names[i];
-      (n == "x"                ? x[0]
-       : n == "y"              ? x[1]
-       : n == "theta"          ? x[2]
-       : n == "v"              ? u[0]
-       : n == "omega"          ? u[1]
-       : n == "prev_xdot_body" ? vel[0]
-                               : vel[1]) = row[i];
-    }
+    for (std::size_t i = 0; i < slot.size(); ++i) *slot[i] = row[i];
   }
 };
 
