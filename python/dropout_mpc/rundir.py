@@ -131,18 +131,24 @@ def read_run(path):
     return Run(path)
 
 
+def _metric_columns(t):
+    """summary.csv's metric columns of a sweep table: <controller>_<metric>, every controller some job ran."""
+    return [f"{c}_{m}" for c in t["controllers"] for m in t["metrics"]]
+
+
+def _head(t, r):
+    """A job's scenario, job, seed and grid values."""
+    return {"scenario": r["scenario"], "job": r["job"], "seed": r["seed"], **dict(zip(t["keys"], r["params"]))}
+
+
 def sweep_rows(path):
     """summary.csv's rows, as dicts of text exactly as `summarize` writes them, gathered by the
     library from the sweep's complete run directories now (nothing read from summary.csv, nothing
     written). InputError when `path` is not a directory."""
     t = _core.sweep_table(os.fspath(path))
-    cols = [f"{c}_{m}" for c in t["controllers"] for m in t["metrics"]]
-    rows = []
-    for r in t["rows"]:
-        row = {"scenario": r["scenario"], "job": r["job"], "seed": str(r["seed"]), **dict(zip(t["keys"], r["params"]))}
-        row.update({c: _core.format_number(r["value"][c]) for c in cols})
-        rows.append(row)
-    return rows
+    cols = _metric_columns(t)
+    return [{**_head(t, r), "seed": str(r["seed"]), **{c: _core.format_number(r["value"][c]) for c in cols}}
+            for r in t["rows"]]
 
 
 def read_sweep(path, wide=False):
@@ -153,16 +159,14 @@ def read_sweep(path, wide=False):
     import pandas as pd
     t = _core.sweep_table(os.fspath(path))
     keys, metrics_ = t["keys"], t["metrics"]
-    rows = []
-    for r in t["rows"]:
-        head = {"scenario": r["scenario"], "job": r["job"], "seed": r["seed"], **dict(zip(keys, r["params"]))}
-        if wide:
-            rows.append({**head, **{f"{c}_{m}": r["value"][f"{c}_{m}"] for c in t["controllers"] for m in metrics_}})
-        else:
-            for c in r["ran"]:
-                rows.append({**head, "controller": c, **{m: r["value"][f"{c}_{m}"] for m in metrics_}})
-    cols = ["scenario", "job", "seed", *keys] + (
-        [f"{c}_{m}" for c in t["controllers"] for m in metrics_] if wide else ["controller", *metrics_])
+    if wide:
+        cols = _metric_columns(t)
+        rows = [{**_head(t, r), **{c: r["value"][c] for c in cols}} for r in t["rows"]]
+    else:
+        rows = [{**_head(t, r), "controller": c, **{m: r["value"][f"{c}_{m}"] for m in metrics_}}
+                for r in t["rows"] for c in r["ran"]]
+        cols = ["controller", *metrics_]
+    cols = ["scenario", "job", "seed", *keys, *cols]
     df = pd.DataFrame(rows, columns=cols)
     for k in keys:  # grid values are text in the table; numbers where they all are
         try:
