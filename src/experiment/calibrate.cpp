@@ -1,10 +1,12 @@
 #include "dropout_mpc/experiment/calibrate.hpp"
 #include "dropout_mpc/util/angles.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
+#include <iterator>
 #include <set>
 #include <sstream>
 
@@ -60,18 +62,30 @@ struct ResidualFit {
 std::string held_out_rows(const Mlp& mlp, const std::vector<Example>& data, const std::string& data_sha,
                           std::vector<std::size_t>& rows) {
   const json& tr = mlp.training;
-  if (tr.contains("data_sha256") && tr["data_sha256"] == data_sha) {
-    // The model's own training data: only its test split was not trained on.
-    const OwnSplit split = own_split(mlp, "the weights file", data);
-    const TrainOptions& to = split.options;
-    rows = split.test;
-    return "the trainer's test split of the training data (" + enum_name(split_names(), to.split) + ", seed " +
-           std::to_string(to.seed) + ", test_fraction " + json(to.test_fraction).dump() + ")";
-  }
   // A velocity-state model reads the previous rates: only the rows that know them (as `train`).
   const KinematicsMap map = KinematicsMap::of(mlp, "the weights file");
   const bool velocity = map.has_velocity();
   rows = readable_rows(data, map);
+  if (tr.contains("data_sha256") && tr["data_sha256"] == data_sha) {
+    // The model's own training data: every readable row it did not train on, its test split and,
+    // for a model trained on a subsample, the rows the subsample left out.
+    const OwnSplit split = own_split(mlp, "the weights file", data);
+    const TrainOptions& to = split.options;
+    // The test split in the trainer's order (the fit's sums, to the last digit, as before subsamples
+    // counted), then the rows neither split holds, in file order.
+    std::vector<std::size_t> seen = split.train;
+    seen.insert(seen.end(), split.test.begin(), split.test.end());
+    std::sort(seen.begin(), seen.end());
+    std::vector<std::size_t> unseen = split.test;
+    std::set_difference(rows.begin(), rows.end(), seen.begin(), seen.end(), std::back_inserter(unseen));
+    rows = std::move(unseen);
+    std::string what = "the trainer's test split of the training data (" + enum_name(split_names(), to.split) +
+                       ", seed " + std::to_string(to.seed) + ", test_fraction " + json(to.test_fraction).dump() + ")";
+    if (rows.size() > split.test.size())
+      what += " and the " + std::to_string(rows.size() - split.test.size()) + " rows its subsample (" +
+              json(to.subsample).dump() + ") left out";
+    return what;
+  }
   return std::string("every row") + (velocity ? " that knows its previous rates" : "") +
          " (the file is not the model's training data: its SHA-256 differs from training.data_sha256)";
 }

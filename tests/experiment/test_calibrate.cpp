@@ -229,6 +229,26 @@ TEST(Calibrate, TheModelsOwnTrainingDataContributesOnlyItsTestSplit) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/wc2.json"));
 }
 
+// A model trained on a subsample never saw the rows the subsample left out: they are held out too.
+TEST(Calibrate, ASubsampledModelsHeldOutRowsAreEveryRowItDidNotTrainOn) {
+  const std::string dir = test::temp_dir("calibrate_subsample");
+  const std::string data = plant_dataset(dir, 400);
+  json cfg = json::parse(test::slurp(test::source_dir() + "/configs/train.json"));
+  cfg["subsample"] = 0.25;
+  test::write_text(dir + "/train.json", cfg.dump());
+  auto r = test::run_dmpc("train --data " + data + " --config " + dir + "/train.json --epochs 2 --out " + dir + "/w.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json tr = weights_json(dir + "/w.json")["training"];
+  const long long n_test = tr["n_test"].get<long long>(), n_train = tr["n_train"].get<long long>();
+  EXPECT_EQ(n_test + n_train, 100);  // a quarter of the 400 rows
+  r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + dir + "/w.json --data " + data +
+                     " --out " + dir + "/wc.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(weights_json(dir + "/wc.json")["calibration"]["residual_fit"]["rows"].get<long long>(), 400 - n_train);
+  EXPECT_NE(r.output.find(std::to_string(400 - n_train) + " held-out rows"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("and the 300 rows its subsample (0.25) left out"), std::string::npos) << r.output;
+}
+
 // data/README.md's commands reproduce the shipped model's calibration field: the training data
 // regenerated, the calibration runs of configs/calibration_runs.json, then calibrate.
 TEST(ShippedModel, ItsCalibrationIsReproducedByTheDocumentedCommands) {
