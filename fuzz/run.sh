@@ -19,9 +19,9 @@ cmake --build build-fuzz -j"${JOBS:-2}" --target fuzz_config fuzz_weights fuzz_c
 fuzz_one() {
   local target=$1 work="build-fuzz/corpus_$1"
   mkdir -p "$work"
-  rm -f build-fuzz/crash_${target}_*  # artifacts of an earlier run
+  rm -f "build-fuzz/crash_${target}_"*  # artifacts of an earlier run
   # -timeout: one input taking > 10 s is a hang; -rss_limit_mb bounds memory.
-  ./build-fuzz/fuzz_${target} "$work" "fuzz/corpus/${target}" -max_total_time="$secs" -timeout=10 \
+  "./build-fuzz/fuzz_${target}" "$work" "fuzz/corpus/${target}" -max_total_time="$secs" -timeout=10 \
     -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="build-fuzz/crash_${target}_" 2>&1 |
     grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|==[0-9]+==ERROR|SUMMARY|Done)" > "build-fuzz/fuzz_${target}.log" || true
 }

@@ -8,37 +8,47 @@
 #      not depend on it, so the three runs of a seed differ only in std_*);
 #   5. tables (results/calibration/tables.md) and the reliability diagrams;
 #   6. the same tables on the calibration goals with fresh seeds (the conformal intervals' own case).
+# OUT=DIR: a quick look that writes a calibrated copy of the shipped model and the tables under DIR
+# (nothing shipped changes); SEEDS (default 0-19), CAL_SEEDS (100-104) and FRESH_SEEDS (105-109).
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 build_tool
-out=results/calibration
+out=${OUT:-results/calibration}
 rm -rf "$out"  # sweeps resume finished jobs; these must be redone with the file calibrate writes
 mkdir -p "$out"
-if [ ! -f data/jackal_sim.csv ]; then
-  $exe generate-data --config configs/datagen.json --out data/jackal_sim.csv
+weights=data/jackal_mlp.json
+w=()  # the configs' own model.weights: data/jackal_mlp.json
+if [ -n "${OUT:-}" ]; then
+  cp "$weights" "$out/jackal_mlp.json"
+  weights=$out/jackal_mlp.json
+  w=(--set "model.weights=$weights")
 fi
-$exe sweep --config configs/calibration_runs.json --out "$out/calibration_runs" >/dev/null
-$exe calibrate --config configs/calibration.json --data data/jackal_sim.csv \
-  --runs "$out"/calibration_runs/calibration/*/ --out data/jackal_mlp.json | tee "$out/calibrate.txt"
-$exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-19 --jobs 2 \
+jackal_sim
+$exe sweep --config configs/calibration_runs.json "${w[@]}" ${CAL_SEEDS:+--seeds "$CAL_SEEDS"} \
+  --out "$out/calibration_runs" >/dev/null
+$exe calibrate --config configs/calibration.json --weights "$weights" --data "$sim" \
+  --runs "$out"/calibration_runs/calibration/*/ --out "$weights" | tee "$out/calibrate.txt"
+$exe sweep --base configs/parking.json --base configs/point_goal.json --seeds "${SEEDS:-0-19}" --jobs 2 "${w[@]}" \
   --grid uncertainty.model=epistemic,predictive,calibrated --out "$out/evaluation" >/dev/null
 /usr/bin/python3 scripts/tool.py calibration "$out/evaluation" > "$out/evaluation.md"
 # 6. The calibration runs' own goals with seeds 105-109, which no fit used: steps exchangeable with
 #    the calibration steps, the case the conformal guarantee covers (issue 22).
-$exe sweep --config configs/calibration_runs.json --seeds 105-109 --out "$out/exchangeable" >/dev/null
+$exe sweep --config configs/calibration_runs.json --seeds "${FRESH_SEEDS:-105-109}" "${w[@]}" \
+  --out "$out/exchangeable" >/dev/null
 {
   stamp scripts/calibration_study.sh
   echo
   cat "$out/evaluation.md"
   echo
-  echo "## The calibration goals with fresh seeds (105-109): exchangeable with the calibration steps"
+  echo "## The calibration goals with fresh seeds (${FRESH_SEEDS:-105-109}): exchangeable with the calibration steps"
   echo
   /usr/bin/python3 scripts/tool.py calibration "$out/exchangeable"
 } | tee "$out/tables.md"
 for model in epistemic predictive calibrated; do
   /usr/bin/python3 scripts/tool.py plot_calibration --out "$out/reliability_$model.png" \
-    --title "uncertainty.model = $model, seeds 0-19, both scenarios" \
+    --title "uncertainty.model = $model, seeds ${SEEDS:-0-19}, both scenarios" \
     "$out"/evaluation/*/"uncertainty.model=${model}_"*/
 done
 echo "calibration_study: tables in $out/tables.md, figures $out/reliability_*.png"

@@ -9,25 +9,29 @@
 # MPC with converged box_ddp members, 15 s per goal, as the study runs them; then the shipped
 # model alone over seeds TARGET_SEEDS (default 0-19) with the oracle (issue 22's success target).
 #   results/heading_inputs/report.md  (committed; the script states its date, commit and run time)
+# OUT=DIR for a quick look that keeps the committed report; GOAL_SET (default configs/goal_set.json)
+# and EPOCHS (the recipes' epochs) narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 build_tool
-out=results/heading_inputs
+out=${OUT:-results/heading_inputs}
 rm -rf "$out/runs" "$out/models" "$out/targets"
 mkdir -p "$out/runs" "$out/models"
 start=$(date +%s)
-[ -f data/jackal_sim.csv ] || $exe generate-data --config configs/datagen.json --out data/jackal_sim.csv
+jackal_sim
+goal_set=${GOAL_SET:-configs/goal_set.json}
 for m in raw_theta:configs/zoo/raw_theta.json sincos:configs/train_sincos.json body:configs/train.json; do
-  $exe train --data data/jackal_sim.csv --config "${m#*:}" --out "$out/models/${m%%:*}.json" 2>&1 | tail -1
+  $exe train --data "$sim" --config "${m#*:}" ${EPOCHS:+--epochs "$EPOCHS"} --out "$out/models/${m%%:*}.json" 2>&1 | tail -1
 done
 models="$out/models/raw_theta.json,$out/models/sincos.json,$out/models/body.json"
-$exe sweep --config configs/goal_set.json --seeds "${SEEDS:-0-4}" --jobs 2 --set scenario.max_time=15 \
+$exe sweep --config "$goal_set" --seeds "${SEEDS:-0-4}" --jobs 2 --set scenario.max_time=15 \
   --grid "model.weights=$models" --set mpc.solver.method=box_ddp \
   --set 'controllers=["neural_mpc","dropout_mpc"]' --out "$out/runs" > "$out/sweep.txt" 2>&1
 # Issue 22's success target: the shipped model over the goal set x seeds TARGET_SEEDS (default
 # 0-19), neural, Dropout and oracle MPC, the same settings.
-$exe sweep --config configs/goal_set.json --seeds "${TARGET_SEEDS:-0-19}" --jobs 2 --set scenario.max_time=15 \
+$exe sweep --config "$goal_set" --seeds "${TARGET_SEEDS:-0-19}" --jobs 2 --set scenario.max_time=15 \
   --set mpc.solver.method=box_ddp \
   --set 'controllers=["neural_mpc","dropout_mpc","oracle_mpc"]' --out "$out/targets" > "$out/targets.txt" 2>&1
 elapsed=$(( $(date +%s) - start ))

@@ -10,22 +10,25 @@
 # evaluations per step and the wall time per evaluation, and the paired ratios.
 #   scripts/layout_step_time.sh [ROUNDS]
 #   results/real_robot/velocity_state/step_time.md  (committed; stamped with command, date, commit)
+# OUT=DIR for a quick look that keeps the committed report; SEEDS (default 0-9) and EPOCHS narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 build_tool
 rounds=${1:-2}
-report=results/real_robot/velocity_state
+report=${OUT:-results/real_robot/velocity_state}
 out=$report/step_time_runs
 rm -rf "$out"
 mkdir -p "$out"
 $exe dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --previous-rates --out "$out/dataset.csv" \
   > /dev/null
-$exe train --data "$out/dataset.csv" --config configs/train_warthog.json --out "$out/kinematic.json" > /dev/null 2>&1
-$exe train --data "$out/dataset.csv" --config configs/train_warthog_velocity.json --out "$out/velocity.json" \
+$exe train --data "$out/dataset.csv" --config configs/train_warthog.json ${EPOCHS:+--epochs "$EPOCHS"} --out "$out/kinematic.json" > /dev/null 2>&1
+$exe train --data "$out/dataset.csv" --config configs/train_warthog_velocity.json ${EPOCHS:+--epochs "$EPOCHS"} --out "$out/velocity.json" \
   > /dev/null 2>&1
+seeds=${SEEDS:-0-9}
 for round in $(seq 1 "$rounds"); do
-  for seed in $(seq 0 9); do
+  for seed in $(seq "${seeds%-*}" "${seeds#*-}"); do
     for model in kinematic velocity; do
       $exe run --config configs/warthog_point_goal.json --weights "$out/$model.json" --seed "$seed" \
         --set 'controllers=["dropout_mpc"]' --out "$out/r${round}_s${seed}_$model" > /dev/null

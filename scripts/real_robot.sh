@@ -18,6 +18,7 @@
 # configs/warthog_*.json.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 robot=${1:-warthog}
 case "$robot" in
@@ -44,7 +45,7 @@ $py scripts/tool.py robot_configs "$out" "$robot"
 $exe sweep --base "$out/parking.json" --base "$out/point_goal.json" --seeds 0-9 --jobs 2 --out "$out/runs" >/dev/null
 { stamp "scripts/real_robot.sh $robot"; echo; $py scripts/tool.py real_robot "$out"; } | tee "$out/tables.md"
 for sc in parking point_goal; do
-  run=$(ls -d "$out"/runs/${robot}_$sc/*seed=0)
+  run=$(ls -d "$out/runs/${robot}_$sc/"*seed=0)
   $py scripts/tool.py plot_run "$run" >/dev/null
   cp "$run/paths.png" "$out/${sc}_paths_seed0.png"
 done

@@ -10,8 +10,10 @@
 #   husky:   results/real_robot/husky/ (mlp.json, mlp_velocity.json and the scenario configs;
 #            scripts/real_robot.sh husky makes them, and is run here when they are missing)
 #   results/real_robot/<robot>_lag/report.md  (committed; stamped with command, date, commit)
+# OUT=DIR for a quick look that keeps the committed report; SEEDS (default 0-9) narrows it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 robot=${1:-warthog}
 case "$robot" in
@@ -24,7 +26,7 @@ esac
 build_tool
 [ -e "$vel" ] || EXE=$exe scripts/real_robot.sh "$robot" > /dev/null
 py=/usr/bin/python3
-report=results/real_robot/${robot}_lag
+report=${OUT:-results/real_robot/${robot}_lag}
 out=$report/runs
 rm -rf "$out"
 mkdir -p "$out"
@@ -34,7 +36,7 @@ delay=$($py -c "import json,sys; print(json.load(open(sys.argv[1]))['plant']['de
 bases=()
 for c in "${configs[@]}"; do bases+=(--base "$c"); done
 for cd in 0 "$delay"; do
-  $exe sweep "${bases[@]}" --seeds 0-9 --jobs 2 --grid "model.weights=$kin,$vel" \
+  $exe sweep "${bases[@]}" --seeds "${SEEDS:-0-9}" --jobs 2 --grid "model.weights=$kin,$vel" \
     --set plant.delay="$delay" --set "plant.time_constant=$tc" --set control.delay="$cd" \
     --out "$out/control_delay_$cd" > /dev/null 2> "$out/sweep_$cd.log"
 done

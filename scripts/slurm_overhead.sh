@@ -7,11 +7,12 @@
 #   results/slurm/report.md  (committed; states its date, commit and run time)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 build_tool --with-slurm
 exe=$(realpath "$exe")
 n=${N:-40}
-out=results/slurm
+out=${OUT:-results/slurm}  # OUT=DIR: a quick look (with a small N) that keeps the committed report
 mkdir -p "$out"
 tmp=$(mktemp -d /tmp/dmpc-slurm-overhead.XXXXXX)
 # shellcheck source=../tests/slurm/cluster.sh

@@ -3,13 +3,15 @@
 # (mpc.du_max) and the model-range input box (mpc.input_bounds) on the Warthog, seeds 0-9, both
 # goals, and the same rate term on the Jackal over the goal set x 20 seeds. Writes
 # results/smoothness/report.md (and the sweeps under results/smoothness/runs/).
-#   scripts/smoothness_study.sh             (SEEDS: the Warthog's, default 0-9; JSEEDS: the Jackal's, 0-19)
+#   scripts/smoothness_study.sh             (SEEDS: the Warthog's, default 0-9; JSEEDS: the Jackal's, 0-19;
+#                                            GOAL_SET: the Jackal's goals; OUT=DIR: a quick look elsewhere)
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-if [ "${1:-}" = "-h" ] || [ "${1:-}" = "--help" ]; then sed -n 2,6p "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 [ $# -eq 0 ] || { echo "smoothness_study.sh: no arguments expected (see --help)" >&2; exit 2; }
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 build_tool
-out=results/smoothness
+out=${OUT:-results/smoothness}
 rm -rf "$out/runs"
 mkdir -p "$out/runs"
 # The rate and bound keys as they were before issue 36 (what "before" means below).
@@ -19,7 +21,7 @@ $exe sweep "${warthog[@]}" "${old[@]}" --set mpc.input_bounds=config --out "$out
 $exe sweep "${warthog[@]}" "${old[@]}" --set mpc.input_bounds=model_range --out "$out/runs/warthog_range_only" >/dev/null
 $exe sweep "${warthog[@]}" --out "$out/runs/warthog_shipped" >/dev/null
 # The Jackal: as the overfit study runs the goal set (max_time 15 s, the model's own dropout p).
-jackal=(--config configs/goal_set.json --seeds "${JSEEDS:-0-19}" --set scenario.max_time=15 --set ensemble.dropout_p=null
+jackal=(--config "${GOAL_SET:-configs/goal_set.json}" --seeds "${JSEEDS:-0-19}" --set scenario.max_time=15 --set ensemble.dropout_p=null
         --jobs 2)
 $exe sweep "${jackal[@]}" "${old[@]}" --out "$out/runs/jackal_before" >/dev/null
 # The Warthog's rate weight (its configs' mpc.R_delta), without its rate limits: a Jackal's are its own.

@@ -9,12 +9,14 @@
 #                     since issue 23)
 # Runs one job at a time (step times are not shared with another job), audits every run
 # (--every ${EVERY:-1}), reruns the M x lambda headline rows with box_ddp, and prints Markdown
-# tables (also written to results/solver_comparison/report.md, committed, stamped).
+# tables (also written to results/solver_comparison/report.md, committed, stamped). OUT=DIR and
+# SEEDS (default 0-9) for a quick look that keeps the committed report.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 build_tool
-out=results/solver_comparison
+out=${OUT:-results/solver_comparison}
 rm -rf "$out"
 mkdir -p "$out"
 declare -A sets=(
@@ -25,7 +27,7 @@ declare -A sets=(
 )
 for name in slsqp_budget15 slsqp_converged box_ddp box_ddp_feedback; do
   # shellcheck disable=SC2086
-  $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 1 \
+  $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds "${SEEDS:-0-9}" --jobs 1 \
     --set ensemble.threads=2 ${sets[$name]} --out "$out/$name" >/dev/null
   for run in "$out/$name"/*/*/; do
     [ -f "$run/dropout_mpc/audit.json" ] || $exe audit "$run" --every "${EVERY:-1}" >/dev/null
@@ -37,10 +39,10 @@ for warm in own feedback; do
   bd="--set mpc.solver.method=box_ddp --set ensemble.warm_start=$warm"
   case $warm in own) tag=sweep_box_ddp ;; *) tag=sweep_box_ddp_$warm ;; esac
   # shellcheck disable=SC2086
-  $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \
+  $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds "${SEEDS:-0-9}" --jobs 2 $bd \
     --grid ensemble.M=1,2,5,10,20 --grid ensemble.lambda=0.7 --out "$out/${tag}_M" >/dev/null
   # shellcheck disable=SC2086
-  $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds 0-9 --jobs 2 $bd \
+  $exe sweep --base configs/parking.json --base configs/point_goal.json --seeds "${SEEDS:-0-9}" --jobs 2 $bd \
     --grid ensemble.M=10 --grid ensemble.lambda=0.5,0.6,0.8,0.9,1.0 --out "$out/${tag}_lambda" >/dev/null
 done
 { stamp "scripts/solver_comparison.sh"; echo; echo "# Member solvers side by side (issue 11, rerun with issue 23's default)"; echo; /usr/bin/python3 scripts/tool.py solver_comparison "$out"; } | tee "$out/report.md"

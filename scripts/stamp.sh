@@ -1,3 +1,4 @@
+# shellcheck shell=bash disable=SC2034  # exe, sim and stamp_commit are for the scripts that source this
 # The shared preamble of the report scripts, sourced first thing as
 #   source "$(dirname "$0")/stamp.sh"
 # It moves to the repository root and records when the script started and the commit it runs at
@@ -5,8 +6,10 @@
 # not count). `stamp COMMAND` prints a report's first line: the command that regenerates it,
 # today's date, that commit and the seconds since the start. `build_tool [SETUP_OPTIONS]` installs
 # what is missing, builds, and sets exe to the executable (EXE, when set, is used as it is and
-# nothing is built).
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
+# nothing is built). `jackal_sim` sets sim to the shipped recipe's training data,
+# data/jackal_sim.csv, generated bit for bit (configs/datagen.json) when missing: into data/, or
+# into OUT when that is set (a quick look writes nothing outside OUT).
+cd "$(dirname "${BASH_SOURCE[0]}")/.." || exit 2
 stamp_start=$(date +%s)
 stamp_commit=$(git rev-parse --short HEAD)
 git diff --quiet HEAD -- src include scripts configs data 2>/dev/null || stamp_commit="$stamp_commit + uncommitted changes"
@@ -21,4 +24,10 @@ build_tool() {
   scripts/setup.sh "$@" >/dev/null
   scripts/build.sh >/dev/null
   exe=./build/dropout_mpc
+}
+jackal_sim() {
+  sim=data/jackal_sim.csv
+  [ -f "$sim" ] && return
+  [ -n "${OUT:-}" ] && sim=$OUT/jackal_sim.csv && mkdir -p "$OUT"
+  [ -f "$sim" ] || "$exe" generate-data --config configs/datagen.json --out "$sim"
 }

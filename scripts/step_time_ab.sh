@@ -17,6 +17,7 @@ cd "$(dirname "$0")/.."
 old=$1 new=$2 rounds=${3:-1}
 for exe in "$old" "$new"; do [ -x "$exe" ] || { echo "step_time_ab.sh: $exe: not an executable" >&2; exit 2; }; done
 out=${OUT:-/tmp/step_time_ab}
+seeds=${SEEDS:-0-9}  # SEEDS=A-B: other seeds (a quick look)
 # REPORT=FILE: the tables also go to FILE, headed by the command, date and commit (scripts/stamp.sh).
 report=${REPORT:-}
 source scripts/stamp.sh
@@ -25,7 +26,7 @@ trap 'rm -f "$tables"' EXIT
 bd="--set mpc.solver.method=box_ddp"
 for round in $(seq 1 "$rounds"); do
   rm -rf "$out" && mkdir -p "$out"
-  for seed in $(seq 0 9); do
+  for seed in $(seq "${seeds%-*}" "${seeds#*-}"); do
     for sc in parking point_goal; do
       for setting in slsqp_budget15 default box_ddp_own; do
         case $setting in
@@ -53,7 +54,7 @@ if [ -n "$report" ]; then
     echo
     stamp "REPORT=$report scripts/step_time_ab.sh $old $new $rounds"
     echo
-    echo "Every seed 0-9 and scenario run with each setting one after the other (interleaved, so that all"
+    echo "Every seed $seeds and scenario run with each setting one after the other (interleaved, so that all"
     echo "settings see the same machine speed); N = 20, M = 10, 2 solver threads, one run at a time. Per"
     echo "setting the median over the runs of each run's Dropout MPC step median (and p95), and its ratio to"
     echo "the budgeted SLSQP step of the same round. Issue 23's target: the converged default at most 1.0x on"

@@ -1,9 +1,11 @@
+# shellcheck shell=bash disable=SC2034,SC2154  # shares variables with the scripts that source it
 # Sourced by the study scripts (study_overfit, study_obstacles, study_lag) after stamp.sh:
 #   study_setup NAME "$@"  study_args, build_tool, then out (OUT, default results/NAME), runs
 #                          ($out/runs, emptied: sweeps resume finished jobs, and a changed model
 #                          or build must be rerun) and start (the time in seconds)
 #   study_args NAME "$@"   parses [--slurm [-- SBATCH_OPTIONS...]] into slurm and sbatch_opts
 #   models                 the shipped model and the zoo, comma-separated, for --grid model.weights=
+#                          (MODELS: another list); goal_set: configs/goal_set.json (GOAL_SET: another)
 #   sweep NAME ARGS...     one sweep into $runs/NAME (log $runs/NAME.txt) with the caller's common
 #                          array and $exe: locally with 2 jobs, or through scripts/slurm_sweep.sh
 #                          (CHUNK jobs per array task, default 50; at most MAX_RUNNING tasks at once if set)
@@ -33,6 +35,8 @@ study_setup() {
 }
 models=data/jackal_mlp.json
 for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased raw_theta; do models+=",data/zoo/$m.json"; done
+models=${MODELS:-$models}
+goal_set=${GOAL_SET:-configs/goal_set.json}
 sweep() {  # name, args...
   local name=$1
   shift

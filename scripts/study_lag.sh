@@ -9,7 +9,8 @@
 #   kinematic        configs/train.json                        inputs (v, omega): misses the lag
 #   velocity         configs/train_lag_velocity.json           inputs (v, omega, v_b, omega_b)
 #   velocity_scarce  configs/train_lag_velocity_scarce.json    the same on 5 % of the rows
-# Each over the goal set x seeds 0-19 (SEEDS=0-1 for a quick look) on that plant: neural MPC and
+# Each over the goal set x seeds 0-19 (SEEDS=0-1 for a quick look; OUT, GOAL_SET and EPOCHS narrow it
+# further) on that plant: neural MPC and
 # Dropout MPC at lambda 0.7 and 0.5 (box_ddp, the default), and oracle_mpc, which predicts with the
 # plant's own lag (LagUnicycleDynamics: beside a velocity-state network).
 #   results/study_lag/report.md  (committed)      results/study_lag/runs/  (not committed)
@@ -17,6 +18,7 @@
 #   scripts/study_lag.sh --slurm [-- SBATCH_OPTIONS...]   through scripts/slurm_sweep.sh (docs/slurm.md)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 source scripts/study_common.sh
 study_setup study_lag "$@"
@@ -29,10 +31,10 @@ for tau_w in 0.35 1.0; do
   $exe generate-data --config "$m/datagen.json" --out "$m/data.csv" > "$m/data.txt"
   for model in kinematic:configs/train.json velocity:configs/train_lag_velocity.json \
     velocity_scarce:configs/train_lag_velocity_scarce.json; do
-    $exe train --config "${model#*:}" --data "$m/data.csv" --out "$m/${model%%:*}.json" > "$m/${model%%:*}.txt" 2>&1
+    $exe train --config "${model#*:}" ${EPOCHS:+--epochs "$EPOCHS"} --data "$m/data.csv" --out "$m/${model%%:*}.json" > "$m/${model%%:*}.txt" 2>&1
   done
   lag_models="$m/kinematic.json,$m/velocity.json,$m/velocity_scarce.json"
-  common=(--config configs/goal_set.json --seeds "${SEEDS:-0-19}" --set scenario.max_time=15
+  common=(--config "$goal_set" --seeds "${SEEDS:-0-19}" --set scenario.max_time=15
     --set "plant.time_constant=$lag")
   runs_all=$runs
   runs=$runs_all/tau_$tau_w

@@ -16,12 +16,13 @@
 #                                            tasks at once if set (docs/slurm.md)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 source scripts/study_common.sh
 study_setup study_overfit "$@"  # OUT=DIR: elsewhere (a quick look with SEEDS=0-1 keeps the committed report)
 # Every run: the goal set's goals and seeds 0-19 (SEEDS=0-1 for a quick look), 15 s per goal, MC dropout
 # at the file's own p.
-common=(--config configs/goal_set.json --seeds "${SEEDS:-0-19}" --set scenario.max_time=15 --set ensemble.dropout_p=null)
+common=(--config "$goal_set" --seeds "${SEEDS:-0-19}" --set scenario.max_time=15 --set ensemble.dropout_p=null)
 converged=(--set mpc.solver.method=box_ddp)
 sweep lambda_0.7 --grid "model.weights=$models" "${converged[@]}" --set 'controllers=["neural_mpc","dropout_mpc"]'
 sweep lambda_0.5 --grid "model.weights=$models" "${converged[@]}" --set 'controllers=["dropout_mpc"]' \

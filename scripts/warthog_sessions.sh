@@ -13,18 +13,22 @@
 # 4. What is left to learn: the unicycle fitted on the held-out session itself, the five seeds'
 #    average, an interval over which sessions were logged, and what a velocity state would add.
 #   results/real_robot/warthog_sessions/report.md  (committed; stamped with command, date, commit)
+# OUT=DIR for a quick look that keeps the committed report; SEEDS (default "0 1 2 3 4") and EPOCHS
+# (every recipe's epochs) narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 build_tool
 py=/usr/bin/python3
-out=results/real_robot/warthog_sessions/runs
+report=${OUT:-results/real_robot/warthog_sessions}
+out=$report/runs
 rm -rf "$out"
 mkdir -p "$out"
 $exe dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --out "$out/dataset.csv" > "$out/dataset.txt" 2>&1
 last=$($py -c "import csv,sys; print(max(int(r['session']) for r in csv.DictReader(open(sys.argv[1]))))" "$out/dataset.csv")
 $py scripts/tool.py sessions_before "$out/dataset.csv" "$out/inner.csv" "$last"
-seeds=(0 1 2 3 4)
+read -r -a seeds <<< "${SEEDS:-0 1 2 3 4}"
 # One fold: recipe, seed, held-out session, dataset tag (outer: all sessions; inner: 0..last-1).
 fold() {
   local recipe=$1 seed=$2 k=$3 tag=$4 base over='{}'
@@ -37,11 +41,11 @@ fold() {
   [ "$tag" = inner ] && data=$out/inner.csv
   $py -c "import json,sys; c=json.load(open(sys.argv[1])); c.update(json.loads(sys.argv[2])); c['seed']=int(sys.argv[3]); c['test_sessions']=[int(sys.argv[4])]; json.dump(c, open(sys.argv[5],'w'))" \
     "$base" "$over" "$seed" "$k" "$name.cfg.json"
-  $exe train --data "$data" --config "$name.cfg.json" --out "$name.json" > "$name.train.txt" 2>&1
+  $exe train --data "$data" --config "$name.cfg.json" ${EPOCHS:+--epochs "$EPOCHS"} --out "$name.json" > "$name.train.txt" 2>&1
   $exe evaluate --weights "$name.json" --data "$data" --out "$name.eval.json" > /dev/null
 }
 export -f fold
-export out exe py
+export out exe py EPOCHS
 for s in "${seeds[@]}"; do
   for k in $(seq 0 "$last"); do for r in body16 body128 theta; do echo "$r $s $k outer"; done; done
   for k in $(seq 0 $((last - 1))); do for r in body16 body128; do echo "$r $s $k inner"; done; done
@@ -60,4 +64,4 @@ for k in $(seq 0 "$last"); do
     --out "$out/in_sample_k$k.eval.json" > /dev/null
 done
 { stamp "scripts/warthog_sessions.sh"; echo; $py scripts/tool.py warthog_sessions "$out" "$last" "${seeds[*]}"
-} | tee results/real_robot/warthog_sessions/report.md
+} | tee "$report/report.md"

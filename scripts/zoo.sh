@@ -13,30 +13,35 @@
 # Each zoo model is then calibrated as the shipped one is (scripts/calibration_study.sh): residual
 # on its own training data's test split, scale on configs/calibration_runs.json (seeds 100-104,
 # MC dropout at the file's own p), so the study reports every uncertainty.model for every model.
+# OUT=DIR: a quick look that writes the models and the table under DIR (nothing shipped changes);
+# EPOCHS (every model's epochs) and CAL_SEEDS (the calibration runs' seeds) narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
+# shellcheck source=stamp.sh
 source "$(dirname "$0")/stamp.sh"
 build_tool
-mkdir -p data/zoo results/zoo
-[ -f data/jackal_sim.csv ] || $exe generate-data --config configs/datagen.json --out data/jackal_sim.csv
-awk -F, 'NR == 1 || $4 > 0' data/jackal_sim.csv > results/zoo/forward_only.csv  # column 4: v
-train() { $exe train --data "$1" --config "$2" --out "data/zoo/$3.json" 2>&1 | tail -1; }
-train data/jackal_sim.csv configs/train_paper.json paper
-for f in 01 05 20; do train data/jackal_sim.csv "configs/zoo/scarce_$f.json" "scarce_$f"; done
-train results/zoo/forward_only.csv configs/zoo/forward_only.json forward_only
-train data/jackal_sim.csv configs/zoo/overtrained.json overtrained
-train data/jackal_sim.csv configs/zoo/unbiased.json unbiased
-train data/jackal_sim.csv configs/zoo/raw_theta.json raw_theta
+zoo=data/zoo out=results/zoo
+[ -z "${OUT:-}" ] || { zoo=$OUT/zoo; out=$OUT; }
+mkdir -p "$zoo" "$out"
+jackal_sim
+awk -F, 'NR == 1 || $4 > 0' "$sim" > "$out/forward_only.csv"  # column 4: v
+train() { $exe train --data "$1" --config "$2" ${EPOCHS:+--epochs "$EPOCHS"} --out "$zoo/$3.json" 2>&1 | tail -1; }
+train "$sim" configs/train_paper.json paper
+for f in 01 05 20; do train "$sim" "configs/zoo/scarce_$f.json" "scarce_$f"; done
+train "$out/forward_only.csv" configs/zoo/forward_only.json forward_only
+train "$sim" configs/zoo/overtrained.json overtrained
+train "$sim" configs/zoo/unbiased.json unbiased
+train "$sim" configs/zoo/raw_theta.json raw_theta
 calibrate() {  # name, training data
-  local runs="results/zoo/calibration_runs/$1"
+  local runs="$out/calibration_runs/$1"
   rm -rf "$runs"  # the sweep would resume runs of the previous weights
-  $exe sweep --config configs/calibration_runs.json --set "model.weights=data/zoo/$1.json" --set ensemble.dropout_p=null \
-    --out "$runs" > /dev/null 2>&1
-  $exe calibrate --config configs/calibration.json --weights "data/zoo/$1.json" --set ensemble.dropout_p=null --data "$2" \
-    --runs "$runs"/calibration/*/ --out "data/zoo/$1.json" | tail -1
+  $exe sweep --config configs/calibration_runs.json --set "model.weights=$zoo/$1.json" --set ensemble.dropout_p=null \
+    ${CAL_SEEDS:+--seeds "$CAL_SEEDS"} --out "$runs" > /dev/null 2>&1
+  $exe calibrate --config configs/calibration.json --weights "$zoo/$1.json" --set ensemble.dropout_p=null --data "$2" \
+    --runs "$runs"/calibration/*/ --out "$zoo/$1.json" | tail -1
 }
-for m in paper scarce_01 scarce_05 scarce_20 overtrained unbiased raw_theta; do calibrate "$m" data/jackal_sim.csv; done
-calibrate forward_only results/zoo/forward_only.csv
+for m in paper scarce_01 scarce_05 scarce_20 overtrained unbiased raw_theta; do calibrate "$m" "$sim"; done
+calibrate forward_only "$out/forward_only.csv"
 table=$(/usr/bin/python3 scripts/tool.py zoo data/jackal_mlp.json \
-  data/zoo/{paper,scarce_01,scarce_05,scarce_20,forward_only,overtrained,unbiased,raw_theta}.json)
-{ stamp scripts/zoo.sh; echo; echo "$table"; } | tee results/zoo/report.md
+  "$zoo"/{paper,scarce_01,scarce_05,scarce_20,forward_only,overtrained,unbiased,raw_theta}.json)
+{ stamp scripts/zoo.sh; echo; echo "$table"; } | tee "$out/report.md"

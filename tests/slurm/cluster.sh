@@ -1,3 +1,4 @@
+# shellcheck shell=bash
 # Sourced by tests/slurm/slurm_test.sh: a single-node Slurm cluster (munged, slurmctld, slurmd) whose
 # every file lives under one temporary directory, started in the foreground modes of the daemons
 # so that their process ids are known, and stopped by those ids.

@@ -54,6 +54,7 @@ for _, d in sorted(ev, key=lambda x: (x[0], x[1])):
 print(m)' "$1"; }
 
 # 1. The one command against a local sweep.
+# shellcheck disable=SC2054  # the commas are --grid value lists
 small=(--base configs/parking.json --grid ensemble.M=1,2 --seeds 0-2 --set scenario.max_time=0.5)
 "$exe" sweep "${small[@]}" --jobs 2 --out "$tmp/local" > /dev/null 2>&1 || fail "local sweep"
 scripts/slurm_sweep.sh --chunk 2 --max-running 1 --wait --exe "$exe" "${small[@]}" --out "$tmp/s1" > "$tmp/s1.out" 2>&1 \
@@ -61,7 +62,7 @@ scripts/slurm_sweep.sh --chunk 2 --max-running 1 --wait --exe "$exe" "${small[@]
 diff <(no_timing "$tmp/local/summary.csv") <(no_timing "$tmp/s1/summary.csv") > "$tmp/diff" \
   || { cat "$tmp/diff" >&2; fail "summary.csv differs from the local sweep's"; }
 ok "6-job sweep through slurm_sweep.sh: summary.csv equals the local sweep's ($(wc -l < "$tmp/s1/summary.csv") lines, timing columns excepted)"
-tasks=$(ls "$tmp"/s1/slurm/task-*.out | wc -l)
+tasks=$(find "$tmp/s1/slurm" -name "task-*.out" | wc -l)
 [ "$tasks" -eq 3 ] || fail "chunk 2: expected 3 array tasks, found $tasks task logs"
 for f in "$tmp"/s1/slurm/task-*.out; do
   [ "$(grep -c '^job line .*: exit 0' "$f")" -eq 2 ] || { cat "$f" >&2; fail "$f: expected 2 jobs with exit 0"; }
@@ -73,6 +74,7 @@ ok "chunking: 3 tasks of 2 jobs; concurrency limit %1: at most $overlap task at 
 
 # 2. scancel one task mid-run; the rerun submits only its lost jobs.
 # Converged SLSQP members: about 1.5-2 s per job on this machine, so that the cancel lands mid-job.
+# shellcheck disable=SC2054  # the commas are --grid value lists
 long=(--base configs/parking.json --grid ensemble.M=6,8,10 --seeds 0-1 --set mpc.solver.method=slsqp
       --set mpc.solver.slsqp.maxeval=1000 --set mpc.solver.slsqp.blocking.length=1)
 id=$(scripts/slurm_sweep.sh --chunk 2 --exe "$exe" "${long[@]}" --out "$tmp/s2" 2> "$tmp/s2.err") \
@@ -82,10 +84,13 @@ set +e
 again=$(scripts/slurm_sweep.sh --chunk 2 --exe "$exe" "${long[@]}" --out "$tmp/s2" 2>&1); rc_again=$?
 local_sweep=$("$exe" sweep "${long[@]}" --out "$tmp/s2" 2>&1); rc_local=$?
 set -e
-[ "$rc_again" -eq 2 ] && grep -q "another writer holds it: Slurm array job $id is still pending or running" <<<"$again" \
-  || fail "a second slurm_sweep.sh while array $id runs: exit $rc_again: $again"
-[ "$rc_local" -eq 2 ] && grep -q "Slurm array job $id" <<<"$local_sweep" || fail "a local sweep while array $id runs: exit $rc_local: $local_sweep"
-[ "$(ls "$tmp"/s2/slurm/jobs-*.txt | wc -l)" -eq 1 ] || fail "the refused submission wrote a job list"
+if ! { [ "$rc_again" -eq 2 ] && grep -q "another writer holds it: Slurm array job $id is still pending or running" <<<"$again"; }; then
+  fail "a second slurm_sweep.sh while array $id runs: exit $rc_again: $again"
+fi
+if ! { [ "$rc_local" -eq 2 ] && grep -q "Slurm array job $id" <<<"$local_sweep"; }; then
+  fail "a local sweep while array $id runs: exit $rc_local: $local_sweep"
+fi
+[ "$(find "$tmp/s2/slurm" -name "jobs-*.txt" | wc -l)" -eq 1 ] || fail "the refused submission wrote a job list"
 ok "while array $id runs, a second slurm_sweep.sh and a local sweep on its directory refuse (exit 2, naming the array)"
 first_log=$(head -n 1 "$tmp"/s2/slurm/jobs-*.txt | sed "s/.*> '\(.*\)' 2>&1$/\1/")
 for (( i = 0; i < 300; i++ )); do [ -s "$first_log" ] || [ -f "$first_log" ] && break; sleep 0.1; done

@@ -22,7 +22,9 @@ def main():
     out, rounds = sys.argv[1], int(sys.argv[2])
     rows = []
     for r in range(1, rounds + 1):
-        for s in range(10):
+        # The seeds the script ran (0-9 unless SEEDS said otherwise), in order.
+        seeds = sorted({int(d.split("_")[1][1:]) for d in os.listdir(out) if d.startswith(f"r{r}_s")})
+        for s in seeds:
             k = run_figures(os.path.join(out, f"r{r}_s{s}_kinematic"))
             v = run_figures(os.path.join(out, f"r{r}_s{s}_velocity"))
             rows.append((r, s, k, v))
