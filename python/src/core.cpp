@@ -29,6 +29,7 @@
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/interrupt.hpp"
 
 namespace py = pybind11;
 
@@ -279,15 +280,30 @@ class PyModel {
 
 /// `run` in-process: the config's controllers in closed loop, the run directory written as the
 /// CLI writes it. Returns the run directory.
+/// True when a Python signal handler raised (its exception is then set); called without the GIL.
+bool python_signal_pending() {
+  py::gil_scoped_acquire gil;
+  return PyErr_CheckSignals() != 0;
+}
+
 std::string run_in_process(const py::object& config, const py::object& overrides, const py::object& out, bool force) {
   // out: as `run --out`, output.dir set last, through the config's own validation.
   std::vector<std::string> extra;
   if (!out.is_none())
     extra.push_back("output.dir=" + nlohmann::json(py::module_::import("os").attr("fspath")(out).cast<std::string>()).dump());
   const ExperimentConfig cfg = config_of(config, overrides, extra);
-  {
+  // Ctrl-C: the interpreter's SIGINT handler only sets a flag, run by PyErr_CheckSignals on the
+  // main thread. The closed loop polls it every 50 ms (taking the GIL for a moment); a
+  // KeyboardInterrupt then stops the run, which removes its partial directory, and propagates.
+  const bool main_thread = PyGILState_Check() && py::module_::import("threading").attr("current_thread")().is(
+                                                     py::module_::import("threading").attr("main_thread")());
+  try {
     py::gil_scoped_release release;
+    const InterruptPoll poll(main_thread ? &python_signal_pending : nullptr, 50.0);
     run_experiment(cfg, force, nullptr);
+  } catch (const Interrupted&) {
+    if (PyErr_Occurred()) throw py::error_already_set();  // the handler's exception, KeyboardInterrupt
+    throw;
   }
   return cfg.out_dir;
 }

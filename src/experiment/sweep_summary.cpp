@@ -1,6 +1,7 @@
 // The sweep's summary: summary.csv and the headline table, every metric looked up by name.
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <iomanip>
 #include <map>
 #include <set>
@@ -122,9 +123,21 @@ SweepTable gather_sweep(const std::string& dir) {
     for (const auto& j : s.value("jobs", json::array()))
       order[j["scenario"].get<std::string>() + "/" + j["name"].get<std::string>()] = i++;
   }
+  // summary.csv's metric columns, each with how a controller's summary gives its value: the
+  // metric fields it lists, then the mean uncertainty std per component.
+  struct Column {
+    std::string name;
+    std::function<double(const json&)> value;
+  };
+  std::vector<Column> columns;
   for (const MetricField& f : metric_fields())
-    if (f.in_csv) t.metrics.push_back(f.column);
-  for (const char* sc : kStdColumns) t.metrics.push_back(sc);
+    if (f.in_csv) columns.push_back({f.column, [&f](const json& m) { return metric_value(m, f); }});
+  for (int i = 0; i < 3; ++i)
+    columns.push_back({kStdColumns[i], [i](const json& m) {
+                         const json* u = json_at(m, "mean_uncertainty_std");
+                         return u && u->is_array() ? as_number((*u)[static_cast<std::size_t>(i)]) : NAN;
+                       }});
+  for (const Column& col : columns) t.metrics.push_back(col.name);
   std::set<std::string> present;
   for (const auto& scen : fs::directory_iterator(dir)) {
     if (!scen.is_directory() || scen.path().filename() == "logs") continue;
@@ -150,11 +163,7 @@ SweepTable gather_sweep(const std::string& dir) {
           r.ran.push_back(ctrl);
         }
         const json& m = ran ? s["controllers"][ctrl] : kAbsent;
-        for (const MetricField& f : metric_fields())
-          if (f.in_csv) r.value[ctrl + "_" + f.column] = metric_value(m, f);
-        const json* u = json_at(m, "mean_uncertainty_std");
-        for (int i = 0; i < 3; ++i)
-          r.value[ctrl + "_" + kStdColumns[i]] = u && u->is_array() ? as_number((*u)[i]) : NAN;
+        for (const Column& col : columns) r.value[ctrl + "_" + col.name] = col.value(m);
       }
       t.rows.push_back(std::move(r));
     }

@@ -331,10 +331,8 @@ TEST(OwnRobot, TheDocumentedWalkThroughRunsAsWritten) {
   namespace fs = std::filesystem;
   fs::create_directories(dir + "/build");
   fs::create_symlink(test::exe(), dir + "/build/dropout_mpc");
-  // The plots run through the Python package, built beside the executable (build/python); a
-  // sanitizer build has none and uses the Release build's, as scripts/tool.py does.
-  const fs::path beside = fs::path(test::exe()).parent_path() / "python";
-  fs::create_symlink(fs::exists(beside) ? beside : fs::path(test::source_dir()) / "build" / "python", dir + "/build/python");
+  // The plots run through the Python package the tests use (tests/CMakeLists.txt: DMPC_TEST_PYTHON).
+  fs::create_symlink(DMPC_TEST_PYTHON, dir + "/build/python");
   fs::create_symlink(test::source_dir() + "/configs", dir + "/configs");
   fs::create_symlink(test::source_dir() + "/scripts", dir + "/scripts");
   {

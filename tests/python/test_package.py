@@ -5,7 +5,9 @@ import csv
 import json
 import math
 import os
+import signal
 import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -245,6 +247,31 @@ def test_run_in_process_writes_the_clis_run_directory(tmp_path):
                 assert (tmp_path / "py" / c / name).read_bytes() == (tmp_path / "cli" / c / name).read_bytes(), name
     with pytest.raises(dm.InputError, match="exists"):
         dm.run(POINT, out=tmp_path / "py")  # as the CLI: no silent overwrite without force
+
+
+def test_ctrl_c_stops_an_in_process_run_and_leaves_no_partial_directory(tmp_path):
+    """A run that would take minutes (the goal tolerance cannot be met), interrupted once its
+    directory exists: KeyboardInterrupt, within a second, and the directory is gone."""
+    out = tmp_path / "run"
+    code = (f"import dropout_mpc as dm; dm.run({PARKING!r}, out={str(out)!r}, scenario__max_time=600, "
+            "scenario__tolerance=1e-9, controllers=['dropout_mpc'])")
+    p = subprocess.Popen(["/usr/bin/python3", "-c", code], stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        deadline = time.monotonic() + 60
+        while not out.exists() and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert out.exists() and p.poll() is None, "the run did not start"
+        time.sleep(0.5)  # well inside the closed loop
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        err = p.communicate(timeout=30)[1]
+        waited = time.monotonic() - t0
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode != 0 and err.rstrip().endswith("KeyboardInterrupt"), err[-2000:]
+    assert waited < 5.0, waited  # the poll is every 50 ms; without it the run goes on for 600 s
+    assert not out.exists()
 
 
 def test_install_puts_an_importable_package_under_the_prefix(tmp_path):

@@ -19,10 +19,8 @@ except ImportError:
 
 exe, src, work = sys.argv[1:4]
 os.makedirs(work, exist_ok=True)
-# The package is built beside the executable; a sanitizer build has none and uses the Release
-# build's, as scripts/tool.py does.
-beside = os.path.join(os.path.dirname(os.path.abspath(exe)), "python")
-sys.path.insert(0, beside if os.path.isdir(os.path.join(beside, "dropout_mpc")) else os.path.join(src, "build", "python"))
+# The package: DMPC_PYTHON, which CTest sets (tests/CMakeLists.txt: this build's, or the Release build's).
+sys.path.insert(0, os.environ["DMPC_PYTHON"])
 from dropout_mpc import kinematics_map as km  # noqa: E402
 from dropout_mpc.tools.export_torch import export  # noqa: E402
 

@@ -16,7 +16,23 @@ class Interrupted : public std::runtime_error {
 void install_interrupt_handlers();
 /// The signal received (0 if none).
 int interrupt_signal();
-/// Throws Interrupted if a signal was received.
+/// Throws Interrupted if a signal was received, or if this thread's poll (below) says so.
 void throw_if_interrupted();
+
+/// A host that keeps its own signal handling (the Python package: the interpreter's SIGINT
+/// handler) installs a poll on the thread that runs a long loop; throw_if_interrupted calls it at
+/// most every `every_ms` of wall time, and throws Interrupted when it returns true. Scoped: the
+/// previous poll (usually none) is restored on destruction.
+class InterruptPoll {
+ public:
+  InterruptPoll(bool (*poll)(), double every_ms);
+  ~InterruptPoll();
+  InterruptPoll(const InterruptPoll&) = delete;
+  InterruptPoll& operator=(const InterruptPoll&) = delete;
+
+ private:
+  bool (*prev_poll_)();
+  double prev_every_ms_;
+};
 
 }  // namespace dmpc
