@@ -327,7 +327,8 @@ def main():
     p("Share of steps whose realized next state lies within 1 and 2 reported std of the members' mean "
       "(a calibrated Gaussian gives 0.683 and 0.954), and the mean Gaussian NLL, per component (x, y, theta), "
       "pooled over the steps of all runs. Each zoo model was calibrated by `scripts/zoo.sh` as the shipped one "
-      "(residual on its test split, scale on the calibration runs, seeds 100-104).\n")
+      "(residual on the rows of its training data it did not train on, scale on the calibration runs, "
+      "seeds 100-104).\n")
     p("| model | uncertainty.model | steps | within 1 std | within 2 std | mean NLL |")
     p("|---|---|---|---|---|---|")
     for m in models:
