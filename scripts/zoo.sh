@@ -11,7 +11,7 @@
 #   unbiased       configs/zoo/unbiased.json: 100 hidden units, dropout 0.1 on them
 # All but raw_theta are body-frame models of (v, omega) (model/kinematics_map.hpp).
 # Each zoo model is then calibrated as the shipped one is (scripts/calibration_study.sh): residual
-# on its own training data's test split, scale on configs/calibration_runs.json (seeds 100-104,
+# on the rows of its own training data it did not train on, scale on configs/calibration_runs.json (seeds 100-104,
 # MC dropout at the file's own p), so the study reports every uncertainty.model for every model.
 # OUT=DIR: a quick look that writes the models and the table under DIR (nothing shipped changes);
 # EPOCHS (every model's epochs) and CAL_SEEDS (the calibration runs' seeds) narrow it.

@@ -73,12 +73,13 @@ def csv_rows(run, controller, name):
         return list(csv.DictReader(f))
 
 
-def sweep_runs(sweep):
-    """The complete run directories <sweep>/<scenario>/<job> of a sweep, sorted by path."""
+def sweep_runs(sweep, scenario=None):
+    """The complete run directories <sweep>/<scenario>/<job> of a sweep (of one scenario if given),
+    sorted by path."""
     out = []
-    for scenario in sorted(os.listdir(sweep)) if os.path.isdir(sweep) else []:
-        sd = os.path.join(sweep, scenario)
-        if not os.path.isdir(sd) or scenario in ("logs", "slurm"):
+    for sc in sorted(os.listdir(sweep)) if os.path.isdir(sweep) else []:
+        sd = os.path.join(sweep, sc)
+        if not os.path.isdir(sd) or sc in ("logs", "slurm") or scenario not in (None, sc):
             continue
         for job in sorted(os.listdir(sd)):
             d = os.path.join(sd, job)

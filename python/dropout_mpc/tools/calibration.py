@@ -17,8 +17,6 @@ if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
     print(__doc__.strip())
     sys.exit(0)
 import csv
-import glob
-import json
 import os
 
 import numpy as np
@@ -31,12 +29,8 @@ CONTROLLERS = ("dropout_mpc", "neural_mpc")
 
 def load(sweep):
     runs = []  # (scenario, model, seed, controller, steps[3], in1[3], in2[3], nll_sum[3])
-    for cfg_path in sorted(glob.glob(os.path.join(sweep, "*", "*", rundir.CONFIG))):
-        d = os.path.dirname(cfg_path)
-        if not rundir.is_complete(d):
-            continue
-        with open(cfg_path) as f:
-            cfg = json.load(f)
+    for d in rundir.sweep_runs(sweep):
+        cfg = rundir.config(d)
         for ctrl in CONTROLLERS:
             c = rundir.metrics(d, ctrl)["calibration"]
             n = np.array(c["steps"], float)

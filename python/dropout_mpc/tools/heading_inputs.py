@@ -10,7 +10,6 @@ Intervals: 95 % Wilson (dropout_mpc.stats); the ratio of unconverged shares, an 
 """
 import argparse
 import datetime
-import glob
 import math
 import os
 import subprocess
@@ -66,9 +65,7 @@ def main():
                          [f"{a.out}/models/{m}.json" for m in MODELS], capture_output=True, text=True, check=True)
     print(rep.stdout)
     rows = {}
-    for d in glob.glob(f"{a.out}/runs/*/*/"):
-        if not rundir.is_complete(d):
-            continue
+    for d in rundir.sweep_runs(f"{a.out}/runs"):
         cfg = rundir.config(d)
         model = os.path.basename(cfg["model"]["weights"]).removesuffix(".json")
         key = (model, near_wrap(cfg))
@@ -116,9 +113,7 @@ def main():
         rows = rundir.sweep_rows(f"{a.out}/targets")
         print(f"\n## The shipped model over the goal set (seeds {a.target_seeds}, with the oracle)\n")
         agg = {}
-        for d in glob.glob(f"{a.out}/targets/*/*/"):
-            if not rundir.is_complete(d):
-                continue
+        for d in rundir.sweep_runs(f"{a.out}/targets"):
             wrap = near_wrap(rundir.config(d))
             g = agg.setdefault(wrap, {"solves": 0, "unconverged": 0, "step": []})
             g["step"].append(rundir.metrics(d, "dropout_mpc")["step_time_ms"]["median"])

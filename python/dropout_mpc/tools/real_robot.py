@@ -7,7 +7,6 @@ import sys
 if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
     print(__doc__.strip())
     sys.exit(0)
-import glob
 import json
 import os
 import statistics
@@ -46,11 +45,9 @@ def main(out):
     print("\nClosed loop on the fitted plant, seeds 0-9 (tolerance 0.05; time to goal over the runs that reached):\n")
     print("| scenario | controller | reached [95 % Wilson] | time to goal median (min-max) [s] | final error median [m] |")
     print("|---|---|---|---|---|")
-    for sc_dir in sorted(glob.glob(os.path.join(out, "runs", "*", ""))):
-        runs = sorted(d for d in glob.glob(os.path.join(sc_dir, "*", "")) if rundir.is_complete(d))
-        sums = [rundir.summary(r) for r in runs]
-        if not sums:
-            continue  # logs/
+    sweep = os.path.join(out, "runs")
+    for sc in sorted({os.path.basename(os.path.dirname(d)) for d in rundir.sweep_runs(sweep)}):
+        sums = [rundir.summary(r) for r in rundir.sweep_runs(sweep, sc)]
         for ctrl in ("neural_mpc", "dropout_mpc"):
             cs = [s["controllers"][ctrl] for s in sums]
             k, n = sum(c["reached_goal"] for c in cs), len(cs)
@@ -58,7 +55,7 @@ def main(out):
             t = [c["time_to_goal"] for c in cs if c["reached_goal"]]
             tt = f"{statistics.median(t):.1f} ({min(t):.1f}-{max(t):.1f})" if t else "-"
             fe = statistics.median(c["final_error"]["norm"] for c in cs)
-            print(f"| {os.path.basename(os.path.dirname(sc_dir))} | {ctrl} | {k}/{n} [{lo:.2f}, {hi:.2f}] | {tt} | {fe:.3f} |")
+            print(f"| {sc} | {ctrl} | {k}/{n} [{lo:.2f}, {hi:.2f}] | {tt} | {fe:.3f} |")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ print("| scenario | member solver | Dropout reached | Dropout time to goal [s] |
 print("|---|---|---|---|---|---|---|---|---|---|---|")
 for scen in ["parking", "point_goal"]:
     for key, label in SETTINGS:
-        runs = sorted(r for r in glob.glob(f"{out}/{key}/{scen}/*/") if rundir.is_complete(r))
+        runs = rundir.sweep_runs(f"{out}/{key}", scen)
         if not runs:
             continue
         d = {"reached": [], "t": [], "med": [], "p95": [], "gap": [], "gapm": [], "rho": [],
