@@ -3,7 +3,14 @@
     tool.py sessions_before DATASET OUT LAST
 """
 import csv, sys
-rows = list(csv.DictReader(open(sys.argv[1])))
-w = csv.DictWriter(open(sys.argv[2], "w", newline=""), fieldnames=list(rows[0]), lineterminator="\n")
-w.writeheader()
-w.writerows(r for r in rows if int(r["session"]) < int(sys.argv[3]))
+
+
+def main():
+    rows = list(csv.DictReader(open(sys.argv[1])))
+    w = csv.DictWriter(open(sys.argv[2], "w", newline=""), fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    w.writerows(r for r in rows if int(r["session"]) < int(sys.argv[3]))
+
+
+if __name__ == "__main__":
+    main()
