@@ -38,16 +38,9 @@ def test_every_tool_compiles_and_is_listed():
     assert r.returncode != 0 and r.stderr.strip().startswith("tool.py: no tool 'no_such_tool'")
 
 
-# Tools still written as scripts at module level (they run when imported; scripts/tool.py runs them).
-MODULE_LEVEL = {"residual_probe", "robot_lag", "solver_comparison", "velocity_state", "warthog_sessions"}
-
-
-def test_every_other_tool_imports_without_running_and_has_a_main():
+def test_every_tool_imports_without_running_and_has_a_main():
     import importlib
-    names = sorted(f[:-3] for f in os.listdir(TOOLS) if f.endswith(".py") and f[0] != "_")
-    for n in names:
-        if n in MODULE_LEVEL:
-            continue
+    for n in sorted(f[:-3] for f in os.listdir(TOOLS) if f.endswith(".py") and f[0] != "_"):
         mod = importlib.import_module(f"dropout_mpc.tools.{n}")  # argv is pytest's: a module-level script would fail
         assert callable(getattr(mod, "main", None)), n
 

@@ -16,21 +16,8 @@ A last section fits features of the command by least squares (no training noise)
 such function gains over the line across sessions; and a table of the forward speed over the
 commanded one on straight rows, the earlier sessions against the last. About 20 s of CPU.
 """
-import sys
-
-if any(a in ("-h", "--help") for a in sys.argv[1:]):
-    print(__doc__.strip())
-    sys.exit(0)
 import csv, sys, numpy as np
 from .. import fit_unicycle_slip
-rows = list(csv.DictReader(open(sys.argv[1])))
-D = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
-S = D["session"].astype(int)
-th, v, w = D["theta"], D["v"], D["omega"]
-Yw = np.stack([D["xdot"], D["ydot"], D["thetadot"]], 1)
-c, s = np.cos(th), np.sin(th)
-Yb = np.stack([c * Yw[:, 0] + s * Yw[:, 1], -s * Yw[:, 0] + c * Yw[:, 1], Yw[:, 2]], 1)  # body frame
-U = np.stack([v, w], 1)
 def to_world(B, c, s): return np.stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1], B[:, 2]], 1)
 def fit_uni(idx):
     """The library's least-squares slip fit (fit-plant's, evaluate's) on rows idx."""
@@ -71,48 +58,67 @@ def loso(predict):
     return per, (per * np.bincount(S)[:, None]).sum(0) / len(S)
 def resid(H, act, wd):
     return lambda tr, te, sv, sw: uni(sv, sw, te) + train_mlp(U[tr], Yb[tr] - uni(sv, sw, tr), H, act, 100, 1e-3, wd, 0)(U[te])
-res = {
-    "unicycle": loso(lambda tr, te, sv, sw: uni(sv, sw, te)),
-    "plain relu128": loso(lambda tr, te, sv, sw: train_mlp(U[tr], Yb[tr], 128, "relu", 100, 1e-3, 0.0, 0)(U[te])),
-    "resid relu128": loso(resid(128, "relu", 0.0)),
-    "resid tanh16": loso(resid(16, "tanh", 1e-3)),
-}
-for name, (per, tot) in res.items():
-    w_ = (per <= res["unicycle"][0] + 1e-15).sum(0)
-    print(f"{name:16s} all {tot.round(4)}  sessions <= unicycle {w_}  s6 {per[-1].round(4)}")
-
-# How much could any function of the command gain over the line, across sessions? Least squares on
-# features of (v, omega), one body-frame output at a time (the others as the unicycle), the same
-# leave-one-session-out folds; no training noise, so these are the families' own held-out figures.
-one = np.ones_like(v)
-FEATURES = [
-    ("forward: v (the unicycle)", 0, [v]), ("forward: v, 1", 0, [v, one]), ("forward: v, |v|", 0, [v, abs(v)]),
-    ("forward: v, v^3", 0, [v, v ** 3]), ("forward: v, omega, v omega", 0, [v, w, v * w]),
-    ("forward: v, omega^2", 0, [v, w * w]), ("forward: v, |omega| v", 0, [v, abs(w) * v]),
-    ("lateral: omega", 1, [w]), ("lateral: v omega", 1, [v * w]), ("lateral: 1", 1, [one]),
-    ("turn: omega (the unicycle)", 2, [w]), ("turn: omega, 1", 2, [w, one]), ("turn: omega, omega^3", 2, [w, w ** 3]),
-    ("turn: omega, |omega| omega", 2, [w, abs(w) * w]), ("turn: omega, |v| omega", 2, [w, abs(v) * w]),
-]
 def least_squares(j, F):
     def predict(tr, te, sv, sw):
         B = uni(sv, sw, te)
         B[:, j] = F[te] @ np.linalg.lstsq(F[tr], Yb[tr, j], rcond=None)[0]
         return B
     return predict
-print("\nleast squares on features of the command, leave one session out (world-frame MSE, all rows):")
-for label, j, cols in FEATURES:
-    print(f"  {label:30s} {loso(least_squares(j, np.stack(cols, 1)))[1].round(5)}")
 
-# Do the sessions share one forward response? The measured body-frame forward speed over the
-# commanded one, on nearly straight rows (|omega| < 0.3 rad/s), by commanded speed: the earlier
-# sessions (on the full log, 0-5: the shipped model's training sessions) against the last.
-print("\nforward speed / commanded speed, |omega| < 0.3, by commanded v (rows, mean ratio):")
-last = S.max()
-print(f"  v bin           sessions 0-{last - 1}      session {last}")
-edges = [-1.0, -0.7, -0.5, -0.3, -0.1, 0.1, 0.3, 0.5, 0.7, 1.0, 1.3, 1.7]
-for lo, hi in zip(edges[:-1], edges[1:]):
-    m = (v >= lo) & (v < hi) & (abs(w) < 0.3)
-    cells = []
-    for sel in (m & (S < last), m & (S == last)):
-        cells.append(f"{sel.sum():4d} {np.mean(Yb[sel, 0] / v[sel]):6.3f}" if sel.sum() else "   0    -  ")
-    print(f"  [{lo:5.1f}, {hi:5.1f})  {cells[0]:>14s}  {cells[1]:>14s}")
+
+def main():
+    global S, th, v, w, Yw, c, s, Yb, U
+    if any(a in ("-h", "--help") for a in sys.argv[1:]):
+        print(__doc__.strip())
+        sys.exit(0)
+    rows = list(csv.DictReader(open(sys.argv[1])))
+    D = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    S = D["session"].astype(int)
+    th, v, w = D["theta"], D["v"], D["omega"]
+    Yw = np.stack([D["xdot"], D["ydot"], D["thetadot"]], 1)
+    c, s = np.cos(th), np.sin(th)
+    Yb = np.stack([c * Yw[:, 0] + s * Yw[:, 1], -s * Yw[:, 0] + c * Yw[:, 1], Yw[:, 2]], 1)  # body frame
+    U = np.stack([v, w], 1)
+    res = {
+        "unicycle": loso(lambda tr, te, sv, sw: uni(sv, sw, te)),
+        "plain relu128": loso(lambda tr, te, sv, sw: train_mlp(U[tr], Yb[tr], 128, "relu", 100, 1e-3, 0.0, 0)(U[te])),
+        "resid relu128": loso(resid(128, "relu", 0.0)),
+        "resid tanh16": loso(resid(16, "tanh", 1e-3)),
+    }
+    for name, (per, tot) in res.items():
+        w_ = (per <= res["unicycle"][0] + 1e-15).sum(0)
+        print(f"{name:16s} all {tot.round(4)}  sessions <= unicycle {w_}  s6 {per[-1].round(4)}")
+
+    # How much could any function of the command gain over the line, across sessions? Least squares on
+    # features of (v, omega), one body-frame output at a time (the others as the unicycle), the same
+    # leave-one-session-out folds; no training noise, so these are the families' own held-out figures.
+    one = np.ones_like(v)
+    FEATURES = [
+        ("forward: v (the unicycle)", 0, [v]), ("forward: v, 1", 0, [v, one]), ("forward: v, |v|", 0, [v, abs(v)]),
+        ("forward: v, v^3", 0, [v, v ** 3]), ("forward: v, omega, v omega", 0, [v, w, v * w]),
+        ("forward: v, omega^2", 0, [v, w * w]), ("forward: v, |omega| v", 0, [v, abs(w) * v]),
+        ("lateral: omega", 1, [w]), ("lateral: v omega", 1, [v * w]), ("lateral: 1", 1, [one]),
+        ("turn: omega (the unicycle)", 2, [w]), ("turn: omega, 1", 2, [w, one]), ("turn: omega, omega^3", 2, [w, w ** 3]),
+        ("turn: omega, |omega| omega", 2, [w, abs(w) * w]), ("turn: omega, |v| omega", 2, [w, abs(v) * w]),
+    ]
+    print("\nleast squares on features of the command, leave one session out (world-frame MSE, all rows):")
+    for label, j, cols in FEATURES:
+        print(f"  {label:30s} {loso(least_squares(j, np.stack(cols, 1)))[1].round(5)}")
+
+    # Do the sessions share one forward response? The measured body-frame forward speed over the
+    # commanded one, on nearly straight rows (|omega| < 0.3 rad/s), by commanded speed: the earlier
+    # sessions (on the full log, 0-5: the shipped model's training sessions) against the last.
+    print("\nforward speed / commanded speed, |omega| < 0.3, by commanded v (rows, mean ratio):")
+    last = S.max()
+    print(f"  v bin           sessions 0-{last - 1}      session {last}")
+    edges = [-1.0, -0.7, -0.5, -0.3, -0.1, 0.1, 0.3, 0.5, 0.7, 1.0, 1.3, 1.7]
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        m = (v >= lo) & (v < hi) & (abs(w) < 0.3)
+        cells = []
+        for sel in (m & (S < last), m & (S == last)):
+            cells.append(f"{sel.sum():4d} {np.mean(Yb[sel, 0] / v[sel]):6.3f}" if sel.sum() else "   0    -  ")
+        print(f"  [{lo:5.1f}, {hi:5.1f})  {cells[0]:>14s}  {cells[1]:>14s}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,10 +1,6 @@
 #!/usr/bin/env python3
 """Tables of scripts/solver_comparison.sh from its run, audit and sweep directories."""
 import sys
-
-if any(a in ("-h", "--help") for a in sys.argv[1:]):
-    print(__doc__.strip())
-    sys.exit(0)
 import csv
 import glob
 import json
@@ -12,12 +8,6 @@ import os
 import statistics
 
 from .. import rundir  # the run directory's names and completeness rule, the library's
-
-out = sys.argv[1]
-SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (the default before issue 23)"),
-            ("slsqp_converged", "SLSQP converged (unblocked, <= 1000 evals)"),
-            ("box_ddp", "box_ddp converged (unblocked), own warm start"),
-            ("box_ddp_feedback", "box_ddp converged, feedback warm start (the default)")]
 
 
 def med(v):
@@ -27,49 +17,6 @@ def med(v):
 
 def fmt(x, p=2):
     return "-" if x != x else (f"{x:.{p}g}" if abs(x) < 1e-2 and x != 0 else f"{x:.{p}f}")
-
-
-print("| scenario | member solver | Dropout reached | Dropout time to goal [s] | Dropout step median / p95 [ms] |"
-      " audit median_rel_gap | median_rel_gap_multistart | median_spearman | neural reached | neural time [s] |"
-      " neural audit median_rel_gap |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
-for scen in ["parking", "point_goal"]:
-    for key, label in SETTINGS:
-        runs = rundir.sweep_runs(f"{out}/{key}", scen)
-        if not runs:
-            continue
-        d = {"reached": [], "t": [], "med": [], "p95": [], "gap": [], "gapm": [], "rho": [],
-             "nreached": [], "nt": [], "ngap": []}
-        for r in runs:
-            s = rundir.summary(r)["controllers"]
-            dm, nm = s["dropout_mpc"], s["neural_mpc"]
-            d["reached"].append(dm["reached_goal"])
-            d["nreached"].append(nm["reached_goal"])
-            if dm["reached_goal"]:
-                d["t"].append(dm["time_to_goal"])
-            if nm["reached_goal"]:
-                d["nt"].append(nm["time_to_goal"])
-            d["med"].append(dm["step_time_ms"]["median"])
-            d["p95"].append(dm["step_time_ms"]["p95"])
-            for ctrl, g in (("dropout_mpc", "gap"), ("neural_mpc", "ngap")):
-                p = os.path.join(r, ctrl, rundir.AUDIT)
-                if os.path.exists(p):
-                    a = json.load(open(p))
-                    d[g].append(a["median_rel_gap"])
-                    if ctrl == "dropout_mpc":
-                        d["gapm"].append(a["median_rel_gap_multistart"])
-                        d["rho"].append(a["median_spearman"])
-        n = len(runs)
-        print(f"| {scen} | {label} | {sum(d['reached'])}/{n} | {fmt(statistics.mean(d['t']) if d['t'] else float('nan'))} |"
-              f" {fmt(med(d['med']))} / {fmt(med(d['p95']))} | {fmt(med(d['gap']), 2)} | {fmt(med(d['gapm']), 2)} |"
-              f" {fmt(med(d['rho']), 3)} | {sum(d['nreached'])}/{n} |"
-              f" {fmt(statistics.mean(d['nt']) if d['nt'] else float('nan'))} | {fmt(med(d['ngap']), 2)} |")
-print("\nMedians over the 10 runs of each run's median (step times, audit figures); time to goal is the mean of the"
-      " runs that reached.\n")
-
-print("| scenario | M | lambda | Dropout MPC reached (box_ddp) | Dropout time to goal [s] | Dropout step median [ms] |"
-      " neural MPC reached | neural time [s] | Dropout reached, feedback warm start | Dropout time, feedback [s] |")
-print("|---|---|---|---|---|---|---|---|---|---|")
 
 
 def sweep_cells(names):
@@ -93,17 +40,6 @@ def mean_time(rs, ctrl):
     return fmt(statistics.mean(t)) if t else "-"
 
 
-own = sweep_cells(["sweep_box_ddp_M", "sweep_box_ddp_lambda"])
-feedback = sweep_cells(["sweep_box_ddp_feedback_M", "sweep_box_ddp_feedback_lambda"])
-for k in sorted(own):
-    rs, fb = own[k], feedback.get(k, [])
-    steps = [float(x["dropout_mpc_step_median_ms"]) for x in rs if x.get("dropout_mpc_step_median_ms") not in (None, "", "nan")]
-    fb_cells = f"{len(reached(fb, 'dropout_mpc'))}/{len(fb)} | {mean_time(fb, 'dropout_mpc')}" if fb else "- | -"
-    print(f"| {k[0]} | {k[1]} | {k[2]:g} | {len(reached(rs, 'dropout_mpc'))}/{len(rs)} | {mean_time(rs, 'dropout_mpc')} |"
-          f" {fmt(med(steps))} | {len(reached(rs, 'neural_mpc'))}/{len(rs)} | {mean_time(rs, 'neural_mpc')} |"
-          f" {fb_cells} |")
-
-
 def discordant_pairs(audit_csv):
     """Per audited step, the member pairs the used costs rank the other way round from the local
     reference costs; each with the larger rel_gap of the two members. Also the number of steps."""
@@ -120,21 +56,92 @@ def discordant_pairs(audit_csv):
     return pairs, len(steps)
 
 
-print("\nWhat the rank swaps behind median_spearman are: member pairs that the used costs order the other way"
-      " round from the local reference costs, over all audited steps of the 10 runs, with the larger rel_gap of"
-      " the two members (a pair of converged solves, both gaps <= 1e-4, would be a swap of near-equal costs).\n")
-print("| scenario | member solver | audited steps | discordant pairs | pairs with both gaps <= 1e-4 |"
-      " larger gap of the pair: min / median |")
-print("|---|---|---|---|---|---|")
-for scen in ["parking", "point_goal"]:
-    for key, label in SETTINGS:
-        pairs, n_steps = [], 0
-        for p in sorted(glob.glob(f"{out}/{key}/{scen}/*/dropout_mpc/{rundir.FILES['audit_csv']}")):
-            pr, ns = discordant_pairs(p)
-            pairs += pr
-            n_steps += ns
-        if not n_steps:
-            continue
-        tiny = sum(g <= 1e-4 for g in pairs)
-        gaps = f"{fmt(min(pairs), 2)} / {fmt(med(pairs), 2)}" if pairs else "- / -"
-        print(f"| {scen} | {label} | {n_steps} | {len(pairs)} | {tiny} | {gaps} |")
+def main():
+    global out
+    if any(a in ("-h", "--help") for a in sys.argv[1:]):
+        print(__doc__.strip())
+        sys.exit(0)
+
+    out = sys.argv[1]
+    SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (the default before issue 23)"),
+                ("slsqp_converged", "SLSQP converged (unblocked, <= 1000 evals)"),
+                ("box_ddp", "box_ddp converged (unblocked), own warm start"),
+                ("box_ddp_feedback", "box_ddp converged, feedback warm start (the default)")]
+
+
+    print("| scenario | member solver | Dropout reached | Dropout time to goal [s] | Dropout step median / p95 [ms] |"
+          " audit median_rel_gap | median_rel_gap_multistart | median_spearman | neural reached | neural time [s] |"
+          " neural audit median_rel_gap |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for scen in ["parking", "point_goal"]:
+        for key, label in SETTINGS:
+            runs = rundir.sweep_runs(f"{out}/{key}", scen)
+            if not runs:
+                continue
+            d = {"reached": [], "t": [], "med": [], "p95": [], "gap": [], "gapm": [], "rho": [],
+                 "nreached": [], "nt": [], "ngap": []}
+            for r in runs:
+                s = rundir.summary(r)["controllers"]
+                dm, nm = s["dropout_mpc"], s["neural_mpc"]
+                d["reached"].append(dm["reached_goal"])
+                d["nreached"].append(nm["reached_goal"])
+                if dm["reached_goal"]:
+                    d["t"].append(dm["time_to_goal"])
+                if nm["reached_goal"]:
+                    d["nt"].append(nm["time_to_goal"])
+                d["med"].append(dm["step_time_ms"]["median"])
+                d["p95"].append(dm["step_time_ms"]["p95"])
+                for ctrl, g in (("dropout_mpc", "gap"), ("neural_mpc", "ngap")):
+                    p = os.path.join(r, ctrl, rundir.AUDIT)
+                    if os.path.exists(p):
+                        a = json.load(open(p))
+                        d[g].append(a["median_rel_gap"])
+                        if ctrl == "dropout_mpc":
+                            d["gapm"].append(a["median_rel_gap_multistart"])
+                            d["rho"].append(a["median_spearman"])
+            n = len(runs)
+            print(f"| {scen} | {label} | {sum(d['reached'])}/{n} | {fmt(statistics.mean(d['t']) if d['t'] else float('nan'))} |"
+                  f" {fmt(med(d['med']))} / {fmt(med(d['p95']))} | {fmt(med(d['gap']), 2)} | {fmt(med(d['gapm']), 2)} |"
+                  f" {fmt(med(d['rho']), 3)} | {sum(d['nreached'])}/{n} |"
+                  f" {fmt(statistics.mean(d['nt']) if d['nt'] else float('nan'))} | {fmt(med(d['ngap']), 2)} |")
+    print("\nMedians over the 10 runs of each run's median (step times, audit figures); time to goal is the mean of the"
+          " runs that reached.\n")
+
+    print("| scenario | M | lambda | Dropout MPC reached (box_ddp) | Dropout time to goal [s] | Dropout step median [ms] |"
+          " neural MPC reached | neural time [s] | Dropout reached, feedback warm start | Dropout time, feedback [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+
+
+    own = sweep_cells(["sweep_box_ddp_M", "sweep_box_ddp_lambda"])
+    feedback = sweep_cells(["sweep_box_ddp_feedback_M", "sweep_box_ddp_feedback_lambda"])
+    for k in sorted(own):
+        rs, fb = own[k], feedback.get(k, [])
+        steps = [float(x["dropout_mpc_step_median_ms"]) for x in rs if x.get("dropout_mpc_step_median_ms") not in (None, "", "nan")]
+        fb_cells = f"{len(reached(fb, 'dropout_mpc'))}/{len(fb)} | {mean_time(fb, 'dropout_mpc')}" if fb else "- | -"
+        print(f"| {k[0]} | {k[1]} | {k[2]:g} | {len(reached(rs, 'dropout_mpc'))}/{len(rs)} | {mean_time(rs, 'dropout_mpc')} |"
+              f" {fmt(med(steps))} | {len(reached(rs, 'neural_mpc'))}/{len(rs)} | {mean_time(rs, 'neural_mpc')} |"
+              f" {fb_cells} |")
+
+
+    print("\nWhat the rank swaps behind median_spearman are: member pairs that the used costs order the other way"
+          " round from the local reference costs, over all audited steps of the 10 runs, with the larger rel_gap of"
+          " the two members (a pair of converged solves, both gaps <= 1e-4, would be a swap of near-equal costs).\n")
+    print("| scenario | member solver | audited steps | discordant pairs | pairs with both gaps <= 1e-4 |"
+          " larger gap of the pair: min / median |")
+    print("|---|---|---|---|---|---|")
+    for scen in ["parking", "point_goal"]:
+        for key, label in SETTINGS:
+            pairs, n_steps = [], 0
+            for p in sorted(glob.glob(f"{out}/{key}/{scen}/*/dropout_mpc/{rundir.FILES['audit_csv']}")):
+                pr, ns = discordant_pairs(p)
+                pairs += pr
+                n_steps += ns
+            if not n_steps:
+                continue
+            tiny = sum(g <= 1e-4 for g in pairs)
+            gaps = f"{fmt(min(pairs), 2)} / {fmt(med(pairs), 2)}" if pairs else "- / -"
+            print(f"| {scen} | {label} | {n_steps} | {len(pairs)} | {tiny} | {gaps} |")
+
+
+if __name__ == "__main__":
+    main()

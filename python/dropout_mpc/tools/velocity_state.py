@@ -13,89 +13,15 @@ import sys
 import numpy as np
 from ..stats import t_interval
 
-if len(sys.argv) != 4 or sys.argv[1] in ("-h", "--help"):
-    print(__doc__.strip())
-    sys.exit(0 if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help") else 2)
-runs, last, seeds = sys.argv[1], int(sys.argv[2]), [int(s) for s in sys.argv[3].split()]
-folds = list(range(last + 1))
-OUT = ("xdot", "ydot", "thetadot")
-
 
 def load(model, seed, k):
     with open(f"{runs}/{model}_s{seed}_k{k}.eval.json") as f:
         return json.load(f)
 
 
-# Per fold: rows, baselines' MSE; per model, fold and seed: the network's MSE (3 outputs).
-n = np.zeros(len(folds))
-base = {"unicycle with slip": np.zeros((len(folds), 3)), "first-order lag line": np.zeros((len(folds), 3))}
-MODELS = ("kinematic", "velocity", "residual")
-net = {m: np.zeros((len(seeds), len(folds), 3)) for m in MODELS}
-for j, k in enumerate(folds):
-    for i, s in enumerate(seeds):
-        ev = {m: load(m, s, k) for m in net}
-        if len({ev[m]["n_scored"] for m in MODELS}) != 1:
-            sys.exit(f"tool.py velocity_state: fold {k} seed {s}: the models were scored on different rows")
-        for m in net:
-            net[m][i, j] = ev[m]["network"]["mse"]
-        n[j] = ev["velocity"]["n_scored"]
-        base["unicycle with slip"][j] = ev["velocity"]["unicycle_slip"]["mse"]
-        base["first-order lag line"][j] = ev["velocity"]["lag_line"]["mse"]
-pool = lambda mse: (n[:, None] * mse).sum(0) / n.sum()  # noqa: E731  row-weighted over the folds
-uni, lag = pool(base["unicycle with slip"]), pool(base["first-order lag line"])
-
-
 def seed_interval(values):
     """Mean over the seeds and its 95 % t interval, per output (values: seeds x 3)."""
     return tuple(np.array(c) for c in zip(*(t_interval(values[:, j]) for j in range(values.shape[1]))))
-
-
-f3 = lambda x, p=3: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731
-print("# Velocity-state models on the Warthog, held out by whole logging sessions\n")
-print(f"Leave one of the {len(folds)} logging sessions out: train on the other {len(folds) - 1}, score on the "
-      f"held-out one ({int(n.sum())} rows over the folds: every row of a session that knows its previous rates). "
-      f"Networks: 16 relu units, body frame, training seeds {', '.join(map(str, seeds))}; `kinematic` reads the "
-      "command (v, omega), `velocity` also the body velocity state (v_b, omega_b: the forward and heading rates "
-      "measured over the step before), `residual` is the lag line (fitted on the training sessions) plus the "
-      "same velocity-state network trained on what the line misses. Baselines fitted on the training sessions. MSE in the world frame "
-      "(xdot, ydot, thetadot), pooled over the folds by rows; networks: mean over the seeds with its 95 % t "
-      "interval.\n")
-print("## Pooled over the held-out sessions\n")
-print("| model | MSE (xdot, ydot, thetadot) | over the unicycle with slip | over the first-order lag line |")
-print("|---|---|---|---|")
-print(f"| unicycle with slip | {f3(uni, 4)} | 1 | {f3(uni / lag)} |")
-print(f"| first-order lag line | {f3(lag, 4)} | {f3(lag / uni)} | 1 |")
-ratios = {}
-for m in net:
-    per_seed = np.array([pool(net[m][i]) for i in range(len(seeds))])
-    mm, lo, hi = seed_interval(per_seed)
-    ru, rl = seed_interval(per_seed / uni), seed_interval(per_seed / lag)
-    ratios[m] = (ru, rl)
-    span = lambda r: ", ".join(f"{a:.3f} [{b:.3f}-{c:.3f}]" for a, b, c in zip(*r))  # noqa: E731
-    label = "residual (lag line + network)" if m == "residual" else f"{m} network"
-    print(f"| {label} | {f3(mm, 4)} | {span(ru)} | {span(rl)} |")
-print("\n## Per held-out session (networks: mean over the seeds)\n")
-print("| session | rows | unicycle | lag line | kinematic network | velocity network | residual | velocity over lag line "
-      "| residual over lag line |")
-print("|---|---|---|---|---|---|---|---|---|")
-for j, k in enumerate(folds):
-    v, r = net["velocity"][:, j].mean(0), net["residual"][:, j].mean(0)
-    ll = base["first-order lag line"][j]
-    print(f"| {k} | {int(n[j])} | {f3(base['unicycle with slip'][j], 4)} | {f3(ll, 4)} | "
-          f"{f3(net['kinematic'][:, j].mean(0), 4)} | {f3(v, 4)} | {f3(r, 4)} | {f3(v / ll)} | {f3(r / ll)} |")
-for m in ("velocity", "residual"):
-    print(f"\n## The issue's prediction targets, for the {m} {'network' if m == 'velocity' else 'model'}\n")
-    (ru, _, _), (rl, _, _) = ratios[m]
-    checks = [("heading-rate MSE <= 0.70 x the unicycle's", ru[2], 0.70),
-              ("forward (xdot) MSE <= 0.95 x the unicycle's", ru[0], 0.95),
-              ("lateral (ydot) MSE <= 0.95 x the unicycle's", ru[1], 0.95)]
-    checks += [(f"{o} MSE <= 1.02 x the lag line's", rl[c], 1.02) for c, o in enumerate(OUT)]
-    for what, got, bound in checks:
-        print(f"- {what}: {got:.3f} (mean over the seeds): {'met' if got <= bound else 'not met'}")
-per = {m: np.array([pool(net[m][i]) for i in range(len(seeds))]) for m in MODELS}
-vel = per["velocity"].mean(0)
-share = (uni - lag) / (uni - vel)
-(rk, rk_lo, rk_hi), _ = ratios["kinematic"]
 
 
 def versus_lag(m):
@@ -112,11 +38,92 @@ def versus_lag(m):
     return said
 
 
-# The residual against the plain velocity network, paired by seed (the same folds and seeds).
-pr, pr_lo, pr_hi = seed_interval(per["residual"] / per["velocity"])
-print(f"\nPlain reading. Of what the velocity network gains over the unicycle with slip, the first-order lag "
-      f"line (two coefficients per channel) already has {f3(100 * share, 0)} % (xdot, ydot, thetadot). Over the "
-      f"lag line the velocity network's ratio is {versus_lag('velocity')}; the residual's is {versus_lag('residual')}. "
-      f"The residual over the velocity network, paired by seed: {f3(pr)} ("
-      + ", ".join(f"{a:.3f}-{b:.3f}" for a, b in zip(pr_lo, pr_hi))
-      + f"). The kinematic network (the command only) is at {f3(rk)} of the unicycle ({', '.join(f'{a:.3f}-{b:.3f}' for a, b in zip(rk_lo, rk_hi))}).")
+def main():
+    global runs, OUT, f3, ratios
+    if len(sys.argv) != 4 or sys.argv[1] in ("-h", "--help"):
+        print(__doc__.strip())
+        sys.exit(0 if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help") else 2)
+    runs, last, seeds = sys.argv[1], int(sys.argv[2]), [int(s) for s in sys.argv[3].split()]
+    folds = list(range(last + 1))
+    OUT = ("xdot", "ydot", "thetadot")
+
+
+    # Per fold: rows, baselines' MSE; per model, fold and seed: the network's MSE (3 outputs).
+    n = np.zeros(len(folds))
+    base = {"unicycle with slip": np.zeros((len(folds), 3)), "first-order lag line": np.zeros((len(folds), 3))}
+    MODELS = ("kinematic", "velocity", "residual")
+    net = {m: np.zeros((len(seeds), len(folds), 3)) for m in MODELS}
+    for j, k in enumerate(folds):
+        for i, s in enumerate(seeds):
+            ev = {m: load(m, s, k) for m in net}
+            if len({ev[m]["n_scored"] for m in MODELS}) != 1:
+                sys.exit(f"tool.py velocity_state: fold {k} seed {s}: the models were scored on different rows")
+            for m in net:
+                net[m][i, j] = ev[m]["network"]["mse"]
+            n[j] = ev["velocity"]["n_scored"]
+            base["unicycle with slip"][j] = ev["velocity"]["unicycle_slip"]["mse"]
+            base["first-order lag line"][j] = ev["velocity"]["lag_line"]["mse"]
+    pool = lambda mse: (n[:, None] * mse).sum(0) / n.sum()  # noqa: E731  row-weighted over the folds
+    uni, lag = pool(base["unicycle with slip"]), pool(base["first-order lag line"])
+
+
+    f3 = lambda x, p=3: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731
+    print("# Velocity-state models on the Warthog, held out by whole logging sessions\n")
+    print(f"Leave one of the {len(folds)} logging sessions out: train on the other {len(folds) - 1}, score on the "
+          f"held-out one ({int(n.sum())} rows over the folds: every row of a session that knows its previous rates). "
+          f"Networks: 16 relu units, body frame, training seeds {', '.join(map(str, seeds))}; `kinematic` reads the "
+          "command (v, omega), `velocity` also the body velocity state (v_b, omega_b: the forward and heading rates "
+          "measured over the step before), `residual` is the lag line (fitted on the training sessions) plus the "
+          "same velocity-state network trained on what the line misses. Baselines fitted on the training sessions. MSE in the world frame "
+          "(xdot, ydot, thetadot), pooled over the folds by rows; networks: mean over the seeds with its 95 % t "
+          "interval.\n")
+    print("## Pooled over the held-out sessions\n")
+    print("| model | MSE (xdot, ydot, thetadot) | over the unicycle with slip | over the first-order lag line |")
+    print("|---|---|---|---|")
+    print(f"| unicycle with slip | {f3(uni, 4)} | 1 | {f3(uni / lag)} |")
+    print(f"| first-order lag line | {f3(lag, 4)} | {f3(lag / uni)} | 1 |")
+    ratios = {}
+    for m in net:
+        per_seed = np.array([pool(net[m][i]) for i in range(len(seeds))])
+        mm, lo, hi = seed_interval(per_seed)
+        ru, rl = seed_interval(per_seed / uni), seed_interval(per_seed / lag)
+        ratios[m] = (ru, rl)
+        span = lambda r: ", ".join(f"{a:.3f} [{b:.3f}-{c:.3f}]" for a, b, c in zip(*r))  # noqa: E731
+        label = "residual (lag line + network)" if m == "residual" else f"{m} network"
+        print(f"| {label} | {f3(mm, 4)} | {span(ru)} | {span(rl)} |")
+    print("\n## Per held-out session (networks: mean over the seeds)\n")
+    print("| session | rows | unicycle | lag line | kinematic network | velocity network | residual | velocity over lag line "
+          "| residual over lag line |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for j, k in enumerate(folds):
+        v, r = net["velocity"][:, j].mean(0), net["residual"][:, j].mean(0)
+        ll = base["first-order lag line"][j]
+        print(f"| {k} | {int(n[j])} | {f3(base['unicycle with slip'][j], 4)} | {f3(ll, 4)} | "
+              f"{f3(net['kinematic'][:, j].mean(0), 4)} | {f3(v, 4)} | {f3(r, 4)} | {f3(v / ll)} | {f3(r / ll)} |")
+    for m in ("velocity", "residual"):
+        print(f"\n## The issue's prediction targets, for the {m} {'network' if m == 'velocity' else 'model'}\n")
+        (ru, _, _), (rl, _, _) = ratios[m]
+        checks = [("heading-rate MSE <= 0.70 x the unicycle's", ru[2], 0.70),
+                  ("forward (xdot) MSE <= 0.95 x the unicycle's", ru[0], 0.95),
+                  ("lateral (ydot) MSE <= 0.95 x the unicycle's", ru[1], 0.95)]
+        checks += [(f"{o} MSE <= 1.02 x the lag line's", rl[c], 1.02) for c, o in enumerate(OUT)]
+        for what, got, bound in checks:
+            print(f"- {what}: {got:.3f} (mean over the seeds): {'met' if got <= bound else 'not met'}")
+    per = {m: np.array([pool(net[m][i]) for i in range(len(seeds))]) for m in MODELS}
+    vel = per["velocity"].mean(0)
+    share = (uni - lag) / (uni - vel)
+    (rk, rk_lo, rk_hi), _ = ratios["kinematic"]
+
+
+    # The residual against the plain velocity network, paired by seed (the same folds and seeds).
+    pr, pr_lo, pr_hi = seed_interval(per["residual"] / per["velocity"])
+    print(f"\nPlain reading. Of what the velocity network gains over the unicycle with slip, the first-order lag "
+          f"line (two coefficients per channel) already has {f3(100 * share, 0)} % (xdot, ydot, thetadot). Over the "
+          f"lag line the velocity network's ratio is {versus_lag('velocity')}; the residual's is {versus_lag('residual')}. "
+          f"The residual over the velocity network, paired by seed: {f3(pr)} ("
+          + ", ".join(f"{a:.3f}-{b:.3f}" for a, b in zip(pr_lo, pr_hi))
+          + f"). The kinematic network (the command only) is at {f3(rk)} of the unicycle ({', '.join(f'{a:.3f}-{b:.3f}' for a, b in zip(rk_lo, rk_hi))}).")
+
+
+if __name__ == "__main__":
+    main()
