@@ -278,14 +278,14 @@ class PyModel {
   std::unique_ptr<VelocityNetworkDynamics> dyn5_;
 };
 
-/// `run` in-process: the config's controllers in closed loop, the run directory written as the
-/// CLI writes it. Returns the run directory.
 /// True when a Python signal handler raised (its exception is then set); called without the GIL.
 bool python_signal_pending() {
   py::gil_scoped_acquire gil;
   return PyErr_CheckSignals() != 0;
 }
 
+/// `run` in-process: the config's controllers in closed loop, the run directory written as the
+/// CLI writes it. Returns the run directory.
 std::string run_in_process(const py::object& config, const py::object& overrides, const py::object& out, bool force) {
   // out: as `run --out`, output.dir set last, through the config's own validation.
   std::vector<std::string> extra;
@@ -295,8 +295,8 @@ std::string run_in_process(const py::object& config, const py::object& overrides
   // Ctrl-C: the interpreter's SIGINT handler only sets a flag, run by PyErr_CheckSignals on the
   // main thread. The closed loop polls it every 50 ms (taking the GIL for a moment); a
   // KeyboardInterrupt then stops the run, which removes its partial directory, and propagates.
-  const bool main_thread = PyGILState_Check() && py::module_::import("threading").attr("current_thread")().is(
-                                                     py::module_::import("threading").attr("main_thread")());
+  const py::module_ threading = py::module_::import("threading");
+  const bool main_thread = threading.attr("current_thread")().is(threading.attr("main_thread")());
   try {
     py::gil_scoped_release release;
     const InterruptPoll poll(main_thread ? &python_signal_pending : nullptr, 50.0);
