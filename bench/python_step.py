@@ -183,9 +183,9 @@ def main():
     print("Each round runs the same seed five ways, in an order rotated round by round: the CLI; `dm.run` (the C++ "
           "closed loop inside a Python process) and the closed loop stepped from Python (`ctrl.step(x)`, timed around "
           "the call), each as the first run of a new Python process, as the CLI's run is the first of its process; "
-          "and those two again inside this long-lived process. With two solver threads, any run after a process's "
-          "first was measured slower, in C++ alone too (a C++ program calling run_experiment 12 times: the first "
-          "about 1.1 ms, the later 1.2-1.35 ms), so the fresh-process figures are the binding's cost. The CLI's and `dm.run`'s run directories are written to "
+          "and those two again inside this long-lived process. With two solver threads a run after a process's first "
+          "tends to be slower (the long-lived columns; the C++ loop alone shows it too), so the fresh-process "
+          "figures are the binding's cost. The CLI's and `dm.run`'s run directories are written to "
           f"{RUN_DIRS or 'a temporary directory on disk'} (on disk, the file system's work slows the 2-thread step "
           "of the runs that write, and only theirs).")
     for threads, (rows, ov) in parts.items():
