@@ -9,8 +9,7 @@
 #   results/audit_defaults/report.md  (committed; the script states its date, commit and run time)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 out=${OUT:-results/audit_defaults}  # OUT=DIR: elsewhere (the tests)
 rm -rf "$out/runs"

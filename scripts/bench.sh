@@ -8,11 +8,7 @@ case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; 
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bench=${BENCH:-}
-if [ -z "$bench" ]; then
-  scripts/setup.sh >/dev/null
-  scripts/build.sh >/dev/null
-  bench=./build/dropout_mpc_bench
-fi
+[ -n "$bench" ] || { scripts/setup.sh >/dev/null; scripts/build.sh >/dev/null; bench=./build/dropout_mpc_bench; }
 out=${OUT:-results}
 mkdir -p "$out"
 "$bench" --benchmark_repetitions="${REPS:-5}" --benchmark_report_aggregates_only=true \

@@ -10,8 +10,7 @@
 # into; SEEDS (default 0-19) and CAL_SEEDS (default the runs config's) for a quick look.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 dir=${OUT:-results/study_lag}
 models=$dir/runs/tau_1.0/models

@@ -12,19 +12,13 @@
 # (nothing shipped changes); SEEDS (default 0-19), CAL_SEEDS (100-104) and FRESH_SEEDS (105-109).
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 out=${OUT:-results/calibration}
 rm -rf "$out"  # sweeps resume finished jobs; these must be redone with the file calibrate writes
 mkdir -p "$out"
-weights=data/jackal_mlp.json
-w=()  # the configs' own model.weights: data/jackal_mlp.json
-if [ -n "${OUT:-}" ]; then
-  cp "$weights" "$out/jackal_mlp.json"
-  weights=$out/jackal_mlp.json
-  w=(--set "model.weights=$weights")
-fi
+weights=data/jackal_mlp.json w=()  # w: the configs' own model.weights, data/jackal_mlp.json; with OUT, a copy
+[ -z "${OUT:-}" ] || { cp "$weights" "$out/"; weights=$out/jackal_mlp.json; w=(--set "model.weights=$weights"); }
 jackal_sim
 $exe sweep --config configs/calibration_runs.json "${w[@]}" ${CAL_SEEDS:+--seeds "$CAL_SEEDS"} \
   --out "$out/calibration_runs" >/dev/null

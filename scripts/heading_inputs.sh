@@ -13,8 +13,7 @@
 # and EPOCHS (the recipes' epochs) narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 out=${OUT:-results/heading_inputs}
 rm -rf "$out/runs" "$out/models" "$out/targets"

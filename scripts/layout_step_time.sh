@@ -13,8 +13,7 @@
 # OUT=DIR for a quick look that keeps the committed report; SEEDS (default 0-9) and EPOCHS narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 rounds=${1:-2}
 report=${OUT:-results/real_robot/velocity_state}

@@ -6,8 +6,7 @@
 #   results/python/step_time.md  (committed; stamped with command, date, commit)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 rounds=${1:-10}
 config=${2:-configs/parking.json}

@@ -18,8 +18,7 @@
 # configs/warthog_*.json.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 robot=${1:-warthog}
 case "$robot" in
   warthog) log=data/robot_logs/warthog_grass.csv; train_cfg=configs/train_warthog.json; sess=(--session-gap 150) ;;

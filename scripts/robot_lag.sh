@@ -13,8 +13,7 @@
 # OUT=DIR for a quick look that keeps the committed report; SEEDS (default 0-9) narrows it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 robot=${1:-warthog}
 case "$robot" in
   warthog) log=data/robot_logs/warthog_grass.csv; kin=data/warthog_mlp.json; vel=data/warthog_velocity_mlp.json

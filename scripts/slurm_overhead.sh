@@ -7,8 +7,7 @@
 #   results/slurm/report.md  (committed; states its date, commit and run time)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool --with-slurm
 exe=$(realpath "$exe")
 n=${N:-40}

@@ -8,8 +8,7 @@
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 [ $# -eq 0 ] || { echo "smoothness_study.sh: no arguments expected (see --help)" >&2; exit 2; }
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 out=${OUT:-results/smoothness}
 rm -rf "$out/runs"

@@ -13,8 +13,7 @@
 # SEEDS (default 0-9) for a quick look that keeps the committed report.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 out=${OUT:-results/solver_comparison}
 rm -rf "$out"

@@ -1,6 +1,6 @@
 # shellcheck shell=bash disable=SC2034  # exe, sim and stamp_commit are for the scripts that source this
 # The shared preamble of the report scripts, sourced first thing as
-#   source "$(dirname "$0")/stamp.sh"
+#   cd "$(dirname "$0")/.." && source scripts/stamp.sh
 # It moves to the repository root and records when the script started and the commit it runs at
 # (marked when the tree already had changes then: the script's own outputs, written later, do
 # not count). `stamp COMMAND` prints a report's first line: the command that regenerates it,

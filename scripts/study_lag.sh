@@ -18,8 +18,7 @@
 #   scripts/study_lag.sh --slurm [-- SBATCH_OPTIONS...]   through scripts/slurm_sweep.sh (docs/slurm.md)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 source scripts/study_common.sh
 study_setup study_lag "$@"
 for tau_w in 0.35 1.0; do

@@ -16,8 +16,7 @@
 # ./build (a build that is in use by something else).
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 source scripts/study_common.sh
 study_setup study_obstacles "$@"
 bases=()

@@ -16,8 +16,7 @@
 #                                            tasks at once if set (docs/slurm.md)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 source scripts/study_common.sh
 study_setup study_overfit "$@"  # OUT=DIR: elsewhere (a quick look with SEEDS=0-1 keeps the committed report)
 # Every run: the goal set's goals and seeds 0-19 (SEEDS=0-1 for a quick look), 15 s per goal, MC dropout

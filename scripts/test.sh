@@ -39,17 +39,7 @@ echo "test.sh: stage 1 (Release suite) passed after $(( $(date +%s) - start )) s
 echo "test.sh: Python (pytest, part of stage 1): $(pytest_totals)"
 if [ $quick -eq 1 ]; then echo "tests: $(totals); Python (pytest): $(pytest_totals)"; exit 0; fi
 tests/slurm/slurm_test.sh build/dropout_mpc | tee -a "$log"
-# scripts/slurm_overhead.sh on 4 jobs (its own cluster, under a temporary directory; the committed
-# report is kept): every chunk size's summary.csv equals the local sweep's.
-so=$(mktemp -d)
-N=4 OUT=$so EXE=build/dropout_mpc scripts/slurm_overhead.sh > /dev/null
-if [ "$(grep -c '^| Slurm, chunk [0-9]* | .* | yes |$' "$so/report.md")" -ne 3 ]; then
-  cat "$so/report.md" >&2
-  echo "test.sh: scripts/slurm_overhead.sh: expected 3 Slurm rows equal to the local sweep" >&2
-  exit 1
-fi
-echo "slurm_test: ok: scripts/slurm_overhead.sh, 4 jobs: chunks 1, 5, 20 give the local summary.csv" | tee -a "$log"
-rm -rf "$so"
+tests/slurm/overhead_test.sh build/dropout_mpc | tee -a "$log"
 slurm_checks=$(grep -c '^slurm_test: ok:' "$log")
 echo "test.sh: stage 2 (Slurm) passed after $(( $(date +%s) - start )) s"
 # -O1: sanitizer builds of the Eigen-heavy sources at -O2 take three times longer to compile.

@@ -12,8 +12,7 @@
 #   results/real_robot/velocity_state/report.md  (committed; stamped with command, date, commit)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 py=/usr/bin/python3
 report=${OUT:-results/real_robot/velocity_state}  # OUT=DIR: elsewhere (the tests)

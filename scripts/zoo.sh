@@ -17,8 +17,7 @@
 # EPOCHS (every model's epochs) and CAL_SEEDS (the calibration runs' seeds) narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
-# shellcheck source=stamp.sh
-source "$(dirname "$0")/stamp.sh"
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 zoo=data/zoo out=results/zoo
 [ -z "${OUT:-}" ] || { zoo=$OUT/zoo; out=$OUT; }

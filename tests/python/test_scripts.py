@@ -282,6 +282,7 @@ def test_every_script_answers_help_passes_shellcheck_and_is_run_by_a_test():
         # A test (or scripts/test.sh) runs it: its name in a test file is where that test is.
         assert re.search(rf"[\"/ ]{re.escape(name)}([\" ]|$)", named, re.M), f"scripts/{name}: no test runs it"
     shell = [os.path.join("scripts", n) for n in scripts if n.endswith(".sh")]
-    shell += ["tests/slurm/slurm_test.sh", "tests/slurm/cluster.sh", "fuzz/run.sh", ".ci/run"]
+    shell += [os.path.join("tests", "slurm", n) for n in sorted(os.listdir(os.path.join(ROOT, "tests", "slurm")))
+              if n.endswith(".sh")] + ["fuzz/run.sh", ".ci/run"]
     r = subprocess.run(["shellcheck", "-x", *shell], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout[-4000:]
