@@ -116,18 +116,13 @@ def part1(exe, config, rounds, threads):
     rows, overhead_us = [], []
     with tempfile.TemporaryDirectory(dir=RUN_DIRS) as tmp:
         for r in range(rounds):
-            got = {}
-            for v in np.roll(["cli", "in_process", "python", "in_process_here", "python_here"], r):
-                if v == "cli":
-                    got[v] = cli_step_ms(exe, config, r, threads, tmp)
-                elif v in ("in_process", "python"):
-                    got[v] = fresh(v, config, r, threads, tmp)
-                elif v == "in_process_here":
-                    got[v] = in_process_step_ms(config, r, threads, tmp)
-                else:
-                    got[v] = python_loop(config, r, threads)
-            c, i, (wall, inner), ih, (wh, _) = (got[k] for k in ("cli", "in_process", "python", "in_process_here",
-                                                                  "python_here"))
+            variants = {"cli": lambda: cli_step_ms(exe, config, r, threads, tmp),
+                        "in_process": lambda: fresh("in_process", config, r, threads, tmp),
+                        "python": lambda: fresh("python", config, r, threads, tmp),
+                        "in_process_here": lambda: in_process_step_ms(config, r, threads, tmp),
+                        "python_here": lambda: python_loop(config, r, threads)}
+            got = {v: variants[v]() for v in np.roll(list(variants), r)}  # the order rotated round by round
+            c, i, (wall, inner), ih, (wh, _) = (got[k] for k in variants)
             assert len(wall) == len(c) == len(i) == len(ih) == len(wh)  # the same steps
             rows.append((len(c), np.median(c), np.median(i), np.median(wall), np.median(ih), np.median(wh)))
             overhead_us.extend((wall - inner) * 1e3)

@@ -20,7 +20,6 @@ rm -rf "$out/runs" "$out/models" "$out/targets"
 mkdir -p "$out/runs" "$out/models"
 start=$(date +%s)
 jackal_sim
-goal_set=${GOAL_SET:-configs/goal_set.json}
 for m in raw_theta:configs/zoo/raw_theta.json sincos:configs/train_sincos.json body:configs/train.json; do
   $exe train --data "$sim" --config "${m#*:}" ${EPOCHS:+--epochs "$EPOCHS"} --out "$out/models/${m%%:*}.json" 2>&1 | tail -1
 done

@@ -27,7 +27,7 @@ $exe train --data "$out/dataset.csv" --config configs/train_warthog_velocity.jso
   > /dev/null 2>&1
 seeds=${SEEDS:-0-9}
 for round in $(seq 1 "$rounds"); do
-  for seed in $(seq "${seeds%-*}" "${seeds#*-}"); do
+  for seed in $(seed_list "$seeds"); do
     for model in kinematic velocity; do
       $exe run --config configs/warthog_point_goal.json --weights "$out/$model.json" --seed "$seed" \
         --set 'controllers=["dropout_mpc"]' --out "$out/r${round}_s${seed}_$model" > /dev/null

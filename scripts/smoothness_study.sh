@@ -20,7 +20,7 @@ $exe sweep "${warthog[@]}" "${old[@]}" --set mpc.input_bounds=config --out "$out
 $exe sweep "${warthog[@]}" "${old[@]}" --set mpc.input_bounds=model_range --out "$out/runs/warthog_range_only" >/dev/null
 $exe sweep "${warthog[@]}" --out "$out/runs/warthog_shipped" >/dev/null
 # The Jackal: as the overfit study runs the goal set (max_time 15 s, the model's own dropout p).
-jackal=(--config "${GOAL_SET:-configs/goal_set.json}" --seeds "${JSEEDS:-0-19}" --set scenario.max_time=15 --set ensemble.dropout_p=null
+jackal=(--config "$goal_set" --seeds "${JSEEDS:-0-19}" --set scenario.max_time=15 --set ensemble.dropout_p=null
         --jobs 2)
 $exe sweep "${jackal[@]}" "${old[@]}" --out "$out/runs/jackal_before" >/dev/null
 # The Warthog's rate weight (its configs' mpc.R_delta), without its rate limits: a Jackal's are its own.

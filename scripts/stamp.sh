@@ -1,4 +1,4 @@
-# shellcheck shell=bash disable=SC2034  # exe, sim and stamp_commit are for the scripts that source this
+# shellcheck shell=bash disable=SC2034  # exe, sim, goal_set and stamp_commit are for the scripts that source this
 # The shared preamble of the report scripts, sourced first thing as
 #   cd "$(dirname "$0")/.." && source scripts/stamp.sh
 # It moves to the repository root and records when the script started and the commit it runs at
@@ -8,7 +8,8 @@
 # what is missing, builds, and sets exe to the executable (EXE, when set, is used as it is and
 # nothing is built). `jackal_sim` sets sim to the shipped recipe's training data,
 # data/jackal_sim.csv, generated bit for bit (configs/datagen.json) when missing: into data/, or
-# into OUT when that is set (a quick look writes nothing outside OUT).
+# into OUT when that is set (a quick look writes nothing outside OUT). goal_set: the closed-loop
+# goal set, configs/goal_set.json (GOAL_SET: another). `seed_list A-B` prints the seeds A..B.
 cd "$(dirname "${BASH_SOURCE[0]}")/.." || exit 2
 stamp_start=$(date +%s)
 stamp_commit=$(git rev-parse --short HEAD)
@@ -25,6 +26,8 @@ build_tool() {
   scripts/build.sh >/dev/null
   exe=./build/dropout_mpc
 }
+goal_set=${GOAL_SET:-configs/goal_set.json}
+seed_list() { seq "${1%-*}" "${1#*-}"; }
 jackal_sim() {
   sim=data/jackal_sim.csv
   [ -f "$sim" ] && return

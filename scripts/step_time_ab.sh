@@ -26,7 +26,7 @@ trap 'rm -f "$tables"' EXIT
 bd="--set mpc.solver.method=box_ddp"
 for round in $(seq 1 "$rounds"); do
   rm -rf "$out" && mkdir -p "$out"
-  for seed in $(seq "${seeds%-*}" "${seeds#*-}"); do
+  for seed in $(seed_list "$seeds"); do
     for sc in parking point_goal; do
       for setting in slsqp_budget15 default box_ddp_own; do
         case $setting in

@@ -5,7 +5,7 @@
 #                          or build must be rerun) and start (the time in seconds)
 #   study_args NAME "$@"   parses [--slurm [-- SBATCH_OPTIONS...]] into slurm and sbatch_opts
 #   models                 the shipped model and the zoo, comma-separated, for --grid model.weights=
-#                          (MODELS: another list); goal_set: configs/goal_set.json (GOAL_SET: another)
+#                          (MODELS: another list)
 #   sweep NAME ARGS...     one sweep into $runs/NAME (log $runs/NAME.txt) with the caller's common
 #                          array and $exe: locally with 2 jobs, or through scripts/slurm_sweep.sh
 #                          (CHUNK jobs per array task, default 50; at most MAX_RUNNING tasks at once if set)
@@ -36,7 +36,6 @@ study_setup() {
 models=data/jackal_mlp.json
 for m in paper scarce_01 scarce_05 scarce_20 forward_only overtrained unbiased raw_theta; do models+=",data/zoo/$m.json"; done
 models=${MODELS:-$models}
-goal_set=${GOAL_SET:-configs/goal_set.json}
 sweep() {  # name, args...
   local name=$1
   shift

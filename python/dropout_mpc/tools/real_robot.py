@@ -45,9 +45,10 @@ def main(out):
     print("\nClosed loop on the fitted plant, seeds 0-9 (tolerance 0.05; time to goal over the runs that reached):\n")
     print("| scenario | controller | reached [95 % Wilson] | time to goal median (min-max) [s] | final error median [m] |")
     print("|---|---|---|---|---|")
-    sweep = os.path.join(out, "runs")
-    for sc in sorted({os.path.basename(os.path.dirname(d)) for d in rundir.sweep_runs(sweep)}):
-        sums = [rundir.summary(r) for r in rundir.sweep_runs(sweep, sc)]
+    by_scenario = {}
+    for d in rundir.sweep_runs(os.path.join(out, "runs")):  # sorted: scenario, then job
+        by_scenario.setdefault(os.path.basename(os.path.dirname(d)), []).append(rundir.summary(d))
+    for sc, sums in by_scenario.items():
         for ctrl in ("neural_mpc", "dropout_mpc"):
             cs = [s["controllers"][ctrl] for s in sums]
             k, n = sum(c["reached_goal"] for c in cs), len(cs)
