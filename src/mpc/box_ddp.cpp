@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "dropout_mpc/mpc/kkt.hpp"
 #include "dropout_mpc/util/angles.hpp"
 
 namespace dmpc {
@@ -118,6 +119,19 @@ double BoxDdpSolverT<NX>::forward(double alpha) {
 }
 
 template <int NX>
+bool BoxDdpSolverT<NX>::stationary(double J, bool at_end) const {
+  const double tol = o_.grad_tol * std::max(1.0, J);
+  if (!rate_) return projected_gradient() <= tol;
+  // Rate limits couple neighbouring knots, so the per-knot projected gradient is no first-order
+  // test there (it can read large at a KKT point, and small at a point that is not one). The KKT
+  // residual (kkt.hpp) takes the multipliers jointly; it costs a small NNLS per input, so inside
+  // the loop it only confirms what the per-knot test suggests, and at the end it decides alone.
+  if (!at_end && projected_gradient() > tol) return false;
+  return box_rate_kkt_residual(u_.data(), grad_.data(), s_.N, s_.u_min, s_.u_max, problem_.previous_input(),
+                               problem_.rate_width()) <= tol;
+}
+
+template <int NX>
 double BoxDdpSolverT<NX>::projected_gradient() const {
   double m = 0.0;
   Vec2 wlo = s_.u_min, whi = s_.u_max;
@@ -171,7 +185,7 @@ double BoxDdpSolverT<NX>::minimize(double J, SolveResult& r) {
   int it = 0;
   for (; it < d.max_iter; ++it) {
     const double scale = std::max(1.0, J);
-    if (projected_gradient() <= d.grad_tol * scale) {
+    if (stationary(J, false)) {
       r.status = SolveStatus::Ok;
       break;
     }
@@ -198,7 +212,7 @@ double BoxDdpSolverT<NX>::minimize(double J, SolveResult& r) {
     if (!accepted) {
       trace_.push_back({J, 0.0, mu, ok ? -slope : 0.0, 0.0, projected});
       if (!raise()) {
-        r.status = SolveStatus::Roundoff;
+        r.status = rate_ && stationary(J, true) ? SolveStatus::Ok : SolveStatus::Roundoff;
         break;
       }
       continue;
@@ -212,12 +226,12 @@ double BoxDdpSolverT<NX>::minimize(double J, SolveResult& r) {
     else if (alpha < 0.25) mu = std::max(d.reg_min, 4.0 * mu);
     if (mu > d.reg_max) {  // only ever shorter steps: stalled (as when no step is accepted)
       ++it;
-      r.status = SolveStatus::Roundoff;
+      r.status = rate_ && stationary(J, true) ? SolveStatus::Ok : SolveStatus::Roundoff;
       break;
     }
   }
   r.iterations += it;
-  if (r.status == SolveStatus::MaxEval && projected_gradient() <= d.grad_tol * std::max(1.0, J))
+  if (r.status == SolveStatus::MaxEval && stationary(J, true))
     r.status = SolveStatus::Ok;
   return J;
 }

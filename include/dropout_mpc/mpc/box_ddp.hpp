@@ -25,8 +25,10 @@
 /// When no alpha is accepted, mu grows tenfold (Levenberg-Marquardt); it shrinks fourfold after a
 /// full step and grows fourfold after an accepted alpha < 1/4. Once mu exceeds reg_max the solve
 /// stops with status Roundoff (stalled: near a discontinuity of the model, e.g. the network's
-/// heading input wrapping at +-pi, only ever shorter steps are accepted). Converged (status Ok):
-/// ||P_box(dJ/du)||_inf <= grad_tol max(1, J), or a slope whose full-step gain
+/// heading input wrapping at +-pi, only ever shorter steps are accepted), unless the iterate passes
+/// the first-order test there. Converged (status Ok): ||P_box(dJ/du)||_inf <= grad_tol max(1, J)
+/// (with rate limits the KKT residual of kkt.hpp instead: the per-knot projection is no
+/// first-order test when neighbouring knots are coupled), or a slope whose full-step gain
 /// -slope <= ftol_rel max(1, J).
 #include <Eigen/Core>
 #include <string>
@@ -175,8 +177,12 @@ class BoxDdpSolverT final : public MemberSolverT<NX> {
  private:
   /// Closed-loop forward pass at step alpha into u_new_; returns J(u_new_) (inf if non-finite).
   double forward(double alpha);
-  /// ||P_box(grad)||_inf at u_.
+  /// ||P_box(grad)||_inf at u_ (per knot: with rate limits, each knot's window after the one before).
   double projected_gradient() const;
+  /// First-order test at u_ with cost J: the projected gradient, or with rate limits the KKT
+  /// residual (kkt.hpp; inside the loop only where the projected gradient passes too; at_end:
+  /// whatever it reads), <= grad_tol max(1, J).
+  bool stationary(double J, bool at_end) const;
   /// W_k at the current iterate (exact model), from the open-loop costate.
   void stage_hessians();
   /// One backward pass at regularization mu (exact model, projected where it is not usable,
