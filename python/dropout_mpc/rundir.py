@@ -138,8 +138,9 @@ def _metric_columns(t):
 
 
 def _head(t, r):
-    """A job's scenario, job, seed and grid values."""
-    return {"scenario": r["scenario"], "job": r["job"], "seed": r["seed"], **dict(zip(t["keys"], r["params"]))}
+    """A job's scenario, job, seed, grid values and its run's warnings count."""
+    return {"scenario": r["scenario"], "job": r["job"], "seed": r["seed"], **dict(zip(t["keys"], r["params"])),
+            "warnings": r["warnings"]}
 
 
 def sweep_rows(path):
@@ -148,7 +149,8 @@ def sweep_rows(path):
     written). InputError when `path` is not a directory."""
     t = _core.sweep_table(os.fspath(path))
     cols = _metric_columns(t)
-    return [{**_head(t, r), "seed": str(r["seed"]), **{c: _core.format_number(r["value"][c]) for c in cols}}
+    return [{**_head(t, r), "seed": str(r["seed"]), "warnings": str(r["warnings"]),
+             **{c: _core.format_number(r["value"][c]) for c in cols}}
             for r in t["rows"]]
 
 
@@ -167,7 +169,7 @@ def read_sweep(path, wide=False):
         rows = [{**_head(t, r), "controller": c, **{m: r["value"][f"{c}_{m}"] for m in metrics_}}
                 for r in t["rows"] for c in r["ran"]]
         cols = ["controller", *metrics_]
-    cols = ["scenario", "job", "seed", *keys, *cols]
+    cols = ["scenario", "job", "seed", *keys, "warnings", *cols]
     df = pd.DataFrame(rows, columns=cols)
     for k in keys:  # grid values are text in the table; numbers where they all are
         try:

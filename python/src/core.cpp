@@ -341,6 +341,7 @@ py::dict sweep_table(const std::string& dir) {
     row["seed"] = r.seed;
     row["params"] = r.params;
     row["ran"] = r.ran;
+    row["warnings"] = r.warnings;
     row["value"] = r.value;
     rows.append(row);
   }

@@ -183,6 +183,9 @@ std::unique_ptr<dmpc::SweepLock> lock_sweep(const std::string& dir, const std::s
 dmpc::SweepStatus report_status(const std::string& cmd, const std::string& dir) {
   const auto st = dmpc::write_sweep_status(dir);
   std::cout << cmd << ": " << st.counts() << " (" << dir << "/status.json)\n";
+  if (st.with_warnings)
+    std::cerr << cmd << ": " << st.with_warnings << " done job(s) with warnings (status.json's warnings; each job's "
+              << "summary.json names them)\n";
   std::size_t shown = 0;
   for (const auto& j : st.jobs) {
     if (j.state == "done" || j.state == "not run") continue;

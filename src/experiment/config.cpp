@@ -190,6 +190,18 @@ std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& 
     if (!(lo.array() < hi.array()).all())
       throw InputError(cfg.weights + ": mpc.input_bounds = \"model_range\": training.ranges does not overlap "
                        "mpc.u_min/u_max");
+    // The robot's own limits (mpc.u_min/u_max) against what the training data covers: a bound cut
+    // below half of the robot's leaves the controller a fraction of the robot.
+    const char* name[2] = {"v", "omega"};
+    for (int i = 0; i < 2; ++i) {
+      const bool lo_cut = cfg.mpc.u_min[i] < 0.0 && lo[i] > 0.5 * cfg.mpc.u_min[i];
+      const bool hi_cut = cfg.mpc.u_max[i] > 0.0 && hi[i] < 0.5 * cfg.mpc.u_max[i];
+      if (lo_cut || hi_cut)
+        notes.push_back("mpc.input_bounds = \"model_range\" bounds " + std::string(name[i]) + " to [" + format_double(lo[i]) +
+                        ", " + format_double(hi[i]) + "], below half of the robot's limits [" +
+                        format_double(cfg.mpc.u_min[i]) + ", " + format_double(cfg.mpc.u_max[i]) + "] (mpc.u_min/u_max): " +
+                        cfg.weights + "'s training data covers no more; log the robot over its full range, or use \"config\"");
+    }
     cfg.mpc.u_min = lo;
     cfg.mpc.u_max = hi;
     cfg.resolved["mpc"]["u_min"] = {lo[0], lo[1]};

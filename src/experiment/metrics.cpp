@@ -32,7 +32,8 @@ const std::vector<MetricField>& metric_fields() {
       {"step_median_ms", "step_time_ms.median", "step time median [ms]", 2, true},
       {"step_p95_ms", "step_time_ms.p95", "step time p95 [ms]", 2, true},
       {"real_time_factor", "real_time_factor", "real-time factor", 1, false},
-      {"solver_failures", "solver_failures", "solver failures", 0, true},
+      {"converged_share", "converged_share", "converged solves (share)", 3, true},
+      {"solver_failures", "solver_failures", "", 0, true},
       {"max_obstacle_violation", "max_obstacle_violation", "", 0, true},
   };
   return f;
@@ -84,12 +85,25 @@ json model_range_json(const ControllerMetrics& c) {
 }
 
 json solves_json(const ControllerMetrics& c) {
+  const long long ok = c.by_status.at("ok");
   return {{"total", c.solves},
           {"by_status", c.by_status},
+          {"converged", ok},
+          {"converged_share", finite_or_null(c.solves ? static_cast<double>(ok) / static_cast<double>(c.solves) : NAN)},
+          {"solver", c.solver_method},
+          {"budgeted", c.solver_budget > 0},
+          {"budget_evaluations", c.solver_budget > 0 ? json(c.solver_budget) : json(nullptr)},
+          {"definition", "converged: status ok, the solver's own stopping test met (box_ddp: a first-order test, the "
+                         "KKT residual with rate limits; SLSQP: NLopt's tolerances); a budgeted solver (SLSQP at "
+                         "mpc.solver.slsqp.maxeval) is not run to convergence by design"},
           {"failures", c.by_status.at("failed") + c.by_status.at("nonfinite")},
           {"excluded_member_votes", c.excluded_member_votes},
           {"steps_without_voters", c.steps_without_voters},
           {"max_obstacle_violation", c.max_obstacle_violation}};
+}
+
+json input_bounds_json(const ControllerMetrics& c) {
+  return {{"v", {c.u_min[0], c.u_max[0]}}, {"omega", {c.u_min[1], c.u_max[1]}}, {"source", c.input_bounds_source}};
 }
 
 json cautious_margins_json(const ControllerMetrics& c) {
@@ -156,6 +170,7 @@ json metrics_json(const ControllerMetrics& c) {
   m["step_time_ms"] = step_time_json(loop.step_ms);
   m["real_time_factor"] = finite_or_null(c.period * 1000.0 / percentile(loop.step_ms, 0.5));
   m["threads"] = c.threads;
+  m["input_bounds"] = input_bounds_json(c);
   m["solves"] = solves_json(c);
   if (c.margin_steps > 0) m["cautious_margins"] = cautious_margins_json(c);
   if (c.split_votes) m["split_votes"] = split_votes_json(c);
@@ -188,6 +203,8 @@ json summary_entry(const json& m) {
   s["model_range"] = m["model_range"].is_null() ? json(nullptr) : json{{"share_outside", m["model_range"]["share_outside"]}};
   s["step_time_ms"] = {{"median", m["step_time_ms"]["median"]}, {"p95", m["step_time_ms"]["p95"]}};
   s["solver_failures"] = m["solves"]["failures"];
+  s["converged_share"] = m["solves"]["converged_share"];
+  s["solver"] = {{"method", m["solves"]["solver"]}, {"budget_evaluations", m["solves"]["budget_evaluations"]}};
   s["max_obstacle_violation"] = m["solves"]["max_obstacle_violation"];
   s["terminal_constraint"] = m["terminal_constraint"];
   s["mean_uncertainty_std"] = m["uncertainty"]["mean_std"];

@@ -142,12 +142,41 @@ bool scale_in_sample(const ExperimentConfig& cfg, const Mlp& mlp, const Uncertai
   return seed && goal;
 }
 
-/// What a user must see about a run: the config's notes on the model (apply_model_defaults), and
-/// each controller whose applied inputs left the network's training range at more than 5 % of
-/// its steps.
+/// What a user must see about a run: the config's notes on the model (apply_model_defaults, with
+/// input bounds cut below half the robot's), each controller that did not reach the goal (the
+/// oracle's miss named as the plant's: a plant the oracle cannot drive there says little about
+/// any model), each controller run to convergence whose solves ended unconverged in more than
+/// 1 % of cases, and each controller whose applied inputs left the network's training range at
+/// more than 5 % of its steps.
 json run_warnings(const std::vector<std::string>& notes, const json& summary) {
   json w = json::array();
   for (const std::string& n : notes) w.push_back(n);
+  auto fixed = [](double v, int p) {
+    std::ostringstream o;
+    o << std::fixed << std::setprecision(p) << v;
+    return o.str();
+  };
+  for (const std::string& name : controller_names()) {
+    if (!summary["controllers"].contains(name)) continue;
+    const json& c = summary["controllers"][name];
+    if (!c["reached_goal"].get<bool>()) {
+      const json& e = c["final_error"];
+      std::string how = c["collided"].get<bool>() ? "it collided at t = " + fixed(c["contact_time"].get<double>(), 2) + " s"
+                                                  : "final position error " + fixed(e["position"].get<double>(), 3) +
+                                                        " m, heading error " + fixed(e["heading"].get<double>(), 3) +
+                                                        " rad";
+      if (controller_spec(name).traits.on_plant_model)
+        w.push_back(name + ", which knows the plant, did not reach the goal (" + how +
+                    "): even a perfect model cannot drive this plant to the goal within scenario.max_time and "
+                    "tolerance, so the other controllers' misses say little about their models");
+      else
+        w.push_back(name + ": did not reach the goal (" + how + ")");
+    }
+    const json& share = c["converged_share"];
+    if (c["solver"]["budget_evaluations"].is_null() && share.is_number() && share.get<double>() < 0.99)
+      w.push_back(name + ": " + fixed(100.0 * (1.0 - share.get<double>()), 1) + " % of its solves did not converge "
+                  "(metrics.json solves.by_status; solves.csv has each one's status)");
+  }
   for (const auto& [name, c] : summary["controllers"].items()) {
     const json& r = c["model_range"];
     if (r.is_null() || !r["share_outside"].is_number() || r["share_outside"].get<double>() <= 0.05) continue;
@@ -177,6 +206,12 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTermin
   }
   metrics.period = cfg.period;
   metrics.threads = ctrl->threads();
+  const bool slsqp = traits.slsqp_own_solve || cfg.mpc.solver.method == SolverMethod::Slsqp;
+  metrics.solver_method = slsqp ? "slsqp" : "box_ddp";
+  metrics.solver_budget = slsqp ? cfg.mpc.solver.slsqp.maxeval : 0;
+  metrics.u_min = cfg.mpc.u_min;
+  metrics.u_max = cfg.mpc.u_max;
+  metrics.input_bounds_source = enum_name(input_bounds_names(), cfg.input_bounds);
   metrics.split_votes = traits.split_votes;
   metrics.terminal_constraint_type = cfg.resolved["mpc"]["terminal_constraint"]["type"];
   metrics.terminal_cost = terminal_cost_json(tc);
@@ -257,6 +292,9 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
   summary["goal"] = vec_json(cfg.goal);
   summary["tolerance"] = cfg.tolerance;
   summary["terminal_cost_source"] = terminal_cost_source(tc);
+  summary["input_bounds"] = {{"v", {cfg.mpc.u_min[0], cfg.mpc.u_max[0]}},
+                             {"omega", {cfg.mpc.u_min[1], cfg.mpc.u_max[1]}},
+                             {"source", enum_name(input_bounds_names(), cfg.input_bounds)}};
   for (const std::string& name : cfg.controllers) {
     const RunTerminalCost tcn = controller_spec(name).traits.on_plant_model ? run_terminal_cost(cfg, mlp, name) : tc;
     const json m = run_controller(cfg, mlp, tcn, ureport, name, cfg.out_dir + "/" + name, progress);
@@ -273,6 +311,9 @@ std::string format_summary(const json& s) {
   o << "scenario " << s["scenario"].get<std::string>() << ": start " << s["start"].dump() << " -> goal "
     << s["goal"].dump() << ", tolerance " << s["tolerance"].get<double>() << " (P: "
     << s["terminal_cost_source"].get<std::string>() << ")\n";
+  if (const json* b = json_at(s, "input_bounds"))
+    o << "input bounds: v " << (*b)["v"].dump() << ", omega " << (*b)["omega"].dump() << " (mpc.input_bounds = "
+      << (*b)["source"].dump() << ")\n";
   std::vector<std::string> names;  // the run's controllers, in the usual order
   for (const std::string& n : controller_names())
     if (s["controllers"].contains(n)) names.push_back(n);
@@ -301,6 +342,12 @@ std::string format_summary(const json& s) {
       return v ? num(*v, f.precision) : std::string("-");
     });
   }
+  row("member solver", [&](const json& c) {
+    const json* m = json_at(c, "solver");
+    if (!m) return std::string("-");
+    const json& b = (*m)["budget_evaluations"];
+    return (*m)["method"].get<std::string>() + (b.is_null() ? "" : " (budget " + std::to_string(b.get<int>()) + ")");
+  });
   if (s["controllers"][names.front()]["terminal_constraint"]["type"] != "none")
     row("terminal met (solves)", [&](const json& c) {
       const json& t = c["terminal_constraint"];

@@ -151,6 +151,7 @@ SweepTable gather_sweep(const std::string& dir) {
       const auto it = order.find(r.scenario + "/" + r.job);
       r.order = it == order.end() ? static_cast<long long>(order.size() + t.rows.size()) : it->second;
       r.seed = static_cast<long long>(as_number(c["plant"]["seed"]));
+      r.warnings = s.contains("warnings") ? static_cast<long long>(s["warnings"].size()) : 0;
       for (const auto& k : t.keys) {
         const json* v = json_at(c, k);
         r.params.push_back(v ? value_text(*v) : "");
@@ -181,6 +182,7 @@ std::string summarize_sweep(const std::string& dir) {
   const SweepTable t = gather_sweep(dir);
   std::vector<std::string> header = {"scenario", "job", "seed"};
   header.insert(header.end(), t.keys.begin(), t.keys.end());
+  header.push_back("warnings");
   std::vector<std::string> metric_columns;
   for (const std::string& ctrl : t.controllers)
     for (const std::string& m : t.metrics) metric_columns.push_back(ctrl + "_" + m);
@@ -189,6 +191,7 @@ std::string summarize_sweep(const std::string& dir) {
   for (const auto& r : t.rows) {
     w.field(r.scenario).field(r.job).field(r.seed);
     for (const auto& p : r.params) w.field(p);
+    w.field(r.warnings);
     for (const auto& col : metric_columns) w.field(r.value.at(col));
     w.end_row();
   }

@@ -186,11 +186,11 @@ TEST(Sweep, SummaryCsvHoldsOneRowPerJobWithItsParametersAndMetrics) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto t = test::read_text_csv(dir + "/summary.csv");
   ASSERT_EQ(t.rows.size(), 4u);
-  const std::vector<std::string> head = {"scenario", "job", "seed", "ensemble.M", "ensemble.lambda", "neural_mpc_reached",
+  const std::vector<std::string> head = {"scenario", "job", "seed", "ensemble.M", "ensemble.lambda", "warnings", "neural_mpc_reached",
                                          "neural_mpc_time_to_goal", "neural_mpc_collided", "neural_mpc_contact_time",
                                          "neural_mpc_min_clearance", "neural_mpc_final_position_error"};
   EXPECT_EQ(std::vector<std::string>(t.header.begin(), t.header.begin() + head.size()), head);
-  EXPECT_EQ(t.header.size(), 5u + 2u * 23u);
+  EXPECT_EQ(t.header.size(), 6u + 2u * 24u);
   EXPECT_EQ(t.rows[0][0], "parking");
   EXPECT_EQ(t.rows[0][1], "ensemble.M=2_ensemble.lambda=0.7_seed=4");
   EXPECT_EQ(t.rows[0][2], "4");
@@ -204,6 +204,14 @@ TEST(Sweep, SummaryCsvHoldsOneRowPerJobWithItsParametersAndMetrics) {
   EXPECT_EQ(std::stod(t.rows[3][c]), s["controllers"]["dropout_mpc"]["path_length"].get<double>());
   EXPECT_EQ(t.rows[3][t.col("dropout_mpc_reached")], "0");   // 0.6 s is too short to arrive
   EXPECT_EQ(t.rows[3][t.col("dropout_mpc_time_to_goal")], "nan");
+  // Its warnings: neither controller reached the goal in 0.6 s (issue 47), in summary.csv and status.json.
+  EXPECT_EQ(t.rows[3][t.col("warnings")], std::to_string(s["warnings"].size()));
+  EXPECT_EQ(s["warnings"].size(), 2u) << s["warnings"];
+  EXPECT_EQ(t.rows[3][t.col("dropout_mpc_converged_share")], "1");
+  const json st = json::parse(test::slurp(dir + "/status.json"));
+  EXPECT_EQ(st["done_with_warnings"], 4);
+  EXPECT_EQ(st["jobs"][3]["warnings"], 2);
+  EXPECT_EQ(st["jobs"][3]["converged_share"]["dropout_mpc"], 1.0);
   // summarize regenerates the same file.
   const std::string first = test::slurp(dir + "/summary.csv");
   ASSERT_EQ(test::run_command(test::exe() + " summarize " + dir).exit_code, 0);
@@ -217,7 +225,7 @@ TEST(Sweep, SummaryHasTheOracleColumnsOnlyWhenAJobRanIt) {
                                              "--set ensemble.M=2 --set scenario.max_time=0.5 --out " + dir));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto t = test::read_text_csv(dir + "/summary.csv");
-  EXPECT_EQ(t.header.size(), 3u + 3u * 23u);
+  EXPECT_EQ(t.header.size(), 4u + 3u * 24u);
   const json s = json::parse(test::slurp(dir + "/parking/seed=1/summary.json"));
   EXPECT_EQ(std::stod(t.rows[0][t.col("oracle_mpc_path_length")]), s["controllers"]["oracle_mpc"]["path_length"].get<double>());
   EXPECT_EQ(std::stod(t.rows[0][t.col("dropout_mpc_path_length")]), s["controllers"]["dropout_mpc"]["path_length"].get<double>());

@@ -21,6 +21,9 @@ struct ControllerTraits {
   bool on_plant_model = false;  ///< its MPC predicts with the plant's own model (and its own DARE)
   bool split_votes = false;     ///< metrics.json reports its split votes
   const char* solve_name = "nn";  ///< its own solve's name in solves.csv's member column
+  /// Its own solve is SLSQP at mpc.solver.slsqp's evaluation budget whatever mpc.solver.method
+  /// says (scenario MPC): reported as budgeted, not as a solve to convergence.
+  bool slsqp_own_solve = false;
 };
 
 /// The audit's view of the last step's solves: solve i is 0 (the full network) or a member

@@ -40,6 +40,14 @@ struct ControllerMetrics {
   Vec2 outside = Vec2::Zero();
   long long outside_any = 0, input_steps = 0;
   // SolveLog: every solve by status; the terminal constraint; obstacles; cautious margins.
+  /// The solver of every solve and its budget: box_ddp runs to convergence (budget 0: none, its
+  /// max_iter is a safeguard); SLSQP stops at mpc.solver.slsqp.maxeval evaluations (budgeted).
+  std::string solver_method;
+  int solver_budget = 0;
+  /// The input bounds every solve and the applied input obey (mpc.u_min/u_max, after
+  /// mpc.input_bounds = "model_range" cut them to the network's training range where asked).
+  Vec2 u_min = Vec2::Zero(), u_max = Vec2::Zero();
+  std::string input_bounds_source;
   std::map<std::string, long long> by_status;
   long long solves = 0, terminal_met_nn = 0, terminal_met_all = 0;
   double max_obstacle_violation = 0.0;

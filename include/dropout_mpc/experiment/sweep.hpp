@@ -115,6 +115,7 @@ struct SweepRow {
   long long seed = 0;
   std::vector<std::string> params;
   std::vector<std::string> ran;             ///< the controllers it ran
+  long long warnings = 0;                   ///< the entries of its summary.json's warnings
   std::map<std::string, double> value;      ///< "<controller>_<metric>" -> value (NaN: not run)
 };
 struct SweepTable {

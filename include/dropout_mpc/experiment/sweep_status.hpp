@@ -29,13 +29,15 @@ struct JobStatus {
 struct SweepStatus {
   std::vector<JobStatus> jobs;  ///< in sweep.json's order
   std::size_t done = 0, failed = 0, incomplete = 0, not_run = 0;
+  std::size_t with_warnings = 0;  ///< done jobs whose summary.json has warnings (status.json: each job's count)
   bool complete() const { return done == jobs.size(); }
   /// "12 jobs: 10 done, 1 failed, 1 incomplete, 0 not run"
   std::string counts() const;
 };
 
 /// Reads SWEEP_DIR/sweep.json's job list, each job's summary.json and log, and writes
-/// SWEEP_DIR/status.json (the counts and every job's state, log and reason).
+/// SWEEP_DIR/status.json (the counts and every job's state, log and reason; a done job's
+/// warnings count and each controller's converged share, from its summary.json).
 SweepStatus write_sweep_status(const std::string& sweep_dir);
 
 }  // namespace dmpc
