@@ -7,7 +7,8 @@ namespace dmpc {
 
 const EnumNames<Activation>& activation_names() {
   static const EnumNames<Activation> n = {
-      {"sigmoid", Activation::Sigmoid}, {"tanh", Activation::Tanh}, {"relu", Activation::Relu}};
+      {"sigmoid", Activation::Sigmoid}, {"tanh", Activation::Tanh}, {"relu", Activation::Relu},
+      {"softplus", Activation::Softplus}};
   return n;
 }
 
@@ -95,6 +96,10 @@ inline void activate(Activation act, Eigen::VectorXd& v) {
       break;
     case Activation::Tanh: v = v.array().tanh().matrix(); break;
     case Activation::Relu: v = v.cwiseMax(0.0); break;
+    case Activation::Softplus:
+      // log(1 + e^h) = max(h, 0) + log1p(e^-|h|): no overflow, full precision at both ends.
+      for (Eigen::Index i = 0; i < v.size(); ++i) v[i] = std::max(v[i], 0.0) + std::log1p(std::exp(-std::abs(v[i])));
+      break;
   }
 }
 
@@ -106,6 +111,7 @@ inline void activation_slopes(Activation act, const Eigen::VectorXd& y, Eigen::V
     case Activation::Sigmoid: s = (y.array() * (1.0 - y.array())).matrix(); break;
     case Activation::Tanh: s = (1.0 - y.array().square()).matrix(); break;
     case Activation::Relu: s = (y.array() > 0.0).cast<double>().matrix(); break;
+    case Activation::Softplus: s = (-(-y.array()).expm1()).matrix(); break;
   }
 }
 
@@ -115,6 +121,11 @@ inline void activation_curvatures(Activation act, const Eigen::VectorXd& y, Eige
     case Activation::Sigmoid: c = (y.array() * (1.0 - y.array()) * (1.0 - 2.0 * y.array())).matrix(); break;
     case Activation::Tanh: c = (-2.0 * y.array() * (1.0 - y.array().square())).matrix(); break;
     case Activation::Relu: c.setZero(y.size()); break;
+    case Activation::Softplus: {
+      const Eigen::ArrayXd s = -(-y.array()).expm1();
+      c = (s * (1.0 - s)).matrix();
+      break;
+    }
   }
 }
 
@@ -145,6 +156,7 @@ double activation_slope(Activation act, double y) {
     case Activation::Sigmoid: return y * (1.0 - y);
     case Activation::Tanh: return 1.0 - y * y;
     case Activation::Relu: return y > 0.0 ? 1.0 : 0.0;
+    case Activation::Softplus: return -std::expm1(-y);
   }
   return 0.0;
 }
@@ -154,6 +166,10 @@ double activation_curvature(Activation act, double y) {
     case Activation::Sigmoid: return y * (1.0 - y) * (1.0 - 2.0 * y);
     case Activation::Tanh: return -2.0 * y * (1.0 - y * y);
     case Activation::Relu: return 0.0;
+    case Activation::Softplus: {
+      const double s = -std::expm1(-y);
+      return s * (1.0 - s);
+    }
   }
   return 0.0;
 }

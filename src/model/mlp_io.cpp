@@ -232,7 +232,7 @@ Mlp mlp_from_json(const json& j, const std::string& origin) {
   m.output_names = names_of(c, require(c, j, "outputs"), "outputs");
   const json& act = require(c, j, "activation");
   if (!act.is_string() || !parse_activation(act.get<std::string>(), m.activation))
-    c.fail("activation", "expected \"sigmoid\", \"tanh\" or \"relu\", got " + act.dump());
+    c.fail("activation", "expected \"sigmoid\", \"tanh\", \"relu\" or \"softplus\", got " + act.dump());
 
   read_layers(c, j, m);
   read_dropout(c, j, m);

@@ -153,6 +153,7 @@ void activate(Activation a, Eigen::MatrixXd& H) {
     case Activation::Sigmoid: H = (1.0 + (-H.array()).exp()).inverse().matrix(); break;
     case Activation::Tanh: H = H.array().tanh().matrix(); break;
     case Activation::Relu: H = H.cwiseMax(0.0); break;
+    case Activation::Softplus: H = (H.array().max(0.0) + (-H.array().abs()).exp().log1p()).matrix(); break;
   }
 }
 

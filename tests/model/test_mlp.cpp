@@ -139,6 +139,8 @@ INSTANTIATE_TEST_SUITE_P(Architectures, MlpJacobian,
                                            JacCase{{5, 16, 12, 3}, Activation::Tanh},
                                            JacCase{{5, 20, 20, 20, 3}, Activation::Sigmoid},
                                            JacCase{{5, 25, 3}, Activation::Relu},
+                                           JacCase{{5, 25, 3}, Activation::Softplus},
+                                           JacCase{{5, 16, 12, 3}, Activation::Softplus},
                                            JacCase{{5, 3}, Activation::Sigmoid}),
                          [](const ::testing::TestParamInfo<JacCase>& i) {
                            std::string n;

@@ -180,7 +180,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"PNegative", [](json& j) { j["dropout"]["p"] = -0.1; }, "dropout.p: expected 0 <= p < 1"},
         BadCase{"POne", [](json& j) { j["dropout"]["p"] = 1.0; }, "dropout.p: expected 0 <= p < 1"},
         BadCase{"SiteOutOfRange", [](json& j) { j["dropout"]["sites"] = json::array({0, 2}); }, "dropout.sites[1]: layer index 2 out of range"},
-        BadCase{"UnknownActivation", [](json& j) { j["activation"] = "gelu"; }, "activation: expected \"sigmoid\", \"tanh\" or \"relu\""},
+        BadCase{"UnknownActivation", [](json& j) { j["activation"] = "gelu"; }, "activation: expected \"sigmoid\", \"tanh\", \"relu\" or \"softplus\""},
         BadCase{"ZeroInputStd", [](json& j) { j["input_scaling"]["std"][2] = 0.0; }, "input_scaling.std[2]: expected a positive number"},
         BadCase{"NegativeOutputStd", [](json& j) { j["output_scaling"]["std"][0] = -1.0; }, "output_scaling.std[0]: expected a positive number"},
         BadCase{"ScalingLength", [](json& j) { j["input_scaling"]["mean"].erase(0); }, "input_scaling.mean: expected 5 numbers, got 4"},

@@ -60,6 +60,36 @@ TEST(NetworkInput, ASubsetModelHasExactDerivativesAndZeroColumnsForAbsentInputs)
   EXPECT_EQ(H.row(0).norm() + H.row(1).norm(), 0.0);
 }
 
+// Softplus, the smooth relu (issue 47): the body-frame network's step Jacobians and contracted
+// Hessian (box_ddp's exact model) against central differences, and relu's kink gone: the Hessian
+// is not zero where relu's is.
+TEST(NetworkInput, SoftplusHasExactFirstAndSecondDerivatives) {
+  for (const Activation act : {Activation::Softplus, Activation::Relu}) {
+    Mlp m = test::random_mlp({2, 16, 3}, act, 0.2, 17);
+    m.input_names = {"v", "omega"};
+    m.output_names = body_output_names();
+    NetworkDynamics d(m);
+    const Vec3 x(0.4, -1.2, 2.5), c(0.3, -1.1, 0.6);
+    const Vec2 u(0.7, -0.3);
+    Eigen::VectorXd z(5);
+    z << x, u;
+    Mat3 Fx;
+    Mat32 Fu;
+    d.f(x, u, Fx, Fu);
+    Eigen::MatrixXd J(3, 5);
+    J << Fx, Fu;
+    auto f = [&](const Eigen::VectorXd& zz) { return Eigen::VectorXd(d.f(zz.head<3>(), zz.tail<2>())); };
+    EXPECT_LT(test::jacobian_error(J, test::fd_jacobian(f, z)), 1e-8) << activation_name(act);
+    Mat5 H;
+    d.f_hessian(x, u, c, H);
+    EXPECT_LT(test::jacobian_error(H, contracted_hessian_fd(d, c, z)), 1e-7) << activation_name(act);
+    // The input block: softplus curves; relu is linear in u between its kinks.
+    const double Huu = H.bottomRightCorner(2, 2).norm();
+    if (act == Activation::Softplus) EXPECT_GT(Huu, 1e-3);
+    else EXPECT_EQ(Huu, 0.0);
+  }
+}
+
 TEST(NetworkInput, OrderOfTheNamedInputsDoesNotMatter) {
   // The same network with its input columns permuted gives the same dynamics.
   const Mlp a = named_mlp({"x", "y", "theta", "v", "omega"}, 5);

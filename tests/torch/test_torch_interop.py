@@ -79,14 +79,14 @@ for sites in ([0, 1], [1]):
             check(abs(float(row["std_" + name]) / std[r, j].item() - 1) < 0.05,
                   f"sites {sites} row {r} std_{name}: {row['std_' + name]} vs torch {std[r, j].item()}")
 
-def predict_body_map(tag, net, inputs, Z, columns):
-    """Exports `net` (tanh, body frame, the named inputs), runs `predict` on the rows Z (written with
+def predict_body_map(tag, net, inputs, Z, columns, activation="tanh"):
+    """Exports `net` (its activation, body frame, the named inputs), runs `predict` on the rows Z (written with
     `columns`) and checks its world-frame rates against PyTorch through python/dropout_mpc/kinematics_map.py.
     Returns predict's rows."""
     sd_path, w_path = os.path.join(work, f"model_{tag}.pt"), os.path.join(work, f"w_{tag}.json")
     torch.save(net.state_dict(), sd_path)
     subprocess.run([sys.executable, os.path.join(src, "scripts", "tool.py"), "export_torch", sd_path, w_path, "--activation",
-                    "tanh", "--inputs", ",".join(inputs), "--outputs", ",".join(km.BODY)], check=True)
+                    activation, "--inputs", ",".join(inputs), "--outputs", ",".join(km.BODY)], check=True)
     in_path, out_path = os.path.join(work, f"in_{tag}.csv"), os.path.join(work, f"out_{tag}.csv")
     with open(in_path, "w") as f:
         f.write(",".join(columns) + "\n")
@@ -129,6 +129,9 @@ with torch.no_grad():
     blind = km.to_world(torch, net(km.features(torch, torch.cat([Zv[:, :5], 0 * Zv[:, 5:]], 1), vin)), Zv[:, 2], "body")
 check(max(abs(float(rows[r]["thetadot"]) - blind[r, 2].item()) for r in range(len(rows))) > 1e-3,
       "the velocity state is visible in predict's output")
+# Softplus (the smooth relu, issue 47): PyTorch's Softplus (beta 1) is the tool's, to the digit.
+net = torch.nn.Sequential(torch.nn.Linear(2, 8), torch.nn.Softplus(), torch.nn.Linear(8, 3)).double()
+predict_body_map("softplus", net, ["v", "omega"], Z, km.Z, "softplus")
 
 # train_torch.py on a velocity-state dataset (the Warthog log with the previous rates): it trains on
 # the rows that know them, the exported file carries their median step as its sample period,

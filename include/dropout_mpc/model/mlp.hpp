@@ -22,17 +22,20 @@
 
 namespace dmpc {
 
-enum class Activation { Sigmoid, Tanh, Relu };
+/// Softplus, log(1 + e^h), is relu made smooth: the MPC's solvers need a model whose optimum is
+/// not on a kink (docs/solvers.md, issue 47).
+enum class Activation { Sigmoid, Tanh, Relu, Softplus };
 
 /// The activations' config names, one table (the train key and the weights file).
 const EnumNames<Activation>& activation_names();
-/// Parses "sigmoid" | "tanh" | "relu"; returns false for anything else.
+/// Parses "sigmoid" | "tanh" | "relu" | "softplus"; returns false for anything else.
 bool parse_activation(const std::string& s, Activation& out);
 std::string activation_name(Activation a);
 
-/// Derivative of the activation expressed through its output y = act(h): y(1-y), 1-y^2, [y>0].
+/// Derivative of the activation expressed through its output y = act(h): y(1-y), 1-y^2, [y>0],
+/// softplus 1 - e^-y (its slope is the logistic of h).
 double activation_slope(Activation act, double y);
-/// Second derivative through the output: y(1-y)(1-2y), -2y(1-y^2), 0.
+/// Second derivative through the output: y(1-y)(1-2y), -2y(1-y^2), 0, softplus s(1-s) with s its slope.
 double activation_curvature(Activation act, double y);
 
 struct Layer {

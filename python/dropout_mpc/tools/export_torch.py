@@ -103,7 +103,7 @@ def main():
     ap.add_argument("out")
     ap.add_argument("--p", type=float)
     ap.add_argument("--sites", help="comma-separated layer indices whose input is dropped out")
-    ap.add_argument("--activation", choices=["sigmoid", "tanh", "relu"])
+    ap.add_argument("--activation", choices=["sigmoid", "tanh", "relu", "softplus"])
     ap.add_argument("--inputs")
     ap.add_argument("--outputs")
     a = ap.parse_args()
