@@ -2,11 +2,14 @@
 
     /usr/bin/python3 scripts/tool.py plot_run RUN_DIR
 
-Writes into RUN_DIR: paths.png (every controller's path, start, goal, heading arrows; with
-obstacles, the obstacles, the robot's footprint along each path and each first contact),
-inputs.png (applied v and omega, with Dropout MPC's u_nn and u_ens parts), uncertainty.png
-(std of the predicted next state), states.png (x, y, theta against time) and, when the run wrote
-horizons.csv (output.horizons), horizons.png (the members' predicted horizons, the paper's Fig. 3).
+Writes into RUN_DIR: paths.png (every controller's path with its outcome, start, goal, heading
+arrows, the goal's tolerance and the robot's footprint at the start and the goal to scale, an X
+at the end of each run that missed; with obstacles, the obstacles, the footprint along each path
+and each first contact), inputs.png (applied v and omega, with Dropout MPC's u_nn and u_ens parts,
+and the input bounds the solves obeyed), uncertainty.png (std of the predicted next state),
+states.png (x, y and the wrapped heading against time; a velocity-state run adds v_b and
+omega_b) and, when the run wrote horizons.csv (output.horizons), horizons.png (the members'
+predicted horizons, the paper's Fig. 3). Legends sit beside the axes.
 """
 import sys
 
@@ -46,6 +49,33 @@ def read_csv(path):
     return out
 
 
+def wrap(a):
+    """Angles to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2 * np.pi)
+
+
+def broken(t, a):
+    """A wrapped angle with NaN where it jumps by more than pi, so that no line crosses the plot."""
+    t, a = np.asarray(t, dtype=float), np.asarray(a, dtype=float)
+    jump = np.flatnonzero(np.abs(np.diff(a)) > np.pi)
+    return np.insert(t, jump + 1, np.nan), np.insert(a, jump + 1, np.nan)
+
+
+def legend_outside(ax, **kw):
+    """The legend to the right of the axes, off the data."""
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
+
+
+def outcome(m):
+    """A controller's outcome in a few words, from its metrics.json."""
+    if m.get("reached_goal"):
+        return f"reached in {m['time_to_goal']:.2f} s"
+    if m.get("collided"):
+        return f"MISSED: contact at {m['contact_time']:.2f} s"
+    e = m["final_error"]
+    return f"MISSED: final error {e['position']:.3f} m, {e['heading']:.2f} rad"
+
+
 def main(run_dir):
     global CONTROLLERS
     rundir.require_complete(run_dir, "tool.py plot_run")
@@ -54,109 +84,157 @@ def main(run_dir):
     CONTROLLERS = [c for c in ALL_CONTROLLERS if c[0] in cfg["controllers"]]
     start = cfg["scenario"]["start"]
     goal = cfg["scenario"]["goal"]
-    data = {}
+    tol = cfg["scenario"]["tolerance"]
+    period = cfg["control"]["period"]
+    data, metrics = {}, {}
     for name, _, _ in CONTROLLERS:
         d = os.path.join(run_dir, name)
         data[name] = {k.split(".")[0]: read_csv(os.path.join(d, k))
                       for k in (rundir.TRAJECTORY, rundir.INPUTS, rundir.UNCERTAINTY)}
+        metrics[name] = rundir.metrics(run_dir, name)
         hz = os.path.join(d, rundir.HORIZONS)
         if os.path.exists(hz):
             data[name]["horizons"] = read_csv(hz)
+    velocity = any("mean_v_b" in data[n]["uncertainty"] for n, _, _ in CONTROLLERS)
+    missed = [label for name, label, _ in CONTROLLERS if not metrics[name].get("reached_goal")]
 
-    # Paths with heading arrows; obstacles, footprints and contacts.
-    fig, ax = plt.subplots(figsize=(6, 6))
+    # Paths with heading arrows, the goal's tolerance and the robot's footprint at the start and
+    # the goal, to scale; obstacles, footprints along the paths and each first contact; the end of
+    # every run that missed the goal.
+    fig, ax = plt.subplots(figsize=(8.5, 6), layout="constrained")
     obstacles = cfg["scenario"].get("obstacles", [])
     radius = cfg["plant"].get("radius", 0.0)
     for o in obstacles:
         ax.add_patch(plt.Circle(o["center"], o["radius"], color="0.35", alpha=0.6, lw=0))
+    if radius > 0:
+        for pose, what in ((start, "start"), (goal, "goal")):
+            ax.add_patch(plt.Circle(pose[:2], radius, fill=False, color="k", ls=":", lw=1.0,
+                                    label=f"footprint at the start and goal (radius {radius:g} m)" if what == "start" else None))
+    ax.add_patch(plt.Circle(goal[:2], tol, fill=True, color="gold", alpha=0.5, lw=0,
+                            label=f"goal tolerance ({tol:g}, position part)"))
     # Fewer footprints and arrows per path as controllers are added, so that five stay readable.
     crowd = len(CONTROLLERS)
     for name, label, color in CONTROLLERS:
         tr = data[name]["trajectory"]
-        ax.plot(tr["x"], tr["y"], color=color, label=label)
+        m = metrics[name]
+        ax.plot(tr["x"], tr["y"], color=color, label=f"{label}: {outcome(m)}")
         if obstacles:
-            m = rundir.metrics(run_dir, name)
             for i in range(0, len(tr["x"]), max(1, len(tr["x"]) // (8 if crowd <= 2 else 3))):
                 ax.add_patch(plt.Circle((tr["x"][i], tr["y"][i]), radius, fill=False, color=color, alpha=0.35, lw=0.8))
             if m.get("collided"):
                 ax.add_patch(plt.Circle((tr["x"][-1], tr["y"][-1]), radius, fill=False, color=color, lw=1.5, ls="--"))
-                ax.plot(tr["x"][-1], tr["y"][-1], "x", color=color, markersize=10, mew=2,
-                        label=f"{label}: contact at {m['contact_time']:.2f} s")
+        if not m.get("reached_goal"):
+            ax.plot(tr["x"][-1], tr["y"][-1], "X", color=color, markersize=11, mec="k", mew=0.8)
         every = max(1, len(tr["x"]) // (12 if crowd <= 2 else 5))
         ax.quiver(tr["x"][::every], tr["y"][::every], np.cos(tr["theta"][::every]), np.sin(tr["theta"][::every]),
                   color=color, scale=25, width=0.004, alpha=0.8)
+    arrow = max(0.15, 0.5 * radius)
     for pose, label, marker in ((start, "start", "o"), (goal, "goal", "*")):
         ax.plot(pose[0], pose[1], marker, color="k", markersize=10, label=label)
-        ax.arrow(pose[0], pose[1], 0.15 * np.cos(pose[2]), 0.15 * np.sin(pose[2]), color="k", width=0.01)
+        ax.arrow(pose[0], pose[1], arrow * np.cos(pose[2]), arrow * np.sin(pose[2]), color="k", width=0.01 * max(1.0, arrow / 0.4),
+                 length_includes_head=True)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    if crowd <= 2:
-        ax.legend()
-    else:  # beside the axes, not over the paths
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
-    ax.set_title(f"{cfg['scenario']['name']}: paths")
-    fig.tight_layout()
+    legend_outside(ax)
+    title = f"{cfg['scenario']['name']}: paths"
+    if missed:
+        title += "\nmissed the goal (X): " + ", ".join(missed)
+    ax.set_title(title, fontsize=10)
     fig.savefig(os.path.join(run_dir, "paths.png"), dpi=120)
     plt.close(fig)
 
-    # Inputs.
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    # Inputs, with the bounds every solve obeyed (mpc.u_min/u_max after model_range).
+    bounds = summary.get("input_bounds") or {"v": [cfg["mpc"]["u_min"][0], cfg["mpc"]["u_max"][0]],
+                                              "omega": [cfg["mpc"]["u_min"][1], cfg["mpc"]["u_max"][1]],
+                                              "source": cfg["mpc"].get("input_bounds", "config")}
+    fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True, layout="constrained")
     for i, (key, unit) in enumerate((("v", "v [m/s]"), ("omega", "omega [rad/s]"))):
         for name, label, color in CONTROLLERS:
             u = data[name]["inputs"]
             if not u:
                 continue
-            axes[i].step(u["t"], u[key], where="post", color=color, label=label)
+            axes[i].step(u["t"], u[key], where="post", color=color, label=f"{label}: applied u")
             if name == "dropout_mpc":
-                axes[i].step(u["t"], u[key + "_nn"], where="post", color=color, ls=":", alpha=0.7, label="u_nn")
-                axes[i].step(u["t"], u[key + "_ens"], where="post", color="tab:green", ls="--", alpha=0.7, label="u_ens")
+                axes[i].step(u["t"], u[key + "_nn"], where="post", color="k", ls=":", alpha=0.7,
+                             label=f"{label}: u_nn (full network)")
+                axes[i].step(u["t"], u[key + "_ens"], where="post", color="tab:olive", ls="--", alpha=0.8,
+                             label=f"{label}: u_ens (members' vote)")
+        for j, b in enumerate(bounds[key]):
+            axes[i].axhline(b, color="0.3", lw=1.0, ls="-.",
+                            label=f"input bounds ({bounds['source']})" if j == 0 else None)
         axes[i].set_ylabel(unit)
         axes[i].grid(True, alpha=0.3)
-    axes[0].legend(fontsize=8)
+        legend_outside(axes[i])
     axes[1].set_xlabel("t [s]")
-    fig.suptitle("command inputs")
-    fig.tight_layout()
+    fig.suptitle(f"{cfg['scenario']['name']}: command inputs")
     fig.savefig(os.path.join(run_dir, "inputs.png"), dpi=120)
     plt.close(fig)
 
     # Uncertainty of the predicted next state, and the state trajectories: one row per state.
-    def per_state(filename, title, draw, ylabel):
-        fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-        for i, (key, unit) in enumerate(STATES):
+    def per_state(filename, title, rows, draw, ylabel):
+        fig, axes = plt.subplots(len(rows), 1, figsize=(10, 2.3 * len(rows) + 0.8), sharex=True, layout="constrained")
+        for i, (key, unit) in enumerate(rows):
             draw(axes[i], i, key)
             axes[i].set_ylabel(ylabel(key, unit))
             axes[i].grid(True, alpha=0.3)
-        axes[0].legend(fontsize=8)
-        axes[2].set_xlabel("t [s]")
-        fig.suptitle(title)
-        fig.tight_layout()
+            if i == 0 or key == "v_b":  # the velocity rows have lines of their own
+                legend_outside(axes[i])
+        axes[-1].set_xlabel("t [s]")
+        fig.suptitle(title, fontsize=10)
         fig.savefig(os.path.join(run_dir, filename), dpi=120)
         plt.close(fig)
 
     def draw_std(ax, i, key):
         for name, label, color in CONTROLLERS:
             u = data[name]["uncertainty"]
-            if u:
-                ax.plot(u["t"], u["std_" + key], color=color, label=f"{label}: reported std")
-                if model != "epistemic":
-                    ax.plot(u["t"], u["epistemic_std_" + key], color=color, ls="--", alpha=0.6,
-                            label=f"{label}: members' spread")
+            if not u:
+                continue
+            if key in ("v_b", "omega_b"):  # the velocity state: the members' spread only
+                ax.plot(u["t"], u["epistemic_std_" + key], color=color, label=f"{label}: members' spread")
+                continue
+            ax.plot(u["t"], u["std_" + key], color=color, label=f"{label}: reported std")
+            if model != "epistemic":
+                ax.plot(u["t"], u["epistemic_std_" + key], color=color, ls="--", alpha=0.6,
+                        label=f"{label}: members' spread")
+
+    def body_rates(tr):
+        """The body-frame forward and heading rates over each control period, from the poses."""
+        dx, dy, dth = np.diff(tr["x"]), np.diff(tr["y"]), wrap(np.diff(tr["theta"]))
+        th = tr["theta"][:-1]
+        return tr["t"][1:], (np.cos(th) * dx + np.sin(th) * dy) / period, dth / period
 
     def draw_state(ax, i, key):
         for name, label, color in CONTROLLERS:
             tr = data[name]["trajectory"]
-            ax.plot(tr["t"], tr[key], color=color, label=label)
-        ax.axhline(goal[i], color="k", ls="--", lw=0.8, label="goal")
+            if key == "theta":
+                ax.plot(*broken(tr["t"], wrap(tr["theta"])), color=color, label=label)
+            elif key in ("v_b", "omega_b"):
+                t, v, w = body_rates(tr)
+                ax.plot(t, v if key == "v_b" else w, color=color, label=label)
+                u = data[name]["uncertainty"]
+                if u and "mean_" + key in u:
+                    ax.plot(u["t"] + period, u["mean_" + key], color=color, ls=":", alpha=0.7,
+                            label=f"{label}: members' predicted mean")
+            else:
+                ax.plot(tr["t"], tr[key], color=color, label=label)
+        target = {"x": goal[0], "y": goal[1], "theta": wrap(goal[2])}.get(key)
+        if target is not None:
+            ax.axhline(target, color="k", ls="--", lw=0.8, label="goal")
+        if key == "theta":
+            ax.set_ylim(-np.pi * 1.05, np.pi * 1.05)
 
     model = summary.get("uncertainty_model", "epistemic")
     what = {"epistemic": "the spread of the M MC-dropout members' next states",
             "predictive": "the members' spread with the fitted residual added",
             "calibrated": "the members' spread with the residual, times the fitted scale"}.get(model, model)
-    per_state("uncertainty.png", f"std of the next state, uncertainty.model = {model}: {what} "
-              f"(M = {cfg['ensemble']['M']})", draw_std, lambda key, unit: f"std {key} [{unit}]")
-    per_state("states.png", "state trajectories", draw_state, lambda key, unit: f"{key} [{unit}]")
+    rows = list(STATES) + ([("v_b", "m/s"), ("omega_b", "rad/s")] if velocity else [])
+    per_state("uncertainty.png", f"std of the next state (M = {cfg['ensemble']['M']})\nuncertainty.model = {model}: {what}",
+              rows, draw_std, lambda key, unit: f"std {key} [{unit}]")
+    per_state("states.png", "state trajectories (heading wrapped to (-pi, pi]"
+              + ("; v_b, omega_b: the body rates over each control period" if velocity else "") + ")",
+              rows, draw_state, lambda key, unit: f"{key} [{unit}]")
 
     # Members' predicted horizons (paper Fig. 3).
     hz = data["dropout_mpc"].get("horizons") if "dropout_mpc" in data else None

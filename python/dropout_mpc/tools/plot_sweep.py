@@ -4,8 +4,10 @@
 
 For each scenario it writes into SWEEP_DIR:
   sweep_<scenario>_lines.png    Dropout MPC metrics against --x, one line per --hue value:
-                                the mean over seeds with a +-1 std band (success rate: the fraction)
-  sweep_<scenario>_heatmaps.png heatmaps over --x x --hue of the seed means
+                                the mean over seeds with a +-1 std band (success rate: the fraction),
+                                and neural MPC's mean at each --x (black, dashed) as the baseline
+  sweep_<scenario>_heatmaps.png heatmaps over --x x --hue of the seed means, the baseline in each
+                                title; success rates on a fixed 0-1 colour scale
 Other grid keys, if any, are averaged over.
 """
 import argparse
@@ -68,8 +70,17 @@ def main():
             v = v[np.isfinite(v)]
             return (v.mean(), v.std()) if v.size else (math.nan, math.nan)
 
-        fig, axes = plt.subplots(2, 3, figsize=(14, 7.5))
+        def baseline(key, x=None):
+            """Neural MPC's seed mean of the same metric (over every --hue: it has no ensemble)."""
+            nkey = key.replace("dropout_mpc_", "neural_mpc_", 1)
+            rs = [r for r in sel if nkey in r and (x is None or num(r[a.x]) == x)]
+            return stat(rs, nkey)[0] if rs else math.nan
+
+        fig, axes = plt.subplots(2, 3, figsize=(15, 7.5), layout="constrained")
         for ax, (key, label) in zip(axes.flat, METRICS):
+            base = np.array([baseline(key, x) for x in xs])
+            if np.isfinite(base).any():
+                ax.plot(xs, base, color="k", ls="--", marker="x", label="neural MPC")
             for hue in hues:
                 m = np.array([stat(cells[(x, hue)], key)[0] for x in xs])
                 s = np.array([stat(cells[(x, hue)], key)[1] for x in xs])
@@ -79,28 +90,37 @@ def main():
             ax.set_xlabel(a.x)
             ax.set_ylabel(label)
             ax.grid(True, alpha=0.3)
-        axes.flat[0].legend(fontsize=8)
-        fig.suptitle(f"{scenario}: Dropout MPC over seeds (mean, band = +-1 std)")
-        fig.tight_layout()
+            if key == "dropout_mpc_reached":
+                ax.set_ylim(-0.05, 1.05)  # a rate: its whole range
+        axes.flat[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2)
+        fig.suptitle(f"{scenario}: Dropout MPC over seeds (mean, band = +-1 std); neural MPC dashed")
         fig.savefig(os.path.join(a.dir, f"sweep_{scenario}_lines.png"), dpi=110)
         plt.close(fig)
 
-        fig, axes = plt.subplots(2, 3, figsize=(14, 7.5))
+        fig, axes = plt.subplots(2, 3, figsize=(15, 7.5), layout="constrained")
         for ax, (key, label) in zip(axes.flat, METRICS):
             grid = np.array([[stat(cells[(x, hue)], key)[0] for x in xs] for hue in hues])
-            im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+            if key == "dropout_mpc_reached":
+                lo, hi = 0.0, 1.0  # a rate: the whole range, so that all ones reads as all ones
+            else:
+                f = grid[np.isfinite(grid)]
+                lo, hi = (f.min(), f.max()) if f.size else (0.0, 1.0)
+                if hi - lo <= 1e-12 * max(1.0, abs(hi)):  # one value: a scale around it, not +-10 %
+                    lo, hi = lo - max(1e-12, 0.01 * abs(lo)), hi + max(1e-12, 0.01 * abs(hi))
+            im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=lo, vmax=hi)
             ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
             ax.set_yticks(range(len(hues)), [f"{h:g}" for h in hues])
             ax.set_xlabel(a.x)
             ax.set_ylabel(a.hue)
-            ax.set_title(label, fontsize=10)
+            b = baseline(key)
+            ax.set_title(label + (f" (neural MPC: {b:.3g})" if np.isfinite(b) else ""), fontsize=10)
             for i in range(len(hues)):
                 for j in range(len(xs)):
                     if np.isfinite(grid[i, j]):
-                        ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center", fontsize=7, color="w")
+                        dark = (grid[i, j] - lo) < 0.6 * (hi - lo)  # viridis is dark at its low end
+                        ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center", fontsize=7, color="w" if dark else "k")
             fig.colorbar(im, ax=ax)
         fig.suptitle(f"{scenario}: Dropout MPC, seed means")
-        fig.tight_layout()
         fig.savefig(os.path.join(a.dir, f"sweep_{scenario}_heatmaps.png"), dpi=110)
         plt.close(fig)
     print(f"tool.py plot_sweep: figures written to {a.dir}")
