@@ -18,6 +18,15 @@ std::vector<Vec3> poses(const std::vector<Vec5>& xs) {
   return p;
 }
 
+/// The velocity states (v_b, omega_b) of a rollout over (x, y, theta, v_b, omega_b); none for a
+/// kinematic one.
+std::vector<Vec2> velocities(const std::vector<Vec3>&) { return {}; }
+std::vector<Vec2> velocities(const std::vector<Vec5>& xs) {
+  std::vector<Vec2> v(xs.size());
+  for (std::size_t k = 0; k < xs.size(); ++k) v[k] = xs[k].tail<2>();
+  return v;
+}
+
 /// Each solve from its own previous solution, shifted (the design).
 template <int NX>
 class OwnWarmStart : public WarmStartPolicyT<NX> {
@@ -256,7 +265,10 @@ MemberOutcome MemberSolvesT<NX>::solve_one(int i, int worker, const VecX& x, boo
   o.obstacle_violation = r.obstacle_violation;
   o.evaluations = r.evaluations;
   solution_[i] = r.u;  // reuses the buffer's capacity after the first step
-  if (keep_horizon) o.horizon = poses(prob.states());  // the rollout of r.u (see MemberSolver::solve)
+  if (keep_horizon) {  // the rollout of r.u (see MemberSolver::solve)
+    o.horizon = poses(prob.states());
+    o.horizon_velocity = velocities(prob.states());
+  }
   // Warm start of the next step: this solution shifted by one knot, the last knot repeated.
   shift_into(i, r.u);
   warm_start_->solved(i, prob, solver, r.status);

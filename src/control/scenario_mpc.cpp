@@ -32,7 +32,10 @@ class ScenarioMpc final : public MemberSolvesControllerT<NX> {
     o.obstacle_violation = r.obstacle_violation;
     o.evaluations = r.evaluations;
     if (keep_horizons)
-      for (const auto& xk : scenario_.problem(0).states()) o.horizon.push_back(xk.template head<3>());
+      for (const auto& xk : scenario_.problem(0).states()) {
+        o.horizon.push_back(xk.template head<3>());
+        if constexpr (NX == 5) o.horizon_velocity.push_back(xk.template tail<2>());
+      }
     solves_.end_own_solve(r.u);
     out.u_nn = out.u_ens = o.u0;
     out.u = o.u0.cwiseMax(this->u_min_).cwiseMin(this->u_max_);

@@ -48,9 +48,20 @@ void InputLog::on_step(const StepRecord& r) {
   }
 }
 
-SolveLog::SolveLog(ControllerMetrics& m, std::string solve_name)
-    : m(m), solves(run_dir::solves_columns()), members(run_dir::members_columns()),
-      horizons(run_dir::horizons_columns()), nn_name_(std::move(solve_name)) {
+namespace {
+std::vector<std::string> with(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+}  // namespace
+
+SolveLog::SolveLog(ControllerMetrics& m, std::string solve_name, run_dir::SolvedFrom layout)
+    : m(m), solves(with(run_dir::solves_columns(), run_dir::solves_from_columns(layout))),
+      members(run_dir::members_columns()),
+      horizons(layout == run_dir::SolvedFrom::Velocity
+                   ? with(run_dir::horizons_columns(), run_dir::horizons_velocity_columns())
+                   : run_dir::horizons_columns()),
+      nn_name_(std::move(solve_name)), from_(layout) {
   for (auto s : {SolveStatus::Ok, SolveStatus::MaxEval, SolveStatus::MaxTime, SolveStatus::Roundoff, SolveStatus::Failed,
                  SolveStatus::NonFinite})
     m.by_status[status_name(s)] = 0;
@@ -59,7 +70,12 @@ SolveLog::SolveLog(ControllerMetrics& m, std::string solve_name)
 void SolveLog::solve_row(long long s, double t, const std::string& member, const MemberOutcome& o) {
   solves.field(s).field(t).field(member).field(status_name(o.status)).field(static_cast<long long>(o.evaluations));
   solves.field(o.cost).field(o.terminal_violation).field(static_cast<long long>(o.terminal_met ? 1 : 0));
-  solves.field(o.obstacle_violation).field(o.margin_scale).end_row();
+  solves.field(o.obstacle_violation).field(o.margin_scale);
+  if (from_ != run_dir::SolvedFrom::Measured) {
+    solves.field(from_pose_[0]).field(from_pose_[1]).field(from_pose_[2]);
+    if (from_ == run_dir::SolvedFrom::Velocity) solves.field(from_velocity_[0]).field(from_velocity_[1]);
+  }
+  solves.end_row();
   m.backed_off += o.margin_scale < 1.0;
   m.max_obstacle_violation = std::max(m.max_obstacle_violation, o.obstacle_violation);
   ++m.by_status[status_name(o.status)];
@@ -68,13 +84,19 @@ void SolveLog::solve_row(long long s, double t, const std::string& member, const
 }
 
 void SolveLog::horizon_rows(long long s, const std::string& member, const MemberOutcome& o) {
-  for (std::size_t k = 0; k < o.horizon.size(); ++k)
+  for (std::size_t k = 0; k < o.horizon.size(); ++k) {
     horizons.field(s).field(member).field(static_cast<long long>(k)).field(o.horizon[k][0]).field(o.horizon[k][1])
-        .field(o.horizon[k][2]).end_row();
+        .field(o.horizon[k][2]);
+    if (from_ == run_dir::SolvedFrom::Velocity)
+      horizons.field(o.horizon_velocity[k][0]).field(o.horizon_velocity[k][1]);
+    horizons.end_row();
+  }
 }
 
 void SolveLog::on_step(const StepRecord& r) {
   const StepOutcome& out = *r.out;
+  from_pose_ = out.solved_pose;
+  from_velocity_ = out.velocity;
   solve_row(r.step, r.t, nn_name_, out.nn);
   m.terminal_met_nn += out.nn.terminal_met;
   if (r.keep_horizons) horizon_rows(r.step, nn_name_, out.nn);

@@ -220,7 +220,10 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTermin
   metrics.scale_in_sample = scale_in_sample(cfg, mlp, ureport);
   TrajectoryLog traj(metrics);
   InputLog inputs(metrics);
-  SolveLog solves(metrics, traits.solve_name);
+  const run_dir::SolvedFrom from = KinematicsMap::velocity_state(mlp, cfg.weights) ? run_dir::SolvedFrom::Velocity
+                                   : cfg.delay_periods > 0                       ? run_dir::SolvedFrom::Delayed
+                                                                                  : run_dir::SolvedFrom::Measured;
+  SolveLog solves(metrics, traits.solve_name, from);
   VoteLog votes(metrics);
   UncertaintyLog unc(metrics, KinematicsMap::velocity_state(mlp, cfg.weights));
   metrics.loop = run_closed_loop(cfg, *ctrl, ureport, {&traj, &inputs, &solves, &votes, &unc},

@@ -33,6 +33,16 @@ const std::vector<std::string>& horizons_columns() {
   static const std::vector<std::string> c = {"step", "member", "k", "x", "y", "theta"};
   return c;
 }
+std::vector<std::string> solves_from_columns(SolvedFrom f) {
+  if (f == SolvedFrom::Measured) return {};
+  std::vector<std::string> c = {"from_x", "from_y", "from_theta"};
+  if (f == SolvedFrom::Velocity) c.insert(c.end(), {"from_v_b", "from_omega_b"});
+  return c;
+}
+const std::vector<std::string>& horizons_velocity_columns() {
+  static const std::vector<std::string> c = {"v_b", "omega_b"};
+  return c;
+}
 const std::vector<std::string>& calibration_columns() {
   static const std::vector<std::string> c = {"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"};
   return c;

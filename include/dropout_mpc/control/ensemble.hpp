@@ -57,6 +57,7 @@ struct MemberOutcome {
   double margin_scale = 1.0;  ///< cautious_dropout_mpc: the fraction of the margins this solve kept
   int evaluations = 0;       ///< every try of a backed-off solve included
   std::vector<Vec3> horizon;  ///< predicted poses x_0..x_N, filled when requested
+  std::vector<Vec2> horizon_velocity;  ///< a velocity-state rollout's (v_b, omega_b) at x_0..x_N, likewise
 };
 
 struct StepOutcome {

@@ -8,6 +8,7 @@
 
 #include "dropout_mpc/experiment/closed_loop.hpp"
 #include "dropout_mpc/experiment/metrics.hpp"
+#include "dropout_mpc/experiment/run_directory.hpp"
 #include "dropout_mpc/util/csv.hpp"
 
 namespace dmpc {
@@ -33,7 +34,9 @@ struct InputLog : LoopObserver {
 /// obstacle violations and the cautious margins.
 struct SolveLog : LoopObserver {
   /// solve_name: the controller's own solve in the member column ("nn"; scenario_mpc: "scenario").
-  SolveLog(ControllerMetrics& m, std::string solve_name);
+  /// layout: which state the solves start from, and so the trailing columns of solves.csv and
+  /// horizons.csv (run_dir::solves_from_columns, horizons_velocity_columns).
+  SolveLog(ControllerMetrics& m, std::string solve_name, run_dir::SolvedFrom layout = run_dir::SolvedFrom::Measured);
   void on_step(const StepRecord& r) override;
   ControllerMetrics& m;
   CsvWriter solves, members, horizons;
@@ -42,6 +45,9 @@ struct SolveLog : LoopObserver {
   void solve_row(long long s, double t, const std::string& member, const MemberOutcome& o);
   void horizon_rows(long long s, const std::string& member, const MemberOutcome& o);
   std::string nn_name_;
+  run_dir::SolvedFrom from_;
+  Vec3 from_pose_ = Vec3::Constant(NAN);
+  Vec2 from_velocity_ = Vec2::Constant(NAN);
 };
 
 /// The vote: members left out of it, and the split votes.

@@ -36,6 +36,17 @@ const std::vector<std::string>& uncertainty_fixed_columns();
 /// next velocity state (v_b, omega_b), after the fixed and interval columns.
 const std::vector<std::string>& uncertainty_velocity_columns();
 
+/// Which state a controller's solves start from, which decides the trailing columns below:
+/// Measured, the measured pose (trajectory.csv's row of the step: no column); Delayed, a
+/// kinematic controller's pose predicted over control.delay (from_x, from_y, from_theta);
+/// Velocity, a velocity-state controller's (x, y, theta, v_b, omega_b), its velocity state
+/// estimated from the poses (and both predicted over a declared delay).
+enum class SolvedFrom { Measured, Delayed, Velocity };
+/// solves.csv ends with the state the step solved from (the same on every row of a step).
+std::vector<std::string> solves_from_columns(SolvedFrom f);
+/// A velocity-state controller's horizons.csv ends with each knot's v_b, omega_b.
+const std::vector<std::string>& horizons_velocity_columns();
+
 /// The files every controller directory of a complete run holds (horizons.csv aside).
 const std::vector<std::string>& controller_files();
 
