@@ -37,6 +37,20 @@ namespace dmpc {
 namespace {
 
 using ConstVec = Eigen::Ref<const Eigen::VectorXd>;  // a float64 numpy vector, read in place
+/// A state or an input as Python gives it: a one-dimensional array or a sequence of numbers. A
+/// (3, 1) or (1, 3) array is refused rather than flattened (pybind11's Eigen caster would take it).
+using PyVector = py::array_t<double, py::array::forcecast>;
+Eigen::VectorXd one_dimensional(const PyVector& a, const char* what) {
+  if (a.ndim() != 1) {
+    std::string shape;
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
+    throw InputError(std::string(what) + ": expected a one-dimensional array or sequence of numbers, got shape (" + shape +
+                     (a.ndim() == 1 ? ",)" : ")"));
+  }
+  Eigen::VectorXd v(a.shape(0));
+  for (py::ssize_t i = 0; i < a.shape(0); ++i) v[i] = a.at(i);
+  return v;
+}
 
 template <int N>
 Eigen::Matrix<double, N, 1> finite_vector(const ConstVec& v, const char* what) {
@@ -61,10 +75,10 @@ ExperimentConfig config_of(const py::object& config, const py::object& overrides
   ov.insert(ov.end(), extra.begin(), extra.end());
   if (py::isinstance<py::dict>(config)) {
     const std::string text = py::module_::import("json").attr("dumps")(config).cast<std::string>();
-    return load_experiment_config(nlohmann::json::parse(text), "(config dict)", ov);
+    return load_experiment_config(nlohmann::json::parse(text), "(config dict)", ov, "overrides");
   }
-  if (config.is_none()) return load_experiment_config(std::string(), ov);
-  return load_experiment_config(py::module_::import("os").attr("fspath")(config).cast<std::string>(), ov);
+  if (config.is_none()) return load_experiment_config(std::string(), ov, "overrides");
+  return load_experiment_config(py::module_::import("os").attr("fspath")(config).cast<std::string>(), ov, "overrides");
 }
 
 /// A controller of the registry on a config, stepped by the caller: the config, its network and
@@ -83,10 +97,10 @@ class PyController {
   PyController(const PyController&) = delete;
   PyController& operator=(const PyController&) = delete;
 
-  py::dict step(const ConstVec& x_in) {
+  py::dict step(const PyVector& x_in) {
     double ms = 0.0;
-    const StepOutcome out = advance(x_in, "Controller.step: x", &ms);
-    const Vec3 x = x_in;
+    const Vec3 x = finite_vector<3>(one_dimensional(x_in, "Controller.step: x"), "Controller.step: x");
+    const StepOutcome out = advance(x, &ms);
     py::dict d;
     d["step_ms"] = ms;
     d["u"] = Eigen::Vector2d(out.u);
@@ -130,7 +144,10 @@ class PyController {
     return d;
   }
   /// The step alone, for the per-call overhead benchmark: the applied input only.
-  Eigen::Vector2d step_input(const ConstVec& x_in) { return advance(x_in, "Controller.step_input: x", nullptr).u; }
+  Eigen::Vector2d step_input(const PyVector& x_in) {
+    const char* what = "Controller.step_input: x";
+    return advance(finite_vector<3>(one_dimensional(x_in, what), what), nullptr).u;
+  }
   void reset() {
     ctrl_->reset();
     step_ = 0;
@@ -148,8 +165,7 @@ class PyController {
  private:
   /// One step of the controller from x without the GIL, timed as run_closed_loop times a step
   /// (metrics.json's step_time_ms) into *ms when given.
-  StepOutcome advance(const ConstVec& x_in, const char* what, double* ms) {
-    const Vec3 x = finite_vector<3>(x_in, what);
+  StepOutcome advance(const Vec3& x, double* ms) {
     StepOutcome out;
     {
       py::gil_scoped_release release;
@@ -175,8 +191,8 @@ class PyPlant {
  public:
   PyPlant(const py::object& config, const py::object& overrides)
       : cfg_(config_of(config, overrides)), plant_(cfg_.plant, cfg_.start) {}
-  Eigen::Vector3d step(const ConstVec& u_in) {
-    const Vec2 u = finite_vector<2>(u_in, "Plant.step: u");
+  Eigen::Vector3d step(const PyVector& u_in) {
+    const Vec2 u = finite_vector<2>(one_dimensional(u_in, "Plant.step: u"), "Plant.step: u");
     const PlantContact contact = advance_plant_period(plant_, cfg_, k_, u);
     ++k_;
     collided_ = collided_ || contact.contact_substep > 0;
@@ -215,7 +231,8 @@ class PyModel {
     return py::make_tuple(std::move(o.mean), std::move(o.std));
   }
   /// The rates f(x, u) of the controller's dynamics, and df/dx, df/du.
-  py::tuple jacobian(const ConstVec& x, const ConstVec& u_in) {
+  py::tuple jacobian(const PyVector& x_in, const PyVector& u_in_py) {
+    const Eigen::VectorXd x = one_dimensional(x_in, "Model.jacobian: x"), u_in = one_dimensional(u_in_py, "Model.jacobian: u");
     if (state_dim_ == 0)
       throw InputError(path_ + ": Model.jacobian: not a kinematics model (its inputs are not a kinematics map's)");
     const Vec2 u = finite_vector<2>(u_in, "Model.jacobian: u");
@@ -300,7 +317,7 @@ std::string run_in_process(const py::object& config, const py::object& overrides
   try {
     py::gil_scoped_release release;
     const InterruptPoll poll(main_thread ? &python_signal_pending : nullptr, 50.0);
-    run_experiment(cfg, force, nullptr);
+    run_experiment(cfg, force, nullptr, "force=True");
   } catch (const Interrupted&) {
     if (PyErr_Occurred()) throw py::error_already_set();  // the handler's exception, KeyboardInterrupt
     throw;

@@ -46,10 +46,10 @@ void reject_moved_keys(const json& doc, const std::string& origin) {
     if (json_at(doc, old_key)) moved(origin, old_key, old_key, new_key);
 }
 
-void reject_moved_override(const std::string& assignment) {
+void reject_moved_override(const std::string& assignment, const std::string& flag) {
   const std::string key = assignment.substr(0, assignment.find('='));
   for (const auto& [old_key, new_key] : kMovedKeys)
-    if (key == old_key || key.rfind(old_key + ".", 0) == 0) moved("--set", key, old_key, new_key);
+    if (key == old_key || key.rfind(old_key + ".", 0) == 0) moved(flag, key, old_key, new_key);
 }
 }  // namespace
 
@@ -213,25 +213,27 @@ std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& 
 namespace {
 
 /// The merged document with the overrides applied in order, validated.
-ExperimentConfig with_overrides(json doc, const std::string& origin, const std::vector<std::string>& overrides) {
+ExperimentConfig with_overrides(json doc, const std::string& origin, const std::vector<std::string>& overrides,
+                                const std::string& flag) {
   for (const auto& o : overrides) {
-    reject_moved_override(o);
-    apply_override(doc, run_defaults(), o);
+    reject_moved_override(o, flag);
+    apply_override(doc, run_defaults(), o, flag);
   }
-  return experiment_config_from_json(doc, overrides.empty() ? origin : origin + " with --set");
+  return experiment_config_from_json(doc, overrides.empty() ? origin : origin + " with " + flag);
 }
 
 }  // namespace
 
 ExperimentConfig load_experiment_config(const nlohmann::json& user, const std::string& origin,
-                                        const std::vector<std::string>& overrides) {
+                                        const std::vector<std::string>& overrides, const std::string& flag) {
   reject_moved_keys(user, origin);
-  return with_overrides(merge_strict(run_defaults(), user, origin), origin, overrides);
+  return with_overrides(merge_strict(run_defaults(), user, origin), origin, overrides, flag);
 }
 
-ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides) {
-  if (path.empty()) return with_overrides(run_defaults(), "(defaults)", overrides);
-  return load_experiment_config(read_json_file(path), path, overrides);
+ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides,
+                                        const std::string& flag) {
+  if (path.empty()) return with_overrides(run_defaults(), "(defaults)", overrides, flag);
+  return load_experiment_config(read_json_file(path), path, overrides, flag);
 }
 
 }  // namespace dmpc

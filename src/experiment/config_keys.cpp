@@ -265,7 +265,8 @@ std::string config_keys_markdown() {
        "file (JSON) gives only what differs from the defaults, nested by the dotted name's parts. Unknown keys, "
        "wrong types and out-of-range values are refused with one line naming the file and the key, and exit 2.\n\n"
        "## Experiment config (`run`, `sweep`, `audit`, `calibrate`)\n\n"
-       "`--set key=value` overrides one key (the value is JSON, or a bare string). A moved key "
+       "`--set key=value` overrides one key (the value is JSON, or a bare string); an object value merges into "
+       "the config's object key by key (`--set 'plant={\"radius\": 1.0}'` keeps the other plant keys). A moved key "
        "(`mpc.blocking`, the flat SLSQP options) is refused naming the key that replaced it. Each run directory's "
        "`config.json` is the resolved config: every default filled in, exactly what ran.\n\n"
     << schema_markdown_table(config_keys())

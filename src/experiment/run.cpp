@@ -251,7 +251,8 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
 
 }  // namespace
 
-json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress) {
+json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress,
+                    const std::string& force_hint) {
   const Mlp mlp = load_mlp(cfg.weights);
   require_run_layout(cfg, mlp);
   ExperimentConfig run_cfg = cfg;
@@ -262,7 +263,7 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_empty(dir, ec)) {
     if (!force)
-      throw InputError(cfg.out_dir + ": run directory exists and is not empty (use --force to replace it)");
+      throw InputError(cfg.out_dir + ": run directory exists and is not empty (use " + force_hint + " to replace it)");
     fs::remove_all(dir, ec);
     if (ec) throw RuntimeFailure(cfg.out_dir + ": cannot remove (" + ec.message() + ")");
   }

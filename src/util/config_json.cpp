@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <sstream>
 
 #include "dropout_mpc/util/error.hpp"
@@ -154,10 +155,23 @@ void apply_override(json& doc, const json& defaults, const std::string& assignme
   if (d->is_string() && !value.is_string()) value = text;  // e.g. --set output.dir=123
   if (!compatible(*d, value))
     throw InputError(flag + ": " + key + ": expected " + expected_kind(*d) + ", got " + kind(value) + " " + value.dump());
-  if (d->is_object())
-    *target = merge_strict(*d, value, flag, key);
-  else
+  if (d->is_object()) {
+    // An object merges into what the document holds, key by key (as `run --plant` does): the
+    // keys it does not name keep their values instead of falling back to the defaults.
+    merge_strict(*d, value, flag, key);  // the checks: known keys, their types
+    const std::function<void(json&, const json&)> merge = [&merge](json& into, const json& from) {
+      for (auto it = from.begin(); it != from.end(); ++it) {
+        if (it->is_object() && into.contains(it.key()) && into[it.key()].is_object())
+          merge(into[it.key()], *it);
+        else
+          into[it.key()] = *it;
+      }
+    };
+    if (!target->is_object()) *target = merge_strict(*d, json::object(), flag, key);
+    merge(*target, value);
+  } else {
     *target = value;
+  }
 }
 
 const json* json_at(const json& j, const std::string& dotted) {

@@ -271,3 +271,27 @@ TEST(ConfigKeys, EachBindingFillsTheMemberItNames) {
 
 }  // namespace
 }  // namespace dmpc
+
+namespace dmpc {
+namespace {
+
+// An object override merges into the config's object (issue 47): `--set plant={"radius": 1}`
+// keeps the config's robot and slips, as `run --plant` does; a wrong key inside it is named.
+TEST(ConfigOverrides, AnObjectValueMergesKeyByKey) {
+  const std::string path = test::source_dir() + "/configs/warthog_parking.json";
+  const ExperimentConfig base = load_experiment_config(path, {});
+  const ExperimentConfig c = load_experiment_config(path, {"plant={\"radius\": 1.0}"});
+  EXPECT_EQ(c.resolved["plant"]["radius"], 1.0);
+  EXPECT_EQ(c.robot, "warthog");
+  EXPECT_EQ(c.plant.slip_omega, base.plant.slip_omega);
+  EXPECT_EQ(c.resolved["plant"]["noise_std"], base.resolved["plant"]["noise_std"]);
+  try {
+    load_experiment_config(path, {"plant={\"radiuss\": 1.0}"}, "overrides");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("overrides: plant.radiuss: unknown key"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace dmpc

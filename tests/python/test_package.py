@@ -79,6 +79,15 @@ def test_a_step_reports_the_members_and_the_prediction():
     (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step(np.array([0.0, np.nan, 0.0])),
      "not a finite number"),
     (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step(np.zeros(2)), "expected 3 numbers"),
+    # A state is one-dimensional: a column or a row of a matrix is refused, not flattened (issue 47).
+    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step(np.zeros((3, 1))),
+     "Controller.step: x: expected a one-dimensional array or sequence of numbers, got shape (3, 1)"),
+    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step_input(np.zeros((1, 3))),
+     "got shape (1, 3)"),
+    (lambda: dm.Plant(os.path.join(ROOT, "configs", "parking.json")).step(np.zeros((2, 1))), "Plant.step: u: expected a one"),
+    # Messages name Python's arguments, not the CLI's flags.
+    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json"), ["ensemble.Mm=3"]),
+     "overrides: ensemble.Mm: unknown key"),
     (lambda: dm.Plant(os.path.join(ROOT, "configs", "parking.json")).step(np.array([np.inf, 0.0])),
      "not a finite number"),
 ])
@@ -245,8 +254,25 @@ def test_run_in_process_writes_the_clis_run_directory(tmp_path):
         for name in dm.rundir.CONTROLLER_FILES:
             if name.endswith(".csv"):
                 assert (tmp_path / "py" / c / name).read_bytes() == (tmp_path / "cli" / c / name).read_bytes(), name
-    with pytest.raises(dm.InputError, match="exists"):
+    with pytest.raises(dm.InputError, match="exists") as e:
         dm.run(POINT, out=tmp_path / "py")  # as the CLI: no silent overwrite without force
+    assert "use force=True to replace it" in str(e.value) and "--force" not in str(e.value)
+
+
+def test_a_nested_dict_override_merges_as_run_plant_does():
+    """overrides={"plant": {...}} changes the keys it names and keeps the config's others (issue 47)."""
+    wpath = os.path.join(ROOT, "configs", "warthog_parking.json")
+    base = dm.Controller.from_config(wpath).config["plant"]
+    got = dm.Controller.from_config(wpath, overrides={"plant": {"noise_std": [0.0, 0.0, 0.0]}}).config["plant"]
+    assert got["noise_std"] == [0.0, 0.0, 0.0]
+    assert got["robot"] == base["robot"] == "warthog" and got["radius"] == base["radius"]
+    assert got["slip_omega"] == base["slip_omega"]
+    # keyword arguments alike
+    kw = dm.Controller.from_config(wpath, plant={"radius": 1.0}).config["plant"]
+    assert kw["radius"] == 1.0 and kw["robot"] == "warthog"
+    # a wrong key inside the object: one line naming it
+    with pytest.raises(dm.InputError, match="overrides: plant.radiuss: unknown key"):
+        dm.Controller.from_config(wpath, overrides={"plant": {"radiuss": 1.0}})
 
 
 def test_ctrl_c_stops_an_in_process_run_and_leaves_no_partial_directory(tmp_path):

@@ -44,12 +44,14 @@ struct ExperimentConfig {
 };
 
 /// Loads `path` (may be empty: defaults only), applies overrides in order, validates.
-/// Errors are InputError "<path or --set>: <dotted.key>: <what was expected>".
-ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides);
+/// Errors are InputError "<path or flag>: <dotted.key>: <what was expected>"; flag names where the
+/// overrides came from ("--set"; the Python package's "overrides").
+ExperimentConfig load_experiment_config(const std::string& path, const std::vector<std::string>& overrides,
+                                        const std::string& flag = "--set");
 /// The same for a config document already in memory (the Python package's dicts); `origin` names
 /// it in errors as a path would.
 ExperimentConfig load_experiment_config(const nlohmann::json& user, const std::string& origin,
-                                        const std::vector<std::string>& overrides);
+                                        const std::vector<std::string>& overrides, const std::string& flag = "--set");
 
 /// mpc.input_bounds' names.
 const EnumNames<ExperimentConfig::InputBounds>& input_bounds_names();

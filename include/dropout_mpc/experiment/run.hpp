@@ -66,7 +66,10 @@ ExperimentConfig resolve_run_config(const RunOptions& opt);
 
 /// Runs the experiment and writes the run directory; returns summary.json's content.
 /// `progress` (may be empty) is called after every control step.
-nlohmann::json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress);
+/// force_hint: how the caller replaces an existing run directory, named in the refusal ("--force";
+/// the Python package's "force=True").
+nlohmann::json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress,
+                              const std::string& force_hint = "--force");
 
 /// A one-screen text table comparing the controllers of a summary.
 std::string format_summary(const nlohmann::json& summary);

@@ -24,8 +24,10 @@ nlohmann::json merge_strict(const nlohmann::json& defaults, const nlohmann::json
                             const std::string& prefix = "");
 
 /// Applies "dotted.key=value" to `doc` (already merged over `defaults`). The value is parsed as
-/// JSON; if that fails and the key holds a string, the raw text is taken as the string. Errors
-/// start with `flag`, the option that gave the assignment ("--set", "--grid").
+/// JSON; if that fails and the key holds a string, the raw text is taken as the string. An object
+/// value merges into the object the document holds, key by key (the keys it does not name keep
+/// their values). Errors start with `flag`, the option that gave the assignment ("--set",
+/// "--grid"; from Python, "overrides").
 void apply_override(nlohmann::json& doc, const nlohmann::json& defaults, const std::string& assignment,
                     const std::string& flag = "--set");
 
