@@ -321,8 +321,14 @@ std::string format_summary(const json& s) {
   std::vector<std::string> names;  // the run's controllers, in the usual order
   for (const std::string& n : controller_names())
     if (s["controllers"].contains(n)) names.push_back(n);
-  std::size_t width = 16;  // every column as wide as the longest controller name and two spaces
-  for (const auto& n : names) width = std::max(width, n.size() + 2);
+  auto solver_cell = [](const json& c) {
+    const json* m = json_at(c, "solver");
+    if (!m) return std::string("-");
+    const json& b = (*m)["budget_evaluations"];
+    return (*m)["method"].get<std::string>() + (b.is_null() ? "" : " (" + std::to_string(b.get<int>()) + ")");
+  };
+  std::size_t width = 16;  // every column as wide as its longest cell (name, solver) and two spaces
+  for (const auto& n : names) width = std::max({width, n.size() + 2, solver_cell(s["controllers"][n]).size() + 2});
   const int w = static_cast<int>(width);
   o << std::left << std::setw(26) << "";
   for (const auto& n : names) o << std::setw(w) << n;
@@ -346,12 +352,7 @@ std::string format_summary(const json& s) {
       return v ? num(*v, f.precision) : std::string("-");
     });
   }
-  row("member solver", [&](const json& c) {
-    const json* m = json_at(c, "solver");
-    if (!m) return std::string("-");
-    const json& b = (*m)["budget_evaluations"];
-    return (*m)["method"].get<std::string>() + (b.is_null() ? "" : " (budget " + std::to_string(b.get<int>()) + ")");
-  });
+  row("solver (eval budget)", solver_cell);
   if (s["controllers"][names.front()]["terminal_constraint"]["type"] != "none")
     row("terminal met (solves)", [&](const json& c) {
       const json& t = c["terminal_constraint"];

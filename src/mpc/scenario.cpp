@@ -26,6 +26,7 @@ void ScenarioSolverT<NX>::set_previous_input(const Vec2& u) {
 template <int NX>
 void ScenarioSolverT<NX>::rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<ScenarioSolverT*>(data);
+  self->d_.guard(x, n);
   self->problems_.front()->rate_constraints(x, result, grad);
   if (!SlsqpDriver::all_finite(result, m) || (grad && !SlsqpDriver::all_finite(grad, static_cast<std::size_t>(m) * n)))
     throw nlopt::forced_stop();
@@ -62,6 +63,7 @@ void ScenarioSolverT<NX>::constraints(const double* z, double* c, double* jac) {
 template <int NX>
 double ScenarioSolverT<NX>::objective_cb(unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<ScenarioSolverT*>(data);
+  self->d_.guard(x, n);
   ++self->d_.evals;
   const double J = self->cost(x, grad);
   if (!std::isfinite(J) || (grad && !SlsqpDriver::all_finite(grad, n))) throw nlopt::forced_stop();
@@ -72,6 +74,7 @@ double ScenarioSolverT<NX>::objective_cb(unsigned n, const double* x, double* gr
 template <int NX>
 void ScenarioSolverT<NX>::constraint_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<ScenarioSolverT*>(data);
+  self->d_.guard(x, n);
   self->constraints(x, result, grad);
   if (!SlsqpDriver::all_finite(result, m) || (grad && !SlsqpDriver::all_finite(grad, static_cast<std::size_t>(m) * n)))
     throw nlopt::forced_stop();

@@ -48,6 +48,12 @@ SlsqpDriver::SlsqpDriver(const OcpBase& s, const SlsqpOptions& o, int n) : opt(n
   if (o.maxtime > 0) opt.set_maxtime(o.maxtime);
 }
 
+void SlsqpDriver::guard(const double* x, std::size_t n) {
+  if (all_finite(x, n)) return;
+  nan_iterate = true;
+  throw nlopt::forced_stop();
+}
+
 void SlsqpDriver::record(const double* x, double J) {
   if (J < best_cost) {
     best_cost = J;
@@ -63,6 +69,7 @@ SolveStatus SlsqpDriver::run(std::vector<double>& x, const std::vector<double>& 
   into_box();
   best_cost = INFINITY;
   evals = 0;
+  nan_iterate = false;
   double f = NAN;
   bool iterate_ok = true;
   SolveStatus status;
@@ -76,9 +83,10 @@ SolveStatus SlsqpDriver::run(std::vector<double>& x, const std::vector<double>& 
     // iterate is normally usable.
     status = SolveStatus::Roundoff;
   } catch (const nlopt::forced_stop&) {
-    status = SolveStatus::NonFinite;
+    status = nan_iterate ? SolveStatus::Failed : SolveStatus::NonFinite;
     iterate_ok = false;
-    message = "non-finite cost, constraint or gradient";
+    message = nan_iterate ? "SLSQP's own iterate became non-finite (its QP subproblem broke down): the best finite iterate is kept"
+                          : "non-finite cost, constraint or gradient";
   } catch (const std::exception& e) {
     status = SolveStatus::Failed;
     iterate_ok = false;
@@ -120,6 +128,7 @@ SlsqpSolverT<NX>::SlsqpSolverT(const OcpT<NX>& s, const SlsqpOptions& o, std::un
 template <int NX>
 void SlsqpSolverT<NX>::rate_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<SlsqpSolverT*>(data);
+  self->d_.guard(x, n);
   self->problem_.rate_constraints(x, result, grad);
   self->stop_if_nonfinite(m, result, n, grad);
 }
@@ -127,6 +136,7 @@ void SlsqpSolverT<NX>::rate_cb(unsigned m, double* result, unsigned n, const dou
 template <int NX>
 double SlsqpSolverT<NX>::objective_cb(unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<SlsqpSolverT*>(data);
+  self->d_.guard(x, n);
   ++self->d_.evals;
   double J = self->problem_.cost(x, grad);
   // A non-finite value or gradient can make SLSQP hang or return NaN: stop the solve instead.
@@ -149,6 +159,7 @@ void SlsqpSolverT<NX>::stop_if_nonfinite(std::size_t m, const double* result, st
 template <int NX>
 void SlsqpSolverT<NX>::terminal_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<SlsqpSolverT*>(data);
+  self->d_.guard(x, n);
   self->problem_.terminal(x, result, grad);
   self->stop_if_nonfinite(m, result, n, grad);
 }
@@ -156,6 +167,7 @@ void SlsqpSolverT<NX>::terminal_cb(unsigned m, double* result, unsigned n, const
 template <int NX>
 void SlsqpSolverT<NX>::box_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<SlsqpSolverT*>(data);
+  self->d_.guard(x, n);
   self->problem_.state_box(x, result, grad);
   self->stop_if_nonfinite(m, result, n, grad);
 }
@@ -163,6 +175,7 @@ void SlsqpSolverT<NX>::box_cb(unsigned m, double* result, unsigned n, const doub
 template <int NX>
 void SlsqpSolverT<NX>::obstacle_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   auto* self = static_cast<SlsqpSolverT*>(data);
+  self->d_.guard(x, n);
   self->problem_.obstacle_constraints(x, result, grad);
   self->stop_if_nonfinite(m, result, n, grad);
 }
@@ -176,6 +189,20 @@ std::vector<double> SlsqpDriver::solve(const ShootingProblemT<NX>& p, const std:
   p.to_decision(fallback.data(), fb.data());
   r.status = run(x, fb, r.message);
   r.evaluations = evals;
+  // SLSQP meets its linear constraints only to its own accuracy (rate rows broken by up to 1e-8
+  // against the 1e-9 asked): the rate limits are the robot's, so each block is moved into its
+  // window after the block before (a no-op when they hold), as box_ddp's forward pass keeps them.
+  if (p.n_rate_rows() > 0) {
+    const Vec2 w = p.rate_width();
+    Vec2 prev = p.previous_input();
+    for (int b = 0; 2 * b < n; ++b) {
+      for (int i = 0; i < 2; ++i) {
+        const std::size_t j = static_cast<std::size_t>(2 * b + i);
+        x[j] = std::clamp(x[j], std::max(lb[j], prev[i] - w[i]), std::min(ub[j], prev[i] + w[i]));
+      }
+      prev = Vec2(x[2 * b], x[2 * b + 1]);
+    }
+  }
   r.u.resize(2 * p.settings().N);
   p.to_knots(x.data(), r.u.data());
   return x;

@@ -76,7 +76,7 @@ TEST(RunWarnings, UnconvergedSolvesAreNamedUnlessTheSolverIsBudgeted) {
   EXPECT_LT(x.summary["controllers"]["dropout_mpc"]["converged_share"].get<double>(), 0.99);
   EXPECT_EQ(x.summary["controllers"]["dropout_mpc"]["solver"],
             json::parse(R"({"method": "slsqp", "budget_evaluations": 15})"));
-  EXPECT_NE(x.r.output.find("member solver             slsqp (budget 15)"), std::string::npos) << x.r.output;
+  EXPECT_NE(x.r.output.find("solver (eval budget)      slsqp (15)      slsqp (15)"), std::string::npos) << x.r.output;
 }
 
 TEST(RunWarnings, ModelRangeBoundsBelowHalfTheRobotsLimitsAreNamed) {

@@ -210,7 +210,8 @@ TEST(RateTerms, TheAugmentedSlopeIsTheForwardPassDerivative) {
 }
 
 // Both solvers on the same rate-penalized, rate-limited NLP of the shipped model: each keeps the
-// limits (to SLSQP's tolerance), and box_ddp's cost is within 1 % of converged SLSQP's or lower
+// limits to rounding (SLSQP's solution is moved into its rate windows: on its own it broke them by
+// up to 1.7e-8 against the 1e-9 asked, issue 47), and box_ddp's cost is within 1 % of converged SLSQP's or lower
 // (measured: equal to 7 digits in two cases, 16 % lower in the third; before the rate-held gain
 // rows of ddp_backward_pass_rate, box_ddp stalled 33 % and 51 % above SLSQP in two).
 TEST(RateTerms, BothSolversKeepTheLimitsAndAgreeOnTheCost) {
@@ -241,7 +242,7 @@ TEST(RateTerms, BothSolversKeepTheLimitsAndAgreeOnTheCost) {
       Vec2 before = prevs[c];
       for (int k = 0; k < s.N; ++k) {
         const Vec2 uk(r.u[2 * k], r.u[2 * k + 1]);
-        for (int j = 0; j < 2; ++j) EXPECT_LE(std::abs(uk[j] - before[j]), w[j] + 1e-6) << c << " " << i << " " << k;
+        for (int j = 0; j < 2; ++j) EXPECT_LE(std::abs(uk[j] - before[j]), w[j] + 1e-12) << c << " " << i << " " << k;
         before = uk;
       }
       cost[i++] = r.cost;
@@ -249,6 +250,49 @@ TEST(RateTerms, BothSolversKeepTheLimitsAndAgreeOnTheCost) {
     agree += cost[1] <= 1.01 * cost[0];
   }
   EXPECT_EQ(agree, 3);
+}
+
+// The SLSQP driver tells its own breakdown from the model's: a callback handed a non-finite
+// iterate ends the run as failed, with the best finite iterate kept; a non-finite model value at
+// a finite point is nonfinite.
+TEST(SlsqpDriver, ANonFiniteIterateIsAFailureAndANonFiniteValueIsNonFinite) {
+  Ocp s;
+  s.N = 2;
+  for (const bool bad_iterate : {true, false}) {
+    SlsqpDriver d(s, SlsqpOptions{}, 4);
+    struct Ctx {
+      SlsqpDriver* d;
+      bool bad_iterate;
+      int calls = 0;
+    } ctx{&d, bad_iterate};
+    // The third evaluation: SLSQP's iterate is NaN (bad_iterate), or the model's value is.
+    d.opt.set_min_objective(
+        [](unsigned n, const double* x, double* grad, void* data) -> double {
+          auto* c = static_cast<Ctx*>(data);
+          const bool nan_now = ++c->calls == 3;
+          if (nan_now && c->bad_iterate) {
+            const std::vector<double> nan(n, NAN);
+            c->d->guard(nan.data(), n);
+          }
+          double J = 0.0;
+          for (unsigned i = 0; i < n; ++i) {
+            J += (x[i] - 0.2) * (x[i] - 0.2);
+            if (grad) grad[i] = 2.0 * (x[i] - 0.2);
+          }
+          if (nan_now) throw nlopt::forced_stop();  // a non-finite value at a finite x
+          c->d->record(x, J);
+          return J;
+        },
+        &ctx);
+    std::vector<double> x(4, 0.9);
+    const std::vector<double> fallback(4, 0.0);
+    std::string message;
+    const SolveStatus st = d.run(x, fallback, message);
+    EXPECT_EQ(st, bad_iterate ? SolveStatus::Failed : SolveStatus::NonFinite);
+    EXPECT_NE(message.find(bad_iterate ? "SLSQP's own iterate became non-finite" : "non-finite cost"), std::string::npos)
+        << message;
+    for (double v : x) EXPECT_TRUE(std::isfinite(v));  // the best finite iterate, not NaN
+  }
 }
 
 }  // namespace

@@ -91,6 +91,9 @@ struct SlsqpDriver {
   std::vector<double> best;    ///< the best finite iterate of the run (by the objective)
   double best_cost = INFINITY;
   int evals = 0;               ///< objective evaluations of the run (the callback counts them)
+  /// SLSQP handed a callback a non-finite iterate (its QP subproblem broke down): the run is
+  /// Failed, not NonFinite (which says the model gave a non-finite value at a finite point).
+  bool nan_iterate = false;
   /// n decision variables of n/2 input blocks; the input box from the OCP, xtol/ftol_rel, maxeval,
   /// maxtime from the options.
   SlsqpDriver(const OcpBase& ocp, const SlsqpOptions& o, int n);
@@ -107,6 +110,8 @@ struct SlsqpDriver {
                             const std::vector<double>& fallback, SolveResult& r);
   /// Whether v[0..n) are all finite (the callbacks stop NLopt on a non-finite value or gradient).
   static bool all_finite(const double* v, std::size_t n);
+  /// Called first by every callback: stops the run, marking nan_iterate, when x is not finite.
+  void guard(const double* x, std::size_t n);
 };
 
 /// SLSQP: an nlopt::opt and its problem workspace. Move blocking averages the warm start per block.
