@@ -137,7 +137,7 @@ class ControllerAudit {
                   const std::string& dir, const AuditOptions& opt)
       : cfg_(cfg), name_(name), dir_(dir), opt_(opt), mpc_(audit_ocp<NX>(cfg, tc)), pool_(opt.threads),
         csv_({"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap", "rel_gap_multistart", "du0",
-              "obstacle_violation", "local_obstacle_violation"}) {
+              "obstacle_violation", "local_obstacle_violation", "polish_cost", "rel_gap_polish"}) {
     ctrl_ = make_controller(cfg, mlp, tc, name);
     members_ = controller_spec(name).traits.solves_members && cfg.ensemble.M > 0;
     n_solves_ = members_ ? cfg.ensemble.M + 1 : 1;
@@ -169,9 +169,9 @@ class ControllerAudit {
       check_replay(s, used);
       if (s % opt_.every != 0) continue;
       ++audited_steps_;
-      std::vector<Reference> local(n_solves_), best(n_solves_);
-      references(s, x, u_prev, out, used, local, best);
-      record_gaps(s, used, local, best);
+      std::vector<Reference> local(n_solves_), best(n_solves_), polish(n_solves_);
+      references(s, x, u_prev, out, used, local, best, polish);
+      record_gaps(s, used, local, best, polish);
       if (members_) vote_changes(x, u_prev, out, local);
     }
     write_file_atomic(dir_ + "/" + run_dir::kAuditCsv, csv_.text());
@@ -196,11 +196,12 @@ class ControllerAudit {
     }
   }
 
-  /// Each solve's local reference (from the guess the run's solve started from) and the best of
-  /// it and the seeded constant restarts.
+  /// Each solve's local reference (from the guess the run's solve started from), the best of it
+  /// and the seeded constant restarts, and the polish: the same tight solvers started from the
+  /// run's own solution (how far the solve was from converged where it stopped).
   void references(long long s, const VecN<NX>& x, const Vec2& u_prev, const StepOutcome& out,
                   const std::vector<const MemberOutcome*>& used, std::vector<Reference>& local,
-                  std::vector<Reference>& best) {
+                  std::vector<Reference>& best, std::vector<Reference>& polish) {
     const SolveTrace& trace = *ctrl_->trace();
     pool_.parallel_for(n_solves_, [&](int i, int worker) {
       Referee<NX>& ref = *referees_[worker];
@@ -209,6 +210,7 @@ class ControllerAudit {
       std::vector<double> margins = out.margins;
       for (double& m : margins) m *= used[i]->margin_scale;
       local[i] = ref.best_from(x, u_prev, mask, trace.start(i), margins);
+      polish[i] = ref.best_from(x, u_prev, mask, trace.solution(i), margins);
       best[i] = local[i];
       Rng rng(cfg_.ensemble.seed, static_cast<std::uint64_t>(Stream::Audit), static_cast<std::uint64_t>(s),
               static_cast<std::uint64_t>(i));
@@ -226,13 +228,16 @@ class ControllerAudit {
   }
 
   void record_gaps(long long s, const std::vector<const MemberOutcome*>& used, const std::vector<Reference>& local,
-                   const std::vector<Reference>& best) {
+                   const std::vector<Reference>& best, const std::vector<Reference>& polish) {
     for (int i = 0; i < n_solves_; ++i) {
       const double c = used[i]->cost;
       const double g = (c - local[i].cost) / local[i].cost, gm = (c - best[i].cost) / best[i].cost;
+      const double gp = (c - polish[i].cost) / polish[i].cost;
       const double du0 = (used[i]->u0 - local[i].u0).norm();
       csv_.field(s).field(member_name(i)).field(c).field(local[i].cost).field(best[i].cost).field(g).field(gm)
-          .field(du0).field(used[i]->obstacle_violation).field(local[i].obstacle_violation).end_row();
+          .field(du0).field(used[i]->obstacle_violation).field(local[i].obstacle_violation).field(polish[i].cost)
+          .field(gp).end_row();
+      gaps_polish_.push_back(gp);
       max_violation_ = std::max(max_violation_, used[i]->obstacle_violation);
       infeasible_ += used[i]->obstacle_violation > mpc_.obstacle_tol;
       gaps_.push_back(g);
@@ -306,6 +311,9 @@ class ControllerAudit {
     a["median_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms_, 0.5));
     a["p95_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms_, 0.95));
     a["max_rel_gap_multistart"] = finite_or_null(percentile(gaps_ms_, 1.0));
+    a["median_rel_gap_polish"] = finite_or_null(percentile(gaps_polish_, 0.5));
+    a["p95_rel_gap_polish"] = finite_or_null(percentile(gaps_polish_, 0.95));
+    a["max_rel_gap_polish"] = finite_or_null(percentile(gaps_polish_, 1.0));
     a["max_obstacle_violation"] = max_violation_;
     a["solves_beyond_obstacle_tol"] = infeasible_;
     a["share_lower_minimum_elsewhere"] =
@@ -327,6 +335,9 @@ class ControllerAudit {
                   "its convergence test, from the run's warm start"},
         {"multistart", "lowest of local and the same solvers from " + std::to_string(opt_.restarts) +
                            " constant guesses drawn uniformly in the input box from (ensemble.seed, step, member)"},
+        {"polish", "the same solvers as local from the run's own solution: rel_gap_polish is how much a tight "
+                   "solve lowers the cost from where the run's solve stopped (about 0 when it had converged; "
+                   "rel_gap also counts a local reference that ends in another valley)"},
         {"restarts", opt_.restarts}};
     return a;
   }
@@ -344,7 +355,7 @@ class ControllerAudit {
   CsvWriter csv_;
   double max_violation_ = 0.0;
   long long infeasible_ = 0;
-  std::vector<double> gaps_, gaps_ms_, spearmans_, weight_l1_;
+  std::vector<double> gaps_, gaps_ms_, gaps_polish_, spearmans_, weight_l1_;
   long long audited_steps_ = 0, audited_solves_ = 0, lower_elsewhere_ = 0;
   long long voter_pairs_ = 0, discordant_ = 0, discordant_same_basin_ = 0;
 };
@@ -428,7 +439,8 @@ std::string format_audit(const json& audit) {
   o << std::left << std::setw(30) << "";
   for (const auto& [name, a] : audit.items()) o << std::setw(22) << name;
   o << "\n";
-  for (const char* k : {"solves_audited", "median_rel_gap", "p95_rel_gap", "max_rel_gap", "median_rel_gap_multistart",
+  for (const char* k : {"solves_audited", "median_rel_gap", "p95_rel_gap", "max_rel_gap", "median_rel_gap_polish",
+                        "p95_rel_gap_polish", "max_rel_gap_polish", "median_rel_gap_multistart",
                         "p95_rel_gap_multistart", "share_lower_minimum_elsewhere", "median_spearman",
                         "median_weight_l1", "discordant_pairs", "discordant_same_basin", "discordant_another_basin",
                         "max_obstacle_violation", "solves_beyond_obstacle_tol"}) {

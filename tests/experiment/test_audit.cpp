@@ -45,7 +45,7 @@ TEST(Audit, WritesOneRowPerSolveWithTheStatedGapsAndAJsonSummary) {
     const auto t = test::read_text_csv(run + "/" + ctrl + "/audit.csv");
     EXPECT_EQ(t.header, (std::vector<std::string>{"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap",
                                                   "rel_gap_multistart", "du0", "obstacle_violation",
-                                                  "local_obstacle_violation"}));
+                                                  "local_obstacle_violation", "polish_cost", "rel_gap_polish"}));
     const json a = json::parse(test::slurp(run + "/" + ctrl + "/audit.json"));
     const int solves = ctrl == "dropout_mpc" ? 4 : 1;
     EXPECT_EQ(a["steps_audited"].get<long long>(), 5);  // steps 0, 2, 4, 6, 8 of 10
@@ -74,6 +74,32 @@ TEST(Audit, WritesOneRowPerSolveWithTheStatedGapsAndAJsonSummary) {
   double min_gap = INFINITY;
   for (const auto& row : nn.rows) min_gap = std::min(min_gap, std::stod(row[5]));
   EXPECT_LT(std::abs(min_gap), 1e-9);
+}
+
+// The polish gap is the test of convergence the local gap is not (issue 47): tight solvers
+// started from the run's own solution lower a converged solve's cost by nothing, and an
+// unconverged one's (two box_ddp iterations) by more than 1e-6 at some solve.
+TEST(Audit, ThePolishGapIsZeroForConvergedSolvesAndCatchesUnconvergedOnes) {
+  const std::string dir = short_run();
+  auto r = test::run_dmpc("audit " + dir + "/run --every 2 --restarts 0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const std::string ctrl : {"neural_mpc", "dropout_mpc"}) {
+    const auto t = test::read_text_csv(dir + "/run/" + ctrl + "/audit.csv");
+    for (const auto& row : t.rows) {
+      const double c = std::stod(row[t.col("cost")]), p = std::stod(row[t.col("polish_cost")]);
+      EXPECT_DOUBLE_EQ(std::stod(row[t.col("rel_gap_polish")]), (c - p) / p);
+      EXPECT_LT(std::stod(row[t.col("rel_gap_polish")]), 1e-8) << ctrl << " step " << row[0] << " member " << row[1];
+    }
+    const json a = json::parse(test::slurp(dir + "/run/" + ctrl + "/audit.json"));
+    EXPECT_LT(a["p95_rel_gap_polish"].get<double>(), 1e-8) << ctrl;
+  }
+  r = test::run_dmpc("run --config configs/parking.json --weights " + dir + "/w.json --out " + dir +
+                     "/cut --set scenario.max_time=1.0 --set ensemble.M=3 --set mpc.solver.box_ddp.max_iter=2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_dmpc("audit " + dir + "/cut --every 2 --restarts 0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json a = json::parse(test::slurp(dir + "/cut/dropout_mpc/audit.json"));
+  EXPECT_GT(a["max_rel_gap_polish"].get<double>(), 1e-6);
 }
 
 // The local reference re-solves from the start the run's solve used, whatever the warm start:

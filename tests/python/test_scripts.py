@@ -42,6 +42,24 @@ def test_audit_defaults_sh_finds_the_converged_members_converged(tmp_path):
             assert abs(float(cells[3].split()[0])) < 1e-6  # converged: no gap to the local reference
 
 
+def test_convergence_sh_counts_the_solves_it_ran(tmp_path):
+    script("convergence.sh", OUT=tmp_path, SEEDS="0-0", CONFIGS="point_goal warthog_point_goal", EVERY=10)
+    report = (tmp_path / "report.md").read_text()
+    assert "Regenerate with `scripts/convergence.sh`" in report
+    rows = {tuple(c.strip() for c in line.strip("|").split("|")[:3]): line
+            for line in report.splitlines() if line.startswith("| point_goal") or line.startswith("| warthog")
+            or line.startswith("| own_robot")}
+    # Every run it made is in the table, with the shares solves.csv gives.
+    for config, model in (("point_goal", "shipped"), ("warthog_point_goal", "shipped"), ("warthog_point_goal", "tanh"),
+                          ("warthog_point_goal", "softplus"), ("own_robot", "shipped")):
+        for c in ("neural_mpc", "dropout_mpc"):
+            name = config if model == "shipped" else f"{config}@{model}"
+            st = [r["status"] for r in dm.rundir.csv_rows(tmp_path / "runs" / name / "seed=0", c, "solves.csv")]
+            share = st.count("ok") / len(st)
+            assert f"| {share:.4f} (" in rows[(config, model, c)], (config, model, c)
+    assert "| point_goal | shipped | dropout_mpc | box_ddp | 1/1 | 1.0000" in report  # the Jackal: all converged
+
+
 def test_real_robot_sh_takes_the_warthog_log_to_a_closed_loop(tmp_path):
     r = script("real_robot.sh", "warthog", OUT=tmp_path)
     assert "the model equals data/warthog_mlp.json" in r.stdout  # the shipped model, retrained
