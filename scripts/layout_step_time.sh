@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Issue 37's speed target: the Dropout MPC step over the velocity-state layout (x, y, theta, v_b,
 # omega_b) against the kinematic one (x, y, theta), interleaved run by run so that both see the
-# same machine. Two Warthog networks of the same size (16 relu units, body frame), trained on the
+# same machine. Two Warthog networks of the same size (16 softplus units, body frame), trained on the
 # whole log (`dataset --session-gap 150 --previous-rates`, the last session held out):
 #   kinematic  configs/train_warthog.json           inputs (v, omega): 3 states
 #   velocity   configs/train_warthog_velocity.json  inputs (v, omega, v_b, omega_b): 5 states

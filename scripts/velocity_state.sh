@@ -2,7 +2,7 @@
 # Issue 37: does a velocity-state model earn its place on the Warthog? Leave one logging session
 # out (data/robot_logs/warthog_grass.csv, `dataset --session-gap 150 --previous-rates`, 7
 # sessions): for each held-out session and training seeds 0-4, train
-#   kinematic  configs/train_warthog.json           (body-frame rates of (v, omega), 16 relu; shipped)
+#   kinematic  configs/train_warthog.json           (body-frame rates of (v, omega), 16 softplus; shipped)
 #   velocity   configs/train_warthog_velocity.json  (the same with the body velocity state v_b, omega_b)
 #   residual   configs/train_warthog_residual.json  (the same network on what the first-order lag line
 #              misses, the line fitted on the training sessions and kept as its prior)

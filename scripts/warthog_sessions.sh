@@ -2,11 +2,12 @@
 # Issue 22: does the Warthog model generalize to a logging session it has never seen?
 # data/robot_logs/warthog_grass.csv split into its 7 sessions (a step longer than 150 s starts a
 # new one: `dataset --session-gap 150`). Recipes, each trained with seeds 0-4:
-#   body16   configs/train_warthog.json (shipped: body-frame rates of (v, omega), 16 relu units)
+#   body16   configs/train_warthog.json (shipped: body-frame rates of (v, omega), 16 softplus units)
+#   relu16   the same with relu units (shipped from issue 22 to issue 47)
 #   body128  the same with 128 relu units (shipped from issue 22 until the recipe choice below)
 #   theta    configs/train_warthog_theta.json (the recipe before issue 22: theta, v, omega, 9 rotated copies)
 # 1. Recipe choice, on sessions 0-5 only (the shipped model's training sessions; session 6 is not
-#    read): leave one of sessions 0-5 out, train on the other five, body16 against body128.
+#    read): leave one of sessions 0-5 out, train on the other five, relu16 against body128.
 # 2. Leave one session out over all 7: train on six, evaluate on the seventh, every recipe,
 #    against the unicycle with slip fitted on the same six sessions (`evaluate`).
 # 3. Session 6, which the recipe choice never saw, inside and outside the training commands.
@@ -33,7 +34,8 @@ fold() {
   local recipe=$1 seed=$2 k=$3 tag=$4 base over='{}'
   case $recipe in
     body16) base=configs/train_warthog.json ;;
-    body128) base=configs/train_warthog.json; over='{"hidden": [128]}' ;;
+    relu16) base=configs/train_warthog.json; over='{"activation": "relu"}' ;;
+    body128) base=configs/train_warthog.json; over='{"hidden": [128], "activation": "relu"}' ;;
     theta) base=configs/train_warthog_theta.json ;;
   esac
   local data=$out/dataset.csv name=$out/${tag}_${recipe}_s${seed}_k$k
@@ -46,8 +48,8 @@ fold() {
 export -f fold
 export out exe py EPOCHS
 for s in "${seeds[@]}"; do
-  for k in $(seq 0 "$last"); do for r in body16 body128 theta; do echo "$r $s $k outer"; done; done
-  for k in $(seq 0 $((last - 1))); do for r in body16 body128; do echo "$r $s $k inner"; done; done
+  for k in $(seq 0 "$last"); do for r in body16 relu16 body128 theta; do echo "$r $s $k outer"; done; done
+  for k in $(seq 0 $((last - 1))); do for r in relu16 body128; do echo "$r $s $k inner"; done; done
 done | xargs -P 2 -L 1 bash -c 'fold "$@"' _
 # The shipped model (trained on sessions 0..last-1, the last held out) on every row.
 $exe predict --weights data/warthog_mlp.json --input "$out/dataset.csv" --out "$out/shipped_pred.csv" > /dev/null
@@ -59,7 +61,7 @@ done; done
 # reach): `evaluate` fits its baselines on the scored rows when the data are not the network's own
 # (a network trained on inner.csv scored on dataset.csv).
 for k in $(seq 0 "$last"); do
-  $exe evaluate --weights "$out/inner_body16_s0_k0.json" --data "$out/dataset.csv" --sessions "$k" \
+  $exe evaluate --weights "$out/inner_relu16_s0_k0.json" --data "$out/dataset.csv" --sessions "$k" \
     --out "$out/in_sample_k$k.eval.json" > /dev/null
 done
 { stamp "scripts/warthog_sessions.sh"; echo; $py scripts/tool.py warthog_sessions "$out" "$last" "${seeds[*]}"

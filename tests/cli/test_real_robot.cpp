@@ -18,9 +18,11 @@ const std::string kLog = "data/robot_logs/warthog_grass.csv";
 
 // data/README.md's commands reproduce data/warthog_mlp.json and the plant of configs/warthog_*.json.
 // Held out whole (the last logging session, issue 22), the model predicts the heading rate better
-// than the unicycle baseline and the position rates within 5 % of it (measured 2.5 % and 1.6 %
+// than the unicycle baseline and the position rates within 5 % of it (measured 2.6 % and 2.7 %
 // worse: issue 22's target, at most the unicycle's on every output, is not met there;
-// results/real_robot/warthog_sessions/report.md), and far better than zero.
+// results/real_robot/warthog_sessions/report.md), and far better than zero. Since issue 47 its
+// units are softplus (relu stalled box_ddp on its kinks): the heading rate at 0.94x the
+// unicycle's, where the relu recipe had 0.86x.
 TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicycleOnTheHeldOutHeadingRate) {
   const std::string dir = test::temp_dir("warthog");
   auto r = test::run_dmpc("dataset --log " + kLog + " --session-gap 150 --out " + dir + "/dataset.csv");
@@ -50,7 +52,7 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
   EXPECT_EQ(ev["scored"].get<std::string>().rfind("the session test split of ", 0), 0u) << ev["scored"];
   EXPECT_EQ(ev["n_scored"], 1520);  // session 6, whole
   for (int j = 0; j < 3; ++j) {
-    const double bound = j == 2 ? 0.9 : 1.05;  // measured 0.86 on the heading rate; 1.03, 1.02 on the position rates
+    const double bound = j == 2 ? 0.97 : 1.05;  // measured 0.94 on the heading rate; 1.03, 1.03 on the position rates
     EXPECT_LE(ev["network"]["mse"][j].get<double>(), bound * ev["unicycle_slip"]["mse"][j].get<double>()) << j;
     EXPECT_LT(ev["network"]["mse"][j].get<double>(), 0.6 * ev["zero"]["mse"][j].get<double>()) << j;
     EXPECT_LT(ev["unicycle_slip"]["mse"][j].get<double>(), 0.6 * ev["zero"]["mse"][j].get<double>()) << j;
@@ -87,11 +89,12 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
 
 // data/README.md's commands reproduce data/warthog_velocity_mlp.json. On the held-out last session
 // (whole), it predicts the heading rate at under 0.7x the unicycle with slip's MSE, the position
-// rates at under 0.95x, and every output within 1.02x of the first-order lag line's, fitted on the
+// rates at under 0.95x, and every output within 1.05x of the first-order lag line's, fitted on the
 // same training sessions (measured, results/real_robot/warthog/tables.md, xdot, ydot, thetadot:
-// 0.54x, 0.55x, 0.44x of the unicycle's; 0.82x, 0.85x, 0.99x of the lag line's). This is one
-// training seed on one held-out session; over every session and five seeds the network is not
-// shown to beat the lag line (results/real_robot/velocity_state/report.md).
+// 0.64x, 0.64x, 0.46x of the unicycle's; 0.98x, 0.99x, 1.03x of the lag line's; the relu recipe
+// before issue 47 had 0.82x, 0.85x, 0.99x of the lag line's on this session). This is one training
+// seed on one held-out session; over every session and five seeds the network is not shown to
+// beat the lag line (results/real_robot/velocity_state/report.md).
 TEST(RealRobot, ShippedWarthogVelocityModelIsReproducedAndBeatsTheUnicycleOnTheHeldOutSession) {
   const std::string dir = test::temp_dir("warthog_velocity");
   auto r = test::run_dmpc("dataset --log " + kLog + " --session-gap 150 --previous-rates --out " + dir +
@@ -119,7 +122,7 @@ TEST(RealRobot, ShippedWarthogVelocityModelIsReproducedAndBeatsTheUnicycleOnTheH
   for (int j = 0; j < 3; ++j) {
     const double net = ev["network"]["mse"][j].get<double>();
     EXPECT_LE(net, (j == 2 ? 0.7 : 0.95) * ev["unicycle_slip"]["mse"][j].get<double>()) << j;
-    EXPECT_LE(net, 1.02 * ev["lag_line"]["mse"][j].get<double>()) << j;
+    EXPECT_LE(net, 1.05 * ev["lag_line"]["mse"][j].get<double>()) << j;
   }
 }
 

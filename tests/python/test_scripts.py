@@ -51,7 +51,7 @@ def test_convergence_sh_counts_the_solves_it_ran(tmp_path):
             or line.startswith("| own_robot")}
     # Every run it made is in the table, with the shares solves.csv gives.
     for config, model in (("point_goal", "shipped"), ("warthog_point_goal", "shipped"), ("warthog_point_goal", "tanh"),
-                          ("warthog_point_goal", "softplus"), ("own_robot", "shipped")):
+                          ("warthog_point_goal", "relu"), ("own_robot", "shipped")):
         for c in ("neural_mpc", "dropout_mpc"):
             name = config if model == "shipped" else f"{config}@{model}"
             st = [r["status"] for r in dm.rundir.csv_rows(tmp_path / "runs" / name / "seed=0", c, "solves.csv")]
@@ -219,8 +219,8 @@ def test_warthog_sessions_sh(tmp_path, untouched):
     report = (tmp_path / "report.md").read_text()
     assert report.startswith("Regenerate with `scripts/warthog_sessions.sh`")
     evals = [f for f in os.listdir(tmp_path / "runs") if f.endswith(".eval.json")]
-    # Seed 0: 7 outer folds x 3 recipes, 6 inner folds x 2 recipes, 7 in-sample fits.
-    assert len(evals) == 7 * 3 + 6 * 2 + 7
+    # Seed 0: 7 outer folds x 4 recipes, 6 inner folds x 2 recipes, 7 in-sample fits.
+    assert len(evals) == 7 * 4 + 6 * 2 + 7
 
 
 def test_robot_lag_sh_warthog(tmp_path, untouched):

@@ -29,7 +29,7 @@ def main():
             v = run_figures(os.path.join(out, f"r{r}_s{s}_velocity"))
             rows.append((r, s, k, v))
     print("Dropout MPC (M = 10, box_ddp, 2 threads) on configs/warthog_point_goal.json, one run per seed and model,")
-    print("kinematic (3 states) then velocity-state (5 states), interleaved; both networks 16 relu units.\n")
+    print("kinematic (3 states) then velocity-state (5 states), interleaved; both networks 16 softplus units.\n")
     print("| round | seed | 3-state step median [ms] | 5-state | ratio | evals/step 3 | 5 | us/eval 3 | 5 | ratio | reached 3 / 5 |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r, s, k, v in rows:

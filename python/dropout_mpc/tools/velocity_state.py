@@ -71,7 +71,7 @@ def main():
     print("# Velocity-state models on the Warthog, held out by whole logging sessions\n")
     print(f"Leave one of the {len(folds)} logging sessions out: train on the other {len(folds) - 1}, score on the "
           f"held-out one ({int(n.sum())} rows over the folds: every row of a session that knows its previous rates). "
-          f"Networks: 16 relu units, body frame, training seeds {', '.join(map(str, seeds))}; `kinematic` reads the "
+          f"Networks: 16 softplus units, body frame, training seeds {', '.join(map(str, seeds))}; `kinematic` reads the "
           "command (v, omega), `velocity` also the body velocity state (v_b, omega_b: the forward and heading rates "
           "measured over the step before), `residual` is the lag line (fitted on the training sessions) plus the "
           "same velocity-state network trained on what the line misses. Baselines fitted on the training sessions. MSE in the world frame "

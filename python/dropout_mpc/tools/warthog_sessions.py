@@ -53,7 +53,8 @@ def unicycle(a, b, m):
 def main():
     global out, seeds, NAMES, v, w, th
     out, last, seeds = sys.argv[1], int(sys.argv[2]), [int(s) for s in sys.argv[3].split()]
-    NAMES = {"body16": "body frame, 16 relu (shipped)", "body128": "body frame, 128 relu (before)",
+    NAMES = {"body16": "body frame, 16 softplus (shipped since issue 47)",
+             "relu16": "body frame, 16 relu (shipped from issue 22 to issue 47)", "body128": "body frame, 128 relu (before)",
              "theta": "theta, v, omega (before issue 22)", "uni": "unicycle with slip"}
 
 
@@ -65,20 +66,23 @@ def main():
           "over the seeds]. The interval is the spread of training, not of which sessions were logged.\n")
     print(f"## 1. Recipe choice, on sessions 0-{last - 1} only\n")
     print(f"Leave one of sessions 0-{last - 1} out, train on the other {last - 1}; session {last} is not read. This "
-          f"chose the shipped recipe (lower mean on every output), before session {last} was looked at with it.\n")
-    table("inner", ["body16", "body128"], range(last), "recipe")
+          f"chose 16 units over 128 (issue 22, with relu units), before session {last} was looked at with it. Issue "
+          "47 made the units softplus (relu's kinks stall the MPC's solver) and keeps the choice.\n")
+    table("inner", ["relu16", "body128"], range(last), "recipe")
     print(f"\n## 2. Leave one session out, all {last + 1} sessions\n")
-    table("outer", ["body16", "body128", "theta"], range(last + 1), "recipe")
+    table("outer", ["body16", "relu16", "body128", "theta"], range(last + 1), "recipe")
     print(f"\nPer session, seed 0 (the shipped seed):\n")
-    print("| held-out session | test rows | " + " | ".join(NAMES[r] for r in ("body16", "body128", "theta", "uni")) + " |")
-    print("|---|---|---|---|---|---|")
-    per = {rc: pooled("outer", rc, 0, range(last + 1))[2] for rc in ("body16", "body128", "theta")}
+    print("| held-out session | test rows | " + " | ".join(NAMES[r] for r in ("body16", "relu16", "body128", "theta", "uni"))
+          + " |")
+    print("|---|---|---|---|---|---|---|")
+    per = {rc: pooled("outer", rc, 0, range(last + 1))[2] for rc in ("body16", "relu16", "body128", "theta")}
     f = lambda m: ", ".join(f"{v:.4f}" for v in m)  # noqa: E731
     for i in range(last + 1):
         k, m, a, b = per["body16"][i]
-        print(f"| {k} | {m} | {f(a)} | {f(per['body128'][i][2])} | {f(per['theta'][i][2])} | {f(b)} |")
+        print(f"| {k} | {m} | {f(a)} | {f(per['relu16'][i][2])} | {f(per['body128'][i][2])} | {f(per['theta'][i][2])} "
+              f"| {f(b)} |")
     print(f"\nSession {last} alone (held out from training and from the recipe choice):\n")
-    table("outer", ["body16", "body128", "theta"], [last], "recipe")
+    table("outer", ["body16", "relu16", "body128", "theta"], [last], "recipe")
 
     # Session `last` inside and outside the training sessions' command range (the shipped model).
     rows_ = list(csv.DictReader(open(f"{out}/dataset.csv")))
@@ -147,7 +151,7 @@ def main():
     print(f"| unicycle with slip fitted on the training sessions | {f3(uni_all / n_k.sum(), 4)} | 1 |")
     print(f"| unicycle with slip fitted on the held-out session itself (what a command-only line could reach) | "
           f"{f3(own / n_k.sum(), 4)} | {f3(own / uni_all)} |")
-    print(f"| body frame, 16 relu, mean over seeds {sd} | {f3(net_k.mean(1).sum(0) / n_k.sum(), 4)} | "
+    print(f"| body frame, 16 softplus, mean over seeds {sd} | {f3(net_k.mean(1).sum(0) / n_k.sum(), 4)} | "
           f"{f3(net_k.mean(1).sum(0) / uni_all)} [95 % interval over which sessions were logged: "
           + ", ".join(f"{l_:.3f}-{h_:.3f}" for l_, h_ in zip(lo, hi)) + "] |")
     print(f"| average of the {len(seeds)} seeds' predictions (one network of {len(seeds)} x 16 units) | "
