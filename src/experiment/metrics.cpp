@@ -102,10 +102,6 @@ json solves_json(const ControllerMetrics& c) {
           {"max_obstacle_violation", c.max_obstacle_violation}};
 }
 
-json input_bounds_json(const ControllerMetrics& c) {
-  return {{"v", {c.u_min[0], c.u_max[0]}}, {"omega", {c.u_min[1], c.u_max[1]}}, {"source", c.input_bounds_source}};
-}
-
 json cautious_margins_json(const ControllerMetrics& c) {
   return {{"definition", "margin_k = ensemble.cautious_k x the members' largest position std at knot k of their rollouts "
                          "under the warm start; mean of knot 1's, largest of any knot"},
@@ -170,7 +166,7 @@ json metrics_json(const ControllerMetrics& c) {
   m["step_time_ms"] = step_time_json(loop.step_ms);
   m["real_time_factor"] = finite_or_null(c.period * 1000.0 / percentile(loop.step_ms, 0.5));
   m["threads"] = c.threads;
-  m["input_bounds"] = input_bounds_json(c);
+  m["input_bounds"] = c.input_bounds;
   m["solves"] = solves_json(c);
   if (c.margin_steps > 0) m["cautious_margins"] = cautious_margins_json(c);
   if (c.split_votes) m["split_votes"] = split_votes_json(c);

@@ -189,6 +189,14 @@ json run_warnings(const std::vector<std::string>& notes, const json& summary) {
   return w;
 }
 
+/// The input box every solve obeyed (after model_range) and where it came from: summary.json's
+/// and each metrics.json's input_bounds.
+json input_bounds_json(const ExperimentConfig& cfg) {
+  return {{"v", {cfg.mpc.u_min[0], cfg.mpc.u_max[0]}},
+          {"omega", {cfg.mpc.u_min[1], cfg.mpc.u_max[1]}},
+          {"source", enum_name(input_bounds_names(), cfg.input_bounds)}};
+}
+
 /// Runs one controller in closed loop and writes its directory; returns its metrics.
 json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc, const UncertaintyReport& ureport,
                     const std::string& name, const std::string& dir,
@@ -209,9 +217,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTermin
   const bool slsqp = traits.slsqp_own_solve || cfg.mpc.solver.method == SolverMethod::Slsqp;
   metrics.solver_method = slsqp ? "slsqp" : "box_ddp";
   metrics.solver_budget = slsqp ? cfg.mpc.solver.slsqp.maxeval : 0;
-  metrics.u_min = cfg.mpc.u_min;
-  metrics.u_max = cfg.mpc.u_max;
-  metrics.input_bounds_source = enum_name(input_bounds_names(), cfg.input_bounds);
+  metrics.input_bounds = input_bounds_json(cfg);
   metrics.split_votes = traits.split_votes;
   metrics.terminal_constraint_type = cfg.resolved["mpc"]["terminal_constraint"]["type"];
   metrics.terminal_cost = terminal_cost_json(tc);
@@ -296,9 +302,7 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
   summary["goal"] = vec_json(cfg.goal);
   summary["tolerance"] = cfg.tolerance;
   summary["terminal_cost_source"] = terminal_cost_source(tc);
-  summary["input_bounds"] = {{"v", {cfg.mpc.u_min[0], cfg.mpc.u_max[0]}},
-                             {"omega", {cfg.mpc.u_min[1], cfg.mpc.u_max[1]}},
-                             {"source", enum_name(input_bounds_names(), cfg.input_bounds)}};
+  summary["input_bounds"] = input_bounds_json(cfg);
   for (const std::string& name : cfg.controllers) {
     const RunTerminalCost tcn = controller_spec(name).traits.on_plant_model ? run_terminal_cost(cfg, mlp, name) : tc;
     const json m = run_controller(cfg, mlp, tcn, ureport, name, cfg.out_dir + "/" + name, progress);

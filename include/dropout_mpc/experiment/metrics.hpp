@@ -45,9 +45,9 @@ struct ControllerMetrics {
   std::string solver_method;
   int solver_budget = 0;
   /// The input bounds every solve and the applied input obey (mpc.u_min/u_max, after
-  /// mpc.input_bounds = "model_range" cut them to the network's training range where asked).
-  Vec2 u_min = Vec2::Zero(), u_max = Vec2::Zero();
-  std::string input_bounds_source;
+  /// mpc.input_bounds = "model_range" cut them to the network's training range where asked):
+  /// the run's input_bounds_json, as summary.json has it.
+  nlohmann::json input_bounds;
   std::map<std::string, long long> by_status;
   long long solves = 0, terminal_met_nn = 0, terminal_met_all = 0;
   double max_obstacle_violation = 0.0;
