@@ -76,31 +76,12 @@ def outcome(m):
     return f"MISSED: final error {e['position']:.3f} m, {e['heading']:.2f} rad"
 
 
-def main(run_dir):
-    global CONTROLLERS
-    rundir.require_complete(run_dir, "tool.py plot_run")
-    cfg = rundir.config(run_dir)
-    summary = rundir.summary(run_dir)
-    CONTROLLERS = [c for c in ALL_CONTROLLERS if c[0] in cfg["controllers"]]
-    start = cfg["scenario"]["start"]
-    goal = cfg["scenario"]["goal"]
-    tol = cfg["scenario"]["tolerance"]
-    period = cfg["control"]["period"]
-    data, metrics = {}, {}
-    for name, _, _ in CONTROLLERS:
-        d = os.path.join(run_dir, name)
-        data[name] = {k.split(".")[0]: read_csv(os.path.join(d, k))
-                      for k in (rundir.TRAJECTORY, rundir.INPUTS, rundir.UNCERTAINTY)}
-        metrics[name] = rundir.metrics(run_dir, name)
-        hz = os.path.join(d, rundir.HORIZONS)
-        if os.path.exists(hz):
-            data[name]["horizons"] = read_csv(hz)
-    velocity = any("mean_v_b" in data[n]["uncertainty"] for n, _, _ in CONTROLLERS)
+def draw_paths(run_dir, cfg, data, metrics):
+    """paths.png: paths with heading arrows, the goal's tolerance and the robot's footprint at the
+    start and the goal, to scale; obstacles, footprints along the paths and each first contact; the
+    end of every run that missed the goal."""
+    start, goal, tol = cfg["scenario"]["start"], cfg["scenario"]["goal"], cfg["scenario"]["tolerance"]
     missed = [label for name, label, _ in CONTROLLERS if not metrics[name].get("reached_goal")]
-
-    # Paths with heading arrows, the goal's tolerance and the robot's footprint at the start and
-    # the goal, to scale; obstacles, footprints along the paths and each first contact; the end of
-    # every run that missed the goal.
     fig, ax = plt.subplots(figsize=(8.5, 6), layout="constrained")
     obstacles = cfg["scenario"].get("obstacles", [])
     radius = cfg["plant"].get("radius", 0.0)
@@ -145,7 +126,10 @@ def main(run_dir):
     fig.savefig(os.path.join(run_dir, "paths.png"), dpi=120)
     plt.close(fig)
 
-    # Inputs, with the bounds every solve obeyed (mpc.u_min/u_max after model_range).
+
+def draw_inputs(run_dir, cfg, summary, data):
+    """inputs.png: the applied inputs, Dropout MPC's parts, and the bounds every solve obeyed
+    (mpc.u_min/u_max after model_range)."""
     bounds = summary.get("input_bounds") or {"v": [cfg["mpc"]["u_min"][0], cfg["mpc"]["u_max"][0]],
                                               "omega": [cfg["mpc"]["u_min"][1], cfg["mpc"]["u_max"][1]],
                                               "source": cfg["mpc"].get("input_bounds", "config")}
@@ -172,7 +156,12 @@ def main(run_dir):
     fig.savefig(os.path.join(run_dir, "inputs.png"), dpi=120)
     plt.close(fig)
 
-    # Uncertainty of the predicted next state, and the state trajectories: one row per state.
+
+def draw_per_state(run_dir, cfg, summary, data):
+    """uncertainty.png and states.png: the std of the predicted next state and the state
+    trajectories, one row per state (a velocity-state run adds v_b and omega_b)."""
+    goal, period = cfg["scenario"]["goal"], cfg["control"]["period"]
+    velocity = any("mean_v_b" in data[n]["uncertainty"] for n, _, _ in CONTROLLERS)
     def per_state(filename, title, rows, draw, ylabel):
         fig, axes = plt.subplots(len(rows), 1, figsize=(10, 2.3 * len(rows) + 0.8), sharex=True, layout="constrained")
         for i, (key, unit) in enumerate(rows):
@@ -236,7 +225,10 @@ def main(run_dir):
               + ("; v_b, omega_b: the body rates over each control period" if velocity else "") + ")",
               rows, draw_state, lambda key, unit: f"{key} [{unit}]")
 
-    # Members' predicted horizons (paper Fig. 3).
+
+def draw_horizons(run_dir, cfg, data):
+    """horizons.png: the members' predicted horizons (paper Fig. 3), when the run kept them."""
+    goal = cfg["scenario"]["goal"]
     hz = data["dropout_mpc"].get("horizons") if "dropout_mpc" in data else None
     if hz:
         steps = sorted(set(int(s) for s in hz["step"]))
@@ -259,6 +251,27 @@ def main(run_dir):
         fig.tight_layout()
         fig.savefig(os.path.join(run_dir, "horizons.png"), dpi=120)
         plt.close(fig)
+
+def main(run_dir):
+    global CONTROLLERS
+    rundir.require_complete(run_dir, "tool.py plot_run")
+    cfg = rundir.config(run_dir)
+    summary = rundir.summary(run_dir)
+    CONTROLLERS = [c for c in ALL_CONTROLLERS if c[0] in cfg["controllers"]]
+    data, metrics = {}, {}
+    for name, _, _ in CONTROLLERS:
+        d = os.path.join(run_dir, name)
+        data[name] = {k.split(".")[0]: read_csv(os.path.join(d, k))
+                      for k in (rundir.TRAJECTORY, rundir.INPUTS, rundir.UNCERTAINTY)}
+        metrics[name] = rundir.metrics(run_dir, name)
+        hz = os.path.join(d, rundir.HORIZONS)
+        if os.path.exists(hz):
+            data[name]["horizons"] = read_csv(hz)
+
+    draw_paths(run_dir, cfg, data, metrics)
+    draw_inputs(run_dir, cfg, summary, data)
+    draw_per_state(run_dir, cfg, summary, data)
+    draw_horizons(run_dir, cfg, data)
     print(f"tool.py plot_run: figures written to {run_dir}")
 
 
