@@ -33,7 +33,7 @@ mkdir -p "$out"
 $exe dataset --log "$log" "${sess[@]}" --out "$out/dataset.csv" 2>&1 | tee "$out/dataset.txt"
 $exe train --data "$out/dataset.csv" --config "$train_cfg" --out "$out/mlp.json" 2>&1 | tail -1
 $exe evaluate --weights "$out/mlp.json" --data "$out/dataset.csv" --out "$out/evaluate.json" | tee "$out/evaluate.txt"
-$exe fit-plant --log "$log" --out "$out/plant.json" | tee "$out/fit_plant.txt"
+$exe fit-plant --log "$log" --form slip --out "$out/plant.json" | tee "$out/fit_plant.txt"
 $exe dataset --log "$log" "${sess[@]}" --previous-rates --out "$out/dataset_velocity.csv" > "$out/dataset_velocity.txt"
 $exe train --data "$out/dataset_velocity.csv" --config "configs/train_${robot}_velocity.json" \
   --out "$out/mlp_velocity.json" 2>&1 | tail -1

@@ -29,7 +29,7 @@ report=${OUT:-results/real_robot/${robot}_lag}
 out=$report/runs
 rm -rf "$out"
 mkdir -p "$out"
-$exe fit-plant --log "$log" --lag --out "$out/plant.json" > "$out/fit_plant.txt"
+$exe fit-plant --log "$log" --lag --force --out "$out/plant.json" > "$out/fit_plant.txt"
 tc=$($py -c "import json,sys; print(json.dumps(json.load(open(sys.argv[1]))['plant']['time_constant']))" "$out/plant.json")
 delay=$($py -c "import json,sys; print(json.load(open(sys.argv[1]))['plant']['delay'])" "$out/plant.json")
 bases=()

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <Eigen/QR>
 
 #include <cmath>
@@ -135,54 +136,168 @@ Eigen::Vector3d lag_line(const std::vector<Eigen::Vector4d>& rows, double& sse, 
 
 }  // namespace
 
+namespace {
+
+/// The rows of the lag fit at delay d: per channel (y_i, u_{i+1-d}, u_{i-d}, y_{i+1}), with `at`
+/// the example i of each row. The same rows for every d (those whose max_delay history is regular
+/// and in one segment), so that the delays compare on one set.
+struct LagRows {
+  std::vector<std::size_t> at;
+  std::vector<Eigen::Vector4d> ch[2];
+};
+
+LagRows lag_rows(const std::vector<Example>& data, const std::vector<std::size_t>& segment,
+                 const std::vector<char>& regular, int max_delay, int d) {
+  LagRows r;
+  for (std::size_t i = static_cast<std::size_t>(max_delay); i + 1 < data.size(); ++i) {
+    const std::size_t first = i - static_cast<std::size_t>(max_delay), j = i - static_cast<std::size_t>(d);
+    bool run = segment[first] == segment[i + 1];
+    for (std::size_t k = first; run && k <= i + 1; ++k) run = regular[k] != 0;
+    if (!run) continue;
+    const Example &a = data[i], &b = data[i + 1], &c = data[j], &n = data[j + 1];
+    r.at.push_back(i);
+    r.ch[0].emplace_back(forward_rate(a), n.v, c.v, forward_rate(b));
+    r.ch[1].emplace_back(a.thetadot, n.omega, c.omega, b.thetadot);
+  }
+  return r;
+}
+
+/// One channel's (a, b1, b0) on the rows where `use` holds. First by least squares, with the
+/// rules of fit_first_order_lag: a = 0 when y_i adds less than 1e-4 of R^2 or a comes out below 0.
+/// Where there is a lag, the least squares is biased: y_i is a measured rate, its noise is in the
+/// regressor, and a (so the time constant and the gain) come out low. It is then refined by
+/// instrumental variables (Young's refined IV, simplified): the instrument for y_i is the current
+/// model's own rollout along the row's run from the run's first measured rate, which depends on the
+/// commands only; three passes (with `refine`), each kept only if its pole stays in [0, 1). sse and
+/// sst over the rows.
+Eigen::Vector3d lag_channel(const LagRows& r, int ch, const std::vector<char>& use, bool refine, double& sse, double& sst) {
+  const auto& all = r.ch[ch];
+  std::vector<Eigen::Vector4d> rows;
+  for (std::size_t k = 0; k < all.size(); ++k)
+    if (use[k]) rows.push_back(all[k]);
+  Eigen::Vector3d c = lag_line(rows, sse, sst);
+  // Without a lag, y_i is a multiple of the inputs and a is not identifiable: when the fit with
+  // a = 0 (y_i left out) is as good, there is no lag. a < 0 is no lag the form expresses at this
+  // step: the least squares with a >= 0 then has its minimum on a = 0 (a convex quadratic).
+  double sse0 = 0.0, sst0 = 0.0;
+  const Eigen::Vector3d c0 = lag_line(rows, sse0, sst0, true);
+  if (sse0 - sse <= 1e-4 * sst || c[0] < 0.0) {
+    sse = sse0;
+    return c0;
+  }
+  for (int pass = 0; refine && pass < 3; ++pass) {
+    Eigen::Matrix3d ZX = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d Zy = Eigen::Vector3d::Zero();
+    double rollout = 0.0;
+    for (std::size_t k = 0; k < all.size(); ++k) {
+      if (!use[k]) continue;
+      const Eigen::Vector4d& x = all[k];
+      const bool first = k == 0 || !use[k - 1] || r.at[k] != r.at[k - 1] + 1;
+      if (first) {
+        rollout = x[0];
+      } else {
+        const Eigen::Vector3d z(rollout, x[1], x[2]);
+        ZX += z * x.head<3>().transpose();
+        Zy += z * x[3];
+      }
+      rollout = c[0] * rollout + c[1] * x[1] + c[2] * x[2];
+    }
+    const Eigen::Vector3d next = ZX.fullPivLu().solve(Zy);
+    if (!next.allFinite() || !(next[0] >= 0.0 && next[0] < 1.0)) break;
+    c = next;
+  }
+  sse = 0.0;
+  for (const auto& x : rows) sse += (x[3] - c.dot(x.head<3>())) * (x[3] - c.dot(x.head<3>()));
+  return c;
+}
+
+/// The lag's simulated rate over up to `horizon` steps from each row where `start` holds (from the
+/// row's measured y_i, under the logged commands; a rollout stops where the rows stop being
+/// consecutive): the summed squared error and the number of predicted steps.
+void rollout_error(const LagRows& r, int ch, const Eigen::Vector3d& c, int horizon, const std::vector<char>& start,
+                   double& sum, std::size_t& count) {
+  const auto& rows = r.ch[ch];
+  for (std::size_t s = 0; s < rows.size(); ++s) {
+    if (!start[s]) continue;
+    double y = rows[s][0];
+    for (std::size_t k = s; k < rows.size() && k < s + static_cast<std::size_t>(horizon); ++k) {
+      if (r.at[k] != r.at[s] + (k - s)) break;
+      y = c[0] * y + c[1] * rows[k][1] + c[2] * rows[k][2];
+      sum += (y - rows[k][3]) * (y - rows[k][3]);
+      ++count;
+    }
+  }
+}
+
+}  // namespace
+
 LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<std::size_t>& segment,
-                           const std::vector<double>& step, int max_delay) {
+                           const std::vector<double>& step, int max_delay, double horizon_s, int folds) {
   LagFit best;
   if (data.size() < 3) return best;
   std::vector<double> h = step;
   std::nth_element(h.begin(), h.begin() + static_cast<long>(h.size() / 2), h.end());
   const double hm = h[h.size() / 2];
-  auto regular = [&](std::size_t i) { return std::abs(step[i] - hm) <= 0.1 * hm; };
+  std::vector<char> regular(data.size());
+  for (std::size_t i = 0; i < data.size(); ++i) regular[i] = std::abs(step[i] - hm) <= 0.1 * hm;
+  const int horizon = std::max(1, static_cast<int>(std::lround(horizon_s / hm)));
   double best_score = INFINITY;
   for (int d = 0; d <= max_delay; ++d) {
-    std::vector<Eigen::Vector4d> rows[2];  // per channel: (y_i, u_{i+1-d}, u_{i-d}, y_{i+1})
-    // The same rows for every d (those whose max_delay history is regular), so that the delays
-    // compare on one set.
-    for (std::size_t i = static_cast<std::size_t>(max_delay); i + 1 < data.size(); ++i) {
-      const std::size_t first = i - static_cast<std::size_t>(max_delay), j = i - static_cast<std::size_t>(d);
-      bool run = segment[first] == segment[i + 1];
-      for (std::size_t k = first; run && k <= i + 1; ++k) run = regular(k);
-      if (!run) continue;
-      const Example &a = data[i], &b = data[i + 1], &c = data[j], &n = data[j + 1];
-      rows[0].emplace_back(forward_rate(a), n.v, c.v, forward_rate(b));
-      rows[1].emplace_back(a.thetadot, n.omega, c.omega, b.thetadot);
+    const LagRows r = lag_rows(data, segment, regular, max_delay, d);
+    if (r.at.size() < 20) continue;
+    // Folds by segment (in order of appearance), so that a held-out rollout never shares a segment
+    // with the rows it was fitted on.
+    std::vector<int> fold(r.at.size());
+    std::size_t blocks = 0;
+    for (std::size_t k = 0; k < r.at.size(); ++k) {
+      if (k == 0 || segment[r.at[k]] != segment[r.at[k - 1]]) ++blocks;
+      fold[k] = static_cast<int>((blocks - 1) % static_cast<std::size_t>(std::max(1, folds)));
     }
-    if (rows[0].size() < 20) continue;
+    const int nf = static_cast<int>(std::min<std::size_t>(blocks, static_cast<std::size_t>(std::max(1, folds))));
     LagFit f;
     f.delay_steps = d;
     f.step = hm;
-    f.rows = rows[0].size();
+    f.rows = r.at.size();
+    f.segments = blocks;
+    f.horizon_steps = horizon;
+    f.heldout = nf >= 2;
     f.ok = true;
+    for (std::size_t k = 0; k < r.at.size(); ++k)
+      if (k > 0 && r.at[k] == r.at[k - 1] + 1 &&
+          (r.ch[0][k][1] != r.ch[0][k - 1][1] || r.ch[1][k][1] != r.ch[1][k - 1][1]))
+        ++f.command_changes;
     double score = 0.0;
+    const std::vector<char> every(r.at.size(), 1);
     for (int ch = 0; ch < 2; ++ch) {
+      // Per channel, the least squares or its refined IV, and the delay, by the rollouts' error on
+      // held-out segments over `horizon` steps (in-sample when there are fewer than two segments),
+      // relative to the channel's variance: on a robot the lag form does not describe exactly, the
+      // consistent estimate of the form is not always the one that predicts best.
+      double nmse[2] = {INFINITY, INFINITY};
+      for (int e = 0; e < 2; ++e) {
+        double sum = 0.0;
+        std::size_t count = 0;
+        for (int g = 0; g < nf; ++g) {
+          std::vector<char> train(r.at.size()), test(r.at.size());
+          for (std::size_t k = 0; k < r.at.size(); ++k) {
+            test[k] = !f.heldout || fold[k] == g;
+            train[k] = !f.heldout || fold[k] != g;
+          }
+          double s1 = 0.0, s2 = 0.0;
+          rollout_error(r, ch, lag_channel(r, ch, train, e == 1, s1, s2), horizon, test, sum, count);
+        }
+        double sse = 0.0, sst = 0.0;
+        lag_channel(r, ch, every, false, sse, sst);
+        const double var = sst / static_cast<double>(r.at.size());
+        nmse[e] = count > 0 && var > 0.0 ? sum / static_cast<double>(count) / var : 0.0;
+      }
+      f.refined[ch] = nmse[1] < nmse[0];
+      f.rollout_nmse[ch] = std::min(nmse[0], nmse[1]);
+      score += f.rollout_nmse[ch];
       double sse = 0.0, sst = 0.0;
-      Eigen::Vector3d c = lag_line(rows[ch], sse, sst);
-      // Without a lag, y_i is a multiple of the inputs and a is not identifiable: when the fit
-      // with a = 0 (y_i left out) is as good, there is no lag.
-      double sse0 = 0.0, sst0 = 0.0;
-      const Eigen::Vector3d c0 = lag_line(rows[ch], sse0, sst0, true);  // c0[0] = 0: y_i is not read
-      if (sse0 - sse <= 1e-4 * sst) {  // y_i adds less than 1e-4 of R^2
-        c = c0;
-        sse = sse0;
-      }
-      // a < 0 is no lag the form expresses at this step; the least squares with a >= 0 then has
-      // its minimum on a = 0 (the objective is a convex quadratic): the fit without y_i, no lag.
-      if (c[0] < 0.0) {
-        c = c0;
-        sse = sse0;
-      }
+      const Eigen::Vector3d c = lag_channel(r, ch, every, f.refined[ch], sse, sst);
       f.r2[ch] = sst > 0.0 ? 1.0 - sse / sst : 0.0;
-      score += sst > 0.0 ? sse / sst : 0.0;
+      f.pole[ch] = c[0];
       f.gain[ch] = (c[1] + c[2]) / (1.0 - c[0]);
       if (c[0] == 0.0) continue;  // no lag: time constant 0
       if (!(c[0] > 0.0 && c[0] < 1.0)) {

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
+#include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/rng.hpp"
 
 namespace dmpc {
@@ -61,6 +63,14 @@ int PlantParams::delay_steps() const { return static_cast<int>(std::llround(dela
 Plant::Plant(const PlantParams& p, const Vec3& x0) : p_(p), x_(x0) {
   for (int i = 0; i < 2; ++i) alpha_[i] = p.time_constant[i] > 0.0 ? -std::expm1(-p.dt / p.time_constant[i]) : 1.0;
   line_.assign(static_cast<std::size_t>(std::max(0, p.delay_steps())), Vec2::Zero());  // at rest before the first command
+}
+
+void Plant::prime(const Vec2& realized, const std::vector<Vec2>& line) {
+  if (line.size() != line_.size())
+    throw InputError("Plant::prime: " + std::to_string(line.size()) + " delayed commands for a delay line of " +
+                     std::to_string(line_.size()));
+  r_ = realized;
+  line_.assign(line.begin(), line.end());
 }
 
 Vec2 Plant::actuate(const Vec2& u) {

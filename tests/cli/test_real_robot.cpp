@@ -1,6 +1,8 @@
 // Issue 13 through the executable: the shipped Warthog log, model and plant.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include <algorithm>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -70,17 +72,24 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
   }
   // The log's README: the Warthog turns at about a third of the commanded rate.
   EXPECT_NEAR(fitted["slip_omega"].get<double>(), 0.31, 0.02);
-  EXPECT_FALSE(fitted.contains("time_constant"));  // the kinematic plant unless --lag is asked for
-  // --lag also writes the actuators' lag and delay (whole plant steps), and the same slip and
-  // noise; run takes it as it is, a plant with actuator dynamics.
+  EXPECT_FALSE(fitted.contains("time_constant"));  // the slip plant: the lag is not identified on this log
+  EXPECT_NE(r.output.find("the slip plant, because the lag is not identified"), std::string::npos) << r.output;
+  // --lag is refused, and writes nothing: its intervals are wider than its estimates (the lag is
+  // fitted on the rows with 7 regular steps, 518 of 4,254, with about 10 command changes).
   r = test::run_dmpc("fit-plant --log " + kLog + " --lag --out " + dir + "/lagged.json");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("the lag is not identified: time constant (v)"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/lagged.json"));
+  // --lag --force writes it and says so: the lag's gains as the slip, whole plant steps of delay,
+  // the same noise; run takes it as it is, a plant with actuator dynamics.
+  r = test::run_dmpc("fit-plant --log " + kLog + " --lag --force --out " + dir + "/lagged.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("(written: plant.time_constant, plant.delay)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("NOT IDENTIFIED"), std::string::npos) << r.output;
   const json lagged = json::parse(test::slurp(dir + "/lagged.json"))["plant"];
-  for (const char* k : {"slip_v", "slip_omega", "noise_std", "dt"}) EXPECT_EQ(lagged[k], fitted[k]) << k;
-  EXPECT_NEAR(lagged["time_constant"][0].get<double>(), 0.10, 0.02);
-  EXPECT_NEAR(lagged["time_constant"][1].get<double>(), 1.02, 0.05);
-  EXPECT_NEAR(lagged["delay"].get<double>(), 0.4, 1e-12);
+  for (const char* k : {"noise_std", "dt"}) EXPECT_EQ(lagged[k], fitted[k]) << k;
+  EXPECT_GT(lagged["time_constant"][1].get<double>(), 0.0);
+  const double d = lagged["delay"].get<double>() / 0.01;
+  EXPECT_NEAR(d, std::round(d), 1e-9);
   r = test::run_dmpc("run --config configs/warthog_point_goal.json --plant " + dir +
                      "/lagged.json --set scenario.max_time=0.5 --out " + dir + "/lagged_run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -126,17 +135,19 @@ TEST(RealRobot, ShippedWarthogVelocityModelIsReproducedAndBeatsTheUnicycleOnTheH
   }
 }
 
-// The Husky's log (10 Hz) shows a heading lag and a delay but no forward lag at its step: the
-// forward channel's pole comes out below 0, so that channel is fitted without a lag (time constant
-// 0) and --lag writes the heading lag and the delay; the plant runs as it is.
+// The Husky's log (10 Hz) shows a heading lag but no forward lag at its step (the forward
+// channel's pole comes out below 0: time constant 0, interval [0, 0]); its delay is not identified
+// (5-95 % over 0-0.5 s), so --lag refuses and names it; --lag --force writes it and the plant runs.
 TEST(RealRobot, TheHuskysLagFitHasNoForwardLagAndAHeadingLag) {
   const std::string dir = test::temp_dir("husky_lag");
   auto r = test::run_dmpc("fit-plant --log data/robot_logs/husky_wetgrass.csv --lag --out " + dir + "/plant.json");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("the lag is not identified: delay"), std::string::npos) << r.output;
+  r = test::run_dmpc("fit-plant --log data/robot_logs/husky_wetgrass.csv --lag --force --out " + dir + "/plant.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json p = json::parse(test::slurp(dir + "/plant.json"))["plant"];
   EXPECT_EQ(p["time_constant"][0].get<double>(), 0.0);
-  EXPECT_NEAR(p["time_constant"][1].get<double>(), 0.42, 0.05);
-  EXPECT_NEAR(p["delay"].get<double>(), 0.4, 1e-12);
+  EXPECT_NEAR(p["time_constant"][1].get<double>(), 0.47, 0.05);
   r = test::run_dmpc("run --config configs/warthog_point_goal.json --plant " + dir +
                      "/plant.json --set scenario.max_time=0.5 --out " + dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;

@@ -66,19 +66,32 @@ NoiseSplit split_residual_noise(const std::vector<Example>& data, const std::vec
 ///   gain = (b0 + b1) / (1 - a):
 /// the exact relation of a first-order lag's averages over successive steps (the difference
 /// quotients) under commands held over each step and delayed by d steps,
-/// with one delay d in log steps (0 .. max_delay) for both channels: the d with the least summed
-/// residual over the channels' variances. A channel whose a comes out below 0 has no lag the form
-/// expresses at this step: it is fitted with a = 0 (the least squares under a >= 0), time
-/// constant 0. ok is false when fewer than 20 rows fit or a channel's a is 1 or more.
+/// with one delay d in log steps (0 .. max_delay) for both channels, each channel by least squares
+/// or by its instrumental-variable refinement (unbiased where the measured rate is noisy). The
+/// delay and the estimators are those whose fitted lag best predicts the rates over `horizon_s` (rolled out from each row's measured rate
+/// under the logged commands), summed over the channels relative to their variances, on segments
+/// held out from the fit (`folds` folds by segment; in-sample with fewer than two segments), not
+/// the one-step fit: one step of a slowly varying rate is predicted well by any pole near 1. A
+/// channel whose a comes out below 0 has no lag the form expresses at this step: it is fitted
+/// with a = 0 (the least squares under a >= 0), time constant 0. ok is false when fewer than 20
+/// rows fit or a channel's a is 1 or more.
 struct LagFit {
   Eigen::Vector2d gain = Eigen::Vector2d::Ones(), time_constant = Eigen::Vector2d::Zero(),
-                  r2 = Eigen::Vector2d::Zero();
+                  r2 = Eigen::Vector2d::Zero(), pole = Eigen::Vector2d::Zero();
+  /// The chosen delay's rollout error on held-out segments per channel, MSE / the rate's variance.
+  Eigen::Vector2d rollout_nmse = Eigen::Vector2d::Zero();
+  /// Per channel: the instrumental-variable refinement of the least squares was chosen (it
+  /// predicted the held-out rollouts better), else the least squares.
+  bool refined[2] = {false, false};
   int delay_steps = 0;
+  int horizon_steps = 0;  ///< rollout length in log steps
   double step = 0.0;  ///< h [s]
-  std::size_t rows = 0;
+  std::size_t rows = 0, segments = 0;
+  std::size_t command_changes = 0;  ///< between consecutive rows, in either channel
+  bool heldout = false;             ///< the delay was chosen on held-out segments
   bool ok = false;
 };
 LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<std::size_t>& segment,
-                           const std::vector<double>& step, int max_delay = 5);
+                           const std::vector<double>& step, int max_delay = 5, double horizon_s = 3.0, int folds = 5);
 
 }  // namespace dmpc

@@ -1,6 +1,7 @@
 #pragma once
 /// @file data_commands.hpp
 /// `generate-data`, `dataset` and `train`: the learning pipeline behind the shipped model.
+#include <cstdint>
 #include <iosfwd>
 #include <string>
 
@@ -35,22 +36,28 @@ struct TrainCommandOptions {
   std::uint64_t seed = 0;
   bool seed_set = false;
 };
-/// `fit-plant`: the unicycle with slip fitted to a log by least squares (data/kinematic_fit.hpp),
-/// its residual split into pose noise and process noise, written as a `plant` config fragment
-/// {"plant": {"dt", "slip_v", "slip_omega", "noise_std"}} for plant.dt = plant_dt (with `lag`,
-/// also "time_constant" and "delay").
+/// `fit-plant` (src/experiment/fit_plant.cpp; data/plant_identification.hpp): the unicycle with
+/// slip fitted to a log by least squares, its residual split into pose noise and process noise,
+/// the actuators' first-order lag and delay, each with a block-bootstrap interval over the log's
+/// segments; the slip plant and the lag plant replayed under the log's commands on held-out
+/// segments; written as a `plant` config fragment {"plant": {"dt", "slip_v", "slip_omega",
+/// "noise_std"}} for plant.dt = plant_dt (the lag plant also "time_constant" and "delay").
 /// Slip and noise are fitted on the settled rows only: at least `settle` seconds after the
 /// command last changed (or the segment began), so that the robot's response to a command step,
-/// which the plant does not model, is counted neither as slip nor as noise.
+/// which the slip plant does not model, is counted neither as slip nor as noise. A slip that is
+/// not identified, or --form lag with a lag that is not, is refused and nothing is written.
 struct FitPlantOptions {
   std::string log;
   std::string out;
   DatasetSettings settings;  ///< segmentation as `dataset` (window must stay 2)
   double plant_dt = 0.01;
   double settle = 1.0;  ///< [s]
-  /// Also write the actuators' fitted first-order lag and delay (fit_first_order_lag, on every
-  /// row) as plant.time_constant and plant.delay, the delay rounded to whole plant steps.
-  bool lag = false;
+  /// Which plant is written: "best" (the lag plant when it is identified and replays better than
+  /// the slip plant beyond its interval, else the slip plant), "slip" or "lag" (`--lag`).
+  std::string form = "best";
+  bool force = false;      ///< with form "lag": write it even when it is not identified (and say so)
+  int bootstrap = 200;     ///< segment-bootstrap draws
+  std::uint64_t seed = 0;  ///< of the draws
 };
 std::string run_fit_plant(const FitPlantOptions& opt);
 

@@ -83,6 +83,9 @@ class Plant {
   const Vec3& state() const { return x_; }
   /// The command the kinematics see (the lag's output); the saturated command without actuator dynamics.
   const Vec2& realized() const { return r_; }
+  /// Starts the actuator in motion (a replay from a logged state): the lag's output `realized` and
+  /// the delay line's commands, oldest first (delay_steps() of them, else InputError).
+  void prime(const Vec2& realized, const std::vector<Vec2>& line);
   /// Advances `steps` plant steps from global plant-step index k0 (the seeded noise) under command u.
   void advance(const Vec2& u, std::uint64_t k0, int steps);
   /// The same, watching a footprint: stops at the first plant step in contact (PlantContact below).
