@@ -110,11 +110,18 @@ PlantIntervals bootstrap_plant(const LogRows& rows, const PlantEstimate& est, do
     }
     delay.push_back(e.lag.delay_steps * e.lag.step);
   }
+  // Fewer segments than kMinSegments give no interval to act on: a resample of one segment is itself.
+  const bool enough = S >= kMinSegments;
   out.slip_v = interval_of(est.slip.slip_v, sv, 0.05);
   out.slip_omega = interval_of(est.slip.slip_omega, sw, 0.05);
-  for (int j = 0; j < 3; ++j) out.noise[j] = interval_of(est.noise.process_std[j], noise[j], 1e-3);
+  out.slip_v.identified &= enough;
+  out.slip_omega.identified &= enough;
+  for (int j = 0; j < 3; ++j) {
+    out.noise[j] = interval_of(est.noise.process_std[j], noise[j], 1e-3);
+    out.noise[j].identified &= enough;
+  }
   const double h = est.lag.step;
-  const bool lag_usable = est.lag.ok && est.lag.segments >= kMinLagSegments && out.lag_failed * 20 <= draws;
+  const bool lag_usable = est.lag.ok && est.lag.segments >= kMinSegments && out.lag_failed * 20 <= draws;
   for (int c = 0; c < 2; ++c) {
     out.time_constant[c] = interval_of(est.lag.time_constant[c], tau[c], h);
     out.gain[c] = interval_of(est.lag.gain[c], gain[c], 0.05);

@@ -62,7 +62,7 @@ std::string lag_refusal(const PlantEstimate& e, const PlantIntervals& iv, std::s
                                               : std::string())
     << "the lag is fitted on the " << e.lag.rows << " of " << rows << " rows that have " << 7
     << " consecutive steps within 10 % of the median step, in " << e.lag.segments << " segments"
-    << (e.lag.segments < kMinLagSegments ? " (the bootstrap needs " + std::to_string(kMinLagSegments) + ")" : "")
+    << (e.lag.segments < kMinSegments ? " (the bootstrap needs " + std::to_string(kMinSegments) + ")" : "")
     << ", with " << e.lag.command_changes << " command changes (median hold " << median_hold
     << " s); to identify it, log at a steady step, with more command changes each held at least "
     << std::max(3.0 * tau, 1.0) << " s (3x the longest time constant in the interval)";
@@ -72,6 +72,52 @@ std::string lag_refusal(const PlantEstimate& e, const PlantIntervals& iv, std::s
 bool lag_identified(const PlantIntervals& iv) {
   return iv.time_constant[0].identified && iv.time_constant[1].identified && iv.gain[0].identified &&
          iv.gain[1].identified && iv.delay.identified;
+}
+
+json interval_json(const Interval& i) {
+  return {{"estimate", i.estimate}, {"lo", i.lo}, {"hi", i.hi}, {"identified", i.identified}};
+}
+
+/// fit-plant --report: what it printed, as JSON (docs/formats.md, "fit-plant's report").
+json report_json(const FitPlantOptions& opt, const LogRows& rows, const PlantEstimate& est, const PlantIntervals& iv,
+                 const std::vector<ReplayScore>& replay, bool lag_ok, const std::string& reason,
+                 const std::string& chosen, const std::string& why) {
+  const LagFit& lag = est.lag;
+  json r = {{"format", "dropout-mpc-fit-plant/1"},
+            {"log", opt.log},
+            {"rows", rows.data.size()},
+            {"settled_rows", est.settled_rows},
+            {"segments", segment_count(rows)},
+            {"draws", iv.draws},
+            {"seed", opt.seed},
+            {"slip_v", interval_json(iv.slip_v)},
+            {"slip_omega", interval_json(iv.slip_omega)},
+            {"noise_std", json::array()},
+            {"lag",
+             {{"ok", lag.ok},
+              {"identified", lag_ok},
+              {"reason", reason},
+              {"rows", lag.rows},
+              {"segments", lag.segments},
+              {"command_changes", lag.command_changes},
+              {"step", lag.step},
+              {"delay_steps", lag.delay_steps},
+              {"estimator", {lag.refined[0] ? "iv" : "least_squares", lag.refined[1] ? "iv" : "least_squares"}},
+              {"rollout_nmse", {lag.rollout_nmse[0], lag.rollout_nmse[1]}},
+              {"time_constant", {interval_json(iv.time_constant[0]), interval_json(iv.time_constant[1])}},
+              {"gain", {interval_json(iv.gain[0]), interval_json(iv.gain[1])}},
+              {"delay", interval_json(iv.delay)},
+              {"failed_draws", iv.lag_failed}}},
+            {"replay", json::array()},
+            {"written", {{"form", chosen}, {"why", why}, {"out", opt.out}}}};
+  for (const auto& n : iv.noise) r["noise_std"].push_back(interval_json(n));
+  for (const ReplayScore& s : replay)
+    r["replay"].push_back({{"plant", s.name},
+                           {"windows", {s.windows[0], s.windows[1]}},
+                           {"position_rms", {s.pos_rms[0], s.pos_rms[1]}},
+                           {"heading_rms", {s.heading_rms[0], s.heading_rms[1]}},
+                           {"heading_ratio_3s", s.name == "slip" ? json(nullptr) : interval_json(s.heading_ratio)}});
+  return r;
 }
 
 void print_replay(std::ostream& o, const std::vector<ReplayScore>& scores, int folds) {
@@ -115,7 +161,8 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   if (!iv.slip_v.identified || !iv.slip_omega.identified)
     throw InputError("fit-plant: " + opt.log + ": the slip is not identified (slip_v " + with_interval(iv.slip_v) +
                      ", slip_omega " + with_interval(iv.slip_omega) + " over " + std::to_string(segments) +
-                     " segments): wrote nothing; log more segments that hold each command for more than " +
+                     " segments; the bootstrap needs at least " + std::to_string(kMinSegments) +
+                     "): wrote nothing; log more segments that hold each command for more than " +
                      format_double(opt.settle) + " s");
   const int folds = 5;
   const std::vector<ReplayScore> replay =
@@ -179,6 +226,11 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     dw.push_back(std::abs(log[i].omega - log[i - 1].omega) / step);
   }
   write_file_atomic(opt.out, fragment.dump(2) + "\n");
+  if (!opt.report.empty())
+    write_file_atomic(opt.report, report_json(opt, rows, est, iv, replay, lag_ok,
+                                              lag_ok ? "" : lag_refusal(est, iv, rows.data.size(), percentile(holds, 0.5)),
+                                              chosen, why)
+                                          .dump(2) + "\n");
   const NoiseSplit& ns = est.noise;
   const LagFit& lag = est.lag;
   std::ostringstream o;

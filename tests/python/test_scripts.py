@@ -304,3 +304,16 @@ def test_every_script_answers_help_passes_shellcheck_and_is_run_by_a_test():
               if n.endswith(".sh")] + ["fuzz/run.sh", ".ci/run"]
     r = subprocess.run(["shellcheck", "-x", *shell], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout[-4000:]
+
+
+def test_plant_identification_sh_reports_every_fit_it_made(tmp_path):
+    script("plant_identification.sh", OUT=tmp_path, LENGTHS="30", PIECES=2)
+    report = (tmp_path / "report.md").read_text()
+    assert "Regenerate with `scripts/plant_identification.sh`" in report
+    fits = sorted(p.name[:-4] for p in (tmp_path / "fits").glob("*.txt"))
+    assert "whole_warthog" in fits and "piece_0030s_1" in fits and "session_6" in fits
+    for name in fits:  # each fit has its row: its intervals, or the refusal it printed
+        assert f"| {name} |" in report, name
+    whole = json.loads((tmp_path / "fits" / "whole_warthog.json").read_text())
+    assert whole["written"]["form"] in ("slip", "lag")
+    assert f"| whole_warthog | {whole['rows']} / {whole['segments']} |" in report

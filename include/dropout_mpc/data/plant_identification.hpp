@@ -57,10 +57,11 @@ struct PlantIntervals {
 };
 /// `draws` resamples of the log's segments with replacement (seeded on its own stream), each fitted
 /// as `estimate_plant`; the lag's parameters are not identified when more than 5 % of the draws
-/// fail or the lag's rows lie in fewer than kMinLagSegments segments.
+/// fail or the lag's rows lie in fewer than kMinSegments segments; nothing is identified when the
+/// log has fewer than kMinSegments segments.
 PlantIntervals bootstrap_plant(const LogRows& rows, const PlantEstimate& est, double settle, double plant_dt,
                                int draws, std::uint64_t seed);
-inline constexpr std::size_t kMinLagSegments = 10;
+inline constexpr std::size_t kMinSegments = 10;
 
 /// The candidate plants: "slip" (the slip of the settled rows, no actuator) and "lag" (the lag
 /// fit's steady-state gains as the slip, its time constants, its delay rounded to plant steps).

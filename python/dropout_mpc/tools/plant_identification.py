@@ -1,0 +1,140 @@
+"""scripts/plant_identification.sh's helper: the log's pieces, and the report of fit-plant on them.
+
+    tool.py plant_identification split LOG DIR "LENGTHS" PIECES
+    tool.py plant_identification report OUT STAMP_LINE
+"""
+import csv
+import glob
+import json
+import os
+import sys
+
+SESSION_GAP = 150.0  # [s], as the Warthog recipes' `dataset --session-gap`
+
+
+def read_log(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def write_rows(path, header, rows):
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def split(log, out, lengths, pieces):
+    """Each session alone (session_K.csv), and `pieces` contiguous pieces of each length [s] of
+    driving, evenly spaced over the log's driving time (piece_Ls_K.csv)."""
+    header, rows = read_log(log)
+    t = [float(r[0]) for r in rows]
+    start, k = 0, 0
+    for i in range(1, len(rows) + 1):
+        if i == len(rows) or t[i] - t[i - 1] > SESSION_GAP:
+            write_rows(os.path.join(out, f"session_{k}.csv"), header, rows[start:i])
+            start, k = i, k + 1
+    # Pieces by driving time: steps longer than a second (gaps between sessions, pauses) count 0.
+    drive = [0.0]
+    for i in range(1, len(t)):
+        drive.append(drive[-1] + (t[i] - t[i - 1] if t[i] - t[i - 1] <= 1.0 else 0.0))
+    for length in lengths:
+        for p in range(pieces):
+            d0 = (drive[-1] - length) * p / max(1, pieces - 1)
+            piece = [r for r, d in zip(rows, drive) if d0 <= d < d0 + length]
+            write_rows(os.path.join(out, f"piece_{int(length):04d}s_{p}.csv"), header, piece)
+
+
+def fmt(x, digits=3):
+    return "–" if x is None else f"{x:.{digits}g}"
+
+
+def iv(i, unit=""):
+    """'1.12 s [0.46, 4.88]', with a mark when not identified."""
+    mark = "" if i["identified"] else " ✗"
+    return f"{fmt(i['estimate'])}{unit} [{fmt(i['lo'])}, {fmt(i['hi'])}]{mark}"
+
+
+def load(out):
+    fits = {}
+    for path in sorted(glob.glob(os.path.join(out, "fits", "*.txt"))):
+        name = os.path.basename(path)[:-4]
+        rep = os.path.join(out, "fits", name + ".json")
+        with open(path) as f:
+            text = f.read()
+        refused = text.rstrip().endswith("refused")
+        fits[name] = None if refused or not os.path.exists(rep) else json.load(open(rep))
+        if refused:
+            fits[name] = {"refusal": next((l for l in text.splitlines() if l.startswith("error")), text.splitlines()[0])}
+    return fits
+
+
+def row(name, r):
+    if "refusal" in r:
+        return f"| {name} | refused: {r['refusal'][:160]} |||||||"
+    lag, rep = r["lag"], {s["plant"]: s for s in r["replay"]}
+    slip, lagr = rep.get("slip"), rep.get("lag")
+    ratio = lagr["heading_ratio_3s"] if lagr else None
+    return (f"| {name} | {r['rows']} / {r['segments']} | {iv(r['slip_omega'])} | {iv(lag['time_constant'][0], ' s')} | "
+            f"{iv(lag['time_constant'][1], ' s')} | {iv(lag['delay'], ' s')} | "
+            f"{fmt(slip['heading_rms'][1]) if slip else '–'} / {fmt(lagr['heading_rms'][1]) if lagr else '–'} "
+            f"({iv(ratio) if ratio else '–'}) | {r['written']['form']} |")
+
+
+HEAD = ("| log | rows / segments | slip_omega | tau v | tau omega | delay | 3 s heading RMS slip / lag [rad] "
+        "(lag/slip) | written |\n|---|---|---|---|---|---|---|---|")
+
+
+def report(out, stamp):
+    fits = load(out)
+    print("# What fit-plant can stand behind on the shipped logs\n")
+    print(stamp + "\n")
+    print("Each fit is `fit-plant --log LOG --report` with its defaults: intervals are 5-95 % of 200 draws of the")
+    print("log's segments with replacement; ✗ marks a parameter that is not identified (its interval is wider")
+    print("than its estimate, or than one log step for a time or 0.05 for a gain where the estimate is smaller;")
+    print("the lag's parameters also when its rows lie in fewer than 10 segments or more than 5 % of the draws")
+    print("fit no lag). The replay errors are RMS over windows started every whole second on segments held out")
+    print("from the fit (5 folds by segment), noise off; the ratio's interval resamples segments.\n")
+    print("## Whole logs\n")
+    print(HEAD)
+    for name in ("whole_warthog", "whole_husky"):
+        if name in fits:
+            print(row(name, fits[name]))
+    whole = fits.get("whole_warthog")
+    print("\n## Each Warthog session alone\n")
+    print(HEAD)
+    inside = []
+    for name in sorted(n for n in fits if n.startswith("session_")):
+        r = fits[name]
+        print(row(name, r))
+        if whole and "refusal" not in r and r["written"]["form"] == "lag":
+            for c in range(2):
+                tc, w = r["lag"]["time_constant"][c]["estimate"], whole["lag"]["time_constant"][c]
+                inside.append(w["lo"] <= tc <= w["hi"])
+    written = [n for n in fits if n.startswith("session_") and "refusal" not in fits[n] and fits[n]["written"]["form"] == "lag"]
+    print(f"\nSessions whose written plant has a lag: {len(written)}; of their time constants, "
+          f"{sum(inside)} of {len(inside)} lie inside the whole log's interval. The others write the slip plant, "
+          "and say why.\n")
+    print("## How much log it takes (contiguous pieces of the Warthog log)\n")
+    print(HEAD)
+    for name in sorted(n for n in fits if n.startswith("piece_")):
+        print(row(name, fits[name]))
+    pieces = [fits[n] for n in fits if n.startswith("piece_")]
+    refused = sum("refusal" in r for r in pieces)
+    lag_id = sum("refusal" not in r and r["lag"]["identified"] for r in list(fits.values()))
+    print(f"\n{refused} of {len(pieces)} pieces are refused (each names what is missing); the lag is identified "
+          f"on {lag_id} of the {len(fits)} logs fitted above.\n")
+
+
+def main():
+    if len(sys.argv) < 2 or sys.argv[1] not in ("split", "report"):
+        sys.exit(__doc__.strip())
+    if sys.argv[1] == "split":
+        split(sys.argv[2], sys.argv[3], [float(x) for x in sys.argv[4].split()], int(sys.argv[5]))
+    else:
+        report(sys.argv[2], sys.argv[3])
+
+
+if __name__ == "__main__":
+    main()

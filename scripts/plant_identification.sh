@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Issue 50: what fit-plant can stand behind on the shipped logs. fit-plant (intervals: segment
+# bootstrap; replay on held-out segments; the plant it writes) on the whole Warthog and Husky logs,
+# on every Warthog session alone, and on contiguous pieces of the Warthog log of 30 s, 1, 2 and 5 min of driving
+# (3 pieces each, evenly spaced): which parameters are identified, and how the intervals
+# and replay errors shrink with the length of log.
+#   scripts/plant_identification.sh   ->  results/plant_identification/report.md (committed; stamped)
+# OUT=DIR for a quick look that keeps the committed report; LENGTHS (default "30 60 120 300"; the log holds about 7 min of driving) and
+# PIECES (default 3) narrow it.
+case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
+set -euo pipefail
+cd "$(dirname "$0")/.." && source scripts/stamp.sh
+build_tool
+out=${OUT:-results/plant_identification}
+rm -rf "$out/fits" "$out/logs"
+mkdir -p "$out/fits" "$out/logs"
+py=/usr/bin/python3
+$py scripts/tool.py plant_identification split data/robot_logs/warthog_grass.csv "$out/logs" \
+  "${LENGTHS:-30 60 120 300}" "${PIECES:-3}"
+fit() {  # fit NAME LOG: fit-plant's fragment, report and printout (or its refusal) into fits/
+  if ! $exe fit-plant --log "$2" --out "$out/fits/$1.plant.json" --report "$out/fits/$1.json" \
+      > "$out/fits/$1.txt" 2>&1; then
+    echo "refused" >> "$out/fits/$1.txt"
+  fi
+}
+fit whole_warthog data/robot_logs/warthog_grass.csv
+fit whole_husky data/robot_logs/husky_wetgrass.csv
+for f in "$out"/logs/*.csv; do fit "$(basename "$f" .csv)" "$f"; done
+$py scripts/tool.py plant_identification report "$out" "$(stamp "scripts/plant_identification.sh")" | tee "$out/report.md"
