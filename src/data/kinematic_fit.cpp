@@ -213,7 +213,7 @@ Eigen::Vector3d lag_channel(const LagRows& r, int ch, const std::vector<char>& u
 
 /// The lag's simulated rate over up to `horizon` steps from each row where `start` holds (from the
 /// row's measured y_i, under the logged commands; a rollout stops where the rows stop being
-/// consecutive): the summed squared error and the number of predicted steps.
+/// consecutive or leave the `start` rows): the summed squared error and the number of predicted steps.
 void rollout_error(const LagRows& r, int ch, const Eigen::Vector3d& c, int horizon, const std::vector<char>& start,
                    double& sum, std::size_t& count) {
   const auto& rows = r.ch[ch];
@@ -221,7 +221,7 @@ void rollout_error(const LagRows& r, int ch, const Eigen::Vector3d& c, int horiz
     if (!start[s]) continue;
     double y = rows[s][0];
     for (std::size_t k = s; k < rows.size() && k < s + static_cast<std::size_t>(horizon); ++k) {
-      if (r.at[k] != r.at[s] + (k - s)) break;
+      if (r.at[k] != r.at[s] + (k - s) || !start[k]) break;  // consecutive, and in the held-out fold
       y = c[0] * y + c[1] * rows[k][1] + c[2] * rows[k][2];
       sum += (y - rows[k][3]) * (y - rows[k][3]);
       ++count;
@@ -247,13 +247,21 @@ LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<s
     if (r.at.size() < 20) continue;
     // Folds by segment (in order of appearance), so that a held-out rollout never shares a segment
     // with the rows it was fitted on.
+    // Fold units: the segments, cut after 30 s of rows (a long continuous log is not one unit).
     std::vector<int> fold(r.at.size());
-    std::size_t blocks = 0;
+    std::size_t blocks = 0, units = 0;
+    double held = 0.0;
     for (std::size_t k = 0; k < r.at.size(); ++k) {
-      if (k == 0 || segment[r.at[k]] != segment[r.at[k - 1]]) ++blocks;
-      fold[k] = static_cast<int>((blocks - 1) % static_cast<std::size_t>(std::max(1, folds)));
+      const bool new_segment = k == 0 || segment[r.at[k]] != segment[r.at[k - 1]];
+      if (new_segment) ++blocks;
+      if (new_segment || held >= 30.0) {
+        ++units;
+        held = 0.0;
+      }
+      held += step[r.at[k]];
+      fold[k] = static_cast<int>((units - 1) % static_cast<std::size_t>(std::max(1, folds)));
     }
-    const int nf = static_cast<int>(std::min<std::size_t>(blocks, static_cast<std::size_t>(std::max(1, folds))));
+    const int nf = static_cast<int>(std::min<std::size_t>(units, static_cast<std::size_t>(std::max(1, folds))));
     LagFit f;
     f.delay_steps = d;
     f.step = hm;

@@ -86,11 +86,29 @@ bool identified_by_width(double estimate, double lo, double hi, double resolutio
   return hi - lo <= std::max(std::abs(estimate), resolution);
 }
 
-PlantIntervals bootstrap_plant(const LogRows& rows, const PlantEstimate& est, double settle, double plant_dt,
+LogRows in_blocks(const LogRows& rows, double max_seconds) {
+  LogRows out = rows;
+  std::size_t id = 0;
+  double held = 0.0;
+  for (std::size_t i = 0; i < rows.data.size(); ++i) {
+    if (i > 0 && (rows.segment[i] != rows.segment[i - 1] || held >= max_seconds)) {
+      ++id;
+      held = 0.0;
+    }
+    out.segment[i] = id;
+    held += rows.step[i];
+  }
+  return out;
+}
+
+PlantIntervals bootstrap_plant(const LogRows& segmented, const PlantEstimate& est, double settle, double plant_dt,
                                int draws, std::uint64_t seed) {
   PlantIntervals out;
   out.draws = draws;
+  const LogRows rows = in_blocks(segmented, kBlockSeconds);
   const std::size_t S = segment_count(rows);
+  out.blocks = S;
+  out.lag_blocks = fit_first_order_lag(rows.data, rows.segment, rows.step).segments;
   std::vector<double> sv, sw, noise[3], tau[2], gain[2], delay;
   for (int b = 0; b < draws; ++b) {
     Rng rng(seed, static_cast<std::uint64_t>(Stream::PlantFit), static_cast<std::uint64_t>(b));
@@ -110,7 +128,7 @@ PlantIntervals bootstrap_plant(const LogRows& rows, const PlantEstimate& est, do
     }
     delay.push_back(e.lag.delay_steps * e.lag.step);
   }
-  // Fewer segments than kMinSegments give no interval to act on: a resample of one segment is itself.
+  // Fewer blocks than kMinSegments give no interval to act on: a resample of one block is itself.
   const bool enough = S >= kMinSegments;
   out.slip_v = interval_of(est.slip.slip_v, sv, 0.05);
   out.slip_omega = interval_of(est.slip.slip_omega, sw, 0.05);
@@ -121,7 +139,7 @@ PlantIntervals bootstrap_plant(const LogRows& rows, const PlantEstimate& est, do
     out.noise[j].identified &= enough;
   }
   const double h = est.lag.step;
-  const bool lag_usable = est.lag.ok && est.lag.segments >= kMinSegments && out.lag_failed * 20 <= draws;
+  const bool lag_usable = est.lag.ok && out.lag_blocks >= kMinSegments && out.lag_failed * 20 <= draws;
   for (int c = 0; c < 2; ++c) {
     out.time_constant[c] = interval_of(est.lag.time_constant[c], tau[c], h);
     out.gain[c] = interval_of(est.lag.gain[c], gain[c], 0.05);
@@ -220,8 +238,10 @@ double rms(const std::vector<ReplayWindow>& w, const std::vector<std::size_t>& w
 
 }  // namespace
 
-std::vector<ReplayScore> cross_validated_replay(const LogRows& rows, double settle, double plant_dt, int folds,
+std::vector<ReplayScore> cross_validated_replay(const LogRows& segmented, double settle, double plant_dt, int folds,
                                                 int draws, std::uint64_t seed) {
+  // The folds' units: the segments, cut at kReplayBlockSeconds (a long continuous log is not one unit).
+  const LogRows rows = in_blocks(segmented, kReplayBlockSeconds);
   const std::size_t S = segment_count(rows);
   const std::size_t K = std::min<std::size_t>(S, static_cast<std::size_t>(std::max(2, folds)));
   std::vector<ReplayWindow> win[2];

@@ -61,8 +61,9 @@ std::string lag_refusal(const PlantEstimate& e, const PlantIntervals& iv, std::s
                                                     " draws fit no lag (more than 5 %); "
                                               : std::string())
     << "the lag is fitted on the " << e.lag.rows << " of " << rows << " rows that have " << 7
-    << " consecutive steps within 10 % of the median step, in " << e.lag.segments << " segments"
-    << (e.lag.segments < kMinSegments ? " (the bootstrap needs " + std::to_string(kMinSegments) + ")" : "")
+    << " consecutive steps within 10 % of the median step, in " << e.lag.segments << " segments, "
+    << iv.lag_blocks << " bootstrap blocks of at most " << kBlockSeconds << " s"
+    << (iv.lag_blocks < kMinSegments ? " (the bootstrap needs " + std::to_string(kMinSegments) + ")" : "")
     << ", with " << e.lag.command_changes << " command changes (median hold " << median_hold
     << " s); to identify it, log at a steady step, with more command changes each held at least "
     << std::max(3.0 * tau, 1.0) << " s (3x the longest time constant in the interval)";
@@ -89,6 +90,7 @@ json report_json(const FitPlantOptions& opt, const LogRows& rows, const PlantEst
             {"settled_rows", est.settled_rows},
             {"segments", segment_count(rows)},
             {"draws", iv.draws},
+            {"blocks", iv.blocks},
             {"seed", opt.seed},
             {"slip_v", interval_json(iv.slip_v)},
             {"slip_omega", interval_json(iv.slip_omega)},
@@ -99,6 +101,7 @@ json report_json(const FitPlantOptions& opt, const LogRows& rows, const PlantEst
               {"reason", reason},
               {"rows", lag.rows},
               {"segments", lag.segments},
+              {"blocks", iv.lag_blocks},
               {"command_changes", lag.command_changes},
               {"step", lag.step},
               {"delay_steps", lag.delay_steps},
@@ -160,8 +163,9 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   const PlantIntervals iv = bootstrap_plant(rows, est, opt.settle, opt.plant_dt, opt.bootstrap, opt.seed);
   if (!iv.slip_v.identified || !iv.slip_omega.identified)
     throw InputError("fit-plant: " + opt.log + ": the slip is not identified (slip_v " + with_interval(iv.slip_v) +
-                     ", slip_omega " + with_interval(iv.slip_omega) + " over " + std::to_string(segments) +
-                     " segments; the bootstrap needs at least " + std::to_string(kMinSegments) +
+                     ", slip_omega " + with_interval(iv.slip_omega) + " over " + std::to_string(iv.blocks) +
+                     " blocks of at most " + format_double(kBlockSeconds) + " s in " + std::to_string(segments) +
+                     " segments; the bootstrap needs at least " + std::to_string(kMinSegments) + " blocks" +
                      "): wrote nothing; log more segments that hold each command for more than " +
                      format_double(opt.settle) + " s");
   const int folds = 5;
@@ -237,7 +241,8 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   o << std::setprecision(3) << "fit-plant: " << est.settled_rows << " settled of " << rows.data.size()
     << " difference-quotient examples of " << opt.log << " (" << segments << " segments with examples, median command hold "
     << percentile(holds, 0.5) << " s; settled: >= " << opt.settle << " s after a command change); intervals: 5-95 % of "
-    << iv.draws << " draws of the segments with replacement (seed " << opt.seed << ")\n"
+    << iv.draws << " draws with replacement of " << iv.blocks << " blocks (the segments, cut at " << kBlockSeconds
+    << " s; seed " << opt.seed << ")\n"
     << "  slip_v = " << with_interval(iv.slip_v) << ", slip_omega = " << with_interval(iv.slip_omega) << "\n"
     << "  fit on the settled rows (xdot, ydot, thetadot): R^2 = " << q.r2[0] << ", " << q.r2[1] << ", " << q.r2[2]
     << "; MSE = " << q.mse[0] << ", " << q.mse[1] << ", " << q.mse[2] << "; residual std = " << ns.residual_std[0] << ", "
@@ -250,7 +255,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     << " (plant.noise_std)\n"
     << "  first-order lag and delay (y_next = a y + b1 u + b0 u_before, u delayed; log step " << lag.step << " s; "
     << lag.rows << " rows in " << lag.segments << " segments, " << lag.command_changes << " command changes; delay "
-    << "chosen by " << lag.horizon_steps << "-step rollouts on " << (lag.heldout ? "held-out segments" : "the fitted rows (one segment)")
+    << "chosen by " << lag.horizon_steps << "-step rollouts on " << (lag.heldout ? "held-out segments" : "the fitted rows (one 30 s unit)")
     << "): " << (lag.ok ? "" : "(not a lag the form expresses) ") << "time constant "
     << with_interval(iv.time_constant[0], " s") << " (v), " << with_interval(iv.time_constant[1], " s")
     << " (omega); gain " << with_interval(iv.gain[0]) << ", " << with_interval(iv.gain[1]) << "; delay "

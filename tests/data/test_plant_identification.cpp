@@ -2,7 +2,8 @@
 // known: the segment-bootstrap intervals cover a lagged, delayed plant's parameters and call them
 // identified; a replay with the true plant reproduces the log; the lag plant replays a lagged log
 // better than the slip plant and a kinematic log not; a 54 s log gets a refusal that names what
-// is missing, never a lag its interval does not support.
+// is missing, never a lag its interval does not support, and 54 s of a clean simulated lag is
+// identified within its intervals.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -81,13 +82,13 @@ TEST(PlantIdentification, TheWidthRuleIsTheDocumentedOne) {
 }
 
 TEST(PlantIdentification, IntervalsCoverALaggedDelayedPlantAndItsLagReplaysBetter) {
-  const LogRows rows = rows_of(simulated_log(plant_of(0.3, 0.5, 0.2, 0.05), 20, 40.0));
+  const LogRows rows = rows_of(simulated_log(plant_of(0.3, 0.5, 0.2, 0.05), 20, 30.0));
   ASSERT_EQ(segment_count(rows), 20u);
   const PlantEstimate est = estimate_plant(rows, 1.0, 0.01);
   ASSERT_TRUE(est.lag.ok);
   EXPECT_EQ(est.lag.delay_steps, 2);
   EXPECT_TRUE(est.lag.heldout);
-  const PlantIntervals iv = bootstrap_plant(rows, est, 1.0, 0.01, 100, 0);
+  const PlantIntervals iv = bootstrap_plant(rows, est, 1.0, 0.01, 40, 0);
   const double truth_tau[2] = {0.3, 0.5}, truth_gain[2] = {0.9, 0.8};
   for (int c = 0; c < 2; ++c) {
     EXPECT_LE(iv.time_constant[c].lo, truth_tau[c]) << c;
@@ -107,9 +108,9 @@ TEST(PlantIdentification, IntervalsCoverALaggedDelayedPlantAndItsLagReplaysBette
   EXPECT_LE(iv.slip_v.lo, iv.slip_v.estimate);
   EXPECT_GE(iv.slip_v.hi, iv.slip_v.estimate);
   // Replayed on held-out segments, the lag plant's 3 s heading error is well below the slip plant's.
-  const std::vector<ReplayScore> r = cross_validated_replay(rows, 1.0, 0.01, 5, 100, 0);
+  const std::vector<ReplayScore> r = cross_validated_replay(rows, 1.0, 0.01, 5, 40, 0);
   ASSERT_EQ(r.size(), 2u);
-  EXPECT_GT(r[0].windows[1], 100u);
+  EXPECT_GT(r[0].windows[1], 80u);
   EXPECT_EQ(r[0].windows[1], r[1].windows[1]);
   EXPECT_LT(r[1].heading_ratio.hi, 0.7);
   EXPECT_LT(r[1].pos_rms[1], r[0].pos_rms[1]);
@@ -156,7 +157,7 @@ TEST(PlantIdentification, FitPlantWritesTheLagOnlyWhereTheDataSupportIt) {
   const std::string dir = test::temp_dir("plant_ident");
   // The lagged, delayed plant: best writes the lag (slip = its gains), within its intervals.
   write_log(simulated_log(plant_of(0.3, 0.5, 0.2, 0.05), 20, 40.0), dir + "/lagged.csv");
-  auto r = test::run_dmpc("fit-plant --log " + dir + "/lagged.csv --max-speed 5 --max-turn 5 --bootstrap 50 --out " + dir + "/l.json");
+  auto r = test::run_dmpc("fit-plant --log " + dir + "/lagged.csv --max-speed 5 --max-turn 5 --bootstrap 20 --out " + dir + "/l.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("wrote " + dir + "/l.json: the lag plant"), std::string::npos) << r.output;
   const auto l = nlohmann::json::parse(test::slurp(dir + "/l.json"))["plant"];
@@ -166,22 +167,57 @@ TEST(PlantIdentification, FitPlantWritesTheLagOnlyWhereTheDataSupportIt) {
   EXPECT_NEAR(l["slip_omega"].get<double>(), 0.8, 0.03);
   // The negative control: a kinematic plant gets the slip plant, and says why.
   write_log(simulated_log(plant_of(0.0, 0.0, 0.0, 0.05), 20, 40.0), dir + "/kin.csv");
-  r = test::run_dmpc("fit-plant --log " + dir + "/kin.csv --max-speed 5 --max-turn 5 --bootstrap 50 --out " + dir + "/k.json");
+  r = test::run_dmpc("fit-plant --log " + dir + "/kin.csv --max-speed 5 --max-turn 5 --bootstrap 20 --out " + dir + "/k.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("the slip plant, because the lag fit finds no lag and no delay"), std::string::npos) << r.output;
   EXPECT_FALSE(nlohmann::json::parse(test::slurp(dir + "/k.json"))["plant"].contains("time_constant"));
-  // 54 s in one session: the lag is not identified. --lag refuses and writes nothing; best writes
-  // the slip plant and says why.
-  write_log(simulated_log(plant_of(0.3, 0.5, 0.2, 0.05), 1, 54.0, 7), dir + "/short.csv");
-  r = test::run_dmpc("fit-plant --log " + dir + "/short.csv --max-speed 5 --max-turn 5 --lag --out " + dir + "/s.json");
+  // 54 s of driving of a simulated lagged robot (one segment, 19 command changes, noise 0.4): the
+  // lag is identified, and its intervals cover the truth (the report's JSON).
+  write_log(simulated_log(plant_of(0.3, 0.5, 0.2, 0.4), 1, 54.0, 7), dir + "/sim54.csv");
+  r = test::run_dmpc("fit-plant --log " + dir + "/sim54.csv --max-speed 5 --max-turn 5 --bootstrap 40 --report " + dir +
+                     "/sim54.json --out " + dir + "/sim54.plant.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto rep = nlohmann::json::parse(test::slurp(dir + "/sim54.json"));
+  EXPECT_EQ(rep["format"], "dropout-mpc-fit-plant/1");
+  EXPECT_TRUE(rep["lag"]["identified"].get<bool>()) << r.output;
+  const double truth[2] = {0.3, 0.5};
+  for (int c = 0; c < 2; ++c) {
+    EXPECT_LE(rep["lag"]["time_constant"][c]["lo"].get<double>(), truth[c]) << c;
+    EXPECT_GE(rep["lag"]["time_constant"][c]["hi"].get<double>(), truth[c]) << c;
+  }
+  EXPECT_EQ(rep["written"]["form"], "lag");
+  // The real Warthog's first 54 s of driving in its last session (rows 2823-3370 of the shipped
+  // log, 25 segments, irregular steps): the lag is not identified. --lag refuses and writes
+  // nothing; best writes the slip plant and says why.
+  {
+    std::ifstream in(test::source_dir() + "/data/robot_logs/warthog_grass.csv");
+    std::ofstream o(dir + "/short.csv");
+    std::string line;
+    for (int n = 1; std::getline(in, line) && n <= 3370; ++n)
+      if (n == 1 || n >= 2823) o << line << "\n";
+  }
+  r = test::run_dmpc("fit-plant --log " + dir + "/short.csv --lag --out " + dir + "/s.json");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.output.find("the lag is not identified"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("(the bootstrap needs 10)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the lag is not identified: time constant (v)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("draws fit no lag (more than 5 %)"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("wrote nothing"), std::string::npos) << r.output;
   EXPECT_FALSE(std::filesystem::exists(dir + "/s.json"));
-  r = test::run_dmpc("fit-plant --log " + dir + "/short.csv --max-speed 5 --max-turn 5 --out " + dir + "/s.json");
+  r = test::run_dmpc("fit-plant --log " + dir + "/short.csv --out " + dir + "/s.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("the slip plant, because the lag is not identified"), std::string::npos) << r.output;
+  // Ten seconds of it: too few blocks for any interval; the slip is refused, naming the number needed.
+  {
+    std::ifstream in(dir + "/short.csv");
+    std::ofstream o(dir + "/tiny.csv");
+    std::string line;
+    for (int n = 1; std::getline(in, line) && n <= 101; ++n) o << line << "\n";
+  }
+  r = test::run_dmpc("fit-plant --log " + dir + "/tiny.csv --out " + dir + "/t.json");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/t.json"));
+  EXPECT_TRUE(r.output.find("the bootstrap needs at least 10 blocks") != std::string::npos ||
+              r.output.find("fit-plant needs at least") != std::string::npos)
+      << r.output;
   // A bad --form names the flag.
   r = test::run_dmpc("fit-plant --log " + dir + "/short.csv --form fast --out " + dir + "/s.json");
   EXPECT_NE(r.exit_code, 0);

@@ -70,7 +70,8 @@ NoiseSplit split_residual_noise(const std::vector<Example>& data, const std::vec
 /// or by its instrumental-variable refinement (unbiased where the measured rate is noisy). The
 /// delay and the estimators are those whose fitted lag best predicts the rates over `horizon_s` (rolled out from each row's measured rate
 /// under the logged commands), summed over the channels relative to their variances, on segments
-/// held out from the fit (`folds` folds by segment; in-sample with fewer than two segments), not
+/// held out from the fit (`folds` folds by segment, segments cut after 30 s; in-sample with one
+/// unit), not
 /// the one-step fit: one step of a slowly varying rate is predicted well by any pole near 1. A
 /// channel whose a comes out below 0 has no lag the form expresses at this step: it is fitted
 /// with a = 0 (the least squares under a >= 0), time constant 0. ok is false when fewer than 20
@@ -88,7 +89,7 @@ struct LagFit {
   double step = 0.0;  ///< h [s]
   std::size_t rows = 0, segments = 0;
   std::size_t command_changes = 0;  ///< between consecutive rows, in either channel
-  bool heldout = false;             ///< the delay was chosen on held-out segments
+  bool heldout = false;             ///< the delay was chosen on held-out segments (or 30 s pieces of one)
   bool ok = false;
 };
 LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<std::size_t>& segment,

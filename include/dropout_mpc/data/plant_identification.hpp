@@ -48,17 +48,24 @@ struct Interval {
 /// (a time constant below one log step is no lag at the log's resolution).
 bool identified_by_width(double estimate, double lo, double hi, double resolution);
 
+/// The rows with each segment cut into blocks of at most `max_seconds` (the bootstrap's units:
+/// a long continuous log is not one block).
+LogRows in_blocks(const LogRows& rows, double max_seconds);
+inline constexpr double kBlockSeconds = 5.0;
+inline constexpr double kReplayBlockSeconds = 30.0;
+
 struct PlantIntervals {
   Interval slip_v, slip_omega;
   Interval noise[3];
   Interval time_constant[2], gain[2], delay;  ///< delay [s]
   int draws = 0;
   int lag_failed = 0;  ///< draws whose lag fit had too few rows or a pole of 1 or more
+  std::size_t blocks = 0, lag_blocks = 0;  ///< bootstrap blocks, and those holding the lag's rows
 };
-/// `draws` resamples of the log's segments with replacement (seeded on its own stream), each fitted
-/// as `estimate_plant`; the lag's parameters are not identified when more than 5 % of the draws
-/// fail or the lag's rows lie in fewer than kMinSegments segments; nothing is identified when the
-/// log has fewer than kMinSegments segments.
+/// `draws` resamples with replacement (seeded on its own stream) of the log's blocks (segments cut
+/// at kBlockSeconds), each fitted as `estimate_plant`; the lag's parameters are not identified when
+/// more than 5 % of the draws fail or the lag's rows lie in fewer than kMinSegments blocks; nothing
+/// is identified when the log has fewer than kMinSegments blocks.
 PlantIntervals bootstrap_plant(const LogRows& rows, const PlantEstimate& est, double settle, double plant_dt,
                                int draws, std::uint64_t seed);
 inline constexpr std::size_t kMinSegments = 10;
@@ -88,7 +95,7 @@ struct ReplayScore {
   /// This candidate's 3 s heading RMS over the slip plant's, with its 5-95 % segment-bootstrap interval.
   Interval heading_ratio;
 };
-/// Cross-validated replay: `folds` folds by segment; each candidate is fitted (estimate_plant) on
+/// Cross-validated replay: `folds` folds by segment (segments cut at kReplayBlockSeconds); each candidate is fitted (estimate_plant) on
 /// the other folds and replayed on the fold's windows. Returns {slip, lag} (lag only when every
 /// fold's lag fit is ok).
 std::vector<ReplayScore> cross_validated_replay(const LogRows& rows, double settle, double plant_dt, int folds,
