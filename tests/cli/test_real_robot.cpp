@@ -136,13 +136,15 @@ TEST(RealRobot, ShippedWarthogVelocityModelIsReproducedAndBeatsTheUnicycleOnTheH
 }
 
 // The Husky's log (10 Hz) shows a heading lag but no forward lag at its step (the forward
-// channel's pole comes out below 0: time constant 0, interval [0, 0]); its delay is not identified
-// (5-95 % over 0-0.5 s), so --lag refuses and names it; --lag --force writes it and the plant runs.
+// channel's pole comes out below 0: time constant 0, interval [0, 0]); its delay (5-95 % over
+// 0-0.5 s) and its heading time constant (0.19-0.73 s) are not identified, so --lag refuses and
+// names them; --lag --force writes it and the plant runs.
 TEST(RealRobot, TheHuskysLagFitHasNoForwardLagAndAHeadingLag) {
   const std::string dir = test::temp_dir("husky_lag");
   auto r = test::run_dmpc("fit-plant --log data/robot_logs/husky_wetgrass.csv --lag --out " + dir + "/plant.json");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.output.find("the lag is not identified: delay"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the lag is not identified: "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("; delay 0.302 s [0, 0.503] (not identified)"), std::string::npos) << r.output;
   r = test::run_dmpc("fit-plant --log data/robot_logs/husky_wetgrass.csv --lag --force --out " + dir + "/plant.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json p = json::parse(test::slurp(dir + "/plant.json"))["plant"];
