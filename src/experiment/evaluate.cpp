@@ -16,7 +16,9 @@
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/rng.hpp"
 #include "dropout_mpc/util/sha256.hpp"
+#include "dropout_mpc/util/stats.hpp"
 
 namespace dmpc {
 
@@ -113,6 +115,77 @@ std::size_t keep_known_previous(std::vector<Example>& scored) {
   return dropped;
 }
 
+constexpr std::size_t kBlockRows = 50;  // about 5 s at 10 Hz
+constexpr int kDraws = 200;
+
+/// The bootstrap's blocks: at most kBlockRows consecutive scored rows, cut where the session changes.
+std::vector<std::vector<std::size_t>> row_blocks(const std::vector<Example>& rows) {
+  std::vector<std::vector<std::size_t>> out;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (out.empty() || out.back().size() >= kBlockRows || rows[i].session != rows[i - 1].session) out.emplace_back();
+    out.back().push_back(i);
+  }
+  return out;
+}
+
+/// Per output, the network's MSE over a baseline's with its block-bootstrap interval and verdict.
+json against(const std::vector<Example>& rows, const std::vector<Eigen::Vector3d>& net,
+             const std::vector<Eigen::Vector3d>& base, const std::vector<std::vector<std::size_t>>& blocks,
+             std::uint64_t which, std::string& line) {
+  json j = {{"mse_ratio", json::array()}, {"lo", json::array()}, {"hi", json::array()}, {"verdict", json::array()}};
+  std::ostringstream o;
+  o << std::setprecision(3);
+  for (int c = 0; c < 3; ++c) {
+    std::vector<double> a(rows.size()), b(rows.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const Eigen::Vector3d y(rows[i].xdot, rows[i].ydot, rows[i].thetadot);
+      a[i] = (y[c] - net[i][c]) * (y[c] - net[i][c]);
+      b[i] = (y[c] - base[i][c]) * (y[c] - base[i][c]);
+    }
+    const RatioInterval r = block_ratio_interval(a, b, blocks, kDraws, 0, static_cast<std::uint64_t>(Stream::Evaluate) * 16 + which * 4 + c);
+    j["mse_ratio"].push_back(r.estimate);
+    j["lo"].push_back(r.lo);
+    j["hi"].push_back(r.hi);
+    j["verdict"].push_back(ratio_verdict(r));
+    o << (c ? "; " : "") << r.estimate << " [" << r.lo << ", " << r.hi << "] " << ratio_verdict(r);
+  }
+  line = o.str();
+  return j;
+}
+
+/// What a reader must know before trusting the scores: R^2 below 0, rows outside the model's
+/// training range, few distinct commands.
+std::vector<std::string> score_warnings(const Mlp& mlp, const std::string& weights, const std::vector<Example>& rows,
+                                        const FitQuality& qn) {
+  std::vector<std::string> w;
+  const char* out[3] = {"xdot", "ydot", "thetadot"};
+  for (int c = 0; c < 3; ++c)
+    if (qn.r2[c] < 0.0)
+      w.push_back("the network's R^2 on " + std::string(out[c]) + " is " + format_double(qn.r2[c]) +
+                  " < 0: worse than the scored rows' mean");
+  if (const auto range = trained_command_range(mlp, weights)) {
+    std::size_t outside = 0;
+    for (const auto& e : rows)
+      if (e.v < range->lo[0] || e.v > range->hi[0] || e.omega < range->lo[1] || e.omega > range->hi[1]) ++outside;
+    if (outside > 0) {
+      std::ostringstream o;
+      o << std::setprecision(3) << outside << " of " << rows.size() << " scored rows ("
+        << 100.0 * static_cast<double>(outside) / static_cast<double>(rows.size())
+        << " %) have commands outside the model's training range (v in [" << range->lo[0] << ", " << range->hi[0]
+        << "], omega in [" << range->lo[1] << ", " << range->hi[1] << "]): the network extrapolates there";
+      w.push_back(o.str());
+    }
+  }
+  std::vector<std::pair<double, double>> cmds;
+  for (const auto& e : rows) cmds.emplace_back(e.v, e.omega);
+  std::sort(cmds.begin(), cmds.end());
+  const auto distinct = static_cast<std::size_t>(std::unique(cmds.begin(), cmds.end()) - cmds.begin());
+  if (distinct < kMinDistinctCommands)
+    w.push_back("the scored rows hold " + std::to_string(distinct) + " distinct commands (fewer than " +
+                std::to_string(kMinDistinctCommands) + "): the scores rest on them");
+  return w;
+}
+
 }  // namespace
 
 std::string run_evaluate(const EvaluateOptions& opt) {
@@ -149,6 +222,17 @@ std::string run_evaluate(const EvaluateOptions& opt) {
                                     {"r2", json_array(qu.r2)}}},
                  {"zero", {{"mse", json_array(qz.mse)}, {"r2", json_array(qz.r2)}}}};
   const FitQuality ql = with_prev ? fit_quality(s.scored, p_lag) : FitQuality{};
+  // Each ratio with its interval over blocks of the scored rows (the predictions are fixed: the
+  // interval is the scoring's uncertainty, not the baselines' fit).
+  const auto blocks = row_blocks(s.scored);
+  std::string l_uni, l_zero, l_lag;
+  report["network"]["against"] = {{"unicycle_slip", against(s.scored, p_net, p_uni, blocks, 0, l_uni)},
+                                  {"zero", against(s.scored, p_net, p_zero, blocks, 1, l_zero)}};
+  if (with_prev) report["network"]["against"]["lag_line"] = against(s.scored, p_net, p_lag, blocks, 2, l_lag);
+  report["bootstrap"] = {{"draws", kDraws}, {"blocks", blocks.size()}, {"block_rows", kBlockRows},
+                         {"interval", "5-95 %"}};
+  const std::vector<std::string> warnings = score_warnings(mlp, opt.weights, s.scored, qn);
+  report["warnings"] = warnings;
   if (with_prev) {
     report["n_without_previous_rates"] = without_prev;
     report["lag_line"] = {{"pole", json_array(lag.pole)}, {"input", json_array(lag.input)}, {"n_fit", lag.rows},
@@ -171,6 +255,12 @@ std::string run_evaluate(const EvaluateOptions& opt) {
   line << std::setprecision(3) << "lag line, pole " << lag.pole[0] << ", " << lag.pole[1];
   if (with_prev) row(line.str(), ql);
   row("zero", qz);
+  o << "network MSE over each baseline's (xdot; ydot; thetadot), 5-95 % over " << kDraws << " draws of " << blocks.size()
+    << " blocks of up to " << kBlockRows << " consecutive rows:\n"
+    << "  unicycle: " << l_uni << "\n";
+  if (with_prev) o << "  lag line: " << l_lag << "\n";
+  o << "  zero:     " << l_zero << "\n";
+  for (const std::string& w : warnings) o << "warning: " << w << "\n";
   std::string text_out = o.str();
   if (!opt.out.empty()) text_out += "evaluate: wrote " + opt.out;
   else text_out.pop_back();

@@ -356,11 +356,22 @@ TEST(OwnRobot, TheDocumentedWalkThroughRunsAsWritten) {
     const auto r = test::run_command("cd " + dir + " && " + line);
     ASSERT_EQ(r.exit_code, 0) << line << "\n" << r.output;
     // No warning but box_ddp's rate-limited stalls (issue 47, not fixed: up to 2.3 % of Dropout
-    // MPC's solves at the point goal with the tanh recipe), checked against the runs below.
+    // MPC's solves at the point goal with the tanh recipe), checked against the runs below, and
+    // evaluate's two on this session's time split: its last 20 % holds 8 distinct commands, 15 %
+    // of its rows outside the training split's range.
     std::istringstream out(r.output);
-    for (std::string w; std::getline(out, w);)
-      if (w.rfind("warning:", 0) == 0)
-        EXPECT_NE(w.find("% of its solves did not converge"), std::string::npos) << line << "\n" << r.output;
+    const bool evaluate = line.find(" evaluate ") != std::string::npos;
+    int evaluate_warnings = 0;
+    for (std::string w; std::getline(out, w);) {
+      if (w.rfind("warning:", 0) != 0) continue;
+      if (evaluate && (w.find("distinct commands (fewer than 10)") != std::string::npos ||
+                       w.find("outside the model's training range") != std::string::npos)) {
+        ++evaluate_warnings;
+        continue;
+      }
+      EXPECT_NE(w.find("% of its solves did not converge"), std::string::npos) << line << "\n" << r.output;
+    }
+    if (evaluate) EXPECT_EQ(evaluate_warnings, 2) << r.output;
     ++commands;
   }
   EXPECT_EQ(commands, 10);  // mkdir, 5 pipeline steps, 2 runs, 2 plots

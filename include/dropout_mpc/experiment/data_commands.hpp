@@ -81,7 +81,12 @@ struct EvaluateOptions {
 /// - otherwise the rows named (every row by default), with the baselines fitted on fit_data, or
 ///   on the training split of the network's own data, or else on the scored rows themselves
 ///   (in-sample: the baselines' best case), as the report says.
+/// Each MSE ratio (network over baseline, per output) gets a 5-95 % block-bootstrap interval over
+/// the scored rows and a verdict (better, worse, not distinguishable); warnings name an R^2 below
+/// 0, scored rows outside the model's training range (with the share) and fewer than
+/// kMinDistinctCommands distinct commands.
 std::string run_evaluate(const EvaluateOptions& opt);
+inline constexpr std::size_t kMinDistinctCommands = 10;
 
 /// The rows of `all` (file order) that a network with map `map` can read: every row, or for a
 /// velocity-state map only those that know their previous rates.
