@@ -84,12 +84,13 @@ void setup_fit_plant(CLI::App& app) {
   sub->add_option("--plant-dt", opt->plant_dt, "plant step the noise std is stated for (default 0.01 s)");
   sub->add_option("--settle", opt->settle, "fit on rows at least this long [s] after a command change (default 1)");
   sub->add_option("--form", opt->form,
-                  "plant written: best (default: the lag plant when identified and replaying better, else slip), slip, lag")
-      ->check(CLI::IsMember({"best", "slip", "lag"}));
+                  "plant written: best (default: the bias or lag plant when identified and replaying better, else slip), "
+                  "slip, bias, lag")
+      ->check(CLI::IsMember({"best", "slip", "bias", "lag"}));
   sub->add_flag_callback("--lag", [opt] { opt->form = "lag"; },
                          "the same as --form lag: write the fitted first-order lag and delay (refused when not identified)");
   sub->add_option("--report", opt->report, "also write the intervals, replay and choice as JSON");
-  sub->add_flag("--force", opt->force, "with --lag: write the lag even when it is not identified (the output says so)");
+  sub->add_flag("--force", opt->force, "with --lag or --form bias: write it even when it is not identified (the output says so)");
   sub->add_option("--bootstrap", opt->bootstrap, "segment-bootstrap draws for the intervals (default 200)");
   sub->add_option("--seed", opt->seed, "seed of the bootstrap draws (default 0)");
   add_segmentation_options(sub, opt->settings);

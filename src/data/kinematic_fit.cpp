@@ -30,8 +30,25 @@ SlipFit fit_unicycle_slip(const std::vector<Example>& data) {
   return f;
 }
 
+SlipFit fit_unicycle_slip_bias(const std::vector<Example>& data) {
+  SlipFit f = fit_unicycle_slip(data);
+  Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d b = Eigen::Vector2d::Zero();
+  for (const auto& e : data) {
+    const Eigen::Vector2d z(e.omega, 1.0);
+    A += z * z.transpose();
+    b += z * e.thetadot;
+  }
+  const Eigen::Vector2d c = A.completeOrthogonalDecomposition().solve(b);
+  f.slip_omega = c[0];
+  f.omega_bias = c[1];
+  return f;
+}
+
 Eigen::Vector3d unicycle_rates(const SlipFit& f, const Example& e) {
-  return {f.slip_v * e.v * std::cos(e.theta), f.slip_v * e.v * std::sin(e.theta), f.slip_omega * e.omega};
+  const double turn = f.slip_omega * e.omega;
+  return {f.slip_v * e.v * std::cos(e.theta), f.slip_v * e.v * std::sin(e.theta),
+          f.omega_bias != 0.0 ? turn + f.omega_bias : turn};
 }
 
 LagLine fit_lag_line(const std::vector<Example>& data, const std::string& origin) {

@@ -74,6 +74,7 @@ PlantEstimate estimate_plant(const LogRows& rows, double settle, double plant_dt
     }
   e.settled_rows = data.size();
   e.slip = fit_unicycle_slip(data);
+  e.bias = fit_unicycle_slip_bias(data);
   std::vector<Eigen::Vector3d> pred;
   for (const auto& x : data) pred.push_back(unicycle_rates(e.slip, x));
   e.noise = split_residual_noise(data, pred, seg, h, plant_dt);
@@ -109,7 +110,7 @@ PlantIntervals bootstrap_plant(const LogRows& segmented, const PlantEstimate& es
   const std::size_t S = segment_count(rows);
   out.blocks = S;
   out.lag_blocks = fit_first_order_lag(rows.data, rows.segment, rows.step).segments;
-  std::vector<double> sv, sw, noise[3], tau[2], gain[2], delay;
+  std::vector<double> sv, sw, bsw, bias, noise[3], tau[2], gain[2], delay;
   for (int b = 0; b < draws; ++b) {
     Rng rng(seed, static_cast<std::uint64_t>(Stream::PlantFit), static_cast<std::uint64_t>(b));
     std::vector<std::size_t> picks(S);
@@ -117,6 +118,8 @@ PlantIntervals bootstrap_plant(const LogRows& segmented, const PlantEstimate& es
     const PlantEstimate e = estimate_plant(pick_segments(rows, picks), settle, plant_dt);
     sv.push_back(e.slip.slip_v);
     sw.push_back(e.slip.slip_omega);
+    bsw.push_back(e.bias.slip_omega);
+    bias.push_back(e.bias.omega_bias);
     for (int j = 0; j < 3; ++j) noise[j].push_back(e.noise.process_std[j]);
     if (!e.lag.ok) {
       ++out.lag_failed;
@@ -132,8 +135,12 @@ PlantIntervals bootstrap_plant(const LogRows& segmented, const PlantEstimate& es
   const bool enough = S >= kMinSegments;
   out.slip_v = interval_of(est.slip.slip_v, sv, 0.05);
   out.slip_omega = interval_of(est.slip.slip_omega, sw, 0.05);
+  out.bias_slip_omega = interval_of(est.bias.slip_omega, bsw, 0.05);
+  out.omega_bias = interval_of(est.bias.omega_bias, bias, kBiasResolution);
   out.slip_v.identified &= enough;
   out.slip_omega.identified &= enough;
+  out.bias_slip_omega.identified &= enough;
+  out.omega_bias.identified &= enough;
   for (int j = 0; j < 3; ++j) {
     out.noise[j] = interval_of(est.noise.process_std[j], noise[j], 1e-3);
     out.noise[j].identified &= enough;
@@ -159,6 +166,19 @@ PlantParams slip_plant(const PlantEstimate& e, double plant_dt) {
   p.noise_std = Vec3::Zero();
   p.u_limit = Vec2::Constant(INFINITY);
   return p;
+}
+
+PlantParams bias_plant(const PlantEstimate& e, double plant_dt) {
+  PlantParams p = slip_plant(e, plant_dt);
+  p.slip_omega = e.bias.slip_omega;
+  p.omega_bias = e.bias.omega_bias;
+  return p;
+}
+
+PlantParams candidate_plant(const PlantEstimate& e, const std::string& name, double plant_dt) {
+  if (name == "bias") return bias_plant(e, plant_dt);
+  if (name == "lag") return lag_plant(e, plant_dt);
+  return slip_plant(e, plant_dt);
 }
 
 PlantParams lag_plant(const PlantEstimate& e, double plant_dt) {
@@ -244,29 +264,31 @@ std::vector<ReplayScore> cross_validated_replay(const LogRows& segmented, double
   const LogRows rows = in_blocks(segmented, kReplayBlockSeconds);
   const std::size_t S = segment_count(rows);
   const std::size_t K = std::min<std::size_t>(S, static_cast<std::size_t>(std::max(2, folds)));
-  std::vector<ReplayWindow> win[2];
-  bool lag_ok = K >= 2;
+  const std::size_t C = kPlantCandidates.size();
+  std::vector<std::vector<ReplayWindow>> win(C);
+  std::vector<char> ok(C, K >= 2);
   const int lead = 6;  // rows before a window: the lag fit's longest delay (5 log steps) and one
-  for (std::size_t g = 0; g < K && lag_ok; ++g) {
+  for (std::size_t g = 0; g < K && ok[0]; ++g) {
     std::vector<std::size_t> train, test;
     for (std::size_t r = 0; r < S; ++r) (r % K == g ? test : train).push_back(r);
     const PlantEstimate e = estimate_plant(pick_segments(rows, train), settle, plant_dt);
     const LogRows held = pick_segments(rows, test);
-    for (int c = 0; c < 2; ++c) {
-      if (c == 1 && !e.lag.ok) {
-        lag_ok = false;
-        break;
-      }
-      for (ReplayWindow w : replay_windows(held, c == 0 ? slip_plant(e, plant_dt) : lag_plant(e, plant_dt), lead)) {
+    for (std::size_t c = 0; c < C; ++c) {
+      if (kPlantCandidates[c] == "lag" && !e.lag.ok) ok[c] = false;
+      if (!ok[c]) continue;
+      for (ReplayWindow w : replay_windows(held, candidate_plant(e, kPlantCandidates[c], plant_dt), lead)) {
         w.segment = test[w.segment];
         win[c].push_back(w);
       }
     }
   }
   std::vector<ReplayScore> out;
-  for (int c = 0; c < (lag_ok ? 2 : 1); ++c) {
+  std::vector<std::vector<std::size_t>> by_segment(S);
+  for (std::size_t i = 0; i < win[0].size(); ++i) by_segment[win[0][i].segment].push_back(i);
+  for (std::size_t c = 0; c < C; ++c) {
+    if (!ok[c]) continue;
     ReplayScore s;
-    s.name = c == 0 ? "slip" : "lag";
+    s.name = kPlantCandidates[c];
     std::vector<std::size_t> all(win[c].size());
     for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
     for (int h = 0; h < 2; ++h) {
@@ -274,24 +296,24 @@ std::vector<ReplayScore> cross_validated_replay(const LogRows& segmented, double
       s.pos_rms[h] = rms(win[c], all, h, false);
       s.heading_rms[h] = rms(win[c], all, h, true);
     }
+    if (c == 0) {
+      s.heading_ratio = Interval{1.0, 1.0, 1.0, true};
+    } else if (win[c].size() == win[0].size()) {
+      // This candidate's 3 s heading RMS over the slip plant's on the same windows, by segment.
+      std::vector<double> ratio;
+      for (int b = 0; b < draws; ++b) {
+        Rng rng(seed, static_cast<std::uint64_t>(Stream::PlantFit), 1000000u * c + static_cast<std::uint64_t>(b));
+        std::vector<std::size_t> which;
+        for (std::size_t r = 0; r < S; ++r) {
+          const auto& seg = by_segment[static_cast<std::size_t>(rng.below(S))];
+          which.insert(which.end(), seg.begin(), seg.end());
+        }
+        ratio.push_back(rms(win[c], which, 1, true) / rms(win[0], which, 1, true));
+      }
+      s.heading_ratio = interval_of(s.heading_rms[1] / out[0].heading_rms[1], ratio, 0.0);
+    }
     out.push_back(s);
   }
-  if (!lag_ok || win[0].size() != win[1].size()) return out;
-  // The lag's 3 s heading RMS over the slip's on the same windows, resampled by segment.
-  std::vector<std::vector<std::size_t>> by_segment(S);
-  for (std::size_t i = 0; i < win[0].size(); ++i) by_segment[win[0][i].segment].push_back(i);
-  std::vector<double> ratio;
-  for (int b = 0; b < draws; ++b) {
-    Rng rng(seed, static_cast<std::uint64_t>(Stream::PlantFit), 1000000u + static_cast<std::uint64_t>(b));
-    std::vector<std::size_t> which;
-    for (std::size_t r = 0; r < S; ++r) {
-      const auto& seg = by_segment[static_cast<std::size_t>(rng.below(S))];
-      which.insert(which.end(), seg.begin(), seg.end());
-    }
-    ratio.push_back(rms(win[1], which, 1, true) / rms(win[0], which, 1, true));
-  }
-  out[1].heading_ratio = interval_of(out[1].heading_rms[1] / out[0].heading_rms[1], ratio, 0.0);
-  out[0].heading_ratio = Interval{1.0, 1.0, 1.0, true};
   return out;
 }
 

@@ -94,6 +94,7 @@ json report_json(const FitPlantOptions& opt, const LogRows& rows, const PlantEst
             {"seed", opt.seed},
             {"slip_v", interval_json(iv.slip_v)},
             {"slip_omega", interval_json(iv.slip_omega)},
+            {"bias", {{"slip_omega", interval_json(iv.bias_slip_omega)}, {"omega_bias", interval_json(iv.omega_bias)}}},
             {"noise_std", json::array()},
             {"lag",
              {{"ok", lag.ok},
@@ -130,9 +131,10 @@ void print_replay(std::ostream& o, const std::vector<ReplayScore>& scores, int f
     o << "\n    " << s.name << ": position " << s.pos_rms[0] << " / " << s.pos_rms[1] << " m, heading "
       << s.heading_rms[0] << " / " << s.heading_rms[1] << " rad (" << s.windows[0] << " / " << s.windows[1]
       << " windows)";
-  if (scores.size() > 1)
-    o << "\n    3 s heading RMS, lag over slip: " << scores[1].heading_ratio.estimate << " ["
-      << scores[1].heading_ratio.lo << ", " << scores[1].heading_ratio.hi << "] (5-95 %, segments resampled)";
+  for (const ReplayScore& s : scores)
+    if (s.name != "slip")
+      o << "\n    3 s heading RMS, " << s.name << " over slip: " << s.heading_ratio.estimate << " ["
+        << s.heading_ratio.lo << ", " << s.heading_ratio.hi << "] (5-95 %, segments resampled)";
   o << "\n";
 }
 
@@ -144,8 +146,8 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   if (opt.settings.settle != 0) throw InputError("fit-plant: use --settle, not the dataset's settle");
   if (!(opt.plant_dt > 0)) throw InputError("fit-plant: --plant-dt: expected a positive step [s]");
   if (!(opt.settle >= 0)) throw InputError("fit-plant: --settle: expected a time >= 0 [s]");
-  if (opt.form != "best" && opt.form != "slip" && opt.form != "lag")
-    throw InputError("fit-plant: --form: expected best, slip or lag, not '" + opt.form + "'");
+  if (opt.form != "best" && opt.form != "slip" && opt.form != "bias" && opt.form != "lag")
+    throw InputError("fit-plant: --form: expected best, slip, bias or lag, not '" + opt.form + "'");
   if (opt.bootstrap < 20) throw InputError("fit-plant: --bootstrap: expected at least 20 draws");
   const auto log = read_pose_log(opt.log);
   DatasetReport rep;
@@ -173,39 +175,76 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
       cross_validated_replay(rows, opt.settle, opt.plant_dt, folds, opt.bootstrap, opt.seed);
   const std::vector<double> holds = hold_lengths(rows);
   const bool lag_ok = est.lag.ok && lag_identified(iv);
-  // Which plant is written: --form lag asks for the lag (refused when it is not identified); best
-  // writes the lag when it is identified and replays better than the slip plant beyond the
-  // interval (its 3 s heading RMS ratio's upper bound below 1); otherwise the slip plant.
+  const bool bias_ok = iv.omega_bias.identified && iv.bias_slip_omega.identified;
+  // Why a candidate beyond the slip plant cannot be written ("": it can, if it replays better).
+  auto reason = [&](const std::string& name) -> std::string {
+    if (name == "bias") {
+      if (!bias_ok) return "the bias is not identified (omega_bias " + with_interval(iv.omega_bias, " rad/s") + ")";
+      if (!(iv.omega_bias.lo > 0.0 || iv.omega_bias.hi < 0.0) || std::abs(iv.omega_bias.estimate) < kBiasResolution)
+        return "the bias is not distinguishable from 0 at " + format_double(kBiasResolution) + " rad/s (omega_bias " +
+               with_interval(iv.omega_bias, " rad/s") + ")";
+      return "";
+    }
+    if (!lag_ok) return "the lag is not identified";
+    if (!lag_plant(est, opt.plant_dt).has_actuator()) return "the lag fit finds no lag and no delay";
+    return "";
+  };
+  auto score_of = [&](const std::string& name) -> const ReplayScore* {
+    for (const ReplayScore& r : replay)
+      if (r.name == name) return &r;
+    return nullptr;
+  };
+  // Which plant is written. --form bias or lag asks for one (refused when it is not identified,
+  // unless --force); best writes the candidate that is identified, is more than the slip plant,
+  // and replays better than it beyond the interval (the 3 s heading RMS ratio's upper bound below
+  // 1), the lowest 3 s heading RMS of those; otherwise the slip plant, saying why for each.
   std::string chosen = "slip", why;
-  if (opt.form == "lag") {
-    if (!est.lag.ok)
-      throw InputError("fit-plant --form lag: " + opt.log + ": no first-order lag the form expresses (" +
-                       std::to_string(est.lag.rows) + " rows fit; fewer than 20, or a pole of 1 or more): wrote nothing");
-    if (!lag_ok && !opt.force)
-      throw InputError("fit-plant --form lag: " + opt.log + ": the lag is not identified: " +
-                       lag_refusal(est, iv, rows.data.size(), percentile(holds, 0.5)) + "; wrote nothing (use --form slip, or --force to write it regardless)");
-    chosen = "lag";
-    why = lag_ok ? "asked for (--form lag)" : "asked for (--form lag --force), NOT IDENTIFIED: its intervals above";
+  if (opt.form == "lag" && !est.lag.ok)
+    throw InputError("fit-plant --form lag: " + opt.log + ": no first-order lag the form expresses (" +
+                     std::to_string(est.lag.rows) + " rows fit; fewer than 20, or a pole of 1 or more): wrote nothing");
+  if (opt.form == "bias" || opt.form == "lag") {
+    const bool ok = opt.form == "lag" ? lag_ok : bias_ok;
+    if (!ok && !opt.force)
+      throw InputError("fit-plant --form " + opt.form + ": " + opt.log + ": " +
+                       (opt.form == "lag" ? "the lag is not identified: " +
+                                                lag_refusal(est, iv, rows.data.size(), percentile(holds, 0.5))
+                                          : reason("bias")) +
+                       "; wrote nothing (use --form slip, or --force to write it regardless)");
+    chosen = opt.form;
+    why = ok ? "asked for (--form " + opt.form + ")"
+             : "asked for (--form " + opt.form + " --force), NOT IDENTIFIED: its intervals above";
   } else if (opt.form == "slip") {
     why = "asked for (--form slip)";
-  } else if (!lag_ok) {
-    why = "the lag is not identified";
-  } else if (!lag_plant(est, opt.plant_dt).has_actuator()) {
-    why = "the lag fit finds no lag and no delay";
-  } else if (replay.size() < 2) {
-    why = "the lag could not be fitted on every fold, so it was not replayed";
-  } else if (replay[1].heading_ratio.hi < 1.0) {
-    chosen = "lag";
-    why = "it replays better: 3 s heading RMS ratio below 1 with its interval";
   } else {
-    why = "the lag does not replay better beyond its interval";
+    std::vector<std::string> not_written;
+    for (const std::string& name : {std::string("bias"), std::string("lag")}) {
+      const ReplayScore* r = score_of(name);
+      std::string no = reason(name);
+      if (no.empty() && !r) no = "the " + name + " plant could not be fitted on every fold, so it was not replayed";
+      if (no.empty() && !(r->heading_ratio.hi < 1.0))
+        no = "the " + name + " plant does not replay better beyond its interval";
+      if (!no.empty()) {
+        not_written.push_back(no);
+        continue;
+      }
+      if (chosen == "slip" || r->heading_rms[1] < score_of(chosen)->heading_rms[1]) {
+        chosen = name;
+        std::ostringstream w;
+        w << std::setprecision(3) << "it replays better: 3 s heading RMS " << name << " over slip "
+          << r->heading_ratio.estimate << " [" << r->heading_ratio.lo << ", " << r->heading_ratio.hi << "]";
+        why = w.str();
+      }
+    }
+    if (chosen == "slip")
+      for (std::size_t k = 0; k < not_written.size(); ++k) why += (k ? "; " : "") + not_written[k];
   }
-  const PlantParams written = chosen == "lag" ? lag_plant(est, opt.plant_dt) : slip_plant(est, opt.plant_dt);
+  const PlantParams written = candidate_plant(est, chosen, opt.plant_dt);
   json fragment = {{"plant",
                     {{"dt", opt.plant_dt},
                      {"slip_v", written.slip_v},
                      {"slip_omega", written.slip_omega},
                      {"noise_std", json_array(est.noise.process_std)}}}};
+  if (chosen == "bias") fragment["plant"]["omega_bias"] = written.omega_bias;
   if (chosen == "lag") {
     fragment["plant"]["time_constant"] = {written.time_constant[0], written.time_constant[1]};
     fragment["plant"]["delay"] = written.delay;
@@ -244,6 +283,8 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     << iv.draws << " draws with replacement of " << iv.blocks << " blocks (the segments, cut at " << kBlockSeconds
     << " s; seed " << opt.seed << ")\n"
     << "  slip_v = " << with_interval(iv.slip_v) << ", slip_omega = " << with_interval(iv.slip_omega) << "\n"
+    << "  with a yaw-rate bias (thetadot = slip_omega omega + omega_bias): slip_omega = "
+    << with_interval(iv.bias_slip_omega) << ", omega_bias = " << with_interval(iv.omega_bias, " rad/s") << "\n"
     << "  fit on the settled rows (xdot, ydot, thetadot): R^2 = " << q.r2[0] << ", " << q.r2[1] << ", " << q.r2[2]
     << "; MSE = " << q.mse[0] << ", " << q.mse[1] << ", " << q.mse[2] << "; residual std = " << ns.residual_std[0] << ", "
     << ns.residual_std[1] << ", " << ns.residual_std[2] << "\n"
@@ -273,7 +314,9 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     << (dv.empty() ? NAN : *std::max_element(dv.begin(), dv.end())) << ", "
     << (dw.empty() ? NAN : *std::max_element(dw.begin(), dw.end())) << " (for mpc.du_max)\n"
     << "fit-plant: wrote " << opt.out << ": the " << chosen << " plant"
-    << (chosen == "lag" ? " (slip = the lag's gains, plant.time_constant, plant.delay)" : "") << ", because " << why
+    << (chosen == "lag" ? " (slip = the lag's gains, plant.time_constant, plant.delay)"
+                        : chosen == "bias" ? " (plant.omega_bias, with its own slip_omega)" : "")
+    << ", because " << why
     << " (a plant config fragment; the simulated plant has no pose noise)";
   return o.str();
 }

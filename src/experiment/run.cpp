@@ -39,7 +39,7 @@ nlohmann::json terminal_cost_json(const RunTerminalCost& tc) {
 namespace {
 std::unique_ptr<DynamicsT<5>> lag_plant_model(const ExperimentConfig& cfg) {
   return std::make_unique<LagUnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega, cfg.plant.time_constant,
-                                               cfg.mpc.dt);
+                                               cfg.mpc.dt, cfg.plant.omega_bias);
 }
 }  // namespace
 
@@ -53,7 +53,7 @@ RunTerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, c
   }
   std::unique_ptr<Dynamics> model;
   if (on_plant)
-    model = std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega);
+    model = std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega, cfg.plant.omega_bias);
   else
     model = std::make_unique<NetworkDynamics>(mlp);
   return terminal_cost(*model, cfg.mpc.integrator, cfg.mpc.dt, cfg.goal, cfg.mpc.Q, cfg.mpc.R, cfg.terminal_cost);
@@ -65,7 +65,9 @@ std::unique_ptr<Controller> make_controller(const ExperimentConfig& cfg, const M
   if (const auto* t3 = std::get_if<TerminalCostT<3>>(&tc)) c.mpc.P = t3->P;
   if (const auto* t5 = std::get_if<TerminalCostT<5>>(&tc)) c.P_velocity = t5->P;
   c.goal_velocity = cfg.goal_velocity;
-  c.plant_model = [&cfg] { return std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega); };
+  c.plant_model = [&cfg] {
+    return std::make_unique<UnicycleDynamics>(cfg.plant.slip_v, cfg.plant.slip_omega, cfg.plant.omega_bias);
+  };
   c.plant_model_velocity = [&cfg] { return lag_plant_model(cfg); };
   c.delay_periods = cfg.delay_periods;
   return controller_spec(name).make(c);

@@ -209,7 +209,7 @@ Vec5 VelocityNetworkDynamics::f_hessian(const Vec5& x, const Vec2& u, const Vec5
 }
 
 Vec3 UnicycleDynamics::f(const Vec3& x, const Vec2& u) {
-  return Vec3(sv_ * u[0] * std::cos(x[2]), sv_ * u[0] * std::sin(x[2]), sw_ * u[1]);
+  return Vec3(sv_ * u[0] * std::cos(x[2]), sv_ * u[0] * std::sin(x[2]), turn(u[1]));
 }
 
 Vec3 UnicycleDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
@@ -221,7 +221,7 @@ Vec3 UnicycleDynamics::f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) {
   Fu(0, 0) = sv_ * c;
   Fu(1, 0) = sv_ * s;
   Fu(2, 1) = sw_;
-  return Vec3(sv_ * u[0] * c, sv_ * u[0] * s, sw_ * u[1]);
+  return Vec3(sv_ * u[0] * c, sv_ * u[0] * s, turn(u[1]));
 }
 
 Vec3 UnicycleDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& cv, Mat5& H) {
@@ -230,19 +230,20 @@ Vec3 UnicycleDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& cv, M
   H.setZero();
   H(2, 2) = -sv_ * u[0] * (cv[0] * c + cv[1] * s);
   H(2, 3) = H(3, 2) = sv_ * (-cv[0] * s + cv[1] * c);
-  return Vec3(sv_ * u[0] * c, sv_ * u[0] * s, sw_ * u[1]);
+  return Vec3(sv_ * u[0] * c, sv_ * u[0] * s, turn(u[1]));
 }
 
-LagUnicycleDynamics::LagUnicycleDynamics(double slip_v, double slip_omega, const Vec2& time_constant, double tau_free)
-    : sv_(slip_v), sw_(slip_omega), tau_(time_constant), lag_{time_constant[0] > 0.0, time_constant[1] > 0.0} {
+LagUnicycleDynamics::LagUnicycleDynamics(double slip_v, double slip_omega, const Vec2& time_constant, double tau_free,
+                                         double omega_bias)
+    : sv_(slip_v), sw_(slip_omega), bw_(omega_bias), tau_(time_constant), lag_{time_constant[0] > 0.0, time_constant[1] > 0.0} {
   for (int i = 0; i < 2; ++i)
     if (!lag_[i]) tau_[i] = tau_free;
 }
 
 Vec5 LagUnicycleDynamics::f(const Vec5& x, const Vec2& u) {
-  const double vb = lag_[0] ? x[3] : sv_ * u[0], wb = lag_[1] ? x[4] : sw_ * u[1];
+  const double vb = lag_[0] ? x[3] : sv_ * u[0], wb = lag_[1] ? x[4] : turn(u[1]);
   Vec5 f;
-  f << vb * std::cos(x[2]), vb * std::sin(x[2]), wb, (sv_ * u[0] - x[3]) / tau_[0], (sw_ * u[1] - x[4]) / tau_[1];
+  f << vb * std::cos(x[2]), vb * std::sin(x[2]), wb, (sv_ * u[0] - x[3]) / tau_[0], (turn(u[1]) - x[4]) / tau_[1];
   return f;
 }
 

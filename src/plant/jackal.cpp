@@ -10,8 +10,9 @@
 namespace dmpc {
 
 Vec3 jackal_derivative(const PlantParams& p, const Vec3& x, const Vec2& u, const Vec3& w) {
+  const double turn = p.slip_omega * u[1] + w[2];
   return Vec3(p.slip_v * u[0] * std::cos(x[2]) + w[0], p.slip_v * u[0] * std::sin(x[2]) + w[1],
-              p.slip_omega * u[1] + w[2]);
+              p.omega_bias != 0.0 ? turn + p.omega_bias : turn);
 }
 
 Vec2 saturate(const Vec2& u, const Vec2& limit) { return u.cwiseMax(-limit).cwiseMin(limit); }

@@ -14,6 +14,10 @@ const BoundSchema<PlantParams>& plant_model_keys() {
                         DMPC_MEMBER(slip_v)),
       bind<PlantParams>(positive("plant.slip_omega", "0.9", "fraction of the commanded omega that the plant realises"),
                         DMPC_MEMBER(slip_omega)),
+      bind<PlantParams>(added_later(number("plant.omega_bias", "0.0", -INFINITY, false,
+                                           "[rad/s] a yaw rate the plant adds whatever the command (a skid-steer's "
+                                           "turn asymmetry; fit-plant's bias plant)")),
+                        DMPC_MEMBER(omega_bias)),
       bind<PlantParams>(vec("plant.noise_std", "[0.01, 0.01, 0.02]", 3,
                             "std of the additive noise on xdot, ydot, thetadot, resampled every plant step", 0.0),
                         DMPC_MEMBER(noise_std)),

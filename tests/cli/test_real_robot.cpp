@@ -73,7 +73,8 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
   // The log's README: the Warthog turns at about a third of the commanded rate.
   EXPECT_NEAR(fitted["slip_omega"].get<double>(), 0.31, 0.02);
   EXPECT_FALSE(fitted.contains("time_constant"));  // the slip plant: the lag is not identified on this log
-  EXPECT_NE(r.output.find("the slip plant, because the lag is not identified"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the slip plant, because the bias is not identified"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("; the lag is not identified"), std::string::npos) << r.output;
   // --lag is refused, and writes nothing: its intervals are wider than its estimates (the lag is
   // fitted on the rows with 7 regular steps, 518 of 4,254, with about 10 command changes).
   r = test::run_dmpc("fit-plant --log " + kLog + " --lag --out " + dir + "/lagged.json");

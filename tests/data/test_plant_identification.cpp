@@ -109,11 +109,12 @@ TEST(PlantIdentification, IntervalsCoverALaggedDelayedPlantAndItsLagReplaysBette
   EXPECT_GE(iv.slip_v.hi, iv.slip_v.estimate);
   // Replayed on held-out segments, the lag plant's 3 s heading error is well below the slip plant's.
   const std::vector<ReplayScore> r = cross_validated_replay(rows, 1.0, 0.01, 5, 40, 0);
-  ASSERT_EQ(r.size(), 2u);
+  ASSERT_EQ(r.size(), 3u);  // slip, bias, lag
+  ASSERT_EQ(r[2].name, "lag");
   EXPECT_GT(r[0].windows[1], 80u);
-  EXPECT_EQ(r[0].windows[1], r[1].windows[1]);
-  EXPECT_LT(r[1].heading_ratio.hi, 0.7);
-  EXPECT_LT(r[1].pos_rms[1], r[0].pos_rms[1]);
+  EXPECT_EQ(r[0].windows[1], r[2].windows[1]);
+  EXPECT_LT(r[2].heading_ratio.hi, 0.7);
+  EXPECT_LT(r[2].pos_rms[1], r[0].pos_rms[1]);
 }
 
 TEST(PlantIdentification, AReplayWithTheTruePlantReproducesTheLog) {
@@ -169,7 +170,8 @@ TEST(PlantIdentification, FitPlantWritesTheLagOnlyWhereTheDataSupportIt) {
   write_log(simulated_log(plant_of(0.0, 0.0, 0.0, 0.05), 20, 40.0), dir + "/kin.csv");
   r = test::run_dmpc("fit-plant --log " + dir + "/kin.csv --max-speed 5 --max-turn 5 --bootstrap 20 --out " + dir + "/k.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("the slip plant, because the lag fit finds no lag and no delay"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the slip plant, because the bias is not"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("; the lag fit finds no lag and no delay"), std::string::npos) << r.output;
   EXPECT_FALSE(nlohmann::json::parse(test::slurp(dir + "/k.json"))["plant"].contains("time_constant"));
   // 54 s of driving of a simulated lagged robot (one segment, 19 command changes, noise 0.4): the
   // lag is identified, and its intervals cover the truth (the report's JSON).
@@ -204,7 +206,8 @@ TEST(PlantIdentification, FitPlantWritesTheLagOnlyWhereTheDataSupportIt) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/s.json"));
   r = test::run_dmpc("fit-plant --log " + dir + "/short.csv --out " + dir + "/s.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("the slip plant, because the lag is not identified"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the slip plant, because the bias is not"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("; the lag is not identified"), std::string::npos) << r.output;
   // Ten seconds of it: too few blocks for any interval; the slip is refused, naming the number needed.
   {
     std::ifstream in(dir + "/short.csv");
@@ -218,6 +221,28 @@ TEST(PlantIdentification, FitPlantWritesTheLagOnlyWhereTheDataSupportIt) {
   EXPECT_TRUE(r.output.find("the bootstrap needs at least 10 blocks") != std::string::npos ||
               r.output.find("fit-plant needs at least") != std::string::npos)
       << r.output;
+  // A robot that turns one way more easily (omega_bias -0.1 rad/s, slip_omega 0.5): best writes
+  // the bias plant, its bias inside its interval; the oracle on it, which knows the bias, parks.
+  PlantParams biased = plant_of(0.0, 0.0, 0.0, 0.05);
+  biased.slip_omega = 0.5;
+  biased.omega_bias = -0.1;
+  write_log(simulated_log(biased, 20, 30.0), dir + "/biased.csv");
+  r = test::run_dmpc("fit-plant --log " + dir + "/biased.csv --max-speed 5 --max-turn 5 --bootstrap 20 --report " +
+                     dir + "/b.json --out " + dir + "/b.plant.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("the bias plant (plant.omega_bias, with its own slip_omega), because it replays better"),
+            std::string::npos) << r.output;
+  const auto b = nlohmann::json::parse(test::slurp(dir + "/b.json"))["bias"];
+  EXPECT_LE(b["omega_bias"]["lo"].get<double>(), -0.1);
+  EXPECT_GE(b["omega_bias"]["hi"].get<double>(), -0.1);
+  EXPECT_NEAR(b["slip_omega"]["estimate"].get<double>(), 0.5, 0.02);
+  const auto bp = nlohmann::json::parse(test::slurp(dir + "/b.plant.json"))["plant"];
+  EXPECT_NEAR(bp["omega_bias"].get<double>(), -0.1, 0.01);
+  r = test::run_dmpc("run --config configs/parking.json --set 'controllers=[\"oracle_mpc\"]' --plant " + dir +
+                     "/b.plant.json --set plant.noise_std=[0,0,0] --out " + dir + "/b_run");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(nlohmann::json::parse(test::slurp(dir + "/b_run/summary.json"))["controllers"]["oracle_mpc"]["reached_goal"]
+                  .get<bool>());
   // A bad --form names the flag.
   r = test::run_dmpc("fit-plant --log " + dir + "/short.csv --form fast --out " + dir + "/s.json");
   EXPECT_NE(r.exit_code, 0);

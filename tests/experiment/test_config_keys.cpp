@@ -239,6 +239,7 @@ TEST(ConfigKeys, EveryBoundKeysStructDefaultIsItsDeclaredDefault) {
     p.slip_omega = 0.1;
     p.time_constant[1] = 0.2;
     p.delay = 0.03;
+    p.omega_bias = -0.05;
     EXPECT_FALSE(b.same(p, PlantParams{})) << b.key.key;
   }
 }

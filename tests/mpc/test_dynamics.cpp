@@ -239,6 +239,20 @@ TEST(UnicycleDynamics, DerivativesMatchFiniteDifferencesAndAWrongOneIsCaught) {
   const Vec3 xs = d.step(Integrator::RK4, 0.1, Vec3(0, 0, 0.5), Vec2(1.0, 0.0), nullptr, nullptr);
   EXPECT_NEAR(xs[0], 0.095 * std::cos(0.5), 1e-15);
   EXPECT_NEAR(xs[1], 0.095 * std::sin(0.5), 1e-15);
+  // With a yaw-rate bias (the plant's omega_bias): the heading rate gains it, the derivatives
+  // are unchanged, and it is the plant's own vector field.
+  UnicycleDynamics b(0.95, 0.9, -0.07);
+  Mat3 Bx;
+  Mat32 Bu;
+  const Vec3 fb = b.f(x, u, Bx, Bu);
+  EXPECT_NEAR(fb[2], 0.9 * -1.1 - 0.07, 1e-15);
+  EXPECT_EQ(Bx, Fx);
+  EXPECT_EQ(Bu, Fu);
+  PlantParams p = test::ideal_plant();
+  p.slip_v = 0.95;
+  p.slip_omega = 0.9;
+  p.omega_bias = -0.07;
+  EXPECT_LT((jackal_derivative(p, x, u, Vec3::Zero()) - fb).norm(), 1e-15);
 }
 
 }  // namespace

@@ -280,6 +280,13 @@ TEST(VelocityState, TheLaggedPlantModelHasExactDerivativesWithAndWithoutALag) {
     const double vb = tau[0] > 0.0 ? x[3] : 0.9 * u[0];
     EXPECT_NEAR(f[0], vb * std::cos(x[2]), 1e-15);
     EXPECT_NEAR(f[2], tau[1] > 0.0 ? x[4] : 0.8 * u[1], 1e-15);
+    // A yaw-rate bias enters the heading rate's target (omega_b is the heading rate with it), not
+    // the derivatives.
+    LagUnicycleDynamics b(0.9, 0.8, tau, 0.1, -0.05);
+    const Vec5 fb = b.f(x, u);
+    EXPECT_NEAR(fb[2], tau[1] > 0.0 ? x[4] : 0.8 * u[1] - 0.05, 1e-15);
+    EXPECT_NEAR(fb[4], (0.8 * u[1] - 0.05 - x[4]) / (tau[1] > 0.0 ? tau[1] : 0.1), 1e-15);
+    EXPECT_LT(test::jacobian_error(jacobian(b, z), jacobian(d, z)), 1e-15);
   }
 }
 

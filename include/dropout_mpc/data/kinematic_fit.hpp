@@ -14,9 +14,13 @@ namespace dmpc {
 
 struct SlipFit {
   double slip_v = 1.0, slip_omega = 1.0;
+  double omega_bias = 0.0;  ///< b_w [rad/s]: thetadot = s_w omega + b_w (fit_unicycle_slip_bias; else 0)
 };
 
 SlipFit fit_unicycle_slip(const std::vector<Example>& data);
+/// The same with a yaw-rate bias: s_w and b_w by least squares of thetadot on (omega, 1); s_v as
+/// fit_unicycle_slip. A skid-steer robot that turns one way more easily than the other.
+SlipFit fit_unicycle_slip_bias(const std::vector<Example>& data);
 
 /// The fitted unicycle's (xdot, ydot, thetadot) at an example's pose and command.
 Eigen::Vector3d unicycle_rates(const SlipFit& f, const Example& e);

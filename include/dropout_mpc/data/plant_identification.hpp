@@ -26,6 +26,7 @@ struct LogRows {
 /// seconds, the first-order lag and delay on every row.
 struct PlantEstimate {
   SlipFit slip;
+  SlipFit bias;  ///< the slip with a yaw-rate bias (fit_unicycle_slip_bias), on the same rows
   NoiseSplit noise;
   LagFit lag;
   std::size_t settled_rows = 0;
@@ -53,9 +54,12 @@ bool identified_by_width(double estimate, double lo, double hi, double resolutio
 LogRows in_blocks(const LogRows& rows, double max_seconds);
 inline constexpr double kBlockSeconds = 5.0;
 inline constexpr double kReplayBlockSeconds = 30.0;
+/// [rad/s] a yaw-rate bias smaller than this is none (the bias plant is then not written).
+inline constexpr double kBiasResolution = 0.01;
 
 struct PlantIntervals {
   Interval slip_v, slip_omega;
+  Interval bias_slip_omega, omega_bias;  ///< the bias plant's (omega_bias [rad/s], resolution 0.01)
   Interval noise[3];
   Interval time_constant[2], gain[2], delay;  ///< delay [s]
   int draws = 0;
@@ -73,8 +77,13 @@ inline constexpr std::size_t kMinSegments = 10;
 /// The candidate plants: "slip" (the slip of the settled rows, no actuator) and "lag" (the lag
 /// fit's steady-state gains as the slip, its time constants, its delay rounded to plant steps).
 /// Noise off and no saturation: a replay drives the plant with the commands the robot was sent.
+/// "bias": the slip with a yaw-rate bias (plant.omega_bias), no actuator.
 PlantParams slip_plant(const PlantEstimate& e, double plant_dt);
+PlantParams bias_plant(const PlantEstimate& e, double plant_dt);
 PlantParams lag_plant(const PlantEstimate& e, double plant_dt);
+/// The candidates by name: "slip", "bias", "lag".
+PlantParams candidate_plant(const PlantEstimate& e, const std::string& name, double plant_dt);
+inline const std::vector<std::string> kPlantCandidates = {"slip", "bias", "lag"};
 
 /// One replay window: the plant started at a logged pose (its actuator primed with the measured
 /// rates and the commands sent before), driven by the logged commands; its pose error after 1 s
@@ -95,9 +104,9 @@ struct ReplayScore {
   /// This candidate's 3 s heading RMS over the slip plant's, with its 5-95 % segment-bootstrap interval.
   Interval heading_ratio;
 };
-/// Cross-validated replay: `folds` folds by segment (segments cut at kReplayBlockSeconds); each candidate is fitted (estimate_plant) on
-/// the other folds and replayed on the fold's windows. Returns {slip, lag} (lag only when every
-/// fold's lag fit is ok).
+/// Cross-validated replay: `folds` folds by segment (segments cut at kReplayBlockSeconds); each
+/// candidate is fitted (estimate_plant) on the other folds and replayed on the fold's windows.
+/// Returns the kPlantCandidates in order (lag only when every fold's lag fit is ok).
 std::vector<ReplayScore> cross_validated_replay(const LogRows& rows, double settle, double plant_dt, int folds,
                                                 int draws, std::uint64_t seed);
 

@@ -52,11 +52,12 @@ struct FitPlantOptions {
   DatasetSettings settings;  ///< segmentation as `dataset` (window must stay 2)
   double plant_dt = 0.01;
   double settle = 1.0;  ///< [s]
-  /// Which plant is written: "best" (the lag plant when it is identified and replays better than
-  /// the slip plant beyond its interval, else the slip plant), "slip" or "lag" (`--lag`).
+  /// Which plant is written: "best" (the bias or lag plant when it is identified and replays
+  /// better than the slip plant beyond its interval, else the slip plant), "slip", "bias" or
+  /// "lag" (`--lag`).
   std::string form = "best";
   std::string report;      ///< non-empty: also write what was printed as JSON (docs/formats.md)
-  bool force = false;      ///< with form "lag": write it even when it is not identified (and say so)
+  bool force = false;      ///< with form "bias" or "lag": write it even when it is not identified (and say so)
   int bootstrap = 200;     ///< segment-bootstrap draws
   std::uint64_t seed = 0;  ///< of the draws
 };

@@ -196,35 +196,40 @@ double velocity_sample_period(const Mlp& mlp, const std::string& origin);
 
 /// The plant's noise-free kinematics (plant/jackal.hpp without noise; the MPC's input box lies
 /// inside the plant's saturation): xdot = s_v v cos(theta), ydot = s_v v sin(theta),
-/// thetadot = s_w omega. The prediction model of oracle_mpc.
+/// thetadot = s_w omega + b_w (the plant's omega_bias). The prediction model of oracle_mpc.
 class UnicycleDynamics final : public Dynamics {
  public:
-  UnicycleDynamics(double slip_v, double slip_omega) : sv_(slip_v), sw_(slip_omega) {}
+  UnicycleDynamics(double slip_v, double slip_omega, double omega_bias = 0.0)
+      : sv_(slip_v), sw_(slip_omega), bw_(omega_bias) {}
   Vec3 f(const Vec3& x, const Vec2& u) override;
   Vec3 f(const Vec3& x, const Vec2& u, Mat3& Fx, Mat32& Fu) override;
   Vec3 f_hessian(const Vec3& x, const Vec2& u, const Vec3& c, Mat5& H) override;
 
  private:
-  double sv_, sw_;
+  double turn(double omega) const { return bw_ != 0.0 ? sw_ * omega + bw_ : sw_ * omega; }
+  double sv_, sw_, bw_;
 };
 
 /// The plant's noise-free kinematics with its actuator lag (plant/jackal.hpp: a first-order lag
 /// per channel after the saturation, then the unicycle with slip), over the velocity state
 /// (v_b, omega_b) = (s_v r_v, s_w r_w), r the lag's output:
 ///   xdot = v_b cos(theta), ydot = v_b sin(theta), thetadot = omega_b,
-///   v_b dot = (s_v v - v_b) / tau_v,  omega_b dot = (s_w omega - omega_b) / tau_w.
+///   v_b dot = (s_v v - v_b) / tau_v,  omega_b dot = (s_w omega + b_w - omega_b) / tau_w
+/// (with the plant's omega_bias b_w, omega_b is the heading rate s_w r_w + b_w).
 /// A channel without a lag (tau = 0) acts at once, as the plant's does: the pose reads s_v v (or
 /// s_w omega) itself, and its velocity state follows the command with tau_free (the MPC's step),
 /// without acting on the pose. The prediction model of oracle_mpc beside a velocity-state network.
 class LagUnicycleDynamics final : public DynamicsT<5> {
  public:
-  LagUnicycleDynamics(double slip_v, double slip_omega, const Vec2& time_constant, double tau_free);
+  LagUnicycleDynamics(double slip_v, double slip_omega, const Vec2& time_constant, double tau_free,
+                      double omega_bias = 0.0);
   Vec5 f(const Vec5& x, const Vec2& u) override;
   Vec5 f(const Vec5& x, const Vec2& u, MatX& Fx, MatXU& Fu) override;
   Vec5 f_hessian(const Vec5& x, const Vec2& u, const Vec5& c, MatZ& H) override;
 
  private:
-  double sv_, sw_;
+  double turn(double omega) const { return bw_ != 0.0 ? sw_ * omega + bw_ : sw_ * omega; }
+  double sv_, sw_, bw_;
   Vec2 tau_;
   bool lag_[2];
 };

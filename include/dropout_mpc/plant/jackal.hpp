@@ -3,7 +3,7 @@
 /// The simulated Clearpath Jackal: unicycle kinematics with slip and additive Gaussian noise on
 /// the derivatives, integrated with RK4 at the plant step.
 ///
-///   xdot = s_v v cos(theta) + w_x,  ydot = s_v v sin(theta) + w_y,  thetadot = s_w omega + w_theta
+///   xdot = s_v v cos(theta) + w_x,  ydot = s_v v sin(theta) + w_y,  thetadot = s_w omega + b_w + w_theta
 ///
 /// w ~ N(0, diag(noise_std^2)), resampled every plant step and held over it. The input is
 /// saturated at the Jackal's limits before it acts: 2.0 m/s and 4.0 rad/s by default, the figures
@@ -27,6 +27,9 @@ struct PlantParams {
   double dt = 0.01;                      ///< plant step [s]
   double slip_v = 0.95;                  ///< s_v: fraction of commanded speed realised
   double slip_omega = 0.9;               ///< s_w: fraction of commanded turn rate realised
+  /// b_w [rad/s]: a yaw rate the plant adds to s_w omega whatever the command (a skid-steer robot
+  /// that turns one way more easily than the other); 0: none.
+  double omega_bias = 0.0;
   Vec3 noise_std = Vec3(0.01, 0.01, 0.02);  ///< std of the additive derivative noise
   Vec2 u_limit = Vec2(2.0, 4.0);         ///< |v| <= 2.0 m/s, |omega| <= 4.0 rad/s
   /// Actuator dynamics between the saturated command and the kinematics (Plant): a first-order

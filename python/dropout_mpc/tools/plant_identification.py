@@ -72,18 +72,19 @@ def load(out):
 
 def row(name, r):
     if "refusal" in r:
-        return f"| {name} | refused: {r['refusal'][:160]} |||||||"
+        return f"| {name} | refused: {r['refusal'][:160]} ||||||||"
     lag, rep = r["lag"], {s["plant"]: s for s in r["replay"]}
     slip, lagr = rep.get("slip"), rep.get("lag")
     ratio = lagr["heading_ratio_3s"] if lagr else None
-    return (f"| {name} | {r['rows']} / {r['segments']} | {iv(r['slip_omega'])} | {iv(lag['time_constant'][0], ' s')} | "
+    return (f"| {name} | {r['rows']} / {r['segments']} | {iv(r['slip_omega'])} | {iv(r['bias']['omega_bias'], ' rad/s')} | "
+            f"{iv(lag['time_constant'][0], ' s')} | "
             f"{iv(lag['time_constant'][1], ' s')} | {iv(lag['delay'], ' s')} | "
             f"{fmt(slip['heading_rms'][1]) if slip else '–'} / {fmt(lagr['heading_rms'][1]) if lagr else '–'} "
             f"({iv(ratio) if ratio else '–'}) | {r['written']['form']} |")
 
 
-HEAD = ("| log | rows / segments | slip_omega | tau v | tau omega | delay | 3 s heading RMS slip / lag [rad] "
-        "(lag/slip) | written |\n|---|---|---|---|---|---|---|---|")
+HEAD = ("| log | rows / segments | slip_omega | omega_bias | tau v | tau omega | delay | 3 s heading RMS slip / lag [rad] "
+        "(lag/slip) | written |\n|---|---|---|---|---|---|---|---|---|")
 
 
 def report(out, stamp):
