@@ -51,6 +51,8 @@ std::string coverage_text(const std::vector<Eigen::Vector3d>& err, const std::ve
   return t;
 }
 
+constexpr std::size_t kFolds = 5, kBlockRows = 50;
+
 struct ResidualFit {
   ResidualModel model;
   json record;
@@ -139,10 +141,34 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
     fit.model.b[j] = p[1];
     fit.model.c[j] = p[2];
   }
-  std::vector<Eigen::Vector3d> pred(rows.size());
+  std::vector<Eigen::Vector3d> pred(rows.size()), crossed(rows.size());
   for (std::size_t r = 0; r < rows.size(); ++r) {
     const Example& ex = data[rows[r]];
     pred[r] = (epi[r].array().square() + fit.model.variance(ex.v, ex.omega).array()).sqrt();
+  }
+  // The coverage of the residual on rows that fitted nothing: cross-fitted over kFolds folds of
+  // blocks of kBlockRows consecutive held-out rows (the residual of each fold fitted on the others).
+  auto fold_of = [](std::size_t r) { return static_cast<int>((r / kBlockRows) % kFolds); };
+  for (int g = 0; g < static_cast<int>(kFolds); ++g) {
+    std::vector<Eigen::Vector3d> phi_g;
+    std::array<std::vector<double>, 3> e_g, v_g;
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      if (fold_of(r) == g) continue;
+      phi_g.push_back(phi[r]);
+      for (int j = 0; j < 3; ++j) {
+        e_g[j].push_back(e_j[j][r]);
+        v_g[j].push_back(v_j[j][r]);
+      }
+    }
+    ResidualModel m;
+    for (int j = 0; j < 3; ++j) {
+      const Eigen::Vector3d p = fit_residual_variance(e_g[j], v_g[j], phi_g);
+      m.a[j] = p[0];
+      m.b[j] = p[1];
+      m.c[j] = p[2];
+    }
+    for (std::size_t r = 0; r < rows.size(); ++r)
+      if (fold_of(r) == g) crossed[r] = (epi[r].array().square() + m.variance(data[rows[r]].v, data[rows[r]].omega).array()).sqrt();
   }
   fit.record = {{"data", opt.data},
                 {"data_sha256", data_sha},
@@ -157,7 +183,10 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
   o << std::setprecision(4) << "residual: " << rows.size() << " held-out rows of " << opt.data << ", " << held_out
     << "\n  body frame (along, cross, heading): a = " << fmt3(fit.model.a, 4) << ", b_v2 = " << fmt3(fit.model.b, 4)
     << ", c_omega2 = " << fmt3(fit.model.c, 4) << "\n  held-out (body frame), epistemic:  " << coverage_text(err, epi)
-    << "\n  held-out (body frame), predictive: " << coverage_text(err, pred) << "\n";
+    << "\n  held-out (body frame), predictive, cross-fitted (" << kFolds << " folds of " << kBlockRows
+    << "-row blocks; the residual scored on rows it was not fitted on): " << coverage_text(err, crossed)
+    << "\n  the same rows, predictive with the written residual (in-sample: fitted on them): "
+    << coverage_text(err, pred) << "\n";
   fit.text = o.str();
   return fit;
 }

@@ -208,6 +208,42 @@ TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupporte
   EXPECT_EQ(test::slurp(dir + "/r0/dropout_mpc/uncertainty.csv"), test::slurp(dir + "/r6/dropout_mpc/uncertainty.csv"));
 }
 
+// The residual's fit is reported on rows that fitted nothing (cross-fitted by blocks) beside the
+// in-sample one. The case: few distinct commands. Three commands, each held for one
+// 50-row block, with noise 0.3, 0.02 and 0.3: in-sample the residual (a + b v^2 + c omega^2)
+// fits each command's level; fitted without a command's block, it cannot know that command's
+// level, and the cross-fitted NLL is far worse.
+TEST(Calibrate, TheResidualsFitIsCrossFittedOnRowsThatFittedNothing) {
+  const std::string dir = test::temp_dir("calibrate_crossfit");
+  const std::string w0 = uncalibrated_weights(dir);
+  std::ostringstream o;
+  o << "x,y,theta,v,omega,xdot,ydot,thetadot\n";
+  Rng rng(8);
+  const double cv[3] = {0.2, 0.6, 1.0}, cw[3] = {0.3, -0.5, 1.2}, noise[3] = {0.3, 0.02, 0.3};
+  for (int i = 0; i < 150; ++i) {
+    const int g = i / 50;
+    const double th = rng.uniform(-M_PI, M_PI), v = cv[g], w = cw[g], n = noise[g];
+    o << format_double(rng.uniform(-1, 2)) << "," << format_double(rng.uniform(-1, 2)) << "," << format_double(th) << ","
+      << format_double(v) << "," << format_double(w) << "," << format_double(0.95 * v * std::cos(th) + n * rng.normal())
+      << "," << format_double(0.95 * v * std::sin(th) + n * rng.normal()) << ","
+      << format_double(0.9 * w + n * rng.normal()) << "\n";
+  }
+  test::write_text(dir + "/d.csv", o.str());
+  const auto r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + w0 + " --data " + dir +
+                                "/d.csv --min-rows 100 --out " + dir + "/w.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // "NLL (a, b, c)" after each label: the heading rate's.
+  auto heading_nll = [&](const std::string& label) {
+    const auto at = r.output.find(label);
+    EXPECT_NE(at, std::string::npos) << r.output;
+    const auto p = r.output.find("NLL (", at), q = r.output.rfind(", ", r.output.find(')', p));
+    return std::stod(r.output.substr(q + 2));
+  };
+  const double crossed = heading_nll("predictive, cross-fitted (5 folds of 50-row blocks"),
+               in_sample = heading_nll("predictive with the written residual (in-sample");
+  EXPECT_GT(crossed, in_sample + 0.5) << r.output;
+}
+
 TEST(Calibrate, TheModelsOwnTrainingDataContributesOnlyItsTestSplit) {
   const std::string dir = test::temp_dir("calibrate_split");
   const std::string data = plant_dataset(dir, 400);
