@@ -2,6 +2,7 @@
 /// `evaluate`: a network scored on any dataset, or a subset of its rows, against the baselines
 /// (data_commands.hpp).
 #include <algorithm>
+#include <cmath>
 #include <iomanip>
 #include <sstream>
 
@@ -153,6 +154,44 @@ json against(const std::vector<Example>& rows, const std::vector<Eigen::Vector3d
   return j;
 }
 
+/// The lag line's implied time constants -T / ln a per channel (T the fit rows' median step; 0 where
+/// a <= 0: no lag at this step; inf where a >= 1), with 5-95 % intervals over 200 draws of blocks
+/// of its fit rows, refitted.
+json lag_line_time_constants(const std::vector<Example>& fit, const LagLine& line, const std::string& origin,
+                             std::string& text) {
+  std::vector<double> dt;
+  for (const auto& e : fit)
+    if (e.prev.known) dt.push_back(e.dt);
+  const double T = percentile(dt, 0.5);
+  auto tau = [T](double a) { return a <= 0.0 ? 0.0 : a >= 1.0 ? INFINITY : -T / std::log(a); };
+  const auto blocks = row_blocks(fit);
+  std::vector<double> draws[2];
+  for (int d = 0; d < kDraws; ++d) {
+    Rng rng(0, static_cast<std::uint64_t>(Stream::Evaluate) * 16 + 15, static_cast<std::uint64_t>(d));
+    std::vector<Example> rows;
+    for (std::size_t k = 0; k < blocks.size(); ++k)
+      for (std::size_t i : blocks[static_cast<std::size_t>(rng.below(blocks.size()))]) rows.push_back(fit[i]);
+    bool known = false;
+    for (const auto& e : rows) known = known || e.prev.known;
+    if (!known) continue;
+    const LagLine l = fit_lag_line(rows, origin);
+    for (int c = 0; c < 2; ++c) draws[c].push_back(tau(l.pole[c]));
+  }
+  json j = {{"sample_period", T}, {"estimate", json::array()}, {"lo", json::array()}, {"hi", json::array()}};
+  std::ostringstream o;
+  o << std::setprecision(3) << "time constant -T / ln(pole), T = " << T << " s: ";
+  for (int c = 0; c < 2; ++c) {
+    const double lo = percentile(draws[c], 0.05), hi = percentile(draws[c], 0.95);
+    j["estimate"].push_back(tau(line.pole[c]));
+    j["lo"].push_back(lo);
+    j["hi"].push_back(hi);
+    o << (c ? ", " : "") << tau(line.pole[c]) << " s [" << lo << ", " << hi << "] (" << (c ? "omega" : "v") << ")";
+  }
+  o << " (one step, no delay: not fit-plant's delayed lag)";
+  text = o.str();
+  return j;
+}
+
 /// What a reader must know before trusting the scores: R^2 below 0, rows outside the model's
 /// training range, few distinct commands.
 std::vector<std::string> score_warnings(const Mlp& mlp, const std::string& weights, const std::vector<Example>& rows,
@@ -222,6 +261,7 @@ std::string run_evaluate(const EvaluateOptions& opt) {
                                     {"r2", json_array(qu.r2)}}},
                  {"zero", {{"mse", json_array(qz.mse)}, {"r2", json_array(qz.r2)}}}};
   const FitQuality ql = with_prev ? fit_quality(s.scored, p_lag) : FitQuality{};
+  std::string lag_tau_text;
   // Each ratio with its interval over blocks of the scored rows (the predictions are fixed: the
   // interval is the scoring's uncertainty, not the baselines' fit).
   const auto blocks = row_blocks(s.scored);
@@ -236,7 +276,9 @@ std::string run_evaluate(const EvaluateOptions& opt) {
   if (with_prev) {
     report["n_without_previous_rates"] = without_prev;
     report["lag_line"] = {{"pole", json_array(lag.pole)}, {"input", json_array(lag.input)}, {"n_fit", lag.rows},
-                          {"mse", json_array(ql.mse)}, {"r2", json_array(ql.r2)}};
+                          {"mse", json_array(ql.mse)}, {"r2", json_array(ql.r2)},
+                          {"time_constant", lag_line_time_constants(s.fit, lag, opt.fit_data.empty() ? opt.data : opt.fit_data,
+                                                                    lag_tau_text)}};
   }
   if (!opt.out.empty()) write_file_atomic(opt.out, report.dump(2) + "\n");
   std::ostringstream o;
@@ -258,7 +300,7 @@ std::string run_evaluate(const EvaluateOptions& opt) {
   o << "network MSE over each baseline's (xdot; ydot; thetadot), 5-95 % over " << kDraws << " draws of " << blocks.size()
     << " blocks of up to " << kBlockRows << " consecutive rows:\n"
     << "  unicycle: " << l_uni << "\n";
-  if (with_prev) o << "  lag line: " << l_lag << "\n";
+  if (with_prev) o << "  lag line: " << l_lag << "\n" << "the lag line's " << lag_tau_text << "\n";
   o << "  zero:     " << l_zero << "\n";
   for (const std::string& w : warnings) o << "warning: " << w << "\n";
   std::string text_out = o.str();

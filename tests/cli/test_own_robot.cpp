@@ -139,6 +139,12 @@ TEST(OwnRobot, PreviousRatesGiveTheLagLineBesideTheBaselinesOnTheSameRows) {
   for (int c = 0; c < 2; ++c) {
     EXPECT_GT(e["lag_line"]["pole"][c].get<double>(), 0.0);
     EXPECT_LT(e["lag_line"]["pole"][c].get<double>(), 1.0);
+    // Its time constant -T / ln(pole) at the rows' median step, inside its block-bootstrap interval.
+    const json& tc = e["lag_line"]["time_constant"];
+    EXPECT_NEAR(tc["estimate"][c].get<double>(),
+                -tc["sample_period"].get<double>() / std::log(e["lag_line"]["pole"][c].get<double>()), 1e-12);
+    EXPECT_LE(tc["lo"][c].get<double>(), tc["estimate"][c].get<double>());
+    EXPECT_GE(tc["hi"][c].get<double>(), tc["estimate"][c].get<double>());
   }
   EXPECT_LT(e["lag_line"]["mse"][2].get<double>(), 0.7 * e["unicycle_slip"]["mse"][2].get<double>()) << e.dump();
   // The plain dataset has no lag line: a --fit-data without previous rates is named.
