@@ -72,19 +72,23 @@ def load(out):
 
 def row(name, r):
     if "refusal" in r:
-        return f"| {name} | refused: {r['refusal'][:160]} ||||||||"
+        return f"| {name} | refused: {r['refusal'][:160]} ||||||||||"
     lag, rep = r["lag"], {s["plant"]: s for s in r["replay"]}
-    slip, lagr = rep.get("slip"), rep.get("lag")
-    ratio = lagr["heading_ratio_3s"] if lagr else None
+
+    def heading(name):
+        s = rep.get(name)
+        if not s:
+            return "–"
+        ratio = s["heading_ratio_3s"]
+        return fmt(s["heading_rms"][1]) + ("" if ratio is None else f" ({iv(ratio)})")
+
     return (f"| {name} | {r['rows']} / {r['segments']} | {iv(r['slip_omega'])} | {iv(r['bias']['omega_bias'], ' rad/s')} | "
-            f"{iv(lag['time_constant'][0], ' s')} | "
-            f"{iv(lag['time_constant'][1], ' s')} | {iv(lag['delay'], ' s')} | "
-            f"{fmt(slip['heading_rms'][1]) if slip else '–'} / {fmt(lagr['heading_rms'][1]) if lagr else '–'} "
-            f"({iv(ratio) if ratio else '–'}) | {r['written']['form']} |")
+            f"{iv(lag['time_constant'][0], ' s')} | {iv(lag['time_constant'][1], ' s')} | {iv(lag['delay'], ' s')} | "
+            f"{heading('slip')} | {heading('bias')} | {heading('lag')} | {r['written']['form']} |")
 
 
-HEAD = ("| log | rows / segments | slip_omega | omega_bias | tau v | tau omega | delay | 3 s heading RMS slip / lag [rad] "
-        "(lag/slip) | written |\n|---|---|---|---|---|---|---|---|---|")
+HEAD = ("| log | rows / segments | slip_omega | omega_bias | tau v | tau omega | delay | 3 s heading RMS [rad]: slip | "
+        "bias (over slip) | lag (over slip) | written |\n|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def report(out, stamp):
@@ -125,7 +129,11 @@ def report(out, stamp):
     refused = sum("refusal" in r for r in pieces)
     lag_id = sum("refusal" not in r and r["lag"]["identified"] for r in list(fits.values()))
     print(f"\n{refused} of {len(pieces)} pieces are refused (each names what is missing); the lag is identified "
-          f"on {lag_id} of the {len(fits)} logs fitted above.\n")
+          f"on {lag_id} of the {len(fits)} logs fitted above.")
+    biased = [(n, r["bias"]["omega_bias"]) for n, r in sorted(fits.items())
+              if "refusal" not in r and r["written"]["form"] == "bias"]
+    print("Logs that write the bias plant: " + (", ".join(f"{n} (omega_bias {iv(b, ' rad/s')})" for n, b in biased)
+                                                or "none") + ".\n")
 
 
 def main():
