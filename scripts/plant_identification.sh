@@ -5,6 +5,7 @@
 # (3 pieces each, evenly spaced): which parameters are identified, and how the intervals
 # and replay errors shrink with the length of log.
 #   scripts/plant_identification.sh   ->  results/plant_identification/report.md (committed; stamped)
+#                                          and replay_warthog.png (the whole Warthog log's held-out replays)
 # OUT=DIR for a quick look that keeps the committed report; LENGTHS (default "30 60 120 300"; the log holds about 7 min of driving) and
 # PIECES (default 3) narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
@@ -17,13 +18,14 @@ mkdir -p "$out/fits" "$out/logs"
 py=/usr/bin/python3
 $py scripts/tool.py plant_identification split data/robot_logs/warthog_grass.csv "$out/logs" \
   "${LENGTHS:-30 60 120 300}" "${PIECES:-3}"
-fit() {  # fit NAME LOG: fit-plant's fragment, report and printout (or its refusal) into fits/
-  if ! $exe fit-plant --log "$2" --out "$out/fits/$1.plant.json" --report "$out/fits/$1.json" \
+fit() {  # fit NAME LOG [ARGS]: fit-plant's fragment, report and printout (or its refusal) into fits/
+  if ! $exe fit-plant --log "$2" --out "$out/fits/$1.plant.json" --report "$out/fits/$1.json" "${@:3}" \
       > "$out/fits/$1.txt" 2>&1; then
     echo "refused" >> "$out/fits/$1.txt"
   fi
 }
-fit whole_warthog data/robot_logs/warthog_grass.csv
+fit whole_warthog data/robot_logs/warthog_grass.csv --replay "$out/fits/whole_warthog.replay.csv"
+$py scripts/tool.py plot_replay "$out/fits/whole_warthog.replay.csv" "$out/replay_warthog.png" > /dev/null
 fit whole_husky data/robot_logs/husky_wetgrass.csv
 for f in "$out"/logs/*.csv; do fit "$(basename "$f" .csv)" "$f"; done
 $py scripts/tool.py plant_identification report "$out" "$(stamp "scripts/plant_identification.sh")" | tee "$out/report.md"

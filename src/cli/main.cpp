@@ -90,6 +90,7 @@ void setup_fit_plant(CLI::App& app) {
   sub->add_flag_callback("--lag", [opt] { opt->form = "lag"; },
                          "the same as --form lag: write the fitted first-order lag and delay (refused when not identified)");
   sub->add_option("--report", opt->report, "also write the intervals, replay and choice as JSON");
+  sub->add_option("--replay", opt->replay, "also write the held-out replay windows' paths as CSV (tool.py plot_replay)");
   sub->add_flag("--force", opt->force, "with --lag or --form bias: write it even when it is not identified (the output says so)");
   sub->add_option("--bootstrap", opt->bootstrap, "segment-bootstrap draws for the intervals (default 200)");
   sub->add_option("--seed", opt->seed, "seed of the bootstrap draws (default 0)");

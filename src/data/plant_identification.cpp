@@ -223,11 +223,17 @@ std::vector<ReplayWindow> replay_windows(const LogRows& rows, const PlantParams&
       if (p.has_actuator()) plant.prime(realized, line);
       ReplayWindow w;
       w.segment = rank[j];
+      w.t.push_back(0.0);
+      w.logged.push_back(Vec3(s.x, s.y, s.theta));
+      w.replayed.push_back(plant.state());
       for (std::size_t m = j; m + 1 < end; ++m) {
         const Example& e = rows.data[m];
         plant.advance(Vec2(e.v, e.omega), 0, static_cast<int>(std::lround(rows.step[m] / p.dt)));
         const double elapsed = t[m + 1 - begin] - t[j - begin];
         const Example& logged = rows.data[m + 1];
+        w.t.push_back(elapsed);
+        w.logged.push_back(Vec3(logged.x, logged.y, logged.theta));
+        w.replayed.push_back(plant.state());
         for (int c = 0; c < 2; ++c) {
           if (!std::isnan(w.pos[c]) || elapsed + 1e-9 < (c == 0 ? 1.0 : 3.0)) continue;
           w.pos[c] = std::hypot(plant.state()[0] - logged.x, plant.state()[1] - logged.y);
@@ -296,6 +302,7 @@ std::vector<ReplayScore> cross_validated_replay(const LogRows& segmented, double
       s.pos_rms[h] = rms(win[c], all, h, false);
       s.heading_rms[h] = rms(win[c], all, h, true);
     }
+    s.windows_replayed = win[c];
     if (c == 0) {
       s.heading_ratio = Interval{1.0, 1.0, 1.0, true};
     } else if (win[c].size() == win[0].size()) {

@@ -269,6 +269,21 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     dw.push_back(std::abs(log[i].omega - log[i - 1].omega) / step);
   }
   write_file_atomic(opt.out, fragment.dump(2) + "\n");
+  if (!opt.replay.empty()) {
+    // Every held-out replay window of every plant, for a figure (tool.py plot_replay).
+    std::ostringstream csv;
+    csv << "plant,segment,window,t,x_log,y_log,theta_log,x,y,theta\n";
+    for (const ReplayScore& s : replay)
+      for (std::size_t w = 0; w < s.windows_replayed.size(); ++w) {
+        const ReplayWindow& rw = s.windows_replayed[w];
+        for (std::size_t k = 0; k < rw.t.size(); ++k)
+          csv << s.name << "," << rw.segment << "," << w << "," << format_double(rw.t[k]) << ","
+              << format_double(rw.logged[k][0]) << "," << format_double(rw.logged[k][1]) << ","
+              << format_double(rw.logged[k][2]) << "," << format_double(rw.replayed[k][0]) << ","
+              << format_double(rw.replayed[k][1]) << "," << format_double(rw.replayed[k][2]) << "\n";
+      }
+    write_file_atomic(opt.replay, csv.str());
+  }
   if (!opt.report.empty())
     write_file_atomic(opt.report, report_json(opt, rows, est, iv, replay, lag_ok,
                                               lag_ok ? "" : lag_refusal(est, iv, rows.data.size(), percentile(holds, 0.5)),

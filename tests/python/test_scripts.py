@@ -317,3 +317,4 @@ def test_plant_identification_sh_reports_every_fit_it_made(tmp_path):
     whole = json.loads((tmp_path / "fits" / "whole_warthog.json").read_text())
     assert whole["written"]["form"] in ("slip", "lag")
     assert f"| whole_warthog | {whole['rows']} / {whole['segments']} |" in report
+    assert (tmp_path / "replay_warthog.png").stat().st_size > 10000  # the replays drawn

@@ -91,6 +91,10 @@ inline const std::vector<std::string> kPlantCandidates = {"slip", "bias", "lag"}
 struct ReplayWindow {
   std::size_t segment = 0;  ///< segment rank
   double pos[2] = {NAN, NAN}, heading[2] = {NAN, NAN};  ///< [m], |wrapped| [rad] at 1 s, 3 s
+  /// The path, from the start to 3 s (or the run's end): time since the start [s], the logged and
+  /// the replayed pose at each logged row.
+  std::vector<double> t;
+  std::vector<Vec3> logged, replayed;
 };
 /// The replay of `p` over every window of the segments of `rows`: a window starts at every whole
 /// second of a segment, from the segment's `lead`-th row (the rows before it prime the delay line).
@@ -99,6 +103,7 @@ std::vector<ReplayWindow> replay_windows(const LogRows& rows, const PlantParams&
 /// Per candidate: the RMS of the replay errors at 1 s and 3 s over held-out windows.
 struct ReplayScore {
   std::string name;
+  std::vector<ReplayWindow> windows_replayed;  ///< every held-out window, in one order for every plant
   std::size_t windows[2] = {0, 0};
   double pos_rms[2] = {NAN, NAN}, heading_rms[2] = {NAN, NAN};
   /// This candidate's 3 s heading RMS over the slip plant's, with its 5-95 % segment-bootstrap interval.

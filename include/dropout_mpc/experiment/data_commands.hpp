@@ -57,6 +57,7 @@ struct FitPlantOptions {
   /// "lag" (`--lag`).
   std::string form = "best";
   std::string report;      ///< non-empty: also write what was printed as JSON (docs/formats.md)
+  std::string replay;      ///< non-empty: also write every held-out replay window's path as CSV
   bool force = false;      ///< with form "bias" or "lag": write it even when it is not identified (and say so)
   int bootstrap = 200;     ///< segment-bootstrap draws
   std::uint64_t seed = 0;  ///< of the draws

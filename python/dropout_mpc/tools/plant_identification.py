@@ -100,7 +100,8 @@ def report(out, stamp):
     print("than its estimate, or than one log step for a time or 0.05 for a gain where the estimate is smaller;")
     print("the lag's parameters also when its rows lie in fewer than 10 segments or more than 5 % of the draws")
     print("fit no lag). The replay errors are RMS over windows started every whole second on segments held out")
-    print("from the fit (5 folds by segment), noise off; the ratio's interval resamples segments.\n")
+    print("from the fit (5 folds by segment), noise off; the ratio's interval resamples segments. The whole")
+    print("Warthog log's replays are drawn in `replay_warthog.png` beside this report (not committed).\n")
     print("## Whole logs\n")
     print(HEAD)
     for name in ("whole_warthog", "whole_husky"):
