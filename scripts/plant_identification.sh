@@ -6,6 +6,7 @@
 # and replay errors shrink with the length of log.
 #   scripts/plant_identification.sh   ->  results/plant_identification/report.md (committed; stamped)
 #                                          and replay_warthog.png (the whole Warthog log's held-out replays)
+# Then the oracle on every written plant, both Warthog goals, seeds ORACLE_SEEDS (default 0-9).
 # OUT=DIR for a quick look that keeps the committed report; LENGTHS (default "30 60 120 300"; the log holds about 7 min of driving) and
 # PIECES (default 3) narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
@@ -28,4 +29,15 @@ fit whole_warthog data/robot_logs/warthog_grass.csv --replay "$out/fits/whole_wa
 $py scripts/tool.py plot_replay "$out/fits/whole_warthog.replay.csv" "$out/replay_warthog.png" > /dev/null
 fit whole_husky data/robot_logs/husky_wetgrass.csv
 for f in "$out"/logs/*.csv; do fit "$(basename "$f" .csv)" "$f"; done
+# The oracle (which knows the written plant exactly) on each written plant, both Warthog goals.
+rm -rf "$out/oracle"
+for p in "$out"/fits/*.plant.json; do
+  name=$(basename "$p" .plant.json)
+  for sc in warthog_parking warthog_point_goal; do
+    for s in $(seed_list "${ORACLE_SEEDS:-0-9}"); do
+      $exe run --config "configs/$sc.json" --plant "$p" --set 'controllers=["oracle_mpc"]' --seed "$s" \
+        --out "$out/oracle/$name/$sc/seed=$s" > /dev/null 2>&1
+    done
+  done
+done
 $py scripts/tool.py plant_identification report "$out" "$(stamp "scripts/plant_identification.sh")" | tee "$out/report.md"

@@ -307,7 +307,7 @@ def test_every_script_answers_help_passes_shellcheck_and_is_run_by_a_test():
 
 
 def test_plant_identification_sh_reports_every_fit_it_made(tmp_path):
-    script("plant_identification.sh", OUT=tmp_path, LENGTHS="30", PIECES=2)
+    script("plant_identification.sh", OUT=tmp_path, LENGTHS="30", PIECES=2, ORACLE_SEEDS="0-0")
     report = (tmp_path / "report.md").read_text()
     assert "Regenerate with `scripts/plant_identification.sh`" in report
     fits = sorted(p.name[:-4] for p in (tmp_path / "fits").glob("*.txt"))
@@ -318,3 +318,10 @@ def test_plant_identification_sh_reports_every_fit_it_made(tmp_path):
     assert whole["written"]["form"] in ("slip", "lag")
     assert f"| whole_warthog | {whole['rows']} / {whole['segments']} |" in report
     assert (tmp_path / "replay_warthog.png").stat().st_size > 10000  # the replays drawn
+    # The oracle's cells count the runs it made on each written plant.
+    for name in fits:
+        runs = list((tmp_path / "oracle" / name).glob("*/seed=0/summary.json"))
+        if (tmp_path / "fits" / f"{name}.plant.json").exists():
+            assert len(runs) == 2, name
+            ok = [json.loads(p.read_text())["controllers"]["oracle_mpc"]["reached_goal"] for p in sorted(runs)]
+            assert f"| {int(ok[0])}/1, {int(ok[1])}/1 |" in report, name

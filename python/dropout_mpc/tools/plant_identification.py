@@ -70,9 +70,19 @@ def load(out):
     return fits
 
 
-def row(name, r):
+def oracle(out, name):
+    """'10/10, 9/10': the oracle's goals reached on the written plant, parking then point goal."""
+    cells = []
+    for sc in ("warthog_parking", "warthog_point_goal"):
+        runs = sorted(glob.glob(os.path.join(out, "oracle", name, sc, "seed=*", "summary.json")))
+        ok = sum(json.load(open(p))["controllers"]["oracle_mpc"]["reached_goal"] for p in runs)
+        cells.append(f"{ok}/{len(runs)}")
+    return ", ".join(cells)
+
+
+def row(name, r, out):
     if "refusal" in r:
-        return f"| {name} | refused: {r['refusal'][:160]} ||||||||||"
+        return f"| {name} | refused: {r['refusal'][:160]} |||||||||||"
     lag, rep = r["lag"], {s["plant"]: s for s in r["replay"]}
 
     def heading(name):
@@ -84,11 +94,12 @@ def row(name, r):
 
     return (f"| {name} | {r['rows']} / {r['segments']} | {iv(r['slip_omega'])} | {iv(r['bias']['omega_bias'], ' rad/s')} | "
             f"{iv(lag['time_constant'][0], ' s')} | {iv(lag['time_constant'][1], ' s')} | {iv(lag['delay'], ' s')} | "
-            f"{heading('slip')} | {heading('bias')} | {heading('lag')} | {r['written']['form']} |")
+            f"{heading('slip')} | {heading('bias')} | {heading('lag')} | {r['written']['form']} | {oracle(out, name)} |")
 
 
 HEAD = ("| log | rows / segments | slip_omega | omega_bias | tau v | tau omega | delay | 3 s heading RMS [rad]: slip | "
-        "bias (over slip) | lag (over slip) | written |\n|---|---|---|---|---|---|---|---|---|---|---|")
+        "bias (over slip) | lag (over slip) | written | oracle reached (parking, point goal) |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def report(out, stamp):
@@ -101,19 +112,21 @@ def report(out, stamp):
     print("the lag's parameters also when its rows lie in fewer than 10 segments or more than 5 % of the draws")
     print("fit no lag). The replay errors are RMS over windows started every whole second on segments held out")
     print("from the fit (5 folds by segment), noise off; the ratio's interval resamples segments. The whole")
-    print("Warthog log's replays are drawn in `replay_warthog.png` beside this report (not committed).\n")
+    print("Warthog log's replays are drawn in `replay_warthog.png` beside this report (not committed). The")
+    print("oracle column: the oracle, whose model is the written plant, on `configs/warthog_parking.json` and")
+    print("`configs/warthog_point_goal.json` with `--plant` the written fragment, each seed a run.\n")
     print("## Whole logs\n")
     print(HEAD)
     for name in ("whole_warthog", "whole_husky"):
         if name in fits:
-            print(row(name, fits[name]))
+            print(row(name, fits[name], out))
     whole = fits.get("whole_warthog")
     print("\n## Each Warthog session alone\n")
     print(HEAD)
     inside = []
     for name in sorted(n for n in fits if n.startswith("session_")):
         r = fits[name]
-        print(row(name, r))
+        print(row(name, r, out))
         if whole and "refusal" not in r and r["written"]["form"] == "lag":
             for c in range(2):
                 tc, w = r["lag"]["time_constant"][c]["estimate"], whole["lag"]["time_constant"][c]
@@ -125,7 +138,7 @@ def report(out, stamp):
     print("## How much log it takes (contiguous pieces of the Warthog log)\n")
     print(HEAD)
     for name in sorted(n for n in fits if n.startswith("piece_")):
-        print(row(name, fits[name]))
+        print(row(name, fits[name], out))
     pieces = [fits[n] for n in fits if n.startswith("piece_")]
     refused = sum("refusal" in r for r in pieces)
     lag_id = sum("refusal" not in r and r["lag"]["identified"] for r in list(fits.values()))
