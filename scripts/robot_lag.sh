@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Issue 37: a real robot's closed loops on the plant fitted from its log with the actuators' lag
-# and delay (`fit-plant --lag`: time constants and delay beside the slip and noise), with its
+# and delay (`fit-plant --lag --force`: time constants and delay beside the slip and noise; since
+# issue 50 fit-plant calls this lag not identified on both shipped logs, and --force writes it
+# anyway, saying so in fit_plant.txt), with its
 # kinematic model (inputs v, omega) and its velocity-state model (v, omega, v_b, omega_b), both
 # controllers, both scenarios, seeds 0-9 (as scripts/real_robot.sh), without and with the
 # controllers compensating the delay (control.delay = the fitted delay).

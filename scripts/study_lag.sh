@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Issue 37, item 6: does Dropout MPC help a model that misses the dynamics? The simulated Jackal
 # with a first-order actuator lag at two strengths the Warthog's fits support: tau = 0.1 s on v
-# (fit-plant --lag on the shipped log: 0.097 s) and, on omega, 0.35 s (the yaw pole on the Warthog
-# session the project never trained on: 0.34 s) or 1.0 s (fit-plant --lag on the shipped log:
-# 1.024 s). Per lag, data from that plant (configs/datagen_lag.json with its time constants: 10 Hz,
+# (fit-plant --lag on the shipped log before issue 50: 0.097 s) and, on omega, 0.35 s (the yaw pole
+# on the Warthog session the project never trained on: 0.34 s) or 1.0 s (fit-plant --lag before
+# issue 50: 1.024 s; since issue 50 fit-plant reports the log's lag as not identified, heading
+# 1.8-30 s: results/plant_identification/report.md). Per lag, data from that plant (configs/datagen_lag.json with its time constants: 10 Hz,
 # 44000 examples with the previous rates) and three networks of the default recipe (body frame,
 # 30 sigmoid units, dropout 0.2):
 #   kinematic        configs/train.json                        inputs (v, omega): misses the lag

@@ -145,7 +145,8 @@ def main():
     print("# Dropout MPC where the model misses the dynamics: the Jackal with an actuator lag\n")
     print("Plant: the simulated Jackal (slip 0.95, 0.9; noise as the run defaults) with a first-order lag per")
     print("channel after the saturation. The time constants are the Warthog's fits: `fit-plant --lag` on the shipped")
-    print("log gives 0.097 s (v) and 1.024 s (omega); the yaw pole on the Warthog session the project never trained")
+    print("log gave 0.097 s (v) and 1.024 s (omega) before issue 50, which reports that lag as not identified")
+    print("(results/plant_identification/report.md); the yaw pole on the Warthog session the project never trained")
     print("on gives 0.34 s. Goal set (configs/goal_set.json, 16 goals) x seeds as run, 15 s per goal, box_ddp (the")
     print("default). Each lag has its own data (10 Hz, 44000 examples) and networks.\n")
     results = [lag_section(runs) for runs in sys.argv[1:]]
