@@ -11,10 +11,7 @@
 
 namespace dmpc {
 
-namespace {
-/// The body-frame forward rate of an example's target: its world-frame velocity along the heading.
 double forward_rate(const Example& e) { return e.xdot * std::cos(e.theta) + e.ydot * std::sin(e.theta); }
-}  // namespace
 
 SlipFit fit_unicycle_slip(const std::vector<Example>& data) {
   double nv = 0, dv = 0, nw = 0, dw = 0;
@@ -263,8 +260,8 @@ LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<s
     const LagRows r = lag_rows(data, segment, regular, max_delay, d);
     if (r.at.size() < 20) continue;
     // Folds by segment (in order of appearance), so that a held-out rollout never shares a segment
-    // with the rows it was fitted on.
-    // Fold units: the segments, cut after 30 s of rows (a long continuous log is not one unit).
+    // with the rows it was fitted on; segments cut after 30 s of rows (a long continuous log is
+    // not one unit).
     std::vector<int> fold(r.at.size());
     std::size_t blocks = 0, units = 0;
     double held = 0.0;
@@ -293,27 +290,32 @@ LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<s
         ++f.command_changes;
     double score = 0.0;
     const std::vector<char> every(r.at.size(), 1);
+    // Per fold, the rows fitted and the rows held out (every row both, in-sample, with one unit).
+    std::vector<std::vector<char>> train(nf, std::vector<char>(r.at.size())), test = train;
+    for (int g = 0; g < nf; ++g)
+      for (std::size_t k = 0; k < r.at.size(); ++k) {
+        test[g][k] = !f.heldout || fold[k] == g;
+        train[g][k] = !f.heldout || fold[k] != g;
+      }
     for (int ch = 0; ch < 2; ++ch) {
       // Per channel, the least squares or its refined IV, and the delay, by the rollouts' error on
       // held-out segments over `horizon` steps (in-sample when there are fewer than two segments),
       // relative to the channel's variance: on a robot the lag form does not describe exactly, the
       // consistent estimate of the form is not always the one that predicts best.
+      // The variance of the channel's next rate over every row (lag_line's sst / n).
+      double mean = 0.0, var = 0.0;
+      for (const auto& x : r.ch[ch]) mean += x[3];
+      mean /= static_cast<double>(r.at.size());
+      for (const auto& x : r.ch[ch]) var += (x[3] - mean) * (x[3] - mean);
+      var /= static_cast<double>(r.at.size());
       double nmse[2] = {INFINITY, INFINITY};
       for (int e = 0; e < 2; ++e) {
         double sum = 0.0;
         std::size_t count = 0;
         for (int g = 0; g < nf; ++g) {
-          std::vector<char> train(r.at.size()), test(r.at.size());
-          for (std::size_t k = 0; k < r.at.size(); ++k) {
-            test[k] = !f.heldout || fold[k] == g;
-            train[k] = !f.heldout || fold[k] != g;
-          }
           double s1 = 0.0, s2 = 0.0;
-          rollout_error(r, ch, lag_channel(r, ch, train, e == 1, s1, s2), horizon, test, sum, count);
+          rollout_error(r, ch, lag_channel(r, ch, train[g], e == 1, s1, s2), horizon, test[g], sum, count);
         }
-        double sse = 0.0, sst = 0.0;
-        lag_channel(r, ch, every, false, sse, sst);
-        const double var = sst / static_cast<double>(r.at.size());
         nmse[e] = count > 0 && var > 0.0 ? sum / static_cast<double>(count) / var : 0.0;
       }
       f.refined[ch] = nmse[1] < nmse[0];

@@ -22,8 +22,6 @@ std::vector<std::size_t> segment_ranks(const LogRows& rows) {
   return rank;
 }
 
-double forward_rate(const Example& e) { return e.xdot * std::cos(e.theta) + e.ydot * std::sin(e.theta); }
-
 Interval interval_of(double estimate, std::vector<double> draws, double resolution) {
   Interval i;
   i.estimate = estimate;
@@ -250,11 +248,12 @@ std::vector<ReplayWindow> replay_windows(const LogRows& rows, const PlantParams&
 
 namespace {
 
-double rms(const std::vector<ReplayWindow>& w, const std::vector<std::size_t>& which, int c, bool heading) {
+/// The RMS over the windows that reach horizon c (1 s, 3 s) of their position or heading error.
+double rms(const std::vector<ReplayWindow>& w, int c, bool heading) {
   double s = 0.0;
   std::size_t n = 0;
-  for (std::size_t i : which) {
-    const double v = heading ? w[i].heading[c] : w[i].pos[c];
+  for (const ReplayWindow& x : w) {
+    const double v = heading ? x.heading[c] : x.pos[c];
     if (std::isnan(v)) continue;
     s += v * v;
     ++n;
@@ -295,29 +294,28 @@ std::vector<ReplayScore> cross_validated_replay(const LogRows& segmented, double
     if (!ok[c]) continue;
     ReplayScore s;
     s.name = kPlantCandidates[c];
-    std::vector<std::size_t> all(win[c].size());
-    for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
     for (int h = 0; h < 2; ++h) {
       for (const auto& w : win[c]) s.windows[h] += std::isnan(w.pos[h]) ? 0 : 1;
-      s.pos_rms[h] = rms(win[c], all, h, false);
-      s.heading_rms[h] = rms(win[c], all, h, true);
+      s.pos_rms[h] = rms(win[c], h, false);
+      s.heading_rms[h] = rms(win[c], h, true);
     }
     s.windows_replayed = win[c];
     if (c == 0) {
       s.heading_ratio = Interval{1.0, 1.0, 1.0, true};
     } else if (win[c].size() == win[0].size()) {
-      // This candidate's 3 s heading RMS over the slip plant's on the same windows, by segment.
-      std::vector<double> ratio;
-      for (int b = 0; b < draws; ++b) {
-        Rng rng(seed, static_cast<std::uint64_t>(Stream::PlantFit), 1000000u * c + static_cast<std::uint64_t>(b));
-        std::vector<std::size_t> which;
-        for (std::size_t r = 0; r < S; ++r) {
-          const auto& seg = by_segment[static_cast<std::size_t>(rng.below(S))];
-          which.insert(which.end(), seg.begin(), seg.end());
-        }
-        ratio.push_back(rms(win[c], which, 1, true) / rms(win[0], which, 1, true));
+      // This candidate's 3 s heading RMS over the slip plant's on the same windows, resampled by
+      // segment: the square root of a ratio of sums of squares, as both plants' windows are the
+      // same and end before 3 s alike (those count 0 in both).
+      std::vector<double> a(win[c].size()), b(win[0].size());
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        a[i] = std::isnan(win[c][i].heading[1]) ? 0.0 : win[c][i].heading[1] * win[c][i].heading[1];
+        b[i] = std::isnan(win[0][i].heading[1]) ? 0.0 : win[0][i].heading[1] * win[0][i].heading[1];
       }
-      s.heading_ratio = interval_of(s.heading_rms[1] / out[0].heading_rms[1], ratio, 0.0);
+      const RatioInterval r = block_ratio_interval(a, b, by_segment, draws, seed,
+                                                   static_cast<std::uint64_t>(Stream::PlantFit) * 16 + c);
+      s.heading_ratio = Interval{std::sqrt(r.estimate), std::sqrt(r.lo), std::sqrt(r.hi), false};
+      s.heading_ratio.identified = std::isfinite(s.heading_ratio.lo) &&
+                                   identified_by_width(s.heading_ratio.estimate, s.heading_ratio.lo, s.heading_ratio.hi, 0.0);
     }
     out.push_back(s);
   }

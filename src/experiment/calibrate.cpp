@@ -53,6 +53,20 @@ std::string coverage_text(const std::vector<Eigen::Vector3d>& err, const std::ve
 
 constexpr std::size_t kFolds = 5, kBlockRows = 50;
 
+/// The residual per body-frame component j fitted by maximum likelihood (fit_residual_variance)
+/// to the errors e[j], the members' variances v[j] and the features phi of the same rows.
+ResidualModel residual_model(const std::array<std::vector<double>, 3>& e, const std::array<std::vector<double>, 3>& v,
+                             const std::vector<Eigen::Vector3d>& phi) {
+  ResidualModel m;
+  for (int j = 0; j < 3; ++j) {
+    const Eigen::Vector3d p = fit_residual_variance(e[j], v[j], phi);
+    m.a[j] = p[0];
+    m.b[j] = p[1];
+    m.c[j] = p[2];
+  }
+  return m;
+}
+
 struct ResidualFit {
   ResidualModel model;
   json record;
@@ -135,12 +149,7 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
     }
   }
   ResidualFit fit;
-  for (int j = 0; j < 3; ++j) {
-    const Eigen::Vector3d p = fit_residual_variance(e_j[j], v_j[j], phi);
-    fit.model.a[j] = p[0];
-    fit.model.b[j] = p[1];
-    fit.model.c[j] = p[2];
-  }
+  fit.model = residual_model(e_j, v_j, phi);
   std::vector<Eigen::Vector3d> pred(rows.size()), crossed(rows.size());
   for (std::size_t r = 0; r < rows.size(); ++r) {
     const Example& ex = data[rows[r]];
@@ -160,13 +169,7 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
         v_g[j].push_back(v_j[j][r]);
       }
     }
-    ResidualModel m;
-    for (int j = 0; j < 3; ++j) {
-      const Eigen::Vector3d p = fit_residual_variance(e_g[j], v_g[j], phi_g);
-      m.a[j] = p[0];
-      m.b[j] = p[1];
-      m.c[j] = p[2];
-    }
+    const ResidualModel m = residual_model(e_g, v_g, phi_g);
     for (std::size_t r = 0; r < rows.size(); ++r)
       if (fold_of(r) == g) crossed[r] = (epi[r].array().square() + m.variance(data[rows[r]].v, data[rows[r]].omega).array()).sqrt();
   }

@@ -173,8 +173,9 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   const int folds = 5;
   const std::vector<ReplayScore> replay =
       cross_validated_replay(rows, opt.settle, opt.plant_dt, folds, opt.bootstrap, opt.seed);
-  const std::vector<double> holds = hold_lengths(rows);
+  const double median_hold = percentile(hold_lengths(rows), 0.5);
   const bool lag_ok = est.lag.ok && lag_identified(iv);
+  const std::string lag_no = lag_ok ? "" : lag_refusal(est, iv, rows.data.size(), median_hold);
   const bool bias_ok = iv.omega_bias.identified && iv.bias_slip_omega.identified;
   // Why a candidate beyond the slip plant cannot be written ("": it can, if it replays better).
   auto reason = [&](const std::string& name) -> std::string {
@@ -207,8 +208,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     if (!ok && !opt.force)
       throw InputError("fit-plant --form " + opt.form + ": " + opt.log + ": " +
                        (opt.form == "lag" ? "the lag is not identified: " +
-                                                lag_refusal(est, iv, rows.data.size(), percentile(holds, 0.5))
-                                          : reason("bias")) +
+                                                lag_no : reason("bias")) +
                        "; wrote nothing (use --form slip, or --force to write it regardless)");
     chosen = opt.form;
     why = ok ? "asked for (--form " + opt.form + ")"
@@ -286,7 +286,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   }
   if (!opt.report.empty())
     write_file_atomic(opt.report, report_json(opt, rows, est, iv, replay, lag_ok,
-                                              lag_ok ? "" : lag_refusal(est, iv, rows.data.size(), percentile(holds, 0.5)),
+                                              lag_no,
                                               chosen, why)
                                           .dump(2) + "\n");
   const NoiseSplit& ns = est.noise;
@@ -294,7 +294,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   std::ostringstream o;
   o << std::setprecision(3) << "fit-plant: " << est.settled_rows << " settled of " << rows.data.size()
     << " difference-quotient examples of " << opt.log << " (" << segments << " segments with examples, median command hold "
-    << percentile(holds, 0.5) << " s; settled: >= " << opt.settle << " s after a command change); intervals: 5-95 % of "
+    << median_hold << " s; settled: >= " << opt.settle << " s after a command change); intervals: 5-95 % of "
     << iv.draws << " draws with replacement of " << iv.blocks << " blocks (the segments, cut at " << kBlockSeconds
     << " s; seed " << opt.seed << ")\n"
     << "  slip_v = " << with_interval(iv.slip_v) << ", slip_omega = " << with_interval(iv.slip_omega) << "\n"
@@ -322,7 +322,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     if (!iv.noise[j].identified)
       o << "  warning: plant.noise_std[" << j << "] " << with_interval(iv.noise[j])
         << ": written as fitted (it sets the simulated disturbance only); a longer log narrows it\n";
-  if (!lag_ok) o << "  the lag is not identified: " << lag_refusal(est, iv, rows.data.size(), percentile(holds, 0.5)) << "\n";
+  if (!lag_ok) o << "  the lag is not identified: " << lag_no << "\n";
   print_replay(o, replay, folds);
   o << "  command rates of the log (|dv/dt|, |domega/dt| over " << dv.size() << " steps): 99th percentile "
     << percentile(dv, 0.99) << " m/s^2, " << percentile(dw, 0.99) << " rad/s^2; largest "

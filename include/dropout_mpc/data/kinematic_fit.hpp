@@ -17,6 +17,9 @@ struct SlipFit {
   double omega_bias = 0.0;  ///< b_w [rad/s]: thetadot = s_w omega + b_w (fit_unicycle_slip_bias; else 0)
 };
 
+/// The body-frame forward rate of an example's target: its world-frame velocity along the heading.
+double forward_rate(const Example& e);
+
 SlipFit fit_unicycle_slip(const std::vector<Example>& data);
 /// The same with a yaw-rate bias: s_w and b_w by least squares of thetadot on (omega, 1); s_v as
 /// fit_unicycle_slip. A skid-steer robot that turns one way more easily than the other.
