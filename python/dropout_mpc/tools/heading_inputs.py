@@ -46,26 +46,10 @@ def median(v):
     return float("nan") if n == 0 else (v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2]))
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("out")
-    ap.add_argument("--elapsed", type=float, default=float("nan"))
-    ap.add_argument("--seeds", default="")
-    ap.add_argument("--target-seeds", default="")
-    ap.add_argument("--commit", required=True, help="the commit line of scripts/stamp.sh")
-    a = ap.parse_args()
-    exe = "build/dropout_mpc"
-    commit = a.commit
-    print("# Which heading input? (issue 22)\n")
-    print(f"`scripts/heading_inputs.sh` (SEEDS={a.seeds}), run {datetime.date.today()} at commit {commit}, "
-          f"{a.elapsed / 60:.1f} min on this 2-core machine. The shipped recipe (30 sigmoid units, dropout 0.2 on "
-          "them, 600 epochs, seed 0, `data/jackal_sim.csv`) with each kinematics map.\n")
-    print("## On the grid (scripts/tool.py zoo: 7,500 points, every heading, the MPC's input box)\n")
-    rep = subprocess.run(["/usr/bin/python3", "scripts/tool.py", "zoo", "--exe", exe] +
-                         [f"{a.out}/models/{m}.json" for m in MODELS], capture_output=True, text=True, check=True)
-    print(rep.stdout)
+def closed_loop_rows(out):
+    """{(model, near the wrap): counts and step times} over the runs of OUT/runs."""
     rows = {}
-    for d in rundir.sweep_runs(f"{a.out}/runs"):
+    for d in rundir.sweep_runs(f"{out}/runs"):
         cfg = rundir.config(d)
         model = os.path.basename(cfg["model"]["weights"]).removesuffix(".json")
         key = (model, near_wrap(cfg))
@@ -80,6 +64,11 @@ def main():
             if s["member"] != "nn":
                 r["solves"] += 1
                 r["unconverged"] += s["status"] != "ok"
+    return rows
+
+
+def print_closed_loop(rows):
+    """The closed-loop table per map and goal group, then the near-the-wrap ratios."""
     print("## In closed loop (configs/goal_set.json, converged box_ddp members)\n")
     print("| map | goals | runs | neural MPC reached [95 %] | Dropout MPC reached [95 %] | unconverged member solves "
           "| Dropout step median [ms] | neural step median [ms] |")
@@ -109,34 +98,60 @@ def main():
                   f"Dropout step "
                   f"median near the wrap / elsewhere = "
                   f"{median(a_['step']['dropout_mpc']) / median(b_['step']['dropout_mpc']):.2f} (target <= 1.5)")
+
+
+def print_targets(out, target_seeds):
+    """The shipped model over the goal set (OUT/targets), with the oracle."""
+    rows = rundir.sweep_rows(f"{out}/targets")
+    print(f"\n## The shipped model over the goal set (seeds {target_seeds}, with the oracle)\n")
+    agg = {}
+    for d in rundir.sweep_runs(f"{out}/targets"):
+        wrap = near_wrap(rundir.config(d))
+        g = agg.setdefault(wrap, {"solves": 0, "unconverged": 0, "step": []})
+        g["step"].append(rundir.metrics(d, "dropout_mpc")["step_time_ms"]["median"])
+        for s_ in rundir.csv_rows(d, "dropout_mpc", rundir.SOLVES):
+            if s_["member"] != "nn":
+                g["solves"] += 1
+                g["unconverged"] += s_["status"] != "ok"
+    if True in agg and False in agg:
+        w, e = agg[True], agg[False]
+        lo, hi = rate_ratio_interval(w["unconverged"], w["solves"], e["unconverged"], e["solves"])
+        ratio = (w["unconverged"] / w["solves"]) / (e["unconverged"] / e["solves"]) if e["unconverged"] else float("inf")
+        print(f"Unconverged Dropout MPC member solves: near the wrap {w['unconverged']}/{w['solves']}, elsewhere "
+              f"{e['unconverged']}/{e['solves']}; ratio {ratio:.2f} [{lo:.2f}, {hi:.2f}] (target <= 2). Dropout MPC "
+              f"step median (median over runs) near the wrap {median(w['step']):.2f} ms, elsewhere "
+              f"{median(e['step']):.2f} ms: ratio {median(w['step']) / median(e['step']):.2f} (target <= 1.5).\n")
+    print("| controller | reached [95 % Wilson] | goals with a miss |")
+    print("|---|---|---|")
+    for c in ("neural_mpc", "dropout_mpc", "oracle_mpc"):
+        k = sum(r[c + "_reached"] == "1" for r in rows)
+        lo, hi = wilson(k, len(rows))
+        missed = sorted({r["scenario"] for r in rows if r[c + "_reached"] != "1"})
+        print(f"| {c} | {k}/{len(rows)} = {k / max(1, len(rows)):.3f} [{lo:.3f}, {hi:.3f}] | "
+              f"{', '.join(missed) or 'none'} |")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("out")
+    ap.add_argument("--elapsed", type=float, default=float("nan"))
+    ap.add_argument("--seeds", default="")
+    ap.add_argument("--target-seeds", default="")
+    ap.add_argument("--commit", required=True, help="the commit line of scripts/stamp.sh")
+    a = ap.parse_args()
+    exe = "build/dropout_mpc"
+    commit = a.commit
+    print("# Which heading input? (issue 22)\n")
+    print(f"`scripts/heading_inputs.sh` (SEEDS={a.seeds}), run {datetime.date.today()} at commit {commit}, "
+          f"{a.elapsed / 60:.1f} min on this 2-core machine. The shipped recipe (30 sigmoid units, dropout 0.2 on "
+          "them, 600 epochs, seed 0, `data/jackal_sim.csv`) with each kinematics map.\n")
+    print("## On the grid (scripts/tool.py zoo: 7,500 points, every heading, the MPC's input box)\n")
+    rep = subprocess.run(["/usr/bin/python3", "scripts/tool.py", "zoo", "--exe", exe] +
+                         [f"{a.out}/models/{m}.json" for m in MODELS], capture_output=True, text=True, check=True)
+    print(rep.stdout)
+    print_closed_loop(closed_loop_rows(a.out))
     if os.path.isdir(f"{a.out}/targets"):
-        rows = rundir.sweep_rows(f"{a.out}/targets")
-        print(f"\n## The shipped model over the goal set (seeds {a.target_seeds}, with the oracle)\n")
-        agg = {}
-        for d in rundir.sweep_runs(f"{a.out}/targets"):
-            wrap = near_wrap(rundir.config(d))
-            g = agg.setdefault(wrap, {"solves": 0, "unconverged": 0, "step": []})
-            g["step"].append(rundir.metrics(d, "dropout_mpc")["step_time_ms"]["median"])
-            for s_ in rundir.csv_rows(d, "dropout_mpc", rundir.SOLVES):
-                if s_["member"] != "nn":
-                    g["solves"] += 1
-                    g["unconverged"] += s_["status"] != "ok"
-        if True in agg and False in agg:
-            w, e = agg[True], agg[False]
-            lo, hi = rate_ratio_interval(w["unconverged"], w["solves"], e["unconverged"], e["solves"])
-            ratio = (w["unconverged"] / w["solves"]) / (e["unconverged"] / e["solves"]) if e["unconverged"] else float("inf")
-            print(f"Unconverged Dropout MPC member solves: near the wrap {w['unconverged']}/{w['solves']}, elsewhere "
-                  f"{e['unconverged']}/{e['solves']}; ratio {ratio:.2f} [{lo:.2f}, {hi:.2f}] (target <= 2). Dropout MPC "
-                  f"step median (median over runs) near the wrap {median(w['step']):.2f} ms, elsewhere "
-                  f"{median(e['step']):.2f} ms: ratio {median(w['step']) / median(e['step']):.2f} (target <= 1.5).\n")
-        print("| controller | reached [95 % Wilson] | goals with a miss |")
-        print("|---|---|---|")
-        for c in ("neural_mpc", "dropout_mpc", "oracle_mpc"):
-            k = sum(r[c + "_reached"] == "1" for r in rows)
-            lo, hi = wilson(k, len(rows))
-            missed = sorted({r["scenario"] for r in rows if r[c + "_reached"] != "1"})
-            print(f"| {c} | {k}/{len(rows)} = {k / max(1, len(rows)):.3f} [{lo:.3f}, {hi:.3f}] | "
-                  f"{', '.join(missed) or 'none'} |")
+        print_targets(a.out, a.target_seeds)
 
 
 if __name__ == "__main__":

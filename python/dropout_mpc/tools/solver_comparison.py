@@ -56,19 +56,14 @@ def discordant_pairs(audit_csv):
     return pairs, len(steps)
 
 
-def main():
-    global out
-    if any(a in ("-h", "--help") for a in sys.argv[1:]):
-        print(__doc__.strip())
-        sys.exit(0)
-
-    out = sys.argv[1]
-    SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (the default before issue 23)"),
-                ("slsqp_converged", "SLSQP converged (unblocked, <= 1000 evals)"),
-                ("box_ddp", "box_ddp converged (unblocked), own warm start"),
-                ("box_ddp_feedback", "box_ddp converged, feedback warm start (the default)")]
+SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (the default before issue 23)"),
+            ("slsqp_converged", "SLSQP converged (unblocked, <= 1000 evals)"),
+            ("box_ddp", "box_ddp converged (unblocked), own warm start"),
+            ("box_ddp_feedback", "box_ddp converged, feedback warm start (the default)")]
 
 
+def print_solver_table():
+    """Per scenario and member solver: arrivals, times, step times and the audit's figures."""
     print("| scenario | member solver | Dropout reached | Dropout time to goal [s] | Dropout step median / p95 [ms] |"
           " audit median_rel_gap | median_rel_gap_multistart | median_spearman | neural reached | neural time [s] |"
           " neural audit median_rel_gap |")
@@ -107,6 +102,9 @@ def main():
     print("\nMedians over the 10 runs of each run's median (step times, audit figures); time to goal is the mean of the"
           " runs that reached.\n")
 
+
+def print_sweep_table():
+    """The M and lambda sweeps with box_ddp, own and feedback warm start."""
     print("| scenario | M | lambda | Dropout MPC reached (box_ddp) | Dropout time to goal [s] | Dropout step median [ms] |"
           " neural MPC reached | neural time [s] | Dropout reached, feedback warm start | Dropout time, feedback [s] |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -123,6 +121,8 @@ def main():
               f" {fb_cells} |")
 
 
+def print_rank_swaps():
+    """The member pairs that the used costs order the other way round from the reference costs."""
     print("\nWhat the rank swaps behind median_spearman are: member pairs that the used costs order the other way"
           " round from the local reference costs, over all audited steps of the 10 runs, with the larger rel_gap of"
           " the two members (a pair of converged solves, both gaps <= 1e-4, would be a swap of near-equal costs).\n")
@@ -141,6 +141,18 @@ def main():
             tiny = sum(g <= 1e-4 for g in pairs)
             gaps = f"{fmt(min(pairs), 2)} / {fmt(med(pairs), 2)}" if pairs else "- / -"
             print(f"| {scen} | {label} | {n_steps} | {len(pairs)} | {tiny} | {gaps} |")
+
+
+def main():
+    global out
+    if any(a in ("-h", "--help") for a in sys.argv[1:]):
+        print(__doc__.strip())
+        sys.exit(0)
+
+    out = sys.argv[1]
+    print_solver_table()
+    print_sweep_table()
+    print_rank_swaps()
 
 
 if __name__ == "__main__":

@@ -101,34 +101,20 @@ def verdict(t, word_less, word_more):
     return "no difference shown (the interval includes 0)"
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("runs")
-    ap.add_argument("out")
-    ap.add_argument("--elapsed", type=float, default=math.nan)
-    ap.add_argument("--commit", default="?")
-    a = ap.parse_args()
-    rng = np.random.default_rng(25)
-    zoo = load(os.path.join(a.runs, "zoo"), CTRLS)
-    oracle = load(os.path.join(a.runs, "oracle"), ["oracle_mpc"])
-    scaling_dir = os.path.join(a.runs, "scaling")
-    scaling = load(scaling_dir, ["dropout_mpc", "scenario_mpc"]) if os.path.isdir(scaling_dir) else []
-    os.makedirs(a.out, exist_ok=True)
-
-    with open(os.path.join(a.out, "summary.csv"), "w", newline="") as f:
+def write_summary(out, zoo, oracle):
+    """OUT/summary.csv: one row per run and controller."""
+    with open(os.path.join(out, "summary.csv"), "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["model", "scenario", "seed", "controller"] + METRICS)
         for r in zoo + oracle:
             w.writerow([r["model"], r["scenario"], r["seed"], r["ctrl"]] +
                        [int(r[m]) if m in ("reached", "collided") else repr(r[m]) for m in METRICS])
 
-    models = list(dict.fromkeys(r["model"] for r in zoo))
-    scenarios = sorted(set(r["scenario"] for r in zoo + oracle))
-    seeds = sorted(set(r["seed"] for r in zoo + oracle))
-    p = []
+
+def header_section(p, elapsed, commit, models, scenarios, seeds):
     p.append("# Obstacle study: does the ensemble's spread pay where a wrong prediction costs a collision?\n")
-    p.append(f"Regenerate with `scripts/study_obstacles.sh` ({fmt(a.elapsed / 60, 1)} min on this machine). "
-             f"Date {datetime.date.today().isoformat()}, commit {a.commit}.\n")
+    p.append(f"Regenerate with `scripts/study_obstacles.sh` ({fmt(elapsed / 60, 1)} min on this machine). "
+             f"Date {datetime.date.today().isoformat()}, commit {commit}.\n")
     p.append(f"Models: {', '.join(models)} (`data/jackal_mlp.json` and `data/zoo/`). Scenarios "
              f"(`configs/obstacles/`): {', '.join(scenarios)}. Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)}), paired: "
              "every controller of a (model, scenario, seed) sees the same plant noise and the same dropout masks. "
@@ -139,6 +125,9 @@ def main():
              "per run. Success: the goal within tolerance, no contact (a contact ends the run). "
              "Intervals: 95 % Wilson for rates, 95 % percentile bootstrap (2000 resamples) for paired means.\n")
 
+
+def model_section(p, zoo, oracle, models, seeds):
+    """Per model and controller: success, collisions, clearance, time and step; the oracle's target."""
     p.append("## Per model and controller\n")
     p.append("min clearance: median over runs of each run's smallest clearance [m] (negative: contact); time to goal: "
              "median over successes [s]; step: median over runs of each run's median and p95 step time [ms].\n")
@@ -164,6 +153,8 @@ def main():
     p.append(f"\nOracle target (0 collisions over the obstacle set x {len(seeds)} seeds): "
              f"{n_or_coll} collisions in {len(oracle)} runs — {'met' if n_or_coll == 0 else 'NOT met'}.\n")
 
+
+def scenario_section(p, zoo, oracle, scenarios):
     p.append("## By scenario (pooled over the models)\n")
     p.append("| scenario | " + " | ".join(f"{c} success / collisions" for c in CTRLS) + " | oracle success / collisions |")
     p.append("|---|" + "---|" * (len(CTRLS) + 1))
@@ -177,6 +168,9 @@ def main():
         p.append(f"| {s} | " + " | ".join(cells) + " |")
     p.append("")
 
+
+def paired_section(p, zoo, models, scenarios, rng):
+    """The paired differences against neural MPC; returns the all-model tests by (controller, outcome)."""
     p.append("## Paired differences against neural MPC\n")
     p.append("Per (model, scenario, seed): the controller's outcome minus neural MPC's on the same noise and masks. "
              "Mean over pairs with its bootstrap interval, the pairs where it is better / worse with an exact sign "
@@ -209,7 +203,10 @@ def main():
         t = headline[(c, "collided")]
         p.append(f"| {c} | " + " | ".join(f"{t['by_scenario'].get(s, math.nan):+.3f}" for s in scenarios) + " |")
     p.append("")
+    return headline
 
+
+def compute_section(p, zoo, oracle, scaling, rng):
     p.append("## Compute per step\n")
     p.append("Each run's median and p95 step time, one solver thread, then the median over the runs of the zoo "
              "sweep (all models and scenarios). The cautious controller's overhead: per (model, scenario, seed), "
@@ -247,6 +244,8 @@ def main():
                 p.append(f"| {s} | {c} | " + " | ".join(cells) + " |")
         p.append("")
 
+
+def violation_section(p, runs):
     p.append("## How far from feasible the solves end\n")
     p.append("Every solve of the zoo sweep (solves.csv's obstacle_violation: max(0, max g) over the solve's "
              "obstacle rows, g counting the 0.05 m margin and the cautious margins). Within the margin (<= 0.05 m) "
@@ -256,12 +255,14 @@ def main():
     p.append("| controller | solves | <= 1e-3 m | <= 0.05 m | p99 [m] | max [m] |")
     p.append("|---|---|---|---|---|---|")
     for c in CTRLS + ["oracle_mpc"]:
-        v = solve_violations(os.path.join(a.runs, "oracle" if c == "oracle_mpc" else "zoo"), c)
+        v = solve_violations(os.path.join(runs, "oracle" if c == "oracle_mpc" else "zoo"), c)
         if v.size:
             p.append(f"| {c} | {v.size} | {np.mean(v <= 1e-3):.4f} | {np.mean(v <= 0.05):.4f} | "
                      f"{np.percentile(v, 99):.4f} | {v.max():.3f} |")
     p.append("")
 
+
+def reading_section(p, headline):
     p.append("## Reading\n")
     for c in CTRLS[1:]:
         tc, ts = headline[(c, "collided")], headline[(c, "success")]
@@ -270,6 +271,33 @@ def main():
                  f"{tc['scen_pos']} more / {tc['scen_neg']} fewer), success {ci_text(ts['mean'])} "
                  f"({verdict(ts['mean'], 'lowers success', 'raises success')}).")
     p.append("")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("runs")
+    ap.add_argument("out")
+    ap.add_argument("--elapsed", type=float, default=math.nan)
+    ap.add_argument("--commit", default="?")
+    a = ap.parse_args()
+    rng = np.random.default_rng(25)
+    zoo = load(os.path.join(a.runs, "zoo"), CTRLS)
+    oracle = load(os.path.join(a.runs, "oracle"), ["oracle_mpc"])
+    scaling_dir = os.path.join(a.runs, "scaling")
+    scaling = load(scaling_dir, ["dropout_mpc", "scenario_mpc"]) if os.path.isdir(scaling_dir) else []
+    os.makedirs(a.out, exist_ok=True)
+    write_summary(a.out, zoo, oracle)
+    models = list(dict.fromkeys(r["model"] for r in zoo))
+    scenarios = sorted(set(r["scenario"] for r in zoo + oracle))
+    seeds = sorted(set(r["seed"] for r in zoo + oracle))
+    p = []
+    header_section(p, a.elapsed, a.commit, models, scenarios, seeds)
+    model_section(p, zoo, oracle, models, seeds)
+    scenario_section(p, zoo, oracle, scenarios)
+    headline = paired_section(p, zoo, models, scenarios, rng)
+    compute_section(p, zoo, oracle, scaling, rng)
+    violation_section(p, a.runs)
+    reading_section(p, headline)
     with open(os.path.join(a.out, "report.md"), "w") as f:
         f.write("\n".join(p) + "\n")
     figure(zoo, oracle, models, os.path.join(a.out, "outcomes.png"))

@@ -28,7 +28,7 @@ except ImportError:  # pragma: no cover
 from .. import kinematics_map as km
 
 
-def main():
+def parse_args():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", required=True)
     ap.add_argument("--out", required=True)
@@ -42,8 +42,12 @@ def main():
     ap.add_argument("--lr", type=float, default=1e-3)
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--seed", type=int, default=0)
-    a = ap.parse_args()
-    torch.manual_seed(a.seed)
+    return ap.parse_args()
+
+
+def load(a):
+    """The dataset's rows (those a velocity-state model can read), the inputs and outputs, the raw
+    state-and-command tensor Zr and the network's features X and targets Y."""
     with open(a.data, newline="") as f:
         rows = list(csv.DictReader(f))
     inputs = a.inputs.split(",")
@@ -60,23 +64,23 @@ def main():
         rows = [r for r in rows if r["prev_known"] == "1"]  # as `train`: the rows that know them
     Zr = torch.tensor([[float(r[k]) for k in zcols] for r in rows], dtype=torch.float64)
     R = torch.tensor([[float(r[k]) for k in km.WORLD] for r in rows], dtype=torch.float64)
-    X = km.features(torch, Zr, inputs)
-    Y = km.to_network(torch, R, Zr[:, 2], a.frame)
-    perm = torch.randperm(len(X))
-    n_test = max(1, round(0.2 * len(X)))
-    tr, te = perm[n_test:], perm[:n_test]
-    mx, sx = X[tr].mean(0), X[tr].std(0, unbiased=False).clamp_min(1e-12)
-    my, sy = Y[tr].mean(0), Y[tr].std(0, unbiased=False).clamp_min(1e-12)
-    Zx, Zy = (X - mx) / sx, (Y - my) / sy
-    sites = [int(s) for s in a.sites.split(",") if s]
+    return rows, inputs, outputs, Zr, km.features(torch, Zr, inputs), km.to_network(torch, R, Zr[:, 2], a.frame)
+
+
+def network(a, n_inputs, sites):
+    """One sigmoid hidden layer, dropout before and/or after it as `sites` says."""
     mods = []
     if 0 in sites:
         mods.append(torch.nn.Dropout(a.p))
-    mods += [torch.nn.Linear(len(inputs), a.hidden), torch.nn.Sigmoid()]
+    mods += [torch.nn.Linear(n_inputs, a.hidden), torch.nn.Sigmoid()]
     if 1 in sites:
         mods.append(torch.nn.Dropout(a.p))
     mods.append(torch.nn.Linear(a.hidden, 3))
-    net = torch.nn.Sequential(*mods).double()
+    return torch.nn.Sequential(*mods).double()
+
+
+def fit(a, net, Zx, Zy, tr, te):
+    """Adam on the MSE over the training rows, the scaled test MSE printed ten times."""
     opt = torch.optim.Adam(net.parameters(), lr=a.lr)
     loss_fn = torch.nn.MSELoss()
     for epoch in range(1, a.epochs + 1):
@@ -94,6 +98,21 @@ def main():
                 test = loss_fn(net(Zx[te]), Zy[te]).item()
             print(f"tool.py train_torch: epoch {epoch}/{a.epochs} test MSE {test:.4g} (scaled)", file=sys.stderr)
     net.eval()
+
+
+def main():
+    a = parse_args()
+    torch.manual_seed(a.seed)
+    rows, inputs, outputs, Zr, X, Y = load(a)
+    perm = torch.randperm(len(X))
+    n_test = max(1, round(0.2 * len(X)))
+    tr, te = perm[n_test:], perm[:n_test]
+    mx, sx = X[tr].mean(0), X[tr].std(0, unbiased=False).clamp_min(1e-12)
+    my, sy = Y[tr].mean(0), Y[tr].std(0, unbiased=False).clamp_min(1e-12)
+    Zx, Zy = (X - mx) / sx, (Y - my) / sy
+    sites = [int(s) for s in a.sites.split(",") if s]
+    net = network(a, len(inputs), sites)
+    fit(a, net, Zx, Zy, tr, te)
     with torch.no_grad():
         pred = net(Zx[te]) * sy + my
         mse = ((pred - Y[te]) ** 2).mean(0).tolist()
