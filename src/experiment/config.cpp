@@ -193,6 +193,7 @@ std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& 
     // The robot's own limits (mpc.u_min/u_max) against what the training data covers: a bound cut
     // below half of the robot's leaves the controller a fraction of the robot.
     const char* name[2] = {"v", "omega"};
+    std::vector<std::string> thin, held;  // bounds with few training rows near them; with data beyond them
     for (int i = 0; i < 2; ++i) {
       const bool lo_cut = cfg.mpc.u_min[i] < 0.0 && lo[i] > 0.5 * cfg.mpc.u_min[i];
       const bool hi_cut = cfg.mpc.u_max[i] > 0.0 && hi[i] < 0.5 * cfg.mpc.u_max[i];
@@ -201,7 +202,29 @@ std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& 
                         ", " + format_double(hi[i]) + "], below half of the robot's limits [" +
                         format_double(cfg.mpc.u_min[i]) + ", " + format_double(cfg.mpc.u_max[i]) + "] (mpc.u_min/u_max): " +
                         cfg.weights + "'s training data covers no more; log the robot over its full range, or use \"config\"");
+      if (!r->known_support) continue;
+      // Each bound the model's range set: the training rows behind it, and commands the data holds
+      // beyond it that the network was not trained on (the test split's).
+      for (int side = 0; side < 2; ++side) {
+        if (!(side == 0 ? r->lo[i] > cfg.mpc.u_min[i] : r->hi[i] < cfg.mpc.u_max[i])) continue;
+        const std::string at = std::string(name[i]) + (side == 0 ? " >= " : " <= ") + format_double(side == 0 ? lo[i] : hi[i]);
+        const double rows = side == 0 ? r->near_lo[i] : r->near_hi[i], beyond = side == 0 ? r->all_lo[i] : r->all_hi[i];
+        if (rows < kMinRowsNearBound) thin.push_back(at + " (" + format_double(rows) + " rows)");
+        if (side == 0 ? beyond < r->lo[i] : beyond > r->hi[i]) held.push_back(at + " (the data reaches " + format_double(beyond) + ")");
+      }
     }
+    auto join = [](const std::vector<std::string>& v) {
+      std::string s;
+      for (const std::string& e : v) s += (s.empty() ? "" : ", ") + e;
+      return s;
+    };
+    if (!thin.empty())
+      notes.push_back("mpc.input_bounds = \"model_range\": fewer than " + std::to_string(kMinRowsNearBound) + " of " +
+                      cfg.weights + "'s training rows lie within " + format_double(100.0 * kNearBound) +
+                      " % of the range's width of " + join(thin) + ": the network has barely seen commands there");
+    if (!held.empty())
+      notes.push_back("mpc.input_bounds = \"model_range\" bounds " + join(held) + " in rows " + cfg.weights +
+                      " was not trained on (its test split): train on them too to let the controller use them, or use \"config\"");
     cfg.mpc.u_min = lo;
     cfg.mpc.u_max = hi;
     cfg.resolved["mpc"]["u_min"] = {lo[0], lo[1]};

@@ -229,19 +229,41 @@ LinearPrior lag_line_prior(const std::vector<Example>& data, const Split& split,
 }
 
 /// [min, max] of each state and command over the training rows: the range the model has data in.
+/// Beside it, per bound, the training rows within kNearBound of the range's width of it (a bound
+/// that one row sets is no range the network has learned), and the range of every example train
+/// read, the test split's too (a split can leave the log's largest commands out of training).
 json training_ranges(const std::vector<Example>& data, const std::vector<Eigen::Index>& rows) {
-  json r = {{"rows", "the training split"}};
+  json r = {{"rows", "the training split"}, {"n", rows.size()}};
+  json near = {{"rule", "training rows within " + format_double(100.0 * kNearBound) + " % of the range's width of each bound"}};
+  json all = {{"rows", "every example train read, training and test split"}, {"n", data.size()}};
   const char* names[5] = {"x", "y", "theta", "v", "omega"};
+  auto value = [](const Example& e, int j) {
+    const double v[5] = {e.x, e.y, e.theta, e.v, e.omega};
+    return v[j];
+  };
   for (int j = 0; j < 5; ++j) {
-    double lo = INFINITY, hi = -INFINITY;
+    double lo = INFINITY, hi = -INFINITY, all_lo = INFINITY, all_hi = -INFINITY;
     for (Eigen::Index i : rows) {
-      const Example& e = data[static_cast<std::size_t>(i)];
-      const double v[5] = {e.x, e.y, e.theta, e.v, e.omega};
-      lo = std::min(lo, v[j]);
-      hi = std::max(hi, v[j]);
+      lo = std::min(lo, value(data[static_cast<std::size_t>(i)], j));
+      hi = std::max(hi, value(data[static_cast<std::size_t>(i)], j));
+    }
+    for (const Example& e : data) {
+      all_lo = std::min(all_lo, value(e, j));
+      all_hi = std::max(all_hi, value(e, j));
+    }
+    const double band = kNearBound * (hi - lo);
+    std::size_t n_lo = 0, n_hi = 0;
+    for (Eigen::Index i : rows) {
+      const double v = value(data[static_cast<std::size_t>(i)], j);
+      n_lo += v <= lo + band;
+      n_hi += v >= hi - band;
     }
     r[names[j]] = {lo, hi};
+    near[names[j]] = {n_lo, n_hi};
+    all[names[j]] = {all_lo, all_hi};
   }
+  r["rows_near_bound"] = near;
+  r["all_examples"] = all;
   return r;
 }
 

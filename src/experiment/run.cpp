@@ -193,10 +193,19 @@ json run_warnings(const std::vector<std::string>& notes, const json& summary) {
 
 /// The input box every solve obeyed (after model_range) and where it came from: summary.json's
 /// and each metrics.json's input_bounds.
-json input_bounds_json(const ExperimentConfig& cfg) {
-  return {{"v", {cfg.mpc.u_min[0], cfg.mpc.u_max[0]}},
-          {"omega", {cfg.mpc.u_min[1], cfg.mpc.u_max[1]}},
-          {"source", enum_name(input_bounds_names(), cfg.input_bounds)}};
+/// With model_range, the training rows near each of the model's bounds (training.ranges'
+/// rows_near_bound) where the weights file records them.
+json input_bounds_json(const ExperimentConfig& cfg, const Mlp& mlp) {
+  json b = {{"v", {cfg.mpc.u_min[0], cfg.mpc.u_max[0]}},
+            {"omega", {cfg.mpc.u_min[1], cfg.mpc.u_max[1]}},
+            {"source", enum_name(input_bounds_names(), cfg.input_bounds)}};
+  if (cfg.input_bounds != ExperimentConfig::InputBounds::ModelRange) return b;
+  const std::optional<CommandRange> r = trained_command_range(mlp, cfg.weights);
+  if (!r || !r->known_support) return b;
+  b["model_range"] = {{"v", {r->lo[0], r->hi[0]}}, {"omega", {r->lo[1], r->hi[1]}},
+                      {"rows_near_bound", {{"v", {std::lround(r->near_lo[0]), std::lround(r->near_hi[0])}},
+                                           {"omega", {std::lround(r->near_lo[1]), std::lround(r->near_hi[1])}}}}};
+  return b;
 }
 
 /// Runs one controller in closed loop and writes its directory; returns its metrics.
@@ -219,7 +228,7 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTermin
   const bool slsqp = traits.slsqp_own_solve || cfg.mpc.solver.method == SolverMethod::Slsqp;
   metrics.solver_method = slsqp ? "slsqp" : "box_ddp";
   metrics.solver_budget = slsqp ? cfg.mpc.solver.slsqp.maxeval : 0;
-  metrics.input_bounds = input_bounds_json(cfg);
+  metrics.input_bounds = input_bounds_json(cfg, mlp);
   metrics.split_votes = traits.split_votes;
   metrics.terminal_constraint_type = cfg.resolved["mpc"]["terminal_constraint"]["type"];
   metrics.terminal_cost = terminal_cost_json(tc);
@@ -304,7 +313,7 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
   summary["goal"] = vec_json(cfg.goal);
   summary["tolerance"] = cfg.tolerance;
   summary["terminal_cost_source"] = terminal_cost_source(tc);
-  summary["input_bounds"] = input_bounds_json(cfg);
+  summary["input_bounds"] = input_bounds_json(cfg, mlp);
   for (const std::string& name : cfg.controllers) {
     const RunTerminalCost tcn = controller_spec(name).traits.on_plant_model ? run_terminal_cost(cfg, mlp, name) : tc;
     const json m = run_controller(cfg, mlp, tcn, ureport, name, cfg.out_dir + "/" + name, progress);
@@ -322,8 +331,17 @@ std::string format_summary(const json& s) {
     << s["goal"].dump() << ", tolerance " << s["tolerance"].get<double>() << " (P: "
     << s["terminal_cost_source"].get<std::string>() << ")\n";
   if (const json* b = json_at(s, "input_bounds"))
+  {
     o << "input bounds: v " << (*b)["v"].dump() << ", omega " << (*b)["omega"].dump() << " (mpc.input_bounds = "
-      << (*b)["source"].dump() << ")\n";
+      << (*b)["source"].dump();
+    if (const json* m = json_at(*b, "model_range")) {
+      const json& n = (*m)["rows_near_bound"];
+      o << "; the model's range v " << (*m)["v"].dump() << ", omega " << (*m)["omega"].dump()
+        << " with training rows near each bound v " << n["v"][0] << ", " << n["v"][1] << "; omega " << n["omega"][0] << ", "
+        << n["omega"][1];
+    }
+    o << ")\n";
+  }
   std::vector<std::string> names;  // the run's controllers, in the usual order
   for (const std::string& n : controller_names())
     if (s["controllers"].contains(n)) names.push_back(n);

@@ -325,18 +325,41 @@ json mlp_to_json(const Mlp& m) {
 
 void save_mlp(const Mlp& m, const std::string& path) { write_file_atomic(path, mlp_to_json(m).dump(1) + "\n"); }
 
+namespace {
+
+/// training.ranges.<group>.<name> (group "" for training.ranges itself) as [a, b] with a <= b (a
+/// pair of counts for rows_near_bound).
+Eigen::Vector2d range_pair(const json& t, const std::string& group, const char* name, const std::string& origin) {
+  const json& g = group.empty() ? t : t[group];
+  const std::string key = "training.ranges." + (group.empty() ? "" : group + ".") + name;
+  const json* b = g.is_object() && g.contains(name) ? &g[name] : nullptr;
+  const bool counts = group == "rows_near_bound";
+  if (!b || !b->is_array() || b->size() != 2 || !(*b)[0].is_number() || !(*b)[1].is_number() ||
+      (!counts && !((*b)[0].get<double>() <= (*b)[1].get<double>())) ||
+      (counts && !((*b)[0].get<double>() >= 0.0 && (*b)[1].get<double>() >= 0.0)))
+    throw InputError(origin + ": " + key + ": expected " + (counts ? "[rows near min, rows near max]" : "[min, max] with min <= max"));
+  return {(*b)[0].get<double>(), (*b)[1].get<double>()};
+}
+
+}  // namespace
+
 std::optional<CommandRange> trained_command_range(const Mlp& mlp, const std::string& origin) {
   const json& t = mlp.training;
   if (!t.is_object() || !t.contains("ranges")) return std::nullopt;
+  const json& g = t["ranges"];
   CommandRange r;
   const char* names[2] = {"v", "omega"};
+  r.known_support = g.is_object() && g.contains("rows_near_bound") && g.contains("all_examples");
   for (int i = 0; i < 2; ++i) {
-    const json* b = t["ranges"].is_object() && t["ranges"].contains(names[i]) ? &t["ranges"][names[i]] : nullptr;
-    if (!b || !b->is_array() || b->size() != 2 || !(*b)[0].is_number() || !(*b)[1].is_number() ||
-        !((*b)[0].get<double>() <= (*b)[1].get<double>()))
-      throw InputError(origin + ": training.ranges." + names[i] + ": expected [min, max] with min <= max");
-    r.lo[i] = (*b)[0].get<double>();
-    r.hi[i] = (*b)[1].get<double>();
+    const Eigen::Vector2d b = range_pair(g, "", names[i], origin);
+    r.lo[i] = b[0];
+    r.hi[i] = b[1];
+    if (!r.known_support) continue;
+    const Eigen::Vector2d n = range_pair(g, "rows_near_bound", names[i], origin), a = range_pair(g, "all_examples", names[i], origin);
+    r.near_lo[i] = n[0];
+    r.near_hi[i] = n[1];
+    r.all_lo[i] = a[0];
+    r.all_hi[i] = a[1];
   }
   return r;
 }

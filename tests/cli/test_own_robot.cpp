@@ -67,6 +67,23 @@ TEST(OwnRobot, SeveralLogsAreOneDatasetWithASessionEach) {
   }
   EXPECT_EQ(w["training"]["ranges"]["v"][0].get<double>(), lo);
   EXPECT_EQ(w["training"]["ranges"]["v"][1].get<double>(), hi);
+  // The training rows behind each bound (within 5 % of the range's width of it), and the range of
+  // every example, the held-out log's too.
+  int near_lo = 0, near_hi = 0;
+  for (const auto& row : da.rows) {
+    const double v = std::stod(row[da.col("v")]);
+    near_lo += v <= lo + 0.05 * (hi - lo);
+    near_hi += v >= hi - 0.05 * (hi - lo);
+  }
+  EXPECT_EQ(w["training"]["ranges"]["rows_near_bound"]["v"], json::array({near_lo, near_hi}));
+  EXPECT_GT(near_lo + near_hi, 2);
+  double all_lo = lo, all_hi = hi;
+  for (const auto& row : db.rows) {
+    all_lo = std::min(all_lo, std::stod(row[db.col("v")]));
+    all_hi = std::max(all_hi, std::stod(row[db.col("v")]));
+  }
+  EXPECT_EQ(w["training"]["ranges"]["all_examples"]["v"], json::array({all_lo, all_hi}));
+  EXPECT_EQ(w["training"]["ranges"]["all_examples"]["n"], d.rows.size());
 }
 
 TEST(OwnRobot, AnyModelIsScoredOnAnyDataOrASubset) {

@@ -100,5 +100,47 @@ TEST(RunWarnings, ModelRangeBoundsBelowHalfTheRobotsLimitsAreNamed) {
   EXPECT_EQ(x.summary["input_bounds"]["omega"], json::parse("[-0.9, 0.9]"));
 }
 
+// Issue 50: a bound the model's range sets with few training rows near it, or with data beyond it
+// that the network was not trained on (the test split's), is named; the rows behind each bound
+// are in summary.json and printed. Bounds the robot's own limits set are not the model's.
+TEST(RunWarnings, ModelRangeBoundsWithFewRowsOrHeldOutDataBeyondThemAreNamed) {
+  const std::string dir = test::temp_dir("warn_support");
+  json w = json::parse(test::slurp(test::source_dir() + "/data/jackal_mlp.json"));
+  const std::string common = " --config configs/parking.json --set mpc.input_bounds=model_range --set scenario.max_time=0.5"
+                             " --set 'controllers=[\"neural_mpc\"]'";
+  json& g = w["training"]["ranges"];
+  g["v"] = {-1.0, 1.0};
+  g["omega"] = {-0.9, 0.9};
+  g["rows_near_bound"] = {{"v", {50, 3}}, {"omega", {40, 60}}};
+  g["all_examples"] = {{"v", {-1.0, 1.0}}, {"omega", {-1.3, 0.9}}};
+  test::write_text(dir + "/thin.json", w.dump());
+  Ran x = run(dir + "/thin", "--weights " + dir + "/thin.json" + common);
+  // v's bounds are the robot's (u_min/u_max = [-1, 1]): not the model's, nothing said of them.
+  EXPECT_EQ(count(x.summary, "fewer than 10 of "), 0) << x.summary["warnings"];
+  EXPECT_EQ(count(x.summary, "bounds omega >= -0.9 (the data reaches -1.3) in rows " + dir +
+                                 "/thin.json was not trained on (its test split)"), 1) << x.summary["warnings"];
+  EXPECT_EQ(x.summary["input_bounds"]["model_range"]["rows_near_bound"]["omega"], json::parse("[40, 60]"));
+  EXPECT_NE(x.r.output.find("with training rows near each bound v 50, 3; omega 40, 60)"), std::string::npos) << x.r.output;
+  g["v"] = {-0.8, 0.7};
+  test::write_text(dir + "/thin_v.json", w.dump());
+  x = run(dir + "/thin_v", "--weights " + dir + "/thin_v.json" + common);
+  EXPECT_EQ(count(x.summary, "fewer than 10 of " + dir + "/thin_v.json's training rows lie within 5 % of the range's "
+                             "width of v <= 0.7 (3 rows): the network has barely seen commands there"), 1)
+      << x.summary["warnings"];
+  // The negative control: enough rows near every bound and no data beyond: nothing said.
+  g["rows_near_bound"]["v"] = {50, 10};
+  g["all_examples"] = {{"v", {-0.8, 0.7}}, {"omega", {-0.9, 0.9}}};
+  test::write_text(dir + "/fine.json", w.dump());
+  x = run(dir + "/fine", "--weights " + dir + "/fine.json" + common);
+  EXPECT_EQ(count(x.summary, "model_range\""), 0) << x.summary["warnings"];
+  // A malformed count names its key.
+  g["rows_near_bound"]["omega"] = {-1, 4};
+  test::write_text(dir + "/bad.json", w.dump());
+  const auto r = test::run_dmpc("run --weights " + dir + "/bad.json" + common + " --out " + dir + "/bad");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find(dir + "/bad.json: training.ranges.rows_near_bound.omega: expected [rows near min, rows near max]"),
+            std::string::npos) << r.output;
+}
+
 }  // namespace
 }  // namespace dmpc

@@ -30,10 +30,20 @@ std::string network_sha256(const Mlp& mlp);
 
 /// The box of commands (v, omega) a network was trained on: training.ranges, which `train`
 /// records over its training split. nullopt when the file does not record it (files made before
-/// it did); InputError "<origin>: training.ranges.<v|omega>: ..." when it is malformed.
+/// it did); InputError "<origin>: training.ranges.<key>: ..." when it is malformed.
+/// Since issue 50 `train` also records, per bound, the training rows within kNearBound of the
+/// range's width of it (rows_near_bound), and the range of every example it read, its test split's
+/// too (all_examples); files made before have neither (known = false).
 struct CommandRange {
   Eigen::Vector2d lo, hi;
+  bool known_support = false;
+  Eigen::Vector2d near_lo = Eigen::Vector2d::Zero(), near_hi = Eigen::Vector2d::Zero();  ///< rows near lo, hi
+  Eigen::Vector2d all_lo = Eigen::Vector2d::Zero(), all_hi = Eigen::Vector2d::Zero();    ///< every example's range
 };
+/// A bound "near" which a training row lies: within this fraction of the range's width.
+constexpr double kNearBound = 0.05;
+/// A model_range bound with fewer training rows near it than this is reported as thin.
+constexpr int kMinRowsNearBound = 10;
 std::optional<CommandRange> trained_command_range(const Mlp& mlp, const std::string& origin);
 /// training.robot, the robot a network's data came from ("" when not recorded).
 std::string trained_robot(const Mlp& mlp);
