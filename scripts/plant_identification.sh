@@ -6,7 +6,8 @@
 # and replay errors shrink with the length of log.
 #   scripts/plant_identification.sh   ->  results/plant_identification/report.md (committed; stamped)
 #                                          and replay_warthog.png (the whole Warthog log's held-out replays)
-# Then the oracle on every written plant, both Warthog goals, seeds ORACLE_SEEDS (default 0-9).
+# Then the oracle on every written plant, both Warthog goals, seeds ORACLE_SEEDS (default 0-9); and
+# fit-plant's lag against evaluate's lag line on both logs.
 # OUT=DIR for a quick look that keeps the committed report; LENGTHS (default "30 60 120 300"; the log holds about 7 min of driving) and
 # PIECES (default 3) narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
@@ -39,5 +40,24 @@ for p in "$out"/fits/*.plant.json; do
         --out "$out/oracle/$name/$sc/seed=$s" > /dev/null 2>&1
     done
   done
+done
+# fit-plant's lag (rollouts of 3 s and of one log step) against evaluate's lag line (fitted on the
+# training split of a velocity-state model's dataset, the robot's shipped recipe) on both logs.
+rm -rf "$out/lag"
+mkdir -p "$out/lag"
+for robot in warthog husky; do
+  case $robot in
+    warthog) log=data/robot_logs/warthog_grass.csv; sess=(--session-gap 150) ;;
+    husky) log=data/robot_logs/husky_wetgrass.csv; sess=() ;;
+  esac
+  for h in 3 0.1; do
+    $exe fit-plant --log "$log" --lag-horizon "$h" --report "$out/lag/$robot.h$h.json" \
+      --out "$out/lag/$robot.h$h.plant.json" > "$out/lag/$robot.h$h.txt" 2>&1
+  done
+  $exe dataset --log "$log" "${sess[@]}" --previous-rates --out "$out/lag/$robot.d.csv" > /dev/null
+  $exe train --data "$out/lag/$robot.d.csv" --config "configs/train_${robot}_velocity.json" \
+    --out "$out/lag/$robot.w.json" > /dev/null 2>&1
+  $exe evaluate --weights "$out/lag/$robot.w.json" --data "$out/lag/$robot.d.csv" --out "$out/lag/$robot.ev.json" \
+    > "$out/lag/$robot.ev.txt"
 done
 $py scripts/tool.py plant_identification report "$out" "$(stamp "scripts/plant_identification.sh")" | tee "$out/report.md"

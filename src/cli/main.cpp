@@ -83,6 +83,8 @@ void setup_fit_plant(CLI::App& app) {
   sub->add_option("--out", opt->out, "output JSON fragment {\"plant\": {...}}")->required();
   sub->add_option("--plant-dt", opt->plant_dt, "plant step the noise std is stated for (default 0.01 s)");
   sub->add_option("--settle", opt->settle, "fit on rows at least this long [s] after a command change (default 1)");
+  sub->add_option("--lag-horizon", opt->lag_horizon,
+                  "choose the lag's delay and estimator by held-out rollouts this long [s] (default 3)");
   sub->add_option("--form", opt->form,
                   "plant written: best (default: the bias or lag plant when identified and replaying better, else slip), "
                   "slip, bias, lag")

@@ -59,13 +59,13 @@ LogRows pick_segments(const LogRows& rows, const std::vector<std::size_t>& picks
   return out;
 }
 
-PlantEstimate estimate_plant(const LogRows& rows, double settle, double plant_dt) {
+PlantEstimate estimate_plant(const LogRows& rows, const PlantFitSettings& fit) {
   PlantEstimate e;
   std::vector<Example> data;
   std::vector<std::size_t> seg;
   std::vector<double> h;
   for (std::size_t i = 0; i < rows.data.size(); ++i)
-    if (rows.settled[i] >= settle) {
+    if (rows.settled[i] >= fit.settle) {
       data.push_back(rows.data[i]);
       seg.push_back(rows.segment[i]);
       h.push_back(rows.step[i]);
@@ -75,9 +75,9 @@ PlantEstimate estimate_plant(const LogRows& rows, double settle, double plant_dt
   e.bias = fit_unicycle_slip_bias(data);
   std::vector<Eigen::Vector3d> pred;
   for (const auto& x : data) pred.push_back(unicycle_rates(e.slip, x));
-  e.noise = split_residual_noise(data, pred, seg, h, plant_dt);
+  e.noise = split_residual_noise(data, pred, seg, h, fit.plant_dt);
   // The actuators' lag and delay, on every row (the settled rows hide the response).
-  e.lag = fit_first_order_lag(rows.data, rows.segment, rows.step);
+  e.lag = fit_first_order_lag(rows.data, rows.segment, rows.step, 5, fit.lag_horizon);
   return e;
 }
 
@@ -100,20 +100,20 @@ LogRows in_blocks(const LogRows& rows, double max_seconds) {
   return out;
 }
 
-PlantIntervals bootstrap_plant(const LogRows& segmented, const PlantEstimate& est, double settle, double plant_dt,
-                               int draws, std::uint64_t seed) {
+PlantIntervals bootstrap_plant(const LogRows& segmented, const PlantEstimate& est, const PlantFitSettings& fit, int draws,
+                               std::uint64_t seed) {
   PlantIntervals out;
   out.draws = draws;
   const LogRows rows = in_blocks(segmented, kBlockSeconds);
   const std::size_t S = segment_count(rows);
   out.blocks = S;
-  out.lag_blocks = fit_first_order_lag(rows.data, rows.segment, rows.step).segments;
+  out.lag_blocks = fit_first_order_lag(rows.data, rows.segment, rows.step, 5, fit.lag_horizon).segments;
   std::vector<double> sv, sw, bsw, bias, noise[3], tau[2], gain[2], delay;
   for (int b = 0; b < draws; ++b) {
     Rng rng(seed, static_cast<std::uint64_t>(Stream::PlantFit), static_cast<std::uint64_t>(b));
     std::vector<std::size_t> picks(S);
     for (auto& p : picks) p = static_cast<std::size_t>(rng.below(S));
-    const PlantEstimate e = estimate_plant(pick_segments(rows, picks), settle, plant_dt);
+    const PlantEstimate e = estimate_plant(pick_segments(rows, picks), fit);
     sv.push_back(e.slip.slip_v);
     sw.push_back(e.slip.slip_omega);
     bsw.push_back(e.bias.slip_omega);
@@ -263,7 +263,7 @@ double rms(const std::vector<ReplayWindow>& w, int c, bool heading) {
 
 }  // namespace
 
-std::vector<ReplayScore> cross_validated_replay(const LogRows& segmented, double settle, double plant_dt, int folds,
+std::vector<ReplayScore> cross_validated_replay(const LogRows& segmented, const PlantFitSettings& fit, int folds,
                                                 int draws, std::uint64_t seed) {
   // The folds' units: the segments, cut at kReplayBlockSeconds (a long continuous log is not one unit).
   const LogRows rows = in_blocks(segmented, kReplayBlockSeconds);
@@ -276,12 +276,12 @@ std::vector<ReplayScore> cross_validated_replay(const LogRows& segmented, double
   for (std::size_t g = 0; g < K && ok[0]; ++g) {
     std::vector<std::size_t> train, test;
     for (std::size_t r = 0; r < S; ++r) (r % K == g ? test : train).push_back(r);
-    const PlantEstimate e = estimate_plant(pick_segments(rows, train), settle, plant_dt);
+    const PlantEstimate e = estimate_plant(pick_segments(rows, train), fit);
     const LogRows held = pick_segments(rows, test);
     for (std::size_t c = 0; c < C; ++c) {
       if (kPlantCandidates[c] == "lag" && !e.lag.ok) ok[c] = false;
       if (!ok[c]) continue;
-      for (ReplayWindow w : replay_windows(held, candidate_plant(e, kPlantCandidates[c], plant_dt), lead)) {
+      for (ReplayWindow w : replay_windows(held, candidate_plant(e, kPlantCandidates[c], fit.plant_dt), lead)) {
         w.segment = test[w.segment];
         win[c].push_back(w);
       }

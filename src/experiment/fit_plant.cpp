@@ -108,6 +108,7 @@ json report_json(const FitPlantOptions& opt, const LogRows& rows, const PlantEst
               {"delay_steps", lag.delay_steps},
               {"estimator", {lag.refined[0] ? "iv" : "least_squares", lag.refined[1] ? "iv" : "least_squares"}},
               {"rollout_nmse", {lag.rollout_nmse[0], lag.rollout_nmse[1]}},
+              {"rollout_steps", lag.horizon_steps},
               {"time_constant", {interval_json(iv.time_constant[0]), interval_json(iv.time_constant[1])}},
               {"gain", {interval_json(iv.gain[0]), interval_json(iv.gain[1])}},
               {"delay", interval_json(iv.delay)},
@@ -146,6 +147,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   if (opt.settings.settle != 0) throw InputError("fit-plant: use --settle, not the dataset's settle");
   if (!(opt.plant_dt > 0)) throw InputError("fit-plant: --plant-dt: expected a positive step [s]");
   if (!(opt.settle >= 0)) throw InputError("fit-plant: --settle: expected a time >= 0 [s]");
+  if (!(opt.lag_horizon > 0)) throw InputError("fit-plant: --lag-horizon: expected a positive time [s]");
   if (opt.form != "best" && opt.form != "slip" && opt.form != "bias" && opt.form != "lag")
     throw InputError("fit-plant: --form: expected best, slip, bias or lag, not '" + opt.form + "'");
   if (opt.bootstrap < 20) throw InputError("fit-plant: --bootstrap: expected at least 20 draws");
@@ -156,13 +158,14 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   rows.segment = rep.example_segment;
   rows.step = rep.example_step;
   rows.settled = rep.example_settled;
-  const PlantEstimate est = estimate_plant(rows, opt.settle, opt.plant_dt);
+  const PlantFitSettings fit{opt.settle, opt.plant_dt, opt.lag_horizon};
+  const PlantEstimate est = estimate_plant(rows, fit);
   if (est.settled_rows < opt.settings.min_examples)
     throw InputError(opt.log + ": " + std::to_string(est.settled_rows) + " settled examples (>= " +
                      format_double(opt.settle) + " s after a command change); fit-plant needs at least " +
                      std::to_string(opt.settings.min_examples));
   const std::size_t segments = segment_count(rows);
-  const PlantIntervals iv = bootstrap_plant(rows, est, opt.settle, opt.plant_dt, opt.bootstrap, opt.seed);
+  const PlantIntervals iv = bootstrap_plant(rows, est, fit, opt.bootstrap, opt.seed);
   if (!iv.slip_v.identified || !iv.slip_omega.identified)
     throw InputError("fit-plant: " + opt.log + ": the slip is not identified (slip_v " + with_interval(iv.slip_v) +
                      ", slip_omega " + with_interval(iv.slip_omega) + " over " + std::to_string(iv.blocks) +
@@ -171,8 +174,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
                      "): wrote nothing; log more segments that hold each command for more than " +
                      format_double(opt.settle) + " s");
   const int folds = 5;
-  const std::vector<ReplayScore> replay =
-      cross_validated_replay(rows, opt.settle, opt.plant_dt, folds, opt.bootstrap, opt.seed);
+  const std::vector<ReplayScore> replay = cross_validated_replay(rows, fit, folds, opt.bootstrap, opt.seed);
   const double median_hold = percentile(hold_lengths(rows), 0.5);
   const bool lag_ok = est.lag.ok && lag_identified(iv);
   const std::string lag_no = lag_ok ? "" : lag_refusal(est, iv, rows.data.size(), median_hold);

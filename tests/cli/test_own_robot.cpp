@@ -303,8 +303,8 @@ TEST(OwnRobot, AResidualOnTheLagLineKeepsTheLineAsItsPriorAndIsScoredWithIt) {
 // model's command range, and model_range keeps them inside it.
 TEST(OwnRobot, TheModelsSettingsAndRangeAreKeptOrReported) {
   const std::string dir = test::temp_dir("own_run");
-  auto r = test::run_dmpc("run --config configs/warthog_point_goal.json --set ensemble.dropout_p=0.2 --set "
-                          "plant.robot=husky --set scenario.max_time=3 --out " + dir + "/a");
+  auto r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights data/warthog_mlp.json --set "
+                          "ensemble.dropout_p=0.2 --set plant.robot=husky --set scenario.max_time=3 --out " + dir + "/a");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("warning: ensemble.dropout_p = 0.2 replaces data/warthog_mlp.json's dropout.p = 0.05"),
             std::string::npos) << r.output;
@@ -325,8 +325,8 @@ TEST(OwnRobot, TheModelsSettingsAndRangeAreKeptOrReported) {
   }
   EXPECT_NEAR(m["model_range"]["share_outside"].get<double>(), static_cast<double>(outside) / in.rows.size(), 1e-12);
   // With the key, the NLP's box is the model's range: no input leaves it.
-  r = test::run_dmpc("run --config configs/warthog_point_goal.json --set mpc.input_bounds=model_range --set "
-                     "scenario.max_time=3 --out " + dir + "/b");
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights data/warthog_mlp.json --set "
+                     "mpc.input_bounds=model_range --set scenario.max_time=3 --out " + dir + "/b");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(r.output.find("outside the commands the network was trained on"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("warning: dropout_mpc: did not reach the goal"), std::string::npos) << r.output;  // 3 s

@@ -84,11 +84,11 @@ TEST(PlantIdentification, TheWidthRuleIsTheDocumentedOne) {
 TEST(PlantIdentification, IntervalsCoverALaggedDelayedPlantAndItsLagReplaysBetter) {
   const LogRows rows = rows_of(simulated_log(plant_of(0.3, 0.5, 0.2, 0.05), 20, 30.0));
   ASSERT_EQ(segment_count(rows), 20u);
-  const PlantEstimate est = estimate_plant(rows, 1.0, 0.01);
+  const PlantEstimate est = estimate_plant(rows, PlantFitSettings{});
   ASSERT_TRUE(est.lag.ok);
   EXPECT_EQ(est.lag.delay_steps, 2);
   EXPECT_TRUE(est.lag.heldout);
-  const PlantIntervals iv = bootstrap_plant(rows, est, 1.0, 0.01, 40, 0);
+  const PlantIntervals iv = bootstrap_plant(rows, est, PlantFitSettings{}, 40, 0);
   const double truth_tau[2] = {0.3, 0.5}, truth_gain[2] = {0.9, 0.8};
   for (int c = 0; c < 2; ++c) {
     EXPECT_LE(iv.time_constant[c].lo, truth_tau[c]) << c;
@@ -108,7 +108,7 @@ TEST(PlantIdentification, IntervalsCoverALaggedDelayedPlantAndItsLagReplaysBette
   EXPECT_LE(iv.slip_v.lo, iv.slip_v.estimate);
   EXPECT_GE(iv.slip_v.hi, iv.slip_v.estimate);
   // Replayed on held-out segments, the lag plant's 3 s heading error is well below the slip plant's.
-  const std::vector<ReplayScore> r = cross_validated_replay(rows, 1.0, 0.01, 5, 40, 0);
+  const std::vector<ReplayScore> r = cross_validated_replay(rows, PlantFitSettings{}, 5, 40, 0);
   ASSERT_EQ(r.size(), 3u);  // slip, bias, lag
   ASSERT_EQ(r[2].name, "lag");
   EXPECT_GT(r[0].windows[1], 80u);
@@ -247,6 +247,44 @@ TEST(PlantIdentification, FitPlantWritesTheLagOnlyWhereTheDataSupportIt) {
   r = test::run_dmpc("fit-plant --log " + dir + "/short.csv --form fast --out " + dir + "/s.json");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("--form"), std::string::npos) << r.output;
+}
+
+// Issue 50, "one estimator of the lag": evaluate's lag line and fit-plant's lag are two models,
+// each named for what it is. On a robot that is exactly a first-order lag (0.3 s, 0.5 s; no delay,
+// then 0.3 s of delay), fit-plant's intervals cover the truth. The line (the previous measured
+// rate and the command, one step, the form a velocity-state network sees) is the best one-step
+// predictor of that form, not the lag: with no term for the command of the step before, which the
+// exact relation of step averages has (fit_first_order_lag), and none for the delay, its time
+// constants lie above the truth, beyond their intervals (measured 0.36, 0.57 s with no delay). So
+// "the two agree within their intervals" cannot hold even where the lag is exactly first order;
+// results/plant_identification/report.md measures them on the shipped logs.
+TEST(PlantIdentification, FitPlantsLagCoversAFirstOrderLagWhereEvaluatesOneStepLineIsAnotherModel) {
+  const std::string dir = test::temp_dir("lag_agree");
+  test::write_text(dir + "/t.json", R"({"inputs": ["v", "omega"], "frame": "body", "hidden": [8], "epochs": 2})");
+  const double truth[2] = {0.3, 0.5};
+  for (const double delay : {0.0, 0.3}) {
+    const std::string base = dir + "/delay" + std::to_string(static_cast<int>(10 * delay)), log = base + ".csv";
+    write_log(simulated_log(plant_of(truth[0], truth[1], delay, 0.05), 20, 40.0), log);
+    auto r = test::run_dmpc("fit-plant --log " + log + " --max-speed 5 --max-turn 5 --bootstrap 40 --report " + base +
+                            ".fp.json --out " + base + ".plant.json");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    r = test::run_dmpc("dataset --log " + log + " --max-speed 5 --max-turn 5 --previous-rates --out " + base + ".d.csv");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    r = test::run_dmpc("train --data " + base + ".d.csv --config " + dir + "/t.json --out " + base + ".w.json");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    r = test::run_dmpc("evaluate --weights " + base + ".w.json --data " + base + ".d.csv --out " + base + ".ev.json");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("(one step, no delay: not fit-plant's delayed lag)"), std::string::npos) << r.output;
+    const auto fp = nlohmann::json::parse(test::slurp(base + ".fp.json"))["lag"];
+    const auto line = nlohmann::json::parse(test::slurp(base + ".ev.json"))["lag_line"]["time_constant"];
+    EXPECT_TRUE(fp["identified"].get<bool>()) << delay;
+    EXPECT_NEAR(fp["delay"]["estimate"].get<double>(), delay, 1e-3);
+    for (int c = 0; c < 2; ++c) {
+      EXPECT_LE(fp["time_constant"][c]["lo"].get<double>(), truth[c]) << delay << " " << c;
+      EXPECT_GE(fp["time_constant"][c]["hi"].get<double>(), truth[c]) << delay << " " << c;
+      EXPECT_GT(line["lo"][c].get<double>(), truth[c]) << delay << " " << c << " " << line;
+    }
+  }
 }
 
 }  // namespace

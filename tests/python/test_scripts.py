@@ -325,3 +325,19 @@ def test_plant_identification_sh_reports_every_fit_it_made(tmp_path):
             assert len(runs) == 2, name
             ok = [json.loads(p.read_text())["controllers"]["oracle_mpc"]["reached_goal"] for p in sorted(runs)]
             assert f"| {int(ok[0])}/1, {int(ok[1])}/1 |" in report, name
+    # fit-plant's lag beside evaluate's lag line: a row per log and channel, the line's rows counted.
+    for robot in ("warthog", "husky"):
+        ev = json.loads((tmp_path / "lag" / f"{robot}.ev.json").read_text())
+        for ch in ("v", "omega"):
+            assert f"| {robot} | {ch} | " in report and f"({ev['lag_line']['n_fit']} rows) |" in report
+
+
+def test_warthog_models_sh_reads_what_it_ran(tmp_path):
+    script("warthog_models.sh", OUT=tmp_path, SEEDS="0-0")
+    report = (tmp_path / "report.md").read_text()
+    assert report.startswith("# Which model and plant the shipped Warthog configs run")
+    rows = dm.read_sweep(tmp_path / "runs" / "closed_loop")
+    assert len(rows) == 2 * 2 * 2  # scenarios x models x controllers
+    assert report.count("| 1/1 [") + report.count("| 0/1 [") == 8
+    shipped = json.load(open(os.path.join(ROOT, "configs", "warthog_parking.json")))["model"]["weights"]
+    assert f"`model.weights` = {shipped}," in report

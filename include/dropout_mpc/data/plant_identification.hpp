@@ -22,8 +22,15 @@ struct LogRows {
   std::vector<double> step, settled;
 };
 
-/// The plant's parameters fitted to rows: the slip and noise on the rows settled for `settle`
-/// seconds, the first-order lag and delay on every row.
+/// How a plant is fitted: slip and noise on the rows settled for `settle` seconds, the noise at
+/// the plant step `plant_dt`, the lag's delay and estimator chosen by `lag_horizon` seconds of
+/// held-out rollouts (fit_first_order_lag's horizon_s).
+struct PlantFitSettings {
+  double settle = 1.0, plant_dt = 0.01, lag_horizon = 3.0;
+};
+
+/// The plant's parameters fitted to rows: the slip and noise on the settled rows, the first-order
+/// lag and delay on every row.
 struct PlantEstimate {
   SlipFit slip;
   SlipFit bias;  ///< the slip with a yaw-rate bias (fit_unicycle_slip_bias), on the same rows
@@ -31,7 +38,7 @@ struct PlantEstimate {
   LagFit lag;
   std::size_t settled_rows = 0;
 };
-PlantEstimate estimate_plant(const LogRows& rows, double settle, double plant_dt);
+PlantEstimate estimate_plant(const LogRows& rows, const PlantFitSettings& fit);
 
 /// The rows of the segments `picks` (segment ranks in order of appearance, repeats allowed),
 /// renumbered so that a repeated segment is a segment of its own.
@@ -70,8 +77,8 @@ struct PlantIntervals {
 /// at kBlockSeconds), each fitted as `estimate_plant`; the lag's parameters are not identified when
 /// more than 5 % of the draws fail or the lag's rows lie in fewer than kMinSegments blocks; nothing
 /// is identified when the log has fewer than kMinSegments blocks.
-PlantIntervals bootstrap_plant(const LogRows& rows, const PlantEstimate& est, double settle, double plant_dt,
-                               int draws, std::uint64_t seed);
+PlantIntervals bootstrap_plant(const LogRows& rows, const PlantEstimate& est, const PlantFitSettings& fit, int draws,
+                               std::uint64_t seed);
 inline constexpr std::size_t kMinSegments = 10;
 
 /// The candidate plants: "slip" (the slip of the settled rows, no actuator) and "lag" (the lag
@@ -112,7 +119,7 @@ struct ReplayScore {
 /// Cross-validated replay: `folds` folds by segment (segments cut at kReplayBlockSeconds); each
 /// candidate is fitted (estimate_plant) on the other folds and replayed on the fold's windows.
 /// Returns the kPlantCandidates in order (lag only when every fold's lag fit is ok).
-std::vector<ReplayScore> cross_validated_replay(const LogRows& rows, double settle, double plant_dt, int folds,
-                                                int draws, std::uint64_t seed);
+std::vector<ReplayScore> cross_validated_replay(const LogRows& rows, const PlantFitSettings& fit, int folds, int draws,
+                                                std::uint64_t seed);
 
 }  // namespace dmpc

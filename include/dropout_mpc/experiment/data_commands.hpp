@@ -52,6 +52,7 @@ struct FitPlantOptions {
   DatasetSettings settings;  ///< segmentation as `dataset` (window must stay 2)
   double plant_dt = 0.01;
   double settle = 1.0;  ///< [s]
+  double lag_horizon = 3.0;  ///< [s] the lag's delay and estimator are chosen by rollouts this long
   /// Which plant is written: "best" (the bias or lag plant when it is identified and replays
   /// better than the slip plant beyond its interval, else the slip plant), "slip", "bias" or
   /// "lag" (`--lag`).

@@ -148,6 +148,40 @@ def report(out, stamp):
               if "refusal" not in r and r["written"]["form"] == "bias"]
     print("Logs that write the bias plant: " + (", ".join(f"{n} (omega_bias {iv(b, ' rad/s')})" for n, b in biased)
                                                 or "none") + ".\n")
+    lag_against_line(out)
+
+
+def lag_against_line(out):
+    """fit-plant's lag (3 s and one-step rollouts) beside evaluate's lag line, per log, per channel."""
+    print("## fit-plant's lag against evaluate's lag line\n")
+    print("fit-plant's lag (`--lag-horizon 3`, the default, and `0.1`, one log step) on the whole log, and")
+    print("`evaluate`'s lag line on the training split of the log's velocity-state dataset (`dataset")
+    print("--previous-rates`, `configs/train_<robot>_velocity.json`'s split). The line is the previous")
+    print("measured rate and the command over one step, with no delay and no term for the command before;")
+    print("its time constant is -T / ln(pole), T the median step, its interval over blocks of its rows.\n")
+    print("| log | channel | fit-plant, 3 s rollouts | fit-plant, one-step rollouts | lag line | intervals overlap |")
+    print("|---|---|---|---|---|---|")
+    heading = []
+    for robot in ("warthog", "husky"):
+        paths = [os.path.join(out, "lag", f"{robot}.{k}.json") for k in ("h3", "h0.1", "ev")]
+        if not all(os.path.exists(p) for p in paths):
+            continue
+        h3, h1, ev = (json.load(open(p)) for p in paths)
+        line = ev["lag_line"]["time_constant"]
+        for c, ch in enumerate(("v", "omega")):
+            a, b = h3["lag"]["time_constant"][c], h1["lag"]["time_constant"][c]
+            lo, hi = line["lo"][c], line["hi"][c]
+            overlap = "yes" if a["lo"] <= hi and lo <= a["hi"] else "no"
+            print(f"| {robot} | {ch} | {iv(a, ' s')}, delay {fmt(h3['lag']['delay']['estimate'])} s | "
+                  f"{iv(b, ' s')}, delay {fmt(h1['lag']['delay']['estimate'])} s | "
+                  f"{fmt(line['estimate'][c])} s [{fmt(lo)}, {fmt(hi)}] ({ev['lag_line']['n_fit']} rows) | {overlap} |")
+            if ch == "omega" and line["estimate"][c] > 0:
+                heading.append(f"{robot} {a['estimate'] / line['estimate'][c]:.1f}x")
+    print(f"\nfit-plant's heading time constant over the line's: {', '.join(heading)}.")
+    print("On a simulated first-order lag with no delay the line's time constants lie above the truth, beyond")
+    print("their intervals, where fit-plant's cover it (test `PlantIdentification.FitPlantsLagCovers...`): the")
+    print("line is a one-step predictor of the form a velocity-state network sees, not an estimate of the lag,")
+    print("and the two are not expected to agree.\n")
 
 
 def main():
