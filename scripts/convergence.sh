@@ -3,9 +3,10 @@
 # Each shipped run config (CONFIGS, default: the Jackal, paper and Warthog configs and
 # configs/obstacles/*.json) and configs/own_robot.json on the walk-through's model and plant
 # (docs/robot_logs.md: the Warthog log's session 6, configs/train_own.json, fit-plant), seeds
-# SEEDS (default 0-2), each with its own controllers; the two Warthog configs also with their
-# model retrained by the shipped recipe (softplus) with relu units, as shipped before issue 47, and
-# with tanh (MODELS=0: not). Every run
+# SEEDS (default 0-2), each with its own controllers; the two Warthog configs (since issue 50 on the
+# velocity-state model) also with the kinematic data/warthog_mlp.json (softplus), and with that
+# model retrained by its recipe with relu units, as shipped before issue 47, and with tanh
+# (MODELS=0: not). Every run
 # audited (`audit --every EVERY`, default 5, `--restarts 0`). Per config, model and controller:
 # the share of converged solves (pooled over the seeds, and the seeds' range), the solver and
 # its budget, the audit's median and p95 gap; Dropout MPC's step median on warthog_point_goal
@@ -28,6 +29,8 @@ $exe train --data "$m/own.csv" --config configs/train_own.json --out "$m/own.jso
 $exe fit-plant --log "$m/own_log.csv" --out "$m/own_plant.json" > /dev/null
 variants=()
 if [ "${MODELS:-1}" = 1 ]; then
+  cp data/warthog_mlp.json "$m/warthog_kinematic.json"  # shipped as the Warthog configs' model until issue 50
+  variants+=(kinematic)
   $exe dataset --log "$log" --session-gap 150 --out "$m/warthog.csv" > /dev/null
   for act in relu tanh; do
     sed "s/\"softplus\"/\"$act\"/" configs/train_warthog.json > "$m/train_$act.json"

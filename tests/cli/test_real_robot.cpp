@@ -203,6 +203,7 @@ TEST(RealRobot, BadInputsOfTheLogCommands) {
   const std::vector<Case> cases = {
       {"fit-plant --log " + kLog + " --plant-dt 0 --out " + dir + "/p.json", "--plant-dt: expected a positive step"},
       {"fit-plant --log " + kLog + " --settle -1 --out " + dir + "/p.json", "--settle: expected a time >= 0"},
+      {"fit-plant --log " + kLog + " --lag-horizon 0 --out " + dir + "/p.json", "--lag-horizon: expected a positive time"},
       {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv --rows 0:3",
        "--rows 0:3: expected 0 <= FIRST < LAST <= 2 (the rows of " + dir + "/d.csv)"},
       {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv --rows 1-2", "--rows 1-2: expected FIRST:LAST"},

@@ -71,9 +71,10 @@ def main():
           "`polish`, how much tight solvers started from the run's own solution lower its cost, which is about 0 "
           "exactly when the solve converged where it stopped; `local`, the gap to tight solvers from the run's own "
           "start, which also counts another valley that they find from there (so a converged solve can read 1e-2: "
-          "not a test of convergence). The models: `shipped` is the config's own weights file (the Warthog's are softplus "
-          "since issue 47); `relu` (shipped before) and `tanh` are the Warthog recipe (configs/train_warthog.json, its "
-          "data and seed) with that activation; own_robot runs the walk-through's model (configs/train_own.json, tanh) "
+          "not a test of convergence). The models: `shipped` is the config's own weights file (the Warthog's is the velocity-state "
+          "data/warthog_velocity_mlp.json since issue 50, softplus); `kinematic` is data/warthog_mlp.json (softplus "
+          "since issue 47, the Warthog configs' model until issue 50); `relu` (shipped before issue 47) and `tanh` are "
+          "its recipe (configs/train_warthog.json, its data and seed) with that activation; own_robot runs the walk-through's model (configs/train_own.json, tanh) "
           "on its fitted plant.\n")
     print("| config | model | controller | solver (budget) | runs reached | converged share (seeds' range) | "
           "not converged by status | polish gap median / p95 | local gap median / p95 | step median [ms] |")
@@ -110,7 +111,7 @@ def main():
               "2x): the ratio of the means over the seeds with its 95 % paired bootstrap interval.\n")
         print("| warthog_point_goal model | seeds | point_goal step [ms] | warthog step [ms] | ratio [95 % interval] |")
         print("|---|---|---|---|---|")
-        for model in ("shipped", "relu", "tanh"):
+        for model in ("shipped", "kinematic", "relu", "tanh"):
             w = steps("warthog_point_goal", model)
             seeds = sorted(set(w) & set(base))
             if not seeds:

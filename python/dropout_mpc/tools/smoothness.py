@@ -7,6 +7,8 @@ share of inputs outside the model's range, before and after the input-rate terms
 RESULTS_DIR/runs/<variant> are sweeps; each variant is one setting of the rate and bound keys
 over the same scenarios and seeds, so runs pair by (scenario, seed).
 """
+import glob
+import json
 import os
 import statistics
 import sys
@@ -108,7 +110,9 @@ def paired(title, a, b, ctrl="dropout_mpc"):
 def main(out):
     runs = {v: load(os.path.join(out, "runs", v)) for v in sorted(os.listdir(os.path.join(out, "runs")))
             if os.path.isdir(os.path.join(out, "runs", v))}
-    print("Warthog: the shipped model (data/warthog_mlp.json) on the plant fitted from its log, both goals "
+    cfgs = sorted(glob.glob(os.path.join(out, "runs", "warthog_shipped", "*", "*", "config.json")))
+    model = json.load(open(cfgs[0]))["model"]["weights"] if cfgs else "?"
+    print(f"Warthog: the shipped model ({model}) on the plant fitted from its log, both goals "
           "(configs/warthog_{parking,point_goal}.json), seeds 0-9. Variants: `before` = the configs as they were "
           "(no rate term, the Jackal's input box), `range_only` = the box cut to the model's training range "
           "(mpc.input_bounds = model_range) with no rate term, `shipped` = the configs as shipped now.")
