@@ -36,8 +36,10 @@ def main(argv=None):
     seeds = sorted({int(r["seed"]) for r in rundir.sweep_rows(f"{runs}/control_delay_0")})
     print(f"# The {robot.capitalize()} on its fitted lag-and-delay plant\n")
     lag = ", ".join(f"{t:.3f} s ({c})" if t > 0 else f"none ({c})" for t, c in zip(tc, ("v", "omega")))
-    print(f"Plant: `fit-plant --lag` on the {robot}'s log: slip and noise as its scenario configs, actuator time "
-          f"constants {lag}, delay {delay} s. Models, both trained on the same log: "
+    print(f"Plant: `fit-plant --lag --force` on the {robot}'s log: slip and noise as its scenario configs, actuator "
+          f"time constants {lag}, delay {delay} s. fit-plant calls this lag NOT IDENTIFIED on this log (its intervals are "
+          "wider than its estimates: `results/plant_identification/report.md`), so this plant is one the log does not "
+          "rule out, not the robot's. Models, both trained on the same log: "
           + "; ".join(f"{label} {w}" for w, label in models.items())
           + f" (kinematic: inputs v, omega; velocity-state: also v_b, omega_b). Both scenarios, plant seeds "
           f"{seeds[0]}-{seeds[-1]}. Success with its 95 % Wilson interval; time to goal over the runs that reached "
