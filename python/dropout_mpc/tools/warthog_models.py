@@ -125,6 +125,15 @@ def report(out, stamp):
             against.append(f"{c} arrives later with it ({p[0]:+.2f} s, interval above 0)")
     print("- Closed loop on the written plant: " + ("; ".join(against) if against else
           "no controller reaches the goal less often or arrives later with the velocity-state model") + ".")
+    cost = {}
+    for w, model in MODELS.items():
+        mine = [r for r in rows if r["model.weights"] == w]
+        cost[model] = (np.median([float(r["dropout_mpc_step_median_ms"]) for r in mine]),
+                       np.mean([float(r["dropout_mpc_converged_share"]) for r in mine]))
+    (ks, kc), (vs, vc) = cost["kinematic"], cost["velocity-state"]
+    print(f"- What it costs (Dropout MPC, both scenarios): step median {vs:.1f} ms against {ks:.1f} ms "
+          f"({vs / ks:.1f}x: five states and four network inputs), {100 * vc:.1f} % of solves converged against "
+          f"{100 * kc:.1f} %.")
     print("- The written plant has no lag, so these closed loops cannot show what the learned lag is worth on the")
     print("  robot; they show whether it costs anything on the plant the log supports.")
     choice = "data/warthog_velocity_mlp.json" if better and not against else "data/warthog_mlp.json"
