@@ -39,6 +39,8 @@ def split(log, out, lengths, pieces):
     drive = [0.0]
     for i in range(1, len(t)):
         drive.append(drive[-1] + (t[i] - t[i - 1] if t[i] - t[i - 1] <= 1.0 else 0.0))
+    with open(os.path.join(out, "driving.json"), "w") as f:
+        json.dump({"log": log, "driving_s": drive[-1]}, f)
     for length in lengths:
         for p in range(pieces):
             d0 = (drive[-1] - length) * p / max(1, pieces - 1)
@@ -136,6 +138,12 @@ def report(out, stamp):
           f"{sum(inside)} of {len(inside)} lie inside the whole log's interval. The others write the slip plant, "
           "and say why.\n")
     print("## How much log it takes (contiguous pieces of the Warthog log)\n")
+    drive_path = os.path.join(out, "logs", "driving.json")
+    if os.path.exists(drive_path):
+        with open(drive_path) as f:
+            drive = json.load(f)
+        short = " so there is no 10-minute piece: the whole log's row above is the longest" if drive["driving_s"] < 600 else ""
+        print(f"`{drive['log']}` holds {drive['driving_s'] / 60:.1f} min of driving (steps over 1 s count 0),{short}.\n")
     print(HEAD)
     for name in sorted(n for n in fits if n.startswith("piece_")):
         print(row(name, fits[name], out))
