@@ -8,7 +8,7 @@
 #                                          and replay_warthog.png (the whole Warthog log's held-out replays)
 # Then the oracle on every written plant, both Warthog goals, seeds ORACLE_SEEDS (default 0-9); and
 # fit-plant's lag against evaluate's lag line on both logs.
-# OUT=DIR for a quick look that keeps the committed report; LENGTHS (default "30 60 120 300"; the log holds about 7 min of driving) and
+# OUT=DIR for a quick look that keeps the committed report; LENGTHS (default "30 60 120 300"; the log holds about 9.5 min of driving) and
 # PIECES (default 3) narrow it.
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
