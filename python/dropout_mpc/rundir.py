@@ -13,7 +13,11 @@ _NAMES = _core.run_dir_names()
 FILES = _NAMES["files"]                      # "trajectory" -> "trajectory.csv", ...
 COLUMNS = _NAMES["columns"]                  # file -> its columns (uncertainty.csv: the fixed ones)
 UNCERTAINTY_VELOCITY_COLUMNS = _NAMES["uncertainty_velocity_columns"]
-CONTROLLER_FILES = tuple(_NAMES["controller_files"])
+CONTROLLER_FILES = tuple(_NAMES["controller_files"])  # required of a run of this build's format version
+# The table of run files: key, name, scope ("run" or "controller"), required_since (the format
+# version from which a complete run holds it; None: never required), written_by.
+RUN_FILES = tuple(_NAMES["run_files"])
+FORMAT_VERSION = _NAMES["format_version"]  # what this build writes into summary.json
 CONFIG, SUMMARY, METRICS, AUDIT = FILES["config"], FILES["summary"], FILES["metrics"], FILES["audit"]
 TRAJECTORY, INPUTS, MEMBERS = FILES["trajectory"], FILES["inputs"], FILES["members"]
 UNCERTAINTY, CALIBRATION, SOLVES, HORIZONS = FILES["uncertainty"], FILES["calibration"], FILES["solves"], FILES["horizons"]

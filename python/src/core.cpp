@@ -326,23 +326,25 @@ std::string run_in_process(const py::object& config, const py::object& overrides
 }
 
 py::dict run_dir_names() {
+  // Everything from the table of run files (run_directory.hpp); Python spells no file or column.
   py::dict files, columns;
-  const std::pair<const char*, const char*> names[] = {
-      {"config", run_dir::kConfig},           {"summary", run_dir::kSummary},   {"trajectory", run_dir::kTrajectory},
-      {"inputs", run_dir::kInputs},           {"members", run_dir::kMembers},   {"uncertainty", run_dir::kUncertainty},
-      {"calibration", run_dir::kCalibration}, {"solves", run_dir::kSolves},     {"horizons", run_dir::kHorizons},
-      {"metrics", run_dir::kMetrics},         {"audit_csv", run_dir::kAuditCsv}, {"audit", run_dir::kAudit}};
-  for (const auto& [key, file] : names) files[key] = file;
-  columns[run_dir::kTrajectory] = run_dir::trajectory_columns();
-  columns[run_dir::kInputs] = run_dir::inputs_columns();
-  columns[run_dir::kMembers] = run_dir::members_columns();
-  columns[run_dir::kSolves] = run_dir::solves_columns();
-  columns[run_dir::kHorizons] = run_dir::horizons_columns();
-  columns[run_dir::kCalibration] = run_dir::calibration_columns();
-  columns[run_dir::kUncertainty] = run_dir::uncertainty_fixed_columns();
+  py::list table;
+  for (const run_dir::RunFile& f : run_dir::run_files()) {
+    files[f.key] = f.name;
+    if (f.columns) columns[f.name] = f.columns();
+    py::dict row;
+    row["key"] = f.key;
+    row["name"] = f.name;
+    row["scope"] = f.scope == run_dir::Scope::Run ? "run" : "controller";
+    row["required_since"] = f.required_since >= 0 ? py::object(py::int_(f.required_since)) : py::object(py::none());
+    row["written_by"] = f.written_by;
+    table.append(row);
+  }
   py::dict d;
   d["files"] = files;
   d["columns"] = columns;
+  d["run_files"] = table;
+  d["format_version"] = run_dir::kFormatVersion;
   d["uncertainty_velocity_columns"] = run_dir::uncertainty_velocity_columns();
   d["controller_files"] = run_dir::controller_files();
   return d;

@@ -222,7 +222,8 @@ BoundSchema<C> build() {
   c.def = "[\"neural_mpc\", \"dropout_mpc\"]";
   c.choices = controller_names();
   c.meaning = "the controllers a run drives, in order, on the same noise (oracle_mpc: the plant's own noise-free "
-              "model; cautious_dropout_mpc: obstacle margins k sigma; scenario_mpc: one input against all members, SLSQP)";
+              "model; cautious_dropout_mpc: obstacle margins k sigma; scenario_mpc: one input against all members, SLSQP; "
+              "mean_vote_mpc: Dropout MPC with every voting member weighed the same)";
   add(c, DMPC_MEMBER(controllers));
   v.push_back(unbound<C>(choice("uncertainty.model", "null", {"epistemic", "predictive", "calibrated"},
                                 "what std_* reports; null: the best the weights file supports. The closed loop does not "

@@ -302,6 +302,7 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
   const RunTerminalCost tc = run_terminal_cost(cfg, mlp);
 
   json summary;
+  summary["format_version"] = run_dir::kFormatVersion;  // completeness is judged by it (run_directory.hpp)
   summary["scenario"] = cfg.scenario;
   // The weights' hash lets `audit` refuse a run whose model file has changed since.
   // network_sha256 lets `calibrate` check that calibration runs used the network it calibrates.

@@ -58,10 +58,33 @@ const std::vector<std::string>& uncertainty_fixed_columns() {
   return c;
 }
 
-const std::vector<std::string>& controller_files() {
-  static const std::vector<std::string> f = {kTrajectory, kInputs, kMembers, kUncertainty,
-                                             kCalibration, kSolves,  kMetrics};
-  return f;
+const std::vector<RunFile>& run_files() {
+  static const std::vector<RunFile> t = {
+      {"config", kConfig, Scope::Run, 0, "run", nullptr},
+      {"trajectory", kTrajectory, Scope::Controller, 0, "run", &trajectory_columns},
+      {"inputs", kInputs, Scope::Controller, 0, "run", &inputs_columns},
+      {"members", kMembers, Scope::Controller, 0, "run", &members_columns},
+      {"uncertainty", kUncertainty, Scope::Controller, 0, "run", &uncertainty_fixed_columns},
+      {"calibration", kCalibration, Scope::Controller, 0, "run", &calibration_columns},
+      {"solves", kSolves, Scope::Controller, 0, "run", &solves_columns},
+      {"horizons", kHorizons, Scope::Controller, kNotRequired, "run with output.horizons", &horizons_columns},
+      {"metrics", kMetrics, Scope::Controller, 0, "run", nullptr},
+      {"summary", kSummary, Scope::Run, 0, "run", nullptr},
+      {"audit_csv", kAuditCsv, Scope::Controller, kNotRequired, "audit", nullptr},
+      {"audit", kAudit, Scope::Run, kNotRequired, "audit", nullptr},
+  };
+  return t;
+}
+
+namespace {
+bool required_at(const RunFile& f, int version) { return f.required_since >= 0 && f.required_since <= version; }
+}  // namespace
+
+std::vector<std::string> controller_files(int version) {
+  std::vector<std::string> out;
+  for (const RunFile& f : run_files())
+    if (f.scope == Scope::Controller && required_at(f, version)) out.emplace_back(f.name);
+  return out;
 }
 
 std::string file(const std::string& run, const char* name) { return (fs::path(run) / name).string(); }
@@ -81,11 +104,24 @@ Completeness check_complete(const std::string& run) {
   } catch (const InputError& e) {
     return {false, std::string("summary.json does not parse: ") + e.what()};
   }
-  if (!fs::exists(file(run, kConfig), ec)) return {false, "summary.json stands without config.json"};
+  int version = 0;
+  if (s.is_object() && s.contains("format_version")) {
+    const json& v = s["format_version"];
+    if (!v.is_number_integer() || v.get<int>() < 1)
+      return {false, "summary.json's format_version " + v.dump() + " is not a version (an integer from 1)"};
+    version = v.get<int>();
+    if (version > kFormatVersion)
+      return {false, "summary.json's format_version " + std::to_string(version) + " is newer than this build reads (" +
+                         std::to_string(kFormatVersion) + "): read it with the dropout_mpc that wrote it"};
+  }
+  for (const RunFile& f : run_files())
+    if (f.scope == Scope::Run && required_at(f, version) && !fs::exists(file(run, f.name), ec))
+      return {false, std::string("summary.json stands without ") + f.name};
   if (!s.is_object() || !s.contains("controllers") || !s["controllers"].is_object() || s["controllers"].empty())
     return {false, "summary.json names no controllers"};
+  const std::vector<std::string> required = controller_files(version);
   for (const auto& [name, entry] : s["controllers"].items())
-    for (const std::string& f : controller_files())
+    for (const std::string& f : required)
       if (!fs::exists(controller_file(run, name, f.c_str()), ec))
         return {false, "summary.json stands without " + name + "/" + f};
   return {true, ""};

@@ -394,7 +394,9 @@ TEST(OwnRobot, TheDocumentedWalkThroughRunsAsWritten) {
       }
       EXPECT_NE(w.find("% of its solves did not converge"), std::string::npos) << line << "\n" << r.output;
     }
-    if (evaluate) EXPECT_EQ(evaluate_warnings, 2) << r.output;
+    if (evaluate) {
+      EXPECT_EQ(evaluate_warnings, 2) << r.output;
+    }
     ++commands;
   }
   EXPECT_EQ(commands, 10);  // mkdir, 5 pipeline steps, 2 runs, 2 plots

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <set>
 #include <nlohmann/json.hpp>
 
 #include "dropout_mpc/experiment/run_directory.hpp"
@@ -64,6 +65,69 @@ TEST(RunDirectory, WhatRunWritesIsCompleteAndEveryMissingPieceIsNamed) {
   test::write_text(bad + "/summary.json", "{\"controllers\": ");
   EXPECT_EQ(run_dir::check_complete(bad).reason.rfind("summary.json does not parse: ", 0), 0u)
       << run_dir::check_complete(bad).reason;
+}
+
+/// A copy of finished_run() with summary.json's format_version set to `v` (removed when null).
+std::string with_version(const nlohmann::json& v) {
+  const std::string copy = test::temp_dir("rundir_version") + "/run";
+  fs::copy(finished_run(), copy, fs::copy_options::recursive);
+  nlohmann::json s = nlohmann::json::parse(test::slurp(copy + "/summary.json"));
+  if (v.is_null())
+    s.erase("format_version");
+  else
+    s["format_version"] = v;
+  test::write_text(copy + "/summary.json", s.dump(2));
+  return copy;
+}
+
+// run writes the build's format version; a run is judged by the version it was written with: one
+// written before versions were recorded (no field) is complete with the files of then, a version
+// this build cannot know or a field that is no version is refused by name, and a file required
+// since version 0 is required of every version.
+TEST(RunDirectory, CompletenessIsJudgedByTheFormatVersionTheRunWasWrittenWith) {
+  const auto s = nlohmann::json::parse(test::slurp(finished_run() + "/summary.json"));
+  EXPECT_EQ(s.at("format_version"), run_dir::kFormatVersion);
+  EXPECT_TRUE(run_dir::is_complete(with_version(nullptr)));
+  EXPECT_EQ(run_dir::controller_files(0), run_dir::controller_files(run_dir::kFormatVersion));
+  EXPECT_EQ(run_dir::check_complete(with_version(run_dir::kFormatVersion + 1)).reason,
+            "summary.json's format_version " + std::to_string(run_dir::kFormatVersion + 1) +
+                " is newer than this build reads (" + std::to_string(run_dir::kFormatVersion) +
+                "): read it with the dropout_mpc that wrote it");
+  EXPECT_EQ(run_dir::check_complete(with_version("1")).reason,
+            "summary.json's format_version \"1\" is not a version (an integer from 1)");
+  EXPECT_FALSE(run_dir::is_complete(with_version(0)));
+  const std::string old = with_version(nullptr);
+  fs::remove(old + "/neural_mpc/members.csv");
+  EXPECT_EQ(run_dir::check_complete(old).reason, "summary.json stands without neural_mpc/members.csv");
+}
+
+// The table is the one source: every name the module exports is in it once, its CSVs carry the
+// columns the writer wrote, and what it requires is what controller_files gives.
+TEST(RunDirectory, TheTableOfRunFilesNamesEveryFileOnceWithTheWritersColumns) {
+  std::set<std::string> names, keys;
+  std::vector<std::string> required;
+  for (const run_dir::RunFile& f : run_dir::run_files()) {
+    EXPECT_TRUE(names.insert(f.name).second) << f.name;
+    EXPECT_TRUE(keys.insert(f.key).second) << f.key;
+    if (f.scope == run_dir::Scope::Controller && f.required_since >= 0) required.emplace_back(f.name);
+    const std::string path = f.scope == run_dir::Scope::Run ? run_dir::file(finished_run(), f.name)
+                                                            : run_dir::controller_file(finished_run(), "neural_mpc", f.name);
+    if (f.required_since >= 0) {
+      EXPECT_TRUE(fs::exists(path)) << path;
+    }
+    if (f.columns && fs::exists(path)) {
+      const std::vector<std::string> header = test::read_text_csv(path).header;
+      ASSERT_GE(header.size(), f.columns().size()) << path;
+      EXPECT_EQ(std::vector<std::string>(header.begin(), header.begin() + static_cast<long>(f.columns().size())),
+                f.columns())
+          << path;
+    }
+  }
+  for (const char* n : {run_dir::kConfig, run_dir::kSummary, run_dir::kTrajectory, run_dir::kInputs, run_dir::kMembers,
+                        run_dir::kUncertainty, run_dir::kCalibration, run_dir::kSolves, run_dir::kHorizons,
+                        run_dir::kMetrics, run_dir::kAuditCsv, run_dir::kAudit})
+    EXPECT_EQ(names.count(n), 1u) << n;
+  EXPECT_EQ(required, run_dir::controller_files());
 }
 
 // The typed readers give each file's columns by name: read again here by column name, every field

@@ -51,8 +51,9 @@ TEST(SolvedFrom, AVelocityStateRunWritesThePoseAndVelocityItSolvedFrom) {
     for (const auto& row : h.rows)
       if (row[h.col("k")] == "0")
         for (const auto& srow : s.rows)
-          if (srow[s.col("step")] == row[h.col("step")] && srow[s.col("member")] == row[h.col("member")])
+          if (srow[s.col("step")] == row[h.col("step")] && srow[s.col("member")] == row[h.col("member")]) {
             EXPECT_EQ(row[h.col("v_b")], srow[s.col("from_v_b")]) << c;
+          }
   }
 }
 

@@ -259,6 +259,26 @@ def test_run_in_process_writes_the_clis_run_directory(tmp_path):
     assert "use force=True to replace it" in str(e.value) and "--force" not in str(e.value)
 
 
+def test_the_run_file_table_is_the_librarys_and_judges_by_the_runs_version(tmp_path):
+    """rundir's names, columns and required files all come from the C++ table; a run written
+    before format versions (no format_version) stays complete, a newer version is refused."""
+    table = dm.rundir.RUN_FILES
+    assert {r["key"]: r["name"] for r in table} == dm.rundir.FILES
+    assert tuple(r["name"] for r in table if r["scope"] == "controller" and r["required_since"] is not None) \
+        == dm.rundir.CONTROLLER_FILES
+    assert {r["name"] for r in table if r["required_since"] is None} == {"horizons.csv", "audit.csv", "audit.json"}
+    run = dm.run(POINT, out=tmp_path / "run", scenario__max_time=0.3)
+    summary = json.loads((tmp_path / "run" / dm.rundir.SUMMARY).read_text())
+    assert summary["format_version"] == dm.rundir.FORMAT_VERSION
+    del summary["format_version"]
+    (tmp_path / "run" / dm.rundir.SUMMARY).write_text(json.dumps(summary))
+    assert dm.rundir.check_complete(run) == (True, "")
+    summary["format_version"] = dm.rundir.FORMAT_VERSION + 1
+    (tmp_path / "run" / dm.rundir.SUMMARY).write_text(json.dumps(summary))
+    ok, why = dm.rundir.check_complete(run)
+    assert not ok and why.startswith(f"summary.json's format_version {dm.rundir.FORMAT_VERSION + 1} is newer")
+
+
 def test_a_nested_dict_override_merges_as_run_plant_does():
     """overrides={"plant": {...}} changes the keys it names and keeps the config's others (issue 47)."""
     wpath = os.path.join(ROOT, "configs", "warthog_parking.json")

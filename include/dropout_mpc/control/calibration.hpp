@@ -5,7 +5,8 @@
 /// (heading wrapped to (-pi, pi]: pose_difference in util/angles.hpp) and the z-score z = e / s with the reported std s.
 ///
 /// What the reported std s is (uncertainty.model), per state component j = x, y, theta:
-///   epistemic:  s_epi, the members' spread of the RK4 next state (population std over M masks);
+///   epistemic:  s_epi, the members' spread of the predicted next state (population std over M masks;
+///               the dynamics' own step: RK4 for the pose model, one Euler step for the velocity state);
 ///   predictive: sqrt(s_epi^2 + T^2 q_j), where q = the model's residual rate variance in the
 ///               robot's body frame, r(u) = a + b v^2 + c omega^2 (along-track, cross-track,
 ///               heading rate), turned to the world frame at the step's heading theta:

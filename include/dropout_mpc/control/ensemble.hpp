@@ -64,7 +64,7 @@ struct StepOutcome {
   Vec2 u = Vec2::Zero(), u_nn = Vec2::Zero(), u_ens = Vec2::Zero();
   MemberOutcome nn;
   std::vector<MemberOutcome> members;  ///< empty for neural MPC
-  std::vector<Vec3> predicted;         ///< each member's RK4 next pose under u
+  std::vector<Vec3> predicted;         ///< each member's next pose under u (MemberSolvesT::predict)
   Vec3 mean = Vec3::Constant(NAN), std = Vec3::Constant(NAN);
   /// A velocity-state controller's: the members' mean and std of the next (v_b, omega_b) (NaN for a
   /// kinematic one), and the velocity state this step solved from (its estimate from the poses,

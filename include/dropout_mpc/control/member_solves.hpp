@@ -81,7 +81,8 @@ class MemberSolvesT : public SolveTrace {
   /// the next step's warm start. With `margins` (the obstacle margins of knots 0..N), a solve
   /// whose tightened problem ends infeasible is solved again with them scaled by kMarginBackoff.
   std::vector<MemberOutcome> solve(int n, const VecX& x, bool keep_horizons, const std::vector<double>* margins);
-  /// Each member's next state, RK4 over one control period from x under u; their mean and std
+  /// Each member's next state over one control period from x under u (RK4 for the pose, one Euler
+  /// step of the sample period for the velocity state, member_solves.cpp); their mean and std
   /// (the velocity state's in out.mean_velocity, std_velocity).
   void predict(const VecX& x, const Vec2& u, StepOutcome& out);
   /// The members' position spread (position_spread) at knots 0..N of their rollouts from x under

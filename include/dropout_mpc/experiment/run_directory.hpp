@@ -47,8 +47,33 @@ std::vector<std::string> solves_from_columns(SolvedFrom f);
 /// A velocity-state controller's horizons.csv ends with each knot's v_b, omega_b.
 const std::vector<std::string>& horizons_velocity_columns();
 
-/// The files every controller directory of a complete run holds (horizons.csv aside).
-const std::vector<std::string>& controller_files();
+/// The run directory's format version, written into summary.json as "format_version". A run is
+/// judged complete by the version it was written with: a file that a later version adds is
+/// required only of runs written with that version or later, so existing runs stay complete. A
+/// summary.json without the field was written before versions were recorded: version 0.
+inline constexpr int kFormatVersion = 1;
+
+/// Where a run file lives: <run>/ or <run>/<controller>/.
+enum class Scope { Run, Controller };
+/// A file that no version requires (written on request, or by another command).
+inline constexpr int kNotRequired = -1;
+
+/// One row of the table of run files, the one source for the writer, the completeness rule,
+/// the docs' table (docs/formats.md) and the Python package.
+struct RunFile {
+  const char* key;     ///< its name in Python (rundir.FILES): "trajectory", "audit_csv"
+  const char* name;    ///< the file name: "trajectory.csv"
+  Scope scope;
+  int required_since;  ///< a complete run of format version v holds it when 0 <= required_since <= v
+  const char* written_by;                         ///< "run", "run with output.horizons", "audit"
+  const std::vector<std::string>& (*columns)();  ///< a CSV's columns (its fixed ones), nullptr for JSON
+};
+/// Every file of a run directory, in the order run writes them.
+const std::vector<RunFile>& run_files();
+
+/// The files every controller directory of a complete run of format `version` holds (horizons.csv
+/// and the audit's files aside).
+std::vector<std::string> controller_files(int version = kFormatVersion);
 
 /// <run>/<name> and <run>/<controller>/<name>.
 std::string file(const std::string& run, const char* name);
@@ -59,9 +84,10 @@ struct Completeness {
   std::string reason;  ///< why not: "does not exist", "no summary.json", "summary.json stands without ..."
 };
 
-/// A run directory is complete when summary.json (written last) parses, and config.json and every
-/// file of every controller that summary.json names stand beside it. A summary.json alone (left
-/// by two writers racing on one directory, or copied by hand) is not complete.
+/// A run directory is complete when summary.json (written last) parses, records a format version
+/// this build reads (or none: version 0), and config.json and every file of every controller that
+/// summary.json names, required at that version, stand beside it. A summary.json alone (left by
+/// two writers racing on one directory, or copied by hand) is not complete.
 Completeness check_complete(const std::string& run);
 bool is_complete(const std::string& run);
 /// Throws InputError "<run>: does not exist" or "<run>: not a complete run directory (<reason>)".

@@ -3,8 +3,8 @@
 /// The one map between the robot's state and command z = (x, y, theta, v, omega) and a kinematics
 /// network (docs/formats.md, "The network's inputs"). Everything that builds a network input or reads a
 /// network output goes through it: the controller's dynamics, train (and its rotation
-/// augmentation), predict, evaluate, calibrate, and the PyTorch scripts (scripts/kinematics_map.py
-/// mirrors it, tested against it).
+/// augmentation), predict, evaluate, calibrate, and the PyTorch scripts (python/dropout_mpc/
+/// kinematics_map.py mirrors it, tested against it).
 ///
 /// The weights file's names decide the map:
 /// - inputs: any subset, in any order, of the features

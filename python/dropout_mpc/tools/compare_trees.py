@@ -1,7 +1,9 @@
 """Compares two trees of outputs file by file, as scripts/byte_identity.sh needs: a JSON file
 without what timing changes (step_time_ms, real_time_factor, elapsed_s), summary.csv without its
 step-time and real-time columns, *.stdout and logs/ not at all (timings), every other file byte
-for byte. Prints each file that differs or is missing, then the counts; exits 1 when any differs.
+for byte. A summary.json that differs only by the format_version a newer build records (and the
+base's lacks) is counted apart, not as a difference. Prints each file that differs or is missing,
+then the counts; exits 1 when any differs.
 
     tool.py compare_trees BASE NEW [WHO]
 """
@@ -39,6 +41,20 @@ def untimed(path):
         return f.read()
 
 
+def only_version_added(base, new):
+    """True when `new` is the JSON of `base` plus a top-level format_version that `base` lacks."""
+    if not base.endswith("summary.json"):
+        return False
+    with open(base) as f:
+        b = json.load(f)
+    with open(new) as f:
+        n = json.load(f)
+    if not isinstance(b, dict) or not isinstance(n, dict) or "format_version" in b or "format_version" not in n:
+        return False
+    del n["format_version"]
+    return strip(b) == strip(n)
+
+
 def files(root):
     out = []
     for d, _, names in os.walk(root):
@@ -49,7 +65,7 @@ def files(root):
 def main():
     base, new = sys.argv[1], sys.argv[2]
     who = sys.argv[3] if len(sys.argv) > 3 else "compare_trees"
-    bad = 0
+    bad = versioned = 0
     ours = files(base)
     for rel in ours:
         g = os.path.join(new, rel)
@@ -57,6 +73,9 @@ def main():
             print(f"missing in new: {rel}")
             bad += 1
         elif untimed(os.path.join(base, rel)) != untimed(g):
+            if only_version_added(os.path.join(base, rel), g):
+                versioned += 1
+                continue
             print(f"differs: {rel}")
             bad += 1
     # The sweep's lock file (empty once released) is new with the sweep lock.
@@ -64,7 +83,8 @@ def main():
     if extra:
         print("only in new: " + " ".join(extra))
         bad += 1
-    print(f"{who}: {len(ours)} files compared, {bad} differ ({os.path.dirname(os.path.abspath(base))})")
+    added = f", {versioned} differ only by the format_version added to summary.json" if versioned else ""
+    print(f"{who}: {len(ours)} files compared, {bad} differ{added} ({os.path.dirname(os.path.abspath(base))})")
     sys.exit(1 if bad else 0)
 
 
