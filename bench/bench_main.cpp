@@ -61,8 +61,10 @@ void BM_MemberDynamics(benchmark::State& st) {
   Mat32 Fu;
   Mat5 H;
   for (auto _ : st) {
-    if (st.range(0) == 0) benchmark::DoNotOptimize(d.f(x, u, Fx, Fu));
-    else benchmark::DoNotOptimize(d.f_hessian(x, u, c, H));
+    if (st.range(0) == 0)
+      benchmark::DoNotOptimize(d.f(x, u, Fx, Fu));
+    else
+      benchmark::DoNotOptimize(d.f_hessian(x, u, c, H));
     benchmark::ClobberMemory();
     x[2] += 1e-9;
   }
@@ -180,7 +182,10 @@ void BM_EnsembleStep(benchmark::State& st) {
     st.ResumeTiming();
   }
 }
-BENCHMARK(BM_EnsembleStep)->ArgsProduct({{1, 5, 10, 20, 40}, {1, 2}, {20}, {0}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_EnsembleStep)
+    ->ArgsProduct({{1, 5, 10, 20, 40}, {1, 2}, {20}, {0}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_EnsembleStep)->ArgsProduct({{10}, {2}, {10, 30, 50}, {0}})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_EnsembleStep)->ArgsProduct({{10}, {1, 2}, {20}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -14,7 +14,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string assignment = nl == std::string::npos ? text : text.substr(0, nl);
   const std::string body = nl == std::string::npos ? std::string("{}") : text.substr(nl + 1);
   try {
-    nlohmann::json doc = dmpc::merge_strict(dmpc::run_defaults(), dmpc::parse_json_text(body, "fuzz.json"), "fuzz.json");
+    nlohmann::json doc =
+        dmpc::merge_strict(dmpc::run_defaults(), dmpc::parse_json_text(body, "fuzz.json"), "fuzz.json");
     try {
       dmpc::apply_override(doc, dmpc::run_defaults(), assignment);
     } catch (const dmpc::InputError&) {

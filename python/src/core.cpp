@@ -44,8 +44,8 @@ Eigen::VectorXd one_dimensional(const PyVector& a, const char* what) {
   if (a.ndim() != 1) {
     std::string shape;
     for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
-    throw InputError(std::string(what) + ": expected a one-dimensional array or sequence of numbers, got shape (" + shape +
-                     (a.ndim() == 1 ? ",)" : ")"));
+    throw InputError(std::string(what) + ": expected a one-dimensional array or sequence of numbers, got shape (" +
+                     shape + (a.ndim() == 1 ? ",)" : ")"));
   }
   Eigen::VectorXd v(a.shape(0));
   for (py::ssize_t i = 0; i < a.shape(0); ++i) v[i] = a.at(i);
@@ -55,7 +55,8 @@ Eigen::VectorXd one_dimensional(const PyVector& a, const char* what) {
 template <int N>
 Eigen::Matrix<double, N, 1> finite_vector(const ConstVec& v, const char* what) {
   if (v.size() != N)
-    throw InputError(std::string(what) + ": expected " + std::to_string(N) + " numbers, got " + std::to_string(v.size()));
+    throw InputError(std::string(what) + ": expected " + std::to_string(N) + " numbers, got " +
+                     std::to_string(v.size()));
   if (!v.allFinite()) throw InputError(std::string(what) + ": not a finite number");
   return v;
 }
@@ -232,7 +233,8 @@ class PyModel {
   }
   /// The rates f(x, u) of the controller's dynamics, and df/dx, df/du.
   py::tuple jacobian(const PyVector& x_in, const PyVector& u_in_py) {
-    const Eigen::VectorXd x = one_dimensional(x_in, "Model.jacobian: x"), u_in = one_dimensional(u_in_py, "Model.jacobian: u");
+    const Eigen::VectorXd x = one_dimensional(x_in, "Model.jacobian: x"),
+                          u_in = one_dimensional(u_in_py, "Model.jacobian: u");
     if (state_dim_ == 0)
       throw InputError(path_ + ": Model.jacobian: not a kinematics model (its inputs are not a kinematics map's)");
     const Vec2 u = finite_vector<2>(u_in, "Model.jacobian: u");
@@ -291,7 +293,7 @@ class PyModel {
   Mlp mlp_;
   std::unique_ptr<Predictor> predictor_;
   int state_dim_ = 0;
-  std::unique_ptr<NetworkDynamics> dyn3_;          ///< the controller's dynamics, for jacobian
+  std::unique_ptr<NetworkDynamics> dyn3_;  ///< the controller's dynamics, for jacobian
   std::unique_ptr<VelocityNetworkDynamics> dyn5_;
 };
 
@@ -307,7 +309,8 @@ std::string run_in_process(const py::object& config, const py::object& overrides
   // out: as `run --out`, output.dir set last, through the config's own validation.
   std::vector<std::string> extra;
   if (!out.is_none())
-    extra.push_back("output.dir=" + nlohmann::json(py::module_::import("os").attr("fspath")(out).cast<std::string>()).dump());
+    extra.push_back("output.dir=" +
+                    nlohmann::json(py::module_::import("os").attr("fspath")(out).cast<std::string>()).dump());
   const ExperimentConfig cfg = config_of(config, overrides, extra);
   // Ctrl-C: the interpreter's SIGINT handler only sets a flag, run by PyErr_CheckSignals on the
   // main thread. The closed loop polls it every 50 ms (taking the GIL for a moment); a

@@ -49,10 +49,13 @@ void setup_generate_data(CLI::App& app) {
 }
 
 void add_segmentation_options(CLI::App* sub, dmpc::DatasetSettings& st) {
-  sub->add_option("--max-gap", st.max_gap, "a longer step [s] starts a new segment (default: --gap-factor x median step)");
-  sub->add_option("--gap-factor", st.gap_factor, "default gap threshold as a multiple of the median step (default 2.5)");
+  sub->add_option("--max-gap", st.max_gap,
+                  "a longer step [s] starts a new segment (default: --gap-factor x median step)");
+  sub->add_option("--gap-factor", st.gap_factor,
+                  "default gap threshold as a multiple of the median step (default 2.5)");
   sub->add_option("--max-speed", st.max_speed, "outlier bound on the implied speed [m/s] (default: largest |v| + 0.5)");
-  sub->add_option("--max-turn", st.max_turn, "outlier bound on the implied turn rate [rad/s] (default: largest |omega| + 1)");
+  sub->add_option("--max-turn", st.max_turn,
+                  "outlier bound on the implied turn rate [rad/s] (default: largest |omega| + 1)");
   sub->add_option("--max-spike", st.max_spike, "longest run of poses dropped as one spike (default 3)");
   sub->add_option("--min-examples", st.min_examples, "fewer usable examples is an error (default 50)");
   sub->add_option("--session-gap", st.session_gap,
@@ -69,7 +72,8 @@ void setup_dataset(CLI::App& app) {
   add_segmentation_options(sub, opt->settings);
   sub->add_option("--window", opt->settings.window,
                   "poses per target: 2 = difference quotient (default), 4, 6, ... local quadratic fit");
-  sub->add_option("--settle", opt->settings.settle, "no example within this time [s] after a command change (default 0)");
+  sub->add_option("--settle", opt->settings.settle,
+                  "no example within this time [s] after a command change (default 0)");
   sub->add_flag("--previous-rates", opt->settings.previous_rates,
                 "also write each example's previous measured body rates (prev_known, prev_xdot_body, prev_ydot_body, "
                 "prev_thetadot), from the same segment only");
@@ -78,22 +82,27 @@ void setup_dataset(CLI::App& app) {
 
 void setup_fit_plant(CLI::App& app) {
   auto opt = std::make_shared<dmpc::FitPlantOptions>();
-  auto* sub = app.add_subcommand("fit-plant", "Fit the unicycle with slip and its noise to a robot log; write a plant config fragment");
+  auto* sub = app.add_subcommand(
+      "fit-plant", "Fit the unicycle with slip and its noise to a robot log; write a plant config fragment");
   sub->add_option("--log", opt->log, "pose log CSV t,x,y,theta,v,omega")->required();
   sub->add_option("--out", opt->out, "output JSON fragment {\"plant\": {...}}")->required();
   sub->add_option("--plant-dt", opt->plant_dt, "plant step the noise std is stated for (default 0.01 s)");
   sub->add_option("--settle", opt->settle, "fit on rows at least this long [s] after a command change (default 1)");
   sub->add_option("--lag-horizon", opt->lag_horizon,
                   "choose the lag's delay and estimator by held-out rollouts this long [s] (default 3)");
-  sub->add_option("--form", opt->form,
-                  "plant written: best (default: the bias or lag plant when identified and replaying better, else slip), "
-                  "slip, bias, lag")
+  sub->add_option(
+         "--form", opt->form,
+         "plant written: best (default: the bias or lag plant when identified and replaying better, else slip), "
+         "slip, bias, lag")
       ->check(CLI::IsMember({"best", "slip", "bias", "lag"}));
-  sub->add_flag_callback("--lag", [opt] { opt->form = "lag"; },
-                         "the same as --form lag: write the fitted first-order lag and delay (refused when not identified)");
+  sub->add_flag_callback(
+      "--lag", [opt] { opt->form = "lag"; },
+      "the same as --form lag: write the fitted first-order lag and delay (refused when not identified)");
   sub->add_option("--report", opt->report, "also write the intervals, replay and choice as JSON");
-  sub->add_option("--replay", opt->replay, "also write the held-out replay windows' paths as CSV (tool.py plot_replay)");
-  sub->add_flag("--force", opt->force, "with --lag or --form bias: write it even when it is not identified (the output says so)");
+  sub->add_option("--replay", opt->replay,
+                  "also write the held-out replay windows' paths as CSV (tool.py plot_replay)");
+  sub->add_flag("--force", opt->force,
+                "with --lag or --form bias: write it even when it is not identified (the output says so)");
   sub->add_option("--bootstrap", opt->bootstrap, "segment-bootstrap draws for the intervals (default 200)");
   sub->add_option("--seed", opt->seed, "seed of the bootstrap draws (default 0)");
   add_segmentation_options(sub, opt->settings);
@@ -134,7 +143,8 @@ void setup_train(CLI::App& app) {
 
 void setup_run(CLI::App& app) {
   auto opt = std::make_shared<dmpc::RunOptions>();
-  auto* sub = app.add_subcommand("run", "Run the config's controllers (neural MPC, Dropout MPC, ...) in closed loop and write a run directory");
+  auto* sub = app.add_subcommand(
+      "run", "Run the config's controllers (neural MPC, Dropout MPC, ...) in closed loop and write a run directory");
   sub->add_option("--config", opt->config, "experiment config JSON")->required();
   sub->add_option("--weights", opt->weights, "weights file (overrides model.weights)");
   sub->add_option("--plant", opt->plant, "plant fragment from fit-plant (overrides plant.*)");
@@ -147,10 +157,10 @@ void setup_run(CLI::App& app) {
     const bool tty = ::isatty(2) == 1;
     auto progress = [tty](const dmpc::Progress& p) {
       if (!tty) return;
-      std::cerr << "\r" << std::left << std::setw(12) << p.controller << " step " << std::setw(4) << p.step
-                << " t " << std::fixed << std::setprecision(1) << std::setw(5) << p.t << " s  |e| "
-                << std::setprecision(3) << std::setw(6) << p.distance << "  solve " << std::setprecision(1)
-                << p.step_ms << " ms   " << std::defaultfloat << std::flush;
+      std::cerr << "\r" << std::left << std::setw(12) << p.controller << " step " << std::setw(4) << p.step << " t "
+                << std::fixed << std::setprecision(1) << std::setw(5) << p.t << " s  |e| " << std::setprecision(3)
+                << std::setw(6) << p.distance << "  solve " << std::setprecision(1) << p.step_ms << " ms   "
+                << std::defaultfloat << std::flush;
     };
     const auto summary = dmpc::run_experiment(cfg, opt->force, progress);
     if (tty) std::cerr << "\r" << std::string(72, ' ') << "\r";
@@ -170,9 +180,12 @@ std::string format_eta(double s) {
   if (!std::isfinite(s)) return "?";
   const long long t = static_cast<long long>(s + 0.5);
   std::ostringstream o;
-  if (t >= 3600) o << t / 3600 << "h" << std::setw(2) << std::setfill('0') << (t % 3600) / 60 << "m";
-  else if (t >= 60) o << t / 60 << "m" << std::setw(2) << std::setfill('0') << t % 60 << "s";
-  else o << t << "s";
+  if (t >= 3600)
+    o << t / 3600 << "h" << std::setw(2) << std::setfill('0') << (t % 3600) / 60 << "m";
+  else if (t >= 60)
+    o << t / 60 << "m" << std::setw(2) << std::setfill('0') << t % 60 << "s";
+  else
+    o << t << "s";
   return o.str();
 }
 
@@ -204,7 +217,8 @@ dmpc::SweepStatus report_status(const std::string& cmd, const std::string& dir) 
       std::cerr << cmd << ": ... and more, see " << dir << "/status.json\n";
       break;
     }
-    std::cerr << cmd << ": " << j.state << ": " << j.scenario << "/" << j.job << ": " << j.reason << " (" << j.log << ")\n";
+    std::cerr << cmd << ": " << j.state << ": " << j.scenario << "/" << j.job << ": " << j.reason << " (" << j.log
+              << ")\n";
   }
   return st;
 }
@@ -215,13 +229,16 @@ void setup_sweep(CLI::App& app) {
   auto* cfg = sub->add_option("--config", opt->config, "sweep config JSON (scenarios, grid, seeds, set, out, jobs)");
   auto* base = sub->add_option("--base", opt->bases, "base experiment config (repeatable: one per scenario)");
   cfg->excludes(base);
-  sub->add_option("--grid", opt->grids, "key=v1,v2,... (repeatable; with --config added to its grid), e.g. ensemble.M=1,5,10");
+  sub->add_option("--grid", opt->grids,
+                  "key=v1,v2,... (repeatable; with --config added to its grid), e.g. ensemble.M=1,5,10");
   sub->add_option("--seeds", opt->seeds, "seeds, e.g. 0-19 or 0,3,7 (default 0)");
   sub->add_option("--set", opt->sets, "fixed override for every job (repeatable)");
   sub->add_option("--out", opt->out, "sweep directory (default: the config's out, else results/sweep)");
   sub->add_option("--jobs", opt->jobs, "worker processes (default: the config's jobs, else all cores)");
-  sub->add_option("--emit-jobs", opt->emit, "write one self-contained run command per pending job to this file, run nothing");
-  sub->add_flag("--dry-run", opt->dry_run, "check the sweep, print its directory (stdout) and job counts (stderr), write nothing");
+  sub->add_option("--emit-jobs", opt->emit,
+                  "write one self-contained run command per pending job to this file, run nothing");
+  sub->add_flag("--dry-run", opt->dry_run,
+                "check the sweep, print its directory (stdout) and job counts (stderr), write nothing");
   sub->callback([opt] {
     const dmpc::SweepSpec spec = dmpc::resolve_sweep_spec(*opt);
     const auto jobs = dmpc::expand_jobs(spec);
@@ -251,8 +268,8 @@ void setup_sweep(CLI::App& app) {
       const int width = 30;
       const int filled = todo ? static_cast<int>(width * finished / todo) : width;
       line << "[" << std::string(filled, '#') << std::string(width - filled, '.') << "] " << finished << "/" << todo
-           << " jobs, " << p.failed << " failed, " << p.running << " running, " << p.skipped << " skipped (done before), ETA "
-           << format_eta(eta);
+           << " jobs, " << p.failed << " failed, " << p.running << " running, " << p.skipped
+           << " skipped (done before), ETA " << format_eta(eta);
       if (tty) {
         std::cerr << "\r" << line.str() << "   " << std::flush;
       } else {
@@ -274,25 +291,30 @@ void setup_sweep(CLI::App& app) {
 
 void setup_audit(CLI::App& app) {
   auto opt = std::make_shared<dmpc::AuditOptions>();
-  auto* sub = app.add_subcommand("audit", "Re-solve a finished run's member NLPs tightly and report the optimality gaps");
+  auto* sub =
+      app.add_subcommand("audit", "Re-solve a finished run's member NLPs tightly and report the optimality gaps");
   sub->add_option("dir", opt->run_dir, "run directory (written by run)")->required();
   sub->add_option("--every", opt->every, "audit every K-th step (default 1: all)");
   sub->add_option("--restarts", opt->restarts, "seeded constant guesses of the multistart reference (default 4)");
   sub->add_option("--threads", opt->threads, "worker threads (default: all cores)");
   sub->callback([opt] {
     const auto audit = dmpc::run_audit(*opt);
-    std::cout << dmpc::format_audit(audit) << "audit: wrote audit.csv and audit.json under " << opt->run_dir << "/<controller>/\n";
+    std::cout << dmpc::format_audit(audit) << "audit: wrote audit.csv and audit.json under " << opt->run_dir
+              << "/<controller>/\n";
   });
 }
 
 void setup_calibrate(CLI::App& app) {
   auto opt = std::make_shared<dmpc::CalibrateOptions>();
-  auto* sub = app.add_subcommand("calibrate", "Fit the predictive std's residual (held-out rows) and a per-component scale "
-                                              "(calibration runs); store them in a weights file");
-  sub->add_option("--config", opt->config, "experiment config (ensemble M, dropout_p, seed; model.weights)")->required();
+  auto* sub = app.add_subcommand("calibrate",
+                                 "Fit the predictive std's residual (held-out rows) and a per-component scale "
+                                 "(calibration runs); store them in a weights file");
+  sub->add_option("--config", opt->config, "experiment config (ensemble M, dropout_p, seed; model.weights)")
+      ->required();
   sub->add_option("--weights", opt->weights, "weights file (overrides model.weights)");
   sub->add_option("--data", opt->data, "dataset CSV: held-out rows for the residual");
-  sub->add_option("--runs", opt->runs, "calibration run directories for the scale (seeds and goals kept from evaluation)");
+  sub->add_option("--runs", opt->runs,
+                  "calibration run directories for the scale (seeds and goals kept from evaluation)");
   sub->add_option("--controller", opt->controller, "whose steps fit the scale (default dropout_mpc)");
   sub->add_option("--min-rows", opt->min_rows, "fewest held-out rows / calibration steps accepted (default 200)");
   sub->add_option("--levels", opt->levels, "conformal interval levels in (0, 1), increasing (default 0.68 0.95)")
@@ -305,7 +327,8 @@ void setup_calibrate(CLI::App& app) {
 void setup_config(CLI::App& app) {
   auto markdown = std::make_shared<bool>(false);
   auto listed = std::make_shared<bool>(false);
-  auto* sub = app.add_subcommand("config", "List every config key (experiment, train, generate-data, sweep file): type, range, default, meaning");
+  auto* sub = app.add_subcommand(
+      "config", "List every config key (experiment, train, generate-data, sweep file): type, range, default, meaning");
   sub->add_flag("--list", *listed, "print the keys (the reference in docs/config.md)")->required();
   sub->add_flag("--markdown", *markdown, "as the Markdown table of docs/config.md");
   sub->callback([markdown, listed] {

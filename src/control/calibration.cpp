@@ -77,9 +77,12 @@ double excess_kurtosis(const std::vector<double>& v) {
 
 const char* uncertainty_model_name(UncertaintyModel m) {
   switch (m) {
-    case UncertaintyModel::Epistemic: return "epistemic";
-    case UncertaintyModel::Predictive: return "predictive";
-    case UncertaintyModel::Calibrated: return "calibrated";
+    case UncertaintyModel::Epistemic:
+      return "epistemic";
+    case UncertaintyModel::Predictive:
+      return "predictive";
+    case UncertaintyModel::Calibrated:
+      return "calibrated";
   }
   return "?";
 }

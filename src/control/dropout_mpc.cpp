@@ -87,7 +87,9 @@ class DropoutMpc final : public MemberSolvesControllerT<NX> {
 
 }  // namespace
 
-std::unique_ptr<Controller> make_dropout_mpc(const ControllerContext& c) { return make_in_layout<DropoutMpc>(c, false); }
+std::unique_ptr<Controller> make_dropout_mpc(const ControllerContext& c) {
+  return make_in_layout<DropoutMpc>(c, false);
+}
 
 std::unique_ptr<Controller> make_cautious_dropout_mpc(const ControllerContext& c) {
   return make_in_layout<DropoutMpc>(c, true);

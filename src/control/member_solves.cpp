@@ -110,9 +110,12 @@ class FeedbackWarmStart final : public WarmStartPolicyT<NX> {
 template <int NX>
 std::unique_ptr<WarmStartPolicyT<NX>> make_warm_start(WarmStart w, int N) {
   switch (w) {
-    case WarmStart::FullNetwork: return std::make_unique<FullNetworkWarmStart<NX>>(N);
-    case WarmStart::Feedback: return std::make_unique<FeedbackWarmStart<NX>>(N);
-    case WarmStart::Own: break;
+    case WarmStart::FullNetwork:
+      return std::make_unique<FullNetworkWarmStart<NX>>(N);
+    case WarmStart::Feedback:
+      return std::make_unique<FeedbackWarmStart<NX>>(N);
+    case WarmStart::Own:
+      break;
   }
   return std::make_unique<OwnWarmStart<NX>>();
 }
@@ -151,10 +154,17 @@ Vec5 layout_goal<5>(const ControllerContext& c) {
 template <int NX>
 MemberSolvesT<NX>::MemberSolvesT(const Mlp& mlp, const OcpT<NX>& ocp, const SolverOptions& solver,
                                  const EnsembleSettings& ens, const VecX& x_ref, const ModelFactory& prediction_model)
-    : mlp_(mlp), mpc_(ocp), ens_(ens), pool_(ens.threads), masks_(ens.M + 1), warm_(ens.M + 1), start_(ens.M + 1),
+    : mlp_(mlp),
+      mpc_(ocp),
+      ens_(ens),
+      pool_(ens.threads),
+      masks_(ens.M + 1),
+      warm_(ens.M + 1),
+      start_(ens.M + 1),
       solution_(ens.M + 1) {
   for (int w = 0; w < pool_.size(); ++w) {
-    solvers_.push_back(make_member_solver<NX>(mpc_, solver, prediction_model ? prediction_model() : network_dynamics<NX>(mlp_)));
+    solvers_.push_back(
+        make_member_solver<NX>(mpc_, solver, prediction_model ? prediction_model() : network_dynamics<NX>(mlp_)));
     solvers_.back()->problem().set_reference(x_ref);
   }
   for (int i = 1; i <= ens_.M; ++i) init_mask(mlp_, masks_[i]);
@@ -229,7 +239,7 @@ std::vector<double> MemberSolvesT<NX>::member_spread(const VecX& x) {
 
 template <int NX>
 MemberOutcome MemberSolvesT<NX>::solve_one(int i, int worker, const VecX& x, bool keep_horizon,
-                                      const std::vector<double>* margins) {
+                                           const std::vector<double>* margins) {
   MemberSolverT<NX>& solver = *solvers_[worker];
   ShootingProblemT<NX>& prob = solver.problem();
   prob.set_mask(i == 0 ? nullptr : &masks_[i]);
@@ -277,7 +287,7 @@ MemberOutcome MemberSolvesT<NX>::solve_one(int i, int worker, const VecX& x, boo
 
 template <int NX>
 std::vector<MemberOutcome> MemberSolvesT<NX>::solve(int n, const VecX& x, bool keep_horizons,
-                                               const std::vector<double>* margins) {
+                                                    const std::vector<double>* margins) {
   if (margins)
     for (auto& solver : solvers_) solver->problem().set_margins(*margins);
   std::vector<MemberOutcome> outcomes(n);
@@ -290,7 +300,8 @@ std::vector<MemberOutcome> MemberSolvesT<NX>::solve(int n, const VecX& x, bool k
       outcomes[task + 1] = solve_one(task + 1, worker, x, keep_horizons, margins);
     });
   } else {
-    pool_.parallel_for(n, [&](int task, int worker) { outcomes[task] = solve_one(task, worker, x, keep_horizons, margins); });
+    pool_.parallel_for(
+        n, [&](int task, int worker) { outcomes[task] = solve_one(task, worker, x, keep_horizons, margins); });
   }
   warm_start_->end_step();
   return outcomes;

@@ -27,9 +27,7 @@ const std::vector<ControllerSpec>& controller_registry() {
   return r;
 }
 
-bool ControllerContext::velocity_state() const {
-  return KinematicsMap::velocity_state(mlp, "the weights file");
-}
+bool ControllerContext::velocity_state() const { return KinematicsMap::velocity_state(mlp, "the weights file"); }
 
 std::vector<std::string> controller_names() {
   std::vector<std::string> n;

@@ -20,7 +20,8 @@ class ScenarioMpc final : public MemberSolvesControllerT<NX> {
     auto& solves_ = this->solves_;
     StepOutcome out;
     solves_.draw_masks(step);
-    for (int i = 0; i < scenario_.members(); ++i) scenario_.problem(i).set_mask(M_ > 0 ? solves_.member_mask(i + 1) : nullptr);
+    for (int i = 0; i < scenario_.members(); ++i)
+      scenario_.problem(i).set_mask(M_ > 0 ? solves_.member_mask(i + 1) : nullptr);
     scenario_.set_initial_state(x);
     scenario_.set_previous_input(solves_.previous_input());
     const std::vector<double>& guess = solves_.begin_own_solve();

@@ -53,7 +53,8 @@ BoundSchema<D> build_datagen_keys() {
       DMPC_MEMBER(previous_rates));
   add(vec("pose_noise_std", "[0.0, 0.0, 0.0]", 3, "std of the noise on the logged poses (x, y, theta)", 0.0),
       DMPC_MEMBER(pose_noise_std));
-  add(vec("random_walk.step_std", "[0.08, 0.2]", 2, "std of the random walk's command steps (v, omega) per sample", 0.0),
+  add(vec("random_walk.step_std", "[0.08, 0.2]", 2, "std of the random walk's command steps (v, omega) per sample",
+          0.0),
       DMPC_MEMBER(random_walk_step_std));
   add(number("random_walk.jump_probability", "0.01", 0.0, false, "per sample: the command jumps to a new random one",
              1.0),
@@ -118,13 +119,20 @@ struct Gen {
 // A teleoperation mode: a target command that the operator ramps towards.
 Vec2 teleop_target(Rng& rng, double v_max, double w_max) {
   switch (rng.below(7)) {
-    case 0: return Vec2(rng.uniform(0.2, 1.0) * v_max, 0.0);                        // drive forward
-    case 1: return Vec2(-rng.uniform(0.2, 1.0) * v_max, 0.0);                       // reverse
-    case 2: return Vec2(rng.uniform(0.1, 1.0) * v_max, rng.uniform(-1.0, 1.0) * w_max);   // arc forward
-    case 3: return Vec2(-rng.uniform(0.1, 1.0) * v_max, rng.uniform(-1.0, 1.0) * w_max);  // arc backward
-    case 4: return Vec2(0.0, rng.uniform(-1.0, 1.0) * w_max);                      // turn in place
-    case 5: return Vec2(0.0, 0.0);                                                  // stop
-    default: return Vec2(rng.uniform(-1.0, 1.0) * v_max, rng.uniform(-1.0, 1.0) * w_max);  // anything
+    case 0:
+      return Vec2(rng.uniform(0.2, 1.0) * v_max, 0.0);  // drive forward
+    case 1:
+      return Vec2(-rng.uniform(0.2, 1.0) * v_max, 0.0);  // reverse
+    case 2:
+      return Vec2(rng.uniform(0.1, 1.0) * v_max, rng.uniform(-1.0, 1.0) * w_max);  // arc forward
+    case 3:
+      return Vec2(-rng.uniform(0.1, 1.0) * v_max, rng.uniform(-1.0, 1.0) * w_max);  // arc backward
+    case 4:
+      return Vec2(0.0, rng.uniform(-1.0, 1.0) * w_max);  // turn in place
+    case 5:
+      return Vec2(0.0, 0.0);  // stop
+    default:
+      return Vec2(rng.uniform(-1.0, 1.0) * v_max, rng.uniform(-1.0, 1.0) * w_max);  // anything
   }
 }
 

@@ -84,7 +84,8 @@ std::vector<std::vector<std::size_t>> segment_log(const std::vector<PoseSample>&
   rep.max_turn = set.max_turn > 0 ? set.max_turn : wmax + set.turn_margin;
   auto within = [&](const PoseSample& a, const PoseSample& b) {
     const double h = b.t - a.t;
-    return std::hypot(b.x - a.x, b.y - a.y) <= rep.max_speed * h && std::abs(wrap_angle(b.theta - a.theta)) <= rep.max_turn * h;
+    return std::hypot(b.x - a.x, b.y - a.y) <= rep.max_speed * h &&
+           std::abs(wrap_angle(b.theta - a.theta)) <= rep.max_turn * h;
   };
   std::vector<std::vector<std::size_t>> segments(1, {0});
   for (std::size_t j = 1; j < log.size();) {
@@ -120,7 +121,8 @@ std::vector<std::vector<std::size_t>> segment_log(const std::vector<PoseSample>&
 
 /// The rates of the step seg[i] -> seg[i + 1]: the difference quotient (window 2), or the slope
 /// of a local quadratic fit over the window's poses, the heading unwrapped along it.
-void window_rates(const std::vector<PoseSample>& log, const std::vector<std::size_t>& seg, int i, int half, Example& e) {
+void window_rates(const std::vector<PoseSample>& log, const std::vector<std::size_t>& seg, int i, int half,
+                  Example& e) {
   const PoseSample& a = log[seg[i]];
   const PoseSample& b = log[seg[i + 1]];
   if (half == 1) {
@@ -148,16 +150,16 @@ void window_rates(const std::vector<PoseSample>& log, const std::vector<std::siz
 
 /// e.prev: the rates of the step seg[i-1] -> seg[i] by the same window, in the body frame at
 /// pose seg[i-1]'s heading, when that window lies inside the segment.
-void previous_rates(const std::vector<PoseSample>& log, const std::vector<std::size_t>& seg, int i, int half, Example& e,
-                    DatasetReport& rep) {
+void previous_rates(const std::vector<PoseSample>& log, const std::vector<std::size_t>& seg, int i, int half,
+                    Example& e, DatasetReport& rep) {
   if (i < half) {
     ++rep.previous_unknown;
     return;
   }
   Example before{};
   window_rates(log, seg, i - 1, half, before);
-  const Eigen::Vector3d body = unrotate_planar(Eigen::Vector3d(before.xdot, before.ydot, before.thetadot),
-                                               log[seg[i - 1]].theta);
+  const Eigen::Vector3d body =
+      unrotate_planar(Eigen::Vector3d(before.xdot, before.ydot, before.thetadot), log[seg[i - 1]].theta);
   e.prev = PreviousRates{body[0], body[1], body[2], true};
 }
 
@@ -167,7 +169,7 @@ void segment_examples(const std::vector<PoseSample>& log, const std::vector<std:
                       DatasetReport& rep) {
   const int n = static_cast<int>(seg.size());
   const int half = set.window / 2;
-  ++rep.segment_ends;  // the last pose has no step after it
+  ++rep.segment_ends;            // the last pose has no step after it
   double since = log[seg[0]].t;  // when the current command began (or the segment)
   for (int i = 0; i + 1 < n; ++i) {
     if (i > 0 && (log[seg[i - 1]].v != log[seg[i]].v || log[seg[i - 1]].omega != log[seg[i]].omega))
@@ -179,7 +181,8 @@ void segment_examples(const std::vector<PoseSample>& log, const std::vector<std:
     const PoseSample& a = log[seg[i]];
     const PoseSample& b = log[seg[i + 1]];
     bool same = true;
-    for (int j = i - half + 1; j <= i + half - 1; ++j) same = same && log[seg[j]].v == a.v && log[seg[j]].omega == a.omega;
+    for (int j = i - half + 1; j <= i + half - 1; ++j)
+      same = same && log[seg[j]].v == a.v && log[seg[j]].omega == a.omega;
     if (!same) {
       ++rep.command_changes;
       continue;
@@ -205,14 +208,16 @@ std::vector<Example> build_dataset(const std::vector<PoseSample>& log, const Dat
                                    const std::string& origin, DatasetReport& rep) {
   rep = DatasetReport{};
   rep.samples = log.size();
-  if (log.size() < 2) throw InputError(origin + ": " + std::to_string(log.size()) + " sample(s); a dataset needs steps");
+  if (log.size() < 2)
+    throw InputError(origin + ": " + std::to_string(log.size()) + " sample(s); a dataset needs steps");
   if (set.window < 2 || set.window % 2) throw InputError("--window: expected an even number of poses >= 2");
   const std::vector<std::vector<std::size_t>> segments = segment_log(log, set, rep);
   // Sessions: a step longer than session_gap starts the next one.
   std::vector<int> session(log.size(), -1);
   if (set.session_gap > 0) {
     session[0] = 0;
-    for (std::size_t i = 1; i < log.size(); ++i) session[i] = session[i - 1] + (log[i].t - log[i - 1].t > set.session_gap);
+    for (std::size_t i = 1; i < log.size(); ++i)
+      session[i] = session[i - 1] + (log[i].t - log[i - 1].t > set.session_gap);
   }
   std::vector<Example> out;
   for (std::size_t si = 0; si < segments.size(); ++si) segment_examples(log, segments[si], si, session, set, out, rep);

@@ -62,9 +62,11 @@ LagLine fit_lag_line(const std::vector<Example>& data, const std::string& origin
     ++f.rows;
   }
   if (f.rows == 0)
-    throw InputError(origin + ": no example knows its previous rates (make the dataset with `dataset --previous-rates`)");
+    throw InputError(origin +
+                     ": no example knows its previous rates (make the dataset with `dataset --previous-rates`)");
   // The minimum-norm solution where a channel's regressors are collinear (a command that never moves).
-  const Eigen::Vector2d cv = Av.completeOrthogonalDecomposition().solve(bv), cw = Aw.completeOrthogonalDecomposition().solve(bw);
+  const Eigen::Vector2d cv = Av.completeOrthogonalDecomposition().solve(bv),
+                        cw = Aw.completeOrthogonalDecomposition().solve(bw);
   f.pole = Eigen::Vector2d(cv[0], cw[0]);
   f.input = Eigen::Vector2d(cv[1], cw[1]);
   return f;
@@ -184,7 +186,8 @@ LagRows lag_rows(const std::vector<Example>& data, const std::vector<std::size_t
 /// model's own rollout along the row's run from the run's first measured rate, which depends on the
 /// commands only; three passes (with `refine`), each kept only if its pole stays in [0, 1). sse and
 /// sst over the rows.
-Eigen::Vector3d lag_channel(const LagRows& r, int ch, const std::vector<char>& use, bool refine, double& sse, double& sst) {
+Eigen::Vector3d lag_channel(const LagRows& r, int ch, const std::vector<char>& use, bool refine, double& sse,
+                            double& sst) {
   const auto& all = r.ch[ch];
   std::vector<Eigen::Vector4d> rows;
   for (std::size_t k = 0; k < all.size(); ++k)

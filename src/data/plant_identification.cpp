@@ -40,9 +40,7 @@ bool continues(const Example& a, double h, const Example& b) {
 
 }  // namespace
 
-std::size_t segment_count(const LogRows& rows) {
-  return rows.data.empty() ? 0 : segment_ranks(rows).back() + 1;
-}
+std::size_t segment_count(const LogRows& rows) { return rows.data.empty() ? 0 : segment_ranks(rows).back() + 1; }
 
 LogRows pick_segments(const LogRows& rows, const std::vector<std::size_t>& picks) {
   const std::vector<std::size_t> rank = segment_ranks(rows);
@@ -100,8 +98,8 @@ LogRows in_blocks(const LogRows& rows, double max_seconds) {
   return out;
 }
 
-PlantIntervals bootstrap_plant(const LogRows& segmented, const PlantEstimate& est, const PlantFitSettings& fit, int draws,
-                               std::uint64_t seed) {
+PlantIntervals bootstrap_plant(const LogRows& segmented, const PlantEstimate& est, const PlantFitSettings& fit,
+                               int draws, std::uint64_t seed) {
   PlantIntervals out;
   out.draws = draws;
   const LogRows rows = in_blocks(segmented, kBlockSeconds);
@@ -196,7 +194,8 @@ std::vector<ReplayWindow> replay_windows(const LogRows& rows, const PlantParams&
   while (begin < n) {
     // A run: consecutive examples of one segment, each starting where the one before ended.
     std::size_t end = begin + 1;
-    while (end < n && rank[end] == rank[begin] && continues(rows.data[end - 1], rows.step[end - 1], rows.data[end])) ++end;
+    while (end < n && rank[end] == rank[begin] && continues(rows.data[end - 1], rows.step[end - 1], rows.data[end]))
+      ++end;
     // Start times of the run's examples.
     std::vector<double> t(end - begin + 1, 0.0);
     for (std::size_t k = begin; k < end; ++k) t[k - begin + 1] = t[k - begin] + rows.step[k];
@@ -311,11 +310,12 @@ std::vector<ReplayScore> cross_validated_replay(const LogRows& segmented, const 
         a[i] = std::isnan(win[c][i].heading[1]) ? 0.0 : win[c][i].heading[1] * win[c][i].heading[1];
         b[i] = std::isnan(win[0][i].heading[1]) ? 0.0 : win[0][i].heading[1] * win[0][i].heading[1];
       }
-      const RatioInterval r = block_ratio_interval(a, b, by_segment, draws, seed,
-                                                   static_cast<std::uint64_t>(Stream::PlantFit) * 16 + c);
+      const RatioInterval r =
+          block_ratio_interval(a, b, by_segment, draws, seed, static_cast<std::uint64_t>(Stream::PlantFit) * 16 + c);
       s.heading_ratio = Interval{std::sqrt(r.estimate), std::sqrt(r.lo), std::sqrt(r.hi), false};
-      s.heading_ratio.identified = std::isfinite(s.heading_ratio.lo) &&
-                                   identified_by_width(s.heading_ratio.estimate, s.heading_ratio.lo, s.heading_ratio.hi, 0.0);
+      s.heading_ratio.identified =
+          std::isfinite(s.heading_ratio.lo) &&
+          identified_by_width(s.heading_ratio.estimate, s.heading_ratio.lo, s.heading_ratio.hi, 0.0);
     }
     out.push_back(s);
   }

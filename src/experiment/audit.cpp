@@ -90,8 +90,8 @@ struct Referee {
       if (!status_usable(res.status) || !res.terminal_met || !std::isfinite(res.cost)) continue;
       const double tol = sv->problem().settings().obstacle_tol;
       const bool feasible = res.obstacle_violation <= tol, r_feasible = r.obstacle_violation <= tol;
-      const bool better = std::isnan(r.cost) || (feasible && !r_feasible) ||
-                          (feasible == r_feasible && res.cost < r.cost);
+      const bool better =
+          std::isnan(r.cost) || (feasible && !r_feasible) || (feasible == r_feasible && res.cost < r.cost);
       if (better) {
         r.cost = res.cost;
         r.u0 = Vec2(res.u[0], res.u[1]);
@@ -134,7 +134,12 @@ class ControllerAudit {
  public:
   ControllerAudit(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc, const std::string& name,
                   const std::string& dir, const AuditOptions& opt)
-      : cfg_(cfg), name_(name), dir_(dir), opt_(opt), mpc_(audit_ocp<NX>(cfg, tc)), pool_(opt.threads),
+      : cfg_(cfg),
+        name_(name),
+        dir_(dir),
+        opt_(opt),
+        mpc_(audit_ocp<NX>(cfg, tc)),
+        pool_(opt.threads),
         csv_({"step", "member", "cost", "local_cost", "multistart_cost", "rel_gap", "rel_gap_multistart", "du0",
               "obstacle_violation", "local_obstacle_violation", "polish_cost", "rel_gap_polish"}) {
     ctrl_ = make_controller(cfg, mlp, tc, name);
@@ -233,9 +238,19 @@ class ControllerAudit {
       const double g = (c - local[i].cost) / local[i].cost, gm = (c - best[i].cost) / best[i].cost;
       const double gp = (c - polish[i].cost) / polish[i].cost;
       const double du0 = (used[i]->u0 - local[i].u0).norm();
-      csv_.field(s).field(member_name(i)).field(c).field(local[i].cost).field(best[i].cost).field(g).field(gm)
-          .field(du0).field(used[i]->obstacle_violation).field(local[i].obstacle_violation).field(polish[i].cost)
-          .field(gp).end_row();
+      csv_.field(s)
+          .field(member_name(i))
+          .field(c)
+          .field(local[i].cost)
+          .field(best[i].cost)
+          .field(g)
+          .field(gm)
+          .field(du0)
+          .field(used[i]->obstacle_violation)
+          .field(local[i].obstacle_violation)
+          .field(polish[i].cost)
+          .field(gp)
+          .end_row();
       gaps_polish_.push_back(gp);
       max_violation_ = std::max(max_violation_, used[i]->obstacle_violation);
       infeasible_ += used[i]->obstacle_violation > mpc_.obstacle_tol;
@@ -248,7 +263,8 @@ class ControllerAudit {
 
   /// How the vote changes: rank agreement and weight distance over the members that voted, and
   /// the discordant voter pairs by basin.
-  void vote_changes(const VecN<NX>& x, const Vec2& u_prev, const StepOutcome& out, const std::vector<Reference>& local) {
+  void vote_changes(const VecN<NX>& x, const Vec2& u_prev, const StepOutcome& out,
+                    const std::vector<Reference>& local) {
     const SolveTrace& trace = *ctrl_->trace();
     std::vector<double> c_used, c_local, all_used(cfg_.ensemble.M), all_local(cfg_.ensemble.M);
     std::vector<bool> voters(cfg_.ensemble.M);
@@ -285,7 +301,8 @@ class ControllerAudit {
         if (!involved[i]) return;
         std::vector<double> margins = out.margins;
         for (double& m : margins) m *= out.members[i].margin_scale;
-        const Reference pol = referees_[worker]->best_from(x, u_prev, trace.mask(i + 1), trace.solution(i + 1), margins);
+        const Reference pol =
+            referees_[worker]->best_from(x, u_prev, trace.mask(i + 1), trace.solution(i + 1), margins);
         same[i] = std::abs(pol.cost - all_local[i]) <= 1e-6 * std::abs(all_local[i]);
       });
     discordant_ += static_cast<long long>(disc.size());
@@ -330,13 +347,15 @@ class ControllerAudit {
         a[k] = nullptr;
     }
     a["references"] = {
-        {"local", "lowest of SLSQP (maxeval 1000, xtol_rel 1e-12, ftol_rel 1e-15) and, where it applies, box_ddp to "
-                  "its convergence test, from the run's warm start"},
+        {"local",
+         "lowest of SLSQP (maxeval 1000, xtol_rel 1e-12, ftol_rel 1e-15) and, where it applies, box_ddp to "
+         "its convergence test, from the run's warm start"},
         {"multistart", "lowest of local and the same solvers from " + std::to_string(opt_.restarts) +
                            " constant guesses drawn uniformly in the input box from (ensemble.seed, step, member)"},
-        {"polish", "the same solvers as local from the run's own solution: rel_gap_polish is how much a tight "
-                   "solve lowers the cost from where the run's solve stopped (about 0 when it had converged; "
-                   "rel_gap also counts a local reference that ends in another valley)"},
+        {"polish",
+         "the same solvers as local from the run's own solution: rel_gap_polish is how much a tight "
+         "solve lowers the cost from where the run's solve stopped (about 0 when it had converged; "
+         "rel_gap also counts a local reference that ends in another valley)"},
         {"restarts", opt_.restarts}};
     return a;
   }

@@ -42,12 +42,13 @@ std::string fmt3(const Eigen::Vector3d& v, int prec = 3) {
 /// Coverage at 1 and 2 sigma and mean NLL of errors against stds, as one text fragment.
 std::string coverage_text(const std::vector<Eigen::Vector3d>& err, const std::vector<Eigen::Vector3d>& sd) {
   const CalibrationStats cs = calibration_stats(err, sd);
-  std::string t = "1-sigma " + fmt3(cs.coverage1, 2) + ", 2-sigma " + fmt3(cs.coverage2, 2) + ", NLL " + fmt3(cs.nll, 3);
+  std::string t =
+      "1-sigma " + fmt3(cs.coverage1, 2) + ", 2-sigma " + fmt3(cs.coverage2, 2) + ", NLL " + fmt3(cs.nll, 3);
   if (cs.n_zero.sum() > 0 || cs.n_floored.sum() > 0)
     t += " (zero std: " + std::to_string(cs.n_zero[0]) + ", " + std::to_string(cs.n_zero[1]) + ", " +
-         std::to_string(cs.n_zero[2]) + " rows, not counted; std < 1e-4, taken as 1e-4 in the NLL: " +
-         std::to_string(cs.n_floored[0]) + ", " + std::to_string(cs.n_floored[1]) + ", " + std::to_string(cs.n_floored[2]) +
-         ")";
+         std::to_string(cs.n_zero[2]) +
+         " rows, not counted; std < 1e-4, taken as 1e-4 in the NLL: " + std::to_string(cs.n_floored[0]) + ", " +
+         std::to_string(cs.n_floored[1]) + ", " + std::to_string(cs.n_floored[2]) + ")";
   return t;
 }
 
@@ -116,8 +117,9 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
                      "); calibrate needs at least " + std::to_string(opt.min_rows) + " (--min-rows)");
 
   const int M = cfg.ensemble.M;
-  if (M < 2) throw InputError(opt.config + ": ensemble.M: calibrate needs at least 2 members for a spread, got " +
-                              std::to_string(M));
+  if (M < 2)
+    throw InputError(opt.config + ": ensemble.M: calibrate needs at least 2 members for a spread, got " +
+                     std::to_string(M));
   NetworkDynamics net(mlp);
   std::vector<DropoutMask> masks(M);
   for (auto& mk : masks) init_mask(mlp, mk);
@@ -171,7 +173,8 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
     }
     const ResidualModel m = residual_model(e_g, v_g, phi_g);
     for (std::size_t r = 0; r < rows.size(); ++r)
-      if (fold_of(r) == g) crossed[r] = (epi[r].array().square() + m.variance(data[rows[r]].v, data[rows[r]].omega).array()).sqrt();
+      if (fold_of(r) == g)
+        crossed[r] = (epi[r].array().square() + m.variance(data[rows[r]].v, data[rows[r]].omega).array()).sqrt();
   }
   fit.record = {{"data", opt.data},
                 {"data_sha256", data_sha},
@@ -180,8 +183,9 @@ ResidualFit fit_residual(const CalibrateOptions& opt, const ExperimentConfig& cf
                 {"members", M},
                 {"dropout_p", cfg.ensemble.dropout_p},
                 {"mask_seed", cfg.ensemble.seed},
-                {"method", "maximum likelihood, per body-frame component j, of (logged rate - members' mean rate) ~ "
-                           "N(0, s_epi_j^2 + a_j + b_j v^2 + c_j omega^2), a, b, c >= 0"}};
+                {"method",
+                 "maximum likelihood, per body-frame component j, of (logged rate - members' mean rate) ~ "
+                 "N(0, s_epi_j^2 + a_j + b_j v^2 + c_j omega^2), a, b, c >= 0"}};
   std::ostringstream o;
   o << std::setprecision(4) << "residual: " << rows.size() << " held-out rows of " << opt.data << ", " << held_out
     << "\n  body frame (along, cross, heading): a = " << fmt3(fit.model.a, 4) << ", b_v2 = " << fmt3(fit.model.b, 4)
@@ -204,7 +208,8 @@ struct ScaleFit {
 
 /// A calibration run's config.json, after checking that the run is complete, used the network
 /// being calibrated, and ran at the control period of the others (period: 0 before the first).
-json calibration_run_config(const std::string& dir, const std::string& net, const std::string& weights, double& period) {
+json calibration_run_config(const std::string& dir, const std::string& net, const std::string& weights,
+                            double& period) {
   run_dir::require_complete(dir);
   const std::string summary_path = run_dir::file(dir, run_dir::kSummary);
   const json summary = read_json_file(summary_path);
@@ -257,7 +262,8 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
         run_dir::read_uncertainty(run_dir::controller_file(dir, opt.controller, run_dir::kUncertainty));
     const run_dir::CalibrationSeries cal =
         run_dir::read_calibration_series(run_dir::controller_file(dir, opt.controller, run_dir::kCalibration));
-    const run_dir::Trajectory traj = run_dir::read_trajectory(run_dir::controller_file(dir, opt.controller, run_dir::kTrajectory));
+    const run_dir::Trajectory traj =
+        run_dir::read_trajectory(run_dir::controller_file(dir, opt.controller, run_dir::kTrajectory));
     const run_dir::Inputs inp = run_dir::read_inputs(run_dir::controller_file(dir, opt.controller, run_dir::kInputs));
     if (unc.size() != cal.size() || inp.size() != cal.size() || traj.size() < cal.size())
       throw InputError(cdir + ": uncertainty.csv, calibration.csv, inputs.csv and trajectory.csv do not match in rows");
@@ -279,8 +285,8 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
   }
   if (err.size() < opt.min_rows)
     throw InputError("calibrate: --runs: " + std::to_string(err.size()) + " calibration steps in " +
-                     std::to_string(opt.runs.size()) + " runs; calibrate needs at least " + std::to_string(opt.min_rows) +
-                     " (--min-rows)");
+                     std::to_string(opt.runs.size()) + " runs; calibrate needs at least " +
+                     std::to_string(opt.min_rows) + " (--min-rows)");
   for (int j = 0; j < 3; ++j) fit.scale[j] = fit_std_scale(e_j[j], s_j[j]);
   if (!fit.scale.allFinite() || !(fit.scale.array() > 0).all())
     throw InputError("calibrate: --runs: no usable steps (the reported spread is zero or not finite)");
@@ -331,8 +337,7 @@ std::string run_calibrate(const CalibrateOptions& opt) {
       calibrating += (calibrating.empty() ? "" : " or ") + s.name;
       known = known || s.name == opt.controller;
     }
-  if (!known)
-    throw InputError("calibrate: --controller: expected " + calibrating + ", got \"" + opt.controller + "\"");
+  if (!known) throw InputError("calibrate: --controller: expected " + calibrating + ", got \"" + opt.controller + "\"");
 
   UncertaintyCalibration cal;
   std::string text;
@@ -354,7 +359,8 @@ std::string run_calibrate(const CalibrateOptions& opt) {
   cal.interval_q.clear();
   for (std::size_t l = 0; l < opt.levels.size(); ++l)
     if (!(opt.levels[l] > 0.0 && opt.levels[l] < 1.0) || (l > 0 && !(opt.levels[l] > opt.levels[l - 1])))
-      throw InputError("calibrate: --levels: expected increasing levels in (0, 1), got " + format_double(opt.levels[l]));
+      throw InputError("calibrate: --levels: expected increasing levels in (0, 1), got " +
+                       format_double(opt.levels[l]));
   if (!opt.runs.empty()) {
     const ScaleFit s = fit_scale(o, mlp, cal.residual);
     cal.scale = s.scale;

@@ -74,8 +74,8 @@ void check_scenario(const ConfigReader& r, ExperimentConfig& c) {
   const double delay = c.control_delay / c.period;
   c.delay_periods = static_cast<int>(std::llround(delay));
   if (std::abs(delay - c.delay_periods) > 1e-9 * std::max(1.0, delay))
-    r.fail("control.delay", "expected a whole number of control periods (" + format_double(c.period) + " s each), got " +
-                                format_double(c.control_delay) + " s");
+    r.fail("control.delay", "expected a whole number of control periods (" + format_double(c.period) +
+                                " s each), got " + format_double(c.control_delay) + " s");
   check_plant_model(r, c.plant);
 }
 
@@ -83,15 +83,16 @@ void check_mpc(const ConfigReader& r, ExperimentConfig& c) {
   MpcSettings& m = c.mpc;
   for (int i = 0; i < 2; ++i)
     if (!(m.u_min[i] < m.u_max[i]))
-      r.fail("mpc.u_min", "expected u_min < u_max per component, got u_min[" + std::to_string(i) + "] = " +
-                              std::to_string(m.u_min[i]) + " >= u_max[" + std::to_string(i) + "] = " +
-                              std::to_string(m.u_max[i]));
+      r.fail("mpc.u_min", "expected u_min < u_max per component, got u_min[" + std::to_string(i) +
+                              "] = " + std::to_string(m.u_min[i]) + " >= u_max[" + std::to_string(i) +
+                              "] = " + std::to_string(m.u_max[i]));
   for (int i = 0; i < 3; ++i)
     if (!(m.x_min[i] < m.x_max[i])) r.fail("mpc.x_min", "expected x_min < x_max per component");
   for (int i = 0; i < 2; ++i)
     if (!(m.du_max[i] > 0.0)) r.fail("mpc.du_max", "expected rate limits > 0 (null: none)");
   for (int i = 0; i < 3; ++i)
-    if (c.start[i] < m.x_min[i] || c.start[i] > m.x_max[i]) r.fail("scenario.start", "outside the state box mpc.x_min/x_max");
+    if (c.start[i] < m.x_min[i] || c.start[i] > m.x_max[i])
+      r.fail("scenario.start", "outside the state box mpc.x_min/x_max");
   m.obstacles = c.obstacles;
   m.robot_radius = c.plant_radius;
   const SlsqpOptions& sq = m.solver.slsqp;
@@ -120,12 +121,13 @@ void read_ensemble(const json& doc, const KeyedReader& k, ExperimentConfig& c) {
   // null: the feedback warm start where the solver gives gains (measured faster, and as good or
   // better: docs/solvers.md), else each solve's own previous solution; the run records which.
   const bool gains = solver_capabilities(c.mpc.solver.method).feedback_gains;
-  const std::string warm = doc["ensemble"]["warm_start"].is_null() ? (gains ? "feedback" : "own")
-                                                                    : k.choice("ensemble.warm_start");
+  const std::string warm =
+      doc["ensemble"]["warm_start"].is_null() ? (gains ? "feedback" : "own") : k.choice("ensemble.warm_start");
   c.resolved["ensemble"]["warm_start"] = warm;
   e.warm_start = enum_value(warm_start_names(), warm);
   if (e.warm_start == WarmStart::Feedback && !gains)
-    r.fail("ensemble.warm_start", "feedback needs mpc.solver.method = box_ddp (the one solver that gives feedback gains)");
+    r.fail("ensemble.warm_start",
+           "feedback needs mpc.solver.method = box_ddp (the one solver that gives feedback gains)");
   e.period = c.period;
 }
 
@@ -184,11 +186,13 @@ std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& 
   if (cfg.input_bounds == ExperimentConfig::InputBounds::ModelRange) {
     const std::optional<CommandRange> r = trained_command_range(mlp, cfg.weights);
     if (!r)
-      throw InputError(cfg.weights + ": mpc.input_bounds = \"model_range\" needs training.ranges (retrain with "
+      throw InputError(cfg.weights +
+                       ": mpc.input_bounds = \"model_range\" needs training.ranges (retrain with "
                        "`dropout_mpc train`, which records it, or use \"config\")");
     const Vec2 lo = cfg.mpc.u_min.cwiseMax(r->lo), hi = cfg.mpc.u_max.cwiseMin(r->hi);
     if (!(lo.array() < hi.array()).all())
-      throw InputError(cfg.weights + ": mpc.input_bounds = \"model_range\": training.ranges does not overlap "
+      throw InputError(cfg.weights +
+                       ": mpc.input_bounds = \"model_range\": training.ranges does not overlap "
                        "mpc.u_min/u_max");
     // The robot's own limits (mpc.u_min/u_max) against what the training data covers: a bound cut
     // below half of the robot's leaves the controller a fraction of the robot.
@@ -198,19 +202,22 @@ std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& 
       const bool lo_cut = cfg.mpc.u_min[i] < 0.0 && lo[i] > 0.5 * cfg.mpc.u_min[i];
       const bool hi_cut = cfg.mpc.u_max[i] > 0.0 && hi[i] < 0.5 * cfg.mpc.u_max[i];
       if (lo_cut || hi_cut)
-        notes.push_back("mpc.input_bounds = \"model_range\" bounds " + std::string(name[i]) + " to [" + format_double(lo[i]) +
-                        ", " + format_double(hi[i]) + "], below half of the robot's limits [" +
-                        format_double(cfg.mpc.u_min[i]) + ", " + format_double(cfg.mpc.u_max[i]) + "] (mpc.u_min/u_max): " +
-                        cfg.weights + "'s training data covers no more; log the robot over its full range, or use \"config\"");
+        notes.push_back("mpc.input_bounds = \"model_range\" bounds " + std::string(name[i]) + " to [" +
+                        format_double(lo[i]) + ", " + format_double(hi[i]) + "], below half of the robot's limits [" +
+                        format_double(cfg.mpc.u_min[i]) + ", " + format_double(cfg.mpc.u_max[i]) +
+                        "] (mpc.u_min/u_max): " + cfg.weights +
+                        "'s training data covers no more; log the robot over its full range, or use \"config\"");
       if (!r->known_support) continue;
       // Each bound the model's range set: the training rows behind it, and commands the data holds
       // beyond it that the network was not trained on (the test split's).
       for (int side = 0; side < 2; ++side) {
         if (!(side == 0 ? r->lo[i] > cfg.mpc.u_min[i] : r->hi[i] < cfg.mpc.u_max[i])) continue;
-        const std::string at = std::string(name[i]) + (side == 0 ? " >= " : " <= ") + format_double(side == 0 ? lo[i] : hi[i]);
+        const std::string at =
+            std::string(name[i]) + (side == 0 ? " >= " : " <= ") + format_double(side == 0 ? lo[i] : hi[i]);
         const double rows = side == 0 ? r->near_lo[i] : r->near_hi[i], beyond = side == 0 ? r->all_lo[i] : r->all_hi[i];
         if (rows < kMinRowsNearBound) thin.push_back(at + " (" + format_double(rows) + " rows)");
-        if (side == 0 ? beyond < r->lo[i] : beyond > r->hi[i]) held.push_back(at + " (the data reaches " + format_double(beyond) + ")");
+        if (side == 0 ? beyond < r->lo[i] : beyond > r->hi[i])
+          held.push_back(at + " (the data reaches " + format_double(beyond) + ")");
       }
     }
     auto join = [](const std::vector<std::string>& v) {
@@ -223,8 +230,9 @@ std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& 
                       cfg.weights + "'s training rows lie within " + format_double(100.0 * kNearBound) +
                       " % of the range's width of " + join(thin) + ": the network has barely seen commands there");
     if (!held.empty())
-      notes.push_back("mpc.input_bounds = \"model_range\" bounds " + join(held) + " in rows " + cfg.weights +
-                      " was not trained on (its test split): train on them too to let the controller use them, or use \"config\"");
+      notes.push_back(
+          "mpc.input_bounds = \"model_range\" bounds " + join(held) + " in rows " + cfg.weights +
+          " was not trained on (its test split): train on them too to let the controller use them, or use \"config\"");
     cfg.mpc.u_min = lo;
     cfg.mpc.u_max = hi;
     cfg.resolved["mpc"]["u_min"] = {lo[0], lo[1]};

@@ -43,8 +43,9 @@ BoundSchema<C> build() {
   ob.key = "scenario.obstacles";
   ob.kind = K::Obstacles;
   ob.def = "[]";
-  ob.meaning = "circular obstacles [{\"center\": [x, y], \"radius\": r}] [m]: the plant ends a run at the first "
-               "contact (a failure), the MPCs keep their predicted footprints clear; start and goal must be clear";
+  ob.meaning =
+      "circular obstacles [{\"center\": [x, y], \"radius\": r}] [m]: the plant ends a run at the first "
+      "contact (a failure), the MPCs keep their predicted footprints clear; start and goal must be clear";
   B obstacles = unbound<C>(ob);
   obstacles.read = [](const KeyedReader& k, C& c) { c.obstacles = read_obstacles(k, "scenario.obstacles"); };
   obstacles.same = [](const C& a, const C& b) { return a.obstacles.size() == b.obstacles.size(); };
@@ -62,10 +63,11 @@ BoundSchema<C> build() {
            "the robot simulated: `run` warns when the weights file's training.robot names another"),
       DMPC_MEMBER(robot));
   add(positive("control.period", "0.1", "[s] control period; an integer multiple of plant.dt"), DMPC_MEMBER(period));
-  add(added_later(nonnegative("control.delay", "0.0",
-                  "[s] the actuation delay the controllers compensate: each predicts the measured state forward "
-                  "over it with its own model and the commands already sent, and solves from there; a whole number "
-                  "of control periods (0: none; the simulated plant's own delay is plant.delay)")),
+  add(added_later(
+          nonnegative("control.delay", "0.0",
+                      "[s] the actuation delay the controllers compensate: each predicts the measured state forward "
+                      "over it with its own model and the commands already sent, and solves from there; a whole number "
+                      "of control periods (0: none; the simulated plant's own delay is plant.delay)")),
       DMPC_MEMBER(control_delay));
   add(integer("mpc.horizon", "20", 1, 1000, "N, the prediction horizon in steps"), DMPC_MEMBER(mpc.N));
   add(positive("mpc.dt", "0.1", "[s] the prediction step"), DMPC_MEMBER(mpc.dt));
@@ -125,20 +127,24 @@ BoundSchema<C> build() {
                                   "commands the network was trained on (the weights file's training.ranges)"),
                            input_bounds_names(), DMPC_MEMBER(input_bounds)));
   for (const bool upper : {false, true}) {
-    ConfigKey x = upper ? vec("mpc.x_max", "[null, null, null]", 3, "upper state bound on x_1..x_N (null or \"inf\": none)")
-                        : vec("mpc.x_min", "[null, null, null]", 3,
-                              "lower state bound on x_1..x_N (null or \"-inf\": none; SLSQP only); x_min < x_max");
+    ConfigKey x =
+        upper ? vec("mpc.x_max", "[null, null, null]", 3, "upper state bound on x_1..x_N (null or \"inf\": none)")
+              : vec("mpc.x_min", "[null, null, null]", 3,
+                    "lower state bound on x_1..x_N (null or \"-inf\": none; SLSQP only); x_min < x_max");
     x.kind = K::BoundVector;
     B b = unbound<C>(x);
     b.read = [upper](const KeyedReader& k, C& c) {
-      (upper ? c.mpc.x_max : c.mpc.x_min) = k.bound_vector(upper ? "mpc.x_max" : "mpc.x_min", upper ? INFINITY : -INFINITY);
+      (upper ? c.mpc.x_max : c.mpc.x_min) =
+          k.bound_vector(upper ? "mpc.x_max" : "mpc.x_min", upper ? INFINITY : -INFINITY);
     };
     b.same = [upper](const C& a, const C& c) {
-      return upper ? (a.mpc.x_max.array() == c.mpc.x_max.array()).all() : (a.mpc.x_min.array() == c.mpc.x_min.array()).all();
+      return upper ? (a.mpc.x_max.array() == c.mpc.x_max.array()).all()
+                   : (a.mpc.x_min.array() == c.mpc.x_min.array()).all();
     };
     v.push_back(b);
   }
-  add(vec("mpc.initial_guess", "[0.3, 0.3]", 2, "the first step's guess at every knot (breaks the u = 0 stationary point)"),
+  add(vec("mpc.initial_guess", "[0.3, 0.3]", 2,
+          "the first step's guess at every knot (breaks the u = 0 stationary point)"),
       DMPC_MEMBER(ensemble.initial_guess));
   v.push_back(bind_enum<C>(choice("mpc.solver.method", "\"box_ddp\"", {},
                                   "the member solver: box_ddp (control-limited DDP, to convergence) or slsqp (NLopt "
@@ -166,7 +172,8 @@ BoundSchema<C> build() {
                            hessian_names(), DMPC_MEMBER(mpc.solver.box_ddp.hessian)));
   add(integer("mpc.solver.box_ddp.max_iter", "100", 1, 100000000, "iteration cap per solve"),
       DMPC_MEMBER(mpc.solver.box_ddp.max_iter));
-  add(nonnegative("mpc.solver.box_ddp.grad_tol", "1e-06", "converged when the projected gradient <= grad_tol max(1, J)"),
+  add(nonnegative("mpc.solver.box_ddp.grad_tol", "1e-06",
+                  "converged when the projected gradient <= grad_tol max(1, J)"),
       DMPC_MEMBER(mpc.solver.box_ddp.grad_tol));
   add(nonnegative("mpc.solver.box_ddp.ftol_rel", "1e-09",
                   "or when a full unregularized step's first-order gain <= ftol_rel max(1, J)"),
@@ -190,10 +197,11 @@ BoundSchema<C> build() {
   add(integer("mpc.solver.box_ddp.al.max_outer", "10", 1, 1000,
               "outer iterations cap (multiplier updates); a solve still infeasible after it ends maxeval"),
       DMPC_MEMBER(mpc.solver.box_ddp.al_max_outer));
-  add(integer("ensemble.M", "10", 0, 10000, "Monte-Carlo-dropout members (0: neural MPC only)"), DMPC_MEMBER(ensemble.M));
-  ConfigKey p = number("ensemble.dropout_p", "null", 0.0, false,
-                       "the members' dropout probability at the weights file's sites; null: the file's dropout.p", 1.0,
-                       true);
+  add(integer("ensemble.M", "10", 0, 10000, "Monte-Carlo-dropout members (0: neural MPC only)"),
+      DMPC_MEMBER(ensemble.M));
+  ConfigKey p =
+      number("ensemble.dropout_p", "null", 0.0, false,
+             "the members' dropout probability at the weights file's sites; null: the file's dropout.p", 1.0, true);
   p.nullable = true;
   v.push_back(unbound<C>(p));
   add(positive("ensemble.kappa", "1.0", "vote temperature: w_i = exp(-z_i / kappa)"), DMPC_MEMBER(ensemble.kappa));
@@ -202,16 +210,18 @@ BoundSchema<C> build() {
   ConfigKey xi = nonnegative("ensemble.xi", "null", "the ensemble input's weight; null: 1 - lambda");
   xi.nullable = true;
   v.push_back(unbound<C>(xi));
-  add(integer("ensemble.seed", "0", 0, static_cast<double>(INT64_MAX), "dropout masks are drawn from (seed, step, member)"),
+  add(integer("ensemble.seed", "0", 0, static_cast<double>(INT64_MAX),
+              "dropout masks are drawn from (seed, step, member)"),
       DMPC_MEMBER(ensemble.seed));
   add(integer("ensemble.threads", "0", 0, 1024, "solver threads (0: all cores); results do not depend on it"),
       DMPC_MEMBER(ensemble.threads));
-  v.push_back(unbound<C>(choice("ensemble.warm_start", "null", enum_choices(warm_start_names()),
-                                "own (each solve's previous solution, shifted), full_network (members start at this "
-                                "step's full-network solution) or feedback (the full network's previous solution rolled "
-                                "out through its feedback gains; needs a solver that gives them: box_ddp); null: "
-                                "feedback where the solver gives gains, else own",
-                                true)));
+  v.push_back(
+      unbound<C>(choice("ensemble.warm_start", "null", enum_choices(warm_start_names()),
+                        "own (each solve's previous solution, shifted), full_network (members start at this "
+                        "step's full-network solution) or feedback (the full network's previous solution rolled "
+                        "out through its feedback gains; needs a solver that gives them: box_ddp); null: "
+                        "feedback where the solver gives gains, else own",
+                        true)));
   add(nonnegative("ensemble.cautious_k", "2.0",
                   "cautious_dropout_mpc: obstacle margin at knot k = cautious_k x the members' largest "
                   "position std there (2: about 97.7 % one-sided, 95 % two-sided, under a Gaussian reading)"),
@@ -221,14 +231,16 @@ BoundSchema<C> build() {
   c.kind = K::Names;
   c.def = "[\"neural_mpc\", \"dropout_mpc\"]";
   c.choices = controller_names();
-  c.meaning = "the controllers a run drives, in order, on the same noise (oracle_mpc: the plant's own noise-free "
-              "model; cautious_dropout_mpc: obstacle margins k sigma; scenario_mpc: one input against all members, SLSQP; "
-              "mean_vote_mpc: Dropout MPC with every voting member weighed the same)";
+  c.meaning =
+      "the controllers a run drives, in order, on the same noise (oracle_mpc: the plant's own noise-free "
+      "model; cautious_dropout_mpc: obstacle margins k sigma; scenario_mpc: one input against all members, SLSQP; "
+      "mean_vote_mpc: Dropout MPC with every voting member weighed the same)";
   add(c, DMPC_MEMBER(controllers));
-  v.push_back(unbound<C>(choice("uncertainty.model", "null", {"epistemic", "predictive", "calibrated"},
-                                "what std_* reports; null: the best the weights file supports. The closed loop does not "
-                                "depend on it",
-                                true)));
+  v.push_back(
+      unbound<C>(choice("uncertainty.model", "null", {"epistemic", "predictive", "calibrated"},
+                        "what std_* reports; null: the best the weights file supports. The closed loop does not "
+                        "depend on it",
+                        true)));
   add(text("output.dir", "\"results/run\"", true, "the run directory"), DMPC_MEMBER(out_dir));
   add(integer_list("output.horizons", "[]", 0, "steps whose predicted horizons go to horizons.csv"),
       DMPC_MEMBER(horizon_steps));
@@ -251,9 +263,10 @@ const ConfigKey& config_key(const std::string& key) { return find_key(config_key
 
 std::string config_keys_text() {
   std::ostringstream o;
-  o << schema_text(config_keys()) << "\n# train --config (configs/train.json)\n" << schema_text(train_config_keys())
-    << "\n# generate-data --config (configs/datagen.json)\n" << schema_text(datagen_config_keys())
-    << "\n# sweep --config (configs/sweep_M_lambda.json)\n" << schema_text(sweep_file_keys());
+  o << schema_text(config_keys()) << "\n# train --config (configs/train.json)\n"
+    << schema_text(train_config_keys()) << "\n# generate-data --config (configs/datagen.json)\n"
+    << schema_text(datagen_config_keys()) << "\n# sweep --config (configs/sweep_M_lambda.json)\n"
+    << schema_text(sweep_file_keys());
   return o.str();
 }
 
@@ -270,9 +283,9 @@ std::string config_keys_markdown() {
        "the config's object key by key (`--set 'plant={\"radius\": 1.0}'` keeps the other plant keys). A moved key "
        "(`mpc.blocking`, the flat SLSQP options) is refused naming the key that replaced it. Each run directory's "
        "`config.json` is the resolved config: every default filled in, exactly what ran.\n\n"
-    << schema_markdown_table(config_keys())
-    << "\n## `train --config`\n\n" << schema_markdown_table(train_config_keys())
-    << "\n## `generate-data --config`\n\n" << schema_markdown_table(datagen_config_keys())
+    << schema_markdown_table(config_keys()) << "\n## `train --config`\n\n"
+    << schema_markdown_table(train_config_keys()) << "\n## `generate-data --config`\n\n"
+    << schema_markdown_table(datagen_config_keys())
     << "\n## `sweep --config`: the sweep file\n\n"
        "A key left out takes the default shown. On the command line `--seeds`, `--out` and `--jobs` replace the "
        "file's, `--grid` adds axes and `--set` adds overrides.\n\n"

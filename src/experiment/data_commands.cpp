@@ -27,8 +27,7 @@ namespace dmpc {
 
 using nlohmann::json;
 
-namespace {
-}  // namespace
+namespace {}  // namespace
 
 std::string run_generate_data(const GenerateDataOptions& opt) {
   const json cfg = merge_strict(datagen_defaults(), read_json_file(opt.config), opt.config);
@@ -53,8 +52,7 @@ std::string dataset_report(const std::string& log, const DatasetSettings& set, c
       << " rad/s" << (set.max_speed > 0 && set.max_turn > 0 ? "" : " (largest command + margin)")
       << "; rows without an example: " << r.segment_ends << " segment ends, " << r.outlier_poses
       << " outlier poses dropped, " << r.window_short << " windows leaving a segment, " << r.command_changes
-      << " windows spanning a command change, " << r.unsettled << " within " << set.settle
-      << " s of a command change";
+      << " windows spanning a command change, " << r.unsettled << " within " << set.settle << " s of a command change";
   if (set.previous_rates)
     msg << "; previous rates known for " << n - r.previous_unknown << " of " << n
         << " examples (the others begin their segment)";
@@ -66,7 +64,8 @@ std::string dataset_report(const std::string& log, const DatasetSettings& set, c
 std::string run_dataset(const DatasetOptions& opt) {
   const DatasetSettings& set = opt.settings;
   if (set.max_gap < 0 || set.max_speed < 0 || set.max_turn < 0)
-    throw InputError("dataset: --max-gap, --max-speed and --max-turn expect positive numbers (0 or unset: from the log)");
+    throw InputError(
+        "dataset: --max-gap, --max-speed and --max-turn expect positive numbers (0 or unset: from the log)");
   if (!(set.gap_factor > 1.0)) throw InputError("--gap-factor: expected a number > 1 (a multiple of the median step)");
   if (opt.logs.empty()) throw InputError("dataset: --log: expected at least one pose log");
   std::vector<Example> data;
@@ -107,7 +106,8 @@ std::vector<std::size_t> readable_rows(const std::vector<Example>& all, const Ki
   return idx;
 }
 
-std::vector<std::size_t> training_rows(const std::vector<Example>& all, const TrainOptions& to, const KinematicsMap& map) {
+std::vector<std::size_t> training_rows(const std::vector<Example>& all, const TrainOptions& to,
+                                       const KinematicsMap& map) {
   std::vector<std::size_t> idx = readable_rows(all, map);
   if (!(to.subsample < 1.0)) return idx;
   // A seeded subset of round(subsample n) rows, kept in file order (so that split: time still
@@ -144,7 +144,11 @@ struct NetworkRows {
   std::vector<Vec3> states, rates;
   std::vector<Vec2> commands, velocities;  ///< velocities: the body velocity state (v_b, omega_b), the previous rates
   NetworkRows(const std::vector<Example>& data, const KinematicsMap& map)
-      : X(data.size(), map.n_in()), Y(data.size(), 3), states(data.size()), rates(data.size()), commands(data.size()),
+      : X(data.size(), map.n_in()),
+        Y(data.size(), 3),
+        states(data.size()),
+        rates(data.size()),
+        commands(data.size()),
         velocities(data.size()) {
     for (std::size_t i = 0; i < data.size(); ++i) {
       const auto& e = data[i];
@@ -182,7 +186,8 @@ Augment rotation_augment(const TrainOptions& to, const KinematicsMap& map, const
         const auto src = static_cast<std::size_t>(train_idx[static_cast<std::size_t>(i)]);
         Vec3 x = rows.states[src], rt = rows.rates[src];
         rotate_example(rng.uniform(-M_PI, M_PI), x, rt);
-        map.input(x, rows.commands[src], rows.velocities[src], Xtr.row(k * n + i).transpose());  // v_b, omega_b: body frame, unrotated
+        map.input(x, rows.commands[src], rows.velocities[src],
+                  Xtr.row(k * n + i).transpose());  // v_b, omega_b: body frame, unrotated
         Ytr.row(k * n + i) = map.to_network(rt, x[2]).transpose();
       }
   };
@@ -210,8 +215,9 @@ LinearPrior lag_line_prior(const std::vector<Example>& data, const Split& split,
   };
   const Eigen::Index iv = at("v"), iw = at("omega"), ivb = at("v_b"), iwb = at("omega_b");
   if (iv < 0 || iw < 0 || ivb < 0 || iwb < 0 || to.frame != OutputFrame::Body || to.rotations != 0)
-    throw InputError(origin + ": prior: \"lag_line\" needs the inputs v, omega, v_b, omega_b, frame \"body\" and "
-                              "rotations 0");
+    throw InputError(origin +
+                     ": prior: \"lag_line\" needs the inputs v, omega, v_b, omega_b, frame \"body\" and "
+                     "rotations 0");
   std::vector<Example> fit;
   for (Eigen::Index i : split.train) fit.push_back(data[static_cast<std::size_t>(i)]);
   const LagLine line = fit_lag_line(fit, data_path);
@@ -223,7 +229,9 @@ LinearPrior lag_line_prior(const std::vector<Example>& data, const Split& split,
   p.W(0, iv) = line.input[0];
   p.W(2, iwb) = line.pole[1];
   p.W(2, iw) = line.input[1];
-  p.fit = {{"rows", "the training split"}, {"n", line.rows}, {"pole", {line.pole[0], line.pole[1]}},
+  p.fit = {{"rows", "the training split"},
+           {"n", line.rows},
+           {"pole", {line.pole[0], line.pole[1]}},
            {"input", {line.input[0], line.input[1]}}};
   return p;
 }
@@ -234,7 +242,8 @@ LinearPrior lag_line_prior(const std::vector<Example>& data, const Split& split,
 /// read, the test split's too (a split can leave the log's largest commands out of training).
 json training_ranges(const std::vector<Example>& data, const std::vector<Eigen::Index>& rows) {
   json r = {{"rows", "the training split"}, {"n", rows.size()}};
-  json near = {{"rule", "training rows within " + format_double(100.0 * kNearBound) + " % of the range's width of each bound"}};
+  json near = {
+      {"rule", "training rows within " + format_double(100.0 * kNearBound) + " % of the range's width of each bound"}};
   json all = {{"rows", "every example train read, training and test split"}, {"n", data.size()}};
   const char* names[5] = {"x", "y", "theta", "v", "omega"};
   auto value = [](const Example& e, int j) {
@@ -281,15 +290,17 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   std::vector<Example> data;
   for (std::size_t i : training_rows(all, to, map)) data.push_back(all[i]);
   if (map.has_velocity() && std::none_of(all.begin(), all.end(), [](const Example& e) { return e.prev.known; }))
-    throw InputError(opt.data + ": the inputs v_b, omega_b read the previous rates: make the dataset with `dataset "
-                                "--previous-rates`");
+    throw InputError(opt.data +
+                     ": the inputs v_b, omega_b read the previous rates: make the dataset with `dataset "
+                     "--previous-rates`");
   const NetworkRows rows(data, map);
   const Augment augment = rotation_augment(to, map, rows, opt.config);
   double last_print = -1e9;
   // The learning curve, 50 points (scaled units: the epoch's minibatch loss with dropout, the
   // full network's test MSE), for spotting over-training.
   const int every = std::max(1, to.epochs / 50);
-  json history = {{"every", every}, {"epoch", json::array()}, {"train_loss", json::array()}, {"test_mse", json::array()}};
+  json history = {
+      {"every", every}, {"epoch", json::array()}, {"train_loss", json::array()}, {"test_mse", json::array()}};
   auto progress = [&](const EpochReport& r) {
     if (r.epoch % every == 0 || r.epoch == to.epochs) {
       history["epoch"].push_back(r.epoch);
@@ -345,9 +356,9 @@ std::string run_train(const TrainCommandOptions& opt, std::ostream& log) {
   std::ostringstream msg;
   msg << "train: wrote " << opt.out << " after " << to.epochs << " epochs in " << std::fixed << std::setprecision(1)
       << secs << " s; test MSE in the " << enum_name(frame_names(), to.frame) << " frame per output ("
-      << map.output_names()[0] << ", " << map.output_names()[1] << ", "
-      << map.output_names()[2] << ") = " << std::scientific << std::setprecision(3)
-      << res.test_mse[0] << ", " << res.test_mse[1] << ", " << res.test_mse[2];
+      << map.output_names()[0] << ", " << map.output_names()[1] << ", " << map.output_names()[2]
+      << ") = " << std::scientific << std::setprecision(3) << res.test_mse[0] << ", " << res.test_mse[1] << ", "
+      << res.test_mse[2];
   return msg.str();
 }
 

@@ -27,7 +27,6 @@ using nlohmann::json;
 
 namespace {
 
-
 template <class Index>
 std::vector<Example> pick(const std::vector<Example>& data, const std::vector<Index>& rows) {
   std::vector<Example> out;
@@ -58,7 +57,8 @@ std::vector<Eigen::Index> named_rows(const EvaluateOptions& opt, const std::vect
   if (!opt.sessions.empty()) {
     sessions = parse_seeds(opt.sessions, "--sessions");
     if (!data.empty() && data.front().session < 0)
-      throw InputError("--sessions: " + opt.data + " has no session column (`dataset --session-gap`, or several --log)");
+      throw InputError("--sessions: " + opt.data +
+                       " has no session column (`dataset --session-gap`, or several --log)");
   }
   std::vector<Eigen::Index> rows;
   for (std::size_t i = first; i < last; ++i)
@@ -73,7 +73,8 @@ struct Scoring {
   std::string scored_what, fit_what;
 };
 
-Scoring choose_rows(const EvaluateOptions& opt, const Mlp& mlp, const std::vector<Example>& data, const std::string& sha) {
+Scoring choose_rows(const EvaluateOptions& opt, const Mlp& mlp, const std::vector<Example>& data,
+                    const std::string& sha) {
   Scoring s;
   const bool own = mlp.training.contains("data_sha256") && mlp.training["data_sha256"] == sha;
   const bool subset = !opt.rows.empty() || !opt.sessions.empty();
@@ -99,7 +100,8 @@ Scoring choose_rows(const EvaluateOptions& opt, const Mlp& mlp, const std::vecto
     s.fit_what = "the " + split_name + " training split of " + opt.data;
   } else {
     s.fit = s.scored;
-    s.fit_what = "the scored rows themselves (in-sample: the baselines' best case; name a training set with --fit-data)";
+    s.fit_what =
+        "the scored rows themselves (in-sample: the baselines' best case; name a training set with --fit-data)";
   }
   return s;
 }
@@ -143,7 +145,8 @@ json against(const std::vector<Example>& rows, const std::vector<Eigen::Vector3d
       a[i] = (y[c] - net[i][c]) * (y[c] - net[i][c]);
       b[i] = (y[c] - base[i][c]) * (y[c] - base[i][c]);
     }
-    const RatioInterval r = block_ratio_interval(a, b, blocks, kDraws, 0, static_cast<std::uint64_t>(Stream::Evaluate) * 16 + which * 4 + c);
+    const RatioInterval r = block_ratio_interval(a, b, blocks, kDraws, 0,
+                                                 static_cast<std::uint64_t>(Stream::Evaluate) * 16 + which * 4 + c);
     j["mse_ratio"].push_back(r.estimate);
     j["lo"].push_back(r.lo);
     j["hi"].push_back(r.hi);
@@ -236,7 +239,8 @@ std::string run_evaluate(const EvaluateOptions& opt) {
   const std::size_t without_prev = keep_known_previous(s.scored);
   const bool with_prev = !s.scored.empty() && s.scored.front().prev.known;
   if (map.has_velocity() && !with_prev)
-    throw InputError(opt.data + ": " + opt.weights + " is a velocity-state model (inputs v_b, omega_b) and reads the "
+    throw InputError(opt.data + ": " + opt.weights +
+                     " is a velocity-state model (inputs v_b, omega_b) and reads the "
                      "previous rates: make the dataset with `dataset --previous-rates`");
   const SlipFit slip = fit_unicycle_slip(s.fit);
   const LagLine lag = with_prev ? fit_lag_line(s.fit, opt.fit_data.empty() ? opt.data : opt.fit_data) : LagLine{};
@@ -247,7 +251,8 @@ std::string run_evaluate(const EvaluateOptions& opt) {
     p_uni.push_back(unicycle_rates(slip, e));
     if (with_prev) p_lag.push_back(lag_line_rates(lag, e));
   }
-  const FitQuality qn = fit_quality(s.scored, p_net), qu = fit_quality(s.scored, p_uni), qz = fit_quality(s.scored, p_zero);
+  const FitQuality qn = fit_quality(s.scored, p_net), qu = fit_quality(s.scored, p_uni),
+                   qz = fit_quality(s.scored, p_zero);
   json report = {{"weights", opt.weights},
                  {"data", opt.data},
                  {"scored", s.scored_what},
@@ -257,8 +262,11 @@ std::string run_evaluate(const EvaluateOptions& opt) {
                  {"frame", "world: (xdot, ydot, thetadot), every model's rates rotated into the world frame"},
                  {"outputs", {"xdot", "ydot", "thetadot"}},
                  {"network", {{"mse", json_array(qn.mse)}, {"r2", json_array(qn.r2)}}},
-                 {"unicycle_slip", {{"slip_v", slip.slip_v}, {"slip_omega", slip.slip_omega}, {"mse", json_array(qu.mse)},
-                                    {"r2", json_array(qu.r2)}}},
+                 {"unicycle_slip",
+                  {{"slip_v", slip.slip_v},
+                   {"slip_omega", slip.slip_omega},
+                   {"mse", json_array(qu.mse)},
+                   {"r2", json_array(qu.r2)}}},
                  {"zero", {{"mse", json_array(qz.mse)}, {"r2", json_array(qz.r2)}}}};
   const FitQuality ql = with_prev ? fit_quality(s.scored, p_lag) : FitQuality{};
   std::string lag_tau_text;
@@ -269,20 +277,25 @@ std::string run_evaluate(const EvaluateOptions& opt) {
   report["network"]["against"] = {{"unicycle_slip", against(s.scored, p_net, p_uni, blocks, 0, l_uni)},
                                   {"zero", against(s.scored, p_net, p_zero, blocks, 1, l_zero)}};
   if (with_prev) report["network"]["against"]["lag_line"] = against(s.scored, p_net, p_lag, blocks, 2, l_lag);
-  report["bootstrap"] = {{"draws", kDraws}, {"blocks", blocks.size()}, {"block_rows", kBlockRows},
-                         {"interval", "5-95 %"}};
+  report["bootstrap"] = {
+      {"draws", kDraws}, {"blocks", blocks.size()}, {"block_rows", kBlockRows}, {"interval", "5-95 %"}};
   const std::vector<std::string> warnings = score_warnings(mlp, opt.weights, s.scored, qn);
   report["warnings"] = warnings;
   if (with_prev) {
     report["n_without_previous_rates"] = without_prev;
-    report["lag_line"] = {{"pole", json_array(lag.pole)}, {"input", json_array(lag.input)}, {"n_fit", lag.rows},
-                          {"mse", json_array(ql.mse)}, {"r2", json_array(ql.r2)},
-                          {"time_constant", lag_line_time_constants(s.fit, lag, opt.fit_data.empty() ? opt.data : opt.fit_data,
-                                                                    lag_tau_text)}};
+    report["lag_line"] = {
+        {"pole", json_array(lag.pole)},
+        {"input", json_array(lag.input)},
+        {"n_fit", lag.rows},
+        {"mse", json_array(ql.mse)},
+        {"r2", json_array(ql.r2)},
+        {"time_constant",
+         lag_line_time_constants(s.fit, lag, opt.fit_data.empty() ? opt.data : opt.fit_data, lag_tau_text)}};
   }
   if (!opt.out.empty()) write_file_atomic(opt.out, report.dump(2) + "\n");
   std::ostringstream o;
-  o << std::setprecision(4) << "evaluate: " << opt.weights << " on " << s.scored_what << ", " << s.scored.size() << " rows"
+  o << std::setprecision(4) << "evaluate: " << opt.weights << " on " << s.scored_what << ", " << s.scored.size()
+    << " rows"
     << (with_prev ? " (" + std::to_string(without_prev) + " more begin their segment: no previous rates)" : "")
     << "; baselines fitted on " << s.fit_what << ", " << s.fit.size()
     << " rows.\nMSE and R^2 in the world frame (xdot, ydot, thetadot):\n";
@@ -297,15 +310,19 @@ std::string run_evaluate(const EvaluateOptions& opt) {
   line << std::setprecision(3) << "lag line, pole " << lag.pole[0] << ", " << lag.pole[1];
   if (with_prev) row(line.str(), ql);
   row("zero", qz);
-  o << "network MSE over each baseline's (xdot; ydot; thetadot), 5-95 % over " << kDraws << " draws of " << blocks.size()
-    << " blocks of up to " << kBlockRows << " consecutive rows:\n"
+  o << "network MSE over each baseline's (xdot; ydot; thetadot), 5-95 % over " << kDraws << " draws of "
+    << blocks.size() << " blocks of up to " << kBlockRows << " consecutive rows:\n"
     << "  unicycle: " << l_uni << "\n";
-  if (with_prev) o << "  lag line: " << l_lag << "\n" << "the lag line's " << lag_tau_text << "\n";
+  if (with_prev)
+    o << "  lag line: " << l_lag << "\n"
+      << "the lag line's " << lag_tau_text << "\n";
   o << "  zero:     " << l_zero << "\n";
   for (const std::string& w : warnings) o << "warning: " << w << "\n";
   std::string text_out = o.str();
-  if (!opt.out.empty()) text_out += "evaluate: wrote " + opt.out;
-  else text_out.pop_back();
+  if (!opt.out.empty())
+    text_out += "evaluate: wrote " + opt.out;
+  else
+    text_out.pop_back();
   return text_out;
 }
 

@@ -57,14 +57,15 @@ std::string lag_refusal(const PlantEstimate& e, const PlantIntervals& iv, std::s
   if (!iv.delay.identified) which.push_back("delay " + with_interval(iv.delay, " s"));
   for (std::size_t k = 0; k < which.size(); ++k) o << (k ? "; " : "") << which[k];
   const double tau = std::max(iv.time_constant[0].hi, iv.time_constant[1].hi);
-  o << ": " << (iv.lag_failed * 20 > iv.draws ? std::to_string(iv.lag_failed) + " of " + std::to_string(iv.draws) +
-                                                    " draws fit no lag (more than 5 %); "
-                                              : std::string())
+  o << ": "
+    << (iv.lag_failed * 20 > iv.draws
+            ? std::to_string(iv.lag_failed) + " of " + std::to_string(iv.draws) + " draws fit no lag (more than 5 %); "
+            : std::string())
     << "the lag is fitted on the " << e.lag.rows << " of " << rows << " rows that have " << 7
-    << " consecutive steps within 10 % of the median step, in " << e.lag.segments << " segments, "
-    << iv.lag_blocks << " bootstrap blocks of at most " << kBlockSeconds << " s"
-    << (iv.lag_blocks < kMinSegments ? " (the bootstrap needs " + std::to_string(kMinSegments) + ")" : "")
-    << ", with " << e.lag.command_changes << " command changes (median hold " << median_hold
+    << " consecutive steps within 10 % of the median step, in " << e.lag.segments << " segments, " << iv.lag_blocks
+    << " bootstrap blocks of at most " << kBlockSeconds << " s"
+    << (iv.lag_blocks < kMinSegments ? " (the bootstrap needs " + std::to_string(kMinSegments) + ")" : "") << ", with "
+    << e.lag.command_changes << " command changes (median hold " << median_hold
     << " s); to identify it, log at a steady step, with more command changes each held at least "
     << std::max(3.0 * tau, 1.0) << " s (3x the longest time constant in the interval)";
   return o.str();
@@ -161,9 +162,9 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
   const PlantFitSettings fit{opt.settle, opt.plant_dt, opt.lag_horizon};
   const PlantEstimate est = estimate_plant(rows, fit);
   if (est.settled_rows < opt.settings.min_examples)
-    throw InputError(opt.log + ": " + std::to_string(est.settled_rows) + " settled examples (>= " +
-                     format_double(opt.settle) + " s after a command change); fit-plant needs at least " +
-                     std::to_string(opt.settings.min_examples));
+    throw InputError(
+        opt.log + ": " + std::to_string(est.settled_rows) + " settled examples (>= " + format_double(opt.settle) +
+        " s after a command change); fit-plant needs at least " + std::to_string(opt.settings.min_examples));
   const std::size_t segments = segment_count(rows);
   const PlantIntervals iv = bootstrap_plant(rows, est, fit, opt.bootstrap, opt.seed);
   if (!iv.slip_v.identified || !iv.slip_omega.identified)
@@ -209,8 +210,7 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     const bool ok = opt.form == "lag" ? lag_ok : bias_ok;
     if (!ok && !opt.force)
       throw InputError("fit-plant --form " + opt.form + ": " + opt.log + ": " +
-                       (opt.form == "lag" ? "the lag is not identified: " +
-                                                lag_no : reason("bias")) +
+                       (opt.form == "lag" ? "the lag is not identified: " + lag_no : reason("bias")) +
                        "; wrote nothing (use --form slip, or --force to write it regardless)");
     chosen = opt.form;
     why = ok ? "asked for (--form " + opt.form + ")"
@@ -287,39 +287,38 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     write_file_atomic(opt.replay, csv.str());
   }
   if (!opt.report.empty())
-    write_file_atomic(opt.report, report_json(opt, rows, est, iv, replay, lag_ok,
-                                              lag_no,
-                                              chosen, why)
-                                          .dump(2) + "\n");
+    write_file_atomic(opt.report, report_json(opt, rows, est, iv, replay, lag_ok, lag_no, chosen, why).dump(2) + "\n");
   const NoiseSplit& ns = est.noise;
   const LagFit& lag = est.lag;
   std::ostringstream o;
   o << std::setprecision(3) << "fit-plant: " << est.settled_rows << " settled of " << rows.data.size()
-    << " difference-quotient examples of " << opt.log << " (" << segments << " segments with examples, median command hold "
-    << median_hold << " s; settled: >= " << opt.settle << " s after a command change); intervals: 5-95 % of "
-    << iv.draws << " draws with replacement of " << iv.blocks << " blocks (the segments, cut at " << kBlockSeconds
-    << " s; seed " << opt.seed << ")\n"
+    << " difference-quotient examples of " << opt.log << " (" << segments
+    << " segments with examples, median command hold " << median_hold << " s; settled: >= " << opt.settle
+    << " s after a command change); intervals: 5-95 % of " << iv.draws << " draws with replacement of " << iv.blocks
+    << " blocks (the segments, cut at " << kBlockSeconds << " s; seed " << opt.seed << ")\n"
     << "  slip_v = " << with_interval(iv.slip_v) << ", slip_omega = " << with_interval(iv.slip_omega) << "\n"
     << "  with a yaw-rate bias (thetadot = slip_omega omega + omega_bias): slip_omega = "
     << with_interval(iv.bias_slip_omega) << ", omega_bias = " << with_interval(iv.omega_bias, " rad/s") << "\n"
     << "  fit on the settled rows (xdot, ydot, thetadot): R^2 = " << q.r2[0] << ", " << q.r2[1] << ", " << q.r2[2]
-    << "; MSE = " << q.mse[0] << ", " << q.mse[1] << ", " << q.mse[2] << "; residual std = " << ns.residual_std[0] << ", "
-    << ns.residual_std[1] << ", " << ns.residual_std[2] << "\n"
+    << "; MSE = " << q.mse[0] << ", " << q.mse[1] << ", " << q.mse[2] << "; residual std = " << ns.residual_std[0]
+    << ", " << ns.residual_std[1] << ", " << ns.residual_std[2] << "\n"
     << "  on every row: R^2 = " << qa.r2[0] << ", " << qa.r2[1] << ", " << qa.r2[2] << "; MSE = " << qa.mse[0] << ", "
     << qa.mse[1] << ", " << qa.mse[2] << "\n"
     << "  residual split over " << ns.pairs << " neighbouring pairs: pose noise std " << ns.pose_std[0] << " m, "
-    << ns.pose_std[1] << " m, " << ns.pose_std[2] << " rad; process noise std at plant.dt " << opt.plant_dt << " s: "
-    << with_interval(iv.noise[0]) << ", " << with_interval(iv.noise[1]) << ", " << with_interval(iv.noise[2])
+    << ns.pose_std[1] << " m, " << ns.pose_std[2] << " rad; process noise std at plant.dt " << opt.plant_dt
+    << " s: " << with_interval(iv.noise[0]) << ", " << with_interval(iv.noise[1]) << ", " << with_interval(iv.noise[2])
     << " (plant.noise_std)\n"
     << "  first-order lag and delay (y_next = a y + b1 u + b0 u_before, u delayed; log step " << lag.step << " s; "
     << lag.rows << " rows in " << lag.segments << " segments, " << lag.command_changes << " command changes; delay "
-    << "chosen by " << lag.horizon_steps << "-step rollouts on " << (lag.heldout ? "held-out segments" : "the fitted rows (one 30 s unit)")
+    << "chosen by " << lag.horizon_steps << "-step rollouts on "
+    << (lag.heldout ? "held-out segments" : "the fitted rows (one 30 s unit)")
     << "): " << (lag.ok ? "" : "(not a lag the form expresses) ") << "time constant "
     << with_interval(iv.time_constant[0], " s") << " (v), " << with_interval(iv.time_constant[1], " s")
     << " (omega); gain " << with_interval(iv.gain[0]) << ", " << with_interval(iv.gain[1]) << "; delay "
     << with_interval(iv.delay, " s") << " (" << lag.delay_steps << " log steps); rollout MSE / variance "
-    << lag.rollout_nmse[0] << ", " << lag.rollout_nmse[1] << " (estimator: " << (lag.refined[0] ? "IV" : "least squares")
-    << ", " << (lag.refined[1] ? "IV" : "least squares") << "); one-step R^2 " << lag.r2[0] << ", " << lag.r2[1] << "\n";
+    << lag.rollout_nmse[0] << ", " << lag.rollout_nmse[1]
+    << " (estimator: " << (lag.refined[0] ? "IV" : "least squares") << ", " << (lag.refined[1] ? "IV" : "least squares")
+    << "); one-step R^2 " << lag.r2[0] << ", " << lag.r2[1] << "\n";
   for (int j = 0; j < 3; ++j)
     if (!iv.noise[j].identified)
       o << "  warning: plant.noise_std[" << j << "] " << with_interval(iv.noise[j])
@@ -331,10 +330,10 @@ std::string run_fit_plant(const FitPlantOptions& opt) {
     << (dv.empty() ? NAN : *std::max_element(dv.begin(), dv.end())) << ", "
     << (dw.empty() ? NAN : *std::max_element(dw.begin(), dw.end())) << " (for mpc.du_max)\n"
     << "fit-plant: wrote " << opt.out << ": the " << chosen << " plant"
-    << (chosen == "lag" ? " (slip = the lag's gains, plant.time_constant, plant.delay)"
-                        : chosen == "bias" ? " (plant.omega_bias, with its own slip_omega)" : "")
-    << ", because " << why
-    << " (a plant config fragment; the simulated plant has no pose noise)";
+    << (chosen == "lag"    ? " (slip = the lag's gains, plant.time_constant, plant.delay)"
+        : chosen == "bias" ? " (plant.omega_bias, with its own slip_omega)"
+                           : "")
+    << ", because " << why << " (a plant config fragment; the simulated plant has no pose noise)";
   return o.str();
 }
 

@@ -80,8 +80,9 @@ json model_range_json(const ControllerMetrics& c) {
           {"share_outside", finite_or_null(static_cast<double>(c.outside_any) / n)},
           {"share_outside_v", finite_or_null(c.outside[0] / n)},
           {"share_outside_omega", finite_or_null(c.outside[1] / n)},
-          {"definition", "the share of steps whose applied input lies outside the commands the network was trained "
-                         "on (the weights file's training.ranges), in either input and per input"}};
+          {"definition",
+           "the share of steps whose applied input lies outside the commands the network was trained "
+           "on (the weights file's training.ranges), in either input and per input"}};
 }
 
 json solves_json(const ControllerMetrics& c) {
@@ -93,9 +94,10 @@ json solves_json(const ControllerMetrics& c) {
           {"solver", c.solver_method},
           {"budgeted", c.solver_budget > 0},
           {"budget_evaluations", c.solver_budget > 0 ? json(c.solver_budget) : json(nullptr)},
-          {"definition", "converged: status ok, the solver's own stopping test met (box_ddp: a first-order test, the "
-                         "KKT residual with rate limits; SLSQP: NLopt's tolerances); a budgeted solver (SLSQP at "
-                         "mpc.solver.slsqp.maxeval) is not run to convergence by design"},
+          {"definition",
+           "converged: status ok, the solver's own stopping test met (box_ddp: a first-order test, the "
+           "KKT residual with rate limits; SLSQP: NLopt's tolerances); a budgeted solver (SLSQP at "
+           "mpc.solver.slsqp.maxeval) is not run to convergence by design"},
           {"failures", c.by_status.at("failed") + c.by_status.at("nonfinite")},
           {"excluded_member_votes", c.excluded_member_votes},
           {"steps_without_voters", c.steps_without_voters},
@@ -103,8 +105,9 @@ json solves_json(const ControllerMetrics& c) {
 }
 
 json cautious_margins_json(const ControllerMetrics& c) {
-  return {{"definition", "margin_k = ensemble.cautious_k x the members' largest position std at knot k of their rollouts "
-                         "under the warm start; mean of knot 1's, largest of any knot"},
+  return {{"definition",
+           "margin_k = ensemble.cautious_k x the members' largest position std at knot k of their rollouts "
+           "under the warm start; mean of knot 1's, largest of any knot"},
           {"mean_knot1", c.margin_sum / static_cast<double>(c.margin_steps)},
           {"max", c.margin_max},
           {"solves_backed_off", c.backed_off},
@@ -112,13 +115,14 @@ json cautious_margins_json(const ControllerMetrics& c) {
 }
 
 json split_votes_json(const ControllerMetrics& c) {
-  return {{"definition", "a step's vote is split when the members with weight > 0 propose first speeds v of both "
-                         "signs; ens_slower_than_every_voter: |v_ens| below every such member's |v| (an input none "
-                         "proposed); applied_sign_as_nn: the applied v has the sign of u_nn's"},
+  return {{"definition",
+           "a step's vote is split when the members with weight > 0 propose first speeds v of both "
+           "signs; ens_slower_than_every_voter: |v_ens| below every such member's |v| (an input none "
+           "proposed); applied_sign_as_nn: the applied v has the sign of u_nn's"},
           {"steps_with_voters", c.vote_steps},
           {"split_steps", c.split_steps},
-          {"share", finite_or_null(c.vote_steps ? static_cast<double>(c.split_steps) / static_cast<double>(c.vote_steps)
-                                                : NAN)},
+          {"share",
+           finite_or_null(c.vote_steps ? static_cast<double>(c.split_steps) / static_cast<double>(c.vote_steps) : NAN)},
           {"ens_slower_than_every_voter", c.split_ens_slower},
           {"applied_sign_as_nn", c.split_as_nn}};
 }
@@ -128,7 +132,8 @@ json uncertainty_json(const ControllerMetrics& c) {
   const bool any = c.std_n > 0;
   return {{"members", c.members},
           {"model", uncertainty_model_name(u.model)},
-          {"residual", {{"a", vec_json(u.residual.a)}, {"b_v2", vec_json(u.residual.b)}, {"c_omega2", vec_json(u.residual.c)}}},
+          {"residual",
+           {{"a", vec_json(u.residual.a)}, {"b_v2", vec_json(u.residual.b)}, {"c_omega2", vec_json(u.residual.c)}}},
           {"scale", vec_json(u.scale)},
           {"mean_std", any ? vec_json(c.std_sum / static_cast<double>(c.std_n)) : vec_json(Vec3::Constant(NAN))},
           {"max_std", any ? vec_json(c.std_max) : vec_json(Vec3::Constant(NAN))}};
@@ -159,9 +164,10 @@ json metrics_json(const ControllerMetrics& c) {
       {"sign_flips_per_s",
        {{"v", finite_or_null(c.sign_flips[0] / seconds)}, {"omega", finite_or_null(c.sign_flips[1] / seconds)}}},
       {"settling_time", finite_or_null(c.settling_time)},
-      {"definition", "input_tv: sum over steps k >= 1 of |u_k - u_{k-1}| of the applied input; sign_flips: steps "
-                     "with u_k u_{k-1} < 0, per second of the run; settling_time: the first time after which every "
-                     "state is within 2 x scenario.tolerance of the goal (null: the last state is not)"}};
+      {"definition",
+       "input_tv: sum over steps k >= 1 of |u_k - u_{k-1}| of the applied input; sign_flips: steps "
+       "with u_k u_{k-1} < 0, per second of the run; settling_time: the first time after which every "
+       "state is within 2 x scenario.tolerance of the goal (null: the last state is not)"}};
   m["model_range"] = model_range_json(c);
   m["step_time_ms"] = step_time_json(loop.step_ms);
   m["real_time_factor"] = finite_or_null(c.period * 1000.0 / percentile(loop.step_ms, 0.5));
@@ -194,9 +200,9 @@ json summary_entry(const json& m) {
   for (const char* k : {"reached_goal", "time_to_goal", "collided", "contact_time", "min_clearance", "steps",
                         "final_error", "path_length", "control_effort", "real_time_factor", "threads"})
     s[k] = m[k];
-  for (const char* k : {"input_tv", "sign_flips_per_s", "settling_time"})
-    s["smoothness"][k] = m["smoothness"][k];
-  s["model_range"] = m["model_range"].is_null() ? json(nullptr) : json{{"share_outside", m["model_range"]["share_outside"]}};
+  for (const char* k : {"input_tv", "sign_flips_per_s", "settling_time"}) s["smoothness"][k] = m["smoothness"][k];
+  s["model_range"] =
+      m["model_range"].is_null() ? json(nullptr) : json{{"share_outside", m["model_range"]["share_outside"]}};
   s["step_time_ms"] = {{"median", m["step_time_ms"]["median"]}, {"p95", m["step_time_ms"]["p95"]}};
   s["solver_failures"] = m["solves"]["failures"];
   s["converged_share"] = m["solves"]["converged_share"];

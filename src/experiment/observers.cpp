@@ -18,8 +18,10 @@ void TrajectoryLog::on_state(long long step, double t, const Vec3& x) {
   csv.row({static_cast<double>(step), t, x[0], x[1], x[2]});
   // The reached test's distance (closed_loop.cpp), against twice the tolerance.
   const bool inside = pose_difference(x, m.goal).norm() <= 2.0 * m.tolerance;
-  if (!inside) m.settle_from = NAN;
-  else if (std::isnan(m.settle_from)) m.settle_from = t;
+  if (!inside)
+    m.settle_from = NAN;
+  else if (std::isnan(m.settle_from))
+    m.settle_from = t;
   m.settling_time = m.settle_from;  // the last state's verdict stands
 }
 
@@ -56,14 +58,16 @@ std::vector<std::string> with(std::vector<std::string> a, const std::vector<std:
 }  // namespace
 
 SolveLog::SolveLog(ControllerMetrics& m, std::string solve_name, run_dir::SolvedFrom layout)
-    : m(m), solves(with(run_dir::solves_columns(), run_dir::solves_from_columns(layout))),
+    : m(m),
+      solves(with(run_dir::solves_columns(), run_dir::solves_from_columns(layout))),
       members(run_dir::members_columns()),
       horizons(layout == run_dir::SolvedFrom::Velocity
                    ? with(run_dir::horizons_columns(), run_dir::horizons_velocity_columns())
                    : run_dir::horizons_columns()),
-      nn_name_(std::move(solve_name)), from_(layout) {
-  for (auto s : {SolveStatus::Ok, SolveStatus::MaxEval, SolveStatus::MaxTime, SolveStatus::Roundoff, SolveStatus::Failed,
-                 SolveStatus::NonFinite})
+      nn_name_(std::move(solve_name)),
+      from_(layout) {
+  for (auto s : {SolveStatus::Ok, SolveStatus::MaxEval, SolveStatus::MaxTime, SolveStatus::Roundoff,
+                 SolveStatus::Failed, SolveStatus::NonFinite})
     m.by_status[status_name(s)] = 0;
 }
 
@@ -85,7 +89,11 @@ void SolveLog::solve_row(long long s, double t, const std::string& member, const
 
 void SolveLog::horizon_rows(long long s, const std::string& member, const MemberOutcome& o) {
   for (std::size_t k = 0; k < o.horizon.size(); ++k) {
-    horizons.field(s).field(member).field(static_cast<long long>(k)).field(o.horizon[k][0]).field(o.horizon[k][1])
+    horizons.field(s)
+        .field(member)
+        .field(static_cast<long long>(k))
+        .field(o.horizon[k][0])
+        .field(o.horizon[k][1])
         .field(o.horizon[k][2]);
     if (from_ == run_dir::SolvedFrom::Velocity)
       horizons.field(o.horizon_velocity[k][0]).field(o.horizon_velocity[k][1]);
@@ -107,8 +115,15 @@ void SolveLog::on_step(const StepRecord& r) {
   }
   for (std::size_t i = 0; i < out.members.size(); ++i) {
     const MemberOutcome& mo = out.members[i];
-    members.field(r.step).field(r.t).field(static_cast<long long>(i)).field(mo.cost).field(mo.weight).field(mo.u0[0])
-        .field(mo.u0[1]).field(status_name(mo.status)).end_row();
+    members.field(r.step)
+        .field(r.t)
+        .field(static_cast<long long>(i))
+        .field(mo.cost)
+        .field(mo.weight)
+        .field(mo.u0[0])
+        .field(mo.u0[1])
+        .field(status_name(mo.status))
+        .end_row();
     solve_row(r.step, r.t, std::to_string(i), mo);
     if (r.keep_horizons) horizon_rows(r.step, std::to_string(i), mo);
   }
@@ -159,10 +174,15 @@ std::vector<std::string> uncertainty_columns(const UncertaintyReport& u, bool ve
 }
 
 json calibration_json(const CalibrationStats& cs, const std::vector<double>& levels) {
-  json j = {{"coverage_1sigma", vec_json(cs.coverage1)}, {"coverage_2sigma", vec_json(cs.coverage2)},
-            {"coverage_3sigma", vec_json(cs.coverage3)}, {"mean_nll", vec_json(cs.nll)},
-            {"bias", vec_json(cs.bias)}, {"rmse", vec_json(cs.rmse)}, {"mean_std", vec_json(cs.mean_std)},
-            {"z_excess_kurtosis", vec_json(cs.z_kurtosis)}, {"steps", {cs.n[0], cs.n[1], cs.n[2]}},
+  json j = {{"coverage_1sigma", vec_json(cs.coverage1)},
+            {"coverage_2sigma", vec_json(cs.coverage2)},
+            {"coverage_3sigma", vec_json(cs.coverage3)},
+            {"mean_nll", vec_json(cs.nll)},
+            {"bias", vec_json(cs.bias)},
+            {"rmse", vec_json(cs.rmse)},
+            {"mean_std", vec_json(cs.mean_std)},
+            {"z_excess_kurtosis", vec_json(cs.z_kurtosis)},
+            {"steps", {cs.n[0], cs.n[1], cs.n[2]}},
             {"zero_std_steps", {cs.n_zero[0], cs.n_zero[1], cs.n_zero[2]}},
             {"nll_floored_steps", {cs.n_floored[0], cs.n_floored[1], cs.n_floored[2]}}};
   if (!levels.empty()) {
@@ -211,7 +231,8 @@ void UncertaintyLog::finish() {
   // compares them (the errors are the same; only the std differs).
   const UncertaintyReport& ureport = m.uncertainty;
   m.calibration_by_model = json::object();
-  for (UncertaintyModel um : {UncertaintyModel::Epistemic, UncertaintyModel::Predictive, UncertaintyModel::Calibrated}) {
+  for (UncertaintyModel um :
+       {UncertaintyModel::Epistemic, UncertaintyModel::Predictive, UncertaintyModel::Calibrated}) {
     if (um > ureport.model) break;
     UncertaintyReport u = ureport;
     u.model = um;

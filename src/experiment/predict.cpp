@@ -27,8 +27,14 @@ struct Predictor::Impl {
   std::vector<double*> slot;  ///< a kinematics model: where column i of a row goes (x, u or vel)
 
   explicit Impl(const Mlp& m)
-      : mlp(m), map(KinematicsMap::try_of(m)), ws(m), raw(m.n_in()), y(m.n_out()), sum(m.n_out()),
-        sumsq(m.n_out()), mean(m.n_out()) {
+      : mlp(m),
+        map(KinematicsMap::try_of(m)),
+        ws(m),
+        raw(m.n_in()),
+        y(m.n_out()),
+        sum(m.n_out()),
+        sumsq(m.n_out()),
+        mean(m.n_out()) {
     names = map ? map->raw_columns() : m.input_names;
     if (map) net.emplace(m);
     init_mask(m, mask);
@@ -70,8 +76,8 @@ const std::vector<std::string>& Predictor::outputs() const {
   return impl_->map ? world_output_names() : impl_->mlp.output_names;
 }
 
-void Predictor::predict(const double* row, std::uint64_t r, int samples, std::uint64_t seed, double* full,
-                        double* mean, double* std) {
+void Predictor::predict(const double* row, std::uint64_t r, int samples, std::uint64_t seed, double* full, double* mean,
+                        double* std) {
   Impl& m = *impl_;
   const int n_out = m.mlp.n_out();
   m.load(row);

@@ -84,8 +84,9 @@ UncertaintyReport resolve_uncertainty(const ExperimentConfig& cfg, const Mlp& ml
   if (want == "calibrated" && !(cal && cal->has_scale()))
     throw InputError(fail + "needs a fitted scale in the weights file (`dropout_mpc calibrate --runs ...`)");
   if (want == "calibrated" && !scale_here)
-    throw InputError(fail + "was fitted at control.period = " + std::to_string(cal->scale_period) + " s, this run uses " +
-                     std::to_string(cfg.period) + " s (use \"predictive\", or recalibrate at this period)");
+    throw InputError(fail + "was fitted at control.period = " + std::to_string(cal->scale_period) +
+                     " s, this run uses " + std::to_string(cfg.period) +
+                     " s (use \"predictive\", or recalibrate at this period)");
   if (want == "epistemic" || (want.empty() && !cal)) return u;
   u.model = (want == "calibrated" || (want.empty() && scale_here)) ? UncertaintyModel::Calibrated
                                                                    : UncertaintyModel::Predictive;
@@ -113,7 +114,8 @@ ExperimentConfig resolve_run_config(const RunOptions& opt) {
     if (!frag.is_object() || frag.size() != 1 || !frag.contains("plant") || !frag["plant"].is_object())
       throw InputError(opt.plant + ": expected a plant fragment {\"plant\": {...}} (as fit-plant writes)");
     for (auto it = frag["plant"].begin(); it != frag["plant"].end(); ++it) {
-      if (!run_defaults()["plant"].contains(it.key())) throw InputError(opt.plant + ": plant." + it.key() + ": unknown key");
+      if (!run_defaults()["plant"].contains(it.key()))
+        throw InputError(opt.plant + ": plant." + it.key() + ": unknown key");
       ov.push_back("plant." + it.key() + "=" + it.value().dump());
     }
   }
@@ -134,7 +136,8 @@ bool scale_in_sample(const ExperimentConfig& cfg, const Mlp& mlp, const Uncertai
   const json& f = mlp.calibration->scale_fit;
   if (!f.contains("seeds") || !f.contains("goals")) return false;
   bool seed = false, goal = false;
-  for (const auto& s : f["seeds"]) seed = seed || (s.is_number_integer() && s.get<long long>() == static_cast<long long>(cfg.plant.seed));
+  for (const auto& s : f["seeds"])
+    seed = seed || (s.is_number_integer() && s.get<long long>() == static_cast<long long>(cfg.plant.seed));
   for (const auto& g : f["goals"]) {
     if (!g.is_array() || g.size() != 3) continue;
     bool same = true;
@@ -163,10 +166,10 @@ json run_warnings(const std::vector<std::string>& notes, const json& summary) {
     const json& c = summary["controllers"][name];
     if (!c["reached_goal"].get<bool>()) {
       const json& e = c["final_error"];
-      std::string how = c["collided"].get<bool>() ? "it collided at t = " + fixed(c["contact_time"].get<double>(), 2) + " s"
-                                                  : "final position error " + fixed(e["position"].get<double>(), 3) +
-                                                        " m, heading error " + fixed(e["heading"].get<double>(), 3) +
-                                                        " rad";
+      std::string how = c["collided"].get<bool>()
+                            ? "it collided at t = " + fixed(c["contact_time"].get<double>(), 2) + " s"
+                            : "final position error " + fixed(e["position"].get<double>(), 3) + " m, heading error " +
+                                  fixed(e["heading"].get<double>(), 3) + " rad";
       if (controller_spec(name).traits.on_plant_model)
         w.push_back(name + ", which knows the plant, did not reach the goal (" + how +
                     "): even a perfect model cannot drive this plant to the goal within scenario.max_time and "
@@ -176,7 +179,8 @@ json run_warnings(const std::vector<std::string>& notes, const json& summary) {
     }
     const json& share = c["converged_share"];
     if (c["solver"]["budget_evaluations"].is_null() && share.is_number() && share.get<double>() < 0.99)
-      w.push_back(name + ": " + fixed(100.0 * (1.0 - share.get<double>()), 1) + " % of its solves did not converge "
+      w.push_back(name + ": " + fixed(100.0 * (1.0 - share.get<double>()), 1) +
+                  " % of its solves did not converge "
                   "(metrics.json solves.by_status; solves.csv has each one's status)");
   }
   for (const auto& [name, c] : summary["controllers"].items()) {
@@ -202,15 +206,17 @@ json input_bounds_json(const ExperimentConfig& cfg, const Mlp& mlp) {
   if (cfg.input_bounds != ExperimentConfig::InputBounds::ModelRange) return b;
   const std::optional<CommandRange> r = trained_command_range(mlp, cfg.weights);
   if (!r || !r->known_support) return b;
-  b["model_range"] = {{"v", {r->lo[0], r->hi[0]}}, {"omega", {r->lo[1], r->hi[1]}},
-                      {"rows_near_bound", {{"v", {std::lround(r->near_lo[0]), std::lround(r->near_hi[0])}},
-                                           {"omega", {std::lround(r->near_lo[1]), std::lround(r->near_hi[1])}}}}};
+  b["model_range"] = {{"v", {r->lo[0], r->hi[0]}},
+                      {"omega", {r->lo[1], r->hi[1]}},
+                      {"rows_near_bound",
+                       {{"v", {std::lround(r->near_lo[0]), std::lround(r->near_hi[0])}},
+                        {"omega", {std::lround(r->near_lo[1]), std::lround(r->near_hi[1])}}}}};
   return b;
 }
 
 /// Runs one controller in closed loop and writes its directory; returns its metrics.
-json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc, const UncertaintyReport& ureport,
-                    const std::string& name, const std::string& dir,
+json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc,
+                    const UncertaintyReport& ureport, const std::string& name, const std::string& dir,
                     const std::function<void(const Progress&)>& progress) {
   const std::unique_ptr<Controller> ctrl = make_controller(cfg, mlp, tc, name);
   const ControllerTraits& traits = controller_spec(name).traits;
@@ -238,8 +244,8 @@ json run_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTermin
   TrajectoryLog traj(metrics);
   InputLog inputs(metrics);
   const run_dir::SolvedFrom from = KinematicsMap::velocity_state(mlp, cfg.weights) ? run_dir::SolvedFrom::Velocity
-                                   : cfg.delay_periods > 0                       ? run_dir::SolvedFrom::Delayed
-                                                                                  : run_dir::SolvedFrom::Measured;
+                                   : cfg.delay_periods > 0                         ? run_dir::SolvedFrom::Delayed
+                                                                                   : run_dir::SolvedFrom::Measured;
   SolveLog solves(metrics, traits.solve_name, from);
   VoteLog votes(metrics);
   UncertaintyLog unc(metrics, KinematicsMap::velocity_state(mlp, cfg.weights));
@@ -321,7 +327,8 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
     summary["controllers"][name] = summary_entry(m);
   }
   summary["warnings"] = run_warnings(notes, summary);
-  write_file_atomic(run_dir::file(cfg.out_dir, run_dir::kSummary), summary.dump(2) + "\n");  // last: the run is complete
+  write_file_atomic(run_dir::file(cfg.out_dir, run_dir::kSummary),
+                    summary.dump(2) + "\n");  // last: the run is complete
   return summary;
 }
 }  // namespace
@@ -329,17 +336,16 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
 std::string format_summary(const json& s) {
   std::ostringstream o;
   o << "scenario " << s["scenario"].get<std::string>() << ": start " << s["start"].dump() << " -> goal "
-    << s["goal"].dump() << ", tolerance " << s["tolerance"].get<double>() << " (P: "
-    << s["terminal_cost_source"].get<std::string>() << ")\n";
-  if (const json* b = json_at(s, "input_bounds"))
-  {
-    o << "input bounds: v " << (*b)["v"].dump() << ", omega " << (*b)["omega"].dump() << " (mpc.input_bounds = "
-      << (*b)["source"].dump();
+    << s["goal"].dump() << ", tolerance " << s["tolerance"].get<double>()
+    << " (P: " << s["terminal_cost_source"].get<std::string>() << ")\n";
+  if (const json* b = json_at(s, "input_bounds")) {
+    o << "input bounds: v " << (*b)["v"].dump() << ", omega " << (*b)["omega"].dump()
+      << " (mpc.input_bounds = " << (*b)["source"].dump();
     if (const json* m = json_at(*b, "model_range")) {
       const json& n = (*m)["rows_near_bound"];
       o << "; the model's range v " << (*m)["v"].dump() << ", omega " << (*m)["omega"].dump()
-        << " with training rows near each bound v " << n["v"][0] << ", " << n["v"][1] << "; omega " << n["omega"][0] << ", "
-        << n["omega"][1];
+        << " with training rows near each bound v " << n["v"][0] << ", " << n["v"][1] << "; omega " << n["omega"][0]
+        << ", " << n["omega"][1];
     }
     o << ")\n";
   }

@@ -24,8 +24,15 @@ const std::vector<std::string>& members_columns() {
   return c;
 }
 const std::vector<std::string>& solves_columns() {
-  static const std::vector<std::string> c = {"step", "t", "member", "status", "evaluations", "cost",
-                                             "terminal_violation", "terminal_met", "obstacle_violation",
+  static const std::vector<std::string> c = {"step",
+                                             "t",
+                                             "member",
+                                             "status",
+                                             "evaluations",
+                                             "cost",
+                                             "terminal_violation",
+                                             "terminal_met",
+                                             "obstacle_violation",
                                              "margin_scale"};
   return c;
 }
@@ -52,9 +59,9 @@ const std::vector<std::string>& uncertainty_velocity_columns() {
   return c;
 }
 const std::vector<std::string>& uncertainty_fixed_columns() {
-  static const std::vector<std::string> c = {"step",  "t",     "mean_x",    "mean_y",          "mean_theta",
-                                             "std_x", "std_y", "std_theta", "epistemic_std_x", "epistemic_std_y",
-                                             "epistemic_std_theta"};
+  static const std::vector<std::string> c = {
+      "step",  "t",         "mean_x",          "mean_y",          "mean_theta",         "std_x",
+      "std_y", "std_theta", "epistemic_std_x", "epistemic_std_y", "epistemic_std_theta"};
   return c;
 }
 

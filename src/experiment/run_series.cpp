@@ -9,7 +9,8 @@ namespace dmpc::run_dir {
 namespace {
 
 /// Refuses (InputError) a header that does not start with the file's declared columns, in order.
-void check_header(const std::string& path, const std::vector<std::string>& header, const std::vector<std::string>& columns) {
+void check_header(const std::string& path, const std::vector<std::string>& header,
+                  const std::vector<std::string>& columns) {
   for (std::size_t c = 0; c < columns.size(); ++c)
     if (c >= header.size() || header[c] != columns[c])
       throw InputError(path + ":1: expected column " + std::to_string(c + 1) + " to be " + columns[c] +

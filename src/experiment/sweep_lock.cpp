@@ -57,7 +57,8 @@ bool inherited_lock(const std::string& path) {
   char* end = nullptr;
   const long fd = std::strtol(v, &end, 10);
   if (*end != '\0' || fd < 0) return false;
-  struct stat a {}, b {};
+  struct stat a {
+  }, b{};
   return ::fstat(static_cast<int>(fd), &a) == 0 && ::stat(path.c_str(), &b) == 0 && a.st_dev == b.st_dev &&
          a.st_ino == b.st_ino;
 }
@@ -82,7 +83,8 @@ std::string live_slurm_array(const std::string& sweep_dir, std::string& ended) {
   const int rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   const std::string cmd = "Slurm array job " + id + " (recorded in " + rec + ")";
   if (rc == 127)
-    throw InputError(sweep_dir + ": held by " + cmd + ", and squeue is not on PATH to tell whether it has ended: "
+    throw InputError(sweep_dir + ": held by " + cmd +
+                     ", and squeue is not on PATH to tell whether it has ended: "
                      "run this where Slurm's client is, or remove the record once the array has ended");
   const bool unknown = out.find("Invalid job id") != std::string::npos;
   if (rc != 0 && !unknown)

@@ -67,8 +67,10 @@ SweepResult run_sweep(const SweepSpec& spec, const std::vector<SweepJob>& jobs, 
   p.total = jobs.size();
   std::vector<const SweepJob*> pending;
   for (const auto& j : jobs) {
-    if (job_done(j)) ++p.skipped;
-    else pending.push_back(&j);
+    if (job_done(j))
+      ++p.skipped;
+    else
+      pending.push_back(&j);
   }
   const auto t0 = std::chrono::steady_clock::now();
   auto report = [&] {

@@ -64,8 +64,10 @@ std::pair<std::string, std::vector<json>> parse_grid_arg(const std::string& arg)
   for (const char ch : arg.substr(eq + 1)) {
     if (ch == '[' || ch == '{') ++depth;
     if (ch == ']' || ch == '}') --depth;
-    if (ch == ',' && depth == 0) parts.emplace_back();
-    else parts.back() += ch;
+    if (ch == ',' && depth == 0)
+      parts.emplace_back();
+    else
+      parts.back() += ch;
   }
   for (const std::string& v : parts) {
     if (v.empty()) throw InputError("--grid " + arg + ": empty value");
@@ -159,9 +161,11 @@ BoundKey<S> custom_key(ConfigKey k, void (*read)(const ConfigReader&, S&)) {
 BoundSchema<S> build_sweep_keys() {
   using namespace keys;
   return {
-      custom_key(custom("scenarios", "(required)", "non-empty list of config paths or {config: path, set: {dotted.key: value}}",
-                        "the base configs, one scenario each; an object gives one its own overrides (a goal set's goals)"),
-                 read_scenarios),
+      custom_key(
+          custom("scenarios", "(required)",
+                 "non-empty list of config paths or {config: path, set: {dotted.key: value}}",
+                 "the base configs, one scenario each; an object gives one its own overrides (a goal set's goals)"),
+          read_scenarios),
       custom_key(custom("grid", "{}", "object {dotted.key: non-empty list of values}",
                         "the axes: every combination of the values is one job per scenario and seed"),
                  read_grid),
@@ -210,8 +214,10 @@ namespace {
 std::string shell_quote(const std::string& s) {
   std::string out = "'";
   for (char c : s) {
-    if (c == '\'') out += "'\\''";
-    else out += c;
+    if (c == '\'')
+      out += "'\\''";
+    else
+      out += c;
   }
   return out + "'";
 }
@@ -246,7 +252,8 @@ std::vector<SweepJob> expand_jobs(const SweepSpec& spec) {
     std::vector<std::size_t> idx(spec.grid.size(), 0);
     for (;;) {
       std::vector<std::pair<std::string, json>> params;
-      for (std::size_t g = 0; g < spec.grid.size(); ++g) params.emplace_back(spec.grid[g].first, spec.grid[g].second[idx[g]]);
+      for (std::size_t g = 0; g < spec.grid.size(); ++g)
+        params.emplace_back(spec.grid[g].first, spec.grid[g].second[idx[g]]);
       for (long long seed : spec.seeds) {
         SweepJob job;
         job.config = cfg;
@@ -290,11 +297,11 @@ std::string job_command(const SweepJob& job, const std::string& exe, const std::
                     shell_quote(absolute(job.dir)) + " --force";
   for (const auto& o : job.overrides) run += " --set " + shell_quote(o);
   // The run's output goes to the job's log, which ends with its exit status (sweep_status.hpp).
-  const fs::path log = absolute(job_log_path(fs::path(job.dir).parent_path().parent_path().string(), job.scenario, job.name));
+  const fs::path log =
+      absolute(job_log_path(fs::path(job.dir).parent_path().parent_path().string(), job.scenario, job.name));
   return "cd " + shell_quote(cwd) + " && mkdir -p " + shell_quote(log.parent_path().string()) + " && { " + run +
          "; rc=$?; echo \"exit: $rc\"; exit $rc; } > " + shell_quote(log.string()) + " 2>&1";
 }
-
 
 static json sweep_json(const SweepSpec& spec, const std::vector<SweepJob>& jobs) {
   json j;
@@ -333,7 +340,8 @@ SweepSpec resolve_sweep_spec(const SweepArgs& a) {
     auto axis = parse_grid_arg(g);
     for (const auto& [key, values] : spec.grid)
       if (key == axis.first)
-        throw InputError("--grid " + key + ": " + (a.config.empty() ? "given twice" : "already a grid axis of " + a.config));
+        throw InputError("--grid " + key + ": " +
+                         (a.config.empty() ? "given twice" : "already a grid axis of " + a.config));
     spec.grid.push_back(std::move(axis));
   }
   if (!a.seeds.empty()) spec.seeds = parse_seeds(a.seeds, "--seeds");

@@ -87,7 +87,8 @@ SweepStatus write_sweep_status(const std::string& sweep_dir) {
     json entry = {{"scenario", s.scenario}, {"job", s.job}, {"state", s.state}, {"log", s.log}, {"reason", s.reason}};
     if (s.state == "done") {
       // What the run itself says: its warnings and each controller's converged share.
-      const json sum = read_json_file(run_dir::file((fs::path(sweep_dir) / s.scenario / s.job).string(), run_dir::kSummary));
+      const json sum =
+          read_json_file(run_dir::file((fs::path(sweep_dir) / s.scenario / s.job).string(), run_dir::kSummary));
       entry["warnings"] = sum.contains("warnings") ? sum["warnings"].size() : 0;
       entry["converged_share"] = json::object();
       for (const auto& [name, c] : sum["controllers"].items())
@@ -97,8 +98,12 @@ SweepStatus write_sweep_status(const std::string& sweep_dir) {
     list.push_back(entry);
     st.jobs.push_back(std::move(s));
   }
-  const json out = {{"total", st.jobs.size()},      {"done", st.done},       {"failed", st.failed},
-                    {"incomplete", st.incomplete}, {"not_run", st.not_run}, {"done_with_warnings", st.with_warnings},
+  const json out = {{"total", st.jobs.size()},
+                    {"done", st.done},
+                    {"failed", st.failed},
+                    {"incomplete", st.incomplete},
+                    {"not_run", st.not_run},
+                    {"done_with_warnings", st.with_warnings},
                     {"jobs", list}};
   write_file_atomic((fs::path(sweep_dir) / "status.json").string(), out.dump(2) + "\n");
   return st;

@@ -91,7 +91,8 @@ std::string headline(const std::vector<SweepRow>& rows, const std::vector<std::s
   o << "Means +- sd over each row's seeds; paired: Dropout MPC - neural MPC on the same seeds (time to goal: "
        "where both reached); input TV: v + omega.\n\n| scenario |";
   for (const auto& k : keys) o << " " << k << " |";
-  o << " seeds | Dropout MPC reached | Dropout time to goal [s] | Dropout final error | Dropout input TV | Dropout step "
+  o << " seeds | Dropout MPC reached | Dropout time to goal [s] | Dropout final error | Dropout input TV | Dropout "
+       "step "
        "median [ms] | Dropout mean position std [m] | neural MPC reached | neural time to goal [s] | neural input TV | "
        "paired time difference [s] | paired input TV difference |\n|---|";
   for (std::size_t i = 0; i < keys.size(); ++i) o << "---|";
@@ -100,11 +101,11 @@ std::string headline(const std::vector<SweepRow>& rows, const std::vector<std::s
     const Agg& a = groups[key];
     o << "| " << key.first << " |";
     for (const auto& p : key.second) o << " " << p << " |";
-    o << " " << a.n << " | " << a.dreach << "/" << a.dran << " | " << mean_sd(a.dtime, 2) << " | "
-      << mean_sd(a.derr, 4) << " | " << mean_sd(a.dtv, 2) << " | " << mean_sd(a.dstep, 2) << " | "
-      << mean_sd(a.dstd, 4) << " | " << a.nreach << "/" << a.nran << " | " << mean_sd(a.ntime, 2) << " | "
-      << mean_sd(a.ntv, 2) << " | " << mean_sd(a.dtime_paired, 2) << " (" << a.dtime_paired.size() << ") | "
-      << mean_sd(a.dtv_paired, 2) << " (" << a.dtv_paired.size() << ") |\n";
+    o << " " << a.n << " | " << a.dreach << "/" << a.dran << " | " << mean_sd(a.dtime, 2) << " | " << mean_sd(a.derr, 4)
+      << " | " << mean_sd(a.dtv, 2) << " | " << mean_sd(a.dstep, 2) << " | " << mean_sd(a.dstd, 4) << " | " << a.nreach
+      << "/" << a.nran << " | " << mean_sd(a.ntime, 2) << " | " << mean_sd(a.ntv, 2) << " | "
+      << mean_sd(a.dtime_paired, 2) << " (" << a.dtime_paired.size() << ") | " << mean_sd(a.dtv_paired, 2) << " ("
+      << a.dtv_paired.size() << ") |\n";
   }
   return o.str();
 }

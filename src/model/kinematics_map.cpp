@@ -26,14 +26,22 @@ int raw_index(Feature f) { return static_cast<int>(f) <= static_cast<int>(Featur
 template <int NZ>
 int z_index(Feature f) {
   switch (f) {
-    case Feature::X: return 0;
-    case Feature::Y: return 1;
-    case Feature::Theta: return 2;
-    case Feature::V: return NZ - 2;
-    case Feature::Omega: return NZ - 1;
-    case Feature::VB: return 3;
-    case Feature::OmegaB: return 4;
-    default: return 2;  // sin_theta, cos_theta: the heading (their slope is the caller's)
+    case Feature::X:
+      return 0;
+    case Feature::Y:
+      return 1;
+    case Feature::Theta:
+      return 2;
+    case Feature::V:
+      return NZ - 2;
+    case Feature::Omega:
+      return NZ - 1;
+    case Feature::VB:
+      return 3;
+    case Feature::OmegaB:
+      return 4;
+    default:
+      return 2;  // sin_theta, cos_theta: the heading (their slope is the caller's)
   }
 }
 }  // namespace
@@ -71,8 +79,8 @@ KinematicsMap KinematicsMap::of(const std::vector<std::string>& inputs, OutputFr
                        "' among the inputs, got [" + join(inputs) + "]");
   m.velocity_ = std::any_of(m.features_.begin(), m.features_.end(),
                             [](Feature f) { return f == Feature::VB || f == Feature::OmegaB; });
-  m.plain_ = frame == OutputFrame::World && std::all_of(m.features_.begin(), m.features_.end(),
-                                                         [](Feature f) { return raw_index(f) >= 0; });
+  m.plain_ = frame == OutputFrame::World &&
+             std::all_of(m.features_.begin(), m.features_.end(), [](Feature f) { return raw_index(f) >= 0; });
   return m;
 }
 
@@ -84,8 +92,9 @@ KinematicsMap KinematicsMap::of(const Mlp& mlp, const std::string& origin) {
   else if (mlp.output_names == body_output_names())
     frame = OutputFrame::Body;
   else
-    throw InputError(origin + ": outputs: the controller needs [" + join(world_output_names()) + "] (world frame) or [" +
-                     join(body_output_names()) + "] (body frame), got [" + join(mlp.output_names) + "]");
+    throw InputError(origin + ": outputs: the controller needs [" + join(world_output_names()) +
+                     "] (world frame) or [" + join(body_output_names()) + "] (body frame), got [" +
+                     join(mlp.output_names) + "]");
   return of(mlp.input_names, frame, origin);
 }
 
@@ -122,15 +131,33 @@ void KinematicsMap::input(const Eigen::Vector3d& x, const Eigen::Vector2d& u, co
   for (std::size_t k = 0; k < features_.size(); ++k) {
     double& v = in[static_cast<Eigen::Index>(k)];
     switch (features_[k]) {
-      case Feature::X: v = x[0]; break;
-      case Feature::Y: v = x[1]; break;
-      case Feature::Theta: v = wrap_angle(x[2]); break;  // the wrap has derivative 1 almost everywhere
-      case Feature::V: v = u[0]; break;
-      case Feature::Omega: v = u[1]; break;
-      case Feature::SinTheta: v = std::sin(x[2]); break;
-      case Feature::CosTheta: v = std::cos(x[2]); break;
-      case Feature::VB: v = vel[0]; break;
-      case Feature::OmegaB: v = vel[1]; break;
+      case Feature::X:
+        v = x[0];
+        break;
+      case Feature::Y:
+        v = x[1];
+        break;
+      case Feature::Theta:
+        v = wrap_angle(x[2]);
+        break;  // the wrap has derivative 1 almost everywhere
+      case Feature::V:
+        v = u[0];
+        break;
+      case Feature::Omega:
+        v = u[1];
+        break;
+      case Feature::SinTheta:
+        v = std::sin(x[2]);
+        break;
+      case Feature::CosTheta:
+        v = std::cos(x[2]);
+        break;
+      case Feature::VB:
+        v = vel[0];
+        break;
+      case Feature::OmegaB:
+        v = vel[1];
+        break;
     }
   }
 }
@@ -198,7 +225,8 @@ void KinematicsMap::to_world_jacobian(const HeadingTrig& t, const Eigen::Vector3
 }
 
 void KinematicsMap::jacobian(const HeadingTrig& t, const Eigen::Vector3d& g, const Eigen::MatrixXd& J,
-                             Eigen::Matrix3d& Fx, Eigen::Matrix<double, 3, 2>& Fu, Eigen::Matrix<double, 3, 2>* Fv) const {
+                             Eigen::Matrix3d& Fx, Eigen::Matrix<double, 3, 2>& Fu,
+                             Eigen::Matrix<double, 3, 2>* Fv) const {
   network_jacobian(t, J, Fx, Fu, Fv);
   to_world_jacobian(t, g, Fx, Fu, Fv);
 }

@@ -6,9 +6,10 @@
 namespace dmpc {
 
 const EnumNames<Activation>& activation_names() {
-  static const EnumNames<Activation> n = {
-      {"sigmoid", Activation::Sigmoid}, {"tanh", Activation::Tanh}, {"relu", Activation::Relu},
-      {"softplus", Activation::Softplus}};
+  static const EnumNames<Activation> n = {{"sigmoid", Activation::Sigmoid},
+                                          {"tanh", Activation::Tanh},
+                                          {"relu", Activation::Relu},
+                                          {"softplus", Activation::Softplus}};
   return n;
 }
 
@@ -94,8 +95,12 @@ inline void activate(Activation act, Eigen::VectorXd& v) {
         }
       }
       break;
-    case Activation::Tanh: v = v.array().tanh().matrix(); break;
-    case Activation::Relu: v = v.cwiseMax(0.0); break;
+    case Activation::Tanh:
+      v = v.array().tanh().matrix();
+      break;
+    case Activation::Relu:
+      v = v.cwiseMax(0.0);
+      break;
     case Activation::Softplus:
       // log(1 + e^h) = max(h, 0) + log1p(e^-|h|): no overflow, full precision at both ends.
       for (Eigen::Index i = 0; i < v.size(); ++i) v[i] = std::max(v[i], 0.0) + std::log1p(std::exp(-std::abs(v[i])));
@@ -108,19 +113,33 @@ inline void activate(Activation act, Eigen::VectorXd& v) {
 // solve 7 % slower (BM_BoxDdpSolve/20/0, 0.38 against 0.355 ms, three interleaved runs).
 inline void activation_slopes(Activation act, const Eigen::VectorXd& y, Eigen::VectorXd& s) {
   switch (act) {
-    case Activation::Sigmoid: s = (y.array() * (1.0 - y.array())).matrix(); break;
-    case Activation::Tanh: s = (1.0 - y.array().square()).matrix(); break;
-    case Activation::Relu: s = (y.array() > 0.0).cast<double>().matrix(); break;
-    case Activation::Softplus: s = (-(-y.array()).expm1()).matrix(); break;
+    case Activation::Sigmoid:
+      s = (y.array() * (1.0 - y.array())).matrix();
+      break;
+    case Activation::Tanh:
+      s = (1.0 - y.array().square()).matrix();
+      break;
+    case Activation::Relu:
+      s = (y.array() > 0.0).cast<double>().matrix();
+      break;
+    case Activation::Softplus:
+      s = (-(-y.array()).expm1()).matrix();
+      break;
   }
 }
 
 // c = act''(h) from y = act(h), elementwise (activation_curvature's arithmetic, likewise).
 inline void activation_curvatures(Activation act, const Eigen::VectorXd& y, Eigen::VectorXd& c) {
   switch (act) {
-    case Activation::Sigmoid: c = (y.array() * (1.0 - y.array()) * (1.0 - 2.0 * y.array())).matrix(); break;
-    case Activation::Tanh: c = (-2.0 * y.array() * (1.0 - y.array().square())).matrix(); break;
-    case Activation::Relu: c.setZero(y.size()); break;
+    case Activation::Sigmoid:
+      c = (y.array() * (1.0 - y.array()) * (1.0 - 2.0 * y.array())).matrix();
+      break;
+    case Activation::Tanh:
+      c = (-2.0 * y.array() * (1.0 - y.array().square())).matrix();
+      break;
+    case Activation::Relu:
+      c.setZero(y.size());
+      break;
     case Activation::Softplus: {
       const Eigen::ArrayXd s = -(-y.array()).expm1();
       c = (s * (1.0 - s)).matrix();
@@ -153,19 +172,26 @@ void one_hidden_V(const Mlp& mlp, const DropoutMask* mask, MlpWorkspace& ws) {
 
 double activation_slope(Activation act, double y) {
   switch (act) {
-    case Activation::Sigmoid: return y * (1.0 - y);
-    case Activation::Tanh: return 1.0 - y * y;
-    case Activation::Relu: return y > 0.0 ? 1.0 : 0.0;
-    case Activation::Softplus: return -std::expm1(-y);
+    case Activation::Sigmoid:
+      return y * (1.0 - y);
+    case Activation::Tanh:
+      return 1.0 - y * y;
+    case Activation::Relu:
+      return y > 0.0 ? 1.0 : 0.0;
+    case Activation::Softplus:
+      return -std::expm1(-y);
   }
   return 0.0;
 }
 
 double activation_curvature(Activation act, double y) {
   switch (act) {
-    case Activation::Sigmoid: return y * (1.0 - y) * (1.0 - 2.0 * y);
-    case Activation::Tanh: return -2.0 * y * (1.0 - y * y);
-    case Activation::Relu: return 0.0;
+    case Activation::Sigmoid:
+      return y * (1.0 - y) * (1.0 - 2.0 * y);
+    case Activation::Tanh:
+      return -2.0 * y * (1.0 - y * y);
+    case Activation::Relu:
+      return 0.0;
     case Activation::Softplus: {
       const double s = -std::expm1(-y);
       return s * (1.0 - s);
@@ -268,14 +294,15 @@ void mlp_jacobian_backward(const Mlp& mlp, const DropoutMask* mask, MlpWorkspace
 }
 
 void mlp_contracted_hessian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
-                            const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out,
-                            Eigen::Ref<Eigen::MatrixXd> H) {
+                            const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws,
+                            Eigen::Ref<Eigen::VectorXd> out, Eigen::Ref<Eigen::MatrixXd> H) {
   mlp_forward(mlp, mask, raw, ws, out);
   mlp_contracted_hessian_backward(mlp, mask, c, ws, H);
 }
 
-void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& c,
-                                     MlpWorkspace& ws, Eigen::Ref<Eigen::MatrixXd> H) {
+void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask,
+                                     const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws,
+                                     Eigen::Ref<Eigen::MatrixXd> H) {
   const int L = mlp.n_layers();
   const bool masked = mask != nullptr && !mask->empty();
   auto masked_site = [&](int l) { return masked && mask->scale[l].size() > 0; };
@@ -298,7 +325,8 @@ void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask, co
   for (int l = L - 1; l >= 1; --l) {
     ws.gh[l] = ws.gz[l + 1];
     if (l + 1 < L)
-      for (Eigen::Index j = 0; j < ws.gh[l].size(); ++j) ws.gh[l][j] *= activation_slope(mlp.activation, ws.z[l + 1][j]);
+      for (Eigen::Index j = 0; j < ws.gh[l].size(); ++j)
+        ws.gh[l][j] *= activation_slope(mlp.activation, ws.z[l + 1][j]);
     ws.gz[l].noalias() = mlp.layers[l].W.transpose() * ws.gh[l];
     if (masked_site(l)) ws.gz[l].array() *= mask->scale[l].array();
   }

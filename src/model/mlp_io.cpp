@@ -65,19 +65,19 @@ std::vector<std::string> names_of(const Ctx& c, const json& v, const std::string
 
 UncertaintyCalibration calibration_from_json(const Ctx& c, const json& j, const Mlp& m) {
   if (!j.is_object()) c.fail("calibration", "expected an object");
-  static const std::set<std::string> known = {"network_sha256", "inputs", "outputs", "residual", "residual_fit",
-                                              "scale", "scale_period", "scale_fit", "intervals"};
+  static const std::set<std::string> known = {"network_sha256", "inputs",       "outputs",   "residual", "residual_fit",
+                                              "scale",          "scale_period", "scale_fit", "intervals"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!known.count(it.key())) c.fail("calibration." + it.key(), "unknown key");
   UncertaintyCalibration cal;
   const Eigen::Index n_out = static_cast<Eigen::Index>(m.output_names.size());
   if (names_of(c, require(c, j, "outputs", "calibration."), "calibration.outputs") != m.output_names)
-    c.fail("calibration.outputs", "fitted for outputs " + j["outputs"].dump() + ", the network has " +
-                                      json(m.output_names).dump());
+    c.fail("calibration.outputs",
+           "fitted for outputs " + j["outputs"].dump() + ", the network has " + json(m.output_names).dump());
   if (n_out != 3) c.fail("calibration", "a calibration needs the kinematics model's 3 outputs");
   if (names_of(c, require(c, j, "inputs", "calibration."), "calibration.inputs") != m.input_names)
-    c.fail("calibration.inputs", "fitted for inputs " + j["inputs"].dump() + ", the network has " +
-                                     json(m.input_names).dump());
+    c.fail("calibration.inputs",
+           "fitted for inputs " + j["inputs"].dump() + ", the network has " + json(m.input_names).dump());
   const json& h = require(c, j, "network_sha256", "calibration.");
   if (!h.is_string()) c.fail("calibration.network_sha256", "expected a hex string");
   cal.network_sha256 = h.get<std::string>();
@@ -118,7 +118,8 @@ UncertaintyCalibration calibration_from_json(const Ctx& c, const json& j, const 
         vector_of(c, require(c, iv, "levels", "calibration.intervals."), "calibration.intervals.levels", -1);
     const json& q = require(c, iv, "q", "calibration.intervals.");
     if (!q.is_array() || q.size() != static_cast<std::size_t>(levels.size()))
-      c.fail("calibration.intervals.q", "expected one row of 3 numbers per level (" + std::to_string(levels.size()) + ")");
+      c.fail("calibration.intervals.q",
+             "expected one row of 3 numbers per level (" + std::to_string(levels.size()) + ")");
     for (Eigen::Index l = 0; l < levels.size(); ++l) {
       const std::string f = "calibration.intervals.q[" + std::to_string(l) + "]";
       if (!(levels[l] > 0.0 && levels[l] < 1.0)) c.fail("calibration.intervals.levels", "expected levels in (0, 1)");
@@ -131,7 +132,6 @@ UncertaintyCalibration calibration_from_json(const Ctx& c, const json& j, const 
   }
   return cal;
 }
-
 
 /// The layers of a weights file: each [out][in] weight and its bias, chained from the inputs to
 /// one row per output.
@@ -197,7 +197,8 @@ void read_prior(const Ctx& c, const json& p, Mlp& m) {
     if (it.key() != "type" && it.key() != "weight" && it.key() != "bias" && it.key() != "fit")
       c.fail("prior." + it.key(), "unknown key");
   const json& t = require(c, p, "type", "prior.");
-  if (!t.is_string() || t.get<std::string>() != "lag_line") c.fail("prior.type", "expected \"lag_line\", got " + t.dump());
+  if (!t.is_string() || t.get<std::string>() != "lag_line")
+    c.fail("prior.type", "expected \"lag_line\", got " + t.dump());
   m.prior.type = t.get<std::string>();
   const Eigen::Index n_in = static_cast<Eigen::Index>(m.input_names.size());
   const Eigen::Index n_out = static_cast<Eigen::Index>(m.output_names.size());
@@ -217,9 +218,9 @@ void read_prior(const Ctx& c, const json& p, Mlp& m) {
 Mlp mlp_from_json(const json& j, const std::string& origin) {
   const Ctx c{origin};
   if (!j.is_object()) c.fail("(top level)", "expected a JSON object");
-  static const std::set<std::string> known = {"format", "inputs", "outputs", "activation", "dropout",
-                                              "input_scaling", "output_scaling", "layers", "training",
-                                              "calibration", "prior"};
+  static const std::set<std::string> known = {"format",   "inputs",        "outputs",        "activation",
+                                              "dropout",  "input_scaling", "output_scaling", "layers",
+                                              "training", "calibration",   "prior"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!known.count(it.key())) c.fail(it.key(), "unknown key");
 
@@ -300,10 +301,14 @@ json mlp_to_json(const Mlp& m) {
   if (!m.training.empty()) j["training"] = m.training;
   if (m.calibration) {
     const UncertaintyCalibration& c = *m.calibration;
-      json cj = {{"network_sha256", c.network_sha256}, {"inputs", m.input_names}, {"outputs", m.output_names},
-               {"residual", {{"frame", "body: along-track, cross-track, heading rate"},
-                             {"a", json_array(c.residual.a)}, {"b_v2", json_array(c.residual.b)},
-                             {"c_omega2", json_array(c.residual.c)}}},
+    json cj = {{"network_sha256", c.network_sha256},
+               {"inputs", m.input_names},
+               {"outputs", m.output_names},
+               {"residual",
+                {{"frame", "body: along-track, cross-track, heading rate"},
+                 {"a", json_array(c.residual.a)},
+                 {"b_v2", json_array(c.residual.b)},
+                 {"c_omega2", json_array(c.residual.c)}}},
                {"residual_fit", c.residual_fit}};
     if (c.has_scale()) {
       cj["scale"] = json_array(c.scale);
@@ -313,8 +318,9 @@ json mlp_to_json(const Mlp& m) {
     if (c.has_intervals()) {
       json q = json::array();
       for (const auto& ql : c.interval_q) q.push_back(std::vector<double>(ql.data(), ql.data() + 3));
-      cj["intervals"] = {{"method", "split conformal: q = the ceil((n+1) a)-th smallest |e| / s over the n "
-                                    "calibration steps, per component (s the calibrated std, heading error wrapped)"},
+      cj["intervals"] = {{"method",
+                          "split conformal: q = the ceil((n+1) a)-th smallest |e| / s over the n "
+                          "calibration steps, per component (s the calibrated std, heading error wrapped)"},
                          {"levels", c.interval_levels},
                          {"q", q}};
     }
@@ -337,7 +343,8 @@ Eigen::Vector2d range_pair(const json& t, const std::string& group, const char* 
   if (!b || !b->is_array() || b->size() != 2 || !(*b)[0].is_number() || !(*b)[1].is_number() ||
       (!counts && !((*b)[0].get<double>() <= (*b)[1].get<double>())) ||
       (counts && !((*b)[0].get<double>() >= 0.0 && (*b)[1].get<double>() >= 0.0)))
-    throw InputError(origin + ": " + key + ": expected " + (counts ? "[rows near min, rows near max]" : "[min, max] with min <= max"));
+    throw InputError(origin + ": " + key + ": expected " +
+                     (counts ? "[rows near min, rows near max]" : "[min, max] with min <= max"));
   return {(*b)[0].get<double>(), (*b)[1].get<double>()};
 }
 
@@ -355,7 +362,8 @@ std::optional<CommandRange> trained_command_range(const Mlp& mlp, const std::str
     r.lo[i] = b[0];
     r.hi[i] = b[1];
     if (!r.known_support) continue;
-    const Eigen::Vector2d n = range_pair(g, "rows_near_bound", names[i], origin), a = range_pair(g, "all_examples", names[i], origin);
+    const Eigen::Vector2d n = range_pair(g, "rows_near_bound", names[i], origin),
+                          a = range_pair(g, "all_examples", names[i], origin);
     r.near_lo[i] = n[0];
     r.near_hi[i] = n[1];
     r.all_lo[i] = a[0];

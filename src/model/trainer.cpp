@@ -150,10 +150,18 @@ struct AdamState {
 
 void activate(Activation a, Eigen::MatrixXd& H) {
   switch (a) {
-    case Activation::Sigmoid: H = (1.0 + (-H.array()).exp()).inverse().matrix(); break;
-    case Activation::Tanh: H = H.array().tanh().matrix(); break;
-    case Activation::Relu: H = H.cwiseMax(0.0); break;
-    case Activation::Softplus: H = (H.array().max(0.0) + (-H.array().abs()).exp().log1p()).matrix(); break;
+    case Activation::Sigmoid:
+      H = (1.0 + (-H.array()).exp()).inverse().matrix();
+      break;
+    case Activation::Tanh:
+      H = H.array().tanh().matrix();
+      break;
+    case Activation::Relu:
+      H = H.cwiseMax(0.0);
+      break;
+    case Activation::Softplus:
+      H = (H.array().max(0.0) + (-H.array().abs()).exp().log1p()).matrix();
+      break;
   }
 }
 
@@ -192,16 +200,19 @@ Split holdout_split(Eigen::Index n, double test_fraction, std::uint64_t seed, Tr
 
 Split session_split(const std::vector<int>& sessions, const std::vector<int>& test) {
   if (sessions.empty() || *std::min_element(sessions.begin(), sessions.end()) < 0)
-    throw InputError("training data: split \"session\" needs a session per row (`dataset --session-gap`, or several "
-                     "--log); a log of one session: \"split\": \"time\" holds out its last test_fraction");
+    throw InputError(
+        "training data: split \"session\" needs a session per row (`dataset --session-gap`, or several "
+        "--log); a log of one session: \"split\": \"time\" holds out its last test_fraction");
   std::vector<int> held = test;
   if (held.empty()) held.push_back(*std::max_element(sessions.begin(), sessions.end()));
   Split s;
   for (std::size_t i = 0; i < sessions.size(); ++i)
-    (std::find(held.begin(), held.end(), sessions[i]) != held.end() ? s.test : s.train).push_back(static_cast<Eigen::Index>(i));
+    (std::find(held.begin(), held.end(), sessions[i]) != held.end() ? s.test : s.train)
+        .push_back(static_cast<Eigen::Index>(i));
   if (s.train.empty() || s.test.empty())
-    throw InputError("training data: the session split leaves " + std::string(s.train.empty() ? "no training" : "no test") +
-                     " rows (test_sessions" + (s.train.empty() ? "; a log of one session: \"split\": \"time\"" : "") + ")");
+    throw InputError("training data: the session split leaves " +
+                     std::string(s.train.empty() ? "no training" : "no test") + " rows (test_sessions" +
+                     (s.train.empty() ? "; a log of one session: \"split\": \"time\"" : "") + ")");
   return s;
 }
 
@@ -341,8 +352,9 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
   if (n < 2) throw InputError("training data: need at least 2 examples, got " + std::to_string(n));
   Rng rng(opt.seed, static_cast<std::uint64_t>(Stream::Training));
   // The split draws from rng first; the initialisation and batches continue the same stream.
-  const Split split = opt.split == TrainOptions::SplitKind::Session ? session_split(sessions, opt.test_sessions)
-                                                                   : holdout_split(rng, n, opt.test_fraction, opt.split);
+  const Split split = opt.split == TrainOptions::SplitKind::Session
+                          ? session_split(sessions, opt.test_sessions)
+                          : holdout_split(rng, n, opt.test_fraction, opt.split);
   const Eigen::Index n_train = static_cast<Eigen::Index>(split.train.size());
   const Eigen::Index n_test = static_cast<Eigen::Index>(split.test.size());
   Eigen::MatrixXd Xtr(n_train, n_in), Ytr(n_train, n_out), Xte(n_test, n_in), Yte(n_test, n_out);
@@ -359,7 +371,8 @@ TrainResult train_mlp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const 
 
   Mlp m = initial_network(Xtr, Ytr, input_names, output_names, opt, rng);
   const Eigen::MatrixXd Zx = standardized(Xtr, m.in_mean, m.in_std), Zy = standardized(Ytr, m.out_mean, m.out_std);
-  const Eigen::MatrixXd Zx_te = standardized(Xte, m.in_mean, m.in_std), Zy_te = standardized(Yte, m.out_mean, m.out_std);
+  const Eigen::MatrixXd Zx_te = standardized(Xte, m.in_mean, m.in_std),
+                        Zy_te = standardized(Yte, m.out_mean, m.out_std);
   AdamState adam;
   for (const auto& layer : m.layers) {
     adam.mW.push_back(Eigen::MatrixXd::Zero(layer.W.rows(), layer.W.cols()));

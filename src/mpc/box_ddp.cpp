@@ -10,8 +10,8 @@
 namespace dmpc {
 
 template <int NX>
-void feedback_rollout(ShootingProblemT<NX>& problem, const std::vector<double>& u_ref, const std::vector<VecN<NX>>& x_ref,
-                      const std::vector<MatN<2, NX>>& K, std::vector<double>& u) {
+void feedback_rollout(ShootingProblemT<NX>& problem, const std::vector<double>& u_ref,
+                      const std::vector<VecN<NX>>& x_ref, const std::vector<MatN<2, NX>>& K, std::vector<double>& u) {
   const OcpT<NX>& s = problem.settings();
   u.resize(2 * static_cast<std::size_t>(s.N));
   VecN<NX> x = problem.initial_state();
@@ -58,8 +58,15 @@ BoxDdpSolverT<NX>::BoxDdpSolverT(const OcpT<NX>& s, const BoxDdpOptions& o, cons
 
 template <int NX>
 BoxDdpSolverT<NX>::BoxDdpSolverT(const OcpT<NX>& s, const BoxDdpOptions& o, std::unique_ptr<DynamicsT<NX>> dynamics)
-    : s_(s), o_(o), problem_(s, std::move(dynamics)), u_(2 * s.N), u_new_(2 * s.N), grad_(2 * s.N), W_(s.N),
-      W_psd_(s.N), rate_(s.has_rate_terms()) {
+    : s_(s),
+      o_(o),
+      problem_(s, std::move(dynamics)),
+      u_(2 * s.N),
+      u_new_(2 * s.N),
+      grad_(2 * s.N),
+      W_(s.N),
+      W_psd_(s.N),
+      rate_(s.has_rate_terms()) {
   if (const std::string why = box_ddp_unsupported(s, o); !why.empty()) throw std::invalid_argument(why);
   gains_.resize(s.N);
   // Every rollout (line search, Jacobians, stage Hessians) evaluates knot k in slot k's stages.
@@ -102,7 +109,9 @@ double BoxDdpSolverT<NX>::forward(double alpha) {
     } else {
       Vec2 lo, hi;
       problem_.rate_window(p_new, lo, hi);
-      un = (uk + alpha * gains_.k[k] + gains_.K[k] * (x - xs[k]) + gains_.Kp[k] * (p_new - p_old)).cwiseMax(lo).cwiseMin(hi);
+      un = (uk + alpha * gains_.k[k] + gains_.K[k] * (x - xs[k]) + gains_.Kp[k] * (p_new - p_old))
+               .cwiseMax(lo)
+               .cwiseMin(hi);
       J_rate += problem_.rate_cost(un, p_new, nullptr);
       p_old = uk;
       p_new = un;
@@ -151,10 +160,10 @@ template <int NX>
 double BoxDdpSolverT<NX>::direction(double mu, bool& projected) {
   ddp_state_cost(problem_, lc_);
   auto backward = [&](const std::vector<MatZ>* W, int* n_proj = nullptr) -> double {
-    const bool ok = rate_ ? ddp_backward_pass_rate(lc_, u_.data(), problem_, mu, gains_, W, n_proj ? &W_psd_ : nullptr,
-                                                   n_proj)
-                          : ddp_backward_pass(lc_, u_.data(), problem_.A(), problem_.B(), s_.R, s_.u_min, s_.u_max, mu,
-                                              gains_, W, n_proj ? &W_psd_ : nullptr, n_proj);
+    const bool ok =
+        rate_ ? ddp_backward_pass_rate(lc_, u_.data(), problem_, mu, gains_, W, n_proj ? &W_psd_ : nullptr, n_proj)
+              : ddp_backward_pass(lc_, u_.data(), problem_.A(), problem_.B(), s_.R, s_.u_min, s_.u_max, mu, gains_, W,
+                                  n_proj ? &W_psd_ : nullptr, n_proj);
     if (!ok) return NAN;
     return ddp_slope(gains_, grad_.data(), problem_.A(), problem_.B());
   };
@@ -222,8 +231,10 @@ double BoxDdpSolverT<NX>::minimize(double J, SolveResult& r) {
     ++rollouts_;
     J = problem_.cost(u_.data(), grad_.data());  // the accepted point with its Jacobians
     // Levenberg-Marquardt: relax after a full step, tighten after a short one.
-    if (alpha == 1.0) mu = mu / 4.0 < d.reg_min ? 0.0 : mu / 4.0;
-    else if (alpha < 0.25) mu = std::max(d.reg_min, 4.0 * mu);
+    if (alpha == 1.0)
+      mu = mu / 4.0 < d.reg_min ? 0.0 : mu / 4.0;
+    else if (alpha < 0.25)
+      mu = std::max(d.reg_min, 4.0 * mu);
     if (mu > d.reg_max) {  // only ever shorter steps: stalled (as when no step is accepted)
       ++it;
       r.status = rate_ && stationary(J, true) ? SolveStatus::Ok : SolveStatus::Roundoff;
@@ -231,8 +242,7 @@ double BoxDdpSolverT<NX>::minimize(double J, SolveResult& r) {
     }
   }
   r.iterations += it;
-  if (r.status == SolveStatus::MaxEval && stationary(J, true))
-    r.status = SolveStatus::Ok;
+  if (r.status == SolveStatus::MaxEval && stationary(J, true)) r.status = SolveStatus::Ok;
   return J;
 }
 
@@ -255,12 +265,14 @@ SolveResult BoxDdpSolverT<NX>::solve(const std::vector<double>& warm, const std:
     Vec2 lo = s_.u_min, hi = s_.u_max;
     for (int i = 0; i < n; ++i) {
       // With a rate limit, each knot inside its window after the (loaded) knot before it.
-      if (rate_ && i % 2 == 0) problem_.rate_window(i == 0 ? problem_.previous_input() : Vec2(u_[i - 2], u_[i - 1]), lo, hi);
+      if (rate_ && i % 2 == 0)
+        problem_.rate_window(i == 0 ? problem_.previous_input() : Vec2(u_[i - 2], u_[i - 1]), lo, hi);
       u_[i] = std::clamp(std::isfinite(src[i]) ? src[i] : 0.0, lo[i % 2], hi[i % 2]);
     }
     ++rollouts_;
     const double J = problem_.cost(u_.data(), grad_.data());
-    const bool ok = std::isfinite(J) && std::all_of(grad_.begin(), grad_.end(), [](double g) { return std::isfinite(g); });
+    const bool ok =
+        std::isfinite(J) && std::all_of(grad_.begin(), grad_.end(), [](double g) { return std::isfinite(g); });
     return ok ? J : NAN;
   };
   double J = load(warm);
@@ -284,7 +296,8 @@ SolveResult BoxDdpSolverT<NX>::solve(const std::vector<double>& warm, const std:
       const bool stalled = al_.rho >= d.al_rho_max && viol > 0.9 * before;
       if (outer + 1 == d.al_max_outer || stalled) {
         // Infeasible at the end: stalled at the penalty cap, or out of outer iterations.
-        if (viol > s_.obstacle_tol && status_usable(r.status)) r.status = stalled ? SolveStatus::Roundoff : SolveStatus::MaxEval;
+        if (viol > s_.obstacle_tol && status_usable(r.status))
+          r.status = stalled ? SolveStatus::Roundoff : SolveStatus::MaxEval;
         break;
       }
       update_multipliers(problem_, al_, u_.data());
@@ -310,7 +323,7 @@ template class BoxDdpSolverT<5>;
 #define DMPC_INSTANTIATE(NX)                                                                                          \
   template void feedback_rollout<NX>(ShootingProblemT<NX>&, const std::vector<double>&, const std::vector<VecN<NX>>&, \
                                      const std::vector<MatN<2, NX>>&, std::vector<double>&);                          \
-  template void update_multipliers<NX>(ShootingProblemT<NX>&, ObstaclePenalty&, const double*);                      \
+  template void update_multipliers<NX>(ShootingProblemT<NX>&, ObstaclePenalty&, const double*);                       \
   template std::string box_ddp_unsupported<NX>(const OcpT<NX>&, const BoxDdpOptions&);
 DMPC_INSTANTIATE(3)
 DMPC_INSTANTIATE(5)

@@ -29,7 +29,8 @@ BoxQp2 solve_box_qp2(const Eigen::Matrix2d& H, const Vec2& g, const Vec2& lo, co
     for (const double b : {lo[i], hi[i]}) {
       Vec2 d;
       d[i] = b;
-      for (const double c : {lo[j], hi[j], H(j, j) > 0.0 ? std::clamp(-(g[j] + H(j, i) * b) / H(j, j), lo[j], hi[j]) : lo[j]}) {
+      for (const double c :
+           {lo[j], hi[j], H(j, j) > 0.0 ? std::clamp(-(g[j] + H(j, i) * b) / H(j, j), lo[j], hi[j]) : lo[j]}) {
         d[j] = c;
         const double v = q(d);
         if (v < best) {
@@ -57,8 +58,10 @@ bool project_block(W_t& W, const int* idx, int nb = n) {
     for (int j = 0; j < nb; ++j) B(i, j) = W(idx[i], idx[j]);
   if (Eigen::LLT<M>(B).info() == Eigen::Success) return false;  // already positive definite
   Eigen::SelfAdjointEigenSolver<M> eig;
-  if constexpr (n != Eigen::Dynamic && n <= 3) eig.computeDirect(B);  // closed form (Eigen's, for 2x2 and 3x3)
-  else eig.compute(B);
+  if constexpr (n != Eigen::Dynamic && n <= 3)
+    eig.computeDirect(B);  // closed form (Eigen's, for 2x2 and 3x3)
+  else
+    eig.compute(B);
   if (eig.eigenvalues().minCoeff() >= 0.0) return false;
   B = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose();
   for (int i = 0; i < nb; ++i)
@@ -98,11 +101,21 @@ bool project_psd(MatN<NZ, NZ>& W) {
       case 1:
         if (W(i, i) < 0.0) W(i, i) = 0.0, changed = true;
         break;
-      case 2: changed |= project_block<2>(W, idx); break;
-      case 3: changed |= project_block<3>(W, idx); break;
-      case 4: changed |= project_block<4>(W, idx); break;
-      case 5: changed |= project_block<5>(W, idx); break;
-      default: changed |= project_block<Eigen::Dynamic>(W, idx, n); break;
+      case 2:
+        changed |= project_block<2>(W, idx);
+        break;
+      case 3:
+        changed |= project_block<3>(W, idx);
+        break;
+      case 4:
+        changed |= project_block<4>(W, idx);
+        break;
+      case 5:
+        changed |= project_block<5>(W, idx);
+        break;
+      default:
+        changed |= project_block<Eigen::Dynamic>(W, idx, n);
+        break;
     }
   }
   return changed;

@@ -92,7 +92,8 @@ TerminalCostT<NX> terminal_cost(DynamicsT<NX>& full, Integrator integ, double dt
     else
       max_eig = max_eigenvalue(tc.dare.P);
     if (max_eig > settings.max_ratio * Q.maxCoeff())
-      tc.reason = "DARE solution has max eigenvalue " + std::to_string(max_eig) + " > max_ratio * max(Q) (nearly "
+      tc.reason = "DARE solution has max eigenvalue " + std::to_string(max_eig) +
+                  " > max_ratio * max(Q) (nearly "
                   "unstabilizable linearization)";
   }
   if (tc.reason.empty()) {
@@ -126,9 +127,9 @@ nlohmann::json terminal_cost_json(const TerminalCostT<NX>& tc) {
   return j;
 }
 
-#define DMPC_INSTANTIATE(NX)                                                                                   \
-  template TerminalCostT<NX> terminal_cost<NX>(DynamicsT<NX>&, Integrator, double, const VecN<NX>&,           \
-                                               const VecN<NX>&, const Vec2&, const TerminalCostSettings&);   \
+#define DMPC_INSTANTIATE(NX)                                                                                         \
+  template TerminalCostT<NX> terminal_cost<NX>(DynamicsT<NX>&, Integrator, double, const VecN<NX>&, const VecN<NX>&, \
+                                               const Vec2&, const TerminalCostSettings&);                            \
   template nlohmann::json terminal_cost_json<NX>(const TerminalCostT<NX>&);
 DMPC_INSTANTIATE(3)
 DMPC_INSTANTIATE(5)

@@ -237,7 +237,9 @@ bool ddp_backward_pass_rate(const DdpStateCostT<NX>& c, const double* u, const S
   V.Vzz.template topLeftCorner<NX, NX>() = c.lxx[N];
   gains.d1 = gains.d2 = 0.0;
   if (n_projected) *n_projected = 0;
-  const auto knot = [&](int k, const MatN<NX + 2, NX + 2>* Wk) { return rate_knot<NX>(k, Wk, c, u, problem, mu, gains, V); };
+  const auto knot = [&](int k, const MatN<NX + 2, NX + 2>* Wk) {
+    return rate_knot<NX>(k, Wk, c, u, problem, mu, gains, V);
+  };
   if (!sweep_knots(N, knot, W, W_projected, n_projected)) return false;
   return std::isfinite(gains.d1) && std::isfinite(gains.d2);
 }
@@ -273,14 +275,14 @@ bool ddp_accept(double J, double J_new, double predicted_reduction, double c) {
 }
 
 #define DMPC_INSTANTIATE(NX)                                                                                          \
-  template void ddp_state_cost<NX>(const ShootingProblemT<NX>&, DdpStateCostT<NX>&);                                 \
-  template bool ddp_backward_pass<NX>(const DdpStateCostT<NX>&, const double*, const std::vector<MatN<NX, NX>>&,       \
+  template void ddp_state_cost<NX>(const ShootingProblemT<NX>&, DdpStateCostT<NX>&);                                  \
+  template bool ddp_backward_pass<NX>(const DdpStateCostT<NX>&, const double*, const std::vector<MatN<NX, NX>>&,      \
                                       const std::vector<MatN<NX, 2>>&, const Vec2&, const Vec2&, const Vec2&, double, \
                                       DdpGainsT<NX>&, const std::vector<MatN<NX + 2, NX + 2>>*,                       \
-                                      std::vector<MatN<NX + 2, NX + 2>>*, int*);                                     \
+                                      std::vector<MatN<NX + 2, NX + 2>>*, int*);                                      \
   template bool ddp_backward_pass_rate<NX>(const DdpStateCostT<NX>&, const double*, const ShootingProblemT<NX>&,      \
                                            double, DdpGainsT<NX>&, const std::vector<MatN<NX + 2, NX + 2>>*,          \
-                                           std::vector<MatN<NX + 2, NX + 2>>*, int*);                                \
+                                           std::vector<MatN<NX + 2, NX + 2>>*, int*);                                 \
   template double ddp_slope<NX>(const DdpGainsT<NX>&, const double*, const std::vector<MatN<NX, NX>>&,                \
                                 const std::vector<MatN<NX, 2>>&);
 DMPC_INSTANTIATE(3)

@@ -136,8 +136,9 @@ double velocity_sample_period(const Mlp& mlp, const std::string& origin) {
   const bool ok = t.is_object() && t.contains("sample_period") && t["sample_period"].is_number() &&
                   t["sample_period"].get<double>() > 0.0 && std::isfinite(t["sample_period"].get<double>());
   if (!ok)
-    throw InputError(origin + ": training.sample_period: a velocity-state model needs the sample period [s] > 0 that "
-                              "its v_b, omega_b were measured over (train writes it)");
+    throw InputError(origin +
+                     ": training.sample_period: a velocity-state model needs the sample period [s] > 0 that "
+                     "its v_b, omega_b were measured over (train writes it)");
   return t["sample_period"].get<double>();
 }
 
@@ -149,8 +150,9 @@ double VelocityNetworkDynamics::require(const Mlp& mlp, const std::string& origi
   if (!m.has_velocity())
     throw InputError(origin + ": inputs: not a velocity-state model (no v_b, omega_b): its MPC state is (x, y, theta)");
   if (m.frame() != OutputFrame::Body)
-    throw InputError(origin + ": outputs: a velocity-state model needs body-frame outputs [xdot_body, ydot_body, "
-                              "thetadot] (its velocity state is the body forward and heading rate)");
+    throw InputError(origin +
+                     ": outputs: a velocity-state model needs body-frame outputs [xdot_body, ydot_body, "
+                     "thetadot] (its velocity state is the body forward and heading rate)");
   return velocity_sample_period(mlp, origin);
 }
 
@@ -235,7 +237,11 @@ Vec3 UnicycleDynamics::f_hessian(const Vec3& x, const Vec2& u, const Vec3& cv, M
 
 LagUnicycleDynamics::LagUnicycleDynamics(double slip_v, double slip_omega, const Vec2& time_constant, double tau_free,
                                          double omega_bias)
-    : sv_(slip_v), sw_(slip_omega), bw_(omega_bias), tau_(time_constant), lag_{time_constant[0] > 0.0, time_constant[1] > 0.0} {
+    : sv_(slip_v),
+      sw_(slip_omega),
+      bw_(omega_bias),
+      tau_(time_constant),
+      lag_{time_constant[0] > 0.0, time_constant[1] > 0.0} {
   for (int i = 0; i < 2; ++i)
     if (!lag_[i]) tau_[i] = tau_free;
 }

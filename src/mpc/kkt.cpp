@@ -53,7 +53,8 @@ Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, int max
       }
       x += alpha * (s - x);
       for (Eigen::Index i = 0; i < m; ++i)
-        if (passive[static_cast<std::size_t>(i)] && x[i] <= tol) passive[static_cast<std::size_t>(i)] = false, x[i] = 0.0;
+        if (passive[static_cast<std::size_t>(i)] && x[i] <= tol)
+          passive[static_cast<std::size_t>(i)] = false, x[i] = 0.0;
     }
     if (stuck) break;
   }
@@ -66,8 +67,8 @@ double box_rate_kkt_residual(const double* u, const double* grad, int N, const V
   auto near = [active_tol](double slack, double bound) { return slack <= active_tol * (1.0 + std::abs(bound)); };
   for (int c = 0; c < 2; ++c) {
     // The outward normals of the active constraints on this channel, as columns.
-    std::vector<std::pair<int, double>> box;      // (knot, +1 upper / -1 lower)
-    std::vector<std::pair<int, double>> rate;     // (knot k: u_k - u_{k-1}, +1 upper / -1 lower)
+    std::vector<std::pair<int, double>> box;   // (knot, +1 upper / -1 lower)
+    std::vector<std::pair<int, double>> rate;  // (knot k: u_k - u_{k-1}, +1 upper / -1 lower)
     Eigen::VectorXd g(N);
     for (int k = 0; k < N; ++k) {
       const double uk = u[2 * k + c];

@@ -8,7 +8,8 @@ namespace dmpc {
 template <int NX>
 ScenarioSolverT<NX>::ScenarioSolverT(const OcpT<NX>& s, const SlsqpOptions& o, const Mlp& mlp, int M)
     : d_(s, o, 2 * o.blocking.n_blocks(s.N)), g_(2 * o.blocking.n_blocks(s.N)) {
-  for (int i = 0; i < std::max(1, M); ++i) problems_.push_back(std::make_unique<ShootingProblemT<NX>>(s, mlp, o.blocking));
+  for (int i = 0; i < std::max(1, M); ++i)
+    problems_.push_back(std::make_unique<ShootingProblemT<NX>>(s, mlp, o.blocking));
   d_.opt.set_min_objective(&ScenarioSolverT::objective_cb, this);
   if (n_constraints() > 0)
     d_.opt.add_inequality_mconstraint(&ScenarioSolverT::constraint_cb, this,
@@ -72,7 +73,8 @@ double ScenarioSolverT<NX>::objective_cb(unsigned n, const double* x, double* gr
 }
 
 template <int NX>
-void ScenarioSolverT<NX>::constraint_cb(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+void ScenarioSolverT<NX>::constraint_cb(unsigned m, double* result, unsigned n, const double* x, double* grad,
+                                        void* data) {
   auto* self = static_cast<ScenarioSolverT*>(data);
   self->d_.guard(x, n);
   self->constraints(x, result, grad);

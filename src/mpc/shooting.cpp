@@ -25,8 +25,16 @@ ShootingProblemT<NX>::ShootingProblemT(const OcpX& s, const Mlp& mlp, const Move
 
 template <int NX>
 ShootingProblemT<NX>::ShootingProblemT(const OcpX& s, std::unique_ptr<DynamicsX> dynamics, const MoveBlocking& blocking)
-    : s_(s), blocking_(blocking), dyn_(std::move(dynamics)), xs_(s.N + 1), A_(s.N), B_(s.N), S_(s.N), block_(s.N),
-      margins_(s.N + 1, 0.0), z_cache_(2 * blocking.n_blocks(s.N), 0.0) {
+    : s_(s),
+      blocking_(blocking),
+      dyn_(std::move(dynamics)),
+      xs_(s.N + 1),
+      A_(s.N),
+      B_(s.N),
+      S_(s.N),
+      block_(s.N),
+      margins_(s.N + 1, 0.0),
+      z_cache_(2 * blocking.n_blocks(s.N), 0.0) {
   const int L = std::max(1, blocking_.length), F = blocking_.free;
   for (int k = 0; k < s_.N; ++k) block_[k] = k < F ? k : F + (k - F) / L;
   for (int i = 0; i < NX; ++i) {
@@ -68,15 +76,20 @@ void ShootingProblemT<NX>::to_knots(const double* z, double* u) const {
 template <int NX>
 int ShootingProblemT<NX>::n_terminal() const {
   switch (s_.terminal) {
-    case TerminalConstraint::None: return 0;
-    case TerminalConstraint::Equality: return NX;
-    case TerminalConstraint::Ball: return 1;
+    case TerminalConstraint::None:
+      return 0;
+    case TerminalConstraint::Equality:
+      return NX;
+    case TerminalConstraint::Ball:
+      return 1;
   }
   return 0;
 }
 
 template <int NX>
-VecN<NX> ShootingProblemT<NX>::error(const VecX& x) const { return state_error<NX>(x, x_ref_); }
+VecN<NX> ShootingProblemT<NX>::error(const VecX& x) const {
+  return state_error<NX>(x, x_ref_);
+}
 
 template <int NX>
 void ShootingProblemT<NX>::rollout(const double* z, bool jacobians) {

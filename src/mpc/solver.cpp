@@ -9,12 +9,18 @@ namespace dmpc {
 
 std::string status_name(SolveStatus s) {
   switch (s) {
-    case SolveStatus::Ok: return "ok";
-    case SolveStatus::MaxEval: return "maxeval";
-    case SolveStatus::MaxTime: return "maxtime";
-    case SolveStatus::Roundoff: return "roundoff";
-    case SolveStatus::Failed: return "failed";
-    case SolveStatus::NonFinite: return "nonfinite";
+    case SolveStatus::Ok:
+      return "ok";
+    case SolveStatus::MaxEval:
+      return "maxeval";
+    case SolveStatus::MaxTime:
+      return "maxtime";
+    case SolveStatus::Roundoff:
+      return "roundoff";
+    case SolveStatus::Failed:
+      return "failed";
+    case SolveStatus::NonFinite:
+      return "nonfinite";
   }
   return "?";
 }
@@ -33,7 +39,8 @@ template <int NX>
 SlsqpSolverT<NX>::SlsqpSolverT(const OcpT<NX>& s, const SlsqpOptions& o, const Mlp& mlp)
     : SlsqpSolverT(s, o, network_dynamics<NX>(mlp)) {}
 
-SlsqpDriver::SlsqpDriver(const OcpBase& s, const SlsqpOptions& o, int n) : opt(nlopt::LD_SLSQP, n), lb(n), ub(n), best(n) {
+SlsqpDriver::SlsqpDriver(const OcpBase& s, const SlsqpOptions& o, int n)
+    : opt(nlopt::LD_SLSQP, n), lb(n), ub(n), best(n) {
   for (int b = 0; b < n / 2; ++b) {
     lb[2 * b] = s.u_min[0];
     lb[2 * b + 1] = s.u_min[1];
@@ -75,7 +82,7 @@ SolveStatus SlsqpDriver::run(std::vector<double>& x, const std::vector<double>& 
   SolveStatus status;
   try {
     const nlopt::result res = opt.optimize(x, f);
-    status = res == nlopt::MAXEVAL_REACHED ? SolveStatus::MaxEval
+    status = res == nlopt::MAXEVAL_REACHED   ? SolveStatus::MaxEval
              : res == nlopt::MAXTIME_REACHED ? SolveStatus::MaxTime
                                              : SolveStatus::Ok;
   } catch (const nlopt::roundoff_limited&) {
@@ -85,8 +92,10 @@ SolveStatus SlsqpDriver::run(std::vector<double>& x, const std::vector<double>& 
   } catch (const nlopt::forced_stop&) {
     status = nan_iterate ? SolveStatus::Failed : SolveStatus::NonFinite;
     iterate_ok = false;
-    message = nan_iterate ? "SLSQP's own iterate became non-finite (its QP subproblem broke down): the best finite iterate is kept"
-                          : "non-finite cost, constraint or gradient";
+    message =
+        nan_iterate
+            ? "SLSQP's own iterate became non-finite (its QP subproblem broke down): the best finite iterate is kept"
+            : "non-finite cost, constraint or gradient";
   } catch (const std::exception& e) {
     status = SolveStatus::Failed;
     iterate_ok = false;
@@ -153,7 +162,8 @@ double SlsqpSolverT<NX>::objective_cb(unsigned n, const double* x, double* grad,
 template <int NX>
 void SlsqpSolverT<NX>::stop_if_nonfinite(std::size_t m, const double* result, std::size_t n, const double* grad) {
   // A non-finite constraint can make SLSQP hang or return NaN: stop the solve instead.
-  if (!SlsqpDriver::all_finite(result, m) || (grad && !SlsqpDriver::all_finite(grad, m * n))) throw nlopt::forced_stop();
+  if (!SlsqpDriver::all_finite(result, m) || (grad && !SlsqpDriver::all_finite(grad, m * n)))
+    throw nlopt::forced_stop();
 }
 
 template <int NX>
@@ -285,8 +295,9 @@ const std::vector<std::pair<std::string, BoxDdpOptions::Hessian>>& hessian_names
 }
 
 const std::vector<std::pair<std::string, TerminalConstraint>>& terminal_constraint_names() {
-  static const std::vector<std::pair<std::string, TerminalConstraint>> n = {
-      {"none", TerminalConstraint::None}, {"equality", TerminalConstraint::Equality}, {"ball", TerminalConstraint::Ball}};
+  static const std::vector<std::pair<std::string, TerminalConstraint>> n = {{"none", TerminalConstraint::None},
+                                                                            {"equality", TerminalConstraint::Equality},
+                                                                            {"ball", TerminalConstraint::Ball}};
   return n;
 }
 

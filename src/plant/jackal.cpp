@@ -63,7 +63,8 @@ int PlantParams::delay_steps() const { return static_cast<int>(std::llround(dela
 
 Plant::Plant(const PlantParams& p, const Vec3& x0) : p_(p), x_(x0) {
   for (int i = 0; i < 2; ++i) alpha_[i] = p.time_constant[i] > 0.0 ? -std::expm1(-p.dt / p.time_constant[i]) : 1.0;
-  line_.assign(static_cast<std::size_t>(std::max(0, p.delay_steps())), Vec2::Zero());  // at rest before the first command
+  line_.assign(static_cast<std::size_t>(std::max(0, p.delay_steps())),
+               Vec2::Zero());  // at rest before the first command
 }
 
 void Plant::prime(const Vec2& realized, const std::vector<Vec2>& line) {
@@ -85,7 +86,8 @@ Vec2 Plant::actuate(const Vec2& u) {
 }
 
 void Plant::advance(const Vec2& u, std::uint64_t k0, int steps) {
-  for (int i = 0; i < steps; ++i) x_ = plant_step(p_, x_, actuate(u), plant_noise(p_, k0 + static_cast<std::uint64_t>(i)));
+  for (int i = 0; i < steps; ++i)
+    x_ = plant_step(p_, x_, actuate(u), plant_noise(p_, k0 + static_cast<std::uint64_t>(i)));
 }
 
 void Plant::advance(const Vec2& u, std::uint64_t k0, int steps, double radius, const std::vector<Obstacle>& obstacles,

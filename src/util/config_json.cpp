@@ -49,7 +49,8 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
   for (std::size_t i = 1; i <= n; ++i)
     for (std::size_t j = 1; j <= m; ++j) {
       d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
     }
   return d[n][m];
 }
@@ -90,8 +91,8 @@ std::string did_you_mean_key(const std::string& given, const json& object, const
 
 json merge_strict(const json& defaults, const json& user, const std::string& origin, const std::string& prefix) {
   if (!user.is_object())
-    throw InputError(origin + ": " + (prefix.empty() ? std::string("(top level)") : prefix) + ": expected an object, got " +
-                     user.type_name());
+    throw InputError(origin + ": " + (prefix.empty() ? std::string("(top level)") : prefix) +
+                     ": expected an object, got " + user.type_name());
   json out = defaults;
   for (auto it = user.begin(); it != user.end(); ++it) {
     const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
@@ -154,7 +155,8 @@ void apply_override(json& doc, const json& defaults, const std::string& assignme
   }
   if (d->is_string() && !value.is_string()) value = text;  // e.g. --set output.dir=123
   if (!compatible(*d, value))
-    throw InputError(flag + ": " + key + ": expected " + expected_kind(*d) + ", got " + kind(value) + " " + value.dump());
+    throw InputError(flag + ": " + key + ": expected " + expected_kind(*d) + ", got " + kind(value) + " " +
+                     value.dump());
   if (d->is_object()) {
     // An object merges into what the document holds, key by key (as `run --plant` does): the
     // keys it does not name keep their values instead of falling back to the defaults.
@@ -269,8 +271,8 @@ Eigen::VectorXd ConfigReader::vector(const std::string& key, int n, double lo, b
       fail(key + "[" + std::to_string(i) + "]", "expected a finite number, got " + v[i].dump());
     out[i] = v[i].get<double>();
     if (lo_open ? !(out[i] > lo) : !(out[i] >= lo))
-      fail(key + "[" + std::to_string(i) + "]", std::string("expected a number ") + (lo_open ? "> " : ">= ") + fmt(lo) +
-                                                    ", got " + v[i].dump());
+      fail(key + "[" + std::to_string(i) + "]",
+           std::string("expected a number ") + (lo_open ? "> " : ">= ") + fmt(lo) + ", got " + v[i].dump());
   }
   return out;
 }
@@ -278,13 +280,17 @@ Eigen::VectorXd ConfigReader::vector(const std::string& key, int n, double lo, b
 Eigen::VectorXd ConfigReader::bound_vector(const std::string& key, int n, double null_value) const {
   const json& v = at(key);
   if (!v.is_array()) fail(key, "expected an array, got " + v.dump());
-  if (static_cast<int>(v.size()) != n) fail(key, "expected " + std::to_string(n) + " entries, got " + std::to_string(v.size()));
+  if (static_cast<int>(v.size()) != n)
+    fail(key, "expected " + std::to_string(n) + " entries, got " + std::to_string(v.size()));
   Eigen::VectorXd out(n);
   for (int i = 0; i < n; ++i) {
     const json& e = v[i];
-    if (e.is_null()) out[i] = null_value;
-    else if (e.is_number() && !std::isnan(e.get<double>())) out[i] = e.get<double>();
-    else fail(key + "[" + std::to_string(i) + "]", "expected a number or null (no bound), got " + e.dump());
+    if (e.is_null())
+      out[i] = null_value;
+    else if (e.is_number() && !std::isnan(e.get<double>()))
+      out[i] = e.get<double>();
+    else
+      fail(key + "[" + std::to_string(i) + "]", "expected a number or null (no bound), got " + e.dump());
   }
   return out;
 }
@@ -295,7 +301,8 @@ std::vector<long long> ConfigReader::integer_list(const std::string& key, long l
   std::vector<long long> out;
   for (std::size_t i = 0; i < v.size(); ++i) {
     if (!(v[i].is_number_integer() || v[i].is_number_unsigned()) || v[i].get<long long>() < lo)
-      fail(key + "[" + std::to_string(i) + "]", "expected an integer >= " + std::to_string(lo) + ", got " + v[i].dump());
+      fail(key + "[" + std::to_string(i) + "]",
+           "expected an integer >= " + std::to_string(lo) + ", got " + v[i].dump());
     out.push_back(v[i].get<long long>());
   }
   return out;

@@ -133,24 +133,47 @@ std::string type_text(const ConfigKey& k) {
   std::string t;
   const std::string b = bound_text(k);
   switch (k.kind) {
-    case K::Number: t = "number" + (b.empty() ? "" : " " + b); break;
-    case K::Integer: t = "integer" + (b.empty() ? "" : " " + b); break;
-    case K::Choice: t = "one of " + joined(k.choices); break;
-    case K::String: t = k.non_empty ? "non-empty string" : "string"; break;
-    case K::Vector: t = std::to_string(k.n) + " numbers" + (b.empty() ? "" : " " + b); break;
-    case K::BoundVector: t = std::to_string(k.n) + " numbers or null"; break;
-    case K::IntegerList: t = "list of integers" + (b.empty() ? "" : " " + b); break;
-    case K::Names: t = "non-empty list of distinct names from " + joined(k.choices); break;
-    case K::Strings: t = "non-empty list of strings"; break;
-    case K::Custom: t = k.type; break;
-    case K::Obstacles: t = "list of {center: 2 finite numbers, radius: number > 0}"; break;
+    case K::Number:
+      t = "number" + (b.empty() ? "" : " " + b);
+      break;
+    case K::Integer:
+      t = "integer" + (b.empty() ? "" : " " + b);
+      break;
+    case K::Choice:
+      t = "one of " + joined(k.choices);
+      break;
+    case K::String:
+      t = k.non_empty ? "non-empty string" : "string";
+      break;
+    case K::Vector:
+      t = std::to_string(k.n) + " numbers" + (b.empty() ? "" : " " + b);
+      break;
+    case K::BoundVector:
+      t = std::to_string(k.n) + " numbers or null";
+      break;
+    case K::IntegerList:
+      t = "list of integers" + (b.empty() ? "" : " " + b);
+      break;
+    case K::Names:
+      t = "non-empty list of distinct names from " + joined(k.choices);
+      break;
+    case K::Strings:
+      t = "non-empty list of strings";
+      break;
+    case K::Custom:
+      t = k.type;
+      break;
+    case K::Obstacles:
+      t = "list of {center: 2 finite numbers, radius: number > 0}";
+      break;
   }
   return k.nullable ? t + ", or null" : t;
 }
 
 std::string schema_text(const ConfigSchema& schema) {
   std::ostringstream o;
-  for (const auto& k : schema) o << k.key << "\n    " << type_text(k) << "; default " << k.def << "\n    " << k.meaning << "\n";
+  for (const auto& k : schema)
+    o << k.key << "\n    " << type_text(k) << "; default " << k.def << "\n    " << k.meaning << "\n";
   return o.str();
 }
 

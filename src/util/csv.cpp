@@ -117,19 +117,19 @@ CsvTable read_csv(const std::string& path, bool allow_nonfinite) {
 CsvTable parse_csv(const std::string& text, const std::string& path, bool allow_nonfinite) {
   CsvTable t;
   t.path = path;
-  t.header = parse_rows(text, path, [&](const std::vector<std::string>& header, std::vector<std::string> fields,
-                                        std::size_t lineno) {
-    std::vector<double> row(fields.size());
-    for (std::size_t i = 0; i < fields.size(); ++i) {
-      if (!parse_double(fields[i], row[i]))
-        throw InputError(path + ":" + std::to_string(lineno) + ": column '" + header[i] + "': '" + fields[i] +
-                         "' is not a number");
-      if (!allow_nonfinite && !std::isfinite(row[i]))
-        throw InputError(path + ":" + std::to_string(lineno) + ": column '" + header[i] + "': value is not finite");
-    }
-    t.rows.push_back(std::move(row));
-    t.line_numbers.push_back(lineno);
-  });
+  t.header = parse_rows(
+      text, path, [&](const std::vector<std::string>& header, std::vector<std::string> fields, std::size_t lineno) {
+        std::vector<double> row(fields.size());
+        for (std::size_t i = 0; i < fields.size(); ++i) {
+          if (!parse_double(fields[i], row[i]))
+            throw InputError(path + ":" + std::to_string(lineno) + ": column '" + header[i] + "': '" + fields[i] +
+                             "' is not a number");
+          if (!allow_nonfinite && !std::isfinite(row[i]))
+            throw InputError(path + ":" + std::to_string(lineno) + ": column '" + header[i] + "': value is not finite");
+        }
+        t.rows.push_back(std::move(row));
+        t.line_numbers.push_back(lineno);
+      });
   return t;
 }
 
@@ -158,11 +158,11 @@ TextCsvTable read_text_csv(const std::string& path) { return parse_text_csv(read
 TextCsvTable parse_text_csv(const std::string& text, const std::string& path) {
   TextCsvTable t;
   t.path = path;
-  t.header = parse_rows(text, path, [&](const std::vector<std::string>&, std::vector<std::string> fields,
-                                        std::size_t lineno) {
-    t.rows.push_back(std::move(fields));
-    t.line_numbers.push_back(lineno);
-  });
+  t.header =
+      parse_rows(text, path, [&](const std::vector<std::string>&, std::vector<std::string> fields, std::size_t lineno) {
+        t.rows.push_back(std::move(fields));
+        t.line_numbers.push_back(lineno);
+      });
   return t;
 }
 

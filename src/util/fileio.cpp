@@ -52,8 +52,8 @@ nlohmann::json parse_json_text(const std::string& text, const std::string& path)
                        "'; a JSON object starts with '{')");
     std::string what = e.what();
     const auto pos = what.find("syntax error");
-    throw InputError(path + ":" + std::to_string(line) + ":" + std::to_string(col) + ": malformed JSON: " +
-                     (pos == std::string::npos ? what : what.substr(pos)));
+    throw InputError(path + ":" + std::to_string(line) + ":" + std::to_string(col) +
+                     ": malformed JSON: " + (pos == std::string::npos ? what : what.substr(pos)));
   } catch (const nlohmann::json::exception& e) {
     // e.g. out_of_range 406 for a number beyond a double (1e999): JSON has no infinity.
     std::string what = e.what();

@@ -43,7 +43,8 @@ TEST(DataCli, DatasetFromALogSplitsAtGaps) {
   for (int i = 0; i < 10; ++i)
     log += std::to_string(5 + i * 0.02) + "," + std::to_string(1 + i * 0.01) + ",0,0,0.5,0\n";
   test::write_text(dir + "/log.csv", log);
-  auto r = test::run_command(test::exe() + " dataset --log " + dir + "/log.csv --out " + dir + "/d.csv --min-examples 10");
+  auto r =
+      test::run_command(test::exe() + " dataset --log " + dir + "/log.csv --out " + dir + "/d.csv --min-examples 10");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   // The gap threshold follows the log: 2.5 x its median step of 0.02 s.
   EXPECT_NE(r.output.find("18 examples from 20 rows"), std::string::npos) << r.output;
@@ -55,7 +56,8 @@ TEST(DataCli, DatasetFromALogSplitsAtGaps) {
   // Fewer usable rows than a model needs: one line, exit 2, nothing written.
   r = test::run_command(test::exe() + " dataset --log " + dir + "/log.csv --out " + dir + "/d2.csv");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find(dir + "/log.csv: 18 usable examples of 20 rows; a model needs at least 50"), std::string::npos)
+  EXPECT_NE(r.output.find(dir + "/log.csv: 18 usable examples of 20 rows; a model needs at least 50"),
+            std::string::npos)
       << r.output;
   EXPECT_FALSE(std::filesystem::exists(dir + "/d2.csv"));
 }
@@ -68,7 +70,8 @@ TEST(DataCli, TrainOnASeededSubsetRecordsItAndItsLearningCurve) {
          std::to_string(std::sin(0.01 * i)) + ",0\n";
   test::write_text(dir + "/d.csv", d);
   test::write_text(dir + "/t.json", R"({"subsample": 0.25, "epochs": 20})");
-  const auto r = test::run_command(test::exe() + " train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir + "/w.json");
+  const auto r = test::run_command(test::exe() + " train --data " + dir + "/d.csv --config " + dir + "/t.json --out " +
+                                   dir + "/w.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto w = nlohmann::json::parse(test::slurp(dir + "/w.json"))["training"];
   EXPECT_EQ(w["rows_in_file"], 200);
@@ -112,7 +115,8 @@ TEST(DataCli, BadInputsExitWith2AndNameTheProblem) {
   EXPECT_NE(r.output.find(dir + "/gen.json: exampels: unknown key"), std::string::npos) << r.output;
   test::write_text(dir + "/t.json", R"({"learning_rate": -1})");
   test::write_text(dir + "/d.csv", "x,y,theta,v,omega,xdot,ydot,thetadot\n0,0,0,0,0,0,0,0\n1,1,1,1,1,1,1,1\n");
-  r = test::run_command(test::exe() + " train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir + "/w.json");
+  r = test::run_command(test::exe() + " train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir +
+                        "/w.json");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("learning_rate: expected a number > 0"), std::string::npos) << r.output;
   test::write_text(dir + "/e.csv", "x,y,theta,v,omega,xdot,ydot\n0,0,0,0,0,0,0\n");
@@ -132,7 +136,8 @@ TEST(Cli, InvalidUtf8InAnyOptionIsAOneLineErrorNamingIt) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"train --data \"" + bad + ".csv\" --out " + dir + "/w.json", "--data: not valid UTF-8"},
       {"train --data data/jackal_sim.csv --epochs 1 --out \"" + bad + ".json\"", "--out: not valid UTF-8"},
-      {"run --config configs/parking.json --weights \"" + bad + ".json\" --out " + dir + "/run", "--weights: not valid UTF-8"},
+      {"run --config configs/parking.json --weights \"" + bad + ".json\" --out " + dir + "/run",
+       "--weights: not valid UTF-8"},
       {"run --config configs/parking.json --out \"" + bad + "\"", "--out: not valid UTF-8"},
       {"sweep --base configs/parking.json --out \"" + bad + "\"", "--out: not valid UTF-8"},
       {"audit \"" + bad + "\"", "dir: not valid UTF-8"},

@@ -210,8 +210,10 @@ TEST(OwnRobot, AVelocityStateModelTrainsPredictsIsScoredAndRuns) {
   std::nth_element(dts.begin(), dts.begin() + dts.size() / 2, dts.end());
   EXPECT_GT(w["training"]["sample_period"].get<double>(), 0.0);
   EXPECT_NEAR(w["training"]["sample_period"].get<double>(), dts[dts.size() / 2], 0.02);
-  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/v.json --set scenario.max_time=2 "
-                     "--set controllers='[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' --out " + dir + "/run");
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir +
+                     "/v.json --set scenario.max_time=2 "
+                     "--set controllers='[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' --out " +
+                     dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto unc = test::read_text_csv(dir + "/run/dropout_mpc/uncertainty.csv");
   ASSERT_FALSE(unc.rows.empty());
@@ -227,8 +229,10 @@ TEST(OwnRobot, AVelocityStateModelTrainsPredictsIsScoredAndRuns) {
   const json vc = json::parse(test::slurp(dir + "/vc.json"));
   EXPECT_GT(vc["calibration"]["residual"]["a"][2].get<double>(), 0.0);
   // A declared delay: the controllers predict over it (the uncertainty rows start after it).
-  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/v.json --set control.delay=0.1 "
-                     "--set scenario.max_time=2 --set controllers='[\"dropout_mpc\"]' --out " + dir + "/run_delay");
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir +
+                     "/v.json --set control.delay=0.1 "
+                     "--set scenario.max_time=2 --set controllers='[\"dropout_mpc\"]' --out " +
+                     dir + "/run_delay");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(test::read_text_csv(dir + "/run_delay/dropout_mpc/uncertainty.csv").rows.front()[unc.col("step")], "1");
   r = test::run_dmpc("dataset --log data/robot_logs/warthog_grass.csv --session-gap 150 --out " + dir + "/w.csv");
@@ -261,7 +265,7 @@ TEST(OwnRobot, AResidualOnTheLagLineKeepsTheLineAsItsPriorAndIsScoredWithIt) {
     EXPECT_NEAR(w["prior"]["fit"]["pole"][c].get<double>(), e["lag_line"]["pole"][c].get<double>(), 1e-12) << c;
     EXPECT_NEAR(w["prior"]["fit"]["input"][c].get<double>(), e["lag_line"]["input"][c].get<double>(), 1e-12) << c;
   }
-  EXPECT_EQ(w["prior"]["weight"][0][2], w["prior"]["fit"]["pole"][0]);  // forward rate <- v_b
+  EXPECT_EQ(w["prior"]["weight"][0][2], w["prior"]["fit"]["pole"][0]);   // forward rate <- v_b
   EXPECT_EQ(w["prior"]["weight"][2][1], w["prior"]["fit"]["input"][1]);  // heading rate <- omega
   // The residual starts from the line and does not lose to it on the held-out session (measured
   // 0.85x, 0.82x, 0.97x of the line's MSE).
@@ -280,8 +284,10 @@ TEST(OwnRobot, AResidualOnTheLagLineKeepsTheLineAsItsPriorAndIsScoredWithIt) {
   }
   EXPECT_GT(sd, 0.0);
   EXPECT_LT(sd, 0.2 * rate);
-  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir + "/r.json --set scenario.max_time=2 "
-                     "--set controllers='[\"dropout_mpc\"]' --out " + dir + "/run");
+  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights " + dir +
+                     "/r.json --set scenario.max_time=2 "
+                     "--set controllers='[\"dropout_mpc\"]' --out " +
+                     dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto unc = test::read_text_csv(dir + "/run/dropout_mpc/uncertainty.csv");
   ASSERT_FALSE(unc.rows.empty());
@@ -303,13 +309,18 @@ TEST(OwnRobot, AResidualOnTheLagLineKeepsTheLineAsItsPriorAndIsScoredWithIt) {
 // model's command range, and model_range keeps them inside it.
 TEST(OwnRobot, TheModelsSettingsAndRangeAreKeptOrReported) {
   const std::string dir = test::temp_dir("own_run");
-  auto r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights data/warthog_mlp.json --set "
-                          "ensemble.dropout_p=0.2 --set plant.robot=husky --set scenario.max_time=3 --out " + dir + "/a");
+  auto r = test::run_dmpc(
+      "run --config configs/warthog_point_goal.json --weights data/warthog_mlp.json --set "
+      "ensemble.dropout_p=0.2 --set plant.robot=husky --set scenario.max_time=3 --out " +
+      dir + "/a");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("warning: ensemble.dropout_p = 0.2 replaces data/warthog_mlp.json's dropout.p = 0.05"),
-            std::string::npos) << r.output;
+            std::string::npos)
+      << r.output;
   EXPECT_NE(r.output.find("warning: plant.robot = \"husky\", but data/warthog_mlp.json was trained on data of "
-                          "\"warthog\""), std::string::npos) << r.output;
+                          "\"warthog\""),
+            std::string::npos)
+      << r.output;
   const json m = json::parse(test::slurp(dir + "/a/dropout_mpc/metrics.json"));
   ASSERT_TRUE(m["model_range"].is_object()) << m["model_range"];
   const json w = json::parse(test::slurp(test::source_dir() + "/data/warthog_mlp.json"));
@@ -325,8 +336,10 @@ TEST(OwnRobot, TheModelsSettingsAndRangeAreKeptOrReported) {
   }
   EXPECT_NEAR(m["model_range"]["share_outside"].get<double>(), static_cast<double>(outside) / in.rows.size(), 1e-12);
   // With the key, the NLP's box is the model's range: no input leaves it.
-  r = test::run_dmpc("run --config configs/warthog_point_goal.json --weights data/warthog_mlp.json --set "
-                     "mpc.input_bounds=model_range --set scenario.max_time=3 --out " + dir + "/b");
+  r = test::run_dmpc(
+      "run --config configs/warthog_point_goal.json --weights data/warthog_mlp.json --set "
+      "mpc.input_bounds=model_range --set scenario.max_time=3 --out " +
+      dir + "/b");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(r.output.find("outside the commands the network was trained on"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("warning: dropout_mpc: did not reach the goal"), std::string::npos) << r.output;  // 3 s
@@ -339,11 +352,14 @@ TEST(OwnRobot, TheModelsSettingsAndRangeAreKeptOrReported) {
   json old = json::parse(test::slurp(test::source_dir() + "/data/jackal_mlp.json"));
   old["training"].erase("ranges");
   test::write_text(dir + "/old.json", old.dump());
-  r = test::run_dmpc("run --config configs/point_goal.json --weights " + dir + "/old.json --set "
-                     "mpc.input_bounds=model_range --out " + dir + "/c");
+  r = test::run_dmpc("run --config configs/point_goal.json --weights " + dir +
+                     "/old.json --set "
+                     "mpc.input_bounds=model_range --out " +
+                     dir + "/c");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find(dir + "/old.json: mpc.input_bounds = \"model_range\" needs training.ranges"),
-            std::string::npos) << r.output;
+            std::string::npos)
+      << r.output;
 }
 
 // docs/robot_logs.md's walk-through, line by line as written, in a directory that has the

@@ -21,7 +21,7 @@ TEST(PredictCli, WritesFullNetworkOutputsAndMcDropoutStatistics) {
                                    "/in.csv --out " + dir + "/out.csv --samples 4000 --seed 3");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const CsvTable out = read_csv(dir + "/out.csv");
-  const std::vector<std::string> header = {"xdot",      "ydot",     "thetadot",    "mean_xdot", "mean_ydot",
+  const std::vector<std::string> header = {"xdot",          "ydot",     "thetadot", "mean_xdot",   "mean_ydot",
                                            "mean_thetadot", "std_xdot", "std_ydot", "std_thetadot"};
   EXPECT_EQ(out.header, header);
   ASSERT_EQ(out.rows.size(), 2u);
@@ -65,8 +65,9 @@ TEST(PredictCli, WithoutSamplesWritesOnlyOutputs) {
 TEST(PredictCli, BuildsTheInputAsTheControllerDoesWrappingTheHeading) {
   // The shipped model at raw headings beyond +-pi equals the controller's (wrapped) prediction.
   const std::string dir = test::temp_dir("wrap");
-  test::write_text(dir + "/in.csv", "x,y,theta,v,omega\n0.5,1.0,4.0,0.8,-0.5\n0.5,1.0,-2.2831853071795862,0.8,-0.5\n"
-                                   "-0.3,0.2,-7.0,-0.6,1.2\n-0.3,0.2,-0.7168146928204138,-0.6,1.2\n");
+  test::write_text(dir + "/in.csv",
+                   "x,y,theta,v,omega\n0.5,1.0,4.0,0.8,-0.5\n0.5,1.0,-2.2831853071795862,0.8,-0.5\n"
+                   "-0.3,0.2,-7.0,-0.6,1.2\n-0.3,0.2,-0.7168146928204138,-0.6,1.2\n");
   const auto r = test::run_command(test::exe() + " predict --weights " + test::source_dir() +
                                    "/data/jackal_mlp.json --input " + dir + "/in.csv --out " + dir + "/out.csv");
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -80,7 +81,9 @@ TEST(PredictCli, BuildsTheInputAsTheControllerDoesWrappingTheHeading) {
   const std::string w = test::source_dir() + "/data/warthog_mlp.json";
   test::write_text(dir + "/s.csv", "theta,v,omega\n4.0,0.8,-0.5\n");
   ASSERT_EQ(test::run_command(test::exe() + " predict --weights " + w + " --input " + dir + "/s.csv --out " + dir +
-                              "/s_out.csv").exit_code, 0);
+                              "/s_out.csv")
+                .exit_code,
+            0);
   const Mlp wm = load_mlp(w);
   NetworkDynamics dw(wm);
   const Vec3 g = dw.f(Vec3(123.0, -45.0, 4.0), Vec2(0.8, -0.5));  // x, y are not its inputs
@@ -92,7 +95,8 @@ TEST(PredictCli, MissingColumnAndBadRowAreOneLineErrorsWithExitCode2) {
   const std::string dir = test::temp_dir("bad");
   const std::string w = test::source_dir() + "/data/jackal_mlp.json";
   test::write_text(dir + "/a.csv", "x,y,theta,v\n0,0,0,0\n");
-  auto r = test::run_command(test::exe() + " predict --weights " + w + " --input " + dir + "/a.csv --out " + dir + "/o.csv");
+  auto r =
+      test::run_command(test::exe() + " predict --weights " + w + " --input " + dir + "/a.csv --out " + dir + "/o.csv");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find(dir + "/a.csv: missing column 'omega'"), std::string::npos) << r.output;
   test::write_text(dir + "/b.csv", "x,y,theta,v,omega\n0,0,0,0,0\n1,2,abc,0,0\n");

@@ -37,7 +37,8 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
     for (const auto& row : d.rows) sessions.insert(row[d.col("session")]);
     EXPECT_EQ(sessions, (std::set<std::string>{"0", "1", "2", "3", "4", "5", "6"}));
   }
-  r = test::run_dmpc("train --data " + dir + "/dataset.csv --config configs/train_warthog.json --out " + dir + "/w.json");
+  r = test::run_dmpc("train --data " + dir + "/dataset.csv --config configs/train_warthog.json --out " + dir +
+                     "/w.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const Mlp trained = load_mlp(dir + "/w.json"), shipped = load_mlp(test::source_dir() + "/data/warthog_mlp.json");
   EXPECT_EQ(shipped.input_names, (std::vector<std::string>{"v", "omega"}));  // body frame, no pose input
@@ -48,7 +49,8 @@ TEST(RealRobot, ShippedWarthogModelAndPlantAreReproducedAndTheModelBeatsTheUnicy
     for (double v : {-1.0, 0.5})
       EXPECT_LT((a.f(Vec3(0, 0, th), Vec2(v, 0.7)) - b.f(Vec3(0, 0, th), Vec2(v, 0.7))).norm(), 1e-9);
 
-  r = test::run_dmpc("evaluate --weights data/warthog_mlp.json --data " + dir + "/dataset.csv --out " + dir + "/ev.json");
+  r = test::run_dmpc("evaluate --weights data/warthog_mlp.json --data " + dir + "/dataset.csv --out " + dir +
+                     "/ev.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json ev = json::parse(test::slurp(dir + "/ev.json"));
   EXPECT_EQ(ev["scored"].get<std::string>().rfind("the session test split of ", 0), 0u) << ev["scored"];
@@ -110,8 +112,8 @@ TEST(RealRobot, ShippedWarthogVelocityModelIsReproducedAndBeatsTheUnicycleOnTheH
   auto r = test::run_dmpc("dataset --log " + kLog + " --session-gap 150 --previous-rates --out " + dir +
                           "/dataset_velocity.csv");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = test::run_dmpc("train --data " + dir + "/dataset_velocity.csv --config configs/train_warthog_velocity.json --out " +
-                     dir + "/v.json");
+  r = test::run_dmpc("train --data " + dir +
+                     "/dataset_velocity.csv --config configs/train_warthog_velocity.json --out " + dir + "/v.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string shipped_path = test::source_dir() + "/data/warthog_velocity_mlp.json";
   const Mlp trained = load_mlp(dir + "/v.json"), shipped = load_mlp(shipped_path);
@@ -123,8 +125,8 @@ TEST(RealRobot, ShippedWarthogVelocityModelIsReproducedAndBeatsTheUnicycleOnTheH
       const Vec5 x = (Vec5() << 0.0, 0.0, th, vb, 0.2).finished();
       EXPECT_LT((a.f(x, Vec2(0.5, 0.7)) - b.f(x, Vec2(0.5, 0.7))).norm(), 1e-9);
     }
-  r = test::run_dmpc("evaluate --weights data/warthog_velocity_mlp.json --data " + dir + "/dataset_velocity.csv --out " +
-                     dir + "/ev.json");
+  r = test::run_dmpc("evaluate --weights data/warthog_velocity_mlp.json --data " + dir +
+                     "/dataset_velocity.csv --out " + dir + "/ev.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json ev = json::parse(test::slurp(dir + "/ev.json"));
   EXPECT_EQ(ev["scored"].get<std::string>().rfind("the session test split of ", 0), 0u) << ev["scored"];
@@ -170,7 +172,8 @@ TEST(RealRobot, BothControllersParkTheFittedWarthog) {
   test::write_text(dir + "/plant.json", frag.dump());
   r = test::run_dmpc(short_run + "--plant " + dir + "/plant.json --out " + dir + "/run2");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_EQ(test::slurp(dir + "/short/dropout_mpc/trajectory.csv"), test::slurp(dir + "/run2/dropout_mpc/trajectory.csv"));
+  EXPECT_EQ(test::slurp(dir + "/short/dropout_mpc/trajectory.csv"),
+            test::slurp(dir + "/run2/dropout_mpc/trajectory.csv"));
   // Without ensemble.dropout_p the members are drawn with the weights file's p (0.05 here).
   r = test::run_dmpc(short_run + "--set ensemble.dropout_p=null --out " + dir + "/run4");
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -198,15 +201,19 @@ TEST(RealRobot, BadInputsOfTheLogCommands) {
   test::write_text(dir + "/s1.json", R"({"split": "session", "test_sessions": [3]})");
   test::write_text(dir + "/ts.json", R"({"test_sessions": [0]})");
   test::write_text(dir + "/rot.json", R"({"inputs": ["v", "omega"], "rotations": 2})");
-  test::write_text(dir + "/ds.csv", "x,y,theta,v,omega,xdot,ydot,thetadot,session\n0,0,0,1,0,1,0,0,0\n1,0,0,1,0,1,0,0,0.5\n");
-  test::write_text(dir + "/d1.csv", "x,y,theta,v,omega,xdot,ydot,thetadot,session\n0,0,0,1,0,1,0,0,0\n1,0,0,1,0,1,0,0,1\n");
+  test::write_text(dir + "/ds.csv",
+                   "x,y,theta,v,omega,xdot,ydot,thetadot,session\n0,0,0,1,0,1,0,0,0\n1,0,0,1,0,1,0,0,0.5\n");
+  test::write_text(dir + "/d1.csv",
+                   "x,y,theta,v,omega,xdot,ydot,thetadot,session\n0,0,0,1,0,1,0,0,0\n1,0,0,1,0,1,0,0,1\n");
   const std::vector<Case> cases = {
       {"fit-plant --log " + kLog + " --plant-dt 0 --out " + dir + "/p.json", "--plant-dt: expected a positive step"},
       {"fit-plant --log " + kLog + " --settle -1 --out " + dir + "/p.json", "--settle: expected a time >= 0"},
-      {"fit-plant --log " + kLog + " --lag-horizon 0 --out " + dir + "/p.json", "--lag-horizon: expected a positive time"},
+      {"fit-plant --log " + kLog + " --lag-horizon 0 --out " + dir + "/p.json",
+       "--lag-horizon: expected a positive time"},
       {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv --rows 0:3",
        "--rows 0:3: expected 0 <= FIRST < LAST <= 2 (the rows of " + dir + "/d.csv)"},
-      {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv --rows 1-2", "--rows 1-2: expected FIRST:LAST"},
+      {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv --rows 1-2",
+       "--rows 1-2: expected FIRST:LAST"},
       {"evaluate --weights data/warthog_mlp.json --data " + dir + "/d.csv --sessions 0",
        "--sessions: " + dir + "/d.csv has no session column"},
       {"train --data " + dir + "/d.csv --config " + dir + "/t.json --out " + dir + "/w.json",

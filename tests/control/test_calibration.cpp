@@ -153,11 +153,11 @@ namespace {
 
 TEST(Conformal, TheQuantileIsTheCeilNPlusOneAThSmallestScore) {
   std::vector<double> s;
-  for (int i = 9; i >= 1; --i) s.push_back(i);  // 9 .. 1, unsorted on purpose
-  EXPECT_EQ(conformal_quantile(s, 0.5), 5.0);   // ceil(10 * 0.5) = 5
-  EXPECT_EQ(conformal_quantile(s, 0.9), 9.0);   // ceil(10 * 0.9) = 9
+  for (int i = 9; i >= 1; --i) s.push_back(i);           // 9 .. 1, unsorted on purpose
+  EXPECT_EQ(conformal_quantile(s, 0.5), 5.0);            // ceil(10 * 0.5) = 5
+  EXPECT_EQ(conformal_quantile(s, 0.9), 9.0);            // ceil(10 * 0.9) = 9
   EXPECT_TRUE(std::isinf(conformal_quantile(s, 0.95)));  // ceil(9.5) = 10 > 9: too few scores
-  s.push_back(NAN);  // non-finite scores are skipped
+  s.push_back(NAN);                                      // non-finite scores are skipped
   EXPECT_EQ(conformal_quantile(s, 0.5), 5.0);
   std::vector<double> h(99);
   std::iota(h.begin(), h.end(), 1.0);
@@ -209,7 +209,8 @@ TEST(Conformal, ExcessKurtosisAndIntervalCoverageByHand) {
   // calibration_stats: the share of |e| <= q s per level and component, and z's kurtosis.
   const std::vector<Eigen::Vector3d> err = {{0.5, 1.0, 0.0}, {1.5, -1.0, 0.2}, {-3.0, 0.5, 0.1}, {0.1, 0.0, -0.3}};
   const std::vector<Eigen::Vector3d> sd(4, Eigen::Vector3d(1.0, 1.0, 0.1));
-  const CalibrationStats c = calibration_stats(err, sd, {Eigen::Vector3d(1.0, 0.9, 2.0), Eigen::Vector3d(2.0, 2.0, 2.5)});
+  const CalibrationStats c =
+      calibration_stats(err, sd, {Eigen::Vector3d(1.0, 0.9, 2.0), Eigen::Vector3d(2.0, 2.0, 2.5)});
   ASSERT_EQ(c.interval_coverage.size(), 2u);
   EXPECT_EQ(c.interval_coverage[0], Eigen::Vector3d(0.5, 0.5, 0.75));
   EXPECT_EQ(c.interval_coverage[1], Eigen::Vector3d(0.75, 1.0, 0.75));  // |-0.3| > 2.5 x 0.1

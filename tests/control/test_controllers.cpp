@@ -26,9 +26,10 @@ TEST(ControllerRegistry, NamesAreUniqueAndTheConfigAcceptsExactlyThem) {
     controller_spec("dropout");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()),
-              "not a controller: dropout (known: neural_mpc, dropout_mpc, oracle_mpc, cautious_dropout_mpc, scenario_mpc, "
-              "mean_vote_mpc)");
+    EXPECT_EQ(
+        std::string(e.what()),
+        "not a controller: dropout (known: neural_mpc, dropout_mpc, oracle_mpc, cautious_dropout_mpc, scenario_mpc, "
+        "mean_vote_mpc)");
   }
   // The traits that replaced the name tests.
   EXPECT_TRUE(controller_spec("dropout_mpc").traits.split_votes);
@@ -50,9 +51,9 @@ std::vector<StepOutcome> three_steps(Controller& c, const Vec3& x0) {
 }
 
 TEST(Controllers, EachStepsResetsToItsFirstStepAndTracesWhatItSolved) {
-  ExperimentConfig cfg = load_experiment_config(test::source_dir() + "/configs/obstacles/parking_between_cars.json",
-                                                {"ensemble.M=4", "ensemble.threads=2",
-                                                 "model.weights=" + test::source_dir() + "/data/jackal_mlp.json"});
+  ExperimentConfig cfg = load_experiment_config(
+      test::source_dir() + "/configs/obstacles/parking_between_cars.json",
+      {"ensemble.M=4", "ensemble.threads=2", "model.weights=" + test::source_dir() + "/data/jackal_mlp.json"});
   const Mlp mlp = load_mlp(cfg.weights);
   apply_model_defaults(cfg, mlp);
   for (const ControllerSpec& spec : controller_registry()) {
@@ -76,8 +77,10 @@ TEST(Controllers, EachStepsResetsToItsFirstStepAndTracesWhatItSolved) {
       EXPECT_EQ(first[s].members.size(), spec.traits.solves_members ? 4u : 0u);
       EXPECT_EQ(first[s].nn.horizon.size(), static_cast<std::size_t>(cfg.mpc.N + 1));
     }
-    if (spec.name == "cautious_dropout_mpc") EXPECT_EQ(first[0].margins.size(), static_cast<std::size_t>(cfg.mpc.N + 1));
-    else EXPECT_TRUE(first[0].margins.empty());
+    if (spec.name == "cautious_dropout_mpc")
+      EXPECT_EQ(first[0].margins.size(), static_cast<std::size_t>(cfg.mpc.N + 1));
+    else
+      EXPECT_TRUE(first[0].margins.empty());
     // The audit's view: the solves of the last step, each from the guess it started from.
     const SolveTrace* tr = c->trace();
     if (spec.name == "oracle_mpc" || spec.name == "scenario_mpc") continue;  // not audited
@@ -91,8 +94,9 @@ TEST(Controllers, EachStepsResetsToItsFirstStepAndTracesWhatItSolved) {
 
 // The smallest added controller: every voting member weighs the same, the rest is Dropout MPC's.
 TEST(Controllers, MeanVoteMpcBlendsTheMeanOfTheVotersFirstInputs) {
-  ExperimentConfig cfg = load_experiment_config(test::source_dir() + "/configs/parking.json",
-                                                {"ensemble.M=5", "model.weights=" + test::source_dir() + "/data/jackal_mlp.json"});
+  ExperimentConfig cfg =
+      load_experiment_config(test::source_dir() + "/configs/parking.json",
+                             {"ensemble.M=5", "model.weights=" + test::source_dir() + "/data/jackal_mlp.json"});
   const Mlp mlp = load_mlp(cfg.weights);
   apply_model_defaults(cfg, mlp);
   const auto c = make_controller(cfg, mlp, run_terminal_cost(cfg, mlp), "mean_vote_mpc");
@@ -107,10 +111,12 @@ TEST(Controllers, MeanVoteMpcBlendsTheMeanOfTheVotersFirstInputs) {
   ASSERT_GT(voters, 0);
   EXPECT_EQ(o.voters, voters);
   EXPECT_EQ(o.u_ens, Vec2(sum / voters));
-  const Vec2 u = (cfg.ensemble.lambda * o.u_nn + cfg.ensemble.xi * o.u_ens).cwiseMax(cfg.mpc.u_min).cwiseMin(cfg.mpc.u_max);
+  const Vec2 u =
+      (cfg.ensemble.lambda * o.u_nn + cfg.ensemble.xi * o.u_ens).cwiseMax(cfg.mpc.u_min).cwiseMin(cfg.mpc.u_max);
   EXPECT_EQ(o.u, u);
   // Dropout MPC on the same step weighs the same members by cost: another input.
-  const StepOutcome d = make_controller(cfg, mlp, run_terminal_cost(cfg, mlp), "dropout_mpc")->step(0, cfg.start, false);
+  const StepOutcome d =
+      make_controller(cfg, mlp, run_terminal_cost(cfg, mlp), "dropout_mpc")->step(0, cfg.start, false);
   EXPECT_EQ(d.u_nn, o.u_nn);
   EXPECT_NE(d.u_ens, o.u_ens);
 }

@@ -70,8 +70,9 @@ TEST(DelayPrediction, CarriesTheVelocityStateOverTheDelay) {
 
 TEST(DelayCompensated, ReachesTheGoalOnADelayedPlantWhereTheUncompensatedControllersFail) {
   const std::string dir = test::temp_dir("delay");
-  const std::string run = "run --config configs/point_goal.json --set plant.delay=0.3 --set "
-                          "'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' ";
+  const std::string run =
+      "run --config configs/point_goal.json --set plant.delay=0.3 --set "
+      "'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' ";
   auto r = test::run_dmpc(run + "--out " + dir + "/plain");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   r = test::run_dmpc(run + "--set control.delay=0.3 --out " + dir + "/compensated");
@@ -118,8 +119,10 @@ TEST(DelayCompensated, ReachesTheGoalOnADelayedPlantWhereTheUncompensatedControl
 // still an error.
 TEST(DelayCompensated, RunDirectoriesWrittenBeforeTheDelayKeysStillLoad) {
   const std::string dir = test::temp_dir("old_run");
-  auto r = test::run_dmpc("run --config configs/parking.json --set scenario.max_time=1 --set "
-                          "'controllers=[\"neural_mpc\"]' --out " + dir + "/run");
+  auto r = test::run_dmpc(
+      "run --config configs/parking.json --set scenario.max_time=1 --set "
+      "'controllers=[\"neural_mpc\"]' --out " +
+      dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   json cfg = json::parse(test::slurp(dir + "/run/config.json"));
   cfg["plant"].erase("time_constant");

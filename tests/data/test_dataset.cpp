@@ -106,16 +106,16 @@ std::size_t accounted(const DatasetReport& r) {
 
 TEST(BuildDataset, SpikesAreDroppedJumpsAndGapsSplitAndEveryRowIsCounted) {
   auto log = straight_log(100);
-  log[30].y += 1.0;                                    // a spike: 10 m/s in and out
-  for (int i = 60; i < 100; ++i) log[i].x += 2.0;      // a jump that stays (relocalization)
-  for (int i = 80; i < 100; ++i) log[i].t += 5.0;      // a gap
+  log[30].y += 1.0;                                // a spike: 10 m/s in and out
+  for (int i = 60; i < 100; ++i) log[i].x += 2.0;  // a jump that stays (relocalization)
+  for (int i = 80; i < 100; ++i) log[i].t += 5.0;  // a gap
   DatasetSettings set;
   DatasetReport r;
   const auto ex = build_dataset(log, set, "log.csv", r);
   EXPECT_DOUBLE_EQ(r.median_step, 0.1);
-  EXPECT_NEAR(r.max_gap, 0.25, 1e-15);      // 2.5 x median step
-  EXPECT_DOUBLE_EQ(r.max_speed, 1.5);       // largest |v| + 0.5
-  EXPECT_DOUBLE_EQ(r.max_turn, 1.0);        // largest |omega| + 1
+  EXPECT_NEAR(r.max_gap, 0.25, 1e-15);  // 2.5 x median step
+  EXPECT_DOUBLE_EQ(r.max_speed, 1.5);   // largest |v| + 0.5
+  EXPECT_DOUBLE_EQ(r.max_turn, 1.0);    // largest |omega| + 1
   EXPECT_EQ(r.outlier_poses, 1u);
   EXPECT_EQ(r.outlier_splits, 1u);
   EXPECT_EQ(r.gaps, 1u);

@@ -123,12 +123,15 @@ TEST(PreviousRates, AreThePreviousStepsBodyRatesFromTheSameSegmentOnly) {
   const std::string plain_text = test::slurp(dir + "/q.csv");
   EXPECT_EQ(plain_text.substr(0, plain_text.find('\n')), "x,y,theta,v,omega,xdot,ydot,thetadot");
   // A bad flag names its line; a partial set of columns names the one missing.
-  test::write_text(dir + "/bad.csv", "x,y,theta,v,omega,xdot,ydot,thetadot,prev_known,prev_xdot_body,prev_ydot_body,"
-                                     "prev_thetadot,dt\n0,0,0,1,0,1,0,0,2,0,0,0,0.1\n");
-  EXPECT_NE(test::error_of([&] { read_dataset(dir + "/bad.csv"); }).find("bad.csv:2: column 'prev_known': expected 0 or 1"),
-            std::string::npos);
-  test::write_text(dir + "/dt.csv", "x,y,theta,v,omega,xdot,ydot,thetadot,prev_known,prev_xdot_body,prev_ydot_body,"
-                                    "prev_thetadot,dt\n0,0,0,1,0,1,0,0,1,0,0,0,0\n");
+  test::write_text(dir + "/bad.csv",
+                   "x,y,theta,v,omega,xdot,ydot,thetadot,prev_known,prev_xdot_body,prev_ydot_body,"
+                   "prev_thetadot,dt\n0,0,0,1,0,1,0,0,2,0,0,0,0.1\n");
+  EXPECT_NE(
+      test::error_of([&] { read_dataset(dir + "/bad.csv"); }).find("bad.csv:2: column 'prev_known': expected 0 or 1"),
+      std::string::npos);
+  test::write_text(dir + "/dt.csv",
+                   "x,y,theta,v,omega,xdot,ydot,thetadot,prev_known,prev_xdot_body,prev_ydot_body,"
+                   "prev_thetadot,dt\n0,0,0,1,0,1,0,0,1,0,0,0,0\n");
   EXPECT_NE(test::error_of([&] { read_dataset(dir + "/dt.csv"); }).find("dt.csv:2: column 'dt': expected a step > 0"),
             std::string::npos);
   test::write_text(dir + "/part.csv", "x,y,theta,v,omega,xdot,ydot,thetadot,prev_known\n0,0,0,1,0,1,0,0,1\n");
@@ -193,8 +196,9 @@ TEST(LagLine, IsExactOnItsOwnFormAndBeatsTheUnicycleOnALaggedPlant) {
   EXPECT_NEAR(g.input[1], 0.8, 1e-9);
   // Without previous rates there is no line.
   const std::vector<Example> plain = dataset_of(lagged_log(lagged_plant(0.0, 0.0)), rep);
-  EXPECT_NE(test::error_of([&] { fit_lag_line(plain, "plain.csv"); }).find("plain.csv: no example knows its previous rates"),
-            std::string::npos);
+  EXPECT_NE(
+      test::error_of([&] { fit_lag_line(plain, "plain.csv"); }).find("plain.csv: no example knows its previous rates"),
+      std::string::npos);
 }
 
 }  // namespace

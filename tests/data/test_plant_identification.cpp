@@ -71,13 +71,14 @@ void write_log(const std::vector<PoseSample>& log, const std::string& path) {
   std::ofstream f(path);
   f.precision(17);
   f << "t,x,y,theta,v,omega\n";
-  for (const auto& s : log) f << s.t << "," << s.x << "," << s.y << "," << s.theta << "," << s.v << "," << s.omega << "\n";
+  for (const auto& s : log)
+    f << s.t << "," << s.x << "," << s.y << "," << s.theta << "," << s.v << "," << s.omega << "\n";
 }
 
 TEST(PlantIdentification, TheWidthRuleIsTheDocumentedOne) {
-  EXPECT_TRUE(identified_by_width(1.0, 0.6, 1.6, 0.1));   // width 1.0 = the estimate
-  EXPECT_FALSE(identified_by_width(1.0, 0.5, 1.6, 0.1));  // 1.1 > 1.0
-  EXPECT_TRUE(identified_by_width(0.02, 0.0, 0.1, 0.1));  // below the resolution: no lag at this step
+  EXPECT_TRUE(identified_by_width(1.0, 0.6, 1.6, 0.1));      // width 1.0 = the estimate
+  EXPECT_FALSE(identified_by_width(1.0, 0.5, 1.6, 0.1));     // 1.1 > 1.0
+  EXPECT_TRUE(identified_by_width(0.02, 0.0, 0.1, 0.1));     // below the resolution: no lag at this step
   EXPECT_FALSE(identified_by_width(11.9, 0.27, 19.6, 0.1));  // the one-session lag
 }
 
@@ -158,7 +159,8 @@ TEST(PlantIdentification, FitPlantWritesTheLagOnlyWhereTheDataSupportIt) {
   const std::string dir = test::temp_dir("plant_ident");
   // The lagged, delayed plant: best writes the lag (slip = its gains), within its intervals.
   write_log(simulated_log(plant_of(0.3, 0.5, 0.2, 0.05), 20, 40.0), dir + "/lagged.csv");
-  auto r = test::run_dmpc("fit-plant --log " + dir + "/lagged.csv --max-speed 5 --max-turn 5 --bootstrap 20 --out " + dir + "/l.json");
+  auto r = test::run_dmpc("fit-plant --log " + dir + "/lagged.csv --max-speed 5 --max-turn 5 --bootstrap 20 --out " +
+                          dir + "/l.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("wrote " + dir + "/l.json: the lag plant"), std::string::npos) << r.output;
   const auto l = nlohmann::json::parse(test::slurp(dir + "/l.json"))["plant"];
@@ -168,7 +170,8 @@ TEST(PlantIdentification, FitPlantWritesTheLagOnlyWhereTheDataSupportIt) {
   EXPECT_NEAR(l["slip_omega"].get<double>(), 0.8, 0.03);
   // The negative control: a kinematic plant gets the slip plant, and says why.
   write_log(simulated_log(plant_of(0.0, 0.0, 0.0, 0.05), 20, 40.0), dir + "/kin.csv");
-  r = test::run_dmpc("fit-plant --log " + dir + "/kin.csv --max-speed 5 --max-turn 5 --bootstrap 20 --out " + dir + "/k.json");
+  r = test::run_dmpc("fit-plant --log " + dir + "/kin.csv --max-speed 5 --max-turn 5 --bootstrap 20 --out " + dir +
+                     "/k.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("the slip plant, because the bias is not"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("; the lag fit finds no lag and no delay"), std::string::npos) << r.output;
@@ -231,7 +234,8 @@ TEST(PlantIdentification, FitPlantWritesTheLagOnlyWhereTheDataSupportIt) {
                      dir + "/b.json --out " + dir + "/b.plant.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("the bias plant (plant.omega_bias, with its own slip_omega), because it replays better"),
-            std::string::npos) << r.output;
+            std::string::npos)
+      << r.output;
   const auto b = nlohmann::json::parse(test::slurp(dir + "/b.json"))["bias"];
   EXPECT_LE(b["omega_bias"]["lo"].get<double>(), -0.1);
   EXPECT_GE(b["omega_bias"]["hi"].get<double>(), -0.1);
@@ -241,8 +245,9 @@ TEST(PlantIdentification, FitPlantWritesTheLagOnlyWhereTheDataSupportIt) {
   r = test::run_dmpc("run --config configs/parking.json --set 'controllers=[\"oracle_mpc\"]' --plant " + dir +
                      "/b.plant.json --set plant.noise_std=[0,0,0] --out " + dir + "/b_run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_TRUE(nlohmann::json::parse(test::slurp(dir + "/b_run/summary.json"))["controllers"]["oracle_mpc"]["reached_goal"]
-                  .get<bool>());
+  EXPECT_TRUE(
+      nlohmann::json::parse(test::slurp(dir + "/b_run/summary.json"))["controllers"]["oracle_mpc"]["reached_goal"]
+          .get<bool>());
   // A bad --form names the flag.
   r = test::run_dmpc("fit-plant --log " + dir + "/short.csv --form fast --out " + dir + "/s.json");
   EXPECT_NE(r.exit_code, 0);
@@ -268,7 +273,8 @@ TEST(PlantIdentification, FitPlantsLagCoversAFirstOrderLagWhereEvaluatesOneStepL
     auto r = test::run_dmpc("fit-plant --log " + log + " --max-speed 5 --max-turn 5 --bootstrap 40 --report " + base +
                             ".fp.json --out " + base + ".plant.json");
     ASSERT_EQ(r.exit_code, 0) << r.output;
-    r = test::run_dmpc("dataset --log " + log + " --max-speed 5 --max-turn 5 --previous-rates --out " + base + ".d.csv");
+    r = test::run_dmpc("dataset --log " + log + " --max-speed 5 --max-turn 5 --previous-rates --out " + base +
+                       ".d.csv");
     ASSERT_EQ(r.exit_code, 0) << r.output;
     r = test::run_dmpc("train --data " + base + ".d.csv --config " + dir + "/t.json --out " + base + ".w.json");
     ASSERT_EQ(r.exit_code, 0) << r.output;

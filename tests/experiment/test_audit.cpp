@@ -31,7 +31,8 @@ std::string short_run(const std::string& warm_start = "own") {
   std::filesystem::copy_file(test::source_dir() + "/data/jackal_mlp.json", dir + "/w.json");
   const auto r = test::run_dmpc("run --config configs/parking.json --weights " + dir + "/w.json --out " + dir +
                                 "/run --set scenario.max_time=1.0 --set ensemble.M=3 --set mpc.solver.method=box_ddp "
-                                "--set ensemble.warm_start=" + warm_start);
+                                "--set ensemble.warm_start=" +
+                                warm_start);
   EXPECT_EQ(r.exit_code, 0) << r.output;
   return dir;
 }
@@ -113,7 +114,8 @@ TEST(Audit, ReSolvesFromTheStartTheRunUsedForEveryWarmStart) {
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const auto t = test::read_text_csv(run + "/dropout_mpc/audit.csv");
     EXPECT_EQ(t.rows.size(), 40u) << warm;  // 10 steps x (full network + 3 members)
-    for (const auto& row : t.rows) EXPECT_GE(std::stod(row[5]), 0.0) << warm << ": step " << row[0] << ", member " << row[1];
+    for (const auto& row : t.rows)
+      EXPECT_GE(std::stod(row[5]), 0.0) << warm << ": step " << row[0] << ", member " << row[1];
   }
 }
 
@@ -192,15 +194,16 @@ TEST(Audit, RefusesARunItCannotAudit) {
   refused(copy("changed"), "the network changed since the run");
 }
 
-
 // With obstacles, audit.csv has each solve's worst obstacle violation (the run's, as solves.csv
 // recorded it, and its local reference's), the cautious controller is audited under its margins,
 // and scenario_mpc (one NLP over all members) is left out as oracle_mpc is.
 TEST(Audit, ObstacleRunsReportEachSolvesWorstViolation) {
   const std::string dir = test::temp_dir("audit_obst");
-  const auto r = test::run_dmpc("run --config configs/obstacles/close_pass.json --set ensemble.M=3 "
-                                "--set 'controllers=[\"cautious_dropout_mpc\",\"scenario_mpc\"]' "
-                                "--set scenario.max_time=1.0 --out " + dir + "/run");
+  const auto r = test::run_dmpc(
+      "run --config configs/obstacles/close_pass.json --set ensemble.M=3 "
+      "--set 'controllers=[\"cautious_dropout_mpc\",\"scenario_mpc\"]' "
+      "--set scenario.max_time=1.0 --out " +
+      dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto a = test::run_dmpc("audit " + dir + "/run --every 3 --restarts 1");
   ASSERT_EQ(a.exit_code, 0) << a.output;

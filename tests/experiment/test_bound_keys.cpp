@@ -22,7 +22,8 @@ using nlohmann::json;
 
 // The keys whose member differs between a and b (bound keys only).
 template <class T>
-std::vector<std::string> differing(const BoundSchema<T>& bound, const T& a, const T& b, std::size_t* n_bound = nullptr) {
+std::vector<std::string> differing(const BoundSchema<T>& bound, const T& a, const T& b,
+                                   std::size_t* n_bound = nullptr) {
   std::vector<std::string> d;
   std::size_t n = 0;
   for (const BoundKey<T>& k : bound) {
@@ -102,7 +103,7 @@ TEST(BoundKeys, AnUnknownKeyNamesTheNearestDeclaredOne) {
   EXPECT_EQ(closest_name("hroizon", {"horizon", "dt"}), "horizon");  // a swap is one edit
   EXPECT_EQ(closest_name("banana", {"horizon", "dt"}), "");
   EXPECT_EQ(closest_name("M", {"N", "Q", "R"}), "");  // a tie names none
-  EXPECT_EQ(closest_name("mm", {"M", "dt"}), "");  // two edits on a short name is too far
+  EXPECT_EQ(closest_name("mm", {"M", "dt"}), "");     // two edits on a short name is too far
   auto message = [](const std::vector<std::string>& sets) {
     try {
       load_experiment_config("", sets);
@@ -121,7 +122,8 @@ TEST(BoundKeys, AnUnknownKeyNamesTheNearestDeclaredOne) {
     load_experiment_config(dir + "/c.json", {});
     ADD_FAILURE() << "accepted";
   } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()), dir + "/c.json: mpc.solver.metod: unknown key (did you mean 'mpc.solver.method'?)");
+    EXPECT_EQ(std::string(e.what()),
+              dir + "/c.json: mpc.solver.metod: unknown key (did you mean 'mpc.solver.method'?)");
   }
 }
 

@@ -36,8 +36,8 @@ std::string plant_dataset(const std::string& dir, int n) {
     const double x = rng.uniform(-1, 2), y = rng.uniform(-1, 2), th = rng.uniform(-M_PI, M_PI);
     const double v = rng.uniform(-1, 1), w = rng.uniform(-1.5, 1.5);
     o << format_double(x) << "," << format_double(y) << "," << format_double(th) << "," << format_double(v) << ","
-      << format_double(w) << "," << format_double(0.95 * v * std::cos(th)) << "," << format_double(0.95 * v * std::sin(th))
-      << "," << format_double(0.9 * w) << "\n";
+      << format_double(w) << "," << format_double(0.95 * v * std::cos(th)) << ","
+      << format_double(0.95 * v * std::sin(th)) << "," << format_double(0.9 * w) << "\n";
   }
   const std::string path = dir + "/plant" + std::to_string(n) + ".csv";
   test::write_text(path, o.str());
@@ -56,13 +56,14 @@ TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupporte
   const std::string short_run = " --set scenario.max_time=2.0 --set ensemble.M=4 --set ensemble.threads=1";
 
   // An older file: runs report the epistemic spread.
-  auto r = test::run_dmpc("run --config configs/calibration.json --weights " + w0 + " --out " + dir + "/r0" + short_run);
+  auto r =
+      test::run_dmpc("run --config configs/calibration.json --weights " + w0 + " --out " + dir + "/r0" + short_run);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(run_model(dir + "/r0"), "epistemic");
 
   // Residual only: every row is held out (not the model's training data).
-  r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + w0 + " --data " + data + " --out " + dir +
-                     "/w1.json");
+  r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + w0 + " --data " + data + " --out " +
+                     dir + "/w1.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("600 held-out rows"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("every row"), std::string::npos) << r.output;
@@ -83,13 +84,14 @@ TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupporte
     json raw = json::parse(test::slurp(test::source_dir() + "/data/zoo/raw_theta.json"));
     raw.erase("calibration");
     test::write_text(dir + "/raw0.json", raw.dump(1) + "\n");
-    const auto rr = test::run_dmpc("calibrate --config configs/calibration.json --weights " + dir + "/raw0.json --data " +
-                                   data + " --out " + dir + "/raw1.json");
+    const auto rr = test::run_dmpc("calibrate --config configs/calibration.json --weights " + dir +
+                                   "/raw0.json --data " + data + " --out " + dir + "/raw1.json");
     ASSERT_EQ(rr.exit_code, 0) << rr.output;
     EXPECT_GT(weights_json(dir + "/raw1.json")["calibration"]["residual"]["b_v2"][0].get<double>(), 0.01);
   }
 
-  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w1.json --out " + dir + "/r1" + short_run);
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w1.json --out " + dir + "/r1" +
+                     short_run);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(run_model(dir + "/r1"), "predictive");
   EXPECT_EQ(test::slurp(dir + "/r0/dropout_mpc/trajectory.csv"), test::slurp(dir + "/r1/dropout_mpc/trajectory.csv"))
@@ -101,8 +103,8 @@ TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupporte
                        std::to_string(seed) + " --out " + dir + "/c" + std::to_string(seed) + short_run);
     ASSERT_EQ(r.exit_code, 0) << r.output;
   }
-  r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + dir + "/w1.json --runs " + dir + "/c100 " +
-                     dir + "/c101 --min-rows 10 --out " + dir + "/w2.json");
+  r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + dir + "/w1.json --runs " + dir +
+                     "/c100 " + dir + "/c101 --min-rows 10 --out " + dir + "/w2.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json w2 = weights_json(dir + "/w2.json");
   ASSERT_TRUE(w2["calibration"].contains("scale"));
@@ -120,7 +122,8 @@ TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupporte
       const double th = std::stod(traj.rows[s][4]), v = std::stod(inp.rows[s][2]), w = std::stod(inp.rows[s][3]);
       double q[3];
       for (int j = 0; j < 3; ++j)
-        q[j] = res["a"][j].get<double>() + res["b_v2"][j].get<double>() * v * v + res["c_omega2"][j].get<double>() * w * w;
+        q[j] =
+            res["a"][j].get<double>() + res["b_v2"][j].get<double>() * v * v + res["c_omega2"][j].get<double>() * w * w;
       const double c = std::cos(th), sn = std::sin(th);
       const double rv[3] = {c * c * q[0] + sn * sn * q[1], sn * sn * q[0] + c * c * q[1], q[2]};
       err.emplace_back();
@@ -158,7 +161,8 @@ TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupporte
       }
   }
 
-  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --out " + dir + "/r2" + short_run);
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --out " + dir + "/r2" +
+                     short_run);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(run_model(dir + "/r2"), "calibrated");
   {
@@ -190,19 +194,23 @@ TEST(Calibrate, ResidualOnHeldOutRowsThenScaleOnRunsAndRunsReportTheBestSupporte
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(json::parse(test::slurp(dir + "/r3/dropout_mpc/metrics.json"))["calibration"]["scale_in_sample"], true);
   // Another control period: the scale does not apply, the default falls back to predictive ...
-  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --set control.period=0.2 --out " +
-                     dir + "/r4" + short_run);
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir +
+                     "/w2.json --set control.period=0.2 --out " + dir + "/r4" + short_run);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(run_model(dir + "/r4"), "predictive");
   // ... and asking for calibrated is refused.
-  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --set control.period=0.2 "
-                     "--set uncertainty.model=calibrated --out " + dir + "/r5" + short_run);
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir +
+                     "/w2.json --set control.period=0.2 "
+                     "--set uncertainty.model=calibrated --out " +
+                     dir + "/r5" + short_run);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("uncertainty.model = \"calibrated\" was fitted at control.period = 0.1"), std::string::npos)
       << r.output;
   // Any model may be asked for explicitly.
-  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/w2.json --set uncertainty.model=epistemic "
-                     "--out " + dir + "/r6" + short_run);
+  r = test::run_dmpc("run --config configs/calibration.json --weights " + dir +
+                     "/w2.json --set uncertainty.model=epistemic "
+                     "--out " +
+                     dir + "/r6" + short_run);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(run_model(dir + "/r6"), "epistemic");
   EXPECT_EQ(test::slurp(dir + "/r0/dropout_mpc/uncertainty.csv"), test::slurp(dir + "/r6/dropout_mpc/uncertainty.csv"));
@@ -223,10 +231,11 @@ TEST(Calibrate, TheResidualsFitIsCrossFittedOnRowsThatFittedNothing) {
   for (int i = 0; i < 150; ++i) {
     const int g = i / 50;
     const double th = rng.uniform(-M_PI, M_PI), v = cv[g], w = cw[g], n = noise[g];
-    o << format_double(rng.uniform(-1, 2)) << "," << format_double(rng.uniform(-1, 2)) << "," << format_double(th) << ","
-      << format_double(v) << "," << format_double(w) << "," << format_double(0.95 * v * std::cos(th) + n * rng.normal())
-      << "," << format_double(0.95 * v * std::sin(th) + n * rng.normal()) << ","
-      << format_double(0.9 * w + n * rng.normal()) << "\n";
+    o << format_double(rng.uniform(-1, 2)) << "," << format_double(rng.uniform(-1, 2)) << "," << format_double(th)
+      << "," << format_double(v) << "," << format_double(w) << ","
+      << format_double(0.95 * v * std::cos(th) + n * rng.normal()) << ","
+      << format_double(0.95 * v * std::sin(th) + n * rng.normal()) << "," << format_double(0.9 * w + n * rng.normal())
+      << "\n";
   }
   test::write_text(dir + "/d.csv", o.str());
   const auto r = test::run_dmpc("calibrate --config configs/calibration.json --weights " + w0 + " --data " + dir +
@@ -272,7 +281,8 @@ TEST(Calibrate, ASubsampledModelsHeldOutRowsAreEveryRowItDidNotTrainOn) {
   json cfg = json::parse(test::slurp(test::source_dir() + "/configs/train.json"));
   cfg["subsample"] = 0.25;
   test::write_text(dir + "/train.json", cfg.dump());
-  auto r = test::run_dmpc("train --data " + data + " --config " + dir + "/train.json --epochs 2 --out " + dir + "/w.json");
+  auto r =
+      test::run_dmpc("train --data " + data + " --config " + dir + "/train.json --epochs 2 --out " + dir + "/w.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json tr = weights_json(dir + "/w.json")["training"];
   const long long n_test = tr["n_test"].get<long long>(), n_train = tr["n_train"].get<long long>();
@@ -324,34 +334,42 @@ struct Bad {
 TEST(Calibrate, BadInputGetsOneLineAndExit2) {
   const std::string dir = test::temp_dir("calibrate_bad");
   const std::string w0 = uncalibrated_weights(dir), data = plant_dataset(dir, 300);
-  ASSERT_EQ(test::run_dmpc("calibrate --config configs/calibration.json --weights " + w0 + " --data " + data + " --out " +
-                           dir + "/w1.json").exit_code, 0);
+  ASSERT_EQ(test::run_dmpc("calibrate --config configs/calibration.json --weights " + w0 + " --data " + data +
+                           " --out " + dir + "/w1.json")
+                .exit_code,
+            0);
   // A run with another network (one bias changed) than W1's.
   json other = weights_json(w0);
   other["layers"][1]["bias"][0] = other["layers"][1]["bias"][0].get<double>() + 1e-3;
   test::write_text(dir + "/other.json", other.dump(1));
   ASSERT_EQ(test::run_dmpc("run --config configs/calibration.json --weights " + dir + "/other.json --out " + dir +
-                           "/other_run --set scenario.max_time=1.0 --set ensemble.M=3").exit_code, 0);
+                           "/other_run --set scenario.max_time=1.0 --set ensemble.M=3")
+                .exit_code,
+            0);
   // A calibration copied onto another network.
   json wrong = other;
   wrong["calibration"] = weights_json(dir + "/w1.json")["calibration"];
   test::write_text(dir + "/wrong.json", wrong.dump(1));
   const std::vector<Bad> cases = {
       {"NothingToFit", "calibrate --config configs/calibration.json --weights W0 --out DIR/o.json", "give --data"},
-      {"TooFewRows", "calibrate --config configs/calibration.json --weights W0 --data DATA --min-rows 301 --out DIR/o.json",
+      {"TooFewRows",
+       "calibrate --config configs/calibration.json --weights W0 --data DATA --min-rows 301 --out DIR/o.json",
        "300 held-out rows"},
       {"ScaleWithoutResidual",
-       "calibrate --config configs/calibration.json --weights W0 --runs DIR/other_run --out DIR/o.json", "has no residual"},
+       "calibrate --config configs/calibration.json --weights W0 --runs DIR/other_run --out DIR/o.json",
+       "has no residual"},
       {"RunOfAnotherNetwork",
        "calibrate --config configs/calibration.json --weights W1 --runs DIR/other_run --min-rows 1 --out DIR/o.json",
        "model.network_sha256: the run used another network"},
       {"NotARunDirectory", "calibrate --config configs/calibration.json --weights W1 --runs DIR --out DIR/o.json",
        "not a complete run directory"},
-      {"MissingDataFile", "calibrate --config configs/calibration.json --weights W0 --data DIR/none.csv --out DIR/o.json",
-       "none.csv"},
-      {"BadLevels", "calibrate --config configs/calibration.json --weights W0 --data DATA --levels 0.5 1.5 --out DIR/o.json",
+      {"MissingDataFile",
+       "calibrate --config configs/calibration.json --weights W0 --data DIR/none.csv --out DIR/o.json", "none.csv"},
+      {"BadLevels",
+       "calibrate --config configs/calibration.json --weights W0 --data DATA --levels 0.5 1.5 --out DIR/o.json",
        "--levels: expected increasing levels in (0, 1), got 1.5"},
-      {"OneMember", "calibrate --config configs/calibration.json --weights W0 --data DATA --set ensemble.M=1 --out DIR/o.json",
+      {"OneMember",
+       "calibrate --config configs/calibration.json --weights W0 --data DATA --set ensemble.M=1 --out DIR/o.json",
        "ensemble.M: calibrate needs at least 2 members"},
       {"PredictiveWithoutCalibration",
        "run --config configs/calibration.json --weights W0 --set uncertainty.model=predictive --out DIR/o",
@@ -365,7 +383,8 @@ TEST(Calibrate, BadInputGetsOneLineAndExit2) {
     std::string a = c.args;
     for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
              {"DIR", dir}, {"W0", w0}, {"W1", dir + "/w1.json"}, {"DATA", data}}) {
-      for (std::size_t p = a.find(key); p != std::string::npos; p = a.find(key, p + value.size())) a.replace(p, key.size(), value);
+      for (std::size_t p = a.find(key); p != std::string::npos; p = a.find(key, p + value.size()))
+        a.replace(p, key.size(), value);
     }
     const auto r = test::run_dmpc(a);
     EXPECT_EQ(r.exit_code, 2) << c.name << ": " << r.output;

@@ -80,7 +80,8 @@ std::vector<std::string> bad_values(const ConfigKey& k) {
     if (k.kind == Kd::Integer) bad.push_back(num((lo ? k.lo : 0.0) + 0.5));
   } else if (k.kind == Kd::Vector) {
     std::string v = "[";
-    for (int i = 0; i < k.n; ++i) v += std::string(i ? "," : "") + (lo && i == 0 ? num(k.lo_open ? k.lo : k.lo - 1) : "0.5");
+    for (int i = 0; i < k.n; ++i)
+      v += std::string(i ? "," : "") + (lo && i == 0 ? num(k.lo_open ? k.lo : k.lo - 1) : "0.5");
     if (lo) bad.push_back(v + "]");
     bad.push_back("[1]");  // wrong length (every vector has 2 or 3 elements)
   } else if (k.kind == Kd::Choice || k.kind == Kd::Names) {
@@ -167,12 +168,13 @@ TEST(ConfigKeys, TrainAndGenerateDataReadEveryKeyWithItsDeclaredRange) {
 TEST(ConfigKeys, TheSweepFileAcceptsExactlyItsDeclaredKeys) {
   const std::string dir = test::temp_dir("sweep_keys");
   std::filesystem::create_directories(dir);
-  json f = {{"scenarios", {"configs/parking.json", {{"config", "configs/point_goal.json"}, {"set", {{"ensemble.M", 5}}}}}},
-            {"grid", {{"ensemble.lambda", {0.5, 0.7}}}},
-            {"seeds", "0-2"},
-            {"set", {"scenario.max_time=1"}},
-            {"out", dir + "/out"},
-            {"jobs", 2}};
+  json f = {
+      {"scenarios", {"configs/parking.json", {{"config", "configs/point_goal.json"}, {"set", {{"ensemble.M", 5}}}}}},
+      {"grid", {{"ensemble.lambda", {0.5, 0.7}}}},
+      {"seeds", "0-2"},
+      {"set", {"scenario.max_time=1"}},
+      {"out", dir + "/out"},
+      {"jobs", 2}};
   std::set<std::string> given, declared;
   for (const auto& [k, v] : f.items()) given.insert(k);
   for (const auto& k : sweep_file_keys()) declared.insert(k.key);

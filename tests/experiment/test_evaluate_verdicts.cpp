@@ -36,7 +36,8 @@ TEST(EvaluateVerdicts, TheBlockBootstrapOfARatioIsExactWhereTheRatioIsConstant) 
   }
   for (std::size_t i = 0; i < b.size(); ++i) near[i] = b[(i * 7 + 3) % b.size()];  // b permuted: the same sum, ratio 1
   const auto blocks = blocks_of(b.size(), 20);
-  const RatioInterval h = block_ratio_interval(half, b, blocks, 100, 0, 9), t = block_ratio_interval(twice, b, blocks, 100, 0, 9);
+  const RatioInterval h = block_ratio_interval(half, b, blocks, 100, 0, 9),
+                      t = block_ratio_interval(twice, b, blocks, 100, 0, 9);
   EXPECT_NEAR(h.estimate, 0.5, 1e-12);
   EXPECT_NEAR(h.lo, 0.5, 1e-12);
   EXPECT_NEAR(h.hi, 0.5, 1e-12);
@@ -65,8 +66,8 @@ void write_dataset_csv(const std::string& path, int n, double noise, Command com
     const double th = rng.uniform(-3.0, 3.0);
     const auto [v, w] = command(i, rng);
     f << rng.uniform(-2, 2) << "," << rng.uniform(-2, 2) << "," << th << "," << v << "," << w << ","
-      << gain * 0.95 * v * std::cos(th) + noise * rng.normal() << "," << gain * 0.95 * v * std::sin(th) + noise * rng.normal()
-      << "," << gain * 0.9 * w + noise * rng.normal() << "\n";
+      << gain * 0.95 * v * std::cos(th) + noise * rng.normal() << ","
+      << gain * 0.95 * v * std::sin(th) + noise * rng.normal() << "," << gain * 0.9 * w + noise * rng.normal() << "\n";
   }
 }
 
@@ -76,9 +77,8 @@ TEST(EvaluateVerdicts, VerdictsAndWarningsOfTheShippedModel) {
   // Inside the training range, many commands: no warning; better than the zero model; worse than
   // the unicycle fitted in-sample to its own kinematics (the network's learned gains are 0.915 and
   // 0.862 of the command, the data's 0.95 and 0.9).
-  write_dataset_csv(dir + "/in.csv", 600, 0.01, [](int, Rng& r) {
-    return std::pair<double, double>(r.uniform(-1.0, 1.0), r.uniform(-1.5, 1.5));
-  });
+  write_dataset_csv(dir + "/in.csv", 600, 0.01,
+                    [](int, Rng& r) { return std::pair<double, double>(r.uniform(-1.0, 1.0), r.uniform(-1.5, 1.5)); });
   auto r = test::run_dmpc("evaluate --weights " + weights + " --data " + dir + "/in.csv --out " + dir + "/in.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json in = json::parse(test::slurp(dir + "/in.json"));
@@ -96,16 +96,21 @@ TEST(EvaluateVerdicts, VerdictsAndWarningsOfTheShippedModel) {
   EXPECT_EQ(r.output.find("warning:"), std::string::npos) << r.output;
   // Three commands, one outside the range (v = 1.5 > 1.2), a robot that moves against its
   // commands (gain -1): every warning.
-  write_dataset_csv(dir + "/out.csv", 90, 0.05, [](int i, Rng&) {
-    const double v[3] = {1.5, 0.2, -0.3}, w[3] = {0.0, 0.5, -0.5};
-    return std::pair<double, double>(v[i % 3], w[i % 3]);
-  }, -1.0);
+  write_dataset_csv(
+      dir + "/out.csv", 90, 0.05,
+      [](int i, Rng&) {
+        const double v[3] = {1.5, 0.2, -0.3}, w[3] = {0.0, 0.5, -0.5};
+        return std::pair<double, double>(v[i % 3], w[i % 3]);
+      },
+      -1.0);
   r = test::run_dmpc("evaluate --weights " + weights + " --data " + dir + "/out.csv --out " + dir + "/out.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json out = json::parse(test::slurp(dir + "/out.json"));
   const std::string all = out["warnings"].dump();
   EXPECT_NE(all.find("the network's R^2 on thetadot is -"), std::string::npos) << all;
-  EXPECT_NE(all.find("30 of 90 scored rows (33.3 %) have commands outside the model's training range"), std::string::npos) << all;
+  EXPECT_NE(all.find("30 of 90 scored rows (33.3 %) have commands outside the model's training range"),
+            std::string::npos)
+      << all;
   EXPECT_NE(all.find("the scored rows hold 3 distinct commands (fewer than 10)"), std::string::npos) << all;
   EXPECT_NE(r.output.find("warning: the scored rows hold 3 distinct commands"), std::string::npos) << r.output;
 }

@@ -57,8 +57,10 @@ INSTANTIATE_TEST_SUITE_P(Shipped, ObstacleScenario,
 // A plant pushed by large noise hits the obstacle: the run stops there, as a failure, and says when.
 TEST(ObstacleRun, ContactEndsTheRunAsAFailureAtTheContactState) {
   const std::string dir = test::temp_dir("obst_contact") + "/run";
-  const auto r = test::run_dmpc("run --config configs/obstacles/close_pass.json --set 'controllers=[\"neural_mpc\"]' "
-                                "--set 'plant.noise_std=[1.5,1.5,0.5]' --set ensemble.M=2 --out " + dir);
+  const auto r = test::run_dmpc(
+      "run --config configs/obstacles/close_pass.json --set 'controllers=[\"neural_mpc\"]' "
+      "--set 'plant.noise_std=[1.5,1.5,0.5]' --set ensemble.M=2 --out " +
+      dir);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json m = json::parse(test::slurp(dir + "/neural_mpc/metrics.json"));
   const json cfg = json::parse(test::slurp(dir + "/config.json"));
@@ -81,9 +83,10 @@ TEST(ObstacleRun, ContactEndsTheRunAsAFailureAtTheContactState) {
 // byte-identical on one and two threads; the sweep's summary.csv carries the obstacle metrics.
 TEST(ObstacleRun, CautiousAndScenarioControllersRecordTheirSolvesAndAreThreadIndependent) {
   const std::string base = test::temp_dir("obst_ctrl");
-  const std::string common = "--config configs/obstacles/close_pass.json "
-                             "--set 'controllers=[\"cautious_dropout_mpc\",\"scenario_mpc\"]' --set ensemble.M=4 "
-                             "--set scenario.max_time=1.5 ";
+  const std::string common =
+      "--config configs/obstacles/close_pass.json "
+      "--set 'controllers=[\"cautious_dropout_mpc\",\"scenario_mpc\"]' --set ensemble.M=4 "
+      "--set scenario.max_time=1.5 ";
   for (const char* t : {"1", "2"}) {
     const auto r = test::run_dmpc("run " + common + "--set ensemble.threads=" + t + " --out " + base + "/t" + t);
     ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -101,9 +104,11 @@ TEST(ObstacleRun, CautiousAndScenarioControllersRecordTheirSolvesAndAreThreadInd
   EXPECT_TRUE(mem.rows.empty());  // no vote
 
   const std::string sw = base + "/sweep";
-  const auto r = test::run_dmpc("sweep --base configs/obstacles/close_pass.json --seeds 0 "
-                                "--set 'controllers=[\"neural_mpc\",\"cautious_dropout_mpc\"]' --set ensemble.M=2 "
-                                "--set scenario.max_time=0.5 --out " + sw);
+  const auto r = test::run_dmpc(
+      "sweep --base configs/obstacles/close_pass.json --seeds 0 "
+      "--set 'controllers=[\"neural_mpc\",\"cautious_dropout_mpc\"]' --set ensemble.M=2 "
+      "--set scenario.max_time=0.5 --out " +
+      sw);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto t = test::read_text_csv(sw + "/summary.csv");
   ASSERT_EQ(t.rows.size(), 1u);
@@ -119,9 +124,11 @@ TEST(ObstacleRun, CautiousAndScenarioControllersRecordTheirSolvesAndAreThreadInd
 // 20 seeds of the study; with the backoff it passes.
 TEST(ObstacleRun, CautiousBacksOffMarginsThatCloseTheCorridorAndPassesThePillar) {
   const std::string dir = test::temp_dir("obst_backoff") + "/run";
-  const auto r = test::run_dmpc("run --config configs/obstacles/corridor_pillar.json --weights data/zoo/paper.json "
-                                "--set ensemble.dropout_p=null --set 'controllers=[\"cautious_dropout_mpc\"]' "
-                                "--set scenario.max_time=6 --seed 0 --out " + dir);
+  const auto r = test::run_dmpc(
+      "run --config configs/obstacles/corridor_pillar.json --weights data/zoo/paper.json "
+      "--set ensemble.dropout_p=null --set 'controllers=[\"cautious_dropout_mpc\"]' "
+      "--set scenario.max_time=6 --seed 0 --out " +
+      dir);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json m = json::parse(test::slurp(dir + "/cautious_dropout_mpc/metrics.json"));
   EXPECT_FALSE(m["collided"].get<bool>());

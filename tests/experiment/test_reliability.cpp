@@ -57,7 +57,8 @@ INSTANTIATE_TEST_SUITE_P(
     Table, BadInputs,
     ::testing::Values(
         BadInput{"RunMalformedJson", "run --config DIR/bad_json.json --out DIR/o", "DIR/bad_json.json:1:"},
-        BadInput{"RunPlantIsACsv", "run --config configs/parking.json --plant data/robot_logs/husky_wetgrass.csv --out DIR/o",
+        BadInput{"RunPlantIsACsv",
+                 "run --config configs/parking.json --plant data/robot_logs/husky_wetgrass.csv --out DIR/o",
                  "data/robot_logs/husky_wetgrass.csv: not a JSON file (it starts with 't,x,y,theta,v,omega'; a JSON "
                  "object starts with '{')"},
         BadInput{"RunTypoNamesTheKey", "run --config configs/parking.json --set ensemble.lamda=0.5 --out DIR/o",
@@ -76,21 +77,26 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"RunWeightsBadShape", "run --config configs/parking.json --weights DIR/shape.json --out DIR/o",
                  "DIR/shape.json: layers[0].weight: expected 30 rows of 2, got row 4 with 1 numbers"},
         BadInput{"RunWeightsWrongOutputs", "run --config configs/parking.json --weights DIR/names.json --out DIR/o",
-                 "DIR/names.json: outputs: the controller needs [xdot,ydot,thetadot] (world frame) or [xdot_body,ydot_body,thetadot] (body frame), got [a,b,c]"},
+                 "DIR/names.json: outputs: the controller needs [xdot,ydot,thetadot] (world frame) or "
+                 "[xdot_body,ydot_body,thetadot] (body frame), got [a,b,c]"},
         BadInput{"RunWeightsMissing", "run --config configs/parking.json --weights DIR/nope.json --out DIR/o",
                  "DIR/nope.json: cannot read file"},
-        BadInput{"RunUnknownOption", "run --config configs/parking.json --lamda 3", "not expected: 3 --lamda (see --help)"},
+        BadInput{"RunUnknownOption", "run --config configs/parking.json --lamda 3",
+                 "not expected: 3 --lamda (see --help)"},
         BadInput{"RunMissingConfigOption", "run --seed 3", "--config is required"},
         BadInput{"PredictMissingInput", "predict --weights data/jackal_mlp.json --input DIR/none.csv --out DIR/o.csv",
                  "DIR/none.csv: cannot read file"},
-        BadInput{"DatasetBadRow", "dataset --log DIR/log.csv --out DIR/o.csv", "DIR/log.csv:3: expected 6 fields, got 5"},
-        BadInput{"TrainBadCsv", "train --data DIR/data.csv --out DIR/o.json", "DIR/data.csv:3: column 'thetadot': 'x' is not a number"},
+        BadInput{"DatasetBadRow", "dataset --log DIR/log.csv --out DIR/o.csv",
+                 "DIR/log.csv:3: expected 6 fields, got 5"},
+        BadInput{"TrainBadCsv", "train --data DIR/data.csv --out DIR/o.json",
+                 "DIR/data.csv:3: column 'thetadot': 'x' is not a number"},
         BadInput{"TrainBadConfigType", "train --data DIR/data.csv --config DIR/train.json --out DIR/o.json",
                  "DIR/train.json: epochs: expected an integer, got string \"many\""},
         BadInput{"SweepUnknownKey", "sweep --config DIR/sweep.json --out DIR/s", "DIR/sweep.json: gird: unknown key"},
         BadInput{"SweepBadGridValue", "sweep --base configs/parking.json --grid ensemble.kappa=0,1 --out DIR/s",
                  "ensemble.kappa: expected a number > 0, got 0"},
-        BadInput{"SweepBadSeeds", "sweep --base configs/parking.json --seeds 5-1 --out DIR/s", "--seeds: expected seeds like 0-19"},
+        BadInput{"SweepBadSeeds", "sweep --base configs/parking.json --seeds 5-1 --out DIR/s",
+                 "--seeds: expected seeds like 0-19"},
         BadInput{"SummarizeNoDir", "summarize DIR/nothing", "DIR/nothing: does not exist"}),
     [](const ::testing::TestParamInfo<BadInput>& i) { return i.param.name; });
 
@@ -105,7 +111,8 @@ TEST(RuntimeFailure, FullDiskExitsWith1AndLeavesNoPartialRun) {
   if (::mount("tmpfs", dir.c_str(), "tmpfs", 0, "size=64k") != 0)
     GTEST_SKIP() << "cannot mount a small tmpfs here (needs root): " << std::strerror(errno);
   test::write_text(dir + "/fill", std::string(40 * 1024, 'x'));
-  const auto r = test::run_dmpc("run --config configs/parking.json --set scenario.max_time=1 --set ensemble.M=2 --out " + dir + "/run");
+  const auto r = test::run_dmpc(
+      "run --config configs/parking.json --set scenario.max_time=1 --set ensemble.M=2 --out " + dir + "/run");
   const bool exists = fs::exists(dir + "/run");
   ::umount(dir.c_str());
   EXPECT_EQ(r.exit_code, 1) << r.output;
@@ -117,9 +124,11 @@ TEST(Interruption, SigtermStopsARunAndRemovesItsDirectory) {
   const std::string dir = test::temp_dir("sigterm");
   const auto r = test::run_command("cd " + test::source_dir() + " && " + test::exe() +
                                    " run --config configs/parking.json --set ensemble.M=40 --set ensemble.threads=1 "
-                                   "--set scenario.tolerance=0.0001 --out " + dir + "/run > " + dir + "/out.txt 2>&1 & echo $!");
+                                   "--set scenario.tolerance=0.0001 --out " +
+                                   dir + "/run > " + dir + "/out.txt 2>&1 & echo $!");
   const int pid = std::stoi(r.output);
-  for (int i = 0; i < 500 && !fs::exists(dir + "/run/config.json"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (int i = 0; i < 500 && !fs::exists(dir + "/run/config.json"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   ASSERT_TRUE(fs::exists(dir + "/run/config.json")) << "the run did not start";
   test::run_command("kill -TERM " + std::to_string(pid));
@@ -132,25 +141,32 @@ TEST(Interruption, SigtermStopsARunAndRemovesItsDirectory) {
 TEST(Interruption, SigintStopsTrainingAndWritesNoWeights) {
   const std::string dir = test::temp_dir("sigint");
   test::write_text(dir + "/gen.json", R"({"examples": {"random_walk": 3000, "teleop": 3000}})");
-  ASSERT_EQ(test::run_command(test::exe() + " generate-data --config " + dir + "/gen.json --out " + dir + "/d.csv").exit_code, 0);
+  ASSERT_EQ(
+      test::run_command(test::exe() + " generate-data --config " + dir + "/gen.json --out " + dir + "/d.csv").exit_code,
+      0);
   const auto r = test::run_command(test::exe() + " train --data " + dir + "/d.csv --epochs 100000 --out " + dir +
                                    "/w.json > " + dir + "/out.txt 2>&1 & echo $!");
   const int pid = std::stoi(r.output);
   std::this_thread::sleep_for(std::chrono::milliseconds(700));
   test::run_command("kill -INT " + std::to_string(pid));
   test::run_command("while kill -0 " + std::to_string(pid) + " 2>/dev/null; do sleep 0.05; done");
-  EXPECT_NE(test::slurp(dir + "/out.txt").find("interrupted (signal 2)"), std::string::npos) << test::slurp(dir + "/out.txt");
+  EXPECT_NE(test::slurp(dir + "/out.txt").find("interrupted (signal 2)"), std::string::npos)
+      << test::slurp(dir + "/out.txt");
   EXPECT_FALSE(fs::exists(dir + "/w.json"));
 }
 
 TEST(Faults, OverflowingNetworkIsSurvivedWithFiniteInputsAndRecordedStatuses) {
   const std::string dir = test::temp_dir("overflow");
-  shipped_weights_with([](json& w) {
-    for (auto& row : w["layers"][1]["weight"])
-      for (auto& v : row) v = v.get<double>() * 1e306;
-  }, dir + "/overflow.json");
-  const auto r = test::run_dmpc("run --config configs/parking.json --weights " + dir + "/overflow.json --set scenario.max_time=1 "
-                           "--set ensemble.M=3 --out " + dir + "/run");
+  shipped_weights_with(
+      [](json& w) {
+        for (auto& row : w["layers"][1]["weight"])
+          for (auto& v : row) v = v.get<double>() * 1e306;
+      },
+      dir + "/overflow.json");
+  const auto r = test::run_dmpc("run --config configs/parking.json --weights " + dir +
+                                "/overflow.json --set scenario.max_time=1 "
+                                "--set ensemble.M=3 --out " +
+                                dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto members = test::read_text_csv(dir + "/run/dropout_mpc/members.csv");
   ASSERT_EQ(members.rows.size(), 30u);
@@ -169,9 +185,11 @@ TEST(Faults, OverflowingNetworkIsSurvivedWithFiniteInputsAndRecordedStatuses) {
 
 TEST(Faults, ZeroTimeLimitIsSurvived) {
   const std::string dir = test::temp_dir("maxtime");
-  const auto r = test::run_dmpc("run --config configs/parking.json --set mpc.solver.method=slsqp "
-                                "--set mpc.solver.slsqp.maxtime=1e-9 --set scenario.max_time=1 "
-                           "--set ensemble.M=3 --out " + dir + "/run");
+  const auto r = test::run_dmpc(
+      "run --config configs/parking.json --set mpc.solver.method=slsqp "
+      "--set mpc.solver.slsqp.maxtime=1e-9 --set scenario.max_time=1 "
+      "--set ensemble.M=3 --out " +
+      dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json m = json::parse(test::slurp(dir + "/run/dropout_mpc/metrics.json"));
   EXPECT_EQ(m["solves"]["by_status"]["maxtime"], 40);
@@ -199,7 +217,8 @@ json without_timing(json j) {
 TEST(Reproducibility, RunDirectoriesAreIdenticalAcrossRerunsAndThreadCountsButForTiming) {
   const std::string dir = test::temp_dir("repro");
   // The same output directory each time (it is part of config.json), moved aside after each run.
-  const std::string base = "run --config configs/point_goal.json --seed 11 --set scenario.max_time=2 --out " + dir + "/run";
+  const std::string base =
+      "run --config configs/point_goal.json --seed 11 --set scenario.max_time=2 --out " + dir + "/run";
   for (const auto& [name, threads] : std::vector<std::pair<std::string, int>>{{"a", 1}, {"b", 2}, {"c", 2}}) {
     ASSERT_EQ(test::run_dmpc(base + " --set ensemble.threads=" + std::to_string(threads)).exit_code, 0);
     fs::rename(dir + "/run", dir + "/" + name);

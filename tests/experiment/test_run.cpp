@@ -19,10 +19,10 @@ const std::map<std::string, std::vector<std::string>> kHeaders = {
     {"inputs.csv", {"step", "t", "v", "omega", "v_nn", "omega_nn", "v_ens", "omega_ens"}},
     {"members.csv", {"step", "t", "member", "cost", "weight", "v", "omega", "status"}},
     // The shipped model's calibration has the conformal intervals at 0.68 and 0.95 (issue 22).
-    {"uncertainty.csv", {"step", "t", "mean_x", "mean_y", "mean_theta", "std_x", "std_y", "std_theta", "epistemic_std_x",
-                         "epistemic_std_y", "epistemic_std_theta", "lo_68_x", "hi_68_x", "lo_68_y", "hi_68_y",
-                         "lo_68_theta", "hi_68_theta", "lo_95_x", "hi_95_x", "lo_95_y", "hi_95_y", "lo_95_theta",
-                         "hi_95_theta"}},
+    {"uncertainty.csv", {"step",    "t",         "mean_x",          "mean_y",          "mean_theta",          "std_x",
+                         "std_y",   "std_theta", "epistemic_std_x", "epistemic_std_y", "epistemic_std_theta", "lo_68_x",
+                         "hi_68_x", "lo_68_y",   "hi_68_y",         "lo_68_theta",     "hi_68_theta",         "lo_95_x",
+                         "hi_95_x", "lo_95_y",   "hi_95_y",         "lo_95_theta",     "hi_95_theta"}},
     {"calibration.csv", {"step", "t", "err_x", "err_y", "err_theta", "z_x", "z_y", "z_theta"}},
 };
 
@@ -61,7 +61,8 @@ void check_calibration(const std::string& dir, const std::string& expected_model
       EXPECT_NEAR(std::stod(cal.rows[s][2 + j]), e, 1e-12) << "step " << s;
       const double epi = std::stod(unc.rows[s][8 + j]);
       const double sd = std::stod(unc.rows[s][5 + j]);
-      EXPECT_NEAR(sd, scale[j] * std::sqrt(epi * epi + T * T * res[j]), 1e-12 * sd) << "step " << s << " component " << j;
+      EXPECT_NEAR(sd, scale[j] * std::sqrt(epi * epi + T * T * res[j]), 1e-12 * sd)
+          << "step " << s << " component " << j;
       EXPECT_NEAR(std::stod(cal.rows[s][5 + j]), e / sd, 1e-9 * std::max(1.0, std::abs(e / sd))) << "step " << s;
       inside[j] += std::abs(e) <= sd;
     }
@@ -238,36 +239,45 @@ TEST(Run, SameSeedGivesIdenticalFilesWithOneAndTwoThreads) {
   ASSERT_EQ(run(base + "--out " + dir + "/t2 --set ensemble.threads=2").exit_code, 0);
   ASSERT_EQ(run(base + "--out " + dir + "/t2b --set ensemble.threads=2").exit_code, 0);
   for (const std::string ctrl : {"neural_mpc", "dropout_mpc"})
-    for (const char* f : {"trajectory.csv", "inputs.csv", "members.csv", "uncertainty.csv", "calibration.csv", "solves.csv"}) {
+    for (const char* f :
+         {"trajectory.csv", "inputs.csv", "members.csv", "uncertainty.csv", "calibration.csv", "solves.csv"}) {
       const std::string a = test::slurp(dir + "/t1/" + ctrl + "/" + f);
       EXPECT_FALSE(a.empty());
       EXPECT_EQ(a, test::slurp(dir + "/t2/" + ctrl + "/" + f)) << ctrl << "/" << f;
       EXPECT_EQ(a, test::slurp(dir + "/t2b/" + ctrl + "/" + f)) << ctrl << "/" << f;
     }
   // Another seed: other noise, other masks.
-  ASSERT_EQ(run("--config configs/parking.json --set scenario.max_time=1.5 --seed 5 --out " + dir + "/s5").exit_code, 0);
+  ASSERT_EQ(run("--config configs/parking.json --set scenario.max_time=1.5 --seed 5 --out " + dir + "/s5").exit_code,
+            0);
   EXPECT_NE(test::slurp(dir + "/t1/dropout_mpc/trajectory.csv"), test::slurp(dir + "/s5/dropout_mpc/trajectory.csv"));
 }
 
 TEST(Run, BothControllersSeeTheSameNoiseAndLambdaOneIsNeuralMpc) {
   const std::string dir = test::temp_dir("lambda1");
-  const auto r = run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.lambda=1 --set "
-                     "ensemble.M=3 --out " + dir + "/run");
+  const auto r =
+      run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.lambda=1 --set "
+          "ensemble.M=3 --out " +
+          dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json cfg = json::parse(test::slurp(dir + "/run/config.json"));
   EXPECT_EQ(cfg["ensemble"]["M"], 3);
   EXPECT_EQ(cfg["ensemble"]["lambda"], 1);
   // xi is unset in parking.json, so it resolves to 1 - lambda = 0: plain neural MPC.
   EXPECT_EQ(cfg["ensemble"]["xi"], 0.0);
-  const auto r2 = run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.lambda=1 --set "
-                      "ensemble.xi=0 --set ensemble.M=3 --out " + dir + "/run2");
+  const auto r2 =
+      run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.lambda=1 --set "
+          "ensemble.xi=0 --set ensemble.M=3 --out " +
+          dir + "/run2");
   ASSERT_EQ(r2.exit_code, 0) << r2.output;
   // With lambda = 1, xi = 0 Dropout MPC applies u_nn: the same closed loop as neural MPC.
-  EXPECT_EQ(test::slurp(dir + "/run2/neural_mpc/trajectory.csv"), test::slurp(dir + "/run2/dropout_mpc/trajectory.csv"));
+  EXPECT_EQ(test::slurp(dir + "/run2/neural_mpc/trajectory.csv"),
+            test::slurp(dir + "/run2/dropout_mpc/trajectory.csv"));
   EXPECT_EQ(test::slurp(dir + "/run/neural_mpc/trajectory.csv"), test::slurp(dir + "/run/dropout_mpc/trajectory.csv"));
   // With xi set explicitly, lambda = 1 is not neural MPC.
-  const auto r3 = run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.lambda=1 --set "
-                      "ensemble.xi=0.3 --set ensemble.M=3 --out " + dir + "/run3");
+  const auto r3 =
+      run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.lambda=1 --set "
+          "ensemble.xi=0.3 --set ensemble.M=3 --out " +
+          dir + "/run3");
   ASSERT_EQ(r3.exit_code, 0) << r3.output;
   EXPECT_NE(test::slurp(dir + "/run3/neural_mpc/inputs.csv"), test::slurp(dir + "/run3/dropout_mpc/inputs.csv"));
   EXPECT_EQ(test::read_text_csv(dir + "/run2/dropout_mpc/members.csv").rows.size(),
@@ -279,8 +289,9 @@ TEST(Run, PaperTerminalEqualityRunsToTheEndAndReportsItPerStep) {
   const auto r = run("--config configs/paper_parking.json --set ensemble.M=4 --out " + dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto solves = test::read_text_csv(dir + "/run/dropout_mpc/solves.csv");
-  EXPECT_EQ(solves.header, (std::vector<std::string>{"step", "t", "member", "status", "evaluations", "cost",
-                                                      "terminal_violation", "terminal_met", "obstacle_violation", "margin_scale"}));
+  EXPECT_EQ(solves.header,
+            (std::vector<std::string>{"step", "t", "member", "status", "evaluations", "cost", "terminal_violation",
+                                      "terminal_met", "obstacle_violation", "margin_scale"}));
   const json m = json::parse(test::slurp(dir + "/run/dropout_mpc/metrics.json"));
   ASSERT_EQ(solves.rows.size(), 5 * m["steps"].get<std::size_t>());
   long long met = 0;
@@ -296,8 +307,10 @@ TEST(Run, PaperTerminalEqualityRunsToTheEndAndReportsItPerStep) {
 
 TEST(Run, HorizonsAreWrittenForTheRequestedSteps) {
   const std::string dir = test::temp_dir("hz");
-  const auto r = run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.M=2 "
-                     "--set 'output.horizons=[0,3]' --out " + dir + "/run");
+  const auto r =
+      run("--config configs/parking.json --set scenario.max_time=1.0 --set ensemble.M=2 "
+          "--set 'output.horizons=[0,3]' --out " +
+          dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto h = test::read_text_csv(dir + "/run/dropout_mpc/horizons.csv");
   EXPECT_EQ(h.header, (std::vector<std::string>{"step", "member", "k", "x", "y", "theta"}));
@@ -320,7 +333,9 @@ TEST_P(RunConfigErrors, ExitWith2AndAOneLineMessageNamingTheKey) {
   test::write_text(dir + "/old.json", R"({"mpc": {"solver": {"xtol_rel": 1e-6}}})");
   test::write_text(dir + "/old_block.json", R"({"mpc": {"blocking": {"length": 1}}})");
   test::write_text(dir + "/syntax.json", "{\n \"ensemble\": {\"M\": 10,}\n}\n");
-  test::write_text(dir + "/names.json", R"({"format":"dropout-mpc-mlp/1","inputs":["a","b","c","d","e"],"outputs":["p","q","r"],"activation":"sigmoid","dropout":{"p":0.2,"sites":[]},"input_scaling":{"mean":[0,0,0,0,0],"std":[1,1,1,1,1]},"output_scaling":{"mean":[0,0,0],"std":[1,1,1]},"layers":[{"weight":[[0,0,0,0,0],[0,0,0,0,0],[0,0,0,0,0]],"bias":[0,0,0]}]})");
+  test::write_text(
+      dir + "/names.json",
+      R"({"format":"dropout-mpc-mlp/1","inputs":["a","b","c","d","e"],"outputs":["p","q","r"],"activation":"sigmoid","dropout":{"p":0.2,"sites":[]},"input_scaling":{"mean":[0,0,0,0,0],"std":[1,1,1,1,1]},"output_scaling":{"mean":[0,0,0],"std":[1,1,1]},"layers":[{"weight":[[0,0,0,0,0],[0,0,0,0,0],[0,0,0,0,0]],"bias":[0,0,0]}]})");
   std::string args = GetParam().args;
   for (std::size_t p; (p = args.find("DIR")) != std::string::npos;) args.replace(p, 3, dir);
   const auto r = run(args + " --out " + dir + "/out");
@@ -336,14 +351,20 @@ INSTANTIATE_TEST_SUITE_P(
     Cases, RunConfigErrors,
     ::testing::Values(
         ConfigError{"UnknownKey", "--config DIR/typo.json", "DIR/typo.json: ensemble.lamda: unknown key"},
-        ConfigError{"WrongType", "--config DIR/type.json", "DIR/type.json: ensemble.M: expected an integer, got string \"ten\""},
+        ConfigError{"WrongType", "--config DIR/type.json",
+                    "DIR/type.json: ensemble.M: expected an integer, got string \"ten\""},
         ConfigError{"MalformedJson", "--config DIR/syntax.json", "DIR/syntax.json:2:"},
         ConfigError{"MissingConfig", "--config DIR/none.json", "DIR/none.json: cannot read file"},
-        ConfigError{"NegativeM", "--config configs/parking.json --set ensemble.M=-1", "ensemble.M: expected an integer in [0,"},
-        ConfigError{"PIsOne", "--config configs/parking.json --set ensemble.dropout_p=1", "ensemble.dropout_p: expected a number in [0, 1)"},
-        ConfigError{"KappaZero", "--config configs/parking.json --set ensemble.kappa=0", "ensemble.kappa: expected a number > 0"},
-        ConfigError{"NegativeLambda", "--config configs/parking.json --set ensemble.lambda=-0.1", "ensemble.lambda: expected a number >= 0"},
-        ConfigError{"HorizonZero", "--config configs/parking.json --set mpc.horizon=0", "mpc.horizon: expected an integer in [1,"},
+        ConfigError{"NegativeM", "--config configs/parking.json --set ensemble.M=-1",
+                    "ensemble.M: expected an integer in [0,"},
+        ConfigError{"PIsOne", "--config configs/parking.json --set ensemble.dropout_p=1",
+                    "ensemble.dropout_p: expected a number in [0, 1)"},
+        ConfigError{"KappaZero", "--config configs/parking.json --set ensemble.kappa=0",
+                    "ensemble.kappa: expected a number > 0"},
+        ConfigError{"NegativeLambda", "--config configs/parking.json --set ensemble.lambda=-0.1",
+                    "ensemble.lambda: expected a number >= 0"},
+        ConfigError{"HorizonZero", "--config configs/parking.json --set mpc.horizon=0",
+                    "mpc.horizon: expected an integer in [1,"},
         ConfigError{"BlockLengthZero", "--config configs/parking.json --set mpc.solver.slsqp.blocking.length=0",
                     "mpc.solver.slsqp.blocking.length: expected an integer in [1,"},
         ConfigError{"BlockingUnknownKey", "--config configs/parking.json --set mpc.solver.slsqp.blocking.size=2",
@@ -353,38 +374,50 @@ INSTANTIATE_TEST_SUITE_P(
                     "--set: mpc.blocking.length: moved to mpc.solver.slsqp.blocking.length"},
         ConfigError{"MovedMaxeval", "--config configs/parking.json --set mpc.solver.maxeval=200",
                     "--set: mpc.solver.maxeval: moved to mpc.solver.slsqp.maxeval"},
-        ConfigError{"MovedKeyInFile", "--config DIR/old.json", "DIR/old.json: mpc.solver.xtol_rel: moved to mpc.solver.slsqp.xtol_rel"},
-        ConfigError{"MovedBlockInFile", "--config DIR/old_block.json", "DIR/old_block.json: mpc.blocking: moved to mpc.solver.slsqp.blocking"},
+        ConfigError{"MovedKeyInFile", "--config DIR/old.json",
+                    "DIR/old.json: mpc.solver.xtol_rel: moved to mpc.solver.slsqp.xtol_rel"},
+        ConfigError{"MovedBlockInFile", "--config DIR/old_block.json",
+                    "DIR/old_block.json: mpc.blocking: moved to mpc.solver.slsqp.blocking"},
         ConfigError{"NoStoppingCriterion",
                     "--config configs/parking.json --set mpc.solver.slsqp.xtol_rel=0 --set mpc.solver.slsqp.ftol_rel=0 "
                     "--set mpc.solver.slsqp.maxeval=0",
                     "mpc.solver.slsqp: expected at least one stopping criterion"},
         ConfigError{"DtZero", "--config configs/parking.json --set mpc.dt=0", "mpc.dt: expected a number > 0"},
-        ConfigError{"ToleranceNegative", "--config configs/parking.json --set scenario.tolerance=-1", "scenario.tolerance: expected a number > 0"},
-        ConfigError{"NoiseNegative", "--config configs/parking.json --set 'plant.noise_std=[0,-1,0]'", "plant.noise_std[1]: expected a number >= 0"},
-        ConfigError{"UminAboveUmax", "--config configs/parking.json --set 'mpc.u_min=[2,-1]'", "mpc.u_min: expected u_min < u_max"},
-        ConfigError{"GoalLength", "--config configs/parking.json --set 'scenario.goal=[0,1]'", "scenario.goal: expected 3 numbers, got 2"},
-        ConfigError{"SetUnknown", "--config configs/parking.json --set ensemble.lamda=0.5", "--set: ensemble.lamda: unknown key"},
-        ConfigError{"SetBadValue", "--config configs/parking.json --set ensemble.M=ten", "--set: ensemble.M: expected an integer, got 'ten'"},
+        ConfigError{"ToleranceNegative", "--config configs/parking.json --set scenario.tolerance=-1",
+                    "scenario.tolerance: expected a number > 0"},
+        ConfigError{"NoiseNegative", "--config configs/parking.json --set 'plant.noise_std=[0,-1,0]'",
+                    "plant.noise_std[1]: expected a number >= 0"},
+        ConfigError{"UminAboveUmax", "--config configs/parking.json --set 'mpc.u_min=[2,-1]'",
+                    "mpc.u_min: expected u_min < u_max"},
+        ConfigError{"GoalLength", "--config configs/parking.json --set 'scenario.goal=[0,1]'",
+                    "scenario.goal: expected 3 numbers, got 2"},
+        ConfigError{"SetUnknown", "--config configs/parking.json --set ensemble.lamda=0.5",
+                    "--set: ensemble.lamda: unknown key"},
+        ConfigError{"SetBadValue", "--config configs/parking.json --set ensemble.M=ten",
+                    "--set: ensemble.M: expected an integer, got 'ten'"},
         // Invalid UTF-8 from the command line (found by fuzz_config): an error, not std::terminate.
-        ConfigError{"SetNotUtf8", "--config configs/parking.json --set \"$(printf 'ensemble.xi=M\\263')\"", "--set: not valid UTF-8"},
+        ConfigError{"SetNotUtf8", "--config configs/parking.json --set \"$(printf 'ensemble.xi=M\\263')\"",
+                    "--set: not valid UTF-8"},
         ConfigError{"FeedbackNeedsBoxDdp",
                     "--config configs/parking.json --set mpc.solver.method=slsqp --set ensemble.warm_start=feedback",
                     "ensemble.warm_start: feedback needs mpc.solver.method = box_ddp"},
         ConfigError{"BoxDdpEquality", "--config configs/paper_parking.json --set mpc.solver.method=box_ddp",
                     "mpc.solver.method: box_ddp has no terminal constraint"},
-        ConfigError{"BoxDdpExactRk4",
-                    "--config configs/parking.json --set mpc.integrator=rk4",
+        ConfigError{"BoxDdpExactRk4", "--config configs/parking.json --set mpc.integrator=rk4",
                     "mpc.solver.method: box_ddp's exact second-order terms need mpc.integrator = euler"},
         ConfigError{"SolverMethodUnknown", "--config configs/parking.json --set mpc.solver.method=ipopt",
                     "mpc.solver.method: expected one of"},
         ConfigError{"SetNumberOverflow", "--config configs/parking.json --set ensemble.M=3e999",
                     "--set: ensemble.M: expected an integer, got '3e999'"},
-        ConfigError{"SetNoEquals", "--config configs/parking.json --set ensemble.M", "--set ensemble.M: expected key=value"},
-        ConfigError{"PeriodNotMultiple", "--config configs/parking.json --set control.period=0.105", "control.period: expected an integer multiple of plant.dt"},
-        ConfigError{"MissingWeights", "--config configs/parking.json --weights DIR/none.json", "DIR/none.json: cannot read file"},
+        ConfigError{"SetNoEquals", "--config configs/parking.json --set ensemble.M",
+                    "--set ensemble.M: expected key=value"},
+        ConfigError{"PeriodNotMultiple", "--config configs/parking.json --set control.period=0.105",
+                    "control.period: expected an integer multiple of plant.dt"},
+        ConfigError{"MissingWeights", "--config configs/parking.json --weights DIR/none.json",
+                    "DIR/none.json: cannot read file"},
         ConfigError{"UnknownController", "--config configs/parking.json --set 'controllers=[\"neural_mpc\",\"lqr\"]'",
-                    "controllers: expected names from neural_mpc, dropout_mpc, oracle_mpc, cautious_dropout_mpc, scenario_mpc, mean_vote_mpc, got \"lqr\""},
+                    "controllers: expected names from neural_mpc, dropout_mpc, oracle_mpc, cautious_dropout_mpc, "
+                    "scenario_mpc, mean_vote_mpc, got \"lqr\""},
         ConfigError{"NegativeObstacleRadius",
                     "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[2,2],\"radius\":-0.1}]'",
                     "scenario.obstacles[0].radius: expected a finite number > 0, got -0.1"},
@@ -392,14 +425,16 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"NonFiniteObstacleRadius",
                     "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[2,2],\"radius\":\"inf\"}]'",
                     "scenario.obstacles[0].radius: expected a number > 0"},
-        ConfigError{"NonFiniteObstacleCenter",
-                    "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[\"nan\",2],\"radius\":0.1}]'",
-                    "scenario.obstacles[0].center: expected 2 numbers [x, y]"},
+        ConfigError{
+            "NonFiniteObstacleCenter",
+            "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[\"nan\",2],\"radius\":0.1}]'",
+            "scenario.obstacles[0].center: expected 2 numbers [x, y]"},
         ConfigError{"ObstacleUnknownKey",
                     "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[2,2],\"r\":0.1}]'",
                     "scenario.obstacles[0].r: unknown key (center, radius)"},
         ConfigError{"StartInsideObstacle",
-                    "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[2,2],\"radius\":0.1},{\"center\":[0.3,0],\"radius\":0.1}]'",
+                    "--config configs/parking.json --set "
+                    "'scenario.obstacles=[{\"center\":[2,2],\"radius\":0.1},{\"center\":[0.3,0],\"radius\":0.1}]'",
                     "scenario.start: the robot (plant.radius 0.333000 m) overlaps scenario.obstacles[1] there"},
         ConfigError{"GoalInsideObstacle",
                     "--config configs/parking.json --set 'scenario.obstacles=[{\"center\":[0,1.2],\"radius\":0.2}]'",
@@ -408,14 +443,15 @@ INSTANTIATE_TEST_SUITE_P(
                     "--config configs/parking.json --set 'controllers=[\"oracle_mpc\",\"oracle_mpc\"]'",
                     "controllers: duplicate \"oracle_mpc\""},
         ConfigError{"WeightsDoNotFit", "--config configs/parking.json --weights DIR/names.json",
-                    "DIR/names.json: inputs: 'a' is not one of the controller's features [x,y,theta,v,omega,sin_theta,cos_theta,v_b,omega_b]"}),
+                    "DIR/names.json: inputs: 'a' is not one of the controller's features "
+                    "[x,y,theta,v,omega,sin_theta,cos_theta,v_b,omega_b]"}),
     [](const ::testing::TestParamInfo<ConfigError>& i) { return i.param.name; });
 
 TEST(Run, OracleMpcReachesBothGoalsOnThePlantsOwnModel) {
   for (const std::string scenario : {"parking", "point_goal"}) {
     const std::string dir = test::temp_dir("oracle_" + scenario);
-    const auto r = run("--config configs/" + scenario + ".json --set 'controllers=[\"neural_mpc\",\"oracle_mpc\"]' --out " +
-                       dir + "/run");
+    const auto r = run("--config configs/" + scenario +
+                       ".json --set 'controllers=[\"neural_mpc\",\"oracle_mpc\"]' --out " + dir + "/run");
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const json s = json::parse(test::slurp(dir + "/run/summary.json"));
     EXPECT_EQ(s["controllers"].size(), 2u);
@@ -435,7 +471,8 @@ TEST(Run, OracleMpcReachesBothGoalsOnThePlantsOwnModel) {
 
 TEST(Run, ExistingRunDirectoryNeedsForce) {
   const std::string dir = test::temp_dir("force");
-  const std::string args = "--config configs/parking.json --set scenario.max_time=0.3 --set ensemble.M=1 --out " + dir + "/run";
+  const std::string args =
+      "--config configs/parking.json --set scenario.max_time=0.3 --set ensemble.M=1 --out " + dir + "/run";
   ASSERT_EQ(run(args).exit_code, 0);
   const auto again = run(args);
   EXPECT_EQ(again.exit_code, 2);

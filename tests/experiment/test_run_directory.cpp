@@ -38,19 +38,23 @@ TEST(RunDirectory, WhatRunWritesIsCompleteAndEveryMissingPieceIsNamed) {
       EXPECT_TRUE(fs::exists(run + "/" + c + "/" + f)) << c << "/" << f;
     EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kTrajectory)).header,
               run_dir::trajectory_columns());
-    EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kSolves)).header, run_dir::solves_columns());
-    EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kMembers)).header, run_dir::members_columns());
-    EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kInputs)).header, run_dir::inputs_columns());
+    EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kSolves)).header,
+              run_dir::solves_columns());
+    EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kMembers)).header,
+              run_dir::members_columns());
+    EXPECT_EQ(test::read_text_csv(run_dir::controller_file(run, c, run_dir::kInputs)).header,
+              run_dir::inputs_columns());
   }
   // Each piece removed in turn from a copy: not complete, and the reason names it.
   struct Case {
     std::string remove, reason;
   };
-  for (const Case& k : std::vector<Case>{{"summary.json", "no summary.json"},
-                                         {"config.json", "summary.json stands without config.json"},
-                                         {"dropout_mpc/metrics.json", "summary.json stands without dropout_mpc/metrics.json"},
-                                         {"neural_mpc/solves.csv", "summary.json stands without neural_mpc/solves.csv"},
-                                         {"neural_mpc", "summary.json stands without neural_mpc/trajectory.csv"}}) {
+  for (const Case& k :
+       std::vector<Case>{{"summary.json", "no summary.json"},
+                         {"config.json", "summary.json stands without config.json"},
+                         {"dropout_mpc/metrics.json", "summary.json stands without dropout_mpc/metrics.json"},
+                         {"neural_mpc/solves.csv", "summary.json stands without neural_mpc/solves.csv"},
+                         {"neural_mpc", "summary.json stands without neural_mpc/trajectory.csv"}}) {
     const std::string copy = test::temp_dir("rundir_copy") + "/run";
     fs::copy(run, copy, fs::copy_options::recursive);
     fs::remove_all(copy + "/" + k.remove);
@@ -110,8 +114,9 @@ TEST(RunDirectory, TheTableOfRunFilesNamesEveryFileOnceWithTheWritersColumns) {
     EXPECT_TRUE(names.insert(f.name).second) << f.name;
     EXPECT_TRUE(keys.insert(f.key).second) << f.key;
     if (f.scope == run_dir::Scope::Controller && f.required_since >= 0) required.emplace_back(f.name);
-    const std::string path = f.scope == run_dir::Scope::Run ? run_dir::file(finished_run(), f.name)
-                                                            : run_dir::controller_file(finished_run(), "neural_mpc", f.name);
+    const std::string path = f.scope == run_dir::Scope::Run
+                                 ? run_dir::file(finished_run(), f.name)
+                                 : run_dir::controller_file(finished_run(), "neural_mpc", f.name);
     if (f.required_since >= 0) {
       EXPECT_TRUE(fs::exists(path)) << path;
     }
@@ -179,7 +184,8 @@ TEST(RunDirectory, AuditAndCalibrateRefuseAnIncompleteRunNamingWhatIsMissing) {
   const std::string copy = test::temp_dir("rundir_refuse") + "/run";
   fs::copy(finished_run(), copy, fs::copy_options::recursive);
   fs::remove(copy + "/dropout_mpc/uncertainty.csv");
-  const std::string why = copy + ": not a complete run directory (summary.json stands without dropout_mpc/uncertainty.csv)";
+  const std::string why =
+      copy + ": not a complete run directory (summary.json stands without dropout_mpc/uncertainty.csv)";
   auto r = test::run_dmpc("audit " + copy);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(r.output, "error: " + why + "\n");
@@ -187,12 +193,14 @@ TEST(RunDirectory, AuditAndCalibrateRefuseAnIncompleteRunNamingWhatIsMissing) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(r.output, "error: " + why + "\n");
   EXPECT_FALSE(fs::exists(copy + "/w.json"));
-  r = test::run_dmpc("calibrate --config configs/point_goal.json --runs " + copy + "/missing --out " + copy + "/w.json");
+  r = test::run_dmpc("calibrate --config configs/point_goal.json --runs " + copy + "/missing --out " + copy +
+                     "/w.json");
   EXPECT_EQ(r.output, "error: " + copy + "/missing: does not exist\n");
 }
 
 TEST(RunDirectory, NamesThatBecomePathComponentsAreChecked) {
-  for (const char* ok : {"parking", "ring_3", "ensemble.M=10_seed=0", "a..b", "..x", "model.weights=..-..-w.json_seed=0"})
+  for (const char* ok :
+       {"parking", "ring_3", "ensemble.M=10_seed=0", "a..b", "..x", "model.weights=..-..-w.json_seed=0"})
     EXPECT_NO_THROW(run_dir::check_path_component(ok, "k")) << ok;
   struct Case {
     std::string value, why;

@@ -34,14 +34,16 @@ int count(const json& summary, const std::string& part) {
 
 TEST(RunWarnings, AShippedRunThatReachesTheGoalWarnsNothingAndReportsItsSolves) {
   const std::string dir = test::temp_dir("warn_none");
-  const Ran x = run(dir + "/run", "--config configs/parking.json --set "
-                                  "'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]'");
+  const Ran x = run(dir + "/run",
+                    "--config configs/parking.json --set "
+                    "'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]'");
   EXPECT_EQ(x.summary["warnings"], json::array()) << x.summary["warnings"];
   EXPECT_EQ(x.r.output.find("warning:"), std::string::npos) << x.r.output;
   EXPECT_NE(x.r.output.find("converged solves (share)  1.000           1.000           1.000"), std::string::npos)
       << x.r.output;
   EXPECT_NE(x.r.output.find("input bounds: v [-1.0,1.0], omega [-1.5,1.5] (mpc.input_bounds = \"config\")"),
-            std::string::npos) << x.r.output;
+            std::string::npos)
+      << x.r.output;
   const json m = json::parse(test::slurp(dir + "/run/dropout_mpc/metrics.json"));
   EXPECT_EQ(m["solves"]["converged"], m["solves"]["by_status"]["ok"]);
   EXPECT_EQ(m["solves"]["converged_share"].get<double>(),
@@ -53,8 +55,9 @@ TEST(RunWarnings, AShippedRunThatReachesTheGoalWarnsNothingAndReportsItsSolves) 
 
 TEST(RunWarnings, AMissIsNamedAndTheOraclesMissIsThePlants) {
   const std::string dir = test::temp_dir("warn_miss");
-  const Ran x = run(dir + "/run", "--config configs/parking.json --set scenario.max_time=1 --set "
-                                  "'controllers=[\"neural_mpc\",\"oracle_mpc\"]'");
+  const Ran x = run(dir + "/run",
+                    "--config configs/parking.json --set scenario.max_time=1 --set "
+                    "'controllers=[\"neural_mpc\",\"oracle_mpc\"]'");
   EXPECT_EQ(count(x.summary, "neural_mpc: did not reach the goal (final position error "), 1) << x.summary["warnings"];
   EXPECT_EQ(count(x.summary, "oracle_mpc, which knows the plant, did not reach the goal"), 1) << x.summary["warnings"];
   EXPECT_EQ(x.summary["warnings"].size(), 2u) << x.summary["warnings"];
@@ -64,8 +67,9 @@ TEST(RunWarnings, AMissIsNamedAndTheOraclesMissIsThePlants) {
 TEST(RunWarnings, UnconvergedSolvesAreNamedUnlessTheSolverIsBudgeted) {
   const std::string dir = test::temp_dir("warn_conv");
   // Two box_ddp iterations per solve: most solves end at max_iter (maxeval), not converged.
-  Ran x = run(dir + "/cut", "--config configs/point_goal.json --set mpc.solver.box_ddp.max_iter=2 --set "
-                            "scenario.max_time=2");
+  Ran x = run(dir + "/cut",
+              "--config configs/point_goal.json --set mpc.solver.box_ddp.max_iter=2 --set "
+              "scenario.max_time=2");
   EXPECT_EQ(count(x.summary, "neural_mpc: "), 2) << x.summary["warnings"];  // the miss, the solves
   EXPECT_EQ(count(x.summary, "% of its solves did not converge"), 2) << x.summary["warnings"];
   EXPECT_LT(x.summary["controllers"]["dropout_mpc"]["converged_share"].get<double>(), 0.99);
@@ -82,14 +86,18 @@ TEST(RunWarnings, UnconvergedSolvesAreNamedUnlessTheSolverIsBudgeted) {
 TEST(RunWarnings, ModelRangeBoundsBelowHalfTheRobotsLimitsAreNamed) {
   const std::string dir = test::temp_dir("warn_range");
   json w = json::parse(test::slurp(test::source_dir() + "/data/jackal_mlp.json"));
-  const std::string common = " --config configs/parking.json --set mpc.input_bounds=model_range --set scenario.max_time=0.5"
-                             " --set 'controllers=[\"neural_mpc\"]'";
+  const std::string common =
+      " --config configs/parking.json --set mpc.input_bounds=model_range --set scenario.max_time=0.5"
+      " --set 'controllers=[\"neural_mpc\"]'";
   // Left turns up to 0.259 rad/s only (as in issue 50's log): below half of omega's 1.5 rad/s.
   w["training"]["ranges"]["omega"] = {-1.0, 0.259};
   test::write_text(dir + "/narrow.json", w.dump());
   Ran x = run(dir + "/narrow", "--weights " + dir + "/narrow.json" + common);
-  EXPECT_EQ(count(x.summary, "mpc.input_bounds = \"model_range\" bounds omega to [-1, 0.259], below half of the "
-                             "robot's limits [-1.5, 1.5]"), 1) << x.summary["warnings"];
+  EXPECT_EQ(count(x.summary,
+                  "mpc.input_bounds = \"model_range\" bounds omega to [-1, 0.259], below half of the "
+                  "robot's limits [-1.5, 1.5]"),
+            1)
+      << x.summary["warnings"];
   EXPECT_EQ(count(x.summary, "bounds v to"), 0) << x.summary["warnings"];
   EXPECT_EQ(x.summary["input_bounds"]["omega"], json::parse("[-1.0, 0.259]"));
   // Cut, but to more than half: no such warning.
@@ -106,8 +114,9 @@ TEST(RunWarnings, ModelRangeBoundsBelowHalfTheRobotsLimitsAreNamed) {
 TEST(RunWarnings, ModelRangeBoundsWithFewRowsOrHeldOutDataBeyondThemAreNamed) {
   const std::string dir = test::temp_dir("warn_support");
   json w = json::parse(test::slurp(test::source_dir() + "/data/jackal_mlp.json"));
-  const std::string common = " --config configs/parking.json --set mpc.input_bounds=model_range --set scenario.max_time=0.5"
-                             " --set 'controllers=[\"neural_mpc\"]'";
+  const std::string common =
+      " --config configs/parking.json --set mpc.input_bounds=model_range --set scenario.max_time=0.5"
+      " --set 'controllers=[\"neural_mpc\"]'";
   json& g = w["training"]["ranges"];
   g["v"] = {-1.0, 1.0};
   g["omega"] = {-0.9, 0.9};
@@ -118,14 +127,19 @@ TEST(RunWarnings, ModelRangeBoundsWithFewRowsOrHeldOutDataBeyondThemAreNamed) {
   // v's bounds are the robot's (u_min/u_max = [-1, 1]): not the model's, nothing said of them.
   EXPECT_EQ(count(x.summary, "fewer than 10 of "), 0) << x.summary["warnings"];
   EXPECT_EQ(count(x.summary, "bounds omega >= -0.9 (the data reaches -1.3) in rows " + dir +
-                                 "/thin.json was not trained on (its test split)"), 1) << x.summary["warnings"];
+                                 "/thin.json was not trained on (its test split)"),
+            1)
+      << x.summary["warnings"];
   EXPECT_EQ(x.summary["input_bounds"]["model_range"]["rows_near_bound"]["omega"], json::parse("[40, 60]"));
-  EXPECT_NE(x.r.output.find("with training rows near each bound v 50, 3; omega 40, 60)"), std::string::npos) << x.r.output;
+  EXPECT_NE(x.r.output.find("with training rows near each bound v 50, 3; omega 40, 60)"), std::string::npos)
+      << x.r.output;
   g["v"] = {-0.8, 0.7};
   test::write_text(dir + "/thin_v.json", w.dump());
   x = run(dir + "/thin_v", "--weights " + dir + "/thin_v.json" + common);
-  EXPECT_EQ(count(x.summary, "fewer than 10 of " + dir + "/thin_v.json's training rows lie within 5 % of the range's "
-                             "width of v <= 0.7 (3 rows): the network has barely seen commands there"), 1)
+  EXPECT_EQ(count(x.summary, "fewer than 10 of " + dir +
+                                 "/thin_v.json's training rows lie within 5 % of the range's "
+                                 "width of v <= 0.7 (3 rows): the network has barely seen commands there"),
+            1)
       << x.summary["warnings"];
   // The negative control: enough rows near every bound and no data beyond: nothing said.
   g["rows_near_bound"]["v"] = {50, 10};
@@ -138,8 +152,10 @@ TEST(RunWarnings, ModelRangeBoundsWithFewRowsOrHeldOutDataBeyondThemAreNamed) {
   test::write_text(dir + "/bad.json", w.dump());
   const auto r = test::run_dmpc("run --weights " + dir + "/bad.json" + common + " --out " + dir + "/bad");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.output.find(dir + "/bad.json: training.ranges.rows_near_bound.omega: expected [rows near min, rows near max]"),
-            std::string::npos) << r.output;
+  EXPECT_NE(
+      r.output.find(dir + "/bad.json: training.ranges.rows_near_bound.omega: expected [rows near min, rows near max]"),
+      std::string::npos)
+      << r.output;
 }
 
 }  // namespace

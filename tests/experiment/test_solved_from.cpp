@@ -16,9 +16,11 @@ double num(const std::string& s) { return std::stod(s); }
 
 TEST(SolvedFrom, AVelocityStateRunWritesThePoseAndVelocityItSolvedFrom) {
   const std::string dir = test::temp_dir("solved_from");
-  auto r = test::run_dmpc("run --config configs/warthog_parking.json --weights data/warthog_velocity_mlp.json --set "
-                          "scenario.max_time=1 --set 'output.horizons=[0,4]' --set "
-                          "'controllers=[\"dropout_mpc\",\"oracle_mpc\"]' --out " + dir + "/v");
+  auto r = test::run_dmpc(
+      "run --config configs/warthog_parking.json --weights data/warthog_velocity_mlp.json --set "
+      "scenario.max_time=1 --set 'output.horizons=[0,4]' --set "
+      "'controllers=[\"dropout_mpc\",\"oracle_mpc\"]' --out " +
+      dir + "/v");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* c : {"dropout_mpc", "oracle_mpc"}) {
     const auto s = test::read_text_csv(dir + "/v/" + c + "/solves.csv");
@@ -62,16 +64,17 @@ TEST(SolvedFrom, AKinematicRunAddsThePredictedPoseOnlyWithADelay) {
   auto r = test::run_dmpc("run --config configs/point_goal.json --set scenario.max_time=0.5 --out " + dir + "/plain");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(test::read_text_csv(dir + "/plain/dropout_mpc/solves.csv").header, run_dir::solves_columns());
-  r = test::run_dmpc("run --config configs/point_goal.json --set scenario.max_time=0.5 --set plant.delay=0.2 --set "
-                     "control.delay=0.2 --out " + dir + "/delayed");
+  r = test::run_dmpc(
+      "run --config configs/point_goal.json --set scenario.max_time=0.5 --set plant.delay=0.2 --set "
+      "control.delay=0.2 --out " +
+      dir + "/delayed");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto s = test::read_text_csv(dir + "/delayed/dropout_mpc/solves.csv");
   EXPECT_EQ(s.header.back(), "from_theta");
   const auto tr = test::read_text_csv(dir + "/delayed/dropout_mpc/trajectory.csv");
   // Predicted over the delay: after the first moves, not the measured pose.
   int differ = 0;
-  for (const auto& row : s.rows)
-    differ += row[s.col("from_x")] != tr.rows[std::stoul(row[s.col("step")])][tr.col("x")];
+  for (const auto& row : s.rows) differ += row[s.col("from_x")] != tr.rows[std::stoul(row[s.col("step")])][tr.col("x")];
   EXPECT_GT(differ, 0);
 }
 

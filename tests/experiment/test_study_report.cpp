@@ -23,16 +23,19 @@ double wilson_lo(double k, double n) {
 TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
   const std::string dir = test::temp_dir("study");
   const std::string runs = dir + "/runs";
-  const std::string common = " --base configs/parking.json --seeds 0-2 --jobs 2 --set scenario.max_time=6"
-                             " --set ensemble.dropout_p=null";
+  const std::string common =
+      " --base configs/parking.json --seeds 0-2 --jobs 2 --set scenario.max_time=6"
+      " --set ensemble.dropout_p=null";
   // No along-track rate: the last layer's first row and bias give -mean/std, so xdot_body = 0.
   nlohmann::json w = nlohmann::json::parse(test::slurp(test::source_dir() + "/data/jackal_mlp.json"));
   w.erase("calibration");
   for (auto& x : w["layers"][1]["weight"][0]) x = 0.0;
-  w["layers"][1]["bias"][0] = -w["output_scaling"]["mean"][0].get<double>() / w["output_scaling"]["std"][0].get<double>();
+  w["layers"][1]["bias"][0] =
+      -w["output_scaling"]["mean"][0].get<double>() / w["output_scaling"]["std"][0].get<double>();
   std::filesystem::create_directories(dir);
   test::write_text(dir + "/no_speed.json", w.dump(1) + "\n");
-  const std::string models = " --grid model.weights=data/jackal_mlp.json," + dir + "/no_speed.json,data/zoo/raw_theta.json";
+  const std::string models =
+      " --grid model.weights=data/jackal_mlp.json," + dir + "/no_speed.json,data/zoo/raw_theta.json";
   const std::string ddp = " --set mpc.solver.method=box_ddp";
   const std::map<std::string, std::string> sweeps = {
       {"lambda_0.7", models + ddp + " --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
@@ -41,15 +44,17 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
       {"slsqp_budget", models + " --set mpc.solver.method=slsqp --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
       {"own_warm", " --grid model.weights=data/jackal_mlp.json" + ddp +
                        " --set ensemble.warm_start=own --set 'controllers=[\"neural_mpc\",\"dropout_mpc\"]'"},
-      {"slsqp_converged", " --set mpc.solver.method=slsqp --set mpc.solver.slsqp.blocking.length=1"
-                          " --set mpc.solver.slsqp.maxeval=1000 --set 'controllers=[\"neural_mpc\"]'"},
+      {"slsqp_converged",
+       " --set mpc.solver.method=slsqp --set mpc.solver.slsqp.blocking.length=1"
+       " --set mpc.solver.slsqp.maxeval=1000 --set 'controllers=[\"neural_mpc\"]'"},
   };
   for (const auto& [name, args] : sweeps) {
-    const auto r = test::run_command(in_source(test::exe() + " sweep" + common + args + " --out " + runs + "/" + name +
-                                               " > /dev/null"));
+    const auto r = test::run_command(
+        in_source(test::exe() + " sweep" + common + args + " --out " + runs + "/" + name + " > /dev/null"));
     ASSERT_EQ(r.exit_code, 0) << name << ": " << r.output;
   }
-  const auto r = test::run_command(in_source("/usr/bin/python3 scripts/tool.py study_overfit " + runs + " " + dir + " > /dev/null"));
+  const auto r = test::run_command(
+      in_source("/usr/bin/python3 scripts/tool.py study_overfit " + runs + " " + dir + " > /dev/null"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
 
   const test::TextCsv s = test::read_text_csv(dir + "/summary.csv");
@@ -85,15 +90,17 @@ TEST(StudyReport, SummaryRowsAreTheSweepsCountsAndMeans) {
     }
     EXPECT_EQ(row[s.col("runs")], std::to_string(n)) << model << " " << ctrl << " " << lam;
     EXPECT_EQ(row[s.col("reached")], std::to_string(k)) << model << " " << ctrl << " " << lam;
-    if (k > 0) EXPECT_NEAR(std::stod(row[s.col("time_to_goal_mean")]), ttg / k, 1e-4);
-    else EXPECT_EQ(row[s.col("time_to_goal_mean")], "");
+    if (k > 0)
+      EXPECT_NEAR(std::stod(row[s.col("time_to_goal_mean")]), ttg / k, 1e-4);
+    else
+      EXPECT_EQ(row[s.col("time_to_goal_mean")], "");
     EXPECT_NEAR(std::stod(row[s.col("reached_rate_lo")]), wilson_lo(k, n), 1e-4);
     EXPECT_EQ(row[s.col("split_vote_share")].empty(), ctrl != "dropout_mpc");
     if (solver == "box_ddp") reached_total += k;
     ++checked;
   }
   EXPECT_EQ(checked, 11);
-  EXPECT_GT(reached_total, 0);  // the shipped model parks
+  EXPECT_GT(reached_total, 0);   // the shipped model parks
   EXPECT_LT(reached_total, 27);  // the no-speed model cannot
   const std::string report = test::slurp(dir + "/report.md");
   EXPECT_NE(report.find("Oracle MPC (no learning): 3/3 = 1.00"), std::string::npos) << report;

@@ -37,7 +37,7 @@ TEST(Sweep, ExpandsTheCartesianProductWithStableNames) {
   EXPECT_EQ(jobs[4].name, "ensemble.M=1_ensemble.lambda=1_seed=0");
   EXPECT_EQ(jobs[8].scenario, "point_goal");
   EXPECT_EQ(jobs[3].overrides, (std::vector<std::string>{"ensemble.threads=1", "scenario.max_time=1", "ensemble.M=2",
-                                                          "ensemble.lambda=0.5", "plant.seed=3", "ensemble.seed=3"}));
+                                                         "ensemble.lambda=0.5", "plant.seed=3", "ensemble.seed=3"}));
   // The same spec gives the same names: resumable.
   const auto again = expand_jobs(s);
   for (std::size_t i = 0; i < jobs.size(); ++i) EXPECT_EQ(jobs[i].dir, again[i].dir);
@@ -137,7 +137,8 @@ const std::string kSmall =
 TEST(Sweep, ResumeAfterAKilledSweepLosesOnlyTheJobsInFlight) {
   const std::string dir = test::temp_dir("resume") + "/sweep";
   // Start the sweep in its own process group, kill the whole group mid-way with SIGKILL.
-  const std::string start = in_source("setsid " + test::exe() + " sweep" + kSmall + dir + " > /dev/null 2>&1 & echo $!");
+  const std::string start =
+      in_source("setsid " + test::exe() + " sweep" + kSmall + dir + " > /dev/null 2>&1 & echo $!");
   const auto r = test::run_command(start);
   const int pid = std::stoi(r.output);
   std::size_t before = 0;
@@ -161,34 +162,49 @@ TEST(Sweep, ResumeAfterAKilledSweepLosesOnlyTheJobsInFlight) {
   EXPECT_EQ(done_jobs(dir).size(), 12u);
   for (const auto& [d, t] : stamps) EXPECT_EQ(fs::last_write_time(d + "/summary.json"), t) << d << " was redone";
   // Every job directory is complete.
-  for (const auto& e : fs::directory_iterator(dir + "/parking")) EXPECT_TRUE(fs::exists(e.path() / "summary.json")) << e.path();
+  for (const auto& e : fs::directory_iterator(dir + "/parking"))
+    EXPECT_TRUE(fs::exists(e.path() / "summary.json")) << e.path();
 }
 
 TEST(Sweep, SigtermStopsTheSweepAndRemovesThePartialJobs) {
   const std::string dir = test::temp_dir("term") + "/sweep";
-  const auto r = test::run_command(in_source(test::exe() + " sweep" + kSmall + dir + " > " + dir + ".out 2>&1 & echo $!"));
+  const auto r =
+      test::run_command(in_source(test::exe() + " sweep" + kSmall + dir + " > " + dir + ".out 2>&1 & echo $!"));
   const int pid = std::stoi(r.output);
   for (int i = 0; i < 600; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (fs::exists(dir) && done_jobs(dir).size() >= 1) break;
   }
   test::run_command("kill -TERM " + std::to_string(pid));
-  const auto w = test::run_command("while kill -0 " + std::to_string(pid) + " 2>/dev/null; do sleep 0.05; done; cat " + dir + ".out");
+  const auto w = test::run_command("while kill -0 " + std::to_string(pid) + " 2>/dev/null; do sleep 0.05; done; cat " +
+                                   dir + ".out");
   EXPECT_NE(w.output.find("interrupted (signal 15): partial results removed"), std::string::npos) << w.output;
-  for (const auto& e : fs::directory_iterator(dir + "/parking")) EXPECT_TRUE(fs::exists(e.path() / "summary.json")) << e.path();
+  for (const auto& e : fs::directory_iterator(dir + "/parking"))
+    EXPECT_TRUE(fs::exists(e.path() / "summary.json")) << e.path();
 }
 
 TEST(Sweep, SummaryCsvHoldsOneRowPerJobWithItsParametersAndMetrics) {
   const std::string dir = test::temp_dir("csv") + "/sweep";
-  const auto r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --base configs/point_goal.json "
+  const auto r = test::run_command(in_source(test::exe() +
+                                             " sweep --base configs/parking.json --base configs/point_goal.json "
                                              "--grid ensemble.M=2 --grid ensemble.lambda=0.7,1 --seeds 4 "
-                                             "--set scenario.max_time=0.6 --out " + dir));
+                                             "--set scenario.max_time=0.6 --out " +
+                                             dir));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto t = test::read_text_csv(dir + "/summary.csv");
   ASSERT_EQ(t.rows.size(), 4u);
-  const std::vector<std::string> head = {"scenario", "job", "seed", "ensemble.M", "ensemble.lambda", "warnings", "neural_mpc_reached",
-                                         "neural_mpc_time_to_goal", "neural_mpc_collided", "neural_mpc_contact_time",
-                                         "neural_mpc_min_clearance", "neural_mpc_final_position_error"};
+  const std::vector<std::string> head = {"scenario",
+                                         "job",
+                                         "seed",
+                                         "ensemble.M",
+                                         "ensemble.lambda",
+                                         "warnings",
+                                         "neural_mpc_reached",
+                                         "neural_mpc_time_to_goal",
+                                         "neural_mpc_collided",
+                                         "neural_mpc_contact_time",
+                                         "neural_mpc_min_clearance",
+                                         "neural_mpc_final_position_error"};
   EXPECT_EQ(std::vector<std::string>(t.header.begin(), t.header.begin() + head.size()), head);
   EXPECT_EQ(t.header.size(), 6u + 2u * 24u);
   EXPECT_EQ(t.rows[0][0], "parking");
@@ -202,7 +218,7 @@ TEST(Sweep, SummaryCsvHoldsOneRowPerJobWithItsParametersAndMetrics) {
   const json s = json::parse(test::slurp(dir + "/point_goal/ensemble.M=2_ensemble.lambda=1_seed=4/summary.json"));
   const std::size_t c = t.col("dropout_mpc_path_length");
   EXPECT_EQ(std::stod(t.rows[3][c]), s["controllers"]["dropout_mpc"]["path_length"].get<double>());
-  EXPECT_EQ(t.rows[3][t.col("dropout_mpc_reached")], "0");   // 0.6 s is too short to arrive
+  EXPECT_EQ(t.rows[3][t.col("dropout_mpc_reached")], "0");  // 0.6 s is too short to arrive
   EXPECT_EQ(t.rows[3][t.col("dropout_mpc_time_to_goal")], "nan");
   // Its warnings: neither controller reached the goal in 0.6 s (issue 47), in summary.csv and status.json.
   EXPECT_EQ(t.rows[3][t.col("warnings")], std::to_string(s["warnings"].size()));
@@ -220,15 +236,19 @@ TEST(Sweep, SummaryCsvHoldsOneRowPerJobWithItsParametersAndMetrics) {
 
 TEST(Sweep, SummaryHasTheOracleColumnsOnlyWhenAJobRanIt) {
   const std::string dir = test::temp_dir("csv_oracle") + "/sweep";
-  const auto r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --seeds 1 "
+  const auto r = test::run_command(in_source(test::exe() +
+                                             " sweep --base configs/parking.json --seeds 1 "
                                              "--set 'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' "
-                                             "--set ensemble.M=2 --set scenario.max_time=0.5 --out " + dir));
+                                             "--set ensemble.M=2 --set scenario.max_time=0.5 --out " +
+                                             dir));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto t = test::read_text_csv(dir + "/summary.csv");
   EXPECT_EQ(t.header.size(), 4u + 3u * 24u);
   const json s = json::parse(test::slurp(dir + "/parking/seed=1/summary.json"));
-  EXPECT_EQ(std::stod(t.rows[0][t.col("oracle_mpc_path_length")]), s["controllers"]["oracle_mpc"]["path_length"].get<double>());
-  EXPECT_EQ(std::stod(t.rows[0][t.col("dropout_mpc_path_length")]), s["controllers"]["dropout_mpc"]["path_length"].get<double>());
+  EXPECT_EQ(std::stod(t.rows[0][t.col("oracle_mpc_path_length")]),
+            s["controllers"]["oracle_mpc"]["path_length"].get<double>());
+  EXPECT_EQ(std::stod(t.rows[0][t.col("dropout_mpc_path_length")]),
+            s["controllers"]["dropout_mpc"]["path_length"].get<double>());
   // audit replays the network's controllers only.
   const auto a = test::run_command(in_source(test::exe() + " audit " + dir + "/parking/seed=1 --restarts 0"));
   ASSERT_EQ(a.exit_code, 0) << a.output;
@@ -238,8 +258,10 @@ TEST(Sweep, SummaryHasTheOracleColumnsOnlyWhenAJobRanIt) {
 
 TEST(Sweep, GridArgumentsAddAxesToASweepConfigFile) {
   const std::string dir = test::temp_dir("gridconfig");
-  auto r = test::run_command(in_source(test::exe() + " sweep --config configs/goal_set.json --grid ensemble.lambda=0.5,0.7 "
-                                       "--seeds 0 --out " + dir + "/s --emit-jobs " + dir + "/jobs.txt"));
+  auto r = test::run_command(in_source(test::exe() +
+                                       " sweep --config configs/goal_set.json --grid ensemble.lambda=0.5,0.7 "
+                                       "--seeds 0 --out " +
+                                       dir + "/s --emit-jobs " + dir + "/jobs.txt"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string jobs = test::slurp(dir + "/jobs.txt");
   EXPECT_EQ(std::count(jobs.begin(), jobs.end(), '\n'), 32);  // 16 goals x 2 lambdas
@@ -248,9 +270,12 @@ TEST(Sweep, GridArgumentsAddAxesToASweepConfigFile) {
   r = test::run_command(in_source(test::exe() + " sweep --config " + dir + "/m.json --grid ensemble.M=5 --out " + dir +
                                   "/t --emit-jobs " + dir + "/jobs2.txt"));
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("--grid ensemble.M: already a grid axis of " + dir + "/m.json"), std::string::npos) << r.output;
-  r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --grid ensemble.M=1 --grid ensemble.M=2 "
-                                  "--out " + dir + "/u --emit-jobs " + dir + "/jobs3.txt"));
+  EXPECT_NE(r.output.find("--grid ensemble.M: already a grid axis of " + dir + "/m.json"), std::string::npos)
+      << r.output;
+  r = test::run_command(in_source(test::exe() +
+                                  " sweep --base configs/parking.json --grid ensemble.M=1 --grid ensemble.M=2 "
+                                  "--out " +
+                                  dir + "/u --emit-jobs " + dir + "/jobs3.txt"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--grid ensemble.M: given twice"), std::string::npos) << r.output;
 }
@@ -258,13 +283,16 @@ TEST(Sweep, GridArgumentsAddAxesToASweepConfigFile) {
 TEST(Sweep, EmittedJobListRunsThroughGnuParallel) {
   const std::string dir = test::temp_dir("parallel");
   const std::string sweep = dir + "/sweep";
-  auto r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --grid ensemble.M=1,2 --seeds 0-1 "
-                                       "--set scenario.max_time=0.5 --out " + sweep + " --emit-jobs " + dir + "/jobs.txt"));
+  auto r = test::run_command(in_source(test::exe() +
+                                       " sweep --base configs/parking.json --grid ensemble.M=1,2 --seeds 0-1 "
+                                       "--set scenario.max_time=0.5 --out " +
+                                       sweep + " --emit-jobs " + dir + "/jobs.txt"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string jobs = test::slurp(dir + "/jobs.txt");
   EXPECT_EQ(std::count(jobs.begin(), jobs.end(), '\n'), 4);
   EXPECT_NE(jobs.find(" run --config 'configs/parking.json' --out '" + sweep + "/parking/ensemble.M=1_seed=0' --force"),
-            std::string::npos) << jobs;
+            std::string::npos)
+      << jobs;
   EXPECT_FALSE(fs::exists(sweep + "/parking"));  // nothing ran
   // Run the list from elsewhere: each line is self-contained.
   r = test::run_command("cd / && parallel --will-cite --jobs 2 < " + dir + "/jobs.txt");
@@ -273,8 +301,10 @@ TEST(Sweep, EmittedJobListRunsThroughGnuParallel) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(test::read_text_csv(sweep + "/summary.csv").rows.size(), 4u);
   // Emitting again lists only what is not done.
-  r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --grid ensemble.M=1,2 --seeds 0-1 "
-                                  "--set scenario.max_time=0.5 --out " + sweep + " --emit-jobs " + dir + "/jobs2.txt"));
+  r = test::run_command(in_source(test::exe() +
+                                  " sweep --base configs/parking.json --grid ensemble.M=1,2 --seeds 0-1 "
+                                  "--set scenario.max_time=0.5 --out " +
+                                  sweep + " --emit-jobs " + dir + "/jobs2.txt"));
   EXPECT_NE(r.output.find("wrote 0 job commands (4 already done)"), std::string::npos) << r.output;
 }
 
@@ -284,8 +314,9 @@ TEST(Sweep, StatusCountsEveryJobWithItsStateAndReason) {
   const std::string dir = test::temp_dir("status");
   test::write_text(dir + "/bad.json", "{\"layers\": [\n");
   const std::string sweep = dir + "/sweep";
-  auto r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --grid model.weights=data/jackal_mlp.json," +
-                                       dir + "/bad.json --seeds 0 --set scenario.max_time=0.3 --jobs 1 --out " + sweep));
+  auto r = test::run_command(
+      in_source(test::exe() + " sweep --base configs/parking.json --grid model.weights=data/jackal_mlp.json," + dir +
+                "/bad.json --seeds 0 --set scenario.max_time=0.3 --jobs 1 --out " + sweep));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("sweep: 2 jobs: 1 done, 1 failed, 0 incomplete, 0 not run"), std::string::npos) << r.output;
   json st = json::parse(test::slurp(sweep + "/status.json"));
@@ -295,19 +326,22 @@ TEST(Sweep, StatusCountsEveryJobWithItsStateAndReason) {
   const std::string reason = st["jobs"][1]["reason"];
   EXPECT_EQ(reason.rfind("2: error: " + dir + "/bad.json:", 0), 0u) << reason;
   const std::string log = st["jobs"][1]["log"];
-  EXPECT_EQ(log, sweep + "/logs/parking__model.weights=" + [&] {
-    std::string n = dir + "/bad.json";
-    std::replace(n.begin(), n.end(), '/', '-');
-    return n;
-  }() + "_seed=0.log");
+  EXPECT_EQ(
+      log, sweep + "/logs/parking__model.weights=" + [&] {
+        std::string n = dir + "/bad.json";
+        std::replace(n.begin(), n.end(), '/', '-');
+        return n;
+      }() + "_seed=0.log");
   const std::string text = test::slurp(log);
   EXPECT_EQ(text.substr(text.size() - 8), "exit: 2\n") << text;
-  EXPECT_EQ(test::slurp(st["jobs"][0]["log"].get<std::string>()).find("exit: 0\n"), test::slurp(st["jobs"][0]["log"].get<std::string>()).size() - 8);
+  EXPECT_EQ(test::slurp(st["jobs"][0]["log"].get<std::string>()).find("exit: 0\n"),
+            test::slurp(st["jobs"][0]["log"].get<std::string>()).size() - 8);
   // A log with no exit line (a job killed with its Slurm task) is "incomplete"; no log is "not run".
   test::write_text(log, "run: step 3\n");
   r = test::run_command(test::exe() + " summarize " + sweep);
   EXPECT_EQ(r.exit_code, 1) << r.output;
-  EXPECT_NE(r.output.find("summarize: 2 jobs: 1 done, 0 failed, 1 incomplete, 0 not run"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("summarize: 2 jobs: 1 done, 0 failed, 1 incomplete, 0 not run"), std::string::npos)
+      << r.output;
   EXPECT_NE(r.output.find("is not complete"), std::string::npos) << r.output;
   std::filesystem::remove(log);
   r = test::run_command(test::exe() + " summarize " + sweep);
@@ -319,8 +353,10 @@ TEST(Sweep, StatusCountsEveryJobWithItsStateAndReason) {
 TEST(Sweep, EmittedJobsWriteTheirLogWithTheExitStatus) {
   const std::string dir = test::temp_dir("emitlog");
   const std::string sweep = dir + "/sweep";
-  auto r = test::run_command(in_source(test::exe() + " sweep --base configs/parking.json --seeds 0 --set scenario.max_time=0.3 "
-                                       "--out " + sweep + " --emit-jobs " + dir + "/jobs.txt"));
+  auto r = test::run_command(in_source(test::exe() +
+                                       " sweep --base configs/parking.json --seeds 0 --set scenario.max_time=0.3 "
+                                       "--out " +
+                                       sweep + " --emit-jobs " + dir + "/jobs.txt"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   r = test::run_command("cd / && bash " + dir + "/jobs.txt");
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -328,7 +364,8 @@ TEST(Sweep, EmittedJobsWriteTheirLogWithTheExitStatus) {
   EXPECT_EQ(text.substr(text.size() - 8), "exit: 0\n") << text;
   r = test::run_command(test::exe() + " summarize " + sweep);
   EXPECT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("summarize: 1 jobs: 1 done, 0 failed, 0 incomplete, 0 not run"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("summarize: 1 jobs: 1 done, 0 failed, 0 incomplete, 0 not run"), std::string::npos)
+      << r.output;
 }
 
 }  // namespace

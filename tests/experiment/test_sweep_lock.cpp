@@ -93,7 +93,8 @@ TEST(SweepLock, AKilledHoldersLockIsTakenOverWithAMessageAndTheSweepCompletes) {
                           ", which is gone\n"),
             std::string::npos)
       << r.output;
-  EXPECT_NE(r.output.find("sweep: " + std::to_string(4 - before) + " jobs run, " + std::to_string(before) + " skipped, 0 failed"),
+  EXPECT_NE(r.output.find("sweep: " + std::to_string(4 - before) + " jobs run, " + std::to_string(before) +
+                          " skipped, 0 failed"),
             std::string::npos)
       << r.output;
   EXPECT_EQ(complete_jobs(dir), 4u);
@@ -115,10 +116,11 @@ TEST(SweepLock, AParentThatHoldsTheLockPassesItToItsChildren) {
   // What slurm_sweep.sh does: flock(1) on SWEEP_DIR/.lock, then dropout_mpc with the descriptor named.
   const std::string dir = test::temp_dir("inherit") + "/sweep";
   fs::create_directories(dir);
-  const std::string sweep = test::exe() + " sweep --base configs/point_goal.json --seeds 0 --set scenario.max_time=0.3 --out " + dir;
-  const auto r = test::run_command(in_source("exec 9<>" + dir + "/.lock && flock -n 9 && echo 'script, pid 1' > " + dir +
-                                             "/.lock && DROPOUT_MPC_SWEEP_LOCK_FD=9 " + sweep + " > /dev/null && " + sweep + " 2>&1" +
-                                             "; echo rc=$?"));
+  const std::string sweep =
+      test::exe() + " sweep --base configs/point_goal.json --seeds 0 --set scenario.max_time=0.3 --out " + dir;
+  const auto r = test::run_command(in_source("exec 9<>" + dir + "/.lock && flock -n 9 && echo 'script, pid 1' > " +
+                                             dir + "/.lock && DROPOUT_MPC_SWEEP_LOCK_FD=9 " + sweep +
+                                             " > /dev/null && " + sweep + " 2>&1" + "; echo rc=$?"));
   // The child with the descriptor ran; the one without it was refused by its own parent's lock.
   EXPECT_NE(r.output.find("error: " + dir + ": another writer holds it: script, pid 1"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("rc=2"), std::string::npos) << r.output;
@@ -129,8 +131,10 @@ TEST(SweepLock, AParentThatHoldsTheLockPassesItToItsChildren) {
 TEST(SweepLock, ASummaryJsonWithoutItsFilesIsIncompleteAndTheSweepRerunsIt) {
   // What two sweeps racing on one directory used to leave: a job directory holding only summary.json.
   const std::string dir = test::temp_dir("orphan") + "/sweep";
-  const std::string sweep = test::exe() + " sweep --base configs/point_goal.json --grid ensemble.M=1,3 --seeds 0 "
-                                          "--set scenario.max_time=0.3 --jobs 1 --out " + dir;
+  const std::string sweep = test::exe() +
+                            " sweep --base configs/point_goal.json --grid ensemble.M=1,3 --seeds 0 "
+                            "--set scenario.max_time=0.3 --jobs 1 --out " +
+                            dir;
   auto r = test::run_command(in_source(sweep));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string job = dir + "/point_goal/ensemble.M=3_seed=0";
@@ -140,7 +144,8 @@ TEST(SweepLock, ASummaryJsonWithoutItsFilesIsIncompleteAndTheSweepRerunsIt) {
   test::write_text(job + "/summary.json", summary);
   r = test::run_command(test::exe() + " summarize " + dir);
   EXPECT_EQ(r.exit_code, 1) << r.output;
-  EXPECT_NE(r.output.find("summarize: 2 jobs: 1 done, 0 failed, 1 incomplete, 0 not run"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("summarize: 2 jobs: 1 done, 0 failed, 1 incomplete, 0 not run"), std::string::npos)
+      << r.output;
   EXPECT_NE(r.output.find("incomplete: point_goal/ensemble.M=3_seed=0: summary.json stands without config.json"),
             std::string::npos)
       << r.output;

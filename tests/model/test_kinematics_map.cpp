@@ -31,8 +31,8 @@ Eigen::MatrixXd full_jacobian(Dynamics& d, const Eigen::VectorXd& z) {
 
 // Finite differences of c' [Fx Fu]: the reference for f_hessian.
 Eigen::MatrixXd hessian_fd(Dynamics& d, const Vec3& c, const Eigen::VectorXd& z) {
-  return test::fd_jacobian([&](const Eigen::VectorXd& zz) { return Eigen::VectorXd(full_jacobian(d, zz).transpose() * c); },
-                           z);
+  return test::fd_jacobian(
+      [&](const Eigen::VectorXd& zz) { return Eigen::VectorXd(full_jacobian(d, zz).transpose() * c); }, z);
 }
 
 struct Case {
@@ -127,7 +127,8 @@ TEST(KinematicsMap, ABodyFrameModelWithoutPoseInputsIsRotationEquivariant) {
 
 TEST(KinematicsMap, TheMapOfOlderFilesIsPlainAndNamesAreChecked) {
   EXPECT_TRUE(KinematicsMap::of(map_mlp({"x", "y", "theta", "v", "omega"}, OutputFrame::World, 1), "w").is_plain());
-  EXPECT_FALSE(KinematicsMap::of(map_mlp({"sin_theta", "cos_theta", "v", "omega"}, OutputFrame::World, 1), "w").is_plain());
+  EXPECT_FALSE(
+      KinematicsMap::of(map_mlp({"sin_theta", "cos_theta", "v", "omega"}, OutputFrame::World, 1), "w").is_plain());
   auto message = [](const std::vector<std::string>& in, const std::vector<std::string>& out) {
     Mlp m = test::random_mlp({static_cast<int>(in.size()), 4, 3}, Activation::Tanh, 0.2, 1);
     m.input_names = in;

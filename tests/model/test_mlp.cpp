@@ -134,19 +134,17 @@ TEST_P(MlpJacobian, MatchesCentralDifferencesAtRandomPointsAndMasks) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Architectures, MlpJacobian,
-                         ::testing::Values(JacCase{{5, 30, 3}, Activation::Sigmoid},
-                                           JacCase{{5, 16, 12, 3}, Activation::Tanh},
-                                           JacCase{{5, 20, 20, 20, 3}, Activation::Sigmoid},
-                                           JacCase{{5, 25, 3}, Activation::Relu},
-                                           JacCase{{5, 25, 3}, Activation::Softplus},
-                                           JacCase{{5, 16, 12, 3}, Activation::Softplus},
-                                           JacCase{{5, 3}, Activation::Sigmoid}),
-                         [](const ::testing::TestParamInfo<JacCase>& i) {
-                           std::string n;
-                           for (int w : i.param.widths) n += std::to_string(w) + "_";
-                           return n + activation_name(i.param.act);
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    Architectures, MlpJacobian,
+    ::testing::Values(JacCase{{5, 30, 3}, Activation::Sigmoid}, JacCase{{5, 16, 12, 3}, Activation::Tanh},
+                      JacCase{{5, 20, 20, 20, 3}, Activation::Sigmoid}, JacCase{{5, 25, 3}, Activation::Relu},
+                      JacCase{{5, 25, 3}, Activation::Softplus}, JacCase{{5, 16, 12, 3}, Activation::Softplus},
+                      JacCase{{5, 3}, Activation::Sigmoid}),
+    [](const ::testing::TestParamInfo<JacCase>& i) {
+      std::string n;
+      for (int w : i.param.widths) n += std::to_string(w) + "_";
+      return n + activation_name(i.param.act);
+    });
 
 // A workspace keeps its network's unmasked first-layer scaling for the one-hidden-layer Hessian;
 // alternating input-dropout masks, the full network and the backward-only entry point must give

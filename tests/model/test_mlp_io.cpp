@@ -237,9 +237,7 @@ TEST(MlpIo, MalformedJsonNamesFileAndLine) {
   }
 }
 
-TEST(MlpIo, MissingFileIsAnInputError) {
-  EXPECT_THROW(load_mlp("/nonexistent/w.json"), InputError);
-}
+TEST(MlpIo, MissingFileIsAnInputError) { EXPECT_THROW(load_mlp("/nonexistent/w.json"), InputError); }
 
 }  // namespace
 }  // namespace dmpc

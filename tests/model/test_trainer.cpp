@@ -28,8 +28,8 @@ TEST(Trainer, DrivesTestMseDownOnAKnownFunction) {
   o.epochs = 150;
   o.learning_rate = 3e-3;
   std::vector<double> test_curve;
-  const TrainResult r = train_mlp(X, Y, {"a", "b", "c"}, {"p", "q"}, o,
-                                  [&](const EpochReport& e) { test_curve.push_back(e.test_mse); });
+  const TrainResult r =
+      train_mlp(X, Y, {"a", "b", "c"}, {"p", "q"}, o, [&](const EpochReport& e) { test_curve.push_back(e.test_mse); });
   ASSERT_EQ(test_curve.size(), 150u);
   // Scaled MSE starts near 1 (the targets' variance) and must fall by two orders of magnitude.
   EXPECT_GT(test_curve.front(), 0.05);

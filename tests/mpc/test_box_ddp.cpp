@@ -36,7 +36,6 @@ MpcSettings shipped_nlp() {
   return s;
 }
 
-
 double q2(const Eigen::Matrix2d& H, const Vec2& g, const Vec2& d) { return 0.5 * d.dot(H * d) + g.dot(d); }
 
 TEST(BoxQp2, MatchesABruteForceMinimumOverTheBox) {
@@ -70,7 +69,9 @@ TEST(BoxQp2, MatchesABruteForceMinimumOverTheBox) {
 // P (P - W) = 0 (Moreau's decomposition W = W+ - W-, W+ W- = 0, which is unique): checked with
 // Cholesky factorizations, independently of the eigensolver that project_psd uses.
 TEST(ProjectPsd, IsTheWholeMatrixsProjectionForDenseAndBlockStructuredMatrices) {
-  auto psd = [](const Mat5& S, double tol) { return Eigen::LLT<Mat5>(S + tol * Mat5::Identity()).info() == Eigen::Success; };
+  auto psd = [](const Mat5& S, double tol) {
+    return Eigen::LLT<Mat5>(S + tol * Mat5::Identity()).info() == Eigen::Success;
+  };
   Rng rng(11);
   int changed = 0;
   for (int trial = 0; trial < 300; ++trial) {
@@ -80,8 +81,8 @@ TEST(ProjectPsd, IsTheWholeMatrixsProjectionForDenseAndBlockStructuredMatrices) 
     const int pattern = trial % 3;  // 0: dense; 1: {x} {y} {theta, v, omega}; 2: {x, y} {theta} {v, omega}
     for (int i = 0; i < 5; ++i)
       for (int j = 0; j < 5; ++j) {
-        const bool coupled = pattern == 0 || i == j ||
-                             (pattern == 1 ? (i >= 2 && j >= 2) : ((i < 2 && j < 2) || (i >= 3 && j >= 3)));
+        const bool coupled =
+            pattern == 0 || i == j || (pattern == 1 ? (i >= 2 && j >= 2) : ((i < 2 && j < 2) || (i >= 3 && j >= 3)));
         if (!coupled) W(i, j) = 0.0;
       }
     if (trial % 4 == 0) W += 6.0 * Mat5::Identity();  // often positive definite: then unchanged
@@ -377,8 +378,10 @@ TEST(BoxDdp, AtTheHeadingWrapAStalledSolveStopsOnceMuExceedsItsCap) {
     const SolveResult r = solver.solve(guess, guess);
     for (const DdpIteration& it : solver.trace()) EXPECT_LE(it.mu, s.solver.box_ddp.reg_max);
     EXPECT_LT(r.iterations, s.solver.box_ddp.max_iter);
-    if (r.status == SolveStatus::Roundoff) ++stalled;
-    else EXPECT_EQ(r.status, SolveStatus::Ok);
+    if (r.status == SolveStatus::Roundoff)
+      ++stalled;
+    else
+      EXPECT_EQ(r.status, SolveStatus::Ok);
   }
   EXPECT_GE(stalled, 1);
 }
@@ -442,9 +445,10 @@ TEST(BoxDdp, ReachesTheSlsqpReferenceCostOrALocalMinimumOfItsOwnOnRandomProblems
     worse_but_local += polish.cost >= a.cost * (1 - 1e-6);
   }
   EXPECT_GE(at_most, 2 * cases / 5);
-  std::printf("box_ddp at most the SLSQP reference + 1e-6 in %d of %d, in another local minimum in %d; from the "
-              "guess moved by 1e-6, at most its own cost + 1e-6: SLSQP %d, box_ddp %d\n",
-              at_most, cases, worse_but_local, ref_self, ddp_self);
+  std::printf(
+      "box_ddp at most the SLSQP reference + 1e-6 in %d of %d, in another local minimum in %d; from the "
+      "guess moved by 1e-6, at most its own cost + 1e-6: SLSQP %d, box_ddp %d\n",
+      at_most, cases, worse_but_local, ref_self, ddp_self);
   std::nth_element(rel.begin(), rel.begin() + cases / 2, rel.end());
   EXPECT_LT(std::abs(rel[cases / 2]), 1e-3) << "median relative difference to the SLSQP reference";
 }

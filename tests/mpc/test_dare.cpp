@@ -64,7 +64,8 @@ TEST(Dare, UnicycleAtRestIsNotStabilizableAndFallsBack) {
   Eigen::MatrixXd A = Eigen::MatrixXd::Identity(3, 3), B = Eigen::MatrixXd::Zero(3, 2);
   B(0, 0) = 0.1;
   B(2, 1) = 0.1;
-  const DareResult res = solve_dare(A, B, Eigen::Vector3d(10, 10, 1).asDiagonal(), Eigen::Vector2d(0.1, 0.1).asDiagonal());
+  const DareResult res =
+      solve_dare(A, B, Eigen::Vector3d(10, 10, 1).asDiagonal(), Eigen::Vector2d(0.1, 0.1).asDiagonal());
   EXPECT_FALSE(res.converged);
 }
 
@@ -85,7 +86,8 @@ TEST(TerminalCost, FallbackIsScaledQWithItsReasonRecorded) {
   m.layers = {L};
   NetworkDynamics dyn(m);
   const TerminalCostSettings st;
-  const TerminalCost tc = terminal_cost(dyn, Integrator::Euler, 0.1, Vec3(0, 1, 0), Vec3(10, 10, 1), Vec2(0.1, 0.1), st);
+  const TerminalCost tc =
+      terminal_cost(dyn, Integrator::Euler, 0.1, Vec3(0, 1, 0), Vec3(10, 10, 1), Vec2(0.1, 0.1), st);
   EXPECT_EQ(tc.source, "fallback_scaled_Q");
   EXPECT_FALSE(tc.reason.empty());
   EXPECT_EQ(tc.P, Mat3(Vec3(500, 500, 50).asDiagonal()));  // the default fallback P = 50 Q
@@ -94,7 +96,8 @@ TEST(TerminalCost, FallbackIsScaledQWithItsReasonRecorded) {
   // Made stabilizable (ydot depends on theta, as when driving), the DARE is used.
   m.layers[0].W(1, 2) = 0.5;
   NetworkDynamics dyn2(m);
-  const TerminalCost tc2 = terminal_cost(dyn2, Integrator::Euler, 0.1, Vec3(0, 1, 0), Vec3(10, 10, 1), Vec2(0.1, 0.1), st);
+  const TerminalCost tc2 =
+      terminal_cost(dyn2, Integrator::Euler, 0.1, Vec3(0, 1, 0), Vec3(10, 10, 1), Vec2(0.1, 0.1), st);
   EXPECT_EQ(tc2.source, "dare");
   EXPECT_LT(tc2.dare.residual, 1e-10);
 }

@@ -85,8 +85,10 @@ TEST(NetworkInput, SoftplusHasExactFirstAndSecondDerivatives) {
     EXPECT_LT(test::jacobian_error(H, contracted_hessian_fd(d, c, z)), 1e-7) << activation_name(act);
     // The input block: softplus curves; relu is linear in u between its kinks.
     const double Huu = H.bottomRightCorner(2, 2).norm();
-    if (act == Activation::Softplus) EXPECT_GT(Huu, 1e-3);
-    else EXPECT_EQ(Huu, 0.0);
+    if (act == Activation::Softplus)
+      EXPECT_GT(Huu, 1e-3);
+    else
+      EXPECT_EQ(Huu, 0.0);
   }
 }
 
@@ -119,7 +121,8 @@ TEST(NetworkInput, TheHeadingIsWrappedAndAModelWithoutACommandIsRefused) {
     KinematicsMap::of(named_mlp({"theta", "v"}, 1), "w.json");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("w.json: inputs: the controller needs 'omega'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("w.json: inputs: the controller needs 'omega'"), std::string::npos)
+        << e.what();
   }
   try {
     KinematicsMap::of(named_mlp({"theta", "v", "omega", "vx"}, 1), "w.json");

@@ -80,7 +80,8 @@ TEST_P(ObstacleRows, ValuesAndJacobianMatchCentralDifferences) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, ObstacleRows,
-                         ::testing::Values(Variant{"Euler", Integrator::Euler, 0, 1}, Variant{"Rk4", Integrator::RK4, 0, 1},
+                         ::testing::Values(Variant{"Euler", Integrator::Euler, 0, 1},
+                                           Variant{"Rk4", Integrator::RK4, 0, 1},
                                            Variant{"EulerBlocked", Integrator::Euler, 4, 3}),
                          [](const ::testing::TestParamInfo<Variant>& i) { return std::string(i.param.name); });
 
@@ -98,7 +99,8 @@ TEST(ObstaclePenalty, AugmentedCostGradientMatchesCentralDifferencesAndPenaltyOf
     probe.rollout(z.data(), false);
     path = probe.states();
   }
-  s.obstacles = {Obstacle{path[4].head<2>() + Vec2(0.02, 0.03), 0.1}, Obstacle{path[9].head<2>() - Vec2(0.05, 0.0), 0.05}};
+  s.obstacles = {Obstacle{path[4].head<2>() + Vec2(0.02, 0.03), 0.1},
+                 Obstacle{path[9].head<2>() - Vec2(0.05, 0.0), 0.05}};
   ShootingProblem p(s, mlp);
   p.set_initial_state(Vec3::Zero());
   p.set_reference(Vec3(1.5, 0.0, 0.0));

@@ -289,7 +289,8 @@ TEST(SlsqpDriver, ANonFiniteIterateIsAFailureAndANonFiniteValueIsNonFinite) {
     std::string message;
     const SolveStatus st = d.run(x, fallback, message);
     EXPECT_EQ(st, bad_iterate ? SolveStatus::Failed : SolveStatus::NonFinite);
-    EXPECT_NE(message.find(bad_iterate ? "SLSQP's own iterate became non-finite" : "non-finite cost"), std::string::npos)
+    EXPECT_NE(message.find(bad_iterate ? "SLSQP's own iterate became non-finite" : "non-finite cost"),
+              std::string::npos)
         << message;
     for (double v : x) EXPECT_TRUE(std::isfinite(v));  // the best finite iterate, not NaN
   }

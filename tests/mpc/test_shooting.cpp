@@ -90,14 +90,15 @@ TEST_P(ShootingGradients, CostAndConstraintsMatchCentralDifferences) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Variants, ShootingGradients,
-                         ::testing::Values(Case{"EulerFull", Integrator::Euler, false, TerminalConstraint::None},
-                                           Case{"EulerMaskedEquality", Integrator::Euler, true, TerminalConstraint::Equality},
-                                           Case{"Rk4Full", Integrator::RK4, false, TerminalConstraint::Ball},
-                                           Case{"Rk4MaskedEquality", Integrator::RK4, true, TerminalConstraint::Equality},
-                                           Case{"EulerBlockedEquality", Integrator::Euler, true, TerminalConstraint::Equality, 4, 3},
-                                           Case{"Rk4BlockedBall", Integrator::RK4, false, TerminalConstraint::Ball, 0, 2}),
-                         [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
+INSTANTIATE_TEST_SUITE_P(
+    Variants, ShootingGradients,
+    ::testing::Values(Case{"EulerFull", Integrator::Euler, false, TerminalConstraint::None},
+                      Case{"EulerMaskedEquality", Integrator::Euler, true, TerminalConstraint::Equality},
+                      Case{"Rk4Full", Integrator::RK4, false, TerminalConstraint::Ball},
+                      Case{"Rk4MaskedEquality", Integrator::RK4, true, TerminalConstraint::Equality},
+                      Case{"EulerBlockedEquality", Integrator::Euler, true, TerminalConstraint::Equality, 4, 3},
+                      Case{"Rk4BlockedBall", Integrator::RK4, false, TerminalConstraint::Ball, 0, 2}),
+    [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
 
 TEST(ShootingGradients, CheckCatchesAWrongGradient) {
   const Mlp mlp = kinematics_mlp(32);
@@ -159,8 +160,12 @@ TEST(Dynamics, Rk4StepJacobianMatchesFiniteDifferences) {
   Mat32 B;
   for (Integrator integ : {Integrator::Euler, Integrator::RK4}) {
     dyn.step(integ, 0.1, x, u, &A, &B);
-    auto fx = [&](const Eigen::VectorXd& xx) { return Eigen::VectorXd(dyn.step(integ, 0.1, Vec3(xx), u, nullptr, nullptr)); };
-    auto fu = [&](const Eigen::VectorXd& uu) { return Eigen::VectorXd(dyn.step(integ, 0.1, x, Vec2(uu), nullptr, nullptr)); };
+    auto fx = [&](const Eigen::VectorXd& xx) {
+      return Eigen::VectorXd(dyn.step(integ, 0.1, Vec3(xx), u, nullptr, nullptr));
+    };
+    auto fu = [&](const Eigen::VectorXd& uu) {
+      return Eigen::VectorXd(dyn.step(integ, 0.1, x, Vec2(uu), nullptr, nullptr));
+    };
     EXPECT_LT(test::jacobian_error(A, test::fd_jacobian(fx, x)), 1e-8);
     EXPECT_LT(test::jacobian_error(B, test::fd_jacobian(fu, u)), 1e-8);
   }

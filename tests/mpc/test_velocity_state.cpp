@@ -44,11 +44,13 @@ Eigen::MatrixXd jacobian(DynamicsT<5>& d, const Eigen::VectorXd& z) {
   return J;
 }
 Eigen::MatrixXd jacobian_fd(DynamicsT<5>& d, const Eigen::VectorXd& z) {
-  return test::fd_jacobian([&](const Eigen::VectorXd& zz) { return Eigen::VectorXd(d.f(Vec5(zz.head<5>()), Vec2(zz.tail<2>()))); }, z);
+  return test::fd_jacobian(
+      [&](const Eigen::VectorXd& zz) { return Eigen::VectorXd(d.f(Vec5(zz.head<5>()), Vec2(zz.tail<2>()))); }, z);
 }
 // Finite differences of c' [Fx Fu]: the reference for f_hessian.
 Eigen::MatrixXd hessian_fd(DynamicsT<5>& d, const Vec5& c, const Eigen::VectorXd& z) {
-  return test::fd_jacobian([&](const Eigen::VectorXd& zz) { return Eigen::VectorXd(jacobian(d, zz).transpose() * c); }, z);
+  return test::fd_jacobian([&](const Eigen::VectorXd& zz) { return Eigen::VectorXd(jacobian(d, zz).transpose() * c); },
+                           z);
 }
 
 const std::vector<std::vector<std::string>> kInputSets = {
@@ -124,19 +126,25 @@ TEST(VelocityState, StepJacobiansMatchFiniteDifferencesWithBothIntegrators) {
 
 TEST(VelocityState, ModelsThatCannotCarryTheVelocityStateAreRefusedInOneLine) {
   Mlp kinematic = velocity_mlp({"theta", "v", "omega"}, 1);
-  EXPECT_NE(test::error_of([&] { VelocityNetworkDynamics d(kinematic, "k.json"); }).find("k.json: inputs: not a velocity-state model"),
+  EXPECT_NE(test::error_of([&] {
+              VelocityNetworkDynamics d(kinematic, "k.json");
+            }).find("k.json: inputs: not a velocity-state model"),
             std::string::npos);
   Mlp world = velocity_mlp(kInputSets[0], 1);
   world.output_names = {"xdot", "ydot", "thetadot"};
-  EXPECT_NE(test::error_of([&] { VelocityNetworkDynamics d(world, "w.json"); }).find("w.json: outputs: a velocity-state model needs body-frame outputs"),
+  EXPECT_NE(test::error_of([&] {
+              VelocityNetworkDynamics d(world, "w.json");
+            }).find("w.json: outputs: a velocity-state model needs body-frame outputs"),
             std::string::npos);
   Mlp no_period = velocity_mlp(kInputSets[0], 1);
   no_period.training = nlohmann::json::object();
-  EXPECT_NE(test::error_of([&] { VelocityNetworkDynamics d(no_period, "p.json"); }).find("p.json: training.sample_period"),
-            std::string::npos);
+  EXPECT_NE(
+      test::error_of([&] { VelocityNetworkDynamics d(no_period, "p.json"); }).find("p.json: training.sample_period"),
+      std::string::npos);
   no_period.training = {{"sample_period", -0.1}};
-  EXPECT_NE(test::error_of([&] { VelocityNetworkDynamics d(no_period, "p.json"); }).find("p.json: training.sample_period"),
-            std::string::npos);
+  EXPECT_NE(
+      test::error_of([&] { VelocityNetworkDynamics d(no_period, "p.json"); }).find("p.json: training.sample_period"),
+      std::string::npos);
 }
 
 OcpT<5> velocity_ocp_for_test() {
@@ -230,10 +238,10 @@ TEST(VelocityState, BothSolversDriveTheLaggedModelToTheGoalWithTheDareTerminalCo
     o.method = method;
     auto solver = make_member_solver<5>(s, o, std::make_unique<VelocityNetworkDynamics>(m));
     const LoopResult r = receding_horizon(*solver, m, T);
-    EXPECT_TRUE(r.reached) << (method == SolverMethod::BoxDdp ? "box_ddp" : "slsqp") << " ended at "
-                           << r.x.transpose();
+    EXPECT_TRUE(r.reached) << (method == SolverMethod::BoxDdp ? "box_ddp" : "slsqp") << " ended at " << r.x.transpose();
     EXPECT_LT(r.time, 6.0);
-    std::printf("[ velocity state ] %s reaches the goal in %.1f s\n", method == SolverMethod::BoxDdp ? "box_ddp" : "slsqp", r.time);
+    std::printf("[ velocity state ] %s reaches the goal in %.1f s\n",
+                method == SolverMethod::BoxDdp ? "box_ddp" : "slsqp", r.time);
   }
 }
 
@@ -245,8 +253,8 @@ TEST(VelocityState, TheDareConvergesOnAStabilizableVelocityModel) {
   const Mlp m = test::lag_line_mlp(a, 1.0 - a, a, 1.0 - a, T);
   VelocityNetworkDynamics full(m);
   const Vec5 ref = (Vec5() << 0.0, 0.0, 0.0, 0.5, 0.0).finished();
-  const TerminalCostT<5> tc = terminal_cost<5>(full, Integrator::Euler, T, ref, Vec5::Constant(1.0), Vec2(0.1, 0.1),
-                                               TerminalCostSettings{});
+  const TerminalCostT<5> tc =
+      terminal_cost<5>(full, Integrator::Euler, T, ref, Vec5::Constant(1.0), Vec2(0.1, 0.1), TerminalCostSettings{});
   EXPECT_TRUE(tc.dare.converged);
   EXPECT_EQ(tc.source, "dare") << tc.reason;
   EXPECT_LT(tc.dare.residual, 1e-8);
@@ -307,7 +315,8 @@ TEST(VelocityState, RunReachesThePointGoalOnTheLaggedPlant) {
   save_mlp(test::lag_line_mlp(a, 0.95 * (1.0 - a), a, 0.9 * (1.0 - a), T), dir + "/lag.json");
   const auto r = test::run_dmpc("run --config configs/point_goal.json --weights " + dir +
                                 "/lag.json --set 'plant.time_constant=[0.3,0.3]' --set "
-                                "'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' --out " + dir + "/run");
+                                "'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' --out " +
+                                dir + "/run");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const nlohmann::json s = nlohmann::json::parse(test::slurp(dir + "/run/summary.json"));
   for (const char* c : {"neural_mpc", "dropout_mpc", "oracle_mpc"}) {
@@ -356,9 +365,10 @@ TEST(VelocityState, ACompensatedDelayReachesTheGoalWhereTheUncompensatedControll
   const std::string dir = test::temp_dir("velocity_delay");
   const double T = 0.1, a = std::exp(-T / 0.3);
   save_mlp(test::lag_line_mlp(a, 0.95 * (1.0 - a), a, 0.9 * (1.0 - a), T), dir + "/lag.json");
-  const std::string run = "run --config configs/point_goal.json --weights " + dir +
-                          "/lag.json --set 'plant.time_constant=[0.3,0.3]' --set plant.delay=0.3 --set scenario.max_time=6 --set "
-                          "'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' ";
+  const std::string run =
+      "run --config configs/point_goal.json --weights " + dir +
+      "/lag.json --set 'plant.time_constant=[0.3,0.3]' --set plant.delay=0.3 --set scenario.max_time=6 --set "
+      "'controllers=[\"neural_mpc\",\"dropout_mpc\",\"oracle_mpc\"]' ";
   auto r = test::run_dmpc(run + "--out " + dir + "/plain");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   r = test::run_dmpc(run + "--set control.delay=0.3 --out " + dir + "/compensated");

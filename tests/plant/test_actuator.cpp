@@ -69,7 +69,9 @@ TEST(Actuator, TheLagIsFirstOrderAndTheDelayHoldsTheCommandBack) {
 TEST(Actuator, TheConfigRefusesADelayThatIsNotWholePlantStepsAndANegativeTimeConstant) {
   EXPECT_EQ(test::error_of([] { load_experiment_config("", {"plant.delay=0.015"}); }),
             "(defaults) with --set: plant.delay: expected a whole number of plant steps (0.01 s each), got 0.015 s");
-  EXPECT_NE(test::error_of([] { load_experiment_config("", {"plant.time_constant=[-0.1, 0.0]"}); }).find("plant.time_constant"),
+  EXPECT_NE(test::error_of([] {
+              load_experiment_config("", {"plant.time_constant=[-0.1, 0.0]"});
+            }).find("plant.time_constant"),
             std::string::npos);
   const ExperimentConfig c = load_experiment_config("", {"plant.delay=0.05", "plant.time_constant=[0.34, 0.34]"});
   EXPECT_EQ(c.plant.delay_steps(), 5);

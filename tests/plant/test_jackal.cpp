@@ -48,7 +48,7 @@ TEST(Jackal, SlipOnTurnRateShrinksTheTurn) {
 }
 
 TEST(Jackal, InputSaturatesAtJackalLimits) {
-  PlantParams p = test::ideal_plant();  // the limits: 2.0 m/s, 4.0 rad/s
+  PlantParams p = test::ideal_plant();                                    // the limits: 2.0 m/s, 4.0 rad/s
   const Vec3 x = plant_advance(p, Vec3::Zero(), Vec2(5.0, -9.0), 0, 10);  // 0.1 s
   const Vec3 x_lim = plant_advance(p, Vec3::Zero(), Vec2(2.0, -4.0), 0, 10);
   EXPECT_EQ(x, x_lim);

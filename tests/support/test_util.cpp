@@ -62,8 +62,10 @@ TextCsv read_text_csv(const std::string& path) {
     std::string cell;
     while (std::getline(ss, cell, ',')) f.push_back(cell);
     if (!line.empty() && line.back() == ',') f.push_back("");
-    if (first) t.header = f;
-    else t.rows.push_back(f);
+    if (first)
+      t.header = f;
+    else
+      t.rows.push_back(f);
     first = false;
   }
   return t;

@@ -18,8 +18,7 @@ TEST(Csv, WriterPrintsShortestRoundTripNumbersAndReaderGetsTheSameBits) {
   w.row({third, -0.0, 0.1});
   w.field(tiny).field(big).field(static_cast<long long>(-42)).end_row();
   w.row({NAN, INFINITY, -INFINITY});
-  EXPECT_EQ(w.text(),
-            "a,b,c\n0.3333333333333333,0,0.1\n5e-324,1.7976931348623157e+308,-42\nnan,inf,-inf\n");
+  EXPECT_EQ(w.text(), "a,b,c\n0.3333333333333333,0,0.1\n5e-324,1.7976931348623157e+308,-42\nnan,inf,-inf\n");
   const CsvTable t = parse_csv(w.text(), "mem.csv", true);
   ASSERT_EQ(t.rows.size(), 3u);
   EXPECT_EQ(t.rows[0][0], third);  // bit for bit, not approximately
@@ -54,7 +53,8 @@ TEST(Csv, TextTableKeepsStringColumnsAndConvertsOnRequest) {
   EXPECT_EQ(t.integer(1, t.column("member")), 3);
   EXPECT_EQ(t.number(0, t.column("cost")), 1.5);
   EXPECT_TRUE(std::isnan(t.number(1, t.column("cost"))));
-  EXPECT_EQ(error_of([&] { t.integer(0, t.column("member")); }), "solves.csv:2: column 'member': 'nn' is not an integer");
+  EXPECT_EQ(error_of([&] { t.integer(0, t.column("member")); }),
+            "solves.csv:2: column 'member': 'nn' is not an integer");
   EXPECT_EQ(error_of([&] { t.integer(0, t.column("cost")); }), "solves.csv:2: column 'cost': '1.5' is not an integer");
   EXPECT_EQ(error_of([&] { t.number(0, t.column("status")); }), "solves.csv:2: column 'status': 'ok' is not a number");
   // The same header and row rules as the numeric reader.

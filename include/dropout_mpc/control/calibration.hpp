@@ -2,7 +2,8 @@
 /// @file calibration.hpp
 /// How well the reported next-state uncertainty describes what the plant did (docs/uncertainty.md,
 /// "Calibration metrics per component"). For each step, the error e = realized - predicted mean
-/// (heading wrapped to (-pi, pi]: pose_difference in util/angles.hpp) and the z-score z = e / s with the reported std s.
+/// (heading wrapped to (-pi, pi]: pose_difference in util/angles.hpp) and the z-score z = e / s with the reported std
+/// s.
 ///
 /// What the reported std s is (uncertainty.model), per state component j = x, y, theta:
 ///   epistemic:  s_epi, the members' spread of the predicted next state (population std over M masks;

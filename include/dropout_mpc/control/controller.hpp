@@ -15,11 +15,11 @@ namespace dmpc {
 
 /// What the rest of the tool needs to know of a controller, instead of its name.
 struct ControllerTraits {
-  bool solves_members = false;  ///< M dropout members solve their own NLPs and vote (members.csv has rows)
-  bool audited = false;         ///< `audit` can replay its solves (network NLPs, see trace())
-  bool calibrates = false;      ///< `calibrate --controller` may fit a scale on its steps
-  bool on_plant_model = false;  ///< its MPC predicts with the plant's own model (and its own DARE)
-  bool split_votes = false;     ///< metrics.json reports its split votes
+  bool solves_members = false;    ///< M dropout members solve their own NLPs and vote (members.csv has rows)
+  bool audited = false;           ///< `audit` can replay its solves (network NLPs, see trace())
+  bool calibrates = false;        ///< `calibrate --controller` may fit a scale on its steps
+  bool on_plant_model = false;    ///< its MPC predicts with the plant's own model (and its own DARE)
+  bool split_votes = false;       ///< metrics.json reports its split votes
   const char* solve_name = "nn";  ///< its own solve's name in solves.csv's member column
   /// Its own solve is SLSQP at mpc.solver.slsqp's evaluation budget whatever mpc.solver.method
   /// says (scenario MPC): reported as budgeted, not as a solve to convergence.

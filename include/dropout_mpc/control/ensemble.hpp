@@ -39,10 +39,10 @@ struct EnsembleSettings {
   double lambda = 0.7;
   double xi = 0.3;
   std::uint64_t seed = 0;
-  int threads = 0;             ///< 0: all cores
+  int threads = 0;  ///< 0: all cores
   Vec2 initial_guess = Vec2(0.3, 0.3);
   WarmStart warm_start = WarmStart::Own;
-  double period = 0.1;         ///< control period: horizon of the uncertainty prediction
+  double period = 0.1;      ///< control period: horizon of the uncertainty prediction
   double cautious_k = 2.0;  ///< cautious_dropout_mpc: margin_k = cautious_k sigma_k
 };
 
@@ -54,9 +54,9 @@ struct MemberOutcome {
   bool terminal_met = true;
   double terminal_violation = 0.0;
   double obstacle_violation = 0.0;
-  double margin_scale = 1.0;  ///< cautious_dropout_mpc: the fraction of the margins this solve kept
-  int evaluations = 0;       ///< every try of a backed-off solve included
-  std::vector<Vec3> horizon;  ///< predicted poses x_0..x_N, filled when requested
+  double margin_scale = 1.0;           ///< cautious_dropout_mpc: the fraction of the margins this solve kept
+  int evaluations = 0;                 ///< every try of a backed-off solve included
+  std::vector<Vec3> horizon;           ///< predicted poses x_0..x_N, filled when requested
   std::vector<Vec2> horizon_velocity;  ///< a velocity-state rollout's (v_b, omega_b) at x_0..x_N, likewise
 };
 

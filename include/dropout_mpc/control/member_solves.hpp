@@ -28,8 +28,8 @@ class WarmStartPolicyT {
   virtual const std::vector<double>& guess(int i, Problem& prob, const std::vector<std::vector<double>>& warm,
                                            std::vector<double>& start) = 0;
   /// After solve i (its rollout is prob's states).
-  virtual void solved(int /*i*/, const Problem& /*prob*/, const MemberSolverT<NX>& /*solver*/,
-                      SolveStatus /*status*/) {}
+  virtual void solved(int /*i*/, const Problem& /*prob*/, const MemberSolverT<NX>& /*solver*/, SolveStatus /*status*/) {
+  }
   /// True: solve 0 runs alone first, then seeds() may change the members' warm starts.
   virtual bool solve_first() const { return false; }
   virtual void seed_members(const MemberOutcome& /*nn*/, std::vector<std::vector<double>>& /*warm*/) {}
@@ -111,13 +111,13 @@ class MemberSolvesT : public SolveTrace {
   EnsembleSettings ens_;
   ThreadPool pool_;
   std::vector<std::unique_ptr<MemberSolverT<NX>>> solvers_;  ///< one per worker
-  std::vector<DropoutMask> masks_;                      ///< index 0: none (full network), 1..M members
-  std::vector<std::vector<double>> warm_;               ///< per solve: its previous solution, shifted
-  std::vector<std::vector<double>> start_;              ///< per solve: the guess of the last step
-  std::vector<std::vector<double>> solution_;           ///< per solve: the solution of the last step
+  std::vector<DropoutMask> masks_;                           ///< index 0: none (full network), 1..M members
+  std::vector<std::vector<double>> warm_;                    ///< per solve: its previous solution, shifted
+  std::vector<std::vector<double>> start_;                   ///< per solve: the guess of the last step
+  std::vector<std::vector<double>> solution_;                ///< per solve: the solution of the last step
   std::unique_ptr<WarmStartPolicyT<NX>> warm_start_;
   std::unique_ptr<DynamicsT<NX>> predictor_;  ///< the network (masked per member)
-  int last_solves_ = 0;  ///< how many solves the last step made
+  int last_solves_ = 0;                       ///< how many solves the last step made
   Vec2 u_prev_ = Vec2::Zero();
 };
 

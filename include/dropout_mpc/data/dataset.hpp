@@ -81,12 +81,13 @@ struct DatasetSettings {
   double speed_margin = 0.5;
   double max_turn = 0.0;  ///< [rad/s] > 0: given; 0: max |omega| + turn_margin
   double turn_margin = 1.0;
-  int max_spike = 3;   ///< longest run of poses dropped as one spike
-  int window = 2;      ///< poses per target (even, >= 2)
-  double settle = 0.0;  ///< [s] > 0: no example within this time after a command change (the robot's response to the step)
+  int max_spike = 3;  ///< longest run of poses dropped as one spike
+  int window = 2;     ///< poses per target (even, >= 2)
+  double settle =
+      0.0;  ///< [s] > 0: no example within this time after a command change (the robot's response to the step)
   /// [s] > 0: a step longer than this starts a new logging session (Example::session); 0: none.
   double session_gap = 0.0;
-  bool previous_rates = false;  ///< fill Example::prev (`dataset --previous-rates`)
+  bool previous_rates = false;    ///< fill Example::prev (`dataset --previous-rates`)
   std::size_t min_examples = 50;  ///< fewer is an error: too little for a model
 };
 
@@ -95,14 +96,14 @@ struct DatasetSettings {
 struct DatasetReport {
   std::size_t samples = 0, examples = 0, segments = 0;
   double median_step = 0.0, max_gap = 0.0, max_speed = 0.0, max_turn = 0.0;
-  std::size_t gaps = 0;             ///< segment splits at a gap
-  std::size_t outlier_splits = 0;   ///< segment splits at a jump within the bounds' reach
-  std::size_t outlier_poses = 0;    ///< rows dropped as spikes
-  std::size_t segment_ends = 0;     ///< rows that end a segment (no step after them)
-  std::size_t window_short = 0;     ///< rows whose smoothing window leaves the segment
-  std::size_t command_changes = 0;  ///< rows whose window spans a change of command
-  std::size_t unsettled = 0;        ///< rows within `settle` of a command change
-  std::size_t previous_unknown = 0; ///< with previous_rates: examples whose previous step is outside their segment
+  std::size_t gaps = 0;              ///< segment splits at a gap
+  std::size_t outlier_splits = 0;    ///< segment splits at a jump within the bounds' reach
+  std::size_t outlier_poses = 0;     ///< rows dropped as spikes
+  std::size_t segment_ends = 0;      ///< rows that end a segment (no step after them)
+  std::size_t window_short = 0;      ///< rows whose smoothing window leaves the segment
+  std::size_t command_changes = 0;   ///< rows whose window spans a change of command
+  std::size_t unsettled = 0;         ///< rows within `settle` of a command change
+  std::size_t previous_unknown = 0;  ///< with previous_rates: examples whose previous step is outside their segment
   std::vector<std::size_t> example_segment;  ///< per example: its segment
   std::vector<double> example_step;          ///< per example: t_{i+1} - t_i
   std::vector<double> example_settled;       ///< per example: time since its command began (or its segment)

@@ -37,7 +37,7 @@ Eigen::Vector3d unicycle_rates(const SlipFit& f, const Example& e);
 /// theta, as the unicycle's.
 struct LagLine {
   Eigen::Vector2d pole = Eigen::Vector2d::Zero(), input = Eigen::Vector2d::Zero();  ///< (a_v, a_w), (b_v, b_w)
-  std::size_t rows = 0;  ///< examples it was fitted on
+  std::size_t rows = 0;                                                             ///< examples it was fitted on
 };
 /// Throws InputError when no example knows its previous rates (`dataset --previous-rates`).
 LagLine fit_lag_line(const std::vector<Example>& data, const std::string& origin);
@@ -57,9 +57,9 @@ FitQuality fit_quality(const std::vector<Example>& data, const std::vector<Eigen
 /// so sigma_m^2 = -mean(e_i e_{i+1}) and sigma_p^2 = (mean e^2 - 2 sigma_m^2) / (dt_p mean h),
 /// each clamped at 0. Model misfit that persists over neighbouring steps counts as process noise.
 struct NoiseSplit {
-  Eigen::Vector3d pose_std = Eigen::Vector3d::Zero();     ///< sigma_m [m, m, rad]
-  Eigen::Vector3d process_std = Eigen::Vector3d::Zero();  ///< sigma_p at plant step dt_p [m/s, m/s, rad/s]
-  Eigen::Vector3d residual_std = Eigen::Vector3d::Zero(); ///< std of target - model
+  Eigen::Vector3d pose_std = Eigen::Vector3d::Zero();      ///< sigma_m [m, m, rad]
+  Eigen::Vector3d process_std = Eigen::Vector3d::Zero();   ///< sigma_p at plant step dt_p [m/s, m/s, rad/s]
+  Eigen::Vector3d residual_std = Eigen::Vector3d::Zero();  ///< std of target - model
   std::size_t pairs = 0;
 };
 /// `segment[i]` and `h[i]` are example i's segment and step (DatasetReport's per-example origin).
@@ -75,8 +75,8 @@ NoiseSplit split_residual_noise(const std::vector<Example>& data, const std::vec
 /// quotients) under commands held over each step and delayed by d steps,
 /// with one delay d in log steps (0 .. max_delay) for both channels, each channel by least squares
 /// or by its instrumental-variable refinement (unbiased where the measured rate is noisy). The
-/// delay and the estimators are those whose fitted lag best predicts the rates over `horizon_s` (rolled out from each row's measured rate
-/// under the logged commands), summed over the channels relative to their variances, on segments
+/// delay and the estimators are those whose fitted lag best predicts the rates over `horizon_s` (rolled out from each
+/// row's measured rate under the logged commands), summed over the channels relative to their variances, on segments
 /// held out from the fit (`folds` folds by segment, segments cut after 30 s; in-sample with one
 /// unit), not
 /// the one-step fit: one step of a slowly varying rate is predicted well by any pole near 1. A
@@ -84,8 +84,8 @@ NoiseSplit split_residual_noise(const std::vector<Example>& data, const std::vec
 /// with a = 0 (the least squares under a >= 0), time constant 0. ok is false when fewer than 20
 /// rows fit or a channel's a is 1 or more.
 struct LagFit {
-  Eigen::Vector2d gain = Eigen::Vector2d::Ones(), time_constant = Eigen::Vector2d::Zero(),
-                  r2 = Eigen::Vector2d::Zero(), pole = Eigen::Vector2d::Zero();
+  Eigen::Vector2d gain = Eigen::Vector2d::Ones(), time_constant = Eigen::Vector2d::Zero(), r2 = Eigen::Vector2d::Zero(),
+                  pole = Eigen::Vector2d::Zero();
   /// The chosen delay's rollout error on held-out segments per channel, MSE / the rate's variance.
   Eigen::Vector2d rollout_nmse = Eigen::Vector2d::Zero();
   /// Per channel: the instrumental-variable refinement of the least squares was chosen (it
@@ -93,7 +93,7 @@ struct LagFit {
   bool refined[2] = {false, false};
   int delay_steps = 0;
   int horizon_steps = 0;  ///< rollout length in log steps
-  double step = 0.0;  ///< h [s]
+  double step = 0.0;      ///< h [s]
   std::size_t rows = 0, segments = 0;
   std::size_t command_changes = 0;  ///< between consecutive rows, in either channel
   bool heldout = false;             ///< the delay was chosen on held-out segments (or 30 s pieces of one)

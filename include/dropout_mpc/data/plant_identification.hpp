@@ -70,7 +70,7 @@ struct PlantIntervals {
   Interval noise[3];
   Interval time_constant[2], gain[2], delay;  ///< delay [s]
   int draws = 0;
-  int lag_failed = 0;  ///< draws whose lag fit had too few rows or a pole of 1 or more
+  int lag_failed = 0;                      ///< draws whose lag fit had too few rows or a pole of 1 or more
   std::size_t blocks = 0, lag_blocks = 0;  ///< bootstrap blocks, and those holding the lag's rows
 };
 /// `draws` resamples with replacement (seeded on its own stream) of the log's blocks (segments cut
@@ -96,7 +96,7 @@ inline const std::vector<std::string> kPlantCandidates = {"slip", "bias", "lag"}
 /// rates and the commands sent before), driven by the logged commands; its pose error after 1 s
 /// and 3 s (NaN where the window's segment ends first).
 struct ReplayWindow {
-  std::size_t segment = 0;  ///< segment rank
+  std::size_t segment = 0;                              ///< segment rank
   double pos[2] = {NAN, NAN}, heading[2] = {NAN, NAN};  ///< [m], |wrapped| [rad] at 1 s, 3 s
   /// The path, from the start to 3 s (or the run's end): time since the start [s], the logged and
   /// the replayed pose at each logged row.

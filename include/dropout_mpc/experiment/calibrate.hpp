@@ -37,8 +37,8 @@ struct CalibrateOptions {
   std::string data;                    ///< dataset CSV for the residual (empty: keep the file's)
   std::vector<std::string> runs;       ///< calibration run directories for the scale
   std::string controller = "dropout_mpc";
-  std::string out;                     ///< the calibrated weights file (may be the input)
-  std::size_t min_rows = 200;          ///< fewer held-out rows or calibration steps is an error
+  std::string out;                            ///< the calibrated weights file (may be the input)
+  std::size_t min_rows = 200;                 ///< fewer held-out rows or calibration steps is an error
   std::vector<double> levels = {0.68, 0.95};  ///< conformal interval levels, increasing, in (0, 1)
 };
 

@@ -30,13 +30,13 @@ struct NextStatePrediction {
 struct StepRecord {
   long long step = 0;
   double t = 0.0;
-  Vec3 x;                       ///< the state the step started from
+  Vec3 x;  ///< the state the step started from
   const StepOutcome* out = nullptr;
   /// The prediction of x_next; null for the first control.delay periods, whose states the
   /// commands sent before the run (at rest) decide.
   const NextStatePrediction* prediction = nullptr;
-  Vec3 x_next;                  ///< the plant's next state
-  bool keep_horizons = false;   ///< this step's predicted horizons were kept
+  Vec3 x_next;                 ///< the plant's next state
+  bool keep_horizons = false;  ///< this step's predicted horizons were kept
 };
 
 class LoopObserver {
@@ -52,9 +52,9 @@ struct LoopResult {
   bool reached = false;
   double time_to_goal = NAN;
   bool collided = false;
-  double contact_time = NAN;     ///< [s] the plant step of the first contact
-  double min_clearance = NAN;    ///< [m] over every plant state visited (NaN without obstacles)
-  long long steps = 0;          ///< control steps taken
+  double contact_time = NAN;   ///< [s] the plant step of the first contact
+  double min_clearance = NAN;  ///< [m] over every plant state visited (NaN without obstacles)
+  long long steps = 0;         ///< control steps taken
   Vec3 final_state;
   std::vector<double> step_ms;  ///< wall time of each control step
 };

@@ -37,7 +37,8 @@ struct ExperimentConfig {
   MpcSettings mpc;
   TerminalCostSettings terminal_cost;
   EnsembleSettings ensemble;
-  std::vector<std::string> controllers = {"neural_mpc", "dropout_mpc"};  ///< run in this order (controller_registry() names)
+  std::vector<std::string> controllers = {"neural_mpc",
+                                          "dropout_mpc"};  ///< run in this order (controller_registry() names)
   std::string uncertainty_model;  ///< "epistemic" | "predictive" | "calibrated"; "": best supported
   std::string out_dir = "results/run";
   std::vector<long long> horizon_steps;

@@ -32,7 +32,7 @@ struct TrainCommandOptions {
   std::string data;
   std::string config;  ///< empty: the paper's defaults
   std::string out;
-  int epochs = -1;     ///< > 0 overrides the config
+  int epochs = -1;  ///< > 0 overrides the config
   std::uint64_t seed = 0;
   bool seed_set = false;
 };
@@ -51,7 +51,7 @@ struct FitPlantOptions {
   std::string out;
   DatasetSettings settings;  ///< segmentation as `dataset` (window must stay 2)
   double plant_dt = 0.01;
-  double settle = 1.0;  ///< [s]
+  double settle = 1.0;       ///< [s]
   double lag_horizon = 3.0;  ///< [s] the lag's delay and estimator are chosen by rollouts this long
   /// Which plant is written: "best" (the bias or lag plant when it is identified and replays
   /// better than the slip plant beyond its interval, else the slip plant), "slip", "bias" or
@@ -97,7 +97,8 @@ std::vector<std::size_t> readable_rows(const std::vector<Example>& all, const Ki
 
 /// The rows of `all` (file order) that a network with options `to` and map `map` trains on: its
 /// readable_rows, then train's seeded `subsample`.
-std::vector<std::size_t> training_rows(const std::vector<Example>& all, const TrainOptions& to, const KinematicsMap& map);
+std::vector<std::size_t> training_rows(const std::vector<Example>& all, const TrainOptions& to,
+                                       const KinematicsMap& map);
 
 /// A network's own split of its training data `data`, as `train` made it (training_rows, then the
 /// recorded split): the rows it trained on and the ones held out, as indices into `data`.

@@ -19,12 +19,12 @@ namespace dmpc {
 /// One controller's metrics; each group is filled by the observer named beside it.
 struct ControllerMetrics {
   std::string controller;
-  LoopResult loop;    ///< run_closed_loop: reached, time to goal, contact, steps, step times
+  LoopResult loop;  ///< run_closed_loop: reached, time to goal, contact, steps, step times
   Vec3 goal = Vec3::Zero();
   double period = 0.0;  ///< the control period (real-time factor, control effort)
   int threads = 0;
-  double tolerance = 0.0;       ///< scenario.tolerance (the settling band is twice it)
-  double path_length = 0.0;     ///< TrajectoryLog
+  double tolerance = 0.0;    ///< scenario.tolerance (the settling band is twice it)
+  double path_length = 0.0;  ///< TrajectoryLog
   /// TrajectoryLog: the time of the first state after which every state is within 2 x tolerance
   /// of the goal (NaN: the last state is not); settle_from is that candidate while the loop runs.
   double settling_time = NAN, settle_from = NAN;

@@ -68,7 +68,8 @@ ExperimentConfig resolve_run_config(const RunOptions& opt);
 /// `progress` (may be empty) is called after every control step.
 /// force_hint: how the caller replaces an existing run directory, named in the refusal ("--force";
 /// the Python package's "force=True").
-nlohmann::json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress,
+nlohmann::json run_experiment(const ExperimentConfig& cfg, bool force,
+                              const std::function<void(const Progress&)>& progress,
                               const std::string& force_hint = "--force");
 
 /// A one-screen text table comparing the controllers of a summary.

@@ -61,11 +61,11 @@ inline constexpr int kNotRequired = -1;
 /// One row of the table of run files, the one source for the writer, the completeness rule,
 /// the docs' table (docs/formats.md) and the Python package.
 struct RunFile {
-  const char* key;     ///< its name in Python (rundir.FILES): "trajectory", "audit_csv"
-  const char* name;    ///< the file name: "trajectory.csv"
+  const char* key;   ///< its name in Python (rundir.FILES): "trajectory", "audit_csv"
+  const char* name;  ///< the file name: "trajectory.csv"
   Scope scope;
-  int required_since;  ///< a complete run of format version v holds it when 0 <= required_since <= v
-  const char* written_by;                         ///< "run", "run with output.horizons", "audit"
+  int required_since;      ///< a complete run of format version v holds it when 0 <= required_since <= v
+  const char* written_by;  ///< "run", "run with output.horizons", "audit"
   const std::vector<std::string>& (*columns)();  ///< a CSV's columns (its fixed ones), nullptr for JSON
 };
 /// Every file of a run directory, in the order run writes them.

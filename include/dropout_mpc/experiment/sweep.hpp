@@ -40,11 +40,11 @@ const BoundSchema<SweepSpec>& sweep_bound_keys();
 
 /// The sweep's command-line arguments, as given.
 struct SweepArgs {
-  std::string config, out;              ///< --config FILE (or --base), --out DIR
-  std::vector<std::string> bases;       ///< --base CONFIG, repeatable
+  std::string config, out;               ///< --config FILE (or --base), --out DIR
+  std::vector<std::string> bases;        ///< --base CONFIG, repeatable
   std::vector<std::string> grids, sets;  ///< --grid key=v1,v2 and --set key=value, repeatable
-  std::string seeds;                    ///< --seeds 0-19
-  int jobs = -1;                        ///< --jobs N (-1: not given)
+  std::string seeds;                     ///< --seeds 0-19
+  int jobs = -1;                         ///< --jobs N (-1: not given)
 };
 
 /// The spec of a sweep's arguments: a --config file with the --grid axes added to its grid (an
@@ -114,9 +114,9 @@ struct SweepRow {
   long long order = 0;  ///< its place in sweep.json's job list (jobs it does not name come last)
   long long seed = 0;
   std::vector<std::string> params;
-  std::vector<std::string> ran;             ///< the controllers it ran
-  long long warnings = 0;                   ///< the entries of its summary.json's warnings
-  std::map<std::string, double> value;      ///< "<controller>_<metric>" -> value (NaN: not run)
+  std::vector<std::string> ran;         ///< the controllers it ran
+  long long warnings = 0;               ///< the entries of its summary.json's warnings
+  std::map<std::string, double> value;  ///< "<controller>_<metric>" -> value (NaN: not run)
 };
 struct SweepTable {
   std::vector<std::string> keys;         ///< the grid keys (sweep.json), in order

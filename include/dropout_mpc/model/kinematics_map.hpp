@@ -80,7 +80,8 @@ class KinematicsMap {
   bool is_plain() const { return plain_; }
 
   /// in = phi(x, u) (n_in); a velocity-state map needs the overload below (std::logic_error here).
-  void input(const Eigen::Vector3d& x, const Eigen::Vector2d& u, Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> in) const;
+  void input(const Eigen::Vector3d& x, const Eigen::Vector2d& u,
+             Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> in) const;
   /// in = phi(x, u, vel), vel = (v_b, omega_b) the body velocity state (ignored by a map without it).
   void input(const Eigen::Vector3d& x, const Eigen::Vector2d& u, const Eigen::Vector2d& vel,
              Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> in) const;

@@ -58,11 +58,11 @@ struct ResidualModel {
 
 struct UncertaintyCalibration {
   std::string network_sha256;
-  ResidualModel residual;            ///< residual variance model, body frame
-  nlohmann::json residual_fit;       ///< what the residual was fitted on, and how
-  Eigen::VectorXd scale;             ///< per state component; empty: no post-hoc recalibration
-  double scale_period = 0.0;         ///< control period [s] of the runs the scale was fitted on
-  nlohmann::json scale_fit;          ///< what the scale was fitted on
+  ResidualModel residual;       ///< residual variance model, body frame
+  nlohmann::json residual_fit;  ///< what the residual was fitted on, and how
+  Eigen::VectorXd scale;        ///< per state component; empty: no post-hoc recalibration
+  double scale_period = 0.0;    ///< control period [s] of the runs the scale was fitted on
+  nlohmann::json scale_fit;     ///< what the scale was fitted on
   /// Split-conformal intervals (docs/uncertainty.md), fitted with the scale on the
   /// same runs: at level interval_levels[l], component j's interval is mean +- interval_q[l][j] s,
   /// s the calibrated std. Empty: no intervals (files before issue 22).
@@ -77,10 +77,10 @@ struct UncertaintyCalibration {
 /// "prior": "lag_line" fits the first-order lag line on the training split (kinematic_fit.hpp)
 /// and trains f on its residual. Deterministic: MC dropout masks f only. Empty W: no prior.
 struct LinearPrior {
-  std::string type;       ///< "lag_line"
-  Eigen::MatrixXd W;      ///< [out][in]
-  Eigen::VectorXd b;      ///< [out]
-  nlohmann::json fit;     ///< what it was fitted on
+  std::string type;    ///< "lag_line"
+  Eigen::MatrixXd W;   ///< [out][in]
+  Eigen::VectorXd b;   ///< [out]
+  nlohmann::json fit;  ///< what it was fitted on
   bool empty() const { return W.size() == 0; }
 };
 
@@ -94,8 +94,8 @@ struct Mlp {
   Eigen::VectorXd in_mean, in_std, out_mean, out_std;
   std::vector<Layer> layers;
   nlohmann::json training = nlohmann::json::object();  ///< optional metadata
-  std::optional<UncertaintyCalibration> calibration;  ///< optional; older files have none
-  LinearPrior prior;  ///< optional; empty in files without one
+  std::optional<UncertaintyCalibration> calibration;   ///< optional; older files have none
+  LinearPrior prior;                                   ///< optional; empty in files without one
 
   int n_in() const { return static_cast<int>(layers.front().W.cols()); }
   int n_out() const { return static_cast<int>(layers.back().W.rows()); }
@@ -127,17 +127,18 @@ struct MlpWorkspace {
   std::vector<Eigen::MatrixXd> G;  ///< backprop rows: G[l] = d out / d z_l, n_out x in_l
   Eigen::VectorXd out;
   // Second-order (forward-over-reverse) buffers, used by mlp_contracted_hessian only.
-  std::vector<Eigen::VectorXd> gz;    ///< adjoint of z_l
-  std::vector<Eigen::VectorXd> hdot;  ///< tangent of the pre-activation h_l
-  std::vector<Eigen::VectorXd> zdot;  ///< tangent of z_l (masked in place)
-  std::vector<Eigen::VectorXd> gh;    ///< adjoint of h_l
-  std::vector<Eigen::VectorXd> ghdot; ///< tangent of gh_l
-  std::vector<Eigen::VectorXd> gzdot; ///< tangent of gz_l
-  Eigen::MatrixXd V, DV;              ///< one hidden layer: the scaled first-layer rows and their weighted copy
-  Eigen::VectorXd d;                  ///< one hidden layer, scratch: the Jacobian's m_1 .* act'(z_1), the Hessian's d_h of H = V' diag(d) V
-  const Mlp* V_of = nullptr;          ///< the network whose unmasked V is in V (nullptr: none)
-  Eigen::MatrixXd W1t;                ///< one hidden layer: the last layer's transpose
-  const Mlp* W1t_of = nullptr;        ///< the network whose W_1' is in W1t (nullptr: none)
+  std::vector<Eigen::VectorXd> gz;     ///< adjoint of z_l
+  std::vector<Eigen::VectorXd> hdot;   ///< tangent of the pre-activation h_l
+  std::vector<Eigen::VectorXd> zdot;   ///< tangent of z_l (masked in place)
+  std::vector<Eigen::VectorXd> gh;     ///< adjoint of h_l
+  std::vector<Eigen::VectorXd> ghdot;  ///< tangent of gh_l
+  std::vector<Eigen::VectorXd> gzdot;  ///< tangent of gz_l
+  Eigen::MatrixXd V, DV;               ///< one hidden layer: the scaled first-layer rows and their weighted copy
+  Eigen::VectorXd
+      d;  ///< one hidden layer, scratch: the Jacobian's m_1 .* act'(z_1), the Hessian's d_h of H = V' diag(d) V
+  const Mlp* V_of = nullptr;    ///< the network whose unmasked V is in V (nullptr: none)
+  Eigen::MatrixXd W1t;          ///< one hidden layer: the last layer's transpose
+  const Mlp* W1t_of = nullptr;  ///< the network whose W_1' is in W1t (nullptr: none)
   // V and W1t are kept by the network's address: a workspace assumes that the weights of the
   // network it serves do not change (build a new workspace after changing them).
   explicit MlpWorkspace(const Mlp& mlp);
@@ -161,12 +162,13 @@ void mlp_jacobian_backward(const Mlp& mlp, const DropoutMask* mask, MlpWorkspace
 /// by forward-over-reverse differentiation, one tangent per input direction; for one hidden layer
 /// in closed form, H = V' diag(d) V with one term d_h per hidden unit.
 void mlp_contracted_hessian(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& raw,
-                            const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws, Eigen::Ref<Eigen::VectorXd> out,
-                            Eigen::Ref<Eigen::MatrixXd> H);
+                            const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws,
+                            Eigen::Ref<Eigen::VectorXd> out, Eigen::Ref<Eigen::MatrixXd> H);
 
 /// H at the point of the last mlp_forward on ws (again only z_1 .. z_{L-1} are read):
 /// mlp_contracted_hessian without its forward pass.
-void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask, const Eigen::Ref<const Eigen::VectorXd>& c,
-                                     MlpWorkspace& ws, Eigen::Ref<Eigen::MatrixXd> H);
+void mlp_contracted_hessian_backward(const Mlp& mlp, const DropoutMask* mask,
+                                     const Eigen::Ref<const Eigen::VectorXd>& c, MlpWorkspace& ws,
+                                     Eigen::Ref<Eigen::MatrixXd> H);
 
 }  // namespace dmpc

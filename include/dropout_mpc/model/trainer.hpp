@@ -67,7 +67,7 @@ const EnumNames<OutputFrame>& frame_names();
 const EnumNames<TrainOptions::Prior>& prior_names();
 
 struct EpochReport {
-  int epoch;  ///< 1-based
+  int epoch;         ///< 1-based
   double train_mse;  ///< mean over the epoch's minibatches (with dropout), scaled units
   double test_mse;   ///< full network on the test split, scaled units
   double seconds;    ///< elapsed since the start

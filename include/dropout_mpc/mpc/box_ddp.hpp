@@ -129,8 +129,8 @@ bool ddp_accept(double J, double J_new, double predicted_reduction, double c);
 /// u_ref: 2N inputs, x_ref: at least N states, K: N gains (empty: open loop, u = clamp(u_ref)).
 /// Writes the 2N inputs to u.
 template <int NX>
-void feedback_rollout(ShootingProblemT<NX>& problem, const std::vector<double>& u_ref, const std::vector<VecN<NX>>& x_ref,
-                      const std::vector<MatN<2, NX>>& K, std::vector<double>& u);
+void feedback_rollout(ShootingProblemT<NX>& problem, const std::vector<double>& u_ref,
+                      const std::vector<VecN<NX>>& x_ref, const std::vector<MatN<2, NX>>& K, std::vector<double>& u);
 
 /// One iteration of a box_ddp solve, for tests and diagnostics.
 struct DdpIteration {
@@ -143,13 +143,12 @@ struct DdpIteration {
 };
 
 /// Why box_ddp cannot solve the OCP `s` with options `o` (a terminal constraint, a state box,
-/// exact second-order terms with RK4), or "" when it can (solver_unsupported asks it). Obstacles it takes by the augmented
-/// Lagrangian (PHR, as crocoddyl's and ALTRO's constrained solvers do): multipliers mu = 0 and
-/// rho = al_rho, the inner box_ddp solve to convergence, then mu <- max(0, mu + rho g); rho grows by
-/// al_growth (up to al_rho_max) when the violation did not fall to a quarter; until max g <=
-/// obstacle_tol, or al_max_outer outer iterations (still infeasible: status MaxEval), or an outer
-/// iteration at rho = al_rho_max that does not lower the violation by 10 % (infeasible here:
-/// status Roundoff, stalled).
+/// exact second-order terms with RK4), or "" when it can (solver_unsupported asks it). Obstacles it takes by the
+/// augmented Lagrangian (PHR, as crocoddyl's and ALTRO's constrained solvers do): multipliers mu = 0 and rho = al_rho,
+/// the inner box_ddp solve to convergence, then mu <- max(0, mu + rho g); rho grows by al_growth (up to al_rho_max)
+/// when the violation did not fall to a quarter; until max g <= obstacle_tol, or al_max_outer outer iterations (still
+/// infeasible: status MaxEval), or an outer iteration at rho = al_rho_max that does not lower the violation by 10 %
+/// (infeasible here: status Roundoff, stalled).
 template <int NX>
 std::string box_ddp_unsupported(const OcpT<NX>& s, const BoxDdpOptions& o);
 
@@ -203,7 +202,7 @@ class BoxDdpSolverT final : public MemberSolverT<NX> {
   std::vector<DdpIteration> trace_;
   ObstaclePenalty al_;  ///< the augmented Lagrangian's penalty and multipliers, with obstacles
   int rollouts_ = 0;
-  bool rate_ = false;   ///< the OCP has input-rate terms: the pass over (x, u_{k-1}) (ddp_backward_pass_rate)
+  bool rate_ = false;  ///< the OCP has input-rate terms: the pass over (x, u_{k-1}) (ddp_backward_pass_rate)
 };
 
 extern template class BoxDdpSolverT<3>;

@@ -39,8 +39,8 @@ Eigen::MatrixXd dare_residual(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B
 /// How the terminal weight is chosen.
 struct TerminalCostSettings {
   enum class Type { Dare, ScaledQ } type = Type::Dare;
-  double scale = 50.0;      ///< ScaledQ, and the DARE fallback: P = scale * Q
-  double max_ratio = 100.0; ///< a DARE P with max eigenvalue > max_ratio * max(Q) is rejected
+  double scale = 50.0;       ///< ScaledQ, and the DARE fallback: P = scale * Q
+  double max_ratio = 100.0;  ///< a DARE P with max eigenvalue > max_ratio * max(Q) is rejected
 };
 
 /// mpc.terminal_cost.type's names.

@@ -32,7 +32,7 @@ struct OcpBase {
   int N = 20;
   double dt = 0.1;
   Integrator integrator = Integrator::Euler;
-  Vec2 R = Vec2(0.1, 0.1);         ///< diagonal
+  Vec2 R = Vec2(0.1, 0.1);  ///< diagonal
   TerminalConstraint terminal = TerminalConstraint::None;
   double ball_radius = 0.05;
   double terminal_tol = 1e-4;  ///< constraint tolerance given to the solver and used to judge "met"

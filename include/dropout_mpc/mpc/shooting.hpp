@@ -48,17 +48,26 @@ class ShootingProblemT {
   using MatXU = MatN<NX, 2>;
   using OcpX = OcpT<NX>;
   using DynamicsX = DynamicsT<NX>;
-  /// The NLP of a network member (NetworkDynamics of mlp, VelocityNetworkDynamics for NX = 5); `blocking` is SLSQP's (the decision
-  /// vector), the unblocked NLP by default.
+  /// The NLP of a network member (NetworkDynamics of mlp, VelocityNetworkDynamics for NX = 5); `blocking` is SLSQP's
+  /// (the decision vector), the unblocked NLP by default.
   ShootingProblemT(const OcpX& s, const Mlp& mlp, const MoveBlocking& blocking = {});
   /// The NLP of any prediction model.
   ShootingProblemT(const OcpX& s, std::unique_ptr<DynamicsX> dynamics, const MoveBlocking& blocking = {});
 
   void set_mask(const DropoutMask* mask);
-  void set_initial_state(const VecX& x0) { x0_ = x0; invalidate(); }
-  void set_reference(const VecX& x_ref) { x_ref_ = x_ref; invalidate(); }
+  void set_initial_state(const VecX& x0) {
+    x0_ = x0;
+    invalidate();
+  }
+  void set_reference(const VecX& x_ref) {
+    x_ref_ = x_ref;
+    invalidate();
+  }
   /// u_{-1}, the input applied at the previous control step (zero before the first: at rest).
-  void set_previous_input(const Vec2& u) { u_prev_ = u; invalidate(); }
+  void set_previous_input(const Vec2& u) {
+    u_prev_ = u;
+    invalidate();
+  }
   const Vec2& previous_input() const { return u_prev_; }
   /// The rate term (u - p)' D (u - p) of a knot with input u after input p, with its gradient in u
   /// (its gradient in p is the negative) when asked.
@@ -139,7 +148,7 @@ class ShootingProblemT {
   std::vector<VecX> xs_;
   std::vector<MatX> A_;
   std::vector<MatXU> B_;
-  std::vector<MatXU> S_;  ///< terminal sensitivities
+  std::vector<MatXU> S_;                        ///< terminal sensitivities
   std::vector<std::pair<int, bool>> box_rows_;  ///< (state index, is upper bound)
   std::vector<int> block_;                      ///< knot -> block
   std::vector<double> margins_;                 ///< knots 0..N

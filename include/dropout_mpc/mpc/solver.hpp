@@ -45,12 +45,12 @@ struct SolveResult {
   std::vector<double> u;  ///< 2N: u_0 .. u_{N-1} (per knot, also with move blocking)
   double cost = NAN;      ///< J at u (recomputed, finite unless NonFinite)
   double terminal_violation = 0.0;
-  bool terminal_met = true;  ///< violation <= terminal_tol
+  bool terminal_met = true;         ///< violation <= terminal_tol
   double obstacle_violation = 0.0;  ///< max(0, max g) of the obstacle rows at u [m]
   int outer_iterations = 0;         ///< box_ddp with obstacles: augmented-Lagrangian outer iterations
-  int evaluations = 0;       ///< objective evaluations (box_ddp: rollouts, line search included)
-  int iterations = 0;        ///< box_ddp: accepted or rejected iterations; SLSQP: 0 (NLopt does not say)
-  std::string message;       ///< NLopt's message for failures
+  int evaluations = 0;              ///< objective evaluations (box_ddp: rollouts, line search included)
+  int iterations = 0;               ///< box_ddp: accepted or rejected iterations; SLSQP: 0 (NLopt does not say)
+  std::string message;              ///< NLopt's message for failures
 };
 
 /// One member's NLP solver with its own workspace, over NX states. Not thread-safe: use one per
@@ -90,7 +90,7 @@ struct SlsqpDriver {
   std::vector<double> lb, ub;  ///< the input box per decision variable
   std::vector<double> best;    ///< the best finite iterate of the run (by the objective)
   double best_cost = INFINITY;
-  int evals = 0;               ///< objective evaluations of the run (the callback counts them)
+  int evals = 0;  ///< objective evaluations of the run (the callback counts them)
   /// SLSQP handed a callback a non-finite iterate (its QP subproblem broke down): the run is
   /// Failed, not NonFinite (which says the model gave a non-finite value at a finite point).
   bool nan_iterate = false;

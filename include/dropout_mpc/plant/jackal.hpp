@@ -24,14 +24,14 @@ using Vec2 = Eigen::Vector2d;
 /// The defaults are the run config's (plant_keys.hpp): slip and noise on. An ideal plant is
 /// slip 1 and noise 0.
 struct PlantParams {
-  double dt = 0.01;                      ///< plant step [s]
-  double slip_v = 0.95;                  ///< s_v: fraction of commanded speed realised
-  double slip_omega = 0.9;               ///< s_w: fraction of commanded turn rate realised
+  double dt = 0.01;         ///< plant step [s]
+  double slip_v = 0.95;     ///< s_v: fraction of commanded speed realised
+  double slip_omega = 0.9;  ///< s_w: fraction of commanded turn rate realised
   /// b_w [rad/s]: a yaw rate the plant adds to s_w omega whatever the command (a skid-steer robot
   /// that turns one way more easily than the other); 0: none.
   double omega_bias = 0.0;
   Vec3 noise_std = Vec3(0.01, 0.01, 0.02);  ///< std of the additive derivative noise
-  Vec2 u_limit = Vec2(2.0, 4.0);         ///< |v| <= 2.0 m/s, |omega| <= 4.0 rad/s
+  Vec2 u_limit = Vec2(2.0, 4.0);            ///< |v| <= 2.0 m/s, |omega| <= 4.0 rad/s
   /// Actuator dynamics between the saturated command and the kinematics (Plant): a first-order
   /// lag per channel with these time constants [s] (0: none) after a pure delay [s] (a whole
   /// number of plant steps). Both zero: the command acts at once, as plant_step has it.

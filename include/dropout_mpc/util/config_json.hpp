@@ -12,10 +12,14 @@
 namespace dmpc {
 
 /// A number for a JSON output: the value, or null when it is not finite (JSON has no NaN or inf).
-inline nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+inline nlohmann::json finite_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
 
 /// An Eigen vector as a JSON array (through std::vector<double>): the form every report writes.
-inline std::vector<double> json_array(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+inline std::vector<double> json_array(const Eigen::VectorXd& v) {
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
 
 /// Merges `user` over `defaults`. Unknown keys and type mismatches throw InputError
 /// "<origin>: <dotted.key>: ...". A default of null marks an optional value of any type, which

@@ -22,10 +22,22 @@
 namespace dmpc {
 
 struct ConfigKey {
-  enum class Kind { Number, Integer, Choice, String, Vector, BoundVector, IntegerList, Names, Strings, Obstacles, Custom };
-  std::string key;   ///< dotted name, as in --set
+  enum class Kind {
+    Number,
+    Integer,
+    Choice,
+    String,
+    Vector,
+    BoundVector,
+    IntegerList,
+    Names,
+    Strings,
+    Obstacles,
+    Custom
+  };
+  std::string key;  ///< dotted name, as in --set
   Kind kind = Kind::Number;
-  std::string def;   ///< the default, as JSON text
+  std::string def;                       ///< the default, as JSON text
   double lo = -INFINITY, hi = INFINITY;  ///< numbers, integers, vector elements, list elements
   bool lo_open = false, hi_open = false;
   int n = 0;                         ///< vector length
@@ -59,7 +71,8 @@ ConfigKey integer(std::string key, std::string def, double lo, double hi, std::s
 ConfigKey choice(std::string key, std::string def, std::vector<std::string> choices, std::string meaning,
                  bool nullable = false);
 ConfigKey text(std::string key, std::string def, bool non_empty, std::string meaning);
-ConfigKey vec(std::string key, std::string def, int n, std::string meaning, double lo = -INFINITY, bool lo_open = false);
+ConfigKey vec(std::string key, std::string def, int n, std::string meaning, double lo = -INFINITY,
+              bool lo_open = false);
 ConfigKey integer_list(std::string key, std::string def, double lo, std::string meaning, bool nullable = false);
 ConfigKey strings(std::string key, std::string def, std::string meaning);
 ConfigKey custom(std::string key, std::string def, std::string type, std::string meaning);
@@ -125,7 +138,8 @@ ConfigSchema declarations(const BoundSchema<T>& bound) {
 }
 
 /// The accessor of a member path of a settings struct, for keys::bind: DMPC_MEMBER(plant.dt).
-#define DMPC_MEMBER(path) [](auto& c) -> auto& { return c.path; }
+#define DMPC_MEMBER(path) \
+  [](auto& c) -> auto& { return c.path; }
 
 namespace keys {
 
@@ -142,15 +156,21 @@ BoundKey<T> bind(ConfigKey k, Get get) {
     (void)free_strings;  // read by one member type's branch only (clang warns for the others)
     auto& m = get(t);
     using M = std::remove_reference_t<decltype(m)>;
-    if constexpr (std::is_floating_point_v<M>) m = r.number(key);
-    else if constexpr (std::is_integral_v<M>) m = static_cast<M>(r.integer(key));
-    else if constexpr (std::is_same_v<M, std::string>) m = r.string(key);
-    else if constexpr (std::is_same_v<M, std::vector<std::string>>) m = free_strings ? r.strings(key) : r.names(key);
-    else if constexpr (std::is_same_v<M, std::vector<long long>>) m = r.integer_list(key);
+    if constexpr (std::is_floating_point_v<M>)
+      m = r.number(key);
+    else if constexpr (std::is_integral_v<M>)
+      m = static_cast<M>(r.integer(key));
+    else if constexpr (std::is_same_v<M, std::string>)
+      m = r.string(key);
+    else if constexpr (std::is_same_v<M, std::vector<std::string>>)
+      m = free_strings ? r.strings(key) : r.names(key);
+    else if constexpr (std::is_same_v<M, std::vector<long long>>)
+      m = r.integer_list(key);
     else if constexpr (std::is_same_v<M, std::vector<int>>) {
       m.clear();
       for (long long x : r.integer_list(key)) m.push_back(static_cast<int>(x));  // the declared range fits an int
-    } else m = r.vector(key);  // Eigen vectors
+    } else
+      m = r.vector(key);  // Eigen vectors
   };
   b.same = [get](const T& a, const T& c) {
     const auto& x = get(a);

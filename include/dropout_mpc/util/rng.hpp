@@ -60,6 +60,16 @@ class Rng {
 };
 
 /// Stream identifiers, so that independent uses of one seed never share a stream.
-enum class Stream : std::uint64_t { PlantNoise = 1, DropoutMask = 2, DataGen = 3, Training = 4, Predict = 5, Audit = 6, Calibrate = 7, PlantFit = 8, Evaluate = 9 };
+enum class Stream : std::uint64_t {
+  PlantNoise = 1,
+  DropoutMask = 2,
+  DataGen = 3,
+  Training = 4,
+  Predict = 5,
+  Audit = 6,
+  Calibrate = 7,
+  PlantFit = 8,
+  Evaluate = 9
+};
 
 }  // namespace dmpc
