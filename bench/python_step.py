@@ -33,16 +33,40 @@ STEPS = 40
 
 def cli_step_ms(exe, config, seed, threads, tmp):
     out = os.path.join(tmp, f"cli_{seed}")
-    subprocess.run([exe, "run", "--config", config, "--seed", str(seed), "--set", 'controllers=["dropout_mpc"]',
-                    "--set", f"ensemble.threads={threads}", "--out", out, "--force"], check=True, capture_output=True)
+    subprocess.run(
+        [
+            exe,
+            "run",
+            "--config",
+            config,
+            "--seed",
+            str(seed),
+            "--set",
+            'controllers=["dropout_mpc"]',
+            "--set",
+            f"ensemble.threads={threads}",
+            "--out",
+            out,
+            "--force",
+        ],
+        check=True,
+        capture_output=True,
+    )
     return np.array(dm.rundir.metrics(out, "dropout_mpc")["step_time_ms"]["per_step"])
 
 
 def in_process_step_ms(config, seed, threads, tmp):
     """The same run through dm.run: the C++ closed loop inside this Python process."""
     out = os.path.join(tmp, f"py_{seed}")
-    dm.run(config, out=out, force=True, plant__seed=seed, ensemble__seed=seed, ensemble__threads=threads,
-           controllers=["dropout_mpc"])
+    dm.run(
+        config,
+        out=out,
+        force=True,
+        plant__seed=seed,
+        ensemble__seed=seed,
+        ensemble__threads=threads,
+        controllers=["dropout_mpc"],
+    )
     return np.array(dm.rundir.metrics(out, "dropout_mpc")["step_time_ms"]["per_step"])
 
 
@@ -76,8 +100,9 @@ def pair(config, r):
     made = []
     for seed in (100 + r, 200 + r):
         kw = dict(plant__seed=seed, ensemble__seed=seed, ensemble__threads=1)
-        made.append((dm.Controller.from_config(config, controller="dropout_mpc", **kw),
-                     dm.Plant.from_config(config, **kw)))
+        made.append(
+            (dm.Controller.from_config(config, controller="dropout_mpc", **kw), dm.Plant.from_config(config, **kw))
+        )
     return made
 
 
@@ -94,8 +119,12 @@ RUN_DIRS = "/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.
 
 def fresh(variant, config, seed, threads, tmp):
     """One variant run as the first controller of a new Python process (this file's --one mode)."""
-    r = subprocess.run([sys.executable, os.path.abspath(__file__), "--one", variant, config, str(seed), str(threads), tmp],
-                       check=True, capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, os.path.abspath(__file__), "--one", variant, config, str(seed), str(threads), tmp],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     got = [np.array(x) for x in json.loads(r.stdout)]
     return got[0] if variant == "in_process" else (got[0], got[1])
 
@@ -116,11 +145,13 @@ def part1(exe, config, rounds, threads):
     rows, overhead_us = [], []
     with tempfile.TemporaryDirectory(dir=RUN_DIRS) as tmp:
         for r in range(rounds):
-            variants = {"cli": lambda: cli_step_ms(exe, config, r, threads, tmp),
-                        "in_process": lambda: fresh("in_process", config, r, threads, tmp),
-                        "python": lambda: fresh("python", config, r, threads, tmp),
-                        "in_process_here": lambda: in_process_step_ms(config, r, threads, tmp),
-                        "python_here": lambda: python_loop(config, r, threads)}
+            variants = {
+                "cli": lambda: cli_step_ms(exe, config, r, threads, tmp),
+                "in_process": lambda: fresh("in_process", config, r, threads, tmp),
+                "python": lambda: fresh("python", config, r, threads, tmp),
+                "in_process_here": lambda: in_process_step_ms(config, r, threads, tmp),
+                "python_here": lambda: python_loop(config, r, threads),
+            }
             got = {v: variants[v]() for v in np.roll(list(variants), r)}  # the order rotated round by round
             c, i, (wall, inner), ih, (wh, _) = (got[k] for k in variants)
             assert len(wall) == len(c) == len(i) == len(ih) == len(wh)  # the same steps
@@ -131,8 +162,10 @@ def part1(exe, config, rounds, threads):
 
 def print_part1(rows, ov, threads):
     print(f"\n### ensemble.threads = {threads}\n")
-    print("| round | steps | CLI step median [ms] | `dm.run` in-process [ms] | Python loop [ms] | Python / CLI | "
-          "long-lived process: `dm.run` [ms] | Python loop [ms] |")
+    print(
+        "| round | steps | CLI step median [ms] | `dm.run` in-process [ms] | Python loop [ms] | Python / CLI | "
+        "long-lived process: `dm.run` [ms] | Python loop [ms] |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for r, (n, c, i, w, ih, wh) in enumerate(rows):
         print(f"| {r} | {n} | {c:.3f} | {i:.3f} | {w:.3f} | {w / c:.3f} | {ih:.3f} | {wh:.3f} |")
@@ -140,12 +173,18 @@ def print_part1(rows, ov, threads):
     inproc = bootstrap_mean([i / c for _, c, i, _, _, _ in rows])
     here = bootstrap_mean([wh / c for _, c, _, _, _, wh in rows])
     here_i = bootstrap_mean([ih / c for _, c, _, _, ih, _ in rows])
-    print(f"\n- Python loop / CLI, each the first run of its process, mean over rounds: **{fmt(ratio)}** (target: at "
-          f"most 1.10); `dm.run` in-process / CLI: {fmt(inproc)}.")
-    print(f"- The same in this long-lived process (not its first run): Python loop / CLI {fmt(here)}, `dm.run` / CLI "
-          f"{fmt(here_i)}.")
-    print(f"- Per-call overhead (the Python call's wall time minus the C++ time of the same step): median "
-          f"**{np.median(ov):.1f} us**, p95 {np.percentile(ov, 95):.1f} us, over {ov.size} calls.")
+    print(
+        f"\n- Python loop / CLI, each the first run of its process, mean over rounds: **{fmt(ratio)}** (target: at "
+        f"most 1.10); `dm.run` in-process / CLI: {fmt(inproc)}."
+    )
+    print(
+        f"- The same in this long-lived process (not its first run): Python loop / CLI {fmt(here)}, `dm.run` / CLI "
+        f"{fmt(here_i)}."
+    )
+    print(
+        f"- Per-call overhead (the Python call's wall time minus the C++ time of the same step): median "
+        f"**{np.median(ov):.1f} us**, p95 {np.percentile(ov, 95):.1f} us, over {ov.size} calls."
+    )
 
 
 def main():
@@ -172,17 +211,21 @@ def main():
         serial.append(s)
         parallel.append(p)
         tratio.append(p / s)
-    print(f"Config `{os.path.relpath(config)}`, Dropout MPC; {rounds} rounds (seeds 0-{rounds - 1}) on "
-          f"{os.cpu_count()} cores. Brackets: 95 % percentile bootstrap over the rounds (seeded by the values).\n")
+    print(
+        f"Config `{os.path.relpath(config)}`, Dropout MPC; {rounds} rounds (seeds 0-{rounds - 1}) on "
+        f"{os.cpu_count()} cores. Brackets: 95 % percentile bootstrap over the rounds (seeded by the values).\n"
+    )
     print("## Part 1: a step from Python against the step inside `dropout_mpc run`\n")
-    print("Each round runs the same seed five ways, in an order rotated round by round: the CLI; `dm.run` (the C++ "
-          "closed loop inside a Python process) and the closed loop stepped from Python (`ctrl.step(x)`, timed around "
-          "the call), each as the first run of a new Python process, as the CLI's run is the first of its process; "
-          "and those two again inside this long-lived process. With two solver threads a run after a process's first "
-          "tends to be slower (the long-lived columns; the C++ loop alone shows it too), so the fresh-process "
-          "figures are the binding's cost. The CLI's and `dm.run`'s run directories are written to "
-          f"{RUN_DIRS or 'a temporary directory on disk'} (on disk, the file system's work slows the 2-thread step "
-          "of the runs that write, and only theirs).")
+    print(
+        "Each round runs the same seed five ways, in an order rotated round by round: the CLI; `dm.run` (the C++ "
+        "closed loop inside a Python process) and the closed loop stepped from Python (`ctrl.step(x)`, timed around "
+        "the call), each as the first run of a new Python process, as the CLI's run is the first of its process; "
+        "and those two again inside this long-lived process. With two solver threads a run after a process's first "
+        "tends to be slower (the long-lived columns; the C++ loop alone shows it too), so the fresh-process "
+        "figures are the binding's cost. The CLI's and `dm.run`'s run directories are written to "
+        f"{RUN_DIRS or 'a temporary directory on disk'} (on disk, the file system's work slows the 2-thread step "
+        "of the runs that write, and only theirs)."
+    )
     for threads, (rows, ov) in parts.items():
         print_part1(rows, ov, threads)
     print("\n## Part 2: two controllers in two Python threads against one after the other\n")
@@ -190,8 +233,10 @@ def main():
     print("| round | serial [s] | two threads [s] | ratio |\n|---|---|---|---|")
     for r in range(rounds):
         print(f"| {r} | {serial[r]:.3f} | {parallel[r]:.3f} | {tratio[r]:.3f} |")
-    print(f"\n- Two threads / serial, mean over rounds: **{fmt(bootstrap_mean(tratio))}** (target: at most 0.6; "
-          "0.5 is perfect scaling on 2 cores).")
+    print(
+        f"\n- Two threads / serial, mean over rounds: **{fmt(bootstrap_mean(tratio))}** (target: at most 0.6; "
+        "0.5 is perfect scaling on 2 cores)."
+    )
 
 
 if __name__ == "__main__":

@@ -20,8 +20,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OBSTACLE = {"center": [1.25, -0.05], "radius": 0.3}
 CONFIG = {
     "model": {"weights": os.path.join(ROOT, "data", "jackal_mlp.json")},
-    "scenario": {"name": "own_plant", "start": [0.0, 0.0, 0.0], "goal": [2.5, 0.0, 0.0], "tolerance": 0.08,
-                 "max_time": 25.0, "obstacles": [OBSTACLE]},
+    "scenario": {
+        "name": "own_plant",
+        "start": [0.0, 0.0, 0.0],
+        "goal": [2.5, 0.0, 0.0],
+        "tolerance": 0.08,
+        "max_time": 25.0,
+        "obstacles": [OBSTACLE],
+    },
     "ensemble": {"M": 10, "lambda": 0.7},
 }
 
@@ -79,8 +85,10 @@ def closed_loop(config=CONFIG, seed=0):
 
 def plot(log, path):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
     p = log["pose"]
     a.plot(p[:, 0], p[:, 1], "-", label="path")
@@ -91,7 +99,7 @@ def plot(log, path):
     a.set_ylabel("y [m]")
     a.legend(loc="upper left")
     a.set_title("reached" if log["reached"] else "not reached")
-    t = log["t"][:len(log["std"])]
+    t = log["t"][: len(log["std"])]
     for j, name in enumerate(("x [m]", "y [m]", "theta [rad]")):
         b.plot(t, log["std"][:, j], label=f"std {name}")
     b.set_xlabel("t [s]")
@@ -110,8 +118,10 @@ def main():
     log = closed_loop(seed=a.seed)
     plot(log, a.out)
     t = log["t"][-1]
-    print(f"own_plant: {'reached the goal' if log['reached'] else 'did not reach the goal'} at t = {t:.1f} s, "
-          f"smallest clearance {log['clearance'].min():.3f} m; plot: {a.out}")
+    print(
+        f"own_plant: {'reached the goal' if log['reached'] else 'did not reach the goal'} at t = {t:.1f} s, "
+        f"smallest clearance {log['clearance'].min():.3f} m; plot: {a.out}"
+    )
     raise SystemExit(0 if log["reached"] else 1)
 
 

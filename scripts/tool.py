@@ -11,14 +11,18 @@ import os
 import runpy
 import sys
 
-path = os.environ.get("DMPC_PYTHON") or os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "build", "python")
+path = os.environ.get("DMPC_PYTHON") or os.path.join(
+    os.path.dirname(os.path.abspath(__file__)), "..", "build", "python"
+)
 sys.path.insert(0, os.path.abspath(path))
 try:
     import dropout_mpc.tools as tools
 except ImportError as e:
     sys.exit(f"tool.py: the Python package dropout_mpc is not built ({e}): run scripts/build.sh")
 here = os.path.dirname(tools.__file__)
-names = sorted(f[:-3] for f in os.listdir(here) if f.endswith(".py") and f[0] != "_" and os.path.exists(os.path.join(here, f)))
+names = sorted(
+    f[:-3] for f in os.listdir(here) if f.endswith(".py") and f[0] != "_" and os.path.exists(os.path.join(here, f))
+)
 if len(sys.argv) < 2 or sys.argv[1] in ("-h", "--help", "--list"):
     print("\n".join(names) if sys.argv[1:] == ["--list"] else __doc__.strip() + "\n\nNAME: " + ", ".join(names))
     sys.exit(0 if len(sys.argv) == 2 else 2)

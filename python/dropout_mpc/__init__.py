@@ -19,8 +19,16 @@ A config is a path or a dict (a config document); overrides are `run --set`'s: a
 one-line message. From the build tree: PYTHONPATH=build/python; installed: docs/python.md.
 """
 from . import _core, rundir, stats  # noqa: F401
-from ._core import (Controller, InputError, Model, Plant, controller_names, fit_unicycle_slip,  # noqa: F401
-                    format_number, pose_distance)
+from ._core import (
+    Controller,
+    InputError,
+    Model,
+    Plant,
+    controller_names,
+    fit_unicycle_slip,  # noqa: F401
+    format_number,
+    pose_distance,
+)
 from .rundir import Run, read_run, read_sweep  # noqa: F401
 
 
@@ -28,6 +36,7 @@ def _overrides(overrides, kw):
     """run --set's list of "key=value" from a list, a dict {"dotted.key": value} and keyword
     arguments with "__" for the dots (in that order); values as JSON."""
     import json
+
     if isinstance(overrides, str):
         raise InputError("overrides: expected a list of key=value or a dict, got a str")
     if isinstance(overrides, dict):
@@ -50,6 +59,7 @@ def _plant_from_config(cls, config, overrides=None, **kw):
 def _model_load(cls, path):
     """A weights file (dropout-mpc-mlp/1)."""
     import os
+
     return cls(os.fspath(path))
 
 
@@ -64,5 +74,19 @@ def run(config, out=None, overrides=None, force=False, **kw):
     return _core.run(config, _overrides(overrides, kw), out, force)
 
 
-__all__ = ["Controller", "InputError", "Model", "Plant", "Run", "controller_names", "fit_unicycle_slip",
-           "format_number", "pose_distance", "read_run", "read_sweep", "run", "rundir", "stats"]
+__all__ = [
+    "Controller",
+    "InputError",
+    "Model",
+    "Plant",
+    "Run",
+    "controller_names",
+    "fit_unicycle_slip",
+    "format_number",
+    "pose_distance",
+    "read_run",
+    "read_sweep",
+    "run",
+    "rundir",
+    "stats",
+]

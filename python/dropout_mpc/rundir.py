@@ -10,8 +10,8 @@ import os
 from . import _core
 
 _NAMES = _core.run_dir_names()
-FILES = _NAMES["files"]                      # "trajectory" -> "trajectory.csv", ...
-COLUMNS = _NAMES["columns"]                  # file -> its columns (uncertainty.csv: the fixed ones)
+FILES = _NAMES["files"]  # "trajectory" -> "trajectory.csv", ...
+COLUMNS = _NAMES["columns"]  # file -> its columns (uncertainty.csv: the fixed ones)
 UNCERTAINTY_VELOCITY_COLUMNS = _NAMES["uncertainty_velocity_columns"]
 CONTROLLER_FILES = tuple(_NAMES["controller_files"])  # required of a run of this build's format version
 # The table of run files: key, name, scope ("run" or "controller"), required_since (the format
@@ -20,7 +20,12 @@ RUN_FILES = tuple(_NAMES["run_files"])
 FORMAT_VERSION = _NAMES["format_version"]  # what this build writes into summary.json
 CONFIG, SUMMARY, METRICS, AUDIT = FILES["config"], FILES["summary"], FILES["metrics"], FILES["audit"]
 TRAJECTORY, INPUTS, MEMBERS = FILES["trajectory"], FILES["inputs"], FILES["members"]
-UNCERTAINTY, CALIBRATION, SOLVES, HORIZONS = FILES["uncertainty"], FILES["calibration"], FILES["solves"], FILES["horizons"]
+UNCERTAINTY, CALIBRATION, SOLVES, HORIZONS = (
+    FILES["uncertainty"],
+    FILES["calibration"],
+    FILES["solves"],
+    FILES["horizons"],
+)
 # read_run's DataFrames, by attribute name
 TABLES = ("trajectory", "inputs", "members", "uncertainty", "calibration", "solves", "horizons")
 
@@ -73,6 +78,7 @@ def controllers(run):
 def csv_rows(run, controller, name):
     """The rows of <run>/<controller>/<name> as dicts of text fields."""
     import csv
+
     with open(os.path.join(run, controller, name), newline="") as f:
         return list(csv.DictReader(f))
 
@@ -96,8 +102,9 @@ def read_csv(path, columns=None):
     """A run directory CSV as a DataFrame of exact doubles (the files print shortest round trip).
     With `columns`, the header must start with them (InputError naming the file otherwise)."""
     import pandas as pd
+
     df = pd.read_csv(path, float_precision="round_trip")
-    if columns is not None and list(df.columns[:len(columns)]) != list(columns):
+    if columns is not None and list(df.columns[: len(columns)]) != list(columns):
         raise _core.InputError(f"{path}: expected the columns {','.join(columns)}, got {','.join(df.columns)}")
     return df
 
@@ -110,6 +117,7 @@ class Run:
 
     def __init__(self, path):
         import pandas as pd
+
         require_complete(path)
         self.path = os.fspath(path)
         self.config = config(self.path)
@@ -143,8 +151,13 @@ def _metric_columns(t):
 
 def _head(t, r):
     """A job's scenario, job, seed, grid values and its run's warnings count."""
-    return {"scenario": r["scenario"], "job": r["job"], "seed": r["seed"], **dict(zip(t["keys"], r["params"])),
-            "warnings": r["warnings"]}
+    return {
+        "scenario": r["scenario"],
+        "job": r["job"],
+        "seed": r["seed"],
+        **dict(zip(t["keys"], r["params"])),
+        "warnings": r["warnings"],
+    }
 
 
 def sweep_rows(path):
@@ -153,9 +166,15 @@ def sweep_rows(path):
     written). InputError when `path` is not a directory."""
     t = _core.sweep_table(os.fspath(path))
     cols = _metric_columns(t)
-    return [{**_head(t, r), "seed": str(r["seed"]), "warnings": str(r["warnings"]),
-             **{c: _core.format_number(r["value"][c]) for c in cols}}
-            for r in t["rows"]]
+    return [
+        {
+            **_head(t, r),
+            "seed": str(r["seed"]),
+            "warnings": str(r["warnings"]),
+            **{c: _core.format_number(r["value"][c]) for c in cols},
+        }
+        for r in t["rows"]
+    ]
 
 
 def read_sweep(path, wide=False):
@@ -164,14 +183,18 @@ def read_sweep(path, wide=False):
     controller it ran: scenario, job, seed, the grid keys, controller, then every metric. wide:
     summary.csv's own layout (one row per job, <controller>_<metric> columns)."""
     import pandas as pd
+
     t = _core.sweep_table(os.fspath(path))
     keys, metrics_ = t["keys"], t["metrics"]
     if wide:
         cols = _metric_columns(t)
         rows = [{**_head(t, r), **{c: r["value"][c] for c in cols}} for r in t["rows"]]
     else:
-        rows = [{**_head(t, r), "controller": c, **{m: r["value"][f"{c}_{m}"] for m in metrics_}}
-                for r in t["rows"] for c in r["ran"]]
+        rows = [
+            {**_head(t, r), "controller": c, **{m: r["value"][f"{c}_{m}"] for m in metrics_}}
+            for r in t["rows"]
+            for c in r["ran"]
+        ]
         cols = ["controller", *metrics_]
     cols = ["scenario", "job", "seed", *keys, "warnings", *cols]
     df = pd.DataFrame(rows, columns=cols)

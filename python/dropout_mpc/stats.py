@@ -23,6 +23,7 @@ def bootstrap_mean(values, rng=None, resamples=2000):
     """
     import hashlib
     import numpy as np
+
     v = np.asarray(values, float)
     if v.size == 0:
         return (float("nan"), float("nan"), float("nan"))
@@ -39,7 +40,7 @@ def sign_test(pos, neg):
     if n == 0:
         return 1.0
     k = min(pos, neg)
-    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0**n
     return min(1.0, 2.0 * tail)
 
 
@@ -48,6 +49,7 @@ def bootstrap_ratio_of_means(before, after, resamples=2000):
     interval (the pairs resampled together), drawn from a generator seeded by the values."""
     import hashlib
     import numpy as np
+
     a, b = np.asarray(before, float), np.asarray(after, float)
     if a.size == 0 or a.size != b.size:
         return (float("nan"), float("nan"), float("nan"))
@@ -62,6 +64,7 @@ def t_interval(values, level=0.95):
     over seeds of a figure measured once per seed. nan bounds for fewer than 2 values."""
     import numpy as np
     from scipy import stats as st
+
     v = np.asarray(values, float)
     if v.size == 0:
         return (float("nan"), float("nan"), float("nan"))
@@ -78,6 +81,7 @@ def wilcoxon(a, b):
     1.0 when every difference is 0."""
     import numpy as np
     from scipy import stats as st
+
     d = np.asarray(a, float) - np.asarray(b, float)
     d = d[d != 0]
     if d.size == 0:

@@ -20,8 +20,12 @@ def test_dropout_mpc_brings_the_users_own_lagged_biased_plant_past_the_obstacle_
 
 def test_the_example_script_plots_and_exits_zero(tmp_path):
     out = tmp_path / "own_plant.png"
-    r = subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "examples", "own_plant.py"), "--out", str(out)],
-                       capture_output=True, text=True, env=os.environ)
+    r = subprocess.run(
+        ["/usr/bin/python3", os.path.join(ROOT, "examples", "own_plant.py"), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        env=os.environ,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     assert "reached the goal" in r.stdout
     assert out.stat().st_size > 10000

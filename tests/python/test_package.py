@@ -49,8 +49,23 @@ def closed_loop(config, overrides, controller):
 @pytest.mark.parametrize("controller", ["neural_mpc", "dropout_mpc"])
 def test_stepping_from_python_gives_runs_trajectory_byte_for_byte(tmp_path, controller):
     config = os.path.join(ROOT, "configs", "point_goal.json")
-    subprocess.run([EXE, "run", "--config", config, "--seed", "3", "--set", f'controllers=["{controller}"]', "--out",
-                    str(tmp_path / "run")], check=True, cwd=ROOT, capture_output=True)
+    subprocess.run(
+        [
+            EXE,
+            "run",
+            "--config",
+            config,
+            "--seed",
+            "3",
+            "--set",
+            f'controllers=["{controller}"]',
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+    )
     want = (tmp_path / "run" / controller / "trajectory.csv").read_text()
     got = closed_loop(config, ["plant.seed=3", "ensemble.seed=3"], controller)
     assert got == want
@@ -71,26 +86,45 @@ def test_a_step_reports_the_members_and_the_prediction():
     assert np.array_equal(again["u"], out["u"])  # reset: the same first step
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda: dm.Controller("no/such.json"), "no/such.json"),
-    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json"), ["ensemble.M=-1"]), "ensemble.M"),
-    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json"), ["mpc.horizn=3"]), "mpc.horizn"),
-    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json"), controller="nope"), "not a controller: nope"),
-    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step(np.array([0.0, np.nan, 0.0])),
-     "not a finite number"),
-    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step(np.zeros(2)), "expected 3 numbers"),
-    # A state is one-dimensional: a column or a row of a matrix is refused, not flattened (issue 47).
-    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step(np.zeros((3, 1))),
-     "Controller.step: x: expected a one-dimensional array or sequence of numbers, got shape (3, 1)"),
-    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step_input(np.zeros((1, 3))),
-     "got shape (1, 3)"),
-    (lambda: dm.Plant(os.path.join(ROOT, "configs", "parking.json")).step(np.zeros((2, 1))), "Plant.step: u: expected a one"),
-    # Messages name Python's arguments, not the CLI's flags.
-    (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json"), ["ensemble.Mm=3"]),
-     "overrides: ensemble.Mm: unknown key"),
-    (lambda: dm.Plant(os.path.join(ROOT, "configs", "parking.json")).step(np.array([np.inf, 0.0])),
-     "not a finite number"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda: dm.Controller("no/such.json"), "no/such.json"),
+        (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json"), ["ensemble.M=-1"]), "ensemble.M"),
+        (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json"), ["mpc.horizn=3"]), "mpc.horizn"),
+        (
+            lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json"), controller="nope"),
+            "not a controller: nope",
+        ),
+        (
+            lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step(np.array([0.0, np.nan, 0.0])),
+            "not a finite number",
+        ),
+        (lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step(np.zeros(2)), "expected 3 numbers"),
+        # A state is one-dimensional: a column or a row of a matrix is refused, not flattened (issue 47).
+        (
+            lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step(np.zeros((3, 1))),
+            "Controller.step: x: expected a one-dimensional array or sequence of numbers, got shape (3, 1)",
+        ),
+        (
+            lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json")).step_input(np.zeros((1, 3))),
+            "got shape (1, 3)",
+        ),
+        (
+            lambda: dm.Plant(os.path.join(ROOT, "configs", "parking.json")).step(np.zeros((2, 1))),
+            "Plant.step: u: expected a one",
+        ),
+        # Messages name Python's arguments, not the CLI's flags.
+        (
+            lambda: dm.Controller(os.path.join(ROOT, "configs", "parking.json"), ["ensemble.Mm=3"]),
+            "overrides: ensemble.Mm: unknown key",
+        ),
+        (
+            lambda: dm.Plant(os.path.join(ROOT, "configs", "parking.json")).step(np.array([np.inf, 0.0])),
+            "not a finite number",
+        ),
+    ],
+)
 def test_bad_input_raises_the_librarys_one_line_message(make, message):
     with pytest.raises(dm.InputError) as e:
         make()
@@ -100,6 +134,7 @@ def test_bad_input_raises_the_librarys_one_line_message(make, message):
 
 def test_two_controllers_step_in_two_threads_as_they_do_alone():
     from concurrent.futures import ThreadPoolExecutor
+
     config = os.path.join(ROOT, "configs", "parking.json")
 
     def run(seed):
@@ -172,9 +207,11 @@ def test_a_steps_prediction_is_runs_first_uncertainty_row(tmp_path):
 
 
 def test_a_velocity_state_model_predicts_its_velocity_state():
-    ctrl = dm.Controller.from_config(os.path.join(ROOT, "configs", "warthog_point_goal.json"),
-                                     model__weights=os.path.join(ROOT, "data", "warthog_velocity_mlp.json"),
-                                     ensemble__M=4)
+    ctrl = dm.Controller.from_config(
+        os.path.join(ROOT, "configs", "warthog_point_goal.json"),
+        model__weights=os.path.join(ROOT, "data", "warthog_velocity_mlp.json"),
+        ensemble__M=4,
+    )
     out = ctrl.step(ctrl.start)
     assert np.isfinite(out["mean_velocity"]).all() and (out["std_velocity"] > 0).all()
     assert np.isfinite(out["u"]).all()
@@ -192,8 +229,19 @@ def test_model_predict_is_the_clis_predict_exactly(tmp_path, weights):
     model = dm.Model.load(os.path.join(ROOT, "data", weights))
     X = np.random.default_rng(0).uniform(-0.5, 0.5, (7, len(model.columns)))
     write_inputs(tmp_path / "in.csv", model, X)
-    cli("predict", "--weights", os.path.join(ROOT, "data", weights), "--input", str(tmp_path / "in.csv"),
-        "--out", str(tmp_path / "out.csv"), "--samples", "9", "--seed", "5")
+    cli(
+        "predict",
+        "--weights",
+        os.path.join(ROOT, "data", weights),
+        "--input",
+        str(tmp_path / "in.csv"),
+        "--out",
+        str(tmp_path / "out.csv"),
+        "--samples",
+        "9",
+        "--seed",
+        "5",
+    )
     with open(tmp_path / "out.csv") as f:
         got = list(csv.DictReader(f))
     full = model.forward(X)
@@ -207,18 +255,21 @@ def test_model_predict_is_the_clis_predict_exactly(tmp_path, weights):
     assert (std > 0).any()
 
 
-@pytest.mark.parametrize("weights, x", [("jackal_mlp.json", [0.3, -0.2, 0.7]),
-                                        ("warthog_velocity_mlp.json", [0.3, -0.2, 0.7, 0.4, 0.1])])
+@pytest.mark.parametrize(
+    "weights, x", [("jackal_mlp.json", [0.3, -0.2, 0.7]), ("warthog_velocity_mlp.json", [0.3, -0.2, 0.7, 0.4, 0.1])]
+)
 def test_model_jacobian_matches_central_differences_and_a_wrong_one_is_caught(weights, x):
     model = dm.Model.load(os.path.join(ROOT, "data", weights))
     x, u = np.array(x), np.array([0.6, -0.3])
     f, fx, fu = model.jacobian(x, u)
     assert fx.shape == (len(x), len(x)) and fu.shape == (len(x), 2)
     h = 1e-6
-    num_x = np.stack([(model.jacobian(x + h * e, u)[0] - model.jacobian(x - h * e, u)[0]) / (2 * h)
-                      for e in np.eye(len(x))], 1)
-    num_u = np.stack([(model.jacobian(x, u + h * e)[0] - model.jacobian(x, u - h * e)[0]) / (2 * h)
-                      for e in np.eye(2)], 1)
+    num_x = np.stack(
+        [(model.jacobian(x + h * e, u)[0] - model.jacobian(x - h * e, u)[0]) / (2 * h) for e in np.eye(len(x))], 1
+    )
+    num_u = np.stack(
+        [(model.jacobian(x, u + h * e)[0] - model.jacobian(x, u - h * e)[0]) / (2 * h) for e in np.eye(2)], 1
+    )
     scale = max(1.0, np.abs(num_x).max(), np.abs(num_u).max())
     assert np.abs(fx - num_x).max() < 1e-6 * scale and np.abs(fu - num_u).max() < 1e-6 * scale
     wrong = fu.copy()
@@ -226,18 +277,21 @@ def test_model_jacobian_matches_central_differences_and_a_wrong_one_is_caught(we
     assert np.abs(wrong - num_u).max() >= 1e-6 * scale
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda m: m.predict(np.zeros((2, 2)), samples=3), "expected 3 columns (theta,v,omega), got 2"),
-    (lambda m: m.predict(np.zeros((2, 3)), samples=0), "samples: expected K >= 1"),
-    (lambda m: m.forward(np.array([[0.0, np.nan, 0.0]])), "row 0: not a finite number"),
-    (lambda m: m.forward(np.zeros((1, 1, 3))), "3 dimensions"),
-    (lambda m: m.jacobian(np.zeros(5), np.zeros(2)), "expected 3 numbers, got 5"),
-    (lambda m: dm.Model.load("no/such/weights.json"), "no/such/weights.json"),
-    (lambda m: dm.Controller.from_config(PARKING, overrides="ensemble.M=3"), "got a str"),
-    (lambda m: dm.Controller.from_config({"ensemble": {"M": "ten"}}), "(config dict): ensemble.M"),
-    (lambda m: dm.Controller(PARKING, {"ensemble.M": 3}), "overrides: expected a list of key=value, got a dict"),
-    (lambda m: dm.read_run("/no/such/run"), "/no/such/run: does not exist"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda m: m.predict(np.zeros((2, 2)), samples=3), "expected 3 columns (theta,v,omega), got 2"),
+        (lambda m: m.predict(np.zeros((2, 3)), samples=0), "samples: expected K >= 1"),
+        (lambda m: m.forward(np.array([[0.0, np.nan, 0.0]])), "row 0: not a finite number"),
+        (lambda m: m.forward(np.zeros((1, 1, 3))), "3 dimensions"),
+        (lambda m: m.jacobian(np.zeros(5), np.zeros(2)), "expected 3 numbers, got 5"),
+        (lambda m: dm.Model.load("no/such/weights.json"), "no/such/weights.json"),
+        (lambda m: dm.Controller.from_config(PARKING, overrides="ensemble.M=3"), "got a str"),
+        (lambda m: dm.Controller.from_config({"ensemble": {"M": "ten"}}), "(config dict): ensemble.M"),
+        (lambda m: dm.Controller(PARKING, {"ensemble.M": 3}), "overrides: expected a list of key=value, got a dict"),
+        (lambda m: dm.read_run("/no/such/run"), "/no/such/run: does not exist"),
+    ],
+)
 def test_bad_model_and_config_input_raises_one_line(make, message):
     model = dm.Model.load(os.path.join(ROOT, "data", "jackal_mlp.json"))
     with pytest.raises(dm.InputError) as e:
@@ -264,8 +318,10 @@ def test_the_run_file_table_is_the_librarys_and_judges_by_the_runs_version(tmp_p
     before format versions (no format_version) stays complete, a newer version is refused."""
     table = dm.rundir.RUN_FILES
     assert {r["key"]: r["name"] for r in table} == dm.rundir.FILES
-    assert tuple(r["name"] for r in table if r["scope"] == "controller" and r["required_since"] is not None) \
+    assert (
+        tuple(r["name"] for r in table if r["scope"] == "controller" and r["required_since"] is not None)
         == dm.rundir.CONTROLLER_FILES
+    )
     assert {r["name"] for r in table if r["required_since"] is None} == {"horizons.csv", "audit.csv", "audit.json"}
     run = dm.run(POINT, out=tmp_path / "run", scenario__max_time=0.3)
     summary = json.loads((tmp_path / "run" / dm.rundir.SUMMARY).read_text())
@@ -299,8 +355,10 @@ def test_ctrl_c_stops_an_in_process_run_and_leaves_no_partial_directory(tmp_path
     """A run that would take minutes (the goal tolerance cannot be met), interrupted once its
     directory exists: KeyboardInterrupt, within a second, and the directory is gone."""
     out = tmp_path / "run"
-    code = (f"import dropout_mpc as dm; dm.run({PARKING!r}, out={str(out)!r}, scenario__max_time=600, "
-            "scenario__tolerance=1e-9, controllers=['dropout_mpc'])")
+    code = (
+        f"import dropout_mpc as dm; dm.run({PARKING!r}, out={str(out)!r}, scenario__max_time=600, "
+        "scenario__tolerance=1e-9, controllers=['dropout_mpc'])"
+    )
     p = subprocess.Popen(["/usr/bin/python3", "-c", code], stderr=subprocess.PIPE, text=True, cwd=ROOT)
     try:
         deadline = time.monotonic() + 60
@@ -325,7 +383,13 @@ def test_install_puts_an_importable_package_under_the_prefix(tmp_path):
     site = [d for d, _, files in os.walk(tmp_path) if "__init__.py" in files and d.endswith("dropout_mpc")]
     assert len(site) == 1
     env = {**os.environ, "PYTHONPATH": os.path.dirname(site[0])}
-    r = subprocess.run(["/usr/bin/python3", "-c", "import dropout_mpc as dm; print(dm.__file__, len(dm.controller_names()))"],
-                       check=True, capture_output=True, text=True, env=env, cwd=tmp_path)
+    r = subprocess.run(
+        ["/usr/bin/python3", "-c", "import dropout_mpc as dm; print(dm.__file__, len(dm.controller_names()))"],
+        check=True,
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+    )
     assert r.stdout.startswith(site[0])
     assert (tmp_path / "bin" / "dropout_mpc").exists()

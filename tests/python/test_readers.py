@@ -18,8 +18,12 @@ POINT = os.path.join(ROOT, "configs", "point_goal.json")
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("run") / "r"
-    subprocess.run([EXE, "run", "--config", POINT, "--seed", "0", "--set", "ensemble.M=4", "--out", str(d)],
-                   check=True, cwd=ROOT, capture_output=True)
+    subprocess.run(
+        [EXE, "run", "--config", POINT, "--seed", "0", "--set", "ensemble.M=4", "--out", str(d)],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+    )
     return d
 
 
@@ -38,12 +42,14 @@ def test_read_run_gives_every_file_as_exact_numbers(run_dir):
     assert len(r.members[r.members.controller == "neural_mpc"]) == 0
     assert r.horizons is None  # not kept without output.horizons
     u = r.uncertainty
-    assert list(u.columns[1:len(dm.rundir.COLUMNS["uncertainty.csv"]) + 1]) == dm.rundir.COLUMNS["uncertainty.csv"]
+    assert list(u.columns[1 : len(dm.rundir.COLUMNS["uncertainty.csv"]) + 1]) == dm.rundir.COLUMNS["uncertainty.csv"]
     assert "lo_95_x" in u.columns and (u.hi_95_x >= u.lo_95_x).all()
 
 
-@pytest.mark.parametrize("remove, reason", [("summary.json", "no summary.json"),
-                                            ("dropout_mpc/metrics.json", "stands without dropout_mpc/metrics.json")])
+@pytest.mark.parametrize(
+    "remove, reason",
+    [("summary.json", "no summary.json"), ("dropout_mpc/metrics.json", "stands without dropout_mpc/metrics.json")],
+)
 def test_an_incomplete_run_is_refused_with_the_librarys_reason(run_dir, tmp_path, remove, reason):
     copy = tmp_path / "copy"
     shutil.copytree(run_dir, copy)
@@ -64,8 +70,27 @@ def test_a_changed_header_is_refused_naming_the_file(run_dir, tmp_path):
 
 def test_read_sweep_is_summarize_s_table_without_writing(tmp_path):
     sweep = tmp_path / "sweep"
-    subprocess.run([EXE, "sweep", "--base", POINT, "--grid", "ensemble.M=2,3", "--seeds", "0-1", "--out", str(sweep),
-                    "--jobs", "2", "--set", "scenario.max_time=1.5"], check=True, cwd=ROOT, capture_output=True)
+    subprocess.run(
+        [
+            EXE,
+            "sweep",
+            "--base",
+            POINT,
+            "--grid",
+            "ensemble.M=2,3",
+            "--seeds",
+            "0-1",
+            "--out",
+            str(sweep),
+            "--jobs",
+            "2",
+            "--set",
+            "scenario.max_time=1.5",
+        ],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+    )
     os.remove(sweep / "summary.csv")
     wide = dm.read_sweep(sweep, wide=True)
     assert not (sweep / "summary.csv").exists()  # reading writes nothing
@@ -77,8 +102,9 @@ def test_read_sweep_is_summarize_s_table_without_writing(tmp_path):
     assert len(long) == 2 * len(wide) and set(long.controller) == {"neural_mpc", "dropout_mpc"}
     assert sorted(long["ensemble.M"].unique()) == [2, 3]
     d = long[long.controller == "dropout_mpc"].set_index("job").time_to_goal
-    assert np.array_equal(d.values, wide.set_index("job").loc[d.index, "dropout_mpc_time_to_goal"].values,
-                          equal_nan=True)
+    assert np.array_equal(
+        d.values, wide.set_index("job").loc[d.index, "dropout_mpc_time_to_goal"].values, equal_nan=True
+    )
     with open(sweep / "summary.csv", newline="") as f:
         assert dm.rundir.sweep_rows(sweep) == list(csv.DictReader(f))  # the text, field for field
     with pytest.raises(dm.InputError, match="not a sweep directory"):

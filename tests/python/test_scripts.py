@@ -14,9 +14,13 @@ EXE = os.environ.get("DMPC_EXE", os.path.join(ROOT, "build", "dropout_mpc"))
 
 
 def script(name, *args, **env):
-    r = subprocess.run(["bash", os.path.join(ROOT, "scripts", name), *map(str, args)], cwd=ROOT, capture_output=True,
-                       text=True, env={**os.environ, "EXE": EXE, "DMPC_PYTHON": os.environ["PYTHONPATH"],
-                                       **{k: str(v) for k, v in env.items()}})
+    r = subprocess.run(
+        ["bash", os.path.join(ROOT, "scripts", name), *map(str, args)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "EXE": EXE, "DMPC_PYTHON": os.environ["PYTHONPATH"], **{k: str(v) for k, v in env.items()}},
+    )
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     return r
 
@@ -46,12 +50,19 @@ def test_convergence_sh_counts_the_solves_it_ran(tmp_path):
     script("convergence.sh", OUT=tmp_path, SEEDS="0-0", CONFIGS="point_goal warthog_point_goal", EVERY=10)
     report = (tmp_path / "report.md").read_text()
     assert "Regenerate with `scripts/convergence.sh`" in report
-    rows = {tuple(c.strip() for c in line.strip("|").split("|")[:3]): line
-            for line in report.splitlines() if line.startswith("| point_goal") or line.startswith("| warthog")
-            or line.startswith("| own_robot")}
+    rows = {
+        tuple(c.strip() for c in line.strip("|").split("|")[:3]): line
+        for line in report.splitlines()
+        if line.startswith("| point_goal") or line.startswith("| warthog") or line.startswith("| own_robot")
+    }
     # Every run it made is in the table, with the shares solves.csv gives.
-    for config, model in (("point_goal", "shipped"), ("warthog_point_goal", "shipped"), ("warthog_point_goal", "tanh"),
-                          ("warthog_point_goal", "relu"), ("own_robot", "shipped")):
+    for config, model in (
+        ("point_goal", "shipped"),
+        ("warthog_point_goal", "shipped"),
+        ("warthog_point_goal", "tanh"),
+        ("warthog_point_goal", "relu"),
+        ("own_robot", "shipped"),
+    ):
         for c in ("neural_mpc", "dropout_mpc"):
             name = config if model == "shipped" else f"{config}@{model}"
             st = [r["status"] for r in dm.rundir.csv_rows(tmp_path / "runs" / name / "seed=0", c, "solves.csv")]
@@ -135,8 +146,13 @@ def reached(sweep, **where):
 
 
 def test_study_overfit_sh_tables_count_the_runs_it_made(tmp_path, untouched):
-    script("study_overfit.sh", OUT=tmp_path, SEEDS="0-0", GOAL_SET=SMOKE_GOALS,
-           MODELS="data/jackal_mlp.json,data/zoo/paper.json")
+    script(
+        "study_overfit.sh",
+        OUT=tmp_path,
+        SEEDS="0-0",
+        GOAL_SET=SMOKE_GOALS,
+        MODELS="data/jackal_mlp.json,data/zoo/paper.json",
+    )
     report = (tmp_path / "report.md").read_text()
     assert report.startswith("# Does the ensemble help?")
     sweep = dm.read_sweep(tmp_path / "runs" / "lambda_0.7")
@@ -150,8 +166,15 @@ def test_study_overfit_sh_tables_count_the_runs_it_made(tmp_path, untouched):
 
 
 def test_study_obstacles_sh_tables_count_the_runs_it_made(tmp_path, untouched):
-    script("study_obstacles.sh", OUT=tmp_path, SEEDS="0-0", OBSTACLES="configs/obstacles/close_pass.json",
-           MODELS="data/jackal_mlp.json", SCALING_M="2", SCALING_SEEDS="0-0")
+    script(
+        "study_obstacles.sh",
+        OUT=tmp_path,
+        SEEDS="0-0",
+        OBSTACLES="configs/obstacles/close_pass.json",
+        MODELS="data/jackal_mlp.json",
+        SCALING_M="2",
+        SCALING_SEEDS="0-0",
+    )
     report = (tmp_path / "report.md").read_text()
     sweep = dm.read_sweep(tmp_path / "runs" / "zoo")
     assert len(sweep) == 4  # one scenario, one model, one seed, four controllers
@@ -199,8 +222,11 @@ def test_zoo_sh_trains_and_calibrates_every_model_elsewhere(tmp_path, untouched)
     # A subsampled model's residual is fitted on every row it did not train on.
     w = json.loads((tmp_path / "zoo" / "scarce_01.json").read_text())
     assert w["calibration"]["residual_fit"]["rows"] == w["training"]["rows_in_file"] - w["training"]["n_train"]
-    rows = [line.split("|")[1].strip() for line in (tmp_path / "report.md").read_text().splitlines()
-            if line.startswith("| ")][1:]
+    rows = [
+        line.split("|")[1].strip()
+        for line in (tmp_path / "report.md").read_text().splitlines()
+        if line.startswith("| ")
+    ][1:]
     assert rows == ["jackal_mlp.json"] + [n + ".json" for n in names]  # the shipped model, then the zoo
 
 
@@ -252,8 +278,12 @@ def test_solver_comparison_sh(tmp_path, untouched):
     script("solver_comparison.sh", OUT=tmp_path, SEEDS="0-0", EVERY=20)
     report = (tmp_path / "report.md").read_text()
     assert report.startswith("Regenerate with `scripts/solver_comparison.sh`")
-    for name, words in (("slsqp_budget15", "SLSQP, budget 15"), ("slsqp_converged", "SLSQP converged"),
-                        ("box_ddp", "box_ddp converged (unblocked), own"), ("box_ddp_feedback", "box_ddp converged, feedback")):
+    for name, words in (
+        ("slsqp_budget15", "SLSQP, budget 15"),
+        ("slsqp_converged", "SLSQP converged"),
+        ("box_ddp", "box_ddp converged (unblocked), own"),
+        ("box_ddp_feedback", "box_ddp converged, feedback"),
+    ):
         sweep = dm.read_sweep(tmp_path / name)
         assert len(sweep) == 2 * 2, name  # scenarios x controllers
         for sc in ("parking", "point_goal"):
@@ -274,18 +304,26 @@ def test_step_time_ab_sh_writes_its_report(tmp_path):
 @pytest.mark.parametrize("reps", [1, 2])
 def test_bench_sh_prints_a_row_per_benchmark(tmp_path, reps):
     bench = os.path.join(os.path.dirname(EXE), "dropout_mpc_bench")
-    script("bench.sh", "--benchmark_filter=BM_NetworkForwardJacobian|BM_RolloutAdjoint", "--benchmark_min_time=0.01",
-           BENCH=bench, REPS=reps, OUT=tmp_path)
+    script(
+        "bench.sh",
+        "--benchmark_filter=BM_NetworkForwardJacobian|BM_RolloutAdjoint",
+        "--benchmark_min_time=0.01",
+        BENCH=bench,
+        REPS=reps,
+        OUT=tmp_path,
+    )
     rows = [line for line in (tmp_path / "bench.md").read_text().splitlines() if line.startswith("| BM_")]
     assert [r.split("|")[1].strip() for r in rows] == ["BM_NetworkForwardJacobian", "BM_RolloutAdjoint/20"]
     assert all(float(r.split("|")[2]) > 0 for r in rows)
 
 
 def test_every_script_answers_help_passes_shellcheck_and_is_run_by_a_test():
-    scripts = sorted(os.listdir(os.path.join(ROOT, "scripts")))
+    scripts = sorted(n for n in os.listdir(os.path.join(ROOT, "scripts")) if n != "__pycache__")
     named = ""
     for d, _, fs in os.walk(os.path.join(ROOT, "tests")):
-        named += "".join(open(os.path.join(d, f), errors="replace").read() for f in fs if f.endswith((".py", ".sh", ".cpp")))
+        named += "".join(
+            open(os.path.join(d, f), errors="replace").read() for f in fs if f.endswith((".py", ".sh", ".cpp"))
+        )
     named += open(os.path.join(ROOT, "scripts", "test.sh")).read()
     # Sourced or started by a script a test runs: stamp.sh and study_common.sh by the studies,
     # slurm_array.sh by slurm_sweep.sh (each array task of the Slurm stage's sweeps).
@@ -300,10 +338,31 @@ def test_every_script_answers_help_passes_shellcheck_and_is_run_by_a_test():
         # A test (or scripts/test.sh) runs it: its name in a test file is where that test is.
         assert re.search(rf"[\"/ ]{re.escape(name)}([\" ]|$)", named, re.M), f"scripts/{name}: no test runs it"
     shell = [os.path.join("scripts", n) for n in scripts if n.endswith(".sh")]
-    shell += [os.path.join("tests", "slurm", n) for n in sorted(os.listdir(os.path.join(ROOT, "tests", "slurm")))
-              if n.endswith(".sh")] + ["fuzz/run.sh", ".ci/run"]
+    shell += [
+        os.path.join("tests", "slurm", n)
+        for n in sorted(os.listdir(os.path.join(ROOT, "tests", "slurm")))
+        if n.endswith(".sh")
+    ] + ["fuzz/run.sh", ".ci/run"]
     r = subprocess.run(["shellcheck", "-x", *shell], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout[-4000:]
+
+
+def test_sources_follow_the_style_and_a_file_that_does_not_is_named(tmp_path):
+    """scripts/lint.sh: clang-format-14, black and flake8 on the repository; and on files that break
+    each rule (the negative control), every one named."""
+    lint = os.path.join(ROOT, "scripts", "lint.sh")
+    r = subprocess.run(["bash", lint], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-2000:]
+    assert re.search(r"lint: \d+ C\+\+ and \d+ Python files follow the style", r.stdout)
+    bad_cpp, bad_py, good_py = tmp_path / "bad.cpp", tmp_path / "bad.py", tmp_path / "good.py"
+    bad_cpp.write_text("int  f( int x ){return x;}\n")
+    bad_py.write_text("import os,sys\nx=1\n")
+    good_py.write_text("x = 1\n")
+    r = subprocess.run(["bash", lint, str(bad_cpp), str(bad_py)], capture_output=True, text=True)
+    assert r.returncode == 1
+    assert f"not clang-formatted: {bad_cpp}" in r.stdout and f"not black-formatted: {bad_py}" in r.stdout
+    assert f"{bad_py}:1:10: E401" in r.stdout and "F401 'os' imported but unused" in r.stdout
+    assert subprocess.run(["bash", lint, str(good_py)], capture_output=True).returncode == 0
 
 
 def test_plant_identification_sh_reports_every_fit_it_made(tmp_path):

@@ -45,10 +45,16 @@ def test_the_bootstrap_is_seeded_by_its_values_and_agrees_with_scipys():
     rng = np.random.default_rng(3)
     v = rng.exponential(1.0, 200)
     m, lo, hi = stats.bootstrap_mean(v)
-    assert (m, lo, hi) == stats.bootstrap_mean(v.copy())          # the same values, the same interval
-    assert stats.bootstrap_mean(v[::-1])[1:] != (lo, hi)          # other bytes, other resamples
-    ref = st.bootstrap((v,), np.mean, confidence_level=0.95, method="percentile", n_resamples=20000,
-                       random_state=np.random.default_rng(0)).confidence_interval
+    assert (m, lo, hi) == stats.bootstrap_mean(v.copy())  # the same values, the same interval
+    assert stats.bootstrap_mean(v[::-1])[1:] != (lo, hi)  # other bytes, other resamples
+    ref = st.bootstrap(
+        (v,),
+        np.mean,
+        confidence_level=0.95,
+        method="percentile",
+        n_resamples=20000,
+        random_state=np.random.default_rng(0),
+    ).confidence_interval
     se = v.std(ddof=1) / math.sqrt(v.size)
     assert abs(lo - ref.low) < 0.1 * se and abs(hi - ref.high) < 0.1 * se  # 2000 resamples: Monte-Carlo error
     assert lo < m < hi

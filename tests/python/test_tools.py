@@ -14,8 +14,13 @@ TOOLS = os.path.join(ROOT, "python", "dropout_mpc", "tools")
 
 
 def tool(*args, check=True):
-    r = subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "scripts", "tool.py"), *map(str, args)], cwd=ROOT,
-                       capture_output=True, text=True, env={**os.environ, "DMPC_PYTHON": os.environ["PYTHONPATH"]})
+    r = subprocess.run(
+        ["/usr/bin/python3", os.path.join(ROOT, "scripts", "tool.py"), *map(str, args)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "DMPC_PYTHON": os.environ["PYTHONPATH"]},
+    )
     if check:
         assert r.returncode == 0, r.stdout + r.stderr
     return r
@@ -24,8 +29,23 @@ def tool(*args, check=True):
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("run") / "r"
-    subprocess.run([EXE, "run", "--config", os.path.join(ROOT, "configs", "parking.json"), "--seed", "1",
-                    "--set", "ensemble.M=4", "--out", str(d)], check=True, cwd=ROOT, capture_output=True)
+    subprocess.run(
+        [
+            EXE,
+            "run",
+            "--config",
+            os.path.join(ROOT, "configs", "parking.json"),
+            "--seed",
+            "1",
+            "--set",
+            "ensemble.M=4",
+            "--out",
+            str(d),
+        ],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+    )
     return d
 
 
@@ -40,6 +60,7 @@ def test_every_tool_compiles_and_is_listed():
 
 def test_every_tool_imports_without_running_and_has_a_main():
     import importlib
+
     for n in sorted(f[:-3] for f in os.listdir(TOOLS) if f.endswith(".py") and f[0] != "_"):
         mod = importlib.import_module(f"dropout_mpc.tools.{n}")  # argv is pytest's: a module-level script would fail
         assert callable(getattr(mod, "main", None)), n
@@ -51,8 +72,10 @@ def test_results_table_prints_the_summarys_figures(run_dir):
     c = s["controllers"]["dropout_mpc"]
     row = [line for line in out if "| dropout_mpc |" in line]
     assert len(row) == 1
-    want = (f"| {s['scenario']} | dropout_mpc | {'yes' if c['reached_goal'] else 'no'} | {c['time_to_goal']:.2f} "
-            f"| {c['final_error']['position']:.4f} |")
+    want = (
+        f"| {s['scenario']} | dropout_mpc | {'yes' if c['reached_goal'] else 'no'} | {c['time_to_goal']:.2f} "
+        f"| {c['final_error']['position']:.4f} |"
+    )
     assert row[0].startswith(want)
     assert tool("results_table", run_dir.parent / "none", check=False).stderr.strip().endswith("does not exist")
 
@@ -67,7 +90,9 @@ def test_compare_trees_ignores_timing_and_catches_any_other_byte(tmp_path):
     for who, t, x in (("a", 3, "0.5"), ("b", 4, "0.5")):
         d = tmp_path / who / "run"
         d.mkdir(parents=True)
-        (d / "metrics.json").write_text(json.dumps({"b": 1, "step_time_ms": {"median": t}, "c": [{"real_time_factor": t}]}))
+        (d / "metrics.json").write_text(
+            json.dumps({"b": 1, "step_time_ms": {"median": t}, "c": [{"real_time_factor": t}]})
+        )
         (d / "summary.csv").write_text(f"scenario,neural_mpc_step_median_ms,neural_mpc_reached\np,{t},1\n")
         (d / "trajectory.csv").write_text(f"step,x\n0,{x}\n")
         (d / "run.stdout").write_text(f"took {t} s")
@@ -100,9 +125,29 @@ def test_robot_configs_give_configs_the_controller_takes(tmp_path):
 
 def test_plot_sweep_draws_a_sweep_without_its_summary_csv(tmp_path):
     sweep = tmp_path / "s"
-    subprocess.run([EXE, "sweep", "--base", os.path.join(ROOT, "configs", "point_goal.json"), "--grid", "ensemble.M=2,3",
-                    "--grid", "ensemble.lambda=0.5,0.7", "--seeds", "0-1", "--set", "scenario.max_time=2", "--out",
-                    str(sweep), "--jobs", "2"], check=True, cwd=ROOT, capture_output=True)
+    subprocess.run(
+        [
+            EXE,
+            "sweep",
+            "--base",
+            os.path.join(ROOT, "configs", "point_goal.json"),
+            "--grid",
+            "ensemble.M=2,3",
+            "--grid",
+            "ensemble.lambda=0.5,0.7",
+            "--seeds",
+            "0-1",
+            "--set",
+            "scenario.max_time=2",
+            "--out",
+            str(sweep),
+            "--jobs",
+            "2",
+        ],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+    )
     os.remove(sweep / "summary.csv")
     tool("plot_sweep", sweep)
     pngs = [f for f in os.listdir(sweep) if f.endswith(".png")]

@@ -13,9 +13,12 @@ def table(d):
     rows = medians or [b for b in runs if b.get("run_type", "iteration") == "iteration"]
     reps = runs[0].get("repetitions", 1) if runs else 0
     what = f"medians of {reps} repetitions" if medians else "one repetition each (no median)"
-    lines = [f"Google Benchmark, {ctx['num_cpus']} CPUs @ {ctx['mhz_per_cpu']} MHz, "
-             f"{ctx.get('library_build_type', '?')} benchmark library; {what}\n",
-             "| benchmark | median time | unit | extra |", "|---|---|---|---|"]
+    lines = [
+        f"Google Benchmark, {ctx['num_cpus']} CPUs @ {ctx['mhz_per_cpu']} MHz, "
+        f"{ctx.get('library_build_type', '?')} benchmark library; {what}\n",
+        "| benchmark | median time | unit | extra |",
+        "|---|---|---|---|",
+    ]
     for b in rows:
         extra = f"{b['evals']:.0f} objective evals/solve" if "evals" in b else ""
         if "iters" in b:

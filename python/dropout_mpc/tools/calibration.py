@@ -21,7 +21,7 @@ import os
 
 import numpy as np
 
-from .. import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 MODELS = ("epistemic", "predictive", "calibrated")
 CONTROLLERS = ("dropout_mpc", "neural_mpc")
@@ -34,11 +34,25 @@ def load(sweep):
         for ctrl in CONTROLLERS:
             c = rundir.metrics(d, ctrl)["calibration"]
             n = np.array(c["steps"], float)
-            val = lambda k: np.nan_to_num(np.array([np.nan if v is None else v for v in c[k]], float)) * n
-            runs.append((cfg["scenario"]["name"], c["model"], cfg["plant"]["seed"], ctrl, n,
-                         val("coverage_1sigma"), val("coverage_2sigma"), val("mean_nll"),
-                         c.get("interval_levels"), [np.array(v, float) * n for v in c.get("interval_coverage", [])],
-                         os.path.join(d, ctrl, rundir.CALIBRATION)))
+
+            def val(k, c=c, n=n):
+                return np.nan_to_num(np.array([np.nan if v is None else v for v in c[k]], float)) * n
+
+            runs.append(
+                (
+                    cfg["scenario"]["name"],
+                    c["model"],
+                    cfg["plant"]["seed"],
+                    ctrl,
+                    n,
+                    val("coverage_1sigma"),
+                    val("coverage_2sigma"),
+                    val("mean_nll"),
+                    c.get("interval_levels"),
+                    [np.array(v, float) * n for v in c.get("interval_coverage", [])],
+                    os.path.join(d, ctrl, rundir.CALIBRATION),
+                )
+            )
     if not runs:
         sys.exit(f"tool.py calibration: {sweep}: no finished runs")
     return runs
@@ -63,10 +77,14 @@ def main():
     rng = np.random.default_rng(0)
     scenarios = sorted({r[0] for r in runs})
     seeds = sorted({r[2] for r in runs})
-    print(f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} per cell); pooled over the runs' steps; "
-          "[95 % bootstrap interval over runs]. A calibrated Gaussian std gives 0.683 and 0.954.\n")
-    print("| scenario | controller | uncertainty.model | steps | within 1 std (x, y, theta) | "
-          "within 2 std (x, y, theta) | mean NLL (x, y, theta) |")
+    print(
+        f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} per cell); pooled over the runs' steps; "
+        "[95 % bootstrap interval over runs]. A calibrated Gaussian std gives 0.683 and 0.954.\n"
+    )
+    print(
+        "| scenario | controller | uncertainty.model | steps | within 1 std (x, y, theta) | "
+        "within 2 std (x, y, theta) | mean NLL (x, y, theta) |"
+    )
     print("|---|---|---|---|---|---|---|")
     results = {}
     for sc in scenarios + ["both"]:
@@ -80,14 +98,22 @@ def main():
                 cells = []
                 for k in range(3):
                     fmt = "{:.2f}" if k < 2 else "{:.2f}"
-                    cells.append(", ".join(f"{fmt.format(point[k][j])} [{fmt.format(lo[k][j])}, {fmt.format(hi[k][j])}]"
-                                           for j in range(3)))
+                    cells.append(
+                        ", ".join(
+                            f"{fmt.format(point[k][j])} [{fmt.format(lo[k][j])}, {fmt.format(hi[k][j])}]"
+                            for j in range(3)
+                        )
+                    )
                 name = {"dropout_mpc": "Dropout MPC", "neural_mpc": "neural MPC"}[ctrl]
                 print(f"| {sc} | {name} | {model} | {steps} | " + " | ".join(cells) + " |")
-    print("\nIssue 12's target for Dropout MPC over both scenarios "
-          "(1 std: 0.68 +- 0.07, 2 std: 0.95 +- 0.03 per component; NLL below epistemic):\n")
-    print("| uncertainty.model | 1 std in [0.61, 0.75] (x, y, theta) | 2 std in [0.92, 0.98] (x, y, theta) | "
-          "NLL below epistemic (x, y, theta) |")
+    print(
+        "\nIssue 12's target for Dropout MPC over both scenarios "
+        "(1 std: 0.68 +- 0.07, 2 std: 0.95 +- 0.03 per component; NLL below epistemic):\n"
+    )
+    print(
+        "| uncertainty.model | 1 std in [0.61, 0.75] (x, y, theta) | 2 std in [0.92, 0.98] (x, y, theta) | "
+        "NLL below epistemic (x, y, theta) |"
+    )
     print("|---|---|---|---|")
     base = results.get(("both", "dropout_mpc", "epistemic"))
     for model in MODELS:
@@ -97,8 +123,11 @@ def main():
         p = r[0]
         ok1 = ", ".join("yes" if 0.61 <= v <= 0.75 else "no" for v in p[0])
         ok2 = ", ".join("yes" if 0.92 <= v <= 0.98 else "no" for v in p[1])
-        ok3 = "-" if base is None or model == "epistemic" else ", ".join(
-            "yes" if v < b else "no" for v, b in zip(p[2], base[0][2]))
+        ok3 = (
+            "-"
+            if base is None or model == "epistemic"
+            else ", ".join("yes" if v < b else "no" for v, b in zip(p[2], base[0][2]))
+        )
         print(f"| {model} | {ok1} | {ok2} | {ok3} |")
     intervals(runs, scenarios, rng)
 
@@ -116,7 +145,7 @@ def kurtosis(paths):
     for k in ("z_x", "z_y", "z_theta"):
         a = np.array(z[k])
         m2 = ((a - a.mean()) ** 2).mean()
-        out.append(((a - a.mean()) ** 4).mean() / m2 ** 2 - 3 if len(a) > 1 and m2 > 0 else float("nan"))
+        out.append(((a - a.mean()) ** 4).mean() / m2**2 - 3 if len(a) > 1 and m2 > 0 else float("nan"))
     return out
 
 
@@ -125,11 +154,16 @@ def intervals(runs, scenarios, rng):
     if not cal:
         return
     levels = cal[0][8]
-    print("\nConformal intervals of the calibrated std (`uncertainty.csv`'s `lo_*`/`hi_*`: mean +- q s, q from "
-          "`calibrate`'s split conformal fit on the calibration runs, which share no seed and goal with these): "
-          "share of steps inside, [95 % bootstrap over runs]; excess kurtosis of z = e / s pooled over the steps.\n")
-    print("| scenario | controller | steps | " + " | ".join(f"inside at {a:g} (x, y, theta)" for a in levels) +
-          " | z excess kurtosis (x, y, theta) |")
+    print(
+        "\nConformal intervals of the calibrated std (`uncertainty.csv`'s `lo_*`/`hi_*`: mean +- q s, q from "
+        "`calibrate`'s split conformal fit on the calibration runs, which share no seed and goal with these): "
+        "share of steps inside, [95 % bootstrap over runs]; excess kurtosis of z = e / s pooled over the steps.\n"
+    )
+    print(
+        "| scenario | controller | steps | "
+        + " | ".join(f"inside at {a:g} (x, y, theta)" for a in levels)
+        + " | z excess kurtosis (x, y, theta) |"
+    )
     print("|---|---|---|" + "---|" * len(levels) + "---|")
     both = {}
     for sc in scenarios + ["both"]:
@@ -139,28 +173,33 @@ def intervals(runs, scenarios, rng):
                 continue
             n = np.array([r[4] for r in rows])
             cells = []
-            for l in range(len(levels)):
-                s = np.array([r[9][l] for r in rows])
+            for li in range(len(levels)):
+                s = np.array([r[9][li] for r in rows])
                 point = s.sum(0) / n.sum(0)
                 idx = rng.integers(0, len(rows), size=(2000, len(rows)))
                 boot = np.array([s[i].sum(0) / n[i].sum(0) for i in idx])
                 lo, hi = np.percentile(boot, 2.5, axis=0), np.percentile(boot, 97.5, axis=0)
                 cells.append(", ".join(f"{point[j]:.3f} [{lo[j]:.3f}, {hi[j]:.3f}]" for j in range(3)))
                 if sc == "both":
-                    both[(ctrl, l)] = point
+                    both[(ctrl, li)] = point
             k = kurtosis([r[10] for r in rows])
             name = {"dropout_mpc": "Dropout MPC", "neural_mpc": "neural MPC"}[ctrl]
-            print(f"| {sc} | {name} | {int(n.sum(0)[0])} | " + " | ".join(cells) + " | " +
-                  ", ".join(f"{v:.2f}" for v in k) + " |")
+            print(
+                f"| {sc} | {name} | {int(n.sum(0)[0])} | "
+                + " | ".join(cells)
+                + " | "
+                + ", ".join(f"{v:.2f}" for v in k)
+                + " |"
+            )
     tol = {0.68: 0.05, 0.95: 0.03}
     print("\nIssue 22's target for the intervals, over both scenarios (0.68 +- 0.05, 0.95 +- 0.03 per component):\n")
     print("| controller | " + " | ".join(f"{a:g} (x, y, theta)" for a in levels if a in tol) + " |")
     print("|---|" + "---|" * sum(a in tol for a in levels))
     for ctrl in CONTROLLERS:
         cells = []
-        for l, a in enumerate(levels):
-            if a in tol and (ctrl, l) in both:
-                cells.append(", ".join("yes" if abs(v - a) <= tol[a] + 1e-12 else "no" for v in both[(ctrl, l)]))
+        for li, a in enumerate(levels):
+            if a in tol and (ctrl, li) in both:
+                cells.append(", ".join("yes" if abs(v - a) <= tol[a] + 1e-12 else "no" for v in both[(ctrl, li)]))
         name = {"dropout_mpc": "Dropout MPC", "neural_mpc": "neural MPC"}[ctrl]
         print(f"| {name} | " + " | ".join(cells) + " |")
 

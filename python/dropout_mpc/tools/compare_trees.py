@@ -34,8 +34,9 @@ def untimed(path):
     if rel.endswith("/summary.csv"):
         with open(path, newline="") as f:
             rows = list(csv.reader(f))
-        keep = [i for i, h in enumerate(rows[0]) if "step_median" not in h and "step_p95" not in h
-                and "real_time" not in h]
+        keep = [
+            i for i, h in enumerate(rows[0]) if "step_median" not in h and "step_p95" not in h and "real_time" not in h
+        ]
         return "\n".join(",".join(r[i] for i in keep) for r in rows)
     with open(path, "rb") as f:
         return f.read()

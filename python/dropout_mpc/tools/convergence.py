@@ -32,9 +32,23 @@ def controller_rows(dirs):
     for d in dirs:
         s = json.load(open(os.path.join(d, SUMMARY)))
         for c, e in s["controllers"].items():
-            r = rows.setdefault(c, {"ok": 0, "total": 0, "shares": [], "by": collections.Counter(), "med": [],
-                                    "p95": [], "pmed": [], "p95p": [], "step": [], "reached": 0, "runs": 0,
-                                    "solver": e.get("solver", {})})
+            r = rows.setdefault(
+                c,
+                {
+                    "ok": 0,
+                    "total": 0,
+                    "shares": [],
+                    "by": collections.Counter(),
+                    "med": [],
+                    "p95": [],
+                    "pmed": [],
+                    "p95p": [],
+                    "step": [],
+                    "reached": 0,
+                    "runs": 0,
+                    "solver": e.get("solver", {}),
+                },
+            )
             with open(os.path.join(d, c, SOLVES), newline="") as f:
                 st = collections.Counter(row["status"] for row in csv.DictReader(f))
             n = sum(st.values())
@@ -64,20 +78,26 @@ def main():
     by = runs(out)
     print("# Are the member solves converged? (issue 47)\n")
     print(stamp_line + "\n")
-    print("Each config with its own controllers at each seed; `audit --every 5 --restarts 0` of every run. "
-          "converged: status `ok`, the solver's own first-order test met (box_ddp: the projected gradient, or with "
-          "rate limits the KKT residual; SLSQP: NLopt's tolerances). Share: pooled over the seeds' solves, then the "
-          "seeds' range. Gaps (each run's median and p95 over its audited solves, then the median over the runs): "
-          "`polish`, how much tight solvers started from the run's own solution lower its cost, which is about 0 "
-          "exactly when the solve converged where it stopped; `local`, the gap to tight solvers from the run's own "
-          "start, which also counts another valley that they find from there (so a converged solve can read 1e-2: "
-          "not a test of convergence). The models: `shipped` is the config's own weights file (the Warthog's is the velocity-state "
-          "data/warthog_velocity_mlp.json since issue 50, softplus); `kinematic` is data/warthog_mlp.json (softplus "
-          "since issue 47, the Warthog configs' model until issue 50); `relu` (shipped before issue 47) and `tanh` are "
-          "its recipe (configs/train_warthog.json, its data and seed) with that activation; own_robot runs the walk-through's model (configs/train_own.json, tanh) "
-          "on its fitted plant.\n")
-    print("| config | model | controller | solver (budget) | runs reached | converged share (seeds' range) | "
-          "not converged by status | polish gap median / p95 | local gap median / p95 | step median [ms] |")
+    print(
+        "Each config with its own controllers at each seed; `audit --every 5 --restarts 0` of every run. "
+        "converged: status `ok`, the solver's own first-order test met (box_ddp: the projected gradient, or with "
+        "rate limits the KKT residual; SLSQP: NLopt's tolerances). Share: pooled over the seeds' solves, then the "
+        "seeds' range. Gaps (each run's median and p95 over its audited solves, then the median over the runs): "
+        "`polish`, how much tight solvers started from the run's own solution lower its cost, which is about 0 "
+        "exactly when the solve converged where it stopped; `local`, the gap to tight solvers from the run's own "
+        "start, which also counts another valley that they find from there (so a converged solve can read 1e-2: "
+        "not a test of convergence). The models: `shipped` is the config's own weights file (the Warthog's is the "
+        "velocity-state "
+        "data/warthog_velocity_mlp.json since issue 50, softplus); `kinematic` is data/warthog_mlp.json (softplus "
+        "since issue 47, the Warthog configs' model until issue 50); `relu` (shipped before issue 47) and `tanh` are "
+        "its recipe (configs/train_warthog.json, its data and seed) with that activation; own_robot runs the "
+        "walk-through's model (configs/train_own.json, tanh) "
+        "on its fitted plant.\n"
+    )
+    print(
+        "| config | model | controller | solver (budget) | runs reached | converged share (seeds' range) | "
+        "not converged by status | polish gap median / p95 | local gap median / p95 | step median [ms] |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     worst, polish = [], []
     for (config, model), dirs in by.items():
@@ -86,29 +106,44 @@ def main():
             solver = r["solver"].get("method", "?") + (f" ({budget})" if budget else "")
             share = r["ok"] / r["total"] if r["total"] else float("nan")
             rest = ", ".join(f"{k} {v}" for k, v in sorted(r["by"].items()) if k != "ok") or "-"
-            print(f"| {config} | {model} | {c} | {solver} | {r['reached']}/{r['runs']} | {share:.4f} "
-                  f"({min(r['shares']):.3f}-{max(r['shares']):.3f}) | {rest} | {g(r['pmed'])} / {g(r['p95p'])} | "
-                  f"{g(r['med'])} / {g(r['p95'])} | "
-                  f"{statistics.median(r['step']):.2f} |")
+            print(
+                f"| {config} | {model} | {c} | {solver} | {r['reached']}/{r['runs']} | {share:.4f} "
+                f"({min(r['shares']):.3f}-{max(r['shares']):.3f}) | {rest} | {g(r['pmed'])} / {g(r['p95p'])} | "
+                f"{g(r['med'])} / {g(r['p95'])} | "
+                f"{statistics.median(r['step']):.2f} |"
+            )
             if not budget:
                 worst.append((share, config, model, c))
                 if r["p95p"]:
                     polish.append((statistics.median(r["p95p"]), config, model, c))
     print()
     below = sorted(w for w in worst if w[0] < 0.99)
-    print(f"Solves run to convergence (box_ddp) below 99 % converged: {len(below)} of {len(worst)} config, model and "
-          "controller rows" + (": " + "; ".join(f"{c} / {m} / {k} {s:.3f}" for s, c, m, k in below) if below else "") + ".")
+    print(
+        f"Solves run to convergence (box_ddp) below 99 % converged: {len(below)} of {len(worst)} config, model and "
+        "controller rows"
+        + (": " + "; ".join(f"{c} / {m} / {k} {s:.3f}" for s, c, m, k in below) if below else "")
+        + "."
+    )
     over = sorted((p for p in polish if p[0] > 1e-6), reverse=True)
-    print(f"Polish p95 above 1e-6: {len(over)} of {len(polish)} rows"
-          + (": " + "; ".join(f"{c} / {m} / {k} {p:.1e}" for p, c, m, k in over) if over else "") + ".\n")
+    print(
+        f"Polish p95 above 1e-6: {len(over)} of {len(polish)} rows"
+        + (": " + "; ".join(f"{c} / {m} / {k} {p:.1e}" for p, c, m, k in over) if over else "")
+        + ".\n"
+    )
+
     # The step target: Dropout MPC on warthog_point_goal against point_goal, seed by seed.
     def steps(config, model):
-        return {os.path.basename(d): json.load(open(os.path.join(d, "dropout_mpc", METRICS)))["step_time_ms"]["median"]
-                for d in by.get((config, model), [])}
+        return {
+            os.path.basename(d): json.load(open(os.path.join(d, "dropout_mpc", METRICS)))["step_time_ms"]["median"]
+            for d in by.get((config, model), [])
+        }
+
     base = steps("point_goal", "shipped")
     if base:
-        print("Dropout MPC's step median on warthog_point_goal over point_goal's, paired by seed (target: at most "
-              "2x): the ratio of the means over the seeds with its 95 % paired bootstrap interval.\n")
+        print(
+            "Dropout MPC's step median on warthog_point_goal over point_goal's, paired by seed (target: at most "
+            "2x): the ratio of the means over the seeds with its 95 % paired bootstrap interval.\n"
+        )
         print("| warthog_point_goal model | seeds | point_goal step [ms] | warthog step [ms] | ratio [95 % interval] |")
         print("|---|---|---|---|---|")
         for model in ("shipped", "kinematic", "relu", "tanh"):
@@ -118,8 +153,10 @@ def main():
                 continue
             a, b = [base[s] for s in seeds], [w[s] for s in seeds]
             r, lo, hi = stats.bootstrap_ratio_of_means(a, b)
-            print(f"| {model} | {len(seeds)} | {statistics.mean(a):.2f} | {statistics.mean(b):.2f} | "
-                  f"{r:.2f}x [{lo:.2f}, {hi:.2f}] |")
+            print(
+                f"| {model} | {len(seeds)} | {statistics.mean(a):.2f} | {statistics.mean(b):.2f} | "
+                f"{r:.2f}x [{lo:.2f}, {hi:.2f}] |"
+            )
 
 
 if __name__ == "__main__":

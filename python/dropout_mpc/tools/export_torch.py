@@ -52,9 +52,9 @@ def linear_layers(state_dict):
 def infer_sites(layers):
     sites = []
     prev = None
-    for l, (index, _, _) in enumerate(layers):
-        if (l == 0 and index == 1) or (l > 0 and isinstance(index, int) and index - prev == 3):
-            sites.append(l)
+    for k, (index, _, _) in enumerate(layers):
+        if (k == 0 and index == 1) or (k > 0 and isinstance(index, int) and index - prev == 3):
+            sites.append(k)
         prev = index
     return sites
 
@@ -81,17 +81,24 @@ def export(obj, p=None, sites=None, activation=None, inputs=None, outputs=None):
             km.check(list(inputs), list(outputs))
         except ValueError as e:
             sys.exit(f"tool.py export_torch: {e}")
+
     def vec(t):
         return [float(v) for v in t]
+
     return {
         "format": "dropout-mpc-mlp/1",
         "inputs": list(inputs),
         "outputs": list(outputs),
         "activation": activation,
         "dropout": {"p": float(p), "sites": list(sites)},
-        "input_scaling": {"mean": vec(meta.get("input_mean", [0.0] * n_in)), "std": vec(meta.get("input_std", [1.0] * n_in))},
-        "output_scaling": {"mean": vec(meta.get("output_mean", [0.0] * n_out)),
-                           "std": vec(meta.get("output_std", [1.0] * n_out))},
+        "input_scaling": {
+            "mean": vec(meta.get("input_mean", [0.0] * n_in)),
+            "std": vec(meta.get("input_std", [1.0] * n_in)),
+        },
+        "output_scaling": {
+            "mean": vec(meta.get("output_mean", [0.0] * n_out)),
+            "std": vec(meta.get("output_std", [1.0] * n_out)),
+        },
         "layers": [{"weight": [vec(row) for row in W], "bias": vec(b)} for _, W, b in layers],
         "training": {"note": "exported from PyTorch by scripts/tool.py export_torch", **meta.get("training", {})},
     }
@@ -109,8 +116,14 @@ def main():
     a = ap.parse_args()
     obj = torch.load(a.model, map_location="cpu")
     sites = [int(s) for s in a.sites.split(",") if s] if a.sites is not None else None
-    j = export(obj, a.p, sites, a.activation, a.inputs.split(",") if a.inputs else None,
-               a.outputs.split(",") if a.outputs else None)
+    j = export(
+        obj,
+        a.p,
+        sites,
+        a.activation,
+        a.inputs.split(",") if a.inputs else None,
+        a.outputs.split(",") if a.outputs else None,
+    )
     with open(a.out, "w") as f:
         json.dump(j, f, indent=1)
         f.write("\n")

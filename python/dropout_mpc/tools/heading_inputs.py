@@ -16,20 +16,23 @@ import subprocess
 
 from ..stats import wilson  # noqa: E402
 
-from .. import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 MODELS = ["raw_theta", "sincos", "body"]
 
 
 def near_wrap(cfg):
-    return any(abs(abs(math.remainder(h, 2 * math.pi)) - math.pi) <= 0.3
-               for h in (cfg["scenario"]["goal"][2], cfg["scenario"]["start"][2]))
+    return any(
+        abs(abs(math.remainder(h, 2 * math.pi)) - math.pi) <= 0.3
+        for h in (cfg["scenario"]["goal"][2], cfg["scenario"]["start"][2])
+    )
 
 
 def rate_ratio_interval(k1, n1, k2, n2, level=0.95):
     """Exact 95 % interval of the ratio of two rare-event rates k1/n1 : k2/n2, conditional on
     k1 + k2 (Clopper-Pearson on k1 of k1 + k2, turned into a ratio)."""
     from scipy.stats import beta
+
     k = k1 + k2
     if k == 0:
         return float("nan"), float("nan")
@@ -53,8 +56,16 @@ def closed_loop_rows(out):
         cfg = rundir.config(d)
         model = os.path.basename(cfg["model"]["weights"]).removesuffix(".json")
         key = (model, near_wrap(cfg))
-        r = rows.setdefault(key, {"runs": 0, "reached": {"neural_mpc": 0, "dropout_mpc": 0}, "solves": 0,
-                                  "unconverged": 0, "step": {"neural_mpc": [], "dropout_mpc": []}})
+        r = rows.setdefault(
+            key,
+            {
+                "runs": 0,
+                "reached": {"neural_mpc": 0, "dropout_mpc": 0},
+                "solves": 0,
+                "unconverged": 0,
+                "step": {"neural_mpc": [], "dropout_mpc": []},
+            },
+        )
         r["runs"] += 1
         for c in ("neural_mpc", "dropout_mpc"):
             m = rundir.metrics(d, c)
@@ -70,8 +81,10 @@ def closed_loop_rows(out):
 def print_closed_loop(rows):
     """The closed-loop table per map and goal group, then the near-the-wrap ratios."""
     print("## In closed loop (configs/goal_set.json, converged box_ddp members)\n")
-    print("| map | goals | runs | neural MPC reached [95 %] | Dropout MPC reached [95 %] | unconverged member solves "
-          "| Dropout step median [ms] | neural step median [ms] |")
+    print(
+        "| map | goals | runs | neural MPC reached [95 %] | Dropout MPC reached [95 %] | unconverged member solves "
+        "| Dropout step median [ms] | neural step median [ms] |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for m in MODELS:
         for wrap in (False, True):
@@ -84,9 +97,11 @@ def print_closed_loop(rows):
                 lo, hi = wilson(r["reached"][c], n)
                 cells.append(f"{r['reached'][c]}/{n} [{lo:.2f}, {hi:.2f}]")
             share = r["unconverged"] / max(1, r["solves"])
-            print(f"| {m} | {'near the wrap' if wrap else 'elsewhere'} | {n} | {cells[0]} | {cells[1]} | "
-                  f"{share:.4f} ({r['unconverged']}/{r['solves']}) | {median(r['step']['dropout_mpc']):.2f} | "
-                  f"{median(r['step']['neural_mpc']):.2f} |")
+            print(
+                f"| {m} | {'near the wrap' if wrap else 'elsewhere'} | {n} | {cells[0]} | {cells[1]} | "
+                f"{share:.4f} ({r['unconverged']}/{r['solves']}) | {median(r['step']['dropout_mpc']):.2f} | "
+                f"{median(r['step']['neural_mpc']):.2f} |"
+            )
     print()
     for m in MODELS:
         a_, b_ = rows.get((m, True)), rows.get((m, False))
@@ -94,10 +109,12 @@ def print_closed_loop(rows):
             sa, sb = a_["unconverged"] / max(1, a_["solves"]), b_["unconverged"] / max(1, b_["solves"])
             ratio = sa / sb if sb > 0 else float("inf")
             lo, hi = rate_ratio_interval(a_["unconverged"], a_["solves"], b_["unconverged"], b_["solves"])
-            print(f"- {m}: unconverged share near the wrap / elsewhere = {ratio:.2f} [{lo:.2f}, {hi:.2f}] (target <= 2); "
-                  f"Dropout step "
-                  f"median near the wrap / elsewhere = "
-                  f"{median(a_['step']['dropout_mpc']) / median(b_['step']['dropout_mpc']):.2f} (target <= 1.5)")
+            print(
+                f"- {m}: unconverged share near the wrap / elsewhere = {ratio:.2f} [{lo:.2f}, {hi:.2f}] (target <= 2); "
+                f"Dropout step "
+                f"median near the wrap / elsewhere = "
+                f"{median(a_['step']['dropout_mpc']) / median(b_['step']['dropout_mpc']):.2f} (target <= 1.5)"
+            )
 
 
 def print_targets(out, target_seeds):
@@ -116,19 +133,25 @@ def print_targets(out, target_seeds):
     if True in agg and False in agg:
         w, e = agg[True], agg[False]
         lo, hi = rate_ratio_interval(w["unconverged"], w["solves"], e["unconverged"], e["solves"])
-        ratio = (w["unconverged"] / w["solves"]) / (e["unconverged"] / e["solves"]) if e["unconverged"] else float("inf")
-        print(f"Unconverged Dropout MPC member solves: near the wrap {w['unconverged']}/{w['solves']}, elsewhere "
-              f"{e['unconverged']}/{e['solves']}; ratio {ratio:.2f} [{lo:.2f}, {hi:.2f}] (target <= 2). Dropout MPC "
-              f"step median (median over runs) near the wrap {median(w['step']):.2f} ms, elsewhere "
-              f"{median(e['step']):.2f} ms: ratio {median(w['step']) / median(e['step']):.2f} (target <= 1.5).\n")
+        ratio = (
+            (w["unconverged"] / w["solves"]) / (e["unconverged"] / e["solves"]) if e["unconverged"] else float("inf")
+        )
+        print(
+            f"Unconverged Dropout MPC member solves: near the wrap {w['unconverged']}/{w['solves']}, elsewhere "
+            f"{e['unconverged']}/{e['solves']}; ratio {ratio:.2f} [{lo:.2f}, {hi:.2f}] (target <= 2). Dropout MPC "
+            f"step median (median over runs) near the wrap {median(w['step']):.2f} ms, elsewhere "
+            f"{median(e['step']):.2f} ms: ratio {median(w['step']) / median(e['step']):.2f} (target <= 1.5).\n"
+        )
     print("| controller | reached [95 % Wilson] | goals with a miss |")
     print("|---|---|---|")
     for c in ("neural_mpc", "dropout_mpc", "oracle_mpc"):
         k = sum(r[c + "_reached"] == "1" for r in rows)
         lo, hi = wilson(k, len(rows))
         missed = sorted({r["scenario"] for r in rows if r[c + "_reached"] != "1"})
-        print(f"| {c} | {k}/{len(rows)} = {k / max(1, len(rows)):.3f} [{lo:.3f}, {hi:.3f}] | "
-              f"{', '.join(missed) or 'none'} |")
+        print(
+            f"| {c} | {k}/{len(rows)} = {k / max(1, len(rows)):.3f} [{lo:.3f}, {hi:.3f}] | "
+            f"{', '.join(missed) or 'none'} |"
+        )
 
 
 def main():
@@ -142,12 +165,18 @@ def main():
     exe = "build/dropout_mpc"
     commit = a.commit
     print("# Which heading input? (issue 22)\n")
-    print(f"`scripts/heading_inputs.sh` (SEEDS={a.seeds}), run {datetime.date.today()} at commit {commit}, "
-          f"{a.elapsed / 60:.1f} min on this 2-core machine. The shipped recipe (30 sigmoid units, dropout 0.2 on "
-          "them, 600 epochs, seed 0, `data/jackal_sim.csv`) with each kinematics map.\n")
+    print(
+        f"`scripts/heading_inputs.sh` (SEEDS={a.seeds}), run {datetime.date.today()} at commit {commit}, "
+        f"{a.elapsed / 60:.1f} min on this 2-core machine. The shipped recipe (30 sigmoid units, dropout 0.2 on "
+        "them, 600 epochs, seed 0, `data/jackal_sim.csv`) with each kinematics map.\n"
+    )
     print("## On the grid (scripts/tool.py zoo: 7,500 points, every heading, the MPC's input box)\n")
-    rep = subprocess.run(["/usr/bin/python3", "scripts/tool.py", "zoo", "--exe", exe] +
-                         [f"{a.out}/models/{m}.json" for m in MODELS], capture_output=True, text=True, check=True)
+    rep = subprocess.run(
+        ["/usr/bin/python3", "scripts/tool.py", "zoo", "--exe", exe] + [f"{a.out}/models/{m}.json" for m in MODELS],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     print(rep.stdout)
     print_closed_loop(closed_loop_rows(a.out))
     if os.path.isdir(f"{a.out}/targets"):

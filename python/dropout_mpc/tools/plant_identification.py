@@ -68,7 +68,9 @@ def load(out):
         refused = text.rstrip().endswith("refused")
         fits[name] = None if refused or not os.path.exists(rep) else json.load(open(rep))
         if refused:
-            fits[name] = {"refusal": next((l for l in text.splitlines() if l.startswith("error")), text.splitlines()[0])}
+            fits[name] = {
+                "refusal": next((line for line in text.splitlines() if line.startswith("error")), text.splitlines()[0])
+            }
     return fits
 
 
@@ -94,14 +96,18 @@ def row(name, r, out):
         ratio = s["heading_ratio_3s"]
         return fmt(s["heading_rms"][1]) + ("" if ratio is None else f" ({iv(ratio)})")
 
-    return (f"| {name} | {r['rows']} / {r['segments']} | {iv(r['slip_omega'])} | {iv(r['bias']['omega_bias'], ' rad/s')} | "
-            f"{iv(lag['time_constant'][0], ' s')} | {iv(lag['time_constant'][1], ' s')} | {iv(lag['delay'], ' s')} | "
-            f"{heading('slip')} | {heading('bias')} | {heading('lag')} | {r['written']['form']} | {oracle(out, name)} |")
+    return (
+        f"| {name} | {r['rows']} / {r['segments']} | {iv(r['slip_omega'])} | {iv(r['bias']['omega_bias'], ' rad/s')} | "
+        f"{iv(lag['time_constant'][0], ' s')} | {iv(lag['time_constant'][1], ' s')} | {iv(lag['delay'], ' s')} | "
+        f"{heading('slip')} | {heading('bias')} | {heading('lag')} | {r['written']['form']} | {oracle(out, name)} |"
+    )
 
 
-HEAD = ("| log | rows / segments | slip_omega | omega_bias | tau v | tau omega | delay | 3 s heading RMS [rad]: slip | "
-        "bias (over slip) | lag (over slip) | written | oracle reached (parking, point goal) |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|")
+HEAD = (
+    "| log | rows / segments | slip_omega | omega_bias | tau v | tau omega | delay | 3 s heading RMS [rad]: slip | "
+    "bias (over slip) | lag (over slip) | written | oracle reached (parking, point goal) |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|"
+)
 
 
 def report(out, stamp):
@@ -133,29 +139,47 @@ def report(out, stamp):
             for c in range(2):
                 tc, w = r["lag"]["time_constant"][c]["estimate"], whole["lag"]["time_constant"][c]
                 inside.append(w["lo"] <= tc <= w["hi"])
-    written = [n for n in fits if n.startswith("session_") and "refusal" not in fits[n] and fits[n]["written"]["form"] == "lag"]
-    print(f"\nSessions whose written plant has a lag: {len(written)}; of their time constants, "
-          f"{sum(inside)} of {len(inside)} lie inside the whole log's interval. The others write the slip plant, "
-          "and say why.\n")
+    written = [
+        n for n in fits if n.startswith("session_") and "refusal" not in fits[n] and fits[n]["written"]["form"] == "lag"
+    ]
+    print(
+        f"\nSessions whose written plant has a lag: {len(written)}; of their time constants, "
+        f"{sum(inside)} of {len(inside)} lie inside the whole log's interval. The others write the slip plant, "
+        "and say why.\n"
+    )
     print("## How much log it takes (contiguous pieces of the Warthog log)\n")
     drive_path = os.path.join(out, "logs", "driving.json")
     if os.path.exists(drive_path):
         with open(drive_path) as f:
             drive = json.load(f)
-        short = " so there is no 10-minute piece: the whole log's row above is the longest" if drive["driving_s"] < 600 else ""
-        print(f"`{drive['log']}` holds {drive['driving_s'] / 60:.1f} min of driving (steps over 1 s count 0),{short}.\n")
+        short = (
+            " so there is no 10-minute piece: the whole log's row above is the longest"
+            if drive["driving_s"] < 600
+            else ""
+        )
+        print(
+            f"`{drive['log']}` holds {drive['driving_s'] / 60:.1f} min of driving (steps over 1 s count 0),{short}.\n"
+        )
     print(HEAD)
     for name in sorted(n for n in fits if n.startswith("piece_")):
         print(row(name, fits[name], out))
     pieces = [fits[n] for n in fits if n.startswith("piece_")]
     refused = sum("refusal" in r for r in pieces)
     lag_id = sum("refusal" not in r and r["lag"]["identified"] for r in list(fits.values()))
-    print(f"\n{refused} of {len(pieces)} pieces are refused (each names what is missing); the lag is identified "
-          f"on {lag_id} of the {len(fits)} logs fitted above.")
-    biased = [(n, r["bias"]["omega_bias"]) for n, r in sorted(fits.items())
-              if "refusal" not in r and r["written"]["form"] == "bias"]
-    print("Logs that write the bias plant: " + (", ".join(f"{n} (omega_bias {iv(b, ' rad/s')})" for n, b in biased)
-                                                or "none") + ".\n")
+    print(
+        f"\n{refused} of {len(pieces)} pieces are refused (each names what is missing); the lag is identified "
+        f"on {lag_id} of the {len(fits)} logs fitted above."
+    )
+    biased = [
+        (n, r["bias"]["omega_bias"])
+        for n, r in sorted(fits.items())
+        if "refusal" not in r and r["written"]["form"] == "bias"
+    ]
+    print(
+        "Logs that write the bias plant: "
+        + (", ".join(f"{n} (omega_bias {iv(b, ' rad/s')})" for n, b in biased) or "none")
+        + ".\n"
+    )
     lag_against_line(out)
 
 
@@ -180,9 +204,11 @@ def lag_against_line(out):
             a, b = h3["lag"]["time_constant"][c], h1["lag"]["time_constant"][c]
             lo, hi = line["lo"][c], line["hi"][c]
             overlap = "yes" if a["lo"] <= hi and lo <= a["hi"] else "no"
-            print(f"| {robot} | {ch} | {iv(a, ' s')}, delay {fmt(h3['lag']['delay']['estimate'])} s | "
-                  f"{iv(b, ' s')}, delay {fmt(h1['lag']['delay']['estimate'])} s | "
-                  f"{fmt(line['estimate'][c])} s [{fmt(lo)}, {fmt(hi)}] ({ev['lag_line']['n_fit']} rows) | {overlap} |")
+            print(
+                f"| {robot} | {ch} | {iv(a, ' s')}, delay {fmt(h3['lag']['delay']['estimate'])} s | "
+                f"{iv(b, ' s')}, delay {fmt(h1['lag']['delay']['estimate'])} s | "
+                f"{fmt(line['estimate'][c])} s [{fmt(lo)}, {fmt(hi)}] ({ev['lag_line']['n_fit']} rows) | {overlap} |"
+            )
             if ch == "omega" and line["estimate"][c] > 0:
                 heading.append(f"{robot} {a['estimate'] / line['estimate'][c]:.1f}x")
     print(f"\nfit-plant's heading time constant over the line's: {', '.join(heading)}.")

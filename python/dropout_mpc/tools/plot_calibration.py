@@ -24,7 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .. import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red")]
 COMPONENTS = ("x", "y", "theta")
@@ -65,14 +65,20 @@ def main():
             zj = Z[:, j][np.isfinite(Z[:, j])]
             observed = [(np.abs(zj) <= q).mean() if zj.size else np.nan for q in zq]
             ax[0, j].plot(LEVELS, observed, "o-", color=color, ms=3, label=f"{label} ({zj.size} steps)")
-            ax[1, j].hist(np.clip(zj, -6, 6), bins=np.linspace(-6, 6, 49), density=True, histtype="step", color=color,
-                          label=label)
+            ax[1, j].hist(
+                np.clip(zj, -6, 6), bins=np.linspace(-6, 6, 49), density=True, histtype="step", color=color, label=label
+            )
     for j, comp in enumerate(COMPONENTS):
         ax[0, j].plot([0, 1], [0, 1], "k:", lw=1, label="calibrated")
-        ax[0, j].set(xlim=(0, 1), ylim=(0, 1), xlabel="expected coverage", ylabel="observed coverage",
-                     title=f"{comp}: reliability")
+        ax[0, j].set(
+            xlim=(0, 1),
+            ylim=(0, 1),
+            xlabel="expected coverage",
+            ylabel="observed coverage",
+            title=f"{comp}: reliability",
+        )
         ax[0, j].legend(fontsize=8, loc="upper left")
-        ax[1, j].plot(grid, np.exp(-grid**2 / 2) / np.sqrt(2 * np.pi), "k:", lw=1, label="N(0, 1)")
+        ax[1, j].plot(grid, np.exp(-(grid**2) / 2) / np.sqrt(2 * np.pi), "k:", lw=1, label="N(0, 1)")
         ax[1, j].set(xlabel=f"z_{comp} (clipped to +-6)", ylabel="density", title=f"{comp}: z = error / std")
         ax[1, j].legend(fontsize=8)
     fig.suptitle(a.title or f"{len(a.runs)} runs, uncertainty.model = {', '.join(sorted(models))}")

@@ -62,15 +62,20 @@ def main():
         # The logged path on top, translucent, so that a replay that follows it does not hide it.
         ax.plot([r[1] for r in first], [r[2] for r in first], color="black", lw=3, alpha=0.4, zorder=3, label="logged")
         for name, pts in plants.items():
-            ax.plot([r[3] for r in pts], [r[4] for r in pts], color=COLORS.get(name, "gray"), lw=1.4,
-                    label=f"{name} plant (3 s error {end_error(pts):.2f} m)" if end_error(pts) >= 0 else f"{name} plant")
+            ax.plot(
+                [r[3] for r in pts],
+                [r[4] for r in pts],
+                color=COLORS.get(name, "gray"),
+                lw=1.4,
+                label=f"{name} plant (3 s error {end_error(pts):.2f} m)" if end_error(pts) >= 0 else f"{name} plant",
+            )
         ax.plot(first[0][1], first[0][2], "ko", ms=5)
         ax.set_title(f"window {w} (segment {segment[w]})", fontsize=9)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=1, frameon=False)
-    for ax in list(axes.flat)[len(ranked):]:
+    for ax in list(axes.flat)[len(ranked) :]:
         ax.axis("off")
     fig.suptitle("Held-out replays under the logged commands (noise off), up to 3 s", fontsize=11)
     fig.tight_layout()

@@ -25,11 +25,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .. import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
-ALL_CONTROLLERS = [("neural_mpc", "Neural MPC", "tab:blue"), ("dropout_mpc", "Dropout MPC", "tab:red"),
-                   ("oracle_mpc", "Oracle MPC", "tab:gray"), ("cautious_dropout_mpc", "Cautious Dropout MPC", "tab:green"),
-                   ("scenario_mpc", "Scenario MPC", "tab:purple"), ("mean_vote_mpc", "Mean-vote MPC", "tab:orange")]
+ALL_CONTROLLERS = [
+    ("neural_mpc", "Neural MPC", "tab:blue"),
+    ("dropout_mpc", "Dropout MPC", "tab:red"),
+    ("oracle_mpc", "Oracle MPC", "tab:gray"),
+    ("cautious_dropout_mpc", "Cautious Dropout MPC", "tab:green"),
+    ("scenario_mpc", "Scenario MPC", "tab:purple"),
+    ("mean_vote_mpc", "Mean-vote MPC", "tab:orange"),
+]
 CONTROLLERS = ALL_CONTROLLERS  # the run's, set in main()
 STATES = (("x", "m"), ("y", "m"), ("theta", "rad"))
 
@@ -89,10 +94,22 @@ def draw_paths(run_dir, cfg, data, metrics):
         ax.add_patch(plt.Circle(o["center"], o["radius"], color="0.35", alpha=0.6, lw=0))
     if radius > 0:
         for pose, what in ((start, "start"), (goal, "goal")):
-            ax.add_patch(plt.Circle(pose[:2], radius, fill=False, color="k", ls=":", lw=1.0,
-                                    label=f"footprint at the start and goal (radius {radius:g} m)" if what == "start" else None))
-    ax.add_patch(plt.Circle(goal[:2], tol, fill=True, color="gold", alpha=0.5, lw=0,
-                            label=f"goal tolerance ({tol:g}, position part)"))
+            ax.add_patch(
+                plt.Circle(
+                    pose[:2],
+                    radius,
+                    fill=False,
+                    color="k",
+                    ls=":",
+                    lw=1.0,
+                    label=f"footprint at the start and goal (radius {radius:g} m)" if what == "start" else None,
+                )
+            )
+    ax.add_patch(
+        plt.Circle(
+            goal[:2], tol, fill=True, color="gold", alpha=0.5, lw=0, label=f"goal tolerance ({tol:g}, position part)"
+        )
+    )
     # Fewer footprints and arrows per path as controllers are added, so that five stay readable.
     crowd = len(CONTROLLERS)
     for name, label, color in CONTROLLERS:
@@ -107,13 +124,28 @@ def draw_paths(run_dir, cfg, data, metrics):
         if not m.get("reached_goal"):
             ax.plot(tr["x"][-1], tr["y"][-1], "X", color=color, markersize=11, mec="k", mew=0.8)
         every = max(1, len(tr["x"]) // (12 if crowd <= 2 else 5))
-        ax.quiver(tr["x"][::every], tr["y"][::every], np.cos(tr["theta"][::every]), np.sin(tr["theta"][::every]),
-                  color=color, scale=25, width=0.004, alpha=0.8)
+        ax.quiver(
+            tr["x"][::every],
+            tr["y"][::every],
+            np.cos(tr["theta"][::every]),
+            np.sin(tr["theta"][::every]),
+            color=color,
+            scale=25,
+            width=0.004,
+            alpha=0.8,
+        )
     arrow = max(0.15, 0.5 * radius)
     for pose, label, marker in ((start, "start", "o"), (goal, "goal", "*")):
         ax.plot(pose[0], pose[1], marker, color="k", markersize=10, label=label)
-        ax.arrow(pose[0], pose[1], arrow * np.cos(pose[2]), arrow * np.sin(pose[2]), color="k", width=0.01 * max(1.0, arrow / 0.4),
-                 length_includes_head=True)
+        ax.arrow(
+            pose[0],
+            pose[1],
+            arrow * np.cos(pose[2]),
+            arrow * np.sin(pose[2]),
+            color="k",
+            width=0.01 * max(1.0, arrow / 0.4),
+            length_includes_head=True,
+        )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
@@ -130,9 +162,11 @@ def draw_paths(run_dir, cfg, data, metrics):
 def draw_inputs(run_dir, cfg, summary, data):
     """inputs.png: the applied inputs, Dropout MPC's parts, and the bounds every solve obeyed
     (mpc.u_min/u_max after model_range)."""
-    bounds = summary.get("input_bounds") or {"v": [cfg["mpc"]["u_min"][0], cfg["mpc"]["u_max"][0]],
-                                              "omega": [cfg["mpc"]["u_min"][1], cfg["mpc"]["u_max"][1]],
-                                              "source": cfg["mpc"].get("input_bounds", "config")}
+    bounds = summary.get("input_bounds") or {
+        "v": [cfg["mpc"]["u_min"][0], cfg["mpc"]["u_max"][0]],
+        "omega": [cfg["mpc"]["u_min"][1], cfg["mpc"]["u_max"][1]],
+        "source": cfg["mpc"].get("input_bounds", "config"),
+    }
     fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True, layout="constrained")
     for i, (key, unit) in enumerate((("v", "v [m/s]"), ("omega", "omega [rad/s]"))):
         for name, label, color in CONTROLLERS:
@@ -141,13 +175,28 @@ def draw_inputs(run_dir, cfg, summary, data):
                 continue
             axes[i].step(u["t"], u[key], where="post", color=color, label=f"{label}: applied u")
             if name == "dropout_mpc":
-                axes[i].step(u["t"], u[key + "_nn"], where="post", color="k", ls=":", alpha=0.7,
-                             label=f"{label}: u_nn (full network)")
-                axes[i].step(u["t"], u[key + "_ens"], where="post", color="tab:olive", ls="--", alpha=0.8,
-                             label=f"{label}: u_ens (members' vote)")
+                axes[i].step(
+                    u["t"],
+                    u[key + "_nn"],
+                    where="post",
+                    color="k",
+                    ls=":",
+                    alpha=0.7,
+                    label=f"{label}: u_nn (full network)",
+                )
+                axes[i].step(
+                    u["t"],
+                    u[key + "_ens"],
+                    where="post",
+                    color="tab:olive",
+                    ls="--",
+                    alpha=0.8,
+                    label=f"{label}: u_ens (members' vote)",
+                )
         for j, b in enumerate(bounds[key]):
-            axes[i].axhline(b, color="0.3", lw=1.0, ls="-.",
-                            label=f"input bounds ({bounds['source']})" if j == 0 else None)
+            axes[i].axhline(
+                b, color="0.3", lw=1.0, ls="-.", label=f"input bounds ({bounds['source']})" if j == 0 else None
+            )
         axes[i].set_ylabel(unit)
         axes[i].grid(True, alpha=0.3)
         legend_outside(axes[i])
@@ -162,6 +211,7 @@ def draw_per_state(run_dir, cfg, summary, data):
     trajectories, one row per state (a velocity-state run adds v_b and omega_b)."""
     goal, period = cfg["scenario"]["goal"], cfg["control"]["period"]
     velocity = any("mean_v_b" in data[n]["uncertainty"] for n, _, _ in CONTROLLERS)
+
     def per_state(filename, title, rows, draw, ylabel):
         fig, axes = plt.subplots(len(rows), 1, figsize=(10, 2.3 * len(rows) + 0.8), sharex=True, layout="constrained")
         for i, (key, unit) in enumerate(rows):
@@ -185,8 +235,14 @@ def draw_per_state(run_dir, cfg, summary, data):
                 continue
             ax.plot(u["t"], u["std_" + key], color=color, label=f"{label}: reported std")
             if model != "epistemic":
-                ax.plot(u["t"], u["epistemic_std_" + key], color=color, ls="--", alpha=0.6,
-                        label=f"{label}: members' spread")
+                ax.plot(
+                    u["t"],
+                    u["epistemic_std_" + key],
+                    color=color,
+                    ls="--",
+                    alpha=0.6,
+                    label=f"{label}: members' spread",
+                )
 
     def body_rates(tr):
         """The body-frame forward and heading rates over each control period, from the poses."""
@@ -204,8 +260,14 @@ def draw_per_state(run_dir, cfg, summary, data):
                 ax.plot(t, v if key == "v_b" else w, color=color, label=label)
                 u = data[name]["uncertainty"]
                 if u and "mean_" + key in u:
-                    ax.plot(u["t"] + period, u["mean_" + key], color=color, ls=":", alpha=0.7,
-                            label=f"{label}: members' predicted mean")
+                    ax.plot(
+                        u["t"] + period,
+                        u["mean_" + key],
+                        color=color,
+                        ls=":",
+                        alpha=0.7,
+                        label=f"{label}: members' predicted mean",
+                    )
             else:
                 ax.plot(tr["t"], tr[key], color=color, label=label)
         target = {"x": goal[0], "y": goal[1], "theta": wrap(goal[2])}.get(key)
@@ -215,15 +277,28 @@ def draw_per_state(run_dir, cfg, summary, data):
             ax.set_ylim(-np.pi * 1.05, np.pi * 1.05)
 
     model = summary.get("uncertainty_model", "epistemic")
-    what = {"epistemic": "the spread of the M MC-dropout members' next states",
-            "predictive": "the members' spread with the fitted residual added",
-            "calibrated": "the members' spread with the residual, times the fitted scale"}.get(model, model)
+    what = {
+        "epistemic": "the spread of the M MC-dropout members' next states",
+        "predictive": "the members' spread with the fitted residual added",
+        "calibrated": "the members' spread with the residual, times the fitted scale",
+    }.get(model, model)
     rows = list(STATES) + ([("v_b", "m/s"), ("omega_b", "rad/s")] if velocity else [])
-    per_state("uncertainty.png", f"std of the next state (M = {cfg['ensemble']['M']})\nuncertainty.model = {model}: {what}",
-              rows, draw_std, lambda key, unit: f"std {key} [{unit}]")
-    per_state("states.png", "state trajectories (heading wrapped to (-pi, pi]"
-              + ("; v_b, omega_b: the body rates over each control period" if velocity else "") + ")",
-              rows, draw_state, lambda key, unit: f"{key} [{unit}]")
+    per_state(
+        "uncertainty.png",
+        f"std of the next state (M = {cfg['ensemble']['M']})\nuncertainty.model = {model}: {what}",
+        rows,
+        draw_std,
+        lambda key, unit: f"std {key} [{unit}]",
+    )
+    per_state(
+        "states.png",
+        "state trajectories (heading wrapped to (-pi, pi]"
+        + ("; v_b, omega_b: the body rates over each control period" if velocity else "")
+        + ")",
+        rows,
+        draw_state,
+        lambda key, unit: f"{key} [{unit}]",
+    )
 
 
 def draw_horizons(run_dir, cfg, data):
@@ -240,8 +315,13 @@ def draw_horizons(run_dir, cfg, data):
             for member in sorted(set(hz["member"][sel])):
                 m = sel & (hz["member"] == member)
                 nn = member == "nn"
-                ax.plot(hz["x"][m], hz["y"][m], color="k" if nn else "tab:gray", lw=1.5 if nn else 0.8,
-                        alpha=1.0 if nn else 0.6)
+                ax.plot(
+                    hz["x"][m],
+                    hz["y"][m],
+                    color="k" if nn else "tab:gray",
+                    lw=1.5 if nn else 0.8,
+                    alpha=1.0 if nn else 0.6,
+                )
         ax.plot(goal[0], goal[1], "*", color="k", markersize=10)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
@@ -252,6 +332,7 @@ def draw_horizons(run_dir, cfg, data):
         fig.savefig(os.path.join(run_dir, "horizons.png"), dpi=120)
         plt.close(fig)
 
+
 def main(run_dir):
     global CONTROLLERS
     rundir.require_complete(run_dir, "tool.py plot_run")
@@ -261,8 +342,10 @@ def main(run_dir):
     data, metrics = {}, {}
     for name, _, _ in CONTROLLERS:
         d = os.path.join(run_dir, name)
-        data[name] = {k.split(".")[0]: read_csv(os.path.join(d, k))
-                      for k in (rundir.TRAJECTORY, rundir.INPUTS, rundir.UNCERTAINTY)}
+        data[name] = {
+            k.split(".")[0]: read_csv(os.path.join(d, k))
+            for k in (rundir.TRAJECTORY, rundir.INPUTS, rundir.UNCERTAINTY)
+        }
         metrics[name] = rundir.metrics(run_dir, name)
         hz = os.path.join(d, rundir.HORIZONS)
         if os.path.exists(hz):

@@ -109,6 +109,7 @@ def draw_heatmaps(a, scenario, sel, xs, hues, cells):
     fig.savefig(os.path.join(a.dir, f"sweep_{scenario}_heatmaps.png"), dpi=110)
     plt.close(fig)
 
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("dir")

@@ -13,37 +13,51 @@ import statistics
 
 from ..stats import wilson  # noqa: E402
 
-from .. import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 
 def main(out):
     ev = json.load(open(os.path.join(out, "evaluate.json")))
-    print(f"MSE on {ev['scored']} ({ev['n_scored']} rows; the unicycle fitted on {ev['baselines_fitted_on']}, "
-          f"{ev['n_fit']} rows), world frame, (m/s)^2 and (rad/s)^2, R^2 in brackets:\n")
+    print(
+        f"MSE on {ev['scored']} ({ev['n_scored']} rows; the unicycle fitted on {ev['baselines_fitted_on']}, "
+        f"{ev['n_fit']} rows), world frame, (m/s)^2 and (rad/s)^2, R^2 in brackets:\n"
+    )
     print("| model | xdot | ydot | thetadot |")
     print("|---|---|---|---|")
-    rows = [("network (full)", ev["network"]),
-            (f"unicycle with slip ({ev['unicycle_slip']['slip_v']:.3f}, {ev['unicycle_slip']['slip_omega']:.3f})",
-             ev["unicycle_slip"]),
-            ("zero", ev["zero"])]
+    rows = [
+        ("network (full)", ev["network"]),
+        (
+            f"unicycle with slip ({ev['unicycle_slip']['slip_v']:.3f}, {ev['unicycle_slip']['slip_omega']:.3f})",
+            ev["unicycle_slip"],
+        ),
+        ("zero", ev["zero"]),
+    ]
     for name, r in rows:
         print(f"| {name} | " + " | ".join(f"{m:.4f} [{q:.3f}]" for m, q in zip(r["mse"], r["r2"])) + " |")
     ev = json.load(open(os.path.join(out, "evaluate_velocity.json")))
-    print(f"\nThe velocity-state model (inputs v, omega and the previous measured rates v_b, omega_b) on "
-          f"{ev['scored']} ({ev['n_scored']} rows that know their previous rates; baselines fitted on "
-          f"{ev['baselines_fitted_on']}, {ev['n_fit']} rows), as above:\n")
+    print(
+        f"\nThe velocity-state model (inputs v, omega and the previous measured rates v_b, omega_b) on "
+        f"{ev['scored']} ({ev['n_scored']} rows that know their previous rates; baselines fitted on "
+        f"{ev['baselines_fitted_on']}, {ev['n_fit']} rows), as above:\n"
+    )
     print("| model | xdot | ydot | thetadot |")
     print("|---|---|---|---|")
     lag = ev["lag_line"]
-    rows = [("velocity-state network (full)", ev["network"]),
-            (f"first-order lag line (poles {lag['pole'][0]:.3f}, {lag['pole'][1]:.3f})", lag),
-            (f"unicycle with slip ({ev['unicycle_slip']['slip_v']:.3f}, {ev['unicycle_slip']['slip_omega']:.3f})",
-             ev["unicycle_slip"]),
-            ("zero", ev["zero"])]
+    rows = [
+        ("velocity-state network (full)", ev["network"]),
+        (f"first-order lag line (poles {lag['pole'][0]:.3f}, {lag['pole'][1]:.3f})", lag),
+        (
+            f"unicycle with slip ({ev['unicycle_slip']['slip_v']:.3f}, {ev['unicycle_slip']['slip_omega']:.3f})",
+            ev["unicycle_slip"],
+        ),
+        ("zero", ev["zero"]),
+    ]
     for name, r in rows:
         print(f"| {name} | " + " | ".join(f"{m:.4f} [{q:.3f}]" for m, q in zip(r["mse"], r["r2"])) + " |")
     print("\nClosed loop on the fitted plant, seeds 0-9 (tolerance 0.05; time to goal over the runs that reached):\n")
-    print("| scenario | controller | reached [95 % Wilson] | time to goal median (min-max) [s] | final error median [m] |")
+    print(
+        "| scenario | controller | reached [95 % Wilson] | time to goal median (min-max) [s] | final error median [m] |"
+    )
     print("|---|---|---|---|---|")
     by_scenario = {}
     for d in rundir.sweep_runs(os.path.join(out, "runs")):  # sorted: scenario, then job

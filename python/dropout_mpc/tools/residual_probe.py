@@ -16,36 +16,69 @@ A last section fits features of the command by least squares (no training noise)
 such function gains over the line across sessions; and a table of the forward speed over the
 commanded one on straight rows, the earlier sessions against the last. About 20 s of CPU.
 """
-import csv, sys, numpy as np
+import csv
+import sys
+import numpy as np
 from .. import fit_unicycle_slip
-def to_world(B, c, s): return np.stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1], B[:, 2]], 1)
+
+
+def to_world(B, c, s):
+    return np.stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1], B[:, 2]], 1)
+
+
 def fit_uni(idx):
     """The library's least-squares slip fit (fit-plant's, evaluate's) on rows idx."""
     return fit_unicycle_slip(th[idx], v[idx], w[idx], Yw[idx, 0], Yw[idx, 1], Yw[idx, 2])
-def uni(sv, sw, idx): return np.stack([sv * v[idx], 0 * v[idx], sw * w[idx]], 1)
+
+
+def uni(sv, sw, idx):
+    return np.stack([sv * v[idx], 0 * v[idx], sw * w[idx]], 1)
+
+
 def train_mlp(X, Y, H, act, epochs, lr, wd, seed):
     rng = np.random.default_rng(seed)
-    mu, sd = X.mean(0), X.std(0) + 1e-9; ym, ys = Y.mean(0), Y.std(0) + 1e-9
+    mu, sd = X.mean(0), X.std(0) + 1e-9
+    ym, ys = Y.mean(0), Y.std(0) + 1e-9
     Xn, Yn = (X - mu) / sd, (Y - ym) / ys
-    W0 = rng.normal(0, 1 / np.sqrt(2), (2, H)); b0 = np.zeros(H); W1 = rng.normal(0, 1 / np.sqrt(H), (H, 3)); b1 = np.zeros(3)
-    P = [W0, b0, W1, b1]; m = [np.zeros_like(p) for p in P]; vv = [np.zeros_like(p) for p in P]
-    n = len(Xn); t = 0
+    W0 = rng.normal(0, 1 / np.sqrt(2), (2, H))
+    b0 = np.zeros(H)
+    W1 = rng.normal(0, 1 / np.sqrt(H), (H, 3))
+    b1 = np.zeros(3)
+    P = [W0, b0, W1, b1]
+    m = [np.zeros_like(p) for p in P]
+    vv = [np.zeros_like(p) for p in P]
+    n = len(Xn)
+    t = 0
     for ep in range(epochs):
         perm = rng.permutation(n)
         for i in range(0, n, 64):
-            b = perm[i:i + 64]; x, y = Xn[b], Yn[b]
-            h = x @ P[0] + P[1]; a = np.maximum(h, 0) if act == "relu" else np.tanh(h)
-            o = a @ P[2] + P[3]; g = 2 * (o - y) / len(b) / 3
-            gW1 = a.T @ g; gb1 = g.sum(0); ga = g @ P[2].T
-            gh = ga * ((h > 0) if act == "relu" else (1 - a * a)); gW0 = x.T @ gh; gb0 = gh.sum(0)
-            G = [gW0 + wd * P[0], gb0, gW1 + wd * P[2], gb1]; t += 1
+            b = perm[i : i + 64]
+            x, y = Xn[b], Yn[b]
+            h = x @ P[0] + P[1]
+            a = np.maximum(h, 0) if act == "relu" else np.tanh(h)
+            o = a @ P[2] + P[3]
+            g = 2 * (o - y) / len(b) / 3
+            gW1 = a.T @ g
+            gb1 = g.sum(0)
+            ga = g @ P[2].T
+            gh = ga * ((h > 0) if act == "relu" else (1 - a * a))
+            gW0 = x.T @ gh
+            gb0 = gh.sum(0)
+            G = [gW0 + wd * P[0], gb0, gW1 + wd * P[2], gb1]
+            t += 1
             for j in range(4):
-                m[j] = 0.9 * m[j] + 0.1 * G[j]; vv[j] = 0.999 * vv[j] + 0.001 * G[j] ** 2
-                P[j] -= lr * (m[j] / (1 - 0.9 ** t)) / (np.sqrt(vv[j] / (1 - 0.999 ** t)) + 1e-8)
+                m[j] = 0.9 * m[j] + 0.1 * G[j]
+                vv[j] = 0.999 * vv[j] + 0.001 * G[j] ** 2
+                P[j] -= lr * (m[j] / (1 - 0.9**t)) / (np.sqrt(vv[j] / (1 - 0.999**t)) + 1e-8)
+
     def f(Xq):
-        h = ((Xq - mu) / sd) @ P[0] + P[1]; a = np.maximum(h, 0) if act == "relu" else np.tanh(h)
+        h = ((Xq - mu) / sd) @ P[0] + P[1]
+        a = np.maximum(h, 0) if act == "relu" else np.tanh(h)
         return (a @ P[2] + P[3]) * ys + ym
+
     return f
+
+
 def loso(predict):
     """Leave one session out: predict(tr, te, sv, sw) gives the body-frame rates of the rows te from
     the rows tr (sv, sw: the unicycle fitted on tr). Per-session world-frame MSE, and its row-weighted mean."""
@@ -56,13 +89,20 @@ def loso(predict):
         per.append(((to_world(predict(tr, te, sv, sw), c[te], s[te]) - Yw[te]) ** 2).mean(0))
     per = np.array(per)
     return per, (per * np.bincount(S)[:, None]).sum(0) / len(S)
+
+
 def resid(H, act, wd):
-    return lambda tr, te, sv, sw: uni(sv, sw, te) + train_mlp(U[tr], Yb[tr] - uni(sv, sw, tr), H, act, 100, 1e-3, wd, 0)(U[te])
+    return lambda tr, te, sv, sw: uni(sv, sw, te) + train_mlp(
+        U[tr], Yb[tr] - uni(sv, sw, tr), H, act, 100, 1e-3, wd, 0
+    )(U[te])
+
+
 def least_squares(j, F):
     def predict(tr, te, sv, sw):
         B = uni(sv, sw, te)
         B[:, j] = F[te] @ np.linalg.lstsq(F[tr], Yb[tr, j], rcond=None)[0]
         return B
+
     return predict
 
 
@@ -94,12 +134,21 @@ def main():
     # leave-one-session-out folds; no training noise, so these are the families' own held-out figures.
     one = np.ones_like(v)
     FEATURES = [
-        ("forward: v (the unicycle)", 0, [v]), ("forward: v, 1", 0, [v, one]), ("forward: v, |v|", 0, [v, abs(v)]),
-        ("forward: v, v^3", 0, [v, v ** 3]), ("forward: v, omega, v omega", 0, [v, w, v * w]),
-        ("forward: v, omega^2", 0, [v, w * w]), ("forward: v, |omega| v", 0, [v, abs(w) * v]),
-        ("lateral: omega", 1, [w]), ("lateral: v omega", 1, [v * w]), ("lateral: 1", 1, [one]),
-        ("turn: omega (the unicycle)", 2, [w]), ("turn: omega, 1", 2, [w, one]), ("turn: omega, omega^3", 2, [w, w ** 3]),
-        ("turn: omega, |omega| omega", 2, [w, abs(w) * w]), ("turn: omega, |v| omega", 2, [w, abs(v) * w]),
+        ("forward: v (the unicycle)", 0, [v]),
+        ("forward: v, 1", 0, [v, one]),
+        ("forward: v, |v|", 0, [v, abs(v)]),
+        ("forward: v, v^3", 0, [v, v**3]),
+        ("forward: v, omega, v omega", 0, [v, w, v * w]),
+        ("forward: v, omega^2", 0, [v, w * w]),
+        ("forward: v, |omega| v", 0, [v, abs(w) * v]),
+        ("lateral: omega", 1, [w]),
+        ("lateral: v omega", 1, [v * w]),
+        ("lateral: 1", 1, [one]),
+        ("turn: omega (the unicycle)", 2, [w]),
+        ("turn: omega, 1", 2, [w, one]),
+        ("turn: omega, omega^3", 2, [w, w**3]),
+        ("turn: omega, |omega| omega", 2, [w, abs(w) * w]),
+        ("turn: omega, |v| omega", 2, [w, abs(v) * w]),
     ]
     print("\nleast squares on features of the command, leave one session out (world-frame MSE, all rows):")
     for label, j, cols in FEATURES:

@@ -8,7 +8,7 @@ if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
     print(__doc__.strip())
     sys.exit(0)
 
-from .. import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 
 def fmt(v, prec):
@@ -16,18 +16,22 @@ def fmt(v, prec):
 
 
 def main(dirs):
-    print("| scenario | controller | reached | time to goal [s] | final pos. err. [m] | final heading err. [rad] "
-          "| path length [m] | control effort | step median [ms] | step p95 [ms] |")
+    print(
+        "| scenario | controller | reached | time to goal [s] | final pos. err. [m] | final heading err. [rad] "
+        "| path length [m] | control effort | step median [ms] | step p95 [ms] |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for d in dirs:
         rundir.require_complete(d, "tool.py results_table")
         s = rundir.summary(d)
         for name in ("neural_mpc", "dropout_mpc"):
             c = s["controllers"][name]
-            print(f"| {s['scenario']} | {name} | {'yes' if c['reached_goal'] else 'no'} | {fmt(c['time_to_goal'], 2)} "
-                  f"| {fmt(c['final_error']['position'], 4)} | {fmt(c['final_error']['heading'], 4)} "
-                  f"| {fmt(c['path_length'], 3)} | {fmt(c['control_effort'], 3)} "
-                  f"| {fmt(c['step_time_ms']['median'], 2)} | {fmt(c['step_time_ms']['p95'], 2)} |")
+            print(
+                f"| {s['scenario']} | {name} | {'yes' if c['reached_goal'] else 'no'} | {fmt(c['time_to_goal'], 2)} "
+                f"| {fmt(c['final_error']['position'], 4)} | {fmt(c['final_error']['heading'], 4)} "
+                f"| {fmt(c['path_length'], 3)} | {fmt(c['control_effort'], 3)} "
+                f"| {fmt(c['step_time_ms']['median'], 2)} | {fmt(c['step_time_ms']['p95'], 2)} |"
+            )
 
 
 if __name__ == "__main__":

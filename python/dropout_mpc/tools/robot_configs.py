@@ -3,7 +3,8 @@ robot's model, fitted plant, name and footprint.
 
     tool.py robot_configs OUT ROBOT
 """
-import json, sys
+import json
+import sys
 
 
 def main():

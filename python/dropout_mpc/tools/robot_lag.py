@@ -19,10 +19,12 @@ CONTROLLERS = ("neural_mpc", "dropout_mpc")
 
 def line(total, model, cd):
     """One model's success over both scenarios at one control.delay, per controller."""
+
     def one(c):
         k, n, ts = total[(model, cd, c)]
         lo, hi = wilson(k, n)
         return f"{c} {k}/{n} [{lo:.2f}-{hi:.2f}] (time to goal {np.mean(ts):.1f} s)"
+
     return "; ".join(one(c) for c in CONTROLLERS)
 
 
@@ -36,14 +38,17 @@ def main(argv=None):
     seeds = sorted({int(r["seed"]) for r in rundir.sweep_rows(f"{runs}/control_delay_0")})
     print(f"# The {robot.capitalize()} on its fitted lag-and-delay plant\n")
     lag = ", ".join(f"{t:.3f} s ({c})" if t > 0 else f"none ({c})" for t, c in zip(tc, ("v", "omega")))
-    print(f"Plant: `fit-plant --lag --force` on the {robot}'s log: slip and noise as its scenario configs, actuator "
-          f"time constants {lag}, delay {delay} s. fit-plant calls this lag NOT IDENTIFIED on this log (its intervals are "
-          "wider than its estimates: `results/plant_identification/report.md`), so this plant is one the log does not "
-          "rule out, not the robot's. Models, both trained on the same log: "
-          + "; ".join(f"{label} {w}" for w, label in models.items())
-          + f" (kinematic: inputs v, omega; velocity-state: also v_b, omega_b). Both scenarios, plant seeds "
-          f"{seeds[0]}-{seeds[-1]}. Success with its 95 % Wilson interval; time to goal over the runs that reached "
-          "it, mean and sd.\n")
+    print(
+        f"Plant: `fit-plant --lag --force` on the {robot}'s log: slip and noise as its scenario configs, actuator "
+        f"time constants {lag}, delay {delay} s. fit-plant calls this lag NOT IDENTIFIED on this log (its intervals "
+        "are "
+        "wider than its estimates: `results/plant_identification/report.md`), so this plant is one the log does not "
+        "rule out, not the robot's. Models, both trained on the same log: "
+        + "; ".join(f"{label} {w}" for w, label in models.items())
+        + f" (kinematic: inputs v, omega; velocity-state: also v_b, omega_b). Both scenarios, plant seeds "
+        f"{seeds[0]}-{seeds[-1]}. Success with its 95 % Wilson interval; time to goal over the runs that reached "
+        "it, mean and sd.\n"
+    )
     total = {}
     print("| model | control.delay [s] | scenario | controller | reached | time to goal [s] | path length [m] |")
     print("|---|---|---|---|---|---|---|")
@@ -58,25 +63,33 @@ def main(argv=None):
                     t = np.array([float(r[f"{c}_time_to_goal"]) for r in ok])
                     p = np.array([float(r[f"{c}_path_length"]) for r in mine])
                     tt = f"{t.mean():.1f} +- {t.std(ddof=1):.1f}" if len(t) > 1 else "-"
-                    print(f"| {model} | {cd} | {sc} | {c} | {len(ok)}/{len(mine)} [{lo:.2f}-{hi:.2f}] | {tt} | "
-                          f"{p.mean():.1f} |")
+                    print(
+                        f"| {model} | {cd} | {sc} | {c} | {len(ok)}/{len(mine)} [{lo:.2f}-{hi:.2f}] | {tt} | "
+                        f"{p.mean():.1f} |"
+                    )
                     k, n, ts = total.get((model, cd, c), (0, 0, []))
                     total[(model, cd, c)] = (k + len(ok), n + len(mine), ts + list(t))
     print("\nPlain reading, over both scenarios:")
     for model in models.values():
-        print(f"- {model} model: without compensation {line(total, model, '0')}; compensating the {delay} s delay "
-              f"{line(total, model, delay)}.")
-    print("- The compensation predicts over the delay with the controller's own model: the kinematic network knows "
-          "neither the lag nor the delay, the velocity-state network has learned the lag from the log's previous "
-          f"rates; the state either solves from is still a prediction. Each cell is {len(seeds)} seeds: intervals "
-          "this wide separate only large differences.")
+        print(
+            f"- {model} model: without compensation {line(total, model, '0')}; compensating the {delay} s delay "
+            f"{line(total, model, delay)}."
+        )
+    print(
+        "- The compensation predicts over the delay with the controller's own model: the kinematic network knows "
+        "neither the lag nor the delay, the velocity-state network has learned the lag from the log's previous "
+        f"rates; the state either solves from is still a prediction. Each cell is {len(seeds)} seeds: intervals "
+        "this wide separate only large differences."
+    )
     missed = []
     for weights, model in models.items():
         for r in rundir.sweep_rows(f"{runs}/control_delay_{delay}"):
             for c in CONTROLLERS:
                 if r["model.weights"] == weights and r[f"{c}_reached"] not in ("1", "true"):
-                    missed.append(f"{model} {c} {r['scenario']} seed {r['seed']} (final position error "
-                                  f"{float(r[f'{c}_final_position_error']):.3f} m)")
+                    missed.append(
+                        f"{model} {c} {r['scenario']} seed {r['seed']} (final position error "
+                        f"{float(r[f'{c}_final_position_error']):.3f} m)"
+                    )
     print("- Compensated runs that did not reach the goal: " + ("; ".join(missed) if missed else "none") + ".")
 
 

@@ -2,7 +2,8 @@
 
     tool.py sessions_before DATASET OUT LAST
 """
-import csv, sys
+import csv
+import sys
 
 
 def main():

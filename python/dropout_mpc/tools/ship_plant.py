@@ -2,7 +2,8 @@
 
     tool.py ship_plant OUT
 """
-import json, sys
+import json
+import sys
 
 
 def main():

@@ -59,8 +59,10 @@ def pairs(a, b, scenario, ctrl, f, both_reached=False):
 
 def variant_table(name, runs):
     print(f"\n### {name}\n")
-    print("| scenario | controller | reached [95 % Wilson] | input TV (v + omega) mean [95 % bootstrap] | "
-          "v, omega sign flips per s (mean) | time to goal mean (reached) [s] | share outside model range mean (max) |")
+    print(
+        "| scenario | controller | reached [95 % Wilson] | input TV (v + omega) mean [95 % bootstrap] | "
+        "v, omega sign flips per s (mean) | time to goal mean (reached) [s] | share outside model range mean (max) |"
+    )
     print("|---|---|---|---|---|---|---|")
     for sc in sorted({k[0] for k in runs}):
         for ctrl in CONTROLLERS:
@@ -74,15 +76,21 @@ def variant_table(name, runs):
             fl = [r["smoothness"]["sign_flips_per_s"] for r in rs]
             out = [r["model_range"]["share_outside"] for r in rs if r.get("model_range")]
             outside = f"{statistics.mean(out):.3f} ({max(out):.3f})" if out else "(no range recorded)"
-            print(f"| {sc} | {ctrl} | {k}/{len(rs)} [{lo:.2f}, {hi:.2f}] | {fmt_ci(*bootstrap_mean(tvs))} | "
-                  f"{statistics.mean(f['v'] for f in fl):.2f}, {statistics.mean(f['omega'] for f in fl):.2f} | "
-                  f"{statistics.mean(t):.2f} | {outside} |" if t else
-                  f"| {sc} | {ctrl} | {k}/{len(rs)} [{lo:.2f}, {hi:.2f}] | {fmt_ci(*bootstrap_mean(tvs))} | - | - | {outside} |")
+            print(
+                f"| {sc} | {ctrl} | {k}/{len(rs)} [{lo:.2f}, {hi:.2f}] | {fmt_ci(*bootstrap_mean(tvs))} | "
+                f"{statistics.mean(f['v'] for f in fl):.2f}, {statistics.mean(f['omega'] for f in fl):.2f} | "
+                f"{statistics.mean(t):.2f} | {outside} |"
+                if t
+                else f"| {sc} | {ctrl} | {k}/{len(rs)} [{lo:.2f}, {hi:.2f}] | {fmt_ci(*bootstrap_mean(tvs))} | - | - | "
+                f"{outside} |"
+            )
 
 
 def paired(title, a, b, ctrl="dropout_mpc"):
-    print(f"\n{title} ({ctrl}): the ratio of the means over the seeds [95 % paired bootstrap], and the "
-          "per-seed ratios' median (min-max):\n")
+    print(
+        f"\n{title} ({ctrl}): the ratio of the means over the seeds [95 % paired bootstrap], and the "
+        "per-seed ratios' median (min-max):\n"
+    )
     print("| scenario | seeds | input TV ratio | per seed | time-to-goal ratio (both reached) | per seed |")
     print("|---|---|---|---|---|---|")
     verdict = {}
@@ -108,23 +116,34 @@ def paired(title, a, b, ctrl="dropout_mpc"):
 
 
 def main(out):
-    runs = {v: load(os.path.join(out, "runs", v)) for v in sorted(os.listdir(os.path.join(out, "runs")))
-            if os.path.isdir(os.path.join(out, "runs", v))}
+    runs = {
+        v: load(os.path.join(out, "runs", v))
+        for v in sorted(os.listdir(os.path.join(out, "runs")))
+        if os.path.isdir(os.path.join(out, "runs", v))
+    }
     cfgs = sorted(glob.glob(os.path.join(out, "runs", "warthog_shipped", "*", "*", "config.json")))
     model = json.load(open(cfgs[0]))["model"]["weights"] if cfgs else "?"
-    print(f"Warthog: the shipped model ({model}) on the plant fitted from its log, both goals "
-          "(configs/warthog_{parking,point_goal}.json), seeds 0-9. Variants: `before` = the configs as they were "
-          "(no rate term, the Jackal's input box), `range_only` = the box cut to the model's training range "
-          "(mpc.input_bounds = model_range) with no rate term, `shipped` = the configs as shipped now.")
+    print(
+        f"Warthog: the shipped model ({model}) on the plant fitted from its log, both goals "
+        "(configs/warthog_{parking,point_goal}.json), seeds 0-9. Variants: `before` = the configs as they were "
+        "(no rate term, the Jackal's input box), `range_only` = the box cut to the model's training range "
+        "(mpc.input_bounds = model_range) with no rate term, `shipped` = the configs as shipped now."
+    )
     for v in ("warthog_before", "warthog_range_only", "warthog_shipped"):
         if v in runs:
             variant_table(v, runs[v])
     if "warthog_before" in runs and "warthog_shipped" in runs:
         v1 = paired("Shipped against before", runs["warthog_before"], runs["warthog_shipped"])
-        v2 = paired("Shipped against range_only (the same input box: the rate terms' own effect on time)",
-                    runs["warthog_range_only"], runs["warthog_shipped"])
-        v3 = paired("range_only against before (what keeping the inputs inside the data costs in time)",
-                    runs["warthog_before"], runs["warthog_range_only"])
+        v2 = paired(
+            "Shipped against range_only (the same input box: the rate terms' own effect on time)",
+            runs["warthog_range_only"],
+            runs["warthog_shipped"],
+        )
+        v3 = paired(
+            "range_only against before (what keeping the inputs inside the data costs in time)",
+            runs["warthog_before"],
+            runs["warthog_range_only"],
+        )
         print("\nTargets (Dropout MPC; ratios of the means over seeds 0-9, with their intervals):\n")
         for sc in sorted(v1):
             sh = cell(runs["warthog_shipped"], sc, "dropout_mpc")
@@ -132,16 +151,21 @@ def main(out):
             out_max = max(r["model_range"]["share_outside"] for r in sh)
             tv_r, t_b, t_r, t_cost = v1[sc]["tv"], v1[sc]["time"], v2[sc]["time"], v3[sc]["time"]
             ok = lambda v, lim: "met" if v[0] <= lim else "NOT met"  # noqa: E731
-            print(f"- {sc}: input TV {fmt_ci(*tv_r)} x before (target <= 0.5: {ok(tv_r, 0.5)}); success {k}/{len(sh)} "
-                  f"(target all: {'met' if k == len(sh) else 'NOT met'}); largest share of inputs outside the model's "
-                  f"range {out_max:.3f} (target <= 0.05: {'met' if out_max <= 0.05 else 'NOT met'}); time to goal "
-                  f"{fmt_ci(*t_b)} x before (target <= 1.1: {ok(t_b, 1.1)}), {fmt_ci(*t_r)} x range_only, the same "
-                  f"input box ({ok(t_r, 1.1)} at 1.1); keeping the inputs inside the model's data alone costs "
-                  f"{fmt_ci(*t_cost)} x in time")
+            print(
+                f"- {sc}: input TV {fmt_ci(*tv_r)} x before (target <= 0.5: {ok(tv_r, 0.5)}); success {k}/{len(sh)} "
+                f"(target all: {'met' if k == len(sh) else 'NOT met'}); largest share of inputs outside the model's "
+                f"range {out_max:.3f} (target <= 0.05: {'met' if out_max <= 0.05 else 'NOT met'}); time to goal "
+                f"{fmt_ci(*t_b)} x before (target <= 1.1: {ok(t_b, 1.1)}), {fmt_ci(*t_r)} x range_only, the same "
+                f"input box ({ok(t_r, 1.1)} at 1.1); keeping the inputs inside the model's data alone costs "
+                f"{fmt_ci(*t_cost)} x in time"
+            )
     if "jackal_before" in runs:
-        print("\nJackal: the shipped model on the goal set (configs/goal_set.json: both paper scenarios and the ring "
-              "of goals), seeds 0-19; `before` without the rate term, `after` with the Warthog configs' mpc.R_delta (no rate "
-              "limit); the Jackal's shipped configs keep no rate term.")
+        print(
+            "\nJackal: the shipped model on the goal set (configs/goal_set.json: both paper scenarios and the ring "
+            "of goals), seeds 0-19; `before` without the rate term, `after` with the Warthog configs' mpc.R_delta (no "
+            "rate "
+            "limit); the Jackal's shipped configs keep no rate term."
+        )
         for v in ("jackal_before", "jackal_after"):
             variant_table(v, runs[v])
         for ctrl in CONTROLLERS:
@@ -150,8 +174,10 @@ def main(out):
             n = len(runs["jackal_before"])
             tb = statistics.mean(tv(s["controllers"][ctrl]) for s in runs["jackal_before"].values())
             ta = statistics.mean(tv(s["controllers"][ctrl]) for s in runs["jackal_after"].values())
-            print(f"\n- {ctrl}: reached {kb}/{n} before, {ka}/{len(runs['jackal_after'])} after "
-                  f"(target: kept: {'met' if ka >= kb else 'NOT met'}); mean input TV {tb:.2f} -> {ta:.2f}")
+            print(
+                f"\n- {ctrl}: reached {kb}/{n} before, {ka}/{len(runs['jackal_after'])} after "
+                f"(target: kept: {'met' if ka >= kb else 'NOT met'}); mean input TV {tb:.2f} -> {ta:.2f}"
+            )
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ import json
 import os
 import statistics
 
-from .. import rundir  # the run directory's names and completeness rule, the library's
+from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 
 def med(v):
@@ -56,25 +56,39 @@ def discordant_pairs(audit_csv):
     return pairs, len(steps)
 
 
-SETTINGS = [("slsqp_budget15", "SLSQP, budget 15 + tail blocking (the default before issue 23)"),
-            ("slsqp_converged", "SLSQP converged (unblocked, <= 1000 evals)"),
-            ("box_ddp", "box_ddp converged (unblocked), own warm start"),
-            ("box_ddp_feedback", "box_ddp converged, feedback warm start (the default)")]
+SETTINGS = [
+    ("slsqp_budget15", "SLSQP, budget 15 + tail blocking (the default before issue 23)"),
+    ("slsqp_converged", "SLSQP converged (unblocked, <= 1000 evals)"),
+    ("box_ddp", "box_ddp converged (unblocked), own warm start"),
+    ("box_ddp_feedback", "box_ddp converged, feedback warm start (the default)"),
+]
 
 
 def print_solver_table():
     """Per scenario and member solver: arrivals, times, step times and the audit's figures."""
-    print("| scenario | member solver | Dropout reached | Dropout time to goal [s] | Dropout step median / p95 [ms] |"
-          " audit median_rel_gap | median_rel_gap_multistart | median_spearman | neural reached | neural time [s] |"
-          " neural audit median_rel_gap |")
+    print(
+        "| scenario | member solver | Dropout reached | Dropout time to goal [s] | Dropout step median / p95 [ms] |"
+        " audit median_rel_gap | median_rel_gap_multistart | median_spearman | neural reached | neural time [s] |"
+        " neural audit median_rel_gap |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for scen in ["parking", "point_goal"]:
         for key, label in SETTINGS:
             runs = rundir.sweep_runs(f"{out}/{key}", scen)
             if not runs:
                 continue
-            d = {"reached": [], "t": [], "med": [], "p95": [], "gap": [], "gapm": [], "rho": [],
-                 "nreached": [], "nt": [], "ngap": []}
+            d = {
+                "reached": [],
+                "t": [],
+                "med": [],
+                "p95": [],
+                "gap": [],
+                "gapm": [],
+                "rho": [],
+                "nreached": [],
+                "nt": [],
+                "ngap": [],
+            }
             for r in runs:
                 s = rundir.summary(r)["controllers"]
                 dm, nm = s["dropout_mpc"], s["neural_mpc"]
@@ -95,39 +109,57 @@ def print_solver_table():
                             d["gapm"].append(a["median_rel_gap_multistart"])
                             d["rho"].append(a["median_spearman"])
             n = len(runs)
-            print(f"| {scen} | {label} | {sum(d['reached'])}/{n} | {fmt(statistics.mean(d['t']) if d['t'] else float('nan'))} |"
-                  f" {fmt(med(d['med']))} / {fmt(med(d['p95']))} | {fmt(med(d['gap']), 2)} | {fmt(med(d['gapm']), 2)} |"
-                  f" {fmt(med(d['rho']), 3)} | {sum(d['nreached'])}/{n} |"
-                  f" {fmt(statistics.mean(d['nt']) if d['nt'] else float('nan'))} | {fmt(med(d['ngap']), 2)} |")
-    print("\nMedians over the 10 runs of each run's median (step times, audit figures); time to goal is the mean of the"
-          " runs that reached.\n")
+            print(
+                f"| {scen} | {label} | {sum(d['reached'])}/{n} | "
+                f"{fmt(statistics.mean(d['t']) if d['t'] else float('nan'))} |"
+                f" {fmt(med(d['med']))} / {fmt(med(d['p95']))} | {fmt(med(d['gap']), 2)} | {fmt(med(d['gapm']), 2)} |"
+                f" {fmt(med(d['rho']), 3)} | {sum(d['nreached'])}/{n} |"
+                f" {fmt(statistics.mean(d['nt']) if d['nt'] else float('nan'))} | {fmt(med(d['ngap']), 2)} |"
+            )
+    print(
+        "\nMedians over the 10 runs of each run's median (step times, audit figures); time to goal is the mean of the"
+        " runs that reached.\n"
+    )
 
 
 def print_sweep_table():
     """The M and lambda sweeps with box_ddp, own and feedback warm start."""
-    print("| scenario | M | lambda | Dropout MPC reached (box_ddp) | Dropout time to goal [s] | Dropout step median [ms] |"
-          " neural MPC reached | neural time [s] | Dropout reached, feedback warm start | Dropout time, feedback [s] |")
+    print(
+        "| scenario | M | lambda | Dropout MPC reached (box_ddp) | Dropout time to goal [s] | Dropout step median "
+        "[ms] |"
+        " neural MPC reached | neural time [s] | Dropout reached, feedback warm start | Dropout time, feedback [s] |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
-
 
     own = sweep_cells(["sweep_box_ddp_M", "sweep_box_ddp_lambda"])
     feedback = sweep_cells(["sweep_box_ddp_feedback_M", "sweep_box_ddp_feedback_lambda"])
     for k in sorted(own):
         rs, fb = own[k], feedback.get(k, [])
-        steps = [float(x["dropout_mpc_step_median_ms"]) for x in rs if x.get("dropout_mpc_step_median_ms") not in (None, "", "nan")]
+        steps = [
+            float(x["dropout_mpc_step_median_ms"])
+            for x in rs
+            if x.get("dropout_mpc_step_median_ms") not in (None, "", "nan")
+        ]
         fb_cells = f"{len(reached(fb, 'dropout_mpc'))}/{len(fb)} | {mean_time(fb, 'dropout_mpc')}" if fb else "- | -"
-        print(f"| {k[0]} | {k[1]} | {k[2]:g} | {len(reached(rs, 'dropout_mpc'))}/{len(rs)} | {mean_time(rs, 'dropout_mpc')} |"
-              f" {fmt(med(steps))} | {len(reached(rs, 'neural_mpc'))}/{len(rs)} | {mean_time(rs, 'neural_mpc')} |"
-              f" {fb_cells} |")
+        print(
+            f"| {k[0]} | {k[1]} | {k[2]:g} | {len(reached(rs, 'dropout_mpc'))}/{len(rs)} | "
+            f"{mean_time(rs, 'dropout_mpc')} |"
+            f" {fmt(med(steps))} | {len(reached(rs, 'neural_mpc'))}/{len(rs)} | {mean_time(rs, 'neural_mpc')} |"
+            f" {fb_cells} |"
+        )
 
 
 def print_rank_swaps():
     """The member pairs that the used costs order the other way round from the reference costs."""
-    print("\nWhat the rank swaps behind median_spearman are: member pairs that the used costs order the other way"
-          " round from the local reference costs, over all audited steps of the 10 runs, with the larger rel_gap of"
-          " the two members (a pair of converged solves, both gaps <= 1e-4, would be a swap of near-equal costs).\n")
-    print("| scenario | member solver | audited steps | discordant pairs | pairs with both gaps <= 1e-4 |"
-          " larger gap of the pair: min / median |")
+    print(
+        "\nWhat the rank swaps behind median_spearman are: member pairs that the used costs order the other way"
+        " round from the local reference costs, over all audited steps of the 10 runs, with the larger rel_gap of"
+        " the two members (a pair of converged solves, both gaps <= 1e-4, would be a swap of near-equal costs).\n"
+    )
+    print(
+        "| scenario | member solver | audited steps | discordant pairs | pairs with both gaps <= 1e-4 |"
+        " larger gap of the pair: min / median |"
+    )
     print("|---|---|---|---|---|---|")
     for scen in ["parking", "point_goal"]:
         for key, label in SETTINGS:

@@ -41,12 +41,17 @@ def runs_of(sweep, controller):
     out = {}
     for run in rundir.sweep_runs(sweep):
         cfg = rundir.config(run)
-        model = os.path.basename(cfg["model"]["weights"])[:-len(".json")]
+        model = os.path.basename(cfg["model"]["weights"])[: -len(".json")]
         m = rundir.metrics(run, controller)
         key = (model, cfg["scenario"]["name"], cfg["plant"]["seed"])
         tv = m["smoothness"]["input_tv"]
-        out[key] = (bool(m["reached_goal"]), m["time_to_goal"], overshoot(run, controller),
-                    math.hypot(m["final_error"]["position"], m["final_error"]["heading"]), tv["v"] + tv["omega"])
+        out[key] = (
+            bool(m["reached_goal"]),
+            m["time_to_goal"],
+            overshoot(run, controller),
+            math.hypot(m["final_error"]["position"], m["final_error"]["heading"]),
+            tv["v"] + tv["omega"],
+        )
     return out
 
 
@@ -61,8 +66,11 @@ def row(name, runs):
     k, n = sum(r[0] for r in runs), len(runs)
     lo, hi = wilson(k, n)
     times = [r[1] for r in runs if r[0]]
-    return (f"| {name} | {k}/{n} | {100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | {fmt_mean(times)} | "
-            f"{fmt_mean([r[2] for r in runs], 3)} | {fmt_mean([r[3] for r in runs], 3)} | {fmt_mean([r[4] for r in runs], 1)} |")
+    return (
+        f"| {name} | {k}/{n} | {100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | {fmt_mean(times)} | "
+        f"{fmt_mean([r[2] for r in runs], 3)} | {fmt_mean([r[3] for r in runs], 3)} | "
+        f"{fmt_mean([r[4] for r in runs], 1)} |"
+    )
 
 
 def paired(a, b):
@@ -89,10 +97,14 @@ def lag_section(runs):
     for name in MODELS:
         w = json.load(open(os.path.join(runs, "models", name + ".json")))
         t = w["training"]
-        print(f"| {name} | {', '.join(w['inputs'])} | {t['n_train']} | "
-              f"{', '.join(f'{v:.2e}' for v in t['test_mse'])} |")
-    print("\n| model / controller | reached | success [95 % Wilson] | time to goal [s] (reached) | overshoot [m] | "
-          "final error | input TV |")
+        print(
+            f"| {name} | {', '.join(w['inputs'])} | {t['n_train']} | "
+            f"{', '.join(f'{v:.2e}' for v in t['test_mse'])} |"
+        )
+    print(
+        "\n| model / controller | reached | success [95 % Wilson] | time to goal [s] (reached) | overshoot [m] | "
+        "final error | input TV |"
+    )
     print("|---|---|---|---|---|---|---|")
     for name in MODELS:
         for ctrl, res in sets.items():
@@ -101,7 +113,10 @@ def lag_section(runs):
                 print(row(f"{name} / {ctrl}", rs))
     print(row("oracle_mpc (the plant's lag)", [v for _, v in sorted(oracle.items())]))
     print("\nPaired (same goal and plant noise):\n")
-    print("| comparison | pairs | first only reached | second only reached | sign test p | time to goal, second - first [s] |")
+    print(
+        "| comparison | pairs | first only reached | second only reached | sign test p | time to goal, second - first "
+        "[s] |"
+    )
     print("|---|---|---|---|---|---|")
     lines = []
     for name in MODELS:
@@ -124,20 +139,26 @@ def lag_section(runs):
         if a_only == b_only == 0:
             verdict = "reach the same runs"
         elif p < 0.05:
-            verdict = ("Dropout MPC reaches more" if b_only > a_only else "Dropout MPC reaches fewer") + f" (p = {p:.2g})"
+            verdict = (
+                "Dropout MPC reaches more" if b_only > a_only else "Dropout MPC reaches fewer"
+            ) + f" (p = {p:.2g})"
         else:
             verdict = f"differ in {a_only + b_only} runs, which the sign test cannot tell from chance (p = {p:.2g})"
         m = bootstrap_mean(dt)[0] if dt else float("nan")
-        print(f"- {name}: neural MPC and Dropout MPC (lambda 0.7) {verdict}; where both reach, Dropout MPC takes "
-              f"{m:+.2f} s on average.")
+        print(
+            f"- {name}: neural MPC and Dropout MPC (lambda 0.7) {verdict}; where both reach, Dropout MPC takes "
+            f"{m:+.2f} s on average."
+        )
     n, a_only, b_only, p, dt = findings["neural_mpc: kinematic vs velocity"]
     k = [v for kk, v in sets["neural_mpc"].items() if kk[0] == "kinematic"]
     v = [w for kk, w in sets["neural_mpc"].items() if kk[0] == "velocity"]
     mean = lambda xs: sum(xs) / len(xs) if xs else float("nan")  # noqa: E731
-    print(f"- What the kinematic model loses (neural MPC): {sum(r[0] for r in k)}/{len(k)} reached against "
-          f"{sum(r[0] for r in v)}/{len(v)}; {bootstrap_mean(dt)[0]:+.2f} s to the goal with the velocity-state model "
-          f"where both reach; overshoot {mean([r[2] for r in k]):.3f} m against {mean([r[2] for r in v]):.3f} m; "
-          f"input TV {mean([r[4] for r in k]):.1f} against {mean([r[4] for r in v]):.1f}.\n")
+    print(
+        f"- What the kinematic model loses (neural MPC): {sum(r[0] for r in k)}/{len(k)} reached against "
+        f"{sum(r[0] for r in v)}/{len(v)}; {bootstrap_mean(dt)[0]:+.2f} s to the goal with the velocity-state model "
+        f"where both reach; overshoot {mean([r[2] for r in k]):.3f} m against {mean([r[2] for r in v]):.3f} m; "
+        f"input TV {mean([r[4] for r in k]):.1f} against {mean([r[4] for r in v]):.1f}.\n"
+    )
     return tau, findings, sets, oracle
 
 
@@ -155,13 +176,17 @@ def main():
         kin = findings["kinematic: neural_mpc vs dropout_mpc (lambda 0.7)"]
         kv = findings["neural_mpc: kinematic vs velocity"]
         changed = kin[1] + kin[2]
-        vel_ok = all(sum(r[0] for kk, r in res.items() if kk[0] == "velocity") == sum(1 for kk in res if kk[0] == "velocity")
-                     for res in sets.values())
-        print(f"- Lag ({tau[0]} s, {tau[1]} s): Dropout MPC (lambda 0.7) changes {changed} of {kin[0]} arrivals of the "
-              f"kinematic model (sign test p = {kin[3]:.2g}) and takes {bootstrap_mean(kin[4])[0]:+.2f} s where both "
-              f"reach; the velocity-state model reaches the goal {-bootstrap_mean(kv[4])[0]:.2f} s sooner than the "
-              f"kinematic one with neural MPC; every velocity-state run reached: {'yes' if vel_ok else 'no'}; the "
-              f"oracle reached {sum(r[0] for r in oracle.values())}/{len(oracle)}.")
+        vel_ok = all(
+            sum(r[0] for kk, r in res.items() if kk[0] == "velocity") == sum(1 for kk in res if kk[0] == "velocity")
+            for res in sets.values()
+        )
+        print(
+            f"- Lag ({tau[0]} s, {tau[1]} s): Dropout MPC (lambda 0.7) changes {changed} of {kin[0]} arrivals of the "
+            f"kinematic model (sign test p = {kin[3]:.2g}) and takes {bootstrap_mean(kin[4])[0]:+.2f} s where both "
+            f"reach; the velocity-state model reaches the goal {-bootstrap_mean(kv[4])[0]:.2f} s sooner than the "
+            f"kinematic one with neural MPC; every velocity-state run reached: {'yes' if vel_ok else 'no'}; the "
+            f"oracle reached {sum(r[0] for r in oracle.values())}/{len(oracle)}."
+        )
     print("- So Dropout MPC does not help a model that misses the dynamics here, as it did not help a model that fits")
     print("  them badly (results/study_overfit/report.md): it moves no arrival and costs time. What helps is the")
     print("  structure: the velocity-state network, even on 5 % of the data. The oracle is slower than the")

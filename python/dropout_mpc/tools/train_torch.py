@@ -59,8 +59,10 @@ def load(a):
     zcols = km.Z + (km.VELOCITY if km.has_velocity(inputs) else [])
     if km.has_velocity(inputs):
         if "prev_known" not in rows[0]:
-            sys.exit(f"tool.py train_torch: {a.data}: the inputs v_b, omega_b read the previous rates: make the dataset "
-                     "with `dataset --previous-rates`")
+            sys.exit(
+                f"tool.py train_torch: {a.data}: the inputs v_b, omega_b read the previous rates: make the dataset "
+                "with `dataset --previous-rates`"
+            )
         rows = [r for r in rows if r["prev_known"] == "1"]  # as `train`: the rows that know them
     Zr = torch.tensor([[float(r[k]) for k in zcols] for r in rows], dtype=torch.float64)
     R = torch.tensor([[float(r[k]) for k in km.WORLD] for r in rows], dtype=torch.float64)
@@ -87,7 +89,7 @@ def fit(a, net, Zx, Zy, tr, te):
         net.train()
         order = tr[torch.randperm(len(tr))]
         for i in range(0, len(order), a.batch):
-            b = order[i:i + a.batch]
+            b = order[i : i + a.batch]
             opt.zero_grad()
             loss = loss_fn(net(Zx[b]), Zy[b])
             loss.backward()
@@ -116,11 +118,25 @@ def main():
     with torch.no_grad():
         pred = net(Zx[te]) * sy + my
         mse = ((pred - Y[te]) ** 2).mean(0).tolist()
-    ckpt = {"state_dict": net.state_dict(), "p": a.p, "sites": sites, "activation": "sigmoid",
-            "inputs": inputs, "outputs": outputs, "input_mean": mx.tolist(), "input_std": sx.tolist(),
-            "output_mean": my.tolist(), "output_std": sy.tolist(),
-            "training": {"trainer": "scripts/tool.py train_torch", "data": a.data, "epochs": a.epochs, "seed": a.seed,
-                         "test_mse": mse}}
+    ckpt = {
+        "state_dict": net.state_dict(),
+        "p": a.p,
+        "sites": sites,
+        "activation": "sigmoid",
+        "inputs": inputs,
+        "outputs": outputs,
+        "input_mean": mx.tolist(),
+        "input_std": sx.tolist(),
+        "output_mean": my.tolist(),
+        "output_std": sy.tolist(),
+        "training": {
+            "trainer": "scripts/tool.py train_torch",
+            "data": a.data,
+            "epochs": a.epochs,
+            "seed": a.seed,
+            "test_mse": mse,
+        },
+    }
     # As `train` writes them: the training split's box of the state and command (for
     # mpc.input_bounds = "model_range") and, for a velocity-state model, the median step of the rows
     # it reads, the period its velocity state relaxes at.
@@ -137,6 +153,7 @@ def main():
     if a.export:
         import json
         from .export_torch import export
+
         with open(a.export, "w") as f:
             json.dump(export(ckpt), f, indent=1)
             f.write("\n")

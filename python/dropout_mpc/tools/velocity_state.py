@@ -47,7 +47,6 @@ def main():
     folds = list(range(last + 1))
     OUT = ("xdot", "ydot", "thetadot")
 
-
     # Per fold: rows, baselines' MSE; per model, fold and seed: the network's MSE (3 outputs).
     n = np.zeros(len(folds))
     base = {"unicycle with slip": np.zeros((len(folds), 3)), "first-order lag line": np.zeros((len(folds), 3))}
@@ -66,17 +65,19 @@ def main():
     pool = lambda mse: (n[:, None] * mse).sum(0) / n.sum()  # noqa: E731  row-weighted over the folds
     uni, lag = pool(base["unicycle with slip"]), pool(base["first-order lag line"])
 
-
     f3 = lambda x, p=3: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731
     print("# Velocity-state models on the Warthog, held out by whole logging sessions\n")
-    print(f"Leave one of the {len(folds)} logging sessions out: train on the other {len(folds) - 1}, score on the "
-          f"held-out one ({int(n.sum())} rows over the folds: every row of a session that knows its previous rates). "
-          f"Networks: 16 softplus units, body frame, training seeds {', '.join(map(str, seeds))}; `kinematic` reads the "
-          "command (v, omega), `velocity` also the body velocity state (v_b, omega_b: the forward and heading rates "
-          "measured over the step before), `residual` is the lag line (fitted on the training sessions) plus the "
-          "same velocity-state network trained on what the line misses. Baselines fitted on the training sessions. MSE in the world frame "
-          "(xdot, ydot, thetadot), pooled over the folds by rows; networks: mean over the seeds with its 95 % t "
-          "interval.\n")
+    print(
+        f"Leave one of the {len(folds)} logging sessions out: train on the other {len(folds) - 1}, score on the "
+        f"held-out one ({int(n.sum())} rows over the folds: every row of a session that knows its previous rates). "
+        f"Networks: 16 softplus units, body frame, training seeds {', '.join(map(str, seeds))}; `kinematic` reads the "
+        "command (v, omega), `velocity` also the body velocity state (v_b, omega_b: the forward and heading rates "
+        "measured over the step before), `residual` is the lag line (fitted on the training sessions) plus the "
+        "same velocity-state network trained on what the line misses. Baselines fitted on the training sessions. MSE "
+        "in the world frame "
+        "(xdot, ydot, thetadot), pooled over the folds by rows; networks: mean over the seeds with its 95 % t "
+        "interval.\n"
+    )
     print("## Pooled over the held-out sessions\n")
     print("| model | MSE (xdot, ydot, thetadot) | over the unicycle with slip | over the first-order lag line |")
     print("|---|---|---|---|")
@@ -92,20 +93,27 @@ def main():
         label = "residual (lag line + network)" if m == "residual" else f"{m} network"
         print(f"| {label} | {f3(mm, 4)} | {span(ru)} | {span(rl)} |")
     print("\n## Per held-out session (networks: mean over the seeds)\n")
-    print("| session | rows | unicycle | lag line | kinematic network | velocity network | residual | velocity over lag line "
-          "| residual over lag line |")
+    print(
+        "| session | rows | unicycle | lag line | kinematic network | velocity network | residual | velocity over lag "
+        "line "
+        "| residual over lag line |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for j, k in enumerate(folds):
         v, r = net["velocity"][:, j].mean(0), net["residual"][:, j].mean(0)
         ll = base["first-order lag line"][j]
-        print(f"| {k} | {int(n[j])} | {f3(base['unicycle with slip'][j], 4)} | {f3(ll, 4)} | "
-              f"{f3(net['kinematic'][:, j].mean(0), 4)} | {f3(v, 4)} | {f3(r, 4)} | {f3(v / ll)} | {f3(r / ll)} |")
+        print(
+            f"| {k} | {int(n[j])} | {f3(base['unicycle with slip'][j], 4)} | {f3(ll, 4)} | "
+            f"{f3(net['kinematic'][:, j].mean(0), 4)} | {f3(v, 4)} | {f3(r, 4)} | {f3(v / ll)} | {f3(r / ll)} |"
+        )
     for m in ("velocity", "residual"):
         print(f"\n## The issue's prediction targets, for the {m} {'network' if m == 'velocity' else 'model'}\n")
         (ru, _, _), (rl, _, _) = ratios[m]
-        checks = [("heading-rate MSE <= 0.70 x the unicycle's", ru[2], 0.70),
-                  ("forward (xdot) MSE <= 0.95 x the unicycle's", ru[0], 0.95),
-                  ("lateral (ydot) MSE <= 0.95 x the unicycle's", ru[1], 0.95)]
+        checks = [
+            ("heading-rate MSE <= 0.70 x the unicycle's", ru[2], 0.70),
+            ("forward (xdot) MSE <= 0.95 x the unicycle's", ru[0], 0.95),
+            ("lateral (ydot) MSE <= 0.95 x the unicycle's", ru[1], 0.95),
+        ]
         checks += [(f"{o} MSE <= 1.02 x the lag line's", rl[c], 1.02) for c, o in enumerate(OUT)]
         for what, got, bound in checks:
             print(f"- {what}: {got:.3f} (mean over the seeds): {'met' if got <= bound else 'not met'}")
@@ -114,15 +122,19 @@ def main():
     share = (uni - lag) / (uni - vel)
     (rk, rk_lo, rk_hi), _ = ratios["kinematic"]
 
-
     # The residual against the plain velocity network, paired by seed (the same folds and seeds).
     pr, pr_lo, pr_hi = seed_interval(per["residual"] / per["velocity"])
-    print(f"\nPlain reading. Of what the velocity network gains over the unicycle with slip, the first-order lag "
-          f"line (two coefficients per channel) already has {f3(100 * share, 0)} % (xdot, ydot, thetadot). Over the "
-          f"lag line the velocity network's ratio is {versus_lag('velocity')}; the residual's is {versus_lag('residual')}. "
-          f"The residual over the velocity network, paired by seed: {f3(pr)} ("
-          + ", ".join(f"{a:.3f}-{b:.3f}" for a, b in zip(pr_lo, pr_hi))
-          + f"). The kinematic network (the command only) is at {f3(rk)} of the unicycle ({', '.join(f'{a:.3f}-{b:.3f}' for a, b in zip(rk_lo, rk_hi))}).")
+    print(
+        f"\nPlain reading. Of what the velocity network gains over the unicycle with slip, the first-order lag "
+        f"line (two coefficients per channel) already has {f3(100 * share, 0)} % (xdot, ydot, thetadot). Over the "
+        f"lag line the velocity network's ratio is {versus_lag('velocity')}; the residual's is "
+        f"{versus_lag('residual')}. "
+        f"The residual over the velocity network, paired by seed: {f3(pr)} ("
+        + ", ".join(f"{a:.3f}-{b:.3f}" for a, b in zip(pr_lo, pr_hi))
+        + f"). The kinematic network (the command only) is at {f3(rk)} of the unicycle ("
+        + ", ".join(f"{a:.3f}-{b:.3f}" for a, b in zip(rk_lo, rk_hi))
+        + ")."
+    )
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ def pooled_prediction(path):
     lines = open(path).read().splitlines()
     start = lines.index("## Pooled over the held-out sessions")
     end = next(i for i in range(start + 1, len(lines)) if lines[i].startswith("## "))
-    return [l for l in lines[start + 1:end] if l.strip()]
+    return [line for line in lines[start + 1 : end] if line.strip()]
 
 
 def reached(r, c):
@@ -47,8 +47,10 @@ def closed_loop(rows):
                 step = np.median([float(r[f"{c}_step_median_ms"]) for r in mine])
                 conv = np.mean([float(r[f"{c}_converged_share"]) for r in mine])
                 tt = f"{t.mean():.1f} +- {t.std(ddof=1):.1f}" if len(t) > 1 else "-"
-                print(f"| {model} | {sc} | {c} | {len(ok)}/{len(mine)} [{lo:.2f}-{hi:.2f}] | {tt} | {step:.1f} | "
-                      f"{100 * conv:.1f} % |")
+                print(
+                    f"| {model} | {sc} | {c} | {len(ok)}/{len(mine)} [{lo:.2f}-{hi:.2f}] | {tt} | {step:.1f} | "
+                    f"{100 * conv:.1f} % |"
+                )
                 k, n = total.get((model, c), (0, 0))
                 total[(model, c)] = (k + len(ok), n + len(mine))
     paired = {}
@@ -57,8 +59,11 @@ def closed_loop(rows):
         for sc in sorted({r["scenario"] for r in rows}):
             by = {w: {r["seed"]: r for r in rows if r["model.weights"] == w and r["scenario"] == sc} for w in MODELS}
             kin, vel = (by[w] for w in MODELS)
-            d += [float(vel[s][f"{c}_time_to_goal"]) - float(kin[s][f"{c}_time_to_goal"])
-                  for s in kin if s in vel and reached(kin[s], c) and reached(vel[s], c)]
+            d += [
+                float(vel[s][f"{c}_time_to_goal"]) - float(kin[s][f"{c}_time_to_goal"])
+                for s in kin
+                if s in vel and reached(kin[s], c) and reached(vel[s], c)
+            ]
         paired[c] = (*t_interval(d), len(d)) if len(d) > 1 else None
     return total, paired
 
@@ -77,24 +82,32 @@ def report(out, stamp):
     fp = json.load(open(os.path.join(out, "fit_plant.json")))
     rep = {s["plant"]: s for s in fp["replay"]}
     print("\n## 2. The plant that replays best\n")
-    print(f"`fit-plant --log data/robot_logs/warthog_grass.csv` (defaults) writes the **{fp['written']['form']}** "
-          f"plant: {fp['written']['why']}.")
+    print(
+        f"`fit-plant --log data/robot_logs/warthog_grass.csv` (defaults) writes the **{fp['written']['form']}** "
+        f"plant: {fp['written']['why']}."
+    )
     for name in ("bias", "lag"):
         s = rep.get(name)
         if s and s["heading_ratio_3s"]:
             r = s["heading_ratio_3s"]
-            print(f"- {name} plant: 3 s heading RMS over the slip plant's {r['estimate']:.3f} "
-                  f"[{r['lo']:.3f}, {r['hi']:.3f}] on held-out segments.")
+            print(
+                f"- {name} plant: 3 s heading RMS over the slip plant's {r['estimate']:.3f} "
+                f"[{r['lo']:.3f}, {r['hi']:.3f}] on held-out segments."
+            )
     lag = fp["lag"]
-    print(f"- The lag: {'identified' if lag['identified'] else 'not identified'}; delay "
-          f"{lag['delay']['estimate']:.2f} s [{lag['delay']['lo']:.2f}, {lag['delay']['hi']:.2f}]. The written plant "
-          "has no delay, so there is no delay to compensate (`control.delay` stays 0).\n")
+    print(
+        f"- The lag: {'identified' if lag['identified'] else 'not identified'}; delay "
+        f"{lag['delay']['estimate']:.2f} s [{lag['delay']['lo']:.2f}, {lag['delay']['hi']:.2f}]. The written plant "
+        "has no delay, so there is no delay to compensate (`control.delay` stays 0).\n"
+    )
     print("## 3. Closed loop on that plant\n")
     rows = rundir.sweep_rows(os.path.join(out, "closed_loop"))
     seeds = sorted({int(r["seed"]) for r in rows})
-    print(f"Both configs as shipped (their plant, `model_range`, rate terms), `model.weights` swept, plant seeds "
-          f"{seeds[0]}-{seeds[-1]}. Reached with its 95 % Wilson interval; time to goal over the runs that reached it, "
-          "mean and sd; converged solves: the mean share of solves ending `ok`.\n")
+    print(
+        f"Both configs as shipped (their plant, `model_range`, rate terms), `model.weights` swept, plant seeds "
+        f"{seeds[0]}-{seeds[-1]}. Reached with its 95 % Wilson interval; time to goal over the runs that reached it, "
+        "mean and sd; converged solves: the mean share of solves ending `ok`.\n"
+    )
     total, paired = closed_loop(rows)
     print("\nOver both scenarios:")
     for c in CONTROLLERS:
@@ -106,15 +119,21 @@ def report(out, stamp):
         p = paired[c]
         diff = "-" if p is None else f"{p[0]:+.2f} s [{p[1]:+.2f}, {p[2]:+.2f}] over {p[3]} paired runs"
         print(f"- {c}: reached {'; '.join(cells)}; time to goal, velocity-state minus kinematic: {diff}.")
-    shipped = {json.load(open(f"configs/{sc}.json"))["model"]["weights"] for sc in ("warthog_parking", "warthog_point_goal")}
-    print(f"\n## What the configs run\n\n`model.weights` = {', '.join(sorted(shipped))}, on the plant fit-plant writes.\n")
+    shipped = {
+        json.load(open(f"configs/{sc}.json"))["model"]["weights"] for sc in ("warthog_parking", "warthog_point_goal")
+    }
+    print(
+        f"\n## What the configs run\n\n`model.weights` = {', '.join(sorted(shipped))}, on the plant fit-plant writes.\n"
+    )
     print("Plain reading:")
     pred = prediction_ratios(os.path.join(out, "velocity_state", "report.md"))
     better = all(v < k for v, k in zip(pred["velocity network"], pred["kinematic network"]))
-    print(f"- Prediction: the velocity-state network's MSE over the unicycle's is "
-          f"{', '.join(f'{x:.3f}' for x in pred['velocity network'])} (xdot, ydot, thetadot), the kinematic one's "
-          f"{', '.join(f'{x:.3f}' for x in pred['kinematic network'])}: "
-          + ("the velocity-state model predicts every output better." if better else "not better on every output."))
+    print(
+        f"- Prediction: the velocity-state network's MSE over the unicycle's is "
+        f"{', '.join(f'{x:.3f}' for x in pred['velocity network'])} (xdot, ydot, thetadot), the kinematic one's "
+        f"{', '.join(f'{x:.3f}' for x in pred['kinematic network'])}: "
+        + ("the velocity-state model predicts every output better." if better else "not better on every output.")
+    )
     against = []
     for c in CONTROLLERS:
         (kk, kn), (vk, vn) = total[("kinematic", c)], total[("velocity-state", c)]
@@ -123,22 +142,35 @@ def report(out, stamp):
         p = paired[c]
         if p is not None and p[1] > 0:  # the interval lies above 0
             against.append(f"{c} arrives later with it ({p[0]:+.2f} s, interval above 0)")
-    print("- Closed loop on the written plant: " + ("; ".join(against) if against else
-          "no controller reaches the goal less often or arrives later with the velocity-state model") + ".")
+    print(
+        "- Closed loop on the written plant: "
+        + (
+            "; ".join(against)
+            if against
+            else "no controller reaches the goal less often or arrives later with the velocity-state model"
+        )
+        + "."
+    )
     cost = {}
     for w, model in MODELS.items():
         mine = [r for r in rows if r["model.weights"] == w]
-        cost[model] = (np.median([float(r["dropout_mpc_step_median_ms"]) for r in mine]),
-                       np.mean([float(r["dropout_mpc_converged_share"]) for r in mine]))
+        cost[model] = (
+            np.median([float(r["dropout_mpc_step_median_ms"]) for r in mine]),
+            np.mean([float(r["dropout_mpc_converged_share"]) for r in mine]),
+        )
     (ks, kc), (vs, vc) = cost["kinematic"], cost["velocity-state"]
-    print(f"- What it costs (Dropout MPC, both scenarios): step median {vs:.1f} ms against {ks:.1f} ms "
-          f"({vs / ks:.1f}x: five states and four network inputs), {100 * vc:.1f} % of solves converged against "
-          f"{100 * kc:.1f} %.")
+    print(
+        f"- What it costs (Dropout MPC, both scenarios): step median {vs:.1f} ms against {ks:.1f} ms "
+        f"({vs / ks:.1f}x: five states and four network inputs), {100 * vc:.1f} % of solves converged against "
+        f"{100 * kc:.1f} %."
+    )
     print("- The written plant has no lag, so these closed loops cannot show what the learned lag is worth on the")
     print("  robot; they show whether it costs anything on the plant the log supports.")
     choice = "data/warthog_velocity_mlp.json" if better and not against else "data/warthog_mlp.json"
-    print(f"- By these measurements the configs should run `{choice}`; they run "
-          f"{'it' if shipped == {choice} else ', '.join(sorted(shipped)) + ' (NOT what the measurements choose)'}.")
+    print(
+        f"- By these measurements the configs should run `{choice}`; they run "
+        f"{'it' if shipped == {choice} else ', '.join(sorted(shipped)) + ' (NOT what the measurements choose)'}."
+    )
 
 
 def prediction_ratios(path):

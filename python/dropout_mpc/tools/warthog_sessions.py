@@ -2,7 +2,9 @@
 
     tool.py warthog_sessions OUT LAST SEEDS
 """
-import csv, json, sys
+import csv
+import json
+import sys
 import numpy as np
 from ..stats import t_interval  # the seeds' 95 % t interval
 
@@ -31,7 +33,10 @@ def ratio_ci(r):
 
 
 def table(tag, recipes, folds, title):
-    print(f"| {title} | xdot | ydot | thetadot | network / unicycle (xdot, ydot, thetadot) | seeds at or below the unicycle |")
+    print(
+        f"| {title} | xdot | ydot | thetadot | network / unicycle (xdot, ydot, thetadot) | seeds at or below the "
+        "unicycle |"
+    )
     print("|---|---|---|---|---|---|")
     uni = None
     for rc in recipes:
@@ -40,8 +45,13 @@ def table(tag, recipes, folds, title):
         uni = runs[0][1]
         ratios = nets / uni
         below = [int((nets[:, j] <= uni[j]).sum()) for j in range(3)]
-        print(f"| {NAMES[rc]} | " + " | ".join(spread(nets[:, j]) for j in range(3)) + " | "
-              + ", ".join(ratio_ci(ratios[:, j]) for j in range(3)) + f" | {below[0]}, {below[1]}, {below[2]} of {len(seeds)} |")
+        print(
+            f"| {NAMES[rc]} | "
+            + " | ".join(spread(nets[:, j]) for j in range(3))
+            + " | "
+            + ", ".join(ratio_ci(ratios[:, j]) for j in range(3))
+            + f" | {below[0]}, {below[1]}, {below[2]} of {len(seeds)} |"
+        )
     print(f"| {NAMES['uni']} | " + " | ".join(f"{u:.4f}" for u in uni) + " | 1 | |")
 
 
@@ -53,34 +63,46 @@ def unicycle(a, b, m):
 def main():
     global out, seeds, NAMES, v, w, th
     out, last, seeds = sys.argv[1], int(sys.argv[2]), [int(s) for s in sys.argv[3].split()]
-    NAMES = {"body16": "body frame, 16 softplus (shipped since issue 47)",
-             "relu16": "body frame, 16 relu (shipped from issue 22 to issue 47)", "body128": "body frame, 128 relu (before)",
-             "theta": "theta, v, omega (before issue 22)", "uni": "unicycle with slip"}
-
+    NAMES = {
+        "body16": "body frame, 16 softplus (shipped since issue 47)",
+        "relu16": "body frame, 16 relu (shipped from issue 22 to issue 47)",
+        "body128": "body frame, 128 relu (before)",
+        "theta": "theta, v, omega (before issue 22)",
+        "uni": "unicycle with slip",
+    }
 
     sd = ", ".join(str(s) for s in seeds)
     print("# Warthog: leave one logging session out (issue 22)\n")
-    print(f"MSE per output (xdot, ydot, thetadot; (m/s)^2, (rad/s)^2), row-weighted over the held-out sessions. Each "
-          f"recipe is trained with seeds {sd}: a figure is the mean over the seeds [min, max]; the ratio to the unicycle "
-          "with slip (fitted by least squares on the same training sessions) is the mean over the seeds [95 % t interval "
-          "over the seeds]. The interval is the spread of training, not of which sessions were logged.\n")
+    print(
+        f"MSE per output (xdot, ydot, thetadot; (m/s)^2, (rad/s)^2), row-weighted over the held-out sessions. Each "
+        f"recipe is trained with seeds {sd}: a figure is the mean over the seeds [min, max]; the ratio to the unicycle "
+        "with slip (fitted by least squares on the same training sessions) is the mean over the seeds [95 % t interval "
+        "over the seeds]. The interval is the spread of training, not of which sessions were logged.\n"
+    )
     print(f"## 1. Recipe choice, on sessions 0-{last - 1} only\n")
-    print(f"Leave one of sessions 0-{last - 1} out, train on the other {last - 1}; session {last} is not read. This "
-          f"chose 16 units over 128 (issue 22, with relu units), before session {last} was looked at with it. Issue "
-          "47 made the units softplus (relu's kinks stall the MPC's solver) and keeps the choice.\n")
+    print(
+        f"Leave one of sessions 0-{last - 1} out, train on the other {last - 1}; session {last} is not read. This "
+        f"chose 16 units over 128 (issue 22, with relu units), before session {last} was looked at with it. Issue "
+        "47 made the units softplus (relu's kinks stall the MPC's solver) and keeps the choice.\n"
+    )
     table("inner", ["relu16", "body128"], range(last), "recipe")
     print(f"\n## 2. Leave one session out, all {last + 1} sessions\n")
     table("outer", ["body16", "relu16", "body128", "theta"], range(last + 1), "recipe")
-    print(f"\nPer session, seed 0 (the shipped seed):\n")
-    print("| held-out session | test rows | " + " | ".join(NAMES[r] for r in ("body16", "relu16", "body128", "theta", "uni"))
-          + " |")
+    print("\nPer session, seed 0 (the shipped seed):\n")
+    print(
+        "| held-out session | test rows | "
+        + " | ".join(NAMES[r] for r in ("body16", "relu16", "body128", "theta", "uni"))
+        + " |"
+    )
     print("|---|---|---|---|---|---|---|")
     per = {rc: pooled("outer", rc, 0, range(last + 1))[2] for rc in ("body16", "relu16", "body128", "theta")}
     f = lambda m: ", ".join(f"{v:.4f}" for v in m)  # noqa: E731
     for i in range(last + 1):
         k, m, a, b = per["body16"][i]
-        print(f"| {k} | {m} | {f(a)} | {f(per['relu16'][i][2])} | {f(per['body128'][i][2])} | {f(per['theta'][i][2])} "
-              f"| {f(b)} |")
+        print(
+            f"| {k} | {m} | {f(a)} | {f(per['relu16'][i][2])} | {f(per['body128'][i][2])} | {f(per['theta'][i][2])} "
+            f"| {f(b)} |"
+        )
     print(f"\nSession {last} alone (held out from training and from the recipe choice):\n")
     table("outer", ["body16", "relu16", "body128", "theta"], [last], "recipe")
 
@@ -96,17 +118,19 @@ def main():
     fit = json.load(open(f"{out}/outer_body16_s0_k{last}.eval.json"))["unicycle_slip"]  # fitted on sessions 0..last-1
     sv, sw = fit["slip_v"], fit["slip_omega"]
 
-
     U = unicycle(sv, sw, slice(None))
     te = s == last
     inside = te & (v >= v[tr].min()) & (v <= v[tr].max()) & (w >= w[tr].min()) & (w <= w[tr].max())
     print(f"\n## 3. Session {last}: inside and outside the training sessions' commands\n")
-    print(f"The shipped `data/warthog_mlp.json` (trained on sessions 0-{last - 1}, seed 0) on session {last}. The training "
-          f"sessions command v in [{v[tr].min():.2f}, {v[tr].max():.2f}] m/s and omega in [{w[tr].min():.2f}, "
-          f"{w[tr].max():.2f}] rad/s; session {last} commands v in [{v[te].min():.2f}, {v[te].max():.2f}] and omega in "
-          f"[{w[te].min():.2f}, {w[te].max():.2f}]. The unicycle with slip is `evaluate`'s fit on the training "
-          f"sessions (slip_v {sv:.3f}, slip_omega {sw:.3f}). MSE per output, and "
-          "the network's MSE over the unicycle's:\n")
+    print(
+        f"The shipped `data/warthog_mlp.json` (trained on sessions 0-{last - 1}, seed 0) on session {last}. The "
+        "training "
+        f"sessions command v in [{v[tr].min():.2f}, {v[tr].max():.2f}] m/s and omega in [{w[tr].min():.2f}, "
+        f"{w[tr].max():.2f}] rad/s; session {last} commands v in [{v[te].min():.2f}, {v[te].max():.2f}] and omega in "
+        f"[{w[te].min():.2f}, {w[te].max():.2f}]. The unicycle with slip is `evaluate`'s fit on the training "
+        f"sessions (slip_v {sv:.3f}, slip_omega {sw:.3f}). MSE per output, and "
+        "the network's MSE over the unicycle's:\n"
+    )
     print("| rows of session | rows | network | unicycle with slip | network / unicycle |")
     print("|---|---|---|---|---|")
     for name, m in (("all", te), ("command inside the training range", inside), ("command outside it", te & ~inside)):
@@ -123,12 +147,13 @@ def main():
     uni_k = np.array([m * b for _, m, _, b in per_seed[0]])
     net_k = np.array([[m * a for _, m, a, _ in p_] for p_ in per_seed]).transpose(1, 0, 2)
 
-
     own = np.zeros(3)
     for k in folds:
         ev = json.load(open(f"{out}/in_sample_k{k}.eval.json"))
         if not ev["baselines_fitted_on"].startswith("the scored rows"):
-            sys.exit(f"warthog_sessions.sh: session {k}: the in-sample unicycle was fitted on {ev['baselines_fitted_on']}")
+            sys.exit(
+                f"warthog_sessions.sh: session {k}: the in-sample unicycle was fitted on {ev['baselines_fitted_on']}"
+            )
         own += ev["n_scored"] * np.array(ev["unicycle_slip"]["mse"])
     avg = np.zeros(3)
     for k in folds:
@@ -144,39 +169,60 @@ def main():
     boot = net_k.mean(1)[draws].sum(1) / uni_k[draws].sum(1)
     lo, hi = np.percentile(boot, 2.5, 0), np.percentile(boot, 97.5, 0)
     f3 = lambda x, p=3: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731
-    print("MSE over the held-out sessions (xdot, ydot, thetadot), against the unicycle with slip fitted on the "
-          "training sessions:\n")
+    print(
+        "MSE over the held-out sessions (xdot, ydot, thetadot), against the unicycle with slip fitted on the "
+        "training sessions:\n"
+    )
     print("| model | MSE | over the unicycle |")
     print("|---|---|---|")
     print(f"| unicycle with slip fitted on the training sessions | {f3(uni_all / n_k.sum(), 4)} | 1 |")
-    print(f"| unicycle with slip fitted on the held-out session itself (what a command-only line could reach) | "
-          f"{f3(own / n_k.sum(), 4)} | {f3(own / uni_all)} |")
-    print(f"| body frame, 16 softplus, mean over seeds {sd} | {f3(net_k.mean(1).sum(0) / n_k.sum(), 4)} | "
-          f"{f3(net_k.mean(1).sum(0) / uni_all)} [95 % interval over which sessions were logged: "
-          + ", ".join(f"{l_:.3f}-{h_:.3f}" for l_, h_ in zip(lo, hi)) + "] |")
-    print(f"| average of the {len(seeds)} seeds' predictions (one network of {len(seeds)} x 16 units) | "
-          f"{f3(avg / n_k.sum(), 4)} | {f3(avg / uni_all)} |")
-    print("\nThe session interval resamples the held-out sessions with replacement (20,000 draws). Consecutive "
-          "examples of one segment (the next pose is the one the difference quotient reached): the body-frame forward "
-          f"rate's residual from the unicycle fitted on sessions 0-{last - 1} and its autocorrelation:\n")
+    print(
+        f"| unicycle with slip fitted on the held-out session itself (what a command-only line could reach) | "
+        f"{f3(own / n_k.sum(), 4)} | {f3(own / uni_all)} |"
+    )
+    print(
+        f"| body frame, 16 softplus, mean over seeds {sd} | {f3(net_k.mean(1).sum(0) / n_k.sum(), 4)} | "
+        f"{f3(net_k.mean(1).sum(0) / uni_all)} [95 % interval over which sessions were logged: "
+        + ", ".join(f"{l_:.3f}-{h_:.3f}" for l_, h_ in zip(lo, hi))
+        + "] |"
+    )
+    print(
+        f"| average of the {len(seeds)} seeds' predictions (one network of {len(seeds)} x 16 units) | "
+        f"{f3(avg / n_k.sum(), 4)} | {f3(avg / uni_all)} |"
+    )
+    print(
+        "\nThe session interval resamples the held-out sessions with replacement (20,000 draws). Consecutive "
+        "examples of one segment (the next pose is the one the difference quotient reached): the body-frame forward "
+        f"rate's residual from the unicycle fitted on sessions 0-{last - 1} and its autocorrelation:\n"
+    )
     dp = np.stack([col(rows_, "x"), col(rows_, "y")], 1)
     step = dp[1:] - dp[:-1]
     speed = np.linalg.norm(Y[:-1, :2], axis=1)
     dt_ = np.linalg.norm(step, axis=1) / np.maximum(speed, 1e-12)
-    adj = ((speed > 1e-9) & (dt_ > 0.02) & (dt_ < 0.26) & (s[1:] == s[:-1])
-           & (np.linalg.norm(step - Y[:-1, :2] * dt_[:, None], axis=1) < 1e-4 + 1e-3 * np.linalg.norm(step, axis=1)))
+    adj = (
+        (speed > 1e-9)
+        & (dt_ > 0.02)
+        & (dt_ < 0.26)
+        & (s[1:] == s[:-1])
+        & (np.linalg.norm(step - Y[:-1, :2] * dt_[:, None], axis=1) < 1e-4 + 1e-3 * np.linalg.norm(step, axis=1))
+    )
     vx = np.cos(th) * Y[:, 0] + np.sin(th) * Y[:, 1]
     res = vx - sv * v
     acf = []
     for lag in (1, 2, 5, 10):
-        ok = np.array([adj[i:i + lag].all() for i in range(len(adj) - lag + 1)])
+        ok = np.array([adj[i : i + lag].all() for i in range(len(adj) - lag + 1)])
         acf.append(f"{np.corrcoef(res[:-lag][ok], res[lag:][ok])[0, 1]:.2f} at lag {lag}")
-    print(f"- {int(adj.sum())} of {len(s)} examples follow one in the same segment; the residual's autocorrelation is "
-          + ", ".join(acf) + ".")
-    print("- What a velocity state adds, held out by session: `results/real_robot/velocity_state/report.md` "
-          "(`scripts/velocity_state.sh`: the same folds and seeds, every model side by side per held-out session: the "
-          "unicycle with slip, the first-order lag line of `evaluate`, the kinematic network, a velocity-state network "
-          "and a residual on the lag line).")
+    print(
+        f"- {int(adj.sum())} of {len(s)} examples follow one in the same segment; the residual's autocorrelation is "
+        + ", ".join(acf)
+        + "."
+    )
+    print(
+        "- What a velocity state adds, held out by session: `results/real_robot/velocity_state/report.md` "
+        "(`scripts/velocity_state.sh`: the same folds and seeds, every model side by side per held-out session: the "
+        "unicycle with slip, the first-order lag line of `evaluate`, the kinematic network, a velocity-state network "
+        "and a residual on the lag line)."
+    )
 
 
 if __name__ == "__main__":

@@ -48,8 +48,10 @@ def main():
     G = grid()
     th, v, w = G[:, 2], G[:, 3], G[:, 4]
     truth = np.stack([SLIP_V * v * np.cos(th), SLIP_V * v * np.sin(th), SLIP_W * w], 1)
-    print("| model | train MSE (xdot, ydot, thetadot) | test MSE | R^2 vs plant | speed gain | turn gain | "
-          "MC std (xdot, ydot, thetadot) | best test epoch / last |")
+    print(
+        "| model | train MSE (xdot, ydot, thetadot) | test MSE | R^2 vs plant | speed gain | turn gain | "
+        "MC std (xdot, ydot, thetadot) | best test epoch / last |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         inp = os.path.join(tmp, "grid.csv")
@@ -59,8 +61,11 @@ def main():
             wr.writerows(G.tolist())
         for wf in a.weights:
             out = os.path.join(tmp, "out.csv")
-            r = subprocess.run([a.exe, "predict", "--weights", wf, "--input", inp, "--out", out, "--samples", "30",
-                                "--seed", "0"], capture_output=True, text=True)
+            r = subprocess.run(
+                [a.exe, "predict", "--weights", wf, "--input", inp, "--out", out, "--samples", "30", "--seed", "0"],
+                capture_output=True,
+                text=True,
+            )
             if r.returncode != 0:
                 sys.exit(f"tool.py zoo: {wf}: predict failed: {r.stderr.strip()}")
             P = np.genfromtxt(out, delimiter=",", names=True)
@@ -71,7 +76,10 @@ def main():
             speed = (along * v).sum() / (v * v).sum()
             turn = (full[:, 2] * w).sum() / (w * w).sum()
             meta = json.load(open(wf)).get("training", {})
-            fmt = lambda xs: ", ".join(f"{x:.4f}" for x in xs)
+
+            def fmt(xs):
+                return ", ".join(f"{x:.4f}" for x in xs)
+
             hist = meta.get("history")
             if hist:
                 t = hist["test_mse"]
@@ -79,8 +87,10 @@ def main():
                 he = f"{hist['epoch'][i]} / {hist['epoch'][-1]} (test {t[i]:.4f} -> {t[-1]:.4f}, scaled)"
             else:
                 he = "-"
-            print(f"| {os.path.basename(wf)} | {fmt(meta.get('train_mse', []))} | {fmt(meta.get('test_mse', []))} | "
-                  f"{fmt(r2)} | {speed:.3f} | {turn:.3f} | {fmt(sd.mean(0))} | {he} |")
+            print(
+                f"| {os.path.basename(wf)} | {fmt(meta.get('train_mse', []))} | {fmt(meta.get('test_mse', []))} | "
+                f"{fmt(r2)} | {speed:.3f} | {turn:.3f} | {fmt(sd.mean(0))} | {he} |"
+            )
 
 
 if __name__ == "__main__":
