@@ -2,7 +2,8 @@
 # Installs the Debian packages dropout_mpc needs, only those missing (idempotent).
 #   scripts/setup.sh               build, test and plotting dependencies (the Python package's too:
 #                                  pybind11-dev, python3-dev, python3-pytest, python3-pandas; and
-#                                  the scripts' lint test's shellcheck)
+#                                  the scripts' lint test's shellcheck; the style test's
+#                                  clang-format-14, black and flake8)
 #   scripts/setup.sh --with-torch  also python3-torch, for the PyTorch interop test and scripts
 #   scripts/setup.sh --with-fuzz   also clang and its sanitizer/libFuzzer runtime, for fuzz/run.sh
 #   scripts/setup.sh --with-slurm  also munge and Slurm (controller, node daemon, client), for
@@ -11,7 +12,7 @@ case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; 
 set -euo pipefail
 pkgs=(g++ make cmake ninja-build libeigen3-dev libnlopt-cxx-dev libcli11-dev nlohmann-json3-dev libgtest-dev
       libbenchmark-dev python3 python3-numpy python3-scipy python3-matplotlib parallel
-      pybind11-dev python3-dev python3-pytest python3-pandas shellcheck)
+      pybind11-dev python3-dev python3-pytest python3-pandas shellcheck clang-format-14 black flake8)
 for arg in "$@"; do
   case "$arg" in
     --with-torch) pkgs+=(python3-torch) ;;
