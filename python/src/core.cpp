@@ -87,9 +87,7 @@ ExperimentConfig config_of(const py::object& config, const py::object& overrides
 class PyController {
  public:
   PyController(const py::object& config, const py::object& overrides, const std::string& name)
-      : cfg_(config_of(config, overrides)), mlp_(load_mlp(cfg_.weights)), name_(name) {
-    apply_model_defaults(cfg_, mlp_);
-    require_run_layout(cfg_, mlp_);
+      : setup_(setup_run(config_of(config, overrides))), name_(name) {
     controller_spec(name_);  // an unknown name: one line
     ureport_ = resolve_uncertainty(cfg_, mlp_);
     tc_ = std::make_unique<RunTerminalCost>(run_terminal_cost(cfg_, mlp_, name_));
@@ -178,8 +176,9 @@ class PyController {
     return out;
   }
 
-  ExperimentConfig cfg_;
-  Mlp mlp_;
+  RunSetup setup_;  // run's setup (setup_run): the controller keeps references to its config and network
+  ExperimentConfig& cfg_ = setup_.cfg;
+  Mlp& mlp_ = setup_.mlp;
   std::string name_;
   UncertaintyReport ureport_;
   std::unique_ptr<RunTerminalCost> tc_;

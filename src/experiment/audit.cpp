@@ -418,10 +418,11 @@ json run_audit(const AuditOptions& opt) {
   const json summary = read_json_file(run_dir::file(dir, run_dir::kSummary));
   if (!summary.contains("model") || !summary["model"].contains("sha256") || !summary["model"]["sha256"].is_string())
     throw InputError(dir + "/summary.json: model.sha256: missing (the run predates audit: rerun it)");
-  ExperimentConfig cfg =
-      experiment_config_from_json(with_added_keys(read_json_file(dir + "/config.json")), dir + "/config.json");
-  const Mlp mlp = load_mlp(cfg.weights);
-  apply_model_defaults(cfg, mlp);  // a resolved config.json has it already
+  // A resolved config.json has the model's defaults already; setup_run checks the layout too.
+  RunSetup setup = setup_run(
+      experiment_config_from_json(with_added_keys(read_json_file(dir + "/config.json")), dir + "/config.json"));
+  const ExperimentConfig& cfg = setup.cfg;
+  const Mlp& mlp = setup.mlp;
   // The replay needs the same network; a calibration added since (metadata) does not matter.
   const json& model = summary["model"];
   if (model.contains("network_sha256")) {
@@ -432,7 +433,6 @@ json run_audit(const AuditOptions& opt) {
     throw InputError(cfg.weights + ": weights file changed since the run (its sha256 differs from " + dir +
                      "/summary.json's)");
   }
-  require_run_layout(cfg, mlp);
   const RunTerminalCost tc = run_terminal_cost(cfg, mlp);
   if (!summary.contains("controllers") || !summary["controllers"].is_object())
     throw InputError(dir + "/summary.json: controllers: missing");

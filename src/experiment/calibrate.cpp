@@ -323,12 +323,11 @@ ScaleFit fit_scale(const CalibrateOptions& opt, const Mlp& mlp, const ResidualMo
 std::string run_calibrate(const CalibrateOptions& opt) {
   std::vector<std::string> ov = opt.overrides;
   if (!opt.weights.empty()) ov.push_back("model.weights=" + opt.weights);
-  ExperimentConfig cfg = load_experiment_config(opt.config, ov);
+  RunSetup setup = setup_run(load_experiment_config(opt.config, ov));
+  ExperimentConfig& cfg = setup.cfg;
+  Mlp& mlp = setup.mlp;
   CalibrateOptions o = opt;
   o.weights = cfg.weights;
-  Mlp mlp = load_mlp(cfg.weights);
-  apply_model_defaults(cfg, mlp);
-  require_run_layout(cfg, mlp);
   if (opt.data.empty() && opt.runs.empty()) throw InputError("calibrate: give --data (held-out rows) and/or --runs");
   std::string calibrating;  // the controllers whose steps may fit a scale
   bool known = false;

@@ -104,6 +104,13 @@ void require_run_layout(const ExperimentConfig& cfg, const Mlp& mlp) {
   if (KinematicsMap::velocity_state(mlp, cfg.weights)) VelocityNetworkDynamics::require(mlp, cfg.weights);
 }
 
+RunSetup setup_run(ExperimentConfig cfg) {
+  Mlp mlp = load_mlp(cfg.weights);
+  std::vector<std::string> notes = apply_model_defaults(cfg, mlp);
+  require_run_layout(cfg, mlp);
+  return {std::move(cfg), std::move(mlp), std::move(notes)};
+}
+
 ExperimentConfig resolve_run_config(const RunOptions& opt) {
   std::vector<std::string> ov;
   if (!opt.weights.empty()) ov.push_back("model.weights=" + opt.weights);
@@ -276,12 +283,9 @@ json run_into(const ExperimentConfig& cfg, const Mlp& mlp, const UncertaintyRepo
 
 json run_experiment(const ExperimentConfig& cfg, bool force, const std::function<void(const Progress&)>& progress,
                     const std::string& force_hint) {
-  const Mlp mlp = load_mlp(cfg.weights);
-  require_run_layout(cfg, mlp);
-  ExperimentConfig run_cfg = cfg;
-  const std::vector<std::string> notes = apply_model_defaults(run_cfg, mlp);
-  const UncertaintyReport ureport = resolve_uncertainty(run_cfg, mlp);
-  run_cfg.resolved["uncertainty"]["model"] = uncertainty_model_name(ureport.model);
+  RunSetup s = setup_run(cfg);
+  const UncertaintyReport ureport = resolve_uncertainty(s.cfg, s.mlp);
+  s.cfg.resolved["uncertainty"]["model"] = uncertainty_model_name(ureport.model);
   const fs::path dir(cfg.out_dir);
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_empty(dir, ec)) {
@@ -292,7 +296,7 @@ json run_experiment(const ExperimentConfig& cfg, bool force, const std::function
   }
   make_directories(cfg.out_dir);
   try {
-    return run_into(run_cfg, mlp, ureport, notes, progress);
+    return run_into(s.cfg, s.mlp, ureport, s.notes, progress);
   } catch (...) {
     // Interrupted or failed: leave no partial run directory that could look complete.
     fs::remove_all(dir, ec);

@@ -6,6 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "dropout_mpc/experiment/run.hpp"
+#include "dropout_mpc/model/kinematics_map.hpp"
 #include "support/test_util.hpp"
 
 namespace dmpc {
@@ -30,6 +32,22 @@ int count(const json& summary, const std::string& part) {
   int n = 0;
   for (const auto& w : summary["warnings"]) n += w.get<std::string>().find(part) != std::string::npos;
   return n;
+}
+
+// run, audit, calibrate and the Python Controller set up through setup_run (issue 48): what it
+// gives for the shipped Warthog config, the model's bounds and its notes, is what run reports.
+TEST(RunSetup, WhatSetupRunGivesIsWhatRunReports) {
+  const std::string weights = "model.weights=\"" + test::source_dir() + "/data/warthog_velocity_mlp.json\"";
+  const RunSetup s = setup_run(load_experiment_config(test::source_dir() + "/configs/warthog_parking.json", {weights}));
+  ASSERT_FALSE(s.notes.empty());
+  EXPECT_EQ(s.cfg.input_bounds, ExperimentConfig::InputBounds::ModelRange);
+  EXPECT_TRUE(KinematicsMap::velocity_state(s.mlp, s.cfg.weights));
+  const Ran x =
+      run(test::temp_dir("setup") + "/run", "--config configs/warthog_parking.json --set '" + weights +
+                                                "' --set scenario.max_time=0.3 --set 'controllers=[\"neural_mpc\"]'");
+  EXPECT_EQ(x.summary["input_bounds"]["v"], json({s.cfg.mpc.u_min[0], s.cfg.mpc.u_max[0]}));
+  EXPECT_EQ(x.summary["input_bounds"]["omega"], json({s.cfg.mpc.u_min[1], s.cfg.mpc.u_max[1]}));
+  for (const std::string& note : s.notes) EXPECT_EQ(count(x.summary, note), 1) << note;
 }
 
 TEST(RunWarnings, AShippedRunThatReachesTheGoalWarnsNothingAndReportsItsSolves) {

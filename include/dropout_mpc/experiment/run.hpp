@@ -51,6 +51,18 @@ RunTerminalCost run_terminal_cost(const ExperimentConfig& cfg, const Mlp& mlp, c
 /// velocity-state model that is not body-frame or has no training.sample_period.
 void require_run_layout(const ExperimentConfig& cfg, const Mlp& mlp);
 
+/// A run's setup from its config, the one that run, audit, calibrate and the Python Controller use,
+/// in one order: the network loaded once, the weights file's defaults applied to the config
+/// (apply_model_defaults; its notes kept for the run's warnings), the layout checked
+/// (require_run_layout). The uncertainty report is resolved by those that report one
+/// (resolve_uncertainty).
+struct RunSetup {
+  ExperimentConfig cfg;
+  Mlp mlp;
+  std::vector<std::string> notes;
+};
+RunSetup setup_run(ExperimentConfig cfg);
+
 /// The controller `name` (a controller_registry() name) of a run, as `run` builds it.
 std::unique_ptr<Controller> make_controller(const ExperimentConfig& cfg, const Mlp& mlp, const RunTerminalCost& tc,
                                             const std::string& name);
