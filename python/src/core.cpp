@@ -25,7 +25,7 @@
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/dynamics.hpp"
 #include "dropout_mpc/mpc/solver.hpp"
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"

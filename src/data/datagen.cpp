@@ -4,7 +4,7 @@
 #include <climits>
 #include <cmath>
 
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 #include "dropout_mpc/plant/plant_keys.hpp"
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/config_json.hpp"

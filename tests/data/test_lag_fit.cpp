@@ -8,7 +8,7 @@
 
 #include "dropout_mpc/data/dataset.hpp"
 #include "dropout_mpc/data/kinematic_fit.hpp"
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 #include "dropout_mpc/util/rng.hpp"
 #include "support/test_util.hpp"
 

@@ -6,7 +6,7 @@
 #include "dropout_mpc/control/voting.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
 #include "dropout_mpc/mpc/scenario.hpp"
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 #include "support/test_util.hpp"
 
 namespace dmpc {

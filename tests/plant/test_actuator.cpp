@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "dropout_mpc/experiment/config.hpp"
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "support/test_util.hpp"
 

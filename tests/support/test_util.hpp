@@ -10,7 +10,7 @@
 
 #include "dropout_mpc/model/mlp.hpp"
 #include "dropout_mpc/mpc/solver_options.hpp"
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 #include "dropout_mpc/util/rng.hpp"
 
 namespace dmpc::test {

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "dropout_mpc/data/dataset.hpp"
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 #include "dropout_mpc/util/config_keys.hpp"
 
 namespace dmpc {

@@ -1,6 +1,6 @@
 #pragma once
 /// @file kinematic_fit.hpp
-/// The plant's own model fitted to examples: the unicycle with slip (plant/jackal.hpp),
+/// The plant's own model fitted to examples: the unicycle with slip (plant/plant.hpp),
 ///   xdot = s_v v cos(theta), ydot = s_v v sin(theta), thetadot = s_w omega,
 /// by least squares, s_v = sum v (xdot cos + ydot sin) / sum v^2, s_w = sum omega thetadot /
 /// sum omega^2. It is the baseline a learned model must beat and the plant `fit-plant` writes.

@@ -10,7 +10,7 @@
 
 #include "dropout_mpc/data/dataset.hpp"
 #include "dropout_mpc/data/kinematic_fit.hpp"
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 
 namespace dmpc {
 

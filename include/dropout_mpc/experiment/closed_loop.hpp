@@ -12,7 +12,7 @@
 #include "dropout_mpc/control/calibration.hpp"
 #include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/experiment/config.hpp"
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 
 namespace dmpc {
 

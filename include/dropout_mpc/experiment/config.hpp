@@ -8,7 +8,7 @@
 
 #include "dropout_mpc/control/ensemble.hpp"
 #include "dropout_mpc/mpc/dare.hpp"
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 
 namespace dmpc {
 

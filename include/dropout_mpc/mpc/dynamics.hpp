@@ -194,7 +194,7 @@ std::unique_ptr<DynamicsT<NX>> network_dynamics(const Mlp& mlp);
 /// naming `origin` when it is missing or not positive.
 double velocity_sample_period(const Mlp& mlp, const std::string& origin);
 
-/// The plant's noise-free kinematics (plant/jackal.hpp without noise; the MPC's input box lies
+/// The plant's noise-free kinematics (plant/plant.hpp without noise; the MPC's input box lies
 /// inside the plant's saturation): xdot = s_v v cos(theta), ydot = s_v v sin(theta),
 /// thetadot = s_w omega + b_w (the plant's omega_bias). The prediction model of oracle_mpc.
 class UnicycleDynamics final : public Dynamics {
@@ -210,7 +210,7 @@ class UnicycleDynamics final : public Dynamics {
   double sv_, sw_, bw_;
 };
 
-/// The plant's noise-free kinematics with its actuator lag (plant/jackal.hpp: a first-order lag
+/// The plant's noise-free kinematics with its actuator lag (plant/plant.hpp: a first-order lag
 /// per channel after the saturation, then the unicycle with slip), over the velocity state
 /// (v_b, omega_b) = (s_v r_v, s_w r_w), r the lag's output:
 ///   xdot = v_b cos(theta), ydot = v_b sin(theta), thetadot = omega_b,

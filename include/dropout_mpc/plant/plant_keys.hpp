@@ -3,7 +3,7 @@
 /// The simulated plant's model keys, declared once and bound to PlantParams for every config that
 /// reads them: the run config, generate-data's config, and the fragment that fit-plant writes
 /// (`run --plant`).
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 #include "dropout_mpc/util/config_keys.hpp"
 
 namespace dmpc {

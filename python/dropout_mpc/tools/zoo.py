@@ -4,7 +4,7 @@
 
 Per weights file:
   - train / test MSE of the full network (its training metadata; its own split);
-  - against the plant's noise-free kinematics (unicycle with slip 0.95, 0.9, plant/jackal.hpp)
+  - against the plant's noise-free kinematics (unicycle with slip 0.95, 0.9, plant/plant.hpp)
     over the grid x, y in {-2, -1, 0, 1, 2}, theta in 12 steps of 30 degrees, v in
     {-1, -0.5, 0, 0.5, 1}, omega in {-1.5, -0.75, 0, 0.75, 1.5} (7,500 points, the region of the
     scenarios and the MPC's input box): R^2 per output of the full network, the speed gain

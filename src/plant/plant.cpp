@@ -1,4 +1,4 @@
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 
 #include <algorithm>
 #include <cmath>

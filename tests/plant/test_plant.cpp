@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "dropout_mpc/plant/jackal.hpp"
+#include "dropout_mpc/plant/plant.hpp"
 #include "support/test_util.hpp"
 
 namespace dmpc {

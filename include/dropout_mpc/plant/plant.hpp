@@ -1,12 +1,14 @@
 #pragma once
-/// @file jackal.hpp
-/// The simulated Clearpath Jackal: unicycle kinematics with slip and additive Gaussian noise on
-/// the derivatives, integrated with RK4 at the plant step.
+/// @file plant.hpp
+/// The simulated robot, whichever it is (plant.robot names it; the Clearpath Jackal's parameters
+/// by default, a fitted robot's from the fragment fit-plant writes): unicycle kinematics with
+/// slip, an optional yaw-rate bias, actuator lag and delay, and additive Gaussian noise on the
+/// derivatives, integrated with RK4 at the plant step.
 ///
 ///   xdot = s_v v cos(theta) + w_x,  ydot = s_v v sin(theta) + w_y,  thetadot = s_w omega + b_w + w_theta
 ///
 /// w ~ N(0, diag(noise_std^2)), resampled every plant step and held over it. The input is
-/// saturated at the Jackal's limits before it acts: 2.0 m/s and 4.0 rad/s by default, the figures
+/// saturated at the robot's limits before it acts: the Jackal's 2.0 m/s and 4.0 rad/s by default, the figures
 /// of the project's foundation issue (Clearpath quotes 2.0 m/s as the Jackal's top speed); both are
 /// configurable as plant.u_limit.
 #include <Eigen/Core>
