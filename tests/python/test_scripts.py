@@ -318,7 +318,9 @@ def test_bench_sh_prints_a_row_per_benchmark(tmp_path, reps):
 
 
 def test_every_script_answers_help_passes_shellcheck_and_is_run_by_a_test():
-    scripts = sorted(n for n in os.listdir(os.path.join(ROOT, "scripts")) if n != "__pycache__")
+    scripts = sorted(
+        n for n in os.listdir(os.path.join(ROOT, "scripts")) if os.path.isfile(os.path.join(ROOT, "scripts", n))
+    )
     named = ""
     for d, _, fs in os.walk(os.path.join(ROOT, "tests")):
         named += "".join(

@@ -1,4 +1,5 @@
-"""pytest: scripts/tool.py and the package's tools (python/dropout_mpc/tools) on real inputs."""
+"""pytest: scripts/tool.py, the package's tools (python/dropout_mpc/tools) and the studies' report
+writers (scripts/reports) on real inputs."""
 import json
 import os
 import py_compile
@@ -11,6 +12,11 @@ import dropout_mpc as dm
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EXE = os.environ.get("DMPC_EXE", os.path.join(ROOT, "build", "dropout_mpc"))
 TOOLS = os.path.join(ROOT, "python", "dropout_mpc", "tools")
+REPORTS = os.path.join(ROOT, "scripts", "reports")
+
+
+def modules(d):
+    return sorted(f[:-3] for f in os.listdir(d) if f.endswith(".py") and f[0] != "_")
 
 
 def tool(*args, check=True):
@@ -50,20 +56,43 @@ def run_dir(tmp_path_factory):
 
 
 def test_every_tool_compiles_and_is_listed():
-    names = sorted(f[:-3] for f in os.listdir(TOOLS) if f.endswith(".py") and f[0] != "_")
-    for n in names:
-        py_compile.compile(os.path.join(TOOLS, n + ".py"), doraise=True)
-    assert tool("--list").stdout.split() == names
+    for d in (TOOLS, REPORTS):
+        for n in modules(d):
+            py_compile.compile(os.path.join(d, n + ".py"), doraise=True)
+    assert tool("--list").stdout.split() == sorted(modules(TOOLS) + modules(REPORTS))
+    assert not set(modules(TOOLS)) & set(modules(REPORTS))
     r = tool("no_such_tool", check=False)
     assert r.returncode != 0 and r.stderr.strip().startswith("tool.py: no tool 'no_such_tool'")
 
 
 def test_every_tool_imports_without_running_and_has_a_main():
     import importlib
+    import importlib.util
 
-    for n in sorted(f[:-3] for f in os.listdir(TOOLS) if f.endswith(".py") and f[0] != "_"):
+    for n in modules(TOOLS):
         mod = importlib.import_module(f"dropout_mpc.tools.{n}")  # argv is pytest's: a module-level script would fail
         assert callable(getattr(mod, "main", None)), n
+    for n in modules(REPORTS):
+        spec = importlib.util.spec_from_file_location(f"reports_{n}", os.path.join(REPORTS, n + ".py"))
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        assert callable(getattr(mod, "main", None)), n
+
+
+def test_the_package_installs_no_study_report_writer():
+    """The generic tools only: a study's report writer belongs beside its script."""
+    assert modules(TOOLS) == sorted(
+        [
+            "compare_trees",
+            "export_torch",
+            "plot_calibration",
+            "plot_replay",
+            "plot_run",
+            "plot_sweep",
+            "results_table",
+            "train_torch",
+        ]
+    )
 
 
 def test_results_table_prints_the_summarys_figures(run_dir):

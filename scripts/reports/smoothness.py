@@ -13,8 +13,8 @@ import os
 import statistics
 import sys
 
-from .. import rundir  # noqa: E402
-from ..stats import bootstrap_mean, bootstrap_ratio_of_means, wilson  # noqa: E402
+from dropout_mpc import rundir  # noqa: E402
+from dropout_mpc.stats import bootstrap_mean, bootstrap_ratio_of_means, wilson  # noqa: E402
 
 CONTROLLERS = ("neural_mpc", "dropout_mpc")
 

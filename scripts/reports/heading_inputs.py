@@ -14,9 +14,9 @@ import math
 import os
 import subprocess
 
-from ..stats import wilson  # noqa: E402
+from dropout_mpc.stats import wilson  # noqa: E402
 
-from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
+from dropout_mpc import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 MODELS = ["raw_theta", "sincos", "body"]
 

@@ -12,8 +12,8 @@ import sys
 
 import numpy as np
 
-from .. import rundir
-from ..stats import t_interval, wilson
+from dropout_mpc import rundir
+from dropout_mpc.stats import t_interval, wilson
 
 CONTROLLERS = ("neural_mpc", "dropout_mpc")
 MODELS = {"data/warthog_mlp.json": "kinematic", "data/warthog_velocity_mlp.json": "velocity-state"}

@@ -17,8 +17,8 @@ import math
 import os
 import sys
 
-from .. import rundir  # noqa: E402
-from ..stats import bootstrap_mean, sign_test, wilson  # noqa: E402
+from dropout_mpc import rundir  # noqa: E402
+from dropout_mpc.stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
 MODELS = ("kinematic", "velocity", "velocity_scarce")
 

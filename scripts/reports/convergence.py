@@ -10,8 +10,8 @@ import os
 import statistics
 import sys
 
-from .. import stats
-from ..rundir import AUDIT, METRICS, SUMMARY, SOLVES
+from dropout_mpc import stats
+from dropout_mpc.rundir import AUDIT, METRICS, SUMMARY, SOLVES
 
 
 def runs(out):

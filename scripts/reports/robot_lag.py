@@ -11,8 +11,8 @@ import sys
 
 import numpy as np
 
-from .. import rundir
-from ..stats import wilson
+from dropout_mpc import rundir
+from dropout_mpc.stats import wilson
 
 CONTROLLERS = ("neural_mpc", "dropout_mpc")
 

@@ -7,7 +7,7 @@ import glob
 import json
 import statistics
 import sys
-from ..rundir import METRICS
+from dropout_mpc.rundir import METRICS
 
 
 def main():

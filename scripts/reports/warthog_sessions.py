@@ -6,7 +6,7 @@ import csv
 import json
 import sys
 import numpy as np
-from ..stats import t_interval  # the seeds' 95 % t interval
+from dropout_mpc.stats import t_interval  # the seeds' 95 % t interval
 
 
 def pooled(tag, recipe, seed, folds):

@@ -19,7 +19,7 @@ commanded one on straight rows, the earlier sessions against the last. About 20 
 import csv
 import sys
 import numpy as np
-from .. import fit_unicycle_slip
+from dropout_mpc import fit_unicycle_slip
 
 
 def to_world(B, c, s):

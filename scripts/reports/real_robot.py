@@ -11,9 +11,9 @@ import json
 import os
 import statistics
 
-from ..stats import wilson  # noqa: E402
+from dropout_mpc.stats import wilson  # noqa: E402
 
-from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
+from dropout_mpc import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 
 def main(out):

@@ -7,7 +7,7 @@ import glob
 import json
 import statistics
 import sys
-from ..rundir import AUDIT
+from dropout_mpc.rundir import AUDIT
 
 
 def main():

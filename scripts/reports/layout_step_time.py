@@ -6,8 +6,8 @@ import os
 import statistics
 import sys
 
-from .. import rundir
-from ..stats import bootstrap_ratio_of_means
+from dropout_mpc import rundir
+from dropout_mpc.stats import bootstrap_ratio_of_means
 
 
 def run_figures(d):

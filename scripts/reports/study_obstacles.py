@@ -15,9 +15,9 @@ import os
 
 import numpy as np
 
-from ..stats import bootstrap_mean, sign_test, wilson  # noqa: E402
+from dropout_mpc.stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
-from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
+from dropout_mpc import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 CTRLS = ["neural_mpc", "dropout_mpc", "cautious_dropout_mpc", "scenario_mpc"]
 METRICS = [

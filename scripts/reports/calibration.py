@@ -21,7 +21,7 @@ import os
 
 import numpy as np
 
-from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
+from dropout_mpc import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 MODELS = ("epistemic", "predictive", "calibrated")
 CONTROLLERS = ("dropout_mpc", "neural_mpc")

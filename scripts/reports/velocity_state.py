@@ -11,7 +11,7 @@ import json
 import sys
 
 import numpy as np
-from ..stats import t_interval
+from dropout_mpc.stats import t_interval
 
 
 def load(model, seed, k):

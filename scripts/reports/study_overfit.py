@@ -36,9 +36,10 @@ import sys
 
 import numpy as np
 
-from ..stats import bootstrap_mean, sign_test, wilson  # noqa: E402
+import dropout_mpc.stats  # noqa: E402
+from dropout_mpc.stats import bootstrap_mean, sign_test, wilson  # noqa: E402
 
-from .. import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
+from dropout_mpc import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
 
 UNC_MODELS = ("epistemic", "predictive", "calibrated")
 MODEL_ORDER = (
@@ -209,8 +210,9 @@ def paired(a_runs, b_runs, rng):
 def script_commit():
     """The commit that last changed this script or the package's statistics, marked when they have
     changes since."""
-    here = os.path.dirname(os.path.realpath(__file__))  # the source, also through build/python's links
-    files = [os.path.realpath(__file__), os.path.join(here, "..", "stats.py")]
+    here = os.path.dirname(os.path.realpath(__file__))
+    # the package's statistics: its source, also through build/python's links
+    files = [os.path.realpath(__file__), os.path.realpath(dropout_mpc.stats.__file__)]
     c = subprocess.run(
         ["git", "log", "-1", "--format=%h", "--"] + files, capture_output=True, text=True, cwd=here
     ).stdout.strip()
