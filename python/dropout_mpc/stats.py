@@ -1,5 +1,7 @@
-"""Statistics of the reports, one place: Wilson intervals, value-seeded bootstraps, the sign test,
-Wilcoxon signed-rank and t intervals (tests/python/test_stats.py holds them to scipy)."""
+"""Statistics of the reports, one place: Wilson intervals, value-seeded bootstraps, the ratio of
+pooled sums over resampled rows, the sign test, Wilcoxon signed-rank, t intervals
+(tests/python/test_stats.py holds them to scipy), and the excess kurtosis the run's calibration
+metrics use (the library's own, through _core)."""
 import math
 
 
@@ -32,6 +34,31 @@ def bootstrap_mean(values, rng=None, resamples=2000):
     idx = rng.integers(0, v.size, size=(resamples, v.size))
     m = v[idx].mean(axis=1)
     return (float(v.mean()), float(np.percentile(m, 2.5)), float(np.percentile(m, 97.5)))
+
+
+def bootstrap_ratio_of_sums(numerators, denominator, rng, resamples=2000):
+    """For each numerator, sum(num) / sum(den) over the rows (axis 0; vector-valued rows give one
+    ratio per component) and its 95 % percentile-bootstrap interval, the rows resampled with
+    replacement: one draw of row indices from `rng`, shared by every numerator. Returns a list
+    of (point, lo, hi), arrays of the rows' shape."""
+    import numpy as np
+
+    den = np.asarray(denominator, float)
+    nums = [np.asarray(n, float) for n in numerators]
+    idx = rng.integers(0, len(den), size=(resamples, len(den)))
+    out = []
+    for num in nums:
+        boot = np.array([num[i].sum(0) / den[i].sum(0) for i in idx])
+        out.append((num.sum(0) / den.sum(0), np.percentile(boot, 2.5, axis=0), np.percentile(boot, 97.5, axis=0)))
+    return out
+
+
+def excess_kurtosis(values):
+    """m4 / m2^2 - 3 of the finite values, moments about their mean; nan for fewer than 2 or a zero
+    m2 (control/calibration.hpp's excess_kurtosis, which metrics.json's z_kurtosis uses)."""
+    from . import _core
+
+    return _core.excess_kurtosis([float(v) for v in values])
 
 
 def sign_test(pos, neg):

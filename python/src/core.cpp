@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "dropout_mpc/control/calibration.hpp"
 #include "dropout_mpc/control/controller.hpp"
 #include "dropout_mpc/data/dataset.hpp"
 #include "dropout_mpc/data/kinematic_fit.hpp"
@@ -456,6 +457,8 @@ PYBIND11_MODULE(_core, m) {
   m.def("sweep_table", &sweep_table, py::arg("dir"));
   m.def("fit_unicycle_slip", &fit_slip, py::arg("theta"), py::arg("v"), py::arg("omega"), py::arg("xdot"),
         py::arg("ydot"), py::arg("thetadot"));
+  m.def("excess_kurtosis", &excess_kurtosis, py::arg("values"),
+        "m4 / m2^2 - 3 of the finite values (control/calibration.hpp), NaN for fewer than 2 or m2 = 0");
   m.def("format_number", &format_double, py::arg("x"), "A number as the run directory's CSV files print it");
   m.def("controller_names", &controller_names);
   m.def(

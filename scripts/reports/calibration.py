@@ -22,6 +22,7 @@ import os
 import numpy as np
 
 from dropout_mpc import rundir  # noqa: E402  (after matplotlib.use) the run directory's names and rule, the library's
+from dropout_mpc.stats import bootstrap_ratio_of_sums, excess_kurtosis  # noqa: E402
 
 MODELS = ("epistemic", "predictive", "calibrated")
 CONTROLLERS = ("dropout_mpc", "neural_mpc")
@@ -61,12 +62,8 @@ def load(sweep):
 def pooled(rows, rng):
     """Pooled (1-sigma, 2-sigma, NLL) per component and their bootstrap intervals over the rows."""
     n = np.array([r[4] for r in rows])
-    stats = [np.array([r[k] for r in rows]) for k in (5, 6, 7)]
-    point = [s.sum(0) / n.sum(0) for s in stats]
-    idx = rng.integers(0, len(rows), size=(2000, len(rows)))
-    boot = [np.array([s[i].sum(0) / n[i].sum(0) for i in idx]) for s in stats]
-    lo = [np.percentile(b, 2.5, axis=0) for b in boot]
-    hi = [np.percentile(b, 97.5, axis=0) for b in boot]
+    got = bootstrap_ratio_of_sums([[r[k] for r in rows] for k in (5, 6, 7)], n, rng)
+    point, lo, hi = ([g[j] for g in got] for j in range(3))
     return point, lo, hi, int(n.sum(0)[0])
 
 
@@ -133,20 +130,14 @@ def main():
 
 
 def kurtosis(paths):
+    """The excess kurtosis of z per component, pooled over the steps of the calibration.csv files."""
     z = {k: [] for k in ("z_x", "z_y", "z_theta")}
     for p in paths:
         with open(p, newline="") as f:
             for row in csv.DictReader(f):
                 for k in z:
-                    v = float(row[k])
-                    if np.isfinite(v):
-                        z[k].append(v)
-    out = []
-    for k in ("z_x", "z_y", "z_theta"):
-        a = np.array(z[k])
-        m2 = ((a - a.mean()) ** 2).mean()
-        out.append(((a - a.mean()) ** 4).mean() / m2**2 - 3 if len(a) > 1 and m2 > 0 else float("nan"))
-    return out
+                    z[k].append(float(row[k]))
+    return [excess_kurtosis(z[k]) for k in ("z_x", "z_y", "z_theta")]
 
 
 def intervals(runs, scenarios, rng):
@@ -174,11 +165,7 @@ def intervals(runs, scenarios, rng):
             n = np.array([r[4] for r in rows])
             cells = []
             for li in range(len(levels)):
-                s = np.array([r[9][li] for r in rows])
-                point = s.sum(0) / n.sum(0)
-                idx = rng.integers(0, len(rows), size=(2000, len(rows)))
-                boot = np.array([s[i].sum(0) / n[i].sum(0) for i in idx])
-                lo, hi = np.percentile(boot, 2.5, axis=0), np.percentile(boot, 97.5, axis=0)
+                ((point, lo, hi),) = bootstrap_ratio_of_sums([[r[9][li] for r in rows]], n, rng)
                 cells.append(", ".join(f"{point[j]:.3f} [{lo[j]:.3f}, {hi[j]:.3f}]" for j in range(3)))
                 if sc == "both":
                     both[(ctrl, li)] = point

@@ -71,3 +71,26 @@ def test_the_paired_ratio_bootstrap_resamples_pairs_together():
 def test_known_values():
     assert stats.sign_test(3, 10) == 0.09228515625 and stats.sign_test(10, 0) == 0.001953125
     assert stats.bootstrap_mean([1, 2, 3, 4], np.random.default_rng(0)) == (2.5, 1.5, 3.5)
+
+
+def test_excess_kurtosis_is_scipys_of_the_finite_values():
+    rng = np.random.default_rng(3)
+    for v in (rng.normal(size=200), rng.standard_t(4, size=500), rng.uniform(size=50)):
+        got = stats.excess_kurtosis([*v, float("nan"), float("inf")])
+        assert got == pytest.approx(st.kurtosis(v, fisher=True, bias=True), rel=1e-10)
+    assert math.isnan(stats.excess_kurtosis([1.0])) and math.isnan(stats.excess_kurtosis([2.0, 2.0, 2.0]))
+
+
+def test_bootstrap_ratio_of_sums_pools_rows_and_shares_one_draw():
+    """The point is the pooled ratio per component; every resample is a ratio of pooled sums over
+    the same rows for each numerator; a constant ratio has a zero-width interval."""
+    rng = np.random.default_rng(0)
+    den = rng.integers(5, 20, size=(30, 3)).astype(float)
+    a, b = den * 0.7, rng.uniform(size=(30, 3)) * den
+    (pa, la, ha), (pb, lb, hb) = stats.bootstrap_ratio_of_sums([a, b], den, np.random.default_rng(1), resamples=500)
+    assert np.allclose(pa, 0.7) and np.allclose(la, 0.7) and np.allclose(ha, 0.7)
+    assert np.allclose(pb, b.sum(0) / den.sum(0))
+    idx = np.random.default_rng(1).integers(0, 30, size=(500, 30))  # the same draw, by hand
+    boot = np.array([b[i].sum(0) / den[i].sum(0) for i in idx])
+    assert np.allclose(lb, np.percentile(boot, 2.5, axis=0)) and np.allclose(hb, np.percentile(boot, 97.5, axis=0))
+    assert np.all(lb < pb) and np.all(pb < hb)
