@@ -9,17 +9,52 @@ import numpy as np
 from dropout_mpc.stats import t_interval  # the seeds' 95 % t interval
 
 
-def pooled(tag, recipe, seed, folds):
-    """Row-weighted test MSE over the folds, for the network and the unicycle fitted on the same rows."""
-    net, uni, n = np.zeros(3), np.zeros(3), 0
-    per = []
-    for k in folds:
-        e = json.load(open(f"{out}/{tag}_{recipe}_s{seed}_k{k}.eval.json"))
-        m = e["n_scored"]
-        a, b = np.array(e["network"]["mse"]), np.array(e["unicycle_slip"]["mse"])
-        net, uni, n = net + m * a, uni + m * b, n + m
-        per.append((k, m, a, b))
-    return net / n, uni / n, per
+NAMES = {
+    "body16": "body frame, 16 softplus (shipped since issue 47)",
+    "relu16": "body frame, 16 relu (shipped from issue 22 to issue 47)",
+    "body128": "body frame, 128 relu (before)",
+    "theta": "theta, v, omega (before issue 22)",
+    "uni": "unicycle with slip",
+}
+RECIPES = ("body16", "relu16", "body128", "theta")
+
+
+def f3(x, p=3):
+    return ", ".join(f"{q:.{p}f}" for q in x)
+
+
+def column(rows, k):
+    return np.array([float(r[k]) for r in rows])
+
+
+class Study:
+    """The runs directory, the seeds, the last session, and the dataset's columns."""
+
+    def __init__(self, out, last, seeds):
+        self.out, self.last, self.seeds = out, last, seeds
+        self.rows = list(csv.DictReader(open(f"{out}/dataset.csv")))
+        self.s = np.array([int(r["session"]) for r in self.rows])
+        self.v, self.w, self.th = (column(self.rows, k) for k in ("v", "omega", "theta"))
+        self.Y = np.stack([column(self.rows, k) for k in ("xdot", "ydot", "thetadot")], 1)
+        # the unicycle with slip fitted on sessions 0..last-1 (the shipped model's training sessions)
+        self.fit = json.load(open(f"{out}/outer_body16_s0_k{last}.eval.json"))["unicycle_slip"]
+
+    def pooled(self, tag, recipe, seed, folds):
+        """Row-weighted test MSE over the folds, for the network and the unicycle fitted on the same rows."""
+        net, uni, n = np.zeros(3), np.zeros(3), 0
+        per = []
+        for k in folds:
+            e = json.load(open(f"{self.out}/{tag}_{recipe}_s{seed}_k{k}.eval.json"))
+            m = e["n_scored"]
+            a, b = np.array(e["network"]["mse"]), np.array(e["unicycle_slip"]["mse"])
+            net, uni, n = net + m * a, uni + m * b, n + m
+            per.append((k, m, a, b))
+        return net / n, uni / n, per
+
+    def unicycle(self, a, b, m):
+        """World-frame rates of the unicycle with slip (slip_v a, slip_omega b) on rows m."""
+        v, w, th = self.v, self.w, self.th
+        return np.stack([a * v[m] * np.cos(th[m]), a * v[m] * np.sin(th[m]), b * w[m]], 1)
 
 
 def spread(x):
@@ -32,7 +67,7 @@ def ratio_ci(r):
     return f"{m:.3f} [{lo:.3f}, {hi:.3f}]"
 
 
-def table(tag, recipes, folds, title):
+def table(st, tag, recipes, folds, title):
     print(
         f"| {title} | xdot | ydot | thetadot | network / unicycle (xdot, ydot, thetadot) | seeds at or below the "
         "unicycle |"
@@ -40,7 +75,7 @@ def table(tag, recipes, folds, title):
     print("|---|---|---|---|---|---|")
     uni = None
     for rc in recipes:
-        runs = [pooled(tag, rc, s, folds) for s in seeds]
+        runs = [st.pooled(tag, rc, s, folds) for s in st.seeds]
         nets = np.array([r[0] for r in runs])
         uni = runs[0][1]
         ratios = nets / uni
@@ -50,28 +85,14 @@ def table(tag, recipes, folds, title):
             + " | ".join(spread(nets[:, j]) for j in range(3))
             + " | "
             + ", ".join(ratio_ci(ratios[:, j]) for j in range(3))
-            + f" | {below[0]}, {below[1]}, {below[2]} of {len(seeds)} |"
+            + f" | {below[0]}, {below[1]}, {below[2]} of {len(st.seeds)} |"
         )
     print(f"| {NAMES['uni']} | " + " | ".join(f"{u:.4f}" for u in uni) + " | 1 | |")
 
 
-def unicycle(a, b, m):
-    """World-frame rates of the unicycle with slip (slip_v a, slip_omega b) on rows m."""
-    return np.stack([a * v[m] * np.cos(th[m]), a * v[m] * np.sin(th[m]), b * w[m]], 1)
-
-
-def main():
-    global out, seeds, NAMES, v, w, th
-    out, last, seeds = sys.argv[1], int(sys.argv[2]), [int(s) for s in sys.argv[3].split()]
-    NAMES = {
-        "body16": "body frame, 16 softplus (shipped since issue 47)",
-        "relu16": "body frame, 16 relu (shipped from issue 22 to issue 47)",
-        "body128": "body frame, 128 relu (before)",
-        "theta": "theta, v, omega (before issue 22)",
-        "uni": "unicycle with slip",
-    }
-
-    sd = ", ".join(str(s) for s in seeds)
+def recipes(st):
+    """Sections 1 and 2: the recipe choice on sessions 0..last-1, and every session held out."""
+    last, sd = st.last, ", ".join(str(s) for s in st.seeds)
     print("# Warthog: leave one logging session out (issue 22)\n")
     print(
         f"MSE per output (xdot, ydot, thetadot; (m/s)^2, (rad/s)^2), row-weighted over the held-out sessions. Each "
@@ -85,18 +106,17 @@ def main():
         f"chose 16 units over 128 (issue 22, with relu units), before session {last} was looked at with it. Issue "
         "47 made the units softplus (relu's kinks stall the MPC's solver) and keeps the choice.\n"
     )
-    table("inner", ["relu16", "body128"], range(last), "recipe")
+    table(st, "inner", ["relu16", "body128"], range(last), "recipe")
     print(f"\n## 2. Leave one session out, all {last + 1} sessions\n")
-    table("outer", ["body16", "relu16", "body128", "theta"], range(last + 1), "recipe")
+    table(st, "outer", list(RECIPES), range(last + 1), "recipe")
     print("\nPer session, seed 0 (the shipped seed):\n")
-    print(
-        "| held-out session | test rows | "
-        + " | ".join(NAMES[r] for r in ("body16", "relu16", "body128", "theta", "uni"))
-        + " |"
-    )
+    print("| held-out session | test rows | " + " | ".join(NAMES[r] for r in (*RECIPES, "uni")) + " |")
     print("|---|---|---|---|---|---|---|")
-    per = {rc: pooled("outer", rc, 0, range(last + 1))[2] for rc in ("body16", "relu16", "body128", "theta")}
-    f = lambda m: ", ".join(f"{v:.4f}" for v in m)  # noqa: E731
+    per = {rc: st.pooled("outer", rc, 0, range(last + 1))[2] for rc in RECIPES}
+
+    def f(m):
+        return ", ".join(f"{v:.4f}" for v in m)
+
     for i in range(last + 1):
         k, m, a, b = per["body16"][i]
         print(
@@ -104,21 +124,17 @@ def main():
             f"| {f(b)} |"
         )
     print(f"\nSession {last} alone (held out from training and from the recipe choice):\n")
-    table("outer", ["body16", "relu16", "body128", "theta"], [last], "recipe")
+    table(st, "outer", list(RECIPES), [last], "recipe")
 
-    # Session `last` inside and outside the training sessions' command range (the shipped model).
-    rows_ = list(csv.DictReader(open(f"{out}/dataset.csv")))
-    pred = list(csv.DictReader(open(f"{out}/shipped_pred.csv")))
-    col = lambda rs, k: np.array([float(r[k]) for r in rs])  # noqa: E731
-    s = np.array([int(r["session"]) for r in rows_])
-    v, w, th = col(rows_, "v"), col(rows_, "omega"), col(rows_, "theta")
-    Y = np.stack([col(rows_, k) for k in ("xdot", "ydot", "thetadot")], 1)
-    P = np.stack([col(pred, k) for k in ("xdot", "ydot", "thetadot")], 1)
+
+def inside_and_outside(st):
+    """Section 3: session `last` inside and outside the training sessions' command range (the shipped model)."""
+    last, s, v, w, Y = st.last, st.s, st.v, st.w, st.Y
+    pred = list(csv.DictReader(open(f"{st.out}/shipped_pred.csv")))
+    P = np.stack([column(pred, k) for k in ("xdot", "ydot", "thetadot")], 1)
     tr = s < last
-    fit = json.load(open(f"{out}/outer_body16_s0_k{last}.eval.json"))["unicycle_slip"]  # fitted on sessions 0..last-1
-    sv, sw = fit["slip_v"], fit["slip_omega"]
-
-    U = unicycle(sv, sw, slice(None))
+    sv, sw = st.fit["slip_v"], st.fit["slip_omega"]
+    U = st.unicycle(sv, sw, slice(None))
     te = s == last
     inside = te & (v >= v[tr].min()) & (v <= v[tr].max()) & (w >= w[tr].min()) & (w <= w[tr].max())
     print(f"\n## 3. Session {last}: inside and outside the training sessions' commands\n")
@@ -135,21 +151,24 @@ def main():
     print("|---|---|---|---|---|")
     for name, m in (("all", te), ("command inside the training range", inside), ("command outside it", te & ~inside)):
         mn, mu = ((P[m] - Y[m]) ** 2).mean(0), ((U[m] - Y[m]) ** 2).mean(0)
-        f3 = lambda x, p=4: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731
-        print(f"| {name} | {int(m.sum())} | {f3(mn)} | {f3(mu)} | {f3(mn / mu, 3)} |")
+        print(f"| {name} | {int(m.sum())} | {f3(mn, 4)} | {f3(mu, 4)} | {f3(mn / mu, 3)} |")
 
-    # 4. What is left to learn, for a model of the command and beyond it.
+
+def left_to_learn(st):
+    """Section 4's table: the unicycle on the held-out session itself, the seeds' average, and an
+    interval over which sessions were logged."""
+    last, seeds, s, Y, sd = st.last, st.seeds, st.s, st.Y, ", ".join(str(x) for x in st.seeds)
     print("\n## 4. What is left to learn\n")
     folds = range(last + 1)
     # Squared-error sums per fold (row), for the unicycle and for each seed (column) of the network.
-    per_seed = [pooled("outer", "body16", sd_, folds)[2] for sd_ in seeds]
+    per_seed = [st.pooled("outer", "body16", sd_, folds)[2] for sd_ in seeds]
     n_k = np.array([m for _, m, _, _ in per_seed[0]])
     uni_k = np.array([m * b for _, m, _, b in per_seed[0]])
     net_k = np.array([[m * a for _, m, a, _ in p_] for p_ in per_seed]).transpose(1, 0, 2)
 
     own = np.zeros(3)
     for k in folds:
-        ev = json.load(open(f"{out}/in_sample_k{k}.eval.json"))
+        ev = json.load(open(f"{st.out}/in_sample_k{k}.eval.json"))
         if not ev["baselines_fitted_on"].startswith("the scored rows"):
             sys.exit(
                 f"warthog_sessions.sh: session {k}: the in-sample unicycle was fitted on {ev['baselines_fitted_on']}"
@@ -160,15 +179,14 @@ def main():
         m = s == k
         preds = []
         for sd_ in seeds:
-            pr = list(csv.DictReader(open(f"{out}/outer_body16_s{sd_}_k{k}.pred.csv")))
-            preds.append(np.stack([col(pr, c) for c in ("xdot", "ydot", "thetadot")], 1)[m])
+            pr = list(csv.DictReader(open(f"{st.out}/outer_body16_s{sd_}_k{k}.pred.csv")))
+            preds.append(np.stack([column(pr, c) for c in ("xdot", "ydot", "thetadot")], 1)[m])
         avg += ((np.mean(preds, 0) - Y[m]) ** 2).sum(0)
     uni_all = uni_k.sum(0)
     rng = np.random.default_rng(0)
     draws = rng.integers(0, last + 1, size=(20000, last + 1))
     boot = net_k.mean(1)[draws].sum(1) / uni_k[draws].sum(1)
     lo, hi = np.percentile(boot, 2.5, 0), np.percentile(boot, 97.5, 0)
-    f3 = lambda x, p=3: ", ".join(f"{q:.{p}f}" for q in x)  # noqa: E731
     print(
         "MSE over the held-out sessions (xdot, ydot, thetadot), against the unicycle with slip fitted on the "
         "training sessions:\n"
@@ -190,12 +208,17 @@ def main():
         f"| average of the {len(seeds)} seeds' predictions (one network of {len(seeds)} x 16 units) | "
         f"{f3(avg / n_k.sum(), 4)} | {f3(avg / uni_all)} |"
     )
+
+
+def autocorrelation(st):
+    """Section 4's close: the forward rate's residual from the unicycle, along consecutive examples."""
+    s, Y, th, v = st.s, st.Y, st.th, st.v
     print(
         "\nThe session interval resamples the held-out sessions with replacement (20,000 draws). Consecutive "
         "examples of one segment (the next pose is the one the difference quotient reached): the body-frame forward "
-        f"rate's residual from the unicycle fitted on sessions 0-{last - 1} and its autocorrelation:\n"
+        f"rate's residual from the unicycle fitted on sessions 0-{st.last - 1} and its autocorrelation:\n"
     )
-    dp = np.stack([col(rows_, "x"), col(rows_, "y")], 1)
+    dp = np.stack([column(st.rows, "x"), column(st.rows, "y")], 1)
     step = dp[1:] - dp[:-1]
     speed = np.linalg.norm(Y[:-1, :2], axis=1)
     dt_ = np.linalg.norm(step, axis=1) / np.maximum(speed, 1e-12)
@@ -207,7 +230,7 @@ def main():
         & (np.linalg.norm(step - Y[:-1, :2] * dt_[:, None], axis=1) < 1e-4 + 1e-3 * np.linalg.norm(step, axis=1))
     )
     vx = np.cos(th) * Y[:, 0] + np.sin(th) * Y[:, 1]
-    res = vx - sv * v
+    res = vx - st.fit["slip_v"] * v
     acf = []
     for lag in (1, 2, 5, 10):
         ok = np.array([adj[i : i + lag].all() for i in range(len(adj) - lag + 1)])
@@ -223,6 +246,14 @@ def main():
         "unicycle with slip, the first-order lag line of `evaluate`, the kinematic network, a velocity-state network "
         "and a residual on the lag line)."
     )
+
+
+def main():
+    st = Study(sys.argv[1], int(sys.argv[2]), [int(s) for s in sys.argv[3].split()])
+    recipes(st)
+    inside_and_outside(st)
+    left_to_learn(st)
+    autocorrelation(st)
 
 
 if __name__ == "__main__":
