@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The style check (issue 48): C++ by clang-format-14 (.clang-format), Python by black and flake8
-# (pyproject.toml, .flake8). Prints every file that does not follow it and exits 1; run by the test
+# (pyproject.toml, .flake8), no Python function over 80 lines and no `global`. Prints every file that does not follow it and exits 1; run by the test
 # suite (tests/python/test_scripts.py). Fix a file with `clang-format-14 -i F` or `black F`.
 #   scripts/lint.sh           the repository's C++ and Python sources
 #   scripts/lint.sh FILE...   those files only (by their extension)
@@ -34,6 +34,23 @@ if [ ${#py[@]} -gt 0 ]; then
     bad=1
   fi
   flake8 --config "$root/.flake8" "${py[@]}" | sed 's/^/lint: /' || bad=1
+  # No Python function over 80 lines, and no `global` (issue 48): a report is a few functions of
+  # its data, not one long main over module state.
+  /usr/bin/python3 - "${py[@]}" <<'PY' || bad=1
+import ast
+import sys
+
+bad = 0
+for path in sys.argv[1:]:
+    for node in ast.walk(ast.parse(open(path).read(), path)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno + 1 > 80:
+            print(f"lint: {path}:{node.lineno}: {node.name} is {node.end_lineno - node.lineno + 1} lines (at most 80)")
+            bad = 1
+        if isinstance(node, ast.Global):
+            print(f"lint: {path}:{node.lineno}: global {', '.join(node.names)}")
+            bad = 1
+sys.exit(bad)
+PY
 fi
 [ $bad -eq 0 ] && echo "lint: ${#cxx[@]} C++ and ${#py[@]} Python files follow the style"
 exit $bad

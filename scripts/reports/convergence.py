@@ -73,9 +73,7 @@ def g(v):
     return f"{statistics.median(v):.1e}" if v else "-"
 
 
-def main():
-    out, stamp_line = sys.argv[1], sys.argv[2]
-    by = runs(out)
+def header(stamp_line):
     print("# Are the member solves converged? (issue 47)\n")
     print(stamp_line + "\n")
     print(
@@ -94,6 +92,11 @@ def main():
         "walk-through's model (configs/train_own.json, tanh) "
         "on its fitted plant.\n"
     )
+
+
+def table(by):
+    """One row per config, model and controller; returns the converged shares and polish p95s of
+    the solves run to convergence."""
     print(
         "| config | model | controller | solver (budget) | runs reached | converged share (seeds' range) | "
         "not converged by status | polish gap median / p95 | local gap median / p95 | step median [ms] |"
@@ -116,6 +119,10 @@ def main():
                 worst.append((share, config, model, c))
                 if r["p95p"]:
                     polish.append((statistics.median(r["p95p"]), config, model, c))
+    return worst, polish
+
+
+def below_targets(worst, polish):
     print()
     below = sorted(w for w in worst if w[0] < 0.99)
     print(
@@ -131,7 +138,10 @@ def main():
         + ".\n"
     )
 
-    # The step target: Dropout MPC on warthog_point_goal against point_goal, seed by seed.
+
+def step_target(by):
+    """The step target: Dropout MPC on warthog_point_goal against point_goal, seed by seed."""
+
     def steps(config, model):
         return {
             os.path.basename(d): json.load(open(os.path.join(d, "dropout_mpc", METRICS)))["step_time_ms"]["median"]
@@ -157,6 +167,14 @@ def main():
                 f"| {model} | {len(seeds)} | {statistics.mean(a):.2f} | {statistics.mean(b):.2f} | "
                 f"{r:.2f}x [{lo:.2f}, {hi:.2f}] |"
             )
+
+
+def main():
+    out, stamp_line = sys.argv[1], sys.argv[2]
+    by = runs(out)
+    header(stamp_line)
+    below_targets(*table(by))
+    step_target(by)
 
 
 if __name__ == "__main__":

@@ -26,13 +26,28 @@ def to_world(B, c, s):
     return np.stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1], B[:, 2]], 1)
 
 
-def fit_uni(idx):
-    """The library's least-squares slip fit (fit-plant's, evaluate's) on rows idx."""
-    return fit_unicycle_slip(th[idx], v[idx], w[idx], Yw[idx, 0], Yw[idx, 1], Yw[idx, 2])
+class Data:
+    """The dataset's columns: sessions S, heading th, command (v, w) and U, world-frame rates Yw and
+    the same in the body frame Yb (c, s: the heading's cosine and sine)."""
 
+    def __init__(self, path):
+        rows = list(csv.DictReader(open(path)))
+        D = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+        self.S = D["session"].astype(int)
+        self.th, self.v, self.w = D["theta"], D["v"], D["omega"]
+        self.Yw = np.stack([D["xdot"], D["ydot"], D["thetadot"]], 1)
+        self.c, self.s = np.cos(self.th), np.sin(self.th)
+        c, s, Yw = self.c, self.s, self.Yw
+        self.Yb = np.stack([c * Yw[:, 0] + s * Yw[:, 1], -s * Yw[:, 0] + c * Yw[:, 1], Yw[:, 2]], 1)  # body frame
+        self.U = np.stack([self.v, self.w], 1)
 
-def uni(sv, sw, idx):
-    return np.stack([sv * v[idx], 0 * v[idx], sw * w[idx]], 1)
+    def fit_uni(self, idx):
+        """The library's least-squares slip fit (fit-plant's, evaluate's) on rows idx."""
+        Yw = self.Yw
+        return fit_unicycle_slip(self.th[idx], self.v[idx], self.w[idx], Yw[idx, 0], Yw[idx, 1], Yw[idx, 2])
+
+    def uni(self, sv, sw, idx):
+        return np.stack([sv * self.v[idx], 0 * self.v[idx], sw * self.w[idx]], 1)
 
 
 def train_mlp(X, Y, H, act, epochs, lr, wd, seed):
@@ -79,59 +94,56 @@ def train_mlp(X, Y, H, act, epochs, lr, wd, seed):
     return f
 
 
-def loso(predict):
+def loso(d, predict):
     """Leave one session out: predict(tr, te, sv, sw) gives the body-frame rates of the rows te from
     the rows tr (sv, sw: the unicycle fitted on tr). Per-session world-frame MSE, and its row-weighted mean."""
     per = []
-    for k in range(S.max() + 1):
-        tr, te = S != k, S == k
-        sv, sw = fit_uni(tr)
-        per.append(((to_world(predict(tr, te, sv, sw), c[te], s[te]) - Yw[te]) ** 2).mean(0))
+    for k in range(d.S.max() + 1):
+        tr, te = d.S != k, d.S == k
+        sv, sw = d.fit_uni(tr)
+        per.append(((to_world(predict(tr, te, sv, sw), d.c[te], d.s[te]) - d.Yw[te]) ** 2).mean(0))
     per = np.array(per)
-    return per, (per * np.bincount(S)[:, None]).sum(0) / len(S)
+    return per, (per * np.bincount(d.S)[:, None]).sum(0) / len(d.S)
 
 
-def resid(H, act, wd):
-    return lambda tr, te, sv, sw: uni(sv, sw, te) + train_mlp(
-        U[tr], Yb[tr] - uni(sv, sw, tr), H, act, 100, 1e-3, wd, 0
-    )(U[te])
-
-
-def least_squares(j, F):
+def resid(d, H, act, wd):
     def predict(tr, te, sv, sw):
-        B = uni(sv, sw, te)
-        B[:, j] = F[te] @ np.linalg.lstsq(F[tr], Yb[tr, j], rcond=None)[0]
+        return d.uni(sv, sw, te) + train_mlp(d.U[tr], d.Yb[tr] - d.uni(sv, sw, tr), H, act, 100, 1e-3, wd, 0)(d.U[te])
+
+    return predict
+
+
+def least_squares(d, j, F):
+    def predict(tr, te, sv, sw):
+        B = d.uni(sv, sw, te)
+        B[:, j] = F[te] @ np.linalg.lstsq(F[tr], d.Yb[tr, j], rcond=None)[0]
         return B
 
     return predict
 
 
-def main():
-    global S, th, v, w, Yw, c, s, Yb, U
-    if any(a in ("-h", "--help") for a in sys.argv[1:]):
-        print(__doc__.strip())
-        sys.exit(0)
-    rows = list(csv.DictReader(open(sys.argv[1])))
-    D = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
-    S = D["session"].astype(int)
-    th, v, w = D["theta"], D["v"], D["omega"]
-    Yw = np.stack([D["xdot"], D["ydot"], D["thetadot"]], 1)
-    c, s = np.cos(th), np.sin(th)
-    Yb = np.stack([c * Yw[:, 0] + s * Yw[:, 1], -s * Yw[:, 0] + c * Yw[:, 1], Yw[:, 2]], 1)  # body frame
-    U = np.stack([v, w], 1)
+def networks(d):
+    """The unicycle, a plain network and two residuals over the unicycle, held out by session."""
+
+    def plain(tr, te, sv, sw):
+        return train_mlp(d.U[tr], d.Yb[tr], 128, "relu", 100, 1e-3, 0.0, 0)(d.U[te])
+
     res = {
-        "unicycle": loso(lambda tr, te, sv, sw: uni(sv, sw, te)),
-        "plain relu128": loso(lambda tr, te, sv, sw: train_mlp(U[tr], Yb[tr], 128, "relu", 100, 1e-3, 0.0, 0)(U[te])),
-        "resid relu128": loso(resid(128, "relu", 0.0)),
-        "resid tanh16": loso(resid(16, "tanh", 1e-3)),
+        "unicycle": loso(d, lambda tr, te, sv, sw: d.uni(sv, sw, te)),
+        "plain relu128": loso(d, plain),
+        "resid relu128": loso(d, resid(d, 128, "relu", 0.0)),
+        "resid tanh16": loso(d, resid(d, 16, "tanh", 1e-3)),
     }
     for name, (per, tot) in res.items():
         w_ = (per <= res["unicycle"][0] + 1e-15).sum(0)
         print(f"{name:16s} all {tot.round(4)}  sessions <= unicycle {w_}  s6 {per[-1].round(4)}")
 
+
+def features(d):
     # How much could any function of the command gain over the line, across sessions? Least squares on
     # features of (v, omega), one body-frame output at a time (the others as the unicycle), the same
     # leave-one-session-out folds; no training noise, so these are the families' own held-out figures.
+    v, w = d.v, d.w
     one = np.ones_like(v)
     FEATURES = [
         ("forward: v (the unicycle)", 0, [v]),
@@ -152,12 +164,15 @@ def main():
     ]
     print("\nleast squares on features of the command, leave one session out (world-frame MSE, all rows):")
     for label, j, cols in FEATURES:
-        print(f"  {label:30s} {loso(least_squares(j, np.stack(cols, 1)))[1].round(5)}")
+        print(f"  {label:30s} {loso(d, least_squares(d, j, np.stack(cols, 1)))[1].round(5)}")
 
+
+def forward_response(d):
     # Do the sessions share one forward response? The measured body-frame forward speed over the
     # commanded one, on nearly straight rows (|omega| < 0.3 rad/s), by commanded speed: the earlier
     # sessions (on the full log, 0-5: the shipped model's training sessions) against the last.
     print("\nforward speed / commanded speed, |omega| < 0.3, by commanded v (rows, mean ratio):")
+    S, v, w, Yb = d.S, d.v, d.w, d.Yb
     last = S.max()
     print(f"  v bin           sessions 0-{last - 1}      session {last}")
     edges = [-1.0, -0.7, -0.5, -0.3, -0.1, 0.1, 0.3, 0.5, 0.7, 1.0, 1.3, 1.7]
@@ -167,6 +182,16 @@ def main():
         for sel in (m & (S < last), m & (S == last)):
             cells.append(f"{sel.sum():4d} {np.mean(Yb[sel, 0] / v[sel]):6.3f}" if sel.sum() else "   0    -  ")
         print(f"  [{lo:5.1f}, {hi:5.1f})  {cells[0]:>14s}  {cells[1]:>14s}")
+
+
+def main():
+    if any(a in ("-h", "--help") for a in sys.argv[1:]):
+        print(__doc__.strip())
+        sys.exit(0)
+    d = Data(sys.argv[1])
+    networks(d)
+    features(d)
+    forward_response(d)
 
 
 if __name__ == "__main__":

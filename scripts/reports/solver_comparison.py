@@ -19,7 +19,7 @@ def fmt(x, p=2):
     return "-" if x != x else (f"{x:.{p}g}" if abs(x) < 1e-2 and x != 0 else f"{x:.{p}f}")
 
 
-def sweep_cells(names):
+def sweep_cells(out, names):
     """(scenario, M, lambda) -> the jobs of the named sweeps."""
     cells = {}
     for sweep in names:
@@ -64,7 +64,7 @@ SETTINGS = [
 ]
 
 
-def print_solver_table():
+def print_solver_table(out):
     """Per scenario and member solver: arrivals, times, step times and the audit's figures."""
     print(
         "| scenario | member solver | Dropout reached | Dropout time to goal [s] | Dropout step median / p95 [ms] |"
@@ -122,7 +122,7 @@ def print_solver_table():
     )
 
 
-def print_sweep_table():
+def print_sweep_table(out):
     """The M and lambda sweeps with box_ddp, own and feedback warm start."""
     print(
         "| scenario | M | lambda | Dropout MPC reached (box_ddp) | Dropout time to goal [s] | Dropout step median "
@@ -131,8 +131,8 @@ def print_sweep_table():
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
 
-    own = sweep_cells(["sweep_box_ddp_M", "sweep_box_ddp_lambda"])
-    feedback = sweep_cells(["sweep_box_ddp_feedback_M", "sweep_box_ddp_feedback_lambda"])
+    own = sweep_cells(out, ["sweep_box_ddp_M", "sweep_box_ddp_lambda"])
+    feedback = sweep_cells(out, ["sweep_box_ddp_feedback_M", "sweep_box_ddp_feedback_lambda"])
     for k in sorted(own):
         rs, fb = own[k], feedback.get(k, [])
         steps = [
@@ -149,7 +149,7 @@ def print_sweep_table():
         )
 
 
-def print_rank_swaps():
+def print_rank_swaps(out):
     """The member pairs that the used costs order the other way round from the reference costs."""
     print(
         "\nWhat the rank swaps behind median_spearman are: member pairs that the used costs order the other way"
@@ -176,15 +176,14 @@ def print_rank_swaps():
 
 
 def main():
-    global out
     if any(a in ("-h", "--help") for a in sys.argv[1:]):
         print(__doc__.strip())
         sys.exit(0)
 
     out = sys.argv[1]
-    print_solver_table()
-    print_sweep_table()
-    print_rank_swaps()
+    print_solver_table(out)
+    print_sweep_table(out)
+    print_rank_swaps(out)
 
 
 if __name__ == "__main__":

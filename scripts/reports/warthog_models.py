@@ -68,7 +68,8 @@ def closed_loop(rows):
     return total, paired
 
 
-def report(out, stamp):
+def prediction(out, stamp):
+    """The header and section 1: prediction on unseen sessions."""
     print("# Which model and plant the shipped Warthog configs run\n")
     print(stamp + "\n")
     print("`configs/warthog_parking.json` and `configs/warthog_point_goal.json` are the Warthog's: a model")
@@ -79,6 +80,10 @@ def report(out, stamp):
     print("seeds 0-4 (its report: `results/real_robot/velocity_state/report.md`).\n")
     for line in pooled_prediction(os.path.join(out, "velocity_state", "report.md")):
         print(line)
+
+
+def plant(out):
+    """Section 2: the plant fit-plant writes, and how the others replay against it."""
     fp = json.load(open(os.path.join(out, "fit_plant.json")))
     rep = {s["plant"]: s for s in fp["replay"]}
     print("\n## 2. The plant that replays best\n")
@@ -100,6 +105,10 @@ def report(out, stamp):
         f"{lag['delay']['estimate']:.2f} s [{lag['delay']['lo']:.2f}, {lag['delay']['hi']:.2f}]. The written plant "
         "has no delay, so there is no delay to compensate (`control.delay` stays 0).\n"
     )
+
+
+def closed_loop_section(out):
+    """Section 3: both models' closed loops on that plant. Returns the sweep's rows and its tallies."""
     print("## 3. Closed loop on that plant\n")
     rows = rundir.sweep_rows(os.path.join(out, "closed_loop"))
     seeds = sorted({int(r["seed"]) for r in rows})
@@ -119,6 +128,36 @@ def report(out, stamp):
         p = paired[c]
         diff = "-" if p is None else f"{p[0]:+.2f} s [{p[1]:+.2f}, {p[2]:+.2f}] over {p[3]} paired runs"
         print(f"- {c}: reached {'; '.join(cells)}; time to goal, velocity-state minus kinematic: {diff}.")
+    return rows, total, paired
+
+
+def against_velocity(total, paired):
+    """What speaks against the velocity-state model in closed loop, one phrase per finding."""
+    against = []
+    for c in CONTROLLERS:
+        (kk, kn), (vk, vn) = total[("kinematic", c)], total[("velocity-state", c)]
+        if vk / vn < kk / kn:
+            against.append(f"{c} reaches the goal less often with it ({vk}/{vn} against {kk}/{kn})")
+        p = paired[c]
+        if p is not None and p[1] > 0:  # the interval lies above 0
+            against.append(f"{c} arrives later with it ({p[0]:+.2f} s, interval above 0)")
+    return against
+
+
+def step_cost(rows):
+    """Dropout MPC's median step [ms] and mean converged share, per model."""
+    cost = {}
+    for w, model in MODELS.items():
+        mine = [r for r in rows if r["model.weights"] == w]
+        cost[model] = (
+            np.median([float(r["dropout_mpc_step_median_ms"]) for r in mine]),
+            np.mean([float(r["dropout_mpc_converged_share"]) for r in mine]),
+        )
+    return cost
+
+
+def plain_reading(out, rows, total, paired):
+    """What the configs run, and the plain reading that decides it."""
     shipped = {
         json.load(open(f"configs/{sc}.json"))["model"]["weights"] for sc in ("warthog_parking", "warthog_point_goal")
     }
@@ -134,14 +173,7 @@ def report(out, stamp):
         f"{', '.join(f'{x:.3f}' for x in pred['kinematic network'])}: "
         + ("the velocity-state model predicts every output better." if better else "not better on every output.")
     )
-    against = []
-    for c in CONTROLLERS:
-        (kk, kn), (vk, vn) = total[("kinematic", c)], total[("velocity-state", c)]
-        if vk / vn < kk / kn:
-            against.append(f"{c} reaches the goal less often with it ({vk}/{vn} against {kk}/{kn})")
-        p = paired[c]
-        if p is not None and p[1] > 0:  # the interval lies above 0
-            against.append(f"{c} arrives later with it ({p[0]:+.2f} s, interval above 0)")
+    against = against_velocity(total, paired)
     print(
         "- Closed loop on the written plant: "
         + (
@@ -151,14 +183,7 @@ def report(out, stamp):
         )
         + "."
     )
-    cost = {}
-    for w, model in MODELS.items():
-        mine = [r for r in rows if r["model.weights"] == w]
-        cost[model] = (
-            np.median([float(r["dropout_mpc_step_median_ms"]) for r in mine]),
-            np.mean([float(r["dropout_mpc_converged_share"]) for r in mine]),
-        )
-    (ks, kc), (vs, vc) = cost["kinematic"], cost["velocity-state"]
+    (ks, kc), (vs, vc) = (step_cost(rows)[m] for m in ("kinematic", "velocity-state"))
     print(
         f"- What it costs (Dropout MPC, both scenarios): step median {vs:.1f} ms against {ks:.1f} ms "
         f"({vs / ks:.1f}x: five states and four network inputs), {100 * vc:.1f} % of solves converged against "
@@ -188,7 +213,10 @@ def main(argv=None):
     if len(argv) != 2 or argv[0] in ("-h", "--help"):
         print(__doc__.strip())
         sys.exit(0 if argv and argv[0] in ("-h", "--help") else 2)
-    report(argv[0], argv[1])
+    out, stamp = argv
+    prediction(out, stamp)
+    plant(out)
+    plain_reading(out, *closed_loop_section(out))
 
 
 if __name__ == "__main__":

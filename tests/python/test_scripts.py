@@ -365,6 +365,11 @@ def test_sources_follow_the_style_and_a_file_that_does_not_is_named(tmp_path):
     assert f"not clang-formatted: {bad_cpp}" in r.stdout and f"not black-formatted: {bad_py}" in r.stdout
     assert f"{bad_py}:1:10: E401" in r.stdout and "F401 'os' imported but unused" in r.stdout
     assert subprocess.run(["bash", lint, str(good_py)], capture_output=True).returncode == 0
+    long_py = tmp_path / "long.py"
+    long_py.write_text("def f():\n    global x\n" + "    x = 1\n" * 80)
+    r = subprocess.run(["bash", lint, str(long_py)], capture_output=True, text=True)
+    assert r.returncode == 1 and f"{long_py}:1: f is 82 lines (at most 80)" in r.stdout
+    assert f"{long_py}:2: global x" in r.stdout
 
 
 def test_plant_identification_sh_reports_every_fit_it_made(tmp_path):

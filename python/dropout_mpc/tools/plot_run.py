@@ -35,7 +35,13 @@ ALL_CONTROLLERS = [
     ("scenario_mpc", "Scenario MPC", "tab:purple"),
     ("mean_vote_mpc", "Mean-vote MPC", "tab:orange"),
 ]
-CONTROLLERS = ALL_CONTROLLERS  # the run's, set in main()
+
+
+def ran(data):
+    """The (name, label, colour) of the controllers the run ran, in the figures' order."""
+    return [c for c in ALL_CONTROLLERS if c[0] in data]
+
+
 STATES = (("x", "m"), ("y", "m"), ("theta", "rad"))
 
 
@@ -86,7 +92,7 @@ def draw_paths(run_dir, cfg, data, metrics):
     start and the goal, to scale; obstacles, footprints along the paths and each first contact; the
     end of every run that missed the goal."""
     start, goal, tol = cfg["scenario"]["start"], cfg["scenario"]["goal"], cfg["scenario"]["tolerance"]
-    missed = [label for name, label, _ in CONTROLLERS if not metrics[name].get("reached_goal")]
+    missed = [label for name, label, _ in ran(data) if not metrics[name].get("reached_goal")]
     fig, ax = plt.subplots(figsize=(8.5, 6), layout="constrained")
     obstacles = cfg["scenario"].get("obstacles", [])
     radius = cfg["plant"].get("radius", 0.0)
@@ -111,8 +117,8 @@ def draw_paths(run_dir, cfg, data, metrics):
         )
     )
     # Fewer footprints and arrows per path as controllers are added, so that five stay readable.
-    crowd = len(CONTROLLERS)
-    for name, label, color in CONTROLLERS:
+    crowd = len(ran(data))
+    for name, label, color in ran(data):
         tr = data[name]["trajectory"]
         m = metrics[name]
         ax.plot(tr["x"], tr["y"], color=color, label=f"{label}: {outcome(m)}")
@@ -169,7 +175,7 @@ def draw_inputs(run_dir, cfg, summary, data):
     }
     fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True, layout="constrained")
     for i, (key, unit) in enumerate((("v", "v [m/s]"), ("omega", "omega [rad/s]"))):
-        for name, label, color in CONTROLLERS:
+        for name, label, color in ran(data):
             u = data[name]["inputs"]
             if not u:
                 continue
@@ -206,76 +212,82 @@ def draw_inputs(run_dir, cfg, summary, data):
     plt.close(fig)
 
 
+def per_state_figure(path, title, rows, draw, ylabel):
+    """One figure, one row per (state, unit) of rows, each drawn by draw(ax, key)."""
+    fig, axes = plt.subplots(len(rows), 1, figsize=(10, 2.3 * len(rows) + 0.8), sharex=True, layout="constrained")
+    for i, (key, unit) in enumerate(rows):
+        draw(axes[i], key)
+        axes[i].set_ylabel(ylabel(key, unit))
+        axes[i].grid(True, alpha=0.3)
+        if i == 0 or key == "v_b":  # the velocity rows have lines of their own
+            legend_outside(axes[i])
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(title, fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def draw_std(ax, key, data, model):
+    """The reported std of the next state's `key` (and the members' spread beside it)."""
+    for name, label, color in ran(data):
+        u = data[name]["uncertainty"]
+        if not u:
+            continue
+        if key in ("v_b", "omega_b"):  # the velocity state: the members' spread only
+            ax.plot(u["t"], u["epistemic_std_" + key], color=color, label=f"{label}: members' spread")
+            continue
+        ax.plot(u["t"], u["std_" + key], color=color, label=f"{label}: reported std")
+        if model != "epistemic":
+            ax.plot(
+                u["t"],
+                u["epistemic_std_" + key],
+                color=color,
+                ls="--",
+                alpha=0.6,
+                label=f"{label}: members' spread",
+            )
+
+
+def body_rates(tr, period):
+    """The body-frame forward and heading rates over each control period, from the poses."""
+    dx, dy, dth = np.diff(tr["x"]), np.diff(tr["y"]), wrap(np.diff(tr["theta"]))
+    th = tr["theta"][:-1]
+    return tr["t"][1:], (np.cos(th) * dx + np.sin(th) * dy) / period, dth / period
+
+
+def draw_state(ax, key, data, goal, period):
+    """The trajectories' `key` (the heading wrapped), with the goal's line."""
+    for name, label, color in ran(data):
+        tr = data[name]["trajectory"]
+        if key == "theta":
+            ax.plot(*broken(tr["t"], wrap(tr["theta"])), color=color, label=label)
+        elif key in ("v_b", "omega_b"):
+            t, v, w = body_rates(tr, period)
+            ax.plot(t, v if key == "v_b" else w, color=color, label=label)
+            u = data[name]["uncertainty"]
+            if u and "mean_" + key in u:
+                ax.plot(
+                    u["t"] + period,
+                    u["mean_" + key],
+                    color=color,
+                    ls=":",
+                    alpha=0.7,
+                    label=f"{label}: members' predicted mean",
+                )
+        else:
+            ax.plot(tr["t"], tr[key], color=color, label=label)
+    target = {"x": goal[0], "y": goal[1], "theta": wrap(goal[2])}.get(key)
+    if target is not None:
+        ax.axhline(target, color="k", ls="--", lw=0.8, label="goal")
+    if key == "theta":
+        ax.set_ylim(-np.pi * 1.05, np.pi * 1.05)
+
+
 def draw_per_state(run_dir, cfg, summary, data):
     """uncertainty.png and states.png: the std of the predicted next state and the state
     trajectories, one row per state (a velocity-state run adds v_b and omega_b)."""
     goal, period = cfg["scenario"]["goal"], cfg["control"]["period"]
-    velocity = any("mean_v_b" in data[n]["uncertainty"] for n, _, _ in CONTROLLERS)
-
-    def per_state(filename, title, rows, draw, ylabel):
-        fig, axes = plt.subplots(len(rows), 1, figsize=(10, 2.3 * len(rows) + 0.8), sharex=True, layout="constrained")
-        for i, (key, unit) in enumerate(rows):
-            draw(axes[i], i, key)
-            axes[i].set_ylabel(ylabel(key, unit))
-            axes[i].grid(True, alpha=0.3)
-            if i == 0 or key == "v_b":  # the velocity rows have lines of their own
-                legend_outside(axes[i])
-        axes[-1].set_xlabel("t [s]")
-        fig.suptitle(title, fontsize=10)
-        fig.savefig(os.path.join(run_dir, filename), dpi=120)
-        plt.close(fig)
-
-    def draw_std(ax, i, key):
-        for name, label, color in CONTROLLERS:
-            u = data[name]["uncertainty"]
-            if not u:
-                continue
-            if key in ("v_b", "omega_b"):  # the velocity state: the members' spread only
-                ax.plot(u["t"], u["epistemic_std_" + key], color=color, label=f"{label}: members' spread")
-                continue
-            ax.plot(u["t"], u["std_" + key], color=color, label=f"{label}: reported std")
-            if model != "epistemic":
-                ax.plot(
-                    u["t"],
-                    u["epistemic_std_" + key],
-                    color=color,
-                    ls="--",
-                    alpha=0.6,
-                    label=f"{label}: members' spread",
-                )
-
-    def body_rates(tr):
-        """The body-frame forward and heading rates over each control period, from the poses."""
-        dx, dy, dth = np.diff(tr["x"]), np.diff(tr["y"]), wrap(np.diff(tr["theta"]))
-        th = tr["theta"][:-1]
-        return tr["t"][1:], (np.cos(th) * dx + np.sin(th) * dy) / period, dth / period
-
-    def draw_state(ax, i, key):
-        for name, label, color in CONTROLLERS:
-            tr = data[name]["trajectory"]
-            if key == "theta":
-                ax.plot(*broken(tr["t"], wrap(tr["theta"])), color=color, label=label)
-            elif key in ("v_b", "omega_b"):
-                t, v, w = body_rates(tr)
-                ax.plot(t, v if key == "v_b" else w, color=color, label=label)
-                u = data[name]["uncertainty"]
-                if u and "mean_" + key in u:
-                    ax.plot(
-                        u["t"] + period,
-                        u["mean_" + key],
-                        color=color,
-                        ls=":",
-                        alpha=0.7,
-                        label=f"{label}: members' predicted mean",
-                    )
-            else:
-                ax.plot(tr["t"], tr[key], color=color, label=label)
-        target = {"x": goal[0], "y": goal[1], "theta": wrap(goal[2])}.get(key)
-        if target is not None:
-            ax.axhline(target, color="k", ls="--", lw=0.8, label="goal")
-        if key == "theta":
-            ax.set_ylim(-np.pi * 1.05, np.pi * 1.05)
-
+    velocity = any("mean_v_b" in data[n]["uncertainty"] for n, _, _ in ran(data))
     model = summary.get("uncertainty_model", "epistemic")
     what = {
         "epistemic": "the spread of the M MC-dropout members' next states",
@@ -283,20 +295,20 @@ def draw_per_state(run_dir, cfg, summary, data):
         "calibrated": "the members' spread with the residual, times the fitted scale",
     }.get(model, model)
     rows = list(STATES) + ([("v_b", "m/s"), ("omega_b", "rad/s")] if velocity else [])
-    per_state(
-        "uncertainty.png",
+    per_state_figure(
+        os.path.join(run_dir, "uncertainty.png"),
         f"std of the next state (M = {cfg['ensemble']['M']})\nuncertainty.model = {model}: {what}",
         rows,
-        draw_std,
+        lambda ax, key: draw_std(ax, key, data, model),
         lambda key, unit: f"std {key} [{unit}]",
     )
-    per_state(
-        "states.png",
+    per_state_figure(
+        os.path.join(run_dir, "states.png"),
         "state trajectories (heading wrapped to (-pi, pi]"
         + ("; v_b, omega_b: the body rates over each control period" if velocity else "")
         + ")",
         rows,
-        draw_state,
+        lambda ax, key: draw_state(ax, key, data, goal, period),
         lambda key, unit: f"{key} [{unit}]",
     )
 
@@ -334,13 +346,11 @@ def draw_horizons(run_dir, cfg, data):
 
 
 def main(run_dir):
-    global CONTROLLERS
     rundir.require_complete(run_dir, "tool.py plot_run")
     cfg = rundir.config(run_dir)
     summary = rundir.summary(run_dir)
-    CONTROLLERS = [c for c in ALL_CONTROLLERS if c[0] in cfg["controllers"]]
     data, metrics = {}, {}
-    for name, _, _ in CONTROLLERS:
+    for name, _, _ in [c for c in ALL_CONTROLLERS if c[0] in cfg["controllers"]]:
         d = os.path.join(run_dir, name)
         data[name] = {
             k.split(".")[0]: read_csv(os.path.join(d, k))
