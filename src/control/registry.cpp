@@ -19,7 +19,7 @@ const std::vector<ControllerSpec>& controller_registry() {
   static const std::vector<ControllerSpec> r = {
       {"neural_mpc", {false, true, true, false, false, "nn"}, make_neural_mpc},
       {"dropout_mpc", {true, true, true, false, true, "nn"}, make_dropout_mpc},
-      {"oracle_mpc", {false, false, false, true, false, "nn"}, make_oracle_mpc},
+      {"oracle_mpc", {false, false, false, true, false, "plant"}, make_oracle_mpc},
       {"cautious_dropout_mpc", {true, true, false, false, false, "nn"}, make_cautious_dropout_mpc},
       {"scenario_mpc", {false, false, false, false, false, "scenario", true}, make_scenario_mpc},
       {"mean_vote_mpc", {true, true, false, false, false, "nn"}, make_mean_vote_mpc},

@@ -464,6 +464,10 @@ TEST(Run, OracleMpcReachesBothGoalsOnThePlantsOwnModel) {
     EXPECT_NEAR(m["terminal_cost"]["B"][0][0].get<double>(), 0.1 * 0.95 * std::cos(th), 1e-12);
     EXPECT_NEAR(m["terminal_cost"]["B"][2][1].get<double>(), 0.1 * 0.9, 1e-12);
     EXPECT_EQ(test::read_text_csv(dir + "/run/oracle_mpc/members.csv").rows.size(), 0u);
+    // Its one solve per step is on the plant's model, and solves.csv says so (not the network's "nn").
+    const auto solves = test::read_text_csv(dir + "/run/oracle_mpc/solves.csv");
+    ASSERT_FALSE(solves.rows.empty());
+    for (const auto& row : solves.rows) EXPECT_EQ(row[2], "plant");
     // The first two controllers are the default ones, unchanged by the third.
     EXPECT_NE(r.output.find("oracle_mpc"), std::string::npos) << r.output;
   }

@@ -33,7 +33,8 @@ struct InputLog : LoopObserver {
 /// solves.csv, members.csv, horizons.csv; the solves by status, the terminal constraint, the
 /// obstacle violations and the cautious margins.
 struct SolveLog : LoopObserver {
-  /// solve_name: the controller's own solve in the member column ("nn"; scenario_mpc: "scenario").
+  /// solve_name: the controller's own solve in the member column ("nn"; oracle_mpc, on the plant's
+  /// model: "plant"; scenario_mpc: "scenario").
   /// layout: which state the solves start from, and so the trailing columns of solves.csv and
   /// horizons.csv (run_dir::solves_from_columns, horizons_velocity_columns).
   SolveLog(ControllerMetrics& m, std::string solve_name, run_dir::SolvedFrom layout = run_dir::SolvedFrom::Measured);
