@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The style check (issue 48): C++ by clang-format-14 (.clang-format), Python by black and flake8
-# (pyproject.toml, .flake8), no Python function over 80 lines and no `global`. Prints every file that does not follow it and exits 1; run by the test
-# suite (tests/python/test_scripts.py). Fix a file with `clang-format-14 -i F` or `black F`.
+# (pyproject.toml, .flake8), no Python function over 80 lines and no `global`. Prints every file
+# that does not follow it and exits 1; run by the test suite (tests/python/test_scripts.py). Fix a
+# file with `clang-format-14 -i F` or `black F`.
 #   scripts/lint.sh           the repository's C++ and Python sources
 #   scripts/lint.sh FILE...   those files only (by their extension)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
