@@ -31,6 +31,7 @@
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
+#include "dropout_mpc/util/text.hpp"
 
 namespace py = pybind11;
 
@@ -268,8 +269,8 @@ class PyModel {
     const std::size_t n = X.ndim() == 1 ? 1 : static_cast<std::size_t>(X.shape(0));
     const std::size_t c = static_cast<std::size_t>(X.ndim() == 1 ? X.shape(0) : X.shape(1));
     if (c != cols)
-      throw InputError(std::string(who) + ": X: expected " + std::to_string(cols) + " columns (" + join(columns()) +
-                       "), got " + std::to_string(c));
+      throw InputError(std::string(who) + ": X: expected " + std::to_string(cols) + " columns (" +
+                       join(columns(), ",") + "), got " + std::to_string(c));
     const double* data = X.data();
     for (std::size_t i = 0; i < n * cols; ++i)
       if (!std::isfinite(data[i]))
@@ -283,11 +284,6 @@ class PyModel {
                             samples > 0 ? o.std.data() + r * n_out : nullptr);
     }
     return o;
-  }
-  static std::string join(const std::vector<std::string>& v) {
-    std::string s;
-    for (const auto& x : v) s += (s.empty() ? "" : ",") + x;
-    return s;
   }
   std::string path_;
   Mlp mlp_;

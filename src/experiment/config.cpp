@@ -13,6 +13,7 @@
 #include "dropout_mpc/util/csv.hpp"
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
+#include "dropout_mpc/util/text.hpp"
 
 namespace dmpc {
 
@@ -220,18 +221,14 @@ std::vector<std::string> apply_model_defaults(ExperimentConfig& cfg, const Mlp& 
           held.push_back(at + " (the data reaches " + format_double(beyond) + ")");
       }
     }
-    auto join = [](const std::vector<std::string>& v) {
-      std::string s;
-      for (const std::string& e : v) s += (s.empty() ? "" : ", ") + e;
-      return s;
-    };
     if (!thin.empty())
       notes.push_back("mpc.input_bounds = \"model_range\": fewer than " + std::to_string(kMinRowsNearBound) + " of " +
                       cfg.weights + "'s training rows lie within " + format_double(100.0 * kNearBound) +
-                      " % of the range's width of " + join(thin) + ": the network has barely seen commands there");
+                      " % of the range's width of " + join(thin, ", ") +
+                      ": the network has barely seen commands there");
     if (!held.empty())
       notes.push_back(
-          "mpc.input_bounds = \"model_range\" bounds " + join(held) + " in rows " + cfg.weights +
+          "mpc.input_bounds = \"model_range\" bounds " + join(held, ", ") + " in rows " + cfg.weights +
           " was not trained on (its test split): train on them too to let the controller use them, or use \"config\"");
     cfg.mpc.u_min = lo;
     cfg.mpc.u_max = hi;

@@ -10,6 +10,7 @@
 #include "dropout_mpc/util/error.hpp"
 #include "dropout_mpc/util/fileio.hpp"
 #include "dropout_mpc/util/interrupt.hpp"
+#include "dropout_mpc/util/text.hpp"
 
 namespace dmpc {
 
@@ -111,11 +112,7 @@ std::size_t run_predict(const PredictOptions& opt) {
   std::vector<std::size_t> cols;
   for (const auto& name : names) {
     if (!in.has_column(name))
-      throw InputError(opt.input + ": missing column '" + name + "' (the model reads " + [&] {
-        std::string s;
-        for (const auto& n : names) s += (s.empty() ? "" : ",") + n;
-        return s;
-      }() + ")");
+      throw InputError(opt.input + ": missing column '" + name + "' (the model reads " + join(names, ",") + ")");
     cols.push_back(in.column(name));
   }
   const std::vector<std::string>& out_names = predictor.outputs();

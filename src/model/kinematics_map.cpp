@@ -6,6 +6,7 @@
 
 #include "dropout_mpc/util/angles.hpp"
 #include "dropout_mpc/util/error.hpp"
+#include "dropout_mpc/util/text.hpp"
 
 namespace dmpc {
 
@@ -14,11 +15,6 @@ constexpr int kMaxFeatures = 9;  // the features below, each at most once
 const std::vector<std::string> kFeatureNames = {"x",         "y",         "theta", "v",      "omega",
                                                 "sin_theta", "cos_theta", "v_b",   "omega_b"};
 const std::vector<std::string> kZ = {"x", "y", "theta", "v", "omega"};
-std::string join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& n : v) s += (s.empty() ? "" : ",") + n;
-  return s;
-}
 // The z index a raw feature copies (X .. Omega), or -1.
 int raw_index(Feature f) { return static_cast<int>(f) <= static_cast<int>(Feature::Omega) ? static_cast<int>(f) : -1; }
 // The index in z of a feature that copies one of z's components: z = (x, y, theta, v, omega)
@@ -67,7 +63,7 @@ KinematicsMap KinematicsMap::of(const std::vector<std::string>& inputs, OutputFr
     const auto it = std::find(kFeatureNames.begin(), kFeatureNames.end(), name);
     if (it == kFeatureNames.end())
       throw InputError(origin + ": inputs: '" + name + "' is not one of the controller's features [" +
-                       join(kFeatureNames) + "] (got [" + join(inputs) + "])");
+                       join(kFeatureNames, ",") + "] (got [" + join(inputs, ",") + "])");
     const Feature f = static_cast<Feature>(it - kFeatureNames.begin());
     if (std::find(m.features_.begin(), m.features_.end(), f) != m.features_.end())
       throw InputError(origin + ": inputs: duplicate name '" + name + "'");
@@ -76,7 +72,7 @@ KinematicsMap KinematicsMap::of(const std::vector<std::string>& inputs, OutputFr
   for (Feature need : {Feature::V, Feature::Omega})
     if (std::find(m.features_.begin(), m.features_.end(), need) == m.features_.end())
       throw InputError(origin + ": inputs: the controller needs '" + kFeatureNames[static_cast<int>(need)] +
-                       "' among the inputs, got [" + join(inputs) + "]");
+                       "' among the inputs, got [" + join(inputs, ",") + "]");
   m.velocity_ = std::any_of(m.features_.begin(), m.features_.end(),
                             [](Feature f) { return f == Feature::VB || f == Feature::OmegaB; });
   m.plain_ = frame == OutputFrame::World &&
@@ -92,9 +88,9 @@ KinematicsMap KinematicsMap::of(const Mlp& mlp, const std::string& origin) {
   else if (mlp.output_names == body_output_names())
     frame = OutputFrame::Body;
   else
-    throw InputError(origin + ": outputs: the controller needs [" + join(world_output_names()) +
-                     "] (world frame) or [" + join(body_output_names()) + "] (body frame), got [" +
-                     join(mlp.output_names) + "]");
+    throw InputError(origin + ": outputs: the controller needs [" + join(world_output_names(), ",") +
+                     "] (world frame) or [" + join(body_output_names(), ",") + "] (body frame), got [" +
+                     join(mlp.output_names, ",") + "]");
   return of(mlp.input_names, frame, origin);
 }
 

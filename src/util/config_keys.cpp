@@ -1,4 +1,5 @@
 #include "dropout_mpc/util/config_keys.hpp"
+#include "dropout_mpc/util/text.hpp"
 
 #include <algorithm>
 #include <climits>
@@ -28,12 +29,6 @@ std::string bound_text(const ConfigKey& k) {
   if (lo) return (k.lo_open ? "> " : ">= ") + number_text(k.lo);
   if (hi) return (k.hi_open ? "< " : "<= ") + number_text(k.hi);
   return "";
-}
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
 }
 
 }  // namespace
@@ -140,7 +135,7 @@ std::string type_text(const ConfigKey& k) {
       t = "integer" + (b.empty() ? "" : " " + b);
       break;
     case K::Choice:
-      t = "one of " + joined(k.choices);
+      t = "one of " + join(k.choices, ", ");
       break;
     case K::String:
       t = k.non_empty ? "non-empty string" : "string";
@@ -155,7 +150,7 @@ std::string type_text(const ConfigKey& k) {
       t = "list of integers" + (b.empty() ? "" : " " + b);
       break;
     case K::Names:
-      t = "non-empty list of distinct names from " + joined(k.choices);
+      t = "non-empty list of distinct names from " + join(k.choices, ", ");
       break;
     case K::Strings:
       t = "non-empty list of strings";
@@ -237,11 +232,11 @@ std::vector<long long> KeyedReader::integer_list(const std::string& key) const {
 std::vector<std::string> KeyedReader::names(const std::string& key) const {
   const ConfigKey& k = spec(key, K::Names);
   const nlohmann::json& a = r_.at(key);
-  if (!a.is_array() || a.empty()) r_.fail(key, "expected a non-empty array of names from " + joined(k.choices));
+  if (!a.is_array() || a.empty()) r_.fail(key, "expected a non-empty array of names from " + join(k.choices, ", "));
   std::vector<std::string> out;
   for (const auto& n : a) {
     if (!n.is_string() || std::find(k.choices.begin(), k.choices.end(), n.get<std::string>()) == k.choices.end())
-      r_.fail(key, "expected names from " + joined(k.choices) + ", got " + n.dump());
+      r_.fail(key, "expected names from " + join(k.choices, ", ") + ", got " + n.dump());
     if (std::find(out.begin(), out.end(), n.get<std::string>()) != out.end()) r_.fail(key, "duplicate " + n.dump());
     out.push_back(n.get<std::string>());
   }
