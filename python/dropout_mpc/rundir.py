@@ -160,6 +160,11 @@ def _head(t, r):
     }
 
 
+def reached(row, controller):
+    """Whether a summary.csv row (sweep_rows) says `controller` reached the goal."""
+    return row[f"{controller}_reached"] in ("1", "true")
+
+
 def sweep_rows(path):
     """summary.csv's rows, as dicts of text exactly as `summarize` writes them, gathered by the
     library from the sweep's complete run directories now (nothing read from summary.csv, nothing

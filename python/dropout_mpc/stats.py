@@ -16,6 +16,20 @@ def wilson(k, n, z=1.959964):
     return (max(0.0, c - h), min(1.0, c + h))
 
 
+def wilson_cell(k, n):
+    """'k/n [lo-hi]': k successes in n with their 95 % Wilson interval, as the closed-loop tables print it."""
+    lo, hi = wilson(k, n)
+    return f"{k}/{n} [{lo:.2f}-{hi:.2f}]"
+
+
+def mean_sd(values):
+    """'mean +- sd' (the sample sd) of the values to one decimal; '-' for fewer than two."""
+    import numpy as np
+
+    v = np.asarray(values, float)
+    return f"{v.mean():.1f} +- {v.std(ddof=1):.1f}" if v.size > 1 else "-"
+
+
 def bootstrap_mean(values, rng=None, resamples=2000):
     """Mean of values and its 95 % percentile-bootstrap interval (nan when empty).
 

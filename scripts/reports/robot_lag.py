@@ -12,7 +12,7 @@ import sys
 import numpy as np
 
 from dropout_mpc import rundir
-from dropout_mpc.stats import wilson
+from dropout_mpc.stats import mean_sd, wilson_cell
 
 CONTROLLERS = ("neural_mpc", "dropout_mpc")
 
@@ -22,8 +22,7 @@ def line(total, model, cd):
 
     def one(c):
         k, n, ts = total[(model, cd, c)]
-        lo, hi = wilson(k, n)
-        return f"{c} {k}/{n} [{lo:.2f}-{hi:.2f}] (time to goal {np.mean(ts):.1f} s)"
+        return f"{c} {wilson_cell(k, n)} (time to goal {np.mean(ts):.1f} s)"
 
     return "; ".join(one(c) for c in CONTROLLERS)
 
@@ -58,13 +57,11 @@ def main(argv=None):
             for sc in sorted({r["scenario"] for r in rows}):
                 mine = [r for r in rows if r["scenario"] == sc]
                 for c in CONTROLLERS:
-                    ok = [r for r in mine if r[f"{c}_reached"] in ("1", "true")]
-                    lo, hi = wilson(len(ok), len(mine))
-                    t = np.array([float(r[f"{c}_time_to_goal"]) for r in ok])
+                    ok = [r for r in mine if rundir.reached(r, c)]
+                    t = [float(r[f"{c}_time_to_goal"]) for r in ok]
                     p = np.array([float(r[f"{c}_path_length"]) for r in mine])
-                    tt = f"{t.mean():.1f} +- {t.std(ddof=1):.1f}" if len(t) > 1 else "-"
                     print(
-                        f"| {model} | {cd} | {sc} | {c} | {len(ok)}/{len(mine)} [{lo:.2f}-{hi:.2f}] | {tt} | "
+                        f"| {model} | {cd} | {sc} | {c} | {wilson_cell(len(ok), len(mine))} | {mean_sd(t)} | "
                         f"{p.mean():.1f} |"
                     )
                     k, n, ts = total.get((model, cd, c), (0, 0, []))
@@ -85,7 +82,7 @@ def main(argv=None):
     for weights, model in models.items():
         for r in rundir.sweep_rows(f"{runs}/control_delay_{delay}"):
             for c in CONTROLLERS:
-                if r["model.weights"] == weights and r[f"{c}_reached"] not in ("1", "true"):
+                if r["model.weights"] == weights and not rundir.reached(r, c):
                     missed.append(
                         f"{model} {c} {r['scenario']} seed {r['seed']} (final position error "
                         f"{float(r[f'{c}_final_position_error']):.3f} m)"

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 
 from dropout_mpc import rundir
-from dropout_mpc.stats import t_interval, wilson
+from dropout_mpc.stats import mean_sd, t_interval, wilson_cell
 
 CONTROLLERS = ("neural_mpc", "dropout_mpc")
 MODELS = {"data/warthog_mlp.json": "kinematic", "data/warthog_velocity_mlp.json": "velocity-state"}
@@ -27,10 +27,6 @@ def pooled_prediction(path):
     return [line for line in lines[start + 1 : end] if line.strip()]
 
 
-def reached(r, c):
-    return r[f"{c}_reached"] in ("1", "true")
-
-
 def closed_loop(rows):
     """Per model, scenario and controller: reached (Wilson), time to goal, step median, converged share;
     then the paired time to goal, velocity-state minus kinematic, over the seeds where both reached."""
@@ -41,14 +37,12 @@ def closed_loop(rows):
         for sc in sorted({r["scenario"] for r in rows}):
             mine = [r for r in rows if r["model.weights"] == w and r["scenario"] == sc]
             for c in CONTROLLERS:
-                ok = [r for r in mine if reached(r, c)]
-                lo, hi = wilson(len(ok), len(mine))
-                t = np.array([float(r[f"{c}_time_to_goal"]) for r in ok])
+                ok = [r for r in mine if rundir.reached(r, c)]
+                t = [float(r[f"{c}_time_to_goal"]) for r in ok]
                 step = np.median([float(r[f"{c}_step_median_ms"]) for r in mine])
                 conv = np.mean([float(r[f"{c}_converged_share"]) for r in mine])
-                tt = f"{t.mean():.1f} +- {t.std(ddof=1):.1f}" if len(t) > 1 else "-"
                 print(
-                    f"| {model} | {sc} | {c} | {len(ok)}/{len(mine)} [{lo:.2f}-{hi:.2f}] | {tt} | {step:.1f} | "
+                    f"| {model} | {sc} | {c} | {wilson_cell(len(ok), len(mine))} | {mean_sd(t)} | {step:.1f} | "
                     f"{100 * conv:.1f} % |"
                 )
                 k, n = total.get((model, c), (0, 0))
@@ -62,7 +56,7 @@ def closed_loop(rows):
             d += [
                 float(vel[s][f"{c}_time_to_goal"]) - float(kin[s][f"{c}_time_to_goal"])
                 for s in kin
-                if s in vel and reached(kin[s], c) and reached(vel[s], c)
+                if s in vel and rundir.reached(kin[s], c) and rundir.reached(vel[s], c)
             ]
         paired[c] = (*t_interval(d), len(d)) if len(d) > 1 else None
     return total, paired
@@ -123,8 +117,7 @@ def closed_loop_section(out):
         cells = []
         for model in MODELS.values():
             k, n = total[(model, c)]
-            lo, hi = wilson(k, n)
-            cells.append(f"{model} {k}/{n} [{lo:.2f}-{hi:.2f}]")
+            cells.append(f"{model} {wilson_cell(k, n)}")
         p = paired[c]
         diff = "-" if p is None else f"{p[0]:+.2f} s [{p[1]:+.2f}, {p[2]:+.2f}] over {p[3]} paired runs"
         print(f"- {c}: reached {'; '.join(cells)}; time to goal, velocity-state minus kinematic: {diff}.")

@@ -94,3 +94,9 @@ def test_bootstrap_ratio_of_sums_pools_rows_and_shares_one_draw():
     boot = np.array([b[i].sum(0) / den[i].sum(0) for i in idx])
     assert np.allclose(lb, np.percentile(boot, 2.5, axis=0)) and np.allclose(hb, np.percentile(boot, 97.5, axis=0))
     assert np.all(lb < pb) and np.all(pb < hb)
+
+
+def test_wilson_cell_and_mean_sd_print_the_tables_cells():
+    lo, hi = stats.wilson(7, 10)
+    assert stats.wilson_cell(7, 10) == f"7/10 [{lo:.2f}-{hi:.2f}]" == "7/10 [0.40-0.89]"
+    assert stats.mean_sd([9.0, 11.0]) == "10.0 +- 1.4" and stats.mean_sd([3.0]) == "-" and stats.mean_sd([]) == "-"
