@@ -64,6 +64,7 @@ BoxDdpSolverT<NX>::BoxDdpSolverT(const OcpT<NX>& s, const BoxDdpOptions& o, std:
       u_(2 * s.N),
       u_new_(2 * s.N),
       grad_(2 * s.N),
+      d_(2 * s.N),
       W_(s.N),
       W_psd_(s.N),
       rate_(s.has_rate_terms()) {
@@ -243,6 +244,49 @@ double BoxDdpSolverT<NX>::minimize(double J, SolveResult& r) {
   }
   r.iterations += it;
   if (r.status == SolveStatus::MaxEval && stationary(J, true)) r.status = SolveStatus::Ok;
+  if (rate_ && r.status == SolveStatus::Roundoff) J = polish(J, r);
+  return J;
+}
+
+template <int NX>
+double BoxDdpSolverT<NX>::polish(double J, SolveResult& r) {
+  const BoxDdpOptions& d = o_;
+  for (int step = 0; step < kPolishSteps; ++step) {
+    // The model at u_: problem_'s cached rollout is u_'s, with its Jacobians (cost() with grad_).
+    ddp_state_cost(problem_, lc_);
+    const std::vector<MatZ>* W = nullptr;
+    if (d.hessian == BoxDdpOptions::Hessian::Exact) {
+      stage_hessians();
+      W = &W_;
+    }
+    const double slope = rate_qp_step(problem_, lc_, W, u_.data(), grad_.data(), d_);
+    if (!(slope < 0.0)) break;
+    bool accepted = false;
+    double alpha = 1.0;
+    for (int ls = 0; ls < d.line_search_steps && !accepted; ++ls, alpha *= 0.5) {
+      // Feasible for every alpha in [0, 1]; the window clamp only removes rounding.
+      Vec2 lo = s_.u_min, hi = s_.u_max;
+      for (int i = 0; i < 2 * s_.N; ++i) {
+        if (i % 2 == 0)
+          problem_.rate_window(i == 0 ? problem_.previous_input() : Vec2(u_new_[i - 2], u_new_[i - 1]), lo, hi);
+        u_new_[i] = std::clamp(u_[i] + alpha * d_[i], lo[i % 2], hi[i % 2]);
+      }
+      ++rollouts_;
+      accepted = ddp_accept(J, problem_.cost(u_new_.data(), nullptr), -alpha * slope, d.accept);
+    }
+    if (!accepted) {
+      problem_.cost(u_.data(), grad_.data());  // back to u_'s rollout
+      break;
+    }
+    std::swap(u_, u_new_);
+    ++rollouts_;
+    ++r.iterations;
+    J = problem_.cost(u_.data(), grad_.data());
+    if (stationary(J, true)) {
+      r.status = SolveStatus::Ok;
+      break;
+    }
+  }
   return J;
 }
 

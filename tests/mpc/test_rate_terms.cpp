@@ -9,6 +9,7 @@
 
 #include "dropout_mpc/model/mlp_io.hpp"
 #include "dropout_mpc/mpc/box_ddp.hpp"
+#include "dropout_mpc/mpc/kkt.hpp"
 #include "support/test_util.hpp"
 
 namespace dmpc {
@@ -250,6 +251,110 @@ TEST(RateTerms, BothSolversKeepTheLimitsAndAgreeOnTheCost) {
     agree += cost[1] <= 1.01 * cost[0];
   }
   EXPECT_EQ(agree, 3);
+}
+
+// The polish's condensed Hessian against central differences of the gradient, on a
+// linear-quadratic problem with the rate cost (where Gauss-Newton is the exact Hessian); the same
+// Hessian of a model with the rate weight 10 % off is caught.
+TEST(RateTerms, TheCondensedHessianMatchesCentralDifferencesAndAWrongRateWeightIsCaught) {
+  Mlp mlp = kinematics_mlp({5, 3}, 7);
+  mlp.dropout_sites.clear();
+  Ocp s = rate_ocp();
+  s.N = 8;
+  s.P = Mat3(Vec3(30, 40, 5).asDiagonal());
+  auto hessian = [&](const Ocp& o, const std::vector<double>& u) {
+    ShootingProblem p(o, mlp);
+    p.set_initial_state(Vec3(0.2, -0.1, 0.3));
+    p.set_reference(Vec3(0.5, 1.0, 0.2));
+    p.set_previous_input(Vec2(-0.3, 0.6));
+    std::vector<double> g(2 * s.N);
+    p.cost(u.data(), g.data());
+    DdpStateCost lc;
+    ddp_state_cost(p, lc);
+    return condensed_hessian(p, lc, nullptr);
+  };
+  ShootingProblem p(s, mlp);
+  p.set_initial_state(Vec3(0.2, -0.1, 0.3));
+  p.set_reference(Vec3(0.5, 1.0, 0.2));
+  p.set_previous_input(Vec2(-0.3, 0.6));
+  const int n = 2 * s.N;
+  Eigen::VectorXd z(n);
+  Rng rng(3);
+  for (int i = 0; i < n; ++i) z[i] = rng.uniform(-0.5, 0.5);
+  auto grad = [&](const Eigen::VectorXd& zz) {
+    Eigen::VectorXd g(n);
+    p.cost(zz.data(), g.data());
+    return g;
+  };
+  const Eigen::MatrixXd H_fd = test::fd_jacobian(grad, z);
+  const std::vector<double> u(z.data(), z.data() + n);
+  EXPECT_LT(test::jacobian_error(hessian(s, u), H_fd), 1e-6);
+  Ocp wrong = s;
+  wrong.R_delta[0] *= 1.1;
+  EXPECT_GT(test::jacobian_error(hessian(wrong, u), H_fd), 1e-3);
+}
+
+// box_ddp's polish step (rate_qp_step) on a linear-quadratic problem whose rate limits and box
+// bind in chains (the corner where DDP's per-knot QP stalls, issue 47): from a feasible start
+// it reaches the constrained minimum (the KKT residual of kkt.hpp at rounding) in at most three
+// steps, each lowering J and inside the limits to 1e-9 before the clamp that box_ddp applies.
+TEST(RateTerms, ThePolishStepReachesTheKktPointOfALinearQuadraticProblemWhereTheLimitsBind) {
+  Mlp mlp = kinematics_mlp({5, 3}, 7);
+  mlp.dropout_sites.clear();
+  Ocp s;
+  s.N = 10;
+  s.P = Mat3(Vec3(300, 400, 50).asDiagonal());
+  s.u_min = Vec2(-0.4, -2.0);
+  s.u_max = Vec2(0.4, 2.0);
+  s.R_delta = Vec2(2.0, 0.5);
+  s.du_max = Vec2(1.5, 2.0);
+  const Vec2 prev(-0.3, 0.45), w = s.du_max * s.dt;
+  ShootingProblem p(s, mlp);
+  p.set_initial_state(Vec3(0.2, -0.1, 0.3));
+  p.set_reference(Vec3(0.5, 0.6, 0.2));
+  p.set_previous_input(prev);
+  std::vector<double> u = constant_guess(s.N, prev[0], prev[1]), g(2 * s.N), d;
+  double J = p.cost(u.data(), g.data());
+  double gmax0 = 0.0;
+  for (double v : g) gmax0 = std::max(gmax0, std::abs(v));
+  auto kkt = [&] { return box_rate_kkt_residual(u.data(), g.data(), s.N, s.u_min, s.u_max, prev, w); };
+  int steps = 0;
+  for (; steps < 3 && kkt() > 1e-12 * gmax0; ++steps) {
+    DdpStateCost lc;
+    ddp_state_cost(p, lc);
+    ASSERT_LT(rate_qp_step(p, lc, nullptr, u.data(), g.data(), d), 0.0) << steps;
+    Vec2 lo, hi;
+    for (int i = 0; i < 2 * s.N; ++i) {
+      if (i % 2 == 0) p.rate_window(i == 0 ? prev : Vec2(u[i - 2], u[i - 1]), lo, hi);
+      const double v = u[i] + d[i];
+      EXPECT_LE(std::max(v - hi[i % 2], lo[i % 2] - v), 1e-9) << steps << " " << i;
+      u[i] = std::clamp(v, lo[i % 2], hi[i % 2]);
+    }
+    const double J_new = p.cost(u.data(), g.data());
+    EXPECT_LT(J_new, J) << steps;
+    J = J_new;
+  }
+  EXPECT_LE(kkt(), 1e-12 * gmax0) << steps;
+  // The limits bind (v on its box, omega ramping at its rate limit up and down), so this is not
+  // the unconstrained minimum.
+  int at_rate = 0, at_box = 0;
+  for (int k = 0; k < s.N; ++k)
+    for (int j = 0; j < 2; ++j) {
+      const double v = u[2 * k + j], before = k == 0 ? prev[j] : u[2 * k + j - 2];
+      at_rate += std::abs(v - before) >= w[j] - 1e-12;
+      at_box += std::abs(v) >= s.u_max[j] - 1e-12;
+    }
+  EXPECT_GE(at_rate, 5);
+  EXPECT_GE(at_box, 5);
+  // The whole solver from the same start ends there too, converged.
+  BoxDdpSolver solver(s, BoxDdpOptions{}, mlp);
+  solver.problem().set_initial_state(Vec3(0.2, -0.1, 0.3));
+  solver.problem().set_reference(Vec3(0.5, 0.6, 0.2));
+  solver.problem().set_previous_input(prev);
+  const std::vector<double> guess = constant_guess(s.N, prev[0], prev[1]);
+  const SolveResult r = solver.solve(guess, guess);
+  EXPECT_EQ(r.status, SolveStatus::Ok);
+  EXPECT_NEAR(r.cost, J, 1e-9 * J);
 }
 
 // The SLSQP driver tells its own breakdown from the model's: a callback handed a non-finite

@@ -26,10 +26,11 @@
 /// full step and grows fourfold after an accepted alpha < 1/4. Once mu exceeds reg_max the solve
 /// stops with status Roundoff (stalled: near a discontinuity of the model, e.g. the network's
 /// heading input wrapping at +-pi, only ever shorter steps are accepted), unless the iterate passes
-/// the first-order test there. Converged (status Ok): ||P_box(dJ/du)||_inf <= grad_tol max(1, J)
-/// (with rate limits the KKT residual of kkt.hpp instead: the per-knot projection is no
-/// first-order test when neighbouring knots are coupled), or a slope whose full-step gain
-/// -slope <= ftol_rel max(1, J).
+/// the first-order test there; with the input-rate terms a stall is first polished by SQP steps
+/// over all inputs at once (polish, rate_qp_step), which end it converged at a KKT point. Converged (status Ok):
+/// ||P_box(dJ/du)||_inf <= grad_tol max(1, J) (with rate limits the KKT residual of kkt.hpp instead: the per-knot
+/// projection is no first-order test when neighbouring knots are coupled), or a slope whose full-step gain -slope <=
+/// ftol_rel max(1, J).
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -113,6 +114,34 @@ bool ddp_backward_pass_rate(const DdpStateCostT<NX>& c, const double* u, const S
                             DdpGainsT<NX>& gains, const std::vector<MatN<NX + 2, NX + 2>>* W = nullptr,
                             std::vector<MatN<NX + 2, NX + 2>>* W_projected = nullptr, int* n_projected = nullptr);
 
+/// (src/mpc/rate_qp.cpp) The Hessian of J over the 2N inputs at the problem's cached rollout:
+/// sum_k Z_k' W_k Z_k + S_N' l_xx,N S_N with Z_k = d(x_k, u_k)/du and S_k = dx_k/du
+/// (S_{k+1} = A_k S_k + B_k E_k), plus the rate cost's 2 R_delta on neighbouring knots: with the
+/// exact stage Hessians W (weighted by the costate) the exact Hessian of the single-shooting J;
+/// W = nullptr: Gauss-Newton, W_k = diag(l_xx,k, 2R).
+template <int NX>
+Eigen::MatrixXd condensed_hessian(const ShootingProblemT<NX>& problem, const DdpStateCostT<NX>& c,
+                                  const std::vector<MatN<NX + 2, NX + 2>>* W);
+
+/// (src/mpc/rate_qp.cpp) The step of box_ddp's polish with the input-rate terms (issue 47). DDP's
+/// per-knot box QP cannot hold a chain of rate limits: where a knot is on a rate bound and on a box
+/// bound at once, or a run of knots moves at the rate limit into a bound, the constraint on one
+/// knot is a bound on the knots before it, which the backward pass does not see; its step then
+/// departs from the model at first order and the line search stalls at a point that is not a KKT
+/// point. This step solves the quadratic model over all 2N inputs instead:
+///   min_d  grad' d + 1/2 d' H d   s.t.  u + d in the box and in every rate window (u_{-1} fixed),
+/// H = condensed_hessian at u, its eigenvalues taken in absolute value and kept at least
+/// 1e-8 of the largest; as a least-distance program by non-negative least squares (Lawson &
+/// Hanson 1974, ch. 23; SLSQP solves its subproblems so), over a working set: the rows at their
+/// bound, then each row the step would cross, up to five solves; a row the last one still crosses
+/// shortens the step. So u + alpha d, alpha in [0, 1], is feasible to the QP's accuracy (about
+/// 1e-10; the caller clamps into the windows). Needs the problem's cached rollout at u with its
+/// Jacobians, and c at it. Writes d (2N); returns the slope grad' d, NaN when the QP failed.
+template <int NX>
+double rate_qp_step(const ShootingProblemT<NX>& problem, const DdpStateCostT<NX>& c,
+                    const std::vector<MatN<NX + 2, NX + 2>>* W, const double* u, const double* grad,
+                    std::vector<double>& d);
+
 /// The exact slope dJ/dalpha at alpha = 0 of the forward pass (before clamping):
 /// sum_k grad_k' du_k with du_k = k_k + K_k dx_k, dx_{k+1} = A_k dx_k + B_k du_k, dx_0 = 0, where
 /// grad is the adjoint gradient dJ/du.
@@ -191,12 +220,17 @@ class BoxDdpSolverT final : public MemberSolverT<NX> {
   /// The unconstrained solve (the inner loop of the augmented Lagrangian) from u_ with cost J;
   /// sets r.status and adds to r.iterations.
   double minimize(double J, SolveResult& r);
+  /// With the rate terms, after a stall (status Roundoff) at u_ with cost J: up to kPolishSteps
+  /// steps of rate_qp_step, each line-searched on J as DDP's are, until the KKT test passes
+  /// (status Ok) or a step finds no decrease (Roundoff stays). Adds its steps to r.iterations.
+  double polish(double J, SolveResult& r);
+  static constexpr int kPolishSteps = 20;
 
   OcpT<NX> s_;
   BoxDdpOptions o_;
   ShootingProblemT<NX> problem_;
   DdpGainsT<NX> gains_;
-  std::vector<double> u_, u_new_, grad_;
+  std::vector<double> u_, u_new_, grad_, d_;
   DdpStateCostT<NX> lc_;
   std::vector<MatZ> W_, W_psd_;
   std::vector<DdpIteration> trace_;
