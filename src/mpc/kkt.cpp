@@ -6,7 +6,7 @@
 
 namespace dmpc {
 
-Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, int max_iter) {
+Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, int max_iter, const std::vector<bool>* start) {
   const Eigen::Index m = A.cols();
   Eigen::VectorXd x = Eigen::VectorXd::Zero(m);
   if (m == 0) return x;
@@ -17,13 +17,32 @@ Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, int max
     std::vector<Eigen::Index> idx;
     for (Eigen::Index j = 0; j < m; ++j)
       if (passive[static_cast<std::size_t>(j)]) idx.push_back(j);
+    s.setZero(m);
+    if (idx.empty()) return;  // (Eigen's decompositions of an empty matrix are not defined)
     Eigen::MatrixXd Ap(A.rows(), static_cast<Eigen::Index>(idx.size()));
     for (std::size_t c = 0; c < idx.size(); ++c) Ap.col(static_cast<Eigen::Index>(c)) = A.col(idx[c]);
     const Eigen::VectorXd sp = Ap.completeOrthogonalDecomposition().solve(b);
-    s.setZero(m);
     for (std::size_t c = 0; c < idx.size(); ++c) s[idx[c]] = sp[static_cast<Eigen::Index>(c)];
   };
   Eigen::VectorXd s(m);
+  if (start) {
+    // Warm start: the guessed passive set, less each column whose least-squares value is not
+    // positive, until the rest are (then x is a feasible point of the method); else cold.
+    bool ok = false;
+    for (Eigen::Index j = 0; j < m; ++j) passive[static_cast<std::size_t>(j)] = (*start)[static_cast<std::size_t>(j)];
+    for (Eigen::Index round = 0; round <= m && !ok; ++round) {
+      solve_passive(s);
+      ok = true;
+      for (Eigen::Index j = 0; j < m; ++j)
+        if (passive[static_cast<std::size_t>(j)] && s[j] <= tol)
+          passive[static_cast<std::size_t>(j)] = false, ok = false;
+    }
+    if (ok) {
+      x = s;
+    } else {
+      std::fill(passive.begin(), passive.end(), false);
+    }
+  }
   for (int it = 0; it < max_iter; ++it) {
     const Eigen::VectorXd w = A.transpose() * (b - A * x);
     Eigen::Index j = -1;

@@ -95,7 +95,8 @@ double rate_qp_step(const ShootingProblemT<NX>& problem, const DdpStateCostT<NX>
   // set: the rows at their bound first, then each row that the step would cross, added, up to
   // four times; what the last step still crosses shortens it (a ratio test), so u + d is feasible.
   std::vector<char> in(rows.size(), 0), used;
-  for (std::size_t j = 0; j < rows.size(); ++j) in[j] = rows[j].second <= 1e-12;
+  std::vector<bool> positive(rows.size(), false);
+  for (std::size_t j = 0; j < rows.size(); ++j) in[j] = positive[j] = rows[j].second <= 1e-12;
   Eigen::VectorXd step;
   double tol = 0.0;
   for (int round = 0; round < 5; ++round) {
@@ -115,7 +116,13 @@ double rate_qp_step(const ShootingProblemT<NX>& problem, const DdpStateCostT<NX>
       }
       Eigen::VectorXd f = Eigen::VectorXd::Zero(n + 1);
       f[n] = 1.0;
-      const Eigen::VectorXd y = nnls(E, f, static_cast<int>(3 * m + 10));
+      // Warm start: the rows at their bound are guessed active, and a later round keeps the
+      // previous round's active rows.
+      std::vector<bool> start(idx.size());
+      for (std::size_t c2 = 0; c2 < idx.size(); ++c2) start[c2] = positive[idx[c2]];
+      const Eigen::VectorXd y = nnls(E, f, static_cast<int>(3 * m + 10), &start);
+      std::fill(positive.begin(), positive.end(), false);
+      for (std::size_t c2 = 0; c2 < idx.size(); ++c2) positive[idx[c2]] = y[static_cast<Eigen::Index>(c2)] > 0.0;
       const Eigen::VectorXd r = E * y - f;
       if (!r.allFinite() || !(std::abs(r[n]) > 1e-14)) return NAN;  // infeasible (d = 0 is feasible: rounding)
       step = LinvT * (-r.head(n) / r[n]) - Hinv_g;

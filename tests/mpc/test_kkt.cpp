@@ -3,7 +3,11 @@
 // positive where a multiplier would need the wrong sign (a point that is not KKT is caught).
 #include <gtest/gtest.h>
 
+#include <Eigen/QR>
+
 #include <cmath>
+#include <cstdlib>
+#include <vector>
 
 #include "dropout_mpc/mpc/kkt.hpp"
 
@@ -30,6 +34,28 @@ TEST(Nnls, MatchesKnownSolutions) {
   b << 1.0, -2.0, 3.0;
   x = nnls(A, b);
   EXPECT_NEAR((x - Eigen::Vector3d(1.0, 0.0, 3.0)).norm(), 0.0, 1e-14);
+}
+
+// A warm start changes the work, not the answer: on random problems (more columns than rows,
+// as in the polish's least-distance programs) the residual with any guessed passive set (all
+// columns, none, a random half, one that empties) is the cold start's, and x stays >= 0.
+TEST(Nnls, AWarmStartReachesTheColdStartsMinimum) {
+  std::srand(11);
+  for (int trial = 0; trial < 20; ++trial) {
+    const int n = 6 + trial % 5, m = 4 + 2 * (trial % 7);
+    const Eigen::MatrixXd A = Eigen::MatrixXd::Random(n, m);
+    const Eigen::VectorXd b = Eigen::VectorXd::Random(n);
+    const double cold = (A * nnls(A, b) - b).norm();
+    std::vector<bool> all(m, true), none(m, false), half(m), negative(m, false);
+    for (int j = 0; j < m; ++j) half[j] = std::rand() % 2 == 0;
+    const Eigen::VectorXd unconstrained = A.completeOrthogonalDecomposition().solve(-b);
+    for (int j = 0; j < m; ++j) negative[j] = unconstrained[j] > 0.0;  // for -b: the wrong guess
+    for (const std::vector<bool>* start : {&all, &none, &half, &negative}) {
+      const Eigen::VectorXd x = nnls(A, b, 200, start);
+      EXPECT_GE(x.minCoeff(), 0.0) << trial;
+      EXPECT_NEAR((A * x - b).norm(), cold, 1e-10 * (1.0 + cold)) << trial;
+    }
+  }
 }
 
 // Four knots of v after p = 0 with w = 0.1 per knot: u_v = 0.1, 0.2, 0.3, 0.3 (knots 0-2 each at

@@ -23,7 +23,10 @@ using Vec2 = Eigen::Vector2d;
 
 /// Lawson & Hanson's active-set non-negative least squares: argmin_{x >= 0} ||A x - b||_2
 /// (A: n x m, any rank; exact after finitely many passive-set changes, at most max_iter).
-Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, int max_iter = 200);
+/// start (m entries, optional): the columns guessed positive at the solution, a warm start that
+/// saves the passive-set changes it guesses right (the result is the same minimum).
+Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, int max_iter = 200,
+                     const std::vector<bool>* start = nullptr);
 
 /// r(u) above for N knots of 2 inputs: u and grad of size 2N (knot-major, as the solvers' u),
 /// box [u_min, u_max], rate half-widths w (inf: no limit) after p. A constraint is active when
