@@ -124,8 +124,11 @@ NoiseSplit split_residual_noise(const std::vector<Example>& data, const std::vec
 namespace {
 
 /// Least squares of y_next = a y + b1 u_new + b0 u_old over the rows (y, u_new, u_old, y_next):
-/// (a, b1, b0), with the residual and total sums of squares of y_next; without_y: a = 0.
-Eigen::Vector3d lag_line(const std::vector<Eigen::Vector4d>& rows, double& sse, double& sst, bool without_y = false) {
+/// (a, b1, b0) into c and, with a = 0 (the inputs alone), into c0; with the residual sums of
+/// squares of both and the total sum of squares of y_next. One pass builds the normal equations
+/// that both fits share, one more sums the residuals.
+void lag_lines(const std::vector<Eigen::Vector4d>& rows, Eigen::Vector3d& c, Eigen::Vector3d& c0, double& sse,
+               double& sse0, double& sst) {
   Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero();
   Eigen::Vector3d Aty = Eigen::Vector3d::Zero();
   double mean = 0.0;
@@ -136,18 +139,16 @@ Eigen::Vector3d lag_line(const std::vector<Eigen::Vector4d>& rows, double& sse, 
     mean += r[3];
   }
   mean /= static_cast<double>(rows.size());
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  if (without_y)  // a = 0: the inputs alone
-    c.tail<2>() = AtA.bottomRightCorner<2, 2>().ldlt().solve(Aty.tail<2>());
-  else
-    c = AtA.ldlt().solve(Aty);
-  sse = sst = 0.0;
+  c = AtA.ldlt().solve(Aty);
+  c0.setZero();
+  c0.tail<2>() = AtA.bottomRightCorner<2, 2>().ldlt().solve(Aty.tail<2>());
+  sse = sse0 = sst = 0.0;
   for (const auto& r : rows) {
-    const double e = r[3] - c.dot(r.head<3>());
+    const double e = r[3] - c.dot(r.head<3>()), e0 = r[3] - c0.dot(r.head<3>());
     sse += e * e;
+    sse0 += e0 * e0;
     sst += (r[3] - mean) * (r[3] - mean);
   }
-  return c;
 }
 
 }  // namespace
@@ -178,31 +179,35 @@ LagRows lag_rows(const std::vector<Example>& data, const std::vector<std::size_t
   return r;
 }
 
-/// One channel's (a, b1, b0) on the rows where `use` holds. First by least squares, with the
-/// rules of fit_first_order_lag: a = 0 when y_i adds less than 1e-4 of R^2 or a comes out below 0.
-/// Where there is a lag, the least squares is biased: y_i is a measured rate, its noise is in the
-/// regressor, and a (so the time constant and the gain) come out low. It is then refined by
-/// instrumental variables (Young's refined IV, simplified): the instrument for y_i is the current
-/// model's own rollout along the row's run from the run's first measured rate, which depends on the
-/// commands only; three passes (with `refine`), each kept only if its pole stays in [0, 1). sse and
-/// sst over the rows.
-Eigen::Vector3d lag_channel(const LagRows& r, int ch, const std::vector<char>& use, bool refine, double& sse,
-                            double& sst) {
+/// One channel's (a, b1, b0) on the rows where `use` holds, by least squares, with the rules of
+/// fit_first_order_lag: a = 0 when y_i adds less than 1e-4 of R^2 or a comes out below 0 (then
+/// `lag` is false). sse and sst over the rows.
+Eigen::Vector3d lag_least_squares(const LagRows& r, int ch, const std::vector<char>& use, double& sse, double& sst,
+                                  bool& lag) {
   const auto& all = r.ch[ch];
   std::vector<Eigen::Vector4d> rows;
   for (std::size_t k = 0; k < all.size(); ++k)
     if (use[k]) rows.push_back(all[k]);
-  Eigen::Vector3d c = lag_line(rows, sse, sst);
   // Without a lag, y_i is a multiple of the inputs and a is not identifiable: when the fit with
   // a = 0 (y_i left out) is as good, there is no lag. a < 0 is no lag the form expresses at this
   // step: the least squares with a >= 0 then has its minimum on a = 0 (a convex quadratic).
-  double sse0 = 0.0, sst0 = 0.0;
-  const Eigen::Vector3d c0 = lag_line(rows, sse0, sst0, true);
-  if (sse0 - sse <= 1e-4 * sst || c[0] < 0.0) {
-    sse = sse0;
-    return c0;
-  }
-  for (int pass = 0; refine && pass < 3; ++pass) {
+  Eigen::Vector3d c, c0;
+  double sse0 = 0.0;
+  lag_lines(rows, c, c0, sse, sse0, sst);
+  lag = !(sse0 - sse <= 1e-4 * sst || c[0] < 0.0);
+  if (lag) return c;
+  sse = sse0;
+  return c0;
+}
+
+/// Where there is a lag, the least squares c is biased: y_i is a measured rate, its noise is in the
+/// regressor, and a (so the time constant and the gain) come out low. This refines it by
+/// instrumental variables (Young's refined IV, simplified): the instrument for y_i is the current
+/// model's own rollout along the row's run from the run's first measured rate, which depends on the
+/// commands only; three passes, each kept only if its pole stays in [0, 1).
+Eigen::Vector3d lag_refined(const LagRows& r, int ch, const std::vector<char>& use, Eigen::Vector3d c) {
+  const auto& all = r.ch[ch];
+  for (int pass = 0; pass < 3; ++pass) {
     Eigen::Matrix3d ZX = Eigen::Matrix3d::Zero();
     Eigen::Vector3d Zy = Eigen::Vector3d::Zero();
     double rollout = 0.0;
@@ -223,8 +228,23 @@ Eigen::Vector3d lag_channel(const LagRows& r, int ch, const std::vector<char>& u
     if (!next.allFinite() || !(next[0] >= 0.0 && next[0] < 1.0)) break;
     c = next;
   }
+  return c;
+}
+
+/// The channel's lag on the rows where `use` holds: the least squares, refined (`refine`) where
+/// there is a lag; sse and sst over the rows.
+Eigen::Vector3d lag_channel(const LagRows& r, int ch, const std::vector<char>& use, bool refine, double& sse,
+                            double& sst) {
+  bool lag = false;
+  Eigen::Vector3d c = lag_least_squares(r, ch, use, sse, sst, lag);
+  if (!lag) return c;
+  if (refine) c = lag_refined(r, ch, use, c);
   sse = 0.0;
-  for (const auto& x : rows) sse += (x[3] - c.dot(x.head<3>())) * (x[3] - c.dot(x.head<3>()));
+  for (std::size_t k = 0; k < r.ch[ch].size(); ++k) {
+    if (!use[k]) continue;
+    const Eigen::Vector4d& x = r.ch[ch][k];
+    sse += (x[3] - c.dot(x.head<3>())) * (x[3] - c.dot(x.head<3>()));
+  }
   return c;
 }
 
@@ -311,14 +331,19 @@ LagFit fit_first_order_lag(const std::vector<Example>& data, const std::vector<s
       mean /= static_cast<double>(r.at.size());
       for (const auto& x : r.ch[ch]) var += (x[3] - mean) * (x[3] - mean);
       var /= static_cast<double>(r.at.size());
+      // Per fold, the least squares (e = 0) and its refinement (e = 1), which starts from it.
+      std::vector<Eigen::Vector3d> coef[2] = {std::vector<Eigen::Vector3d>(nf), std::vector<Eigen::Vector3d>(nf)};
+      for (int g = 0; g < nf; ++g) {
+        double s1 = 0.0, s2 = 0.0;
+        bool lag = false;
+        coef[0][g] = lag_least_squares(r, ch, train[g], s1, s2, lag);
+        coef[1][g] = lag ? lag_refined(r, ch, train[g], coef[0][g]) : coef[0][g];
+      }
       double nmse[2] = {INFINITY, INFINITY};
       for (int e = 0; e < 2; ++e) {
         double sum = 0.0;
         std::size_t count = 0;
-        for (int g = 0; g < nf; ++g) {
-          double s1 = 0.0, s2 = 0.0;
-          rollout_error(r, ch, lag_channel(r, ch, train[g], e == 1, s1, s2), horizon, test[g], sum, count);
-        }
+        for (int g = 0; g < nf; ++g) rollout_error(r, ch, coef[e][g], horizon, test[g], sum, count);
         nmse[e] = count > 0 && var > 0.0 ? sum / static_cast<double>(count) / var : 0.0;
       }
       f.refined[ch] = nmse[1] < nmse[0];
