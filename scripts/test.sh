@@ -27,7 +27,7 @@ totals() {
   sed -n 's/.*tests passed, \([0-9]*\) tests failed out of \([0-9]*\).*/\1 \2/p' "$log" |
     awk -v s="$skipped" '{f += $1; t += $2} END {print t - f - s " passed, " f " failed, " s " skipped"}'
 }
-# The Python side's own count: ctest's python_package and python_scripts run pytest, which writes
+# The Python side's own count: ctest's python_package and python_scripts_1/_2 run pytest, which writes
 # build/pytest_*.xml.
 pytest_totals() {
   local xs=(build/pytest_*.xml)

@@ -33,12 +33,25 @@ if(DROPOUT_MPC_PYTHON_BUILT)
   add_test(NAME python_package
            COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider --junitxml=${CMAKE_BINARY_DIR}/pytest_package.xml
                    --ignore=${CMAKE_CURRENT_SOURCE_DIR}/python/test_scripts.py ${CMAKE_CURRENT_SOURCE_DIR}/python)
-  add_test(NAME python_scripts
-           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider --junitxml=${CMAKE_BINARY_DIR}/pytest_scripts.xml
-                   ${CMAKE_CURRENT_SOURCE_DIR}/python/test_scripts.py)
-  set_tests_properties(python_package python_scripts PROPERTIES TIMEOUT 900 WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                       ENVIRONMENT "${pytest_env}")
-  # The longest test (about 2 min) first, beside the C++ tests, not after them: ctest -j2 of a
-  # fresh build has no measured costs to order by.
-  set_tests_properties(python_scripts PROPERTIES COST 10000)
+  # The scripts end to end in two halves (pytest -k: a list of tests and its complement, so none
+  # is left out), side by side under ctest -j2: whole, they were the suite's longest test (about
+  # 3 min on one core, while the other core ran out of C++ tests after 1.5 min).
+  set(scripts_half "byte_identity or convergence_sh or real_robot_sh or zoo_sh or plant_identification_sh"
+                   " or layout_step_time or calibration_study or study_overfit")
+  string(CONCAT scripts_half ${scripts_half})
+  foreach(half 1 2)
+    if(half EQUAL 1)
+      set(select "${scripts_half}")
+    else()
+      set(select "not (${scripts_half})")
+    endif()
+    add_test(NAME python_scripts_${half}
+             COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider -k "${select}"
+                     --junitxml=${CMAKE_BINARY_DIR}/pytest_scripts_${half}.xml ${CMAKE_CURRENT_SOURCE_DIR}/python/test_scripts.py)
+  endforeach()
+  set_tests_properties(python_package python_scripts_1 python_scripts_2 PROPERTIES TIMEOUT 900
+                       WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} ENVIRONMENT "${pytest_env}")
+  # The longest tests (about 1.5 min each) first, beside the C++ tests, not after them: ctest -j2
+  # of a fresh build has no measured costs to order by.
+  set_tests_properties(python_scripts_1 python_scripts_2 PROPERTIES COST 10000)
 endif()
