@@ -55,6 +55,7 @@ cmake --build build-asan -j"${JOBS:-2}"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
    ctest --output-on-failure -j"${JOBS:-2}") | tee -a "$log"
 echo "test.sh: stage 3 (ASan + UBSan suite) passed after $(( $(date +%s) - start )) s"
-fuzz/run.sh "${FUZZ_SECONDS:-30}"
+# 20 s a target keeps CI under 30 minutes (FUZZ_SECONDS: longer).
+fuzz/run.sh "${FUZZ_SECONDS:-20}"
 echo "test.sh: stage 4 (fuzzing) passed after $(( $(date +%s) - start )) s"
 echo "tests: $(totals); Python (pytest): $(pytest_totals); Slurm stage: $slurm_checks checks passed"
