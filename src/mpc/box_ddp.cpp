@@ -142,6 +142,16 @@ bool BoxDdpSolverT<NX>::stationary(double J, bool at_end) const {
 }
 
 template <int NX>
+void BoxDdpSolverT<NX>::clamp_to_windows(std::vector<double>& u) const {
+  Vec2 lo = s_.u_min, hi = s_.u_max;
+  for (int i = 0; i < 2 * s_.N; ++i) {
+    if (rate_ && i % 2 == 0)
+      problem_.rate_window(i == 0 ? problem_.previous_input() : Vec2(u[i - 2], u[i - 1]), lo, hi);
+    u[i] = std::clamp(u[i], lo[i % 2], hi[i % 2]);
+  }
+}
+
+template <int NX>
 double BoxDdpSolverT<NX>::projected_gradient() const {
   double m = 0.0;
   Vec2 wlo = s_.u_min, whi = s_.u_max;
@@ -265,12 +275,8 @@ double BoxDdpSolverT<NX>::polish(double J, SolveResult& r) {
     double alpha = 1.0;
     for (int ls = 0; ls < d.line_search_steps && !accepted; ++ls, alpha *= 0.5) {
       // Feasible for every alpha in [0, 1]; the window clamp only removes rounding.
-      Vec2 lo = s_.u_min, hi = s_.u_max;
-      for (int i = 0; i < 2 * s_.N; ++i) {
-        if (i % 2 == 0)
-          problem_.rate_window(i == 0 ? problem_.previous_input() : Vec2(u_new_[i - 2], u_new_[i - 1]), lo, hi);
-        u_new_[i] = std::clamp(u_[i] + alpha * d_[i], lo[i % 2], hi[i % 2]);
-      }
+      for (int i = 0; i < 2 * s_.N; ++i) u_new_[i] = u_[i] + alpha * d_[i];
+      clamp_to_windows(u_new_);
       ++rollouts_;
       accepted = ddp_accept(J, problem_.cost(u_new_.data(), nullptr), -alpha * slope, d.accept);
     }
@@ -306,13 +312,8 @@ SolveResult BoxDdpSolverT<NX>::solve(const std::vector<double>& warm, const std:
     problem_.set_penalty(&al_);
   }
   auto load = [&](const std::vector<double>& src) {
-    Vec2 lo = s_.u_min, hi = s_.u_max;
-    for (int i = 0; i < n; ++i) {
-      // With a rate limit, each knot inside its window after the (loaded) knot before it.
-      if (rate_ && i % 2 == 0)
-        problem_.rate_window(i == 0 ? problem_.previous_input() : Vec2(u_[i - 2], u_[i - 1]), lo, hi);
-      u_[i] = std::clamp(std::isfinite(src[i]) ? src[i] : 0.0, lo[i % 2], hi[i % 2]);
-    }
+    for (int i = 0; i < n; ++i) u_[i] = std::isfinite(src[i]) ? src[i] : 0.0;
+    clamp_to_windows(u_);
     ++rollouts_;
     const double J = problem_.cost(u_.data(), grad_.data());
     const bool ok =

@@ -205,6 +205,9 @@ class BoxDdpSolverT final : public MemberSolverT<NX> {
  private:
   /// Closed-loop forward pass at step alpha into u_new_; returns J(u_new_) (inf if non-finite).
   double forward(double alpha);
+  /// Clamps u (2N) into the box, and with rate limits each knot into its window after the
+  /// (clamped) knot before it: the warm start's load and the polish's steps.
+  void clamp_to_windows(std::vector<double>& u) const;
   /// ||P_box(grad)||_inf at u_ (per knot: with rate limits, each knot's window after the one before).
   double projected_gradient() const;
   /// First-order test at u_ with cost J: the projected gradient, or with rate limits the KKT
