@@ -186,6 +186,9 @@ BoundSchema<C> build() {
       DMPC_MEMBER(mpc.solver.box_ddp.reg_min));
   add(positive("mpc.solver.box_ddp.reg_max", "100000000.0", "mu's cap: a solve whose mu exceeds it stops (stalled)"),
       DMPC_MEMBER(mpc.solver.box_ddp.reg_max));
+  add(positive("mpc.solver.box_ddp.polish_mu", "0.01",
+               "with the rate terms, a failed step at mu >= polish_mu starts the SQP polish (once per solve)"),
+      DMPC_MEMBER(mpc.solver.box_ddp.polish_mu));
   add(positive("mpc.solver.box_ddp.al.rho", "100.0", "obstacles: the augmented Lagrangian's first penalty rho"),
       DMPC_MEMBER(mpc.solver.box_ddp.al_rho));
   add(number("mpc.solver.box_ddp.al.growth", "10.0", 1.0, true,

@@ -203,6 +203,7 @@ double BoxDdpSolverT<NX>::minimize(double J, SolveResult& r) {
     return mu <= d.reg_max;
   };
   int it = 0;
+  bool polished = false;
   for (; it < d.max_iter; ++it) {
     const double scale = std::max(1.0, J);
     if (stationary(J, false)) {
@@ -231,6 +232,13 @@ double BoxDdpSolverT<NX>::minimize(double J, SolveResult& r) {
     }
     if (!accepted) {
       trace_.push_back({J, 0.0, mu, ok ? -slope : 0.0, 0.0, projected});
+      if (rate_ && !polished && mu >= d.polish_mu) {
+        // A stall at a rate chain (polish's note) only ends at reg_max, 10 rollouts per raise:
+        // polish here, and go on with DDP from its iterate if that does not end converged.
+        polished = true;
+        J = polish(J, r);
+        if (r.status == SolveStatus::Ok) break;
+      }
       if (!raise()) {
         r.status = rate_ && stationary(J, true) ? SolveStatus::Ok : SolveStatus::Roundoff;
         break;

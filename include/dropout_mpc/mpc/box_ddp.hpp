@@ -26,8 +26,10 @@
 /// full step and grows fourfold after an accepted alpha < 1/4. Once mu exceeds reg_max the solve
 /// stops with status Roundoff (stalled: near a discontinuity of the model, e.g. the network's
 /// heading input wrapping at +-pi, only ever shorter steps are accepted), unless the iterate passes
-/// the first-order test there; with the input-rate terms a stall is first polished by SQP steps
-/// over all inputs at once (polish, rate_qp_step), which end it converged at a KKT point. Converged (status Ok):
+/// the first-order test there; with the input-rate terms a stall is polished by SQP steps over all
+/// inputs at once (polish, rate_qp_step), which end it converged at a KKT point: at the first
+/// failed step with mu >= polish_mu (then DDP goes on if the polish does not converge), and at the
+/// stall. Converged (status Ok):
 /// ||P_box(dJ/du)||_inf <= grad_tol max(1, J) (with rate limits the KKT residual of kkt.hpp instead: the per-knot
 /// projection is no first-order test when neighbouring knots are coupled), or a slope whose full-step gain -slope <=
 /// ftol_rel max(1, J).

@@ -61,6 +61,10 @@ struct BoxDdpOptions {
   /// reg_max, by either rule); /4 after a full step (0 below reg_min), x4 after an accepted alpha < 1/4.
   double reg_min = 1e-3;
   double reg_max = 1e8;
+  /// With the input-rate terms: a failed step at mu >= polish_mu hands the iterate to the SQP
+  /// polish (box_ddp.hpp) once per solve, instead of raising mu on to reg_max; DDP goes on from the
+  /// polish's iterate when that does not end converged. reg_max or more: polish at the stall only.
+  double polish_mu = 1e-2;
   /// Obstacles (augmented Lagrangian, shooting.hpp): the first penalty rho, its growth when an
   /// outer iteration does not quarter the violation, and the outer iteration cap.
   double al_rho = 100.0;
