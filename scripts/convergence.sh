@@ -10,14 +10,15 @@
 # audited (`audit --every EVERY`, default 5, `--restarts 0`). Per config, model and controller:
 # the share of converged solves (pooled over the seeds, and the seeds' range), the solver and
 # its budget, the audit's median and p95 gap; Dropout MPC's step median on warthog_point_goal
-# over point_goal's, seed by seed, in this one script.
+# (each model) over point_goal's, seed by seed over STEP_SEEDS (default 0-9; runs of their own,
+# not audited, so that no audit runs beside them), in this one script.
 #   results/convergence/report.md  (committed; the script states its date, commit and run time)
 case "${1:-}" in -h | --help) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0"; exit 0 ;; esac
 set -euo pipefail
 cd "$(dirname "$0")/.." && source scripts/stamp.sh
 build_tool
 out=${OUT:-results/convergence}  # OUT=DIR: elsewhere (the tests)
-rm -rf "$out/runs" "$out/models"
+rm -rf "$out/runs" "$out/step_runs" "$out/models"
 mkdir -p "$out/runs" "$out/models"
 configs=${CONFIGS:-"parking point_goal paper_parking paper_point_goal warthog_parking warthog_point_goal $(cd configs && echo obstacles/*.json | sed 's/\.json//g')"}
 log=data/robot_logs/warthog_grass.csv
@@ -50,5 +51,14 @@ for s in $(seed_list "${SEEDS:-0-2}"); do
     case $c in warthog_*) for v in "${variants[@]}"; do run "$c@$v" "$s" --config "configs/$c.json" --weights "$m/warthog_$v.json"; done ;; esac
   done
   run own_robot "$s" --config configs/own_robot.json --weights "$m/own.json" --plant "$m/own_plant.json"
+done
+for s in $(seed_list "${STEP_SEEDS:-0-9}"); do
+  d=$out/step_runs
+  $exe run --seed "$s" --config configs/point_goal.json --out "$d/point_goal/seed=$s" > /dev/null 2>&1
+  $exe run --seed "$s" --config configs/warthog_point_goal.json --out "$d/warthog_point_goal/seed=$s" > /dev/null 2>&1
+  for v in "${variants[@]}"; do
+    $exe run --seed "$s" --config configs/warthog_point_goal.json --weights "$m/warthog_$v.json" \
+      --out "$d/warthog_point_goal@$v/seed=$s" > /dev/null 2>&1
+  done
 done
 /usr/bin/python3 scripts/tool.py convergence "$out" "$(stamp "scripts/convergence.sh")" | tee "$out/report.md"

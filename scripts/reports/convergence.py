@@ -14,13 +14,13 @@ from dropout_mpc import stats
 from dropout_mpc.rundir import AUDIT, METRICS, SUMMARY, SOLVES
 
 
-def runs(out):
-    """{(config, model): [run directories]} in the order of the configs' names."""
+def runs(out, sub="runs"):
+    """{(config, model): [run directories]} under OUT/SUB in the order of the configs' names."""
     by = collections.defaultdict(list)
-    for d in sorted(glob.glob(f"{out}/runs/**/seed=*", recursive=True)):
+    for d in sorted(glob.glob(f"{out}/{sub}/**/seed=*", recursive=True)):
         if not os.path.exists(os.path.join(d, SUMMARY)):
             continue
-        name = os.path.relpath(os.path.dirname(d), f"{out}/runs")
+        name = os.path.relpath(os.path.dirname(d), f"{out}/{sub}")
         config, _, model = name.partition("@")
         by[(config, model or "shipped")].append(d)
     return by
@@ -140,7 +140,8 @@ def below_targets(worst, polish):
 
 
 def step_target(by):
-    """The step target: Dropout MPC on warthog_point_goal against point_goal, seed by seed."""
+    """The step target: Dropout MPC on warthog_point_goal against point_goal, seed by seed (the
+    step runs, unaudited, over more seeds than the table's)."""
 
     def steps(config, model):
         return {
@@ -152,7 +153,9 @@ def step_target(by):
     if base:
         print(
             "Dropout MPC's step median on warthog_point_goal over point_goal's, paired by seed (target: at most "
-            "2x): the ratio of the means over the seeds with its 95 % paired bootstrap interval.\n"
+            "2x): the ratio of the means over the seeds with its 95 % paired bootstrap interval. These runs are "
+            "their own (`step_runs/`, seeds STEP_SEEDS), unaudited, one after another: the table's three seeds "
+            "alone read 1.8-2.0x in two runs of this script where ten read 2.5-2.7x.\n"
         )
         print("| warthog_point_goal model | seeds | point_goal step [ms] | warthog step [ms] | ratio [95 % interval] |")
         print("|---|---|---|---|---|")
@@ -174,7 +177,7 @@ def main():
     by = runs(out)
     header(stamp_line)
     below_targets(*table(by))
-    step_target(by)
+    step_target(runs(out, "step_runs"))
 
 
 if __name__ == "__main__":

@@ -47,7 +47,9 @@ def test_audit_defaults_sh_finds_the_converged_members_converged(tmp_path):
 
 
 def test_convergence_sh_counts_the_solves_it_ran(tmp_path):
-    script("convergence.sh", OUT=tmp_path, SEEDS="0-0", CONFIGS="point_goal warthog_point_goal", EVERY=10)
+    script(
+        "convergence.sh", OUT=tmp_path, SEEDS="0-0", STEP_SEEDS="0-1", CONFIGS="point_goal warthog_point_goal", EVERY=10
+    )
     report = (tmp_path / "report.md").read_text()
     assert "Regenerate with `scripts/convergence.sh`" in report
     rows = {
@@ -69,6 +71,9 @@ def test_convergence_sh_counts_the_solves_it_ran(tmp_path):
             share = st.count("ok") / len(st)
             assert f"| {share:.4f} (" in rows[(config, model, c)], (config, model, c)
     assert "| point_goal | shipped | dropout_mpc | box_ddp | 1/1 | 1.0000" in report  # the Jackal: all converged
+    # The step target from its own runs, over STEP_SEEDS (two here), paired by seed.
+    assert (tmp_path / "step_runs" / "warthog_point_goal@tanh" / "seed=1").is_dir()
+    assert any(line.startswith("| shipped | 2 | ") for line in report.splitlines())
 
 
 def test_real_robot_sh_takes_the_warthog_log_to_a_closed_loop(tmp_path):
