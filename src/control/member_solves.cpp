@@ -247,6 +247,8 @@ MemberOutcome MemberSolvesT<NX>::solve_one(int i, int worker, const VecX& x, boo
   prob.set_previous_input(u_prev_);
   std::vector<double>& start = start_[i];
   const std::vector<double>& fallback = warm_start_->guess(i, prob, warm_, start);
+  // Cautious margins back off when infeasible (below): that is their way out, so no restarts.
+  solver.set_infeasible_restarts(margins == nullptr);
   SolveResult r = solver.solve(start, fallback);
   MemberOutcome o;
   if (margins && r.obstacle_violation > mpc_.obstacle_tol) {

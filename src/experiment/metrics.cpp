@@ -206,6 +206,7 @@ json summary_entry(const json& m) {
   s["step_time_ms"] = {{"median", m["step_time_ms"]["median"]}, {"p95", m["step_time_ms"]["p95"]}};
   s["solver_failures"] = m["solves"]["failures"];
   s["converged_share"] = m["solves"]["converged_share"];
+  s["infeasible_solves"] = m["solves"]["by_status"]["infeasible"];
   s["solver"] = {{"method", m["solves"]["solver"]}, {"budget_evaluations", m["solves"]["budget_evaluations"]}};
   s["max_obstacle_violation"] = m["solves"]["max_obstacle_violation"];
   s["terminal_constraint"] = m["terminal_constraint"];

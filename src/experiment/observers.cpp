@@ -67,7 +67,7 @@ SolveLog::SolveLog(ControllerMetrics& m, std::string solve_name, run_dir::Solved
       nn_name_(std::move(solve_name)),
       from_(layout) {
   for (auto s : {SolveStatus::Ok, SolveStatus::MaxEval, SolveStatus::MaxTime, SolveStatus::Roundoff,
-                 SolveStatus::Failed, SolveStatus::NonFinite})
+                 SolveStatus::Infeasible, SolveStatus::Failed, SolveStatus::NonFinite})
     m.by_status[status_name(s)] = 0;
 }
 

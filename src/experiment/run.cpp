@@ -185,10 +185,14 @@ json run_warnings(const std::vector<std::string>& notes, const json& summary) {
         w.push_back(name + ": did not reach the goal (" + how + ")");
     }
     const json& share = c["converged_share"];
-    if (c["solver"]["budget_evaluations"].is_null() && share.is_number() && share.get<double>() < 0.99)
-      w.push_back(name + ": " + fixed(100.0 * (1.0 - share.get<double>()), 1) +
-                  " % of its solves did not converge "
-                  "(metrics.json solves.by_status; solves.csv has each one's status)");
+    if (c["solver"]["budget_evaluations"].is_null() && share.is_number() && share.get<double>() < 0.99) {
+      const long long infeasible = c.value("infeasible_solves", 0LL);
+      w.push_back(name + ": " + fixed(100.0 * (1.0 - share.get<double>()), 1) + " % of its solves did not converge" +
+                  (infeasible > 0 ? ", " + std::to_string(infeasible) +
+                                        " of them infeasible (no plan within mpc.obstacle_tol of the margins found)"
+                                  : std::string()) +
+                  " (metrics.json solves.by_status; solves.csv has each one's status)");
+    }
   }
   for (const auto& [name, c] : summary["controllers"].items()) {
     const json& r = c["model_range"];

@@ -305,29 +305,102 @@ double BoxDdpSolverT<NX>::polish(double J, SolveResult& r) {
 }
 
 template <int NX>
-SolveResult BoxDdpSolverT<NX>::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
-  const int n = 2 * s_.N;
+double BoxDdpSolverT<NX>::augmented_lagrangian(double J, SolveResult& r) {
   const BoxDdpOptions& d = o_;
+  double viol = problem_.obstacle_violation(u_.data());
+  for (int outer = 0; outer < d.al_max_outer; ++outer) {
+    minimize(J, r);
+    const double before = viol;
+    viol = problem_.obstacle_violation(u_.data());
+    r.outer_iterations = outer + 1;
+    if (viol <= s_.obstacle_tol && r.status == SolveStatus::Ok) break;
+    // Stop at the cap; or when rho is at its cap and the violation no longer falls (by 10 %):
+    // the problem is infeasible here, and more multiplier updates only grow mu.
+    const bool stalled = al_.rho >= d.al_rho_max && viol > 0.9 * before;
+    if (outer + 1 == d.al_max_outer || stalled) {
+      // Infeasible at the end: stalled at the penalty cap, or out of outer iterations.
+      if (viol > s_.obstacle_tol && status_usable(r.status))
+        r.status = stalled ? SolveStatus::Roundoff : SolveStatus::MaxEval;
+      break;
+    }
+    update_multipliers(problem_, al_, u_.data());
+    if (viol > 0.25 * before) al_.rho = std::min(d.al_rho_max, al_.rho * d.al_growth);
+    problem_.set_penalty(&al_);  // the changed penalty: no cached cost survives it
+    ++rollouts_;
+    J = problem_.cost(u_.data(), grad_.data());  // the augmented cost under the new mu, rho
+  }
+  return J;
+}
+
+template <int NX>
+void BoxDdpSolverT<NX>::reset_penalty() {
+  al_.mu.assign(static_cast<std::size_t>(s_.N + 1) * s_.obstacles.size(), 0.0);
+  al_.rho = o_.al_rho;
+  problem_.set_penalty(&al_);
+}
+
+template <int NX>
+double BoxDdpSolverT<NX>::load(const std::vector<double>& src) {
+  for (int i = 0; i < 2 * s_.N; ++i) u_[i] = std::isfinite(src[i]) ? src[i] : 0.0;
+  clamp_to_windows(u_);
+  ++rollouts_;
+  const double J = problem_.cost(u_.data(), grad_.data());
+  const bool ok =
+      std::isfinite(J) && std::all_of(grad_.begin(), grad_.end(), [](double g) { return std::isfinite(g); });
+  return ok ? J : NAN;
+}
+
+template <int NX>
+void BoxDdpSolverT<NX>::restart_at_corners(SolveResult& r) {
+  // The augmented Lagrangian ended infeasible from the warm start. An obstacle row at knot 1
+  // depends on u_0 alone, and a margin's violation is concave in the position, so its least
+  // value over u_0's box sits near a corner. Of the box's corners, each held over the horizon
+  // (ramped in by the rate windows), those whose knot 1 clears the margins are candidates; the
+  // augmented Lagrangian restarts from each, least violating first, until one ends converged and
+  // feasible. No candidate, or none that ends so: infeasible, with the warm start's end.
+  const int nob = static_cast<int>(s_.obstacles.size());
+  std::vector<double> g(static_cast<std::size_t>(problem_.n_obstacle_rows()));
+  std::vector<std::pair<double, std::vector<double>>> starts;
+  for (int c = 0; c < 4; ++c) {
+    const double a = (c & 1) ? s_.u_max[0] : s_.u_min[0], b = (c & 2) ? s_.u_max[1] : s_.u_min[1];
+    std::vector<double> guess(2 * s_.N);
+    for (int k = 0; k < s_.N; ++k) guess[2 * k] = a, guess[2 * k + 1] = b;
+    clamp_to_windows(guess);
+    ++rollouts_;
+    problem_.obstacle_constraints(guess.data(), g.data(), nullptr);
+    if (*std::max_element(g.begin(), g.begin() + nob) <= s_.obstacle_tol)
+      starts.emplace_back(*std::max_element(g.begin(), g.end()), std::move(guess));
+  }
+  std::stable_sort(starts.begin(), starts.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  r.status = SolveStatus::Infeasible;
+  const std::vector<double> u0 = u_;
+  for (const auto& [least, start] : starts) {
+    reset_penalty();
+    const double J = load(start);
+    if (!std::isfinite(J)) continue;
+    SolveResult rc;
+    augmented_lagrangian(J, rc);
+    r.iterations += rc.iterations;
+    problem_.set_penalty(nullptr);
+    if (rc.status == SolveStatus::Ok && problem_.obstacle_violation(u_.data()) <= s_.obstacle_tol) {
+      r.status = SolveStatus::Ok;
+      r.outer_iterations = rc.outer_iterations;
+      return;
+    }
+  }
+  problem_.set_penalty(nullptr);
+  u_ = u0;  // no feasible end found: the warm start's, the least violating near it
+}
+
+template <int NX>
+SolveResult BoxDdpSolverT<NX>::solve(const std::vector<double>& warm, const std::vector<double>& fallback) {
   SolveResult r;
   trace_.clear();
   rollouts_ = 0;
   gains_.resize(s_.N);  // no gains from an earlier solve: zero until a backward pass runs
   gains_.rate = rate_;
   const bool constrained = !s_.obstacles.empty();
-  if (constrained) {
-    al_.mu.assign(static_cast<std::size_t>(s_.N + 1) * s_.obstacles.size(), 0.0);
-    al_.rho = d.al_rho;
-    problem_.set_penalty(&al_);
-  }
-  auto load = [&](const std::vector<double>& src) {
-    for (int i = 0; i < n; ++i) u_[i] = std::isfinite(src[i]) ? src[i] : 0.0;
-    clamp_to_windows(u_);
-    ++rollouts_;
-    const double J = problem_.cost(u_.data(), grad_.data());
-    const bool ok =
-        std::isfinite(J) && std::all_of(grad_.begin(), grad_.end(), [](double g) { return std::isfinite(g); });
-    return ok ? J : NAN;
-  };
+  if (constrained) reset_penalty();
   double J = load(warm);
   if (!std::isfinite(J)) {
     J = load(fallback);
@@ -336,29 +409,9 @@ SolveResult BoxDdpSolverT<NX>::solve(const std::vector<double>& warm, const std:
   } else if (!constrained) {
     minimize(J, r);
   } else {
-    // Augmented Lagrangian outer loop (box_ddp.hpp).
-    double viol = problem_.obstacle_violation(u_.data());
-    for (int outer = 0; outer < d.al_max_outer; ++outer) {
-      minimize(J, r);
-      const double before = viol;
-      viol = problem_.obstacle_violation(u_.data());
-      r.outer_iterations = outer + 1;
-      if (viol <= s_.obstacle_tol && r.status == SolveStatus::Ok) break;
-      // Stop at the cap; or when rho is at its cap and the violation no longer falls (by 10 %):
-      // the problem is infeasible here, and more multiplier updates only grow mu.
-      const bool stalled = al_.rho >= d.al_rho_max && viol > 0.9 * before;
-      if (outer + 1 == d.al_max_outer || stalled) {
-        // Infeasible at the end: stalled at the penalty cap, or out of outer iterations.
-        if (viol > s_.obstacle_tol && status_usable(r.status))
-          r.status = stalled ? SolveStatus::Roundoff : SolveStatus::MaxEval;
-        break;
-      }
-      update_multipliers(problem_, al_, u_.data());
-      if (viol > 0.25 * before) al_.rho = std::min(d.al_rho_max, al_.rho * d.al_growth);
-      problem_.set_penalty(&al_);  // the changed penalty: no cached cost survives it
-      ++rollouts_;
-      J = problem_.cost(u_.data(), grad_.data());  // the augmented cost under the new mu, rho
-    }
+    augmented_lagrangian(J, r);
+    if (restarts_ && problem_.obstacle_violation(u_.data()) > s_.obstacle_tol && status_usable(r.status))
+      restart_at_corners(r);
     problem_.set_penalty(nullptr);
   }
   r.evaluations = rollouts_;

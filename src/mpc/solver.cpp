@@ -17,6 +17,8 @@ std::string status_name(SolveStatus s) {
       return "maxtime";
     case SolveStatus::Roundoff:
       return "roundoff";
+    case SolveStatus::Infeasible:
+      return "infeasible";
     case SolveStatus::Failed:
       return "failed";
     case SolveStatus::NonFinite:
@@ -26,7 +28,8 @@ std::string status_name(SolveStatus s) {
 }
 
 bool status_usable(SolveStatus s) {
-  return s == SolveStatus::Ok || s == SolveStatus::MaxEval || s == SolveStatus::MaxTime || s == SolveStatus::Roundoff;
+  return s == SolveStatus::Ok || s == SolveStatus::MaxEval || s == SolveStatus::MaxTime || s == SolveStatus::Roundoff ||
+         s == SolveStatus::Infeasible;
 }
 
 bool SlsqpDriver::all_finite(const double* v, std::size_t n) {

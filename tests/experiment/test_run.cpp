@@ -90,7 +90,8 @@ void check_votes(const std::string& dir, double kappa, double lambda, double xi)
     for (std::size_t r : by_step[step]) {
       const auto& m = members.rows[r];
       const std::string status = m[7];
-      const bool voter = (status == "ok" || status == "maxeval" || status == "maxtime" || status == "roundoff") &&
+      const bool voter = (status == "ok" || status == "maxeval" || status == "maxtime" || status == "roundoff" ||
+                          status == "infeasible") &&
                          std::isfinite(num(m[3]));
       if (!voter) {
         EXPECT_EQ(num(m[4]), 0.0);

@@ -185,6 +185,30 @@ TEST(ObstacleSolvers, BoxDdpAndSlsqpEndFeasibleWhereTheUnconstrainedOptimumIsNot
   EXPECT_GE(rp.cost, rd.cost * (1.0 - 1e-3));
 }
 
+// A start so deep inside an obstacle's margin that no input clears it by knot 1 (0.18 m inside,
+// and a step of dt moves at most 0.1 m): box_ddp's augmented Lagrangian and its restarts from the
+// input box's corners find no feasible plan, and say so (status infeasible, not roundoff); the
+// plan returned votes, is finite, and backs out: it violates less than the warm start.
+TEST(ObstacleSolvers, BoxDdpSaysInfeasibleWhereNoInputClearsTheMarginAtKnotOne) {
+  const Mlp& mlp = test::shipped_model();
+  MpcSettings s = obstacle_nlp(15);
+  s.obstacles = {Obstacle{Vec2(0.3, 0.0), 0.25}};  // clearance at the origin: 0.3 - 0.25 - 0.2 - 0.03
+  s.P = Mat3(Vec3(500, 500, 50).asDiagonal());
+  s.solver.method = SolverMethod::BoxDdp;
+  auto solver = make_member_solver(s, mlp);
+  solver->problem().set_initial_state(Vec3::Zero());
+  solver->problem().set_reference(Vec3(1.8, 0, 0));
+  const std::vector<double> warm = test::constant_guess(s.N, 0.3, 0.0);
+  const double v_warm = solver->problem().obstacle_violation(warm.data());
+  const SolveResult r = solver->solve(warm, warm);
+  EXPECT_EQ(r.status, SolveStatus::Infeasible) << status_name(r.status);
+  EXPECT_TRUE(status_usable(r.status));
+  EXPECT_GT(r.obstacle_violation, 0.05);
+  EXPECT_LT(r.obstacle_violation, v_warm);
+  EXPECT_TRUE(std::isfinite(r.cost));
+  EXPECT_LT(r.u[0], 0.0);  // backing away from the obstacle ahead
+}
+
 TEST(ScenarioSolver, MeanCostGradientAndStackedRowsMatchCentralDifferencesAndEveryMemberEndsFeasible) {
   const Mlp& mlp = test::shipped_model();
   MpcSettings s = obstacle_nlp(15);

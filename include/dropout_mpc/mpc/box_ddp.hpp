@@ -179,7 +179,7 @@ struct DdpIteration {
 /// the inner box_ddp solve to convergence, then mu <- max(0, mu + rho g); rho grows by al_growth (up to al_rho_max)
 /// when the violation did not fall to a quarter; until max g <= obstacle_tol, or al_max_outer outer iterations (still
 /// infeasible: status MaxEval), or an outer iteration at rho = al_rho_max that does not lower the violation by 10 %
-/// (infeasible here: status Roundoff, stalled).
+/// (infeasible here: status Roundoff, stalled); then restart_at_corners, which ends Ok or Infeasible.
 template <int NX>
 std::string box_ddp_unsupported(const OcpT<NX>& s, const BoxDdpOptions& o);
 
@@ -201,6 +201,7 @@ class BoxDdpSolverT final : public MemberSolverT<NX> {
   ShootingProblemT<NX>& problem() override { return problem_; }
   SolveResult solve(const std::vector<double>& warm, const std::vector<double>& fallback) override;
   const std::vector<MatUX>* feedback_gains() const override { return &gains_.K; }
+  void set_infeasible_restarts(bool on) override { restarts_ = on; }
   /// The iterations of the last solve (storage reserved once: recording allocates nothing).
   const std::vector<DdpIteration>& trace() const { return trace_; }
 
@@ -230,6 +231,18 @@ class BoxDdpSolverT final : public MemberSolverT<NX> {
   /// (status Ok) or a step finds no decrease (Roundoff stays). Adds its steps to r.iterations.
   double polish(double J, SolveResult& r);
   static constexpr int kPolishSteps = 20;
+  /// Obstacles: the multipliers at 0 and rho at al_rho, set on the problem.
+  void reset_penalty();
+  /// u_ <- src (non-finite entries 0) clamped into the windows, and its cost with grad_ (NaN when
+  /// either is not finite).
+  double load(const std::vector<double>& src);
+  /// The augmented Lagrangian's outer loop (box_ddp_unsupported's note) from u_ with its
+  /// augmented cost J; sets r.status and r.outer_iterations.
+  double augmented_lagrangian(double J, SolveResult& r);
+  /// After an augmented Lagrangian that ended infeasible: the same from each corner of the input
+  /// box, held over the horizon; the cheapest feasible converged end (status Ok), or else u_ as it
+  /// was with status Infeasible.
+  void restart_at_corners(SolveResult& r);
 
   OcpT<NX> s_;
   BoxDdpOptions o_;
@@ -239,7 +252,8 @@ class BoxDdpSolverT final : public MemberSolverT<NX> {
   DdpStateCostT<NX> lc_;
   std::vector<MatZ> W_, W_psd_;
   std::vector<DdpIteration> trace_;
-  ObstaclePenalty al_;  ///< the augmented Lagrangian's penalty and multipliers, with obstacles
+  bool restarts_ = true;  ///< restart_at_corners after an infeasible end (set_infeasible_restarts)
+  ObstaclePenalty al_;    ///< the augmented Lagrangian's penalty and multipliers, with obstacles
   int rollouts_ = 0;
   bool rate_ = false;  ///< the OCP has input-rate terms: the pass over (x, u_{k-1}) (ddp_backward_pass_rate)
 };

@@ -32,6 +32,10 @@ enum class SolveStatus {
   /// box_ddp's line search failing up to its largest regularization; its augmented Lagrangian's
   /// violation no longer falling at the largest penalty, i.e. infeasible from here).
   Roundoff,
+  /// box_ddp with obstacles: no feasible plan found, neither from the warm start nor from the
+  /// input box's corners (a margin row at knot 1 depends on u_0 alone and is least at a corner);
+  /// the plan is the warm start's end, the least violating near it.
+  Infeasible,
   Failed,     ///< the solver failed (NLopt failure or exception): the fallback is returned
   NonFinite,  ///< a non-finite cost or gradient: the fallback (or best finite iterate) is returned
 };
@@ -70,6 +74,10 @@ class MemberSolverT {
   /// ran); nullptr from one that does not (SLSQP). The feedback warm start asks this, and
   /// solver_capabilities says it before any solver is built.
   virtual const std::vector<MatUX>* feedback_gains() const { return nullptr; }
+  /// Whether a solve that ends infeasible with obstacles tries other starts (box_ddp: the input
+  /// box's corners, status Infeasible when none ends feasible); on by default. A caller that
+  /// handles infeasibility itself (the cautious margins' back-off) turns it off for its retries.
+  virtual void set_infeasible_restarts(bool /*on*/) {}
 };
 using MemberSolver = MemberSolverT<3>;
 
