@@ -25,16 +25,15 @@ fuzz_one() {
     -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="build-fuzz/crash_${target}_" 2>&1 |
     grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|==[0-9]+==ERROR|SUMMARY|Done)" > "build-fuzz/fuzz_${target}.log" || true
 }
-# Two targets at a time (each fuzzer is one process on one core; the machine has two).
-for pair in "config weights" "csv"; do
-  pids=()
-  for target in $pair; do
-    echo "fuzz/run.sh: fuzz_${target} for ${secs} s"
-    fuzz_one "$target" &
-    pids+=($!)
-  done
-  wait "${pids[@]}"
+# All three at once (one process each, on the machine's two cores: each gets about 2/3 of one;
+# in two rounds the third ran alone on one core while the other idled).
+pids=()
+for target in config weights csv; do
+  echo "fuzz/run.sh: fuzz_${target} for ${secs} s"
+  fuzz_one "$target" &
+  pids+=($!)
 done
+wait "${pids[@]}"
 for target in config weights csv; do
   sed "s/^/fuzz_${target}: /" "build-fuzz/fuzz_${target}.log"
   if ls build-fuzz/crash_${target}_* >/dev/null 2>&1; then

@@ -37,6 +37,12 @@ TEST(InfeasibleRestarts, BlockedPathSolvesEndFeasibleOrSayInfeasible) {
   EXPECT_GE(ok, static_cast<int>(0.9 * static_cast<double>(s.rows.size())));
   const auto summary = nlohmann::json::parse(test::slurp(dir + "/run/summary.json"));
   EXPECT_EQ(summary["controllers"]["neural_mpc"]["infeasible_solves"].get<int>(), infeasible);
+  // Below 99 % converged, the warning says how many of the rest are infeasible.
+  ASSERT_GT(infeasible, 0);
+  bool named = false;
+  for (const auto& w : summary["warnings"])
+    named = named || w.get<std::string>().find(std::to_string(infeasible) + " of them infeasible") != std::string::npos;
+  EXPECT_TRUE(named) << summary["warnings"].dump();
 }
 
 }  // namespace
