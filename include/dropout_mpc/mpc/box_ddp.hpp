@@ -239,9 +239,9 @@ class BoxDdpSolverT final : public MemberSolverT<NX> {
   /// The augmented Lagrangian's outer loop (box_ddp_unsupported's note) from u_ with its
   /// augmented cost J; sets r.status and r.outer_iterations.
   double augmented_lagrangian(double J, SolveResult& r);
-  /// After an augmented Lagrangian that ended infeasible: the same from each corner of the input
-  /// box, held over the horizon; the cheapest feasible converged end (status Ok), or else u_ as it
-  /// was with status Infeasible.
+  /// After an augmented Lagrangian that ended infeasible: the same from the corners of the input
+  /// box (each held over the horizon) whose knot 1 clears the margins, least violating first,
+  /// until one ends converged and feasible (status Ok); else u_ as it was, status Infeasible.
   void restart_at_corners(SolveResult& r);
 
   OcpT<NX> s_;

@@ -33,7 +33,7 @@ enum class SolveStatus {
   /// violation no longer falling at the largest penalty, i.e. infeasible from here).
   Roundoff,
   /// box_ddp with obstacles: no feasible plan found, neither from the warm start nor from the
-  /// input box's corners (a margin row at knot 1 depends on u_0 alone and is least at a corner);
+  /// input box's corners (a margin row at knot 1 depends on u_0 alone and is least near a corner);
   /// the plan is the warm start's end, the least violating near it.
   Infeasible,
   Failed,     ///< the solver failed (NLopt failure or exception): the fallback is returned
